@@ -303,6 +303,13 @@ def _brown_inverse(tx, ty, coeffs, tol: float, start_limit: float):
     return x, y, j11, j12, j22, converged
 
 
+def _combine_masks(a, b):
+    """Logical and of two validity masks where None means all valid."""
+    if a is None:
+        return b
+    return a if b is None else a & b
+
+
 # =============================================================================================== base class
 class CameraModel(ABC):
     """A camera: projects camera-frame points to pixels and back-projects pixels to lines of sight.
@@ -364,6 +371,34 @@ class CameraModel(ABC):
         jacobian : (N, 2, 3) ndarray of float
             ``jacobian[i, j, k] = d pixels[i, j] / d points_cam[i, k]``, in pixels per length unit.
         """
+
+    def project_planes(self, x: np.ndarray, y: np.ndarray, z: np.ndarray, jacobian: bool = False):
+        """Project points given as coordinate arrays (the layout of the solver's batch), without checks.
+
+        Parameters
+        ----------
+        x, y, z : (K,) ndarray of float
+            Camera-frame coordinates of K points (may be strided views), in the camera's length unit.
+        jacobian : bool
+            Also return d pixel / d point.
+
+        Returns
+        -------
+        pixels : (2, K) ndarray of float
+            Rows x (column) and y (row).
+        jacobian : (6, K) ndarray of float or None
+            Rows d px/dx, d px/dy, d px/dz, d py/dx, d py/dy, d py/dz (pixels per length unit).
+        valid : (K,) ndarray of bool or None
+            As :meth:`valid_mask`; None when every point is valid. Invalid points get finite meaningless values.
+        """
+        pts = np.stack((x, y, z), axis=1)
+        if jacobian:
+            pix, jac = self.project_with_jacobian(pts, check=False)
+            jac = jac.reshape(-1, 6).T
+        else:
+            pix, jac = self.project(pts, check=False), None
+        valid = self.valid_mask(pts)
+        return pix.T, jac, (None if valid.all() else valid)
 
     @abstractmethod
     def valid_mask(self, points_cam: Any) -> np.ndarray:
@@ -495,14 +530,11 @@ class _HalconCamera(CameraModel):
     _field_text = "points lie outside the distortion model's valid field"
 
     # ------------------------------------------------------------------------------------------ projection
-    def _plane(self, pts):
+    def _plane(self, x, y, z):
         """Undistorted image-plane coordinates (u, v), 1/z (None if telecentric) and the z mask (None: all ok)."""
-        x = pts[:, 0]
-        y = pts[:, 1]
         if self._telecentric:
             m = self._scale
             return m * x, m * y, None, None
-        z = pts[:, 2]
         zok = z > 0.0
         if zok.all():
             zok = None
@@ -512,57 +544,79 @@ class _HalconCamera(CameraModel):
         fz = self._scale * iz
         return x * fz, y * fz, iz, zok
 
-    def _project(self, points_cam, check: bool, jac: bool):
-        pts = _as_array(points_cam, "points_cam", 3)
-        u, v, iz, zok = self._plane(pts)
+    def _project_into(self, x, y, z, check: bool, pix_x, pix_y, jac_rows):
+        """The projection of points given by their coordinate arrays, written into the given output arrays.
+
+        ``x, y, z`` (K,) and the outputs ``pix_x, pix_y`` (K,) may be strided views; ``jac_rows`` is None or the six
+        (K,) outputs d(px, py)/d(x, y, z) in row-major order. Both layouts ((N, 3) points, coordinate planes) share
+        this code. Returns the masks (z > 0, distortion field) as ``_plane`` and ``_distort`` give them.
+        """
+        u, v, iz, zok = self._plane(x, y, z)
         if check and zok is not None:
             _raise_invalid("points_cam", ~zok, "points are behind the camera (z <= 0)")
+        jac = jac_rows is not None
         ud, vd, d, dok = self._distort(u, v, jac)
         if check and dok is not None:
             _raise_invalid("points_cam", ~dok, self._field_text)
-        n = pts.shape[0]
         isx, isy = self._isx, self._isy
-        pix = np.empty((n, 2))
-        np.multiply(ud, isx, out=pix[:, 0])
-        pix[:, 0] += self.cx
-        np.multiply(vd, isy, out=pix[:, 1])
-        pix[:, 1] += self.cy
+        np.multiply(ud, isx, out=pix_x)
+        pix_x += self.cx
+        np.multiply(vd, isy, out=pix_y)
+        pix_y += self.cy
         if not jac:
-            return pix, None
+            return u, v, zok
         # d(distorted)/d(undistorted) = [[a, b], [c, e]]; the mixins hand over arrays we may overwrite
         # (a and e distinct; b may be c).
         a, b, c, e = d
-        J = np.empty((n, 2, 3))
+        j00, j01, j02, j10, j11, j12 = jac_rows
         if self._telecentric:
             m = self._scale
-            np.multiply(a, m * isx, out=J[:, 0, 0])
-            np.multiply(b, m * isx, out=J[:, 0, 1])
-            J[:, 0, 2] = 0.0
-            np.multiply(c, m * isy, out=J[:, 1, 0])
-            np.multiply(e, m * isy, out=J[:, 1, 1])
-            J[:, 1, 2] = 0.0
-            return pix, J
+            np.multiply(a, m * isx, out=j00)
+            np.multiply(b, m * isx, out=j01)
+            j02[...] = 0.0
+            np.multiply(c, m * isy, out=j10)
+            np.multiply(e, m * isy, out=j11)
+            j12[...] = 0.0
+            return u, v, zok
         # pixel = diag(1/sx, 1/sy) D (u, v) and d(u, v)/d(x, y, z) = [[f/z, 0, -u/z], [0, f/z, -v/z]]
         fz = self._scale * iz
         A = np.multiply(a, isx, out=a)
         B = b * isx
         C = np.multiply(c, isy, out=c)
         D = np.multiply(e, isy, out=e)
-        np.multiply(A, fz, out=J[:, 0, 0])
-        np.multiply(B, fz, out=J[:, 0, 1])
-        np.multiply(C, fz, out=J[:, 1, 0])
-        np.multiply(D, fz, out=J[:, 1, 1])
+        np.multiply(A, fz, out=j00)
+        np.multiply(B, fz, out=j01)
+        np.multiply(C, fz, out=j10)
+        np.multiply(D, fz, out=j11)
         A *= u
         B *= v
         A += B
         A *= iz
-        np.negative(A, out=J[:, 0, 2])
+        np.negative(A, out=j02)
         C *= u
         D *= v
         C += D
         C *= iz
-        np.negative(C, out=J[:, 1, 2])
+        np.negative(C, out=j12)
+        return u, v, zok
+
+    def _project(self, points_cam, check: bool, jac: bool):
+        pts = _as_array(points_cam, "points_cam", 3)
+        n = pts.shape[0]
+        pix = np.empty((n, 2))
+        J = np.empty((n, 2, 3)) if jac else None
+        rows = (J[:, 0, 0], J[:, 0, 1], J[:, 0, 2], J[:, 1, 0], J[:, 1, 1], J[:, 1, 2]) if jac else None
+        self._project_into(pts[:, 0], pts[:, 1], pts[:, 2], check, pix[:, 0], pix[:, 1], rows)
         return pix, J
+
+    def project_planes(self, x, y, z, jacobian: bool = False):
+        pix = np.empty((2, x.size))
+        jac = np.empty((6, x.size)) if jacobian else None
+        u, v, zok = self._project_into(x, y, z, False, pix[0], pix[1], None if jac is None else tuple(jac))
+        valid = _combine_masks(self._distortion_valid(u, v), zok)
+        return pix, jac, valid
+
+    project_planes.__doc__ = CameraModel.project_planes.__doc__
 
     def project(self, points_cam: Any, *, check: bool = True) -> np.ndarray:
         return self._project(points_cam, check, False)[0]
@@ -576,7 +630,7 @@ class _HalconCamera(CameraModel):
 
     def valid_mask(self, points_cam: Any) -> np.ndarray:
         pts = _as_array(points_cam, "points_cam", 3)
-        u, v, _, zok = self._plane(pts)
+        u, v, _, zok = self._plane(pts[:, 0], pts[:, 1], pts[:, 2])
         ok = self._distortion_valid(u, v)
         if ok is None:
             ok = np.ones(pts.shape[0], dtype=bool)

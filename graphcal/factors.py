@@ -92,7 +92,16 @@ class ChainBatch:
         origins, directions = camera.line_of_sight(self.marks.reshape(-1, 2))
         self.sight_origins = origins.reshape(m, n, 3)
         self.sight_directions = directions.reshape(m, n, 3)
-        self.point_weights = self.mask.astype(float)  # per-point weights (robust IRLS); 0 on padding
+        # The evaluation works on coordinate planes, (M, 3, N) and (M, 2, N): each coordinate of an image's points
+        # is contiguous, so every elementwise operation runs over whole rows (gtsam-notes section 5, "column
+        # layout"). Plate points are homogeneous so that C_i p is one batched product.
+        self._points_h = np.ones((m, 4, n))
+        self._points_h[:, :3] = self.points.transpose(0, 2, 1)
+        self._marks_planes = np.ascontiguousarray(self.marks.transpose(0, 2, 1))
+        self._sight_origins = np.ascontiguousarray(self.sight_origins.transpose(0, 2, 1))
+        self._sight_directions = np.ascontiguousarray(self.sight_directions.transpose(0, 2, 1))
+        self._middles_of = None  # rot_a the cached 4 x 4 middles were built from
+        self.set_point_weights(self.mask.astype(float))  # per-point weights (robust IRLS); 0 on padding
         self.keep_rows = False  # subclasses that add columns to the rows (intrinsics) set it
         self.eager_jacobians = True
         self.rows = None
@@ -108,6 +117,7 @@ class ChainBatch:
     def set_point_weights(self, weights: np.ndarray) -> None:
         """Per-point weights (M, N) for IRLS; multiplies each point's squared residual. Invalidates the cache."""
         self.point_weights = np.where(self.mask, weights, 0.0)
+        self._sqrt_weights = np.sqrt(self.point_weights)
         self._key = None
 
     def _same(self, key) -> bool:
@@ -147,20 +157,22 @@ class ChainBatch:
 
     def chain_matrices(self, x_value, z_value) -> np.ndarray:
         """(M, 4, 4) ``cam_H_cal_i = X A_i Z`` at the given values."""
-        middles = np.zeros((len(self.rot_a), 4, 4))
-        middles[:, :3, :3] = self.rot_a
-        middles[:, :3, 3] = self.trans_a
-        middles[:, 3, 3] = 1.0
-        return self.x.matrix(x_value) @ middles @ self.z.matrix(z_value)
+        if self._middles_of is not self.rot_a:  # (a subclass may replace rot_a / trans_a: robot-pose variables)
+            middles = np.zeros((len(self.rot_a), 4, 4))
+            middles[:, :3, :3] = self.rot_a
+            middles[:, :3, 3] = self.trans_a
+            middles[:, 3, 3] = 1.0
+            self._middles, self._middles_of = middles, self.rot_a
+        return self.x.matrix(x_value) @ self._middles @ self.z.matrix(z_value)
 
     def _evaluate(self, x_value, z_value, jacobians: bool) -> None:
         m, n = self.mask.shape
         xm = self.x.matrix(x_value)
         c = self.chain_matrices(x_value, z_value)
-        self.p_cam = np.empty((m, n, 3))
+        self._p_cam = np.empty((m, 3, n))
         self.sight_sq = np.empty((m, n))
         self.valid = np.empty((m, n), dtype=bool)
-        self.residuals = np.empty((m, n, 2))  # in sigmas, unweighted
+        self._residuals = np.empty((m, 2, n))  # in sigmas, unweighted
         self.sq_norms = np.empty(m)
         if jacobians:
             self.a_left = np.empty((m, _COMPRESSED_DIM, 6))
@@ -188,45 +200,49 @@ class ChainBatch:
 
     def _evaluate_block(self, sl: slice, c: np.ndarray, jacobians: bool) -> None:
         """Residuals (and compressed Jacobians) of the images ``sl``, written into the batch's arrays."""
-        points = self.points[sl]
-        m, n = points.shape[:2]
-        p_cam = np.matmul(points, c[sl, :3, :3].transpose(0, 2, 1)) + c[sl, None, :3, 3]
-        flat = p_cam.reshape(-1, 3)
-        if jacobians:
-            pix, jpix = self.camera.project_with_jacobian(flat, check=False)
+        p_cam = np.matmul(c[sl, :3, :], self._points_h[sl], out=self._p_cam[sl])  # (m, 3, N)
+        m, _, n = p_cam.shape
+        pix, jpix, valid = self.camera.project_planes(
+            p_cam[:, 0].reshape(-1), p_cam[:, 1].reshape(-1), p_cam[:, 2].reshape(-1), jacobians
+        )
+        res = self._residuals[sl]
+        np.subtract(pix.reshape(2, m, n).transpose(1, 0, 2), self._marks_planes[sl], out=res)
+        if self.sigma != 1.0:
+            res /= self.sigma
+        if valid is None:
+            self.valid[sl] = True
         else:
-            pix = self.camera.project(flat, check=False)
-        valid = self.camera.valid_mask(flat).reshape(m, n)
-        res = (pix.reshape(m, n, 2) - self.marks[sl]) / self.sigma
-        res[~valid] = INVALID_RESIDUAL
-        sqrt_w = np.sqrt(self.point_weights[sl])
-        res_w = res * sqrt_w[:, :, None]
-        self.p_cam[sl] = p_cam
-        self.valid[sl] = valid
-        self.residuals[sl] = res
+            valid = valid.reshape(m, n)
+            self.valid[sl] = valid
+            res.transpose(0, 2, 1)[~valid] = INVALID_RESIDUAL
+        sqrt_w = self._sqrt_weights[sl]
+        res_w = res * sqrt_w[:, None, :]
+        self.sq_norms[sl] = np.einsum("mkn,mkn->m", res_w, res_w)
         # Squared distance from the mark's line of sight (HALCON's error): |d - (d . u) u|^2, d = p_cam - origin
         # (not |d|^2 - (d . u)^2, which cancels to ~1e-9 m at a 0.3 m depth).
-        d = p_cam - self.sight_origins[sl]
-        u = self.sight_directions[sl]
-        perp = d - np.einsum("mnk,mnk->mn", d, u)[:, :, None] * u
-        self.sight_sq[sl] = np.einsum("mnk,mnk->mn", perp, perp)
-        self.sq_norms[sl] = np.einsum("mnk,mnk->m", res_w, res_w)
+        d = p_cam - self._sight_origins[sl]
+        u = self._sight_directions[sl]
+        perp = d - np.einsum("mkn,mkn->mn", d, u)[:, None, :] * u
+        self.sight_sq[sl] = np.einsum("mkn,mkn->mn", perp, perp)
         if not jacobians:
             return
         # Rows of [J r] per image in the camera frame (left perturbation of C_i: d p_cam = w x p_cam + v), laid out
-        # (M, 7, 2N) so that the Gram matrix is one contiguous batched product. Row pair (u, v) of point j:
-        # [p_cam x g, g, r] with g the pixel Jacobian row scaled by sqrt(w) / sigma.
-        scale = np.where(valid, sqrt_w, 0.0) / self.sigma
-        g = jpix.reshape(m, n, 2, 3) * scale[:, :, None, None]
-        rows = np.empty((m, 7, n, 2))
-        px, py, pz = p_cam[:, :, 0, None], p_cam[:, :, 1, None], p_cam[:, :, 2, None]
-        gx, gy, gz = g[..., 0], g[..., 1], g[..., 2]
-        rows[:, 0] = py * gz - pz * gy
-        rows[:, 1] = pz * gx - px * gz
-        rows[:, 2] = px * gy - py * gx
-        rows[:, 3] = gx
-        rows[:, 4] = gy
-        rows[:, 5] = gz
+        # (M, 7, 2N) (all u rows, then all v rows) so that the Gram matrix is one contiguous batched product. Row of
+        # coordinate k of point j: [p_cam x g, g, r] with g the pixel Jacobian row scaled by sqrt(w) / sigma.
+        scale = sqrt_w if valid is None else np.where(valid, sqrt_w, 0.0)
+        if self.sigma != 1.0:
+            scale = scale / self.sigma
+        rows = np.empty((m, 7, 2, n))
+        g = rows[:, 3:6]  # (m, 3, 2, N): g[:, i, k] = d pixel_k / d p_cam_i
+        np.multiply(jpix.reshape(2, 3, m, n).transpose(2, 1, 0, 3), scale[:, None, None, :], out=g)
+        px, py, pz = p_cam[:, 0, None], p_cam[:, 1, None], p_cam[:, 2, None]
+        gx, gy, gz = g[:, 0], g[:, 1], g[:, 2]
+        np.multiply(py, gz, out=rows[:, 0])
+        rows[:, 0] -= pz * gy
+        np.multiply(pz, gx, out=rows[:, 1])
+        rows[:, 1] -= px * gz
+        np.multiply(px, gy, out=rows[:, 2])
+        rows[:, 2] -= py * gx
         rows[:, 6] = res_w
         rows = rows.reshape(m, 7, 2 * n)
         self.a_left[sl], self.b[sl] = _compress(rows @ rows.transpose(0, 2, 1))
@@ -245,7 +261,17 @@ class ChainBatch:
 
     def point_residuals(self, i: int) -> np.ndarray:
         """(N_i, 2) pixel residuals (projected minus measured) of image ``i`` at the last evaluated point."""
-        return self.residuals[i, : self.counts[i]] * self.sigma
+        return self._residuals[i, :, : self.counts[i]].T * self.sigma
+
+    @property
+    def residuals(self) -> np.ndarray:
+        """(M, N, 2) residuals in sigmas (unweighted; padding included) at the last evaluated point (a view)."""
+        return self._residuals.transpose(0, 2, 1)
+
+    @property
+    def p_cam(self) -> np.ndarray:
+        """(M, N, 3) plate points in the camera frame (padding included) at the last evaluated point (a view)."""
+        return self._p_cam.transpose(0, 2, 1)
 
 
 def _compress(gram: np.ndarray, n: int = 6) -> tuple[np.ndarray, np.ndarray]:

@@ -177,8 +177,9 @@ class IntrinsicsChainBatch(ChainBatch):
             e[j] = h
             plus = self.model.camera(self._v + e).project(flat, check=False)
             minus = self.model.camera(self._v - e).project(flat, check=False)
-            jk[:, j, :] = ((plus - minus) / (2 * h)).reshape(m, 2 * n)
-        scale = np.repeat(np.where(self.valid, np.sqrt(self.point_weights), 0.0), 2, axis=1) / self.sigma
+            # The batch's row order: all u rows of an image, then all v rows.
+            jk[:, j, :] = ((plus - minus) / (2 * h)).reshape(m, n, 2).transpose(0, 2, 1).reshape(m, 2 * n)
+        scale = np.tile(np.where(self.valid, np.sqrt(self.point_weights), 0.0), (1, 2)) / self.sigma
         jk *= scale[:, None, :]
         # The rows [J_L J_K r] (camera-frame pose columns, intrinsics, residual), compressed to 7 + k rows.
         rows = np.concatenate([self.rows[:, :6], jk, self.rows[:, 6:]], axis=1)
