@@ -92,14 +92,15 @@ class ChainBatch:
         origins, directions = camera.line_of_sight(self.marks.reshape(-1, 2))
         self.sight_origins = origins.reshape(m, n, 3)
         self.sight_directions = directions.reshape(m, n, 3)
-        # The evaluation works on coordinate planes, (M, 3, N) and (M, 2, N): each coordinate of an image's points
-        # is contiguous, so every elementwise operation runs over whole rows (gtsam-notes section 5, "column
+        # The evaluation works on coordinate planes, (3, M, N) and (2, M, N): each coordinate of all points is
+        # contiguous, so every elementwise operation runs over one flat array (gtsam-notes section 5, "column
         # layout"). Plate points are homogeneous so that C_i p is one batched product.
         self._points_h = np.ones((m, 4, n))
         self._points_h[:, :3] = self.points.transpose(0, 2, 1)
-        self._marks_planes = np.ascontiguousarray(self.marks.transpose(0, 2, 1))
-        self._sight_origins = np.ascontiguousarray(self.sight_origins.transpose(0, 2, 1))
-        self._sight_directions = np.ascontiguousarray(self.sight_directions.transpose(0, 2, 1))
+        self._marks_planes = np.ascontiguousarray(self.marks.transpose(2, 0, 1))
+        self._sight_origins = np.ascontiguousarray(origins.reshape(m, n, 3).transpose(2, 0, 1))
+        self._sight_directions = np.ascontiguousarray(directions.reshape(m, n, 3).transpose(2, 0, 1))
+        self._sight_from_centre = not self._sight_origins.any()  # perspective: every line passes through 0
         self._middles_of = None  # rot_a the cached 4 x 4 middles were built from
         self.set_point_weights(self.mask.astype(float))  # per-point weights (robust IRLS); 0 on padding
         self.keep_rows = False  # subclasses that add columns to the rows (intrinsics) set it
@@ -169,10 +170,10 @@ class ChainBatch:
         m, n = self.mask.shape
         xm = self.x.matrix(x_value)
         c = self.chain_matrices(x_value, z_value)
-        self._p_cam = np.empty((m, 3, n))
+        self._p_cam = np.empty((3, m, n))
         self.sight_sq = np.empty((m, n))
         self.valid = np.empty((m, n), dtype=bool)
-        self._residuals = np.empty((m, 2, n))  # in sigmas, unweighted
+        self._residuals = np.empty((2, m, n))  # in sigmas, unweighted
         self.sq_norms = np.empty(m)
         if jacobians:
             self.a_left = np.empty((m, _COMPRESSED_DIM, 6))
@@ -200,13 +201,15 @@ class ChainBatch:
 
     def _evaluate_block(self, sl: slice, c: np.ndarray, jacobians: bool) -> None:
         """Residuals (and compressed Jacobians) of the images ``sl``, written into the batch's arrays."""
-        p_cam = np.matmul(c[sl, :3, :], self._points_h[sl], out=self._p_cam[sl])  # (m, 3, N)
-        m, _, n = p_cam.shape
+        m = sl.stop - sl.start
+        n = self.mask.shape[1]
+        p_cam = self._p_cam[:, sl]  # (3, m, N), written by the product (a block of images is contiguous)
+        np.matmul(c[sl, :3, :], self._points_h[sl], out=p_cam.transpose(1, 0, 2))
         pix, jpix, valid = self.camera.project_planes(
-            p_cam[:, 0].reshape(-1), p_cam[:, 1].reshape(-1), p_cam[:, 2].reshape(-1), jacobians
+            p_cam[0].reshape(-1), p_cam[1].reshape(-1), p_cam[2].reshape(-1), jacobians
         )
-        res = self._residuals[sl]
-        np.subtract(pix.reshape(2, m, n).transpose(1, 0, 2), self._marks_planes[sl], out=res)
+        res = self._residuals[:, sl]
+        np.subtract(pix.reshape(2, m, n), self._marks_planes[:, sl], out=res)
         if self.sigma != 1.0:
             res /= self.sigma
         if valid is None:
@@ -214,16 +217,16 @@ class ChainBatch:
         else:
             valid = valid.reshape(m, n)
             self.valid[sl] = valid
-            res.transpose(0, 2, 1)[~valid] = INVALID_RESIDUAL
+            res[:, ~valid] = INVALID_RESIDUAL
         sqrt_w = self._sqrt_weights[sl]
-        res_w = res * sqrt_w[:, None, :]
-        self.sq_norms[sl] = np.einsum("mkn,mkn->m", res_w, res_w)
+        res_w = res * sqrt_w
+        self.sq_norms[sl] = np.einsum("kmn,kmn->m", res_w, res_w)
         # Squared distance from the mark's line of sight (HALCON's error): |d - (d . u) u|^2, d = p_cam - origin
         # (not |d|^2 - (d . u)^2, which cancels to ~1e-9 m at a 0.3 m depth).
-        d = p_cam - self._sight_origins[sl]
-        u = self._sight_directions[sl]
-        perp = d - np.einsum("mkn,mkn->mn", d, u)[:, None, :] * u
-        self.sight_sq[sl] = np.einsum("mkn,mkn->mn", perp, perp)
+        d = p_cam if self._sight_from_centre else p_cam - self._sight_origins[:, sl]
+        u = self._sight_directions[:, sl]
+        perp = d - np.einsum("kmn,kmn->mn", d, u) * u
+        self.sight_sq[sl] = np.einsum("kmn,kmn->mn", perp, perp)
         if not jacobians:
             return
         # Rows of [J r] per image in the camera frame (left perturbation of C_i: d p_cam = w x p_cam + v), laid out
@@ -232,18 +235,21 @@ class ChainBatch:
         scale = sqrt_w if valid is None else np.where(valid, sqrt_w, 0.0)
         if self.sigma != 1.0:
             scale = scale / self.sigma
-        rows = np.empty((m, 7, 2, n))
-        g = rows[:, 3:6]  # (m, 3, 2, N): g[:, i, k] = d pixel_k / d p_cam_i
-        np.multiply(jpix.reshape(2, 3, m, n).transpose(2, 1, 0, 3), scale[:, None, None, :], out=g)
-        px, py, pz = p_cam[:, 0, None], p_cam[:, 1, None], p_cam[:, 2, None]
+        # The products run on contiguous (2, m, N) planes; one strided copy each then lays them out per image.
+        g = jpix.reshape(2, 3, m, n) * scale  # g[k, i] = d pixel_k / d p_cam_i (scaled)
         gx, gy, gz = g[:, 0], g[:, 1], g[:, 2]
-        np.multiply(py, gz, out=rows[:, 0])
-        rows[:, 0] -= pz * gy
-        np.multiply(pz, gx, out=rows[:, 1])
-        rows[:, 1] -= px * gz
-        np.multiply(px, gy, out=rows[:, 2])
-        rows[:, 2] -= py * gx
-        rows[:, 6] = res_w
+        px, py, pz = p_cam
+        cross = np.empty((3, 2, m, n))
+        np.multiply(py, gz, out=cross[0])
+        cross[0] -= pz * gy
+        np.multiply(pz, gx, out=cross[1])
+        cross[1] -= px * gz
+        np.multiply(px, gy, out=cross[2])
+        cross[2] -= py * gx
+        rows = np.empty((m, 7, 2, n))
+        rows[:, 0:3] = cross.transpose(2, 0, 1, 3)
+        rows[:, 3:6] = g.transpose(2, 1, 0, 3)
+        rows[:, 6] = res_w.transpose(1, 0, 2)
         rows = rows.reshape(m, 7, 2 * n)
         self.a_left[sl], self.b[sl] = _compress(rows @ rows.transpose(0, 2, 1))
         if self.rows is not None:
@@ -261,17 +267,17 @@ class ChainBatch:
 
     def point_residuals(self, i: int) -> np.ndarray:
         """(N_i, 2) pixel residuals (projected minus measured) of image ``i`` at the last evaluated point."""
-        return self._residuals[i, :, : self.counts[i]].T * self.sigma
+        return self._residuals[:, i, : self.counts[i]].T * self.sigma
 
     @property
     def residuals(self) -> np.ndarray:
         """(M, N, 2) residuals in sigmas (unweighted; padding included) at the last evaluated point (a view)."""
-        return self._residuals.transpose(0, 2, 1)
+        return self._residuals.transpose(1, 2, 0)
 
     @property
     def p_cam(self) -> np.ndarray:
         """(M, N, 3) plate points in the camera frame (padding included) at the last evaluated point (a view)."""
-        return self._p_cam.transpose(0, 2, 1)
+        return self._p_cam.transpose(1, 2, 0)
 
 
 def _compress(gram: np.ndarray, n: int = 6) -> tuple[np.ndarray, np.ndarray]:
