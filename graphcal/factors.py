@@ -79,14 +79,18 @@ class ChainBatch:
         n = int(counts.max())
         self.counts = counts
         self.mask = np.arange(n)[None, :] < counts[:, None]  # (M, N) real points (the rest is padding)
-        self.points = np.zeros((m, n, 3))
-        self.marks = np.zeros((m, n, 2))
-        for i, (p, uv) in enumerate(zip(points_cal, pixels)):
-            self.points[i, : len(p)] = p
-            self.marks[i, : len(p)] = uv
-            # Padding repeats the image's first point so that it projects like a real one; its weight is 0.
-            self.points[i, len(p) :] = p[0]
-            self.marks[i, len(p) :] = uv[0]
+        if (counts == n).all():
+            self.points = np.array(points_cal, dtype=float).reshape(m, n, 3)
+            self.marks = np.array(pixels, dtype=float).reshape(m, n, 2)
+        else:
+            self.points = np.zeros((m, n, 3))
+            self.marks = np.zeros((m, n, 2))
+            for i, (p, uv) in enumerate(zip(points_cal, pixels)):
+                self.points[i, : len(p)] = p
+                self.marks[i, : len(p)] = uv
+                # Padding repeats the image's first point so that it projects like a real one; its weight is 0.
+                self.points[i, len(p) :] = p[0]
+                self.marks[i, len(p) :] = uv[0]
         self.rot_a = np.ascontiguousarray(middles[:, :3, :3])
         self.trans_a = np.ascontiguousarray(middles[:, :3, 3])
         origins, directions = camera.line_of_sight(self.marks.reshape(-1, 2))
@@ -168,7 +172,6 @@ class ChainBatch:
 
     def _evaluate(self, x_value, z_value, jacobians: bool) -> None:
         m, n = self.mask.shape
-        xm = self.x.matrix(x_value)
         c = self.chain_matrices(x_value, z_value)
         self._p_cam = np.empty((3, m, n))
         self.sight_sq = np.empty((m, n))
@@ -190,7 +193,7 @@ class ChainBatch:
         # Left (camera-frame) to right perturbations: C Exp(xi_Z) = Exp(Ad(C) xi_Z) C and
         # X Exp(xi_X) A Z = Exp(Ad(X) xi_X) C.
         self.ad_c = adjoint(c)
-        self.ad_x = adjoint(xm[None])[0]
+        self.ad_x = gtsam.Pose3(self.x.matrix(x_value)).AdjointMap()  # (gtsam's [rot, trans] order, as adjoint())
         self.jx = self.x.tangent_jacobian(x_value) if self.x.kind != "constant" else None
         self.jz = self.z.tangent_jacobian(z_value) if self.z.kind != "constant" else None
         # (For a free Pose3 the variable is the tangent itself: no product with the identity.)
