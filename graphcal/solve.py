@@ -26,6 +26,7 @@ from graphcal.errors import DegenerateMotionError, InputError, NotConvergedError
 from graphcal.extensions import GraphBuilder
 from graphcal.factors import ChainBatch, image_factors
 from graphcal.observability import MotionAnalysis, check_observable, hold_unobservable
+from graphcal.optimizer import BatchOptimizer, LMParams
 from graphcal.pose_factors import PoseObservations
 from graphcal.intrinsics import INTRINSICS_KEY, IntrinsicsChainBatch, intrinsics_image_factors
 from graphcal.robot_factors import RobotChainBatch, robot_image_factors, robot_keys, robot_prior_factors
@@ -37,6 +38,7 @@ X_KEY = gtsam.symbol("x", 0)
 Z_KEY = gtsam.symbol("z", 0)
 
 OPTIMIZERS = ("lm", "gauss-newton")
+ENGINES = ("auto", "batch", "gtsam")
 
 # At a minimum the Newton decrement is ~0; above this fraction of the cost the optimiser has not converged.
 _MINIMUM_DECREMENT = 1e-6
@@ -142,6 +144,7 @@ def solve_chain(
     images: Sequence[int] = (),
     intrinsics=None,
     robot_images: Sequence[int] = (),
+    engine: str = "auto",
 ) -> ChainSolution:
     """Minimise the reprojection error of the chain ``C_i = X A_i Z`` over the free parameters of X and Z.
 
@@ -189,6 +192,11 @@ def solve_chain(
     robot_images : sequence of int
         With ``robot``: the problem's image index of each image with marks (for extensions, which can then use
         the robot-pose variables).
+    engine : {'auto', 'batch', 'gtsam'}
+        Who runs the iterations. 'auto': graphcal's :class:`~graphcal.optimizer.BatchOptimizer` on the normal
+        equations of the whole batch for the plain problem (X and Z only), gtsam's optimiser over the factor graph
+        for the general one (robot-pose variables, intrinsics, extensions). 'gtsam' runs gtsam's optimiser in
+        either case (the same rules; for comparisons); 'batch' requires the plain problem.
 
     Raises
     ------
@@ -201,6 +209,8 @@ def solve_chain(
     """
     if optimizer not in OPTIMIZERS:
         raise InputError("optimizer", f"must be one of {OPTIMIZERS}, got {optimizer!r}")
+    if engine not in ENGINES:
+        raise InputError("engine", f"must be one of {ENGINES}, got {engine!r}")
     has_marks = len(points_cal) > 0
     if not has_marks and not poses:
         raise InputError("observations", "there are neither marks nor pose observations")
@@ -273,6 +283,8 @@ def solve_chain(
     chain = x.matrix(x.initial_value()) @ all_middles @ z.matrix(z.initial_value())
     length_scale = float(np.median(np.linalg.norm(chain[:, :3, 3], axis=1)))
     general = terms.reads_all_values or bool(extensions)
+    if engine == "batch" and general:
+        raise InputError("engine", "'batch' runs only the plain problem (no robot poses, intrinsics or extensions)")
     if handle_degeneracy:
         info0, _ = terms.information_and_decrement(values, x, z, graph if general else None)
         warnings += check_observable(info0, x, z, length_scale)
@@ -293,7 +305,11 @@ def solve_chain(
     elif stop.mode == "count_iterations" and stop.max_iterations == 0:
         reason = "max_iterations = 0"
     else:
-        opt = _make_optimizer(optimizer, graph, values)
+        if general or engine == "gtsam":
+            opt = _make_optimizer(optimizer, graph, values)
+        else:
+            # The same LM (or Gauss-Newton) rules on the batch's normal equations: no per-factor callbacks.
+            opt = BatchOptimizer(_PlainProblem(terms, x, z), values, optimizer)
         while True:
             prev_cost = cost
             opt.iterate()
@@ -430,29 +446,68 @@ class _Terms:
         """
         if graph is not None:
             return _general_information(graph, values, x, z)
-        xv, zv = x.values_at(values, X_KEY), z.values_at(values, Z_KEY)
-        jacs, res = [], []
-        if self.batch is not None:
-            b = self.batch
-            b.ensure(xv, zv, jacobians=True)
-            blocks = [j for j in (b.jac_x, b.jac_z) if j is not None]
-            if blocks:
-                jacs.append(np.concatenate(blocks, axis=2))
-                res.append(b.b)
-        if self.poses is not None and len(self.poses):
-            j, r = self.poses.whitened_jacobians(xv, zv)
-            if j.shape[2]:
-                jacs.append(j)
-                res.append(r)
-        if not jacs:
-            return np.zeros((0, 0)), 0.0
-        info = sum(np.einsum("mri,mrj->ij", j, j) for j in jacs)
-        grad = sum(np.einsum("mri,mr->i", j, r) for j, r in zip(jacs, res))
+        info, grad = self.normal_equations(values, x, z)
+        if not len(grad):
+            return info, 0.0
         try:
             decrement = float(grad @ np.linalg.solve(info, grad))
         except np.linalg.LinAlgError:
             decrement = float(grad @ np.linalg.pinv(info, rcond=1e-14, hermitian=True) @ grad)
         return info, decrement
+
+    def normal_equations(self, values, x, z) -> tuple[np.ndarray, np.ndarray]:
+        """``H = J^T J`` (n, n) and ``g = J^T r`` (n,) of the whitened residuals of the marks and the pose
+        observations, over the free variables of X and Z (X first; n = x.dim + z.dim, 0 for a constant).
+
+        ``J`` is with respect to the variables' own coordinates (gtsam's retraction). The plain problem only: no
+        extra factors, no robot-pose or intrinsics variables. The marks' Jacobians are the batch's compressed
+        (M, 7, n) systems, which have the normal equations of the full per-point rows.
+        """
+        xv, zv = x.values_at(values, X_KEY), z.values_at(values, Z_KEY)
+        n = (x.dim if x.kind != "constant" else 0) + (z.dim if z.kind != "constant" else 0)
+        info, grad = np.zeros((n, n)), np.zeros(n)
+        if n == 0:
+            return info, grad
+        if self.batch is not None:
+            b = self.batch
+            b.ensure(xv, zv, jacobians=True)
+            # One (7M, n) matrix: a single BLAS product instead of a per-image einsum.
+            j = np.concatenate([a for a in (b.jac_x, b.jac_z) if a is not None], axis=2).reshape(-1, n)
+            info += j.T @ j
+            grad += j.T @ b.b.reshape(-1)
+        if self.poses is not None and len(self.poses):
+            j, r = self.poses.whitened_jacobians(xv, zv)
+            j = j.reshape(-1, n)
+            info += j.T @ j
+            grad += j.T @ r.reshape(-1)
+        return info, grad
+
+    def cost(self, values, x, z) -> float:
+        """Sum of squared whitened residuals of the marks and pose observations (the plain problem's cost)."""
+        xv, zv = x.values_at(values, X_KEY), z.values_at(values, Z_KEY)
+        cost = 0.0
+        if self.batch is not None:
+            self.batch.ensure(xv, zv, jacobians=False)
+            cost += float(self.batch.sq_norms.sum())
+        if self.poses is not None:
+            cost += float(np.sum((self.poses.residuals(xv, zv) / self.poses.sigmas) ** 2))
+        return cost
+
+
+class _PlainProblem:
+    """The plain problem's terms at fixed unknowns, as :class:`graphcal.optimizer.BatchOptimizer` wants them."""
+
+    def __init__(self, terms: _Terms, x: PoseUnknown, z: PoseUnknown):
+        self.terms, self.x, self.z = terms, x, z
+        self.blocks = tuple((k, u.dim) for k, u in ((X_KEY, x), (Z_KEY, z)) if u.kind != "constant")
+
+    def cost(self, values) -> float:
+        """Sum of squared whitened residuals at ``values``."""
+        return self.terms.cost(values, self.x, self.z)
+
+    def normal_equations(self, values) -> tuple[np.ndarray, np.ndarray]:
+        """(H, g) over the free variables of X and Z at ``values`` (X first)."""
+        return self.terms.normal_equations(values, self.x, self.z)
 
 
 def _general_information(graph, values, x, z) -> tuple[np.ndarray, float]:
@@ -473,19 +528,14 @@ def _general_information(graph, values, x, z) -> tuple[np.ndarray, float]:
 
 
 def _make_optimizer(name: str, graph, values):
+    """gtsam's optimiser over the factor graph, with the settings the batch optimiser shares (LMParams)."""
     if name == "lm":
-        params = gtsam.LevenbergMarquardtParams()
-        # The loop applies its own stop rule; gtsam's tolerances must not cut it short.
-        params.setRelativeErrorTol(0.0)
-        params.setAbsoluteErrorTol(0.0)
-        params.setMaxIterations(1_000_000)
+        # The loop applies its own stop rule; gtsam's tolerances must not cut it short (LMParams.to_gtsam).
         # gtsam damps with lambda * I by default, capped at lambda = 1e5: against an information matrix of order
         # 1e10 (pixels per radian, squared) that cap is no damping at all, and along a weakly observable direction
         # LM then gives up at the start values without an error. Marquardt's scaling (lambda * diag(J^T J)) is
         # invariant to units, and a higher cap lets it shorten the step as far as needed.
-        params.setDiagonalDamping(True)
-        params.setlambdaUpperBound(1e10)
-        return gtsam.LevenbergMarquardtOptimizer(graph, values, params)
+        return gtsam.LevenbergMarquardtOptimizer(graph, values, LMParams().to_gtsam())
     params = gtsam.GaussNewtonParams()
     params.setRelativeErrorTol(0.0)
     params.setAbsoluteErrorTol(0.0)

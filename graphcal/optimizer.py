@@ -1,0 +1,204 @@
+"""The batch Levenberg-Marquardt / Gauss-Newton iteration: gtsam's rules, driven from Python on dense normal equations.
+
+The plain chain problem has at most 12 free parameters (X and Z), and :class:`graphcal.factors.ChainBatch`
+linearises all images in one vectorised pass. Assembling the 12 x 12 normal equations from the batch and solving them
+with numpy skips gtsam's per-factor callbacks (two per image and iteration) and its elimination bookkeeping, which
+dominate the solve at 20-200 images (docs/benchmarks.md, "Speed").
+
+:class:`BatchOptimizer` has the interface of gtsam's optimisers (``iterate()``, ``values()``, ``error()``,
+``lambda_()``, ``iterations()``) and follows gtsam's ``LevenbergMarquardtOptimizer`` (gtsam 4.3,
+``LevenbergMarquardtOptimizer::tryLambda`` / ``iterate`` and ``LevenbergMarquardtState``) as
+:func:`graphcal.solve.solve_chain` configures it (:class:`LMParams`):
+
+* Marquardt damping: the system solved is ``(H + lambda D) delta = -g`` with ``D = diag(H)`` clamped to
+  ``[min_diagonal, max_diagonal]``; ``D`` is computed once per iteration, at the linearisation point;
+* a trial step is valid only if the linearised cost decrease is >= 0; it is accepted if, in addition, the linear
+  decrease exceeds ``eps * (linear cost at 0)`` and the model fidelity (actual / linearised decrease) exceeds
+  ``min_model_fidelity``; accepted: ``lambda /= lambda_factor`` (not below ``lambda_lower_bound``), the iteration
+  ends; otherwise ``lambda *= lambda_factor`` and the next trial follows, unless lambda has reached
+  ``lambda_upper_bound``: then the iteration ends without moving (gtsam "giving up");
+* a damped system that cannot be solved (Cholesky fails: gtsam's ``IndeterminantLinearSystemException``) counts
+  as a rejected trial;
+* ``|actual decrease| < relative_error_tol * error`` stops the lambda search (0 in graphcal: never);
+* the lambda of the last iteration carries over to the next (fixed lambda factor).
+
+Gauss-Newton (gtsam's ``GaussNewtonOptimizer``) takes the full step ``H delta = -g`` and always accepts it.
+
+Steps are applied with gtsam's own retraction (``gtsam.Values.retract`` of a ``gtsam.VectorValues``), so the
+manifold update is exactly the one gtsam's optimisers make. Costs: :meth:`BatchOptimizer.error` is gtsam's error
+(``0.5 * sum of squared whitened residuals``), the problem's ``cost`` the plain sum of squares.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, Sequence
+
+import gtsam
+import numpy as np
+
+__all__ = ["LMParams", "LeastSquaresProblem", "BatchOptimizer", "METHODS"]
+
+METHODS = ("lm", "gauss-newton")
+
+_EPS = float(np.finfo(float).eps)
+
+
+@dataclass(frozen=True)
+class LMParams:
+    """Levenberg-Marquardt settings, named and meant as gtsam's ``LevenbergMarquardtParams``.
+
+    The defaults are graphcal's: gtsam's defaults with Marquardt (diagonal) damping, ``lambdaUpperBound`` 1e10 and
+    no relative-error stop (:func:`graphcal.solve.solve_chain` runs its own stop rule). The same values configure
+    gtsam's optimiser for the general problem, so that both engines follow one set of rules.
+    """
+
+    lambda_initial: float = 1e-5
+    lambda_factor: float = 10.0
+    lambda_upper_bound: float = 1e10
+    lambda_lower_bound: float = 0.0
+    min_model_fidelity: float = 1e-3
+    min_diagonal: float = 1e-6
+    max_diagonal: float = 1e32
+    relative_error_tol: float = 0.0
+
+    def to_gtsam(self) -> gtsam.LevenbergMarquardtParams:
+        """The same settings as gtsam parameters (diagonal damping, fixed lambda factor, no iteration cap)."""
+        p = gtsam.LevenbergMarquardtParams()
+        p.setlambdaInitial(self.lambda_initial)
+        p.setlambdaFactor(self.lambda_factor)
+        p.setlambdaUpperBound(self.lambda_upper_bound)
+        p.setlambdaLowerBound(self.lambda_lower_bound)
+        p.setDiagonalDamping(True)
+        p.setUseFixedLambdaFactor(True)
+        p.setRelativeErrorTol(self.relative_error_tol)
+        p.setAbsoluteErrorTol(0.0)
+        p.setMaxIterations(1_000_000)
+        # (minModelFidelity, minDiagonal and maxDiagonal have no setter in gtsam's Python wrapper; gtsam's defaults
+        # are the values above, checked by tests/test_optimizer.py.)
+        return p
+
+
+class LeastSquaresProblem(Protocol):
+    """What :class:`BatchOptimizer` needs: a sum of squares over a few gtsam variables.
+
+    ``blocks`` lists the free variables as ``(key, dim)`` in the order of the rows of ``H`` and ``g``.
+    """
+
+    blocks: Sequence[tuple[int, int]]
+
+    def cost(self, values: gtsam.Values) -> float:
+        """Sum of squared whitened residuals at ``values`` (twice gtsam's error)."""
+        ...
+
+    def normal_equations(self, values: gtsam.Values) -> tuple[np.ndarray, np.ndarray]:
+        """``H = J^T J`` (n, n) and ``g = J^T r`` (n,) of the whitened residuals ``r`` at ``values``.
+
+        ``J`` is with respect to the variables' local coordinates (gtsam's retraction), so the linearised residual
+        at ``values.retract(delta)`` is ``r + J delta``.
+        """
+        ...
+
+
+class BatchOptimizer:
+    """Levenberg-Marquardt or Gauss-Newton on a :class:`LeastSquaresProblem`, one gtsam-like iteration at a time.
+
+    Parameters
+    ----------
+    problem : LeastSquaresProblem
+    values : gtsam.Values
+        Start values; not modified (each accepted step makes a new Values).
+    method : {'lm', 'gauss-newton'}
+    params : LMParams
+        Only for 'lm'.
+    """
+
+    def __init__(self, problem: LeastSquaresProblem, values: gtsam.Values, method: str = "lm",
+                 params: LMParams = LMParams()):  # fmt: skip
+        if method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+        self.problem, self.method, self.params = problem, method, params
+        self._values = values
+        self._error = 0.5 * problem.cost(values)
+        self._lambda = params.lambda_initial
+        self._iterations = 0
+        self._inner = 0
+
+    def values(self) -> gtsam.Values:
+        """The current values (the start values until a step is accepted)."""
+        return self._values
+
+    def error(self) -> float:
+        """gtsam's error at the current values: half the sum of squared whitened residuals."""
+        return self._error
+
+    def lambda_(self) -> float:
+        """LM's current damping factor (carried over between iterations, as gtsam's ``lambda_()``)."""
+        return self._lambda
+
+    def iterations(self) -> int:
+        """Accepted steps so far (an LM iteration that gives up does not count, as in gtsam)."""
+        return self._iterations
+
+    def inner_iterations(self) -> int:
+        """Damped systems tried so far (gtsam's ``getInnerIterations``)."""
+        return self._inner
+
+    def iterate(self) -> None:
+        """One iteration: a Gauss-Newton step, or LM's lambda search until a step is accepted or LM gives up."""
+        h, g = self.problem.normal_equations(self._values)
+        if self.method == "gauss-newton":
+            delta = _solve(h, g)
+            if delta is None:
+                raise RuntimeError("Gauss-Newton: the linear system is indeterminant (not positive definite)")
+            self._values = self._retract(delta)
+            self._error = 0.5 * self.problem.cost(self._values)
+            self._iterations += 1
+            return
+        p = self.params
+        damping = np.clip(np.diag(h), p.min_diagonal, p.max_diagonal)
+        old_linear = self._error  # the linear model's error at delta = 0 (Gaussian noise: the nonlinear error)
+        while True:
+            accepted, stop = False, False
+            delta = _solve(h + self._lambda * np.diag(damping), g)
+            if delta is not None:
+                # The linear model's error decrease, 0.5 |r|^2 - 0.5 |r + J delta|^2, from the normal equations.
+                linear_change = -float(g @ delta) - 0.5 * float(delta @ h @ delta)
+                if linear_change >= 0:
+                    new_values = self._retract(delta)
+                    new_error = 0.5 * self.problem.cost(new_values)
+                    change = self._error - new_error
+                    if linear_change > _EPS * old_linear:
+                        accepted = change / linear_change > p.min_model_fidelity
+                    stop = abs(change) < p.relative_error_tol * self._error
+            self._inner += 1
+            if accepted:
+                self._values, self._error = new_values, new_error
+                self._lambda = max(p.lambda_lower_bound, self._lambda / p.lambda_factor)
+                self._iterations += 1
+                return
+            if stop:
+                return
+            self._lambda *= p.lambda_factor
+            if self._lambda >= p.lambda_upper_bound:
+                return  # gtsam: "giving up because cannot decrease error with maximum lambda"
+
+    def _retract(self, delta: np.ndarray) -> gtsam.Values:
+        """The current values moved by ``delta`` (blocks in ``problem.blocks`` order) with gtsam's retraction."""
+        vv = gtsam.VectorValues()
+        start = 0
+        for key, dim in self.problem.blocks:
+            vv.insert(key, delta[start : start + dim])
+            start += dim
+        return self._values.retract(vv)
+
+
+def _solve(h: np.ndarray, g: np.ndarray) -> np.ndarray | None:
+    """``delta`` with ``h delta = -g`` by Cholesky; None when ``h`` is not (numerically) positive definite."""
+    try:
+        low = np.linalg.cholesky(h)
+    except np.linalg.LinAlgError:
+        return None
+    y = np.linalg.solve(low, -g)
+    delta = np.linalg.solve(low.T, y)
+    return delta if np.all(np.isfinite(delta)) else None
