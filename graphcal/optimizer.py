@@ -199,6 +199,4 @@ def _solve(h: np.ndarray, g: np.ndarray) -> np.ndarray | None:
         low = np.linalg.cholesky(h)
     except np.linalg.LinAlgError:
         return None
-    y = np.linalg.solve(low, -g)
-    delta = np.linalg.solve(low.T, y)
-    return delta if np.all(np.isfinite(delta)) else None
+    return np.linalg.solve(low.T, np.linalg.solve(low, -g))

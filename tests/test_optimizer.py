@@ -1,0 +1,311 @@
+"""graphcal's batch LM / Gauss-Newton (graphcal/optimizer.py) against gtsam's optimisers over the per-image factors."""
+
+from __future__ import annotations
+
+import re
+
+import gtsam
+import numpy as np
+import pytest
+from _scenes import perturb
+
+from graphcal.errors import InputError
+from graphcal.factors import ChainBatch
+from graphcal.optimizer import BatchOptimizer, LMParams
+from graphcal.pose import PoseType, matrix_to_pose_params, pose_params_to_matrix
+from graphcal.pose_factors import PoseObservations
+from graphcal.solve import X_KEY, Z_KEY, _PlainProblem, _Terms, solve_chain
+from graphcal.synthetic import make_scene
+from graphcal.unknowns import PoseUnknown
+
+# (held parameters of X, of Z): both free (Pose3 variables), some held (reduced vectors), X constant.
+HELD = {
+    "free": (frozenset(), frozenset()),
+    "reduced": (frozenset({2, 4}), frozenset({0, 5})),
+    "constant": (frozenset(range(6)), frozenset()),
+}
+
+
+def _unknown(name, truth, held, rng, deg, mm, code=0):
+    """An unknown started ``deg`` / ``mm`` off the truth in its free parameters; held ones at the truth."""
+    pose_type = PoseType.from_code(code)
+    params = matrix_to_pose_params(perturb(truth, deg, mm, rng), pose_type)
+    true_params = matrix_to_pose_params(truth, pose_type)
+    params[list(held)] = true_params[list(held)]
+    return PoseUnknown(name, pose_params_to_matrix(params, pose_type), pose_type, held, start_params=params)
+
+
+def _case(setup, held="free", deg=5.0, mm=20.0, num_images=12, pose_images=0, seed=4):
+    """Arguments of solve_chain for a synthetic scene; the last ``pose_images`` images give pose observations."""
+    scene = make_scene(setup, num_images=num_images, pixel_noise=0.3, seed=seed)
+    p = scene.problem
+    rng = np.random.default_rng(seed + 100)
+    x_name, z_name = p.unknown_names
+    x = _unknown(x_name, scene.truth[x_name], HELD[held][0], rng, deg, mm)
+    z = _unknown(z_name, scene.truth[z_name], HELD[held][1], rng, deg, mm, code=2)
+    k = num_images - pose_images
+    obs = p.observations
+    args = (p.camera, p.chain_middles[:k], [o.points_cal for o in obs[:k]], [o.pixels for o in obs[:k]], x, z)
+    kwargs = {"handle_degeneracy": False, "pixel_sigma": 0.3}
+    if pose_images:
+        measured = np.array([perturb(c, 0.05, 0.2, rng) for c in scene.cam_H_cal[k:]])
+        kwargs["poses"] = {"middles": p.chain_middles[k:], "measured": measured,
+                           "rotation_sigma": 1e-3, "translation_sigma": 5e-4}  # fmt: skip
+    return args, kwargs
+
+
+def _graph_and_problem(args, kwargs):
+    """The per-image factor graph, start values and the batch problem for the same data (as solve_chain builds)."""
+    camera, middles, points, pixels, x, z = args
+    batch = ChainBatch(camera, middles, points, pixels, x, z, kwargs["pixel_sigma"])
+    poses = kwargs.get("poses")
+    obs = (PoseObservations(poses["middles"], poses["measured"], poses["rotation_sigma"],
+                            poses["translation_sigma"], x, z) if poses else None)  # fmt: skip
+    terms = _Terms(batch, obs)
+    graph = gtsam.NonlinearFactorGraph()
+    for f in terms.factors(X_KEY, Z_KEY):
+        graph.add(f)
+    values = gtsam.Values()
+    x.values_insert(values, X_KEY, x.initial_value())
+    z.values_insert(values, Z_KEY, z.initial_value())
+    return graph, values, _PlainProblem(terms, x, z)
+
+
+def _variables(values, x, z) -> np.ndarray:
+    """X's and Z's matrices side by side (the constant's start for a constant)."""
+    return np.hstack([x.matrix(x.values_at(values, X_KEY)), z.matrix(z.values_at(values, Z_KEY))])
+
+
+# ------------------------------------------------------------------------------------------------- same minimum
+@pytest.mark.parametrize("setup", ["moving", "stationary"])
+@pytest.mark.parametrize("held", list(HELD))
+@pytest.mark.parametrize("pose_images", [0, 3])
+def test_batch_and_gtsam_lm_reach_the_same_minimum(setup, held, pose_images):
+    args, kwargs = _case(setup, held, pose_images=pose_images)
+    batch = solve_chain(*args, **kwargs)  # engine 'auto': the batch optimiser for this plain problem
+    ref = solve_chain(*args, **kwargs, engine="gtsam")
+    assert ref.converged and batch.converged
+    assert batch.iterations == ref.iterations
+    assert batch.stop_reason == ref.stop_reason
+    assert batch.cost == pytest.approx(ref.cost, rel=1e-12, abs=0)
+    np.testing.assert_allclose(batch.x_matrix, ref.x_matrix, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(batch.z_matrix, ref.z_matrix, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(batch.history_pixels, ref.history_pixels, rtol=1e-10)
+    if held == "constant":
+        np.testing.assert_array_equal(batch.x_matrix, args[4].start)  # a constant does not move
+
+
+# (setup, held, start offset deg, mm, whether LM rejects a trial step on the way; checked by the test)
+STEP_CASES = [
+    ("moving", "free", 25.0, 80.0, False),
+    ("moving", "reduced", 25.0, 80.0, False),
+    ("moving", "constant", 25.0, 80.0, False),
+    ("stationary", "free", 25.0, 80.0, True),
+    ("stationary", "free", 40.0, 150.0, True),
+    ("stationary", "reduced", 40.0, 150.0, True),
+    ("stationary", "constant", 25.0, 80.0, False),
+]
+
+
+@pytest.mark.parametrize("setup, held, deg, mm, rejects", STEP_CASES)
+def test_each_lm_iteration_matches_gtsam(setup, held, deg, mm, rejects):
+    """Step by step, until converged: the same values, error, lambda (so the same trials) as gtsam's LM.
+
+    (At the minimum a step's cost change, ~1e-15 of the cost, is below the rounding of the cost itself (two sums
+    in a different order), so whether a trial is accepted there is down to rounding in either engine.)
+    """
+    args, kwargs = _case(setup, held, deg=deg, mm=mm)
+    graph, values, problem = _graph_and_problem(args, kwargs)
+    x, z = args[4], args[5]
+    ours = BatchOptimizer(problem, values)
+    ref = gtsam.LevenbergMarquardtOptimizer(graph, values, LMParams().to_gtsam())
+    assert ours.error() == pytest.approx(ref.error(), rel=1e-12)
+    rejected, steps = 0, 0
+    while steps < 30:
+        h, g = problem.normal_equations(ours.values())
+        if g @ np.linalg.solve(h, g) <= 1e-12 * 2.0 * ours.error():
+            break  # converged: a Gauss-Newton step predicts next to nothing, and the cost's rounding decides from here
+        before = ours.lambda_()
+        ours.iterate()
+        ref.iterate()
+        steps += 1
+        rejected += ours.lambda_() >= before  # an accepted first trial divides lambda by 10
+        assert ours.lambda_() == pytest.approx(ref.lambda_(), rel=1e-12)
+        assert ours.iterations() == ref.iterations() == steps
+        # (Far from the minimum the cost is steep: rounding in the two solvers' steps shows at ~1e-11.)
+        assert ours.error() == pytest.approx(ref.error(), rel=1e-9)
+        np.testing.assert_allclose(_variables(ours.values(), x, z), _variables(ref.values(), x, z), rtol=0, atol=1e-9)
+    assert ours.error() == pytest.approx(ref.error(), rel=1e-12)  # converged: the same minimum
+    assert 3 <= steps < 30
+    assert (rejected > 0) == rejects
+
+
+# ------------------------------------------------------------------------------------------------- linearisation
+@pytest.mark.parametrize("setup", ["moving", "stationary"])
+@pytest.mark.parametrize("held", list(HELD))
+@pytest.mark.parametrize("pose_images", [0, 3])
+def test_normal_equations_equal_gtsam_linearisation_of_the_factor_graph(setup, held, pose_images):
+    args, kwargs = _case(setup, held, pose_images=pose_images)
+    graph, values, problem = _graph_and_problem(args, kwargs)
+    h, g = problem.normal_equations(values)
+    ordering = gtsam.Ordering()
+    for key, _ in problem.blocks:
+        ordering.push_back(key)
+    # gtsam's negative log-likelihood is 0.5 x^T H x - eta^T x + c: eta = -J^T r.
+    h_ref, eta = graph.linearize(values).hessian(ordering)
+    assert h.shape == h_ref.shape == (sum(d for _, d in problem.blocks),) * 2
+    np.testing.assert_allclose(h, h_ref, rtol=1e-9, atol=1e-9 * np.abs(h_ref).max())
+    np.testing.assert_allclose(g, -eta.ravel(), rtol=1e-9, atol=1e-9 * np.abs(eta).max())
+    assert problem.cost(values) == pytest.approx(2.0 * graph.error(values), rel=1e-12)
+
+
+# ------------------------------------------------------------------------------------------------- Gauss-Newton
+@pytest.mark.parametrize("setup", ["moving", "stationary"])
+@pytest.mark.parametrize("held", list(HELD))
+def test_gauss_newton_through_both_engines_agrees(setup, held):
+    args, kwargs = _case(setup, held)
+    batch = solve_chain(*args, **kwargs, optimizer="gauss-newton")
+    ref = solve_chain(*args, **kwargs, optimizer="gauss-newton", engine="gtsam")
+    assert batch.converged and ref.converged
+    assert batch.iterations == ref.iterations
+    assert batch.cost == pytest.approx(ref.cost, rel=1e-12, abs=0)
+    np.testing.assert_allclose(batch.x_matrix, ref.x_matrix, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(batch.z_matrix, ref.z_matrix, rtol=0, atol=1e-10)
+
+
+def test_gauss_newton_takes_the_full_step():
+    """One step lands where H delta = -g says, retracted by gtsam (even if the cost went up, it is accepted)."""
+    args, kwargs = _case("moving", deg=25.0, mm=80.0)
+    _, values, problem = _graph_and_problem(args, kwargs)
+    h, g = problem.normal_equations(values)
+    delta = np.linalg.solve(h, -g)
+    opt = BatchOptimizer(problem, values, "gauss-newton")
+    opt.iterate()
+    vv = gtsam.VectorValues()
+    vv.insert(X_KEY, delta[:6])
+    vv.insert(Z_KEY, delta[6:])
+    x, z = args[4], args[5]
+    np.testing.assert_allclose(_variables(opt.values(), x, z), _variables(values.retract(vv), x, z), atol=1e-12)
+    assert opt.iterations() == 1
+
+
+# ------------------------------------------------------------------------------------------------- LM behaviour
+def test_lm_cost_never_increases_and_far_start_converges():
+    """From a start so far off that LM rejects trial steps (lambda goes up), it still reaches the near start's minimum."""
+    near_args, kwargs = _case("stationary")
+    near = solve_chain(*near_args, **kwargs)
+    far_args, _ = _case("stationary", deg=25.0, mm=80.0)
+    _, values, problem = _graph_and_problem(far_args, kwargs)
+    opt = BatchOptimizer(problem, values)
+    errors, lambdas = [opt.error()], [opt.lambda_()]
+    for _ in range(12):
+        opt.iterate()
+        errors.append(opt.error())
+        lambdas.append(opt.lambda_())
+    assert np.all(np.diff(errors) <= 0)
+    assert lambdas[2] > lambdas[1], "the second iteration was meant to reject trial steps"
+    x, z = far_args[4], far_args[5]
+    assert 2.0 * errors[-1] == pytest.approx(near.cost, rel=1e-12)
+    np.testing.assert_allclose(_variables(opt.values(), x, z), np.hstack([near.x_matrix, near.z_matrix]), atol=1e-10)
+    far = solve_chain(*far_args, **kwargs)
+    assert far.converged and far.cost == pytest.approx(near.cost, rel=1e-12)
+    assert np.all(np.diff(far.history_pixels) <= 0)
+
+
+def test_lm_gives_up_without_moving_when_lambda_reaches_its_bound():
+    """Where LM needs lambda 0.1 (second step of the far start above), a cap of 5e-5 makes both engines give up."""
+    args, kwargs = _case("stationary", deg=25.0, mm=80.0)
+    graph, values, problem = _graph_and_problem(args, kwargs)
+    first = BatchOptimizer(problem, values)
+    first.iterate()
+    start = first.values()
+    params = LMParams(lambda_initial=1e-6, lambda_upper_bound=5e-5)
+    ours = BatchOptimizer(problem, start, params=params)
+    ref = gtsam.LevenbergMarquardtOptimizer(graph, start, params.to_gtsam())
+    error0 = ours.error()
+    ours.iterate()
+    ref.iterate()
+    # Trials at 1e-6 and 1e-5 rejected, lambda 1e-4 is above the cap: the iteration ends where it started.
+    assert ours.values() is start and ours.error() == error0 and ours.iterations() == 0
+    assert ours.inner_iterations() == 2 and ours.lambda_() == pytest.approx(1e-4)
+    assert ref.values().equals(start, 0.0) and ref.iterations() == 0 and ref.lambda_() == pytest.approx(1e-4)
+    assert ref.error() == pytest.approx(error0, rel=1e-12)
+
+
+class _Toy:
+    """A made-up problem in one Vector variable (key 7) at 0: ``cost(v)`` and fixed normal equations ``h``, ``g``."""
+
+    blocks = ((7, 2),)
+
+    def __init__(self, cost, h, g):
+        self._cost, self.h, self.g = cost, np.asarray(h, dtype=float), np.asarray(g, dtype=float)
+
+    def cost(self, values) -> float:
+        return float(self._cost(values.atVector(7)))
+
+    def normal_equations(self, values):
+        return self.h, self.g
+
+    def optimizer(self, **params) -> BatchOptimizer:
+        values = gtsam.Values()
+        values.insert(7, np.zeros(2))
+        return BatchOptimizer(self, values, params=LMParams(**params))
+
+
+def test_lm_raises_lambda_when_the_damped_system_cannot_be_solved():
+    # H + lambda * diag(clamp(diag H)) = diag(1 + lambda, -0.5 + 1e-6 lambda): positive definite from lambda 1e6 on.
+    toy = _Toy(lambda v: (v[0] - 1.0) ** 2 + v[1] ** 2, np.diag([1.0, -0.5]), [-1.0, 0.0])
+    opt = toy.optimizer()
+    opt.iterate()
+    # Trials at 1e-5 ... 1e5 fail (11), the 12th at 1e6 is solved and accepted.
+    assert opt.inner_iterations() == 12 and opt.iterations() == 1
+    assert opt.lambda_() == pytest.approx(1e5, rel=1e-9)
+    np.testing.assert_allclose(opt.values().atVector(7), [1.0 / (1.0 + 1e6), 0.0], rtol=1e-9)
+
+
+def test_lm_rejects_a_decrease_far_below_the_linear_prediction():
+    """Fidelity (actual / predicted decrease) 2e-4 < min_model_fidelity: rejected although the cost decreased."""
+    # The model predicts (v0 - 1)^2: a full step to v0 ~ 1. Beyond v0 = 0.99999 the cost is 0.9998 higher.
+    toy = _Toy(lambda v: (v[0] - 1.0) ** 2 + (0.9998 if v[0] > 0.99999 else 0.0), np.eye(2), [-1.0, 0.0])
+    opt = toy.optimizer()
+    opt.iterate()
+    # lambda 1e-5: v0 = 1 / (1 + 1e-5) > 0.99999, cost 1 -> 0.9998, rejected; 1e-4: v0 < 0.99999, accepted.
+    assert opt.inner_iterations() == 2 and opt.iterations() == 1
+    assert opt.lambda_() == pytest.approx(1e-5, rel=1e-9)
+    np.testing.assert_allclose(opt.values().atVector(7), [1.0 / (1.0 + 1e-4), 0.0], rtol=1e-12)
+
+
+def test_lm_ignores_a_linear_decrease_below_rounding_of_the_cost():
+    """A linear decrease below eps * cost cannot be told from rounding: no step is taken, whatever the cost says."""
+    # Predicted decrease ~5e-21 on a cost of 1; the cost claims 1e-12 less anywhere but at the start.
+    toy = _Toy(lambda v: 1.0 - (1e-12 if v.any() else 0.0), np.eye(2), [-1e-10, 0.0])
+    opt = toy.optimizer(lambda_upper_bound=5e-3)
+    opt.iterate()
+    assert opt.iterations() == 0 and opt.inner_iterations() == 3  # 1e-5, 1e-4, 1e-3 rejected; 1e-2 > 5e-3: give up
+    np.testing.assert_array_equal(opt.values().atVector(7), [0.0, 0.0])
+
+
+# ------------------------------------------------------------------------------------------------- settings
+def test_lm_params_match_gtsams_where_python_cannot_set_them():
+    """minModelFidelity, minDiagonal and maxDiagonal have no setter in gtsam's wrapper: its defaults must be ours."""
+    text = str(LMParams().to_gtsam())
+
+    def value(name):
+        return float(re.search(rf"{name}:\s*(\S+)", text).group(1))
+
+    p = LMParams()
+    assert value("minModelFidelity") == p.min_model_fidelity
+    assert value("minDiagonal") == p.min_diagonal
+    assert value("maxDiagonal") == p.max_diagonal
+    assert value("lambdaInitial") == p.lambda_initial and value("lambdaUpperBound") == p.lambda_upper_bound
+    assert value("diagonalDamping") == 1
+
+
+def test_engine_argument():
+    args, kwargs = _case("moving", num_images=6)
+    with pytest.raises(InputError, match="engine"):
+        solve_chain(*args, **kwargs, engine="scipy")
+    cam, middles, points, pixels, x, z = args
+    robot = {"base_H_tool": np.linalg.inv(middles), "rotation_sigma": 1e-3, "translation_sigma": 1e-4}  # general problem
+    with pytest.raises(InputError, match="engine"):
+        solve_chain(*args, **kwargs, robot=robot, setup="moving", engine="batch")
