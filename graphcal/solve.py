@@ -10,6 +10,10 @@ Two error histories are recorded, entry 0 at the start values and one entry per 
   the lines of sight of their marks, in the caller's length unit (docs/conventions.md, "NumErrors").
 
 What is minimised is the pixel error (the maximum-likelihood cost for Gaussian mark noise).
+
+The plain problem (X and Z only) is iterated by :class:`graphcal.optimizer.BatchOptimizer` on the batch's normal
+equations; the general one (robot-pose variables, intrinsics, extensions) by gtsam's optimiser over the factor
+graph. Both apply the same LM rules and settings (:class:`graphcal.optimizer.LMParams`).
 """
 
 from __future__ import annotations
@@ -430,9 +434,7 @@ class _Terms:
             cost += float(b.sq_norms.sum())
             pixel_rms = math.sqrt(float(b.sq_norms.sum()) * b.sigma**2 / int(b.mask.sum()))
             sight_rms = float(math.sqrt(np.mean(b.sight_sq[b.mask])))
-        if self.poses is not None:
-            res = self.poses.residuals(xv, zv) / self.poses.sigmas
-            cost += float(np.sum(res**2))
+        cost += self._poses_cost(xv, zv)
         if self.extra.size():
             cost += 2.0 * self.extra.error(values)
         return cost, pixel_rms, sight_rms
@@ -489,9 +491,12 @@ class _Terms:
         if self.batch is not None:
             self.batch.ensure(xv, zv, jacobians=False)
             cost += float(self.batch.sq_norms.sum())
-        if self.poses is not None:
-            cost += float(np.sum((self.poses.residuals(xv, zv) / self.poses.sigmas) ** 2))
-        return cost
+        return cost + self._poses_cost(xv, zv)
+
+    def _poses_cost(self, xv, zv) -> float:
+        if self.poses is None:
+            return 0.0
+        return float(np.sum((self.poses.residuals(xv, zv) / self.poses.sigmas) ** 2))
 
 
 class _PlainProblem:
