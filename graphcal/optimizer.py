@@ -24,6 +24,14 @@ dominate the solve at 20-200 images (docs/benchmarks.md, "Speed").
 
 Gauss-Newton (gtsam's ``GaussNewtonOptimizer``) takes the full step ``H delta = -g`` and always accepts it.
 
+What differs is rounding only: the step comes from numpy's Cholesky of the dense damped system (gtsam eliminates the
+factor graph), and the linearised decrease from the normal equations, ``-g.delta - 0.5 delta.H.delta`` (gtsam
+subtracts two linear errors of the cost's size). Steps agree to rounding. At a minimum, where a step changes the cost
+by less than the cost's own rounding, whether a trial is accepted is down to rounding in either engine;
+:func:`graphcal.solve.solve_chain`'s stop rule usually ends the loop before that point. When it does not, one
+engine may take a last step of rounding size that the other rejects (synthetic 12-image scenes: in 3 of 54 cases,
+up to 5e-10 in the poses' matrix entries, 1e-14 of the cost).
+
 Steps are applied with gtsam's own retraction (``gtsam.Values.retract`` of a ``gtsam.VectorValues``), so the
 manifold update is exactly the one gtsam's optimisers make. Costs: :meth:`BatchOptimizer.error` is gtsam's error
 (``0.5 * sum of squared whitened residuals``), the problem's ``cost`` the plain sum of squares.
