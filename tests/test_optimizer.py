@@ -189,6 +189,16 @@ def test_gauss_newton_takes_the_full_step():
     assert opt.iterations() == 1
 
 
+def test_gauss_newton_on_a_singular_system_raises_in_both_engines():
+    """One view repeated: X and Z are not separable. gtsam raises on the indeterminant system; so does the batch."""
+    args, kwargs = _case("moving", num_images=6)
+    camera, middles, points, pixels, x, z = args
+    same = (camera, np.repeat(middles[:1], 6, axis=0), [points[0]] * 6, [pixels[0]] * 6, x, z)
+    for engine in ("auto", "gtsam"):
+        with pytest.raises(RuntimeError, match="(?i)indetermin"):
+            solve_chain(*same, **kwargs, optimizer="gauss-newton", engine=engine)
+
+
 # ------------------------------------------------------------------------------------------------- LM behaviour
 def test_lm_cost_never_increases_and_far_start_converges():
     """From a start so far off that LM rejects trial steps (lambda goes up), it still reaches the near start's minimum."""
