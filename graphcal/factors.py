@@ -79,7 +79,9 @@ class ChainBatch:
         n = int(counts.max())
         self.counts = counts
         self.mask = np.arange(n)[None, :] < counts[:, None]  # (M, N) real points (the rest is padding)
-        if (counts == n).all():
+        self.num_points = int(counts.sum())
+        self.full = bool((counts == n).all())  # no padding
+        if self.full:
             self.points = np.array(points_cal, dtype=float).reshape(m, n, 3)
             self.marks = np.array(pixels, dtype=float).reshape(m, n, 2)
         else:
@@ -201,6 +203,21 @@ class ChainBatch:
         ad_c = self.ad_c if self.z.kind == "pose3" or self.jz is None else self.ad_c @ self.jz
         self.jac_x = None if self.jx is None else np.ascontiguousarray(self.a_left @ ad_x)
         self.jac_z = None if self.jz is None else np.ascontiguousarray(self.a_left @ ad_c)
+        self._normal = None
+
+    def normal_equations(self) -> tuple[np.ndarray, np.ndarray]:
+        """``H = J^T J`` (n, n) and ``g = J^T r`` (n,) of all images at the last point evaluated with Jacobians.
+
+        Over the free variables of X and Z (X first; n = their dimensions), whitened; cached until the next
+        evaluation (the optimiser and the stop rule both ask at each point).
+        """
+        if self._normal is None:
+            # One (7M, n) matrix: a single BLAS product instead of a per-image einsum.
+            blocks = [a for a in (self.jac_x, self.jac_z) if a is not None]
+            n = sum(a.shape[2] for a in blocks)
+            j = (np.concatenate(blocks, axis=2) if len(blocks) > 1 else blocks[0]).reshape(-1, n)
+            self._normal = (j.T @ j, j.T @ self.b.reshape(-1))
+        return self._normal
 
     def _evaluate_block(self, sl: slice, c: np.ndarray, jacobians: bool) -> None:
         """Residuals (and compressed Jacobians) of the images ``sl``, written into the batch's arrays."""

@@ -204,7 +204,8 @@ class BatchOptimizer:
 def _solve(h: np.ndarray, g: np.ndarray) -> np.ndarray | None:
     """``delta`` with ``h delta = -g`` by Cholesky; None when ``h`` is not (numerically) positive definite."""
     try:
-        low = np.linalg.cholesky(h)
+        np.linalg.cholesky(h)  # the positive-definiteness test (gtsam eliminates by Cholesky)
+        # One LAPACK call for a 12 x 12 system: cheaper than two triangular solves through numpy's wrappers.
+        return np.linalg.solve(h, -g)
     except np.linalg.LinAlgError:
         return None
-    return np.linalg.solve(low.T, np.linalg.solve(low, -g))

@@ -570,6 +570,10 @@ def pose3_to_halcon_pose(p: gtsam.Pose3, type_code: Any = 0) -> list:
 # ----------------------------------------------------------------------------------------------------------
 
 
+_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
+_EYE3 = np.eye(3)
+
+
 def as_transform(x: Any, name: str = "transform") -> np.ndarray:
     """Validate a rigid transform and return a clean float64 (4, 4) copy.
 
@@ -602,17 +606,19 @@ def as_transform(x: Any, name: str = "transform") -> np.ndarray:
         raise InputError(name, f"must be a 4x4 rigid transform, got {type(x).__name__}") from None
     if M.shape != (4, 4):
         raise InputError(name, f"must be a 4x4 rigid transform, got shape {M.shape}")
-    if not np.all(np.isfinite(M)):
+    # (Array methods and Python floats: this runs for every pose the API takes, numpy's wrappers cost 10x more.)
+    if not np.isfinite(M).all():
         raise InputError(name, "must be finite, got NaN or inf entries")
-    if np.max(np.abs(M[3] - [0.0, 0.0, 0.0, 1.0])) > 1e-9:
+    if np.abs(M[3] - _LAST_ROW).max() > 1e-9:
         raise InputError(name, f"last row must be [0, 0, 0, 1], got {M[3].tolist()}")
     R = M[:3, :3]
-    err = float(np.max(np.abs(R.T @ R - np.eye(3))))
+    err = float(np.abs(R.T @ R - _EYE3).max())
     if err > ORTHONORMAL_TOL:
         raise InputError(
             name, f"rotation part is not orthonormal (max |R^T R - I| = {err:.3g} > {ORTHONORMAL_TOL:g}): not rigid"
         )
-    if np.linalg.det(R) < 0:
+    (a, b, c), (d, e, f), (g, h, i) = R.tolist()
+    if a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) < 0:
         raise InputError(name, "rotation part has det -1 (a reflection), not a rotation")
     if err > 1e-13:  # already orthonormal to rounding (the usual case): keep it as it is, bit for bit
         U, _, Vt = np.linalg.svd(R)

@@ -19,6 +19,7 @@ graph. Both apply the same LM rules and settings (:class:`graphcal.optimizer.LMP
 from __future__ import annotations
 
 import math
+import statistics
 from dataclasses import dataclass, field
 from typing import Sequence
 
@@ -112,8 +113,16 @@ class ChainSolution:
     pose_observations: PoseObservations | None = field(default=None, repr=False)
     unknowns: tuple = field(default=(), repr=False)  # (x, z) as solved (with automatic holds)
     values: object = field(default=None, repr=False)  # the final gtsam.Values (robot-pose, extension variables)
-    graph: object = field(default=None, repr=False)  # the factor graph
+    # The factor graph, or (plain problem, batch optimiser) a function that builds it on first use of ``graph``.
+    graph_or_builder: object = field(default=None, repr=False)
     labels: dict = field(default_factory=dict, repr=False)  # extension variable key -> label
+
+    @property
+    def graph(self):
+        """The gtsam.NonlinearFactorGraph of the solve (one factor per image, pose observations, extra factors)."""
+        if callable(self.graph_or_builder):
+            object.__setattr__(self, "graph_or_builder", self.graph_or_builder())
+        return self.graph_or_builder
 
     @property
     def rms_pixels(self) -> float:
@@ -262,8 +271,19 @@ def solve_chain(
         if prior is not None:
             graph.add(prior)
             terms.extra.add(prior)
-    for f in terms.factors(X_KEY, Z_KEY):
-        graph.add(f)
+    terms.reads_all_values = isinstance(batch, (RobotChainBatch, IntrinsicsChainBatch))
+    general = terms.reads_all_values or bool(extensions)
+    if engine == "batch" and general:
+        raise InputError("engine", "'batch' runs only the plain problem (no robot poses, intrinsics or extensions)")
+    use_gtsam = general or engine == "gtsam"
+
+    def add_measurement_factors(g):
+        for f in terms.factors(X_KEY, Z_KEY):
+            g.add(f)
+        return g
+
+    if use_gtsam:
+        add_measurement_factors(graph)  # (the batch optimiser does not need them: built on first use)
     builder = None
     if extensions:
         mids = all_middles if image_middles is None else np.asarray(image_middles, dtype=float)
@@ -281,14 +301,11 @@ def solve_chain(
         for f in builder.factors:
             graph.add(f)
             terms.extra.add(f)
-    terms.reads_all_values = isinstance(batch, (RobotChainBatch, IntrinsicsChainBatch))
     if terms.batch is not None:
         _check_start(terms.batch, x.initial_value(), z.initial_value())
     chain = x.matrix(x.initial_value()) @ all_middles @ z.matrix(z.initial_value())
-    length_scale = float(np.median(np.linalg.norm(chain[:, :3, 3], axis=1)))
-    general = terms.reads_all_values or bool(extensions)
-    if engine == "batch" and general:
-        raise InputError("engine", "'batch' runs only the plain problem (no robot poses, intrinsics or extensions)")
+    # (statistics.median of a list: np.median's wrappers cost more than the whole list at 20 images)
+    length_scale = float(statistics.median(np.sqrt(np.einsum("mi,mi->m", chain[:, :3, 3], chain[:, :3, 3])).tolist()))
     if handle_degeneracy:
         info0, _ = terms.information_and_decrement(values, x, z, graph if general else None)
         warnings += check_observable(info0, x, z, length_scale)
@@ -301,7 +318,8 @@ def solve_chain(
     iterations = 0
     converged = False
     reason = ""
-    has_variables = graph.size() > 0 and values.size() > 0
+    # (Without gtsam's graph: the plain problem has factors on every non-constant unknown.)
+    has_variables = values.size() > 0 and (graph.size() > 0 or not use_gtsam)
     if not has_variables:
         converged, reason = True, "nothing to estimate: every parameter is held"
     elif stop.mode == "min_error" and sight < stop.min_error:
@@ -309,7 +327,7 @@ def solve_chain(
     elif stop.mode == "count_iterations" and stop.max_iterations == 0:
         reason = "max_iterations = 0"
     else:
-        if general or engine == "gtsam":
+        if use_gtsam:
             opt = _make_optimizer(optimizer, graph, values)
         else:
             # The same LM (or Gauss-Newton) rules on the batch's normal equations: no per-factor callbacks.
@@ -380,7 +398,7 @@ def solve_chain(
         pose_observations=terms.poses,
         unknowns=(x, z),
         values=values,
-        graph=graph,
+        graph_or_builder=graph if use_gtsam else (lambda: add_measurement_factors(graph)),
         labels=dict(builder.labels) if builder is not None else {},
     )
     if stop.mode == "min_error" and not (hist_sight[-1] < stop.min_error):
@@ -431,9 +449,11 @@ class _Terms:
                 b.ensure_values(values, X_KEY, Z_KEY, jacobians=False)
             else:
                 b.ensure(xv, zv, jacobians=False)
-            cost += float(b.sq_norms.sum())
-            pixel_rms = math.sqrt(float(b.sq_norms.sum()) * b.sigma**2 / int(b.mask.sum()))
-            sight_rms = float(math.sqrt(np.mean(b.sight_sq[b.mask])))
+            marks_cost = float(b.sq_norms.sum())
+            cost += marks_cost
+            pixel_rms = math.sqrt(marks_cost * b.sigma**2 / b.num_points)
+            sight_sq = b.sight_sq if b.full else b.sight_sq[b.mask]
+            sight_rms = math.sqrt(float(sight_sq.mean()))
         cost += self._poses_cost(xv, zv)
         if self.extra.size():
             cost += 2.0 * self.extra.error(values)
@@ -471,12 +491,10 @@ class _Terms:
         if n == 0:
             return info, grad
         if self.batch is not None:
-            b = self.batch
-            b.ensure(xv, zv, jacobians=True)
-            # One (7M, n) matrix: a single BLAS product instead of a per-image einsum.
-            j = np.concatenate([a for a in (b.jac_x, b.jac_z) if a is not None], axis=2).reshape(-1, n)
-            info += j.T @ j
-            grad += j.T @ b.b.reshape(-1)
+            self.batch.ensure(xv, zv, jacobians=True)
+            h, g = self.batch.normal_equations()
+            info += h
+            grad += g
         if self.poses is not None and len(self.poses):
             j, r = self.poses.whitened_jacobians(xv, zv)
             j = j.reshape(-1, n)
