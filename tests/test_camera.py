@@ -182,6 +182,29 @@ def test_project_then_line_of_sight_passes_through_the_point(camera):
 
 
 # ------------------------------------------------------------------------------------------ valid fields
+@pytest.mark.parametrize("camera", all_cameras(), ids=lambda c: type(c).__name__)
+def test_project_planes_is_project_with_jacobian_in_the_batch_layout(camera):
+    # Valid points, one behind the camera and (perspective) one far outside the field: the solver's batch reads
+    # pixels, Jacobians and validity from project_planes and must get exactly what the (N, 3) API gives.
+    p = scene_points(camera, n=200, seed=5)
+    p[7] = [0.01, 0.02, -0.3]
+    if not camera.is_telecentric:
+        p[11] = [40.0, -35.0, 1.0]
+    # Coordinates as strided views of one (3, N) array, as the batch passes them.
+    planes = np.ascontiguousarray(p.T)
+    pix, jac, valid = camera.project_planes(planes[0], planes[1], planes[2], jacobian=True)
+    ref_pix, ref_jac = camera.project_with_jacobian(p, check=False)
+    np.testing.assert_array_equal(pix, ref_pix.T)
+    np.testing.assert_array_equal(jac, ref_jac.reshape(-1, 6).T)
+    ref_valid = camera.valid_mask(p)
+    assert not ref_valid.all() or camera.is_telecentric
+    np.testing.assert_array_equal(np.ones(len(p), bool) if valid is None else valid, ref_valid)
+    pix_only, none, valid_only = camera.project_planes(planes[0], planes[1], planes[2])
+    assert none is None
+    np.testing.assert_array_equal(pix_only, ref_pix.T)
+    np.testing.assert_array_equal(np.ones(len(p), bool) if valid_only is None else valid_only, ref_valid)
+
+
 def test_points_behind_the_camera_raise_and_check_false_stays_finite():
     cam = DivisionCamera(**DIV)
     p = np.array([[0.0, 0.0, 1.0], [0.1, 0.0, -0.5], [0.0, 0.1, 0.0], [0.01, 0.02, 0.4]])
