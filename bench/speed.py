@@ -227,6 +227,17 @@ class Case:
     def graphcal_with_checks(self):
         return self.graphcal(checks=True)
 
+    def batch_alone(self):
+        """The floor under graphcal's time: the batch built and evaluated with Jacobians at 5 points (graphcal's
+        solve evaluates 5: the start and 4 iterates), without optimiser, graph, histories or solution."""
+        x = PoseUnknown("cam_H_tool", self.x0, self.pose_type)
+        z = PoseUnknown("base_H_cal", self.z0, self.pose_type)
+        batch = ChainBatch(self.camera, self.middles, self.points, self.pixels, x, z)
+        xv, zv = x.initial_value(), z.initial_value()
+        for k in range(5):
+            batch.ensure(xv.retract(np.full(6, 1e-6 * k)), zv, jacobians=True)
+        return batch
+
     def baseline_problem(self) -> ChainLeastSquares:
         return ChainLeastSquares(self.camera, self.middles, self.points, self.pixels, self.x0, self.z0)
 
@@ -280,7 +291,7 @@ def timed(fn, *args):
 # --------------------------------------------------------------------------------------------------- run
 def run_case(case: Case, repeats: int, check_repeats: int, log, variants: bool = False) -> dict:
     # Warm-up (not timed): first calls pay for lazy imports and allocator growth.
-    fns = {"g": case.graphcal, "s": case.scipy}
+    fns = {"g": case.graphcal, "s": case.scipy, "b": case.batch_alone}
     if variants:
         fns.update(variant_solvers(case))
     outs = {k: fn() for k, fn in fns.items()}
@@ -292,7 +303,7 @@ def run_case(case: Case, repeats: int, check_repeats: int, log, variants: bool =
             times[name].append(dt)
     g, s = outs["g"], outs["s"]
     t_g, t_s = times["g"], times["s"]
-    for name in names[2:]:
+    for name in names[3:]:
         o = outs[name]
         d = max(np.max(np.abs(o.x_matrix - s.x_matrix)), np.max(np.abs(o.z_matrix - s.z_matrix)))
         it = getattr(o, "iterations", None)
@@ -335,6 +346,7 @@ def run_case(case: Case, repeats: int, check_repeats: int, log, variants: bool =
         "ms_s": 1e3 * statistics.median(t_s),
         "ms_g_min": 1e3 * min(t_g),
         "ms_s_min": 1e3 * min(t_s),
+        "ms_batch": 1e3 * statistics.median(times["b"]),
         "ms_checks": 1e3 * statistics.median(t_checks) if t_checks else float("nan"),
         "ms_start": 1e3 * statistics.median(t_start),
         "ms_inv": 1e3 * statistics.median(t_inv),
@@ -350,6 +362,8 @@ def run_case(case: Case, repeats: int, check_repeats: int, log, variants: bool =
         f"  {case.label}: graphcal {out['ms_g']:.1f} ms (min {out['ms_g_min']:.1f}, {g.iterations} it, {g.stop_reason}); "
         f"scipy {out['ms_s']:.1f} ms (min {out['ms_s_min']:.1f}, njev/nfev {out['it_s']}, status {s.status}: {s.message}); "
         f"ratio of medians {out['ratio']:.2f}, median of per-repeat ratios {out['ratio_pairs']:.2f}; "
+        f"batch alone (built + 5 evaluations with Jacobians) {out['ms_batch']:.2f} ms, scipy / that "
+        f"{out['ms_s'] / out['ms_batch']:.2f}; "
         f"cost graphcal {cost_g:.12g} scipy {cost_s:.12g}; max |H_g - H_s| = {diff:.2e}; "
         f"cov: inv(info) vs Marginals rel diff {cov_diff:.1e}"
     )
@@ -402,6 +416,9 @@ def breakdown(case: Case, runs: int = 3) -> dict:
         (terms, "information_and_decrement", info_label),
         (terms, "factors", "graph factors construction"),
         (gsolve, "_check_start", "start check (incl. its batch evaluation)"),
+        (getattr(gsolve, "BatchOptimizer", None), "iterate", "batch LM iterate() (incl. batch evaluations)"),
+        (getattr(gsolve, "BatchOptimizer", None), "_retract", "batch LM steps applied (gtsam retract)"),
+        (terms, "normal_equations", "normal equations (incl. batch evaluations)"),
         (gsolve, "hold_unobservable", "hold_unobservable (motion analysis)"),
         (gsolve, "check_observable", "check_observable"),
     ]
@@ -496,15 +513,16 @@ def profile_solve(log, top: int = 25) -> None:
 def table(rows: list[dict]) -> str:
     head = (
         "| size (images x points) | iterations graphcal | scipy njev/nfev | graphcal ms | scipy ms | ratio scipy/graphcal "
-        "| solve_chain incl. degeneracy checks ms | start values ms | covariance ms: inv(info) / Marginals "
-        "| solution diff |"
+        "| batch alone ms (scipy / that) | solve_chain incl. degeneracy checks ms | start values ms "
+        "| covariance ms: inv(info) / Marginals | solution diff |"
     )
-    lines = [head, "|" + "---|" * 10]
+    lines = [head, "|" + "---|" * 11]
     for r in rows:
         checks = "n/a" if math.isnan(r["ms_checks"]) else f"{r['ms_checks']:.1f}"
         lines.append(
             f"| {r['label']} | {r['it_g']} | {r['it_s']} | {r['ms_g']:.1f} | {r['ms_s']:.1f} | {r['ratio']:.2f}x "
-            f"| {checks} | {r['ms_start']:.1f} | {r['ms_inv']:.3f} / {r['ms_marg']:.1f} | {r['diff']:.1e} |"
+            f"| {r['ms_batch']:.2f} ({r['ms_s'] / r['ms_batch']:.1f}x) | {checks} | {r['ms_start']:.1f} "
+            f"| {r['ms_inv']:.3f} / {r['ms_marg']:.1f} | {r['diff']:.1e} |"
         )
     return "\n".join(lines)
 
