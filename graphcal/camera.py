@@ -549,7 +549,7 @@ class _HalconCamera(CameraModel):
 
         ``x, y, z`` (K,) and the outputs ``pix_x, pix_y`` (K,) may be strided views; ``jac_rows`` is None or the six
         (K,) outputs d(px, py)/d(x, y, z) in row-major order. Both layouts ((N, 3) points, coordinate planes) share
-        this code. Returns the masks (z > 0, distortion field) as ``_plane`` and ``_distort`` give them.
+        this code. Returns the undistorted image-plane coordinates u, v and the z mask, as ``_plane`` gives them.
         """
         u, v, iz, zok = self._plane(x, y, z)
         if check and zok is not None:

@@ -96,8 +96,6 @@ class ChainBatch:
         self.rot_a = np.ascontiguousarray(middles[:, :3, :3])
         self.trans_a = np.ascontiguousarray(middles[:, :3, 3])
         origins, directions = camera.line_of_sight(self.marks.reshape(-1, 2))
-        self.sight_origins = origins.reshape(m, n, 3)
-        self.sight_directions = directions.reshape(m, n, 3)
         # The evaluation works on coordinate planes, (3, M, N) and (2, M, N): each coordinate of all points is
         # contiguous, so every elementwise operation runs over one flat array (gtsam-notes section 5, "column
         # layout"). Plate points are homogeneous so that C_i p is one batched product.
