@@ -8,8 +8,10 @@ perturbations ``T_i Exp(eps)``:
     moving:      C_i = X inv(T_i) Z,  dC/deps = -Ad(inv(Z) T_i)
     stationary:  C_i = X T_i Z,       dC/deps =  Ad(inv(Z))
 
-The projection factors still share one vectorised batch; its cache key now includes every robot pose (each
-callback receives the whole Values and reads them all).
+The projection factors still share one vectorised batch, keyed on X, Z and the robot poses. Image i's row depends
+on X, Z and T_i only, so factor i's callback compares just those three with the cached ones: a sweep over the M
+factors reads the M robot poses once (when the batch is re-evaluated), not M times (13 s instead of 1 s at 1000
+images before).
 
 The robot's actual noise can be estimated from the corrections ``eps_i = Log(inv(T_i reported) T_i)`` by variance
 component estimation: ``sigma^2 = sum |eps|^2 / r`` with the redundancy ``r = 3M - sum_i trace(Sigma_i) / sigma^2``
@@ -55,16 +57,30 @@ class RobotChainBatch(ChainBatch):
         self._robot = None
         self._robot_matrices = self.reported_base_H_tool  # until the variables are read
 
-    def ensure_values(self, values: gtsam.Values, x_key: int, z_key: int, jacobians: bool) -> None:
-        """Evaluate all images at the poses in ``values`` unless the cache holds them."""
-        robot = [values.atPose3(k) for k in self.robot_keys]
-        same = self._robot is not None and all(a.equals(b, 0.0) for a, b in zip(self._robot, robot))
+    def ensure_values(
+        self, values: gtsam.Values, x_key: int, z_key: int, jacobians: bool, image: int | None = None
+    ) -> None:
+        """Evaluate all images at the poses in ``values`` unless the cache holds them.
+
+        With ``image``, only that image's row must be current (a factor's callback): its robot pose alone is
+        compared; other images' rows may then belong to other robot poses.
+        """
+        if self._robot is None:
+            same = False
+        elif image is None:
+            same = all(a.equals(values.atPose3(k), 0.0) for a, k in zip(self._robot, self.robot_keys))
+        else:
+            same = self._robot[image].equals(values.atPose3(self.robot_keys[image]), 0.0)
         if not same:
+            robot = [values.atPose3(k) for k in self.robot_keys]
             self._key = None  # the middles change: the parent's cache is stale
             t = np.array([p.matrix() for p in robot])
-            middles = np.array([invert(h) for h in t]) if self.setup == "moving" else t
-            self.rot_a = np.ascontiguousarray(middles[:, :3, :3])
-            self.trans_a = np.ascontiguousarray(middles[:, :3, 3])
+            if self.setup == "moving":  # A_i = inv(T_i), all at once
+                self.rot_a = np.ascontiguousarray(t[:, :3, :3].transpose(0, 2, 1))
+                self.trans_a = -np.einsum("mij,mj->mi", self.rot_a, t[:, :3, 3])
+            else:
+                self.rot_a = np.ascontiguousarray(t[:, :3, :3])
+                self.trans_a = np.ascontiguousarray(t[:, :3, 3])
             self._robot = [gtsam.Pose3(p) for p in robot]
             self._robot_matrices = t
         self.ensure(self.x.values_at(values, x_key), self.z.values_at(values, z_key), jacobians)
@@ -94,7 +110,7 @@ def robot_image_factors(batch: RobotChainBatch, x_key: int, z_key: int) -> list[
 
 def _error_function(batch: RobotChainBatch, i: int, x_key: int, z_key: int):
     def error(this, values, jacobians):
-        batch.ensure_values(values, x_key, z_key, jacobians is not None)
+        batch.ensure_values(values, x_key, z_key, jacobians is not None, image=i)
         if jacobians is None:
             return batch.error_only[i]
         k = 0

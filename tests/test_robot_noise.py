@@ -53,3 +53,46 @@ def test_bad_robot_noise():
     scene = make_scene("moving", num_images=4, pixel_noise=0.0, seed=1)
     with pytest.raises(InputError, match="robot_noise"):
         calibrate(scene.problem, robot_noise=(0.0, 0.001))
+
+
+@pytest.mark.parametrize("setup", ["moving", "stationary"])
+def test_robot_factor_cache_serves_only_rows_whose_own_robot_pose_matches(setup):
+    # A factor's callback compares X, Z and its own robot pose only: after one robot pose changes, the other
+    # factors are served from the cache, the changed one re-evaluates; every error equals a fresh batch's.
+    import gtsam
+
+    from graphcal.pose import PoseType
+    from graphcal.robot_factors import RobotChainBatch, robot_image_factors, robot_keys
+    from graphcal.solve import X_KEY, Z_KEY
+    from graphcal.unknowns import PoseUnknown
+
+    scene = make_scene(setup, num_images=5, pixel_noise=0.2, seed=4)
+    p = scene.problem
+    x_name, z_name = p.unknown_names
+    x = PoseUnknown(x_name, scene.truth[x_name], PoseType.from_code(0))
+    z = PoseUnknown(z_name, scene.truth[z_name], PoseType.from_code(0))
+    keys = robot_keys(5)
+    points = [o.points_cal for o in p.observations]
+    marks = [o.pixels for o in p.observations]
+
+    def batch_and_factors():
+        b = RobotChainBatch(p.camera, p.base_H_tool, setup, points, marks, x, z, 0.2, keys)
+        return b, robot_image_factors(b, X_KEY, Z_KEY)
+
+    values = gtsam.Values()
+    x.values_insert(values, X_KEY, x.initial_value())
+    z.values_insert(values, Z_KEY, z.initial_value())
+    for k, t in zip(keys, p.base_H_tool):
+        values.insert(k, gtsam.Pose3(t))
+    batch, factors = batch_and_factors()
+    before = [f.error(values) for f in factors]
+    moved = gtsam.Values(values)
+    moved.update(keys[2], values.atPose3(keys[2]).retract(np.array([1e-3, 0, 0, 0, 2e-3, 0])))
+    after = [f.error(moved) for f in factors]  # factor 0 is served from the cache, factor 2 re-evaluates
+    fresh = [f.error(moved) for f in batch_and_factors()[1]]
+    np.testing.assert_allclose(after, fresh, rtol=1e-13)
+    assert after[2] != pytest.approx(before[2], rel=1e-6)
+    np.testing.assert_allclose([after[i] for i in (0, 1, 3, 4)], [before[i] for i in (0, 1, 3, 4)], rtol=1e-13)
+    # The whole-batch check (no image) sees the change too.
+    batch.ensure_values(values, X_KEY, Z_KEY, jacobians=False)
+    np.testing.assert_allclose(np.sqrt(batch.sq_norms), np.sqrt(2 * np.array(before)), rtol=1e-12)
