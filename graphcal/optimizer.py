@@ -1,9 +1,16 @@
-"""The batch Levenberg-Marquardt / Gauss-Newton iteration: gtsam's rules, driven from Python on dense normal equations.
+"""The Levenberg-Marquardt / Gauss-Newton iteration: gtsam's rules, driven from Python.
 
-The plain chain problem has at most 12 free parameters (X and Z), and :class:`graphcal.factors.ChainBatch`
-linearises all images in one vectorised pass. Assembling the 12 x 12 normal equations from the batch and solving them
-with numpy skips gtsam's per-factor callbacks (two per image and iteration) and its elimination bookkeeping, which
-dominate the solve at 20-200 images (docs/benchmarks.md, "Speed").
+Two linearisations feed the same iteration:
+
+* :class:`DenseLinearization`, the plain chain problem: at most 12 free parameters (X and Z), and
+  :class:`graphcal.factors.ChainBatch` linearises all images in one vectorised pass. Assembling the 12 x 12 normal
+  equations from the batch and solving them with numpy skips gtsam's per-factor callbacks (two per image and
+  iteration) and its elimination bookkeeping, which dominate the solve at 20-200 images (docs/benchmarks.md,
+  "Speed").
+* :class:`GraphLinearization`, the general problem (robot-pose variables, intrinsics, extensions): gtsam's
+  linearisation of the factor graph, damped and eliminated by gtsam. Driven from Python, the factors' callbacks get
+  the caller's Values; inside gtsam's own optimiser every callback receives a copy of the whole Values, which costs
+  O(M^2) with one robot-pose variable per image (gtsam-notes section 5).
 
 :class:`BatchOptimizer` has the interface of gtsam's optimisers (``iterate()``, ``values()``, ``error()``,
 ``lambda_()``, ``iterations()``) and follows gtsam's ``LevenbergMarquardtOptimizer`` (gtsam 4.3,
@@ -17,15 +24,15 @@ dominate the solve at 20-200 images (docs/benchmarks.md, "Speed").
   ``min_model_fidelity``; accepted: ``lambda /= lambda_factor`` (not below ``lambda_lower_bound``), the iteration
   ends; otherwise ``lambda *= lambda_factor`` and the next trial follows, unless lambda has reached
   ``lambda_upper_bound``: then the iteration ends without moving (gtsam "giving up");
-* a damped system that cannot be solved (Cholesky fails: gtsam's ``IndeterminantLinearSystemException``) counts
-  as a rejected trial;
+* a damped system that cannot be solved (not positive definite: gtsam's ``IndeterminantLinearSystemException``)
+  counts as a rejected trial;
 * ``|actual decrease| < relative_error_tol * error`` stops the lambda search (0 in graphcal: never);
 * the lambda of the last iteration carries over to the next (fixed lambda factor).
 
 Gauss-Newton (gtsam's ``GaussNewtonOptimizer``) takes the full step ``H delta = -g`` and always accepts it.
 
-What differs is rounding only: the step comes from numpy's Cholesky of the dense damped system (gtsam eliminates the
-factor graph), and the linearised decrease from the normal equations, ``-g.delta - 0.5 delta.H.delta`` (gtsam
+What differs is rounding only: with the dense linearisation the step comes from numpy's solve of the damped system
+(gtsam eliminates the factor graph), and the linearised decrease from the normal equations, ``-g.delta - 0.5 delta.H.delta`` (gtsam
 subtracts two linear errors of the cost's size). Steps agree to rounding. At a minimum, where a step changes the cost
 by less than the cost's own rounding, whether a trial is accepted is down to rounding in either engine;
 :func:`graphcal.solve.solve_chain`'s stop rule usually ends the loop before that point. When it does not, one
@@ -45,7 +52,8 @@ from typing import Protocol, Sequence
 import gtsam
 import numpy as np
 
-__all__ = ["LMParams", "LeastSquaresProblem", "BatchOptimizer", "METHODS"]
+__all__ = ["LMParams", "LeastSquaresProblem", "Linearization", "DenseLinearization", "GraphLinearization",
+           "BatchOptimizer", "METHODS"]
 
 METHODS = ("lm", "gauss-newton")
 
@@ -87,25 +95,108 @@ class LMParams:
         return p
 
 
+class Linearization(Protocol):
+    """The linear model of the whitened residuals ``r + J delta`` at one point, as the optimiser needs it."""
+
+    def diagonal(self) -> np.ndarray:
+        """The diagonal of ``H = J^T J`` (Marquardt's damping scale), in the order ``step`` expects damping."""
+        ...
+
+    def step(self, damping: np.ndarray | None) -> tuple[gtsam.VectorValues, float] | None:
+        """The minimiser ``delta`` of ``|r + J delta|^2 + delta^T diag(damping) delta`` (no damping: Gauss-Newton),
+        and the undamped linear model's error decrease ``0.5 |r|^2 - 0.5 |r + J delta|^2``; None when the system
+        cannot be solved (not positive definite: gtsam's ``IndeterminantLinearSystemException``)."""
+        ...
+
+
 class LeastSquaresProblem(Protocol):
-    """What :class:`BatchOptimizer` needs: a sum of squares over a few gtsam variables.
-
-    ``blocks`` lists the free variables as ``(key, dim)`` in the order of the rows of ``H`` and ``g``.
-    """
-
-    blocks: Sequence[tuple[int, int]]
+    """What :class:`BatchOptimizer` needs: a sum of squares over gtsam variables and its linearisation."""
 
     def cost(self, values: gtsam.Values) -> float:
         """Sum of squared whitened residuals at ``values`` (twice gtsam's error)."""
         ...
 
-    def normal_equations(self, values: gtsam.Values) -> tuple[np.ndarray, np.ndarray]:
-        """``H = J^T J`` (n, n) and ``g = J^T r`` (n,) of the whitened residuals ``r`` at ``values``.
-
-        ``J`` is with respect to the variables' local coordinates (gtsam's retraction), so the linearised residual
-        at ``values.retract(delta)`` is ``r + J delta``.
-        """
+    def linearize(self, values: gtsam.Values) -> Linearization:
+        """The linear model at ``values``, in the variables' local coordinates (gtsam's retraction)."""
         ...
+
+
+class DenseLinearization:
+    """Dense normal equations ``H = J^T J`` (n, n), ``g = J^T r`` (n,) over a few variables, solved with numpy.
+
+    ``blocks`` lists the variables as ``(key, dim)`` in the order of the rows of ``H`` and ``g``.
+    """
+
+    def __init__(self, h: np.ndarray, g: np.ndarray, blocks: Sequence[tuple[int, int]]):
+        self.h, self.g, self.blocks = h, g, tuple(blocks)
+
+    def diagonal(self) -> np.ndarray:
+        return np.diag(self.h)
+
+    def step(self, damping: np.ndarray | None) -> tuple[gtsam.VectorValues, float] | None:
+        delta = _solve(self.h if damping is None else self.h + np.diag(damping), self.g)
+        if delta is None:
+            return None
+        # The linear model's error decrease, 0.5 |r|^2 - 0.5 |r + J delta|^2, from the normal equations.
+        change = -float(self.g @ delta) - 0.5 * float(delta @ self.h @ delta)
+        vv = gtsam.VectorValues()
+        start = 0
+        for key, dim in self.blocks:
+            vv.insert(key, delta[start : start + dim])
+            start += dim
+        return vv, change
+
+
+class GraphLinearization:
+    """gtsam's linearisation of a factor graph (any number of variables), solved by gtsam's elimination.
+
+    The damped system is gtsam's own construction (``LevenbergMarquardtOptimizer::buildDampedSystem`` with diagonal
+    damping): one ``JacobianFactor`` ``diag(sqrt(damping))`` with a zero right-hand side per variable.
+
+    Parameters
+    ----------
+    linear : gtsam.GaussianFactorGraph
+        ``graph.linearize(values)``.
+    dims : dict
+        Every variable's key and tangent dimension (``values.zeroVectors()``), in a fixed order.
+    """
+
+    def __init__(self, linear: gtsam.GaussianFactorGraph, dims: dict[int, int]):
+        self.linear, self.dims = linear, dict(dims)
+        self._zero = gtsam.VectorValues()
+        for key, dim in self.dims.items():
+            self._zero.insert(key, np.zeros(dim))
+        self._error0 = linear.error(self._zero)
+        diag = {key: np.zeros(dim) for key, dim in self.dims.items()}
+        for i in range(linear.size()):
+            factor = linear.at(i)
+            if factor is None:  # (a removed factor leaves an empty slot)
+                continue
+            d = np.diag(factor.information())
+            offset = 0
+            for key in factor.keys():
+                diag[key] += d[offset : offset + self.dims[key]]
+                offset += self.dims[key]
+        self._diagonal = np.concatenate([diag[key] for key in self.dims]) if diag else np.zeros(0)
+
+    def diagonal(self) -> np.ndarray:
+        return self._diagonal
+
+    def step(self, damping: np.ndarray | None) -> tuple[gtsam.VectorValues, float] | None:
+        system = self.linear
+        if damping is not None:
+            system = self.linear.clone()
+            start = 0
+            for key, dim in self.dims.items():
+                sqrt_d = np.sqrt(damping[start : start + dim])
+                unit = gtsam.noiseModel.Unit.Create(dim)
+                system.add(gtsam.JacobianFactor(key, np.diag(sqrt_d), np.zeros(dim), unit))
+                start += dim
+        try:
+            delta = system.optimize()
+        except RuntimeError:  # gtsam's IndeterminantLinearSystemException
+            return None
+        return delta, self._error0 - self.linear.error(delta)
 
 
 class BatchOptimizer:
@@ -154,26 +245,25 @@ class BatchOptimizer:
 
     def iterate(self) -> None:
         """One iteration: a Gauss-Newton step, or LM's lambda search until a step is accepted or LM gives up."""
-        h, g = self.problem.normal_equations(self._values)
+        linear = self.problem.linearize(self._values)
         if self.method == "gauss-newton":
-            delta = _solve(h, g)
-            if delta is None:
+            out = linear.step(None)
+            if out is None:
                 raise RuntimeError("Gauss-Newton: the linear system is indeterminant (not positive definite)")
-            self._values = self._retract(delta)
+            self._values = self._values.retract(out[0])
             self._error = 0.5 * self.problem.cost(self._values)
             self._iterations += 1
             return
         p = self.params
-        damping = np.clip(np.diag(h), p.min_diagonal, p.max_diagonal)
+        damping = np.clip(linear.diagonal(), p.min_diagonal, p.max_diagonal)
         old_linear = self._error  # the linear model's error at delta = 0 (Gaussian noise: the nonlinear error)
         while True:
             accepted, stop = False, False
-            delta = _solve(h + self._lambda * np.diag(damping), g)
-            if delta is not None:
-                # The linear model's error decrease, 0.5 |r|^2 - 0.5 |r + J delta|^2, from the normal equations.
-                linear_change = -float(g @ delta) - 0.5 * float(delta @ h @ delta)
+            out = linear.step(self._lambda * damping)
+            if out is not None:
+                delta, linear_change = out
                 if linear_change >= 0:
-                    new_values = self._retract(delta)
+                    new_values = self._values.retract(delta)
                     new_error = 0.5 * self.problem.cost(new_values)
                     change = self._error - new_error
                     if linear_change > _EPS * old_linear:
@@ -190,15 +280,6 @@ class BatchOptimizer:
             self._lambda *= p.lambda_factor
             if self._lambda >= p.lambda_upper_bound:
                 return  # gtsam: "giving up because cannot decrease error with maximum lambda"
-
-    def _retract(self, delta: np.ndarray) -> gtsam.Values:
-        """The current values moved by ``delta`` (blocks in ``problem.blocks`` order) with gtsam's retraction."""
-        vv = gtsam.VectorValues()
-        start = 0
-        for key, dim in self.problem.blocks:
-            vv.insert(key, delta[start : start + dim])
-            start += dim
-        return self._values.retract(vv)
 
 
 def _solve(h: np.ndarray, g: np.ndarray) -> np.ndarray | None:

@@ -11,9 +11,10 @@ Two error histories are recorded, entry 0 at the start values and one entry per 
 
 What is minimised is the pixel error (the maximum-likelihood cost for Gaussian mark noise).
 
-The plain problem (X and Z only) is iterated by :class:`graphcal.optimizer.BatchOptimizer` on the batch's normal
-equations; the general one (robot-pose variables, intrinsics, extensions) by gtsam's optimiser over the factor
-graph. Both apply the same LM rules and settings (:class:`graphcal.optimizer.LMParams`).
+The iterations are :class:`graphcal.optimizer.BatchOptimizer`'s: on the batch's normal equations for the plain problem
+(X and Z only), on gtsam's linearisation of the factor graph for the general one (robot-pose variables, intrinsics,
+extensions). ``engine='gtsam'`` runs gtsam's own optimiser instead; both apply the same LM rules and settings
+(:class:`graphcal.optimizer.LMParams`).
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from graphcal.errors import DegenerateMotionError, InputError, NotConvergedError
 from graphcal.extensions import GraphBuilder
 from graphcal.factors import ChainBatch, image_factors
 from graphcal.observability import MotionAnalysis, check_observable, hold_unobservable
-from graphcal.optimizer import BatchOptimizer, LMParams
+from graphcal.optimizer import BatchOptimizer, DenseLinearization, GraphLinearization, LMParams
 from graphcal.pose_factors import PoseObservations
 from graphcal.intrinsics import INTRINSICS_KEY, IntrinsicsChainBatch, intrinsics_image_factors
 from graphcal.robot_factors import RobotChainBatch, robot_image_factors, robot_keys, robot_prior_factors
@@ -206,10 +207,11 @@ def solve_chain(
         With ``robot``: the problem's image index of each image with marks (for extensions, which can then use
         the robot-pose variables).
     engine : {'auto', 'batch', 'gtsam'}
-        Who runs the iterations. 'auto': graphcal's :class:`~graphcal.optimizer.BatchOptimizer` on the normal
-        equations of the whole batch for the plain problem (X and Z only), gtsam's optimiser over the factor graph
-        for the general one (robot-pose variables, intrinsics, extensions). 'gtsam' runs gtsam's optimiser in
-        either case (the same rules; for comparisons); 'batch' requires the plain problem.
+        Who runs the iterations. 'auto': graphcal's :class:`~graphcal.optimizer.BatchOptimizer`, on the normal
+        equations of the whole batch for the plain problem (X and Z only), on gtsam's linearisation of the factor
+        graph for the general one (robot-pose variables, intrinsics, extensions). 'gtsam' runs gtsam's own
+        optimiser over the factor graph in either case (the same rules; for comparisons); 'batch' requires the
+        plain problem.
 
     Raises
     ------
@@ -275,15 +277,15 @@ def solve_chain(
     general = terms.reads_all_values or bool(extensions)
     if engine == "batch" and general:
         raise InputError("engine", "'batch' runs only the plain problem (no robot poses, intrinsics or extensions)")
-    use_gtsam = general or engine == "gtsam"
+    use_graph = general or engine == "gtsam"  # the optimiser works on the factor graph
 
     def add_measurement_factors(g):
         for f in terms.factors(X_KEY, Z_KEY):
             g.add(f)
         return g
 
-    if use_gtsam:
-        add_measurement_factors(graph)  # (the batch optimiser does not need them: built on first use)
+    if use_graph:
+        add_measurement_factors(graph)  # (the dense batch optimiser does not need them: built on first use)
     builder = None
     if extensions:
         mids = all_middles if image_middles is None else np.asarray(image_middles, dtype=float)
@@ -319,7 +321,7 @@ def solve_chain(
     converged = False
     reason = ""
     # (Without gtsam's graph: the plain problem has factors on every non-constant unknown.)
-    has_variables = values.size() > 0 and (graph.size() > 0 or not use_gtsam)
+    has_variables = values.size() > 0 and (graph.size() > 0 or not use_graph)
     if not has_variables:
         converged, reason = True, "nothing to estimate: every parameter is held"
     elif stop.mode == "min_error" and sight < stop.min_error:
@@ -327,8 +329,12 @@ def solve_chain(
     elif stop.mode == "count_iterations" and stop.max_iterations == 0:
         reason = "max_iterations = 0"
     else:
-        if use_gtsam:
+        if engine == "gtsam":
             opt = _make_optimizer(optimizer, graph, values)
+        elif general:
+            # gtsam's linearisation and elimination, the iteration driven from here: the factors' callbacks read
+            # this Values instead of a copy each (gtsam's optimiser copies it per callback: O(M^2) with robot poses).
+            opt = BatchOptimizer(_GraphProblem(graph, values), values, optimizer)
         else:
             # The same LM (or Gauss-Newton) rules on the batch's normal equations: no per-factor callbacks.
             opt = BatchOptimizer(_PlainProblem(terms, x, z), values, optimizer)
@@ -398,7 +404,7 @@ def solve_chain(
         pose_observations=terms.poses,
         unknowns=(x, z),
         values=values,
-        graph_or_builder=graph if use_gtsam else (lambda: add_measurement_factors(graph)),
+        graph_or_builder=graph if use_graph else (lambda: add_measurement_factors(graph)),
         labels=dict(builder.labels) if builder is not None else {},
     )
     if stop.mode == "min_error" and not (hist_sight[-1] < stop.min_error):
@@ -531,6 +537,27 @@ class _PlainProblem:
     def normal_equations(self, values) -> tuple[np.ndarray, np.ndarray]:
         """(H, g) over the free variables of X and Z at ``values`` (X first)."""
         return self.terms.normal_equations(values, self.x, self.z)
+
+    def linearize(self, values) -> DenseLinearization:
+        """The normal equations at ``values`` as the optimiser's linear model."""
+        return DenseLinearization(*self.normal_equations(values), self.blocks)
+
+
+class _GraphProblem:
+    """The general problem (robot-pose variables, intrinsics, extensions) as the factor graph, for BatchOptimizer."""
+
+    def __init__(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values):
+        self.graph = graph
+        zero = values.zeroVectors()
+        self.dims = {key: zero.at(key).size for key in values.keys()}
+
+    def cost(self, values) -> float:
+        """Sum of squared whitened residuals at ``values`` (from Python: the factors read the caller's Values)."""
+        return 2.0 * self.graph.error(values)
+
+    def linearize(self, values) -> GraphLinearization:
+        """gtsam's linearisation of the graph at ``values``."""
+        return GraphLinearization(self.graph.linearize(values), self.dims)
 
 
 def _general_information(graph, values, x, z) -> tuple[np.ndarray, float]:

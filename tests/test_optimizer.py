@@ -11,7 +11,7 @@ from _scenes import perturb
 
 from graphcal.errors import InputError
 from graphcal.factors import ChainBatch
-from graphcal.optimizer import BatchOptimizer, LMParams
+from graphcal.optimizer import BatchOptimizer, DenseLinearization, LMParams
 from graphcal.pose import PoseType, matrix_to_pose_params, pose_params_to_matrix
 from graphcal.pose_factors import PoseObservations
 from graphcal.solve import X_KEY, Z_KEY, _PlainProblem, _Terms, solve_chain
@@ -256,6 +256,9 @@ class _Toy:
     def normal_equations(self, values):
         return self.h, self.g
 
+    def linearize(self, values):
+        return DenseLinearization(self.h, self.g, self.blocks)
+
     def optimizer(self, **params) -> BatchOptimizer:
         values = gtsam.Values()
         values.insert(7, np.zeros(2))
@@ -319,3 +322,102 @@ def test_engine_argument():
     robot = {"base_H_tool": np.linalg.inv(middles), "rotation_sigma": 1e-3, "translation_sigma": 1e-4}  # general problem
     with pytest.raises(InputError, match="engine"):
         solve_chain(*args, **kwargs, robot=robot, setup="moving", engine="batch")
+
+
+# ------------------------------------------------------------------------------------------------- general problem
+def _general_problems():
+    """calibrate() arguments for the three kinds of general problem: robot-pose variables, intrinsics, extension."""
+    from _scenes import exp_so3
+
+    from graphcal.camera import DivisionCamera
+    from graphcal.point_sensor import PointSensor
+    from graphcal.problem import HandEyeProblem
+
+    out = {}
+    for setup in ("moving", "stationary"):
+        scene = make_scene(setup, num_images=15, pixel_noise=0.2, seed=21)
+        rng = np.random.default_rng(5)
+        robot = scene.problem.base_H_tool.copy()
+        for h in robot:
+            h[:3, :3] = h[:3, :3] @ exp_so3(rng.normal(0, np.radians(0.1), 3))
+            h[:3, 3] += rng.normal(0, 0.001, 3)
+        p = HandEyeProblem(setup, scene.problem.camera, scene.problem.observations, robot)
+        out[f"robot noise, {setup}"] = (p, {"robot_noise": (np.radians(0.1), 0.001), "estimate_robot_noise": True})
+    scene = make_scene("moving", num_images=12, pixel_noise=0.2, seed=22)
+    c = scene.problem.camera
+    wrong = DivisionCamera(focus=c.focus * 1.01, kappa=c.kappa * 0.9, sx=c.sx, sy=c.sy, cx=c.cx + 3, cy=c.cy - 2,
+                           width=c.width, height=c.height)  # fmt: skip
+    p = HandEyeProblem("moving", wrong, scene.problem.observations, scene.problem.base_H_tool)
+    out["intrinsics"] = (p, {"refine_intrinsics": True})
+    sensor_truth = scene.truth["cam_H_tool"].copy()
+    sensor_truth[:3, 3] += [0.02, 0.0, 0.01]
+    pts = [o.points_cal for o in scene.problem.observations]
+    meas = [o.points_cal @ (sensor_truth @ np.linalg.inv(scene.truth["cam_H_tool"]) @ cc)[:3, :3].T
+            + (sensor_truth @ np.linalg.inv(scene.truth["cam_H_tool"]) @ cc)[:3, 3]
+            for o, cc in zip(scene.problem.observations, scene.cam_H_cal)]  # fmt: skip
+    sensor = PointSensor("s_H_tool", pts, meas, perturb(sensor_truth, 3.0, 10.0, np.random.default_rng(2)), sigma=1e-3)
+    out["extension"] = (scene.problem, {"extensions": [sensor]})
+    return out
+
+
+@pytest.mark.parametrize("name", list(_general_problems()))
+def test_general_problem_graph_lm_reaches_gtsams_minimum(name, monkeypatch):
+    """The general problem runs graphcal's LM on gtsam's linearisation of the graph; gtsam's LM gives the same."""
+    import graphcal.calibration as calibration
+    from graphcal.calibration import calibrate
+
+    problem, kwargs = _general_problems()[name]
+    ours = calibrate(problem, pixel_sigma=0.2, **kwargs)
+    solve = calibration.solve_chain
+    monkeypatch.setattr(calibration, "solve_chain", lambda *a, **k: solve(*a, **k, engine="gtsam"))
+    ref = calibrate(problem, pixel_sigma=0.2, **kwargs)
+    assert ours.converged and ref.converged
+    assert ours.iterations == ref.iterations
+    for frame in ours.poses:
+        np.testing.assert_allclose(ours.poses[frame], ref.poses[frame], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(ours.history_pixels, ref.history_pixels, rtol=1e-9)
+    if "robot" in name:
+        assert ours.robot["rotation_sigma"] == pytest.approx(ref.robot["rotation_sigma"], rel=1e-6)
+        assert ours.robot["translation_sigma"] == pytest.approx(ref.robot["translation_sigma"], rel=1e-6)
+    if name == "intrinsics":
+        for k, v in ours.intrinsics["refined"].items():
+            assert v == pytest.approx(ref.intrinsics["refined"][k], rel=1e-9, abs=1e-12)
+    if name == "extension":
+        np.testing.assert_allclose(ours.extensions["s_H_tool"]["pose"], ref.extensions["s_H_tool"]["pose"], atol=1e-9)
+
+
+def test_graph_linearization_is_gtsams_dense_system():
+    """GraphLinearization's diagonal, damped step and linear decrease against gtsam's dense Hessian of the graph."""
+    from graphcal.optimizer import GraphLinearization
+
+    problem, kwargs = _general_problems()["robot noise, moving"]
+    from graphcal.calibration import calibrate
+
+    solution = calibrate(problem, pixel_sigma=0.2, robot_noise=kwargs["robot_noise"])
+    graph, values = solution.solution.graph, solution.solution.values
+    # Away from the minimum, so that the step is not ~0.
+    moved = values.retract(_zero_except(values, X_KEY, np.array([0.01, -0.02, 0.01, 0.003, 0.002, -0.004])))
+    lin = graph.linearize(moved)
+    zero = moved.zeroVectors()
+    keys = list(moved.keys())
+    dims = {k: zero.at(k).size for k in keys}
+    ordering = gtsam.Ordering()
+    for k in keys:
+        ordering.push_back(k)
+    h, eta = lin.hessian(ordering)  # eta = -J^T r
+    model = GraphLinearization(lin, dims)
+    np.testing.assert_allclose(model.diagonal(), np.diag(h), rtol=1e-10)
+    damping = 1e-3 * np.clip(np.diag(h), 1e-6, 1e32)
+    delta, change = model.step(damping)
+    ref = np.linalg.solve(h + np.diag(damping), eta)
+    got = np.concatenate([delta.at(k) for k in keys])
+    np.testing.assert_allclose(got, ref, rtol=1e-7, atol=1e-9 * np.abs(ref).max())
+    assert change == pytest.approx(float(eta @ ref) - 0.5 * float(ref @ h @ ref), rel=1e-7)
+    assert change > 0
+
+
+def _zero_except(values, key, vec):
+    zero, out = values.zeroVectors(), gtsam.VectorValues()
+    for k in values.keys():
+        out.insert(k, vec if k == key else zero.at(k))
+    return out
