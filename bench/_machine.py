@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import platform
+import subprocess
 from pathlib import Path
+
+_REPO = Path(__file__).resolve().parent.parent
 
 
 def cpu_model() -> str:
@@ -23,3 +26,17 @@ def load_average() -> str:
         return " ".join(Path("/proc/loadavg").read_text().split()[:3])
     except OSError:
         return "?"
+
+
+def git_state(root: Path = _REPO) -> str:
+    """'graphcal at commit <hash>, clean' or '..., with uncommitted changes in <files>' ('git state unknown' without
+    git): which code a benchmark measured."""
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True,
+                              check=True).stdout.strip()  # fmt: skip
+        status = subprocess.run(["git", "status", "--porcelain", "--", "graphcal"], cwd=root, capture_output=True,
+                                text=True, check=True).stdout  # fmt: skip
+    except (OSError, subprocess.CalledProcessError):
+        return "git state unknown"
+    dirty = [line[3:] for line in status.splitlines() if line.strip()]
+    return f"graphcal at commit {head}" + (f", with uncommitted changes in {', '.join(dirty)}" if dirty else ", clean")

@@ -61,7 +61,7 @@ the ratio is printed there to show how much the robot noise adds.
 
 from __future__ import annotations
 
-from _machine import cpu_model  # noqa: E402  (bench/ is the script's folder)
+from _machine import cpu_model, git_state  # noqa: E402  (bench/ is the script's folder)
 import argparse
 import importlib.metadata
 import math
@@ -608,19 +608,6 @@ def _short(text: str, n: int = 110) -> str:
     return text if len(text) <= n else text[: n - 3] + "..."
 
 
-def _git_state() -> str:
-    import subprocess
-
-    root = _HERE.parent
-    try:
-        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--", "graphcal"], cwd=root, capture_output=True, text=True, check=True).stdout.split("\n")
-        dirty = [line[3:] for line in dirty if line.strip()]
-    except (OSError, subprocess.CalledProcessError):
-        return "git state unknown"
-    return f"graphcal at commit {head}" + (f", with uncommitted changes in {', '.join(dirty)}" if dirty else ", clean")
-
-
 def machine() -> list[str]:
     cpu = cpu_model()
     return [
@@ -628,7 +615,7 @@ def machine() -> list[str]:
         f"- Python {platform.python_version()}, numpy {np.__version__}, gtsam {importlib.metadata.version('gtsam')}, "
         f"OpenCV {cv2.__version__}, graphcal {graphcal.__version__}; single-threaded (OMP_NUM_THREADS=1, "
         "cv2.setNumThreads(1))",
-        f"- {_git_state()}",
+        f"- {git_state()}",
     ]
 
 

@@ -42,13 +42,12 @@ for an honest covariance the mean is the dimension (6), and over 200 trials its 
 
 from __future__ import annotations
 
-from _machine import cpu_model, load_average  # noqa: E402  (bench/ is the script's folder)
+from _machine import cpu_model, git_state, load_average  # noqa: E402  (bench/ is the script's folder)
 import argparse
 import importlib.metadata
 import math
 import os
 import platform
-import subprocess
 import sys
 import time
 import warnings
@@ -429,13 +428,7 @@ def stereo_robot_tables(rows) -> list[str]:
 
 def machine(args, argv) -> list[str]:
     cpu = cpu_model()
-    try:
-        root = _HERE.parent
-        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--", "graphcal"], cwd=root, capture_output=True, text=True).stdout
-        git = f"graphcal at commit {head}" + (", with uncommitted changes in graphcal/" if dirty.strip() else ", graphcal/ clean")
-    except OSError:
-        git = "git state unknown"
+    git = git_state()
     load = load_average()
     return [
         f"- machine: {os.cpu_count()} CPUs (nproc), {cpu}, {platform.system()} {platform.release()}; load average at "
