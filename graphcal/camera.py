@@ -108,6 +108,16 @@ def _as_array(values: Any, parameter: str, columns: int) -> np.ndarray:
     return arr
 
 
+def _check_planes(x, y, z) -> None:
+    """project_planes' input: three 1-D float arrays of one length, or InputError (values are not checked: hot path)."""
+    arrays = (x, y, z)
+    if not all(isinstance(a, np.ndarray) and a.ndim == 1 and a.dtype == np.float64 for a in arrays):
+        got = [getattr(a, "shape", type(a).__name__) for a in arrays]
+        raise InputError("x, y, z", f"must be three 1-D float64 arrays (one coordinate each), got {got}")
+    if not x.shape == y.shape == z.shape:
+        raise InputError("x, y, z", f"must have one length, got {x.size}, {y.size}, {z.size}")
+
+
 def _raise_invalid(parameter: str, bad: np.ndarray, what: str) -> None:
     n_bad = int(bad.sum())
     first = int(np.argmax(bad))
@@ -373,7 +383,7 @@ class CameraModel(ABC):
         """
 
     def project_planes(self, x: np.ndarray, y: np.ndarray, z: np.ndarray, jacobian: bool = False):
-        """Project points given as coordinate arrays (the layout of the solver's batch), without checks.
+        """Project points given as coordinate arrays (the layout of the solver's batch), without projection checks.
 
         Parameters
         ----------
@@ -391,6 +401,7 @@ class CameraModel(ABC):
         valid : (K,) ndarray of bool or None
             As :meth:`valid_mask`; None when every point is valid. Invalid points get finite meaningless values.
         """
+        _check_planes(x, y, z)
         pts = np.stack((x, y, z), axis=1)
         if jacobian:
             pix, jac = self.project_with_jacobian(pts, check=False)
@@ -610,6 +621,7 @@ class _HalconCamera(CameraModel):
         return pix, J
 
     def project_planes(self, x, y, z, jacobian: bool = False):
+        _check_planes(x, y, z)
         pix = np.empty((2, x.size))
         jac = np.empty((6, x.size)) if jacobian else None
         u, v, zok = self._project_into(x, y, z, False, pix[0], pix[1], None if jac is None else tuple(jac))

@@ -205,6 +205,17 @@ def test_project_planes_is_project_with_jacobian_in_the_batch_layout(camera):
     np.testing.assert_array_equal(np.ones(len(p), bool) if valid_only is None else valid_only, ref_valid)
 
 
+@pytest.mark.parametrize("camera", [DivisionCamera(**DIV), PinholeCamera(K_CV, DIST_CV, W, H)], ids=["halcon", "default"])
+def test_project_planes_names_bad_coordinate_arrays(camera):
+    x = np.array([0.01, 0.02])
+    with pytest.raises(InputError, match=r"x, y, z: must have one length, got 2, 2, 3"):
+        camera.project_planes(x, x, np.array([0.3, 0.4, 0.5]))
+    with pytest.raises(InputError, match=r"x, y, z: must be three 1-D float64 arrays"):
+        camera.project_planes(x, x, [0.3, 0.4])
+    with pytest.raises(InputError, match=r"x, y, z: must be three 1-D float64 arrays"):
+        camera.project_planes(x[None], x[None], np.array([[0.3, 0.4]]))
+
+
 def test_points_behind_the_camera_raise_and_check_false_stays_finite():
     cam = DivisionCamera(**DIV)
     p = np.array([[0.0, 0.0, 1.0], [0.1, 0.0, -0.5], [0.0, 0.1, 0.0], [0.01, 0.02, 0.4]])
