@@ -1119,7 +1119,7 @@ KNOWN_SETS: dict = {
         "camera": {"format": "rct_intrinsics", "file": "camera_intr_calibrated.yaml"},
         "notes": [
             "camera: camera_intr_calibrated.yaml, as RCT's examples use",
-            "10 of the 16 images are not in the folder (size budget): they are reported and skipped",
+            "images/2.png shows only 4 ChArUco corners: it is reported and left out",
             "wrist_to_target_guess is not used: RCT's ChArUco frame (older OpenCV) may differ from graphcal's",
         ],
     },

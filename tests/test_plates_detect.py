@@ -336,10 +336,15 @@ def test_real_rct_charuco(data_dir):
     target = yaml.safe_load((folder / "target.yaml").read_text())["target_finder"]
     board = CharucoBoard(target["cols"], target["rows"], target["chessboard_dim"], target["aruco_marker_dim"], target["dictionary"])
     images = sorted((folder / "images").glob("*.png"), key=lambda p: int(p.stem))
-    assert len(images) == 6
+    assert len(images) == 16
+    # SOURCE.md: image 2 shows only 4 ChArUco corners, too few for the board's minimum.
+    assert board.detect(cv2.imread(str(folder / "images" / "2.png")), cam) is None
+    images = [p for p in images if p.stem != "2"]
     found = _detect_all(board, cam, images)
     for path, obs, _, rms in found:
-        assert obs.num_points >= 20, (path.name, obs.num_points)
+        # The six images that show the whole board give all 24 inner corners; the others show part of it.
+        full = path.stem in {"0", "3", "8", "10", "11", "13"}
+        assert obs.num_points == 24 if full else 9 <= obs.num_points < 24, (path.name, obs.num_points)
         assert rms < 1.2, (path.name, rms)
     robot = [_rct_pose(folder / "poses" / f"{p.stem}.yaml") for p, *_ in found]
     poses = [pose for _, _, pose, _ in found]

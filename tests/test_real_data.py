@@ -28,7 +28,7 @@ EXPECTED = {
     "rct_test_set_10x10_eye_in_hand": ("moving", 15, 15, "marks"),
     "visp_franka_eye_in_hand_2025": ("moving", 8, 8, "marks"),
     "visp_franka_eye_to_hand_2025": ("stationary", 8, 8, "marks"),
-    "rct_test_set_charuco_static_camera": ("stationary", 16, 6, "marks"),
+    "rct_test_set_charuco_static_camera": ("stationary", 16, 15, "marks"),
     "tabb_rwhe_dataset1": ("moving", 88, 88, "poses"),
     "moveit_calibration_eye_to_hand_poses": ("stationary", 50, 50, "poses"),
     "camodocal_example_eye_to_hand": ("stationary", 42, 42, "poses"),
@@ -76,16 +76,16 @@ def test_every_set_loads_and_calibrates_end_to_end(data_dir, name):
         assert result.pose_sigmas_estimated and math.degrees(rot) < 5 and trans < 0.01, (math.degrees(rot), trans)
 
 
-def test_charuco_set_reports_the_missing_images_by_name(data_dir):
+def test_charuco_set_reports_the_unusable_image_by_name(data_dir):
     ds = dataset(data_dir, "rct_test_set_charuco_static_camera")
-    missing = [n for _, n, _ in ds.failures]
-    assert missing == [f"images/{i}.png" for i in (1, 2, 4, 5, 6, 7, 9, 12, 14, 15)]
-    assert all(reason == "image file not found" for _, _, reason in ds.failures)
-    assert [ds.image_names[i] for i in ds.used_images()] == [f"images/{i}.png" for i in (0, 3, 8, 10, 11, 13)]
-    # the poses stay paired with their images: image k uses poses/k.yaml
+    # SOURCE.md: image 2 shows only 4 ChArUco corners; it is reported by name and left out.
+    assert [(i, n) for i, n, _ in ds.failures] == [(2, "images/2.png")]
+    assert "not found" in ds.failures[0][2]
+    assert [ds.image_names[i] for i in ds.used_images()] == [f"images/{i}.png" for i in range(16) if i != 2]
+    # the poses stay paired with their images: image k uses poses/k.yaml (problem image 2 is images/3.png)
     from graphcal.io.formats import read_rct_pose
 
-    np.testing.assert_allclose(ds.problem().base_H_tool[1], read_rct_pose(ds.folder / "poses" / "3.yaml"), atol=1e-12)
+    np.testing.assert_allclose(ds.problem().base_H_tool[2], read_rct_pose(ds.folder / "poses" / "3.yaml"), atol=1e-12)
 
 
 def test_visp_2022_leave_one_out_beats_park_twice(data_dir, record_property):
