@@ -32,10 +32,12 @@ def git_state(root: Path = _REPO) -> str:
     """'graphcal at commit <hash>, clean' or '..., with uncommitted changes in <files>' ('git state unknown' without
     git): which code a benchmark measured."""
     try:
-        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True,
-                              check=True).stdout.strip()  # fmt: skip
-        status = subprocess.run(["git", "status", "--porcelain", "--", "graphcal"], cwd=root, capture_output=True,
-                                text=True, check=True).stdout  # fmt: skip
+        head = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True, check=True
+        ).stdout.strip()
+        status = subprocess.run(
+            ["git", "status", "--porcelain", "--", "graphcal"], cwd=root, capture_output=True, text=True, check=True
+        ).stdout
     except (OSError, subprocess.CalledProcessError):
         return "git state unknown"
     dirty = [line[3:] for line in status.splitlines() if line.strip()]

@@ -61,7 +61,6 @@ the ratio is printed there to show how much the robot noise adds.
 
 from __future__ import annotations
 
-from _machine import cpu_model, git_state  # noqa: E402  (bench/ is the script's folder)
 import argparse
 import importlib.metadata
 import math
@@ -72,19 +71,21 @@ import time
 import warnings
 from pathlib import Path
 
+from _machine import cpu_model, git_state  # noqa: E402  (bench/ is the script's folder)
+
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import cv2  # noqa: E402
-import gtsam  # noqa: E402
 import numpy as np  # noqa: E402
 
 _HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(_HERE.parent))
 sys.path.insert(0, str(_HERE))
 
-import graphcal  # noqa: E402
 from crlb import crlb_summary, fisher_information, tangent_error  # noqa: E402
+
+import graphcal  # noqa: E402
 from graphcal import HandEyeProblem, Observation, PinholeCamera, calibrate  # noqa: E402
 from graphcal.synthetic import halcon_plate_points  # noqa: E402
 
@@ -211,7 +212,9 @@ def _eigen_random_direction(rng) -> np.ndarray:
 def koide_scene(rng, setup: str) -> Scene:
     K = np.array([[300.0, 0.0, 320.0], [0.0, 300.0, 240.0], [0.0, 0.0, 1.0]])
     rows, cols, pitch = 7, 5, 0.1
-    points = np.array([[(i - (rows - 1) / 2) * pitch, (j - (cols - 1) / 2) * pitch, 0.0] for i in range(rows) for j in range(cols)])
+    points = np.array(
+        [[(i - (rows - 1) / 2) * pitch, (j - (cols - 1) / 2) * pitch, 0.0] for i in range(rows) for j in range(cols)]
+    )
     world_H_obj = _transform(np.eye(3), [1.0, 0.0, 0.0])
     trans = rng.normal(0.0, 0.3)
     angle = math.radians(rng.normal(0.0, 90.0))
@@ -265,7 +268,8 @@ def industrial_scene(rng, setup: str) -> Scene:
         # Eye-to-hand: camera 0.9 m above the table looking down (yawed, a few degrees off vertical), plate on
         # the flange (tool_H_cal drawn like the moving camera's tool_H_cam).
         base_H_cam = _transform(
-            _rot([0, 0, 1], math.radians(rng.uniform(-180, 180))) @ _rot(horizontal, math.radians(rng.uniform(0, 5)))
+            _rot([0, 0, 1], math.radians(rng.uniform(-180, 180)))
+            @ _rot(horizontal, math.radians(rng.uniform(0, 5)))
             @ _rot([1, 0, 0], math.pi),
             [rng.uniform(0.4, 0.7), rng.uniform(-0.3, 0.3), 0.9],
         )
@@ -363,8 +367,15 @@ def _errors(scene: Scene, X, Z) -> dict:
     }
 
 
-def run_point(scene: Scene, noise: TrialNoise, F1: np.ndarray, pixel_sigma: float, trans_m: float, rot_rad: float,
-              eiv: bool = False) -> dict:
+def run_point(
+    scene: Scene,
+    noise: TrialNoise,
+    F1: np.ndarray,
+    pixel_sigma: float,
+    trans_m: float,
+    rot_rad: float,
+    eiv: bool = False,
+) -> dict:
     """All methods on one noisy data set. F1 is the Fisher information at 1 px."""
     pixels = scene.pixels + pixel_sigma * noise.pixel
     base_H_tool = noise.robot(scene.base_H_tool, trans_m, rot_rad)
@@ -426,8 +437,14 @@ def run_trial(args) -> dict:
         eiv = OPTIONS["eiv"] and (sweep != "pixel" or level == ROBOT_SWEEP_PIXEL_NOISE)
         results[(sweep, level)] = run_point(scene, noise, F1, pix, tr, rot, eiv=eiv)
     caught, _graphcal.warnings[:] = list(_graphcal.warnings), []
-    return {"geometry": geometry, "setup": setup, "trial": trial, "bound_1px": bound, "results": results,
-            "warnings": caught}
+    return {
+        "geometry": geometry,
+        "setup": setup,
+        "trial": trial,
+        "bound_1px": bound,
+        "results": results,
+        "warnings": caught,
+    }
 
 
 def self_check(seed: int) -> list[str]:
@@ -443,8 +460,12 @@ def self_check(seed: int) -> list[str]:
             for m, e in r["errors"].items():
                 worst[m] = max(e["x_rot_deg"], e["z_rot_deg"]), max(e["x_trans_mm"], e["z_trans_mm"])
             F = fisher_information(scene.K, None, scene.points, scene.middles, scene.X, scene.Z)
-            names = HandEyeProblem(scene.setup, PinholeCamera(scene.K, np.zeros(5), scene.width, scene.height),
-                                   [Observation(scene.points, p) for p in scene.pixels], scene.base_H_tool).unknown_names
+            names = HandEyeProblem(
+                scene.setup,
+                PinholeCamera(scene.K, np.zeros(5), scene.width, scene.height),
+                [Observation(scene.points, p) for p in scene.pixels],
+                scene.base_H_tool,
+            ).unknown_names
             # graphcal started at the truth (its closed form is not under test here): its information there.
             start = {names[0]: scene.X, names[1]: scene.Z}
             try:
@@ -455,8 +476,10 @@ def self_check(seed: int) -> list[str]:
                 # estimate, and so the information, by ~1e-6 only.
                 jitter = 1e-3 * np.random.default_rng(1).normal(size=scene.pixels.shape)
                 _, _, res = _graphcal(scene, scene.pixels + jitter, scene.base_H_tool, 1.0, start=start)
-                rel = (f"{float(np.abs(res.solution.information - F).max() / np.abs(F).max()):.1e} (with 1e-3 px of "
-                       f"noise: on the exact marks calibrate started at the truth raised {type(exc).__name__}: {exc})")
+                rel = (
+                    f"{float(np.abs(res.solution.information - F).max() / np.abs(F).max()):.1e} (with 1e-3 px of "
+                    f"noise: on the exact marks calibrate started at the truth raised {type(exc).__name__}: {exc})"
+                )
             bad = [m for m, (a, b) in worst.items() if a > 1e-6 or b > 1e-3]
             ok = worst.values()
             lines.append(
@@ -483,7 +506,9 @@ def _fmt(v: float) -> str:
 def collect(trials: list[dict], geometry: str, setup: str, key) -> dict:
     """method -> metric -> array over trials (NaN where the method failed), plus nees array, failures."""
     rows = [t for t in trials if t["geometry"] == geometry and t["setup"] == setup]
-    ran = any(EIV in t["results"][key]["errors"] or any(f[0] == EIV for f in t["results"][key]["failures"]) for t in rows)
+    ran = any(
+        EIV in t["results"][key]["errors"] or any(f[0] == EIV for f in t["results"][key]["failures"]) for t in rows
+    )
     methods = METHODS + ((EIV,) if ran else ())
     out = {m: {k: [] for k in METRICS} for m in methods}
     nees, fails = [], {m: 0 for m in methods}
@@ -508,8 +533,10 @@ def _stat(a: np.ndarray, q: float) -> float:
 
 
 def error_table(trials, geometry, setup, sweep, levels, unit) -> list[str]:
-    lines = [f"| {unit} | method | " + " | ".join(METRIC_LABELS[k] for k in METRICS) + " | failed |",
-             "|---|---|" + "---|" * len(METRICS) + "---|"]
+    lines = [
+        f"| {unit} | method | " + " | ".join(METRIC_LABELS[k] for k in METRICS) + " | failed |",
+        "|---|---|" + "---|" * len(METRICS) + "---|",
+    ]
     for level in levels:
         c = collect(trials, geometry, setup, (sweep, level))
         for m in c["methods"]:
@@ -527,8 +554,11 @@ def _ratio_cell(nees: np.ndarray) -> str:
 
 
 def efficiency_table(trials, geometry, setup, cfg) -> list[str]:
-    head = ("| pixel σ | trials | e^T F e / 12 (mean ± SE) | "
-            + " | ".join(f"best OpenCV / graphcal, {METRIC_LABELS[k]} (median)" for k in METRICS) + " |")
+    head = (
+        "| pixel σ | trials | e^T F e / 12 (mean ± SE) | "
+        + " | ".join(f"best OpenCV / graphcal, {METRIC_LABELS[k]} (median)" for k in METRICS)
+        + " |"
+    )
     lines = [head, "|---|---|---|" + "---|" * len(METRICS)]
     pooled = []
     for level in cfg["pixel"]:
@@ -536,14 +566,18 @@ def efficiency_table(trials, geometry, setup, cfg) -> list[str]:
         if EFFICIENCY_RANGE[0] <= level <= EFFICIENCY_RANGE[1]:
             pooled.append(c["nees"])
         cells = ["–"] * len(METRICS) if level == 0 else _best_ratio_cells(c)
-        lines.append(f"| {_fmt(level)} | {c['n']} | {_ratio_cell(c['nees']) if level > 0 else '–'} | " + " | ".join(cells) + " |")
+        lines.append(
+            f"| {_fmt(level)} | {c['n']} | {_ratio_cell(c['nees']) if level > 0 else '–'} | " + " | ".join(cells) + " |"
+        )
     if pooled:
         # The levels share each trial's noise draw (common random numbers), so they are not independent samples:
         # average each trial over the levels first, then take the mean and its standard error over the trials.
         per_trial = np.nanmean(np.stack(pooled), axis=0) if len(pooled) > 1 else pooled[0]
         lo, hi = EFFICIENCY_RANGE
-        lines.append(f"| pooled {_fmt(lo)}–{_fmt(hi)} (per-trial mean over the levels) | {np.isfinite(per_trial).sum()} | "
-                     f"{_ratio_cell(per_trial)} | " + " | ".join("" for _ in METRICS) + " |")
+        lines.append(
+            f"| pooled {_fmt(lo)}–{_fmt(hi)} (per-trial mean over the levels) | {np.isfinite(per_trial).sum()} | "
+            f"{_ratio_cell(per_trial)} | " + " | ".join("" for _ in METRICS) + " |"
+        )
     return lines
 
 
@@ -564,8 +598,12 @@ def robot_ratio_table(trials, geometry, setup, cfg) -> list[str]:
     labels = [f"best OpenCV / graphcal, {METRIC_LABELS[k]}" for k in METRICS]
     if eiv:
         labels += [f"best OpenCV / {EIV}, {METRIC_LABELS[k]}" for k in METRICS]
-    lines = [f"| robot noise (at {ROBOT_SWEEP_PIXEL_NOISE} px) | e^T F e / 12 (pixel-only bound, not a bound here) | "
-             + " | ".join(labels) + " |", "|---|---|" + "---|" * len(labels)]
+    lines = [
+        f"| robot noise (at {ROBOT_SWEEP_PIXEL_NOISE} px) | e^T F e / 12 (pixel-only bound, not a bound here) | "
+        + " | ".join(labels)
+        + " |",
+        "|---|---|" + "---|" * len(labels),
+    ]
     for sweep, level, label in points:
         c = collect(trials, geometry, setup, (sweep, level))
         cells = _best_ratio_cells(c) + (_best_ratio_cells(c, EIV) if eiv else [])
@@ -585,12 +623,23 @@ def bound_table(trials, geometry, setup, level: float) -> list[str]:
     lines = ["| | " + " | ".join(METRIC_LABELS[k] for k in METRICS) + " |", "|---|" + "---|" * len(METRICS)]
     g = c["errors"]["graphcal"]
     lines.append("| graphcal, RMS | " + " | ".join(_fmt(float(np.sqrt(np.nanmean(g[k] ** 2)))) for k in METRICS) + " |")
-    lines.append("| CRLB, RMS (root of the mean block trace of F^-1) | "
-                 + " | ".join(_fmt(level * float(np.sqrt(np.mean([t["bound_1px"][k] ** 2 for t in rows])))) for k in METRICS) + " |")
-    lines.append("| graphcal, median / 95th pct | "
-                 + " | ".join(f"{_fmt(_stat(g[k], 50))} / {_fmt(_stat(g[k], 95))}" for k in METRICS) + " |")
-    lines.append(f"| CRLB, median / 95th pct (N(0, F^-1), {BOUND_DRAWS} draws per trial) | "
-                 + " | ".join(f"{_fmt(level * bound_median(rows, k))} / {_fmt(level * bound_median(rows, k, 95))}" for k in METRICS) + " |")
+    lines.append(
+        "| CRLB, RMS (root of the mean block trace of F^-1) | "
+        + " | ".join(_fmt(level * float(np.sqrt(np.mean([t["bound_1px"][k] ** 2 for t in rows])))) for k in METRICS)
+        + " |"
+    )
+    lines.append(
+        "| graphcal, median / 95th pct | "
+        + " | ".join(f"{_fmt(_stat(g[k], 50))} / {_fmt(_stat(g[k], 95))}" for k in METRICS)
+        + " |"
+    )
+    lines.append(
+        f"| CRLB, median / 95th pct (N(0, F^-1), {BOUND_DRAWS} draws per trial) | "
+        + " | ".join(
+            f"{_fmt(level * bound_median(rows, k))} / {_fmt(level * bound_median(rows, k, 95))}" for k in METRICS
+        )
+        + " |"
+    )
     return lines
 
 
@@ -650,8 +699,15 @@ def plot(trials, geometry, setup, cfg, path: Path) -> None:
                 ax.plot(levels, stats[m][k], label=m, **styles[m])
             if sweep == "pixel":
                 med = bound_median(rows_, k)
-                ax.plot(levels, [lv * med for lv in levels], color="tab:olive", ls="--", lw=2, zorder=5,
-                        label="CRLB (median of N(0, F^-1))")
+                ax.plot(
+                    levels,
+                    [lv * med for lv in levels],
+                    color="tab:olive",
+                    ls="--",
+                    lw=2,
+                    zorder=5,
+                    label="CRLB (median of N(0, F^-1))",
+                )
                 ax.set_xscale("log")
             ax.set_yscale("log")
             ax.grid(True, which="both", alpha=0.3)
@@ -661,8 +717,10 @@ def plot(trials, geometry, setup, cfg, path: Path) -> None:
     if EIV in axes[0][1].get_legend_handles_labels()[1]:
         axes[0][1].legend(fontsize=8, ncol=2)
     n = len(rows_)
-    fig.suptitle(f"graphcal vs OpenCV, {geometry} geometry, {setup} camera: median errors over {n} trials "
-                 "(X = camera pose, Z = plate pose)")
+    fig.suptitle(
+        f"graphcal vs OpenCV, {geometry} geometry, {setup} camera: median errors over {n} trials "
+        "(X = camera pose, Z = plate pose)"
+    )
     fig.tight_layout(rect=(0, 0, 1, 0.97))
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=90)
@@ -680,8 +738,11 @@ def main(argv=None) -> int:
     ap.add_argument("--geometries", default=",".join(GEOMETRIES))
     ap.add_argument("--setups", default="moving", help="comma list of moving, stationary")
     ap.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
-    ap.add_argument("--eiv", action="store_true",
-                    help=f"also {EIV} (calibrate with estimate_robot_noise=True) at the robot-noise points (slow)")
+    ap.add_argument(
+        "--eiv",
+        action="store_true",
+        help=f"also {EIV} (calibrate with estimate_robot_noise=True) at the robot-noise points (slow)",
+    )
     ap.add_argument("--plot-dir", type=Path, default=None, help="where the PNGs go (default bench/plots for --full)")
     args = ap.parse_args(argv)
     cfg = dict(QUICK if args.quick else FULL)
@@ -704,8 +765,11 @@ def main(argv=None) -> int:
     print(f"Command: `.venv/bin/python bench/accuracy.py {' '.join(argv if argv is not None else sys.argv[1:])}`\n")
     print("\n".join(machine()))
     extra = f"; with {EIV}" if args.eiv else ""
-    print(f"- seed {args.seed}; {cfg['trials']} trials per point{extra}; pixel noise {list(cfg['pixel'])} px; robot noise at "
-          f"{ROBOT_SWEEP_PIXEL_NOISE} px: translation {list(cfg['trans_mm'])} mm, rotation {list(cfg['rot_deg'])} °")
+    print(
+        f"- seed {args.seed}; {cfg['trials']} trials per point{extra}; pixel noise {list(cfg['pixel'])} px; robot "
+        "noise at "
+        f"{ROBOT_SWEEP_PIXEL_NOISE} px: translation {list(cfg['trans_mm'])} mm, rotation {list(cfg['rot_deg'])} °"
+    )
     print("\nSelf-check on noise-free data:\n")
     print("\n".join(self_check(args.seed)))
     sys.stdout.flush()
@@ -728,10 +792,12 @@ def main(argv=None) -> int:
             fails = [f for t in rows for r in t["results"].values() for f in r["failures"]]
             warns = [w for t in rows for w in t["warnings"]]
             print(f"\n## {g} geometry, {s} camera\n")
-            print(f"graphcal: median solve {1e3 * np.median(gsec):.0f} ms (start values included); "
-                  f"{nonconv} of {len(gsec)} solves returned but not flagged converged; method failures: "
-                  f"{len(fails)}{' (' + '; '.join(sorted({f'{m}: {w}' for m, w in fails})[:5]) + ')' if fails else ''}; "
-                  f"graphcal warnings: {len(warns)}{' (e.g. ' + _short(warns[0]) + ')' if warns else ''}\n")
+            print(
+                f"graphcal: median solve {1e3 * np.median(gsec):.0f} ms (start values included); "
+                f"{nonconv} of {len(gsec)} solves returned but not flagged converged; method failures: "
+                f"{len(fails)}{' (' + '; '.join(sorted({f'{m}: {w}' for m, w in fails})[:5]) + ')' if fails else ''}; "
+                f"graphcal warnings: {len(warns)}{' (e.g. ' + _short(warns[0]) + ')' if warns else ''}\n"
+            )
             for level in (0.2, 1.0):
                 if level in cfg["pixel"]:
                     print(f"### {level} px, exact robot poses (median / 95th percentile)\n")
@@ -747,8 +813,10 @@ def main(argv=None) -> int:
             print("\n".join(error_table(trials, g, s, "robot_trans", cfg["trans_mm"], "σ_t mm")) + "\n")
             print(f"### Robot rotation noise at {ROBOT_SWEEP_PIXEL_NOISE} px (median / 95th percentile)\n")
             print("\n".join(error_table(trials, g, s, "robot_rot", cfg["rot_deg"], "σ_r °")) + "\n")
-            print("Under robot noise: the ratio to the pixel-only bound, and best OpenCV / graphcal (medians; below 1 "
-                  "OpenCV is better):\n")
+            print(
+                "Under robot noise: the ratio to the pixel-only bound, and best OpenCV / graphcal (medians; below 1 "
+                "OpenCV is better):\n"
+            )
             print("\n".join(robot_ratio_table(trials, g, s, cfg)) + "\n")
             if plot_dir is not None:
                 suffix = "" if s == "moving" else f"_{s}"

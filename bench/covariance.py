@@ -33,7 +33,6 @@ Metrics, per case (setup x sigma x scale):
 
 from __future__ import annotations
 
-from _machine import cpu_model  # noqa: E402  (bench/ is the script's folder)
 import argparse
 import importlib.metadata
 import math
@@ -43,6 +42,8 @@ import sys
 import time
 import warnings
 from pathlib import Path
+
+from _machine import cpu_model  # noqa: E402  (bench/ is the script's folder)
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -116,8 +117,13 @@ def run_case(setup: str, sigma: float, trials: int, seed: int, num_images: int) 
     out["max_estimate_difference"] = 0.0
     t0 = time.perf_counter()
     for trial in range(trials):
-        rng = np.random.default_rng(np.random.SeedSequence([seed, SETUPS.index(setup), int(round(sigma * 1000)), trial]))
-        obs = [Observation(o.points_cal, o.pixels + rng.normal(0.0, sigma, o.pixels.shape)) for o in base.problem.observations]
+        rng = np.random.default_rng(
+            np.random.SeedSequence([seed, SETUPS.index(setup), int(round(sigma * 1000)), trial])
+        )
+        obs = [
+            Observation(o.points_cal, o.pixels + rng.normal(0.0, sigma, o.pixels.shape))
+            for o in base.problem.observations
+        ]
         problem = HandEyeProblem(setup, base.problem.camera, obs, base.problem.base_H_tool)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", GraphcalWarning)
@@ -128,23 +134,32 @@ def run_case(setup: str, sigma: float, trials: int, seed: int, num_images: int) 
                 out["not_converged"] += 1
             cov = res.covariance
             assert cov.scale == scale and cov.names == (plate_name, cam_name), (cov.scale, cov.names)
-            e_t = np.r_[tangent_error(res.poses[plate_name], base.truth[plate_name]),
-                        tangent_error(res.poses[cam_name], base.truth[cam_name])]  # fmt: skip
-            e_p = np.r_[parameter_error(res.poses[plate_name], base.truth[plate_name]),
-                        parameter_error(res.poses[cam_name], base.truth[cam_name])]  # fmt: skip
+            e_t = np.r_[
+                tangent_error(res.poses[plate_name], base.truth[plate_name]),
+                tangent_error(res.poses[cam_name], base.truth[cam_name]),
+            ]
+            e_p = np.r_[
+                parameter_error(res.poses[plate_name], base.truth[plate_name]),
+                parameter_error(res.poses[cam_name], base.truth[cam_name]),
+            ]
             rec = out[scale]
             rec["e_t"].append(e_t)
             rec["e_p"].append(e_p)
             rec["cov_t"].append(cov.tangent)
             rec["cov_p"].append(cov.parameters)
             rec["sigma_hat"].append(cov.pixel_sigma)
-        diff = max(np.abs(results["declared"].poses[n] - results["a-posteriori"].poses[n]).max() for n in (plate_name, cam_name))
+        diff = max(
+            np.abs(results["declared"].poses[n] - results["a-posteriori"].poses[n]).max()
+            for n in (plate_name, cam_name)
+        )
         out["max_estimate_difference"] = max(out["max_estimate_difference"], float(diff))
     out["seconds"] = time.perf_counter() - t0
     for scale in SCALES:
         out[scale] = {k: np.array(v) for k, v in out[scale].items()}
         out[scale]["stats"] = summarise(out[scale], trials)
-    out["truth_params"] = np.r_[matrix_to_pose_params(base.truth[plate_name], 0), matrix_to_pose_params(base.truth[cam_name], 0)]
+    out["truth_params"] = np.r_[
+        matrix_to_pose_params(base.truth[plate_name], 0), matrix_to_pose_params(base.truth[cam_name], 0)
+    ]
     out["names"] = (plate_name, cam_name)
     return out
 
@@ -187,8 +202,10 @@ def _in(v: float, lo: float, hi: float) -> str:
 
 def summary_table(cases: dict, trials: int) -> list[str]:
     lines = [
-        f"| setup | sigma px | scale | mean NEES tangent (SE) | mean NEES parameters (SE) | in [10.8, 13.2] | median NEES "
-        "| NEES > chi2(12) 95 % | ratio range tangent | ratio range parameters | all ratios within 20 % | max bias / sigma "
+        "| setup | sigma px | scale | mean NEES tangent (SE) | mean NEES parameters (SE) | in [10.8, 13.2] | median "
+        "NEES "
+        "| NEES > chi2(12) 95 % | ratio range tangent | ratio range parameters | all ratios within 20 % | max bias / "
+        "sigma "
         "| mean sigma_hat px |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
@@ -222,7 +239,7 @@ def parameter_table(cases: dict, setup: str, space: str) -> list[str]:
     for k in range(12):
         name = f"{plate if k < 6 else cam}.{labels[k % 6]}"
         is_rot = k % 6 < 3 if space == "t" else k % 6 >= 3
-        unit = ("mdeg" if is_rot else "um")
+        unit = "mdeg" if is_rot else "um"
         row = f"| {name} | {unit} |"
         for sigma in SIGMAS:
             case = cases[(setup, sigma)]
@@ -244,21 +261,28 @@ def _mark(r: float) -> str:
 
 def machine() -> list[str]:
     cpu = cpu_model()
+    import subprocess
+
     import cv2
     import scipy
-
-    import subprocess
 
     import graphcal
 
     where = Path(graphcal.__file__).resolve().parent.parent
     if where == _HERE.parent:
         try:
-            commit = subprocess.run(["git", "-C", str(where), "rev-parse", "--short", "HEAD"], capture_output=True,
-                                    text=True, check=True).stdout.strip()  # fmt: skip
-            dirty = subprocess.run(["git", "-C", str(where), "status", "--porcelain", "--", "graphcal"],
-                                   capture_output=True, text=True, check=True).stdout.strip()  # fmt: skip
-            source = f"this checkout at {commit}" + (", graphcal/ with uncommitted changes" if dirty else ", graphcal/ clean")
+            commit = subprocess.run(
+                ["git", "-C", str(where), "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
+            ).stdout.strip()
+            dirty = subprocess.run(
+                ["git", "-C", str(where), "status", "--porcelain", "--", "graphcal"],
+                capture_output=True,
+                text=True,
+                check=True,
+            ).stdout.strip()
+            source = f"this checkout at {commit}" + (
+                ", graphcal/ with uncommitted changes" if dirty else ", graphcal/ clean"
+            )
         except (OSError, subprocess.CalledProcessError):
             source = str(where)
     else:
@@ -289,8 +313,15 @@ def plot(cases: dict, path: Path) -> None:
                 continue
             for scale, colour in zip(SCALES, ("C0", "C1")):
                 nees = case[scale]["stats"]["t"]["nees"]
-                ax.hist(nees, bins=30, range=(0, 45), density=True, histtype="step", color=colour,
-                        label=f"{scale} (mean {nees.mean():.2f})")  # fmt: skip
+                ax.hist(
+                    nees,
+                    bins=30,
+                    range=(0, 45),
+                    density=True,
+                    histtype="step",
+                    color=colour,
+                    label=f"{scale} (mean {nees.mean():.2f})",
+                )
             ax.plot(x, stats.chi2.pdf(x, 12), "k--", label="chi-square(12)")
             ax.set_title(f"{setup} camera, {sigma:g} px, {len(nees)} trials")
             ax.set_xlabel("NEES (tangent)")
@@ -311,8 +342,12 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=NOISE_SEED, help="noise seed")
     ap.add_argument("--setups", default=",".join(SETUPS))
     ap.add_argument("--src", metavar="DIR", help="import graphcal from DIR (e.g. a `git archive` of a commit)")
-    ap.add_argument("--plot", type=Path, default=None, help="write the NEES histograms here (default for --full: "
-                    "bench/plots/covariance_nees.png)")  # fmt: skip
+    ap.add_argument(
+        "--plot",
+        type=Path,
+        default=None,
+        help="write the NEES histograms here (default for --full: bench/plots/covariance_nees.png)",
+    )
     args = ap.parse_args(argv)
     trials = args.trials or (50 if args.quick else 200)
     setups = [s for s in args.setups.split(",") if s]
@@ -320,25 +355,37 @@ def main(argv=None) -> int:
     print("# Covariance honesty\n")
     print("\n".join(machine()))
     cmd = "--quick" if args.quick else "--full"
-    print(f"- command: `.venv/bin/python bench/covariance.py {cmd}`" + (f" --trials {args.trials}" if args.trials else ""))
-    print(f"- {trials} trials per case, {args.images} images x 49 marks, geometry seed {GEOMETRY_SEED}, noise seed {args.seed}\n")
+    print(
+        f"- command: `.venv/bin/python bench/covariance.py {cmd}`" + (f" --trials {args.trials}" if args.trials else "")
+    )
+    print(
+        f"- {trials} trials per case, {args.images} images x 49 marks, geometry seed {GEOMETRY_SEED}, noise seed "
+        f"{args.seed}\n"
+    )
     cases = {}
     for setup in setups:
         for sigma in SIGMAS:
             case = run_case(setup, sigma, trials, args.seed, args.images)
             cases[(setup, sigma)] = case
-            print(f"<!-- {setup} {sigma:g} px: {case['seconds']:.1f} s, {case['warnings']} warnings, "
-                  f"{case['not_converged']} not converged, max |declared - a-posteriori| estimate "
-                  f"{case['max_estimate_difference']:.2e} -->")  # fmt: skip
+            print(
+                f"<!-- {setup} {sigma:g} px: {case['seconds']:.1f} s, {case['warnings']} warnings, "
+                f"{case['not_converged']} not converged, max |declared - a-posteriori| estimate "
+                f"{case['max_estimate_difference']:.2e} -->"
+            )
     print()
     print("\n".join(summary_table(cases, trials)))
     for setup in setups:
-        for space, title in (("t", "tangent space (Covariance.tangent)"), ("p", "pose parameters, type 0 (Covariance.parameters)")):
+        for space, title in (
+            ("t", "tangent space (Covariance.tangent)"),
+            ("p", "pose parameters, type 0 (Covariance.parameters)"),
+        ):
             print(f"\n## {setup} camera: ratio empirical / predicted sigma, {title}\n")
             print("\n".join(parameter_table(cases, setup, space)))
     band = 1.96 / math.sqrt(2 * (trials - 1))
-    print(f"\n95 % sampling band of an honest ratio at {trials} trials: 1 +- {band:.3f}; "
-          f"of an honest mean NEES: 12 +- {1.96 * math.sqrt(24 / trials):.2f}.")  # fmt: skip
+    print(
+        f"\n95 % sampling band of an honest ratio at {trials} trials: 1 +- {band:.3f}; "
+        f"of an honest mean NEES: 12 +- {1.96 * math.sqrt(24 / trials):.2f}."
+    )
     total_warn = sum(c["warnings"] for c in cases.values())
     total_nc = sum(c["not_converged"] for c in cases.values())
     print(f"GraphcalWarnings over all calibrations: {total_warn}; not converged: {total_nc}.")

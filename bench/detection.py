@@ -76,12 +76,18 @@ def _whole_object_in_view(obj, camera, pose, margin: float = 5.0) -> bool:
     if not camera.valid_mask(pts).all():
         return False
     px = camera.project(pts)
-    return bool(np.all(px >= margin) and np.all(px[:, 0] <= camera.width - 1 - margin) and np.all(px[:, 1] <= camera.height - 1 - margin))
+    return bool(
+        np.all(px >= margin)
+        and np.all(px[:, 0] <= camera.width - 1 - margin)
+        and np.all(px[:, 1] <= camera.height - 1 - margin)
+    )
 
 
 def views(obj, camera, n: int, seed: int) -> tuple[list[np.ndarray], list[float]]:
     """n poses cam_H_obj (make_scene: 0.25-0.45 m, tilts 0-45 deg) showing the whole object, and their tilts."""
-    scene = make_scene("moving", camera=camera, num_images=6 * n, pixel_noise=0.0, seed=seed, points_cal=obj.points, max_tilt_deg=45.0)
+    scene = make_scene(
+        "moving", camera=camera, num_images=6 * n, pixel_noise=0.0, seed=seed, points_cal=obj.points, max_tilt_deg=45.0
+    )
     poses, tilts = [], []
     for h in scene.cam_H_cal:
         h = _front(obj, h)
@@ -102,7 +108,9 @@ def tilted_views(obj, camera, n: int, tilt_deg: float, seed: int) -> list[np.nda
         dist = rng.uniform(0.3, 0.42)
         az = rng.uniform(0.0, 2 * np.pi)
         axis = np.array([np.cos(az), np.sin(az), 0.0])
-        rot = rotation_about_axis(axis, np.radians(tilt_deg)) @ rotation_about_axis([0.0, 0.0, 1.0], rng.uniform(-np.pi, np.pi))
+        rot = rotation_about_axis(axis, np.radians(tilt_deg)) @ rotation_about_axis(
+            [0.0, 0.0, 1.0], rng.uniform(-np.pi, np.pi)
+        )
         cal_H_cam = np.eye(4)
         cal_H_cam[:3, :3] = rot
         cal_H_cam[:3, 3] = centre + rot @ np.array([0.0, 0.0, -dist])
@@ -166,7 +174,9 @@ def run(n_views: int) -> None:
         f"(tilts 0-45 deg) and {n_tilted} views tilted 45 deg"
     )
     print("RMS (max) mark error [px] against the rendered truth; [detected views]\n")
-    print("| object | target | nominal | no blur, no noise | + 30 % gradient | 45 deg tilt | smallest semi-axis | time |")
+    print(
+        "| object | target | nominal | no blur, no noise | + 30 % gradient | 45 deg tilt | smallest semi-axis | time |"
+    )
     print("|" + "---|" * 8)
     for name, target, r, t, rad in rows:
         cells = [f"{r[c][0]:.4f} ({r[c][1]:.3f}) [{r[c][2]}]" for c in ("nominal", "clean", "gradient", "tilt45")]
@@ -198,15 +208,35 @@ def real_sets(data: Path):
         return int(re.findall(r"\d+", p.name)[-1])
 
     f = data / "visp_tutorial_eye_in_hand_2022"
-    yield "visp_tutorial_eye_in_hand_2022", Chessboard(9, 6, 0.0262), visp(f / "camera.xml", 640, 480), sorted(f.glob("image-*.png"), key=num)
+    yield (
+        "visp_tutorial_eye_in_hand_2022",
+        Chessboard(9, 6, 0.0262),
+        visp(f / "camera.xml", 640, 480),
+        sorted(f.glob("image-*.png"), key=num),
+    )
     f = data / "rct_test_set_10x10_eye_in_hand"
-    yield "rct_test_set_10x10_eye_in_hand", ModifiedCircleGrid(), rct(f / "camera_intr.yaml", 640, 480), sorted((f / "images").glob("*.png"), key=num)
+    yield (
+        "rct_test_set_10x10_eye_in_hand",
+        ModifiedCircleGrid(),
+        rct(f / "camera_intr.yaml", 640, 480),
+        sorted((f / "images").glob("*.png"), key=num),
+    )
     f = data / "rct_test_set_charuco_static_camera"
     t = yaml.safe_load((f / "target.yaml").read_text())["target_finder"]
     board = CharucoBoard(t["cols"], t["rows"], t["chessboard_dim"], t["aruco_marker_dim"], t["dictionary"])
-    yield "rct_test_set_charuco_static_camera", board, rct(f / "camera_intr_calibrated.yaml", 1600, 1200), sorted((f / "images").glob("*.png"), key=num)
+    yield (
+        "rct_test_set_charuco_static_camera",
+        board,
+        rct(f / "camera_intr_calibrated.yaml", 1600, 1200),
+        sorted((f / "images").glob("*.png"), key=num),
+    )
     f = data / "visp_franka_eye_to_hand_2025"
-    yield "visp_franka_eye_to_hand_2025", AprilTag(10, 0.048), visp(f / "franka_camera.xml", 640, 480), sorted(f.glob("franka_image-*.png"), key=num)
+    yield (
+        "visp_franka_eye_to_hand_2025",
+        AprilTag(10, 0.048),
+        visp(f / "franka_camera.xml", 640, 480),
+        sorted(f.glob("franka_image-*.png"), key=num),
+    )
 
 
 def run_real() -> None:
@@ -233,9 +263,16 @@ def run_real() -> None:
             obs, pose = found
             counts.append(obs.num_points)
             rms.append(reprojection_rms(camera, obs, pose))
-        pts = f"{min(counts)}-{max(counts)}" if counts and min(counts) != max(counts) else (str(counts[0]) if counts else "-")
+        pts = (
+            f"{min(counts)}-{max(counts)}"
+            if counts and min(counts) != max(counts)
+            else (str(counts[0]) if counts else "-")
+        )
         rr = f"{np.mean(rms):.3f} / {np.max(rms):.3f}" if rms else "-"
-        print(f"| {name} | {obj.name} | {len(counts)}/{len(images)} | {pts} of {obj.num_points} | {rr} | {np.mean(times) * 1e3:.0f} ms |")
+        print(
+            f"| {name} | {obj.name} | {len(counts)}/{len(images)} | {pts} of {obj.num_points} | {rr} | "
+            f"{np.mean(times) * 1e3:.0f} ms |"
+        )
 
 
 def main() -> None:

@@ -34,15 +34,15 @@ everywhere. An image in which a camera sees a mark less than 5 px from the borde
     per component; every solve (joint and alone) with ``robot_noise`` = the true sigmas; the joint exact-robot
     solve for reference. It measures whether the extension's camera follows the robot-pose variables.
 
-Seeds: ``SeedSequence([seed, case index (stereo 0, mixed 1, stereo_robot 2), trial])``. Medians and 95th percentiles of the rotation
-error (angle of R_true^T R_est, deg) and translation error (|t_est - t_true|, mm); "joint better" counts the
-trials in which the joint error is below the alone error. NEES means come with their standard error (sd / sqrt(n));
-for an honest covariance the mean is the dimension (6), and over 200 trials its standard error is about 0.24.
+Seeds: ``SeedSequence([seed, case index (stereo 0, mixed 1, stereo_robot 2), trial])``. Medians and 95th percentiles
+of the rotation error (angle of R_true^T R_est, deg) and translation error (|t_est - t_true|, mm); "joint better"
+counts the trials in which the joint error is below the alone error. NEES means come with their standard error
+(sd / sqrt(n)); for an honest covariance the mean is the dimension (6), and over 200 trials its standard error is
+about 0.24.
 """
 
 from __future__ import annotations
 
-from _machine import cpu_model, git_state, load_average  # noqa: E402  (bench/ is the script's folder)
 import argparse
 import importlib.metadata
 import math
@@ -52,6 +52,8 @@ import sys
 import time
 import warnings
 from pathlib import Path
+
+from _machine import cpu_model, git_state, load_average  # noqa: E402  (bench/ is the script's folder)
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -134,7 +136,9 @@ def _project(points, cam_H_cal) -> np.ndarray:
 
 
 def _inside(uv) -> bool:
-    return bool((uv > MARGIN).all() and (uv[:, 0] < WIDTH - 1 - MARGIN).all() and (uv[:, 1] < HEIGHT - 1 - MARGIN).all())
+    return bool(
+        (uv > MARGIN).all() and (uv[:, 0] < WIDTH - 1 - MARGIN).all() and (uv[:, 1] < HEIGHT - 1 - MARGIN).all()
+    )
 
 
 def _camera() -> PinholeCamera:
@@ -144,8 +148,16 @@ def _camera() -> PinholeCamera:
 # ============================================================================================ scenes
 def _rig(rng):
     """Per trial: camera 1's views (cam1_H_cal), true X1 = cam1_H_tool and Z = base_H_cal, robot poses."""
-    views = make_scene("moving", camera=_camera(), num_images=20, points_cal=halcon_plate_points(), pixel_noise=0.0,
-                       seed=int(rng.integers(2**31)), distance=(0.25, 0.45), max_tilt_deg=35.0).cam_H_cal  # fmt: skip
+    views = make_scene(
+        "moving",
+        camera=_camera(),
+        num_images=20,
+        points_cal=halcon_plate_points(),
+        pixel_noise=0.0,
+        seed=int(rng.integers(2**31)),
+        distance=(0.25, 0.45),
+        max_tilt_deg=35.0,
+    ).cam_H_cal
     horizontal = np.r_[_unit(rng)[:2], 0.0]
     tool_H_cam = _transform(
         _rot([0, 0, 1], math.radians(rng.uniform(-180, 180))) @ _rot(horizontal, math.radians(rng.normal(0, 5))),
@@ -194,17 +206,23 @@ def stereo_trial(trial: int, seed: int) -> dict:
     problem2 = HandEyeProblem("moving", camera, [obs2[i] for i in seen2], robot[seen2])
     alone1, t1 = _quiet(calibrate, problem1, pixel_sigma=PIXEL_NOISE)
     alone2, t2 = _quiet(calibrate, problem2, pixel_sigma=PIXEL_NOISE)
-    second = AdditionalCamera("cam2_H_tool", camera, [obs2[i] for i in seen1], alone2.cam_H_tool, pixel_sigma=PIXEL_NOISE)
+    second = AdditionalCamera(
+        "cam2_H_tool", camera, [obs2[i] for i in seen1], alone2.cam_H_tool, pixel_sigma=PIXEL_NOISE
+    )
     joint, tj = _quiet(calibrate, problem1, pixel_sigma=PIXEL_NOISE, extensions=[second])
     ext = joint.extensions["cam2_H_tool"]
     rel_true = x1 @ _inv(x2)
     row = {"seen2": len(seen2), "time_alone": t1 + t2, "time_joint": tj, "converged": joint.converged}
     for tag, est, true in (
-        ("x1_joint", joint.cam_H_tool, x1), ("x1_alone", alone1.cam_H_tool, x1),
-        ("x2_joint", ext["pose"], x2), ("x2_alone", alone2.cam_H_tool, x2),
-        ("z_joint", joint.base_H_cal, z), ("z_alone", alone1.base_H_cal, z),
-        ("rel_joint", ext["cam1_H_cam2"], rel_true), ("rel_alone", alone1.cam_H_tool @ _inv(alone2.cam_H_tool), rel_true),
-    ):  # fmt: skip
+        ("x1_joint", joint.cam_H_tool, x1),
+        ("x1_alone", alone1.cam_H_tool, x1),
+        ("x2_joint", ext["pose"], x2),
+        ("x2_alone", alone2.cam_H_tool, x2),
+        ("z_joint", joint.base_H_cal, z),
+        ("z_alone", alone1.base_H_cal, z),
+        ("rel_joint", ext["cam1_H_cam2"], rel_true),
+        ("rel_alone", alone1.cam_H_tool @ _inv(alone2.cam_H_tool), rel_true),
+    ):
         row[tag] = _errors(est, true)
     row["nees_rel"] = _nees(ext["cam1_H_cam2"], rel_true, ext["cam1_H_cam2_covariance"])
     row["nees_x2"] = _nees(ext["pose"], x2, ext["pose_covariance"])
@@ -242,21 +260,35 @@ def stereo_robot_trial(trial: int, seed: int) -> dict:
     problem2 = HandEyeProblem("moving", camera, [obs2[i] for i in seen2], reported[seen2])
     alone1, t1 = _quiet(calibrate, problem1, **kw)
     alone2, t2 = _quiet(calibrate, problem2, **kw)
-    second = AdditionalCamera("cam2_H_tool", camera, [obs2[i] for i in seen1], alone2.cam_H_tool, pixel_sigma=PIXEL_NOISE)
+    second = AdditionalCamera(
+        "cam2_H_tool", camera, [obs2[i] for i in seen1], alone2.cam_H_tool, pixel_sigma=PIXEL_NOISE
+    )
     joint, tj = _quiet(calibrate, problem1, extensions=[second], **kw)
-    exact = AdditionalCamera("cam2_H_tool", camera, [obs2[i] for i in seen1], alone2.cam_H_tool, pixel_sigma=PIXEL_NOISE)
+    exact = AdditionalCamera(
+        "cam2_H_tool", camera, [obs2[i] for i in seen1], alone2.cam_H_tool, pixel_sigma=PIXEL_NOISE
+    )
     joint_exact, _ = _quiet(calibrate, problem1, pixel_sigma=PIXEL_NOISE, extensions=[exact])
     ext, ext_exact = joint.extensions["cam2_H_tool"], joint_exact.extensions["cam2_H_tool"]
     rel_true = x1 @ _inv(x2)
-    row = {"time_alone": t1 + t2, "time_joint": tj, "converged": joint.converged,
-           "rms1": joint.rms_pixels, "rms2": ext["rms_pixels"], "rms2_exact": ext_exact["rms_pixels"]}  # fmt: skip
+    row = {
+        "time_alone": t1 + t2,
+        "time_joint": tj,
+        "converged": joint.converged,
+        "rms1": joint.rms_pixels,
+        "rms2": ext["rms_pixels"],
+        "rms2_exact": ext_exact["rms_pixels"],
+    }
     for tag, est, true in (
-        ("x1_joint", joint.cam_H_tool, x1), ("x1_alone", alone1.cam_H_tool, x1),
-        ("x2_joint", ext["pose"], x2), ("x2_alone", alone2.cam_H_tool, x2),
-        ("z_joint", joint.base_H_cal, z), ("z_alone", alone1.base_H_cal, z),
-        ("rel_joint", ext["cam1_H_cam2"], rel_true), ("rel_alone", alone1.cam_H_tool @ _inv(alone2.cam_H_tool), rel_true),
+        ("x1_joint", joint.cam_H_tool, x1),
+        ("x1_alone", alone1.cam_H_tool, x1),
+        ("x2_joint", ext["pose"], x2),
+        ("x2_alone", alone2.cam_H_tool, x2),
+        ("z_joint", joint.base_H_cal, z),
+        ("z_alone", alone1.base_H_cal, z),
+        ("rel_joint", ext["cam1_H_cam2"], rel_true),
+        ("rel_alone", alone1.cam_H_tool @ _inv(alone2.cam_H_tool), rel_true),
         ("rel_exact", ext_exact["cam1_H_cam2"], rel_true),
-    ):  # fmt: skip
+    ):
         row[tag] = _errors(est, true)
     row["nees_rel"] = _nees(ext["cam1_H_cam2"], rel_true, ext["cam1_H_cam2_covariance"])
     row["nees_rel_exact"] = _nees(ext_exact["cam1_H_cam2"], rel_true, ext_exact["cam1_H_cam2_covariance"])
@@ -297,10 +329,13 @@ def mixed_trial(trial: int, seed: int) -> dict:
     ext = joint.extensions["cam2_H_base"]
     row = {"time_alone": t1, "time_joint": tj, "converged": joint.converged}
     for tag, est, true in (
-        ("x1_joint", joint.cam_H_tool, x1), ("x1_alone", alone1.cam_H_tool, x1),
-        ("x2_joint", ext["pose"], x2), ("x2_alone", x2_seq, x2),
-        ("z_joint", joint.base_H_cal, z), ("z_alone", alone1.base_H_cal, z),
-    ):  # fmt: skip
+        ("x1_joint", joint.cam_H_tool, x1),
+        ("x1_alone", alone1.cam_H_tool, x1),
+        ("x2_joint", ext["pose"], x2),
+        ("x2_alone", x2_seq, x2),
+        ("z_joint", joint.base_H_cal, z),
+        ("z_alone", alone1.base_H_cal, z),
+    ):
         row[tag] = _errors(est, true)
     row["x2_joint_vs_seq"] = _errors(ext["pose"], x2_seq)
     row["nees_x2"] = _nees(ext["pose"], x2, ext["pose_covariance"])
@@ -342,7 +377,10 @@ def comparison_table(rows, pairs, alone_label) -> list[str]:
             wins = sum(d < -t for d, t in zip(diff, tol))
             ties = sum(abs(d) <= t for d, t in zip(diff, tol))
             cells += [j, a, f"{wins}/{len(rows)}" + (f" ({ties} equal within 1e-6)" if ties else "")]
-        ratio = [np.median([r[f"{tag}_joint"][k] for r in rows]) / np.median([r[f"{tag}_alone"][k] for r in rows]) for k in (0, 1)]
+        ratio = [
+            np.median([r[f"{tag}_joint"][k] for r in rows]) / np.median([r[f"{tag}_alone"][k] for r in rows])
+            for k in (0, 1)
+        ]
         lines.append(f"| {label} | " + " | ".join(cells) + f" | {ratio[0]:.3g}, {ratio[1]:.3g} |")
     return lines
 
@@ -356,11 +394,19 @@ def stereo_tables(rows) -> list[str]:
         f"(median {np.median(seen):g}); joint solve converged in {conv}/{n}. Median (95th percentile) errors:",
         "",
     ]
-    lines += comparison_table(rows, [("camera 1 (cam_H_tool)", "x1"), ("camera 2 (cam2_H_tool)", "x2"),
-                                     ("plate (base_H_cal)", "z"), ("cam1_H_cam2", "rel")], "alone")  # fmt: skip
+    lines += comparison_table(
+        rows,
+        [
+            ("camera 1 (cam_H_tool)", "x1"),
+            ("camera 2 (cam2_H_tool)", "x2"),
+            ("plate (base_H_cal)", "z"),
+            ("cam1_H_cam2", "rel"),
+        ],
+        "alone",
+    )
     lines += [
         "",
-        "(For the plate, \"alone\" is camera 1's own solve; for cam1_H_cam2, X1_alone inv(X2_alone).)",
+        '(For the plate, "alone" is camera 1\'s own solve; for cam1_H_cam2, X1_alone inv(X2_alone).)',
         "",
         "| NEES (6 parameters) | mean ± s.e. | median | mean in [5.4, 6.6] |",
         "|---|---|---|---|",
@@ -381,12 +427,15 @@ def mixed_tables(rows) -> list[str]:
     dev = np.array([r["x2_joint_vs_seq"] for r in rows])
     lines = [
         f"**Moving camera 1 + stationary camera 2** (`moves_with_first=False`), {n} trials, 20 images each; joint "
-        f"solve converged in {conv}/{n}. \"alone\" is the sequential recipe (camera 1 alone, then stacked PnP for "
+        f'solve converged in {conv}/{n}. "alone" is the sequential recipe (camera 1 alone, then stacked PnP for '
         "camera 2). Median (95th percentile) errors:",
         "",
     ]
-    lines += comparison_table(rows, [("camera 1 (cam_H_tool)", "x1"), ("camera 2 (cam2_H_base)", "x2"),
-                                     ("plate (base_H_cal)", "z")], "sequential")  # fmt: skip
+    lines += comparison_table(
+        rows,
+        [("camera 1 (cam_H_tool)", "x1"), ("camera 2 (cam2_H_base)", "x2"), ("plate (base_H_cal)", "z")],
+        "sequential",
+    )
     lines += [
         "",
         f"Joint X2 against the sequential X2: largest difference {dev[:, 0].max():.2g}° and {dev[:, 1].max():.2g} mm "
@@ -409,8 +458,16 @@ def stereo_robot_tables(rows) -> list[str]:
         f"values in every solve), {n} trials. Median (95th percentile) errors:",
         "",
     ]
-    lines += comparison_table(rows, [("camera 1 (cam_H_tool)", "x1"), ("camera 2 (cam2_H_tool)", "x2"),
-                                     ("plate (base_H_cal)", "z"), ("cam1_H_cam2", "rel")], "alone")  # fmt: skip
+    lines += comparison_table(
+        rows,
+        [
+            ("camera 1 (cam_H_tool)", "x1"),
+            ("camera 2 (cam2_H_tool)", "x2"),
+            ("plate (base_H_cal)", "z"),
+            ("cam1_H_cam2", "rel"),
+        ],
+        "alone",
+    )
     lines += [
         "",
         f"Median reprojection RMS in the joint noisy-robot solve: camera 1 {med('rms1'):.3g} px, camera 2 "
@@ -461,7 +518,9 @@ def main(argv=None) -> int:
         for trial in range(counts[case]):
             rows.append(fn(trial, args.seed))
             if (trial + 1) % 50 == 0:
-                print(f"  {case}: {trial + 1}/{counts[case]} trials, {time.perf_counter() - start:.0f} s", file=sys.stderr)
+                print(
+                    f"  {case}: {trial + 1}/{counts[case]} trials, {time.perf_counter() - start:.0f} s", file=sys.stderr
+                )
         results[case] = rows
     out = ["### Two cameras solved jointly (`bench/multi_camera.py`)", ""]
     out += machine(args, argv) + [f"- run time {time.perf_counter() - start:.0f} s", ""]

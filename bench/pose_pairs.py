@@ -73,9 +73,12 @@ def trial(rng, poses: int = 10) -> dict:
     out = {}
     for name, flag in OPENCV.items():
         r, t = cv2.calibrateHandEye(
-            [h[:3, :3] for h in meas_robot], [h[:3, 3:4] for h in meas_robot],
-            [h[:3, :3] for h in meas_cam], [h[:3, 3:4] for h in meas_cam], method=flag,
-        )  # fmt: skip
+            [h[:3, :3] for h in meas_robot],
+            [h[:3, 3:4] for h in meas_robot],
+            [h[:3, :3] for h in meas_cam],
+            [h[:3, 3:4] for h in meas_cam],
+            method=flag,
+        )
         est = np.eye(4)
         est[:3, :3], est[:3, 3] = r, np.ravel(t)
         out[name] = est
@@ -102,8 +105,10 @@ def main(argv=None) -> int:
     rng = np.random.default_rng(args.seed)
     rows = [trial(rng) for _ in range(n)]
     print(f"OpenCV regression protocol, {n} trials x 10 poses, seed {args.seed}; cam2gripper errors")
-    print(f"machine: {platform.processor() or platform.machine()}, Python {platform.python_version()}, "
-          f"numpy {np.__version__}, OpenCV {cv2.__version__}")  # fmt: skip
+    print(
+        f"machine: {platform.processor() or platform.machine()}, Python {platform.python_version()}, "
+        f"numpy {np.__version__}, OpenCV {cv2.__version__}"
+    )
     print()
     print("| method | median |d rvec| | 95th | median |d t| | 95th | pass rate (OpenCV bounds) |")
     print("|---|---|---|---|---|---|")
@@ -112,8 +117,10 @@ def main(argv=None) -> int:
         t = np.array([row[name][1] for row in rows])
         ok = np.mean((r <= BOUND_RVEC[name]) & (t <= BOUND_T))
         label = "graphcal (pose observations, estimated sigmas)" if name == "graphcal" else f"OpenCV {name}"
-        print(f"| {label} | {np.median(r):.2e} | {np.percentile(r, 95):.2e} | {np.median(t):.2e} | "
-              f"{np.percentile(t, 95):.2e} | {100 * ok:.0f} % |")  # fmt: skip
+        print(
+            f"| {label} | {np.median(r):.2e} | {np.percentile(r, 95):.2e} | {np.median(t):.2e} | "
+            f"{np.percentile(t, 95):.2e} | {100 * ok:.0f} % |"
+        )
     return 0
 
 

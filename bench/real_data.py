@@ -37,7 +37,9 @@ def camera_sigmas(result) -> tuple[float, float]:
     sd = cov.tangent
     cam = slice(6, 12)  # plate first, then camera (graphcal.quality.Covariance)
     block = sd[cam, cam]
-    return math.degrees(math.sqrt(max(np.trace(block[:3, :3]), 0.0))), 1e3 * math.sqrt(max(np.trace(block[3:, 3:]), 0.0))
+    return math.degrees(math.sqrt(max(np.trace(block[:3, :3]), 0.0))), 1e3 * math.sqrt(
+        max(np.trace(block[3:, 3:]), 0.0)
+    )
 
 
 def rct_criteria(dataset, result) -> dict:
@@ -63,7 +65,11 @@ def rct_criteria(dataset, result) -> dict:
         pos.append(float(np.linalg.norm(d[:3, 3])))
         cosang = np.clip((np.trace(c[:3, :3].T @ p[:3, :3]) - 1) / 2, -1, 1)
         ori.append(math.degrees(math.acos(cosang)))
-    return {"sqrt_cost_per_obs": math.sqrt(per_obs), "pos_diff_mean": float(np.mean(pos)), "ori_diff_mean": float(np.mean(ori))}
+    return {
+        "sqrt_cost_per_obs": math.sqrt(per_obs),
+        "pos_diff_mean": float(np.mean(pos)),
+        "ori_diff_mean": float(np.mean(ori)),
+    }
 
 
 def run(folder: Path, robust: bool) -> dict:
@@ -126,8 +132,10 @@ def main(argv=None) -> int:
         print(f"no data at {args.data}", file=sys.stderr)
         return 1
     folders = [args.data / s for s in args.sets] if args.sets else sorted(p for p in args.data.iterdir() if p.is_dir())
-    print("| set | setup | images used / failed | reproj. RMS px | leave-one-out RMS px graphcal vs PARK | "
-          "distance to published reference | reported 1-sigma |")  # fmt: skip
+    print(
+        "| set | setup | images used / failed | reproj. RMS px | leave-one-out RMS px graphcal vs PARK | "
+        "distance to published reference | reported 1-sigma |"
+    )
     print("| --- | --- | --- | --- | --- | --- | --- |")
     rows = []
     for folder in folders:
@@ -138,8 +146,11 @@ def main(argv=None) -> int:
     for r in rows:
         if "rct" in r:
             c = r["rct"]
-            print(f"{r['set']}: RCT criteria sqrt(final_cost_per_obs) = {c['sqrt_cost_per_obs']:.3f} px (< 1.5), "
-                  f"pos_diff_mean = {1e3 * c['pos_diff_mean']:.2f} mm (< 20), ori_diff_mean = {c['ori_diff_mean']:.3f} deg (< 3)")  # fmt: skip
+            print(
+                f"{r['set']}: RCT criteria sqrt(final_cost_per_obs) = {c['sqrt_cost_per_obs']:.3f} px (< 1.5), "
+                f"pos_diff_mean = {1e3 * c['pos_diff_mean']:.2f} mm (< 20), ori_diff_mean = {c['ori_diff_mean']:.3f} "
+                "deg (< 3)"
+            )
         for w in r.get("warnings", []):
             print(f"{r['set']}: warning: {w[:200]}")
         if "seconds" in r:

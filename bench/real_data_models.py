@@ -45,7 +45,11 @@ def main(argv=None) -> int:
     parser.add_argument("--data", default=str(REPO.parent / "shared" / "data"))
     args = parser.parse_args(argv)
     warnings.simplefilter("ignore", GraphcalWarning)
-    print("| set | images | PARK LOO px | " + " | ".join(f"{m} LOO px" for m in MODELS) + " | estimated robot noise | time s |")
+    print(
+        "| set | images | PARK LOO px | "
+        + " | ".join(f"{m} LOO px" for m in MODELS)
+        + " | estimated robot noise | time s |"
+    )
     print("|---|---|---|" + "---|" * len(MODELS) + "---|---|")
     for name in IMAGE_SETS:
         folder = Path(args.data) / name
@@ -63,8 +67,11 @@ def main(argv=None) -> int:
                 cells.append(f"error: {type(exc).__name__}")
         noisy = calibrate(problem, estimate_robot_noise=True).robot
         noise = f"{math.degrees(noisy['rotation_sigma']):.3g} deg, {1000 * noisy['translation_sigma']:.3g} mm"
-        print(f"| {name} | {problem.num_images} | {park:.3f} | " + " | ".join(cells)
-              + f" | {noise} | {time.perf_counter() - t0:.1f} |")  # fmt: skip
+        print(
+            f"| {name} | {problem.num_images} | {park:.3f} | "
+            + " | ".join(cells)
+            + f" | {noise} | {time.perf_counter() - t0:.1f} |"
+        )
     return 0
 
 

@@ -44,7 +44,6 @@ trial (median, single-threaded BLAS, a shared machine: compare within the run).
 
 from __future__ import annotations
 
-from _machine import cpu_model, git_state, load_average  # noqa: E402  (bench/ is the script's folder)
 import argparse
 import importlib.metadata
 import math
@@ -54,6 +53,8 @@ import sys
 import time
 import warnings
 from pathlib import Path
+
+from _machine import cpu_model, git_state, load_average  # noqa: E402  (bench/ is the script's folder)
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -187,8 +188,16 @@ def industrial_scene(rng) -> Scene:
     k = np.array([[1500.0, 0.0, 640.0], [0.0, 1500.0, 512.0], [0.0, 0.0, 1.0]])
     camera = PinholeCamera(K=k, dist=np.zeros(5), width=1280, height=1024)
     # Views only (graphcal's generator, seeded from this trial); the marks are projected again with OpenCV.
-    views = make_scene("moving", camera=camera, num_images=20, points_cal=halcon_plate_points(), pixel_noise=0.0,
-                       seed=int(rng.integers(2**31)), distance=(0.25, 0.45), max_tilt_deg=35.0).cam_H_cal  # fmt: skip
+    views = make_scene(
+        "moving",
+        camera=camera,
+        num_images=20,
+        points_cal=halcon_plate_points(),
+        pixel_noise=0.0,
+        seed=int(rng.integers(2**31)),
+        distance=(0.25, 0.45),
+        max_tilt_deg=35.0,
+    ).cam_H_cal
     horizontal = np.r_[_unit(rng)[:2], 0.0]
     tool_H_cam = _transform(
         _rot([0, 0, 1], math.radians(rng.uniform(-180, 180))) @ _rot(horizontal, math.radians(rng.normal(0, 5))),
@@ -283,10 +292,15 @@ def headline_table(rows, geometry, level) -> list[str]:
     for model in MODELS:
         if (level, model) not in rows[0]:
             continue
-        cells = [f"{_fmt(_med(rows, k, model, level))} ({_fmt(_p95(rows, k, model, level))})" for k in ("x_rot", "x_trans", "z_rot", "z_trans")]
+        cells = [
+            f"{_fmt(_med(rows, k, model, level))} ({_fmt(_p95(rows, k, model, level))})"
+            for k in ("x_rot", "x_trans", "z_rot", "z_trans")
+        ]
         conv = sum(r[(level, model)]["converged"] for r in rows)
-        lines.append(f"| {model} | " + " | ".join(cells) + f" | {_nees_cell(rows, model, level)} | "
-                     f"{_fmt(_med(rows, 'seconds', model, level), 2)} | {conv}/{len(rows)} |")  # fmt: skip
+        lines.append(
+            f"| {model} | " + " | ".join(cells) + f" | {_nees_cell(rows, model, level)} | "
+            f"{_fmt(_med(rows, 'seconds', model, level), 2)} | {conv}/{len(rows)} |"
+        )
     ex, es = (level, "exact"), (level, "estimated")
     wins = {k: sum(r[es][k] < r[ex][k] for r in rows) for k in ("x_trans", "z_trans", "x_rot", "z_rot")}
     ratio = {k: _med(rows, k, "estimated", level) / _med(rows, k, "exact", level) for k in wins}
@@ -295,7 +309,8 @@ def headline_table(rows, geometry, level) -> list[str]:
         "Estimated vs exact model, same trials: estimated-model error below the exact model's in "
         + ", ".join(f"{k.replace('_', ' ')} {wins[k]}/{len(rows)}" for k in wins)
         + "; ratio of medians (estimated / exact) "
-        + ", ".join(f"{k.replace('_', ' ')} {ratio[k]:.3g}" for k in ratio) + ".",
+        + ", ".join(f"{k.replace('_', ' ')} {ratio[k]:.3g}" for k in ratio)
+        + ".",
         "",
     ]
     return lines
@@ -318,7 +333,9 @@ def noise_table(results, levels) -> list[str]:
                 continue
             rr, rt = np.median(rot) / level[1], np.median(tr) / level[0]
             ok = "yes" if abs(rr - 1) <= 0.3 and abs(rt - 1) <= 0.3 else "**no**"
-            lines.append(f"| {geometry} | {level[1]:g} | {q(rot)} | {rr:.3g} | {level[0]:g} | {q(tr)} | {rt:.3g} | {ok} |")
+            lines.append(
+                f"| {geometry} | {level[1]:g} | {q(rot)} | {rr:.3g} | {level[0]:g} | {q(tr)} | {rt:.3g} | {ok} |"
+            )
     return lines + [""]
 
 
@@ -337,7 +354,10 @@ def sweep_table(results, levels) -> list[str]:
                 cells.append(f"{_fmt(_med(rows, k, 'exact', level))} / {_fmt(_med(rows, k, 'estimated', level))}")
             nees = [np.mean([r[(level, m)]["nees"] for r in rows]) / 12 for m in ("exact", "estimated")]
             cells.append(f"{nees[0]:.3g} / {nees[1]:.3g}")
-            cells.append(f"{_fmt(_med(rows, 'seconds', 'exact', level), 2)} / {_fmt(_med(rows, 'seconds', 'estimated', level), 2)}")
+            cells.append(
+                f"{_fmt(_med(rows, 'seconds', 'exact', level), 2)} / "
+                f"{_fmt(_med(rows, 'seconds', 'estimated', level), 2)}"
+            )
             lines.append(f"| {geometry} | {level[0]:g} mm / {level[1]:g}° | " + " | ".join(cells) + " |")
     return lines + [""]
 
@@ -351,7 +371,8 @@ def machine(args, argv) -> list[str]:
         f"the start {load}",
         f"- Python {platform.python_version()}, numpy {np.__version__}, gtsam {importlib.metadata.version('gtsam')}, "
         f"OpenCV {cv2.__version__}, graphcal {graphcal.__version__}; {git}; single-threaded BLAS",
-        f"- seeds: SeedSequence([{args.seed}, geometry index (koide 0, industrial 1), trial]), trials 0..{args.trials - 1}",
+        f"- seeds: SeedSequence([{args.seed}, geometry index (koide 0, industrial 1), trial]), trials "
+        f"0..{args.trials - 1}",
         f"- command: `.venv/bin/python bench/robot_noise.py {' '.join(argv)}`",
     ]
 
@@ -376,7 +397,10 @@ def main(argv=None) -> int:
         for trial in range(args.trials):
             rows.append(run_trial(geometry, trial, args.seed, levels))
             if (trial + 1) % 10 == 0:
-                print(f"  {geometry}: {trial + 1}/{args.trials} trials, {time.perf_counter() - start:.0f} s", file=sys.stderr)
+                print(
+                    f"  {geometry}: {trial + 1}/{args.trials} trials, {time.perf_counter() - start:.0f} s",
+                    file=sys.stderr,
+                )
         results[geometry] = rows
     out = ["### Noisy robot poses: errors-in-variables model vs exact robot poses (`bench/robot_noise.py`)", ""]
     out += machine(args, argv) + [f"- run time {time.perf_counter() - start:.0f} s", ""]

@@ -43,9 +43,8 @@ from pathlib import Path
 _HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(_HERE))
 
-from covariance import SRC, machine, tangent_error  # noqa: E402,F401  (SRC: --src is honoured on import)
-
 import numpy as np  # noqa: E402
+from covariance import SRC, machine, tangent_error  # noqa: E402,F401  (SRC: --src is honoured on import)
 
 from graphcal import DegenerateMotionError, GraphcalWarning, HandEyeProblem, Observation, calibrate  # noqa: E402
 from graphcal.input_check import check_problem  # noqa: E402
@@ -147,8 +146,15 @@ def outliers(setup: str, trials: int) -> dict:
             mv = np.concatenate(moved) if name != "clean" else np.zeros_like(f)
             flags[name]["moved"].append((int(f[mv].sum()), int(mv.sum())))
             flags[name]["clean"].append((int(f[~mv].sum()), int((~mv).sum())))
-    return {"rows": rows, "flags": flags, "times": times, "sigma_hat": sigma_hat, "nees": nees, "warn": warn_hits,
-            "trials": trials}  # fmt: skip
+    return {
+        "rows": rows,
+        "flags": flags,
+        "times": times,
+        "sigma_hat": sigma_hat,
+        "nees": nees,
+        "warn": warn_hits,
+        "trials": trials,
+    }
 
 
 def nees_of(result, truth, problem) -> float:
@@ -162,28 +168,41 @@ def outlier_tables(results: dict) -> list[str]:
     out = []
     for setup, r in results.items():
         clean_med = {m: float(np.median(r["rows"]["clean"][m])) for m in METRICS}
-        out.append(f"\n### {setup} camera: errors, medians over {r['trials']} trials ({NUM_IMAGES} images, 10 % of "
-                   f"the marks displaced by 5-50 px, {SIGMA} px noise)\n")  # fmt: skip
-        out.append("| data, estimator | X rot deg | X trans mm | Z rot deg | Z trans mm | worst ratio to clean (of medians) "
-                   "| worst median per-trial ratio | within 2x | median time ms | time / plain | covariance sigma px "
-                   "| mean NEES (SE) | trials with a warning |")  # fmt: skip
+        out.append(
+            f"\n### {setup} camera: errors, medians over {r['trials']} trials ({NUM_IMAGES} images, 10 % of "
+            f"the marks displaced by 5-50 px, {SIGMA} px noise)\n"
+        )
+        out.append(
+            "| data, estimator | X rot deg | X trans mm | Z rot deg | Z trans mm | worst ratio to clean (of medians) "
+            "| worst median per-trial ratio | within 2x | median time ms | time / plain | covariance sigma px "
+            "| mean NEES (SE) | trials with a warning |"
+        )
         out.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
         t_plain = float(np.median(r["times"]["plain"]))
         for name in r["rows"]:
             med = {m: float(np.median(r["rows"][name][m])) for m in METRICS}
             ratio = max(med[m] / clean_med[m] for m in METRICS)
-            per_trial = max(float(np.median(np.array(r["rows"][name][m]) / np.array(r["rows"]["clean"][m]))) for m in METRICS)
+            per_trial = max(
+                float(np.median(np.array(r["rows"][name][m]) / np.array(r["rows"]["clean"][m]))) for m in METRICS
+            )
             label = "clean, plain" if name == "clean" else f"dirty, {name}"
             ok = "-" if name == "clean" else ("yes" if ratio <= 2.0 else "**no**")
             t = float(np.median(r["times"][name]))
             out.append(
-                f"| {label} | " + " | ".join(fmt(med[m]) for m in METRICS) + f" | {ratio:.2f} | {per_trial:.2f} | {ok} | "
-                f"{1e3 * t:.0f} | {t / t_plain:.2f} | {np.median(r['sigma_hat'][name]):.3g} | {np.mean(r['nees'][name]):.3g} "
+                f"| {label} | "
+                + " | ".join(fmt(med[m]) for m in METRICS)
+                + f" | {ratio:.2f} | {per_trial:.2f} | {ok} | "
+                f"{1e3 * t:.0f} | {t / t_plain:.2f} | {np.median(r['sigma_hat'][name]):.3g} | "
+                f"{np.mean(r['nees'][name]):.3g} "
                 f"({np.std(r['nees'][name], ddof=1) / math.sqrt(len(r['nees'][name])):.2g}) | {r['warn'][name]} |"
             )
-        out.append(f"\n{setup} camera: marks flagged (``Result.outlier_points``), pooled over the trials; worst trial "
-                   "in brackets\n")  # fmt: skip
-        out.append("| data, estimator | displaced marks flagged (target >= 95 %) | clean marks flagged (target <= 2 %) |")
+        out.append(
+            f"\n{setup} camera: marks flagged (``Result.outlier_points``), pooled over the trials; worst trial "
+            "in brackets\n"
+        )
+        out.append(
+            "| data, estimator | displaced marks flagged (target >= 95 %) | clean marks flagged (target <= 2 %) |"
+        )
         out.append("|---|---|---|")
         for name, f in r["flags"].items():
             label = "clean, plain" if name == "clean" else f"dirty, {name}"
@@ -198,11 +217,13 @@ def outlier_tables(results: dict) -> list[str]:
 
 # ============================================================================================ 2. swapped pose
 def swapped(setups, seeds: int) -> list[str]:
-    out = ["\n### A robot pose swapped between images 3 and 7 (12 images, 0.2 px)\n",
-           "| setup | seeds | flagged {3, 7} exactly, plain | flagged {3, 7} exactly, huber | dropped (3, 7) exactly "
-           "| median flagged RMS px | X rot deg after drop | X trans mm after drop | Z rot deg after drop "
-           "| Z trans mm after drop | same, correct poses, all 12 images (X rot, X trans, Z rot, Z trans) |",
-           "|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    out = [
+        "\n### A robot pose swapped between images 3 and 7 (12 images, 0.2 px)\n",
+        "| setup | seeds | flagged {3, 7} exactly, plain | flagged {3, 7} exactly, huber | dropped (3, 7) exactly "
+        "| median flagged RMS px | X rot deg after drop | X trans mm after drop | Z rot deg after drop "
+        "| Z trans mm after drop | same, correct poses, all 12 images (X rot, X trans, Z rot, Z trans) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     notes = []
     for setup in setups:
         plain_ok = huber_ok = drop_ok = 0
@@ -229,10 +250,14 @@ def swapped(setups, seeds: int) -> list[str]:
                 examples = [m for m in msgs if "Dropped" in m]
         med = {m: float(np.median(after[m])) for m in METRICS}
         rmed = ", ".join(fmt(float(np.median(ref[m]))) for m in METRICS)
-        out.append(f"| {setup} | {seeds} | {plain_ok}/{seeds} | {huber_ok}/{seeds} | {drop_ok}/{seeds} | "
-                   f"{np.median(rms) if rms else float('nan'):.3g} | " + " | ".join(fmt(med[m]) for m in METRICS) + f" | {rmed} |")  # fmt: skip
+        out.append(
+            f"| {setup} | {seeds} | {plain_ok}/{seeds} | {huber_ok}/{seeds} | {drop_ok}/{seeds} | "
+            f"{np.median(rms) if rms else float('nan'):.3g} | "
+            + " | ".join(fmt(med[m]) for m in METRICS)
+            + f" | {rmed} |"
+        )
         if examples:
-            notes.append(f"- {setup} camera, seed 0: \"{examples[0]}\"")
+            notes.append(f'- {setup} camera, seed 0: "{examples[0]}"')
     return out + ["\nThe drop message:\n"] + notes
 
 
@@ -282,13 +307,16 @@ def _perturb(h, deg, mm, rng):
 
 
 def scara(setups, seeds: int) -> list[str]:
-    out = ["\n### SCARA-like motion (15 poses, all rotations about base z, 0.2 px)\n",
-           "The camera pose absorbs the held offset along the axis: the rest is compared as rotations, the plate's "
-           "x, y and the camera origin's x, y in the frame of the axis (tool frame for a moving camera, base frame "
-           "for a stationary one); `along axis` = the plate's and the camera origin's z errors (the held direction).\n",
-           "| setup | start | seeds | warning names baseTz | held value = start value | input check says SCARA "
-           "| X rot deg | Z rot deg | plate x,y mm | camera x,y mm | along axis: plate z, camera z mm | std of held param |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    out = [
+        "\n### SCARA-like motion (15 poses, all rotations about base z, 0.2 px)\n",
+        "The camera pose absorbs the held offset along the axis: the rest is compared as rotations, the plate's "
+        "x, y and the camera origin's x, y in the frame of the axis (tool frame for a moving camera, base frame "
+        "for a stationary one); `along axis` = the plate's and the camera origin's z errors (the held direction).\n",
+        "| setup | start | seeds | warning names baseTz | held value = start value | input check says SCARA "
+        "| X rot deg | Z rot deg | plate x,y mm | camera x,y mm | along axis: plate z, camera z mm | std of held "
+        "param |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     message = ""
     for setup in setups:
         for start_kind in ("closed form", "3 deg / 10 mm off, true tz"):
@@ -300,8 +328,10 @@ def scara(setups, seeds: int) -> list[str]:
                 if start_kind == "closed form":
                     start = None
                 else:
-                    start = {x_name: _perturb(scene.truth[x_name], 3.0, 10.0, np.random.default_rng(2 + seed)),
-                             z_name: _perturb(scene.truth[z_name], 3.0, 10.0, np.random.default_rng(300 + seed))}  # fmt: skip
+                    start = {
+                        x_name: _perturb(scene.truth[x_name], 3.0, 10.0, np.random.default_rng(2 + seed)),
+                        z_name: _perturb(scene.truth[z_name], 3.0, 10.0, np.random.default_rng(300 + seed)),
+                    }
                     start[z_name][2, 3] = scene.truth[z_name][2, 3]
                 res, _, msgs = timed_calibrate(scene.problem, start=start)
                 named += any("baseTz" in m for m in msgs)
@@ -320,10 +350,12 @@ def scara(setups, seeds: int) -> list[str]:
                 vals["xz"].append(1e3 * dx[2])
                 vals["sd"].append(res.covariance.standard_deviations[2])
             med = {k: float(np.median(v)) for k, v in vals.items()}
-            out.append(f"| {setup} | {start_kind} | {seeds} | {named}/{seeds} | {held_ok}/{seeds} | {check_ok}/{seeds} | "
-                       f"{fmt(med['xrot'])} | {fmt(med['zrot'])} | {fmt(med['zxy'])} | {fmt(med['xxy'])} | "
-                       f"{fmt(med['zz'])}, {fmt(med['xz'])} | {max(vals['sd']):g} |")  # fmt: skip
-    out.append(f"\nThe warning (moving camera, seed 1): \"{message}\"")
+            out.append(
+                f"| {setup} | {start_kind} | {seeds} | {named}/{seeds} | {held_ok}/{seeds} | {check_ok}/{seeds} | "
+                f"{fmt(med['xrot'])} | {fmt(med['zrot'])} | {fmt(med['zxy'])} | {fmt(med['xxy'])} | "
+                f"{fmt(med['zz'])}, {fmt(med['xz'])} | {max(vals['sd']):g} |"
+            )
+    out.append(f'\nThe warning (moving camera, seed 1): "{message}"')
     return out
 
 
@@ -348,16 +380,18 @@ def scara_with_robot_noise(seeds: int) -> list[str]:
     """The moving-camera SCARA scene with realistic robot-pose noise (the marks stay those of the exact poses)."""
     from graphcal.observability import SINGLE_AXIS_SPREAD_DEG, analyse_motion
 
-    out = ["\n### SCARA-like motion with robot-pose noise (moving camera, 15 poses, 0.2 px; not a target of the issue)\n",
-           f"Single-axis motion is recognised when all rotation axes agree within {SINGLE_AXIS_SPREAD_DEG} deg "
-           "(`observability.SINGLE_AXIS_SPREAD_DEG`); robot noise tilts the axes of small relative rotations by more. "
-           "`plate z err / sd` uses the reported standard deviation of baseTz (not held). `unmoved` = the result is "
-           "within 1e-12 of the start values (LM made no step).\n",
-           "| robot noise (deg, mm) | start | seeds | single-axis recognised | baseTz warning | any calibrate warning "
-           "| input check: 'might be a SCARA robot' | median axis spread deg | median abs plate z err mm "
-           "| median sd baseTz mm | median abs z err / sd | median X rot deg | median Z rot deg | median RMS px "
-           "| max RMS px | unmoved |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    out = [
+        "\n### SCARA-like motion with robot-pose noise (moving camera, 15 poses, 0.2 px; not a target of the issue)\n",
+        f"Single-axis motion is recognised when all rotation axes agree within {SINGLE_AXIS_SPREAD_DEG} deg "
+        "(`observability.SINGLE_AXIS_SPREAD_DEG`); robot noise tilts the axes of small relative rotations by more. "
+        "`plate z err / sd` uses the reported standard deviation of baseTz (not held). `unmoved` = the result is "
+        "within 1e-12 of the start values (LM made no step).\n",
+        "| robot noise (deg, mm) | start | seeds | single-axis recognised | baseTz warning | any calibrate warning "
+        "| input check: 'might be a SCARA robot' | median axis spread deg | median abs plate z err mm "
+        "| median sd baseTz mm | median abs z err / sd | median X rot deg | median Z rot deg | median RMS px "
+        "| max RMS px | unmoved |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for rot_deg, trans_mm in ROBOT_NOISE:
         for start_kind in ("closed form", "truth"):
             rec = {k: [] for k in ("spread", "zerr", "sd", "ratio", "xrot", "zrot", "rms")}
@@ -385,17 +419,22 @@ def scara_with_robot_noise(seeds: int) -> list[str]:
                 rec["zrot"].append(rotation_deg(scene.truth["base_H_cal"][:3, :3], res.poses["base_H_cal"][:3, :3]))
                 rec["rms"].append(res.rms_pixels)
             med = {k: (float(np.median(v)) if v else float("nan")) for k, v in rec.items()}
-            out.append(f"| {rot_deg:g}, {trans_mm:g} | {start_kind} | {seeds} | {single}/{seeds} | {named}/{seeds} | "
-                       f"{anywarn}/{seeds} | {check}/{seeds} | {med['spread']:.2f} | {fmt(med['zerr'])} | {fmt(med['sd'])} | "
-                       f"{'-' if not rec['ratio'] else fmt(med['ratio'])} | {fmt(med['xrot'])} | {fmt(med['zrot'])} | "
-                       f"{med['rms']:.3g} | {max(rec['rms']):.3g} | {unmoved}/{seeds} |")  # fmt: skip
+            out.append(
+                f"| {rot_deg:g}, {trans_mm:g} | {start_kind} | {seeds} | {single}/{seeds} | {named}/{seeds} | "
+                f"{anywarn}/{seeds} | {check}/{seeds} | {med['spread']:.2f} | {fmt(med['zerr'])} | {fmt(med['sd'])} | "
+                f"{'-' if not rec['ratio'] else fmt(med['ratio'])} | {fmt(med['xrot'])} | {fmt(med['zrot'])} | "
+                f"{med['rms']:.3g} | {max(rec['rms']):.3g} | {unmoved}/{seeds} |"
+            )
     return out
 
 
 def pure_translation(setups) -> list[str]:
-    out = ["\n### Pure translations (15 poses, one tool orientation)\n",
-           "| setup | start | DegenerateMotionError | held base tx, ty, tz at truth: X rot deg, X trans mm, Z rot deg, Z trans mm |",
-           "|---|---|---|---|"]  # fmt: skip
+    out = [
+        "\n### Pure translations (15 poses, one tool orientation)\n",
+        "| setup | start | DegenerateMotionError | held base tx, ty, tz at truth: X rot deg, X trans mm, Z rot deg, Z "
+        "trans mm |",
+        "|---|---|---|---|",
+    ]
     first = ""
     for setup in setups:
         scene = scara_scene(setup, rotate=False)
@@ -415,16 +454,18 @@ def pure_translation(setups) -> list[str]:
                 e = errors(res, scene.truth, scene.problem)
                 held = ", ".join(fmt(e[m]) for m in METRICS)
             out.append(f"| {setup} | {start_kind} | {raised} | {held or '-'} |")
-    out.append(f"\nThe message (moving camera, closed-form start): \"{first}\"")
+    out.append(f'\nThe message (moving camera, closed-form start): "{first}"')
     return out
 
 
 # ============================================================================================ 5. healthy
 def healthy(setups, seeds: int) -> list[str]:
-    out = ["\n### Healthy data: warnings must not cry wolf (0.2 px)\n",
-           "| setup | images | seeds | warnings, plain | warnings, huber | input-check warnings | marks flagged (plain) "
-           "| largest correlation seen |",
-           "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    out = [
+        "\n### Healthy data: warnings must not cry wolf (0.2 px)\n",
+        "| setup | images | seeds | warnings, plain | warnings, huber | input-check warnings | marks flagged (plain) "
+        "| largest correlation seen |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     texts = []
     for setup in setups:
         for images in (15, 20):
@@ -445,8 +486,10 @@ def healthy(setups, seeds: int) -> list[str]:
                 c = res.covariance.correlations.copy()
                 np.fill_diagonal(c, 0.0)
                 corr = max(corr, float(np.abs(c).max()))
-            out.append(f"| {setup} | {images} | {seeds} | {w_plain} | {w_huber} | {w_check} | {flagged}/{total} "
-                       f"({100 * flagged / total:.2f} %) | {corr:.3f} |")  # fmt: skip
+            out.append(
+                f"| {setup} | {images} | {seeds} | {w_plain} | {w_huber} | {w_check} | {flagged}/{total} "
+                f"({100 * flagged / total:.2f} %) | {corr:.3f} |"
+            )
     if texts:
         out.append("\nWarnings that fired on healthy data:\n")
         out += [f"- {t}" for t in sorted(set(texts))]
@@ -467,8 +510,11 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     print("# Robust estimation and diagnosis\n")
     print("\n".join(machine()))
-    print(f"- command: `.venv/bin/python bench/robust.py {'--quick' if args.quick else '--full'}`"
-          + (f" --trials {args.trials}" if args.trials else "") + f"; {trials} trials / seeds per case")  # fmt: skip
+    print(
+        f"- command: `.venv/bin/python bench/robust.py {'--quick' if args.quick else '--full'}`"
+        + (f" --trials {args.trials}" if args.trials else "")
+        + f"; {trials} trials / seeds per case"
+    )
     print("\n## 1. Outliers")
     print("\n".join(outlier_tables({s: outliers(s, trials) for s in setups})))
     print("\n## 2. Bad images")

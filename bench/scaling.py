@@ -2,7 +2,7 @@
 
     .venv/bin/python bench/scaling.py --quick          # 20, 50, 100, 200 images (under a minute)
     .venv/bin/python bench/scaling.py                  # = --full: 20 ... 2000 images (a few minutes)
-    .venv/bin/python bench/scaling.py --append-docs    # also append the "Scaling (issue 4)" section to docs/benchmarks.md
+    .venv/bin/python bench/scaling.py --append-docs    # also append "Scaling (issue 4)" to docs/benchmarks.md
     .venv/bin/python bench/scaling.py --from-json F    # re-render table / plot from a saved run (--json F saves one)
 
 Scenes and start values are those of bench/speed.py (``speed.Case``: ``make_scene('moving')``, default division
@@ -41,7 +41,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import statistics
 import sys
 import time
@@ -51,11 +50,10 @@ from pathlib import Path
 _HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(_HERE))
 
-import speed  # noqa: E402  (first: sets the BLAS thread variables before numpy loads, and graphcal's path)
-from speed import Case, _load, machine  # noqa: E402
-
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
+import speed  # noqa: E402  (first: sets the BLAS thread variables before numpy loads, and graphcal's path)
+from speed import Case, _load, machine  # noqa: E402
 
 cv2.setNumThreads(1)
 
@@ -76,8 +74,12 @@ HAND_EYE = {
 ROBOT_WORLD = {"SHAH": cv2.CALIB_ROBOT_WORLD_HAND_EYE_SHAH, "LI": cv2.CALIB_ROBOT_WORLD_HAND_EYE_LI}
 CV_METHODS = tuple(HAND_EYE) + tuple(ROBOT_WORLD)
 METHODS = ("graphcal", "start", "scipy", "solvePnP") + CV_METHODS
-LABELS = {"graphcal": "graphcal optimiser", "start": "graphcal start values", "scipy": "scipy baseline",
-          "solvePnP": "OpenCV solvePnP"}
+LABELS = {
+    "graphcal": "graphcal optimiser",
+    "start": "graphcal start values",
+    "scipy": "scipy baseline",
+    "solvePnP": "OpenCV solvePnP",
+}
 VIRTUAL_FOCAL = 1000.0
 
 
@@ -150,8 +152,9 @@ def cv_pnp(case: Case, ideal) -> np.ndarray:
     k = np.diag([VIRTUAL_FOCAL, VIRTUAL_FOCAL, 1.0])
     poses = []
     for pts, img in zip(case.points, ideal):
-        ok, rvec, tvec = cv2.solvePnP(np.ascontiguousarray(pts, dtype=np.float64), img, k, None,
-                                      flags=cv2.SOLVEPNP_ITERATIVE)
+        ok, rvec, tvec = cv2.solvePnP(
+            np.ascontiguousarray(pts, dtype=np.float64), img, k, None, flags=cv2.SOLVEPNP_ITERATIVE
+        )
         if not ok:
             raise RuntimeError("solvePnP failed")
         poses.append(_transform(cv2.Rodrigues(rvec)[0], tvec))
@@ -174,9 +177,12 @@ def cv_inputs(case: Case, cam_H_cal: np.ndarray) -> dict:
 
 def cv_call(name: str, inp: dict):
     if name in HAND_EYE:
-        return lambda: cv2.calibrateHandEye(inp["r_g2b"], inp["t_g2b"], inp["r_t2c"], inp["t_t2c"], method=HAND_EYE[name])
-    return lambda: cv2.calibrateRobotWorldHandEye(inp["r_t2c"], inp["t_t2c"], inp["r_b2g"], inp["t_b2g"],
-                                                  method=ROBOT_WORLD[name])
+        return lambda: cv2.calibrateHandEye(
+            inp["r_g2b"], inp["t_g2b"], inp["r_t2c"], inp["t_t2c"], method=HAND_EYE[name]
+        )
+    return lambda: cv2.calibrateRobotWorldHandEye(
+        inp["r_t2c"], inp["t_t2c"], inp["r_b2g"], inp["t_b2g"], method=ROBOT_WORLD[name]
+    )
 
 
 def cv_x(name: str, out) -> np.ndarray:
@@ -201,8 +207,12 @@ def run_size(images: int, rows: int, cols: int, prev: dict | None, log) -> dict:
     res: dict = {"images": images, "points": rows * cols, "runs": reps, "ms": {}, "tm": {}, "rss": {}, "note": {}}
     truth_x = case.scene.truth["cam_H_tool"]
 
-    py = {"graphcal": case.graphcal, "start": case.start_values, "scipy": case.scipy,
-          "solvePnP": lambda: cv_pnp(case, ideal)}
+    py = {
+        "graphcal": case.graphcal,
+        "start": case.start_values,
+        "scipy": case.scipy,
+        "solvePnP": lambda: cv_pnp(case, ideal),
+    }
     outs = {}
     if reps > 1:
         for fn in py.values():
@@ -246,15 +256,21 @@ def run_size(images: int, rows: int, cols: int, prev: dict | None, log) -> dict:
         res["tm"][name] = max(tms)
         res["rss"][name] = max(rsss)
         res["x_rot_err_deg"][name] = _rot_err_deg(truth_x, cv_x(name, out))
-    log(f"{case.label}: " + ", ".join(f"{m} {res['ms'][m]:.1f} ms" for m in METHODS)
+    log(
+        f"{case.label}: "
+        + ", ".join(f"{m} {res['ms'][m]:.1f} ms" for m in METHODS)
         + f"; graphcal {g.iterations} it, max |H_graphcal - H_scipy| {res['diff_g_s']:.1e}; X rot err deg "
-        + ", ".join(f"{k} {v:.3f}" for k, v in res["x_rot_err_deg"].items()))
+        + ", ".join(f"{k} {v:.3f}" for k, v in res["x_rot_err_deg"].items())
+    )
     return res
 
 
 def fit_exponent(rows: list[dict], method: str, lo: int, hi: int):
-    pts = [(r["images"], r["ms"][method]) for r in rows
-           if lo <= r["images"] <= hi and math.isfinite(r["ms"].get(method, float("nan"))) and r["ms"][method] > 0]
+    pts = [
+        (r["images"], r["ms"][method])
+        for r in rows
+        if lo <= r["images"] <= hi and math.isfinite(r["ms"].get(method, float("nan"))) and r["ms"][method] > 0
+    ]
     if len(pts) < 2:
         return None
     x = np.log([p[0] for p in pts])
@@ -275,9 +291,11 @@ def _mb(v: float) -> str:
 
 
 def time_table(rows: list[dict]) -> str:
-    head = ["images x points", "graphcal optimiser", "graphcal start values", "scipy", "graphcal / scipy",
-            "solvePnP"] + list(CV_METHODS) + ["graphcal (start + opt) / (solvePnP + SHAH)",
-                                             "graphcal (start + opt) / (solvePnP + fastest OpenCV)"]
+    head = (
+        ["images x points", "graphcal optimiser", "graphcal start values", "scipy", "graphcal / scipy", "solvePnP"]
+        + list(CV_METHODS)
+        + ["graphcal (start + opt) / (solvePnP + SHAH)", "graphcal (start + opt) / (solvePnP + fastest OpenCV)"]
+    )
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         ms = r["ms"]
@@ -318,15 +336,23 @@ def exponent_lines(rows: list[dict]) -> tuple[list[str], dict]:
             fits[f"{m}@{pts}"] = b
             verdict = ""
             if m == "graphcal":
-                verdict = (f" — target <= {TARGET_EXPONENT} met" if b <= TARGET_EXPONENT
-                           else f" — target <= {TARGET_EXPONENT} MISSED by {b - TARGET_EXPONENT:.2f}")
+                verdict = (
+                    f" — target <= {TARGET_EXPONENT} met"
+                    if b <= TARGET_EXPONENT
+                    else f" — target <= {TARGET_EXPONENT} MISSED by {b - TARGET_EXPONENT:.2f}"
+                )
             local = ""
             if m in ("graphcal", "scipy"):
                 pairs = [(r["images"], r["ms"][m]) for r in sub if FIT_RANGE[0] <= r["images"] <= FIT_RANGE[1]]
                 local = "; slope between neighbouring sizes " + ", ".join(
-                    f"{a[0]}-{c[0]}: {math.log(c[1] / a[1]) / math.log(c[0] / a[0]):.2f}" for a, c in zip(pairs, pairs[1:]))
+                    f"{a[0]}-{c[0]}: {math.log(c[1] / a[1]) / math.log(c[0] / a[0]):.2f}"
+                    for a, c in zip(pairs, pairs[1:])
+                )
             if m in ("graphcal", "scipy", "start") or lo == FIT_RANGE[0]:
-                out.append(f"- {pts} points, {LABELS.get(m, m)}: exponent {b:.2f} ({lo}-{hi} images, {n} sizes){verdict}{local}")
+                out.append(
+                    f"- {pts} points, {LABELS.get(m, m)}: exponent {b:.2f} ({lo}-{hi} images, {n} "
+                    f"sizes){verdict}{local}"
+                )
     return out, fits
 
 
@@ -337,8 +363,12 @@ def plot(rows: list[dict], path: Path, info: dict, caption: str) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(14, 6.2), sharey=True)
-    styles = {"graphcal": ("k", "o", 2.5), "start": ("0.45", "s", 1.8), "scipy": ("tab:red", "^", 1.8),
-              "solvePnP": ("tab:purple", "v", 1.2)}
+    styles = {
+        "graphcal": ("k", "o", 2.5),
+        "start": ("0.45", "s", 1.8),
+        "scipy": ("tab:red", "^", 1.8),
+        "solvePnP": ("tab:purple", "v", 1.2),
+    }
     cv_colours = ("tab:orange", "tab:green", "tab:cyan", "tab:brown", "tab:olive", "tab:pink", "tab:blue")
     for m, c in zip(CV_METHODS, cv_colours):
         styles[m] = (c, ".", 1.0)
@@ -384,7 +414,9 @@ def main(argv=None) -> int:
 
     if args.from_json:
         saved = json.loads(Path(args.from_json).read_text())
-        info, rows, load0, load1, mode_name, wall = (saved[k] for k in ("info", "rows", "load0", "load1", "mode", "wall"))
+        info, rows, load0, load1, mode_name, wall = (
+            saved[k] for k in ("info", "rows", "load0", "load1", "mode", "wall")
+        )
     else:
         mode_name = "quick" if args.quick else "full"
         sizes = QUICK_SIZES if args.quick else FULL_SIZES
@@ -402,15 +434,21 @@ def main(argv=None) -> int:
         wall = time.perf_counter() - t_all
         load1 = _load()
         if args.json:
-            Path(args.json).write_text(json.dumps({"info": info, "rows": rows, "load0": load0, "load1": load1,
-                                                   "mode": mode_name, "wall": wall}, indent=1))
+            Path(args.json).write_text(
+                json.dumps(
+                    {"info": info, "rows": rows, "load0": load0, "load1": load1, "mode": mode_name, "wall": wall},
+                    indent=1,
+                )
+            )
     machine_line = (
         f"nproc {info['nproc']}, {info['cpu']}, {info['platform']}; Python {info['python']}, numpy {info['numpy']}, "
         f"gtsam {info['gtsam']}, scipy {info['scipy']}, OpenCV {info.get('opencv_build', info['opencv'])}; "
         f"BLAS threads {info['threads']}, cv2.setNumThreads(1); graphcal: {info['source']}"
     )
-    seeds = (f"scene seed {speed.SCENE_SEED}, start seed {speed.START_SEED} (bench/speed.py's Case), "
-             f"{speed.PIXEL_NOISE} px noise")
+    seeds = (
+        f"scene seed {speed.SCENE_SEED}, start seed {speed.START_SEED} (bench/speed.py's Case), "
+        f"{speed.PIXEL_NOISE} px noise"
+    )
     exps, fits = exponent_lines(rows)
     tt, mt = time_table(rows), memory_table(rows)
     runs = f"median of 3 runs for sizes <= {MEDIAN_UP_TO} images, one run above"
@@ -420,13 +458,15 @@ def main(argv=None) -> int:
     log("")
     log(f"Time per call, ms ({runs}):\n")
     log(tt)
-    log(f"\nPeak memory, MB, tracemalloc (Python heap incl. numpy) / RSS increase (all, a lower bound):\n")
+    log("\nPeak memory, MB, tracemalloc (Python heap incl. numpy) / RSS increase (all, a lower bound):\n")
     log(mt)
     log(f"\nGrowth exponents b of time ~ n^b (log-log least squares, {FIT_RANGE[0]}-{FIT_RANGE[1]} images):")
     for line in exps:
         log(line)
-    caption = (f"{machine_line}\nload before {load0}; after {load1}\n{seeds}; {runs}; "
-               f"OpenCV calibrateHandEye is O(n^2): capped above 1000 images when predicted >= {QUADRATIC_CAP_S:g} s")
+    caption = (
+        f"{machine_line}\nload before {load0}; after {load1}\n{seeds}; {runs}; "
+        f"OpenCV calibrateHandEye is O(n^2): capped above 1000 images when predicted >= {QUADRATIC_CAP_S:g} s"
+    )
     plot(rows, Path(args.plot), info, caption)
     log(f"\nplot: {args.plot}")
     if args.append_docs:
@@ -437,19 +477,33 @@ def main(argv=None) -> int:
 
 def append_docs(tt, mt, exps, fits, rows, machine_line, load0, load1, seeds, runs, mode_name) -> None:
     capped = sorted({f"{m} at {r['images']} x {r['points']} ({r['note'][m]})" for r in rows for m in r["note"]})
-    misses = [f"{k.split('@')[1]} points: {v:.2f}, {v - TARGET_EXPONENT:.2f} above" for k, v in fits.items()
-              if k.startswith("graphcal@") and v > TARGET_EXPONENT]
+    misses = [
+        f"{k.split('@')[1]} points: {v:.2f}, {v - TARGET_EXPONENT:.2f} above"
+        for k, v in fits.items()
+        if k.startswith("graphcal@") and v > TARGET_EXPONENT
+    ]
     tail = []
     for pts in sorted({r["points"] for r in rows}):
         d = {r["images"]: r["ms"]["graphcal"] for r in rows if r["points"] == pts}
         if 1000 in d and 2000 in d:
             b = math.log(d[2000] / d[1000]) / math.log(2)
-            tail.append(f"{pts} points {b:.2f}" + (f" ({b - TARGET_EXPONENT:.2f} above 1.1)" if b > TARGET_EXPONENT else ""))
-    tail_text = ("The fitted exponent is not the whole story: graphcal's slope between 1000 and 2000 images alone is "
-                 + ", ".join(tail) + "; with one run per size this cannot tell load from a real upturn, and a run "
-                 "with repeats at 1000 and 2000 images should settle it before the target is called met.") if tail else ""
-    verdict = ("**Target (graphcal's exponent <= 1.1 between 200 and 2000 images): "
-               + ("met for both point counts.**" if not misses else "MISSED — " + "; ".join(misses) + ".**"))
+            tail.append(
+                f"{pts} points {b:.2f}" + (f" ({b - TARGET_EXPONENT:.2f} above 1.1)" if b > TARGET_EXPONENT else "")
+            )
+    capped_text = ("Capped: " + ", ".join(capped) + ".") if capped else "None was capped."
+    tail_text = (
+        (
+            "The fitted exponent is not the whole story: graphcal's slope between 1000 and 2000 images alone is "
+            + ", ".join(tail)
+            + "; with one run per size this cannot tell load from a real upturn, and a run "
+            "with repeats at 1000 and 2000 images should settle it before the target is called met."
+        )
+        if tail
+        else ""
+    )
+    verdict = "**Target (graphcal's exponent <= 1.1 between 200 and 2000 images): " + (
+        "met for both point counts.**" if not misses else "MISSED — " + "; ".join(misses) + ".**"
+    )
     text = f"""
 
 ## Scaling (issue 4)
@@ -482,7 +536,7 @@ Time per call, ms (ratios: below 1 graphcal is faster):
 {tt}
 
 calibrateHandEye's methods use every pair of motions, O(n^2); above 1000 images a method is timed only when its
-time at 1000 images x 4 predicts less than {QUADRATIC_CAP_S:g} s. {('Capped: ' + ', '.join(capped) + '.') if capped else 'None was capped.'}
+time at 1000 images x 4 predicts less than {QUADRATIC_CAP_S:g} s. {capped_text}
 
 Peak memory, MB: tracemalloc peak (Python heap, numpy arrays included; not gtsam's C++ graph and linear system,
 not OpenCV's internals) / increase of the peak resident set size over the resident size before the call

@@ -22,8 +22,8 @@ The Jacobian is checked against central finite differences by :func:`jacobian_ch
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 from scipy.optimize import least_squares

@@ -28,7 +28,6 @@ on an equivalent graph built from a fresh batch) are timed separately.
 
 from __future__ import annotations
 
-from _machine import cpu_model  # noqa: E402  (bench/ is the script's folder)
 import argparse
 import cProfile
 import importlib.metadata
@@ -43,6 +42,8 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+
+from _machine import cpu_model  # noqa: E402  (bench/ is the script's folder)
 
 _HERE = Path(__file__).resolve().parent
 
@@ -75,6 +76,7 @@ sys.path.insert(0, str(_SRC))
 sys.path.insert(0, str(_HERE))
 
 import gtsam  # noqa: E402
+from scipy_baseline import ChainLeastSquares, jacobian_check, so3_exp  # noqa: E402
 
 from graphcal.factors import ChainBatch, image_factors  # noqa: E402
 from graphcal.initialize import closed_form_start, plate_poses_from_marks  # noqa: E402
@@ -82,7 +84,6 @@ from graphcal.pose import PoseType, to_pose3  # noqa: E402
 from graphcal.solve import X_KEY, Z_KEY, StopRule, solve_chain  # noqa: E402
 from graphcal.synthetic import default_camera, halcon_plate_points, make_scene  # noqa: E402
 from graphcal.unknowns import PoseUnknown  # noqa: E402
-from scipy_baseline import ChainLeastSquares, jacobian_check, so3_exp  # noqa: E402
 
 # solve_chain(handle_degeneracy=...) exists from commit b6655ad on: its motion analysis is timed separately.
 _HAS_DEGENERACY_SWITCH = "handle_degeneracy" in inspect.signature(solve_chain).parameters
@@ -149,12 +150,16 @@ def machine() -> dict:
         dirty = git("status", "--porcelain", "--", "graphcal").splitlines()
         commit = git("rev-parse", "--short", "HEAD").strip() or "?"
         source = f"this checkout at commit {commit}" + (
-            f", with uncommitted changes in {', '.join(line[3:].strip() for line in dirty)}" if dirty else ", graphcal/ clean"
+            f", with uncommitted changes in {', '.join(line[3:].strip() for line in dirty)}"
+            if dirty
+            else ", graphcal/ clean"
         )
     else:
         stamp = where.parent / "COMMIT"  # written by hand next to a `git archive` (see bench/README.md)
         source = f"{where} (--src)" + (f", commit {stamp.read_text().strip()}" if stamp.is_file() else "")
-    threads = {k: os.environ[k] for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS") if k in os.environ}
+    threads = {
+        k: os.environ[k] for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS") if k in os.environ
+    }
     return {
         "nproc": nproc,
         "cpu": cpu,
@@ -170,7 +175,7 @@ def machine() -> dict:
 
 
 def _load() -> str:
-    out = "load average %.2f %.2f %.2f" % os.getloadavg()
+    out = "load average {:.2f} {:.2f} {:.2f}".format(*os.getloadavg())
     try:
         out += ", CPU pressure " + Path("/proc/pressure/cpu").read_text().splitlines()[0]
     except (OSError, IndexError):
@@ -220,8 +225,14 @@ class Case:
         z = PoseUnknown("base_H_cal", self.z0, self.pose_type)
         extra = {} if checks or not _HAS_DEGENERACY_SWITCH else {"handle_degeneracy": False}
         return solve_chain(
-            self.camera, self.middles, self.points, self.pixels, x, z,
-            stop=GRAPHCAL_STOP, **extra,
+            self.camera,
+            self.middles,
+            self.points,
+            self.pixels,
+            x,
+            z,
+            stop=GRAPHCAL_STOP,
+            **extra,
         )
 
     def graphcal_with_checks(self):
@@ -270,8 +281,14 @@ def variant_solvers(case: Case) -> dict:
         z = PoseUnknown("base_H_cal", case.z0, case.pose_type)
         extra = {"handle_degeneracy": False} if _HAS_DEGENERACY_SWITCH else {}
         return solve_chain(
-            case.camera, case.middles, case.points, case.pixels, x, z,
-            stop=StopRule("converge", 100, relative_tolerance=1e-6), **extra,
+            case.camera,
+            case.middles,
+            case.points,
+            case.pixels,
+            x,
+            z,
+            stop=StopRule("converge", 100, relative_tolerance=1e-6),
+            **extra,
         )
 
     def scipy_jac_scale():
@@ -308,8 +325,11 @@ def run_case(case: Case, repeats: int, check_repeats: int, log, variants: bool =
         d = max(np.max(np.abs(o.x_matrix - s.x_matrix)), np.max(np.abs(o.z_matrix - s.z_matrix)))
         it = getattr(o, "iterations", None)
         it = it if it is not None else f"{o.njev}/{o.nfev}"
-        log(f"  {case.label}: variant {name}: {1e3 * statistics.median(times[name]):.1f} ms, iterations {it}, "
-            f"max |H - H_scipy| = {d:.1e} (graphcal {1e3 * statistics.median(t_g):.1f} ms, scipy {1e3 * statistics.median(t_s):.1f} ms)")
+        log(
+            f"  {case.label}: variant {name}: {1e3 * statistics.median(times[name]):.1f} ms, iterations {it}, "
+            f"max |H - H_scipy| = {d:.1e} (graphcal {1e3 * statistics.median(t_g):.1f} ms, scipy "
+            f"{1e3 * statistics.median(t_s):.1f} ms)"
+        )
     diff = max(np.max(np.abs(g.x_matrix - s.x_matrix)), np.max(np.abs(g.z_matrix - s.z_matrix)))
     cost_g = _cost_at(case, g.x_matrix, g.z_matrix)
     cost_s = _cost_at(case, s.x_matrix, s.z_matrix)
@@ -320,8 +340,11 @@ def run_case(case: Case, repeats: int, check_repeats: int, log, variants: bool =
             dt, g_checked = timed(case.graphcal_with_checks)
             t_checks.append(dt)
         same = max(np.max(np.abs(g_checked.x_matrix - g.x_matrix)), np.max(np.abs(g_checked.z_matrix - g.z_matrix)))
-        log(f"  {case.label}: solve_chain with its default degeneracy checks {1e3 * statistics.median(t_checks):.1f} ms "
-            f"({len(t_checks)} run(s)); same solution as without them to {same:.1e}")
+        log(
+            f"  {case.label}: solve_chain with its default degeneracy checks {1e3 * statistics.median(t_checks):.1f} "
+            "ms "
+            f"({len(t_checks)} run(s)); same solution as without them to {same:.1e}"
+        )
     # Start values: PnP + closed form.
     t_start = []
     for _ in range(max(1, min(repeats, 5))):
@@ -359,8 +382,10 @@ def run_case(case: Case, repeats: int, check_repeats: int, log, variants: bool =
     out["ratio"] = out["ms_s"] / out["ms_g"]
     out["ratio_pairs"] = statistics.median(a / b for a, b in zip(t_s, t_g))
     log(
-        f"  {case.label}: graphcal {out['ms_g']:.1f} ms (min {out['ms_g_min']:.1f}, {g.iterations} it, {g.stop_reason}); "
-        f"scipy {out['ms_s']:.1f} ms (min {out['ms_s_min']:.1f}, njev/nfev {out['it_s']}, status {s.status}: {s.message}); "
+        f"  {case.label}: graphcal {out['ms_g']:.1f} ms (min {out['ms_g_min']:.1f}, {g.iterations} it, "
+        f"{g.stop_reason}); "
+        f"scipy {out['ms_s']:.1f} ms (min {out['ms_s_min']:.1f}, njev/nfev {out['it_s']}, status {s.status}: "
+        f"{s.message}); "
         f"ratio of medians {out['ratio']:.2f}, median of per-repeat ratios {out['ratio_pairs']:.2f}; "
         f"batch alone (built + 5 evaluations with Jacobians) {out['ms_batch']:.2f} ms, scipy / that "
         f"{out['ms_s'] / out['ms_batch']:.2f}; "
@@ -432,6 +457,7 @@ def breakdown(case: Case, runs: int = 3) -> dict:
             out = fn(*a, **k)
             add(key, time.perf_counter() - t0)
             return out
+
         return wrapped
 
     def evaluate(self, xv, zv, jacobians):
@@ -449,7 +475,10 @@ def breakdown(case: Case, runs: int = 3) -> dict:
             try:
                 return fn(this, values, jacobians)
             finally:
-                add("factor callbacks " + ("(linearize)" if jacobians is not None else "(error)"), time.perf_counter() - t0)
+                add(
+                    "factor callbacks " + ("(linearize)" if jacobians is not None else "(error)"),
+                    time.perf_counter() - t0,
+                )
                 inside[0] = False
 
         return error
@@ -494,7 +523,10 @@ def profile_solve(log, top: int = 25) -> None:
     case = Case(1000, 10, 10)
     case.graphcal()  # warm-up
     dts = [timed(case.graphcal)[0] for _ in range(3)]
-    log(f"\nProfile of solve_chain at {case.label}: unprofiled wall time {1e3 * statistics.median(dts):.0f} ms (median of 3)")
+    log(
+        f"\nProfile of solve_chain at {case.label}: unprofiled wall time {1e3 * statistics.median(dts):.0f} ms "
+        "(median of 3)"
+    )
     parts = breakdown(case)
     log("Wall-clock split (instrumented, ms per solve; calls per solve):")
     for k, (ms, n) in sorted(parts.items(), key=lambda kv: -kv[1][0]):
@@ -512,7 +544,8 @@ def profile_solve(log, top: int = 25) -> None:
 
 def table(rows: list[dict]) -> str:
     head = (
-        "| size (images x points) | iterations graphcal | scipy njev/nfev | graphcal ms | scipy ms | ratio scipy/graphcal "
+        "| size (images x points) | iterations graphcal | scipy njev/nfev | graphcal ms | scipy ms | ratio "
+        "scipy/graphcal "
         "| batch alone ms (scipy / that) | solve_chain incl. degeneracy checks ms | start values ms "
         "| covariance ms: inv(info) / Marginals | solution diff |"
     )
@@ -535,7 +568,8 @@ def main(argv=None) -> int:
     ap.add_argument("--profile", action="store_true", help="cProfile graphcal's solve at 1000 x 100")
     ap.add_argument("--no-check", action="store_true", help="skip the finite-difference check of the baseline")
     ap.add_argument(
-        "--variants", action="store_true",
+        "--variants",
+        action="store_true",
         help="also time graphcal with relative_tolerance=1e-6 and scipy with x_scale='jac' (not in the table)",
     )
     ap.add_argument("--src", metavar="DIR", help="import graphcal from DIR (e.g. a `git archive` of a commit)")
@@ -579,10 +613,7 @@ def main(argv=None) -> int:
         + "); solution diff = max |entry of X or Z, graphcal - scipy| (translations in metres)."
     )
     slow = [row["label"] for row in rows if row["ratio"] < 3.0]
-    log(
-        "goal (graphcal >= 3x faster at every size): "
-        + ("met" if not slow else "NOT met at " + ", ".join(slow))
-    )
+    log("goal (graphcal >= 3x faster at every size): " + ("met" if not slow else "NOT met at " + ", ".join(slow)))
     log(f"load after: {_load()} (other processes on the machine distort the timings)")
     if args.profile:
         profile_solve(log)

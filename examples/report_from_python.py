@@ -25,8 +25,12 @@ def main(out: Path) -> Path:
         for name, h in result.poses.items():
             write_halcon_pose_file(matrix_to_halcon_pose(h, 0), folder / f"{name}.dat")
         files = write_report(folder, result, scene.problem, truth=scene.truth, title="graphcal: a stationary camera")
-        write_result(result, folder / "result.json", base_H_tool=scene.problem.base_H_tool,
-                     files=[p.relative_to(folder).as_posix() for p in files.pngs])  # fmt: skip
+        write_result(
+            result,
+            folder / "result.json",
+            base_H_tool=scene.problem.base_H_tool,
+            files=[p.relative_to(folder).as_posix() for p in files.pngs],
+        )
     saved = read_result(out / "result.json")
     print(f"cam_H_base translation [m]: {saved.poses['cam_H_base'][:3, 3].round(5)}")
     print(f"reprojection RMS {saved.document['rms_pixels']:.3f} px, {len(files.images)} image views")

@@ -15,8 +15,9 @@ and the calibration redone.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import cv2
 import numpy as np
@@ -122,7 +123,7 @@ def calibrate_camera(
     sizes = {(im.shape[1], im.shape[0]) for im in imgs if im.ndim >= 2}
     if len(sizes) != 1:
         raise InputError("images", f"must all have the same size, got {sorted(sizes)}")
-    (w, h), = sizes
+    ((w, h),) = sizes
     f0 = float(max(w, h))
     camera: CameraModel = PinholeCamera([[f0, 0, (w - 1) / 2], [0, f0, (h - 1) / 2], [0, 0, 1]], [0] * 5, w, h)
     flags = cv2.CALIB_FIX_K3 if flags is None else int(flags)
@@ -154,7 +155,9 @@ def calibrate_camera(
         try:
             cv_rms, K, dist, rvecs, tvecs = cv2.calibrateCamera(obj_pts, img_pts, (w, h), K0, None, flags=call_flags)
         except cv2.error as exc:
-            raise InputError("images", f"OpenCV's calibrateCamera failed: {str(exc).strip().splitlines()[-1]}") from None
+            raise InputError(
+                "images", f"OpenCV's calibrateCamera failed: {str(exc).strip().splitlines()[-1]}"
+            ) from None
         dist = np.ravel(dist)[:5]
         pinhole = PinholeCamera(K, dist, w, h)
         camera = pinhole
@@ -166,9 +169,13 @@ def calibrate_camera(
         result, conversion = camera_from_opencv(K, dist, w, h, model=model, **kw)
     rms = _rms(result, obj_pts, img_pts, rvecs, tvecs)
     return CameraCalibration(
-        result, rms, images=tuple(used), failures=tuple(failures), opencv_rms_px=float(cv_rms),
+        result,
+        rms,
+        images=tuple(used),
+        failures=tuple(failures),
+        opencv_rms_px=float(cv_rms),
         conversion_rms_px=float(conversion),
-    )  # fmt: skip
+    )
 
 
 def _rms(camera: CameraModel, obj_pts, img_pts, rvecs, tvecs) -> float:

@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import math
 import warnings as _warnings
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence
 
 import gtsam
 import numpy as np
@@ -169,9 +169,13 @@ class Result:
             return self.covariance.halcon_covariance()
         if quality_type == "error_pose":
             if self.error_pose is None:
-                raise InputError("quality_type", "'error_pose' needs per-image plate poses (not for telecentric cameras)")
+                raise InputError(
+                    "quality_type", "'error_pose' needs per-image plate poses (not for telecentric cameras)"
+                )
             return self.error_pose.halcon_error_pose()
-        raise InputError("quality_type", f"must be 'error_pose', 'standard_deviation' or 'covariance', got {quality_type!r}")
+        raise InputError(
+            "quality_type", f"must be 'error_pose', 'standard_deviation' or 'covariance', got {quality_type!r}"
+        )
 
     def camera_to_base(self, points_cam, base_H_tool=None) -> np.ndarray:
         """Map points measured in the camera frame into the robot base frame.
@@ -216,9 +220,14 @@ def start_values(problem: HandEyeProblem, start: Mapping | None = None) -> dict:
     start = dict(start or {})
     unknown = set(start) - {x_name, z_name}
     if unknown:
-        raise InputError("start", f"names {sorted(unknown)}; a {problem.setup}-camera problem has {x_name!r} and {z_name!r}")
+        raise InputError(
+            "start", f"names {sorted(unknown)}; a {problem.setup}-camera problem has {x_name!r} and {z_name!r}"
+        )
     if x_name in start and z_name in start:
-        return {x_name: as_transform(start[x_name], f"start[{x_name!r}]"), z_name: as_transform(start[z_name], f"start[{z_name!r}]")}
+        return {
+            x_name: as_transform(start[x_name], f"start[{x_name!r}]"),
+            z_name: as_transform(start[z_name], f"start[{z_name!r}]"),
+        }
     if x_name in start:
         x, z = complete_start(problem, camera_pose=start[x_name])
     elif z_name in start:
@@ -322,8 +331,19 @@ def calibrate(
     if refine_intrinsics:
         names = refinable_parameters(problem.camera) if refine_intrinsics is True else tuple(refine_intrinsics)
         intrinsics = IntrinsicsModel(problem.camera, names, intrinsics_sigmas)
-    options = _Options(optimizer, max_iterations, relative_tolerance, pixel_sigma, robust, robust_threshold,
-                       pose_sigmas, robot_noise, estimate_robot_noise, tuple(extensions), intrinsics)  # fmt: skip
+    options = _Options(
+        optimizer,
+        max_iterations,
+        relative_tolerance,
+        pixel_sigma,
+        robust,
+        robust_threshold,
+        pose_sigmas,
+        robot_noise,
+        estimate_robot_noise,
+        tuple(extensions),
+        intrinsics,
+    )
     starts = start_values(problem, start)
     unknowns, held_names = _unknowns(problem, starts, hold, hold_pose_types)
     result = _calibrate_images(problem, list(range(problem.num_images)), unknowns, held_names, options)
@@ -336,8 +356,11 @@ def calibrate(
         restart = [_continue(u, v) for u, v in zip(sol.unknowns, (sol.x_value, sol.z_value))]
         kept = _calibrate_images(problem, keep, restart, held_names, options)
         message = (
-            "Dropped images " + ", ".join(f"{f.image} (RMS {f.rms_px:.3g} px, {100 * f.outlier_fraction:.0f} % outlier marks)"
-                                          for f in result.outlier_images)  # fmt: skip
+            "Dropped images "
+            + ", ".join(
+                f"{f.image} (RMS {f.rms_px:.3g} px, {100 * f.outlier_fraction:.0f} % outlier marks)"
+                for f in result.outlier_images
+            )
             + ": they do not fit the others (a robot pose paired with the wrong image, or a mis-detected plate?)."
         )
         result = _replace(kept, dropped_images=dropped, warnings=kept.warnings + (message,), start=result.start)
@@ -421,12 +444,26 @@ def _calibrate_images(problem, images, unknowns, held_names, opt: _Options) -> R
                 "translation_sigma": robot_noise[1],
             }
         return solve_chain(
-            sub.camera, mark_middles, [o.points_cal for o in marks], [o.pixels for o in marks], x, z,
-            optimizer=opt.optimizer, stop=stop, pixel_sigma=sigma, point_weights=weights, poses=poses,
-            robot=robot, extensions=opt.extensions, setup=sub.setup, names=sub.unknown_names,
-            image_middles=sub.chain_middles, images=images, intrinsics=opt.intrinsics,
+            sub.camera,
+            mark_middles,
+            [o.points_cal for o in marks],
+            [o.pixels for o in marks],
+            x,
+            z,
+            optimizer=opt.optimizer,
+            stop=stop,
+            pixel_sigma=sigma,
+            point_weights=weights,
+            poses=poses,
+            robot=robot,
+            extensions=opt.extensions,
+            setup=sub.setup,
+            names=sub.unknown_names,
+            image_middles=sub.chain_middles,
+            images=images,
+            intrinsics=opt.intrinsics,
             robot_images=[images[i] for i in sub.mark_images],
-        )  # fmt: skip
+        )
 
     def restart(solution):
         return [_continue(u, v) for u, v in zip(solution.unknowns, (solution.x_value, solution.z_value))]
@@ -444,13 +481,16 @@ def _calibrate_images(problem, images, unknowns, held_names, opt: _Options) -> R
         if opt.estimate_robot_noise and marks:
             new_noise = _estimate_robot_noise(solution, robot_noise)
             # A component far below the data's resolution is "no detectable noise": settled.
-            settled &= all(abs(n - o) <= 1e-3 * o or n < 1e-3 * s
-                           for n, o, s in zip(new_noise, robot_noise, _INITIAL_ROBOT_NOISE))  # fmt: skip
+            settled &= all(
+                abs(n - o) <= 1e-3 * o or n < 1e-3 * s for n, o, s in zip(new_noise, robot_noise, _INITIAL_ROBOT_NOISE)
+            )
             robot_noise = new_noise
         if opt.robust is not None and marks:
             norms = _residual_norms(solution)
             scale = opt.pixel_sigma if opt.pixel_sigma is not None else robust_scale(np.concatenate(norms))
-            new = _pad([robust_weights(n / scale, opt.robust, opt.robust_threshold) for n in norms], solution.batch.mask)
+            new = _pad(
+                [robust_weights(n / scale, opt.robust, opt.robust_threshold) for n in norms], solution.batch.mask
+            )
             settled &= weights is not None and np.max(np.abs(new - weights)) < 1e-4
             weights = new
         if settled:
@@ -482,8 +522,20 @@ def _calibrate_images(problem, images, unknowns, held_names, opt: _Options) -> R
             "corrections": robot_corrections(sub.base_H_tool[list(sub.mark_images)], solution.values, keys),
             "base_H_tool": np.array([solution.values.atPose3(k).matrix() for k in keys]),
         }
-    result = _result(sub, images, unknowns, held_names, solution, opt.pixel_sigma, weights is not None,
-                     sigmas if pose_idx else None, estimate_pose_sigmas, robot, opt.extensions, opt.intrinsics)  # fmt: skip
+    result = _result(
+        sub,
+        images,
+        unknowns,
+        held_names,
+        solution,
+        opt.pixel_sigma,
+        weights is not None,
+        sigmas if pose_idx else None,
+        estimate_pose_sigmas,
+        robot,
+        opt.extensions,
+        opt.intrinsics,
+    )
     return _replace(result, warnings=result.warnings + tuple(extra_warnings)) if extra_warnings else result
 
 
@@ -528,8 +580,13 @@ def _continue(unknown, value):
     """An unknown restarted at its current value (held values unchanged)."""
     if isinstance(unknown, PoseUnknown):
         if unknown.kind in ("reduced", "constant"):
-            return PoseUnknown(unknown.name, unknown.matrix(value), unknown.pose_type, unknown.held,
-                               start_params=unknown.full_params(value) if unknown.kind == "reduced" else unknown.start_params)  # fmt: skip
+            return PoseUnknown(
+                unknown.name,
+                unknown.matrix(value),
+                unknown.pose_type,
+                unknown.held,
+                start_params=unknown.full_params(value) if unknown.kind == "reduced" else unknown.start_params,
+            )
         return PoseUnknown(unknown.name, unknown.matrix(value), unknown.pose_type)
     # An automatically held pose (observability): restart it free; the solver holds it again, at this value.
     return PoseUnknown(unknown.name, unknown.matrix(value), unknown.pose_type)
@@ -547,8 +604,20 @@ def _pad(per_image, mask) -> np.ndarray:
     return out
 
 
-def _result(problem, images, unknowns, held_names, solution, pixel_sigma, robust: bool, pose_sigmas=None,
-            pose_sigmas_estimated=False, robot=None, extensions=(), intrinsics=None) -> Result:  # fmt: skip
+def _result(
+    problem,
+    images,
+    unknowns,
+    held_names,
+    solution,
+    pixel_sigma,
+    robust: bool,
+    pose_sigmas=None,
+    pose_sigmas_estimated=False,
+    robot=None,
+    extensions=(),
+    intrinsics=None,
+) -> Result:
     x_name, z_name = problem.unknown_names
     batch = solution.batch
     m = problem.num_images
@@ -584,9 +653,11 @@ def _result(problem, images, unknowns, held_names, solution, pixel_sigma, robust
         if n_out > 0.3 * total:
             rms = math.sqrt(float(np.mean(np.concatenate(mark_norms) ** 2)))
             warnings.append(
-                f"The reprojection RMS ({rms:.3g} px) is {rms / (math.sqrt(2) * scale):.3g} times what a pixel sigma of "
+                f"The reprojection RMS ({rms:.3g} px) is {rms / (math.sqrt(2) * scale):.3g} times what a pixel sigma "
+                "of "
                 f"{scale:.3g} px explains, in most images: not a few outliers but a model that does not fit the data "
-                "(inaccurate robot poses: try robot_noise=(rad, m); wrong intrinsics; a wrong setup or pose direction), "
+                "(inaccurate robot poses: try robot_noise=(rad, m); wrong intrinsics; a wrong setup or pose "
+                "direction), "
                 "or gross outliers that pull the whole fit (try robust='huber')."
             )
         elif n_out > expected + 4.0 * math.sqrt(expected) + 2.0:

@@ -806,9 +806,7 @@ class _PolynomialMixin:
             zero = np.zeros_like(u)
             return u, v, (np.ones_like(u), zero, zero, np.ones_like(u)), None
         tol = NEWTON_TOLERANCE * self._plane_radius
-        ud, vd, j11, j12, j22, conv = _brown_inverse(
-            u, v, self._coeffs, tol, _FOLD_MARGIN * self._fold_d
-        )
+        ud, vd, j11, j12, j22, conv = _brown_inverse(u, v, self._coeffs, tol, _FOLD_MARGIN * self._fold_d)
         okm = conv
         if math.isfinite(self._fold_d):
             okm = okm & (ud * ud + vd * vd < (_FOLD_MARGIN * self._fold_d) ** 2)
@@ -1125,7 +1123,10 @@ class PinholeCamera(CameraModel):
         return (tuple(self.K.ravel()), tuple(self.dist), self.width, self.height)
 
     def __repr__(self) -> str:
-        return f"PinholeCamera(K={self.K.tolist()!r}, dist={self.dist.tolist()!r}, width={self.width}, height={self.height})"
+        return (
+            f"PinholeCamera(K={self.K.tolist()!r}, dist={self.dist.tolist()!r}, width={self.width}, "
+            f"height={self.height})"
+        )
 
     def _normalised(self, pts):
         x = pts[:, 0]
@@ -1379,7 +1380,9 @@ def camera_from_halcon(cam_param: Any, name: str = "cam_param") -> CameraModel:
             name, f"{n} values is a legacy tilt-lens camera (area_scan_tilt_*), which graphcal does not support"
         )
     if n == 11:
-        raise UnsupportedModelError(name, "11 values is a legacy line-scan camera ('line_scan'), which graphcal does not support")
+        raise UnsupportedModelError(
+            name, "11 values is a legacy line-scan camera ('line_scan'), which graphcal does not support"
+        )
     if n not in (8, 12):
         raise InputError(
             name, f"must have 8 (division) or 12 (polynomial) values, or start with a model name; got {n} values"
@@ -1401,7 +1404,11 @@ def camera_from_halcon(cam_param: Any, name: str = "cam_param") -> CameraModel:
 
 def _from_named(values: list, name: str) -> CameraModel:
     model = values[0]
-    if model.startswith("area_scan_tilt") or model.startswith("line_scan") or model.startswith("area_scan_hypercentric"):
+    if (
+        model.startswith("area_scan_tilt")
+        or model.startswith("line_scan")
+        or model.startswith("area_scan_hypercentric")
+    ):
         kind = "tilt-lens" if "tilt" in model else ("line-scan" if model.startswith("line_scan") else "hypercentric")
         raise UnsupportedModelError(name, f"camera model {model!r} ({kind}) is not supported")
     if model not in _HALCON_NAMES:
@@ -1559,14 +1566,18 @@ def camera_from_opencv(
         # u = u_d / (1 + kappa r_d^2)  =>  kappa' r_d^2 u = u_d - u
         a = np.concatenate([r2 * xn, r2 * yn])[:, None]
     else:
-        a = np.vstack([
-            np.column_stack([ud * r2, ud * r2 * r2, ud * r2**3, r2 + 2 * ud * ud, 2 * ud * vd]),
-            np.column_stack([vd * r2, vd * r2 * r2, vd * r2**3, 2 * ud * vd, r2 + 2 * vd * vd]),
-        ])  # fmt: skip
+        a = np.vstack(
+            [
+                np.column_stack([ud * r2, ud * r2 * r2, ud * r2**3, r2 + 2 * ud * ud, 2 * ud * vd]),
+                np.column_stack([vd * r2, vd * r2 * r2, vd * r2**3, 2 * ud * vd, r2 + 2 * vd * vd]),
+            ]
+        )
     rhs = np.concatenate([ud - xn, vd - yn]) if model == "division" else np.concatenate([xn - ud, yn - vd])
     start = np.linalg.lstsq(a, rhs, rcond=None)[0]
     f2 = focus * focus
-    scale = np.array([1 / f2]) if model == "division" else np.array([1 / f2, 1 / f2**2, 1 / f2**3, 1 / focus, 1 / focus])
+    scale = (
+        np.array([1 / f2]) if model == "division" else np.array([1 / f2, 1 / f2**2, 1 / f2**3, 1 / focus, 1 / focus])
+    )
 
     def build(p_norm):
         c = p_norm * scale

@@ -22,8 +22,9 @@ import sys
 import time
 import traceback
 import warnings as _warnings
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -131,8 +132,10 @@ class ProgressBar:
         elapsed = time.perf_counter() - self.t0
         eta = elapsed / done * (n - done)
         name = (name or "")[-30:]
-        self.stream.write(f"\r{self.label} [{'#' * fill}{'.' * (width - fill)}] {done}/{n} {name:<30} "
-                          f"{elapsed:4.0f} s, {eta:3.0f} s left")  # fmt: skip
+        self.stream.write(
+            f"\r{self.label} [{'#' * fill}{'.' * (width - fill)}] {done}/{n} {name:<30} "
+            f"{elapsed:4.0f} s, {eta:3.0f} s left"
+        )
         self.stream.flush()
         self.shown = True
 
@@ -148,7 +151,9 @@ def _fmt_pose_rows(result) -> list[str]:
     from graphcal.pose import invert, matrix_to_halcon_pose
     from graphcal.report import pose_table
 
-    head = f"{'pose':<12}" + "".join(f"{h:>22}" for h in ("tx [mm]", "ty [mm]", "tz [mm]", "rx [deg]", "ry [deg]", "rz [deg]"))
+    head = f"{'pose':<12}" + "".join(
+        f"{h:>22}" for h in ("tx [mm]", "ty [mm]", "tz [mm]", "rx [deg]", "ry [deg]", "rz [deg]")
+    )
     lines = [head]
     for row in pose_table(result):
         v, s = row["values"], row["sigmas"]
@@ -163,8 +168,12 @@ def _fmt_pose_rows(result) -> list[str]:
     x_name = next(n for n in result.poses if n.startswith("cam_H_"))
     derived = "tool_H_cam" if result.setup == "moving" else "base_H_cam"
     p = matrix_to_halcon_pose(invert(result.poses[x_name]), 0)
-    lines.append(f"{derived:<12}" + "".join(f"{1000 * p[k]:>22.3f}" for k in range(3))
-                 + "".join(f"{p[k]:>22.4f}" for k in range(3, 6)) + f"   (inverse of {x_name})")  # fmt: skip
+    lines.append(
+        f"{derived:<12}"
+        + "".join(f"{1000 * p[k]:>22.3f}" for k in range(3))
+        + "".join(f"{p[k]:>22.4f}" for k in range(3, 6))
+        + f"   (inverse of {x_name})"
+    )
     lines.append("HALCON pose type 0: p_parent = R p + t, R = Rx(rx) Ry(ry) Rz(rz); +- one standard deviation")
     return lines
 
@@ -185,13 +194,15 @@ def _quality_lines(result) -> list[str]:
         lines.append(f"pose pairs only    no marks, no reprojection error; {result.iterations} iterations, {verdict}")
     ep = result.error_pose
     if ep is not None:
-        lines.append(f"pose chain vs PnP  {1000 * ep.rms_translation:.3g} mm / {ep.rms_rotation_deg:.3g} deg RMS "
-                     f"(max {1000 * ep.max_translation:.3g} mm / {ep.max_rotation_deg:.3g} deg)"
-                     + ("" if norms else "  (against the measured target poses)"))  # fmt: skip
+        lines.append(
+            f"pose chain vs PnP  {1000 * ep.rms_translation:.3g} mm / {ep.rms_rotation_deg:.3g} deg RMS "
+            f"(max {1000 * ep.max_translation:.3g} mm / {ep.max_rotation_deg:.3g} deg)"
+            + ("" if norms else "  (against the measured target poses)")
+        )
     cov = result.covariance
     if norms:
-        lines.append(f"sigmas             {'from the declared pixel sigma' if cov.scale == 'declared' else 'scaled by the residuals'}"
-                     f" ({cov.pixel_sigma:.3g} px; variance factor {cov.variance_factor:.3g})")  # fmt: skip
+        how = "from the declared pixel sigma" if cov.scale == "declared" else "scaled by the residuals"
+        lines.append(f"sigmas             {how} ({cov.pixel_sigma:.3g} px; variance factor {cov.variance_factor:.3g})")
     if result.pose_sigmas is not None:
         rot, trans = result.pose_sigmas
         how = "estimated from the residuals" if result.pose_sigmas_estimated else "given"
@@ -221,8 +232,14 @@ def _summary_json(result) -> dict:
         "stop_reason": result.stop_reason,
         "rms_pixels": _finite(result.rms_pixels),
         "rms_metres": _finite(result.rms_metres),
-        "error_pose": None if ep is None else {"rms_translation": ep.rms_translation, "rms_rotation_deg": ep.rms_rotation_deg,
-                                               "max_translation": ep.max_translation, "max_rotation_deg": ep.max_rotation_deg},  # fmt: skip
+        "error_pose": None
+        if ep is None
+        else {
+            "rms_translation": ep.rms_translation,
+            "rms_rotation_deg": ep.rms_rotation_deg,
+            "max_translation": ep.max_translation,
+            "max_rotation_deg": ep.max_rotation_deg,
+        },
         "poses": poses,
         "derived": {derived: pose_record(derived, invert(result.poses[x_name]))},
         "images_used": list(result.images),
@@ -280,7 +297,9 @@ def _hold(specs: Sequence[str] | None) -> dict | None:
                 continue
             name, dot, param = item.rpartition(".")
             if not dot or not name:
-                raise InputError("--hold", f"{item!r} must be POSE.PARAM, e.g. base_H_cal.tz (params tx ty tz rx ry rz)")
+                raise InputError(
+                    "--hold", f"{item!r} must be POSE.PARAM, e.g. base_H_cal.tz (params tx ty tz rx ry rz)"
+                )
             hold.setdefault(name, []).append(param)
     return hold
 
@@ -323,9 +342,25 @@ def _run_calibration(problem, options: dict, start=None):
         return calibrate(problem, start=start, **options)
 
 
-def _write_outputs(folder: Path, result, problem, *, image_names, image_files, target, dataset_info, options,
-                   extra_warnings=(), failures=(), check_warnings=(), truth=None, title=None, notes=(),
-                   report=True, progress=None) -> list[str]:  # fmt: skip
+def _write_outputs(
+    folder: Path,
+    result,
+    problem,
+    *,
+    image_names,
+    image_files,
+    target,
+    dataset_info,
+    options,
+    extra_warnings=(),
+    failures=(),
+    check_warnings=(),
+    truth=None,
+    title=None,
+    notes=(),
+    report=True,
+    progress=None,
+) -> list[str]:
     """Write result.json, the HALCON pose files and the report into ``folder`` (a fresh folder)."""
     from graphcal.io.pose_files import write_halcon_pose_file
     from graphcal.io.results import write_result
@@ -343,13 +378,33 @@ def _write_outputs(folder: Path, result, problem, *, image_names, image_files, t
     if report:
         links = {"the result: poses, covariance, history, per-image residuals": "result.json"}
         links.update({f"HALCON pose file of {n}": f"{n}.dat" for n in poses})
-        rep = write_report(folder, result, problem, images=image_files, image_names=image_names, target=target,
-                           title=title, failures=failures, check_warnings=check_warnings, truth=truth, notes=notes,
-                           links=links, progress=progress)  # fmt: skip
+        rep = write_report(
+            folder,
+            result,
+            problem,
+            images=image_files,
+            image_names=image_names,
+            target=target,
+            title=title,
+            failures=failures,
+            check_warnings=check_warnings,
+            truth=truth,
+            notes=notes,
+            links=links,
+            progress=progress,
+        )
         files.append(rep.html.relative_to(folder).as_posix())
         files.extend(p.relative_to(folder).as_posix() for p in rep.pngs)
-    write_result(result, folder / "result.json", image_names=image_names, base_H_tool=problem.base_H_tool,
-                 dataset=dataset_info, options=options, extra_warnings=extra_warnings, files=files)  # fmt: skip
+    write_result(
+        result,
+        folder / "result.json",
+        image_names=image_names,
+        base_H_tool=problem.base_H_tool,
+        dataset=dataset_info,
+        options=options,
+        extra_warnings=extra_warnings,
+        files=files,
+    )
     return ["result.json"] + files
 
 
@@ -384,25 +439,47 @@ def _cmd_calibrate(args) -> int:
     notes = [f"Data set: {dataset.folder} ({len(used)} of {len(dataset.observations)} {kind} used)."]
     source = (dataset.manifest.get("reference") or {}).get("source") if isinstance(dataset.manifest, dict) else None
     for name, (rot, trans) in ref.items():
-        notes.append(f"Against the data set's reference {name} ({source or 'a published result, not the truth'}): "
-                     f"{rot:.3g} deg, {1000 * trans:.3g} mm.")  # fmt: skip
+        notes.append(
+            f"Against the data set's reference {name} ({source or 'a published result, not the truth'}): "
+            f"{rot:.3g} deg, {1000 * trans:.3g} mm."
+        )
     if dataset.failures:
-        notes.append("Image numbers in the warnings count the images used: "
-                     + ", ".join(f"{k} = {n}" for k, n in enumerate(image_names)) + ".")  # fmt: skip
-    info = {"name": dataset.name, "folder": str(dataset.folder), "images": list(dataset.image_names),
-            "used_images": used, "failures": [list(f) for f in dataset.failures],
-            "reference_errors": {k: {"rotation_deg": r, "translation": t} for k, (r, t) in ref.items()}}  # fmt: skip
+        notes.append(
+            "Image numbers in the warnings count the images used: "
+            + ", ".join(f"{k} = {n}" for k, n in enumerate(image_names))
+            + "."
+        )
+    info = {
+        "name": dataset.name,
+        "folder": str(dataset.folder),
+        "images": list(dataset.image_names),
+        "used_images": used,
+        "failures": [list(f) for f in dataset.failures],
+        "reference_errors": {k: {"rotation_deg": r, "translation": t} for k, (r, t) in ref.items()},
+    }
     # Problem index k is data-set image used[k]; record both in the file.
     extra = [f"Input-pose check: {w}" for w in check_warnings]
     extra += [f"No plate was found in {n} (data-set image {i}): {r}; left out." for i, n, r in dataset.failures]
     bar = ProgressBar("report   ", enabled=not (args.quiet or out.json))
     try:
         with results_folder(target_dir, force=args.force) as tmp:
-            files = _write_outputs(tmp, result, problem, image_names=image_names, image_files=image_files,
-                                   target=dataset.target, dataset_info=info, options=_plain_options(options),
-                                   extra_warnings=extra, failures=dataset.failures, check_warnings=check_warnings,
-                                   title=f"graphcal: {dataset.name}", notes=notes, report=not args.no_report,
-                                   progress=bar)  # fmt: skip
+            files = _write_outputs(
+                tmp,
+                result,
+                problem,
+                image_names=image_names,
+                image_files=image_files,
+                target=dataset.target,
+                dataset_info=info,
+                options=_plain_options(options),
+                extra_warnings=extra,
+                failures=dataset.failures,
+                check_warnings=check_warnings,
+                title=f"graphcal: {dataset.name}",
+                notes=notes,
+                report=not args.no_report,
+                progress=bar,
+            )
     finally:
         bar.close()
     words = plain_warnings(result, image_names=image_names, check_warnings=check_warnings)
@@ -419,8 +496,17 @@ def _cmd_calibrate(args) -> int:
     code = EXIT_OK if result.converged else EXIT_FAILED
     summary = _summary_json(result)
     summary["reference_errors"] = info["reference_errors"]
-    out.emit_json({"command": "calibrate", "exit_code": code, "dataset": dataset.name, "out": str(target_dir),
-                   "files": files, "plain_warnings": words, "result": summary})  # fmt: skip
+    out.emit_json(
+        {
+            "command": "calibrate",
+            "exit_code": code,
+            "dataset": dataset.name,
+            "out": str(target_dir),
+            "files": files,
+            "plain_warnings": words,
+            "result": summary,
+        }
+    )
     return code
 
 
@@ -483,18 +569,26 @@ def _cmd_check(args) -> int:
     used = sorted(plates)
     warnings_ = []
     if len(used) >= 2:
-        warnings_ = check_input_poses(dataset.base_H_tool[used], np.array([plates[i] for i in used]),
-                                      rotation_tolerance=math.radians(args.rotation_tolerance),
-                                      translation_tolerance=args.translation_tolerance / 1000.0, robot=args.robot)  # fmt: skip
+        warnings_ = check_input_poses(
+            dataset.base_H_tool[used],
+            np.array([plates[i] for i in used]),
+            rotation_tolerance=math.radians(args.rotation_tolerance),
+            translation_tolerance=args.translation_tolerance / 1000.0,
+            robot=args.robot,
+        )
         # The check numbers images by their position in the list given: name them by the data set's.
         warnings_ = [_renumber(w, used, dataset) for w in warnings_]
     else:
         warnings_ = [f"only {len(used)} usable images: a hand-eye calibration needs at least 3"]
-    out.result(f"{dataset.name}: {dataset.setup} camera, {len(dataset.observations)} "
-               f"{'pose pairs' if dataset.is_pose_pairs else 'images'}, {len(used)} usable")  # fmt: skip
+    out.result(
+        f"{dataset.name}: {dataset.setup} camera, {len(dataset.observations)} "
+        f"{'pose pairs' if dataset.is_pose_pairs else 'images'}, {len(used)} usable"
+    )
     if dataset.camera is not None:
-        out.result(f"camera: {type(dataset.camera).__name__} {dataset.camera.width} x {dataset.camera.height} px; "
-                   f"target: {getattr(dataset.target, 'name', dataset.target)}")  # fmt: skip
+        out.result(
+            f"camera: {type(dataset.camera).__name__} {dataset.camera.width} x {dataset.camera.height} px; "
+            f"target: {getattr(dataset.target, 'name', dataset.target)}"
+        )
     out.result(f"{'#':>3}  {'image':<34} {'status':<10} {'marks':>6} {'PnP RMS [px]':>13}")
     for row in rows:
         marks = str(row.get("marks", "")) if row["status"] == "marks" else ""
@@ -506,7 +600,9 @@ def _cmd_check(args) -> int:
         out.result(line)
     problems = list(warnings_) + [f"{r['name']}: {r['reason']}" for r in rows if r["status"] == "failed"]
     if warnings_:
-        out.result("input-pose check (robot poses against the plate poses, HALCON's check_hand_eye_calibration_input_poses):")
+        out.result(
+            "input-pose check (robot poses against the plate poses, HALCON's check_hand_eye_calibration_input_poses):"
+        )
         for w in warnings_[:20]:
             out.result(f"  - {w}")
         if len(warnings_) > 20:
@@ -515,8 +611,17 @@ def _cmd_check(args) -> int:
         out.result("input-pose check: the robot poses and the plate poses agree; the motion is varied enough")
     code = EXIT_CHECK if problems else EXIT_OK
     out.result("verdict: " + ("problems found (see above)" if problems else "ready to calibrate"))
-    out.emit_json({"command": "check", "exit_code": code, "dataset": dataset.name, "setup": dataset.setup,
-                   "images": rows, "input_pose_warnings": warnings_, "problems": problems})  # fmt: skip
+    out.emit_json(
+        {
+            "command": "check",
+            "exit_code": code,
+            "dataset": dataset.name,
+            "setup": dataset.setup,
+            "images": rows,
+            "input_pose_warnings": warnings_,
+            "problems": problems,
+        }
+    )
     return code
 
 
@@ -542,7 +647,9 @@ def _demo_scene(setup: str, args):
     from graphcal.synthetic import make_scene
 
     noise = 0.0 if not args.no_render else 0.2
-    return make_scene(setup, num_images=args.images, pixel_noise=noise, seed=args.seed + (0 if setup == "moving" else 1))
+    return make_scene(
+        setup, num_images=args.images, pixel_noise=noise, seed=args.seed + (0 if setup == "moving" else 1)
+    )
 
 
 def _render_dataset(folder: Path, scene, setup: str, noise: float, seed: int, progress) -> None:
@@ -561,12 +668,21 @@ def _render_dataset(folder: Path, scene, setup: str, noise: float, seed: int, pr
     (folder / "robot_poses").mkdir()
     n = scene.problem.num_images
     for i in range(n):
-        image = render(plate, camera, scene.cam_H_cal[i], supersampling=4, blur_sigma=0.5, noise_sigma=noise,
-                       illumination=(0.1, -0.05), seed=seed + i)  # fmt: skip
+        image = render(
+            plate,
+            camera,
+            scene.cam_H_cal[i],
+            supersampling=4,
+            blur_sigma=0.5,
+            noise_sigma=noise,
+            illumination=(0.1, -0.05),
+            seed=seed + i,
+        )
         if not cv2.imwrite(str(folder / "images" / f"image-{i + 1}.png"), image):
             raise OSError(f"cannot write {folder / 'images' / f'image-{i + 1}.png'}")
-        write_halcon_pose_file(matrix_to_halcon_pose(scene.problem.base_H_tool[i], 0),
-                               folder / "robot_poses" / f"base_H_tool-{i + 1}.dat")  # fmt: skip
+        write_halcon_pose_file(
+            matrix_to_halcon_pose(scene.problem.base_H_tool[i], 0), folder / "robot_poses" / f"base_H_tool-{i + 1}.dat"
+        )
         progress(i, n, f"image-{i + 1}.png")
     write_halcon_cam_par_file(camera, folder / "camera.dat")
     plate.write_descr(folder / "caltab.descr")
@@ -575,13 +691,21 @@ def _render_dataset(folder: Path, scene, setup: str, noise: float, seed: int, pr
         "setup": setup,
         "indices": list(range(1, n + 1)),
         "images": "images/image-{i}.png",
-        "robot_poses": {"format": "halcon_pose", "files": "robot_poses/base_H_tool-{i}.dat", "unit": "m",
-                        "transform": "base_H_tool"},  # fmt: skip
+        "robot_poses": {
+            "format": "halcon_pose",
+            "files": "robot_poses/base_H_tool-{i}.dat",
+            "unit": "m",
+            "transform": "base_H_tool",
+        },
         "camera": {"format": "halcon_dat", "file": "camera.dat"},
         "target": {"kind": "halcon_caltab", "file": "caltab.descr"},
-        "reference": {**{name: {"matrix": h.tolist(), "unit": "m"} for name, h in scene.truth.items()},
-                      "source": "the synthetic truth the images were rendered from"},  # fmt: skip
-        "notes": [f"synthetic: graphcal demo --seed {seed}, {n} rendered images, HALCON 7x7 plate, {noise} grey levels noise"],
+        "reference": {
+            **{name: {"matrix": h.tolist(), "unit": "m"} for name, h in scene.truth.items()},
+            "source": "the synthetic truth the images were rendered from",
+        },
+        "notes": [
+            f"synthetic: graphcal demo --seed {seed}, {n} rendered images, HALCON 7x7 plate, {noise} grey levels noise"
+        ],
     }
     write_manifest(manifest, folder / "graphcal.yaml")
 
@@ -597,11 +721,21 @@ def _facade_check(problem, result) -> dict:
     pix = np.concatenate([o.pixels for o in obs])
     rel = [v for m in problem.chain_middles for v in matrix_to_halcon_pose(m, 0)]
     base_pose, cam_pose, num_errors = halcon.hand_eye_calibration(
-        list(pts[:, 0]), list(pts[:, 1]), list(pts[:, 2]), list(pix[:, 1]), list(pix[:, 0]),
-        [o.num_points for o in obs], rel, matrix_to_halcon_pose(result.start[z_name], 0),
-        matrix_to_halcon_pose(result.start[x_name], 0), problem.camera.to_halcon("legacy"), "all",
-        "CountIterations", 15, 0.0005,
-    )  # fmt: skip
+        list(pts[:, 0]),
+        list(pts[:, 1]),
+        list(pts[:, 2]),
+        list(pix[:, 1]),
+        list(pix[:, 0]),
+        [o.num_points for o in obs],
+        rel,
+        matrix_to_halcon_pose(result.start[z_name], 0),
+        matrix_to_halcon_pose(result.start[x_name], 0),
+        problem.camera.to_halcon("legacy"),
+        "all",
+        "CountIterations",
+        15,
+        0.0005,
+    )
     out = {"BaseFinalPose": base_pose, "CamFinalPose": cam_pose, "NumErrors": num_errors}
     for name, pose in ((x_name, cam_pose), (z_name, base_pose)):
         h = np.vstack([np.reshape(halcon.pose_to_hom_mat3d(pose), (3, 4)), [0, 0, 0, 1]])
@@ -632,8 +766,13 @@ def _cmd_demo(args) -> int:
     setups = ("moving", "stationary") if args.setup == "both" else (args.setup,)
     target_dir = Path(args.out).absolute()
     quiet = args.quiet or out.json
-    summary: dict[str, Any] = {"format": "graphcal-demo", "rendered": render_ok, "images_per_setup": args.images,
-                               "seed": args.seed, "setups": {}}  # fmt: skip
+    summary: dict[str, Any] = {
+        "format": "graphcal-demo",
+        "rendered": render_ok,
+        "images_per_setup": args.images,
+        "seed": args.seed,
+        "setups": {},
+    }
     code = EXIT_OK
     with results_folder(target_dir, force=True, marker="demo.json") as tmp:
         for setup in setups:
@@ -675,30 +814,56 @@ def _cmd_demo(args) -> int:
             errors = reference_errors(result.poses, truth)
             sub = tmp / setup
             sub.mkdir()
-            notes = [f"Synthetic data: {scene.problem.num_images} robot poses, "
-                     + (f"rendered images of a HALCON 7x7 plate (12.5 mm) with {args.noise} grey levels of noise; "
-                        f"the marks are the detector's." if render_ok else "synthetic marks with 0.2 px noise (no images).")
-                     + (" The data set is in ../data/" + setup + "/: graphcal calibrate it yourself." if render_ok else "")]  # fmt: skip
+            notes = [
+                f"Synthetic data: {scene.problem.num_images} robot poses, "
+                + (
+                    f"rendered images of a HALCON 7x7 plate (12.5 mm) with {args.noise} grey levels of noise; "
+                    f"the marks are the detector's."
+                    if render_ok
+                    else "synthetic marks with 0.2 px noise (no images)."
+                )
+                + (" The data set is in ../data/" + setup + "/: graphcal calibrate it yourself." if render_ok else "")
+            ]
             bar = ProgressBar(f"report {setup:<13}", enabled=not quiet)
             try:
-                files = _write_outputs(sub, result, problem, image_names=image_names, image_files=image_files,
-                                       target=target, dataset_info={"name": f"graphcal-demo-{setup}", "synthetic": True,
-                                                                    "data": f"data/{setup}" if render_ok else None},
-                                       options={}, failures=failures, truth=truth,
-                                       title=f"graphcal demo: {label}", notes=notes, report=not args.no_report,
-                                       progress=bar)  # fmt: skip
+                files = _write_outputs(
+                    sub,
+                    result,
+                    problem,
+                    image_names=image_names,
+                    image_files=image_files,
+                    target=target,
+                    dataset_info={
+                        "name": f"graphcal-demo-{setup}",
+                        "synthetic": True,
+                        "data": f"data/{setup}" if render_ok else None,
+                    },
+                    options={},
+                    failures=failures,
+                    truth=truth,
+                    title=f"graphcal demo: {label}",
+                    notes=notes,
+                    report=not args.no_report,
+                    progress=bar,
+                )
             finally:
                 bar.close()
-            out.line(f"== {label}: {len(used)} of {scene.problem.num_images} images"
-                     f"{' (rendered, marks detected)' if render_ok else ' (synthetic marks)'}, calibrated in {elapsed:.2f} s")  # fmt: skip
+            out.line(
+                f"== {label}: {len(used)} of {scene.problem.num_images} images"
+                f"{' (rendered, marks detected)' if render_ok else ' (synthetic marks)'}, calibrated in {elapsed:.2f} s"
+            )
             for line in _fmt_pose_rows(result) + _quality_lines(result):
                 out.line(line)
             for name, (rot, trans) in errors.items():
-                out.line(f"error of {name} against the truth: rotation {rot:.5f} deg, translation {1000 * trans:.4f} mm")
+                out.line(
+                    f"error of {name} against the truth: rotation {rot:.5f} deg, translation {1000 * trans:.4f} mm"
+                )
             for name in problem.unknown_names:
                 d = facade[f"{name}_difference"]
-                out.line(f"HALCON facade hand_eye_calibration(..., 'CountIterations', 15) vs calibrate(): {name} differs by "
-                         f"{d['rotation_deg']:.2g} deg, {1000 * d['translation']:.2g} mm")  # fmt: skip
+                out.line(
+                    f"HALCON facade hand_eye_calibration(..., 'CountIterations', 15) vs calibrate(): {name} differs by "
+                    f"{d['rotation_deg']:.2g} deg, {1000 * d['translation']:.2g} mm"
+                )
             out.line("NumErrors [m] = [" + ", ".join(f"{e:.3g}" for e in facade["NumErrors"]) + "]")
             out.line(f"results: {target_dir / setup}  (report.html)")
             out.line("")
@@ -728,18 +893,26 @@ def _demo_index(folder: Path, summary: dict) -> None:
 
     rows = []
     for setup, s in summary["setups"].items():
-        errs = "; ".join(f"{k}: {v['rotation_deg']:.4f} deg, {1000 * v['translation']:.4f} mm" for k, v in s["errors_against_truth"].items())
+        errs = "; ".join(
+            f"{k}: {v['rotation_deg']:.4f} deg, {1000 * v['translation']:.4f} mm"
+            for k, v in s["errors_against_truth"].items()
+        )
         data = f'<a href="{s["data"]}/graphcal.yaml">{s["data"]}/</a>' if s["data"] else "(synthetic marks, no images)"
-        rows.append(f'<tr><td><a href="{setup}/report.html">{setup} camera</a></td><td>{s["images_used"]} of {s["images"]}</td>'
-                    f'<td>{s["rms_pixels"]:.3g}</td><td>{html.escape(errs)}</td><td>{data}</td></tr>')  # fmt: skip
-    page = ("<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>graphcal demo</title>"
-            "<style>body{font-family:sans-serif;max-width:1000px;margin:2em auto}td,th{border:1px solid #ccc;"
-            "padding:.3em .6em}table{border-collapse:collapse}</style></head><body><h1>graphcal demo</h1>"
-            "<p>The embedded synthetic default: both setups, calibrated from "
-            + ("rendered images (the marks are detected)" if summary["rendered"] else "synthetic marks")
-            + ". This folder is rewritten by every <code>graphcal demo</code> run.</p><table><tr><th>report</th>"
-            "<th>images used</th><th>RMS [px]</th><th>error against the truth</th><th>data set</th></tr>"
-            + "".join(rows) + "</table></body></html>")  # fmt: skip
+        rows.append(
+            f'<tr><td><a href="{setup}/report.html">{setup} camera</a></td><td>{s["images_used"]} of {s["images"]}</td>'
+            f"<td>{s['rms_pixels']:.3g}</td><td>{html.escape(errs)}</td><td>{data}</td></tr>"
+        )
+    page = (
+        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>graphcal demo</title>"
+        "<style>body{font-family:sans-serif;max-width:1000px;margin:2em auto}td,th{border:1px solid #ccc;"
+        "padding:.3em .6em}table{border-collapse:collapse}</style></head><body><h1>graphcal demo</h1>"
+        "<p>The embedded synthetic default: both setups, calibrated from "
+        + ("rendered images (the marks are detected)" if summary["rendered"] else "synthetic marks")
+        + ". This folder is rewritten by every <code>graphcal demo</code> run.</p><table><tr><th>report</th>"
+        "<th>images used</th><th>RMS [px]</th><th>error against the truth</th><th>data set</th></tr>"
+        + "".join(rows)
+        + "</table></body></html>"
+    )
     (folder / "index.html").write_text(page, encoding="utf-8")
 
 
@@ -748,14 +921,25 @@ def _cmd_convert(args) -> int:
     from graphcal import robot
     from graphcal.errors import InputError
     from graphcal.io.pose_files import read_halcon_pose_file, write_halcon_pose_file
-    from graphcal.pose import (PoseType, as_transform, halcon_pose_to_matrix, invert, matrix_to_halcon_pose,
-                               rotation_to_quaternion_wxyz)  # fmt: skip
+    from graphcal.pose import (
+        PoseType,
+        as_transform,
+        halcon_pose_to_matrix,
+        invert,
+        matrix_to_halcon_pose,
+        rotation_to_quaternion_wxyz,
+    )
 
     out = _Out(args)
-    sources = [s for s in ("file", "halcon", "matrix", "quaternion", "rotvec", "kuka", "fanuc") if getattr(args, s) is not None]
+    sources = [
+        s for s in ("file", "halcon", "matrix", "quaternion", "rotvec", "kuka", "fanuc") if getattr(args, s) is not None
+    ]
     if len(sources) != 1:
-        raise InputError("convert", "give exactly one pose: a HALCON pose FILE, --halcon, --matrix, --quaternion, "
-                                    f"--rotvec, --kuka or --fanuc (got {', '.join(sources) or 'none'})")  # fmt: skip
+        raise InputError(
+            "convert",
+            "give exactly one pose: a HALCON pose FILE, --halcon, --matrix, --quaternion, "
+            f"--rotvec, --kuka or --fanuc (got {', '.join(sources) or 'none'})",
+        )
     source = sources[0]
     unit = args.unit
     scale = robot.UNITS[unit]  # metres per input unit
@@ -773,7 +957,9 @@ def _cmd_convert(args) -> int:
     elif source == "halcon":
         values = list(args.halcon)
         if len(values) != 7 or not float(values[6]).is_integer():
-            raise InputError("--halcon", f"needs 7 numbers TX TY TZ R1 R2 R3 TYPE (angles in degrees), got {len(values)}")
+            raise InputError(
+                "--halcon", f"needs 7 numbers TX TY TZ R1 R2 R3 TYPE (angles in degrees), got {len(values)}"
+            )
         values[6] = int(values[6])
         in_type = values[6]
         h = halcon_pose_to_matrix(values)
@@ -845,8 +1031,12 @@ def _cmd_convert(args) -> int:
     out.result(f"translation [{out_unit}]:      " + " ".join(f"{v:.12g}" for v in h_out[:3, 3]))
     out.result("quaternion w x y z:      " + " ".join(f"{v:.12g}" for v in q))
     out.result("quaternion x y z w:      " + " ".join(f"{v:.12g}" for v in doc["quaternion_xyzw"]))
-    out.result("rotation vector [rad]:   " + " ".join(f"{v:.12g}" for v in rotvec) + f"   ({math.degrees(angle):.10g} deg)")
-    out.result(f"HALCON pose (type {out_type}):   [" + ", ".join(f"{v:.12g}" for v in halcon_pose[:6]) + f", {out_type}]")
+    out.result(
+        "rotation vector [rad]:   " + " ".join(f"{v:.12g}" for v in rotvec) + f"   ({math.degrees(angle):.10g} deg)"
+    )
+    out.result(
+        f"HALCON pose (type {out_type}):   [" + ", ".join(f"{v:.12g}" for v in halcon_pose[:6]) + f", {out_type}]"
+    )
     if written is not None:
         out.result(f"written: {written}")
     out.emit_json(doc)
@@ -868,8 +1058,12 @@ class _UsageError(Exception):
 def _common(json_default=False) -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False)
     g = common.add_argument_group("output")
-    g.add_argument("--json", action="store_true", default=argparse.SUPPRESS,
-                   help="machine-readable JSON on stdout (human text is not printed)")  # fmt: skip
+    g.add_argument(
+        "--json",
+        action="store_true",
+        default=argparse.SUPPRESS,
+        help="machine-readable JSON on stdout (human text is not printed)",
+    )
     g.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS, help="no progress bar, no notes")
     g.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="print the traceback of an error")
     return common
@@ -878,17 +1072,37 @@ def _common(json_default=False) -> argparse.ArgumentParser:
 def _add_calibration_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("calibration")
     g.add_argument("--robust", choices=("huber", "cauchy"), help="down-weight outlier marks with this robust loss")
-    g.add_argument("--robust-threshold", type=float, metavar="SIGMAS",
-                   help="the robust loss's constant in sigmas (default 1.345 Huber, 2.3849 Cauchy)")  # fmt: skip
-    g.add_argument("--drop-outlier-images", action="store_true",
-                   help="leave out images most of whose marks are outliers, and calibrate again")  # fmt: skip
-    g.add_argument("--pixel-sigma", type=float, metavar="PX",
-                   help="declared mark noise in pixels (the sigmas then use it; default: estimated from the residuals)")  # fmt: skip
-    g.add_argument("--hold", action="append", metavar="POSE.PARAM[,...]",
-                   help="hold parameters at their start values, e.g. base_H_cal.tz (params tx ty tz rx ry rz of "
-                        "HALCON pose type 0); repeatable")  # fmt: skip
-    g.add_argument("--pose-sigmas", type=float, nargs=2, metavar=("DEG", "MM"),
-                   help="rotation and translation sigma of measured target poses (pose-pair sets; default: estimated)")  # fmt: skip
+    g.add_argument(
+        "--robust-threshold",
+        type=float,
+        metavar="SIGMAS",
+        help="the robust loss's constant in sigmas (default 1.345 Huber, 2.3849 Cauchy)",
+    )
+    g.add_argument(
+        "--drop-outlier-images",
+        action="store_true",
+        help="leave out images most of whose marks are outliers, and calibrate again",
+    )
+    g.add_argument(
+        "--pixel-sigma",
+        type=float,
+        metavar="PX",
+        help="declared mark noise in pixels (the sigmas then use it; default: estimated from the residuals)",
+    )
+    g.add_argument(
+        "--hold",
+        action="append",
+        metavar="POSE.PARAM[,...]",
+        help="hold parameters at their start values, e.g. base_H_cal.tz (params tx ty tz rx ry rz of "
+        "HALCON pose type 0); repeatable",
+    )
+    g.add_argument(
+        "--pose-sigmas",
+        type=float,
+        nargs=2,
+        metavar=("DEG", "MM"),
+        help="rotation and translation sigma of measured target poses (pose-pair sets; default: estimated)",
+    )
     g.add_argument("--optimizer", choices=("lm", "gauss-newton"), default="lm", help="default lm (Levenberg-Marquardt)")
     g.add_argument("--max-iterations", type=int, default=100, metavar="N", help="default 100")
 
@@ -908,63 +1122,119 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"graphcal {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
-    p = sub.add_parser("calibrate", parents=[common], help="detect, calibrate, write results and a report",
-                       description="Detect the plate in every image of DATASET, calibrate, print both poses with "
-                       "their sigmas, and write result.json, HALCON pose files and report.html.",
-                       epilog=epilog, formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
-    p.add_argument("dataset", metavar="DATASET", help="data-set folder (graphcal.yaml or a recognised layout) or manifest file")
+    p = sub.add_parser(
+        "calibrate",
+        parents=[common],
+        help="detect, calibrate, write results and a report",
+        description="Detect the plate in every image of DATASET, calibrate, print both poses with "
+        "their sigmas, and write result.json, HALCON pose files and report.html.",
+        epilog=epilog,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "dataset", metavar="DATASET", help="data-set folder (graphcal.yaml or a recognised layout) or manifest file"
+    )
     p.add_argument("--out", metavar="DIR", help="results folder (default: ./graphcal-<data-set folder name>)")
     p.add_argument("--force", action="store_true", help="replace an earlier result in the results folder")
     p.add_argument("--no-report", action="store_true", help="write result.json and the pose files only")
     p.add_argument("--no-check", action="store_true", help="skip the input-pose check")
-    p.add_argument("--robot", choices=("articulated", "scara"), default="articulated", help="kind of robot, for the input-pose check")
+    p.add_argument(
+        "--robot",
+        choices=("articulated", "scara"),
+        default="articulated",
+        help="kind of robot, for the input-pose check",
+    )
     _add_calibration_options(p)
     p.set_defaults(func=_cmd_calibrate)
 
-    p = sub.add_parser("check", parents=[common], help="input-pose check and detection report (no calibration)",
-                       description="Detect the plate in every image and check the robot poses against the plate "
-                       "poses (HALCON's check_hand_eye_calibration_input_poses). Exit code 4 when problems are found.",
-                       epilog=epilog, formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p = sub.add_parser(
+        "check",
+        parents=[common],
+        help="input-pose check and detection report (no calibration)",
+        description="Detect the plate in every image and check the robot poses against the plate "
+        "poses (HALCON's check_hand_eye_calibration_input_poses). Exit code 4 when problems are found.",
+        epilog=epilog,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("dataset", metavar="DATASET")
     p.add_argument("--robot", choices=("articulated", "scara"), default="articulated")
-    p.add_argument("--rotation-tolerance", type=float, default=math.degrees(0.05), metavar="DEG",
-                   help="expected rotation accuracy of the poses, degrees (default 2.86 = 0.05 rad)")  # fmt: skip
-    p.add_argument("--translation-tolerance", type=float, default=5.0, metavar="MM",
-                   help="expected translation accuracy of the poses, mm (default 5)")  # fmt: skip
+    p.add_argument(
+        "--rotation-tolerance",
+        type=float,
+        default=math.degrees(0.05),
+        metavar="DEG",
+        help="expected rotation accuracy of the poses, degrees (default 2.86 = 0.05 rad)",
+    )
+    p.add_argument(
+        "--translation-tolerance",
+        type=float,
+        default=5.0,
+        metavar="MM",
+        help="expected translation accuracy of the poses, mm (default 5)",
+    )
     p.set_defaults(func=_cmd_check)
 
-    p = sub.add_parser("demo", parents=[common], help="the embedded synthetic default, with rendered images",
-                       description="Synthesise both setups (rendered images of a HALCON 7x7 plate), detect, "
-                       "calibrate, compare with the truth; write the data sets, results and reports to ./graphcal-demo "
-                       "(rewritten on every run).", epilog=epilog, formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
-    p.add_argument("--out", metavar="DIR", default="graphcal-demo", help="output folder (default ./graphcal-demo, rewritten)")
+    p = sub.add_parser(
+        "demo",
+        parents=[common],
+        help="the embedded synthetic default, with rendered images",
+        description="Synthesise both setups (rendered images of a HALCON 7x7 plate), detect, "
+        "calibrate, compare with the truth; write the data sets, results and reports to ./graphcal-demo "
+        "(rewritten on every run).",
+        epilog=epilog,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--out", metavar="DIR", default="graphcal-demo", help="output folder (default ./graphcal-demo, rewritten)"
+    )
     p.add_argument("--images", type=int, default=12, metavar="N", help="robot poses per setup (default 12)")
-    p.add_argument("--noise", type=float, default=2.0, metavar="GREY",
-                   help="image noise, grey levels (default 2; without rendering: mark noise 0.2 px)")  # fmt: skip
+    p.add_argument(
+        "--noise",
+        type=float,
+        default=2.0,
+        metavar="GREY",
+        help="image noise, grey levels (default 2; without rendering: mark noise 0.2 px)",
+    )
     p.add_argument("--seed", type=int, default=2026)
     p.add_argument("--setup", choices=("moving", "stationary", "both"), default="both")
     p.add_argument("--no-render", action="store_true", help="use synthetic marks instead of rendered images (fast)")
     p.add_argument("--no-report", action="store_true", help="no report")
     p.set_defaults(func=_cmd_demo)
 
-    p = sub.add_parser("convert", parents=[common], help="pose conventions and HALCON pose files",
-                       description="Convert one pose between a HALCON pose (file or tuple), a 4x4 matrix, a "
-                       "quaternion + translation, a rotation vector and robot Euler conventions; invert it; write it "
-                       "as a HALCON pose file of any type.", epilog=epilog, formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p = sub.add_parser(
+        "convert",
+        parents=[common],
+        help="pose conventions and HALCON pose files",
+        description="Convert one pose between a HALCON pose (file or tuple), a 4x4 matrix, a "
+        "quaternion + translation, a rotation vector and robot Euler conventions; invert it; write it "
+        "as a HALCON pose file of any type.",
+        epilog=epilog,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("file", nargs="?", metavar="POSE.dat", help="a HALCON pose file (write_pose layout)")
     p.add_argument("--halcon", type=float, nargs=7, metavar="V", help="TX TY TZ R1 R2 R3 TYPE (angles in degrees)")
-    p.add_argument("--matrix", type=float, nargs="+", metavar="V", help="12 (row-major 3x4, HALCON HomMat3D) or 16 numbers")
-    p.add_argument("--quaternion", type=float, nargs=4, metavar="Q", help="with --translation; order --quaternion-order")
+    p.add_argument(
+        "--matrix", type=float, nargs="+", metavar="V", help="12 (row-major 3x4, HALCON HomMat3D) or 16 numbers"
+    )
+    p.add_argument(
+        "--quaternion", type=float, nargs=4, metavar="Q", help="with --translation; order --quaternion-order"
+    )
     p.add_argument("--quaternion-order", choices=("wxyz", "xyzw"), default="wxyz", help="default wxyz (scalar first)")
-    p.add_argument("--rotvec", type=float, nargs=3, metavar="R", help="axis-angle vector in radians, with --translation")
+    p.add_argument(
+        "--rotvec", type=float, nargs=3, metavar="R", help="axis-angle vector in radians, with --translation"
+    )
     p.add_argument("--translation", type=float, nargs=3, metavar="T", help="X Y Z in --unit")
     p.add_argument("--kuka", type=float, nargs=6, metavar="V", help="X Y Z A B C (KUKA, degrees)")
     p.add_argument("--fanuc", type=float, nargs=6, metavar="V", help="X Y Z W P R (FANUC, degrees)")
     p.add_argument("--unit", choices=("m", "mm"), default="m", help="length unit of the input (default m)")
     p.add_argument("--out-unit", choices=("m", "mm"), help="length unit of the output (default: the input's)")
     p.add_argument("--invert", action="store_true", help="invert the pose (HALCON pose_invert)")
-    p.add_argument("--type", type=int, metavar="CODE",
-                   help="HALCON pose type of the output tuple (0-5, 8-13; default: the input's, else 0)")  # fmt: skip
+    p.add_argument(
+        "--type",
+        type=int,
+        metavar="CODE",
+        help="HALCON pose type of the output tuple (0-5, 8-13; default: the input's, else 0)",
+    )
     p.add_argument("--write", metavar="FILE.dat", help="write the result as a HALCON pose file")
     p.add_argument("--force", action="store_true", help="replace an existing --write file")
     p.set_defaults(func=_cmd_convert)
@@ -1001,8 +1271,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             setattr(args, key, False)
     if getattr(args, "func", None) is None:
         return fail(EXIT_INPUT, "a command is required: calibrate, check, demo or convert (see graphcal --help)")
-    from graphcal.errors import (DegenerateMotionError, GraphcalError, InputError, NotConvergedError,
-                                 ProjectionError)  # fmt: skip
+    from graphcal.errors import DegenerateMotionError, GraphcalError, InputError, NotConvergedError, ProjectionError
     from graphcal.io.results import OutputExistsError
 
     try:

@@ -23,17 +23,18 @@ from __future__ import annotations
 import json
 import math
 import re
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any
 
 import numpy as np
 import yaml
 
 from graphcal.camera import CameraModel, PinholeCamera, camera_from_halcon, camera_from_opencv
 from graphcal.errors import FileFormatError, GraphcalError, InputError
-from graphcal.io.atomic import write_atomic
 from graphcal.io import formats as fmt
+from graphcal.io.atomic import write_atomic
 from graphcal.pose import as_transform, invert, rotation_angle
 from graphcal.problem import HandEyeProblem, PoseObservation, unknown_names
 from graphcal.robot import UNITS, from_halcon_pose, from_position_quaternion, from_rotation_vector
@@ -60,7 +61,8 @@ SCHEMA_VERSION = 1
 POSE_FORMATS = {
     "visp_pose_vector": "ViSP vpPoseVector YAML: tx ty tz (m), theta-u (rad); one pose per file",
     "rct_yaml": "Robot Cal Tools YAML: x y z (m), qx qy qz qw (scalar last); one pose per file",
-    "halcon_pose": "HALCON pose file (write_pose): translation in `unit`, angles in degrees, any pose type; one per file",
+    "halcon_pose": "HALCON pose file (write_pose): translation in `unit`, angles in degrees, any pose type; one per "
+    "file",
     "json_4x4": "JSON nested 4x4 matrices: one per file, or one file with a list (of samples: `select` picks one)",
     "opencv_yaml": "OpenCV FileStorage !!opencv-matrix 4x4: node `matrix` ('T1_{i}') in one file, or one per file",
     "tabb_4x4": "Tabb's robot_cali.txt: N, then N 4x4 matrices (gripper <- base, transform: tool_H_base)",
@@ -99,10 +101,12 @@ MANIFEST_SCHEMA = {
     "images": "pattern with {i}, or list of paths; one per robot pose, in pairing order",
     "pairs": "alternative to indices: list of {image, pose} paths, or {format: rct_cal_data, file: cal_data.yaml}",
     "robot_poses": "REQUIRED: {format, files (pattern/list) | file, unit, transform: base_H_tool | tool_H_base, ...}",
-    "target_poses": "pose-pair sets instead of images: {format, files | file, unit, transform: cam_H_target | target_H_cam}",
+    "target_poses": "pose-pair sets instead of images: {format, files | file, unit, transform: cam_H_target | "
+    "target_H_cam}",
     "camera": "with images: {format, file | K, dist, width, height, model: pinhole | division | polynomial}",
     "target": "with images: {kind, unit: m | mm, geometry keys of the kind}",
-    "start": "optional guesses by pose name (an unknown or its inverse): {matrix, unit} | {translation, quaternion, ...}",
+    "start": "optional guesses by pose name (an unknown or its inverse): {matrix, unit} | {translation, quaternion, "
+    "...}",
     "reference": "optional published result by pose name, same forms; 'source' says where it is from",
     "notes": "optional list of strings",
 }
@@ -222,7 +226,8 @@ def _unit(d: Mapping, where: _Where, prefix: str, default: str | None = None) ->
     u = d.get("unit", default)
     if u is None:
         raise where.error(
-            f"{prefix}unit", "is required ('m' or 'mm'): the length unit cannot be guessed safely (a mm/m mix-up is 1000x)"
+            f"{prefix}unit",
+            "is required ('m' or 'mm'): the length unit cannot be guessed safely (a mm/m mix-up is 1000x)",
         )
     if u not in UNITS:
         raise where.error(f"{prefix}unit", f"must be 'm' or 'mm', got {u!r}")
@@ -310,9 +315,14 @@ def _check_pose_source(src: Mapping, where: _Where, prefix: str, transforms: tup
     _unit(src, where, prefix, "m" if f in _METRE_FORMATS else None)
     t = _get(src, "transform", where, prefix, str)
     if t not in transforms:
-        raise where.error(f"{prefix}transform", f"must be {' or '.join(transforms)} (which transform the files hold), got {t!r}")
+        raise where.error(
+            f"{prefix}transform", f"must be {' or '.join(transforms)} (which transform the files hold), got {t!r}"
+        )
     if f == "csv_position_quaternion" and src.get("quaternion_order") not in ("wxyz", "xyzw"):
-        raise where.error(f"{prefix}quaternion_order", f"is required for CSV poses: 'wxyz' or 'xyzw', got {src.get('quaternion_order')!r}")
+        raise where.error(
+            f"{prefix}quaternion_order",
+            f"is required for CSV poses: 'wxyz' or 'xyzw', got {src.get('quaternion_order')!r}",
+        )
 
 
 # ============================================================================================ loading
@@ -376,17 +386,21 @@ def _load(m: dict, root: Path, where: _Where, progress) -> Dataset:
             cam_H_target = np.array([invert(h) for h in cam_H_target])
         _pair_streams(base_H_tool, t_robot, cam_H_target, t_target, where)
         observations = [PoseObservation(c) for c in cam_H_target]
-        return Dataset(name, root, setup, None, None, [""] * len(observations), base_H_tool, observations, [],
-                       start, m, reference)  # fmt: skip
+        return Dataset(
+            name, root, setup, None, None, [""] * len(observations), base_H_tool, observations, [], start, m, reference
+        )
     if image_names is None:
         raise where.error("images", "is required")
     if len(image_names) != count:
-        raise where.error("images", f"lists {len(image_names)} images but there are {count} robot poses (one each, in pairing order)")
+        raise where.error(
+            "images", f"lists {len(image_names)} images but there are {count} robot poses (one each, in pairing order)"
+        )
     camera = _camera(m["camera"], root, where, image_names)
     target = make_target(m["target"], root, where)
     observations, failures = _detect_all(image_names, root, camera, target, progress)
-    return Dataset(name, root, setup, camera, target, list(image_names), base_H_tool, observations, failures,
-                   start, m, reference)  # fmt: skip
+    return Dataset(
+        name, root, setup, camera, target, list(image_names), base_H_tool, observations, failures, start, m, reference
+    )
 
 
 def _expand(spec: Any, indices: list | None, where: _Where, key: str) -> list[str]:
@@ -446,7 +460,9 @@ def _pairing(m: dict, root: Path, where: _Where):
                 break
     images = _expand(m["images"], indices, where, "images") if "images" in m else None
     pose_files = _expand(rp["files"], indices, where, "robot_poses.files") if "files" in rp else None
-    target_files = _expand(tp["files"], indices, where, "target_poses.files") if tp is not None and "files" in tp else None
+    target_files = (
+        _expand(tp["files"], indices, where, "target_poses.files") if tp is not None and "files" in tp else None
+    )
     return images, pose_files, target_files
 
 
@@ -470,7 +486,9 @@ def _read_poses(src: dict, files: list | None, root: Path, where: _Where, prefix
         if arr.ndim == 4:
             sel = src.get("select")
             if not isinstance(sel, int) or not 0 <= sel < arr.shape[1]:
-                raise where.error(f"{prefix}select", f"is required: which of the {arr.shape[1]} matrices of each sample, got {sel!r}")
+                raise where.error(
+                    f"{prefix}select", f"is required: which of the {arr.shape[1]} matrices of each sample, got {sel!r}"
+                )
             arr = arr[:, sel]
         if arr.ndim != 3:
             raise FileFormatError(path, f"must hold a list of 4x4 matrices (or of samples), got shape {arr.shape}")
@@ -485,8 +503,9 @@ def _read_poses(src: dict, files: list | None, root: Path, where: _Where, prefix
     if f == "tabb_cali":
         return fmt.read_tabb_camera_poses(path, unit=unit)[3], None
     if f == "csv_position_quaternion":
-        times, poses = fmt.read_pose_csv(path, unit=unit, quaternion_order=src["quaternion_order"],
-                                         time_column=bool(src.get("time_column", True)))  # fmt: skip
+        times, poses = fmt.read_pose_csv(
+            path, unit=unit, quaternion_order=src["quaternion_order"], time_column=bool(src.get("time_column", True))
+        )
         return poses, times
     raise where.error(f"{prefix}file", f"format {f} holds one pose per file: give 'files'")
 
@@ -528,9 +547,20 @@ def _read_one_pose(f: str, src: dict, path: Path, scale: float, unit: str, where
 def _pair_streams(base_H_tool, t_robot, cam_H_target, t_target, where) -> None:
     """Pose pairs: equal counts; time-stamped streams only when their stamps agree (no interpolation)."""
     if t_robot is not None or t_target is not None:
-        if t_robot is None or t_target is None or len(t_robot) != len(t_target) or np.max(np.abs(t_robot - t_target)) > 1e-3:
+        if (
+            t_robot is None
+            or t_target is None
+            or len(t_robot) != len(t_target)
+            or np.max(np.abs(t_robot - t_target)) > 1e-3
+        ):
+
             def span(t):
-                return "untimed" if t is None else f"{len(t)} poses at {len(t) / max(t[-1] - t[0], 1e-9):.3g} Hz, t = {t[0]:.2f} ... {t[-1]:.2f} s"
+                return (
+                    "untimed"
+                    if t is None
+                    else f"{len(t)} poses at {len(t) / max(t[-1] - t[0], 1e-9):.3g} Hz, t = {t[0]:.2f} ... "
+                    f"{t[-1]:.2f} s"
+                )
 
             raise InputError(
                 "target_poses",
@@ -542,7 +572,9 @@ def _pair_streams(base_H_tool, t_robot, cam_H_target, t_target, where) -> None:
                 "those",
             )
     if len(base_H_tool) != len(cam_H_target):
-        raise where.error("target_poses", f"gives {len(cam_H_target)} poses but there are {len(base_H_tool)} robot poses")
+        raise where.error(
+            "target_poses", f"gives {len(cam_H_target)} poses but there are {len(base_H_tool)} robot poses"
+        )
 
 
 # ============================================================================================ camera
@@ -563,8 +595,11 @@ def _camera(spec: dict, root: Path, where: _Where, image_names: list) -> CameraM
             raise where.error("camera.model", "a HALCON camera file is used with its own model (leave 'model' out)")
         return cam
     if f == "visp_xml":
-        cam = fmt.read_visp_camera_xml(root / _get(spec, "file", where, "camera.", str),
-                                       camera_name=spec.get("camera_name"), projection=spec.get("projection"))  # fmt: skip
+        cam = fmt.read_visp_camera_xml(
+            root / _get(spec, "file", where, "camera.", str),
+            camera_name=spec.get("camera_name"),
+            projection=spec.get("projection"),
+        )
         K, dist, w, h = cam.K, cam.dist, cam.width, cam.height
     elif f == "rct_intrinsics":
         K = fmt.read_rct_intrinsics(root / _get(spec, "file", where, "camera.", str))
@@ -663,12 +698,16 @@ def make_target(spec: Mapping, root: Path | None = None, where: _Where | None = 
             from graphcal.plates.charuco import CharucoBoard
 
             sx, sy, square, marker = need("squares_x", "squares_y", "square", "marker")
-            return CharucoBoard(sx, sy, square, marker, spec.get("dictionary", "DICT_6X6_250"), legacy=bool(spec.get("legacy", False)))
+            return CharucoBoard(
+                sx, sy, square, marker, spec.get("dictionary", "DICT_6X6_250"), legacy=bool(spec.get("legacy", False))
+            )
         if kind == "apriltag":
             try:
                 from graphcal.plates.apriltag import AprilTag
             except ImportError:
-                raise where.error("target.kind", "'apriltag' targets are not available in this graphcal version") from None
+                raise where.error(
+                    "target.kind", "'apriltag' targets are not available in this graphcal version"
+                ) from None
             family, tag_id, size = need("family", "id", "size")
             return AprilTag(tag_id, size, str(family))
     except FileFormatError:
@@ -713,8 +752,11 @@ def _detect_all(image_names: list, root: Path, camera: CameraModel, target, prog
 # ============================================================================================ named poses
 def _pose_spec(spec: Any, root: Path, where: _Where, key: str) -> np.ndarray:
     if not isinstance(spec, dict):
-        raise where.error(key, "must be {matrix, unit}, {translation, quaternion, quaternion_order, unit}, "
-                               "{translation, rotation_vector, unit} or {format, file[, key]}")  # fmt: skip
+        raise where.error(
+            key,
+            "must be {matrix, unit}, {translation, quaternion, quaternion_order, unit}, "
+            "{translation, rotation_vector, unit} or {format, file[, key]}",
+        )
     if "format" in spec:
         f, file = spec["format"], root / _get(spec, "file", where, f"{key}.", str)
         if f == "rct_pose_guesses":
@@ -732,7 +774,10 @@ def _pose_spec(spec: Any, root: Path, where: _Where, key: str) -> np.ndarray:
         if f in ("visp_pose_vector", "rct_yaml", "halcon_pose", "json_4x4"):
             unit = _unit(spec, where, f"{key}.", "m" if f in _METRE_FORMATS else None)
             return _read_one_pose(f, spec, file, UNITS[unit], unit, where, f"{key}.")
-        raise where.error(f"{key}.format", f"must be rct_pose_guesses, opencv_yaml, visp_pose_vector, rct_yaml, halcon_pose or json_4x4, got {f!r}")
+        raise where.error(
+            f"{key}.format",
+            f"must be rct_pose_guesses, opencv_yaml, visp_pose_vector, rct_yaml, halcon_pose or json_4x4, got {f!r}",
+        )
     unit = _unit(spec, where, f"{key}.")
     try:
         if "matrix" in spec:
@@ -744,7 +789,9 @@ def _pose_spec(spec: Any, root: Path, where: _Where, key: str) -> np.ndarray:
             return h
         t = _get(spec, "translation", where, f"{key}.", list)
         if "quaternion" in spec:
-            return from_position_quaternion(t, spec["quaternion"], order=_get(spec, "quaternion_order", where, f"{key}.", str), unit=unit)
+            return from_position_quaternion(
+                t, spec["quaternion"], order=_get(spec, "quaternion_order", where, f"{key}.", str), unit=unit
+            )
         if "rotation_vector" in spec:
             return from_rotation_vector(t, spec["rotation_vector"], unit=unit)
     except FileFormatError:
@@ -778,7 +825,10 @@ def _named_poses(spec: Any, root: Path, where: _Where, prefix: str, setup: str, 
             elif _inverse_name(name) in names:
                 out[_inverse_name(name)] = invert(h)
             else:
-                raise where.error(f"{prefix}{name}", f"a {setup}-camera problem's unknowns are {names[0]} and {names[1]} (or their inverses)")
+                raise where.error(
+                    f"{prefix}{name}",
+                    f"a {setup}-camera problem's unknowns are {names[0]} and {names[1]} (or their inverses)",
+                )
         else:
             out[name] = h
     return out or None
@@ -856,7 +906,9 @@ def write_manifest(dataset_or_dict: Any, path: Any, *, overwrite: bool = False) 
     if target.suffix.lower() == ".json":
         text = json.dumps(plain, indent=2) + "\n"
     else:
-        text = "# graphcal data-set manifest (docs/datasets.md)\n" + yaml.safe_dump(plain, sort_keys=False, default_flow_style=None, width=110)
+        text = "# graphcal data-set manifest (docs/datasets.md)\n" + yaml.safe_dump(
+            plain, sort_keys=False, default_flow_style=None, width=110
+        )
     return write_atomic(target, text, overwrite=overwrite)
 
 
@@ -906,7 +958,11 @@ def recognise(folder: Any) -> dict:
     m.setdefault("name", root.name)
     if "reference" in known:
         m["reference"] = known["reference"]
-    m["notes"] = [f"recognised layout: {m.pop('_layout')} (no graphcal.yaml in the folder)"] + m.get("notes", []) + known.get("notes", [])
+    m["notes"] = (
+        [f"recognised layout: {m.pop('_layout')} (no graphcal.yaml in the folder)"]
+        + m.get("notes", [])
+        + known.get("notes", [])
+    )
     return m
 
 
@@ -937,8 +993,12 @@ def _recognise_visp(root: Path, names: set, known: dict) -> dict:
     m: dict = {
         "_layout": "ViSP hand-eye calibration (vpPoseVector YAML: fMe/rMe = base <- tool)",
         "indices": indices,
-        "robot_poses": {"format": "visp_pose_vector", "files": f"{prefix}pose_{frame}_{{i}}.yaml", "unit": "m",
-                        "transform": "base_H_tool"},  # fmt: skip
+        "robot_poses": {
+            "format": "visp_pose_vector",
+            "files": f"{prefix}pose_{frame}_{{i}}.yaml",
+            "unit": "m",
+            "transform": "base_H_tool",
+        },
     }
     images = [f"{prefix}image-{i}.png" for i in indices]
     has_images = any(n in names for n in images)
@@ -949,8 +1009,12 @@ def _recognise_visp(root: Path, names: set, known: dict) -> dict:
         except InputError:
             m["setup"] = "moving"
             m["notes"] = ["setup 'moving': ViSP's tutorial-hand-eye-calibration (fPe + cPo pairs) is eye-in-hand"]
-        m["target_poses"] = {"format": "visp_pose_vector", "files": f"{prefix}pose_cPo_{{i}}.yaml", "unit": "m",
-                             "transform": "cam_H_target"}  # fmt: skip
+        m["target_poses"] = {
+            "format": "visp_pose_vector",
+            "files": f"{prefix}pose_cPo_{{i}}.yaml",
+            "unit": "m",
+            "transform": "cam_H_target",
+        }
         return m
     if not has_images:
         raise InputError("folder", f"{root}: ViSP robot poses without images ({prefix}image-N.png) or cPo poses")
@@ -965,11 +1029,25 @@ def _recognise_visp(root: Path, names: set, known: dict) -> dict:
     else:
         notes = [n for n in ("chessboard-data.txt", "apriltag-data.txt") if n in names]
         if not notes:
-            raise InputError("folder", f"{root}: the target is not described (no chessboard-data.txt or apriltag-data.txt); write a graphcal.yaml with a target")
+            raise InputError(
+                "folder",
+                f"{root}: the target is not described (no chessboard-data.txt or apriltag-data.txt); write a "
+                "graphcal.yaml with a target",
+            )
         info = fmt.read_visp_pattern_text(root / notes[0])
         if info["kind"] == "apriltag":
-            raise InputError("folder", f"{root}: {notes[0]} does not give the tag id; write a graphcal.yaml with target: {{kind: apriltag, family: 36h11, id: ..., size: {info['size']}, unit: m}}")
-        m["target"] = {"kind": "chessboard", "cols": info["cols"], "rows": info["rows"], "square": info["square"], "unit": "m"}
+            raise InputError(
+                "folder",
+                f"{root}: {notes[0]} does not give the tag id; write a graphcal.yaml with target: "
+                f"{{kind: apriltag, family: 36h11, id: ..., size: {info['size']}, unit: m}}",
+            )
+        m["target"] = {
+            "kind": "chessboard",
+            "cols": info["cols"],
+            "rows": info["rows"],
+            "square": info["square"],
+            "unit": "m",
+        }
     return m
 
 
@@ -995,15 +1073,29 @@ def _recognise_rct(root: Path, names: set, known: dict) -> dict:
     kind = str(tf["type"])
     if "ModifiedCircleGrid" in kind:
         extra = known.get("target", {})
-        m["target"] = {"kind": "modified_circle_grid", "rows": tf.get("rows"), "cols": tf.get("cols"),
-                       "spacing": tf.get("spacing"), "diameter": extra.get("diameter", 0.010),
-                       "big_dot_diameter": extra.get("big_dot_diameter", 0.020), "unit": "m"}  # fmt: skip
+        m["target"] = {
+            "kind": "modified_circle_grid",
+            "rows": tf.get("rows"),
+            "cols": tf.get("cols"),
+            "spacing": tf.get("spacing"),
+            "diameter": extra.get("diameter", 0.010),
+            "big_dot_diameter": extra.get("big_dot_diameter", 0.020),
+            "unit": "m",
+        }
     elif "Charuco" in kind:
-        m["target"] = {"kind": "charuco", "squares_x": tf.get("cols"), "squares_y": tf.get("rows"),
-                       "square": tf.get("chessboard_dim"), "marker": tf.get("aruco_marker_dim"),
-                       "dictionary": tf.get("dictionary", 10), "unit": "m"}  # fmt: skip
+        m["target"] = {
+            "kind": "charuco",
+            "squares_x": tf.get("cols"),
+            "squares_y": tf.get("rows"),
+            "square": tf.get("chessboard_dim"),
+            "marker": tf.get("aruco_marker_dim"),
+            "dictionary": tf.get("dictionary", 10),
+            "unit": "m",
+        }
     else:
-        raise InputError("folder", f"{root}: RCT target finder {kind!r} is not supported; write a graphcal.yaml with a target")
+        raise InputError(
+            "folder", f"{root}: RCT target finder {kind!r} is not supported; write a graphcal.yaml with a target"
+        )
     start = {}
     # The camera guesses do not depend on the target frame; the target guesses do (see notes).
     for key, name in (("wrist_to_camera_guess", "tool_H_cam"), ("base_to_camera_guess", "base_H_cam")):
@@ -1018,7 +1110,8 @@ def _recognise_rct(root: Path, names: set, known: dict) -> dict:
 
 def _recognise_tabb(root: Path, known: dict) -> dict:
     return {
-        "_layout": "Tabb and Ahmad Yousef robot-world hand-eye (cali.txt: cam <- target; robot_cali.txt: gripper <- base; mm)",
+        "_layout": "Tabb and Ahmad Yousef robot-world hand-eye (cali.txt: cam <- target; robot_cali.txt: gripper <- "
+        "base; mm)",
         "setup": known.get("setup", "moving"),
         "robot_poses": {"format": "tabb_4x4", "file": "robot_cali.txt", "unit": "mm", "transform": "tool_H_base"},
         "target_poses": {"format": "tabb_cali", "file": "cali.txt", "unit": "mm", "transform": "cam_H_target"},
@@ -1030,8 +1123,20 @@ def _recognise_moveit(root: Path, known: dict) -> dict:
     return {
         "_layout": "MoveIt calibration pose samples ([eef_wrt_world, obj_wrt_sensor] 4x4 JSON, m)",
         "setup": _setup_from_name(root, known, "MoveIt calibration"),
-        "robot_poses": {"format": "json_4x4", "file": "pose_samples.json", "select": 0, "unit": "m", "transform": "base_H_tool"},
-        "target_poses": {"format": "json_4x4", "file": "pose_samples.json", "select": 1, "unit": "m", "transform": "cam_H_target"},
+        "robot_poses": {
+            "format": "json_4x4",
+            "file": "pose_samples.json",
+            "select": 0,
+            "unit": "m",
+            "transform": "base_H_tool",
+        },
+        "target_poses": {
+            "format": "json_4x4",
+            "file": "pose_samples.json",
+            "select": 1,
+            "unit": "m",
+            "transform": "cam_H_target",
+        },
     }
 
 
@@ -1039,8 +1144,20 @@ def _recognise_camodocal(root: Path, names: set, known: dict) -> dict:
     m = {
         "_layout": "handeye_calib_camodocal (OpenCV YAML T1_i = base <- ee, T2_i = camera <- marker, m)",
         "setup": _setup_from_name(root, known, "camodocal"),
-        "robot_poses": {"format": "opencv_yaml", "file": "TransformPairsInput.yml", "matrix": "T1_{i}", "unit": "m", "transform": "base_H_tool"},
-        "target_poses": {"format": "opencv_yaml", "file": "TransformPairsInput.yml", "matrix": "T2_{i}", "unit": "m", "transform": "cam_H_target"},
+        "robot_poses": {
+            "format": "opencv_yaml",
+            "file": "TransformPairsInput.yml",
+            "matrix": "T1_{i}",
+            "unit": "m",
+            "transform": "base_H_tool",
+        },
+        "target_poses": {
+            "format": "opencv_yaml",
+            "file": "TransformPairsInput.yml",
+            "matrix": "T2_{i}",
+            "unit": "m",
+            "transform": "cam_H_target",
+        },
     }
     return m
 
@@ -1052,12 +1169,25 @@ def _recognise_ethz(root: Path, names: set, known: dict) -> dict:
     if len(robot) != 1 or len(target) != 1:
         raise InputError("folder", f"{root}: two CSV streams, but which is the robot's ({csvs})? Write a graphcal.yaml")
     return {
-        "_layout": "ETH hand_eye_calibration time series (CSV t, x, y, z, qx, qy, qz, qw; B_H = base <- hand, W_E = target <- camera)",
+        "_layout": "ETH hand_eye_calibration time series (CSV t, x, y, z, qx, qy, qz, qw; B_H = base <- hand, W_E = "
+        "target <- camera)",
         "setup": known.get("setup", "moving"),
-        "robot_poses": {"format": "csv_position_quaternion", "file": robot[0], "unit": "m", "quaternion_order": "xyzw",
-                        "time_column": True, "transform": "base_H_tool"},  # fmt: skip
-        "target_poses": {"format": "csv_position_quaternion", "file": target[0], "unit": "m", "quaternion_order": "xyzw",
-                         "time_column": True, "transform": "target_H_cam"},  # fmt: skip
+        "robot_poses": {
+            "format": "csv_position_quaternion",
+            "file": robot[0],
+            "unit": "m",
+            "quaternion_order": "xyzw",
+            "time_column": True,
+            "transform": "base_H_tool",
+        },
+        "target_poses": {
+            "format": "csv_position_quaternion",
+            "file": target[0],
+            "unit": "m",
+            "quaternion_order": "xyzw",
+            "time_column": True,
+            "transform": "target_H_cam",
+        },
     }
 
 
@@ -1072,25 +1202,30 @@ KNOWN_SETS: dict = {
         "setup": "moving",
         "target": {"kind": "chessboard", "cols": 9, "rows": 6, "square": 0.0262, "unit": "m"},
         "reference": {
-            "tool_H_cam": _matrix([
-                [0.9997661247, -0.02056658567, 0.006686659472, -0.03609519439],
-                [0.02054910044, 0.9997852711, 0.002673221616, -0.05872368236],
-                [-0.006740202695, -0.002535191578, 0.9999740709, 0.03030957892],
-                [0, 0, 0, 1],
-            ]),
-            "source": "ViSP tutorial-calibration-extrinsic.dox (commit b678d104), eMc computed by ViSP (pose-chain error)",
+            "tool_H_cam": _matrix(
+                [
+                    [0.9997661247, -0.02056658567, 0.006686659472, -0.03609519439],
+                    [0.02054910044, 0.9997852711, 0.002673221616, -0.05872368236],
+                    [-0.006740202695, -0.002535191578, 0.9999740709, 0.03030957892],
+                    [0, 0, 0, 1],
+                ]
+            ),
+            "source": "ViSP tutorial-calibration-extrinsic.dox (commit b678d104), eMc computed by ViSP (pose-chain "
+            "error)",
         },
         "notes": ["target: 9 x 6 inner corners, 0.0262 m squares (the tutorial text; no pattern file ships)"],
     },
     "visp_tutorial_poses_2018": {
         "setup": "moving",
         "reference": {
-            "tool_H_cam": _matrix([
-                [-0.005742676471, -0.9978489581, -0.06530297456, 0.05345567035],
-                [0.9993569641, -0.003415469108, -0.03569303616, -0.009516983454],
-                [0.03539321866, -0.06546595596, 0.9972269194, -0.04510223842],
-                [0, 0, 0, 1],
-            ]),
+            "tool_H_cam": _matrix(
+                [
+                    [-0.005742676471, -0.9978489581, -0.06530297456, 0.05345567035],
+                    [0.9993569641, -0.003415469108, -0.03569303616, -0.009516983454],
+                    [0.03539321866, -0.06546595596, 0.9972269194, -0.04510223842],
+                    [0, 0, 0, 1],
+                ]
+            ),
             "source": "ViSP tutorial-calibration-extrinsic.dox (commit 88ecd2e7), eMc of tutorial-hand-eye-calibration",
         },
     },

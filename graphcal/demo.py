@@ -7,7 +7,7 @@ camera, the 7 x 7 HALCON plate at 12.5 mm, 18 robot poses, 0.2 px mark noise.
 from __future__ import annotations
 
 import time
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -51,13 +51,18 @@ def run_demo(num_images: int = 18, pixel_noise: float = 0.2, seed: int = 2026, o
         problem = scene.problem
         x_name, z_name = problem.unknown_names
         label = "moving camera (eye-in-hand)" if setup == "moving" else "stationary camera (eye-to-hand)"
-        out(f"== {label}: {problem.num_images} images x {problem.observations[0].num_points} marks, "
-            f"{pixel_noise} px noise, {type(problem.camera).__name__}")
+        out(
+            f"== {label}: {problem.num_images} images x {problem.observations[0].num_points} marks, "
+            f"{pixel_noise} px noise, {type(problem.camera).__name__}"
+        )
 
         t0 = time.perf_counter()
         result = calibrate(problem)  # start values from the closed form
         dt = time.perf_counter() - t0
-        out(f"Pythonic API  calibrate(problem): {result.iterations} iterations, {result.stop_reason}, {1000 * dt:.1f} ms")
+        out(
+            f"Pythonic API  calibrate(problem): {result.iterations} iterations, {result.stop_reason}, {1000 * dt:.1f} "
+            "ms"
+        )
         for name in (x_name, z_name):
             out(_pose_line(name, result.poses[name]))
         out("  error history, RMS reprojection [px]: " + " ".join(f"{e:.4g}" for e in result.history_pixels))
@@ -71,11 +76,21 @@ def run_demo(num_images: int = 18, pixel_noise: float = 0.2, seed: int = 2026, o
         rel = [v for m in problem.chain_middles for v in matrix_to_halcon_pose(m, 0)]
         t0 = time.perf_counter()
         base_pose, cam_pose, num_errors = halcon.hand_eye_calibration(
-            list(pts[:, 0]), list(pts[:, 1]), list(pts[:, 2]), list(pix[:, 1]), list(pix[:, 0]),
-            [o.num_points for o in problem.observations], rel,
-            matrix_to_halcon_pose(result.start[z_name], 0), matrix_to_halcon_pose(result.start[x_name], 0),
-            problem.camera.to_halcon("legacy"), "all", "CountIterations", 15, 0.0005,
-        )  # fmt: skip
+            list(pts[:, 0]),
+            list(pts[:, 1]),
+            list(pts[:, 2]),
+            list(pix[:, 1]),
+            list(pix[:, 0]),
+            [o.num_points for o in problem.observations],
+            rel,
+            matrix_to_halcon_pose(result.start[z_name], 0),
+            matrix_to_halcon_pose(result.start[x_name], 0),
+            problem.camera.to_halcon("legacy"),
+            "all",
+            "CountIterations",
+            15,
+            0.0005,
+        )
         dt = time.perf_counter() - t0
         out(f"HALCON facade hand_eye_calibration(..., 'CountIterations', 15): {1000 * dt:.1f} ms")
         out(f"  BaseFinalPose = [{', '.join(f'{v:.6g}' for v in base_pose)}]")

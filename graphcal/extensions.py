@@ -29,10 +29,10 @@ class Extension(Protocol):
 
     name: str
 
-    def build(self, graph: "GraphBuilder") -> None:
+    def build(self, graph: GraphBuilder) -> None:
         """Add variables (``graph.add_variable``) and factors (``graph.add_factor``)."""
 
-    def results(self, solved: "Solved") -> dict:  # optional
+    def results(self, solved: Solved) -> dict:  # optional
         """What to report in ``Result.extensions[self.name]``."""
 
 

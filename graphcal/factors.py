@@ -23,7 +23,7 @@ batch for reports (:meth:`ChainBatch.point_residuals`).
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import gtsam
 import numpy as np

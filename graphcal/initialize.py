@@ -148,7 +148,16 @@ def _rotation_candidates() -> list[np.ndarray]:
     """The 24 rotations of the cube: start orientations spread evenly over SO(3)."""
     out = []
     for perm in ([0, 1, 2], [1, 2, 0], [2, 0, 1], [1, 0, 2], [0, 2, 1], [2, 1, 0]):
-        for signs in ([1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1], [-1, -1, -1], [-1, 1, 1], [1, -1, 1], [1, 1, -1]):
+        for signs in (
+            [1, 1, 1],
+            [1, -1, -1],
+            [-1, 1, -1],
+            [-1, -1, 1],
+            [-1, -1, -1],
+            [-1, 1, 1],
+            [1, -1, 1],
+            [1, 1, -1],
+        ):
             r = np.eye(3)[perm] * np.array(signs)[:, None]
             if np.linalg.det(r) > 0:
                 out.append(r)
@@ -185,9 +194,7 @@ def _pose_chain_fit(middles, cam_H_cal) -> tuple[np.ndarray, np.ndarray]:
         x0[:3, :3] = rot
         # Given X's rotation, Z's rotation is the chordal mean of inv(R_A_i) inv(R_X) R_C_i.
         z0 = np.eye(4)
-        z0[:3, :3] = project_to_rotation(
-            np.einsum("mji,jk,mkl->il", middles[:, :3, :3], rot.T, cam_H_cal[:, :3, :3])
-        )
+        z0[:3, :3] = project_to_rotation(np.einsum("mji,jk,mkl->il", middles[:, :3, :3], rot.T, cam_H_cal[:, :3, :3]))
         fit = least_squares(residuals, np.zeros(12), args=(x0, z0), method="trf", x_scale="jac")
         if best is None or fit.cost < best[0]:
             best = (fit.cost, compose(fit.x, x0, z0))

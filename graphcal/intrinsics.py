@@ -41,7 +41,9 @@ _REFINABLE = {
         "focus": ("rel", 1e-3), "k1": ("abs", 50.0), "k2": ("abs", 1e5), "k3": ("abs", 1e8),
         "p1": ("abs", 0.1), "p2": ("abs", 0.1), "cx": ("abs", 1.0), "cy": ("abs", 1.0),
     },
-    TelecentricDivisionCamera: {"magnification": ("rel", 1e-3), "kappa": ("abs", 50.0), "cx": ("abs", 1.0), "cy": ("abs", 1.0)},
+    TelecentricDivisionCamera: {
+        "magnification": ("rel", 1e-3), "kappa": ("abs", 50.0), "cx": ("abs", 1.0), "cy": ("abs", 1.0),
+    },
     TelecentricPolynomialCamera: {
         "magnification": ("rel", 1e-3), "k1": ("abs", 50.0), "k2": ("abs", 1e5), "k3": ("abs", 1e8),
         "p1": ("abs", 0.1), "p2": ("abs", 0.1), "cx": ("abs", 1.0), "cy": ("abs", 1.0),
@@ -70,8 +72,19 @@ def camera_parameters(camera: CameraModel) -> dict:
     if isinstance(camera, PinholeCamera):
         k = camera.K
         d = camera.dist
-        return {"fx": k[0, 0], "fy": k[1, 1], "cx": k[0, 2], "cy": k[1, 2], "k1": d[0], "k2": d[1], "p1": d[2],
-                "p2": d[3], "k3": d[4], "width": camera.width, "height": camera.height}  # fmt: skip
+        return {
+            "fx": k[0, 0],
+            "fy": k[1, 1],
+            "cx": k[0, 2],
+            "cy": k[1, 2],
+            "k1": d[0],
+            "k2": d[1],
+            "p1": d[2],
+            "p2": d[3],
+            "k3": d[4],
+            "width": camera.width,
+            "height": camera.height,
+        }
     return {name: getattr(camera, name) for name in camera._fields()}
 
 

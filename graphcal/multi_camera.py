@@ -22,9 +22,9 @@ from graphcal.camera import CameraModel
 from graphcal.errors import InputError
 from graphcal.extensions import GraphBuilder, Solved
 from graphcal.factors import ChainBatch, image_factors
-from graphcal.robot_factors import RobotChainBatch, robot_image_factors
 from graphcal.pose import PoseType, as_transform, invert, to_pose3
 from graphcal.problem import Observation
+from graphcal.robot_factors import RobotChainBatch, robot_image_factors
 from graphcal.unknowns import PoseUnknown
 
 __all__ = ["AdditionalCamera"]
@@ -89,12 +89,15 @@ class AdditionalCamera:
         robot_keys = [graph.robot_keys.get(i) for i in seen]
         if self.moves_with_first and graph.robot_keys and all(k is not None for k in robot_keys):
             # Noisy robot poses: this camera's chain uses the same robot-pose variables as the first camera's.
-            self.batch = RobotChainBatch(self.camera, graph.base_H_tool[rows], graph.setup, points, pixels, x2, z,
-                                         self.pixel_sigma, robot_keys)  # fmt: skip
+            self.batch = RobotChainBatch(
+                self.camera, graph.base_H_tool[rows], graph.setup, points, pixels, x2, z, self.pixel_sigma, robot_keys
+            )
             factors = robot_image_factors(self.batch, self.key, self.z_key)
         else:
             if graph.robot_keys and self.moves_with_first:
-                raise InputError(f"{self.name}.observations", "images without a robot-pose variable (pose observations)")
+                raise InputError(
+                    f"{self.name}.observations", "images without a robot-pose variable (pose observations)"
+                )
             middles = graph.middles[rows] if self.moves_with_first else np.repeat(np.eye(4)[None], len(seen), axis=0)
             self.batch = ChainBatch(self.camera, middles, points, pixels, x2, z, self.pixel_sigma)
             factors = image_factors(self.batch, self.key, self.z_key)

@@ -116,8 +116,9 @@ def _hold_along(unknown, axis: np.ndarray, role: str):
         if k in unknown.held:
             return unknown, None
         if unknown.kind == "pose3" or unknown.kind == "reduced":
-            held = PoseUnknown(unknown.name, unknown.start, unknown.pose_type, unknown.held | {k},
-                               start_params=unknown.start_params)  # fmt: skip
+            held = PoseUnknown(
+                unknown.name, unknown.start, unknown.pose_type, unknown.held | {k}, start_params=unknown.start_params
+            )
             value = unknown.start_params[k]
             return held, f"{unknown.name}.{PARAMETER_NAMES[k]} (HALCON {keyword}) held at its start value {value:.6g}"
     if isinstance(unknown, PoseUnknown) and unknown.kind == "pose3":
@@ -158,7 +159,8 @@ def hold_unobservable(middles: np.ndarray, camera, x, z) -> tuple[object, object
         z, held = _hold_along(z, motion.axis, "base")
         if held:
             warnings.append(
-                f"All robot rotations are about one axis (their axes agree within {motion.axis_spread_deg:.2f} deg): the plate's "
+                f"All robot rotations are about one axis (their axes agree within {motion.axis_spread_deg:.2f} deg): "
+                "the plate's "
                 f"offset along that axis is not observable; {held}. Put its true value in the start pose, or add "
                 "robot poses tilted about another axis."
             )
@@ -187,7 +189,7 @@ def check_observable(information: np.ndarray, x, z, length_scale: float) -> list
         Translations are divided by it (the median camera-to-plate distance).
     """
     scales, labels = [], []
-    for unknown, role in ((x, "camera pose"), (z, "plate pose")):
+    for unknown in (x, z):
         if unknown.kind == "constant":
             continue
         scales.append(unknown.variable_scales(length_scale))
@@ -199,6 +201,7 @@ def check_observable(information: np.ndarray, x, z, length_scale: float) -> list
     lam, vec = np.linalg.eigh(scaled)
     if lam[-1] <= 0:
         raise DegenerateMotionError("the data carry no information about the unknown poses")
+
     def describe(k) -> str:
         v = vec[:, k]
         top = np.argsort(-np.abs(v))[:3]

@@ -32,10 +32,11 @@ Two linearisations feed the same iteration:
 Gauss-Newton (gtsam's ``GaussNewtonOptimizer``) takes the full step ``H delta = -g`` and always accepts it.
 
 What differs is rounding only: with the dense linearisation the step comes from numpy's solve of the damped system
-(gtsam eliminates the factor graph), and the linearised decrease from the normal equations, ``-g.delta - 0.5 delta.H.delta`` (gtsam
-subtracts two linear errors of the cost's size). Steps agree to rounding. At a minimum, where a step changes the cost
-by less than the cost's own rounding, whether a trial is accepted is down to rounding in either engine;
-:func:`graphcal.solve.solve_chain`'s stop rule usually ends the loop before that point. When it does not, one
+(gtsam eliminates the factor graph), and the linearised decrease from the normal equations,
+``-g.delta - 0.5 delta.H.delta`` (gtsam subtracts two linear errors of the cost's size). Steps agree to rounding.
+At a minimum, where a step changes the cost by less than the cost's own rounding, whether a trial is accepted is
+down to rounding in either engine; :func:`graphcal.solve.solve_chain`'s stop rule usually ends the loop before that
+point. When it does not, one
 engine may take a last step of rounding size that the other rejects (synthetic 12-image scenes: in 3 of 54 cases,
 up to 5e-10 in the poses' matrix entries, 1e-14 of the cost).
 
@@ -46,14 +47,22 @@ manifold update is exactly the one gtsam's optimisers make. Costs: :meth:`BatchO
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol, Sequence
+from typing import Protocol
 
 import gtsam
 import numpy as np
 
-__all__ = ["LMParams", "LeastSquaresProblem", "Linearization", "DenseLinearization", "GraphLinearization",
-           "BatchOptimizer", "METHODS"]
+__all__ = [
+    "LMParams",
+    "LeastSquaresProblem",
+    "Linearization",
+    "DenseLinearization",
+    "GraphLinearization",
+    "BatchOptimizer",
+    "METHODS",
+]
 
 METHODS = ("lm", "gauss-newton")
 
@@ -212,8 +221,9 @@ class BatchOptimizer:
         Only for 'lm'.
     """
 
-    def __init__(self, problem: LeastSquaresProblem, values: gtsam.Values, method: str = "lm",
-                 params: LMParams = LMParams()):  # fmt: skip
+    def __init__(
+        self, problem: LeastSquaresProblem, values: gtsam.Values, method: str = "lm", params: LMParams = LMParams()
+    ):
         if method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {method!r}")
         self.problem, self.method, self.params = problem, method, params

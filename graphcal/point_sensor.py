@@ -86,8 +86,11 @@ class PointSensor:
             middle = graph.middles[row] if self.moves_with_first else np.eye(4)
             p = np.asarray(self.points_cal[image], dtype=float)
             q = np.asarray(self.points_sensor[image], dtype=float)
-            graph.add_factor(gtsam.CustomFactor(noise(3 * len(p), self.sigma), [self.key, self.z_key],
-                                                self._error_function(middle, p, q)))  # fmt: skip
+            graph.add_factor(
+                gtsam.CustomFactor(
+                    noise(3 * len(p), self.sigma), [self.key, self.z_key], self._error_function(middle, p, q)
+                )
+            )
             self._images.append((image, middle, p, q))
 
     @staticmethod
@@ -101,7 +104,9 @@ class PointSensor:
             pred = p @ c[:3, :3].T + c[:3, 3]
             res = (pred - q).ravel()
             if jacobians is not None:
-                jc = np.concatenate([-np.matmul(c[:3, :3], _skew_rows(p)), np.broadcast_to(c[:3, :3], (len(p), 3, 3))], axis=2)
+                jc = np.concatenate(
+                    [-np.matmul(c[:3, :3], _skew_rows(p)), np.broadcast_to(c[:3, :3], (len(p), 3, 3))], axis=2
+                )
                 jc = jc.reshape(3 * len(p), 6)
                 jacobians[0] = np.ascontiguousarray(jc @ az.inverse().AdjointMap())
                 jacobians[1] = np.ascontiguousarray(jc)

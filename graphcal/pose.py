@@ -120,7 +120,7 @@ class PoseType:
         return self.order_of_rotation != "rodriguez"
 
     @classmethod
-    def from_code(cls, code: Any, name: str = "type_code") -> "PoseType":
+    def from_code(cls, code: Any, name: str = "type_code") -> PoseType:
         """Decode an integer type code (0-5 or 8-13).
 
         Parameters
@@ -235,9 +235,7 @@ def check_halcon_poses(poses: Any, name: str = "poses") -> np.ndarray:
         raise InputError(name, f"must be a tuple of 7*n pose values, got {poses!r}") from None
     if len(values) == 0 or len(values) % 7 != 0:
         raise InputError(name, f"must hold 7*n values (n poses of 7 values), got {len(values)}")
-    return np.stack(
-        [check_halcon_pose(values[7 * i : 7 * i + 7], f"{name}[{i}]") for i in range(len(values) // 7)]
-    )
+    return np.stack([check_halcon_pose(values[7 * i : 7 * i + 7], f"{name}[{i}]") for i in range(len(values) // 7)])
 
 
 def _pose_list(arr: np.ndarray) -> list:

@@ -17,8 +17,8 @@ moving-camera chain needs ``tool_H_base``.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 
@@ -158,7 +158,7 @@ class HandEyeProblem:
 
     @property
     def unknown_names(self) -> tuple[str, str]:
-        """``('cam_H_tool', 'base_H_cal')`` for a moving camera, ``('cam_H_base', 'tool_H_cal')`` for a stationary one."""
+        """``('cam_H_tool', 'base_H_cal')`` (moving camera) or ``('cam_H_base', 'tool_H_cal')`` (stationary)."""
         return unknown_names(self.setup)
 
     @property
@@ -169,7 +169,7 @@ class HandEyeProblem:
         """
         return self._middles
 
-    def subset(self, images: Sequence[int]) -> "HandEyeProblem":
+    def subset(self, images: Sequence[int]) -> HandEyeProblem:
         """The same problem with only the images whose indices are listed (in that order)."""
         idx = [int(i) for i in images]
         for i in idx:

@@ -138,7 +138,10 @@ def joint_covariance(solution, pixel_sigma: float | None, robust_sigma: float | 
     tangent_map = np.zeros((12, n))
     param_map = np.zeros((12, n))
     offsets = {"x": 0, "z": dims[0]}
-    for unknown, value, rows, key in ((z, solution.z_value, slice(0, 6), "z"), (x, solution.x_value, slice(6, 12), "x")):
+    for unknown, value, rows, key in (
+        (z, solution.z_value, slice(0, 6), "z"),
+        (x, solution.x_value, slice(6, 12), "x"),
+    ):
         if unknown.kind == "constant":
             continue
         cols = slice(offsets[key], offsets[key] + unknown.dim)

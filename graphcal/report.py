@@ -26,9 +26,10 @@ import io
 import math
 import os
 import re
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -137,8 +138,14 @@ def pose_table(result) -> list[dict]:
         block = cov.names.index(name)
         ptype = int(cov.pose_types[block])
         values = matrix_to_halcon_pose(result.poses[name], ptype)[:6]
-        rows.append({"name": name, "values": [float(v) for v in values], "sigmas": [float(v) for v in sd[6 * block: 6 * block + 6]],
-                     "type": ptype})  # fmt: skip
+        rows.append(
+            {
+                "name": name,
+                "values": [float(v) for v in values],
+                "sigmas": [float(v) for v in sd[6 * block : 6 * block + 6]],
+                "type": ptype,
+            }
+        )
     return rows
 
 
@@ -173,16 +180,20 @@ def plain_warnings(
         )
     out.extend(result.warnings)
     for index, fname, reason in failures:
-        out.append(f"No plate was found in {fname} (data-set image {index}): {reason}. It was left out; the other "
-                   "images keep their own robot poses.")  # fmt: skip
+        out.append(
+            f"No plate was found in {fname} (data-set image {index}): {reason}. It was left out; the other "
+            "images keep their own robot poses."
+        )
     pairs = [re.match(r"Inconsistent pose pair \((\d+),(\d+)\)", w) for w in check_warnings]
     bad_pairs = [f"({m.group(1)},{m.group(2)})" for m in pairs if m]
     if len(bad_pairs) > 3:
         shown = ", ".join(bad_pairs[:12]) + (f" and {len(bad_pairs) - 12} more" if len(bad_pairs) > 12 else "")
-        out.append(f"Input-pose check: {len(bad_pairs)} pairs of robot poses moved differently than the camera saw "
-                   f"(differences beyond the tolerances): {shown}. If the same image appears in many of them, its "
-                   "robot pose is wrong or paired with the wrong image; if most pairs do, check that the robot poses "
-                   "are base_H_tool, their rotation convention and their unit.")  # fmt: skip
+        out.append(
+            f"Input-pose check: {len(bad_pairs)} pairs of robot poses moved differently than the camera saw "
+            f"(differences beyond the tolerances): {shown}. If the same image appears in many of them, its "
+            "robot pose is wrong or paired with the wrong image; if most pairs do, check that the robot poses "
+            "are base_H_tool, their rotation convention and their unit."
+        )
         check_warnings = [w for w, m in zip(check_warnings, pairs) if not m]
     for sentence in check_warnings:
         out.append(f"Input-pose check: {sentence}")
@@ -194,7 +205,9 @@ def plain_warnings(
         )
     used = len(result.images)
     if used < 8:
-        out.append(f"Only {used} images were used; 10 to 20 images with varied tool orientations give a steadier result.")
+        out.append(
+            f"Only {used} images were used; 10 to 20 images with varied tool orientations give a steadier result."
+        )
     return out
 
 
@@ -207,9 +220,15 @@ def _history_figure(result) -> Figure:
     fig = Figure(figsize=(7.5, 5.0))
     if not np.any(np.isfinite(px)):
         ax = fig.add_subplot(1, 1, 1)
-        ax.text(0.5, 0.5, f"{result.iterations} iterations, {verdict}.\nNo marks (pose pairs only): there is no "
-                "reprojection error per iteration.\nThe pose residuals are in the residuals figure.",
-                ha="center", va="center", fontsize=10)  # fmt: skip
+        ax.text(
+            0.5,
+            0.5,
+            f"{result.iterations} iterations, {verdict}.\nNo marks (pose pairs only): there is no "
+            "reprojection error per iteration.\nThe pose residuals are in the residuals figure.",
+            ha="center",
+            va="center",
+            fontsize=10,
+        )
         ax.set_axis_off()
         return fig
     axes = fig.subplots(2, 1, sharex=True)
@@ -224,8 +243,15 @@ def _history_figure(result) -> Figure:
             ax.set_yscale("log")
         ax.grid(alpha=0.3)
         if len(good):
-            ax.annotate(f"final {values[-1]:.3g}", (it[-1], values[-1]), textcoords="offset points", xytext=(-4, 6),
-                        ha="right", fontsize=8, color=colour)  # fmt: skip
+            ax.annotate(
+                f"final {values[-1]:.3g}",
+                (it[-1], values[-1]),
+                textcoords="offset points",
+                xytext=(-4, 6),
+                ha="right",
+                fontsize=8,
+                color=colour,
+            )
     axes[1].set_xlabel("iteration (0 = start values)")
     axes[1].set_xticks(it if len(it) <= 25 else np.linspace(0, it[-1], 11).round())
     axes[0].set_title(f"Error per iteration: {result.iterations} iterations, {verdict}", fontsize=10)
@@ -253,14 +279,28 @@ def _residual_figure(result, image_names) -> Figure:
         colours = [_BAD if idx in outlier_images else _OK for _, idx in mark_rows]
         ax.bar(x, rms, color=colours, label="RMS of the image's marks")
         ax.plot(x, big, "v", color="k", markersize=5, label="largest residual of the image")
-        ax.axhline(result.rms_pixels, color="0.4", linestyle="--", linewidth=1, label=f"overall RMS {result.rms_pixels:.3g} px")
+        ax.axhline(
+            result.rms_pixels, color="0.4", linestyle="--", linewidth=1, label=f"overall RMS {result.rms_pixels:.3g} px"
+        )
         for xi, count, top in zip(x, nout, big):
             if count:
-                ax.annotate(f"{count} outlier{'s' if count > 1 else ''}", (xi, top), textcoords="offset points",
-                            xytext=(0, 6), ha="center", fontsize=7, color=_BAD)  # fmt: skip
+                ax.annotate(
+                    f"{count} outlier{'s' if count > 1 else ''}",
+                    (xi, top),
+                    textcoords="offset points",
+                    xytext=(0, 6),
+                    ha="center",
+                    fontsize=7,
+                    color=_BAD,
+                )
         ax.set_ylabel("reprojection error [px]")
         ax.set_xticks(x)
-        ax.set_xticklabels([label(idx) for _, idx in mark_rows], rotation=60 if len(x) > 6 else 0, ha="right" if len(x) > 6 else "center", fontsize=8)
+        ax.set_xticklabels(
+            [label(idx) for _, idx in mark_rows],
+            rotation=60 if len(x) > 6 else 0,
+            ha="right" if len(x) > 6 else "center",
+            fontsize=8,
+        )
         ax.set_xlim(-0.6, len(x) - 0.4)
         ax.set_ylim(0, max(big) * 1.4 if big else 1)  # room for the one-row legend
         title = "Residuals per image"
@@ -281,7 +321,12 @@ def _residual_figure(result, image_names) -> Figure:
         ax.set_ylabel("rotation residual [deg]", color=_OK)
         ax2.set_ylabel("translation residual [mm]", color="#ff7f0e")
         ax.set_xticks(x)
-        ax.set_xticklabels([label(idx) for _, idx in pose_rows], rotation=60 if len(x) > 6 else 0, ha="right" if len(x) > 6 else "center", fontsize=8)
+        ax.set_xticklabels(
+            [label(idx) for _, idx in pose_rows],
+            rotation=60 if len(x) > 6 else 0,
+            ha="right" if len(x) > 6 else "center",
+            fontsize=8,
+        )
         ax.set_title("Residual per pose pair: measured plate pose against the calibrated chain", fontsize=10)
         ax.grid(axis="y", alpha=0.3)
     if not panels:
@@ -330,10 +375,12 @@ def _plate_outline(target, points: np.ndarray | None) -> np.ndarray:
         bbox = (-0.05, -0.05, 0.05, 0.05)
     x0, y0, x1, y1 = bbox
     t = np.linspace(0.0, 1.0, 16)
-    edges = [np.column_stack([x0 + (x1 - x0) * t, np.full_like(t, y0)]),
-             np.column_stack([np.full_like(t, x1), y0 + (y1 - y0) * t]),
-             np.column_stack([x1 - (x1 - x0) * t, np.full_like(t, y1)]),
-             np.column_stack([np.full_like(t, x0), y1 - (y1 - y0) * t])]  # fmt: skip
+    edges = [
+        np.column_stack([x0 + (x1 - x0) * t, np.full_like(t, y0)]),
+        np.column_stack([np.full_like(t, x1), y0 + (y1 - y0) * t]),
+        np.column_stack([x1 - (x1 - x0) * t, np.full_like(t, y1)]),
+        np.column_stack([np.full_like(t, x0), y1 - (y1 - y0) * t]),
+    ]
     xy = np.vstack(edges)
     return np.column_stack([xy, np.full(len(xy), z)])
 
@@ -388,8 +435,15 @@ def _frames_figure(result, base_H_tool: np.ndarray, target, points: np.ndarray |
         _camera_glyph(ax, h, 0.7 * length, alpha=0.9 if len(cams) == 1 else 0.6)
         draw(h, 0.5 * length, 0.8)
     ax.scatter(cams[:, 0, 3], cams[:, 1, 3], cams[:, 2, 3], s=16, color="#ff7f0e", marker="^")
-    top.scatter(cams[:, 0, 3], cams[:, 1, 3], s=22, color="#ff7f0e", marker="^", zorder=3,
-                label="camera" + (", one per robot pose" if len(cams) > 1 else ""))  # fmt: skip
+    top.scatter(
+        cams[:, 0, 3],
+        cams[:, 1, 3],
+        s=22,
+        color="#ff7f0e",
+        marker="^",
+        zorder=3,
+        label="camera" + (", one per robot pose" if len(cams) > 1 else ""),
+    )
     for h in plates:
         o = outline @ h[:3, :3].T + h[:3, 3]
         alpha = 0.9 if len(plates) == 1 else 0.5
@@ -397,8 +451,15 @@ def _frames_figure(result, base_H_tool: np.ndarray, target, points: np.ndarray |
         top.plot(o[:, 0], o[:, 1], color="#9467bd", linewidth=1.0, alpha=alpha)
         draw(h, 0.5 * length, 0.8)
     ax.scatter(plates[:, 0, 3], plates[:, 1, 3], plates[:, 2, 3], s=16, color="#9467bd", marker="s")
-    top.scatter(plates[:, 0, 3], plates[:, 1, 3], s=22, color="#9467bd", marker="s", zorder=3,
-                label="plate" + (", one per robot pose" if len(plates) > 1 else ""))  # fmt: skip
+    top.scatter(
+        plates[:, 0, 3],
+        plates[:, 1, 3],
+        s=22,
+        color="#9467bd",
+        marker="s",
+        zorder=3,
+        label="plate" + (", one per robot pose" if len(plates) > 1 else ""),
+    )
     for glyphs, word, colour in ((cams, "camera", "#ff7f0e"), (plates, "plate", "#9467bd")):
         if len(glyphs) == 1:
             ax.text(*glyphs[0, :3, 3], f"  {word}", fontsize=9, color=colour)
@@ -445,8 +506,15 @@ def _correlation_figure(result) -> Figure:
     for i in range(12):
         for j in range(12):
             if i != j and abs(corr[i, j]) >= 0.5:
-                ax.text(j, i, f"{corr[i, j]:.2f}", ha="center", va="center", fontsize=5.5,
-                        color="white" if abs(corr[i, j]) > 0.8 else "black")  # fmt: skip
+                ax.text(
+                    j,
+                    i,
+                    f"{corr[i, j]:.2f}",
+                    ha="center",
+                    va="center",
+                    fontsize=5.5,
+                    color="white" if abs(corr[i, j]) > 0.8 else "black",
+                )
     fig.colorbar(im, ax=ax, fraction=0.046, pad=0.04, label="correlation")
     ax.set_title("Correlations of the pose parameters (|r| >= 0.5 printed)", fontsize=10)
     fig.subplots_adjust(left=0.19, right=0.9, bottom=0.2, top=0.94)
@@ -454,8 +522,17 @@ def _correlation_figure(result) -> Figure:
 
 
 # Overlay colours (BGR, for OpenCV) and sizes.
-_CV = {"outline": (255, 229, 0), "predicted": (255, 229, 0), "measured": (0, 212, 255), "residual": (45, 45, 255),
-       "outlier": (255, 0, 255), "x": (40, 39, 214), "y": (44, 160, 44), "text": (20, 20, 20), "bad": (40, 39, 214)}  # fmt: skip
+_CV = {
+    "outline": (255, 229, 0),
+    "predicted": (255, 229, 0),
+    "measured": (0, 212, 255),
+    "residual": (45, 45, 255),
+    "outlier": (255, 0, 255),
+    "x": (40, 39, 214),
+    "y": (44, 160, 44),
+    "text": (20, 20, 20),
+    "bad": (40, 39, 214),
+}
 _OVERLAY_WIDTH = 1000  # pixels: larger images are shown reduced
 _SHIFT = 4  # fractional bits of OpenCV's drawing coordinates
 _FONT = 0  # cv2.FONT_HERSHEY_SIMPLEX
@@ -465,8 +542,9 @@ def _ascii(text: str) -> str:
     return text.encode("ascii", "replace").decode("ascii")
 
 
-def _overlay_png(image, camera, obs, residual, predicted, outline_px, axes_px, title: str, scale: float, outliers,
-                 bad: bool) -> bytes:  # fmt: skip
+def _overlay_png(
+    image, camera, obs, residual, predicted, outline_px, axes_px, title: str, scale: float, outliers, bad: bool
+) -> bytes:
     """The plate drawn over one image (HALCON's disp_caltab), with marks and magnified residual vectors, as PNG.
 
     Drawn with OpenCV at the image's resolution (reduced to at most 1000 pixels wide): anti-aliased lines with
@@ -488,7 +566,16 @@ def _overlay_png(image, camera, obs, residual, predicted, outline_px, axes_px, t
         canvas = img.copy()
     else:
         canvas = np.full((H, W, 3), 238, np.uint8)
-        cv2.putText(canvas, "no image file: marks and residual vectors only", (10, H - 12), _FONT, 0.5, (110, 110, 110), 1, cv2.LINE_AA)
+        cv2.putText(
+            canvas,
+            "no image file: marks and residual vectors only",
+            (10, H - 12),
+            _FONT,
+            0.5,
+            (110, 110, 110),
+            1,
+            cv2.LINE_AA,
+        )
     one = float(1 << _SHIFT)
 
     def q(p):  # image pixel -> canvas fixed point
@@ -524,7 +611,15 @@ def _overlay_png(image, camera, obs, residual, predicted, outline_px, axes_px, t
     for k in np.asarray(outliers, dtype=int):
         c = q(pix[k])
         half = int(1.8 * r * one)
-        cv2.rectangle(canvas, (int(c[0]) - half, int(c[1]) - half), (int(c[0]) + half, int(c[1]) + half), _CV["outlier"], 2, aa, _SHIFT)
+        cv2.rectangle(
+            canvas,
+            (int(c[0]) - half, int(c[1]) - half),
+            (int(c[0]) + half, int(c[1]) + half),
+            _CV["outlier"],
+            2,
+            aa,
+            _SHIFT,
+        )
     if axes_px is not None:
         o = np.asarray(axes_px[0], dtype=float)
         for end, key in ((axes_px[1], "x"), (axes_px[2], "y")):
@@ -534,9 +629,22 @@ def _overlay_png(image, camera, obs, residual, predicted, outline_px, axes_px, t
             cv2.putText(canvas, key, (int(tip[0]) - 5, int(tip[1]) + 5), _FONT, 0.6, _CV[key], 2, aa)
     # Title band above, legend band below.
     top = np.full((34, W, 3), 255, np.uint8)
-    cv2.putText(top, _ascii(title)[: max(20, W // 8)], (8, 23), _FONT, 0.55, _CV["bad"] if bad else _CV["text"], 2 if bad else 1, aa)
-    legend = [("outline", "plate outline (calibrated chain)"), ("predicted", "marks predicted by the chain"),
-              ("measured", "measured marks"), ("residual", f"residual (predicted - measured) x {scale:.3g}")]  # fmt: skip
+    cv2.putText(
+        top,
+        _ascii(title)[: max(20, W // 8)],
+        (8, 23),
+        _FONT,
+        0.55,
+        _CV["bad"] if bad else _CV["text"],
+        2 if bad else 1,
+        aa,
+    )
+    legend = [
+        ("outline", "plate outline (calibrated chain)"),
+        ("predicted", "marks predicted by the chain"),
+        ("measured", "measured marks"),
+        ("residual", f"residual (predicted - measured) x {scale:.3g}"),
+    ]
     if len(outliers):
         legend.append(("outlier", "outlier marks (> 3.7 sigma)"))
     rows = [legend[:3], legend[3:]]
@@ -570,15 +678,18 @@ def _safe(name: str) -> str:
 _CSS = """
 body { font-family: -apple-system, 'Segoe UI', Helvetica, Arial, sans-serif; margin: 2em auto; max-width: 1200px;
        color: #222; line-height: 1.45; padding: 0 1em; }
-h1 { font-size: 1.6em; margin-bottom: 0.2em; } h2 { border-bottom: 1px solid #ddd; padding-bottom: 0.2em; margin-top: 1.8em; }
+h1 { font-size: 1.6em; margin-bottom: 0.2em; }
+h2 { border-bottom: 1px solid #ddd; padding-bottom: 0.2em; margin-top: 1.8em; }
 table { border-collapse: collapse; margin: 0.6em 0; font-size: 0.92em; }
 th, td { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: right; }
 th { background: #f3f3f3; } td.l, th.l { text-align: left; }
 .verdict { padding: 0.8em 1.2em; border-radius: 6px; margin: 1em 0; }
 .ok { background: #e9f7ef; border: 1px solid #7bc99a; } .bad { background: #fdecea; border: 1px solid #e08a80; }
 .warn { background: #fff8e1; border: 1px solid #e6c35c; padding: 0.6em 1.2em; border-radius: 6px; }
-.muted { color: #666; font-size: 0.9em; } pre { background: #f7f7f7; padding: 0.6em; overflow-x: auto; font-size: 0.85em; }
-img { max-width: 100%; border: 1px solid #ddd; } .grid { display: grid; grid-template-columns: repeat(auto-fill, minmax(360px, 1fr)); gap: 12px; }
+.muted { color: #666; font-size: 0.9em; }
+pre { background: #f7f7f7; padding: 0.6em; overflow-x: auto; font-size: 0.85em; }
+img { max-width: 100%; border: 1px solid #ddd; }
+.grid { display: grid; grid-template-columns: repeat(auto-fill, minmax(360px, 1fr)); gap: 12px; }
 .grid figure { margin: 0; } figcaption { font-size: 0.85em; color: #444; }
 tr.badrow td { background: #fdecea; }
 """
@@ -592,9 +703,13 @@ def _pose_rows_html(result) -> str:
     out = []
     for row in pose_table(result):
         v, s = row["values"], row["sigmas"]
-        cells = "".join(f"<td>{_mm(v[i])} &plusmn; {1000 * s[i]:.2g}</td>" if s[i] else f"<td>{_mm(v[i])} (held)</td>"
-                        for i in range(3))  # fmt: skip
-        cells += "".join(f"<td>{v[i]:.4f} &plusmn; {s[i]:.2g}</td>" if s[i] else f"<td>{v[i]:.4f} (held)</td>" for i in range(3, 6))
+        cells = "".join(
+            f"<td>{_mm(v[i])} &plusmn; {1000 * s[i]:.2g}</td>" if s[i] else f"<td>{_mm(v[i])} (held)</td>"
+            for i in range(3)
+        )
+        cells += "".join(
+            f"<td>{v[i]:.4f} &plusmn; {s[i]:.2g}</td>" if s[i] else f"<td>{v[i]:.4f} (held)</td>" for i in range(3, 6)
+        )
         out.append(f'<tr><td class="l"><code>{row["name"]}</code></td>{cells}<td>{row["type"]}</td></tr>')
     return "\n".join(out)
 
@@ -682,14 +797,24 @@ def write_report(
     residual_of = {idx: k for k, idx in enumerate(result.images)}
     overlay_list = []  # (index, path, bytes, caption, bad)
     mark_images = [i for i in range(num) if hasattr(problem.observations[i], "pixels")]
-    all_norms = [np.sqrt(np.sum(result.residuals[residual_of[i]] ** 2, axis=1)) for i in mark_images if i in residual_of]
+    all_norms = [
+        np.sqrt(np.sum(result.residuals[residual_of[i]] ** 2, axis=1)) for i in mark_images if i in residual_of
+    ]
     top = float(np.percentile(np.concatenate(all_norms), 99)) if all_norms and sum(len(n) for n in all_norms) else 1.0
     cam = problem.camera
     scale = 1.0
     if cam is not None and top > 0:
         raw = 0.03 * cam.width / top
-        scale = float(10 ** math.floor(math.log10(raw)) * (5 if raw / 10 ** math.floor(math.log10(raw)) >= 5 else
-                                                             2 if raw / 10 ** math.floor(math.log10(raw)) >= 2 else 1))  # fmt: skip
+        scale = float(
+            10 ** math.floor(math.log10(raw))
+            * (
+                5
+                if raw / 10 ** math.floor(math.log10(raw)) >= 5
+                else 2
+                if raw / 10 ** math.floor(math.log10(raw)) >= 2
+                else 1
+            )
+        )
     outlier_set = {f.image for f in result.outlier_images}
     for n_done, i in enumerate(mark_images):
         if progress is not None:
@@ -726,8 +851,10 @@ def write_report(
         overlay_list.append((i, path, data, caption, bad))
 
     # ---------------------------------------------------------------------------------------------- HTML
-    warnings = [_with_cli_words(w) for w in plain_warnings(result, image_names=names, failures=failures,
-                                                           check_warnings=check_warnings)]  # fmt: skip
+    warnings = [
+        _with_cli_words(w)
+        for w in plain_warnings(result, image_names=names, failures=failures, check_warnings=check_warnings)
+    ]
     ok = result.converged and not warnings
     title = title or f"graphcal hand-eye calibration: {result.setup} camera"
     ep = result.error_pose
@@ -735,14 +862,21 @@ def write_report(
         summary = [f"<b>Converged</b> in {result.iterations} iterations."]
     else:
         summary = [f"<b>NOT converged</b>: {html.escape(result.stop_reason)}."]
-    summary.append(f"Reprojection RMS <b>{result.rms_pixels:.3g} px</b>; 3D error (RMS distance of the plate points from "
-                   f"their marks' lines of sight) <b>{1000 * result.rms_metres:.3g} mm</b>.")  # fmt: skip
+    summary.append(
+        f"Reprojection RMS <b>{result.rms_pixels:.3g} px</b>; 3D error (RMS distance of the plate points from "
+        f"their marks' lines of sight) <b>{1000 * result.rms_metres:.3g} mm</b>."
+    )
     if ep is not None:
-        summary.append(f"Pose chain against the per-image plate poses: RMS {1000 * ep.rms_translation:.3g} mm / "
-                       f"{ep.rms_rotation_deg:.3g} deg, max {1000 * ep.max_translation:.3g} mm / {ep.max_rotation_deg:.3g} deg.")  # fmt: skip
-    summary.append(f"{len(result.images)} images used of {num}"
-                   + (f"; {len(result.dropped_images)} dropped" if result.dropped_images else "")
-                   + (f"; {len(failures)} more without a plate" if failures else "") + ".")  # fmt: skip
+        summary.append(
+            f"Pose chain against the per-image plate poses: RMS {1000 * ep.rms_translation:.3g} mm / "
+            f"{ep.rms_rotation_deg:.3g} deg, max {1000 * ep.max_translation:.3g} mm / {ep.max_rotation_deg:.3g} deg."
+        )
+    summary.append(
+        f"{len(result.images)} images used of {num}"
+        + (f"; {len(result.dropped_images)} dropped" if result.dropped_images else "")
+        + (f"; {len(failures)} more without a plate" if failures else "")
+        + "."
+    )
     cov = result.covariance
     parts = [
         "<!DOCTYPE html>",
@@ -764,14 +898,19 @@ def write_report(
         parts.append("<p>None: the motion determines every parameter, no image or mark stands out.</p>")
 
     parts.append("<h2>Result</h2>")
+    scale_words = (
+        "from the pixel sigma you declared" if cov.scale == "declared" else "scaled by the noise the residuals show"
+    )
     parts.append(
         "<p>HALCON pose parameters (type 0: <code>p_parent = R p + t</code>, <code>R = Rx(rx) Ry(ry) Rz(rz)</code>), "
         "&plusmn; one standard deviation "
-        f"({'from the pixel sigma you declared' if cov.scale == 'declared' else 'scaled by the noise the residuals show'}"
+        f"({scale_words}"
         f", {cov.pixel_sigma:.3g} px).</p>"
     )
-    parts.append('<table><tr><th class="l">pose</th><th>tx [mm]</th><th>ty [mm]</th><th>tz [mm]</th>'
-                 "<th>rx [deg]</th><th>ry [deg]</th><th>rz [deg]</th><th>type</th></tr>")  # fmt: skip
+    parts.append(
+        '<table><tr><th class="l">pose</th><th>tx [mm]</th><th>ty [mm]</th><th>tz [mm]</th>'
+        "<th>rx [deg]</th><th>ry [deg]</th><th>rz [deg]</th><th>type</th></tr>"
+    )
     parts.append(_pose_rows_html(result))
     parts.append("</table>")
     meanings = {
@@ -784,9 +923,11 @@ def write_report(
     derived = "tool_H_cam" if result.setup == "moving" else "base_H_cam"
     hd = invert(result.poses[x_name])
     pd = matrix_to_halcon_pose(hd, 0)
-    parts.append(f"<p>The camera's own pose, <code>{derived}</code> = inverse of <code>{x_name}</code>: t = "
-                 f"[{', '.join(_mm(v) for v in pd[:3])}] mm, r = [{', '.join(f'{v:.4f}' for v in pd[3:6])}] deg "
-                 f"(type 0).</p>")  # fmt: skip
+    parts.append(
+        f"<p>The camera's own pose, <code>{derived}</code> = inverse of <code>{x_name}</code>: t = "
+        f"[{', '.join(_mm(v) for v in pd[:3])}] mm, r = [{', '.join(f'{v:.4f}' for v in pd[3:6])}] deg "
+        f"(type 0).</p>"
+    )
     if truth:
         from graphcal.pose import rotation_angle
 
@@ -797,12 +938,17 @@ def write_report(
                 dr = math.degrees(rotation_angle(result.poses[name][:3, :3], t[:3, :3]))
                 dt = 1000.0 * float(np.linalg.norm(result.poses[name][:3, 3] - t[:3, 3]))
                 rows.append(f'<tr><td class="l"><code>{name}</code></td><td>{dt:.4f}</td><td>{dr:.5f}</td></tr>')
-        parts.append("<p>Against the known truth (synthetic data):</p><table><tr><th class=\"l\">pose</th>"
-                     "<th>translation error [mm]</th><th>rotation error [deg]</th></tr>" + "".join(rows) + "</table>")  # fmt: skip
+        parts.append(
+            '<p>Against the known truth (synthetic data):</p><table><tr><th class="l">pose</th>'
+            "<th>translation error [mm]</th><th>rotation error [deg]</th></tr>" + "".join(rows) + "</table>"
+        )
     parts.append("<details><summary>Matrices and HALCON tuples</summary>")
     for name in (x_name, z_name):
         parts.append(_matrix_html(name, result.poses[name]))
-        parts.append(f"<p>HALCON pose: <code>[{', '.join(f'{v:.10g}' for v in matrix_to_halcon_pose(result.poses[name], 0))}]</code></p>")
+        parts.append(
+            f"<p>HALCON pose: <code>[{', '.join(f'{v:.10g}' for v in matrix_to_halcon_pose(result.poses[name], 0))}]"
+            "</code></p>"
+        )
     parts.append(_matrix_html(derived, hd))
     parts.append("</details>")
 
@@ -812,17 +958,23 @@ def write_report(
         for a, b, v in cov.strongest_correlations(5)
     )
     if cov.scale == "declared":
-        noise = (f"The standard deviations assume the pixel sigma you declared, {cov.pixel_sigma:.3g} px; the variance "
-                 f"factor s0&sup2; = {cov.variance_factor:.3g} says how the residuals compare with it (1: as declared, "
-                 "much more than 1: the marks are noisier than declared, or the model does not fit).")  # fmt: skip
+        noise = (
+            f"The standard deviations assume the pixel sigma you declared, {cov.pixel_sigma:.3g} px; the variance "
+            f"factor s0&sup2; = {cov.variance_factor:.3g} says how the residuals compare with it (1: as declared, "
+            "much more than 1: the marks are noisier than declared, or the model does not fit)."
+        )
     else:
-        noise = (f"The standard deviations assume the mark noise the residuals show: {cov.pixel_sigma:.3g} px per "
-                 f"coordinate (variance factor s0&sup2; = {cov.variance_factor:.3g} relative to 1 px).")  # fmt: skip
+        noise = (
+            f"The standard deviations assume the mark noise the residuals show: {cov.pixel_sigma:.3g} px per "
+            f"coordinate (variance factor s0&sup2; = {cov.variance_factor:.3g} relative to 1 px)."
+        )
     parts.append(
         f"<p>{noise} Strongest correlations (|r| near 1: the data can hardly tell the two parameters apart; tilting "
         "the tool about more varied axes helps):</p>"
     )
-    parts.append('<table><tr><th class="l">parameter</th><th class="l">parameter</th><th>r</th></tr>' + corr_rows + "</table>")
+    parts.append(
+        '<table><tr><th class="l">parameter</th><th class="l">parameter</th><th>r</th></tr>' + corr_rows + "</table>"
+    )
     parts.append(_img_tag(pngs["correlations"], "correlation matrix"))
 
     parts.append("<h2>Error per iteration</h2>")
@@ -836,18 +988,28 @@ def write_report(
         parts.append("<h2>Images</h2>")
         parts.append(
             f"<p>Each image with the plate projected through the calibrated chain (cyan: outline and predicted marks, "
-            f"red/green arrows: the plate's x and y axes), the measured marks (yellow +) and the residual vectors (red, "
+            "red/green arrows: the plate's x and y axes), the measured marks (yellow +) and the residual vectors "
+            "(red, "
             f"magnified {scale:.3g} times). Click an image for its full size PNG.</p>"
         )
         parts.append('<div class="grid">')
-        for i, path, data, caption, bad in overlay_list:
+        for _, path, data, caption, bad in overlay_list:
             style = ' style="color:#b00"' if bad else ""
             rel = path.relative_to(out).as_posix()
-            parts.append(f'<figure><a href="{rel}">{_img_tag(data, caption)}</a><figcaption{style}>{html.escape(caption)}</figcaption></figure>')
+            parts.append(
+                f'<figure><a href="{rel}">{_img_tag(data, caption)}</a>'
+                f"<figcaption{style}>{html.escape(caption)}</figcaption></figure>"
+            )
         parts.append("</div>")
     if links:
-        parts.append("<h2>Files</h2><ul>" + "".join(f'<li><a href="{html.escape(p)}">{html.escape(p)}</a>: {html.escape(label)}</li>'
-                                                   for label, p in links.items()) + "</ul>")  # fmt: skip
+        parts.append(
+            "<h2>Files</h2><ul>"
+            + "".join(
+                f'<li><a href="{html.escape(p)}">{html.escape(p)}</a>: {html.escape(label)}</li>'
+                for label, p in links.items()
+            )
+            + "</ul>"
+        )
     parts.append("</body></html>")
     page = _write(out / "report.html", "\n".join(parts).encode("utf-8"))
     return ReportFiles(page, figures, tuple(p for _, p, _, _, _ in overlay_list))
@@ -896,8 +1058,10 @@ def _image_table_html(result, names, problem) -> str:
         if len(r):
             norm = np.sqrt(np.sum(r**2, axis=1))
             d = result.sight_distances[k]
-            cells = (f"<td>{len(r)}</td><td>{math.sqrt(np.mean(norm**2)):.3g}</td><td>{norm.max():.3g}</td>"
-                     f"<td>{1000 * math.sqrt(np.mean(d**2)):.3g}</td><td>{len(result.outlier_points[k])}</td>")  # fmt: skip
+            cells = (
+                f"<td>{len(r)}</td><td>{math.sqrt(np.mean(norm**2)):.3g}</td><td>{norm.max():.3g}</td>"
+                f"<td>{1000 * math.sqrt(np.mean(d**2)):.3g}</td><td>{len(result.outlier_points[k])}</td>"
+            )
         else:
             cells = "<td>pose</td><td>-</td><td>-</td><td>-</td><td>-</td>"
         if ep is not None and k < len(ep.translation):
@@ -907,8 +1071,12 @@ def _image_table_html(result, names, problem) -> str:
         cls = ' class="badrow"' if idx in outlier_set else ""
         rows.append(f'<tr{cls}><td>{idx}</td><td class="l">{html.escape(names[idx])}</td>{cells}</tr>')
     for idx in result.dropped_images:
-        rows.append(f'<tr class="badrow"><td>{idx}</td><td class="l">{html.escape(names[idx])}</td>'
-                    '<td colspan="7" class="l">dropped: does not fit the others</td></tr>')  # fmt: skip
-    head = ('<table><tr><th>#</th><th class="l">image</th><th>marks</th><th>RMS [px]</th><th>max [px]</th>'
-            "<th>3D RMS [mm]</th><th>outliers</th><th>chain vs PnP [mm]</th><th>chain vs PnP [deg]</th></tr>")  # fmt: skip
+        rows.append(
+            f'<tr class="badrow"><td>{idx}</td><td class="l">{html.escape(names[idx])}</td>'
+            '<td colspan="7" class="l">dropped: does not fit the others</td></tr>'
+        )
+    head = (
+        '<table><tr><th>#</th><th class="l">image</th><th>marks</th><th>RMS [px]</th><th>max [px]</th>'
+        "<th>3D RMS [mm]</th><th>outliers</th><th>chain vs PnP [mm]</th><th>chain vs PnP [deg]</th></tr>"
+    )
     return "<details><summary>Per-image table</summary>" + head + "".join(rows) + "</table></details>"

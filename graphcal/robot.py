@@ -147,7 +147,9 @@ def from_rotation_vector(position: Any, rotvec: Any, *, unit: str) -> np.ndarray
     return _assemble(R, p * s)
 
 
-def from_euler_zyx_abc(x: Any, y: Any, z: Any, a: Any, b: Any, c: Any, *, unit: str, degrees: bool = True) -> np.ndarray:
+def from_euler_zyx_abc(
+    x: Any, y: Any, z: Any, a: Any, b: Any, c: Any, *, unit: str, degrees: bool = True
+) -> np.ndarray:
     """``base_H_tool`` from KUKA-style X, Y, Z, A, B, C.
 
     ``R = Rz(A) @ Ry(B) @ Rx(C)``: rotate about the tool's z by A, then about the new y by B, then about the
@@ -175,7 +177,9 @@ def from_euler_zyx_abc(x: Any, y: Any, z: Any, a: Any, b: Any, c: Any, *, unit: 
     return _assemble(_pose.rotation_z(A) @ _pose.rotation_y(B) @ _pose.rotation_x(C), t)
 
 
-def from_fixed_xyz_wpr(x: Any, y: Any, z: Any, w: Any, p: Any, r: Any, *, unit: str, degrees: bool = True) -> np.ndarray:
+def from_fixed_xyz_wpr(
+    x: Any, y: Any, z: Any, w: Any, p: Any, r: Any, *, unit: str, degrees: bool = True
+) -> np.ndarray:
     """``base_H_tool`` from FANUC-style X, Y, Z, W, P, R.
 
     W (yaw) about the FIXED x axis first, then P (pitch) about the fixed y, then R (roll) about the fixed z:

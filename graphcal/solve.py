@@ -21,8 +21,8 @@ from __future__ import annotations
 
 import math
 import statistics
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import gtsam
 import numpy as np
@@ -31,10 +31,10 @@ from graphcal.camera import CameraModel
 from graphcal.errors import DegenerateMotionError, InputError, NotConvergedError, ProjectionError
 from graphcal.extensions import GraphBuilder
 from graphcal.factors import ChainBatch, image_factors
+from graphcal.intrinsics import INTRINSICS_KEY, IntrinsicsChainBatch, intrinsics_image_factors
 from graphcal.observability import MotionAnalysis, check_observable, hold_unobservable
 from graphcal.optimizer import BatchOptimizer, DenseLinearization, GraphLinearization, LMParams
 from graphcal.pose_factors import PoseObservations
-from graphcal.intrinsics import INTRINSICS_KEY, IntrinsicsChainBatch, intrinsics_image_factors
 from graphcal.robot_factors import RobotChainBatch, robot_image_factors, robot_keys, robot_prior_factors
 from graphcal.unknowns import PoseUnknown
 
@@ -262,8 +262,9 @@ def solve_chain(
     if isinstance(batch, RobotChainBatch):
         for key, t in zip(batch.robot_keys, robot["base_H_tool"]):
             values.insert(key, gtsam.Pose3(t))
-        priors = robot_prior_factors(robot["base_H_tool"], batch.robot_keys,
-                                     robot["rotation_sigma"], robot["translation_sigma"])  # fmt: skip
+        priors = robot_prior_factors(
+            robot["base_H_tool"], batch.robot_keys, robot["rotation_sigma"], robot["translation_sigma"]
+        )
         for f in priors:
             graph.add(f)
             terms.extra.add(f)  # their cost joins the total
@@ -359,7 +360,9 @@ def solve_chain(
                 break
             if settled:
                 converged = True
-                reason = f"converged after {iterations} iterations (relative cost decrease <= {stop.relative_tolerance:g})"
+                reason = (
+                    f"converged after {iterations} iterations (relative cost decrease <= {stop.relative_tolerance:g})"
+                )
                 if stop.mode == "count_iterations":
                     pad = stop.max_iterations - iterations
                     hist_pix.extend([pix] * pad)
@@ -378,8 +381,10 @@ def solve_chain(
         # The optimiser stopped making progress, but a Gauss-Newton step still predicts a real decrease: it gave
         # up (a weakly observable direction, a bad start), it did not converge.
         converged = False
-        reason = (f"stopped after {iterations} iterations without reaching a minimum (a Gauss-Newton step still "
-                  f"predicts a cost decrease of {decrement:.3g} of {cost:.3g})")  # fmt: skip
+        reason = (
+            f"stopped after {iterations} iterations without reaching a minimum (a Gauss-Newton step still "
+            f"predicts a cost decrease of {decrement:.3g} of {cost:.3g})"
+        )
         warnings.append(f"The optimiser {reason}: check the start values and the warnings about observability.")
     solution = ChainSolution(
         x_matrix=x.matrix(xv),

@@ -43,9 +43,7 @@ def halcon_plate_points(rows: int = 7, cols: int = 7, spacing: float = 0.0125) -
 
 def default_camera() -> DivisionCamera:
     """A 1280 x 1024 area-scan division camera: 12 mm lens, 6 um pixels (f = 2000 px), kappa = -600 1/m^2."""
-    return DivisionCamera(
-        focus=0.012, kappa=-600.0, sx=6.0e-6, sy=6.0e-6, cx=641.3, cy=509.8, width=1280, height=1024
-    )
+    return DivisionCamera(focus=0.012, kappa=-600.0, sx=6.0e-6, sy=6.0e-6, cx=641.3, cy=509.8, width=1280, height=1024)
 
 
 def _transform(rotation: np.ndarray, translation) -> np.ndarray:
@@ -72,7 +70,8 @@ def true_poses(setup: str) -> dict[str, np.ndarray]:
 
     moving: the camera 83 mm in front of the flange, turned 92 degrees about the tool z axis; the plate on the
     table 0.55 m in front of the base, yawed 30 degrees, facing up (2 degrees off level). stationary: the camera
-    0.9 m above the table looking down (4 degrees off vertical); the plate 80 mm in front of the flange, turned 15 degrees.
+    0.9 m above the table looking down (4 degrees off vertical); the plate 80 mm in front of the flange, turned 15
+    degrees.
     """
     x_name, z_name = unknown_names(setup)
     if setup == "moving":
@@ -165,9 +164,11 @@ def make_scene(
             continue
         uv = camera.project(p_cam)
         margin = 10.0
-        if (uv < margin).any() or (uv[:, 0] > camera.width - 1 - margin).any() or (
-            uv[:, 1] > camera.height - 1 - margin
-        ).any():
+        if (
+            (uv < margin).any()
+            or (uv[:, 0] > camera.width - 1 - margin).any()
+            or (uv[:, 1] > camera.height - 1 - margin).any()
+        ):
             continue
         middle = invert(x_true) @ cam_H_cal @ invert(z_true)
         views.append(cam_H_cal)

@@ -54,10 +54,12 @@ def opencv_park(middles: np.ndarray, cam_H_cal: np.ndarray) -> tuple[np.ndarray,
     """
     inv_a = np.array([invert(a) for a in middles])
     r, t = cv2.calibrateHandEye(
-        [np.ascontiguousarray(h[:3, :3]) for h in inv_a], [np.ascontiguousarray(h[:3, 3:4]) for h in inv_a],
-        [np.ascontiguousarray(c[:3, :3]) for c in cam_H_cal], [np.ascontiguousarray(c[:3, 3:4]) for c in cam_H_cal],
+        [np.ascontiguousarray(h[:3, :3]) for h in inv_a],
+        [np.ascontiguousarray(h[:3, 3:4]) for h in inv_a],
+        [np.ascontiguousarray(c[:3, :3]) for c in cam_H_cal],
+        [np.ascontiguousarray(c[:3, 3:4]) for c in cam_H_cal],
         method=cv2.CALIB_HAND_EYE_PARK,
-    )  # fmt: skip
+    )
     x_inv = np.eye(4)
     x_inv[:3, :3] = project_to_rotation(r)
     x_inv[:3, 3] = np.ravel(t)

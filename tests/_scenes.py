@@ -14,8 +14,18 @@ def perspective_cameras() -> dict:
             focus=0.012, kappa=-600.0, sx=6.0e-6, sy=6.0e-6, cx=641.3, cy=509.8, width=1280, height=1024
         ),
         "polynomial": PolynomialCamera(
-            focus=0.012, k1=-600.0, k2=2.0e5, k3=0.0, p1=0.3, p2=-0.2, sx=6.0e-6, sy=6.1e-6, cx=638.0, cy=515.0,
-            width=1280, height=1024,
+            focus=0.012,
+            k1=-600.0,
+            k2=2.0e5,
+            k3=0.0,
+            p1=0.3,
+            p2=-0.2,
+            sx=6.0e-6,
+            sy=6.1e-6,
+            cx=638.0,
+            cy=515.0,
+            width=1280,
+            height=1024,
         ),
         "pinhole": PinholeCamera(
             K=np.array([[2000.0, 0.0, 640.0], [0.0, 2003.0, 512.0], [0.0, 0.0, 1.0]]),

@@ -10,7 +10,7 @@ from _scenes import perspective_cameras, perturb, pose_errors, tangent_error
 
 from graphcal.calibration import calibrate, start_values
 from graphcal.camera import TelecentricDivisionCamera
-from graphcal.errors import GraphcalError, InputError, ProjectionError
+from graphcal.errors import InputError, ProjectionError
 from graphcal.initialize import complete_start
 from graphcal.problem import HandEyeProblem, Observation
 from graphcal.synthetic import halcon_plate_points, make_scene

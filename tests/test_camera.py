@@ -205,7 +205,9 @@ def test_project_planes_is_project_with_jacobian_in_the_batch_layout(camera):
     np.testing.assert_array_equal(np.ones(len(p), bool) if valid_only is None else valid_only, ref_valid)
 
 
-@pytest.mark.parametrize("camera", [DivisionCamera(**DIV), PinholeCamera(K_CV, DIST_CV, W, H)], ids=["halcon", "default"])
+@pytest.mark.parametrize(
+    "camera", [DivisionCamera(**DIV), PinholeCamera(K_CV, DIST_CV, W, H)], ids=["halcon", "default"]
+)
 def test_project_planes_names_bad_coordinate_arrays(camera):
     x = np.array([0.01, 0.02])
     with pytest.raises(InputError, match=r"x, y, z: must have one length, got 2, 2, 3"):

@@ -39,7 +39,7 @@ def test_polynomial_round_trip_and_layout(tmp_path: Path):
     path = write_halcon_cam_par_file(POLY12, tmp_path / "poly.dat")
     assert read_halcon_cam_par_file(path) == POLY12
     text = path.read_text()
-    assert "Poly1:poly1:\t1524.17583962183;\n\tDOUBLE::;\n\t\"1st polynomial distortion coefficient\";\n" in text
+    assert 'Poly1:poly1:\t1524.17583962183;\n\tDOUBLE::;\n\t"1st polynomial distortion coefficient";\n' in text
     assert "Poly5:poly5:\t0.0310332491570358;\n" in text
     assert "Sx:sx:\t5.1984565008e-006;\n" in text
     assert "#    >  Poly3\n" in text and "Kappa" not in text
@@ -47,8 +47,9 @@ def test_polynomial_round_trip_and_layout(tmp_path: Path):
 
 
 def test_writes_models_and_named_tuples_as_legacy(tmp_path: Path):
-    tele = TelecentricDivisionCamera(magnification=0.5, kappa=-100.0, sx=5e-6, sy=5e-6, cx=320, cy=240,
-                                     width=640, height=480)  # fmt: skip
+    tele = TelecentricDivisionCamera(
+        magnification=0.5, kappa=-100.0, sx=5e-6, sy=5e-6, cx=320, cy=240, width=640, height=480
+    )
     values = read_halcon_cam_par_file(write_halcon_cam_par_file(tele, tmp_path / "t.dat"))
     assert values == [0.0, -25.0, 1e-5, 1e-5, 320.0, 240.0, 640, 480]
     assert isinstance(camera_from_halcon(values), TelecentricDivisionCamera)
@@ -59,15 +60,15 @@ def test_writes_models_and_named_tuples_as_legacy(tmp_path: Path):
 def test_reads_other_writers_layouts(tmp_path: Path):
     """Older HALCON versions and third-party writers: other spacing, other order, INT written as 1280.000."""
     text = (
-        "# INTERNAL CAMERA PARAMETERS\n\nParGroup: Camera: Parameter;\n  \"Internal CCD-camera parameters\";\n\n"
-        "Focus:foc:      0.00806039;\n  DOUBLE:0.0:;\n  \"Focal length of the lens [meter]\";\n\n"
-        "Sx:sx:  1.0629e-05;\n  DOUBLE:0.0:;\n  \"Width of a cell on the CCD-chip [meter]\";\n\n"
+        '# INTERNAL CAMERA PARAMETERS\n\nParGroup: Camera: Parameter;\n  "Internal CCD-camera parameters";\n\n'
+        'Focus:foc:      0.00806039;\n  DOUBLE:0.0:;\n  "Focal length of the lens [meter]";\n\n'
+        'Sx:sx:  1.0629e-05;\n  DOUBLE:0.0:;\n  "Width of a cell on the CCD-chip [meter]";\n\n'
         "Sy:sy:  1.1e-05;\nDOUBLE:0.0:;\n\n"
-        "Cx:cx:  378.236;\n  DOUBLE:0.0:;\n  \"X-coordinate of the image center [pixel]\";\n\n"
-        "Cy:cy:  297.587;\n  DOUBLE:0.0:;\n  \"Y-coordinate of the image center [pixel]\";\n\n"
-        "Kappa:kappa:    -2253.5;\n  DOUBLE::;\n  \"Radial distortion coefficient [1/(meter*meter)]\";\n\n"
-        "ImageWidth:imgw:    768.0000000000000000;\n  INT:0:2048;\n  \"Width [pixel]\";\n\n"
-        "ImageHeight:imgh:   576;\n  INT:0:2048;\n  \"Height [pixel]\";\n"
+        'Cx:cx:  378.236;\n  DOUBLE:0.0:;\n  "X-coordinate of the image center [pixel]";\n\n'
+        'Cy:cy:  297.587;\n  DOUBLE:0.0:;\n  "Y-coordinate of the image center [pixel]";\n\n'
+        'Kappa:kappa:    -2253.5;\n  DOUBLE::;\n  "Radial distortion coefficient [1/(meter*meter)]";\n\n'
+        'ImageWidth:imgw:    768.0000000000000000;\n  INT:0:2048;\n  "Width [pixel]";\n\n'
+        'ImageHeight:imgh:   576;\n  INT:0:2048;\n  "Height [pixel]";\n'
     )
     path = tmp_path / "old.dat"
     path.write_text(text)
@@ -101,15 +102,15 @@ def test_writer_rejects_bad_tuples(tmp_path: Path):
 
 
 GOOD = (
-    "#\n# INTERNAL CAMERA PARAMETERS\n#\n\nParGroup: Camera: Parameter;\n\t\"Internal camera parameters\";\n\n"
-    "Focus:foc:\t0.01;\n\tDOUBLE:0.0:;\n\t\"Focal length of the lens\";\n\n"
-    "Kappa:kappa:\t-500;\n\tDOUBLE::;\n\t\"Radial distortion coefficient\";\n\n"
-    "Sx:sx:\t5e-006;\n\tDOUBLE:0.0:;\n\t\"Width of a cell on the sensor\";\n\n"
-    "Sy:sy:\t5e-006;\n\tDOUBLE:0.0:;\n\t\"Height of a cell on the sensor\";\n\n"
-    "Cx:cx:\t320;\n\tDOUBLE::;\n\t\"X-coordinate of the image center\";\n\n"
-    "Cy:cy:\t240;\n\tDOUBLE::;\n\t\"Y-coordinate of the image center\";\n\n"
-    "ImageWidth:imgw:\t640;\n\tINT:1:32768;\n\t\"Width of the images\";\n\n"
-    "ImageHeight:imgh:\t480;\n\tINT:1:32768;\n\t\"Height of the images\";\n"
+    '#\n# INTERNAL CAMERA PARAMETERS\n#\n\nParGroup: Camera: Parameter;\n\t"Internal camera parameters";\n\n'
+    'Focus:foc:\t0.01;\n\tDOUBLE:0.0:;\n\t"Focal length of the lens";\n\n'
+    'Kappa:kappa:\t-500;\n\tDOUBLE::;\n\t"Radial distortion coefficient";\n\n'
+    'Sx:sx:\t5e-006;\n\tDOUBLE:0.0:;\n\t"Width of a cell on the sensor";\n\n'
+    'Sy:sy:\t5e-006;\n\tDOUBLE:0.0:;\n\t"Height of a cell on the sensor";\n\n'
+    'Cx:cx:\t320;\n\tDOUBLE::;\n\t"X-coordinate of the image center";\n\n'
+    'Cy:cy:\t240;\n\tDOUBLE::;\n\t"Y-coordinate of the image center";\n\n'
+    'ImageWidth:imgw:\t640;\n\tINT:1:32768;\n\t"Width of the images";\n\n'
+    'ImageHeight:imgh:\t480;\n\tINT:1:32768;\n\t"Height of the images";\n'
 )
 
 
@@ -129,7 +130,12 @@ def test_good_fixture_reads(tmp_path: Path):
         ("ImageWidth:imgw:\t640;", "ImageWidth:imgw:\t640.5;", 32, "value of ImageWidth must be an integer"),
         ("Cy:cy:\t240;\n\tDOUBLE::;", "Cy:cy:\t240;\n\tREAL::;", 29, "expected the type line of Cy"),
         ("Sy:sy:\t5e-006;", "Sx:sx:\t5e-006;", 20, "parameter Sx is given twice"),
-        ("Cx:cx:\t320;\n\tDOUBLE::;\n\t\"X-coordinate of the image center\";\n\n", "", None, "misses parameter\\(s\\) Cx"),
+        (
+            'Cx:cx:\t320;\n\tDOUBLE::;\n\t"X-coordinate of the image center";\n\n',
+            "",
+            None,
+            "misses parameter\\(s\\) Cx",
+        ),
     ],
 )
 def test_malformed_files_name_the_file_and_line(tmp_path: Path, old, new, line, message):
@@ -156,7 +162,7 @@ def test_unreadable_binary_and_empty_files(tmp_path: Path):
     with pytest.raises(FileFormatError, match="contains no 'ParGroup"):
         read_halcon_cam_par_file(empty)
     header_only = tmp_path / "header.dat"
-    header_only.write_text("ParGroup: Camera: Parameter;\n\"x\";\n")
+    header_only.write_text('ParGroup: Camera: Parameter;\n"x";\n')
     with pytest.raises(FileFormatError, match="contains no camera parameters"):
         read_halcon_cam_par_file(header_only)
     dangling = tmp_path / "dangling.dat"

@@ -61,8 +61,10 @@ def demo():
 def test_demo_writes_data_sets_results_and_reports(demo):
     summary = json.loads((demo / "demo.json").read_text())
     assert summary["rendered"] and set(summary["setups"]) == {"moving", "stationary"}
-    for setup, names in (("moving", ("cam_H_tool", "base_H_cal", "tool_H_cam")),
-                         ("stationary", ("cam_H_base", "tool_H_cal", "base_H_cam"))):  # fmt: skip
+    for setup, names in (
+        ("moving", ("cam_H_tool", "base_H_cal", "tool_H_cam")),
+        ("stationary", ("cam_H_base", "tool_H_cal", "base_H_cam")),
+    ):
         s = summary["setups"][setup]
         assert s["converged"] and s["images_used"] == 4
         for err in s["errors_against_truth"].values():  # detected marks on rendered images: close to the truth
@@ -74,7 +76,9 @@ def test_demo_writes_data_sets_results_and_reports(demo):
         assert (res / "report.html").is_file() and read_result(res / "result.json").converged
         assert len(list((res / "figures" / "images").glob("*.png"))) == 4
         data = demo / "data" / setup
-        assert (data / "graphcal.yaml").is_file() and (data / "camera.dat").is_file() and (data / "caltab.descr").is_file()
+        assert (
+            (data / "graphcal.yaml").is_file() and (data / "camera.dat").is_file() and (data / "caltab.descr").is_file()
+        )
         images = sorted((data / "images").glob("*.png"))
         assert len(images) == 4 and cv2.imread(str(images[0])).shape[:2] == (1024, 1280)
     assert (demo / "index.html").is_file()
@@ -111,8 +115,11 @@ def test_calibrate_a_generated_data_set_end_to_end(demo, tmp_path, capsys, monke
     for name in ("cam_H_tool", "base_H_cal"):
         pose = halcon_pose_to_matrix(read_halcon_pose_file(results / f"{name}.dat"))
         np.testing.assert_allclose(pose, saved.poses[name], atol=1e-12)
-    np.testing.assert_allclose(halcon_pose_to_matrix(read_halcon_pose_file(results / "tool_H_cam.dat")),
-                               invert(saved.poses["cam_H_tool"]), atol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(
+        halcon_pose_to_matrix(read_halcon_pose_file(results / "tool_H_cam.dat")),
+        invert(saved.poses["cam_H_tool"]),
+        atol=1e-12,
+    )
     assert truth["errors_against_truth"]  # the demo's own run agrees with this one
     assert len(list((results / "figures" / "images").glob("*.png"))) == 4
     for png in (results / "figures").rglob("*.png"):
@@ -163,8 +170,21 @@ def test_results_are_written_atomically(demo, tmp_path, capsys, monkeypatch):
 
 def test_calibrate_options_and_json(demo, tmp_path, capsys):
     data = demo / "data" / "stationary"
-    code, out, err = run(capsys, "calibrate", data, "--out", tmp_path / "r", "--json", "--robust", "huber",
-                         "--hold", "tool_H_cal.tz", "--max-iterations", "50", "--no-report")  # fmt: skip
+    code, out, err = run(
+        capsys,
+        "calibrate",
+        data,
+        "--out",
+        tmp_path / "r",
+        "--json",
+        "--robust",
+        "huber",
+        "--hold",
+        "tool_H_cal.tz",
+        "--max-iterations",
+        "50",
+        "--no-report",
+    )
     assert code == EXIT_OK, err
     doc = json.loads(out)  # stdout is pure JSON
     assert doc["command"] == "calibrate" and doc["exit_code"] == 0
@@ -179,8 +199,9 @@ def test_calibrate_options_and_json(demo, tmp_path, capsys):
 
 
 def test_not_converged_is_exit_1_with_results(demo, tmp_path, capsys):
-    code, out, _ = run(capsys, "calibrate", demo / "data" / "moving", "--out", tmp_path / "r", "--max-iterations", "1",
-                       "--no-report")  # fmt: skip
+    code, out, _ = run(
+        capsys, "calibrate", demo / "data" / "moving", "--out", tmp_path / "r", "--max-iterations", "1", "--no-report"
+    )
     assert code == EXIT_FAILED and "NOT CONVERGED" in out
     assert not read_result(tmp_path / "r" / "result.json").converged
 
@@ -226,8 +247,17 @@ def _broken(demo, tmp_path, how):
 
 
 @pytest.mark.parametrize("command", ["calibrate", "check"])
-@pytest.mark.parametrize("how", ["empty", "missing-camera-file", "missing-pose-file", "unknown-unit",
-                                 "pose-file-does-not-parse", "manifest-does-not-parse"])  # fmt: skip
+@pytest.mark.parametrize(
+    "how",
+    [
+        "empty",
+        "missing-camera-file",
+        "missing-pose-file",
+        "unknown-unit",
+        "pose-file-does-not-parse",
+        "manifest-does-not-parse",
+    ],
+)
 def test_bad_data_sets_give_one_line_naming_the_file(demo, tmp_path, capsys, command, how):
     folder, word = _broken(demo, tmp_path, how)
     code, out, err = run(capsys, command, folder, *(["--out", tmp_path / "out"] if command == "calibrate" else []))
@@ -251,8 +281,13 @@ def test_debug_shows_the_traceback(tmp_path, capsys):
 
 
 def test_usage_errors_are_exit_2(capsys):
-    for argv, word in (((), "a command is required"), (("calibrate",), "DATASET"), (("frobnicate",), "invalid choice"),
-                       (("check", "x", "--bogus"), "--bogus"), (("demo", "--images", "many"), "--images")):  # fmt: skip
+    for argv, word in (
+        ((), "a command is required"),
+        (("calibrate",), "DATASET"),
+        (("frobnicate",), "invalid choice"),
+        (("check", "x", "--bogus"), "--bogus"),
+        (("demo", "--images", "many"), "--images"),
+    ):
         code, _, err = run(capsys, *argv)
         assert code == EXIT_INPUT
         assert_one_line_error(err, word, "--help")
@@ -275,7 +310,9 @@ def test_check_reports_detections_and_the_input_pose_check(demo, tmp_path, capsy
     doc = json.loads(out)
     assert [r["status"] for r in doc["images"]] == ["marks", "failed", "marks", "marks"]
     assert "image file not found" in doc["images"][1]["reason"]
-    assert any("Inconsistent pose pair" in w and "3)" in w for w in doc["input_pose_warnings"]), doc["input_pose_warnings"]
+    assert any("Inconsistent pose pair" in w and "3)" in w for w in doc["input_pose_warnings"]), doc[
+        "input_pose_warnings"
+    ]
 
 
 # ------------------------------------------------------------------------------------------------ convert
@@ -290,8 +327,23 @@ def test_convert_halcon_file_quaternion_and_invert(tmp_path, capsys):
     np.testing.assert_allclose(doc["matrix"], halcon_pose_to_matrix(pose), atol=1e-12)
     np.testing.assert_allclose(doc["halcon_pose"][:6], pose[:6], atol=1e-9)
     q = doc["quaternion_wxyz"]
-    code, out, _ = run(capsys, "convert", "--quaternion", *q, "--translation", 100, -200, 300, "--unit", "mm",
-                       "--out-unit", "m", "--type", 2, "--json")  # fmt: skip
+    code, out, _ = run(
+        capsys,
+        "convert",
+        "--quaternion",
+        *q,
+        "--translation",
+        100,
+        -200,
+        300,
+        "--unit",
+        "mm",
+        "--out-unit",
+        "m",
+        "--type",
+        2,
+        "--json",
+    )
     doc2 = json.loads(out)
     assert doc2["halcon_pose"][6] == 2
     np.testing.assert_allclose(halcon_pose_to_matrix(doc2["halcon_pose"]), halcon_pose_to_matrix(pose), atol=1e-9)
@@ -339,8 +391,12 @@ def test_python_dash_m_and_the_console_script():
     script = Path(sys.executable).parent / "graphcal"
     if not script.exists():
         pytest.skip(f"console script not installed at {script} (pip install -e .)")
-    proc = subprocess.run([str(script), "convert", "--halcon", "0", "0", "0", "0", "0", "90", "0", "--json"],
-                          capture_output=True, text=True, timeout=120)  # fmt: skip
+    proc = subprocess.run(
+        [str(script), "convert", "--halcon", "0", "0", "0", "0", "0", "90", "0", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["quaternion_wxyz"][0] == pytest.approx(np.sqrt(0.5))
 

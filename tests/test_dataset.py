@@ -88,8 +88,16 @@ def write_yaml(path, data):
 def rendered(tmp_path_factory):
     """Rendered chessboard images of a moving-camera scene and its truth (shared by the tests below)."""
     board = chessboard_mod.Chessboard(**BOARD)
-    scene = make_scene("moving", camera=CAMERA, num_images=NUM_IMAGES, points_cal=board.points, pixel_noise=0.0,
-                       distance=(0.35, 0.45), max_tilt_deg=30.0, seed=3)  # fmt: skip
+    scene = make_scene(
+        "moving",
+        camera=CAMERA,
+        num_images=NUM_IMAGES,
+        points_cal=board.points,
+        pixel_noise=0.0,
+        distance=(0.35, 0.45),
+        max_tilt_deg=30.0,
+        seed=3,
+    )
     folder = tmp_path_factory.mktemp("rendered")
     for i, c in enumerate(scene.cam_H_cal):
         img = render_mod.render(board, CAMERA, c, blur_sigma=0.5, noise_sigma=1.0, seed=i, supersampling=4)
@@ -188,11 +196,16 @@ def test_rct_layout_halcon_camera_and_mm_halcon_poses(tmp_path, rendered):
     np.testing.assert_allclose(ds.base_H_tool, scene.problem.base_H_tool, atol=1e-9)
     assert_truth(ds, scene)
     # The same through RCT pose files and an RCT cal_data.yaml, intrinsics from an RCT YAML (size from the images).
-    write_yaml(tmp_path / "cal_data.yaml", [{"pose": f"rct_{i}.yaml", "image": f"img/image-{i + 1}.png"} for i in range(NUM_IMAGES)])
+    write_yaml(
+        tmp_path / "cal_data.yaml",
+        [{"pose": f"rct_{i}.yaml", "image": f"img/image-{i + 1}.png"} for i in range(NUM_IMAGES)],
+    )
     write_yaml(tmp_path / "intr.yaml", {"intrinsics": {"fx": 600.0, "fy": 602.0, "cx": 321.5, "cy": 239.0}})
-    manifest.update(pairs={"format": "rct_cal_data", "file": "cal_data.yaml"},
-                    robot_poses={"format": "rct_yaml", "transform": "base_H_tool"},
-                    camera={"format": "rct_intrinsics", "file": "intr.yaml"})  # fmt: skip
+    manifest.update(
+        pairs={"format": "rct_cal_data", "file": "cal_data.yaml"},
+        robot_poses={"format": "rct_yaml", "transform": "base_H_tool"},
+        camera={"format": "rct_intrinsics", "file": "intr.yaml"},
+    )
     (tmp_path / "graphcal.yaml").unlink()
     write_manifest(manifest, tmp_path / "graphcal.json")
     ds = load_dataset(tmp_path / "graphcal.json")
@@ -212,7 +225,7 @@ def test_start_and_reference_entries(tmp_path, rendered):
     np.testing.assert_allclose(ds.start["cam_H_tool"], scene.truth["cam_H_tool"], atol=1e-12)
     np.testing.assert_allclose(ds.reference["tool_H_cam"], tool_H_cam, atol=1e-12)
     result = calibrate(ds.problem(), start=ds.start)
-    (deg, metres), = reference_errors(result.poses, ds.reference).values()
+    ((deg, metres),) = reference_errors(result.poses, ds.reference).values()
     assert deg < 0.05 and metres < 5e-4
 
 
@@ -235,9 +248,20 @@ def test_write_manifest_outside_the_folder_keeps_paths(tmp_path):
 def test_calibrate_camera_recovers_intrinsics(tmp_path):
     cam = PinholeCamera([[610.0, 0.0, 318.0], [0.0, 612.0, 243.0], [0.0, 0.0, 1.0]], [-0.12, 0.08, 0, 0, 0], 640, 480)
     board = chessboard_mod.Chessboard(**BOARD)
-    scene = make_scene("moving", camera=cam, num_images=7, points_cal=board.points, pixel_noise=0.0,
-                       distance=(0.3, 0.42), max_tilt_deg=40.0, seed=11)  # fmt: skip
-    images = [render_mod.render(board, cam, c, blur_sigma=0.5, noise_sigma=1.0, seed=i, supersampling=4) for i, c in enumerate(scene.cam_H_cal)]
+    scene = make_scene(
+        "moving",
+        camera=cam,
+        num_images=7,
+        points_cal=board.points,
+        pixel_noise=0.0,
+        distance=(0.3, 0.42),
+        max_tilt_deg=40.0,
+        seed=11,
+    )
+    images = [
+        render_mod.render(board, cam, c, blur_sigma=0.5, noise_sigma=1.0, seed=i, supersampling=4)
+        for i, c in enumerate(scene.cam_H_cal)
+    ]
     cv2.imwrite(str(tmp_path / "blank.png"), np.full((480, 640), 90, np.uint8))
     got = calibrate_camera([*images, tmp_path / "blank.png"], board, model="pinhole", refine=False)
     camera, rms = got
@@ -262,11 +286,26 @@ def pose_pair_scene(setup):
 def test_json_pose_pairs_recover_the_truth(tmp_path, setup):
     scene, robot, target = pose_pair_scene(setup)
     (tmp_path / "pose_samples.json").write_text(json.dumps([[r.tolist(), c.tolist()] for r, c in zip(robot, target)]))
-    write_yaml(tmp_path / "graphcal.yaml", {
-        "setup": setup,
-        "robot_poses": {"format": "json_4x4", "file": "pose_samples.json", "select": 0, "unit": "m", "transform": "base_H_tool"},
-        "target_poses": {"format": "json_4x4", "file": "pose_samples.json", "select": 1, "unit": "m", "transform": "cam_H_target"},
-    })  # fmt: skip
+    write_yaml(
+        tmp_path / "graphcal.yaml",
+        {
+            "setup": setup,
+            "robot_poses": {
+                "format": "json_4x4",
+                "file": "pose_samples.json",
+                "select": 0,
+                "unit": "m",
+                "transform": "base_H_tool",
+            },
+            "target_poses": {
+                "format": "json_4x4",
+                "file": "pose_samples.json",
+                "select": 1,
+                "unit": "m",
+                "transform": "cam_H_target",
+            },
+        },
+    )
     ds = load_dataset(tmp_path)
     assert ds.camera is None and ds.target is None and ds.image_names == [""] * 10 and ds.is_pose_pairs
     assert all(isinstance(o, PoseObservation) for o in ds.observations)
@@ -297,11 +336,26 @@ def test_tabb_opencv_and_csv_pose_pairs(tmp_path):
         fs.write(f"T1_{i}", r)
         fs.write(f"T2_{i}", c)
     fs.release()
-    write_yaml(tmp_path / "graphcal.yaml", {
-        "setup": "moving",
-        "robot_poses": {"format": "opencv_yaml", "file": "pairs.yml", "matrix": "T1_{i}", "unit": "m", "transform": "base_H_tool"},
-        "target_poses": {"format": "opencv_yaml", "file": "pairs.yml", "matrix": "T2_{i}", "unit": "m", "transform": "cam_H_target"},
-    })  # fmt: skip
+    write_yaml(
+        tmp_path / "graphcal.yaml",
+        {
+            "setup": "moving",
+            "robot_poses": {
+                "format": "opencv_yaml",
+                "file": "pairs.yml",
+                "matrix": "T1_{i}",
+                "unit": "m",
+                "transform": "base_H_tool",
+            },
+            "target_poses": {
+                "format": "opencv_yaml",
+                "file": "pairs.yml",
+                "matrix": "T2_{i}",
+                "unit": "m",
+                "transform": "cam_H_target",
+            },
+        },
+    )
     assert_truth(load_dataset(tmp_path), scene, deg=1e-6, mm=1e-6)
     # CSV streams with equal time stamps pair; target stream as target <- cam (ETH's W_E).
     from graphcal.pose import rotation_to_quaternion_wxyz
@@ -318,9 +372,21 @@ def test_tabb_opencv_and_csv_pose_pairs(tmp_path):
     (tmp_path / "target.csv").write_text(csv([invert(c) for c in target], times))
     csv_manifest = {
         "setup": "moving",
-        "robot_poses": {"format": "csv_position_quaternion", "file": "robot.csv", "unit": "m", "quaternion_order": "xyzw", "transform": "base_H_tool"},
-        "target_poses": {"format": "csv_position_quaternion", "file": "target.csv", "unit": "m", "quaternion_order": "xyzw", "transform": "target_H_cam"},
-    }  # fmt: skip
+        "robot_poses": {
+            "format": "csv_position_quaternion",
+            "file": "robot.csv",
+            "unit": "m",
+            "quaternion_order": "xyzw",
+            "transform": "base_H_tool",
+        },
+        "target_poses": {
+            "format": "csv_position_quaternion",
+            "file": "target.csv",
+            "unit": "m",
+            "quaternion_order": "xyzw",
+            "transform": "target_H_cam",
+        },
+    }
     write_yaml(tmp_path / "graphcal.yaml", csv_manifest)
     assert_truth(load_dataset(tmp_path), scene, deg=1e-6, mm=1e-6)
     (tmp_path / "target.csv").write_text(csv([invert(c) for c in target], times + 0.013))
@@ -336,9 +402,19 @@ def pose_pair_folder(tmp_path, **changes):
         write_visp_pose(tmp_path / f"pose_cPo_{i + 1}.yaml", c)
     manifest = {
         "setup": "moving",
-        "robot_poses": {"format": "visp_pose_vector", "files": "pose_fPe_{i}.yaml", "unit": "m", "transform": "base_H_tool"},
-        "target_poses": {"format": "visp_pose_vector", "files": "pose_cPo_{i}.yaml", "unit": "m", "transform": "cam_H_target"},
-    }  # fmt: skip
+        "robot_poses": {
+            "format": "visp_pose_vector",
+            "files": "pose_fPe_{i}.yaml",
+            "unit": "m",
+            "transform": "base_H_tool",
+        },
+        "target_poses": {
+            "format": "visp_pose_vector",
+            "files": "pose_cPo_{i}.yaml",
+            "unit": "m",
+            "transform": "cam_H_target",
+        },
+    }
     for key, value in changes.items():
         section, _, sub = key.partition("__")
         if sub:
@@ -382,7 +458,9 @@ def test_missing_pose_file_names_it(tmp_path):
 
 def test_pose_file_that_does_not_parse_names_file_and_line(tmp_path):
     pose_pair_folder(tmp_path)
-    (tmp_path / "pose_fPe_3.yaml").write_text("rows: 6\ncols: 1\ndata:\n  - [0.1]\n  - [zero]\n  - [0.3]\n  - [0]\n  - [0]\n  - [0]\n")
+    (tmp_path / "pose_fPe_3.yaml").write_text(
+        "rows: 6\ncols: 1\ndata:\n  - [0.1]\n  - [zero]\n  - [0.3]\n  - [0]\n  - [0]\n  - [0]\n"
+    )
     with pytest.raises(FileFormatError, match=r"pose_fPe_3.yaml, line 5: data row 2 must be a number") as info:
         load_dataset(tmp_path)
     assert info.value.line == 5
@@ -406,7 +484,10 @@ def test_pose_file_that_does_not_parse_names_file_and_line(tmp_path):
         ({"robot_poses": None}, r"robot_poses: is required"),
         ({"colour": "blue"}, r"colour: is not a manifest key"),
         ({"target_poses": None}, r"images: is required"),
-        ({"start": {"cam_H_base": {"matrix": np.eye(4).tolist(), "unit": "m"}}}, r"start.cam_H_base: a moving-camera problem"),
+        (
+            {"start": {"cam_H_base": {"matrix": np.eye(4).tolist(), "unit": "m"}}},
+            r"start.cam_H_base: a moving-camera problem",
+        ),
         ({"start": {"cam_H_tool": {"matrix": np.eye(4).tolist()}}}, r"start.cam_H_tool.unit: is required"),
     ],
 )
@@ -438,10 +519,15 @@ def test_image_set_errors(tmp_path, rendered):
     write_yaml(tmp_path / "graphcal.yaml", {**manifest, "images": ["image-1.png", "image-2.png"]})
     with pytest.raises(FileFormatError, match=r"images: lists 2 images but there are 6 robot poses"):
         load_dataset(tmp_path)
-    write_yaml(tmp_path / "graphcal.yaml", {**manifest, "target": {"kind": "chessboard", "cols": 7, "rows": 4, "square": 0.03}})
+    write_yaml(
+        tmp_path / "graphcal.yaml", {**manifest, "target": {"kind": "chessboard", "cols": 7, "rows": 4, "square": 0.03}}
+    )
     with pytest.raises(FileFormatError, match=r"target.unit: is required"):
         load_dataset(tmp_path)
-    write_yaml(tmp_path / "graphcal.yaml", {**manifest, "target": {"kind": "chessboard", "cols": 8, "rows": 4, "square": 0.03, "unit": "m"}})
+    write_yaml(
+        tmp_path / "graphcal.yaml",
+        {**manifest, "target": {"kind": "chessboard", "cols": 8, "rows": 4, "square": 0.03, "unit": "m"}},
+    )
     with pytest.raises(FileFormatError, match=r"target: cols, rows: a 8 x 4 chessboard looks the same"):
         load_dataset(tmp_path)
     write_yaml(tmp_path / "graphcal.yaml", {**manifest, "target": {"kind": "dartboard", "unit": "m"}})
@@ -491,7 +577,7 @@ def test_readers_units_and_frames(tmp_path):
     # JSON: unit scaling and a broken file with its line.
     (tmp_path / "j.json").write_text(json.dumps([h.tolist()]))
     np.testing.assert_allclose(formats.read_json_matrices(tmp_path / "j.json", unit="mm")[0][:3, 3], h[:3, 3] / 1000)
-    (tmp_path / "j.json").write_text('[\n[1, 2,\n')
+    (tmp_path / "j.json").write_text("[\n[1, 2,\n")
     with pytest.raises(FileFormatError, match=r"j.json, line \d: is not valid JSON"):
         formats.read_json_matrices(tmp_path / "j.json", unit="m")
     with pytest.raises(InputError, match="unit"):
@@ -513,4 +599,9 @@ def test_readers_units_and_frames(tmp_path):
         formats.read_pose_csv(tmp_path / "s.csv", unit="m", quaternion_order="wxzy")
     # ViSP's pattern notes.
     (tmp_path / "p.txt").write_text("Chessboard\n9 x 6\nsquare size: 23.6 mm\n")
-    assert formats.read_visp_pattern_text(tmp_path / "p.txt") == {"kind": "chessboard", "cols": 9, "rows": 6, "square": pytest.approx(0.0236)}
+    assert formats.read_visp_pattern_text(tmp_path / "p.txt") == {
+        "kind": "chessboard",
+        "cols": 9,
+        "rows": 6,
+        "square": pytest.approx(0.0236),
+    }

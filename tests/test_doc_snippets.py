@@ -16,7 +16,6 @@ BLOCKS = [
     (page, k, code)
     for page in PAGES
     for k, code in enumerate(re.findall(r"```python\n(.*?)```", page.read_text(), flags=re.S))
-
 ]
 
 

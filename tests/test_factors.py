@@ -16,8 +16,9 @@ from graphcal.unknowns import PoseUnknown
 
 def _graph(scene, x, z, weights=None):
     p = scene.problem
-    batch = ChainBatch(p.camera, p.chain_middles, [o.points_cal for o in p.observations],
-                       [o.pixels for o in p.observations], x, z, 0.5)  # fmt: skip
+    batch = ChainBatch(
+        p.camera, p.chain_middles, [o.points_cal for o in p.observations], [o.pixels for o in p.observations], x, z, 0.5
+    )
     if weights is not None:
         batch.set_point_weights(weights)
     graph = gtsam.NonlinearFactorGraph()
@@ -118,9 +119,14 @@ def test_batch_equals_per_image_rows_written_out_for_ragged_images_and_invalid_p
         np.testing.assert_allclose(a.T @ batch.b[i], jl.T @ r, rtol=1e-9, atol=1e-9 * np.abs(jl.T @ r).max())
         assert batch.sq_norms[i] == pytest.approx(r @ r, rel=1e-12)
         # Z's Jacobian is the camera-frame one mapped by Ad(C_i) (right perturbation of the chain).
-        np.testing.assert_allclose(batch.jac_z[i].T @ batch.jac_z[i], ad_c[i].T @ (jl.T @ jl) @ ad_c[i],
-                                   rtol=1e-8, atol=1e-9 * np.abs(ad_c[i].T @ (jl.T @ jl) @ ad_c[i]).max())  # fmt: skip
+        np.testing.assert_allclose(
+            batch.jac_z[i].T @ batch.jac_z[i],
+            ad_c[i].T @ (jl.T @ jl) @ ad_c[i],
+            rtol=1e-8,
+            atol=1e-9 * np.abs(ad_c[i].T @ (jl.T @ jl) @ ad_c[i]).max(),
+        )
         o, d = p.camera.line_of_sight(uv)
         perp = (p_cam - o) - np.sum((p_cam - o) * d, axis=1)[:, None] * d
-        np.testing.assert_allclose(batch.line_of_sight_distances()[i, : len(pts)], np.linalg.norm(perp, axis=1),
-                                   rtol=1e-12, atol=1e-15)  # fmt: skip
+        np.testing.assert_allclose(
+            batch.line_of_sight_distances()[i, : len(pts)], np.linalg.norm(perp, axis=1), rtol=1e-12, atol=1e-15
+        )

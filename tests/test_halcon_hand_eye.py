@@ -10,7 +10,7 @@ from graphcal import halcon
 from graphcal.calibration import calibrate
 from graphcal.errors import GraphcalError, InputError, NotConvergedError, ProjectionError
 from graphcal.halcon.hand_eye import TO_ESTIMATE_KEYWORDS
-from graphcal.pose import halcon_pose_to_matrix, matrix_to_halcon_pose, matrix_to_pose_params, pose_params_to_matrix
+from graphcal.pose import halcon_pose_to_matrix, matrix_to_halcon_pose
 from graphcal.synthetic import make_scene
 
 
@@ -25,12 +25,15 @@ def _tuples(scene, scale=1.0):
         m[:3, 3] *= scale
         rel += matrix_to_halcon_pose(m, 0)
     return dict(
-        nx=list(pts[:, 0]), ny=list(pts[:, 1]), nz=list(pts[:, 2]),
-        nrow=list(pix[:, 1]), ncol=list(pix[:, 0]),
+        nx=list(pts[:, 0]),
+        ny=list(pts[:, 1]),
+        nz=list(pts[:, 2]),
+        nrow=list(pix[:, 1]),
+        ncol=list(pix[:, 0]),
         m_points_of_image=[o.num_points for o in p.observations],
         m_rel_poses=rel,
         cam_param=p.camera.to_halcon("legacy"),
-    )  # fmt: skip
+    )
 
 
 def _start_poses(scene, type_code=0, deg=10.0, mm=50.0, seed=3, scale=1.0):
@@ -109,8 +112,11 @@ def test_each_parameter_held_alone(keyword):
     starts = _start_with_held(scene, held)
     to_estimate = [k for k in TO_ESTIMATE_KEYWORDS if k not in held]
     base, cam, _ = halcon.hand_eye_calibration(**_tuples(scene), **starts, to_estimate=to_estimate, max_iterations=25)
-    which, k = ("base", TO_ESTIMATE_KEYWORDS.index(keyword)) if keyword.startswith("base") else (
-        "cam", TO_ESTIMATE_KEYWORDS.index(keyword) - 6)
+    which, k = (
+        ("base", TO_ESTIMATE_KEYWORDS.index(keyword))
+        if keyword.startswith("base")
+        else ("cam", TO_ESTIMATE_KEYWORDS.index(keyword) - 6)
+    )
     out = base if which == "base" else cam
     start = starts["base_start_pose" if which == "base" else "cam_start_pose"]
     assert out[k] == start[k]  # exactly as given, same branch
@@ -144,10 +150,14 @@ def test_held_combinations_match_the_pythonic_api(held, type_code):
     # The same problem through the Pythonic API (hold names in the same pose type).
     names = {"Tx": "tx", "Ty": "ty", "Tz": "tz", "Ra": "rx", "Rb": "ry", "Rg": "rz"}
     x_name, z_name = scene.problem.unknown_names
-    hold = {x_name: [names[h[3:]] for h in held if h.startswith("cam")],
-            z_name: [names[h[4:]] for h in held if h.startswith("base")]}  # fmt: skip
-    start = {x_name: halcon_pose_to_matrix(starts["cam_start_pose"]),
-             z_name: halcon_pose_to_matrix(starts["base_start_pose"])}  # fmt: skip
+    hold = {
+        x_name: [names[h[3:]] for h in held if h.startswith("cam")],
+        z_name: [names[h[4:]] for h in held if h.startswith("base")],
+    }
+    start = {
+        x_name: halcon_pose_to_matrix(starts["cam_start_pose"]),
+        z_name: halcon_pose_to_matrix(starts["base_start_pose"]),
+    }
     py = calibrate(scene.problem, start=start, hold=hold, hold_pose_types={x_name: type_code, z_name: type_code})
     # Both stop at a relative cost decrease of 1e-12, i.e. within ~1e-5 standard deviations of the same optimum.
     for pose, name in ((cam, x_name), (base, z_name)):
@@ -234,9 +244,13 @@ def test_seed_example_program_both_branches(tmp_path):
         rng = np.random.default_rng(0)
         x_name, z_name = problem.unknown_names
         if moving:
-            halcon.write_pose(matrix_to_halcon_pose(perturb(scene.truth[x_name], 5, 20, rng)), str(folder / "cam_P_tool.dat"))
+            halcon.write_pose(
+                matrix_to_halcon_pose(perturb(scene.truth[x_name], 5, 20, rng)), str(folder / "cam_P_tool.dat")
+            )
         else:
-            halcon.write_pose(matrix_to_halcon_pose(perturb(scene.truth[z_name], 5, 20, rng)), str(folder / "tool_P_cal.dat"))
+            halcon.write_pose(
+                matrix_to_halcon_pose(perturb(scene.truth[z_name], 5, 20, rng)), str(folder / "tool_P_cal.dat")
+            )
 
         cam_param = halcon.read_cam_par(str(folder / "campar.dat"))
         x_coord, y_coord, z_coord, r_coord, c_coord, num_marker, m_rel_poses = [], [], [], [], [], [], []
@@ -278,9 +292,21 @@ def test_seed_example_program_both_branches(tmp_path):
             cam_start_pose = halcon.hom_mat3d_to_pose(cam_H_base)
 
         base_final_pose, cam_final_pose, num_errors = halcon.hand_eye_calibration(
-            x_coord, y_coord, z_coord, r_coord, c_coord, num_marker, m_rel_poses,
-            base_start_pose, cam_start_pose, cam_param, "all", "CountIterations", 20, 0.000670,
-        )  # fmt: skip
+            x_coord,
+            y_coord,
+            z_coord,
+            r_coord,
+            c_coord,
+            num_marker,
+            m_rel_poses,
+            base_start_pose,
+            cam_start_pose,
+            cam_param,
+            "all",
+            "CountIterations",
+            20,
+            0.000670,
+        )
         assert len(num_errors) == 21 and num_errors[-1] < 0.0002
 
         # Measure a point in camera coordinates (a plate corner mark seen in the last image) and map it to base.
@@ -375,7 +401,9 @@ def test_holding_at_the_optimum_does_not_move_the_free_parameters():
                     pose[k] = held_starts[key][k]
             held_starts[key] = pose
         base, cam, _ = halcon.hand_eye_calibration(
-            **_tuples(scene), **held_starts, to_estimate=[k for k in TO_ESTIMATE_KEYWORDS if k != keyword],
+            **_tuples(scene),
+            **held_starts,
+            to_estimate=[k for k in TO_ESTIMATE_KEYWORDS if k != keyword],
             max_iterations=30,
         )
         for got, want in ((base, base_free), (cam, cam_free)):

@@ -75,13 +75,21 @@ def test_seed_zyz_recipe():
     rob_pose = hom_mat3d_to_pose(base_H_tool)
 
     # The product written out: Rz(phi1) Ry(phi2) Rz(phi3), then the translation.
-    c1, s1, c2, s2, c3, s3 = (math.cos(phi1), math.sin(phi1), math.cos(phi2), math.sin(phi2),
-                              math.cos(phi3), math.sin(phi3))
-    R_expected = np.array([
-        [c1 * c2 * c3 - s1 * s3, -c1 * c2 * s3 - s1 * c3, c1 * s2],
-        [s1 * c2 * c3 + c1 * s3, -s1 * c2 * s3 + c1 * c3, s1 * s2],
-        [-s2 * c3, s2 * s3, c2],
-    ])
+    c1, s1, c2, s2, c3, s3 = (
+        math.cos(phi1),
+        math.sin(phi1),
+        math.cos(phi2),
+        math.sin(phi2),
+        math.cos(phi3),
+        math.sin(phi3),
+    )
+    R_expected = np.array(
+        [
+            [c1 * c2 * c3 - s1 * s3, -c1 * c2 * s3 - s1 * c3, c1 * s2],
+            [s1 * c2 * c3 + c1 * s3, -s1 * c2 * s3 + c1 * c3, s1 * s2],
+            [-s2 * c3, s2 * s3, c2],
+        ]
+    )
     np.testing.assert_allclose(as44(base_H_tool), H_of(R_expected, [Tx, Ty, Tz]), atol=1e-15)
     assert rob_pose[6] == 0
     np.testing.assert_allclose(rob_pose[:3], [Tx, Ty, Tz], atol=1e-15)
@@ -134,8 +142,15 @@ def test_hom_mat3d_to_pose_type0_wrapped():
     np.testing.assert_allclose(pose, [1, 2, 3, 340, 330, 320, 0], atol=1e-12)
 
 
-@pytest.mark.parametrize("target", [(o, r, v) for o in ("Rp+T", "R(p-T)") for r in ("gba", "abg", "rodriguez")
-                                    for v in ("point", "coordinate_system")])
+@pytest.mark.parametrize(
+    "target",
+    [
+        (o, r, v)
+        for o in ("Rp+T", "R(p-T)")
+        for r in ("gba", "abg", "rodriguez")
+        for v in ("point", "coordinate_system")
+    ],
+)
 def test_convert_pose_type_keeps_transform(target):
     src = create_pose(0.1, -0.2, 0.3, 15, 25, 35)
     out = convert_pose_type(src, *target)
@@ -174,8 +189,9 @@ def test_hom_mat3d_rotate_about_point_is_applied_after():
     fixed = as44(hom_mat3d_rotate(hom_mat3d_identity(), 1.2, [1, 1, 0], *p))
     np.testing.assert_allclose(fixed @ np.r_[p, 1], np.r_[p, 1], atol=1e-14)
     # axis vector (0, 0, 5) is the z axis
-    np.testing.assert_allclose(as44(hom_mat3d_rotate(hom_mat3d_identity(), 0.4, [0, 0, 5], 0, 0, 0)),
-                               H_of(Rz(0.4), [0, 0, 0]), atol=1e-15)
+    np.testing.assert_allclose(
+        as44(hom_mat3d_rotate(hom_mat3d_identity(), 0.4, [0, 0, 5], 0, 0, 0)), H_of(Rz(0.4), [0, 0, 0]), atol=1e-15
+    )
 
 
 def test_hom_mat3d_translate_and_local_variants():
@@ -209,8 +225,10 @@ def _without_version_line(data: bytes) -> bytes:
     return b"\n".join(line for line in data.split(b"\n") if b" --  " not in line)
 
 
-@pytest.mark.parametrize("name", ["halcon12_pose_mm.dat", "halcon24.11_base_in_camera_pose.dat",
-                                  "halcon24.11_camera_in_base_pose_inverted.dat"])
+@pytest.mark.parametrize(
+    "name",
+    ["halcon12_pose_mm.dat", "halcon24.11_base_in_camera_pose.dat", "halcon24.11_camera_in_base_pose_inverted.dat"],
+)
 def test_write_pose_reproduces_halcon_files(halcon_files, tmp_path, name):
     out = tmp_path / name
     write_pose(read_pose(halcon_files / name), out)

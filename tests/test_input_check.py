@@ -44,7 +44,10 @@ def test_scara_motion_is_recognised():
     assert any("might be a SCARA robot" in w for w in articulated)
     assert check_input_poses(scene.problem.base_H_tool, plates, robot="scara") == []
     healthy = make_scene("moving", num_images=10, pixel_noise=0.0, seed=3)
-    assert any("might be an articulated robot" in w for w in check_input_poses(healthy.problem.base_H_tool, healthy.cam_H_cal, robot="scara"))
+    assert any(
+        "might be an articulated robot" in w
+        for w in check_input_poses(healthy.problem.base_H_tool, healthy.cam_H_cal, robot="scara")
+    )
 
 
 def test_pure_translation_has_not_enough_rotation():

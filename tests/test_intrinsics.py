@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _scenes import pose_errors
+from _scenes import perspective_cameras, pose_errors
 
 from graphcal.calibration import calibrate
 from graphcal.errors import InputError
@@ -12,7 +12,6 @@ from graphcal.intrinsics import camera_parameters, camera_with, refinable_parame
 from graphcal.problem import HandEyeProblem, PoseObservation
 from graphcal.synthetic import make_scene
 from graphcal.validation import leave_one_out
-from _scenes import perspective_cameras
 
 
 def _wrong_camera_problem(scene, changes):
@@ -50,7 +49,9 @@ def test_leave_one_out_says_when_the_refinement_is_supported():
 def test_priors_from_a_previous_calibration_hold_the_parameters():
     scene = make_scene("moving", num_images=10, pixel_noise=0.2, seed=5)
     problem = _wrong_camera_problem(scene, {"cx": 645.0})
-    held = calibrate(problem, pixel_sigma=0.2, refine_intrinsics=["cx", "cy"], intrinsics_sigmas={"cx": 1e-6, "cy": 1e-6})
+    held = calibrate(
+        problem, pixel_sigma=0.2, refine_intrinsics=["cx", "cy"], intrinsics_sigmas={"cx": 1e-6, "cy": 1e-6}
+    )
     assert abs(held.intrinsics["refined"]["cx"] - 645.0) < 1e-4
     free = calibrate(problem, pixel_sigma=0.2, refine_intrinsics=["cx", "cy"])
     assert abs(free.intrinsics["refined"]["cx"] - 641.3) < 4 * free.intrinsics["standard_deviations"]["cx"]

@@ -55,7 +55,8 @@ def test_joint_is_at_least_as_accurate_and_the_relative_covariance_is_honest():
         out = joint.extensions["cam2_H_tool"]
         seen = [i for i, o in enumerate(obs2) if o is not None]
         alone2 = calibrate(
-            HandEyeProblem("moving", camera, [obs2[i] for i in seen], scene.problem.base_H_tool[seen]), pixel_sigma=sigma
+            HandEyeProblem("moving", camera, [obs2[i] for i in seen], scene.problem.base_H_tool[seen]),
+            pixel_sigma=sigma,
         )
         joint_err.append(pose_errors(out["pose"], x2)[0])
         alone_err.append(pose_errors(alone2.cam_H_tool, x2)[0])
@@ -76,8 +77,12 @@ def test_bad_additional_camera():
     with pytest.raises(InputError, match="cam2.start"):
         AdditionalCamera("cam2", camera, obs2, np.ones((4, 4)))
     with pytest.raises(InputError, match="held parameters"):
-        calibrate(scene.problem, hold={"base_H_cal": ["tz"]}, start=scene.truth,
-                  extensions=[AdditionalCamera("cam2", camera, obs2, x2)])  # fmt: skip
+        calibrate(
+            scene.problem,
+            hold={"base_H_cal": ["tz"]},
+            start=scene.truth,
+            extensions=[AdditionalCamera("cam2", camera, obs2, x2)],
+        )
 
 
 def test_additional_camera_uses_the_robot_pose_variables_under_robot_noise():
@@ -104,8 +109,13 @@ def test_a_fixed_second_camera_has_no_constant_relative_pose():
     for o in scene.problem.observations:
         c2 = cam2_H_base @ scene.truth["base_H_cal"]
         fixed_obs.append(Observation(o.points_cal, camera.project(o.points_cal @ c2[:3, :3].T + c2[:3, 3])))
-    fixed = AdditionalCamera("cam2_H_base", camera, fixed_obs, perturb(cam2_H_base, 2.0, 5.0, np.random.default_rng(3)),
-                             moves_with_first=False)  # fmt: skip
+    fixed = AdditionalCamera(
+        "cam2_H_base",
+        camera,
+        fixed_obs,
+        perturb(cam2_H_base, 2.0, 5.0, np.random.default_rng(3)),
+        moves_with_first=False,
+    )
     out = calibrate(scene.problem, extensions=[fixed]).extensions["cam2_H_base"]
     rot, trans = pose_errors(out["pose"], cam2_H_base)
     assert rot < 1e-8 and trans < 1e-8

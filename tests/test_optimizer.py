@@ -49,8 +49,12 @@ def _case(setup, held="free", deg=5.0, mm=20.0, num_images=12, pose_images=0, se
     kwargs = {"handle_degeneracy": False, "pixel_sigma": 0.3}
     if pose_images:
         measured = np.array([perturb(c, 0.05, 0.2, rng) for c in scene.cam_H_cal[k:]])
-        kwargs["poses"] = {"middles": p.chain_middles[k:], "measured": measured,
-                           "rotation_sigma": 1e-3, "translation_sigma": 5e-4}  # fmt: skip
+        kwargs["poses"] = {
+            "middles": p.chain_middles[k:],
+            "measured": measured,
+            "rotation_sigma": 1e-3,
+            "translation_sigma": 5e-4,
+        }
     return args, kwargs
 
 
@@ -59,8 +63,11 @@ def _graph_and_problem(args, kwargs):
     camera, middles, points, pixels, x, z = args
     batch = ChainBatch(camera, middles, points, pixels, x, z, kwargs["pixel_sigma"])
     poses = kwargs.get("poses")
-    obs = (PoseObservations(poses["middles"], poses["measured"], poses["rotation_sigma"],
-                            poses["translation_sigma"], x, z) if poses else None)  # fmt: skip
+    obs = (
+        PoseObservations(poses["middles"], poses["measured"], poses["rotation_sigma"], poses["translation_sigma"], x, z)
+        if poses
+        else None
+    )
     terms = _Terms(batch, obs)
     graph = gtsam.NonlinearFactorGraph()
     for f in terms.factors(X_KEY, Z_KEY):
@@ -201,7 +208,7 @@ def test_gauss_newton_on_a_singular_system_raises_in_both_engines():
 
 # ------------------------------------------------------------------------------------------------- LM behaviour
 def test_lm_cost_never_increases_and_far_start_converges():
-    """From a start so far off that LM rejects trial steps (lambda goes up), it still reaches the near start's minimum."""
+    """From a start so far off that LM rejects trial steps (lambda goes up), it reaches the near start's minimum."""
     near_args, kwargs = _case("stationary")
     near = solve_chain(*near_args, **kwargs)
     far_args, _ = _case("stationary", deg=25.0, mm=80.0)
@@ -319,7 +326,11 @@ def test_engine_argument():
     with pytest.raises(InputError, match="engine"):
         solve_chain(*args, **kwargs, engine="scipy")
     cam, middles, points, pixels, x, z = args
-    robot = {"base_H_tool": np.linalg.inv(middles), "rotation_sigma": 1e-3, "translation_sigma": 1e-4}  # general problem
+    robot = {
+        "base_H_tool": np.linalg.inv(middles),
+        "rotation_sigma": 1e-3,
+        "translation_sigma": 1e-4,
+    }  # general problem
     with pytest.raises(InputError, match="engine"):
         solve_chain(*args, **kwargs, robot=robot, setup="moving", engine="batch")
 
@@ -345,16 +356,26 @@ def _general_problems():
         out[f"robot noise, {setup}"] = (p, {"robot_noise": (np.radians(0.1), 0.001), "estimate_robot_noise": True})
     scene = make_scene("moving", num_images=12, pixel_noise=0.2, seed=22)
     c = scene.problem.camera
-    wrong = DivisionCamera(focus=c.focus * 1.01, kappa=c.kappa * 0.9, sx=c.sx, sy=c.sy, cx=c.cx + 3, cy=c.cy - 2,
-                           width=c.width, height=c.height)  # fmt: skip
+    wrong = DivisionCamera(
+        focus=c.focus * 1.01,
+        kappa=c.kappa * 0.9,
+        sx=c.sx,
+        sy=c.sy,
+        cx=c.cx + 3,
+        cy=c.cy - 2,
+        width=c.width,
+        height=c.height,
+    )
     p = HandEyeProblem("moving", wrong, scene.problem.observations, scene.problem.base_H_tool)
     out["intrinsics"] = (p, {"refine_intrinsics": True})
     sensor_truth = scene.truth["cam_H_tool"].copy()
     sensor_truth[:3, 3] += [0.02, 0.0, 0.01]
     pts = [o.points_cal for o in scene.problem.observations]
-    meas = [o.points_cal @ (sensor_truth @ np.linalg.inv(scene.truth["cam_H_tool"]) @ cc)[:3, :3].T
-            + (sensor_truth @ np.linalg.inv(scene.truth["cam_H_tool"]) @ cc)[:3, 3]
-            for o, cc in zip(scene.problem.observations, scene.cam_H_cal)]  # fmt: skip
+    meas = [
+        o.points_cal @ (sensor_truth @ np.linalg.inv(scene.truth["cam_H_tool"]) @ cc)[:3, :3].T
+        + (sensor_truth @ np.linalg.inv(scene.truth["cam_H_tool"]) @ cc)[:3, 3]
+        for o, cc in zip(scene.problem.observations, scene.cam_H_cal)
+    ]
     sensor = PointSensor("s_H_tool", pts, meas, perturb(sensor_truth, 3.0, 10.0, np.random.default_rng(2)), sigma=1e-3)
     out["extension"] = (scene.problem, {"extensions": [sensor]})
     return out

@@ -48,7 +48,15 @@ OBJECTS = {
 
 def views(obj: CalibrationObject, n: int, seed: int, max_tilt: float = 45.0) -> list[np.ndarray]:
     """n poses cam_H_obj from make_scene (all points in the image), seen from the printed side."""
-    scene = make_scene("moving", camera=camera(), num_images=max(n, 3), pixel_noise=0.0, seed=seed, points_cal=obj.points, max_tilt_deg=max_tilt)
+    scene = make_scene(
+        "moving",
+        camera=camera(),
+        num_images=max(n, 3),
+        pixel_noise=0.0,
+        seed=seed,
+        points_cal=obj.points,
+        max_tilt_deg=max_tilt,
+    )
     out = []
     for h in scene.cam_H_cal[:n]:
         if obj.z_toward_viewer:  # make_scene looks along the object's +z: turn the object about its x axis
@@ -228,9 +236,12 @@ def _hand_eye(base_H_tool: list, cam_H_obj: list, moving: bool) -> np.ndarray:
     """OpenCV's PARK hand-eye: tool_H_cam (moving camera) or base_H_cam (stationary camera)."""
     robot = base_H_tool if moving else [np.linalg.inv(h) for h in base_H_tool]
     r, t = cv2.calibrateHandEye(
-        [h[:3, :3] for h in robot], [h[:3, 3] for h in robot],
-        [h[:3, :3] for h in cam_H_obj], [h[:3, 3] for h in cam_H_obj], method=cv2.CALIB_HAND_EYE_PARK,
-    )  # fmt: skip
+        [h[:3, :3] for h in robot],
+        [h[:3, 3] for h in robot],
+        [h[:3, :3] for h in cam_H_obj],
+        [h[:3, 3] for h in cam_H_obj],
+        method=cv2.CALIB_HAND_EYE_PARK,
+    )
     out = np.eye(4)
     out[:3, :3], out[:3, 3] = r, t.ravel()
     return out
@@ -298,12 +309,14 @@ def test_real_visp_chessboard(data_dir):
         assert rms < 1.2, (path.name, rms)
     # The same corner is the origin in every image: with the published tool <- cam, the board's pose in the
     # base frame agrees across images (a flipped order would move it by the board's size or turn it 180 deg).
-    e_M_c = np.array([
-        [0.9997661247, -0.02056658567, 0.006686659472, -0.03609519439],
-        [0.02054910044, 0.9997852711, 0.002673221616, -0.05872368236],
-        [-0.006740202695, -0.002535191578, 0.9999740709, 0.03030957892],
-        [0.0, 0.0, 0.0, 1.0],
-    ])  # fmt: skip
+    e_M_c = np.array(
+        [
+            [0.9997661247, -0.02056658567, 0.006686659472, -0.03609519439],
+            [0.02054910044, 0.9997852711, 0.002673221616, -0.05872368236],
+            [-0.006740202695, -0.002535191578, 0.9999740709, 0.03030957892],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
     base_H_board = []
     for path, _, pose, _ in found:
         n = re.search(r"(\d+)", path.name).group(1)
@@ -334,7 +347,9 @@ def test_real_rct_charuco(data_dir):
     folder = data_dir / "rct_test_set_charuco_static_camera"
     cam = _rct_camera(folder / "camera_intr_calibrated.yaml", 1600, 1200)
     target = yaml.safe_load((folder / "target.yaml").read_text())["target_finder"]
-    board = CharucoBoard(target["cols"], target["rows"], target["chessboard_dim"], target["aruco_marker_dim"], target["dictionary"])
+    board = CharucoBoard(
+        target["cols"], target["rows"], target["chessboard_dim"], target["aruco_marker_dim"], target["dictionary"]
+    )
     images = sorted((folder / "images").glob("*.png"), key=lambda p: int(p.stem))
     assert len(images) == 16
     # SOURCE.md: image 2 shows only 4 ChArUco corners, too few for the board's minimum.
@@ -379,7 +394,9 @@ def test_telecentric_camera_detects_without_pose():
     from graphcal.camera import TelecentricDivisionCamera
     from graphcal.pose import rotation_about_axis
 
-    cam = TelecentricDivisionCamera(magnification=0.1, kappa=-2000.0, sx=8e-6, sy=8e-6, cx=321.0, cy=255.5, width=640, height=512)
+    cam = TelecentricDivisionCamera(
+        magnification=0.1, kappa=-2000.0, sx=8e-6, sy=8e-6, cx=321.0, cy=255.5, width=640, height=512
+    )
     plate = HalconCaltab(7, 7, 0.00375, 0.5)
     pose = np.eye(4)
     pose[:3, :3] = rotation_about_axis([1.0, 0.3, 0.0], np.radians(25.0)) @ rotation_about_axis([0.0, 0.0, 1.0], 0.4)

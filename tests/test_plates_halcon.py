@@ -121,7 +121,12 @@ def test_malformed_descr_rejected_with_line(halcon_files, tmp_path, change, prob
 
 def test_bad_gen_caltab_arguments(tmp_path):
     d, p = str(tmp_path / "a.descr"), str(tmp_path / "a.ps")
-    for args, name in (((1, 7, 0.01, 0.5), "x_num"), ((7, 7, -0.01, 0.5), "mark_dist"), ((7, 7, 0.01, 1.0), "diameter_ratio"), ((7.5, 7, 0.01, 0.5), "x_num")):
+    for args, name in (
+        ((1, 7, 0.01, 0.5), "x_num"),
+        ((7, 7, -0.01, 0.5), "mark_dist"),
+        ((7, 7, 0.01, 1.0), "diameter_ratio"),
+        ((7.5, 7, 0.01, 0.5), "x_num"),
+    ):
         with pytest.raises(InputError, match=name):
             halcon.gen_caltab(*args, d, p)
     with pytest.raises(InputError, match="cal_plate_descr"):
@@ -172,7 +177,9 @@ def test_marks_keep_their_order_when_the_plate_turns(descr_file):
         roll[:2, :2] = [[c, -s], [s, c]]
         cam_H_cal = base @ roll
         image = halcon.sim_caltab(descr_file, cam_param, matrix_to_halcon_pose(cam_H_cal), 128, 224, 32, 0.5)
-        rows, cols, _ = halcon.find_marks_and_pose(image, halcon.find_caltab(image, descr_file, 3, 150, 5), descr_file, cam_param)
+        rows, cols, _ = halcon.find_marks_and_pose(
+            image, halcon.find_caltab(image, descr_file, 3, 150, 5), descr_file, cam_param
+        )
         err = np.column_stack([cols, rows]) - _truth_pixels(camera, cam_H_cal, descr_file)
         assert np.abs(err).max() < 0.1
 
@@ -247,7 +254,9 @@ def test_seed_example_program_on_sim_caltab_images(tmp_path, descr_file):
         r_coord, c_coord, x_coord, y_coord, z_coord, num_marker, m_rel_poses = [], [], [], [], [], [], []
         for i in range(problem.num_images):
             # read_image(Image, 'calib_'+i$'02d'): the image is rendered from the true plate pose.
-            image = halcon.sim_caltab(cal_descr, cam_param, matrix_to_halcon_pose(scene.cam_H_cal[i]), 128, 224, 32, 0.5)
+            image = halcon.sim_caltab(
+                cal_descr, cam_param, matrix_to_halcon_pose(scene.cam_H_cal[i]), 128, 224, 32, 0.5
+            )
             cal_plate = halcon.find_caltab(image, cal_descr, 3, 150, 5)
             r_tmp, c_tmp, start_pose = halcon.find_marks_and_pose(image, cal_plate, cal_descr, cam_param, 128, 10)
             r_coord += r_tmp
@@ -266,17 +275,35 @@ def test_seed_example_program_on_sim_caltab_images(tmp_path, descr_file):
         cam_H_cal = halcon.pose_to_hom_mat3d(cam_p_cal)
         if moving:
             cam_start_pose = halcon.read_pose(str(folder / "cam_P_tool.dat"))
-            cam_H_base = halcon.hom_mat3d_compose(halcon.pose_to_hom_mat3d(cam_start_pose), halcon.pose_to_hom_mat3d(rel_pose0))
+            cam_H_base = halcon.hom_mat3d_compose(
+                halcon.pose_to_hom_mat3d(cam_start_pose), halcon.pose_to_hom_mat3d(rel_pose0)
+            )
             base_H_cal = halcon.hom_mat3d_compose(halcon.hom_mat3d_invert(cam_H_base), cam_H_cal)
             base_start_pose = halcon.hom_mat3d_to_pose(base_H_cal)
         else:
             base_start_pose = halcon.read_pose(str(folder / "tool_P_cal.dat"))
-            base_H_cal = halcon.hom_mat3d_compose(halcon.pose_to_hom_mat3d(rel_pose0), halcon.pose_to_hom_mat3d(base_start_pose))
-            cam_start_pose = halcon.hom_mat3d_to_pose(halcon.hom_mat3d_compose(cam_H_cal, halcon.hom_mat3d_invert(base_H_cal)))
+            base_H_cal = halcon.hom_mat3d_compose(
+                halcon.pose_to_hom_mat3d(rel_pose0), halcon.pose_to_hom_mat3d(base_start_pose)
+            )
+            cam_start_pose = halcon.hom_mat3d_to_pose(
+                halcon.hom_mat3d_compose(cam_H_cal, halcon.hom_mat3d_invert(base_H_cal))
+            )
         base_final, cam_final, num_errors = halcon.hand_eye_calibration(
-            x_coord, y_coord, z_coord, r_coord, c_coord, num_marker, m_rel_poses,
-            base_start_pose, cam_start_pose, cam_param, "all", "CountIterations", 20, 0.000670,
-        )  # fmt: skip
+            x_coord,
+            y_coord,
+            z_coord,
+            r_coord,
+            c_coord,
+            num_marker,
+            m_rel_poses,
+            base_start_pose,
+            cam_start_pose,
+            cam_param,
+            "all",
+            "CountIterations",
+            20,
+            0.000670,
+        )
         for est, name in ((cam_final, x_name), (base_final, z_name)):
             rot, trans = pose_errors(halcon_pose_to_matrix(est), scene.truth[name])
             assert np.degrees(rot) < 0.02, (setup, name, np.degrees(rot))

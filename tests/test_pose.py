@@ -12,8 +12,8 @@ from hypothesis import strategies as st
 
 from graphcal.errors import GraphcalError, InputError
 from graphcal.pose import (
-    PoseType,
     VALID_TYPE_CODES,
+    PoseType,
     as_transform,
     as_transforms,
     check_halcon_pose,
@@ -149,8 +149,9 @@ def test_every_code_against_written_out_products(code):
         r = rng.normal(size=3) if code & 4 else rng.uniform(-360, 360, 3)
         params = np.r_[t, r]
         np.testing.assert_allclose(pose_params_to_matrix(params, code), expected_matrix(code, params), atol=1e-13)
-        np.testing.assert_allclose(halcon_pose_to_matrix(list(params) + [code]), expected_matrix(code, params),
-                                   atol=1e-13)
+        np.testing.assert_allclose(
+            halcon_pose_to_matrix(list(params) + [code]), expected_matrix(code, params), atol=1e-13
+        )
 
 
 # --- round trips (hypothesis) ------------------------------------------------------------------------------
@@ -179,15 +180,23 @@ def _roundtrip(code, params):
 
 
 @settings(max_examples=150, deadline=None)
-@given(code=st.sampled_from([c for c in VALID_TYPE_CODES if not c & 4]), t=st.tuples(trans, trans, trans),
-       r=st.tuples(angle, angle, angle))
+@given(
+    code=st.sampled_from([c for c in VALID_TYPE_CODES if not c & 4]),
+    t=st.tuples(trans, trans, trans),
+    r=st.tuples(angle, angle, angle),
+)
 def test_roundtrip_euler(code, t, r):
     _roundtrip(code, np.r_[t, r])
 
 
 @settings(max_examples=150, deadline=None)
-@given(code=st.sampled_from([c for c in VALID_TYPE_CODES if not c & 4]), t=st.tuples(trans, trans, trans),
-       a=angle, b=near_lock, g=angle)
+@given(
+    code=st.sampled_from([c for c in VALID_TYPE_CODES if not c & 4]),
+    t=st.tuples(trans, trans, trans),
+    a=angle,
+    b=near_lock,
+    g=angle,
+)
 def test_roundtrip_near_gimbal_lock(code, t, a, b, g):
     _roundtrip(code, np.r_[t, a, b, g])
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import yaml
-from _scenes import exp_so3, perturb, pose_errors
+from _scenes import exp_so3, pose_errors
 
 from graphcal.calibration import calibrate
 from graphcal.errors import InputError

@@ -10,7 +10,7 @@ from graphcal.calibration import calibrate
 from graphcal.errors import DegenerateMotionError, GraphcalWarning
 from graphcal.pose import invert, matrix_to_pose_params
 from graphcal.problem import HandEyeProblem, Observation
-from graphcal.synthetic import make_scene, scara_robot_poses, scene_from_robot_poses, _rx, _rz, _transform
+from graphcal.synthetic import _rx, _rz, _transform, make_scene, scara_robot_poses, scene_from_robot_poses
 
 
 def _plate_first_error(result, scene):
@@ -29,7 +29,10 @@ def test_covariance_is_honest_over_30_trials(sigma):
     for trial in range(30):
         # Same geometry, new noise each trial.
         rng = np.random.default_rng(1000 + trial)
-        obs = [Observation(o.points_cal, o.pixels + rng.normal(0, sigma, o.pixels.shape)) for o in base.problem.observations]
+        obs = [
+            Observation(o.points_cal, o.pixels + rng.normal(0, sigma, o.pixels.shape))
+            for o in base.problem.observations
+        ]
         problem = HandEyeProblem("moving", base.problem.camera, obs, base.problem.base_H_tool)
         result = calibrate(problem, start=base.truth, pixel_sigma=sigma)
         e = _plate_first_error(result, base)
@@ -77,7 +80,9 @@ def test_parameter_covariance_matches_finite_differences_of_the_parameters():
 
 def test_halcon_quality_outputs_and_held_parameters_have_zero_variance():
     scene = make_scene("moving", num_images=10, pixel_noise=0.2, seed=5)
-    result = calibrate(scene.problem, start=scene.truth, hold={"base_H_cal": ["tz"], "cam_H_tool": ["rx"]}, pixel_sigma=0.2)
+    result = calibrate(
+        scene.problem, start=scene.truth, hold={"base_H_cal": ["tz"], "cam_H_tool": ["rx"]}, pixel_sigma=0.2
+    )
     sd = result.halcon_quality("standard_deviation")
     cov = result.halcon_quality("covariance")
     err = result.halcon_quality("error_pose")
@@ -167,8 +172,10 @@ def _scara_scene(setup="moving", rotate=True, seed=1):
 def test_scara_motion_holds_the_plate_offset_along_the_axis(setup):
     scene = _scara_scene(setup)
     x_name, z_name = scene.problem.unknown_names
-    start = {x_name: perturb(scene.truth[x_name], 3.0, 10.0, np.random.default_rng(2)),
-             z_name: perturb(scene.truth[z_name], 3.0, 10.0, np.random.default_rng(3))}  # fmt: skip
+    start = {
+        x_name: perturb(scene.truth[x_name], 3.0, 10.0, np.random.default_rng(2)),
+        z_name: perturb(scene.truth[z_name], 3.0, 10.0, np.random.default_rng(3)),
+    }
     start[z_name][2, 3] = scene.truth[z_name][2, 3]  # the true offset along the axis (base z / tool z)
     with pytest.warns(GraphcalWarning, match="baseTz"):
         result = calibrate(scene.problem, start=start)

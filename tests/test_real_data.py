@@ -94,12 +94,14 @@ def test_visp_2022_leave_one_out_beats_park_twice(data_dir, record_property):
     ours = quiet_loo(problem, "graphcal").rms
     park = quiet_loo(problem, "opencv-park").rms
     result = quiet_calibrate(problem)
-    (deg, metres), = reference_errors(result.poses, ds.reference).values()
+    ((deg, metres),) = reference_errors(result.poses, ds.reference).values()
     record_property("loo_graphcal_px", ours)
     record_property("loo_park_px", park)
     record_property("published_tool_H_cam_distance", (deg, metres))
-    print(f"\nViSP 2022: leave-one-out {ours:.3f} px vs PARK {park:.3f} px; reprojection {result.rms_pixels:.3f} px; "
-          f"published tool <- cam {deg:.3f} deg, {1e3 * metres:.2f} mm away")  # fmt: skip
+    print(
+        f"\nViSP 2022: leave-one-out {ours:.3f} px vs PARK {park:.3f} px; reprojection {result.rms_pixels:.3f} px; "
+        f"published tool <- cam {deg:.3f} deg, {1e3 * metres:.2f} mm away"
+    )
     assert ours * 2.0 <= park, (ours, park)
     assert deg < 2.0 and metres < 0.02  # reported, not a tight check: ViSP minimises a pose-chain error
 
@@ -108,7 +110,7 @@ def test_visp_2018_pose_pairs_match_the_published_result(data_dir):
     ds = dataset(data_dir, "visp_tutorial_poses_2018")
     result = quiet_calibrate(ds.problem())
     assert result.pose_sigmas_estimated
-    (deg, metres), = reference_errors(result.poses, ds.reference).values()
+    ((deg, metres),) = reference_errors(result.poses, ds.reference).values()
     assert deg < 0.5 and metres < 0.005, (deg, metres)
 
 
@@ -130,14 +132,23 @@ def test_rct_10x10_acceptance_criteria_and_leave_one_out(data_dir, record_proper
     chain = result.cam_H_tool @ problem.chain_middles @ result.base_H_cal
     pnp = plate_poses(problem)
     pos = [np.linalg.norm((np.linalg.inv(c) @ p)[:3, 3]) for c, p in zip(chain, pnp)]
-    ori = [math.degrees(math.acos(np.clip((np.trace(c[:3, :3].T @ p[:3, :3]) - 1) / 2, -1, 1))) for c, p in zip(chain, pnp)]
+    ori = [
+        math.degrees(math.acos(np.clip((np.trace(c[:3, :3].T @ p[:3, :3]) - 1) / 2, -1, 1))) for c, p in zip(chain, pnp)
+    ]
     ours = quiet_loo(problem, "graphcal").rms
     park = quiet_loo(problem, "opencv-park").rms
-    for key, value in (("sqrt_cost_per_obs", math.sqrt(per_obs)), ("pos_diff_mean_m", np.mean(pos)),
-                       ("ori_diff_mean_deg", np.mean(ori)), ("loo_graphcal_px", ours), ("loo_park_px", park)):  # fmt: skip
+    for key, value in (
+        ("sqrt_cost_per_obs", math.sqrt(per_obs)),
+        ("pos_diff_mean_m", np.mean(pos)),
+        ("ori_diff_mean_deg", np.mean(ori)),
+        ("loo_graphcal_px", ours),
+        ("loo_park_px", park),
+    ):
         record_property(key, float(value))
-    print(f"\nRCT 10x10: sqrt(cost/obs) {math.sqrt(per_obs):.3f} px, pos diff {1e3 * np.mean(pos):.2f} mm, ori diff "
-          f"{np.mean(ori):.3f} deg; leave-one-out {ours:.3f} px vs PARK {park:.3f} px")  # fmt: skip
+    print(
+        f"\nRCT 10x10: sqrt(cost/obs) {math.sqrt(per_obs):.3f} px, pos diff {1e3 * np.mean(pos):.2f} mm, ori diff "
+        f"{np.mean(ori):.3f} deg; leave-one-out {ours:.3f} px vs PARK {park:.3f} px"
+    )
     assert math.sqrt(per_obs) < 1.5
     assert np.mean(pos) < 0.02 and np.mean(ori) < 3.0
     assert ours < park, (ours, park)
@@ -146,7 +157,9 @@ def test_rct_10x10_acceptance_criteria_and_leave_one_out(data_dir, record_proper
     np.testing.assert_allclose(closed.cam_H_tool, result.cam_H_tool, atol=1e-6)
 
 
-@pytest.mark.parametrize("name", ["visp_franka_eye_in_hand_2025", "visp_franka_eye_to_hand_2025", "rct_test_set_charuco_static_camera"])
+@pytest.mark.parametrize(
+    "name", ["visp_franka_eye_in_hand_2025", "visp_franka_eye_to_hand_2025", "rct_test_set_charuco_static_camera"]
+)
 def test_other_image_sets_leave_one_out(data_dir, name, record_property):
     """Recorded, not a target: the Franka sets have a large model error (4-5 px RMS), where graphcal and PARK
     predict about equally badly; graphcal must not be clearly worse."""

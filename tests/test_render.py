@@ -10,7 +10,7 @@ import cv2
 import numpy as np
 import pytest
 
-from graphcal.camera import DivisionCamera, PinholeCamera
+from graphcal.camera import PinholeCamera
 from graphcal.errors import InputError
 from graphcal.plates import AsymmetricCircleGrid, Chessboard, HalconCaltab, render
 from graphcal.plates._drawing import Circle, Drawing, Polygon, rectangle
@@ -101,7 +101,8 @@ def test_blur_noise_and_illumination():
     assert u8.dtype == np.uint8 and u8.min() == 0 and u8.max() == 255  # clipped
 
 
-def test_paint_matches_naive_painter(rng=np.random.default_rng(7)):
+def test_paint_matches_naive_painter():
+    rng = np.random.default_rng(7)
     shapes = [rectangle(-0.1, -0.1, 0.1, 0.1, 1.0)]
     for _ in range(40):
         if rng.random() < 0.5:
@@ -122,7 +123,11 @@ def test_paint_matches_naive_painter(rng=np.random.default_rng(7)):
                 inside = (x - s.centre[0]) ** 2 + (y - s.centre[1]) ** 2 <= s.radius**2
             else:
                 v = s.vertices
-                cross = [(v[(i + 1) % len(v), 0] - v[i, 0]) * (y - v[i, 1]) - (v[(i + 1) % len(v), 1] - v[i, 1]) * (x - v[i, 0]) for i in range(len(v))]
+                cross = [
+                    (v[(i + 1) % len(v), 0] - v[i, 0]) * (y - v[i, 1])
+                    - (v[(i + 1) % len(v), 1] - v[i, 1]) * (x - v[i, 0])
+                    for i in range(len(v))
+                ]
                 inside = all(c >= 0 for c in cross) or all(c <= 0 for c in cross)
             if inside:
                 expected[k] = s.value
@@ -161,7 +166,15 @@ def test_detected_dots_land_where_projectpoints_says_on_opencv_drawn_image():
     big = np.full((480 * 4, 640 * 4), 230, np.uint8)  # drawn at 4x, then area-averaged to 1x
     for x, y in centres:
         c4 = ((x + 0.5) * 4 - 0.5, (y + 0.5) * 4 - 0.5)  # the same point in the 4x image's pixel grid
-        cv2.circle(big, (int(round(c4[0] * 256)), int(round(c4[1] * 256))), int(round(radius * 4 * 256)), 30, -1, cv2.LINE_AA, 8)
+        cv2.circle(
+            big,
+            (int(round(c4[0] * 256)), int(round(c4[1] * 256))),
+            int(round(radius * 4 * 256)),
+            30,
+            -1,
+            cv2.LINE_AA,
+            8,
+        )
     img = cv2.resize(big, (640, 480), interpolation=cv2.INTER_AREA)
     img = cv2.GaussianBlur(img, (0, 0), 0.5)
     obs = grid.detect(img, pinhole())

@@ -33,8 +33,14 @@ def test_report_files_exist_decode_and_show_every_image(setup, tmp_path):
     scene = make_scene(setup, num_images=5, seed=4)
     result = calibrate(scene.problem)
     images = [np.full((1024, 1280), 90, np.uint8), None, None, None, None]  # one image given, four without
-    files = write_report(tmp_path, result, scene.problem, images=images, truth=scene.truth,
-                         image_names=[f"shot-{i}.png" for i in range(5)])  # fmt: skip
+    files = write_report(
+        tmp_path,
+        result,
+        scene.problem,
+        images=images,
+        truth=scene.truth,
+        image_names=[f"shot-{i}.png" for i in range(5)],
+    )
     assert files.html == tmp_path / "report.html"
     assert set(files.figures) == {"history", "residuals", "frames", "correlations"}
     assert len(files.images) == 5  # one overlay per image
@@ -50,9 +56,17 @@ def test_report_files_exist_decode_and_show_every_image(setup, tmp_path):
     for data in embedded:
         assert cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED) is not None
     x_name, z_name = scene.problem.unknown_names
-    for word in (x_name, z_name, "Warnings", "Against the known truth", "shot-3.png", "&plusmn;", "Strongest correlations"):
+    for word in (
+        x_name,
+        z_name,
+        "Warnings",
+        "Against the known truth",
+        "shot-3.png",
+        "&plusmn;",
+        "Strongest correlations",
+    ):
         assert word in html
-    assert "src=\"http" not in html and "<script" not in html  # nothing fetched from elsewhere
+    assert 'src="http' not in html and "<script" not in html  # nothing fetched from elsewhere
 
 
 def test_summary_table_has_values_and_sigmas_in_pose_type_zero():
@@ -78,8 +92,12 @@ def test_dropped_and_outlier_images_are_named_in_plain_words(tmp_path):
         result = calibrate(problem, drop_outlier_images=True)
     assert result.dropped_images == (3,)
     names = [f"pic{i}.png" for i in range(8)]
-    words = plain_warnings(result, image_names=names, failures=[(9, "pic9.png", "plate not found")],
-                           check_warnings=["Inconsistent pose pair (0,3): ..."])  # fmt: skip
+    words = plain_warnings(
+        result,
+        image_names=names,
+        failures=[(9, "pic9.png", "plate not found")],
+        check_warnings=["Inconsistent pose pair (0,3): ..."],
+    )
     text = " ".join(words)
     assert "Dropped images 3" in text
     assert "No plate was found in pic9.png" in text
@@ -94,8 +112,10 @@ def test_degenerate_motion_is_explained():
     from graphcal.pose import invert
     from graphcal.synthetic import _rx, _rz, _transform
 
-    truth = {"cam_H_tool": invert(_transform(_rz(10.0), [0.005, -0.004, 0.10])),
-             "base_H_cal": _transform(_rz(30.0) @ _rx(180.0), [0.55, 0.10, 0.0])}  # fmt: skip
+    truth = {
+        "cam_H_tool": invert(_transform(_rz(10.0), [0.005, -0.004, 0.10])),
+        "base_H_cal": _transform(_rz(30.0) @ _rx(180.0), [0.55, 0.10, 0.0]),
+    }
     poses = scara_robot_poses(8, seed=1, centre=(0.55, 0.10, 0.45), spread=0.02)
     scene = scene_from_robot_poses("moving", poses, truth, pixel_noise=0.2, seed=1)
     with warnings.catch_warnings():
@@ -111,11 +131,14 @@ def test_degenerate_motion_is_explained():
 def test_pose_pair_report_has_no_overlays_but_every_figure(tmp_path):
     scene = make_scene("stationary", num_images=6, seed=8, pixel_noise=0.0)
     rng = np.random.default_rng(1)
-    from graphcal.pose import to_pose3, from_pose3
     import gtsam
 
-    obs = [PoseObservation(from_pose3(to_pose3(c).retract(np.r_[rng.normal(0, 1e-3, 3), rng.normal(0, 5e-4, 3)])))
-           for c in scene.cam_H_cal]  # fmt: skip
+    from graphcal.pose import from_pose3, to_pose3
+
+    obs = [
+        PoseObservation(from_pose3(to_pose3(c).retract(np.r_[rng.normal(0, 1e-3, 3), rng.normal(0, 5e-4, 3)])))
+        for c in scene.cam_H_cal
+    ]
     problem = HandEyeProblem("stationary", None, obs, scene.problem.base_H_tool)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", GraphcalWarning)

@@ -24,8 +24,14 @@ def calibrated():
 def test_json_round_trips_every_number(calibrated, tmp_path):
     scene, result = calibrated
     names = [f"img{i}.png" for i in range(scene.problem.num_images)]
-    path = write_result(result, tmp_path / "result.json", image_names=names, base_H_tool=scene.problem.base_H_tool,
-                        dataset={"name": "synthetic"}, options={"robust": None})  # fmt: skip
+    path = write_result(
+        result,
+        tmp_path / "result.json",
+        image_names=names,
+        base_H_tool=scene.problem.base_H_tool,
+        dataset={"name": "synthetic"},
+        options={"robust": None},
+    )
     saved = read_result(path)
     assert saved.setup == "stationary"
     for name, h in result.poses.items():

@@ -24,11 +24,13 @@ def zyx_closed_form(A, B, C):
     """R = Rz(A) Ry(B) Rx(C), entry by entry (degrees), as controller manuals print it."""
     A, B, C = (math.radians(v) for v in (A, B, C))
     cA, sA, cB, sB, cC, sC = math.cos(A), math.sin(A), math.cos(B), math.sin(B), math.cos(C), math.sin(C)
-    return np.array([
-        [cB * cA, sC * sB * cA - cC * sA, cC * sB * cA + sC * sA],
-        [cB * sA, sC * sB * sA + cC * cA, cC * sB * sA - sC * cA],
-        [-sB, sC * cB, cC * cB],
-    ])
+    return np.array(
+        [
+            [cB * cA, sC * sB * cA - cC * sA, cC * sB * cA + sC * sA],
+            [cB * sA, sC * sB * sA + cC * cA, cC * sB * sA - sC * cA],
+            [-sB, sC * cB, cC * cB],
+        ]
+    )
 
 
 # --- quaternions ----------------------------------------------------------------------------------------------
@@ -49,15 +51,21 @@ def test_quaternion_orders_give_different_correct_results():
 
 def test_quaternion_rotation_about_z_both_orders():
     c, s = math.cos(math.radians(15)), math.sin(math.radians(15))  # 30 deg about z
-    R = [[math.cos(math.radians(30)), -math.sin(math.radians(30)), 0],
-         [math.sin(math.radians(30)), math.cos(math.radians(30)), 0], [0, 0, 1]]
-    np.testing.assert_allclose(from_position_quaternion([0, 0, 0], [c, 0, 0, s], order="wxyz", unit="m")[:3, :3],
-                               R, atol=1e-15)
-    np.testing.assert_allclose(from_position_quaternion([0, 0, 0], [0, 0, s, c], order="xyzw", unit="m")[:3, :3],
-                               R, atol=1e-15)
+    R = [
+        [math.cos(math.radians(30)), -math.sin(math.radians(30)), 0],
+        [math.sin(math.radians(30)), math.cos(math.radians(30)), 0],
+        [0, 0, 1],
+    ]
+    np.testing.assert_allclose(
+        from_position_quaternion([0, 0, 0], [c, 0, 0, s], order="wxyz", unit="m")[:3, :3], R, atol=1e-15
+    )
+    np.testing.assert_allclose(
+        from_position_quaternion([0, 0, 0], [0, 0, s, c], order="xyzw", unit="m")[:3, :3], R, atol=1e-15
+    )
     # q and -q are the same rotation
-    np.testing.assert_allclose(from_position_quaternion([0, 0, 0], [-c, 0, 0, -s], order="wxyz", unit="m")[:3, :3],
-                               R, atol=1e-15)
+    np.testing.assert_allclose(
+        from_position_quaternion([0, 0, 0], [-c, 0, 0, -s], order="wxyz", unit="m")[:3, :3], R, atol=1e-15
+    )
 
 
 def test_quaternion_rounding_is_normalised():
@@ -94,12 +102,17 @@ def test_kuka_abc(abc):
 
 
 def test_kuka_single_axes_and_radians():
-    np.testing.assert_allclose(from_euler_zyx_abc(0, 0, 0, 90, 0, 0, unit="m")[:3, :3],
-                               [[0, -1, 0], [1, 0, 0], [0, 0, 1]], atol=1e-15)
-    np.testing.assert_allclose(from_euler_zyx_abc(0, 0, 0, 0, 0, 90, unit="m")[:3, :3],
-                               [[1, 0, 0], [0, 0, -1], [0, 1, 0]], atol=1e-15)
-    np.testing.assert_allclose(from_euler_zyx_abc(0, 0, 0, 0.5, 0.6, 0.7, unit="m", degrees=False)[:3, :3],
-                               zyx_closed_form(*(math.degrees(v) for v in (0.5, 0.6, 0.7))), atol=1e-15)
+    np.testing.assert_allclose(
+        from_euler_zyx_abc(0, 0, 0, 90, 0, 0, unit="m")[:3, :3], [[0, -1, 0], [1, 0, 0], [0, 0, 1]], atol=1e-15
+    )
+    np.testing.assert_allclose(
+        from_euler_zyx_abc(0, 0, 0, 0, 0, 90, unit="m")[:3, :3], [[1, 0, 0], [0, 0, -1], [0, 1, 0]], atol=1e-15
+    )
+    np.testing.assert_allclose(
+        from_euler_zyx_abc(0, 0, 0, 0.5, 0.6, 0.7, unit="m", degrees=False)[:3, :3],
+        zyx_closed_form(*(math.degrees(v) for v in (0.5, 0.6, 0.7))),
+        atol=1e-15,
+    )
 
 
 @pytest.mark.parametrize("wpr", [(60, 45, 30), (95, 10, -170), (178, -33.3, 12.5)])
@@ -110,8 +123,9 @@ def test_fanuc_wpr(wpr):
     np.testing.assert_allclose(H[:3, :3], zyx_closed_form(r, p, w), atol=1e-15)
     np.testing.assert_allclose(H[:3, 3], [0.01, 0.02, 0.03])
     # W is about x: W = 90 alone is Rx(90)
-    np.testing.assert_allclose(from_fixed_xyz_wpr(0, 0, 0, 90, 0, 0, unit="m")[:3, :3],
-                               [[1, 0, 0], [0, 0, -1], [0, 1, 0]], atol=1e-15)
+    np.testing.assert_allclose(
+        from_fixed_xyz_wpr(0, 0, 0, 90, 0, 0, unit="m")[:3, :3], [[1, 0, 0], [0, 0, -1], [0, 1, 0]], atol=1e-15
+    )
 
 
 def test_zyz():
@@ -119,11 +133,13 @@ def test_zyz():
     c1, s1 = math.cos(math.radians(p1)), math.sin(math.radians(p1))
     c2, s2 = math.cos(math.radians(p2)), math.sin(math.radians(p2))
     c3, s3 = math.cos(math.radians(p3)), math.sin(math.radians(p3))
-    R = np.array([
-        [c1 * c2 * c3 - s1 * s3, -c1 * c2 * s3 - s1 * c3, c1 * s2],
-        [s1 * c2 * c3 + c1 * s3, -s1 * c2 * s3 + c1 * c3, s1 * s2],
-        [-s2 * c3, s2 * s3, c2],
-    ])
+    R = np.array(
+        [
+            [c1 * c2 * c3 - s1 * s3, -c1 * c2 * s3 - s1 * c3, c1 * s2],
+            [s1 * c2 * c3 + c1 * s3, -s1 * c2 * s3 + c1 * c3, s1 * s2],
+            [-s2 * c3, s2 * s3, c2],
+        ]
+    )
     np.testing.assert_allclose(from_euler_zyz(0, 0, 0, p1, p2, p3, unit="m")[:3, :3], R, atol=1e-15)
 
 

@@ -5,8 +5,8 @@ poses are 7-value lists ``[Tx, Ty, Tz, Rx, Ry, Rz, Type]`` with angles in degree
 caller's unit, as in HALCON. Outputs are returned (HALCON's output control parameters), in HALCON's order.
 """
 
-from graphcal.halcon.poses import *  # noqa: F401,F403
 from graphcal.halcon.cameras import *  # noqa: F401,F403
-from graphcal.halcon.hand_eye import *  # noqa: F401,F403
 from graphcal.halcon.checks import *  # noqa: F401,F403
+from graphcal.halcon.hand_eye import *  # noqa: F401,F403
 from graphcal.halcon.plates import *  # noqa: F401,F403
+from graphcal.halcon.poses import *  # noqa: F401,F403

@@ -33,6 +33,8 @@ def check_hand_eye_calibration_input_poses(
     list of str
         See :func:`graphcal.input_check.check_input_poses` for the algorithm and the messages.
     """
-    robot_poses = np.array([halcon_pose_to_matrix(p) for p in check_halcon_poses(base_H_tool_poses, "base_H_tool_poses")])
+    robot_poses = np.array(
+        [halcon_pose_to_matrix(p) for p in check_halcon_poses(base_H_tool_poses, "base_H_tool_poses")]
+    )
     plates = np.array([halcon_pose_to_matrix(p) for p in check_halcon_poses(cam_H_cal_poses, "cam_H_cal_poses")])
     return check_input_poses(robot_poses, plates, rotation_tolerance, translation_tolerance, robot)

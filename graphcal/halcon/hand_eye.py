@@ -22,9 +22,19 @@ __all__ = ["hand_eye_calibration", "TO_ESTIMATE_KEYWORDS"]
 
 # 'base...' are BasePose's six parameters, 'cam...' CamPose's, each in the pose tuple's order.
 TO_ESTIMATE_KEYWORDS = (
-    "baseTx", "baseTy", "baseTz", "baseRa", "baseRb", "baseRg",
-    "camTx", "camTy", "camTz", "camRa", "camRb", "camRg",
-)  # fmt: skip
+    "baseTx",
+    "baseTy",
+    "baseTz",
+    "baseRa",
+    "baseRb",
+    "baseRg",
+    "camTx",
+    "camTy",
+    "camTz",
+    "camRa",
+    "camRb",
+    "camRg",
+)
 
 # Tight enough that zero-noise data converge to 1e-8 m / 1e-8 rad (docs/halcon.md).
 _RELATIVE_TOLERANCE = 1e-12
@@ -120,7 +130,9 @@ def hand_eye_calibration(
         solution = solve_chain(camera, middles, points, pixels, cam, base, stop=stop)
     except NotConvergedError as exc:
         base_final, cam_final = poses(exc.result)
-        raise NotConvergedError(str(exc), history=exc.history, result=(base_final, cam_final, list(exc.history))) from None
+        raise NotConvergedError(
+            str(exc), history=exc.history, result=(base_final, cam_final, list(exc.history))
+        ) from None
     base_final, cam_final = poses(solution)
     num_errors = [float(e) for e in solution.history_sight]
     for message in solution.warnings:

@@ -204,7 +204,9 @@ def find_marks_and_pose(
     if values["delta_thresh"] <= 0:
         raise InputError("delta_thresh", f"must be > 0, got {values['delta_thresh']}")
     if values["min_thresh"] > values["start_thresh"]:
-        raise InputError("min_thresh", f"must be <= start_thresh ({values['start_thresh']}), got {values['min_thresh']}")
+        raise InputError(
+            "min_thresh", f"must be <= start_thresh ({values['start_thresh']}), got {values['min_thresh']}"
+        )
     found = plate.find_marks(
         gray,
         region,

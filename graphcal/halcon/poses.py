@@ -350,8 +350,10 @@ def affine_trans_point_3d(hom_mat3d: Any, px: Any, py: Any, pz: Any) -> tuple:
             raise InputError(name, "must be finite")
         cols.append(a)
     if not (len(cols[0]) == len(cols[1]) == len(cols[2])):
-        raise InputError("py" if len(cols[1]) != len(cols[0]) else "pz",
-                         f"px, py, pz must have the same length, got {[len(c) for c in cols]}")
+        raise InputError(
+            "py" if len(cols[1]) != len(cols[0]) else "pz",
+            f"px, py, pz must have the same length, got {[len(c) for c in cols]}",
+        )
     P = np.vstack(cols)
     Q = H[:3, :3] @ P + H[:3, 3:4]
     if scalar:

@@ -47,7 +47,20 @@ _ENTRIES = {
     "ImageHeight": ("imgh", "INT:1:32768", "Height of the images"),
 }
 _DIVISION = ("Focus", "Kappa", "Sx", "Sy", "Cx", "Cy", "ImageWidth", "ImageHeight")
-_POLYNOMIAL = ("Focus", "Poly1", "Poly2", "Poly3", "Poly4", "Poly5", "Sx", "Sy", "Cx", "Cy", "ImageWidth", "ImageHeight")
+_POLYNOMIAL = (
+    "Focus",
+    "Poly1",
+    "Poly2",
+    "Poly3",
+    "Poly4",
+    "Poly5",
+    "Sx",
+    "Sy",
+    "Cx",
+    "Cy",
+    "ImageWidth",
+    "ImageHeight",
+)
 _LINE_SCAN = _DIVISION + ("Vx", "Vy", "Vz")
 _LAYOUTS = (_DIVISION, _POLYNOMIAL, _LINE_SCAN)
 _INT_NAMES = ("ImageWidth", "ImageHeight")
@@ -295,4 +308,3 @@ def write_halcon_cam_par_file(
     """
     text = format_cam_par_file(cam_param, halcon_version_line=halcon_version_line)
     return write_atomic(path, text.encode("ascii"), overwrite=overwrite)
-

@@ -198,7 +198,9 @@ def read_visp_pose_vector(path: Any) -> np.ndarray:
     _, text = _read_text(p)
     for key, want in (("rows", 6), ("cols", 1)):
         if key in data and data[key] != want:
-            raise FileFormatError(p, f"'{key}' must be {want} for a vpPoseVector, got {data[key]!r}", line=_key_line(text, key))
+            raise FileFormatError(
+                p, f"'{key}' must be {want} for a vpPoseVector, got {data[key]!r}", line=_key_line(text, key)
+            )
     rows = data["data"]
     line0 = _key_line(text, "data")
     if not isinstance(rows, list) or len(rows) != 6:
@@ -263,7 +265,9 @@ def read_visp_camera_xml(path: Any, *, camera_name: str | None = None, projectio
         except ValueError:
             raise FileFormatError(p, f"<{tag}> must be a number, got {txt.strip()!r}") from None
         if not math.isfinite(v) or (integer and (v != int(v) or v <= 0)):
-            raise FileFormatError(p, f"<{tag}> must be a {'positive integer' if integer else 'finite number'}, got {txt.strip()!r}")
+            raise FileFormatError(
+                p, f"<{tag}> must be a {'positive integer' if integer else 'finite number'}, got {txt.strip()!r}"
+            )
         return int(v) if integer else v
 
     width, height = field(cam, "image_width", True), field(cam, "image_height", True)
@@ -276,7 +280,10 @@ def read_visp_camera_xml(path: Any, *, camera_name: str | None = None, projectio
                 projection = want
                 break
         else:
-            raise FileFormatError(p, f"has no perspective model graphcal reads (models: {sorted(models)}); Kannala-Brandt is not supported")
+            raise FileFormatError(
+                p,
+                f"has no perspective model graphcal reads (models: {sorted(models)}); Kannala-Brandt is not supported",
+            )
     if projection not in models:
         raise FileFormatError(p, f"has no model {projection!r} (models: {sorted(models)})")
     m = models[projection]
@@ -432,7 +439,11 @@ def read_rct_cal_data(path: Any) -> list[tuple[str, str]]:
         raise FileFormatError(p, "must be a list of {pose: ..., image: ...} entries")
     out = []
     for k, item in enumerate(data):
-        if not isinstance(item, dict) or not isinstance(item.get("pose"), str) or not isinstance(item.get("image"), str):
+        if (
+            not isinstance(item, dict)
+            or not isinstance(item.get("pose"), str)
+            or not isinstance(item.get("image"), str)
+        ):
             raise FileFormatError(p, f"entry {k} must have 'pose' and 'image' paths, got {item!r}")
         out.append((item["image"], item["pose"]))
     return out
@@ -626,7 +637,9 @@ def read_tabb_camera_poses(path: Any, *, unit: str = "mm") -> tuple[list[str], n
         if K0 is None:
             K0, d0 = K, dist
         elif not (np.allclose(K, K0) and np.allclose(dist, d0)):
-            raise FileFormatError(p, "gives different intrinsics than the first line (one camera is expected)", line=line)
+            raise FileFormatError(
+                p, "gives different intrinsics than the first line (one camera is expected)", line=line
+            )
         names.append(words[0])
         poses.append(_transform(orthonormalise(R, p, line), t))
     return names, K0, d0, np.array(poses)

@@ -60,7 +60,7 @@ def format_halcon_number(value: float) -> str:
     value : float
         A finite number.
     """
-    text = "%.15g" % float(value)
+    text = f"{float(value):.15g}"
     mant, sep, exp = text.partition("e")
     if sep:
         sign = exp[0] if exp[0] in "+-" else "+"
@@ -85,7 +85,10 @@ def halcon_date_line(when: time.struct_time | None = None, who: str | None = Non
         who = f"graphcal {__version__}"
     t = time.localtime() if when is None else when
     # Fixed English names and a zero-padded day, independent of the locale (HALCON writes "Sep 02").
-    stamp = f"{_DAYS[t.tm_wday]} {_MONTHS[t.tm_mon - 1]} {t.tm_mday:02d} {t.tm_hour:02d}:{t.tm_min:02d}:{t.tm_sec:02d} {t.tm_year}"
+    stamp = (
+        f"{_DAYS[t.tm_wday]} {_MONTHS[t.tm_mon - 1]} {t.tm_mday:02d} "
+        f"{t.tm_hour:02d}:{t.tm_min:02d}:{t.tm_sec:02d} {t.tm_year}"
+    )
     return f"# {who} --  {stamp}"
 
 
@@ -210,13 +213,9 @@ def read_halcon_pose_file(path: Any) -> list:
         if key not in _COUNTS:
             raise FileFormatError(source, f"unknown key {key!r} (expected 'f', 'r' or 't')", line=lineno)
         if key in found:
-            raise FileFormatError(
-                source, f"key {key!r} given twice (first on line {found[key][1]})", line=lineno
-            )
+            raise FileFormatError(source, f"key {key!r} given twice (first on line {found[key][1]})", line=lineno)
         if len(tokens) != _COUNTS[key]:
-            raise FileFormatError(
-                source, f"'{key}' needs {_COUNTS[key]} value(s), got {len(tokens)}", line=lineno
-            )
+            raise FileFormatError(source, f"'{key}' needs {_COUNTS[key]} value(s), got {len(tokens)}", line=lineno)
         found[key] = (tokens, lineno)
     for key, what in (("f", "representation type"), ("r", "rotation"), ("t", "translation")):
         if key not in found:
@@ -239,13 +238,9 @@ def read_halcon_pose_file(path: Any) -> list:
     try:
         code = int(code_tok)
     except ValueError:
-        raise FileFormatError(
-            source, f"representation type {code_tok!r} is not an integer", line=code_line
-        ) from None
+        raise FileFormatError(source, f"representation type {code_tok!r} is not an integer", line=code_line) from None
     if code not in VALID_TYPE_CODES:
-        raise FileFormatError(
-            source, f"unknown representation type {code} (valid: 0-5, 8-13)", line=code_line
-        )
+        raise FileFormatError(source, f"unknown representation type {code} (valid: 0-5, 8-13)", line=code_line)
     return numbers("t") + numbers("r") + [code]
 
 
@@ -258,4 +253,3 @@ def read_halcon_version_line(path: Any) -> str | None:
         if line.startswith("#") and " --  " in line:
             return line
     return None
-

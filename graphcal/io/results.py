@@ -30,9 +30,10 @@ import os
 import platform
 import shutil
 import tempfile
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterator, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -169,7 +170,11 @@ def result_document(
     poses = {name: pose_record(name, result.poses[name], pose_types.get(name, 0)) for name in (x_name, z_name)}
     derived_name = _inverse_name(x_name)
     num_images = len(result.residuals)
-    names = list(image_names) if image_names is not None else [f"image-{i}" for i in range(max(result.images, default=-1) + 1)]
+    names = (
+        list(image_names)
+        if image_names is not None
+        else [f"image-{i}" for i in range(max(result.images, default=-1) + 1)]
+    )
     outliers = {i: [int(k) for k in pts] for i, pts in enumerate(result.outlier_points)}
     dropped = set(int(i) for i in result.dropped_images)
     images = []
@@ -227,12 +232,13 @@ def result_document(
         "parameters": _matrix(cov.parameters),
         "tangent": _matrix(cov.tangent),
         "strongest_correlations": [[a, b, float(v)] for a, b, v in cov.strongest_correlations(5)],
-        "units": "parameters: metres for tx, ty, tz; degrees for rx, ry, rz (Euler types) | tangent: [rot (rad), trans (m)] per pose, body frame",
+        "units": "parameters: metres for tx, ty, tz; degrees for rx, ry, rz (Euler types) | tangent: [rot (rad), "
+        "trans (m)] per pose, body frame",
     }
     doc = {
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
-        "created": _dt.datetime.now(_dt.timezone.utc).astimezone().isoformat(timespec="seconds"),
+        "created": _dt.datetime.now(_dt.UTC).astimezone().isoformat(timespec="seconds"),
         "versions": software_versions(),
         "units": {"length": "m", "angle": "rad (deg in halcon_pose and in keys ending in _deg)", "pixels": "px"},
         "setup": result.setup,
@@ -325,8 +331,11 @@ class ResultFile:
     @property
     def residuals(self) -> dict:
         """Per image index, (N, 2) pixel residuals (images observed through marks)."""
-        return {row["index"]: np.array(row["residuals_px"], dtype=float).reshape(-1, 2)
-                for row in self.images if row["kind"] == "marks"}  # fmt: skip
+        return {
+            row["index"]: np.array(row["residuals_px"], dtype=float).reshape(-1, 2)
+            for row in self.images
+            if row["kind"] == "marks"
+        }
 
     @property
     def warnings(self) -> list:

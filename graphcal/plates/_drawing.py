@@ -18,9 +18,10 @@ modified circle grid). The vector files show the printed side as a viewer sees i
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -408,7 +409,9 @@ def write_pdf(drawing: Drawing, path: Any, *, overwrite: bool = False) -> Path:
     return write_atomic(path, pdf_bytes(drawing), overwrite=overwrite)
 
 
-def write_ps(drawing: Drawing, path: Any, *, overwrite: bool = False, title: str = "graphcal calibration object") -> Path:
+def write_ps(
+    drawing: Drawing, path: Any, *, overwrite: bool = False, title: str = "graphcal calibration object"
+) -> Path:
     """Write a drawing as a PostScript page at true scale (atomic; no overwrite unless asked)."""
     return write_atomic(path, ps_text(drawing, title).encode("latin-1", errors="replace"), overwrite=overwrite)
 

@@ -299,7 +299,11 @@ def measure_marks(gray: np.ndarray, seeds: np.ndarray, radii: np.ndarray) -> tup
 
 
 def circle_offsets(
-    camera: CameraModel, cam_H_obj: np.ndarray, centres_obj: np.ndarray, radii_obj: np.ndarray, normal_obj=(0.0, 0.0, 1.0)
+    camera: CameraModel,
+    cam_H_obj: np.ndarray,
+    centres_obj: np.ndarray,
+    radii_obj: np.ndarray,
+    normal_obj=(0.0, 0.0, 1.0),
 ) -> np.ndarray:
     """Ellipse-fit centre of each projected circle minus the projection of its centre [pixel].
 

@@ -64,7 +64,12 @@ class AprilTag(CalibrationObject):
         n_tags = int(self._dict.bytesList.shape[0])
         if isinstance(tag_id, (bool, np.bool_)) or not isinstance(tag_id, numbers.Integral) or not 0 <= tag_id < n_tags:
             raise InputError("tag_id", f"must be an integer in 0..{n_tags - 1} for family {family}, got {tag_id!r}")
-        if isinstance(size, (bool, np.bool_)) or not isinstance(size, numbers.Real) or not math.isfinite(size) or size <= 0:
+        if (
+            isinstance(size, (bool, np.bool_))
+            or not isinstance(size, numbers.Real)
+            or not math.isfinite(size)
+            or size <= 0
+        ):
             raise InputError("size", f"must be a length > 0 [m], got {size!r}")
         self.tag_id, self.size, self.family = int(tag_id), float(size), family
         self.cells = self._dict.markerSize + 2  # bit cells across the black square

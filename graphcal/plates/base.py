@@ -19,9 +19,7 @@ an asymmetric circle grid, ArUco identities); objects without one are rejected w
 from __future__ import annotations
 
 import math
-
 import numbers
-
 from abc import ABC, abstractmethod
 from pathlib import Path
 from typing import Any
@@ -150,7 +148,6 @@ def reprojection_rms(camera: CameraModel, observation: Observation, cam_H_obj: A
     return float(np.sqrt(np.mean(np.sum(d * d, axis=1))))
 
 
-
 def check_count(name: str, value: Any, minimum: int = 2) -> int:
     """An integer count >= ``minimum`` (marks per row, ...), or InputError naming ``name``."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real) or value != int(value):
@@ -249,7 +246,9 @@ class CalibrationObject(ABC):
         obs, pose = found
         if pose is None:
             if camera.is_telecentric:
-                raise InputError("camera", "the object's pose needs a perspective camera (PnP); this one is telecentric")
+                raise InputError(
+                    "camera", "the object's pose needs a perspective camera (PnP); this one is telecentric"
+                )
             pose = pnp_pose(camera, obs.points_cal, obs.pixels)
             if pose is None:
                 return None

@@ -17,14 +17,21 @@ Detection: OpenCV's ``findChessboardCorners`` (with its fast check), else ``find
 
 from __future__ import annotations
 
-
 import cv2
 import numpy as np
 
 from graphcal.camera import CameraModel
 from graphcal.errors import InputError
 from graphcal.plates._drawing import Drawing, rectangle
-from graphcal.plates.base import check_count, check_length, CalibrationObject, _apply_h, grid_candidates, sample_mean, to_uint8
+from graphcal.plates.base import (
+    CalibrationObject,
+    _apply_h,
+    check_count,
+    check_length,
+    grid_candidates,
+    sample_mean,
+    to_uint8,
+)
 
 __all__ = ["Chessboard"]
 

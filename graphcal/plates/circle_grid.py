@@ -33,7 +33,7 @@ from graphcal.camera import CameraModel
 from graphcal.errors import InputError
 from graphcal.plates._drawing import Circle, Drawing, rectangle
 from graphcal.plates._marks import measure_marks, refine_marks
-from graphcal.plates.base import check_count, check_length, CalibrationObject, grid_candidates, pnp_pose, to_uint8
+from graphcal.plates.base import CalibrationObject, check_count, check_length, grid_candidates, pnp_pose, to_uint8
 
 __all__ = ["AsymmetricCircleGrid", "SymmetricCircleGrid", "ModifiedCircleGrid"]
 
@@ -275,7 +275,11 @@ class _CircleGrid(CalibrationObject):
         keep = np.flatnonzero(good[perm])  # object indices with a measured dot
         ordered = positions[perm][keep]
         pixels, pose = refine_marks(
-            camera, np.array(self.points[keep]), np.array(self.radii[keep]), ordered, lambda p, q: pnp_pose(camera, p, q)
+            camera,
+            np.array(self.points[keep]),
+            np.array(self.radii[keep]),
+            ordered,
+            lambda p, q: pnp_pose(camera, p, q),
         )
         return keep, pixels, pose
 
@@ -378,7 +382,9 @@ class AsymmetricCircleGrid(_CircleGrid):
         self.spacing = check_length("spacing", spacing)
         self.diameter = check_length("diameter", diameter)
         if not self.diameter < math.sqrt(2.0) * self.spacing:
-            raise InputError("diameter", f"dots of {diameter} m touch at spacing {spacing} m (need < sqrt(2) * spacing)")
+            raise InputError(
+                "diameter", f"dots of {diameter} m touch at spacing {spacing} m (need < sqrt(2) * spacing)"
+            )
         i, j = np.divmod(np.arange(self.rows * self.cols), self.cols)
         self.points = np.column_stack([(2 * j + i % 2) * self.spacing, i * self.spacing, np.zeros(i.size)])
         self.points.setflags(write=False)

@@ -27,7 +27,7 @@ from graphcal.errors import FileFormatError, InputError
 from graphcal.io.pose_files import halcon_date_line
 from graphcal.plates._drawing import Circle, Drawing, Polygon, rectangle, write_atomic, write_ps
 from graphcal.plates._marks import measure_marks, refine_marks
-from graphcal.plates.base import check_count, check_length, CalibrationObject, _apply_h, pnp_pose, sample_mean
+from graphcal.plates.base import CalibrationObject, _apply_h, check_count, check_length, pnp_pose, sample_mean
 
 __all__ = ["HalconCaltab", "format_descr_number", "GAUSS_SIZES"]
 
@@ -59,7 +59,7 @@ def format_descr_number(value: float) -> str:
     v = float(value)
     if v == 0.0:
         return "0"
-    text = "%g" % v
+    text = f"{v:g}"
     mant, sep, exp = text.partition("e")
     if sep:
         sign = exp[0] if exp[0] in "+-" else "+"
@@ -147,7 +147,7 @@ class HalconCaltab(CalibrationObject):
         self._drawing: Drawing | None = None
 
     @classmethod
-    def from_descr(cls, path: Any) -> "HalconCaltab":
+    def from_descr(cls, path: Any) -> HalconCaltab:
         """Read a HALCON ``.descr`` plate description (as gen_caltab writes it).
 
         Parameters
@@ -187,10 +187,14 @@ class HalconCaltab(CalibrationObject):
             key = tokens[0]
             if key in counts:
                 if key in found:
-                    raise FileFormatError(source, f"key {key!r} given twice (first on line {found[key][1]})", line=lineno)
+                    raise FileFormatError(
+                        source, f"key {key!r} given twice (first on line {found[key][1]})", line=lineno
+                    )
                 values = tokens[1:]
                 if len(values) != counts[key]:
-                    raise FileFormatError(source, f"'{key}' needs {counts[key]} value(s), got {len(values)}", line=lineno)
+                    raise FileFormatError(
+                        source, f"'{key}' needs {counts[key]} value(s), got {len(values)}", line=lineno
+                    )
                 found[key] = (_numbers(values, source, lineno, key), lineno)
                 continue
             if len(tokens) != 3:
@@ -201,8 +205,12 @@ class HalconCaltab(CalibrationObject):
                 first_mark_line = lineno
             marks.append(_numbers(tokens, source, lineno, "mark"))
         required = (
-            ("r", "number of rows"), ("c", "number of columns"), ("o", "rim"), ("i", "frame border"), ("w", "frame width")
-        )  # fmt: skip
+            ("r", "number of rows"),
+            ("c", "number of columns"),
+            ("o", "rim"),
+            ("i", "frame border"),
+            ("w", "frame width"),
+        )
         for key, what in required:
             if key not in found:
                 raise FileFormatError(source, f"no '{key}' line ({what}) found")
@@ -223,7 +231,9 @@ class HalconCaltab(CalibrationObject):
         dy = np.diff(grid[:, :, 1], axis=0)
         if np.any(dx <= 0) or np.any(dy <= 0):
             raise FileFormatError(
-                source, "the marks are not listed row by row with x and y increasing (HALCON's order)", line=first_mark_line
+                source,
+                "the marks are not listed row by row with x and y increasing (HALCON's order)",
+                line=first_mark_line,
             )
         spacing = float(np.median(np.concatenate([dx.ravel(), dy.ravel()])))
         obj = cls.__new__(cls)
@@ -428,7 +438,9 @@ class HalconCaltab(CalibrationObject):
         """
         smooth = gray if size_gauss == 0 else cv2.GaussianBlur(gray, (size_gauss, size_gauss), 0)
         if mark_thresh is None:
-            thr, _ = cv2.threshold(np.clip(smooth, 0, 255).astype(np.uint8), 0, 255, cv2.THRESH_BINARY | cv2.THRESH_OTSU)
+            thr, _ = cv2.threshold(
+                np.clip(smooth, 0, 255).astype(np.uint8), 0, 255, cv2.THRESH_BINARY | cv2.THRESH_OTSU
+            )
             mark_thresh = float(thr) + 0.5
         bright = (smooth >= mark_thresh).astype(np.uint8)
         contours, hierarchy = cv2.findContours(bright, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
@@ -543,7 +555,11 @@ class HalconCaltab(CalibrationObject):
                 ordered = self._order(gray, centres[sel], axes[sel])
                 if ordered is not None:
                     pixels, pose = refine_marks(
-                        camera, np.array(self.points), np.array(self.radii), ordered, lambda p, q: pnp_pose(camera, p, q)
+                        camera,
+                        np.array(self.points),
+                        np.array(self.radii),
+                        ordered,
+                        lambda p, q: pnp_pose(camera, p, q),
                     )
                     return pixels, pose
             elif key > self.num_points:
@@ -609,7 +625,7 @@ class HalconCaltab(CalibrationObject):
         step_y = (self.points[self.cols, 1] - self.points[0, 1]) or 1.0
         probe_grid = np.array([[(probe[0] - first[0]) / step_x, (probe[1] - first[1]) / step_y]])
         scores = []
-        for assign, h in candidates:
+        for _, h in candidates:
             p = _apply_h(h, probe_grid)
             scale = _local_step(_apply_h(h, grid), rows, cols) / max(abs(step_x), abs(step_y))
             rad = max(1.0, 0.5 * clearance * scale)

@@ -159,7 +159,9 @@ def _outline(shape) -> np.ndarray:
     """(K, 2) points along a shape's boundary (object frame), dense enough to project curved edges."""
     if isinstance(shape, Circle):
         ang = np.linspace(0.0, 2.0 * np.pi, _CIRCLE_POINTS, endpoint=False)
-        return np.column_stack([shape.centre[0] + shape.radius * np.cos(ang), shape.centre[1] + shape.radius * np.sin(ang)])
+        return np.column_stack(
+            [shape.centre[0] + shape.radius * np.cos(ang), shape.centre[1] + shape.radius * np.sin(ang)]
+        )
     v = shape.vertices
     t = np.linspace(0.0, 1.0, _EDGE_POINTS, endpoint=False)[:, None]
     return np.concatenate([v[k] + t * (v[(k + 1) % len(v)] - v[k]) for k in range(len(v))])
