@@ -13,8 +13,7 @@ The Pythonic API::
 HALCON's operators by their names live in :mod:`graphcal.halcon`.
 """
 
-__version__ = "0.1.0"
-
+from graphcal._version import __version__
 from graphcal.calibration import Result, calibrate, start_values  # noqa: E402
 from graphcal.camera import (  # noqa: E402
     CameraModel,

@@ -72,6 +72,16 @@ def test_default_version_line_layout(tmp_path):
     assert "f 0" in lines and "t 0 0 1" in lines and "r 0 0 0" in lines
 
 
+def test_the_version_line_names_the_version_module():
+    import importlib.metadata
+
+    import graphcal
+    from graphcal._version import __version__
+
+    assert graphcal.__version__ == __version__ == importlib.metadata.version("graphcal")
+    assert halcon_date_line().startswith(f"# graphcal {__version__} --  ")
+
+
 def test_number_format_mirrors_halcon_files(halcon_files):
     # The only exponents HALCON wrote in the reference set: the HALCON 12.0 camera file (Sx, Sy).
     text = (halcon_files / "halcon12_camera_parameters_division.dat").read_text()

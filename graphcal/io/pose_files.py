@@ -32,6 +32,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from graphcal._version import __version__
 from graphcal.errors import FileFormatError, InputError
 from graphcal.io.atomic import check_target, write_atomic
 from graphcal.pose import VALID_TYPE_CODES, check_halcon_pose
@@ -80,8 +81,6 @@ def halcon_date_line(when: time.struct_time | None = None, who: str | None = Non
         Text before the ``--`` (default ``graphcal <version>``); HALCON writes ``HALCON Version 24.11``.
     """
     if who is None:
-        from graphcal import __version__
-
         who = f"graphcal {__version__}"
     t = time.localtime() if when is None else when
     # Fixed English names and a zero-padded day, independent of the locale (HALCON writes "Sep 02").

@@ -87,7 +87,7 @@ class OutputExistsError(InputError):
 
 def software_versions() -> dict:
     """Versions of graphcal, gtsam, numpy, scipy, OpenCV, matplotlib and Python, as strings."""
-    from graphcal import __version__
+    from graphcal._version import __version__
 
     versions = {"graphcal": __version__, "python": platform.python_version()}
     for module in ("gtsam", "numpy", "scipy", "cv2", "matplotlib"):
