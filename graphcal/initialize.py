@@ -15,20 +15,13 @@ import numpy as np
 
 from graphcal.camera import CameraModel
 from graphcal.errors import DegenerateMotionError, InputError
-from graphcal.pose import as_transform, invert
+from graphcal.pose import as_transform, invert, project_to_rotation
 from graphcal.problem import HandEyeProblem, Observation
 
 __all__ = ["plate_poses_from_marks", "plate_poses", "closed_form_start", "complete_start", "project_to_rotation"]
 
 # PnP runs on ideal image coordinates scaled by this virtual focal length, for OpenCV's pixel-scale tolerances.
 _VIRTUAL_FOCAL = 1000.0
-
-
-def project_to_rotation(m: np.ndarray) -> np.ndarray:
-    """The rotation matrix nearest to the (3, 3) matrix ``m`` (SVD, determinant +1)."""
-    u, _, vt = np.linalg.svd(m)
-    d = np.sign(np.linalg.det(u @ vt))
-    return u @ np.diag([1.0, 1.0, d]) @ vt
 
 
 def plate_poses_from_marks(camera: CameraModel, points_cal, pixels) -> np.ndarray:

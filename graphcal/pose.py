@@ -52,6 +52,7 @@ __all__ = [
     "rotation_angle",
     "quaternion_wxyz_to_rotation",
     "rotation_to_quaternion_wxyz",
+    "project_to_rotation",
 ]
 
 ORDER_OF_TRANSFORM = ("Rp+T", "R(p-T)")
@@ -322,6 +323,39 @@ def rotation_to_quaternion_wxyz(R: np.ndarray) -> np.ndarray:
     q = np.asarray(q)
     q /= np.linalg.norm(q)
     return -q if q[0] < 0 else q
+
+
+def project_to_rotation(m: Any) -> np.ndarray:
+    """The rotation matrix nearest to a (3, 3) matrix, in the Frobenius norm (SVD, determinant +1).
+
+    Parameters
+    ----------
+    m : (3, 3) array_like of float
+        A matrix close to a rotation (e.g. a sum or an average of rotations, or a rotation printed with few
+        digits); frames and units are those of the rotation it stands for.
+
+    Returns
+    -------
+    (3, 3) float ndarray
+        ``U diag(1, 1, d) V^T`` for ``m = U S V^T`` with ``d = sign(det(U V^T))``: orthonormal with determinant
+        +1, the orthogonal polar factor of ``m`` when ``det(m) > 0``.
+
+    Raises
+    ------
+    InputError
+        If ``m`` is not a (3, 3) array of finite numbers.
+    """
+    try:
+        a = np.asarray(m, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError("m", f"must be a 3x3 matrix of numbers, got {type(m).__name__}") from None
+    if a.shape != (3, 3):
+        raise InputError("m", f"must be a 3x3 matrix, got shape {a.shape}")
+    if not np.isfinite(a).all():
+        raise InputError("m", "must be finite, got NaN or inf entries")
+    u, _, vt = np.linalg.svd(a)
+    d = np.sign(np.linalg.det(u @ vt))
+    return u @ np.diag([1.0, 1.0, d]) @ vt
 
 
 # ----------------------------------------------------------------------------------------------------------

@@ -26,6 +26,7 @@ from graphcal.pose import (
     pose3_to_halcon_pose,
     pose_params_jacobian,
     pose_params_to_matrix,
+    project_to_rotation,
     rotation_angle,
     to_pose3,
 )
@@ -300,6 +301,34 @@ def test_rotation_angle():
     H = np.eye(4)
     H[:3, :3] = Ry(45)
     assert rotation_angle(H, gtsam.Rot3()) == pytest.approx(math.radians(45))
+
+
+def test_project_to_rotation_is_the_polar_factor():
+    # m = R S with S symmetric positive definite: the nearest rotation is R (polar decomposition).
+    R = Rz(30) @ Ry(-20) @ Rx(70)
+    S = np.array([[1.3, 0.2, -0.1], [0.2, 0.8, 0.05], [-0.1, 0.05, 1.1]])
+    np.testing.assert_allclose(project_to_rotation(R @ S), R, atol=1e-14)
+    # the sum of rotations close to one another projects to a rotation near their mean
+    Q = project_to_rotation(Rz(10) + Rz(12) + Rz(14))
+    np.testing.assert_allclose(Q, Rz(12), atol=1e-14)
+    # a reflection is turned into a rotation (determinant +1), not returned
+    P = project_to_rotation(R @ np.diag([1.0, 1.0, -1.0]))
+    np.testing.assert_allclose(P.T @ P, np.eye(3), atol=1e-14)
+    assert np.linalg.det(P) == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize(
+    "bad, problem", [(np.eye(4), "3x3"), ([[1, 0], [0, 1]], "3x3"), (np.full((3, 3), np.nan), "finite"), ("R", "3x3")]
+)
+def test_project_to_rotation_rejects(bad, problem):
+    with pytest.raises(InputError, match=f"^m: .*{problem}"):
+        project_to_rotation(bad)
+
+
+def test_project_to_rotation_stays_importable_from_initialize():
+    from graphcal.initialize import project_to_rotation as from_initialize
+
+    assert from_initialize is project_to_rotation
 
 
 # --- as_transform / as_transforms -----------------------------------------------------------------------------
