@@ -1,8 +1,10 @@
-"""Rigid transforms and HALCON's 3D pose representations.
+"""HALCON's 3D pose representations, and the pose utilities' one import place.
 
 Frames are named in variables: ``cam_H_tool`` is a (4, 4) homogeneous matrix that maps tool coordinates into
 the camera frame (``p_cam = cam_H_tool @ p_tool``). Transforms compose by matching inner names
-(``cam_H_cal = cam_H_tool @ tool_H_cal``).
+(``cam_H_cal = cam_H_tool @ tool_H_cal``). The rigid transforms and rotations themselves (``as_transform``,
+``invert``, ``rotation_x``, ``project_to_rotation``, ...) live in :mod:`graphcal.transforms` and are importable
+from here as well.
 
 A HALCON pose is a 7-value tuple ``[Tx, Ty, Tz, R1, R2, R3, Type]``: a translation (in whatever length unit the
 caller uses; graphcal uses metres inside), three rotation values (Euler angles in DEGREES, or the three
@@ -24,6 +26,24 @@ import gtsam
 import numpy as np
 
 from graphcal.errors import InputError
+from graphcal.transforms import ORTHONORMAL_TOL as ORTHONORMAL_TOL
+from graphcal.transforms import (
+    _float_vector,
+    _skew,
+    as_transform,
+    as_transforms,
+    from_pose3,
+    invert,
+    project_to_rotation,
+    quaternion_wxyz_to_rotation,
+    rotation_about_axis,
+    rotation_angle,
+    rotation_to_quaternion_wxyz,
+    rotation_x,
+    rotation_y,
+    rotation_z,
+    to_pose3,
+)
 
 __all__ = [
     "PoseType",
@@ -60,8 +80,6 @@ ORDER_OF_ROTATION = ("gba", "abg", "rodriguez")
 VIEW_OF_TRANSFORM = ("point", "coordinate_system")
 VALID_TYPE_CODES = (0, 1, 2, 3, 4, 5, 8, 9, 10, 11, 12, 13)
 
-# A rotation matrix must be orthonormal to this (max abs entry of R^T R - I) to count as a rotation.
-ORTHONORMAL_TOL = 1e-4  # rotations printed with 6 significant digits are off by ~1e-6: accept and clean them
 # Below this value of cos(beta) an Euler decomposition is treated as gimbal-locked (see _euler_from_matrix).
 _GIMBAL_TOL = 1e-12
 _DEG = math.pi / 180.0
@@ -164,23 +182,8 @@ def _pose_type(pose_type: Any, name: str = "pose_type") -> PoseType:
 
 
 # ----------------------------------------------------------------------------------------------------------
-# Validation helpers
+# Validated 7-value poses
 # ----------------------------------------------------------------------------------------------------------
-
-
-def _float_vector(x: Any, n: int, name: str) -> np.ndarray:
-    """x as a finite float (n,) vector or InputError naming ``name``."""
-    if isinstance(x, (str, bytes)):
-        raise InputError(name, f"must be {n} numbers, got a string {x!r}")
-    try:
-        arr = np.asarray(x, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(name, f"must be {n} numbers, got {x!r}") from None
-    if arr.ndim != 1 or arr.shape[0] != n:
-        raise InputError(name, f"must be {n} numbers, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(name, f"must be finite, got {arr.tolist()}")
-    return arr.copy()
 
 
 def check_halcon_pose(pose: Any, name: str = "pose") -> np.ndarray:
@@ -242,120 +245,6 @@ def check_halcon_poses(poses: Any, name: str = "poses") -> np.ndarray:
 def _pose_list(arr: np.ndarray) -> list:
     """A (7,) pose as a Python list: 6 floats then an int code."""
     return [float(v) for v in arr[:6]] + [int(arr[6])]
-
-
-# ----------------------------------------------------------------------------------------------------------
-# Elementary rotations
-# ----------------------------------------------------------------------------------------------------------
-
-
-def rotation_x(angle: float) -> np.ndarray:
-    """(3, 3) right-handed rotation about x by ``angle`` RADIANS."""
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-
-
-def rotation_y(angle: float) -> np.ndarray:
-    """(3, 3) right-handed rotation about y by ``angle`` RADIANS."""
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
-def rotation_z(angle: float) -> np.ndarray:
-    """(3, 3) right-handed rotation about z by ``angle`` RADIANS."""
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def _skew(v: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
-def rotation_about_axis(axis: Any, angle: float, name: str = "axis") -> np.ndarray:
-    """(3, 3) right-handed rotation by ``angle`` RADIANS about the direction ``axis`` (3-vector, any length > 0)."""
-    a = _float_vector(axis, 3, name)
-    norm = float(np.linalg.norm(a))
-    if norm < 1e-12:
-        raise InputError(name, f"rotation axis must be a non-zero 3-vector, got {a.tolist()}")
-    n = a / norm
-    K = _skew(n)
-    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
-
-
-def quaternion_wxyz_to_rotation(q: Any, name: str = "quaternion") -> np.ndarray:
-    """(3, 3) rotation of a unit quaternion given scalar first ``[w, x, y, z]`` (normalised here).
-
-    Raises InputError if the quaternion is not 4 finite numbers or has (near) zero norm.
-    """
-    q = _float_vector(q, 4, name)
-    n = float(np.linalg.norm(q))
-    if n < 1e-12:
-        raise InputError(name, "quaternion must have a non-zero norm")
-    w, x, y, z = q / n
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
-def rotation_to_quaternion_wxyz(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion ``[w, x, y, z]`` (w >= 0) of a (3, 3) rotation matrix (Shepperd's method)."""
-    R = np.asarray(R, dtype=float)
-    tr = R[0, 0] + R[1, 1] + R[2, 2]
-    # Pick the largest of the four candidates for numerical stability.
-    cands = [tr, R[0, 0], R[1, 1], R[2, 2]]
-    k = int(np.argmax(cands))
-    if k == 0:
-        s = math.sqrt(max(tr + 1.0, 0.0)) * 2.0
-        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
-    elif k == 1:
-        s = math.sqrt(max(1.0 + R[0, 0] - R[1, 1] - R[2, 2], 0.0)) * 2.0
-        q = [(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s]
-    elif k == 2:
-        s = math.sqrt(max(1.0 + R[1, 1] - R[0, 0] - R[2, 2], 0.0)) * 2.0
-        q = [(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s]
-    else:
-        s = math.sqrt(max(1.0 + R[2, 2] - R[0, 0] - R[1, 1], 0.0)) * 2.0
-        q = [(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s]
-    q = np.asarray(q)
-    q /= np.linalg.norm(q)
-    return -q if q[0] < 0 else q
-
-
-def project_to_rotation(m: Any) -> np.ndarray:
-    """The rotation matrix nearest to a (3, 3) matrix, in the Frobenius norm (SVD, determinant +1).
-
-    Parameters
-    ----------
-    m : (3, 3) array_like of float
-        A matrix close to a rotation (e.g. a sum or an average of rotations, or a rotation printed with few
-        digits); frames and units are those of the rotation it stands for.
-
-    Returns
-    -------
-    (3, 3) float ndarray
-        ``U diag(1, 1, d) V^T`` for ``m = U S V^T`` with ``d = sign(det(U V^T))``: orthonormal with determinant
-        +1, the orthogonal polar factor of ``m`` when ``det(m) > 0``.
-
-    Raises
-    ------
-    InputError
-        If ``m`` is not a (3, 3) array of finite numbers.
-    """
-    try:
-        a = np.asarray(m, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError("m", f"must be a 3x3 matrix of numbers, got {type(m).__name__}") from None
-    if a.shape != (3, 3):
-        raise InputError("m", f"must be a 3x3 matrix, got shape {a.shape}")
-    if not np.isfinite(a).all():
-        raise InputError("m", "must be finite, got NaN or inf entries")
-    u, _, vt = np.linalg.svd(a)
-    d = np.sign(np.linalg.det(u @ vt))
-    return u @ np.diag([1.0, 1.0, d]) @ vt
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -595,152 +484,3 @@ def pose3_to_halcon_pose(p: gtsam.Pose3, type_code: Any = 0) -> list:
     if not isinstance(p, gtsam.Pose3):
         raise InputError("p", f"must be a gtsam.Pose3, got {type(p).__name__}")
     return matrix_to_halcon_pose(p.matrix(), type_code)
-
-
-# ----------------------------------------------------------------------------------------------------------
-# Validated 4x4 transforms and gtsam
-# ----------------------------------------------------------------------------------------------------------
-
-
-_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
-_EYE3 = np.eye(3)
-
-
-def as_transform(x: Any, name: str = "transform") -> np.ndarray:
-    """Validate a rigid transform and return a clean float64 (4, 4) copy.
-
-    Parameters
-    ----------
-    x : (4, 4) array-like or gtsam.Pose3
-        Homogeneous rigid transform ``[[R, t], [0, 0, 0, 1]]`` (any length unit).
-    name : str
-        Parameter name used in error messages.
-
-    Returns
-    -------
-    (4, 4) float ndarray
-        The transform with R re-orthonormalised by SVD (if it was off by more than rounding, up to 1e-4) and the
-        last row exactly (0, 0, 0, 1).
-
-    Raises
-    ------
-    InputError
-        Wrong shape, non-finite values, last row not (0, 0, 0, 1) (to 1e-9), R not orthonormal to 1e-4
-        (max abs entry of R^T R - I), or det(R) < 0 (a reflection).
-    """
-    if isinstance(x, gtsam.Pose3):
-        return x.matrix().astype(float)
-    if isinstance(x, (str, bytes)):
-        raise InputError(name, f"must be a 4x4 rigid transform, got a string {x!r}")
-    try:
-        M = np.array(x, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(name, f"must be a 4x4 rigid transform, got {type(x).__name__}") from None
-    if M.shape != (4, 4):
-        raise InputError(name, f"must be a 4x4 rigid transform, got shape {M.shape}")
-    # (Array methods and Python floats: this runs for every pose the API takes, numpy's wrappers cost 10x more.)
-    if not np.isfinite(M).all():
-        raise InputError(name, "must be finite, got NaN or inf entries")
-    if np.abs(M[3] - _LAST_ROW).max() > 1e-9:
-        raise InputError(name, f"last row must be [0, 0, 0, 1], got {M[3].tolist()}")
-    R = M[:3, :3]
-    err = float(np.abs(R.T @ R - _EYE3).max())
-    if err > ORTHONORMAL_TOL:
-        raise InputError(
-            name, f"rotation part is not orthonormal (max |R^T R - I| = {err:.3g} > {ORTHONORMAL_TOL:g}): not rigid"
-        )
-    (a, b, c), (d, e, f), (g, h, i) = R.tolist()
-    if a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) < 0:
-        raise InputError(name, "rotation part has det -1 (a reflection), not a rotation")
-    if err > 1e-13:  # already orthonormal to rounding (the usual case): keep it as it is, bit for bit
-        U, _, Vt = np.linalg.svd(R)
-        M[:3, :3] = U @ Vt
-    M[3] = [0.0, 0.0, 0.0, 1.0]
-    return M
-
-
-def as_transforms(xs: Any, name: str = "transforms") -> np.ndarray:
-    """Validate a sequence of rigid transforms (each as in :func:`as_transform`).
-
-    Parameters
-    ----------
-    xs : (N, 4, 4) array-like, or a sequence of (4, 4) arrays / gtsam.Pose3
-    name : str
-        Messages name the element as ``name[i]``.
-
-    Returns
-    -------
-    (N, 4, 4) float ndarray
-    """
-    if isinstance(xs, gtsam.Pose3) or isinstance(xs, (str, bytes)):
-        raise InputError(name, "must be a sequence of 4x4 rigid transforms")
-    if isinstance(xs, np.ndarray):
-        if xs.ndim != 3:
-            raise InputError(name, f"must be an (N, 4, 4) array, got shape {xs.shape}")
-        items = list(xs)
-    else:
-        try:
-            items = list(xs)
-        except TypeError:
-            raise InputError(name, f"must be a sequence of 4x4 rigid transforms, got {type(xs).__name__}") from None
-    if not items:
-        return np.zeros((0, 4, 4))
-    return np.stack([as_transform(item, f"{name}[{i}]") for i, item in enumerate(items)])
-
-
-def to_pose3(H: Any) -> gtsam.Pose3:
-    """gtsam.Pose3 of a rigid (4, 4) transform (validated by :func:`as_transform`)."""
-    M = as_transform(H, "H")
-    return gtsam.Pose3(gtsam.Rot3(M[:3, :3]), M[:3, 3].copy())
-
-
-def from_pose3(p: Any) -> np.ndarray:
-    """(4, 4) float ndarray of a gtsam.Pose3."""
-    if not isinstance(p, gtsam.Pose3):
-        raise InputError("p", f"must be a gtsam.Pose3, got {type(p).__name__}")
-    return np.array(p.matrix(), dtype=float)
-
-
-def invert(H: Any) -> np.ndarray:
-    """Rigid inverse of a (4, 4) transform: ``a_H_b -> b_H_a = [[R^T, -R^T t], [0, 1]]``."""
-    M = as_transform(H, "H")
-    R, t = M[:3, :3], M[:3, 3]
-    out = np.eye(4)
-    out[:3, :3] = R.T
-    out[:3, 3] = -R.T @ t
-    return out
-
-
-def _rotation_part(R: Any, name: str) -> np.ndarray:
-    if isinstance(R, gtsam.Rot3):
-        return R.matrix()
-    if isinstance(R, gtsam.Pose3):
-        return R.rotation().matrix()
-    try:
-        M = np.asarray(R, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(name, f"must be a 3x3 rotation or 4x4 transform, got {type(R).__name__}") from None
-    if M.shape == (4, 4):
-        return as_transform(M, name)[:3, :3]
-    if M.shape != (3, 3):
-        raise InputError(name, f"must be a 3x3 rotation or 4x4 transform, got shape {M.shape}")
-    if not np.all(np.isfinite(M)):
-        raise InputError(name, "must be finite")
-    return M
-
-
-def rotation_angle(R_a: Any, R_b: Any) -> float:
-    """Geodesic angle in RADIANS (in [0, pi]) between two rotations.
-
-    Parameters
-    ----------
-    R_a, R_b : (3, 3) rotation, (4, 4) transform, gtsam.Rot3 or gtsam.Pose3
-        Only the rotation parts are compared.
-    """
-    A = _rotation_part(R_a, "R_a")
-    B = _rotation_part(R_b, "R_b")
-    D = A.T @ B
-    # atan2 of (sin, cos) is accurate for small and for near-pi angles, unlike arccos.
-    s = 0.5 * math.sqrt((D[2, 1] - D[1, 2]) ** 2 + (D[0, 2] - D[2, 0]) ** 2 + (D[1, 0] - D[0, 1]) ** 2)
-    c = 0.5 * (D[0, 0] + D[1, 1] + D[2, 2] - 1.0)
-    return float(math.atan2(s, c))

@@ -331,6 +331,14 @@ def test_project_to_rotation_stays_importable_from_initialize():
     assert from_initialize is project_to_rotation
 
 
+def test_pose_reexports_the_transforms():
+    import graphcal.pose
+    import graphcal.transforms
+
+    for name in graphcal.transforms.__all__:
+        assert getattr(graphcal.pose, name) is getattr(graphcal.transforms, name), name
+
+
 # --- as_transform / as_transforms -----------------------------------------------------------------------------
 
 
