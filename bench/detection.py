@@ -186,7 +186,7 @@ def run(n_views: int) -> None:
 
 
 def _pinhole(fx, fy, cx, cy, width, height):
-    from graphcal.camera import PinholeCamera
+    from graphcal.cameras import PinholeCamera
 
     return PinholeCamera([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]], [], width, height)
 

@@ -87,7 +87,7 @@ class ChainLeastSquares:
 
     Parameters
     ----------
-    camera : graphcal.camera.CameraModel
+    camera : graphcal.cameras.CameraModel
     middles : (M, 4, 4) float
         Chain constants ``A_i``.
     points_cal, pixels : sequences of (N_i, 3) and (N_i, 2) float

@@ -3,7 +3,7 @@
 ``calibrate_camera(images, target)`` detects the calibration object in each image (with a provisional
 distortion-free camera: the detectors need one for the image size and their sub-pixel corrections), runs
 ``cv2.calibrateCamera`` on the marks, and returns the camera in the model asked for: OpenCV's pinhole model
-as it is, or HALCON's division / polynomial model fitted to it by :func:`graphcal.camera.camera_from_opencv`.
+as it is, or HALCON's division / polynomial model fitted to it by :func:`graphcal.cameras.camera_from_opencv`.
 The RMS returned is the reprojection error of the RETURNED model (the HALCON fit included), with OpenCV's
 per-image plate poses refined for it.
 
@@ -22,7 +22,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from graphcal.camera import CameraModel, PinholeCamera, camera_from_opencv
+from graphcal.cameras import CameraModel, PinholeCamera, camera_from_opencv
 from graphcal.errors import GraphcalError, InputError
 
 __all__ = ["calibrate_camera", "CameraCalibration"]
@@ -90,14 +90,14 @@ def calibrate_camera(
     target : graphcal.plates.CalibrationObject
         The object in the images (its ``points`` in metres).
     model : {'pinhole', 'division', 'polynomial'}
-        'pinhole': OpenCV's (k1, k2, p1, p2, k3) model, a :class:`~graphcal.camera.PinholeCamera`. 'division'
+        'pinhole': OpenCV's (k1, k2, p1, p2, k3) model, a :class:`~graphcal.cameras.PinholeCamera`. 'division'
         / 'polynomial': HALCON's models, fitted to the OpenCV result over the whole image
-        (:func:`~graphcal.camera.camera_from_opencv`).
+        (:func:`~graphcal.cameras.camera_from_opencv`).
     flags : int, optional
         ``cv2.calibrateCamera`` flags. Default ``cv2.CALIB_FIX_K3`` (k1, k2, p1, p2: the sixth-order term is
         rarely determined by a plate and tends to fold the model outside the plate's field); pass 0 for all five.
     pixel_size : float, optional
-        Sx [m] for the HALCON models (default :data:`graphcal.camera.DEFAULT_PIXEL_SIZE`).
+        Sx [m] for the HALCON models (default :data:`graphcal.cameras.DEFAULT_PIXEL_SIZE`).
     refine : bool
         Detect again with the calibrated camera and recalibrate once (perspective-corrected mark centres).
     min_images : int

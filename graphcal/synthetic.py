@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from graphcal.camera import CameraModel, DivisionCamera
+from graphcal.cameras import CameraModel, DivisionCamera
 from graphcal.errors import InputError
 from graphcal.pose import invert, rotation_about_axis
 from graphcal.problem import HandEyeProblem, Observation, unknown_names

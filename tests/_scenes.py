@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from graphcal.camera import DivisionCamera, PinholeCamera, PolynomialCamera
+from graphcal.cameras import DivisionCamera, PinholeCamera, PolynomialCamera
 
 
 def perspective_cameras() -> dict:

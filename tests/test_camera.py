@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 import pytest
 
-from graphcal.camera import (
+from graphcal.cameras import (
     NEWTON_TOLERANCE,
     CameraModel,
     DivisionCamera,
@@ -316,6 +316,120 @@ def test_pinhole_to_halcon():
     np.testing.assert_allclose(cam.project(p), exact.project(p), rtol=0, atol=1e-9)
     with pytest.raises(UnsupportedModelError, match="camera_from_opencv"):
         PinholeCamera(K_CV, DIST_CV, W, H).to_halcon()
+
+
+def test_halcon_tuple_layouts_come_from_one_table():
+    from graphcal.cameras.halcon_models import HALCON_MODELS, halcon_model
+
+    # The layouts of docs/camera-models.md section 7, written out.
+    tail = ("Sx", "Sy", "Cx", "Cy", "ImageWidth", "ImageHeight")
+    expected = {
+        "area_scan_division": (DivisionCamera, ("Focus", "Kappa", *tail)),
+        "area_scan_polynomial": (PolynomialCamera, ("Focus", "K1", "K2", "K3", "P1", "P2", *tail)),
+        "area_scan_telecentric_division": (TelecentricDivisionCamera, ("Magnification", "Kappa", *tail)),
+        "area_scan_telecentric_polynomial": (
+            TelecentricPolynomialCamera,
+            ("Magnification", "K1", "K2", "K3", "P1", "P2", *tail),
+        ),
+    }
+    assert [m.name for m in HALCON_MODELS] == list(expected)
+    for name, (cls, labels) in expected.items():
+        row, got = halcon_model(name)
+        assert got is cls and row.labels == labels
+    with pytest.raises(InputError, match="unknown HALCON camera model 'area_scan_fisheye'"):
+        halcon_model("area_scan_fisheye")
+    tdiv = TelecentricDivisionCamera(**TDIV)
+    assert tdiv.to_halcon("named") == [
+        "area_scan_telecentric_division",
+        0.25,
+        -300.0,
+        6.0e-6,
+        6.1e-6,
+        641.3,
+        509.7,
+        W,
+        H,
+    ]
+    assert tdiv.to_halcon() == [0.0, -300.0 * 0.25 * 0.25, 6.0e-6 / 0.25, 6.1e-6 / 0.25, 641.3, 509.7, W, H]
+    tpoly = TelecentricPolynomialCamera(**TPOLY)
+    m2 = 0.25 * 0.25
+    assert tpoly.to_halcon() == [0.0, 500.0 * m2, -1.0e6 * m2 * m2, 1.0e9 * m2 * m2 * m2, 0.03 * 0.25, 0.02 * 0.25,
+                                 6.0e-6 / 0.25, 6.1e-6 / 0.25, 641.3, 509.7, W, H]  # fmt: skip
+
+
+# ------------------------------------------------------------------------------------------ parameters
+@pytest.mark.parametrize(
+    "cls, params",
+    [
+        (DivisionCamera, DIV),
+        (PolynomialCamera, POLY),
+        (TelecentricDivisionCamera, TDIV),
+        (TelecentricPolynomialCamera, TPOLY),
+    ],
+    ids=lambda v: getattr(v, "__name__", ""),
+)
+def test_halcon_parameters_are_the_constructor_keywords_in_tuple_order(cls, params):
+    cam = cls(**params)
+    got = cam.parameters()
+    assert got == params
+    assert list(got)[0] in ("focus", "magnification") and list(got)[-6:] == ["sx", "sy", "cx", "cy", "width", "height"]
+    assert cam.to_halcon("named")[1:] == list(got.values())
+    assert cls(**got) == cam
+    assert isinstance(got["width"], int) and isinstance(got["height"], int)
+
+
+def test_pinhole_parameters():
+    cam = PinholeCamera(K_CV, DIST_CV, W, H)
+    assert cam.parameters() == {
+        "fx": 2010.0, "fy": 1995.0, "cx": 641.3, "cy": 509.7,
+        "k1": -0.21, "k2": 0.12, "p1": 0.0012, "p2": -0.0009, "k3": -0.03, "width": W, "height": H,
+    }  # fmt: skip
+
+
+@pytest.mark.parametrize("camera", all_cameras(), ids=lambda c: type(c).__name__)
+def test_with_parameters_changes_only_what_it_is_told(camera):
+    before = camera.parameters()
+    assert camera.with_parameters() == camera
+    changed = camera.with_parameters(cx=650.0, height=1000)
+    assert type(changed) is type(camera) and changed is not camera
+    assert changed.parameters() == {**before, "cx": 650.0, "height": 1000}
+    assert camera.parameters() == before  # the camera itself is not modified
+    p = scene_points(camera, n=20)
+    shifted = changed.project(p) - camera.project(p)
+    np.testing.assert_allclose(shifted[:, 0], 650.0 - 641.3, atol=1e-9)  # the principal point moves every pixel
+    np.testing.assert_allclose(shifted[:, 1], 0.0, atol=1e-9)
+
+
+def test_with_parameters_refusals_name_the_parameter():
+    cam = DivisionCamera(**DIV)
+    with pytest.raises(InputError, match=r"^k1: DivisionCamera has no such parameter; its parameters are focus, kappa"):
+        cam.with_parameters(k1=1.0)
+    with pytest.raises(InputError, match=r"^sx: must be > 0, got 0.0"):
+        cam.with_parameters(sx=0.0)
+    with pytest.raises(InputError, match=r"^focus, magnification: PinholeCamera has no such parameter.*fx, fy"):
+        PinholeCamera(K_CV, DIST_CV, W, H).with_parameters(focus=0.01, magnification=1.0)
+    with pytest.raises(InputError, match=r"^K: fx and fy must be > 0"):
+        PinholeCamera(K_CV, DIST_CV, W, H).with_parameters(fx=-1.0)
+
+
+def test_a_model_without_parameters_says_so():
+    class Minimal(CameraModel):
+        is_telecentric = False
+        project = project_with_jacobian = valid_mask = line_of_sight = line_of_sight_points = to_halcon = None
+
+    with pytest.raises(UnsupportedModelError, match="Minimal does not list its parameters"):
+        Minimal().parameters()
+    with pytest.raises(UnsupportedModelError, match="Minimal does not list its parameters"):
+        Minimal().with_parameters(cx=1.0)
+
+
+def test_the_compatibility_module_reexports_the_same_objects():
+    import graphcal.camera
+    import graphcal.cameras
+
+    assert graphcal.camera.__all__ == graphcal.cameras.__all__
+    for name in graphcal.camera.__all__:
+        assert getattr(graphcal.camera, name) is getattr(graphcal.cameras, name), name
 
 
 # ------------------------------------------------------------------------------------------ malformed input

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from graphcal.camera import TelecentricDivisionCamera, camera_from_halcon
+from graphcal.cameras import TelecentricDivisionCamera, camera_from_halcon
 from graphcal.errors import FileFormatError, InputError, UnsupportedModelError
 from graphcal.io.camera_files import format_cam_par_file, read_halcon_cam_par_file, write_halcon_cam_par_file
 

@@ -1,7 +1,7 @@
 """HALCON's camera operators, by their HALCON names and with HALCON's argument order.
 
-A thin translation layer over :mod:`graphcal.camera` and :mod:`graphcal.io.camera_files`. Camera parameters
-are HALCON tuples (legacy 8/12 values or the named form, see :func:`graphcal.camera.camera_from_halcon`);
+A thin translation layer over :mod:`graphcal.cameras` and :mod:`graphcal.io.camera_files`. Camera parameters
+are HALCON tuples (legacy 8/12 values or the named form, see :func:`graphcal.cameras.camera_from_halcon`);
 pixels are ``(row, column)`` as in HALCON (the Pythonic API uses ``(x, y) = (column, row)``); lengths are in
 the camera's unit (metres for HALCON calibrations). Outputs are returned in HALCON's order as lists.
 """
@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from graphcal.camera import camera_from_halcon
+from graphcal.cameras import camera_from_halcon
 from graphcal.errors import InputError
 from graphcal.io.camera_files import read_halcon_cam_par_file, write_halcon_cam_par_file
 

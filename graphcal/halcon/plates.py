@@ -19,7 +19,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from graphcal.camera import camera_from_halcon
+from graphcal.cameras import camera_from_halcon
 from graphcal.errors import InputError
 from graphcal.plates.base import as_gray, check_camera
 from graphcal.plates.halcon_caltab import GAUSS_SIZES, HalconCaltab

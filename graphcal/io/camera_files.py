@@ -24,6 +24,7 @@ import re
 from pathlib import Path
 from typing import Any
 
+from graphcal.cameras import camera_from_halcon
 from graphcal.errors import FileFormatError, InputError
 from graphcal.io.atomic import write_atomic
 from graphcal.io.pose_files import format_halcon_number, halcon_date_line
@@ -224,8 +225,6 @@ def _parse_value(path: Path, name: str, text: str, kind: str, lineno: int) -> An
 # =============================================================================================== writing
 def _legacy_tuple(cam_param: Any) -> list:
     """The legacy 8/12-value tuple of a tuple (legacy or named) or CameraModel, validated."""
-    from graphcal.camera import camera_from_halcon
-
     camera = camera_from_halcon(cam_param, "cam_param")  # validates; refuses tilt / line scan with a clear error
     values = list(cam_param) if isinstance(cam_param, (list, tuple)) else None
     if values is not None and values and not isinstance(values[0], str) and len(values) in (8, 12):

@@ -20,7 +20,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from graphcal.camera import CameraModel
+from graphcal.cameras import CameraModel
 
 __all__ = ["fit_ellipse", "measure_marks", "circle_offsets", "refine_marks"]
 

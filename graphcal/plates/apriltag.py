@@ -21,7 +21,7 @@ import numbers
 import cv2
 import numpy as np
 
-from graphcal.camera import CameraModel
+from graphcal.cameras import CameraModel
 from graphcal.errors import InputError
 from graphcal.plates._drawing import Drawing, rectangle
 from graphcal.plates.base import CalibrationObject, to_uint8

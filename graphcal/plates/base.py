@@ -27,7 +27,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from graphcal.camera import CameraModel
+from graphcal.cameras import CameraModel
 from graphcal.errors import GraphcalError, InputError
 from graphcal.initialize import plate_poses_from_marks
 from graphcal.plates._drawing import Drawing, write_pdf, write_svg
@@ -87,7 +87,7 @@ def to_uint8(gray: np.ndarray) -> np.ndarray:
 def check_camera(camera: Any, gray: np.ndarray, parameter: str = "camera") -> CameraModel:
     """The camera, checked against the image size."""
     if not isinstance(camera, CameraModel):
-        raise InputError(parameter, f"must be a graphcal.camera.CameraModel, got {type(camera).__name__}")
+        raise InputError(parameter, f"must be a graphcal.cameras.CameraModel, got {type(camera).__name__}")
     h, w = gray.shape
     if (camera.width, camera.height) != (w, h):
         raise InputError(

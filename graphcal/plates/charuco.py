@@ -20,7 +20,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from graphcal.camera import CameraModel
+from graphcal.cameras import CameraModel
 from graphcal.errors import InputError
 from graphcal.plates._drawing import Drawing, Polygon, rectangle
 from graphcal.plates.base import CalibrationObject, to_uint8

@@ -29,7 +29,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from graphcal.camera import CameraModel
+from graphcal.cameras import CameraModel
 from graphcal.errors import InputError
 from graphcal.plates._drawing import Circle, Drawing, rectangle
 from graphcal.plates._marks import measure_marks, refine_marks

@@ -22,7 +22,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from graphcal.camera import CameraModel
+from graphcal.cameras import CameraModel
 from graphcal.errors import FileFormatError, InputError
 from graphcal.io.pose_files import halcon_date_line
 from graphcal.plates._drawing import Circle, Drawing, Polygon, rectangle, write_atomic, write_ps

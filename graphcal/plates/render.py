@@ -35,7 +35,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from graphcal.camera import CameraModel
+from graphcal.cameras import CameraModel
 from graphcal.errors import InputError
 from graphcal.plates._drawing import Circle, Drawing
 from graphcal.pose import as_transform
@@ -265,7 +265,7 @@ def render(
     if not isinstance(drawing, Drawing):
         raise InputError("obj", f"must be a calibration object or a Drawing, got {type(obj).__name__}")
     if not isinstance(camera, CameraModel):
-        raise InputError("camera", f"must be a graphcal.camera.CameraModel, got {type(camera).__name__}")
+        raise InputError("camera", f"must be a graphcal.cameras.CameraModel, got {type(camera).__name__}")
     pose = as_transform(cam_H_obj, "cam_H_obj")
     levels = (_level("white", white), _level("black", black), _level("background", background))
     if isinstance(supersampling, (bool, np.bool_)) or not isinstance(supersampling, numbers.Integral):
