@@ -19,15 +19,14 @@ and refused with a FileFormatError.
 
 from __future__ import annotations
 
-import math
 import re
 from pathlib import Path
 from typing import Any
 
 from graphcal.cameras import camera_from_halcon
-from graphcal.errors import FileFormatError, InputError
+from graphcal.errors import FileFormatError
 from graphcal.io.atomic import write_atomic
-from graphcal.io.pose_files import format_halcon_number, halcon_date_line
+from graphcal.io.halcon_text import decode_text, format_halcon_number, parse_number, significant_lines, version_line
 
 __all__ = ["read_halcon_cam_par_file", "write_halcon_cam_par_file", "format_cam_par_file"]
 
@@ -133,21 +132,14 @@ def read_halcon_cam_par_file(path: Any) -> list:
             "its layout is undocumented and graphcal reads the text format only. Pass the camera-parameter "
             "tuple instead (in HALCON: read_cam_par, then write the values), or write the file with HALCON <= 12",
         )
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        text = raw.decode("latin-1")  # HALCON on Windows writes the local code page; the content is ASCII
     names: list[str] = []
     values: list[Any] = []
-    lines = text.splitlines()
+    lines = significant_lines(decode_text(raw))
     group_seen = False
     i = 0
     while i < len(lines):
-        line = lines[i].strip()
-        lineno = i + 1
+        lineno, line = lines[i]
         i += 1
-        if not line or line.startswith("#"):
-            continue
         if not group_seen:
             m = _GROUP_RE.match(line)
             if not m:
@@ -159,13 +151,13 @@ def read_halcon_cam_par_file(path: Any) -> list:
         if not m:
             raise FileFormatError(p, f"expected an entry 'Name:shortname:value;', got {line[:60]!r}", line=lineno)
         name, _short, value_text = m.groups()
-        # The type line follows (skipping nothing: HALCON writes it directly below).
-        type_line, type_no, i = _next_significant(lines, i)
+        # The type line follows (HALCON writes it directly below).
+        type_no, type_line = lines[i] if i < len(lines) else (lineno, None)
+        i += 1
         t = _TYPE_RE.match(type_line) if type_line is not None else None
         if t is None:
-            where = type_no if type_line is not None else lineno
             raise FileFormatError(
-                p, f"expected the type line of {name} ('DOUBLE::;' or 'INT:1:32768;'), got {type_line!r}", line=where
+                p, f"expected the type line of {name} ('DOUBLE::;' or 'INT:1:32768;'), got {type_line!r}", line=type_no
             )
         i = _skip_description(lines, i)
         if name in names:
@@ -188,33 +180,13 @@ def read_halcon_cam_par_file(path: Any) -> list:
     return values
 
 
-def _next_significant(lines: list[str], i: int) -> tuple[str | None, int, int]:
-    """The next non-blank, non-comment line (stripped), its 1-based number and the index after it."""
-    while i < len(lines):
-        s = lines[i].strip()
-        i += 1
-        if s and not s.startswith("#"):
-            return s, i, i
-    return None, i, i
-
-
-def _skip_description(lines: list[str], i: int) -> int:
-    """Skip an optional quoted description line (``"...";``) right after index i."""
-    j = i
-    while j < len(lines) and (not lines[j].strip() or lines[j].strip().startswith("#")):
-        j += 1
-    if j < len(lines) and lines[j].strip().startswith('"'):
-        return j + 1
-    return i
+def _skip_description(lines: list[tuple[int, str]], i: int) -> int:
+    """Skip an optional quoted description line (``"...";``) at index i of the significant lines."""
+    return i + 1 if i < len(lines) and lines[i][1].startswith('"') else i
 
 
 def _parse_value(path: Path, name: str, text: str, kind: str, lineno: int) -> Any:
-    try:
-        v = float(text)
-    except ValueError:
-        raise FileFormatError(path, f"value of {name} is not a number: {text!r}", line=lineno) from None
-    if not math.isfinite(v):
-        raise FileFormatError(path, f"value of {name} is not finite: {text!r}", line=lineno)
+    v = parse_number(text, path, lineno, f"value of {name} is {{problem}}: {{token!r}}")
     if kind == "INT" or name in _INT_NAMES:
         if v != int(v):
             raise FileFormatError(path, f"value of {name} must be an integer, got {text!r}", line=lineno)
@@ -252,7 +224,7 @@ def format_cam_par_file(cam_param: Any, *, halcon_version_line: str | None = Non
     """
     values = _legacy_tuple(cam_param)
     layout = _DIVISION if len(values) == 8 else _POLYNOMIAL
-    version = _version_line(halcon_version_line)
+    version = version_line(halcon_version_line)
     out = [_HEADER]
     out.extend(f"#    >  {n}\n" for n in layout)
     out.append("#\n##############################################################################\n\n")
@@ -263,17 +235,6 @@ def format_cam_par_file(cam_param: Any, *, halcon_version_line: str | None = Non
         out.append(f'{name}:{short}:\t{text};\n\t{type_line};\n\t"{descr}";\n\n')
     out.append(f"\n#\n{version}\n#\n")
     return "".join(out)
-
-
-def _version_line(line: str | None) -> str:
-    if line is None:
-        return halcon_date_line()
-    if not isinstance(line, str):
-        raise InputError("halcon_version_line", f"must be a string, got {type(line).__name__}")
-    line = line.rstrip("\r\n")
-    if "\n" in line or "\r" in line:
-        raise InputError("halcon_version_line", "must be a single line")
-    return line if line.startswith("#") else "# " + line
 
 
 def write_halcon_cam_par_file(

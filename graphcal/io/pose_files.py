@@ -26,15 +26,20 @@ conversion: HALCON writes mm values under the "[m]" comment when the pose is in 
 
 from __future__ import annotations
 
-import math
 import os
-import time
 from pathlib import Path
 from typing import Any
 
-from graphcal._version import __version__
 from graphcal.errors import FileFormatError, InputError
 from graphcal.io.atomic import check_target, write_atomic
+from graphcal.io.halcon_text import (
+    decode_text,
+    format_halcon_number,
+    halcon_date_line,
+    parse_number,
+    significant_lines,
+    version_line,
+)
 from graphcal.pose import VALID_TYPE_CODES, check_halcon_pose
 
 __all__ = [
@@ -45,53 +50,8 @@ __all__ = [
     "halcon_date_line",
 ]
 
-_DAYS = ("Mon", "Tue", "Wed", "Thu", "Fri", "Sat", "Sun")
-_MONTHS = ("Jan", "Feb", "Mar", "Apr", "May", "Jun", "Jul", "Aug", "Sep", "Oct", "Nov", "Dec")
 
-
-def format_halcon_number(value: float) -> str:
-    """Format a number as HALCON writes it in text files: C ``%.15g``, with a three-digit exponent.
-
-    Integral values print without a decimal point (``0``, ``1118``); 15 significant digits otherwise. The
-    exponent has a sign and three digits (``7.4e-006``), as in the HALCON 12.0 files in the reference set (the
-    only HALCON-written exponents we have; see docs/conventions.md).
-
-    Parameters
-    ----------
-    value : float
-        A finite number.
-    """
-    text = f"{float(value):.15g}"
-    mant, sep, exp = text.partition("e")
-    if sep:
-        sign = exp[0] if exp[0] in "+-" else "+"
-        digits = exp.lstrip("+-")
-        text = f"{mant}e{sign}{int(digits):03d}"
-    return text
-
-
-def halcon_date_line(when: time.struct_time | None = None, who: str | None = None) -> str:
-    """The version/date comment line, in HALCON's layout: ``# <who> --  Thu May 22 10:40:11 2025``.
-
-    Parameters
-    ----------
-    when : time.struct_time, optional
-        Local time to write (default: now).
-    who : str, optional
-        Text before the ``--`` (default ``graphcal <version>``); HALCON writes ``HALCON Version 24.11``.
-    """
-    if who is None:
-        who = f"graphcal {__version__}"
-    t = time.localtime() if when is None else when
-    # Fixed English names and a zero-padded day, independent of the locale (HALCON writes "Sep 02").
-    stamp = (
-        f"{_DAYS[t.tm_wday]} {_MONTHS[t.tm_mon - 1]} {t.tm_mday:02d} "
-        f"{t.tm_hour:02d}:{t.tm_min:02d}:{t.tm_sec:02d} {t.tm_year}"
-    )
-    return f"# {who} --  {stamp}"
-
-
-def _pose_file_text(pose: list, version_line: str) -> str:
+def _pose_file_text(pose: list, version: str) -> str:
     r = " ".join(format_halcon_number(v) for v in pose[3:6])
     t = " ".join(format_halcon_number(v) for v in pose[0:3])
     lines = [
@@ -109,23 +69,11 @@ def _pose_file_text(pose: list, version_line: str) -> str:
         f"t {t}",
         "",
         "# ",
-        version_line,
+        version,
         "",
         "# ",
     ]
     return "\n".join(lines) + "\n"
-
-
-def _check_version_line(line: Any) -> str:
-    if not isinstance(line, str):
-        raise InputError("halcon_version_line", f"must be a string, got {type(line).__name__}")
-    line = line.rstrip("\r\n")
-    if "\n" in line or "\r" in line:
-        raise InputError("halcon_version_line", "must be a single line")
-    if not line.startswith("#"):
-        # It must stay a comment, or the file would no longer parse.
-        line = "# " + line
-    return line
 
 
 def write_halcon_pose_file(
@@ -158,8 +106,7 @@ def write_halcon_pose_file(
     p = check_halcon_pose(pose, "pose")
     values = [float(v) for v in p[:6]] + [int(p[6])]
     target = check_target(path, overwrite)
-    version_line = halcon_date_line() if halcon_version_line is None else _check_version_line(halcon_version_line)
-    data = _pose_file_text(values, version_line).encode("ascii", errors="replace")
+    data = _pose_file_text(values, version_line(halcon_version_line)).encode("ascii", errors="replace")
     return write_atomic(target, data, overwrite=overwrite)
 
 
@@ -199,16 +146,9 @@ def read_halcon_pose_file(path: Any) -> list:
         raw = source.read_bytes()
     except OSError as exc:
         raise FileFormatError(source, f"cannot read the file: {exc.strerror or exc}") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        text = raw.decode("latin-1")
     found: dict[str, tuple[list[str], int]] = {}
-    for lineno, line in enumerate(text.splitlines(), start=1):
-        stripped = line.strip()
-        if not stripped or stripped.startswith("#"):
-            continue
-        key, *tokens = stripped.split()
+    for lineno, line in significant_lines(decode_text(raw)):
+        key, *tokens = line.split()
         if key not in _COUNTS:
             raise FileFormatError(source, f"unknown key {key!r} (expected 'f', 'r' or 't')", line=lineno)
         if key in found:
@@ -222,16 +162,7 @@ def read_halcon_pose_file(path: Any) -> list:
 
     def numbers(key: str) -> list[float]:
         tokens, lineno = found[key]
-        out = []
-        for tok in tokens:
-            try:
-                v = float(tok)
-            except ValueError:
-                raise FileFormatError(source, f"'{key}' value {tok!r} is not a number", line=lineno) from None
-            if not math.isfinite(v):
-                raise FileFormatError(source, f"'{key}' value {tok!r} is not finite", line=lineno)
-            out.append(v)
-        return out
+        return [parse_number(tok, source, lineno, f"'{key}' value {{token!r}} is {{problem}}") for tok in tokens]
 
     (code_tok,), code_line = found["f"]
     try:

@@ -24,7 +24,7 @@ import numpy as np
 
 from graphcal.cameras import CameraModel
 from graphcal.errors import FileFormatError, InputError
-from graphcal.io.pose_files import halcon_date_line
+from graphcal.io.halcon_text import halcon_date_line, parse_number, significant_lines, three_digit_exponent
 from graphcal.plates._drawing import Circle, Drawing, Polygon, rectangle, write_atomic, write_ps
 from graphcal.plates._marks import measure_marks, refine_marks
 from graphcal.plates.base import CalibrationObject, _apply_h, check_count, check_length, pnp_pose, sample_mean
@@ -59,12 +59,7 @@ def format_descr_number(value: float) -> str:
     v = float(value)
     if v == 0.0:
         return "0"
-    text = f"{v:g}"
-    mant, sep, exp = text.partition("e")
-    if sep:
-        sign = exp[0] if exp[0] in "+-" else "+"
-        text = f"{mant}e{sign}{int(exp.lstrip('+-')):03d}"
-    return text
+    return three_digit_exponent(f"{v:g}")
 
 
 class HalconCaltab(CalibrationObject):
@@ -179,10 +174,7 @@ class HalconCaltab(CalibrationObject):
         found: dict[str, tuple[list[float], int]] = {}
         marks: list[list[float]] = []
         first_mark_line = None
-        for lineno, line in enumerate(text.splitlines(), start=1):
-            s = line.strip()
-            if not s or s.startswith("#"):
-                continue
+        for lineno, s in significant_lines(text):
             tokens = s.split()
             key = tokens[0]
             if key in counts:
@@ -664,13 +656,4 @@ def _local_step(pred: np.ndarray, rows: int, cols: int) -> float:
 
 
 def _numbers(tokens: list[str], source: Path, lineno: int, key: str) -> list[float]:
-    out = []
-    for tok in tokens:
-        try:
-            v = float(tok)
-        except ValueError:
-            raise FileFormatError(source, f"'{key}' value {tok!r} is not a number", line=lineno) from None
-        if not math.isfinite(v):
-            raise FileFormatError(source, f"'{key}' value {tok!r} is not finite", line=lineno)
-        out.append(v)
-    return out
+    return [parse_number(tok, source, lineno, f"'{key}' value {{token!r}} is {{problem}}") for tok in tokens]
