@@ -76,6 +76,7 @@ from _machine import cpu_model, git_state  # noqa: E402  (bench/ is the script's
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+import _se3 as se3  # noqa: E402  (bench/ is the script's folder)
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -124,38 +125,6 @@ BOUND_DRAWS = 200  # per trial, to turn the bound into medians and percentiles c
 
 
 # ============================================================================================ small geometry
-def _transform(R, t) -> np.ndarray:
-    h = np.eye(4)
-    h[:3, :3] = R
-    h[:3, 3] = t
-    return h
-
-
-def _inv(h: np.ndarray) -> np.ndarray:
-    out = np.eye(4)
-    out[:3, :3] = h[:3, :3].T
-    out[:3, 3] = -h[:3, :3].T @ h[:3, 3]
-    return out
-
-
-def _rot(axis, angle: float) -> np.ndarray:
-    axis = np.asarray(axis, dtype=float)
-    n = np.linalg.norm(axis)
-    if n == 0.0 or angle == 0.0:
-        return np.eye(3)
-    return cv2.Rodrigues(axis / n * angle)[0]
-
-
-def _unit(rng) -> np.ndarray:
-    v = rng.normal(size=3)
-    return v / np.linalg.norm(v)
-
-
-def _project_to_rotation(m: np.ndarray) -> np.ndarray:
-    u, _, vt = np.linalg.svd(m)
-    return u @ np.diag([1.0, 1.0, np.sign(np.linalg.det(u @ vt))]) @ vt
-
-
 def _rotation_error_deg(R_true, R_est) -> float:
     """Geodesic angle of R_true^T R_est, accurate at every angle (cv2.Rodrigues returns 0 below 1e-5 rad)."""
     d = R_true.T @ R_est
@@ -180,15 +149,15 @@ class Scene:
         self.views = np.array(views)  # (M, 4, 4) true cam_H_cal
         self.X, self.Z, self.setup = X, Z, setup
         # Chain middles A_i = X^-1 C_i Z^-1: tool_H_base (moving) or base_H_tool (stationary).
-        self.middles = np.array([_inv(X) @ c @ _inv(Z) for c in self.views])
-        self.base_H_tool = np.array([_inv(a) for a in self.middles]) if setup == "moving" else self.middles.copy()
+        self.middles = np.array([se3.inv(X) @ c @ se3.inv(Z) for c in self.views])
+        self.base_H_tool = np.array([se3.inv(a) for a in self.middles]) if setup == "moving" else self.middles.copy()
         self.pixels = np.array([_project(K, self.points, c) for c in self.views])  # (M, N, 2) exact
 
 
 def _koide_views():
     """Koide & Menegatti's 18 camera poses (world<-eye), in their loop order (z, then y, then x)."""
     target = np.array([1.0, 0.0, 0.0])
-    r0 = _rot([0, 1, 0], math.pi)
+    r0 = se3.rot([0, 1, 0], math.pi)
     views = []
     for z in (0.75, 1.0):
         for y in (-0.5, 0.0, 0.5):
@@ -198,8 +167,8 @@ def _koide_views():
                 z_to = (target - pos) / np.linalg.norm(target - pos)
                 angle = math.acos(np.clip(z_from @ z_to, -1.0, 1.0))
                 axis = np.cross(z_to, z_from)
-                rot = _rot(-axis, angle) @ r0 if np.linalg.norm(axis) > 1e-12 else r0
-                views.append(_transform(rot, pos))
+                rot = se3.rot(-axis, angle) @ r0 if np.linalg.norm(axis) > 1e-12 else r0
+                views.append(se3.transform(rot, pos))
     return views
 
 
@@ -215,19 +184,19 @@ def koide_scene(rng, setup: str) -> Scene:
     points = np.array(
         [[(i - (rows - 1) / 2) * pitch, (j - (cols - 1) / 2) * pitch, 0.0] for i in range(rows) for j in range(cols)]
     )
-    world_H_obj = _transform(np.eye(3), [1.0, 0.0, 0.0])
+    world_H_obj = se3.transform(np.eye(3), [1.0, 0.0, 0.0])
     trans = rng.normal(0.0, 0.3)
     angle = math.radians(rng.normal(0.0, 90.0))
     axis = _eigen_random_direction(rng)
-    cam_H_tool = _transform(_rot(axis, angle), _eigen_random_direction(rng) * trans)
+    cam_H_tool = se3.transform(se3.rot(axis, angle), _eigen_random_direction(rng) * trans)
     world_H_cams = _koide_views()
-    views = [_inv(w) @ world_H_obj for w in world_H_cams]
+    views = [se3.inv(w) @ world_H_obj for w in world_H_cams]
     if setup == "moving":
         X, Z = cam_H_tool, world_H_obj  # cam_H_tool, base_H_cal
     else:
         # Eye-to-hand analogue: the same relative views, the camera fixed 1 m above the base origin looking down,
         # the plate carried by the tool (tool_H_cal drawn like Koide's hand2eye).
-        X = _inv(_transform(_rot([1, 0, 0], math.pi), [0.0, 0.0, 1.0]))  # cam_H_base
+        X = se3.inv(se3.transform(se3.rot([1, 0, 0], math.pi), [0.0, 0.0, 1.0]))  # cam_H_base
         Z = cam_H_tool  # tool_H_cal
     return Scene(K, 640, 480, points, views, X, Z, setup)
 
@@ -238,9 +207,9 @@ def _industrial_view(rng, centre) -> np.ndarray:
     tilt = math.radians(rng.uniform(0.0, 35.0))
     az = rng.uniform(0.0, 2 * math.pi)
     roll = math.radians(rng.uniform(-90.0, 90.0))
-    rot = _rot([math.cos(az), math.sin(az), 0.0], tilt) @ _rot([0, 0, 1], roll)
+    rot = se3.rot([math.cos(az), math.sin(az), 0.0], tilt) @ se3.rot([0, 0, 1], roll)
     aim = centre + np.r_[rng.uniform(-0.01, 0.01, 2), 0.0]
-    return _transform(rot, aim + rot @ np.array([0.0, 0.0, -dist]))
+    return se3.transform(rot, aim + rot @ np.array([0.0, 0.0, -dist]))
 
 
 def industrial_scene(rng, setup: str) -> Scene:
@@ -249,31 +218,33 @@ def industrial_scene(rng, setup: str) -> Scene:
     points = halcon_plate_points()
     views = []
     while len(views) < 20:
-        c = _inv(_industrial_view(rng, points.mean(axis=0)))
+        c = se3.inv(_industrial_view(rng, points.mean(axis=0)))
         uv = _project(K, points, c)
         if (uv < margin).any() or (uv[:, 0] > width - 1 - margin).any() or (uv[:, 1] > height - 1 - margin).any():
             continue
         views.append(c)
-    horizontal = np.r_[_unit(rng)[:2], 0.0]
-    tool_H_cam = _transform(
-        _rot([0, 0, 1], math.radians(rng.uniform(-180, 180))) @ _rot(horizontal, math.radians(rng.normal(0, 5))),
+    horizontal = np.r_[se3.unit(rng)[:2], 0.0]
+    tool_H_cam = se3.transform(
+        se3.rot([0, 0, 1], math.radians(rng.uniform(-180, 180))) @ se3.rot(horizontal, math.radians(rng.normal(0, 5))),
         [rng.uniform(-0.06, 0.06), rng.uniform(-0.06, 0.06), rng.uniform(0.04, 0.15)],
     )
-    table = _rot([0, 0, 1], math.radians(rng.uniform(-180, 180))) @ _rot([1, 0, 0], math.radians(rng.uniform(-3, 3)))
-    table = table @ _rot([0, 1, 0], math.radians(rng.uniform(-3, 3))) @ _rot([1, 0, 0], math.pi)
-    base_H_cal = _transform(table, [rng.uniform(0.4, 0.7), rng.uniform(-0.3, 0.3), rng.uniform(-0.05, 0.05)])
+    table = se3.rot([0, 0, 1], math.radians(rng.uniform(-180, 180))) @ se3.rot(
+        [1, 0, 0], math.radians(rng.uniform(-3, 3))
+    )
+    table = table @ se3.rot([0, 1, 0], math.radians(rng.uniform(-3, 3))) @ se3.rot([1, 0, 0], math.pi)
+    base_H_cal = se3.transform(table, [rng.uniform(0.4, 0.7), rng.uniform(-0.3, 0.3), rng.uniform(-0.05, 0.05)])
     if setup == "moving":
-        X, Z = _inv(tool_H_cam), base_H_cal
+        X, Z = se3.inv(tool_H_cam), base_H_cal
     else:
         # Eye-to-hand: camera 0.9 m above the table looking down (yawed, a few degrees off vertical), plate on
         # the flange (tool_H_cal drawn like the moving camera's tool_H_cam).
-        base_H_cam = _transform(
-            _rot([0, 0, 1], math.radians(rng.uniform(-180, 180)))
-            @ _rot(horizontal, math.radians(rng.uniform(0, 5)))
-            @ _rot([1, 0, 0], math.pi),
+        base_H_cam = se3.transform(
+            se3.rot([0, 0, 1], math.radians(rng.uniform(-180, 180)))
+            @ se3.rot(horizontal, math.radians(rng.uniform(0, 5)))
+            @ se3.rot([1, 0, 0], math.pi),
             [rng.uniform(0.4, 0.7), rng.uniform(-0.3, 0.3), 0.9],
         )
-        X, Z = _inv(base_H_cam), tool_H_cam
+        X, Z = se3.inv(base_H_cam), tool_H_cam
     return Scene(K, width, height, points, views, X, Z, setup)
 
 
@@ -286,9 +257,9 @@ class TrialNoise:
 
     def __init__(self, rng, num_images: int, num_points: int):
         self.pixel = rng.normal(size=(num_images, num_points, 2))
-        self.t_dir = np.array([_unit(rng) for _ in range(num_images)])
+        self.t_dir = np.array([se3.unit(rng) for _ in range(num_images)])
         self.t_len = rng.normal(size=num_images)
-        self.r_axis = np.array([_unit(rng) for _ in range(num_images)])
+        self.r_axis = np.array([se3.unit(rng) for _ in range(num_images)])
         self.r_ang = rng.normal(size=num_images)
 
     def robot(self, base_H_tool: np.ndarray, trans_m: float, rot_rad: float) -> np.ndarray:
@@ -296,7 +267,9 @@ class TrialNoise:
         if trans_m == 0.0 and rot_rad == 0.0:
             return out
         for i in range(len(out)):
-            delta = _transform(_rot(self.r_axis[i], rot_rad * self.r_ang[i]), self.t_dir[i] * trans_m * self.t_len[i])
+            delta = se3.transform(
+                se3.rot(self.r_axis[i], rot_rad * self.r_ang[i]), self.t_dir[i] * trans_m * self.t_len[i]
+            )
             out[i] = base_H_tool[i] @ delta
         return out
 
@@ -308,14 +281,14 @@ def _pnp(K, points, pixels) -> np.ndarray:
         ok, rvec, tvec = cv2.solvePnP(points, np.ascontiguousarray(pix), K, np.zeros(5), flags=cv2.SOLVEPNP_ITERATIVE)
         if not ok:
             raise RuntimeError("solvePnP failed")
-        poses.append(_transform(cv2.Rodrigues(rvec)[0], tvec.ravel()))
+        poses.append(se3.transform(cv2.Rodrigues(rvec)[0], tvec.ravel()))
     return np.array(poses)
 
 
 def _opencv_methods(setup, middles, cam_H_cal) -> dict:
     """X and Z of every OpenCV method from the (noisy) middles A_i and PnP plate poses."""
     out = {}
-    a_inv = np.array([_inv(a) for a in middles])  # moving: base_H_tool ("gripper2base")
+    a_inv = np.array([se3.inv(a) for a in middles])  # moving: base_H_tool ("gripper2base")
     r_g2b = [np.ascontiguousarray(a[:3, :3]) for a in a_inv]
     t_g2b = [np.ascontiguousarray(a[:3, 3:4]) for a in a_inv]
     r_t2c = [np.ascontiguousarray(c[:3, :3]) for c in cam_H_cal]
@@ -323,10 +296,10 @@ def _opencv_methods(setup, middles, cam_H_cal) -> dict:
     for name, flag in HAND_EYE.items():
         try:
             r, t = cv2.calibrateHandEye(r_g2b, t_g2b, r_t2c, t_t2c, method=flag)
-            x_inv = _transform(_project_to_rotation(r), t.ravel())  # cam2gripper = X^-1
-            X = _inv(x_inv)
+            x_inv = se3.transform(se3.project_to_rotation(r), t.ravel())  # cam2gripper = X^-1
+            X = se3.inv(x_inv)
             zs = np.matmul(np.matmul(a_inv, x_inv), cam_H_cal)  # Z_i = A_i^-1 X^-1 C_i
-            Z = _transform(_project_to_rotation(zs[:, :3, :3].sum(axis=0)), zs[:, :3, 3].mean(axis=0))
+            Z = se3.transform(se3.project_to_rotation(zs[:, :3, :3].sum(axis=0)), zs[:, :3, 3].mean(axis=0))
             out[name] = (X, Z) if np.all(np.isfinite(X)) and np.all(np.isfinite(Z)) else None
         except cv2.error:
             out[name] = None
@@ -335,8 +308,8 @@ def _opencv_methods(setup, middles, cam_H_cal) -> dict:
     for name, flag in ROBOT_WORLD.items():
         try:
             r_b2w, t_b2w, r_g2c, t_g2c = cv2.calibrateRobotWorldHandEye(r_t2c, t_t2c, r_b2g, t_b2g, method=flag)
-            X = _transform(_project_to_rotation(r_g2c), t_g2c.ravel())
-            Z = _inv(_transform(_project_to_rotation(r_b2w), t_b2w.ravel()))
+            X = se3.transform(se3.project_to_rotation(r_g2c), t_g2c.ravel())
+            Z = se3.inv(se3.transform(se3.project_to_rotation(r_b2w), t_b2w.ravel()))
             out[name] = (X, Z) if np.all(np.isfinite(X)) and np.all(np.isfinite(Z)) else None
         except cv2.error:
             out[name] = None
@@ -379,7 +352,7 @@ def run_point(
     """All methods on one noisy data set. F1 is the Fisher information at 1 px."""
     pixels = scene.pixels + pixel_sigma * noise.pixel
     base_H_tool = noise.robot(scene.base_H_tool, trans_m, rot_rad)
-    middles = np.array([_inv(b) for b in base_H_tool]) if scene.setup == "moving" else base_H_tool
+    middles = np.array([se3.inv(b) for b in base_H_tool]) if scene.setup == "moving" else base_H_tool
     out = {"errors": {}, "failures": []}
     t0 = time.perf_counter()
     try:

@@ -58,6 +58,7 @@ from _machine import cpu_model, git_state, load_average  # noqa: E402  (bench/ i
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+import _se3 as se3  # noqa: E402  (bench/ is the script's folder)
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -82,50 +83,14 @@ QUICK = {"stereo": 30, "mixed": 20, "stereo_robot": 10}
 
 
 # ============================================================================================ small geometry
-def _transform(r, t) -> np.ndarray:
-    h = np.eye(4)
-    h[:3, :3] = r
-    h[:3, 3] = t
-    return h
-
-
-def _inv(h: np.ndarray) -> np.ndarray:
-    return _transform(h[:3, :3].T, -h[:3, :3].T @ h[:3, 3])
-
-
-def _rot(axis, angle: float) -> np.ndarray:
-    axis = np.asarray(axis, dtype=float)
-    n = np.linalg.norm(axis)
-    if n == 0.0 or angle == 0.0:
-        return np.eye(3)
-    return cv2.Rodrigues(axis / n * angle)[0]
-
-
-def _unit(rng) -> np.ndarray:
-    v = rng.normal(size=3)
-    return v / np.linalg.norm(v)
-
-
-def _log_so3(r: np.ndarray) -> np.ndarray:
-    s = 0.5 * np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
-    angle = math.atan2(np.linalg.norm(s), (np.trace(r) - 1.0) / 2.0)
-    n = np.linalg.norm(s)
-    return np.zeros(3) if n < 1e-15 else s / n * angle
-
-
-def _tangent_error(est: np.ndarray, true: np.ndarray) -> np.ndarray:
-    d = _inv(true) @ est
-    return np.r_[_log_so3(d[:3, :3]), d[:3, 3]]
-
-
 def _errors(est, true) -> tuple[float, float]:
     """(rotation error deg, translation error mm)."""
-    rot = math.degrees(np.linalg.norm(_log_so3(true[:3, :3].T @ est[:3, :3])))
+    rot = math.degrees(np.linalg.norm(se3.log_so3(true[:3, :3].T @ est[:3, :3])))
     return rot, 1000.0 * float(np.linalg.norm(est[:3, 3] - true[:3, 3]))
 
 
 def _nees(est, true, cov) -> float:
-    e = _tangent_error(est, true)
+    e = se3.tangent_error(est, true)
     return float(e @ np.linalg.solve(cov, e))
 
 
@@ -158,16 +123,18 @@ def _rig(rng):
         distance=(0.25, 0.45),
         max_tilt_deg=35.0,
     ).cam_H_cal
-    horizontal = np.r_[_unit(rng)[:2], 0.0]
-    tool_H_cam = _transform(
-        _rot([0, 0, 1], math.radians(rng.uniform(-180, 180))) @ _rot(horizontal, math.radians(rng.normal(0, 5))),
+    horizontal = np.r_[se3.unit(rng)[:2], 0.0]
+    tool_H_cam = se3.transform(
+        se3.rot([0, 0, 1], math.radians(rng.uniform(-180, 180))) @ se3.rot(horizontal, math.radians(rng.normal(0, 5))),
         [rng.uniform(-0.06, 0.06), rng.uniform(-0.06, 0.06), rng.uniform(0.04, 0.15)],
     )
-    table = _rot([0, 0, 1], math.radians(rng.uniform(-180, 180))) @ _rot([1, 0, 0], math.radians(rng.uniform(-3, 3)))
-    table = table @ _rot([0, 1, 0], math.radians(rng.uniform(-3, 3))) @ _rot([1, 0, 0], math.pi)
-    z = _transform(table, [rng.uniform(0.4, 0.7), rng.uniform(-0.3, 0.3), rng.uniform(-0.05, 0.05)])
-    x1 = _inv(tool_H_cam)
-    base_H_tool = np.array([z @ _inv(c) @ x1 for c in views])  # cam_H_cal = X tool_H_base Z
+    table = se3.rot([0, 0, 1], math.radians(rng.uniform(-180, 180))) @ se3.rot(
+        [1, 0, 0], math.radians(rng.uniform(-3, 3))
+    )
+    table = table @ se3.rot([0, 1, 0], math.radians(rng.uniform(-3, 3))) @ se3.rot([1, 0, 0], math.pi)
+    z = se3.transform(table, [rng.uniform(0.4, 0.7), rng.uniform(-0.3, 0.3), rng.uniform(-0.05, 0.05)])
+    x1 = se3.inv(tool_H_cam)
+    base_H_tool = np.array([z @ se3.inv(c) @ x1 for c in views])  # cam_H_cal = X tool_H_base Z
     return views, x1, z, base_H_tool
 
 
@@ -181,7 +148,7 @@ def _observations(rng, points, views):
     return out
 
 
-CAM2_H_CAM1 = _transform(_rot([0, 1, 0], math.radians(8.0)), [-0.06, 0.0, 0.005])
+CAM2_H_CAM1 = se3.transform(se3.rot([0, 1, 0], math.radians(8.0)), [-0.06, 0.0, 0.005])
 
 
 def _quiet(fn, *a, **kw):
@@ -211,7 +178,7 @@ def stereo_trial(trial: int, seed: int) -> dict:
     )
     joint, tj = _quiet(calibrate, problem1, pixel_sigma=PIXEL_NOISE, extensions=[second])
     ext = joint.extensions["cam2_H_tool"]
-    rel_true = x1 @ _inv(x2)
+    rel_true = x1 @ se3.inv(x2)
     row = {"seen2": len(seen2), "time_alone": t1 + t2, "time_joint": tj, "converged": joint.converged}
     for tag, est, true in (
         ("x1_joint", joint.cam_H_tool, x1),
@@ -221,25 +188,13 @@ def stereo_trial(trial: int, seed: int) -> dict:
         ("z_joint", joint.base_H_cal, z),
         ("z_alone", alone1.base_H_cal, z),
         ("rel_joint", ext["cam1_H_cam2"], rel_true),
-        ("rel_alone", alone1.cam_H_tool @ _inv(alone2.cam_H_tool), rel_true),
+        ("rel_alone", alone1.cam_H_tool @ se3.inv(alone2.cam_H_tool), rel_true),
     ):
         row[tag] = _errors(est, true)
     row["nees_rel"] = _nees(ext["cam1_H_cam2"], rel_true, ext["cam1_H_cam2_covariance"])
     row["nees_x2"] = _nees(ext["pose"], x2, ext["pose_covariance"])
     row["nees_x1"] = _nees(joint.cam_H_tool, x1, joint.covariance.tangent[6:, 6:])
     return row
-
-
-def _exp_se3(xi: np.ndarray) -> np.ndarray:
-    """SE(3) exponential of [w, v] (gtsam's order): R = Rodrigues(w), t = V(w) v."""
-    w, v = xi[:3], xi[3:]
-    theta = np.linalg.norm(w)
-    wx = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
-    if theta < 1e-12:
-        vm = np.eye(3) + 0.5 * wx
-    else:
-        vm = np.eye(3) + (1 - math.cos(theta)) / theta**2 * wx + (theta - math.sin(theta)) / theta**3 * wx @ wx
-    return _transform(_rot(w, theta) if theta > 0 else np.eye(3), vm @ v)
 
 
 def stereo_robot_trial(trial: int, seed: int) -> dict:
@@ -251,7 +206,7 @@ def stereo_robot_trial(trial: int, seed: int) -> dict:
     obs1 = _observations(rng, points, views)
     obs2 = _observations(rng, points, [CAM2_H_CAM1 @ c for c in views])
     scale = np.r_[[ROBOT_NOISE[0]] * 3, [ROBOT_NOISE[1]] * 3]
-    reported = np.array([t @ _exp_se3(scale * rng.normal(size=6)) for t in robot])
+    reported = np.array([t @ se3.exp_se3(scale * rng.normal(size=6)) for t in robot])
     seen1 = [i for i, o in enumerate(obs1) if o is not None]
     seen2 = [i for i, o in enumerate(obs2) if o is not None]
     camera = _camera()
@@ -269,7 +224,7 @@ def stereo_robot_trial(trial: int, seed: int) -> dict:
     )
     joint_exact, _ = _quiet(calibrate, problem1, pixel_sigma=PIXEL_NOISE, extensions=[exact])
     ext, ext_exact = joint.extensions["cam2_H_tool"], joint_exact.extensions["cam2_H_tool"]
-    rel_true = x1 @ _inv(x2)
+    rel_true = x1 @ se3.inv(x2)
     row = {
         "time_alone": t1 + t2,
         "time_joint": tj,
@@ -286,7 +241,7 @@ def stereo_robot_trial(trial: int, seed: int) -> dict:
         ("z_joint", joint.base_H_cal, z),
         ("z_alone", alone1.base_H_cal, z),
         ("rel_joint", ext["cam1_H_cam2"], rel_true),
-        ("rel_alone", alone1.cam_H_tool @ _inv(alone2.cam_H_tool), rel_true),
+        ("rel_alone", alone1.cam_H_tool @ se3.inv(alone2.cam_H_tool), rel_true),
         ("rel_exact", ext_exact["cam1_H_cam2"], rel_true),
     ):
         row[tag] = _errors(est, true)
@@ -298,8 +253,8 @@ def stereo_robot_trial(trial: int, seed: int) -> dict:
 def _stationary_view(rng, centre) -> np.ndarray:
     """cal_H_cam2 of a fixed camera looking at the plate from 0.4-0.6 m, tilted 10-30 deg, any roll."""
     tilt, az, roll = math.radians(rng.uniform(10, 30)), rng.uniform(0, 2 * math.pi), rng.uniform(-math.pi, math.pi)
-    rot = _rot([math.cos(az), math.sin(az), 0.0], tilt) @ _rot([0, 0, 1], roll)
-    return _transform(rot, centre + rot @ np.array([0.0, 0.0, -rng.uniform(0.4, 0.6)]))
+    rot = se3.rot([math.cos(az), math.sin(az), 0.0], tilt) @ se3.rot([0, 0, 1], roll)
+    return se3.transform(rot, centre + rot @ np.array([0.0, 0.0, -rng.uniform(0.4, 0.6)]))
 
 
 def _pnp_stacked(points, observations) -> np.ndarray:
@@ -307,23 +262,23 @@ def _pnp_stacked(points, observations) -> np.ndarray:
     pix = np.concatenate([o.pixels for o in observations])
     ok, rvec, tvec = cv2.solvePnP(obj, pix, K, np.zeros(5), flags=cv2.SOLVEPNP_ITERATIVE)
     assert ok
-    return _transform(cv2.Rodrigues(rvec)[0], tvec.ravel())
+    return se3.transform(cv2.Rodrigues(rvec)[0], tvec.ravel())
 
 
 def mixed_trial(trial: int, seed: int) -> dict:
     rng = np.random.default_rng(np.random.SeedSequence([seed, 1, trial]))
     points = halcon_plate_points()
     views, x1, z, robot = _rig(rng)
-    cam2_H_cal = _inv(_stationary_view(rng, points.mean(axis=0)))
-    x2 = cam2_H_cal @ _inv(z)  # cam2_H_base
+    cam2_H_cal = se3.inv(_stationary_view(rng, points.mean(axis=0)))
+    x2 = cam2_H_cal @ se3.inv(z)  # cam2_H_base
     obs1 = _observations(rng, points, views)
     obs2 = _observations(rng, points, [cam2_H_cal] * len(views))
     camera = _camera()
     problem1 = HandEyeProblem("moving", camera, obs1, robot)
     alone1, t1 = _quiet(calibrate, problem1, pixel_sigma=PIXEL_NOISE)
-    x2_seq = _pnp_stacked(points, [o for o in obs2 if o is not None]) @ _inv(alone1.base_H_cal)
+    x2_seq = _pnp_stacked(points, [o for o in obs2 if o is not None]) @ se3.inv(alone1.base_H_cal)
     # A start 3 deg / 10 mm off (a drawing of the cell would give about as much).
-    start = x2 @ _transform(_rot(_unit(rng), math.radians(3.0)), _unit(rng) * 0.01)
+    start = x2 @ se3.transform(se3.rot(se3.unit(rng), math.radians(3.0)), se3.unit(rng) * 0.01)
     second = AdditionalCamera("cam2_H_base", camera, obs2, start, moves_with_first=False, pixel_sigma=PIXEL_NOISE)
     joint, tj = _quiet(calibrate, problem1, pixel_sigma=PIXEL_NOISE, extensions=[second])
     ext = joint.extensions["cam2_H_base"]

@@ -59,6 +59,7 @@ from _machine import cpu_model, git_state, load_average  # noqa: E402  (bench/ i
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+import _se3 as se3  # noqa: E402  (bench/ is the script's folder)
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -81,56 +82,8 @@ DEFAULT_SEED = 8
 
 
 # ============================================================================================ small geometry
-def _transform(r, t) -> np.ndarray:
-    h = np.eye(4)
-    h[:3, :3] = r
-    h[:3, 3] = t
-    return h
-
-
-def _inv(h: np.ndarray) -> np.ndarray:
-    return _transform(h[:3, :3].T, -h[:3, :3].T @ h[:3, 3])
-
-
-def _rot(axis, angle: float) -> np.ndarray:
-    axis = np.asarray(axis, dtype=float)
-    n = np.linalg.norm(axis)
-    if n == 0.0 or angle == 0.0:
-        return np.eye(3)
-    return cv2.Rodrigues(axis / n * angle)[0]
-
-
-def _unit(rng) -> np.ndarray:
-    v = rng.normal(size=3)
-    return v / np.linalg.norm(v)
-
-
-def _log_so3(r: np.ndarray) -> np.ndarray:
-    s = 0.5 * np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
-    angle = math.atan2(np.linalg.norm(s), (np.trace(r) - 1.0) / 2.0)
-    n = np.linalg.norm(s)
-    return np.zeros(3) if n < 1e-15 else s / n * angle
-
-
-def _exp_se3(xi: np.ndarray) -> np.ndarray:
-    """SE(3) exponential of [w, v] (gtsam's order): R = Rodrigues(w), t = V(w) v."""
-    w, v = xi[:3], xi[3:]
-    theta = np.linalg.norm(w)
-    wx = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
-    if theta < 1e-12:
-        vm = np.eye(3) + 0.5 * wx
-    else:
-        vm = np.eye(3) + (1 - math.cos(theta)) / theta**2 * wx + (theta - math.sin(theta)) / theta**3 * wx @ wx
-    return _transform(_rot(w, theta) if theta > 0 else np.eye(3), vm @ v)
-
-
-def _tangent_error(est: np.ndarray, true: np.ndarray) -> np.ndarray:
-    d = _inv(true) @ est
-    return np.r_[_log_so3(d[:3, :3]), d[:3, 3]]
-
-
 def _rot_err_deg(est, true) -> float:
-    return math.degrees(np.linalg.norm(_log_so3(true[:3, :3].T @ est[:3, :3])))
+    return math.degrees(np.linalg.norm(se3.log_so3(true[:3, :3].T @ est[:3, :3])))
 
 
 def _project(k, points, cam_H_cal) -> np.ndarray:
@@ -150,7 +103,7 @@ class Scene:
         self.x, self.z = x, z
         self.camera = PinholeCamera(K=k, dist=np.zeros(5), width=width, height=height)
         # cam_H_cal = X tool_H_base Z  =>  base_H_tool = Z inv(cam_H_cal) X
-        self.base_H_tool = np.array([z @ _inv(c) @ x for c in self.views])
+        self.base_H_tool = np.array([z @ se3.inv(c) @ x for c in self.views])
         self.pixels = np.array([_project(k, self.points, c) for c in self.views])
 
     def problem(self, pixel_noise, robot_noise, normals) -> HandEyeProblem:
@@ -158,7 +111,7 @@ class Scene:
         pix, xi = normals
         obs = [Observation(self.points, self.pixels[i] + pixel_noise * pix[i]) for i in range(len(self.views))]
         scale = np.r_[[math.radians(robot_noise[1])] * 3, [robot_noise[0] / 1000.0] * 3]
-        robot = np.array([t @ _exp_se3(scale * e) for t, e in zip(self.base_H_tool, xi)])
+        robot = np.array([t @ se3.exp_se3(scale * e) for t, e in zip(self.base_H_tool, xi)])
         return HandEyeProblem("moving", self.camera, obs, robot)
 
 
@@ -166,21 +119,23 @@ def _look_at_from_above(pos, target) -> np.ndarray:
     r0 = np.diag([1.0, -1.0, -1.0])  # optical axis straight down
     d = (target - pos) / np.linalg.norm(target - pos)
     axis = np.cross(r0[:, 2], d)
-    return _rot(axis, math.atan2(np.linalg.norm(axis), r0[:, 2] @ d)) @ r0
+    return se3.rot(axis, math.atan2(np.linalg.norm(axis), r0[:, 2] @ d)) @ r0
 
 
 def koide_scene(rng) -> Scene:
     k = np.array([[300.0, 0.0, 320.0], [0.0, 300.0, 240.0], [0.0, 0.0, 1.0]])
     points = np.array([[(i - 3) * 0.1, (j - 2) * 0.1, 0.0] for j in range(5) for i in range(7)])
     target = np.array([1.0, 0.0, 0.0])
-    base_H_cal = _transform(np.eye(3), target)
+    base_H_cal = se3.transform(np.eye(3), target)
     views = []
     for z in (0.75, 1.0):
         for y in (-0.5, 0.0, 0.5):
             for x in (0.5, 1.0, 1.5):
                 pos = np.array([x, y, z])
-                views.append(_inv(_transform(_look_at_from_above(pos, target), pos)) @ base_H_cal)
-    cam_H_tool = _transform(_rot(_unit(rng), math.radians(rng.normal(0.0, 90.0))), _unit(rng) * rng.normal(0.0, 0.3))
+                views.append(se3.inv(se3.transform(_look_at_from_above(pos, target), pos)) @ base_H_cal)
+    cam_H_tool = se3.transform(
+        se3.rot(se3.unit(rng), math.radians(rng.normal(0.0, 90.0))), se3.unit(rng) * rng.normal(0.0, 0.3)
+    )
     return Scene(k, 640, 480, points, views, cam_H_tool, base_H_cal)
 
 
@@ -198,15 +153,17 @@ def industrial_scene(rng) -> Scene:
         distance=(0.25, 0.45),
         max_tilt_deg=35.0,
     ).cam_H_cal
-    horizontal = np.r_[_unit(rng)[:2], 0.0]
-    tool_H_cam = _transform(
-        _rot([0, 0, 1], math.radians(rng.uniform(-180, 180))) @ _rot(horizontal, math.radians(rng.normal(0, 5))),
+    horizontal = np.r_[se3.unit(rng)[:2], 0.0]
+    tool_H_cam = se3.transform(
+        se3.rot([0, 0, 1], math.radians(rng.uniform(-180, 180))) @ se3.rot(horizontal, math.radians(rng.normal(0, 5))),
         [rng.uniform(-0.06, 0.06), rng.uniform(-0.06, 0.06), rng.uniform(0.04, 0.15)],
     )
-    table = _rot([0, 0, 1], math.radians(rng.uniform(-180, 180))) @ _rot([1, 0, 0], math.radians(rng.uniform(-3, 3)))
-    table = table @ _rot([0, 1, 0], math.radians(rng.uniform(-3, 3))) @ _rot([1, 0, 0], math.pi)
-    base_H_cal = _transform(table, [rng.uniform(0.4, 0.7), rng.uniform(-0.3, 0.3), rng.uniform(-0.05, 0.05)])
-    return Scene(k, 1280, 1024, halcon_plate_points(), views, _inv(tool_H_cam), base_H_cal)
+    table = se3.rot([0, 0, 1], math.radians(rng.uniform(-180, 180))) @ se3.rot(
+        [1, 0, 0], math.radians(rng.uniform(-3, 3))
+    )
+    table = table @ se3.rot([0, 1, 0], math.radians(rng.uniform(-3, 3))) @ se3.rot([1, 0, 0], math.pi)
+    base_H_cal = se3.transform(table, [rng.uniform(0.4, 0.7), rng.uniform(-0.3, 0.3), rng.uniform(-0.05, 0.05)])
+    return Scene(k, 1280, 1024, halcon_plate_points(), views, se3.inv(tool_H_cam), base_H_cal)
 
 
 SCENES = {"koide": koide_scene, "industrial": industrial_scene}
@@ -229,7 +186,7 @@ def _run_model(model, problem, robot_noise):
 
 def _measure(scene: Scene, result, seconds) -> dict:
     x, z = result.poses["cam_H_tool"], result.poses["base_H_cal"]
-    e = np.r_[_tangent_error(z, scene.z), _tangent_error(x, scene.x)]
+    e = np.r_[se3.tangent_error(z, scene.z), se3.tangent_error(x, scene.x)]
     cov = result.covariance.tangent
     out = {
         "x_rot": _rot_err_deg(x, scene.x),
