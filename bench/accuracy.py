@@ -470,14 +470,14 @@ def self_check(seed: int) -> list[str]:
             start = {names[0]: scene.X, names[1]: scene.Z}
             try:
                 _, _, res = _graphcal(scene, scene.pixels, scene.base_H_tool, 1.0, start=start)
-                rel = f"{float(np.abs(res.solution.information - F).max() / np.abs(F).max()):.1e}"
+                rel = f"{float(np.abs(res.information - F).max() / np.abs(F).max()):.1e}"
             except Exception as exc:  # noqa: BLE001
                 # Exactly noise-free marks can trip OpenCV's IPPE (see the notes); 1e-3 px of noise moves the
                 # estimate, and so the information, by ~1e-6 only.
                 jitter = 1e-3 * np.random.default_rng(1).normal(size=scene.pixels.shape)
                 _, _, res = _graphcal(scene, scene.pixels + jitter, scene.base_H_tool, 1.0, start=start)
                 rel = (
-                    f"{float(np.abs(res.solution.information - F).max() / np.abs(F).max()):.1e} (with 1e-3 px of "
+                    f"{float(np.abs(res.information - F).max() / np.abs(F).max()):.1e} (with 1e-3 px of "
                     f"noise: on the exact marks calibrate started at the truth raised {type(exc).__name__}: {exc})"
                 )
             bad = [m for m, (a, b) in worst.items() if a > 1e-6 or b > 1e-3]

@@ -66,7 +66,7 @@ sys.path.insert(0, str(_HERE.parent))
 
 import graphcal  # noqa: E402
 from graphcal import HandEyeProblem, Observation, PinholeCamera, calibrate  # noqa: E402
-from graphcal.multi_camera import AdditionalCamera  # noqa: E402
+from graphcal.extensions import AdditionalCamera  # noqa: E402
 from graphcal.synthetic import halcon_plate_points, make_scene  # noqa: E402
 
 cv2.setNumThreads(1)

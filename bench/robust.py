@@ -378,7 +378,7 @@ ROBOT_NOISE = ((0.0, 0.0), (0.01, 0.05), (0.02, 0.1), (0.05, 0.2), (0.1, 0.5))
 
 def scara_with_robot_noise(seeds: int) -> list[str]:
     """The moving-camera SCARA scene with realistic robot-pose noise (the marks stay those of the exact poses)."""
-    from graphcal.observability import SINGLE_AXIS_SPREAD_DEG, analyse_motion
+    from graphcal.engine.observability import SINGLE_AXIS_SPREAD_DEG, analyse_motion
 
     out = [
         "\n### SCARA-like motion with robot-pose noise (moving camera, 15 poses, 0.2 px; not a target of the issue)\n",

@@ -9,7 +9,7 @@ Scenes and start values are those of bench/speed.py (``speed.Case``: ``make_scen
 camera, 0.2 px noise, scene seed 3; start = truth perturbed by 5 deg / 20 mm on X and Z, seed 12345), on the 7 x 7
 and the 10 x 10 HALCON plate at 12.5 mm. Per size (images x points):
 
-* graphcal optimiser: ``solve_chain(..., handle_degeneracy=False)`` (``Case.graphcal``);
+* graphcal optimiser: the engine's solve of the marks with ``handle_degeneracy=False`` (``Case.graphcal``);
 * graphcal start values: ``plate_poses_from_marks`` (PnP per image, IPPE + LM refinement on undistorted marks) +
   ``closed_form_start`` (``Case.start_values``);
 * scipy baseline: bench/scipy_baseline.py, MINPACK LM with analytic Jacobians (``Case.scipy``);
@@ -509,7 +509,7 @@ def append_docs(tt, mt, exps, fits, rows, machine_line, load0, load1, seeds, run
 ## Scaling (issue 4)
 
 Time, start-value time and peak memory from 20 to 2000 images, on the 7 x 7 (49 points) and the 10 x 10 (100
-points) HALCON plate at 12.5 mm: graphcal's optimiser (`solve_chain(..., handle_degeneracy=False)`), its start
+points) HALCON plate at 12.5 mm: graphcal's optimiser (the engine's solve, `handle_degeneracy=False`), its start
 values (PnP + closed form), the scipy baseline (bench/scipy_baseline.py) and OpenCV (`solvePnP` timed on its own,
 then `calibrateHandEye` TSAI/PARK/HORAUD/ANDREFF/DANIILIDIS and `calibrateRobotWorldHandEye` SHAH/LI, the OpenCV
 call only). Scenes and start values as bench/speed.py ({seeds}). {runs.capitalize()}.

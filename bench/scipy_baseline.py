@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
-from graphcal.factors import INVALID_RESIDUAL
+from graphcal.engine.chain_batch import INVALID_RESIDUAL
 
 __all__ = ["so3_exp", "so3_right_jacobian", "ChainLeastSquares", "BaselineResult", "jacobian_check"]
 

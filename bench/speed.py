@@ -11,11 +11,11 @@ For each size (images x points) one synthetic scene (``graphcal.synthetic.make_s
 0.2 px noise, moving camera) is solved from the same start values (the truth perturbed by 5 deg and 20 mm on X
 and on Z, fixed seed) by
 
-* graphcal: ``graphcal.solve.solve_chain`` with both poses free, ``StopRule()`` and ``handle_degeneracy=False``
-  (the whole optimiser: building the batch and the graph, the LM iterations with their per-iteration error measures, and
-  the information matrix at the end; no start values, no degeneracy analysis, no report). solve_chain as
-  ``calibrate`` calls it, with its degeneracy checks (motion analysis + observability test), is timed separately
-  in its own column;
+* graphcal: ``graphcal.engine.solve`` of the marks (a ``MarksTerm``) with both poses free, ``StopRule()`` and
+  ``handle_degeneracy=False`` (the whole optimiser: building the batch and the graph, the LM iterations with their
+  per-iteration error measures, and the information matrix at the end; no start values, no degeneracy analysis, no
+  report). The solve as ``calibrate`` calls it, with its degeneracy checks (motion analysis + observability test),
+  is timed separately in its own column;
 * the baseline: ``bench/scipy_baseline.py``, ``scipy.optimize.least_squares(method='lm')`` on the same residuals
   with the analytic Jacobian (its set-up included in its time).
 
@@ -31,7 +31,6 @@ from __future__ import annotations
 import argparse
 import cProfile
 import importlib.metadata
-import inspect
 import io
 import math
 import os
@@ -78,15 +77,11 @@ sys.path.insert(0, str(_HERE))
 import gtsam  # noqa: E402
 from scipy_baseline import ChainLeastSquares, jacobian_check, so3_exp  # noqa: E402
 
-from graphcal.factors import ChainBatch, image_factors  # noqa: E402
+from graphcal.engine import X_KEY, Z_KEY, EngineChoice, MarksTerm, PoseUnknown, SolveInput, StopRule, solve  # noqa: E402
+from graphcal.engine.chain_batch import ChainBatch, image_factors  # noqa: E402
 from graphcal.initialize import closed_form_start, plate_poses_from_marks  # noqa: E402
 from graphcal.pose import PoseType, to_pose3  # noqa: E402
-from graphcal.solve import X_KEY, Z_KEY, StopRule, solve_chain  # noqa: E402
 from graphcal.synthetic import default_camera, halcon_plate_points, make_scene  # noqa: E402
-from graphcal.unknowns import PoseUnknown  # noqa: E402
-
-# solve_chain(handle_degeneracy=...) exists from commit b6655ad on: its motion analysis is timed separately.
-_HAS_DEGENERACY_SWITCH = "handle_degeneracy" in inspect.signature(solve_chain).parameters
 
 # (images, plate rows, plate cols)
 SIZES = ((20, 7, 7), (200, 7, 7), (1000, 10, 10))
@@ -107,7 +102,7 @@ GRAPHCAL_STOP = StopRule()
 SCIPY_TOL = 1e-8
 SCIPY_X_SCALE = 1.0
 
-# Repeats per size (images -> repeats) for each mode: interleaved solves, and solve_chain with its degeneracy
+# Repeats per size (images -> repeats) for each mode: interleaved solves, and the solve with its degeneracy
 # checks (from b6655ad to before 9e75bed their motion analysis was quadratic in the images: ~15 s at 1000).
 REPEATS = {
     "quick": {20: 21, 200: 9, 1000: 7},
@@ -219,21 +214,12 @@ class Case:
         self.z0 = perturb(self.scene.truth["base_H_cal"], rng)
         self.pose_type = PoseType.from_code(0)
 
-    def graphcal(self, checks: bool = False):
-        """solve_chain; ``checks=False`` skips its degeneracy analysis (not part of the optimiser) if it has one."""
+    def graphcal(self, checks: bool = False, stop: StopRule = GRAPHCAL_STOP):
+        """The engine's solve of the marks; ``checks=False`` skips its degeneracy analysis (not the optimiser's)."""
         x = PoseUnknown("cam_H_tool", self.x0, self.pose_type)
         z = PoseUnknown("base_H_cal", self.z0, self.pose_type)
-        extra = {} if checks or not _HAS_DEGENERACY_SWITCH else {"handle_degeneracy": False}
-        return solve_chain(
-            self.camera,
-            self.middles,
-            self.points,
-            self.pixels,
-            x,
-            z,
-            stop=GRAPHCAL_STOP,
-            **extra,
-        )
+        marks = MarksTerm(self.camera, self.middles, self.points, self.pixels)
+        return solve(SolveInput((x, z), [marks], stop, EngineChoice(handle_degeneracy=checks)))
 
     def graphcal_with_checks(self):
         return self.graphcal(checks=True)
@@ -277,19 +263,7 @@ def variant_solvers(case: Case) -> dict:
     """--variants: settings NOT used in the table, timed in the same interleaved loop for comparison."""
 
     def graphcal_loose():
-        x = PoseUnknown("cam_H_tool", case.x0, case.pose_type)
-        z = PoseUnknown("base_H_cal", case.z0, case.pose_type)
-        extra = {"handle_degeneracy": False} if _HAS_DEGENERACY_SWITCH else {}
-        return solve_chain(
-            case.camera,
-            case.middles,
-            case.points,
-            case.pixels,
-            x,
-            z,
-            stop=StopRule("converge", 100, relative_tolerance=1e-6),
-            **extra,
-        )
+        return case.graphcal(stop=StopRule("converge", 100, relative_tolerance=1e-6))
 
     def scipy_jac_scale():
         return case.baseline_problem().solve(ftol=SCIPY_TOL, xtol=SCIPY_TOL, gtol=SCIPY_TOL, x_scale="jac")
@@ -333,18 +307,16 @@ def run_case(case: Case, repeats: int, check_repeats: int, log, variants: bool =
     diff = max(np.max(np.abs(g.x_matrix - s.x_matrix)), np.max(np.abs(g.z_matrix - s.z_matrix)))
     cost_g = _cost_at(case, g.x_matrix, g.z_matrix)
     cost_s = _cost_at(case, s.x_matrix, s.z_matrix)
-    # solve_chain as calibrate calls it (with its degeneracy checks, if it has them): fewer repeats.
+    # The solve as calibrate calls it (with its degeneracy checks): fewer repeats.
     t_checks = []
-    if _HAS_DEGENERACY_SWITCH:
-        for _ in range(check_repeats):
-            dt, g_checked = timed(case.graphcal_with_checks)
-            t_checks.append(dt)
-        same = max(np.max(np.abs(g_checked.x_matrix - g.x_matrix)), np.max(np.abs(g_checked.z_matrix - g.z_matrix)))
-        log(
-            f"  {case.label}: solve_chain with its default degeneracy checks {1e3 * statistics.median(t_checks):.1f} "
-            "ms "
-            f"({len(t_checks)} run(s)); same solution as without them to {same:.1e}"
-        )
+    for _ in range(check_repeats):
+        dt, g_checked = timed(case.graphcal_with_checks)
+        t_checks.append(dt)
+    same = max(np.max(np.abs(g_checked.x_matrix - g.x_matrix)), np.max(np.abs(g_checked.z_matrix - g.z_matrix)))
+    log(
+        f"  {case.label}: solve with its default degeneracy checks {1e3 * statistics.median(t_checks):.1f} ms "
+        f"({len(t_checks)} run(s)); same solution as without them to {same:.1e}"
+    )
     # Start values: PnP + closed form.
     t_start = []
     for _ in range(max(1, min(repeats, 5))):
@@ -412,12 +384,12 @@ def check_baseline_jacobian(log) -> float:
 
 
 def breakdown(case: Case, runs: int = 3) -> dict:
-    """Wall-clock split of solve_chain by instrumenting graphcal's functions in this process (files untouched).
+    """Wall-clock split of the engine's solve by instrumenting graphcal's functions in this process (files untouched).
 
     Returns ms per solve (mean over ``runs``) and counts per solve. Instrumentation adds ~1 us per factor call.
     """
-    import graphcal.factors as gfactors
-    import graphcal.solve as gsolve
+    import graphcal.engine.chain_batch as gfactors
+    import graphcal.engine.solve as gsolve
 
     acc: dict = {}
     inside = [False]
@@ -432,18 +404,15 @@ def breakdown(case: Case, runs: int = 3) -> dict:
         (gsolve, "_make_optimizer"): gsolve._make_optimizer,
     }
     # Plain timers: (owner, attribute, label); skipped when the solver no longer has that attribute.
-    terms = getattr(gsolve, "_Terms", None)  # the solver's term container (from commit 5cddd13 on)
     info_label = "information matrix + Newton decrement (incl. its batch evaluation)"
     plain = [
         (gfactors.ChainBatch, "__init__", "ChainBatch construction"),
         (gfactors.ChainBatch, "line_of_sight_distances", "line-of-sight distances (measure, per iteration)"),
         (gsolve, "_information_and_decrement", info_label),
-        (terms, "information_and_decrement", info_label),
-        (terms, "factors", "graph factors construction"),
-        (gsolve, "_check_start", "start check (incl. its batch evaluation)"),
-        (getattr(gsolve, "BatchOptimizer", None), "iterate", "batch LM iterate() (incl. batch evaluations)"),
-        (getattr(gsolve, "BatchOptimizer", None), "_retract", "batch LM steps applied (gtsam retract)"),
-        (terms, "normal_equations", "normal equations (incl. batch evaluations)"),
+        (MarksTerm, "factors", "graph factors construction"),
+        (MarksTerm, "check_start", "start check (incl. its batch evaluation)"),
+        (gsolve.BatchOptimizer, "iterate", "batch LM iterate() (incl. batch evaluations)"),
+        (MarksTerm, "normal_equations", "normal equations (incl. batch evaluations)"),
         (gsolve, "hold_unobservable", "hold_unobservable (motion analysis)"),
         (gsolve, "check_observable", "check_observable"),
     ]
@@ -512,7 +481,7 @@ def breakdown(case: Case, runs: int = 3) -> dict:
         t0 = time.perf_counter()
         for _ in range(runs):
             case.graphcal()
-        acc["solve_chain total (instrumented)"] = (time.perf_counter() - t0, runs)
+        acc["solve total (instrumented)"] = (time.perf_counter() - t0, runs)
     finally:
         for (owner, name), fn in saved.items():
             setattr(owner, name, fn)
@@ -524,7 +493,7 @@ def profile_solve(log, top: int = 25) -> None:
     case.graphcal()  # warm-up
     dts = [timed(case.graphcal)[0] for _ in range(3)]
     log(
-        f"\nProfile of solve_chain at {case.label}: unprofiled wall time {1e3 * statistics.median(dts):.0f} ms "
+        f"\nProfile of the engine's solve at {case.label}: unprofiled wall time {1e3 * statistics.median(dts):.0f} ms "
         "(median of 3)"
     )
     parts = breakdown(case)

@@ -11,8 +11,8 @@ Two setups, named by what moves:
 
 Both are the same chain ``C_i = X @ A_i @ Z`` with a left unknown ``X`` (the camera's pose), a known middle
 ``A_i`` that changes per image, and a right unknown ``Z`` (the plate's pose). The robot poses are always given
-here as ``base_H_tool`` (what controllers report); :attr:`HandEyeProblem.chain_middles` inverts them where the
-moving-camera chain needs ``tool_H_base``.
+here as ``base_H_tool`` (what controllers report). :class:`RobotChain` turns them into the middles, once: it is the
+only code that knows that a moving camera's chain holds the robot pose inverted.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from graphcal.camera import CameraModel
 from graphcal.errors import InputError
 from graphcal.pose import as_transform, as_transforms, invert
 
-__all__ = ["Observation", "PoseObservation", "HandEyeProblem", "SETUPS", "unknown_names"]
+__all__ = ["Observation", "PoseObservation", "HandEyeProblem", "RobotChain", "SETUPS", "unknown_names"]
 
 SETUPS = ("moving", "stationary")
 
@@ -39,6 +39,85 @@ def unknown_names(setup: str) -> tuple[str, str]:
     if setup not in _UNKNOWN_NAMES:
         raise InputError("setup", f"must be 'moving' or 'stationary', got {setup!r}")
     return _UNKNOWN_NAMES[setup]
+
+
+@dataclass(frozen=True)
+class RobotChain:
+    """The known part of the chain ``cam_H_cal_i = X @ A_i @ Z``: the robot poses and the middles they give.
+
+    Parameters
+    ----------
+    setup : {'moving', 'stationary'}
+    base_H_tool : (M, 4, 4) float
+        The robot poses as the controller reports them (tool in the base frame), the problem's length unit.
+
+    Attributes
+    ----------
+    middles : (M, 4, 4) float
+        ``A_i``: ``tool_H_base_i`` (the robot pose inverted) for a moving camera, ``base_H_tool_i`` for a
+        stationary one. Read-only.
+    """
+
+    setup: str
+    base_H_tool: np.ndarray
+    middles: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        unknown_names(self.setup)
+        robot = as_transforms(self.base_H_tool, "base_H_tool")
+        robot.flags.writeable = False
+        middles = np.array([invert(h) for h in robot]).reshape(-1, 4, 4) if self.moving else robot.copy()
+        middles.flags.writeable = False
+        object.__setattr__(self, "base_H_tool", robot)
+        object.__setattr__(self, "middles", middles)
+
+    @property
+    def moving(self) -> bool:
+        """True for a moving camera (eye-in-hand): the middles are the robot poses inverted."""
+        return self.setup == "moving"
+
+    def __len__(self) -> int:
+        return len(self.base_H_tool)
+
+    def subset(self, images: Sequence[int]) -> RobotChain:
+        """The chain of the listed images (indices, in that order)."""
+        return RobotChain(self.setup, self.base_H_tool[list(images)])
+
+    def middle_parts(self, base_H_tool: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rotations (K, 3, 3) and translations (K, 3) of the middles of other robot poses (K, 4, 4), vectorised.
+
+        For robot-pose variables, which change at every evaluation (noisy robot poses).
+        """
+        if self.moving:  # A = inv(T): [R^T, -R^T t]
+            rot = np.ascontiguousarray(base_H_tool[:, :3, :3].transpose(0, 2, 1))
+            return rot, -np.einsum("mij,mj->mi", rot, base_H_tool[:, :3, 3])
+        return np.ascontiguousarray(base_H_tool[:, :3, :3]), np.ascontiguousarray(base_H_tool[:, :3, 3])
+
+    def robot_tangent_map(self, plate_pose: np.ndarray, base_H_tool: np.ndarray) -> np.ndarray:
+        """(K, 6, 6) ``d xi_C / d eps``: how a robot pose moved to ``T Exp(eps)`` moves ``C = X A Z``.
+
+        ``xi_C`` is the right-perturbation tangent of ``C`` ([rot, trans], gtsam's order), ``plate_pose`` is Z
+        (4, 4) and ``base_H_tool`` the robot poses T (K, 4, 4). Moving camera, ``A = inv(T)``:
+        ``-Ad(inv(Z) T)``; stationary, ``A = T``: ``Ad(inv(Z))`` for every image.
+        """
+        z_inv = invert(plate_pose)
+        if self.moving:
+            return -adjoints(z_inv @ base_H_tool)
+        return np.broadcast_to(adjoints(z_inv[None]), (len(base_H_tool), 6, 6))
+
+
+def adjoints(h: np.ndarray) -> np.ndarray:
+    """(M, 6, 6) gtsam adjoints ([rot, trans] order) of (M, 4, 4) rigid transforms: [[R, 0], [[t]x R, R]]."""
+    r, t = h[:, :3, :3], h[:, :3, 3]
+    skew = np.zeros(t.shape[:-1] + (3, 3))
+    skew[..., 0, 1], skew[..., 0, 2] = -t[..., 2], t[..., 1]
+    skew[..., 1, 0], skew[..., 1, 2] = t[..., 2], -t[..., 0]
+    skew[..., 2, 0], skew[..., 2, 1] = -t[..., 1], t[..., 0]
+    ad = np.zeros((len(h), 6, 6))
+    ad[:, :3, :3] = r
+    ad[:, 3:, 3:] = r
+    ad[:, 3:, :3] = np.matmul(skew, r)
+    return ad
 
 
 @dataclass(frozen=True)
@@ -110,13 +189,17 @@ class HandEyeProblem:
     base_H_tool : (M, 4, 4) float or sequence of gtsam.Pose3
         The robot's tool pose in the base frame for each image, as the controller reports it, translation in the
         problem's length unit (metres). Use :mod:`graphcal.robot` to build them from controller formats.
+    image_names : sequence of str, optional
+        How the user knows each image (a file name), one per observation; results and reports name images by
+        them. Default: none (images are named by their index).
     """
 
     setup: str
     camera: CameraModel
     observations: tuple[Observation, ...]
     base_H_tool: np.ndarray
-    _middles: np.ndarray = field(init=False, repr=False, compare=False)
+    image_names: tuple[str, ...] | None = None
+    chain: RobotChain = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         unknown_names(self.setup)
@@ -131,15 +214,13 @@ class HandEyeProblem:
             raise InputError("camera", f"must be a graphcal.camera.CameraModel, got {type(self.camera).__name__}")
         if len(observations) < 3:
             raise InputError("observations", f"a hand-eye calibration needs at least 3 images, got {len(observations)}")
-        robot = as_transforms(self.base_H_tool, "base_H_tool")
-        if len(robot) != len(observations):
-            raise InputError("base_H_tool", f"has {len(robot)} poses but there are {len(observations)} observations")
-        robot.flags.writeable = False
-        middles = np.array([invert(h) for h in robot]) if self.setup == "moving" else robot.copy()
-        middles.flags.writeable = False
+        chain = RobotChain(self.setup, self.base_H_tool)
+        if len(chain) != len(observations):
+            raise InputError("base_H_tool", f"has {len(chain)} poses but there are {len(observations)} observations")
         object.__setattr__(self, "observations", observations)
-        object.__setattr__(self, "base_H_tool", robot)
-        object.__setattr__(self, "_middles", middles)
+        object.__setattr__(self, "base_H_tool", chain.base_H_tool)
+        object.__setattr__(self, "chain", chain)
+        object.__setattr__(self, "image_names", _image_names(self.image_names, len(observations)))
 
     @property
     def num_images(self) -> int:
@@ -163,11 +244,15 @@ class HandEyeProblem:
 
     @property
     def chain_middles(self) -> np.ndarray:
-        """(M, 4, 4) known middles ``A_i`` of the chain ``cam_H_cal_i = X @ A_i @ Z``.
+        """(M, 4, 4) known middles ``A_i`` of the chain ``cam_H_cal_i = X @ A_i @ Z`` (:attr:`RobotChain.middles`).
 
         ``tool_H_base_i`` for a moving camera, ``base_H_tool_i`` for a stationary one.
         """
-        return self._middles
+        return self.chain.middles
+
+    def image_name(self, index: int) -> str:
+        """How the user knows image ``index``: its name, or ``'image <index>'`` when the problem has none."""
+        return self.image_names[index] if self.image_names is not None else f"image {index}"
 
     def subset(self, images: Sequence[int]) -> HandEyeProblem:
         """The same problem with only the images whose indices are listed (in that order)."""
@@ -175,7 +260,23 @@ class HandEyeProblem:
         for i in idx:
             if not 0 <= i < self.num_images:
                 raise InputError("images", f"index {i} is outside 0..{self.num_images - 1}")
-        return HandEyeProblem(self.setup, self.camera, [self.observations[i] for i in idx], self.base_H_tool[idx])
+        names = None if self.image_names is None else [self.image_names[i] for i in idx]
+        return HandEyeProblem(
+            self.setup, self.camera, [self.observations[i] for i in idx], self.base_H_tool[idx], image_names=names
+        )
+
+
+def _image_names(names, count: int) -> tuple[str, ...] | None:
+    if names is None:
+        return None
+    if isinstance(names, str):
+        raise InputError("image_names", f"must be a sequence of {count} names, got the string {names!r:.60}")
+    names = tuple(names)
+    if len(names) != count:
+        raise InputError("image_names", f"must hold one name per observation ({count}), got {len(names)}")
+    if not all(isinstance(n, str) for n in names):
+        raise InputError("image_names", "must be strings")
+    return names
 
 
 def _finite_array(value, name: str, shape: tuple) -> np.ndarray:

@@ -13,9 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from graphcal.engine.unknowns import PARAMETER_NAMES
 from graphcal.errors import InputError
 from graphcal.pose import rotation_angle
-from graphcal.unknowns import PARAMETER_NAMES
 
 __all__ = ["Covariance", "joint_covariance", "pose_chain_errors", "PoseChainErrors", "image_summary"]
 
@@ -99,19 +99,23 @@ class Covariance:
         return [float(v) for v in self.parameters.ravel()]
 
 
-def joint_covariance(solution, pixel_sigma: float | None, robust_sigma: float | None = None) -> Covariance:
-    """The :class:`Covariance` of a :class:`graphcal.solve.ChainSolution`.
+def joint_covariance(
+    solution, pixel_sigma: float | None, robust_sigma: float | None = None, nominal_sigma: float = 1.0
+) -> Covariance:
+    """The :class:`Covariance` of a :class:`graphcal.engine.Solution`.
 
     Parameters
     ----------
-    solution : ChainSolution
-        Its batch holds the two unknowns; its information matrix is over the free variables (X first, then Z).
+    solution : Solution
+        Holds the two unknowns; its information matrix is over the free variables (X first, then Z).
     pixel_sigma : float or None
         The declared pixel noise the solution's residuals were divided by, or None for the a-posteriori factor
         (the solution was then computed with a nominal sigma of 1 px).
     robust_sigma : float, optional
         With robust estimation and no declared sigma: the robust scale estimate (pixels), used instead of the
         weighted residuals' variance factor, which the down-weighted outliers inflate.
+    nominal_sigma : float
+        The pixel sigma the marks' residuals were divided by in the solve (the declared one, or 1 px).
     """
     x, z = solution.unknowns
     dims = [u.dim if u.kind != "constant" else 0 for u in (x, z)]
@@ -125,7 +129,7 @@ def joint_covariance(solution, pixel_sigma: float | None, robust_sigma: float | 
     if dof <= 0:
         raise InputError("observations", f"{solution.num_residuals} residuals cannot determine {n} parameters")
     variance_factor = solution.cost / dof
-    nominal = solution.batch.sigma if solution.batch is not None else 1.0
+    nominal = nominal_sigma
     if pixel_sigma is None and robust_sigma is not None:
         factor = (robust_sigma / nominal) ** 2
         scale, sigma = "a-posteriori", float(robust_sigma)

@@ -21,9 +21,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from graphcal.diagnostics import Diagnostic
 from graphcal.errors import InputError
 
-__all__ = ["LOSSES", "robust_weights", "robust_scale", "OUTLIER_THRESHOLD", "ImageFlag", "flag_points", "flag_images"]
+__all__ = [
+    "LOSSES",
+    "robust_weights",
+    "robust_scale",
+    "OUTLIER_THRESHOLD",
+    "ImageFlag",
+    "flag_points",
+    "flag_images",
+    "outlier_diagnostics",
+]
 
 # Default tuning constants (in sigmas of the 2-D residual norm).
 LOSSES = {"huber": 1.345, "cauchy": 2.3849}
@@ -88,3 +98,79 @@ def flag_images(norms_per_image, sigma: float, robust: bool = True) -> list[Imag
         if fraction > IMAGE_OUTLIER_FRACTION and (robust or rms[i] > 3.0 * median):
             flags.append(ImageFlag(i, float(rms[i]), fraction))
     return flags
+
+
+def outlier_diagnostics(
+    norms_per_image, outliers_per_image, image_flags, images, sigma: float, robust: bool
+) -> list[Diagnostic]:
+    """What the outlier flags say, as diagnostics.
+
+    Parameters
+    ----------
+    norms_per_image : sequence of (N_i,) float
+        Residual norms (pixels) of the marks of each image with marks.
+    outliers_per_image : sequence of int arrays
+        Per image (same order), the flagged marks (:func:`flag_points`).
+    image_flags : sequence of ImageFlag
+        The images that do not fit (:func:`flag_images`), ``image`` being the problem's index.
+    images : sequence of int
+        The problem's index of each image in ``norms_per_image``.
+    sigma : float
+        The pixel scale the flags used (declared or robust), pixels.
+    robust : bool
+        Whether the marks were down-weighted (robust estimation).
+
+    Returns
+    -------
+    list of Diagnostic
+        'model-misfit' when most marks are outliers (a model that does not fit, not outliers), else
+        'outlier-marks' when clearly more marks are flagged than clean data give; then 'outlier-image' per image.
+    """
+    out = []
+    n_out = sum(len(p) for p in outliers_per_image)
+    total = sum(len(n) for n in norms_per_image)
+    # 1 clean mark in 1000 exceeds the threshold: warn only when clearly more do (no crying wolf on good data).
+    expected = 1e-3 * total
+    if n_out > 0.3 * total:
+        rms = math.sqrt(float(np.mean(np.concatenate(list(norms_per_image)) ** 2)))
+        out.append(
+            Diagnostic(
+                "model-misfit",
+                "warning",
+                "The reprojection RMS ({rms:.3g} px) is {ratio:.3g} times what a pixel sigma of {sigma:.3g} px "
+                "explains, in most images: not a few outliers but a model that does not fit the data (inaccurate "
+                "robot poses: try {option[robot_noise]}; wrong intrinsics; a wrong setup or pose direction), or "
+                "gross outliers that pull the whole fit (try {option[robust]}).",
+                parameters={"rms": rms, "ratio": rms / (math.sqrt(2) * sigma), "sigma": sigma},
+            )
+        )
+    elif n_out > expected + 4.0 * math.sqrt(expected) + 2.0:
+        counts = [(images[i], len(p)) for i, p in enumerate(outliers_per_image) if len(p)]
+        where = ", ".join(f"{{image[{k}]}}: {c}" for k, (_, c) in enumerate(counts))
+        verb = "down-weighted" if robust else "left in the fit (use {option[robust]} to down-weight them)"
+        out.append(
+            Diagnostic(
+                "outlier-marks",
+                "warning",
+                "{count} marks have residuals above 3.7 sigma ({sigma:.3g} px) and were "
+                + verb
+                + "; per image: "
+                + where
+                + ".",
+                images=tuple(i for i, _ in counts),
+                parameters={"count": n_out, "sigma": sigma, "per_image": [c for _, c in counts]},
+            )
+        )
+    for flag in image_flags:
+        out.append(
+            Diagnostic(
+                "outlier-image",
+                "warning",
+                "Image {image[0]} does not fit the others: RMS {rms:.3g} px, {percent:.0f} % outlier marks (a robot "
+                "pose paired with the wrong image, or a mis-detected plate?); {option[drop_outlier_images]} leaves "
+                "it out.",
+                images=(flag.image,),
+                parameters={"rms": flag.rms_px, "percent": 100 * flag.outlier_fraction},
+            )
+        )
+    return out

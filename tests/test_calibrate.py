@@ -42,7 +42,7 @@ def test_noisy_data_within_four_sigma(setup):
     scene = make_scene(setup, num_images=15, pixel_noise=sigma, seed=11)
     result = calibrate(scene.problem, start=_start(scene), pixel_sigma=sigma)
     # The information matrix of the whitened residuals, inverted, is the covariance in the tangent space.
-    cov = np.linalg.inv(result.solution.information)
+    cov = np.linalg.inv(result.information)
     x_name, z_name = scene.problem.unknown_names
     err = np.r_[
         tangent_error(result.poses[x_name], scene.truth[x_name]),
@@ -125,7 +125,7 @@ def test_hold_one_parameter(param, which):
     p_start[k] = p_true[k]
     start[name] = pose_params_to_matrix(p_start, 0)
     result = calibrate(scene.problem, start=start, hold={name: [param]})
-    p_final = result.solution.x_params if which == 0 else result.solution.z_params
+    p_final = result.pose_parameters[name]
     # The start matrix's parameter (matrices are re-orthonormalised on entry, so not bit for bit: the HALCON
     # facade's tests check exactness for tuples).
     assert abs(p_final[k] - matrix_to_pose_params(start[name], 0)[k]) < 1e-12

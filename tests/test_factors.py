@@ -7,11 +7,10 @@ import numpy as np
 import pytest
 from _scenes import perspective_cameras, perturb
 
-from graphcal.factors import ChainBatch, image_factors
+from graphcal.engine import X_KEY, Z_KEY, PoseUnknown
+from graphcal.engine.chain_batch import ChainBatch, image_factors
 from graphcal.pose import PoseType
-from graphcal.solve import X_KEY, Z_KEY
 from graphcal.synthetic import make_scene
-from graphcal.unknowns import PoseUnknown
 
 
 def _graph(scene, x, z, weights=None):

@@ -7,8 +7,8 @@ import pytest
 from _scenes import perspective_cameras, pose_errors
 
 from graphcal.calibration import calibrate
+from graphcal.engine.terms.intrinsics_marks import camera_parameters, camera_with, refinable_parameters
 from graphcal.errors import InputError
-from graphcal.intrinsics import camera_parameters, camera_with, refinable_parameters
 from graphcal.problem import HandEyeProblem, PoseObservation
 from graphcal.synthetic import make_scene
 from graphcal.validation import leave_one_out
@@ -24,10 +24,10 @@ def test_refined_intrinsics_land_within_four_sigma_of_the_truth():
     truth = camera_parameters(scene.problem.camera)
     problem = _wrong_camera_problem(scene, {"focus": 0.01212, "kappa": -500.0, "cx": 645.0})
     result = calibrate(problem, pixel_sigma=0.2, refine_intrinsics=True)
-    info = result.intrinsics
-    for name in info["names"]:
-        assert abs(info["refined"][name] - truth[name]) < 4 * info["standard_deviations"][name], name
-    assert result.camera.focus == info["refined"]["focus"]
+    info = result.refined_intrinsics
+    for name in info.names:
+        assert abs(info.refined[name] - truth[name]) < 4 * info.standard_deviations[name], name
+    assert result.camera.focus == info.refined["focus"]
     for n in scene.truth:
         rot, trans = pose_errors(result.poses[n], scene.truth[n])
         assert np.degrees(rot) < 0.05 and trans < 0.5e-3
@@ -52,9 +52,9 @@ def test_priors_from_a_previous_calibration_hold_the_parameters():
     held = calibrate(
         problem, pixel_sigma=0.2, refine_intrinsics=["cx", "cy"], intrinsics_sigmas={"cx": 1e-6, "cy": 1e-6}
     )
-    assert abs(held.intrinsics["refined"]["cx"] - 645.0) < 1e-4
+    assert abs(held.refined_intrinsics.refined["cx"] - 645.0) < 1e-4
     free = calibrate(problem, pixel_sigma=0.2, refine_intrinsics=["cx", "cy"])
-    assert abs(free.intrinsics["refined"]["cx"] - 641.3) < 4 * free.intrinsics["standard_deviations"]["cx"]
+    assert abs(free.refined_intrinsics.refined["cx"] - 641.3) < 4 * free.refined_intrinsics.standard_deviations["cx"]
 
 
 @pytest.mark.parametrize(
@@ -69,7 +69,7 @@ def test_every_model_can_be_refined(model, names):
     assert result.rms_pixels < 1e-6
     for name in names:
         true = camera_parameters(camera)[name]
-        assert abs(result.intrinsics["refined"][name] - true) < 1e-7 * abs(true), name
+        assert abs(result.refined_intrinsics.refined[name] - true) < 1e-7 * abs(true), name
 
 
 def test_bad_refinement_requests():

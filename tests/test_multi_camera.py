@@ -8,7 +8,7 @@ from _scenes import exp_so3, log_so3, perturb, pose_errors
 
 from graphcal.calibration import calibrate
 from graphcal.errors import InputError
-from graphcal.multi_camera import AdditionalCamera
+from graphcal.extensions import AdditionalCamera
 from graphcal.problem import HandEyeProblem, Observation
 from graphcal.synthetic import default_camera, make_scene
 

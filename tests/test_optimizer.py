@@ -1,22 +1,34 @@
-"""graphcal's batch LM / Gauss-Newton (graphcal/optimizer.py) against gtsam's optimisers over the per-image factors."""
+"""graphcal's batch LM / Gauss-Newton (graphcal/engine/optimizer.py) against gtsam's optimisers over the per-image
+factors."""
 
 from __future__ import annotations
 
 import re
+from dataclasses import replace
 
 import gtsam
 import numpy as np
 import pytest
 from _scenes import perturb
 
+from graphcal.engine import (
+    X_KEY,
+    Z_KEY,
+    EngineChoice,
+    MarksTerm,
+    PoseObservationsTerm,
+    PoseUnknown,
+    RobotMarksTerm,
+    SolveInput,
+    StopRule,
+    prepare,
+    solve,
+)
+from graphcal.engine.optimizer import BatchOptimizer, DenseLinearization, LMParams
 from graphcal.errors import InputError
-from graphcal.factors import ChainBatch
-from graphcal.optimizer import BatchOptimizer, DenseLinearization, LMParams
 from graphcal.pose import PoseType, matrix_to_pose_params, pose_params_to_matrix
-from graphcal.pose_factors import PoseObservations
-from graphcal.solve import X_KEY, Z_KEY, _PlainProblem, _Terms, solve_chain
+from graphcal.problem import RobotChain
 from graphcal.synthetic import make_scene
-from graphcal.unknowns import PoseUnknown
 
 # (held parameters of X, of Z): both free (Pose3 variables), some held (reduced vectors), X constant.
 HELD = {
@@ -35,8 +47,36 @@ def _unknown(name, truth, held, rng, deg, mm, code=0):
     return PoseUnknown(name, pose_params_to_matrix(params, pose_type), pose_type, held, start_params=params)
 
 
-def _case(setup, held="free", deg=5.0, mm=20.0, num_images=12, pose_images=0, seed=4):
-    """Arguments of solve_chain for a synthetic scene; the last ``pose_images`` images give pose observations."""
+class _Case:
+    """A plain problem of a synthetic scene: its marks (and pose observations) as fresh terms for each solve."""
+
+    def __init__(self, camera, middles, points, pixels, x, z, pixel_sigma, poses=None):
+        self.camera, self.middles, self.points, self.pixels = camera, middles, points, pixels
+        self.x, self.z, self.pixel_sigma, self.poses = x, z, pixel_sigma, poses
+
+    def terms(self) -> list:
+        out = [MarksTerm(self.camera, self.middles, self.points, self.pixels, self.pixel_sigma)]
+        if self.poses:
+            out.append(PoseObservationsTerm(*self.poses))
+        return out
+
+    def input(self, optimizer="lm", engine="auto", terms=None) -> SolveInput:
+        choice = EngineChoice(optimizer, engine, handle_degeneracy=False)
+        return SolveInput((self.x, self.z), self.terms() if terms is None else terms, StopRule(), choice)
+
+    def solve(self, **choice):
+        return solve(self.input(**choice))
+
+    def repeated_view(self, count: int) -> _Case:
+        """The same problem with the first view repeated ``count`` times."""
+        return _Case(
+            self.camera, np.repeat(self.middles[:1], count, axis=0), [self.points[0]] * count,
+            [self.pixels[0]] * count, self.x, self.z, self.pixel_sigma,
+        )  # fmt: skip
+
+
+def _case(setup, held="free", deg=5.0, mm=20.0, num_images=12, pose_images=0, seed=4) -> _Case:
+    """A synthetic scene's plain problem; the last ``pose_images`` images give pose observations."""
     scene = make_scene(setup, num_images=num_images, pixel_noise=0.3, seed=seed)
     p = scene.problem
     rng = np.random.default_rng(seed + 100)
@@ -45,37 +85,19 @@ def _case(setup, held="free", deg=5.0, mm=20.0, num_images=12, pose_images=0, se
     z = _unknown(z_name, scene.truth[z_name], HELD[held][1], rng, deg, mm, code=2)
     k = num_images - pose_images
     obs = p.observations
-    args = (p.camera, p.chain_middles[:k], [o.points_cal for o in obs[:k]], [o.pixels for o in obs[:k]], x, z)
-    kwargs = {"handle_degeneracy": False, "pixel_sigma": 0.3}
+    poses = None
     if pose_images:
         measured = np.array([perturb(c, 0.05, 0.2, rng) for c in scene.cam_H_cal[k:]])
-        kwargs["poses"] = {
-            "middles": p.chain_middles[k:],
-            "measured": measured,
-            "rotation_sigma": 1e-3,
-            "translation_sigma": 5e-4,
-        }
-    return args, kwargs
-
-
-def _graph_and_problem(args, kwargs):
-    """The per-image factor graph, start values and the batch problem for the same data (as solve_chain builds)."""
-    camera, middles, points, pixels, x, z = args
-    batch = ChainBatch(camera, middles, points, pixels, x, z, kwargs["pixel_sigma"])
-    poses = kwargs.get("poses")
-    obs = (
-        PoseObservations(poses["middles"], poses["measured"], poses["rotation_sigma"], poses["translation_sigma"], x, z)
-        if poses
-        else None
+        poses = (p.chain_middles[k:], measured, 1e-3, 5e-4)
+    return _Case(
+        p.camera, p.chain_middles[:k], [o.points_cal for o in obs[:k]], [o.pixels for o in obs[:k]], x, z, 0.3, poses
     )
-    terms = _Terms(batch, obs)
-    graph = gtsam.NonlinearFactorGraph()
-    for f in terms.factors(X_KEY, Z_KEY):
-        graph.add(f)
-    values = gtsam.Values()
-    x.values_insert(values, X_KEY, x.initial_value())
-    z.values_insert(values, Z_KEY, z.initial_value())
-    return graph, values, _PlainProblem(terms, x, z)
+
+
+def _graph_and_problem(case: _Case):
+    """The per-image factor graph, start values and the batch problem for the same data (as solve builds them)."""
+    prep = prepare(case.input())
+    return prep.graph(), prep.values, prep.plain
 
 
 def _variables(values, x, z) -> np.ndarray:
@@ -88,9 +110,9 @@ def _variables(values, x, z) -> np.ndarray:
 @pytest.mark.parametrize("held", list(HELD))
 @pytest.mark.parametrize("pose_images", [0, 3])
 def test_batch_and_gtsam_lm_reach_the_same_minimum(setup, held, pose_images):
-    args, kwargs = _case(setup, held, pose_images=pose_images)
-    batch = solve_chain(*args, **kwargs)  # engine 'auto': the batch optimiser for this plain problem
-    ref = solve_chain(*args, **kwargs, engine="gtsam")
+    case = _case(setup, held, pose_images=pose_images)
+    batch = case.solve()  # engine 'auto': the batch optimiser for this plain problem
+    ref = case.solve(engine="gtsam")
     assert ref.converged and batch.converged
     assert batch.iterations == ref.iterations
     assert batch.stop_reason == ref.stop_reason
@@ -99,7 +121,7 @@ def test_batch_and_gtsam_lm_reach_the_same_minimum(setup, held, pose_images):
     np.testing.assert_allclose(batch.z_matrix, ref.z_matrix, rtol=0, atol=1e-10)
     np.testing.assert_allclose(batch.history_pixels, ref.history_pixels, rtol=1e-10)
     if held == "constant":
-        np.testing.assert_array_equal(batch.x_matrix, args[4].start)  # a constant does not move
+        np.testing.assert_array_equal(batch.x_matrix, case.x.start)  # a constant does not move
 
 
 # (setup, held, start offset deg, mm, whether LM rejects a trial step on the way; checked by the test)
@@ -121,9 +143,9 @@ def test_each_lm_iteration_matches_gtsam(setup, held, deg, mm, rejects):
     (At the minimum a step's cost change, ~1e-15 of the cost, is below the rounding of the cost itself (two sums
     in a different order), so whether a trial is accepted there is down to rounding in either engine.)
     """
-    args, kwargs = _case(setup, held, deg=deg, mm=mm)
-    graph, values, problem = _graph_and_problem(args, kwargs)
-    x, z = args[4], args[5]
+    case = _case(setup, held, deg=deg, mm=mm)
+    graph, values, problem = _graph_and_problem(case)
+    x, z = case.x, case.z
     ours = BatchOptimizer(problem, values)
     ref = gtsam.LevenbergMarquardtOptimizer(graph, values, LMParams().to_gtsam())
     assert ours.error() == pytest.approx(ref.error(), rel=1e-12)
@@ -152,8 +174,8 @@ def test_each_lm_iteration_matches_gtsam(setup, held, deg, mm, rejects):
 @pytest.mark.parametrize("held", list(HELD))
 @pytest.mark.parametrize("pose_images", [0, 3])
 def test_normal_equations_equal_gtsam_linearisation_of_the_factor_graph(setup, held, pose_images):
-    args, kwargs = _case(setup, held, pose_images=pose_images)
-    graph, values, problem = _graph_and_problem(args, kwargs)
+    case = _case(setup, held, pose_images=pose_images)
+    graph, values, problem = _graph_and_problem(case)
     h, g = problem.normal_equations(values)
     ordering = gtsam.Ordering()
     for key, _ in problem.blocks:
@@ -170,9 +192,9 @@ def test_normal_equations_equal_gtsam_linearisation_of_the_factor_graph(setup, h
 @pytest.mark.parametrize("setup", ["moving", "stationary"])
 @pytest.mark.parametrize("held", list(HELD))
 def test_gauss_newton_through_both_engines_agrees(setup, held):
-    args, kwargs = _case(setup, held)
-    batch = solve_chain(*args, **kwargs, optimizer="gauss-newton")
-    ref = solve_chain(*args, **kwargs, optimizer="gauss-newton", engine="gtsam")
+    case = _case(setup, held)
+    batch = case.solve(optimizer="gauss-newton")
+    ref = case.solve(optimizer="gauss-newton", engine="gtsam")
     assert batch.converged and ref.converged
     assert batch.iterations == ref.iterations
     assert batch.cost == pytest.approx(ref.cost, rel=1e-12, abs=0)
@@ -182,8 +204,8 @@ def test_gauss_newton_through_both_engines_agrees(setup, held):
 
 def test_gauss_newton_takes_the_full_step():
     """One step lands where H delta = -g says, retracted by gtsam (even if the cost went up, it is accepted)."""
-    args, kwargs = _case("moving", deg=25.0, mm=80.0)
-    _, values, problem = _graph_and_problem(args, kwargs)
+    case = _case("moving", deg=25.0, mm=80.0)
+    _, values, problem = _graph_and_problem(case)
     h, g = problem.normal_equations(values)
     delta = np.linalg.solve(h, -g)
     opt = BatchOptimizer(problem, values, "gauss-newton")
@@ -191,28 +213,25 @@ def test_gauss_newton_takes_the_full_step():
     vv = gtsam.VectorValues()
     vv.insert(X_KEY, delta[:6])
     vv.insert(Z_KEY, delta[6:])
-    x, z = args[4], args[5]
+    x, z = case.x, case.z
     np.testing.assert_allclose(_variables(opt.values(), x, z), _variables(values.retract(vv), x, z), atol=1e-12)
     assert opt.iterations() == 1
 
 
 def test_gauss_newton_on_a_singular_system_raises_in_both_engines():
     """One view repeated: X and Z are not separable. gtsam raises on the indeterminant system; so does the batch."""
-    args, kwargs = _case("moving", num_images=6)
-    camera, middles, points, pixels, x, z = args
-    same = (camera, np.repeat(middles[:1], 6, axis=0), [points[0]] * 6, [pixels[0]] * 6, x, z)
+    same = _case("moving", num_images=6).repeated_view(6)
     for engine in ("auto", "gtsam"):
         with pytest.raises(RuntimeError, match="(?i)indetermin"):
-            solve_chain(*same, **kwargs, optimizer="gauss-newton", engine=engine)
+            same.solve(optimizer="gauss-newton", engine=engine)
 
 
 # ------------------------------------------------------------------------------------------------- LM behaviour
 def test_lm_cost_never_increases_and_far_start_converges():
     """From a start so far off that LM rejects trial steps (lambda goes up), it reaches the near start's minimum."""
-    near_args, kwargs = _case("stationary")
-    near = solve_chain(*near_args, **kwargs)
-    far_args, _ = _case("stationary", deg=25.0, mm=80.0)
-    _, values, problem = _graph_and_problem(far_args, kwargs)
+    near = _case("stationary").solve()
+    far_case = _case("stationary", deg=25.0, mm=80.0)
+    _, values, problem = _graph_and_problem(far_case)
     opt = BatchOptimizer(problem, values)
     errors, lambdas = [opt.error()], [opt.lambda_()]
     for _ in range(12):
@@ -221,18 +240,17 @@ def test_lm_cost_never_increases_and_far_start_converges():
         lambdas.append(opt.lambda_())
     assert np.all(np.diff(errors) <= 0)
     assert lambdas[2] > lambdas[1], "the second iteration was meant to reject trial steps"
-    x, z = far_args[4], far_args[5]
+    x, z = far_case.x, far_case.z
     assert 2.0 * errors[-1] == pytest.approx(near.cost, rel=1e-12)
     np.testing.assert_allclose(_variables(opt.values(), x, z), np.hstack([near.x_matrix, near.z_matrix]), atol=1e-10)
-    far = solve_chain(*far_args, **kwargs)
+    far = far_case.solve()
     assert far.converged and far.cost == pytest.approx(near.cost, rel=1e-12)
     assert np.all(np.diff(far.history_pixels) <= 0)
 
 
 def test_lm_gives_up_without_moving_when_lambda_reaches_its_bound():
     """Where LM needs lambda 0.1 (second step of the far start above), a cap of 5e-5 makes both engines give up."""
-    args, kwargs = _case("stationary", deg=25.0, mm=80.0)
-    graph, values, problem = _graph_and_problem(args, kwargs)
+    graph, values, problem = _graph_and_problem(_case("stationary", deg=25.0, mm=80.0))
     first = BatchOptimizer(problem, values)
     first.iterate()
     start = first.values()
@@ -322,17 +340,13 @@ def test_lm_params_match_gtsams_where_python_cannot_set_them():
 
 
 def test_engine_argument():
-    args, kwargs = _case("moving", num_images=6)
+    case = _case("moving", num_images=6)
     with pytest.raises(InputError, match="engine"):
-        solve_chain(*args, **kwargs, engine="scipy")
-    cam, middles, points, pixels, x, z = args
-    robot = {
-        "base_H_tool": np.linalg.inv(middles),
-        "rotation_sigma": 1e-3,
-        "translation_sigma": 1e-4,
-    }  # general problem
+        case.solve(engine="scipy")
+    chain = RobotChain("moving", np.linalg.inv(case.middles))
+    robot = RobotMarksTerm(case.camera, chain, case.points, case.pixels, 1e-3, 1e-4, case.pixel_sigma)  # general
     with pytest.raises(InputError, match="engine"):
-        solve_chain(*args, **kwargs, robot=robot, setup="moving", engine="batch")
+        solve(case.input(engine="batch", terms=[robot]))
 
 
 # ------------------------------------------------------------------------------------------------- general problem
@@ -341,7 +355,7 @@ def _general_problems():
     from _scenes import exp_so3
 
     from graphcal.camera import DivisionCamera
-    from graphcal.point_sensor import PointSensor
+    from graphcal.extensions import PointSensor
     from graphcal.problem import HandEyeProblem
 
     out = {}
@@ -389,8 +403,8 @@ def test_general_problem_graph_lm_reaches_gtsams_minimum(name, monkeypatch):
 
     problem, kwargs = _general_problems()[name]
     ours = calibrate(problem, pixel_sigma=0.2, **kwargs)
-    solve = calibration.solve_chain
-    monkeypatch.setattr(calibration, "solve_chain", lambda *a, **k: solve(*a, **k, engine="gtsam"))
+    with_gtsam = lambda inp: solve(replace(inp, engine=replace(inp.engine, engine="gtsam")))  # noqa: E731
+    monkeypatch.setattr(calibration, "solve", with_gtsam)
     ref = calibrate(problem, pixel_sigma=0.2, **kwargs)
     assert ours.converged and ref.converged
     assert ours.iterations == ref.iterations
@@ -398,24 +412,29 @@ def test_general_problem_graph_lm_reaches_gtsams_minimum(name, monkeypatch):
         np.testing.assert_allclose(ours.poses[frame], ref.poses[frame], rtol=0, atol=1e-9)
     np.testing.assert_allclose(ours.history_pixels, ref.history_pixels, rtol=1e-9)
     if "robot" in name:
-        assert ours.robot["rotation_sigma"] == pytest.approx(ref.robot["rotation_sigma"], rel=1e-6)
-        assert ours.robot["translation_sigma"] == pytest.approx(ref.robot["translation_sigma"], rel=1e-6)
+        assert ours.robot_noise.rotation_sigma == pytest.approx(ref.robot_noise.rotation_sigma, rel=1e-6)
+        assert ours.robot_noise.translation_sigma == pytest.approx(ref.robot_noise.translation_sigma, rel=1e-6)
     if name == "intrinsics":
-        for k, v in ours.intrinsics["refined"].items():
-            assert v == pytest.approx(ref.intrinsics["refined"][k], rel=1e-9, abs=1e-12)
+        for k, v in ours.refined_intrinsics.refined.items():
+            assert v == pytest.approx(ref.refined_intrinsics.refined[k], rel=1e-9, abs=1e-12)
     if name == "extension":
         np.testing.assert_allclose(ours.extensions["s_H_tool"]["pose"], ref.extensions["s_H_tool"]["pose"], atol=1e-9)
 
 
 def test_graph_linearization_is_gtsams_dense_system():
     """GraphLinearization's diagonal, damped step and linear decrease against gtsam's dense Hessian of the graph."""
-    from graphcal.optimizer import GraphLinearization
+    from graphcal.calibration import start_values
+    from graphcal.engine.optimizer import GraphLinearization
 
     problem, kwargs = _general_problems()["robot noise, moving"]
-    from graphcal.calibration import calibrate
-
-    solution = calibrate(problem, pixel_sigma=0.2, robot_noise=kwargs["robot_noise"])
-    graph, values = solution.solution.graph, solution.solution.values
+    starts = start_values(problem)
+    unknowns = [PoseUnknown(name, starts[name], PoseType()) for name in problem.unknown_names]
+    obs = problem.observations
+    robot = RobotMarksTerm(
+        problem.camera, problem.chain, [o.points_cal for o in obs], [o.pixels for o in obs], *kwargs["robot_noise"], 0.2
+    )
+    solution = solve(SolveInput(unknowns, [robot]))
+    graph, values = solution.graph, solution.values
     # Away from the minimum, so that the step is not ~0.
     moved = values.retract(_zero_except(values, X_KEY, np.array([0.01, -0.02, 0.01, 0.003, 0.002, -0.004])))
     lin = graph.linearize(moved)

@@ -8,7 +8,7 @@ from _scenes import exp_so3, perturb, pose_errors
 
 from graphcal.calibration import calibrate
 from graphcal.errors import InputError
-from graphcal.point_sensor import PointSensor
+from graphcal.extensions import PointSensor
 from graphcal.synthetic import make_scene
 
 

@@ -233,6 +233,6 @@ def test_scara_motion_is_recognised_through_robot_pose_noise():
     start = dict(scene.truth)
     with pytest.warns(GraphcalWarning, match="baseTz"):
         result = calibrate(problem, start=start)
-    assert result.solution.motion.kind == "single_axis"
+    assert result.motion.kind == "single_axis"
     assert result.poses["base_H_cal"][2, 3] == start["base_H_cal"][2, 3]
     assert np.linalg.norm(result.poses["base_H_cal"][:2, 3] - scene.truth["base_H_cal"][:2, 3]) < 2e-3

@@ -32,8 +32,8 @@ def test_noisy_robot_model_beats_exact_model_and_estimates_the_noise(setup):
         noisy = calibrate(problem, pixel_sigma=0.2, robot_noise=(rot_sigma, trans_sigma), estimate_robot_noise=True)
         exact_err.append(sum(pose_errors(exact.poses[n], scene.truth[n])[1] for n in scene.truth))
         noisy_err.append(sum(pose_errors(noisy.poses[n], scene.truth[n])[1] for n in scene.truth))
-        estimates.append((noisy.robot["rotation_sigma"], noisy.robot["translation_sigma"]))
-        assert noisy.robot["estimated"] and noisy.robot["corrections"].shape == (20, 6)
+        estimates.append((noisy.robot_noise.rotation_sigma, noisy.robot_noise.translation_sigma))
+        assert noisy.robot_noise.estimated and noisy.robot_noise.corrections.shape == (20, 6)
     assert np.median(noisy_err) < np.median(exact_err)
     est = np.median(np.array(estimates), axis=0)
     assert abs(est[0] / rot_sigma - 1) < 0.3 and abs(est[1] / trans_sigma - 1) < 0.3, est
@@ -61,22 +61,22 @@ def test_robot_factor_cache_serves_only_rows_whose_own_robot_pose_matches(setup)
     # factors are served from the cache, the changed one re-evaluates; every error equals a fresh batch's.
     import gtsam
 
+    from graphcal.engine import X_KEY, Z_KEY, PoseUnknown
+    from graphcal.engine.keys import robot_key
+    from graphcal.engine.terms.robot_marks import RobotChainBatch, robot_image_factors
     from graphcal.pose import PoseType
-    from graphcal.robot_factors import RobotChainBatch, robot_image_factors, robot_keys
-    from graphcal.solve import X_KEY, Z_KEY
-    from graphcal.unknowns import PoseUnknown
 
     scene = make_scene(setup, num_images=5, pixel_noise=0.2, seed=4)
     p = scene.problem
     x_name, z_name = p.unknown_names
     x = PoseUnknown(x_name, scene.truth[x_name], PoseType.from_code(0))
     z = PoseUnknown(z_name, scene.truth[z_name], PoseType.from_code(0))
-    keys = robot_keys(5)
+    keys = [robot_key(i) for i in range(5)]
     points = [o.points_cal for o in p.observations]
     marks = [o.pixels for o in p.observations]
 
     def batch_and_factors():
-        b = RobotChainBatch(p.camera, p.base_H_tool, setup, points, marks, x, z, 0.2, keys)
+        b = RobotChainBatch(p.camera, p.chain, points, marks, x, z, 0.2, keys)
         return b, robot_image_factors(b, X_KEY, Z_KEY)
 
     values = gtsam.Values()

@@ -13,10 +13,9 @@ import warnings
 import numpy as np
 
 from graphcal.camera import camera_from_halcon
+from graphcal.engine import MarksTerm, PoseUnknown, SolveInput, StopRule, solve
 from graphcal.errors import GraphcalWarning, InputError, NotConvergedError
 from graphcal.pose import PoseType, check_halcon_pose, check_halcon_poses, halcon_pose_to_matrix
-from graphcal.solve import StopRule, solve_chain
-from graphcal.unknowns import PoseUnknown
 
 __all__ = ["hand_eye_calibration", "TO_ESTIMATE_KEYWORDS"]
 
@@ -127,7 +126,7 @@ def hand_eye_calibration(
         )
 
     try:
-        solution = solve_chain(camera, middles, points, pixels, cam, base, stop=stop)
+        solution = solve(SolveInput((cam, base), [MarksTerm(camera, middles, points, pixels)], stop))
     except NotConvergedError as exc:
         base_final, cam_final = poses(exc.result)
         raise NotConvergedError(

@@ -14,10 +14,11 @@ from __future__ import annotations
 import gtsam
 import numpy as np
 
+from graphcal.engine.terms.base import Unknowns
 from graphcal.errors import InputError
 from graphcal.pose import invert
 
-__all__ = ["PoseObservations"]
+__all__ = ["PoseObservations", "PoseObservationsTerm"]
 
 
 class PoseObservations:
@@ -112,3 +113,81 @@ class PoseObservations:
             return e
 
         return error
+
+
+class PoseObservationsTerm:
+    """The images that give the plate pose instead of marks, as a term of the solve.
+
+    Parameters
+    ----------
+    middles : (K, 4, 4) float
+        Chain constants ``A_i`` of these images.
+    measured : (K, 4, 4) float
+        Their measured plate poses ``cam_H_cal``, the problem's length unit.
+    rotation_sigma, translation_sigma : float
+        Standard deviations of each rotation (rad) and translation (length unit) component.
+    """
+
+    plain = True
+
+    def __init__(self, middles, measured, rotation_sigma: float, translation_sigma: float):
+        self._middles = np.reshape(np.asarray(middles, dtype=float), (-1, 4, 4))
+        self.measured = np.asarray(measured, dtype=float)
+        self.rotation_sigma, self.translation_sigma = rotation_sigma, translation_sigma
+        self.observations: PoseObservations | None = None
+        self.unknowns: Unknowns | None = None
+
+    @property
+    def middles(self) -> np.ndarray:
+        """(K, 4, 4) chain constants of its images."""
+        return self._middles
+
+    @property
+    def camera(self) -> None:
+        """No camera: the poses are measured already."""
+        return None
+
+    @property
+    def num_residuals(self) -> int:
+        """Six per pose observation."""
+        return 6 * len(self._middles)
+
+    def bind(self, unknowns: Unknowns) -> None:
+        """Attach to the unknowns as solved."""
+        self.unknowns = unknowns
+        self.observations = PoseObservations(
+            self._middles, self.measured, self.rotation_sigma, self.translation_sigma, unknowns.x, unknowns.z
+        )
+
+    def variables(self) -> dict[int, object]:
+        """None beyond X and Z."""
+        return {}
+
+    def factors(self) -> list:
+        """One factor per pose observation."""
+        return self.observations.factors(self.unknowns.x_key, self.unknowns.z_key)
+
+    def cost(self, values: gtsam.Values) -> float:
+        """Sum of squared whitened pose residuals."""
+        xv, zv = self.unknowns.values_of(values)
+        return float(np.sum((self.observations.residuals(xv, zv) / self.observations.sigmas) ** 2))
+
+    def normal_equations(self, values: gtsam.Values) -> tuple[np.ndarray, np.ndarray]:
+        """``(J^T J, J^T r)`` of the whitened pose residuals over the free parameters of X and Z."""
+        n = self.unknowns.dim
+        if not len(self._middles):
+            return np.zeros((n, n)), np.zeros(n)
+        j, r = self.observations.whitened_jacobians(*self.unknowns.values_of(values))
+        j = j.reshape(-1, n)
+        return j.T @ j, j.T @ r.reshape(-1)
+
+    def metrics(self, values: gtsam.Values) -> None:
+        """No marks."""
+        return None
+
+    def check_start(self, values: gtsam.Values) -> None:
+        """Any start will do."""
+
+    def residuals(self, values: gtsam.Values) -> np.ndarray:
+        """(K, 6) unwhitened residuals [rot (rad), trans (length unit)] at ``values``."""
+        return self.observations.residuals(*self.unknowns.values_of(values))

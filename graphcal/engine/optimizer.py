@@ -232,6 +232,7 @@ class BatchOptimizer:
         self._lambda = params.lambda_initial
         self._iterations = 0
         self._inner = 0
+        self.accepted = False  # whether the last iteration moved the values
 
     def values(self) -> gtsam.Values:
         """The current values (the start values until a step is accepted)."""
@@ -263,10 +264,12 @@ class BatchOptimizer:
             self._values = self._values.retract(out[0])
             self._error = 0.5 * self.problem.cost(self._values)
             self._iterations += 1
+            self.accepted = True
             return
         p = self.params
         damping = np.clip(linear.diagonal(), p.min_diagonal, p.max_diagonal)
         old_linear = self._error  # the linear model's error at delta = 0 (Gaussian noise: the nonlinear error)
+        self.accepted = False
         while True:
             accepted, stop = False, False
             out = linear.step(self._lambda * damping)
@@ -284,6 +287,7 @@ class BatchOptimizer:
                 self._values, self._error = new_values, new_error
                 self._lambda = max(p.lambda_lower_bound, self._lambda / p.lambda_factor)
                 self._iterations += 1
+                self.accepted = True
                 return
             if stop:
                 return

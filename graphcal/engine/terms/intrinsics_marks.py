@@ -26,12 +26,21 @@ from graphcal.camera import (
     TelecentricDivisionCamera,
     TelecentricPolynomialCamera,
 )
+from graphcal.engine.chain_batch import ChainBatch, compress
+from graphcal.engine.keys import INTRINSICS_KEY
+from graphcal.engine.terms.base import Unknowns
+from graphcal.engine.terms.marks import MarksTerm
 from graphcal.errors import InputError
-from graphcal.factors import ChainBatch, _compress
 
-__all__ = ["refinable_parameters", "camera_parameters", "camera_with", "IntrinsicsChainBatch", "INTRINSICS_KEY"]
-
-INTRINSICS_KEY = gtsam.symbol("k", 0)
+__all__ = [
+    "refinable_parameters",
+    "camera_parameters",
+    "camera_with",
+    "IntrinsicsModel",
+    "IntrinsicsChainBatch",
+    "IntrinsicsMarksTerm",
+    "INTRINSICS_KEY",
+]
 
 # Parameters that can be refined, per model, with a typical uncertainty used as scale when no prior is given.
 # (Sx, Sy are not refined: only Focus / Sx matters for a perspective camera, and they are fixed together.)
@@ -176,6 +185,10 @@ class IntrinsicsChainBatch(ChainBatch):
             self.camera = self.model.camera(v)
         self.ensure(self.x.values_at(values, x_key), self.z.values_at(values, z_key), jacobians)
 
+    def factors(self, x_key: int, z_key: int) -> list:
+        """One factor per image on (X, Z, intrinsics) (:func:`intrinsics_image_factors`)."""
+        return intrinsics_image_factors(self, x_key, z_key)
+
     def _evaluate(self, x_value, z_value, jacobians: bool) -> None:
         super()._evaluate(x_value, z_value, jacobians)
         if not jacobians:
@@ -196,7 +209,7 @@ class IntrinsicsChainBatch(ChainBatch):
         jk *= scale[:, None, :]
         # The rows [J_L J_K r] (camera-frame pose columns, intrinsics, residual), compressed to 7 + k rows.
         rows = np.concatenate([self.rows[:, :6], jk, self.rows[:, 6:]], axis=1)
-        a, b = _compress(rows @ rows.transpose(0, 2, 1), 6 + k)
+        a, b = compress(rows @ rows.transpose(0, 2, 1), 6 + k)
         a_pose = a[:, :, :6]
         self.b = b
         self.jac_x = None if self.jx is None else np.ascontiguousarray(a_pose @ (self.ad_x @ self.jx))
@@ -204,6 +217,55 @@ class IntrinsicsChainBatch(ChainBatch):
         self.jac_k = np.ascontiguousarray(a[:, :, 6:])
         self.error_only = np.zeros((m, 7 + k))
         self.error_only[:, -1] = np.sqrt(self.sq_norms)
+
+
+class IntrinsicsMarksTerm(MarksTerm):
+    """The marks with the camera's intrinsics refined: one vector variable of scaled increments (key
+    :data:`INTRINSICS_KEY`), with a unit prior on those that have a prior sigma.
+
+    Parameters
+    ----------
+    model : IntrinsicsModel
+        Which parameters are refined, their scales and priors; its ``camera0`` is the start camera.
+    middles, points_cal, pixels, pixel_sigma, point_weights
+        As for :class:`graphcal.engine.terms.marks.MarksTerm`.
+    """
+
+    plain = False
+
+    def __init__(self, model: IntrinsicsModel, middles, points_cal, pixels, pixel_sigma=1.0, point_weights=None):
+        super().__init__(model.camera0, middles, points_cal, pixels, pixel_sigma, point_weights)
+        self.model = model
+        self._prior = gtsam.NonlinearFactorGraph()
+        prior = model.prior_factor()
+        if prior is not None:
+            self._prior.add(prior)
+
+    def _make_batch(self, unknowns: Unknowns) -> ChainBatch:
+        return IntrinsicsChainBatch(
+            self.model, self._middles, self.points_cal, self.pixels, unknowns.x, unknowns.z, self.pixel_sigma
+        )
+
+    def variables(self) -> dict[int, object]:
+        """The intrinsics' increments, starting at zero (the start camera)."""
+        return {INTRINSICS_KEY: np.zeros(self.model.dim)}
+
+    def factors(self) -> list:
+        """The prior (if any), then the per-image projection factors on (X, Z, intrinsics)."""
+        return [self._prior.at(i) for i in range(self._prior.size())] + super().factors()
+
+    @property
+    def num_residuals(self) -> int:
+        """Two per mark, and the prior's rows."""
+        return super().num_residuals + sum(self._prior.at(i).dim() for i in range(self._prior.size()))
+
+    def cost(self, values: gtsam.Values) -> float:
+        """The marks' cost and the prior's."""
+        return super().cost(values) + 2.0 * self._prior.error(values)
+
+    def refined(self, values: gtsam.Values) -> dict:
+        """The refined parameters by name (their units) at ``values``."""
+        return self.model.parameters(np.asarray(values.atVector(INTRINSICS_KEY), dtype=float))
 
 
 def intrinsics_image_factors(batch: IntrinsicsChainBatch, x_key: int, z_key: int) -> list:

@@ -29,9 +29,9 @@ import gtsam
 import numpy as np
 
 from graphcal.camera import CameraModel
-from graphcal.unknowns import PoseUnknown
+from graphcal.engine.unknowns import PoseUnknown
 
-__all__ = ["ChainBatch", "image_factors", "adjoint", "INVALID_RESIDUAL"]
+__all__ = ["ChainBatch", "image_factors", "adjoint", "compress", "INVALID_RESIDUAL"]
 
 # Residual (in sigmas) given to a point that cannot be projected (behind the camera, outside the distortion
 # field) during the optimisation: large enough that LM rejects a step that leads there.
@@ -154,6 +154,17 @@ class ChainBatch:
         self._key = own
         self._has_jacobians = jacobians
 
+    def ensure_values(self, values: gtsam.Values, x_key: int, z_key: int, jacobians: bool) -> None:
+        """Evaluate all images at the unknowns' values in ``values`` unless the cache already holds that point.
+
+        (Batches whose chain reads more variables, robot poses or intrinsics, read those here too.)
+        """
+        self.ensure(self.x.values_at(values, x_key), self.z.values_at(values, z_key), jacobians)
+
+    def factors(self, x_key: int, z_key: int) -> list[gtsam.CustomFactor]:
+        """One factor per image reading its rows from this batch (:func:`image_factors`)."""
+        return image_factors(self, x_key, z_key)
+
     # ----------------------------------------------------------------------------------------------- maths
     def chain(self, x_value, z_value) -> tuple[np.ndarray, np.ndarray]:
         """Rotations (M, 3, 3) and translations (M, 3) of ``cam_H_cal_i = X A_i Z`` at the given values."""
@@ -269,7 +280,7 @@ class ChainBatch:
         rows[:, 3:6] = g.transpose(2, 1, 0, 3)
         rows[:, 6] = res_w.transpose(1, 0, 2)
         rows = rows.reshape(m, 7, 2 * n)
-        self.a_left[sl], self.b[sl] = _compress(rows @ rows.transpose(0, 2, 1))
+        self.a_left[sl], self.b[sl] = compress(rows @ rows.transpose(0, 2, 1))
         if self.rows is not None:
             self.rows[sl] = rows
 
@@ -298,7 +309,7 @@ class ChainBatch:
         return self._p_cam.transpose(1, 2, 0)
 
 
-def _compress(gram: np.ndarray, n: int = 6) -> tuple[np.ndarray, np.ndarray]:
+def compress(gram: np.ndarray, n: int = 6) -> tuple[np.ndarray, np.ndarray]:
     """Per image, (A (n+1, n), b (n+1,)) with A^T A = J^T J, A^T b = J^T r, b^T b = r^T r, from the Gram of [J r]."""
     try:
         # The Cholesky factor R of the whole Gram matrix (R^T R = [J r]^T [J r]) is the answer: A = R[:, :n],

@@ -19,13 +19,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from graphcal.camera import CameraModel
+from graphcal.engine.chain_batch import ChainBatch
+from graphcal.engine.terms.extensions import GraphBuilder, Solved
+from graphcal.engine.terms.robot_marks import RobotChainBatch
+from graphcal.engine.unknowns import PoseUnknown
 from graphcal.errors import InputError
-from graphcal.extensions import GraphBuilder, Solved
-from graphcal.factors import ChainBatch, image_factors
 from graphcal.pose import PoseType, as_transform, invert, to_pose3
 from graphcal.problem import Observation
-from graphcal.robot_factors import RobotChainBatch, robot_image_factors
-from graphcal.unknowns import PoseUnknown
 
 __all__ = ["AdditionalCamera"]
 
@@ -90,9 +90,8 @@ class AdditionalCamera:
         if self.moves_with_first and graph.robot_keys and all(k is not None for k in robot_keys):
             # Noisy robot poses: this camera's chain uses the same robot-pose variables as the first camera's.
             self.batch = RobotChainBatch(
-                self.camera, graph.base_H_tool[rows], graph.setup, points, pixels, x2, z, self.pixel_sigma, robot_keys
+                self.camera, graph.chain.subset(rows), points, pixels, x2, z, self.pixel_sigma, robot_keys
             )
-            factors = robot_image_factors(self.batch, self.key, self.z_key)
         else:
             if graph.robot_keys and self.moves_with_first:
                 raise InputError(
@@ -100,7 +99,7 @@ class AdditionalCamera:
                 )
             middles = graph.middles[rows] if self.moves_with_first else np.repeat(np.eye(4)[None], len(seen), axis=0)
             self.batch = ChainBatch(self.camera, middles, points, pixels, x2, z, self.pixel_sigma)
-            factors = image_factors(self.batch, self.key, self.z_key)
+        factors = self.batch.factors(self.key, self.z_key)
         for f in factors:
             graph.add_factor(f)
         self._images = seen
@@ -121,10 +120,7 @@ class AdditionalCamera:
             ad = to_pose3(x2).AdjointMap()
             diff = cov[:6, :6] - cov[:6, 6:] - cov[6:, :6] + cov[6:, 6:]
             rel_cov = ad @ diff @ ad.T
-        if isinstance(self.batch, RobotChainBatch):
-            self.batch.ensure_values(solved.values, self.key, self.z_key, False)
-        else:
-            self.batch.ensure(solved.values.atPose3(self.key), solved.values.atPose3(self.z_key), False)
+        self.batch.ensure_values(solved.values, self.key, self.z_key, False)
         residuals = [self.batch.point_residuals(k) for k in range(self.batch.num_images)]
         rms = float(np.sqrt(np.mean(np.concatenate([np.sum(r**2, axis=1) for r in residuals]))))
         return {

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import gtsam
 import numpy as np
 
+from graphcal.engine.terms.extensions import GraphBuilder, Solved
 from graphcal.errors import InputError
-from graphcal.extensions import GraphBuilder, Solved
 from graphcal.pose import as_transform, to_pose3
 
 __all__ = ["PointSensor"]

@@ -24,8 +24,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from graphcal.diagnostics import Diagnostic
+from graphcal.engine.unknowns import PARAMETER_NAMES, AxisHeldPoseUnknown, PoseUnknown
 from graphcal.errors import DegenerateMotionError
-from graphcal.unknowns import PARAMETER_NAMES, AxisHeldPoseUnknown, PoseUnknown
 
 __all__ = [
     "MotionAnalysis",
@@ -135,7 +136,7 @@ def _hold_along(unknown, axis: np.ndarray, role: str):
     )
 
 
-def hold_unobservable(middles: np.ndarray, camera, x, z) -> tuple[object, object, list[str], MotionAnalysis]:
+def hold_unobservable(middles: np.ndarray, camera, x, z) -> tuple[object, object, list[Diagnostic], MotionAnalysis]:
     """Hold what single-axis motion or a telecentric camera leaves unobservable.
 
     Parameters
@@ -149,36 +150,46 @@ def hold_unobservable(middles: np.ndarray, camera, x, z) -> tuple[object, object
     Returns
     -------
     x, z : the unknowns, possibly with a parameter held
-    warnings : list of str
-        One plain-words sentence per parameter held.
+    diagnostics : list of Diagnostic
+        One per parameter held (codes 'held-single-axis', 'held-telecentric-depth').
     motion : MotionAnalysis
     """
     motion = analyse_motion(middles)
-    warnings = []
+    diagnostics = []
     if motion.kind == "single_axis":
         z, held = _hold_along(z, motion.axis, "base")
         if held:
-            warnings.append(
-                f"All robot rotations are about one axis (their axes agree within {motion.axis_spread_deg:.2f} deg): "
-                "the plate's "
-                f"offset along that axis is not observable; {held}. Put its true value in the start pose, or add "
-                "robot poses tilted about another axis."
+            diagnostics.append(
+                Diagnostic(
+                    "held-single-axis",
+                    "warning",
+                    "All robot rotations are about one axis (their axes agree within {spread_deg:.2f} deg): the "
+                    "plate's offset along that axis is not observable; {held}. Put its true value in the start pose, "
+                    "or add robot poses tilted about another axis.",
+                    parameters={"spread_deg": motion.axis_spread_deg, "held": held, "axis": motion.axis.tolist()},
+                )
             )
     if camera is not None and camera.is_telecentric:
         x, held = _hold_along(x, np.array([0.0, 0.0, 1.0]), "cam")
         if held:
-            warnings.append(
-                f"A telecentric camera does not see depth along its optical axis: {held}. Put its true value in "
-                "the start pose if you need it."
+            diagnostics.append(
+                Diagnostic(
+                    "held-telecentric-depth",
+                    "warning",
+                    "A telecentric camera does not see depth along its optical axis: {held}. Put its true value in "
+                    "the start pose if you need it.",
+                    parameters={"held": held},
+                )
             )
-    return x, z, warnings, motion
+    return x, z, diagnostics, motion
 
 
-def check_observable(information: np.ndarray, x, z, length_scale: float) -> list[str]:
+def check_observable(information: np.ndarray, x, z, length_scale: float) -> list[Diagnostic]:
     """Raise DegenerateMotionError if the scaled information matrix has an (almost) null direction.
 
-    Returns plain-words warnings for weakly observable directions (scaled information below ``WEAK_RATIO`` of the
-    largest): the result is then valid but uncertain along them, and depends on the start values there.
+    Returns a diagnostic ('weak-direction') for each weakly observable direction (scaled information below
+    ``WEAK_RATIO`` of the largest): the result is then valid but uncertain along them, and depends on the start
+    values there.
 
     Parameters
     ----------
@@ -211,9 +222,14 @@ def check_observable(information: np.ndarray, x, z, length_scale: float) -> list
     if len(null) == 0:
         weak = np.flatnonzero(lam < WEAK_RATIO * lam[-1])
         return [
-            f"A direction of the unknowns is only weakly determined by the data (scaled information "
-            f"{lam[k] / lam[-1]:.2g} of the strongest): {describe(k)}. Its estimate is uncertain (see the "
-            "covariance) and leans on the start values: rotate the robot about more varied axes."
+            Diagnostic(
+                "weak-direction",
+                "warning",
+                "A direction of the unknowns is only weakly determined by the data (scaled information {ratio:.2g} "
+                "of the strongest): {direction}. Its estimate is uncertain (see the covariance) and leans on the "
+                "start values: rotate the robot about more varied axes.",
+                parameters={"ratio": float(lam[k] / lam[-1]), "direction": describe(k)},
+            )
             for k in weak
         ]
     parts = [describe(k) for k in null]

@@ -1,0 +1,567 @@
+"""The solve loop, the engine's one entry point: ``solve(SolveInput) -> Solution``.
+
+It works on the generic chain ``cam_H_cal_i = X @ A_i @ Z`` (see :mod:`graphcal.problem`) in the caller's length
+unit, over the *terms* it is given (:mod:`graphcal.engine.terms`): it holds what the motion cannot determine, binds
+the terms to the unknowns, runs the optimiser iteration by iteration, records the histories and applies the stop
+rule. Entry 0 of each history is at the start values, then one entry per iteration:
+
+* ``history_pixels``: the RMS reprojection error of the marks, pixels;
+* ``history_sight``: HALCON's ``NumErrors``, the RMS distance of the transformed plate points ``C_i p_ij`` from the
+  lines of sight of their marks, in the caller's length unit (docs/conventions.md, "NumErrors");
+* ``history_cost``: the total cost (sum of squared whitened residuals of all terms);
+* ``history_damping``, ``history_accepted``: LM's damping factor after the iteration and whether it moved.
+
+What is minimised is the pixel error (the maximum-likelihood cost for Gaussian mark noise).
+
+The iterations are :class:`graphcal.engine.optimizer.BatchOptimizer`'s: on the terms' normal equations when every
+term is plain (X and Z only), on gtsam's linearisation of the factor graph otherwise (robot-pose variables,
+intrinsics, extensions). ``engine='gtsam'`` runs gtsam's own optimiser instead; both apply the same LM rules and
+settings (:class:`graphcal.engine.optimizer.LMParams`).
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+from dataclasses import dataclass, field
+
+import gtsam
+import numpy as np
+
+from graphcal.diagnostics import Diagnostic
+from graphcal.engine.keys import X_KEY, Z_KEY
+from graphcal.engine.observability import MotionAnalysis, check_observable, hold_unobservable
+from graphcal.engine.optimizer import METHODS, BatchOptimizer, DenseLinearization, GraphLinearization, LMParams
+from graphcal.engine.terms.base import MarkMetrics, Unknowns
+from graphcal.errors import DegenerateMotionError, InputError, NotConvergedError
+
+__all__ = [
+    "StopRule",
+    "EngineChoice",
+    "SolveInput",
+    "Solution",
+    "solve",
+    "prepare",
+    "Prepared",
+    "PlainProblem",
+    "ENGINES",
+]
+
+ENGINES = ("auto", "batch", "gtsam")
+
+# At a minimum the Newton decrement is ~0; above this fraction of the cost the optimiser has not converged.
+_MINIMUM_DECREMENT = 1e-6
+
+
+@dataclass(frozen=True)
+class StopRule:
+    """When the iterations stop.
+
+    Parameters
+    ----------
+    mode : {'converge', 'count_iterations', 'min_error'}
+        'converge': until the pixel cost stops decreasing (relative decrease below ``relative_tolerance``), at
+        most ``max_iterations``; 'count_iterations': HALCON's 'CountIterations', exactly ``max_iterations``
+        history entries after the start (once converged, later entries repeat the converged value);
+        'min_error': HALCON's 'MinError', stop as soon as the line-of-sight RMS error is below ``min_error``,
+        raise :class:`NotConvergedError` when ``max_iterations`` are used up or the cost converged above it.
+    max_iterations : int
+        At most this many optimiser iterations (>= 0; 'converge' and 'min_error' need >= 1).
+    min_error : float
+        Threshold of 'min_error', in the caller's length unit.
+    relative_tolerance : float
+        Convergence: the iteration's decrease of the pixel cost is at most this fraction of the cost.
+    """
+
+    mode: str = "converge"
+    max_iterations: int = 100
+    min_error: float = 0.0
+    relative_tolerance: float = 1e-12
+
+    def __post_init__(self) -> None:
+        if self.mode not in ("converge", "count_iterations", "min_error"):
+            raise InputError("stop mode", f"must be 'converge', 'count_iterations' or 'min_error', got {self.mode!r}")
+        if not isinstance(self.max_iterations, (int, np.integer)) or isinstance(self.max_iterations, bool):
+            raise InputError("max_iterations", f"must be an integer, got {self.max_iterations!r}")
+        if self.max_iterations < (0 if self.mode == "count_iterations" else 1):
+            raise InputError("max_iterations", f"must be >= 1, got {self.max_iterations}")
+        if not math.isfinite(self.min_error) or self.min_error < 0:
+            raise InputError("min_error", f"must be a finite number >= 0, got {self.min_error!r}")
+        if not 0 <= self.relative_tolerance < 1:
+            raise InputError("relative_tolerance", f"must be in [0, 1), got {self.relative_tolerance!r}")
+
+
+@dataclass(frozen=True)
+class EngineChoice:
+    """How the iterations run.
+
+    Parameters
+    ----------
+    optimizer : {'lm', 'gauss-newton'}
+    engine : {'auto', 'batch', 'gtsam'}
+        'auto': graphcal's :class:`~graphcal.engine.optimizer.BatchOptimizer`, on the normal equations of the terms
+        when all are plain (X and Z only), on gtsam's linearisation of the factor graph otherwise. 'gtsam' runs
+        gtsam's own optimiser over the factor graph in either case (the same rules; for comparisons); 'batch'
+        requires plain terms.
+    handle_degeneracy : bool
+        Hold what single-axis motion or a telecentric camera leaves unobservable (with a diagnostic), and raise
+        DegenerateMotionError for any other unobservable direction (:mod:`graphcal.engine.observability`). Only
+        switch it off to study the degenerate problem itself.
+    """
+
+    optimizer: str = "lm"
+    engine: str = "auto"
+    handle_degeneracy: bool = True
+
+    def __post_init__(self) -> None:
+        if self.optimizer not in METHODS:
+            raise InputError("optimizer", f"must be one of {METHODS}, got {self.optimizer!r}")
+        if self.engine not in ENGINES:
+            raise InputError("engine", f"must be one of {ENGINES}, got {self.engine!r}")
+
+
+@dataclass(frozen=True)
+class SolveInput:
+    """Everything a solve needs.
+
+    Parameters
+    ----------
+    unknowns : (PoseUnknown, PoseUnknown)
+        The camera pose X and the plate pose Z with their start values and held parameters
+        (:mod:`graphcal.engine.unknowns`).
+    terms : sequence of Term
+        The measurements (:mod:`graphcal.engine.terms`); in this order their costs add up and their factors enter
+        the graph.
+    stop : StopRule
+    engine : EngineChoice
+    """
+
+    unknowns: tuple
+    terms: tuple
+    stop: StopRule = StopRule()
+    engine: EngineChoice = EngineChoice()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "unknowns", tuple(self.unknowns))
+        object.__setattr__(self, "terms", tuple(self.terms))
+        if len(self.unknowns) != 2:
+            raise InputError("unknowns", f"must be the two unknown poses (X, Z), got {len(self.unknowns)}")
+        if not self.terms:
+            raise InputError("observations", "there are neither marks nor pose observations")
+
+
+@dataclass(frozen=True)
+class Solution:
+    """What the engine found. Poses are (4, 4) in the caller's length unit; params in the unknowns' pose types."""
+
+    unknowns: Unknowns  # X and Z as solved (with automatic holds), and their keys
+    x_value: object  # the graph variables' final values (gtsam.Pose3, a vector, or None for a constant)
+    z_value: object
+    values: gtsam.Values = field(repr=False)  # every variable's final value (robot poses, intrinsics, extensions)
+    history_cost: tuple[float, ...]
+    history_pixels: tuple[float, ...]
+    history_sight: tuple[float, ...]
+    history_damping: tuple[float | None, ...]
+    history_accepted: tuple[bool | None, ...]
+    iterations: int
+    stop_reason: str
+    converged: bool
+    newton_decrement: float
+    information: np.ndarray = field(repr=False)  # (n, n) J^T J of the whitened residuals over X, Z (X first)
+    cost: float  # sum of squared whitened (and weighted) residuals at the solution
+    num_residuals: int  # scalar residuals of all terms
+    diagnostics: tuple[Diagnostic, ...]
+    motion: MotionAnalysis | None
+    length_scale: float  # median camera-to-plate distance at the start values (length unit)
+    terms: tuple = field(repr=False)  # the terms as solved (bound)
+    # The factor graph, or (plain terms, batch optimiser) a function that builds it on first use of ``graph``.
+    graph_or_builder: object = field(repr=False)
+
+    @property
+    def x_matrix(self) -> np.ndarray:
+        """(4, 4) the camera pose X."""
+        return self.unknowns.x.matrix(self.x_value)
+
+    @property
+    def z_matrix(self) -> np.ndarray:
+        """(4, 4) the plate pose Z."""
+        return self.unknowns.z.matrix(self.z_value)
+
+    @property
+    def x_params(self) -> np.ndarray:
+        """(6,) X's parameters in its pose type (held ones exactly as given)."""
+        return self.unknowns.x.params(self.x_value)
+
+    @property
+    def z_params(self) -> np.ndarray:
+        """(6,) Z's parameters in its pose type."""
+        return self.unknowns.z.params(self.z_value)
+
+    @property
+    def graph(self) -> gtsam.NonlinearFactorGraph:
+        """The gtsam.NonlinearFactorGraph of the solve (one factor per image, pose observations, extra factors)."""
+        if callable(self.graph_or_builder):
+            object.__setattr__(self, "graph_or_builder", self.graph_or_builder())
+        return self.graph_or_builder
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """The diagnostics' messages."""
+        return tuple(d.message for d in self.diagnostics)
+
+    @property
+    def rms_pixels(self) -> float:
+        """Final RMS reprojection error, pixels (NaN without marks)."""
+        return self.history_pixels[-1]
+
+    @property
+    def rms_sight(self) -> float:
+        """Final RMS line-of-sight distance (NumErrors), the caller's length unit (NaN without marks)."""
+        return self.history_sight[-1]
+
+
+@dataclass
+class Prepared:
+    """A solve input made ready at the start values: automatic holds applied, terms bound, the graph on demand.
+
+    Attributes
+    ----------
+    unknowns : Unknowns
+        X and Z as they are solved (with automatic holds) and their keys.
+    terms : tuple of Term
+        The input's terms, bound to ``unknowns``.
+    values : gtsam.Values
+        The start values of every variable.
+    plain : PlainProblem
+        The terms' sum of squares and normal equations over X and Z (the batch optimiser's problem when every
+        term is plain).
+    general : bool
+        True when a term is not plain (robot-pose variables, intrinsics, extensions): solved on the factor graph.
+    diagnostics : list of Diagnostic
+        What the automatic holds did.
+    motion : MotionAnalysis or None
+    middles : (M, 4, 4) float
+        Every term's chain constants, in term order.
+    """
+
+    unknowns: Unknowns
+    terms: tuple
+    values: gtsam.Values
+    plain: PlainProblem
+    general: bool
+    diagnostics: list
+    motion: MotionAnalysis | None
+    middles: np.ndarray
+    _graph: gtsam.NonlinearFactorGraph | None = None
+
+    def graph(self) -> gtsam.NonlinearFactorGraph:
+        """The factor graph of all terms' factors, in term order (built on first use)."""
+        if self._graph is None:
+            self._graph = gtsam.NonlinearFactorGraph()
+            for term in self.terms:
+                for factor in term.factors():
+                    self._graph.add(factor)
+        return self._graph
+
+
+def prepare(problem: SolveInput) -> Prepared:
+    """Apply the automatic holds, bind the terms and collect the start values (the first half of :func:`solve`)."""
+    terms = problem.terms
+    x, z = problem.unknowns
+    middles = np.concatenate([t.middles for t in terms])
+    camera = next((t.camera for t in terms if t.camera is not None), None)
+    diagnostics: list[Diagnostic] = []
+    motion = None
+    if problem.engine.handle_degeneracy:
+        x, z, held, motion = hold_unobservable(middles, camera, x, z)
+        diagnostics += held
+    unknowns = Unknowns(x, z)
+    for term in terms:
+        term.bind(unknowns)
+    values = gtsam.Values()
+    x.values_insert(values, X_KEY, x.initial_value())
+    z.values_insert(values, Z_KEY, z.initial_value())
+    for term in terms:
+        for key, value in term.variables().items():
+            values.insert(key, value)
+    general = not all(term.plain for term in terms)
+    return Prepared(unknowns, terms, values, PlainProblem(terms, unknowns), general, diagnostics, motion, middles)
+
+
+def solve(problem: SolveInput) -> Solution:
+    """Minimise the terms' cost over the free parameters of X and Z (and the terms' own variables).
+
+    Raises
+    ------
+    ProjectionError
+        Points behind the camera (or outside the distortion field) at the start values.
+    DegenerateMotionError
+        The data leave a direction of the unknowns undetermined that cannot be held automatically.
+    NotConvergedError
+        'min_error' not reached; carries ``history`` (line-of-sight) and ``result`` (the Solution so far).
+    """
+    choice, stop = problem.engine, problem.stop
+    prep = prepare(problem)
+    terms, unknowns, plain, general = prep.terms, prep.unknowns, prep.plain, prep.general
+    x, z = unknowns
+    diagnostics = prep.diagnostics
+    if choice.engine == "batch" and general:
+        raise InputError("engine", "'batch' runs only the plain problem (no robot poses, intrinsics or extensions)")
+    use_graph = general or choice.engine == "gtsam"  # the optimiser works on the factor graph
+    graph = prep.graph() if use_graph else None  # (the dense batch optimiser does not need it: built on first use)
+    values = prep.values
+    for term in terms:
+        term.check_start(values)
+    chain = x.matrix(x.initial_value()) @ prep.middles @ z.matrix(z.initial_value())
+    # (statistics.median of a list: np.median's wrappers cost more than the whole list at 20 images)
+    length_scale = float(statistics.median(np.sqrt(np.einsum("mi,mi->m", chain[:, :3, 3], chain[:, :3, 3])).tolist()))
+    if choice.handle_degeneracy:
+        info0, _ = _information_and_decrement(plain, values, graph if general else None)
+        diagnostics += check_observable(info0, x, z, length_scale)
+    # (Without gtsam's graph: the plain problem has factors on every non-constant unknown.)
+    has_variables = values.size() > 0 and (not use_graph or graph.size() > 0)
+    loop = _Loop(terms, stop, choice, values)
+    if not has_variables:
+        loop.converged, loop.reason = True, "nothing to estimate: every parameter is held"
+    elif stop.mode == "min_error" and loop.sight[-1] < stop.min_error:
+        loop.converged, loop.reason = True, "min_error reached at the start values"
+    elif stop.mode == "count_iterations" and stop.max_iterations == 0:
+        loop.reason = "max_iterations = 0"
+    else:
+        loop.run(_make_optimizer(choice, graph, values, plain, general), plain, general)
+    values = loop.values
+    information, decrement = _information_and_decrement(plain, values, graph if general else None)
+    cost = loop.measure(values)[0]
+    converged, reason = loop.converged, loop.reason
+    # (The floor: a decrease of (1e-6 sigma)^2 per residual is nothing, whatever the cost; zero-noise data end there.)
+    num_residuals = sum(term.num_residuals for term in terms)
+    floor = 1e-12 * max(num_residuals, 1)
+    if converged and reason.startswith("converged") and decrement > max(_MINIMUM_DECREMENT * cost, floor):
+        # The optimiser stopped making progress, but a Gauss-Newton step still predicts a real decrease: it gave
+        # up (a weakly observable direction, a bad start), it did not converge.
+        converged = False
+        reason = (
+            f"stopped after {loop.iterations} iterations without reaching a minimum (a Gauss-Newton step still "
+            f"predicts a cost decrease of {decrement:.3g} of {cost:.3g})"
+        )
+        diagnostics.append(
+            Diagnostic(
+                "optimizer-stalled",
+                "error",
+                "The optimiser {reason}: check the start values and the warnings about observability.",
+                parameters={"reason": reason, "decrement": decrement, "cost": cost},
+            )
+        )
+    solution = Solution(
+        unknowns=unknowns,
+        x_value=x.values_at(values, X_KEY),
+        z_value=z.values_at(values, Z_KEY),
+        values=values,
+        history_cost=tuple(loop.cost),
+        history_pixels=tuple(loop.pixels),
+        history_sight=tuple(loop.sight),
+        history_damping=tuple(loop.damping),
+        history_accepted=tuple(loop.accepted),
+        iterations=loop.iterations,
+        stop_reason=reason,
+        converged=converged,
+        newton_decrement=decrement,
+        information=information,
+        cost=cost,
+        num_residuals=num_residuals,
+        diagnostics=tuple(diagnostics),
+        motion=prep.motion,
+        length_scale=length_scale,
+        terms=terms,
+        graph_or_builder=graph if use_graph else prep.graph,
+    )
+    if stop.mode == "min_error" and not (loop.sight[-1] < stop.min_error):
+        raise NotConvergedError(
+            f"MinError: the line-of-sight error {loop.sight[-1]:.6g} did not fall below min_error = "
+            f"{stop.min_error:g} ({reason})",
+            history=loop.sight,
+            result=solution,
+        )
+    return solution
+
+
+class _Loop:
+    """The iterations and their histories (entry 0 at the start values)."""
+
+    def __init__(self, terms, stop: StopRule, choice: EngineChoice, values: gtsam.Values):
+        self.terms, self.stop, self.choice, self.values = terms, stop, choice, values
+        cost, pix, sight = self.measure(values)
+        self.cost, self.pixels, self.sight = [cost], [pix], [sight]
+        self.damping: list[float | None] = [None]
+        self.accepted: list[bool | None] = [None]
+        self.iterations, self.converged, self.reason = 0, False, ""
+
+    def measure(self, values) -> tuple[float, float, float]:
+        """(total cost, pixel RMS, line-of-sight RMS); NaN for the metrics of marks when there are none."""
+        cost = 0.0
+        for term in self.terms:
+            cost += term.cost(values)
+        metrics = [m for m in (term.metrics(values) for term in self.terms) if m is not None]
+        if not metrics:
+            return cost, math.nan, math.nan
+        combined = metrics[0] if len(metrics) == 1 else _combine(metrics)
+        return cost, combined.pixel_rms, combined.sight_rms
+
+    def run(self, opt, plain: PlainProblem, general: bool) -> None:
+        stop = self.stop
+        damped = self.choice.optimizer == "lm"
+        cost = self.cost[0]
+        while True:
+            prev_cost = cost
+            # (gtsam's own optimisers replace the Values they hand out: compare with a copy)
+            before = None if isinstance(opt, BatchOptimizer) else gtsam.Values(self.values)
+            opt.iterate()
+            self.iterations += 1
+            self.values = opt.values()
+            moved = opt.accepted if before is None else not self.values.equals(before, 0.0)
+            cost, pix, sight = self.measure(self.values)
+            self._record(cost, pix, sight, opt.lambda_() if damped else None, moved)
+            settled = prev_cost - cost <= stop.relative_tolerance * prev_cost
+            if not settled and not general:
+                # The decrease a full Gauss-Newton step would still bring, from the Jacobians the optimiser's next
+                # linearisation reuses (the batch caches them). When even that is negligible (1e-3 of the
+                # tolerance), stop: the next iteration could only confirm convergence, and LM would try ~10
+                # damping values before giving up.
+                _, predicted = _information_and_decrement(plain, self.values, None)
+                settled = predicted <= 1e-3 * stop.relative_tolerance * cost
+            if stop.mode == "min_error" and sight < stop.min_error:
+                self.converged, self.reason = True, f"min_error reached after {self.iterations} iterations"
+                return
+            if settled:
+                self.converged = True
+                self.reason = (
+                    f"converged after {self.iterations} iterations "
+                    f"(relative cost decrease <= {stop.relative_tolerance:g})"
+                )
+                if stop.mode == "count_iterations":
+                    for _ in range(stop.max_iterations - self.iterations):
+                        self._record(cost, pix, sight, None, None)  # HALCON's history repeats the converged value
+                return
+            if self.iterations >= stop.max_iterations:
+                self.reason = f"max_iterations = {stop.max_iterations} reached"
+                return
+
+    def _record(self, cost, pix, sight, damping, accepted) -> None:
+        self.cost.append(cost)
+        self.pixels.append(pix)
+        self.sight.append(sight)
+        self.damping.append(damping)
+        self.accepted.append(accepted)
+
+
+def _combine(metrics: list[MarkMetrics]) -> MarkMetrics:
+    n = [m.num_points for m in metrics]
+    pix = math.sqrt(sum(m.pixel_rms**2 * k for m, k in zip(metrics, n)) / sum(n))
+    sight = math.sqrt(sum(m.sight_rms**2 * k for m, k in zip(metrics, n)) / sum(n))
+    return MarkMetrics(pix, sight, sum(n))
+
+
+class PlainProblem:
+    """The plain terms at fixed unknowns, as :class:`graphcal.engine.optimizer.BatchOptimizer` wants them."""
+
+    def __init__(self, terms, unknowns: Unknowns):
+        self.terms, self.unknowns = terms, unknowns
+        self.blocks = tuple((k, u.dim) for k, u in ((X_KEY, unknowns.x), (Z_KEY, unknowns.z)) if u.kind != "constant")
+
+    def cost(self, values) -> float:
+        """Sum of squared whitened residuals at ``values``."""
+        cost = 0.0
+        for term in self.terms:
+            cost += term.cost(values)
+        return cost
+
+    def normal_equations(self, values) -> tuple[np.ndarray, np.ndarray]:
+        """(H, g) over the free variables of X and Z at ``values`` (X first), summed over the terms."""
+        n = self.unknowns.dim
+        info, grad = np.zeros((n, n)), np.zeros(n)
+        if n == 0:
+            return info, grad
+        for term in self.terms:
+            h, g = term.normal_equations(values)
+            info += h
+            grad += g
+        return info, grad
+
+    def linearize(self, values) -> DenseLinearization:
+        """The normal equations at ``values`` as the optimiser's linear model."""
+        return DenseLinearization(*self.normal_equations(values), self.blocks)
+
+
+class _GraphProblem:
+    """The general problem (robot-pose variables, intrinsics, extensions) as the factor graph, for BatchOptimizer."""
+
+    def __init__(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values):
+        self.graph = graph
+        zero = values.zeroVectors()
+        self.dims = {key: zero.at(key).size for key in values.keys()}
+
+    def cost(self, values) -> float:
+        """Sum of squared whitened residuals at ``values`` (from Python: the factors read the caller's Values)."""
+        return 2.0 * self.graph.error(values)
+
+    def linearize(self, values) -> GraphLinearization:
+        """gtsam's linearisation of the graph at ``values``."""
+        return GraphLinearization(self.graph.linearize(values), self.dims)
+
+
+def _information_and_decrement(plain: PlainProblem, values, graph=None) -> tuple[np.ndarray, float]:
+    """J^T J of the whitened residuals over the free variables of X and Z (X first), and the Newton decrement.
+
+    With other variables in the graph (robot poses, extensions) the information is the Schur complement onto X
+    and Z (from gtsam's Marginals). The decrement, the cost decrease a full Gauss-Newton step would predict, is
+    about 0 at a minimum.
+    """
+    if graph is not None:
+        return _general_information(graph, values, plain.unknowns)
+    info, grad = plain.normal_equations(values)
+    if not len(grad):
+        return info, 0.0
+    try:
+        decrement = float(grad @ np.linalg.solve(info, grad))
+    except np.linalg.LinAlgError:
+        decrement = float(grad @ np.linalg.pinv(info, rcond=1e-14, hermitian=True) @ grad)
+    return info, decrement
+
+
+def _general_information(graph, values, unknowns: Unknowns) -> tuple[np.ndarray, float]:
+    keys = unknowns.keys()
+    if not keys:
+        return np.zeros((0, 0)), 0.0
+    try:
+        cov = gtsam.Marginals(graph, values).jointMarginalCovariance(keys).fullMatrix()
+        lin = graph.linearize(values)
+        delta = lin.optimize()
+    except RuntimeError as exc:
+        raise DegenerateMotionError(
+            f"the linear system is singular: some parameters are not observable from these data ({exc})"
+        ) from None
+    zero = gtsam.VectorValues.Zero(delta)
+    decrement = 2.0 * (lin.error(zero) - lin.error(delta))
+    return np.linalg.inv(cov), float(decrement)
+
+
+def _make_optimizer(choice: EngineChoice, graph, values, plain: PlainProblem, general: bool):
+    """The optimiser the choice asks for, at the start values."""
+    if choice.engine != "gtsam":
+        if general:
+            # gtsam's linearisation and elimination, the iteration driven from here: the factors' callbacks read
+            # this Values instead of a copy each (gtsam's optimiser copies it per callback: O(M^2) with robot poses).
+            return BatchOptimizer(_GraphProblem(graph, values), values, choice.optimizer)
+        # The same LM (or Gauss-Newton) rules on the terms' normal equations: no per-factor callbacks.
+        return BatchOptimizer(plain, values, choice.optimizer)
+    if choice.optimizer == "lm":
+        # The loop applies its own stop rule; gtsam's tolerances must not cut it short (LMParams.to_gtsam).
+        # gtsam damps with lambda * I by default, capped at lambda = 1e5: against an information matrix of order
+        # 1e10 (pixels per radian, squared) that cap is no damping at all, and along a weakly observable direction
+        # LM then gives up at the start values without an error. Marquardt's scaling (lambda * diag(J^T J)) is
+        # invariant to units, and a higher cap lets it shorten the step as far as needed.
+        return gtsam.LevenbergMarquardtOptimizer(graph, values, LMParams().to_gtsam())
+    params = gtsam.GaussNewtonParams()
+    params.setRelativeErrorTol(0.0)
+    params.setAbsoluteErrorTol(0.0)
+    return gtsam.GaussNewtonOptimizer(graph, values, params)
