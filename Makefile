@@ -26,10 +26,11 @@ test: $(STAMP)
 demo: $(STAMP)
 	$(PY) -m graphcal demo
 
-# The formatter and linter (ruff, configured in pyproject.toml) over the whole tree.
+# The formatter and linter (ruff) over the whole tree, the type checker (mypy) over the engine; pyproject.toml.
 lint: $(LINT_STAMP)
 	$(VENV)/bin/ruff format --check .
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/mypy
 
 # Quick versions of every benchmark (a few minutes); each script takes --full for the whole protocol.
 bench: $(STAMP)

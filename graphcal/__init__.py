@@ -15,7 +15,7 @@ HALCON's operators by their names live in :mod:`graphcal.halcon`.
 
 __version__ = "0.1.0"
 
-from graphcal.calibration import Result, calibrate, start_values  # noqa: E402
+from graphcal.calibration import calibrate, start_values  # noqa: E402
 from graphcal.camera import (  # noqa: E402
     CameraModel,
     DivisionCamera,
@@ -25,6 +25,7 @@ from graphcal.camera import (  # noqa: E402
     TelecentricPolynomialCamera,
     camera_from_halcon,
 )
+from graphcal.diagnostics import Diagnostic  # noqa: E402
 from graphcal.errors import (  # noqa: E402
     DegenerateMotionError,
     FileFormatError,
@@ -36,7 +37,8 @@ from graphcal.errors import (  # noqa: E402
     UnsupportedModelError,
 )
 from graphcal.initialize import complete_start  # noqa: E402
-from graphcal.problem import HandEyeProblem, Observation, PoseObservation  # noqa: E402
+from graphcal.problem import HandEyeProblem, Observation, PoseObservation, RobotChain  # noqa: E402
+from graphcal.result import IterationStats, RefinedIntrinsics, Result, RobotNoise  # noqa: E402
 from graphcal.validation import leave_one_out  # noqa: E402
 
 __all__ = [
@@ -50,6 +52,11 @@ __all__ = [
     "start_values",
     "complete_start",
     "Result",
+    "IterationStats",
+    "RobotNoise",
+    "RefinedIntrinsics",
+    "Diagnostic",
+    "RobotChain",
     # cameras
     "CameraModel",
     "DivisionCamera",

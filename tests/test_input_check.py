@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_quality import _scara_scene
 
 from graphcal import halcon
 from graphcal.errors import InputError
 from graphcal.input_check import check_input_poses, check_problem, screw_parameters
 from graphcal.pose import matrix_to_halcon_pose
 from graphcal.synthetic import make_scene
+from graphcal.testing import scara_scene
 
 
 def _flat(poses):
@@ -38,7 +38,7 @@ def test_a_swapped_pair_is_inconsistent():
 
 
 def test_scara_motion_is_recognised():
-    scene = _scara_scene("moving")
+    scene = scara_scene("moving")
     plates = scene.cam_H_cal
     articulated = check_input_poses(scene.problem.base_H_tool, plates, robot="articulated")
     assert any("might be a SCARA robot" in w for w in articulated)
@@ -51,7 +51,7 @@ def test_scara_motion_is_recognised():
 
 
 def test_pure_translation_has_not_enough_rotation():
-    scene = _scara_scene("moving", rotate=False)
+    scene = scara_scene("moving", rotate=False)
     warnings = check_input_poses(scene.problem.base_H_tool, scene.cam_H_cal)
     assert warnings and warnings[-1].startswith("There are not enough rotated calibration poses")
 

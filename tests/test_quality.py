@@ -8,9 +8,10 @@ from _scenes import perturb, pose_errors, tangent_error
 
 from graphcal.calibration import calibrate
 from graphcal.errors import DegenerateMotionError, GraphcalWarning
-from graphcal.pose import invert, matrix_to_pose_params
+from graphcal.pose import matrix_to_pose_params
 from graphcal.problem import HandEyeProblem, Observation
-from graphcal.synthetic import _rx, _rz, _transform, make_scene, scara_robot_poses, scene_from_robot_poses
+from graphcal.synthetic import make_scene
+from graphcal.testing import scara_scene
 
 
 def _plate_first_error(result, scene):
@@ -150,27 +151,9 @@ def test_image_with_a_wrong_robot_pose_is_flagged_and_dropped():
         assert np.degrees(rot) < 0.05 and trans < 0.5e-3, (name, rot, trans)
 
 
-def _scara_scene(setup="moving", rotate=True, seed=1):
-    if setup == "moving":
-        truth = {
-            "cam_H_tool": invert(_transform(_rz(10.0), [0.005, -0.004, 0.10])),
-            "base_H_cal": _transform(_rz(30.0) @ _rx(180.0), [0.55, 0.10, 0.0]),
-        }
-        poses = scara_robot_poses(15, seed=seed, centre=(0.55, 0.10, 0.45), spread=0.02, rotate=rotate)
-    else:
-        # Camera 0.8 m above the table looking down; the plate under the flange facing the camera.
-        truth = {
-            "cam_H_base": invert(_transform(_rz(5.0) @ _rx(180.0), [0.55, 0.10, 0.80])),
-            "tool_H_cal": _transform(_rz(20.0), [0.004, -0.006, 0.05]),
-        }
-        poses = scara_robot_poses(15, seed=seed, centre=(0.55, 0.10, 0.35), spread=0.03, rotate=rotate)
-        poses[:, :3, :3] = poses[:, :3, :3] @ _rx(180.0)  # tool z up: the plate faces the camera
-    return scene_from_robot_poses(setup, poses, truth, pixel_noise=0.2, seed=seed)
-
-
 @pytest.mark.parametrize("setup", ["moving", "stationary"])
 def test_scara_motion_holds_the_plate_offset_along_the_axis(setup):
-    scene = _scara_scene(setup)
+    scene = scara_scene(setup)
     x_name, z_name = scene.problem.unknown_names
     start = {
         x_name: perturb(scene.truth[x_name], 3.0, 10.0, np.random.default_rng(2)),
@@ -188,7 +171,7 @@ def test_scara_motion_holds_the_plate_offset_along_the_axis(setup):
 
 
 def test_scara_motion_with_closed_form_start_is_right_apart_from_the_held_direction():
-    scene = _scara_scene("moving")
+    scene = scara_scene("moving")
     with pytest.warns(GraphcalWarning, match="baseTz"):
         result = calibrate(scene.problem)
     # Off along base z (plate) and the matching camera offset only: compare the rest.
@@ -199,7 +182,7 @@ def test_scara_motion_with_closed_form_start_is_right_apart_from_the_held_direct
 
 
 def test_pure_translations_raise_unless_held():
-    scene = _scara_scene("moving", rotate=False)
+    scene = scara_scene("moving", rotate=False)
     with pytest.raises(DegenerateMotionError, match="not observable"):
         calibrate(scene.problem, start=scene.truth)
     held = calibrate(scene.problem, start=scene.truth, hold={"base_H_cal": ["tx", "ty", "tz"]})
@@ -223,7 +206,7 @@ def test_healthy_data_raise_no_warning():
 def test_scara_motion_is_recognised_through_robot_pose_noise():
     from _scenes import exp_so3
 
-    scene = _scara_scene("moving", seed=4)
+    scene = scara_scene("moving", seed=4)
     rng = np.random.default_rng(5)
     robot = scene.problem.base_H_tool.copy()
     for h in robot:

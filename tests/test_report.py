@@ -14,7 +14,7 @@ from graphcal import calibrate
 from graphcal.errors import GraphcalWarning
 from graphcal.problem import HandEyeProblem, Observation, PoseObservation
 from graphcal.report import plain_warnings, pose_table, write_report
-from graphcal.synthetic import make_scene, scara_robot_poses, scene_from_robot_poses
+from graphcal.synthetic import make_scene
 
 
 def _decode(path):
@@ -109,15 +109,9 @@ def test_dropped_and_outlier_images_are_named_in_plain_words(tmp_path):
 
 
 def test_degenerate_motion_is_explained():
-    from graphcal.pose import invert
-    from graphcal.synthetic import _rx, _rz, _transform
+    from graphcal.testing import scara_scene
 
-    truth = {
-        "cam_H_tool": invert(_transform(_rz(10.0), [0.005, -0.004, 0.10])),
-        "base_H_cal": _transform(_rz(30.0) @ _rx(180.0), [0.55, 0.10, 0.0]),
-    }
-    poses = scara_robot_poses(8, seed=1, centre=(0.55, 0.10, 0.45), spread=0.02)
-    scene = scene_from_robot_poses("moving", poses, truth, pixel_noise=0.2, seed=1)
+    scene = scara_scene("moving", num_images=8)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", GraphcalWarning)
         result = calibrate(scene.problem)

@@ -29,7 +29,7 @@ import gtsam
 import numpy as np
 
 from graphcal.camera import CameraModel
-from graphcal.engine.unknowns import PoseUnknown
+from graphcal.engine.unknowns import Unknown
 
 __all__ = ["ChainBatch", "image_factors", "adjoint", "compress", "INVALID_RESIDUAL"]
 
@@ -55,7 +55,7 @@ class ChainBatch:
         Plate points per image, plate frame.
     pixels : sequence of (N_i, 2) float
         Measured marks per image, pixels (x, y).
-    x, z : PoseUnknown
+    x, z : Unknown
         The camera's and the plate's unknown (or constant) pose.
     pixel_sigma : float
         Standard deviation of a mark coordinate, pixels; residuals are divided by it.
@@ -67,8 +67,8 @@ class ChainBatch:
         middles: np.ndarray,
         points_cal: Sequence[np.ndarray],
         pixels: Sequence[np.ndarray],
-        x: PoseUnknown,
-        z: PoseUnknown,
+        x: Unknown,
+        z: Unknown,
         pixel_sigma: float = 1.0,
     ):
         self.camera = camera
@@ -105,12 +105,12 @@ class ChainBatch:
         self._sight_origins = np.ascontiguousarray(origins.reshape(m, n, 3).transpose(2, 0, 1))
         self._sight_directions = np.ascontiguousarray(directions.reshape(m, n, 3).transpose(2, 0, 1))
         self._sight_from_centre = not self._sight_origins.any()  # perspective: every line passes through 0
-        self._middles_of = None  # rot_a the cached 4 x 4 middles were built from
+        self._middles_of: np.ndarray | None = None  # rot_a the cached 4 x 4 middles were built from
         self.set_point_weights(self.mask.astype(float))  # per-point weights (robust IRLS); 0 on padding
         self.keep_rows = False  # subclasses that add columns to the rows (intrinsics) set it
         self.eager_jacobians = True
-        self.rows = None
-        self._key = None
+        self.rows: np.ndarray | None = None
+        self._key: tuple | None = None
         self._has_jacobians = False
 
     @property
@@ -212,7 +212,7 @@ class ChainBatch:
         ad_c = self.ad_c if self.z.kind == "pose3" or self.jz is None else self.ad_c @ self.jz
         self.jac_x = None if self.jx is None else np.ascontiguousarray(self.a_left @ ad_x)
         self.jac_z = None if self.jz is None else np.ascontiguousarray(self.a_left @ ad_c)
-        self._normal = None
+        self._normal: tuple[np.ndarray, np.ndarray] | None = None
 
     def normal_equations(self) -> tuple[np.ndarray, np.ndarray]:
         """``H = J^T J`` (n, n) and ``g = J^T r`` (n,) of all images at the last point evaluated with Jacobians.
@@ -340,7 +340,7 @@ def compress(gram: np.ndarray, n: int = 6) -> tuple[np.ndarray, np.ndarray]:
         d = np.linalg.solve(low[ok], jtr[ok][:, :, None])[:, :, 0]
         a[ok, :n, :] = low[ok].transpose(0, 2, 1)
         b[ok, :n] = d
-    for i in np.flatnonzero(~ok):
+    for i in map(int, np.flatnonzero(~ok)):
         # Rank-deficient image (too few valid points): a symmetric square root keeps the identities exact.
         lam, vec = np.linalg.eigh(jtj[i])
         lam = np.clip(lam, 0.0, None)

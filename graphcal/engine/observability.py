@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from graphcal.diagnostics import Diagnostic
-from graphcal.engine.unknowns import PARAMETER_NAMES, AxisHeldPoseUnknown, PoseUnknown
+from graphcal.engine.unknowns import PARAMETER_NAMES, AxisHeldPoseUnknown, PoseUnknown, Unknown
 from graphcal.errors import DegenerateMotionError
 
 __all__ = [
@@ -107,7 +107,7 @@ def analyse_motion(middles: np.ndarray) -> MotionAnalysis:
     return MotionAnalysis(kind, mean if kind == "single_axis" else None, float(np.degrees(max_angle)), spread)
 
 
-def _hold_along(unknown, axis: np.ndarray, role: str):
+def _hold_along(unknown: Unknown, axis: np.ndarray, role: str) -> tuple[Unknown, str | None]:
     """``unknown`` with its translation along ``axis`` (parent frame) held; and a description of what was held."""
     axis = axis / np.linalg.norm(axis)
     k = int(np.argmax(np.abs(axis)))
@@ -123,9 +123,9 @@ def _hold_along(unknown, axis: np.ndarray, role: str):
             value = unknown.start_params[k]
             return held, f"{unknown.name}.{PARAMETER_NAMES[k]} (HALCON {keyword}) held at its start value {value:.6g}"
     if isinstance(unknown, PoseUnknown) and unknown.kind == "pose3":
-        held = AxisHeldPoseUnknown(unknown.name, unknown.start, unknown.pose_type, axis)
+        along = AxisHeldPoseUnknown(unknown.name, unknown.start, unknown.pose_type, axis)
         component = float(axis @ unknown.start[:3, 3])
-        return held, (
+        return along, (
             f"the translation of {unknown.name} along ({axis[0]:.4f}, {axis[1]:.4f}, {axis[2]:.4f}) of its parent "
             f"frame held at its start value {component:.6g}"
         )
@@ -156,7 +156,7 @@ def hold_unobservable(middles: np.ndarray, camera, x, z) -> tuple[object, object
     """
     motion = analyse_motion(middles)
     diagnostics = []
-    if motion.kind == "single_axis":
+    if motion.axis is not None:  # single-axis motion
         z, held = _hold_along(z, motion.axis, "base")
         if held:
             diagnostics.append(

@@ -23,7 +23,9 @@ from __future__ import annotations
 
 import math
 import statistics
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import gtsam
 import numpy as np
@@ -155,8 +157,8 @@ class Solution:
     """What the engine found. Poses are (4, 4) in the caller's length unit; params in the unknowns' pose types."""
 
     unknowns: Unknowns  # X and Z as solved (with automatic holds), and their keys
-    x_value: object  # the graph variables' final values (gtsam.Pose3, a vector, or None for a constant)
-    z_value: object
+    x_value: Any  # the graph variables' final values (gtsam.Pose3, a vector, or None for a constant)
+    z_value: Any
     values: gtsam.Values = field(repr=False)  # every variable's final value (robot poses, intrinsics, extensions)
     history_cost: tuple[float, ...]
     history_pixels: tuple[float, ...]
@@ -174,8 +176,8 @@ class Solution:
     motion: MotionAnalysis | None
     length_scale: float  # median camera-to-plate distance at the start values (length unit)
     terms: tuple = field(repr=False)  # the terms as solved (bound)
-    # The factor graph, or (plain terms, batch optimiser) a function that builds it on first use of ``graph``.
-    graph_or_builder: object = field(repr=False)
+    # The factor graph, built on first use (the batch optimiser of plain terms does not need it).
+    graph_source: Callable[[], gtsam.NonlinearFactorGraph] = field(repr=False)
 
     @property
     def x_matrix(self) -> np.ndarray:
@@ -200,9 +202,7 @@ class Solution:
     @property
     def graph(self) -> gtsam.NonlinearFactorGraph:
         """The gtsam.NonlinearFactorGraph of the solve (one factor per image, pose observations, extra factors)."""
-        if callable(self.graph_or_builder):
-            object.__setattr__(self, "graph_or_builder", self.graph_or_builder())
-        return self.graph_or_builder
+        return self.graph_source()
 
     @property
     def warnings(self) -> tuple[str, ...]:
@@ -319,7 +319,7 @@ def solve(problem: SolveInput) -> Solution:
         info0, _ = _information_and_decrement(plain, values, graph if general else None)
         diagnostics += check_observable(info0, x, z, length_scale)
     # (Without gtsam's graph: the plain problem has factors on every non-constant unknown.)
-    has_variables = values.size() > 0 and (not use_graph or graph.size() > 0)
+    has_variables = values.size() > 0 and (not use_graph or prep.graph().size() > 0)
     loop = _Loop(terms, stop, choice, values)
     if not has_variables:
         loop.converged, loop.reason = True, "nothing to estimate: every parameter is held"
@@ -373,7 +373,7 @@ def solve(problem: SolveInput) -> Solution:
         motion=prep.motion,
         length_scale=length_scale,
         terms=terms,
-        graph_or_builder=graph if use_graph else prep.graph,
+        graph_source=prep.graph,
     )
     if stop.mode == "min_error" and not (loop.sight[-1] < stop.min_error):
         raise NotConvergedError(

@@ -15,7 +15,7 @@ the problem's length unit; Rodriguez components are unitless.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import gtsam
 import numpy as np
@@ -29,7 +29,7 @@ from graphcal.pose import (
     to_pose3,
 )
 
-__all__ = ["PoseUnknown", "AxisHeldPoseUnknown", "PARAMETER_NAMES"]
+__all__ = ["PoseUnknown", "AxisHeldPoseUnknown", "Unknown", "PARAMETER_NAMES"]
 
 # The six parameters of a HALCON pose, in tuple order.
 PARAMETER_NAMES = ("tx", "ty", "tz", "rx", "ry", "rz")
@@ -60,7 +60,11 @@ class PoseUnknown:
     start: np.ndarray
     pose_type: PoseType
     held: frozenset = frozenset()
-    start_params: np.ndarray | None = None
+    start_params: np.ndarray = None  # type: ignore[assignment]  # (always an array after __post_init__)
+    _free: tuple[int, ...] = field(init=False, repr=False, compare=False)
+    _kind: str = field(init=False, repr=False, compare=False)
+    _initial: gtsam.Pose3 | None = field(init=False, repr=False, compare=False)
+    _scale: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         held = frozenset(int(i) for i in self.held)
@@ -209,6 +213,8 @@ class AxisHeldPoseUnknown:
     start: np.ndarray
     pose_type: PoseType
     axis: np.ndarray
+    start_params: np.ndarray = field(init=False, repr=False, compare=False)
+    _basis: np.ndarray = field(init=False, repr=False, compare=False)
 
     kind = "reduced"
     dim = 5
@@ -270,3 +276,7 @@ class AxisHeldPoseUnknown:
     def values_at(self, values: gtsam.Values, key: int):
         """Read the 5-vector from gtsam Values."""
         return values.atVector(key)
+
+
+#: An unknown pose as the engine solves it: all or some parameters free (or none), or held along a direction.
+Unknown = PoseUnknown | AxisHeldPoseUnknown

@@ -10,18 +10,22 @@ changes.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Any, Protocol, TypeVar
 
 import gtsam
 import numpy as np
 
 from graphcal.engine.keys import X_KEY, Z_KEY
+from graphcal.engine.unknowns import Unknown
 
 if TYPE_CHECKING:  # (annotations only: the camera models are a layer below)
     from graphcal.camera import CameraModel
 
-__all__ = ["Term", "Unknowns", "MarkMetrics"]
+__all__ = ["Term", "Unknowns", "MarkMetrics", "bound"]
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -32,12 +36,12 @@ class Unknowns:
     Pose3, a reduced vector of free parameters, or a constant.
     """
 
-    x: object
-    z: object
+    x: Unknown
+    z: Unknown
     x_key: int = X_KEY
     z_key: int = Z_KEY
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[Unknown]:
         """``x, z = unknowns``."""
         return iter((self.x, self.z))
 
@@ -50,7 +54,7 @@ class Unknowns:
         """Number of free parameters of X and Z together."""
         return sum(u.dim for u in (self.x, self.z) if u.kind != "constant")
 
-    def values_of(self, values: gtsam.Values) -> tuple[object, object]:
+    def values_of(self, values: gtsam.Values) -> tuple[Any, Any]:
         """The variable values of X and Z in ``values`` (gtsam.Pose3, a vector, or None for a constant)."""
         return self.x.values_at(values, self.x_key), self.z.values_at(values, self.z_key)
 
@@ -100,7 +104,7 @@ class Term(Protocol):
     def bind(self, unknowns: Unknowns) -> None:
         """Attach to the unknowns as solved; called once by the solve loop, before anything below."""
 
-    def variables(self) -> dict[int, object]:
+    def variables(self) -> dict[int, Any]:
         """Its own variables (key -> start value), beyond X and Z."""
         ...
 
@@ -122,3 +126,10 @@ class Term(Protocol):
 
     def check_start(self, values: gtsam.Values) -> None:
         """Raise if the start values are unusable for this term (plate points behind the camera)."""
+
+
+def bound(value: T | None, what: str) -> T:
+    """``value``, which a term sets when the solve binds it (:meth:`Term.bind`); a clear error before that."""
+    if value is None:
+        raise RuntimeError(f"{what} is not available before the solve binds the term to the unknowns")
+    return value

@@ -229,7 +229,7 @@ class ExtensionsTerm:
         for f in self._additions.factors:
             self._graph.add(f)
 
-    def variables(self) -> dict[int, object]:
+    def variables(self) -> dict[int, Any]:
         """The variables the extensions added (key -> start value)."""
         return dict(self._additions.variables)
 

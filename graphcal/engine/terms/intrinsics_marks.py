@@ -15,6 +15,8 @@ Whether the data support the refinement is for leave-one-image-out prediction to
 
 from __future__ import annotations
 
+from typing import Any
+
 import gtsam
 import numpy as np
 
@@ -44,7 +46,7 @@ __all__ = [
 
 # Parameters that can be refined, per model, with a typical uncertainty used as scale when no prior is given.
 # (Sx, Sy are not refined: only Focus / Sx matters for a perspective camera, and they are fixed together.)
-_REFINABLE = {
+_REFINABLE: dict[type, dict[str, tuple[str, float]]] = {
     DivisionCamera: {"focus": ("rel", 1e-3), "kappa": ("abs", 50.0), "cx": ("abs", 1.0), "cy": ("abs", 1.0)},
     PolynomialCamera: {
         "focus": ("rel", 1e-3), "k1": ("abs", 50.0), "k2": ("abs", 1e5), "k3": ("abs", 1e8),
@@ -94,7 +96,7 @@ def camera_parameters(camera: CameraModel) -> dict:
             "width": camera.width,
             "height": camera.height,
         }
-    return {name: getattr(camera, name) for name in camera._fields()}
+    return {name: getattr(camera, name) for name in camera._fields()}  # type: ignore[attr-defined]
 
 
 def camera_with(camera: CameraModel, changes: dict) -> CameraModel:
@@ -208,6 +210,7 @@ class IntrinsicsChainBatch(ChainBatch):
         scale = np.tile(np.where(self.valid, np.sqrt(self.point_weights), 0.0), (1, 2)) / self.sigma
         jk *= scale[:, None, :]
         # The rows [J_L J_K r] (camera-frame pose columns, intrinsics, residual), compressed to 7 + k rows.
+        assert self.rows is not None  # (keep_rows: the parent's rows are kept for these columns)
         rows = np.concatenate([self.rows[:, :6], jk, self.rows[:, 6:]], axis=1)
         a, b = compress(rows @ rows.transpose(0, 2, 1), 6 + k)
         a_pose = a[:, :, :6]
@@ -246,7 +249,7 @@ class IntrinsicsMarksTerm(MarksTerm):
             self.model, self._middles, self.points_cal, self.pixels, unknowns.x, unknowns.z, self.pixel_sigma
         )
 
-    def variables(self) -> dict[int, object]:
+    def variables(self) -> dict[int, Any]:
         """The intrinsics' increments, starting at zero (the start camera)."""
         return {INTRINSICS_KEY: np.zeros(self.model.dim)}
 

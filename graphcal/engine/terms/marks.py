@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import gtsam
 import numpy as np
 
 from graphcal.camera import CameraModel
 from graphcal.engine.chain_batch import ChainBatch
-from graphcal.engine.terms.base import MarkMetrics, Unknowns
+from graphcal.engine.terms.base import MarkMetrics, Unknowns, bound
 from graphcal.errors import ProjectionError
 
 __all__ = ["MarksTerm"]
@@ -57,8 +58,18 @@ class MarksTerm:
         self.points_cal, self.pixels = list(points_cal), list(pixels)
         self.pixel_sigma = float(pixel_sigma)
         self.point_weights = point_weights
-        self.batch: ChainBatch | None = None
-        self.unknowns: Unknowns | None = None
+        self._batch: ChainBatch | None = None
+        self._unknowns: Unknowns | None = None
+
+    @property
+    def batch(self) -> ChainBatch:
+        """The shared vectorised batch of the marks (built when the solve binds the term)."""
+        return bound(self._batch, "the marks' batch")
+
+    @property
+    def unknowns(self) -> Unknowns:
+        """The unknowns the term is bound to."""
+        return bound(self._unknowns, "the marks' unknowns")
 
     # ------------------------------------------------------------------------------------- what it observes
     @property
@@ -69,7 +80,7 @@ class MarksTerm:
     @property
     def camera(self) -> CameraModel:
         """The camera the marks project through (the refined one, once intrinsics are solved)."""
-        return self._camera if self.batch is None else self.batch.camera
+        return self._camera if self._batch is None else self._batch.camera
 
     @property
     def num_residuals(self) -> int:
@@ -79,17 +90,17 @@ class MarksTerm:
     # ------------------------------------------------------------------------------------- the protocol
     def bind(self, unknowns: Unknowns) -> None:
         """Build the shared batch for the unknowns as solved."""
-        self.unknowns = unknowns
-        self.batch = self._make_batch(unknowns)
+        self._unknowns = unknowns
+        self._batch = self._make_batch(unknowns)
         if self.point_weights is not None:
-            self.batch.set_point_weights(self.point_weights)
+            self._batch.set_point_weights(self.point_weights)
 
     def _make_batch(self, unknowns: Unknowns) -> ChainBatch:
         return ChainBatch(
             self._camera, self._middles, self.points_cal, self.pixels, unknowns.x, unknowns.z, self.pixel_sigma
         )
 
-    def variables(self) -> dict[int, object]:
+    def variables(self) -> dict[int, Any]:
         """None: the plain chain's only variables are X and Z."""
         return {}
 

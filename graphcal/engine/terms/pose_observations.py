@@ -11,10 +11,12 @@ One factor per image; a pose factor costs a few microseconds, so no shared batch
 
 from __future__ import annotations
 
+from typing import Any
+
 import gtsam
 import numpy as np
 
-from graphcal.engine.terms.base import Unknowns
+from graphcal.engine.terms.base import Unknowns, bound
 from graphcal.errors import InputError
 from graphcal.pose import invert
 
@@ -134,8 +136,18 @@ class PoseObservationsTerm:
         self._middles = np.reshape(np.asarray(middles, dtype=float), (-1, 4, 4))
         self.measured = np.asarray(measured, dtype=float)
         self.rotation_sigma, self.translation_sigma = rotation_sigma, translation_sigma
-        self.observations: PoseObservations | None = None
-        self.unknowns: Unknowns | None = None
+        self._observations: PoseObservations | None = None
+        self._unknowns: Unknowns | None = None
+
+    @property
+    def observations(self) -> PoseObservations:
+        """The pose observations' residuals and factors (built when the solve binds the term)."""
+        return bound(self._observations, "the pose observations")
+
+    @property
+    def unknowns(self) -> Unknowns:
+        """The unknowns the term is bound to."""
+        return bound(self._unknowns, "the pose observations' unknowns")
 
     @property
     def middles(self) -> np.ndarray:
@@ -154,12 +166,12 @@ class PoseObservationsTerm:
 
     def bind(self, unknowns: Unknowns) -> None:
         """Attach to the unknowns as solved."""
-        self.unknowns = unknowns
-        self.observations = PoseObservations(
+        self._unknowns = unknowns
+        self._observations = PoseObservations(
             self._middles, self.measured, self.rotation_sigma, self.translation_sigma, unknowns.x, unknowns.z
         )
 
-    def variables(self) -> dict[int, object]:
+    def variables(self) -> dict[int, Any]:
         """None beyond X and Z."""
         return {}
 

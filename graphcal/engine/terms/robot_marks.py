@@ -18,6 +18,7 @@ component estimation: ``sigma^2 = sum |eps|^2 / r`` with the redundancy ``r = 3M
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import gtsam
 import numpy as np
@@ -48,7 +49,7 @@ class RobotChainBatch(ChainBatch):
         super().__init__(camera, chain.middles, points_cal, pixels, x, z, pixel_sigma)
         self.robot_chain = chain
         self.robot_keys = list(keys)
-        self._robot = None
+        self._robot: list[gtsam.Pose3] | None = None
         self._robot_matrices = chain.base_H_tool  # until the variables are read
 
     @property
@@ -139,7 +140,7 @@ class RobotMarksTerm(MarksTerm):
             self.robot_keys,
         )
 
-    def variables(self) -> dict[int, object]:
+    def variables(self) -> dict[int, Any]:
         """One Pose3 per image, starting at the reported robot pose (base_H_tool)."""
         return {k: gtsam.Pose3(t) for k, t in zip(self.robot_keys, self.chain.base_H_tool)}
 
