@@ -14,8 +14,8 @@ HALCON's operators by their names live in :mod:`graphcal.halcon`.
 """
 
 from graphcal._version import __version__
-from graphcal.calibration import Result, calibrate, start_values  # noqa: E402
-from graphcal.camera import (  # noqa: E402
+from graphcal.calibration import calibrate, start_values
+from graphcal.cameras import (
     CameraModel,
     DivisionCamera,
     PinholeCamera,
@@ -24,7 +24,8 @@ from graphcal.camera import (  # noqa: E402
     TelecentricPolynomialCamera,
     camera_from_halcon,
 )
-from graphcal.errors import (  # noqa: E402
+from graphcal.diagnostics import Diagnostic
+from graphcal.errors import (
     DegenerateMotionError,
     FileFormatError,
     GraphcalError,
@@ -34,9 +35,10 @@ from graphcal.errors import (  # noqa: E402
     ProjectionError,
     UnsupportedModelError,
 )
-from graphcal.initialize import complete_start  # noqa: E402
-from graphcal.problem import HandEyeProblem, Observation, PoseObservation  # noqa: E402
-from graphcal.validation import leave_one_out  # noqa: E402
+from graphcal.initialize import complete_start
+from graphcal.problem import HandEyeProblem, Observation, PoseObservation, RobotChain
+from graphcal.result import IterationStats, RefinedIntrinsics, Result, RobotNoise
+from graphcal.validation import leave_one_out
 
 __all__ = [
     "__version__",
@@ -49,6 +51,11 @@ __all__ = [
     "start_values",
     "complete_start",
     "Result",
+    "IterationStats",
+    "RobotNoise",
+    "RefinedIntrinsics",
+    "Diagnostic",
+    "RobotChain",
     # cameras
     "CameraModel",
     "DivisionCamera",

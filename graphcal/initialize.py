@@ -13,7 +13,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from graphcal.camera import CameraModel
+from graphcal.cameras import CameraModel
 from graphcal.errors import DegenerateMotionError, InputError
 from graphcal.pose import as_transform, invert, project_to_rotation
 from graphcal.problem import HandEyeProblem, Observation

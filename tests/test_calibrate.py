@@ -9,7 +9,7 @@ import pytest
 from _scenes import perspective_cameras, perturb, pose_errors, tangent_error
 
 from graphcal.calibration import calibrate, start_values
-from graphcal.camera import TelecentricDivisionCamera
+from graphcal.cameras import TelecentricDivisionCamera
 from graphcal.errors import InputError, ProjectionError
 from graphcal.initialize import complete_start
 from graphcal.problem import HandEyeProblem, Observation
@@ -42,7 +42,7 @@ def test_noisy_data_within_four_sigma(setup):
     scene = make_scene(setup, num_images=15, pixel_noise=sigma, seed=11)
     result = calibrate(scene.problem, start=_start(scene), pixel_sigma=sigma)
     # The information matrix of the whitened residuals, inverted, is the covariance in the tangent space.
-    cov = np.linalg.inv(result.solution.information)
+    cov = np.linalg.inv(result.information)
     x_name, z_name = scene.problem.unknown_names
     err = np.r_[
         tangent_error(result.poses[x_name], scene.truth[x_name]),
@@ -125,7 +125,7 @@ def test_hold_one_parameter(param, which):
     p_start[k] = p_true[k]
     start[name] = pose_params_to_matrix(p_start, 0)
     result = calibrate(scene.problem, start=start, hold={name: [param]})
-    p_final = result.solution.x_params if which == 0 else result.solution.z_params
+    p_final = result.pose_parameters[name]
     # The start matrix's parameter (matrices are re-orthonormalised on entry, so not bit for bit: the HALCON
     # facade's tests check exactness for tuples).
     assert abs(p_final[k] - matrix_to_pose_params(start[name], 0)[k]) < 1e-12
@@ -243,7 +243,7 @@ def test_pnp_survives_the_view_where_ippe_returns_nan():
     """A plate turned about one camera axis: OpenCV's IPPE reports success with NaN; graphcal falls back."""
     import cv2
 
-    from graphcal.camera import PinholeCamera
+    from graphcal.cameras import PinholeCamera
     from graphcal.initialize import plate_poses_from_marks
 
     k = np.array([[300.0, 0, 320], [0, 300, 240], [0, 0, 1]])

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import yaml
 
-from graphcal.camera import DivisionCamera, PinholeCamera
+from graphcal.cameras import DivisionCamera, PinholeCamera
 from graphcal.errors import InputError
 from graphcal.plates import (
     AprilTag,
@@ -391,7 +391,7 @@ def test_real_visp_franka_apriltag(data_dir):
 
 def test_telecentric_camera_detects_without_pose():
     """Telecentric lenses: marks are found (no perspective correction needed); the pose needs PnP and is refused."""
-    from graphcal.camera import TelecentricDivisionCamera
+    from graphcal.cameras import TelecentricDivisionCamera
     from graphcal.pose import rotation_about_axis
 
     cam = TelecentricDivisionCamera(

@@ -11,7 +11,7 @@ import pytest
 from _scenes import perturb, pose_errors
 
 from graphcal import halcon
-from graphcal.camera import DivisionCamera
+from graphcal.cameras import DivisionCamera
 from graphcal.errors import FileFormatError, GraphcalError, InputError
 from graphcal.plates import HalconCaltab
 from graphcal.pose import halcon_pose_to_matrix, matrix_to_halcon_pose

@@ -10,7 +10,7 @@ import cv2
 import numpy as np
 import pytest
 
-from graphcal.camera import PinholeCamera
+from graphcal.cameras import PinholeCamera
 from graphcal.errors import InputError
 from graphcal.plates import AsymmetricCircleGrid, Chessboard, HalconCaltab, render
 from graphcal.plates._drawing import Circle, Drawing, Polygon, rectangle

@@ -28,10 +28,10 @@ from collections.abc import Sequence
 import gtsam
 import numpy as np
 
-from graphcal.camera import CameraModel
-from graphcal.unknowns import PoseUnknown
+from graphcal.cameras import CameraModel
+from graphcal.engine.unknowns import Unknown
 
-__all__ = ["ChainBatch", "image_factors", "adjoint", "INVALID_RESIDUAL"]
+__all__ = ["ChainBatch", "image_factors", "adjoint", "compress", "INVALID_RESIDUAL"]
 
 # Residual (in sigmas) given to a point that cannot be projected (behind the camera, outside the distortion
 # field) during the optimisation: large enough that LM rejects a step that leads there.
@@ -55,7 +55,7 @@ class ChainBatch:
         Plate points per image, plate frame.
     pixels : sequence of (N_i, 2) float
         Measured marks per image, pixels (x, y).
-    x, z : PoseUnknown
+    x, z : Unknown
         The camera's and the plate's unknown (or constant) pose.
     pixel_sigma : float
         Standard deviation of a mark coordinate, pixels; residuals are divided by it.
@@ -67,8 +67,8 @@ class ChainBatch:
         middles: np.ndarray,
         points_cal: Sequence[np.ndarray],
         pixels: Sequence[np.ndarray],
-        x: PoseUnknown,
-        z: PoseUnknown,
+        x: Unknown,
+        z: Unknown,
         pixel_sigma: float = 1.0,
     ):
         self.camera = camera
@@ -105,12 +105,12 @@ class ChainBatch:
         self._sight_origins = np.ascontiguousarray(origins.reshape(m, n, 3).transpose(2, 0, 1))
         self._sight_directions = np.ascontiguousarray(directions.reshape(m, n, 3).transpose(2, 0, 1))
         self._sight_from_centre = not self._sight_origins.any()  # perspective: every line passes through 0
-        self._middles_of = None  # rot_a the cached 4 x 4 middles were built from
+        self._middles_of: np.ndarray | None = None  # rot_a the cached 4 x 4 middles were built from
         self.set_point_weights(self.mask.astype(float))  # per-point weights (robust IRLS); 0 on padding
         self.keep_rows = False  # subclasses that add columns to the rows (intrinsics) set it
         self.eager_jacobians = True
-        self.rows = None
-        self._key = None
+        self.rows: np.ndarray | None = None
+        self._key: tuple | None = None
         self._has_jacobians = False
 
     @property
@@ -153,6 +153,17 @@ class ChainBatch:
         self._evaluate(own[0], own[1], jacobians)
         self._key = own
         self._has_jacobians = jacobians
+
+    def ensure_values(self, values: gtsam.Values, x_key: int, z_key: int, jacobians: bool) -> None:
+        """Evaluate all images at the unknowns' values in ``values`` unless the cache already holds that point.
+
+        (Batches whose chain reads more variables, robot poses or intrinsics, read those here too.)
+        """
+        self.ensure(self.x.values_at(values, x_key), self.z.values_at(values, z_key), jacobians)
+
+    def factors(self, x_key: int, z_key: int) -> list[gtsam.CustomFactor]:
+        """One factor per image reading its rows from this batch (:func:`image_factors`)."""
+        return image_factors(self, x_key, z_key)
 
     # ----------------------------------------------------------------------------------------------- maths
     def chain(self, x_value, z_value) -> tuple[np.ndarray, np.ndarray]:
@@ -201,7 +212,7 @@ class ChainBatch:
         ad_c = self.ad_c if self.z.kind == "pose3" or self.jz is None else self.ad_c @ self.jz
         self.jac_x = None if self.jx is None else np.ascontiguousarray(self.a_left @ ad_x)
         self.jac_z = None if self.jz is None else np.ascontiguousarray(self.a_left @ ad_c)
-        self._normal = None
+        self._normal: tuple[np.ndarray, np.ndarray] | None = None
 
     def normal_equations(self) -> tuple[np.ndarray, np.ndarray]:
         """``H = J^T J`` (n, n) and ``g = J^T r`` (n,) of all images at the last point evaluated with Jacobians.
@@ -269,7 +280,7 @@ class ChainBatch:
         rows[:, 3:6] = g.transpose(2, 1, 0, 3)
         rows[:, 6] = res_w.transpose(1, 0, 2)
         rows = rows.reshape(m, 7, 2 * n)
-        self.a_left[sl], self.b[sl] = _compress(rows @ rows.transpose(0, 2, 1))
+        self.a_left[sl], self.b[sl] = compress(rows @ rows.transpose(0, 2, 1))
         if self.rows is not None:
             self.rows[sl] = rows
 
@@ -298,7 +309,7 @@ class ChainBatch:
         return self._p_cam.transpose(1, 2, 0)
 
 
-def _compress(gram: np.ndarray, n: int = 6) -> tuple[np.ndarray, np.ndarray]:
+def compress(gram: np.ndarray, n: int = 6) -> tuple[np.ndarray, np.ndarray]:
     """Per image, (A (n+1, n), b (n+1,)) with A^T A = J^T J, A^T b = J^T r, b^T b = r^T r, from the Gram of [J r]."""
     try:
         # The Cholesky factor R of the whole Gram matrix (R^T R = [J r]^T [J r]) is the answer: A = R[:, :n],
@@ -329,7 +340,7 @@ def _compress(gram: np.ndarray, n: int = 6) -> tuple[np.ndarray, np.ndarray]:
         d = np.linalg.solve(low[ok], jtr[ok][:, :, None])[:, :, 0]
         a[ok, :n, :] = low[ok].transpose(0, 2, 1)
         b[ok, :n] = d
-    for i in np.flatnonzero(~ok):
+    for i in map(int, np.flatnonzero(~ok)):
         # Rank-deficient image (too few valid points): a symmetric square root keeps the identities exact.
         lam, vec = np.linalg.eigh(jtj[i])
         lam = np.clip(lam, 0.0, None)

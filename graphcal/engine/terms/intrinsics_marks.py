@@ -1,0 +1,277 @@
+"""Camera intrinsics in the graph: refine focal length, principal point and distortion with the hand-eye poses.
+
+The refined intrinsics are one ``Vector`` variable of scaled increments ``v``: parameter ``c_k = c0_k + s_k v_k``
+with a scale ``s_k`` per parameter (its prior sigma when one is given, else a typical uncertainty), so that LM's
+damping sees comparable numbers. With priors from a previous camera calibration, ``v`` has a unit Gaussian prior.
+
+Each image's factor then depends on ``C_i`` (6) and the intrinsics (k): its rows ``[J_C J_K r]`` are compressed to
+the (7 + k)-row triangular factor of their Gram matrix, exactly as the 7-row compression of :mod:`graphcal.factors`.
+The Jacobian of the pixels with respect to the intrinsics is taken by central differences of the camera's own
+projection (relative step 1e-6 of the scale), so every camera model works unchanged.
+
+Whether the data support the refinement is for leave-one-image-out prediction to say
+(:func:`graphcal.validation.leave_one_out` with ``refine_intrinsics=...``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gtsam
+import numpy as np
+
+from graphcal.cameras import (
+    CameraModel,
+    DivisionCamera,
+    PinholeCamera,
+    PolynomialCamera,
+    TelecentricDivisionCamera,
+    TelecentricPolynomialCamera,
+)
+from graphcal.engine.chain_batch import ChainBatch, compress
+from graphcal.engine.keys import INTRINSICS_KEY
+from graphcal.engine.terms.base import Unknowns
+from graphcal.engine.terms.marks import MarksTerm
+from graphcal.errors import InputError
+
+__all__ = [
+    "refinable_parameters",
+    "camera_parameters",
+    "camera_with",
+    "IntrinsicsModel",
+    "IntrinsicsChainBatch",
+    "IntrinsicsMarksTerm",
+    "INTRINSICS_KEY",
+]
+
+# Parameters that can be refined, per model, with a typical uncertainty used as scale when no prior is given.
+# (Sx, Sy are not refined: only Focus / Sx matters for a perspective camera, and they are fixed together.)
+_REFINABLE: dict[type, dict[str, tuple[str, float]]] = {
+    DivisionCamera: {"focus": ("rel", 1e-3), "kappa": ("abs", 50.0), "cx": ("abs", 1.0), "cy": ("abs", 1.0)},
+    PolynomialCamera: {
+        "focus": ("rel", 1e-3), "k1": ("abs", 50.0), "k2": ("abs", 1e5), "k3": ("abs", 1e8),
+        "p1": ("abs", 0.1), "p2": ("abs", 0.1), "cx": ("abs", 1.0), "cy": ("abs", 1.0),
+    },
+    TelecentricDivisionCamera: {
+        "magnification": ("rel", 1e-3), "kappa": ("abs", 50.0), "cx": ("abs", 1.0), "cy": ("abs", 1.0),
+    },
+    TelecentricPolynomialCamera: {
+        "magnification": ("rel", 1e-3), "k1": ("abs", 50.0), "k2": ("abs", 1e5), "k3": ("abs", 1e8),
+        "p1": ("abs", 0.1), "p2": ("abs", 0.1), "cx": ("abs", 1.0), "cy": ("abs", 1.0),
+    },
+    PinholeCamera: {
+        "fx": ("abs", 1.0), "fy": ("abs", 1.0), "cx": ("abs", 1.0), "cy": ("abs", 1.0),
+        "k1": ("abs", 0.01), "k2": ("abs", 0.01), "p1": ("abs", 1e-3), "p2": ("abs", 1e-3), "k3": ("abs", 0.01),
+    },
+}  # fmt: skip
+
+
+def _model(camera: CameraModel) -> type:
+    for cls in _REFINABLE:
+        if type(camera) is cls:
+            return cls
+    raise InputError("camera", f"refining the intrinsics of a {type(camera).__name__} is not supported")
+
+
+def refinable_parameters(camera: CameraModel) -> tuple[str, ...]:
+    """The names of the parameters of ``camera`` that :func:`graphcal.calibrate` can refine."""
+    return tuple(_REFINABLE[_model(camera)])
+
+
+def camera_parameters(camera: CameraModel) -> dict:
+    """All parameters of ``camera`` by name: :meth:`graphcal.cameras.CameraModel.parameters`."""
+    return camera.parameters()
+
+
+def camera_with(camera: CameraModel, changes: dict) -> CameraModel:
+    """A camera of the same model with some parameters changed: :meth:`graphcal.cameras.CameraModel.with_parameters`."""
+    return camera.with_parameters(**changes)
+
+
+class IntrinsicsModel:
+    """The map between the intrinsics variable ``v`` and a camera model.
+
+    Parameters
+    ----------
+    camera : CameraModel
+        The start camera.
+    names : sequence of str
+        Parameters to refine (see :func:`refinable_parameters`).
+    sigmas : dict, optional
+        Prior standard deviation per refined parameter (its units); those given are also the scales.
+    """
+
+    def __init__(self, camera: CameraModel, names, sigmas: dict | None = None):
+        allowed = _REFINABLE[_model(camera)]
+        names = tuple(names)
+        bad = [n for n in names if n not in allowed]
+        if bad or not names:
+            raise InputError("refine_intrinsics", f"unknown or no parameters {bad}; choose from {list(allowed)}")
+        sigmas = dict(sigmas or {})
+        extra = set(sigmas) - set(names)
+        if extra:
+            raise InputError("intrinsics_sigmas", f"names parameters that are not refined: {sorted(extra)}")
+        for n, v in sigmas.items():
+            if not (np.isfinite(v) and v > 0):
+                raise InputError(f"intrinsics_sigmas[{n!r}]", f"must be > 0, got {v!r}")
+        self.camera0 = camera
+        self.names = names
+        start = camera.parameters()
+        self.start = np.array([float(start[n]) for n in names])
+        scales = []
+        for n, c0 in zip(names, self.start):
+            kind, value = allowed[n]
+            scales.append(sigmas.get(n, value * abs(c0) if kind == "rel" else value))
+        self.scales = np.array(scales)
+        self.sigmas = sigmas
+
+    @property
+    def dim(self) -> int:
+        """Number of refined parameters (k)."""
+        return len(self.names)
+
+    def camera(self, v) -> CameraModel:
+        """The camera model for the scaled increments ``v`` (k,)."""
+        values = self.start + self.scales * np.asarray(v, dtype=float)
+        return self.camera0.with_parameters(**dict(zip(self.names, values)))
+
+    def parameters(self, v) -> dict:
+        """The refined parameters by name."""
+        return dict(zip(self.names, self.start + self.scales * np.asarray(v, dtype=float)))
+
+    def prior_factor(self):
+        """A unit-Gaussian prior on the increments of the parameters that have a sigma (None if none has)."""
+        if not self.sigmas:
+            return None
+        # Parameters without a prior get a vanishing one (sigma 1e6 scales).
+        sig = np.array([1.0 if n in self.sigmas else 1e6 for n in self.names])
+        return gtsam.PriorFactorVector(INTRINSICS_KEY, np.zeros(self.dim), gtsam.noiseModel.Diagonal.Sigmas(sig))
+
+
+class IntrinsicsChainBatch(ChainBatch):
+    """A ChainBatch whose camera is a variable (key :data:`INTRINSICS_KEY`)."""
+
+    def __init__(self, model: IntrinsicsModel, middles, points_cal, pixels, x, z, pixel_sigma):
+        super().__init__(model.camera0, middles, points_cal, pixels, x, z, pixel_sigma)
+        self.keep_rows = True
+        self.model = model
+        self._v = np.zeros(model.dim)  # the start camera
+
+    def ensure_values(self, values: gtsam.Values, x_key: int, z_key: int, jacobians: bool) -> None:
+        """Evaluate all images at the poses and intrinsics in ``values`` unless the cache holds them."""
+        v = np.asarray(values.atVector(INTRINSICS_KEY), dtype=float)
+        if not np.array_equal(v, self._v):
+            self._key = None
+            self._v = v.copy()
+            self.camera = self.model.camera(v)
+        self.ensure(self.x.values_at(values, x_key), self.z.values_at(values, z_key), jacobians)
+
+    def factors(self, x_key: int, z_key: int) -> list:
+        """One factor per image on (X, Z, intrinsics) (:func:`intrinsics_image_factors`)."""
+        return intrinsics_image_factors(self, x_key, z_key)
+
+    def _evaluate(self, x_value, z_value, jacobians: bool) -> None:
+        super()._evaluate(x_value, z_value, jacobians)
+        if not jacobians:
+            return
+        m, n = self.mask.shape
+        flat = self.p_cam.reshape(-1, 3)
+        k = self.model.dim
+        jk = np.zeros((m, k, 2 * n))
+        for j in range(k):
+            h = 1e-6
+            e = np.zeros(k)
+            e[j] = h
+            plus = self.model.camera(self._v + e).project(flat, check=False)
+            minus = self.model.camera(self._v - e).project(flat, check=False)
+            # The batch's row order: all u rows of an image, then all v rows.
+            jk[:, j, :] = ((plus - minus) / (2 * h)).reshape(m, n, 2).transpose(0, 2, 1).reshape(m, 2 * n)
+        scale = np.tile(np.where(self.valid, np.sqrt(self.point_weights), 0.0), (1, 2)) / self.sigma
+        jk *= scale[:, None, :]
+        # The rows [J_L J_K r] (camera-frame pose columns, intrinsics, residual), compressed to 7 + k rows.
+        assert self.rows is not None  # (keep_rows: the parent's rows are kept for these columns)
+        rows = np.concatenate([self.rows[:, :6], jk, self.rows[:, 6:]], axis=1)
+        a, b = compress(rows @ rows.transpose(0, 2, 1), 6 + k)
+        a_pose = a[:, :, :6]
+        self.b = b
+        self.jac_x = None if self.jx is None else np.ascontiguousarray(a_pose @ (self.ad_x @ self.jx))
+        self.jac_z = None if self.jz is None else np.ascontiguousarray(a_pose @ (self.ad_c @ self.jz))
+        self.jac_k = np.ascontiguousarray(a[:, :, 6:])
+        self.error_only = np.zeros((m, 7 + k))
+        self.error_only[:, -1] = np.sqrt(self.sq_norms)
+
+
+class IntrinsicsMarksTerm(MarksTerm):
+    """The marks with the camera's intrinsics refined: one vector variable of scaled increments (key
+    :data:`INTRINSICS_KEY`), with a unit prior on those that have a prior sigma.
+
+    Parameters
+    ----------
+    model : IntrinsicsModel
+        Which parameters are refined, their scales and priors; its ``camera0`` is the start camera.
+    middles, points_cal, pixels, pixel_sigma, point_weights
+        As for :class:`graphcal.engine.terms.marks.MarksTerm`.
+    """
+
+    plain = False
+
+    def __init__(self, model: IntrinsicsModel, middles, points_cal, pixels, pixel_sigma=1.0, point_weights=None):
+        super().__init__(model.camera0, middles, points_cal, pixels, pixel_sigma, point_weights)
+        self.model = model
+        self._prior = gtsam.NonlinearFactorGraph()
+        prior = model.prior_factor()
+        if prior is not None:
+            self._prior.add(prior)
+
+    def _make_batch(self, unknowns: Unknowns) -> ChainBatch:
+        return IntrinsicsChainBatch(
+            self.model, self._middles, self.points_cal, self.pixels, unknowns.x, unknowns.z, self.pixel_sigma
+        )
+
+    def variables(self) -> dict[int, Any]:
+        """The intrinsics' increments, starting at zero (the start camera)."""
+        return {INTRINSICS_KEY: np.zeros(self.model.dim)}
+
+    def factors(self) -> list:
+        """The prior (if any), then the per-image projection factors on (X, Z, intrinsics)."""
+        return [self._prior.at(i) for i in range(self._prior.size())] + super().factors()
+
+    @property
+    def num_residuals(self) -> int:
+        """Two per mark, and the prior's rows."""
+        return super().num_residuals + sum(self._prior.at(i).dim() for i in range(self._prior.size()))
+
+    def cost(self, values: gtsam.Values) -> float:
+        """The marks' cost and the prior's."""
+        return super().cost(values) + 2.0 * self._prior.error(values)
+
+    def refined(self, values: gtsam.Values) -> dict:
+        """The refined parameters by name (their units) at ``values``."""
+        return self.model.parameters(np.asarray(values.atVector(INTRINSICS_KEY), dtype=float))
+
+
+def intrinsics_image_factors(batch: IntrinsicsChainBatch, x_key: int, z_key: int) -> list:
+    """One factor per image on (X, Z, intrinsics) (constants left out)."""
+    noise = gtsam.noiseModel.Unit.Create(7 + batch.model.dim)
+    keys = [k for k, u in ((x_key, batch.x), (z_key, batch.z)) if u.kind != "constant"] + [INTRINSICS_KEY]
+    return [gtsam.CustomFactor(noise, keys, _error_function(batch, i, x_key, z_key)) for i in range(batch.num_images)]
+
+
+def _error_function(batch: IntrinsicsChainBatch, i: int, x_key: int, z_key: int):
+    def error(this, values, jacobians):
+        batch.ensure_values(values, x_key, z_key, jacobians is not None)
+        if jacobians is None:
+            e = np.zeros(7 + batch.model.dim)
+            e[-1] = np.sqrt(batch.sq_norms[i])
+            return e
+        k = 0
+        if batch.x.kind != "constant":
+            jacobians[k] = batch.jac_x[i]
+            k += 1
+        if batch.z.kind != "constant":
+            jacobians[k] = batch.jac_z[i]
+            k += 1
+        jacobians[k] = batch.jac_k[i]
+        return batch.b[i]
+
+    return error
