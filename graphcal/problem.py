@@ -24,7 +24,7 @@ import numpy as np
 
 from graphcal.cameras import CameraModel
 from graphcal.errors import InputError
-from graphcal.pose import as_transform, as_transforms, invert
+from graphcal.transforms import adjoints, as_transform, as_transforms, invert
 
 __all__ = ["Observation", "PoseObservation", "HandEyeProblem", "RobotChain", "SETUPS", "unknown_names"]
 
@@ -104,20 +104,6 @@ class RobotChain:
         if self.moving:
             return -adjoints(z_inv @ base_H_tool)
         return np.broadcast_to(adjoints(z_inv[None]), (len(base_H_tool), 6, 6))
-
-
-def adjoints(h: np.ndarray) -> np.ndarray:
-    """(M, 6, 6) gtsam adjoints ([rot, trans] order) of (M, 4, 4) rigid transforms: [[R, 0], [[t]x R, R]]."""
-    r, t = h[:, :3, :3], h[:, :3, 3]
-    skew = np.zeros(t.shape[:-1] + (3, 3))
-    skew[..., 0, 1], skew[..., 0, 2] = -t[..., 2], t[..., 1]
-    skew[..., 1, 0], skew[..., 1, 2] = t[..., 2], -t[..., 0]
-    skew[..., 2, 0], skew[..., 2, 1] = -t[..., 1], t[..., 0]
-    ad = np.zeros((len(h), 6, 6))
-    ad[:, :3, :3] = r
-    ad[:, 3:, 3:] = r
-    ad[:, 3:, :3] = np.matmul(skew, r)
-    return ad
 
 
 @dataclass(frozen=True)

@@ -35,6 +35,8 @@ __all__ = [
     "from_pose3",
     "invert",
     "rotation_angle",
+    "skew_matrices",
+    "adjoints",
 ]
 
 # A rotation matrix must be orthonormal to this (max abs entry of R^T R - I) to count as a rotation.
@@ -322,3 +324,26 @@ def rotation_angle(R_a: Any, R_b: Any) -> float:
     s = 0.5 * math.sqrt((D[2, 1] - D[1, 2]) ** 2 + (D[0, 2] - D[2, 0]) ** 2 + (D[1, 0] - D[0, 1]) ** 2)
     c = 0.5 * (D[0, 0] + D[1, 1] + D[2, 2] - 1.0)
     return float(math.atan2(s, c))
+
+
+def skew_matrices(v: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) cross-product matrices ``[v]x`` of (..., 3) vectors (``[v]x w = v x w``)."""
+    s = np.zeros(v.shape[:-1] + (3, 3))
+    s[..., 0, 1], s[..., 0, 2] = -v[..., 2], v[..., 1]
+    s[..., 1, 0], s[..., 1, 2] = v[..., 2], -v[..., 0]
+    s[..., 2, 0], s[..., 2, 1] = -v[..., 1], v[..., 0]
+    return s
+
+
+def adjoints(h: np.ndarray) -> np.ndarray:
+    """(M, 6, 6) adjoints of (M, 4, 4) rigid transforms in gtsam's tangent order [rot, trans]: [[R, 0], [[t]x R, R]].
+
+    ``Ad(H) xi`` moves a right-perturbation tangent of something to the left of ``H`` (``H Exp(xi) = Exp(Ad(H) xi) H``),
+    as ``gtsam.Pose3.AdjointMap`` does for one pose.
+    """
+    r, t = h[:, :3, :3], h[:, :3, 3]
+    ad = np.zeros((len(h), 6, 6))
+    ad[:, :3, :3] = r
+    ad[:, 3:, 3:] = r
+    ad[:, 3:, :3] = np.matmul(skew_matrices(t), r)
+    return ad

@@ -422,3 +422,20 @@ def test_params_validation():
         pose_params_jacobian([1, 2, 3, 4, 5, float("nan")], 0)
     with pytest.raises(InputError, match="pose_type"):
         pose_params_to_matrix([0] * 6, 6)
+
+
+def test_adjoints_equal_gtsams_adjoint_map_and_skew_matrices_the_cross_product():
+    from graphcal.transforms import adjoints, skew_matrices
+
+    rng = np.random.default_rng(8)
+    poses = []
+    for _ in range(5):
+        h = np.eye(4)
+        h[:3, :3] = gtsam.Rot3.Expmap(rng.normal(0, 1.0, 3)).matrix()
+        h[:3, 3] = rng.normal(0, 0.5, 3)
+        poses.append(h)
+    poses = np.array(poses)
+    for h, ad in zip(poses, adjoints(poses)):
+        np.testing.assert_allclose(ad, gtsam.Pose3(h).AdjointMap(), atol=1e-15)
+    v, w = rng.normal(size=(4, 3)), rng.normal(size=(4, 3))
+    np.testing.assert_allclose(np.einsum("kij,kj->ki", skew_matrices(v), w), np.cross(v, w), atol=1e-15)

@@ -30,8 +30,9 @@ import numpy as np
 
 from graphcal.cameras import CameraModel
 from graphcal.engine.unknowns import Unknown
+from graphcal.transforms import adjoints
 
-__all__ = ["ChainBatch", "image_factors", "adjoint", "compress", "INVALID_RESIDUAL"]
+__all__ = ["ChainBatch", "image_factors", "compress", "INVALID_RESIDUAL"]
 
 # Residual (in sigmas) given to a point that cannot be projected (behind the camera, outside the distortion
 # field) during the optimisation: large enough that LM rejects a step that leads there.
@@ -203,7 +204,7 @@ class ChainBatch:
             return
         # Left (camera-frame) to right perturbations: C Exp(xi_Z) = Exp(Ad(C) xi_Z) C and
         # X Exp(xi_X) A Z = Exp(Ad(X) xi_X) C.
-        self.ad_c = adjoint(c)
+        self.ad_c = adjoints(c)
         self.ad_x = gtsam.Pose3(self.x.matrix(x_value)).AdjointMap()  # (gtsam's [rot, trans] order, as adjoint())
         self.jx = self.x.tangent_jacobian(x_value) if self.x.kind != "constant" else None
         self.jz = self.z.tangent_jacobian(z_value) if self.z.kind != "constant" else None
@@ -348,24 +349,6 @@ def compress(gram: np.ndarray, n: int = 6) -> tuple[np.ndarray, np.ndarray]:
         b[i, :n] = np.linalg.pinv(a[i, :n, :].T) @ jtr[i]
     b[:, n] = np.sqrt(np.clip(rtr - np.einsum("mk,mk->m", b[:, :n], b[:, :n]), 0.0, None))
     return a, b
-
-
-def adjoint(h: np.ndarray) -> np.ndarray:
-    """(M, 6, 6) gtsam adjoints ([rot, trans] order) of (M, 4, 4) rigid transforms: [[R, 0], [[t]x R, R]]."""
-    r, t = h[:, :3, :3], h[:, :3, 3]
-    ad = np.zeros((len(h), 6, 6))
-    ad[:, :3, :3] = r
-    ad[:, 3:, 3:] = r
-    ad[:, 3:, :3] = np.matmul(_skew(t), r)
-    return ad
-
-
-def _skew(v: np.ndarray) -> np.ndarray:
-    s = np.zeros(v.shape[:-1] + (3, 3))
-    s[..., 0, 1], s[..., 0, 2] = -v[..., 2], v[..., 1]
-    s[..., 1, 0], s[..., 1, 2] = v[..., 2], -v[..., 0]
-    s[..., 2, 0], s[..., 2, 1] = -v[..., 1], v[..., 0]
-    return s
 
 
 def image_factors(batch: ChainBatch, x_key: int, z_key: int) -> list[gtsam.CustomFactor]:
