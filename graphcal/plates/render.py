@@ -293,29 +293,7 @@ def render(
     else:
         img = first.astype(np.float64)
     if n_ss > 1 or first is not None:
-        f32 = img.astype(np.float32)
-        kernel = np.ones((3, 3), np.uint8)
-        edge = (cv2.dilate(f32, kernel) - cv2.erode(f32, kernel)) > 0
-        ey, ex = np.nonzero(edge)
-        if ey.size:
-            # Sub-samples from the pixel-centre rays and their first derivatives (the interpolated rays are
-            # linear in x and y to far below the sampling step).
-            n_ss = max(n_ss, 1)
-            # A sheared n x n grid ("n-rooks"): all n^2 samples have distinct x and distinct y coordinates,
-            # evenly spaced by 1/n^2, so edges along the pixel rows or columns are resolved to 1/n^2 too.
-            i, j = np.meshgrid(np.arange(n_ss), np.arange(n_ss))
-            ox = ((i + (j + 0.5) / n_ss) / n_ss - 0.5).ravel()
-            oy = ((j + (i + 0.5) / n_ss) / n_ss - 0.5).ravel()
-            per = ox.size
-            step = max(1, _CHUNK // per)
-            sums = np.empty(ey.size)
-            for start in range(0, ey.size, step):
-                sl = slice(start, start + step)
-                f0, fx, fy = rays.at(ex[sl], ey[sl])
-                sub = f0[:, :, None] + fx[:, :, None] * ox[None, None, :] + fy[:, :, None] * oy[None, None, :]
-                sub = sub.reshape(4, -1)
-                sums[sl] = _grey(drawing, *sub, pose, levels).reshape(-1, per).mean(axis=1)
-            img[ey, ex] = sums
+        _supersample_edges(img, drawing, rays, pose, levels, n_ss)
     if gx or gy:
         gain = 1.0 + gx * (np.arange(w) - (w - 1) / 2.0) / w
         gain = gain[None, :] + gy * ((np.arange(h) - (h - 1) / 2.0) / h)[:, None]
@@ -328,3 +306,31 @@ def render(
     if not quantize:
         return img
     return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+def _supersample_edges(img: np.ndarray, drawing: Drawing, rays, pose: np.ndarray, levels, n_ss: int) -> None:
+    """Replace, in place, every pixel next to an edge of ``img`` by the mean of ``n_ss`` x ``n_ss`` sub-samples."""
+    f32 = img.astype(np.float32)
+    kernel = np.ones((3, 3), np.uint8)
+    edge = (cv2.dilate(f32, kernel) - cv2.erode(f32, kernel)) > 0
+    ey, ex = np.nonzero(edge)
+    if not ey.size:
+        return
+    # Sub-samples from the pixel-centre rays and their first derivatives (the interpolated rays are linear in x
+    # and y to far below the sampling step).
+    n_ss = max(n_ss, 1)
+    # A sheared n x n grid ("n-rooks"): all n^2 samples have distinct x and distinct y coordinates, evenly spaced
+    # by 1/n^2, so edges along the pixel rows or columns are resolved to 1/n^2 too.
+    i, j = np.meshgrid(np.arange(n_ss), np.arange(n_ss))
+    ox = ((i + (j + 0.5) / n_ss) / n_ss - 0.5).ravel()
+    oy = ((j + (i + 0.5) / n_ss) / n_ss - 0.5).ravel()
+    per = ox.size
+    step = max(1, _CHUNK // per)
+    sums = np.empty(ey.size)
+    for start in range(0, ey.size, step):
+        sl = slice(start, start + step)
+        f0, fx, fy = rays.at(ex[sl], ey[sl])
+        sub = f0[:, :, None] + fx[:, :, None] * ox[None, None, :] + fy[:, :, None] * oy[None, None, :]
+        sub = sub.reshape(4, -1)
+        sums[sl] = _grey(drawing, *sub, pose, levels).reshape(-1, per).mean(axis=1)
+    img[ey, ex] = sums
