@@ -2,7 +2,8 @@
 
 Every object implements :class:`CalibrationObject`: ``points`` (N, 3) in metres in its own frame, ``detect``
 (an :class:`~graphcal.problem.Observation` in the object's point order, pixels as (x = col, y = row)),
-``detect_with_pose`` (plus ``cam_H_obj`` from PnP), ``to_svg`` / ``to_pdf``. See docs/plates.md.
+``detect_with_pose`` (plus ``cam_H_obj`` from PnP), ``to_svg`` / ``to_pdf``. See docs/plates.md. Each kind
+registers its data-set manifest name and how a manifest entry builds it (:mod:`graphcal.plates.registry`).
 """
 
 from graphcal.plates.apriltag import APRILTAG_FAMILIES, AprilTag
@@ -11,6 +12,7 @@ from graphcal.plates.charuco import CharucoBoard, aruco_dictionary
 from graphcal.plates.chessboard import Chessboard
 from graphcal.plates.circle_grid import AsymmetricCircleGrid, ModifiedCircleGrid, SymmetricCircleGrid
 from graphcal.plates.halcon_caltab import HalconCaltab
+from graphcal.plates.registry import PLATE_KINDS, PlateEntry, plate_from_manifest, register_plate
 from graphcal.plates.render import DEFAULT_SUPERSAMPLING, render
 
 __all__ = [
@@ -29,4 +31,8 @@ __all__ = [
     "as_gray",
     "pnp_pose",
     "reprojection_rms",
+    "PLATE_KINDS",
+    "PlateEntry",
+    "plate_from_manifest",
+    "register_plate",
 ]

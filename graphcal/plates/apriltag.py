@@ -26,6 +26,7 @@ from graphcal.errors import InputError
 from graphcal.plates._drawing import Drawing, rectangle
 from graphcal.plates.base import CalibrationObject, to_uint8
 from graphcal.plates.charuco import marker_shapes
+from graphcal.plates.registry import PlateEntry, register_plate
 
 __all__ = ["AprilTag", "APRILTAG_FAMILIES"]
 
@@ -41,6 +42,7 @@ APRILTAG_FAMILIES = {
 }
 
 
+@register_plate
 class AprilTag(CalibrationObject):
     """One AprilTag of a given family and id.
 
@@ -56,6 +58,16 @@ class AprilTag(CalibrationObject):
         White border around the black square on the printed sheet [m] (default two bit cells; the tag
         needs at least one white cell around it).
     """
+
+    manifest_kind = "apriltag"
+    manifest_keys = "family ('36h11'), id, size (black square side)"
+    manifest_lengths = ("size",)
+
+    @classmethod
+    def from_manifest(cls, entry: PlateEntry) -> AprilTag:
+        """The tag of a manifest's ``target: {kind: apriltag, family, id, size, unit}``."""
+        family, tag_id, size = entry.need("family", "id", "size")
+        return cls(tag_id, size, str(family))
 
     def __init__(self, tag_id: int, size: float, family: str = "36h11", *, margin: float | None = None):
         if family not in APRILTAG_FAMILIES:

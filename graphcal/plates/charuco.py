@@ -24,6 +24,7 @@ from graphcal.camera import CameraModel
 from graphcal.errors import InputError
 from graphcal.plates._drawing import Drawing, Polygon, rectangle
 from graphcal.plates.base import CalibrationObject, to_uint8
+from graphcal.plates.registry import PlateEntry, register_plate
 
 __all__ = ["CharucoBoard", "aruco_dictionary"]
 
@@ -83,6 +84,7 @@ def marker_shapes(dictionary: Any, marker_id: int, corners: np.ndarray) -> list:
     return shapes
 
 
+@register_plate
 class CharucoBoard(CalibrationObject):
     """A ChArUco board (OpenCV's ``CharucoBoard``).
 
@@ -108,6 +110,16 @@ class CharucoBoard(CalibrationObject):
     points : ((squares_x - 1) * (squares_y - 1), 3) ndarray
         Inner corners by id [m], board frame.
     """
+
+    manifest_kind = "charuco"
+    manifest_keys = "squares_x, squares_y, square, marker, dictionary (name or OpenCV number), legacy (optional)"
+    manifest_lengths = ("square", "marker")
+
+    @classmethod
+    def from_manifest(cls, entry: PlateEntry) -> CharucoBoard:
+        """The board of a manifest's ``target: {kind: charuco, squares_x, squares_y, square, marker, ...}``."""
+        sx, sy, square, marker = entry.need("squares_x", "squares_y", "square", "marker")
+        return cls(sx, sy, square, marker, entry.get("dictionary", "DICT_6X6_250"), legacy=bool(entry.get("legacy")))
 
     def __init__(
         self,

@@ -32,6 +32,7 @@ from graphcal.plates.base import (
     sample_mean,
     to_uint8,
 )
+from graphcal.plates.registry import PlateEntry, register_plate
 
 __all__ = ["Chessboard"]
 
@@ -39,6 +40,7 @@ __all__ = ["Chessboard"]
 _SEARCH_SIZE = 1024
 
 
+@register_plate
 class Chessboard(CalibrationObject):
     """A chessboard with ``cols`` x ``rows`` inner corners.
 
@@ -58,6 +60,16 @@ class Chessboard(CalibrationObject):
     InputError
         Counts < 2, ``cols + rows`` even (the board looks alike when turned), square <= 0.
     """
+
+    manifest_kind = "chessboard"
+    manifest_keys = "cols, rows (inner corners), square"
+    manifest_lengths = ("square",)
+
+    @classmethod
+    def from_manifest(cls, entry: PlateEntry) -> Chessboard:
+        """The board of a manifest's ``target: {kind: chessboard, cols, rows, square, unit}``."""
+        cols, rows, square = entry.need("cols", "rows", "square")
+        return cls(cols, rows, square)
 
     def __init__(self, cols: int, rows: int, square: float, *, margin: float | None = None):
         self.cols = check_count("cols", cols)

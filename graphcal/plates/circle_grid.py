@@ -34,6 +34,7 @@ from graphcal.errors import InputError
 from graphcal.plates._drawing import Circle, Drawing, rectangle
 from graphcal.plates._marks import measure_marks, refine_marks
 from graphcal.plates.base import CalibrationObject, check_count, check_length, grid_candidates, pnp_pose, to_uint8
+from graphcal.plates.registry import PlateEntry, register_plate
 
 __all__ = ["AsymmetricCircleGrid", "SymmetricCircleGrid", "ModifiedCircleGrid"]
 
@@ -348,6 +349,7 @@ def _grow_lattice(blobs: np.ndarray) -> dict | None:
     return cells
 
 
+@register_plate
 class AsymmetricCircleGrid(_CircleGrid):
     """OpenCV's asymmetric circle grid.
 
@@ -369,6 +371,14 @@ class AsymmetricCircleGrid(_CircleGrid):
     """
 
     _symmetric = False
+    manifest_kind = "asymmetric_circle_grid"
+    manifest_keys = "cols, rows (odd), spacing (OpenCV's square size), diameter"
+    manifest_lengths = ("spacing", "diameter")
+
+    @classmethod
+    def from_manifest(cls, entry: PlateEntry) -> AsymmetricCircleGrid:
+        """The grid of a manifest's ``target: {kind: asymmetric_circle_grid, cols, rows, spacing, diameter}``."""
+        return cls(*entry.need("cols", "rows", "spacing", "diameter"))
 
     def __init__(self, cols: int, rows: int, spacing: float, diameter: float):
         self.cols = check_count("cols", cols)
@@ -408,6 +418,7 @@ class AsymmetricCircleGrid(_CircleGrid):
         return self._drawing
 
 
+@register_plate
 class SymmetricCircleGrid(_CircleGrid):
     """A symmetric grid of dots with one big dot as the origin (RCT's modified circle grid).
 
@@ -435,6 +446,16 @@ class SymmetricCircleGrid(_CircleGrid):
     """
 
     _symmetric = True
+    manifest_kind = "modified_circle_grid"
+    manifest_keys = "rows, cols, spacing, diameter, big_dot_diameter (RCT's target, big dot = origin)"
+    manifest_lengths = ("spacing", "diameter", "big_dot_diameter")
+
+    @classmethod
+    def from_manifest(cls, entry: PlateEntry) -> SymmetricCircleGrid:
+        """The grid of a manifest's ``target: {kind: modified_circle_grid, rows, cols, spacing, diameter,
+        big_dot_diameter, unit}``."""
+        rows, cols, spacing, diameter, big = entry.need("rows", "cols", "spacing", "diameter", "big_dot_diameter")
+        return SymmetricCircleGrid(rows, cols, spacing, diameter, big_dot_diameter=big)
 
     def __init__(self, rows: int, cols: int, spacing: float, diameter: float, *, big_dot_diameter: float | None = None):
         self.rows = check_count("rows", rows)

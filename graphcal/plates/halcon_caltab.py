@@ -28,6 +28,7 @@ from graphcal.io.pose_files import halcon_date_line
 from graphcal.plates._drawing import Circle, Drawing, Polygon, rectangle, write_atomic, write_ps
 from graphcal.plates._marks import measure_marks, refine_marks
 from graphcal.plates.base import CalibrationObject, _apply_h, check_count, check_length, pnp_pose, sample_mean
+from graphcal.plates.registry import PlateEntry, register_plate
 
 __all__ = ["HalconCaltab", "format_descr_number", "GAUSS_SIZES"]
 
@@ -67,6 +68,7 @@ def format_descr_number(value: float) -> str:
     return text
 
 
+@register_plate
 class HalconCaltab(CalibrationObject):
     """HALCON's rectangular-grid calibration plate (the ``.descr`` plate of gen_caltab / caltab_points).
 
@@ -102,6 +104,19 @@ class HalconCaltab(CalibrationObject):
     -----
     Use :meth:`from_descr` to read a ``.descr`` file (any plate HALCON's gen_caltab wrote).
     """
+
+    manifest_kind = "halcon_caltab"
+    manifest_keys = "file (a .descr), or x_num, y_num, mark_dist, diameter_ratio"
+    manifest_lengths = ("mark_dist",)
+    manifest_unitless_with = ("file",)  # a .descr file gives its own lengths
+
+    @classmethod
+    def from_manifest(cls, entry: PlateEntry) -> HalconCaltab:
+        """The plate of a manifest's ``target: {kind: halcon_caltab, file}`` (a ``.descr`` in the data set's
+        folder) or ``{kind: halcon_caltab, x_num, y_num, mark_dist, diameter_ratio, unit}``."""
+        if entry.has("file"):
+            return cls.from_descr(entry.path("file"))
+        return cls(*entry.need("x_num", "y_num", "mark_dist", "diameter_ratio"))
 
     def __init__(self, x_num: int = 7, y_num: int = 7, mark_dist: float = 0.0125, diameter_ratio: float = 0.5):
         x_num = check_count("x_num", x_num)

@@ -1,0 +1,53 @@
+"""Data sets on disk: a folder of images, robot poses, a camera file and a target description, and its manifest.
+
+A data set folder holds a manifest, ``graphcal.yaml`` (or ``graphcal.json``), that names everything a
+calibration needs explicitly: the setup, the robot pose files with their format, unit and which transform they
+hold, the camera, the target, the images in pairing order. :func:`load_dataset` reads it, runs the target
+detection on every image (with a progress callback) and returns a :class:`Dataset`, whose
+:meth:`Dataset.problem` is the :class:`graphcal.problem.HandEyeProblem` to calibrate. Images whose detection
+fails (or that are missing) are reported by index and name in :attr:`Dataset.failures` and left out without
+shifting the image/pose pairing.
+
+A folder without a manifest is recognised when it has the layout of one of the formats graphcal reads
+(:func:`recognise`), so nothing is written into a read-only folder; :func:`write_manifest` writes one out to
+start from. The schema is in docs/datasets.md and in :data:`MANIFEST_SCHEMA`.
+
+Modules: :mod:`~graphcal.datasets.schema` (keys, reading, checks), :mod:`~graphcal.datasets.loading`
+(:func:`load_dataset`), :mod:`~graphcal.datasets.pairing`, :mod:`~graphcal.datasets.detection`,
+:mod:`~graphcal.datasets.pose_formats`, :mod:`~graphcal.datasets.camera_formats`,
+:mod:`~graphcal.datasets.targets` (plate kinds from :mod:`graphcal.plates.registry`),
+:mod:`~graphcal.datasets.named_poses` (start guesses, references), :mod:`~graphcal.datasets.writer`,
+:mod:`~graphcal.datasets.recognition`, and the third-party file readers in :mod:`graphcal.datasets.readers`.
+
+Lengths are metres in everything returned; poses are (4, 4) arrays named by their frames (``base_H_tool`` maps
+tool coordinates into the base frame).
+"""
+
+from graphcal.datasets.camera_formats import CAMERA_FORMATS
+from graphcal.datasets.dataset import Dataset, ProgressCallback
+from graphcal.datasets.loading import load_dataset
+from graphcal.datasets.named_poses import reference_errors
+from graphcal.datasets.pose_formats import POSE_FORMATS
+from graphcal.datasets.recognition import KNOWN_SETS, recognise
+from graphcal.datasets.schema import MANIFEST_NAMES, MANIFEST_SCHEMA, SCHEMA_VERSION, check_manifest, read_manifest
+from graphcal.datasets.targets import TARGET_KINDS, make_target
+from graphcal.datasets.writer import write_manifest
+
+__all__ = [
+    "Dataset",
+    "load_dataset",
+    "read_manifest",
+    "recognise",
+    "write_manifest",
+    "check_manifest",
+    "reference_errors",
+    "make_target",
+    "MANIFEST_NAMES",
+    "POSE_FORMATS",
+    "CAMERA_FORMATS",
+    "TARGET_KINDS",
+    "MANIFEST_SCHEMA",
+    "SCHEMA_VERSION",
+    "ProgressCallback",
+    "KNOWN_SETS",
+]

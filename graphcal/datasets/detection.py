@@ -1,0 +1,63 @@
+"""Detection of the target in every image of a data set, with a progress callback and failures by index and name."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from graphcal.camera import CameraModel
+from graphcal.datasets.dataset import ProgressCallback
+from graphcal.errors import GraphcalError
+
+__all__ = ["detect_all"]
+
+
+def detect_all(
+    image_names: list, root: Path, camera: CameraModel, target, progress: ProgressCallback | None
+) -> tuple[list, list]:
+    """Detect ``target`` in each image, keeping every image's place.
+
+    Parameters
+    ----------
+    image_names : list of str
+        Paths relative to ``root``, in pairing order.
+    root : pathlib.Path
+    camera : CameraModel
+    target : CalibrationObject
+    progress : callable(index, count, name) or None
+        Called after each image.
+
+    Returns
+    -------
+    observations : list of Observation or None
+        One per image; None where the image is missing, unreadable, or the target is not found.
+    failures : list of (int, str, str)
+        (index, image name, reason) of each None.
+    """
+    import cv2
+
+    observations: list = []
+    failures: list = []
+    count = len(image_names)
+    for i, name in enumerate(image_names):
+        path = root / name
+        obs, reason = None, None
+        if not path.is_file():
+            reason = "image file not found"
+        else:
+            img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+            if img is None:
+                reason = "cannot be read as an image"
+            else:
+                try:
+                    obs = target.detect(img, camera)
+                except GraphcalError as exc:
+                    reason = f"detection failed: {exc}"
+                else:
+                    if obs is None:
+                        reason = f"{target.name} not found"
+        observations.append(obs)
+        if obs is None:
+            failures.append((i, name, reason))
+        if progress is not None:
+            progress(i, count, name)
+    return observations, failures

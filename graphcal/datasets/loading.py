@@ -1,0 +1,105 @@
+"""Loading a data set: find its manifest (or recognise its layout), read the poses and the camera, detect.
+
+:func:`load_dataset` is the entry point; the steps are in their own modules (pairing, pose and camera formats,
+targets, detection, named poses).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from graphcal.datasets.camera_formats import camera_from_manifest
+from graphcal.datasets.dataset import Dataset, ProgressCallback
+from graphcal.datasets.detection import detect_all
+from graphcal.datasets.keys import ManifestPlace
+from graphcal.datasets.named_poses import named_poses
+from graphcal.datasets.pairing import pair_streams, pairing
+from graphcal.datasets.pose_formats import read_poses
+from graphcal.datasets.recognition import recognise
+from graphcal.datasets.schema import MANIFEST_NAMES, check_manifest, read_manifest
+from graphcal.datasets.targets import make_target
+from graphcal.errors import InputError
+from graphcal.pose import invert
+from graphcal.problem import PoseObservation
+
+__all__ = ["load_dataset"]
+
+
+def load_dataset(folder: Any, *, progress: ProgressCallback | None = None) -> Dataset:
+    """Load a data set: its manifest, robot poses, camera, target, and the detections in its images.
+
+    Parameters
+    ----------
+    folder : str or os.PathLike
+        The data set folder (with ``graphcal.yaml``/``graphcal.json``, or a recognised layout), or the manifest
+        file itself.
+    progress : callable(index, count, name), optional
+        Called after each image's detection with its 0-based index, the number of images and its name.
+
+    Returns
+    -------
+    Dataset
+
+    Raises
+    ------
+    FileFormatError
+        A manifest or data file that is missing or does not parse (naming the file and line).
+    InputError
+        A folder that is empty or not recognised, a manifest key that is missing or wrong, pose and image
+        counts that differ, time series that need time alignment.
+    """
+    path = Path(folder)
+    manifest_path = None
+    if path.is_file():
+        manifest_path, path = path, path.parent
+    elif path.is_dir():
+        for name in MANIFEST_NAMES:
+            if (path / name).is_file():
+                manifest_path = path / name
+                break
+    else:
+        raise InputError("folder", f"{path} does not exist")
+    if manifest_path is not None:
+        manifest = check_manifest(read_manifest(manifest_path), manifest_path)
+        root = (manifest_path.parent / manifest["root"]) if manifest.get("root") else manifest_path.parent
+    else:
+        manifest = check_manifest(recognise(path))
+        root = Path(manifest["root"]) if manifest.get("root") else path
+    return _load(manifest, root.resolve(), ManifestPlace(manifest_path), progress)
+
+
+def _load(m: dict, root: Path, where: ManifestPlace, progress: ProgressCallback | None) -> Dataset:
+    name = m.get("name") or root.name
+    setup = m["setup"]
+    image_names, pose_files, target_files = pairing(m, root, where)
+    base_H_tool, t_robot = read_poses(m["robot_poses"], pose_files, root, where, "robot_poses.")
+    if m["robot_poses"]["transform"] == "tool_H_base":
+        base_H_tool = np.array([invert(h) for h in base_H_tool])
+    count = len(base_H_tool)
+    start = named_poses(m.get("start"), root, where, "start.", setup, to_unknowns=True)
+    reference = named_poses(m.get("reference"), root, where, "reference.", setup, to_unknowns=False)
+    if "target_poses" in m:
+        tp = m["target_poses"]
+        cam_H_target, t_target = read_poses(tp, target_files, root, where, "target_poses.")
+        if tp["transform"] == "target_H_cam":
+            cam_H_target = np.array([invert(h) for h in cam_H_target])
+        pair_streams(base_H_tool, t_robot, cam_H_target, t_target, where)
+        observations = [PoseObservation(c) for c in cam_H_target]
+        return Dataset(
+            name, root, setup, None, None, [""] * len(observations), base_H_tool, observations, [], start, m, reference
+        )
+    if image_names is None:
+        raise where.error("images", "is required")
+    if len(image_names) != count:
+        raise where.error(
+            "images", f"lists {len(image_names)} images but there are {count} robot poses (one each, in pairing order)"
+        )
+    camera = camera_from_manifest(m["camera"], root, where, image_names)
+    target = make_target(m["target"], root, where)
+    observations, failures = detect_all(image_names, root, camera, target, progress)
+    return Dataset(
+        name, root, setup, camera, target, list(image_names), base_H_tool, observations, failures, start, m, reference
+    )

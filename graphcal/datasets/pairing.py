@@ -1,0 +1,131 @@
+"""Pairing: which image and which pose files belong to robot pose k, and pose streams paired one to one.
+
+Image ``k`` belongs to robot pose ``k``, in the order the manifest lists them (``indices`` substituted into
+patterns, a list of paths, or ``pairs``). Nothing here drops an entry: an image that is missing or in which the
+target is not found keeps its place (:mod:`graphcal.datasets.detection`), so the pairing never shifts.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from graphcal.datasets import readers
+from graphcal.datasets.keys import ManifestPlace
+from graphcal.errors import FileFormatError, InputError
+
+__all__ = ["pairing", "pair_streams", "expand", "discover_indices"]
+
+
+def expand(spec: Any, indices: list | None, where: ManifestPlace, key: str) -> list[str]:
+    """The paths of a manifest entry: a list as given, or a pattern with ``{i}`` filled with ``indices``."""
+    if isinstance(spec, list):
+        if not all(isinstance(s, str) for s in spec):
+            raise where.error(key, "must be a list of paths")
+        return list(spec)
+    if isinstance(spec, str):
+        if "{i}" not in spec:
+            raise where.error(key, f"must be a list of paths or a pattern with {{i}}, got {spec!r}")
+        if indices is None:
+            raise where.error("indices", f"is needed to expand {key} {spec!r}")
+        return [spec.format(i=i) for i in indices]
+    raise where.error(key, f"must be a list of paths or a pattern with {{i}}, got {spec!r}")
+
+
+def discover_indices(pattern: str, root: Path) -> list:
+    """The values of {i} for which ``pattern`` names an existing file, sorted numerically."""
+    head, _, tail = pattern.partition("{i}")
+    regex = re.compile(re.escape(head) + r"(\d+)" + re.escape(tail) + r"$")
+    found = []
+    base = root / Path(pattern).parent
+    if "{i}" not in str(Path(pattern).parent) and base.is_dir():
+        for f in base.iterdir():
+            rel = f.relative_to(root).as_posix()
+            mm = regex.match(rel)
+            if mm:
+                found.append(int(mm.group(1)))
+    return sorted(found)
+
+
+def _listed_pairs(pairs: Any, root: Path, where: ManifestPlace) -> list[tuple[str, str]]:
+    if isinstance(pairs, dict):
+        if pairs.get("format") != "rct_cal_data" or not isinstance(pairs.get("file"), str):
+            raise where.error("pairs", "must be a list of {image, pose} or {format: rct_cal_data, file: ...}")
+        return readers.read_rct_cal_data(root / pairs["file"])
+    if isinstance(pairs, list):
+        entries = []
+        for k, e in enumerate(pairs):
+            if not isinstance(e, dict) or not isinstance(e.get("image"), str) or not isinstance(e.get("pose"), str):
+                raise where.error(f"pairs[{k}]", "must be {image: path, pose: path}")
+            entries.append((e["image"], e["pose"]))
+        return entries
+    raise where.error("pairs", "must be a list of {image, pose} or {format: rct_cal_data, file: ...}")
+
+
+def pairing(m: dict, root: Path, where: ManifestPlace) -> tuple[list | None, list | None, list | None]:
+    """(image names or None, robot pose files or None, target pose files or None), in pairing order.
+
+    Paths are relative to ``root``; None where the manifest gives one ``file`` (or no images).
+    """
+    rp, tp = m["robot_poses"], m.get("target_poses")
+    pairs = m.get("pairs")
+    if pairs is not None:
+        entries = _listed_pairs(pairs, root, where)
+        return [e[0] for e in entries], [e[1] for e in entries], None
+    indices = m.get("indices")
+    if indices is None:
+        for src in (rp, tp):
+            if src is not None and isinstance(src.get("files"), str):
+                indices = discover_indices(src["files"], root)
+                if not indices:
+                    raise FileFormatError(root / src["files"], "no file matches this pattern")
+                break
+    images = expand(m["images"], indices, where, "images") if "images" in m else None
+    pose_files = expand(rp["files"], indices, where, "robot_poses.files") if "files" in rp else None
+    target_files = (
+        expand(tp["files"], indices, where, "target_poses.files") if tp is not None and "files" in tp else None
+    )
+    return images, pose_files, target_files
+
+
+def pair_streams(base_H_tool, t_robot, cam_H_target, t_target, where: ManifestPlace) -> None:
+    """Pose pairs: equal counts; time-stamped streams only when their stamps agree (no interpolation).
+
+    Raises
+    ------
+    InputError
+        Streams whose time stamps differ by more than 1 ms (they need time alignment first), or counts that
+        differ.
+    """
+    if t_robot is not None or t_target is not None:
+        if (
+            t_robot is None
+            or t_target is None
+            or len(t_robot) != len(t_target)
+            or np.max(np.abs(t_robot - t_target)) > 1e-3
+        ):
+
+            def span(t):
+                return (
+                    "untimed"
+                    if t is None
+                    else f"{len(t)} poses at {len(t) / max(t[-1] - t[0], 1e-9):.3g} Hz, t = {t[0]:.2f} ... "
+                    f"{t[-1]:.2f} s"
+                )
+
+            raise InputError(
+                "target_poses",
+                f"the robot stream ({span(t_robot)}) and the target stream ({span(t_target)}) are not synchronised: "
+                "their time stamps differ, so the poses cannot be paired one to one. These time series need time "
+                "alignment first (estimate the time offset between the streams and interpolate one at the other's "
+                "stamps, as ETH's hand_eye_calibration does in compute_aligned_poses.py); graphcal does not align "
+                "time series. Write the aligned pairs as two files with equal time stamps (or as json_4x4) and load "
+                "those",
+            )
+    if len(base_H_tool) != len(cam_H_target):
+        raise where.error(
+            "target_poses", f"gives {len(cam_H_target)} poses but there are {len(base_H_tool)} robot poses"
+        )

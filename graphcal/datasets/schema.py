@@ -1,0 +1,145 @@
+"""The manifest: its keys (:data:`MANIFEST_SCHEMA`), reading it from YAML or JSON, and checking it.
+
+The checks need no other file: unknown keys, a missing setup, unit or transform, an unknown pose or camera
+format or target kind, images without a camera or target. docs/datasets.md explains every key.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from graphcal.datasets.camera_formats import CAMERA_FORMATS, CAMERA_MODELS
+from graphcal.datasets.keys import ManifestPlace, get_key, length_unit
+from graphcal.datasets.pose_formats import METRE_FORMATS, POSE_FORMATS
+from graphcal.errors import FileFormatError
+from graphcal.plates.registry import check_plate_entry
+
+__all__ = ["MANIFEST_NAMES", "SCHEMA_VERSION", "MANIFEST_SCHEMA", "read_manifest", "check_manifest"]
+
+#: The file names a data-set folder's own manifest may have, in the order they are looked for.
+MANIFEST_NAMES = ("graphcal.yaml", "graphcal.yml", "graphcal.json")
+SCHEMA_VERSION = 1
+
+#: The manifest keys, for docs and checks (``docs/datasets.md`` explains each).
+MANIFEST_SCHEMA = {
+    "graphcal_dataset": "schema version (1), optional",
+    "name": "optional, default the folder name",
+    "root": "optional folder the relative paths start from (default: the manifest's folder)",
+    "setup": "REQUIRED: 'moving' (camera on the robot, eye-in-hand) or 'stationary' (eye-to-hand)",
+    "indices": "optional list substituted for {i} in file patterns, in pairing order (default: found on disk)",
+    "images": "pattern with {i}, or list of paths; one per robot pose, in pairing order",
+    "pairs": "alternative to indices: list of {image, pose} paths, or {format: rct_cal_data, file: cal_data.yaml}",
+    "robot_poses": "REQUIRED: {format, files (pattern/list) | file, unit, transform: base_H_tool | tool_H_base, ...}",
+    "target_poses": "pose-pair sets instead of images: {format, files | file, unit, transform: cam_H_target | "
+    "target_H_cam}",
+    "camera": "with images: {format, file | K, dist, width, height, model: pinhole | division | polynomial}",
+    "target": "with images: {kind, unit: m | mm, geometry keys of the kind}",
+    "start": "optional guesses by pose name (an unknown or its inverse): {matrix, unit} | {translation, quaternion, "
+    "...}",
+    "reference": "optional published result by pose name, same forms; 'source' says where it is from",
+    "notes": "optional list of strings",
+}
+
+
+def read_manifest(path: Any) -> dict:
+    """Parse a manifest file (YAML or JSON) into a dict (not yet checked; see :func:`check_manifest`).
+
+    Raises
+    ------
+    FileFormatError
+        No such file, not valid YAML / JSON (with the line), or not a mapping.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise FileFormatError(p, "no such file")
+    text = p.read_text(encoding="utf-8", errors="replace")
+    if p.suffix.lower() == ".json":
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise FileFormatError(p, f"is not valid JSON: {exc.msg}", line=exc.lineno) from None
+    else:
+        try:
+            data = yaml.safe_load(text)
+        except yaml.MarkedYAMLError as exc:
+            line = exc.problem_mark.line + 1 if exc.problem_mark is not None else None
+            raise FileFormatError(p, f"is not valid YAML: {exc.problem}", line=line) from None
+    if not isinstance(data, dict):
+        raise FileFormatError(p, "must be a mapping (setup:, robot_poses:, ...)")
+    return data
+
+
+def check_manifest(manifest: Mapping, path: Any = None) -> dict:
+    """Check a manifest's keys and values (without touching other files); returns a copy.
+
+    Parameters
+    ----------
+    manifest : Mapping
+    path : str or os.PathLike, optional
+        The manifest's file, named in the errors.
+
+    Raises
+    ------
+    FileFormatError (manifest from a file) or InputError
+        Naming the key and what is wrong: unknown keys, a missing setup, unit or transform, an unknown format
+        or target kind, images without a camera or target.
+    """
+    where = ManifestPlace(Path(path) if path is not None else None)
+    m = dict(manifest)
+    unknown = sorted(set(m) - set(MANIFEST_SCHEMA))
+    if unknown:
+        raise where.error(unknown[0], f"is not a manifest key (keys: {', '.join(MANIFEST_SCHEMA)})")
+    setup = get_key(m, "setup", where, "", str)
+    if setup not in ("moving", "stationary"):
+        raise where.error("setup", f"must be 'moving' (eye-in-hand) or 'stationary' (eye-to-hand), got {setup!r}")
+    rp = get_key(m, "robot_poses", where, "", dict)
+    _check_pose_source(rp, where, "robot_poses.", ("base_H_tool", "tool_H_base"), "pairs" in m)
+    has_images = "images" in m or "pairs" in m
+    if "target_poses" in m:
+        if has_images:
+            raise where.error("target_poses", "give either images (with camera and target) or target_poses, not both")
+        tp = get_key(m, "target_poses", where, "", dict)
+        _check_pose_source(tp, where, "target_poses.", ("cam_H_target", "target_H_cam"), False)
+    elif has_images:
+        cam = get_key(m, "camera", where, "", dict)
+        cf = get_key(cam, "format", where, "camera.", str)
+        if cf not in CAMERA_FORMATS:
+            raise where.error("camera.format", f"must be one of {', '.join(CAMERA_FORMATS)}, got {cf!r}")
+        model = cam.get("model", "pinhole")
+        if model not in CAMERA_MODELS:
+            raise where.error("camera.model", f"must be 'pinhole', 'division' or 'polynomial', got {model!r}")
+        tgt = get_key(m, "target", where, "", dict)
+        get_key(tgt, "kind", where, "target.", str)
+        check_plate_entry(tgt, where)
+    else:
+        raise where.error("images", "is required (or target_poses for a pose-pair data set)")
+    for key in ("start", "reference"):
+        if key in m and m[key] is not None:
+            get_key(m, key, where, "", dict)
+    if "indices" in m and not isinstance(m["indices"], list):
+        raise where.error("indices", f"must be a list, got {m['indices']!r}")
+    return m
+
+
+def _check_pose_source(src: Mapping, where: ManifestPlace, prefix: str, transforms: tuple, from_pairs: bool) -> None:
+    f = get_key(src, "format", where, prefix, str)
+    if f not in POSE_FORMATS:
+        raise where.error(f"{prefix}format", f"must be one of {', '.join(POSE_FORMATS)}, got {f!r}")
+    if "file" not in src and "files" not in src and not from_pairs:
+        raise where.error(f"{prefix}files", "is required (a pattern with {i}, or a list), or 'file' for one file")
+    length_unit(src, where, prefix, "m" if f in METRE_FORMATS else None)
+    t = get_key(src, "transform", where, prefix, str)
+    if t not in transforms:
+        raise where.error(
+            f"{prefix}transform", f"must be {' or '.join(transforms)} (which transform the files hold), got {t!r}"
+        )
+    if f == "csv_position_quaternion" and src.get("quaternion_order") not in ("wxyz", "xyzw"):
+        raise where.error(
+            f"{prefix}quaternion_order",
+            f"is required for CSV poses: 'wxyz' or 'xyzw', got {src.get('quaternion_order')!r}",
+        )
