@@ -1,5 +1,8 @@
 """Real data: every set in ../shared/data through load_dataset -> calibrate -> leave-one-image-out.
 
+Each set is loaded with its shipped manifest, examples/datasets/<set name>.yaml (a folder without one is loaded as
+it is: its own graphcal.yaml, or a recognised layout).
+
 Prints one row per data set: setup, images used / failed, reprojection RMS, leave-one-image-out RMS of
 graphcal and of OpenCV PARK on the same marks, the distance to the published reference (where one exists),
 and the reported uncertainty (1-sigma of the camera pose from the covariance; for pose-pair sets also the
@@ -29,6 +32,14 @@ from graphcal.calibration import calibrate  # noqa: E402
 from graphcal.dataset import load_dataset, reference_errors  # noqa: E402
 from graphcal.errors import GraphcalError, GraphcalWarning  # noqa: E402
 from graphcal.validation import leave_one_out  # noqa: E402
+
+MANIFESTS = REPO / "examples" / "datasets"
+
+
+def shipped_manifest(folder: Path) -> Path | None:
+    """The repository's manifest for a published set (examples/datasets/<folder name>.yaml), if there is one."""
+    path = MANIFESTS / f"{folder.name}.yaml"
+    return path if path.is_file() else None
 
 
 def camera_sigmas(result) -> tuple[float, float]:
@@ -76,7 +87,7 @@ def run(folder: Path, robust: bool) -> dict:
     row: dict = {"set": folder.name}
     t0 = time.perf_counter()
     try:
-        ds = load_dataset(folder)
+        ds = load_dataset(folder, manifest=shipped_manifest(folder))
     except GraphcalError as exc:
         row["error"] = str(exc)
         return row

@@ -6,6 +6,8 @@ the graph, next to OpenCV PARK on the same marks. The estimated robot noise and 
 printed too, so a reader can see what each model did with the data.
 
     .venv/bin/python bench/real_data_models.py [--data ../shared/data]
+
+Each set is loaded with its shipped manifest, examples/datasets/<set name>.yaml.
 """
 
 from __future__ import annotations
@@ -57,7 +59,7 @@ def main(argv=None) -> int:
             print(f"| {name} | missing | | | | | | |")
             continue
         t0 = time.perf_counter()
-        problem = load_dataset(folder).problem()
+        problem = load_dataset(folder, manifest=REPO / "examples" / "datasets" / f"{name}.yaml").problem()
         park = leave_one_out(problem, method="opencv-park").rms
         cells = []
         for options in MODELS.values():

@@ -25,6 +25,7 @@ from graphcal.camera import (  # noqa: E402
     TelecentricPolynomialCamera,
     camera_from_halcon,
 )
+from graphcal.datasets import load_dataset as load_dataset  # noqa: E402  (public: the data-set loader)
 from graphcal.errors import (  # noqa: E402
     DegenerateMotionError,
     FileFormatError,

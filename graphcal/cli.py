@@ -257,7 +257,7 @@ def _finite(v) -> float | None:
 
 
 # ============================================================================================ shared steps
-def _load(folder: str, out: _Out, quiet: bool):
+def _load(folder: str, out: _Out, quiet: bool, manifest: str | None = None):
     from graphcal.dataset import load_dataset
     from graphcal.errors import InputError
 
@@ -266,7 +266,7 @@ def _load(folder: str, out: _Out, quiet: bool):
         raise InputError(str(path), "no such data-set folder (or manifest file)")
     bar = ProgressBar("detecting", enabled=not quiet)
     try:
-        dataset = load_dataset(path, progress=bar)
+        dataset = load_dataset(path, manifest, progress=bar)
     finally:
         bar.close()
     n = len(dataset.observations)
@@ -425,7 +425,7 @@ def _cmd_calibrate(args) -> int:
     options = _calibrate_options(args)
     target_dir = (Path(args.out) if args.out else _default_out(args.dataset)).absolute()
     check_results_folder(target_dir, force=args.force)  # refuse early, before the detection
-    dataset = _load(args.dataset, out, args.quiet or out.json)
+    dataset = _load(args.dataset, out, args.quiet or out.json, args.manifest)
     problem = dataset.problem()
     used = dataset.used_images()
     image_names = [dataset.image_names[i] or f"pose {i}" for i in used]
@@ -543,7 +543,7 @@ def _cmd_check(args) -> int:
     from graphcal.plates.base import reprojection_rms
 
     out = _Out(args)
-    dataset = _load(args.dataset, out, args.quiet or out.json)
+    dataset = _load(args.dataset, out, args.quiet or out.json, args.manifest)
     rows = []
     plates = {}
     for i, obs in enumerate(dataset.observations):
@@ -1134,6 +1134,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "dataset", metavar="DATASET", help="data-set folder (graphcal.yaml or a recognised layout) or manifest file"
     )
+    p.add_argument("--manifest", metavar="FILE", help="a manifest to apply to DATASET (its paths start there)")
     p.add_argument("--out", metavar="DIR", help="results folder (default: ./graphcal-<data-set folder name>)")
     p.add_argument("--force", action="store_true", help="replace an earlier result in the results folder")
     p.add_argument("--no-report", action="store_true", help="write result.json and the pose files only")
@@ -1157,6 +1158,7 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("dataset", metavar="DATASET")
+    p.add_argument("--manifest", metavar="FILE", help="a manifest to apply to DATASET (its paths start there)")
     p.add_argument("--robot", choices=("articulated", "scara"), default="articulated")
     p.add_argument(
         "--rotation-tolerance",

@@ -406,7 +406,10 @@ def test_calibrate_a_real_data_set(data_dir, tmp_path, capsys):
     folder = data_dir / "visp_tutorial_eye_in_hand_2022"
     if not folder.is_dir():
         pytest.skip(f"{folder} not found")
-    code, out, err = run(capsys, "calibrate", folder, "--out", tmp_path / "visp", "--json", "-q")
+    manifest = REPO / "examples" / "datasets" / "visp_tutorial_eye_in_hand_2022.yaml"
+    code, out, err = run(
+        capsys, "calibrate", folder, "--manifest", manifest, "--out", tmp_path / "visp", "--json", "-q"
+    )
     assert code == EXIT_OK, err
     doc = json.loads(out)["result"]
     assert doc["setup"] == "moving" and doc["converged"] and doc["rms_pixels"] < 1.5

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import yaml
@@ -11,6 +13,8 @@ from graphcal.calibration import calibrate
 from graphcal.errors import InputError
 from graphcal.problem import HandEyeProblem, Observation, PoseObservation
 from graphcal.synthetic import make_scene
+
+MANIFESTS = Path(__file__).resolve().parents[1] / "examples" / "datasets"
 
 
 def _noisy_pose(h, rot_sigma, trans_sigma, rng):
@@ -89,13 +93,9 @@ def test_visp_2018_pose_pairs_match_the_published_result(data_dir):
     cam_H_target = [PoseObservation(_visp_pose(folder / f"pose_cPo_{i}.yaml")) for i in range(1, 9)]
     result = calibrate(HandEyeProblem("moving", None, cam_H_target, base_H_tool))
     tool_H_cam = np.linalg.inv(result.cam_H_tool)
-    published = np.array(
-        [
-            [-0.005742676471, -0.9978489581, -0.06530297456, 0.05345567035],
-            [0.9993569641, -0.003415469108, -0.03569303616, -0.009516983454],
-            [0.03539321866, -0.06546595596, 0.9972269194, -0.04510223842],
-            [0, 0, 0, 1],
-        ]
-    )
+    # The published eMc (tool <- cam, metres), as the set's shipped manifest carries it from the tutorial text.
+    manifest = yaml.safe_load((MANIFESTS / "visp_tutorial_poses_2018.yaml").read_text())
+    published = np.array(manifest["reference"]["tool_H_cam"]["matrix"], dtype=float)
+    assert manifest["reference"]["tool_H_cam"]["unit"] == "m"
     rot, trans = pose_errors(tool_H_cam, published)
     assert np.degrees(rot) < 0.5 and trans < 0.005, (np.degrees(rot), trans)

@@ -1,5 +1,7 @@
 """Real data sets (../shared/data, read in place; skipped when absent) through load_dataset -> calibrate.
 
+Each set is loaded with its shipped manifest (examples/datasets/<set name>.yaml), applied to its folder.
+
 A published reference is not the truth (ViSP minimises a pose-chain error; on real data the optima differ by
 millimetres). The measure that needs no reference is leave-one-image-out prediction, compared with OpenCV's
 PARK on the same marks (graphcal.validation.leave_one_out). Distances to the references are printed (run with
@@ -10,12 +12,13 @@ from __future__ import annotations
 
 import math
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from graphcal.calibration import calibrate
-from graphcal.dataset import load_dataset, reference_errors
+from graphcal.dataset import load_dataset, read_manifest, reference_errors
 from graphcal.errors import GraphcalWarning, InputError
 from graphcal.initialize import plate_poses
 from graphcal.problem import Observation, PoseObservation
@@ -34,6 +37,8 @@ EXPECTED = {
     "camodocal_example_eye_to_hand": ("stationary", 42, 42, "poses"),
 }
 
+MANIFESTS = Path(__file__).resolve().parents[1] / "examples" / "datasets"
+
 _CACHE: dict = {}
 
 
@@ -42,7 +47,7 @@ def dataset(data_dir, name):
     if not folder.is_dir():
         pytest.skip(f"{folder} not found")
     if name not in _CACHE:
-        _CACHE[name] = load_dataset(folder)
+        _CACHE[name] = load_dataset(folder, manifest=MANIFESTS / f"{name}.yaml")
     return _CACHE[name]
 
 
@@ -177,13 +182,13 @@ def test_ethz_time_series_needs_time_alignment(data_dir):
     folder = data_dir / "ethz_robot_arm_real_timeseries"
     if not folder.is_dir():
         pytest.skip(f"{folder} not found")
+    manifest = MANIFESTS / "ethz_robot_arm_real_timeseries.yaml"
     with pytest.raises(InputError, match=r"not synchronised.*need time alignment first"):
-        load_dataset(folder)
+        load_dataset(folder, manifest=manifest)
     # The streams themselves load.
-    from graphcal.dataset import recognise
     from graphcal.io.formats import read_pose_csv
 
-    m = recognise(folder)
+    m = read_manifest(manifest)
     for key in ("robot_poses", "target_poses"):
         times, poses = read_pose_csv(folder / m[key]["file"], unit="m", quaternion_order="xyzw")
         assert len(times) == len(poses) > 1000

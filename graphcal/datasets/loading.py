@@ -6,6 +6,8 @@ targets, detection, named poses).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from os import PathLike
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +30,7 @@ from graphcal.problem import PoseObservation
 __all__ = ["load_dataset"]
 
 
-def load_dataset(folder: Any, *, progress: ProgressCallback | None = None) -> Dataset:
+def load_dataset(folder: Any, manifest: Any = None, *, progress: ProgressCallback | None = None) -> Dataset:
     """Load a data set: its manifest, robot poses, camera, target, and the detections in its images.
 
     Parameters
@@ -36,22 +38,37 @@ def load_dataset(folder: Any, *, progress: ProgressCallback | None = None) -> Da
     folder : str or os.PathLike
         The data set folder (with ``graphcal.yaml``/``graphcal.json``, or a recognised layout), or the manifest
         file itself.
+    manifest : str, os.PathLike or dict, optional
+        A manifest to apply to ``folder`` instead of the folder's own (or of recognising its layout): a YAML /
+        JSON file (a relative path is looked for in the current directory, then in ``folder``) or a dict. Its
+        relative paths, ``root`` included, start at ``folder``, wherever the manifest file lies (e.g. the
+        manifests of the published sets in the repository's ``examples/datasets/``).
     progress : callable(index, count, name), optional
         Called after each image's detection with its 0-based index, the number of images and its name.
 
     Returns
     -------
     Dataset
+        Robot poses (M, 4, 4) in metres, one observation (or None) per image, the failures by index and name.
 
     Raises
     ------
     FileFormatError
         A manifest or data file that is missing or does not parse (naming the file and line).
     InputError
-        A folder that is empty or not recognised, a manifest key that is missing or wrong, pose and image
-        counts that differ, time series that need time alignment.
+        A folder that is empty or not recognised, or whose files do not say everything (naming what is
+        missing), a manifest key that is missing or wrong, pose and image counts that differ, time series that
+        need time alignment.
     """
     path = Path(folder)
+    if manifest is not None:
+        if not path.is_dir():
+            raise InputError(
+                "folder", f"{path} is not a folder (with manifest=, give the data set's folder the manifest applies to)"
+            )
+        m, manifest_path = _given_manifest(manifest, path)
+        root = path / m["root"] if m.get("root") else path
+        return _load(m, root.resolve(), ManifestPlace(manifest_path), progress)
     manifest_path = None
     if path.is_file():
         manifest_path, path = path, path.parent
@@ -63,12 +80,27 @@ def load_dataset(folder: Any, *, progress: ProgressCallback | None = None) -> Da
     else:
         raise InputError("folder", f"{path} does not exist")
     if manifest_path is not None:
-        manifest = check_manifest(read_manifest(manifest_path), manifest_path)
-        root = (manifest_path.parent / manifest["root"]) if manifest.get("root") else manifest_path.parent
+        m = check_manifest(read_manifest(manifest_path), manifest_path)
+        root = (manifest_path.parent / m["root"]) if m.get("root") else manifest_path.parent
     else:
-        manifest = check_manifest(recognise(path))
-        root = Path(manifest["root"]) if manifest.get("root") else path
-    return _load(manifest, root.resolve(), ManifestPlace(manifest_path), progress)
+        m = check_manifest(recognise(path))
+        root = Path(m["root"]) if m.get("root") else path
+    return _load(m, root.resolve(), ManifestPlace(manifest_path), progress)
+
+
+def _given_manifest(manifest: Any, folder: Path) -> tuple[dict, Path | None]:
+    """The checked manifest passed as ``manifest=`` (a dict, or a file found as its docstring says)."""
+    if isinstance(manifest, Mapping):
+        return check_manifest(manifest), None
+    if not isinstance(manifest, (str, PathLike)):
+        raise InputError("manifest", f"must be a manifest file or a dict, got {type(manifest).__name__}")
+    p = Path(manifest)
+    if not p.is_file() and not p.is_absolute() and (folder / p).is_file():
+        p = folder / p
+    if not p.is_file():
+        tried = "" if p.is_absolute() else f" (nor in {folder})"
+        raise InputError("manifest", f"{p} is not a file{tried}")
+    return check_manifest(read_manifest(p), p), p
 
 
 def _load(m: dict, root: Path, where: ManifestPlace, progress: ProgressCallback | None) -> Dataset:

@@ -29,7 +29,8 @@ SCHEMA_VERSION = 1
 MANIFEST_SCHEMA = {
     "graphcal_dataset": "schema version (1), optional",
     "name": "optional, default the folder name",
-    "root": "optional folder the relative paths start from (default: the manifest's folder)",
+    "root": "optional folder the relative paths start from (default: the manifest's folder, or the folder the "
+    "manifest is applied to)",
     "setup": "REQUIRED: 'moving' (camera on the robot, eye-in-hand) or 'stationary' (eye-to-hand)",
     "indices": "optional list substituted for {i} in file patterns, in pairing order (default: found on disk)",
     "images": "pattern with {i}, or list of paths; one per robot pose, in pairing order",
