@@ -2,7 +2,6 @@
 
 from graphcal.datasets import (
     CAMERA_FORMATS,
-    KNOWN_SETS,
     MANIFEST_NAMES,
     MANIFEST_SCHEMA,
     POSE_FORMATS,
@@ -32,7 +31,6 @@ __all__ = [
     "CAMERA_FORMATS",
     "TARGET_KINDS",
     "MANIFEST_SCHEMA",
-    "KNOWN_SETS",
     "SCHEMA_VERSION",
     "ProgressCallback",
     "make_target",

@@ -21,7 +21,9 @@ BLOCKS = [
 
 @pytest.mark.parametrize("page, k, code", BLOCKS, ids=[f"{p.relative_to(REPO)}#{k}" for p, k, _ in BLOCKS])
 def test_python_block_runs(page, k, code, tmp_path, monkeypatch, shared_dir):
-    # From a folder of its own (blocks may write files), with ../shared where the docs say it is.
+    # From a folder of its own (blocks may write files), with ../shared where the docs say it is and the shipped
+    # manifests (examples/datasets/) where a reader in the repository's root finds them.
     monkeypatch.chdir(tmp_path)
     code = textwrap.dedent(code).replace("../shared/", f"{shared_dir}/")
+    code = code.replace('"examples/datasets/', f'"{REPO}/examples/datasets/')
     exec(compile(code, f"{page.name} block {k}", "exec"), {"__name__": "__doc_block__"})

@@ -4,7 +4,8 @@ Per document, in an empty folder and in the document's order:
 
 - ```console blocks: each line ``$ graphcal ...`` runs through :func:`graphcal.cli.main`; a trailing ``# exit N``
   says the exit code the text promises (default 0). Paths under ``../shared/`` point at the shared folder beside the
-  repository; commands that need it are skipped when it is absent.
+  repository; commands that need it are skipped when it is absent. Paths under ``examples/`` (the shipped data-set
+  manifests) are the repository's, as for a reader in its root.
 - ```python blocks run in one namespace per document, after the commands before them (not README's: its HALCON
   fragment shows a signature, not a program).
 - ```yaml blocks that start with ``# graphcal.yaml`` are checked as data-set manifests.
@@ -59,7 +60,7 @@ def _run_console(block: str, cwd: Path, doc: str, capsys) -> None:
             expected = int(m.group(1))
         argv = shlex.split(command, comments=True)
         assert argv[0] == "graphcal", f"{doc}: only graphcal commands are run here: {line}"
-        argv = argv[1:]
+        argv = [str(REPO / a) if a.startswith("examples/") else a for a in argv[1:]]
         if any("../shared/" in a for a in argv):
             if not SHARED.is_dir():
                 print(f"skipped (no {SHARED}): {line}")

@@ -192,3 +192,17 @@ def test_ethz_time_series_needs_time_alignment(data_dir):
     for key in ("robot_poses", "target_poses"):
         times, poses = read_pose_csv(folder / m[key]["file"], unit="m", quaternion_order="xyzw")
         assert len(times) == len(poses) > 1000
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in MANIFESTS.glob("*.yaml")))
+def test_every_shipped_manifest_loads_its_set(data_dir, name):
+    """examples/datasets/<name>.yaml applied to ../shared/data/<name> (the ETH streams stop at time alignment)."""
+    if name == "ethz_robot_arm_real_timeseries":
+        folder = data_dir / name
+        if not folder.is_dir():
+            pytest.skip(f"{folder} not found")
+        with pytest.raises(InputError, match=r"need time alignment first"):
+            load_dataset(folder, manifest=MANIFESTS / f"{name}.yaml")
+        return
+    ds = dataset(data_dir, name)
+    assert ds.name == name and ds.folder == (data_dir / name).resolve() and len(ds.used_images()) >= 3

@@ -8,9 +8,12 @@ detection on every image (with a progress callback) and returns a :class:`Datase
 fails (or that are missing) are reported by index and name in :attr:`Dataset.failures` and left out without
 shifting the image/pose pairing.
 
-A folder without a manifest is recognised when it has the layout of one of the formats graphcal reads
-(:func:`recognise`), so nothing is written into a read-only folder; :func:`write_manifest` writes one out to
-start from. The schema is in docs/datasets.md and in :data:`MANIFEST_SCHEMA`.
+``load_dataset(folder, manifest=...)`` applies a manifest kept elsewhere (a file or a dict; its relative paths
+start at ``folder``) to a folder that has none. A folder without a manifest is recognised when it has the
+layout of one of the formats graphcal reads and its files say everything a calibration needs (:func:`recognise`;
+never by the folder's name): nothing is written into a read-only folder, and what the files do not say is named
+in the error. :func:`write_manifest` writes a manifest out to start from. The schema is in docs/datasets.md and
+in :data:`MANIFEST_SCHEMA`.
 
 Modules: :mod:`~graphcal.datasets.schema` (keys, reading, checks), :mod:`~graphcal.datasets.loading`
 (:func:`load_dataset`), :mod:`~graphcal.datasets.pairing`, :mod:`~graphcal.datasets.detection`,
@@ -28,7 +31,7 @@ from graphcal.datasets.dataset import Dataset, ProgressCallback
 from graphcal.datasets.loading import load_dataset
 from graphcal.datasets.named_poses import reference_errors
 from graphcal.datasets.pose_formats import POSE_FORMATS
-from graphcal.datasets.recognition import KNOWN_SETS, recognise
+from graphcal.datasets.recognition import recognise
 from graphcal.datasets.schema import MANIFEST_NAMES, MANIFEST_SCHEMA, SCHEMA_VERSION, check_manifest, read_manifest
 from graphcal.datasets.targets import TARGET_KINDS, make_target
 from graphcal.datasets.writer import write_manifest
@@ -49,5 +52,4 @@ __all__ = [
     "MANIFEST_SCHEMA",
     "SCHEMA_VERSION",
     "ProgressCallback",
-    "KNOWN_SETS",
 ]

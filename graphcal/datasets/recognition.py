@@ -2,6 +2,11 @@
 
 Layouts: Robot Cal Tools, ViSP's hand-eye tutorials and apps, Tabb and Ahmad Yousef, MoveIt calibration,
 handeye_calib_camodocal, ETH's hand_eye_calibration. Nothing is written into the folder (it may be read-only).
+
+Recognition reads only the folder's files, never its name: what the files of a layout do not say (the setup
+where the layout serves both, a square size, a tag id, which of two intrinsics files, a published reference, a
+start guess that depends on the target's frame) must come from a manifest, and a folder that lacks such a fact
+raises an InputError naming it.
 """
 
 from __future__ import annotations
@@ -13,24 +18,42 @@ from typing import Any
 from graphcal.datasets import readers
 from graphcal.errors import InputError
 
-__all__ = ["recognise", "KNOWN_SETS"]
+__all__ = ["recognise"]
+
+_SETUP = (
+    "setup: whether the camera moves with the robot ('moving', eye-in-hand) or stands still ('stationary', eye-to-hand)"
+)
+_HOW = (
+    "in a manifest: a graphcal.yaml in the folder, or load_dataset(folder, manifest=FILE) / "
+    "graphcal calibrate DIR --manifest FILE (docs/datasets.md; the manifests of the published sets in "
+    "../shared/data are in the repository's examples/datasets/)"
+)
 
 
 def recognise(folder: Any) -> dict:
-    """The manifest of a folder without one, when its layout is one graphcal knows.
+    """The manifest of a folder without one, when its layout is one graphcal knows and its files say everything.
 
     Layouts: Robot Cal Tools (``cal_data.yaml``, ``target.yaml``, ``camera_intr*.yaml``, ``pose_guesses.yaml``);
     ViSP hand-eye tutorials/apps (``pose_fPe_*.yaml`` or ``*_pose_rPe_*.yaml`` with images and a camera XML, or
     with ``pose_cPo_*.yaml``); Tabb and Ahmad Yousef (``cali.txt``, ``robot_cali.txt``); MoveIt calibration
     (``pose_samples.json``); handeye_calib_camodocal (``TransformPairsInput.yml``); ETH hand_eye_calibration
-    (two CSV streams). Facts the files do not hold (the setup where the layout is ambiguous, a square size
-    given only in the data set's documentation) come from the folder's name, or from :data:`KNOWN_SETS` for
-    the published sets in ``../shared/data`` (transcribed from their SOURCE.md).
+    (two CSV streams). The folder's name plays no part.
+
+    Parameters
+    ----------
+    folder : str or os.PathLike
+
+    Returns
+    -------
+    dict
+        The manifest (not yet checked), with a note naming the layout.
 
     Raises
     ------
     InputError
-        An empty folder, or a layout graphcal does not recognise (write a manifest, docs/datasets.md).
+        An empty folder, a layout graphcal does not recognise, or a recognised layout whose files do not say
+        everything a calibration needs: the message names each missing fact (as its manifest key) and how to
+        give it (a graphcal.yaml in the folder, or ``manifest=`` / ``--manifest``).
     """
     root = Path(folder)
     if not root.is_dir():
@@ -38,19 +61,18 @@ def recognise(folder: Any) -> dict:
     names = {p.name for p in root.iterdir()}
     if not names:
         raise InputError("folder", f"{root} is empty: no manifest (graphcal.yaml), images or pose files")
-    known = KNOWN_SETS.get(root.name, {})
     if "cal_data.yaml" in names and "target.yaml" in names:
-        m = _recognise_rct(root, names, known)
+        layout, (m, missing) = "Robot Cal Tools", _recognise_rct(root, names)
     elif any(_VISP_ROBOT.match(n) for n in names):
-        m = _recognise_visp(root, names, known)
+        layout, (m, missing) = "ViSP hand-eye", _recognise_visp(root, names)
     elif {"cali.txt", "robot_cali.txt"} <= names:
-        m = _recognise_tabb(root, known)
+        layout, (m, missing) = "Tabb and Ahmad Yousef", _recognise_tabb()
     elif "pose_samples.json" in names:
-        m = _recognise_moveit(root, known)
+        layout, (m, missing) = "MoveIt calibration", _recognise_moveit()
     elif "TransformPairsInput.yml" in names:
-        m = _recognise_camodocal(root, names, known)
+        layout, (m, missing) = "handeye_calib_camodocal", _recognise_camodocal()
     elif sum(n.endswith(".csv") for n in names) == 2:
-        m = _recognise_ethz(root, names, known)
+        layout, (m, missing) = "ETH hand_eye_calibration", _recognise_ethz(root, names)
     else:
         raise InputError(
             "folder",
@@ -58,39 +80,42 @@ def recognise(folder: Any) -> dict:
             f"{', ...' if len(names) > 8 else ''}) are not a layout graphcal recognises; write a graphcal.yaml "
             "naming the setup, robot poses, camera, target and images (docs/datasets.md)",
         )
+    if missing:
+        raise InputError(
+            "folder",
+            f"{root} has the layout of {layout} files but no manifest (graphcal.yaml), and its files do not say "
+            + "; ".join(f"({k + 1}) {text}" for k, text in enumerate(missing))
+            + f"; give {'it' if len(missing) == 1 else 'them'} {_HOW}",
+        )
     m.setdefault("name", root.name)
-    if "reference" in known:
-        m["reference"] = known["reference"]
-    m["notes"] = (
-        [f"recognised layout: {m.pop('_layout')} (no graphcal.yaml in the folder)"]
-        + m.get("notes", [])
-        + known.get("notes", [])
-    )
+    m["notes"] = [f"recognised layout: {m.pop('_layout')} (no graphcal.yaml in the folder)"] + m.get("notes", [])
     return m
-
-
-def _setup_from_name(root: Path, known: dict, layout: str) -> str:
-    if "setup" in known:
-        return known["setup"]
-    low = root.name.lower().replace("-", "_")
-    if "eye_to_hand" in low or "static_camera" in low or "stationary" in low:
-        return "stationary"
-    if "eye_in_hand" in low or "on_wrist" in low or "moving" in low:
-        return "moving"
-    raise InputError(
-        "folder",
-        f"{root}: a {layout} folder does not say whether the camera moves with the robot (eye-in-hand) or stands "
-        "still (eye-to-hand); write a graphcal.yaml with 'setup: moving' or 'setup: stationary' (docs/datasets.md)",
-    )
 
 
 _VISP_ROBOT = re.compile(r"^(?:(.*_))?pose_[fr]Pe_(\d+)\.yaml$")
 
 
-def _recognise_visp(root: Path, names: set, known: dict) -> dict:
+def _visp_target(root: Path, names: set) -> tuple[dict | None, list[str]]:
+    """The plate of ViSP's pattern note (chessboard-data.txt, apriltag-data.txt), or what it does not say."""
+    notes = [n for n in ("chessboard-data.txt", "apriltag-data.txt") if n in names]
+    if not notes:
+        return None, [
+            "target: the calibration plate (there is no chessboard-data.txt or apriltag-data.txt), e.g. "
+            "{kind: chessboard, cols: 9, rows: 6, square: 0.025, unit: m} (inner corners)"
+        ]
+    info = readers.read_visp_pattern_text(root / notes[0])
+    if info["kind"] == "apriltag":
+        return None, [
+            f"target.id: the AprilTag's id ({notes[0]} gives only its family {info['family']} and size "
+            f"{info['size']:g} m): target: {{kind: apriltag, family: {info['family']}, id: ..., size: "
+            f"{info['size']:g}, unit: m}}"
+        ]
+    return {"kind": "chessboard", "cols": info["cols"], "rows": info["rows"], "square": info["square"], "unit": "m"}, []
+
+
+def _recognise_visp(root: Path, names: set) -> tuple[dict, list[str]]:
     robot = sorted((n for n in names if _VISP_ROBOT.match(n)), key=lambda n: int(_VISP_ROBOT.match(n).group(2)))
-    mm = _VISP_ROBOT.match(robot[0])
-    prefix = mm.group(1) or ""
+    prefix = _VISP_ROBOT.match(robot[0]).group(1) or ""
     frame = "fPe" if "fPe" in robot[0] else "rPe"
     indices = [int(_VISP_ROBOT.match(n).group(2)) for n in robot if (_VISP_ROBOT.match(n).group(1) or "") == prefix]
     m: dict = {
@@ -105,88 +130,63 @@ def _recognise_visp(root: Path, names: set, known: dict) -> dict:
     }
     images = [f"{prefix}image-{i}.png" for i in indices]
     has_images = any(n in names for n in images)
-    cpo = [f"{prefix}pose_cPo_{i}.yaml" for i in indices]
-    if not has_images and all(n in names for n in cpo):
-        try:
-            m["setup"] = _setup_from_name(root, known, "ViSP pose-pair")
-        except InputError:
-            m["setup"] = "moving"
-            m["notes"] = ["setup 'moving': ViSP's tutorial-hand-eye-calibration (fPe + cPo pairs) is eye-in-hand"]
+    if not has_images and all(f"{prefix}pose_cPo_{i}.yaml" in names for i in indices):
         m["target_poses"] = {
             "format": "visp_pose_vector",
             "files": f"{prefix}pose_cPo_{{i}}.yaml",
             "unit": "m",
             "transform": "cam_H_target",
         }
-        return m
+        if frame == "rPe":  # ViSP's apps write rPe + cPo for both setups
+            return m, [_SETUP]
+        # fPe + cPo are the input of ViSP's tutorial-hand-eye-calibration, which computes eMc: eye-in-hand.
+        m["setup"] = "moving"
+        m["notes"] = ["setup 'moving': ViSP's tutorial-hand-eye-calibration (fPe + cPo pairs) is eye-in-hand"]
+        return m, []
     if not has_images:
         raise InputError("folder", f"{root}: ViSP robot poses without images ({prefix}image-N.png) or cPo poses")
-    m["setup"] = _setup_from_name(root, known, "ViSP")
+    missing = [_SETUP]  # ViSP's image layouts serve both setups
     m["images"] = f"{prefix}image-{{i}}.png"
     xml = [n for n in sorted(names) if n.endswith(".xml") and "camera" in n]
-    if not xml:
-        raise InputError("folder", f"{root}: ViSP images without a camera XML file")
-    m["camera"] = known.get("camera", {"format": "visp_xml", "file": xml[0]})
-    if "target" in known:
-        m["target"] = dict(known["target"])
+    if xml:
+        m["camera"] = {"format": "visp_xml", "file": xml[0]}
     else:
-        notes = [n for n in ("chessboard-data.txt", "apriltag-data.txt") if n in names]
-        if not notes:
-            raise InputError(
-                "folder",
-                f"{root}: the target is not described (no chessboard-data.txt or apriltag-data.txt); write a "
-                "graphcal.yaml with a target",
-            )
-        info = readers.read_visp_pattern_text(root / notes[0])
-        if info["kind"] == "apriltag":
-            raise InputError(
-                "folder",
-                f"{root}: {notes[0]} does not give the tag id; write a graphcal.yaml with target: "
-                f"{{kind: apriltag, family: 36h11, id: ..., size: {info['size']}, unit: m}}",
-            )
-        m["target"] = {
-            "kind": "chessboard",
-            "cols": info["cols"],
-            "rows": info["rows"],
-            "square": info["square"],
-            "unit": "m",
-        }
-    return m
+        missing.append("camera: the intrinsics (there is no camera XML file), e.g. {format: visp_xml, file: ...}")
+    target, unsaid = _visp_target(root, names)
+    if target is not None:
+        m["target"] = target
+    return m, missing + unsaid
 
 
-def _recognise_rct(root: Path, names: set, known: dict) -> dict:
-    m: dict = {"_layout": "Robot Cal Tools (cal_data.yaml, poses as xyz + quaternion xyzw = base <- wrist)"}
-    guesses = readers.read_rct_pose_guesses(root / "pose_guesses.yaml") if "pose_guesses.yaml" in names else {}
-    if "setup" in known:
-        m["setup"] = known["setup"]
-    elif "wrist_to_camera_guess" in guesses:
-        m["setup"] = "moving"
-    elif "base_to_camera_guess" in guesses:
-        m["setup"] = "stationary"
-    else:
-        m["setup"] = _setup_from_name(root, known, "Robot Cal Tools")
-    m["pairs"] = {"format": "rct_cal_data", "file": "cal_data.yaml"}
-    m["robot_poses"] = {"format": "rct_yaml", "unit": "m", "transform": "base_H_tool"}
-    if "camera" in known:
-        m["camera"] = dict(known["camera"])
-    else:
-        cam = "camera_intr_calibrated.yaml" if "camera_intr_calibrated.yaml" in names else "camera_intr.yaml"
-        m["camera"] = {"format": "rct_intrinsics", "file": cam}
+def _rct_camera(names: set) -> tuple[dict | None, list[str]]:
+    files = [n for n in ("camera_intr.yaml", "camera_intr_calibrated.yaml") if n in names]
+    if len(files) == 1:
+        return {"format": "rct_intrinsics", "file": files[0]}, []
+    if files:
+        return None, [
+            "camera.file: which intrinsics file to use, camera_intr.yaml or camera_intr_calibrated.yaml (both are "
+            "in the folder): camera: {format: rct_intrinsics, file: ...}"
+        ]
+    return None, ["camera: the intrinsics (there is no camera_intr.yaml or camera_intr_calibrated.yaml)"]
+
+
+def _rct_target(root: Path) -> tuple[dict, list[str]]:
     tf = readers.read_rct_target(root / "target.yaml")
     kind = str(tf["type"])
     if "ModifiedCircleGrid" in kind:
-        extra = known.get("target", {})
-        m["target"] = {
+        target = {
             "kind": "modified_circle_grid",
             "rows": tf.get("rows"),
             "cols": tf.get("cols"),
             "spacing": tf.get("spacing"),
-            "diameter": extra.get("diameter", 0.010),
-            "big_dot_diameter": extra.get("big_dot_diameter", 0.020),
             "unit": "m",
         }
-    elif "Charuco" in kind:
-        m["target"] = {
+        return target, [
+            "target.diameter and target.big_dot_diameter: the sizes of the grid's dots and of its big origin dot "
+            "(target.yaml gives only rows, cols and spacing)"
+        ]
+    if "Charuco" in kind:
+        target = {
             "kind": "charuco",
             "squares_x": tf.get("cols"),
             "squares_y": tf.get("rows"),
@@ -195,37 +195,56 @@ def _recognise_rct(root: Path, names: set, known: dict) -> dict:
             "dictionary": tf.get("dictionary", 10),
             "unit": "m",
         }
+        return target, []
+    raise InputError(
+        "folder", f"{root}: RCT target finder {kind!r} is not supported; write a graphcal.yaml with a target"
+    )
+
+
+def _recognise_rct(root: Path, names: set) -> tuple[dict, list[str]]:
+    m: dict = {"_layout": "Robot Cal Tools (cal_data.yaml, poses as xyz + quaternion xyzw = base <- wrist)"}
+    missing: list[str] = []
+    guesses = readers.read_rct_pose_guesses(root / "pose_guesses.yaml") if "pose_guesses.yaml" in names else {}
+    # RCT's guesses name the unknowns of its problem: a wrist <- camera guess means a camera on the wrist.
+    if "wrist_to_camera_guess" in guesses:
+        m["setup"] = "moving"
+    elif "base_to_camera_guess" in guesses:
+        m["setup"] = "stationary"
     else:
-        raise InputError(
-            "folder", f"{root}: RCT target finder {kind!r} is not supported; write a graphcal.yaml with a target"
-        )
+        missing.append(_SETUP)
+    m["pairs"] = {"format": "rct_cal_data", "file": "cal_data.yaml"}
+    m["robot_poses"] = {"format": "rct_yaml", "unit": "m", "transform": "base_H_tool"}
+    camera, unsaid = _rct_camera(names)
+    missing += unsaid
+    if camera is not None:
+        m["camera"] = camera
+    m["target"], unsaid = _rct_target(root)
+    missing += unsaid
+    # The camera guesses do not depend on the target's frame; the target guesses do, so only a manifest gives them.
     start = {}
-    # The camera guesses do not depend on the target frame; the target guesses do (see notes).
     for key, name in (("wrist_to_camera_guess", "tool_H_cam"), ("base_to_camera_guess", "base_H_cam")):
         if key in guesses:
             start[name] = {"format": "rct_pose_guesses", "file": "pose_guesses.yaml", "key": key}
-    for key, name in known.get("target_guesses", {}).items():
-        start[name] = {"format": "rct_pose_guesses", "file": "pose_guesses.yaml", "key": key}
     if start:
         m["start"] = start
-    return m
+    return m, missing
 
 
-def _recognise_tabb(root: Path, known: dict) -> dict:
-    return {
+def _recognise_tabb() -> tuple[dict, list[str]]:
+    m = {
         "_layout": "Tabb and Ahmad Yousef robot-world hand-eye (cali.txt: cam <- target; robot_cali.txt: gripper <- "
         "base; mm)",
-        "setup": known.get("setup", "moving"),
+        "setup": "moving",
         "robot_poses": {"format": "tabb_4x4", "file": "robot_cali.txt", "unit": "mm", "transform": "tool_H_base"},
         "target_poses": {"format": "tabb_cali", "file": "cali.txt", "unit": "mm", "transform": "cam_H_target"},
         "notes": ["setup 'moving': Tabb's camera rides on the gripper (A X = Z B with B = gripper <- base)"],
     }
+    return m, []
 
 
-def _recognise_moveit(root: Path, known: dict) -> dict:
-    return {
+def _recognise_moveit() -> tuple[dict, list[str]]:
+    m = {
         "_layout": "MoveIt calibration pose samples ([eef_wrt_world, obj_wrt_sensor] 4x4 JSON, m)",
-        "setup": _setup_from_name(root, known, "MoveIt calibration"),
         "robot_poses": {
             "format": "json_4x4",
             "file": "pose_samples.json",
@@ -241,12 +260,12 @@ def _recognise_moveit(root: Path, known: dict) -> dict:
             "transform": "cam_H_target",
         },
     }
+    return m, [_SETUP]  # MoveIt calibration serves both setups; the samples do not say which
 
 
-def _recognise_camodocal(root: Path, names: set, known: dict) -> dict:
+def _recognise_camodocal() -> tuple[dict, list[str]]:
     m = {
         "_layout": "handeye_calib_camodocal (OpenCV YAML T1_i = base <- ee, T2_i = camera <- marker, m)",
-        "setup": _setup_from_name(root, known, "camodocal"),
         "robot_poses": {
             "format": "opencv_yaml",
             "file": "TransformPairsInput.yml",
@@ -262,19 +281,20 @@ def _recognise_camodocal(root: Path, names: set, known: dict) -> dict:
             "transform": "cam_H_target",
         },
     }
-    return m
+    return m, [_SETUP]  # camodocal solves A X = X B for either setup
 
 
-def _recognise_ethz(root: Path, names: set, known: dict) -> dict:
+def _recognise_ethz(root: Path, names: set) -> tuple[dict, list[str]]:
     csvs = sorted(n for n in names if n.endswith(".csv"))
     robot = [n for n in csvs if "base_link" in n or "hand" in n]
     target = [n for n in csvs if n not in robot]
     if len(robot) != 1 or len(target) != 1:
         raise InputError("folder", f"{root}: two CSV streams, but which is the robot's ({csvs})? Write a graphcal.yaml")
-    return {
+    m = {
         "_layout": "ETH hand_eye_calibration time series (CSV t, x, y, z, qx, qy, qz, qw; B_H = base <- hand, W_E = "
         "target <- camera)",
-        "setup": known.get("setup", "moving"),
+        # ETH's hand_eye_calibration calibrates an eye (camera) on a hand: the camera moves with the robot.
+        "setup": "moving",
         "robot_poses": {
             "format": "csv_position_quaternion",
             "file": robot[0],
@@ -292,84 +312,4 @@ def _recognise_ethz(root: Path, names: set, known: dict) -> dict:
             "transform": "target_H_cam",
         },
     }
-
-
-def _matrix(rows) -> dict:
-    return {"matrix": rows, "unit": "m"}
-
-
-#: Facts about the published data sets in ../shared/data that their files do not hold, transcribed from each
-#: SOURCE.md (folder name -> manifest entries). Only used when a folder has no graphcal.yaml.
-KNOWN_SETS: dict = {
-    "visp_tutorial_eye_in_hand_2022": {
-        "setup": "moving",
-        "target": {"kind": "chessboard", "cols": 9, "rows": 6, "square": 0.0262, "unit": "m"},
-        "reference": {
-            "tool_H_cam": _matrix(
-                [
-                    [0.9997661247, -0.02056658567, 0.006686659472, -0.03609519439],
-                    [0.02054910044, 0.9997852711, 0.002673221616, -0.05872368236],
-                    [-0.006740202695, -0.002535191578, 0.9999740709, 0.03030957892],
-                    [0, 0, 0, 1],
-                ]
-            ),
-            "source": "ViSP tutorial-calibration-extrinsic.dox (commit b678d104), eMc computed by ViSP (pose-chain "
-            "error)",
-        },
-        "notes": ["target: 9 x 6 inner corners, 0.0262 m squares (the tutorial text; no pattern file ships)"],
-    },
-    "visp_tutorial_poses_2018": {
-        "setup": "moving",
-        "reference": {
-            "tool_H_cam": _matrix(
-                [
-                    [-0.005742676471, -0.9978489581, -0.06530297456, 0.05345567035],
-                    [0.9993569641, -0.003415469108, -0.03569303616, -0.009516983454],
-                    [0.03539321866, -0.06546595596, 0.9972269194, -0.04510223842],
-                    [0, 0, 0, 1],
-                ]
-            ),
-            "source": "ViSP tutorial-calibration-extrinsic.dox (commit 88ecd2e7), eMc of tutorial-hand-eye-calibration",
-        },
-    },
-    "visp_franka_eye_in_hand_2025": {"setup": "moving"},
-    "visp_franka_eye_to_hand_2025": {
-        "setup": "stationary",
-        "target": {"kind": "apriltag", "family": "36h11", "id": 10, "size": 0.048, "unit": "m"},
-        "notes": [
-            "camera: RealSense factory intrinsics of franka_camera.xml (no distortion); the tutorial's run used "
-            "ViSP-calibrated ones with distortion (px 601.067, py 602.419, u0 321.392, v0 236.803, kud 0.0566370; "
-            "SOURCE.md), not in the folder"
-        ],
-    },
-    "rct_test_set_10x10_eye_in_hand": {
-        "setup": "moving",
-        "camera": {"format": "rct_intrinsics", "file": "camera_intr.yaml"},
-        "target": {"diameter": 0.010, "big_dot_diameter": 0.020},
-        "target_guesses": {"base_to_target_guess": "base_H_cal"},
-        "notes": [
-            "camera: the nominal intrinsics (camera_intr.yaml), as RCT's examples and the successor's unit test use",
-            "target: dots 10 mm, big dot 20 mm (the printed sheet); frame as RCT's, so base_to_target_guess applies",
-        ],
-    },
-    "rct_test_set_charuco_static_camera": {
-        "setup": "stationary",
-        "camera": {"format": "rct_intrinsics", "file": "camera_intr_calibrated.yaml"},
-        "notes": [
-            "camera: camera_intr_calibrated.yaml, as RCT's examples use",
-            "images/2.png shows only 4 ChArUco corners: it is reported and left out",
-            "wrist_to_target_guess is not used: RCT's ChArUco frame (older OpenCV) may differ from graphcal's",
-        ],
-    },
-    "tabb_rwhe_dataset1": {"setup": "moving"},
-    "moveit_calibration_eye_to_hand_poses": {"setup": "stationary"},
-    "camodocal_example_eye_to_hand": {
-        "setup": "stationary",
-        "notes": [
-            "T2 is camera_link <- ar_marker_0 (a ROS camera link, not necessarily the optical frame)",
-            "CalibratedTransform.yml (camodocal's output) is not loaded as a reference: SOURCE.md keeps this set's "
-            "reference outside the project",
-        ],
-    },
-    "ethz_robot_arm_real_timeseries": {"setup": "moving"},
-}
+    return m, []

@@ -59,8 +59,10 @@ def register_plate(cls: type) -> type:
         raise InputError("manifest_kind", f"{cls.__name__} must declare its manifest name (a str), got {kind!r}")
     if not callable(getattr(cls, "from_manifest", None)):
         raise InputError("from_manifest", f"{cls.__name__} must define the classmethod from_manifest(entry)")
-    if kind in PLATE_KINDS and PLATE_KINDS[kind] is not cls:
-        raise InputError("manifest_kind", f"{kind!r} is already the kind of {PLATE_KINDS[kind].__name__}")
+    taken = PLATE_KINDS.get(kind)
+    # A class defined again (a module reloaded, a notebook cell run twice) replaces itself; another class may not.
+    if taken is not None and (taken.__module__, taken.__qualname__) != (cls.__module__, cls.__qualname__):
+        raise InputError("manifest_kind", f"{kind!r} is already the kind of {taken.__name__}")
     PLATE_KINDS[kind] = cls
     return cls
 
