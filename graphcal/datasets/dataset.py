@@ -44,7 +44,8 @@ class Dataset:
     start : dict or None
         Start guesses by unknown name (``cam_H_tool``/``base_H_cal`` or ``cam_H_base``/``tool_H_cal``), metres.
     manifest : dict
-        The manifest the data set was loaded from (read from the folder, or recognised in memory).
+        The manifest the data set was loaded from (the folder's own, the one given as ``manifest=``, or the one
+        recognised in memory).
     reference : dict or None
         A published result by pose name (e.g. ``tool_H_cam``), 4x4 metres. Not the truth: see its source.
     """
