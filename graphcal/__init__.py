@@ -24,6 +24,7 @@ from graphcal.cameras import (
     TelecentricPolynomialCamera,
     camera_from_halcon,
 )
+from graphcal.datasets import load_dataset
 from graphcal.diagnostics import Diagnostic
 from graphcal.errors import (
     DegenerateMotionError,
@@ -48,6 +49,7 @@ __all__ = [
     "PoseObservation",
     "calibrate",
     "leave_one_out",
+    "load_dataset",
     "start_values",
     "complete_start",
     "Result",

@@ -30,6 +30,7 @@ from graphcal.transforms import ORTHONORMAL_TOL as ORTHONORMAL_TOL
 from graphcal.transforms import (
     _float_vector,
     _skew,
+    adjoints,
     as_transform,
     as_transforms,
     from_pose3,
@@ -42,6 +43,7 @@ from graphcal.transforms import (
     rotation_x,
     rotation_y,
     rotation_z,
+    skew_matrices,
     to_pose3,
 )
 
@@ -70,6 +72,8 @@ __all__ = [
     "from_pose3",
     "invert",
     "rotation_angle",
+    "skew_matrices",
+    "adjoints",
     "quaternion_wxyz_to_rotation",
     "rotation_to_quaternion_wxyz",
     "project_to_rotation",

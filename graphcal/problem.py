@@ -167,7 +167,7 @@ class HandEyeProblem:
     ----------
     setup : {'moving', 'stationary'}
         'moving': camera on the robot (eye-in-hand); 'stationary': fixed camera, plate on the robot (eye-to-hand).
-    camera : graphcal.camera.CameraModel or None
+    camera : graphcal.cameras.CameraModel or None
         The (known) camera model; its length unit is the problem's (metres for HALCON cameras). None only when
         every observation is a PoseObservation.
     observations : sequence of Observation or PoseObservation
@@ -197,7 +197,7 @@ class HandEyeProblem:
                 )
         has_marks = any(isinstance(o, Observation) for o in observations)
         if not isinstance(self.camera, CameraModel) and (has_marks or self.camera is not None):
-            raise InputError("camera", f"must be a graphcal.camera.CameraModel, got {type(self.camera).__name__}")
+            raise InputError("camera", f"must be a graphcal.cameras.CameraModel, got {type(self.camera).__name__}")
         if len(observations) < 3:
             raise InputError("observations", f"a hand-eye calibration needs at least 3 images, got {len(observations)}")
         chain = RobotChain(self.setup, self.base_H_tool)

@@ -59,7 +59,7 @@ class AdditionalCamera:
 
     def __post_init__(self) -> None:
         if not isinstance(self.camera, CameraModel):
-            raise InputError(f"{self.name}.camera", "must be a graphcal.camera.CameraModel")
+            raise InputError(f"{self.name}.camera", "must be a graphcal.cameras.CameraModel")
         for i, o in enumerate(self.observations):
             if o is not None and not isinstance(o, Observation):
                 raise InputError(f"{self.name}.observations[{i}]", "must be an Observation or None")
