@@ -123,7 +123,7 @@ def test_degenerate_motion_is_explained():
         result = calibrate(scene.problem)
     words = plain_warnings(result)
     assert any("baseTz" in w for w in words), words
-    from graphcal.report import _pose_rows_html
+    from graphcal.report.page import _pose_rows_html
 
     assert "(held)" in _pose_rows_html(result)  # the held parameter is marked in the page's table
 

@@ -1,0 +1,29 @@
+"""A calibration report: matplotlib figures saved as PNG files and one self-contained HTML page that embeds them.
+
+What the report shows (docs/cli.md, "The report"):
+
+- a verdict: converged or not, the reprojection RMS, the 3D errors, and every warning in plain words (degenerate
+  motion, outliers, dropped images, images without a plate, the input-pose check);
+- both calibrated poses with their standard deviations, the camera's pose inverted, and the strongest correlations;
+- ``history.png``: the error per iteration;
+- ``residuals.png``: the RMS and largest residual of each image;
+- ``frames.png``: a 3D view of the base, tool, camera and plate frames for every robot pose;
+- ``correlations.png``: the correlation matrix of the 12 pose parameters;
+- ``images/image-NNN.png``: one per image observed through marks: the plate projected through the calibrated
+  chain, the measured marks and their residual vectors (magnified; the factor is printed) drawn over the image, as
+  HALCON's ``disp_caltab`` draws the plate; without the image file, over an empty frame of the image's size.
+
+Figures are drawn with matplotlib's object API (no pyplot, no global backend change), so the report can be made
+from any program, headless or not.
+
+The modules: :mod:`~graphcal.report.summary` (the pose table and the warnings in plain words, which the command
+line prints too), :mod:`~graphcal.report.figures` (error history, residuals, correlations),
+:mod:`~graphcal.report.frames` (the 3D view of the frames), :mod:`~graphcal.report.overlays` (the per-image
+overlays), :mod:`~graphcal.report.page` (the HTML page) and :mod:`~graphcal.report.writer` (:func:`write_report`).
+"""
+
+from graphcal.report.overlays import load_image
+from graphcal.report.summary import plain_warnings, pose_table
+from graphcal.report.writer import ReportFiles, write_report
+
+__all__ = ["ReportFiles", "write_report", "plain_warnings", "pose_table", "load_image"]

@@ -1,0 +1,354 @@
+"""The report's self-contained HTML page: the verdict, the warnings, the poses, the uncertainty and every figure.
+
+Every PNG is embedded (``data:`` URLs), nothing is fetched from elsewhere, so the page can be sent by mail.
+Lengths are shown in mm and angles in degrees; the result file stores metres.
+"""
+
+from __future__ import annotations
+
+import base64
+import datetime as _dt
+import html
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from graphcal.pose import invert, matrix_to_halcon_pose
+from graphcal.report.overlays import Overlay
+from graphcal.report.summary import plain_warnings, pose_table, with_cli_words
+from graphcal.result_names import derived_name, unknown_names
+
+__all__ = ["report_page"]
+
+_SETUP_WORDS = {
+    "moving": "moving camera (eye-in-hand): the camera rides on the robot tool, the plate stands still",
+    "stationary": "stationary camera (eye-to-hand): the camera stands still, the robot carries the plate",
+}
+# What each calibrated pose maps, in HALCON's names too.
+_MEANINGS = {
+    "cam_H_tool": "maps tool coordinates into the camera frame (HALCON's ToolInCamPose / CamFinalPose)",
+    "base_H_cal": "the plate in the robot base frame (CalObjInBasePose / BaseFinalPose)",
+    "cam_H_base": "maps base coordinates into the camera frame (BaseInCamPose / CamFinalPose)",
+    "tool_H_cal": "the plate in the tool frame (CalObjInToolPose / BaseFinalPose)",
+}
+_CSS = """
+body { font-family: -apple-system, 'Segoe UI', Helvetica, Arial, sans-serif; margin: 2em auto; max-width: 1200px;
+       color: #222; line-height: 1.45; padding: 0 1em; }
+h1 { font-size: 1.6em; margin-bottom: 0.2em; }
+h2 { border-bottom: 1px solid #ddd; padding-bottom: 0.2em; margin-top: 1.8em; }
+table { border-collapse: collapse; margin: 0.6em 0; font-size: 0.92em; }
+th, td { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: right; }
+th { background: #f3f3f3; } td.l, th.l { text-align: left; }
+.verdict { padding: 0.8em 1.2em; border-radius: 6px; margin: 1em 0; }
+.ok { background: #e9f7ef; border: 1px solid #7bc99a; } .bad { background: #fdecea; border: 1px solid #e08a80; }
+.warn { background: #fff8e1; border: 1px solid #e6c35c; padding: 0.6em 1.2em; border-radius: 6px; }
+.muted { color: #666; font-size: 0.9em; }
+pre { background: #f7f7f7; padding: 0.6em; overflow-x: auto; font-size: 0.85em; }
+img { max-width: 100%; border: 1px solid #ddd; }
+.grid { display: grid; grid-template-columns: repeat(auto-fill, minmax(360px, 1fr)); gap: 12px; }
+.grid figure { margin: 0; } figcaption { font-size: 0.85em; color: #444; }
+tr.badrow td { background: #fdecea; }
+"""
+
+
+def report_page(
+    result,
+    problem,
+    *,
+    names: Sequence[str],
+    title: str | None,
+    notes: Sequence[str],
+    failures: Sequence,
+    check_warnings: Sequence[str],
+    truth: Mapping | None,
+    figures: Mapping[str, bytes],
+    overlays: Sequence[Overlay],
+    scale: float,
+    folder: Path,
+    links: Mapping[str, str] | None,
+) -> str:
+    """The HTML page of a calibration report.
+
+    Parameters
+    ----------
+    result : graphcal.Result
+    problem : graphcal.HandEyeProblem
+        The problem the result was computed from.
+    names : sequence of str
+        Per problem image, its name.
+    title : str or None
+    notes : sequence of str
+        Paragraphs under the title.
+    failures : sequence of (index, name, reason)
+        Data-set images without a plate.
+    check_warnings : sequence of str
+        The input-pose check's sentences.
+    truth : dict, optional
+        True poses by name, (4, 4) metres.
+    figures : dict of str to bytes
+        The PNGs of ``'history'``, ``'residuals'``, ``'frames'``, ``'correlations'``.
+    overlays : sequence of Overlay
+    scale : float
+        The overlays' residual magnification.
+    folder : pathlib.Path
+        The report's folder (links to the overlays are relative to it).
+    links : dict of str to str, optional
+        Other files of the results folder (label -> relative path).
+    """
+    warnings = [
+        with_cli_words(w)
+        for w in plain_warnings(result, image_names=names, failures=failures, check_warnings=check_warnings)
+    ]
+    title = title or f"graphcal hand-eye calibration: {result.setup} camera"
+    parts = _head(title, result.setup, notes)
+    parts += _verdict(result, problem.num_images, failures, warnings)
+    parts += _result_section(result, truth)
+    parts += _uncertainty_section(result, figures["correlations"])
+    parts.append("<h2>Error per iteration</h2>")
+    parts.append(_img_tag(figures["history"], "error history"))
+    parts.append("<h2>Residuals per image</h2>")
+    parts.append(_img_tag(figures["residuals"], "residuals per image"))
+    parts.append(_image_table_html(result, names, problem))
+    parts.append("<h2>Frames</h2>")
+    parts.append(_img_tag(figures["frames"], "3D view of the frames"))
+    parts += _images_section(overlays, scale, folder)
+    if links:
+        parts.append(
+            "<h2>Files</h2><ul>"
+            + "".join(
+                f'<li><a href="{html.escape(p)}">{html.escape(p)}</a>: {html.escape(label)}</li>'
+                for label, p in links.items()
+            )
+            + "</ul>"
+        )
+    parts.append("</body></html>")
+    return "\n".join(parts)
+
+
+def _head(title: str, setup: str, notes: Sequence[str]) -> list[str]:
+    parts = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        f"<title>{html.escape(title)}</title>",
+        f"<style>{_CSS}</style></head><body>",
+        f"<h1>{html.escape(title)}</h1>",
+        f'<p class="muted">{html.escape(_SETUP_WORDS[setup])}. Made by graphcal '
+        f"{_version()} on {_dt.datetime.now().strftime('%Y-%m-%d %H:%M')}. Lengths in mm and angles in degrees on "
+        "this page; the result file stores metres.</p>",
+    ]
+    for note in notes:
+        parts.append(f"<p>{html.escape(note)}</p>")
+    return parts
+
+
+def _verdict(result, num: int, failures: Sequence, warnings: Sequence[str]) -> list[str]:
+    """The verdict box (green only when converged without any warning) and the warnings."""
+    ok = result.converged and not warnings
+    ep = result.error_pose
+    if result.converged:
+        summary = [f"<b>Converged</b> in {result.iterations} iterations."]
+    else:
+        summary = [f"<b>NOT converged</b>: {html.escape(result.stop_reason)}."]
+    summary.append(
+        f"Reprojection RMS <b>{result.rms_pixels:.3g} px</b>; 3D error (RMS distance of the plate points from "
+        f"their marks' lines of sight) <b>{1000 * result.rms_metres:.3g} mm</b>."
+    )
+    if ep is not None:
+        summary.append(
+            f"Pose chain against the per-image plate poses: RMS {1000 * ep.rms_translation:.3g} mm / "
+            f"{ep.rms_rotation_deg:.3g} deg, max {1000 * ep.max_translation:.3g} mm / {ep.max_rotation_deg:.3g} deg."
+        )
+    summary.append(
+        f"{len(result.images)} images used of {num}"
+        + (f"; {len(result.dropped_images)} dropped" if result.dropped_images else "")
+        + (f"; {len(failures)} more without a plate" if failures else "")
+        + "."
+    )
+    parts = [f'<div class="verdict {"ok" if ok else "bad"}">' + "<br>".join(summary) + "</div>"]
+    parts.append("<h2>Warnings</h2>")
+    if warnings:
+        parts.append('<div class="warn"><ul>' + "".join(f"<li>{html.escape(w)}</li>" for w in warnings) + "</ul></div>")
+    else:
+        parts.append("<p>None: the motion determines every parameter, no image or mark stands out.</p>")
+    return parts
+
+
+def _result_section(result, truth: Mapping | None) -> list[str]:
+    """Both poses with their sigmas, what they map, the camera's own pose, the truth, the matrices."""
+    x_name, z_name = unknown_names(result)
+    cov = result.covariance
+    parts = ["<h2>Result</h2>"]
+    scale_words = (
+        "from the pixel sigma you declared" if cov.scale == "declared" else "scaled by the noise the residuals show"
+    )
+    parts.append(
+        "<p>HALCON pose parameters (type 0: <code>p_parent = R p + t</code>, <code>R = Rx(rx) Ry(ry) Rz(rz)</code>), "
+        "&plusmn; one standard deviation "
+        f"({scale_words}"
+        f", {cov.pixel_sigma:.3g} px).</p>"
+    )
+    parts.append(
+        '<table><tr><th class="l">pose</th><th>tx [mm]</th><th>ty [mm]</th><th>tz [mm]</th>'
+        "<th>rx [deg]</th><th>ry [deg]</th><th>rz [deg]</th><th>type</th></tr>"
+    )
+    parts.append(_pose_rows_html(result))
+    parts.append("</table>")
+    parts.append("<ul>" + "".join(f"<li><code>{n}</code>: {_MEANINGS[n]}</li>" for n in (x_name, z_name)) + "</ul>")
+    derived = derived_name(result)
+    hd = invert(result.poses[x_name])
+    pd = matrix_to_halcon_pose(hd, 0)
+    parts.append(
+        f"<p>The camera's own pose, <code>{derived}</code> = inverse of <code>{x_name}</code>: t = "
+        f"[{', '.join(_mm(v) for v in pd[:3])}] mm, r = [{', '.join(f'{v:.4f}' for v in pd[3:6])}] deg "
+        f"(type 0).</p>"
+    )
+    if truth:
+        parts.append(_truth_html(result, truth))
+    parts.append("<details><summary>Matrices and HALCON tuples</summary>")
+    for name in (x_name, z_name):
+        parts.append(_matrix_html(name, result.poses[name]))
+        parts.append(
+            f"<p>HALCON pose: <code>[{', '.join(f'{v:.10g}' for v in matrix_to_halcon_pose(result.poses[name], 0))}]"
+            "</code></p>"
+        )
+    parts.append(_matrix_html(derived, hd))
+    parts.append("</details>")
+    return parts
+
+
+def _truth_html(result, truth: Mapping) -> str:
+    from graphcal.pose import rotation_angle
+
+    rows = []
+    for name in unknown_names(result):
+        if name in truth:
+            t = np.asarray(truth[name], dtype=float)
+            dr = math.degrees(rotation_angle(result.poses[name][:3, :3], t[:3, :3]))
+            dt = 1000.0 * float(np.linalg.norm(result.poses[name][:3, 3] - t[:3, 3]))
+            rows.append(f'<tr><td class="l"><code>{name}</code></td><td>{dt:.4f}</td><td>{dr:.5f}</td></tr>')
+    return (
+        '<p>Against the known truth (synthetic data):</p><table><tr><th class="l">pose</th>'
+        "<th>translation error [mm]</th><th>rotation error [deg]</th></tr>" + "".join(rows) + "</table>"
+    )
+
+
+def _uncertainty_section(result, correlations_png: bytes) -> list[str]:
+    """How the sigmas were scaled, the strongest correlations and the correlation matrix."""
+    cov = result.covariance
+    parts = ["<h2>Uncertainty</h2>"]
+    corr_rows = "".join(
+        f'<tr><td class="l"><code>{a}</code></td><td class="l"><code>{b}</code></td><td>{v:+.3f}</td></tr>'
+        for a, b, v in cov.strongest_correlations(5)
+    )
+    if cov.scale == "declared":
+        noise = (
+            f"The standard deviations assume the pixel sigma you declared, {cov.pixel_sigma:.3g} px; the variance "
+            f"factor s0&sup2; = {cov.variance_factor:.3g} says how the residuals compare with it (1: as declared, "
+            "much more than 1: the marks are noisier than declared, or the model does not fit)."
+        )
+    else:
+        noise = (
+            f"The standard deviations assume the mark noise the residuals show: {cov.pixel_sigma:.3g} px per "
+            f"coordinate (variance factor s0&sup2; = {cov.variance_factor:.3g} relative to 1 px)."
+        )
+    parts.append(
+        f"<p>{noise} Strongest correlations (|r| near 1: the data can hardly tell the two parameters apart; tilting "
+        "the tool about more varied axes helps):</p>"
+    )
+    parts.append(
+        '<table><tr><th class="l">parameter</th><th class="l">parameter</th><th>r</th></tr>' + corr_rows + "</table>"
+    )
+    parts.append(_img_tag(correlations_png, "correlation matrix"))
+    return parts
+
+
+def _images_section(overlays: Sequence[Overlay], scale: float, folder: Path) -> list[str]:
+    """Every overlay, linked to its full-size PNG (nothing without overlays)."""
+    if not overlays:
+        return []
+    parts = ["<h2>Images</h2>"]
+    parts.append(
+        f"<p>Each image with the plate projected through the calibrated chain (cyan: outline and predicted marks, "
+        "red/green arrows: the plate's x and y axes), the measured marks (yellow +) and the residual vectors "
+        "(red, "
+        f"magnified {scale:.3g} times). Click an image for its full size PNG.</p>"
+    )
+    parts.append('<div class="grid">')
+    for overlay in overlays:
+        style = ' style="color:#b00"' if overlay.bad else ""
+        rel = overlay.path.relative_to(folder).as_posix()
+        parts.append(
+            f'<figure><a href="{rel}">{_img_tag(overlay.png, overlay.caption)}</a>'
+            f"<figcaption{style}>{html.escape(overlay.caption)}</figcaption></figure>"
+        )
+    parts.append("</div>")
+    return parts
+
+
+def _version() -> str:
+    from graphcal import __version__
+
+    return __version__
+
+
+def _mm(v: float) -> str:
+    return f"{1000.0 * v:.3f}"
+
+
+def _img_tag(data: bytes, alt: str) -> str:
+    return f'<img alt="{html.escape(alt)}" src="data:image/png;base64,{base64.b64encode(data).decode("ascii")}">'
+
+
+def _pose_rows_html(result) -> str:
+    out = []
+    for row in pose_table(result):
+        v, s = row["values"], row["sigmas"]
+        cells = "".join(
+            f"<td>{_mm(v[i])} &plusmn; {1000 * s[i]:.2g}</td>" if s[i] else f"<td>{_mm(v[i])} (held)</td>"
+            for i in range(3)
+        )
+        cells += "".join(
+            f"<td>{v[i]:.4f} &plusmn; {s[i]:.2g}</td>" if s[i] else f"<td>{v[i]:.4f} (held)</td>" for i in range(3, 6)
+        )
+        out.append(f'<tr><td class="l"><code>{row["name"]}</code></td>{cells}<td>{row["type"]}</td></tr>')
+    return "\n".join(out)
+
+
+def _matrix_html(name: str, h: np.ndarray) -> str:
+    rows = "\n".join("  [" + ", ".join(f"{v: .9f}" for v in r) + "]" for r in h)
+    return f"<b><code>{name}</code></b> (metres)<pre>[\n{rows}\n]</pre>"
+
+
+def _image_table_html(result, names, problem) -> str:
+    rows = []
+    ep = result.error_pose
+    outlier_set = {f.image for f in result.outlier_images}
+    for k, idx in enumerate(result.images):
+        r = result.residuals[k]
+        if len(r):
+            norm = np.sqrt(np.sum(r**2, axis=1))
+            d = result.sight_distances[k]
+            cells = (
+                f"<td>{len(r)}</td><td>{math.sqrt(np.mean(norm**2)):.3g}</td><td>{norm.max():.3g}</td>"
+                f"<td>{1000 * math.sqrt(np.mean(d**2)):.3g}</td><td>{len(result.outlier_points[k])}</td>"
+            )
+        else:
+            cells = "<td>pose</td><td>-</td><td>-</td><td>-</td><td>-</td>"
+        if ep is not None and k < len(ep.translation):
+            cells += f"<td>{1000 * ep.translation[k]:.3g}</td><td>{ep.rotation_deg[k]:.3g}</td>"
+        else:
+            cells += "<td>-</td><td>-</td>"
+        cls = ' class="badrow"' if idx in outlier_set else ""
+        rows.append(f'<tr{cls}><td>{idx}</td><td class="l">{html.escape(names[idx])}</td>{cells}</tr>')
+    for idx in result.dropped_images:
+        rows.append(
+            f'<tr class="badrow"><td>{idx}</td><td class="l">{html.escape(names[idx])}</td>'
+            '<td colspan="7" class="l">dropped: does not fit the others</td></tr>'
+        )
+    head = (
+        '<table><tr><th>#</th><th class="l">image</th><th>marks</th><th>RMS [px]</th><th>max [px]</th>'
+        "<th>3D RMS [mm]</th><th>outliers</th><th>chain vs PnP [mm]</th><th>chain vs PnP [deg]</th></tr>"
+    )
+    return "<details><summary>Per-image table</summary>" + head + "".join(rows) + "</table></details>"
