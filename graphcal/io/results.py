@@ -40,6 +40,7 @@ import numpy as np
 from graphcal.errors import FileFormatError, InputError
 from graphcal.io.atomic import write_atomic
 from graphcal.pose import invert, matrix_to_halcon_pose, rotation_to_quaternion_wxyz
+from graphcal.result_names import derived_name, unknown_names
 
 __all__ = [
     "FORMAT",
@@ -130,11 +131,6 @@ def pose_record(name: str, h: np.ndarray, halcon_type: int = 0) -> dict:
     return record
 
 
-def _inverse_name(name: str) -> str:
-    a, _, b = name.partition("_H_")
-    return f"{b}_H_{a}"
-
-
 def result_document(
     result,
     *,
@@ -163,18 +159,59 @@ def result_document(
     files : sequence of str
         The other files written beside the result (for readers and for :func:`results_folder`).
     """
-    x_name = next(name for name in result.poses if name.startswith("cam_H_"))
-    z_name = next(name for name in result.poses if name != x_name)
+    x_name, z_name = unknown_names(result)
     cov = result.covariance
     pose_types = dict(zip(cov.names, cov.pose_types))
     poses = {name: pose_record(name, result.poses[name], pose_types.get(name, 0)) for name in (x_name, z_name)}
-    derived_name = _inverse_name(x_name)
+    derived = derived_name(result)
     num_images = len(result.residuals)
     names = (
         list(image_names)
         if image_names is not None
         else [f"image-{i}" for i in range(max(result.images, default=-1) + 1)]
     )
+    dropped = set(int(i) for i in result.dropped_images)
+    doc = {
+        "format": FORMAT,
+        "format_version": FORMAT_VERSION,
+        "created": _dt.datetime.now(_dt.UTC).astimezone().isoformat(timespec="seconds"),
+        "versions": software_versions(),
+        "units": {"length": "m", "angle": "rad (deg in halcon_pose and in keys ending in _deg)", "pixels": "px"},
+        "setup": result.setup,
+        "dataset": dict(dataset) if dataset is not None else None,
+        "poses": poses,
+        "derived": {derived: pose_record(derived, invert(result.poses[x_name]))},
+        "start": {name: _matrix(h) for name, h in result.start.items()},
+        "held": {name: list(v) for name, v in result.held.items()},
+        "converged": bool(result.converged),
+        "iterations": int(result.iterations),
+        "stop_reason": str(result.stop_reason),
+        "rms_pixels": _finite_or_none(result.rms_pixels),
+        "rms_metres": _finite_or_none(result.rms_metres),
+        "history": {
+            "rms_pixels": [_finite_or_none(v) for v in result.history_pixels],
+            "rms_metres": [_finite_or_none(v) for v in result.history_metres],
+        },
+        "error_pose": _error_pose_record(result.error_pose),
+        "covariance": _covariance_record(cov),
+        "num_images": int(num_images + len(dropped)),
+        "images": _image_records(result, names, base_H_tool),
+        "dropped_images": sorted(int(i) for i in dropped),
+        "outlier_images": [
+            {"index": int(f.image), "rms_px": float(f.rms_px), "outlier_fraction": float(f.outlier_fraction)}
+            for f in result.outlier_images
+        ],
+        "pose_sigmas": None if result.pose_sigmas is None else [float(v) for v in result.pose_sigmas],
+        "pose_sigmas_estimated": bool(result.pose_sigmas_estimated),
+        "warnings": list(result.warnings) + [str(w) for w in extra_warnings],
+        "options": dict(options) if options is not None else {},
+        "files": list(files),
+    }
+    return doc
+
+
+def _image_records(result, names: Sequence[str], base_H_tool: np.ndarray | None) -> list[dict]:
+    """One row per image used (marks or pose) and per image dropped, in image order."""
     outliers = {i: [int(k) for k in pts] for i, pts in enumerate(result.outlier_points)}
     dropped = set(int(i) for i in result.dropped_images)
     images = []
@@ -209,18 +246,26 @@ def result_document(
             row["base_H_tool"] = _matrix(base_H_tool[index])
         images.append(row)
     images.sort(key=lambda row: row["index"])
-    error_pose = None
-    if result.error_pose is not None:
-        ep = result.error_pose
-        error_pose = {
-            "rms_translation": ep.rms_translation,
-            "rms_rotation_deg": ep.rms_rotation_deg,
-            "max_translation": ep.max_translation,
-            "max_rotation_deg": ep.max_rotation_deg,
-            "halcon": ep.halcon_error_pose(),
-        }
+    return images
+
+
+def _error_pose_record(ep) -> dict | None:
+    """The pose chain against the per-image plate poses (HALCON's 'error_pose'), or None."""
+    if ep is None:
+        return None
+    return {
+        "rms_translation": ep.rms_translation,
+        "rms_rotation_deg": ep.rms_rotation_deg,
+        "max_translation": ep.max_translation,
+        "max_rotation_deg": ep.max_rotation_deg,
+        "halcon": ep.halcon_error_pose(),
+    }
+
+
+def _covariance_record(cov) -> dict:
+    """The joint covariance of both poses: parameters (m, deg) and tangent (rad, m), with their names."""
     sd = cov.standard_deviations
-    covariance = {
+    return {
         "names": list(cov.names),
         "parameter_names": list(cov.parameter_names),
         "halcon_names": list(cov.halcon_names),
@@ -235,43 +280,6 @@ def result_document(
         "units": "parameters: metres for tx, ty, tz; degrees for rx, ry, rz (Euler types) | tangent: [rot (rad), "
         "trans (m)] per pose, body frame",
     }
-    doc = {
-        "format": FORMAT,
-        "format_version": FORMAT_VERSION,
-        "created": _dt.datetime.now(_dt.UTC).astimezone().isoformat(timespec="seconds"),
-        "versions": software_versions(),
-        "units": {"length": "m", "angle": "rad (deg in halcon_pose and in keys ending in _deg)", "pixels": "px"},
-        "setup": result.setup,
-        "dataset": dict(dataset) if dataset is not None else None,
-        "poses": poses,
-        "derived": {derived_name: pose_record(derived_name, invert(result.poses[x_name]))},
-        "start": {name: _matrix(h) for name, h in result.start.items()},
-        "held": {name: list(v) for name, v in result.held.items()},
-        "converged": bool(result.converged),
-        "iterations": int(result.iterations),
-        "stop_reason": str(result.stop_reason),
-        "rms_pixels": _finite_or_none(result.rms_pixels),
-        "rms_metres": _finite_or_none(result.rms_metres),
-        "history": {
-            "rms_pixels": [_finite_or_none(v) for v in result.history_pixels],
-            "rms_metres": [_finite_or_none(v) for v in result.history_metres],
-        },
-        "error_pose": error_pose,
-        "covariance": covariance,
-        "num_images": int(num_images + len(dropped)),
-        "images": images,
-        "dropped_images": sorted(int(i) for i in dropped),
-        "outlier_images": [
-            {"index": int(f.image), "rms_px": float(f.rms_px), "outlier_fraction": float(f.outlier_fraction)}
-            for f in result.outlier_images
-        ],
-        "pose_sigmas": None if result.pose_sigmas is None else [float(v) for v in result.pose_sigmas],
-        "pose_sigmas_estimated": bool(result.pose_sigmas_estimated),
-        "warnings": list(result.warnings) + [str(w) for w in extra_warnings],
-        "options": dict(options) if options is not None else {},
-        "files": list(files),
-    }
-    return doc
 
 
 @dataclass(frozen=True)
