@@ -11,7 +11,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from graphcal import halcon
+from graphcal.app.facade import facade_poses, halcon_facade
 from graphcal.calibration import calibrate
 from graphcal.pose import matrix_to_halcon_pose, rotation_angle
 from graphcal.synthetic import make_scene
@@ -71,34 +71,14 @@ def run_demo(num_images: int = 18, pixel_noise: float = 0.2, seed: int = 2026, o
             out(f"  error of {name} against the truth: {_errors(result.poses[name], scene.truth[name])}")
 
         # The same data through HALCON's operator, from the Pythonic result's start values.
-        pts = np.concatenate([o.points_cal for o in problem.observations])
-        pix = np.concatenate([o.pixels for o in problem.observations])
-        rel = [v for m in problem.chain_middles for v in matrix_to_halcon_pose(m, 0)]
         t0 = time.perf_counter()
-        base_pose, cam_pose, num_errors = halcon.hand_eye_calibration(
-            list(pts[:, 0]),
-            list(pts[:, 1]),
-            list(pts[:, 2]),
-            list(pix[:, 1]),
-            list(pix[:, 0]),
-            [o.num_points for o in problem.observations],
-            rel,
-            matrix_to_halcon_pose(result.start[z_name], 0),
-            matrix_to_halcon_pose(result.start[x_name], 0),
-            problem.camera.to_halcon("legacy"),
-            "all",
-            "CountIterations",
-            15,
-            0.0005,
-        )
+        base_pose, cam_pose, num_errors = halcon_facade(problem, result.start)
         dt = time.perf_counter() - t0
         out(f"HALCON facade hand_eye_calibration(..., 'CountIterations', 15): {1000 * dt:.1f} ms")
         out(f"  BaseFinalPose = [{', '.join(f'{v:.6g}' for v in base_pose)}]")
         out(f"  CamFinalPose  = [{', '.join(f'{v:.6g}' for v in cam_pose)}]")
         out("  NumErrors [m] = [" + ", ".join(f"{e:.3g}" for e in num_errors) + "]")
-        facade = {x_name: halcon.pose_to_hom_mat3d(cam_pose), z_name: halcon.pose_to_hom_mat3d(base_pose)}
-        for name in (x_name, z_name):
-            h = np.vstack([np.reshape(facade[name], (3, 4)), [0, 0, 0, 1]])
+        for name, h in facade_poses(problem, base_pose, cam_pose).items():
             out(f"  error of {name} against the truth: {_errors(h, scene.truth[name])}")
         out("")
         results[setup] = result

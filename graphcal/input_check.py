@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from graphcal.errors import InputError
-from graphcal.initialize import plate_poses_from_marks
+from graphcal.initialize import plate_poses
 from graphcal.pose import as_transforms
 from graphcal.problem import HandEyeProblem
 
@@ -162,7 +162,11 @@ def check_problem(
     translation_tolerance: float = 0.005,
     robot: str = "articulated",
 ) -> list[str]:
-    """:func:`check_input_poses` on a problem: its robot poses against PnP plate poses of its marks (metres)."""
-    obs = problem.observations
-    plates = plate_poses_from_marks(problem.camera, [o.points_cal for o in obs], [o.pixels for o in obs])
-    return check_input_poses(problem.base_H_tool, plates, rotation_tolerance, translation_tolerance, robot)
+    """:func:`check_input_poses` on a problem: its robot poses against its plate poses (metres).
+
+    The plate poses are those :func:`graphcal.initialize.plate_poses` gives: PnP of an image's marks, or a pose
+    observation's measured plate pose.
+    """
+    return check_input_poses(
+        problem.base_H_tool, plate_poses(problem), rotation_tolerance, translation_tolerance, robot
+    )

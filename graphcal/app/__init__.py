@@ -1,0 +1,32 @@
+"""The jobs behind the ``graphcal`` commands, as library functions that return records.
+
+Each job does the work of one command and returns a frozen record of what it computed, which files it wrote and
+its verdict; the command line (:mod:`graphcal.cli`) only parses arguments, prints the record and turns the
+verdict into an exit code.
+
+- :func:`calibrate_dataset` (``graphcal calibrate``) -> :class:`CalibrationRun`
+- :func:`check_dataset` (``graphcal check``) -> :class:`DatasetCheck` of :class:`ImageCheck` rows
+- :func:`write_demo` (``graphcal demo``) -> :class:`DemoRun` of :class:`DemoSetup`
+- :func:`convert_pose` (``graphcal convert``) -> :class:`PoseConversion`
+
+:mod:`graphcal.app.numbering` translates between data-set image numbers and problem image numbers.
+"""
+
+from graphcal.app.calibrate import CalibrationRun, calibrate_dataset
+from graphcal.app.check import DatasetCheck, ImageCheck, check_dataset
+from graphcal.app.convert import PoseConversion, convert_pose
+from graphcal.app.demo import DemoRun, DemoSetup, renderer_available, write_demo
+
+__all__ = [
+    "CalibrationRun",
+    "calibrate_dataset",
+    "DatasetCheck",
+    "ImageCheck",
+    "check_dataset",
+    "DemoRun",
+    "DemoSetup",
+    "renderer_available",
+    "write_demo",
+    "PoseConversion",
+    "convert_pose",
+]

@@ -1,0 +1,221 @@
+"""The job behind ``graphcal calibrate``: calibrate a loaded data set and write its results folder."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from graphcal.app.common import Stages, finite_or_none, input_pose_check, plain_options, run_calibration, silent
+from graphcal.app.numbering import failure_sentences, numbering_note, used_image_names
+from graphcal.app.outputs import write_results
+
+__all__ = ["CalibrationRun", "calibrate_dataset"]
+
+
+@dataclass(frozen=True)
+class CalibrationRun:
+    """What :func:`calibrate_dataset` computed and wrote.
+
+    Attributes
+    ----------
+    dataset : str
+        The data set's name.
+    kind : {'images', 'pose pairs'}
+        What the data set pairs with its robot poses.
+    result : graphcal.Result
+    problem : graphcal.HandEyeProblem
+        The problem calibrated: the data set's usable images.
+    image_names : tuple of str
+        Per problem image, the data-set image it is.
+    seconds : float
+        How long the calibration took (without detection and writing).
+    out : pathlib.Path
+        The results folder.
+    files : tuple of str
+        The files written, relative to ``out``.
+    check_warnings : tuple of str
+        The input-pose check's sentences (in problem image numbers; empty when not checked).
+    warnings : tuple of str
+        Every warning in plain words, most serious first (:func:`graphcal.report.plain_warnings`).
+    notes : tuple of str
+        What the report says under its title: the data set and how many images were used, then the errors
+        against the data set's reference and which image each problem number is (when images were left out).
+    reference_errors : dict
+        Per reference pose name, (rotation deg, translation m) of the calibrated pose against it.
+    dataset_info : dict
+        What result.json records about the data set.
+    """
+
+    dataset: str
+    kind: str
+    result: Any
+    problem: Any
+    image_names: tuple
+    seconds: float
+    out: Path
+    files: tuple
+    check_warnings: tuple = ()
+    warnings: tuple = ()
+    notes: tuple = ()
+    reference_errors: dict = field(default_factory=dict)
+    dataset_info: dict = field(default_factory=dict)
+
+    @property
+    def converged(self) -> bool:
+        """The verdict: the optimiser met its stop criterion."""
+        return bool(self.result.converged)
+
+    def summary(self) -> dict:
+        """The result's entry of ``graphcal calibrate --json`` (JSON values; metres, and degrees in ``_deg`` keys).
+
+        The setup, the verdict, the RMS values, both poses (every form of :func:`graphcal.io.results.pose_record`
+        with their HALCON parameters and sigmas, m and deg), the camera's own pose, the images used and dropped,
+        the warnings and the errors against the data set's reference.
+        """
+        from graphcal.io.results import pose_record
+        from graphcal.pose import invert
+        from graphcal.report import pose_table
+        from graphcal.result_names import derived_name, unknown_names
+
+        result = self.result
+        x_name = unknown_names(result)[0]
+        derived = derived_name(result)
+        poses = {}
+        for row in pose_table(result):
+            rec = pose_record(row["name"], result.poses[row["name"]], row["type"])
+            rec["parameters"] = row["values"]
+            rec["sigmas"] = row["sigmas"]
+            rec["parameter_units"] = ["m", "m", "m", "deg", "deg", "deg"]
+            poses[row["name"]] = rec
+        ep = result.error_pose
+        summary = {
+            "setup": result.setup,
+            "converged": bool(result.converged),
+            "iterations": int(result.iterations),
+            "stop_reason": result.stop_reason,
+            "rms_pixels": finite_or_none(result.rms_pixels),
+            "rms_metres": finite_or_none(result.rms_metres),
+            "error_pose": None
+            if ep is None
+            else {
+                "rms_translation": ep.rms_translation,
+                "rms_rotation_deg": ep.rms_rotation_deg,
+                "max_translation": ep.max_translation,
+                "max_rotation_deg": ep.max_rotation_deg,
+            },
+            "poses": poses,
+            "derived": {derived: pose_record(derived, invert(result.poses[x_name]))},
+            "images_used": list(result.images),
+            "dropped_images": list(result.dropped_images),
+            "warnings": list(result.warnings),
+        }
+        summary["reference_errors"] = self.dataset_info["reference_errors"]
+        return summary
+
+
+def calibrate_dataset(
+    dataset,
+    out: Any,
+    *,
+    options: Mapping[str, Any] | None = None,
+    force: bool = False,
+    robot: str | None = "articulated",
+    report: bool = True,
+    stages: Stages = silent,
+) -> CalibrationRun:
+    """Calibrate a data set and write its results folder (pose files, report, result.json), all or nothing.
+
+    Parameters
+    ----------
+    dataset : graphcal.dataset.Dataset
+        A loaded data set (:func:`graphcal.dataset.load_dataset`).
+    out : str or os.PathLike
+        The results folder (:func:`graphcal.io.results.results_folder`: written completely or not at all).
+    options : dict, optional
+        Keyword arguments of :func:`graphcal.calibrate` (metres, radians).
+    force : bool
+        Replace an earlier result in ``out``.
+    robot : {'articulated', 'scara'} or None
+        The kind of robot for the input-pose check; None: no check.
+    report : bool
+        Write the report.
+    stages : callable, optional
+        Progress of the ``'report'`` stage (:data:`graphcal.app.common.Stages`).
+
+    Raises
+    ------
+    OutputExistsError
+        ``out`` holds an earlier result and ``force`` is False, or other files.
+    """
+    from graphcal.dataset import reference_errors
+    from graphcal.io.results import results_folder
+    from graphcal.report import plain_warnings
+
+    options = dict(options or {})
+    target_dir = Path(out).absolute()
+    problem = dataset.problem()
+    used = dataset.used_images()
+    image_names = used_image_names(dataset)
+    check_warnings = input_pose_check(problem, robot) if robot is not None else []
+    t0 = time.perf_counter()
+    result = run_calibration(problem, options, start=dataset.start)
+    seconds = time.perf_counter() - t0
+    image_files = None if dataset.is_pose_pairs else [dataset.folder / dataset.image_names[i] for i in used]
+    ref = reference_errors(result.poses, dataset.reference)
+    kind = "pose pairs" if dataset.is_pose_pairs else "images"
+    notes = [f"Data set: {dataset.folder} ({len(used)} of {len(dataset.observations)} {kind} used)."]
+    source = (dataset.manifest.get("reference") or {}).get("source") if isinstance(dataset.manifest, dict) else None
+    for name, (rot, trans) in ref.items():
+        notes.append(
+            f"Against the data set's reference {name} ({source or 'a published result, not the truth'}): "
+            f"{rot:.3g} deg, {1000 * trans:.3g} mm."
+        )
+    if dataset.failures:
+        notes.append(numbering_note(image_names))
+    info = {
+        "name": dataset.name,
+        "folder": str(dataset.folder),
+        "images": list(dataset.image_names),
+        "used_images": used,
+        "failures": [list(f) for f in dataset.failures],
+        "reference_errors": {k: {"rotation_deg": r, "translation": t} for k, (r, t) in ref.items()},
+    }
+    # result.json keeps both numberings: the check's sentences in problem numbers, the failures in data-set numbers.
+    extra = [f"Input-pose check: {w}" for w in check_warnings] + failure_sentences(dataset.failures)
+    with stages("report") as progress, results_folder(target_dir, force=force) as tmp:
+        files = write_results(
+            tmp,
+            result,
+            problem,
+            image_names=image_names,
+            image_files=image_files,
+            target=dataset.target,
+            dataset_info=info,
+            options=plain_options(options),
+            extra_warnings=extra,
+            failures=dataset.failures,
+            check_warnings=check_warnings,
+            title=f"graphcal: {dataset.name}",
+            notes=notes,
+            report=report,
+            progress=progress,
+        )
+    words = plain_warnings(result, image_names=image_names, check_warnings=check_warnings)
+    return CalibrationRun(
+        dataset=dataset.name,
+        kind=kind,
+        result=result,
+        problem=problem,
+        image_names=tuple(image_names),
+        seconds=seconds,
+        out=target_dir,
+        files=tuple(files),
+        check_warnings=tuple(check_warnings),
+        warnings=tuple(words),
+        notes=tuple(notes),
+        reference_errors=ref,
+        dataset_info=info,
+    )

@@ -1,0 +1,156 @@
+"""The job behind ``graphcal check``: per image whether the plate was found, and HALCON's input-pose check."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from graphcal.app.numbering import image_label, in_dataset_numbers
+
+__all__ = ["ImageCheck", "DatasetCheck", "check_dataset"]
+
+
+@dataclass(frozen=True)
+class ImageCheck:
+    """One data-set image (or pose pair) as the check found it.
+
+    Attributes
+    ----------
+    index : int
+        The data-set image number.
+    name : str
+    status : {'marks', 'pose', 'failed'}
+        Marks detected, a measured plate pose (pose pairs), or left out.
+    marks : int or None
+        How many marks were detected.
+    pnp_rms_px : float or None
+        RMS reprojection error of the plate's own pose fit (PnP), pixels.
+    reason : str or None
+        Why the image is left out.
+    """
+
+    index: int
+    name: str
+    status: str
+    marks: int | None = None
+    pnp_rms_px: float | None = None
+    reason: str | None = None
+
+    def as_dict(self) -> dict:
+        """The image's row as ``graphcal check --json`` writes it (keys that do not apply are left out)."""
+        row = {"index": self.index, "name": self.name, "status": self.status}
+        if self.marks is not None:
+            row["marks"] = self.marks
+        if self.reason is not None:
+            row["reason"] = self.reason
+        if self.pnp_rms_px is not None:
+            row["pnp_rms_px"] = self.pnp_rms_px
+        return row
+
+
+@dataclass(frozen=True)
+class DatasetCheck:
+    """What :func:`check_dataset` found.
+
+    Attributes
+    ----------
+    dataset : str
+        The data set's name.
+    setup : {'moving', 'stationary'}
+    kind : {'images', 'pose pairs'}
+    images : tuple of ImageCheck
+        Every data-set image, in pairing order.
+    usable : tuple of int
+        The data-set numbers of the images with a plate pose.
+    input_pose_warnings : tuple of str
+        The input-pose check's sentences, in data-set image numbers.
+    """
+
+    dataset: str
+    setup: str
+    kind: str
+    images: tuple
+    usable: tuple
+    input_pose_warnings: tuple
+
+    @property
+    def problems(self) -> tuple:
+        """Everything found: the input-pose check's sentences, then each image left out with its reason."""
+        failed = tuple(f"{row.name}: {row.reason}" for row in self.images if row.status == "failed")
+        return self.input_pose_warnings + failed
+
+    @property
+    def ok(self) -> bool:
+        """The verdict: nothing found, ready to calibrate."""
+        return not self.problems
+
+
+def check_dataset(
+    dataset,
+    *,
+    rotation_tolerance: float = 0.05,
+    translation_tolerance: float = 0.005,
+    robot: str = "articulated",
+) -> DatasetCheck:
+    """Check a loaded data set without calibrating: the plate per image, and the robot poses against the plates'.
+
+    Parameters
+    ----------
+    dataset : graphcal.dataset.Dataset
+    rotation_tolerance : float
+        Expected rotation accuracy of the poses, radians.
+    translation_tolerance : float
+        Expected translation accuracy of the poses, metres.
+    robot : {'articulated', 'scara'}
+        The kind of robot.
+    """
+    from graphcal.input_check import check_input_poses
+
+    rows = []
+    plates = {}
+    for i, obs in enumerate(dataset.observations):
+        row, plate = _image_check(dataset, i, obs)
+        rows.append(row)
+        if plate is not None:
+            plates[i] = plate
+    used = sorted(plates)
+    if len(used) >= 2:
+        sentences = check_input_poses(
+            dataset.base_H_tool[used],
+            np.array([plates[i] for i in used]),
+            rotation_tolerance=rotation_tolerance,
+            translation_tolerance=translation_tolerance,
+            robot=robot,
+        )
+        sentences = [in_dataset_numbers(w, used) for w in sentences]
+    else:
+        sentences = [f"only {len(used)} usable images: a hand-eye calibration needs at least 3"]
+    return DatasetCheck(
+        dataset=dataset.name,
+        setup=dataset.setup,
+        kind="pose pairs" if dataset.is_pose_pairs else "images",
+        images=tuple(rows),
+        usable=tuple(used),
+        input_pose_warnings=tuple(sentences),
+    )
+
+
+def _image_check(dataset, i: int, obs) -> tuple[ImageCheck, np.ndarray | None]:
+    """Data-set image ``i``'s row, and its plate pose ``cam_H_cal`` (4, 4) when it has one."""
+    from graphcal.initialize import plate_poses_from_marks
+    from graphcal.plates.base import reprojection_rms
+
+    name = image_label(dataset, i)
+    if obs is None:
+        reason = next((r for k, _, r in dataset.failures if k == i), "left out")
+        return ImageCheck(i, name, "failed", reason=reason), None
+    if hasattr(obs, "cam_H_cal"):
+        return ImageCheck(i, name, "pose"), np.asarray(obs.cam_H_cal)
+    pose = None
+    try:
+        pose = plate_poses_from_marks(dataset.camera, [obs.points_cal], [obs.pixels])[0]
+        rms = reprojection_rms(dataset.camera, obs, pose)
+    except Exception as exc:  # noqa: BLE001 - reported per image
+        return ImageCheck(i, name, "failed", marks=obs.num_points, reason=f"no plate pose (PnP): {exc}"), pose
+    return ImageCheck(i, name, "marks", marks=obs.num_points, pnp_rms_px=rms), pose

@@ -1,0 +1,80 @@
+"""Steps the jobs share: calibrating quietly, the input-pose check, progress stages, plain values for JSON."""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import warnings
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import AbstractContextManager
+from typing import Any
+
+__all__ = [
+    "ProgressCallback",
+    "Stages",
+    "silent",
+    "run_calibration",
+    "input_pose_check",
+    "plain_options",
+    "finite_or_none",
+]
+
+#: Called after each item of a stage: (index, count, name).
+ProgressCallback = Callable[[int, int, str], None]
+#: Given a stage's name (``'report'``, ``'rendering moving'``, ...), a context around the stage that yields its
+#: progress callback (the command line shows a progress bar per stage and removes it when the stage ends).
+Stages = Callable[[str], AbstractContextManager[ProgressCallback]]
+
+
+@contextlib.contextmanager
+def silent(stage: str) -> Iterator[ProgressCallback]:
+    """No progress shown (the jobs' default :data:`Stages`)."""
+    yield lambda index, count, name: None
+
+
+def run_calibration(problem, options: Mapping[str, Any], start=None):
+    """:func:`graphcal.calibrate` with its warnings kept in ``result.warnings`` only (not shown as Python warnings).
+
+    Parameters
+    ----------
+    problem : graphcal.HandEyeProblem
+    options : dict
+        Keyword arguments of :func:`graphcal.calibrate`.
+    start : dict, optional
+        Start guesses by unknown name, (4, 4) metres.
+    """
+    from graphcal.calibration import calibrate
+    from graphcal.errors import GraphcalWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", GraphcalWarning)  # they are in result.warnings, shown in plain words
+        return calibrate(problem, start=start, **options)
+
+
+def input_pose_check(problem, robot: str = "articulated") -> list[str]:
+    """HALCON's input-pose check of a problem (:func:`graphcal.input_check.check_problem`), default tolerances.
+
+    A telecentric camera is not checked (PnP gives it no plate poses): the list is then empty.
+    """
+    from graphcal.input_check import check_problem
+
+    if problem.camera is not None and problem.camera.is_telecentric:
+        return []
+    return check_problem(problem, robot=robot)
+
+
+def plain_options(options: Mapping[str, Any]) -> dict:
+    """Calibration options as JSON values (tuples become lists)."""
+    plain = {}
+    for k, v in options.items():
+        plain[k] = list(v) if isinstance(v, tuple) else v
+    return plain
+
+
+def finite_or_none(value) -> float | None:
+    """A number as a float, None for NaN, infinity or what is not a number (strict JSON has no NaN)."""
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        return None
+    return value if math.isfinite(value) else None

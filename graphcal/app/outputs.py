@@ -1,0 +1,105 @@
+"""A results folder's content: the HALCON pose files, the report and ``result.json``."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+from graphcal.io.pose_files import write_halcon_pose_file
+from graphcal.pose import invert, matrix_to_halcon_pose
+from graphcal.result_names import derived_name, unknown_names
+
+__all__ = ["write_results"]
+
+
+def write_results(
+    folder: Path,
+    result,
+    problem,
+    *,
+    image_names: Sequence[str],
+    image_files: Sequence | None,
+    target,
+    dataset_info: Mapping,
+    options: Mapping,
+    extra_warnings: Sequence[str] = (),
+    failures: Sequence = (),
+    check_warnings: Sequence[str] = (),
+    truth: Mapping | None = None,
+    title: str | None = None,
+    notes: Sequence[str] = (),
+    report: bool = True,
+    progress=None,
+) -> list[str]:
+    """Write the HALCON pose files, the report and ``result.json`` into ``folder`` (a fresh folder).
+
+    Parameters
+    ----------
+    folder : pathlib.Path
+        An existing, empty folder (:func:`graphcal.io.results.results_folder` makes one).
+    result : graphcal.Result
+    problem : graphcal.HandEyeProblem
+        The problem the result was computed from.
+    image_names : sequence of str
+        Per problem image, its name.
+    image_files : sequence of path or None, optional
+        Per problem image, its file (the report draws over it).
+    target : CalibrationObject or None
+    dataset_info : dict
+        What result.json records about the data set.
+    options : dict
+        The calibration options, JSON values.
+    extra_warnings : sequence of str
+        Warnings from outside the solver, stored in result.json after the result's own.
+    failures, check_warnings, truth, title, notes, progress
+        As :func:`graphcal.report.write_report` takes them.
+    report : bool
+        Write the report.
+
+    Returns
+    -------
+    list of str
+        The files written, relative to ``folder``: ``result.json`` first, then the pose files (both calibrated
+        poses, then the camera's own pose, metres, HALCON pose type 0) and the report's files.
+    """
+    # Looked up when called, not when imported: a replaced write_report or write_result (a test's power cut) is used.
+    from graphcal import report as report_pages
+    from graphcal.io import results as result_files
+
+    files = []
+    poses = dict(result.poses)
+    poses[derived_name(result)] = invert(result.poses[unknown_names(result)[0]])
+    for name, h in poses.items():
+        write_halcon_pose_file(matrix_to_halcon_pose(h, 0), folder / f"{name}.dat")
+        files.append(f"{name}.dat")
+    if report:
+        links = {"the result: poses, covariance, history, per-image residuals": "result.json"}
+        links.update({f"HALCON pose file of {n}": f"{n}.dat" for n in poses})
+        rep = report_pages.write_report(
+            folder,
+            result,
+            problem,
+            images=image_files,
+            image_names=image_names,
+            target=target,
+            title=title,
+            failures=failures,
+            check_warnings=check_warnings,
+            truth=truth,
+            notes=notes,
+            links=links,
+            progress=progress,
+        )
+        files.append(rep.html.relative_to(folder).as_posix())
+        files.extend(p.relative_to(folder).as_posix() for p in rep.pngs)
+    result_files.write_result(
+        result,
+        folder / "result.json",
+        image_names=image_names,
+        base_H_tool=problem.base_H_tool,
+        dataset=dataset_info,
+        options=options,
+        extra_warnings=extra_warnings,
+        files=files,
+    )
+    return ["result.json"] + files

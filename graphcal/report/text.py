@@ -1,0 +1,76 @@
+"""A calibration as the terminal shows it: the pose table with sigmas and the quality of the fit, as text lines."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from graphcal.pose import invert, matrix_to_halcon_pose
+from graphcal.report.summary import pose_table
+from graphcal.result_names import derived_name, unknown_names
+
+__all__ = ["pose_lines", "quality_lines"]
+
+
+def pose_lines(result) -> list[str]:
+    """Both calibrated poses (HALCON type 0, mm and deg) with their sigmas, and the camera's own pose."""
+
+    head = f"{'pose':<12}" + "".join(
+        f"{h:>22}" for h in ("tx [mm]", "ty [mm]", "tz [mm]", "rx [deg]", "ry [deg]", "rz [deg]")
+    )
+    lines = [head]
+    for row in pose_table(result):
+        v, s = row["values"], row["sigmas"]
+        cells = []
+        for k in range(6):
+            value = 1000.0 * v[k] if k < 3 else v[k]
+            sigma = 1000.0 * s[k] if k < 3 else s[k]
+            digits = 3 if k < 3 else 4
+            cell = f"{value:.{digits}f} +- {sigma:.2g}" if sigma > 0 else f"{value:.{digits}f} (held)"
+            cells.append(f"{cell:>22}")
+        lines.append(f"{row['name']:<12}" + "".join(cells))
+    x_name = unknown_names(result)[0]
+    derived = derived_name(result)
+    p = matrix_to_halcon_pose(invert(result.poses[x_name]), 0)
+    lines.append(
+        f"{derived:<12}"
+        + "".join(f"{1000 * p[k]:>22.3f}" for k in range(3))
+        + "".join(f"{p[k]:>22.4f}" for k in range(3, 6))
+        + f"   (inverse of {x_name})"
+    )
+    lines.append("HALCON pose type 0: p_parent = R p + t, R = Rx(rx) Ry(ry) Rz(rz); +- one standard deviation")
+    return lines
+
+
+def quality_lines(result) -> list[str]:
+    """Reprojection RMS, 3D error, chain against PnP, how the sigmas were scaled, pose-observation sigmas."""
+    norms = [np.sqrt(np.sum(r**2, axis=1)) for r in result.residuals if len(r)]
+    verdict = "converged" if result.converged else "NOT CONVERGED"
+    lines = []
+    if norms:
+        biggest = max(float(n.max()) for n in norms)
+        lines += [
+            f"reprojection RMS   {result.rms_pixels:.4g} px (largest residual {biggest:.3g} px); {result.iterations} "
+            f"iterations, {verdict}",
+            f"3D error           {1000 * result.rms_metres:.4g} mm RMS distance of the plate points from their marks' "
+            "lines of sight",
+        ]
+    else:
+        lines.append(f"pose pairs only    no marks, no reprojection error; {result.iterations} iterations, {verdict}")
+    ep = result.error_pose
+    if ep is not None:
+        lines.append(
+            f"pose chain vs PnP  {1000 * ep.rms_translation:.3g} mm / {ep.rms_rotation_deg:.3g} deg RMS "
+            f"(max {1000 * ep.max_translation:.3g} mm / {ep.max_rotation_deg:.3g} deg)"
+            + ("" if norms else "  (against the measured target poses)")
+        )
+    cov = result.covariance
+    if norms:
+        how = "from the declared pixel sigma" if cov.scale == "declared" else "scaled by the residuals"
+        lines.append(f"sigmas             {how} ({cov.pixel_sigma:.3g} px; variance factor {cov.variance_factor:.3g})")
+    if result.pose_sigmas is not None:
+        rot, trans = result.pose_sigmas
+        how = "estimated from the residuals" if result.pose_sigmas_estimated else "given"
+        lines.append(f"pose observations  sigma {math.degrees(rot):.3g} deg / {1000 * trans:.3g} mm ({how})")
+    return lines
