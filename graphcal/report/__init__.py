@@ -19,7 +19,8 @@ from any program, headless or not.
 The modules: :mod:`~graphcal.report.summary` (the pose table and the warnings in plain words, which the command
 line prints too), :mod:`~graphcal.report.figures` (error history, residuals, correlations),
 :mod:`~graphcal.report.frames` (the 3D view of the frames), :mod:`~graphcal.report.overlays` (the per-image
-overlays), :mod:`~graphcal.report.page` (the HTML page) and :mod:`~graphcal.report.writer` (:func:`write_report`).
+overlays), :mod:`~graphcal.report.page` (the HTML page), :mod:`~graphcal.report.writer` (:func:`write_report`) and
+:mod:`~graphcal.report.text` (the pose table and the quality lines the command prints).
 """
 
 from graphcal.report.overlays import load_image

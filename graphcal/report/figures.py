@@ -21,7 +21,7 @@ _DPI = 100
 
 
 def figure_png(fig: Figure) -> bytes:
-    """The figure as PNG bytes (100 dpi)."""
+    """The figure as PNG bytes (100 dpi), drawn with the Agg canvas (no pyplot, no global backend)."""
     FigureCanvasAgg(fig)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=_DPI)
@@ -29,7 +29,18 @@ def figure_png(fig: Figure) -> bytes:
 
 
 def history_figure(result) -> Figure:
-    """RMS reprojection error [px] and RMS 3D error [mm] per iteration (0 = start values)."""
+    """The error per iteration (0 = start values): RMS reprojection error [px] and RMS 3D error [mm].
+
+    Parameters
+    ----------
+    result : graphcal.Result
+        Its ``history_pixels`` and ``history_metres`` (None entries are not drawn; a pose-pair result has no
+        reprojection error, and the figure says so).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     px = np.array([np.nan if v is None else v for v in result.history_pixels], dtype=float)
     mm = 1000.0 * np.array([np.nan if v is None else v for v in result.history_metres], dtype=float)
     it = np.arange(len(px))
@@ -77,7 +88,20 @@ def history_figure(result) -> Figure:
 
 
 def residual_figure(result, image_names) -> Figure:
-    """Per image used: RMS and largest mark residual [px], or the pose residual (rotation deg, translation mm)."""
+    """The residuals per image used: RMS and largest mark residual [px], pose residuals in deg and mm.
+
+    Parameters
+    ----------
+    result : graphcal.Result
+    image_names : sequence of str or None
+        Per problem image, its name (the axis labels).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel for the images observed through marks (images that do not fit the others in red, outlier
+        counts printed), one for the pose observations.
+    """
     mark_rows = [(k, idx) for k, idx in enumerate(result.images) if len(result.residuals[k])]
     pose_rows = [(k, idx) for k, idx in enumerate(result.images) if idx in result.pose_residuals]
     panels = (1 if mark_rows else 0) + (1 if pose_rows else 0)
@@ -156,7 +180,12 @@ def residual_figure(result, image_names) -> Figure:
 
 
 def correlation_figure(result) -> Figure:
-    """The (12, 12) correlation matrix of the pose parameters, |r| >= 0.5 printed."""
+    """The (12, 12) correlation matrix of both poses' parameters (``result.covariance``), |r| >= 0.5 printed.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     cov = result.covariance
     corr = cov.correlations
     fig = Figure(figsize=(7.2, 5.8))

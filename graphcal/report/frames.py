@@ -27,7 +27,23 @@ def _camera_glyph(ax, base_H_cam: np.ndarray, size: float, colour: str = "#ff7f0
 
 
 def frames_figure(result, base_H_tool: np.ndarray, target, points: np.ndarray | None) -> Figure:
-    """The frames in the robot base frame (metres) for the robot poses (M, 4, 4) of the images used and dropped."""
+    """The base, tool, camera and plate frames in the robot base frame, for every image used or dropped.
+
+    Parameters
+    ----------
+    result : graphcal.Result
+    base_H_tool : (M, 4, 4) float
+        The problem's robot poses, metres.
+    target : CalibrationObject or None
+        The plate (its outline is drawn); without it the outline of ``points``.
+    points : (N, 3) float or None
+        Plate points in the plate frame, metres.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        A perspective view and the view from above (down the base z axis); axes in metres.
+    """
     robot = np.asarray(base_H_tool, dtype=float)[sorted(list(result.images) + list(result.dropped_images))]
     outline = plate_outline(target, points)
     x_name, z_name = unknown_names(result)

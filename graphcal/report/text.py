@@ -14,8 +14,18 @@ __all__ = ["pose_lines", "quality_lines"]
 
 
 def pose_lines(result) -> list[str]:
-    """Both calibrated poses (HALCON type 0, mm and deg) with their sigmas, and the camera's own pose."""
+    """The pose table as text: both calibrated poses with their sigmas, and the camera's own pose.
 
+    Parameters
+    ----------
+    result : graphcal.Result
+
+    Returns
+    -------
+    list of str
+        A header, one line per pose (HALCON pose type 0: tx, ty, tz in mm, rx, ry, rz in degrees, each with one
+        standard deviation or ``(held)``), the inverted camera pose, and a line on the convention.
+    """
     head = f"{'pose':<12}" + "".join(
         f"{h:>22}" for h in ("tx [mm]", "ty [mm]", "tz [mm]", "rx [deg]", "ry [deg]", "rz [deg]")
     )
@@ -44,7 +54,18 @@ def pose_lines(result) -> list[str]:
 
 
 def quality_lines(result) -> list[str]:
-    """Reprojection RMS, 3D error, chain against PnP, how the sigmas were scaled, pose-observation sigmas."""
+    """The quality of a calibration as text lines.
+
+    Parameters
+    ----------
+    result : graphcal.Result
+
+    Returns
+    -------
+    list of str
+        The reprojection RMS [px] and the verdict, the 3D error [mm], the chain against the per-image plate poses
+        (mm, deg), how the sigmas were scaled, and the pose observations' sigmas (deg, mm) where there are any.
+    """
     norms = [np.sqrt(np.sum(r**2, axis=1)) for r in result.residuals if len(r)]
     verdict = "converged" if result.converged else "NOT CONVERGED"
     lines = []
