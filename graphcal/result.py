@@ -259,6 +259,17 @@ class Result:
         return self.poses[self.unknown_names[0]]
 
     @property
+    def derived_name(self) -> str:
+        """The name of the camera's own pose, the inverse of the camera-side unknown: ``tool_H_cam`` (moving camera)
+        or ``base_H_cam`` (stationary)."""
+        return "tool_H_cam" if self.setup == "moving" else "base_H_cam"
+
+    @property
+    def derived_pose(self) -> np.ndarray:
+        """(4, 4) the camera's own pose (:attr:`derived_name`): the camera in the tool or the base frame, metres."""
+        return invert(self.camera_pose)
+
+    @property
     def plate_pose(self) -> np.ndarray:
         """(4, 4) the plate-side unknown: ``base_H_cal`` (moving camera) or ``tool_H_cal`` (stationary)."""
         return self.poses[self.unknown_names[1]]

@@ -78,11 +78,10 @@ class CalibrationRun:
         from graphcal.io.results import pose_record
         from graphcal.pose import invert
         from graphcal.report import pose_table
-        from graphcal.result_names import derived_name, unknown_names
 
         result = self.result
-        x_name = unknown_names(result)[0]
-        derived = derived_name(result)
+        x_name = result.unknown_names[0]
+        derived = result.derived_name
         poses = {}
         for row in pose_table(result):
             rec = pose_record(row["name"], result.poses[row["name"]], row["type"])

@@ -7,7 +7,6 @@ from pathlib import Path
 
 from graphcal.io.pose_files import write_halcon_pose_file
 from graphcal.pose import invert, matrix_to_halcon_pose
-from graphcal.result_names import derived_name, unknown_names
 
 __all__ = ["write_results"]
 
@@ -68,7 +67,7 @@ def write_results(
 
     files = []
     poses = dict(result.poses)
-    poses[derived_name(result)] = invert(result.poses[unknown_names(result)[0]])
+    poses[result.derived_name] = invert(result.poses[result.unknown_names[0]])
     for name, h in poses.items():
         write_halcon_pose_file(matrix_to_halcon_pose(h, 0), folder / f"{name}.dat")
         files.append(f"{name}.dat")

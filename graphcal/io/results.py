@@ -40,7 +40,6 @@ import numpy as np
 from graphcal.errors import FileFormatError, InputError
 from graphcal.io.atomic import write_atomic
 from graphcal.pose import invert, matrix_to_halcon_pose, rotation_to_quaternion_wxyz
-from graphcal.result_names import derived_name, unknown_names
 
 __all__ = [
     "FORMAT",
@@ -159,11 +158,11 @@ def result_document(
     files : sequence of str
         The other files written beside the result (for readers and for :func:`results_folder`).
     """
-    x_name, z_name = unknown_names(result)
+    x_name, z_name = result.unknown_names
     cov = result.covariance
     pose_types = dict(zip(cov.names, cov.pose_types))
     poses = {name: pose_record(name, result.poses[name], pose_types.get(name, 0)) for name in (x_name, z_name)}
-    derived = derived_name(result)
+    derived = result.derived_name
     num_images = len(result.residuals)
     names = (
         list(image_names)

@@ -8,7 +8,6 @@ from matplotlib.figure import Figure
 
 from graphcal.pose import invert
 from graphcal.report.geometry import plate_outline
-from graphcal.result_names import unknown_names
 
 __all__ = ["frames_figure"]
 
@@ -46,7 +45,7 @@ def frames_figure(result, base_H_tool: np.ndarray, target, points: np.ndarray | 
     """
     robot = np.asarray(base_H_tool, dtype=float)[sorted(list(result.images) + list(result.dropped_images))]
     outline = plate_outline(target, points)
-    x_name, z_name = unknown_names(result)
+    x_name, z_name = result.unknown_names
     if result.setup == "moving":
         cams = robot @ invert(result.poses[x_name])
         plates = np.array([result.poses[z_name]])

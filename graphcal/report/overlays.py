@@ -21,7 +21,6 @@ import numpy as np
 
 from graphcal.io.atomic import write_atomic
 from graphcal.report.geometry import plate_outline, project
-from graphcal.result_names import unknown_names
 
 __all__ = ["Overlay", "load_image", "residual_scale", "draw_overlays", "overlay_png"]
 
@@ -162,7 +161,7 @@ def draw_overlays(
 
 def _image_overlay(result, problem, i: int, name: str, image, target, scale: float) -> tuple[bytes, str, bool]:
     """Image ``i``'s overlay: its PNG, its caption and whether it is shown as bad."""
-    x_name, z_name = unknown_names(result)
+    x_name, z_name = result.unknown_names
     residual_of = {idx: k for k, idx in enumerate(result.images)}
     outlier_set = {f.image for f in result.outlier_images}
     cam = problem.camera

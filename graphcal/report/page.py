@@ -18,7 +18,6 @@ import numpy as np
 from graphcal.pose import invert, matrix_to_halcon_pose
 from graphcal.report.overlays import Overlay
 from graphcal.report.summary import plain_warnings, pose_table, with_cli_words
-from graphcal.result_names import derived_name, unknown_names
 
 __all__ = ["report_page"]
 
@@ -177,7 +176,7 @@ def _verdict(result, num: int, failures: Sequence, warnings: Sequence[str]) -> l
 
 def _result_section(result, truth: Mapping | None) -> list[str]:
     """Both poses with their sigmas, what they map, the camera's own pose, the truth, the matrices."""
-    x_name, z_name = unknown_names(result)
+    x_name, z_name = result.unknown_names
     cov = result.covariance
     parts = ["<h2>Result</h2>"]
     scale_words = (
@@ -196,7 +195,7 @@ def _result_section(result, truth: Mapping | None) -> list[str]:
     parts.append(_pose_rows_html(result))
     parts.append("</table>")
     parts.append("<ul>" + "".join(f"<li><code>{n}</code>: {_MEANINGS[n]}</li>" for n in (x_name, z_name)) + "</ul>")
-    derived = derived_name(result)
+    derived = result.derived_name
     hd = invert(result.poses[x_name])
     pd = matrix_to_halcon_pose(hd, 0)
     parts.append(
@@ -222,7 +221,7 @@ def _truth_html(result, truth: Mapping) -> str:
     from graphcal.pose import rotation_angle
 
     rows = []
-    for name in unknown_names(result):
+    for name in result.unknown_names:
         if name in truth:
             t = np.asarray(truth[name], dtype=float)
             dr = math.degrees(rotation_angle(result.poses[name][:3, :3], t[:3, :3]))

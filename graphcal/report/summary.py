@@ -13,7 +13,6 @@ import re
 from collections.abc import Sequence
 
 from graphcal.pose import matrix_to_halcon_pose
-from graphcal.result_names import unknown_names
 
 __all__ = ["CLI_OPTIONS", "pose_table", "plain_warnings", "with_cli_words"]
 
@@ -36,7 +35,7 @@ def pose_table(result) -> list[dict]:
     cov = result.covariance
     sd = cov.standard_deviations
     rows = []
-    for name in unknown_names(result):
+    for name in result.unknown_names:
         block = cov.names.index(name)
         ptype = int(cov.pose_types[block])
         values = matrix_to_halcon_pose(result.poses[name], ptype)[:6]

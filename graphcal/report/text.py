@@ -8,7 +8,6 @@ import numpy as np
 
 from graphcal.pose import invert, matrix_to_halcon_pose
 from graphcal.report.summary import pose_table
-from graphcal.result_names import derived_name, unknown_names
 
 __all__ = ["pose_lines", "quality_lines"]
 
@@ -40,8 +39,8 @@ def pose_lines(result) -> list[str]:
             cell = f"{value:.{digits}f} +- {sigma:.2g}" if sigma > 0 else f"{value:.{digits}f} (held)"
             cells.append(f"{cell:>22}")
         lines.append(f"{row['name']:<12}" + "".join(cells))
-    x_name = unknown_names(result)[0]
-    derived = derived_name(result)
+    x_name = result.unknown_names[0]
+    derived = result.derived_name
     p = matrix_to_halcon_pose(invert(result.poses[x_name]), 0)
     lines.append(
         f"{derived:<12}"
