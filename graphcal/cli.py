@@ -72,20 +72,11 @@ class _Out:
 
     def warn(self, text: str) -> None:
         if not self.json:
-            print(f"warning: {_cli_words(text)}", file=sys.stderr, flush=True)
+            print(f"warning: {text}", file=sys.stderr, flush=True)
 
     def emit_json(self, document: dict) -> None:
         if self.json:
             print(json.dumps(document, indent=1, allow_nan=False, default=_json_default), flush=True)
-
-
-def _cli_words(text: str) -> str:
-    """A warning written for the Python API, with the command's option names instead of its keywords."""
-    from graphcal.report.summary import CLI_OPTIONS
-
-    for api, cli in CLI_OPTIONS:
-        text = text.replace(api, cli)
-    return text
 
 
 def _json_default(value: Any):
@@ -259,7 +250,9 @@ def _cmd_check(args) -> int:
         if row.status == "failed":
             line += f"   {row.reason}"
         out.result(line)
-    warnings_ = check.input_pose_warnings
+    from graphcal.report.summary import CLI_OPTION_WORDS
+
+    warnings_ = [d.format(dataset.image_label, CLI_OPTION_WORDS) for d in check.diagnostics]
     if warnings_:
         out.result(
             "input-pose check (robot poses against the plate poses, HALCON's check_hand_eye_calibration_input_poses):"
@@ -279,7 +272,8 @@ def _cmd_check(args) -> int:
             "dataset": check.dataset,
             "setup": check.setup,
             "images": [row.as_dict() for row in check.images],
-            "input_pose_warnings": list(warnings_),
+            "input_pose_warnings": list(check.input_pose_warnings),
+            "diagnostics": [dict(d.as_dict(), text=w) for d, w in zip(check.diagnostics, warnings_)],
             "problems": list(check.problems),
         }
     )

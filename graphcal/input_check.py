@@ -15,12 +15,13 @@ import math
 
 import numpy as np
 
+from graphcal.diagnostics import Diagnostic
 from graphcal.errors import InputError
 from graphcal.initialize import plate_poses
 from graphcal.pose import as_transforms
 from graphcal.problem import HandEyeProblem
 
-__all__ = ["check_input_poses", "check_problem", "screw_parameters"]
+__all__ = ["input_pose_diagnostics", "check_input_poses", "check_problem", "screw_parameters"]
 
 _K = 3.0
 _MIN_FRACTION = 0.1
@@ -45,14 +46,15 @@ def screw_parameters(h: np.ndarray) -> tuple[float, float, np.ndarray]:
     return theta, float(axis @ t), axis
 
 
-def check_input_poses(
+def input_pose_diagnostics(
     base_H_tool,
     cam_H_cal,
     rotation_tolerance: float = 0.05,
     translation_tolerance: float = 0.005,
     robot: str = "articulated",
-) -> list[str]:
-    """Warnings about inconsistent or badly distributed input poses; empty when all is well.
+    images=None,
+) -> list[Diagnostic]:
+    """What is inconsistent or badly distributed in the input poses, as diagnostics; empty when all is well.
 
     Parameters
     ----------
@@ -66,11 +68,15 @@ def check_input_poses(
         Expected translation accuracy, in the poses' length unit (typical 0.005 m).
     robot : {'articulated', 'scara'}
         The kind of robot: a SCARA robot rotates about one axis only.
+    images : sequence of int, optional
+        The number of each pose's image (default 0 .. M-1), which the diagnostics' ``images`` refer to.
 
     Returns
     -------
-    list of str
-        One sentence per problem, in plain words.
+    list of Diagnostic
+        Codes 'input-pose-pair' (per inconsistent pair, images (i, j)), 'input-poses-not-rotated',
+        'input-poses-few-rotated', 'input-robot-not-scara', 'input-robot-maybe-scara', 'input-poses-not-tilted',
+        'input-poses-few-tilted'; all 'warning'.
     """
     robot_poses = as_transforms(base_H_tool, "base_H_tool")
     plates = as_transforms(cam_H_cal, "cam_H_cal")
@@ -83,8 +89,28 @@ def check_input_poses(
             raise InputError(name, f"must be a finite number >= 0, got {value!r}")
     if robot not in ("articulated", "scara"):
         raise InputError("robot", f"must be 'articulated' or 'scara', got {robot!r}")
+    numbers = list(range(len(robot_poses))) if images is None else [int(i) for i in images]
+    if len(numbers) != len(robot_poses):
+        raise InputError("images", f"has {len(numbers)} numbers for {len(robot_poses)} poses")
+    axes, inconsistent = _pair_motions(robot_poses, plates, rotation_tolerance, translation_tolerance)
+    out = [
+        Diagnostic(
+            "input-pose-pair",
+            "warning",
+            "Inconsistent pose pair ({image[0]},{image[1]}): the robot moved by a different rotation or screw "
+            "translation than the camera saw (differences {rotation_deg:.3g} deg, {translation:.3g} in length): "
+            "check that robot pose and image {image[0]} and {image[1]} belong together and that the robot poses "
+            "are base_H_tool.",
+            images=(numbers[i], numbers[j]),
+            parameters={"rotation_deg": dtheta, "translation": dd},
+        )
+        for i, j, dtheta, dd in inconsistent
+    ]
+    return out + _axis_diagnostics(axes, len(robot_poses), _K * rotation_tolerance, robot)
 
-    warnings: list[str] = []
+
+def _pair_motions(robot_poses, plates, rotation_tolerance, translation_tolerance):
+    """The rotation axes of the robot's relative motions that rotate enough, and the inconsistent pairs."""
     m = len(robot_poses)
     axes = []
     inconsistent = []
@@ -107,53 +133,99 @@ def check_input_poses(
                 inconsistent.append((i, j, math.degrees(abs(theta_a - theta_b)), abs(abs(d_a) - abs(d_b))))
             if theta_b > _K * rotation_tolerance:
                 axes.append(axis_b)
-    for i, j, dtheta, dd in inconsistent:
-        warnings.append(
-            f"Inconsistent pose pair ({i},{j}): the robot moved by a different rotation or screw translation than "
-            f"the camera saw (differences {dtheta:.3g} deg, {dd:.3g} in length): check that robot pose and image "
-            f"{i} and {j} belong together and that the robot poses are base_H_tool."
-        )
+    return axes, inconsistent
+
+
+def _axis_diagnostics(axes, m: int, min_angle: float, robot: str) -> list[Diagnostic]:
+    """Whether the robot rotates enough (``min_angle``, rad), and about axes tilted enough against each other."""
     pairs = m * (m - 1) // 2
+    limit = {"limit_deg": math.degrees(min_angle)}
     if len(axes) < 2:
-        warnings.append(
-            "There are not enough rotated calibration poses available: rotate the tool by more than "
-            f"{math.degrees(_K * rotation_tolerance):.3g} deg between poses."
-        )
-        return warnings
+        return [
+            Diagnostic(
+                "input-poses-not-rotated",
+                "warning",
+                "There are not enough rotated calibration poses available: rotate the tool by more than "
+                "{limit_deg:.3g} deg between poses.",
+                parameters=limit,
+            )
+        ]
+    out = []
     if len(axes) < 4 or len(axes) < _MIN_FRACTION * pairs:
-        warnings.append(
-            f"Only few rotated robot poses: {len(axes)} of {pairs} pose pairs rotate by more than "
-            f"{math.degrees(_K * rotation_tolerance):.3g} deg; add poses with larger rotations."
+        out.append(
+            Diagnostic(
+                "input-poses-few-rotated",
+                "warning",
+                "Only few rotated robot poses: {rotated} of {pairs} pose pairs rotate by more than {limit_deg:.3g} "
+                "deg; add poses with larger rotations.",
+                parameters={"rotated": len(axes), "pairs": pairs, **limit},
+            )
         )
     tilted = 0
     axis_pairs = 0
     for p in range(len(axes)):
         for q in range(p + 1, len(axes)):
             axis_pairs += 1
-            if math.acos(min(1.0, abs(float(axes[p] @ axes[q])))) > _K * rotation_tolerance:
+            if math.acos(min(1.0, abs(float(axes[p] @ axes[q])))) > min_angle:
                 tilted += 1
+    counts = {"tilted": tilted, "axis_pairs": axis_pairs, **limit}
     if robot == "scara" and tilted > 0:
-        warnings.append(
-            "The robot might be an articulated robot: its rotation axes are tilted against each other, which a SCARA "
-            "robot cannot do; calibrate it as an articulated robot."
+        out.append(
+            Diagnostic(
+                "input-robot-not-scara",
+                "warning",
+                "The robot might be an articulated robot: its rotation axes are tilted against each other, which a "
+                "SCARA robot cannot do; calibrate it as an articulated robot.",
+                parameters=counts,
+            )
         )
     elif robot == "articulated":
         if tilted == 0:
-            warnings.append(
-                "The robot might be a SCARA robot: all rotations are about parallel axes, so one translation is "
-                "not observable; calibrate it as a SCARA robot or tilt the tool about other axes."
+            out.append(
+                Diagnostic(
+                    "input-robot-maybe-scara",
+                    "warning",
+                    "The robot might be a SCARA robot: all rotations are about parallel axes, so one translation is "
+                    "not observable; calibrate it as a SCARA robot or tilt the tool about other axes.",
+                    parameters=counts,
+                )
             )
         elif tilted < 3:
-            warnings.append(
-                f"Not enough tilted robot poses: only {tilted} pairs of rotation axes differ by more than "
-                f"{math.degrees(_K * rotation_tolerance):.3g} deg; rotate the tool about different axes."
+            out.append(
+                Diagnostic(
+                    "input-poses-not-tilted",
+                    "warning",
+                    "Not enough tilted robot poses: only {tilted} pairs of rotation axes differ by more than "
+                    "{limit_deg:.3g} deg; rotate the tool about different axes.",
+                    parameters=counts,
+                )
             )
         elif tilted < _MIN_FRACTION * axis_pairs:
-            warnings.append(
-                f"Only few tilted robot poses: {tilted} of {axis_pairs} pairs of rotation axes differ by more than "
-                f"{math.degrees(_K * rotation_tolerance):.3g} deg; rotate the tool about more varied axes."
+            out.append(
+                Diagnostic(
+                    "input-poses-few-tilted",
+                    "warning",
+                    "Only few tilted robot poses: {tilted} of {axis_pairs} pairs of rotation axes differ by more than "
+                    "{limit_deg:.3g} deg; rotate the tool about more varied axes.",
+                    parameters=counts,
+                )
             )
-    return warnings
+    return out
+
+
+def check_input_poses(
+    base_H_tool,
+    cam_H_cal,
+    rotation_tolerance: float = 0.05,
+    translation_tolerance: float = 0.005,
+    robot: str = "articulated",
+) -> list[str]:
+    """:func:`input_pose_diagnostics` as sentences (HALCON's procedure returns its warnings as text).
+
+    Images are numbered by their position in the lists given.
+    """
+    diagnostics = input_pose_diagnostics(base_H_tool, cam_H_cal, rotation_tolerance, translation_tolerance, robot)
+    return [d.message for d in diagnostics]
 
 
 def check_problem(
@@ -161,12 +233,13 @@ def check_problem(
     rotation_tolerance: float = 0.05,
     translation_tolerance: float = 0.005,
     robot: str = "articulated",
-) -> list[str]:
-    """:func:`check_input_poses` on a problem: its robot poses against its plate poses (metres).
+) -> list[Diagnostic]:
+    """:func:`input_pose_diagnostics` of a problem: its robot poses against its plate poses (metres); the
+    diagnostics' images are the problem's.
 
     The plate poses are those :func:`graphcal.initialize.plate_poses` gives: PnP of an image's marks, or a pose
     observation's measured plate pose.
     """
-    return check_input_poses(
+    return input_pose_diagnostics(
         problem.base_H_tool, plate_poses(problem), rotation_tolerance, translation_tolerance, robot
     )

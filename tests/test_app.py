@@ -21,7 +21,6 @@ from graphcal.app import (
 )
 from graphcal.app.common import input_pose_check
 from graphcal.app.convert import read_pose
-from graphcal.app.numbering import in_dataset_numbers, numbering_note, used_image_names
 from graphcal.dataset import load_dataset
 from graphcal.errors import InputError
 from graphcal.io.results import OutputExistsError, read_result
@@ -36,17 +35,23 @@ def demo():
 
 
 # ------------------------------------------------------------------------------------------------ numbering
-def test_check_sentences_are_renumbered_to_the_data_set():
+def test_check_diagnostics_name_the_data_sets_images():
+    """The input-pose check's images are given in the data set's numbers, and each audience names them its way."""
+    from graphcal.input_check import input_pose_diagnostics
+    from graphcal.synthetic import make_scene
+
+    scene = make_scene("moving", num_images=4, pixel_noise=0.0, seed=1)
+    robot = scene.problem.base_H_tool.copy()
+    robot[3, :3, 3] += 0.05  # the fourth pose 5 cm off: its pairs do not match what the camera saw
     used = [0, 2, 3, 5]
-    sentence = "Inconsistent pose pair (1,3): ... check that robot pose and image 1 and 3 belong together."
-    assert in_dataset_numbers(sentence, used) == (
-        "Inconsistent pose pair (2,5): ... check that robot pose and image 2 and 5 belong together."
-    )
-    assert in_dataset_numbers("no numbers here", used) == "no numbers here"
-    assert (
-        numbering_note(["a.png", "c.png"])
-        == "Image numbers in the warnings count the images used: 0 = a.png, 1 = c.png."
-    )
+    found = input_pose_diagnostics(robot, scene.cam_H_cal, images=used)
+    pairs = [d for d in found if d.code == "input-pose-pair"]
+    assert {d.images for d in pairs} == {(0, 5), (2, 5), (3, 5)}
+    sentence = next(d for d in pairs if d.images == (2, 5))
+    assert sentence.message.startswith("Inconsistent pose pair (2,5): ")
+    assert "robot pose and image 2 and 5 belong together" in sentence.message
+    named = sentence.format(lambda i: f"img{i}.png")
+    assert "pair (img2.png,img5.png)" in named and "image img2.png and img5.png belong together" in named
 
 
 # ------------------------------------------------------------------------------------------------ check
@@ -94,7 +99,7 @@ def test_calibrate_dataset_returns_what_it_wrote(demo, tmp_path):
     assert isinstance(run, CalibrationRun) and run.converged and stages == ["report"]
     assert run.out == (tmp_path / "res").absolute() and run.files[0] == "result.json"
     assert sorted(run.files) == sorted(p.relative_to(run.out).as_posix() for p in run.out.rglob("*") if p.is_file())
-    assert run.image_names == tuple(used_image_names(dataset)) and len(run.image_names) == 4
+    assert run.image_names == tuple(dataset.image_label(i) for i in dataset.used_images()) and len(run.image_names) == 4
     assert run.kind == "images" and run.dataset == "graphcal-demo-stationary"
     assert run.notes[0].startswith("Data set: ") and "reference" in run.notes[1]
     assert set(run.reference_errors) == {"cam_H_base", "tool_H_cal"}
@@ -108,7 +113,7 @@ def test_calibrate_dataset_returns_what_it_wrote(demo, tmp_path):
     with pytest.raises(OutputExistsError):
         calibrate_dataset(dataset, tmp_path / "res")
     again = calibrate_dataset(dataset, tmp_path / "res", force=True, robot=None, report=False)
-    assert again.check_warnings == () and "report.html" not in again.files
+    assert again.check == () and "report.html" not in again.files
 
 
 # ------------------------------------------------------------------------------------------------ demo

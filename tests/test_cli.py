@@ -313,6 +313,37 @@ def test_check_reports_detections_and_the_input_pose_check(demo, tmp_path, capsy
     assert any("Inconsistent pose pair" in w and "3)" in w for w in doc["input_pose_warnings"]), doc[
         "input_pose_warnings"
     ]
+    # The records behind the sentences: codes, data-set image numbers, and the sentence as printed (file names).
+    pairs = [d for d in doc["diagnostics"] if d["code"] == "input-pose-pair"]
+    assert pairs and all(3 in d["images"] for d in pairs)
+    assert all("images/image-4.png" in d["text"] for d in pairs)
+    code, out, _ = run(capsys, "check", folder)
+    assert code == EXIT_CHECK and "Inconsistent pose pair (images/image-1.png,images/image-4.png)" in out
+
+
+def test_calibrate_names_images_by_their_files_and_options_by_their_flags(tmp_path, capsys):
+    """A swapped image's diagnostic names its file on the command line; result.json keeps the records with codes."""
+    assert (
+        main(["demo", "--out", str(tmp_path / "demo"), "--images", "8", "--setup", "moving", "--no-report", "-q"]) == 0
+    )
+    folder = tmp_path / "demo" / "data" / "moving"
+    shutil.copy(folder / "images" / "image-1.png", folder / "images" / "image-3.png")  # image 3 shows view 1
+    out_dir = tmp_path / "out"
+    code, out, err = run(capsys, "calibrate", folder, "--out", out_dir, "--no-report", "--json", "-q")
+    doc = json.loads(out)
+    texts = {d["code"]: d["text"] for d in doc["result"]["diagnostics"]}
+    assert doc["plain_warnings"] == [d["text"] for d in doc["result"]["diagnostics"]]
+    saved = read_result(out_dir / "result.json")
+    codes = [d["code"] for d in saved.diagnostics]
+    assert "input-pose-pair" in codes or "input-pose-pairs" in codes
+    assert [d["message"] for d in saved.diagnostics] == saved.warnings
+    assert all(set(d) == {"code", "severity", "message", "images", "parameters"} for d in saved.diagnostics)
+    assert texts["outlier-image"].startswith("Image images/image-3.png does not fit the others")
+    assert "--robust huber" in texts["outlier-marks"] and "robust='huber'" not in texts["outlier-marks"]
+    assert "--drop-outlier-images leaves it out" in texts["outlier-image"]
+    outlier = next(d for d in saved.diagnostics if d["code"] == "outlier-image")
+    assert outlier["images"] == [2] and outlier["severity"] == "warning"  # problem image 2 is images/image-3.png
+    assert outlier["message"].startswith("Image 2 does not fit the others")
 
 
 # ------------------------------------------------------------------------------------------------ convert

@@ -10,7 +10,7 @@ import cv2
 import numpy as np
 import pytest
 
-from graphcal import calibrate
+from graphcal import Diagnostic, calibrate
 from graphcal.errors import GraphcalWarning
 from graphcal.problem import HandEyeProblem, Observation, PoseObservation
 from graphcal.report import plain_warnings, pose_table, write_report
@@ -94,9 +94,8 @@ def test_dropped_and_outlier_images_are_named_in_plain_words(tmp_path):
     names = [f"pic{i}.png" for i in range(8)]
     words = plain_warnings(
         result,
-        image_names=names,
         failures=[(9, "pic9.png", "plate not found")],
-        check_warnings=["Inconsistent pose pair (0,3): ..."],
+        check=[Diagnostic("input-pose-pair", "warning", "Inconsistent pose pair ({image[0]},{image[1]}): ...", (0, 3))],
     )
     text = " ".join(words)
     assert "Dropped images 3" in text
@@ -108,7 +107,7 @@ def test_dropped_and_outlier_images_are_named_in_plain_words(tmp_path):
     assert "DROPPED" in html and "dropped: does not fit the others" in html
 
 
-def test_degenerate_motion_is_explained():
+def test_degenerate_motion_is_explained(tmp_path):
     from graphcal.testing import scara_scene
 
     scene = scara_scene("moving", num_images=8)
@@ -117,9 +116,8 @@ def test_degenerate_motion_is_explained():
         result = calibrate(scene.problem)
     words = plain_warnings(result)
     assert any("baseTz" in w for w in words), words
-    from graphcal.report.page import _pose_rows_html
-
-    assert "(held)" in _pose_rows_html(result)  # the held parameter is marked in the page's table
+    page = write_report(tmp_path, result, scene.problem).html.read_text(encoding="utf-8")
+    assert "(held)" in page  # the held parameter is marked in the page's table
 
 
 def test_pose_pair_report_has_no_overlays_but_every_figure(tmp_path):
@@ -155,3 +153,34 @@ def test_report_checks_its_arguments(tmp_path):
         write_report(tmp_path, result, scene.problem, image_names=["a"])
     with pytest.raises(InputError, match="not an existing folder"):
         write_report(tmp_path / "nope", result, scene.problem)
+
+
+def test_the_verdict_colour_follows_the_most_serious_diagnostic(tmp_path):
+    import re
+
+    def verdict(result, problem, name):
+        page = write_report(tmp_path / name, result, problem).html.read_text(encoding="utf-8")
+        return re.search(r'class="verdict (\w+)"', page).group(1)
+
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    (tmp_path / "c").mkdir()
+    # Six images: only the 'few-images' information: still green.
+    few = make_scene("moving", num_images=6, pixel_noise=0.2, seed=3)
+    result = calibrate(few.problem, pixel_sigma=0.2)
+    assert [d.code for d in result.diagnostics] == []
+    assert verdict(result, few.problem, "a") == "ok"
+    # A gross outlier image: a warning, amber.
+    scene = make_scene("moving", num_images=10, pixel_noise=0.2, seed=3)
+    from graphcal.testing import with_image_replaced
+
+    bad = with_image_replaced(scene.problem, 4, 8)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", GraphcalWarning)
+        flagged = calibrate(bad, pixel_sigma=0.2)
+    assert verdict(flagged, bad, "b") == "caution"
+    # Not converged (one iteration is not enough to settle): an error, red.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", GraphcalWarning)
+        stopped = calibrate(scene.problem, max_iterations=1)
+    assert not stopped.converged and verdict(stopped, scene.problem, "c") == "bad"

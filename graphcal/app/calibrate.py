@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from graphcal.app.common import Stages, finite_or_none, input_pose_check, plain_options, run_calibration, silent
-from graphcal.app.numbering import failure_sentences, numbering_note, used_image_names
 from graphcal.app.outputs import write_results
 
 __all__ = ["CalibrationRun", "calibrate_dataset"]
@@ -36,13 +35,15 @@ class CalibrationRun:
         The results folder.
     files : tuple of str
         The files written, relative to ``out``.
-    check_warnings : tuple of str
-        The input-pose check's sentences (in problem image numbers; empty when not checked).
+    check : tuple of Diagnostic
+        The input-pose check's (in problem image numbers; empty when not checked).
+    diagnostics : tuple of Diagnostic
+        Everything the run found, most serious first (:func:`graphcal.report.run_diagnostics`).
     warnings : tuple of str
-        Every warning in plain words, most serious first (:func:`graphcal.report.plain_warnings`).
+        The diagnostics as the command line words them: images by their names, options by their flags.
     notes : tuple of str
         What the report says under its title: the data set and how many images were used, then the errors
-        against the data set's reference and which image each problem number is (when images were left out).
+        against the data set's reference.
     reference_errors : dict
         Per reference pose name, (rotation deg, translation m) of the calibrated pose against it.
     dataset_info : dict
@@ -57,7 +58,8 @@ class CalibrationRun:
     seconds: float
     out: Path
     files: tuple
-    check_warnings: tuple = ()
+    check: tuple = ()
+    diagnostics: tuple = ()
     warnings: tuple = ()
     notes: tuple = ()
     reference_errors: dict = field(default_factory=dict)
@@ -110,6 +112,7 @@ class CalibrationRun:
             "images_used": list(result.images),
             "dropped_images": list(result.dropped_images),
             "warnings": list(result.warnings),
+            "diagnostics": [dict(d.as_dict(), text=w) for d, w in zip(self.diagnostics, self.warnings)],
         }
         summary["reference_errors"] = self.dataset_info["reference_errors"]
         return summary
@@ -151,14 +154,14 @@ def calibrate_dataset(
     """
     from graphcal.dataset import reference_errors
     from graphcal.io.results import results_folder
-    from graphcal.report import plain_warnings
+    from graphcal.report.summary import CLI_OPTION_WORDS, failure_diagnostics, run_diagnostics
 
     options = dict(options or {})
     target_dir = Path(out).absolute()
     problem = dataset.problem()
     used = dataset.used_images()
-    image_names = used_image_names(dataset)
-    check_warnings = input_pose_check(problem, robot) if robot is not None else []
+    image_names = list(problem.image_names)
+    check = input_pose_check(problem, robot) if robot is not None else []
     t0 = time.perf_counter()
     result = run_calibration(problem, options, start=dataset.start)
     seconds = time.perf_counter() - t0
@@ -172,8 +175,6 @@ def calibrate_dataset(
             f"Against the data set's reference {name} ({source or 'a published result, not the truth'}): "
             f"{rot:.3g} deg, {1000 * trans:.3g} mm."
         )
-    if dataset.failures:
-        notes.append(numbering_note(image_names))
     info = {
         "name": dataset.name,
         "folder": str(dataset.folder),
@@ -182,8 +183,9 @@ def calibrate_dataset(
         "failures": [list(f) for f in dataset.failures],
         "reference_errors": {k: {"rotation_deg": r, "translation": t} for k, (r, t) in ref.items()},
     }
-    # result.json keeps both numberings: the check's sentences in problem numbers, the failures in data-set numbers.
-    extra = [f"Input-pose check: {w}" for w in check_warnings] + failure_sentences(dataset.failures)
+    # result.json: the check's in problem numbers, the failures in data-set numbers (not images of the problem).
+    extra = [replace(d, template="Input-pose check: " + d.template) for d in check]
+    extra += failure_diagnostics(dataset.failures)
     with stages("report") as progress, results_folder(target_dir, force=force) as tmp:
         files = write_results(
             tmp,
@@ -194,15 +196,16 @@ def calibrate_dataset(
             target=dataset.target,
             dataset_info=info,
             options=plain_options(options),
-            extra_warnings=extra,
+            extra_diagnostics=extra,
             failures=dataset.failures,
-            check_warnings=check_warnings,
+            check=check,
             title=f"graphcal: {dataset.name}",
             notes=notes,
             report=report,
             progress=progress,
         )
-    words = plain_warnings(result, image_names=image_names, check_warnings=check_warnings)
+    diagnostics = run_diagnostics(result, failures=dataset.failures, check=check)
+    words = [d.format(problem.image_name, CLI_OPTION_WORDS) for d in diagnostics]
     return CalibrationRun(
         dataset=dataset.name,
         kind=kind,
@@ -212,7 +215,8 @@ def calibrate_dataset(
         seconds=seconds,
         out=target_dir,
         files=tuple(files),
-        check_warnings=tuple(check_warnings),
+        check=tuple(check),
+        diagnostics=tuple(diagnostics),
         warnings=tuple(words),
         notes=tuple(notes),
         reference_errors=ref,

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from graphcal.app.numbering import image_label, in_dataset_numbers
+from graphcal.diagnostics import Diagnostic
 
 __all__ = ["ImageCheck", "DatasetCheck", "check_dataset"]
 
@@ -63,8 +63,8 @@ class DatasetCheck:
         Every data-set image, in pairing order.
     usable : tuple of int
         The data-set numbers of the images with a plate pose.
-    input_pose_warnings : tuple of str
-        The input-pose check's sentences, in data-set image numbers.
+    diagnostics : tuple of Diagnostic
+        The input-pose check's, their images in data-set image numbers.
     """
 
     dataset: str
@@ -72,7 +72,12 @@ class DatasetCheck:
     kind: str
     images: tuple
     usable: tuple
-    input_pose_warnings: tuple
+    diagnostics: tuple
+
+    @property
+    def input_pose_warnings(self) -> tuple:
+        """The input-pose check's sentences, images by their data-set numbers."""
+        return tuple(d.message for d in self.diagnostics)
 
     @property
     def problems(self) -> tuple:
@@ -105,7 +110,7 @@ def check_dataset(
     robot : {'articulated', 'scara'}
         The kind of robot.
     """
-    from graphcal.input_check import check_input_poses
+    from graphcal.input_check import input_pose_diagnostics
 
     rows = []
     plates = {}
@@ -116,23 +121,30 @@ def check_dataset(
             plates[i] = plate
     used = sorted(plates)
     if len(used) >= 2:
-        sentences = check_input_poses(
+        diagnostics = input_pose_diagnostics(
             dataset.base_H_tool[used],
             np.array([plates[i] for i in used]),
             rotation_tolerance=rotation_tolerance,
             translation_tolerance=translation_tolerance,
             robot=robot,
+            images=used,
         )
-        sentences = [in_dataset_numbers(w, used) for w in sentences]
     else:
-        sentences = [f"only {len(used)} usable images: a hand-eye calibration needs at least 3"]
+        diagnostics = [
+            Diagnostic(
+                "too-few-images",
+                "error",
+                "only {usable} usable images: a hand-eye calibration needs at least 3",
+                parameters={"usable": len(used)},
+            )
+        ]
     return DatasetCheck(
         dataset=dataset.name,
         setup=dataset.setup,
         kind="pose pairs" if dataset.is_pose_pairs else "images",
         images=tuple(rows),
         usable=tuple(used),
-        input_pose_warnings=tuple(sentences),
+        diagnostics=tuple(diagnostics),
     )
 
 
@@ -141,7 +153,7 @@ def _image_check(dataset, i: int, obs) -> tuple[ImageCheck, np.ndarray | None]:
     from graphcal.initialize import plate_poses_from_marks
     from graphcal.plates.base import reprojection_rms
 
-    name = image_label(dataset, i)
+    name = dataset.image_label(i)
     if obs is None:
         reason = next((r for k, _, r in dataset.failures if k == i), "left out")
         return ImageCheck(i, name, "failed", reason=reason), None

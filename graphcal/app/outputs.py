@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+from graphcal.diagnostics import Diagnostic
 from graphcal.io.pose_files import write_halcon_pose_file
 from graphcal.pose import invert, matrix_to_halcon_pose
 
@@ -21,9 +22,9 @@ def write_results(
     target,
     dataset_info: Mapping,
     options: Mapping,
-    extra_warnings: Sequence[str] = (),
+    extra_diagnostics: Sequence[Diagnostic] = (),
     failures: Sequence = (),
-    check_warnings: Sequence[str] = (),
+    check: Sequence[Diagnostic] = (),
     truth: Mapping | None = None,
     title: str | None = None,
     notes: Sequence[str] = (),
@@ -48,9 +49,10 @@ def write_results(
         What result.json records about the data set.
     options : dict
         The calibration options, JSON values.
-    extra_warnings : sequence of str
-        Warnings from outside the solver, stored in result.json after the result's own.
-    failures, check_warnings, truth, title, notes, progress
+    extra_diagnostics : sequence of Diagnostic
+        Diagnostics from outside the solver (the input-pose check, images left out), stored in result.json after
+        the result's own.
+    failures, check, truth, title, notes, progress
         As :func:`graphcal.report.write_report` takes them.
     report : bool
         Write the report.
@@ -83,7 +85,7 @@ def write_results(
             target=target,
             title=title,
             failures=failures,
-            check_warnings=check_warnings,
+            check=check,
             truth=truth,
             notes=notes,
             links=links,
@@ -98,7 +100,7 @@ def write_results(
         base_H_tool=problem.base_H_tool,
         dataset=dataset_info,
         options=options,
-        extra_warnings=extra_warnings,
+        extra_diagnostics=extra_diagnostics,
         files=files,
     )
     return ["result.json"] + files

@@ -67,10 +67,15 @@ class Dataset:
         """Indices (into ``image_names``/``base_H_tool``) of the images that enter the problem."""
         return [i for i, o in enumerate(self.observations) if o is not None]
 
-    def problem(self) -> HandEyeProblem:
-        """The hand-eye problem of the usable images, each with its own robot pose.
+    def image_label(self, index: int) -> str:
+        """Data-set image ``index``'s name: its file (relative to ``folder``), or ``pose <index>`` for a pose pair."""
+        return self.image_names[index] or f"pose {index}"
 
-        Image ``k`` of the problem is data-set image ``used_images()[k]``.
+    def problem(self) -> HandEyeProblem:
+        """The hand-eye problem of the usable images, each with its own robot pose and name.
+
+        Image ``k`` of the problem is data-set image ``used_images()[k]``; its name (``problem.image_names[k]``) is
+        :meth:`image_label` of that image.
 
         Raises
         ------
@@ -85,7 +90,13 @@ class Dataset:
                 f"{self.name}: only {len(used)} of {len(self.observations)} images are usable, a hand-eye "
                 f"calibration needs at least 3" + (f" (left out: {why})" if why else ""),
             )
-        return HandEyeProblem(self.setup, self.camera, [self.observations[i] for i in used], self.base_H_tool[used])
+        return HandEyeProblem(
+            self.setup,
+            self.camera,
+            [self.observations[i] for i in used],
+            self.base_H_tool[used],
+            image_names=[self.image_label(i) for i in used],
+        )
 
     @property
     def is_pose_pairs(self) -> bool:

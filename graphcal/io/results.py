@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from graphcal.diagnostics import Diagnostic
 from graphcal.errors import FileFormatError, InputError
 from graphcal.io.atomic import write_atomic
 from graphcal.pose import invert, matrix_to_halcon_pose, rotation_to_quaternion_wxyz
@@ -137,7 +138,7 @@ def result_document(
     base_H_tool: np.ndarray | None = None,
     dataset: Mapping | None = None,
     options: Mapping | None = None,
-    extra_warnings: Sequence[str] = (),
+    extra_diagnostics: Sequence[Diagnostic] = (),
     files: Sequence[str] = (),
 ) -> dict:
     """The JSON document of a :class:`graphcal.calibration.Result` (plain Python types only).
@@ -153,8 +154,9 @@ def result_document(
         What to record about the data set (``name``, ``folder``, failed images, ...); stored as given.
     options : dict, optional
         The calibration options used (stored as given; JSON types).
-    extra_warnings : sequence of str
-        Warnings from outside the solver (the input check, failed detections), stored after the result's own.
+    extra_diagnostics : sequence of Diagnostic
+        Diagnostics from outside the solver (the input check, failed detections), stored after the result's own
+        (``warnings`` holds their messages, ``diagnostics`` the records with their codes).
     files : sequence of str
         The other files written beside the result (for readers and for :func:`results_folder`).
     """
@@ -170,6 +172,7 @@ def result_document(
         else [f"image-{i}" for i in range(max(result.images, default=-1) + 1)]
     )
     dropped = set(int(i) for i in result.dropped_images)
+    diagnostics = list(result.diagnostics) + list(extra_diagnostics)
     doc = {
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
@@ -202,7 +205,8 @@ def result_document(
         ],
         "pose_sigmas": None if result.pose_sigmas is None else [float(v) for v in result.pose_sigmas],
         "pose_sigmas_estimated": bool(result.pose_sigmas_estimated),
-        "warnings": list(result.warnings) + [str(w) for w in extra_warnings],
+        "warnings": [d.message for d in diagnostics],
+        "diagnostics": [d.as_dict() for d in diagnostics],
         "options": dict(options) if options is not None else {},
         "files": list(files),
     }
@@ -347,6 +351,12 @@ class ResultFile:
     @property
     def warnings(self) -> list:
         return list(self.document["warnings"])
+
+    @property
+    def diagnostics(self) -> list:
+        """The diagnostics as stored (dicts: code, severity, message, images, parameters); empty for a file
+        written before result.json carried them."""
+        return list(self.document.get("diagnostics", []))
 
     @property
     def converged(self) -> bool:

@@ -15,9 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
+from graphcal.diagnostics import Diagnostic, highest_severity
 from graphcal.pose import invert, matrix_to_halcon_pose
 from graphcal.report.overlays import Overlay
-from graphcal.report.summary import plain_warnings, pose_table, with_cli_words
+from graphcal.report.summary import REPORT_OPTION_WORDS, pose_table, run_diagnostics
 
 __all__ = ["report_page"]
 
@@ -42,6 +43,7 @@ th, td { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: right; }
 th { background: #f3f3f3; } td.l, th.l { text-align: left; }
 .verdict { padding: 0.8em 1.2em; border-radius: 6px; margin: 1em 0; }
 .ok { background: #e9f7ef; border: 1px solid #7bc99a; } .bad { background: #fdecea; border: 1px solid #e08a80; }
+.caution { background: #fff8e1; border: 1px solid #e6c35c; } .severity { color: #666; font-size: 0.85em; }
 .warn { background: #fff8e1; border: 1px solid #e6c35c; padding: 0.6em 1.2em; border-radius: 6px; }
 .muted { color: #666; font-size: 0.9em; }
 pre { background: #f7f7f7; padding: 0.6em; overflow-x: auto; font-size: 0.85em; }
@@ -60,7 +62,7 @@ def report_page(
     title: str | None,
     notes: Sequence[str],
     failures: Sequence,
-    check_warnings: Sequence[str],
+    check: Sequence[Diagnostic],
     truth: Mapping | None,
     figures: Mapping[str, bytes],
     overlays: Sequence[Overlay],
@@ -82,8 +84,8 @@ def report_page(
         Paragraphs under the title.
     failures : sequence of (index, name, reason)
         Data-set images without a plate.
-    check_warnings : sequence of str
-        The input-pose check's sentences.
+    check : sequence of Diagnostic
+        The input-pose check's (in the problem's image numbers).
     truth : dict, optional
         True poses by name, (4, 4) metres.
     figures : dict of str to bytes
@@ -96,13 +98,10 @@ def report_page(
     links : dict of str to str, optional
         Other files of the results folder (label -> relative path).
     """
-    warnings = [
-        with_cli_words(w)
-        for w in plain_warnings(result, image_names=names, failures=failures, check_warnings=check_warnings)
-    ]
+    diagnostics = run_diagnostics(result, failures=failures, check=check)
     title = title or f"graphcal hand-eye calibration: {result.setup} camera"
     parts = _head(title, result.setup, notes)
-    parts += _verdict(result, problem.num_images, failures, warnings)
+    parts += _verdict(result, problem.num_images, failures, diagnostics, names)
     parts += _result_section(result, truth)
     parts += _uncertainty_section(result, figures["correlations"])
     parts.append("<h2>Error per iteration</h2>")
@@ -142,9 +141,13 @@ def _head(title: str, setup: str, notes: Sequence[str]) -> list[str]:
     return parts
 
 
-def _verdict(result, num: int, failures: Sequence, warnings: Sequence[str]) -> list[str]:
-    """The verdict box (green only when converged without any warning) and the warnings."""
-    ok = result.converged and not warnings
+# The verdict box's colour by the most serious diagnostic: green with none or only information.
+_VERDICT_CLASS = {None: "ok", "info": "ok", "warning": "caution", "error": "bad"}
+
+
+def _verdict(result, num: int, failures: Sequence, diagnostics: Sequence[Diagnostic], names) -> list[str]:
+    """The verdict box (its colour follows the most serious diagnostic) and the diagnostics in words."""
+    verdict = _VERDICT_CLASS[highest_severity(diagnostics)]
     ep = result.error_pose
     if result.converged:
         summary = [f"<b>Converged</b> in {result.iterations} iterations."]
@@ -165,10 +168,15 @@ def _verdict(result, num: int, failures: Sequence, warnings: Sequence[str]) -> l
         + (f"; {len(failures)} more without a plate" if failures else "")
         + "."
     )
-    parts = [f'<div class="verdict {"ok" if ok else "bad"}">' + "<br>".join(summary) + "</div>"]
+    parts = [f'<div class="verdict {verdict}">' + "<br>".join(summary) + "</div>"]
     parts.append("<h2>Warnings</h2>")
-    if warnings:
-        parts.append('<div class="warn"><ul>' + "".join(f"<li>{html.escape(w)}</li>" for w in warnings) + "</ul></div>")
+    if diagnostics:
+        items = "".join(
+            f'<li><span class="severity">{d.severity}:</span> '
+            f"{html.escape(d.format(lambda i: names[i], REPORT_OPTION_WORDS))}</li>"
+            for d in diagnostics
+        )
+        parts.append(f'<div class="warn"><ul>{items}</ul></div>')
     else:
         parts.append("<p>None: the motion determines every parameter, no image or mark stands out.</p>")
     return parts

@@ -1,26 +1,37 @@
-"""What the report says in words and numbers, which the command line prints too: the pose table and the warnings.
+"""What the report says in words and numbers, which the command line prints too: the pose table and the diagnostics.
 
-:func:`pose_table` gives both calibrated poses with their standard deviations; :func:`plain_warnings` every
-warning of a calibration in plain words. :func:`with_cli_words` is the one place where the report's warnings name
-the command-line option beside the Python keyword they suggest; :data:`CLI_OPTIONS` is the table of those names
-(the command line replaces the keywords with the same table).
+:func:`pose_table` gives both calibrated poses with their standard deviations; :func:`run_diagnostics` every
+diagnostic of a calibration run, most serious first: the result's own, and what the run adds (not converged,
+images without a plate, the input-pose check, a poor fit, few images). Each audience renders them with its own
+words: :data:`CLI_OPTION_WORDS` (the command line names its options), :data:`REPORT_OPTION_WORDS` (the report names
+both); nobody re-reads a sentence.
 """
 
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Sequence
+from types import MappingProxyType
 
+from graphcal.diagnostics import OPTION_WORDS, Diagnostic
 from graphcal.pose import matrix_to_halcon_pose
 
-__all__ = ["CLI_OPTIONS", "pose_table", "plain_warnings", "with_cli_words"]
+__all__ = [
+    "CLI_OPTION_WORDS",
+    "REPORT_OPTION_WORDS",
+    "pose_table",
+    "run_diagnostics",
+    "failure_diagnostics",
+    "plain_warnings",
+]
 
-#: A Python keyword as the warnings write it, and the command-line option that does the same.
-CLI_OPTIONS = (
-    ("robust='huber'", "--robust huber"),
-    ("drop_outlier_images=True", "--drop-outlier-images"),
-    ("pixel_sigma", "--pixel-sigma"),
+#: The command-line option that does what a diagnostic's suggested keyword does (keys of ``OPTION_WORDS``).
+CLI_OPTION_WORDS = MappingProxyType(
+    {"robust": "--robust huber", "drop_outlier_images": "--drop-outlier-images", "pixel_sigma": "--pixel-sigma"}
+)
+#: The report's readers may use either: the keyword, with the option beside it.
+REPORT_OPTION_WORDS = MappingProxyType(
+    {key: f"{OPTION_WORDS[key]} (graphcal calibrate {cli})" for key, cli in CLI_OPTION_WORDS.items()}
 )
 
 
@@ -50,70 +61,105 @@ def pose_table(result) -> list[dict]:
     return rows
 
 
-def plain_warnings(
-    result,
-    *,
-    image_names: Sequence[str] | None = None,
-    failures: Sequence = (),
-    check_warnings: Sequence[str] = (),
-) -> list[str]:
-    """Every warning of a calibration in plain words, most serious first.
+def failure_diagnostics(failures: Sequence) -> list[Diagnostic]:
+    """An 'image-unusable' diagnostic per data-set image left out (``Dataset.failures``: (index, name, reason))."""
+    return [
+        Diagnostic(
+            "image-unusable",
+            "warning",
+            "No plate was found in {name} (data-set image {index}): {reason}. It was left out; the other images "
+            "keep their own robot poses.",
+            parameters={"index": int(index), "name": str(name), "reason": str(reason)},
+        )
+        for index, name, reason in failures
+    ]
+
+
+def run_diagnostics(result, *, failures: Sequence = (), check: Sequence[Diagnostic] = ()) -> list[Diagnostic]:
+    """Every diagnostic of a calibration run, most serious first.
 
     Parameters
     ----------
-    result : graphcal.calibration.Result
-    image_names : sequence of str, optional
-        Names of the problem's images (to name them in the sentences).
+    result : graphcal.Result
     failures : sequence of (index, name, reason)
-        Images of the data set in which no plate was found.
-    check_warnings : sequence of str
-        Sentences of the input-pose check (:func:`graphcal.input_check.check_problem`).
+        Images of the data set in which no plate was found (``Dataset.failures``).
+    check : sequence of Diagnostic
+        The input-pose check's (:func:`graphcal.input_check.check_problem`), in the problem's image numbers.
+
+    Returns
+    -------
+    list of Diagnostic
+        'not-converged' (error), the result's own, 'image-unusable' per failure, the input-pose check's (more
+        than three inconsistent pairs summarised as one 'input-pose-pairs'), 'high-rms' above 1 px, 'few-images'
+        (info) below 8 images.
     """
-
-    def name(i: int) -> str:
-        return f"image {i} ({image_names[i]})" if image_names is not None and i < len(image_names) else f"image {i}"
-
     out = []
     if not result.converged:
         out.append(
-            f"The optimiser stopped after {result.iterations} iterations without converging ({result.stop_reason}): "
-            "the poses may be inaccurate. Check the start values and the robot poses' convention."
+            Diagnostic(
+                "not-converged",
+                "error",
+                "The optimiser stopped after {iterations} iterations without converging ({reason}): the poses may "
+                "be inaccurate. Check the start values and the robot poses' convention.",
+                parameters={"iterations": result.iterations, "reason": result.stop_reason},
+            )
         )
-    out.extend(result.warnings)
-    for index, fname, reason in failures:
-        out.append(
-            f"No plate was found in {fname} (data-set image {index}): {reason}. It was left out; the other "
-            "images keep their own robot poses."
-        )
-    pairs = [re.match(r"Inconsistent pose pair \((\d+),(\d+)\)", w) for w in check_warnings]
-    bad_pairs = [f"({m.group(1)},{m.group(2)})" for m in pairs if m]
-    if len(bad_pairs) > 3:
-        shown = ", ".join(bad_pairs[:12]) + (f" and {len(bad_pairs) - 12} more" if len(bad_pairs) > 12 else "")
-        out.append(
-            f"Input-pose check: {len(bad_pairs)} pairs of robot poses moved differently than the camera saw "
-            f"(differences beyond the tolerances): {shown}. If the same image appears in many of them, its "
-            "robot pose is wrong or paired with the wrong image; if most pairs do, check that the robot poses "
-            "are base_H_tool, their rotation convention and their unit."
-        )
-        check_warnings = [w for w, m in zip(check_warnings, pairs) if not m]
-    for sentence in check_warnings:
-        out.append(f"Input-pose check: {sentence}")
+    out.extend(result.diagnostics)
+    out.extend(failure_diagnostics(failures))
+    out.extend(_input_check(check))
     rms = result.rms_pixels
     if rms is not None and math.isfinite(rms) and rms > 1.0:
         out.append(
-            f"The reprojection RMS is {rms:.3g} px, more than a good detection leaves (usually well below 0.5 px): "
-            "check the camera parameters, the robot poses' units and rotation convention, and the image/pose pairing."
+            Diagnostic(
+                "high-rms",
+                "warning",
+                "The reprojection RMS is {rms:.3g} px, more than a good detection leaves (usually well below "
+                "0.5 px): check the camera parameters, the robot poses' units and rotation convention, and the "
+                "image/pose pairing.",
+                parameters={"rms": rms},
+            )
         )
     used = len(result.images)
     if used < 8:
         out.append(
-            f"Only {used} images were used; 10 to 20 images with varied tool orientations give a steadier result."
+            Diagnostic(
+                "few-images",
+                "info",
+                "Only {used} images were used; 10 to 20 images with varied tool orientations give a steadier result.",
+                parameters={"used": used},
+            )
         )
     return out
 
 
-def with_cli_words(text: str) -> str:
-    """A warning for the report's readers: the command-line option named beside the Python keyword it suggests."""
-    for api, cli in CLI_OPTIONS:
-        text = text.replace(api, f"{api} (graphcal calibrate {cli})")
-    return text
+def _input_check(check: Sequence[Diagnostic]) -> list[Diagnostic]:
+    """The input-pose check's diagnostics as the run reports them: prefixed, many inconsistent pairs as one."""
+    pairs = [d for d in check if d.code == "input-pose-pair"]
+    others = [d for d in check if d.code != "input-pose-pair"]
+    out = []
+    if len(pairs) > 3:
+        shown = pairs[:12]
+        listed = ", ".join(f"({{image[{2 * k}]}},{{image[{2 * k + 1}]}})" for k in range(len(shown)))
+        more = f" and {len(pairs) - 12} more" if len(pairs) > 12 else ""
+        out.append(
+            Diagnostic(
+                "input-pose-pairs",
+                "warning",
+                "Input-pose check: {count} pairs of robot poses moved differently than the camera saw (differences "
+                "beyond the tolerances): " + listed + more + ". If the same image appears in many of them, its "
+                "robot pose is wrong or paired with the wrong image; if most pairs do, check that the robot poses "
+                "are base_H_tool, their rotation convention and their unit.",
+                images=tuple(i for d in shown for i in d.images),
+                parameters={"count": len(pairs)},
+            )
+        )
+    else:
+        others = pairs + others
+    for d in others:
+        out.append(Diagnostic(d.code, d.severity, "Input-pose check: " + d.template, d.images, d.parameters))
+    return out
+
+
+def plain_warnings(result, *, failures: Sequence = (), check: Sequence[Diagnostic] = ()) -> list[str]:
+    """:func:`run_diagnostics` as sentences in the library's words (image numbers, Python keywords)."""
+    return [d.message for d in run_diagnostics(result, failures=failures, check=check)]

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from graphcal.diagnostics import Diagnostic
 from graphcal.errors import InputError
 from graphcal.io.atomic import write_atomic
 from graphcal.report.figures import correlation_figure, figure_png, history_figure, residual_figure
@@ -52,7 +53,7 @@ def write_report(
     target=None,
     title: str | None = None,
     failures: Sequence = (),
-    check_warnings: Sequence[str] = (),
+    check: Sequence[Diagnostic] = (),
     truth: Mapping | None = None,
     notes: Sequence[str] = (),
     links: Mapping[str, str] | None = None,
@@ -76,8 +77,8 @@ def write_report(
     title : str, optional
     failures : sequence of (index, name, reason)
         Data-set images without a plate (reported as warnings).
-    check_warnings : sequence of str
-        The input-pose check's sentences.
+    check : sequence of Diagnostic
+        The input-pose check's (:func:`graphcal.input_check.check_problem`), in the problem's image numbers.
     truth : dict, optional
         True poses by name (synthetic data): the errors against them are shown.
     notes : sequence of str
@@ -127,7 +128,7 @@ def write_report(
         title=title,
         notes=notes,
         failures=failures,
-        check_warnings=check_warnings,
+        check=check,
         truth=truth,
         figures=pngs,
         overlays=overlays,
