@@ -23,7 +23,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from graphcal.calibration import calibrate  # noqa: E402
-from graphcal.dataset import load_dataset  # noqa: E402
+from graphcal.datasets import load_dataset  # noqa: E402
 from graphcal.errors import GraphcalError, GraphcalWarning  # noqa: E402
 from graphcal.validation import leave_one_out  # noqa: E402
 

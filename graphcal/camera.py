@@ -4,6 +4,8 @@ Every public name this module had is re-exported here unchanged (the same object
 ``graphcal.cameras``.
 """
 
+import warnings
+
 from graphcal.cameras import (
     DEFAULT_PIXEL_SIZE,
     NEWTON_MAX_ITERATIONS,
@@ -33,3 +35,9 @@ __all__ = [
     "NEWTON_MAX_ITERATIONS",
     "DEFAULT_PIXEL_SIZE",
 ]
+
+warnings.warn(
+    "graphcal.camera moved to graphcal.cameras: import from graphcal.cameras (this alias goes in the next release)",
+    DeprecationWarning,
+    stacklevel=2,
+)

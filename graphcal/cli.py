@@ -93,7 +93,7 @@ def _json_default(value: Any):
 
 # ============================================================================================ shared steps
 def _load(folder: str, out: _Out, quiet: bool, manifest: str | None = None):
-    from graphcal.dataset import load_dataset
+    from graphcal.datasets import load_dataset
     from graphcal.errors import InputError
 
     path = Path(folder)

@@ -1,5 +1,7 @@
 """Compatibility module: data sets moved to :mod:`graphcal.datasets` (this module re-exports its names)."""
 
+import warnings
+
 from graphcal.datasets import (
     CAMERA_FORMATS,
     MANIFEST_NAMES,
@@ -35,3 +37,9 @@ __all__ = [
     "ProgressCallback",
     "make_target",
 ]
+
+warnings.warn(
+    "graphcal.dataset moved to graphcal.datasets: import from graphcal.datasets (this alias goes in the next release)",
+    DeprecationWarning,
+    stacklevel=2,
+)

@@ -21,7 +21,7 @@ from graphcal.app import (
 )
 from graphcal.app.common import input_pose_check
 from graphcal.app.convert import read_pose
-from graphcal.dataset import load_dataset
+from graphcal.datasets import load_dataset
 from graphcal.errors import InputError
 from graphcal.io.results import OutputExistsError, read_result
 from graphcal.pose import halcon_pose_to_matrix, invert

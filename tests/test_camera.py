@@ -424,8 +424,13 @@ def test_a_model_without_parameters_says_so():
 
 
 def test_the_compatibility_module_reexports_the_same_objects():
-    import graphcal.camera
+    import sys
+
     import graphcal.cameras
+
+    sys.modules.pop("graphcal.camera", None)
+    with pytest.warns(DeprecationWarning, match="graphcal.cameras"):
+        import graphcal.camera
 
     assert graphcal.camera.__all__ == graphcal.cameras.__all__
     for name in graphcal.camera.__all__:

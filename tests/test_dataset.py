@@ -19,7 +19,7 @@ from _scenes import pose_errors
 from graphcal.calibrate_camera import calibrate_camera
 from graphcal.calibration import calibrate
 from graphcal.cameras import PinholeCamera, camera_from_opencv
-from graphcal.dataset import Dataset, check_manifest, load_dataset, recognise, reference_errors, write_manifest
+from graphcal.datasets import Dataset, check_manifest, load_dataset, recognise, reference_errors, write_manifest
 from graphcal.errors import FileFormatError, GraphcalError, InputError
 from graphcal.io import formats
 from graphcal.io.camera_files import write_halcon_cam_par_file

@@ -88,6 +88,6 @@ def test_examples_run(doc, tmp_path, monkeypatch, capsys):
         elif kind == "python" and doc != "README.md":  # README's fragments show signatures, not programs
             exec(compile(body, f"{doc} (python block)", "exec"), namespace)
         elif kind == "yaml" and body.startswith("# graphcal.yaml"):
-            from graphcal.dataset import check_manifest
+            from graphcal.datasets import check_manifest
 
             check_manifest(yaml.safe_load(body))

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from graphcal.calibration import calibrate
-from graphcal.dataset import load_dataset, read_manifest, reference_errors
+from graphcal.datasets import load_dataset, read_manifest, reference_errors
 from graphcal.errors import GraphcalWarning, InputError
 from graphcal.initialize import plate_poses
 from graphcal.problem import Observation, PoseObservation
@@ -88,7 +88,7 @@ def test_charuco_set_reports_the_unusable_image_by_name(data_dir):
     assert "not found" in ds.failures[0][2]
     assert [ds.image_names[i] for i in ds.used_images()] == [f"images/{i}.png" for i in range(16) if i != 2]
     # the poses stay paired with their images: image k uses poses/k.yaml (problem image 2 is images/3.png)
-    from graphcal.io.formats import read_rct_pose
+    from graphcal.datasets.readers import read_rct_pose
 
     np.testing.assert_allclose(ds.problem().base_H_tool[2], read_rct_pose(ds.folder / "poses" / "3.yaml"), atol=1e-12)
 
@@ -186,7 +186,7 @@ def test_ethz_time_series_needs_time_alignment(data_dir):
     with pytest.raises(InputError, match=r"not synchronised.*need time alignment first"):
         load_dataset(folder, manifest=manifest)
     # The streams themselves load.
-    from graphcal.io.formats import read_pose_csv
+    from graphcal.datasets.readers import read_pose_csv
 
     m = read_manifest(manifest)
     for key in ("robot_poses", "target_poses"):

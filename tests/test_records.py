@@ -296,6 +296,9 @@ def test_the_engine_entry_point_takes_few_parameters():
         ("graphcal.multi_camera", "AdditionalCamera"),
         ("graphcal.point_sensor", "PointSensor"),
         ("graphcal.intrinsics", "refinable_parameters"),
+        ("graphcal.camera", "DivisionCamera"),
+        ("graphcal.dataset", "load_dataset"),
+        ("graphcal.io.formats", "read_pose_csv"),
     ],
 )
 def test_moved_modules_still_import_with_a_warning(old, name):

@@ -132,8 +132,8 @@ def calibrate_dataset(
 
     Parameters
     ----------
-    dataset : graphcal.dataset.Dataset
-        A loaded data set (:func:`graphcal.dataset.load_dataset`).
+    dataset : graphcal.datasets.Dataset
+        A loaded data set (:func:`graphcal.datasets.load_dataset`).
     out : str or os.PathLike
         The results folder (:func:`graphcal.io.results.results_folder`: written completely or not at all).
     options : dict, optional
@@ -152,7 +152,7 @@ def calibrate_dataset(
     OutputExistsError
         ``out`` holds an earlier result and ``force`` is False, or other files.
     """
-    from graphcal.dataset import reference_errors
+    from graphcal.datasets import reference_errors
     from graphcal.io.results import results_folder
     from graphcal.report.summary import CLI_OPTION_WORDS, failure_diagnostics, run_diagnostics
 

@@ -102,7 +102,7 @@ def check_dataset(
 
     Parameters
     ----------
-    dataset : graphcal.dataset.Dataset
+    dataset : graphcal.datasets.Dataset
     rotation_tolerance : float
         Expected rotation accuracy of the poses, radians.
     translation_tolerance : float

@@ -203,7 +203,7 @@ def _demo_setup(
     tmp: Path, setup: str, num_images: int, noise: float, seed: int, render: bool, report: bool, stages: Stages
 ) -> DemoSetup:
     """One setup: scene, (rendered data set, detection), calibration, facade, results folder ``tmp/<setup>``."""
-    from graphcal.dataset import load_dataset, reference_errors
+    from graphcal.datasets import load_dataset, reference_errors
     from graphcal.synthetic import make_scene
 
     scene = make_scene(

@@ -34,7 +34,7 @@ def write_rendered_dataset(
     """
     import cv2
 
-    from graphcal.dataset import write_manifest
+    from graphcal.datasets import write_manifest
     from graphcal.io.camera_files import write_halcon_cam_par_file
     from graphcal.io.pose_files import write_halcon_pose_file
     from graphcal.plates import HalconCaltab, render

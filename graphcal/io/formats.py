@@ -1,5 +1,7 @@
 """Compatibility module: the third-party readers moved to :mod:`graphcal.datasets.readers` (re-exported here)."""
 
+import warnings
+
 from graphcal.datasets.readers import (
     opencv_transforms,
     orthonormalise,
@@ -37,3 +39,10 @@ __all__ = [
     "orthonormalise",
     "theta_u_to_matrix",
 ]
+
+warnings.warn(
+    "graphcal.io.formats moved to graphcal.datasets.readers: import from graphcal.datasets.readers (this alias goes "
+    "in the next release)",
+    DeprecationWarning,
+    stacklevel=2,
+)
