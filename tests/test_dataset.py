@@ -20,8 +20,8 @@ from graphcal.calibrate_camera import calibrate_camera
 from graphcal.calibration import calibrate
 from graphcal.cameras import PinholeCamera, camera_from_opencv
 from graphcal.datasets import Dataset, check_manifest, load_dataset, recognise, reference_errors, write_manifest
+from graphcal.datasets import readers as formats
 from graphcal.errors import FileFormatError, GraphcalError, InputError
-from graphcal.io import formats
 from graphcal.io.camera_files import write_halcon_cam_par_file
 from graphcal.io.pose_files import write_halcon_pose_file
 from graphcal.pose import invert, matrix_to_halcon_pose
