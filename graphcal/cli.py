@@ -481,7 +481,7 @@ def _add_calibration_options(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from graphcal import __version__
+    from graphcal._version import __version__
 
     common = _common()
     epilog = "exit codes:\n" + "\n".join(f"  {code:<4} {text}" for code, text in EXIT_CODES.items())

@@ -295,7 +295,7 @@ def _images_section(overlays: Sequence[Overlay], scale: float, folder: Path) -> 
 
 
 def _version() -> str:
-    from graphcal import __version__
+    from graphcal._version import __version__
 
     return __version__
 
