@@ -176,9 +176,18 @@ def calibrate(
         if robot_noise is not None or not problem.mark_images:
             raise InputError("refine_intrinsics", "needs marks, and cannot be combined with noisy robot poses")
     options = _Options(
-        optimizer, max_iterations, relative_tolerance, pixel_sigma, robust, robust_threshold, pose_sigmas,
-        robot_noise, estimate_robot_noise, tuple(extensions), intrinsics,
-    )  # fmt: skip
+        optimizer,
+        max_iterations,
+        relative_tolerance,
+        pixel_sigma,
+        robust,
+        robust_threshold,
+        pose_sigmas,
+        robot_noise,
+        estimate_robot_noise,
+        tuple(extensions),
+        intrinsics,
+    )
     EngineChoice(optimizer)  # validates the optimiser's name before any work
     starts = start_values(problem, start)
     unknowns, held_names = _unknowns(problem, starts, hold, hold_pose_types)
@@ -374,8 +383,19 @@ def _calibrate_images(problem, images, unknowns, held_names, opt: _Options) -> t
             base_H_tool=marks.estimated_robot_poses(values),
         )
     pose_sigmas = sigmas if measurements.pose_images else None
-    result = _result(sub, images, unknowns, held_names, solved, opt, weights is not None, pose_sigmas,
-                     estimate_pose_sigmas, robot, problem.image_names)  # fmt: skip
+    result = _result(
+        sub,
+        images,
+        unknowns,
+        held_names,
+        solved,
+        opt,
+        weights is not None,
+        pose_sigmas,
+        estimate_pose_sigmas,
+        robot,
+        problem.image_names,
+    )
     if extra:
         result = replace(result, diagnostics=result.diagnostics + tuple(extra))
     return result, solved.solution
@@ -469,8 +489,19 @@ def _per_image(sub: HandEyeProblem, marks: MarksTerm | None):
     return residuals, sight, weights
 
 
-def _result(sub, images, unknowns, held_names, solved: _Solved, opt: _Options, robust: bool, pose_sigmas=None,
-            pose_sigmas_estimated=False, robot=None, image_names=None) -> Result:  # fmt: skip
+def _result(
+    sub,
+    images,
+    unknowns,
+    held_names,
+    solved: _Solved,
+    opt: _Options,
+    robust: bool,
+    pose_sigmas=None,
+    pose_sigmas_estimated=False,
+    robot=None,
+    image_names=None,
+) -> Result:
     """The Result of one calibration of ``sub`` (the problem's images ``images``; the problem's names)."""
     solution, marks = solved.solution, solved.marks
     x_name, z_name = sub.unknown_names

@@ -70,9 +70,14 @@ class _Case:
     def repeated_view(self, count: int) -> _Case:
         """The same problem with the first view repeated ``count`` times."""
         return _Case(
-            self.camera, np.repeat(self.middles[:1], count, axis=0), [self.points[0]] * count,
-            [self.pixels[0]] * count, self.x, self.z, self.pixel_sigma,
-        )  # fmt: skip
+            self.camera,
+            np.repeat(self.middles[:1], count, axis=0),
+            [self.points[0]] * count,
+            [self.pixels[0]] * count,
+            self.x,
+            self.z,
+            self.pixel_sigma,
+        )
 
 
 def _case(setup, held="free", deg=5.0, mm=20.0, num_images=12, pose_images=0, seed=4) -> _Case:
