@@ -67,8 +67,8 @@ def main(argv=None) -> int:
                 cells.append(f"{leave_one_out(problem, **options).rms:.3f}")
             except GraphcalError as exc:
                 cells.append(f"error: {type(exc).__name__}")
-        noisy = calibrate(problem, estimate_robot_noise=True).robot
-        noise = f"{math.degrees(noisy['rotation_sigma']):.3g} deg, {1000 * noisy['translation_sigma']:.3g} mm"
+        noisy = calibrate(problem, estimate_robot_noise=True).robot_noise
+        noise = f"{math.degrees(noisy.rotation_sigma):.3g} deg, {1000 * noisy.translation_sigma:.3g} mm"
         print(
             f"| {name} | {problem.num_images} | {park:.3f} | "
             + " | ".join(cells)

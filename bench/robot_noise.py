@@ -32,7 +32,7 @@ Models, on the same marks and robot poses, all with ``pixel_sigma = 0.2`` (the t
 * ``exact``: ``calibrate(problem, pixel_sigma=0.2)`` (robot poses taken as exact);
 * ``declared``: ``robot_noise = (s_r, s_t)``, the true sigmas, not estimated;
 * ``estimated``: ``estimate_robot_noise=True`` with graphcal's default start (1 mrad, 1 mm); this is the
-  noisy-robot model of the issue's target, and its ``result.robot`` sigmas are the noise estimate.
+  noisy-robot model of the issue's target, and its ``result.robot_noise`` sigmas are the noise estimate.
 
 Metrics: rotation error = angle of R_true^T R_est (deg), translation error |t_est - t_true| (mm), of X = cam_H_tool
 and Z = base_H_cal; median and 95th percentile over the trials; the fraction of trials in which the estimated model's
@@ -197,9 +197,9 @@ def _measure(scene: Scene, result, seconds) -> dict:
         "seconds": seconds,
         "converged": bool(result.converged),
     }
-    if result.robot is not None:
-        out["est_rot_deg"] = math.degrees(result.robot["rotation_sigma"])
-        out["est_trans_mm"] = 1000.0 * result.robot["translation_sigma"]
+    if result.robot_noise is not None:
+        out["est_rot_deg"] = math.degrees(result.robot_noise.rotation_sigma)
+        out["est_trans_mm"] = 1000.0 * result.robot_noise.translation_sigma
     return out
 
 

@@ -336,7 +336,7 @@ def scara(setups, seeds: int) -> list[str]:
                 res, _, msgs = timed_calibrate(scene.problem, start=start)
                 named += any("baseTz" in m for m in msgs)
                 held_ok += res.poses[z_name][2, 3] == res.start[z_name][2, 3]
-                check_ok += any("might be a SCARA robot" in w for w in check_problem(scene.problem))
+                check_ok += any(d.code == "input-robot-maybe-scara" for d in check_problem(scene.problem))
                 if not message:
                     message = next((m for m in msgs if "baseTz" in m), "")
                 x_inv_est, x_inv_true = invert(res.poses[x_name]), invert(scene.truth[x_name])
@@ -406,7 +406,7 @@ def scara_with_robot_noise(seeds: int) -> list[str]:
                 single += motion.kind == "single_axis"
                 named += any("baseTz" in m for m in msgs)
                 anywarn += bool(msgs)
-                check += any("might be a SCARA robot" in w for w in check_problem(problem))
+                check += any(d.code == "input-robot-maybe-scara" for d in check_problem(problem))
                 unmoved += max(float(np.abs(res.poses[n] - res.start[n]).max()) for n in res.poses) < 1e-12
                 zerr = abs(res.poses["base_H_cal"][2, 3] - scene.truth["base_H_cal"][2, 3]) * 1e3
                 sd = res.covariance.standard_deviations[2] * 1e3
@@ -476,7 +476,7 @@ def healthy(setups, seeds: int) -> list[str]:
                 scene = make_scene(setup, num_images=images, pixel_noise=SIGMA, seed=seed)
                 res, _, msgs = timed_calibrate(scene.problem)
                 rob, _, msgs_r = timed_calibrate(scene.problem, robust="huber")
-                chk = check_problem(scene.problem)
+                chk = [d.message for d in check_problem(scene.problem)]
                 w_plain += len(msgs)
                 w_huber += len(msgs_r)
                 w_check += len(chk)
