@@ -5,8 +5,8 @@ This is a benchmark baseline, not a second solver of the library. It minimises e
     sum_ij |r_ij|^2,   r_ij = (project(C_i p_ij) - m_ij) / sigma,   C_i = X @ A_i @ Z
 
 with the same camera model's ``project`` / ``project_with_jacobian`` and the same treatment of points that cannot
-be projected (residual ``graphcal.factors.INVALID_RESIDUAL``, zero Jacobian rows), but its maths is written out
-here independently of :mod:`graphcal.factors`:
+be projected (residual ``graphcal.engine.chain_batch.INVALID_RESIDUAL``, zero Jacobian rows), but its maths is
+written out here independently of :mod:`graphcal.engine.chain_batch`:
 
 * Parameters: 12 numbers ``theta = [w_X, v_X, w_Z, v_Z]`` with ``X = X0 @ [Exp(w_X), v_X]`` and
   ``Z = Z0 @ [Exp(w_Z), v_Z]`` (``[R, t]`` a rigid transform; rotation vector in radians, translation in the

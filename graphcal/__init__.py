@@ -26,6 +26,7 @@ from graphcal.cameras import (
 )
 from graphcal.datasets import load_dataset
 from graphcal.diagnostics import Diagnostic
+from graphcal.engine import refinable_parameters
 from graphcal.errors import (
     DegenerateMotionError,
     FileFormatError,
@@ -49,6 +50,7 @@ __all__ = [
     "PoseObservation",
     "calibrate",
     "leave_one_out",
+    "refinable_parameters",
     "load_dataset",
     "start_values",
     "complete_start",

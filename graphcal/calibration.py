@@ -144,7 +144,7 @@ def calibrate(
         Extra measurements with their own variables and factors (:mod:`graphcal.extensions`); their results
         are in ``result.extensions``.
     refine_intrinsics : sequence of str or bool
-        Camera parameters to refine with the poses (True: all of :func:`graphcal.engine.refinable_parameters`:
+        Camera parameters to refine with the poses (True: all of :func:`graphcal.refinable_parameters`:
         focal length, distortion, principal point); the refined camera is ``result.camera``.
     intrinsics_sigmas : dict, optional
         Prior standard deviations from a previous camera calibration, per refined parameter (its units).
@@ -271,7 +271,7 @@ _INITIAL_POSE_SIGMAS = (1e-3, 1e-3)
 
 
 @dataclass(frozen=True)
-class _Solved:
+class _SolveOutcome:
     """One solve and the terms it was built from (the calibration reads their results)."""
 
     solution: Solution
@@ -292,7 +292,7 @@ class _Measurements:
         self.sigma = 1.0 if opt.pixel_sigma is None else float(opt.pixel_sigma)
         self.stop = StopRule("converge", opt.max_iterations, relative_tolerance=opt.relative_tolerance)
 
-    def solve(self, x, z, weights, pose_sigmas, robot_noise) -> _Solved:
+    def solve(self, x, z, weights, pose_sigmas, robot_noise) -> _SolveOutcome:
         marks = self._marks(weights, robot_noise) if self.points else None
         poses = None
         if self.pose_images:
@@ -308,7 +308,7 @@ class _Measurements:
             )
         terms = [t for t in (marks, poses, extensions) if t is not None]
         solution = solve(SolveInput((x, z), terms, self.stop, EngineChoice(self.opt.optimizer)))
-        return _Solved(solution, marks, poses, extensions)
+        return _SolveOutcome(solution, marks, poses, extensions)
 
     def _marks(self, weights, robot_noise) -> MarksTerm:
         sub, opt = self.sub, self.opt
@@ -423,7 +423,7 @@ def _implausible_robot_noise(robot_noise) -> list[Diagnostic]:
     ]
 
 
-def _estimate_robot_noise(solved: _Solved, noise) -> tuple[float, float]:
+def _estimate_robot_noise(solved: _SolveOutcome, noise) -> tuple[float, float]:
     """Variance component estimate of the robot's rotation and translation noise (docs: robot_marks).
 
     sigma^2 = sum |eps|^2 / r, with redundancy r = 3M - sum_i trace(Sigma_i) / sigma^2 per group.
@@ -440,7 +440,7 @@ def _estimate_robot_noise(solved: _Solved, noise) -> tuple[float, float]:
     return max(out[0], 1e-12), max(out[1], 1e-12)
 
 
-def _estimate_pose_sigmas(solved: _Solved) -> tuple[float, float]:
+def _estimate_pose_sigmas(solved: _SolveOutcome) -> tuple[float, float]:
     """Rotation and translation sigma of the pose observations from their residuals.
 
     Each is the RMS of its three residual components, corrected for the parameters fitted: with K observations
@@ -494,7 +494,7 @@ def _result(
     images,
     unknowns,
     held_names,
-    solved: _Solved,
+    solved: _SolveOutcome,
     opt: _Options,
     robust: bool,
     pose_sigmas=None,

@@ -205,8 +205,8 @@ def _cmd_calibrate(args) -> int:
         out.result(line)
     for line in run.notes[1:]:  # the first names the data set, as _load did
         out.result(line)
-    for w in run.warnings:
-        out.warn(w)
+    for text in run.texts:
+        out.warn(text)
     out.result(f"results in {run.out}: " + ", ".join(f for f in run.files if not f.startswith("figures/")))
     code = EXIT_OK if run.converged else EXIT_FAILED
     out.emit_json(
@@ -217,6 +217,7 @@ def _cmd_calibrate(args) -> int:
             "out": str(run.out),
             "files": list(run.files),
             "plain_warnings": list(run.warnings),
+            "diagnostics": [dict(d.as_dict(), text=t) for d, t in zip(run.diagnostics, run.texts)],
             "result": run.summary(),
         }
     )

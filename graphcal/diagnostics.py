@@ -15,8 +15,9 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
-from types import MappingProxyType
 from typing import Any
+
+from graphcal._readonly import ReadOnlyDict
 
 __all__ = ["Diagnostic", "SEVERITIES", "OPTION_WORDS", "highest_severity"]
 
@@ -25,7 +26,7 @@ __all__ = ["Diagnostic", "SEVERITIES", "OPTION_WORDS", "highest_severity"]
 SEVERITIES = ("info", "warning", "error")
 
 #: The Python words of the calibration options a diagnostic can suggest, by key (``{option[KEY]}``).
-OPTION_WORDS = MappingProxyType(
+OPTION_WORDS = ReadOnlyDict(
     {
         "robust": "robust='huber'",
         "drop_outlier_images": "drop_outlier_images=True",
@@ -63,7 +64,7 @@ class Diagnostic:
         if self.severity not in SEVERITIES:
             raise ValueError(f"severity must be one of {SEVERITIES}, got {self.severity!r}")
         object.__setattr__(self, "images", tuple(int(i) for i in self.images))
-        object.__setattr__(self, "parameters", MappingProxyType(dict(self.parameters)))
+        object.__setattr__(self, "parameters", ReadOnlyDict(dict(self.parameters)))
 
     @property
     def message(self) -> str:

@@ -69,7 +69,7 @@ class NotConvergedError(GraphcalError, RuntimeError):
         The error history up to the stop (units as the raising function documents).
     result : object or None
         The last estimate (for the HALCON facade a ``(base_pose, cam_pose, num_errors)`` tuple; for the Pythonic
-        API a :class:`graphcal.solve.Result`).
+        API the engine's :class:`graphcal.engine.Solution`).
     """
 
     def __init__(self, message: str, history: Any = None, result: Any = None):

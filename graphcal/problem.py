@@ -41,7 +41,7 @@ def unknown_names(setup: str) -> tuple[str, str]:
     return _UNKNOWN_NAMES[setup]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class RobotChain:
     """The known part of the chain ``cam_H_cal_i = X @ A_i @ Z``: the robot poses and the middles they give.
 

@@ -10,10 +10,10 @@ import math
 import warnings as _warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
-from types import MappingProxyType
 
 import numpy as np
 
+from graphcal._readonly import ReadOnlyDict
 from graphcal.diagnostics import Diagnostic
 from graphcal.engine import MotionAnalysis
 from graphcal.errors import InputError
@@ -116,7 +116,7 @@ class RefinedIntrinsics:
 
     def __post_init__(self) -> None:
         for name in ("start", "refined", "standard_deviations", "prior_sigmas"):
-            object.__setattr__(self, name, MappingProxyType({k: float(v) for k, v in getattr(self, name).items()}))
+            object.__setattr__(self, name, ReadOnlyDict({k: float(v) for k, v in getattr(self, name).items()}))
 
     def as_dict(self) -> dict:
         """The record as the dict ``Result.intrinsics`` held before."""
@@ -245,10 +245,10 @@ class Result:
     def __post_init__(self) -> None:
         for name in ("poses", "start", "pose_parameters"):
             copied = {k: _read_only(v) for k, v in getattr(self, name).items()}
-            object.__setattr__(self, name, MappingProxyType(copied))
-        object.__setattr__(self, "held", MappingProxyType(dict(self.held)))
-        object.__setattr__(self, "pose_residuals", MappingProxyType(dict(self.pose_residuals)))
-        object.__setattr__(self, "extensions", MappingProxyType(dict(self.extensions)))
+            object.__setattr__(self, name, ReadOnlyDict(copied))
+        object.__setattr__(self, "held", ReadOnlyDict(dict(self.held)))
+        object.__setattr__(self, "pose_residuals", ReadOnlyDict(dict(self.pose_residuals)))
+        object.__setattr__(self, "extensions", ReadOnlyDict(dict(self.extensions)))
         object.__setattr__(self, "information", _read_only(self.information))
         object.__setattr__(self, "diagnostics", tuple(self.diagnostics))
 

@@ -108,7 +108,7 @@ def outlier_diagnostics(
     Parameters
     ----------
     norms_per_image : sequence of (N_i,) float
-        Residual norms (pixels) of the marks of each image with marks.
+        Residual norms (pixels) of the marks of each image (empty for an image without marks).
     outliers_per_image : sequence of int arrays
         Per image (same order), the flagged marks (:func:`flag_points`).
     image_flags : sequence of ImageFlag

@@ -331,8 +331,11 @@ def test_calibrate_names_images_by_their_files_and_options_by_their_flags(tmp_pa
     out_dir = tmp_path / "out"
     code, out, err = run(capsys, "calibrate", folder, "--out", out_dir, "--no-report", "--json", "-q")
     doc = json.loads(out)
-    texts = {d["code"]: d["text"] for d in doc["result"]["diagnostics"]}
-    assert doc["plain_warnings"] == [d["text"] for d in doc["result"]["diagnostics"]]
+    texts = {d["code"]: d["text"] for d in doc["diagnostics"]}
+    # The library's words in plain_warnings (as before the records), the command's in each record's text.
+    assert doc["plain_warnings"] == [d["message"] for d in doc["diagnostics"]]
+    assert doc["result"]["warnings"] == [d["message"] for d in doc["result"]["diagnostics"]]
+    assert {d["code"] for d in doc["result"]["diagnostics"]} <= {d["code"] for d in doc["diagnostics"]}
     saved = read_result(out_dir / "result.json")
     codes = [d["code"] for d in saved.diagnostics]
     assert "input-pose-pair" in codes or "input-pose-pairs" in codes

@@ -299,6 +299,9 @@ def test_the_engine_entry_point_takes_few_parameters():
         ("graphcal.camera", "DivisionCamera"),
         ("graphcal.dataset", "load_dataset"),
         ("graphcal.io.formats", "read_pose_csv"),
+        ("graphcal.unknowns", "PoseUnknown"),
+        ("graphcal.observability", "analyse_motion"),
+        ("graphcal.optimizer", "BatchOptimizer"),
     ],
 )
 def test_moved_modules_still_import_with_a_warning(old, name):
@@ -306,3 +309,35 @@ def test_moved_modules_still_import_with_a_warning(old, name):
     with pytest.warns(DeprecationWarning, match="moved"):
         module = importlib.import_module(old)
     assert hasattr(module, name)
+
+
+def test_records_pickle_and_copy_and_stay_read_only():
+    import copy
+    import pickle
+
+    scene = make_scene("moving", num_images=10, pixel_noise=0.2, seed=4)
+    result = calibrate(scene.problem, robot_noise=(1e-3, 1e-3))
+    for again in (pickle.loads(pickle.dumps(result)), copy.deepcopy(result)):
+        assert again.unknown_names == result.unknown_names
+        np.testing.assert_array_equal(again.camera_pose, result.camera_pose)
+        np.testing.assert_array_equal(again.robot_noise.corrections, result.robot_noise.corrections)
+        assert [d.message for d in again.diagnostics] == [d.message for d in result.diagnostics]
+        with pytest.raises(TypeError):
+            again.poses["cam_H_tool"] = np.eye(4)
+    assert dataclasses.asdict(result)["unknown_names"] == ("cam_H_tool", "base_H_cal")
+    d = Diagnostic("x", "info", "{a}", parameters={"a": 1})
+    assert pickle.loads(pickle.dumps(d)) == d
+
+
+def test_the_writers_name_images_as_the_problem_does(tmp_path):
+    from graphcal.io.results import result_document
+    from graphcal.report import write_report
+
+    scene = make_scene("moving", num_images=6, pixel_noise=0.2, seed=2)
+    p = scene.problem
+    names = [f"shot_{i:02d}.png" for i in range(6)]
+    named = HandEyeProblem(p.setup, p.camera, p.observations, p.base_H_tool, image_names=names)
+    result = calibrate(named, pixel_sigma=0.2)
+    assert [row["name"] for row in result_document(result)["images"]] == names
+    page = write_report(tmp_path, result, named).html.read_text(encoding="utf-8")
+    assert all(n in page for n in names)

@@ -12,8 +12,7 @@ import pytest
 
 from graphcal.cameras import PinholeCamera
 from graphcal.errors import InputError
-from graphcal.plates import AsymmetricCircleGrid, Chessboard, HalconCaltab, render
-from graphcal.plates._drawing import Circle, Drawing, Polygon, rectangle
+from graphcal.plates import AsymmetricCircleGrid, Chessboard, Circle, Drawing, HalconCaltab, Polygon, rectangle, render
 
 K = np.array([[900.0, 0.0, 319.3], [0.0, 905.0, 241.6], [0.0, 0.0, 1.0]])
 

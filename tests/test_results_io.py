@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 
 import numpy as np
 import pytest
@@ -135,7 +136,9 @@ def test_results_folder_appears_complete_or_not_at_all(tmp_path):
     with results_folder(out) as tmp:
         (tmp / "result.json").write_text("first")
     assert (out / "result.json").read_text() == "first"
-    assert out.stat().st_mode & 0o777 == 0o777 & ~rio._umask()  # an ordinary folder, not a private temporary one
+    umask = os.umask(0o022)  # (read the process's umask: set it and put it back)
+    os.umask(umask)
+    assert out.stat().st_mode & 0o777 == 0o777 & ~umask  # an ordinary folder, not a private temporary one
 
 
 def test_results_folder_refuses_an_earlier_result_and_replaces_it_with_force(tmp_path):

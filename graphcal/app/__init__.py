@@ -9,7 +9,8 @@ verdict into an exit code.
 - :func:`write_demo` (``graphcal demo``) -> :class:`DemoRun` of :class:`DemoSetup`
 - :func:`convert_pose` (``graphcal convert``) -> :class:`PoseConversion`
 
-:mod:`graphcal.app.numbering` translates between data-set image numbers and problem image numbers.
+The problem a data set makes names its images (``problem.image_names``); the diagnostics number them, and each
+audience renders them with their names (:meth:`graphcal.Diagnostic.format`).
 """
 
 from graphcal.app.calibrate import CalibrationRun, calibrate_dataset

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -38,8 +38,9 @@ class CalibrationRun:
     check : tuple of Diagnostic
         The input-pose check's (in problem image numbers; empty when not checked).
     diagnostics : tuple of Diagnostic
-        Everything the run found, most serious first (:func:`graphcal.report.run_diagnostics`).
-    warnings : tuple of str
+        What the run found (:func:`graphcal.report.summary.run_diagnostics`), without the data-set images left
+        out (the data set's ``failures`` name those).
+    texts : tuple of str
         The diagnostics as the command line words them: images by their names, options by their flags.
     notes : tuple of str
         What the report says under its title: the data set and how many images were used, then the errors
@@ -60,10 +61,15 @@ class CalibrationRun:
     files: tuple
     check: tuple = ()
     diagnostics: tuple = ()
-    warnings: tuple = ()
+    texts: tuple = ()
     notes: tuple = ()
     reference_errors: dict = field(default_factory=dict)
     dataset_info: dict = field(default_factory=dict)
+
+    @property
+    def warnings(self) -> tuple:
+        """The diagnostics' messages in the library's words (image numbers, keyword arguments)."""
+        return tuple(d.message for d in self.diagnostics)
 
     @property
     def converged(self) -> bool:
@@ -112,10 +118,17 @@ class CalibrationRun:
             "images_used": list(result.images),
             "dropped_images": list(result.dropped_images),
             "warnings": list(result.warnings),
-            "diagnostics": [dict(d.as_dict(), text=w) for d, w in zip(self.diagnostics, self.warnings)],
+            "diagnostics": [_record(d, self.problem) for d in result.diagnostics],
         }
         summary["reference_errors"] = self.dataset_info["reference_errors"]
         return summary
+
+
+def _record(diagnostic, problem) -> dict:
+    """A diagnostic as ``--json`` writes it: its record, and ``text`` as the command prints it."""
+    from graphcal.report.summary import CLI_OPTION_WORDS
+
+    return dict(diagnostic.as_dict(), text=diagnostic.format(problem.image_name, CLI_OPTION_WORDS))
 
 
 def calibrate_dataset(
@@ -154,7 +167,7 @@ def calibrate_dataset(
     """
     from graphcal.datasets import reference_errors
     from graphcal.io.results import results_folder
-    from graphcal.report.summary import CLI_OPTION_WORDS, failure_diagnostics, run_diagnostics
+    from graphcal.report.summary import CLI_OPTION_WORDS, as_input_check, failure_diagnostics, run_diagnostics
 
     options = dict(options or {})
     target_dir = Path(out).absolute()
@@ -184,7 +197,7 @@ def calibrate_dataset(
         "reference_errors": {k: {"rotation_deg": r, "translation": t} for k, (r, t) in ref.items()},
     }
     # result.json: the check's in problem numbers, the failures in data-set numbers (not images of the problem).
-    extra = [replace(d, template="Input-pose check: " + d.template) for d in check]
+    extra = [as_input_check(d) for d in check]
     extra += failure_diagnostics(dataset.failures)
     with stages("report") as progress, results_folder(target_dir, force=force) as tmp:
         files = write_results(
@@ -204,8 +217,8 @@ def calibrate_dataset(
             report=report,
             progress=progress,
         )
-    diagnostics = run_diagnostics(result, failures=dataset.failures, check=check)
-    words = [d.format(problem.image_name, CLI_OPTION_WORDS) for d in diagnostics]
+    diagnostics = run_diagnostics(result, check=check)
+    texts = [d.format(problem.image_name, CLI_OPTION_WORDS) for d in diagnostics]
     return CalibrationRun(
         dataset=dataset.name,
         kind=kind,
@@ -217,7 +230,7 @@ def calibrate_dataset(
         files=tuple(files),
         check=tuple(check),
         diagnostics=tuple(diagnostics),
-        warnings=tuple(words),
+        texts=tuple(texts),
         notes=tuple(notes),
         reference_errors=ref,
         dataset_info=info,

@@ -51,8 +51,9 @@ def run_calibration(problem, options: Mapping[str, Any], start=None):
         return calibrate(problem, start=start, **options)
 
 
-def input_pose_check(problem, robot: str = "articulated") -> list[str]:
-    """HALCON's input-pose check of a problem (:func:`graphcal.input_check.check_problem`), default tolerances.
+def input_pose_check(problem, robot: str = "articulated") -> list:
+    """HALCON's input-pose check of a problem (:func:`graphcal.input_check.check_problem`), default tolerances:
+    a list of :class:`graphcal.Diagnostic`, their images the problem's.
 
     A telecentric camera is not checked (PnP gives it no plate poses): the list is then empty.
     """

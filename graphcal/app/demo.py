@@ -223,7 +223,7 @@ def _demo_setup(
         used = dataset.used_images()
         failures = dataset.failures
         target = dataset.target
-        image_names = [dataset.image_names[i] for i in used]
+        image_names = list(problem.image_names)
         image_files = [data / dataset.image_names[i] for i in used]
         if not np.allclose(problem.base_H_tool, scene.problem.base_H_tool[used], atol=1e-9):  # pragma: no cover
             raise RuntimeError("the demo's robot poses did not survive their HALCON pose files")

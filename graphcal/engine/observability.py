@@ -136,7 +136,9 @@ def _hold_along(unknown: Unknown, axis: np.ndarray, role: str) -> tuple[Unknown,
     )
 
 
-def hold_unobservable(middles: np.ndarray, camera, x, z) -> tuple[object, object, list[Diagnostic], MotionAnalysis]:
+def hold_unobservable(
+    middles: np.ndarray, camera, x: Unknown, z: Unknown
+) -> tuple[Unknown, Unknown, list[Diagnostic], MotionAnalysis]:
     """Hold what single-axis motion or a telecentric camera leaves unobservable.
 
     Parameters

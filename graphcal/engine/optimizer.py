@@ -3,10 +3,10 @@
 Two linearisations feed the same iteration:
 
 * :class:`DenseLinearization`, the plain chain problem: at most 12 free parameters (X and Z), and
-  :class:`graphcal.factors.ChainBatch` linearises all images in one vectorised pass. Assembling the 12 x 12 normal
-  equations from the batch and solving them with numpy skips gtsam's per-factor callbacks (two per image and
-  iteration) and its elimination bookkeeping, which dominate the solve at 20-200 images (docs/benchmarks.md,
-  "Speed").
+  :class:`graphcal.engine.chain_batch.ChainBatch` linearises all images in one vectorised pass. Assembling the
+  12 x 12 normal equations from the batch and solving them with numpy skips gtsam's per-factor callbacks (two per
+  image and iteration) and its elimination bookkeeping, which dominate the solve at 20-200 images
+  (docs/benchmarks.md, "Speed").
 * :class:`GraphLinearization`, the general problem (robot-pose variables, intrinsics, extensions): gtsam's
   linearisation of the factor graph, damped and eliminated by gtsam. Driven from Python, the factors' callbacks get
   the caller's Values; inside gtsam's own optimiser every callback receives a copy of the whole Values, which costs
@@ -15,7 +15,7 @@ Two linearisations feed the same iteration:
 :class:`BatchOptimizer` has the interface of gtsam's optimisers (``iterate()``, ``values()``, ``error()``,
 ``lambda_()``, ``iterations()``) and follows gtsam's ``LevenbergMarquardtOptimizer`` (gtsam 4.3,
 ``LevenbergMarquardtOptimizer::tryLambda`` / ``iterate`` and ``LevenbergMarquardtState``) as
-:func:`graphcal.solve.solve_chain` configures it (:class:`LMParams`):
+:func:`graphcal.engine.solve` configures it (:class:`LMParams`):
 
 * Marquardt damping: the system solved is ``(H + lambda D) delta = -g`` with ``D = diag(H)`` clamped to
   ``[min_diagonal, max_diagonal]``; ``D`` is computed once per iteration, at the linearisation point;
@@ -35,7 +35,7 @@ What differs is rounding only: with the dense linearisation the step comes from 
 (gtsam eliminates the factor graph), and the linearised decrease from the normal equations,
 ``-g.delta - 0.5 delta.H.delta`` (gtsam subtracts two linear errors of the cost's size). Steps agree to rounding.
 At a minimum, where a step changes the cost by less than the cost's own rounding, whether a trial is accepted is
-down to rounding in either engine; :func:`graphcal.solve.solve_chain`'s stop rule usually ends the loop before that
+down to rounding in either engine; :func:`graphcal.engine.solve`'s stop rule usually ends the loop before that
 point. When it does not, one
 engine may take a last step of rounding size that the other rejects (synthetic 12-image scenes: in 3 of 54 cases,
 up to 5e-10 in the poses' matrix entries, 1e-14 of the cost).
@@ -74,7 +74,7 @@ class LMParams:
     """Levenberg-Marquardt settings, named and meant as gtsam's ``LevenbergMarquardtParams``.
 
     The defaults are graphcal's: gtsam's defaults with Marquardt (diagonal) damping, ``lambdaUpperBound`` 1e10 and
-    no relative-error stop (:func:`graphcal.solve.solve_chain` runs its own stop rule). The same values configure
+    no relative-error stop (:func:`graphcal.engine.solve` runs its own stop rule). The same values configure
     gtsam's optimiser for the general problem, so that both engines follow one set of rules.
     """
 

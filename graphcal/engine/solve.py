@@ -34,7 +34,8 @@ from graphcal.diagnostics import Diagnostic
 from graphcal.engine.keys import X_KEY, Z_KEY
 from graphcal.engine.observability import MotionAnalysis, check_observable, hold_unobservable
 from graphcal.engine.optimizer import METHODS, BatchOptimizer, DenseLinearization, GraphLinearization, LMParams
-from graphcal.engine.terms.base import MarkMetrics, Unknowns
+from graphcal.engine.terms.base import MarkMetrics, Term, Unknowns
+from graphcal.engine.unknowns import Unknown
 from graphcal.errors import DegenerateMotionError, InputError, NotConvergedError
 
 __all__ = [
@@ -138,8 +139,8 @@ class SolveInput:
     engine : EngineChoice
     """
 
-    unknowns: tuple
-    terms: tuple
+    unknowns: tuple[Unknown, Unknown]
+    terms: tuple[Term, ...]
     stop: StopRule = StopRule()
     engine: EngineChoice = EngineChoice()
 
@@ -175,7 +176,7 @@ class Solution:
     diagnostics: tuple[Diagnostic, ...]
     motion: MotionAnalysis | None
     length_scale: float  # median camera-to-plate distance at the start values (length unit)
-    terms: tuple = field(repr=False)  # the terms as solved (bound)
+    terms: tuple[Term, ...] = field(repr=False)  # the terms as solved (bound)
     # The factor graph, built on first use (the batch optimiser of plain terms does not need it).
     graph_source: Callable[[], gtsam.NonlinearFactorGraph] = field(repr=False)
 
@@ -245,11 +246,11 @@ class Prepared:
     """
 
     unknowns: Unknowns
-    terms: tuple
+    terms: tuple[Term, ...]
     values: gtsam.Values
     plain: PlainProblem
     general: bool
-    diagnostics: list
+    diagnostics: list[Diagnostic]
     motion: MotionAnalysis | None
     middles: np.ndarray
     _graph: gtsam.NonlinearFactorGraph | None = None
@@ -390,6 +391,11 @@ class _Loop:
 
     def __init__(self, terms, stop: StopRule, choice: EngineChoice, values: gtsam.Values):
         self.terms, self.stop, self.choice, self.values = terms, stop, choice, values
+        # The factors whose cost gtsam evaluates (priors, extensions), all terms' in one graph: one pass, one sum.
+        self.cost_graph = gtsam.NonlinearFactorGraph()
+        for term in terms:
+            for factor in term.cost_factors():
+                self.cost_graph.add(factor)
         cost, pix, sight = self.measure(values)
         self.cost, self.pixels, self.sight = [cost], [pix], [sight]
         self.damping: list[float | None] = [None]
@@ -401,6 +407,8 @@ class _Loop:
         cost = 0.0
         for term in self.terms:
             cost += term.cost(values)
+        if self.cost_graph.size():
+            cost += 2.0 * self.cost_graph.error(values)
         metrics = [m for m in (term.metrics(values) for term in self.terms) if m is not None]
         if not metrics:
             return cost, math.nan, math.nan

@@ -2,7 +2,7 @@
 
 A translation layer only: the tuples become a chain ``cam_H_cal_i = CamPose * MRelPose_i * BasePose`` (the same
 product order for both setups: the caller's MRelPoses already are tool_H_base for a moving camera and base_H_tool
-for a stationary one) and go to :func:`graphcal.solve.solve_chain`.
+for a stationary one), one marks term of the engine, solved by :func:`graphcal.engine.solve`.
 """
 
 from __future__ import annotations

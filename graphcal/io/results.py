@@ -131,6 +131,11 @@ def pose_record(name: str, h: np.ndarray, halcon_type: int = 0) -> dict:
     return record
 
 
+def _default_name(result, index: int) -> str:
+    """The result's name of problem image ``index``, or ``image-<index>`` when its problem had none."""
+    return result.image_names[index] if result.image_names is not None else f"image-{index}"
+
+
 def result_document(
     result,
     *,
@@ -147,7 +152,8 @@ def result_document(
     ----------
     result : graphcal.calibration.Result
     image_names : sequence of str, optional
-        One name per image of the problem the result was computed from (default ``image-<index>``).
+        One name per image of the problem the result was computed from (default: ``result.image_names``, or
+        ``image-<index>`` when the problem had no names).
     base_H_tool : (M, 4, 4) float, optional
         The problem's robot poses (stored per image).
     dataset : dict, optional
@@ -169,7 +175,7 @@ def result_document(
     names = (
         list(image_names)
         if image_names is not None
-        else [f"image-{i}" for i in range(max(result.images, default=-1) + 1)]
+        else [_default_name(result, i) for i in range(max(result.images, default=-1) + 1)]
     )
     dropped = set(int(i) for i in result.dropped_images)
     diagnostics = list(result.diagnostics) + list(extra_diagnostics)

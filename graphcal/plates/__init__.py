@@ -6,6 +6,7 @@ Every object implements :class:`CalibrationObject`: ``points`` (N, 3) in metres 
 registers its data-set manifest name and how a manifest entry builds it (:mod:`graphcal.plates.registry`).
 """
 
+from graphcal.plates._drawing import Circle, Drawing, Polygon, rectangle
 from graphcal.plates.apriltag import APRILTAG_FAMILIES, AprilTag
 from graphcal.plates.base import CalibrationObject, as_gray, pnp_pose, reprojection_rms
 from graphcal.plates.charuco import CharucoBoard, aruco_dictionary
@@ -35,4 +36,8 @@ __all__ = [
     "PlateEntry",
     "plate_from_manifest",
     "register_plate",
+    "Drawing",
+    "Polygon",
+    "Circle",
+    "rectangle",
 ]

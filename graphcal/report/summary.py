@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import replace
 from types import MappingProxyType
 
 from graphcal.diagnostics import OPTION_WORDS, Diagnostic
@@ -22,6 +23,7 @@ __all__ = [
     "pose_table",
     "run_diagnostics",
     "failure_diagnostics",
+    "as_input_check",
     "plain_warnings",
 ]
 
@@ -76,7 +78,7 @@ def failure_diagnostics(failures: Sequence) -> list[Diagnostic]:
 
 
 def run_diagnostics(result, *, failures: Sequence = (), check: Sequence[Diagnostic] = ()) -> list[Diagnostic]:
-    """Every diagnostic of a calibration run, most serious first.
+    """Every diagnostic of a calibration run, in the order the report lists them (below).
 
     Parameters
     ----------
@@ -155,9 +157,12 @@ def _input_check(check: Sequence[Diagnostic]) -> list[Diagnostic]:
         )
     else:
         others = pairs + others
-    for d in others:
-        out.append(Diagnostic(d.code, d.severity, "Input-pose check: " + d.template, d.images, d.parameters))
-    return out
+    return out + [as_input_check(d) for d in others]
+
+
+def as_input_check(diagnostic: Diagnostic) -> Diagnostic:
+    """An input-pose check's diagnostic as a run reports it: its sentence starts with "Input-pose check: "."""
+    return replace(diagnostic, template="Input-pose check: " + diagnostic.template)
 
 
 def plain_warnings(result, *, failures: Sequence = (), check: Sequence[Diagnostic] = ()) -> list[str]:

@@ -71,7 +71,8 @@ def write_report(
     images : sequence, optional
         Per problem image: a numpy image, a path to an image file, or None (residual vectors over an empty frame).
     image_names : sequence of str, optional
-        Per problem image, the name to show (file names).
+        Per problem image, the name to show (file names; default: the problem's ``image_names``, or
+        ``image <index>``).
     target : CalibrationObject, optional
         The plate (its outline is drawn); without it the outline is the marks' bounding box.
     title : str, optional
@@ -103,7 +104,7 @@ def write_report(
         raise InputError("image_names", f"has {len(image_names)} names for {num} images")
     if images is not None and len(images) != num:
         raise InputError("images", f"has {len(images)} entries for {num} images")
-    names = list(image_names) if image_names is not None else [f"image {i}" for i in range(num)]
+    names = list(image_names) if image_names is not None else [problem.image_name(i) for i in range(num)]
 
     pngs: dict[str, bytes] = {}
     figures: dict[str, Path] = {}

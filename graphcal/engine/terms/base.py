@@ -113,7 +113,13 @@ class Term(Protocol):
         ...
 
     def cost(self, values: gtsam.Values) -> float:
-        """Sum of its squared whitened (and weighted) residuals at ``values``."""
+        """Sum of the squared whitened (and weighted) residuals it evaluates itself at ``values`` (the marks, the
+        pose observations), without those of :meth:`cost_factors`."""
+        ...
+
+    def cost_factors(self) -> list:
+        """Its factors whose cost gtsam evaluates (priors, extensions' factors): also among :meth:`factors`; the
+        solve evaluates those of all terms together and adds them to the terms' :meth:`cost`."""
         ...
 
     def normal_equations(self, values: gtsam.Values) -> tuple[np.ndarray, np.ndarray]:

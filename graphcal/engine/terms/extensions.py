@@ -238,8 +238,12 @@ class ExtensionsTerm:
         return list(self._additions.factors)
 
     def cost(self, values: gtsam.Values) -> float:
-        """Sum of squared whitened residuals of the extensions' factors (gtsam's error, doubled)."""
-        return 2.0 * self._graph.error(values)
+        """Nothing evaluated here: all of the extensions' cost is in :meth:`cost_factors`."""
+        return 0.0
+
+    def cost_factors(self) -> list:
+        """The extensions' factors: gtsam evaluates their cost."""
+        return self.factors()
 
     def normal_equations(self, values: gtsam.Values):
         """Not offered: extensions are solved on gtsam's linearisation (``plain`` is False)."""

@@ -5,7 +5,8 @@ with a scale ``s_k`` per parameter (its prior sigma when one is given, else a ty
 damping sees comparable numbers. With priors from a previous camera calibration, ``v`` has a unit Gaussian prior.
 
 Each image's factor then depends on ``C_i`` (6) and the intrinsics (k): its rows ``[J_C J_K r]`` are compressed to
-the (7 + k)-row triangular factor of their Gram matrix, exactly as the 7-row compression of :mod:`graphcal.factors`.
+the (7 + k)-row triangular factor of their Gram matrix, exactly as the 7-row compression of
+:mod:`graphcal.engine.chain_batch`.
 The Jacobian of the pixels with respect to the intrinsics is taken by central differences of the camera's own
 projection (relative step 1e-6 of the scale), so every camera model works unchanged.
 
@@ -36,8 +37,6 @@ from graphcal.errors import InputError
 
 __all__ = [
     "refinable_parameters",
-    "camera_parameters",
-    "camera_with",
     "IntrinsicsModel",
     "IntrinsicsChainBatch",
     "IntrinsicsMarksTerm",
@@ -76,16 +75,6 @@ def _model(camera: CameraModel) -> type:
 def refinable_parameters(camera: CameraModel) -> tuple[str, ...]:
     """The names of the parameters of ``camera`` that :func:`graphcal.calibrate` can refine."""
     return tuple(_REFINABLE[_model(camera)])
-
-
-def camera_parameters(camera: CameraModel) -> dict:
-    """All parameters of ``camera`` by name: :meth:`graphcal.cameras.CameraModel.parameters`."""
-    return camera.parameters()
-
-
-def camera_with(camera: CameraModel, changes: dict) -> CameraModel:
-    """A camera of the same model with some parameters changed: :meth:`graphcal.cameras.CameraModel.with_parameters`."""
-    return camera.with_parameters(**changes)
 
 
 class IntrinsicsModel:
@@ -234,16 +223,16 @@ class IntrinsicsMarksTerm(MarksTerm):
 
     def factors(self) -> list:
         """The prior (if any), then the per-image projection factors on (X, Z, intrinsics)."""
-        return [self._prior.at(i) for i in range(self._prior.size())] + super().factors()
+        return self.cost_factors() + super().factors()
 
     @property
     def num_residuals(self) -> int:
         """Two per mark, and the prior's rows."""
         return super().num_residuals + sum(self._prior.at(i).dim() for i in range(self._prior.size()))
 
-    def cost(self, values: gtsam.Values) -> float:
-        """The marks' cost and the prior's."""
-        return super().cost(values) + 2.0 * self._prior.error(values)
+    def cost_factors(self) -> list:
+        """The intrinsics' prior, if any."""
+        return [self._prior.at(i) for i in range(self._prior.size())]
 
     def refined(self, values: gtsam.Values) -> dict:
         """The refined parameters by name (their units) at ``values``."""

@@ -18,7 +18,7 @@ import numpy as np
 from graphcal.cameras import CameraModel
 from graphcal.engine.chain_batch import ChainBatch
 from graphcal.engine.terms.base import MarkMetrics, Unknowns, bound
-from graphcal.errors import ProjectionError
+from graphcal.errors import InputError, ProjectionError
 
 __all__ = ["MarksTerm"]
 
@@ -52,7 +52,7 @@ class MarksTerm:
         point_weights: np.ndarray | None = None,
     ):
         if not len(points_cal):
-            raise ValueError("a marks term needs at least one image")
+            raise InputError("points_cal", "a marks term needs at least one image with marks")
         self._camera = camera
         self._middles = np.reshape(np.asarray(middles, dtype=float), (-1, 4, 4))
         self.points_cal, self.pixels = list(points_cal), list(pixels)
@@ -107,6 +107,10 @@ class MarksTerm:
     def factors(self) -> list:
         """One factor per image (the compressed 7-row system of its marks)."""
         return self.batch.factors(self.unknowns.x_key, self.unknowns.z_key)
+
+    def cost_factors(self) -> list:
+        """None: the marks' cost is the batch's."""
+        return []
 
     def evaluate(self, values: gtsam.Values, jacobians: bool = False) -> None:
         """Make the batch current at ``values`` (a cache hit when it already is)."""

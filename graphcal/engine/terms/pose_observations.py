@@ -37,7 +37,7 @@ class PoseObservations:
     translation_sigma : float
         Standard deviation of each translation component, length unit.
     x, z : unknowns
-        The camera's and the plate's pose (see :mod:`graphcal.unknowns`).
+        The camera's and the plate's pose (see :mod:`graphcal.engine.unknowns`).
     """
 
     def __init__(self, middles, measured, rotation_sigma: float, translation_sigma: float, x, z):
@@ -183,6 +183,10 @@ class PoseObservationsTerm:
         """Sum of squared whitened pose residuals."""
         xv, zv = self.unknowns.values_of(values)
         return float(np.sum((self.observations.residuals(xv, zv) / self.observations.sigmas) ** 2))
+
+    def cost_factors(self) -> list:
+        """None: the pose observations' cost is computed here."""
+        return []
 
     def normal_equations(self, values: gtsam.Values) -> tuple[np.ndarray, np.ndarray]:
         """``(J^T J, J^T r)`` of the whitened pose residuals over the free parameters of X and Z."""

@@ -52,11 +52,6 @@ class RobotChainBatch(ChainBatch):
         self._robot: list[gtsam.Pose3] | None = None
         self._robot_matrices = chain.base_H_tool  # until the variables are read
 
-    @property
-    def reported_base_H_tool(self) -> np.ndarray:
-        """(M, 4, 4) the robot poses as reported (the priors' means)."""
-        return self.robot_chain.base_H_tool
-
     def ensure_values(
         self, values: gtsam.Values, x_key: int, z_key: int, jacobians: bool, image: int | None = None
     ) -> None:
@@ -146,16 +141,16 @@ class RobotMarksTerm(MarksTerm):
 
     def factors(self) -> list:
         """The robot poses' priors, then the per-image projection factors on (X, T_i, Z)."""
-        return [self._priors.at(i) for i in range(self._priors.size())] + super().factors()
+        return self.cost_factors() + super().factors()
 
     @property
     def num_residuals(self) -> int:
         """Two per mark and six per robot-pose prior."""
         return super().num_residuals + 6 * len(self.robot_keys)
 
-    def cost(self, values: gtsam.Values) -> float:
-        """The marks' cost and the priors' (squared whitened corrections)."""
-        return super().cost(values) + 2.0 * self._priors.error(values)
+    def cost_factors(self) -> list:
+        """The robot poses' priors (their cost: the squared whitened corrections)."""
+        return [self._priors.at(i) for i in range(self._priors.size())]
 
     def corrections(self, values: gtsam.Values) -> np.ndarray:
         """(M, 6) ``Log(inv(T reported) T estimated)`` per image: [rot (rad), trans (length unit)], tool frame."""
