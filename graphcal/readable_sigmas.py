@@ -81,6 +81,13 @@ class ReadableSigmas:
     euler_reliable: bool = True
     euler_note: str = ""
 
+    @property
+    def frames(self) -> tuple[str, str]:
+        """(parent, own) frame of the pose, from its name ``parent_H_own``: ``('cam', 'tool')`` for
+        ``cam_H_tool``; ``('parent', 'own')`` for a name without ``_H_``."""
+        parent, sep, own = self.name.partition("_H_")
+        return (parent, own) if sep and parent and own else ("parent", "own")
+
     def as_dict(self) -> dict:
         """The JSON record (``result.json`` and ``calibrate --json``): mm and degrees as the keys say."""
         return {
@@ -175,7 +182,7 @@ def euler_reliability(parent_H_pose, euler_sigmas_deg, rotation_total_deg: float
     -------
     reliable : bool
     note : str
-        Why not, in words (e.g. ``'near gimbal lock: ry = 88.3 deg'``); '' when reliable.
+        Why not, in words (e.g. ``'near gimbal lock: ry is 1.7 deg from +90 deg'``); '' when reliable.
     """
     rot = _rotation(parent_H_pose, "parent_H_pose")
     pt = pose_type if isinstance(pose_type, PoseType) else PoseType.from_code(pose_type, "pose_type")
@@ -187,9 +194,11 @@ def euler_reliability(parent_H_pose, euler_sigmas_deg, rotation_total_deg: float
     h = np.eye(4)
     h[:3, :3] = rot
     middle = float(matrix_to_pose_params(h, pt)[4])  # wrapped to [0, 360)
-    middle = (middle + 180.0) % 360.0 - 180.0
+    middle = (middle + 180.0) % 360.0 - 180.0  # in [-180, 180)
+    lock = 90.0 if middle >= 0.0 else -90.0
+    where = f"ry is {abs(abs(middle) - 90.0):.1f} deg from {lock:+.0f} deg"
     if abs(math.cos(math.radians(middle))) < math.sin(math.radians(GIMBAL_MARGIN_DEG)):
-        return False, f"near gimbal lock: ry = {middle:.1f} deg"
+        return False, f"near gimbal lock: {where}"
     sigmas = np.asarray(euler_sigmas_deg, dtype=float)
     if sigmas.shape != (3,) or not np.all(np.isfinite(sigmas)):
         raise InputError("euler_sigmas_deg", f"must be 3 finite numbers, got {euler_sigmas_deg!r}")
@@ -197,7 +206,7 @@ def euler_reliability(parent_H_pose, euler_sigmas_deg, rotation_total_deg: float
     if rotation_total_deg > 0.0 and worst > EULER_SIGMA_RATIO * rotation_total_deg:
         return False, (
             f"an Euler-angle sigma ({worst:.2g} deg) is {worst / rotation_total_deg:.1f} times the rotation "
-            f"sigma ({rotation_total_deg:.2g} deg): ry = {middle:.1f} deg is too close to gimbal lock"
+            f"sigma ({rotation_total_deg:.2g} deg), too close to gimbal lock: {where}"
         )
     return True, ""
 

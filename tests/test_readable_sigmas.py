@@ -3,6 +3,7 @@ and the gimbal-lock rule for the Euler-angle sigmas."""
 
 from __future__ import annotations
 
+import json
 import math
 import warnings
 from pathlib import Path
@@ -192,7 +193,7 @@ def test_a_calibration_near_gimbal_lock_is_marked():
     result = calibrate(scene.problem, pixel_sigma=0.2)
     readable = readable_sigmas(result.covariance, result.poses)
     assert not readable["tool_H_cal"].euler_reliable
-    assert "ry = 86.0 deg" in readable["tool_H_cal"].euler_note
+    assert readable["tool_H_cal"].euler_note == "near gimbal lock: ry is 4.0 deg from +90 deg"
     assert readable["cam_H_base"].euler_reliable
 
 
@@ -216,3 +217,74 @@ def test_the_franka_eye_to_hand_plate_pose_is_marked(data_dir):
     assert "gimbal lock" in plate.euler_note
     assert euler.max() > 5 * plate.rotation_total_deg  # the Euler sigma is not the headline
     assert readable["cam_H_base"].euler_reliable
+
+
+# ------------------------------------------------------------------------------------------ where people read them
+KEYS = {"rotation_deg", "rotation_total_deg", "translation_mm", "translation_total_mm", "euler_reliable"}
+
+
+def test_the_pose_table_gets_a_readable_line_under_each_pose():
+    from graphcal.report.text import pose_lines
+
+    scene = make_scene("moving", num_images=8, pixel_noise=0.3, seed=2)
+    result = calibrate(scene.problem, pixel_sigma=0.3)
+    lines = pose_lines(result)
+    readable = readable_sigmas(result.covariance, result.poses)
+    assert lines[1].startswith("cam_H_tool") and lines[3].startswith("base_H_cal")
+    assert lines[2].split() == (
+        ["+-", "rotation", "about", "tool", "x,", "y,", "z:"]
+        + [f"{v:.2g}," for v in readable["cam_H_tool"].rotation_deg[:2]]
+        + [f"{readable['cam_H_tool'].rotation_deg[2]:.2g}", "deg", "(total"]
+        + [f"{readable['cam_H_tool'].rotation_total_deg:.2g}", "deg);", "translation", "along", "cam", "x,", "y,", "z:"]
+        + [f"{v:.2g}," for v in readable["cam_H_tool"].translation_mm[:2]]
+        + [f"{readable['cam_H_tool'].translation_mm[2]:.2g}", "mm", "(total"]
+        + [f"{readable['cam_H_tool'].translation_total_mm:.2g}", "mm)"]
+    )
+    assert "rotation about cal x, y, z" in lines[4] and "translation along base x, y, z" in lines[4]
+    assert lines[5].startswith("tool_H_cam") and "unreliable" not in "\n".join(lines)
+
+
+def test_the_demo_data_set_through_the_command(tmp_path, capsys):
+    """calibrate's printed table, --json's poses, result.json's poses and the report all carry the readable sigmas."""
+    from test_cli import demo_output
+
+    from graphcal.cli import main
+    from graphcal.io.results import read_result
+
+    data = demo_output() / "data" / "stationary"
+    assert main(["calibrate", str(data), "--out", str(tmp_path / "text")]) == 0
+    out = capsys.readouterr().out
+    assert "+- rotation about base x, y, z" in out and "+- rotation about cal x, y, z" in out
+    saved = read_result(tmp_path / "text" / "result.json")
+    for name, rec in saved.document["poses"].items():
+        assert KEYS <= set(rec["readable_sigmas"]), name
+        assert rec["readable_sigmas"]["euler_reliable"] is True
+    page = (tmp_path / "text" / "report.html").read_text(encoding="utf-8")
+    assert "rotation total [deg]" in page and "near gimbal lock" not in page
+
+    assert main(["calibrate", str(data), "--out", str(tmp_path / "json"), "--json", "-q", "--no-report"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    poses = doc["result"]["poses"]
+    assert set(poses) == {"cam_H_base", "tool_H_cal"}
+    for name, rec in poses.items():
+        assert rec["readable_sigmas"] == saved.document["poses"][name]["readable_sigmas"]
+
+
+def test_the_franka_eye_to_hand_set_through_the_command(data_dir, tmp_path, capsys):
+    """The command marks tool_H_cal's angle sigmas in the table, the report and the JSON."""
+    from graphcal.cli import main
+    from graphcal.io.results import read_result
+
+    folder = data_dir / "visp_franka_eye_to_hand_2025"
+    if not folder.is_dir():
+        pytest.skip(f"{folder} not found")
+    manifest = MANIFESTS / "visp_franka_eye_to_hand_2025.yaml"
+    assert main(["calibrate", str(folder), "--manifest", str(manifest), "--out", str(tmp_path / "r")]) == 0
+    out = capsys.readouterr().out
+    row = next(line for line in out.splitlines() if line.startswith("tool_H_cal"))
+    assert "angle sigmas unreliable, near gimbal lock" in row
+    assert "read the rotation about the axes below" in row
+    page = (tmp_path / "r" / "report.html").read_text(encoding="utf-8")
+    assert "near gimbal lock" in page and "<b>not meaningful</b>" in page
+    rec = read_result(tmp_path / "r" / "result.json").document["poses"]["tool_H_cal"]["readable_sigmas"]
+    assert rec["euler_reliable"] is False and "gimbal lock" in rec["euler_note"]

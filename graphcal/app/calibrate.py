@@ -80,8 +80,9 @@ class CalibrationRun:
         """The result's entry of ``graphcal calibrate --json`` (JSON values; metres, and degrees in ``_deg`` keys).
 
         The setup, the verdict, the RMS values, both poses (every form of :func:`graphcal.io.results.pose_record`
-        with their HALCON parameters and sigmas, m and deg), the camera's own pose, the images used and dropped,
-        the warnings and the errors against the data set's reference.
+        with their HALCON parameters and sigmas, m and deg, and ``readable_sigmas``, mm and deg:
+        :meth:`graphcal.readable_sigmas.ReadableSigmas.as_dict`), the camera's own pose, the images used and
+        dropped, the warnings and the errors against the data set's reference.
         """
         from graphcal.io.results import pose_record
         from graphcal.pose import invert
@@ -96,6 +97,7 @@ class CalibrationRun:
             rec["parameters"] = row["values"]
             rec["sigmas"] = row["sigmas"]
             rec["parameter_units"] = ["m", "m", "m", "deg", "deg", "deg"]
+            rec["readable_sigmas"] = row["readable"].as_dict()
             poses[row["name"]] = rec
         ep = result.error_pose
         summary = {

@@ -41,6 +41,7 @@ from graphcal.diagnostics import Diagnostic
 from graphcal.errors import FileFormatError, InputError
 from graphcal.io.atomic import write_atomic
 from graphcal.pose import invert, matrix_to_halcon_pose, rotation_to_quaternion_wxyz
+from graphcal.readable_sigmas import readable_sigmas
 
 __all__ = [
     "FORMAT",
@@ -170,6 +171,8 @@ def result_document(
     cov = result.covariance
     pose_types = dict(zip(cov.names, cov.pose_types))
     poses = {name: pose_record(name, result.poses[name], pose_types.get(name, 0)) for name in (x_name, z_name)}
+    for name, readable in readable_sigmas(cov, result.poses).items():
+        poses[name]["readable_sigmas"] = readable.as_dict()
     derived = result.derived_name
     num_images = len(result.residuals)
     names = (

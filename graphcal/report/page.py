@@ -202,6 +202,7 @@ def _result_section(result, truth: Mapping | None) -> list[str]:
     )
     parts.append(_pose_rows_html(result))
     parts.append("</table>")
+    parts += _readable_sigmas_html(result)
     parts.append("<ul>" + "".join(f"<li><code>{n}</code>: {_MEANINGS[n]}</li>" for n in (x_name, z_name)) + "</ul>")
     derived = result.derived_name
     hd = invert(result.poses[x_name])
@@ -316,11 +317,48 @@ def _pose_rows_html(result) -> str:
             f"<td>{_mm(v[i])} &plusmn; {1000 * s[i]:.2g}</td>" if s[i] else f"<td>{_mm(v[i])} (held)</td>"
             for i in range(3)
         )
-        cells += "".join(
-            f"<td>{v[i]:.4f} &plusmn; {s[i]:.2g}</td>" if s[i] else f"<td>{v[i]:.4f} (held)</td>" for i in range(3, 6)
-        )
+        reliable = row["readable"].euler_reliable
+        cells += "".join(_angle_cell(v[i], s[i], reliable) for i in range(3, 6))
         out.append(f'<tr><td class="l"><code>{row["name"]}</code></td>{cells}<td>{row["type"]}</td></tr>')
     return "\n".join(out)
+
+
+def _angle_cell(value: float, sigma: float, reliable: bool) -> str:
+    """An angle of the pose table (degrees); its sigma greyed out and marked when it means nothing (gimbal lock)."""
+    if not sigma:
+        return f"<td>{value:.4f} (held)</td>"
+    if reliable:
+        return f"<td>{value:.4f} &plusmn; {sigma:.2g}</td>"
+    return f'<td>{value:.4f} <span class="muted">(&plusmn; {sigma:.2g}: near gimbal lock)</span></td>'
+
+
+def _readable_sigmas_html(result) -> list[str]:
+    """The sigmas in the terms people read: rotation about each pose's own axes, translation along its parent's."""
+    rows = []
+    for row in pose_table(result):
+        r = row["readable"]
+        parent, own = r.frames
+        note = "meaningful" if r.euler_reliable else f"<b>not meaningful</b>: {html.escape(r.euler_note)}"
+        rows.append(
+            f'<tr><td class="l"><code>{row["name"]}</code> <span class="muted">(about {html.escape(own)} axes, '
+            f"along {html.escape(parent)} axes)</span></td>"
+            + "".join(f"<td>{v:.2g}</td>" for v in r.rotation_deg)
+            + f"<td>{r.rotation_total_deg:.2g}</td>"
+            + "".join(f"<td>{v:.2g}</td>" for v in r.translation_mm)
+            + f'<td>{r.translation_total_mm:.2g}</td><td class="l">{note}</td></tr>'
+        )
+    return [
+        "<p>The same uncertainty without Euler angles (from the tangent covariance, &plusmn; one standard "
+        "deviation): the rotation about the pose's own x, y, z axes, in total (the RMS angle), and the translation "
+        "of its origin along the parent frame's axes (the axes of tx, ty, tz) and in total. Near gimbal lock (ry "
+        "close to &plusmn;90 deg) the angles' sigmas above blow up although the pose is as well determined as "
+        "elsewhere: read these.</p>",
+        '<table><tr><th class="l">pose</th><th>about x [deg]</th><th>about y [deg]</th><th>about z [deg]</th>'
+        "<th>rotation total [deg]</th><th>along x [mm]</th><th>along y [mm]</th><th>along z [mm]</th>"
+        '<th>translation total [mm]</th><th class="l">rx, ry, rz sigmas</th></tr>',
+        *rows,
+        "</table>",
+    ]
 
 
 def _matrix_html(name: str, h: np.ndarray) -> str:

@@ -16,6 +16,7 @@ from types import MappingProxyType
 
 from graphcal.diagnostics import OPTION_WORDS, Diagnostic
 from graphcal.pose import matrix_to_halcon_pose
+from graphcal.readable_sigmas import readable_sigmas
 
 __all__ = [
     "CLI_OPTION_WORDS",
@@ -41,12 +42,15 @@ def pose_table(result) -> list[dict]:
     """Rows of the summary table: one per calibrated pose, values and standard deviations.
 
     Each row: ``name``, ``values`` (tx, ty, tz in metres, then the three angles of the pose type in degrees),
-    ``sigmas`` (same units; 0 for held parameters), ``type`` (HALCON pose type code). The camera pose comes first.
+    ``sigmas`` (same units; 0 for held parameters), ``type`` (HALCON pose type code), ``readable``
+    (:class:`graphcal.readable_sigmas.ReadableSigmas`: rotation about the pose's own axes in degrees, translation
+    along the parent's axes in mm, whether the Euler-angle sigmas are reliable). The camera pose comes first.
     Standard deviations are those of the covariance's pose parameters (HALCON type 0 unless other types were
     asked for: ``R = Rx(rx) Ry(ry) Rz(rz)``, translation in the parent frame).
     """
     cov = result.covariance
     sd = cov.standard_deviations
+    readable = readable_sigmas(cov, result.poses)
     rows = []
     for name in result.unknown_names:
         block = cov.names.index(name)
@@ -58,6 +62,7 @@ def pose_table(result) -> list[dict]:
                 "values": [float(v) for v in values],
                 "sigmas": [float(v) for v in sd[6 * block : 6 * block + 6]],
                 "type": ptype,
+                "readable": readable[name],
             }
         )
     return rows

@@ -9,7 +9,7 @@ import numpy as np
 from graphcal.pose import invert, matrix_to_halcon_pose
 from graphcal.report.summary import pose_table
 
-__all__ = ["pose_lines", "quality_lines"]
+__all__ = ["pose_lines", "readable_line", "quality_lines"]
 
 
 def pose_lines(result) -> list[str]:
@@ -23,7 +23,8 @@ def pose_lines(result) -> list[str]:
     -------
     list of str
         A header, one line per pose (HALCON pose type 0: tx, ty, tz in mm, rx, ry, rz in degrees, each with one
-        standard deviation or ``(held)``), the inverted camera pose, and a line on the convention.
+        standard deviation or ``(held)``; a note at its end when the Euler-angle sigmas are unreliable) followed by
+        its :func:`readable_line`, the inverted camera pose, and a line on the convention.
     """
     head = f"{'pose':<12}" + "".join(
         f"{h:>22}" for h in ("tx [mm]", "ty [mm]", "tz [mm]", "rx [deg]", "ry [deg]", "rz [deg]")
@@ -38,7 +39,8 @@ def pose_lines(result) -> list[str]:
             digits = 3 if k < 3 else 4
             cell = f"{value:.{digits}f} +- {sigma:.2g}" if sigma > 0 else f"{value:.{digits}f} (held)"
             cells.append(f"{cell:>22}")
-        lines.append(f"{row['name']:<12}" + "".join(cells))
+        lines.append(f"{row['name']:<12}" + "".join(cells) + _euler_note(row["readable"]))
+        lines.append(readable_line(row["readable"]))
     x_name = result.unknown_names[0]
     derived = result.derived_name
     p = matrix_to_halcon_pose(invert(result.poses[x_name]), 0)
@@ -50,6 +52,36 @@ def pose_lines(result) -> list[str]:
     )
     lines.append("HALCON pose type 0: p_parent = R p + t, R = Rx(rx) Ry(ry) Rz(rz); +- one standard deviation")
     return lines
+
+
+def _euler_note(readable) -> str:
+    """What a pose row says at its end when its Euler-angle sigmas mean nothing ('' when they do)."""
+    if readable.euler_reliable:
+        return ""
+    return f"   (angle sigmas unreliable, {readable.euler_note}; read the rotation about the axes below)"
+
+
+def readable_line(readable) -> str:
+    """A pose's sigmas in the terms people read, as the line under its row of the pose table.
+
+    Parameters
+    ----------
+    readable : graphcal.readable_sigmas.ReadableSigmas
+        Of the pose ``parent_H_own`` (``cam_H_tool``: parent frame cam, own frame tool).
+
+    Returns
+    -------
+    str
+        One standard deviation of the rotation about the pose's own x, y, z axes and in total (degrees), and of
+        the translation along the parent frame's x, y, z axes and in total (mm).
+    """
+    parent, own = readable.frames
+    rot = ", ".join(f"{v:.2g}" for v in readable.rotation_deg)
+    trans = ", ".join(f"{v:.2g}" for v in readable.translation_mm)
+    return (
+        f"{'':<12}+- rotation about {own} x, y, z: {rot} deg (total {readable.rotation_total_deg:.2g} deg); "
+        f"translation along {parent} x, y, z: {trans} mm (total {readable.translation_total_mm:.2g} mm)"
+    )
 
 
 def quality_lines(result) -> list[str]:
