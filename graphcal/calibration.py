@@ -22,6 +22,7 @@ from dataclasses import dataclass, replace
 import gtsam
 import numpy as np
 
+from graphcal.budget import NOISE_FREE
 from graphcal.diagnostics import Diagnostic
 from graphcal.engine import (
     INTRINSICS_KEY,
@@ -41,11 +42,30 @@ from graphcal.engine import (
     refinable_parameters,
     solve,
 )
-from graphcal.errors import GraphcalWarning, InputError
+from graphcal.errors import GraphcalError, GraphcalWarning, InputError
 from graphcal.initialize import closed_form_start, complete_start, plate_poses
+from graphcal.model_choice import (
+    Assessment,
+    ModelRequest,
+    assess,
+    budget_variable_covariance,
+    intrinsics_tests,
+    make_budget,
+    marks_fit,
+    per_image_diagnostic,
+    request_model,
+    screened_diagnostic,
+)
 from graphcal.pose import PoseType, as_transform
+from graphcal.prediction import base_point_error, expected_mark_error
 from graphcal.problem import HandEyeProblem
-from graphcal.quality import Covariance, joint_covariance, pose_chain_errors
+from graphcal.quality import (
+    Covariance,
+    covariance_of_variables,
+    joint_covariance,
+    pixel_noise_covariance,
+    pose_chain_errors,
+)
 from graphcal.result import IterationStats, RefinedIntrinsics, Result, RobotNoise
 from graphcal.robust import flag_images, flag_points, outlier_diagnostics, robust_scale, robust_weights
 
@@ -98,6 +118,7 @@ def calibrate(
     extensions: Sequence = (),
     refine_intrinsics: Sequence[str] | bool = False,
     intrinsics_sigmas: Mapping[str, float] | None = None,
+    model: str = "auto",
 ) -> Result:
     """Calibrate a hand-eye problem.
 
@@ -120,8 +141,9 @@ def calibrate(
     relative_tolerance : float
         Stop when an iteration lowers the pixel cost by at most this fraction.
     pixel_sigma : float, optional
-        Mark noise you declare, pixels: the covariance is scaled by it. Without it the covariance uses the
-        a-posteriori variance factor (the noise the residuals show); ``result.covariance.scale`` says which.
+        Mark noise you declare, pixels: the covariance's pixel part is scaled by it. Without it the pixel noise is
+        estimated: the images' own pose fits' floor (the error budget), or the a-posteriori variance factor of the
+        chain when the budget is pixel noise alone; ``result.covariance.scale`` says which.
     robust : {None, 'huber', 'cauchy'}
         Per-point robust loss (iteratively reweighted least squares, :mod:`graphcal.robust`).
     robust_threshold : float, optional
@@ -147,7 +169,14 @@ def calibrate(
         Camera parameters to refine with the poses (True: all of :func:`graphcal.refinable_parameters`:
         focal length, distortion, principal point); the refined camera is ``result.camera``.
     intrinsics_sigmas : dict, optional
-        Prior standard deviations from a previous camera calibration, per refined parameter (its units).
+        Standard deviations of the camera's parameters from a previous camera calibration (their units): those
+        parameters are refined with these as their prior (all of ``refine_intrinsics`` when it is given).
+    model : str
+        The error model (:data:`graphcal.model_choice.MODELS`): ``'auto'`` lets the data choose between exact
+        robot poses with pixel noise, a per-image error and refined intrinsics by statistical tests
+        (docs/quality.md, "The error budget"); or force ``'pixel-noise'``, ``'per-image'``, ``'intrinsics'``,
+        ``'intrinsics+per-image'``, ``'robot-noise'``. ``result.model`` names the model used, ``result.error_budget``
+        what explains the residuals, ``result.covariance`` includes every component of it.
 
     Returns
     -------
@@ -169,12 +198,14 @@ def calibrate(
     if robot_noise is not None:
         if len(robot_noise) != 2 or not all(math.isfinite(v) and v > 0 for v in robot_noise):
             raise InputError("robot_noise", f"must be (rotation rad, translation m), both > 0, got {robot_noise!r}")
+    request = request_model(model, problem.camera, refine_intrinsics, intrinsics_sigmas, robot_noise is not None)
+    if request.model == "robot-noise" and robot_noise is None:
+        estimate_robot_noise, robot_noise = True, _INITIAL_ROBOT_NOISE
     intrinsics = None
-    if refine_intrinsics:
-        names = refinable_parameters(problem.camera) if refine_intrinsics is True else tuple(refine_intrinsics)
-        intrinsics = IntrinsicsModel(problem.camera, names, intrinsics_sigmas)
+    if request.refine is not None:
         if robot_noise is not None or not problem.mark_images:
             raise InputError("refine_intrinsics", "needs marks, and cannot be combined with noisy robot poses")
+        intrinsics = IntrinsicsModel(problem.camera, request.refine, intrinsics_sigmas)
     options = _Options(
         optimizer,
         max_iterations,
@@ -191,22 +222,23 @@ def calibrate(
     EngineChoice(optimizer)  # validates the optimiser's name before any work
     starts = start_values(problem, start)
     unknowns, held_names = _unknowns(problem, starts, hold, hold_pose_types)
-    result, solution = _calibrate_images(problem, list(range(problem.num_images)), unknowns, held_names, options)
+    result, solution = _calibrate_model(problem, list(range(problem.num_images)), unknowns, held_names, options,
+                                        request)  # fmt: skip
     if drop_outlier_images and result.outlier_images:
-        result = _drop_outlier_images(problem, result, solution, held_names, options)
+        result = _drop_outlier_images(problem, result, solution, held_names, options, request)
     for message in result.warnings:
         _warnings.warn(message, GraphcalWarning, stacklevel=2)
     return result
 
 
-def _drop_outlier_images(problem, result: Result, solution: Solution, held_names, options) -> Result:
+def _drop_outlier_images(problem, result: Result, solution: Solution, held_names, options, request) -> Result:
     """Calibrate again without the images that do not fit, from where the first calibration ended."""
     dropped = tuple(flag.image for flag in result.outlier_images)
     keep = [i for i in range(problem.num_images) if i not in dropped]
     if len(keep) < 3:
         raise InputError("observations", f"dropping outlier images {list(dropped)} would leave {len(keep)} images")
-    restart = [_continue(u, v) for u, v in zip(solution.unknowns, (solution.x_value, solution.z_value))]
-    kept, _ = _calibrate_images(problem, keep, restart, held_names, options)
+    restart = _restart(solution)
+    kept, _ = _calibrate_model(problem, keep, restart, held_names, options, request)
     listed = ", ".join(
         f"{{image[{k}]}} (RMS {f.rms_px:.3g} px, {100 * f.outlier_fraction:.0f} % outlier marks)"
         for k, f in enumerate(result.outlier_images)
@@ -322,9 +354,177 @@ class _Measurements:
         return MarksTerm(sub.camera, middles, self.points, self.pixels, self.sigma, weights)
 
 
-def _calibrate_images(problem, images, unknowns, held_names, opt: _Options) -> tuple[Result, Solution]:
+def _subproblem(problem: HandEyeProblem, images) -> HandEyeProblem:
+    return problem if len(images) == problem.num_images else problem.subset(images)
+
+
+def _calibrate_model(problem, images, unknowns, held_names, opt: _Options, request: ModelRequest):
+    """Calibrate on a subset of the images under the requested error model: (Result, Solution)."""
+    pixel_sigma, floor_weighted = opt.pixel_sigma, False
+    exact = None
+    if pixel_sigma is None and (request.robot_noise or _has_own_scales(problem, opt)):
+        # The objective also has measurements with their own scales (robot noise, priors, pose observations,
+        # extensions): the marks must be weighted by their actual noise, the images' floor, not by 1 px.
+        plain = replace(opt, robot_noise=None, estimate_robot_noise=False, intrinsics=None)
+        exact = _calibrate_images(problem, images, unknowns, held_names, plain)
+        if exact[1].marks is not None:
+            sub = _subproblem(problem, images)
+            fit = marks_fit(exact[1].marks, exact[1].solution, sub.chain.subset(sub.mark_images))
+            unknowns = _restart(exact[1].solution)
+            if fit.systems.floor_variance > NOISE_FREE:  # (noise-free marks keep their nominal 1 px)
+                pixel_sigma, floor_weighted = math.sqrt(fit.systems.floor_variance) * fit.nominal, True
+                opt = replace(opt, pixel_sigma=pixel_sigma)
+    if request.robot_noise:
+        return _robot_noise_model(problem, images, unknowns, held_names, opt, exact, floor_weighted)
+    result, solved = _calibrate_images(problem, images, unknowns, held_names, opt)
+    if solved.marks is None:
+        return replace(result, model="pose-noise"), solved.solution
+    sub = _subproblem(problem, images)
+    chain = sub.chain.subset(sub.mark_images)
+    fit = marks_fit(solved.marks, solved.solution, chain)
+    declared = opt.pixel_sigma is not None
+    assessment = assess(fit.systems, declared, request.per_image)
+    tests = [assessment.test]
+    fixed_cost = None
+    notes: list[Diagnostic] = []
+    if request.may_refine and fit.systems.full_rank and fit.systems.floor_variance > NOISE_FREE:
+        # Are the camera's parameters part of the error? If the marks pull them, refine all of them.
+        camera_tests = intrinsics_tests(solved.marks, solved.solution, fit, assessment)
+        tests += camera_tests
+        if any(t.present for t in camera_tests):
+            model = IntrinsicsModel(sub.camera, refinable_parameters(sub.camera))
+            refined_opt = replace(opt, intrinsics=model)
+            try:
+                refined = _calibrate_images(problem, images, _restart(solved.solution), held_names, refined_opt)
+            except GraphcalError as exc:  # the images cannot determine the camera: it stays as given
+                notes.append(_not_refined(min(t.p_value for t in camera_tests), exc))
+            else:
+                fixed_cost = float(fit.systems.chain_sq.sum())
+                result, solved = refined
+                fit = marks_fit(solved.marks, solved.solution, chain)
+                assessment = assess(fit.systems, declared, "test")
+                tests.append(replace(assessment.test, method=assessment.test.method + ", with the refined camera"))
+    name = request.model
+    if name == "auto":
+        parts = (["intrinsics"] if fit.extra else []) + (["per-image"] if assessment.has_per_image else [])
+        name = "+".join(parts) or "pixel-noise"
+    with_per_image = assessment.has_per_image or request.per_image == "yes"
+    result = _with_budget(sub, images, result, solved, fit, assessment, tuple(tests), fixed_cost, name,
+                          with_per_image)  # fmt: skip
+    if notes:
+        result = replace(result, diagnostics=result.diagnostics + tuple(notes))
+    return (_floor_labels(result) if floor_weighted else result), solved.solution
+
+
+def _not_refined(p_value: float, exc: GraphcalError) -> Diagnostic:
+    return Diagnostic(
+        "intrinsics-not-refined",
+        "warning",
+        "The marks pull the camera's parameters away from the given ones (test p = {p:.2g}), but refining "
+        "them with the poses failed ({reason}): the camera stays as given, and its error is not in the covariance.",
+        parameters={"p": p_value, "reason": str(exc)},
+    )
+
+
+def _has_own_scales(problem: HandEyeProblem, opt: _Options) -> bool:
+    """Whether the objective has measurements besides the marks whose sigmas are absolute: the camera's priors
+    and pose observations. (Extensions keep their sigmas relative to the marks' 1 px, as documented.)"""
+    priors = opt.intrinsics is not None and bool(opt.intrinsics.sigmas)
+    return bool(problem.mark_images) and (priors or bool(problem.pose_images))
+
+
+def _floor_labels(result: Result) -> Result:
+    """A result whose marks were weighted by the floor: its covariances' pixel sigma was estimated, not declared."""
+    covs = {}
+    for name in ("covariance", "pixel_covariance"):
+        cov = getattr(result, name)
+        if cov is not None and cov.scale == "declared":
+            covs[name] = replace(cov, scale="floor")
+    return replace(result, **covs)
+
+
+def _restart(solution: Solution) -> list:
+    return [_continue(u, v) for u, v in zip(solution.unknowns, _values(solution))]
+
+
+def _values(solution: Solution) -> tuple:
+    return solution.x_value, solution.z_value
+
+
+def _with_budget(sub, images, result: Result, solved, fit, assessment: Assessment, tests, fixed_cost, name,
+                 with_per_image: bool) -> Result:  # fmt: skip
+    """The result with its error budget, the covariance under it, and what it predicts for a new image."""
+    solution = solved.solution
+    covariance = result.covariance
+    components = ("pixels",) + (("per_image",) if with_per_image else ()) + (("intrinsics",) if fit.extra else ())
+    if with_per_image:
+        cov_vars = budget_variable_covariance(fit, assessment)
+        covariance = covariance_of_variables(
+            solution.unknowns, _values(solution), cov_vars, "error-budget", result.covariance.variance_factor,
+            math.sqrt(assessment.pixel_var) * fit.nominal, extra=fit.extra, components=components,
+        )  # fmt: skip
+    elif fit.extra:
+        covariance = replace(covariance, components=components)
+    intrinsics_sigmas = {}
+    refined = result.refined_intrinsics
+    if refined is not None:
+        sd = covariance.standard_deviations[12:]
+        intrinsics_sigmas = dict(zip(refined.names, (float(v) for v in sd)))
+        refined = replace(refined, standard_deviations=intrinsics_sigmas)
+    mark_images = [images[i] for i in sub.mark_images]
+    budget = make_budget(fit, assessment, tests, intrinsics_sigmas, fixed_cost, mark_images)
+    out = replace(result, covariance=covariance, pixel_covariance=result.covariance, refined_intrinsics=refined,
+                  model=name, error_budget=budget)  # fmt: skip
+    budget = replace(budget, **_predictions(sub, out))
+    diagnostics = out.diagnostics + tuple(screened_diagnostic(budget) + per_image_diagnostic(budget))
+    return replace(out, error_budget=budget, diagnostics=diagnostics)
+
+
+def _predictions(sub: HandEyeProblem, result: Result) -> dict:
+    """What the result predicts for a new image like the problem's: mark RMS (px), base-point error (m)."""
+    sq, count, distances = 0.0, 0, []
+    for i in sub.mark_images:
+        points = sub.observations[i].points_cal
+        rms = expected_mark_error(result, points, sub.base_H_tool[i])
+        sq += rms**2 * len(points)
+        count += len(points)
+        chain = result.camera_pose @ sub.chain_middles[i] @ result.plate_pose
+        distances.append(float(np.linalg.norm(chain[:3, :3] @ points.mean(axis=0) + chain[:3, 3])))
+    distance = float(np.median(distances))
+    return {
+        "new_image_rms": math.sqrt(sq / count),
+        "base_point_error": base_point_error(result, distance),
+        "plate_distance": distance,
+    }
+
+
+def _robot_noise_model(problem, images, unknowns, held_names, opt: _Options, exact, floor_weighted: bool):
+    """The errors-in-variables model: robot poses as variables, each noise component with its own scale (a single
+    variance factor would scale the robot's part too): the marks weighted by the floor unless declared."""
+    if exact is None:  # a declared pixel sigma: the exact-robot fit only gives the floor and the pixel covariance
+        plain = replace(opt, robot_noise=None, estimate_robot_noise=False)
+        exact = _calibrate_images(problem, images, unknowns, held_names, plain)
+        unknowns = _restart(exact[1].solution)
+    if exact[1].marks is None:
+        return replace(exact[0], model="pose-noise"), exact[1].solution
+    sub = _subproblem(problem, images)
+    fit = marks_fit(exact[1].marks, exact[1].solution, sub.chain.subset(sub.mark_images))
+    result, eiv = _calibrate_images(problem, images, unknowns, held_names, opt)
+    noise = result.robot_noise
+    test = assess(fit.systems, True, "no").test
+    pixel_var = fit.systems.floor_variance if opt.pixel_sigma is None else (opt.pixel_sigma / fit.nominal) ** 2
+    assessment = Assessment(test, pixel_var, noise.rotation_sigma**2, noise.translation_sigma**2)
+    budget = make_budget(fit, assessment, (test,), {}, None, [images[i] for i in sub.mark_images])
+    covariance = replace(result.covariance, components=("pixels", "robot"))
+    out = replace(result, covariance=covariance, pixel_covariance=exact[0].covariance, model="robot-noise",
+                  error_budget=budget)  # fmt: skip
+    out = replace(out, error_budget=replace(budget, **_predictions(sub, out)))
+    return (_floor_labels(out) if floor_weighted else out), eiv.solution
+
+
+def _calibrate_images(problem, images, unknowns, held_names, opt: _Options) -> tuple[Result, _SolveOutcome]:
     """Calibrate on a subset of the images (indices into ``problem``), robustly if asked."""
-    sub = problem if len(images) == problem.num_images else problem.subset(images)
+    sub = _subproblem(problem, images)
     measurements = _Measurements(sub, images, opt)
     has_marks = bool(measurements.points)
     estimate_pose_sigmas = bool(measurements.pose_images) and opt.pose_sigmas is None
@@ -398,7 +598,7 @@ def _calibrate_images(problem, images, unknowns, held_names, opt: _Options) -> t
     )
     if extra:
         result = replace(result, diagnostics=result.diagnostics + tuple(extra))
-    return result, solved.solution
+    return result, solved
 
 
 def _implausible_robot_noise(robot_noise) -> list[Diagnostic]:
@@ -526,7 +726,7 @@ def _result(
         res = solved.poses.residuals(solution.values)
         pose_residuals = {images[i]: r for i, r in zip(sub.pose_images, res)}
     nominal = 1.0 if opt.pixel_sigma is None else float(opt.pixel_sigma)
-    covariance = joint_covariance(solution, opt.pixel_sigma, robust_sigma, nominal if marks is not None else 1.0)
+    covariance = _pixel_covariance(solution, marks, opt, robust_sigma, nominal if marks is not None else 1.0)
     error_pose = None
     if sub.camera is None or not sub.camera.is_telecentric:
         chain = solution.x_matrix @ sub.chain_middles @ solution.z_matrix
@@ -600,16 +800,25 @@ def _held_names(user_held: dict, solution: Solution) -> dict:
     return out
 
 
+def _pixel_covariance(solution: Solution, marks, opt: _Options, robust_sigma, nominal: float) -> Covariance:
+    """The pixel-noise covariance of the poses, and of the refined camera parameters after them."""
+    if opt.intrinsics is None or marks is None:
+        return joint_covariance(solution, opt.pixel_sigma, robust_sigma, nominal)
+    model = marks.model
+    keys = solution.unknowns.keys() + [INTRINSICS_KEY]
+    joint = gtsam.Marginals(solution.graph, solution.values).jointMarginalCovariance(keys).fullMatrix()
+    extra = tuple(zip(model.names, (float(s) for s in model.scales)))
+    return pixel_noise_covariance(solution, joint, opt.pixel_sigma, robust_sigma, nominal, extra)
+
+
 def _refined_intrinsics(marks, solution: Solution, covariance: Covariance) -> RefinedIntrinsics | None:
     """The refined camera parameters (``marks`` is an IntrinsicsMarksTerm), their standard deviations."""
     model = marks.model
-    cov = gtsam.Marginals(solution.graph, solution.values).marginalCovariance(INTRINSICS_KEY)
-    if covariance.scale == "a-posteriori":
-        cov = cov * covariance.variance_factor
+    sd = covariance.standard_deviations[12:]
     return RefinedIntrinsics(
         names=model.names,
         start=dict(zip(model.names, model.start)),
         refined=marks.refined(solution.values),
-        standard_deviations=dict(zip(model.names, np.sqrt(np.diag(cov)) * model.scales)),
+        standard_deviations=dict(zip(model.names, (float(v) for v in sd))),
         prior_sigmas=dict(model.sigmas),
     )

@@ -1,9 +1,11 @@
-"""How good a calibration is: covariance, HALCON-style quality outputs, residual statistics.
+"""How good a calibration is: covariance records, HALCON-style quality outputs, residual statistics.
 
-The covariance is the inverse of the information matrix ``J^T J`` of the whitened reprojection residuals at the
-solution (what gtsam's Marginals computes; gtsam-notes 3c matched it to Monte Carlo within 10 %), scaled either by
-the pixel sigma the caller declared (then the residuals are already in sigmas: factor 1) or by the a-posteriori
-variance factor ``s0^2 = sum(r^2) / (m - n)`` (m scalar residuals, n free parameters) when none was declared.
+The pixel-noise covariance is the inverse of the information matrix ``J^T J`` of the whitened reprojection
+residuals at the solution (what gtsam's Marginals computes; gtsam-notes 3c matched it to Monte Carlo within 10 %),
+scaled either by the pixel sigma the caller declared (then the residuals are already in sigmas: factor 1) or by the
+a-posteriori variance factor ``s0^2 = sum(r^2) / (m - n)`` (m scalar residuals, n free parameters) when none was
+declared. The covariance under an error budget (pixel noise and a per-image error, each with its own scale) is
+computed in :mod:`graphcal.budget`; both end up in a :class:`Covariance` record.
 """
 
 from __future__ import annotations
@@ -17,35 +19,52 @@ from graphcal.engine.unknowns import PARAMETER_NAMES
 from graphcal.errors import InputError
 from graphcal.pose import rotation_angle
 
-__all__ = ["Covariance", "joint_covariance", "pose_chain_errors", "PoseChainErrors", "image_summary"]
+__all__ = [
+    "Covariance",
+    "joint_covariance",
+    "pixel_noise_covariance",
+    "covariance_of_variables",
+    "output_maps",
+    "pose_chain_errors",
+    "PoseChainErrors",
+    "image_summary",
+]
 
 
 @dataclass(frozen=True)
 class Covariance:
-    """Joint covariance of the two unknown poses, plate pose first (HALCON's order: base..., then cam...).
+    """Joint covariance of the two unknown poses, plate pose first (HALCON's order: base..., then cam...), and of
+    the camera parameters refined with them (after the 12 pose parameters, which keep their order).
 
     Attributes
     ----------
     names : (str, str)
         (plate pose, camera pose): ``('base_H_cal', 'cam_H_tool')`` or ``('tool_H_cal', 'cam_H_base')``.
-    tangent : (12, 12) float
+    tangent : (12 + k, 12 + k) float
         In gtsam's right-perturbation tangent of each pose, ``[rot (3), trans (3)]`` per pose, plate first;
-        radians and the length unit (translation in the pose's own, body, frame).
-    parameters : (12, 12) float
+        radians and the length unit (translation in the pose's own, body, frame); then the k refined camera
+        parameters in their units.
+    parameters : (12 + k, 12 + k) float
         In the parameters of each pose's representation (HALCON pose type ``pose_types``): ``tx, ty, tz`` (length
-        unit), ``rx, ry, rz`` (degrees; unitless for Rodriguez types), plate first. Held parameters have zero rows.
-    parameter_names : tuple of 12 str
-        ``'base_H_cal.tx'`` ...; with HALCON keywords in :attr:`halcon_names`.
+        unit), ``rx, ry, rz`` (degrees; unitless for Rodriguez types), plate first; then the k camera parameters.
+        Held parameters have zero rows.
+    parameter_names : tuple of 12 + k str
+        ``'base_H_cal.tx'`` ..., ``'intrinsics.fx'`` ...; the poses' HALCON keywords in :attr:`halcon_names`.
     pose_types : (int, int)
         HALCON type codes of the plate and camera pose parameters.
-    scale : {'declared', 'a-posteriori'}
+    scale : {'declared', 'a-posteriori', 'error-budget'}
         'declared': residuals scaled by the pixel sigma the caller declared; 'a-posteriori': by the estimated
-        variance factor.
+        variance factor; 'error-budget': each component of the error budget with its own estimated scale
+        (:mod:`graphcal.budget`).
     variance_factor : float
         s0^2 = sum of squared residuals (in declared sigmas) / degrees of freedom; 1 is a model that fits its
         declared noise.
     pixel_sigma : float
-        The pixel noise the covariance assumes: the declared one, or sqrt(variance_factor) x the nominal one.
+        The pixel noise the covariance assumes: the declared one, or sqrt(variance_factor) x the nominal one, or
+        the budget's.
+    components : tuple of str
+        The errors it includes: ``'pixels'``, and ``'per_image'`` (a per-image pose error), ``'intrinsics'``
+        (the refined camera parameters' uncertainty), ``'robot'`` (robot poses as noisy variables).
     """
 
     names: tuple
@@ -56,6 +75,12 @@ class Covariance:
     scale: str
     variance_factor: float
     pixel_sigma: float
+    components: tuple = ("pixels",)
+
+    @property
+    def size(self) -> int:
+        """12 + the number of refined camera parameters."""
+        return len(self.parameter_names)
 
     @property
     def halcon_names(self) -> tuple:
@@ -65,17 +90,17 @@ class Covariance:
 
     @property
     def standard_deviations(self) -> np.ndarray:
-        """(12,) standard deviations of :attr:`parameters` (length unit and degrees)."""
+        """(12 + k,) standard deviations of :attr:`parameters` (length unit and degrees; camera parameters' units)."""
         return np.sqrt(np.clip(np.diag(self.parameters), 0.0, None))
 
     @property
     def tangent_standard_deviations(self) -> np.ndarray:
-        """(12,) standard deviations of :attr:`tangent` (radians and the length unit)."""
+        """(12 + k,) standard deviations of :attr:`tangent` (radians and the length unit; camera parameters' units)."""
         return np.sqrt(np.clip(np.diag(self.tangent), 0.0, None))
 
     @property
     def correlations(self) -> np.ndarray:
-        """(12, 12) correlation matrix of :attr:`parameters`; 0 in rows and columns of held parameters."""
+        """(12 + k, 12 + k) correlation matrix of :attr:`parameters`; 0 in rows and columns of held parameters."""
         sd = self.standard_deviations
         with np.errstate(divide="ignore", invalid="ignore"):
             corr = self.parameters / np.outer(sd, sd)
@@ -86,23 +111,23 @@ class Covariance:
     def strongest_correlations(self, count: int = 5) -> list[tuple[str, str, float]]:
         """The ``count`` largest off-diagonal correlations as (name, name, value), strongest first."""
         corr = self.correlations
-        pairs = [(abs(corr[i, j]), i, j) for i in range(12) for j in range(i + 1, 12)]
+        pairs = [(abs(corr[i, j]), i, j) for i in range(self.size) for j in range(i + 1, self.size)]
         pairs.sort(reverse=True)
         return [(self.parameter_names[i], self.parameter_names[j], float(corr[i, j])) for _, i, j in pairs[:count]]
 
     def halcon_standard_deviation(self) -> list[float]:
         """HALCON's 'standard_deviation': 12 values, baseTx ... camRg (length unit and degrees)."""
-        return [float(v) for v in self.standard_deviations]
+        return [float(v) for v in self.standard_deviations[:12]]
 
     def halcon_covariance(self) -> list[float]:
         """HALCON's 'covariance': 144 values, row-major, baseTx ... camRg."""
-        return [float(v) for v in self.parameters.ravel()]
+        return [float(v) for v in self.parameters[:12, :12].ravel()]
 
 
 def joint_covariance(
     solution, pixel_sigma: float | None, robust_sigma: float | None = None, nominal_sigma: float = 1.0
 ) -> Covariance:
-    """The :class:`Covariance` of a :class:`graphcal.engine.Solution`.
+    """The pixel-noise :class:`Covariance` of a :class:`graphcal.engine.Solution` (the inverse information).
 
     Parameters
     ----------
@@ -117,52 +142,106 @@ def joint_covariance(
     nominal_sigma : float
         The pixel sigma the marks' residuals were divided by in the solve (the declared one, or 1 px).
     """
-    x, z = solution.unknowns
-    dims = [u.dim if u.kind != "constant" else 0 for u in (x, z)]
-    n = sum(dims)
-    info = solution.information
-    if n:
-        cov_vars = np.linalg.inv(info)
-    else:
-        cov_vars = np.zeros((0, 0))
+    n = solution.information.shape[0]
+    return pixel_noise_covariance(solution, np.linalg.inv(solution.information) if n else np.zeros((0, 0)),
+                                  pixel_sigma, robust_sigma, nominal_sigma)  # fmt: skip
+
+
+def pixel_noise_covariance(
+    solution,
+    cov_vars: np.ndarray,
+    pixel_sigma: float | None,
+    robust_sigma: float | None = None,
+    nominal_sigma: float = 1.0,
+    extra: tuple = (),
+) -> Covariance:
+    """:func:`joint_covariance` from the inverse information ``cov_vars`` over the free variables (and ``extra``).
+
+    ``extra`` names the variables after X and Z and their scales: ``((name, scale), ...)``, the parameter being
+    ``scale`` times the variable (refined intrinsics).
+    """
+    n = cov_vars.shape[0]
     dof = solution.num_residuals - n
     if dof <= 0:
         raise InputError("observations", f"{solution.num_residuals} residuals cannot determine {n} parameters")
     variance_factor = solution.cost / dof
-    nominal = nominal_sigma
     if pixel_sigma is None and robust_sigma is not None:
-        factor = (robust_sigma / nominal) ** 2
+        factor = (robust_sigma / nominal_sigma) ** 2
         scale, sigma = "a-posteriori", float(robust_sigma)
     elif pixel_sigma is None:
-        scale, factor, sigma = "a-posteriori", variance_factor, math.sqrt(variance_factor) * nominal
+        scale, factor, sigma = "a-posteriori", variance_factor, math.sqrt(variance_factor) * nominal_sigma
     else:
         scale, factor, sigma = "declared", 1.0, float(pixel_sigma)
-    cov_vars = factor * cov_vars
-    # Map the variables (X block, then Z block) to the 12 outputs (plate block, then camera block).
-    tangent_map = np.zeros((12, n))
-    param_map = np.zeros((12, n))
+    return covariance_of_variables(
+        solution.unknowns, (solution.x_value, solution.z_value), factor * cov_vars, scale, variance_factor, sigma,
+        extra=extra,
+    )  # fmt: skip
+
+
+def output_maps(unknowns, values, extra_scales: tuple = ()) -> tuple[np.ndarray, np.ndarray]:
+    """The linear maps from the free variables (X block, Z block, then extras) to a :class:`Covariance`'s outputs
+    (plate block, camera block, then extras): (tangent map, parameter map), each (12 + k, n + k).
+
+    ``extra_scales``: per extra variable, the parameter per unit of the variable.
+    """
+    x, z = unknowns
+    dims = [u.dim if u.kind != "constant" else 0 for u in (x, z)]
+    n, k = sum(dims), len(extra_scales)
+    tangent_map = np.zeros((12 + k, n + k))
+    param_map = np.zeros((12 + k, n + k))
     offsets = {"x": 0, "z": dims[0]}
-    for unknown, value, rows, key in (
-        (z, solution.z_value, slice(0, 6), "z"),
-        (x, solution.x_value, slice(6, 12), "x"),
-    ):
+    for unknown, value, rows, key in ((z, values[1], slice(0, 6), "z"), (x, values[0], slice(6, 12), "x")):
         if unknown.kind == "constant":
             continue
         cols = slice(offsets[key], offsets[key] + unknown.dim)
         tangent_map[rows, cols] = unknown.tangent_jacobian(value)
         param_map[rows, cols] = unknown.params_jacobian(value)
-    tangent = tangent_map @ cov_vars @ tangent_map.T
-    parameters = param_map @ cov_vars @ param_map.T
+    for j, s in enumerate(extra_scales):
+        tangent_map[12 + j, n + j] = param_map[12 + j, n + j] = s
+    return tangent_map, param_map
+
+
+def covariance_of_variables(
+    unknowns,
+    values,
+    cov_vars: np.ndarray,
+    scale: str,
+    variance_factor: float,
+    pixel_sigma: float,
+    extra: tuple = (),
+    components: tuple = ("pixels",),
+) -> Covariance:
+    """The :class:`Covariance` record of a covariance over the free variables (X block, Z block, then ``extra``).
+
+    Parameters
+    ----------
+    unknowns : (Unknown, Unknown)
+        X and Z as solved.
+    values : (value, value)
+        Their values at the solution.
+    cov_vars : (n + k, n + k) float
+        Covariance of the free variables (X's, then Z's, then the ``k`` extra ones).
+    extra : sequence of (str, float)
+        The extra variables' names and scales (parameter = scale x variable).
+    scale, variance_factor, pixel_sigma, components
+        As the record's attributes.
+    """
+    x, z = unknowns
+    tangent_map, param_map = output_maps(unknowns, values, tuple(s for _, s in extra))
+    if cov_vars.shape != (tangent_map.shape[1],) * 2:
+        raise ValueError(f"cov_vars must be {(tangent_map.shape[1],) * 2}, got {cov_vars.shape}")
     names = (z.name, x.name)
     return Covariance(
         names=names,
-        tangent=tangent,
-        parameters=parameters,
-        parameter_names=tuple(f"{name}.{p}" for name in names for p in PARAMETER_NAMES),
+        tangent=tangent_map @ cov_vars @ tangent_map.T,
+        parameters=param_map @ cov_vars @ param_map.T,
+        parameter_names=tuple(f"{name}.{p}" for name in names for p in PARAMETER_NAMES)
+        + tuple(f"intrinsics.{e}" for e, _ in extra),
         pose_types=(z.pose_type.code, x.pose_type.code),
         scale=scale,
         variance_factor=float(variance_factor),
-        pixel_sigma=float(sigma),
+        pixel_sigma=float(pixel_sigma),
+        components=tuple(components),
     )
 
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from graphcal._readonly import ReadOnlyDict
+from graphcal.budget import ErrorBudget
 from graphcal.diagnostics import Diagnostic
 from graphcal.engine import MotionAnalysis
 from graphcal.errors import InputError
@@ -167,7 +168,9 @@ class Result:
     sight_distances : tuple of (N_i,) float
         Per image used and point, distance from the line of sight, metres.
     covariance : Covariance
-        Joint covariance of both poses (tangent space and pose parameters; see :mod:`graphcal.quality`).
+        Joint covariance of both poses (tangent space and pose parameters; see :mod:`graphcal.quality`), and of the
+        refined camera parameters after them, under the error model :attr:`model`: every component of the error
+        budget with its own estimated scale (docs/quality.md, "The error budget").
     error_pose : PoseChainErrors or None
         The pose chain against per-image PnP plate poses (HALCON's 'error_pose'); None for telecentric cameras.
     diagnostics : tuple of Diagnostic
@@ -206,6 +209,16 @@ class Result:
         The cost decrease a full Gauss-Newton step would still predict (about 0 at a minimum).
     motion : MotionAnalysis or None
         What the robot motion allows (general, single-axis, translations only).
+    model : str
+        The error model of the estimate and its covariance (:data:`graphcal.model_choice.MODELS`): chosen by the
+        data (``model='auto'``) or forced.
+    error_budget : ErrorBudget or None
+        What explains the residuals: pixel noise, a per-image error, wrong intrinsics, each in its units and with
+        its share, and the tests that decided (:mod:`graphcal.budget`); None without marks.
+    pixel_covariance : Covariance or None
+        The covariance from pixel noise alone (the residuals' variance factor, or the declared sigma): what
+        graphcal reported before the budget, and what the HALCON quality outputs mean (:meth:`halcon_quality`).
+        None: the same as :attr:`covariance`.
     """
 
     setup: str
@@ -241,6 +254,9 @@ class Result:
     information: np.ndarray
     newton_decrement: float
     motion: MotionAnalysis | None
+    model: str = "pixel-noise"
+    error_budget: ErrorBudget | None = None
+    pixel_covariance: Covariance | None = None
 
     def __post_init__(self) -> None:
         for name in ("poses", "start", "pose_parameters"):
@@ -336,12 +352,15 @@ class Result:
         """HALCON's Quality output: 'error_pose' (4 values), 'standard_deviation' (12), 'covariance' (144).
 
         Parameters are ordered baseTx ... baseRg, camTx ... camRg (length unit, degrees); 'error_pose' is
-        [RMS translation, RMS rotation (deg), max translation, max rotation (deg)].
+        [RMS translation, RMS rotation (deg), max translation, max rotation (deg)]. As in HALCON, the standard
+        deviations and the covariance are those of pixel noise (:attr:`pixel_covariance`); :attr:`covariance`
+        includes the whole error budget.
         """
+        pixel = self.pixel_covariance if self.pixel_covariance is not None else self.covariance
         if quality_type == "standard_deviation":
-            return self.covariance.halcon_standard_deviation()
+            return pixel.halcon_standard_deviation()
         if quality_type == "covariance":
-            return self.covariance.halcon_covariance()
+            return pixel.halcon_covariance()
         if quality_type == "error_pose":
             if self.error_pose is None:
                 raise InputError(

@@ -1,49 +1,139 @@
-"""Judge a calibration on its own data: leave-one-image-out prediction.
+"""Judge a calibration on its own data: leave-one-image-out prediction, and whether its error bars hold.
 
-For each image ``k`` with marks: calibrate without it, predict its marks from its robot pose through the
-calibrated chain ``X A_k Z``, and compare with the measured marks. The pixel RMS over all predicted marks needs no
-reference result, and it punishes both over-fitting and model error (robot inaccuracy, wrong intrinsics). The same
-protocol with OpenCV's closed form (``calibrateHandEye`` PARK on PnP plate poses, the plate pose as the chordal
-mean of the per-image chain) gives the baseline most users have today.
+For each image ``k``: calibrate without it, predict it from its robot pose through the calibrated chain
+``X A_k Z`` (its marks, or its pose observation), and compare with what was measured. The pixel RMS over all
+predicted marks needs no reference result, and it punishes both over-fitting and model error (robot inaccuracy,
+wrong intrinsics). The cross-check compares it with what each fold's calibration expected (its covariance and
+error budget, :mod:`graphcal.prediction`), and the spread of the fold solutions with the reported sigmas (the
+jackknife). The same protocol with OpenCV's closed form (``calibrateHandEye`` PARK on PnP plate poses, the plate
+pose as the chordal mean of the per-image chain) gives the baseline most users have today.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
+import gtsam
 import numpy as np
 
 from graphcal.errors import InputError
 from graphcal.initialize import plate_poses, project_to_rotation
 from graphcal.pose import invert
+from graphcal.prediction import expected_mark_error, expected_pose_error
 from graphcal.problem import HandEyeProblem
 
-__all__ = ["LeaveOneOut", "leave_one_out", "opencv_park"]
+__all__ = ["LeaveOneOut", "leave_one_out", "opencv_park", "AGREEMENT_RATIO", "AGREEMENT_JACKKNIFE"]
 
 METHODS = ("graphcal", "opencv-park")
 
 
+#: The cross-check agrees when actual over predicted leave-one-out error lies in this band (about the 95 % range of
+#: the ratio for a correct error model with 6 to 15 images, measured in bench/honesty.py) ...
+AGREEMENT_RATIO = (0.55, 1.6)
+#: ... and the median jackknife ratio in this one (the same, for the spread of the leave-one-out solutions).
+AGREEMENT_JACKKNIFE = (0.5, 2.2)
+
+
 @dataclass(frozen=True)
 class LeaveOneOut:
-    """Leave-one-image-out prediction errors.
+    """Leave-one-image-out prediction errors, and what the calibrations predicted for them.
 
     Attributes
     ----------
     method : str
     images : tuple of int
-        The images predicted (those with marks).
+        The images with marks predicted.
     rms_per_image : (K,) float
         RMS distance between predicted and measured marks of each left-out image, pixels.
     rms : float
-        RMS over all predicted marks, pixels.
+        RMS over all predicted marks, pixels (NaN without marks).
+    predicted_rms_per_image : (K,) float or None
+        The RMS error the calibration without image k expected for image k's marks: its pixel noise, its
+        per-image error and the calibration's covariance (:func:`graphcal.prediction.expected_mark_error`), pixels.
+        None for the OpenCV baseline.
+    predicted_rms : float
+        ``sqrt(sum predicted^2 / count)`` pooled over all left-out marks, pixels.
+    jackknife_sigma_ratio : (12,) float or None
+        In the order of ``Result.covariance.tangent`` (plate pose first): the jackknife standard deviation of the
+        leave-one-out solutions (``sqrt((K - 1) / K sum (t_k - mean)^2)``, ``t_k`` their tangent offsets from the
+        full solution; every image left out once, marks and pose observations) over the standard deviation the
+        full calibration reports; NaN for held parameters (reported sigma 0).
+    pose_images : tuple of int
+        The images with a pose observation predicted (pose-pair problems).
+    pose_rms_per_image, predicted_pose_rms_per_image : (P, 2) float
+        Their actual and expected pose residual ``Log(inv(P_k) X A_k Z)``: rotation angle (deg), translation
+        (length unit).
+    pose_rms, predicted_pose_rms : (2,) float
+        Pooled RMS over the pose images: (deg, length unit); NaN without pose images.
     """
 
     method: str
     images: tuple
     rms_per_image: np.ndarray
     rms: float
+    predicted_rms_per_image: np.ndarray | None = None
+    predicted_rms: float = math.nan
+    jackknife_sigma_ratio: np.ndarray | None = None
+    pose_images: tuple = ()
+    pose_rms_per_image: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    predicted_pose_rms_per_image: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    pose_rms: np.ndarray = field(default_factory=lambda: np.full(2, math.nan))
+    predicted_pose_rms: np.ndarray = field(default_factory=lambda: np.full(2, math.nan))
+
+    @property
+    def ratio(self) -> float:
+        """Actual over predicted leave-one-out error: marks (pixels), else the pose pairs (mean of the rotation
+        and translation ratios). NaN without predictions."""
+        if self.images and math.isfinite(self.predicted_rms) and self.predicted_rms > 0:
+            return self.rms / self.predicted_rms
+        if self.pose_images and np.all(self.predicted_pose_rms > 0):
+            return float(np.mean(self.pose_rms / self.predicted_pose_rms))
+        return math.nan
+
+    @property
+    def median_jackknife_ratio(self) -> float:
+        """The median of :attr:`jackknife_sigma_ratio` over the free parameters (NaN without it)."""
+        if self.jackknife_sigma_ratio is None or not np.any(np.isfinite(self.jackknife_sigma_ratio)):
+            return math.nan
+        return float(np.nanmedian(self.jackknife_sigma_ratio))
+
+    @property
+    def agrees(self) -> bool:
+        """Whether the calibration's error model passed the cross-check: :attr:`ratio` within
+        :data:`AGREEMENT_RATIO` and :attr:`median_jackknife_ratio` within :data:`AGREEMENT_JACKKNIFE`."""
+        r, j = self.ratio, self.median_jackknife_ratio
+        return bool(
+            AGREEMENT_RATIO[0] <= r <= AGREEMENT_RATIO[1] and AGREEMENT_JACKKNIFE[0] <= j <= AGREEMENT_JACKKNIFE[1]
+        )
+
+    def as_dict(self) -> dict:
+        """JSON values (pixels; degrees and the length unit for pose pairs; None where not finite)."""
+
+        def num(v):
+            return float(v) if math.isfinite(v) else None
+
+        return {
+            "method": self.method,
+            "images": list(self.images),
+            "rms_px": num(self.rms),
+            "rms_per_image_px": [num(v) for v in self.rms_per_image],
+            "predicted_rms_px": num(self.predicted_rms),
+            "predicted_rms_per_image_px": None
+            if self.predicted_rms_per_image is None
+            else [num(v) for v in self.predicted_rms_per_image],
+            "jackknife_sigma_ratio": None
+            if self.jackknife_sigma_ratio is None
+            else [num(v) for v in self.jackknife_sigma_ratio],
+            "pose_images": list(self.pose_images),
+            "pose_rms": [num(v) for v in self.pose_rms],
+            "predicted_pose_rms": [num(v) for v in self.predicted_pose_rms],
+            "ratio": num(self.ratio),
+            "median_jackknife_ratio": num(self.median_jackknife_ratio),
+            "agrees": self.agrees,
+            "agreement_bands": {"ratio": list(AGREEMENT_RATIO), "jackknife": list(AGREEMENT_JACKKNIFE)},
+        }
 
 
 def opencv_park(middles: np.ndarray, cam_H_cal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -71,17 +161,22 @@ def opencv_park(middles: np.ndarray, cam_H_cal: np.ndarray) -> tuple[np.ndarray,
 
 
 def leave_one_out(problem: HandEyeProblem, method: str = "graphcal", **calibrate_options) -> LeaveOneOut:
-    """Leave-one-image-out prediction RMS of ``problem``'s marks, pixels.
+    """Leave-one-image-out prediction of ``problem``'s images, and (graphcal) what each calibration predicted.
+
+    Every image is left out once; each fold reruns the whole calibration (the default model choice included) on
+    the others and predicts the left-out image from its robot pose: its marks (pixels), or its pose observation
+    (rotation and translation). Everything that predicts image k, the estimate, its covariance, the error budget
+    and the model choice, is computed without image k.
 
     Parameters
     ----------
     problem : HandEyeProblem
-        Needs at least 4 images, and marks in the images to predict.
+        Needs at least 4 images.
     method : {'graphcal', 'opencv-park'}
     **calibrate_options
         Passed to :func:`graphcal.calibrate` (graphcal method only), e.g. ``robust='huber'``,
-        ``robot_noise=(rad, m)`` or ``refine_intrinsics=True`` (the left-out image is then predicted with the
-        camera refined without it).
+        ``robot_noise=(rad, m)``, ``refine_intrinsics=True`` or ``model='pixel-noise'`` (the left-out image is
+        then predicted with the camera refined without it).
     """
     from graphcal.calibration import calibrate
 
@@ -89,28 +184,103 @@ def leave_one_out(problem: HandEyeProblem, method: str = "graphcal", **calibrate
         raise InputError("method", f"must be one of {METHODS}, got {method!r}")
     if problem.num_images < 4:
         raise InputError("problem", f"leave-one-out needs at least 4 images, got {problem.num_images}")
-    if not problem.mark_images:
+    if method == "opencv-park" and not problem.mark_images:
         raise InputError("problem", "has no images with marks to predict")
     x_name, z_name = problem.unknown_names
-    plates = plate_poses(problem) if method == "opencv-park" else None
-    full = calibrate(problem, **calibrate_options) if method == "graphcal" else None
+    if method == "opencv-park":
+        return _park_leave_one_out(problem)
+    full = calibrate(problem, **calibrate_options)
+    start = {x_name: full.poses[x_name], z_name: full.poses[z_name]}
+    marks = _Pooled()
+    poses = _Pooled()
+    replicates = []
+    for k in range(problem.num_images):
+        others = [i for i in range(problem.num_images) if i != k]
+        fold = calibrate(problem.subset(others), start=start, **calibrate_options)
+        replicates.append(_tangent_offset(full, fold))
+        obs = problem.observations[k]
+        chain = fold.poses[x_name] @ problem.chain_middles[k] @ fold.poses[z_name]
+        if k in problem.mark_images:
+            p_cam = obs.points_cal @ chain[:3, :3].T + chain[:3, 3]
+            sq = np.sum((fold.camera.project(p_cam, check=False) - obs.pixels) ** 2, axis=1)
+            predicted = expected_mark_error(fold, obs.points_cal, problem.base_H_tool[k])
+            marks.add(k, [float(np.sum(sq))], [predicted**2 * len(sq)], len(sq))
+        else:
+            e = gtsam.Pose3.Logmap(gtsam.Pose3(invert(obs.cam_H_cal) @ chain))
+            rot_deg, trans = expected_pose_error(fold, problem.base_H_tool[k])
+            actual = [math.degrees(float(np.linalg.norm(e[:3]))) ** 2, float(np.sum(e[3:] ** 2))]
+            poses.add(k, actual, [rot_deg**2, trans**2], 1)
+    return LeaveOneOut(
+        method,
+        tuple(marks.images),
+        marks.per_image()[:, 0],
+        marks.pooled()[0],
+        predicted_rms_per_image=marks.per_image(predicted=True)[:, 0],
+        predicted_rms=marks.pooled(predicted=True)[0],
+        jackknife_sigma_ratio=_jackknife_ratio(np.array(replicates), full),
+        pose_images=tuple(poses.images),
+        pose_rms_per_image=poses.per_image(),
+        predicted_pose_rms_per_image=poses.per_image(predicted=True),
+        pose_rms=poses.pooled(),
+        predicted_pose_rms=poses.pooled(predicted=True),
+    )
+
+
+class _Pooled:
+    """Squared errors of the left-out images, actual and predicted, pooled by count."""
+
+    def __init__(self):
+        self.images, self.actual, self.predicted, self.counts = [], [], [], []
+
+    def add(self, image: int, actual, predicted, count: int) -> None:
+        self.images.append(image)
+        self.actual.append(actual)
+        self.predicted.append(predicted)
+        self.counts.append(count)
+
+    def per_image(self, predicted: bool = False) -> np.ndarray:
+        if not self.images:
+            return np.zeros((0, 2))
+        sums = np.array(self.predicted if predicted else self.actual, dtype=float).reshape(len(self.images), -1)
+        return np.sqrt(sums / np.array(self.counts, dtype=float)[:, None])
+
+    def pooled(self, predicted: bool = False) -> np.ndarray:
+        if not self.images:
+            return np.full(2, math.nan)
+        sums = np.array(self.predicted if predicted else self.actual, dtype=float).reshape(len(self.images), -1)
+        return np.sqrt(sums.sum(axis=0) / float(sum(self.counts)))
+
+
+def _tangent_offset(full, fold) -> np.ndarray:
+    """(12,) the fold's poses as right perturbations of the full calibration's, plate pose first."""
+    out = []
+    for name in (full.unknown_names[1], full.unknown_names[0]):
+        out.append(gtsam.Pose3.Logmap(gtsam.Pose3(invert(full.poses[name]) @ fold.poses[name])))
+    return np.concatenate(out)
+
+
+def _jackknife_ratio(replicates: np.ndarray, full) -> np.ndarray:
+    k = len(replicates)
+    spread = np.sqrt((k - 1) / k * np.sum((replicates - replicates.mean(axis=0)) ** 2, axis=0))
+    reported = full.covariance.tangent_standard_deviations[:12]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = spread / reported
+    ratio[~(reported > 1e-15 * max(float(reported.max()), 1e-300))] = math.nan
+    return ratio
+
+
+def _park_leave_one_out(problem: HandEyeProblem) -> LeaveOneOut:
+    """OpenCV's closed form, the same protocol over the images with marks (no predictions of its own)."""
+    plates = plate_poses(problem)
     per_image, sq_sum, count = [], 0.0, 0
     for k in problem.mark_images:
         others = [i for i in range(problem.num_images) if i != k]
-        camera = problem.camera
-        if method == "graphcal":
-            start = {x_name: full.poses[x_name], z_name: full.poses[z_name]}
-            result = calibrate(problem.subset(others), start=start, **calibrate_options)
-            x, z = result.poses[x_name], result.poses[z_name]
-            camera = result.camera  # refined, with refine_intrinsics
-        else:
-            x, z = opencv_park(problem.chain_middles[others], plates[others])
+        x, z = opencv_park(problem.chain_middles[others], plates[others])
         obs = problem.observations[k]
         chain = x @ problem.chain_middles[k] @ z
         p_cam = obs.points_cal @ chain[:3, :3].T + chain[:3, 3]
-        predicted = camera.project(p_cam, check=False)
-        sq = np.sum((predicted - obs.pixels) ** 2, axis=1)
+        sq = np.sum((problem.camera.project(p_cam, check=False) - obs.pixels) ** 2, axis=1)
         per_image.append(math.sqrt(float(np.mean(sq))))
         sq_sum += float(np.sum(sq))
         count += len(sq)
-    return LeaveOneOut(method, problem.mark_images, np.array(per_image), math.sqrt(sq_sum / count))
+    return LeaveOneOut("opencv-park", problem.mark_images, np.array(per_image), math.sqrt(sq_sum / count))

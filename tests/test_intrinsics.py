@@ -37,10 +37,12 @@ def test_leave_one_out_says_when_the_refinement_is_supported():
     scene = make_scene("stationary", num_images=12, pixel_noise=0.2, seed=4)
     # A focal length 2.5 % off and no distortion model: the poses absorb part of it, not all.
     wrong = _wrong_camera_problem(scene, {"focus": 0.0123, "kappa": 0.0})
-    before = leave_one_out(wrong, pixel_sigma=0.2)
+    before = leave_one_out(wrong, pixel_sigma=0.2, model="pixel-noise")  # the camera held as given
     after = leave_one_out(wrong, pixel_sigma=0.2, refine_intrinsics=True)
     assert after.rms < 0.8 * before.rms  # wrong intrinsics: refining them predicts new images better
-    right = leave_one_out(scene.problem, pixel_sigma=0.2)
+    chosen = leave_one_out(wrong, pixel_sigma=0.2)  # the default model: the data ask for the refinement
+    assert chosen.rms == pytest.approx(after.rms, rel=1e-6)
+    right = leave_one_out(scene.problem, pixel_sigma=0.2, model="pixel-noise")
     right_refined = leave_one_out(scene.problem, pixel_sigma=0.2, refine_intrinsics=True)
     assert right_refined.rms < 1.05 * right.rms  # right intrinsics: refining them costs (almost) nothing
     assert after.rms < 1.05 * right.rms  # and the refined wrong camera predicts as well as the right one

@@ -129,7 +129,8 @@ def test_rct_10x10_acceptance_criteria_and_leave_one_out(data_dir, record_proper
     """
     ds = dataset(data_dir, "rct_test_set_10x10_eye_in_hand")
     problem = ds.problem()
-    result = quiet_calibrate(problem, start=ds.start)  # RCT's own start guesses
+    # RCT's model: the camera as given (the PnP poses the criteria compare with use it too).
+    result = quiet_calibrate(problem, start=ds.start, model="pixel-noise")  # RCT's own start guesses
     assert result.converged
     residuals = np.concatenate([r for r in result.residuals if len(r)])
     ceres_cost = 0.5 * float(np.sum(residuals**2))
@@ -158,7 +159,7 @@ def test_rct_10x10_acceptance_criteria_and_leave_one_out(data_dir, record_proper
     assert np.mean(pos) < 0.02 and np.mean(ori) < 3.0
     assert ours < park, (ours, park)
     # The start guesses and the closed form reach the same optimum.
-    closed = quiet_calibrate(problem)
+    closed = quiet_calibrate(problem, model="pixel-noise")
     np.testing.assert_allclose(closed.cam_H_tool, result.cam_H_tool, atol=1e-6)
 
 

@@ -215,6 +215,21 @@ class ChainBatch:
         self.jac_z = None if self.jz is None else np.ascontiguousarray(self.a_left @ ad_c)
         self._normal: tuple[np.ndarray, np.ndarray] | None = None
 
+    def compressed_systems(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per image, the compressed Jacobians at the last point evaluated with Jacobians (whitened, weighted).
+
+        Returns
+        -------
+        pose : (M, R, 6) float
+            With respect to a camera-frame (left) perturbation of the image's plate pose ``C_i``.
+        params : (M, R, n) float
+            With respect to the free variables (X first, then Z; then the batch's own, e.g. intrinsics).
+
+        Their Gram matrices are those of the full rows: ``pose_i^T params_i = J_C^T J_theta`` of image i, so the
+        effect of a per-image pose error on the estimate can be written with them (:mod:`graphcal.budget`).
+        """
+        return self.a_left, np.concatenate([a for a in (self.jac_x, self.jac_z) if a is not None], axis=2)
+
     def normal_equations(self) -> tuple[np.ndarray, np.ndarray]:
         """``H = J^T J`` (n, n) and ``g = J^T r`` (n,) of all images at the last point evaluated with Jacobians.
 

@@ -205,6 +205,9 @@ def result_document(
         },
         "error_pose": _error_pose_record(result.error_pose),
         "covariance": _covariance_record(cov),
+        "model": result.model,
+        "error_budget": None if result.error_budget is None else result.error_budget.as_dict(),
+        "pixel_covariance": None if result.pixel_covariance is None else _covariance_record(result.pixel_covariance),
         "num_images": int(num_images + len(dropped)),
         "images": _image_records(result, names, base_H_tool),
         "dropped_images": sorted(int(i) for i in dropped),
@@ -283,14 +286,15 @@ def _covariance_record(cov) -> dict:
         "halcon_names": list(cov.halcon_names),
         "pose_types": [int(t) for t in cov.pose_types],
         "scale": cov.scale,
+        "components": list(cov.components),
         "variance_factor": float(cov.variance_factor),
         "pixel_sigma": float(cov.pixel_sigma),
         "standard_deviations": [float(v) for v in sd],
         "parameters": _matrix(cov.parameters),
         "tangent": _matrix(cov.tangent),
         "strongest_correlations": [[a, b, float(v)] for a, b, v in cov.strongest_correlations(5)],
-        "units": "parameters: metres for tx, ty, tz; degrees for rx, ry, rz (Euler types) | tangent: [rot (rad), "
-        "trans (m)] per pose, body frame",
+        "units": "parameters: metres for tx, ty, tz; degrees for rx, ry, rz (Euler types); camera parameters in "
+        "their units | tangent: [rot (rad), trans (m)] per pose, body frame; then the camera parameters",
     }
 
 
@@ -329,12 +333,23 @@ class ResultFile:
 
     @property
     def covariance(self) -> np.ndarray:
-        """(12, 12) covariance of the pose parameters (plate pose first; metres and degrees)."""
+        """(12 + k, 12 + k) covariance of the pose parameters (plate pose first; metres and degrees), then of the k
+        refined camera parameters (their units)."""
         return np.array(self.document["covariance"]["parameters"], dtype=float)
 
     @property
     def standard_deviations(self) -> np.ndarray:
         return np.array(self.document["covariance"]["standard_deviations"], dtype=float)
+
+    @property
+    def model(self) -> str | None:
+        """The error model of the calibration (None for a file written before it was stored)."""
+        return self.document.get("model")
+
+    @property
+    def error_budget(self) -> dict | None:
+        """The error budget as stored (:meth:`graphcal.budget.ErrorBudget.as_dict`), or None."""
+        return self.document.get("error_budget")
 
     @property
     def history_pixels(self) -> tuple:
@@ -467,8 +482,9 @@ def _check_document(doc: Any, where: Any, line: int | None = None) -> None:
         c = np.array(cov["parameters"], dtype=float)
     except (KeyError, TypeError, ValueError):
         fail("covariance.parameters is missing or not numbers")
-    if c.shape != (12, 12):
-        fail(f"covariance.parameters must be 12 x 12, got {c.shape}")
+    size = len(cov.get("parameter_names", [None] * 12))
+    if size < 12 or c.shape != (size, size):
+        fail(f"covariance.parameters must be square, 12 x 12 or larger as its parameter_names, got {c.shape}")
 
 
 def read_result(path: Any) -> ResultFile:

@@ -180,7 +180,8 @@ def residual_figure(result, image_names) -> Figure:
 
 
 def correlation_figure(result) -> Figure:
-    """The (12, 12) correlation matrix of both poses' parameters (``result.covariance``), |r| >= 0.5 printed.
+    """The correlation matrix of both poses' parameters and the refined camera parameters (``result.covariance``,
+    (12 + k, 12 + k)), |r| >= 0.5 printed.
 
     Returns
     -------
@@ -191,13 +192,14 @@ def correlation_figure(result) -> Figure:
     fig = Figure(figsize=(7.2, 5.8))
     ax = fig.add_subplot(1, 1, 1)
     im = ax.imshow(corr, cmap="RdBu_r", vmin=-1, vmax=1)
-    labels = [n.replace("_H_", "_H_") for n in cov.parameter_names]
-    ax.set_xticks(range(12))
-    ax.set_yticks(range(12))
+    labels = list(cov.parameter_names)
+    size = len(labels)
+    ax.set_xticks(range(size))
+    ax.set_yticks(range(size))
     ax.set_xticklabels(labels, rotation=90, fontsize=7)
     ax.set_yticklabels(labels, fontsize=7)
-    for i in range(12):
-        for j in range(12):
+    for i in range(size):
+        for j in range(size):
             if i != j and abs(corr[i, j]) >= 0.5:
                 ax.text(
                     j,

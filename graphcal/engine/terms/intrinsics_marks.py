@@ -159,6 +159,11 @@ class IntrinsicsChainBatch(ChainBatch):
         """One factor per image on (X, Z, intrinsics) (:func:`intrinsics_image_factors`)."""
         return intrinsics_image_factors(self, x_key, z_key)
 
+    def compressed_systems(self) -> tuple[np.ndarray, np.ndarray]:
+        """As :meth:`ChainBatch.compressed_systems`, the parameters being X, Z and then the intrinsics."""
+        params = [a for a in (self.jac_x, self.jac_z) if a is not None] + [self.jac_k]
+        return self.a_pose, np.concatenate(params, axis=2)
+
     def _evaluate(self, x_value, z_value, jacobians: bool) -> None:
         super()._evaluate(x_value, z_value, jacobians)
         if not jacobians:
@@ -182,6 +187,7 @@ class IntrinsicsChainBatch(ChainBatch):
         rows = np.concatenate([self.rows[:, :6], jk, self.rows[:, 6:]], axis=1)
         a, b = compress(rows @ rows.transpose(0, 2, 1), 6 + k)
         a_pose = a[:, :, :6]
+        self.a_pose = a_pose
         self.b = b
         self.jac_x = None if self.jx is None else np.ascontiguousarray(a_pose @ (self.ad_x @ self.jx))
         self.jac_z = None if self.jz is None else np.ascontiguousarray(a_pose @ (self.ad_c @ self.jz))

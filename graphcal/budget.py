@@ -1,0 +1,597 @@
+"""The error budget: which errors explain a calibration's residuals, how large each is, and the covariance they give.
+
+Real cells have errors that act per image (the robot's absolute accuracy, a plate pose that jitters, timing),
+which pixel noise does not describe: they move all marks of an image together. The budget separates them.
+
+* **The detection floor.** Each image fitted alone (its own plate pose ``C_i``, six parameters) leaves the residual
+  its marks cannot explain: pooled over the images, ``s_px^2 = sum_i floor_i / (2N - 6M)`` is the per-mark pixel
+  noise, whatever the chain does (N marks, M images; linearised at the chain's solution: ``floor_i`` is the last
+  entry of the image's compressed system, :mod:`graphcal.engine.chain_batch`).
+* **Is there a per-image error?** The chain ties the M image poses to 12 parameters. Under pixel noise alone the
+  chain's extra residual ``chain - floor`` (6M - 12 degrees of freedom) and the floor (2N - 6M) are independent
+  chi-square sums of the same variance, so ``F = [(chain - floor) / (6M - 12)] / [floor / (2N - 6M)]`` has the
+  F(6M - 12, 2N - 6M) distribution (nested linear models). The component is present when ``F`` exceeds its
+  ``1 - PER_IMAGE_ALPHA`` quantile: a false alarm rate of ``PER_IMAGE_ALPHA`` on data with pixel noise only
+  (measured in bench/honesty.py).
+* **How large?** The per-image error is modelled as an error of the robot pose: a right perturbation
+  ``eps_i ~ N(0, diag(s_rot^2 I3, s_trans^2 I3))`` of ``base_H_tool_i`` in the tool frame, which moves ``C_i`` by
+  ``M_i eps_i`` (:meth:`graphcal.problem.RobotChain.robot_tangent_map`). Each image's pose discrepancy ``d_i``
+  (the step its own fit would take from the chain, camera frame) then has the covariance
+  ``V_i = s_px^2 N_i^-1 + M_i D M_i^T``. The ratio ``s_rot : s_trans`` comes from restricted maximum likelihood
+  (REML) on the ``d_i`` with the 12 chain parameters as fixed effects; the overall size from the pixel-space
+  moment ``E[sum_i u_i^T N_i u_i] = s_px^2 (6M - n) + tr(N (I - P) Q(D))`` (``u`` the discrepancies the chain fit
+  leaves, ``P`` its projector): the size that explains the residuals the marks show. (REML alone follows the
+  directions the pixels see least as much as the others, and on real cells, where the errors are systematic
+  rather than independent, it overstated the spread of the estimate two- to tenfold; the moment fixes the size
+  in the metric the estimate and a new image's marks are measured in.)
+* **The covariance** of the estimate (the exact-robot estimator, or with refined intrinsics) under that model is
+  the sandwich ``H^-1 (s_px^2 H_marks + H_other + S) H^-1`` with ``S = sum_i L_i^T D L_i``, ``L_i = M_i^T
+  J_C,i^T J_theta,i``: each component with its own scale, none from a single variance factor.
+* **Intrinsics.** Are the camera's parameters part of the error? Two tests, each at ``INTRINSICS_ALPHA / 2``
+  (so the false alarm rate is at most ``INTRINSICS_ALPHA``); the camera is refined when either rejects it.
+
+  - *The camera against the images alone* (:func:`camera_fit_test`). With every image keeping its own plate pose,
+    refining the camera's k parameters lowers the images' own fits' residual by ``Delta = g^T H^-1 g`` (the
+    camera's rows of the compressed systems after the plate pose is eliminated). Under pixel noise that is an
+    F(k, 2N - 6M - k) ratio against the rest of the floor, whatever the robot poses do: nested linear models
+    again. It sees distortion and principal point errors; a focal length error hides in each image's depth.
+  - *The camera against the chain* (:func:`intrinsics_test`, a score or Lagrange multiplier test at the fit that
+    holds the camera, where the hypothesis "it is right" holds, so no refinement needs to converge first). The
+    objective's gradient with respect to the camera's parameters, with the poses profiled out,
+    ``s = g_K - H_KP H_PP^-1 g_P``, has the covariance ``A meat A^T`` (``A = [-H_KP H_PP^-1, I]``, the meat of the
+    sandwich below, with the per-image error) when the camera is right, and ``s^T (A meat A^T)^-1 s`` is then
+    chi-square(k). It sees what the robot motion reveals, a focal length error among it.
+
+  Both are stricter than the per-image test: the per-image error in the meat is itself an estimate from few
+  images, and a camera refined without need costs accuracy (the principal point trades against the camera's
+  rotation).
+
+Units: variances in the solve's whitened units inside (the residuals divided by the solve's pixel sigma);
+:class:`ErrorBudget` reports pixels, degrees and millimetres.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from graphcal._readonly import ReadOnlyDict
+from graphcal.transforms import adjoints
+
+__all__ = [
+    "PER_IMAGE_ALPHA",
+    "INTRINSICS_ALPHA",
+    "ComponentTest",
+    "ErrorBudget",
+    "ImageSystems",
+    "image_systems",
+    "per_image_test",
+    "per_image_outliers",
+    "estimate_per_image",
+    "budget_covariance",
+    "intrinsics_test",
+    "camera_fit_test",
+    "sandwich",
+    "NOISE_FREE",
+]
+
+#: False alarm rate of the per-image error test on data with pixel noise only.
+PER_IMAGE_ALPHA = 0.01
+#: False alarm rate of the two intrinsics tests together (given the per-image error).
+INTRINSICS_ALPHA = 0.001
+#: A floor variance (whitened, squared pixels at 1 px) below this is noise-free data (synthetic): no test applies.
+NOISE_FREE = 1e-14
+# An image whose pose discrepancy is this improbable under the budget is screened out of the estimate of it.
+_SCREEN_ALPHA = 1e-4
+
+
+def _json_number(value: float) -> float | None:
+    """A float for JSON: None when it is not finite (a test that did not apply)."""
+    return float(value) if math.isfinite(value) else None
+
+
+@dataclass(frozen=True)
+class ComponentTest:
+    """The statistical test that decided whether an error component is present.
+
+    Attributes
+    ----------
+    component : {'per_image', 'intrinsics'}
+    statistic : float
+        The F ratio (per-image) or the score statistic (intrinsics).
+    dof : tuple of float
+        Its degrees of freedom: (6M - n, 2N - 6M) for the F test, (k,) for the score test.
+    p_value : float
+        The probability of a statistic this large without the component.
+    alpha : float
+        The test's level: the component is present when ``p_value < alpha``.
+    present : bool
+    method : str
+        What was compared, in words.
+    """
+
+    component: str
+    statistic: float
+    dof: tuple
+    p_value: float
+    alpha: float
+    present: bool
+    method: str
+
+    def as_dict(self) -> dict:
+        """JSON values."""
+        return {
+            "component": self.component,
+            "statistic": _json_number(self.statistic),
+            "dof": [float(v) for v in self.dof],
+            "p_value": _json_number(self.p_value),
+            "alpha": float(self.alpha),
+            "present": bool(self.present),
+            "method": self.method,
+        }
+
+
+@dataclass(frozen=True)
+class ErrorBudget:
+    """What explains a calibration's residuals.
+
+    Attributes
+    ----------
+    pixel_sigma : float
+        Per-mark noise, pixels per coordinate: the detection floor (the images' own pose fits), or the declared
+        ``pixel_sigma``.
+    floor_sigma : float
+        The detection floor, pixels per coordinate (what ``pixel_sigma`` is unless one was declared).
+    floor_rms : float
+        RMS residual of the images' own pose fits, pixels (the floor, as a reprojection RMS).
+    per_image_rotation : float
+        Standard deviation per axis of the per-image error as a robot-pose rotation (tool frame), radians; 0 when
+        the component is absent.
+    per_image_translation : float
+        The same for the translation, metres.
+    intrinsics : mapping of str to float
+        The refined camera parameters' standard deviations (their units); empty when the camera is fixed.
+    shares : mapping of str to float
+        Fraction of the chain's squared residuals each component explains: ``'pixels'``, ``'per_image'``,
+        ``'intrinsics'`` (the decrease the refinement brought, against the fixed camera's residuals).
+    covariance_shares : mapping of str to float
+        Fraction of the calibrated poses' covariance each component makes (``tr(C^-1 C_c) / n``, unit-free):
+        what limits the calibration's accuracy. ``'intrinsics'`` is what not knowing the camera adds.
+    tests : tuple of ComponentTest
+    screened : tuple of int
+        The problem's images left out of the per-image estimate because their discrepancy was far outside the
+        budget (flagged by a diagnostic, still in the fit).
+    dominant : str
+        The component with the largest covariance share: ``'pixels'``, ``'per_image'``, ``'intrinsics'`` (or
+        ``'robot'`` for the errors-in-variables model, whose per-image error is the robot noise).
+    new_image_rms : float
+        What the calibration predicts for the marks of a new image like these (robot pose, distance), RMS
+        pixels: its pixel noise, its per-image error and the calibration's own uncertainty.
+    base_point_error : float
+        The 1-sigma RMS 3-D error (length unit) of a point on the optical axis at the plate's distance, mapped
+        from the camera into the robot base (moving camera: through a new robot pose, whose per-image error is
+        included).
+    plate_distance : float
+        That distance: the median distance of the plate's centre from the camera (length unit).
+    """
+
+    pixel_sigma: float
+    floor_sigma: float
+    floor_rms: float
+    per_image_rotation: float = 0.0
+    per_image_translation: float = 0.0
+    intrinsics: dict = field(default_factory=dict)
+    shares: dict = field(default_factory=dict)
+    covariance_shares: dict = field(default_factory=dict)
+    tests: tuple = ()
+    screened: tuple = ()
+    dominant: str = "pixels"
+    new_image_rms: float = math.nan
+    base_point_error: float = math.nan
+    plate_distance: float = math.nan
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "intrinsics", ReadOnlyDict(self.intrinsics))
+        object.__setattr__(self, "shares", ReadOnlyDict(self.shares))
+        object.__setattr__(self, "covariance_shares", ReadOnlyDict(self.covariance_shares))
+        object.__setattr__(self, "tests", tuple(self.tests))
+        object.__setattr__(self, "screened", tuple(int(i) for i in self.screened))
+
+    @property
+    def has_per_image(self) -> bool:
+        """True when a per-image error is part of the budget."""
+        return self.per_image_rotation > 0 or self.per_image_translation > 0
+
+    @property
+    def summary(self) -> str:
+        """What dominates, in one sentence."""
+        px = f"{self.pixel_sigma:.3g} px"
+        per_image = (
+            f"a per-image error of about {1000 * self.per_image_translation:.2g} mm / "
+            f"{math.degrees(self.per_image_rotation):.2g} deg (as a robot-pose error)"
+        )
+        if self.dominant == "per_image":
+            return (
+                f"{per_image[0].upper()}{per_image[1:]} dominates the pixel noise ({px}; the images' own fits leave "
+                f"{self.floor_rms:.3g} px): likely the robot's absolute accuracy, or images and robot poses that do "
+                "not quite belong together (timing, a plate that moved)."
+            )
+        if self.dominant == "intrinsics":
+            removed = self.shares.get("intrinsics")
+            why = (
+                f"they were off (refining them removed {100 * removed:.0f} % of the residuals) and " if removed else ""
+            )
+            return (
+                f"The camera's parameters dominate: {why}the hand-eye images determine them less well than the "
+                f"poses (pixel noise {px})."
+            )
+        also = []
+        if self.has_per_image:
+            also.append(per_image)
+        if self.intrinsics:
+            also.append("the uncertainty of the refined camera parameters")
+        if also:
+            return f"Pixel noise ({px} per coordinate) limits the calibration more than " + " and ".join(also) + "."
+        return f"Pixel noise ({px} per coordinate) explains the residuals: no error acts per image."
+
+    def as_dict(self) -> dict:
+        """JSON values: pixels, degrees and millimetres as the keys say."""
+        return {
+            "pixel_sigma_px": float(self.pixel_sigma),
+            "floor_sigma_px": float(self.floor_sigma),
+            "floor_rms_px": float(self.floor_rms),
+            "per_image_rotation_deg": math.degrees(self.per_image_rotation),
+            "per_image_translation_mm": 1000.0 * self.per_image_translation,
+            "intrinsics_sigmas": {k: float(v) for k, v in self.intrinsics.items()},
+            "shares": {k: float(v) for k, v in self.shares.items()},
+            "covariance_shares": {k: float(v) for k, v in self.covariance_shares.items()},
+            "tests": [t.as_dict() for t in self.tests],
+            "screened_images": list(self.screened),
+            "dominant": self.dominant,
+            "summary": self.summary,
+            "new_image_rms_px": _json_number(self.new_image_rms),
+            "base_point_error_mm": _json_number(1000.0 * self.base_point_error),
+            "plate_distance_mm": _json_number(1000.0 * self.plate_distance),
+        }
+
+
+@dataclass(frozen=True)
+class ImageSystems:
+    """Each image's part of a chain fit, linearised at the solution (whitened by the solve's pixel sigma).
+
+    Attributes
+    ----------
+    chain_sq : (M,) float
+        Each image's squared residual under the chain.
+    floor_sq : (M,) float
+        What remains when the image's own plate pose is fitted (its pose fit's floor).
+    counts : (M,) int
+        Marks per image.
+    d : (M, 6) float
+        The step each image's own fit would take from the chain: camera-frame perturbation of ``C_i``
+        ([rot (rad), trans (length unit)]).
+    N : (M, 6, 6) float
+        The image's information about ``C_i`` (same frame).
+    T : (M, 6, n) float
+        The derivative of ``C_i`` (camera frame) with respect to the free pose variables (X first).
+    robot_map : (M, 6, 6) float
+        The derivative of ``C_i`` (camera frame) with respect to a right perturbation of the robot pose (tool
+        frame, [rot, trans]).
+    """
+
+    chain_sq: np.ndarray
+    floor_sq: np.ndarray
+    counts: np.ndarray
+    d: np.ndarray
+    N: np.ndarray
+    T: np.ndarray
+    robot_map: np.ndarray
+
+    @property
+    def full_rank(self) -> bool:
+        """Whether every image's marks determine all six parameters of its plate pose (not so for a telecentric
+        camera, which cannot see depth)."""
+        eig = np.linalg.eigvalsh(self.N)
+        return bool(np.all(eig[:, 0] > 1e-12 * np.maximum(eig[:, -1], 1e-300)))
+
+    @property
+    def floor_variance(self) -> float:
+        """The pooled floor variance per mark coordinate (whitened units)."""
+        dof = 2 * int(self.counts.sum()) - 6 * len(self.counts)
+        return float(self.floor_sq.sum()) / max(dof, 1)
+
+    def subset(self, keep) -> ImageSystems:
+        """The systems of the images ``keep`` (a boolean mask or indices)."""
+        return ImageSystems(*(np.asarray(a)[keep] for a in (self.chain_sq, self.floor_sq, self.counts, self.d,
+                                                              self.N, self.T, self.robot_map)))  # fmt: skip
+
+
+def image_systems(batch, chain, x_value, z_value) -> ImageSystems:
+    """The per-image decomposition of a plain chain batch evaluated (with Jacobians) at the solution.
+
+    Parameters
+    ----------
+    batch : graphcal.engine.chain_batch.ChainBatch
+        The marks of the images with marks, evaluated at the solution with Jacobians.
+    chain : graphcal.problem.RobotChain
+        Their robot poses (for the per-image error's map).
+    x_value, z_value
+        The unknowns' values at the solution.
+    """
+    a, b = batch.a_left, batch.b
+    upper = a[:, :6, :]
+    n_images = batch.num_images
+    d = -(np.linalg.pinv(upper, rcond=1e-12) @ b[:, :6, None])[:, :, 0]  # (pinv: a telecentric image's depth)
+    info = np.einsum("mki,mkj->mij", upper, upper)
+    cols = []
+    if batch.jx is not None:
+        cols.append(np.broadcast_to(batch.ad_x @ batch.jx, (n_images, 6, batch.jx.shape[1])))
+    if batch.jz is not None:
+        cols.append(batch.ad_c @ batch.jz)
+    tangent = np.concatenate(cols, axis=2) if cols else np.zeros((n_images, 6, 0))
+    c = batch.chain_matrices(x_value, z_value)
+    robot_map = adjoints(c) @ chain.robot_tangent_map(batch.z.matrix(z_value), chain.base_H_tool)
+    return ImageSystems(
+        chain_sq=np.array(batch.sq_norms, dtype=float),
+        floor_sq=b[:, 6] ** 2,
+        counts=np.array(batch.counts),
+        d=d,
+        N=info,
+        T=np.ascontiguousarray(tangent),
+        robot_map=robot_map,
+    )
+
+
+def per_image_test(systems: ImageSystems, alpha: float = PER_IMAGE_ALPHA) -> ComponentTest:
+    """The F test of the chain's residuals against the images' own fits (module docstring)."""
+    from scipy import stats
+
+    m = len(systems.counts)
+    n = systems.T.shape[2]
+    dof_excess = 6 * m - n
+    dof_floor = 2 * int(systems.counts.sum()) - 6 * m
+    floor = float(systems.floor_sq.sum())
+    excess = max(float(systems.chain_sq.sum()) - floor, 0.0)
+    if dof_excess <= 0 or dof_floor <= 0:
+        return ComponentTest("per_image", math.nan, (dof_excess, dof_floor), math.nan, alpha, False,
+                             "too few images or marks to compare the chain with the images' own fits")  # fmt: skip
+    if not systems.full_rank:
+        return ComponentTest("per_image", math.nan, (dof_excess, dof_floor), math.nan, alpha, False,
+                             "not applicable: the images' own fits cannot determine their plate poses (a telecentric "
+                             "camera does not see depth)")  # fmt: skip
+    if floor / dof_floor <= NOISE_FREE:
+        return ComponentTest("per_image", math.nan, (dof_excess, dof_floor), math.nan, alpha, False,
+                             "noise-free marks: the images' own fits leave nothing to compare with")  # fmt: skip
+    f = (excess / dof_excess) / (floor / dof_floor)
+    p = float(stats.f.sf(f, dof_excess, dof_floor))
+    return ComponentTest(
+        "per_image",
+        f,
+        (dof_excess, dof_floor),
+        p,
+        alpha,
+        p < alpha,
+        "F test: the chain's extra residual per degree of freedom over the images' own pose fits' (the floor)",
+    )
+
+
+def _selectors(systems: ImageSystems) -> list[np.ndarray]:
+    """Per image, the covariance of ``C_i`` (camera frame) from a unit variance of the rotation or translation part
+    of the robot-pose error: (2, M, 6, 6)."""
+    m = systems.robot_map
+    out = []
+    for part in (slice(0, 3), slice(3, 6)):
+        out.append(np.einsum("mik,mjk->mij", m[:, :, part], m[:, :, part]))
+    return out
+
+
+def _fit(systems: ImageSystems, weights: np.ndarray):
+    """The weighted fit of the discrepancies on the chain's parameters: (its inverse normal matrix, the residuals)."""
+    t = systems.T
+    normal = np.einsum("mki,mkl,mlj->ij", t, weights, t)
+    inverse = np.linalg.pinv(normal, rcond=1e-12, hermitian=True)
+    delta = inverse @ np.einsum("mki,mkl,ml->i", t, weights, systems.d)
+    return inverse, systems.d - np.einsum("mki,i->mk", t, delta)
+
+
+def _reml_shape(systems: ImageSystems, pixel_var: float, q: list[np.ndarray]) -> np.ndarray:
+    """REML estimates of the rotation and translation variances of the robot-pose error (module docstring)."""
+    noise = pixel_var * np.linalg.inv(systems.N)
+    theta = np.array([1e-6, 1e-6])  # (rad^2, length unit^2): a start far below any real robot's
+    for _ in range(100):
+        v = noise + theta[0] * q[0] + theta[1] * q[1]
+        w = np.linalg.inv(v)
+        inverse, u = _fit(systems, w)
+        wu = np.einsum("mij,mj->mi", w, u)
+        new = theta.copy()
+        for c in range(2):
+            wq = np.einsum("mij,mjk->mik", w, q[c])
+            trace = float(np.einsum("mii->", wq))
+            wqw = np.einsum("mij,mjk->mik", wq, w)
+            trace -= float(np.trace(inverse @ np.einsum("mki,mkl,mlj->ij", systems.T, wqw, systems.T)))
+            if trace > 0:
+                new[c] = theta[c] * float(np.einsum("mi,mij,mj->", wu, q[c], wu)) / trace
+        new = np.maximum(new, 1e-24)
+        if np.all(np.abs(new - theta) <= 1e-6 * theta):
+            return new
+        theta = new
+    return theta
+
+
+def estimate_per_image(systems: ImageSystems, pixel_var: float) -> tuple[float, float]:
+    """The robot-pose error's rotation and translation variances that explain the discrepancies (rad^2, unit^2).
+
+    The ratio from REML, the size from the pixel-metric moment of the residual discrepancies (module docstring).
+
+    Parameters
+    ----------
+    systems : ImageSystems
+    pixel_var : float
+        The per-mark variance (whitened units): the floor, or the declared sigma's (1).
+    """
+    q = _selectors(systems)
+    shape = _reml_shape(systems, pixel_var, q)
+    inverse, u = _fit(systems, systems.N)
+    observed = float(np.einsum("mi,mij,mj->", u, systems.N, u))
+
+    # E[u' N u] = tr(N (I - P) V) over the stacked images, P = T (T' N T)^-1 T' N: per image tr(N_i V_i) minus the
+    # projector's share, tr(inverse sum_i T_i' N_i V_i N_i T_i).
+    def expected(v: np.ndarray) -> float:
+        nv = np.einsum("mij,mjk->mik", systems.N, v)
+        projected = np.einsum("mki,mkl,mlj->ij", systems.T, np.einsum("mij,mjk->mik", nv, systems.N), systems.T)
+        return float(np.einsum("mii->", nv)) - float(np.trace(inverse @ projected))
+
+    noise = expected(pixel_var * np.linalg.inv(systems.N))
+    unit = expected(shape[0] * q[0] + shape[1] * q[1])
+    scale = max(observed - noise, 0.0) / unit if unit > 0 else 0.0
+    return float(shape[0] * scale), float(shape[1] * scale)
+
+
+def per_image_outliers(systems: ImageSystems, pixel_var: float, rot_var: float, trans_var: float) -> np.ndarray:
+    """Indices of the images whose discrepancy is improbable under the budget (chi-square(6) beyond the
+    ``1 - _SCREEN_ALPHA`` quantile, scaled by the typical image's; at most a quarter of the images).
+
+    The discrepancies are residuals of the chain's fit: ``d_i = e_i - T_i delta`` with ``delta = G sum_j T_j^T
+    N_j e_j``, ``G = (sum_j T_j^T N_j T_j)^-1``. Their covariance is not ``V_i``: the estimate's error, which the
+    pixels put where they see least, moves them too. Each is measured against its own covariance
+    ``V_i - V_i N_i T_i G T_i^T - T_i G T_i^T N_i V_i + T_i G (sum_j T_j^T N_j V_j N_j T_j) G T_i^T``.
+    """
+    from scipy import stats
+
+    q = _selectors(systems)
+    v = pixel_var * np.linalg.inv(systems.N) + rot_var * q[0] + trans_var * q[1]
+    t, n = systems.T, systems.N
+    g = np.linalg.pinv(np.einsum("mki,mkl,mlj->ij", t, n, t), rcond=1e-12, hermitian=True)
+    nt = np.einsum("mij,mjk->mik", n, t)  # N_i T_i (M, 6, n)
+    vnt = np.einsum("mij,mjk->mik", v, nt)  # V_i N_i T_i
+    middle = np.einsum("mki,mkl,mlj->ij", nt, v, nt)
+    tg = np.einsum("mij,jk->mik", t, g)  # T_i G
+    cross = np.einsum("mik,mjk->mij", vnt, tg)  # V_i N_i T_i G T_i^T
+    cov = v - cross - np.transpose(cross, (0, 2, 1)) + np.einsum("mik,kl,mjl->mij", tg, middle, tg)
+    inv = np.linalg.pinv(0.5 * (cov + np.transpose(cov, (0, 2, 1))), rcond=1e-10, hermitian=True)
+    mahalanobis = np.einsum("mi,mij,mj->m", systems.d, inv, systems.d)
+    # Where the model describes the typical image only roughly (real cells), every statistic is larger than
+    # chi-square(6): an outlier is an image far beyond the typical one, so the threshold scales with the median.
+    inflation = max(1.0, float(np.median(mahalanobis)) / float(stats.chi2.ppf(0.5, 6)))
+    flagged = np.flatnonzero(mahalanobis > inflation * float(stats.chi2.isf(_SCREEN_ALPHA, 6)))
+    # Gross errors are a minority: at most a quarter of the images, the worst first.
+    worst = flagged[np.argsort(-mahalanobis[flagged])][: len(mahalanobis) // 4]
+    return np.sort(worst)
+
+
+def sandwich(
+    pose: np.ndarray,
+    params: np.ndarray,
+    robot_map: np.ndarray,
+    rot_var: float,
+    trans_var: float,
+    pixel_var: float,
+    other_info: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The objective's Hessian ``H`` and the covariance of its gradient under the budget (the sandwich's bread
+    and meat), over the free variables (n, n) each.
+
+    Parameters
+    ----------
+    pose, params : (M, R, 6) and (M, R, n) float
+        The images' compressed Jacobians (:meth:`graphcal.engine.chain_batch.ChainBatch.compressed_systems`).
+    robot_map : (M, 6, 6) float
+        Per image, d C_i (camera frame) / d robot-pose error (tool frame).
+    rot_var, trans_var : float
+        The robot-pose error's variances (rad^2, length unit^2).
+    pixel_var : float
+        The per-mark variance, whitened units.
+    other_info : (n, n) float, optional
+        The information of the other measurements at their own (estimated or given) scale: pose observations,
+        priors.
+    """
+    h_marks = np.einsum("mki,mkj->ij", params, params)
+    other = 0.0 if other_info is None else other_info
+    cross = np.einsum("mki,mkj->mij", pose, params)  # (M, 6, n): J_C^T J_theta per image
+    lever = np.einsum("mji,mjk->mik", robot_map, cross)  # (M, 6, n)
+    d = np.array([rot_var] * 3 + [trans_var] * 3)
+    s = np.einsum("mki,k,mkj->ij", lever, d, lever)
+    return h_marks + other, pixel_var * h_marks + other + s
+
+
+def budget_covariance(*args, **kwargs) -> np.ndarray:
+    """The covariance of the estimate under the budget, ``H^-1 meat H^-1`` (module docstring), over the free
+    variables (n, n); the arguments as :func:`sandwich`'s."""
+    h, meat = sandwich(*args, **kwargs)
+    inverse = np.linalg.inv(h)
+    cov = inverse @ meat @ inverse
+    return 0.5 * (cov + cov.T)
+
+
+def intrinsics_test(gradient: np.ndarray, h: np.ndarray, meat: np.ndarray, k: int,
+                    alpha: float = INTRINSICS_ALPHA / 2) -> ComponentTest:  # fmt: skip
+    """The score test of the camera's last ``k`` parameters at the fit that holds them (module docstring).
+
+    Parameters
+    ----------
+    gradient : (n + k,) float
+        The objective's gradient at the fit with the camera held (zero in the first n entries, up to the
+        solver's tolerance).
+    h, meat : (n + k, n + k) float
+        :func:`sandwich` at that fit, over the poses' variables and the camera's.
+    """
+    from scipy import stats
+
+    n = len(gradient) - k
+    # The camera's score with the poses profiled out, s = g_K - H_KP H_PP^-1 g_P, and its covariance A meat A^T.
+    a = np.hstack([-h[n:, :n] @ np.linalg.inv(h[:n, :n]), np.eye(k)])
+    score = a @ gradient
+    statistic = float(score @ np.linalg.solve(a @ meat @ a.T, score))
+    p = float(stats.chi2.sf(statistic, k))
+    return ComponentTest(
+        "intrinsics",
+        statistic,
+        (k,),
+        p,
+        alpha,
+        p < alpha,
+        "score test: the pull of the marks on the camera's parameters at the fixed camera, against its covariance "
+        "under the per-image budget",
+    )
+
+
+def camera_fit_test(r_kk: np.ndarray, b_k: np.ndarray, floor_sq: np.ndarray, counts: np.ndarray,
+                    alpha: float = INTRINSICS_ALPHA / 2) -> ComponentTest:  # fmt: skip
+    """The F test of the camera against the images alone: does refining its k parameters, each image keeping its
+    own plate pose, lower the images' own fits' residuals more than noise would? (Module docstring.)
+
+    Parameters
+    ----------
+    r_kk : (M, k, k) float
+        Per image, the camera parameters' rows of its compressed system with its plate pose eliminated.
+    b_k : (M, k) float
+        Their right-hand sides.
+    floor_sq : (M,) float
+        Each image's own fit's squared residual with the camera fixed.
+    counts : (M,) int
+        Marks per image.
+    """
+    from scipy import stats
+
+    k = r_kk.shape[2]
+    h = np.einsum("mki,mkj->ij", r_kk, r_kk)
+    g = np.einsum("mki,mk->i", r_kk, b_k)
+    decrease = float(g @ np.linalg.lstsq(h, g, rcond=None)[0])
+    floor = float(floor_sq.sum())
+    dof = 2 * int(counts.sum()) - 6 * len(counts) - k
+    if dof <= 0 or floor - decrease <= 0 or floor / max(dof, 1) <= NOISE_FREE:
+        return ComponentTest("intrinsics", math.nan, (k, dof), math.nan, alpha, False,
+                             "camera fit: too few marks, or noise-free marks")  # fmt: skip
+    f = (decrease / k) / ((floor - decrease) / dof)
+    p = float(stats.f.sf(f, k, dof))
+    return ComponentTest(
+        "intrinsics",
+        f,
+        (k, dof),
+        p,
+        alpha,
+        p < alpha,
+        "F test: the images' own pose fits with the camera refined against those with the camera as given",
+    )

@@ -1,0 +1,423 @@
+"""Which error model the data support, and the error budget and covariance under it (``calibrate(model=...)``).
+
+The models (:data:`MODELS`) differ in what the estimate is and in what its covariance includes:
+
+============================  ===========================================  ====================================
+model                         estimate                                     covariance
+============================  ===========================================  ====================================
+``'pixel-noise'``             exact robot poses                            pixel noise (the residuals' factor)
+``'per-image'``               exact robot poses                            pixel noise and a per-image error
+``'intrinsics'``              exact robot poses, camera refined            pixel noise
+``'intrinsics+per-image'``    exact robot poses, camera refined            pixel noise and a per-image error
+``'robot-noise'``             robot poses as noisy variables (issue 8)     pixel noise and the robot's noise
+``'pose-noise'``              pose observations only (no marks)            the pose observations' sigmas
+============================  ===========================================  ====================================
+
+``'auto'`` (the default) fits the exact-robot model and tests for a per-image error (:func:`graphcal.budget.
+per_image_test`, false alarm rate :data:`graphcal.budget.PER_IMAGE_ALPHA`). When there is one and the camera can
+be refined, it asks whether the camera's parameters are wrong (the score test :func:`graphcal.budget.
+intrinsics_test`) and if so refines all of them, then tests the refined fit for a per-image error again. Camera
+parameters that come with prior sigmas (``intrinsics_sigmas``) are always refined, with their priors. Noisy robot
+poses (``robot_noise`` or ``estimate_robot_noise``) choose ``'robot-noise'``; its pixel noise is the images'
+floor unless declared.
+docs/quality.md, "The error budget", says the same for users.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import gtsam
+import numpy as np
+
+from graphcal.budget import (
+    ComponentTest,
+    ErrorBudget,
+    ImageSystems,
+    budget_covariance,
+    camera_fit_test,
+    estimate_per_image,
+    image_systems,
+    intrinsics_test,
+    per_image_outliers,
+    per_image_test,
+    sandwich,
+)
+from graphcal.diagnostics import Diagnostic
+from graphcal.engine import INTRINSICS_KEY, IntrinsicsMarksTerm, IntrinsicsModel, MarksTerm, Solution
+from graphcal.errors import InputError
+from graphcal.quality import output_maps
+
+__all__ = ["MODELS", "ModelRequest", "request_model", "MarksFit", "marks_fit", "Assessment", "assess"]
+
+#: The models ``calibrate(model=...)`` accepts, with what each means.
+MODELS = {
+    "auto": "the data choose (module docstring)",
+    "pixel-noise": "exact robot poses; the residuals are pixel noise",
+    "per-image": "exact robot poses; pixel noise and an error that acts per image",
+    "intrinsics": "exact robot poses and refined camera parameters; pixel noise",
+    "intrinsics+per-image": "exact robot poses and refined camera parameters; pixel noise and a per-image error",
+    "robot-noise": "robot poses as variables with a noise model (errors in variables)",
+}
+
+
+@dataclass(frozen=True)
+class ModelRequest:
+    """What the caller asked for, checked.
+
+    Attributes
+    ----------
+    model : str
+        As asked (a key of :data:`MODELS`).
+    refine : tuple of str or None
+        Camera parameters refined in any case (the caller's ``refine_intrinsics``, those with prior sigmas, or all
+        for the intrinsics models); None: not unless the data ask for it.
+    may_refine : bool
+        The data may add the refinement of all camera parameters ('auto').
+    per_image : {'test', 'yes', 'no'}
+        Whether the covariance includes a per-image error: when the test finds one, always, never.
+    robot_noise : bool
+        The errors-in-variables estimate.
+    """
+
+    model: str
+    refine: tuple | None
+    may_refine: bool
+    per_image: str
+    robot_noise: bool
+
+
+def request_model(model, camera, refine_intrinsics, intrinsics_sigmas, robot_noise: bool) -> ModelRequest:
+    """Check ``calibrate``'s model options against each other (InputError naming the option that conflicts)."""
+    if model not in MODELS:
+        raise InputError("model", f"must be one of {list(MODELS)}, got {model!r}")
+    refine = None
+    if refine_intrinsics:
+        refine = _all_parameters(camera) if refine_intrinsics is True else tuple(refine_intrinsics)
+    elif intrinsics_sigmas:
+        refine = tuple(intrinsics_sigmas)  # the camera comes with sigmas: they are a prior to refine with
+    if model in ("intrinsics", "intrinsics+per-image") and refine is None:
+        refine = _all_parameters(camera)
+    if robot_noise and model not in ("auto", "robot-noise"):
+        raise InputError("model", f"{model!r} cannot be combined with robot_noise / estimate_robot_noise")
+    if refine is not None and model in ("pixel-noise", "per-image", "robot-noise"):
+        raise InputError(
+            "model", f"{model!r} keeps the camera fixed: leave refine_intrinsics / intrinsics_sigmas out, or use "
+            "'intrinsics' / 'intrinsics+per-image'"
+        )  # fmt: skip
+    per_image = {"auto": "test", "per-image": "yes", "intrinsics+per-image": "yes"}.get(model, "no")
+    eiv = robot_noise or model == "robot-noise"
+    may_refine = model == "auto" and refine is None and not eiv and _refinable(camera)
+    return ModelRequest(model, refine, may_refine, per_image, eiv)
+
+
+def _all_parameters(camera) -> tuple:
+    from graphcal.engine import refinable_parameters
+
+    return refinable_parameters(camera)
+
+
+def _refinable(camera) -> bool:
+    try:
+        _all_parameters(camera)
+    except InputError:
+        return False
+    return True
+
+
+@dataclass(frozen=True)
+class MarksFit:
+    """A chain fit's marks, linearised at the solution (whitened by the solve's pixel sigma ``nominal``).
+
+    Attributes
+    ----------
+    systems : ImageSystems
+        Per image: the chain's and the own fit's residuals, the discrepancy, its information, the maps.
+    pose, params : (M, R, 6) and (M, R, n + k) float
+        The images' compressed Jacobians (plate pose; free variables, then the refined camera parameters).
+    information : (n + k, n + k) float
+        The whole objective's information over the same variables (marks, pose observations, priors,
+        extensions), at the solve's scales.
+    nominal : float
+        The pixel sigma the marks were divided by (1 px, or the declared one).
+    extra : tuple of (str, float)
+        The refined camera parameters after X and Z: names and scales (parameter = scale x variable).
+    tangent_map : (12 + k, n + k) float
+        From the variables to the covariance record's tangent outputs (plate pose, camera pose, camera
+        parameters; :func:`graphcal.quality.output_maps`).
+    """
+
+    systems: ImageSystems
+    pose: np.ndarray
+    params: np.ndarray
+    information: np.ndarray
+    nominal: float
+    extra: tuple
+    tangent_map: np.ndarray
+
+    @property
+    def marks_information(self) -> np.ndarray:
+        """The marks' part of :attr:`information`."""
+        return np.einsum("mki,mkj->ij", self.params, self.params)
+
+
+def marks_fit(marks: MarksTerm, solution: Solution, chain) -> MarksFit:
+    """Linearise a solve's marks at its solution.
+
+    Parameters
+    ----------
+    marks : MarksTerm or IntrinsicsMarksTerm
+        The solve's marks term (exact robot poses).
+    solution : Solution
+    chain : graphcal.problem.RobotChain
+        The robot poses of the marks' images, in the term's order.
+    """
+    unknowns = solution.unknowns
+    marks.evaluate(solution.values, jacobians=True)
+    pose, params = marks.batch.compressed_systems()
+    extra: tuple = ()
+    information = solution.information
+    plain = marks
+    if hasattr(marks, "model"):  # refined intrinsics: the systems are those of the refined camera, held
+        model = marks.model
+        extra = tuple(zip(model.names, (float(s) for s in model.scales)))
+        keys = unknowns.keys() + [INTRINSICS_KEY]
+        graph = solution.graph_source()
+        joint = gtsam.Marginals(graph, solution.values).jointMarginalCovariance(keys).fullMatrix()
+        information = np.linalg.inv(joint)
+        plain = MarksTerm(marks.camera, marks.middles, marks.points_cal, marks.pixels, marks.pixel_sigma,
+                          marks.point_weights)  # fmt: skip
+        plain.bind(unknowns)
+        plain.evaluate(solution.values, jacobians=True)
+    systems = image_systems(plain.batch, chain, solution.x_value, solution.z_value)
+    tangent_map, _ = output_maps(unknowns, (solution.x_value, solution.z_value), tuple(s for _, s in extra))
+    return MarksFit(systems, pose.copy(), params.copy(), information, marks.pixel_sigma, extra, tangent_map)
+
+
+@dataclass(frozen=True)
+class Assessment:
+    """The per-image part of the budget of one fit (whitened units: the residuals over the solve's sigma).
+
+    Attributes
+    ----------
+    test : ComponentTest
+        The F test of the chain against the images' own fits.
+    pixel_var : float
+        The per-mark variance: the floor, or 1 for a declared sigma.
+    rot_var, trans_var : float
+        The per-image robot-pose error's variances (rad^2, length unit^2); 0 without the component.
+    screened : tuple of int
+        Positions (in the fit's images) left out of the estimate as outliers.
+    """
+
+    test: ComponentTest
+    pixel_var: float
+    rot_var: float = 0.0
+    trans_var: float = 0.0
+    screened: tuple = ()
+
+    @property
+    def has_per_image(self) -> bool:
+        """True when the per-image error is in the budget."""
+        return self.rot_var > 0 or self.trans_var > 0
+
+
+# Rounds of screening outliers and re-estimating the per-image error, at most.
+_SCREEN_ROUNDS = 3
+
+
+def assess(systems: ImageSystems, declared: bool, per_image: str) -> Assessment:
+    """Test for a per-image error and estimate it, screening out images far outside it (``per_image`` as
+    :attr:`ModelRequest.per_image`)."""
+    pixel_var = 1.0 if declared else systems.floor_variance
+    test = per_image_test(systems)
+    if not systems.full_rank and per_image == "yes":
+        raise InputError("model", "a per-image error needs images whose own fits determine their plate poses; a "
+                         "telecentric camera's do not (it does not see depth)")  # fmt: skip
+    if per_image == "no" or (per_image == "test" and not test.present):
+        return Assessment(test, pixel_var)
+    keep = np.ones(len(systems.counts), dtype=bool)
+    rot, trans = estimate_per_image(systems, pixel_var)
+    for _ in range(_SCREEN_ROUNDS):
+        outliers = per_image_outliers(systems, pixel_var, rot, trans)
+        new_keep = np.ones_like(keep)
+        new_keep[outliers] = False
+        if np.array_equal(new_keep, keep) or new_keep.sum() < 4:
+            break
+        keep = new_keep
+        inliers = systems.subset(keep)
+        test = per_image_test(inliers)
+        if per_image == "test" and not test.present:  # the outliers were all there was
+            return Assessment(test, pixel_var, screened=tuple(np.flatnonzero(~keep)))
+        rot, trans = estimate_per_image(inliers, pixel_var)
+    return Assessment(test, pixel_var, rot, trans, tuple(np.flatnonzero(~keep)))
+
+
+def budget_variable_covariance(fit: MarksFit, assessment: Assessment) -> np.ndarray:
+    """The covariance of the free variables (and refined camera parameters) under the budget, whitened units."""
+    other = fit.information - fit.marks_information
+    return budget_covariance(
+        fit.pose,
+        fit.params,
+        fit.systems.robot_map,
+        assessment.rot_var,
+        assessment.trans_var,
+        assessment.pixel_var,
+        other,
+    )
+
+
+def intrinsics_tests(marks: MarksTerm, solution: Solution, fit: MarksFit, assessment: Assessment) -> tuple:
+    """The two tests of all the camera's refinable parameters at the exact-camera fit ``fit`` of ``marks``, under
+    its budget ``assessment``: (against the images alone, against the chain) (:mod:`graphcal.budget`)."""
+    model = IntrinsicsModel(marks.camera, _all_parameters(marks.camera))
+    term = IntrinsicsMarksTerm(model, marks.middles, marks.points_cal, marks.pixels, marks.pixel_sigma,
+                               marks.point_weights)  # fmt: skip
+    term.bind(solution.unknowns)
+    values = gtsam.Values(solution.values)
+    values.insert(INTRINSICS_KEY, np.zeros(model.dim))
+    term.evaluate(values, jacobians=True)
+    batch = term.batch
+    n, k = fit.params.shape[2], model.dim
+    pose, params = batch.compressed_systems()
+    keep = np.ones(len(pose), dtype=bool)
+    keep[list(assessment.screened)] = False  # the outliers' pull is not the camera's
+    # Rows 6 .. 6 + k of each compressed system: the camera's, with the image's plate pose eliminated.
+    alone = camera_fit_test(params[keep, 6 : 6 + k, n:], batch.b[keep, 6 : 6 + k],
+                            np.sum(batch.b[keep, 6:] ** 2, axis=1), batch.counts[keep])  # fmt: skip
+    pose, params, b = pose[keep], params[keep], batch.b[keep]
+    gradient = np.einsum("mki,mk->i", params, b)
+    other = np.zeros((n + k, n + k))
+    other[:n, :n] = fit.information - fit.marks_information
+    h, meat = sandwich(pose, params, fit.systems.robot_map[keep], assessment.rot_var, assessment.trans_var,
+                       assessment.pixel_var, other)  # fmt: skip
+    return alone, intrinsics_test(gradient, h, meat, k)
+
+
+def residual_shares(fit: MarksFit, assessment: Assessment, fixed_cost: float | None) -> dict:
+    """The fraction of the chain's squared residuals each component explains (:attr:`ErrorBudget.shares`).
+
+    Pixel noise explains ``s_px^2 (2N - n)`` of them, the camera's refinement what it removed from the fixed
+    camera's (``fixed_cost``, when the intrinsics are a component), the per-image error the rest.
+    """
+    s = fit.systems
+    total = float(s.chain_sq.sum()) if fixed_cost is None else fixed_cost
+    if total <= 0:
+        return {"pixels": 1.0}
+    n = fit.params.shape[2]
+    pixels = min(assessment.pixel_var * max(2 * int(s.counts.sum()) - n, 0) / total, 1.0)
+    intrinsics = 0.0 if fixed_cost is None else min(max(1.0 - float(s.chain_sq.sum()) / total, 0.0), 1.0 - pixels)
+    out = {"pixels": pixels, "per_image": max(1.0 - pixels - intrinsics, 0.0)}
+    if not assessment.has_per_image:
+        out = {"pixels": 1.0 - intrinsics, "per_image": 0.0}
+    if fixed_cost is not None:
+        out["intrinsics"] = intrinsics
+    return out
+
+
+def covariance_shares(fit: MarksFit, assessment: Assessment) -> dict:
+    """The fraction of the camera pose's variance each component makes (:attr:`ErrorBudget.covariance_shares`):
+    the mean of its shares of the rotation variance and of the translation variance (each the trace of its
+    tangent block), so what makes up the sigmas a user reads.
+
+    The camera parameters' share is what not knowing them adds: the poses' covariance with them marginalised,
+    less the one with them known.
+    """
+    n = fit.params.shape[2] - len(fit.extra)
+    other = fit.information - fit.marks_information
+    h, meat = sandwich(fit.pose, fit.params, fit.systems.robot_map, assessment.rot_var, assessment.trans_var,
+                       assessment.pixel_var, other)  # fmt: skip
+    _, pixel_meat = sandwich(fit.pose, fit.params, fit.systems.robot_map, 0.0, 0.0, assessment.pixel_var, other)
+    inverse = np.linalg.inv(h)
+    total = (inverse @ meat @ inverse)[:n, :n]
+    known = np.linalg.inv(h[:n, :n])  # the poses' bread with the camera's parameters known
+    parts = {
+        "pixels": known @ pixel_meat[:n, :n] @ known,
+        "per_image": known @ (meat - pixel_meat)[:n, :n] @ known,
+    }
+    if fit.extra:
+        parts["intrinsics"] = total - parts["pixels"] - parts["per_image"]
+    camera = fit.tangent_map[6:12, :n]  # the camera pose's tangent rows
+    out = {}
+    blocks = {k: camera @ c @ camera.T for k, c in parts.items()}
+    whole = camera @ total @ camera.T
+    for k, c in blocks.items():
+        rot = float(np.trace(c[:3, :3])) / max(float(np.trace(whole[:3, :3])), 1e-300)
+        trans = float(np.trace(c[3:, 3:])) / max(float(np.trace(whole[3:, 3:])), 1e-300)
+        out[k] = max(0.5 * (rot + trans), 0.0)
+    norm = sum(out.values())
+    return {k: v / norm for k, v in out.items()} if norm > 0 else {"pixels": 1.0}
+
+
+def make_budget(
+    fit: MarksFit,
+    assessment: Assessment,
+    tests: tuple,
+    intrinsics_sigmas: dict,
+    fixed_cost: float | None,
+    image_indices,
+) -> ErrorBudget:
+    """The :class:`ErrorBudget` record (pixels and the length unit; radians)."""
+    s = fit.systems
+    count = int(s.counts.sum())
+    floor_rms = math.sqrt(float(s.floor_sq.sum()) / count) * fit.nominal if count else math.nan
+    of_covariance = covariance_shares(fit, assessment)
+    return ErrorBudget(
+        pixel_sigma=math.sqrt(assessment.pixel_var) * fit.nominal,
+        floor_sigma=math.sqrt(s.floor_variance) * fit.nominal,
+        floor_rms=floor_rms,
+        per_image_rotation=math.sqrt(assessment.rot_var),
+        per_image_translation=math.sqrt(assessment.trans_var),
+        intrinsics=dict(intrinsics_sigmas),
+        shares=residual_shares(fit, assessment, fixed_cost),
+        covariance_shares=of_covariance,
+        tests=tests,
+        screened=tuple(image_indices[i] for i in assessment.screened),
+        dominant=max(of_covariance, key=of_covariance.get),
+    )
+
+
+def screened_diagnostic(budget: ErrorBudget) -> list[Diagnostic]:
+    """A warning naming the images whose pose discrepancy is far outside the budget."""
+    if not budget.screened:
+        return []
+    return [
+        Diagnostic(
+            "image-outside-budget",
+            "warning",
+            "Images {images} disagree with the robot poses far more than the other images do (the per-image error "
+            "was estimated without them; they are still in the fit): a robot pose paired with the wrong image, or a "
+            "plate that moved? Try {option[drop_outlier_images]} or leave them out.",
+            images=budget.screened,
+        )
+    ]
+
+
+def per_image_diagnostic(budget: ErrorBudget) -> list[Diagnostic]:
+    """What a per-image error of this size means, against the images' own fits."""
+    if not budget.has_per_image:
+        return []
+    rot_deg, trans_mm = math.degrees(budget.per_image_rotation), 1000.0 * budget.per_image_translation
+    large = rot_deg > _LARGE_PER_IMAGE[0] or trans_mm > _LARGE_PER_IMAGE[1]
+    causes = (
+        "the robot's absolute accuracy (typically 0.1-1 mm / 0.01-0.05 deg for an industrial arm, more for a "
+        "cobot), images and robot poses taken at different moments, a plate that moved between images"
+    )
+    if large:
+        causes += ", robot poses in the wrong units or convention, or camera parameters that do not fit"
+    return [
+        Diagnostic(
+            "per-image-error",
+            "warning" if large else "info",
+            "The marks fit each image alone to {floor_rms:.3g} px RMS, but the chain through the robot poses leaves "
+            "a per-image error of about {trans_mm:.3g} mm / {rot_deg:.3g} deg per axis (as a robot-pose error): "
+            + causes
+            + ". The covariance includes it.",
+            parameters={"floor_rms": budget.floor_rms, "trans_mm": trans_mm, "rot_deg": rot_deg},
+        )
+    ]
+
+
+# A per-image error above this (deg, mm per axis) is more than a robot's accuracy explains.
+_LARGE_PER_IMAGE = (0.2, 2.0)

@@ -1,0 +1,174 @@
+"""What a calibration predicts for a new measurement, and how far off it expects to be.
+
+A new image at robot pose ``T`` shows the plate points at ``project(X A(T) Z p)``; under the calibration's
+error model its marks are off by
+
+* their own pixel noise (``2 s_px^2`` per mark, both coordinates),
+* the image's per-image error, modelled as a robot-pose error ``T Exp(eps)``, ``eps ~ N(0, D)`` (tool frame,
+  [rot, trans]; ``D`` from the error budget, or the robot noise of the errors-in-variables model), and
+* the calibration's own error: its covariance over the plate pose, the camera pose and refined camera parameters.
+
+These are independent for an image that is not in the calibration, so the expected sum of squared mark errors is
+``2 N s_px^2 + tr(J_theta Cov J_theta^T) + tr(J_eps D J_eps^T)``. The Jacobians are central differences of the
+projection here: independent of the engine's analytic ones. A pose observation (no marks) predicts its pose
+residual ``Log(inv(P) X A Z)`` the same way, with the pose observations' sigmas instead of pixels.
+
+Everything reads a :class:`graphcal.result.Result` only, so the leave-one-out cross-check
+(:mod:`graphcal.validation`) predicts each left-out image from the calibration that did not see it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import gtsam
+import numpy as np
+
+from graphcal.pose import invert
+
+__all__ = ["middle_of", "predicted_marks", "expected_mark_error", "expected_pose_error", "base_point_error"]
+
+# Central-difference steps: radians, and a fraction of the plate distance for translations.
+_ROT_STEP = 1e-6
+_TRANS_STEP = 1e-6
+
+
+def middle_of(setup: str, base_H_tool: np.ndarray) -> np.ndarray:
+    """The chain constant ``A`` of a robot pose: ``inv(base_H_tool)`` (moving camera) or ``base_H_tool``."""
+    return invert(base_H_tool) if setup == "moving" else np.asarray(base_H_tool, dtype=float)
+
+
+def _right(h: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    return h @ gtsam.Pose3.Expmap(np.asarray(xi, dtype=float)).matrix()
+
+
+def predicted_marks(result, points_cal: np.ndarray, base_H_tool: np.ndarray, camera=None) -> np.ndarray:
+    """(N, 2) pixels where the calibration expects the plate points ``points_cal`` (N, 3; plate frame, metres) in
+    an image taken at robot pose ``base_H_tool`` (4, 4)."""
+    x, z = (result.poses[n] for n in result.unknown_names)
+    return _project(result, camera or result.camera, x @ middle_of(result.setup, base_H_tool) @ z, points_cal)
+
+
+def _project(result, camera, chain: np.ndarray, points_cal: np.ndarray) -> np.ndarray:
+    p = points_cal @ chain[:3, :3].T + chain[:3, 3]
+    return camera.project(p, check=False)
+
+
+def _tangent_steps(length: float) -> np.ndarray:
+    return np.array([_ROT_STEP] * 3 + [_TRANS_STEP * max(length, 1e-3)] * 3)
+
+
+def _budget_terms(result) -> tuple[float, np.ndarray]:
+    """(pixel variance px^2, D (6,) variances of the robot-pose error: rad^2, length unit^2)."""
+    budget = result.error_budget
+    if budget is not None:
+        rot, trans, sigma = budget.per_image_rotation, budget.per_image_translation, budget.pixel_sigma
+    else:
+        rot = trans = 0.0
+        sigma = result.covariance.pixel_sigma
+    return sigma**2, np.array([rot**2] * 3 + [trans**2] * 3)
+
+
+def _chain_jacobians(result, points_cal, base_H_tool, residual):
+    """Central differences of ``residual(x, a, z, camera)`` over the covariance's variables and the robot error.
+
+    Returns (J_theta (r, 12 + k) in the order of ``result.covariance.tangent``, J_eps (r, 6)).
+    """
+    x_name, z_name = result.unknown_names
+    x, z = result.poses[x_name], result.poses[z_name]
+    a = middle_of(result.setup, base_H_tool)
+    camera = result.camera
+    length = float(np.linalg.norm((x @ a @ z)[:3, 3]))
+    steps = _tangent_steps(length)
+    cov = result.covariance
+    extras = [n.split(".", 1)[1] for n in cov.parameter_names[12:]]
+    columns = []
+    for which in ("z", "x"):
+        for j in range(6):
+            xi = np.zeros(6)
+            xi[j] = steps[j]
+            if which == "z":
+                plus, minus = residual(x, a, _right(z, xi), camera), residual(x, a, _right(z, -xi), camera)
+            else:
+                plus, minus = residual(_right(x, xi), a, z, camera), residual(_right(x, -xi), a, z, camera)
+            columns.append((plus - minus) / (2 * steps[j]))
+    values = camera.parameters() if extras else {}
+    for name in extras:
+        h = 1e-6 * max(abs(float(values[name])), 1.0)
+        plus = residual(x, a, z, camera.with_parameters(**{name: float(values[name]) + h}))
+        minus = residual(x, a, z, camera.with_parameters(**{name: float(values[name]) - h}))
+        columns.append((plus - minus) / (2 * h))
+    robot = []
+    t = np.asarray(base_H_tool, dtype=float)
+    for j in range(6):
+        eps = np.zeros(6)
+        eps[j] = steps[j]
+        plus = residual(x, middle_of(result.setup, _right(t, eps)), z, camera)
+        minus = residual(x, middle_of(result.setup, _right(t, -eps)), z, camera)
+        robot.append((plus - minus) / (2 * steps[j]))
+    return np.stack(columns, axis=1), np.stack(robot, axis=1)
+
+
+def expected_mark_error(result, points_cal: np.ndarray, base_H_tool: np.ndarray) -> float:
+    """The RMS distance (pixels) the calibration expects between predicted and measured marks of a new image.
+
+    Parameters
+    ----------
+    result : Result
+    points_cal : (N, 3) float
+        The plate points the image shows (plate frame, metres).
+    base_H_tool : (4, 4) float
+        The robot pose it is taken at.
+    """
+    points_cal = np.asarray(points_cal, dtype=float)
+
+    def residual(x, a, z, camera):
+        return _project(result, camera, x @ a @ z, points_cal).ravel()
+
+    j_theta, j_eps = _chain_jacobians(result, points_cal, base_H_tool, residual)
+    pixel_var, d = _budget_terms(result)
+    total = 2 * len(points_cal) * pixel_var
+    total += float(np.einsum("ri,ij,rj->", j_theta, result.covariance.tangent, j_theta))
+    total += float(np.einsum("ri,i,ri->", j_eps, d, j_eps))
+    return math.sqrt(max(total, 0.0) / len(points_cal))
+
+
+def expected_pose_error(result, base_H_tool: np.ndarray) -> tuple[float, float]:
+    """(rotation deg, translation length unit): the RMS angle and distance the calibration expects between a new
+    pose observation at robot pose ``base_H_tool`` (4, 4) and its chain ``X A Z``.
+
+    With pose observations the per-image error is their sigmas (``result.pose_sigmas``, per component).
+    """
+    x, z = (result.poses[n] for n in result.unknown_names)
+    anchor_inv = gtsam.Pose3(invert(x @ middle_of(result.setup, base_H_tool) @ z))
+
+    def residual(x, a, z, camera):
+        return gtsam.Pose3.Logmap(anchor_inv.compose(gtsam.Pose3(x @ a @ z)))
+
+    j_theta, _ = _chain_jacobians(result, np.zeros((0, 3)), base_H_tool, residual)
+    cov = result.covariance.tangent
+    rot_sigma, trans_sigma = result.pose_sigmas if result.pose_sigmas is not None else (0.0, 0.0)
+    spread = j_theta @ cov @ j_theta.T
+    rot = 3 * rot_sigma**2 + float(np.trace(spread[:3, :3]))
+    trans = 3 * trans_sigma**2 + float(np.trace(spread[3:, 3:]))
+    return math.degrees(math.sqrt(rot)), math.sqrt(trans)
+
+
+def base_point_error(result, distance: float) -> float:
+    """The 1-sigma RMS 3-D error (length unit) of the camera-frame point ``(0, 0, distance)`` mapped into the base.
+
+    Moving camera: ``base_H_tool inv(cam_H_tool) p`` at a new robot pose, so the per-image error of the budget
+    (as a robot-pose error) adds to the camera pose's uncertainty; stationary: ``inv(cam_H_base) p``. The error's
+    norm does not depend on the robot pose: it is computed in the tool (moving) or base (stationary) frame.
+    """
+    x = result.poses[result.unknown_names[0]]
+    p = invert(x) @ np.array([0.0, 0.0, float(distance), 1.0])
+    skew = np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
+    # X right-perturbed: inv(X Exp(xi)) p = Exp(-xi) inv(X) p = q + [q]x w - v.
+    j_x = np.hstack([skew, -np.eye(3)])
+    cov = j_x @ result.covariance.tangent[6:12, 6:12] @ j_x.T
+    if result.setup == "moving":
+        _, d = _budget_terms(result)
+        j_eps = np.hstack([-skew, np.eye(3)])  # T Exp(eps) q = T (q + w x q + v)
+        cov = cov + j_eps @ np.diag(d) @ j_eps.T
+    return math.sqrt(max(float(np.trace(cov)), 0.0))
