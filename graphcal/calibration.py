@@ -2,8 +2,10 @@
 
 Metres and radians throughout; poses are (4, 4) arrays named by their frames. Robot poses enter as
 ``base_H_tool`` for both setups (see :mod:`graphcal.problem`). The calibration builds the measurement terms of
-the engine (:mod:`graphcal.engine`) from the problem and the options, solves, re-estimates noise levels and robust
-weights between solves until they settle, and records what it found in a :class:`graphcal.result.Result`.
+the engine (:mod:`graphcal.engine`) from the problem and the options and solves (:mod:`graphcal.fitting`: one fit,
+with the rounds that re-estimate noise levels and robust weights), then asks what explains the residuals
+(:mod:`graphcal.model_choice`: the error budget, the camera's refinement when the data call for it) and records
+the covariance under that model, and what it predicts for a new image, in a :class:`graphcal.result.Result`.
 
 >>> from graphcal.synthetic import make_scene
 >>> scene = make_scene("moving", seed=1)
@@ -17,32 +19,22 @@ from __future__ import annotations
 import math
 import warnings as _warnings
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
-import gtsam
 import numpy as np
 
 from graphcal.budget import NOISE_FREE
 from graphcal.diagnostics import Diagnostic
 from graphcal.engine import (
-    INTRINSICS_KEY,
     PARAMETER_NAMES,
     EngineChoice,
-    ExtensionsTerm,
-    IntrinsicsMarksTerm,
     IntrinsicsModel,
-    MarksTerm,
-    PoseObservationsTerm,
     PoseUnknown,
-    RobotMarksTerm,
     Solution,
-    Solved,
-    SolveInput,
-    StopRule,
     refinable_parameters,
-    solve,
 )
 from graphcal.errors import GraphcalError, GraphcalWarning, InputError
+from graphcal.fitting import INITIAL_ROBOT_NOISE, FitOptions, fit_images, restart_unknown, subproblem
 from graphcal.initialize import closed_form_start, complete_start, plate_poses
 from graphcal.model_choice import (
     Assessment,
@@ -59,15 +51,9 @@ from graphcal.model_choice import (
 from graphcal.pose import PoseType, as_transform
 from graphcal.prediction import base_point_error, expected_mark_error
 from graphcal.problem import HandEyeProblem
-from graphcal.quality import (
-    Covariance,
-    covariance_of_variables,
-    joint_covariance,
-    pixel_noise_covariance,
-    pose_chain_errors,
-)
-from graphcal.result import IterationStats, RefinedIntrinsics, Result, RobotNoise
-from graphcal.robust import flag_images, flag_points, outlier_diagnostics, robust_scale, robust_weights
+from graphcal.quality import covariance_of_variables
+from graphcal.result import Result
+from graphcal.robust import robust_weights
 
 __all__ = ["calibrate", "Result", "start_values"]
 
@@ -193,20 +179,16 @@ def calibrate(
         raise InputError("pixel_sigma", f"must be a finite number > 0, got {pixel_sigma!r}")
     if robust is not None:
         robust_weights(np.ones(1), robust, robust_threshold)  # validates the loss and its constant
-    if estimate_robot_noise and robot_noise is None:
-        robot_noise = _INITIAL_ROBOT_NOISE
-    if robot_noise is not None:
-        if len(robot_noise) != 2 or not all(math.isfinite(v) and v > 0 for v in robot_noise):
-            raise InputError("robot_noise", f"must be (rotation rad, translation m), both > 0, got {robot_noise!r}")
+    robot_noise = _checked_robot_noise(robot_noise, estimate_robot_noise)
     request = request_model(model, problem.camera, refine_intrinsics, intrinsics_sigmas, robot_noise is not None)
     if request.model == "robot-noise" and robot_noise is None:
-        estimate_robot_noise, robot_noise = True, _INITIAL_ROBOT_NOISE
+        estimate_robot_noise, robot_noise = True, INITIAL_ROBOT_NOISE
     intrinsics = None
     if request.refine is not None:
         if robot_noise is not None or not problem.mark_images:
             raise InputError("refine_intrinsics", "needs marks, and cannot be combined with noisy robot poses")
         intrinsics = IntrinsicsModel(problem.camera, request.refine, intrinsics_sigmas)
-    options = _Options(
+    options = FitOptions(
         optimizer,
         max_iterations,
         relative_tolerance,
@@ -229,6 +211,16 @@ def calibrate(
     for message in result.warnings:
         _warnings.warn(message, GraphcalWarning, stacklevel=2)
     return result
+
+
+def _checked_robot_noise(robot_noise, estimate: bool) -> tuple | None:
+    """The robot noise to start from (the default one when it is to be estimated), checked."""
+    if estimate and robot_noise is None:
+        robot_noise = INITIAL_ROBOT_NOISE
+    if robot_noise is not None:
+        if len(robot_noise) != 2 or not all(math.isfinite(v) and v > 0 for v in robot_noise):
+            raise InputError("robot_noise", f"must be (rotation rad, translation m), both > 0, got {robot_noise!r}")
+    return robot_noise
 
 
 def _drop_outlier_images(problem, result: Result, solution: Solution, held_names, options, request) -> Result:
@@ -277,88 +269,7 @@ def _unknowns(problem, starts, hold, hold_pose_types):
     return unknowns, held_names
 
 
-@dataclass(frozen=True)
-class _Options:
-    optimizer: str
-    max_iterations: int
-    relative_tolerance: float
-    pixel_sigma: float | None
-    robust: str | None
-    robust_threshold: float | None
-    pose_sigmas: tuple | None
-    robot_noise: tuple | None
-    estimate_robot_noise: bool
-    extensions: tuple
-    intrinsics: IntrinsicsModel | None = None
-
-
-# Rounds of re-estimating noise levels and robust weights between solves, at most.
-_MAX_ROUNDS = 30
-# The robot's noise to start from when it is estimated: 1 mrad, 1 mm.
-_INITIAL_ROBOT_NOISE = (1e-3, 1e-3)
-# An estimated robot noise above this (deg, mm per component) is not robot noise: a warning says so.
-_PLAUSIBLE_ROBOT_NOISE = (0.5, 5.0)
-# Pose observations' sigmas (rad, length unit) to start from when they are estimated from the residuals.
-_INITIAL_POSE_SIGMAS = (1e-3, 1e-3)
-
-
-@dataclass(frozen=True)
-class _SolveOutcome:
-    """One solve and the terms it was built from (the calibration reads their results)."""
-
-    solution: Solution
-    marks: MarksTerm | None
-    poses: PoseObservationsTerm | None
-    extensions: ExtensionsTerm | None
-
-
-class _Measurements:
-    """The terms of a subset of the problem's images, built anew for each solve (weights and sigmas change)."""
-
-    def __init__(self, sub: HandEyeProblem, images: list[int], opt: _Options):
-        self.sub, self.images, self.opt = sub, images, opt
-        marks = [sub.observations[i] for i in sub.mark_images]
-        self.points = [o.points_cal for o in marks]
-        self.pixels = [o.pixels for o in marks]
-        self.pose_images = list(sub.pose_images)
-        self.sigma = 1.0 if opt.pixel_sigma is None else float(opt.pixel_sigma)
-        self.stop = StopRule("converge", opt.max_iterations, relative_tolerance=opt.relative_tolerance)
-
-    def solve(self, x, z, weights, pose_sigmas, robot_noise) -> _SolveOutcome:
-        marks = self._marks(weights, robot_noise) if self.points else None
-        poses = None
-        if self.pose_images:
-            measured = np.array([self.sub.observations[i].cam_H_cal for i in self.pose_images])
-            poses = PoseObservationsTerm(self.sub.chain_middles[self.pose_images], measured, *pose_sigmas)
-        extensions = None
-        if self.opt.extensions:
-            robot_keys = {}
-            if robot_noise is not None and marks is not None:  # the robot-pose variables, by the problem's index
-                robot_keys = dict(zip((self.images[i] for i in self.sub.mark_images), marks.robot_keys))
-            extensions = ExtensionsTerm(
-                self.opt.extensions, self.sub.unknown_names, self.sub.chain, self.images, robot_keys
-            )
-        terms = [t for t in (marks, poses, extensions) if t is not None]
-        solution = solve(SolveInput((x, z), terms, self.stop, EngineChoice(self.opt.optimizer)))
-        return _SolveOutcome(solution, marks, poses, extensions)
-
-    def _marks(self, weights, robot_noise) -> MarksTerm:
-        sub, opt = self.sub, self.opt
-        if opt.intrinsics is not None:
-            middles = sub.chain_middles[list(sub.mark_images)]
-            return IntrinsicsMarksTerm(opt.intrinsics, middles, self.points, self.pixels, self.sigma, weights)
-        if robot_noise is not None:
-            chain = sub.chain.subset(sub.mark_images)
-            return RobotMarksTerm(sub.camera, chain, self.points, self.pixels, *robot_noise, self.sigma, weights)
-        middles = sub.chain_middles[list(sub.mark_images)]
-        return MarksTerm(sub.camera, middles, self.points, self.pixels, self.sigma, weights)
-
-
-def _subproblem(problem: HandEyeProblem, images) -> HandEyeProblem:
-    return problem if len(images) == problem.num_images else problem.subset(images)
-
-
-def _calibrate_model(problem, images, unknowns, held_names, opt: _Options, request: ModelRequest):
+def _calibrate_model(problem, images, unknowns, held_names, opt: FitOptions, request: ModelRequest):
     """Calibrate on a subset of the images under the requested error model: (Result, Solution)."""
     pixel_sigma, floor_weighted = opt.pixel_sigma, False
     exact = None
@@ -366,9 +277,9 @@ def _calibrate_model(problem, images, unknowns, held_names, opt: _Options, reque
         # The objective also has measurements with their own scales (robot noise, priors, pose observations,
         # extensions): the marks must be weighted by their actual noise, the images' floor, not by 1 px.
         plain = replace(opt, robot_noise=None, estimate_robot_noise=False, intrinsics=None)
-        exact = _calibrate_images(problem, images, unknowns, held_names, plain)
+        exact = fit_images(problem, images, unknowns, held_names, plain)
         if exact[1].marks is not None:
-            sub = _subproblem(problem, images)
+            sub = subproblem(problem, images)
             fit = marks_fit(exact[1].marks, exact[1].solution, sub.chain.subset(sub.mark_images))
             unknowns = _restart(exact[1].solution)
             if fit.systems.floor_variance > NOISE_FREE:  # (noise-free marks keep their nominal 1 px)
@@ -376,10 +287,10 @@ def _calibrate_model(problem, images, unknowns, held_names, opt: _Options, reque
                 opt = replace(opt, pixel_sigma=pixel_sigma)
     if request.robot_noise:
         return _robot_noise_model(problem, images, unknowns, held_names, opt, exact, floor_weighted)
-    result, solved = _calibrate_images(problem, images, unknowns, held_names, opt)
+    result, solved = fit_images(problem, images, unknowns, held_names, opt)
     if solved.marks is None:
         return replace(result, model="pose-noise"), solved.solution
-    sub = _subproblem(problem, images)
+    sub = subproblem(problem, images)
     chain = sub.chain.subset(sub.mark_images)
     fit = marks_fit(solved.marks, solved.solution, chain)
     declared = opt.pixel_sigma is not None
@@ -395,7 +306,7 @@ def _calibrate_model(problem, images, unknowns, held_names, opt: _Options, reque
             model = IntrinsicsModel(sub.camera, refinable_parameters(sub.camera))
             refined_opt = replace(opt, intrinsics=model)
             try:
-                refined = _calibrate_images(problem, images, _restart(solved.solution), held_names, refined_opt)
+                refined = fit_images(problem, images, _restart(solved.solution), held_names, refined_opt)
             except GraphcalError as exc:  # the images cannot determine the camera: it stays as given
                 notes.append(_not_refined(min(t.p_value for t in camera_tests), exc))
             else:
@@ -426,7 +337,7 @@ def _not_refined(p_value: float, exc: GraphcalError) -> Diagnostic:
     )
 
 
-def _has_own_scales(problem: HandEyeProblem, opt: _Options) -> bool:
+def _has_own_scales(problem: HandEyeProblem, opt: FitOptions) -> bool:
     """Whether the objective has measurements besides the marks whose sigmas are absolute: the camera's priors
     and pose observations. (Extensions keep their sigmas relative to the marks' 1 px, as documented.)"""
     priors = opt.intrinsics is not None and bool(opt.intrinsics.sigmas)
@@ -444,7 +355,7 @@ def _floor_labels(result: Result) -> Result:
 
 
 def _restart(solution: Solution) -> list:
-    return [_continue(u, v) for u, v in zip(solution.unknowns, _values(solution))]
+    return [restart_unknown(u, v) for u, v in zip(solution.unknowns, _values(solution))]
 
 
 def _values(solution: Solution) -> tuple:
@@ -498,18 +409,18 @@ def _predictions(sub: HandEyeProblem, result: Result) -> dict:
     }
 
 
-def _robot_noise_model(problem, images, unknowns, held_names, opt: _Options, exact, floor_weighted: bool):
+def _robot_noise_model(problem, images, unknowns, held_names, opt: FitOptions, exact, floor_weighted: bool):
     """The errors-in-variables model: robot poses as variables, each noise component with its own scale (a single
     variance factor would scale the robot's part too): the marks weighted by the floor unless declared."""
     if exact is None:  # a declared pixel sigma: the exact-robot fit only gives the floor and the pixel covariance
         plain = replace(opt, robot_noise=None, estimate_robot_noise=False)
-        exact = _calibrate_images(problem, images, unknowns, held_names, plain)
+        exact = fit_images(problem, images, unknowns, held_names, plain)
         unknowns = _restart(exact[1].solution)
     if exact[1].marks is None:
         return replace(exact[0], model="pose-noise"), exact[1].solution
-    sub = _subproblem(problem, images)
+    sub = subproblem(problem, images)
     fit = marks_fit(exact[1].marks, exact[1].solution, sub.chain.subset(sub.mark_images))
-    result, eiv = _calibrate_images(problem, images, unknowns, held_names, opt)
+    result, eiv = fit_images(problem, images, unknowns, held_names, opt)
     noise = result.robot_noise
     test = assess(fit.systems, True, "no").test
     pixel_var = fit.systems.floor_variance if opt.pixel_sigma is None else (opt.pixel_sigma / fit.nominal) ** 2
@@ -520,305 +431,3 @@ def _robot_noise_model(problem, images, unknowns, held_names, opt: _Options, exa
                   error_budget=budget)  # fmt: skip
     out = replace(out, error_budget=replace(budget, **_predictions(sub, out)))
     return (_floor_labels(out) if floor_weighted else out), eiv.solution
-
-
-def _calibrate_images(problem, images, unknowns, held_names, opt: _Options) -> tuple[Result, _SolveOutcome]:
-    """Calibrate on a subset of the images (indices into ``problem``), robustly if asked."""
-    sub = _subproblem(problem, images)
-    measurements = _Measurements(sub, images, opt)
-    has_marks = bool(measurements.points)
-    estimate_pose_sigmas = bool(measurements.pose_images) and opt.pose_sigmas is None
-    sigmas = _INITIAL_POSE_SIGMAS if opt.pose_sigmas is None else tuple(float(v) for v in opt.pose_sigmas)
-    robot_noise = opt.robot_noise
-    solved = measurements.solve(unknowns[0], unknowns[1], None, sigmas, robot_noise)
-    weights = None
-    settled = True
-    # Alternate: re-estimate the noise levels and the marks' robust weights until all settle.
-    for _ in range(_MAX_ROUNDS):
-        settled = True
-        if estimate_pose_sigmas:
-            new_sigmas = _estimate_pose_sigmas(solved)
-            settled &= np.allclose(new_sigmas, sigmas, rtol=1e-3)
-            sigmas = new_sigmas
-        if opt.estimate_robot_noise and has_marks:
-            new_noise = _estimate_robot_noise(solved, robot_noise)
-            # A component far below the data's resolution is "no detectable noise": settled.
-            settled &= all(
-                abs(n - o) <= 1e-3 * o or n < 1e-3 * s for n, o, s in zip(new_noise, robot_noise, _INITIAL_ROBOT_NOISE)
-            )
-            robot_noise = new_noise
-        if opt.robust is not None and has_marks:
-            norms = [np.sqrt(np.sum(r**2, axis=1)) for r in solved.marks.point_residuals()]
-            scale = opt.pixel_sigma if opt.pixel_sigma is not None else robust_scale(np.concatenate(norms))
-            new = _pad([robust_weights(n / scale, opt.robust, opt.robust_threshold) for n in norms], solved.marks.mask)
-            settled &= weights is not None and np.max(np.abs(new - weights)) < 1e-4
-            weights = new
-        if settled:
-            break
-        sol = solved.solution
-        x, z = (_continue(u, v) for u, v in zip(sol.unknowns, (sol.x_value, sol.z_value)))
-        solved = measurements.solve(x, z, weights, sigmas, robot_noise)
-    extra = []
-    if not settled:
-        extra.append(
-            Diagnostic(
-                "noise-not-settled",
-                "warning",
-                "The re-estimated noise levels / robust weights had not settled after {rounds} rounds; the result "
-                "is the last round's.",
-                parameters={"rounds": _MAX_ROUNDS},
-            )
-        )
-    if robot_noise is not None and has_marks and opt.estimate_robot_noise:
-        extra += _implausible_robot_noise(robot_noise)
-    robot = None
-    if robot_noise is not None and has_marks:
-        marks, values = solved.marks, solved.solution.values
-        robot = RobotNoise(
-            rotation_sigma=robot_noise[0],
-            translation_sigma=robot_noise[1],
-            estimated=opt.estimate_robot_noise,
-            images=tuple(images[i] for i in sub.mark_images),
-            corrections=marks.corrections(values),
-            base_H_tool=marks.estimated_robot_poses(values),
-        )
-    pose_sigmas = sigmas if measurements.pose_images else None
-    result = _result(
-        sub,
-        images,
-        unknowns,
-        held_names,
-        solved,
-        opt,
-        weights is not None,
-        pose_sigmas,
-        estimate_pose_sigmas,
-        robot,
-        problem.image_names,
-    )
-    if extra:
-        result = replace(result, diagnostics=result.diagnostics + tuple(extra))
-    return result, solved
-
-
-def _implausible_robot_noise(robot_noise) -> list[Diagnostic]:
-    rot_deg, trans_mm = math.degrees(robot_noise[0]), 1000 * robot_noise[1]
-    if rot_deg <= _PLAUSIBLE_ROBOT_NOISE[0] and trans_mm <= _PLAUSIBLE_ROBOT_NOISE[1]:
-        return []
-    return [
-        Diagnostic(
-            "robot-noise-implausible",
-            "warning",
-            "The estimated robot pose noise ({rot_deg:.3g} deg, {trans_mm:.3g} mm per component) is larger than an "
-            "industrial robot's ({limit_deg} deg, {limit_mm} mm): the robot poses are probably absorbing other "
-            "model errors (wrong intrinsics: try {option[refine_intrinsics]}; unsynchronised images and poses). "
-            "Compare leave_one_out with and without it.",
-            parameters={
-                "rot_deg": rot_deg,
-                "trans_mm": trans_mm,
-                "limit_deg": _PLAUSIBLE_ROBOT_NOISE[0],
-                "limit_mm": _PLAUSIBLE_ROBOT_NOISE[1],
-            },
-        )
-    ]
-
-
-def _estimate_robot_noise(solved: _SolveOutcome, noise) -> tuple[float, float]:
-    """Variance component estimate of the robot's rotation and translation noise (docs: robot_marks).
-
-    sigma^2 = sum |eps|^2 / r, with redundancy r = 3M - sum_i trace(Sigma_i) / sigma^2 per group.
-    """
-    marks, solution = solved.marks, solved.solution
-    corrections = marks.corrections(solution.values)
-    marginals = gtsam.Marginals(solution.graph, solution.values)
-    covs = np.array([marginals.marginalCovariance(k) for k in marks.robot_keys])
-    m = len(marks.robot_keys)
-    out = []
-    for part, sigma in ((slice(0, 3), noise[0]), (slice(3, 6), noise[1])):
-        redundancy = 3 * m - float(np.sum(np.trace(covs[:, part, part], axis1=1, axis2=2))) / sigma**2
-        out.append(math.sqrt(float(np.sum(corrections[:, part] ** 2)) / max(redundancy, 1e-9)))
-    return max(out[0], 1e-12), max(out[1], 1e-12)
-
-
-def _estimate_pose_sigmas(solved: _SolveOutcome) -> tuple[float, float]:
-    """Rotation and translation sigma of the pose observations from their residuals.
-
-    Each is the RMS of its three residual components, corrected for the parameters fitted: with K observations
-    (6K residuals) and n free parameters the sums are divided by (3K) * (6K - n) / (6K), sharing the lost degrees
-    of freedom in proportion (docs/halcon.md, "Pose observations").
-    """
-    res = solved.poses.residuals(solved.solution.values)
-    k = len(res)
-    n = solved.solution.information.shape[0]
-    share = max(6 * k - n, 1) / (6 * k)
-    rot = float(np.sqrt(np.sum(res[:, :3] ** 2) / (3 * k * share)))
-    trans = float(np.sqrt(np.sum(res[:, 3:] ** 2) / (3 * k * share)))
-    return max(rot, 1e-12), max(trans, 1e-12)
-
-
-def _continue(unknown, value):
-    """An unknown restarted at its current value (held values unchanged)."""
-    if isinstance(unknown, PoseUnknown):
-        if unknown.kind in ("reduced", "constant"):
-            params = unknown.full_params(value) if unknown.kind == "reduced" else unknown.start_params
-            return PoseUnknown(
-                unknown.name, unknown.matrix(value), unknown.pose_type, unknown.held, start_params=params
-            )
-        return PoseUnknown(unknown.name, unknown.matrix(value), unknown.pose_type)
-    # An automatically held pose (observability): restart it free; the solver holds it again, at this value.
-    return PoseUnknown(unknown.name, unknown.matrix(value), unknown.pose_type)
-
-
-def _pad(per_image, mask) -> np.ndarray:
-    out = np.zeros(mask.shape)
-    for i, w in enumerate(per_image):
-        out[i, : len(w)] = w
-    return out
-
-
-def _per_image(sub: HandEyeProblem, marks: MarksTerm | None):
-    """Residuals, line-of-sight distances and weights per image of ``sub`` (empty for pose observations)."""
-    m = sub.num_images
-    residuals = [np.zeros((0, 2))] * m
-    sight = [np.zeros(0)] * m
-    weights = [np.zeros(0)] * m
-    if marks is not None:
-        for k, (r, d, w) in enumerate(zip(marks.point_residuals(), marks.sight_distances(), marks.weights())):
-            i = sub.mark_images[k]
-            residuals[i], sight[i], weights[i] = r, d, w
-    return residuals, sight, weights
-
-
-def _result(
-    sub,
-    images,
-    unknowns,
-    held_names,
-    solved: _SolveOutcome,
-    opt: _Options,
-    robust: bool,
-    pose_sigmas=None,
-    pose_sigmas_estimated=False,
-    robot=None,
-    image_names=None,
-) -> Result:
-    """The Result of one calibration of ``sub`` (the problem's images ``images``; the problem's names)."""
-    solution, marks = solved.solution, solved.marks
-    x_name, z_name = sub.unknown_names
-    residuals, sight, weights = _per_image(sub, marks)
-    norms = [np.sqrt(np.sum(r**2, axis=1)) for r in residuals]
-    diagnostics = list(solution.diagnostics)
-    outlier_points = tuple(np.zeros(0, dtype=int) for _ in range(sub.num_images))
-    outlier_images: tuple = ()
-    robust_sigma = None
-    if marks is not None:
-        mark_norms = [norms[i] for i in sub.mark_images]
-        scale = opt.pixel_sigma if opt.pixel_sigma is not None else robust_scale(np.concatenate(mark_norms))
-        outlier_points = tuple(flag_points(norms, scale))
-        outlier_images = tuple(
-            replace(f, image=images[sub.mark_images[f.image]]) for f in flag_images(mark_norms, scale, robust)
-        )
-        diagnostics += outlier_diagnostics(norms, outlier_points, outlier_images, images, scale, robust)
-        if robust and opt.pixel_sigma is None:
-            robust_sigma = robust_scale(np.concatenate(mark_norms))
-    pose_residuals = {}
-    if solved.poses is not None:
-        res = solved.poses.residuals(solution.values)
-        pose_residuals = {images[i]: r for i, r in zip(sub.pose_images, res)}
-    nominal = 1.0 if opt.pixel_sigma is None else float(opt.pixel_sigma)
-    covariance = _pixel_covariance(solution, marks, opt, robust_sigma, nominal if marks is not None else 1.0)
-    error_pose = None
-    if sub.camera is None or not sub.camera.is_telecentric:
-        chain = solution.x_matrix @ sub.chain_middles @ solution.z_matrix
-        error_pose = pose_chain_errors(chain, plate_poses(sub))
-    extensions = {}
-    if solved.extensions is not None:
-        labels = solved.extensions.labels
-        extensions = solved.extensions.results(Solved(solution.values, solution.graph, labels))
-    return Result(
-        setup=sub.setup,
-        unknown_names=(x_name, z_name),
-        poses={x_name: solution.x_matrix, z_name: solution.z_matrix},
-        start={x_name: unknowns[0].start, z_name: unknowns[1].start},
-        pose_parameters={x_name: solution.x_params, z_name: solution.z_params},
-        history_pixels=solution.history_pixels,
-        history_metres=solution.history_sight,
-        iteration_stats=_iteration_stats(solution),
-        iterations=solution.iterations,
-        stop_reason=solution.stop_reason,
-        converged=solution.converged,
-        held=_held_names(held_names, solution),
-        residuals=tuple(residuals),
-        sight_distances=tuple(sight),
-        covariance=covariance,
-        error_pose=error_pose,
-        diagnostics=tuple(diagnostics),
-        point_weights=tuple(weights),
-        outlier_points=outlier_points,
-        outlier_images=outlier_images,
-        dropped_images=(),
-        images=tuple(images),
-        image_names=image_names,
-        pose_residuals=pose_residuals,
-        pose_sigmas=pose_sigmas,
-        pose_sigmas_estimated=pose_sigmas_estimated,
-        robot_noise=robot,
-        extensions=extensions,
-        camera=sub.camera if opt.intrinsics is None else marks.camera,
-        refined_intrinsics=None if opt.intrinsics is None else _refined_intrinsics(marks, solution, covariance),
-        information=solution.information,
-        newton_decrement=solution.newton_decrement,
-        motion=solution.motion,
-    )
-
-
-def _iteration_stats(solution: Solution) -> tuple[IterationStats, ...]:
-    return tuple(
-        IterationStats(k, cost, pix, sight, damping, accepted)
-        for k, (cost, pix, sight, damping, accepted) in enumerate(
-            zip(
-                solution.history_cost,
-                solution.history_pixels,
-                solution.history_sight,
-                solution.history_damping,
-                solution.history_accepted,
-            )
-        )
-    )
-
-
-def _held_names(user_held: dict, solution: Solution) -> dict:
-    """The parameters held, per pose: the caller's and the automatic ones (unobservable directions)."""
-    out = {}
-    for unknown in solution.unknowns:
-        names = set(user_held.get(unknown.name, ()))
-        if isinstance(unknown, PoseUnknown):
-            names |= {PARAMETER_NAMES[i] for i in unknown.held}
-        else:  # AxisHeldPoseUnknown: the translation along one direction
-            names.add("t_along_axis")
-        out[unknown.name] = tuple(sorted(names, key=lambda n: (PARAMETER_NAMES + ("t_along_axis",)).index(n)))
-    return out
-
-
-def _pixel_covariance(solution: Solution, marks, opt: _Options, robust_sigma, nominal: float) -> Covariance:
-    """The pixel-noise covariance of the poses, and of the refined camera parameters after them."""
-    if opt.intrinsics is None or marks is None:
-        return joint_covariance(solution, opt.pixel_sigma, robust_sigma, nominal)
-    model = marks.model
-    keys = solution.unknowns.keys() + [INTRINSICS_KEY]
-    joint = gtsam.Marginals(solution.graph, solution.values).jointMarginalCovariance(keys).fullMatrix()
-    extra = tuple(zip(model.names, (float(s) for s in model.scales)))
-    return pixel_noise_covariance(solution, joint, opt.pixel_sigma, robust_sigma, nominal, extra)
-
-
-def _refined_intrinsics(marks, solution: Solution, covariance: Covariance) -> RefinedIntrinsics | None:
-    """The refined camera parameters (``marks`` is an IntrinsicsMarksTerm), their standard deviations."""
-    model = marks.model
-    sd = covariance.standard_deviations[12:]
-    return RefinedIntrinsics(
-        names=model.names,
-        start=dict(zip(model.names, model.start)),
-        refined=marks.refined(solution.values),
-        standard_deviations=dict(zip(model.names, (float(v) for v in sd))),
-        prior_sigmas=dict(model.sigmas),
-    )

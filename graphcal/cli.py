@@ -156,6 +156,8 @@ def _calibrate_options(args) -> dict:
         options["hold"] = hold
     if args.optimizer != "lm":
         options["optimizer"] = args.optimizer
+    if args.model != "auto":
+        options["model"] = args.model
     if args.max_iterations != 100:
         if args.max_iterations < 1:
             raise InputError("--max-iterations", f"must be >= 1, got {args.max_iterations}")
@@ -179,6 +181,7 @@ def _default_out(dataset_path: str) -> Path:
 def _cmd_calibrate(args) -> int:
     from graphcal.app import calibrate_dataset
     from graphcal.io.results import check_results_folder
+    from graphcal.report.error_model import error_model_lines
     from graphcal.report.text import pose_lines, quality_lines
 
     out = _Out(args)
@@ -194,6 +197,7 @@ def _cmd_calibrate(args) -> int:
         robot=None if args.no_check else args.robot,
         report=not args.no_report,
         stages=progress_bars(not (args.quiet or out.json), 9),
+        cross_check=not args.no_cross_check,
     )
     result = run.result
     out.result(
@@ -201,12 +205,15 @@ def _cmd_calibrate(args) -> int:
     )
     for line in pose_lines(result):
         out.result(line)
-    for line in quality_lines(result):
+    for line in quality_lines(result) + error_model_lines(result, run.cross_check):
         out.result(line)
     for line in run.notes[1:]:  # the first names the data set, as _load did
         out.result(line)
-    for text in run.texts:
-        out.warn(text)
+    for diagnostic, text in zip(run.diagnostics, run.texts):
+        if diagnostic.severity == "info":
+            out.note(f"note: {text}")
+        else:
+            out.warn(text)
     out.result(f"results in {run.out}: " + ", ".join(f for f in run.files if not f.startswith("figures/")))
     code = EXIT_OK if run.converged else EXIT_FAILED
     out.emit_json(
@@ -477,6 +484,12 @@ def _add_calibration_options(p: argparse.ArgumentParser) -> None:
         metavar=("DEG", "MM"),
         help="rotation and translation sigma of measured target poses (pose-pair sets; default: estimated)",
     )
+    g.add_argument(
+        "--model",
+        choices=("auto", "pixel-noise", "per-image", "intrinsics", "intrinsics+per-image", "robot-noise"),
+        default="auto",
+        help="the error model (default auto: the data choose; docs/quality.md, 'The error budget')",
+    )
     g.add_argument("--optimizer", choices=("lm", "gauss-newton"), default="lm", help="default lm (Levenberg-Marquardt)")
     g.add_argument("--max-iterations", type=int, default=100, metavar="N", help="default 100")
 
@@ -513,6 +526,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="replace an earlier result in the results folder")
     p.add_argument("--no-report", action="store_true", help="write result.json and the pose files only")
     p.add_argument("--no-check", action="store_true", help="skip the input-pose check")
+    p.add_argument(
+        "--no-cross-check",
+        action="store_true",
+        help="skip the leave-one-image-out cross-check of the error bars (run by default up to 50 images)",
+    )
     p.add_argument(
         "--robot",
         choices=("articulated", "scara"),

@@ -24,7 +24,16 @@ from graphcal.pose import invert
 from graphcal.prediction import expected_mark_error, expected_pose_error
 from graphcal.problem import HandEyeProblem
 
-__all__ = ["LeaveOneOut", "leave_one_out", "opencv_park", "AGREEMENT_RATIO", "AGREEMENT_JACKKNIFE"]
+__all__ = [
+    "LeaveOneOut",
+    "leave_one_out",
+    "opencv_park",
+    "CrossCheck",
+    "cross_check",
+    "AGREEMENT_RATIO",
+    "AGREEMENT_JACKKNIFE",
+    "CROSS_CHECK_LIMIT",
+]
 
 METHODS = ("graphcal", "opencv-park")
 
@@ -160,7 +169,7 @@ def opencv_park(middles: np.ndarray, cam_H_cal: np.ndarray) -> tuple[np.ndarray,
     return invert(x_inv), z
 
 
-def leave_one_out(problem: HandEyeProblem, method: str = "graphcal", **calibrate_options) -> LeaveOneOut:
+def leave_one_out(problem: HandEyeProblem, method: str = "graphcal", result=None, **calibrate_options) -> LeaveOneOut:
     """Leave-one-image-out prediction of ``problem``'s images, and (graphcal) what each calibration predicted.
 
     Every image is left out once; each fold reruns the whole calibration (the default model choice included) on
@@ -173,6 +182,8 @@ def leave_one_out(problem: HandEyeProblem, method: str = "graphcal", **calibrate
     problem : HandEyeProblem
         Needs at least 4 images.
     method : {'graphcal', 'opencv-park'}
+    result : Result, optional
+        ``calibrate(problem, **calibrate_options)``, when it is at hand (graphcal method; saves one calibration).
     **calibrate_options
         Passed to :func:`graphcal.calibrate` (graphcal method only), e.g. ``robust='huber'``,
         ``robot_noise=(rad, m)``, ``refine_intrinsics=True`` or ``model='pixel-noise'`` (the left-out image is
@@ -189,7 +200,9 @@ def leave_one_out(problem: HandEyeProblem, method: str = "graphcal", **calibrate
     x_name, z_name = problem.unknown_names
     if method == "opencv-park":
         return _park_leave_one_out(problem)
-    full = calibrate(problem, **calibrate_options)
+    calibrate_options = dict(calibrate_options)
+    given_start = calibrate_options.pop("start", None)  # the folds start where the whole calibration ended
+    full = result if result is not None else calibrate(problem, start=given_start, **calibrate_options)
     start = {x_name: full.poses[x_name], z_name: full.poses[z_name]}
     marks = _Pooled()
     poses = _Pooled()
@@ -284,3 +297,78 @@ def _park_leave_one_out(problem: HandEyeProblem) -> LeaveOneOut:
         sq_sum += float(np.sum(sq))
         count += len(sq)
     return LeaveOneOut("opencv-park", problem.mark_images, np.array(per_image), math.sqrt(sq_sum / count))
+
+
+#: The cross-check runs up to this many images by default (each image one more calibration).
+CROSS_CHECK_LIMIT = 50
+
+
+@dataclass(frozen=True)
+class CrossCheck:
+    """Whether a calibration's error bars held on its own data (leave-one-image-out), or why it was not run.
+
+    Attributes
+    ----------
+    ran : bool
+    reason : str
+        Why not, when it did not run ('' when it ran).
+    leave_one_out : LeaveOneOut or None
+    """
+
+    ran: bool
+    reason: str = ""
+    leave_one_out: LeaveOneOut | None = None
+
+    @property
+    def agrees(self) -> bool | None:
+        """:attr:`LeaveOneOut.agrees`; None when it did not run."""
+        return None if self.leave_one_out is None else self.leave_one_out.agrees
+
+    @property
+    def summary(self) -> str:
+        """One sentence: what the left-out images showed against what was expected, and the verdict."""
+        if self.leave_one_out is None:
+            return f"not run: {self.reason}"
+        loo = self.leave_one_out
+        if loo.images:
+            seen = f"left-out images off by {loo.rms:.3g} px where {loo.predicted_rms:.3g} px was expected"
+        else:
+            seen = (
+                f"left-out pose pairs off by {loo.pose_rms[0]:.3g} deg / {1000 * loo.pose_rms[1]:.3g} mm where "
+                f"{loo.predicted_pose_rms[0]:.3g} deg / {1000 * loo.predicted_pose_rms[1]:.3g} mm was expected"
+            )
+        verdict = "agrees" if loo.agrees else "DISAGREES"
+        return (
+            f"{verdict}: {seen} (ratio {loo.ratio:.2f}, band {AGREEMENT_RATIO[0]}-{AGREEMENT_RATIO[1]}); the "
+            f"leave-one-out solutions spread {loo.median_jackknife_ratio:.2f} times the reported sigmas (median, band "
+            f"{AGREEMENT_JACKKNIFE[0]}-{AGREEMENT_JACKKNIFE[1]})"
+        )
+
+    def as_dict(self) -> dict:
+        """JSON values."""
+        out = {"ran": self.ran, "reason": self.reason, "agrees": self.agrees, "summary": self.summary}
+        if self.leave_one_out is not None:
+            out["leave_one_out"] = self.leave_one_out.as_dict()
+        return out
+
+
+def cross_check(
+    problem: HandEyeProblem, result=None, limit: int = CROSS_CHECK_LIMIT, **calibrate_options
+) -> CrossCheck:
+    """The leave-one-image-out cross-check of a calibration when it is affordable (``limit`` images at most).
+
+    Parameters
+    ----------
+    problem : HandEyeProblem
+    result : Result, optional
+        ``calibrate(problem, **calibrate_options)`` when it is at hand (saves one calibration).
+    limit : int
+        Skip problems with more images (each image costs one calibration).
+    **calibrate_options
+        As the calibration used them.
+    """
+    if problem.num_images > limit:
+        return CrossCheck(False, f"{problem.num_images} images, more than {limit} (each costs a calibration)")
+    if problem.num_images < 4:
+        return CrossCheck(False, f"{problem.num_images} images: leave-one-out needs at least 4")
+    return CrossCheck(True, "", leave_one_out(problem, result=result, **calibrate_options))

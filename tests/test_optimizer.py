@@ -403,13 +403,13 @@ def _general_problems():
 @pytest.mark.parametrize("name", list(_general_problems()))
 def test_general_problem_graph_lm_reaches_gtsams_minimum(name, monkeypatch):
     """The general problem runs graphcal's LM on gtsam's linearisation of the graph; gtsam's LM gives the same."""
-    import graphcal.calibration as calibration
+    import graphcal.fitting as fitting
     from graphcal.calibration import calibrate
 
     problem, kwargs = _general_problems()[name]
     ours = calibrate(problem, pixel_sigma=0.2, **kwargs)
     with_gtsam = lambda inp: solve(replace(inp, engine=replace(inp.engine, engine="gtsam")))  # noqa: E731
-    monkeypatch.setattr(calibration, "solve", with_gtsam)
+    monkeypatch.setattr(fitting, "solve", with_gtsam)  # (the module whose fits call the engine)
     ref = calibrate(problem, pixel_sigma=0.2, **kwargs)
     assert ours.converged and ref.converged
     assert ours.iterations == ref.iterations

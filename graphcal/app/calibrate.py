@@ -8,7 +8,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from graphcal.app.common import Stages, finite_or_none, input_pose_check, plain_options, run_calibration, silent
+from graphcal.app.common import (
+    Stages,
+    finite_or_none,
+    input_pose_check,
+    plain_options,
+    run_calibration,
+    run_cross_check,
+    silent,
+)
 from graphcal.app.outputs import write_results
 
 __all__ = ["CalibrationRun", "calibrate_dataset"]
@@ -49,6 +57,8 @@ class CalibrationRun:
         Per reference pose name, (rotation deg, translation m) of the calibrated pose against it.
     dataset_info : dict
         What result.json records about the data set.
+    cross_check : graphcal.validation.CrossCheck or None
+        The leave-one-image-out cross-check of the error model (or why it did not run).
     """
 
     dataset: str
@@ -65,6 +75,7 @@ class CalibrationRun:
     notes: tuple = ()
     reference_errors: dict = field(default_factory=dict)
     dataset_info: dict = field(default_factory=dict)
+    cross_check: Any = None
 
     @property
     def warnings(self) -> tuple:
@@ -121,6 +132,9 @@ class CalibrationRun:
             "dropped_images": list(result.dropped_images),
             "warnings": list(result.warnings),
             "diagnostics": [_record(d, self.problem) for d in result.diagnostics],
+            "model": result.model,
+            "error_budget": None if result.error_budget is None else result.error_budget.as_dict(),
+            "cross_check": None if self.cross_check is None else self.cross_check.as_dict(),
         }
         summary["reference_errors"] = self.dataset_info["reference_errors"]
         return summary
@@ -142,6 +156,7 @@ def calibrate_dataset(
     robot: str | None = "articulated",
     report: bool = True,
     stages: Stages = silent,
+    cross_check: bool = True,
 ) -> CalibrationRun:
     """Calibrate a data set and write its results folder (pose files, report, result.json), all or nothing.
 
@@ -161,6 +176,9 @@ def calibrate_dataset(
         Write the report.
     stages : callable, optional
         Progress of the ``'report'`` stage (:data:`graphcal.app.common.Stages`).
+    cross_check : bool
+        Run the leave-one-image-out cross-check of the error model (up to
+        :data:`graphcal.validation.CROSS_CHECK_LIMIT` images; each image costs a calibration).
 
     Raises
     ------
@@ -180,6 +198,7 @@ def calibrate_dataset(
     t0 = time.perf_counter()
     result = run_calibration(problem, options, start=dataset.start)
     seconds = time.perf_counter() - t0
+    checked = run_cross_check(problem, result, options, dataset.start, cross_check)
     image_files = None if dataset.is_pose_pairs else [dataset.folder / dataset.image_names[i] for i in used]
     ref = reference_errors(result.poses, dataset.reference)
     kind = "pose pairs" if dataset.is_pose_pairs else "images"
@@ -218,8 +237,9 @@ def calibrate_dataset(
             notes=notes,
             report=report,
             progress=progress,
+            cross_check=checked,
         )
-    diagnostics = run_diagnostics(result, check=check)
+    diagnostics = run_diagnostics(result, check=check, cross_check=checked)
     texts = [d.format(problem.image_name, CLI_OPTION_WORDS) for d in diagnostics]
     return CalibrationRun(
         dataset=dataset.name,
@@ -236,4 +256,5 @@ def calibrate_dataset(
         notes=tuple(notes),
         reference_errors=ref,
         dataset_info=info,
+        cross_check=checked,
     )

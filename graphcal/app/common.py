@@ -51,6 +51,20 @@ def run_calibration(problem, options: Mapping[str, Any], start=None):
         return calibrate(problem, start=start, **options)
 
 
+def run_cross_check(problem, result, options: Mapping[str, Any], start=None, enabled: bool = True):
+    """:func:`graphcal.validation.cross_check` of a calibration, its warnings kept out of sight as
+    :func:`run_calibration` keeps them; a :class:`graphcal.validation.CrossCheck` that did not run when
+    ``enabled`` is False."""
+    from graphcal.errors import GraphcalWarning
+    from graphcal.validation import CrossCheck, cross_check
+
+    if not enabled:
+        return CrossCheck(False, "turned off")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", GraphcalWarning)
+        return cross_check(problem, result, start=start, **options)
+
+
 def input_pose_check(problem, robot: str = "articulated") -> list:
     """HALCON's input-pose check of a problem (:func:`graphcal.input_check.check_problem`), default tolerances:
     a list of :class:`graphcal.Diagnostic`, their images the problem's.

@@ -30,6 +30,7 @@ def write_results(
     notes: Sequence[str] = (),
     report: bool = True,
     progress=None,
+    cross_check=None,
 ) -> list[str]:
     """Write the HALCON pose files, the report and ``result.json`` into ``folder`` (a fresh folder).
 
@@ -56,6 +57,8 @@ def write_results(
         As :func:`graphcal.report.write_report` takes them.
     report : bool
         Write the report.
+    cross_check : graphcal.validation.CrossCheck, optional
+        The leave-one-image-out cross-check (in the report and result.json).
 
     Returns
     -------
@@ -90,6 +93,7 @@ def write_results(
             notes=notes,
             links=links,
             progress=progress,
+            cross_check=cross_check,
         )
         files.append(rep.html.relative_to(folder).as_posix())
         files.extend(p.relative_to(folder).as_posix() for p in rep.pngs)
@@ -102,5 +106,6 @@ def write_results(
         options=options,
         extra_diagnostics=extra_diagnostics,
         files=files,
+        cross_check=cross_check,
     )
     return ["result.json"] + files

@@ -146,6 +146,7 @@ def result_document(
     options: Mapping | None = None,
     extra_diagnostics: Sequence[Diagnostic] = (),
     files: Sequence[str] = (),
+    cross_check=None,
 ) -> dict:
     """The JSON document of a :class:`graphcal.calibration.Result` (plain Python types only).
 
@@ -166,6 +167,8 @@ def result_document(
         (``warnings`` holds their messages, ``diagnostics`` the records with their codes).
     files : sequence of str
         The other files written beside the result (for readers and for :func:`results_folder`).
+    cross_check : graphcal.validation.CrossCheck, optional
+        The leave-one-image-out cross-check (stored as ``cross_check``; None when not given).
     """
     x_name, z_name = result.unknown_names
     cov = result.covariance
@@ -208,6 +211,7 @@ def result_document(
         "model": result.model,
         "error_budget": None if result.error_budget is None else result.error_budget.as_dict(),
         "pixel_covariance": None if result.pixel_covariance is None else _covariance_record(result.pixel_covariance),
+        "cross_check": None if cross_check is None else cross_check.as_dict(),
         "num_images": int(num_images + len(dropped)),
         "images": _image_records(result, names, base_H_tool),
         "dropped_images": sorted(int(i) for i in dropped),

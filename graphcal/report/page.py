@@ -17,6 +17,7 @@ import numpy as np
 
 from graphcal.diagnostics import Diagnostic, highest_severity
 from graphcal.pose import invert, matrix_to_halcon_pose
+from graphcal.report.error_model import error_model_html
 from graphcal.report.overlays import Overlay
 from graphcal.report.summary import REPORT_OPTION_WORDS, pose_table, run_diagnostics
 
@@ -69,6 +70,7 @@ def report_page(
     scale: float,
     folder: Path,
     links: Mapping[str, str] | None,
+    cross_check=None,
 ) -> str:
     """The HTML page of a calibration report.
 
@@ -97,12 +99,14 @@ def report_page(
         The report's folder (links to the overlays are relative to it).
     links : dict of str to str, optional
         Other files of the results folder (label -> relative path).
+    cross_check : graphcal.validation.CrossCheck, optional
     """
-    diagnostics = run_diagnostics(result, failures=failures, check=check)
+    diagnostics = run_diagnostics(result, failures=failures, check=check, cross_check=cross_check)
     title = title or f"graphcal hand-eye calibration: {result.setup} camera"
     parts = _head(title, result.setup, notes)
     parts += _verdict(result, problem.num_images, failures, diagnostics, names)
     parts += _result_section(result, truth)
+    parts += error_model_html(result, cross_check)
     parts += _uncertainty_section(result, figures["correlations"])
     parts.append("<h2>Error per iteration</h2>")
     parts.append(_img_tag(figures["history"], "error history"))

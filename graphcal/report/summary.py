@@ -82,7 +82,28 @@ def failure_diagnostics(failures: Sequence) -> list[Diagnostic]:
     ]
 
 
-def run_diagnostics(result, *, failures: Sequence = (), check: Sequence[Diagnostic] = ()) -> list[Diagnostic]:
+def _cross_check_diagnostic(loo) -> Diagnostic:
+    """The cross-check's verdict 'no', in words: which way the error bars are off."""
+    high = loo.ratio > 1 if math.isfinite(loo.ratio) else loo.median_jackknife_ratio > 1
+    return Diagnostic(
+        "cross-check-disagrees",
+        "warning",
+        "The leave-one-image-out cross-check disagrees with the error model: left-out images were off {ratio:.2g} "
+        "times what was expected, and the solutions spread {jackknife:.2g} times the reported sigmas. The error bars "
+        + (
+            "are too small: an error the budget does not describe (a moving plate, a timing offset, a robot error "
+            "that is not the same size everywhere?)."
+            if high
+            else "are larger than the data show: conservative."
+        )
+        + " Look at the images with the largest errors in the report.",
+        parameters={"ratio": loo.ratio, "jackknife": loo.median_jackknife_ratio},
+    )
+
+
+def run_diagnostics(
+    result, *, failures: Sequence = (), check: Sequence[Diagnostic] = (), cross_check=None
+) -> list[Diagnostic]:
     """Every diagnostic of a calibration run, in the order the report lists them (below).
 
     Parameters
@@ -92,6 +113,8 @@ def run_diagnostics(result, *, failures: Sequence = (), check: Sequence[Diagnost
         Images of the data set in which no plate was found (``Dataset.failures``).
     check : sequence of Diagnostic
         The input-pose check's (:func:`graphcal.input_check.check_problem`), in the problem's image numbers.
+    cross_check : graphcal.validation.CrossCheck, optional
+        The leave-one-image-out cross-check: 'cross-check-disagrees' (warning) when its verdict is no.
 
     Returns
     -------
@@ -112,6 +135,8 @@ def run_diagnostics(result, *, failures: Sequence = (), check: Sequence[Diagnost
             )
         )
     out.extend(result.diagnostics)
+    if cross_check is not None and cross_check.agrees is False:
+        out.append(_cross_check_diagnostic(cross_check.leave_one_out))
     out.extend(failure_diagnostics(failures))
     out.extend(_input_check(check))
     rms = result.rms_pixels

@@ -118,9 +118,12 @@ def quality_lines(result) -> list[str]:
             + ("" if norms else "  (against the measured target poses)")
         )
     cov = result.covariance
-    if norms:
-        how = "from the declared pixel sigma" if cov.scale == "declared" else "scaled by the residuals"
-        lines.append(f"sigmas             {how} ({cov.pixel_sigma:.3g} px; variance factor {cov.variance_factor:.3g})")
+    if norms and cov.components == ("pixels",):  # (other models: the error model's lines say what they include)
+        how = {"declared": "from the declared pixel sigma", "floor": "from the images' own fits' floor"}
+        lines.append(
+            f"sigmas             {how.get(cov.scale, 'scaled by the residuals')} ({cov.pixel_sigma:.3g} px; "
+            f"variance factor {cov.variance_factor:.3g})"
+        )
     if result.pose_sigmas is not None:
         rot, trans = result.pose_sigmas
         how = "estimated from the residuals" if result.pose_sigmas_estimated else "given"

@@ -58,6 +58,7 @@ def write_report(
     notes: Sequence[str] = (),
     links: Mapping[str, str] | None = None,
     progress: Callable[[int, int, str], None] | None = None,
+    cross_check=None,
 ) -> ReportFiles:
     """Write the report of a calibration into ``out_dir``: ``report.html`` and the PNGs under ``figures/``.
 
@@ -88,6 +89,8 @@ def write_report(
         Other files of the results folder to list (label -> relative path).
     progress : callable(i, n, name), optional
         Called before each image overlay is drawn.
+    cross_check : graphcal.validation.CrossCheck, optional
+        The leave-one-image-out cross-check of the error model, if it was run (or why not).
 
     Returns
     -------
@@ -136,6 +139,7 @@ def write_report(
         scale=scale,
         folder=out,
         links=links,
+        cross_check=cross_check,
     )
     html = _write(out / "report.html", page.encode("utf-8"))
     return ReportFiles(html, figures, tuple(o.path for o in overlays))
