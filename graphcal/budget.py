@@ -55,6 +55,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import gtsam
 import numpy as np
 
 from graphcal._readonly import ReadOnlyDict
@@ -68,7 +69,8 @@ __all__ = [
     "ImageSystems",
     "image_systems",
     "per_image_test",
-    "per_image_outliers",
+    "discrepancy_statistics",
+    "is_outlier",
     "estimate_per_image",
     "budget_covariance",
     "intrinsics_test",
@@ -279,6 +281,8 @@ class ImageSystems:
     robot_map : (M, 6, 6) float
         The derivative of ``C_i`` (camera frame) with respect to a right perturbation of the robot pose (tool
         frame, [rot, trans]).
+    own : (M, 4, 4) float
+        The images' own plate pose fits ``cam_H_cal`` (``Exp(d_i) C_i``).
     """
 
     chain_sq: np.ndarray
@@ -288,6 +292,7 @@ class ImageSystems:
     N: np.ndarray
     T: np.ndarray
     robot_map: np.ndarray
+    own: np.ndarray
 
     @property
     def full_rank(self) -> bool:
@@ -305,7 +310,7 @@ class ImageSystems:
     def subset(self, keep) -> ImageSystems:
         """The systems of the images ``keep`` (a boolean mask or indices)."""
         return ImageSystems(*(np.asarray(a)[keep] for a in (self.chain_sq, self.floor_sq, self.counts, self.d,
-                                                              self.N, self.T, self.robot_map)))  # fmt: skip
+                                                              self.N, self.T, self.robot_map, self.own)))  # fmt: skip
 
 
 def image_systems(batch, chain, x_value, z_value) -> ImageSystems:
@@ -314,16 +319,19 @@ def image_systems(batch, chain, x_value, z_value) -> ImageSystems:
     Parameters
     ----------
     batch : graphcal.engine.chain_batch.ChainBatch
-        The marks of the images with marks, evaluated at the solution with Jacobians.
+        The marks of the images with marks, evaluated at the solution with Jacobians; its own fits are run on
+        it afterwards (a batch of its own: its cache is invalidated).
     chain : graphcal.problem.RobotChain
         Their robot poses (for the per-image error's map).
     x_value, z_value
         The unknowns' values at the solution.
+
+    The images' own fits are iterated to their minimum (:meth:`~graphcal.engine.chain_batch.ChainBatch.own_fits`),
+    not taken from one linear step at the chain: an image far off the chain (a wrong robot pose) would otherwise
+    show a floor that is the linearisation's error, not its marks' noise.
     """
-    a, b = batch.a_left, batch.b
-    upper = a[:, :6, :]
+    upper = batch.a_left[:, :6, :]
     n_images = batch.num_images
-    d = -(np.linalg.pinv(upper, rcond=1e-12) @ b[:, :6, None])[:, :, 0]  # (pinv: a telecentric image's depth)
     info = np.einsum("mki,mkj->mij", upper, upper)
     cols = []
     if batch.jx is not None:
@@ -331,16 +339,21 @@ def image_systems(batch, chain, x_value, z_value) -> ImageSystems:
     if batch.jz is not None:
         cols.append(batch.ad_c @ batch.jz)
     tangent = np.concatenate(cols, axis=2) if cols else np.zeros((n_images, 6, 0))
-    c = batch.chain_matrices(x_value, z_value)
+    c = batch.chain_matrices(x_value, z_value).copy()
     robot_map = adjoints(c) @ chain.robot_tangent_map(batch.z.matrix(z_value), chain.base_H_tool)
+    chain_sq = np.array(batch.sq_norms, dtype=float)
+    own, floor_sq = batch.own_fits(x_value, z_value)
+    # The step from the chain to the own fit, camera frame: own = Exp(d) C.
+    d = np.array([gtsam.Pose3.Logmap(gtsam.Pose3(o @ np.linalg.inv(ci))) for o, ci in zip(own, c)])
     return ImageSystems(
-        chain_sq=np.array(batch.sq_norms, dtype=float),
-        floor_sq=b[:, 6] ** 2,
+        chain_sq=chain_sq,
+        floor_sq=floor_sq,
         counts=np.array(batch.counts),
         d=d,
         N=info,
         T=np.ascontiguousarray(tangent),
         robot_map=robot_map,
+        own=own,
     )
 
 
@@ -449,36 +462,47 @@ def estimate_per_image(systems: ImageSystems, pixel_var: float) -> tuple[float, 
     return float(shape[0] * scale), float(shape[1] * scale)
 
 
-def per_image_outliers(systems: ImageSystems, pixel_var: float, rot_var: float, trans_var: float) -> np.ndarray:
-    """Indices of the images whose discrepancy is improbable under the budget (chi-square(6) beyond the
-    ``1 - _SCREEN_ALPHA`` quantile, scaled by the typical image's; at most a quarter of the images).
+def discrepancy_statistics(
+    systems: ImageSystems, pixel_var: float, rot_var: float, trans_var: float, keep: np.ndarray | None = None
+) -> np.ndarray:
+    """(M,) each image's discrepancy against its covariance under the budget, with the chain refitted to the
+    images ``keep`` (a boolean mask; default all): ``r_i^T Cov(r_i)^+ r_i``, chi-square(6) for an image the budget
+    describes.
 
-    The discrepancies are residuals of the chain's fit: ``d_i = e_i - T_i delta`` with ``delta = G sum_j T_j^T
-    N_j e_j``, ``G = (sum_j T_j^T N_j T_j)^-1``. Their covariance is not ``V_i``: the estimate's error, which the
-    pixels put where they see least, moves them too. Each is measured against its own covariance
-    ``V_i - V_i N_i T_i G T_i^T - T_i G T_i^T N_i V_i + T_i G (sum_j T_j^T N_j V_j N_j T_j) G T_i^T``.
+    The chain's linearised refit to the kept images (the pixel-metric fit, as the estimator) moves it by
+    ``delta = G sum_keep T_j^T N_j d_j``, ``G = (sum_keep T_j^T N_j T_j)^-1``, and leaves ``r_i = d_i - T_i
+    delta``. A kept image's residual has the covariance ``V_i - V_i N_i T_i G T_i^T - T_i G T_i^T N_i V_i + T_i G S
+    G T_i^T`` (``S = sum_keep T_j^T N_j V_j N_j T_j``): the estimate's error, which the pixels put where they see
+    least, moves it too. An image left out is predicted: ``V_i + T_i G S G T_i^T``. So a gross error is judged
+    by a chain it did not pull.
     """
+    keep = np.ones(len(systems.counts), dtype=bool) if keep is None else np.asarray(keep, dtype=bool)
+    q = _selectors(systems)
+    v = pixel_var * np.linalg.pinv(systems.N, hermitian=True) + rot_var * q[0] + trans_var * q[1]
+    t, n = systems.T, systems.N
+    g = np.linalg.pinv(np.einsum("mki,mkl,mlj->ij", t[keep], n[keep], t[keep]), rcond=1e-12, hermitian=True)
+    nt = np.einsum("mij,mjk->mik", n, t)  # N_i T_i (M, 6, n)
+    delta = g @ np.einsum("mki,mk->i", nt[keep], systems.d[keep])
+    r = systems.d - np.einsum("mki,i->mk", t, delta)
+    middle = np.einsum("mki,mkl,mlj->ij", nt[keep], v[keep], nt[keep])
+    tg = np.einsum("mij,jk->mik", t, g)  # T_i G
+    spread = np.einsum("mik,kl,mjl->mij", tg, middle, tg)
+    cross = np.einsum("mik,mjk->mij", np.einsum("mij,mjk->mik", v, nt), tg)  # V_i N_i T_i G T_i^T
+    fitted = v - cross - np.transpose(cross, (0, 2, 1)) + spread
+    cov = np.where(keep[:, None, None], fitted, v + spread)
+    inv = np.linalg.pinv(0.5 * (cov + np.transpose(cov, (0, 2, 1))), rcond=1e-10, hermitian=True)
+    return np.einsum("mi,mij,mj->m", r, inv, r)
+
+
+def is_outlier(statistic: float, typical: np.ndarray) -> bool:
+    """Whether an image's :func:`discrepancy_statistics` value is beyond the ``1 - _SCREEN_ALPHA`` quantile of
+    chi-square(6), scaled by the typical image's (``typical``: the others' statistics). Where the model describes
+    the typical image only roughly (real cells), every statistic is larger than chi-square(6): an outlier is an
+    image far beyond the typical one."""
     from scipy import stats
 
-    q = _selectors(systems)
-    v = pixel_var * np.linalg.inv(systems.N) + rot_var * q[0] + trans_var * q[1]
-    t, n = systems.T, systems.N
-    g = np.linalg.pinv(np.einsum("mki,mkl,mlj->ij", t, n, t), rcond=1e-12, hermitian=True)
-    nt = np.einsum("mij,mjk->mik", n, t)  # N_i T_i (M, 6, n)
-    vnt = np.einsum("mij,mjk->mik", v, nt)  # V_i N_i T_i
-    middle = np.einsum("mki,mkl,mlj->ij", nt, v, nt)
-    tg = np.einsum("mij,jk->mik", t, g)  # T_i G
-    cross = np.einsum("mik,mjk->mij", vnt, tg)  # V_i N_i T_i G T_i^T
-    cov = v - cross - np.transpose(cross, (0, 2, 1)) + np.einsum("mik,kl,mjl->mij", tg, middle, tg)
-    inv = np.linalg.pinv(0.5 * (cov + np.transpose(cov, (0, 2, 1))), rcond=1e-10, hermitian=True)
-    mahalanobis = np.einsum("mi,mij,mj->m", systems.d, inv, systems.d)
-    # Where the model describes the typical image only roughly (real cells), every statistic is larger than
-    # chi-square(6): an outlier is an image far beyond the typical one, so the threshold scales with the median.
-    inflation = max(1.0, float(np.median(mahalanobis)) / float(stats.chi2.ppf(0.5, 6)))
-    flagged = np.flatnonzero(mahalanobis > inflation * float(stats.chi2.isf(_SCREEN_ALPHA, 6)))
-    # Gross errors are a minority: at most a quarter of the images, the worst first.
-    worst = flagged[np.argsort(-mahalanobis[flagged])][: len(mahalanobis) // 4]
-    return np.sort(worst)
+    inflation = max(1.0, float(np.median(typical)) / float(stats.chi2.ppf(0.5, 6)))
+    return bool(statistic > inflation * float(stats.chi2.isf(_SCREEN_ALPHA, 6)))
 
 
 def sandwich(

@@ -37,10 +37,11 @@ from graphcal.budget import (
     ImageSystems,
     budget_covariance,
     camera_fit_test,
+    discrepancy_statistics,
     estimate_per_image,
     image_systems,
     intrinsics_test,
-    per_image_outliers,
+    is_outlier,
     per_image_test,
     sandwich,
 )
@@ -178,18 +179,18 @@ def marks_fit(marks: MarksTerm, solution: Solution, chain) -> MarksFit:
     pose, params = marks.batch.compressed_systems()
     extra: tuple = ()
     information = solution.information
-    plain = marks
-    if hasattr(marks, "model"):  # refined intrinsics: the systems are those of the refined camera, held
+    if hasattr(marks, "model"):  # refined intrinsics: the images' systems are those of the refined camera, held
         model = marks.model
         extra = tuple(zip(model.names, (float(s) for s in model.scales)))
         keys = unknowns.keys() + [INTRINSICS_KEY]
         graph = solution.graph_source()
         joint = gtsam.Marginals(graph, solution.values).jointMarginalCovariance(keys).fullMatrix()
         information = np.linalg.inv(joint)
-        plain = MarksTerm(marks.camera, marks.middles, marks.points_cal, marks.pixels, marks.pixel_sigma,
-                          marks.point_weights)  # fmt: skip
-        plain.bind(unknowns)
-        plain.evaluate(solution.values, jacobians=True)
+    # A batch of the systems' own (their own fits move it off the solution).
+    plain = MarksTerm(marks.camera, marks.middles, marks.points_cal, marks.pixels, marks.pixel_sigma,
+                      marks.point_weights)  # fmt: skip
+    plain.bind(unknowns)
+    plain.evaluate(solution.values, jacobians=True)
     systems = image_systems(plain.batch, chain, solution.x_value, solution.z_value)
     tangent_map, _ = output_maps(unknowns, (solution.x_value, solution.z_value), tuple(s for _, s in extra))
     return MarksFit(systems, pose.copy(), params.copy(), information, marks.pixel_sigma, extra, tangent_map)
@@ -223,13 +224,14 @@ class Assessment:
         return self.rot_var > 0 or self.trans_var > 0
 
 
-# Rounds of screening outliers and re-estimating the per-image error, at most.
-_SCREEN_ROUNDS = 3
-
-
 def assess(systems: ImageSystems, declared: bool, per_image: str) -> Assessment:
     """Test for a per-image error and estimate it, screening out images far outside it (``per_image`` as
-    :attr:`ModelRequest.per_image`)."""
+    :attr:`ModelRequest.per_image`).
+
+    The screening is a forward search, so that a gross error cannot hide by inflating the estimate it is judged
+    by: the worst image is judged against the per-image error estimated without it, and left out if it is an
+    outlier (:func:`graphcal.budget.is_outlier`); then the next worst, at most a quarter of the images.
+    """
     pixel_var = 1.0 if declared else systems.floor_variance
     test = per_image_test(systems)
     if not systems.full_rank and per_image == "yes":
@@ -239,19 +241,22 @@ def assess(systems: ImageSystems, declared: bool, per_image: str) -> Assessment:
         return Assessment(test, pixel_var)
     keep = np.ones(len(systems.counts), dtype=bool)
     rot, trans = estimate_per_image(systems, pixel_var)
-    for _ in range(_SCREEN_ROUNDS):
-        outliers = per_image_outliers(systems, pixel_var, rot, trans)
-        new_keep = np.ones_like(keep)
-        new_keep[outliers] = False
-        if np.array_equal(new_keep, keep) or new_keep.sum() < 4:
+    for _ in range(len(keep) // 4):
+        statistics = discrepancy_statistics(systems, pixel_var, rot, trans, keep)
+        worst = int(np.argmax(np.where(keep, statistics, -np.inf)))
+        others = keep.copy()
+        others[worst] = False
+        rot_others, trans_others = estimate_per_image(systems.subset(others), pixel_var)
+        judged = discrepancy_statistics(systems, pixel_var, rot_others, trans_others, others)
+        if not is_outlier(judged[worst], judged[others]):
             break
-        keep = new_keep
-        inliers = systems.subset(keep)
-        test = per_image_test(inliers)
+        keep, rot, trans = others, rot_others, trans_others
+    screened = tuple(int(i) for i in np.flatnonzero(~keep))
+    if screened:
+        test = per_image_test(systems.subset(keep))
         if per_image == "test" and not test.present:  # the outliers were all there was
-            return Assessment(test, pixel_var, screened=tuple(np.flatnonzero(~keep)))
-        rot, trans = estimate_per_image(inliers, pixel_var)
-    return Assessment(test, pixel_var, rot, trans, tuple(np.flatnonzero(~keep)))
+            return Assessment(test, pixel_var, screened=screened)
+    return Assessment(test, pixel_var, rot, trans, screened)
 
 
 def budget_variable_covariance(fit: MarksFit, assessment: Assessment) -> np.ndarray:
@@ -280,19 +285,21 @@ def intrinsics_tests(marks: MarksTerm, solution: Solution, fit: MarksFit, assess
     term.evaluate(values, jacobians=True)
     batch = term.batch
     n, k = fit.params.shape[2], model.dim
-    pose, params = batch.compressed_systems()
-    keep = np.ones(len(pose), dtype=bool)
+    keep = np.ones(batch.num_images, dtype=bool)
     keep[list(assessment.screened)] = False  # the outliers' pull is not the camera's
-    # Rows 6 .. 6 + k of each compressed system: the camera's, with the image's plate pose eliminated.
-    alone = camera_fit_test(params[keep, 6 : 6 + k, n:], batch.b[keep, 6 : 6 + k],
-                            np.sum(batch.b[keep, 6:] ** 2, axis=1), batch.counts[keep])  # fmt: skip
-    pose, params, b = pose[keep], params[keep], batch.b[keep]
-    gradient = np.einsum("mki,mk->i", params, b)
+    pose, params = (a[keep] for a in batch.compressed_systems())
+    gradient = np.einsum("mki,mk->i", params, batch.b[keep])
     other = np.zeros((n + k, n + k))
     other[:n, :n] = fit.information - fit.marks_information
     h, meat = sandwich(pose, params, fit.systems.robot_map[keep], assessment.rot_var, assessment.trans_var,
                        assessment.pixel_var, other)  # fmt: skip
-    return alone, intrinsics_test(gradient, h, meat, k)
+    chain = intrinsics_test(gradient, h, meat, k)
+    # The camera against the images alone: at each image's own fit, rows 6 .. 6 + k of its compressed system
+    # are the camera's with the plate pose eliminated.
+    batch.evaluate_at_poses(fit.systems.own)
+    r_kk, b = batch.jac_k[keep, 6 : 6 + k, :], batch.b[keep]
+    alone = camera_fit_test(r_kk, b[:, 6 : 6 + k], np.sum(b[:, 6:] ** 2, axis=1), batch.counts[keep])
+    return alone, chain
 
 
 def residual_shares(fit: MarksFit, assessment: Assessment, fixed_cost: float | None) -> dict:

@@ -183,8 +183,56 @@ class ChainBatch:
         return self.x.matrix(x_value) @ self._middles @ self.z.matrix(z_value)
 
     def _evaluate(self, x_value, z_value, jacobians: bool) -> None:
-        m, n = self.mask.shape
         c = self.chain_matrices(x_value, z_value)
+        self._evaluate_poses(c, jacobians)
+        if not jacobians:
+            return
+        # Left (camera-frame) to right perturbations: C Exp(xi_Z) = Exp(Ad(C) xi_Z) C and
+        # X Exp(xi_X) A Z = Exp(Ad(X) xi_X) C.
+        self.ad_c = adjoints(c)
+        self.ad_x = gtsam.Pose3(self.x.matrix(x_value)).AdjointMap()  # (gtsam's [rot, trans] order, as adjoint())
+        self.jx = self.x.tangent_jacobian(x_value) if self.x.kind != "constant" else None
+        self.jz = self.z.tangent_jacobian(z_value) if self.z.kind != "constant" else None
+        # (For a free Pose3 the variable is the tangent itself: no product with the identity.)
+        ad_x = self.ad_x if self.x.kind == "pose3" or self.jx is None else self.ad_x @ self.jx
+        ad_c = self.ad_c if self.z.kind == "pose3" or self.jz is None else self.ad_c @ self.jz
+        self.jac_x = None if self.jx is None else np.ascontiguousarray(self.a_left @ ad_x)
+        self.jac_z = None if self.jz is None else np.ascontiguousarray(self.a_left @ ad_c)
+        self._normal: tuple[np.ndarray, np.ndarray] | None = None
+
+    def evaluate_at_poses(self, cam_H_cal: np.ndarray) -> None:
+        """Evaluate every image, with Jacobians, at the plate poses ``cam_H_cal`` (M, 4, 4) instead of the chain's
+        (each image's own fit, say); the cache is invalidated."""
+        self._key = None
+        self._evaluate_poses(np.asarray(cam_H_cal, dtype=float), True)
+
+    def own_fits(self, x_value, z_value, iterations: int = 20) -> tuple[np.ndarray, np.ndarray]:
+        """Each image's own plate pose fit: its marks alone, Gauss-Newton from the chain's ``C_i``.
+
+        Returns
+        -------
+        cam_H_cal : (M, 4, 4) float
+            The fitted plate poses.
+        sq_norms : (M,) float
+            Their squared whitened, weighted residuals (the images' floor).
+
+        The batch's cache is invalidated: the next evaluation recomputes the chain.
+        """
+        c = self.chain_matrices(x_value, z_value).copy()
+        self._key = None
+        for _ in range(iterations):
+            self._evaluate_poses(c, True)
+            step = -(np.linalg.pinv(self.a_left[:, :6, :], rcond=1e-12) @ self.b[:, :6, None])[:, :, 0]
+            c = np.array([gtsam.Pose3.Expmap(s).matrix() for s in step]) @ c
+            if np.max(np.abs(step)) < 1e-12:
+                break
+        self._evaluate_poses(c, False)
+        self._key = None
+        return c, self.sq_norms.copy()
+
+    def _evaluate_poses(self, c: np.ndarray, jacobians: bool) -> None:
+        """Residuals (and compressed Jacobians) of every image at the plate poses ``c`` (M, 4, 4)."""
+        m, n = self.mask.shape
         self._p_cam = np.empty((3, m, n))
         self.sight_sq = np.empty((m, n))
         self.valid = np.empty((m, n), dtype=bool)
@@ -200,20 +248,6 @@ class ChainBatch:
             self._evaluate_block(slice(start, min(m, start + _BLOCK)), c, jacobians)
         self.error_only = np.zeros((m, _COMPRESSED_DIM))
         self.error_only[:, -1] = np.sqrt(self.sq_norms)
-        if not jacobians:
-            return
-        # Left (camera-frame) to right perturbations: C Exp(xi_Z) = Exp(Ad(C) xi_Z) C and
-        # X Exp(xi_X) A Z = Exp(Ad(X) xi_X) C.
-        self.ad_c = adjoints(c)
-        self.ad_x = gtsam.Pose3(self.x.matrix(x_value)).AdjointMap()  # (gtsam's [rot, trans] order, as adjoint())
-        self.jx = self.x.tangent_jacobian(x_value) if self.x.kind != "constant" else None
-        self.jz = self.z.tangent_jacobian(z_value) if self.z.kind != "constant" else None
-        # (For a free Pose3 the variable is the tangent itself: no product with the identity.)
-        ad_x = self.ad_x if self.x.kind == "pose3" or self.jx is None else self.ad_x @ self.jx
-        ad_c = self.ad_c if self.z.kind == "pose3" or self.jz is None else self.ad_c @ self.jz
-        self.jac_x = None if self.jx is None else np.ascontiguousarray(self.a_left @ ad_x)
-        self.jac_z = None if self.jz is None else np.ascontiguousarray(self.a_left @ ad_c)
-        self._normal: tuple[np.ndarray, np.ndarray] | None = None
 
     def compressed_systems(self) -> tuple[np.ndarray, np.ndarray]:
         """Per image, the compressed Jacobians at the last point evaluated with Jacobians (whitened, weighted).

@@ -168,6 +168,14 @@ class IntrinsicsChainBatch(ChainBatch):
         super()._evaluate(x_value, z_value, jacobians)
         if not jacobians:
             return
+        a_pose = self.a_pose
+        self.jac_x = None if self.jx is None else np.ascontiguousarray(a_pose @ (self.ad_x @ self.jx))
+        self.jac_z = None if self.jz is None else np.ascontiguousarray(a_pose @ (self.ad_c @ self.jz))
+
+    def _evaluate_poses(self, c: np.ndarray, jacobians: bool) -> None:
+        super()._evaluate_poses(c, jacobians)
+        if not jacobians:
+            return
         m, n = self.mask.shape
         flat = self.p_cam.reshape(-1, 3)
         k = self.model.dim
@@ -186,11 +194,9 @@ class IntrinsicsChainBatch(ChainBatch):
         assert self.rows is not None  # (keep_rows: the parent's rows are kept for these columns)
         rows = np.concatenate([self.rows[:, :6], jk, self.rows[:, 6:]], axis=1)
         a, b = compress(rows @ rows.transpose(0, 2, 1), 6 + k)
-        a_pose = a[:, :, :6]
-        self.a_pose = a_pose
+        # (The leading 6 rows of b are the plain batch's: a Cholesky factor's first block ignores later columns.)
+        self.a_pose = a[:, :, :6]
         self.b = b
-        self.jac_x = None if self.jx is None else np.ascontiguousarray(a_pose @ (self.ad_x @ self.jx))
-        self.jac_z = None if self.jz is None else np.ascontiguousarray(a_pose @ (self.ad_c @ self.jz))
         self.jac_k = np.ascontiguousarray(a[:, :, 6:])
         self.error_only = np.zeros((m, 7 + k))
         self.error_only[:, -1] = np.sqrt(self.sq_norms)
