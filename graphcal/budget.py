@@ -53,7 +53,7 @@ Units: variances in the solve's whitened units inside (the residuals divided by 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import gtsam
 import numpy as np
@@ -112,6 +112,9 @@ class ComponentTest:
     present : bool
     method : str
         What was compared, in words.
+    label : str
+        A short name: ``'per-image'``, ``'camera alone'`` (against the images' own fits), ``'camera in chain'``
+        (the score test), ``'per-image, refined camera'``.
     """
 
     component: str
@@ -121,6 +124,7 @@ class ComponentTest:
     alpha: float
     present: bool
     method: str
+    label: str = ""
 
     def as_dict(self) -> dict:
         """JSON values."""
@@ -132,6 +136,7 @@ class ComponentTest:
             "alpha": float(self.alpha),
             "present": bool(self.present),
             "method": self.method,
+            "label": self.label,
         }
 
 
@@ -359,6 +364,10 @@ def image_systems(batch, chain, x_value, z_value) -> ImageSystems:
 
 def per_image_test(systems: ImageSystems, alpha: float = PER_IMAGE_ALPHA) -> ComponentTest:
     """The F test of the chain's residuals against the images' own fits (module docstring)."""
+    return replace(_per_image_test(systems, alpha), label="per-image")
+
+
+def _per_image_test(systems: ImageSystems, alpha: float) -> ComponentTest:
     from scipy import stats
 
     m = len(systems.counts)
@@ -578,6 +587,7 @@ def intrinsics_test(gradient: np.ndarray, h: np.ndarray, meat: np.ndarray, k: in
         p < alpha,
         "score test: the pull of the marks on the camera's parameters at the fixed camera, against its covariance "
         "under the per-image budget",
+        "camera in chain",
     )
 
 
@@ -607,7 +617,7 @@ def camera_fit_test(r_kk: np.ndarray, b_k: np.ndarray, floor_sq: np.ndarray, cou
     dof = 2 * int(counts.sum()) - 6 * len(counts) - k
     if dof <= 0 or floor - decrease <= 0 or floor / max(dof, 1) <= NOISE_FREE:
         return ComponentTest("intrinsics", math.nan, (k, dof), math.nan, alpha, False,
-                             "camera fit: too few marks, or noise-free marks")  # fmt: skip
+                             "camera fit: too few marks, or noise-free marks", "camera alone")  # fmt: skip
     f = (decrease / k) / ((floor - decrease) / dof)
     p = float(stats.f.sf(f, k, dof))
     return ComponentTest(
@@ -618,4 +628,5 @@ def camera_fit_test(r_kk: np.ndarray, b_k: np.ndarray, floor_sq: np.ndarray, cou
         alpha,
         p < alpha,
         "F test: the images' own pose fits with the camera refined against those with the camera as given",
+        "camera alone",
     )

@@ -314,7 +314,9 @@ def _calibrate_model(problem, images, unknowns, held_names, opt: FitOptions, req
                 result, solved = refined
                 fit = marks_fit(solved.marks, solved.solution, chain)
                 assessment = assess(fit.systems, declared, "test")
-                tests.append(replace(assessment.test, method=assessment.test.method + ", with the refined camera"))
+                refined_test = assessment.test
+                tests.append(replace(refined_test, method=refined_test.method + ", with the refined camera",
+                                     label="per-image, refined camera"))  # fmt: skip
     name = request.model
     if name == "auto":
         parts = (["intrinsics"] if fit.extra else []) + (["per-image"] if assessment.has_per_image else [])

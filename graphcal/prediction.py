@@ -59,14 +59,13 @@ def _tangent_steps(length: float) -> np.ndarray:
 
 
 def _budget_terms(result) -> tuple[float, np.ndarray]:
-    """(pixel variance px^2, D (6,) variances of the robot-pose error: rad^2, length unit^2)."""
+    """(pixel variance px^2, D (6,) variances of the robot-pose error: rad^2, length unit^2) of the model the
+    covariance describes: its pixel sigma (the budget's, or with pixel noise alone the one the residuals show)."""
     budget = result.error_budget
-    if budget is not None:
-        rot, trans, sigma = budget.per_image_rotation, budget.per_image_translation, budget.pixel_sigma
-    else:
-        rot = trans = 0.0
-        sigma = result.covariance.pixel_sigma
-    return sigma**2, np.array([rot**2] * 3 + [trans**2] * 3)
+    per_image = budget is not None and "per_image" in result.covariance.components
+    robot = budget is not None and "robot" in result.covariance.components
+    rot, trans = (budget.per_image_rotation, budget.per_image_translation) if per_image or robot else (0.0, 0.0)
+    return result.covariance.pixel_sigma**2, np.array([rot**2] * 3 + [trans**2] * 3)
 
 
 def _chain_jacobians(result, points_cal, base_H_tool, residual):

@@ -96,16 +96,13 @@ class ChainBatch:
                 self.marks[i, len(p) :] = uv[0]
         self.rot_a = np.ascontiguousarray(middles[:, :3, :3])
         self.trans_a = np.ascontiguousarray(middles[:, :3, 3])
-        origins, directions = camera.line_of_sight(self.marks.reshape(-1, 2))
         # The evaluation works on coordinate planes, (3, M, N) and (2, M, N): each coordinate of all points is
         # contiguous, so every elementwise operation runs over one flat array (gtsam-notes section 5, "column
         # layout"). Plate points are homogeneous so that C_i p is one batched product.
         self._points_h = np.ones((m, 4, n))
         self._points_h[:, :3] = self.points.transpose(0, 2, 1)
         self._marks_planes = np.ascontiguousarray(self.marks.transpose(2, 0, 1))
-        self._sight_origins = np.ascontiguousarray(origins.reshape(m, n, 3).transpose(2, 0, 1))
-        self._sight_directions = np.ascontiguousarray(directions.reshape(m, n, 3).transpose(2, 0, 1))
-        self._sight_from_centre = not self._sight_origins.any()  # perspective: every line passes through 0
+        self.set_lines_of_sight(camera)
         self._middles_of: np.ndarray | None = None  # rot_a the cached 4 x 4 middles were built from
         self.set_point_weights(self.mask.astype(float))  # per-point weights (robust IRLS); 0 on padding
         self.keep_rows = False  # subclasses that add columns to the rows (intrinsics) set it
@@ -113,6 +110,15 @@ class ChainBatch:
         self.rows: np.ndarray | None = None
         self._key: tuple | None = None
         self._has_jacobians = False
+
+    def set_lines_of_sight(self, camera: CameraModel) -> None:
+        """The marks' lines of sight through ``camera`` (for the line-of-sight distances; a refined camera has its
+        own)."""
+        m, n = self.mask.shape
+        origins, directions = camera.line_of_sight(self.marks.reshape(-1, 2))
+        self._sight_origins = np.ascontiguousarray(origins.reshape(m, n, 3).transpose(2, 0, 1))
+        self._sight_directions = np.ascontiguousarray(directions.reshape(m, n, 3).transpose(2, 0, 1))
+        self._sight_from_centre = not self._sight_origins.any()  # perspective: every line passes through 0
 
     @property
     def num_images(self) -> int:

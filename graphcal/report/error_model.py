@@ -32,8 +32,7 @@ def _tests_words(budget) -> str:
     for t in budget.tests:
         if not math.isfinite(t.p_value):
             continue
-        name = "per-image" if t.component == "per_image" else "camera"
-        words.append(f"{name} p = {t.p_value:.2g}")
+        words.append(f"{t.label or t.component} p = {t.p_value:.2g}")
     return ", ".join(words)
 
 
@@ -43,6 +42,13 @@ def _totals(cov, rows: slice) -> tuple[float, float]:
     return math.degrees(math.sqrt(max(float(np.trace(block[:3, :3])), 0.0))), 1000.0 * math.sqrt(
         max(float(np.trace(block[3:, 3:])), 0.0)
     )
+
+
+def _missing_components(result) -> str:
+    """The components the tests found that the (forced) model leaves out, in words ('' if none)."""
+    found = {t.component for t in result.error_budget.tests if t.present}
+    included = set(result.covariance.components) | ({"per_image"} if "robot" in result.covariance.components else set())
+    return " and ".join(_COMPONENT_WORDS[c] for c in sorted(found - included))
 
 
 def _budget_words(budget) -> str:
@@ -105,6 +111,9 @@ def error_model_lines(result, cross_check=None) -> list[str]:
         tests = _tests_words(budget)
         if tests:
             lines[-1] += f" (tests: {tests})"
+        missed = _missing_components(result)
+        if missed:
+            lines.append(f"                   forced: the tests found {missed} that this model leaves out")
         lines.append(f"error budget       {_budget_words(budget)}")
         lines.append(f"                   {budget.summary}")
         sigma = _sigma_words(result)
@@ -130,6 +139,9 @@ def error_model_html(result, cross_check=None) -> list[str]:
         parts.append("<p>Pose pairs only: the residuals are the pose observations', their sigmas estimated.</p>")
     else:
         parts.append(f"<p><b>{html.escape(budget.summary)}</b></p>")
+        missed = _missing_components(result)
+        if missed:
+            parts.append(f'<p style="color:#b00">Forced: the tests found {missed} that this model leaves out.</p>')
         rows = []
         sizes = {
             "pixels": f"{budget.pixel_sigma:.3g} px per coordinate (the images' own fits: "

@@ -153,6 +153,7 @@ class IntrinsicsChainBatch(ChainBatch):
             self._key = None
             self._v = v.copy()
             self.camera = self.model.camera(v)
+            self.set_lines_of_sight(self.camera)  # (HALCON's error is measured along the refined camera's)
         self.ensure(self.x.values_at(values, x_key), self.z.values_at(values, z_key), jacobians)
 
     def factors(self, x_key: int, z_key: int) -> list:
