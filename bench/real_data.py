@@ -5,8 +5,9 @@ it is: its own graphcal.yaml, or a recognised layout).
 
 Prints one row per data set: setup, images used / failed, reprojection RMS, leave-one-image-out RMS of
 graphcal and of OpenCV PARK on the same marks, the distance to the published reference (where one exists),
-and the reported uncertainty (1-sigma of the camera pose from the covariance; for pose-pair sets also the
-estimated rotation / translation sigmas of the pose observations).
+the error model the data chose, and the reported uncertainty (1-sigma of the camera pose from the covariance, every
+component of the error budget included; for pose-pair sets also the estimated rotation / translation sigmas of
+the pose observations).
 
     .venv/bin/python bench/real_data.py [--data ../shared/data] [--robust] [SET ...]
 
@@ -59,7 +60,7 @@ def rct_criteria(dataset, result) -> dict:
     sqrt(final_cost_per_obs): Ceres' cost (half the sum of squared residuals) divided by the number of
     residuals (2 per mark), square-rooted, pixels. pos/ori_diff_mean: mean over images of the difference between
     the calibrated camera <- target pose and a per-image PnP pose (translation of inv(chain) * pnp, metres;
-    angle, degrees).
+    angle, degrees). ``result`` is the calibration with the camera as given (``model='pixel-noise'``).
     """
     from graphcal.initialize import plate_poses
 
@@ -112,7 +113,11 @@ def run(folder: Path, robust: bool) -> dict:
             row["loo_graphcal"] = leave_one_out(ds.problem(), "graphcal", **options).rms
             row["loo_park"] = leave_one_out(ds.problem(), "opencv-park").rms
     if folder.name.startswith("rct_"):
-        row["rct"] = rct_criteria(ds, result)
+        # RCT's criteria are defined for RCT's model: the camera as given (the PnP poses use it too).
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", GraphcalWarning)
+            row["rct"] = rct_criteria(ds, calibrate(ds.problem(), model="pixel-noise", **options))
+    row["model"] = result.model
     row["seconds"] = time.perf_counter() - t0
     row["poses"] = result.poses
     return row
@@ -120,7 +125,7 @@ def run(folder: Path, robust: bool) -> dict:
 
 def fmt_row(r: dict) -> str:
     if "error" in r:
-        return f"| {r['set']} | - | - | - | - | - | load: {r['error'][:140]} |"
+        return f"| {r['set']} | - | - | - | - | - | - | load: {r['error'][:140]} |"
     loo = "-"
     if "loo_graphcal" in r:
         ratio = r["loo_park"] / r["loo_graphcal"]
@@ -130,7 +135,10 @@ def fmt_row(r: dict) -> str:
     if "pose_sigmas" in r:
         sig += f"; poses {r['pose_sigmas'][0]:.3f} deg, {r['pose_sigmas'][1]:.2f} mm"
     rms = "-" if math.isnan(r["rms_px"]) else f"{r['rms_px']:.3f}"
-    return f"| {r['set']} | {r['setup']} | {r['used']} / {r['failed']} | {rms} | {loo} | {ref} | {sig} |"
+    return (
+        f"| {r['set']} | {r['setup']} | {r['used']} / {r['failed']} | {r.get('model', '-')} | {rms} | {loo} | {ref} "
+        f"| {sig} |"
+    )
 
 
 def main(argv=None) -> int:
@@ -144,10 +152,10 @@ def main(argv=None) -> int:
         return 1
     folders = [args.data / s for s in args.sets] if args.sets else sorted(p for p in args.data.iterdir() if p.is_dir())
     print(
-        "| set | setup | images used / failed | reproj. RMS px | leave-one-out RMS px graphcal vs PARK | "
+        "| set | setup | images used / failed | error model | reproj. RMS px | leave-one-out RMS px graphcal vs PARK | "
         "distance to published reference | reported 1-sigma |"
     )
-    print("| --- | --- | --- | --- | --- | --- | --- |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     rows = []
     for folder in folders:
         r = run(folder, args.robust)
