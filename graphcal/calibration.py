@@ -393,10 +393,16 @@ def _with_budget(sub, images, result: Result, solved, fit, assessment: Assessmen
     return replace(out, error_budget=budget, diagnostics=diagnostics)
 
 
+_PREDICTED_IMAGES = 30
+
+
 def _predictions(sub: HandEyeProblem, result: Result) -> dict:
     """What the result predicts for a new image like the problem's: mark RMS (px), base-point error (m)."""
     sq, count, distances = 0.0, 0, []
-    for i in sub.mark_images:
+    marked = np.array(sub.mark_images)
+    # "A new image like these": up to _PREDICTED_IMAGES of them, evenly spaced, are enough (each costs ~40 projections).
+    chosen = marked[np.unique(np.linspace(0, len(marked) - 1, min(len(marked), _PREDICTED_IMAGES)).astype(int))]
+    for i in chosen:
         points = sub.observations[i].points_cal
         rms = expected_mark_error(result, points, sub.base_H_tool[i])
         sq += rms**2 * len(points)
