@@ -29,7 +29,8 @@ Seeds: ``SeedSequence([seed, geometry index, trial])``.
 
 Models, on the same marks and robot poses, all with ``pixel_sigma = 0.2`` (the true value):
 
-* ``exact``: ``calibrate(problem, pixel_sigma=0.2)`` (robot poses taken as exact);
+* ``exact``: ``calibrate(problem, pixel_sigma=0.2, model='pixel-noise')`` (robot poses taken as exact, the
+  covariance of pixel noise alone: the default before the error budget; bench/honesty.py measures the default);
 * ``declared``: ``robot_noise = (s_r, s_t)``, the true sigmas, not estimated;
 * ``estimated``: ``estimate_robot_noise=True`` with graphcal's default start (1 mrad, 1 mm); this is the
   noisy-robot model of the issue's target, and its ``result.robot_noise`` sigmas are the noise estimate.
@@ -171,8 +172,10 @@ SCENES = {"koide": koide_scene, "industrial": industrial_scene}
 
 # ============================================================================================ one trial
 def _run_model(model, problem, robot_noise):
-    kwargs = {"pixel_sigma": PIXEL_NOISE}
-    if model == "declared":
+    kwargs: dict = {"pixel_sigma": PIXEL_NOISE}
+    if model == "exact":
+        kwargs["model"] = "pixel-noise"
+    elif model == "declared":
         kwargs["robot_noise"] = (math.radians(robot_noise[1]), robot_noise[0] / 1000.0)
     elif model == "estimated":
         kwargs["estimate_robot_noise"] = True
@@ -193,7 +196,7 @@ def _measure(scene: Scene, result, seconds) -> dict:
         "x_trans": 1000.0 * float(np.linalg.norm(x[:3, 3] - scene.x[:3, 3])),
         "z_rot": _rot_err_deg(z, scene.z),
         "z_trans": 1000.0 * float(np.linalg.norm(z[:3, 3] - scene.z[:3, 3])),
-        "nees": float(e @ np.linalg.solve(cov, e)),
+        "nees": float(e @ np.linalg.solve(cov[:12, :12], e)),
         "seconds": seconds,
         "converged": bool(result.converged),
     }
