@@ -3,10 +3,10 @@
 Real cells have errors that act per image (the robot's absolute accuracy, a plate pose that jitters, timing),
 which pixel noise does not describe: they move all marks of an image together. The budget separates them.
 
-* **The detection floor.** Each image fitted alone (its own plate pose ``C_i``, six parameters) leaves the residual
-  its marks cannot explain: pooled over the images, ``s_px^2 = sum_i floor_i / (2N - 6M)`` is the per-mark pixel
-  noise, whatever the chain does (N marks, M images; linearised at the chain's solution: ``floor_i`` is the last
-  entry of the image's compressed system, :mod:`graphcal.engine.chain_batch`).
+* **The detection floor.** Each image fitted alone (its own plate pose ``C_i``, six parameters, iterated to the
+  minimum: :meth:`graphcal.engine.chain_batch.ChainBatch.own_fits`) leaves the residual its marks cannot explain:
+  pooled over the images, ``s_px^2 = sum_i floor_i / (2N - 6M)`` is the per-mark pixel noise, whatever the chain
+  does (N marks, M images).
 * **Is there a per-image error?** The chain ties the M image poses to 12 parameters. Under pixel noise alone the
   chain's extra residual ``chain - floor`` (6M - 12 degrees of freedom) and the floor (2N - 6M) are independent
   chi-square sums of the same variance, so ``F = [(chain - floor) / (6M - 12)] / [floor / (2N - 6M)]`` has the
@@ -115,6 +115,8 @@ class ComponentTest:
     label : str
         A short name: ``'per-image'``, ``'camera alone'`` (against the images' own fits), ``'camera in chain'``
         (the score test), ``'per-image, refined camera'``.
+    left_out : tuple of int
+        The problem's images the test left out (screened as gross errors).
     """
 
     component: str
@@ -125,6 +127,7 @@ class ComponentTest:
     present: bool
     method: str
     label: str = ""
+    left_out: tuple = ()
 
     def as_dict(self) -> dict:
         """JSON values."""
@@ -137,6 +140,7 @@ class ComponentTest:
             "present": bool(self.present),
             "method": self.method,
             "label": self.label,
+            "left_out": [int(i) for i in self.left_out],
         }
 
 
@@ -153,6 +157,8 @@ class ErrorBudget:
         The detection floor, pixels per coordinate (what ``pixel_sigma`` is unless one was declared).
     floor_rms : float
         RMS residual of the images' own pose fits, pixels (the floor, as a reprojection RMS).
+    chain_rms : float
+        RMS residual of the chain, pixels (as the reprojection RMS; robust weights applied).
     per_image_rotation : float
         Standard deviation per axis of the per-image error as a robot-pose rotation (tool frame), radians; 0 when
         the component is absent.
@@ -171,8 +177,10 @@ class ErrorBudget:
         The problem's images left out of the per-image estimate because their discrepancy was far outside the
         budget (flagged by a diagnostic, still in the fit).
     dominant : str
-        The component with the largest covariance share: ``'pixels'``, ``'per_image'``, ``'intrinsics'`` (or
-        ``'robot'`` for the errors-in-variables model, whose per-image error is the robot noise).
+        The component with the largest covariance share: ``'pixels'``, ``'per_image'`` (for the errors-in-variables
+        model: the robot noise) or ``'intrinsics'``.
+    requested : str
+        The model asked for: ``'auto'``, or the one forced.
     new_image_rms : float
         What the calibration predicts for the marks of a new image like these (robot pose, distance), RMS
         pixels: its pixel noise, its per-image error and the calibration's own uncertainty.
@@ -187,6 +195,7 @@ class ErrorBudget:
     pixel_sigma: float
     floor_sigma: float
     floor_rms: float
+    chain_rms: float = math.nan
     per_image_rotation: float = 0.0
     per_image_translation: float = 0.0
     intrinsics: dict = field(default_factory=dict)
@@ -195,6 +204,7 @@ class ErrorBudget:
     tests: tuple = ()
     screened: tuple = ()
     dominant: str = "pixels"
+    requested: str = "auto"
     new_image_rms: float = math.nan
     base_point_error: float = math.nan
     plate_distance: float = math.nan
@@ -221,9 +231,10 @@ class ErrorBudget:
         )
         if self.dominant == "per_image":
             return (
-                f"{per_image[0].upper()}{per_image[1:]} dominates the pixel noise ({px}; the images' own fits leave "
-                f"{self.floor_rms:.3g} px): likely the robot's absolute accuracy, or images and robot poses that do "
-                "not quite belong together (timing, a plate that moved)."
+                f"{per_image[0].upper()}{per_image[1:]} dominates the pixel noise ({px} per coordinate; each image's "
+                f"own fit leaves {self.floor_rms:.3g} px RMS, the chain {self.chain_rms:.3g} px): likely the robot's "
+                "absolute accuracy, or images and robot poses that do not quite belong together (timing, a plate "
+                "that moved)."
             )
         if self.dominant == "intrinsics":
             removed = self.shares.get("intrinsics")
@@ -249,6 +260,8 @@ class ErrorBudget:
             "pixel_sigma_px": float(self.pixel_sigma),
             "floor_sigma_px": float(self.floor_sigma),
             "floor_rms_px": float(self.floor_rms),
+            "chain_rms_px": _json_number(self.chain_rms),
+            "requested": self.requested,
             "per_image_rotation_deg": math.degrees(self.per_image_rotation),
             "per_image_translation_mm": 1000.0 * self.per_image_translation,
             "intrinsics_sigmas": {k: float(v) for k, v in self.intrinsics.items()},
@@ -362,16 +375,17 @@ def image_systems(batch, chain, x_value, z_value) -> ImageSystems:
     )
 
 
-def per_image_test(systems: ImageSystems, alpha: float = PER_IMAGE_ALPHA) -> ComponentTest:
-    """The F test of the chain's residuals against the images' own fits (module docstring)."""
-    return replace(_per_image_test(systems, alpha), label="per-image")
+def per_image_test(systems: ImageSystems, alpha: float = PER_IMAGE_ALPHA, extra: int = 0) -> ComponentTest:
+    """The F test of the chain's residuals against the images' own fits (module docstring); ``extra``: parameters
+    the chain fitted besides the poses (refined camera parameters), which the images' own fits held."""
+    return replace(_per_image_test(systems, alpha, extra), label="per-image")
 
 
-def _per_image_test(systems: ImageSystems, alpha: float) -> ComponentTest:
+def _per_image_test(systems: ImageSystems, alpha: float, extra: int) -> ComponentTest:
     from scipy import stats
 
     m = len(systems.counts)
-    n = systems.T.shape[2]
+    n = systems.T.shape[2] + extra
     dof_excess = 6 * m - n
     dof_floor = 2 * int(systems.counts.sum()) - 6 * m
     floor = float(systems.floor_sq.sum())

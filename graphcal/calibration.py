@@ -19,16 +19,18 @@ from __future__ import annotations
 import math
 import warnings as _warnings
 from collections.abc import Mapping, Sequence
-from dataclasses import replace
+from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
-from graphcal.budget import NOISE_FREE
+from graphcal.budget import NOISE_FREE, discrepancy_statistics, image_systems, is_outlier
 from graphcal.diagnostics import Diagnostic
 from graphcal.engine import (
     PARAMETER_NAMES,
     EngineChoice,
     IntrinsicsModel,
+    MarksTerm,
     PoseUnknown,
     Solution,
     refinable_parameters,
@@ -49,7 +51,7 @@ from graphcal.model_choice import (
     screened_diagnostic,
 )
 from graphcal.pose import PoseType, as_transform
-from graphcal.prediction import base_point_error, expected_mark_error
+from graphcal.prediction import image_set_predictions
 from graphcal.problem import HandEyeProblem
 from graphcal.quality import covariance_of_variables
 from graphcal.result import Result
@@ -181,6 +183,8 @@ def calibrate(
         robust_weights(np.ones(1), robust, robust_threshold)  # validates the loss and its constant
     robot_noise = _checked_robot_noise(robot_noise, estimate_robot_noise)
     request = request_model(model, problem.camera, refine_intrinsics, intrinsics_sigmas, robot_noise is not None)
+    if not problem.mark_images and request.model != "auto":
+        raise InputError("model", f"{model!r} needs images with marks; pose pairs have one model: their pose noise")
     if request.model == "robot-noise" and robot_noise is None:
         estimate_robot_noise, robot_noise = True, INITIAL_ROBOT_NOISE
     intrinsics = None
@@ -271,36 +275,27 @@ def _unknowns(problem, starts, hold, hold_pose_types):
 
 def _calibrate_model(problem, images, unknowns, held_names, opt: FitOptions, request: ModelRequest):
     """Calibrate on a subset of the images under the requested error model: (Result, Solution)."""
-    pixel_sigma, floor_weighted = opt.pixel_sigma, False
-    exact = None
-    if pixel_sigma is None and (request.robot_noise or _has_own_scales(problem, opt)):
-        # The objective also has measurements with their own scales (robot noise, priors, pose observations,
-        # extensions): the marks must be weighted by their actual noise, the images' floor, not by 1 px.
-        plain = replace(opt, robot_noise=None, estimate_robot_noise=False, intrinsics=None)
-        exact = fit_images(problem, images, unknowns, held_names, plain)
-        if exact[1].marks is not None:
-            sub = subproblem(problem, images)
-            fit = marks_fit(exact[1].marks, exact[1].solution, sub.chain.subset(sub.mark_images))
-            unknowns = _restart(exact[1].solution)
-            if fit.systems.floor_variance > NOISE_FREE:  # (noise-free marks keep their nominal 1 px)
-                pixel_sigma, floor_weighted = math.sqrt(fit.systems.floor_variance) * fit.nominal, True
-                opt = replace(opt, pixel_sigma=pixel_sigma)
+    opt, unknowns, exact, floor_weighted = _weighted(problem, images, unknowns, held_names, opt, request)
     if request.robot_noise:
-        return _robot_noise_model(problem, images, unknowns, held_names, opt, exact, floor_weighted)
+        return _robot_noise_model(problem, images, unknowns, held_names, opt, exact, floor_weighted, request)
     result, solved = fit_images(problem, images, unknowns, held_names, opt)
     if solved.marks is None:
         return replace(result, model="pose-noise"), solved.solution
+    pixel_covariance = result.covariance  # the camera as given, exact robot poses: HALCON's meaning
     sub = subproblem(problem, images)
     chain = sub.chain.subset(sub.mark_images)
     fit = marks_fit(solved.marks, solved.solution, chain)
     declared = opt.pixel_sigma is not None
-    assessment = assess(fit.systems, declared, request.per_image)
-    tests = [assessment.test]
+    judged = _judge(problem, images, solved, fit, declared, request.per_image, held_names, opt)
+    tests = [judged.assessment.test]
     fixed_cost = None
     notes: list[Diagnostic] = []
     if request.may_refine and fit.systems.full_rank and fit.systems.floor_variance > NOISE_FREE:
         # Are the camera's parameters part of the error? If the marks pull them, refine all of them.
-        camera_tests = intrinsics_tests(solved.marks, solved.solution, fit, assessment)
+        camera_tests = tuple(
+            replace(t, left_out=judged.assessment.test.left_out)
+            for t in intrinsics_tests(judged.solved.marks, judged.solved.solution, judged.fit, judged.own)
+        )
         tests += camera_tests
         if any(t.present for t in camera_tests):
             model = IntrinsicsModel(sub.camera, refinable_parameters(sub.camera))
@@ -313,20 +308,100 @@ def _calibrate_model(problem, images, unknowns, held_names, opt: FitOptions, req
                 fixed_cost = float(fit.systems.chain_sq.sum())
                 result, solved = refined
                 fit = marks_fit(solved.marks, solved.solution, chain)
-                assessment = assess(fit.systems, declared, "test")
-                refined_test = assessment.test
+                judged = _judge(problem, images, solved, fit, declared, "test", held_names, refined_opt)
+                refined_test = judged.assessment.test
                 tests.append(replace(refined_test, method=refined_test.method + ", with the refined camera",
                                      label="per-image, refined camera"))  # fmt: skip
+    assessment = judged.assessment
     name = request.model
     if name == "auto":
         parts = (["intrinsics"] if fit.extra else []) + (["per-image"] if assessment.has_per_image else [])
         name = "+".join(parts) or "pixel-noise"
     with_per_image = assessment.has_per_image or request.per_image == "yes"
-    result = _with_budget(sub, images, result, solved, fit, assessment, tuple(tests), fixed_cost, name,
-                          with_per_image)  # fmt: skip
+    budget_input = _BudgetInput(fit, assessment, tuple(tests), fixed_cost, name, with_per_image, request.model,
+                                any(held_names.values()))  # fmt: skip
+    result = _with_budget(sub, images, result, solved, budget_input, pixel_covariance)
     if notes:
         result = replace(result, diagnostics=result.diagnostics + tuple(notes))
     return (_floor_labels(result) if floor_weighted else result), solved.solution
+
+
+def _weighted(problem, images, unknowns, held_names, opt: FitOptions, request: ModelRequest):
+    """The options with the marks weighted by the images' floor when the objective has measurements with absolute
+    sigmas (robot noise, the camera's priors, pose observations, extensions) and no pixel sigma was declared: then
+    the marks must be weighted by their actual noise, not by 1 px. Returns (options, unknowns to start from, the
+    exact-robot fit that gave the floor or None, whether the floor weights the marks)."""
+    if opt.pixel_sigma is not None or not (request.robot_noise or _has_own_scales(problem, opt)):
+        return opt, unknowns, None, False
+    # The floor is the marks' own: the exact-robot fit of the marks (and pose observations) gives it.
+    plain = replace(opt, robot_noise=None, estimate_robot_noise=False, intrinsics=None, extensions=())
+    exact = fit_images(problem, images, unknowns, held_names, plain)
+    if exact[1].marks is None:
+        return opt, unknowns, exact, False
+    sub = subproblem(problem, images)
+    fit = marks_fit(exact[1].marks, exact[1].solution, sub.chain.subset(sub.mark_images))
+    unknowns = _restart(exact[1].solution)
+    if fit.systems.floor_variance <= NOISE_FREE:  # (noise-free marks keep their nominal 1 px)
+        return opt, unknowns, exact, False
+    return replace(opt, pixel_sigma=math.sqrt(fit.systems.floor_variance) * fit.nominal), unknowns, exact, True
+
+
+@dataclass(frozen=True)
+class _Judged:
+    """The per-image assessment of a fit, and the fit it was judged on.
+
+    ``assessment``: the screened positions in the fit's images, with the test and the per-image size of the fit
+    judged; ``own``: the same relative to the judged fit (for the camera tests); ``fit``, ``solved``: the judged
+    fit (the fit itself, or a refit without the screened images).
+    """
+
+    assessment: Assessment
+    own: Assessment
+    fit: Any
+    solved: Any
+
+
+def _judge(problem, images, solved, fit, declared: bool, per_image: str, held_names, opt) -> _Judged:
+    """Assess a fit; with images screened as gross errors, judge a refit without them (their pull moved the chain
+    further than the linearised screening follows), and say so in the tests (``left_out``).
+
+    The screened images are then judged again, each against the refit's prediction of it: an image that only
+    looked off because the gross error had pulled the chain is put back (at most three rounds).
+    """
+    extra = len(fit.extra)
+    first = assess(fit.systems, declared, per_image, extra)
+    screened = set(first.screened)  # positions in the fit's images
+    sub = subproblem(problem, images)
+    for _ in range(3):
+        if not screened:
+            return _Judged(first, first, fit, solved)
+        out = {sub.mark_images[i] for i in screened}  # positions in sub
+        kept = [images[k] for k in range(len(images)) if k not in out]
+        clean = fit_images(problem, kept, _restart(solved.solution), held_names, opt)[1]
+        clean_sub = subproblem(problem, kept)
+        clean_fit = marks_fit(clean.marks, clean.solution, clean_sub.chain.subset(clean_sub.mark_images))
+        own = assess(clean_fit.systems, declared, per_image, extra)
+        still = _still_outlying(solved.marks, clean.solution, sub, screened, own)
+        if still == screened:
+            break
+        screened = still
+    test = replace(own.test, left_out=tuple(sorted(images[sub.mark_images[i]] for i in screened)))
+    assessment = Assessment(test, own.pixel_var, own.rot_var, own.trans_var, tuple(sorted(screened)))
+    return _Judged(assessment, replace(own, test=test), clean_fit, clean)
+
+
+def _still_outlying(marks, clean_solution, sub, screened: set, own: Assessment) -> set:
+    """The screened images (positions) that the refit without them still finds outside its budget."""
+    term = MarksTerm(marks.camera, marks.middles, marks.points_cal, marks.pixels, marks.pixel_sigma,
+                     marks.point_weights)  # fmt: skip
+    term.bind(clean_solution.unknowns)
+    term.evaluate(clean_solution.values, jacobians=True)
+    systems = image_systems(term.batch, sub.chain.subset(sub.mark_images), clean_solution.x_value,
+                            clean_solution.z_value)  # fmt: skip
+    keep = np.ones(len(systems.counts), dtype=bool)
+    keep[sorted(screened)] = False
+    statistics = discrepancy_statistics(systems, own.pixel_var, own.rot_var, own.trans_var, keep)
+    return {i for i in screened if is_outlier(statistics[i], statistics[keep])}
 
 
 def _not_refined(p_value: float, exc: GraphcalError) -> Diagnostic:
@@ -340,10 +415,10 @@ def _not_refined(p_value: float, exc: GraphcalError) -> Diagnostic:
 
 
 def _has_own_scales(problem: HandEyeProblem, opt: FitOptions) -> bool:
-    """Whether the objective has measurements besides the marks whose sigmas are absolute: the camera's priors
-    and pose observations. (Extensions keep their sigmas relative to the marks' 1 px, as documented.)"""
+    """Whether the objective has measurements besides the marks whose sigmas are absolute: the camera's priors,
+    pose observations, extensions (a second camera's pixel sigma, a sensor's in metres)."""
     priors = opt.intrinsics is not None and bool(opt.intrinsics.sigmas)
-    return bool(problem.mark_images) and (priors or bool(problem.pose_images))
+    return bool(problem.mark_images) and (priors or bool(problem.pose_images) or bool(opt.extensions))
 
 
 def _floor_labels(result: Result) -> Result:
@@ -364,13 +439,28 @@ def _values(solution: Solution) -> tuple:
     return solution.x_value, solution.z_value
 
 
-def _with_budget(sub, images, result: Result, solved, fit, assessment: Assessment, tests, fixed_cost, name,
-                 with_per_image: bool) -> Result:  # fmt: skip
-    """The result with its error budget, the covariance under it, and what it predicts for a new image."""
-    solution = solved.solution
+@dataclass(frozen=True)
+class _BudgetInput:
+    """What the budget of a fit is made of (:func:`_with_budget`)."""
+
+    fit: Any
+    assessment: Assessment
+    tests: tuple
+    fixed_cost: float | None
+    name: str
+    with_per_image: bool
+    requested: str
+    held: bool
+
+
+def _with_budget(sub, images, result: Result, solved, b: _BudgetInput, pixel_covariance) -> Result:
+    """The result with its error budget, the covariance under it, and what it predicts for a new image;
+    ``pixel_covariance`` the pixel-noise covariance with the camera as given (HALCON's meaning)."""
+    solution, fit, assessment = solved.solution, b.fit, b.assessment
     covariance = result.covariance
-    components = ("pixels",) + (("per_image",) if with_per_image else ()) + (("intrinsics",) if fit.extra else ())
-    if with_per_image:
+    extra_components = (("per_image",) if b.with_per_image else ()) + (("intrinsics",) if fit.extra else ())
+    components = ("pixels",) + extra_components
+    if b.with_per_image:
         cov_vars = budget_variable_covariance(fit, assessment)
         covariance = covariance_of_variables(
             solution.unknowns, _values(solution), cov_vars, "error-budget", result.covariance.variance_factor,
@@ -385,39 +475,16 @@ def _with_budget(sub, images, result: Result, solved, fit, assessment: Assessmen
         intrinsics_sigmas = dict(zip(refined.names, (float(v) for v in sd)))
         refined = replace(refined, standard_deviations=intrinsics_sigmas)
     mark_images = [images[i] for i in sub.mark_images]
-    budget = make_budget(fit, assessment, tests, intrinsics_sigmas, fixed_cost, mark_images)
-    out = replace(result, covariance=covariance, pixel_covariance=result.covariance, refined_intrinsics=refined,
-                  model=name, error_budget=budget)  # fmt: skip
-    budget = replace(budget, **_predictions(sub, out))
-    diagnostics = out.diagnostics + tuple(screened_diagnostic(budget) + per_image_diagnostic(budget))
+    budget = make_budget(fit, assessment, b.tests, intrinsics_sigmas, b.fixed_cost, mark_images, b.requested)
+    out = replace(result, covariance=covariance, pixel_covariance=pixel_covariance, refined_intrinsics=refined,
+                  model=b.name, error_budget=budget)  # fmt: skip
+    budget = replace(budget, **image_set_predictions(sub, out))
+    diagnostics = out.diagnostics + tuple(screened_diagnostic(budget) + per_image_diagnostic(budget, b.held))
     return replace(out, error_budget=budget, diagnostics=diagnostics)
 
 
-_PREDICTED_IMAGES = 30
-
-
-def _predictions(sub: HandEyeProblem, result: Result) -> dict:
-    """What the result predicts for a new image like the problem's: mark RMS (px), base-point error (m)."""
-    sq, count, distances = 0.0, 0, []
-    marked = np.array(sub.mark_images)
-    # "A new image like these": up to _PREDICTED_IMAGES of them, evenly spaced, are enough (each costs ~40 projections).
-    chosen = marked[np.unique(np.linspace(0, len(marked) - 1, min(len(marked), _PREDICTED_IMAGES)).astype(int))]
-    for i in chosen:
-        points = sub.observations[i].points_cal
-        rms = expected_mark_error(result, points, sub.base_H_tool[i])
-        sq += rms**2 * len(points)
-        count += len(points)
-        chain = result.camera_pose @ sub.chain_middles[i] @ result.plate_pose
-        distances.append(float(np.linalg.norm(chain[:3, :3] @ points.mean(axis=0) + chain[:3, 3])))
-    distance = float(np.median(distances))
-    return {
-        "new_image_rms": math.sqrt(sq / count),
-        "base_point_error": base_point_error(result, distance),
-        "plate_distance": distance,
-    }
-
-
-def _robot_noise_model(problem, images, unknowns, held_names, opt: FitOptions, exact, floor_weighted: bool):
+def _robot_noise_model(problem, images, unknowns, held_names, opt: FitOptions, exact, floor_weighted: bool,
+                       request: ModelRequest):  # fmt: skip
     """The errors-in-variables model: robot poses as variables, each noise component with its own scale (a single
     variance factor would scale the robot's part too): the marks weighted by the floor unless declared."""
     if exact is None:  # a declared pixel sigma: the exact-robot fit only gives the floor and the pixel covariance
@@ -433,9 +500,9 @@ def _robot_noise_model(problem, images, unknowns, held_names, opt: FitOptions, e
     test = assess(fit.systems, True, "no").test
     pixel_var = fit.systems.floor_variance if opt.pixel_sigma is None else (opt.pixel_sigma / fit.nominal) ** 2
     assessment = Assessment(test, pixel_var, noise.rotation_sigma**2, noise.translation_sigma**2)
-    budget = make_budget(fit, assessment, (test,), {}, None, [images[i] for i in sub.mark_images])
+    budget = make_budget(fit, assessment, (test,), {}, None, [images[i] for i in sub.mark_images], request.model)
     covariance = replace(result.covariance, components=("pixels", "robot"))
     out = replace(result, covariance=covariance, pixel_covariance=exact[0].covariance, model="robot-noise",
                   error_budget=budget)  # fmt: skip
-    out = replace(out, error_budget=replace(budget, **_predictions(sub, out)))
+    out = replace(out, error_budget=replace(budget, **image_set_predictions(sub, out)))
     return (_floor_labels(out) if floor_weighted else out), eiv.solution

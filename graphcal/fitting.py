@@ -246,17 +246,23 @@ def _estimate_robot_noise(solved: FitOutcome, noise) -> tuple[float, float]:
 def _estimate_pose_sigmas(solved: FitOutcome) -> tuple[float, float]:
     """Rotation and translation sigma of the pose observations from their residuals.
 
-    Each is the RMS of its three residual components, corrected for the parameters fitted: with K observations
-    (6K residuals) and n free parameters the sums are divided by (3K) * (6K - n) / (6K), sharing the lost degrees
-    of freedom in proportion (docs/halcon.md, "Pose observations").
+    Each is the root of its three residual components' sum of squares over their redundancy: ``3K - tr(C
+    H_part)``, with C the covariance of the free variables (the inverse of the whole objective's information, in
+    the current sigmas) and ``H_part`` the rotation or translation rows' information (variance component
+    estimation). Alone, the pose observations lose ``n`` degrees of freedom to the n parameters; beside marks,
+    which determine most of them, far fewer.
     """
-    res = solved.poses.residuals(solved.solution.values)
+    solution = solved.solution
+    res = solved.poses.residuals(solution.values)
     k = len(res)
-    n = solved.solution.information.shape[0]
-    share = max(6 * k - n, 1) / (6 * k)
-    rot = float(np.sqrt(np.sum(res[:, :3] ** 2) / (3 * k * share)))
-    trans = float(np.sqrt(np.sum(res[:, 3:] ** 2) / (3 * k * share)))
-    return max(rot, 1e-12), max(trans, 1e-12)
+    jac, _ = solved.poses.observations.whitened_jacobians(*solution.unknowns.values_of(solution.values))
+    cov = np.linalg.pinv(solution.information, hermitian=True) if jac.shape[2] else np.zeros((0, 0))
+    out = []
+    for part in (slice(0, 3), slice(3, 6)):
+        rows = jac[:, part, :].reshape(-1, jac.shape[2])
+        redundancy = 3 * k - float(np.trace(cov @ (rows.T @ rows))) if rows.size else 3 * k
+        out.append(float(np.sqrt(np.sum(res[:, part] ** 2) / max(redundancy, 1.0))))
+    return max(out[0], 1e-12), max(out[1], 1e-12)
 
 
 def restart_unknown(unknown, value):

@@ -14,9 +14,9 @@ model                         estimate                                     covar
 ============================  ===========================================  ====================================
 
 ``'auto'`` (the default) fits the exact-robot model and tests for a per-image error (:func:`graphcal.budget.
-per_image_test`, false alarm rate :data:`graphcal.budget.PER_IMAGE_ALPHA`). When there is one and the camera can
-be refined, it asks whether the camera's parameters are wrong (the score test :func:`graphcal.budget.
-intrinsics_test`) and if so refines all of them, then tests the refined fit for a per-image error again. Camera
+per_image_test`, false alarm rate :data:`graphcal.budget.PER_IMAGE_ALPHA`). When the camera can be refined, it
+asks whether the camera's parameters are wrong (:func:`intrinsics_tests`: against the images alone and against the
+chain) and if so refines all of them, then tests the refined fit for a per-image error again. Camera
 parameters that come with prior sigmas (``intrinsics_sigmas``) are always refined, with their priors. Noisy robot
 poses (``robot_noise`` or ``estimate_robot_noise``) choose ``'robot-noise'``; its pixel noise is the images'
 floor unless declared.
@@ -50,7 +50,23 @@ from graphcal.engine import INTRINSICS_KEY, IntrinsicsMarksTerm, IntrinsicsModel
 from graphcal.errors import InputError
 from graphcal.quality import output_maps
 
-__all__ = ["MODELS", "ModelRequest", "request_model", "MarksFit", "marks_fit", "Assessment", "assess"]
+__all__ = [
+    "MODELS",
+    "ModelRequest",
+    "request_model",
+    "MarksFit",
+    "marks_fit",
+    "Assessment",
+    "assess",
+    "budget_variable_covariance",
+    "intrinsics_tests",
+    "residual_shares",
+    "covariance_shares",
+    "make_budget",
+    "missing_components",
+    "screened_diagnostic",
+    "per_image_diagnostic",
+]
 
 #: The models ``calibrate(model=...)`` accepts, with what each means.
 MODELS = {
@@ -224,16 +240,18 @@ class Assessment:
         return self.rot_var > 0 or self.trans_var > 0
 
 
-def assess(systems: ImageSystems, declared: bool, per_image: str) -> Assessment:
+def assess(systems: ImageSystems, declared: bool, per_image: str, extra: int = 0) -> Assessment:
     """Test for a per-image error and estimate it, screening out images far outside it (``per_image`` as
-    :attr:`ModelRequest.per_image`).
+    :attr:`ModelRequest.per_image`; ``extra``: camera parameters the chain fitted, which the own fits held).
 
     The screening is a forward search, so that a gross error cannot hide by inflating the estimate it is judged
-    by: the worst image is judged against the per-image error estimated without it, and left out if it is an
-    outlier (:func:`graphcal.budget.is_outlier`); then the next worst, at most a quarter of the images.
+    by: the worst image is judged against the per-image error estimated without it and a chain refitted without it
+    (linearised), and left out if it is an outlier (:func:`graphcal.budget.is_outlier`); then the next worst, at
+    most a quarter of the images. The test and the size returned are those of all images: with images screened,
+    the calibration judges a fit without them (its pull moved the chain further than a linearisation follows).
     """
     pixel_var = 1.0 if declared else systems.floor_variance
-    test = per_image_test(systems)
+    test = per_image_test(systems, extra=extra)
     if not systems.full_rank and per_image == "yes":
         raise InputError("model", "a per-image error needs images whose own fits determine their plate poses; a "
                          "telecentric camera's do not (it does not see depth)")  # fmt: skip
@@ -250,13 +268,8 @@ def assess(systems: ImageSystems, declared: bool, per_image: str) -> Assessment:
         judged = discrepancy_statistics(systems, pixel_var, rot_others, trans_others, others)
         if not is_outlier(judged[worst], judged[others]):
             break
-        keep, rot, trans = others, rot_others, trans_others
-    screened = tuple(int(i) for i in np.flatnonzero(~keep))
-    if screened:
-        test = per_image_test(systems.subset(keep))
-        if per_image == "test" and not test.present:  # the outliers were all there was
-            return Assessment(test, pixel_var, screened=screened)
-    return Assessment(test, pixel_var, rot, trans, screened)
+        keep = others
+    return Assessment(test, pixel_var, rot, trans, tuple(int(i) for i in np.flatnonzero(~keep)))
 
 
 def budget_variable_covariance(fit: MarksFit, assessment: Assessment) -> np.ndarray:
@@ -287,8 +300,12 @@ def intrinsics_tests(marks: MarksTerm, solution: Solution, fit: MarksFit, assess
     n, k = fit.params.shape[2], model.dim
     keep = np.ones(batch.num_images, dtype=bool)
     keep[list(assessment.screened)] = False  # the outliers' pull is not the camera's
-    pose, params = (a[keep] for a in batch.compressed_systems())
+    all_pose, all_params = batch.compressed_systems()
+    pose, params = all_pose[keep], all_params[keep]
     gradient = np.einsum("mki,mk->i", params, batch.b[keep])
+    # The poses' part of the objective's gradient: zero at the fit with every term (pose observations, priors)
+    # when no image is left out; without the screened images, minus their marks' pull.
+    gradient[:n] -= np.einsum("mki,mk->i", all_params, batch.b)[:n]
     other = np.zeros((n + k, n + k))
     other[:n, :n] = fit.information - fit.marks_information
     h, meat = sandwich(pose, params, fit.systems.robot_map[keep], assessment.rot_var, assessment.trans_var,
@@ -364,16 +381,20 @@ def make_budget(
     intrinsics_sigmas: dict,
     fixed_cost: float | None,
     image_indices,
+    requested: str = "auto",
 ) -> ErrorBudget:
-    """The :class:`ErrorBudget` record (pixels and the length unit; radians)."""
+    """The :class:`ErrorBudget` record (pixels and the length unit; radians); ``requested`` the model asked for."""
     s = fit.systems
     count = int(s.counts.sum())
     floor_rms = math.sqrt(float(s.floor_sq.sum()) / count) * fit.nominal if count else math.nan
+    chain_rms = math.sqrt(float(s.chain_sq.sum()) / count) * fit.nominal if count else math.nan
     of_covariance = covariance_shares(fit, assessment)
     return ErrorBudget(
         pixel_sigma=math.sqrt(assessment.pixel_var) * fit.nominal,
         floor_sigma=math.sqrt(s.floor_variance) * fit.nominal,
         floor_rms=floor_rms,
+        chain_rms=chain_rms,
+        requested=requested,
         per_image_rotation=math.sqrt(assessment.rot_var),
         per_image_translation=math.sqrt(assessment.trans_var),
         intrinsics=dict(intrinsics_sigmas),
@@ -393,16 +414,17 @@ def screened_diagnostic(budget: ErrorBudget) -> list[Diagnostic]:
         Diagnostic(
             "image-outside-budget",
             "warning",
-            "Images {images} disagree with the robot poses far more than the other images do (the per-image error "
-            "was estimated without them; they are still in the fit): a robot pose paired with the wrong image, or a "
-            "plate that moved? Try {option[drop_outlier_images]} or leave them out.",
+            "Images {images} disagree with their robot poses far more than the other images do (the error budget was "
+            "judged on a fit without them; they are still in this one): a robot pose paired with the wrong image, or "
+            "a plate that moved? Check those poses, or calibrate without those images.",
             images=budget.screened,
         )
     ]
 
 
-def per_image_diagnostic(budget: ErrorBudget) -> list[Diagnostic]:
-    """What a per-image error of this size means, against the images' own fits."""
+def per_image_diagnostic(budget: ErrorBudget, held: bool = False) -> list[Diagnostic]:
+    """What a per-image error of this size means, against the images' own fits (``held``: the caller held
+    parameters, which is a cause too)."""
     if not budget.has_per_image:
         return []
     rot_deg, trans_mm = math.degrees(budget.per_image_rotation), 1000.0 * budget.per_image_translation
@@ -413,6 +435,8 @@ def per_image_diagnostic(budget: ErrorBudget) -> list[Diagnostic]:
     )
     if large:
         causes += ", robot poses in the wrong units or convention, or camera parameters that do not fit"
+    if held:
+        causes += ", a held parameter (hold=) that is not at its true value"
     return [
         Diagnostic(
             "per-image-error",
@@ -428,3 +452,19 @@ def per_image_diagnostic(budget: ErrorBudget) -> list[Diagnostic]:
 
 # A per-image error above this (deg, mm per axis) is more than a robot's accuracy explains.
 _LARGE_PER_IMAGE = (0.2, 2.0)
+
+
+def missing_components(budget: ErrorBudget, components: tuple) -> tuple:
+    """The components the tests found that a forced model's covariance (``components``) leaves out (empty for
+    ``'auto'``). The per-image verdict is its last test's (the one on the refined camera's fit, if any); the
+    camera is found when either camera test rejects it."""
+    if budget.requested == "auto":
+        return ()
+    found: dict = {}
+    for test in budget.tests:
+        if test.component == "intrinsics":
+            found["intrinsics"] = found.get("intrinsics", False) or test.present
+        else:
+            found[test.component] = test.present
+    included = set(components) | ({"per_image"} if "robot" in components else set())
+    return tuple(sorted(c for c, present in found.items() if present and c not in included))

@@ -26,7 +26,15 @@ import numpy as np
 
 from graphcal.pose import invert
 
-__all__ = ["middle_of", "predicted_marks", "expected_mark_error", "expected_pose_error", "base_point_error"]
+__all__ = [
+    "middle_of",
+    "predicted_marks",
+    "expected_mark_error",
+    "expected_pose_error",
+    "base_point_error",
+    "image_set_predictions",
+    "PREDICTED_IMAGES",
+]
 
 # Central-difference steps: radians, and a fraction of the plate distance for translations.
 _ROT_STEP = 1e-6
@@ -171,3 +179,30 @@ def base_point_error(result, distance: float) -> float:
         j_eps = np.hstack([-skew, np.eye(3)])  # T Exp(eps) q = T (q + w x q + v)
         cov = cov + j_eps @ np.diag(d) @ j_eps.T
     return math.sqrt(max(float(np.trace(cov)), 0.0))
+
+
+#: A new image's expected error is averaged over up to this many of the calibration's images, evenly spaced.
+PREDICTED_IMAGES = 30
+
+
+def image_set_predictions(problem, result) -> dict:
+    """What ``result`` predicts for a new image like ``problem``'s (the problem it was computed from), as the
+    fields of :class:`graphcal.budget.ErrorBudget`: ``new_image_rms`` (px, pooled over the marks of up to
+    :data:`PREDICTED_IMAGES` images), ``base_point_error`` (length unit) at ``plate_distance`` (the median
+    distance of the plate's centre from the camera, length unit)."""
+    sq, count, distances = 0.0, 0, []
+    marked = np.array(problem.mark_images)
+    chosen = marked[np.unique(np.linspace(0, len(marked) - 1, min(len(marked), PREDICTED_IMAGES)).astype(int))]
+    for i in chosen:
+        points = problem.observations[i].points_cal
+        rms = expected_mark_error(result, points, problem.base_H_tool[i])
+        sq += rms**2 * len(points)
+        count += len(points)
+        chain = result.camera_pose @ problem.chain_middles[i] @ result.plate_pose
+        distances.append(float(np.linalg.norm(chain[:3, :3] @ points.mean(axis=0) + chain[:3, 3])))
+    distance = float(np.median(distances))
+    return {
+        "new_image_rms": math.sqrt(sq / count),
+        "base_point_error": base_point_error(result, distance),
+        "plate_distance": distance,
+    }

@@ -52,9 +52,10 @@ class Covariance:
         ``'base_H_cal.tx'`` ..., ``'intrinsics.fx'`` ...; the poses' HALCON keywords in :attr:`halcon_names`.
     pose_types : (int, int)
         HALCON type codes of the plate and camera pose parameters.
-    scale : {'declared', 'a-posteriori', 'error-budget'}
+    scale : {'declared', 'a-posteriori', 'floor', 'error-budget'}
         'declared': residuals scaled by the pixel sigma the caller declared; 'a-posteriori': by the estimated
-        variance factor; 'error-budget': each component of the error budget with its own estimated scale
+        variance factor; 'floor': the marks weighted by the images' own fits' floor (beside measurements with
+        absolute sigmas); 'error-budget': each component of the error budget with its own estimated scale
         (:mod:`graphcal.budget`).
     variance_factor : float
         s0^2 = sum of squared residuals (in declared sigmas) / degrees of freedom; 1 is a model that fits its

@@ -68,7 +68,8 @@ class LeaveOneOut:
         In the order of ``Result.covariance.tangent`` (plate pose first): the jackknife standard deviation of the
         leave-one-out solutions (``sqrt((K - 1) / K sum (t_k - mean)^2)``, ``t_k`` their tangent offsets from the
         full solution; every image left out once, marks and pose observations) over the standard deviation the
-        full calibration reports; NaN for held parameters (reported sigma 0).
+        full calibration reports; NaN where that is 0 (a pose held as a whole). A parameter held in a pose's
+        HALCON parameters is not a tangent direction, so its pose's tangent ratios stay finite.
     pose_images : tuple of int
         The images with a pose observation predicted (pose-pair problems).
     pose_rms_per_image, predicted_pose_rms_per_image : (P, 2) float
@@ -363,11 +364,12 @@ def cross_check(
     result : Result, optional
         ``calibrate(problem, **calibrate_options)`` when it is at hand (saves one calibration).
     limit : int
-        Skip problems with more images (each image costs one calibration).
+        Skip problems with more images with marks (each costs one calibration), or ten times as many pose pairs.
     **calibrate_options
         As the calibration used them.
     """
-    if problem.num_images > limit:
+    marks = len(problem.mark_images)
+    if marks > limit or problem.num_images > 10 * limit:  # (a pose pair costs a tenth of an image)
         return CrossCheck(False, f"{problem.num_images} images, more than {limit} (each costs a calibration)")
     if problem.num_images < 4:
         return CrossCheck(False, f"{problem.num_images} images: leave-one-out needs at least 4")

@@ -261,3 +261,44 @@ def test_noise_free_and_telecentric_data_have_no_per_image_test():
     assert result.model == "pixel-noise" and "telecentric" in result.error_budget.tests[0].method
     with pytest.raises(InputError, match="telecentric"):
         calibrate(scene.problem, start=start, hold={"cam_H_tool": ["tz"]}, model="per-image")
+
+
+def test_the_commands_models_are_the_librarys():
+    from graphcal.cli import build_parser
+    from graphcal.model_choice import MODELS
+
+    parser = build_parser()
+    calibrate_parser = next(
+        a for a in parser._subparsers._group_actions[0].choices.values() if a.prog.endswith("calibrate")
+    )
+    model = next(a for a in calibrate_parser._actions if a.dest == "model")
+    assert tuple(model.choices) == tuple(MODELS)
+
+
+def test_pose_pairs_have_only_their_pose_noise_model():
+    scene = make_scene("moving", num_images=6, pixel_noise=0.2, seed=4)
+    measured = [PoseObservation(c) for c in scene.cam_H_cal]
+    problem = HandEyeProblem("moving", None, measured, scene.problem.base_H_tool)
+    with pytest.raises(InputError, match="model"):
+        calibrate(problem, model="per-image")
+
+
+def test_the_pixel_covariance_is_the_camera_as_given():
+    """With the camera refined, pixel_covariance (HALCON's meaning) is still that of the camera as given."""
+    scene = make_scene("moving", num_images=10, pixel_noise=0.2, seed=12)
+    params = scene.problem.camera.parameters()
+    wrong = scene.problem.camera.with_parameters(focus=params["focus"] * 1.02)
+    problem = HandEyeProblem("moving", wrong, scene.problem.observations, scene.problem.base_H_tool)
+    refined = _quiet(problem)
+    given = _quiet(problem, model="pixel-noise")
+    assert refined.model.startswith("intrinsics")
+    np.testing.assert_allclose(refined.pixel_covariance.tangent, given.covariance.tangent, rtol=1e-9, atol=0)
+
+
+def test_a_held_parameter_off_its_value_is_named_as_a_cause():
+    scene = make_scene("moving", num_images=12, pixel_noise=0.2, seed=8)
+    start = {name: np.array(pose) for name, pose in scene.truth.items()}
+    start["base_H_cal"][2, 3] += 0.003  # the plate's height held 3 mm off
+    result = _quiet(scene.problem, start=start, hold={"base_H_cal": ["tz"]})
+    note = next(d for d in result.diagnostics if d.code == "per-image-error")
+    assert "held parameter" in note.message

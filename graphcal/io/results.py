@@ -59,7 +59,9 @@ __all__ = [
 ]
 
 FORMAT = "graphcal-result"
-FORMAT_VERSION = 1
+# 2: the covariance may have more than 12 rows (refined camera parameters), model, error_budget,
+# pixel_covariance and cross_check.
+FORMAT_VERSION = 2
 
 # What each pose name means, for readers of the file.
 _MEANING = {

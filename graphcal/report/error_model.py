@@ -45,10 +45,22 @@ def _totals(cov, rows: slice) -> tuple[float, float]:
 
 
 def _missing_components(result) -> str:
-    """The components the tests found that the (forced) model leaves out, in words ('' if none)."""
-    found = {t.component for t in result.error_budget.tests if t.present}
-    included = set(result.covariance.components) | ({"per_image"} if "robot" in result.covariance.components else set())
-    return " and ".join(_COMPONENT_WORDS[c] for c in sorted(found - included))
+    """The components the tests found that a forced model leaves out, in words ('' if none)."""
+    from graphcal.model_choice import missing_components
+
+    return " and ".join(
+        _COMPONENT_WORDS[c] for c in missing_components(result.error_budget, result.covariance.components)
+    )
+
+
+def _camera_words(result) -> str | None:
+    """What the sigmas assume about a camera that was neither refined nor given sigmas (None otherwise)."""
+    if result.error_budget.intrinsics or result.refined_intrinsics is not None:
+        return None
+    return (
+        "taken as exact (no sigmas given, the tests found nothing): an error they cannot see, such as a principal "
+        "point off by a few pixels, is not in the sigmas"
+    )
 
 
 def _budget_words(budget) -> str:
@@ -119,6 +131,9 @@ def error_model_lines(result, cross_check=None) -> list[str]:
         sigma = _sigma_words(result)
         if sigma:
             lines.append(f"sigmas             {sigma}")
+        camera = _camera_words(result)
+        if camera:
+            lines.append(f"camera             {camera}")
         lines.append(f"a new image        {_prediction_words(result)}")
     if cross_check is not None:
         lines.append(f"cross-check        {cross_check.summary}")
@@ -183,6 +198,9 @@ def error_model_html(result, cross_check=None) -> list[str]:
         sigma = _sigma_words(result)
         if sigma:
             parts.append(f"<p>The sigmas {html.escape(sigma)}.</p>")
+        camera = _camera_words(result)
+        if camera:
+            parts.append(f"<p>The camera's parameters are {html.escape(camera)}.</p>")
         parts.append(f"<p>A new image like these: {html.escape(_prediction_words(result))}.</p>")
     if cross_check is not None:
         style = "" if cross_check.agrees is not False else ' style="color:#b00"'

@@ -91,8 +91,9 @@ def _cross_check_diagnostic(loo) -> Diagnostic:
         "The leave-one-image-out cross-check disagrees with the error model: left-out images were off {ratio:.2g} "
         "times what was expected, and the solutions spread {jackknife:.2g} times the reported sigmas. The error bars "
         + (
-            "are too small: an error the budget does not describe (a moving plate, a timing offset, a robot error "
-            "that is not the same size everywhere?)."
+            "are too small: an error the model does not describe (a component the tests found that a forced "
+            "model leaves out, a moving plate, a timing offset, a robot error that is not the same size "
+            "everywhere?)."
             if high
             else "are larger than the data show: conservative."
         )
