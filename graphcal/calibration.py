@@ -281,10 +281,21 @@ def _calibrate_model(problem, images, unknowns, held_names, opt: FitOptions, req
     result, solved = fit_images(problem, images, unknowns, held_names, opt)
     if solved.marks is None:
         return replace(result, model="pose-noise"), solved.solution
-    pixel_covariance = result.covariance  # the camera as given, exact robot poses: HALCON's meaning
     sub = subproblem(problem, images)
     chain = sub.chain.subset(sub.mark_images)
     fit = marks_fit(solved.marks, solved.solution, chain)
+    for _ in range(_FLOOR_ROUNDS if floor_weighted and opt.intrinsics is not None else 0):
+        # A camera refined with its priors has its own floor (a wrong camera inflated the first one): weight the
+        # marks by it, until it settles.
+        floor = math.sqrt(fit.systems.floor_variance) * fit.nominal
+        if abs(floor - opt.pixel_sigma) <= 1e-3 * opt.pixel_sigma:
+            break
+        opt = replace(opt, pixel_sigma=floor)
+        result, solved = fit_images(problem, images, _restart(solved.solution), held_names, opt)
+        fit = marks_fit(solved.marks, solved.solution, chain)
+    # Pixel noise alone, exact robot poses, the camera as given (or as its refinement was asked for): HALCON's
+    # meaning of the quality outputs.
+    pixel_covariance = result.covariance
     declared = opt.pixel_sigma is not None
     judged = _judge(problem, images, solved, fit, declared, request.per_image, held_names, opt)
     tests = [judged.assessment.test]
@@ -324,6 +335,10 @@ def _calibrate_model(problem, images, unknowns, held_names, opt: FitOptions, req
     if notes:
         result = replace(result, diagnostics=result.diagnostics + tuple(notes))
     return (_floor_labels(result) if floor_weighted else result), solved.solution
+
+
+# Rounds of re-weighting the marks by the refined camera's floor, at most.
+_FLOOR_ROUNDS = 5
 
 
 def _weighted(problem, images, unknowns, held_names, opt: FitOptions, request: ModelRequest):
