@@ -1,9 +1,10 @@
-"""Real image sets: leave-one-image-out prediction under the three models of issue 8.
+"""Real image sets: leave-one-image-out prediction under the three models of issue 8, and the default model.
 
-For every image set in ../shared/data: leave-one-image-out RMS (pixels) with exact robot poses (the default),
-with noisy robot poses (errors in variables, the robot's noise estimated), and with the intrinsics refined in
-the graph, next to OpenCV PARK on the same marks. The estimated robot noise and the refined parameters are
-printed too, so a reader can see what each model did with the data.
+For every image set in ../shared/data: leave-one-image-out RMS (pixels) with exact robot poses
+(``model='pixel-noise'``; the default until issue 13), with noisy robot poses (errors in variables, the robot's
+noise estimated), with the intrinsics refined in the graph, and with the default (``model='auto'``: the data
+choose, issue 13; each fold chooses again), next to OpenCV PARK on the same marks. The estimated robot noise is
+printed too, so a reader can see what the noisy-robot model did with the data.
 
     .venv/bin/python bench/real_data_models.py [--data ../shared/data]
 
@@ -36,9 +37,10 @@ IMAGE_SETS = (
 )
 
 MODELS = {
-    "exact robot": {},
+    "exact robot": {"model": "pixel-noise"},
     "noisy robot": {"estimate_robot_noise": True},
     "refined intrinsics": {"refine_intrinsics": True},
+    "default": {},
 }
 
 
@@ -56,7 +58,7 @@ def main(argv=None) -> int:
     for name in IMAGE_SETS:
         folder = Path(args.data) / name
         if not folder.is_dir():
-            print(f"| {name} | missing | | | | | | |")
+            print(f"| {name} | missing |" + " |" * (len(MODELS) + 3))
             continue
         t0 = time.perf_counter()
         problem = load_dataset(folder, manifest=REPO / "examples" / "datasets" / f"{name}.yaml").problem()
