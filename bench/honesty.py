@@ -35,9 +35,9 @@ Accuracy (image sets): leave-one-out RMS (pixels) of the exact-robot model (``mo
 robot noise (``estimate_robot_noise=True``), refined intrinsics (``model='intrinsics'``) and the default; the
 default over the best of the three, target at most 1.05.
 
-Simulations: both geometries of ``bench/accuracy.py`` (``koide_scene``, ``industrial_scene``; moving camera unless
-``--setups`` says otherwise), 15 images per trial (a random 15 of the scene's 18 resp. 20 views, drawn per trial),
-the camera its pinhole matrix as ``graphcal.PinholeCamera(K, zeros(5))`` (fx, fy, cx, cy), marks
+Simulations: both geometries of ``bench/accuracy.py`` (``koide_scene``, ``industrial_scene``), moving and stationary
+camera (``--setups`` to choose), 15 images per trial (a random 15 of the scene's 18 resp. 20 views, drawn per
+trial), the camera its pinhole matrix as ``graphcal.PinholeCamera(K, zeros(5))`` (fx, fy, cx, cy), marks
 ``cv2.projectPoints`` of the true chain plus i.i.d. N(0, 0.2 px) per coordinate (accuracy.py's pixel noise at its
 robot-noise points); no ``pixel_sigma`` declared anywhere (the defaults). Cases, on the same scene and the same
 standard-normal draws within a trial (common random numbers):
@@ -413,6 +413,7 @@ def real_tables(real: dict, copies: dict, n_copies: int) -> list[str]:
         f"Bands: 2.5 and 97.5 percentiles over {n_copies} simulated copies per set (copies whose leave-one-out "
         f"failed: {sum(failed.values())}"
         + (f", {', '.join(f'{SHORT[n]} {k}' for n, k in failed.items() if k)}" if any(failed.values()) else "")
+        + "".join(f"; e.g. {c['error'][:140]}" for c in [c for v in copies.values() for c in v if "error" in c][:1])
         + "). Budget: pixel sigma; per-image error per axis as a robot-pose error (rotation / translation); the "
         "dominant component.",
         "",
@@ -533,9 +534,15 @@ def sim_tables(trials: list[dict], geometry: str, setup: str) -> list[str]:
                 f"Mean errors within 5 % of the exact model's: {_yes(within)}."
             )
         if case == "b":
-            ok = err["default_rot_deg"] <= err["exact_rot_deg"] * (1 + 1e-9) and err["default_trans_mm"] <= err[
-                "exact_trans_mm"
-            ] * (1 + 1e-9)
+            fit = sum(r["camera_alarms"][0] for r in recs if len(r["camera_alarms"]) > 0)
+            score = sum(r["camera_alarms"][1] for r in recs if len(r["camera_alarms"]) > 1)
+            notes.append(
+                f"(b) the camera is right here too, so every intrinsics alarm is a false one: camera against the "
+                f"images {fit} / {len(recs)}, camera against the chain {score} / {len(recs)}."
+            )
+            no_larger = (err["default_rot_deg"] <= err["exact_rot_deg"] * (1 + 1e-9),
+                         err["default_trans_mm"] <= err["exact_trans_mm"] * (1 + 1e-9))  # fmt: skip
+            ok = all(no_larger)
             notes.append(f"(b) mean errors no larger than the exact model's: {_yes(ok)}.")
         if case == "c2":
             dom = sum(r["dominant"] == "intrinsics" for r in recs)
@@ -585,7 +592,7 @@ def main(argv=None) -> int:
     ap.add_argument("--sections", default="real,accuracy,sim", help="comma list of real, accuracy, sim")
     ap.add_argument("--sets", default=",".join(SETS), help="comma list of real sets")
     ap.add_argument("--geometries", default=",".join(GEOMETRIES))
-    ap.add_argument("--setups", default="moving", help="comma list of moving, stationary")
+    ap.add_argument("--setups", default=",".join(SETUPS), help="comma list of moving, stationary")
     ap.add_argument("--data", type=Path, default=REPO.parent / "shared" / "data")
     args = ap.parse_args(argv)
     cfg = dict(QUICK if args.quick else FULL)
