@@ -481,6 +481,20 @@ def _target(value: float, band) -> str:
     return f" ({text}: {_yes(_inside(value, band))})"
 
 
+def _by_model(recs: list[dict]) -> str:
+    """Per model chosen: trials, mean NEES, mean camera-pose errors of the default and of the exact model."""
+    parts = []
+    for model, _ in Counter(r["model"] for r in recs).most_common():
+        sub = [r for r in recs if r["model"] == model]
+        mean = {k: float(np.mean([r[k] for r in sub])) for k in sub[0] if k.endswith(("_deg", "_mm"))}
+        parts.append(
+            f"{model} in {len(sub)} trials: mean NEES {np.mean([r['nees'] for r in sub]):.3g}, error X "
+            f"{mean['default_rot_deg']:.3g} deg / {mean['default_trans_mm']:.3g} mm (exact model "
+            f"{mean['exact_rot_deg']:.3g} / {mean['exact_trans_mm']:.3g})"
+        )
+    return "; ".join(parts)
+
+
 def sim_tables(trials: list[dict], geometry: str, setup: str) -> list[str]:
     rows = [t for t in trials if t["geometry"] == geometry and t["setup"] == setup]
     lines = [
@@ -544,6 +558,7 @@ def sim_tables(trials: list[dict], geometry: str, setup: str) -> list[str]:
                          err["default_trans_mm"] <= err["exact_trans_mm"] * (1 + 1e-9))  # fmt: skip
             ok = all(no_larger)
             notes.append(f"(b) mean errors no larger than the exact model's: {_yes(ok)}.")
+            notes.append("(b) by the model the default chose: " + _by_model(recs) + ".")
         if case == "c2":
             dom = sum(r["dominant"] == "intrinsics" for r in recs)
             frac = dom / len(recs)
