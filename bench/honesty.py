@@ -202,6 +202,10 @@ def _fmt(v: float, digits: int = 3) -> str:
     return "nan" if not math.isfinite(v) else f"{v:.{digits}g}"
 
 
+def _f3(v: float) -> str:
+    return "nan" if not math.isfinite(v) else f"{v:.3f}"
+
+
 def _band(values) -> tuple[float, float]:
     v = np.asarray([x for x in values if math.isfinite(x)], dtype=float)
     if len(v) == 0:
@@ -354,6 +358,7 @@ def sim_trial(args) -> dict:
         rec.update(
             model=default.model,
             dominant=budget.dominant,
+            pixel_sigma=budget.pixel_sigma,
             nees=_nees(default, scene.X, scene.Z, names),
             nees_exact=_nees(exact, scene.X, scene.Z, names),
             per_image_alarm=bool(per_image and per_image[0].present),
@@ -369,7 +374,7 @@ def sim_trial(args) -> dict:
 
 
 # ============================================================================================ tables
-def real_tables(real: dict, copies: dict, n_copies: int) -> list[str]:
+def real_tables(real: dict, copies: dict, n_copies: int, sets) -> list[str]:
     lines = [
         "| set | images | model | budget | LOO ratio, default | its 95 % band | pixel-only ratio | "
         "jackknife median, default | its 95 % band | pixel-only jackknife | default inside both bands | "
@@ -377,7 +382,7 @@ def real_tables(real: dict, copies: dict, n_copies: int) -> list[str]:
         "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     checks = []
-    for name in SETS:
+    for name in sets:
         if name not in _PROBLEMS:
             lines.append(f"| {name} | missing | | | | | | | | | | |")
             continue
@@ -402,9 +407,9 @@ def real_tables(real: dict, copies: dict, n_copies: int) -> list[str]:
         else:
             outside_cell = "n/a (same model)"
         lines.append(
-            f"| {SHORT[name]} | {problem.num_images} | {truth['model']} | {budget} | {_fmt(d['ratio'])} | "
-            f"[{_fmt(ratio_band[0])}, {_fmt(ratio_band[1])}] | {_fmt(p['ratio'])} | {_fmt(d['jackknife'])} | "
-            f"[{_fmt(jk_band[0])}, {_fmt(jk_band[1])}] | {_fmt(p['jackknife'])} | {_yes(inside)} | {outside_cell} |"
+            f"| {SHORT[name]} | {problem.num_images} | {truth['model']} | {budget} | {_f3(d['ratio'])} | "
+            f"[{_f3(ratio_band[0])}, {_f3(ratio_band[1])}] | {_f3(p['ratio'])} | {_f3(d['jackknife'])} | "
+            f"[{_f3(jk_band[0])}, {_f3(jk_band[1])}] | {_f3(p['jackknife'])} | {_yes(inside)} | {outside_cell} |"
         )
         checks.append((name, d, p))
     failed = {n: sum("error" in c for c in copies.get(n, [])) for n in SETS}
@@ -446,12 +451,12 @@ def real_tables(real: dict, copies: dict, n_copies: int) -> list[str]:
     return out
 
 
-def accuracy_table(real: dict) -> list[str]:
+def accuracy_table(real: dict, sets) -> list[str]:
     lines = [
         "| set | " + " | ".join(f"{m} LOO px" for m in ACCURACY_MODELS) + f" | default / best | <= {ACCURACY_TARGET} |",
         "|---|" + "---|" * len(ACCURACY_MODELS) + "---|---|",
     ]
-    for name in IMAGE_SETS:
+    for name in [s for s in sets if s in IMAGE_SETS]:
         if name not in _PROBLEMS:
             lines.append(f"| {name} | missing |" + " |" * (len(ACCURACY_MODELS) + 1))
             continue
@@ -570,6 +575,14 @@ def sim_tables(trials: list[dict], geometry: str, setup: str) -> list[str]:
                 f"{_fmt(float(np.mean(detected)) if len(detected) else math.nan)}; the other trials' NEES, largest "
                 f"first: {', '.join(_fmt(v) for v in missed[:8])}{' ...' if len(missed) > 8 else ''}."
             )
+    sigmas = []
+    for case in CASES:
+        recs = [t["cases"][case] for t in rows if "error" not in t["cases"][case]]
+        if recs:
+            sigmas.append(f"{case} {np.mean([r['pixel_sigma'] for r in recs]):.4f}")
+    notes.append(
+        f"The budget's pixel sigma (mean over the trials; the truth is {PIXEL_NOISE} px): " + ", ".join(sigmas) + "."
+    )
     return lines + [""] + [f"- {n}" for n in notes]
 
 
@@ -671,7 +684,7 @@ def main(argv=None) -> int:
 
     if "real" in sections:
         print("\n## Real sets: the cross-check against simulated copies\n")
-        print("\n".join(real_tables(real, copies, cfg["copies"])))
+        print("\n".join(real_tables(real, copies, cfg["copies"], sets)))
         errors = [(k, r["error"]) for k, r in real.items() if "error" in r]
         if errors:
             print("\nFailures: " + "; ".join(f"{SHORT[k[0]]} {k[1]}: {e[:160]}" for k, e in errors))
@@ -682,7 +695,7 @@ def main(argv=None) -> int:
         )
     if "accuracy" in sections:
         print("\n## Accuracy: leave-one-out RMS per model (image sets)\n")
-        print("\n".join(accuracy_table(real)))
+        print("\n".join(accuracy_table(real, sets)))
     if "sim" in sections:
         for g in geometries:
             for s in setups:
