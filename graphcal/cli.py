@@ -429,11 +429,11 @@ class _Parser(argparse.ArgumentParser):
     """argparse with one-line errors and exit code 2."""
 
     def error(self, message: str):  # noqa: D401
-        raise _UsageError(f"{self.prog}: {message} (see {self.prog} --help)")
+        raise UsageError(f"{self.prog}: {message} (see {self.prog} --help)")
 
 
-class _UsageError(Exception):
-    pass
+class UsageError(Exception):
+    """A wrong command line (unknown option, bad value): exit code 2, the message in argparse's words."""
 
 
 def _common(json_default=False) -> argparse.ArgumentParser:
@@ -654,17 +654,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     want_json = "--json" in argv
     parser = build_parser()
 
-    def fail(code: int, message: str) -> int:
+    def fail(code: int, message: str, exc: BaseException | None = None) -> int:
         message = _one_line(message)
         print(f"graphcal: error: {message}", file=sys.stderr, flush=True)
         if want_json:
-            print(json.dumps({"exit_code": code, "error": message}), flush=True)
+            record = {"exit_code": code, "error": message}
+            if exc is not None:  # the kind of error, for scripts: InputError, FileFormatError, ...
+                record["error_type"] = type(exc).__name__
+            print(json.dumps(record), flush=True)
         return code
 
     try:
         args = parser.parse_args(argv)
-    except _UsageError as exc:
-        return fail(EXIT_INPUT, str(exc).removeprefix("graphcal: ").removeprefix("graphcal "))
+    except UsageError as exc:
+        return fail(EXIT_INPUT, str(exc).removeprefix("graphcal: ").removeprefix("graphcal "), exc)
     except SystemExit as exc:  # --help, --version
         return int(exc.code or 0)
     for key in ("json", "quiet", "debug"):
@@ -684,18 +687,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         if debug:
             traceback.print_exc()
         if isinstance(exc, OutputExistsError):
-            return fail(EXIT_EXISTS, str(exc))
+            return fail(EXIT_EXISTS, str(exc), exc)
         if isinstance(exc, (NotConvergedError, DegenerateMotionError, ProjectionError)):
-            return fail(EXIT_FAILED, f"calibration failed: {exc}")
+            return fail(EXIT_FAILED, f"calibration failed: {exc}", exc)
         if isinstance(exc, InputError):
-            return fail(EXIT_INPUT, str(exc))
+            return fail(EXIT_INPUT, str(exc), exc)
         if isinstance(exc, GraphcalError):
-            return fail(EXIT_FAILED, str(exc))
+            return fail(EXIT_FAILED, str(exc), exc)
         if isinstance(exc, OSError):
             where = exc.filename or ""
-            return fail(EXIT_INPUT, f"{where}: {exc.strerror or exc}" if where else str(exc))
+            return fail(EXIT_INPUT, f"{where}: {exc.strerror or exc}" if where else str(exc), exc)
         hint = "" if debug else " (rerun with --debug for the traceback, and please report it)"
-        return fail(EXIT_INTERNAL, f"internal error: {type(exc).__name__}: {exc}{hint}")
+        return fail(EXIT_INTERNAL, f"internal error: {type(exc).__name__}: {exc}{hint}", exc)
 
 
 if __name__ == "__main__":  # pragma: no cover
