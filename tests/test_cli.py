@@ -272,7 +272,8 @@ def test_missing_folder_and_json_errors(tmp_path, capsys):
     code, out, err = run(capsys, "calibrate", tmp_path / "nowhere", "--json")
     assert code == EXIT_INPUT
     assert_one_line_error(err, "nowhere")
-    assert json.loads(out) == {"exit_code": EXIT_INPUT, "error": err.strip().removeprefix("graphcal: error: ")}
+    message = err.strip().removeprefix("graphcal: error: ")
+    assert json.loads(out) == {"exit_code": EXIT_INPUT, "error": message, "error_type": "InputError"}
 
 
 def test_debug_shows_the_traceback(tmp_path, capsys):
