@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from graphcal.budget import NOISE_FREE, discrepancy_statistics, image_systems, is_outlier
+from graphcal.budget import NOISE_FREE, discrepancy_statistics, find_repeats, image_systems, is_outlier
 from graphcal.diagnostics import Diagnostic
 from graphcal.engine import (
     PARAMETER_NAMES,
@@ -52,7 +52,7 @@ from graphcal.model_choice import (
 )
 from graphcal.pose import PoseType, as_transform
 from graphcal.prediction import image_set_predictions
-from graphcal.problem import HandEyeProblem
+from graphcal.problem import HandEyeProblem, Observation
 from graphcal.quality import covariance_of_variables
 from graphcal.result import Result
 from graphcal.robust import robust_weights
@@ -208,8 +208,15 @@ def calibrate(
     EngineChoice(optimizer)  # validates the optimiser's name before any work
     starts = start_values(problem, start)
     unknowns, held_names = _unknowns(problem, starts, hold, hold_pose_types)
-    result, solution = _calibrate_model(problem, list(range(problem.num_images)), unknowns, held_names, options,
-                                        request)  # fmt: skip
+    copies = copies_of_images(problem)
+    images = [i for i in range(problem.num_images) if i not in copies]
+    if len(images) < 3:
+        raise InputError("observations", f"{len(images)} distinct images ({len(copies)} are copies of others): "
+                         "a hand-eye calibration needs at least 3")  # fmt: skip
+    result, solution = _calibrate_model(problem, images, unknowns, held_names, options, request)
+    if copies:
+        result = replace(result, dropped_images=tuple(sorted(copies)),
+                         diagnostics=result.diagnostics + (_copies_diagnostic(copies),))  # fmt: skip
     if drop_outlier_images and result.outlier_images:
         result = _drop_outlier_images(problem, result, solution, held_names, options, request)
     for message in result.warnings:
@@ -230,7 +237,7 @@ def _checked_robot_noise(robot_noise, estimate: bool) -> tuple | None:
 def _drop_outlier_images(problem, result: Result, solution: Solution, held_names, options, request) -> Result:
     """Calibrate again without the images that do not fit, from where the first calibration ended."""
     dropped = tuple(flag.image for flag in result.outlier_images)
-    keep = [i for i in range(problem.num_images) if i not in dropped]
+    keep = [i for i in result.images if i not in dropped]
     if len(keep) < 3:
         raise InputError("observations", f"dropping outlier images {list(dropped)} would leave {len(keep)} images")
     restart = _restart(solution)
@@ -247,7 +254,38 @@ def _drop_outlier_images(problem, result: Result, solution: Solution, held_names
         images=dropped,
         parameters={"rms": [f.rms_px for f in result.outlier_images]},
     )
-    return replace(kept, dropped_images=dropped, diagnostics=kept.diagnostics + (message,), start=result.start)
+    earlier = tuple(d for d in result.diagnostics if d.code == "repeated-images")
+    return replace(kept, dropped_images=tuple(sorted(result.dropped_images + dropped)),
+                   diagnostics=earlier + kept.diagnostics + (message,), start=result.start)  # fmt: skip
+
+
+def copies_of_images(problem: HandEyeProblem) -> dict[int, int]:
+    """The images that are copies of an earlier one, ``{copy: original}`` (problem indices): the same robot pose
+    (within :data:`graphcal.budget.REPEAT_ROTATION` / ``REPEAT_TRANSLATION``) and identical marks (or, for pose
+    observations, an identical plate pose). A copy carries no information of its own: it is used once."""
+    content = [o.pixels if isinstance(o, Observation) else np.asarray(o.cam_H_cal) for o in problem.observations]
+    repeats = find_repeats(problem.base_H_tool, content)
+    out: dict[int, int] = {}
+    for i in range(problem.num_images):
+        same = np.flatnonzero(
+            (repeats.pose_group == repeats.pose_group[i]) & (repeats.image_group == repeats.image_group[i])
+        )
+        if same[0] < i:
+            out[i] = int(same[0])
+    return out
+
+
+def _copies_diagnostic(copies: dict[int, int]) -> Diagnostic:
+    pairs = sorted(copies.items())
+    listed = "; ".join(f"{{image[{2 * k}]}} repeats {{image[{2 * k + 1}]}}" for k in range(len(pairs)))
+    return Diagnostic(
+        "repeated-images",
+        "error",
+        f"Images that repeat another (the same robot pose and the same marks), used once: {listed}. A repeated "
+        "image adds no information; check the image list and the pairing of images and robot poses.",
+        images=tuple(i for pair in pairs for i in pair),
+        parameters={"copies": len(pairs)},
+    )
 
 
 def _unknowns(problem, starts, hold, hold_pose_types):
@@ -384,7 +422,7 @@ def _judge(problem, images, solved, fit, declared: bool, per_image: str, held_na
     looked off because the gross error had pulled the chain is put back (at most three rounds).
     """
     extra = len(fit.extra)
-    first = assess(fit.systems, declared, per_image, extra)
+    first = assess(fit.systems, declared, per_image, extra, fit.repeats)
     screened = set(first.screened)  # positions in the fit's images
     sub = subproblem(problem, images)
     for _ in range(3):
@@ -395,7 +433,7 @@ def _judge(problem, images, solved, fit, declared: bool, per_image: str, held_na
         clean = fit_images(problem, kept, _restart(solved.solution), held_names, opt)[1]
         clean_sub = subproblem(problem, kept)
         clean_fit = marks_fit(clean.marks, clean.solution, clean_sub.chain.subset(clean_sub.mark_images))
-        own = assess(clean_fit.systems, declared, per_image, extra)
+        own = assess(clean_fit.systems, declared, per_image, extra, clean_fit.repeats)
         still = _still_outlying(solved.marks, clean.solution, sub, screened, own)
         if still == screened:
             break
@@ -475,7 +513,7 @@ def _with_budget(sub, images, result: Result, solved, b: _BudgetInput, pixel_cov
     covariance = result.covariance
     extra_components = (("per_image",) if b.with_per_image else ()) + (("intrinsics",) if fit.extra else ())
     components = ("pixels",) + extra_components
-    if b.with_per_image:
+    if b.with_per_image or fit.repeats.any:  # repeated images: the sandwich does not count them as independent
         cov_vars = budget_variable_covariance(fit, assessment)
         covariance = covariance_of_variables(
             solution.unknowns, _values(solution), cov_vars, "error-budget", result.covariance.variance_factor,
@@ -512,7 +550,7 @@ def _robot_noise_model(problem, images, unknowns, held_names, opt: FitOptions, e
     fit = marks_fit(exact[1].marks, exact[1].solution, sub.chain.subset(sub.mark_images))
     result, eiv = fit_images(problem, images, unknowns, held_names, opt)
     noise = result.robot_noise
-    test = assess(fit.systems, True, "no").test
+    test = assess(fit.systems, True, "no", repeats=fit.repeats).test
     pixel_var = fit.systems.floor_variance if opt.pixel_sigma is None else (opt.pixel_sigma / fit.nominal) ** 2
     assessment = Assessment(test, pixel_var, noise.rotation_sigma**2, noise.translation_sigma**2)
     budget = make_budget(fit, assessment, (test,), {}, None, [images[i] for i in sub.mark_images], request.model)

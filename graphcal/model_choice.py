@@ -26,7 +26,7 @@ docs/quality.md, "The error budget", says the same for users.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import gtsam
 import numpy as np
@@ -35,10 +35,12 @@ from graphcal.budget import (
     ComponentTest,
     ErrorBudget,
     ImageSystems,
+    Repeats,
     budget_covariance,
     camera_fit_test,
     discrepancy_statistics,
     estimate_per_image,
+    find_repeats,
     image_systems,
     intrinsics_test,
     is_outlier,
@@ -163,6 +165,8 @@ class MarksFit:
     tangent_map : (12 + k, n + k) float
         From the variables to the covariance record's tangent outputs (plate pose, camera pose, camera
         parameters; :func:`graphcal.quality.output_maps`).
+    repeats : Repeats
+        The images that repeat a robot pose or are copies of one image (not independent information).
     """
 
     systems: ImageSystems
@@ -172,6 +176,7 @@ class MarksFit:
     nominal: float
     extra: tuple
     tangent_map: np.ndarray
+    repeats: Repeats
 
     @property
     def marks_information(self) -> np.ndarray:
@@ -209,7 +214,9 @@ def marks_fit(marks: MarksTerm, solution: Solution, chain) -> MarksFit:
     plain.evaluate(solution.values, jacobians=True)
     systems = image_systems(plain.batch, chain, solution.x_value, solution.z_value)
     tangent_map, _ = output_maps(unknowns, (solution.x_value, solution.z_value), tuple(s for _, s in extra))
-    return MarksFit(systems, pose.copy(), params.copy(), information, marks.pixel_sigma, extra, tangent_map)
+    repeats = find_repeats(chain.base_H_tool, marks.pixels)
+    return MarksFit(systems, pose.copy(), params.copy(), information, marks.pixel_sigma, extra, tangent_map,
+                    repeats)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -240,9 +247,11 @@ class Assessment:
         return self.rot_var > 0 or self.trans_var > 0
 
 
-def assess(systems: ImageSystems, declared: bool, per_image: str, extra: int = 0) -> Assessment:
+def assess(systems: ImageSystems, declared: bool, per_image: str, extra: int = 0,
+           repeats: Repeats | None = None) -> Assessment:  # fmt: skip
     """Test for a per-image error and estimate it, screening out images far outside it (``per_image`` as
-    :attr:`ModelRequest.per_image`; ``extra``: camera parameters the chain fitted, which the own fits held).
+    :attr:`ModelRequest.per_image`; ``extra``: camera parameters the chain fitted, which the own fits held;
+    ``repeats``: images that repeat a robot pose are one draw of its error, judged as one image).
 
     The screening is a forward search, so that a gross error cannot hide by inflating the estimate it is judged
     by: the worst image is judged against the per-image error estimated without it and a chain refitted without it
@@ -250,6 +259,10 @@ def assess(systems: ImageSystems, declared: bool, per_image: str, extra: int = 0
     most a quarter of the images. The test and the size returned are those of all images: with images screened,
     the calibration judges a fit without them (its pull moved the chain further than a linearisation follows).
     """
+    if repeats is not None and len(np.unique(repeats.pose_group)) < len(repeats.pose_group):
+        merged = assess(systems.merged(repeats.pose_group), declared, per_image, extra)
+        screened = np.flatnonzero(np.isin(repeats.pose_group, merged.screened))
+        return replace(merged, screened=tuple(int(i) for i in screened))
     pixel_var = 1.0 if declared else systems.floor_variance
     test = per_image_test(systems, extra=extra)
     if not systems.full_rank and per_image == "yes":
@@ -283,6 +296,7 @@ def budget_variable_covariance(fit: MarksFit, assessment: Assessment) -> np.ndar
         assessment.trans_var,
         assessment.pixel_var,
         other,
+        fit.repeats,
     )
 
 
@@ -309,7 +323,7 @@ def intrinsics_tests(marks: MarksTerm, solution: Solution, fit: MarksFit, assess
     other = np.zeros((n + k, n + k))
     other[:n, :n] = fit.information - fit.marks_information
     h, meat = sandwich(pose, params, fit.systems.robot_map[keep], assessment.rot_var, assessment.trans_var,
-                       assessment.pixel_var, other)  # fmt: skip
+                       assessment.pixel_var, other, fit.repeats.subset(keep))  # fmt: skip
     chain = intrinsics_test(gradient, h, meat, k)
     # The camera against the images alone: at each image's own fit, rows 6 .. 6 + k of its compressed system
     # are the camera's with the plate pose eliminated.
@@ -351,8 +365,9 @@ def covariance_shares(fit: MarksFit, assessment: Assessment) -> dict:
     n = fit.params.shape[2] - len(fit.extra)
     other = fit.information - fit.marks_information
     h, meat = sandwich(fit.pose, fit.params, fit.systems.robot_map, assessment.rot_var, assessment.trans_var,
-                       assessment.pixel_var, other)  # fmt: skip
-    _, pixel_meat = sandwich(fit.pose, fit.params, fit.systems.robot_map, 0.0, 0.0, assessment.pixel_var, other)
+                       assessment.pixel_var, other, fit.repeats)  # fmt: skip
+    _, pixel_meat = sandwich(fit.pose, fit.params, fit.systems.robot_map, 0.0, 0.0, assessment.pixel_var, other,
+                             fit.repeats)  # fmt: skip
     inverse = np.linalg.inv(h)
     total = (inverse @ meat @ inverse)[:n, :n]
     known = np.linalg.inv(h[:n, :n])  # the poses' bread with the camera's parameters known

@@ -302,3 +302,71 @@ def test_a_held_parameter_off_its_value_is_named_as_a_cause():
     result = _quiet(scene.problem, start=start, hold={"base_H_cal": ["tz"]})
     note = next(d for d in result.diagnostics if d.code == "per-image-error")
     assert "held parameter" in note.message
+
+
+@pytest.mark.parametrize("noisy", [False, True], ids=["pixel noise", "robot noise"])
+def test_copies_of_images_are_used_once(noisy):
+    """Each image listed three times (the same marks, the same robot pose: `indices: [1, 1, 1, 2, 2, 2, ...]`)
+    carries no more information than the images once: the result is that of the images once, and an error
+    names the copies (the sigmas are not sqrt(3) too small)."""
+    scene = make_scene("moving", num_images=8, pixel_noise=0.3, seed=5)
+    once = _noisy_robot(scene.problem, np.random.default_rng(5)) if noisy else scene.problem
+    order = np.repeat(np.arange(len(once.observations)), 3)
+    thrice = HandEyeProblem(once.setup, once.camera, [once.observations[i] for i in order], once.base_H_tool[order])
+    a, b = _quiet(once), _quiet(thrice)
+    assert b.images == tuple(range(0, 24, 3))
+    assert b.dropped_images == tuple(i for i in range(24) if i % 3)
+    (found,) = [d for d in b.diagnostics if d.code == "repeated-images"]
+    assert found.severity == "error" and found.images[:4] == (1, 0, 2, 0)
+    assert b.model == a.model
+    np.testing.assert_allclose(b.covariance.standard_deviations, a.covariance.standard_deviations, rtol=1e-9)
+
+
+def test_a_repeated_robot_pose_shares_its_error(monkeypatch):
+    """Two images at each robot pose (re-shot: their own pixel noise, one robot error) are one draw of the
+    per-image error: the budget judges each pose as one image and the sandwich sums their levers before it
+    squares. Against the truth over seeded trials: the mean NEES of the default covariance stays near that of the
+    poses shot once (measured 14.2 for these 8 poses, 25 trials: the per-image size is estimated from 8 poses);
+    with the images taken as independent draws it is about three times as large (measured 17.2 against 52.5 over
+    40 trials)."""
+    import graphcal.model_choice as model_choice
+    from graphcal.budget import Repeats
+    from graphcal.problem import Observation
+
+    scene = make_scene("moving", num_images=8, pixel_noise=0.1, seed=4)
+    p = scene.problem
+    order = np.repeat(np.arange(8), 2)
+    rng = np.random.default_rng(4)
+    problems = []
+    for _ in range(25):
+        eps = np.c_[rng.normal(0, ROT, (8, 3)), rng.normal(0, TRANS, (8, 3))]
+        robot = np.array([_right(t, e) for t, e in zip(p.base_H_tool, eps)])[order]
+        obs = [p.observations[i] for i in order]
+        obs = [Observation(o.points_cal, o.pixels + rng.normal(0, 0.1, o.pixels.shape)) for o in obs]
+        problems.append(HandEyeProblem(p.setup, p.camera, obs, robot))
+    shared = [_nees(_quiet(q), scene.truth) for q in problems]
+    monkeypatch.setattr(
+        model_choice, "find_repeats", lambda poses, _: Repeats(np.arange(len(poses)), np.arange(len(poses)))
+    )
+    independent = [_nees(_quiet(q), scene.truth) for q in problems]
+    # chi-square(12)'s mean over 25 trials has a standard error of 1.0; the estimated size widens it.
+    assert 8.0 < np.mean(shared) < 20.0, np.mean(shared)
+    assert np.mean(independent) > 2.0 * np.mean(shared), (np.mean(independent), np.mean(shared))
+
+
+def test_find_repeats_tells_near_identical_poses_from_distinct_ones():
+    """A pose repeated within the repeatability (1e-5 rad, 1e-6 of the motion) is one pose; one 1 mm or 0.1 deg
+    away is another; distinct marks at one pose are not copies."""
+    from graphcal.budget import find_repeats
+
+    scene = make_scene("moving", num_images=5, pixel_noise=0.3, seed=2)
+    poses = scene.problem.base_H_tool
+    marks = [o.pixels for o in scene.problem.observations]
+    near = _right(poses[0], [1e-5, 0, 0, 1e-7, 0, 0])
+    mm = _right(poses[0], [0, 0, 0, 1e-3, 0, 0])
+    deg = _right(poses[0], [math.radians(0.1), 0, 0, 0, 0, 0])
+    all_poses = np.array([*poses, near, mm, deg])
+    all_marks = [*marks, marks[0] + 0.01, marks[1], marks[2]]
+    r = find_repeats(all_poses, all_marks)
+    assert r.groups() == [[0, 5]]
+    assert r.copies.tolist() == [1, 2, 2, 1, 1, 1, 2, 2]  # images 6 and 7 copy 1 and 2; 5 differs from 0
