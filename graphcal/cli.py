@@ -10,7 +10,8 @@
 Every command takes ``--json`` (machine-readable output on stdout), ``--quiet`` and ``--debug`` (tracebacks).
 Exit codes (docs/cli.md): 0 success; 1 the calibration failed or did not converge; 2 bad input or usage (a
 missing or malformed file, an unknown unit, a wrong option); 3 an earlier result is in the way (``--force``);
-4 ``check`` found problems; 5 an internal error (a bug: rerun with ``--debug`` and report it); 130 interrupted.
+4 ``check`` found problems; 5 an internal error (a bug: rerun with ``--debug`` and report it); 128 + the signal when
+a signal stopped it (130 Ctrl-C, 129 SIGHUP, 143 SIGTERM); 141 stdout was closed (``| head``).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import traceback
 from collections.abc import Sequence
@@ -36,7 +38,10 @@ EXIT_INPUT = 2  # bad input or usage
 EXIT_EXISTS = 3  # an earlier result is in the way and --force was not given
 EXIT_CHECK = 4  # `graphcal check` found problems
 EXIT_INTERNAL = 5  # a bug
+EXIT_HANGUP = 129  # SIGHUP: 128 + the signal, as for Ctrl-C
 EXIT_INTERRUPTED = 130
+EXIT_STDOUT_CLOSED = 141  # 128 + SIGPIPE: the reader of stdout went away (graphcal.app.interrupts)
+EXIT_TERMINATED = 143  # SIGTERM
 
 EXIT_CODES = {
     EXIT_OK: "success",
@@ -45,7 +50,10 @@ EXIT_CODES = {
     EXIT_EXISTS: "the output folder holds an earlier result (use --force to replace it, or --out)",
     EXIT_CHECK: "`graphcal check` found problems (inconsistent poses, images without a plate, weak motion)",
     EXIT_INTERNAL: "internal error (a bug): rerun with --debug and report the traceback",
+    EXIT_HANGUP: "stopped by SIGHUP (the partial results folder is removed, as for Ctrl-C)",
     EXIT_INTERRUPTED: "interrupted (Ctrl-C)",
+    EXIT_STDOUT_CLOSED: "stdout was closed before all output was written (e.g. `| head`); ends quietly",
+    EXIT_TERMINATED: "stopped by SIGTERM (the partial results folder is removed, as for Ctrl-C)",
 }
 
 
@@ -187,7 +195,7 @@ def _cmd_calibrate(args) -> int:
     out = _Out(args)
     options = _calibrate_options(args)
     target_dir = (Path(args.out) if args.out else _default_out(args.dataset)).absolute()
-    check_results_folder(target_dir, force=args.force)  # refuse early, before the detection
+    check_results_folder(target_dir, force=args.force, parameter="--out")  # refuse early, before the detection
     dataset = _load(args.dataset, out, args.quiet or out.json, args.manifest)
     run = calibrate_dataset(
         dataset,
@@ -292,6 +300,7 @@ def _cmd_check(args) -> int:
 def _cmd_demo(args) -> int:
     from graphcal.app import renderer_available, write_demo
     from graphcal.errors import InputError
+    from graphcal.io.results import check_results_folder
 
     out = _Out(args)
     if args.images < 3:
@@ -302,7 +311,7 @@ def _cmd_demo(args) -> int:
     if render and not renderer_available():  # pragma: no cover - the plates package is part of graphcal
         render = False
         out.note("the renderer is not available: using synthetic marks")
-    target_dir = Path(args.out).absolute()
+    target_dir = check_results_folder(args.out, force=True, marker="demo.json", parameter="--out")
     run = write_demo(
         target_dir,
         num_images=args.images,
@@ -355,7 +364,7 @@ def _cmd_convert(args) -> int:
     out_unit = args.out_unit or args.unit
     out_type = args.type if args.type is not None else (in_type if in_type is not None else 0)
     PoseType.from_code(out_type, name="--type")
-    if args.write and Path(args.write).exists() and not args.force:
+    if args.write and os.path.lexists(args.write) and not args.force:
         raise OutputExistsError(args.write, "exists; pass --force to replace it")
     pose = convert_pose(
         h, unit=out_unit, pose_type=out_type, invert=args.invert, write=args.write or None, force=args.force
@@ -649,6 +658,8 @@ def _one_line(text: str) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code (see :data:`EXIT_CODES`)."""
+    from graphcal.app.interrupts import Interrupted, exit_code, handle_signals, stdout_closed
+
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv
     want_json = "--json" in argv
@@ -656,12 +667,15 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     def fail(code: int, message: str, exc: BaseException | None = None) -> int:
         message = _one_line(message)
-        print(f"graphcal: error: {message}", file=sys.stderr, flush=True)
-        if want_json:
-            record = {"exit_code": code, "error": message}
-            if exc is not None:  # the kind of error, for scripts: InputError, FileFormatError, ...
-                record["error_type"] = type(exc).__name__
-            print(json.dumps(record), flush=True)
+        try:
+            print(f"graphcal: error: {message}", file=sys.stderr, flush=True)
+            if want_json:
+                record = {"exit_code": code, "error": message}
+                if exc is not None:  # the kind of error, for scripts: InputError, FileFormatError, ...
+                    record["error_type"] = type(exc).__name__
+                print(json.dumps(record), flush=True)
+        except BrokenPipeError:
+            stdout_closed()
         return code
 
     try:
@@ -679,10 +693,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     from graphcal.io.results import OutputExistsError
 
     try:
-        return int(args.func(args))
-    except KeyboardInterrupt:
+        with handle_signals():  # SIGTERM and SIGHUP as Ctrl-C: the partial results folder is removed
+            return int(args.func(args))
+    except KeyboardInterrupt as exc:
         print("", file=sys.stderr)
-        return fail(EXIT_INTERRUPTED, "interrupted")
+        return fail(exit_code(exc), f"stopped by {exc.signame}" if isinstance(exc, Interrupted) else "interrupted")
+    except BrokenPipeError:  # stdout closed (`graphcal ... | head`): end quietly
+        stdout_closed()
+        return EXIT_STDOUT_CLOSED
     except Exception as exc:  # noqa: BLE001 - the one place that turns errors into exit codes
         if debug:
             traceback.print_exc()

@@ -86,11 +86,21 @@ def test_demo_writes_data_sets_results_and_reports(demo):
 
 def test_demo_rewrites_its_own_folder_and_nothing_else(tmp_path, capsys):
     out = tmp_path / "graphcal-demo"
-    assert run(capsys, "demo", "--out", out, "--images", "3", "--no-render", "--setup", "moving")[0] == EXIT_OK
-    (out / "moving" / "stale.txt").write_text("from an earlier run")
+    assert run(capsys, "demo", "--out", out, "--images", "4", "--no-render", "--setup", "moving")[0] == EXIT_OK
+    stale = sorted((out / "moving" / "figures" / "images").glob("*image-4.png"))  # the 4th image's overlay
+    assert len(stale) == 1
     code, stdout, _ = run(capsys, "demo", "--out", out, "--images", "3", "--no-render", "--setup", "moving")
     assert code == EXIT_OK and "error of cam_H_tool against the truth" in stdout
-    assert not (out / "moving" / "stale.txt").exists()
+    assert not stale[0].exists()  # nothing stale from the earlier run
+    written = json.loads((out / "demo.json").read_text())["files"]
+    assert sorted(written + ["demo.json"]) == sorted(
+        p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()
+    )
+    (out / "moving" / "my-notes.txt").write_text("not graphcal's")  # a file graphcal did not write: refused (issue 14)
+    code, _, err = run(capsys, "demo", "--out", out, "--images", "3", "--no-render", "--setup", "moving")
+    assert code == EXIT_EXISTS
+    assert_one_line_error(err, "moving/my-notes.txt")
+    assert (out / "moving" / "my-notes.txt").read_text() == "not graphcal's"
     foreign = tmp_path / "mine"
     foreign.mkdir()
     (foreign / "notes.txt").write_text("keep me")

@@ -141,24 +141,29 @@ def test_results_folder_appears_complete_or_not_at_all(tmp_path):
     assert out.stat().st_mode & 0o777 == 0o777 & ~umask  # an ordinary folder, not a private temporary one
 
 
+def _marker(text: str, files=()) -> str:
+    """A result.json as graphcal writes it, as far as results_folder looks: the format and the files written."""
+    return json.dumps({"format": "graphcal-result", "text": text, "files": list(files)})
+
+
 def test_results_folder_refuses_an_earlier_result_and_replaces_it_with_force(tmp_path):
     out = tmp_path / "res"
     with results_folder(out) as tmp:
-        (tmp / "result.json").write_text("first")
+        (tmp / "result.json").write_text(_marker("first", ["old-only.png"]))
         (tmp / "old-only.png").write_text("x")
     with pytest.raises(OutputExistsError, match="--force"):
         with results_folder(out):
             pass
     with pytest.raises(RuntimeError):  # a failed forced run keeps the earlier result
         with results_folder(out, force=True) as tmp:
-            (tmp / "result.json").write_text("second")
+            (tmp / "result.json").write_text(_marker("second"))
             raise RuntimeError
-    assert (out / "result.json").read_text() == "first"
+    assert json.loads((out / "result.json").read_text())["text"] == "first"
     with results_folder(out, force=True) as tmp:
-        (tmp / "result.json").write_text("second")
-    assert (out / "result.json").read_text() == "second"
+        (tmp / "result.json").write_text(_marker("second"))
+    assert json.loads((out / "result.json").read_text())["text"] == "second"
     assert not (out / "old-only.png").exists()  # the folder is replaced, no stale files
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]  # no partial, moved-aside or lock file left
 
 
 def test_results_folder_never_deletes_foreign_files(tmp_path):

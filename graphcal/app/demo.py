@@ -24,6 +24,7 @@ from graphcal.app.demo_data import write_rendered_dataset
 from graphcal.app.facade import facade_check
 from graphcal.app.outputs import write_results
 from graphcal.errors import InputError
+from graphcal.io.atomic import write_atomic
 
 __all__ = ["DemoSetup", "DemoRun", "renderer_available", "write_demo"]
 
@@ -107,6 +108,8 @@ class DemoRun:
     images_per_setup : int
     seed : int
     setups : tuple of DemoSetup
+    files : tuple of str
+        Every file written, relative to ``out`` (``demo.json``, which records them, excepted).
     """
 
     out: Path
@@ -114,6 +117,7 @@ class DemoRun:
     images_per_setup: int
     seed: int
     setups: tuple
+    files: tuple = ()
 
     @property
     def converged(self) -> bool:
@@ -128,6 +132,7 @@ class DemoRun:
             "images_per_setup": self.images_per_setup,
             "seed": self.seed,
             "setups": {s.setup: s.summary() for s in self.setups},
+            "files": list(self.files),
         }
 
 
@@ -157,8 +162,8 @@ def write_demo(
     Parameters
     ----------
     out : str or os.PathLike
-        The demo's folder: rewritten when it holds an earlier demo (``demo.json``), refused when it holds other
-        files.
+        The demo's folder: rewritten when it holds an earlier demo (``demo.json``) and nothing else, refused when
+        it holds other files (they are named: :class:`graphcal.io.results.OutputExistsError`).
     num_images : int
         Robot poses per setup, at least 3.
     noise : float
@@ -175,6 +180,7 @@ def write_demo(
     on_setup : callable(DemoSetup), optional
         Called as soon as a setup is done (the command line prints it).
     """
+    from graphcal.io.folders import written_files
     from graphcal.io.results import results_folder, write_json_atomic
 
     if num_images < 3:
@@ -192,10 +198,10 @@ def write_demo(
             done.append(one)
             if on_setup is not None:
                 on_setup(one)
-        run = DemoRun(target_dir, render, num_images, seed, tuple(done))
-        summary = run.summary()
-        _write_index(tmp, summary)
-        write_json_atomic(summary, tmp / "demo.json", force=True)
+        _write_index(tmp, DemoRun(target_dir, render, num_images, seed, tuple(done)).summary())
+        # demo.json records every file written, so that the next run replaces only those (graphcal.io.folders).
+        run = DemoRun(target_dir, render, num_images, seed, tuple(done), tuple(written_files(tmp)))
+        write_json_atomic(run.summary(), tmp / "demo.json", force=True)
     return run
 
 
@@ -313,4 +319,4 @@ def _write_index(folder: Path, summary: dict) -> None:
         + "".join(rows)
         + "</table></body></html>"
     )
-    (folder / "index.html").write_text(page, encoding="utf-8")
+    write_atomic(folder / "index.html", page, overwrite=True)

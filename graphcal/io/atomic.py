@@ -1,8 +1,15 @@
-"""Atomic file writes that never replace a file without being asked: every writer of graphcal uses these."""
+"""Atomic file writes that never replace a file without being asked: every writer of graphcal uses these.
+
+A file appears complete or not at all (a temporary file in the same folder, flushed, then ``os.replace``), with the
+mode an ordinary ``open()`` would give it (``0o666`` less the umask: ``mkstemp`` alone makes it private), and a
+write that fails (a read-only folder, a full disk) raises :class:`OutputWriteError` naming the file, leaving
+nothing behind.
+"""
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import tempfile
 from pathlib import Path
@@ -10,25 +17,85 @@ from typing import Any
 
 from graphcal.errors import InputError
 
-__all__ = ["check_target", "write_atomic"]
+__all__ = [
+    "OutputExistsError",
+    "OutputWriteError",
+    "check_target",
+    "current_umask",
+    "write_atomic",
+]
+
+
+class OutputExistsError(InputError):
+    """Something is in the way of an output and ``force`` was not given (or cannot replace it)."""
+
+    def __init__(self, path: Any, problem: str):
+        self.path = str(path)
+        super().__init__(str(path), problem)
+
+
+class OutputWriteError(InputError, OSError):
+    """An output could not be written: a read-only location, a full disk, a path that is not a folder.
+
+    Both an :class:`InputError` (the caller's output location is at fault: choose another) and an ``OSError``
+    (``errno`` is the system's, where known). ``path`` is the file or folder meant, ``reason`` the system's words.
+    """
+
+    def __init__(self, parameter: str, path: Any, reason: str, error_number: int | None = None):
+        self.path = str(path)
+        self.reason = reason
+        super().__init__(parameter, f"cannot write {path}: {reason}")
+        self.errno = error_number
+        self.filename = self.path
+
+    def __str__(self) -> str:  # the InputError's words, not OSError's "[Errno n] ..."
+        return f"{self.parameter}: {self.problem}"
+
+
+def current_umask() -> int:
+    """The process's umask (read from /proc where it can be, without changing it even for a moment)."""
+    with contextlib.suppress(OSError, ValueError):
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def reason(exc: OSError) -> str:
+    """An OSError in words, without the (possibly temporary) file name: 'No space left on device'."""
+    return exc.strerror or str(exc) or type(exc).__name__
 
 
 def check_target(path: Any, overwrite: bool, parameter: str = "path") -> Path:
     """A writable target path: a file path whose folder exists; an existing file only with ``overwrite``.
 
-    Raises InputError naming ``parameter`` otherwise.
+    Raises InputError naming ``parameter`` otherwise (an existing file or symbolic link, dangling or not, is
+    replaced only with ``overwrite``).
     """
     try:
         target = Path(os.fspath(path))
     except TypeError:
         raise InputError(parameter, f"must be a file path, got {type(path).__name__}") from None
+    if not str(target) or "\0" in str(target):
+        raise InputError(parameter, f"must be a file path, got {str(target)!r}")
     if target.is_dir():
         raise InputError(parameter, f"{target} is a folder, not a file")
     if not target.absolute().parent.is_dir():
         raise InputError(parameter, f"folder {target.parent} does not exist")
-    if target.exists() and not overwrite:
+    if os.path.lexists(target) and not overwrite:  # (a dangling symbolic link is something, too)
         raise InputError(parameter, f"{target} exists; pass overwrite=True to replace it")
     return target
+
+
+def _write_file(fd: int, data: bytes) -> None:
+    """Write all of ``data`` to ``fd`` and flush it to the disk (a test replaces this to fill the disk)."""
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view) :]
+    os.fsync(fd)
 
 
 def write_atomic(path: Any, data: bytes | str, *, overwrite: bool = False, parameter: str = "path") -> Path:
@@ -47,19 +114,33 @@ def write_atomic(path: Any, data: bytes | str, *, overwrite: bool = False, param
     Returns
     -------
     pathlib.Path
-        The file written. A reader sees either the old file or the whole new one, never a part.
+        The file written, mode ``0o666`` less the umask. A reader sees either the old file or the whole new one,
+        never a part.
+
+    Raises
+    ------
+    OutputWriteError
+        The file could not be written (read-only folder, disk full, ...): nothing is left behind and an earlier
+        file is as it was.
     """
     target = check_target(path, overwrite, parameter)
     raw = data.encode("utf-8") if isinstance(data, str) else bytes(data)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.absolute().parent)
+    folder = target.absolute().parent
     try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(raw)
-            fh.flush()
-            os.fsync(fh.fileno())
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+    except OSError as exc:
+        raise OutputWriteError(parameter, target, reason(exc), exc.errno) from None
+    try:
+        try:
+            os.chmod(tmp, 0o666 & ~current_umask())  # mkstemp makes it 0600: colleagues could not read it
+            _write_file(fd, raw)
+        finally:
+            os.close(fd)
         os.replace(tmp, target)
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        if isinstance(exc, OSError) and not isinstance(exc, OutputWriteError) and exc.errno != errno.EPIPE:
+            raise OutputWriteError(parameter, target, reason(exc), exc.errno) from None
         raise
     return target

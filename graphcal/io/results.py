@@ -22,15 +22,12 @@ True
 
 from __future__ import annotations
 
-import contextlib
 import datetime as _dt
 import json
 import math
 import os
 import platform
-import shutil
-import tempfile
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -39,7 +36,8 @@ import numpy as np
 
 from graphcal.diagnostics import Diagnostic
 from graphcal.errors import FileFormatError, InputError
-from graphcal.io.atomic import write_atomic
+from graphcal.io.atomic import OutputExistsError, write_atomic
+from graphcal.io.folders import check_results_folder, results_folder
 from graphcal.pose import invert, matrix_to_halcon_pose, rotation_to_quaternion_wxyz
 from graphcal.readable_sigmas import readable_sigmas
 
@@ -79,14 +77,6 @@ _HALCON_NAME = {
     "cam_H_base": "CamFinalPose (BaseInCamPose)",
     "tool_H_cal": "BaseFinalPose (CalObjInToolPose)",
 }
-
-
-class OutputExistsError(InputError):
-    """An earlier result is in the way and ``force`` was not given."""
-
-    def __init__(self, path: Any, problem: str):
-        self.path = str(path)
-        super().__init__(str(path), problem)
 
 
 def software_versions() -> dict:
@@ -520,89 +510,3 @@ def read_result(path: Any) -> ResultFile:
         raise FileFormatError(source, f"is not valid JSON: {exc.msg}", line=exc.lineno) from None
     _check_document(doc, source)
     return ResultFile(doc, source)
-
-
-# ------------------------------------------------------------------------------------------ results folders
-_MARKER = "result.json"
-
-
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
-def check_results_folder(out: Any, *, force: bool = False, marker: str = _MARKER) -> Path:
-    """Check, without writing anything, that :func:`results_folder` may write ``out``; returns its absolute path.
-
-    Raises
-    ------
-    OutputExistsError
-        As :func:`results_folder` would.
-    """
-    target = Path(os.fspath(out)).absolute()
-    if target.exists():
-        if not target.is_dir():
-            raise OutputExistsError(target, "exists and is not a folder; choose another output folder")
-        entries = list(target.iterdir())
-        if entries and not (target / marker).exists():
-            raise OutputExistsError(
-                target, f"is a folder with other files in it (no {marker}); choose a new or empty output folder"
-            )
-        if (target / marker).exists() and not force:
-            raise OutputExistsError(
-                target / marker, "an earlier result is there; pass --force to replace it, or --out to write elsewhere"
-            )
-    return target
-
-
-@contextlib.contextmanager
-def results_folder(out: Any, *, force: bool = False, marker: str = _MARKER) -> Iterator[Path]:
-    """A folder of results that appears complete or not at all.
-
-    Yields a fresh temporary folder beside ``out``; when the block ends without an exception the temporary folder
-    becomes ``out`` (by renames; an earlier ``out`` is removed only then), otherwise it is deleted and ``out`` is
-    left as it was.
-
-    Parameters
-    ----------
-    out : str or os.PathLike
-        The results folder. Its parent is created if needed.
-    force : bool
-        Replace an earlier results folder (one that holds ``marker``). Without it an earlier result is never
-        replaced (:class:`OutputExistsError`). An empty folder is always reused.
-    marker : str
-        The file that marks a results folder (``result.json``; the demo's folder has ``demo.json``).
-
-    Raises
-    ------
-    OutputExistsError
-        ``out`` holds an earlier result and ``force`` is False, or it is a file, or a non-empty folder that is not
-        a results folder (graphcal never deletes files it did not write).
-    """
-    target = check_results_folder(out, force=force, marker=marker)
-    try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(str(target.parent), f"cannot create the output folder: {exc.strerror or exc}") from None
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.partial-", dir=target.parent))
-    os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes it private; a results folder is an ordinary folder
-    try:
-        yield tmp
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    old = None
-    try:
-        if target.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))
-            os.rmdir(old)
-            os.replace(target, old)
-        os.replace(tmp, target)
-    except BaseException:
-        if old is not None and old.exists() and not target.exists():
-            os.replace(old, target)
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
