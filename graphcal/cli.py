@@ -194,8 +194,8 @@ def _cmd_calibrate(args) -> int:
 
     out = _Out(args)
     options = _calibrate_options(args)
-    target_dir = (Path(args.out) if args.out else _default_out(args.dataset)).absolute()
-    check_results_folder(target_dir, force=args.force, parameter="--out")  # refuse early, before the detection
+    out_arg = args.out if args.out is not None else _default_out(args.dataset)
+    target_dir = check_results_folder(out_arg, force=args.force, parameter="--out")  # refuse early, before detecting
     dataset = _load(args.dataset, out, args.quiet or out.json, args.manifest)
     run = calibrate_dataset(
         dataset,

@@ -39,13 +39,17 @@ def _raise(signum: int, _frame) -> None:
 
 @contextlib.contextmanager
 def handle_signals() -> Iterator[None]:
-    """While the block runs, SIGTERM and SIGHUP raise :class:`Interrupted` (main thread only; put back after)."""
+    """While the block runs, SIGTERM and SIGHUP raise :class:`Interrupted` (main thread only; put back after).
+
+    A signal that is ignored (``nohup``, ``trap '' TERM``) is left ignored.
+    """
     names = ("SIGTERM", "SIGHUP")
     wanted = [getattr(signal, n) for n in names if hasattr(signal, n)]
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    before = {s: signal.signal(s, _raise) for s in wanted}
+    # A signal ignored when graphcal started stays ignored: `nohup graphcal ...` must survive its SIGHUP.
+    before = {s: signal.signal(s, _raise) for s in wanted if signal.getsignal(s) is not signal.SIG_IGN}
     try:
         yield
     finally:

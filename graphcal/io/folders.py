@@ -29,8 +29,8 @@ from pathlib import Path
 from typing import Any
 
 from graphcal.errors import GraphcalWarning, InputError
+from graphcal.io import locks
 from graphcal.io.atomic import OutputExistsError, OutputWriteError, current_umask, reason
-from graphcal.io.locks import output_lock
 
 __all__ = ["KNOWN_FILES", "check_results_folder", "results_folder", "written_files"]
 
@@ -183,12 +183,16 @@ def check_results_folder(out: Any, *, force: bool = False, marker: str = _MARKER
     ------
     OutputExistsError
         ``out`` is a file; a non-empty folder without ``marker``; holds an earlier result and ``force`` is False;
-        or ``force`` is given and the folder holds files graphcal did not write (they are named).
+        or ``force`` is given and the folder holds files graphcal did not write (they are named); or another run
+        holds the lock beside it.
     InputError
         ``out`` cannot be a folder: empty, a dangling symbolic link, under a file, a name too long, or in a
         folder that cannot be written (:class:`graphcal.io.atomic.OutputWriteError`).
     """
     target = _target_path(out, parameter)
+    pid = locks.holder(target)
+    if pid is not None and pid != str(os.getpid()):  # (this process, under its own lock, checks again)
+        raise locks.busy(target, pid)
     if os.path.lexists(target):
         if not target.is_dir():
             raise OutputExistsError(target, "exists and is not a folder; choose another output folder")
@@ -371,7 +375,7 @@ def results_folder(out: Any, *, force: bool = False, marker: str = _MARKER, para
         raise OutputWriteError(
             parameter, target.parent, f"cannot create the folder: {reason(exc)}", exc.errno
         ) from None
-    with output_lock(target, parameter):
+    with locks.output_lock(target, parameter):
         with _signals_held():
             _clear_leftovers(target, marker)
         check_results_folder(target, force=force, marker=marker, parameter=parameter)  # again, under the lock

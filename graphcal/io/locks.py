@@ -20,7 +20,7 @@ try:
 except ImportError:  # pragma: no cover - not POSIX
     fcntl = None  # type: ignore[assignment]
 
-__all__ = ["lock_path", "output_lock"]
+__all__ = ["busy", "holder", "lock_path", "output_lock"]
 
 
 def lock_path(target: Path) -> Path:
@@ -37,7 +37,8 @@ def _holder(path: Path) -> str:
     return text if text.isdigit() else "unknown"
 
 
-def _busy(target: Path, pid: str) -> OutputExistsError:
+def busy(target: Path, pid: str) -> OutputExistsError:
+    """The error a second run into ``target`` gets while process ``pid`` writes it."""
     return OutputExistsError(
         target,
         f"another graphcal run (process {pid}) is writing this output folder now; wait for it to end or choose "
@@ -75,7 +76,7 @@ def _flock(path: Path, parameter: str, target: Path) -> int:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
             os.close(fd)
-            raise _busy(target, _holder(path)) from None
+            raise busy(target, _holder(path)) from None
         # The holder removes the file before it unlocks: the lock is good only on the file the path still names.
         try:
             same = os.path.samestat(os.fstat(fd), os.stat(path, follow_symlinks=False))
@@ -94,10 +95,29 @@ def _exclusive(path: Path, parameter: str, target: Path) -> int:  # pragma: no c
         except FileExistsError:
             pid = _holder(path)
             if pid.isdigit() and _alive(int(pid)):
-                raise _busy(target, pid) from None
+                raise busy(target, pid) from None
             with contextlib.suppress(FileNotFoundError):
                 os.unlink(path)
-    raise _busy(target, _holder(path))
+    raise busy(target, _holder(path))
+
+
+def holder(target: Path) -> str | None:
+    """The PID (as text) of the run that holds ``target``'s lock now, or None; takes nothing, writes nothing."""
+    path = lock_path(target)
+    if fcntl is None:  # pragma: no cover - systems without fcntl
+        pid = _holder(path) if path.exists() else None
+        return pid if pid is not None and pid.isdigit() and _alive(int(pid)) else None
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
+    except OSError:
+        return None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        return _holder(path)
+    finally:
+        os.close(fd)  # (releases the lock if it was taken)
+    return None
 
 
 @contextlib.contextmanager
