@@ -47,7 +47,8 @@ EXIT_CODES = {
     EXIT_OK: "success",
     EXIT_FAILED: "the calibration failed or did not converge (results are still written when there is an estimate)",
     EXIT_INPUT: "bad input or usage: a missing, unreadable or malformed file, an unknown unit, a wrong option",
-    EXIT_EXISTS: "the output folder holds an earlier result (use --force to replace it, or --out)",
+    EXIT_EXISTS: "the output folder holds an earlier result (use --force to replace it, or --out), or files graphcal "
+    "did not write (named), or another graphcal run is writing it now",
     EXIT_CHECK: "`graphcal check` found problems (inconsistent poses, images without a plate, weak motion)",
     EXIT_INTERNAL: "internal error (a bug): rerun with --debug and report the traceback",
     EXIT_HANGUP: "stopped by SIGHUP (the partial results folder is removed, as for Ctrl-C)",

@@ -180,6 +180,12 @@ def _moved_aside_by_killed_run(f: Path):
     return _calibrate(f)
 
 
+def _symlink_to_results(f: Path):
+    _earlier_result(f, "real")
+    (f / "r").symlink_to(f / "real")
+    return _calibrate(f, "--force", "--no-report")
+
+
 def _dangling_symlink_out(f: Path):
     (f / "r").symlink_to(f / "nowhere" / "results")
     return _calibrate(f)
@@ -300,6 +306,7 @@ FAULTS = [
         "OutputExistsError",
         "an earlier result is there",
     ),
+    Fault("--out a symlink to a results folder", _symlink_to_results, EXIT_OK, None, "real"),
     Fault(
         "a dangling-symlink --out",
         _dangling_symlink_out,
@@ -381,6 +388,13 @@ def _put_back(f: Path, _outcome) -> None:
     assert _leftovers(f) == []
 
 
+def _written_where_it_points(f: Path, outcome) -> None:
+    assert (f / "r").is_symlink() and os.readlink(f / "r") == str(f / "real")  # the link stays
+    assert json.loads(outcome.out)["out"] == str(f / "real")
+    assert not (f / "real" / "report.html").exists() and read_result(f / "real" / "result.json").converged
+    assert _leftovers(f) == []
+
+
 def _nothing_made(f: Path, _outcome) -> None:
     assert not os.path.lexists(f / "nowhere") and (f / "r").is_symlink()
     assert _leftovers(f) == []
@@ -404,6 +418,7 @@ AFTER = {
     "a concurrent run into a new folder (this process holds the lock)": _refused_at_the_lock,
     "stale partial folders of dead runs": _stale_cleared,
     "an earlier result moved aside by a killed run": _put_back,
+    "--out a symlink to a results folder": _written_where_it_points,
     "a dangling-symlink --out": _nothing_made,
     "demo --out over an older graphcal's demo": _demo_rewritten,
 }
