@@ -70,7 +70,7 @@ def written_files(folder: Path) -> list[str]:
     found: list[str] = []
 
     def unreadable(exc: OSError) -> None:
-        if exc.filename and Path(exc.filename) != folder:
+        if exc.filename and Path(exc.filename) != folder and Path(exc.filename).is_relative_to(folder):
             found.append(Path(exc.filename).relative_to(folder).as_posix() + "/")
 
     for root, dirs, files in os.walk(folder, onerror=unreadable):

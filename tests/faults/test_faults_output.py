@@ -533,19 +533,29 @@ def _modes(folder: Path) -> tuple[set, set]:
     return files, folders
 
 
-@pytest.mark.parametrize("mask, file_mode, dir_mode", [(0o022, 0o644, 0o755), (0o027, 0o640, 0o750)])
-def test_every_file_written_honours_the_umask(folder, mask, file_mode, dir_mode):
+@pytest.mark.parametrize(
+    "mask, file_mode, dir_mode, render",
+    [(0o022, 0o644, 0o755, "render"), (0o027, 0o640, 0o750, "--no-render")],
+    ids=["umask 022", "umask 027"],
+)
+def test_every_file_written_honours_the_umask(folder, mask, file_mode, dir_mode, render):
+    demo = ["demo", "--out", folder / "d", "--images", "3", "--setup", "moving"] + (
+        [render] if render[0] == "-" else []
+    )
     with _umask(mask):
         assert _quietly(_calibrate(folder)) == EXIT_OK  # with the report: pose files, result.json, PNGs, HTML
-        assert _quietly(["demo", "--out", folder / "d", "--images", "3", "--setup", "moving"]) == EXIT_OK
+        assert _quietly(demo) == EXIT_OK  # rendered: the data set's images, poses, camera and plate files too
     for out in (folder / "r", folder / "d"):
         files, folders = _modes(out)
         assert files == {file_mode}, (out, sorted(map(oct, files)))
         assert folders == {dir_mode}, (out, sorted(map(oct, folders)))
-    assert len(list((folder / "r").rglob("*.png"))) >= 4 and (folder / "d" / "data" / "moving" / "camera.dat").is_file()
+    assert len(list((folder / "r").rglob("*.png"))) >= 4
+    assert (folder / "d" / "data" / "moving" / "camera.dat").is_file() == (render == "render")
 
 
-@pytest.mark.parametrize("mask, file_mode", [(0o022, 0o644), (0o027, 0o640), (0o077, 0o600)])
+@pytest.mark.parametrize(
+    "mask, file_mode", [(0o022, 0o644), (0o027, 0o640), (0o077, 0o600)], ids=["umask 022", "umask 027", "umask 077"]
+)
 def test_convert_write_honours_the_umask(tmp_path, mask, file_mode):
     with _umask(mask):
         assert _quietly(["convert", *_POSE, "--write", tmp_path / "p.dat"]) == EXIT_OK
