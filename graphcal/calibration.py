@@ -35,6 +35,7 @@ from graphcal.engine import (
     Solution,
     refinable_parameters,
 )
+from graphcal.engine.observability import hold_unobservable
 from graphcal.errors import GraphcalError, GraphcalWarning, InputError
 from graphcal.fitting import INITIAL_ROBOT_NOISE, FitOptions, fit_images, restart_unknown, subproblem
 from graphcal.initialize import closed_form_start, complete_start, plate_poses
@@ -212,9 +213,28 @@ def calibrate(
                                         request)  # fmt: skip
     if drop_outlier_images and result.outlier_images:
         result = _drop_outlier_images(problem, result, solution, held_names, options, request)
+    result = _with_hold_notes(result, problem, unknowns, held_names)
     for message in result.warnings:
         _warnings.warn(message, GraphcalWarning, stacklevel=2)
     return result
+
+
+# Which unknown (0: X, 1: Z) each automatic hold of graphcal.engine.observability holds a parameter of.
+_HOLD_NOTES = {"held-single-axis": 1, "held-telecentric-depth": 0}
+
+
+def _with_hold_notes(result: Result, problem, unknowns, held_names) -> Result:
+    """The result with the words for what the motion or the camera made graphcal hold. Later fits (the error
+    budget's refits, a refined camera, dropped images) restart from unknowns that already hold it, so they do not
+    say it again: the note comes from the motion and the camera given."""
+    names = result.unknown_names
+    auto = {k for k, name in enumerate(names) if set(result.held.get(name, ())) - set(held_names.get(name, ()))}
+    have = {d.code for d in result.diagnostics}
+    if not auto or have >= set(_HOLD_NOTES):
+        return result
+    _, _, notes, _ = hold_unobservable(problem.chain_middles, problem.camera, *unknowns)
+    missing = tuple(d for d in notes if d.code not in have and _HOLD_NOTES.get(d.code) in auto)
+    return replace(result, diagnostics=missing + result.diagnostics) if missing else result
 
 
 def _checked_robot_noise(robot_noise, estimate: bool) -> tuple | None:

@@ -164,3 +164,26 @@ def test_num_errors_can_rise_while_the_pixel_cost_falls_as_halcon_md_says():
     for s, v in zip(shown, measured):
         decimals = len(str(s).split(".")[1])
         assert abs(s - v) <= 0.5 * 10.0**-decimals + 1e-12, (shown, measured)
+
+
+@pytest.mark.parametrize(
+    "seed, options",
+    [(8, {}), (1, {"estimate_robot_noise": True}), (1, {"drop_outlier_images": True})],
+    ids=["refined-camera", "robot-noise", "dropped-image"],
+)
+def test_every_path_of_calibrate_says_what_the_motion_made_it_hold(seed, options):
+    # Refits restart from unknowns that already hold baseTz; the warning must survive them (docs/quality.md,
+    # "Observability"). Seed 8 is a scene whose marks pull the camera: the model refines it (a refit).
+    from graphcal import calibrate
+    from graphcal.testing import with_image_replaced
+
+    scene = scara_scene("moving", seed=seed)
+    problem = with_image_replaced(scene.problem, 4, 9) if "drop_outlier_images" in options else scene.problem
+    with pytest.warns(GraphcalWarning, match=r"base_H_cal\.tz \(HALCON baseTz\) held at its start value"):
+        result = calibrate(problem, **options)
+    assert [d.code for d in result.diagnostics].count("held-single-axis") == 1
+    assert result.held["base_H_cal"] == ("tz",)
+    if seed == 8:
+        assert result.model == "intrinsics"  # the path this case is for
+    if "drop_outlier_images" in options:
+        assert result.dropped_images == (4,)
