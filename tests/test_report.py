@@ -140,8 +140,64 @@ def test_pose_pair_report_has_no_overlays_but_every_figure(tmp_path):
     for png in files.pngs:
         _decode(png)
     html = files.html.read_text(encoding="utf-8")
-    assert "<h2>Images</h2>" not in html and "<td>pose</td>" in html  # no image views; pose rows in the table
+    assert "<h2>Images</h2>" not in html and "Per-pose-pair table" in html  # no image views; pose rows instead
     assert gtsam  # used through to_pose3
+
+
+def _pose_pair_problem():
+    """A stationary-camera pose-pair problem: measured plate poses 1 mrad / 0.5 mm off the chain, no marks."""
+    from graphcal.pose import from_pose3, to_pose3
+
+    scene = make_scene("stationary", num_images=6, seed=8, pixel_noise=0.0)
+    rng = np.random.default_rng(1)
+    obs = [
+        PoseObservation(from_pose3(to_pose3(c).retract(np.r_[rng.normal(0, 1e-3, 3), rng.normal(0, 5e-4, 3)])))
+        for c in scene.cam_H_cal
+    ]
+    return HandEyeProblem("stationary", None, obs, scene.problem.base_H_tool)
+
+
+def _visible_text(page: str) -> str:
+    import html as _html
+
+    text = re.sub(r"<img[^>]*>|<style.*?</style>", " ", page, flags=re.S)
+    return " ".join(_html.unescape(re.sub(r"<[^>]+>", " ", text)).split())
+
+
+def test_pose_pair_report_and_summary_show_pose_residuals_in_mm_and_deg_never_pixels(tmp_path):
+    from graphcal.pose import rotation_angle
+    from graphcal.report.text import quality_lines
+
+    problem = _pose_pair_problem()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", GraphcalWarning)
+        result = calibrate(problem)
+    # The residuals computed here from the poses: rotation angle and translation of inv(measured) @ chain.
+    x, z = (result.poses[n] for n in result.unknown_names)
+    rot, trans = [], []
+    for middle, obs in zip(problem.chain_middles, problem.observations):
+        chain = x @ middle @ z
+        rel = np.linalg.inv(obs.cam_H_cal) @ chain
+        rot.append(np.degrees(rotation_angle(rel[:3, :3], np.eye(3))))
+        trans.append(1000 * np.linalg.norm(rel[:3, 3]))
+    rms_deg, rms_mm = np.sqrt(np.mean(np.square(rot))), np.sqrt(np.mean(np.square(trans)))
+
+    page = _visible_text(write_report(tmp_path, result, problem).html.read_text(encoding="utf-8"))
+    verdict = re.search(r"Converged in .*? used of \d+\.", page).group(0)
+    summary = "\n".join(quality_lines(result))
+    for text in (verdict, summary):
+        assert "nan" not in text.lower() and "px" not in text and "images used" not in text, text
+    m = re.search(r"Pose residuals .*?RMS ([\d.]+) mm / ([\d.]+) deg", verdict)
+    n = re.search(r"pose residuals +([\d.]+) mm / ([\d.]+) deg RMS", summary)
+    assert m and n, (verdict, summary)
+    for shown_mm, shown_deg in (m.groups(), n.groups()):
+        # 3 significant digits shown; the translation of Log(...) differs from inv(measured) @ chain's by the
+        # rotation's first-order term (1 mrad here: 0.1 %): 1 % covers both.
+        assert float(shown_deg) == pytest.approx(rms_deg, rel=0.01)
+        assert float(shown_mm) == pytest.approx(rms_mm, rel=0.01)
+    assert "6 pose pairs used of 6" in verdict
+    uncertainty = page[page.index("Uncertainty") :]
+    assert "pose observations' noise" in uncertainty and "px" not in uncertainty.split("Strongest")[0]
 
 
 def test_report_checks_its_arguments(tmp_path):

@@ -204,8 +204,9 @@ def error_model_html(result, cross_check=None) -> list[str]:
         parts.append(f"<p>A new image like these: {html.escape(_prediction_words(result))}.</p>")
     if cross_check is not None:
         style = "" if cross_check.agrees is not False else ' style="color:#b00"'
+        unit = "image" if any(len(r) for r in result.residuals) else "pose pair"
         parts.append(
-            f"<p{style}>Cross-check (leave one image out, each left-out image predicted by the calibration of the "
+            f"<p{style}>Cross-check (leave one {unit} out, each left-out {unit} predicted by the calibration of the "
             f"others with its covariance and error budget): {html.escape(cross_check.summary)}.</p>"
         )
     return parts

@@ -19,7 +19,13 @@ from graphcal.diagnostics import Diagnostic, highest_severity
 from graphcal.pose import invert, matrix_to_halcon_pose
 from graphcal.report.error_model import error_model_html
 from graphcal.report.overlays import Overlay
-from graphcal.report.summary import REPORT_OPTION_WORDS, pose_table, run_diagnostics
+from graphcal.report.summary import (
+    REPORT_OPTION_WORDS,
+    has_marks,
+    pose_residual_stats,
+    pose_table,
+    run_diagnostics,
+)
 
 __all__ = ["report_page"]
 
@@ -110,7 +116,7 @@ def report_page(
     parts += _uncertainty_section(result, figures["correlations"])
     parts.append("<h2>Error per iteration</h2>")
     parts.append(_img_tag(figures["history"], "error history"))
-    parts.append("<h2>Residuals per image</h2>")
+    parts.append(f"<h2>Residuals per {'image' if has_marks(result) else 'pose pair'}</h2>")
     parts.append(_img_tag(figures["residuals"], "residuals per image"))
     parts.append(_image_table_html(result, names, problem))
     parts.append("<h2>Frames</h2>")
@@ -157,17 +163,26 @@ def _verdict(result, num: int, failures: Sequence, diagnostics: Sequence[Diagnos
         summary = [f"<b>Converged</b> in {result.iterations} iterations."]
     else:
         summary = [f"<b>NOT converged</b>: {html.escape(result.stop_reason)}."]
-    summary.append(
-        f"Reprojection RMS <b>{result.rms_pixels:.3g} px</b>; 3D error (RMS distance of the plate points from "
-        f"their marks' lines of sight) <b>{1000 * result.rms_metres:.3g} mm</b>."
-    )
-    if ep is not None:
+    marks = has_marks(result)
+    if marks:
+        summary.append(
+            f"Reprojection RMS <b>{result.rms_pixels:.3g} px</b>; 3D error (RMS distance of the plate points from "
+            f"their marks' lines of sight) <b>{1000 * result.rms_metres:.3g} mm</b>."
+        )
+    poses = pose_residual_stats(result)
+    if poses is not None:  # pose pairs: their residuals, in mm and deg (there are no pixels)
+        summary.append(
+            f"Pose residuals (each measured target pose against the calibrated chain): RMS "
+            f"<b>{poses['rms_mm']:.3g} mm / {poses['rms_deg']:.3g} deg</b>, max {poses['max_mm']:.3g} mm / "
+            f"{poses['max_deg']:.3g} deg."
+        )
+    if ep is not None and marks:
         summary.append(
             f"Pose chain against the per-image plate poses: RMS {1000 * ep.rms_translation:.3g} mm / "
             f"{ep.rms_rotation_deg:.3g} deg, max {1000 * ep.max_translation:.3g} mm / {ep.max_rotation_deg:.3g} deg."
         )
     summary.append(
-        f"{len(result.images)} images used of {num}"
+        f"{len(result.images)} {'images' if marks else 'pose pairs'} used of {num}"
         + (f"; {len(result.dropped_images)} dropped" if result.dropped_images else "")
         + (f"; {len(failures)} more without a plate" if failures else "")
         + "."
@@ -182,7 +197,8 @@ def _verdict(result, num: int, failures: Sequence, diagnostics: Sequence[Diagnos
         )
         parts.append(f'<div class="warn"><ul>{items}</ul></div>')
     else:
-        parts.append("<p>None: the motion determines every parameter, no image or mark stands out.</p>")
+        stands_out = "image or mark" if marks else "pose pair"
+        parts.append(f"<p>None: the motion determines every parameter, no {stands_out} stands out.</p>")
     return parts
 
 
@@ -191,14 +207,16 @@ def _result_section(result, truth: Mapping | None) -> list[str]:
     x_name, z_name = result.unknown_names
     cov = result.covariance
     parts = ["<h2>Result</h2>"]
-    scale_words = (
-        "from the pixel sigma you declared" if cov.scale == "declared" else "scaled by the noise the residuals show"
-    )
+    if has_marks(result) or result.pose_sigmas is None:
+        scale_words = (
+            "from the pixel sigma you declared" if cov.scale == "declared" else "scaled by the noise the residuals show"
+        )
+        scale_words += f", {cov.pixel_sigma:.3g} px"
+    else:
+        scale_words = f"from the pose observations' sigmas: {_pose_sigma_words(result)}"
     parts.append(
         "<p>HALCON pose parameters (type 0: <code>p_parent = R p + t</code>, <code>R = Rx(rx) Ry(ry) Rz(rz)</code>), "
-        "&plusmn; one standard deviation "
-        f"({scale_words}"
-        f", {cov.pixel_sigma:.3g} px).</p>"
+        f"&plusmn; one standard deviation ({scale_words}).</p>"
     )
     parts.append(
         '<table><tr><th class="l">pose</th><th>tx [mm]</th><th>ty [mm]</th><th>tz [mm]</th>'
@@ -254,7 +272,9 @@ def _uncertainty_section(result, correlations_png: bytes) -> list[str]:
         f'<tr><td class="l"><code>{a}</code></td><td class="l"><code>{b}</code></td><td>{v:+.3f}</td></tr>'
         for a, b, v in cov.strongest_correlations(5)
     )
-    if cov.scale == "declared":
+    if not has_marks(result) and result.pose_sigmas is not None:
+        noise = f"The standard deviations assume the pose observations' noise: {_pose_sigma_words(result)}."
+    elif cov.scale == "declared":
         noise = (
             f"The standard deviations assume the pixel sigma you declared, {cov.pixel_sigma:.3g} px; the variance "
             f"factor s0&sup2; = {cov.variance_factor:.3g} says how the residuals compare with it (1: as declared, "
@@ -297,6 +317,12 @@ def _images_section(overlays: Sequence[Overlay], scale: float, folder: Path) -> 
         )
     parts.append("</div>")
     return parts
+
+
+def _pose_sigma_words(result) -> str:
+    rot, trans = result.pose_sigmas
+    how = "estimated from the residuals" if result.pose_sigmas_estimated else "as given"
+    return f"{math.degrees(rot):.3g} deg / {1000 * trans:.3g} mm per axis, {how}"
 
 
 def _version() -> str:
@@ -371,6 +397,8 @@ def _matrix_html(name: str, h: np.ndarray) -> str:
 
 
 def _image_table_html(result, names, problem) -> str:
+    if not has_marks(result):
+        return _pose_pair_table_html(result, names)
     rows = []
     ep = result.error_pose
     outlier_set = {f.image for f in result.outlier_images}
@@ -401,3 +429,21 @@ def _image_table_html(result, names, problem) -> str:
         "<th>3D RMS [mm]</th><th>outliers</th><th>chain vs PnP [mm]</th><th>chain vs PnP [deg]</th></tr>"
     )
     return "<details><summary>Per-image table</summary>" + head + "".join(rows) + "</table></details>"
+
+
+def _pose_pair_table_html(result, names) -> str:
+    """The per-pose-pair table: each measured target pose against the calibrated chain (deg, mm)."""
+    rows = []
+    for idx in result.images:
+        r = result.pose_residuals.get(idx)
+        cells = (
+            f"<td>{math.degrees(float(np.linalg.norm(r[:3]))):.3g}</td><td>{1000 * float(np.linalg.norm(r[3:])):.3g}</td>"
+            if r is not None
+            else "<td>-</td><td>-</td>"
+        )
+        rows.append(f'<tr><td>{idx}</td><td class="l">{html.escape(names[idx])}</td>{cells}</tr>')
+    head = (
+        '<table><tr><th>#</th><th class="l">pose pair</th><th>rotation residual [deg]</th>'
+        "<th>translation residual [mm]</th></tr>"
+    )
+    return "<details><summary>Per-pose-pair table</summary>" + head + "".join(rows) + "</table></details>"

@@ -14,6 +14,8 @@ from collections.abc import Sequence
 from dataclasses import replace
 from types import MappingProxyType
 
+import numpy as np
+
 from graphcal.diagnostics import OPTION_WORDS, Diagnostic
 from graphcal.pose import matrix_to_halcon_pose
 from graphcal.readable_sigmas import readable_sigmas
@@ -22,6 +24,8 @@ __all__ = [
     "CLI_OPTION_WORDS",
     "REPORT_OPTION_WORDS",
     "pose_table",
+    "pose_residual_stats",
+    "has_marks",
     "run_diagnostics",
     "failure_diagnostics",
     "as_input_check",
@@ -66,6 +70,36 @@ def pose_table(result) -> list[dict]:
             }
         )
     return rows
+
+
+def pose_residual_stats(result) -> dict | None:
+    """The pose observations' residuals (each measured target pose against the calibrated chain) in numbers.
+
+    Returns
+    -------
+    dict or None
+        ``count`` (pose pairs used), ``rms_deg``, ``max_deg`` (rotation angle of ``Log(inv(measured) chain)``,
+        degrees), ``rms_mm``, ``max_mm`` (its translation's length, mm), RMS and largest over the pose pairs used;
+        None when the result has no pose observations.
+    """
+    used = [result.pose_residuals[i] for i in result.images if i in result.pose_residuals]
+    if not used:
+        return None
+    r = np.asarray(used, dtype=float)
+    rot = np.degrees(np.linalg.norm(r[:, :3], axis=1))
+    trans = 1000.0 * np.linalg.norm(r[:, 3:], axis=1)
+    return {
+        "count": len(used),
+        "rms_deg": float(np.sqrt(np.mean(rot**2))),
+        "max_deg": float(rot.max()),
+        "rms_mm": float(np.sqrt(np.mean(trans**2))),
+        "max_mm": float(trans.max()),
+    }
+
+
+def has_marks(result) -> bool:
+    """Whether any image of the result was observed through marks (pose pairs only: no pixels, no px)."""
+    return any(len(r) for r in result.residuals)
 
 
 def failure_diagnostics(failures: Sequence) -> list[Diagnostic]:

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from graphcal.pose import invert, matrix_to_halcon_pose
-from graphcal.report.summary import pose_table
+from graphcal.report.summary import pose_residual_stats, pose_table
 
 __all__ = ["pose_lines", "readable_line", "quality_lines"]
 
@@ -95,7 +95,8 @@ def quality_lines(result) -> list[str]:
     -------
     list of str
         The reprojection RMS [px] and the verdict, the 3D error [mm], the chain against the per-image plate poses
-        (mm, deg), how the sigmas were scaled, and the pose observations' sigmas (deg, mm) where there are any.
+        (mm, deg), how the sigmas were scaled; with pose observations (pose pairs) their residuals and sigmas (mm,
+        deg) instead of pixels.
     """
     norms = [np.sqrt(np.sum(r**2, axis=1)) for r in result.residuals if len(r)]
     verdict = "converged" if result.converged else "NOT CONVERGED"
@@ -111,11 +112,16 @@ def quality_lines(result) -> list[str]:
     else:
         lines.append(f"pose pairs only    no marks, no reprojection error; {result.iterations} iterations, {verdict}")
     ep = result.error_pose
-    if ep is not None:
+    if ep is not None and norms:
         lines.append(
             f"pose chain vs PnP  {1000 * ep.rms_translation:.3g} mm / {ep.rms_rotation_deg:.3g} deg RMS "
             f"(max {1000 * ep.max_translation:.3g} mm / {ep.max_rotation_deg:.3g} deg)"
-            + ("" if norms else "  (against the measured target poses)")
+        )
+    poses = pose_residual_stats(result)
+    if poses is not None:  # (pose pairs: the residuals of the fit; no PnP, no pixels)
+        lines.append(
+            f"pose residuals     {poses['rms_mm']:.3g} mm / {poses['rms_deg']:.3g} deg RMS (max {poses['max_mm']:.3g} "
+            f"mm / {poses['max_deg']:.3g} deg): the measured target poses against the calibrated chain"
         )
     cov = result.covariance
     if norms and cov.components == ("pixels",):  # (other models: the error model's lines say what they include)
@@ -127,5 +133,5 @@ def quality_lines(result) -> list[str]:
     if result.pose_sigmas is not None:
         rot, trans = result.pose_sigmas
         how = "estimated from the residuals" if result.pose_sigmas_estimated else "given"
-        lines.append(f"pose observations  sigma {math.degrees(rot):.3g} deg / {1000 * trans:.3g} mm ({how})")
+        lines.append(f"pose observations  sigma {math.degrees(rot):.3g} deg / {1000 * trans:.3g} mm per axis ({how})")
     return lines
