@@ -436,11 +436,11 @@ def _pose_pair_table_html(result, names) -> str:
     rows = []
     for idx in result.images:
         r = result.pose_residuals.get(idx)
-        cells = (
-            f"<td>{math.degrees(float(np.linalg.norm(r[:3]))):.3g}</td><td>{1000 * float(np.linalg.norm(r[3:])):.3g}</td>"
-            if r is not None
-            else "<td>-</td><td>-</td>"
-        )
+        if r is None:
+            cells = "<td>-</td><td>-</td>"
+        else:
+            rot, trans = math.degrees(float(np.linalg.norm(r[:3]))), 1000 * float(np.linalg.norm(r[3:]))
+            cells = f"<td>{rot:.3g}</td><td>{trans:.3g}</td>"
         rows.append(f'<tr><td>{idx}</td><td class="l">{html.escape(names[idx])}</td>{cells}</tr>')
     head = (
         '<table><tr><th>#</th><th class="l">pose pair</th><th>rotation residual [deg]</th>'
