@@ -91,3 +91,49 @@ def test_examples_run(doc, tmp_path, monkeypatch, capsys):
             from graphcal.datasets import check_manifest
 
             check_manifest(yaml.safe_load(body))
+
+
+def _section(text: str, heading: str) -> str:
+    """The text of the section under a '## ' heading (up to the next '## ')."""
+    start = text.index(f"\n## {heading}")
+    end = text.find("\n## ", start + 1)
+    return text[start : end if end > 0 else len(text)]
+
+
+def _table_rows(section: str, header: str) -> list[list[str]]:
+    """The cells of the markdown table whose header line starts with ``header``."""
+    lines = section.splitlines()
+    first = next(k for k, line in enumerate(lines) if line.startswith(header))
+    rows = []
+    for line in lines[first + 2 :]:
+        if not line.startswith("|"):
+            break
+        rows.append([c.strip() for c in line.strip().strip("|").split("|")])
+    return rows
+
+
+def test_quality_md_thresholds_table_matches_the_observability_module():
+    from graphcal.engine import observability
+
+    text = (REPO / "docs/quality.md").read_text(encoding="utf-8")
+    section = _section(text, "Observability (`graphcal.engine.observability`)")
+    rows = _table_rows(section, "| constant | value |")
+    documented = {}
+    for cells in rows:
+        name = cells[0].strip("`")
+        documented[name] = float(cells[1])
+        assert documented[name] == getattr(observability, name), f"quality.md says {name} = {cells[1]}"
+    # Every public threshold of the module is in the table (a new one cannot be added without its row).
+    public = {n for n in observability.__all__ if n.isupper()}
+    assert public <= set(documented), f"not in quality.md's table: {sorted(public - set(documented))}"
+    # The diagnostics table quotes the weak-direction threshold too.
+    weak = next(c for c in _table_rows(_section(text, "Diagnostics"), "| code |") if c[0] == "`weak-direction`")
+    quoted = re.search(r"below ([0-9.e+-]+) of the strongest", weak[2])
+    assert quoted and float(quoted.group(1)) == observability.WEAK_RATIO, weak[2]
+
+
+def test_readme_says_how_to_run_graphcal_after_make_demo():
+    text = (REPO / "README.md").read_text(encoding="utf-8")
+    assert ".venv/bin/graphcal" in text and "source .venv/bin/activate" in text
+    # ... in the part that shows `make demo`, before the first command that needs it on the PATH.
+    assert text.index(".venv/bin/graphcal") < text.index("$ graphcal")
