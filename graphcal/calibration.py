@@ -252,7 +252,10 @@ def _drop_outlier_images(problem, result: Result, solution: Solution, held_names
     dropped = tuple(flag.image for flag in result.outlier_images)
     keep = [i for i in range(problem.num_images) if i not in dropped]
     if len(keep) < 3:
-        raise InputError("observations", f"dropping outlier images {list(dropped)} would leave {len(keep)} images")
+        named = ", ".join(problem.image_name(i) if problem.image_names is None else f"{problem.image_name(i)} ({i})"
+                          for i in dropped)  # fmt: skip
+        raise InputError("drop_outlier_images", f"dropping the outlier images {named} would leave {len(keep)} of "
+                         f"{problem.num_images} images; a calibration needs at least 3")  # fmt: skip
     restart = _restart(solution)
     kept, _ = _calibrate_model(problem, keep, restart, held_names, options, request)
     listed = ", ".join(

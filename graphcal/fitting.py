@@ -28,6 +28,7 @@ from graphcal.engine import (
     Solution,
     Solved,
     SolveInput,
+    StartProjectionError,
     StopRule,
     solve,
 )
@@ -110,7 +111,13 @@ class _Measurements:
                 self.opt.extensions, self.sub.unknown_names, self.sub.chain, self.images, robot_keys
             )
         terms = [t for t in (marks, poses, extensions) if t is not None]
-        solution = solve(SolveInput((x, z), terms, self.stop, EngineChoice(self.opt.optimizer)))
+        try:
+            solution = solve(SolveInput((x, z), terms, self.stop, EngineChoice(self.opt.optimizer)))
+        except StartProjectionError as exc:  # the marks term counts its own images: name the problem's
+            k = self.sub.mark_images[exc.image]
+            number = self.images[k]
+            label = f"image {number}" if self.sub.image_names is None else f"{self.sub.image_names[k]} (image {number})"
+            raise exc.naming(label) from None
         return FitOutcome(solution, marks, poses, extensions)
 
     def _marks(self, weights, robot_noise) -> MarksTerm:

@@ -187,3 +187,33 @@ def test_every_path_of_calibrate_says_what_the_motion_made_it_hold(seed, options
         assert result.model == "intrinsics"  # the path this case is for
     if "drop_outlier_images" in options:
         assert result.dropped_images == (4,)
+
+
+def test_start_values_behind_the_camera_name_the_image_file():
+    # Image 0 is a pose observation, so the first image with marks is the problem's image 1 (the marks term's 0).
+    from graphcal import PoseObservation, calibrate
+    from graphcal.errors import ProjectionError
+
+    scene = make_scene("moving", num_images=6, pixel_noise=0.0, seed=1)
+    p = scene.problem
+    obs = [PoseObservation(scene.cam_H_cal[0])] + list(p.observations[1:])
+    problem = HandEyeProblem("moving", p.camera, obs, p.base_H_tool, [f"shot-{i}.png" for i in range(6)])
+    start = dict(scene.truth)
+    start["cam_H_tool"] = np.diag([1.0, -1.0, -1.0, 1.0]) @ start["cam_H_tool"]  # the plate behind the camera
+    with pytest.raises(ProjectionError, match=r"first in shot-1\.png \(image 1\)"):
+        calibrate(problem, start=start)
+
+
+def test_too_few_images_left_after_dropping_names_them():
+    from graphcal import calibrate
+    from graphcal.errors import InputError
+
+    # Three images, one with every mark 100 px off: with a declared sigma the fit flags images, and dropping them
+    # would leave fewer than 3 (which ones a 3-image fit blames is not the point here: that they are named is).
+    scene = make_scene("moving", num_images=3, pixel_noise=0.2, seed=3)
+    p = scene.problem
+    obs = list(p.observations)
+    obs[2] = Observation(obs[2].points_cal, obs[2].pixels + np.array([80.0, -60.0]))
+    problem = HandEyeProblem("moving", p.camera, obs, p.base_H_tool, [f"shot-{i}.png" for i in range(3)])
+    with pytest.raises(InputError, match=r"drop_outlier_images: dropping the outlier images shot-\d\.png \(\d\)"):
+        calibrate(problem, start=scene.truth, robust="huber", pixel_sigma=0.2, drop_outlier_images=True)

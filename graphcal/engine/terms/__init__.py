@@ -3,7 +3,7 @@
 from graphcal.engine.terms.base import MarkMetrics, Term, Unknowns
 from graphcal.engine.terms.extensions import Extension, ExtensionsTerm, GraphBuilder, Solved
 from graphcal.engine.terms.intrinsics_marks import IntrinsicsMarksTerm, IntrinsicsModel, refinable_parameters
-from graphcal.engine.terms.marks import MarksTerm
+from graphcal.engine.terms.marks import MarksTerm, StartProjectionError
 from graphcal.engine.terms.pose_observations import PoseObservationsTerm
 from graphcal.engine.terms.robot_marks import RobotMarksTerm
 
@@ -12,6 +12,7 @@ __all__ = [
     "Unknowns",
     "MarkMetrics",
     "MarksTerm",
+    "StartProjectionError",
     "RobotMarksTerm",
     "IntrinsicsMarksTerm",
     "IntrinsicsModel",

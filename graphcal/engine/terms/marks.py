@@ -23,6 +23,24 @@ from graphcal.errors import InputError, ProjectionError
 __all__ = ["MarksTerm"]
 
 
+class StartProjectionError(ProjectionError):
+    """Plate points cannot be projected at the start values; ``image`` is the position of the first such image
+    among the term's images (the caller names it: :meth:`naming`)."""
+
+    def __init__(self, count: int, image: int, label: str | None = None):
+        self.count, self.image = count, image
+        super().__init__(
+            "start values",
+            f"{count} plate points cannot be projected at the start poses (behind the camera or outside the "
+            f"distortion model's field), first in {label or f'image {image}'}: check the start poses and the robot "
+            "poses' direction (moving camera: base_H_tool, not tool_H_base)",
+        )
+
+    def naming(self, label: str) -> StartProjectionError:
+        """The same error, its image called ``label`` (a file name, the problem's image number)."""
+        return StartProjectionError(self.count, self.image, label)
+
+
 class MarksTerm:
     """The images observed through marks, with exact robot poses.
 
@@ -140,13 +158,7 @@ class MarksTerm:
         b = self.batch
         bad = ~b.valid & b.mask
         if bad.any():
-            img = int(np.argwhere(bad)[0][0])
-            raise ProjectionError(
-                "start values",
-                f"{int(bad.sum())} plate points cannot be projected at the start poses (behind the camera or outside "
-                f"the distortion model's field), first in image {img}: check the start poses and the robot poses' "
-                "direction (moving camera: base_H_tool, not tool_H_base)",
-            )
+            raise StartProjectionError(int(bad.sum()), int(np.argwhere(bad)[0][0]))
 
     # ------------------------------------------------------------------------------------- results
     def point_residuals(self) -> list[np.ndarray]:
