@@ -137,3 +137,34 @@ def test_readme_says_how_to_run_graphcal_after_make_demo():
     assert ".venv/bin/graphcal" in text and "source .venv/bin/activate" in text
     # ... in the part that shows `make demo`, before the first command that needs it on the PATH.
     assert text.index(".venv/bin/graphcal") < text.index("$ graphcal")
+
+
+@pytest.mark.parametrize("name", ["tabb_rwhe_dataset1", "moveit_calibration_eye_to_hand_poses"])
+def test_a_pose_pair_report_and_summary_show_pose_residuals_not_pixels(name, tmp_path, capsys):
+    # Real pose-pair sets (moving and stationary camera), as the tutorial and cli.md run them.
+    folder = SHARED / "data" / name
+    if not folder.is_dir():
+        pytest.skip(f"no {folder}")
+    manifest = REPO / "examples" / "datasets" / f"{name}.yaml"
+    code = main(
+        [
+            "calibrate",
+            str(folder),
+            "--manifest",
+            str(manifest),
+            "--out",
+            str(tmp_path / "out"),
+            "--no-check",
+            "--no-cross-check",
+        ]
+    )
+    assert code == 0
+    summary = capsys.readouterr().out
+    page = (tmp_path / "out" / "report.html").read_text(encoding="utf-8")
+    text = " ".join(re.sub(r"<[^>]+>", " ", re.sub(r"<img[^>]*>|<style.*?</style>", " ", page, flags=re.S)).split())
+    verdict = re.search(r"Converged in .*? used of \d+\.", text).group(0)
+    residual_lines = [line for line in summary.splitlines() if "residual" in line or "pose pairs only" in line]
+    assert residual_lines and re.search(r"pose residuals +[\d.]+ mm / [\d.]+ deg RMS", summary), summary
+    for line in [verdict, *residual_lines]:
+        assert "nan" not in line.lower() and "px" not in line and "images used" not in line, line
+    assert re.search(r"Pose residuals .*RMS [\d.]+ mm / [\d.]+ deg", verdict), verdict
