@@ -258,6 +258,13 @@ class ErrorBudget:
             also.append("the uncertainty of the refined camera parameters")
         if also:
             return f"Pixel noise ({px} per coordinate) limits the calibration more than " + " and ".join(also) + "."
+        found = [t for t in self.tests if t.component == "per_image" and t.present]
+        if self.requested != "auto" and found:
+            return (
+                f"Pixel noise ({px} per coordinate) alone, as the forced model assumes; the residuals show an error "
+                f"that acts per image (each image's own fit leaves {self.floor_rms:.3g} px RMS, the chain "
+                f"{self.chain_rms:.3g} px), which the sigmas leave out."
+            )
         return f"Pixel noise ({px} per coordinate) explains the residuals: no error acts per image."
 
     def as_dict(self) -> dict:

@@ -240,3 +240,35 @@ def test_the_verdict_colour_follows_the_most_serious_diagnostic(tmp_path):
         warnings.simplefilter("ignore", GraphcalWarning)
         stopped = calibrate(scene.problem, max_iterations=1)
     assert not stopped.converged and verdict(stopped, scene.problem, "c") == "bad"
+
+
+def test_a_forced_model_says_what_it_assumes_not_what_the_data_showed():
+    """With model='pixel-noise' forced on data with a per-image error, the terminal lines say the model is forced
+    and assumed, name the component the tests found, and do not claim the camera tests found nothing (they did
+    not run)."""
+    import warnings
+
+    import gtsam
+
+    from graphcal import HandEyeProblem, calibrate
+    from graphcal.errors import GraphcalWarning
+    from graphcal.report.error_model import error_model_lines
+    from graphcal.synthetic import make_scene
+
+    scene = make_scene("moving", num_images=10, pixel_noise=0.2, seed=3)
+    rng = np.random.default_rng(3)
+    noisy = np.array(
+        [t @ gtsam.Pose3.Expmap(np.r_[rng.normal(0, 0.002, 3), rng.normal(0, 0.003, 3)]).matrix() for t in
+         scene.problem.base_H_tool]
+    )  # fmt: skip
+    problem = HandEyeProblem("moving", scene.problem.camera, scene.problem.observations, noisy)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", GraphcalWarning)
+        forced = calibrate(problem, model="pixel-noise")
+        chosen = calibrate(problem)
+    text = "\n".join(error_model_lines(forced))
+    assert "forced" in text and "assumed" in text and "explains the residuals" not in text
+    assert "the tests found per-image error that this model leaves out" in text
+    assert "the tests found nothing" not in text and "not tested: the model was forced" in text
+    auto = "\n".join(error_model_lines(chosen))
+    assert chosen.model == "per-image" and "forced" not in auto

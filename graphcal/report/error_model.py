@@ -24,6 +24,14 @@ MODEL_WORDS = {
     "pose-noise": "pose pairs: the pose observations' estimated sigmas",
 }
 
+#: What a forced model assumes (the tests may disagree: the next line says which components they found).
+_FORCED_WORDS = {
+    "pixel-noise": "exact robot poses; pixel noise alone assumed",
+    "per-image": "exact robot poses; pixel noise and a per-image error assumed",
+    "intrinsics": "camera parameters refined with the poses; pixel noise alone assumed",
+    "intrinsics+per-image": "camera parameters refined with the poses; pixel noise and a per-image error assumed",
+}
+
 _COMPONENT_WORDS = {"pixels": "pixel noise", "per_image": "per-image error", "intrinsics": "camera parameters"}
 
 
@@ -46,21 +54,37 @@ def _totals(cov, rows: slice) -> tuple[float, float]:
 
 def _missing_components(result) -> str:
     """The components the tests found that a forced model leaves out, in words ('' if none)."""
-    from graphcal.model_choice import missing_components
-
-    return " and ".join(
-        _COMPONENT_WORDS[c] for c in missing_components(result.error_budget, result.covariance.components)
-    )
+    return " and ".join(_COMPONENT_WORDS[c] for c in _missing(result))
 
 
 def _camera_words(result) -> str | None:
     """What the sigmas assume about a camera that was neither refined nor given sigmas (None otherwise)."""
     if result.error_budget.intrinsics or result.refined_intrinsics is not None:
         return None
+    if "intrinsics" in _missing(result):
+        return "taken as exact (the model was forced), although the tests found it off: its error is not in the sigmas"
+    if result.error_budget.requested != "auto" and not any(
+        t.component == "intrinsics" for t in result.error_budget.tests
+    ):
+        return "taken as exact (no sigmas given; not tested: the model was forced): its error is not in the sigmas"
     return (
         "taken as exact (no sigmas given, the tests found nothing): an error they cannot see, such as a principal "
         "point off by a few pixels, is not in the sigmas"
     )
+
+
+def _missing(result) -> tuple:
+    from graphcal.model_choice import missing_components
+
+    return missing_components(result.error_budget, result.covariance.components)
+
+
+def _model_words(result) -> str:
+    """The model in words; a forced model says what it assumes rather than what the data showed."""
+    budget = result.error_budget
+    if budget is not None and budget.requested != "auto":
+        return f"forced (--model / model=): {_FORCED_WORDS.get(result.model, MODEL_WORDS.get(result.model, ''))}"
+    return MODEL_WORDS.get(result.model, "")
 
 
 def _budget_words(budget) -> str:
@@ -118,7 +142,7 @@ def error_model_lines(result, cross_check=None) -> list[str]:
         off by; the cross-check's verdict.
     """
     budget = result.error_budget
-    lines = [f"error model        {result.model}: {MODEL_WORDS.get(result.model, '')}"]
+    lines = [f"error model        {result.model}: {_model_words(result)}"]
     if budget is not None:
         tests = _tests_words(budget)
         if tests:
@@ -146,7 +170,7 @@ def error_model_html(result, cross_check=None) -> list[str]:
     budget = result.error_budget
     parts = ["<h2>Error budget</h2>"]
     parts.append(
-        f"<p>Error model <code>{html.escape(result.model)}</code>: {html.escape(MODEL_WORDS.get(result.model, ''))}."
+        f"<p>Error model <code>{html.escape(result.model)}</code>: {html.escape(_model_words(result))}."
         " The covariance, and every sigma on this page, includes each component below with its own estimated scale "
         "(docs/quality.md, &ldquo;The error budget&rdquo;).</p>"
     )
