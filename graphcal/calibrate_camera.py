@@ -24,6 +24,7 @@ import numpy as np
 
 from graphcal.cameras import CameraModel, PinholeCamera, camera_from_opencv
 from graphcal.errors import GraphcalError, InputError
+from graphcal.io.limits import read_image
 
 __all__ = ["calibrate_camera", "CameraCalibration"]
 
@@ -64,7 +65,7 @@ class CameraCalibration(tuple):
 
 def _read(image: Any, k: int) -> np.ndarray:
     if isinstance(image, (str, Path)):
-        img = cv2.imread(str(image), cv2.IMREAD_UNCHANGED)
+        img = read_image(image)
         if img is None:
             raise InputError(f"images[{k}]", f"{image} cannot be read as an image")
         return img

@@ -151,7 +151,7 @@ def test_malformed_files_name_the_file_and_line(tmp_path: Path, old, new, line, 
 
 
 def test_unreadable_binary_and_empty_files(tmp_path: Path):
-    with pytest.raises(FileFormatError, match="cannot be read"):
+    with pytest.raises(FileFormatError, match="nope.dat: no such file"):
         read_halcon_cam_par_file(tmp_path / "nope.dat")
     binary = tmp_path / "halcon24.dat"
     binary.write_bytes(b"HCPR" + bytes(10) + b"\x08" + bytes(56))

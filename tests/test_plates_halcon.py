@@ -129,7 +129,7 @@ def test_bad_gen_caltab_arguments(tmp_path):
     ):
         with pytest.raises(InputError, match=name):
             halcon.gen_caltab(*args, d, p)
-    with pytest.raises(InputError, match="cal_plate_descr"):
+    with pytest.raises(InputError, match="missing.descr: no such file"):
         halcon.caltab_points(str(tmp_path / "missing.descr"))
 
 

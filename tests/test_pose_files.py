@@ -163,7 +163,7 @@ def test_malformed_files(tmp_path, lines, line, problem):
 
 def test_missing_file(tmp_path):
     # The message names the file once, then the problem.
-    with pytest.raises(FileFormatError, match=r"nope\.dat: cannot read the file"):
+    with pytest.raises(FileFormatError, match=r"nope\.dat: no such file"):
         read_halcon_pose_file(tmp_path / "nope.dat")
 
 

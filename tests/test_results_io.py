@@ -121,7 +121,7 @@ def test_a_pose_that_is_not_rigid_is_refused(calibrated, tmp_path):
 
 
 def test_missing_result_file_is_one_clear_error(tmp_path):
-    with pytest.raises(InputError, match="cannot read"):
+    with pytest.raises(InputError, match="nope.json: no such file"):
         read_result(tmp_path / "nope.json")
 
 

@@ -10,6 +10,7 @@ from graphcal.cameras import CameraModel, PinholeCamera, camera_from_halcon, cam
 from graphcal.datasets import readers
 from graphcal.datasets.keys import ManifestPlace, get_key
 from graphcal.errors import FileFormatError, InputError
+from graphcal.io.limits import read_image
 
 __all__ = ["CAMERA_FORMATS", "CAMERA_MODELS", "camera_from_manifest"]
 
@@ -98,12 +99,10 @@ def camera_from_manifest(spec: dict, root: Path, where: ManifestPlace, image_nam
 def _image_size(spec: dict, root: Path, where: ManifestPlace, image_names: list) -> tuple[int, int]:
     if "width" in spec and "height" in spec:
         return int(spec["width"]), int(spec["height"])
-    import cv2
-
     for name in image_names:
         p = root / name
         if p.is_file():
-            img = cv2.imread(str(p), cv2.IMREAD_UNCHANGED)
+            img = read_image(p)
             if img is not None:
                 return int(img.shape[1]), int(img.shape[0])
     raise where.error("camera.width", "and camera.height are required (no image could be read to take them from)")

@@ -6,7 +6,8 @@ from pathlib import Path
 
 from graphcal.cameras import CameraModel
 from graphcal.datasets.dataset import ProgressCallback
-from graphcal.errors import GraphcalError
+from graphcal.errors import FileFormatError, GraphcalError
+from graphcal.io.limits import read_image
 
 __all__ = ["detect_all"]
 
@@ -33,8 +34,6 @@ def detect_all(
     failures : list of (int, str, str)
         (index, image name, reason) of each None.
     """
-    import cv2
-
     observations: list = []
     failures: list = []
     count = len(image_names)
@@ -44,8 +43,11 @@ def detect_all(
         if not path.is_file():
             reason = "image file not found"
         else:
-            img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-            if img is None:
+            try:
+                img = read_image(path)
+            except FileFormatError as exc:  # too large, unreadable: the image is left out, with the reason
+                img, reason = None, exc.problem
+            if img is None and reason is None:
                 reason = "cannot be read as an image"
             else:
                 try:

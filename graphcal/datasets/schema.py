@@ -6,17 +6,16 @@ format or target kind, images without a camera or target. docs/datasets.md expla
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
-
-import yaml
 
 from graphcal.datasets.camera_formats import CAMERA_FORMATS, CAMERA_MODELS
 from graphcal.datasets.keys import ManifestPlace, get_key, length_unit
 from graphcal.datasets.pose_formats import METRE_FORMATS, POSE_FORMATS
 from graphcal.errors import FileFormatError
+from graphcal.io.limits import read_limited
+from graphcal.io.yaml_text import check_text, parse_json, parse_yaml
 from graphcal.plates.registry import check_plate_entry
 
 __all__ = ["MANIFEST_NAMES", "SCHEMA_VERSION", "MANIFEST_SCHEMA", "read_manifest", "check_manifest"]
@@ -53,25 +52,16 @@ def read_manifest(path: Any) -> dict:
     Raises
     ------
     FileFormatError
-        No such file, not valid YAML / JSON (with the line), or not a mapping.
+        No such file, larger than the manifest limit (graphcal.io.limits), not UTF-8, a NUL byte, not valid YAML /
+        JSON (with the line), a key given twice (graphcal.io.yaml_text), or not a mapping.
     """
     p = Path(path)
-    if not p.is_file():
-        raise FileFormatError(p, "no such file")
-    text = p.read_text(encoding="utf-8", errors="replace")
-    if p.suffix.lower() == ".json":
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise FileFormatError(p, f"is not valid JSON: {exc.msg}", line=exc.lineno) from None
-    else:
-        try:
-            data = yaml.safe_load(text)
-        except yaml.MarkedYAMLError as exc:
-            line = exc.problem_mark.line + 1 if exc.problem_mark is not None else None
-            raise FileFormatError(p, f"is not valid YAML: {exc.problem}", line=line) from None
+    text = check_text(read_limited(p, "manifest"), p)
+    if not text.strip():
+        raise FileFormatError(p, "is empty (a manifest maps setup:, robot_poses:, ... ; docs/datasets.md)")
+    data = parse_json(text, p) if p.suffix.lower() == ".json" else parse_yaml(text, p)
     if not isinstance(data, dict):
-        raise FileFormatError(p, "must be a mapping (setup:, robot_poses:, ...)")
+        raise FileFormatError(p, f"must be a mapping (setup:, robot_poses:, ...), got a {type(data).__name__}")
     return data
 
 

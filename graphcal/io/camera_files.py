@@ -27,6 +27,7 @@ from graphcal.cameras import camera_from_halcon
 from graphcal.errors import FileFormatError
 from graphcal.io.atomic import write_atomic
 from graphcal.io.halcon_text import decode_text, format_halcon_number, parse_number, significant_lines, version_line
+from graphcal.io.limits import read_limited
 
 __all__ = ["read_halcon_cam_par_file", "write_halcon_cam_par_file", "format_cam_par_file"]
 
@@ -120,11 +121,8 @@ def read_halcon_cam_par_file(path: Any) -> list:
         entries), a parameter given twice, a missing parameter of the division or polynomial layout, a binary
         ``HCPR`` file (HALCON >= 13), or a file that cannot be read.
     """
+    raw = read_limited(path, "text", "path")
     p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise FileFormatError(p, f"cannot be read: {exc.strerror or exc}") from None
     if raw.startswith(b"HCPR"):
         raise FileFormatError(
             p,

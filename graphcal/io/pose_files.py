@@ -30,7 +30,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from graphcal.errors import FileFormatError, InputError
+from graphcal.errors import FileFormatError
 from graphcal.io.atomic import check_target, write_atomic
 from graphcal.io.halcon_text import (
     decode_text,
@@ -40,6 +40,7 @@ from graphcal.io.halcon_text import (
     significant_lines,
     version_line,
 )
+from graphcal.io.limits import read_limited
 from graphcal.pose import VALID_TYPE_CODES, check_halcon_pose
 
 __all__ = [
@@ -138,14 +139,8 @@ def read_halcon_pose_file(path: Any) -> list:
     Blank lines and lines starting with ``#`` are ignored, so the comment wording does not matter (files
     written by other tools say "Rodriguez-vector" or "Translational vector"). Windows line ends are accepted.
     """
-    try:
-        source = Path(os.fspath(path))
-    except TypeError:
-        raise InputError("path", f"must be a file path, got {type(path).__name__}") from None
-    try:
-        raw = source.read_bytes()
-    except OSError as exc:
-        raise FileFormatError(source, f"cannot read the file: {exc.strerror or exc}") from None
+    raw = read_limited(path, "text")
+    source = Path(os.fspath(path))
     found: dict[str, tuple[list[str], int]] = {}
     for lineno, line in significant_lines(decode_text(raw)):
         key, *tokens = line.split()
@@ -179,7 +174,7 @@ def read_halcon_version_line(path: Any) -> str | None:
 
     Useful to rewrite a HALCON file byte for byte (pass it as ``halcon_version_line``).
     """
-    for line in Path(os.fspath(path)).read_text(encoding="latin-1").splitlines():
+    for line in read_limited(path, "text").decode("latin-1").splitlines():
         if line.startswith("#") and " --  " in line:
             return line
     return None

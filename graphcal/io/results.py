@@ -40,6 +40,7 @@ import numpy as np
 from graphcal.diagnostics import Diagnostic
 from graphcal.errors import FileFormatError, InputError
 from graphcal.io.atomic import write_atomic
+from graphcal.io.limits import read_limited
 from graphcal.pose import invert, matrix_to_halcon_pose, rotation_to_quaternion_wxyz
 from graphcal.readable_sigmas import readable_sigmas
 
@@ -509,9 +510,7 @@ def read_result(path: Any) -> ResultFile:
     except TypeError:
         raise InputError("path", f"must be a file path, got {type(path).__name__}") from None
     try:
-        text = source.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(str(source), f"cannot read the result file: {exc.strerror or exc}") from None
+        text = read_limited(source, "result").decode("utf-8")
     except UnicodeDecodeError:
         raise FileFormatError(source, "is not UTF-8 text (not a graphcal result file)") from None
     try:

@@ -25,6 +25,7 @@ import numpy as np
 from graphcal.cameras import CameraModel
 from graphcal.errors import FileFormatError, InputError
 from graphcal.io.halcon_text import halcon_date_line, parse_number, significant_lines, three_digit_exponent
+from graphcal.io.limits import read_limited
 from graphcal.plates._drawing import Circle, Drawing, Polygon, rectangle, write_atomic, write_ps
 from graphcal.plates._marks import measure_marks, refine_marks
 from graphcal.plates.base import CalibrationObject, _apply_h, check_count, check_length, pnp_pose, sample_mean
@@ -177,14 +178,8 @@ class HalconCaltab(CalibrationObject):
         InputError
             If the file cannot be read.
         """
-        try:
-            source = Path(os.fspath(path))
-        except TypeError:
-            raise InputError("cal_plate_descr", f"must be a file path, got {type(path).__name__}") from None
-        try:
-            text = source.read_bytes().decode("latin-1")
-        except OSError as exc:
-            raise InputError("cal_plate_descr", f"cannot read {source}: {exc.strerror or exc}") from None
+        text = read_limited(path, "text", "cal_plate_descr").decode("latin-1")
+        source = Path(os.fspath(path))
         counts = {"r": 1, "c": 1, "z": 1, "o": 4, "i": 4, "t": 4, "w": 1}
         found: dict[str, tuple[list[float], int]] = {}
         marks: list[list[float]] = []

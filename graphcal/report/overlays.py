@@ -19,7 +19,9 @@ from typing import Any
 
 import numpy as np
 
+from graphcal.errors import FileFormatError
 from graphcal.io.atomic import write_atomic
+from graphcal.io.limits import read_image
 from graphcal.report.geometry import plate_outline, project
 
 __all__ = ["Overlay", "load_image", "residual_scale", "draw_overlays", "overlay_png"]
@@ -76,7 +78,10 @@ def load_image(source: Any) -> np.ndarray | None:
         return None
     import cv2
 
-    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    try:
+        img = read_image(path)
+    except FileFormatError:
+        return None
     if img is None:
         return None
     if img.ndim == 3 and img.shape[2] >= 3:

@@ -13,10 +13,11 @@ from typing import Any
 
 import gtsam
 import numpy as np
-import yaml
 
 from graphcal.errors import FileFormatError, InputError
 from graphcal.initialize import project_to_rotation
+from graphcal.io.limits import read_text_limited
+from graphcal.io.yaml_text import parse_yaml
 from graphcal.robot import UNITS
 
 __all__ = ["orthonormalise", "theta_u_to_matrix"]
@@ -34,17 +35,8 @@ def _scale(unit: Any, path: Path) -> float:
 
 
 def _read_text(path: Any) -> tuple[Path, str]:
-    p = Path(path)
-    if not p.is_file():
-        raise FileFormatError(p, "no such file" if not p.exists() else "is not a file")
-    try:
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise FileFormatError(p, f"cannot be read: {exc.strerror or exc}") from None
-    try:
-        return p, raw.decode("utf-8")
-    except UnicodeDecodeError:
-        return p, raw.decode("latin-1")
+    """``(path, text)``: UTF-8, else Latin-1, within the size limit of data files (graphcal.io.limits)."""
+    return read_text_limited(path, "text")
 
 
 def _load_yaml(path: Any) -> tuple[Path, Any]:
@@ -52,13 +44,7 @@ def _load_yaml(path: Any) -> tuple[Path, Any]:
     p, text = _read_text(path)
     if text.startswith("%YAML:"):
         text = "\n" + text.split("\n", 1)[-1]  # OpenCV's directive is not YAML; keep the line numbers
-    try:
-        return p, yaml.safe_load(text)
-    except yaml.MarkedYAMLError as exc:
-        line = exc.problem_mark.line + 1 if exc.problem_mark is not None else None
-        raise FileFormatError(p, f"is not valid YAML: {exc.problem}", line=line) from None
-    except yaml.YAMLError as exc:
-        raise FileFormatError(p, f"is not valid YAML: {exc}") from None
+    return p, parse_yaml(text, p)
 
 
 def _key_line(text: str, key: str) -> int | None:

@@ -5,7 +5,6 @@ Neither format fixes its length unit: the readers take a REQUIRED ``unit`` ('m' 
 
 from __future__ import annotations
 
-import json
 import re
 from pathlib import Path
 from typing import Any
@@ -15,6 +14,7 @@ import numpy as np
 
 from graphcal.datasets.readers._common import _matrix4, _read_text, _scale
 from graphcal.errors import FileFormatError, InputError
+from graphcal.io.yaml_text import parse_json
 
 __all__ = ["read_json_matrices", "read_opencv_matrices", "opencv_transforms"]
 
@@ -37,10 +37,7 @@ def read_json_matrices(path: Any, *, unit: str) -> np.ndarray:
     """
     p, text = _read_text(path)
     scale = _scale(unit, p)
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise FileFormatError(p, f"is not valid JSON: {exc.msg}", line=exc.lineno) from None
+    data = parse_json(text, p)
     try:
         arr = np.array(data, dtype=float)
     except (TypeError, ValueError):
@@ -70,19 +67,22 @@ def read_opencv_matrices(path: Any) -> dict:
     FileFormatError
         A file OpenCV cannot parse, or one without any top-level node.
     """
-    p = Path(path)
-    if not p.is_file():
-        raise FileFormatError(p, "no such file" if not p.exists() else "is not a file")
+    p, text = _read_text(path)
+    if not text.strip():
+        raise FileFormatError(p, "is empty")
+    if "\0" in text:
+        raise FileFormatError(p, "holds NUL bytes (not a text file)", line=text.count("\n", 0, text.index("\0")) + 1)
     try:
-        fs = cv2.FileStorage(str(p), cv2.FILE_STORAGE_READ)
+        # (From memory: the bytes were read within the size limit; OpenCV would read any file to its end.)
+        fs = cv2.FileStorage(text, cv2.FILE_STORAGE_READ | cv2.FILE_STORAGE_MEMORY)
     except (cv2.error, SystemError) as exc:
-        # OpenCV's Python binding raises SystemError with the cv2.error as its cause on parse errors.
+        # OpenCV's Python binding raises SystemError with the cv2.error as its cause on parse errors; the message
+        # ends "in function '<source>(<line>): <problem>'", where <source> is the text itself when read from memory.
         err = exc.__cause__ if isinstance(exc, SystemError) and exc.__cause__ is not None else exc
-        text = str(err).strip()
-        m = re.search(r"\(\d+\): (.*?)'?$", text, flags=re.MULTILINE)
-        where = re.search(re.escape(p.name) + r"\((\d+)\)", text)
-        msg = m.group(1).strip() if m else (text.splitlines()[-1] if text else "parse error")
-        line = int(where.group(1)) if where else None
+        message = str(err).strip()
+        found = list(re.finditer(r"\((\d+)\): ([^\n]*?)'?$", message, flags=re.MULTILINE))
+        msg = found[-1].group(2).strip() if found else (message.splitlines()[-1] if message else "parse error")
+        line = int(found[-1].group(1)) if found else None
         raise FileFormatError(p, f"is not an OpenCV FileStorage file OpenCV can parse ({msg})", line=line) from None
     try:
         if not fs.isOpened():

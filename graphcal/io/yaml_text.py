@@ -1,0 +1,142 @@
+"""YAML and JSON documents parsed strictly: a duplicate key, a NUL byte or an alias bomb is an error naming the file.
+
+PyYAML's ``safe_load`` keeps the last of two equal keys without a word (``unit: m`` then ``unit: mm``: which one
+did the user mean?), stops at a NUL byte with a ``ReaderError`` that names no file, and expands anchors and
+aliases without bound. :func:`parse_yaml` and :func:`parse_json` refuse all three with a
+:class:`~graphcal.errors.FileFormatError` naming the file and the line. Tags that construct Python objects
+(``!!python/object``) are refused as ``safe_load`` refuses them.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from graphcal.errors import FileFormatError
+
+__all__ = ["parse_yaml", "parse_json", "check_text"]
+
+# More aliases than any hand-written file uses; a "billion laughs" document needs thousands.
+_MAX_ALIASES = 1000
+_MERGE_TAG = "tag:yaml.org,2002:merge"
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that refuses duplicate keys in a mapping and more than ``_MAX_ALIASES`` aliases."""
+
+    def __init__(self, stream: str):
+        super().__init__(stream)
+        self._aliases = 0
+
+    def compose_node(self, parent, index):  # noqa: ANN001 - PyYAML's signature
+        if self.check_event(yaml.AliasEvent):
+            self._aliases += 1
+            if self._aliases > _MAX_ALIASES:
+                event = self.peek_event()
+                raise yaml.composer.ComposerError(
+                    None, None, f"more than {_MAX_ALIASES} aliases (*name): refused", event.start_mark
+                )
+        return super().compose_node(parent, index)
+
+    def construct_mapping(self, node, deep=False):  # noqa: ANN001 - PyYAML's signature
+        if isinstance(node, yaml.MappingNode):
+            first_line: dict = {}
+            for key_node, _ in node.value:
+                # Keys merged in with '<<' may be overridden by the mapping's own keys: that is YAML, not a slip.
+                if key_node.tag == _MERGE_TAG or not isinstance(key_node, yaml.ScalarNode):
+                    continue
+                key = self.construct_object(key_node)
+                try:
+                    seen = key in first_line
+                except TypeError:  # an unhashable key: PyYAML refuses it below
+                    continue
+                if seen:
+                    raise yaml.constructor.ConstructorError(
+                        None,
+                        None,
+                        f"key {key!r} is given twice (first on line {first_line[key]}); which one is meant?",
+                        key_node.start_mark,
+                    )
+                first_line[key] = key_node.start_mark.line + 1
+        return super().construct_mapping(node, deep)
+
+
+def check_text(raw: bytes, path: Path) -> str:
+    """The UTF-8 text of a document's bytes, refusing NUL bytes and other encodings with the line named."""
+    if b"\0" in raw:
+        line = raw.count(b"\n", 0, raw.index(b"\0")) + 1
+        raise FileFormatError(path, "holds a NUL byte (a binary file, or one damaged on the way?)", line=line)
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw.count(b"\n", 0, exc.start) + 1
+        raise FileFormatError(
+            path, f"is not UTF-8 text (byte 0x{raw[exc.start]:02x}): save it as UTF-8", line=line
+        ) from None
+
+
+def parse_yaml(text: str, path: Path) -> Any:
+    """One YAML document, parsed strictly (see the module docstring).
+
+    Raises
+    ------
+    FileFormatError
+        Naming ``path`` and the 1-based line: not valid YAML, a key given twice, a tag that is not plain data,
+        too many aliases, a character YAML does not allow.
+    """
+    loader = _StrictLoader(text)
+    try:
+        return loader.get_single_data()
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        line = mark.line + 1 if mark is not None else None
+        raise FileFormatError(path, f"is not valid YAML: {exc.problem or exc.context}", line=line) from None
+    except yaml.reader.ReaderError as exc:
+        line = text.count("\n", 0, exc.position) + 1 if isinstance(exc.position, int) else None
+        raise FileFormatError(
+            path, f"is not valid YAML: character {exc.character!r} is not allowed", line=line
+        ) from None
+    except yaml.YAMLError as exc:
+        raise FileFormatError(path, f"is not valid YAML: {exc}") from None
+    except RecursionError:
+        raise FileFormatError(path, "is not valid YAML: nested too deeply") from None
+    finally:
+        loader.dispose()
+
+
+def _pairs(path: Path):
+    def hook(pairs: list) -> dict:
+        out: dict = {}
+        for key, value in pairs:
+            if key in out:
+                raise FileFormatError(path, f"is not valid JSON: key {key!r} is given twice in one object")
+            out[key] = value
+        return out
+
+    return hook
+
+
+def _constant(path: Path):
+    def refuse(name: str):
+        raise FileFormatError(path, f"is not valid JSON: {name} is not a JSON number")
+
+    return refuse
+
+
+def parse_json(text: str, path: Path) -> Any:
+    """A JSON document, parsed strictly: duplicate keys and ``NaN`` / ``Infinity`` are refused.
+
+    Raises
+    ------
+    FileFormatError
+        Naming ``path`` (and the line of a syntax error).
+    """
+    try:
+        return json.loads(text, object_pairs_hook=_pairs(path), parse_constant=_constant(path))
+    except json.JSONDecodeError as exc:
+        raise FileFormatError(path, f"is not valid JSON: {exc.msg}", line=exc.lineno) from None
+    except RecursionError:
+        raise FileFormatError(path, "is not valid JSON: nested too deeply") from None
