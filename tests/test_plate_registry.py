@@ -107,7 +107,7 @@ def test_a_halcon_descr_file_needs_no_unit(tmp_path):
     HalconCaltab(5, 6, 0.01, 0.5).write_descr(tmp_path / "plate.descr")
     plate = make_target({"kind": "halcon_caltab", "file": "plate.descr"}, tmp_path)
     assert (plate.cols, plate.rows) == (5, 6) and plate.mark_dist == pytest.approx(0.01)
-    with pytest.raises(InputError, match=r"target: .*plate2.descr"):
+    with pytest.raises(InputError, match=r"target.file: .*plate2.descr: no such file"):
         make_target({"kind": "halcon_caltab", "file": "plate2.descr"}, tmp_path)
 
 

@@ -28,12 +28,35 @@ def _positive(parameter: str, value: Any) -> float:
     return v
 
 
+# Beyond any sensor (the largest are ~20000 pixels wide) and any lens (a focal length of 1e8 pixels is a 500 m
+# lens on 5 um pixels): a number beyond these is corrupt, and its powers overflow in the projections.
+MAX_IMAGE_SIZE = 1_000_000
+MAX_FOCAL_PIXELS = 1e8
+
+
 def _size(parameter: str, value: Any) -> int:
-    """A positive integer pixel count (an integral float such as 652.0 is accepted)."""
+    """A positive integer pixel count (an integral float such as 652.0 is accepted), at most MAX_IMAGE_SIZE."""
     v = _number(parameter, value)
     if v != int(v) or v <= 0:
         raise InputError(parameter, f"must be a positive integer, got {value!r}")
+    if v > MAX_IMAGE_SIZE:
+        raise InputError(parameter, f"must be at most {MAX_IMAGE_SIZE} pixels, got {value!r}")
     return int(v)
+
+
+def _focal_pixels(parameter: str, value: float, what: str) -> float:
+    """A focal length in pixels (> 0 already checked), at most MAX_FOCAL_PIXELS."""
+    if not value <= MAX_FOCAL_PIXELS:
+        raise InputError(parameter, f"{what} = {value:.3g} pixels is beyond {MAX_FOCAL_PIXELS:g} pixels: not a lens")
+    return value
+
+
+def _pixel_coordinate(parameter: str, value: Any) -> float:
+    """A principal-point coordinate, pixels: finite and within MAX_IMAGE_SIZE of the image."""
+    v = _number(parameter, value)
+    if abs(v) > MAX_IMAGE_SIZE:
+        raise InputError(parameter, f"must be within {MAX_IMAGE_SIZE} pixels of the image, got {v:g}")
+    return v
 
 
 def _as_array(values: Any, parameter: str, columns: int) -> np.ndarray:

@@ -19,7 +19,17 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from graphcal.cameras._checks import _as_array, _check_planes, _combine_masks, _number, _positive, _raise_invalid, _size
+from graphcal.cameras._checks import (
+    _as_array,
+    _check_planes,
+    _combine_masks,
+    _focal_pixels,
+    _number,
+    _pixel_coordinate,
+    _positive,
+    _raise_invalid,
+    _size,
+)
 from graphcal.cameras.base import CameraModel
 from graphcal.cameras.distortion import (
     NEWTON_TOLERANCE,
@@ -183,10 +193,12 @@ class _HalconCamera(CameraModel):
         self._scale = _positive(self._scale_name, scale)
         self.sx = _positive("sx", sx)
         self.sy = _positive("sy", sy)
-        self.cx = _number("cx", cx)
-        self.cy = _number("cy", cy)
+        self.cx = _pixel_coordinate("cx", cx)
+        self.cy = _pixel_coordinate("cy", cy)
         self.width = _size("width", width)
         self.height = _size("height", height)
+        if not self._telecentric:
+            _focal_pixels(self._scale_name, self._scale / min(self.sx, self.sy), f"{self._scale_name} / sx")
         self._isx = 1.0 / self.sx
         self._isy = 1.0 / self.sy
         # Image-plane half-diagonal: the scale of the Newton tolerance.

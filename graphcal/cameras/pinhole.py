@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from graphcal.cameras._checks import _as_array, _positive, _raise_invalid, _size
+from graphcal.cameras._checks import _as_array, _focal_pixels, _pixel_coordinate, _positive, _raise_invalid, _size
 from graphcal.cameras.base import CameraModel
 from graphcal.cameras.distortion import FOLD_MARGIN, NEWTON_TOLERANCE, brown, brown_inverse, fold_radius
 from graphcal.cameras.halcon_models import DivisionCamera, PolynomialCamera
@@ -59,6 +59,9 @@ class PinholeCamera(CameraModel):
             raise InputError("K", "contains a non-finite value")
         if k[0, 0] <= 0 or k[1, 1] <= 0:
             raise InputError("K", f"fx and fy must be > 0, got {k[0, 0]} and {k[1, 1]}")
+        _focal_pixels("K", max(k[0, 0], k[1, 1]), "fx" if k[0, 0] >= k[1, 1] else "fy")
+        _pixel_coordinate("K", k[0, 2])
+        _pixel_coordinate("K", k[1, 2])
         if k[0, 1] != 0.0:
             raise InputError("K", f"skew K[0, 1] must be 0 (cv2.projectPoints ignores it), got {k[0, 1]}")
         if k[1, 0] != 0 or k[2, 0] != 0 or k[2, 1] != 0 or k[2, 2] != 1:

@@ -107,7 +107,8 @@ def _load(m: dict, root: Path, where: ManifestPlace, progress: ProgressCallback 
     name = m.get("name") or root.name
     setup = m["setup"]
     image_names, pose_files, target_files = pairing(m, root, where)
-    base_H_tool, t_robot = read_poses(m["robot_poses"], pose_files, root, where, "robot_poses.")
+    indices = None if "pairs" in m else m.get("indices")
+    base_H_tool, t_robot = read_poses(m["robot_poses"], pose_files, root, where, "robot_poses.", indices)
     if m["robot_poses"]["transform"] == "tool_H_base":
         base_H_tool = np.array([invert(h) for h in base_H_tool])
     count = len(base_H_tool)
@@ -115,7 +116,7 @@ def _load(m: dict, root: Path, where: ManifestPlace, progress: ProgressCallback 
     reference = named_poses(m.get("reference"), root, where, "reference.", setup, to_unknowns=False)
     if "target_poses" in m:
         tp = m["target_poses"]
-        cam_H_target, t_target = read_poses(tp, target_files, root, where, "target_poses.")
+        cam_H_target, t_target = read_poses(tp, target_files, root, where, "target_poses.", indices)
         if tp["transform"] == "target_H_cam":
             cam_H_target = np.array([invert(h) for h in cam_H_target])
         pair_streams(base_H_tool, t_robot, cam_H_target, t_target, where)

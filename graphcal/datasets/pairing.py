@@ -7,7 +7,6 @@ target is not found keeps its place (:mod:`graphcal.datasets.detection`), so the
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 from typing import Any
 
@@ -15,38 +14,54 @@ import numpy as np
 
 from graphcal.datasets import readers
 from graphcal.datasets.keys import ManifestPlace
+from graphcal.datasets.patterns import fill_all, parse_pattern
 from graphcal.errors import FileFormatError, InputError
 
 __all__ = ["pairing", "pair_streams", "expand", "discover_indices"]
 
 
 def expand(spec: Any, indices: list | None, where: ManifestPlace, key: str) -> list[str]:
-    """The paths of a manifest entry: a list as given, or a pattern with ``{i}`` filled with ``indices``."""
+    """The paths of a manifest entry: a list as given, or a pattern (graphcal.datasets.patterns) filled with
+    ``indices``; errors name ``key`` (a bad pattern) or ``indices`` (an index the pattern cannot take)."""
     if isinstance(spec, list):
         if not all(isinstance(s, str) for s in spec):
             raise where.error(key, "must be a list of paths")
         return list(spec)
     if isinstance(spec, str):
-        if "{i}" not in spec:
-            raise where.error(key, f"must be a list of paths or a pattern with {{i}}, got {spec!r}")
+        pattern = parse_pattern(spec, lambda problem: where.error(key, problem))
         if indices is None:
             raise where.error("indices", f"is needed to expand {key} {spec!r}")
-        return [spec.format(i=i) for i in indices]
+        return fill_all(pattern, indices, lambda problem: where.error("indices", problem))
     raise where.error(key, f"must be a list of paths or a pattern with {{i}}, got {spec!r}")
 
 
-def discover_indices(pattern: str, root: Path) -> list:
-    """The values of {i} for which ``pattern`` names an existing file, sorted numerically."""
-    head, _, tail = pattern.partition("{i}")
-    regex = re.compile(re.escape(head) + r"(\d+)" + re.escape(tail) + r"$")
-    found = []
-    base = root / Path(pattern).parent
-    if "{i}" not in str(Path(pattern).parent) and base.is_dir():
+def discover_indices(pattern: str, root: Path, where: ManifestPlace | None = None, key: str = "files") -> list:
+    """The integer values of {i} for which ``pattern`` names an existing file, sorted numerically.
+
+    Only the file name may hold fields (the folder is listed, not searched).
+    """
+    place = where or ManifestPlace(None)
+    parsed = parse_pattern(pattern, lambda problem: place.error(key, problem))
+    folder = Path(pattern).parent
+    if "{" in str(folder):
+        raise place.error(key, f"{pattern!r}: only the file name may hold {{i}} when indices are not given")
+    base = root / folder
+    found, padded = [], []
+    if base.is_dir():
         for f in base.iterdir():
-            rel = f.relative_to(root).as_posix()
-            mm = regex.match(rel)
-            if mm:
-                found.append(int(mm.group(1)))
+            name = f.relative_to(root).as_posix()
+            value = parsed.match(name)
+            if value is not None:
+                found.append(value)
+            elif parsed.regex().match(name):
+                padded.append(name)
+    if not found and padded:
+        width = len(parsed.regex().match(padded[0]).group(1))
+        raise place.error(
+            key,
+            f"{pattern!r} matches no file, but {padded[0]!r} has a zero-padded number: write {{i:0{width}d}} for "
+            "zero-padded indices",
+        )
     return sorted(found)
 
 
@@ -79,7 +94,8 @@ def pairing(m: dict, root: Path, where: ManifestPlace) -> tuple[list | None, lis
     if indices is None:
         for src in (rp, tp):
             if src is not None and isinstance(src.get("files"), str):
-                indices = discover_indices(src["files"], root)
+                key = "robot_poses.files" if src is rp else "target_poses.files"
+                indices = discover_indices(src["files"], root, where, key)
                 if not indices:
                     raise FileFormatError(root / src["files"], "no file matches this pattern")
                 break

@@ -16,7 +16,7 @@ from graphcal.datasets.readers._common import _matrix4
 from graphcal.errors import FileFormatError, InputError
 from graphcal.robot import UNITS, from_halcon_pose
 
-__all__ = ["POSE_FORMATS", "METRE_FORMATS", "SINGLE_FILE_FORMATS", "read_poses", "read_one_pose"]
+__all__ = ["POSE_FORMATS", "METRE_FORMATS", "SINGLE_FILE_FORMATS", "MAX_TRANSLATION", "read_poses", "read_one_pose"]
 
 #: Pose file formats: name -> what the files hold (docs/datasets.md, "Pose formats").
 POSE_FORMATS = {
@@ -36,8 +36,13 @@ METRE_FORMATS = ("visp_pose_vector", "rct_yaml")
 SINGLE_FILE_FORMATS = ("tabb_4x4", "tabb_cali", "csv_position_quaternion")
 
 
+#: The largest translation a pose file may hold, metres: 100 km is far beyond any robot or camera, and a number
+#: beyond it is a corrupt file or a unit gone wrong, whose squares would overflow further on.
+MAX_TRANSLATION = 1e5
+
+
 def read_poses(
-    src: dict, files: list | None, root: Path, where: ManifestPlace, prefix: str
+    src: dict, files: list | None, root: Path, where: ManifestPlace, prefix: str, indices: list | None = None
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """The poses of one manifest entry (``robot_poses`` or ``target_poses``).
 
@@ -52,6 +57,10 @@ def read_poses(
     where : ManifestPlace
     prefix : str
         The entry's key with a dot (``'robot_poses.'``), for error messages.
+    indices : list, optional
+        The manifest's ``indices``. One ``file`` of format ``opencv_yaml`` reads the nodes of exactly these
+        indices (``matrix: T1_{i}``); the other one-file formats keep their poses in pairing order and do not
+        select, so their pose count must equal the number of indices.
 
     Returns
     -------
@@ -59,6 +68,12 @@ def read_poses(
         As the files hold them, translations in metres.
     times : (M,) float ndarray or None
         Time stamps [s] of a time-series format.
+
+    Raises
+    ------
+    FileFormatError
+        Besides the readers' errors: a translation beyond :data:`MAX_TRANSLATION` (naming the file and pose), a
+        pose count that differs from the number of ``indices`` (naming the key).
     """
     f = src["format"]
     unit = length_unit(src, where, prefix, "m" if f in METRE_FORMATS else None)
@@ -72,12 +87,31 @@ def read_poses(
         if not out:
             raise where.error(f"{prefix}files", "lists no files")
         return np.array(out), None
+    if not isinstance(src["file"], str):
+        raise where.error(f"{prefix}file", f"must be a path, got {src['file']!r}")
     path = root / src["file"]
+    poses, times = _read_file(f, src, path, unit, where, prefix, indices)
+    for k, h in enumerate(poses):
+        _bounded(h, path, f"pose {k + 1}: ")
+    if indices is not None and len(poses) != len(indices):
+        raise where.error(
+            "indices",
+            f"lists {len(indices)} indices but {prefix}file {src['file']} holds {len(poses)} poses: a {f} file keeps "
+            "every pose in pairing order and indices do not select among them (only opencv_yaml's 'matrix: "
+            "T1_{i}' does); give one index per pose, or leave indices out",
+        )
+    return poses, times
+
+
+def _read_file(
+    f: str, src: dict, path: Path, unit: str, where: ManifestPlace, prefix: str, indices: list | None
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """The poses of one file holding all of them (the formats of :data:`SINGLE_FILE_FORMATS`, json_4x4, opencv)."""
     if f == "json_4x4":
         arr = readers.read_json_matrices(path, unit=unit)
         if arr.ndim == 4:
             sel = src.get("select")
-            if not isinstance(sel, int) or not 0 <= sel < arr.shape[1]:
+            if isinstance(sel, bool) or not isinstance(sel, int) or not 0 <= sel < arr.shape[1]:
                 raise where.error(
                     f"{prefix}select", f"is required: which of the {arr.shape[1]} matrices of each sample, got {sel!r}"
                 )
@@ -89,7 +123,13 @@ def read_poses(
         pattern = src.get("matrix")
         if not isinstance(pattern, str):
             raise where.error(f"{prefix}matrix", "is required: the node names, e.g. 'T1_{i}'")
-        return readers.opencv_transforms(path, pattern, unit=unit), None
+        try:
+            return readers.opencv_transforms(path, pattern, unit=unit, indices=indices), None
+        except FileFormatError:
+            raise
+        except InputError as exc:  # the pattern or an index: name the manifest's key
+            key = f"{prefix}matrix" if exc.parameter == "matrix" else exc.parameter
+            raise where.error(key, exc.problem) from None
     if f == "tabb_4x4":
         return readers.read_tabb_robot_poses(path, unit=unit), None
     if f == "tabb_cali":
@@ -102,10 +142,29 @@ def read_poses(
     raise where.error(f"{prefix}file", f"format {f} holds one pose per file: give 'files'")
 
 
+def _bounded(h: np.ndarray, path: Path, what: str = "") -> np.ndarray:
+    """``h``, or FileFormatError when its translation is beyond :data:`MAX_TRANSLATION`."""
+    largest = float(np.max(np.abs(h[:3, 3])))
+    if not largest <= MAX_TRANSLATION:  # (NaN too)
+        raise FileFormatError(
+            path,
+            f"{what}a translation of {largest:.3g} m is beyond {MAX_TRANSLATION / 1e3:g} km: not a pose (a corrupt "
+            "number, or the wrong unit?)",
+        )
+    return h
+
+
 def read_one_pose(
     f: str, src: dict, path: Path, scale: float, unit: str, where: ManifestPlace, prefix: str
 ) -> np.ndarray:
-    """One pose from a one-pose-per-file format, (4, 4), translation in metres (``scale`` = metres per unit)."""
+    """One pose from a one-pose-per-file format, (4, 4), translation in metres (``scale`` = metres per unit).
+
+    Raises FileFormatError for a translation beyond :data:`MAX_TRANSLATION`, besides the readers' errors.
+    """
+    return _bounded(_one_pose(f, src, path, scale, unit, where, prefix), path)
+
+
+def _one_pose(f: str, src: dict, path: Path, scale: float, unit: str, where: ManifestPlace, prefix: str) -> np.ndarray:
     if f == "visp_pose_vector":
         h = readers.read_visp_pose_vector(path)
         h[:3, 3] *= scale

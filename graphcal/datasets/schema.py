@@ -112,9 +112,19 @@ def check_manifest(manifest: Mapping, path: Any = None) -> dict:
     for key in ("start", "reference"):
         if key in m and m[key] is not None:
             get_key(m, key, where, "", dict)
-    if "indices" in m and not isinstance(m["indices"], list):
-        raise where.error("indices", f"must be a list, got {m['indices']!r}")
+    if "indices" in m:
+        _check_indices(m["indices"], where)
     return m
+
+
+def _check_indices(indices: Any, where: ManifestPlace) -> None:
+    if not isinstance(indices, list):
+        raise where.error("indices", f"must be a list, got {indices!r}")
+    if not indices:
+        raise where.error("indices", "is empty: list the indices of the poses, or leave the key out")
+    for k, i in enumerate(indices):
+        if isinstance(i, bool) or not isinstance(i, (int, str)):
+            raise where.error(f"indices[{k}]", f"must be an integer or a string, got {i!r}")
 
 
 def _check_pose_source(src: Mapping, where: ManifestPlace, prefix: str, transforms: tuple, from_pairs: bool) -> None:

@@ -112,6 +112,9 @@ def write_halcon_pose_file(
 
 
 _COUNTS = {"f": 1, "r": 3, "t": 3}
+#: The largest magnitude of a pose file's numbers, in any unit: translations of a million km in metres, angles of
+#: a million turns, Rodriguez vectors 1e-7 deg from 180 deg; beyond it a number is garbage whose squares overflow.
+MAX_POSE_VALUE = 1e9
 
 
 def read_halcon_pose_file(path: Any) -> list:
@@ -130,7 +133,8 @@ def read_halcon_pose_file(path: Any) -> list:
     ------
     FileFormatError
         Names the file and the 1-based line: missing ``f``/``r``/``t`` line, wrong number of values,
-        non-numbers, a key given twice, an unknown key, or a type code outside 0-5, 8-13.
+        non-numbers, a number beyond :data:`MAX_POSE_VALUE` in magnitude, a key given twice, an unknown key, a
+        type code outside 0-5, 8-13, a file beyond the size limit (graphcal.io.limits).
     InputError
         If the file cannot be opened.
 
@@ -157,7 +161,16 @@ def read_halcon_pose_file(path: Any) -> list:
 
     def numbers(key: str) -> list[float]:
         tokens, lineno = found[key]
-        return [parse_number(tok, source, lineno, f"'{key}' value {{token!r}} is {{problem}}") for tok in tokens]
+        values = [parse_number(tok, source, lineno, f"'{key}' value {{token!r}} is {{problem}}") for tok in tokens]
+        for tok, v in zip(tokens, values):
+            if abs(v) > MAX_POSE_VALUE:
+                raise FileFormatError(
+                    source,
+                    f"'{key}' value {tok} is out of range for a pose (|value| <= {MAX_POSE_VALUE:g}): a corrupt "
+                    "number?",
+                    line=lineno,
+                )
+        return values
 
     (code_tok,), code_line = found["f"]
     try:

@@ -10,6 +10,7 @@ aliases without bound. :func:`parse_yaml` and :func:`parse_json` refuse all thre
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -62,6 +63,15 @@ class _StrictLoader(yaml.SafeLoader):
                     )
                 first_line[key] = key_node.start_mark.line + 1
         return super().construct_mapping(node, deep)
+
+
+# YAML 1.1 (PyYAML) reads 1e-3 and 25e3 as strings: its floats need a dot. Manifests are written by people who
+# expect YAML 1.2 and JSON, where both are numbers: resolve them as floats.
+_StrictLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"),
+)
 
 
 def check_text(raw: bytes, path: Path) -> str:

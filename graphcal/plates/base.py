@@ -157,12 +157,20 @@ def check_count(name: str, value: Any, minimum: int = 2) -> int:
     return int(value)
 
 
+#: The largest length of a plate, metres: beyond it a length is a unit mix-up or a corrupt number (and a plate
+#: drawn at that size would take minutes to render or overflow).
+MAX_PLATE_LENGTH = 100.0
+
+
 def check_length(name: str, value: Any, allow_zero: bool = False) -> float:
-    """A finite length > 0 (>= 0 with ``allow_zero``), metres, or InputError naming ``name``."""
+    """A finite length > 0 (>= 0 with ``allow_zero``) and at most :data:`MAX_PLATE_LENGTH`, metres, or InputError
+    naming ``name``."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real) or not math.isfinite(value):
         raise InputError(name, f"must be a finite number, got {value!r}")
     if value < 0 or (value == 0 and not allow_zero):
         raise InputError(name, f"must be > 0, got {value}")
+    if value > MAX_PLATE_LENGTH:
+        raise InputError(name, f"must be at most {MAX_PLATE_LENGTH:g} m, got {float(value):.4g} m (the wrong unit?)")
     return float(value)
 
 

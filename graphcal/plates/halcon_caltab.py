@@ -28,7 +28,15 @@ from graphcal.io.halcon_text import halcon_date_line, parse_number, significant_
 from graphcal.io.limits import read_limited
 from graphcal.plates._drawing import Circle, Drawing, Polygon, rectangle, write_atomic, write_ps
 from graphcal.plates._marks import measure_marks, refine_marks
-from graphcal.plates.base import CalibrationObject, _apply_h, check_count, check_length, pnp_pose, sample_mean
+from graphcal.plates.base import (
+    MAX_PLATE_LENGTH,
+    CalibrationObject,
+    _apply_h,
+    check_count,
+    check_length,
+    pnp_pose,
+    sample_mean,
+)
 from graphcal.plates.registry import PlateEntry, register_plate
 
 __all__ = ["HalconCaltab", "format_descr_number", "GAUSS_SIZES"]
@@ -111,7 +119,10 @@ class HalconCaltab(CalibrationObject):
         """The plate of a manifest's ``target: {kind: halcon_caltab, file}`` (a ``.descr`` in the data set's
         folder) or ``{kind: halcon_caltab, x_num, y_num, mark_dist, diameter_ratio, unit}``."""
         if entry.has("file"):
-            return cls.from_descr(entry.path("file"))
+            path = entry.path("file")
+            if not path.exists():
+                raise entry.error("file", f"{path}: no such file (the plate's .descr)")
+            return cls.from_descr(path)
         return cls(*entry.need("x_num", "y_num", "mark_dist", "diameter_ratio"))
 
     def __init__(self, x_num: int = 7, y_num: int = 7, mark_dist: float = 0.0125, diameter_ratio: float = 0.5):
@@ -665,5 +676,16 @@ def _local_step(pred: np.ndarray, rows: int, cols: int) -> float:
     return float(np.median(np.concatenate([dx, dy])))
 
 
+# The most marks a .descr may hold (HALCON's largest plates have a few hundred).
+_MAX_MARKS = 100_000
+
+
 def _numbers(tokens: list[str], source: Path, lineno: int, key: str) -> list[float]:
-    return [parse_number(tok, source, lineno, f"'{key}' value {{token!r}} is {{problem}}") for tok in tokens]
+    """The numbers of a .descr line: lengths in metres (and r, c counts), each at most MAX_PLATE_LENGTH."""
+    values = [parse_number(tok, source, lineno, f"'{key}' value {{token!r}} is {{problem}}") for tok in tokens]
+    count = key in ("r", "c")
+    for tok, v in zip(tokens, values):
+        if abs(v) > (_MAX_MARKS if count else MAX_PLATE_LENGTH):
+            limit = f"at most {_MAX_MARKS}" if count else f"|value| <= {MAX_PLATE_LENGTH:g} m"
+            raise FileFormatError(source, f"'{key}' value {tok} is out of range for a plate ({limit})", lineno)
+    return values

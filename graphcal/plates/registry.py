@@ -208,5 +208,8 @@ def plate_from_manifest(spec: Any, where: ErrorPlace | None = None, folder: Path
     except InputError as exc:
         if isinstance(exc, FileFormatError) or any(exc is e for e in entry.issued):
             raise
-        # The plate's own check (e.g. "cols, rows: a 8 x 4 chessboard looks the same ..."), under the entry's key.
+        # The plate's own check (e.g. "cols, rows: a 8 x 4 chessboard looks the same ..."), under the entry's key
+        # (``target.square`` when the plate names one of the entry's keys).
+        if exc.parameter in entry.spec:
+            raise entry.error(exc.parameter, exc.problem) from None
         raise entry.error("", str(exc)) from None

@@ -6,12 +6,14 @@ Neither format fixes its length unit: the readers take a REQUIRED ``unit`` ('m' 
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import cv2
 import numpy as np
 
+from graphcal.datasets.patterns import parse_pattern
 from graphcal.datasets.readers._common import _matrix4, _read_text, _scale
 from graphcal.errors import FileFormatError, InputError
 from graphcal.io.yaml_text import parse_json
@@ -107,29 +109,50 @@ def read_opencv_matrices(path: Any) -> dict:
         fs.release()
 
 
-def opencv_transforms(path: Any, pattern: str, *, unit: str) -> np.ndarray:
-    """The 4 x 4 matrices named ``pattern.format(i=0, 1, ...)`` of an OpenCV FileStorage file, in metres.
+def opencv_transforms(path: Any, pattern: str, *, unit: str, indices: Sequence | None = None) -> np.ndarray:
+    """The 4 x 4 matrices named by ``pattern`` (``'T1_{i}'``) of an OpenCV FileStorage file, in metres.
 
-    Indices run from 0 (or 1 if there is no 0) while the names exist; a ``frameCount`` node, when present,
-    must agree. ``unit`` ('m' or 'mm') is the file's length unit, REQUIRED.
+    With ``indices`` the nodes of exactly those indices are read, in that order; without, indices run from 0 (or
+    1 if there is no 0) while the names exist, and a ``frameCount`` node, when present, must agree. ``pattern``
+    holds ``{i}`` or ``{i:0Nd}`` (graphcal.datasets.patterns). ``unit`` ('m' or 'mm') is the file's length
+    unit, REQUIRED.
 
     Returns
     -------
     (M, 4, 4) float ndarray
+
+    Raises
+    ------
+    InputError
+        A pattern without a field or with another field (naming ``matrix``), an index the pattern cannot take
+        (naming ``indices``).
+    FileFormatError
+        No matrix of that name, a node of ``indices`` missing, ``frameCount`` that disagrees, a matrix that is
+        not rigid.
     """
     p = Path(path)
     scale = _scale(unit, p)
+    parsed = parse_pattern(pattern, lambda problem: InputError("matrix", problem))
     nodes = read_opencv_matrices(p)
-    if "{i}" not in pattern:
-        raise InputError("matrix", f"must contain '{{i}}' (e.g. 'T1_{{i}}'), got {pattern!r}")
-    start = 0 if pattern.format(i=0) in nodes else 1
+
+    def name(i: Any) -> str:
+        return parsed.fill(i, lambda problem: InputError("indices", problem))
+
+    if indices is not None:
+        missing = [name(i) for i in indices if name(i) not in nodes]
+        if missing:
+            raise FileFormatError(
+                p, f"has no matrix {missing[0]!r} ({len(missing)} of the {len(indices)} indices name no node)"
+            )
+        return np.array([_matrix4(p, nodes[name(i)], scale, name(i)) for i in indices])
+    start = 0 if name(0) in nodes else 1
     mats = []
     i = start
-    while pattern.format(i=i) in nodes:
-        mats.append(_matrix4(p, nodes[pattern.format(i=i)], scale, pattern.format(i=i)))
+    while name(i) in nodes:
+        mats.append(_matrix4(p, nodes[name(i)], scale, name(i)))
         i += 1
     if not mats:
-        raise FileFormatError(p, f"has no matrix named {pattern.format(i=start)!r}")
+        raise FileFormatError(p, f"has no matrix named {name(start)!r}")
     count = nodes.get("frameCount")
     if isinstance(count, float) and int(count) != len(mats):
         raise FileFormatError(p, f"frameCount is {int(count)} but {len(mats)} matrices {pattern!r} were found")
