@@ -50,6 +50,7 @@ from graphcal.model_choice import (
     request_model,
     screened_diagnostic,
 )
+from graphcal.options import check_options, check_pose_pair_options
 from graphcal.pose import PoseType, as_transform
 from graphcal.prediction import image_set_predictions
 from graphcal.problem import HandEyeProblem
@@ -172,13 +173,23 @@ def calibrate(
 
     Raises
     ------
+    InputError
+        An option of the wrong type or value, naming it (:mod:`graphcal.options`); ``robust`` or
+        ``drop_outlier_images`` for a problem without marks (pose pairs: there are no marks to down-weight or
+        images to drop by their marks); ``robust_threshold`` without ``robust``.
     DegenerateMotionError
         The robot motion leaves a direction unobservable that cannot be held automatically.
     """
     if not isinstance(problem, HandEyeProblem):
         raise InputError("problem", f"must be a HandEyeProblem, got {type(problem).__name__}")
-    if pixel_sigma is not None and not (math.isfinite(pixel_sigma) and pixel_sigma > 0):
-        raise InputError("pixel_sigma", f"must be a finite number > 0, got {pixel_sigma!r}")
+    check_options(start=start, hold=hold, hold_pose_types=hold_pose_types, optimizer=optimizer,
+                  max_iterations=max_iterations, relative_tolerance=relative_tolerance, pixel_sigma=pixel_sigma,
+                  robust=robust, robust_threshold=robust_threshold, drop_outlier_images=drop_outlier_images,
+                  pose_sigmas=pose_sigmas, robot_noise=robot_noise, estimate_robot_noise=estimate_robot_noise,
+                  extensions=extensions, refine_intrinsics=refine_intrinsics, intrinsics_sigmas=intrinsics_sigmas,
+                  model=model)  # fmt: skip
+    if not problem.mark_images:
+        check_pose_pair_options(robust, drop_outlier_images)
     if robust is not None:
         robust_weights(np.ones(1), robust, robust_threshold)  # validates the loss and its constant
     robot_noise = _checked_robot_noise(robot_noise, estimate_robot_noise)

@@ -73,7 +73,7 @@ def facade_check(problem, result) -> dict:
         ``<name>_difference``: ``rotation_deg`` and ``translation`` (metres).
     """
     base_pose, cam_pose, num_errors = halcon_facade(problem, result.start)
-    out = {"BaseFinalPose": base_pose, "CamFinalPose": cam_pose, "NumErrors": num_errors}
+    out = {"BaseFinalPose": base_pose, "CamFinalPose": cam_pose, "NumErrors": list(num_errors)}
     for name, h in facade_poses(problem, base_pose, cam_pose).items():
         out[f"{name}_difference"] = {
             "rotation_deg": float(np.degrees(rotation_angle(h[:3, :3], result.poses[name][:3, :3]))),

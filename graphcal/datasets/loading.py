@@ -21,7 +21,7 @@ from graphcal.datasets.named_poses import named_poses
 from graphcal.datasets.pairing import pair_streams, pairing
 from graphcal.datasets.pose_formats import read_poses
 from graphcal.datasets.recognition import recognise
-from graphcal.datasets.schema import MANIFEST_NAMES, check_manifest, read_manifest
+from graphcal.datasets.schema import check_manifest, folder_manifest, read_manifest
 from graphcal.datasets.targets import make_target
 from graphcal.errors import InputError
 from graphcal.pose import invert
@@ -69,18 +69,18 @@ def load_dataset(folder: Any, manifest: Any = None, *, progress: ProgressCallbac
         m, manifest_path = _given_manifest(manifest, path)
         root = path / m["root"] if m.get("root") else path
         return _load(m, root.resolve(), ManifestPlace(manifest_path), progress)
-    manifest_path = None
+    manifest_path, content = None, None
     if path.is_file():
         manifest_path, path = path, path.parent
+        content = read_manifest(manifest_path)
     elif path.is_dir():
-        for name in MANIFEST_NAMES:
-            if (path / name).is_file():
-                manifest_path = path / name
-                break
+        own = folder_manifest(path)
+        if own is not None:
+            manifest_path, content = own
     else:
         raise InputError("folder", f"{path} does not exist")
     if manifest_path is not None:
-        m = check_manifest(read_manifest(manifest_path), manifest_path)
+        m = check_manifest(content, manifest_path)
         root = (manifest_path.parent / m["root"]) if m.get("root") else manifest_path.parent
     else:
         m = check_manifest(recognise(path))

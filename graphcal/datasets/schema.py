@@ -18,7 +18,7 @@ from graphcal.io.limits import read_limited
 from graphcal.io.yaml_text import check_text, parse_json, parse_yaml
 from graphcal.plates.registry import check_plate_entry
 
-__all__ = ["MANIFEST_NAMES", "SCHEMA_VERSION", "MANIFEST_SCHEMA", "read_manifest", "check_manifest"]
+__all__ = ["MANIFEST_NAMES", "SCHEMA_VERSION", "MANIFEST_SCHEMA", "read_manifest", "check_manifest", "folder_manifest"]
 
 #: The file names a data-set folder's own manifest may have, in the order they are looked for.
 MANIFEST_NAMES = ("graphcal.yaml", "graphcal.yml", "graphcal.json")
@@ -63,6 +63,39 @@ def read_manifest(path: Any) -> dict:
     if not isinstance(data, dict):
         raise FileFormatError(p, f"must be a mapping (setup:, robot_poses:, ...), got a {type(data).__name__}")
     return data
+
+
+def folder_manifest(folder: Path) -> tuple[Path, dict] | None:
+    """A folder's own manifest (``graphcal.yaml``, ``graphcal.yml`` or ``graphcal.json``) and its parsed content.
+
+    Two or three of them may lie side by side (a JSON copy of the YAML, say) only when they say the same thing;
+    then the first of :data:`MANIFEST_NAMES` is used.
+
+    Returns
+    -------
+    (path, dict) or None
+        None when the folder has none.
+
+    Raises
+    ------
+    FileFormatError
+        Manifests that differ, naming both files and the first key whose values differ; or a manifest that does
+        not parse (:func:`read_manifest`).
+    """
+    found = [folder / name for name in MANIFEST_NAMES if (folder / name).is_file()]
+    if not found:
+        return None
+    first = read_manifest(found[0])
+    for other in found[1:]:
+        data = read_manifest(other)
+        if data != first:
+            keys = [k for k in list(first) + [k for k in data if k not in first] if first.get(k) != data.get(k)]
+            raise FileFormatError(
+                other,
+                f"differs from {found[0].name} beside it (first in key {keys[0]!r}): which one is meant? Keep one "
+                "manifest in the folder, or apply one with --manifest (manifest= in Python)",
+            )
+    return found[0], first
 
 
 def check_manifest(manifest: Mapping, path: Any = None) -> dict:

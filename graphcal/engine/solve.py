@@ -64,8 +64,9 @@ class StopRule:
     ----------
     mode : {'converge', 'count_iterations', 'min_error'}
         'converge': until the pixel cost stops decreasing (relative decrease below ``relative_tolerance``), at
-        most ``max_iterations``; 'count_iterations': HALCON's 'CountIterations', exactly ``max_iterations``
-        history entries after the start (once converged, later entries repeat the converged value);
+        most ``max_iterations``; 'count_iterations': HALCON's 'CountIterations', ``max_iterations`` iterations
+        unless it converged before (the histories hold the iterations done; HALCON's NumErrors repeats the
+        converged value up to ``max_iterations``, which :func:`graphcal.halcon.hand_eye_calibration` represents);
         'min_error': HALCON's 'MinError', stop as soon as the line-of-sight RMS error is below ``min_error``,
         raise :class:`NotConvergedError` when ``max_iterations`` are used up or the cost converged above it.
     max_iterations : int
@@ -446,9 +447,8 @@ class _Loop:
                     f"converged after {self.iterations} iterations "
                     f"(relative cost decrease <= {stop.relative_tolerance:g})"
                 )
-                if stop.mode == "count_iterations":
-                    for _ in range(stop.max_iterations - self.iterations):
-                        self._record(cost, pix, sight, None, None)  # HALCON's history repeats the converged value
+                # (HALCON's 'CountIterations' history repeats the converged value up to max_iterations: the
+                # facade represents that tail without storing it, so memory follows the iterations done.)
                 return
             if self.iterations >= stop.max_iterations:
                 self.reason = f"max_iterations = {stop.max_iterations} reached"

@@ -7,8 +7,10 @@ for a stationary one), one marks term of the engine, solved by :func:`graphcal.e
 
 from __future__ import annotations
 
+import math
 import numbers
 import warnings
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -17,7 +19,7 @@ from graphcal.engine import MarksTerm, PoseUnknown, SolveInput, StopRule, solve
 from graphcal.errors import GraphcalWarning, InputError, NotConvergedError
 from graphcal.pose import PoseType, check_halcon_pose, check_halcon_poses, halcon_pose_to_matrix
 
-__all__ = ["hand_eye_calibration", "TO_ESTIMATE_KEYWORDS"]
+__all__ = ["hand_eye_calibration", "TO_ESTIMATE_KEYWORDS", "NumErrors"]
 
 # 'base...' are BasePose's six parameters, 'cam...' CamPose's, each in the pose tuple's order.
 TO_ESTIMATE_KEYWORDS = (
@@ -81,15 +83,17 @@ def hand_eye_calibration(
     max_iterations : int
     min_error : float
         'MinError' threshold on the error, caller's length unit.
+        As in HALCON, each of the control parameters (``to_estimate`` ... ``min_error``) may also be given as a
+        tuple of one value (``['CountIterations']``, ``[20]``).
 
     Returns
     -------
     base_final_pose, cam_final_pose : list of 7
         In the start poses' representation types.
-    num_errors : list of float
+    num_errors : NumErrors (a read-only sequence of float, equal to the list of its values)
         The error at the start values, then one value per iteration: the RMS distance of the transformed plate
         points from the lines of sight of their marks, caller's length unit. 'CountIterations' gives
-        max_iterations + 1 entries.
+        max_iterations + 1 entries (after convergence the converged value, repeated but not stored).
 
     Raises
     ------
@@ -100,6 +104,9 @@ def hand_eye_calibration(
     NotConvergedError
         'MinError' not reached; ``.history`` holds num_errors and ``.result`` (base_pose, cam_pose, num_errors).
     """
+    stop_criterion = _one_value(stop_criterion, "stop_criterion")
+    max_iterations = _one_value(max_iterations, "max_iterations")
+    min_error = _one_value(min_error, "min_error")
     points, pixels = _observations(nx, ny, nz, nrow, ncol, m_points_of_image)
     rel = check_halcon_poses(m_rel_poses, "m_rel_poses")
     if len(rel) != len(points):
@@ -133,7 +140,10 @@ def hand_eye_calibration(
             str(exc), history=exc.history, result=(base_final, cam_final, list(exc.history))
         ) from None
     base_final, cam_final = poses(solution)
-    num_errors = [float(e) for e in solution.history_sight]
+    history = [float(e) for e in solution.history_sight]
+    # 'CountIterations': max_iterations + 1 entries, the converged value repeated (not stored: max_iterations
+    # may be 10**8 for a solve that converges in 3 iterations).
+    num_errors = NumErrors(history, stop.max_iterations + 1 if stop.mode == "count_iterations" else len(history))
     for message in solution.warnings:
         warnings.warn(f"hand_eye_calibration: {message}", GraphcalWarning, stacklevel=2)
     if stop.mode == "count_iterations" and not solution.converged:
@@ -144,6 +154,71 @@ def hand_eye_calibration(
             stacklevel=2,
         )
     return base_final, cam_final, num_errors
+
+
+class NumErrors(Sequence):
+    """HALCON's NumErrors: the error at the start values, then one per iteration, caller's length unit.
+
+    A read-only sequence of floats (``len``, indexing, slicing, iteration; ``list(num_errors)`` makes a list)
+    that compares equal to a list of the same values. Under 'CountIterations' it has ``max_iterations + 1``
+    entries; the entries after convergence repeat the converged value and are not stored, so its memory follows
+    the iterations done, not ``max_iterations``.
+
+    Parameters
+    ----------
+    values : sequence of float
+        The errors of the iterations done (at least one: the start).
+    length : int
+        The number of entries (>= len(values)); the last value fills the rest.
+    """
+
+    def __init__(self, values: Sequence[float], length: int):
+        self._values = tuple(float(v) for v in values)
+        self._length = max(int(length), len(self._values))
+
+    def __len__(self) -> int:
+        return self._length
+
+    def __getitem__(self, index):  # noqa: ANN001 - int or slice, as a list
+        if isinstance(index, slice):
+            return [self[k] for k in range(*index.indices(self._length))]
+        if isinstance(index, bool) or not isinstance(index, (int, np.integer)):
+            raise TypeError(f"NumErrors indices must be integers or slices, not {type(index).__name__}")
+        k = int(index) + (self._length if index < 0 else 0)
+        if not 0 <= k < self._length:
+            raise IndexError("NumErrors index out of range")
+        return self._values[min(k, len(self._values) - 1)]
+
+    def __iter__(self):
+        yield from self._values
+        for _ in range(self._length - len(self._values)):
+            yield self._values[-1]
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, NumErrors):
+            return len(self) == len(other) and self._values[-1] == other._values[-1] and list(self) == list(other)
+        if isinstance(other, (list, tuple)):
+            return len(other) == self._length and all(a == b for a, b in zip(self, other))
+        return NotImplemented
+
+    __hash__ = None  # (mutable-looking, compared by value, as a list)
+
+    def __repr__(self) -> str:
+        if self._length <= 20:
+            return repr(list(self))
+        shown = ", ".join(repr(v) for v in self._values)
+        return f"NumErrors([{shown}, ... {self._length - len(self._values)} more {self._values[-1]!r}])"
+
+
+def _one_value(value, name: str):
+    """A control parameter as HALCON takes it: a value, or a tuple of one value (``[20]``, ``['MinError']``)."""
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, (list, tuple)):
+        if len(value) != 1:
+            raise InputError(name, f"must be one value (or a tuple of one), got {len(value)} values {value!r}")
+        (value,) = value
+    return value
 
 
 def _observations(nx, ny, nz, nrow, ncol, m_points_of_image):
@@ -196,7 +271,17 @@ def _count_tuple(value) -> list[int]:
 
 
 def _to_estimate(to_estimate) -> set[str]:
+    if isinstance(to_estimate, np.ndarray):
+        to_estimate = to_estimate.tolist()
+    if not isinstance(to_estimate, (str, list, tuple)):
+        raise InputError(
+            "to_estimate", f"must be 'all' or a list of {TO_ESTIMATE_KEYWORDS[0]} ... {TO_ESTIMATE_KEYWORDS[-1]}, "
+            f"got {to_estimate!r}"
+        )  # fmt: skip
     words = [to_estimate] if isinstance(to_estimate, str) else list(to_estimate)
+    bad = [w for w in words if not isinstance(w, str)]
+    if bad:
+        raise InputError("to_estimate", f"must hold keywords (strings), got {bad[0]!r}")
     if not words:
         raise InputError("to_estimate", "is empty: name 'all' or some of " + ", ".join(TO_ESTIMATE_KEYWORDS))
     chosen: set[str] = set()
@@ -211,10 +296,12 @@ def _to_estimate(to_estimate) -> set[str]:
 
 
 def _stop_rule(stop_criterion, max_iterations, min_error) -> StopRule:
-    if isinstance(max_iterations, bool) or not isinstance(max_iterations, numbers.Integral):
+    if isinstance(max_iterations, (bool, np.bool_)) or not isinstance(max_iterations, (numbers.Integral, np.integer)):
         raise InputError("max_iterations", f"must be an integer, got {max_iterations!r}")
-    if isinstance(min_error, bool) or not isinstance(min_error, numbers.Real):
+    if isinstance(min_error, (bool, np.bool_)) or not isinstance(min_error, (numbers.Real, np.floating)):
         raise InputError("min_error", f"must be a number, got {min_error!r}")
+    if not math.isfinite(min_error):
+        raise InputError("min_error", f"must be finite, got {min_error!r}")
     if stop_criterion == "CountIterations":
         if max_iterations < 0:
             raise InputError("max_iterations", f"must be >= 0, got {max_iterations}")
