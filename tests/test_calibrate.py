@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import threading
 
+import _bounds as bounds
 import numpy as np
 import pytest
 from _scenes import perspective_cameras, perturb, pose_errors, tangent_error
@@ -90,9 +91,10 @@ def test_closed_form_start_is_close_and_calibration_without_start_agrees(setup):
         assert trans < 0.020, (name, trans)
     auto = calibrate(scene.problem)
     given = calibrate(scene.problem, start=_start(scene))
+    bound = bounds.converged_poses(given)  # two converged points of one minimum (tests/_bounds.py)
     for name in scene.truth:
         rot, trans = pose_errors(auto.poses[name], given.poses[name])
-        assert rot < 1e-9 and trans < 1e-9, (name, rot, trans)
+        assert rot < bound and trans < bound, (name, rot, trans, bound)
 
 
 @pytest.mark.parametrize("setup", SETUPS)
@@ -148,9 +150,10 @@ def test_gauss_newton_agrees_with_lm():
     start = _start(scene, deg=3.0, mm=10.0)
     lm = calibrate(scene.problem, start=start)
     gn = calibrate(scene.problem, start=start, optimizer="gauss-newton")
+    bound = bounds.converged_poses(lm)  # two converged points of one minimum (tests/_bounds.py)
     for name in scene.truth:
         rot, trans = pose_errors(lm.poses[name], gn.poses[name])
-        assert rot < 1e-9 and trans < 1e-9
+        assert rot < bound and trans < bound, (name, rot, trans, bound)
 
 
 @pytest.mark.parametrize("setup", SETUPS)

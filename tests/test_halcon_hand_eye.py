@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import _bounds as bounds
 import numpy as np
 import pytest
 from _scenes import perturb, pose_errors
@@ -159,10 +160,12 @@ def test_held_combinations_match_the_pythonic_api(held, type_code):
         z_name: halcon_pose_to_matrix(starts["base_start_pose"]),
     }
     py = calibrate(scene.problem, start=start, hold=hold, hold_pose_types={x_name: type_code, z_name: type_code})
-    # Both stop at a relative cost decrease of 1e-12, i.e. within ~1e-5 standard deviations of the same optimum.
+    # Both stop at a relative cost decrease of 1e-12, i.e. within ~1e-5 standard deviations of the same optimum
+    # (the bound of tests/_bounds.py).
+    bound = bounds.converged_poses(py)
     for pose, name in ((cam, x_name), (base, z_name)):
         rot, trans = pose_errors(halcon_pose_to_matrix(pose), py.poses[name])
-        assert rot < 1e-8 and trans < 1e-8, (name, rot, trans)
+        assert rot < bound and trans < bound, (name, rot, trans, bound)
     np.testing.assert_allclose(errors[-1], py.history_metres[-1], rtol=1e-6)
 
 
@@ -390,6 +393,13 @@ def test_holding_at_the_optimum_does_not_move_the_free_parameters():
     scene = make_scene("moving", num_images=12, pixel_noise=0.5, seed=14)
     starts = _start_poses(scene)
     base_free, cam_free, _ = halcon.hand_eye_calibration(**_tuples(scene), **starts, max_iterations=30)
+    x_name, z_name = scene.problem.unknown_names
+    start = {
+        x_name: halcon_pose_to_matrix(starts["cam_start_pose"]),
+        z_name: halcon_pose_to_matrix(starts["base_start_pose"]),
+    }
+    # Two converged fits of one minimum (the held one starts elsewhere): tests/_bounds.py.
+    bound = bounds.converged_poses(calibrate(scene.problem, start=start))
     for keyword in ("baseTz", "camRb"):
         held_starts = {"base_start_pose": base_free, "cam_start_pose": cam_free}
         # Perturb the free parameters again, keep the held one at the free optimum.
@@ -408,4 +418,4 @@ def test_holding_at_the_optimum_does_not_move_the_free_parameters():
         )
         for got, want in ((base, base_free), (cam, cam_free)):
             rot, trans = pose_errors(halcon_pose_to_matrix(got), halcon_pose_to_matrix(want))
-            assert rot < 1e-9 and trans < 1e-9, (keyword, rot, trans)
+            assert rot < bound and trans < bound, (keyword, rot, trans, bound)

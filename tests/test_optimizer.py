@@ -3,9 +3,11 @@ factors."""
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import replace
 
+import _bounds as bounds
 import gtsam
 import numpy as np
 import pytest
@@ -121,10 +123,13 @@ def test_batch_and_gtsam_lm_reach_the_same_minimum(setup, held, pose_images):
     assert ref.converged and batch.converged
     assert batch.iterations == ref.iterations
     assert batch.stop_reason == ref.stop_reason
-    assert batch.cost == pytest.approx(ref.cost, rel=1e-12, abs=0)
-    np.testing.assert_allclose(batch.x_matrix, ref.x_matrix, rtol=0, atol=1e-10)
-    np.testing.assert_allclose(batch.z_matrix, ref.z_matrix, rtol=0, atol=1e-10)
-    np.testing.assert_allclose(batch.history_pixels, ref.history_pixels, rtol=1e-10)
+    # In step from the same start (same iterations): the iterates differ by n eps kappa(H) (tests/_bounds.py).
+    step = bounds.iterates(batch.num_residuals, batch.information)
+    assert batch.cost == pytest.approx(ref.cost, rel=bounds.converged_cost(batch.num_residuals), abs=0)
+    scale = max(1.0, np.max(np.abs(batch.x_matrix)), np.max(np.abs(batch.z_matrix)))
+    np.testing.assert_allclose(batch.x_matrix, ref.x_matrix, rtol=0, atol=step * scale)
+    np.testing.assert_allclose(batch.z_matrix, ref.z_matrix, rtol=0, atol=step * scale)
+    np.testing.assert_allclose(batch.history_pixels, ref.history_pixels, rtol=step)
     if held == "constant":
         np.testing.assert_array_equal(batch.x_matrix, case.x.start)  # a constant does not move
 
@@ -153,7 +158,10 @@ def test_each_lm_iteration_matches_gtsam(setup, held, deg, mm, rejects):
     x, z = case.x, case.z
     ours = BatchOptimizer(problem, values)
     ref = gtsam.LevenbergMarquardtOptimizer(graph, values, LMParams().to_gtsam())
-    assert ours.error() == pytest.approx(ref.error(), rel=1e-12)
+    n = sum(term.num_residuals for term in prepare(case.input()).terms)
+    assert ours.error() == pytest.approx(ref.error(), rel=2 * bounds.summation(n))  # the same values, two sums
+    h0, _ = problem.normal_equations(values)
+    step = bounds.iterates(n, h0)  # in step: n eps kappa(H) (tests/_bounds.py)
     rejected, steps = 0, 0
     while steps < 30:
         h, g = problem.normal_equations(ours.values())
@@ -166,10 +174,10 @@ def test_each_lm_iteration_matches_gtsam(setup, held, deg, mm, rejects):
         rejected += ours.lambda_() >= before  # an accepted first trial divides lambda by 10
         assert ours.lambda_() == pytest.approx(ref.lambda_(), rel=1e-12)
         assert ours.iterations() == ref.iterations() == steps
-        # (Far from the minimum the cost is steep: rounding in the two solvers' steps shows at ~1e-11.)
-        assert ours.error() == pytest.approx(ref.error(), rel=1e-9)
-        np.testing.assert_allclose(_variables(ours.values(), x, z), _variables(ref.values(), x, z), rtol=0, atol=1e-9)
-    assert ours.error() == pytest.approx(ref.error(), rel=1e-12)  # converged: the same minimum
+        # (Far from the minimum the cost is steep: rounding in the two solvers' steps shows, first order.)
+        assert ours.error() == pytest.approx(ref.error(), rel=step)
+        np.testing.assert_allclose(_variables(ours.values(), x, z), _variables(ref.values(), x, z), rtol=0, atol=step)
+    assert ours.error() == pytest.approx(ref.error(), rel=bounds.converged_cost(n))  # converged: the same minimum
     assert 3 <= steps < 30
     assert (rejected > 0) == rejects
 
@@ -202,9 +210,11 @@ def test_gauss_newton_through_both_engines_agrees(setup, held):
     ref = case.solve(optimizer="gauss-newton", engine="gtsam")
     assert batch.converged and ref.converged
     assert batch.iterations == ref.iterations
-    assert batch.cost == pytest.approx(ref.cost, rel=1e-12, abs=0)
-    np.testing.assert_allclose(batch.x_matrix, ref.x_matrix, rtol=0, atol=1e-10)
-    np.testing.assert_allclose(batch.z_matrix, ref.z_matrix, rtol=0, atol=1e-10)
+    step = bounds.iterates(batch.num_residuals, batch.information)  # (in step: tests/_bounds.py)
+    assert batch.cost == pytest.approx(ref.cost, rel=bounds.converged_cost(batch.num_residuals), abs=0)
+    scale = max(1.0, np.max(np.abs(batch.x_matrix)), np.max(np.abs(batch.z_matrix)))
+    np.testing.assert_allclose(batch.x_matrix, ref.x_matrix, rtol=0, atol=step * scale)
+    np.testing.assert_allclose(batch.z_matrix, ref.z_matrix, rtol=0, atol=step * scale)
 
 
 def test_gauss_newton_takes_the_full_step():
@@ -400,9 +410,48 @@ def _general_problems():
     return out
 
 
+def _converged_spread(result, tolerance: float = 1e-12) -> dict:
+    """How far apart two engines' converged results may lie when their iterates differ only by rounding.
+
+    The engines sum the same residuals in other orders (gtsam's sparse elimination, graphcal's dense normal
+    equations), so their iterates differ by rounding amplified by the system's condition (n eps kappa: 1e-16 x
+    1e3 terms x up to 1e8 here, with robot poses as variables) and their last iterations, decided at the stop
+    threshold, may differ. What bounds the difference is the stop rule: each stops when an iteration lowers the
+    cost by at most ``tolerance`` of itself, and LM converging at least linearly with rate <= 1/2 leaves at most that
+    much, so each lies within an excess cost ``e = tolerance * cost`` of the minimum: ``delta^T H delta <= e`` in
+    whitened units. Hence, for both engines (twice the distance of one):
+
+    - a parameter differs by at most ``2 sqrt(e) sigma_i`` (``sigma_i^2`` the diagonal of ``H^-1``, the covariance
+      with the declared pixel sigma); a rotation matrix entry by ``sqrt(2)`` times its rotation angle's bound;
+    - a partial cost ``c_part`` (pixels, robot poses), whose gradient at the minimum is not zero, by at most
+      ``2 sqrt(c_part e)``, i.e. its RMS by ``2 sqrt(e / c_part)`` relative (half the cost's relative change, for
+      two engines).
+
+    On AMD EPYC the start RMS of the last noise round differed by 1.4e-8 relative, on this Intel VM the final one
+    by 5e-10; both bounds are ~2e-6 for these problems.
+    """
+    excess = tolerance * result.iteration_stats[-1].cost
+    points = sum(len(r) for r in result.residuals)
+    pixel_cost = points * (result.history_pixels[-1] / result.covariance.pixel_sigma) ** 2
+    sd = np.sqrt(np.diag(result.covariance.tangent))
+    out = {"rms": 2 * math.sqrt(excess / pixel_cost), "excess": excess}
+    for k, name in enumerate(result.covariance.names):  # per pose: [rot (3), trans (3)] in the tangent
+        rot, trans = np.linalg.norm(sd[6 * k : 6 * k + 3]), np.linalg.norm(sd[6 * k + 3 : 6 * k + 6])
+        out[name] = (2 * math.sqrt(2 * excess) * rot, 2 * math.sqrt(excess) * trans)
+    out["intrinsics"] = 2 * math.sqrt(excess) * sd[12:]
+    out["robot"] = 2 * math.sqrt(excess / max(result.iteration_stats[-1].cost - pixel_cost, 1e-300))
+    return out
+
+
+def _close_poses(a: np.ndarray, b: np.ndarray, rot_bound: float, trans_bound: float, what: str) -> None:
+    assert np.max(np.abs(a[:3, :3] - b[:3, :3])) <= rot_bound, (what, np.max(np.abs(a[:3, :3] - b[:3, :3])), rot_bound)
+    assert np.max(np.abs(a[:3, 3] - b[:3, 3])) <= trans_bound, (what, np.max(np.abs(a[:3, 3] - b[:3, 3])), trans_bound)
+
+
 @pytest.mark.parametrize("name", list(_general_problems()))
 def test_general_problem_graph_lm_reaches_gtsams_minimum(name, monkeypatch):
-    """The general problem runs graphcal's LM on gtsam's linearisation of the graph; gtsam's LM gives the same."""
+    """The general problem runs graphcal's LM on gtsam's linearisation of the graph; gtsam's LM gives the same
+    minimum, within what the stop rule leaves open (:func:`_converged_spread`)."""
     import graphcal.fitting as fitting
     from graphcal.calibration import calibrate
 
@@ -412,18 +461,35 @@ def test_general_problem_graph_lm_reaches_gtsams_minimum(name, monkeypatch):
     monkeypatch.setattr(fitting, "solve", with_gtsam)  # (the module whose fits call the engine)
     ref = calibrate(problem, pixel_sigma=0.2, **kwargs)
     assert ours.converged and ref.converged
-    assert ours.iterations == ref.iterations
+    assert ours.covariance.scale == "declared"  # (the bounds need H^-1 itself, unscaled)
+    # A last decrease at the threshold may need one iteration more on another CPU or BLAS.
+    assert abs(ours.iterations - ref.iterations) <= 1
+    spread = _converged_spread(ours)
     for frame in ours.poses:
-        np.testing.assert_allclose(ours.poses[frame], ref.poses[frame], rtol=0, atol=1e-9)
-    np.testing.assert_allclose(ours.history_pixels, ref.history_pixels, rtol=1e-9)
+        _close_poses(ours.poses[frame], ref.poses[frame], *spread[frame], frame)
+    # The start (the values both start from, or the previous noise round's minimum) and the final RMS.
+    for k in (0, -1):
+        assert ours.history_pixels[k] == pytest.approx(ref.history_pixels[k], rel=spread["rms"], abs=0), k
     if "robot" in name:
-        assert ours.robot_noise.rotation_sigma == pytest.approx(ref.robot_noise.rotation_sigma, rel=1e-6)
-        assert ours.robot_noise.translation_sigma == pytest.approx(ref.robot_noise.translation_sigma, rel=1e-6)
+        # The noise is estimated from the squared corrections of the robot poses: a partial cost, as above.
+        assert ours.robot_noise.rotation_sigma == pytest.approx(ref.robot_noise.rotation_sigma, rel=spread["robot"])
+        assert ours.robot_noise.translation_sigma == pytest.approx(
+            ref.robot_noise.translation_sigma, rel=spread["robot"]
+        )
     if name == "intrinsics":
-        for k, v in ours.refined_intrinsics.refined.items():
-            assert v == pytest.approx(ref.refined_intrinsics.refined[k], rel=1e-9, abs=1e-12)
+        for (k, v), bound in zip(ours.refined_intrinsics.refined.items(), spread["intrinsics"]):
+            assert abs(v - ref.refined_intrinsics.refined[k]) <= bound, (k, v, ref.refined_intrinsics.refined[k])
     if name == "extension":
-        np.testing.assert_allclose(ours.extensions["s_H_tool"]["pose"], ref.extensions["s_H_tool"]["pose"], atol=1e-9)
+        sensor, other = ours.extensions["s_H_tool"], ref.extensions["s_H_tool"]
+        sd = np.sqrt(np.diag(sensor["pose_covariance"]))  # [rot (3), trans (3)], the sensor's sigma 1 mm
+        bound = 2 * math.sqrt(spread["excess"])
+        _close_poses(
+            sensor["pose"],
+            other["pose"],
+            math.sqrt(2) * bound * np.linalg.norm(sd[:3]),
+            bound * np.linalg.norm(sd[3:]),
+            "s_H_tool",
+        )
 
 
 def test_graph_linearization_is_gtsams_dense_system():

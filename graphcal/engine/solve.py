@@ -380,7 +380,7 @@ def solve(problem: SolveInput) -> Solution:
     if stop.mode == "min_error" and not (loop.sight[-1] < stop.min_error):
         raise NotConvergedError(
             f"MinError: the line-of-sight error {loop.sight[-1]:.6g} did not fall below min_error = "
-            f"{stop.min_error:g} ({reason})",
+            f"{stop.min_error:g} (both in the points' length unit; {reason})",
             history=loop.sight,
             result=solution,
         )

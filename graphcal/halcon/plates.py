@@ -126,7 +126,7 @@ def find_caltab(image, cal_plate_descr, size_gauss=3, mark_thresh=112, min_diam_
     if region is None:
         raise InputError(
             "image",
-            f"no calibration plate found: no bright region (>= {thresh:g}) with about {plate.num_points} "
+            f"no calibration plate found: no bright region (>= {thresh:g} grey levels) with about {plate.num_points} "
             "mark holes; check mark_thresh and the plate's visibility",
         )
     return region
