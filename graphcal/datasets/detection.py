@@ -47,8 +47,8 @@ def detect_all(
                 img = read_image(path)
             except FileFormatError as exc:  # too large, unreadable: the image is left out, with the reason
                 img, reason = None, exc.problem
-            if img is None and reason is None:
-                reason = "cannot be read as an image"
+            if img is None:
+                reason = reason or "cannot be read as an image"
             else:
                 try:
                     obs = target.detect(img, camera)

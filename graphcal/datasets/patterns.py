@@ -51,9 +51,9 @@ class Pattern:
             if isinstance(part, str):
                 out.append(part)
             elif part == 0:
-                out.append(str(index))
+                out.append(index if isinstance(index, str) else str(int(index)))
             elif isinstance(index, int) and index >= 0:
-                out.append(f"{index:0{part}d}")
+                out.append(str(int(index)).zfill(part))  # (no format(): nothing of the index's class runs)
             else:
                 raise error(f"{{i:0{part}d}} in {self.text!r} needs integers >= 0, got {index!r}")
         return "".join(out)

@@ -60,6 +60,10 @@ def read_manifest(path: Any) -> dict:
     if not text.strip():
         raise FileFormatError(p, "is empty (a manifest maps setup:, robot_poses:, ... ; docs/datasets.md)")
     data = parse_json(text, p) if p.suffix.lower() == ".json" else parse_yaml(text, p)
+    if data is None:
+        raise FileFormatError(
+            p, "is empty (only comments): a manifest maps setup:, robot_poses:, ... (docs/datasets.md)"
+        )
     if not isinstance(data, dict):
         raise FileFormatError(p, f"must be a mapping (setup:, robot_poses:, ...), got a {type(data).__name__}")
     return data

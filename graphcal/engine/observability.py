@@ -121,7 +121,11 @@ def _hold_along(unknown: Unknown, axis: np.ndarray, role: str) -> tuple[Unknown,
                 unknown.name, unknown.start, unknown.pose_type, unknown.held | {k}, start_params=unknown.start_params
             )
             value = unknown.start_params[k]
-            return held, f"{unknown.name}.{PARAMETER_NAMES[k]} (HALCON {keyword}) held at its start value {value:.6g} (the poses' length unit)"
+            return (
+                held,
+                f"{unknown.name}.{PARAMETER_NAMES[k]} (HALCON {keyword}) held at its start value {value:.6g} (the "
+                "poses' length unit)",
+            )
     if isinstance(unknown, PoseUnknown) and unknown.kind == "pose3":
         along = AxisHeldPoseUnknown(unknown.name, unknown.start, unknown.pose_type, axis)
         component = float(axis @ unknown.start[:3, 3])

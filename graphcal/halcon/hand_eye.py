@@ -148,7 +148,8 @@ def hand_eye_calibration(
         warnings.warn(f"hand_eye_calibration: {message}", GraphcalWarning, stacklevel=2)
     if stop.mode == "count_iterations" and not solution.converged:
         warnings.warn(
-            f"hand_eye_calibration: not converged after {max_iterations} iterations (NumErrors {num_errors[-1]:.6g} in the points' length unit); "
+            f"hand_eye_calibration: not converged after {max_iterations} iterations (NumErrors {num_errors[-1]:.6g} "
+            "in the points' length unit); "
             "the poses are returned as they are",
             GraphcalWarning,
             stacklevel=2,

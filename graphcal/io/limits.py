@@ -73,13 +73,35 @@ def read_limited(path: Any, kind: str = "text", parameter: str = "path") -> byte
     if stat.S_ISREG(st.st_mode) and st.st_size > limit:
         raise FileFormatError(p, f"holds {_megabytes(st.st_size)}: it {too_big}")
     try:
-        with open(p, "rb") as fh:
-            data = fh.read(limit + 1)  # (a device or a pipe has no size: read one byte past the limit at most)
+        data = _read_at_most(p, limit + 1, stat.S_ISREG(st.st_mode))
     except OSError as exc:
         raise FileFormatError(p, f"cannot be read: {exc.strerror or exc}") from None
     if len(data) > limit:
         raise FileFormatError(p, too_big)
     return data
+
+
+def _read_at_most(p: Path, count: int, regular: bool) -> bytes:
+    """At most ``count`` bytes of a file; a device or a pipe (no size) is read to ``count`` or its end."""
+    if regular:
+        with open(p, "rb") as fh:
+            return fh.read(count)
+    # A pipe without a writer would block open() for ever: open without blocking, then read blocking (a pipe whose
+    # writer is there delivers its data; one without a writer reads as empty).
+    fd = os.open(p, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    try:
+        if hasattr(os, "set_blocking"):
+            os.set_blocking(fd, True)
+        chunks, got = [], 0
+        while got < count:
+            chunk = os.read(fd, min(count - got, 1 << 20))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            got += len(chunk)
+        return b"".join(chunks)
+    finally:
+        os.close(fd)
 
 
 def read_text_limited(path: Any, kind: str = "text", parameter: str = "path") -> tuple[Path, str]:
