@@ -48,8 +48,9 @@ def _pair(name: str, value: Any, what: str) -> None:
         return
     if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
         raise InputError(name, f"must be two numbers ({what}), got {value!r}")
-    for k, v in enumerate(value):
-        _positive(f"{name}[{k}]", v)
+    for k, (v, label) in enumerate(zip(value, ("rotation_sigma (rad)", "translation_sigma (m)"))):
+        if not _is_real(v) or not (math.isfinite(float(v)) and float(v) > 0):
+            raise InputError(f"{name}[{k}]", f"{label} must be a finite number > 0, got {v!r}")
 
 
 def _words(name: str, value: Any) -> None:
