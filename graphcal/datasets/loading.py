@@ -21,7 +21,7 @@ from graphcal.datasets.named_poses import named_poses
 from graphcal.datasets.pairing import pair_streams, pairing
 from graphcal.datasets.pose_formats import read_poses
 from graphcal.datasets.recognition import recognise
-from graphcal.datasets.schema import MANIFEST_NAMES, check_manifest, read_manifest
+from graphcal.datasets.schema import check_manifest, folder_manifest, read_manifest
 from graphcal.datasets.targets import make_target
 from graphcal.errors import InputError
 from graphcal.pose import invert
@@ -69,18 +69,18 @@ def load_dataset(folder: Any, manifest: Any = None, *, progress: ProgressCallbac
         m, manifest_path = _given_manifest(manifest, path)
         root = path / m["root"] if m.get("root") else path
         return _load(m, root.resolve(), ManifestPlace(manifest_path), progress)
-    manifest_path = None
+    manifest_path, content = None, None
     if path.is_file():
         manifest_path, path = path, path.parent
+        content = read_manifest(manifest_path)
     elif path.is_dir():
-        for name in MANIFEST_NAMES:
-            if (path / name).is_file():
-                manifest_path = path / name
-                break
+        own = folder_manifest(path)
+        if own is not None:
+            manifest_path, content = own
     else:
         raise InputError("folder", f"{path} does not exist")
     if manifest_path is not None:
-        m = check_manifest(read_manifest(manifest_path), manifest_path)
+        m = check_manifest(content, manifest_path)
         root = (manifest_path.parent / m["root"]) if m.get("root") else manifest_path.parent
     else:
         m = check_manifest(recognise(path))
@@ -107,7 +107,8 @@ def _load(m: dict, root: Path, where: ManifestPlace, progress: ProgressCallback 
     name = m.get("name") or root.name
     setup = m["setup"]
     image_names, pose_files, target_files = pairing(m, root, where)
-    base_H_tool, t_robot = read_poses(m["robot_poses"], pose_files, root, where, "robot_poses.")
+    indices = None if "pairs" in m else m.get("indices")
+    base_H_tool, t_robot = read_poses(m["robot_poses"], pose_files, root, where, "robot_poses.", indices)
     if m["robot_poses"]["transform"] == "tool_H_base":
         base_H_tool = np.array([invert(h) for h in base_H_tool])
     count = len(base_H_tool)
@@ -115,7 +116,7 @@ def _load(m: dict, root: Path, where: ManifestPlace, progress: ProgressCallback 
     reference = named_poses(m.get("reference"), root, where, "reference.", setup, to_unknowns=False)
     if "target_poses" in m:
         tp = m["target_poses"]
-        cam_H_target, t_target = read_poses(tp, target_files, root, where, "target_poses.")
+        cam_H_target, t_target = read_poses(tp, target_files, root, where, "target_poses.", indices)
         if tp["transform"] == "target_H_cam":
             cam_H_target = np.array([invert(h) for h in cam_H_target])
         pair_streams(base_H_tool, t_robot, cam_H_target, t_target, where)

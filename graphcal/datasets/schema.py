@@ -6,20 +6,19 @@ format or target kind, images without a camera or target. docs/datasets.md expla
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
-
-import yaml
 
 from graphcal.datasets.camera_formats import CAMERA_FORMATS, CAMERA_MODELS
 from graphcal.datasets.keys import ManifestPlace, get_key, length_unit
 from graphcal.datasets.pose_formats import METRE_FORMATS, POSE_FORMATS
 from graphcal.errors import FileFormatError
+from graphcal.io.limits import read_limited
+from graphcal.io.yaml_text import check_text, parse_json, parse_yaml
 from graphcal.plates.registry import check_plate_entry
 
-__all__ = ["MANIFEST_NAMES", "SCHEMA_VERSION", "MANIFEST_SCHEMA", "read_manifest", "check_manifest"]
+__all__ = ["MANIFEST_NAMES", "SCHEMA_VERSION", "MANIFEST_SCHEMA", "read_manifest", "check_manifest", "folder_manifest"]
 
 #: The file names a data-set folder's own manifest may have, in the order they are looked for.
 MANIFEST_NAMES = ("graphcal.yaml", "graphcal.yml", "graphcal.json")
@@ -53,26 +52,54 @@ def read_manifest(path: Any) -> dict:
     Raises
     ------
     FileFormatError
-        No such file, not valid YAML / JSON (with the line), or not a mapping.
+        No such file, larger than the manifest limit (graphcal.io.limits), not UTF-8, a NUL byte, not valid YAML /
+        JSON (with the line), a key given twice (graphcal.io.yaml_text), or not a mapping.
     """
     p = Path(path)
-    if not p.is_file():
-        raise FileFormatError(p, "no such file")
-    text = p.read_text(encoding="utf-8", errors="replace")
-    if p.suffix.lower() == ".json":
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise FileFormatError(p, f"is not valid JSON: {exc.msg}", line=exc.lineno) from None
-    else:
-        try:
-            data = yaml.safe_load(text)
-        except yaml.MarkedYAMLError as exc:
-            line = exc.problem_mark.line + 1 if exc.problem_mark is not None else None
-            raise FileFormatError(p, f"is not valid YAML: {exc.problem}", line=line) from None
+    text = check_text(read_limited(p, "manifest"), p)
+    if not text.strip():
+        raise FileFormatError(p, "is empty (a manifest maps setup:, robot_poses:, ... ; docs/datasets.md)")
+    data = parse_json(text, p) if p.suffix.lower() == ".json" else parse_yaml(text, p)
+    if data is None:
+        raise FileFormatError(
+            p, "is empty (only comments): a manifest maps setup:, robot_poses:, ... (docs/datasets.md)"
+        )
     if not isinstance(data, dict):
-        raise FileFormatError(p, "must be a mapping (setup:, robot_poses:, ...)")
+        raise FileFormatError(p, f"must be a mapping (setup:, robot_poses:, ...), got a {type(data).__name__}")
     return data
+
+
+def folder_manifest(folder: Path) -> tuple[Path, dict] | None:
+    """A folder's own manifest (``graphcal.yaml``, ``graphcal.yml`` or ``graphcal.json``) and its parsed content.
+
+    Two or three of them may lie side by side (a JSON copy of the YAML, say) only when they say the same thing;
+    then the first of :data:`MANIFEST_NAMES` is used.
+
+    Returns
+    -------
+    (path, dict) or None
+        None when the folder has none.
+
+    Raises
+    ------
+    FileFormatError
+        Manifests that differ, naming both files and the first key whose values differ; or a manifest that does
+        not parse (:func:`read_manifest`).
+    """
+    found = [folder / name for name in MANIFEST_NAMES if (folder / name).is_file()]
+    if not found:
+        return None
+    first = read_manifest(found[0])
+    for other in found[1:]:
+        data = read_manifest(other)
+        if data != first:
+            keys = [k for k in list(first) + [k for k in data if k not in first] if first.get(k) != data.get(k)]
+            raise FileFormatError(
+                other,
+                f"differs from {found[0].name} beside it (first in key {keys[0]!r}): which one is meant? Keep one "
+                "manifest in the folder, or apply one with --manifest (manifest= in Python)",
+            )
+    return found[0], first
 
 
 def check_manifest(manifest: Mapping, path: Any = None) -> dict:
@@ -122,9 +149,19 @@ def check_manifest(manifest: Mapping, path: Any = None) -> dict:
     for key in ("start", "reference"):
         if key in m and m[key] is not None:
             get_key(m, key, where, "", dict)
-    if "indices" in m and not isinstance(m["indices"], list):
-        raise where.error("indices", f"must be a list, got {m['indices']!r}")
+    if "indices" in m:
+        _check_indices(m["indices"], where)
     return m
+
+
+def _check_indices(indices: Any, where: ManifestPlace) -> None:
+    if not isinstance(indices, list):
+        raise where.error("indices", f"must be a list, got {indices!r}")
+    if not indices:
+        raise where.error("indices", "is empty: list the indices of the poses, or leave the key out")
+    for k, i in enumerate(indices):
+        if isinstance(i, bool) or not isinstance(i, (int, str)):
+            raise where.error(f"indices[{k}]", f"must be an integer or a string, got {i!r}")
 
 
 def _check_pose_source(src: Mapping, where: ManifestPlace, prefix: str, transforms: tuple, from_pairs: bool) -> None:

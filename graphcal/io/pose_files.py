@@ -30,7 +30,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from graphcal.errors import FileFormatError, InputError
+from graphcal.errors import FileFormatError
 from graphcal.io.atomic import check_target, write_atomic
 from graphcal.io.halcon_text import (
     decode_text,
@@ -40,6 +40,7 @@ from graphcal.io.halcon_text import (
     significant_lines,
     version_line,
 )
+from graphcal.io.limits import read_limited
 from graphcal.pose import VALID_TYPE_CODES, check_halcon_pose
 
 __all__ = [
@@ -111,6 +112,9 @@ def write_halcon_pose_file(
 
 
 _COUNTS = {"f": 1, "r": 3, "t": 3}
+#: The largest magnitude of a pose file's numbers, in any unit: translations of a million km in metres, angles of
+#: a million turns, Rodriguez vectors 1e-7 deg from 180 deg; beyond it a number is garbage whose squares overflow.
+MAX_POSE_VALUE = 1e9
 
 
 def read_halcon_pose_file(path: Any) -> list:
@@ -129,7 +133,8 @@ def read_halcon_pose_file(path: Any) -> list:
     ------
     FileFormatError
         Names the file and the 1-based line: missing ``f``/``r``/``t`` line, wrong number of values,
-        non-numbers, a key given twice, an unknown key, or a type code outside 0-5, 8-13.
+        non-numbers, a number beyond :data:`MAX_POSE_VALUE` in magnitude, a key given twice, an unknown key, a
+        type code outside 0-5, 8-13, a file beyond the size limit (graphcal.io.limits).
     InputError
         If the file cannot be opened.
 
@@ -138,14 +143,8 @@ def read_halcon_pose_file(path: Any) -> list:
     Blank lines and lines starting with ``#`` are ignored, so the comment wording does not matter (files
     written by other tools say "Rodriguez-vector" or "Translational vector"). Windows line ends are accepted.
     """
-    try:
-        source = Path(os.fspath(path))
-    except TypeError:
-        raise InputError("path", f"must be a file path, got {type(path).__name__}") from None
-    try:
-        raw = source.read_bytes()
-    except OSError as exc:
-        raise FileFormatError(source, f"cannot read the file: {exc.strerror or exc}") from None
+    raw = read_limited(path, "text")
+    source = Path(os.fspath(path))
     found: dict[str, tuple[list[str], int]] = {}
     for lineno, line in significant_lines(decode_text(raw)):
         key, *tokens = line.split()
@@ -162,7 +161,16 @@ def read_halcon_pose_file(path: Any) -> list:
 
     def numbers(key: str) -> list[float]:
         tokens, lineno = found[key]
-        return [parse_number(tok, source, lineno, f"'{key}' value {{token!r}} is {{problem}}") for tok in tokens]
+        values = [parse_number(tok, source, lineno, f"'{key}' value {{token!r}} is {{problem}}") for tok in tokens]
+        for tok, v in zip(tokens, values):
+            if abs(v) > MAX_POSE_VALUE:
+                raise FileFormatError(
+                    source,
+                    f"'{key}' value {tok} is out of range for a pose (|value| <= {MAX_POSE_VALUE:g}): a corrupt "
+                    "number?",
+                    line=lineno,
+                )
+        return values
 
     (code_tok,), code_line = found["f"]
     try:
@@ -179,7 +187,7 @@ def read_halcon_version_line(path: Any) -> str | None:
 
     Useful to rewrite a HALCON file byte for byte (pass it as ``halcon_version_line``).
     """
-    for line in Path(os.fspath(path)).read_text(encoding="latin-1").splitlines():
+    for line in read_limited(path, "text").decode("latin-1").splitlines():
         if line.startswith("#") and " --  " in line:
             return line
     return None

@@ -5,16 +5,18 @@ Neither format fixes its length unit: the readers take a REQUIRED ``unit`` ('m' 
 
 from __future__ import annotations
 
-import json
 import re
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import cv2
 import numpy as np
 
+from graphcal.datasets.patterns import parse_pattern
 from graphcal.datasets.readers._common import _matrix4, _read_text, _scale
 from graphcal.errors import FileFormatError, InputError
+from graphcal.io.yaml_text import parse_json
 
 __all__ = ["read_json_matrices", "read_opencv_matrices", "opencv_transforms"]
 
@@ -37,10 +39,7 @@ def read_json_matrices(path: Any, *, unit: str) -> np.ndarray:
     """
     p, text = _read_text(path)
     scale = _scale(unit, p)
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise FileFormatError(p, f"is not valid JSON: {exc.msg}", line=exc.lineno) from None
+    data = parse_json(text, p)
     try:
         arr = np.array(data, dtype=float)
     except (TypeError, ValueError):
@@ -70,19 +69,22 @@ def read_opencv_matrices(path: Any) -> dict:
     FileFormatError
         A file OpenCV cannot parse, or one without any top-level node.
     """
-    p = Path(path)
-    if not p.is_file():
-        raise FileFormatError(p, "no such file" if not p.exists() else "is not a file")
+    p, text = _read_text(path)
+    if not text.strip():
+        raise FileFormatError(p, "is empty")
+    if "\0" in text:
+        raise FileFormatError(p, "holds NUL bytes (not a text file)", line=text.count("\n", 0, text.index("\0")) + 1)
     try:
-        fs = cv2.FileStorage(str(p), cv2.FILE_STORAGE_READ)
+        # (From memory: the bytes were read within the size limit; OpenCV would read any file to its end.)
+        fs = cv2.FileStorage(text, cv2.FILE_STORAGE_READ | cv2.FILE_STORAGE_MEMORY)
     except (cv2.error, SystemError) as exc:
-        # OpenCV's Python binding raises SystemError with the cv2.error as its cause on parse errors.
+        # OpenCV's Python binding raises SystemError with the cv2.error as its cause on parse errors; the message
+        # ends "in function '<source>(<line>): <problem>'", where <source> is the text itself when read from memory.
         err = exc.__cause__ if isinstance(exc, SystemError) and exc.__cause__ is not None else exc
-        text = str(err).strip()
-        m = re.search(r"\(\d+\): (.*?)'?$", text, flags=re.MULTILINE)
-        where = re.search(re.escape(p.name) + r"\((\d+)\)", text)
-        msg = m.group(1).strip() if m else (text.splitlines()[-1] if text else "parse error")
-        line = int(where.group(1)) if where else None
+        message = str(err).strip()
+        found = list(re.finditer(r"\((\d+)\): ([^\n]*?)'?$", message, flags=re.MULTILINE))
+        msg = found[-1].group(2).strip() if found else (message.splitlines()[-1] if message else "parse error")
+        line = int(found[-1].group(1)) if found else None
         raise FileFormatError(p, f"is not an OpenCV FileStorage file OpenCV can parse ({msg})", line=line) from None
     try:
         if not fs.isOpened():
@@ -107,29 +109,50 @@ def read_opencv_matrices(path: Any) -> dict:
         fs.release()
 
 
-def opencv_transforms(path: Any, pattern: str, *, unit: str) -> np.ndarray:
-    """The 4 x 4 matrices named ``pattern.format(i=0, 1, ...)`` of an OpenCV FileStorage file, in metres.
+def opencv_transforms(path: Any, pattern: str, *, unit: str, indices: Sequence | None = None) -> np.ndarray:
+    """The 4 x 4 matrices named by ``pattern`` (``'T1_{i}'``) of an OpenCV FileStorage file, in metres.
 
-    Indices run from 0 (or 1 if there is no 0) while the names exist; a ``frameCount`` node, when present,
-    must agree. ``unit`` ('m' or 'mm') is the file's length unit, REQUIRED.
+    With ``indices`` the nodes of exactly those indices are read, in that order; without, indices run from 0 (or
+    1 if there is no 0) while the names exist, and a ``frameCount`` node, when present, must agree. ``pattern``
+    holds ``{i}`` or ``{i:0Nd}`` (graphcal.datasets.patterns). ``unit`` ('m' or 'mm') is the file's length
+    unit, REQUIRED.
 
     Returns
     -------
     (M, 4, 4) float ndarray
+
+    Raises
+    ------
+    InputError
+        A pattern without a field or with another field (naming ``matrix``), an index the pattern cannot take
+        (naming ``indices``).
+    FileFormatError
+        No matrix of that name, a node of ``indices`` missing, ``frameCount`` that disagrees, a matrix that is
+        not rigid.
     """
     p = Path(path)
     scale = _scale(unit, p)
+    parsed = parse_pattern(pattern, lambda problem: InputError("matrix", problem))
     nodes = read_opencv_matrices(p)
-    if "{i}" not in pattern:
-        raise InputError("matrix", f"must contain '{{i}}' (e.g. 'T1_{{i}}'), got {pattern!r}")
-    start = 0 if pattern.format(i=0) in nodes else 1
+
+    def name(i: Any) -> str:
+        return parsed.fill(i, lambda problem: InputError("indices", problem))
+
+    if indices is not None:
+        missing = [name(i) for i in indices if name(i) not in nodes]
+        if missing:
+            raise FileFormatError(
+                p, f"has no matrix {missing[0]!r} ({len(missing)} of the {len(indices)} indices name no node)"
+            )
+        return np.array([_matrix4(p, nodes[name(i)], scale, name(i)) for i in indices])
+    start = 0 if name(0) in nodes else 1
     mats = []
     i = start
-    while pattern.format(i=i) in nodes:
-        mats.append(_matrix4(p, nodes[pattern.format(i=i)], scale, pattern.format(i=i)))
+    while name(i) in nodes:
+        mats.append(_matrix4(p, nodes[name(i)], scale, name(i)))
         i += 1
     if not mats:
-        raise FileFormatError(p, f"has no matrix named {pattern.format(i=start)!r}")
+        raise FileFormatError(p, f"has no matrix named {name(start)!r}")
     count = nodes.get("frameCount")
     if isinstance(count, float) and int(count) != len(mats):
         raise FileFormatError(p, f"frameCount is {int(count)} but {len(mats)} matrices {pattern!r} were found")
