@@ -234,13 +234,20 @@ def _cmd_calibrate(args) -> int:
 # ============================================================================================ check
 def _cmd_check(args) -> int:
     from graphcal.app import check_dataset
+    from graphcal.errors import InputError
 
     out = _Out(args)
+    for flag, value in (
+        ("--rotation-tolerance", args.rotation_tolerance),
+        ("--translation-tolerance", args.translation_tolerance),
+    ):
+        if value is not None and not (math.isfinite(value) and value >= 0):
+            raise InputError(flag, f"must be a finite number >= 0, got {value}")
     dataset = _load(args.dataset, out, args.quiet or out.json, args.manifest)
     check = check_dataset(
         dataset,
-        rotation_tolerance=math.radians(args.rotation_tolerance),
-        translation_tolerance=args.translation_tolerance / 1000.0,
+        rotation_tolerance=None if args.rotation_tolerance is None else math.radians(args.rotation_tolerance),
+        translation_tolerance=None if args.translation_tolerance is None else args.translation_tolerance / 1000.0,
         robot=args.robot,
     )
     out.result(f"{check.dataset}: {check.setup} camera, {len(check.images)} {check.kind}, {len(check.usable)} usable")
@@ -263,7 +270,8 @@ def _cmd_check(args) -> int:
     warnings_ = [d.format(dataset.image_label, CLI_OPTION_WORDS) for d in check.diagnostics]
     if warnings_:
         out.result(
-            "input-pose check (robot poses against the plate poses, HALCON's check_hand_eye_calibration_input_poses):"
+            "input checks (images that repeat a pose; robot poses against the plate poses, HALCON's "
+            "check_hand_eye_calibration_input_poses):"
         )
         for w in warnings_[:20]:
             out.result(f"  - {w}")
@@ -555,16 +563,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--rotation-tolerance",
         type=float,
-        default=math.degrees(0.05),
+        default=None,
         metavar="DEG",
-        help="expected rotation accuracy of the poses, degrees (default 2.86 = 0.05 rad)",
+        help="expected rotation accuracy of the poses, degrees, as HALCON's RotationTolerance (its typical call: "
+        "2.86 = 0.05 rad); default: the noise the data show",
     )
     p.add_argument(
         "--translation-tolerance",
         type=float,
-        default=5.0,
+        default=None,
         metavar="MM",
-        help="expected translation accuracy of the poses, mm (default 5)",
+        help="expected translation accuracy of the poses, mm, as HALCON's TranslationTolerance (typical: 5); "
+        "default: the noise the data show",
     )
     p.set_defaults(func=_cmd_check)
 

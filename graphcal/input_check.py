@@ -7,11 +7,20 @@ the screw axis) agree. As HALCON's procedure does (halcon-conventions.md, sectio
 ``cos(theta/2)`` and ``(d/2) sin(theta/2)`` are compared with tolerances propagated from the given rotation and
 translation tolerances (factor k = 3), and the rotation axes of the robot motions are checked for enough rotation
 and enough tilt between axes (articulated robots) or none (SCARA robots).
+
+Tolerances given explicitly are HALCON's semantics exactly. Without them (the default) the tolerances follow the
+noise the data show (:func:`data_tolerances`): the robust scale of the pairs' screw-angle and pitch differences, as
+HALCON's error propagation models them, times :data:`NOISE_SIGMAS` / k, at least :data:`MIN_ROTATION_NOISE` /
+:data:`MIN_TRANSLATION_NOISE` and at most HALCON's typical tolerances as noise. Either way an image whose robot pose
+disagrees with most of its pairs is named ('input-pose-image'). All pairs are computed at once (numpy): the check's
+cost is a few array operations per pair, and the tilt count of the rotation axes one matrix product per block.
+docs/quality.md ("The input check") states the rule and what it measured on the real data sets.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -21,36 +30,298 @@ from graphcal.initialize import plate_poses
 from graphcal.pose import as_transforms
 from graphcal.problem import HandEyeProblem
 
-__all__ = ["input_pose_diagnostics", "check_input_poses", "check_problem", "screw_parameters"]
+__all__ = [
+    "HALCON_ROTATION_TOLERANCE",
+    "HALCON_TRANSLATION_TOLERANCE",
+    "PAIR_SIGMAS",
+    "IMAGE_SIGMAS",
+    "MIN_ROTATION_NOISE",
+    "MIN_TRANSLATION_NOISE",
+    "HALCON_CODES",
+    "PoseTolerances",
+    "data_tolerances",
+    "input_pose_diagnostics",
+    "check_input_poses",
+    "check_problem",
+    "screw_parameters",
+    "screw_motions",
+]
 
-_K = 3.0
+#: HALCON's typical tolerances (its documentation's call): rotation in radians, translation in metres.
+HALCON_ROTATION_TOLERANCE = 0.05
+HALCON_TRANSLATION_TOLERANCE = 0.005
+#: Default tolerances: a pair is inconsistent when it differs by more than this many robust sigmas of the data.
+PAIR_SIGMAS = 10.0
+#: ... and an image is named when more than half of its pairs differ by more than this many.
+IMAGE_SIGMAS = 4.0
+#: The smallest noise the default tolerances assume (radians, metres): a tenth of HALCON's typical tolerances
+#: (0.29 deg, 0.5 mm), so that differences a good robot and a good plate detection leave are never inconsistent,
+#: however clean the rest of the data are.
+MIN_ROTATION_NOISE = HALCON_ROTATION_TOLERANCE / 10.0
+MIN_TRANSLATION_NOISE = HALCON_TRANSLATION_TOLERANCE / 10.0
+
+#: The codes of the warnings HALCON's procedure gives (the others are graphcal's: the images it names).
+HALCON_CODES = frozenset(
+    {
+        "input-pose-pair",
+        "input-poses-not-rotated",
+        "input-poses-few-rotated",
+        "input-robot-not-scara",
+        "input-robot-maybe-scara",
+        "input-poses-not-tilted",
+        "input-poses-few-tilted",
+    }
+)
+
+_K = 3.0  # HALCON's factor on the tolerances
 _MIN_FRACTION = 0.1
+_HALF_NORMAL_MEDIAN = 0.6744897501960817  # the median of |x| for x ~ N(0, 1)
+_AXIS_LIMIT = 4000  # more kept rotation axes are thinned evenly for the tilt count (its cost grows as their square)
+_AXIS_BLOCK = 1024
+
+
+@dataclass(frozen=True)
+class PoseTolerances:
+    """The tolerances a check used, and how many of them make a pair or an image inconsistent.
+
+    Attributes
+    ----------
+    rotation : float
+        Rotation tolerance, radians: HALCON's RotationTolerance, or the data's rotation noise (a robust sigma).
+    translation : float
+        Translation tolerance, metres: HALCON's TranslationTolerance, or the data's translation noise.
+    source : {'given', 'data'}
+        Passed by the caller (HALCON's semantics), or the noise the data show (:func:`data_tolerances`), between
+        the floor (:data:`MIN_ROTATION_NOISE`, :data:`MIN_TRANSLATION_NOISE`) and HALCON's typical tolerances.
+    rotation_noise, translation_noise : float or None
+        The data's robust noise (radians, metres) before the floor and the ceiling; None for given tolerances.
+    """
+
+    rotation: float
+    translation: float
+    source: str
+    rotation_noise: float | None = None
+    translation_noise: float | None = None
+
+    @property
+    def pair_limit(self) -> float:
+        """A pair is inconsistent beyond this many tolerances: HALCON's k = 3, or :data:`PAIR_SIGMAS`."""
+        return _K if self.source == "given" else PAIR_SIGMAS
+
+    @property
+    def image_limit(self) -> float:
+        """An image is named when more than half of its pairs are beyond this many: k = 3, or :data:`IMAGE_SIGMAS`."""
+        return _K if self.source == "given" else IMAGE_SIGMAS
+
+
+@dataclass(frozen=True)
+class _Pairs:
+    """Every pair ``i[p] < j[p]`` of poses, the screw angles (rad) and pitches (m) of both relative motions."""
+
+    i: np.ndarray
+    j: np.ndarray
+    theta_cam: np.ndarray
+    theta_robot: np.ndarray
+    pitch_cam: np.ndarray
+    pitch_robot: np.ndarray
+    axis_robot: np.ndarray
+    lever: np.ndarray  # RMS of both motions' translations perpendicular to their screw axes (m)
+
+    @property
+    def mean_angle(self) -> np.ndarray:
+        return 0.5 * (self.theta_cam + self.theta_robot)
+
+    @property
+    def mean_pitch(self) -> np.ndarray:
+        return 0.5 * (np.abs(self.pitch_cam) + np.abs(self.pitch_robot))
+
+    def scalar_differences(self) -> tuple[np.ndarray, np.ndarray]:
+        """|difference| of the dual-quaternion scalars ``cos(theta/2)`` and ``|(d/2) sin(theta/2)|``, per pair."""
+        dq0 = np.abs(np.cos(self.theta_cam / 2.0) - np.cos(self.theta_robot / 2.0))
+        q4_cam = np.abs(0.5 * self.pitch_cam * np.sin(self.theta_cam / 2.0))
+        q4_robot = np.abs(0.5 * self.pitch_robot * np.sin(self.theta_robot / 2.0))
+        return dq0, np.abs(q4_cam - q4_robot)
+
+
+def screw_motions(h) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Screw angles (rad, in [0, pi]), pitches (translation along the axis, length unit) and unit axes of (N, 4, 4).
+
+    Returns arrays of shapes (N,), (N,) and (N, 3). Without rotation the axis is the translation's direction (any
+    axis, +z, without translation either), so the pitch is then the length of the translation.
+    """
+    h = np.asarray(h, dtype=float)
+    r, t = h[:, :3, :3], h[:, :3, 3]
+    c = (np.trace(r, axis1=1, axis2=2) - 1.0) / 2.0
+    w = np.stack([r[:, 2, 1] - r[:, 1, 2], r[:, 0, 2] - r[:, 2, 0], r[:, 1, 0] - r[:, 0, 1]], axis=1)
+    s = 0.5 * np.linalg.norm(w, axis=1)
+    theta = np.arctan2(s, c)
+    axis = np.zeros_like(t)
+    axis[:, 2] = 1.0
+    turned = s > 1e-9
+    axis[turned] = w[turned] / (2.0 * s[turned, None])
+    still = ~turned & (c > 0)
+    lengths = np.linalg.norm(t, axis=1)
+    moved = still & (lengths > 0)
+    axis[moved] = t[moved] / lengths[moved, None]
+    half_turn = ~turned & ~(c > 0)  # 180 deg: the axis is the eigenvector of R + R^T with the largest eigenvalue
+    if half_turn.any():
+        _, vecs = np.linalg.eigh(r[half_turn] + np.swapaxes(r[half_turn], 1, 2))
+        axis[half_turn] = vecs[:, :, -1]
+    return theta, np.einsum("ni,ni->n", axis, t), axis
 
 
 def screw_parameters(h: np.ndarray) -> tuple[float, float, np.ndarray]:
     """Screw angle (rad, in [0, pi]), pitch (translation along the axis, length unit) and unit axis of a (4, 4)."""
-    r, t = h[:3, :3], h[:3, 3]
-    c = (np.trace(r) - 1.0) / 2.0
-    w = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
-    s = 0.5 * np.linalg.norm(w)
-    theta = math.atan2(s, c)
-    if s > 1e-9:
-        axis = w / (2.0 * s)
-    elif c > 0:
-        axis = np.array([0.0, 0.0, 1.0])  # no rotation: any axis; the pitch is then |t| along t
-        if np.linalg.norm(t) > 0:
-            axis = t / np.linalg.norm(t)
-    else:
-        vals, vecs = np.linalg.eigh(r + r.T)
-        axis = vecs[:, -1]
-    return theta, float(axis @ t), axis
+    theta, pitch, axis = screw_motions(np.asarray(h, dtype=float)[None])
+    return float(theta[0]), float(pitch[0]), axis[0]
+
+
+def _pairs(robot_poses: np.ndarray, plates: np.ndarray) -> _Pairs:
+    """The screws of every pair's camera-side and robot motion (the same relative motions HALCON's procedure uses)."""
+    i, j = np.triu_indices(len(robot_poses), 1)
+    cam = np.linalg.solve(plates[i], plates[j])
+    moved = np.linalg.solve(robot_poses[i], robot_poses[j])
+    theta_cam, pitch_cam, _ = screw_motions(cam)
+    theta_robot, pitch_robot, axis_robot = screw_motions(moved)
+    perp2 = [
+        np.maximum(0.0, np.einsum("ni,ni->n", h[:, :3, 3], h[:, :3, 3]) - d**2)
+        for h, d in ((cam, pitch_cam), (moved, pitch_robot))
+    ]
+    lever = np.sqrt(0.5 * (perp2[0] + perp2[1]))
+    return _Pairs(i, j, theta_cam, theta_robot, pitch_cam, pitch_robot, axis_robot, lever)
+
+
+def _pitch_spread(pairs: _Pairs, rotation: float, translation: float, lever: bool) -> np.ndarray:
+    """The propagated sigma of the pitch scalar ``(d/2) sin(theta/2)`` per pair, for angle and pitch sigmas.
+
+    HALCON's propagation: ``sqrt(0.25 sin^2(theta_m/2) translation^2 + 0.0625 d_m^2 cos^2(theta_m/2) rotation^2)``.
+    With ``lever`` also the pitch's sensitivity to the direction of the screw axis, which HALCON's leaves out: a
+    rotation error tilts the axis by about ``0.5 rotation / sin(theta/2)``, which moves the pitch by that times the
+    translation perpendicular to the axis, ``+ 0.0625 lever^2 rotation^2``; it dominates for small rotations with
+    long translations (tabb_rwhe_dataset1's).
+    """
+    theta_m, d_m = pairs.mean_angle, pairs.mean_pitch
+    var = (
+        0.25 * np.sin(theta_m / 2.0) ** 2 * translation**2 + 0.0625 * d_m**2 * np.cos(theta_m / 2.0) ** 2 * rotation**2
+    )
+    if lever:
+        var = var + 0.0625 * pairs.lever**2 * rotation**2
+    return np.sqrt(var)
+
+
+def _beyond(pairs: _Pairs, tolerances: PoseTolerances, limit: float) -> np.ndarray:
+    """Per pair: a dual-quaternion scalar differs by more than ``limit`` times its propagated tolerance. (P,) bool.
+
+    HALCON's test is ``limit = k = 3`` with the given tolerances; tolerances from the data propagate the axis term
+    too (:func:`_pitch_spread`).
+    """
+    tol_r = limit * 0.5 * np.sin(pairs.mean_angle / 2.0) * tolerances.rotation
+    lever = tolerances.source == "data"
+    tol_t = limit * _pitch_spread(pairs, tolerances.rotation, tolerances.translation, lever)
+    dq0, dq4 = pairs.scalar_differences()
+    return (dq0 > tol_r) | (dq4 > tol_t)
+
+
+def _per_image_median(values: np.ndarray, pairs: _Pairs, m: int) -> float:
+    """The median over images of each image's median over its pairs (NaN values left out; NaN if none).
+
+    A wrong pose spoils every pair of its image but few pairs of each other image, so this stays near the clean
+    pairs' median while fewer than half the images are wrong (the median of all pairs would not: a wrong image
+    among six spoils a third of them).
+    """
+    table = np.full((m, m), np.nan)
+    table[pairs.i, pairs.j] = values
+    table[pairs.j, pairs.i] = values
+    has = np.isfinite(table).any(axis=1)
+    if not has.any():
+        return math.nan
+    return float(np.median(np.nanmedian(table[has], axis=1)))
+
+
+def _robust_noise(pairs: _Pairs, m: int) -> tuple[float, float]:
+    """The data's noise (rad, m): robust sigmas of the screw-angle and pitch differences.
+
+    The rotation noise is the robust scale of ``|cos(ta/2) - cos(tb/2)| / (0.5 sin(theta_m/2))`` (the angle
+    difference); the translation noise is the ``sigma_t`` for which the pitch scalar's differences, divided by
+    their propagated sigma (:func:`_pitch_spread`, with the axis term), have a robust scale of 1. Robust scale:
+    the median over images of each image's median (:func:`_per_image_median`) over the half-normal's 0.674.
+    Pairs that hardly rotate (< 0.5 deg) have no angle to compare and are left out.
+    """
+    dq0, dq4 = pairs.scalar_differences()
+    turned = pairs.mean_angle > math.radians(0.5)
+    half_sin = np.where(turned, 0.5 * np.sin(pairs.mean_angle / 2.0), 1.0)
+    sigma_r = _per_image_median(np.where(turned, dq0 / half_sin, np.nan), pairs, m) / _HALF_NORMAL_MEDIAN
+    if not math.isfinite(sigma_r):
+        return 0.0, 0.0
+    dq4 = np.where(turned, dq4, np.nan)
+
+    def scale(sigma_t: float) -> float:
+        spread = _pitch_spread(pairs, sigma_r, sigma_t, lever=True)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return _per_image_median(np.where(spread > 0, dq4 / spread, np.nan), pairs, m) / _HALF_NORMAL_MEDIAN
+
+    lo, hi = 1e-9, 1e3
+    if not scale(lo) > 1.0:  # the rotation's share explains the pitch differences already
+        return sigma_r, 0.0
+    if scale(hi) > 1.0:
+        return sigma_r, hi
+    for _ in range(50):  # bisection on a log scale: the scale falls as sigma_t grows
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if scale(mid) > 1.0 else (lo, mid)
+    return sigma_r, math.sqrt(lo * hi)
+
+
+def data_tolerances(base_H_tool, cam_H_cal) -> PoseTolerances:
+    """The default tolerances of the check: the noise the data show.
+
+    ``clip(noise, floor, ceiling)`` for rotation and translation: ``noise`` the data's robust noise (radians,
+    metres; ``_robust_noise``), the floor :data:`MIN_ROTATION_NOISE` / :data:`MIN_TRANSLATION_NOISE`, the ceiling
+    HALCON's typical tolerances (0.05 rad, 5 mm). A pair is then inconsistent beyond :data:`PAIR_SIGMAS` of them,
+    an image named when more than half of its pairs are beyond :data:`IMAGE_SIGMAS`. The ceiling keeps a
+    systematic error (a wrong unit or rotation convention spoils every pair, and the noise estimate with them)
+    from hiding itself.
+
+    Parameters
+    ----------
+    base_H_tool : (M, 4, 4) float
+        Robot poses, metres.
+    cam_H_cal : (M, 4, 4) float
+        Plate poses in the camera frame, metres.
+    """
+    robot_poses, plates = _checked_poses(base_H_tool, cam_H_cal)
+    return _data_tolerances(_pairs(robot_poses, plates), len(robot_poses))
+
+
+def _data_tolerances(pairs: _Pairs, m: int) -> PoseTolerances:
+    sigma_r, sigma_t = _robust_noise(pairs, m)
+    rotation = min(max(sigma_r, MIN_ROTATION_NOISE), HALCON_ROTATION_TOLERANCE)
+    translation = min(max(sigma_t, MIN_TRANSLATION_NOISE), HALCON_TRANSLATION_TOLERANCE)
+    return PoseTolerances(rotation, translation, "data", sigma_r, sigma_t)
+
+
+def _checked_poses(base_H_tool, cam_H_cal) -> tuple[np.ndarray, np.ndarray]:
+    robot_poses = as_transforms(base_H_tool, "base_H_tool")
+    plates = as_transforms(cam_H_cal, "cam_H_cal")
+    if len(robot_poses) != len(plates):
+        raise InputError("cam_H_cal", f"has {len(plates)} poses but base_H_tool has {len(robot_poses)}")
+    if len(robot_poses) < 2:
+        raise InputError("base_H_tool", f"needs at least 2 poses, got {len(robot_poses)}")
+    return robot_poses, plates
+
+
+def _checked_tolerance(name: str, value):
+    if value is None:
+        return None
+    if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+        raise InputError(name, f"must be a finite number >= 0 (or None: from the data's noise), got {value!r}")
+    return float(value)
 
 
 def input_pose_diagnostics(
     base_H_tool,
     cam_H_cal,
-    rotation_tolerance: float = 0.05,
-    translation_tolerance: float = 0.005,
+    rotation_tolerance: float | None = None,
+    translation_tolerance: float | None = None,
     robot: str = "articulated",
     images=None,
 ) -> list[Diagnostic]:
@@ -59,13 +330,14 @@ def input_pose_diagnostics(
     Parameters
     ----------
     base_H_tool : (M, 4, 4) float
-        Robot poses, the tool in the base frame (as the controller reports them), for both setups.
+        Robot poses, the tool in the base frame (as the controller reports them), for both setups; metres.
     cam_H_cal : (M, 4, 4) float
-        Plate poses in the camera frame (from the marks, e.g. PnP).
-    rotation_tolerance : float
-        Expected rotation accuracy of the poses, radians (HALCON's typical 0.05).
-    translation_tolerance : float
-        Expected translation accuracy, in the poses' length unit (typical 0.005 m).
+        Plate poses in the camera frame (from the marks, e.g. PnP); metres.
+    rotation_tolerance : float, optional
+        Expected rotation accuracy of the poses, radians (HALCON's typical 0.05). None (default): from the data's
+        noise, :func:`data_tolerances`; the rotation axes are then judged with HALCON's 0.05.
+    translation_tolerance : float, optional
+        Expected translation accuracy, metres (HALCON's typical 0.005). None (default): from the data's noise.
     robot : {'articulated', 'scara'}
         The kind of robot: a SCARA robot rotates about one axis only.
     images : sequence of int, optional
@@ -74,66 +346,165 @@ def input_pose_diagnostics(
     Returns
     -------
     list of Diagnostic
-        Codes 'input-pose-pair' (per inconsistent pair, images (i, j)), 'input-poses-not-rotated',
-        'input-poses-few-rotated', 'input-robot-not-scara', 'input-robot-maybe-scara', 'input-poses-not-tilted',
-        'input-poses-few-tilted'; all 'warning'.
+        Codes 'input-pose-image' (per image whose robot pose disagrees with most of its pairs), 'input-pose-pair'
+        (per inconsistent pair, images (i, j)), 'input-poses-not-rotated', 'input-poses-few-rotated',
+        'input-robot-not-scara', 'input-robot-maybe-scara', 'input-poses-not-tilted', 'input-poses-few-tilted';
+        all 'warning'. Differences in deg and mm.
     """
-    robot_poses = as_transforms(base_H_tool, "base_H_tool")
-    plates = as_transforms(cam_H_cal, "cam_H_cal")
-    if len(robot_poses) != len(plates):
-        raise InputError("cam_H_cal", f"has {len(plates)} poses but base_H_tool has {len(robot_poses)}")
-    if len(robot_poses) < 2:
-        raise InputError("base_H_tool", f"needs at least 2 poses, got {len(robot_poses)}")
-    for name, value in (("rotation_tolerance", rotation_tolerance), ("translation_tolerance", translation_tolerance)):
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-            raise InputError(name, f"must be a finite number >= 0, got {value!r}")
+    robot_poses, plates = _checked_poses(base_H_tool, cam_H_cal)
+    rotation_tolerance = _checked_tolerance("rotation_tolerance", rotation_tolerance)
+    translation_tolerance = _checked_tolerance("translation_tolerance", translation_tolerance)
     if robot not in ("articulated", "scara"):
         raise InputError("robot", f"must be 'articulated' or 'scara', got {robot!r}")
-    numbers = list(range(len(robot_poses))) if images is None else [int(i) for i in images]
-    if len(numbers) != len(robot_poses):
-        raise InputError("images", f"has {len(numbers)} numbers for {len(robot_poses)} poses")
-    axes, inconsistent = _pair_motions(robot_poses, plates, rotation_tolerance, translation_tolerance)
-    out = [
+    m = len(robot_poses)
+    numbers = list(range(m)) if images is None else [int(i) for i in images]
+    if len(numbers) != m:
+        raise InputError("images", f"has {len(numbers)} numbers for {m} poses")
+    pairs = _pairs(robot_poses, plates)
+    tolerances = _tolerances(pairs, m, rotation_tolerance, translation_tolerance)
+    bad = _beyond(pairs, tolerances, tolerances.pair_limit)
+    named = _named_images(pairs, _beyond(pairs, tolerances, tolerances.image_limit), m)
+    if tolerances.source == "data":  # a named image's finding stands for its pairs
+        bad &= ~(np.isin(pairs.i, named) | np.isin(pairs.j, named))
+    axis_tolerance = HALCON_ROTATION_TOLERANCE if rotation_tolerance is None else rotation_tolerance
+    axes = pairs.axis_robot[pairs.theta_robot > _K * axis_tolerance]
+    return (
+        _image_diagnostics(pairs, named, m, numbers, tolerances)
+        + _pair_diagnostics(pairs, bad, numbers)
+        + _axis_diagnostics(axes, m, _K * axis_tolerance, robot)
+    )
+
+
+def _tolerances(pairs: _Pairs, m: int, rotation: float | None, translation: float | None) -> PoseTolerances:
+    """The given tolerances (HALCON's semantics), or the data's noise when neither is given.
+
+    One given alone: the other is the data's noise times ``PAIR_SIGMAS / k``, so that HALCON's test (factor k) flags
+    it at :data:`PAIR_SIGMAS` robust sigmas.
+    """
+    if rotation is not None and translation is not None:
+        return PoseTolerances(rotation, translation, "given")
+    data = _data_tolerances(pairs, m)
+    if rotation is None and translation is None:
+        return data
+    scale = PAIR_SIGMAS / _K
+    return PoseTolerances(
+        data.rotation * scale if rotation is None else rotation,
+        data.translation * scale if translation is None else translation,
+        "given",
+        data.rotation_noise,
+        data.translation_noise,
+    )
+
+
+def _differences(pairs: _Pairs, index) -> tuple[np.ndarray, np.ndarray]:
+    """Screw-angle differences (deg) and pitch differences (mm) of the pairs ``index``."""
+    dtheta = np.degrees(np.abs(pairs.theta_cam[index] - pairs.theta_robot[index]))
+    dd = 1000.0 * np.abs(np.abs(pairs.pitch_cam[index]) - np.abs(pairs.pitch_robot[index]))
+    return dtheta, dd
+
+
+def _pair_diagnostics(pairs: _Pairs, bad: np.ndarray, numbers: list[int]) -> list[Diagnostic]:
+    index = np.flatnonzero(bad)
+    dtheta, dd = _differences(pairs, index)
+    return [
         Diagnostic(
             "input-pose-pair",
             "warning",
             "Inconsistent pose pair ({image[0]},{image[1]}): the robot moved by a different rotation or screw "
-            "translation than the camera saw (differences {rotation_deg:.3g} deg, {translation:.3g} in length): "
-            "check that robot pose and image {image[0]} and {image[1]} belong together and that the robot poses "
-            "are base_H_tool.",
-            images=(numbers[i], numbers[j]),
-            parameters={"rotation_deg": dtheta, "translation": dd},
+            "translation than the camera saw (screw angles differ by {rotation_deg:.3g} deg, translations along the "
+            "screw axis by {translation_mm:.3g} mm): check that robot pose and image {image[0]} and {image[1]} "
+            "belong together and that the robot poses are base_H_tool.",
+            images=(numbers[pairs.i[p]], numbers[pairs.j[p]]),
+            parameters={"rotation_deg": float(r), "translation_mm": float(t)},
         )
-        for i, j, dtheta, dd in inconsistent
+        for p, r, t in zip(index, dtheta, dd)
     ]
-    return out + _axis_diagnostics(axes, len(robot_poses), _K * rotation_tolerance, robot)
 
 
-def _pair_motions(robot_poses, plates, rotation_tolerance, translation_tolerance):
-    """The rotation axes of the robot's relative motions that rotate enough, and the inconsistent pairs."""
-    m = len(robot_poses)
-    axes = []
-    inconsistent = []
-    for i in range(m):
-        for j in range(i + 1, m):
-            a = np.linalg.solve(plates[i], plates[j])
-            b = np.linalg.solve(robot_poses[i], robot_poses[j])
-            theta_a, d_a, _ = screw_parameters(a)
-            theta_b, d_b, axis_b = screw_parameters(b)
-            theta_m = 0.5 * (theta_a + theta_b)
-            d_m = 0.5 * (abs(d_a) + abs(d_b))
-            tol_r = _K * 0.5 * math.sin(theta_m / 2.0) * rotation_tolerance
-            tol_t = _K * math.sqrt(
-                0.25 * math.sin(theta_m / 2.0) ** 2 * translation_tolerance**2
-                + 0.0625 * d_m**2 * math.cos(theta_m / 2.0) ** 2 * rotation_tolerance**2
+def _named_images(pairs: _Pairs, off: np.ndarray, m: int) -> np.ndarray:
+    """The images off in more than half of their pairs (and in at least two): their indices, ascending."""
+    counts = np.bincount(pairs.i[off], minlength=m) + np.bincount(pairs.j[off], minlength=m)
+    return np.flatnonzero((counts > (m - 1) / 2.0) & (counts >= 2))
+
+
+def _image_diagnostics(
+    pairs: _Pairs, named: np.ndarray, m: int, numbers: list[int], tolerances: PoseTolerances
+) -> list[Diagnostic]:
+    """An 'input-pose-image' per named image; 'input-poses-disagree' instead when they are most of the images."""
+    if len(named) == 0:
+        return []
+    if tolerances.source == "data":
+        noise = "{limit:.3g} robust sigmas of the data's noise ({tolerance_deg:.3g} deg, {tolerance_mm:.3g} mm)"
+    else:
+        noise = "{limit:.3g} times the tolerances ({tolerance_deg:.3g} deg, {tolerance_mm:.3g} mm)"
+    common = {
+        "tolerance_deg": math.degrees(tolerances.rotation),
+        "tolerance_mm": 1000.0 * tolerances.translation,
+        "tolerances": tolerances.source,
+        "limit": tolerances.image_limit,
+    }
+    if len(named) > m / 2.0:
+        dtheta, dd = _differences(pairs, slice(None))
+        return [
+            Diagnostic(
+                "input-poses-disagree",
+                "warning",
+                "Input poses: the robot poses and what the camera saw disagree for {count} of the {total} images "
+                "(median differences of the pose pairs {rotation_deg:.3g} deg in screw angle, {translation_mm:.3g} "
+                "mm along the screw axis; more than half of each image's pairs differ by more than " + noise + "): "
+                "not one wrong pose but most of them. Check that the robot poses are base_H_tool, their length unit "
+                "and rotation convention, and the setup.",
+                images=tuple(numbers[k] for k in named),
+                parameters={
+                    "count": len(named),
+                    "total": m,
+                    "rotation_deg": float(np.median(dtheta)),
+                    "translation_mm": float(np.median(dd)),
+                    **common,
+                },
             )
-            q0_a, q0_b = math.cos(theta_a / 2.0), math.cos(theta_b / 2.0)
-            q4_a, q4_b = abs(0.5 * d_a * math.sin(theta_a / 2.0)), abs(0.5 * d_b * math.sin(theta_b / 2.0))
-            if abs(q0_a - q0_b) > tol_r or abs(q4_a - q4_b) > tol_t:
-                inconsistent.append((i, j, math.degrees(abs(theta_a - theta_b)), abs(abs(d_a) - abs(d_b))))
-            if theta_b > _K * rotation_tolerance:
-                axes.append(axis_b)
-    return axes, inconsistent
+        ]
+    out = []
+    for k in named:
+        dtheta, dd = _differences(pairs, (pairs.i == k) | (pairs.j == k))
+        out.append(
+            Diagnostic(
+                "input-pose-image",
+                "warning",
+                "Input poses: the robot pose of image {image[0]} disagrees with what the camera saw: its pose pairs "
+                "with the other images differ by a median {rotation_deg:.3g} deg in screw angle and "
+                "{translation_mm:.3g} mm along the screw axis, more than half of them by more than " + noise + ". This "
+                "robot pose is wrong, or it belongs to another image.",
+                images=(numbers[k],),
+                parameters={
+                    "rotation_deg": float(np.median(dtheta)),
+                    "translation_mm": float(np.median(dd)),
+                    "pairs": m - 1,
+                    **common,
+                },
+            )
+        )
+    return out
+
+
+def _tilted_pairs(axes: np.ndarray, min_angle: float) -> tuple[int, int]:
+    """How many pairs of ``axes`` (N, 3) are more than ``min_angle`` (rad) apart (sign-insensitive), of how many.
+
+    Axes beyond :data:`_AXIS_LIMIT` are thinned evenly first (the counts are then of the kept axes).
+    """
+    if len(axes) > _AXIS_LIMIT:
+        axes = axes[np.linspace(0, len(axes) - 1, _AXIS_LIMIT).round().astype(int)]
+    n = len(axes)
+    tilted = 0
+    # arccos(|a . b|) > min_angle  <=>  |a . b| < cos(min_angle), as |a . b| <= 1 (rounding aside).
+    limit = math.cos(min_angle) if min_angle < math.pi / 2 else 0.0
+    for start in range(0, n, _AXIS_BLOCK):
+        block = axes[start : start + _AXIS_BLOCK]
+        below = np.abs(block @ axes[start + 1 :].T) < limit
+        # Row r of the block pairs with axes start + r + 1 on, i.e. columns >= r of axes[start + 1:].
+        upper = np.arange(below.shape[1])[None, :] >= np.arange(len(block))[:, None]
+        tilted += int(np.count_nonzero(below & upper))
+    return tilted, n * (n - 1) // 2
 
 
 def _axis_diagnostics(axes, m: int, min_angle: float, robot: str) -> list[Diagnostic]:
@@ -161,21 +532,15 @@ def _axis_diagnostics(axes, m: int, min_angle: float, robot: str) -> list[Diagno
                 parameters={"rotated": len(axes), "pairs": pairs, **limit},
             )
         )
-    tilted = 0
-    axis_pairs = 0
-    for p in range(len(axes)):
-        for q in range(p + 1, len(axes)):
-            axis_pairs += 1
-            if math.acos(min(1.0, abs(float(axes[p] @ axes[q])))) > min_angle:
-                tilted += 1
+    tilted, axis_pairs = _tilted_pairs(axes, min_angle)
     counts = {"tilted": tilted, "axis_pairs": axis_pairs, **limit}
     if robot == "scara" and tilted > 0:
         out.append(
             Diagnostic(
                 "input-robot-not-scara",
                 "warning",
-                "The robot might be an articulated robot: its rotation axes are tilted against each other, which a "
-                "SCARA robot cannot do; calibrate it as an articulated robot.",
+                "The robot might be an articulated robot: its rotation axes are tilted against each other (by more "
+                "than {limit_deg:.3g} deg), which a SCARA robot cannot do; calibrate it as an articulated robot.",
                 parameters=counts,
             )
         )
@@ -185,8 +550,9 @@ def _axis_diagnostics(axes, m: int, min_angle: float, robot: str) -> list[Diagno
                 Diagnostic(
                     "input-robot-maybe-scara",
                     "warning",
-                    "The robot might be a SCARA robot: all rotations are about parallel axes, so one translation is "
-                    "not observable; calibrate it as a SCARA robot or tilt the tool about other axes.",
+                    "The robot might be a SCARA robot: all rotations are about parallel axes (within {limit_deg:.3g}"
+                    " deg), so one translation is not observable; calibrate it as a SCARA robot or tilt the tool "
+                    "about other axes.",
                     parameters=counts,
                 )
             )
@@ -216,13 +582,14 @@ def _axis_diagnostics(axes, m: int, min_angle: float, robot: str) -> list[Diagno
 def check_input_poses(
     base_H_tool,
     cam_H_cal,
-    rotation_tolerance: float = 0.05,
-    translation_tolerance: float = 0.005,
+    rotation_tolerance: float | None = None,
+    translation_tolerance: float | None = None,
     robot: str = "articulated",
 ) -> list[str]:
     """:func:`input_pose_diagnostics` as sentences (HALCON's procedure returns its warnings as text).
 
-    Images are numbered by their position in the lists given.
+    Images are numbered by their position in the lists given; lengths in metres, the tolerances as there (None:
+    from the data's noise).
     """
     diagnostics = input_pose_diagnostics(base_H_tool, cam_H_cal, rotation_tolerance, translation_tolerance, robot)
     return [d.message for d in diagnostics]
@@ -230,8 +597,8 @@ def check_input_poses(
 
 def check_problem(
     problem: HandEyeProblem,
-    rotation_tolerance: float = 0.05,
-    translation_tolerance: float = 0.005,
+    rotation_tolerance: float | None = None,
+    translation_tolerance: float | None = None,
     robot: str = "articulated",
 ) -> list[Diagnostic]:
     """:func:`input_pose_diagnostics` of a problem: its robot poses against its plate poses (metres); the

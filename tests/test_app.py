@@ -44,7 +44,11 @@ def test_check_diagnostics_name_the_data_sets_images():
     robot = scene.problem.base_H_tool.copy()
     robot[3, :3, 3] += 0.05  # the fourth pose 5 cm off: its pairs do not match what the camera saw
     used = [0, 2, 3, 5]
-    found = input_pose_diagnostics(robot, scene.cam_H_cal, images=used)
+    # The default tolerances name the image; HALCON's (given) list its pairs too.
+    named = input_pose_diagnostics(robot, scene.cam_H_cal, images=used)
+    assert [(d.code, d.images) for d in named] == [("input-pose-image", (5,))]
+    assert "robot pose of image img5.png disagrees" in named[0].format(lambda i: f"img{i}.png")
+    found = input_pose_diagnostics(robot, scene.cam_H_cal, 0.05, 0.005, images=used)
     pairs = [d for d in found if d.code == "input-pose-pair"]
     assert {d.images for d in pairs} == {(0, 5), (2, 5), (3, 5)}
     sentence = next(d for d in pairs if d.images == (2, 5))
@@ -80,9 +84,10 @@ def test_check_dataset_names_images_by_their_data_set_numbers(demo, tmp_path):
         "status": "failed",
         "reason": check.images[1].reason,
     }
-    # Data-set image 3 (robot pose 4) is the wrong one: the pairs name it by its data-set number, not as 2.
-    pairs = [w for w in check.input_pose_warnings if w.startswith("Inconsistent pose pair")]
-    assert pairs and all("3)" in w for w in pairs), pairs
+    # Data-set image 3 (robot pose 4) is the wrong one: the check names it by its data-set number, not as 2.
+    named = [d for d in check.diagnostics if d.code == "input-pose-image"]
+    assert [d.images for d in named] == [(3,)], check.input_pose_warnings
+    assert named[0].message.startswith("Input poses: the robot pose of image 3 disagrees")
     assert check.problems[-1].startswith("images/image-2.png: ")
 
 

@@ -311,14 +311,15 @@ def test_check_reports_detections_and_the_input_pose_check(demo, tmp_path, capsy
     doc = json.loads(out)
     assert [r["status"] for r in doc["images"]] == ["marks", "failed", "marks", "marks"]
     assert "image file not found" in doc["images"][1]["reason"]
-    assert any("Inconsistent pose pair" in w and "3)" in w for w in doc["input_pose_warnings"]), doc[
-        "input_pose_warnings"
-    ]
+    assert any("robot pose of image 3 disagrees" in w for w in doc["input_pose_warnings"]), doc["input_pose_warnings"]
     # The records behind the sentences: codes, data-set image numbers, and the sentence as printed (file names).
-    pairs = [d for d in doc["diagnostics"] if d["code"] == "input-pose-pair"]
-    assert pairs and all(3 in d["images"] for d in pairs)
-    assert all("images/image-4.png" in d["text"] for d in pairs)
-    code, out, _ = run(capsys, "check", folder)
+    found = {d["code"]: d for d in doc["diagnostics"]}
+    assert found["input-pose-image"]["images"] == [3] and "images/image-4.png" in found["input-pose-image"]["text"]
+    # Robot pose 1 is now image 4's too: a repeated pose, named by both files.
+    assert found["repeated-poses"]["images"] == [0, 3] and found["repeated-poses"]["severity"] == "error"
+    assert "Images images/image-1.png, images/image-4.png repeat one robot pose" in found["repeated-poses"]["text"]
+    # HALCON's tolerances given: its semantics, every inconsistent pair listed.
+    code, out, _ = run(capsys, "check", folder, "--rotation-tolerance", "2.86", "--translation-tolerance", "5")
     assert code == EXIT_CHECK and "Inconsistent pose pair (images/image-1.png,images/image-4.png)" in out
 
 
@@ -339,7 +340,7 @@ def test_calibrate_names_images_by_their_files_and_options_by_their_flags(tmp_pa
     assert {d["code"] for d in doc["result"]["diagnostics"]} <= {d["code"] for d in doc["diagnostics"]}
     saved = read_result(out_dir / "result.json")
     codes = [d["code"] for d in saved.diagnostics]
-    assert "input-pose-pair" in codes or "input-pose-pairs" in codes
+    assert "input-pose-image" in codes  # the input-pose check names the image whose pose it does not fit
     assert [d["message"] for d in saved.diagnostics] == saved.warnings
     assert all(set(d) == {"code", "severity", "message", "images", "parameters"} for d in saved.diagnostics)
     assert texts["outlier-image"].startswith("Image images/image-3.png does not fit the others")

@@ -7,7 +7,7 @@ import pytest
 
 from graphcal import halcon
 from graphcal.errors import InputError
-from graphcal.input_check import check_input_poses, check_problem, screw_parameters
+from graphcal.input_check import check_input_poses, check_problem, input_pose_diagnostics, screw_parameters
 from graphcal.pose import matrix_to_halcon_pose
 from graphcal.synthetic import make_scene
 from graphcal.testing import scara_scene
@@ -30,11 +30,14 @@ def test_a_swapped_pair_is_inconsistent():
     scene = make_scene("stationary", num_images=8, pixel_noise=0.0, seed=2)
     robot = scene.problem.base_H_tool.copy()
     robot[[2, 5]] = robot[[5, 2]]
-    warnings = check_input_poses(robot, scene.cam_H_cal)
+    warnings = check_input_poses(robot, scene.cam_H_cal, 0.05, 0.005)  # HALCON's typical tolerances: its semantics
     bad = [w for w in warnings if w.startswith("Inconsistent pose pair")]
     assert bad and all("(2," in w or ",2)" in w or "(5," in w or ",5)" in w for w in bad)
     # The pair (2,5) itself stays consistent: swapping inverts its relative motion, which has the same screw.
     assert not any("(2,5)" in w for w in bad) and len(bad) == 2 * (8 - 2)
+    # The default tolerances (the data's noise) name the two images; their pairs are in those findings.
+    found = input_pose_diagnostics(robot, scene.cam_H_cal)
+    assert [(d.code, d.images) for d in found] == [("input-pose-image", (2,)), ("input-pose-image", (5,))]
 
 
 def test_scara_motion_is_recognised():

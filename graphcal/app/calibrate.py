@@ -13,6 +13,7 @@ from graphcal.app.common import (
     finite_or_none,
     input_pose_check,
     plain_options,
+    repeat_check,
     run_calibration,
     run_cross_check,
     silent,
@@ -44,7 +45,8 @@ class CalibrationRun:
     files : tuple of str
         The files written, relative to ``out``.
     check : tuple of Diagnostic
-        The input-pose check's (in problem image numbers; empty when not checked).
+        The images that repeat a pose (always) and the input-pose check's (not when ``robot`` is None), in problem
+        image numbers.
     diagnostics : tuple of Diagnostic
         What the run found (:func:`graphcal.report.summary.run_diagnostics`), without the data-set images left
         out (the data set's ``failures`` name those).
@@ -171,7 +173,8 @@ def calibrate_dataset(
     force : bool
         Replace an earlier result in ``out``.
     robot : {'articulated', 'scara'} or None
-        The kind of robot for the input-pose check; None: no check.
+        The kind of robot for the input-pose check; None: no input-pose check (the repeated poses are looked for
+        anyway).
     report : bool
         Write the report.
     stages : callable, optional
@@ -194,7 +197,7 @@ def calibrate_dataset(
     problem = dataset.problem()
     used = dataset.used_images()
     image_names = list(problem.image_names)
-    check = input_pose_check(problem, robot) if robot is not None else []
+    check = repeat_check(dataset, used) + (input_pose_check(problem, robot) if robot is not None else [])
     t0 = time.perf_counter()
     result = run_calibration(problem, options, start=dataset.start)
     seconds = time.perf_counter() - t0

@@ -1,4 +1,5 @@
-"""The job behind ``graphcal check``: per image whether the plate was found, and HALCON's input-pose check."""
+"""The job behind ``graphcal check``: per image whether the plate was found, images that repeat a pose, and HALCON's
+input-pose check."""
 
 from __future__ import annotations
 
@@ -64,7 +65,8 @@ class DatasetCheck:
     usable : tuple of int
         The data-set numbers of the images with a plate pose.
     diagnostics : tuple of Diagnostic
-        The input-pose check's, their images in data-set image numbers.
+        The images that repeat a pose ('repeated-poses', 'repeated-images': errors), then the input-pose check's;
+        their images in data-set image numbers.
     """
 
     dataset: str
@@ -94,8 +96,8 @@ class DatasetCheck:
 def check_dataset(
     dataset,
     *,
-    rotation_tolerance: float = 0.05,
-    translation_tolerance: float = 0.005,
+    rotation_tolerance: float | None = None,
+    translation_tolerance: float | None = None,
     robot: str = "articulated",
 ) -> DatasetCheck:
     """Check a loaded data set without calibrating: the plate per image, and the robot poses against the plates'.
@@ -103,13 +105,15 @@ def check_dataset(
     Parameters
     ----------
     dataset : graphcal.datasets.Dataset
-    rotation_tolerance : float
-        Expected rotation accuracy of the poses, radians.
-    translation_tolerance : float
-        Expected translation accuracy of the poses, metres.
+    rotation_tolerance : float, optional
+        Expected rotation accuracy of the poses, radians (HALCON's RotationTolerance). None (default): from the
+        data's noise (:func:`graphcal.input_check.data_tolerances`).
+    translation_tolerance : float, optional
+        Expected translation accuracy of the poses, metres; None (default): from the data's noise.
     robot : {'articulated', 'scara'}
         The kind of robot.
     """
+    from graphcal.app.common import repeat_check
     from graphcal.input_check import input_pose_diagnostics
 
     rows = []
@@ -121,7 +125,8 @@ def check_dataset(
             plates[i] = plate
     used = sorted(plates)
     if len(used) >= 2:
-        diagnostics = input_pose_diagnostics(
+        diagnostics = repeat_check(dataset, used, images=used)
+        diagnostics += input_pose_diagnostics(
             dataset.base_H_tool[used],
             np.array([plates[i] for i in used]),
             rotation_tolerance=rotation_tolerance,

@@ -15,6 +15,7 @@ __all__ = [
     "silent",
     "run_calibration",
     "input_pose_check",
+    "repeat_check",
     "plain_options",
     "finite_or_none",
 ]
@@ -66,8 +67,8 @@ def run_cross_check(problem, result, options: Mapping[str, Any], start=None, ena
 
 
 def input_pose_check(problem, robot: str = "articulated") -> list:
-    """HALCON's input-pose check of a problem (:func:`graphcal.input_check.check_problem`), default tolerances:
-    a list of :class:`graphcal.Diagnostic`, their images the problem's.
+    """HALCON's input-pose check of a problem (:func:`graphcal.input_check.check_problem`), its default
+    tolerances (the data's noise): a list of :class:`graphcal.Diagnostic`, their images the problem's.
 
     A telecentric camera is not checked (PnP gives it no plate poses): the list is then empty.
     """
@@ -76,6 +77,20 @@ def input_pose_check(problem, robot: str = "articulated") -> list:
     if problem.camera is not None and problem.camera.is_telecentric:
         return []
     return check_problem(problem, robot=robot)
+
+
+def repeat_check(dataset, used, images=None) -> list:
+    """The images among data-set images ``used`` that repeat a robot pose or an image file
+    (:func:`graphcal.repeats.find_repeats`), as 'repeated-poses' / 'repeated-images' diagnostics (severity error).
+
+    Their images are positions in ``used`` (the problem's numbers), or ``images[k]`` for position ``k`` (e.g.
+    ``images=used``: the data set's numbers). Pose-pair data sets have no image files: only their robot poses are
+    compared.
+    """
+    from graphcal.repeats import find_repeats, repeat_diagnostics
+
+    files = None if dataset.is_pose_pairs else [dataset.folder / dataset.image_names[i] for i in used]
+    return repeat_diagnostics(find_repeats(dataset.base_H_tool[list(used)], files), images)
 
 
 def plain_options(options: Mapping[str, Any]) -> dict:
