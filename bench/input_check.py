@@ -11,7 +11,8 @@ PnP for image sets, as ``graphcal check`` computes them) and on a 12-image ``gra
    its default tolerances (the data's noise); the ratio old / new at the same tolerances.
 2. **False alarms.** What each set gets: the default rule's findings (images named, pairs listed) and the data's
    noise (robust sigmas of the screw-angle and pitch differences, deg and mm); the old check's inconsistent pairs
-   at HALCON's typical tolerances for comparison.
+   at HALCON's typical tolerances for comparison; the robot poses that repeat (graphcal.repeats; the image files
+   are not compared here).
 3. **Detection.** One robot pose perturbed (a rotation of DEG about a random axis and a shift of MM in a random
    direction, each image in turn or a random sample of them) and two images swapped (random pairs): how often the
    default rule names the right image(s), and how often it names another.
@@ -47,6 +48,7 @@ import graphcal.input_check as input_check  # noqa: E402
 from graphcal.datasets import load_dataset  # noqa: E402
 from graphcal.errors import GraphcalError, GraphcalWarning  # noqa: E402
 from graphcal.initialize import plate_poses  # noqa: E402
+from graphcal.repeats import find_repeats  # noqa: E402
 from graphcal.transforms import rotation_about_axis  # noqa: E402
 
 MANIFESTS = REPO / "examples" / "datasets"
@@ -116,18 +118,23 @@ def findings(robot, plates) -> tuple[list, list, list]:
 
 def false_alarm_table(sets: dict, refused: dict) -> None:
     print("\n## 2. False alarms: the default rule on the sets as published\n")
-    print("| set | images | noise deg | noise mm | images named | pairs listed | other findings | old check: pairs |")
-    print("|---|---:|---:|---:|---|---:|---|---:|")
+    print(
+        "| set | images | noise deg | noise mm | images named | pairs listed | other findings | old check: pairs "
+        "| repeated robot poses |"
+    )
+    print("|---|---:|---:|---:|---|---:|---|---:|---|")
     for name, (robot, plates) in sets.items():
         tol = input_check.data_tolerances(robot, plates)
         named, pairs, others = findings(robot, plates)
         old = sum(d.code == "input-pose-pair" for d in reference.input_pose_diagnostics(robot, plates, *HALCON))
+        repeats = find_repeats(robot).poses
         print(
             f"| {name} | {len(robot)} | {math.degrees(tol.rotation_noise):.3f} | {1000 * tol.translation_noise:.2f} | "
-            f"{', '.join(map(str, named)) or '-'} | {len(pairs)} | {', '.join(others) or '-'} | {old} |"
+            f"{', '.join(map(str, named)) or '-'} | {len(pairs)} | {', '.join(others) or '-'} | {old} | "
+            f"{'; '.join(', '.join(map(str, g)) for g in repeats) or '-'} |"
         )
     for name, why in refused.items():
-        print(f"| {name} | not loadable: {why} | | | | | | |")
+        print(f"| {name} | not loadable: {why} | | | | | | | |")
 
 
 def perturbed(robot, k: int, deg: float, mm: float, rng) -> np.ndarray:

@@ -8,12 +8,14 @@ the screw axis) agree. As HALCON's procedure does (halcon-conventions.md, sectio
 translation tolerances (factor k = 3), and the rotation axes of the robot motions are checked for enough rotation
 and enough tilt between axes (articulated robots) or none (SCARA robots).
 
-Tolerances given explicitly are HALCON's semantics exactly. Without them (the default) the tolerances follow the
-noise the data show (:func:`data_tolerances`): the robust scale of the pairs' screw-angle and pitch differences, as
-HALCON's error propagation models them, times :data:`NOISE_SIGMAS` / k, at least :data:`MIN_ROTATION_NOISE` /
-:data:`MIN_TRANSLATION_NOISE` and at most HALCON's typical tolerances as noise. Either way an image whose robot pose
-disagrees with most of its pairs is named ('input-pose-image'). All pairs are computed at once (numpy): the check's
-cost is a few array operations per pair, and the tilt count of the rotation axes one matrix product per block.
+Tolerances given explicitly are HALCON's semantics exactly (every pair beyond k tolerances is listed). Without them
+(the default) the tolerances are the noise the data show (:func:`data_tolerances`): robust sigmas of the pairs'
+screw-angle and pitch differences, between a floor (:data:`MIN_ROTATION_NOISE`, :data:`MIN_TRANSLATION_NOISE`) and
+HALCON's typical tolerances; an image is then named when more than half of its pairs are beyond
+:data:`IMAGE_SIGMAS` ('input-pose-image', its pairs in that finding), a pair of images not named is listed beyond
+:data:`PAIR_SIGMAS`, and most images named are one finding ('input-poses-disagree': a systematic error). Either way
+images off in most of their pairs are named. All pairs are computed at once (numpy): a few array operations per
+pair, and the tilt count of the rotation axes one matrix product per block of axes.
 docs/quality.md ("The input check") states the rule and what it measured on the real data sets.
 """
 
