@@ -200,7 +200,7 @@ def _pitch_spread(pairs: _Pairs, rotation: float, translation: float, lever: boo
     With ``lever`` also the pitch's sensitivity to the direction of the screw axis, which HALCON's leaves out: a
     rotation error tilts the axis by about ``0.5 rotation / sin(theta/2)``, which moves the pitch by that times the
     translation perpendicular to the axis, ``+ 0.0625 lever^2 rotation^2``; it dominates for small rotations with
-    long translations (tabb_rwhe_dataset1's).
+    long translations (a real set of small rotations 0.6 m apart showed it: docs/quality.md).
     """
     theta_m, d_m = pairs.mean_angle, pairs.mean_pitch
     var = (
@@ -451,7 +451,7 @@ def _image_diagnostics(
             Diagnostic(
                 "input-poses-disagree",
                 "warning",
-                "Input poses: the robot poses and what the camera saw disagree for {count} of the {total} images "
+                "The robot poses and what the camera saw disagree for {count} of the {total} images "
                 "(median differences of the pose pairs {rotation_deg:.3g} deg in screw angle, {translation_mm:.3g} "
                 "mm along the screw axis; more than half of each image's pairs differ by more than " + noise + "): "
                 "not one wrong pose but most of them. Check that the robot poses are base_H_tool, their length unit "
@@ -473,7 +473,7 @@ def _image_diagnostics(
             Diagnostic(
                 "input-pose-image",
                 "warning",
-                "Input poses: the robot pose of image {image[0]} disagrees with what the camera saw: its pose pairs "
+                "The robot pose of image {image[0]} disagrees with what the camera saw: its pose pairs "
                 "with the other images differ by a median {rotation_deg:.3g} deg in screw angle and "
                 "{translation_mm:.3g} mm along the screw axis, more than half of them by more than " + noise + ". This "
                 "robot pose is wrong, or it belongs to another image.",

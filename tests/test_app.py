@@ -87,7 +87,7 @@ def test_check_dataset_names_images_by_their_data_set_numbers(demo, tmp_path):
     # Data-set image 3 (robot pose 4) is the wrong one: the check names it by its data-set number, not as 2.
     named = [d for d in check.diagnostics if d.code == "input-pose-image"]
     assert [d.images for d in named] == [(3,)], check.input_pose_warnings
-    assert named[0].message.startswith("Input poses: the robot pose of image 3 disagrees")
+    assert named[0].message.startswith("The robot pose of image 3 disagrees")
     assert check.problems[-1].startswith("images/image-2.png: ")
 
 

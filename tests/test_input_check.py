@@ -252,8 +252,8 @@ def test_halcon_facade_keeps_halcons_semantics():
     warnings = halcon.check_hand_eye_calibration_input_poses(_flat(robot), _flat(scene.cam_H_cal), 0.05, 0.005)
     library = check_input_poses(robot, scene.cam_H_cal, 0.05, 0.005)
     assert warnings and all(w.startswith("Inconsistent pose pair") for w in warnings)
-    assert warnings == [w for w in library if not w.startswith("Input poses:")]
-    assert any(w.startswith("Input poses: the robot pose of image 4") for w in library)
+    assert warnings == [w for w in library if not w.startswith("The robot pose of image")]
+    assert any(w.startswith("The robot pose of image 4 disagrees") for w in library)
     assert all(re.search(r"[\d.]+ deg, translations along the screw axis by [\d.]+ mm", w) for w in warnings)
 
 

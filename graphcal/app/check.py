@@ -78,7 +78,8 @@ class DatasetCheck:
 
     @property
     def input_pose_warnings(self) -> tuple:
-        """The input-pose check's sentences, images by their data-set numbers."""
+        """The sentences of :attr:`diagnostics` (repeated poses, the input-pose check), images by their data-set
+        numbers."""
         return tuple(d.message for d in self.diagnostics)
 
     @property
