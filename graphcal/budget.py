@@ -28,7 +28,7 @@ which pixel noise does not describe: they move all marks of an image together. T
   the sandwich ``H^-1 (s_px^2 H_marks + H_other + S) H^-1`` with ``S = sum_i L_i^T D L_i``, ``L_i = M_i^T
   J_C,i^T J_theta,i``: each component with its own scale, none from a single variance factor. Images that
   repeat a robot pose share one draw of its error (``S`` sums over poses, ``L`` over the images of each): they
-  are not independent information (:class:`Repeats`; copies of one image, which carry none, are used once).
+  are not independent information (:mod:`graphcal.repeats`; copies of one image, which carry none, are used once).
 * **Intrinsics.** Are the camera's parameters part of the error? Two tests, each at ``INTRINSICS_ALPHA / 2``
   (so the false alarm rate is at most ``INTRINSICS_ALPHA``); the camera is refined when either rejects it.
 
@@ -78,10 +78,6 @@ __all__ = [
     "intrinsics_test",
     "camera_fit_test",
     "sandwich",
-    "Repeats",
-    "find_repeats",
-    "REPEAT_ROTATION",
-    "REPEAT_TRANSLATION",
     "NOISE_FREE",
 ]
 
@@ -371,85 +367,6 @@ class ImageSystems:
                                                               self.N, self.T, self.robot_map, self.own)))  # fmt: skip
 
 
-@dataclass(frozen=True)
-class Repeats:
-    """Images that repeat one another (:func:`find_repeats`).
-
-    Attributes
-    ----------
-    pose_group : (M,) int
-        Per image, the label of its robot pose: images with the same label repeat a pose, and its error (the
-        robot's absolute accuracy, a per-image error) is one draw for all of them.
-    image_group : (M,) int
-        Per image, the label of its marks: images with the same label are copies of one image (identical marks),
-        whose pixel noise is one draw too.
-    """
-
-    pose_group: np.ndarray
-    image_group: np.ndarray
-
-    @property
-    def copies(self) -> np.ndarray:
-        """(M,) int: how many images (itself included) are copies of each image."""
-        return np.bincount(self.image_group)[self.image_group]
-
-    @property
-    def any(self) -> bool:
-        """Whether any image repeats another's robot pose or marks."""
-        m = len(self.pose_group)
-        return bool(len(np.unique(self.pose_group)) < m or len(np.unique(self.image_group)) < m)
-
-    def groups(self) -> list[list[int]]:
-        """The images that repeat a robot pose, one list of indices per pose with more than one image."""
-        out = [np.flatnonzero(self.pose_group == g).tolist() for g in np.unique(self.pose_group)]
-        return [g for g in out if len(g) > 1]
-
-    def subset(self, keep) -> Repeats:
-        """The repeats among the images ``keep`` (a boolean mask or indices)."""
-        return Repeats(_relabel(self.pose_group[keep]), _relabel(self.image_group[keep]))
-
-
-#: Robot poses closer than this repeat one another: rotation (rad), and translation as a fraction of the median
-#: distance between the robot's positions (scale-free: the problem's length unit is the caller's).
-REPEAT_ROTATION = 1e-4
-REPEAT_TRANSLATION = 1e-4
-
-
-def find_repeats(base_H_tool: np.ndarray, pixels) -> Repeats:
-    """Which images repeat a robot pose, and which are copies of one image.
-
-    Parameters
-    ----------
-    base_H_tool : (M, 4, 4) float
-        The robot poses (any length unit).
-    pixels : sequence of M (K_i, 2) float arrays
-        Each image's marks (pixels); identical arrays mark copies of one image.
-    """
-    poses = np.asarray(base_H_tool, dtype=float)
-    m = len(poses)
-    positions = poses[:, :3, 3]
-    spread = np.linalg.norm(positions[:, None, :] - positions[None, :, :], axis=2)
-    scale = float(np.median(spread[np.triu_indices(m, 1)])) if m > 1 else 0.0
-    relative = np.einsum("aji,bjk->abik", poses[:, :3, :3], poses[:, :3, :3])  # R_a^T R_b
-    cos = np.clip((np.trace(relative, axis1=2, axis2=3) - 1.0) / 2.0, -1.0, 1.0)
-    same = (np.arccos(cos) < REPEAT_ROTATION) & (spread <= REPEAT_TRANSLATION * scale)
-    group = np.arange(m)
-    for a in range(m):  # the first image of each repeated pose labels it
-        group[a] = int(np.flatnonzero(same[a])[0])
-    marks = [np.asarray(p, dtype=float) for p in pixels]
-    image = np.array([next(b for b in range(a + 1) if _same_marks(marks[a], marks[b])) for a in range(m)])
-    return Repeats(pose_group=_relabel(group), image_group=_relabel(image))
-
-
-def _relabel(labels: np.ndarray) -> np.ndarray:
-    """Labels renumbered 0, 1, ... in order of their values."""
-    return np.unique(labels, return_inverse=True)[1].astype(int).reshape(-1)
-
-
-def _same_marks(a: np.ndarray, b: np.ndarray) -> bool:
-    return a.shape == b.shape and bool(np.array_equal(a, b))
-
-
 def image_systems(batch, chain, x_value, z_value) -> ImageSystems:
     """The per-image decomposition of a plain chain batch evaluated (with Jacobians) at the solution.
 
@@ -655,7 +572,7 @@ def sandwich(
     trans_var: float,
     pixel_var: float,
     other_info: np.ndarray | None = None,
-    repeats: Repeats | None = None,
+    pose_group: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The objective's Hessian ``H`` and the covariance of its gradient under the budget (the sandwich's bread
     and meat), over the free variables (n, n) each.
@@ -673,17 +590,18 @@ def sandwich(
     other_info : (n, n) float, optional
         The information of the other measurements at their own (estimated or given) scale: pose observations,
         priors.
-    repeats : Repeats, optional
-        Images that repeat a robot pose share its error: their levers add before the square. (Copies of one image
-        are left out before the fit: :func:`graphcal.calibration.calibrate` uses each once.)
+    pose_group : (M,) int, optional
+        Per image, the label of its robot pose (:func:`graphcal.repeats.pose_labels`): images that repeat a pose
+        share its error, their levers add before the square. (Copies of one image are left out before the fit:
+        :func:`graphcal.calibration.calibrate` uses each once.)
     """
     h_marks = np.einsum("mki,mkj->ij", params, params)
     other = 0.0 if other_info is None else other_info
     cross = np.einsum("mki,mkj->mij", pose, params)  # (M, 6, n): J_C^T J_theta per image
     lever = np.einsum("mji,mjk->mik", robot_map, cross)  # (M, 6, n)
-    if repeats is not None:
-        grouped = np.zeros((int(repeats.pose_group.max()) + 1,) + lever.shape[1:])
-        np.add.at(grouped, repeats.pose_group, lever)
+    if pose_group is not None:
+        grouped = np.zeros((int(pose_group.max()) + 1,) + lever.shape[1:])
+        np.add.at(grouped, pose_group, lever)
         lever = grouped
     d = np.array([rot_var] * 3 + [trans_var] * 3)
     s = np.einsum("mki,k,mkj->ij", lever, d, lever)

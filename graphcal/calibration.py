@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from graphcal.budget import NOISE_FREE, discrepancy_statistics, find_repeats, image_systems, is_outlier
+from graphcal.budget import NOISE_FREE, discrepancy_statistics, image_systems, is_outlier
 from graphcal.diagnostics import Diagnostic
 from graphcal.engine import (
     PARAMETER_NAMES,
@@ -56,6 +56,7 @@ from graphcal.pose import PoseType, as_transform
 from graphcal.prediction import image_set_predictions
 from graphcal.problem import HandEyeProblem, Observation
 from graphcal.quality import covariance_of_variables
+from graphcal.repeats import pose_labels
 from graphcal.result import Result
 from graphcal.robust import robust_weights
 
@@ -288,24 +289,24 @@ def _drop_outlier_images(problem, result: Result, solution: Solution, held_names
         images=dropped,
         parameters={"rms": [f.rms_px for f in result.outlier_images]},
     )
-    earlier = tuple(d for d in result.diagnostics if d.code == "repeated-images")
+    earlier = tuple(d for d in result.diagnostics if d.code == "copies-used-once")
     return replace(kept, dropped_images=tuple(sorted(result.dropped_images + dropped)),
                    diagnostics=earlier + kept.diagnostics + (message,), start=result.start)  # fmt: skip
 
 
 def copies_of_images(problem: HandEyeProblem) -> dict[int, int]:
     """The images that are copies of an earlier one, ``{copy: original}`` (problem indices): the same robot pose
-    (within :data:`graphcal.budget.REPEAT_ROTATION` / ``REPEAT_TRANSLATION``) and identical marks (or, for pose
-    observations, an identical plate pose). A copy carries no information of its own: it is used once."""
+    (:func:`graphcal.repeats.find_repeats`' tolerances) and identical marks (or, for pose observations, an
+    identical plate pose). A copy carries no information of its own: it is used once."""
     content = [o.pixels if isinstance(o, Observation) else np.asarray(o.cam_H_cal) for o in problem.observations]
-    repeats = find_repeats(problem.base_H_tool, content)
+    labels = pose_labels(problem.base_H_tool)
     out: dict[int, int] = {}
     for i in range(problem.num_images):
-        same = np.flatnonzero(
-            (repeats.pose_group == repeats.pose_group[i]) & (repeats.image_group == repeats.image_group[i])
-        )
-        if same[0] < i:
-            out[i] = int(same[0])
+        for j in range(i):
+            same = content[j].shape == content[i].shape and np.array_equal(content[j], content[i])
+            if labels[j] == labels[i] and same:
+                out[i] = j
+                break
     return out
 
 
@@ -313,10 +314,10 @@ def _copies_diagnostic(copies: dict[int, int]) -> Diagnostic:
     pairs = sorted(copies.items())
     listed = "; ".join(f"{{image[{2 * k}]}} repeats {{image[{2 * k + 1}]}}" for k in range(len(pairs)))
     return Diagnostic(
-        "repeated-images",
-        "error",
-        f"Images that repeat another (the same robot pose and the same marks), used once: {listed}. A repeated "
-        "image adds no information; check the image list and the pairing of images and robot poses.",
+        "copies-used-once",
+        "warning",
+        f"Images that repeat another (the same robot pose and the same marks) are used once: {listed}. A copy adds "
+        "no information; check the image list and the pairing of images and robot poses.",
         images=tuple(i for pair in pairs for i in pair),
         parameters={"copies": len(pairs)},
     )
@@ -456,7 +457,7 @@ def _judge(problem, images, solved, fit, declared: bool, per_image: str, held_na
     looked off because the gross error had pulled the chain is put back (at most three rounds).
     """
     extra = len(fit.extra)
-    first = assess(fit.systems, declared, per_image, extra, fit.repeats)
+    first = assess(fit.systems, declared, per_image, extra, fit.pose_group)
     screened = set(first.screened)  # positions in the fit's images
     sub = subproblem(problem, images)
     for _ in range(3):
@@ -467,7 +468,7 @@ def _judge(problem, images, solved, fit, declared: bool, per_image: str, held_na
         clean = fit_images(problem, kept, _restart(solved.solution), held_names, opt)[1]
         clean_sub = subproblem(problem, kept)
         clean_fit = marks_fit(clean.marks, clean.solution, clean_sub.chain.subset(clean_sub.mark_images))
-        own = assess(clean_fit.systems, declared, per_image, extra, clean_fit.repeats)
+        own = assess(clean_fit.systems, declared, per_image, extra, clean_fit.pose_group)
         still = _still_outlying(solved.marks, clean.solution, sub, screened, own)
         if still == screened:
             break
@@ -547,7 +548,8 @@ def _with_budget(sub, images, result: Result, solved, b: _BudgetInput, pixel_cov
     covariance = result.covariance
     extra_components = (("per_image",) if b.with_per_image else ()) + (("intrinsics",) if fit.extra else ())
     components = ("pixels",) + extra_components
-    if b.with_per_image or fit.repeats.any:  # repeated images: the sandwich does not count them as independent
+    repeated = len(np.unique(fit.pose_group)) < len(fit.pose_group)
+    if b.with_per_image or repeated:  # repeated poses: the sandwich does not count them as independent
         cov_vars = budget_variable_covariance(fit, assessment)
         covariance = covariance_of_variables(
             solution.unknowns, _values(solution), cov_vars, "error-budget", result.covariance.variance_factor,
@@ -584,7 +586,7 @@ def _robot_noise_model(problem, images, unknowns, held_names, opt: FitOptions, e
     fit = marks_fit(exact[1].marks, exact[1].solution, sub.chain.subset(sub.mark_images))
     result, eiv = fit_images(problem, images, unknowns, held_names, opt)
     noise = result.robot_noise
-    test = assess(fit.systems, True, "no", repeats=fit.repeats).test
+    test = assess(fit.systems, True, "no", pose_group=fit.pose_group).test
     pixel_var = fit.systems.floor_variance if opt.pixel_sigma is None else (opt.pixel_sigma / fit.nominal) ** 2
     assessment = Assessment(test, pixel_var, noise.rotation_sigma**2, noise.translation_sigma**2)
     budget = make_budget(fit, assessment, (test,), {}, None, [images[i] for i in sub.mark_images], request.model)

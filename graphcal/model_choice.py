@@ -35,12 +35,10 @@ from graphcal.budget import (
     ComponentTest,
     ErrorBudget,
     ImageSystems,
-    Repeats,
     budget_covariance,
     camera_fit_test,
     discrepancy_statistics,
     estimate_per_image,
-    find_repeats,
     image_systems,
     intrinsics_test,
     is_outlier,
@@ -51,6 +49,7 @@ from graphcal.diagnostics import Diagnostic
 from graphcal.engine import INTRINSICS_KEY, IntrinsicsMarksTerm, IntrinsicsModel, MarksTerm, Solution
 from graphcal.errors import InputError
 from graphcal.quality import output_maps
+from graphcal.repeats import pose_labels
 
 __all__ = [
     "MODELS",
@@ -165,8 +164,9 @@ class MarksFit:
     tangent_map : (12 + k, n + k) float
         From the variables to the covariance record's tangent outputs (plate pose, camera pose, camera
         parameters; :func:`graphcal.quality.output_maps`).
-    repeats : Repeats
-        The images that repeat a robot pose or are copies of one image (not independent information).
+    pose_group : (M,) int
+        Per image, the label of its robot pose (:func:`graphcal.repeats.pose_labels`): images that repeat a pose
+        are one draw of its error.
     """
 
     systems: ImageSystems
@@ -176,7 +176,7 @@ class MarksFit:
     nominal: float
     extra: tuple
     tangent_map: np.ndarray
-    repeats: Repeats
+    pose_group: np.ndarray
 
     @property
     def marks_information(self) -> np.ndarray:
@@ -214,9 +214,8 @@ def marks_fit(marks: MarksTerm, solution: Solution, chain) -> MarksFit:
     plain.evaluate(solution.values, jacobians=True)
     systems = image_systems(plain.batch, chain, solution.x_value, solution.z_value)
     tangent_map, _ = output_maps(unknowns, (solution.x_value, solution.z_value), tuple(s for _, s in extra))
-    repeats = find_repeats(chain.base_H_tool, marks.pixels)
     return MarksFit(systems, pose.copy(), params.copy(), information, marks.pixel_sigma, extra, tangent_map,
-                    repeats)  # fmt: skip
+                    pose_labels(chain.base_H_tool))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -248,10 +247,10 @@ class Assessment:
 
 
 def assess(systems: ImageSystems, declared: bool, per_image: str, extra: int = 0,
-           repeats: Repeats | None = None) -> Assessment:  # fmt: skip
+           pose_group: np.ndarray | None = None) -> Assessment:  # fmt: skip
     """Test for a per-image error and estimate it, screening out images far outside it (``per_image`` as
     :attr:`ModelRequest.per_image`; ``extra``: camera parameters the chain fitted, which the own fits held;
-    ``repeats``: images that repeat a robot pose are one draw of its error, judged as one image).
+    ``pose_group``: images with one label repeat a robot pose, one draw of its error, judged as one image).
 
     The screening is a forward search, so that a gross error cannot hide by inflating the estimate it is judged
     by: the worst image is judged against the per-image error estimated without it and a chain refitted without it
@@ -259,9 +258,9 @@ def assess(systems: ImageSystems, declared: bool, per_image: str, extra: int = 0
     most a quarter of the images. The test and the size returned are those of all images: with images screened,
     the calibration judges a fit without them (its pull moved the chain further than a linearisation follows).
     """
-    if repeats is not None and len(np.unique(repeats.pose_group)) < len(repeats.pose_group):
-        merged = assess(systems.merged(repeats.pose_group), declared, per_image, extra)
-        screened = np.flatnonzero(np.isin(repeats.pose_group, merged.screened))
+    if pose_group is not None and len(np.unique(pose_group)) < len(pose_group):
+        merged = assess(systems.merged(pose_group), declared, per_image, extra)
+        screened = np.flatnonzero(np.isin(pose_group, merged.screened))
         return replace(merged, screened=tuple(int(i) for i in screened))
     pixel_var = 1.0 if declared else systems.floor_variance
     test = per_image_test(systems, extra=extra)
@@ -285,6 +284,11 @@ def assess(systems: ImageSystems, declared: bool, per_image: str, extra: int = 0
     return Assessment(test, pixel_var, rot, trans, tuple(int(i) for i in np.flatnonzero(~keep)))
 
 
+def _relabel(labels: np.ndarray) -> np.ndarray:
+    """Labels renumbered 0, 1, ... (a subset's)."""
+    return np.unique(labels, return_inverse=True)[1].astype(int).reshape(-1)
+
+
 def budget_variable_covariance(fit: MarksFit, assessment: Assessment) -> np.ndarray:
     """The covariance of the free variables (and refined camera parameters) under the budget, whitened units."""
     other = fit.information - fit.marks_information
@@ -296,7 +300,7 @@ def budget_variable_covariance(fit: MarksFit, assessment: Assessment) -> np.ndar
         assessment.trans_var,
         assessment.pixel_var,
         other,
-        fit.repeats,
+        fit.pose_group,
     )
 
 
@@ -323,7 +327,7 @@ def intrinsics_tests(marks: MarksTerm, solution: Solution, fit: MarksFit, assess
     other = np.zeros((n + k, n + k))
     other[:n, :n] = fit.information - fit.marks_information
     h, meat = sandwich(pose, params, fit.systems.robot_map[keep], assessment.rot_var, assessment.trans_var,
-                       assessment.pixel_var, other, fit.repeats.subset(keep))  # fmt: skip
+                       assessment.pixel_var, other, _relabel(fit.pose_group[keep]))  # fmt: skip
     chain = intrinsics_test(gradient, h, meat, k)
     # The camera against the images alone: at each image's own fit, rows 6 .. 6 + k of its compressed system
     # are the camera's with the plate pose eliminated.
@@ -365,9 +369,9 @@ def covariance_shares(fit: MarksFit, assessment: Assessment) -> dict:
     n = fit.params.shape[2] - len(fit.extra)
     other = fit.information - fit.marks_information
     h, meat = sandwich(fit.pose, fit.params, fit.systems.robot_map, assessment.rot_var, assessment.trans_var,
-                       assessment.pixel_var, other, fit.repeats)  # fmt: skip
+                       assessment.pixel_var, other, fit.pose_group)  # fmt: skip
     _, pixel_meat = sandwich(fit.pose, fit.params, fit.systems.robot_map, 0.0, 0.0, assessment.pixel_var, other,
-                             fit.repeats)  # fmt: skip
+                             fit.pose_group)  # fmt: skip
     inverse = np.linalg.inv(h)
     total = (inverse @ meat @ inverse)[:n, :n]
     known = np.linalg.inv(h[:n, :n])  # the poses' bread with the camera's parameters known

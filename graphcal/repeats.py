@@ -6,8 +6,10 @@ views they make the error bars too small (by the square root of the copies), and
 another robot pose is simply wrong. Typical causes: a manifest's ``indices`` that repeats a number, a pose file
 copied to several names, an image copied over another.
 
-:func:`find_repeats` gives the groups (image indices), :func:`repeat_diagnostics` the findings ('repeated-poses',
-'repeated-images', both severity 'error'). Robot poses repeat when both their tool positions and their tool
+:func:`find_repeats` gives the groups (image indices), :func:`repeat_diagnostics` the findings:
+'repeated-poses', severity 'error' when a group repeats a picture too and 'warning' for images re-shot at one
+pose (the error budget counts them as one draw of the pose's error); 'repeated-images', one picture for
+different poses, 'error'. Robot poses repeat when both their tool positions and their tool
 orientations agree within :data:`REPEAT_TRANSLATION` and :data:`REPEAT_ROTATION`: a robot's pose repeatability
 (ISO 9283; 0.01-0.1 mm for industrial arms) and far below the motion between calibration views (tens of mm and
 degrees). docs/quality.md lists the codes.
@@ -27,7 +29,7 @@ from graphcal.diagnostics import Diagnostic
 from graphcal.errors import InputError
 from graphcal.pose import as_transforms
 
-__all__ = ["REPEAT_ROTATION", "REPEAT_TRANSLATION", "Repeats", "find_repeats", "repeat_diagnostics"]
+__all__ = ["REPEAT_ROTATION", "REPEAT_TRANSLATION", "Repeats", "find_repeats", "pose_labels", "repeat_diagnostics"]
 
 #: Robot poses closer than this in orientation (radians, 0.01 deg) ...
 REPEAT_ROTATION = math.radians(0.01)
@@ -111,6 +113,19 @@ def find_repeats(
     )
 
 
+def pose_labels(base_H_tool, groups: Sequence[Sequence[int]] | None = None) -> np.ndarray:
+    """(M,) int: per image, the label of its robot pose (0, 1, ... in order of first appearance): images that repeat
+    a pose (:func:`find_repeats`' ``poses``, or the ``groups`` given) share a label; the error budget counts each
+    pose's error once (:mod:`graphcal.budget`)."""
+    m = len(base_H_tool)
+    if groups is None:
+        groups = find_repeats(base_H_tool).poses
+    first = np.arange(m)
+    for g in groups:
+        first[list(g)] = min(g)
+    return np.unique(first, return_inverse=True)[1].astype(int).reshape(-1)
+
+
 def _same_poses(poses: np.ndarray, rotation_tolerance: float, translation_tolerance: float) -> list[tuple[int, int]]:
     """Pairs (i < j) of poses within both tolerances."""
     m = len(poses)
@@ -180,8 +195,9 @@ def _components(links: Sequence[Sequence[int]]) -> tuple:
 
 
 def repeat_diagnostics(repeats: Repeats, images: Sequence[int] | None = None) -> list[Diagnostic]:
-    """The findings of :func:`find_repeats`: 'repeated-poses' (robot poses) and 'repeated-images' (files whose
-    robot poses differ), severity 'error', each listing its groups.
+    """The findings of :func:`find_repeats`: 'repeated-poses' (robot poses; severity 'error' when a group repeats a
+    picture as well, 'warning' for distinct pictures) and 'repeated-images' (files whose robot poses differ, 'error'),
+    each listing its groups.
 
     Parameters
     ----------
@@ -199,6 +215,9 @@ def repeat_diagnostics(repeats: Repeats, images: Sequence[int] | None = None) ->
             lead = "Images {groups} repeat one robot pose " + tolerance + "."
         else:
             lead = "{count} groups of images repeat a robot pose each " + tolerance + ": {groups}."
+        # The same picture again is a mistake in the image list; a re-shot image at one pose is a deliberate
+        # re-measurement, which the error budget counts as one draw of the pose's error (graphcal.budget).
+        copied = any(note for note in notes)
         out.append(
             _group_diagnostic(
                 "repeated-poses",
@@ -206,9 +225,15 @@ def repeat_diagnostics(repeats: Repeats, images: Sequence[int] | None = None) ->
                 repeats.poses,
                 notes,
                 number,
-                lead + " A repeated pose is not an independent view, but the error bars would count it as one. "
-                "Keep one image per pose, or check the manifest's indices and the pose files (a number listed "
-                "twice, a pose file copied to another name).",
+                lead
+                + " A repeated pose is not an independent view: the error bars count its robot error once"
+                + (
+                    " and a repeated picture once. Check the manifest's indices and the pose files (a number listed "
+                    "twice, a pose file copied to another name)."
+                    if copied
+                    else "; keep one image per pose unless the images were re-shot on purpose."
+                ),
+                "error" if copied else "warning",
             )
         )
     in_pose_group = {frozenset(g) for g in repeats.poses}
@@ -243,7 +268,8 @@ def _file_note(group: Sequence[int], repeats: Repeats) -> str:
     return " (some of them the same picture)" if shared >= 2 else ""
 
 
-def _group_diagnostic(code: str, repeats: Repeats, groups, notes, number, sentence: str) -> Diagnostic:
+def _group_diagnostic(code: str, repeats: Repeats, groups, notes, number, sentence: str,
+                      severity: str = "error") -> Diagnostic:  # fmt: skip
     members = [k for g in groups for k in g]
     fields = []
     position = 0
@@ -252,7 +278,7 @@ def _group_diagnostic(code: str, repeats: Repeats, groups, notes, number, senten
         position += len(g)
     return Diagnostic(
         code,
-        "error",
+        severity,
         sentence.replace("{groups}", "; ".join(fields)),
         images=tuple(number(k) for k in members),
         parameters={

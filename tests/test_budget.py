@@ -316,8 +316,8 @@ def test_copies_of_images_are_used_once(noisy):
     a, b = _quiet(once), _quiet(thrice)
     assert b.images == tuple(range(0, 24, 3))
     assert b.dropped_images == tuple(i for i in range(24) if i % 3)
-    (found,) = [d for d in b.diagnostics if d.code == "repeated-images"]
-    assert found.severity == "error" and found.images[:4] == (1, 0, 2, 0)
+    (found,) = [d for d in b.diagnostics if d.code == "copies-used-once"]
+    assert found.severity == "warning" and found.images[:4] == (1, 0, 2, 0)
     assert b.model == a.model
     np.testing.assert_allclose(b.covariance.standard_deviations, a.covariance.standard_deviations, rtol=1e-9)
 
@@ -330,7 +330,6 @@ def test_a_repeated_robot_pose_shares_its_error(monkeypatch):
     with the images taken as independent draws it is about three times as large (measured 17.2 against 52.5 over
     40 trials)."""
     import graphcal.model_choice as model_choice
-    from graphcal.budget import Repeats
     from graphcal.problem import Observation
 
     scene = make_scene("moving", num_images=8, pixel_noise=0.1, seed=4)
@@ -345,28 +344,22 @@ def test_a_repeated_robot_pose_shares_its_error(monkeypatch):
         obs = [Observation(o.points_cal, o.pixels + rng.normal(0, 0.1, o.pixels.shape)) for o in obs]
         problems.append(HandEyeProblem(p.setup, p.camera, obs, robot))
     shared = [_nees(_quiet(q), scene.truth) for q in problems]
-    monkeypatch.setattr(
-        model_choice, "find_repeats", lambda poses, _: Repeats(np.arange(len(poses)), np.arange(len(poses)))
-    )
+    monkeypatch.setattr(model_choice, "pose_labels", lambda poses: np.arange(len(poses)))  # each its own draw
     independent = [_nees(_quiet(q), scene.truth) for q in problems]
     # chi-square(12)'s mean over 25 trials has a standard error of 1.0; the estimated size widens it.
     assert 8.0 < np.mean(shared) < 20.0, np.mean(shared)
     assert np.mean(independent) > 2.0 * np.mean(shared), (np.mean(independent), np.mean(shared))
 
 
-def test_find_repeats_tells_near_identical_poses_from_distinct_ones():
-    """A pose repeated within the repeatability (1e-5 rad, 1e-6 of the motion) is one pose; one 1 mm or 0.1 deg
-    away is another; distinct marks at one pose are not copies."""
-    from graphcal.budget import find_repeats
+def test_pose_labels_tell_near_identical_poses_from_distinct_ones():
+    """A pose repeated within the repeatability (0.005 deg, 0.01 mm) shares its label; one 1 mm or 0.1 deg away
+    does not."""
+    from graphcal.repeats import pose_labels
 
     scene = make_scene("moving", num_images=5, pixel_noise=0.3, seed=2)
     poses = scene.problem.base_H_tool
-    marks = [o.pixels for o in scene.problem.observations]
-    near = _right(poses[0], [1e-5, 0, 0, 1e-7, 0, 0])
+    near = _right(poses[0], [math.radians(0.005), 0, 0, 1e-5, 0, 0])
     mm = _right(poses[0], [0, 0, 0, 1e-3, 0, 0])
     deg = _right(poses[0], [math.radians(0.1), 0, 0, 0, 0, 0])
-    all_poses = np.array([*poses, near, mm, deg])
-    all_marks = [*marks, marks[0] + 0.01, marks[1], marks[2]]
-    r = find_repeats(all_poses, all_marks)
-    assert r.groups() == [[0, 5]]
-    assert r.copies.tolist() == [1, 2, 2, 1, 1, 1, 2, 2]  # images 6 and 7 copy 1 and 2; 5 differs from 0
+    labels = pose_labels(np.array([*poses, near, mm, deg]))
+    assert labels.tolist() == [0, 1, 2, 3, 4, 0, 5, 6]

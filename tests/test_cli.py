@@ -325,8 +325,9 @@ def test_check_reports_detections_and_the_input_pose_check(demo, tmp_path, capsy
     # The records behind the sentences: codes, data-set image numbers, and the sentence as printed (file names).
     found = {d["code"]: d for d in doc["diagnostics"]}
     assert found["input-pose-image"]["images"] == [3] and "images/image-4.png" in found["input-pose-image"]["text"]
-    # Robot pose 1 is now image 4's too: a repeated pose, named by both files.
-    assert found["repeated-poses"]["images"] == [0, 3] and found["repeated-poses"]["severity"] == "error"
+    # Robot pose 1 is now image 4's too: a repeated pose, named by both files (a warning: two pictures could be a
+    # deliberate re-shot; that image 4's plate pose disagrees with the pose is the input-pose finding above).
+    assert found["repeated-poses"]["images"] == [0, 3] and found["repeated-poses"]["severity"] == "warning"
     assert "Images images/image-1.png, images/image-4.png repeat one robot pose" in found["repeated-poses"]["text"]
     # HALCON's tolerances given: its semantics, every inconsistent pair listed.
     code, out, _ = run(capsys, "check", folder, "--rotation-tolerance", "2.86", "--translation-tolerance", "5")
