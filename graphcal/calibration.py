@@ -37,6 +37,7 @@ from graphcal.engine import (
 )
 from graphcal.errors import GraphcalError, GraphcalWarning, InputError
 from graphcal.fitting import INITIAL_ROBOT_NOISE, FitOptions, fit_images, restart_unknown, subproblem
+from graphcal.gross_marks import screen_problem
 from graphcal.initialize import closed_form_start, complete_start, plate_poses
 from graphcal.model_choice import (
     Assessment,
@@ -205,6 +206,9 @@ def calibrate(
         tuple(extensions),
         intrinsics,
     )
+    # Gross marks, found by each image's own fit (no robot pose involved), are left out of every fit.
+    screen = screen_problem(problem)
+    options = replace(options, screened_marks=screen.by_image())
     EngineChoice(optimizer)  # validates the optimiser's name before any work
     starts = start_values(problem, start)
     unknowns, held_names = _unknowns(problem, starts, hold, hold_pose_types)
@@ -212,6 +216,8 @@ def calibrate(
                                         request)  # fmt: skip
     if drop_outlier_images and result.outlier_images:
         result = _drop_outlier_images(problem, result, solution, held_names, options, request)
+    if screen.marks:
+        result = replace(result, diagnostics=tuple(screen.diagnostics()) + result.diagnostics)
     for message in result.warnings:
         _warnings.warn(message, GraphcalWarning, stacklevel=2)
     return result

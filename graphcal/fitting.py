@@ -8,7 +8,8 @@ refinement or a floor-weighted solve (:mod:`graphcal.model_choice`), a third wit
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
 
 import gtsam
 import numpy as np
@@ -48,7 +49,8 @@ def subproblem(problem: HandEyeProblem, images) -> HandEyeProblem:
 @dataclass(frozen=True)
 class FitOptions:
     """The options of one fit, as :func:`graphcal.calibrate` checked them (its parameters of the same names;
-    ``intrinsics`` the refined camera parameters' model, or None to hold the camera)."""
+    ``intrinsics`` the refined camera parameters' model, or None to hold the camera; ``screened_marks`` the gross
+    marks left out of every fit, {problem image: mark rows}: :mod:`graphcal.gross_marks`)."""
 
     optimizer: str
     max_iterations: int
@@ -61,6 +63,7 @@ class FitOptions:
     estimate_robot_noise: bool
     extensions: tuple
     intrinsics: IntrinsicsModel | None = None
+    screened_marks: Mapping[int, tuple] = field(default_factory=dict)
 
 
 # Rounds of re-estimating noise levels and robust weights between solves, at most.
@@ -94,6 +97,7 @@ class _Measurements:
         self.pose_images = list(sub.pose_images)
         self.sigma = 1.0 if opt.pixel_sigma is None else float(opt.pixel_sigma)
         self.stop = StopRule("converge", opt.max_iterations, relative_tolerance=opt.relative_tolerance)
+        self.screen = _screen_weights(sub, images, opt.screened_marks) if self.points else None
 
     def solve(self, x, z, weights, pose_sigmas, robot_noise) -> FitOutcome:
         marks = self._marks(weights, robot_noise) if self.points else None
@@ -115,6 +119,8 @@ class _Measurements:
 
     def _marks(self, weights, robot_noise) -> MarksTerm:
         sub, opt = self.sub, self.opt
+        if self.screen is not None:  # gross marks stay out, whatever the robust weights say
+            weights = self.screen if weights is None else weights * self.screen
         if opt.intrinsics is not None:
             middles = sub.chain_middles[list(sub.mark_images)]
             return IntrinsicsMarksTerm(opt.intrinsics, middles, self.points, self.pixels, self.sigma, weights)
@@ -123,6 +129,18 @@ class _Measurements:
             return RobotMarksTerm(sub.camera, chain, self.points, self.pixels, *robot_noise, self.sigma, weights)
         middles = sub.chain_middles[list(sub.mark_images)]
         return MarksTerm(sub.camera, middles, self.points, self.pixels, self.sigma, weights)
+
+
+def _screen_weights(sub: HandEyeProblem, images, screened: Mapping[int, tuple]) -> np.ndarray | None:
+    """(M, Nmax) weights of the marks of ``sub``'s images with marks: 0 for the screened ones, else 1; None when
+    none of them is screened."""
+    rows = [screened.get(images[i], ()) for i in sub.mark_images]
+    if not any(len(r) for r in rows):
+        return None
+    out = np.ones((len(rows), max(sub.observations[i].num_points for i in sub.mark_images)))
+    for k, r in enumerate(rows):
+        out[k, list(r)] = 0.0
+    return out
 
 
 def fit_images(problem, images, unknowns, held_names, opt: FitOptions) -> tuple[Result, FitOutcome]:
