@@ -71,6 +71,8 @@ __all__ = [
     "per_image_test",
     "discrepancy_statistics",
     "is_outlier",
+    "outlier_excess",
+    "GROSS_SCREEN_FACTOR",
     "estimate_per_image",
     "budget_covariance",
     "intrinsics_test",
@@ -87,6 +89,10 @@ INTRINSICS_ALPHA = 0.001
 NOISE_FREE = 1e-14
 # An image whose pose discrepancy is this improbable under the budget is screened out of the estimate of it.
 _SCREEN_ALPHA = 1e-4
+#: A screened image whose statistic exceeds the screening threshold this many times is a gross error (an image that
+#: does not belong to its robot pose: severity error). Measured: the real sets' images screened under forced models
+#: reach 2.4 times it, a copied, swapped or mirrored image 1e8 times and more (docs/quality.md).
+GROSS_SCREEN_FACTOR = 10.0
 
 
 def _json_number(value: float) -> float | None:
@@ -176,6 +182,9 @@ class ErrorBudget:
     screened : tuple of int
         The problem's images left out of the per-image estimate because their discrepancy was far outside the
         budget (flagged by a diagnostic, still in the fit).
+    screened_excess : tuple of float
+        Per screened image (same order), its statistic over the screening's threshold (:func:`outlier_excess`):
+        from ``GROSS_SCREEN_FACTOR`` on, a gross error.
     dominant : str
         The component with the largest covariance share: ``'pixels'``, ``'per_image'`` (for the errors-in-variables
         model: the robot noise) or ``'intrinsics'``.
@@ -203,6 +212,7 @@ class ErrorBudget:
     covariance_shares: dict = field(default_factory=dict)
     tests: tuple = ()
     screened: tuple = ()
+    screened_excess: tuple = ()
     dominant: str = "pixels"
     requested: str = "auto"
     new_image_rms: float = math.nan
@@ -215,6 +225,7 @@ class ErrorBudget:
         object.__setattr__(self, "covariance_shares", ReadOnlyDict(self.covariance_shares))
         object.__setattr__(self, "tests", tuple(self.tests))
         object.__setattr__(self, "screened", tuple(int(i) for i in self.screened))
+        object.__setattr__(self, "screened_excess", tuple(float(v) for v in self.screened_excess))
 
     @property
     def has_per_image(self) -> bool:
@@ -269,6 +280,7 @@ class ErrorBudget:
             "covariance_shares": {k: float(v) for k, v in self.covariance_shares.items()},
             "tests": [t.as_dict() for t in self.tests],
             "screened_images": list(self.screened),
+            "screened_excess": [_json_number(v) for v in self.screened_excess],
             "dominant": self.dominant,
             "summary": self.summary,
             "new_image_rms_px": _json_number(self.new_image_rms),
@@ -526,6 +538,15 @@ def is_outlier(statistic: float, typical: np.ndarray) -> bool:
 
     inflation = max(1.0, float(np.median(typical)) / float(stats.chi2.ppf(0.5, 6)))
     return bool(statistic > inflation * float(stats.chi2.isf(_SCREEN_ALPHA, 6)))
+
+
+def outlier_excess(statistic: float, typical: np.ndarray) -> float:
+    """An image's :func:`discrepancy_statistics` value over the threshold :func:`is_outlier` judges it by (above 1:
+    an outlier; from ``GROSS_SCREEN_FACTOR`` on: a gross error)."""
+    from scipy import stats
+
+    inflation = max(1.0, float(np.median(typical)) / float(stats.chi2.ppf(0.5, 6)))
+    return float(statistic) / (inflation * float(stats.chi2.isf(_SCREEN_ALPHA, 6)))
 
 
 def sandwich(

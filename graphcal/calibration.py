@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from graphcal.budget import NOISE_FREE, discrepancy_statistics, image_systems, is_outlier
+from graphcal.budget import NOISE_FREE, discrepancy_statistics, image_systems, is_outlier, outlier_excess
 from graphcal.diagnostics import Diagnostic
 from graphcal.engine import (
     PARAMETER_NAMES,
@@ -402,17 +402,20 @@ def _judge(problem, images, solved, fit, declared: bool, per_image: str, held_na
         clean_sub = subproblem(problem, kept)
         clean_fit = marks_fit(clean.marks, clean.solution, clean_sub.chain.subset(clean_sub.mark_images))
         own = assess(clean_fit.systems, declared, per_image, extra)
-        still = _still_outlying(solved.marks, clean.solution, sub, screened, own)
+        excess = _still_outlying(solved.marks, clean.solution, sub, screened, own)
+        still = set(excess)
         if still == screened:
             break
         screened = still
     test = replace(own.test, left_out=tuple(sorted(images[sub.mark_images[i]] for i in screened)))
-    assessment = Assessment(test, own.pixel_var, own.rot_var, own.trans_var, tuple(sorted(screened)))
+    order = tuple(sorted(screened))
+    assessment = Assessment(test, own.pixel_var, own.rot_var, own.trans_var, order, tuple(excess[i] for i in order))
     return _Judged(assessment, replace(own, test=test), clean_fit, clean)
 
 
-def _still_outlying(marks, clean_solution, sub, screened: set, own: Assessment) -> set:
-    """The screened images (positions) that the refit without them still finds outside its budget."""
+def _still_outlying(marks, clean_solution, sub, screened: set, own: Assessment) -> dict:
+    """The screened images (positions) that the refit without them still finds outside its budget: {position: its
+    statistic over the threshold (:func:`graphcal.budget.outlier_excess`)}."""
     term = MarksTerm(marks.camera, marks.middles, marks.points_cal, marks.pixels, marks.pixel_sigma,
                      marks.point_weights)  # fmt: skip
     term.bind(clean_solution.unknowns)
@@ -422,7 +425,11 @@ def _still_outlying(marks, clean_solution, sub, screened: set, own: Assessment) 
     keep = np.ones(len(systems.counts), dtype=bool)
     keep[sorted(screened)] = False
     statistics = discrepancy_statistics(systems, own.pixel_var, own.rot_var, own.trans_var, keep)
-    return {i for i in screened if is_outlier(statistics[i], statistics[keep])}
+    return {
+        i: outlier_excess(statistics[i], statistics[keep])
+        for i in screened
+        if is_outlier(statistics[i], statistics[keep])
+    }
 
 
 def _not_refined(p_value: float, exc: GraphcalError) -> Diagnostic:

@@ -10,7 +10,9 @@
 Every command takes ``--json`` (machine-readable output on stdout), ``--quiet`` and ``--debug`` (tracebacks).
 Exit codes (docs/cli.md): 0 success; 1 the calibration failed or did not converge; 2 bad input or usage (a
 missing or malformed file, an unknown unit, a wrong option); 3 an earlier result is in the way (``--force``);
-4 ``check`` found problems; 5 an internal error (a bug: rerun with ``--debug`` and report it); 130 interrupted.
+4 ``check`` found problems; 5 an internal error (a bug: rerun with ``--debug`` and report it); 6 calibrated, but
+the diagnostics found errors (the result is written and should not be trusted until they are fixed); 130
+interrupted.
 """
 
 from __future__ import annotations
@@ -27,11 +29,19 @@ from typing import Any
 import numpy as np
 
 from graphcal.app.progress import ProgressBar, progress_bars
+from graphcal.app.verdict import EXIT_DIAGNOSED, EXIT_FAILED, EXIT_OK  # a calibration's verdicts (result.json)
 
-__all__ = ["main", "EXIT_OK", "EXIT_FAILED", "EXIT_INPUT", "EXIT_EXISTS", "EXIT_CHECK", "EXIT_INTERNAL"]
+__all__ = [
+    "main",
+    "EXIT_OK",
+    "EXIT_FAILED",
+    "EXIT_INPUT",
+    "EXIT_EXISTS",
+    "EXIT_CHECK",
+    "EXIT_INTERNAL",
+    "EXIT_DIAGNOSED",
+]
 
-EXIT_OK = 0
-EXIT_FAILED = 1  # calibration failed or did not converge
 EXIT_INPUT = 2  # bad input or usage
 EXIT_EXISTS = 3  # an earlier result is in the way and --force was not given
 EXIT_CHECK = 4  # `graphcal check` found problems
@@ -45,6 +55,9 @@ EXIT_CODES = {
     EXIT_EXISTS: "the output folder holds an earlier result (use --force to replace it, or --out)",
     EXIT_CHECK: "`graphcal check` found problems (inconsistent poses, images without a plate, weak motion)",
     EXIT_INTERNAL: "internal error (a bug): rerun with --debug and report the traceback",
+    EXIT_DIAGNOSED: "calibrated, but the diagnostics found errors (severity error: an image that does not belong "
+    "to its robot pose, a gross mark, a model that does not fit by far): the results are written (result.json "
+    "records the verdict) and should not be trusted until they are fixed",
     EXIT_INTERRUPTED: "interrupted (Ctrl-C)",
 }
 
@@ -73,6 +86,11 @@ class _Out:
     def warn(self, text: str) -> None:
         if not self.json:
             print(f"warning: {text}", file=sys.stderr, flush=True)
+
+    def error(self, text: str) -> None:
+        """A diagnostic of severity error (the command goes on; its exit code says so)."""
+        if not self.json:
+            print(f"error: {text}", file=sys.stderr, flush=True)
 
     def emit_json(self, document: dict) -> None:
         if self.json:
@@ -182,6 +200,7 @@ def _cmd_calibrate(args) -> int:
     from graphcal.app import calibrate_dataset
     from graphcal.io.results import check_results_folder
     from graphcal.report.error_model import error_model_lines
+    from graphcal.report.summary import CLI_OPTION_WORDS
     from graphcal.report.text import pose_lines, quality_lines
 
     out = _Out(args)
@@ -210,16 +229,23 @@ def _cmd_calibrate(args) -> int:
     for line in run.notes[1:]:  # the first names the data set, as _load did
         out.result(line)
     for diagnostic, text in zip(run.diagnostics, run.texts):
+        if diagnostic.code == "image-unusable":
+            continue  # _load named them when the detection ended
         if diagnostic.severity == "info":
             out.note(f"note: {text}")
+        elif diagnostic.severity == "error":
+            out.error(text)
         else:
             out.warn(text)
     out.result(f"results in {run.out}: " + ", ".join(f for f in run.files if not f.startswith("figures/")))
-    code = EXIT_OK if run.converged else EXIT_FAILED
+    code = run.verdict.exit_code
+    if code == EXIT_DIAGNOSED:
+        out.result(f"verdict: {run.verdict.meaning} ({len(run.verdict.errors)} errors on stderr; exit code {code})")
     out.emit_json(
         {
             "command": "calibrate",
             "exit_code": code,
+            "verdict": run.verdict.as_dict(run.problem.image_name, CLI_OPTION_WORDS),
             "dataset": run.dataset,
             "out": str(run.out),
             "files": list(run.files),

@@ -345,7 +345,8 @@ def _result(
         outlier_images = tuple(
             replace(f, image=images[sub.mark_images[f.image]]) for f in flag_images(mark_norms, scale, robust)
         )
-        diagnostics += outlier_diagnostics(norms, outlier_points, outlier_images, images, scale, robust)
+        declared = opt.pixel_sigma is not None
+        diagnostics += outlier_diagnostics(norms, outlier_points, outlier_images, images, scale, robust, declared)
         if robust and opt.pixel_sigma is None:
             robust_sigma = robust_scale(np.concatenate(mark_norms))
     pose_residuals = {}

@@ -138,7 +138,8 @@ class MarkScreen:
                     "In {image[0]}, " + ("a mark lies" if one else f"{len(marks)} marks lie") + " far from where the "
                     "image's other marks put " + ("it" if one else "them") + ": " + listed + " (sigma {scale:.3g} px, "
                     "gross beyond {threshold:.3g} px). A mis-detected mark (a reflection, a wrongly numbered corner)? "
-                    + ("It was" if one else "They were") + " left out of the calibration: check the detection in "
+                    + ("It was" if one else "They were")
+                    + " left out of the calibration: check the detection in "
                     "this image, or leave the image out.",
                     images=(image,),
                     parameters={
@@ -252,8 +253,13 @@ def screen_marks(camera, points_cal: Sequence, pixels: Sequence, images: Sequenc
         kept.append(fit.deleted[fit.active])
         for k in np.flatnonzero(~fit.active):
             marks.append(
-                GrossMark(index, int(k), (float(fit.pixels[k, 0]), float(fit.pixels[k, 1])),
-                          float(fit.deleted[k]), float(fit.deleted[k] / scale))  # fmt: skip
+                GrossMark(
+                    index,
+                    int(k),
+                    (float(fit.pixels[k, 0]), float(fit.pixels[k, 1])),
+                    float(fit.deleted[k]),
+                    float(fit.deleted[k] / scale),
+                )  # fmt: skip
             )
     return MarkScreen(
         marks=tuple(marks),

@@ -32,6 +32,7 @@ import gtsam
 import numpy as np
 
 from graphcal.budget import (
+    GROSS_SCREEN_FACTOR,
     ComponentTest,
     ErrorBudget,
     ImageSystems,
@@ -42,6 +43,7 @@ from graphcal.budget import (
     image_systems,
     intrinsics_test,
     is_outlier,
+    outlier_excess,
     per_image_test,
     sandwich,
 )
@@ -226,6 +228,9 @@ class Assessment:
         The per-image robot-pose error's variances (rad^2, length unit^2); 0 without the component.
     screened : tuple of int
         Positions (in the fit's images) left out of the estimate as outliers.
+    excess : tuple of float
+        Per screened position (same order), its statistic over the screening threshold
+        (:func:`graphcal.budget.outlier_excess`).
     """
 
     test: ComponentTest
@@ -233,6 +238,7 @@ class Assessment:
     rot_var: float = 0.0
     trans_var: float = 0.0
     screened: tuple = ()
+    excess: tuple = ()
 
     @property
     def has_per_image(self) -> bool:
@@ -259,6 +265,7 @@ def assess(systems: ImageSystems, declared: bool, per_image: str, extra: int = 0
         return Assessment(test, pixel_var)
     keep = np.ones(len(systems.counts), dtype=bool)
     rot, trans = estimate_per_image(systems, pixel_var)
+    excess = {}
     for _ in range(len(keep) // 4):
         statistics = discrepancy_statistics(systems, pixel_var, rot, trans, keep)
         worst = int(np.argmax(np.where(keep, statistics, -np.inf)))
@@ -268,8 +275,10 @@ def assess(systems: ImageSystems, declared: bool, per_image: str, extra: int = 0
         judged = discrepancy_statistics(systems, pixel_var, rot_others, trans_others, others)
         if not is_outlier(judged[worst], judged[others]):
             break
+        excess[worst] = outlier_excess(judged[worst], judged[others])
         keep = others
-    return Assessment(test, pixel_var, rot, trans, tuple(int(i) for i in np.flatnonzero(~keep)))
+    screened = tuple(int(i) for i in np.flatnonzero(~keep))
+    return Assessment(test, pixel_var, rot, trans, screened, tuple(excess[i] for i in screened))
 
 
 def budget_variable_covariance(fit: MarksFit, assessment: Assessment) -> np.ndarray:
@@ -402,24 +411,65 @@ def make_budget(
         covariance_shares=of_covariance,
         tests=tests,
         screened=tuple(image_indices[i] for i in assessment.screened),
+        screened_excess=tuple(assessment.excess),
         dominant=max(of_covariance, key=of_covariance.get),
     )
 
 
 def screened_diagnostic(budget: ErrorBudget) -> list[Diagnostic]:
-    """A warning naming the images whose pose discrepancy is far outside the budget."""
-    if not budget.screened:
-        return []
-    return [
-        Diagnostic(
-            "image-outside-budget",
-            "warning",
-            "Images {images} disagree with their robot poses far more than the other images do (the error budget was "
-            "judged on a fit without them; they are still in this one): a robot pose paired with the wrong image, or "
-            "a plate that moved? Check those poses, or calibrate without those images.",
-            images=budget.screened,
+    """The images whose pose discrepancy is far outside the budget: an error naming those that are gross errors
+    (:data:`graphcal.budget.GROSS_SCREEN_FACTOR` times the screening's threshold and more), a warning naming the
+    others."""
+    excess = budget.screened_excess or (0.0,) * len(budget.screened)  # not recorded: a warning, as before
+    gross = tuple(i for i, e in zip(budget.screened, excess) if e >= GROSS_SCREEN_FACTOR)
+    others = tuple(i for i in budget.screened if i not in gross)
+    out = []
+    if gross:
+        one = len(gross) == 1
+        ratios = ", ".join(f"{e:.2g}" for i, e in zip(budget.screened, excess) if i in gross)
+        out.append(
+            Diagnostic(
+                "image-outside-budget",
+                "error",
+                (
+                    "Image {images} does not belong to its robot pose: its plate pose is"
+                    if one
+                    else "Images {images} do not belong to their robot poses: their plate poses are"
+                )
+                + " far off the chain through "
+                + ("that pose" if one else "those poses")
+                + f" ({ratios} times the screening's threshold, judged on a fit without "
+                + ("it" if one else "them")
+                + "; from {factor:.3g} times on it is a gross error). "
+                + ("It is" if one else "They are")
+                + " still in this fit, which "
+                + ("it pulls" if one else "they pull")
+                + ". An image replaced by a copy of another, two images swapped, a mirrored image, a robot pose paired "
+                "with the wrong image? Fix "
+                + ("it" if one else "them")
+                + ", or calibrate without "
+                + ("it" if one else "them")
+                + ".",
+                images=gross,
+                parameters={
+                    "excess": [e for i, e in zip(budget.screened, excess) if i in gross],
+                    "factor": GROSS_SCREEN_FACTOR,
+                },
+            )  # fmt: skip
         )
-    ]
+    if others:
+        out.append(
+            Diagnostic(
+                "image-outside-budget",
+                "warning",
+                "Images {images} disagree with their robot poses far more than the other images do (the error budget "
+                "was judged on a fit without them; they are still in this one): a robot pose paired with the wrong "
+                "image, or a plate that moved? Check those poses, or calibrate without those images.",
+                images=others,
+                parameters={"excess": [e for i, e in zip(budget.screened, excess) if i in others]},
+            )
+        )
+    return out
 
 
 def per_image_diagnostic(budget: ErrorBudget, held: bool = False) -> list[Diagnostic]:

@@ -101,7 +101,7 @@ def flag_images(norms_per_image, sigma: float, robust: bool = True) -> list[Imag
 
 
 def outlier_diagnostics(
-    norms_per_image, outliers_per_image, image_flags, images, sigma: float, robust: bool
+    norms_per_image, outliers_per_image, image_flags, images, sigma: float, robust: bool, declared: bool = False
 ) -> list[Diagnostic]:
     """What the outlier flags say, as diagnostics.
 
@@ -119,12 +119,22 @@ def outlier_diagnostics(
         The pixel scale the flags used (declared or robust), pixels.
     robust : bool
         Whether the marks were down-weighted (robust estimation).
+    declared : bool
+        Whether ``sigma`` is a declared pixel sigma (else the residuals' robust scale).
 
     Returns
     -------
     list of Diagnostic
         'model-misfit' when most marks are outliers (a model that does not fit, not outliers), else
         'outlier-marks' when clearly more marks are flagged than clean data give; then 'outlier-image' per image.
+
+    Severities: from a plain fit, 'model-misfit' against the residuals' own scale (most marks beyond 3.7 times their
+    median's sigma: no noise does that) and 'outlier-image' (most of its marks beyond 3.7 sigma and its RMS above 3
+    times the median image's) are errors. Against a declared sigma 'model-misfit' is a warning (the chain's
+    residuals hold the per-image error too, which the error budget models: measured, a declared 0.3 px gives it on
+    four of the five healthy real sets with marks); under robust estimation both are warnings (a robust fit may
+    leave many marks far, and flags an image from the fraction alone: measured, visp_franka_eye_to_hand_2025 gets
+    an 'outlier-image' with ``robust='huber'`` and a 'model-misfit' with ``robust='cauchy'``).
     """
     out = []
     n_out = sum(len(p) for p in outliers_per_image)
@@ -136,7 +146,7 @@ def outlier_diagnostics(
         out.append(
             Diagnostic(
                 "model-misfit",
-                "warning",
+                "warning" if declared or robust else "error",
                 "The reprojection RMS ({rms:.3g} px) is {ratio:.3g} times what a pixel sigma of {sigma:.3g} px "
                 "explains, in most images: not a few outliers but a model that does not fit the data (inaccurate "
                 "robot poses: try {option[robot_noise]}; wrong intrinsics; a wrong setup or pose direction), or "
@@ -165,7 +175,7 @@ def outlier_diagnostics(
         out.append(
             Diagnostic(
                 "outlier-image",
-                "warning",
+                "warning" if robust else "error",
                 "Image {image[0]} does not fit the others: RMS {rms:.3g} px, {percent:.0f} % outlier marks (a robot "
                 "pose paired with the wrong image, or a mis-detected plate?); {option[drop_outlier_images]} leaves "
                 "it out.",

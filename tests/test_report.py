@@ -99,7 +99,7 @@ def test_dropped_and_outlier_images_are_named_in_plain_words(tmp_path):
     )
     text = " ".join(words)
     assert "Dropped images 3" in text
-    assert "No plate was found in pic9.png" in text
+    assert "pic9.png (data-set image 9) was left out: plate not found" in text
     assert "Input-pose check: Inconsistent pose pair" in text
     files = write_report(tmp_path, result, problem, image_names=names)
     assert len(files.images) == 8  # the dropped image is drawn too, marked

@@ -18,6 +18,7 @@ from graphcal.app.common import (
     silent,
 )
 from graphcal.app.outputs import write_results
+from graphcal.app.verdict import run_verdict
 
 __all__ = ["CalibrationRun", "calibrate_dataset"]
 
@@ -46,8 +47,8 @@ class CalibrationRun:
     check : tuple of Diagnostic
         The input-pose check's (in problem image numbers; empty when not checked).
     diagnostics : tuple of Diagnostic
-        What the run found (:func:`graphcal.report.summary.run_diagnostics`), without the data-set images left
-        out (the data set's ``failures`` name those).
+        What the run found (:func:`graphcal.report.summary.run_diagnostics`), the data-set images left out
+        ('image-unusable') included.
     texts : tuple of str
         The diagnostics as the command line words them: images by their names, options by their flags.
     notes : tuple of str
@@ -59,6 +60,8 @@ class CalibrationRun:
         What result.json records about the data set.
     cross_check : graphcal.validation.CrossCheck or None
         The leave-one-image-out cross-check of the error model (or why it did not run).
+    verdict : graphcal.app.verdict.Verdict
+        Whether the result can be trusted, and the exit code that says so (result.json records it).
     """
 
     dataset: str
@@ -76,6 +79,7 @@ class CalibrationRun:
     reference_errors: dict = field(default_factory=dict)
     dataset_info: dict = field(default_factory=dict)
     cross_check: Any = None
+    verdict: Any = None
 
     @property
     def warnings(self) -> tuple:
@@ -220,6 +224,8 @@ def calibrate_dataset(
     # result.json: the check's in problem numbers, the failures in data-set numbers (not images of the problem).
     extra = [as_input_check(d) for d in check]
     extra += failure_diagnostics(dataset.failures)
+    diagnostics = run_diagnostics(result, failures=dataset.failures, check=check, cross_check=checked)
+    verdict = run_verdict(result.converged, diagnostics)
     with stages("report") as progress, results_folder(target_dir, force=force) as tmp:
         files = write_results(
             tmp,
@@ -238,8 +244,8 @@ def calibrate_dataset(
             report=report,
             progress=progress,
             cross_check=checked,
+            verdict=verdict.as_dict(problem.image_name, CLI_OPTION_WORDS),
         )
-    diagnostics = run_diagnostics(result, check=check, cross_check=checked)
     texts = [d.format(problem.image_name, CLI_OPTION_WORDS) for d in diagnostics]
     return CalibrationRun(
         dataset=dataset.name,
@@ -257,4 +263,5 @@ def calibrate_dataset(
         reference_errors=ref,
         dataset_info=info,
         cross_check=checked,
+        verdict=verdict,
     )

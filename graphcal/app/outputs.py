@@ -31,6 +31,7 @@ def write_results(
     report: bool = True,
     progress=None,
     cross_check=None,
+    verdict: Mapping | None = None,
 ) -> list[str]:
     """Write the HALCON pose files, the report and ``result.json`` into ``folder`` (a fresh folder).
 
@@ -59,6 +60,8 @@ def write_results(
         Write the report.
     cross_check : graphcal.validation.CrossCheck, optional
         The leave-one-image-out cross-check (in the report and result.json).
+    verdict : dict, optional
+        The run's verdict (:meth:`graphcal.app.verdict.Verdict.as_dict`), in result.json.
 
     Returns
     -------
@@ -107,5 +110,6 @@ def write_results(
         extra_diagnostics=extra_diagnostics,
         files=files,
         cross_check=cross_check,
+        verdict=verdict,
     )
     return ["result.json"] + files

@@ -149,6 +149,7 @@ def result_document(
     extra_diagnostics: Sequence[Diagnostic] = (),
     files: Sequence[str] = (),
     cross_check=None,
+    verdict: Mapping | None = None,
 ) -> dict:
     """The JSON document of a :class:`graphcal.calibration.Result` (plain Python types only).
 
@@ -171,6 +172,9 @@ def result_document(
         The other files written beside the result (for readers and for :func:`results_folder`).
     cross_check : graphcal.validation.CrossCheck, optional
         The leave-one-image-out cross-check (stored as ``cross_check``; None when not given).
+    verdict : dict, optional
+        The run's verdict (``graphcal calibrate``: :meth:`graphcal.app.verdict.Verdict.as_dict`: status, the
+        exit code, its meaning, the error-severity diagnostics); stored as given, None when not given.
     """
     x_name, z_name = result.unknown_names
     cov = result.covariance
@@ -200,6 +204,7 @@ def result_document(
         "start": {name: _matrix(h) for name, h in result.start.items()},
         "held": {name: list(v) for name, v in result.held.items()},
         "converged": bool(result.converged),
+        "verdict": dict(verdict) if verdict is not None else None,
         "iterations": int(result.iterations),
         "stop_reason": str(result.stop_reason),
         "rms_pixels": _finite_or_none(result.rms_pixels),
@@ -387,6 +392,11 @@ class ResultFile:
         """The diagnostics as stored (dicts: code, severity, message, images, parameters); empty for a file
         written before result.json carried them."""
         return list(self.document.get("diagnostics", []))
+
+    @property
+    def verdict(self) -> dict | None:
+        """The run's verdict (status, exit_code, meaning, errors) as stored; None for a file without one."""
+        return self.document.get("verdict")
 
     @property
     def converged(self) -> bool:

@@ -172,6 +172,9 @@ def _verdict(result, num: int, failures: Sequence, diagnostics: Sequence[Diagnos
         + (f"; {len(failures)} more without a plate" if failures else "")
         + "."
     )
+    if result.converged and verdict == "bad":
+        summary.insert(0, "<b>Do not trust this result</b> until the errors below are fixed (graphcal calibrate "
+                       "exits with code 6).")  # fmt: skip
     parts = [f'<div class="verdict {verdict}">' + "<br>".join(summary) + "</div>"]
     parts.append("<h2>Warnings</h2>")
     if diagnostics:

@@ -74,8 +74,7 @@ def failure_diagnostics(failures: Sequence) -> list[Diagnostic]:
         Diagnostic(
             "image-unusable",
             "warning",
-            "No plate was found in {name} (data-set image {index}): {reason}. It was left out; the other images "
-            "keep their own robot poses.",
+            "{name} (data-set image {index}) was left out: {reason}. The other images keep their own robot poses.",
             parameters={"index": int(index), "name": str(name), "reason": str(reason)},
         )
         for index, name, reason in failures
