@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 import pytest
 
-from graphcal.cli import EXIT_CHECK, EXIT_EXISTS, EXIT_FAILED, EXIT_INPUT, EXIT_INTERNAL, EXIT_OK, main
+from graphcal.cli import EXIT_CHECK, EXIT_DIAGNOSED, EXIT_EXISTS, EXIT_FAILED, EXIT_INPUT, EXIT_INTERNAL, EXIT_OK, main
 from graphcal.io.pose_files import read_halcon_pose_file
 from graphcal.io.results import read_result
 from graphcal.pose import halcon_pose_to_matrix, invert, rotation_angle
@@ -346,8 +346,11 @@ def test_calibrate_names_images_by_their_files_and_options_by_their_flags(tmp_pa
     assert "--robust huber" in texts["outlier-marks"] and "robust='huber'" not in texts["outlier-marks"]
     assert "--drop-outlier-images leaves it out" in texts["outlier-image"]
     outlier = next(d for d in saved.diagnostics if d["code"] == "outlier-image")
-    assert outlier["images"] == [2] and outlier["severity"] == "warning"  # problem image 2 is images/image-3.png
+    assert outlier["images"] == [2] and outlier["severity"] == "error"  # problem image 2 is images/image-3.png
     assert outlier["message"].startswith("Image 2 does not fit the others")
+    # An image that does not belong to its robot pose: the result is written, and the exit code says not to trust it.
+    assert code == EXIT_DIAGNOSED and doc["exit_code"] == EXIT_DIAGNOSED == saved.verdict["exit_code"]
+    assert saved.verdict["status"] == "untrusted" and "outlier-image" in {e["code"] for e in saved.verdict["errors"]}
 
 
 # ------------------------------------------------------------------------------------------------ convert

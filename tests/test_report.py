@@ -170,15 +170,23 @@ def test_the_verdict_colour_follows_the_most_serious_diagnostic(tmp_path):
     result = calibrate(few.problem, pixel_sigma=0.2)
     assert [d.code for d in result.diagnostics] == []
     assert verdict(result, few.problem, "a") == "ok"
-    # A gross outlier image: a warning, amber.
+    # A declared pixel sigma 4 times too small: the model does not fit it, a warning, amber.
     scene = make_scene("moving", num_images=10, pixel_noise=0.2, seed=3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", GraphcalWarning)
+        optimistic = calibrate(scene.problem, pixel_sigma=0.05)
+    assert "model-misfit" in [d.code for d in optimistic.diagnostics]
+    assert verdict(optimistic, scene.problem, "b") == "caution"
+    # A gross outlier image (an image that does not belong to its robot pose): an error, red, do not trust it.
     from graphcal.testing import with_image_replaced
 
     bad = with_image_replaced(scene.problem, 4, 8)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", GraphcalWarning)
         flagged = calibrate(bad, pixel_sigma=0.2)
-    assert verdict(flagged, bad, "b") == "caution"
+    (tmp_path / "d").mkdir()
+    assert verdict(flagged, bad, "d") == "bad"
+    assert "Do not trust this result" in (tmp_path / "d" / "report.html").read_text(encoding="utf-8")
     # Not converged (one iteration is not enough to settle): an error, red.
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", GraphcalWarning)
