@@ -286,7 +286,11 @@ def _cmd_check(args) -> int:
         out.result(line)
     from graphcal.report.summary import CLI_OPTION_WORDS
 
-    warnings_ = [d.format(dataset.image_label, CLI_OPTION_WORDS) for d in check.diagnostics]
+    texts = [d.format(dataset.image_label, CLI_OPTION_WORDS) for d in check.diagnostics]
+    marks = [t for d, t in zip(check.diagnostics, texts) if d.code == "gross-mark"]
+    warnings_ = [t for d, t in zip(check.diagnostics, texts) if d.code != "gross-mark"]
+    for text in marks:
+        out.result(f"gross mark: {text}")
     if warnings_:
         out.result(
             "input-pose check (robot poses against the plate poses, HALCON's check_hand_eye_calibration_input_poses):"
@@ -307,7 +311,7 @@ def _cmd_check(args) -> int:
             "setup": check.setup,
             "images": [row.as_dict() for row in check.images],
             "input_pose_warnings": list(check.input_pose_warnings),
-            "diagnostics": [dict(d.as_dict(), text=w) for d, w in zip(check.diagnostics, warnings_)],
+            "diagnostics": [dict(d.as_dict(), text=t) for d, t in zip(check.diagnostics, texts)],
             "problems": list(check.problems),
         }
     )

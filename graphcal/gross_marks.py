@@ -138,9 +138,9 @@ class MarkScreen:
                     "In {image[0]}, " + ("a mark lies" if one else f"{len(marks)} marks lie") + " far from where the "
                     "image's other marks put " + ("it" if one else "them") + ": " + listed + " (sigma {scale:.3g} px, "
                     "gross beyond {threshold:.3g} px). A mis-detected mark (a reflection, a wrongly numbered corner)? "
-                    + ("It was" if one else "They were")
-                    + " left out of the calibration: check the detection in "
-                    "this image, or leave the image out.",
+                    + "The calibration leaves "
+                    + ("it" if one else "them")
+                    + " out: check the detection in this image, or leave the image out.",
                     images=(image,),
                     parameters={
                         "marks": list(rows),

@@ -64,7 +64,8 @@ class DatasetCheck:
     usable : tuple of int
         The data-set numbers of the images with a plate pose.
     diagnostics : tuple of Diagnostic
-        The input-pose check's, their images in data-set image numbers.
+        The gross-mark screen's (:mod:`graphcal.gross_marks`: each image's own plate pose fit, as ``calibrate``
+        screens them) and the input-pose check's, their images in data-set image numbers.
     """
 
     dataset: str
@@ -98,7 +99,8 @@ def check_dataset(
     translation_tolerance: float = 0.005,
     robot: str = "articulated",
 ) -> DatasetCheck:
-    """Check a loaded data set without calibrating: the plate per image, and the robot poses against the plates'.
+    """Check a loaded data set without calibrating: the plate per image, its gross marks, and the robot poses
+    against the plates'.
 
     Parameters
     ----------
@@ -120,8 +122,9 @@ def check_dataset(
         if plate is not None:
             plates[i] = plate
     used = sorted(plates)
+    diagnostics = _gross_marks(dataset, used)
     if len(used) >= 2:
-        diagnostics = input_pose_diagnostics(
+        diagnostics += input_pose_diagnostics(
             dataset.base_H_tool[used],
             np.array([plates[i] for i in used]),
             rotation_tolerance=rotation_tolerance,
@@ -130,7 +133,7 @@ def check_dataset(
             images=used,
         )
     else:
-        diagnostics = [
+        diagnostics += [
             Diagnostic(
                 "too-few-images",
                 "error",
@@ -146,6 +149,17 @@ def check_dataset(
         usable=tuple(used),
         diagnostics=tuple(diagnostics),
     )
+
+
+def _gross_marks(dataset, used) -> list[Diagnostic]:
+    """The 'gross-mark' errors of the data-set images ``used`` with marks, as ``calibrate`` would screen them."""
+    from graphcal.gross_marks import screen_marks
+
+    marks = [i for i in used if not hasattr(dataset.observations[i], "cam_H_cal")]
+    obs = [dataset.observations[i] for i in marks]
+    return screen_marks(
+        dataset.camera, [o.points_cal for o in obs], [o.pixels for o in obs], images=marks
+    ).diagnostics()
 
 
 def _image_check(dataset, i: int, obs) -> tuple[ImageCheck, np.ndarray | None]:
