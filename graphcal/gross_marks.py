@@ -8,22 +8,28 @@ can hide or imitate it:
 1. **Each image alone.** Its plate pose ``cam_H_cal`` is fitted to its marks (PnP, then Gauss-Newton on the pixel
    residuals through the camera model), and each mark's *deleted residual* is computed: how far the mark lies
    from where the fit of the image's *other* marks puts it, ``r_del = (I - H_kk)^-1 r_k`` (``H_kk`` the mark's
-   2 x 2 block of the fit's hat matrix: exact for the linearised fit), pixels. A gross mark cannot pull its own
-   prediction.
-2. **The scale.** ``s = q90 / sqrt(2 ln 10)``: the 90 % quantile of all tested marks' deleted residual norms, as
-   the sigma of a 2-D Gaussian whose norm has that quantile (at least ``MIN_SCALE_PX``). A quantile so low is not
-   moved by a few gross marks, and on real data, whose residuals have heavier tails than a Gaussian (uncorrected
-   distortion at the plate's corners), it follows the data's own spread.
-3. **The test.** A mark is gross when its deleted residual exceeds ``GROSS_SIGMAS`` = 20 such sigmas. Per image,
-   the worst mark beyond it is screened and the image refitted without it, one at a time (a gross mark inflates
-   its neighbours' residuals through the fit: they are judged again without it), at most a quarter of an image's
-   marks and never below ``MIN_MARKS`` left; the scale is recomputed after each round.
+   2 x 2 block of the fit's hat matrix: exact for the linearised fit), pixels. The image is then refitted without
+   the quarter of its marks with the largest deleted residuals (the *trimmed fit*: a few gross marks cannot pull
+   it, nor inflate their neighbours' residuals through it): its *level* is the median residual of the marks it
+   fitted, and the marks it left out are judged by their distance from it.
+2. **The scale.** The common sigma ``s``: the 90 % quantile of the trimmed fits' residual norms, pooled over the
+   typical images (a level within 3 times the median image's), as the sigma of a 2-D Gaussian whose smallest
+   75 % of norms have that quantile (its 67.5 % quantile, ``1.4996 s``), at least ``MIN_SCALE_PX``. Neither a few
+   gross marks nor an image whose marks all scatter moves it; on real data, whose residuals have heavier tails
+   than a Gaussian (uncorrected distortion at the plate's corners), it follows the data's own spread. An image
+   whose level is above the median image's is judged by ``s`` times that ratio: its marks scatter more (blur,
+   distance), which is not a gross error of one of them.
+3. **The test.** A mark is gross when its distance from its image's trimmed fit exceeds ``GROSS_SIGMAS`` = 20 of
+   its image's sigmas. Per image and round the worst such mark is screened and the image refitted without it,
+   at most a quarter of an image's marks and never below ``MIN_MARKS`` left; the scales are recomputed after each
+   round, until no mark is beyond.
 
 False alarms (measured, docs/quality.md "Gross marks"): a 2-D Gaussian norm exceeds 20 of its sigmas with
-probability exp(-200); the real sets' largest deleted residuals are 2.2-9.9 such sigmas (rct_test_set_10x10's
-corner marks, under nominal intrinsics without distortion, the largest), so the test has at least a 2x margin on
-every healthy set. Only images with at least ``MIN_MARKS`` marks are tested (fewer leave too little redundancy to
-say which mark is wrong); a telecentric camera is not tested (no perspective PnP).
+probability exp(-200) (clean synthetic scenes: at most 5 sigma); on the real sets with marks the largest
+deleted residuals are 3.6-5.8 such sigmas (the largest at the corners of a low-resolution camera with nominal
+intrinsics without distortion), a margin of 3.4 times at least. Only images with at least ``MIN_MARKS`` marks are
+tested (fewer leave too little redundancy to say which mark is wrong); a telecentric camera is not tested (no
+perspective PnP).
 
 Screened marks keep their place in the problem: :func:`graphcal.calibrate` gives them weight 0 in every fit (their
 residuals are still reported) and names each in a 'gross-mark' diagnostic of severity error.
@@ -33,7 +39,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import gtsam
 import numpy as np
@@ -58,8 +64,12 @@ MIN_MARKS = 8
 # At most this fraction of an image's marks is screened (more is a failed detection of the image, which the
 # per-image tests of the calibration name).
 _MAX_SCREENED_FRACTION = 0.25
-# The 90 % quantile of the norm of a 2-D standard Gaussian.
-_Q90 = math.sqrt(2.0 * math.log(10.0))
+# Images whose level is within this factor of the median image's set the common scale.
+_TYPICAL_LEVEL = 3.0
+# The probe leaves out this fraction of an image's marks, those with the largest deleted residuals.
+_TRIM = 0.25
+# The 90 % quantile of the smallest 75 % of the norms of a 2-D standard Gaussian: its 67.5 % quantile.
+_Q_TRIMMED = math.sqrt(-2.0 * math.log(1.0 - 0.9 * (1.0 - _TRIM)))
 _GN_ITERATIONS = 30
 
 
@@ -78,7 +88,7 @@ class GrossMark:
     residual_px : float
         Its distance from where the image's other marks put it, pixels.
     sigmas : float
-        The same in the screen's sigmas (``residual_px / MarkScreen.scale_px``).
+        The same in its image's sigmas (``residual_px / MarkScreen.image_scales[image]``).
     """
 
     image: int
@@ -103,8 +113,11 @@ class MarkScreen:
     tested : tuple of int
         The images tested (enough marks, a plate pose found).
     largest_sigmas : float
-        The largest deleted residual of a mark that was kept, in sigmas (how close a clean mark came to the
-        threshold); NaN when no image was tested.
+        The largest deleted residual of a mark that was kept, in its image's sigmas (how close a clean mark came
+        to the threshold); NaN when no image was tested.
+    image_scales : dict of int to float
+        Each tested image's sigma, pixels: the common one, or larger for an image whose marks scatter more
+        (module docstring, step 2).
     """
 
     marks: tuple = ()
@@ -112,6 +125,7 @@ class MarkScreen:
     threshold_px: float = math.nan
     tested: tuple = ()
     largest_sigmas: float = math.nan
+    image_scales: dict = field(default_factory=dict)
 
     def by_image(self) -> dict:
         """{image: tuple of screened mark rows}."""
@@ -147,8 +161,8 @@ class MarkScreen:
                         "residual_px": [m.residual_px for m in marks],
                         "sigmas": [m.sigmas for m in marks],
                         "pixels": [list(m.pixel) for m in marks],
-                        "scale": self.scale_px,
-                        "threshold": self.threshold_px,
+                        "scale": self.image_scales.get(image, self.scale_px),
+                        "threshold": GROSS_SIGMAS * self.image_scales.get(image, self.scale_px),
                     },
                 )
             )
@@ -156,37 +170,63 @@ class MarkScreen:
 
 
 class _ImageFit:
-    """One image's own plate pose fit, pixel residuals and deleted residuals, with some marks left out."""
+    """One image's own plate pose fit, pixel residuals and deleted residuals, with some marks left out; and its
+    worst mark's probe: the fit without it."""
 
     def __init__(self, camera, points_cal: np.ndarray, pixels: np.ndarray, pose: np.ndarray):
         self.camera, self.points, self.pixels = camera, points_cal, pixels
         self.active = np.ones(len(points_cal), dtype=bool)
-        self.pose = pose
-        self.refit()
+        self.pose, residuals, jacobian = self._solve(self.active, pose)
+        self._deleted(residuals, jacobian)
+        self.probe()
 
-    def refit(self) -> None:
-        """Gauss-Newton on the active marks' pixel residuals from the current pose; then the deleted residuals."""
+    def probe(self) -> None:
+        """The image refitted to its active marks but the quarter with the largest deleted residuals (so that a few
+        gross marks cannot pull it): its level, the median residual norm of the marks it fitted (pixels), and the
+        worst mark left out, with its distance from that fit (pixels)."""
+        n_active = int(self.active.sum())
+        keep = max(n_active - math.ceil(_TRIM * n_active), 6)
+        kept = np.zeros_like(self.active)
+        kept[np.argsort(np.where(self.active, self.deleted, np.inf), kind="stable")[:keep]] = True
+        self._probe_pose, residuals, _ = self._solve(kept, self.pose)
+        norms = np.linalg.norm(residuals, axis=1)
+        self.kept_norms = norms[kept]
+        self.level = float(np.median(self.kept_norms))
+        self.worst = int(np.argmax(np.where(self.active & ~kept, norms, -np.inf)))
+        self.worst_residual = float(norms[self.worst])
+
+    def screen_worst(self) -> None:
+        """Leave the worst mark out, refit, probe again."""
+        self.active[self.worst] = False
+        self.pose, residuals, jacobian = self._solve(self.active, self._probe_pose)
+        self._deleted(residuals, jacobian)
+        self.probe()
+
+    def _deleted(self, residuals: np.ndarray, jacobian: np.ndarray) -> None:
+        """Deleted residual norms (N,): ``(I - H_kk)^-1 r_k`` for the marks in the fit; a mark left out is predicted
+        as it is."""
+        a = jacobian[self.active].reshape(-1, 6)
+        inverse = np.linalg.pinv(a.T @ a, rcond=1e-12, hermitian=True)
+        hat = np.einsum("nik,kl,njl->nij", jacobian, inverse, jacobian)  # (N, 2, 2) diagonal blocks of the hat matrix
+        lever = np.eye(2) - np.where(self.active[:, None, None], hat, 0.0)
+        self.deleted = np.linalg.norm(np.linalg.solve(lever, residuals[:, :, None])[:, :, 0], axis=1)
+
+    def _solve(self, active: np.ndarray, pose: np.ndarray):
+        """Gauss-Newton on the ``active`` marks' pixel residuals from ``pose``: (pose, residuals (N, 2) measured
+        minus projected, pixels, their Jacobian (N, 2, 6))."""
         for _ in range(_GN_ITERATIONS):
-            r, j = self._linearised()
-            a, b = j[self.active].reshape(-1, 6), r[self.active].reshape(-1)
-            step = np.linalg.lstsq(a, b, rcond=None)[0]
-            self.pose = gtsam.Pose3.Expmap(step).matrix() @ self.pose
+            r, j = self._linearised(pose)
+            step = np.linalg.lstsq(j[active].reshape(-1, 6), r[active].reshape(-1), rcond=None)[0]
+            pose = gtsam.Pose3.Expmap(step).matrix() @ pose
             if np.max(np.abs(step)) < 1e-12:
                 break
-        r, j = self._linearised()
-        self.residuals = r  # (N, 2): measured minus projected, pixels
-        # Deleted residuals: (I - H_kk)^-1 r_k for the marks in the fit; a mark left out is predicted as it is.
-        a = j[self.active].reshape(-1, 6)
-        inverse = np.linalg.pinv(a.T @ a, rcond=1e-12, hermitian=True)
-        hat = np.einsum("nik,kl,njl->nij", j, inverse, j)  # (N, 2, 2) diagonal blocks of the hat matrix
-        lever = np.eye(2) - np.where(self.active[:, None, None], hat, 0.0)
-        deleted = np.linalg.solve(lever, r[:, :, None])[:, :, 0]
-        self.deleted = np.linalg.norm(deleted, axis=1)
+        r, j = self._linearised(pose)
+        return pose, r, j
 
-    def _linearised(self) -> tuple[np.ndarray, np.ndarray]:
+    def _linearised(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Residuals (N, 2) and their Jacobian (N, 2, 6) with respect to a left perturbation [rot, trans] of the
         plate pose (camera frame)."""
-        p = self.points @ self.pose[:3, :3].T + self.pose[:3, 3]
+        p = self.points @ pose[:3, :3].T + pose[:3, 3]
         projected, jp = self.camera.project_with_jacobian(p, check=False)
         skew = np.zeros((len(p), 3, 3))
         skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -p[:, 2], p[:, 1], -p[:, 0]
@@ -213,67 +253,67 @@ def screen_marks(camera, points_cal: Sequence, pixels: Sequence, images: Sequenc
     -------
     MarkScreen
     """
-    from graphcal.initialize import plate_poses_from_marks
-
     images = list(range(len(points_cal))) if images is None else [int(i) for i in images]
     if camera is None or camera.is_telecentric:
         return MarkScreen()
+    fits = _image_fits(camera, images, points_cal, pixels)
+    if not fits:
+        return MarkScreen()
+    for _ in range(max(len(f.points) for f in fits.values())):
+        scales = _scales(fits)
+        screened_any = False
+        for index, fit in fits.items():
+            cap = min(int(_MAX_SCREENED_FRACTION * len(fit.points)), len(fit.points) - MIN_MARKS)
+            if int((~fit.active).sum()) < cap and fit.worst_residual > GROSS_SIGMAS * scales[index]:
+                fit.screen_worst()
+                screened_any = True
+        if not screened_any:
+            break
+    scales = _scales(fits)
+    marks = []
+    for index, fit in fits.items():
+        for k in np.flatnonzero(~fit.active):
+            pixel = (float(fit.pixels[k, 0]), float(fit.pixels[k, 1]))
+            marks.append(GrossMark(index, int(k), pixel, float(fit.deleted[k]), float(fit.deleted[k] / scales[index])))
+    kept = max(float(np.max(f.deleted[f.active])) / scales[i] for i, f in fits.items())
+    return MarkScreen(
+        marks=tuple(marks),
+        scale_px=scales[None],
+        threshold_px=GROSS_SIGMAS * scales[None],
+        tested=tuple(fits),
+        largest_sigmas=kept,
+        image_scales={i: scales[i] for i in fits},
+    )
+
+
+def _image_fits(camera, images, points_cal, pixels) -> dict:
+    """{image: _ImageFit} of the images with at least ``MIN_MARKS`` marks and a plate pose."""
+    from graphcal.initialize import plate_poses_from_marks
+
     fits = {}
     for index, pts, pix in zip(images, points_cal, pixels):
         pts, pix = np.asarray(pts, dtype=float), np.asarray(pix, dtype=float)
         if len(pts) < MIN_MARKS:
             continue
         try:
-            pose = plate_poses_from_marks(camera, [pts], [pix])[0]
-            fit = _ImageFit(camera, pts, pix, pose)
+            fit = _ImageFit(camera, pts, pix, plate_poses_from_marks(camera, [pts], [pix])[0])
         except (GraphcalError, np.linalg.LinAlgError):  # no plate pose: the image is not tested
             continue
-        if np.all(np.isfinite(fit.deleted)):
+        if np.all(np.isfinite(fit.deleted)) and math.isfinite(fit.worst_residual):
             fits[index] = fit
-    if not fits:
-        return MarkScreen()
-    scale = _scale(fits)
-    for _ in range(max(len(f.points) for f in fits.values())):
-        screened_any = False
-        for fit in fits.values():
-            cap = min(int(_MAX_SCREENED_FRACTION * len(fit.points)), len(fit.points) - MIN_MARKS)
-            if int((~fit.active).sum()) >= cap:
-                continue
-            worst = int(np.argmax(np.where(fit.active, fit.deleted, -np.inf)))
-            if fit.deleted[worst] > GROSS_SIGMAS * scale:
-                fit.active[worst] = False
-                fit.refit()
-                screened_any = True
-        if not screened_any:
-            break
-        scale = _scale(fits)
-    marks = []
-    kept = []
-    for index, fit in fits.items():
-        kept.append(fit.deleted[fit.active])
-        for k in np.flatnonzero(~fit.active):
-            marks.append(
-                GrossMark(
-                    index,
-                    int(k),
-                    (float(fit.pixels[k, 0]), float(fit.pixels[k, 1])),
-                    float(fit.deleted[k]),
-                    float(fit.deleted[k] / scale),
-                )  # fmt: skip
-            )
-    return MarkScreen(
-        marks=tuple(marks),
-        scale_px=scale,
-        threshold_px=GROSS_SIGMAS * scale,
-        tested=tuple(fits),
-        largest_sigmas=float(np.max(np.concatenate(kept))) / scale,
-    )
+    return fits
 
 
-def _scale(fits: dict) -> float:
-    """The screen's sigma from the kept marks' deleted residuals, pixels (module docstring, step 2)."""
-    deleted = np.concatenate([f.deleted[f.active] for f in fits.values()])
-    return max(float(np.quantile(deleted, 0.9)) / _Q90, MIN_SCALE_PX)
+def _scales(fits: dict) -> dict:
+    """The screen's sigma (pixels, module docstring step 2): under the key None the common one, from the 90 %
+    quantile of the typical images' trimmed fits' residuals; under each image's key its own, larger when the
+    image's level (:meth:`_ImageFit.probe`) is above the median image's."""
+    median = max(float(np.median([f.level for f in fits.values()])), 1e-300)
+    typical = [f.kept_norms for f in fits.values() if f.level <= _TYPICAL_LEVEL * median]
+    common = max(float(np.quantile(np.concatenate(typical), 0.9)) / _Q_TRIMMED, MIN_SCALE_PX)
+    out = {index: common * max(1.0, f.level / median) for index, f in fits.items()}
+    out[None] = common
+    return out
 
 
 def screen_problem(problem) -> MarkScreen:

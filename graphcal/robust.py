@@ -133,8 +133,8 @@ def outlier_diagnostics(
     times the median image's) are errors. Against a declared sigma 'model-misfit' is a warning (the chain's
     residuals hold the per-image error too, which the error budget models: measured, a declared 0.3 px gives it on
     four of the five healthy real sets with marks); under robust estimation both are warnings (a robust fit may
-    leave many marks far, and flags an image from the fraction alone: measured, visp_franka_eye_to_hand_2025 gets
-    an 'outlier-image' with ``robust='huber'`` and a 'model-misfit' with ``robust='cauchy'``).
+    leave many marks far, and flags an image from the fraction alone: measured, a healthy real set gets
+    an 'outlier-image' with ``robust='huber'`` and a 'model-misfit' with ``robust='cauchy'``: docs/quality.md).
     """
     out = []
     n_out = sum(len(p) for p in outliers_per_image)
