@@ -26,8 +26,8 @@ can hide or imitate it:
 
 False alarms (measured, docs/quality.md "Gross marks"): a 2-D Gaussian norm exceeds 20 of its sigmas with
 probability exp(-200) (clean synthetic scenes: at most 5 sigma); on the real sets with marks the largest
-deleted residuals are 3.6-5.8 such sigmas (the largest at the corners of a low-resolution camera with nominal
-intrinsics without distortion), a margin of 3.4 times at least. Only images with at least ``MIN_MARKS`` marks are
+test statistics are 3.2-6.5 such sigmas (the largest at the corners of a low-resolution camera with nominal
+intrinsics without distortion), a margin of 3 times at least. Only images with at least ``MIN_MARKS`` marks are
 tested (fewer leave too little redundancy to say which mark is wrong); a telecentric camera is not tested (no
 perspective PnP).
 
@@ -113,8 +113,8 @@ class MarkScreen:
     tested : tuple of int
         The images tested (enough marks, a plate pose found).
     largest_sigmas : float
-        The largest deleted residual of a mark that was kept, in its image's sigmas (how close a clean mark came
-        to the threshold); NaN when no image was tested.
+        The largest test statistic of a mark that was kept (its distance from its image's trimmed fit, in its
+        image's sigmas): how close a clean mark came to the threshold; NaN when no image was tested.
     image_scales : dict of int to float
         Each tested image's sigma, pixels: the common one, or larger for an image whose marks scatter more
         (module docstring, step 2).
@@ -275,7 +275,7 @@ def screen_marks(camera, points_cal: Sequence, pixels: Sequence, images: Sequenc
         for k in np.flatnonzero(~fit.active):
             pixel = (float(fit.pixels[k, 0]), float(fit.pixels[k, 1]))
             marks.append(GrossMark(index, int(k), pixel, float(fit.deleted[k]), float(fit.deleted[k] / scales[index])))
-    kept = max(float(np.max(f.deleted[f.active])) / scales[i] for i, f in fits.items())
+    kept = max(f.worst_residual / scales[i] for i, f in fits.items())  # the largest test statistic not screened
     return MarkScreen(
         marks=tuple(marks),
         scale_px=scales[None],

@@ -199,7 +199,7 @@ def _real(data_dir, name):
 
 @pytest.mark.parametrize("name", MARK_SETS)
 def test_the_real_sets_have_no_gross_mark(data_dir, name):
-    """Measured largest deleted residuals: 2.2-9.9 sigma (rct_test_set_10x10's corner marks, nominal intrinsics
+    """Measured largest test statistics: 3.2-6.5 sigma (rct_test_set_10x10's corner marks, nominal intrinsics
     without distortion); the threshold is 20. visp_franka_eye_to_hand_2025 has 4 corners per image: not tested."""
     screen = screen_problem(_real(data_dir, name))
     assert screen.marks == ()
