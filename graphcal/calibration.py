@@ -53,7 +53,7 @@ from graphcal.model_choice import (
 )
 from graphcal.pose import PoseType, as_transform
 from graphcal.prediction import image_set_predictions
-from graphcal.problem import HandEyeProblem
+from graphcal.problem import HandEyeProblem, Observation
 from graphcal.quality import covariance_of_variables
 from graphcal.result import Result
 from graphcal.robust import robust_weights
@@ -210,7 +210,7 @@ def calibrate(
     screen = screen_problem(problem)
     options = replace(options, screened_marks=screen.by_image())
     EngineChoice(optimizer)  # validates the optimiser's name before any work
-    starts = start_values(problem, start)
+    starts = start_values(_without_marks(problem, screen.by_image()), start)  # PnP would follow a gross mark
     unknowns, held_names = _unknowns(problem, starts, hold, hold_pose_types)
     result, solution = _calibrate_model(problem, list(range(problem.num_images)), unknowns, held_names, options,
                                         request)  # fmt: skip
@@ -221,6 +221,18 @@ def calibrate(
     for message in result.warnings:
         _warnings.warn(message, GraphcalWarning, stacklevel=2)
     return result
+
+
+def _without_marks(problem: HandEyeProblem, screened: Mapping[int, Sequence[int]]) -> HandEyeProblem:
+    """The problem without the marks ``screened`` ({image: mark rows}; the problem itself when there are none)."""
+    if not screened:
+        return problem
+    obs = list(problem.observations)
+    for image, rows in screened.items():
+        keep = np.ones(obs[image].num_points, dtype=bool)
+        keep[list(rows)] = False
+        obs[image] = Observation(obs[image].points_cal[keep], obs[image].pixels[keep])
+    return replace(problem, observations=tuple(obs))
 
 
 def _checked_robot_noise(robot_noise, estimate: bool) -> tuple | None:

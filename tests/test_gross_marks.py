@@ -215,3 +215,17 @@ def test_a_healthy_real_set_gets_no_error_finding(data_dir, name):
     result = _quiet(_real(data_dir, name))
     errors = [(d.code, d.message) for d in result.diagnostics if d.severity == "error"]
     assert errors == []
+
+
+def test_a_gross_mark_no_longer_breaks_the_start_values():
+    """Before the screen, this scene's one mark 700 px off pulled its image's PnP pose so far that no start values
+    reproduced the plate poses (DegenerateMotionError, "check that the robot poses belong to the images"): the
+    start values are now computed without the screened marks."""
+    scene = make_scene("moving", num_images=12, pixel_noise=0.2, seed=901)
+    result = _quiet(_moved(scene.problem, [(1, 7, (700.0, 0.0))]))
+    assert result.converged
+    assert [(d.code, d.images, d.parameters["marks"]) for d in result.diagnostics if d.severity == "error"] == [
+        ("gross-mark", (1,), [7])
+    ]
+    x = scene.problem.unknown_names[0]
+    assert _angle_deg(result.poses[x], scene.truth[x]) < 0.05  # the 0.2 px scene's own accuracy: ~0.01 deg
