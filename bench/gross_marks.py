@@ -14,7 +14,8 @@ Prints markdown tables (graphcal.gross_marks; docs/quality.md, "Gross marks"):
 3. **What one gross mark does to the result.** The camera pose of a calibration with one mark moved by d px
    against the clean data's, with the screen (as ``calibrate`` runs) and without it (``calibrate`` with
    ``graphcal.calibration.screen_problem`` replaced by an empty screen, as before the screen): median and
-   largest rotation (deg) and translation (mm) change over the seeds, and whether a 'gross-mark' error named it.
+   largest rotation (deg) and translation (mm) change over the seeds, how many calibrations failed (no start
+   values: the gross mark pulled its image's PnP pose), and whether a 'gross-mark' error named it.
    With ``--demo DIR`` the same for a rendered demo set (its detected marks, mark 20 of image 4 moved).
 4. **The real sets** (../shared/data with examples/datasets/ manifests): images tested, the sigma, the largest
    statistic, marks screened (the target: none) and the screen's time.
@@ -40,7 +41,7 @@ sys.path.insert(0, str(REPO / "bench"))
 from _machine import cpu_model, git_state, load_average  # noqa: E402
 
 from graphcal import calibrate  # noqa: E402
-from graphcal.errors import GraphcalWarning  # noqa: E402
+from graphcal.errors import GraphcalError, GraphcalWarning  # noqa: E402
 from graphcal.gross_marks import GROSS_SIGMAS, MarkScreen, screen_problem  # noqa: E402
 from graphcal.problem import Observation  # noqa: E402
 from graphcal.synthetic import make_scene  # noqa: E402
@@ -139,20 +140,26 @@ def effect(seeds: int, demo: Path | None) -> None:
                           [(problem, moved(problem, 3, 20, (size, 0.0)))]))  # fmt: skip
     for label, size, problems in cases:
         rows = {True: [], False: []}
+        failed = {True: 0, False: 0}
         named = 0
         for clean, dirty in problems:
             x = clean.unknown_names[0]
             reference = quiet(clean)
             for screen in (True, False):
-                result = quiet(dirty, screen)
+                try:
+                    result = quiet(dirty, screen)
+                except GraphcalError:  # e.g. no start values: the gross mark pulled its image's PnP pose
+                    failed[screen] += 1
+                    continue
                 rows[screen].append(change(reference, result, x))
                 if screen:
                     named += any(d.code == "gross-mark" and d.severity == "error" for d in result.diagnostics)
         cells = []
         for screen in (False, True):
-            a = np.array(rows[screen])
-            cells.append(f"{np.median(a[:, 0]):.3g} ({a[:, 0].max():.3g}), {np.median(a[:, 1]):.3g} "
-                         f"({a[:, 1].max():.3g})")  # fmt: skip
+            a = np.array(rows[screen]).reshape(-1, 2)
+            cell = "-" if not len(a) else (f"{np.median(a[:, 0]):.3g} ({a[:, 0].max():.3g}), "
+                                           f"{np.median(a[:, 1]):.3g} ({a[:, 1].max():.3g})")  # fmt: skip
+            cells.append(cell + (f"; {failed[screen]} failed" if failed[screen] else ""))
         print(f"| {label} | {size:g} | {len(problems)} | {named}/{len(problems)} | {cells[0]} | {cells[1]} |")
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from _scenes import perturb, pose_errors, tangent_error
@@ -98,12 +100,13 @@ def test_halcon_quality_outputs_and_held_parameters_have_zero_variance():
     assert len(table) == 10 and {"image", "points", "rms_px", "max_px", "rms_sight", "downweighted"} <= set(table[0])
 
 
-def _displace(scene, fraction, rng):
-    """Move a fraction of the marks by 5-50 px in a random direction; return the problem and the moved mask."""
+def _displace(scene, fraction, rng, shifts=(5, 50)):
+    """Move a fraction of the marks by ``shifts`` px (default 5-50) in a random direction; return the problem and the
+    moved mask."""
     obs, moved = [], []
     for o in scene.problem.observations:
         bad = rng.random(o.num_points) < fraction
-        shift = rng.uniform(5, 50, o.num_points)[:, None] * _unit(rng.normal(size=(o.num_points, 2)))
+        shift = rng.uniform(*shifts, o.num_points)[:, None] * _unit(rng.normal(size=(o.num_points, 2)))
         obs.append(Observation(o.points_cal, o.pixels + np.where(bad[:, None], shift, 0.0)))
         moved.append(bad)
     return HandEyeProblem(scene.problem.setup, scene.problem.camera, obs, scene.problem.base_H_tool), moved
@@ -128,11 +131,23 @@ def test_robust_mode_rejects_displaced_marks(loss):
         r_robust = pose_errors(robust.poses[name], scene.truth[name])
         r_plain = pose_errors(plain.poses[name], scene.truth[name])
         assert r_robust[1] < 2.0 * r_clean[1] + 2e-5, (name, r_robust, r_clean)
-        assert r_robust[1] < r_plain[1]
+        # 5-50 px at 0.2 px noise are gross marks (25-250 sigma): the screen leaves them out of the plain fit too.
+        assert r_plain[1] < 2.0 * r_clean[1] + 2e-5, (name, r_plain, r_clean)
     flagged = [np.isin(np.arange(len(m)), p) for m, p in zip(moved, robust.outlier_points)]
     moved_all, flagged_all = np.concatenate(moved), np.concatenate(flagged)
     assert flagged_all[moved_all].mean() >= 0.95
     assert flagged_all[~moved_all].mean() <= 0.02
+    # 1-3 px (5-15 sigma) stay below the screen's 20 sigma: there the robust loss does what the plain fit cannot
+    # (measured: the camera's translation error 2e-5 m robust, 1.3e-4 m plain, 5e-6 m clean).
+    moderate, _ = _displace(scene, 0.10, np.random.default_rng(7), shifts=(1, 3))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", GraphcalWarning)
+        robust, plain = calibrate(moderate, robust=loss, pixel_sigma=0.2), calibrate(moderate, pixel_sigma=0.2)
+    assert not [d for d in plain.diagnostics if d.code == "gross-mark"]
+    for name in scene.truth:
+        assert (
+            pose_errors(robust.poses[name], scene.truth[name])[1] < pose_errors(plain.poses[name], scene.truth[name])[1]
+        )
 
 
 def test_image_with_a_wrong_robot_pose_is_flagged_and_dropped():

@@ -176,7 +176,7 @@ def test_a_swapped_image_is_a_diagnostic_naming_that_image():
     result = _quiet(bad, pixel_sigma=0.2)
     assert result.image_names == tuple(names)
     flagged = [d for d in result.diagnostics if d.code == "outlier-image"]
-    assert len(flagged) == 1 and flagged[0].images == (4,) and flagged[0].severity == "warning"
+    assert len(flagged) == 1 and flagged[0].images == (4,) and flagged[0].severity == "error"  # not to be trusted
     assert flagged[0].format(result.image_name).startswith("Image images/5.png does not fit the others")
     assert result.warnings == tuple(d.message for d in result.diagnostics)
     assert any(d.code == "model-misfit" for d in result.diagnostics)
