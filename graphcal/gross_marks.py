@@ -20,9 +20,9 @@ can hide or imitate it:
    whose level is above the median image's is judged by ``s`` times that ratio: its marks scatter more (blur,
    distance), which is not a gross error of one of them.
 3. **The test.** A mark is gross when its distance from its image's trimmed fit exceeds ``GROSS_SIGMAS`` = 20 of
-   its image's sigmas. Per image and round the worst such mark is screened and the image refitted without it,
-   at most a quarter of an image's marks and never below ``MIN_MARKS`` left; the scales are recomputed after each
-   round, until no mark is beyond.
+   its image's sigmas. Per image and round such marks are screened (the worst first) and the image refitted
+   without them, at most a quarter of an image's marks and never below ``MIN_MARKS`` left; the scales are
+   recomputed after each round, until no mark is beyond.
 
 False alarms (measured, docs/quality.md "Gross marks"): a 2-D Gaussian norm exceeds 20 of its sigmas with
 probability exp(-200) (clean synthetic scenes: at most 5 sigma); on the real sets with marks the largest
@@ -70,7 +70,8 @@ _TYPICAL_LEVEL = 3.0
 _TRIM = 0.25
 # The 90 % quantile of the smallest 75 % of the norms of a 2-D standard Gaussian: its 67.5 % quantile.
 _Q_TRIMMED = math.sqrt(-2.0 * math.log(1.0 - 0.9 * (1.0 - _TRIM)))
-_GN_ITERATIONS = 30
+# Gauss-Newton steps per fit, at most: each starts at a pose near its minimum (PnP, or the fit of more marks).
+_GN_ITERATIONS = 4
 
 
 @dataclass(frozen=True)
@@ -192,22 +193,29 @@ class _ImageFit:
         norms = np.linalg.norm(residuals, axis=1)
         self.kept_norms = norms[kept]
         self.level = float(np.median(self.kept_norms))
-        self.worst = int(np.argmax(np.where(self.active & ~kept, norms, -np.inf)))
+        self._judged = np.where(self.active & ~kept, norms, -np.inf)  # the marks left out: their distances
+        self.worst = int(np.argmax(self._judged))
         self.worst_residual = float(norms[self.worst])
 
-    def screen_worst(self) -> None:
-        """Leave the worst mark out, refit, probe again."""
-        self.active[self.worst] = False
+    def screen_beyond(self, threshold: float, cap: int) -> bool:
+        """Leave out the marks the probe judged beyond ``threshold`` (pixels), the worst first, until ``cap`` marks
+        are out; refit and probe again. Whether any was left out."""
+        order = [int(k) for k in np.argsort(-self._judged, kind="stable") if self._judged[k] > threshold]
+        order = order[: max(cap - int((~self.active).sum()), 0)]
+        if not order:
+            return False
+        self.active[order] = False
         self.pose, residuals, jacobian = self._solve(self.active, self._probe_pose)
         self._deleted(residuals, jacobian)
         self.probe()
+        return True
 
     def _deleted(self, residuals: np.ndarray, jacobian: np.ndarray) -> None:
         """Deleted residual norms (N,): ``(I - H_kk)^-1 r_k`` for the marks in the fit; a mark left out is predicted
         as it is."""
         a = jacobian[self.active].reshape(-1, 6)
         inverse = np.linalg.pinv(a.T @ a, rcond=1e-12, hermitian=True)
-        hat = np.einsum("nik,kl,njl->nij", jacobian, inverse, jacobian)  # (N, 2, 2) diagonal blocks of the hat matrix
+        hat = (jacobian @ inverse) @ jacobian.transpose(0, 2, 1)  # (N, 2, 2) diagonal blocks of the hat matrix
         lever = np.eye(2) - np.where(self.active[:, None, None], hat, 0.0)
         self.deleted = np.linalg.norm(np.linalg.solve(lever, residuals[:, :, None])[:, :, 0], axis=1)
 
@@ -216,23 +224,24 @@ class _ImageFit:
         minus projected, pixels, their Jacobian (N, 2, 6))."""
         for _ in range(_GN_ITERATIONS):
             r, j = self._linearised(pose)
-            step = np.linalg.lstsq(j[active].reshape(-1, 6), r[active].reshape(-1), rcond=None)[0]
+            a, b = j[active].reshape(-1, 6), r[active].reshape(-1)
+            step = np.linalg.lstsq(a.T @ a, a.T @ b, rcond=None)[0]  # the normal equations, 6 x 6
             pose = gtsam.Pose3.Expmap(step).matrix() @ pose
-            if np.max(np.abs(step)) < 1e-12:
+            if np.max(np.abs(step)) < 1e-9:  # rad, and the points' length unit: far below any noise
                 break
         r, j = self._linearised(pose)
         return pose, r, j
 
     def _linearised(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Residuals (N, 2) and their Jacobian (N, 2, 6) with respect to a left perturbation [rot, trans] of the
-        plate pose (camera frame)."""
+        plate pose (camera frame): a point moves by ``w x p + v``, so a pixel row ``a`` of ``d pixel / d p`` gives
+        ``[p x a, a]``."""
         p = self.points @ pose[:3, :3].T + pose[:3, 3]
         projected, jp = self.camera.project_with_jacobian(p, check=False)
-        skew = np.zeros((len(p), 3, 3))
-        skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -p[:, 2], p[:, 1], -p[:, 0]
-        skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = p[:, 2], -p[:, 1], p[:, 0]
-        dp = np.concatenate([-skew, np.broadcast_to(np.eye(3), (len(p), 3, 3))], axis=2)  # d p_cam / d [rot, trans]
-        return self.pixels - projected, np.einsum("nij,njk->nik", jp, dp)
+        x, y, z = p[:, None, 0], p[:, None, 1], p[:, None, 2]
+        a0, a1, a2 = jp[..., 0], jp[..., 1], jp[..., 2]
+        rot = np.stack([y * a2 - z * a1, z * a0 - x * a2, x * a1 - y * a0], axis=2)  # p x a, per pixel row
+        return self.pixels - projected, np.concatenate([rot, jp], axis=2)
 
 
 def screen_marks(camera, points_cal: Sequence, pixels: Sequence, images: Sequence[int] | None = None) -> MarkScreen:
@@ -264,9 +273,7 @@ def screen_marks(camera, points_cal: Sequence, pixels: Sequence, images: Sequenc
         screened_any = False
         for index, fit in fits.items():
             cap = min(int(_MAX_SCREENED_FRACTION * len(fit.points)), len(fit.points) - MIN_MARKS)
-            if int((~fit.active).sum()) < cap and fit.worst_residual > GROSS_SIGMAS * scales[index]:
-                fit.screen_worst()
-                screened_any = True
+            screened_any |= fit.screen_beyond(GROSS_SIGMAS * scales[index], cap)
         if not screened_any:
             break
     scales = _scales(fits)
