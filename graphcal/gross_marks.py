@@ -57,7 +57,7 @@ __all__ = [
     "screen_problem",
 ]
 
-#: A mark whose deleted residual exceeds this many sigmas (module docstring, step 2) is a gross error.
+#: A mark farther than this many of its image's sigmas from its image's trimmed fit is a gross error (step 3).
 GROSS_SIGMAS = 20.0
 #: Images with fewer marks are not tested.
 MIN_MARKS = 8
@@ -87,7 +87,7 @@ class GrossMark:
     pixel : (float, float)
         Where it was measured, pixels (x = column, y = row).
     residual_px : float
-        Its distance from where the image's other marks put it, pixels.
+        Its distance from where the image's other marks put it (the image's final fit, which left it out), pixels.
     sigmas : float
         The same in its image's sigmas (``residual_px / MarkScreen.image_scales[image]``).
     """
@@ -108,7 +108,7 @@ class MarkScreen:
     marks : tuple of GrossMark
         The screened marks, by image then mark.
     scale_px : float
-        The scale ``s`` the test used, pixels (module docstring); NaN when no image was tested.
+        The common sigma (module docstring, step 2), pixels; NaN when no image was tested.
     threshold_px : float
         ``GROSS_SIGMAS * scale_px``, pixels.
     tested : tuple of int
