@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from dataclasses import replace
 from types import MappingProxyType
 
-from graphcal.diagnostics import OPTION_WORDS, Diagnostic
+from graphcal.diagnostics import OPTION_WORDS, Diagnostic, highest_severity
 from graphcal.pose import matrix_to_halcon_pose
 from graphcal.readable_sigmas import readable_sigmas
 
@@ -176,7 +176,7 @@ def _input_check(check: Sequence[Diagnostic]) -> list[Diagnostic]:
         out.append(
             Diagnostic(
                 "input-pose-pairs",
-                "warning",
+                highest_severity(pairs),  # as serious as the most serious pair: the verdict reads severities
                 "Input-pose check: {count} pairs of robot poses moved differently than the camera saw (differences "
                 "beyond the tolerances): " + listed + more + ". If the same image appears in many of them, its "
                 "robot pose is wrong or paired with the wrong image; if most pairs do, check that the robot poses "
