@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from graphcal.budget import NOISE_FREE, discrepancy_statistics, image_systems, is_outlier
+from graphcal.budget import NOISE_FREE, discrepancy_statistics, image_systems, is_outlier, outlier_excess
 from graphcal.diagnostics import Diagnostic
 from graphcal.engine import (
     PARAMETER_NAMES,
@@ -38,6 +38,7 @@ from graphcal.engine import (
 from graphcal.engine.observability import hold_unobservable
 from graphcal.errors import GraphcalError, GraphcalWarning, InputError
 from graphcal.fitting import INITIAL_ROBOT_NOISE, FitOptions, fit_images, restart_unknown, subproblem
+from graphcal.gross_marks import screen_problem
 from graphcal.initialize import closed_form_start, complete_start, plate_poses
 from graphcal.model_choice import (
     Assessment,
@@ -218,8 +219,11 @@ def calibrate(
         tuple(extensions),
         intrinsics,
     )
+    # Gross marks, found by each image's own fit (no robot pose involved), are left out of every fit.
+    screen = screen_problem(problem)
+    options = replace(options, screened_marks=screen.by_image())
     EngineChoice(optimizer)  # validates the optimiser's name before any work
-    starts = start_values(problem, start)
+    starts = start_values(_without_marks(problem, screen.by_image()), start)  # PnP would follow a gross mark
     unknowns, held_names = _unknowns(problem, starts, hold, hold_pose_types)
     copies = copies_of_images(problem)
     images = [i for i in range(problem.num_images) if i not in copies]
@@ -233,6 +237,8 @@ def calibrate(
     if drop_outlier_images and result.outlier_images:
         result = _drop_outlier_images(problem, result, solution, held_names, options, request)
     result = _with_hold_notes(result, problem, unknowns, held_names)
+    if screen.marks:
+        result = replace(result, diagnostics=tuple(screen.diagnostics()) + result.diagnostics)
     for message in result.warnings:
         _warnings.warn(message, GraphcalWarning, stacklevel=2)
     return result
@@ -254,6 +260,18 @@ def _with_hold_notes(result: Result, problem, unknowns, held_names) -> Result:
     _, _, notes, _ = hold_unobservable(problem.chain_middles, problem.camera, *unknowns)
     missing = tuple(d for d in notes if d.code not in have and _HOLD_NOTES.get(d.code) in auto)
     return replace(result, diagnostics=missing + result.diagnostics) if missing else result
+
+
+def _without_marks(problem: HandEyeProblem, screened: Mapping[int, Sequence[int]]) -> HandEyeProblem:
+    """The problem without the marks ``screened`` ({image: mark rows}; the problem itself when there are none)."""
+    if not screened:
+        return problem
+    obs = list(problem.observations)
+    for image, rows in screened.items():
+        keep = np.ones(obs[image].num_points, dtype=bool)
+        keep[list(rows)] = False
+        obs[image] = Observation(obs[image].points_cal[keep], obs[image].pixels[keep])
+    return replace(problem, observations=tuple(obs))
 
 
 def _checked_robot_noise(robot_noise, estimate: bool) -> tuple | None:
@@ -469,17 +487,20 @@ def _judge(problem, images, solved, fit, declared: bool, per_image: str, held_na
         clean_sub = subproblem(problem, kept)
         clean_fit = marks_fit(clean.marks, clean.solution, clean_sub.chain.subset(clean_sub.mark_images))
         own = assess(clean_fit.systems, declared, per_image, extra, clean_fit.pose_group)
-        still = _still_outlying(solved.marks, clean.solution, sub, screened, own)
+        excess = _still_outlying(solved.marks, clean.solution, sub, screened, own)
+        still = set(excess)
         if still == screened:
             break
         screened = still
     test = replace(own.test, left_out=tuple(sorted(images[sub.mark_images[i]] for i in screened)))
-    assessment = Assessment(test, own.pixel_var, own.rot_var, own.trans_var, tuple(sorted(screened)))
+    order = tuple(sorted(screened))
+    assessment = Assessment(test, own.pixel_var, own.rot_var, own.trans_var, order, tuple(excess[i] for i in order))
     return _Judged(assessment, replace(own, test=test), clean_fit, clean)
 
 
-def _still_outlying(marks, clean_solution, sub, screened: set, own: Assessment) -> set:
-    """The screened images (positions) that the refit without them still finds outside its budget."""
+def _still_outlying(marks, clean_solution, sub, screened: set, own: Assessment) -> dict:
+    """The screened images (positions) that the refit without them still finds outside its budget: {position: its
+    statistic over the threshold (:func:`graphcal.budget.outlier_excess`)}."""
     term = MarksTerm(marks.camera, marks.middles, marks.points_cal, marks.pixels, marks.pixel_sigma,
                      marks.point_weights)  # fmt: skip
     term.bind(clean_solution.unknowns)
@@ -489,7 +510,11 @@ def _still_outlying(marks, clean_solution, sub, screened: set, own: Assessment) 
     keep = np.ones(len(systems.counts), dtype=bool)
     keep[sorted(screened)] = False
     statistics = discrepancy_statistics(systems, own.pixel_var, own.rot_var, own.trans_var, keep)
-    return {i for i in screened if is_outlier(statistics[i], statistics[keep])}
+    return {
+        i: outlier_excess(statistics[i], statistics[keep])
+        for i in screened
+        if is_outlier(statistics[i], statistics[keep])
+    }
 
 
 def _not_refined(p_value: float, exc: GraphcalError) -> Diagnostic:

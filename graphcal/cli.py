@@ -10,8 +10,9 @@
 Every command takes ``--json`` (machine-readable output on stdout), ``--quiet`` and ``--debug`` (tracebacks).
 Exit codes (docs/cli.md): 0 success; 1 the calibration failed or did not converge; 2 bad input or usage (a
 missing or malformed file, an unknown unit, a wrong option); 3 an earlier result is in the way (``--force``);
-4 ``check`` found problems; 5 an internal error (a bug: rerun with ``--debug`` and report it); 128 + the signal when
-a signal stopped it (130 Ctrl-C, 129 SIGHUP, 143 SIGTERM); 141 stdout was closed (``| head``).
+4 ``check`` found problems; 5 an internal error (a bug: rerun with ``--debug`` and report it); 6 calibrated, but
+the diagnostics found errors (the result is written and should not be trusted until they are fixed); 128 + the
+signal when a signal stopped it (130 Ctrl-C, 129 SIGHUP, 143 SIGTERM); 141 stdout was closed (``| head``).
 """
 
 from __future__ import annotations
@@ -29,11 +30,19 @@ from typing import Any
 import numpy as np
 
 from graphcal.app.progress import ProgressBar, progress_bars
+from graphcal.app.verdict import EXIT_DIAGNOSED, EXIT_FAILED, EXIT_OK  # a calibration's verdicts (result.json)
 
-__all__ = ["main", "EXIT_OK", "EXIT_FAILED", "EXIT_INPUT", "EXIT_EXISTS", "EXIT_CHECK", "EXIT_INTERNAL"]
+__all__ = [
+    "main",
+    "EXIT_OK",
+    "EXIT_FAILED",
+    "EXIT_INPUT",
+    "EXIT_EXISTS",
+    "EXIT_CHECK",
+    "EXIT_INTERNAL",
+    "EXIT_DIAGNOSED",
+]
 
-EXIT_OK = 0
-EXIT_FAILED = 1  # calibration failed or did not converge
 EXIT_INPUT = 2  # bad input or usage
 EXIT_EXISTS = 3  # an earlier result is in the way and --force was not given
 EXIT_CHECK = 4  # `graphcal check` found problems
@@ -51,6 +60,9 @@ EXIT_CODES = {
     "did not write (named), or another graphcal run is writing it now",
     EXIT_CHECK: "`graphcal check` found problems (inconsistent poses, images without a plate, weak motion)",
     EXIT_INTERNAL: "internal error (a bug): rerun with --debug and report the traceback",
+    EXIT_DIAGNOSED: "calibrated, but the diagnostics found errors (severity error: an image that does not belong "
+    "to its robot pose, a gross mark, a model that does not fit by far): the results are written (result.json "
+    "records the verdict) and should not be trusted until they are fixed",
     EXIT_HANGUP: "stopped by SIGHUP (the partial results folder is removed, as for Ctrl-C)",
     EXIT_INTERRUPTED: "interrupted (Ctrl-C)",
     EXIT_STDOUT_CLOSED: "stdout was closed before all output was written (e.g. `| head`); ends quietly",
@@ -82,6 +94,11 @@ class _Out:
     def warn(self, text: str) -> None:
         if not self.json:
             print(f"warning: {text}", file=sys.stderr, flush=True)
+
+    def error(self, text: str) -> None:
+        """A diagnostic of severity error (the command goes on; its exit code says so)."""
+        if not self.json:
+            print(f"error: {text}", file=sys.stderr, flush=True)
 
     def emit_json(self, document: dict) -> None:
         if self.json:
@@ -191,6 +208,7 @@ def _cmd_calibrate(args) -> int:
     from graphcal.app import calibrate_dataset
     from graphcal.io.results import check_results_folder
     from graphcal.report.error_model import error_model_lines
+    from graphcal.report.summary import CLI_OPTION_WORDS
     from graphcal.report.text import pose_lines, quality_lines
 
     out = _Out(args)
@@ -219,16 +237,23 @@ def _cmd_calibrate(args) -> int:
     for line in run.notes[1:]:  # the first names the data set, as _load did
         out.result(line)
     for diagnostic, text in zip(run.diagnostics, run.texts):
+        if diagnostic.code == "image-unusable":
+            continue  # _load named them when the detection ended
         if diagnostic.severity == "info":
             out.note(f"note: {text}")
+        elif diagnostic.severity == "error":
+            out.error(text)
         else:
             out.warn(text)
     out.result(f"results in {run.out}: " + ", ".join(f for f in run.files if not f.startswith("figures/")))
-    code = EXIT_OK if run.converged else EXIT_FAILED
+    code = run.verdict.exit_code
+    if code == EXIT_DIAGNOSED:
+        out.result(f"verdict: {run.verdict.meaning} ({len(run.verdict.errors)} errors on stderr; exit code {code})")
     out.emit_json(
         {
             "command": "calibrate",
             "exit_code": code,
+            "verdict": run.verdict.as_dict(run.problem.image_name, CLI_OPTION_WORDS),
             "dataset": run.dataset,
             "out": str(run.out),
             "files": list(run.files),
@@ -276,7 +301,11 @@ def _cmd_check(args) -> int:
         out.result(line)
     from graphcal.report.summary import CLI_OPTION_WORDS
 
-    warnings_ = [d.format(dataset.image_label, CLI_OPTION_WORDS) for d in check.diagnostics]
+    texts = [d.format(dataset.image_label, CLI_OPTION_WORDS) for d in check.diagnostics]
+    marks = [t for d, t in zip(check.diagnostics, texts) if d.code == "gross-mark"]
+    warnings_ = [t for d, t in zip(check.diagnostics, texts) if d.code != "gross-mark"]
+    for text in marks:
+        out.result(f"gross mark: {text}")
     if warnings_:
         out.result(
             "input checks (images that repeat a pose; robot poses against the plate poses, HALCON's "
@@ -298,7 +327,7 @@ def _cmd_check(args) -> int:
             "setup": check.setup,
             "images": [row.as_dict() for row in check.images],
             "input_pose_warnings": list(check.input_pose_warnings),
-            "diagnostics": [dict(d.as_dict(), text=w) for d, w in zip(check.diagnostics, warnings_)],
+            "diagnostics": [dict(d.as_dict(), text=t) for d, t in zip(check.diagnostics, texts)],
             "problems": list(check.problems),
         }
     )

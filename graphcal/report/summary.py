@@ -16,7 +16,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from graphcal.diagnostics import OPTION_WORDS, Diagnostic
+from graphcal.diagnostics import OPTION_WORDS, Diagnostic, highest_severity
 from graphcal.pose import matrix_to_halcon_pose
 from graphcal.readable_sigmas import readable_sigmas
 
@@ -108,8 +108,7 @@ def failure_diagnostics(failures: Sequence) -> list[Diagnostic]:
         Diagnostic(
             "image-unusable",
             "warning",
-            "No plate was found in {name} (data-set image {index}): {reason}. It was left out; the other images "
-            "keep their own robot poses.",
+            "{name} (data-set image {index}) was left out: {reason}. The other images keep their own robot poses.",
             parameters={"index": int(index), "name": str(name), "reason": str(reason)},
         )
         for index, name, reason in failures
@@ -211,7 +210,7 @@ def _input_check(check: Sequence[Diagnostic]) -> list[Diagnostic]:
         out.append(
             Diagnostic(
                 "input-pose-pairs",
-                "warning",
+                highest_severity(pairs),  # as serious as the most serious pair: the verdict reads severities
                 "Input-pose check: {count} pairs of robot poses moved differently than the camera saw (differences "
                 "beyond the tolerances): " + listed + more + ". If the same image appears in many of them, its "
                 "robot pose is wrong or paired with the wrong image; if most pairs do, check that the robot poses "

@@ -11,13 +11,12 @@ import numpy as np
 import pytest
 from _faults import Fault, check_fault, ids
 
-from graphcal.cli import EXIT_CHECK, EXIT_INPUT, EXIT_OK
+from graphcal.cli import EXIT_CHECK, EXIT_DIAGNOSED, EXIT_INPUT, EXIT_OK
 from graphcal.io.pose_files import read_halcon_pose_file, write_halcon_pose_file
 from graphcal.pose import halcon_pose_to_matrix, matrix_to_halcon_pose, rotation_about_axis
 
-#: What ``graphcal calibrate`` exits with when a diagnostic has severity 'error' (repeated poses). Issue 14 item 2
-#: gives such results an exit code of their own (another branch): set it here when that lands.
-CALIBRATE_WITH_ERRORS = EXIT_OK
+#: What ``graphcal calibrate`` exits with when a diagnostic has severity 'error' (repeated poses).
+CALIBRATE_WITH_ERRORS = EXIT_DIAGNOSED
 
 
 def _edit(path: Path, old: str, new: str) -> None:
