@@ -17,6 +17,7 @@ __all__ = [
     "ProjectionError",
     "NotConvergedError",
     "DegenerateMotionError",
+    "InputMistakeError",
     "GraphcalWarning",
 ]
 
@@ -80,6 +81,22 @@ class NotConvergedError(GraphcalError, RuntimeError):
 
 class DegenerateMotionError(GraphcalError):
     """The robot motion leaves parameters unobservable that the caller has not held."""
+
+
+class InputMistakeError(InputError):
+    """The data show one of the usual input mistakes (graphcal.mistakes): ``parameter`` is the key to change (a
+    manifest key such as ``robot_poses.transform``), ``problem`` the cause and how well the chain closes with it
+    changed.
+
+    Attributes
+    ----------
+    mistake : str
+        The mistake's code (:data:`graphcal.mistakes.MISTAKES`).
+    """
+
+    def __init__(self, parameter: str, problem: str, mistake: str = ""):
+        self.mistake = mistake
+        super().__init__(parameter, problem)
 
 
 class GraphcalWarning(UserWarning):

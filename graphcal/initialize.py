@@ -18,7 +18,14 @@ from graphcal.errors import DegenerateMotionError, InputError
 from graphcal.pose import as_transform, invert, project_to_rotation
 from graphcal.problem import HandEyeProblem, Observation
 
-__all__ = ["plate_poses_from_marks", "plate_poses", "closed_form_start", "complete_start", "project_to_rotation"]
+__all__ = [
+    "plate_poses_from_marks",
+    "plate_poses",
+    "closed_form_start",
+    "complete_start",
+    "cube_rotations",
+    "project_to_rotation",
+]
 
 # PnP runs on ideal image coordinates scaled by this virtual focal length, for OpenCV's pixel-scale tolerances.
 _VIRTUAL_FOCAL = 1000.0
@@ -137,7 +144,7 @@ def _chain_fits(middles, cam_H_cal, x, z) -> bool:
     return float(np.median(rot)) < np.radians(5.0) and float(np.median(trans)) < 0.05 * depth
 
 
-def _rotation_candidates() -> list[np.ndarray]:
+def cube_rotations() -> list[np.ndarray]:
     """The 24 rotations of the cube: start orientations spread evenly over SO(3)."""
     out = []
     for perm in ([0, 1, 2], [1, 2, 0], [2, 0, 1], [1, 0, 2], [0, 2, 1], [2, 1, 0]):
@@ -182,7 +189,7 @@ def _pose_chain_fit(middles, cam_H_cal) -> tuple[np.ndarray, np.ndarray]:
         return np.concatenate([rot.ravel() / 2.0, ((chain[:, :3, 3] - cam_H_cal[:, :3, 3]) / depth).ravel(), damping])
 
     best = None
-    for rot in _rotation_candidates():
+    for rot in cube_rotations():
         x0 = np.eye(4)
         x0[:3, :3] = rot
         # Given X's rotation, Z's rotation is the chordal mean of inv(R_A_i) inv(R_X) R_C_i.

@@ -1,0 +1,210 @@
+"""A data set's inputs in the chain test's words: the manifest's keys, and its robot poses read the other ways.
+
+:func:`graphcal.mistakes.diagnose` re-reads the loaded robot poses itself where a mistake shows in the matrices
+(their direction, the setup, a length unit, the pairing). A rotation convention needs the numbers as the files hold
+them; :func:`alternative_readings` gives those readings of a data set's pose files:
+
+* HALCON pose files (``halcon_pose``): the three rotation values in radians rather than degrees (offered only
+  when every value lies within +-2 pi); the other Euler order (HALCON's ``gba`` <-> ``abg``, type 0 <-> 2); the
+  three values in reverse order, in either Euler order (KUKA's A, B, C written as HALCON's type 0 is the last).
+* CSV quaternions (``csv_position_quaternion``): the other ``quaternion_order``. A quaternion's components are
+  recovered exactly from its matrix, so this one needs no second read of the file.
+
+:func:`manifest_keys` says which keys the messages name (``target.square`` or ``target.mark_dist``, ``pairs`` or
+``indices``) and what the manifest declares now. Lengths in metres, angles in degrees where HALCON files hold them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from graphcal.datasets.keys import ManifestPlace
+from graphcal.datasets.pairing import pairing
+from graphcal.datasets.pose_formats import METRE_FORMATS
+from graphcal.errors import GraphcalError
+from graphcal.mistakes import ManifestKeys, Reading
+from graphcal.pose import PoseType, invert, pose_params_to_matrix, quaternion_wxyz_to_rotation
+from graphcal.robot import UNITS
+from graphcal.transforms import rotation_to_quaternion_wxyz
+
+__all__ = ["alternative_readings", "manifest_keys", "halcon_readings", "quaternion_order_reading"]
+
+_FILES_KEY = "robot_poses.files"
+
+
+def manifest_keys(dataset) -> ManifestKeys:
+    """The keys of ``dataset``'s manifest that the chain test's messages name, and what they declare now."""
+    m = dataset.manifest if isinstance(dataset.manifest, dict) else {}
+    rp = m.get("robot_poses") or {}
+    tp = m.get("target_poses")
+    if "pairs" in m:
+        pairing_key = "pairs"
+    elif "indices" in m:
+        pairing_key = "the pairing (indices, images, robot_poses.files)"
+    else:
+        pairing_key = "the pairing (images, robot_poses.files)"
+    keys = ManifestKeys(
+        transform=str(rp.get("transform", "base_H_tool")),
+        robot_unit=rp.get("unit", "m" if rp.get("format") in METRE_FORMATS else None),
+        pairing=pairing_key,
+    )
+    if isinstance(tp, dict):
+        return replace(keys, pose_pairs=True, target_transform=tp.get("transform"), target_unit=tp.get("unit"))
+    return _with_plate(keys, m.get("target"), dataset.target)
+
+
+def _with_plate(keys: ManifestKeys, spec, target) -> ManifestKeys:
+    """The plate's length key: its file when a file gives the lengths, else its first length key with its value."""
+    if not isinstance(spec, dict):
+        return keys
+    if spec.get("file") is not None:
+        return replace(keys, plate_key=f"target.file ({spec['file']}: its lengths)")
+    lengths = getattr(type(target), "manifest_lengths", ())
+    if not lengths or spec.get(lengths[0]) is None:
+        return keys
+    value = spec[lengths[0]]
+    length = float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else None
+    return replace(keys, plate_key=f"target.{lengths[0]}", plate_length=length, plate_unit=spec.get("unit"))
+
+
+def alternative_readings(dataset) -> tuple[Reading, ...]:
+    """The robot poses of ``dataset`` (every data-set image, in pairing order) read under the other rotation
+    conventions its pose format allows (module docstring); empty for the other formats.
+
+    A file that cannot be read again (it changed since loading) gives no readings: the test goes on without them.
+    """
+    m = dataset.manifest if isinstance(dataset.manifest, dict) else {}
+    rp = m.get("robot_poses") or {}
+    transform = rp.get("transform", "base_H_tool")
+    if rp.get("format") == "csv_position_quaternion" and rp.get("quaternion_order") in ("wxyz", "xyzw"):
+        return (quaternion_order_reading(dataset.base_H_tool, rp["quaternion_order"], transform),)
+    if rp.get("format") == "halcon_pose" and rp.get("unit") in UNITS:
+        try:
+            values = _halcon_values(m, dataset.folder)
+        except (GraphcalError, OSError):
+            return ()
+        if values is None or len(values) != len(dataset.base_H_tool):
+            return ()
+        return tuple(halcon_readings(values, rp["unit"], transform))
+    return ()
+
+
+def _halcon_values(m: dict, root) -> np.ndarray | None:
+    """(M, 7) the HALCON pose files' values as stored (translation in the manifest's unit, angles in degrees)."""
+    from graphcal.io.pose_files import read_halcon_pose_file
+
+    _, files, _ = pairing(m, root, ManifestPlace(None))
+    if files is None:
+        return None
+    return np.array([read_halcon_pose_file(root / name) for name in files], dtype=float)
+
+
+def halcon_readings(values, unit: str, transform: str = "base_H_tool") -> list[Reading]:
+    """The HALCON pose files' values read the other ways (module docstring).
+
+    Parameters
+    ----------
+    values : (M, 7) float
+        ``[Tx, Ty, Tz, R1, R2, R3, Type]`` per file, as stored.
+    unit : {'m', 'mm'}
+        The translations' unit (``robot_poses.unit``).
+    transform : {'base_H_tool', 'tool_H_base'}
+        What the files hold (``robot_poses.transform``).
+
+    Returns
+    -------
+    list of Reading
+        Their ``base_H_tool`` in metres.
+    """
+    values = np.asarray(values, dtype=float)
+    codes = {int(c) for c in values[:, 6]}
+    if len(codes) != 1:
+        return []
+    pose_type = PoseType.from_code(codes.pop())
+    if pose_type.order_of_rotation == "rodriguez":
+        return []
+    swapped = PoseType(pose_type.order_of_transform, "abg" if pose_type.order_of_rotation == "gba" else "gba",
+                       pose_type.view_of_transform)  # fmt: skip
+    declared = _product(pose_type.order_of_rotation, False)
+    out = []
+    r = values[:, 3:6]
+    if np.all(np.abs(r) <= 2 * math.pi + 1e-6):
+        out.append(Reading(
+            "angles-radians", _FILES_KEY,
+            "the rotation values in the HALCON pose files look like radians (HALCON pose files hold degrees)",
+            "write them in degrees (times 180 / pi)",
+            _poses(values, np.degrees(r), pose_type, unit, transform),
+        ))  # fmt: skip
+    out.append(Reading(
+        "euler-order", _FILES_KEY,
+        f"the rotation values look like R = {_product(swapped.order_of_rotation, False)} (HALCON pose type "
+        f"{swapped.code}), not the files' type {pose_type.code} (R = {declared})",
+        f"write type {swapped.code} in the files' f line",
+        _poses(values, r, swapped, unit, transform),
+    ))  # fmt: skip
+    for kind in (pose_type, swapped):
+        out.append(Reading(
+            "euler-order", _FILES_KEY,
+            f"the rotation values look like R = {_product(kind.order_of_rotation, True)}, not the files' type "
+            f"{pose_type.code} (R = {declared}): the three values in reverse order"
+            + (" (a KUKA A, B, C?)" if kind.order_of_rotation == "abg" else ""),
+            f"write them as type {kind.code} with r1 and r3 swapped" + (
+                " (graphcal convert --kuka X Y Z A B C --write FILE.dat writes such a file)"
+                if kind.order_of_rotation == "abg" else ""),
+            _poses(values, r[:, ::-1], kind, unit, transform),
+        ))  # fmt: skip
+    return out
+
+
+def quaternion_order_reading(base_H_tool, declared: str, transform: str = "base_H_tool") -> Reading:
+    """The robot poses as if their quaternions' four numbers were in the other order than ``declared``.
+
+    Parameters
+    ----------
+    base_H_tool : (M, 4, 4) float
+        The robot poses as loaded (metres).
+    declared : {'wxyz', 'xyzw'}
+        The manifest's ``quaternion_order``.
+    transform : {'base_H_tool', 'tool_H_base'}
+        What the file holds (the quaternions are the file's, before any inversion).
+    """
+    other = "wxyz" if declared == "xyzw" else "xyzw"
+    files = np.asarray(base_H_tool, dtype=float)
+    if transform == "tool_H_base":
+        files = np.array([invert(h) for h in files])
+    out = []
+    for h in files:
+        q = rotation_to_quaternion_wxyz(h[:3, :3])
+        raw = q if declared == "wxyz" else np.r_[q[1:], q[0]]  # the four numbers as the file holds them
+        wxyz = raw if other == "wxyz" else np.r_[raw[3], raw[:3]]
+        g = h.copy()
+        g[:3, :3] = quaternion_wxyz_to_rotation(wxyz)
+        out.append(g)
+    poses = np.array(out)
+    if transform == "tool_H_base":
+        poses = np.array([invert(h) for h in poses])
+    scalar = {"wxyz": "scalar first", "xyzw": "scalar last"}
+    return Reading(
+        "quaternion-order", "robot_poses.quaternion_order",
+        f"the quaternions look like {other} ({scalar[other]}), not {declared}",
+        f"set robot_poses.quaternion_order: {other}", poses,
+    )  # fmt: skip
+
+
+def _poses(values, r_deg, pose_type: PoseType, unit: str, transform: str) -> np.ndarray:
+    """base_H_tool (M, 4, 4), metres, of translations ``values[:, :3]`` (in ``unit``) and rotation values."""
+    out = []
+    for t, r in zip(values[:, :3], r_deg):
+        h = pose_params_to_matrix(np.r_[t, r], pose_type.code)
+        h[:3, 3] *= UNITS[unit]
+        out.append(invert(h) if transform == "tool_H_base" else h)
+    return np.array(out)
+
+
+def _product(order: str, reverse: bool) -> str:
+    """The rotation product of an Euler order, in the files' values r1, r2, r3."""
+    a, b, g = ("r3", "r2", "r1") if reverse else ("r1", "r2", "r3")
+    return f"Rx({a}) Ry({b}) Rz({g})" if order == "gba" else f"Rz({g}) Ry({b}) Rx({a})"

@@ -1,0 +1,842 @@
+"""Which usual input mistake explains data whose pose chain does not close.
+
+The chain ``cam_H_cal_i = X A_i Z`` ties every image's plate pose (PnP of its marks, or a measured target pose) to
+its robot pose. When it does not close, or closes badly, the cause is rarely noise: it is one of a few mistakes in
+the inputs, and each has a reading of the data under which the chain closes again. :func:`diagnose` fits the chain
+under each reading and names the one that closes it, with the manifest key to change:
+
+=====================  ==================================================  ==========================================
+mistake                the data re-read as                                 key
+=====================  ==================================================  ==========================================
+pose direction         every robot pose inverted                           ``robot_poses.transform``
+setup                  the other setup: the same chain as inverted poses,  ``setup``
+                       told apart by where the flange-fixed part sits
+length unit            a free scale on the robot's translations, near      ``robot_poses.unit`` or ``target.unit``
+                       1000 or 1/1000
+plate dimensions       that scale, near 1 (a 26.2 mm square declared       the target's lengths (``target.square``,
+                       25 mm gives 25/26.2)                                ``mark_dist``, ``spacing`` ...)
+rotation convention    the raw numbers under another convention            the pose format's
+                       (:class:`Reading`, built by the data-set layer)
+pairing                shifted by one either way, reversed                 the pairing (``indices``, ``images``, ...)
+one bad pose           each image left out in turn                         that image's pose file
+all poses equal        tested directly: every robot pose the same          ``robot_poses.files``
+=====================  ==================================================  ==========================================
+
+Each reading is fitted: rotations by OpenCV's SHAH closed form (AX = ZB), translations (and the scale) by linear
+least squares, then a least-squares refinement of the rotation and translation residuals, each weighted by its own
+RMS (re-weighted twice). The closure of a reading is the RMS over its images of the rotation angle (rad) and the
+translation distance (m) between ``X A_i Z`` and the plate pose, each corrected for the parameters fitted
+(``sqrt(sum / (3 M - p / 2))``). A reading is named only when
+
+* as given, the chain closes badly: rotation RMS above :data:`ROTATION_FLOOR` or translation RMS above
+  :data:`TRANSLATION_FLOOR` (below both, nothing is tested);
+* it closes one of the two at least :data:`RATIO` times better than as given, and the other no more than
+  :data:`GUARD` times worse;
+* every other reading that passes is at least :data:`LEAD` times weaker (by the geometric mean of its two ratios):
+  otherwise both are reported and neither is named.
+
+Frames and units: ``base_H_tool`` (M, 4, 4) maps tool coordinates into the robot base, ``cam_H_cal`` (M, 4, 4) the
+plate into the camera, both in metres; closures in radians and metres, messages in degrees and millimetres.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+import cv2
+import numpy as np
+from scipy.optimize import least_squares
+
+from graphcal.diagnostics import Diagnostic
+from graphcal.errors import InputError
+from graphcal.initialize import cube_rotations
+from graphcal.transforms import project_to_rotation
+
+__all__ = [
+    "ROTATION_FLOOR",
+    "TRANSLATION_FLOOR",
+    "RATIO",
+    "GUARD",
+    "LEAD",
+    "OUTLIER",
+    "BAD_POSE_ROTATION",
+    "BAD_POSE_TRANSLATION",
+    "MISTAKES",
+    "Closure",
+    "Reading",
+    "ManifestKeys",
+    "Explanation",
+    "Diagnosis",
+    "diagnose",
+    "chain_closure",
+]
+
+#: As given, a chain that closes better than both floors (RMS over the images) is not searched for mistakes.
+ROTATION_FLOOR = math.radians(0.05)
+TRANSLATION_FLOOR = 0.5e-3
+#: A reading is named when it closes the rotation or the translation RMS this many times better than as given ...
+RATIO = 4.0
+#: ... the other no more than this many times worse ...
+GUARD = 1.5
+#: ... and every other reading that passes is this many times weaker (geometric mean of its two ratios).
+LEAD = 2.0
+#: One bad pose: the chain of the other images misses the left-out one by this many times their own RMS, and by
+#: at least one of these (rad, m): a gross mistake (another image's pose, a typo); an image off by less is the
+#: error budget's to find (graphcal.budget's screening).
+OUTLIER = 10.0
+BAD_POSE_ROTATION = math.radians(3.0)
+BAD_POSE_TRANSLATION = 0.03
+
+#: The mistakes :func:`diagnose` can name, by code (readings add their own, e.g. ``'angles-radians'``).
+MISTAKES = {
+    "tool_H_base": "the robot poses are the other direction (tool_H_base for base_H_tool, or the reverse)",
+    "setup": "the setup is the other one (moving for stationary, or the reverse)",
+    "target_H_cam": "the measured target poses are the other direction (pose pairs)",
+    "robot-unit": "the robot poses' length unit (m for mm, or the reverse)",
+    "plate-unit": "the plate's (or the target poses') length unit",
+    "plate-size": "the plate's dimensions (a square size or mark distance off by a few per cent)",
+    "scale": "a scale between the plate poses and the robot's motion that is no unit",
+    "pairing-shifted": "the images paired with the robot poses shifted by one",
+    "pairing-reversed": "the images paired with the robot poses in reverse order",
+    "bad-pose": "one robot pose that does not belong to its image",
+    "poses-equal": "every robot pose the same",
+}
+
+# Closures below these count as these: noise-free synthetic data would otherwise give infinite ratios.
+_ROTATION_EPS = 1e-7
+_TRANSLATION_EPS = 1e-7
+# Robot poses closer than this to the first one (rad, m) are the same pose.
+_SAME_POSE = 1e-6
+# Plausible lengths in a robot cell, metres: a unit mix-up puts the wrong side 1000x away from them.
+_CELL_LENGTH = 0.5
+# The fewest images a fit that leaves images out may keep.
+_FEWEST_KEPT = 4
+# Up to this many images each is left out in turn; beyond, a tenth of it: those the as-given fit misses most.
+_LEAVE_EACH_OUT = 60
+
+
+@dataclass(frozen=True)
+class Closure:
+    """How well ``cam_H_cal_i = X A_i Z`` closes under one reading of the data.
+
+    Attributes
+    ----------
+    rotation, translation : float
+        RMS over the images of the rotation angle (rad) and the translation distance (m) between the chain and the
+        plate poses, corrected for the parameters fitted.
+    image_rotation, image_translation : (K,) float
+        Per image of the fit, rad and m.
+    x, z : (4, 4) float
+        The fitted unknowns (moving: cam_H_tool, base_H_cal; stationary: cam_H_base, tool_H_cal), metres.
+    scale : float
+        The factor fitted on the robot's translations (1 when not fitted).
+    """
+
+    rotation: float
+    translation: float
+    image_rotation: np.ndarray
+    image_translation: np.ndarray
+    x: np.ndarray
+    z: np.ndarray
+    scale: float = 1.0
+
+    def ratios(self, given: Closure) -> tuple[float, float]:
+        """How many times better than ``given`` this closes: (rotation, translation)."""
+        return (
+            (given.rotation + _ROTATION_EPS) / (self.rotation + _ROTATION_EPS),
+            (given.translation + _TRANSLATION_EPS) / (self.translation + _TRANSLATION_EPS),
+        )
+
+    def words(self, lengths: float = 1.0) -> str:
+        """``'0.02 deg / 0.3 mm'`` (the translation times ``lengths``)."""
+        return f"{_number(math.degrees(self.rotation))} deg / {_number(1e3 * self.translation * lengths)} mm"
+
+    def as_dict(self) -> dict:
+        return {
+            "rotation_deg": math.degrees(self.rotation),
+            "translation_mm": 1e3 * self.translation,
+            "scale": self.scale,
+        }
+
+
+@dataclass(frozen=True)
+class Reading:
+    """The robot poses read under another convention than the inputs declare (radians for degrees, the other
+    quaternion order, another Euler order): the data-set layer builds them from the raw numbers.
+
+    Attributes
+    ----------
+    mistake : str
+        Its code, e.g. ``'angles-radians'``.
+    key : str
+        What to change (a manifest key, or the files' field).
+    cause : str
+        What the data look like, e.g. ``'the quaternions look like wxyz (scalar first), not xyzw'``.
+    fix : str
+        What to do, e.g. ``'set robot_poses.quaternion_order: wxyz'``.
+    base_H_tool : (M, 4, 4) float
+        The robot poses under this reading, metres, one per image of the data it is tested against.
+    """
+
+    mistake: str
+    key: str
+    cause: str
+    fix: str
+    base_H_tool: np.ndarray
+
+    def subset(self, images: Sequence[int]) -> Reading:
+        """The reading of the images listed only."""
+        return replace(self, base_H_tool=np.asarray(self.base_H_tool)[list(images)])
+
+
+@dataclass(frozen=True)
+class ManifestKeys:
+    """How the messages name the inputs: the manifest's keys and what they declare now.
+
+    The defaults suit a data set with a plate, robot poses declared ``base_H_tool`` and file patterns; the
+    data-set layer (:func:`graphcal.datasets.readings.manifest_keys`) fills in the manifest's own.
+
+    Attributes
+    ----------
+    transform : {'base_H_tool', 'tool_H_base'}
+        What ``robot_poses.transform`` declares.
+    robot_unit : str or None
+        What ``robot_poses.unit`` declares.
+    plate_key : str
+        The target's length key (``target.square``, ``target.mark_dist``, ``target.file`` ...).
+    plate_length : float or None
+        Its value as declared, in ``plate_unit``.
+    plate_unit : str or None
+        What ``target.unit`` declares (None when a file gives the lengths).
+    pairing : str
+        The keys that pair images and robot poses.
+    pose_pairs : bool
+        The plate poses are measured target poses (``target_poses``), not PnP of marks.
+    target_transform, target_unit : str or None
+        What ``target_poses.transform`` and ``target_poses.unit`` declare (pose pairs).
+    """
+
+    transform: str = "base_H_tool"
+    robot_unit: str | None = None
+    plate_key: str = "the target's lengths"
+    plate_length: float | None = None
+    plate_unit: str | None = None
+    pairing: str = "the pairing (indices, images, robot_poses.files)"
+    pose_pairs: bool = False
+    target_transform: str | None = None
+    target_unit: str | None = None
+
+
+@dataclass(frozen=True)
+class Explanation:
+    """One reading of the data that was tested, and how well the chain closes under it.
+
+    Attributes
+    ----------
+    mistake : str
+        Its code (:data:`MISTAKES`, or a :class:`Reading`'s).
+    key : str
+        What to change.
+    cause, fix : str
+        Sentences; templates of :class:`graphcal.Diagnostic` (``{image[k]}`` names ``images[k]``).
+    closure : Closure or None
+        None when the reading could not be fitted.
+    images : tuple of int
+        The images the sentences name (the bad pose; a pair of the shifted pairing).
+    lengths : float
+        What turns the fit's lengths into true ones for the message (the plate's scale: the plate poses'
+        translations are off by it); the ratios compare the fit's own.
+    stands_out : bool
+        False for a left-out image that the chain of the others misses by less than :data:`OUTLIER` times their
+        RMS, or by less than both :data:`BAD_POSE_ROTATION` and :data:`BAD_POSE_TRANSLATION`: then it is not named,
+        however much better the others close.
+    """
+
+    mistake: str
+    key: str
+    cause: str
+    fix: str
+    closure: Closure | None
+    images: tuple = ()
+    stands_out: bool = True
+    lengths: float = 1.0
+
+    def ratios(self, given: Closure) -> tuple[float, float]:
+        """(rotation, translation): how many times better than ``given`` the chain closes; (0, 0) unfitted."""
+        return (0.0, 0.0) if self.closure is None else self.closure.ratios(given)
+
+    def passes(self, given: Closure) -> bool:
+        """One RMS :data:`RATIO` times better than as given, the other at most :data:`GUARD` times worse."""
+        rot, trans = self.ratios(given)
+        return self.stands_out and max(rot, trans) >= RATIO and min(rot, trans) >= 1.0 / GUARD
+
+    def strength(self, given: Closure) -> float:
+        """The geometric mean of the two ratios."""
+        rot, trans = self.ratios(given)
+        return math.sqrt(rot * trans)
+
+
+@dataclass(frozen=True)
+class Diagnosis:
+    """What :func:`diagnose` found.
+
+    Attributes
+    ----------
+    given : Closure or None
+        The chain as given (None: too few images, or the robot poses are all equal).
+    tested : tuple of Explanation
+        Every reading tried.
+    cause : Explanation or None
+        The one named.
+    note : str
+        Why nothing is named (or what else fits).
+    """
+
+    given: Closure | None
+    tested: tuple = ()
+    cause: Explanation | None = None
+    note: str = ""
+
+    @property
+    def named(self) -> bool:
+        return self.cause is not None
+
+    def template(self) -> str:
+        """The finding as a :class:`graphcal.Diagnostic` template (``{image[k]}`` fields)."""
+        c = self.cause
+        if c is None:
+            return _escape(self.summary())
+        if c.closure is None or self.given is None:
+            return f"{c.cause}: {c.fix}"
+        return (
+            f"{c.cause}: {c.fix} (the chain closes to {c.closure.words(c.lengths)} that way, {self.given.words()} as "
+            "given)"
+            + (f"; {_escape(self.note)}" if self.note else "")
+        )
+
+    def summary(self) -> str:
+        """One sentence: the named cause, or how the chain closes and why nothing is named."""
+        if self.cause is not None:
+            return self.diagnostic().message
+        if self.given is None:
+            return self.note
+        return f"the chain closes to {self.given.words()} as given; " + self.note
+
+    def diagnostic(self) -> Diagnostic | None:
+        """The named cause as an error-severity :class:`graphcal.Diagnostic` (code ``'input-mistake'``)."""
+        c = self.cause
+        if c is None:
+            return None
+        params = {"mistake": c.mistake, "key": c.key}
+        if self.given is not None:
+            params.update(given_rotation_deg=math.degrees(self.given.rotation),
+                          given_translation_mm=1e3 * self.given.translation)  # fmt: skip
+        if c.closure is not None:
+            params.update(rotation_deg=math.degrees(c.closure.rotation), translation_mm=1e3 * c.closure.translation,
+                          scale=c.closure.scale)  # fmt: skip
+        return Diagnostic("input-mistake", "error", self.template(), images=c.images, parameters=params)
+
+    def as_dict(self) -> dict:
+        """The record as plain JSON values (closures in deg and mm)."""
+        return {
+            "named": None if self.cause is None else {"mistake": self.cause.mistake, "key": self.cause.key},
+            "given": None if self.given is None else self.given.as_dict(),
+            "tested": [
+                {"mistake": e.mistake, "key": e.key, "closure": None if e.closure is None else e.closure.as_dict()}
+                for e in self.tested
+            ],
+            "summary": self.summary(),
+        }
+
+
+def diagnose(
+    setup: str,
+    base_H_tool,
+    cam_H_cal,
+    *,
+    readings: Sequence[Reading] = (),
+    keys: ManifestKeys | None = None,
+) -> Diagnosis:
+    """Test the usual input mistakes against the data; name the one that closes the chain (module docstring).
+
+    Parameters
+    ----------
+    setup : {'moving', 'stationary'}
+        As declared.
+    base_H_tool : (M, 4, 4) float
+        The robot poses as read, metres.
+    cam_H_cal : (M, 4, 4) float
+        Each image's plate pose (PnP of its marks, or measured), metres.
+    readings : sequence of Reading
+        The robot poses under the other conventions the inputs may have meant (the data-set layer's).
+    keys : ManifestKeys, optional
+        How the messages name the inputs.
+
+    Returns
+    -------
+    Diagnosis
+    """
+    if setup not in ("moving", "stationary"):
+        raise InputError("setup", f"must be 'moving' or 'stationary', got {setup!r}")
+    keys = keys or ManifestKeys()
+    base_H_tool = np.asarray(base_H_tool, dtype=float)
+    cam_H_cal = np.asarray(cam_H_cal, dtype=float)
+    if base_H_tool.shape != cam_H_cal.shape or base_H_tool.shape[1:] != (4, 4):
+        raise InputError("base_H_tool", f"must match cam_H_cal, (M, 4, 4): {base_H_tool.shape}, {cam_H_cal.shape}")
+    m = len(base_H_tool)
+    if m < 3 or not (np.all(np.isfinite(base_H_tool)) and np.all(np.isfinite(cam_H_cal))):
+        return Diagnosis(None, note="the chain test needs at least 3 images with finite poses")
+    if _all_equal(base_H_tool) and not _all_equal(cam_H_cal):
+        cause = Explanation(
+            "poses-equal", "robot_poses.files",
+            f"every robot pose is the same ({m} images, one robot pose) while the plate moves",
+            "check robot_poses.files (each image needs the pose the robot had when it was taken)", None,
+        )  # fmt: skip
+        return Diagnosis(None, (cause,), cause)
+    given = _closure_as_given(_middles(setup, base_H_tool), cam_H_cal)
+    if given is None:
+        return Diagnosis(None, note="the chain could not be fitted as given")
+    if given.rotation < ROTATION_FLOOR and given.translation < TRANSLATION_FLOOR:
+        return Diagnosis(given, note="it closes: there is no mistake to look for")
+    tested = [
+        _flipped(setup, base_H_tool, cam_H_cal, keys),
+        _scaled(setup, base_H_tool, cam_H_cal, keys),
+        *(_read(setup, r, cam_H_cal) for r in readings),
+        *_pairings(setup, base_H_tool, cam_H_cal, keys),
+        _bad_pose(setup, base_H_tool, cam_H_cal, given),
+    ]
+    tested = [e for e in tested if e is not None]
+    return _verdict(given, tested)
+
+
+def chain_closure(setup: str, base_H_tool, cam_H_cal) -> Closure | None:
+    """How well the chain closes as given (the fit :func:`diagnose` compares with); None if it cannot be fitted."""
+    return _closure_as_given(_middles(setup, np.asarray(base_H_tool, float)), np.asarray(cam_H_cal, float))
+
+
+# ============================================================================================ the verdict
+def _verdict(given: Closure, tested: list) -> Diagnosis:
+    passing = sorted((e for e in tested if e.passes(given)), key=lambda e: -e.strength(given))
+    if not passing:
+        best = max(tested, key=lambda e: e.strength(given), default=None)
+        note = "none of the usual mistakes closes it much better"
+        if best is not None and best.closure is not None:
+            note += f" (the best, {MISTAKES.get(best.mistake, best.mistake)}: {best.closure.words()})"
+        return Diagnosis(given, tuple(tested), None, note)
+    first = passing[0]
+    rivals = [e for e in passing[1:] if e.strength(given) * LEAD > first.strength(given)]
+    if rivals:
+        listed = "; ".join(f"{_plain(e.cause)} ({e.closure.words()})" for e in [first, *rivals])
+        return Diagnosis(given, tuple(tested), None, f"several readings close it about equally well: {listed}")
+    return Diagnosis(given, tuple(tested), first)
+
+
+# ============================================================================================ the readings
+def _flipped(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys) -> Explanation | None:
+    """Every robot pose inverted: the same chain as the other setup. Which of the two it is, the unknowns' sizes
+    tell: the part fixed to the flange (moving: the camera, stationary: the plate) sits closer to it than the
+    other unknown to the robot's base."""
+    closure = _fit(_middles(setup, _invert(base_H_tool)), cam_H_cal)
+    if closure is None:
+        return None
+    # The flipped fit has x at the camera's place in the chain, z at the plate's; with the setup kept, the flange-
+    # fixed part is x (moving) or z (stationary); with the setup changed, the other.
+    near_x = float(np.linalg.norm(closure.x[:3, 3]))
+    near_z = float(np.linalg.norm(closure.z[:3, 3]))
+    hand_kept, hand_other = (near_x, near_z) if setup == "moving" else (near_z, near_x)
+    part = "camera" if setup == "moving" else "plate"
+    other = "stationary" if setup == "moving" else "moving"
+    if hand_kept <= hand_other:
+        declared = keys.transform
+        actual = "tool_H_base" if declared == "base_H_tool" else "base_H_tool"
+        meaning = "the base in the tool frame" if actual == "tool_H_base" else "the tool in the base frame"
+        return Explanation(
+            "tool_H_base", "robot_poses.transform",
+            f"the robot poses look like {actual} ({meaning}), not {declared}",
+            f"set robot_poses.transform: {actual} (setup: {other} would fit as well, but with the "
+            f"{'plate' if setup == 'moving' else 'camera'} fixed {_number(1e3 * hand_other)} mm from the flange)",
+            closure,
+        )  # fmt: skip
+    also = ""
+    if keys.pose_pairs:
+        flipped = "target_H_cam" if (keys.target_transform or "cam_H_target") == "cam_H_target" else "cam_H_target"
+        also = f", or target_poses.transform: {flipped} (the pose pairs cannot tell these two apart)"
+    label = {"moving": "a moving camera (eye-in-hand)", "stationary": "a stationary camera (eye-to-hand)"}
+    return Explanation(
+        "setup", "setup",
+        f"the data look like {label[other]}, not {label[setup]}",
+        f"set setup: {other}{also} (inverting every robot pose would fit as well, but with the {part} fixed "
+        f"{_number(1e3 * hand_kept)} mm from the flange)",
+        closure,
+    )  # fmt: skip
+
+
+def _scaled(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys) -> Explanation | None:
+    """A free scale on the robot's translations: a length unit (x1000), or the plate's dimensions (near 1)."""
+    closure = _fit(_middles(setup, base_H_tool), cam_H_cal, scale=True)
+    if closure is None or not closure.scale > 0:
+        return None
+    s = closure.scale  # true robot translations = s x as read, in the plate poses' units
+    robot = float(np.median(np.linalg.norm(base_H_tool[:, :3, 3], axis=1)))
+    depth = float(np.median(np.linalg.norm(cam_H_cal[:, :3, 3], axis=1)))
+    plate_side = "target poses'" if keys.pose_pairs else "plate's"
+    if abs(math.log10(s)) > 2.9 and abs(abs(math.log10(s)) - 3) < 0.1:
+        # m for mm or mm for m: the side whose lengths lie farther from a robot cell's is the wrong one.
+        if _distance_from_cell(robot) >= _distance_from_cell(depth):
+            actual = "m" if s > 1 else "mm"
+            return Explanation(
+                "robot-unit", "robot_poses.unit",
+                f"the robot poses' translations look like {_unit_words(actual)}, not {_unit_words(_other(actual))} "
+                f"(read as {keys.robot_unit or _other(actual)}, the tool is {_number(robot)} m from the base)",
+                f"set robot_poses.unit: {actual}", closure,
+            )  # fmt: skip
+        actual = "mm" if s > 1 else "m"
+        if keys.pose_pairs:
+            key, fix = "target_poses.unit", f"set target_poses.unit: {actual}"
+        elif keys.plate_unit is not None:
+            key, fix = "target.unit", f"set target.unit: {actual} (or give {keys.plate_key} in {keys.plate_unit})"
+        else:
+            key, fix = keys.plate_key, f"check {keys.plate_key}: its lengths look like {_unit_words(actual)}"
+        return Explanation(
+            "plate-unit", key,
+            f"the {plate_side} lengths look like {_unit_words(actual)}, not {_unit_words(_other(actual))} (read "
+            f"so, the plate is {_number(depth)} m from the camera)",
+            fix, closure, lengths=1.0 / s,
+        )  # fmt: skip
+    factor = 1.0 / s  # on the plate's lengths
+    if 0.4 < factor < 2.5 and not keys.pose_pairs:  # a wrong square size, or a circle grid's spacing x2
+        size = "larger" if factor > 1 else "smaller"
+        fix = f"check {keys.plate_key}"
+        if keys.plate_length is not None:
+            unit = f" {keys.plate_unit}" if keys.plate_unit else ""
+            fix = f"set {keys.plate_key}: {keys.plate_length * factor:.4g}{unit} (now {keys.plate_length:.4g}{unit})"
+        return Explanation(
+            "plate-size", keys.plate_key,
+            f"the plate looks {100 * abs(factor - 1):.1f} % {size} than declared: the chain closes with its lengths "
+            f"x {factor:.4g}",
+            f"{fix}, or measure the printed plate", closure, lengths=1.0 / s,
+        )  # fmt: skip
+    return Explanation(
+        "scale", f"robot_poses.unit / {'target_poses.unit' if keys.pose_pairs else keys.plate_key}",
+        f"the {plate_side} distances and the robot's motion differ by a factor {factor:.4g}",
+        f"check robot_poses.unit and {'target_poses.unit' if keys.pose_pairs else keys.plate_key}", closure,
+    )  # fmt: skip
+
+
+def _read(setup: str, reading: Reading, cam_H_cal) -> Explanation | None:
+    poses = np.asarray(reading.base_H_tool, dtype=float)
+    if poses.shape != cam_H_cal.shape or not np.all(np.isfinite(poses)):
+        return None
+    closure = _fit(_middles(setup, poses), cam_H_cal)
+    return Explanation(reading.mistake, reading.key, _escape(reading.cause), _escape(reading.fix), closure)
+
+
+def _pairings(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys) -> list:
+    """The images paired with the robot poses one later, one earlier, or in reverse order."""
+    m = len(base_H_tool)
+    if m - 1 < _FEWEST_KEPT:
+        return []
+    middles = _middles(setup, base_H_tool)
+    fix = f"check {_escape(keys.pairing)}"
+    shifted = (
+        "the pairing looks shifted by one: {image[%d]} fits the robot pose listed for {image[%d]} (and so on)"
+    )
+    reverse = "the images look paired with the robot poses in reverse order: {image[0]} fits the pose listed for "
+    return [
+        Explanation("pairing-shifted", keys.pairing, shifted % (0, 1), fix, _fit(middles[1:], cam_H_cal[:-1]), (0, 1)),
+        Explanation("pairing-shifted", keys.pairing, shifted % (1, 0), fix, _fit(middles[:-1], cam_H_cal[1:]), (0, 1)),
+        Explanation("pairing-reversed", keys.pairing, reverse + "{image[1]}", fix, _fit(middles[::-1], cam_H_cal),
+                    (0, m - 1)),
+    ]  # fmt: skip
+
+
+def _bad_pose(setup: str, base_H_tool, cam_H_cal, given: Closure) -> Explanation | None:
+    """Each image left out in turn (ranked by the closed form alone; beyond :data:`_LEAVE_EACH_OUT` images only the
+    few the as-given fit misses most), the best refined; it stands out when the chain of the others misses it by
+    :data:`OUTLIER` times their own RMS and by :data:`BAD_POSE_ROTATION` or :data:`BAD_POSE_TRANSLATION`."""
+    m = len(base_H_tool)
+    if m - 1 < _FEWEST_KEPT:
+        return None
+    middles = _middles(setup, base_H_tool)
+    candidates = range(m)
+    if m > _LEAVE_EACH_OUT:
+        misfit = given.image_rotation / max(given.rotation, _ROTATION_EPS) + given.image_translation / max(
+            given.translation, _TRANSLATION_EPS
+        )  # fmt: skip
+        candidates = np.argsort(-misfit)[:_LEAVE_EACH_OUT // 10]
+    best, best_score = None, math.inf
+    for k in candidates:
+        keep = np.arange(m) != k
+        start = _start(middles[keep], cam_H_cal[keep], False)
+        if start is None:
+            continue
+        rot, trans = _rms(middles[keep], cam_H_cal[keep], *start, 1.0)
+        score = math.log(rot + _ROTATION_EPS) + math.log(trans + _TRANSLATION_EPS)  # the geometric mean's rank
+        if score < best_score:
+            best, best_score = int(k), score
+    if best is None:
+        return None
+    keep = np.arange(m) != best
+    closure = _fit(middles[keep], cam_H_cal[keep])
+    if closure is None:
+        return None
+    chain = closure.x @ middles[best] @ closure.z
+    miss_rot = _angle(cam_H_cal[best][:3, :3].T @ chain[:3, :3])
+    miss_trans = float(np.linalg.norm(chain[:3, 3] - cam_H_cal[best][:3, 3]))
+    outlying = max((miss_rot + _ROTATION_EPS) / (closure.rotation + _ROTATION_EPS),
+                   (miss_trans + _TRANSLATION_EPS) / (closure.translation + _TRANSLATION_EPS))  # fmt: skip
+    return Explanation(
+        "bad-pose", "robot_poses.files",
+        "the robot pose of {image[0]} does not fit the others (the chain of the others misses its plate pose "
+        f"by {_number(math.degrees(miss_rot))} deg / {_number(1e3 * miss_trans)} mm)",
+        "check that image's pose file, or leave the image out", closure, (best,),
+        outlying >= OUTLIER and (miss_rot >= BAD_POSE_ROTATION or miss_trans >= BAD_POSE_TRANSLATION),
+    )  # fmt: skip
+
+
+# ============================================================================================ the fits
+def _closure_as_given(middles, cam_H_cal) -> Closure | None:
+    """The as-given fit: the closed form refined; when that does not close, also 24 starts spread over SO(3) (a
+    mistake must not be named because the closed form missed the as-given minimum, as with single-axis motion)."""
+    closure = _fit(middles, cam_H_cal)
+    depth = float(np.median(np.linalg.norm(cam_H_cal[:, :3, 3], axis=1)))
+    if closure is not None and (
+        float(np.median(closure.image_rotation)) < math.radians(5.0)
+        and float(np.median(closure.image_translation)) < 0.05 * depth
+    ):
+        return closure
+    candidates = [closure] if closure is not None else []
+    for rx in cube_rotations():
+        # Given X's rotation, Z's is the chordal mean of inv(R_A_i) inv(R_X) R_C_i; translations linear.
+        rz = project_to_rotation(np.einsum("mji,jk,mkl->il", middles[:, :3, :3], rx.T, cam_H_cal[:, :3, :3]))
+        start = _translations(middles, cam_H_cal, rx, rz, False)
+        if start is not None:
+            candidates.append(_fit(middles, cam_H_cal, start=start, rounds=1, evaluations=20))
+    candidates = [c for c in candidates if c is not None]
+    if not candidates:
+        return None
+    best = min(candidates, key=lambda c: c.rotation * depth + c.translation)
+    return best if best is closure else _fit(middles, cam_H_cal, start=(best.x, best.z)) or best
+
+
+def _fit(middles, cam_H_cal, *, scale: bool = False, start=None, rounds: int = 3, evaluations: int = 60):
+    """The chain fitted to these pairs: the closed form (or ``start``: (X, Z) or (X, Z, s)), then ``rounds`` of
+    Levenberg-Marquardt (at most ``evaluations`` each) with the rotation residual weighted by the ratio of the two
+    RMS values (re-centred and re-weighted between rounds). None when the closed form fails."""
+    if start is None:
+        start = _start(middles, cam_H_cal, scale)
+        if start is None:
+            return None
+    x, z, s = (*start, 1.0) if len(start) == 2 else start
+    if not (s > 0 and math.isfinite(s)):
+        s = 1.0
+    n_params = 13 if scale else 12
+    depth = float(np.median(np.linalg.norm(cam_H_cal[:, :3, 3], axis=1))) or 1.0
+    weight = depth  # metres per radian
+    m = len(middles)
+    r_a, t_a = middles[:, :3, :3], middles[:, :3, 3]
+
+    def unpack(p, x0, z0, s0):
+        x, z = x0.copy(), z0.copy()
+        x[:3, :3] = x0[:3, :3] @ _exp(p[0:3])
+        x[:3, 3] = x0[:3, 3] + p[3:6]
+        z[:3, :3] = z0[:3, :3] @ _exp(p[6:9])
+        z[:3, 3] = z0[:3, 3] + p[9:12]
+        return x, z, (s0 * math.exp(min(max(p[12], -30.0), 30.0)) if scale else s0)
+
+    def residuals(p, *base):
+        rot, trans = _residuals(middles, cam_H_cal, *unpack(p, *base))
+        return np.concatenate([weight * rot.ravel(), trans.ravel()])
+
+    def jacobian(p, *base):
+        # Right perturbations, the SO(3) Jacobians taken as the identity (exact at the start of each round).
+        x, z, s_ = unpack(p, *base)
+        u = np.einsum("mjk,k->mj", r_a, z[:3, 3]) + s_ * t_a
+        jac = np.zeros((m, 2, 3, n_params))
+        jac[:, 0, :, 0:3] = weight * np.einsum("ji,mkj->mik", z[:3, :3], r_a)  # R_Z^T R_A^T
+        jac[:, 0, :, 6:9] = weight * np.eye(3)
+        jac[:, 1, :, 0:3] = -np.einsum("ij,mjk->mik", x[:3, :3], _hat(u))
+        jac[:, 1, :, 3:6] = np.eye(3)
+        jac[:, 1, :, 9:12] = np.einsum("ij,mjk->mik", x[:3, :3], r_a)
+        if scale:
+            jac[:, 1, :, 12] = s_ * np.einsum("ij,mj->mi", x[:3, :3], t_a)
+        # rows: all rotation residuals, then all translation residuals (as residuals() orders them)
+        return np.concatenate([jac[:, 0].reshape(3 * m, n_params), jac[:, 1].reshape(3 * m, n_params)])
+
+    try:
+        for _ in range(rounds):
+            base = (x, z, s)
+            fit = least_squares(residuals, np.zeros(n_params), jac=jacobian, args=base, method="lm",
+                                max_nfev=evaluations)  # fmt: skip
+            x, z, s = unpack(fit.x, *base)
+            rot, trans = _rms(middles, cam_H_cal, x, z, s, n_params)
+            # Each kind weighted by its own RMS: the rotation residual in metres at the translations' scale.
+            weight = min(max(trans / max(rot, _ROTATION_EPS), depth / 100), depth * 100)
+    except (ValueError, OverflowError, np.linalg.LinAlgError):
+        return None
+    rot_i, trans_i = _residuals(middles, cam_H_cal, x, z, s)
+    rot, trans = _rms(middles, cam_H_cal, x, z, s, n_params)
+    if not (math.isfinite(rot) and math.isfinite(trans)):
+        return None
+    return Closure(rot, trans, np.linalg.norm(rot_i, axis=1), np.linalg.norm(trans_i, axis=1), x, z, s)
+
+
+def _start(middles, cam_H_cal, scale: bool):
+    """(X, Z) or (X, Z, s): rotations by SHAH, translations (and the robot's scale) by linear least squares."""
+    try:
+        r_b2w, _, r_g2c, _ = cv2.calibrateRobotWorldHandEye(
+            [np.ascontiguousarray(c[:3, :3]) for c in cam_H_cal],
+            [np.ascontiguousarray(c[:3, 3:4]) for c in cam_H_cal],
+            [np.ascontiguousarray(a[:3, :3]) for a in middles],
+            [np.ascontiguousarray(a[:3, 3:4]) for a in middles],
+            method=cv2.CALIB_ROBOT_WORLD_HAND_EYE_SHAH,
+        )
+        rx, rz = project_to_rotation(r_g2c), project_to_rotation(r_b2w).T
+    except (cv2.error, np.linalg.LinAlgError, ValueError, InputError):
+        return None
+    return _translations(middles, cam_H_cal, rx, rz, scale)
+
+
+def _translations(middles, cam_H_cal, rx, rz, scale: bool):
+    """Given the rotations, the translations of X and Z (and the robot's scale s) by linear least squares of
+    ``t_C_i = R_X R_A_i t_Z + t_X + s R_X t_A_i``; (X, Z) or (X, Z, s), None when it cannot be solved."""
+    m = len(middles)
+    rows = [np.einsum("ij,mjk->mik", rx, middles[:, :3, :3]), np.broadcast_to(np.eye(3), (m, 3, 3))]
+    moved = np.einsum("ij,mj->mi", rx, middles[:, :3, 3])
+    rhs = cam_H_cal[:, :3, 3]
+    if scale:
+        rows.append(moved[:, :, None])
+    else:
+        rhs = rhs - moved
+    try:
+        sol = np.linalg.lstsq(np.concatenate(rows, axis=2).reshape(3 * m, -1), rhs.reshape(-1), rcond=None)[0]
+    except np.linalg.LinAlgError:
+        return None
+    if not np.all(np.isfinite(sol)):
+        return None
+    x, z = np.eye(4), np.eye(4)
+    x[:3, :3], z[:3, :3] = rx, rz
+    z[:3, 3], x[:3, 3] = sol[0:3], sol[3:6]
+    return (x, z, abs(float(sol[6])) or 1.0) if scale else (x, z)
+
+
+def _residuals(middles, cam_H_cal, x, z, s=1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Per image, the rotation vector (rad) of ``R_C^T R_chain`` and the translation difference (m), (M, 3) each;
+    the chain ``X A_i Z`` with the robot's translations times ``s``."""
+    r_a, t_a = middles[:, :3, :3], middles[:, :3, 3]
+    r_chain = np.einsum("ij,mjk,kl->mil", x[:3, :3], r_a, z[:3, :3])
+    t_chain = np.einsum("ij,mj->mi", x[:3, :3], np.einsum("mjk,k->mj", r_a, z[:3, 3]) + s * t_a) + x[:3, 3]
+    rel = np.einsum("mji,mjk->mik", cam_H_cal[:, :3, :3], r_chain)
+    return _log(rel), t_chain - cam_H_cal[:, :3, 3]
+
+
+def _rms(middles, cam_H_cal, x, z, s, n_params: int = 12) -> tuple[float, float]:
+    """The rotation (rad) and translation (m) RMS per image, corrected for ``n_params`` fitted parameters."""
+    rot, trans = _residuals(middles, cam_H_cal, x, z, s)
+    dof = max(3 * len(middles) - n_params / 2, 1.0)
+    return math.sqrt(float(np.sum(rot**2)) / dof * 3), math.sqrt(float(np.sum(trans**2)) / dof * 3)
+
+
+def _exp(w) -> np.ndarray:
+    """The rotation matrix of a rotation vector (rad)."""
+    return cv2.Rodrigues(np.asarray(w, dtype=float))[0]
+
+
+def _hat(v) -> np.ndarray:
+    """(M, 3, 3) cross-product matrices of (M, 3) vectors."""
+    out = np.zeros((len(v), 3, 3))
+    out[:, 0, 1], out[:, 0, 2], out[:, 1, 2] = -v[:, 2], v[:, 1], -v[:, 0]
+    out[:, 1, 0], out[:, 2, 0], out[:, 2, 1] = v[:, 2], -v[:, 1], v[:, 0]
+    return out
+
+
+def _log(r) -> np.ndarray:
+    """(M, 3) rotation vectors (rad) of (M, 3, 3) rotation matrices."""
+    cos = np.clip((np.trace(r, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
+    theta = np.arccos(cos)
+    v = 0.5 * np.stack([r[:, 2, 1] - r[:, 1, 2], r[:, 0, 2] - r[:, 2, 0], r[:, 1, 0] - r[:, 0, 1]], axis=1)
+    sin = np.linalg.norm(v, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        factor = np.where(theta < 1e-6, 1.0 + theta**2 / 6.0, theta / np.where(sin > 0, sin, 1.0))
+    out = v * factor[:, None]
+    for i in np.flatnonzero(theta > math.pi - 1e-3):
+        # Near a half turn the skew part vanishes: the axis is the symmetric part's dominant column.
+        b = (r[i] + np.eye(3)) / 2.0
+        k = int(np.argmax(np.diag(b)))
+        axis = b[:, k] / math.sqrt(max(b[k, k], 1e-300))
+        if float(axis @ v[i]) < 0:
+            axis = -axis
+        out[i] = axis / np.linalg.norm(axis) * theta[i]
+    return out
+
+
+# ============================================================================================ small helpers
+def _middles(setup: str, base_H_tool) -> np.ndarray:
+    """The chain constants A_i: tool_H_base (moving camera) or base_H_tool (stationary)."""
+    return _invert(base_H_tool) if setup == "moving" else np.asarray(base_H_tool)
+
+
+def _invert(h) -> np.ndarray:
+    """Each (4, 4) rigid transform of an (M, 4, 4) stack inverted."""
+    h = np.asarray(h, dtype=float)
+    out = np.zeros_like(h)
+    rt = np.transpose(h[:, :3, :3], (0, 2, 1))
+    out[:, :3, :3] = rt
+    out[:, :3, 3] = -np.einsum("mij,mj->mi", rt, h[:, :3, 3])
+    out[:, 3, 3] = 1.0
+    return out
+
+
+def _all_equal(h) -> bool:
+    """All transforms of the stack are the first one (to 1e-6 rad and 1e-6 m, relative to its size)."""
+    rel = np.einsum("ji,mjk->mik", h[0, :3, :3], h[:, :3, :3])
+    angles = np.array([_angle(r) for r in rel])
+    size = max(1.0, float(np.linalg.norm(h[0, :3, 3])))
+    moved = np.linalg.norm(h[:, :3, 3] - h[0, :3, 3], axis=1)
+    return bool(np.all(angles < _SAME_POSE) and np.all(moved < _SAME_POSE * size))
+
+
+def _angle(r) -> float:
+    return float(np.arccos(np.clip((np.trace(r) - 1.0) / 2.0, -1.0, 1.0)))
+
+
+def _distance_from_cell(length: float) -> float:
+    """How many decades a length lies from a robot cell's (0.5 m)."""
+    return abs(math.log10(max(length, 1e-12) / _CELL_LENGTH))
+
+
+def _other(unit: str) -> str:
+    return "mm" if unit == "m" else "m"
+
+
+def _unit_words(unit: str) -> str:
+    return {"m": "metres", "mm": "millimetres"}[unit]
+
+
+def _number(value: float) -> str:
+    """A length or angle for a message: two significant digits, no exponent."""
+    value = float(value)
+    if not math.isfinite(value):
+        return str(value)
+    a = abs(value)
+    if a >= 10:
+        return f"{value:.0f}"
+    if a >= 1:
+        return f"{value:.1f}"
+    if a >= 0.01:
+        return f"{value:.2f}"
+    return f"{value:.2g}"
+
+
+def _escape(text: str) -> str:
+    """Text placed in a Diagnostic template: braces doubled."""
+    return str(text).replace("{", "{{").replace("}", "}}")
+
+
+def _plain(template: str) -> str:
+    """A template's text without its image fields (for listing several readings)."""
+    return template.replace("{image[0]}", "an image").replace("{image[1]}", "another").replace("{{", "{").replace(
+        "}}", "}"
+    )  # fmt: skip
