@@ -35,7 +35,7 @@ from graphcal.engine import (
     Solution,
     refinable_parameters,
 )
-from graphcal.errors import GraphcalError, GraphcalWarning, InputError
+from graphcal.errors import DegenerateMotionError, GraphcalError, GraphcalWarning, InputError
 from graphcal.fitting import INITIAL_ROBOT_NOISE, FitOptions, fit_images, restart_unknown, subproblem
 from graphcal.initialize import closed_form_start, complete_start, plate_poses
 from graphcal.model_choice import (
@@ -83,8 +83,23 @@ def start_values(problem: HandEyeProblem, start: Mapping | None = None) -> dict:
     elif z_name in start:
         x, z = complete_start(problem, plate_pose=start[z_name])
     else:
-        x, z = closed_form_start(problem.chain_middles, plate_poses(problem))
+        cam_H_cal = plate_poses(problem)
+        try:
+            x, z = closed_form_start(problem.chain_middles, cam_H_cal)
+        except DegenerateMotionError as exc:
+            raise _explained(problem, cam_H_cal, exc) from None
     return {x_name: x, z_name: z}
+
+
+def _explained(problem: HandEyeProblem, cam_H_cal: np.ndarray, exc: DegenerateMotionError) -> GraphcalError:
+    """Start values that reproduce no plate pose: the usual input mistake that explains it (graphcal.mistakes), or
+    the error as it was, saying that none does."""
+    from graphcal.mistakes import diagnose
+
+    diagnosis = diagnose(problem.setup, problem.base_H_tool, cam_H_cal)
+    if diagnosis.named:
+        return diagnosis.error(problem.image_name)
+    return DegenerateMotionError(f"{exc}; {diagnosis.summary()}")
 
 
 def calibrate(

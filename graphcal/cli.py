@@ -198,6 +198,7 @@ def _cmd_calibrate(args) -> int:
         report=not args.no_report,
         stages=progress_bars(not (args.quiet or out.json), 9),
         cross_check=not args.no_cross_check,
+        test_chain=not args.no_check,
     )
     result = run.result
     out.result(
@@ -261,16 +262,19 @@ def _cmd_check(args) -> int:
     from graphcal.report.summary import CLI_OPTION_WORDS
 
     warnings_ = [d.format(dataset.image_label, CLI_OPTION_WORDS) for d in check.diagnostics]
-    if warnings_:
+    _print_chain_test(out, check, dataset)
+    pairs = [w for d, w in zip(check.diagnostics, warnings_) if d.code != "input-mistake"]
+    if pairs:
         out.result(
             "input-pose check (robot poses against the plate poses, HALCON's check_hand_eye_calibration_input_poses):"
         )
-        for w in warnings_[:20]:
+        for w in pairs[:20]:
             out.result(f"  - {w}")
-        if len(warnings_) > 20:
-            out.result(f"  ... and {len(warnings_) - 20} more (--json lists them all)")
+        if len(pairs) > 20:
+            out.result(f"  ... and {len(pairs) - 20} more (--json lists them all)")
     else:
-        out.result("input-pose check: the robot poses and the plate poses agree; the motion is varied enough")
+        out.result("input-pose check: every pair of robot poses moves as its pair of plate poses does; the motion is "
+                   "varied enough")  # fmt: skip
     code = EXIT_OK if check.ok else EXIT_CHECK
     out.result("verdict: " + ("ready to calibrate" if check.ok else "problems found (see above)"))
     out.emit_json(
@@ -283,9 +287,19 @@ def _cmd_check(args) -> int:
             "input_pose_warnings": list(check.input_pose_warnings),
             "diagnostics": [dict(d.as_dict(), text=w) for d, w in zip(check.diagnostics, warnings_)],
             "problems": list(check.problems),
+            "chain_test": None if check.chain_test is None else check.chain_test.as_dict(),
         }
     )
     return code
+
+
+def _print_chain_test(out: _Out, check, dataset) -> None:
+    """The chain test's lines of ``graphcal check``: what it covers, and its finding (images by their names)."""
+    chain = check.chain_test
+    if chain is None:
+        return
+    out.result(check.CHAIN_TEST_WORDS + ":")
+    out.result("  - " + chain.summary(lambda k: dataset.image_label(check.usable[k])))
 
 
 # ============================================================================================ demo
@@ -525,7 +539,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", help="results folder (default: ./graphcal-<data-set folder name>)")
     p.add_argument("--force", action="store_true", help="replace an earlier result in the results folder")
     p.add_argument("--no-report", action="store_true", help="write result.json and the pose files only")
-    p.add_argument("--no-check", action="store_true", help="skip the input-pose check")
+    p.add_argument(
+        "--no-check", action="store_true", help="skip the input-pose check and the chain test of the usual mistakes"
+    )
     p.add_argument(
         "--no-cross-check",
         action="store_true",

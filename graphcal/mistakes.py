@@ -50,7 +50,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from graphcal.diagnostics import Diagnostic
-from graphcal.errors import InputError
+from graphcal.errors import InputError, InputMistakeError
 from graphcal.initialize import cube_rotations
 from graphcal.transforms import project_to_rotation
 
@@ -195,13 +195,13 @@ class Reading:
 class ManifestKeys:
     """How the messages name the inputs: the manifest's keys and what they declare now.
 
-    The defaults suit a data set with a plate, robot poses declared ``base_H_tool`` and file patterns; the
-    data-set layer (:func:`graphcal.datasets.readings.manifest_keys`) fills in the manifest's own.
+    The defaults suit arrays handed to the library (``base_H_tool``, a plate); the data-set layer
+    (:func:`graphcal.datasets.readings.manifest_keys`) fills in the manifest's own.
 
     Attributes
     ----------
-    transform : {'base_H_tool', 'tool_H_base'}
-        What ``robot_poses.transform`` declares.
+    transform : {'base_H_tool', 'tool_H_base'} or None
+        What ``robot_poses.transform`` declares; None: robot poses handed over as ``base_H_tool`` arrays.
     robot_unit : str or None
         What ``robot_poses.unit`` declares.
     plate_key : str
@@ -218,7 +218,7 @@ class ManifestKeys:
         What ``target_poses.transform`` and ``target_poses.unit`` declare (pose pairs).
     """
 
-    transform: str = "base_H_tool"
+    transform: str | None = None
     robot_unit: str | None = None
     plate_key: str = "the target's lengths"
     plate_length: float | None = None
@@ -316,10 +316,13 @@ class Diagnosis:
             + (f"; {_escape(self.note)}" if self.note else "")
         )
 
-    def summary(self) -> str:
-        """One sentence: the named cause, or how the chain closes and why nothing is named."""
+    def summary(self, image_name=None) -> str:
+        """One sentence: the named cause, or how the chain closes and why nothing is named.
+
+        ``image_name`` maps an image index to its name (default ``'image <index>'``).
+        """
         if self.cause is not None:
-            return self.diagnostic().message
+            return self.diagnostic().format(image_name or _image_words)
         if self.given is None:
             return self.note
         return f"the chain closes to {self.given.words()} as given; " + self.note
@@ -334,9 +337,15 @@ class Diagnosis:
             params.update(given_rotation_deg=math.degrees(self.given.rotation),
                           given_translation_mm=1e3 * self.given.translation)  # fmt: skip
         if c.closure is not None:
-            params.update(rotation_deg=math.degrees(c.closure.rotation), translation_mm=1e3 * c.closure.translation,
-                          scale=c.closure.scale)  # fmt: skip
+            params.update(rotation_deg=math.degrees(c.closure.rotation),
+                          translation_mm=1e3 * c.closure.translation * c.lengths, scale=c.closure.scale)  # fmt: skip
         return Diagnostic("input-mistake", "error", self.template(), images=c.images, parameters=params)
+
+    def error(self, image_name=None) -> InputMistakeError:
+        """The named cause as the error to raise: the key to change, the sentence (images by ``image_name``)."""
+        if self.cause is None:
+            raise ValueError("no mistake is named")
+        return InputMistakeError(self.cause.key, self.summary(image_name), self.cause.mistake)
 
     def as_dict(self) -> dict:
         """The record as plain JSON values (closures in deg and mm)."""
@@ -399,7 +408,8 @@ def diagnose(
     if given is None:
         return Diagnosis(None, note="the chain could not be fitted as given")
     if given.rotation < ROTATION_FLOOR and given.translation < TRANSLATION_FLOOR:
-        return Diagnosis(given, note="it closes: there is no mistake to look for")
+        return Diagnosis(given, note=f"below {_number(math.degrees(ROTATION_FLOOR))} deg / "
+                         f"{_number(1e3 * TRANSLATION_FLOOR)} mm there is no mistake to look for")  # fmt: skip
     tested = [
         _flipped(setup, base_H_tool, cam_H_cal, keys),
         _scaled(setup, base_H_tool, cam_H_cal, keys),
@@ -449,14 +459,17 @@ def _flipped(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys) -> Explanat
     part = "camera" if setup == "moving" else "plate"
     other = "stationary" if setup == "moving" else "moving"
     if hand_kept <= hand_other:
-        declared = keys.transform
+        declared = keys.transform or "base_H_tool"
         actual = "tool_H_base" if declared == "base_H_tool" else "base_H_tool"
         meaning = "the base in the tool frame" if actual == "tool_H_base" else "the tool in the base frame"
+        # Arrays handed to the library are base_H_tool by definition: the fix is to invert them.
+        fix = f"set robot_poses.transform: {actual}" if keys.transform else (
+            "invert every robot pose (a data set's manifest: robot_poses.transform: tool_H_base)")
         return Explanation(
             "tool_H_base", "robot_poses.transform",
             f"the robot poses look like {actual} ({meaning}), not {declared}",
-            f"set robot_poses.transform: {actual} (setup: {other} would fit as well, but with the "
-            f"{'plate' if setup == 'moving' else 'camera'} fixed {_number(1e3 * hand_other)} mm from the flange)",
+            f"{fix} (setup: {other} would fit as well, but with the {'plate' if setup == 'moving' else 'camera'} "
+            f"fixed {_number(1e3 * hand_other)} mm from the flange)",
             closure,
         )  # fmt: skip
     also = ""
@@ -828,6 +841,10 @@ def _number(value: float) -> str:
     if a >= 0.01:
         return f"{value:.2f}"
     return f"{value:.2g}"
+
+
+def _image_words(index: int) -> str:
+    return f"image {index}"
 
 
 def _escape(text: str) -> str:

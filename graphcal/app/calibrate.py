@@ -10,6 +10,7 @@ from typing import Any
 
 from graphcal.app.common import (
     Stages,
+    chain_test,
     finite_or_none,
     input_pose_check,
     plain_options,
@@ -18,6 +19,7 @@ from graphcal.app.common import (
     silent,
 )
 from graphcal.app.outputs import write_results
+from graphcal.errors import InputMistakeError
 
 __all__ = ["CalibrationRun", "calibrate_dataset"]
 
@@ -157,6 +159,7 @@ def calibrate_dataset(
     report: bool = True,
     stages: Stages = silent,
     cross_check: bool = True,
+    test_chain: bool = True,
 ) -> CalibrationRun:
     """Calibrate a data set and write its results folder (pose files, report, result.json), all or nothing.
 
@@ -179,11 +182,16 @@ def calibrate_dataset(
     cross_check : bool
         Run the leave-one-image-out cross-check of the error model (up to
         :data:`graphcal.validation.CROSS_CHECK_LIMIT` images; each image costs a calibration).
+    test_chain : bool
+        Try the usual input mistakes against the plate poses first (:func:`graphcal.app.common.chain_test`, what
+        ``graphcal check`` runs) and refuse to calibrate when one explains the data.
 
     Raises
     ------
     OutputExistsError
         ``out`` holds an earlier result and ``force`` is False, or other files.
+    InputMistakeError
+        The chain test names a mistake: the key to change and how well the chain closes with it changed.
     """
     from graphcal.datasets import reference_errors
     from graphcal.io.results import results_folder
@@ -194,9 +202,24 @@ def calibrate_dataset(
     problem = dataset.problem()
     used = dataset.used_images()
     image_names = list(problem.image_names)
+    if test_chain and not (problem.camera is not None and problem.camera.is_telecentric):
+        from graphcal.initialize import plate_poses
+
+        diagnosis = chain_test(dataset, used, plate_poses(problem))
+        if diagnosis.named:
+            raise diagnosis.error(problem.image_name)
     check = input_pose_check(problem, robot) if robot is not None else []
     t0 = time.perf_counter()
-    result = run_calibration(problem, options, start=dataset.start)
+    try:
+        result = run_calibration(problem, options, start=dataset.start)
+    except InputMistakeError:
+        # The library named a mistake in its own words (base_H_tool arrays): say it in the manifest's.
+        from graphcal.initialize import plate_poses
+
+        diagnosis = chain_test(dataset, used, plate_poses(problem))
+        if diagnosis.named:
+            raise diagnosis.error(problem.image_name) from None
+        raise
     seconds = time.perf_counter() - t0
     checked = run_cross_check(problem, result, options, dataset.start, cross_check)
     image_files = None if dataset.is_pose_pairs else [dataset.folder / dataset.image_names[i] for i in used]

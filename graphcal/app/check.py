@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -64,7 +65,11 @@ class DatasetCheck:
     usable : tuple of int
         The data-set numbers of the images with a plate pose.
     diagnostics : tuple of Diagnostic
-        The input-pose check's, their images in data-set image numbers.
+        The chain test's finding (code ``'input-mistake'``), if any, then the input-pose check's; their images in
+        data-set image numbers.
+    chain_test : graphcal.mistakes.Diagnosis or None
+        The usual input mistakes tried against the plate poses (None: fewer than 3 plate poses); its own images
+        are positions in ``usable``.
     """
 
     dataset: str
@@ -73,6 +78,13 @@ class DatasetCheck:
     images: tuple
     usable: tuple
     diagnostics: tuple
+    chain_test: Any = None
+
+    #: What HALCON's pair check cannot see, and the chain test covers (``graphcal check`` prints it).
+    CHAIN_TEST_WORDS = (
+        "chain test (the usual input mistakes, tried on the whole chain: every robot pose inverted or the other "
+        "setup leave each pair's screw angle and pitch unchanged, so HALCON's pair check cannot see them)"
+    )
 
     @property
     def input_pose_warnings(self) -> tuple:
@@ -98,7 +110,8 @@ def check_dataset(
     translation_tolerance: float = 0.005,
     robot: str = "articulated",
 ) -> DatasetCheck:
-    """Check a loaded data set without calibrating: the plate per image, and the robot poses against the plates'.
+    """Check a loaded data set without calibrating: the plate per image, and the robot poses against the plates':
+    the chain test of the usual input mistakes (:mod:`graphcal.mistakes`) and HALCON's input-pose check.
 
     Parameters
     ----------
@@ -110,6 +123,7 @@ def check_dataset(
     robot : {'articulated', 'scara'}
         The kind of robot.
     """
+    from graphcal.app.common import chain_test
     from graphcal.input_check import input_pose_diagnostics
 
     rows = []
@@ -120,6 +134,9 @@ def check_dataset(
         if plate is not None:
             plates[i] = plate
     used = sorted(plates)
+    chain = None
+    if len(used) >= 3:
+        chain = chain_test(dataset, used, np.array([plates[i] for i in used]))
     if len(used) >= 2:
         diagnostics = input_pose_diagnostics(
             dataset.base_H_tool[used],
@@ -138,6 +155,9 @@ def check_dataset(
                 parameters={"usable": len(used)},
             )
         ]
+    if chain is not None and chain.named:
+        found = chain.diagnostic()
+        diagnostics = [replace(found, images=tuple(used[i] for i in found.images)), *diagnostics]
     return DatasetCheck(
         dataset=dataset.name,
         setup=dataset.setup,
@@ -145,6 +165,7 @@ def check_dataset(
         images=tuple(rows),
         usable=tuple(used),
         diagnostics=tuple(diagnostics),
+        chain_test=chain,
     )
 
 

@@ -15,6 +15,7 @@ __all__ = [
     "silent",
     "run_calibration",
     "input_pose_check",
+    "chain_test",
     "plain_options",
     "finite_or_none",
 ]
@@ -76,6 +77,32 @@ def input_pose_check(problem, robot: str = "articulated") -> list:
     if problem.camera is not None and problem.camera.is_telecentric:
         return []
     return check_problem(problem, robot=robot)
+
+
+def chain_test(dataset, used, cam_H_cal):
+    """The chain test of a data set's usable images (:func:`graphcal.mistakes.diagnose`): the usual input mistakes
+    tried against the plate poses, with the manifest's keys and the other readings of its pose files
+    (:mod:`graphcal.datasets.readings`).
+
+    Parameters
+    ----------
+    dataset : graphcal.datasets.Dataset
+    used : sequence of int
+        The data-set images with a plate pose, in pairing order.
+    cam_H_cal : (len(used), 4, 4) float
+        Their plate poses, metres.
+
+    Returns
+    -------
+    graphcal.mistakes.Diagnosis
+        Its images are positions in ``used``.
+    """
+    from graphcal.datasets.readings import alternative_readings, manifest_keys
+    from graphcal.mistakes import diagnose
+
+    readings = [r.subset(used) for r in alternative_readings(dataset)]
+    return diagnose(dataset.setup, dataset.base_H_tool[list(used)], cam_H_cal, readings=readings,
+                    keys=manifest_keys(dataset))  # fmt: skip
 
 
 def plain_options(options: Mapping[str, Any]) -> dict:
