@@ -261,8 +261,10 @@ def run_mistakes(sets: dict, variants: int, out, chosen):
                     wrong += 1
                     wrong_names[dg.cause.mistake] = wrong_names.get(dg.cause.mistake, 0) + 1
             rows.append((label, set_name, variants, right, wrong, nothing, wrong_names))
-            out(f"| {label} | {set_name} | {variants} | {right} | {wrong} | {nothing} |"
-                + (f" {', '.join(f'{k} x{n}' for k, n in wrong_names.items())}" if wrong_names else " |"))
+            out(
+                f"| {label} | {set_name} | {variants} | {right} | {wrong} | {nothing} |"
+                + (f" {', '.join(f'{k} x{n}' for k, n in wrong_names.items())}" if wrong_names else " |")
+            )
     return rows, times
 
 
@@ -279,8 +281,10 @@ def run_healthy(data_dir: Path, variants: int, out, loaded: dict):
         worst = max(largest_ratio(dg) for dg in diagnoses)
         closes = diagnoses[0].given.words() if diagnoses[0].given is not None else "?"
         rows.append((folder.name, len(runs), len(blamed)))
-        out(f"| {folder.name} | {len(runs)} | {len(blamed)}{' (' + ', '.join(blamed) + ')' if blamed else ''} | "
-            f"{closes} | {worst:.2f} |")
+        out(
+            f"| {folder.name} | {len(runs)} | {len(blamed)}{' (' + ', '.join(blamed) + ')' if blamed else ''} | "
+            f"{closes} | {worst:.2f} |"
+        )
     diagnoses = [diagnose(demo_scene(v)) for v in range(variants)]
     blamed = [dg.cause.mistake for dg in diagnoses if dg.cause is not None]
     worst = max(largest_ratio(dg) for dg in diagnoses)
@@ -303,9 +307,11 @@ def main(argv=None) -> int:
 
     out(f"# bench/diagnosis.py: {time.strftime('%Y-%m-%d %H:%M')}, {cpu_model()}, load {load_average()}")
     out(f"# {git_state()}")
-    out(f"# criterion: RATIO {mistakes.RATIO}, GUARD {mistakes.GUARD}, LEAD {mistakes.LEAD}, OUTLIER "
+    out(
+        f"# criterion: RATIO {mistakes.RATIO}, GUARD {mistakes.GUARD}, LEAD {mistakes.LEAD}, OUTLIER "
         f"{mistakes.OUTLIER}, floors {math.degrees(mistakes.ROTATION_FLOOR):.3g} deg / "
-        f"{1e3 * mistakes.TRANSLATION_FLOOR:.3g} mm")
+        f"{1e3 * mistakes.TRANSLATION_FLOOR:.3g} mm"
+    )
     sets: dict = {"demo": None}
     if not args.quick:
         for name in REAL_SETS:
@@ -322,15 +328,21 @@ def main(argv=None) -> int:
     rows, times = run_mistakes(sets, variants, out, chosen)
     if not args.quick and args.only is None:
         out()
-        out("| healthy set | runs (full + subsets) | blamed | closes as given (full set) | largest ratio of a reading |")
+        out(
+            "| healthy set | runs (full + subsets) | blamed | closes as given (full set) | largest ratio of a reading |"
+        )
         out("|---|---|---|---|---|")
         run_healthy(args.data, variants, out, {k: v for k, v in sets.items() if v is not None})
     below = [r for r in rows if r[3] < 0.9 * r[2]]
     out()
-    out(f"# {len(rows)} rows; right cause in >= 90 % of the variants: {len(rows) - len(below)} of {len(rows)}"
-        + (f" (below: {', '.join(f'{r[0]} on {r[1]} {r[3]}/{r[2]}' for r in below)})" if below else ""))
-    out(f"# diagnosis time per run: median {1e3 * np.median(times):.0f} ms, max {1e3 * max(times):.0f} ms; "
-        f"total {time.perf_counter() - t0:.0f} s; load {load_average()}")
+    out(
+        f"# {len(rows)} rows; right cause in >= 90 % of the variants: {len(rows) - len(below)} of {len(rows)}"
+        + (f" (below: {', '.join(f'{r[0]} on {r[1]} {r[3]}/{r[2]}' for r in below)})" if below else "")
+    )
+    out(
+        f"# diagnosis time per run: median {1e3 * np.median(times):.0f} ms, max {1e3 * max(times):.0f} ms; "
+        f"total {time.perf_counter() - t0:.0f} s; load {load_average()}"
+    )
     return 0
 
 

@@ -91,6 +91,26 @@ def start_values(problem: HandEyeProblem, start: Mapping | None = None) -> dict:
     return {x_name: x, z_name: z}
 
 
+# The chain's reprojection RMS this many times the images' own floor: the usual input mistakes are tried.
+_CLOSES_BADLY = 3.0
+
+
+def _with_input_mistake(problem: HandEyeProblem, result: Result) -> Result:
+    """A chain that closes far worse than the images' own fits (or pose pairs): the usual input mistake that explains
+    it (graphcal.mistakes), as an error-severity diagnostic of the result."""
+    from graphcal.mistakes import diagnose
+
+    budget = result.error_budget
+    if budget is not None and not budget.chain_rms > _CLOSES_BADLY * budget.floor_rms:
+        return result
+    if problem.camera is not None and problem.camera.is_telecentric:
+        return result
+    diagnosis = diagnose(problem.setup, problem.base_H_tool, plate_poses(problem))
+    if not diagnosis.named:
+        return result
+    return replace(result, diagnostics=result.diagnostics + (diagnosis.diagnostic(),))
+
+
 def _explained(problem: HandEyeProblem, cam_H_cal: np.ndarray, exc: DegenerateMotionError) -> GraphcalError:
     """Start values that reproduce no plate pose: the usual input mistake that explains it (graphcal.mistakes), or
     the error as it was, saying that none does."""
@@ -227,6 +247,7 @@ def calibrate(
                                         request)  # fmt: skip
     if drop_outlier_images and result.outlier_images:
         result = _drop_outlier_images(problem, result, solution, held_names, options, request)
+    result = _with_input_mistake(problem, result)
     for message in result.warnings:
         _warnings.warn(message, GraphcalWarning, stacklevel=2)
     return result

@@ -45,14 +45,23 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
-import cv2
 import numpy as np
-from scipy.optimize import least_squares
 
+from graphcal.chain_fit import (
+    ROTATION_EPS,
+    TRANSLATION_EPS,
+    Closure,
+    chain_middles,
+    closed_form,
+    fit_as_given,
+    fit_chain,
+    invert_each,
+    number_words,
+    rms,
+    rotation_angle_of,
+)
 from graphcal.diagnostics import Diagnostic
 from graphcal.errors import InputError, InputMistakeError
-from graphcal.initialize import cube_rotations
-from graphcal.transforms import project_to_rotation
 
 __all__ = [
     "ROTATION_FLOOR",
@@ -104,9 +113,6 @@ MISTAKES = {
     "poses-equal": "every robot pose the same",
 }
 
-# Closures below these count as these: noise-free synthetic data would otherwise give infinite ratios.
-_ROTATION_EPS = 1e-7
-_TRANSLATION_EPS = 1e-7
 # Robot poses closer than this to the first one (rad, m) are the same pose.
 _SAME_POSE = 1e-6
 # Plausible lengths in a robot cell, metres: a unit mix-up puts the wrong side 1000x away from them.
@@ -115,50 +121,6 @@ _CELL_LENGTH = 0.5
 _FEWEST_KEPT = 4
 # Up to this many images each is left out in turn; beyond, a tenth of it: those the as-given fit misses most.
 _LEAVE_EACH_OUT = 60
-
-
-@dataclass(frozen=True)
-class Closure:
-    """How well ``cam_H_cal_i = X A_i Z`` closes under one reading of the data.
-
-    Attributes
-    ----------
-    rotation, translation : float
-        RMS over the images of the rotation angle (rad) and the translation distance (m) between the chain and the
-        plate poses, corrected for the parameters fitted.
-    image_rotation, image_translation : (K,) float
-        Per image of the fit, rad and m.
-    x, z : (4, 4) float
-        The fitted unknowns (moving: cam_H_tool, base_H_cal; stationary: cam_H_base, tool_H_cal), metres.
-    scale : float
-        The factor fitted on the robot's translations (1 when not fitted).
-    """
-
-    rotation: float
-    translation: float
-    image_rotation: np.ndarray
-    image_translation: np.ndarray
-    x: np.ndarray
-    z: np.ndarray
-    scale: float = 1.0
-
-    def ratios(self, given: Closure) -> tuple[float, float]:
-        """How many times better than ``given`` this closes: (rotation, translation)."""
-        return (
-            (given.rotation + _ROTATION_EPS) / (self.rotation + _ROTATION_EPS),
-            (given.translation + _TRANSLATION_EPS) / (self.translation + _TRANSLATION_EPS),
-        )
-
-    def words(self, lengths: float = 1.0) -> str:
-        """``'0.02 deg / 0.3 mm'`` (the translation times ``lengths``)."""
-        return f"{_number(math.degrees(self.rotation))} deg / {_number(1e3 * self.translation * lengths)} mm"
-
-    def as_dict(self) -> dict:
-        return {
-            "rotation_deg": math.degrees(self.rotation),
-            "translation_mm": 1e3 * self.translation,
-            "scale": self.scale,
-        }
 
 
 @dataclass(frozen=True)
@@ -312,8 +274,7 @@ class Diagnosis:
             return f"{c.cause}: {c.fix}"
         return (
             f"{c.cause}: {c.fix} (the chain closes to {c.closure.words(c.lengths)} that way, {self.given.words()} as "
-            "given)"
-            + (f"; {_escape(self.note)}" if self.note else "")
+            "given)" + (f"; {_escape(self.note)}" if self.note else "")
         )
 
     def summary(self, image_name=None) -> str:
@@ -404,12 +365,12 @@ def diagnose(
             "check robot_poses.files (each image needs the pose the robot had when it was taken)", None,
         )  # fmt: skip
         return Diagnosis(None, (cause,), cause)
-    given = _closure_as_given(_middles(setup, base_H_tool), cam_H_cal)
+    given = fit_as_given(chain_middles(setup, base_H_tool), cam_H_cal)
     if given is None:
         return Diagnosis(None, note="the chain could not be fitted as given")
     if given.rotation < ROTATION_FLOOR and given.translation < TRANSLATION_FLOOR:
-        return Diagnosis(given, note=f"below {_number(math.degrees(ROTATION_FLOOR))} deg / "
-                         f"{_number(1e3 * TRANSLATION_FLOOR)} mm there is no mistake to look for")  # fmt: skip
+        return Diagnosis(given, note=f"below {number_words(math.degrees(ROTATION_FLOOR))} deg / "
+                         f"{number_words(1e3 * TRANSLATION_FLOOR)} mm there is no mistake to look for")  # fmt: skip
     tested = [
         _flipped(setup, base_H_tool, cam_H_cal, keys),
         _scaled(setup, base_H_tool, cam_H_cal, keys),
@@ -423,7 +384,7 @@ def diagnose(
 
 def chain_closure(setup: str, base_H_tool, cam_H_cal) -> Closure | None:
     """How well the chain closes as given (the fit :func:`diagnose` compares with); None if it cannot be fitted."""
-    return _closure_as_given(_middles(setup, np.asarray(base_H_tool, float)), np.asarray(cam_H_cal, float))
+    return fit_as_given(chain_middles(setup, np.asarray(base_H_tool, float)), np.asarray(cam_H_cal, float))
 
 
 # ============================================================================================ the verdict
@@ -448,7 +409,7 @@ def _flipped(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys) -> Explanat
     """Every robot pose inverted: the same chain as the other setup. Which of the two it is, the unknowns' sizes
     tell: the part fixed to the flange (moving: the camera, stationary: the plate) sits closer to it than the
     other unknown to the robot's base."""
-    closure = _fit(_middles(setup, _invert(base_H_tool)), cam_H_cal)
+    closure = fit_chain(chain_middles(setup, invert_each(base_H_tool)), cam_H_cal)
     if closure is None:
         return None
     # The flipped fit has x at the camera's place in the chain, z at the plate's; with the setup kept, the flange-
@@ -463,13 +424,16 @@ def _flipped(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys) -> Explanat
         actual = "tool_H_base" if declared == "base_H_tool" else "base_H_tool"
         meaning = "the base in the tool frame" if actual == "tool_H_base" else "the tool in the base frame"
         # Arrays handed to the library are base_H_tool by definition: the fix is to invert them.
-        fix = f"set robot_poses.transform: {actual}" if keys.transform else (
-            "invert every robot pose (a data set's manifest: robot_poses.transform: tool_H_base)")
+        fix = (
+            f"set robot_poses.transform: {actual}"
+            if keys.transform
+            else ("invert every robot pose (a data set's manifest: robot_poses.transform: tool_H_base)")
+        )
         return Explanation(
             "tool_H_base", "robot_poses.transform",
             f"the robot poses look like {actual} ({meaning}), not {declared}",
             f"{fix} (setup: {other} would fit as well, but with the {'plate' if setup == 'moving' else 'camera'} "
-            f"fixed {_number(1e3 * hand_other)} mm from the flange)",
+            f"fixed {number_words(1e3 * hand_other)} mm from the flange)",
             closure,
         )  # fmt: skip
     also = ""
@@ -481,14 +445,14 @@ def _flipped(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys) -> Explanat
         "setup", "setup",
         f"the data look like {label[other]}, not {label[setup]}",
         f"set setup: {other}{also} (inverting every robot pose would fit as well, but with the {part} fixed "
-        f"{_number(1e3 * hand_kept)} mm from the flange)",
+        f"{number_words(1e3 * hand_kept)} mm from the flange)",
         closure,
     )  # fmt: skip
 
 
 def _scaled(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys) -> Explanation | None:
     """A free scale on the robot's translations: a length unit (x1000), or the plate's dimensions (near 1)."""
-    closure = _fit(_middles(setup, base_H_tool), cam_H_cal, scale=True)
+    closure = fit_chain(chain_middles(setup, base_H_tool), cam_H_cal, scale=True)
     if closure is None or not closure.scale > 0:
         return None
     s = closure.scale  # true robot translations = s x as read, in the plate poses' units
@@ -502,7 +466,7 @@ def _scaled(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys) -> Explanati
             return Explanation(
                 "robot-unit", "robot_poses.unit",
                 f"the robot poses' translations look like {_unit_words(actual)}, not {_unit_words(_other(actual))} "
-                f"(read as {keys.robot_unit or _other(actual)}, the tool is {_number(robot)} m from the base)",
+                f"(read as {keys.robot_unit or _other(actual)}, the tool is {number_words(robot)} m from the base)",
                 f"set robot_poses.unit: {actual}", closure,
             )  # fmt: skip
         actual = "mm" if s > 1 else "m"
@@ -515,7 +479,7 @@ def _scaled(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys) -> Explanati
         return Explanation(
             "plate-unit", key,
             f"the {plate_side} lengths look like {_unit_words(actual)}, not {_unit_words(_other(actual))} (read "
-            f"so, the plate is {_number(depth)} m from the camera)",
+            f"so, the plate is {number_words(depth)} m from the camera)",
             fix, closure, lengths=1.0 / s,
         )  # fmt: skip
     factor = 1.0 / s  # on the plate's lengths
@@ -524,7 +488,7 @@ def _scaled(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys) -> Explanati
         fix = f"check {keys.plate_key}"
         if keys.plate_length is not None:
             unit = f" {keys.plate_unit}" if keys.plate_unit else ""
-            fix = f"set {keys.plate_key}: {keys.plate_length * factor:.4g}{unit} (now {keys.plate_length:.4g}{unit})"
+            fix = f"set {keys.plate_key}: {keys.plate_length * factor:.3g}{unit} (now {keys.plate_length:.4g}{unit})"
         return Explanation(
             "plate-size", keys.plate_key,
             f"the plate looks {100 * abs(factor - 1):.1f} % {size} than declared: the chain closes with its lengths "
@@ -542,7 +506,7 @@ def _read(setup: str, reading: Reading, cam_H_cal) -> Explanation | None:
     poses = np.asarray(reading.base_H_tool, dtype=float)
     if poses.shape != cam_H_cal.shape or not np.all(np.isfinite(poses)):
         return None
-    closure = _fit(_middles(setup, poses), cam_H_cal)
+    closure = fit_chain(chain_middles(setup, poses), cam_H_cal)
     return Explanation(reading.mistake, reading.key, _escape(reading.cause), _escape(reading.fix), closure)
 
 
@@ -551,16 +515,15 @@ def _pairings(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys) -> list:
     m = len(base_H_tool)
     if m - 1 < _FEWEST_KEPT:
         return []
-    middles = _middles(setup, base_H_tool)
+    middles = chain_middles(setup, base_H_tool)
     fix = f"check {_escape(keys.pairing)}"
-    shifted = (
-        "the pairing looks shifted by one: {image[%d]} fits the robot pose listed for {image[%d]} (and so on)"
-    )
+    shifted = "the pairing looks shifted by one: {image[%d]} fits the robot pose listed for {image[%d]} (and so on)"
     reverse = "the images look paired with the robot poses in reverse order: {image[0]} fits the pose listed for "
+    later, earlier = fit_chain(middles[1:], cam_H_cal[:-1]), fit_chain(middles[:-1], cam_H_cal[1:])
     return [
-        Explanation("pairing-shifted", keys.pairing, shifted % (0, 1), fix, _fit(middles[1:], cam_H_cal[:-1]), (0, 1)),
-        Explanation("pairing-shifted", keys.pairing, shifted % (1, 0), fix, _fit(middles[:-1], cam_H_cal[1:]), (0, 1)),
-        Explanation("pairing-reversed", keys.pairing, reverse + "{image[1]}", fix, _fit(middles[::-1], cam_H_cal),
+        Explanation("pairing-shifted", keys.pairing, shifted % (0, 1), fix, later, (0, 1)),
+        Explanation("pairing-shifted", keys.pairing, shifted % (1, 0), fix, earlier, (0, 1)),
+        Explanation("pairing-reversed", keys.pairing, reverse + "{image[1]}", fix, fit_chain(middles[::-1], cam_H_cal),
                     (0, m - 1)),
     ]  # fmt: skip
 
@@ -572,247 +535,51 @@ def _bad_pose(setup: str, base_H_tool, cam_H_cal, given: Closure) -> Explanation
     m = len(base_H_tool)
     if m - 1 < _FEWEST_KEPT:
         return None
-    middles = _middles(setup, base_H_tool)
+    middles = chain_middles(setup, base_H_tool)
     candidates = range(m)
     if m > _LEAVE_EACH_OUT:
-        misfit = given.image_rotation / max(given.rotation, _ROTATION_EPS) + given.image_translation / max(
-            given.translation, _TRANSLATION_EPS
+        misfit = given.image_rotation / max(given.rotation, ROTATION_EPS) + given.image_translation / max(
+            given.translation, TRANSLATION_EPS
         )  # fmt: skip
-        candidates = np.argsort(-misfit)[:_LEAVE_EACH_OUT // 10]
+        candidates = np.argsort(-misfit)[: _LEAVE_EACH_OUT // 10]
     best, best_score = None, math.inf
     for k in candidates:
         keep = np.arange(m) != k
-        start = _start(middles[keep], cam_H_cal[keep], False)
+        start = closed_form(middles[keep], cam_H_cal[keep], False)
         if start is None:
             continue
-        rot, trans = _rms(middles[keep], cam_H_cal[keep], *start, 1.0)
-        score = math.log(rot + _ROTATION_EPS) + math.log(trans + _TRANSLATION_EPS)  # the geometric mean's rank
+        rot, trans = rms(middles[keep], cam_H_cal[keep], *start, 1.0)
+        score = math.log(rot + ROTATION_EPS) + math.log(trans + TRANSLATION_EPS)  # the geometric mean's rank
         if score < best_score:
             best, best_score = int(k), score
     if best is None:
         return None
     keep = np.arange(m) != best
-    closure = _fit(middles[keep], cam_H_cal[keep])
+    closure = fit_chain(middles[keep], cam_H_cal[keep])
     if closure is None:
         return None
     chain = closure.x @ middles[best] @ closure.z
-    miss_rot = _angle(cam_H_cal[best][:3, :3].T @ chain[:3, :3])
+    miss_rot = rotation_angle_of(cam_H_cal[best][:3, :3].T @ chain[:3, :3])
     miss_trans = float(np.linalg.norm(chain[:3, 3] - cam_H_cal[best][:3, 3]))
-    outlying = max((miss_rot + _ROTATION_EPS) / (closure.rotation + _ROTATION_EPS),
-                   (miss_trans + _TRANSLATION_EPS) / (closure.translation + _TRANSLATION_EPS))  # fmt: skip
+    outlying = max((miss_rot + ROTATION_EPS) / (closure.rotation + ROTATION_EPS),
+                   (miss_trans + TRANSLATION_EPS) / (closure.translation + TRANSLATION_EPS))  # fmt: skip
     return Explanation(
         "bad-pose", "robot_poses.files",
         "the robot pose of {image[0]} does not fit the others (the chain of the others misses its plate pose "
-        f"by {_number(math.degrees(miss_rot))} deg / {_number(1e3 * miss_trans)} mm)",
+        f"by {number_words(math.degrees(miss_rot))} deg / {number_words(1e3 * miss_trans)} mm)",
         "check that image's pose file, or leave the image out", closure, (best,),
         outlying >= OUTLIER and (miss_rot >= BAD_POSE_ROTATION or miss_trans >= BAD_POSE_TRANSLATION),
     )  # fmt: skip
 
 
-# ============================================================================================ the fits
-def _closure_as_given(middles, cam_H_cal) -> Closure | None:
-    """The as-given fit: the closed form refined; when that does not close, also 24 starts spread over SO(3) (a
-    mistake must not be named because the closed form missed the as-given minimum, as with single-axis motion)."""
-    closure = _fit(middles, cam_H_cal)
-    depth = float(np.median(np.linalg.norm(cam_H_cal[:, :3, 3], axis=1)))
-    if closure is not None and (
-        float(np.median(closure.image_rotation)) < math.radians(5.0)
-        and float(np.median(closure.image_translation)) < 0.05 * depth
-    ):
-        return closure
-    candidates = [closure] if closure is not None else []
-    for rx in cube_rotations():
-        # Given X's rotation, Z's is the chordal mean of inv(R_A_i) inv(R_X) R_C_i; translations linear.
-        rz = project_to_rotation(np.einsum("mji,jk,mkl->il", middles[:, :3, :3], rx.T, cam_H_cal[:, :3, :3]))
-        start = _translations(middles, cam_H_cal, rx, rz, False)
-        if start is not None:
-            candidates.append(_fit(middles, cam_H_cal, start=start, rounds=1, evaluations=20))
-    candidates = [c for c in candidates if c is not None]
-    if not candidates:
-        return None
-    best = min(candidates, key=lambda c: c.rotation * depth + c.translation)
-    return best if best is closure else _fit(middles, cam_H_cal, start=(best.x, best.z)) or best
-
-
-def _fit(middles, cam_H_cal, *, scale: bool = False, start=None, rounds: int = 3, evaluations: int = 60):
-    """The chain fitted to these pairs: the closed form (or ``start``: (X, Z) or (X, Z, s)), then ``rounds`` of
-    Levenberg-Marquardt (at most ``evaluations`` each) with the rotation residual weighted by the ratio of the two
-    RMS values (re-centred and re-weighted between rounds). None when the closed form fails."""
-    if start is None:
-        start = _start(middles, cam_H_cal, scale)
-        if start is None:
-            return None
-    x, z, s = (*start, 1.0) if len(start) == 2 else start
-    if not (s > 0 and math.isfinite(s)):
-        s = 1.0
-    n_params = 13 if scale else 12
-    depth = float(np.median(np.linalg.norm(cam_H_cal[:, :3, 3], axis=1))) or 1.0
-    weight = depth  # metres per radian
-    m = len(middles)
-    r_a, t_a = middles[:, :3, :3], middles[:, :3, 3]
-
-    def unpack(p, x0, z0, s0):
-        x, z = x0.copy(), z0.copy()
-        x[:3, :3] = x0[:3, :3] @ _exp(p[0:3])
-        x[:3, 3] = x0[:3, 3] + p[3:6]
-        z[:3, :3] = z0[:3, :3] @ _exp(p[6:9])
-        z[:3, 3] = z0[:3, 3] + p[9:12]
-        return x, z, (s0 * math.exp(min(max(p[12], -30.0), 30.0)) if scale else s0)
-
-    def residuals(p, *base):
-        rot, trans = _residuals(middles, cam_H_cal, *unpack(p, *base))
-        return np.concatenate([weight * rot.ravel(), trans.ravel()])
-
-    def jacobian(p, *base):
-        # Right perturbations, the SO(3) Jacobians taken as the identity (exact at the start of each round).
-        x, z, s_ = unpack(p, *base)
-        u = np.einsum("mjk,k->mj", r_a, z[:3, 3]) + s_ * t_a
-        jac = np.zeros((m, 2, 3, n_params))
-        jac[:, 0, :, 0:3] = weight * np.einsum("ji,mkj->mik", z[:3, :3], r_a)  # R_Z^T R_A^T
-        jac[:, 0, :, 6:9] = weight * np.eye(3)
-        jac[:, 1, :, 0:3] = -np.einsum("ij,mjk->mik", x[:3, :3], _hat(u))
-        jac[:, 1, :, 3:6] = np.eye(3)
-        jac[:, 1, :, 9:12] = np.einsum("ij,mjk->mik", x[:3, :3], r_a)
-        if scale:
-            jac[:, 1, :, 12] = s_ * np.einsum("ij,mj->mi", x[:3, :3], t_a)
-        # rows: all rotation residuals, then all translation residuals (as residuals() orders them)
-        return np.concatenate([jac[:, 0].reshape(3 * m, n_params), jac[:, 1].reshape(3 * m, n_params)])
-
-    try:
-        for _ in range(rounds):
-            base = (x, z, s)
-            fit = least_squares(residuals, np.zeros(n_params), jac=jacobian, args=base, method="lm",
-                                max_nfev=evaluations)  # fmt: skip
-            x, z, s = unpack(fit.x, *base)
-            rot, trans = _rms(middles, cam_H_cal, x, z, s, n_params)
-            # Each kind weighted by its own RMS: the rotation residual in metres at the translations' scale.
-            weight = min(max(trans / max(rot, _ROTATION_EPS), depth / 100), depth * 100)
-    except (ValueError, OverflowError, np.linalg.LinAlgError):
-        return None
-    rot_i, trans_i = _residuals(middles, cam_H_cal, x, z, s)
-    rot, trans = _rms(middles, cam_H_cal, x, z, s, n_params)
-    if not (math.isfinite(rot) and math.isfinite(trans)):
-        return None
-    return Closure(rot, trans, np.linalg.norm(rot_i, axis=1), np.linalg.norm(trans_i, axis=1), x, z, s)
-
-
-def _start(middles, cam_H_cal, scale: bool):
-    """(X, Z) or (X, Z, s): rotations by SHAH, translations (and the robot's scale) by linear least squares."""
-    try:
-        r_b2w, _, r_g2c, _ = cv2.calibrateRobotWorldHandEye(
-            [np.ascontiguousarray(c[:3, :3]) for c in cam_H_cal],
-            [np.ascontiguousarray(c[:3, 3:4]) for c in cam_H_cal],
-            [np.ascontiguousarray(a[:3, :3]) for a in middles],
-            [np.ascontiguousarray(a[:3, 3:4]) for a in middles],
-            method=cv2.CALIB_ROBOT_WORLD_HAND_EYE_SHAH,
-        )
-        rx, rz = project_to_rotation(r_g2c), project_to_rotation(r_b2w).T
-    except (cv2.error, np.linalg.LinAlgError, ValueError, InputError):
-        return None
-    return _translations(middles, cam_H_cal, rx, rz, scale)
-
-
-def _translations(middles, cam_H_cal, rx, rz, scale: bool):
-    """Given the rotations, the translations of X and Z (and the robot's scale s) by linear least squares of
-    ``t_C_i = R_X R_A_i t_Z + t_X + s R_X t_A_i``; (X, Z) or (X, Z, s), None when it cannot be solved."""
-    m = len(middles)
-    rows = [np.einsum("ij,mjk->mik", rx, middles[:, :3, :3]), np.broadcast_to(np.eye(3), (m, 3, 3))]
-    moved = np.einsum("ij,mj->mi", rx, middles[:, :3, 3])
-    rhs = cam_H_cal[:, :3, 3]
-    if scale:
-        rows.append(moved[:, :, None])
-    else:
-        rhs = rhs - moved
-    try:
-        sol = np.linalg.lstsq(np.concatenate(rows, axis=2).reshape(3 * m, -1), rhs.reshape(-1), rcond=None)[0]
-    except np.linalg.LinAlgError:
-        return None
-    if not np.all(np.isfinite(sol)):
-        return None
-    x, z = np.eye(4), np.eye(4)
-    x[:3, :3], z[:3, :3] = rx, rz
-    z[:3, 3], x[:3, 3] = sol[0:3], sol[3:6]
-    return (x, z, abs(float(sol[6])) or 1.0) if scale else (x, z)
-
-
-def _residuals(middles, cam_H_cal, x, z, s=1.0) -> tuple[np.ndarray, np.ndarray]:
-    """Per image, the rotation vector (rad) of ``R_C^T R_chain`` and the translation difference (m), (M, 3) each;
-    the chain ``X A_i Z`` with the robot's translations times ``s``."""
-    r_a, t_a = middles[:, :3, :3], middles[:, :3, 3]
-    r_chain = np.einsum("ij,mjk,kl->mil", x[:3, :3], r_a, z[:3, :3])
-    t_chain = np.einsum("ij,mj->mi", x[:3, :3], np.einsum("mjk,k->mj", r_a, z[:3, 3]) + s * t_a) + x[:3, 3]
-    rel = np.einsum("mji,mjk->mik", cam_H_cal[:, :3, :3], r_chain)
-    return _log(rel), t_chain - cam_H_cal[:, :3, 3]
-
-
-def _rms(middles, cam_H_cal, x, z, s, n_params: int = 12) -> tuple[float, float]:
-    """The rotation (rad) and translation (m) RMS per image, corrected for ``n_params`` fitted parameters."""
-    rot, trans = _residuals(middles, cam_H_cal, x, z, s)
-    dof = max(3 * len(middles) - n_params / 2, 1.0)
-    return math.sqrt(float(np.sum(rot**2)) / dof * 3), math.sqrt(float(np.sum(trans**2)) / dof * 3)
-
-
-def _exp(w) -> np.ndarray:
-    """The rotation matrix of a rotation vector (rad)."""
-    return cv2.Rodrigues(np.asarray(w, dtype=float))[0]
-
-
-def _hat(v) -> np.ndarray:
-    """(M, 3, 3) cross-product matrices of (M, 3) vectors."""
-    out = np.zeros((len(v), 3, 3))
-    out[:, 0, 1], out[:, 0, 2], out[:, 1, 2] = -v[:, 2], v[:, 1], -v[:, 0]
-    out[:, 1, 0], out[:, 2, 0], out[:, 2, 1] = v[:, 2], -v[:, 1], v[:, 0]
-    return out
-
-
-def _log(r) -> np.ndarray:
-    """(M, 3) rotation vectors (rad) of (M, 3, 3) rotation matrices."""
-    cos = np.clip((np.trace(r, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
-    theta = np.arccos(cos)
-    v = 0.5 * np.stack([r[:, 2, 1] - r[:, 1, 2], r[:, 0, 2] - r[:, 2, 0], r[:, 1, 0] - r[:, 0, 1]], axis=1)
-    sin = np.linalg.norm(v, axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        factor = np.where(theta < 1e-6, 1.0 + theta**2 / 6.0, theta / np.where(sin > 0, sin, 1.0))
-    out = v * factor[:, None]
-    for i in np.flatnonzero(theta > math.pi - 1e-3):
-        # Near a half turn the skew part vanishes: the axis is the symmetric part's dominant column.
-        b = (r[i] + np.eye(3)) / 2.0
-        k = int(np.argmax(np.diag(b)))
-        axis = b[:, k] / math.sqrt(max(b[k, k], 1e-300))
-        if float(axis @ v[i]) < 0:
-            axis = -axis
-        out[i] = axis / np.linalg.norm(axis) * theta[i]
-    return out
-
-
 # ============================================================================================ small helpers
-def _middles(setup: str, base_H_tool) -> np.ndarray:
-    """The chain constants A_i: tool_H_base (moving camera) or base_H_tool (stationary)."""
-    return _invert(base_H_tool) if setup == "moving" else np.asarray(base_H_tool)
-
-
-def _invert(h) -> np.ndarray:
-    """Each (4, 4) rigid transform of an (M, 4, 4) stack inverted."""
-    h = np.asarray(h, dtype=float)
-    out = np.zeros_like(h)
-    rt = np.transpose(h[:, :3, :3], (0, 2, 1))
-    out[:, :3, :3] = rt
-    out[:, :3, 3] = -np.einsum("mij,mj->mi", rt, h[:, :3, 3])
-    out[:, 3, 3] = 1.0
-    return out
-
-
 def _all_equal(h) -> bool:
     """All transforms of the stack are the first one (to 1e-6 rad and 1e-6 m, relative to its size)."""
     rel = np.einsum("ji,mjk->mik", h[0, :3, :3], h[:, :3, :3])
-    angles = np.array([_angle(r) for r in rel])
+    angles = np.array([rotation_angle_of(r) for r in rel])
     size = max(1.0, float(np.linalg.norm(h[0, :3, 3])))
     moved = np.linalg.norm(h[:, :3, 3] - h[0, :3, 3], axis=1)
     return bool(np.all(angles < _SAME_POSE) and np.all(moved < _SAME_POSE * size))
-
-
-def _angle(r) -> float:
-    return float(np.arccos(np.clip((np.trace(r) - 1.0) / 2.0, -1.0, 1.0)))
 
 
 def _distance_from_cell(length: float) -> float:
@@ -826,21 +593,6 @@ def _other(unit: str) -> str:
 
 def _unit_words(unit: str) -> str:
     return {"m": "metres", "mm": "millimetres"}[unit]
-
-
-def _number(value: float) -> str:
-    """A length or angle for a message: two significant digits, no exponent."""
-    value = float(value)
-    if not math.isfinite(value):
-        return str(value)
-    a = abs(value)
-    if a >= 10:
-        return f"{value:.0f}"
-    if a >= 1:
-        return f"{value:.1f}"
-    if a >= 0.01:
-        return f"{value:.2f}"
-    return f"{value:.2g}"
 
 
 def _image_words(index: int) -> str:

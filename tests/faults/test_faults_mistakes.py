@@ -134,26 +134,42 @@ def _rows(name: str, mutate, phrases: tuple, setup: str = "moving") -> list[Faul
 
 FAULTS = [
     *_rows("unit mm on metre files", unit_mm, ("robot_poses.unit", "look like metres", "set robot_poses.unit: m")),
-    *_rows("mark_dist in the wrong unit", mark_dist_wrong_unit, ("target.unit", "look like millimetres",
-                                                                  "set target.unit: mm")),  # fmt: skip
+    *_rows(
+        "mark_dist in the wrong unit",
+        mark_dist_wrong_unit,
+        ("target.unit", "look like millimetres", "set target.unit: mm"),
+    ),  # fmt: skip
     *_rows("radians declared as degrees", radians, ("robot_poses.files", "look like radians")),
-    *_rows("quaternions wxyz declared xyzw", quaternion_order, ("robot_poses.quaternion_order",
-                                                                 "set robot_poses.quaternion_order: wxyz")),  # fmt: skip
+    *_rows(
+        "quaternions wxyz declared xyzw",
+        quaternion_order,
+        ("robot_poses.quaternion_order", "set robot_poses.quaternion_order: wxyz"),
+    ),  # fmt: skip
     *_rows("one bad pose", one_bad_pose, ("robot_poses.files", "robot pose of images/image-3.png does not fit")),
     *_rows("pairing reversed", pairing_reversed, ("reverse order", "indices")),
     *_rows("pairing shifted by one", pairing_shifted, ("shifted by one", "indices")),
     *_rows("all pose files identical", poses_identical, ("every robot pose is the same", "robot_poses.files")),
-    *_rows("a wrong square size (12 mm for 12.5)", square_size, ("target.mark_dist", "4.2 % larger",
-                                                                  "set target.mark_dist: 12.5 mm")),  # fmt: skip
-    *_rows("tool_H_base poses declared base_H_tool", tool_H_base, ("robot_poses.transform",
-                                                                    "set robot_poses.transform: base_H_tool")),  # fmt: skip
-    *_rows("tool_H_base poses, stationary camera", tool_H_base, ("robot_poses.transform",
-                                                                  "set robot_poses.transform: base_H_tool"),
-           setup="stationary"),  # fmt: skip
+    *_rows(
+        "a wrong square size (12 mm for 12.5)",
+        square_size,
+        ("target.mark_dist", "4.2 % larger", "set target.mark_dist: 12.5 mm"),
+    ),  # fmt: skip
+    *_rows(
+        "tool_H_base poses declared base_H_tool",
+        tool_H_base,
+        ("robot_poses.transform", "set robot_poses.transform: base_H_tool"),
+    ),  # fmt: skip
+    *_rows(
+        "tool_H_base poses, stationary camera",
+        tool_H_base,
+        ("robot_poses.transform", "set robot_poses.transform: base_H_tool"),
+        setup="stationary",
+    ),  # fmt: skip
     *_rows("a moving camera declared stationary", setup_stationary, ("set setup: moving",)),
     *_rows("a stationary camera declared moving", setup_moving, ("set setup: stationary",), setup="stationary"),
-    Fault("check: a healthy data set", lambda f: ["check", f / "moving"], EXIT_OK, None,
-          "no mistake to look for"),  # fmt: skip
+    Fault(
+        "check: a healthy data set", lambda f: ["check", f / "moving"], EXIT_OK, None, "no mistake to look for"
+    ),  # fmt: skip
 ]
 
 

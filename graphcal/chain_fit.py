@@ -1,0 +1,322 @@
+"""The pose chain ``cam_H_cal_i = X A_i Z`` fitted to per-image plate poses, and how well it closes.
+
+The measure :mod:`graphcal.mistakes` compares readings of the data by. Rotations come from OpenCV's SHAH closed
+form (AX = ZB), translations (and, if asked, a scale on the robot's translations) from linear least squares; then
+Levenberg-Marquardt refines all of them on the rotation residuals (the rotation vector of ``R_C^T R_chain``, rad)
+and the translation residuals (m), the rotation weighted by the ratio of the two RMS values (re-weighted between
+rounds, so that each kind counts by its own size). Where the closed form fails (single-axis rotations, no rotation),
+24 starts spread over SO(3) are tried. A weak pull of the translations towards zero picks the shortest of equally
+good solutions where the motion leaves a direction open.
+
+Frames: ``middles`` (M, 4, 4) are the chain constants A_i (moving camera: tool_H_base, stationary: base_H_tool),
+``cam_H_cal`` (M, 4, 4) the plate in the camera frame; metres and radians.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from scipy.optimize import least_squares
+
+from graphcal.errors import InputError
+from graphcal.initialize import cube_rotations
+from graphcal.transforms import project_to_rotation
+
+__all__ = [
+    "ROTATION_EPS",
+    "TRANSLATION_EPS",
+    "Closure",
+    "fit_chain",
+    "fit_as_given",
+    "closed_form",
+    "rms",
+    "chain_middles",
+    "invert_each",
+    "rotation_angle_of",
+    "number_words",
+]
+
+#: Closures below these (rad, m) count as these: noise-free synthetic data would otherwise give infinite ratios.
+ROTATION_EPS = 1e-7
+TRANSLATION_EPS = 1e-7
+# The weight of the pull of the fitted translations towards zero (per metre, against per-image residuals in metres).
+_PULL = 1e-3
+
+
+@dataclass(frozen=True)
+class Closure:
+    """How well ``cam_H_cal_i = X A_i Z`` closes under one reading of the data.
+
+    Attributes
+    ----------
+    rotation, translation : float
+        RMS over the images of the rotation angle (rad) and the translation distance (m) between the chain and the
+        plate poses, corrected for the parameters fitted.
+    image_rotation, image_translation : (K,) float
+        Per image of the fit, rad and m.
+    x, z : (4, 4) float
+        The fitted unknowns (moving: cam_H_tool, base_H_cal; stationary: cam_H_base, tool_H_cal), metres.
+    scale : float
+        The factor fitted on the robot's translations (1 when not fitted).
+    """
+
+    rotation: float
+    translation: float
+    image_rotation: np.ndarray
+    image_translation: np.ndarray
+    x: np.ndarray
+    z: np.ndarray
+    scale: float = 1.0
+
+    def ratios(self, given: Closure) -> tuple[float, float]:
+        """How many times better than ``given`` this closes: (rotation, translation)."""
+        return (
+            (given.rotation + ROTATION_EPS) / (self.rotation + ROTATION_EPS),
+            (given.translation + TRANSLATION_EPS) / (self.translation + TRANSLATION_EPS),
+        )
+
+    def words(self, lengths: float = 1.0) -> str:
+        """``'0.02 deg / 0.3 mm'`` (the translation times ``lengths``)."""
+        return f"{number_words(math.degrees(self.rotation))} deg / {number_words(1e3 * self.translation * lengths)} mm"
+
+    def as_dict(self) -> dict:
+        return {
+            "rotation_deg": math.degrees(self.rotation),
+            "translation_mm": 1e3 * self.translation,
+            "scale": self.scale,
+        }
+
+
+def fit_as_given(middles, cam_H_cal) -> Closure | None:
+    """The as-given fit: the closed form refined; when that does not close, the best of 24 starts as well (a
+    mistake must not be named because the closed form missed the as-given minimum)."""
+    closure = fit_chain(middles, cam_H_cal)
+    depth = float(np.median(np.linalg.norm(cam_H_cal[:, :3, 3], axis=1)))
+    if closure is not None and (
+        float(np.median(closure.image_rotation)) < math.radians(5.0)
+        and float(np.median(closure.image_translation)) < 0.05 * depth
+    ):
+        return closure
+    other = _spread_starts(middles, cam_H_cal, False)
+    if closure is None or (other is not None and _size(other, depth) < _size(closure, depth)):
+        return other
+    return closure
+
+
+def _spread_starts(middles, cam_H_cal, scale: bool) -> Closure | None:
+    """The best fit from 24 start orientations of X spread over SO(3) (the cube's rotations), refined: for motion
+    the closed form cannot solve (single-axis rotations, as a SCARA's, or none)."""
+    depth = float(np.median(np.linalg.norm(cam_H_cal[:, :3, 3], axis=1)))
+    candidates = []
+    for rx in cube_rotations():
+        # Given X's rotation, Z's is the chordal mean of inv(R_A_i) inv(R_X) R_C_i; translations linear.
+        rz = project_to_rotation(np.einsum("mji,jk,mkl->il", middles[:, :3, :3], rx.T, cam_H_cal[:, :3, :3]))
+        start = _translations(middles, cam_H_cal, rx, rz, scale)
+        if start is not None:
+            candidates.append(fit_chain(middles, cam_H_cal, scale=scale, start=start, rounds=1, evaluations=20))
+    candidates = [c for c in candidates if c is not None]
+    if not candidates:
+        return None
+    best = min(candidates, key=lambda c: _size(c, depth))
+    start = (best.x, best.z, best.scale) if scale else (best.x, best.z)
+    return fit_chain(middles, cam_H_cal, scale=scale, start=start) or best
+
+
+def _size(closure: Closure, depth: float) -> float:
+    """A closure in one number (metres): the translation RMS plus the rotation RMS at the plate's distance."""
+    return closure.rotation * depth + closure.translation
+
+
+def fit_chain(middles, cam_H_cal, *, scale: bool = False, start=None, rounds: int = 3, evaluations: int = 60):
+    """The chain fitted to these pairs: the closed form (or ``start``: (X, Z) or (X, Z, s)), then ``rounds`` of
+    Levenberg-Marquardt (at most ``evaluations`` each) with the rotation residual weighted by the ratio of the two
+    RMS values (re-centred and re-weighted between rounds). Where the closed form fails, the best of spread
+    starts; None when nothing can be fitted."""
+    if start is None:
+        start = closed_form(middles, cam_H_cal, scale)
+        if start is None:
+            return _spread_starts(middles, cam_H_cal, scale)
+    x, z, s = (*start, 1.0) if len(start) == 2 else start
+    if not (s > 0 and math.isfinite(s)):
+        s = 1.0
+    n_params = 13 if scale else 12
+    depth = float(np.median(np.linalg.norm(cam_H_cal[:, :3, 3], axis=1))) or 1.0
+    weight = depth  # metres per radian
+    m = len(middles)
+    r_a, t_a = middles[:, :3, :3], middles[:, :3, 3]
+
+    def unpack(p, x0, z0, s0):
+        x, z = x0.copy(), z0.copy()
+        x[:3, :3] = x0[:3, :3] @ _exp(p[0:3])
+        x[:3, 3] = x0[:3, 3] + p[3:6]
+        z[:3, :3] = z0[:3, :3] @ _exp(p[6:9])
+        z[:3, 3] = z0[:3, 3] + p[9:12]
+        return x, z, (s0 * math.exp(min(max(p[12], -30.0), 30.0)) if scale else s0)
+
+    def residuals(p, *base):
+        x, z, s_ = unpack(p, *base)
+        rot, trans = _residuals(middles, cam_H_cal, x, z, s_)
+        # A weak pull of both translations towards zero picks the shortest among equally good ones where the
+        # motion leaves a direction open (single-axis rotations): the flip's reading depends on their lengths.
+        return np.concatenate([weight * rot.ravel(), trans.ravel(), _PULL * x[:3, 3], _PULL * z[:3, 3]])
+
+    def jacobian(p, *base):
+        # Right perturbations, the SO(3) Jacobians taken as the identity (exact at the start of each round).
+        x, z, s_ = unpack(p, *base)
+        u = np.einsum("mjk,k->mj", r_a, z[:3, 3]) + s_ * t_a
+        jac = np.zeros((m, 2, 3, n_params))
+        jac[:, 0, :, 0:3] = weight * np.einsum("ji,mkj->mik", z[:3, :3], r_a)  # R_Z^T R_A^T
+        jac[:, 0, :, 6:9] = weight * np.eye(3)
+        jac[:, 1, :, 0:3] = -np.einsum("ij,mjk->mik", x[:3, :3], _hat(u))
+        jac[:, 1, :, 3:6] = np.eye(3)
+        jac[:, 1, :, 9:12] = np.einsum("ij,mjk->mik", x[:3, :3], r_a)
+        if scale:
+            jac[:, 1, :, 12] = s_ * np.einsum("ij,mj->mi", x[:3, :3], t_a)
+        pull = np.zeros((6, n_params))
+        pull[0:3, 3:6], pull[3:6, 9:12] = _PULL * np.eye(3), _PULL * np.eye(3)
+        # rows: all rotation residuals, then all translation residuals, then the pull (as residuals() orders them)
+        return np.concatenate([jac[:, 0].reshape(3 * m, n_params), jac[:, 1].reshape(3 * m, n_params), pull])
+
+    try:
+        for _ in range(rounds):
+            base = (x, z, s)
+            fit = least_squares(residuals, np.zeros(n_params), jac=jacobian, args=base, method="lm",
+                                max_nfev=evaluations)  # fmt: skip
+            x, z, s = unpack(fit.x, *base)
+            rot, trans = rms(middles, cam_H_cal, x, z, s, n_params)
+            # Each kind weighted by its own RMS: the rotation residual in metres at the translations' scale.
+            weight = min(max(trans / max(rot, ROTATION_EPS), depth / 100), depth * 100)
+    except (ValueError, OverflowError, np.linalg.LinAlgError):
+        return None
+    rot_i, trans_i = _residuals(middles, cam_H_cal, x, z, s)
+    rot, trans = rms(middles, cam_H_cal, x, z, s, n_params)
+    if not (math.isfinite(rot) and math.isfinite(trans)):
+        return None
+    return Closure(rot, trans, np.linalg.norm(rot_i, axis=1), np.linalg.norm(trans_i, axis=1), x, z, s)
+
+
+def closed_form(middles, cam_H_cal, scale: bool):
+    """(X, Z) or (X, Z, s): rotations by SHAH, translations (and the robot's scale) by linear least squares."""
+    try:
+        r_b2w, _, r_g2c, _ = cv2.calibrateRobotWorldHandEye(
+            [np.ascontiguousarray(c[:3, :3]) for c in cam_H_cal],
+            [np.ascontiguousarray(c[:3, 3:4]) for c in cam_H_cal],
+            [np.ascontiguousarray(a[:3, :3]) for a in middles],
+            [np.ascontiguousarray(a[:3, 3:4]) for a in middles],
+            method=cv2.CALIB_ROBOT_WORLD_HAND_EYE_SHAH,
+        )
+        rx, rz = project_to_rotation(r_g2c), project_to_rotation(r_b2w).T
+    except (cv2.error, np.linalg.LinAlgError, ValueError, InputError):
+        return None
+    return _translations(middles, cam_H_cal, rx, rz, scale)
+
+
+def _translations(middles, cam_H_cal, rx, rz, scale: bool):
+    """Given the rotations, the translations of X and Z (and the robot's scale s) by linear least squares of
+    ``t_C_i = R_X R_A_i t_Z + t_X + s R_X t_A_i``; (X, Z) or (X, Z, s), None when it cannot be solved."""
+    m = len(middles)
+    rows = [np.einsum("ij,mjk->mik", rx, middles[:, :3, :3]), np.broadcast_to(np.eye(3), (m, 3, 3))]
+    moved = np.einsum("ij,mj->mi", rx, middles[:, :3, 3])
+    rhs = cam_H_cal[:, :3, 3]
+    if scale:
+        rows.append(moved[:, :, None])
+    else:
+        rhs = rhs - moved
+    try:
+        sol = np.linalg.lstsq(np.concatenate(rows, axis=2).reshape(3 * m, -1), rhs.reshape(-1), rcond=None)[0]
+    except np.linalg.LinAlgError:
+        return None
+    if not np.all(np.isfinite(sol)):
+        return None
+    x, z = np.eye(4), np.eye(4)
+    x[:3, :3], z[:3, :3] = rx, rz
+    z[:3, 3], x[:3, 3] = sol[0:3], sol[3:6]
+    return (x, z, abs(float(sol[6])) or 1.0) if scale else (x, z)
+
+
+def _residuals(middles, cam_H_cal, x, z, s=1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Per image, the rotation vector (rad) of ``R_C^T R_chain`` and the translation difference (m), (M, 3) each;
+    the chain ``X A_i Z`` with the robot's translations times ``s``."""
+    r_a, t_a = middles[:, :3, :3], middles[:, :3, 3]
+    r_chain = np.einsum("ij,mjk,kl->mil", x[:3, :3], r_a, z[:3, :3])
+    t_chain = np.einsum("ij,mj->mi", x[:3, :3], np.einsum("mjk,k->mj", r_a, z[:3, 3]) + s * t_a) + x[:3, 3]
+    rel = np.einsum("mji,mjk->mik", cam_H_cal[:, :3, :3], r_chain)
+    return _log(rel), t_chain - cam_H_cal[:, :3, 3]
+
+
+def rms(middles, cam_H_cal, x, z, s, n_params: int = 12) -> tuple[float, float]:
+    """The rotation (rad) and translation (m) RMS per image, corrected for ``n_params`` fitted parameters."""
+    rot, trans = _residuals(middles, cam_H_cal, x, z, s)
+    dof = max(3 * len(middles) - n_params / 2, 1.0)
+    return math.sqrt(float(np.sum(rot**2)) / dof * 3), math.sqrt(float(np.sum(trans**2)) / dof * 3)
+
+
+def _exp(w) -> np.ndarray:
+    """The rotation matrix of a rotation vector (rad)."""
+    return cv2.Rodrigues(np.asarray(w, dtype=float))[0]
+
+
+def _hat(v) -> np.ndarray:
+    """(M, 3, 3) cross-product matrices of (M, 3) vectors."""
+    out = np.zeros((len(v), 3, 3))
+    out[:, 0, 1], out[:, 0, 2], out[:, 1, 2] = -v[:, 2], v[:, 1], -v[:, 0]
+    out[:, 1, 0], out[:, 2, 0], out[:, 2, 1] = v[:, 2], -v[:, 1], v[:, 0]
+    return out
+
+
+def _log(r) -> np.ndarray:
+    """(M, 3) rotation vectors (rad) of (M, 3, 3) rotation matrices."""
+    cos = np.clip((np.trace(r, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
+    theta = np.arccos(cos)
+    v = 0.5 * np.stack([r[:, 2, 1] - r[:, 1, 2], r[:, 0, 2] - r[:, 2, 0], r[:, 1, 0] - r[:, 0, 1]], axis=1)
+    sin = np.linalg.norm(v, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        factor = np.where(theta < 1e-6, 1.0 + theta**2 / 6.0, theta / np.where(sin > 0, sin, 1.0))
+    out = v * factor[:, None]
+    for i in np.flatnonzero(theta > math.pi - 1e-3):
+        # Near a half turn the skew part vanishes: the axis is the symmetric part's dominant column.
+        b = (r[i] + np.eye(3)) / 2.0
+        k = int(np.argmax(np.diag(b)))
+        axis = b[:, k] / math.sqrt(max(b[k, k], 1e-300))
+        if float(axis @ v[i]) < 0:
+            axis = -axis
+        out[i] = axis / np.linalg.norm(axis) * theta[i]
+    return out
+
+
+def chain_middles(setup: str, base_H_tool) -> np.ndarray:
+    """The chain constants A_i: tool_H_base (moving camera) or base_H_tool (stationary)."""
+    return invert_each(base_H_tool) if setup == "moving" else np.asarray(base_H_tool)
+
+
+def invert_each(h) -> np.ndarray:
+    """Each (4, 4) rigid transform of an (M, 4, 4) stack inverted."""
+    h = np.asarray(h, dtype=float)
+    out = np.zeros_like(h)
+    rt = np.transpose(h[:, :3, :3], (0, 2, 1))
+    out[:, :3, :3] = rt
+    out[:, :3, 3] = -np.einsum("mij,mj->mi", rt, h[:, :3, 3])
+    out[:, 3, 3] = 1.0
+    return out
+
+
+def rotation_angle_of(r) -> float:
+    return float(np.arccos(np.clip((np.trace(r) - 1.0) / 2.0, -1.0, 1.0)))
+
+
+def number_words(value: float) -> str:
+    """A length or angle for a message: two significant digits, no exponent."""
+    value = float(value)
+    if not math.isfinite(value):
+        return str(value)
+    a = abs(value)
+    if a >= 10:
+        return f"{value:.0f}"
+    if a >= 1:
+        return f"{value:.1f}"
+    if a >= 0.01:
+        return f"{value:.2f}"
+    return f"{value:.2g}"
