@@ -184,14 +184,16 @@ def calibrate_dataset(
         :data:`graphcal.validation.CROSS_CHECK_LIMIT` images; each image costs a calibration).
     test_chain : bool
         Try the usual input mistakes against the plate poses first (:func:`graphcal.app.common.chain_test`, what
-        ``graphcal check`` runs) and refuse to calibrate when one explains the data.
+        ``graphcal check`` runs) and refuse to calibrate when one explains the data; one bad pose is left to the
+        calibration, which names it in its diagnostics (:func:`graphcal.calibrate`).
 
     Raises
     ------
     OutputExistsError
         ``out`` holds an earlier result and ``force`` is False, or other files.
     InputMistakeError
-        The chain test names a mistake: the key to change and how well the chain closes with it changed.
+        The chain test names a mistake (other than one bad pose): the key to change and how well the chain closes
+        with it changed.
     """
     from graphcal.datasets import reference_errors
     from graphcal.io.results import results_folder
@@ -206,7 +208,8 @@ def calibrate_dataset(
         from graphcal.initialize import plate_poses
 
         diagnosis = chain_test(dataset, used, plate_poses(problem))
-        if diagnosis.named:
+        # One bad pose leaves the others to calibrate: the calibration names it (an error-severity diagnostic).
+        if diagnosis.named and diagnosis.cause.mistake != "bad-pose":
             raise diagnosis.error(problem.image_name)
     check = input_pose_check(problem, robot) if robot is not None else []
     t0 = time.perf_counter()
