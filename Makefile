@@ -42,6 +42,7 @@ bench: $(STAMP)
 	$(PY) bench/multi_camera.py --quick
 	$(PY) bench/scaling.py --quick --plot bench/out/scaling-quick.png
 	$(PY) bench/pose_pairs.py --quick
+	$(PY) bench/diagnosis.py --quick
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache

@@ -268,6 +268,25 @@ def run_mistakes(sets: dict, variants: int, out, chosen):
     return rows, times
 
 
+def run_plate_sizes(sets: dict, variants: int, out):
+    """How often the plate's size is named, by how far off it is (half the variants larger, half smaller)."""
+    percents = (3, 5, 8, 10, 15, 20, 25)
+    out("| set | " + " | ".join(f"{p} %" for p in percents) + " |")
+    out("|---|" + "---|" * len(percents))
+    for set_name, base in sets.items():
+        cells = []
+        for percent in percents:
+            right = 0
+            for v in range(variants):
+                rng = np.random.default_rng(zlib.crc32(f"size/{set_name}/{percent}/{v}".encode()))
+                data = demo_scene(v) if base is None else subset(base, rng)
+                f = (1 + percent / 100) ** (1 if v % 2 == 0 else -1)
+                dg = diagnose(data.with_(cam_H_cal=_scaled_translations(data.cam_H_cal, f)))
+                right += dg.cause is not None and dg.cause.mistake == "plate-size"
+            cells.append(f"{right}/{variants}")
+        out(f"| {set_name} | " + " | ".join(cells) + " |")
+
+
 def run_healthy(data_dir: Path, variants: int, out, loaded: dict):
     rows = []
     for folder in sorted(p for p in data_dir.iterdir() if p.is_dir()):
@@ -327,6 +346,10 @@ def main(argv=None) -> int:
     chosen = [m for m in MISTAKES if args.only is None or args.only in m[0]]
     rows, times = run_mistakes(sets, variants, out, chosen)
     if not args.quick and args.only is None:
+        out()
+        out("Plate size named, by how far the declared size is off (right cause / variants):")
+        out()
+        run_plate_sizes(sets, variants, out)
         out()
         out(
             "| healthy set | runs (full + subsets) | blamed | closes as given (full set) | largest ratio of a reading |"

@@ -308,7 +308,7 @@ def rotation_angle_of(r) -> float:
 
 
 def number_words(value: float) -> str:
-    """A length or angle for a message: two significant digits, no exponent."""
+    """A length or angle for a message: two significant digits (one decimal from 1 to 10, none above)."""
     value = float(value)
     if not math.isfinite(value):
         return str(value)
@@ -317,6 +317,4 @@ def number_words(value: float) -> str:
         return f"{value:.0f}"
     if a >= 1:
         return f"{value:.1f}"
-    if a >= 0.01:
-        return f"{value:.2f}"
     return f"{value:.2g}"

@@ -22,16 +22,18 @@ one bad pose           each image left out in turn                         that 
 all poses equal        tested directly: every robot pose the same          ``robot_poses.files``
 =====================  ==================================================  ==========================================
 
-Each reading is fitted: rotations by OpenCV's SHAH closed form (AX = ZB), translations (and the scale) by linear
-least squares, then a least-squares refinement of the rotation and translation residuals, each weighted by its own
-RMS (re-weighted twice). The closure of a reading is the RMS over its images of the rotation angle (rad) and the
-translation distance (m) between ``X A_i Z`` and the plate pose, each corrected for the parameters fitted
-(``sqrt(sum / (3 M - p / 2))``). A reading is named only when
+Each reading is fitted the same way (:mod:`graphcal.chain_fit`): rotations by OpenCV's SHAH closed form (AX = ZB),
+translations (and the scale) by linear least squares, then a least-squares refinement of the rotation and
+translation residuals, each weighted by its own RMS. The closure of a reading is the RMS over its images of the
+rotation angle (rad) and the translation distance (m) between ``X A_i Z`` and the plate pose, each corrected for the
+parameters fitted (``sqrt(3 sum / (3 M - p / 2))``). A reading is named only when
 
 * as given, the chain closes badly: rotation RMS above :data:`ROTATION_FLOOR` or translation RMS above
   :data:`TRANSLATION_FLOOR` (below both, nothing is tested);
 * it closes one of the two at least :data:`RATIO` times better than as given, and the other no more than
   :data:`GUARD` times worse;
+* one bad pose, in addition: the chain of the other images misses the left-out one by :data:`OUTLIER` times their
+  own RMS, and by :data:`BAD_POSE_ROTATION` or :data:`BAD_POSE_TRANSLATION` (a gross mistake);
 * every other reading that passes is at least :data:`LEAD` times weaker (by the geometric mean of its two ratios):
   otherwise both are reported and neither is named.
 
@@ -79,7 +81,6 @@ __all__ = [
     "Explanation",
     "Diagnosis",
     "diagnose",
-    "chain_closure",
 ]
 
 #: As given, a chain that closes better than both floors (RMS over the images) is not searched for mistakes.
@@ -102,7 +103,6 @@ BAD_POSE_TRANSLATION = 0.03
 MISTAKES = {
     "tool_H_base": "the robot poses are the other direction (tool_H_base for base_H_tool, or the reverse)",
     "setup": "the setup is the other one (moving for stationary, or the reverse)",
-    "target_H_cam": "the measured target poses are the other direction (pose pairs)",
     "robot-unit": "the robot poses' length unit (m for mm, or the reverse)",
     "plate-unit": "the plate's (or the target poses') length unit",
     "plate-size": "the plate's dimensions (a square size or mark distance off by a few per cent)",
@@ -113,6 +113,21 @@ MISTAKES = {
     "poses-equal": "every robot pose the same",
 }
 
+# How each reading re-read the data, for the note that names the closest one.
+_READINGS = {
+    "tool_H_base": "every robot pose inverted",
+    "setup": "the other setup",
+    "robot-unit": "a scale on the lengths",
+    "plate-unit": "a scale on the lengths",
+    "plate-size": "a scale on the lengths",
+    "scale": "a scale on the lengths",
+    "angles-radians": "the angles as radians",
+    "euler-order": "another Euler order",
+    "quaternion-order": "the other quaternion order",
+    "pairing-shifted": "the pairing shifted by one",
+    "pairing-reversed": "the pairing reversed",
+    "bad-pose": "one image left out",
+}
 # Robot poses closer than this to the first one (rad, m) are the same pose.
 _SAME_POSE = 1e-6
 # Plausible lengths in a robot cell, metres: a unit mix-up puts the wrong side 1000x away from them.
@@ -382,11 +397,6 @@ def diagnose(
     return _verdict(given, tested)
 
 
-def chain_closure(setup: str, base_H_tool, cam_H_cal) -> Closure | None:
-    """How well the chain closes as given (the fit :func:`diagnose` compares with); None if it cannot be fitted."""
-    return fit_as_given(chain_middles(setup, np.asarray(base_H_tool, float)), np.asarray(cam_H_cal, float))
-
-
 # ============================================================================================ the verdict
 def _verdict(given: Closure, tested: list) -> Diagnosis:
     passing = sorted((e for e in tested if e.passes(given)), key=lambda e: -e.strength(given))
@@ -394,7 +404,7 @@ def _verdict(given: Closure, tested: list) -> Diagnosis:
         best = max(tested, key=lambda e: e.strength(given), default=None)
         note = "none of the usual mistakes closes it much better"
         if best is not None and best.closure is not None:
-            note += f" (the best, {MISTAKES.get(best.mistake, best.mistake)}: {best.closure.words()})"
+            note += f" (the closest reading, {_READINGS.get(best.mistake, best.mistake)}: {best.closure.words()})"
         return Diagnosis(given, tuple(tested), None, note)
     first = passing[0]
     rivals = [e for e in passing[1:] if e.strength(given) * LEAD > first.strength(given)]
