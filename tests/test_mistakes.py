@@ -328,3 +328,14 @@ def test_the_data_sets_readings_and_keys_come_from_its_manifest(tmp_path):
     assert (keys.transform, keys.robot_unit, keys.plate_key, keys.plate_length, keys.plate_unit) == (
         "tool_H_base", "mm", "target.square", 25.0, "mm")  # fmt: skip
     assert "indices" in keys.pairing
+
+
+def test_pose_pairs_name_their_own_keys():
+    """Measured target poses: the flip may be the target poses' direction too, the unit is target_poses.unit."""
+    robot, plates = scene("stationary")
+    keys = ManifestKeys(transform="base_H_tool", pose_pairs=True, target_transform="cam_H_target", target_unit="m")
+    flipped = diagnose("moving", robot, plates, keys=keys)
+    assert named(flipped) == "setup"
+    assert "or target_poses.transform: target_H_cam" in flipped.summary()
+    scaled = diagnose("stationary", robot, with_translations_scaled(plates, 1e-3), keys=keys)
+    assert named(scaled) == "plate-unit" and scaled.cause.key == "target_poses.unit"
