@@ -142,6 +142,7 @@ def calibrate(
     refine_intrinsics: Sequence[str] | bool = False,
     intrinsics_sigmas: Mapping[str, float] | None = None,
     model: str = "auto",
+    diagnose_mistakes: bool = True,
 ) -> Result:
     """Calibrate a hand-eye problem.
 
@@ -200,6 +201,11 @@ def calibrate(
         (docs/quality.md, "The error budget"); or force ``'pixel-noise'``, ``'per-image'``, ``'intrinsics'``,
         ``'intrinsics+per-image'``, ``'robot-noise'``. ``result.model`` names the model used, ``result.error_budget``
         what explains the residuals, ``result.covariance`` includes every component of it.
+    diagnose_mistakes : bool
+        When the chain closes far worse than the images' own fits (its reprojection RMS above 3 times their floor,
+        or pose pairs), try the usual input mistakes (:mod:`graphcal.mistakes`) and add the one that explains the
+        data as an error-severity ``'input-mistake'`` diagnostic. (Start values that reproduce no plate pose are
+        always explained.)
 
     Returns
     -------
@@ -247,7 +253,8 @@ def calibrate(
                                         request)  # fmt: skip
     if drop_outlier_images and result.outlier_images:
         result = _drop_outlier_images(problem, result, solution, held_names, options, request)
-    result = _with_input_mistake(problem, result)
+    if diagnose_mistakes:
+        result = _with_input_mistake(problem, result)
     for message in result.warnings:
         _warnings.warn(message, GraphcalWarning, stacklevel=2)
     return result

@@ -210,7 +210,8 @@ def leave_one_out(problem: HandEyeProblem, method: str = "graphcal", result=None
     replicates = []
     for k in range(problem.num_images):
         others = [i for i in range(problem.num_images) if i != k]
-        fold = calibrate(problem.subset(others), start=start, **calibrate_options)
+        # (the whole calibration has said what input mistake it sees; a fold would only repeat it)
+        fold = calibrate(problem.subset(others), start=start, **{**calibrate_options, "diagnose_mistakes": False})
         replicates.append(_tangent_offset(full, fold))
         obs = problem.observations[k]
         chain = fold.poses[x_name] @ problem.chain_middles[k] @ fold.poses[z_name]

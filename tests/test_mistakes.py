@@ -241,6 +241,8 @@ def test_the_library_names_the_mistake_when_the_chain_closes_badly():
     found = [d for d in result.diagnostics if d.code == "input-mistake"]
     assert len(found) == 1 and found[0].severity == "error"
     assert found[0].parameters["key"] == "robot_poses.transform"
+    quiet = calibrate(_inverted(2), diagnose_mistakes=False)  # what the cross-check's folds ask for
+    assert all(d.code != "input-mistake" for d in quiet.diagnostics)
 
 
 def test_a_healthy_calibration_with_robot_errors_carries_no_input_mistake():

@@ -149,6 +149,13 @@ def _record(diagnostic, problem) -> dict:
     return dict(diagnostic.as_dict(), text=diagnostic.format(problem.image_name, CLI_OPTION_WORDS))
 
 
+def _chain_test(dataset, used, problem):
+    """The chain test of the problem's images (PnP plate poses, or the measured ones)."""
+    from graphcal.initialize import plate_poses
+
+    return chain_test(dataset, used, plate_poses(problem))
+
+
 def calibrate_dataset(
     dataset,
     out: Any,
@@ -204,10 +211,9 @@ def calibrate_dataset(
     problem = dataset.problem()
     used = dataset.used_images()
     image_names = list(problem.image_names)
+    diagnosis = None
     if test_chain and not (problem.camera is not None and problem.camera.is_telecentric):
-        from graphcal.initialize import plate_poses
-
-        diagnosis = chain_test(dataset, used, plate_poses(problem))
+        diagnosis = _chain_test(dataset, used, problem)
         # One bad pose leaves the others to calibrate: the calibration names it (an error-severity diagnostic).
         if diagnosis.named and diagnosis.cause.mistake != "bad-pose":
             raise diagnosis.error(problem.image_name)
@@ -217,9 +223,7 @@ def calibrate_dataset(
         result = run_calibration(problem, options, start=dataset.start)
     except InputMistakeError:
         # The library named a mistake in its own words (base_H_tool arrays): say it in the manifest's.
-        from graphcal.initialize import plate_poses
-
-        diagnosis = chain_test(dataset, used, plate_poses(problem))
+        diagnosis = diagnosis or _chain_test(dataset, used, problem)
         if diagnosis.named:
             raise diagnosis.error(problem.image_name) from None
         raise
