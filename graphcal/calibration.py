@@ -36,7 +36,7 @@ from graphcal.engine import (
     refinable_parameters,
 )
 from graphcal.engine.observability import hold_unobservable
-from graphcal.errors import GraphcalError, GraphcalWarning, InputError
+from graphcal.errors import DegenerateMotionError, GraphcalError, GraphcalWarning, InputError
 from graphcal.fitting import INITIAL_ROBOT_NOISE, FitOptions, fit_images, restart_unknown, subproblem
 from graphcal.gross_marks import screen_problem
 from graphcal.initialize import closed_form_start, complete_start, plate_poses
@@ -87,8 +87,43 @@ def start_values(problem: HandEyeProblem, start: Mapping | None = None) -> dict:
     elif z_name in start:
         x, z = complete_start(problem, plate_pose=start[z_name])
     else:
-        x, z = closed_form_start(problem.chain_middles, plate_poses(problem))
+        cam_H_cal = plate_poses(problem)
+        try:
+            x, z = closed_form_start(problem.chain_middles, cam_H_cal)
+        except DegenerateMotionError as exc:
+            raise _explained(problem, cam_H_cal, exc) from None
     return {x_name: x, z_name: z}
+
+
+# The chain's reprojection RMS this many times the images' own floor: the usual input mistakes are tried.
+_CLOSES_BADLY = 3.0
+
+
+def _with_input_mistake(problem: HandEyeProblem, result: Result) -> Result:
+    """A chain that closes far worse than the images' own fits (or pose pairs): the usual input mistake that explains
+    it (graphcal.mistakes), as an error-severity diagnostic of the result."""
+    from graphcal.mistakes import diagnose
+
+    budget = result.error_budget
+    if budget is not None and not budget.chain_rms > _CLOSES_BADLY * budget.floor_rms:
+        return result
+    if problem.camera is not None and problem.camera.is_telecentric:
+        return result
+    diagnosis = diagnose(problem.setup, problem.base_H_tool, plate_poses(problem))
+    if not diagnosis.named:
+        return result
+    return replace(result, diagnostics=result.diagnostics + (diagnosis.diagnostic(),))
+
+
+def _explained(problem: HandEyeProblem, cam_H_cal: np.ndarray, exc: DegenerateMotionError) -> GraphcalError:
+    """Start values that reproduce no plate pose: the usual input mistake that explains it (graphcal.mistakes), or
+    the error as it was, saying that none does."""
+    from graphcal.mistakes import diagnose
+
+    diagnosis = diagnose(problem.setup, problem.base_H_tool, cam_H_cal)
+    if diagnosis.named:
+        return diagnosis.error(problem.image_name)
+    return DegenerateMotionError(f"{exc}; {diagnosis.summary()}")
 
 
 def calibrate(
@@ -111,6 +146,7 @@ def calibrate(
     refine_intrinsics: Sequence[str] | bool = False,
     intrinsics_sigmas: Mapping[str, float] | None = None,
     model: str = "auto",
+    diagnose_mistakes: bool = True,
 ) -> Result:
     """Calibrate a hand-eye problem.
 
@@ -169,6 +205,11 @@ def calibrate(
         (docs/quality.md, "The error budget"); or force ``'pixel-noise'``, ``'per-image'``, ``'intrinsics'``,
         ``'intrinsics+per-image'``, ``'robot-noise'``. ``result.model`` names the model used, ``result.error_budget``
         what explains the residuals, ``result.covariance`` includes every component of it.
+    diagnose_mistakes : bool
+        When the chain closes far worse than the images' own fits (its reprojection RMS above 3 times their floor,
+        or pose pairs), try the usual input mistakes (:mod:`graphcal.mistakes`) and add the one that explains the
+        data as an error-severity ``'input-mistake'`` diagnostic. (Start values that reproduce no plate pose are
+        always explained.)
 
     Returns
     -------
@@ -239,6 +280,8 @@ def calibrate(
     result = _with_hold_notes(result, problem, unknowns, held_names)
     if screen.marks:
         result = replace(result, diagnostics=tuple(screen.diagnostics()) + result.diagnostics)
+    if diagnose_mistakes:
+        result = _with_input_mistake(problem, result)
     for message in result.warnings:
         _warnings.warn(message, GraphcalWarning, stacklevel=2)
     return result

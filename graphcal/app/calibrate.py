@@ -10,6 +10,7 @@ from typing import Any
 
 from graphcal.app.common import (
     Stages,
+    chain_test,
     finite_or_none,
     input_pose_check,
     plain_options,
@@ -20,6 +21,7 @@ from graphcal.app.common import (
 )
 from graphcal.app.outputs import write_results
 from graphcal.app.verdict import run_verdict
+from graphcal.errors import InputMistakeError
 
 __all__ = ["CalibrationRun", "calibrate_dataset"]
 
@@ -153,6 +155,13 @@ def _record(diagnostic, problem) -> dict:
     return dict(diagnostic.as_dict(), text=diagnostic.format(problem.image_name, CLI_OPTION_WORDS))
 
 
+def _chain_test(dataset, used, problem):
+    """The chain test of the problem's images (PnP plate poses, or the measured ones)."""
+    from graphcal.initialize import plate_poses
+
+    return chain_test(dataset, used, plate_poses(problem))
+
+
 def calibrate_dataset(
     dataset,
     out: Any,
@@ -163,6 +172,7 @@ def calibrate_dataset(
     report: bool = True,
     stages: Stages = silent,
     cross_check: bool = True,
+    test_chain: bool = True,
 ) -> CalibrationRun:
     """Calibrate a data set and write its results folder (pose files, report, result.json), all or nothing.
 
@@ -186,11 +196,18 @@ def calibrate_dataset(
     cross_check : bool
         Run the leave-one-image-out cross-check of the error model (up to
         :data:`graphcal.validation.CROSS_CHECK_LIMIT` images; each image costs a calibration).
+    test_chain : bool
+        Try the usual input mistakes against the plate poses first (:func:`graphcal.app.common.chain_test`, what
+        ``graphcal check`` runs) and refuse to calibrate when one explains the data; one bad pose is left to the
+        calibration, which names it in its diagnostics (:func:`graphcal.calibrate`).
 
     Raises
     ------
     OutputExistsError
         ``out`` holds an earlier result and ``force`` is False, or other files.
+    InputMistakeError
+        The chain test names a mistake (other than one bad pose): the key to change and how well the chain closes
+        with it changed.
     """
     from graphcal.datasets import reference_errors
     from graphcal.io.results import results_folder
@@ -201,9 +218,22 @@ def calibrate_dataset(
     problem = dataset.problem()
     used = dataset.used_images()
     image_names = list(problem.image_names)
+    diagnosis = None
+    if test_chain and not (problem.camera is not None and problem.camera.is_telecentric):
+        diagnosis = _chain_test(dataset, used, problem)
+        # One bad pose leaves the others to calibrate: the calibration names it (an error-severity diagnostic).
+        if diagnosis.named and diagnosis.cause.mistake != "bad-pose":
+            raise diagnosis.error(problem.image_name)
     check = repeat_check(dataset, used) + (input_pose_check(problem, robot) if robot is not None else [])
     t0 = time.perf_counter()
-    result = run_calibration(problem, options, start=dataset.start)
+    try:
+        result = run_calibration(problem, options, start=dataset.start)
+    except InputMistakeError:
+        # The library named a mistake in its own words (base_H_tool arrays): say it in the manifest's.
+        diagnosis = diagnosis or _chain_test(dataset, used, problem)
+        if diagnosis.named:
+            raise diagnosis.error(problem.image_name) from None
+        raise
     seconds = time.perf_counter() - t0
     checked = run_cross_check(problem, result, options, dataset.start, cross_check)
     image_files = None if dataset.is_pose_pairs else [dataset.folder / dataset.image_names[i] for i in used]

@@ -3,7 +3,8 @@ input-pose check."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -65,9 +66,13 @@ class DatasetCheck:
     usable : tuple of int
         The data-set numbers of the images with a plate pose.
     diagnostics : tuple of Diagnostic
-        The gross-mark screen's (:mod:`graphcal.gross_marks`: each image's own plate pose fit, as ``calibrate``
-        screens them), the images that repeat a pose ('repeated-poses', 'repeated-images'), then the input-pose
-        check's; their images in data-set image numbers.
+        The chain test's finding (code ``'input-mistake'``), if any, then the gross-mark screen's
+        (:mod:`graphcal.gross_marks`: each image's own plate pose fit, as ``calibrate`` screens them), the images that
+        repeat a pose ('repeated-poses', 'repeated-images'), then the input-pose check's; their images in data-set
+        image numbers.
+    chain_test : graphcal.mistakes.Diagnosis or None
+        The usual input mistakes tried against the plate poses (None: fewer than 3 plate poses); its own images
+        are positions in ``usable``.
     """
 
     dataset: str
@@ -76,6 +81,13 @@ class DatasetCheck:
     images: tuple
     usable: tuple
     diagnostics: tuple
+    chain_test: Any = None
+
+    #: What HALCON's pair check cannot see, and the chain test covers (``graphcal check`` prints it).
+    CHAIN_TEST_WORDS = (
+        "chain test (the usual input mistakes, tried on the whole chain: every robot pose inverted or the other "
+        "setup leave each pair's screw angle and pitch unchanged, so HALCON's pair check cannot see them)"
+    )
 
     @property
     def input_pose_warnings(self) -> tuple:
@@ -103,7 +115,8 @@ def check_dataset(
     robot: str = "articulated",
 ) -> DatasetCheck:
     """Check a loaded data set without calibrating: the plate per image, its gross marks, and the robot poses
-    against the plates'.
+    against the plates': the chain test of the usual input mistakes (:mod:`graphcal.mistakes`) and HALCON's
+    input-pose check.
 
     Parameters
     ----------
@@ -116,7 +129,7 @@ def check_dataset(
     robot : {'articulated', 'scara'}
         The kind of robot.
     """
-    from graphcal.app.common import repeat_check
+    from graphcal.app.common import chain_test, repeat_check
     from graphcal.input_check import input_pose_diagnostics
 
     rows = []
@@ -128,6 +141,9 @@ def check_dataset(
             plates[i] = plate
     used = sorted(plates)
     diagnostics = _gross_marks(dataset, used)
+    chain = None
+    if len(used) >= 3:
+        chain = chain_test(dataset, used, np.array([plates[i] for i in used]))
     if len(used) >= 2:
         diagnostics += repeat_check(dataset, used, images=used)
         diagnostics += input_pose_diagnostics(
@@ -147,6 +163,9 @@ def check_dataset(
                 parameters={"usable": len(used)},
             )
         ]
+    if chain is not None and chain.named:
+        found = chain.diagnostic()
+        diagnostics = [replace(found, images=tuple(used[i] for i in found.images)), *diagnostics]
     return DatasetCheck(
         dataset=dataset.name,
         setup=dataset.setup,
@@ -154,6 +173,7 @@ def check_dataset(
         images=tuple(rows),
         usable=tuple(used),
         diagnostics=tuple(diagnostics),
+        chain_test=chain,
     )
 
 

@@ -16,6 +16,7 @@ __all__ = [
     "run_calibration",
     "input_pose_check",
     "repeat_check",
+    "chain_test",
     "plain_options",
     "finite_or_none",
 ]
@@ -91,6 +92,32 @@ def repeat_check(dataset, used, images=None) -> list:
 
     files = None if dataset.is_pose_pairs else [dataset.folder / dataset.image_names[i] for i in used]
     return repeat_diagnostics(find_repeats(dataset.base_H_tool[list(used)], files), images)
+
+
+def chain_test(dataset, used, cam_H_cal):
+    """The chain test of a data set's usable images (:func:`graphcal.mistakes.diagnose`): the usual input mistakes
+    tried against the plate poses, with the manifest's keys and the other readings of its pose files
+    (:mod:`graphcal.datasets.readings`).
+
+    Parameters
+    ----------
+    dataset : graphcal.datasets.Dataset
+    used : sequence of int
+        The data-set images with a plate pose, in pairing order.
+    cam_H_cal : (len(used), 4, 4) float
+        Their plate poses, metres.
+
+    Returns
+    -------
+    graphcal.mistakes.Diagnosis
+        Its images are positions in ``used``.
+    """
+    from graphcal.datasets.readings import alternative_readings, manifest_keys
+    from graphcal.mistakes import diagnose
+
+    readings = [r.subset(used) for r in alternative_readings(dataset)]
+    return diagnose(dataset.setup, dataset.base_H_tool[list(used)], cam_H_cal, readings=readings,
+                    keys=manifest_keys(dataset))  # fmt: skip
 
 
 def plain_options(options: Mapping[str, Any]) -> dict:
