@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +21,7 @@ from graphcal.app.common import (
 )
 from graphcal.app.outputs import write_results
 from graphcal.app.verdict import run_verdict
+from graphcal.diagnostics import Diagnostic
 from graphcal.errors import InputMistakeError
 
 __all__ = ["CalibrationRun", "calibrate_dataset"]
@@ -235,6 +236,7 @@ def calibrate_dataset(
             raise diagnosis.error(problem.image_name) from None
         raise
     seconds = time.perf_counter() - t0
+    check = [_after_dropping(d, result.dropped_images) for d in check]
     checked = run_cross_check(problem, result, options, dataset.start, cross_check)
     image_files = None if dataset.is_pose_pairs else [dataset.folder / dataset.image_names[i] for i in used]
     ref = reference_errors(result.poses, dataset.reference)
@@ -298,3 +300,15 @@ def calibrate_dataset(
         cross_check=checked,
         verdict=verdict,
     )
+
+
+def _after_dropping(found: Diagnostic, dropped) -> Diagnostic:
+    """A copied picture that the calibration left out (``--drop-outlier-images``, problem numbers in ``dropped``)
+    no longer makes the result untrusted: the finding stays, as a warning, when at most one image of each of its
+    groups was used."""
+    if found.code != "repeated-images" or found.severity != "error" or not dropped:
+        return found
+    groups = found.parameters.get("groups", [])
+    if all(sum(1 for i in g if i not in set(dropped)) <= 1 for g in groups):
+        return replace(found, severity="warning")
+    return found
