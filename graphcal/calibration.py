@@ -247,34 +247,15 @@ def calibrate(
         if robot_noise is not None or not problem.mark_images:
             raise InputError("refine_intrinsics", "needs marks, and cannot be combined with noisy robot poses")
         intrinsics = IntrinsicsModel(problem.camera, request.refine, intrinsics_sigmas)
-    options = FitOptions(
-        optimizer,
-        max_iterations,
-        relative_tolerance,
-        pixel_sigma,
-        robust,
-        robust_threshold,
-        pose_sigmas,
-        robot_noise,
-        estimate_robot_noise,
-        tuple(extensions),
-        intrinsics,
-    )
     # Gross marks, found by each image's own fit (no robot pose involved), are left out of every fit.
     screen = screen_problem(problem)
-    options = replace(options, screened_marks=screen.by_image())
+    options = FitOptions(optimizer, max_iterations, relative_tolerance, pixel_sigma, robust, robust_threshold,
+                         pose_sigmas, robot_noise, estimate_robot_noise, tuple(extensions), intrinsics,
+                         screened_marks=screen.by_image())  # fmt: skip
     EngineChoice(optimizer)  # validates the optimiser's name before any work
     starts = start_values(_without_marks(problem, screen.by_image()), start)  # PnP would follow a gross mark
     unknowns, held_names = _unknowns(problem, starts, hold, hold_pose_types)
-    copies = copies_of_images(problem)
-    images = [i for i in range(problem.num_images) if i not in copies]
-    if len(images) < 3:
-        raise InputError("observations", f"{len(images)} distinct images ({len(copies)} are copies of others): "
-                         "a hand-eye calibration needs at least 3")  # fmt: skip
-    result, solution = _calibrate_model(problem, images, unknowns, held_names, options, request)
-    if copies:
-        result = replace(result, dropped_images=tuple(sorted(copies)),
-                         diagnostics=result.diagnostics + (_copies_diagnostic(copies),))  # fmt: skip
+    result, solution = _calibrate_distinct(problem, unknowns, held_names, options, request)
     if drop_outlier_images and result.outlier_images:
         result = _drop_outlier_images(problem, result, solution, held_names, options, request)
     result = _with_hold_notes(result, problem, unknowns, held_names)
@@ -353,6 +334,21 @@ def _drop_outlier_images(problem, result: Result, solution: Solution, held_names
     earlier = tuple(d for d in result.diagnostics if d.code == "copies-used-once")
     return replace(kept, dropped_images=tuple(sorted(result.dropped_images + dropped)),
                    diagnostics=earlier + kept.diagnostics + (message,), start=result.start)  # fmt: skip
+
+
+def _calibrate_distinct(problem, unknowns, held_names, options: FitOptions, request: ModelRequest):
+    """Calibrate with each copy of an image used once (:func:`copies_of_images`; the copies are dropped images,
+    named by a 'copies-used-once' warning): (Result, Solution)."""
+    copies = copies_of_images(problem)
+    images = [i for i in range(problem.num_images) if i not in copies]
+    if len(images) < 3:
+        raise InputError("observations", f"{len(images)} distinct images ({len(copies)} are copies of others): "
+                         "a hand-eye calibration needs at least 3")  # fmt: skip
+    result, solution = _calibrate_model(problem, images, unknowns, held_names, options, request)
+    if copies:
+        result = replace(result, dropped_images=tuple(sorted(copies)),
+                         diagnostics=result.diagnostics + (_copies_diagnostic(copies),))  # fmt: skip
+    return result, solution
 
 
 def copies_of_images(problem: HandEyeProblem) -> dict[int, int]:
