@@ -116,7 +116,10 @@ def find_repeats(
 def pose_labels(base_H_tool, groups: Sequence[Sequence[int]] | None = None) -> np.ndarray:
     """(M,) int: per image, the label of its robot pose (0, 1, ... in order of first appearance): images that repeat
     a pose (:func:`find_repeats`' ``poses``, or the ``groups`` given) share a label; the error budget counts each
-    pose's error once (:mod:`graphcal.budget`)."""
+    pose's error once (:mod:`graphcal.budget`).
+
+    ``base_H_tool`` is (M, 4, 4), the tool in the base frame, metres (the tolerances of :func:`find_repeats`);
+    ``groups`` are sequences of indices into it."""
     m = len(base_H_tool)
     if groups is None:
         groups = find_repeats(base_H_tool).poses
