@@ -314,6 +314,17 @@ def test_convert_a_whole_table(tmp_path, capsys):
     np.testing.assert_allclose(readers.read_ros_pose_yaml(out), hs, rtol=0, atol=1e-12)
 
 
+def test_a_unit_conversion_writes_the_decimals_the_user_wrote(tmp_path, capsys):
+    # 472.278539 mm times 0.001 is 0.47227853900000005 m as a double: the table says 0.472278539, not the noise.
+    src = tmp_path / "kuka.csv"
+    src.write_text("X,Y,Z,A,B,C\n472.278539,-12.5,300.1,10,20,30\n")
+    code, _ = _cli(capsys, "convert", "--table", src, "--from", "kuka", "--to", "ur", "--write", tmp_path / "ur.csv")
+    assert code == 0
+    row = (tmp_path / "ur.csv").read_text().splitlines()[1].split(",")
+    assert row[:3] == ["0.472278539", "-0.0125", "0.3001"], row
+    assert repr(472.278539 * 0.001) == "0.47227853900000005"  # what the unit conversion holds, and repr would write
+
+
 def test_convert_refuses_a_table_in_the_other_unit(tmp_path, capsys):
     """The manifest's unit check in convert --table too: a UR table (metres) read as KUKA mm, a KUKA table (mm)
     read as metres, and a UR table whose rotation vectors were written in degrees are refused, nothing written."""

@@ -27,6 +27,19 @@ _ROUNDED_ROTATION_TOL = 1e-3
 
 
 # ============================================================================================ helpers
+def decimal_text(value: float) -> str:
+    """A number as written tables show it: 15 significant digits (C ``%.15g``, as HALCON writes); ``nan`` if not finite.
+
+    Fifteen digits drop the noise of a unit conversion (472.278539 mm times 0.001 is 0.47227853900000005 m as a
+    double, written ``0.472278539``) at a cost of at most 5e-16 relative: 5e-16 m on a 1 m reach, far below any
+    robot's resolution.
+    """
+    value = float(value)
+    if not math.isfinite(value):
+        return "nan"
+    return f"{value + 0.0:.15g}"  # + 0.0: no '-0'
+
+
 def _scale(unit: Any, path: Path) -> float:
     if not isinstance(unit, str) or unit not in UNITS:
         raise InputError("unit", f"must be 'm' or 'mm' (the length unit of {path.name}), got {unit!r}")

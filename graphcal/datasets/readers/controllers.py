@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from graphcal import robot
-from graphcal.datasets.readers._common import _floats, _read_text
+from graphcal.datasets.readers._common import _floats, _read_text, decimal_text
 from graphcal.errors import FileFormatError, InputError
 
 __all__ = [
@@ -409,7 +409,7 @@ def write_controller_table(
     Returns
     -------
     pathlib.Path
-        The file written. Numbers are written with 17 significant digits (a round trip loses nothing).
+        The file written. Numbers have 15 significant digits (``decimal_text`` of readers._common).
     """
     from graphcal.io.atomic import write_atomic
 
@@ -433,5 +433,5 @@ def write_controller_table(
         lines.append(delimiter.join(names) if delimiter != " " else " ".join(n.replace(" ", "") for n in names))
     for h in hs:
         values = controller_values(fmt, h, unit=unit, euler=conv)
-        lines.append(delimiter.join(repr(float(v)) if math.isfinite(v) else "nan" for v in values))
+        lines.append(delimiter.join(decimal_text(v) for v in values))
     return write_atomic(path, "\n".join(lines) + "\n", overwrite=overwrite)

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from graphcal.datasets.readers._common import _read_text, _scale
+from graphcal.datasets.readers._common import _read_text, _scale, decimal_text
 from graphcal.errors import FileFormatError, InputError
 from graphcal.io.yaml_text import parse_yaml
 from graphcal.robot import from_position_quaternion
@@ -190,8 +190,8 @@ def write_ros_pose_yaml(
     """Write poses (N, 4, 4, metres) as a YAML list of geometry_msgs ``Pose`` or ``TransformStamped``.
 
     ``kind='transform_stamped'`` names ``frame_id`` (parent) and ``child_frame_id``: each pose is
-    parent_H_child (for robot poses base_H_tool). Numbers keep 17 significant digits. An existing file is replaced
-    only with ``overwrite``.
+    parent_H_child (for robot poses base_H_tool). Numbers have 15 significant digits (``decimal_text``). An
+    existing file is replaced only with ``overwrite``.
     """
     from graphcal.io.atomic import write_atomic
     from graphcal.pose import as_transform, rotation_to_quaternion_wxyz
@@ -204,8 +204,8 @@ def write_ros_pose_yaml(
     out = []
     for k, h in enumerate(hs):
         h = as_transform(h, f"poses[{k}]")
-        w, x, y, z = (repr(float(v)) for v in rotation_to_quaternion_wxyz(h[:3, :3]))
-        tx, ty, tz = (repr(float(v)) for v in h[:3, 3])
+        w, x, y, z = (decimal_text(v) for v in rotation_to_quaternion_wxyz(h[:3, :3]))
+        tx, ty, tz = (decimal_text(v) for v in h[:3, 3])
         if kind == "pose":
             out.append(f"- position: {{x: {tx}, y: {ty}, z: {tz}}}\n  orientation: {{x: {x}, y: {y}, z: {z}, w: {w}}}")
         else:
