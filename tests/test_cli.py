@@ -217,11 +217,14 @@ def test_calibrate_options_and_json(demo, tmp_path, capsys):
 
 
 def test_not_converged_is_exit_1_with_results(demo, tmp_path, capsys):
-    code, out, _ = run(
+    code, out, err = run(
         capsys, "calibrate", demo / "data" / "moving", "--out", tmp_path / "r", "--max-iterations", "1", "--no-report"
     )
     assert code == EXIT_FAILED and "NOT CONVERGED" in out
     assert not read_result(tmp_path / "r" / "result.json").converged
+    # One iteration from start values that are not the optimum: the error fell, so the advice is to run longer.
+    said = " ".join((out + err).split())
+    assert "error was still falling" in said and "allow more (--max-iterations)" in said, said
 
 
 def test_bad_calibration_options_name_the_option(demo, tmp_path, capsys):

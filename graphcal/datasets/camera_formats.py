@@ -45,6 +45,16 @@ def camera_from_manifest(spec: dict, root: Path, where: ManifestPlace, image_nam
     CameraModel
         Pinhole (intrinsics in pixels), or HALCON's division / polynomial model (metres).
     """
+    try:
+        return _camera(spec, root, where, image_names)
+    except FileFormatError as exc:
+        if "camera." in exc.problem or "file" not in spec:
+            raise
+        # The reader names the file; the user edits the manifest's key.
+        raise FileFormatError(exc.path, f"{exc.problem} (camera.file, format {spec['format']})", exc.line) from None
+
+
+def _camera(spec: dict, root: Path, where: ManifestPlace, image_names: list) -> CameraModel:
     f = spec["format"]
     model = spec.get("model", "pinhole")
     if f == "halcon_dat":

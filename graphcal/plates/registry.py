@@ -19,6 +19,7 @@ that knows it.
 
 from __future__ import annotations
 
+import difflib
 import numbers
 from collections.abc import Mapping
 from pathlib import Path
@@ -141,6 +142,7 @@ class PlateEntry:
         self.key = key
         self.scale = _scale(self.spec, self.where, key, _needs_unit(cls, self.spec))
         self.issued: list[GraphcalError] = []  # errors that already name the manifest key
+        self.asked: set[str] = {"kind", "unit"}  # the keys the kind read: any other key is a typo or another kind's
 
     def error(self, key: str, problem: str) -> GraphcalError:
         """The error for one of the entry's keys (``key`` without the ``target.`` prefix)."""
@@ -149,7 +151,12 @@ class PlateEntry:
         return exc
 
     def has(self, key: str) -> bool:
+        self.asked.add(key)
         return self.spec.get(key) is not None
+
+    def unread(self) -> list[str]:
+        """The entry's keys the kind has not asked for (so far), sorted."""
+        return sorted(str(k) for k in self.spec if k not in self.asked)
 
     def _value(self, key: str) -> Any:
         v = self.spec[key]
@@ -163,7 +170,9 @@ class PlateEntry:
         """The values of required keys (lengths in metres); the error names the first missing key."""
         missing = [k for k in keys if not self.has(k)]
         if missing:
-            raise self.error(missing[0], f"is required for a {self.cls.manifest_kind} ({self.cls.manifest_keys})")
+            near = difflib.get_close_matches(missing[0], self.unread(), n=1)
+            typo = f"; the entry has {near[0]!r}: a typo?" if near else ""
+            raise self.error(missing[0], f"is required for a {self.cls.manifest_kind} ({self.cls.manifest_keys}){typo}")
         return [self._value(k) for k in keys]
 
     def get(self, key: str, default: Any = None) -> Any:
@@ -204,7 +213,7 @@ def plate_from_manifest(spec: Any, where: ErrorPlace | None = None, folder: Path
     cls = check_plate_entry(spec, where, key)
     entry = PlateEntry(spec, cls, where, folder, key)
     try:
-        return cls.from_manifest(entry)
+        plate = cls.from_manifest(entry)
     except InputError as exc:
         if isinstance(exc, FileFormatError) or any(exc is e for e in entry.issued):
             raise
@@ -213,3 +222,11 @@ def plate_from_manifest(spec: Any, where: ErrorPlace | None = None, folder: Path
         if exc.parameter in entry.spec:
             raise entry.error(exc.parameter, exc.problem) from None
         raise entry.error("", str(exc)) from None
+    unread = entry.unread()
+    if unread:  # a misspelt optional key would otherwise change the plate silently
+        raise entry.error(
+            unread[0],
+            f"is not a key of a {cls.manifest_kind}, or not one it reads with the keys given (a {cls.manifest_kind} "
+            f"reads kind, unit, {cls.manifest_keys})",
+        )
+    return plate

@@ -135,6 +135,36 @@ def _cross_check_diagnostic(loo) -> Diagnostic:
     )
 
 
+def _not_converged(result) -> Diagnostic:
+    """'not-converged', with the advice the history supports: still falling (run longer, or refine less), or stuck."""
+    history = [h for h in result.history_pixels if h is not None and math.isfinite(h)]
+    tail = history[-6:]
+    falling = len(tail) >= 2 and tail[-1] < tail[0] * (1 - 1e-6)
+    if falling:
+        advice = (
+            "The error was still falling ({first:.4g} px to {last:.4g} px over the last iterations): allow more "
+            "(--max-iterations), or refine fewer parameters"
+        )
+        if result.refined_intrinsics is not None:
+            advice += " (the camera's are refined: model {model}; --model pixel-noise keeps the camera fixed)"
+        advice += "."
+    else:
+        advice = "Check the start values and the robot poses' convention."
+    return Diagnostic(
+        "not-converged",
+        "error",
+        "The optimiser stopped after {iterations} iterations without converging ({reason}): the poses may be "
+        "inaccurate. " + advice,
+        parameters={
+            "iterations": result.iterations,
+            "reason": result.stop_reason,
+            "first": tail[0] if tail else float("nan"),
+            "last": tail[-1] if tail else float("nan"),
+            "model": result.model,
+        },
+    )
+
+
 def run_diagnostics(
     result, *, failures: Sequence = (), check: Sequence[Diagnostic] = (), cross_check=None
 ) -> list[Diagnostic]:
@@ -159,15 +189,7 @@ def run_diagnostics(
     """
     out = []
     if not result.converged:
-        out.append(
-            Diagnostic(
-                "not-converged",
-                "error",
-                "The optimiser stopped after {iterations} iterations without converging ({reason}): the poses may "
-                "be inaccurate. Check the start values and the robot poses' convention.",
-                parameters={"iterations": result.iterations, "reason": result.stop_reason},
-            )
-        )
+        out.append(_not_converged(result))
     out.extend(result.diagnostics)
     if cross_check is not None and cross_check.agrees is False:
         out.append(_cross_check_diagnostic(cross_check.leave_one_out))
