@@ -90,6 +90,8 @@ def _load(folder: str, out: _Out, quiet: bool, manifest: str | None = None):
             out.note(f"streams: {dataset.time_alignment.describe()}")
     else:
         out.note(f"{dataset.name}: {dataset.setup} camera, plate found in {used} of {n} images")
+        if dataset.time_alignment is not None:  # an image stream: robot poses interpolated at the estimated offset
+            out.note(f"image stream: {dataset.time_alignment.describe()}")
     by_reason: dict[str, list[str]] = {}
     for index, name, reason in dataset.failures:
         by_reason.setdefault(reason, []).append(str(name or index))

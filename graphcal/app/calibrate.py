@@ -248,6 +248,12 @@ def calibrate_dataset(
         if diagnosis.named:
             raise diagnosis.error(problem.image_name) from None
         raise
+    alignment = getattr(dataset, "time_alignment", None)
+    if alignment is not None and not dataset.is_pose_pairs:  # an image stream: the offset's sigma into the covariance
+        from graphcal.streams.image_pairs import with_offset_uncertainty
+
+        same = {**options, "model": result.model}
+        result = with_offset_uncertainty(result, problem, alignment, lambda p, s: run_calibration(p, same, start=s))
     seconds = time.perf_counter() - t0
     check = [_after_dropping(d, result.dropped_images) for d in check]
     checked = run_cross_check(problem, result, options, dataset.start, cross_check)
@@ -255,10 +261,9 @@ def calibrate_dataset(
     ref = reference_errors(result.poses, dataset.reference)
     kind = "pose pairs" if dataset.is_pose_pairs else "images"
     notes = [f"Data set: {dataset.folder} ({len(used)} of {len(dataset.observations)} {kind} used)."]
-    alignment = getattr(dataset, "time_alignment", None)
     if alignment is not None:  # stream data: the pairs are the camera samples with interpolated robot poses
         notes.append(f"Streams: {alignment.describe()}.")
-        if alignment.correlation_factor > 1.5:
+        if alignment.correlation_factor > 1.5 and dataset.is_pose_pairs:
             notes.append(
                 f"Streams: the residuals of neighbouring samples are correlated in time (variance factor "
                 f"{alignment.correlation_factor:.1f}): the poses' sigmas assume independent samples and are about "

@@ -115,6 +115,11 @@ def _load(m: dict, root: Path, where: ManifestPlace, progress: ProgressCallback 
     count = len(base_H_tool)
     start = named_poses(m.get("start"), root, where, "start.", setup, to_unknowns=True)
     reference = named_poses(m.get("reference"), root, where, "reference.", setup, to_unknowns=False)
+    if "image_stream" in m:  # time-stamped images: aligned with the robot stream, robot poses interpolated
+        from graphcal.datasets.image_streams import load_image_stream
+
+        fields = {"name": name, "start": start, "reference": reference}
+        return load_image_stream(m, root, where, progress, base_H_tool, t_robot, **fields)
     if "target_poses" in m:
         tp = m["target_poses"]
         cam_H_target, t_target = read_poses(tp, target_files, root, where, "target_poses.", indices)

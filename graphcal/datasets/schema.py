@@ -37,6 +37,8 @@ MANIFEST_SCHEMA = {
     "robot_poses": "REQUIRED: {format, files (pattern/list) | file, unit, transform: base_H_tool | tool_H_base, ...}",
     "target_poses": "pose-pair sets instead of images: {format, files | file, unit, transform: cam_H_target | "
     "target_H_cam}",
+    "image_stream": "time-stamped images instead of images/pairs: {images: folder, stamps: file_names | table.csv, "
+    "unit: s | ms | us | ns, pattern}, with a time-stamped robot stream",
     "time_alignment": "optional, stream data (time-stamped robot and target poses that do not pair one to one): "
     "{search_range, drift, max_gap, max_rotation_speed_deg, ...}",
     "camera": "with images: {format, file | K, dist, width, height, model: pinhole | division | polynomial}",
@@ -132,6 +134,14 @@ def check_manifest(manifest: Mapping, path: Any = None) -> dict:
     rp = get_key(m, "robot_poses", where, "", dict)
     _check_pose_source(rp, where, "robot_poses.", ("base_H_tool", "tool_H_base"), "pairs" in m)
     has_images = "images" in m or "pairs" in m
+    if "image_stream" in m:
+        from graphcal.datasets.image_streams import check_image_stream
+
+        if has_images or "target_poses" in m:
+            other = "target_poses" if "target_poses" in m else ("images" if "images" in m else "pairs")
+            raise where.error("image_stream", f"give either image_stream or {other}, not both")
+        check_image_stream(m["image_stream"], where)
+        has_images = True
     if "target_poses" in m:
         if has_images:
             raise where.error("target_poses", "give either images (with camera and target) or target_poses, not both")

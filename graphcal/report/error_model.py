@@ -33,6 +33,8 @@ _FORCED_WORDS = {
 }
 
 _COMPONENT_WORDS = {"pixels": "pixel noise", "per_image": "per-image error", "intrinsics": "camera parameters"}
+# Components a covariance may include beyond the budget's (an image stream's held time offset).
+_OTHER_WORDS = {"time_offset": "the time offset's sigma"}
 
 
 def _tests_words(budget) -> str:
@@ -114,7 +116,7 @@ def _sigma_words(result) -> str | None:
     cov, pixel = result.covariance, result.pixel_covariance
     if pixel is None or cov.components == ("pixels",):
         return None
-    includes = [_COMPONENT_WORDS.get(c, c) for c in cov.components if c != "pixels"]
+    includes = [_COMPONENT_WORDS.get(c, _OTHER_WORDS.get(c, c)) for c in cov.components if c != "pixels"]
     if "robot" in cov.components:
         includes = ["the robot's noise" if c == "robot" else c for c in includes]
     name = result.unknown_names[0]
