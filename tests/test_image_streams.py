@@ -11,7 +11,9 @@ of seeds; the seeds below are not picked, they are 0 and 3 of bench runs where e
 from __future__ import annotations
 
 import json
+import re
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,7 +24,7 @@ from graphcal.datasets.image_streams import image_stamps
 from graphcal.datasets.keys import ManifestPlace
 from graphcal.errors import GraphcalWarning, InputError
 from graphcal.streams import PoseStream
-from graphcal.streams.image_pairs import _pose_delta, align_images, with_offset_uncertainty
+from graphcal.streams.image_pairs import _pose_delta, align_images, fit_offset_on_marks
 from graphcal.streams.simulate_images import write_image_stream_folder
 
 _SETS: dict = {}
@@ -58,6 +60,7 @@ def test_moving_through_the_cli_against_truth(streams, tmp_path):
     doc = json.loads((tmp_path / "r" / "result.json").read_text())
     offset = doc["time_offset"]
     assert offset["source"] == "images" and offset["samples"] == {"total": 22, "used": 22}
+    assert offset["estimated_on"] == "marks" and abs(offset["pnp_seconds"] - truth.offset) < 1e-3
     assert offset["used_samples"] == list(range(22))
     err = offset["seconds"] - truth.offset
     assert abs(err) < 1e-3 and abs(err) < 3 * offset["sigma_seconds"], (err, offset["sigma_seconds"])
@@ -78,11 +81,18 @@ def test_stationary_through_the_api_against_truth(streams):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", GraphcalWarning)
         held = calibrate(problem)
-        result = with_offset_uncertainty(held, problem, a, lambda p, s: calibrate(p, start=s, model=held.model))
+        fit = fit_offset_on_marks(held, problem, a, lambda p, s: calibrate(p, start=s, model=held.model))
+    result = fit.result
+    final = fit.alignment
+    assert final.source == "marks"  # pixel noise alone: the marks fix the offset
+    err = final.seconds - truth.offset
+    assert abs(err) < 1e-3 and abs(err) < 3 * final.sigma_seconds, (err, final.sigma_seconds)
+    # The problem calibrated is the images with the robot poses at the final offset.
+    assert np.allclose(fit.problem.base_H_tool, final.robot_poses()[final.used], atol=1e-12)
     cov = result.covariance
-    assert cov.components[-1] == "time_offset" and result.pixel_covariance is held.covariance
+    assert cov.components[-1] == "time_offset" and result.pixel_covariance is not None
     # The offset's sigma adds variance, never removes it.
-    assert np.all(cov.tangent_standard_deviations >= held.covariance.tangent_standard_deviations - 1e-15)
+    assert np.all(cov.tangent_standard_deviations >= result.pixel_covariance.tangent_standard_deviations - 1e-15)
     _within_sigmas(result.poses, truth.truth, cov.names, cov.tangent_standard_deviations)
 
 
@@ -124,8 +134,8 @@ def test_stamps_from_names_patterns_and_units(tmp_path):
     spec = {"images": "frames", "unit": "s", "pattern": r"frame_(?P<time>[\d.]+)_left\.jpg"}
     names, t = image_stamps(spec, tmp_path, where)
     assert np.allclose(t - 1700000000.0, [0.5, 0.75, 1.0], atol=1e-6)
-    (tmp_path / "t.csv").write_text("file,time\nframe_1700000000.500000_left.jpg,500\n"
-                                    "frame_1700000000.750000_left.jpg,750\nframe_1700000001.000000_left.jpg,1000\n")  # fmt: skip
+    rows = [f"frame_{1700000000.5 + k * 0.25:.6f}_left.jpg,{500 + 250 * k}" for k in range(3)]
+    (tmp_path / "t.csv").write_text("file,time\n" + "\n".join(rows) + "\n")
     names, t = image_stamps({"images": "frames", "unit": "ms", "stamps": "t.csv"}, tmp_path, where)
     assert np.allclose(t, [0.5, 0.75, 1.0]) and names[0] == "frames/frame_1700000000.500000_left.jpg"
 
@@ -134,3 +144,15 @@ def test_align_images_needs_ten_plate_poses():
     robot = PoseStream(np.arange(0.0, 5.0, 0.01), np.tile(np.eye(4), (500, 1, 1)))
     with pytest.raises(InputError, match="only 0 of 12 images"):
         align_images("moving", robot, np.arange(12) * 0.1 + 1.0, [None] * 12, camera=None)
+
+
+def test_the_docs_manifest_is_a_valid_image_stream_manifest():
+    import yaml
+
+    from graphcal.datasets import check_manifest
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "datasets.md").read_text()
+    section = text[text.index("### Streams of images") :]
+    block = re.search(r"```yaml\n(.*?)```", section, flags=re.S).group(1)
+    m = check_manifest(yaml.safe_load(block))
+    assert m["image_stream"]["unit"] == "ns" and m["robot_poses"]["time_column"] is True

@@ -249,11 +249,12 @@ def calibrate_dataset(
             raise diagnosis.error(problem.image_name) from None
         raise
     alignment = getattr(dataset, "time_alignment", None)
-    if alignment is not None and not dataset.is_pose_pairs:  # an image stream: the offset's sigma into the covariance
-        from graphcal.streams.image_pairs import with_offset_uncertainty
+    if alignment is not None and not dataset.is_pose_pairs:  # an image stream: the offset on the marks, its sigma
+        from graphcal.streams.image_pairs import fit_offset_on_marks
 
         same = {**options, "model": result.model}
-        result = with_offset_uncertainty(result, problem, alignment, lambda p, s: run_calibration(p, same, start=s))
+        fit = fit_offset_on_marks(result, problem, alignment, lambda p, s: run_calibration(p, same, start=s))
+        result, problem, alignment = fit.result, fit.problem, fit.alignment
     seconds = time.perf_counter() - t0
     check = [_after_dropping(d, result.dropped_images) for d in check]
     checked = run_cross_check(problem, result, options, dataset.start, cross_check)

@@ -4,8 +4,8 @@ The plate pose of each image whose plate is found, by PnP of its marks (``cam_H_
 stamp (camera clock) makes a target stream; :func:`graphcal.streams.align_streams` aligns it with the robot stream
 (the coarse offset, the sample selection, the joint fit of the offset and the hand-eye poses). The image
 calibration then runs on the images' marks, each image with the robot pose interpolated at its aligned robot time
-``t - offset``: the offset is held there, and :func:`with_offset_uncertainty` adds the offset's uncertainty to the
-calibration's covariance (docs/datasets.md, "Streams of images").
+``t - offset``; :func:`fit_offset_on_marks` estimates the offset on the marks (the calibration's profile over the
+offset) and adds its uncertainty to the covariance (docs/datasets.md, "Streams of images").
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import gtsam
 import numpy as np
@@ -23,7 +24,7 @@ from graphcal.streams.alignment import MIN_SAMPLES, AlignmentOptions, TimeAlignm
 from graphcal.streams.selection import REASONS
 from graphcal.streams.stream import PoseStream
 
-__all__ = ["IMAGE_REASONS", "ImageAlignment", "align_images", "with_offset_uncertainty"]
+__all__ = ["IMAGE_REASONS", "ImageAlignment", "OffsetOnMarks", "align_images", "fit_offset_on_marks"]
 
 #: Why an image of an image stream is left out (the keys of :data:`graphcal.streams.REASONS`, and these).
 IMAGE_REASONS = {
@@ -53,6 +54,9 @@ class ImageAlignment:
     base_H_tool : (M, 4, 4) float
         Every image's robot pose interpolated at its robot time (metres); for images left out it is taken at the
         nearest end of the robot stream and means nothing.
+    marks_offset : (float, float) or None
+        The offset and its sigma (s) estimated on the images' marks (:func:`fit_offset_on_marks`); None: the PnP
+        poses' alignment is the offset.
     """
 
     pose_alignment: TimeAlignment
@@ -61,17 +65,23 @@ class ImageAlignment:
     used: np.ndarray
     reasons: tuple
     base_H_tool: np.ndarray = field(repr=False)
+    marks_offset: tuple | None = None
 
     # What the results, the notes and the figure read of a TimeAlignment.
     @property
     def seconds(self) -> float:
-        """The offset, camera clock minus robot clock, s."""
-        return self.pose_alignment.seconds
+        """The offset, camera clock minus robot clock, s: the marks' estimate if made, else the PnP poses'."""
+        return self.pose_alignment.seconds if self.marks_offset is None else self.marks_offset[0]
 
     @property
     def sigma_seconds(self) -> float:
-        """Its sigma, s (the time correlation accounted for)."""
-        return self.pose_alignment.sigma_seconds
+        """Its sigma, s (the PnP poses': with the time correlation accounted for)."""
+        return self.pose_alignment.sigma_seconds if self.marks_offset is None else self.marks_offset[1]
+
+    @property
+    def source(self) -> str:
+        """Which estimate :attr:`seconds` is: ``'marks'`` or ``'pnp poses'``."""
+        return "pnp poses" if self.marks_offset is None else "marks"
 
     @property
     def correlation_factor(self) -> float:
@@ -93,7 +103,7 @@ class ImageAlignment:
     def robot_times(self, offset: float | None = None) -> np.ndarray:
         """(M,) every image's robot time, s: ``t - offset [- drift (t - t_ref)]`` (default the estimated offset)."""
         a = self.pose_alignment
-        d = a.seconds if offset is None else float(offset)
+        d = self.seconds if offset is None else float(offset)
         t = np.asarray(self.image_times, dtype=float)
         return t - d - ((a.drift or 0.0) * (t - a.reference_time))
 
@@ -110,9 +120,14 @@ class ImageAlignment:
     def describe(self) -> str:
         """One line: the offset, its sigma, the images used and why the others were left out."""
         a = self.pose_alignment
+        source = (
+            "from the images' PnP plate poses"
+            if self.marks_offset is None
+            else f"on the images' marks; PnP plate poses {1e3 * a.seconds:+.2f} ms +- {1e3 * a.sigma_seconds:.2f} ms"
+        )
         text = (
-            f"time offset {1e3 * a.seconds:+.2f} ms +- {1e3 * a.sigma_seconds:.2f} ms (camera clock minus robot "
-            f"clock, from the images' PnP plate poses; coarse {1e3 * a.coarse.seconds:+.1f} ms)"
+            f"time offset {1e3 * self.seconds:+.2f} ms +- {1e3 * self.sigma_seconds:.2f} ms (camera clock minus "
+            f"robot clock, {source}; coarse {1e3 * a.coarse.seconds:+.1f} ms)"
         )
         if a.drift is not None:
             text += f", drift {1e6 * a.drift:+.1f} +- {1e6 * (a.sigma_drift or 0.0):.1f} ppm"
@@ -126,9 +141,12 @@ class ImageAlignment:
         ``samples`` per reason, ``used_samples`` the used images' indices (the data set's image order)."""
         d = self.pose_alignment.as_dict()
         d["source"] = "images"
+        d["estimated_on"] = self.source
+        d["pnp_seconds"] = self.pose_alignment.seconds
+        d["pnp_sigma_seconds"] = self.pose_alignment.sigma_seconds
+        d["seconds"], d["sigma_seconds"] = self.seconds, self.sigma_seconds
         d["samples"] = {"total": len(self.reasons), **self.counts()}
         d["used_samples"] = [int(i) for i in self.used]
-        d["offset_in_calibration"] = "held at the alignment's value; its sigma is propagated into the covariance"
         return d
 
 
@@ -208,14 +226,54 @@ def _angle_delta(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return d
 
 
-def with_offset_uncertainty(result, problem, alignment: ImageAlignment, calibrate: Callable):
-    """``result`` with the offset's uncertainty added to its covariance (component ``'time_offset'``).
+@dataclass(frozen=True)
+class OffsetOnMarks:
+    """The image calibration with the offset estimated on the marks (:func:`fit_offset_on_marks`).
 
-    The calibration held the offset at ``alignment.seconds``. It is calibrated again with the robot poses
-    interpolated at the offset plus and minus its sigma (started at the result): half the difference of the
-    results is the change one sigma of offset makes, ``s``, and ``s s^T`` is added to the covariance (tangent and
-    parameters; refined camera parameters too). The pixel-noise covariance (``result.pixel_covariance``) is kept
-    as it was. The drift's uncertainty, when a drift is estimated, is not propagated.
+    Attributes
+    ----------
+    result : graphcal.Result
+        The calibration at the final offset, the offset's sigma in its covariance (component ``'time_offset'``).
+    problem : HandEyeProblem
+        The problem it calibrated: the images, each with the robot pose interpolated at the final offset.
+    alignment : ImageAlignment
+        The alignment with the final offset (``source`` says whether the marks' or the PnP poses').
+    """
+
+    result: Any
+    problem: Any
+    alignment: ImageAlignment
+
+
+def _with_robot_poses(problem, base_H_tool):
+    from graphcal.problem import HandEyeProblem
+
+    return HandEyeProblem(
+        problem.setup, problem.camera, list(problem.observations), base_H_tool, image_names=problem.image_names
+    )
+
+
+def _squared_pixels(result) -> float:
+    return float(sum(np.sum(np.asarray(r, dtype=float) ** 2) for r in result.residuals))
+
+
+def fit_offset_on_marks(result, problem, alignment: ImageAlignment, calibrate: Callable) -> OffsetOnMarks:
+    """Estimate the offset on the images' marks, calibrate at it, and add its sigma to the covariance.
+
+    ``result`` calibrated ``problem`` with the offset held at the PnP alignment's (``alignment.seconds``, sigma
+    ``h``). The problem is calibrated again with the robot poses interpolated at the offset ``+- h`` (started at
+    the result, the same options). Their reprojection costs ``C(d)`` (sum of squared pixel residuals) and the
+    result's make a parabola: its lowest point is the offset that the marks fit best with all the other unknowns
+    free (the offset's profile), and its curvature gives the offset's sigma ``sqrt(2 s^2 / C'')``, ``s^2`` the
+    pixel variance ``C / (2 marks - 13)``. The problem is calibrated once more at that offset. The poses' change
+    per second of offset ``g`` (from the two calibrations at ``+- h``) makes the covariance of the joint estimate,
+    ``cov(poses | offset) + g g^T sigma^2`` (tangent and parameters; refined camera parameters too).
+
+    Two cases keep the PnP alignment's offset and sigma instead (``alignment.source`` says which was used): an
+    error model other than pixel noise (per-image errors are shared by an image's marks, so the marks' cost would
+    overstate how well they fix the offset), and a cost that does not curve upwards or whose lowest point lies more
+    than ``2 h`` away (the marks do not fix the offset better than the poses did). The drift, when estimated, is
+    held and its sigma not propagated.
 
     Parameters
     ----------
@@ -225,36 +283,42 @@ def with_offset_uncertainty(result, problem, alignment: ImageAlignment, calibrat
         Its images are ``alignment.used``, in that order.
     alignment : ImageAlignment
     calibrate : callable(problem, start) -> graphcal.Result
-        Calibrates as ``result`` was (same options), from the start poses given by name.
+        Calibrates as ``result`` was (same options, the same error model), from the start poses given by name.
     """
-    from graphcal.problem import HandEyeProblem
-
     used = np.asarray(alignment.used, dtype=int)
     if len(problem.base_H_tool) != len(used):
         raise InputError(
             "problem", f"has {len(problem.base_H_tool)} images, the image stream's alignment uses {len(used)}"
         )
-    cov = result.covariance
-    sigma = alignment.sigma_seconds
-    if not (np.isfinite(sigma) and sigma > 0):
-        return result
-    runs = []
-    for sign in (1.0, -1.0):
-        b = alignment.robot_poses(alignment.seconds + sign * sigma)[used]
-        shifted = HandEyeProblem(
-            problem.setup, problem.camera, list(problem.observations), b, image_names=problem.image_names
-        )
-        runs.append(calibrate(shifted, {k: np.asarray(v) for k, v in result.poses.items()}))
-    plus, minus = runs
+    d0, h = alignment.seconds, alignment.sigma_seconds
+    if not (np.isfinite(h) and h > 0):
+        return OffsetOnMarks(result, problem, alignment)
+    start = {k: np.asarray(v) for k, v in result.poses.items()}
+    plus, minus = (
+        calibrate(_with_robot_poses(problem, alignment.robot_poses(d0 + sign * h)[used]), start) for sign in (1, -1)
+    )
+    c_minus, c0, c_plus = _squared_pixels(minus), _squared_pixels(result), _squared_pixels(plus)
+    curvature = (c_minus - 2.0 * c0 + c_plus) / h**2
+    marks = sum(len(r) for r in result.residuals)
+    final, sigma = result, h
+    if result.model == "pixel-noise" and curvature > 0 and marks * 2 > 13:
+        shift = 0.5 * h * (c_minus - c_plus) / (c_minus - 2.0 * c0 + c_plus)
+        if abs(shift) <= 2.0 * h:
+            d1, sigma = d0 + shift, float(np.sqrt(2.0 * (c0 / (2 * marks - 13)) / curvature))
+            problem = _with_robot_poses(problem, alignment.robot_poses(d1)[used])
+            final = calibrate(problem, start)
+            alignment = replace(alignment, marks_offset=(float(d1), sigma), base_H_tool=alignment.robot_poses(d1))
+    cov = final.covariance
+    scale = sigma / h  # the calibrations at +- h, scaled to one sigma of the final offset
     plate, cam = cov.names
     tangent = np.zeros(cov.size)
     params = np.zeros(cov.size)
     for rows, name in ((slice(0, 6), plate), (slice(6, 12), cam)):
-        tangent[rows] = 0.5 * _pose_delta(minus.poses[name], plus.poses[name])
-        params[rows] = 0.5 * _angle_delta(minus.pose_parameters[name], plus.pose_parameters[name])
+        tangent[rows] = 0.5 * scale * _pose_delta(minus.poses[name], plus.poses[name])
+        params[rows] = 0.5 * scale * _angle_delta(minus.pose_parameters[name], plus.pose_parameters[name])
     for k, pname in enumerate(cov.parameter_names[12:]):
         key = pname.split(".", 1)[1]
-        d = 0.5 * (plus.refined_intrinsics.refined[key] - minus.refined_intrinsics.refined[key])
+        d = 0.5 * scale * (plus.refined_intrinsics.refined[key] - minus.refined_intrinsics.refined[key])
         tangent[12 + k] = params[12 + k] = d
     added = replace(
         cov,
@@ -262,5 +326,5 @@ def with_offset_uncertainty(result, problem, alignment: ImageAlignment, calibrat
         parameters=cov.parameters + np.outer(params, params),
         components=tuple(cov.components) + ("time_offset",),
     )
-    pixel = result.pixel_covariance if result.pixel_covariance is not None else cov
-    return replace(result, covariance=added, pixel_covariance=pixel)
+    pixel = final.pixel_covariance if final.pixel_covariance is not None else cov
+    return OffsetOnMarks(replace(final, covariance=added, pixel_covariance=pixel), problem, alignment)

@@ -27,7 +27,8 @@ def _stamp(k: int) -> int:
 def _robot_csv(path: Path, t0: float, t1: float, timed: bool = True) -> None:
     rows = []
     for k, t in enumerate(np.arange(t0, t1, 0.02)):
-        pose = f"{0.5 + 0.01 * np.sin(t)}, 0.1, 0.6, {0.1 * np.sin(0.3 * k)}, 0, 0, {np.sqrt(1 - 0.01 * np.sin(0.3 * k) ** 2)}"
+        qx = 0.1 * np.sin(0.3 * k)
+        pose = f"{0.5 + 0.01 * np.sin(t)}, 0.1, 0.6, {qx}, 0, 0, {np.sqrt(1 - qx**2)}"
         rows.append(f"{t:.6f}, {pose}" if timed else pose)
     path.write_text("\n".join(rows) + "\n")
 
