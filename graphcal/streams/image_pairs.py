@@ -245,6 +245,10 @@ class OffsetOnMarks:
     alignment: ImageAlignment
 
 
+# Rounds of the offset's profile on the marks (each: calibrations at the centre +- the PnP sigma).
+_PROFILE_ROUNDS = 3
+
+
 def _with_robot_poses(problem, base_H_tool):
     from graphcal.problem import HandEyeProblem
 
@@ -269,10 +273,12 @@ def fit_offset_on_marks(result, problem, alignment: ImageAlignment, calibrate: C
     per second of offset ``g`` (from the two calibrations at ``+- h``) makes the covariance of the joint estimate,
     ``cov(poses | offset) + g g^T sigma^2`` (tangent and parameters; refined camera parameters too).
 
-    Two cases keep the PnP alignment's offset and sigma instead (``alignment.source`` says which was used): an
+    Three cases keep the PnP alignment's offset and sigma instead (``alignment.source`` says which was used): an
     error model other than pixel noise (per-image errors are shared by an image's marks, so the marks' cost would
-    overstate how well they fix the offset), and a cost that does not curve upwards or whose lowest point lies more
-    than ``2 h`` away (the marks do not fix the offset better than the poses did). The drift, when estimated, is
+    overstate how well they fix the offset), a robust loss that weighted marks down (the sum of squares is not what
+    was minimised), and a cost that does not curve upwards, or whose lowest point is not reached in three rounds
+    (the marks do not fix the offset). A lowest point more than ``2 h`` away is sampled again around a centre moved by
+    ``2 h`` towards it (at most three rounds). The drift, when estimated, is
     held and its sigma not propagated.
 
     Parameters
@@ -294,20 +300,32 @@ def fit_offset_on_marks(result, problem, alignment: ImageAlignment, calibrate: C
     if not (np.isfinite(h) and h > 0):
         return OffsetOnMarks(result, problem, alignment)
     start = {k: np.asarray(v) for k, v in result.poses.items()}
-    plus, minus = (
-        calibrate(_with_robot_poses(problem, alignment.robot_poses(d0 + sign * h)[used]), start) for sign in (1, -1)
-    )
-    c_minus, c0, c_plus = _squared_pixels(minus), _squared_pixels(result), _squared_pixels(plus)
-    curvature = (c_minus - 2.0 * c0 + c_plus) / h**2
     marks = sum(len(r) for r in result.residuals)
-    final, sigma = result, h
-    if result.model == "pixel-noise" and curvature > 0 and marks * 2 > 13:
+    unweighted = all(np.all(np.asarray(w) == 1.0) for w in result.point_weights)  # no robust loss at work
+    profile = result.model == "pixel-noise" and unweighted and marks * 2 > 13
+    final, sigma, centre, at_centre, first = result, h, d0, result, None
+    for _ in range(_PROFILE_ROUNDS):
+        plus, minus = (
+            calibrate(_with_robot_poses(problem, alignment.robot_poses(centre + sign * h)[used]), start)
+            for sign in (1, -1)
+        )
+        first = first or (plus, minus)
+        c_minus, c0, c_plus = _squared_pixels(minus), _squared_pixels(at_centre), _squared_pixels(plus)
+        curvature = (c_minus - 2.0 * c0 + c_plus) / h**2
+        if not (profile and curvature > 0):
+            break
         shift = 0.5 * h * (c_minus - c_plus) / (c_minus - 2.0 * c0 + c_plus)
-        if abs(shift) <= 2.0 * h:
-            d1, sigma = d0 + shift, float(np.sqrt(2.0 * (c0 / (2 * marks - 13)) / curvature))
-            problem = _with_robot_poses(problem, alignment.robot_poses(d1)[used])
-            final = calibrate(problem, start)
-            alignment = replace(alignment, marks_offset=(float(d1), sigma), base_H_tool=alignment.robot_poses(d1))
+        if abs(shift) > 2.0 * h:  # beyond the parabola's reach: sample again nearer the lowest point
+            centre += float(np.clip(shift, -2.0 * h, 2.0 * h))
+            at_centre = calibrate(_with_robot_poses(problem, alignment.robot_poses(centre)[used]), start)
+            continue
+        d1, sigma = centre + shift, float(np.sqrt(2.0 * (c0 / (2 * marks - 13)) / curvature))
+        problem = _with_robot_poses(problem, alignment.robot_poses(d1)[used])
+        final = calibrate(problem, start)
+        alignment = replace(alignment, marks_offset=(float(d1), sigma), base_H_tool=alignment.robot_poses(d1))
+        break
+    if alignment.marks_offset is None:  # the PnP poses' offset, held; the changes around it
+        plus, minus = first
     cov = final.covariance
     scale = sigma / h  # the calibrations at +- h, scaled to one sigma of the final offset
     plate, cam = cov.names
