@@ -268,18 +268,18 @@ def fit_offset_on_marks(result, problem, alignment: ImageAlignment, calibrate: C
     ``h``). The problem is calibrated again with the robot poses interpolated at the offset ``+- h`` (started at
     the result, the same options). Their reprojection costs ``C(d)`` (sum of squared pixel residuals) and the
     result's make a parabola: its lowest point is the offset that the marks fit best with all the other unknowns
-    free (the offset's profile), and its curvature gives the offset's sigma ``sqrt(2 s^2 / C'')``, ``s^2`` the
-    pixel variance ``C / (2 marks - 13)``. The problem is calibrated once more at that offset. The poses' change
-    per second of offset ``g`` (from the two calibrations at ``+- h``) makes the covariance of the joint estimate,
-    ``cov(poses | offset) + g g^T sigma^2`` (tangent and parameters; refined camera parameters too).
+    free (the offset's profile), and its curvature gives the offset's sigma ``sqrt(2 s^2 / C'')``, ``s`` the
+    pixel sigma the result's covariance assumes (declared, or estimated from the residuals). The problem is
+    calibrated once more at that offset. The poses' change per second of offset ``g`` (from the two calibrations
+    at the last centre ``+- h``) makes the covariance of the joint estimate, ``cov(poses | offset) + g g^T
+    sigma^2`` (tangent and parameters; refined camera parameters too).
 
     Three cases keep the PnP alignment's offset and sigma instead (``alignment.source`` says which was used): an
     error model other than pixel noise (per-image errors are shared by an image's marks, so the marks' cost would
     overstate how well they fix the offset), a robust loss that weighted marks down (the sum of squares is not what
     was minimised), and a cost that does not curve upwards, or whose lowest point is not reached in three rounds
-    (the marks do not fix the offset). A lowest point more than ``2 h`` away is sampled again around a centre moved by
-    ``2 h`` towards it (at most three rounds). The drift, when estimated, is
-    held and its sigma not propagated.
+    (the marks do not fix the offset). A lowest point more than ``2 h`` away is sampled again around a centre moved
+    by ``2 h`` towards it. The drift, when estimated, is held and its sigma not propagated.
 
     Parameters
     ----------
@@ -319,7 +319,7 @@ def fit_offset_on_marks(result, problem, alignment: ImageAlignment, calibrate: C
             centre += float(np.clip(shift, -2.0 * h, 2.0 * h))
             at_centre = calibrate(_with_robot_poses(problem, alignment.robot_poses(centre)[used]), start)
             continue
-        d1, sigma = centre + shift, float(np.sqrt(2.0 * (c0 / (2 * marks - 13)) / curvature))
+        d1, sigma = centre + shift, float(np.sqrt(2.0 * result.covariance.pixel_sigma**2 / curvature))
         problem = _with_robot_poses(problem, alignment.robot_poses(d1)[used])
         final = calibrate(problem, start)
         alignment = replace(alignment, marks_offset=(float(d1), sigma), base_H_tool=alignment.robot_poses(d1))
