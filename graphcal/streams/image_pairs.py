@@ -303,7 +303,8 @@ def fit_offset_on_marks(result, problem, alignment: ImageAlignment, calibrate: C
     marks = sum(len(r) for r in result.residuals)
     unweighted = all(np.all(np.asarray(w) == 1.0) for w in result.point_weights)  # no robust loss at work
     profile = result.model == "pixel-noise" and unweighted and marks * 2 > 13
-    final, sigma, centre, at_centre, first = result, h, d0, result, None
+    final, sigma, centre, at_centre = result, h, d0, result
+    first: tuple = ()
     for _ in range(_PROFILE_ROUNDS):
         plus, minus = (
             calibrate(_with_robot_poses(problem, alignment.robot_poses(centre + sign * h)[used]), start)
