@@ -5,8 +5,9 @@ Per trial (graphcal.streams.simulate_images): 22 rendered 320 x 256 images of a 
 set (detection, PnP, the alignment), calibrated on the marks, the offset estimated on the marks and its sigma
 propagated (graphcal.streams.image_pairs.fit_offset_on_marks). Columns: the offset's error and sigma, of the PnP
 poses' alignment and final (from the marks, or the PnP poses' when the marks cannot tell); the largest
-|error / sigma| over the 6 tangent components of each hand-eye pose, with the calibration's own covariance
-("held") and with the offset's sigma added ("+offset"); the camera pose's error with the estimated offset over its
+|error / sigma| over the 6 tangent components of each hand-eye pose (the final result's error), with the first
+calibration's covariance (the offset held at the PnP poses', "held") and the final one, the offset's sigma added
+("+offset"); the camera pose's error with the estimated offset over its
 error with the robot interpolated at the true offset (same images).
 
     .venv/bin/python bench/image_streams.py [--trials N] [--setup moving|stationary]
