@@ -127,6 +127,12 @@ def test_stamps_from_names_patterns_and_units(tmp_path):
     ]
     # A 19-digit integer is converted before rounding: the float nearest to the exact stamp.
     assert t[1] == 1700000000123456789 / 10**9 and np.allclose(np.diff(t), 0.1, atol=1e-6)
+    decimal = tmp_path / "decimal"
+    decimal.mkdir()
+    for name in ("1700000000.250000.png", "1700000000.5.PNG", "1700000000.000001.jpg"):
+        (decimal / name).write_bytes(b"")
+    names, t = image_stamps({"images": "decimal", "unit": "s"}, tmp_path, where)  # the default pattern, seconds
+    assert names[0] == "decimal/1700000000.000001.jpg" and np.allclose(t - 1.7e9, [1e-6, 0.25, 0.5], atol=1e-6)
     other = tmp_path / "frames"
     other.mkdir()
     for k in range(3):
