@@ -66,6 +66,7 @@ def test_moving_through_the_cli_against_truth(streams, tmp_path):
     assert abs(err) < 1e-3 and abs(err) < 3 * offset["sigma_seconds"], (err, offset["sigma_seconds"])
     cov = doc["covariance"]
     assert cov["components"] == ["pixels", "time_offset"]
+    assert doc["error_budget"]["requested"] == "auto"  # the final calibration chose its model as the first did
     poses = {name: doc["poses"][name]["matrix"] for name in cov["names"]}
     _within_sigmas(poses, truth.truth, cov["names"], np.sqrt(np.diag(np.array(cov["tangent"]))))
 

@@ -253,7 +253,13 @@ def calibrate_dataset(
         from graphcal.streams.image_pairs import fit_offset_on_marks
 
         same = {**options, "model": result.model}
-        fit = fit_offset_on_marks(result, problem, alignment, lambda p, s: run_calibration(p, same, start=s))
+        fit = fit_offset_on_marks(
+            result,
+            problem,
+            alignment,
+            lambda p, s: run_calibration(p, same, start=s),
+            final=lambda p, s: run_calibration(p, options, start=s),
+        )
         result, problem, alignment = fit.result, fit.problem, fit.alignment
     seconds = time.perf_counter() - t0
     check = [_after_dropping(d, result.dropped_images) for d in check]

@@ -261,7 +261,9 @@ def _squared_pixels(result) -> float:
     return float(sum(np.sum(np.asarray(r, dtype=float) ** 2) for r in result.residuals))
 
 
-def fit_offset_on_marks(result, problem, alignment: ImageAlignment, calibrate: Callable) -> OffsetOnMarks:
+def fit_offset_on_marks(
+    result, problem, alignment: ImageAlignment, calibrate: Callable, final: Callable | None = None
+) -> OffsetOnMarks:
     """Estimate the offset on the images' marks, calibrate at it, and add its sigma to the covariance.
 
     ``result`` calibrated ``problem`` with the offset held at the PnP alignment's (``alignment.seconds``, sigma
@@ -290,6 +292,9 @@ def fit_offset_on_marks(result, problem, alignment: ImageAlignment, calibrate: C
     alignment : ImageAlignment
     calibrate : callable(problem, start) -> graphcal.Result
         Calibrates as ``result`` was (same options, the same error model), from the start poses given by name.
+    final : callable(problem, start) -> graphcal.Result, optional
+        Calibrates the problem at the final offset (default ``calibrate``): with the options ``result`` was
+        calibrated with (``model='auto'`` chooses the error model again, and the result says it was not forced).
     """
     used = np.asarray(alignment.used, dtype=int)
     if len(problem.base_H_tool) != len(used):
@@ -303,7 +308,8 @@ def fit_offset_on_marks(result, problem, alignment: ImageAlignment, calibrate: C
     marks = sum(len(r) for r in result.residuals)
     unweighted = all(np.all(np.asarray(w) == 1.0) for w in result.point_weights)  # no robust loss at work
     profile = result.model == "pixel-noise" and unweighted and marks * 2 > 13
-    final, sigma, centre, at_centre = result, h, d0, result
+    last = final or calibrate
+    final_result, sigma, centre, at_centre = result, h, d0, result
     first: tuple = ()
     for _ in range(_PROFILE_ROUNDS):
         plus, minus = (
@@ -322,12 +328,12 @@ def fit_offset_on_marks(result, problem, alignment: ImageAlignment, calibrate: C
             continue
         d1, sigma = centre + shift, float(np.sqrt(2.0 * result.covariance.pixel_sigma**2 / curvature))
         problem = _with_robot_poses(problem, alignment.robot_poses(d1)[used])
-        final = calibrate(problem, start)
+        final_result = last(problem, start)
         alignment = replace(alignment, marks_offset=(float(d1), sigma), base_H_tool=alignment.robot_poses(d1))
         break
     if alignment.marks_offset is None:  # the PnP poses' offset, held; the changes around it
         plus, minus = first
-    cov = final.covariance
+    cov = final_result.covariance
     scale = sigma / h  # the calibrations at +- h, scaled to one sigma of the final offset
     plate, cam = cov.names
     tangent = np.zeros(cov.size)
@@ -345,5 +351,5 @@ def fit_offset_on_marks(result, problem, alignment: ImageAlignment, calibrate: C
         parameters=cov.parameters + np.outer(params, params),
         components=tuple(cov.components) + ("time_offset",),
     )
-    pixel = final.pixel_covariance if final.pixel_covariance is not None else cov
-    return OffsetOnMarks(replace(final, covariance=added, pixel_covariance=pixel), problem, alignment)
+    pixel = final_result.pixel_covariance if final_result.pixel_covariance is not None else cov
+    return OffsetOnMarks(replace(final_result, covariance=added, pixel_covariance=pixel), problem, alignment)
