@@ -39,7 +39,8 @@ MANIFEST_SCHEMA = {
     "target_H_cam}",
     "image_stream": "time-stamped images instead of images/pairs: {images: folder, stamps: file_names | table.csv, "
     "unit: s | ms | us | ns, pattern}, with a time-stamped robot stream",
-    "time_alignment": "optional, stream data (time-stamped robot and target poses that do not pair one to one): "
+    "time_alignment": "optional, stream data (time-stamped robot and target poses that do not pair one to one, or "
+    "an image_stream): "
     "{search_range, drift, max_gap, max_rotation_speed_deg, ...}",
     "camera": "with images: {format, file | K, dist, width, height, model: pinhole | division | polynomial}",
     "target": "with images: {kind, unit: m | mm, geometry keys of the kind}",
