@@ -208,7 +208,8 @@ def _cmd_calibrate(args) -> int:
     out.result(f"results in {run.out}: " + ", ".join(f for f in run.files if not f.startswith("figures/")))
     code = run.verdict.exit_code
     if code == EXIT_DIAGNOSED:
-        out.result(f"verdict: {run.verdict.meaning} ({len(run.verdict.errors)} errors on stderr; exit code {code})")
+        n = len(run.verdict.errors)
+        out.result(f"verdict: {run.verdict.meaning} ({n} error{'s' * (n != 1)} on stderr; exit code {code})")
     out.emit_json(
         {
             "command": "calibrate",

@@ -195,6 +195,7 @@ def run_diagnostics(
         out.append(_cross_check_diagnostic(cross_check.leave_one_out))
     out.extend(failure_diagnostics(failures))
     out.extend(_input_check(check))
+    out.extend(_confirmed_bad_poses(result.diagnostics, check))
     rms = result.rms_pixels
     if rms is not None and math.isfinite(rms) and rms > 1.0:
         out.append(
@@ -218,6 +219,30 @@ def run_diagnostics(
             )
         )
     return out
+
+
+def _confirmed_bad_poses(found: Sequence[Diagnostic], check: Sequence[Diagnostic]) -> list[Diagnostic]:
+    """'bad-robot-pose' (error) for the images two independent tests name: the input-pose check (the image's pose
+    pairs against the camera's motions, before any fit) and the error budget's screening (the image outside the
+    budget of a fit without it). Either alone is a warning; together they say the result leans on a wrong pose.
+    Measured: none of the nine real sets with a calibration has an image named by both; a 3 deg error in one pose
+    of visp_franka_eye_in_hand_2025 (8 images) is named by both and moves cam_H_tool by 2.7 of its sigmas."""
+    screened = {i for d in found if d.code == "image-outside-budget" for i in d.images}
+    disagree = {i for d in check if d.code == "input-pose-image" for i in d.images}
+    both = tuple(sorted(screened & disagree))
+    if not both:
+        return []
+    listed = ", ".join(f"{{image[{k}]}}" for k in range(len(both)))
+    return [
+        Diagnostic(
+            "bad-robot-pose",
+            "error",
+            "The robot pose of " + listed + " is wrong, or belongs to another image: the input-pose check and the "
+            "error budget's screening both say so, and the result still uses it. Fix that pose (its file, or its "
+            "row), or leave the image out (the manifest's indices), and calibrate again.",
+            images=both,
+        )
+    ]
 
 
 def _input_check(check: Sequence[Diagnostic]) -> list[Diagnostic]:
