@@ -473,11 +473,15 @@ def _scaled(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys) -> Explanati
         # m for mm or mm for m: the side whose lengths lie farther from a robot cell's is the wrong one.
         if _distance_from_cell(robot) >= _distance_from_cell(depth):
             actual = "m" if s > 1 else "mm"
+            fix = f"set robot_poses.unit: {actual}"
+            if keys.transform is None:  # arrays handed to the library, which takes metres: no manifest to edit
+                factor = 1000.0 if s > 1 else 0.001
+                fix += f" (arrays: multiply base_H_tool's translations by {factor:g}, the library takes metres)"
             return Explanation(
                 "robot-unit", "robot_poses.unit",
                 f"the robot poses' translations look like {_unit_words(actual)}, not {_unit_words(_other(actual))} "
                 f"(read as {keys.robot_unit or _other(actual)}, the tool is {number_words(robot)} m from the base)",
-                f"set robot_poses.unit: {actual}", closure,
+                fix, closure,
             )  # fmt: skip
         actual = "mm" if s > 1 else "m"
         if keys.pose_pairs:

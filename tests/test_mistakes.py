@@ -119,6 +119,8 @@ def test_the_robot_poses_length_unit_is_named(factor, actual):
     d = diagnose("moving", with_translations_scaled(robot, factor), plates)
     assert named(d) == "robot-unit"
     assert f"set robot_poses.unit: {actual}" in d.summary()
+    # Arrays handed to the library have no manifest: the fix says what to do with them (metres).
+    assert f"multiply base_H_tool's translations by {1 / factor:.4g}" in d.summary()
 
 
 @pytest.mark.parametrize("factor, actual", [(1e3, "mm"), (1e-3, "m")])
