@@ -30,6 +30,7 @@ __all__ = [
     "middle_of",
     "predicted_marks",
     "expected_mark_error",
+    "expected_mark_errors",
     "expected_pose_error",
     "base_point_error",
     "image_set_predictions",
@@ -116,6 +117,81 @@ def _chain_jacobians(result, points_cal, base_H_tool, residual):
     return np.stack(columns, axis=1), np.stack(robot, axis=1)
 
 
+def _perturbations(steps: np.ndarray) -> np.ndarray:
+    """(12, 4, 4) ``Exp(+steps[j] e_j)``, ``Exp(-steps[j] e_j)`` for j = 0 .. 5, interleaved (the central
+    differences' right perturbations)."""
+    out = np.empty((12, 4, 4))
+    for j in range(6):
+        xi = np.zeros(6)
+        xi[j] = steps[j]
+        out[2 * j] = gtsam.Pose3.Expmap(xi).matrix()
+        out[2 * j + 1] = gtsam.Pose3.Expmap(-xi).matrix()
+    return out
+
+
+def _rigid_inverses(h: np.ndarray) -> np.ndarray:
+    """(V, 4, 4) rigid inverses of (V, 4, 4) transforms (:func:`graphcal.pose.invert` of each)."""
+    out = np.zeros_like(h)
+    rt = h[:, :3, :3].transpose(0, 2, 1)
+    out[:, :3, :3] = rt
+    out[:, :3, 3] = np.einsum("vij,vj->vi", -rt, h[:, :3, 3])
+    out[:, 3, 3] = 1.0
+    return out
+
+
+def _mark_jacobians(result, points_list, robot_poses) -> list:
+    """Per image, (J_theta (2N, 12 + k) in the order of ``result.covariance.tangent``, J_eps (2N, 6)): central
+    differences of the image's projected marks (rows x0, y0, x1, ...) over the covariance's variables and the
+    robot error, as :func:`_chain_jacobians`, all images and perturbations projected in one call per camera."""
+    x_name, z_name = result.unknown_names
+    x, z = result.poses[x_name], result.poses[z_name]
+    camera = result.camera
+    extras = [n.split(".", 1)[1] for n in result.covariance.parameter_names[12:]]
+    rotations = _perturbations(_tangent_steps(1.0))[:6]  # (the rotation steps do not depend on the distance)
+    chains, all_steps = [], []
+    for t in robot_poses:
+        t = np.asarray(t, dtype=float)
+        a = middle_of(result.setup, t)
+        xa = x @ a
+        base = xa @ z
+        steps = _tangent_steps(float(np.linalg.norm(base[:3, 3])))
+        e = _perturbations(steps)
+        e[:6] = rotations
+        robot = t @ e
+        robot = _rigid_inverses(robot) if result.setup == "moving" else robot
+        # Variant order: the base chain, Z's 12, X's 12, the robot error's 12 (each +, - per direction).
+        chains.append(np.concatenate([base[None], xa @ (z @ e), ((x @ e) @ a) @ z, (x @ robot) @ z]))
+        all_steps.append(steps)
+    p_cam = [np.matmul(pts, c[:, :3, :3].transpose(0, 2, 1)) + c[:, None, :3, 3] for pts, c in zip(points_list, chains)]
+    projected = camera.project(np.concatenate([p.reshape(-1, 3) for p in p_cam]), check=False)
+    base_points = np.concatenate([p[0] for p in p_cam]) if extras else None
+    values = camera.parameters() if extras else {}
+    camera_columns = []
+    for name in extras:
+        h = 1e-6 * max(abs(float(values[name])), 1.0)
+        plus = camera.with_parameters(**{name: float(values[name]) + h}).project(base_points, check=False)
+        minus = camera.with_parameters(**{name: float(values[name]) - h}).project(base_points, check=False)
+        camera_columns.append((plus - minus) / (2 * h))
+    out, start, first = [], 0, 0
+    for pts, steps in zip(points_list, all_steps):
+        n = len(pts)
+        mine = projected[start : start + 37 * n].reshape(37, 2 * n)
+        start += 37 * n
+        diff = (mine[1::2] - mine[2::2]) / (2 * np.tile(steps, 3))[:, None]  # (36 / 2, 2N)
+        columns = list(diff[:12]) + [c[first : first + n].ravel() for c in camera_columns]
+        first += n
+        out.append((np.stack(columns, axis=1), diff[12:].T))
+    return out
+
+
+def _mark_error(result, n_points: int, j_theta: np.ndarray, j_eps: np.ndarray) -> float:
+    pixel_var, d = _budget_terms(result)
+    total = 2 * n_points * pixel_var
+    total += float(np.einsum("ri,ij,rj->", j_theta, result.covariance.tangent, j_theta))
+    total += float(np.einsum("ri,i,ri->", j_eps, d, j_eps))
+    return math.sqrt(max(total, 0.0) / n_points)
+
+
 def expected_mark_error(result, points_cal: np.ndarray, base_H_tool: np.ndarray) -> float:
     """The RMS distance (pixels) the calibration expects between predicted and measured marks of a new image.
 
@@ -127,17 +203,16 @@ def expected_mark_error(result, points_cal: np.ndarray, base_H_tool: np.ndarray)
     base_H_tool : (4, 4) float
         The robot pose it is taken at.
     """
-    points_cal = np.asarray(points_cal, dtype=float)
+    return expected_mark_errors(result, [points_cal], [base_H_tool])[0]
 
-    def residual(x, a, z, camera):
-        return _project(result, camera, x @ a @ z, points_cal).ravel()
 
-    j_theta, j_eps = _chain_jacobians(result, points_cal, base_H_tool, residual)
-    pixel_var, d = _budget_terms(result)
-    total = 2 * len(points_cal) * pixel_var
-    total += float(np.einsum("ri,ij,rj->", j_theta, result.covariance.tangent, j_theta))
-    total += float(np.einsum("ri,i,ri->", j_eps, d, j_eps))
-    return math.sqrt(max(total, 0.0) / len(points_cal))
+def expected_mark_errors(result, points_cal: list, base_H_tool: list) -> list[float]:
+    """:func:`expected_mark_error` of several new images at once (one projection of all their perturbed marks):
+    ``points_cal`` a list of (N_i, 3) plate points (plate frame, metres), ``base_H_tool`` a list of (4, 4) robot
+    poses; the RMS per image, pixels."""
+    points_list = [np.asarray(p, dtype=float) for p in points_cal]
+    jacobians = _mark_jacobians(result, points_list, base_H_tool)
+    return [_mark_error(result, len(p), *j) for p, j in zip(points_list, jacobians)]
 
 
 def expected_pose_error(result, base_H_tool: np.ndarray) -> tuple[float, float]:
@@ -193,9 +268,11 @@ def image_set_predictions(problem, result) -> dict:
     sq, count, distances = 0.0, 0, []
     marked = np.array(problem.mark_images)
     chosen = marked[np.unique(np.linspace(0, len(marked) - 1, min(len(marked), PREDICTED_IMAGES)).astype(int))]
-    for i in chosen:
+    errors = expected_mark_errors(
+        result, [problem.observations[i].points_cal for i in chosen], [problem.base_H_tool[i] for i in chosen]
+    )
+    for i, rms in zip(chosen, errors):
         points = problem.observations[i].points_cal
-        rms = expected_mark_error(result, points, problem.base_H_tool[i])
         sq += rms**2 * len(points)
         count += len(points)
         chain = result.camera_pose @ problem.chain_middles[i] @ result.plate_pose
