@@ -171,78 +171,140 @@ class MarkScreen:
         return out
 
 
-class _ImageFit:
-    """One image's own plate pose fit, pixel residuals and deleted residuals, with some marks left out; and its
-    worst mark's probe: the fit without it."""
+class _ImageFits:
+    """The images' own plate pose fits, all in one batch (their marks padded to a common count): per image its
+    pose, pixel residuals and deleted residuals with some marks left out, and its worst mark's probe, the fit
+    without the quarter of its marks with the largest deleted residuals. Each image's arithmetic is its own:
+    the batch only runs the images' small fits together.
 
-    def __init__(self, camera, points_cal: np.ndarray, pixels: np.ndarray, pose: np.ndarray):
-        self.camera, self.points, self.pixels = camera, points_cal, pixels
-        self.active = np.ones(len(points_cal), dtype=bool)
-        self.pose, residuals, jacobian = self._solve(self.active, pose)
-        self._deleted(residuals, jacobian)
-        self.probe()
+    State, per image (rows; columns the marks, padding beyond ``counts``): ``active`` (M, N) the marks in the
+    fit, ``pose`` (M, 4, 4), ``deleted`` (M, N) deleted residual norms, pixels; the probe's ``level`` (M,),
+    ``kept_norms`` (list of arrays), ``judged`` (M, N) the distances of the marks it left out (-inf for the
+    others), ``worst`` (M,) and ``worst_residual`` (M,).
+    """
 
-    def probe(self) -> None:
-        """The image refitted to its active marks but the quarter with the largest deleted residuals (so that a few
-        gross marks cannot pull it): its level, the median residual norm of the marks it fitted (pixels), and the
-        worst mark left out, with its distance from that fit (pixels)."""
-        n_active = int(self.active.sum())
-        keep = max(n_active - math.ceil(_TRIM * n_active), 6)
-        kept = np.zeros_like(self.active)
-        kept[np.argsort(np.where(self.active, self.deleted, np.inf), kind="stable")[:keep]] = True
-        self._probe_pose, residuals, _ = self._solve(kept, self.pose)
-        norms = np.linalg.norm(residuals, axis=1)
-        self.kept_norms = norms[kept]
-        self.level = float(np.median(self.kept_norms))
-        self._judged = np.where(self.active & ~kept, norms, -np.inf)  # the marks left out: their distances
-        self.worst = int(np.argmax(self._judged))
-        self.worst_residual = float(norms[self.worst])
+    def __init__(self, camera, points_cal: list, pixels: list, poses: np.ndarray):
+        self.camera = camera
+        self.counts = np.array([len(p) for p in points_cal])
+        m, n = len(points_cal), int(self.counts.max())
+        self.mask = np.arange(n)[None, :] < self.counts[:, None]
+        self.points, self.pixels = np.empty((m, n, 3)), np.empty((m, n, 2))
+        for i, (pts, pix) in enumerate(zip(points_cal, pixels)):
+            # Padding repeats the image's first mark (it projects like a real one) and is never in a fit.
+            self.points[i], self.pixels[i] = pts[0], pix[0]
+            self.points[i, : len(pts)], self.pixels[i, : len(pix)] = pts, pix
+        self.active = self.mask.copy()
+        self.deleted, self.judged = np.empty((m, n)), np.empty((m, n))
+        self.level, self.worst_residual = np.empty(m), np.empty(m)
+        self.worst = np.zeros(m, dtype=int)
+        self.kept_norms: list = [None] * m
+        self._probe_pose = np.empty((m, 4, 4))
+        every = np.arange(m)
+        self.pose, residuals, jacobian = self._solve(every, self.active, np.asarray(poses, dtype=float))
+        self._deleted(every, residuals, jacobian)
+        self.probe(every)
 
-    def screen_beyond(self, threshold: float, cap: int) -> bool:
-        """Leave out the marks the probe judged beyond ``threshold`` (pixels), the worst first, until ``cap`` marks
-        are out; refit and probe again. Whether any was left out."""
-        order = [int(k) for k in np.argsort(-self._judged, kind="stable") if self._judged[k] > threshold]
-        order = order[: max(cap - int((~self.active).sum()), 0)]
-        if not order:
+    def take(self, rows: np.ndarray) -> _ImageFits:
+        """The fits of the images ``rows`` only (positions in this batch)."""
+        out = object.__new__(_ImageFits)
+        out.camera = self.camera
+        for name in ("counts", "mask", "points", "pixels", "active", "deleted", "judged", "level",
+                     "worst_residual", "worst", "_probe_pose", "pose"):  # fmt: skip
+            setattr(out, name, getattr(self, name)[rows].copy())
+        out.kept_norms = [self.kept_norms[i] for i in rows]
+        return out
+
+    def finite(self) -> np.ndarray:
+        """(M,) whether each image's deleted residuals and worst probed residual are finite."""
+        return np.all(np.isfinite(np.where(self.mask, self.deleted, 0.0)), axis=1) & np.isfinite(self.worst_residual)
+
+    def probe(self, rows: np.ndarray) -> None:
+        """The images ``rows`` refitted to their active marks but the quarter with the largest deleted residuals
+        (so that a few gross marks cannot pull them): their level, the median residual norm of the marks fitted
+        (pixels), and the worst mark left out, with its distance from that fit (pixels)."""
+        active = self.active[rows]
+        kept = np.zeros_like(active)
+        order = np.argsort(np.where(active, self.deleted[rows], np.inf), axis=1, kind="stable")
+        for r, n_active in enumerate(active.sum(axis=1)):
+            kept[r, order[r, : max(int(n_active) - math.ceil(_TRIM * int(n_active)), 6)]] = True
+        self._probe_pose[rows], residuals, _ = self._solve(rows, kept, self.pose[rows])
+        norms = np.linalg.norm(residuals, axis=2)
+        judged = np.where(active & ~kept, norms, -np.inf)  # the marks left out: their distances
+        self.judged[rows] = judged
+        worst = np.argmax(judged, axis=1)
+        self.worst[rows] = worst
+        self.worst_residual[rows] = norms[np.arange(len(rows)), worst]
+        for r, i in enumerate(rows):
+            self.kept_norms[i] = norms[r][kept[r]]
+            self.level[i] = float(np.median(self.kept_norms[i]))
+
+    def screen_beyond(self, thresholds: np.ndarray, caps: np.ndarray) -> bool:
+        """Leave out, per image, the marks its probe judged beyond its ``thresholds`` (pixels), the worst first,
+        until its ``caps`` marks are out; refit those images and probe them again. Whether any was left out."""
+        changed = []
+        for i in range(len(self.counts)):
+            judged = self.judged[i]
+            order = [int(k) for k in np.argsort(-judged, kind="stable") if judged[k] > thresholds[i]]
+            order = order[: max(int(caps[i]) - int((self.mask[i] & ~self.active[i]).sum()), 0)]
+            if order:
+                self.active[i, order] = False
+                changed.append(i)
+        if not changed:
             return False
-        self.active[order] = False
-        self.pose, residuals, jacobian = self._solve(self.active, self._probe_pose)
-        self._deleted(residuals, jacobian)
-        self.probe()
+        rows = np.array(changed)
+        self.pose[rows], residuals, jacobian = self._solve(rows, self.active[rows], self._probe_pose[rows])
+        self._deleted(rows, residuals, jacobian)
+        self.probe(rows)
         return True
 
-    def _deleted(self, residuals: np.ndarray, jacobian: np.ndarray) -> None:
-        """Deleted residual norms (N,): ``(I - H_kk)^-1 r_k`` for the marks in the fit; a mark left out is predicted
-        as it is."""
-        a = jacobian[self.active].reshape(-1, 6)
-        inverse = np.linalg.pinv(a.T @ a, rcond=1e-12, hermitian=True)
-        hat = (jacobian @ inverse) @ jacobian.transpose(0, 2, 1)  # (N, 2, 2) diagonal blocks of the hat matrix
-        lever = np.eye(2) - np.where(self.active[:, None, None], hat, 0.0)
-        self.deleted = np.linalg.norm(np.linalg.solve(lever, residuals[:, :, None])[:, :, 0], axis=1)
+    def _deleted(self, rows: np.ndarray, residuals: np.ndarray, jacobian: np.ndarray) -> None:
+        """Deleted residual norms of the images ``rows``: ``(I - H_kk)^-1 r_k`` for the marks in the fit; a mark
+        left out is predicted as it is."""
+        active = self.active[rows]
+        a = np.where(active[:, :, None, None], jacobian, 0.0).reshape(len(rows), -1, 6)
+        inverse = np.linalg.pinv(a.transpose(0, 2, 1) @ a, rcond=1e-12, hermitian=True)
+        # (M, N, 2, 2) diagonal blocks of the hat matrix
+        hat = (jacobian @ inverse[:, None]) @ jacobian.transpose(0, 1, 3, 2)
+        lever = np.eye(2) - np.where(active[:, :, None, None], hat, 0.0)
+        self.deleted[rows] = np.linalg.norm(np.linalg.solve(lever, residuals[..., None])[..., 0], axis=2)
 
-    def _solve(self, active: np.ndarray, pose: np.ndarray):
-        """Gauss-Newton on the ``active`` marks' pixel residuals from ``pose``: (pose, residuals (N, 2) measured
-        minus projected, pixels, their Jacobian (N, 2, 6))."""
+    def _solve(self, rows: np.ndarray, active: np.ndarray, pose: np.ndarray):
+        """Gauss-Newton on the ``active`` (M, N) marks' pixel residuals of the images ``rows`` from ``pose``
+        (M, 4, 4), each image until its own step is negligible: (pose, residuals (M, N, 2) measured minus
+        projected, pixels, their Jacobian (M, N, 2, 6))."""
+        pose = pose.copy()
+        moving = np.ones(len(rows), dtype=bool)
+        weight = active[:, :, None, None].astype(float)
         for _ in range(_GN_ITERATIONS):
-            r, j = self._linearised(pose)
-            a, b = j[active].reshape(-1, 6), r[active].reshape(-1)
-            step = np.linalg.lstsq(a.T @ a, a.T @ b, rcond=None)[0]  # the normal equations, 6 x 6
-            pose = gtsam.Pose3.Expmap(step).matrix() @ pose
-            if np.max(np.abs(step)) < 1e-9:  # rad, and the points' length unit: far below any noise
+            r, j = self._linearised(rows[moving], pose[moving])
+            a = (j * weight[moving]).reshape(len(r), -1, 6)
+            b = (r * weight[moving][..., 0]).reshape(len(r), -1, 1)
+            # The normal equations, 6 x 6, solved as least squares (SVD, lstsq's default cut-off).
+            step = (np.linalg.pinv(a.transpose(0, 2, 1) @ a, rcond=6 * _EPS) @ (a.transpose(0, 2, 1) @ b))[..., 0]
+            for r_, i in enumerate(np.flatnonzero(moving)):
+                pose[i] = gtsam.Pose3.Expmap(step[r_]).matrix() @ pose[i]
+            moving[np.flatnonzero(moving)[np.max(np.abs(step), axis=1) < 1e-9]] = False  # rad and length unit
+            if not moving.any():
                 break
-        r, j = self._linearised(pose)
+        r, j = self._linearised(rows, pose)
         return pose, r, j
 
-    def _linearised(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Residuals (N, 2) and their Jacobian (N, 2, 6) with respect to a left perturbation [rot, trans] of the
-        plate pose (camera frame): a point moves by ``w x p + v``, so a pixel row ``a`` of ``d pixel / d p`` gives
-        ``[p x a, a]``."""
-        p = self.points @ pose[:3, :3].T + pose[:3, 3]
-        projected, jp = self.camera.project_with_jacobian(p, check=False)
+    def _linearised(self, rows: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Residuals (M, N, 2) and their Jacobian (M, N, 2, 6) of the images ``rows`` at plate poses ``pose``
+        (M, 4, 4) with respect to a left perturbation [rot, trans] of the plate pose (camera frame): a point moves
+        by ``w x p + v``, so a pixel row ``a`` of ``d pixel / d p`` gives ``[p x a, a]``."""
+        m, n = len(rows), self.points.shape[1]
+        p = self.points[rows] @ pose[:, :3, :3].transpose(0, 2, 1) + pose[:, None, :3, 3]
+        projected, jp = self.camera.project_with_jacobian(p.reshape(-1, 3), check=False)
+        p = p.reshape(-1, 3)
         x, y, z = p[:, None, 0], p[:, None, 1], p[:, None, 2]
         a0, a1, a2 = jp[..., 0], jp[..., 1], jp[..., 2]
         rot = np.stack([y * a2 - z * a1, z * a0 - x * a2, x * a1 - y * a0], axis=2)  # p x a, per pixel row
-        return self.pixels - projected, np.concatenate([rot, jp], axis=2)
+        jacobian = np.concatenate([rot, jp], axis=2).reshape(m, n, 2, 6)
+        return self.pixels[rows] - projected.reshape(m, n, 2), jacobian
+
+
+_EPS = float(np.finfo(float).eps)
 
 
 def screen_marks(
@@ -272,63 +334,84 @@ def screen_marks(
     images = list(range(len(points_cal))) if images is None else [int(i) for i in images]
     if camera is None or camera.is_telecentric:
         return MarkScreen()
-    fits = _image_fits(camera, images, points_cal, pixels, poses)
-    if not fits:
+    found = _image_fits(camera, images, points_cal, pixels, poses)
+    if found is None:
         return MarkScreen()
-    for _ in range(max(len(f.points) for f in fits.values())):
-        scales = _scales(fits)
-        screened_any = False
-        for index, fit in fits.items():
-            cap = min(int(_MAX_SCREENED_FRACTION * len(fit.points)), len(fit.points) - MIN_MARKS)
-            screened_any |= fit.screen_beyond(GROSS_SIGMAS * scales[index], cap)
-        if not screened_any:
+    tested, fits = found
+    counts = fits.counts
+    caps = np.minimum((_MAX_SCREENED_FRACTION * counts).astype(int), counts - MIN_MARKS)
+    for _ in range(int(counts.max())):
+        common, own = _scales(fits)
+        if not fits.screen_beyond(GROSS_SIGMAS * own, caps):
             break
-    scales = _scales(fits)
+    common, own = _scales(fits)
     marks = []
-    for index, fit in fits.items():
-        for k in np.flatnonzero(~fit.active):
-            pixel = (float(fit.pixels[k, 0]), float(fit.pixels[k, 1]))
-            marks.append(GrossMark(index, int(k), pixel, float(fit.deleted[k]), float(fit.deleted[k] / scales[index])))
-    kept = max(f.worst_residual / scales[i] for i, f in fits.items())  # the largest test statistic not screened
+    for row, index in enumerate(tested):
+        for k in np.flatnonzero(fits.mask[row] & ~fits.active[row]):
+            pixel = (float(fits.pixels[row, k, 0]), float(fits.pixels[row, k, 1]))
+            residual = float(fits.deleted[row, k])
+            marks.append(GrossMark(index, int(k), pixel, residual, float(residual / own[row])))
+    kept = max(float(w / s) for w, s in zip(fits.worst_residual, own))  # the largest test statistic not screened
     return MarkScreen(
         marks=tuple(marks),
-        scale_px=scales[None],
-        threshold_px=GROSS_SIGMAS * scales[None],
-        tested=tuple(fits),
+        scale_px=common,
+        threshold_px=GROSS_SIGMAS * common,
+        tested=tuple(tested),
         largest_sigmas=kept,
-        image_scales={i: scales[i] for i in fits},
+        image_scales={i: float(own[row]) for row, i in enumerate(tested)},
     )
 
 
-def _image_fits(camera, images, points_cal, pixels, poses=None) -> dict:
-    """{image: _ImageFit} of the images with at least ``MIN_MARKS`` marks and a plate pose."""
+def _image_fits(camera, images, points_cal, pixels, poses=None) -> tuple[list, _ImageFits] | None:
+    """(the images tested, their :class:`_ImageFits`): those with at least ``MIN_MARKS`` marks, a plate pose and
+    a finite fit; None when there is none."""
     from graphcal.initialize import plate_poses_from_marks
 
-    fits = {}
+    listed, pts_list, pix_list, start = [], [], [], []
     for k, (index, pts, pix) in enumerate(zip(images, points_cal, pixels)):
         pts, pix = np.asarray(pts, dtype=float), np.asarray(pix, dtype=float)
         if len(pts) < MIN_MARKS:
             continue
         try:
             pose = plate_poses_from_marks(camera, [pts], [pix])[0] if poses is None else poses(k)
-            fit = _ImageFit(camera, pts, pix, pose)
-        except (GraphcalError, np.linalg.LinAlgError):  # no plate pose: the image is not tested
+        except GraphcalError:  # no plate pose: the image is not tested
             continue
-        if np.all(np.isfinite(fit.deleted)) and math.isfinite(fit.worst_residual):
-            fits[index] = fit
-    return fits
+        listed.append(index)
+        pts_list.append(pts)
+        pix_list.append(pix)
+        start.append(pose)
+    if not listed:
+        return None
+    try:
+        fits = _ImageFits(camera, pts_list, pix_list, np.array(start))
+    except np.linalg.LinAlgError:  # some image's fit failed: fit each alone to find which, and leave it out
+        fine = []
+        for k in range(len(listed)):
+            try:
+                _ImageFits(camera, pts_list[k : k + 1], pix_list[k : k + 1], np.array(start[k : k + 1]))
+                fine.append(k)
+            except np.linalg.LinAlgError:
+                pass
+        if not fine:
+            return None
+        listed = [listed[k] for k in fine]
+        fits = _ImageFits(camera, [pts_list[k] for k in fine], [pix_list[k] for k in fine], np.array(start)[fine])
+    finite = np.flatnonzero(fits.finite())
+    if len(finite) == 0:
+        return None
+    if len(finite) < len(listed):
+        listed, fits = [listed[k] for k in finite], fits.take(finite)
+    return listed, fits
 
 
-def _scales(fits: dict) -> dict:
-    """The screen's sigma (pixels, module docstring step 2): under the key None the common one, from the 90 %
-    quantile of the typical images' trimmed fits' residuals; under each image's key its own, larger when the
-    image's level (:meth:`_ImageFit.probe`) is above the median image's."""
-    median = max(float(np.median([f.level for f in fits.values()])), 1e-300)
-    typical = [f.kept_norms for f in fits.values() if f.level <= _TYPICAL_LEVEL * median]
+def _scales(fits: _ImageFits) -> tuple[float, np.ndarray]:
+    """The screen's sigma (pixels, module docstring step 2): (the common one, from the 90 % quantile of the
+    typical images' trimmed fits' residuals; each image's own (M,), larger when the image's level
+    (:meth:`_ImageFits.probe`) is above the median image's)."""
+    median = max(float(np.median(fits.level)), 1e-300)
+    typical = [norms for norms, level in zip(fits.kept_norms, fits.level) if level <= _TYPICAL_LEVEL * median]
     common = max(float(np.quantile(np.concatenate(typical), 0.9)) / _Q_TRIMMED, MIN_SCALE_PX)
-    out = {index: common * max(1.0, f.level / median) for index, f in fits.items()}
-    out[None] = common
-    return out
+    return common, common * np.maximum(1.0, fits.level / median)
 
 
 def screen_observations(camera, observations: Sequence, images: Sequence[int]) -> MarkScreen:
