@@ -396,12 +396,17 @@ def compress(gram: np.ndarray, n: int = 6) -> tuple[np.ndarray, np.ndarray]:
         d = np.linalg.solve(low[ok], jtr[ok][:, :, None])[:, :, 0]
         a[ok, :n, :] = low[ok].transpose(0, 2, 1)
         b[ok, :n] = d
-    for i in map(int, np.flatnonzero(~ok)):
-        # Rank-deficient image (too few valid points): a symmetric square root keeps the identities exact.
-        lam, vec = np.linalg.eigh(jtj[i])
+    bad = np.flatnonzero(~ok)
+    if len(bad):
+        # Rank-deficient images (too few valid points, or more columns than one image determines: the camera's
+        # parameters): a symmetric square root keeps the identities exact. (Batched: each image's own LAPACK
+        # call, as one at a time.)
+        lam, vec = np.linalg.eigh(jtj[bad])
         lam = np.clip(lam, 0.0, None)
-        a[i, :n, :] = np.sqrt(lam)[:, None] * vec.T
-        b[i, :n] = np.linalg.pinv(a[i, :n, :].T) @ jtr[i]
+        a[bad, :n, :] = np.sqrt(lam)[:, :, None] * vec.transpose(0, 2, 1)
+        inverse = np.linalg.pinv(a[bad, :n, :].transpose(0, 2, 1))
+        for k, i in enumerate(bad):
+            b[i, :n] = inverse[k] @ jtr[i]
     b[:, n] = np.sqrt(np.clip(rtr - np.einsum("mk,mk->m", b[:, :n], b[:, :n]), 0.0, None))
     return a, b
 

@@ -145,6 +145,7 @@ class IntrinsicsChainBatch(ChainBatch):
         self.keep_rows = True
         self.model = model
         self._v = np.zeros(model.dim)  # the start camera
+        self._stepped: tuple | None = None  # (key, cameras) of _stepped_cameras
 
     def ensure_values(self, values: gtsam.Values, x_key: int, z_key: int, jacobians: bool) -> None:
         """Evaluate all images at the poses and intrinsics in ``values`` unless the cache holds them."""
@@ -173,6 +174,20 @@ class IntrinsicsChainBatch(ChainBatch):
         self.jac_x = None if self.jx is None else np.ascontiguousarray(a_pose @ (self.ad_x @ self.jx))
         self.jac_z = None if self.jz is None else np.ascontiguousarray(a_pose @ (self.ad_c @ self.jz))
 
+    def _stepped_cameras(self, h: float) -> list:
+        """Per refined parameter j, the cameras at ``v + h e_j`` and ``v - h e_j`` (the central differences'),
+        built once per ``v`` (an evaluation at other plate poses reuses them)."""
+        key = (self._v.tobytes(), h)
+        if self._stepped is None or self._stepped[0] != key:
+            k = self.model.dim
+            cameras = []
+            for j in range(k):
+                e = np.zeros(k)
+                e[j] = h
+                cameras.append((self.model.camera(self._v + e), self.model.camera(self._v - e)))
+            self._stepped = (key, cameras)
+        return self._stepped[1]
+
     def _evaluate_poses(self, c: np.ndarray, jacobians: bool) -> None:
         super()._evaluate_poses(c, jacobians)
         if not jacobians:
@@ -181,12 +196,10 @@ class IntrinsicsChainBatch(ChainBatch):
         flat = self.p_cam.reshape(-1, 3)
         k = self.model.dim
         jk = np.zeros((m, k, 2 * n))
-        for j in range(k):
-            h = 1e-6
-            e = np.zeros(k)
-            e[j] = h
-            plus = self.model.camera(self._v + e).project(flat, check=False)
-            minus = self.model.camera(self._v - e).project(flat, check=False)
+        h = 1e-6
+        for j, (plus_camera, minus_camera) in enumerate(self._stepped_cameras(h)):
+            plus = plus_camera.project(flat, check=False)
+            minus = minus_camera.project(flat, check=False)
             # The batch's row order: all u rows of an image, then all v rows.
             jk[:, j, :] = ((plus - minus) / (2 * h)).reshape(m, n, 2).transpose(0, 2, 1).reshape(m, 2 * n)
         scale = np.tile(np.where(self.valid, np.sqrt(self.point_weights), 0.0), (1, 2)) / self.sigma
