@@ -118,78 +118,62 @@ def _chain_jacobians(result, points_cal, base_H_tool, residual):
 
 
 def _perturbations(steps: np.ndarray) -> np.ndarray:
-    """(12, 4, 4) ``Exp(+steps[j] e_j)``, ``Exp(-steps[j] e_j)`` for j = 0 .. 5, interleaved (the central
-    differences' right perturbations)."""
-    out = np.empty((12, 4, 4))
-    for j in range(6):
+    """(M, 12, 4, 4) ``Exp(+steps[m, j] e_j)``, ``Exp(-steps[m, j] e_j)`` for j = 0 .. 5, interleaved: the
+    central differences' right perturbations of M images (``steps`` (M, 6); the rotation steps common to all)."""
+    out = np.zeros((len(steps), 12, 4, 4))
+    out[:] = np.eye(4)
+    for j in range(3):
         xi = np.zeros(6)
-        xi[j] = steps[j]
-        out[2 * j] = gtsam.Pose3.Expmap(xi).matrix()
-        out[2 * j + 1] = gtsam.Pose3.Expmap(-xi).matrix()
+        xi[j] = steps[0, j]
+        out[:, 2 * j] = gtsam.Pose3.Expmap(xi).matrix()
+        out[:, 2 * j + 1] = gtsam.Pose3.Expmap(-xi).matrix()
+    for j in range(3, 6):  # Exp of a translation alone: the identity rotation and the translation, exactly
+        out[:, 2 * j, j - 3, 3] = steps[:, j]
+        out[:, 2 * j + 1, j - 3, 3] = -steps[:, j]
     return out
 
 
 def _rigid_inverses(h: np.ndarray) -> np.ndarray:
-    """(V, 4, 4) rigid inverses of (V, 4, 4) transforms (:func:`graphcal.pose.invert` of each)."""
+    """(..., 4, 4) rigid inverses of (..., 4, 4) transforms (:func:`graphcal.pose.invert` of each)."""
     out = np.zeros_like(h)
-    rt = h[:, :3, :3].transpose(0, 2, 1)
-    out[:, :3, :3] = rt
-    out[:, :3, 3] = np.einsum("vij,vj->vi", -rt, h[:, :3, 3])
-    out[:, 3, 3] = 1.0
+    rt = np.swapaxes(h[..., :3, :3], -1, -2)
+    out[..., :3, :3] = rt
+    out[..., :3, 3] = np.einsum("...ij,...j->...i", -rt, h[..., :3, 3])
+    out[..., 3, 3] = 1.0
     return out
 
 
-def _mark_jacobians(result, points_list, robot_poses) -> list:
-    """Per image, (J_theta (2N, 12 + k) in the order of ``result.covariance.tangent``, J_eps (2N, 6)): central
-    differences of the image's projected marks (rows x0, y0, x1, ...) over the covariance's variables and the
-    robot error, as :func:`_chain_jacobians`, all images and perturbations projected in one call per camera."""
+def _mark_jacobians(result, points: np.ndarray, robot_poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Central differences of M images' projected marks (rows x0, y0, x1, ... per image) over the covariance's
+    variables and the robot error, as :func:`_chain_jacobians`, all images and perturbations projected in one
+    call per camera: (J_theta (M, 2N, 12 + k) in the order of ``result.covariance.tangent``, J_eps (M, 2N, 6)).
+    ``points`` (M, N, 3) the images' plate points (padded as the caller likes), ``robot_poses`` (M, 4, 4)."""
     x_name, z_name = result.unknown_names
     x, z = result.poses[x_name], result.poses[z_name]
     camera = result.camera
     extras = [n.split(".", 1)[1] for n in result.covariance.parameter_names[12:]]
-    rotations = _perturbations(_tangent_steps(1.0))[:6]  # (the rotation steps do not depend on the distance)
-    chains, all_steps = [], []
-    for t in robot_poses:
-        t = np.asarray(t, dtype=float)
-        a = middle_of(result.setup, t)
-        xa = x @ a
-        base = xa @ z
-        steps = _tangent_steps(float(np.linalg.norm(base[:3, 3])))
-        e = _perturbations(steps)
-        e[:6] = rotations
-        robot = t @ e
-        robot = _rigid_inverses(robot) if result.setup == "moving" else robot
-        # Variant order: the base chain, Z's 12, X's 12, the robot error's 12 (each +, - per direction).
-        chains.append(np.concatenate([base[None], xa @ (z @ e), ((x @ e) @ a) @ z, (x @ robot) @ z]))
-        all_steps.append(steps)
-    p_cam = [np.matmul(pts, c[:, :3, :3].transpose(0, 2, 1)) + c[:, None, :3, 3] for pts, c in zip(points_list, chains)]
-    projected = camera.project(np.concatenate([p.reshape(-1, 3) for p in p_cam]), check=False)
-    base_points = np.concatenate([p[0] for p in p_cam]) if extras else None
+    m, n = points.shape[:2]
+    a = _rigid_inverses(robot_poses) if result.setup == "moving" else robot_poses
+    xa = x @ a
+    base = xa @ z
+    steps = np.stack([_tangent_steps(float(np.linalg.norm(c[:3, 3]))) for c in base])
+    e = _perturbations(steps)  # (M, 12, 4, 4)
+    robot = robot_poses[:, None] @ e
+    robot = _rigid_inverses(robot) if result.setup == "moving" else robot
+    # Variant order: the base chain, Z's 12, X's 12, the robot error's 12 (each +, - per direction).
+    chains = np.concatenate([base[:, None], xa[:, None] @ (z @ e), ((x @ e) @ a[:, None]) @ z, (x @ robot) @ z], 1)
+    p_cam = np.matmul(points[:, None], chains[..., :3, :3].swapaxes(-1, -2)) + chains[:, :, None, :3, 3]
+    projected = camera.project(p_cam.reshape(-1, 3), check=False).reshape(m, 37, 2 * n)
+    diff = (projected[:, 1::2] - projected[:, 2::2]) / (2 * np.tile(steps, 3))[:, :, None]  # (M, 18, 2N)
+    columns = [diff[:, :12]]
     values = camera.parameters() if extras else {}
-    camera_columns = []
+    base_points = p_cam[:, 0].reshape(-1, 3)
     for name in extras:
         h = 1e-6 * max(abs(float(values[name])), 1.0)
         plus = camera.with_parameters(**{name: float(values[name]) + h}).project(base_points, check=False)
         minus = camera.with_parameters(**{name: float(values[name]) - h}).project(base_points, check=False)
-        camera_columns.append((plus - minus) / (2 * h))
-    out, start, first = [], 0, 0
-    for pts, steps in zip(points_list, all_steps):
-        n = len(pts)
-        mine = projected[start : start + 37 * n].reshape(37, 2 * n)
-        start += 37 * n
-        diff = (mine[1::2] - mine[2::2]) / (2 * np.tile(steps, 3))[:, None]  # (36 / 2, 2N)
-        columns = list(diff[:12]) + [c[first : first + n].ravel() for c in camera_columns]
-        first += n
-        out.append((np.stack(columns, axis=1), diff[12:].T))
-    return out
-
-
-def _mark_error(result, n_points: int, j_theta: np.ndarray, j_eps: np.ndarray) -> float:
-    pixel_var, d = _budget_terms(result)
-    total = 2 * n_points * pixel_var
-    total += float(np.einsum("ri,ij,rj->", j_theta, result.covariance.tangent, j_theta))
-    total += float(np.einsum("ri,i,ri->", j_eps, d, j_eps))
-    return math.sqrt(max(total, 0.0) / n_points)
+        columns.append(((plus - minus) / (2 * h)).reshape(m, 1, 2 * n))
+    return np.concatenate(columns, axis=1).swapaxes(1, 2), diff[:, 12:].swapaxes(1, 2)
 
 
 def expected_mark_error(result, points_cal: np.ndarray, base_H_tool: np.ndarray) -> float:
@@ -211,8 +195,19 @@ def expected_mark_errors(result, points_cal: list, base_H_tool: list) -> list[fl
     ``points_cal`` a list of (N_i, 3) plate points (plate frame, metres), ``base_H_tool`` a list of (4, 4) robot
     poses; the RMS per image, pixels."""
     points_list = [np.asarray(p, dtype=float) for p in points_cal]
-    jacobians = _mark_jacobians(result, points_list, base_H_tool)
-    return [_mark_error(result, len(p), *j) for p, j in zip(points_list, jacobians)]
+    counts = np.array([len(p) for p in points_list])
+    points = np.empty((len(points_list), int(counts.max()), 3))
+    for i, p in enumerate(points_list):  # padding repeats the image's first point; its rows are not counted
+        points[i] = p[0]
+        points[i, : len(p)] = p
+    j_theta, j_eps = _mark_jacobians(result, points, np.array(base_H_tool, dtype=float))
+    rows = (np.arange(2 * points.shape[1])[None, :] < 2 * counts[:, None])[:, :, None]
+    j_theta, j_eps = np.where(rows, j_theta, 0.0), np.where(rows, j_eps, 0.0)
+    pixel_var, d = _budget_terms(result)
+    total = 2 * counts * pixel_var
+    total = total + np.einsum("mri,mri->m", j_theta @ result.covariance.tangent, j_theta)
+    total = total + np.einsum("mri,i,mri->m", j_eps, d, j_eps)
+    return [math.sqrt(max(float(t), 0.0) / c) for t, c in zip(total, counts)]
 
 
 def expected_pose_error(result, base_H_tool: np.ndarray) -> tuple[float, float]:
