@@ -41,7 +41,6 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-import gtsam
 import numpy as np
 
 from graphcal.diagnostics import Diagnostic
@@ -234,9 +233,14 @@ class _ImageFits:
         worst = np.argmax(judged, axis=1)
         self.worst[rows] = worst
         self.worst_residual[rows] = norms[np.arange(len(rows)), worst]
+        # The median of each image's kept norms (np.median's: the middle one, or the mean of the middle two).
+        ordered = np.sort(np.where(kept, norms, np.inf), axis=1)
+        count = kept.sum(axis=1)
+        low = ordered[np.arange(len(rows)), (count - 1) // 2]
+        high = ordered[np.arange(len(rows)), count // 2]
+        self.level[rows] = np.where(count % 2 == 1, low, (low + high) / 2)
         for r, i in enumerate(rows):
             self.kept_norms[i] = norms[r][kept[r]]
-            self.level[i] = float(np.median(self.kept_norms[i]))
 
     def screen_beyond(self, thresholds: np.ndarray, caps: np.ndarray) -> bool:
         """Leave out, per image, the marks its probe judged beyond its ``thresholds`` (pixels), the worst first,
@@ -279,10 +283,8 @@ class _ImageFits:
             r, j = self._linearised(rows[moving], pose[moving])
             a = (j * weight[moving]).reshape(len(r), -1, 6)
             b = (r * weight[moving][..., 0]).reshape(len(r), -1, 1)
-            # The normal equations, 6 x 6, solved as least squares (SVD, lstsq's default cut-off).
-            step = (np.linalg.pinv(a.transpose(0, 2, 1) @ a, rcond=6 * _EPS) @ (a.transpose(0, 2, 1) @ b))[..., 0]
-            for r_, i in enumerate(np.flatnonzero(moving)):
-                pose[i] = gtsam.Pose3.Expmap(step[r_]).matrix() @ pose[i]
+            step = _normal_step(a.transpose(0, 2, 1) @ a, a.transpose(0, 2, 1) @ b)
+            pose[moving] = _exp_se3(step) @ pose[moving]
             moving[np.flatnonzero(moving)[np.max(np.abs(step), axis=1) < 1e-9]] = False  # rad and length unit
             if not moving.any():
                 break
@@ -304,7 +306,35 @@ class _ImageFits:
         return self.pixels[rows] - projected.reshape(m, n, 2), jacobian
 
 
-_EPS = float(np.finfo(float).eps)
+def _normal_step(normal: np.ndarray, gradient: np.ndarray) -> np.ndarray:
+    """(M, 6) Gauss-Newton steps of M images from their 6 x 6 normal equations ``normal`` (M, 6, 6) and
+    ``gradient`` (M, 6, 1); least squares (lstsq's SVD cut-off) when some image's are singular."""
+    try:
+        return np.linalg.solve(normal, gradient)[..., 0]
+    except np.linalg.LinAlgError:
+        return (np.linalg.pinv(normal, rcond=6 * float(np.finfo(float).eps)) @ gradient)[..., 0]
+
+
+def _exp_se3(xi: np.ndarray) -> np.ndarray:
+    """(M, 4, 4) ``Exp(xi)`` of (M, 6) twists [rot, trans] (gtsam's Pose3.Expmap, within rounding): the rotation
+    by Rodrigues' formula, the translation ``V v``; Taylor series of the coefficients for tiny angles."""
+    w, v = xi[:, :3], xi[:, 3:]
+    th2 = np.einsum("mi,mi->m", w, w)
+    small = th2 < 1e-10
+    th2_safe = np.where(small, 1.0, th2)
+    th = np.sqrt(th2_safe)
+    a = np.where(small, 1.0 - th2 / 6.0, np.sin(th) / th)
+    b = np.where(small, 0.5 - th2 / 24.0, (1.0 - np.cos(th)) / th2_safe)
+    c = np.where(small, 1.0 / 6.0 - th2 / 120.0, (th - np.sin(th)) / (th2_safe * th))
+    skew = np.zeros((len(xi), 3, 3))
+    skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -w[:, 2], w[:, 1], -w[:, 0]
+    skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = w[:, 2], -w[:, 1], w[:, 0]
+    skew2 = skew @ skew
+    out = np.zeros((len(xi), 4, 4))
+    out[:, :3, :3] = np.eye(3) + a[:, None, None] * skew + b[:, None, None] * skew2
+    out[:, :3, 3] = ((np.eye(3) + b[:, None, None] * skew + c[:, None, None] * skew2) @ v[:, :, None])[:, :, 0]
+    out[:, 3, 3] = 1.0
+    return out
 
 
 def screen_marks(
