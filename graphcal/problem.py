@@ -81,7 +81,14 @@ class RobotChain:
 
     def subset(self, images: Sequence[int]) -> RobotChain:
         """The chain of the listed images (indices, in that order)."""
-        return RobotChain(self.setup, self.base_H_tool[list(images)])
+        # (Its poses and middles are this chain's, already checked and inverted: taken, not computed again.)
+        idx = list(images)
+        out = object.__new__(RobotChain)
+        for name, value in (("base_H_tool", self.base_H_tool[idx]), ("middles", self.middles[idx])):
+            value.flags.writeable = False
+            object.__setattr__(out, name, value)
+        object.__setattr__(out, "setup", self.setup)
+        return out
 
     def middle_parts(self, base_H_tool: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rotations (K, 3, 3) and translations (K, 3) of the middles of other robot poses (K, 4, 4), vectorised.
