@@ -214,8 +214,9 @@ def section_synthetic(sizes, repeats: int) -> list[str]:
     k = np.array([[1200.0, 0.0, 640.0], [0.0, 1200.0, 512.0], [0.0, 0.0, 1.0]])
     camera = PinholeCamera(k, np.zeros(5), 1280, 1024)
     lines = _Rows(
-        "| images | calibrate() s | solvePnP + PARK s | ratio | calibrate() per image ms |",
-        "|---|---|---|---|---|",
+        "| images | calibrate() s | solvePnP + PARK s | ratio | calibrate() per image ms | CPU s: calibrate() / "
+        "solvePnP + PARK | CPU ratio |",
+        "|---|---|---|---|---|---|---|",
     )
     for n in sizes:
         problem = make_scene("moving", camera=camera, num_images=n, seed=11).problem
@@ -240,8 +241,9 @@ def section_synthetic(sizes, repeats: int) -> list[str]:
 
         graphcal_way(), opencv_way()  # warm-up (imports, caches)
         got = _interleaved({"graphcal": graphcal_way, "opencv": opencv_way}, repeats)
-        g, o = got["graphcal"][0], got["opencv"][0]
-        lines.append(f"| {n} | {g:.4f} | {o:.4f} | **{g / o:.2f}x** | {1000 * g / n:.2f} |")
+        (g, g_cpu), (o, o_cpu) = got["graphcal"], got["opencv"]
+        lines.append(f"| {n} | {g:.4f} | {o:.4f} | **{g / o:.2f}x** | {1000 * g / n:.2f} | {g_cpu:.4f} / {o_cpu:.4f} "
+                     f"| {g_cpu / o_cpu:.2f}x |")  # fmt: skip
     return lines
 
 
