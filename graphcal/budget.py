@@ -470,13 +470,20 @@ def _selectors(systems: ImageSystems) -> list[np.ndarray]:
     return out
 
 
+def _summed_sandwich(t: np.ndarray, middle: np.ndarray) -> np.ndarray:
+    """``sum_m t_m^T middle_m t_m`` of (M, 6, n) and (M, 6, 6): one matrix product over the stacked images (an
+    einsum of three operands loops in Python's stead)."""
+    n = t.shape[2]
+    return t.reshape(-1, n).T @ (middle @ t).reshape(-1, n)
+
+
 def _fit(systems: ImageSystems, weights: np.ndarray):
     """The weighted fit of the discrepancies on the chain's parameters: (its inverse normal matrix, the residuals)."""
     t = systems.T
-    normal = np.einsum("mki,mkl,mlj->ij", t, weights, t)
+    normal = _summed_sandwich(t, weights)
     inverse = np.linalg.pinv(normal, rcond=1e-12, hermitian=True)
-    delta = inverse @ np.einsum("mki,mkl,ml->i", t, weights, systems.d)
-    return inverse, systems.d - np.einsum("mki,i->mk", t, delta)
+    delta = inverse @ (t.reshape(-1, t.shape[2]).T @ (weights @ systems.d[:, :, None]).reshape(-1))
+    return inverse, systems.d - (t @ delta)
 
 
 def _reml_shape(systems: ImageSystems, pixel_var: float, q: list[np.ndarray]) -> np.ndarray:
@@ -487,15 +494,14 @@ def _reml_shape(systems: ImageSystems, pixel_var: float, q: list[np.ndarray]) ->
         v = noise + theta[0] * q[0] + theta[1] * q[1]
         w = np.linalg.inv(v)
         inverse, u = _fit(systems, w)
-        wu = np.einsum("mij,mj->mi", w, u)
+        wu = (w @ u[:, :, None])[:, :, 0]
         new = theta.copy()
         for c in range(2):
-            wq = np.einsum("mij,mjk->mik", w, q[c])
-            trace = float(np.einsum("mii->", wq))
-            wqw = np.einsum("mij,mjk->mik", wq, w)
-            trace -= float(np.trace(inverse @ np.einsum("mki,mkl,mlj->ij", systems.T, wqw, systems.T)))
+            wq = w @ q[c]
+            trace = float(np.trace(wq, axis1=1, axis2=2).sum())
+            trace -= float(np.trace(inverse @ _summed_sandwich(systems.T, wq @ w)))
             if trace > 0:
-                new[c] = theta[c] * float(np.einsum("mi,mij,mj->", wu, q[c], wu)) / trace
+                new[c] = theta[c] * float(np.einsum("mi,mi->", (q[c] @ wu[:, :, None])[:, :, 0], wu)) / trace
         new = np.maximum(new, 1e-24)
         if np.all(np.abs(new - theta) <= 1e-6 * theta):
             return new

@@ -9,7 +9,9 @@ becomes about 1e-10 of a Jacobian column). Bounds: the same marks screened and i
 residual within 1e-9 relative; the predicted RMS within 1e-9 relative (measured: 7e-13 and 8e-11 at most, on
 synthetic scenes and the three real sets of issue 17). The references are the former code: the screen's in
 tests/_gross_marks_reference.py, the prediction's the generic central differences that pose observations still use
-(:func:`graphcal.prediction._chain_jacobians`).
+(:func:`graphcal.prediction._chain_jacobians`). The per-image error's REML estimate (graphcal.budget) sums its
+images by matrix products instead of three-operand einsums: compared with the einsum form on image systems drawn
+from the budget's model.
 """
 
 from __future__ import annotations
@@ -174,3 +176,73 @@ def test_the_screens_se3_exponential_is_gtsams():
         xi = rng.normal(size=(40, 6)) * scale
         expected = np.array([gtsam.Pose3.Expmap(x).matrix() for x in xi])
         assert np.abs(_exp_se3(xi) - expected).max() <= 4e-16 * max(1.0, scale * 10), scale
+
+
+# ------------------------------------------------------------------------- the per-image error's estimate
+def _reference_fit(systems, weights):
+    """graphcal.budget._fit as it was, with three-operand einsums."""
+    t = systems.T
+    normal = np.einsum("mki,mkl,mlj->ij", t, weights, t)
+    inverse = np.linalg.pinv(normal, rcond=1e-12, hermitian=True)
+    delta = inverse @ np.einsum("mki,mkl,ml->i", t, weights, systems.d)
+    return inverse, systems.d - np.einsum("mki,i->mk", t, delta)
+
+
+def _reference_reml_shape(systems, pixel_var, q):
+    """graphcal.budget._reml_shape as it was, with three-operand einsums."""
+    noise = pixel_var * np.linalg.inv(systems.N)
+    theta = np.array([1e-6, 1e-6])
+    for _ in range(100):
+        v = noise + theta[0] * q[0] + theta[1] * q[1]
+        w = np.linalg.inv(v)
+        inverse, u = _reference_fit(systems, w)
+        wu = np.einsum("mij,mj->mi", w, u)
+        new = theta.copy()
+        for c in range(2):
+            wq = np.einsum("mij,mjk->mik", w, q[c])
+            trace = float(np.einsum("mii->", wq))
+            wqw = np.einsum("mij,mjk->mik", wq, w)
+            trace -= float(np.trace(inverse @ np.einsum("mki,mkl,mlj->ij", systems.T, wqw, systems.T)))
+            if trace > 0:
+                new[c] = theta[c] * float(np.einsum("mi,mij,mj->", wu, q[c], wu)) / trace
+        new = np.maximum(new, 1e-24)
+        if np.all(np.abs(new - theta) <= 1e-6 * theta):
+            return new
+        theta = new
+    return theta
+
+
+def _systems(seed, m, extra=0):
+    """Image systems of M images drawn from the budget's model: pixel noise through each image's information N_i
+    and a robot-pose error (2 mrad, 1 mm) through its map, on 12 + ``extra`` chain parameters."""
+    from graphcal.budget import ImageSystems
+
+    rng = np.random.default_rng(seed)
+    a = rng.normal(size=(m, 6, 6)) * np.array([300.0, 300.0, 300.0, 3000.0, 3000.0, 3000.0])
+    info = np.einsum("mki,mkj->mij", a, a) + 1e-3 * np.eye(6)
+    t = rng.normal(size=(m, 6, 12 + extra))
+    robot_map = rng.normal(size=(m, 6, 6))
+    noise = np.array([np.linalg.cholesky(np.linalg.inv(n)) @ rng.normal(size=6) for n in info])
+    eps = rng.normal(size=(m, 6)) * np.array([2e-3] * 3 + [1e-3] * 3)
+    d = noise + np.einsum("mij,mj->mi", robot_map, eps)
+    zeros = np.zeros(m)
+    return ImageSystems(chain_sq=zeros, floor_sq=zeros, counts=np.full(m, 49), d=d, N=info, T=t, robot_map=robot_map,
+                        own=np.tile(np.eye(4), (m, 1, 1)))  # fmt: skip
+
+
+@pytest.mark.parametrize(("seed", "m", "extra"), [(1, 8, 0), (2, 15, 9), (3, 40, 0), (4, 200, 4)])
+def test_the_per_image_estimate_by_matrix_products_matches_the_einsum_form(monkeypatch, seed, m, extra):
+    """estimate_per_image with its sums as matrix products against the former three-operand einsums: the
+    rotation and translation variances within 1e-9 relative (measured: 7e-15 at most here, and on the three real
+    sets every budget field within 1e-10). (The REML iteration stops on a 1e-6 relative change: a rounding that
+    tipped it by one step would show as about 1e-7, and fail here.)"""
+    from graphcal import budget
+
+    systems = _systems(seed, m, extra)
+    new = budget.estimate_per_image(systems, 1.0)
+    monkeypatch.setattr(budget, "_fit", _reference_fit)
+    monkeypatch.setattr(budget, "_reml_shape", _reference_reml_shape)
+    old = budget.estimate_per_image(systems, 1.0)
+    assert old[0] > 0 and old[1] > 0  # (a per-image error was estimated: the comparison means something)
+    for a, b in zip(new, old):
+        assert _close(a, b), (new, old)
