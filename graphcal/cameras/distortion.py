@@ -13,6 +13,7 @@ finite placeholder values, never NaN.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -144,6 +145,8 @@ def brown(x, y, k1, k2, k3, a, b):
     return brown_into(x, y, k1, k2, k3, a, b, np.empty((9, x.size)))
 
 
+# (A camera refined or differenced over its other parameters keeps its radial coefficients: its fold is the same.)
+@functools.lru_cache(maxsize=256)
 def fold_radius(k1: float, k2: float, k3: float) -> float:
     """Smallest radius ``r > 0`` where the radial map ``r (1 + k1 r^2 + k2 r^4 + k3 r^6)`` stops increasing.
 
