@@ -18,7 +18,7 @@ Sections (``--sections``, default all):
 * ``synthetic``: in this process, ``graphcal.calibrate(problem)`` against ``cv2.solvePnP`` per image +
   ``cv2.calibrateHandEye`` (PARK) on the same marks (a synthetic moving-camera scene, 7 x 7 plate, 0.2 px noise,
   pinhole camera without distortion so that both solve the same model) at 20 / 200 / 1000 images (``--quick``:
-  20 and 200). Target: at most 1.5x at 20 images, growing linearly;
+  20 and 200), wall and CPU time. Target: at most 1.5x at 20 images, growing linearly;
 * ``threads``: detection alone (``graphcal.load_dataset``) in this process with OpenCV's default thread count
   against one thread (graphcal's policy, ``graphcal.datasets.detection.DETECTION_THREADS``): wall and CPU time.
 
