@@ -405,8 +405,8 @@ def compress(gram: np.ndarray, n: int = 6) -> tuple[np.ndarray, np.ndarray]:
         lam = np.clip(lam, 0.0, None)
         a[bad, :n, :] = np.sqrt(lam)[:, :, None] * vec.transpose(0, 2, 1)
         inverse = np.linalg.pinv(a[bad, :n, :].transpose(0, 2, 1))
-        for k, i in enumerate(bad):
-            b[i, :n] = inverse[k] @ jtr[i]
+        for row, image in enumerate(bad.tolist()):
+            b[image, :n] = inverse[row] @ jtr[image]
     b[:, n] = np.sqrt(np.clip(rtr - np.einsum("mk,mk->m", b[:, :n], b[:, :n]), 0.0, None))
     return a, b
 
