@@ -18,7 +18,7 @@ Sections (``--sections``, default all):
 * ``synthetic``: in this process, ``graphcal.calibrate(problem)`` against ``cv2.solvePnP`` per image +
   ``cv2.calibrateHandEye`` (PARK) on the same marks (a synthetic moving-camera scene, 7 x 7 plate, 0.2 px noise,
   pinhole camera without distortion so that both solve the same model) at 20 / 200 / 1000 images (``--quick``:
-  20 and 200). Target: at most 1.5x at 20 images, growing linearly;
+  20 and 200), wall and CPU time. Target: at most 1.5x at 20 images, growing linearly;
 * ``threads``: detection alone (``graphcal.load_dataset``) in this process with OpenCV's default thread count
   against one thread (graphcal's policy, ``graphcal.datasets.detection.DETECTION_THREADS``): wall and CPU time.
 
@@ -214,8 +214,9 @@ def section_synthetic(sizes, repeats: int) -> list[str]:
     k = np.array([[1200.0, 0.0, 640.0], [0.0, 1200.0, 512.0], [0.0, 0.0, 1.0]])
     camera = PinholeCamera(k, np.zeros(5), 1280, 1024)
     lines = _Rows(
-        "| images | calibrate() s | solvePnP + PARK s | ratio | calibrate() per image ms |",
-        "|---|---|---|---|---|",
+        "| images | calibrate() s | solvePnP + PARK s | ratio | calibrate() per image ms | CPU s: calibrate() / "
+        "solvePnP + PARK | CPU ratio |",
+        "|---|---|---|---|---|---|---|",
     )
     for n in sizes:
         problem = make_scene("moving", camera=camera, num_images=n, seed=11).problem
@@ -240,8 +241,9 @@ def section_synthetic(sizes, repeats: int) -> list[str]:
 
         graphcal_way(), opencv_way()  # warm-up (imports, caches)
         got = _interleaved({"graphcal": graphcal_way, "opencv": opencv_way}, repeats)
-        g, o = got["graphcal"][0], got["opencv"][0]
-        lines.append(f"| {n} | {g:.4f} | {o:.4f} | **{g / o:.2f}x** | {1000 * g / n:.2f} |")
+        (g, g_cpu), (o, o_cpu) = got["graphcal"], got["opencv"]
+        lines.append(f"| {n} | {g:.4f} | {o:.4f} | **{g / o:.2f}x** | {1000 * g / n:.2f} | {g_cpu:.4f} / {o_cpu:.4f} "
+                     f"| {g_cpu / o_cpu:.2f}x |")  # fmt: skip
     return lines
 
 
