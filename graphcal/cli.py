@@ -102,6 +102,7 @@ def _load(folder: str, out: _Out, quiet: bool, manifest: str | None = None):
 
 
 def _hold(specs: Sequence[str] | None) -> dict | None:
+    from graphcal.engine.unknowns import PARAMETER_NAMES  # (the pose names are the library's to check)
     from graphcal.errors import InputError
 
     if not specs:
@@ -113,7 +114,7 @@ def _hold(specs: Sequence[str] | None) -> dict | None:
             if not item:
                 continue
             name, dot, param = item.rpartition(".")
-            if not dot or not name:
+            if not dot or not name or param not in PARAMETER_NAMES:
                 raise InputError(
                     "--hold", f"{item!r} must be POSE.PARAM, e.g. base_H_cal.tz (params tx ty tz rx ry rz)"
                 )

@@ -235,6 +235,9 @@ def test_bad_calibration_options_name_the_option(demo, tmp_path, capsys):
     code, _, err = run(capsys, "calibrate", data, "--hold", "tz")
     assert code == EXIT_INPUT
     assert_one_line_error(err, "--hold")
+    code, _, err = run(capsys, "calibrate", data, "--hold", "cam_H_tool.tq")  # a parameter of no pose: the option
+    assert code == EXIT_INPUT
+    assert_one_line_error(err, "--hold: 'cam_H_tool.tq'")
     code, _, err = run(capsys, "calibrate", data, "--robust", "tukey")
     assert code == EXIT_INPUT
     assert_one_line_error(err, "--robust")

@@ -307,6 +307,10 @@ def test_convert_a_whole_table(tmp_path, capsys):
     np.testing.assert_allclose(h5, hs[4], atol=1e-12)  # (HALCON files print 15 digits)
     code, _ = _cli(capsys, "convert", "--table", src, "--from", "kuka", "--to", "abb", "--write", tmp_path / "abb.csv")
     assert code == 3  # exists: nothing overwritten without --force
+    code, doc = _cli(
+        capsys, "convert", "--table", src, "--from", "kuka", "--to", "halcon", "--write", tmp_path / "no" / "p-{i}.dat"
+    )
+    assert code == 2 and doc["error"].startswith("--write: folder") and "does not exist" in doc["error"], doc
     # ROS poses are metres: a KUKA (mm) table converts without --out-unit.
     out = tmp_path / "ros.yaml"
     code, _ = _cli(capsys, "convert", "--table", src, "--from", "kuka", "--to", "ros_pose_yaml", "--write", out)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+from pathlib import Path
 
 from graphcal.app.terminal import Out
 from graphcal.app.verdict import EXIT_OK
@@ -81,6 +82,10 @@ def run(args) -> int:
     from graphcal.pose import PoseType
 
     out = Out(args)
+    if args.write and not Path(args.write).absolute().parent.is_dir():  # a file, or --table's pattern with {i}
+        from graphcal.errors import InputError
+
+        raise InputError("--write", f"folder {Path(args.write).parent} does not exist (for {args.write})")
     if args.table is not None:
         from graphcal.app.convert import run_table
 
