@@ -49,3 +49,10 @@ def test_a_wrong_robot_pose_named_twice_is_untrusted(shared_dir, tmp_path, capsy
     assert code == EXIT_DIAGNOSED and doc["verdict"]["status"] == "untrusted", doc["verdict"]
     assert len(named) == 1 and named[0]["images"] == [4], named  # franka_image-5.png, the 5th image
     assert "franka_image-5.png" in named[0]["text"]
+    # The pose files of the untrusted result say so in a comment, as its exports do; they still read back.
+    from graphcal.io.pose_files import read_halcon_pose_file
+
+    assert "WARNING" not in (tmp_path / "clean" / "cam_H_tool.dat").read_text()
+    text = (tmp_path / "bad" / "cam_H_tool.dat").read_text()
+    assert "# WARNING: graphcal's verdict on this result is 'untrusted'" in text
+    assert len(read_halcon_pose_file(tmp_path / "bad" / "cam_H_tool.dat")) == 7

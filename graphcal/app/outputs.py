@@ -87,11 +87,12 @@ def write_results(
     files = []
     poses = dict(result.poses)
     poses[result.derived_name] = invert(result.poses[result.unknown_names[0]])
-    for name, h in poses.items():
-        write_halcon_pose_file(matrix_to_halcon_pose(h, 0), folder / f"{name}.dat")
-        files.append(f"{name}.dat")
     frames = frames if frames is not None else FrameNames()
-    exports = write_exports(folder, ExportPoses.from_result(result, frames, verdict))
+    exported = ExportPoses.from_result(result, frames, verdict)
+    for name, h in poses.items():  # an untrusted result's pose files say so, as its exports do
+        write_halcon_pose_file(matrix_to_halcon_pose(h, 0), folder / f"{name}.dat", notes=exported.warning())
+        files.append(f"{name}.dat")
+    exports = write_exports(folder, exported)
     files += exports
     links = {"the result: poses, covariance, history, per-image residuals": "result.json"}
     if time_alignment is not None:

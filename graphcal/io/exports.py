@@ -153,13 +153,17 @@ class ExportPoses:
             f"Transform {parent} -> {child} is {self.camera_pose_name}, the camera's pose in the {parent} frame "
             f"(p_{parent} = {self.camera_pose_name} @ p_camera); metres, quaternion x y z w.",
         ]
+        return lines + self.warning()
+
+    def warning(self) -> list[str]:
+        """The comment line of an untrusted result's files (without a comment sign); none for a trusted one."""
         verdict = self.verdict or {}
-        if verdict.get("status") not in (None, "calibrated"):
-            lines.append(
-                f"WARNING: graphcal's verdict on this result is {verdict.get('status')!r}: "
-                f"{verdict.get('meaning', '')}. Do not use it before the errors in result.json are fixed."
-            )
-        return lines
+        if verdict.get("status") in (None, "calibrated"):
+            return []
+        return [
+            f"WARNING: graphcal's verdict on this result is {verdict.get('status')!r}: "
+            f"{verdict.get('meaning', '')}. Do not use it before the errors in result.json are fixed."
+        ]
 
 
 def static_transform_arguments(exp: ExportPoses) -> list[str]:
@@ -348,5 +352,5 @@ def write_exports(
             write_atomic(folder / name, texts[name], overwrite=force, parameter="--out")
         else:  # a HALCON pose file: type 0, metres and degrees
             pose = exp.poses[name.removesuffix(".dat")]
-            write_halcon_pose_file(matrix_to_halcon_pose(pose, 0), folder / name, overwrite=force)
+            write_halcon_pose_file(matrix_to_halcon_pose(pose, 0), folder / name, overwrite=force, notes=exp.warning())
     return names

@@ -27,10 +27,11 @@ conversion: HALCON writes mm values under the "[m]" comment when the pose is in 
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from graphcal.errors import FileFormatError
+from graphcal.errors import FileFormatError, InputError
 from graphcal.io.atomic import check_target, write_atomic
 from graphcal.io.halcon_text import (
     decode_text,
@@ -52,13 +53,14 @@ __all__ = [
 ]
 
 
-def _pose_file_text(pose: list, version: str) -> str:
+def _pose_file_text(pose: list, version: str, notes: Sequence[str] = ()) -> str:
     r = " ".join(format_halcon_number(v) for v in pose[3:6])
     t = " ".join(format_halcon_number(v) for v in pose[0:3])
     lines = [
         "# ",
         "# 3D POSE PARAMETERS: rotation and translation",
         "# ",
+        *(f"# {note}" for note in notes),
         "",
         "# Used representation type:",
         f"f {int(pose[6])}",
@@ -78,7 +80,12 @@ def _pose_file_text(pose: list, version: str) -> str:
 
 
 def write_halcon_pose_file(
-    pose: Any, path: Any, *, overwrite: bool = False, halcon_version_line: str | None = None
+    pose: Any,
+    path: Any,
+    *,
+    overwrite: bool = False,
+    halcon_version_line: str | None = None,
+    notes: Sequence[str] = (),
 ) -> Path:
     """Write a 7-value HALCON pose to a text file in HALCON's ``write_pose`` layout.
 
@@ -93,6 +100,9 @@ def write_halcon_pose_file(
     halcon_version_line : str, optional
         The version/date comment line to write (e.g. the one read from a HALCON file, to reproduce it byte
         for byte). A leading ``"# "`` is added if missing. Default: ``# graphcal <version> --  <date>``.
+    notes : sequence of str
+        graphcal extension: comment lines under the header (a warning that the result is untrusted); HALCON's
+        ``read_pose`` skips comments. One line each, no line breaks.
 
     Returns
     -------
@@ -107,7 +117,9 @@ def write_halcon_pose_file(
     p = check_halcon_pose(pose, "pose")
     values = [float(v) for v in p[:6]] + [int(p[6])]
     target = check_target(path, overwrite)
-    data = _pose_file_text(values, version_line(halcon_version_line)).encode("ascii", errors="replace")
+    if any("\n" in n or "\r" in n for n in notes):
+        raise InputError("notes", "must be single lines (a line break would end the comment)")
+    data = _pose_file_text(values, version_line(halcon_version_line), notes).encode("ascii", errors="replace")
     return write_atomic(target, data, overwrite=overwrite)
 
 
