@@ -147,6 +147,7 @@ def calibrate(
     intrinsics_sigmas: Mapping[str, float] | None = None,
     model: str = "auto",
     diagnose_mistakes: bool = True,
+    warn: bool = True,
 ) -> Result:
     """Calibrate a hand-eye problem.
 
@@ -210,6 +211,9 @@ def calibrate(
         or pose pairs), try the usual input mistakes (:mod:`graphcal.mistakes`) and add the one that explains the
         data as an error-severity ``'input-mistake'`` diagnostic. (Start values that reproduce no plate pose are
         always explained.)
+    warn : bool
+        Issue each of ``result.warnings`` as a :class:`~graphcal.errors.GraphcalWarning` (False: only in the
+        result; the folds of a cross-check, whose findings are the cross-check's to report).
 
     Returns
     -------
@@ -263,7 +267,7 @@ def calibrate(
         result = replace(result, diagnostics=tuple(screen.diagnostics()) + result.diagnostics)
     if diagnose_mistakes:
         result = _with_input_mistake(problem, result)
-    for message in result.warnings:
+    for message in result.warnings if warn else ():
         _warnings.warn(message, GraphcalWarning, stacklevel=2)
     return result
 

@@ -203,7 +203,8 @@ def leave_one_out(problem: HandEyeProblem, method: str = "graphcal", result=None
         return _park_leave_one_out(problem)
     calibrate_options = dict(calibrate_options)
     given_start = calibrate_options.pop("start", None)  # the folds start where the whole calibration ended
-    full = result if result is not None else calibrate(problem, start=given_start, **calibrate_options)
+    quiet = {**calibrate_options, "warn": False}  # the calibrations are the cross-check's: it reports their findings
+    full = result if result is not None else calibrate(problem, start=given_start, **quiet)
     start = {x_name: full.poses[x_name], z_name: full.poses[z_name]}
     marks = _Pooled()
     poses = _Pooled()
@@ -211,7 +212,7 @@ def leave_one_out(problem: HandEyeProblem, method: str = "graphcal", result=None
     for k in range(problem.num_images):
         others = [i for i in range(problem.num_images) if i != k]
         # (the whole calibration has said what input mistake it sees; a fold would only repeat it)
-        fold = calibrate(problem.subset(others), start=start, **{**calibrate_options, "diagnose_mistakes": False})
+        fold = calibrate(problem.subset(others), start=start, **{**quiet, "diagnose_mistakes": False})
         replicates.append(_tangent_offset(full, fold))
         obs = problem.observations[k]
         chain = fold.poses[x_name] @ problem.chain_middles[k] @ fold.poses[z_name]

@@ -35,3 +35,26 @@ def test_bad_arguments():
         leave_one_out(scene.problem, method="tsai")
     with pytest.raises(InputError, match="at least 4"):
         leave_one_out(scene.problem.subset([0, 1, 2]))
+
+
+def test_leave_one_out_does_not_repeat_its_calibrations_warnings():
+    """The folds' findings are the cross-check's to report: calibrate() warns, leave_one_out's refits do not."""
+    import warnings
+
+    from _scenes import perturb
+
+    from graphcal import HandEyeProblem, calibrate
+    from graphcal.errors import GraphcalWarning
+
+    p = make_scene("moving", num_images=10, seed=3).problem
+    rng = np.random.default_rng(3)
+    robot = np.array([perturb(h, 0.05, 0.5, rng) for h in p.base_H_tool])  # a per-image error the budget names
+    noisy = HandEyeProblem(p.setup, p.camera, p.observations, robot)
+    with warnings.catch_warnings(record=True) as said:
+        warnings.simplefilter("always")
+        calibrate(noisy)
+    assert any(issubclass(w.category, GraphcalWarning) for w in said)  # the test has something to hold back
+    with warnings.catch_warnings(record=True) as said:
+        warnings.simplefilter("always")
+        leave_one_out(noisy)
+    assert not [str(w.message) for w in said if issubclass(w.category, GraphcalWarning)]
