@@ -228,6 +228,30 @@ def _cmd_calibrate(args) -> int:
 
 
 # ============================================================================================ check
+#: Above this many images `check` lists the failed ones and counts the others (--json lists every one).
+_CHECK_ROWS_SHOWN = 40
+
+
+def _print_check_rows(out, rows) -> None:
+    """The check's table of images: one row each for a small set; the failed ones and a count for a large one; one
+    line for pose pairs (no marks, no PnP: nothing per pair to show)."""
+    if rows and all(row.status == "pose" for row in rows):
+        out.result(f"{len(rows)} pose pairs (measured target poses: no marks or plate-pose fit per pair to show)")
+        return
+    shown = rows if len(rows) <= _CHECK_ROWS_SHOWN else [row for row in rows if row.status == "failed"]
+    out.result(f"{'#':>3}  {'image':<34} {'status':<10} {'marks':>6} {'PnP RMS [px]':>13}")
+    for row in shown:
+        marks = str(row.marks) if row.status == "marks" else ""
+        rms = f"{row.pnp_rms_px:.3f}" if row.pnp_rms_px is not None else ""
+        status = {"marks": "ok", "pose": "pose pair", "failed": "FAILED"}[row.status]
+        line = f"{row.index:>3}  {row.name[-34:]:<34} {status:<10} {marks:>6} {rms:>13}"
+        if row.status == "failed":
+            line += f"   {row.reason}"
+        out.result(line)
+    if len(shown) < len(rows):
+        out.result(f"     ... and {len(rows) - len(shown)} images with a plate found (--json lists every one)")
+
+
 def _cmd_check(args) -> int:
     from graphcal.app import check_dataset
     from graphcal.errors import InputError
@@ -252,15 +276,7 @@ def _cmd_check(args) -> int:
             f"camera: {type(dataset.camera).__name__} {dataset.camera.width} x {dataset.camera.height} px; "
             f"target: {getattr(dataset.target, 'name', dataset.target)}"
         )
-    out.result(f"{'#':>3}  {'image':<34} {'status':<10} {'marks':>6} {'PnP RMS [px]':>13}")
-    for row in check.images:
-        marks = str(row.marks) if row.status == "marks" else ""
-        rms = f"{row.pnp_rms_px:.3f}" if row.pnp_rms_px is not None else ""
-        status = {"marks": "ok", "pose": "pose pair", "failed": "FAILED"}[row.status]
-        line = f"{row.index:>3}  {row.name[-34:]:<34} {status:<10} {marks:>6} {rms:>13}"
-        if row.status == "failed":
-            line += f"   {row.reason}"
-        out.result(line)
+    _print_check_rows(out, check.images)
     from graphcal.report.summary import CLI_OPTION_WORDS
 
     texts = [d.format(dataset.image_label, CLI_OPTION_WORDS) for d in check.diagnostics]

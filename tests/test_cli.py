@@ -322,6 +322,31 @@ def test_usage_errors_are_exit_2(capsys):
 
 
 # ------------------------------------------------------------------------------------------------ check
+def test_check_of_pose_pairs_prints_one_line_for_them(shared_dir, capsys):
+    # Pose pairs have no marks and no plate-pose fit: a row each (1,686 on a stream set) would be empty columns.
+    name = "moveit_calibration_eye_to_hand_poses"
+    code, out, _ = run(capsys, "check", shared_dir / "data" / name, "--manifest", f"examples/datasets/{name}.yaml")
+    assert re.search(r"^\d+ pose pairs \(measured target poses", out, flags=re.MULTILINE), out
+    assert "pose pair  " not in out and "PnP RMS" not in out
+
+
+def test_check_of_many_images_lists_the_failed_ones(capsys):
+    from types import SimpleNamespace
+
+    from graphcal.app.terminal import Out
+    from graphcal.cli import _print_check_rows
+
+    def row(i, status):
+        return SimpleNamespace(index=i, name=f"image-{i}.png", status=status, marks=49, pnp_rms_px=0.2, reason="x")
+
+    _print_check_rows(
+        Out(SimpleNamespace(json=False, quiet=True)), [row(i, "failed" if i == 7 else "marks") for i in range(45)]
+    )
+    out = capsys.readouterr().out
+    assert "image-7.png" in out and "FAILED" in out and "image-8.png" not in out
+    assert "... and 44 images with a plate found" in out
+
+
 def test_check_reports_detections_and_the_input_pose_check(demo, tmp_path, capsys):
     code, out, _ = run(capsys, "check", demo / "data" / "moving")
     assert code == EXIT_OK and "ready to calibrate" in out and "images/image-4.png" in out
