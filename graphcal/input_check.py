@@ -16,6 +16,11 @@ HALCON's typical tolerances; an image is then named when more than half of its p
 :data:`PAIR_SIGMAS`, and most images named are one finding ('input-poses-disagree': a systematic error). Either way
 images off in most of their pairs are named. All pairs are computed at once (numpy): a few array operations per
 pair, and the tilt count of the rotation axes one matrix product per block of axes.
+
+Up to :data:`ALL_PAIRS_LIMIT` poses every pair is compared (HALCON's procedure); more poses (a stream of pose pairs
+has thousands) are each compared with :data:`PARTNERS` others, at index distances spread evenly over the whole set
+(:func:`pair_indices`), so the cost grows linearly with the poses and each pose is still judged against motions
+of every size across the recording.
 docs/quality.md ("The input check") states the rule and what it measured on the real data sets.
 """
 
@@ -40,7 +45,10 @@ __all__ = [
     "MIN_ROTATION_NOISE",
     "MIN_TRANSLATION_NOISE",
     "HALCON_CODES",
+    "ALL_PAIRS_LIMIT",
+    "PARTNERS",
     "PoseTolerances",
+    "pair_indices",
     "data_tolerances",
     "input_pose_diagnostics",
     "check_input_poses",
@@ -74,6 +82,11 @@ HALCON_CODES = frozenset(
         "input-poses-few-tilted",
     }
 )
+
+#: Up to this many poses every pair of them is compared; beyond, each pose with :data:`PARTNERS` others.
+ALL_PAIRS_LIMIT = 121
+#: Beyond :data:`ALL_PAIRS_LIMIT` poses, the number of poses each pose is compared with (even).
+PARTNERS = 120
 
 _K = 3.0  # HALCON's factor on the tolerances
 _MIN_FRACTION = 0.1
@@ -118,7 +131,7 @@ class PoseTolerances:
 
 @dataclass(frozen=True)
 class _Pairs:
-    """Every pair ``i[p] < j[p]`` of poses, the screw angles (rad) and pitches (m) of both relative motions."""
+    """The pairs ``i[p] < j[p]`` of poses compared, the screw angles (rad) and pitches (m) of both relative motions."""
 
     i: np.ndarray
     j: np.ndarray
@@ -128,6 +141,17 @@ class _Pairs:
     pitch_robot: np.ndarray
     axis_robot: np.ndarray
     lever: np.ndarray  # RMS of both motions' translations perpendicular to their screw axes (m)
+    partners: np.ndarray  # (M, D) per pose, the indices of its pairs (the number of pairs where it has fewer)
+
+    @property
+    def count(self) -> int:
+        """The number of pairs compared."""
+        return len(self.i)
+
+    @property
+    def per_image(self) -> np.ndarray:
+        """(M,) int: how many pairs each pose is in."""
+        return np.count_nonzero(self.partners < self.count, axis=1)
 
     @property
     def mean_angle(self) -> np.ndarray:
@@ -178,9 +202,43 @@ def screw_parameters(h: np.ndarray) -> tuple[float, float, np.ndarray]:
     return float(theta[0]), float(pitch[0]), axis[0]
 
 
+def pair_indices(m: int) -> tuple[np.ndarray, np.ndarray]:
+    """The pairs of poses the check compares, ``(i, j)`` with ``i < j``, ordered by ``i`` then ``j``: (P,) int each.
+
+    Up to :data:`ALL_PAIRS_LIMIT` poses, every pair (``P = m (m - 1) / 2``). Beyond, pose ``k`` is paired with
+    poses ``k +- s (mod m)`` for :data:`PARTNERS` / 2 strides ``s`` spread evenly from 1 to ``(m - 1) // 2``: every
+    pose is in exactly :data:`PARTNERS` pairs (``P = m PARTNERS / 2``), with close and far poses alike.
+    """
+    if m <= ALL_PAIRS_LIMIT:
+        return np.triu_indices(m, 1)
+    # Rounded values at least 1 apart stay distinct; s <= (m - 1) / 2 < m / 2 gives no pair twice.
+    strides = np.round(np.linspace(1, (m - 1) // 2, PARTNERS // 2)).astype(int)
+    a = np.repeat(np.arange(m), len(strides))
+    b = (a + np.tile(strides, m)) % m
+    i, j = np.minimum(a, b), np.maximum(a, b)
+    order = np.lexsort((j, i))
+    return i[order], j[order]
+
+
+def _partner_table(i: np.ndarray, j: np.ndarray, m: int) -> np.ndarray:
+    """(M, D) per pose the indices of its pairs, ascending, padded with P (the pair count) where it has fewer."""
+    ends = np.concatenate([i, j])
+    ids = np.concatenate([np.arange(len(i)), np.arange(len(i))])
+    order = np.lexsort((ids, ends))
+    ends, ids = ends[order], ids[order]
+    counts = np.bincount(ends, minlength=m)
+    width = int(counts.max()) if len(counts) else 0
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    table = np.full((m, width), len(i), dtype=int)
+    table[ends, np.arange(len(ends)) - starts[ends]] = ids
+    return table
+
+
 def _pairs(robot_poses: np.ndarray, plates: np.ndarray) -> _Pairs:
-    """The screws of every pair's camera-side and robot motion (the same relative motions HALCON's procedure uses)."""
-    i, j = np.triu_indices(len(robot_poses), 1)
+    """The screws of the camera-side and robot motion of the pairs :func:`pair_indices` gives (the relative
+    motions HALCON's procedure uses)."""
+    m = len(robot_poses)
+    i, j = pair_indices(m)
     cam = np.linalg.solve(plates[i], plates[j])
     moved = np.linalg.solve(robot_poses[i], robot_poses[j])
     theta_cam, pitch_cam, _ = screw_motions(cam)
@@ -190,7 +248,8 @@ def _pairs(robot_poses: np.ndarray, plates: np.ndarray) -> _Pairs:
         for h, d in ((cam, pitch_cam), (moved, pitch_robot))
     ]
     lever = np.sqrt(0.5 * (perp2[0] + perp2[1]))
-    return _Pairs(i, j, theta_cam, theta_robot, pitch_cam, pitch_robot, axis_robot, lever)
+    table = _partner_table(i, j, m)
+    return _Pairs(i, j, theta_cam, theta_robot, pitch_cam, pitch_robot, axis_robot, lever, table)
 
 
 def _pitch_spread(pairs: _Pairs, rotation: float, translation: float, lever: bool) -> np.ndarray:
@@ -229,15 +288,16 @@ def _per_image_median(values: np.ndarray, pairs: _Pairs, m: int) -> float:
 
     A wrong pose spoils every pair of its image but few pairs of each other image, so this stays near the clean
     pairs' median while fewer than half the images are wrong (the median of all pairs would not: a wrong image
-    among six spoils a third of them).
+    among six spoils a third of them). Vectorised: each image's values sorted (NaN last), the middle one or two.
     """
-    table = np.full((m, m), np.nan)
-    table[pairs.i, pairs.j] = values
-    table[pairs.j, pairs.i] = values
-    has = np.isfinite(table).any(axis=1)
+    table = np.sort(np.append(np.asarray(values, dtype=float), np.nan)[pairs.partners], axis=1)
+    n = np.count_nonzero(np.isfinite(table), axis=1)
+    has = n > 0
     if not has.any():
         return math.nan
-    return float(np.median(np.nanmedian(table[has], axis=1)))
+    rows, n = np.flatnonzero(has), n[has]
+    medians = 0.5 * (table[rows, (n - 1) // 2] + table[rows, n // 2])
+    return float(np.median(medians))
 
 
 def _robust_noise(pairs: _Pairs, m: int) -> tuple[float, float]:
@@ -373,7 +433,7 @@ def input_pose_diagnostics(
     return (
         _image_diagnostics(pairs, named, m, numbers, tolerances)
         + _pair_diagnostics(pairs, bad, numbers)
-        + _axis_diagnostics(axes, m, _K * axis_tolerance, robot)
+        + _axis_diagnostics(axes, pairs.count, _K * axis_tolerance, robot)
     )
 
 
@@ -424,9 +484,9 @@ def _pair_diagnostics(pairs: _Pairs, bad: np.ndarray, numbers: list[int]) -> lis
 
 
 def _named_images(pairs: _Pairs, off: np.ndarray, m: int) -> np.ndarray:
-    """The images off in more than half of their pairs (and in at least two): their indices, ascending."""
+    """The images off in more than half of their pairs compared (and in at least two): their indices, ascending."""
     counts = np.bincount(pairs.i[off], minlength=m) + np.bincount(pairs.j[off], minlength=m)
-    return np.flatnonzero((counts > (m - 1) / 2.0) & (counts >= 2))
+    return np.flatnonzero((counts > pairs.per_image / 2.0) & (counts >= 2))
 
 
 def _image_diagnostics(
@@ -481,7 +541,7 @@ def _image_diagnostics(
                 parameters={
                     "rotation_deg": float(np.median(dtheta)),
                     "translation_mm": float(np.median(dd)),
-                    "pairs": m - 1,
+                    "pairs": int(pairs.per_image[k]),
                     **common,
                 },
             )
@@ -509,9 +569,9 @@ def _tilted_pairs(axes: np.ndarray, min_angle: float) -> tuple[int, int]:
     return tilted, n * (n - 1) // 2
 
 
-def _axis_diagnostics(axes, m: int, min_angle: float, robot: str) -> list[Diagnostic]:
-    """Whether the robot rotates enough (``min_angle``, rad), and about axes tilted enough against each other."""
-    pairs = m * (m - 1) // 2
+def _axis_diagnostics(axes, pairs: int, min_angle: float, robot: str) -> list[Diagnostic]:
+    """Whether the robot rotates enough (``min_angle``, rad), and about axes tilted enough against each other
+    (``axes`` of the rotated ones among ``pairs`` pose pairs compared)."""
     limit = {"limit_deg": math.degrees(min_angle)}
     if len(axes) < 2:
         return [

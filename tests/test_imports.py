@@ -102,6 +102,20 @@ def test_calibrate_without_report_loads_no_plots(shared_dir, tmp_path):
     assert versions["matplotlib"] not in ("", "unknown")  # still recorded, from the installed package's metadata
 
 
+def test_calibrate_of_streams_without_report_loads_no_plots(tmp_path):
+    """Stream data (issue 18): the time-alignment figure is drawn with the report only, so no matplotlib."""
+    from graphcal.streams.simulate import make_streams, write_stream_folder
+
+    s = make_streams(2, duration=6.0, offset=0.05, robot_rate=50.0, camera_rate=10.0)
+    folder = write_stream_folder(s, tmp_path / "streams")
+    argv = ["calibrate", str(folder), "--out", "out", "--no-report", "--no-cross-check", "--quiet"]
+    code, loaded = _loaded(argv, tmp_path, watched=("matplotlib", "gtsam"))
+    assert code == 0
+    assert loaded == ["gtsam"]  # the streams were aligned and calibrated; no figure was drawn
+    doc = json.loads((tmp_path / "out" / "result.json").read_text(encoding="utf-8"))
+    assert doc["time_offset"]["seconds"] is not None and not (tmp_path / "out" / "time_alignment.png").exists()
+
+
 def test_public_names_are_lazy_but_complete():
     """`from graphcal import X` works for every name of __all__, dir() lists them, unknown names raise."""
     names = set(graphcal.__all__)

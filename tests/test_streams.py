@@ -163,11 +163,30 @@ def test_a_stream_data_set_calibrates_on_the_command_line(tmp_path, capsys):
     offset = doc["time_offset"]
     assert abs(offset["seconds"] - s.offset) < 1e-3 and offset["sigma_seconds"] > 0
     assert offset["samples"]["used"] == doc["num_images"] and offset["samples"]["total"] == len(s.target)
-    assert (tmp_path / "out" / "time_alignment.png").is_file()
+    assert not (tmp_path / "out" / "time_alignment.png").exists()  # the figure is the report's, embedded
     rot, _ = pose_error(np.array(doc["poses"]["cam_H_tool"]["matrix"]), s.x)
     assert rot < np.radians(0.05)
     summary = json.loads(out[out.index('{\n "command"') :])
     assert summary["result"]["time_offset"]["seconds"] == offset["seconds"]
+
+
+def test_the_report_of_a_stream_embeds_the_time_alignment(tmp_path):
+    import base64
+    import io
+
+    from PIL import Image
+
+    from graphcal.cli import main
+
+    s = make_streams(6, duration=8.0, offset=-0.043, robot_rate=100.0, camera_rate=15.0)
+    folder = write_stream_folder(s, tmp_path / "streams")
+    assert main(["calibrate", str(folder), "--out", str(tmp_path / "out"), "--no-cross-check", "--quiet"]) == 0
+    page = (tmp_path / "out" / "report.html").read_text(encoding="utf-8")
+    section = page[page.index("<h2>Time alignment</h2>") :]
+    data = section[section.index("data:image/png;base64,") + 22 :]
+    png = Image.open(io.BytesIO(base64.b64decode(data[: data.index('"')])))
+    assert png.mode == "P" and png.size == (900, 550)  # 256 colours, as the report's other figures
+    assert "time_alignment.png" not in page and not (tmp_path / "out" / "time_alignment.png").exists()
 
 
 def test_a_bad_time_alignment_entry_names_its_key(tmp_path):

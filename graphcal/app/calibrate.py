@@ -239,6 +239,10 @@ def calibrate_dataset(
         if diagnosis.named and diagnosis.cause.mistake != "bad-pose":
             raise diagnosis.error(problem.image_name)
     check = repeat_check(dataset, used) + (input_pose_check(problem, robot) if robot is not None else [])
+    if getattr(dataset, "time_alignment", None) is not None:  # camera samples, not images: in their words
+        from graphcal.streams.findings import stream_findings
+
+        check = stream_findings(check)
     t0 = time.perf_counter()
     try:
         result = run_calibration(problem, options, start=dataset.start)

@@ -163,6 +163,10 @@ def check_dataset(
                 parameters={"usable": len(used)},
             )
         ]
+    if getattr(dataset, "time_alignment", None) is not None:  # camera samples, not images: in their words
+        from graphcal.streams.findings import stream_findings
+
+        diagnostics = stream_findings(diagnostics)
     if chain is not None and chain.named:
         found = chain.diagnostic()
         diagnostics = [replace(found, images=tuple(used[i] for i in found.images)), *diagnostics]

@@ -72,7 +72,7 @@ def write_results(
         The tf frame names of the exports (:mod:`graphcal.io.exports`; default: the defaults), in result.json.
     time_alignment : graphcal.streams.TimeAlignment, optional
         Stream data: ``time_offset`` in result.json, and the plot of the rotation speeds before and after the
-        alignment (``time_alignment.png``, linked from the report).
+        alignment in the report (drawn only with the report).
 
     Returns
     -------
@@ -94,12 +94,6 @@ def write_results(
     exports = write_exports(folder, ExportPoses.from_result(result, frames, verdict))
     files += exports
     links = {"the result: poses, covariance, history, per-image residuals": "result.json"}
-    if time_alignment is not None:
-        from graphcal.streams.figure import write_speeds_figure
-
-        write_speeds_figure(time_alignment, folder / "time_alignment.png")
-        files.append("time_alignment.png")
-        links["the rotation speeds of both streams before and after the time alignment"] = "time_alignment.png"
     if report:
         links.update({f"HALCON pose file of {n}": f"{n}.dat" for n in poses})
         links.update({f"for ROS 2, easy_handeye2, MoveIt, OpenCV (docs/exports.md): {f}": f for f in exports})
@@ -118,6 +112,7 @@ def write_results(
             links=links,
             progress=progress,
             cross_check=cross_check,
+            time_alignment=time_alignment,
         )
         files.extend(p.relative_to(folder).as_posix() for p in rep.files)
     result_files.write_result(

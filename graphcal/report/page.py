@@ -112,7 +112,8 @@ def report_page(
     truth : dict, optional
         True poses by name, (4, 4) metres.
     figures : dict of str to bytes
-        The PNGs of ``'history'``, ``'residuals'``, ``'frames'`` (the correlation matrix is a table of the page).
+        The PNGs of ``'history'``, ``'residuals'``, ``'frames'`` (the correlation matrix is a table of the page),
+        and ``'time_alignment'`` for stream data.
     overlays : sequence of Overlay
         Their JPEGs are embedded.
     scale : float
@@ -135,6 +136,17 @@ def report_page(
     parts.append(_image_table_html(result, names, problem))
     parts.append("<h2>Frames</h2>")
     parts.append(_img_tag(figures["frames"], "3D view of the frames"))
+    if "time_alignment" in figures:  # stream data
+        parts.append("<h2>Time alignment</h2>")
+        parts.append(
+            "<p>The rotation speeds of the robot stream and the target stream: the tool and the camera (or the "
+            "plate) are one rigid body, so both turn through the same angle per second. Above on their own clocks, "
+            "below with the camera samples moved by the estimated offset: the curves lie on each other when the "
+            "offset is right.</p>"
+        )
+        parts.append(
+            _img_tag(figures["time_alignment"], "rotation speeds of both streams before and after the alignment")
+        )
     parts += _images_section(overlays, scale)
     if links:
         parts.append(

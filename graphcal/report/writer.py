@@ -30,7 +30,8 @@ class ReportFiles:
     html : pathlib.Path
         The self-contained page, the only file written.
     figures : dict of str to bytes
-        The PNGs embedded: ``'history'``, ``'residuals'``, ``'frames'`` (the correlation matrix is an HTML table).
+        The PNGs embedded: ``'history'``, ``'residuals'``, ``'frames'`` (the correlation matrix is an HTML table),
+        and for stream data ``'time_alignment'``.
     images : tuple of bytes
         The JPEG overlays embedded, one per image observed through marks, in image order.
     """
@@ -61,6 +62,7 @@ def write_report(
     links: Mapping[str, str] | None = None,
     progress: Callable[[int, int, str], None] | None = None,
     cross_check=None,
+    time_alignment=None,
 ) -> ReportFiles:
     """Write the report of a calibration into ``out_dir``: one self-contained ``report.html``.
 
@@ -96,6 +98,9 @@ def write_report(
         Called before each image overlay is drawn.
     cross_check : graphcal.validation.CrossCheck, optional
         The leave-one-image-out cross-check of the error model, if it was run (or why not).
+    time_alignment : graphcal.streams.TimeAlignment, optional
+        Stream data: the figure of both streams' rotation speeds before and after the alignment is embedded
+        (``figures['time_alignment']``).
 
     Returns
     -------
@@ -119,6 +124,10 @@ def write_report(
         "residuals": figure_png(residual_figure(result, names)),
         "frames": figure_png(frames_figure(result, problem.base_H_tool, target, first_points(problem))),
     }
+    if time_alignment is not None:
+        from graphcal.streams.figure import speeds_figure
+
+        pngs["time_alignment"] = figure_png(speeds_figure(time_alignment))
     # Per image: the plate projected through the calibrated chain, the marks and their residuals.
     scale = residual_scale(result, problem)
     overlays = draw_overlays(result, problem, names, images=images, target=target, scale=scale, progress=progress)

@@ -1,21 +1,32 @@
-"""The plot of the two streams' rotation speeds, on their own stamps and after the time alignment."""
+"""The report's figure of the two streams' rotation speeds, on their own stamps and after the time alignment.
+
+Drawn only when a report is written (matplotlib is imported by :func:`speeds_figure`, not by this module), and
+embedded in ``report.html`` like the report's other figures (:func:`graphcal.report.figures.figure_png`).
+"""
 
 from __future__ import annotations
-
-from pathlib import Path
 
 import numpy as np
 
 from graphcal.streams.coarse import smoothed_speeds
 
-__all__ = ["write_speeds_figure"]
+__all__ = ["speeds_figure"]
 
 
-def write_speeds_figure(alignment, path: Path) -> Path:
-    """Write a PNG of the rotation speeds (deg/s) of both streams against robot time: above with the camera's own
-    stamps (offset 0), below with the camera samples moved by the estimated offset (``graphcal.streams.TimeAlignment``).
+def speeds_figure(alignment):
+    """The rotation speeds (deg/s) of both streams against robot time: above with the camera's own stamps (offset
+    0), below with the camera samples moved by the estimated offset.
+
+    Parameters
+    ----------
+    alignment : graphcal.streams.TimeAlignment
+        Its robot and target streams (seconds, each on its own clock) and the offset (camera clock minus robot
+        clock, s) with its sigma.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     robot, target = alignment.robot, alignment.target
@@ -23,8 +34,7 @@ def write_speeds_figure(alignment, path: Path) -> Path:
     tr, wr = smoothed_speeds(robot, window)
     tc, wc = smoothed_speeds(target, window)
     t0 = robot.times[0]
-    fig = Figure(figsize=(9, 5.5), dpi=100)
-    FigureCanvasAgg(fig)
+    fig = Figure(figsize=(9, 5.5))
     axes = fig.subplots(2, 1, sharex=True)
     for ax, shift, title in (
         (axes[0], 0.0, "before: each stream on its own clock"),
@@ -42,6 +52,6 @@ def write_speeds_figure(alignment, path: Path) -> Path:
         ax.grid(alpha=0.3)
     axes[0].legend(loc="upper right", fontsize=8)
     axes[1].set_xlabel(f"robot time [s] from {t0:.3f} s")
-    fig.tight_layout()
-    fig.savefig(path)
-    return Path(path)
+    # Fixed margins, not tight_layout: that would draw the figure once more.
+    fig.subplots_adjust(left=0.08, right=0.98, top=0.94, bottom=0.1, hspace=0.25)
+    return fig
