@@ -178,7 +178,7 @@ def test_the_report_of_a_stream_embeds_the_time_alignment(tmp_path):
 
     from graphcal.cli import main
 
-    s = make_streams(6, duration=8.0, offset=-0.043, robot_rate=100.0, camera_rate=15.0)
+    s = make_streams(6, duration=12.0, offset=-0.043, robot_rate=100.0, camera_rate=15.0)
     folder = write_stream_folder(s, tmp_path / "streams")
     assert main(["calibrate", str(folder), "--out", str(tmp_path / "out"), "--no-cross-check", "--quiet"]) == 0
     page = (tmp_path / "out" / "report.html").read_text(encoding="utf-8")
@@ -187,6 +187,13 @@ def test_the_report_of_a_stream_embeds_the_time_alignment(tmp_path):
     png = Image.open(io.BytesIO(base64.b64decode(data[: data.index('"')])))
     assert png.mode == "P" and png.size == (900, 550)  # 256 colours, as the report's other figures
     assert "time_alignment.png" not in page and not (tmp_path / "out" / "time_alignment.png").exists()
+    # More than 100 pose pairs: the table lists the 20 largest residuals, result.json has every pair's.
+    doc = json.loads((tmp_path / "out" / "result.json").read_text(encoding="utf-8"))
+    table = page[page.index("pose pairs with the largest residuals, of") :]
+    table = table[: table.index("</details>")]
+    assert doc["num_images"] > 100 and table.count("<tr><td>") == 20
+    rot = sorted(np.degrees(np.linalg.norm(np.array(r["pose_residual"])[:3])) for r in doc["images"])
+    assert f"largest {rot[-1]:.3g} deg" in table
 
 
 def test_a_bad_time_alignment_entry_names_its_key(tmp_path):

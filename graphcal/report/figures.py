@@ -19,6 +19,9 @@ __all__ = ["figure_png", "history_figure", "residual_figure"]
 BAD = "#d62728"  # images and marks that do not fit the others
 OK = "#1f77b4"
 _DPI = 100
+#: Beyond this many pose pairs (a stream has thousands) their residuals are drawn as lines over the pair index,
+#: without a label per pair: bars and labels would be thinner than a pixel and take most of the report's time.
+MANY_POSE_PAIRS = 100
 
 
 def figure_png(fig: Figure) -> bytes:
@@ -120,7 +123,13 @@ def residual_figure(result, image_names) -> Figure:
     n = max(len(result.images), 1)
     width = min(max(7.5, 0.32 * n + 2.5), 20.0)
     label = (lambda i: f"{i}: {image_names[i]}") if image_names is not None else (lambda i: str(i))
-    below = _tick_label_depth([label(idx) for _, idx in mark_rows + pose_rows], rotated=n > 6)
+    many = len(pose_rows) > MANY_POSE_PAIRS
+    labelled = mark_rows + ([] if many else pose_rows)
+    below = _tick_label_depth([label(idx) for _, idx in labelled], rotated=n > 6)
+    if many:
+        n = len(mark_rows)
+        width = 10.0 if not mark_rows else min(max(7.5, 0.32 * n + 2.5), 20.0)
+        below = max(below, 0.55)  # the x axis' own label
     axes_h, title_h = 2.8, 0.45  # inches: each panel's axes, and its title above it
     height = max(panels, 1) * (axes_h + title_h + below) + 0.1
     fig = Figure(figsize=(width, height))
@@ -172,18 +181,23 @@ def residual_figure(result, image_names) -> Figure:
         rot = np.degrees(np.linalg.norm(res[:, :3], axis=1))
         trans = 1000.0 * np.linalg.norm(res[:, 3:], axis=1)
         x = np.arange(len(pose_rows))
-        ax.bar(x - 0.2, rot, width=0.4, color=OK, label="rotation [deg]")
         ax2 = ax.twinx()
-        ax2.bar(x + 0.2, trans, width=0.4, color="#ff7f0e", label="translation [mm]")
+        if many:  # lines over the pair index (for a stream: time order)
+            ax.plot([idx for _, idx in pose_rows], rot, lw=0.6, color=OK, label="rotation [deg]")
+            ax2.plot([idx for _, idx in pose_rows], trans, lw=0.6, color="#ff7f0e", alpha=0.8)
+            ax.set_xlabel(f"pose pair ({len(pose_rows)}; the largest residuals are listed in the table below)")
+        else:
+            ax.bar(x - 0.2, rot, width=0.4, color=OK, label="rotation [deg]")
+            ax2.bar(x + 0.2, trans, width=0.4, color="#ff7f0e", label="translation [mm]")
+            ax.set_xticks(x)
+            ax.set_xticklabels(
+                [label(idx) for _, idx in pose_rows],
+                rotation=60 if len(x) > 6 else 0,
+                ha="right" if len(x) > 6 else "center",
+                fontsize=8,
+            )
         ax.set_ylabel("rotation residual [deg]", color=OK)
         ax2.set_ylabel("translation residual [mm]", color="#ff7f0e")
-        ax.set_xticks(x)
-        ax.set_xticklabels(
-            [label(idx) for _, idx in pose_rows],
-            rotation=60 if len(x) > 6 else 0,
-            ha="right" if len(x) > 6 else "center",
-            fontsize=8,
-        )
         ax.set_title("Residual per pose pair: measured plate pose against the calibrated chain", fontsize=10, y=1.0)
         ax.grid(axis="y", alpha=0.3)
     if not panels:

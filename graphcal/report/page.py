@@ -73,6 +73,7 @@ figcaption.badcap { color: #b00; } .grid input:checked + label figcaption.badcap
 .grid .legend { display: none; }
 .grid input:checked + label .legend { display: flex; color: #eee; justify-content: center; }
 """
+_LARGEST_PAIRS = 20  # pose pairs listed when there are too many for a row each
 _GLYPHS = {"outline": "&#9645;", "predicted": "&#9675;", "measured": "+", "residual": "&#8212;",
            "outlier": "&#9633;", "axes": "&#8594;"}  # fmt: skip
 
@@ -481,18 +482,38 @@ def _image_table_html(result, names, problem) -> str:
 
 
 def _pose_pair_table_html(result, names) -> str:
-    """The per-pose-pair table: each measured target pose against the calibrated chain (deg, mm)."""
-    rows = []
+    """The per-pose-pair table: each measured target pose against the calibrated chain (deg, mm).
+
+    Beyond :data:`graphcal.report.figures.MANY_POSE_PAIRS` pairs (a stream), a summary and the
+    :data:`_LARGEST_PAIRS` pairs with the largest residuals (rotation or translation, each against its RMS) instead
+    of a row per pair: result.json has them all.
+    """
+    from graphcal.report.figures import MANY_POSE_PAIRS
+
+    rows, values = [], []
     for idx in result.images:
         r = result.pose_residuals.get(idx)
         if r is None:
-            cells = "<td>-</td><td>-</td>"
-        else:
-            rot, trans = math.degrees(float(np.linalg.norm(r[:3]))), 1000 * float(np.linalg.norm(r[3:]))
-            cells = f"<td>{rot:.3g}</td><td>{trans:.3g}</td>"
-        rows.append(f'<tr><td>{idx}</td><td class="l">{html.escape(names[idx])}</td>{cells}</tr>')
+            rows.append((idx, "<td>-</td><td>-</td>"))
+            continue
+        rot, trans = math.degrees(float(np.linalg.norm(r[:3]))), 1000 * float(np.linalg.norm(r[3:]))
+        values.append((idx, rot, trans))
+        rows.append((idx, f"<td>{rot:.3g}</td><td>{trans:.3g}</td>"))
     head = (
         '<table><tr><th>#</th><th class="l">pose pair</th><th>rotation residual [deg]</th>'
         "<th>translation residual [mm]</th></tr>"
     )
-    return "<details><summary>Per-pose-pair table</summary>" + head + "".join(rows) + "</table></details>"
+    summary = "Per-pose-pair table"
+    if len(values) > MANY_POSE_PAIRS:
+        idx, rot, trans = (np.array(c) for c in zip(*values))
+        score = np.maximum(rot / max(np.sqrt(np.mean(rot**2)), 1e-12), trans / max(np.sqrt(np.mean(trans**2)), 1e-12))
+        largest = {int(idx[k]) for k in np.argsort(-score, kind="stable")[:_LARGEST_PAIRS]}
+        rows = [(i, cells) for i, cells in rows if i in largest]
+        summary = (
+            f"The {len(rows)} pose pairs with the largest residuals, of {len(values)} (rotation residual median "
+            f"{np.median(rot):.3g}, 95th percentile {np.percentile(rot, 95):.3g}, largest {rot.max():.3g} deg; "
+            f"translation {np.median(trans):.3g}, {np.percentile(trans, 95):.3g}, {trans.max():.3g} mm; every "
+            "pair's residual is in result.json)"
+        )
+    body = "".join(f'<tr><td>{i}</td><td class="l">{html.escape(names[i])}</td>{cells}</tr>' for i, cells in rows)
+    return f"<details><summary>{html.escape(summary)}</summary>" + head + body + "</table></details>"

@@ -22,17 +22,17 @@ from graphcal.diagnostics import Diagnostic
 __all__ = ["stream_findings"]
 
 _IMAGE = (
-    "Camera sample {image[0]} disagrees with the robot stream at its time: its pose pairs with the other samples "
-    "compared differ by a median {rotation_deg:.3g} deg in screw angle and {translation_mm:.3g} mm along the screw "
-    "axis, more than half of them by more than {limit:.3g} robust sigmas of the data's noise ({tolerance_deg:.3g} "
-    "deg, {tolerance_mm:.3g} mm). Its target pose is off (a poor detection) or its time stamp is; the joint fit "
-    "leaves out samples beyond 5 sigma of its residuals."
+    "The camera sample of {image[0]} disagrees with the robot stream at its time: its pose pairs with the other "
+    "samples compared differ by a median {rotation_deg:.3g} deg in screw angle and {translation_mm:.3g} mm along "
+    "the screw axis, more than half of them by more than {limit:.3g} robust sigmas of the data's noise "
+    "({tolerance_deg:.3g} deg, {tolerance_mm:.3g} mm). Its target pose is off (a poor detection) or its time "
+    "stamp is; the joint fit leaves out samples beyond 5 sigma of its residuals."
 )
 _PAIR = (
-    "Camera samples {image[0]} and {image[1]} disagree: between their times the robot stream moved by a different "
-    "rotation or screw translation than the camera saw (screw angles differ by {rotation_deg:.3g} deg, translations "
-    "along the screw axis by {translation_mm:.3g} mm): one of the two target poses is off, or the robot stream "
-    "between them."
+    "The camera samples of {image[0]} and {image[1]} disagree: between their times the robot stream moved by a "
+    "different rotation or screw translation than the camera saw (screw angles differ by {rotation_deg:.3g} deg, "
+    "translations along the screw axis by {translation_mm:.3g} mm): one of the two target poses is off, or the "
+    "robot stream between them."
 )
 
 
@@ -42,14 +42,14 @@ def _repeats(found: Diagnostic) -> Diagnostic:
     for g in groups:
         fields.append(", ".join(f"{{image[{position + n}]}}" for n in range(len(g))))
         position += len(g)
-    lead = "Camera samples {groups} are" if len(groups) == 1 else "{count} runs of camera samples are"
+    lead = "The camera samples {groups} were" if len(groups) == 1 else "{count} runs of camera samples were"
     message = (
         lead + " taken while the robot stood (nearly) still: their interpolated robot poses agree within "
         "{translation_mm:.3g} mm and {rotation_deg:.3g} deg" + (": {groups}" if len(groups) > 1 else "") + ". "
         "Expected on a stream (the camera samples on while the robot pauses or turns round); the error bars count "
         "each such robot pose's error once."
     )
-    return replace(found, severity="info", message=message.replace("{groups}", "; ".join(fields)))
+    return replace(found, severity="info", template=message.replace("{groups}", "; ".join(fields)))
 
 
 def stream_findings(found: Sequence[Diagnostic]) -> list[Diagnostic]:
@@ -62,8 +62,8 @@ def stream_findings(found: Sequence[Diagnostic]) -> list[Diagnostic]:
         if d.code == "repeated-poses" and d.severity == "warning":
             d = _repeats(d)
         elif d.code == "input-pose-image" and d.parameters.get("tolerances") == "data":
-            d = replace(d, message=_IMAGE)
+            d = replace(d, template=_IMAGE)
         elif d.code == "input-pose-pair":
-            d = replace(d, message=_PAIR)
+            d = replace(d, template=_PAIR)
         out.append(d)
     return out
