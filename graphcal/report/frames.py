@@ -13,6 +13,8 @@ __all__ = ["frames_figure"]
 
 _COLOURS = {"x": "#d62728", "y": "#2ca02c", "z": "#1f77b4"}
 _CAMERA, _PLATE = "#ff7f0e", "#9467bd"
+#: More robot poses than this (a stream) have their frames drawn at this many evenly spaced ones.
+MAX_FRAMES = 100
 
 
 class _Segments:
@@ -64,6 +66,13 @@ class _Segments:
         top.add_collection(LineCollection(segs[keep][:, :, :2], colors=colours, linewidths=widths))
 
 
+def _shown(n: int) -> np.ndarray:
+    """The poses whose frames are drawn: all up to :data:`MAX_FRAMES`, else that many evenly spaced."""
+    if n <= MAX_FRAMES:
+        return np.arange(n)
+    return np.unique(np.linspace(0, n - 1, MAX_FRAMES).round().astype(int))
+
+
 def frames_figure(result, base_H_tool: np.ndarray, target, points: np.ndarray | None) -> Figure:
     """The base, tool, camera and plate frames in the robot base frame, for every image used or dropped.
 
@@ -81,7 +90,8 @@ def frames_figure(result, base_H_tool: np.ndarray, target, points: np.ndarray | 
     -------
     matplotlib.figure.Figure
         A perspective view and the view from above (down the base z axis); axes in metres. Every frame axis,
-        camera glyph and plate outline is a segment of one line collection per view.
+        camera glyph and plate outline is a segment of one line collection per view. Beyond :data:`MAX_FRAMES`
+        robot poses the frames are drawn at that many evenly spaced ones, with the tool's path through all.
     """
     robot = np.asarray(base_H_tool, dtype=float)[sorted(list(result.images) + list(result.dropped_images))]
     outline = plate_outline(target, points)
@@ -98,6 +108,11 @@ def frames_figure(result, base_H_tool: np.ndarray, target, points: np.ndarray | 
     length = 0.08 * extent
     centre = 0.5 * (lo + hi)
     half = 0.55 * extent
+    path = robot[:, :3, 3]  # the tool's path through every pose
+    shown = _shown(len(robot))  # many poses (a stream): frames at evenly spaced ones, else a solid smear
+    robot = robot[shown]
+    cams = cams[shown] if len(cams) > 1 else cams
+    plates = plates[shown] if len(plates) > 1 else plates
     fig = Figure(figsize=(12, 5.8))
     ax = fig.add_subplot(1, 2, 1, projection="3d")
     top = fig.add_subplot(1, 2, 2)
@@ -112,8 +127,8 @@ def frames_figure(result, base_H_tool: np.ndarray, target, points: np.ndarray | 
     for h in plates:
         lines.loop(outline @ h[:3, :3].T + h[:3, 3], _PLATE, 1.0, 0.9 if len(plates) == 1 else 0.5)
         lines.frame(h, 0.5 * length, 0.8)
-    ax.plot(robot[:, 0, 3], robot[:, 1, 3], robot[:, 2, 3], "-", color="0.75", linewidth=0.8)
-    top.plot(robot[:, 0, 3], robot[:, 1, 3], "-", color="0.75", linewidth=0.8)
+    ax.plot(path[:, 0], path[:, 1], path[:, 2], "-", color="0.75", linewidth=0.8)
+    top.plot(path[:, 0], path[:, 1], "-", color="0.75", linewidth=0.8)
     lines.draw(ax, top)
     ax.text(0, 0, 0, "  base", fontsize=9, weight="bold")
     top.annotate("base", (0, 0), textcoords="offset points", xytext=(-6, -12), fontsize=9, weight="bold", ha="right")
@@ -162,8 +177,9 @@ def frames_figure(result, base_H_tool: np.ndarray, target, points: np.ndarray | 
     top.grid(alpha=0.3)
     top.set_title("seen from above (looking down the base z axis)", fontsize=10, y=1.0)
     top.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=3, frameon=False)
+    which = f"all {len(path)}" if len(shown) == len(path) else f"{len(shown)} evenly spaced of {len(path)}"
     fig.suptitle(
-        f"Frames in the robot base frame for all {len(robot)} robot poses: frame axes x red, y green, z blue; "
+        f"Frames in the robot base frame for {which} robot poses: frame axes x red, y green, z blue; "
         f"{'the camera rides on the tool' if result.setup == 'moving' else 'the plate rides on the tool'}",
         fontsize=10,
     )
