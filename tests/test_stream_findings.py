@@ -64,3 +64,16 @@ def test_other_findings_are_left_as_they_are():
     robot, plates = _pose_pairs(10, seed=3)
     found = input_pose_diagnostics(robot, plates, 0.05, 0.005, robot="scara")  # articulated motion, SCARA asked
     assert found and stream_findings(found) == found
+
+
+def test_a_pair_alone_is_information_on_a_stream():
+    from graphcal.diagnostics import Diagnostic
+
+    pair = Diagnostic(
+        "input-pose-pair", "warning", "Inconsistent pose pair ({image[0]},{image[1]}): ...", (446, 476),
+        {"rotation_deg": 0.57, "translation_mm": 51.9},
+    )  # fmt: skip
+    (worded,) = stream_findings([pair])
+    assert (worded.code, worded.severity, worded.images) == ("input-pose-pair", "info", (446, 476))
+    text = worded.format(lambda i: f"sample {i}")
+    assert text.startswith("The camera samples of sample 446 and sample 476 disagree") and "51.9 mm" in text

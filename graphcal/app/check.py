@@ -97,9 +97,10 @@ class DatasetCheck:
 
     @property
     def problems(self) -> tuple:
-        """Everything found: the input-pose check's sentences, then each image left out with its reason."""
+        """Everything found: the input-pose check's sentences (not its 'info': a stream's standstills), then each
+        image left out with its reason."""
         failed = tuple(f"{row.name}: {row.reason}" for row in self.images if row.status == "failed")
-        return self.input_pose_warnings + failed
+        return tuple(d.message for d in self.diagnostics if d.severity != "info") + failed
 
     @property
     def ok(self) -> bool:

@@ -7,7 +7,9 @@ findings of the checks for photographed poses mean something else:
   while the robot stands still or turns round, not an image list that names a pose twice. They are 'info' on a
   stream (the error bars still count each such robot pose's error once).
 * 'input-pose-image' and 'input-pose-pair': a sample that disagrees is a target pose that is off (a poor
-  detection) or a time stamp that is, not a robot pose that belongs to another image.
+  detection) or a time stamp that is, not a robot pose that belongs to another image. A pair alone (neither of
+  its samples named) is 'info' on a stream: each of the two agrees with most of its other partners, and among the
+  tens of thousands of pairs a stream's check compares a few beyond 10 robust sigmas are the noise's tails.
 
 The other findings (no rotation, parallel axes, most samples disagreeing) read the same for streams.
 """
@@ -31,8 +33,8 @@ _IMAGE = (
 _PAIR = (
     "The camera samples of {image[0]} and {image[1]} disagree: between their times the robot stream moved by a "
     "different rotation or screw translation than the camera saw (screw angles differ by {rotation_deg:.3g} deg, "
-    "translations along the screw axis by {translation_mm:.3g} mm): one of the two target poses is off, or the "
-    "robot stream between them."
+    "translations along the screw axis by {translation_mm:.3g} mm), while each agrees with most of its other "
+    "partners: one of the two target poses is a little off, or the robot stream between them."
 )
 
 
@@ -55,15 +57,15 @@ def _repeats(found: Diagnostic) -> Diagnostic:
 def stream_findings(found: Sequence[Diagnostic]) -> list[Diagnostic]:
     """The input checks' diagnostics (:func:`graphcal.app.common.repeat_check`,
     :func:`graphcal.input_check.check_problem`) of a stream data set's pose pairs, worded for camera samples;
-    codes, images and parameters unchanged. A repeat that copies a file (severity 'error') cannot occur on a
-    stream (no image files) and is left as it is."""
+    codes, images and parameters unchanged; a standstill and a pair alone become 'info'. A repeat that copies a
+    file (severity 'error') cannot occur on a stream (no image files) and is left as it is."""
     out = []
     for d in found:
         if d.code == "repeated-poses" and d.severity == "warning":
             d = _repeats(d)
         elif d.code == "input-pose-image" and d.parameters.get("tolerances") == "data":
             d = replace(d, template=_IMAGE)
-        elif d.code == "input-pose-pair":
-            d = replace(d, template=_PAIR)
+        elif d.code == "input-pose-pair" and d.severity == "warning":
+            d = replace(d, severity="info", template=_PAIR)
         out.append(d)
     return out
