@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from graphcal.cameras import CameraModel
-from graphcal.plates._patches import components_at, fill_holes, group_medians, l1_distance, windows
+from graphcal.plates._patches import components_at, fill_holes, group_medians, l1_distance, padded_windows
 
 __all__ = ["fit_ellipse", "fit_ellipses", "measure_marks", "circle_offsets", "refine_marks"]
 
@@ -54,7 +54,7 @@ def fit_ellipse(points: np.ndarray) -> np.ndarray | None:
     return None if np.isnan(fit[0]) else fit
 
 
-def fit_ellipses(points: np.ndarray, groups: np.ndarray, count: int) -> np.ndarray:
+def fit_ellipses(points: np.ndarray, groups: np.ndarray, count: int, with_rms: bool = True) -> np.ndarray:
     """Direct least-squares ellipses through ``count`` point sets at once (as :func:`fit_ellipse`).
 
     Parameters
@@ -64,6 +64,8 @@ def fit_ellipses(points: np.ndarray, groups: np.ndarray, count: int) -> np.ndarr
     groups : (P,) int
         Set of each point, 0 <= g < count, in non-decreasing order.
     count : int
+    with_rms : bool
+        False: the rms column is NaN (not computed; the centres and axes are the same).
 
     Returns
     -------
@@ -146,13 +148,15 @@ def fit_ellipses(points: np.ndarray, groups: np.ndarray, count: int) -> np.ndarr
         ratio = -f0[:, None] / ev
         ok &= (f0 != 0) & np.all(ratio > 0, axis=1)
         axes = np.sqrt(np.where(ok[:, None], ratio, 1.0))
-        # Approximate geometric distance |Q| / |grad Q| at the points (padding rows give Q = 0).
-        px, py = padded[:, :, 3], padded[:, :, 4]
-        qv = np.matmul(padded, np.column_stack([A, B, C, D, E, F])[:, :, None])[:, :, 0]
-        gx = 2 * A[:, None] * px + B[:, None] * py + D[:, None]
-        gy = B[:, None] * px + 2 * C[:, None] * py + E[:, None]
-        dist = qv / np.maximum(np.hypot(gx, gy), 1e-300)
-    rms = np.sqrt(np.sum(dist * dist, axis=1) / n) * s
+        rms = np.full(k, np.nan)
+        if with_rms:
+            # Approximate geometric distance |Q| / |grad Q| at the points (padding rows give Q = 0).
+            px, py = padded[:, :, 3], padded[:, :, 4]
+            qv = np.matmul(padded, np.column_stack([A, B, C, D, E, F])[:, :, None])[:, :, 0]
+            gx = 2 * A[:, None] * px + B[:, None] * py + D[:, None]
+            gy = B[:, None] * px + 2 * C[:, None] * py + E[:, None]
+            dist = qv / np.maximum(np.hypot(gx, gy), 1e-300)
+            rms = np.sqrt(np.sum(dist * dist, axis=1) / n) * s
     res = np.column_stack([cx * s + m[:, 0], cy * s + m[:, 1], axes.max(axis=1) * s, axes.min(axis=1) * s, rms])
     out[sets[ok]] = res[ok]
     return out
@@ -198,14 +202,18 @@ def _medians_in(patches: np.ndarray, masks: np.ndarray) -> np.ndarray:
     return group_medians(patches[masks], np.repeat(np.arange(len(masks)), counts), len(patches))
 
 
-def _measure_stack(patches: np.ndarray, seeds_rc: np.ndarray, r: np.ndarray):
-    """The measurement of the module notes on a stack of equal windows (K, h, w) -> (centres (K, 2) as (x, y)
-    window coordinates, contrast (K,), axes (K, 2)), NaN / 0 where it failed."""
+def _measure_stack(patches: np.ndarray, seeds_rc: np.ndarray, r: np.ndarray, shape: np.ndarray):
+    """The measurement of the module notes on a stack of windows (K, h, w), window k in the top-left
+    ``shape[k]`` (rows, cols) of its tile and NaN beyond -> (centres (K, 2) as (x, y) window coordinates,
+    contrast (K,), axes (K, 2)), NaN / 0 where it failed. Each tile's result is the same as on its window
+    alone (the NaN pixels are in no mask and beyond every region's border)."""
     k_count, ph, pw = patches.shape
     vals = patches.reshape(k_count, -1)
-    k_lo, k_hi = int(0.02 * (vals.shape[1] - 1)), int(0.98 * (vals.shape[1] - 1))
-    ordered = np.sort(vals, axis=1)
-    lo, hi = ordered[:, k_lo].astype(np.float64), ordered[:, k_hi].astype(np.float64)
+    count = shape[:, 0] * shape[:, 1]
+    k_lo, k_hi = (0.02 * (count - 1)).astype(int), (0.98 * (count - 1)).astype(int)
+    ordered = np.sort(vals, axis=1)  # (NaN last)
+    tiles = np.arange(k_count)
+    lo, hi = ordered[tiles, k_lo].astype(np.float64), ordered[tiles, k_hi].astype(np.float64)
     patches = patches.astype(np.float64)
     ok = hi - lo >= 1.0
     mid = (0.5 * (lo + hi))[:, None, None]
@@ -229,8 +237,8 @@ def _measure_stack(patches: np.ndarray, seeds_rc: np.ndarray, r: np.ndarray):
     region = fill_holes(region)
     ok &= found
     # The mark must lie inside its window (else it is cut off or merges with something larger).
-    border = region[:, 0, :].any(axis=1) | region[:, -1, :].any(axis=1)
-    border |= region[:, :, 0].any(axis=1) | region[:, :, -1].any(axis=1)
+    border = region[:, 0, :].any(axis=1) | region[tiles, shape[:, 0] - 1, :].any(axis=1)
+    border |= region[:, :, 0].any(axis=1) | region[tiles, :, shape[:, 1] - 1].any(axis=1)
     ok &= ~border
     region &= ok[:, None, None]
     pts, tiles = _edge_points(patches, region, level)
@@ -267,8 +275,8 @@ def measure_marks(gray: np.ndarray, seeds: np.ndarray, radii: np.ndarray) -> tup
 
     Notes
     -----
-    The windows are measured together, one stack per window size (:mod:`graphcal.plates._patches`); a window
-    cut by the image border is measured alone, clipped (a mark it cuts is rejected: its region touches the
+    The windows are measured together, in a few stacks of similar sizes (:mod:`graphcal.plates._patches`); a
+    window cut by the image border is measured clipped (a mark it cuts is rejected: its region touches the
     window's border).
     """
     seeds = np.asarray(seeds, dtype=np.float64).reshape(-1, 2)
@@ -283,15 +291,15 @@ def measure_marks(gray: np.ndarray, seeds: np.ndarray, radii: np.ndarray) -> tup
     finite = np.isfinite(seeds).all(axis=1)
     seed_rc = np.zeros((n, 2), dtype=int)
     seed_rc[finite] = np.rint(seeds[finite, ::-1]).astype(int)
-    for idx, stack, origin in windows(gray, seed_rc[finite], half[finite]):
+    for idx, stack, origin, shape in padded_windows(gray, seed_rc[finite], half[finite]):
         idx = np.flatnonzero(finite)[idx]
         local = seed_rc[idx] - origin
-        inside = np.all((local >= 0) & (local < stack.shape[1:]), axis=1)  # (a clipped window's seed)
+        inside = np.all((local >= 0) & (local < shape), axis=1)  # (a clipped window's seed)
         if not inside.all():
-            idx, stack, origin, local = idx[inside], stack[inside], origin[inside], local[inside]
+            idx, stack, origin, local, shape = idx[inside], stack[inside], origin[inside], local[inside], shape[inside]
             if len(idx) == 0:
                 continue
-        c, con, ax = _measure_stack(stack, local, r[idx])
+        c, con, ax = _measure_stack(stack, local, r[idx], shape)
         centres[idx] = c + origin[:, ::-1]
         contrast[idx] = con
         axes[idx] = ax
@@ -344,7 +352,7 @@ def circle_offsets(
     if cont_ok.any():
         count = int(cont_ok.sum())
         groups = np.repeat(np.arange(count), _CONTOUR_SAMPLES)
-        fits = fit_ellipses(cont_px[cont_ok].reshape(-1, 2), groups, count)[:, :2]
+        fits = fit_ellipses(cont_px[cont_ok].reshape(-1, 2), groups, count, with_rms=False)[:, :2]
         good = np.isfinite(fits[:, 0])
         idx = np.flatnonzero(cont_ok)[good]
         out[idx] = fits[good] - centre_px[idx]

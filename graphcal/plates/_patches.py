@@ -24,7 +24,7 @@ from collections.abc import Iterator
 import cv2
 import numpy as np
 
-__all__ = ["Mosaic", "windows", "components_at", "fill_holes", "l1_distance", "group_medians"]
+__all__ = ["Mosaic", "windows", "padded_windows", "components_at", "fill_holes", "l1_distance", "group_medians"]
 
 
 class Mosaic:
@@ -69,7 +69,7 @@ def windows(
 
     Yields
     ------
-    (indices (K,) int, stack (K, h, w) of gray's dtype, origin (K, 2) int (row, col) of each window)
+    (indices (K,) int, stack (K, h, w) of gray's dtype (float32 for integer images), origin (K, 2) int (row, col) of each window)
         Windows with a side shorter than ``min_side`` after clipping are not yielded.
     """
     h, w = gray.shape
@@ -86,6 +86,58 @@ def windows(
         if a1 - a0 < min_side or b1 - b0 < min_side:
             continue
         yield np.array([k]), gray[a0:a1, b0:b1][None], np.array([[a0, b0]])
+
+
+def padded_windows(
+    gray: np.ndarray, centres_rc: np.ndarray, half: np.ndarray, min_side: int = 5, spread: float = 1.4
+) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    """Square windows of ``2 * half + 1`` pixels around integer centres (clipped to the image), in few stacks.
+
+    Windows whose sides differ by at most ``spread`` (largest / smallest) share a stack: each at the top-left
+    of its tile, the rest of the tile NaN. (A stack costs a fixed dozen of whole-mosaic operations; a few
+    sizes of window, and every window clipped by the image border, would each take one.)
+
+    Parameters
+    ----------
+    gray : (H, W) array
+    centres_rc : (N, 2) int
+        Window centres (row, col).
+    half : (N,) int
+        Half sizes.
+    min_side : int
+        Windows with a side shorter than this after clipping are left out.
+    spread : float
+
+    Yields
+    ------
+    (indices (K,) int, stack (K, h, w) of gray's dtype (float32 for integer images), origin (K, 2) int (row, col), shape (K, 2) int (rows,
+    cols) of each window)
+    """
+    h, w = gray.shape
+    r0 = np.maximum(centres_rc[:, 0] - half, 0)
+    c0 = np.maximum(centres_rc[:, 1] - half, 0)
+    r1 = np.minimum(centres_rc[:, 0] + half + 1, h)
+    c1 = np.minimum(centres_rc[:, 1] + half + 1, w)
+    rows, cols = r1 - r0, c1 - c0
+    keep = np.flatnonzero((rows >= min_side) & (cols >= min_side))
+    side = np.maximum(rows, cols)[keep]
+    order = keep[np.argsort(side, kind="stable")]
+    side = np.sort(side, kind="stable")
+    dtype = gray.dtype if np.issubdtype(gray.dtype, np.floating) else np.float32
+    start = 0
+    while start < len(order):
+        stop = int(np.searchsorted(side, spread * side[start], side="right"))
+        idx = np.sort(order[start:stop])
+        start = stop
+        th, tw = int(rows[idx].max()), int(cols[idx].max())
+        stack = np.full((len(idx), th, tw), np.nan, dtype=dtype)
+        shapes = rows[idx] * (w + 1) + cols[idx]
+        for code in np.unique(shapes):
+            sel = np.flatnonzero(shapes == code)
+            rr, cc = divmod(int(code), w + 1)
+            view = np.lib.stride_tricks.sliding_window_view(gray, (rr, cc))
+            stack[sel, :rr, :cc] = view[r0[idx[sel]], c0[idx[sel]]]
+        yield idx, stack, np.column_stack([r0[idx], c0[idx]]), np.column_stack([rows[idx], cols[idx]])
 
 
 def components_at(

@@ -373,14 +373,27 @@ def grid_candidates(grid_img: np.ndarray, model_xy: np.ndarray, z_toward_viewer:
     span = float(np.ptp(model, axis=0).max()) or 1.0
     want = -1.0 if z_toward_viewer else 1.0
     out = []
+    first: np.ndarray | None = None
     for t in transforms:
         perm = np.ascontiguousarray(t(index)).ravel()
         if perm.size != model.shape[0]:
             continue
         cand = flat[perm]
-        h, _ = cv2.findHomography(model, cand, 0)
+        h = None
+        if first is not None:
+            # A reordering that is a symmetry of the model (an affine map taking each model point to the one
+            # it is reordered to) has the first order's homography composed with that map: the least-squares
+            # fit of the same pairs (equal to rounding), without a second fit.
+            affine = _lattice_symmetry(model, perm, span)
+            if affine is not None:
+                h = first @ affine
+                h = h / h[2, 2]
         if h is None:
-            continue
+            h, _ = cv2.findHomography(model, cand, 0)
+            if h is None:
+                continue
+            if first is None and np.array_equal(perm, index.ravel()):
+                first = h
         mapped = _apply_h(h, model)
         rms = float(np.sqrt(np.mean(np.sum((mapped - cand) ** 2, axis=1))))
         if not rms <= tolerance_px:
@@ -390,6 +403,18 @@ def grid_candidates(grid_img: np.ndarray, model_xy: np.ndarray, z_toward_viewer:
         det = (p[1, 0] - p[0, 0]) * (p[2, 1] - p[0, 1]) - (p[1, 1] - p[0, 1]) * (p[2, 0] - p[0, 0])
         if det * want > 0:
             out.append((perm, h))
+    return out
+
+
+def _lattice_symmetry(model: np.ndarray, perm: np.ndarray, span: float) -> np.ndarray | None:
+    """The affine map (3, 3) taking every model point k (N, 2) to model point perm[k], or None if there is none
+    (to 1e-9 of the model's span)."""
+    src = np.column_stack([model, np.ones(len(model))])
+    a, *_ = np.linalg.lstsq(src, model[perm], rcond=None)
+    if not np.abs(src @ a - model[perm]).max() <= 1e-9 * span:
+        return None
+    out = np.eye(3)
+    out[:2, :] = a.T
     return out
 
 

@@ -32,6 +32,7 @@ import numpy as np
 from graphcal.cameras import CameraModel
 from graphcal.errors import InputError
 from graphcal.plates._drawing import Circle, Drawing, rectangle
+from graphcal.plates._lattice import D4, grow_cells, grow_lattice, match_lattice
 from graphcal.plates._marks import measure_marks, refine_marks
 from graphcal.plates._patches import components_at, windows
 from graphcal.plates.base import CalibrationObject, check_count, check_length, grid_candidates, pnp_pose, to_uint8
@@ -43,14 +44,15 @@ __all__ = ["AsymmetricCircleGrid", "SymmetricCircleGrid", "ModifiedCircleGrid"]
 _MIN_MEASURED = 0.8
 
 
-def _blob_detector(image_shape: tuple[int, int], max_threshold: float = 245.0) -> Any:
-    """OpenCV's blob detector for dark dots; thresholds from 10 up to ``max_threshold`` in steps of 10."""
+def _blob_detector(image_shape: tuple[int, int], max_threshold: float = 245.0, step: float = 10.0) -> Any:
+    """OpenCV's blob detector for dark dots; thresholds from 10 up to ``max_threshold`` in steps of ``step``
+    (a blob must be found at two of them)."""
     p = cv2.SimpleBlobDetector_Params()
     p.filterByColor = True
     p.blobColor = 0
     p.minThreshold = 10
     p.maxThreshold = float(max_threshold)
-    p.thresholdStep = 10
+    p.thresholdStep = float(step)
     p.minRepeatability = 2
     p.minDistBetweenBlobs = 3
     p.filterByArea = True
@@ -158,7 +160,35 @@ class _CircleGrid(CalibrationObject):
     def _pattern_size(self) -> tuple[int, int]:
         return self.cols, self.rows
 
-    def _find_grid(self, u8: np.ndarray) -> np.ndarray | None:
+    def _find_grid(self, u8: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]] | None:
+        """Blob centres (M, 2) and the blob of each object point in one or more of the grid's orders, or None.
+
+        First the blobs of one coarser pass (thresholds 15 apart up to a little above Otsu's) linked into their
+        lattice (:mod:`graphcal.plates._lattice`): when the object's lattice is on them exactly once, that is
+        the order (most views); then the same with thresholds up to 245. Otherwise OpenCV's findCirclesGrid
+        (:meth:`_opencv_grid`) on the blobs of the finer pass (thresholds 10 apart) and more.
+        """
+        flags = cv2.CALIB_CB_SYMMETRIC_GRID if self._symmetric else cv2.CALIB_CB_ASYMMETRIC_GRID
+        otsu, _ = cv2.threshold(u8, 0, 255, cv2.THRESH_BINARY | cv2.THRESH_OTSU)
+        top = float(np.clip(otsu + 40.0, 60.0, 245.0))
+        # Thresholds 15 apart (two thirds of the cost of a pass 10 apart; as many of RCT's views succeed), up
+        # to a little above Otsu's, then (grey dots on a sheet brighter than the rest of the image) the whole
+        # range.
+        for highest in (top, 245.0) if top < 245.0 else (top,):
+            coarse = _blob_detector(u8.shape, max_threshold=highest, step=15.0).detect(u8)
+            if not self.num_points <= len(coarse) <= 4 * self.num_points + 100:
+                continue
+            points = np.array([k.pt for k in coarse], dtype=np.float64)
+            grown = grow_cells(points, int(np.ptp(self._lattice, axis=0).max()) + 1)
+            if grown is not None:
+                placements = match_lattice(*grown, self._lattice)
+                if len(placements) == 1:
+                    return points, placements
+        limited = _blob_detector(u8.shape, max_threshold=top)
+        centres = self._opencv_grid(u8, flags, limited, limited.detect(u8))
+        return None if centres is None else (centres.reshape(-1, 2).astype(np.float64), [np.arange(self.num_points)])
+
+    def _opencv_grid(self, u8: np.ndarray, flags: int, limited, first) -> np.ndarray | None:
         """The dots' centres in one of the grid's orders (OpenCV's findCirclesGrid), or None.
 
         OpenCV's grid search is sensitive to its blob list: under noise the blob detector can report a big dot
@@ -172,13 +202,9 @@ class _CircleGrid(CalibrationObject):
         explodes on clutter (thousands of blobs in noise or texture): with too many blobs, only the canvas of the
         blobs of the dots' size is tried, or none.
         """
-        flags = cv2.CALIB_CB_SYMMETRIC_GRID if self._symmetric else cv2.CALIB_CB_ASYMMETRIC_GRID
-        otsu, _ = cv2.threshold(u8, 0, 255, cv2.THRESH_BINARY | cv2.THRESH_OTSU)
-        limited = _blob_detector(u8.shape, max_threshold=float(np.clip(otsu + 40.0, 60.0, 245.0)))
         cap = 4 * self.num_points + 100
-        # First the one blob pass of the limited detector, its blobs searched on a redrawn canvas (no second
+        # First the blobs of the limited detector's pass (``first``), searched on a redrawn canvas (no second
         # pass over the image).
-        first = limited.detect(u8)
         if self.num_points <= len(first) <= cap:
             centres = self._on_canvas(u8.shape, first, flags)
             if centres is not None:
@@ -256,14 +282,14 @@ class _CircleGrid(CalibrationObject):
         blobs = np.array([(x, y) for x, y, _ in _merge_duplicates(detector.detect(u8))], dtype=np.float64)
         if len(blobs) < self.num_points or len(blobs) > 4 * self.num_points + 100:
             return None
-        cells = _grow_lattice(blobs)
+        cells = grow_lattice(blobs)
         if cells is None or len(cells) < self.num_points:
             return None
         found = np.array(list(cells.keys()))
         index = dict(cells)
         model = self._lattice
         orderings = []
-        for g in _D4:
+        for g in D4:
             mapped = model @ g.T
             for f in found:
                 t = f - mapped[0]
@@ -276,15 +302,12 @@ class _CircleGrid(CalibrationObject):
 
     def _detect(self, gray: np.ndarray, camera: CameraModel):
         u8 = to_uint8(gray)
-        centres = self._find_grid(u8)
-        if centres is not None:
-            blobs = centres.reshape(-1, 2).astype(np.float64)
-            orderings = [np.arange(self.num_points)]
-        else:
+        grown = self._find_grid(u8)
+        if grown is None:
             grown = self._grow(u8)
             if grown is None:
                 return None
-            blobs, orderings = grown
+        blobs, orderings = grown
         used = np.unique(np.concatenate(orderings))
         # Nearest-neighbour distance of the dots [pixel], for window sizes and tolerances.
         pts = blobs[used]
@@ -330,70 +353,6 @@ class _CircleGrid(CalibrationObject):
             lambda p, q: pnp_pose(camera, p, q),
         )
         return keep, pixels, pose
-
-
-# The eight symmetries of the square lattice (rotations by 90 degrees, with and without a mirror).
-_D4 = [
-    np.array(m)
-    for m in (
-        [[1, 0], [0, 1]], [[0, -1], [1, 0]], [[-1, 0], [0, -1]], [[0, 1], [-1, 0]],
-        [[1, 0], [0, -1]], [[-1, 0], [0, 1]], [[0, 1], [1, 0]], [[0, -1], [-1, 0]],
-    )
-]  # fmt: skip
-
-
-def _grow_lattice(blobs: np.ndarray) -> dict | None:
-    """Lattice cells (a, b) -> blob index, grown from the blob nearest the blobs' median position."""
-    n = len(blobs)
-    d = np.linalg.norm(blobs[:, None, :] - blobs[None, :, :], axis=2)
-    np.fill_diagonal(d, np.inf)
-    seed = int(np.argmin(np.linalg.norm(blobs - np.median(blobs, axis=0), axis=1)))
-    near = np.argsort(d[seed])[:4]
-    vecs = blobs[near] - blobs[seed]
-    u = vecs[0]
-    others = vecs[1:]
-    sines = np.abs(u[0] * others[:, 1] - u[1] * others[:, 0]) / (np.linalg.norm(u) * np.linalg.norm(others, axis=1))
-    if sines.max() < 0.5:
-        return None  # no second lattice direction among the nearest neighbours
-    v = others[int(np.argmax(sines))]
-    cells = {(0, 0): seed}
-    taken = {seed}
-    origin = blobs[seed]
-    for _ in range(4 * int(np.sqrt(n)) + 10):
-        keys = np.array(list(cells.keys()), dtype=np.float64)
-        pts = blobs[list(cells.values())]
-        if len(cells) >= 8:
-            h, _ = cv2.findHomography(keys, pts, 0)
-            if h is None:
-                return None
-
-            def predict(c, h=h):
-                q = h @ np.array([c[0], c[1], 1.0])
-                return q[:2] / q[2]
-        else:
-
-            def predict(c):
-                return origin + c[0] * u + c[1] * v
-
-        frontier = {
-            (a + da, b + db)
-            for a, b in cells
-            for da, db in ((1, 0), (-1, 0), (0, 1), (0, -1))
-            if (a + da, b + db) not in cells
-        }
-        added = 0
-        for c in sorted(frontier):
-            q = predict(c)
-            step = min(np.linalg.norm(predict((c[0] + 1, c[1])) - q), np.linalg.norm(predict((c[0], c[1] + 1)) - q))
-            dist = np.linalg.norm(blobs - q, axis=1)
-            k = int(np.argmin(dist))
-            if dist[k] < 0.3 * step and k not in taken:
-                cells[c] = k
-                taken.add(k)
-                added += 1
-        if not added:
-            break
-    return cells
 
 
 @register_plate
