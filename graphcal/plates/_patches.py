@@ -69,7 +69,7 @@ def windows(
 
     Yields
     ------
-    (indices (K,) int, stack (K, h, w) of gray's dtype (float32 for integer images), origin (K, 2) int (row, col) of each window)
+    (indices (K,) int, stack (K, h, w) of gray's dtype, origin (K, 2) int (row, col) of each window)
         Windows with a side shorter than ``min_side`` after clipping are not yielded.
     """
     h, w = gray.shape
@@ -110,8 +110,8 @@ def padded_windows(
 
     Yields
     ------
-    (indices (K,) int, stack (K, h, w) of gray's dtype (float32 for integer images), origin (K, 2) int (row, col), shape (K, 2) int (rows,
-    cols) of each window)
+    (indices (K,) int, stack (K, h, w) of gray's dtype (float32 for integer images), origin (K, 2) int
+    (row, col) and shape (K, 2) int (rows, cols) of each window)
     """
     h, w = gray.shape
     r0 = np.maximum(centres_rc[:, 0] - half, 0)
