@@ -2,7 +2,7 @@
 
 A plate's dots lie on a square lattice (the asymmetric grid's on one turned by 45 degrees), which the image
 shows through a perspective map bent a little by distortion. :func:`grow_cells` links blobs into lattice cells
-from a seed, in blocks that double in size, each predicted by a homography fitted to the cells found so far
+from a seed, in blocks that triple in size, each predicted by a homography fitted to the cells found so far
 (whole-array steps); :func:`match_lattice` finds the object's lattice among the cells under the eight lattice
 symmetries. :func:`grow_lattice` is the older cell-by-cell growth of the strong-perspective fallback.
 """
@@ -67,7 +67,7 @@ def grow_cells(blobs: np.ndarray, reach: int) -> tuple[np.ndarray, np.ndarray] |
     """Blobs linked into lattice cells around an inner-looking seed.
 
     The seed's steps give an affine map lattice -> image for the seed's 3 x 3 block; then, with the block's
-    half side doubled each round up to ``reach``, a homography fitted to the cells found so far predicts every
+    half side tripled each round up to ``reach``, a homography fitted to the cells found so far predicts every
     cell of the block, and each cell takes the nearest blob within 0.3 of its local step (of the cells that
     want one blob, the nearest). A prediction that is off by more than that (perspective or distortion beyond
     what the homography of the smaller block foresaw) leaves the cell empty until a later round; it never
@@ -114,7 +114,7 @@ def grow_cells(blobs: np.ndarray, reach: int) -> tuple[np.ndarray, np.ndarray] |
         h, _ = cv2.findHomography(grid[win], pts[index], 0)
         if h is None:
             return None
-        half = min(2 * half, reach)
+        half = min(3 * half, reach)
     return (cells, index) if len(cells) >= 6 else None
 
 

@@ -389,7 +389,8 @@ def refine_marks(
     pixels : (N, 2) ndarray
         Measured centres minus the perspective offsets of the last pose.
     cam_H_obj : (4, 4) ndarray or None
-        The pose from the corrected pixels (None if PnP failed or the camera is telecentric, in which case
+        The pose from the corrected pixels (of the round before, when the last round changed the correction by
+        less than 1e-6 pixel; None if PnP failed or the camera is telecentric, in which case
         the measured centres are returned unchanged: an affine projection maps circle centres to ellipse
         centres, up to the distortion).
     """
@@ -402,11 +403,13 @@ def refine_marks(
     for _ in range(iterations):
         latest = circle_offsets(camera, pose, centres_obj, radii_obj)
         pixels = measured - latest
+        if offsets is not None and np.max(np.abs(latest - offsets)) < _SETTLED_PX:
+            # Settled: the pose of these pixels would differ from the last one by what a change of less than
+            # that in the pixels makes, and a further round would move them by less again.
+            break
         new = pose_fn(centres_obj, pixels)
         if new is None:
             break
         pose = new
-        if offsets is not None and np.max(np.abs(latest - offsets)) < _SETTLED_PX:
-            break  # a further round would move the pixels by less than that again
         offsets = latest
     return pixels, pose

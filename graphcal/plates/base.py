@@ -18,6 +18,7 @@ an asymmetric circle grid, ArUco identities); objects without one are rejected w
 
 from __future__ import annotations
 
+import functools
 import math
 import numbers
 from abc import ABC, abstractmethod
@@ -33,24 +34,11 @@ from graphcal.initialize import plate_poses_from_marks
 from graphcal.plates._drawing import Drawing, write_pdf, write_svg
 from graphcal.problem import Observation
 
-__all__ = ["CalibrationObject", "as_gray", "reprojection_rms", "pnp_pose", "transform_points"]
+__all__ = ["CalibrationObject", "as_gray", "as_gray_u8", "reprojection_rms", "pnp_pose", "transform_points"]
 
 
-def as_gray(image: Any, parameter: str = "image") -> np.ndarray:
-    """The image as (H, W) float32 grey levels (0..255).
-
-    Parameters
-    ----------
-    image : (H, W) or (H, W, 3|4) array_like
-        uint8; uint16 (divided by 257); float or other integers (taken as grey levels 0..255). Colour images
-        are converted with OpenCV's BGR weights (alpha ignored).
-    parameter : str
-        The caller's name for the image, for error messages.
-
-    Returns
-    -------
-    (H, W) ndarray of float32
-    """
+def _image_array(image: Any, parameter: str) -> np.ndarray:
+    """The image as a checked array: (H, W) or (H, W, 3), numbers, at least 8 x 8 pixels (InputError else)."""
     if isinstance(image, np.ndarray):
         arr = image
     else:
@@ -68,6 +56,25 @@ def as_gray(image: Any, parameter: str = "image") -> np.ndarray:
         raise InputError(parameter, f"must have shape (H, W) or (H, W, 3), got {arr.shape}")
     if arr.shape[0] < 8 or arr.shape[1] < 8:
         raise InputError(parameter, f"is too small ({arr.shape[1]} x {arr.shape[0]} pixels)")
+    return arr
+
+
+def as_gray(image: Any, parameter: str = "image") -> np.ndarray:
+    """The image as (H, W) float32 grey levels (0..255).
+
+    Parameters
+    ----------
+    image : (H, W) or (H, W, 3|4) array_like
+        uint8; uint16 (divided by 257); float or other integers (taken as grey levels 0..255). Colour images
+        are converted with OpenCV's BGR weights (alpha ignored).
+    parameter : str
+        The caller's name for the image, for error messages.
+
+    Returns
+    -------
+    (H, W) ndarray of float32
+    """
+    arr = _image_array(image, parameter)
     if arr.dtype == np.uint16:
         f = arr.astype(np.float32) / np.float32(257.0)
     elif arr.dtype == np.uint8 and arr.flags.c_contiguous:
@@ -81,8 +88,26 @@ def as_gray(image: Any, parameter: str = "image") -> np.ndarray:
     return np.ascontiguousarray(f)
 
 
+def as_gray_u8(image: Any, parameter: str = "image") -> np.ndarray:
+    """The image as (H, W) uint8 grey levels, for detectors that see only 8-bit images (chessboard, ChArUco).
+
+    A uint8 grey image is returned as it is and a uint8 colour image converted by OpenCV's 8-bit BGR -> grey
+    (its fixed-point weights: a level may differ by one from rounding :func:`as_gray`'s float conversion);
+    other images are ``to_uint8(as_gray(image))``. Checks as :func:`as_gray`.
+    """
+    arr = _image_array(image, parameter)
+    if arr.dtype != np.uint8:
+        return to_uint8(as_gray(arr, parameter))
+    if arr.ndim == 3:
+        return cv2.cvtColor(np.ascontiguousarray(arr), cv2.COLOR_BGR2GRAY)
+    return np.ascontiguousarray(arr)
+
+
 def to_uint8(gray: np.ndarray) -> np.ndarray:
-    """float grey levels (H, W) -> uint8 (rounded half to even, clipped to 0..255), for the OpenCV detectors."""
+    """float grey levels (H, W) -> uint8 (rounded half to even, clipped to 0..255), for the OpenCV detectors;
+    a uint8 image as it is."""
+    if gray.dtype == np.uint8:
+        return gray
     if gray.dtype == np.float32:
         # Negative levels to 0, then OpenCV's saturating round: np.clip(np.rint(gray), 0, 255) in two passes.
         return cv2.convertScaleAbs(cv2.threshold(gray, 0.0, 0.0, cv2.THRESH_TOZERO)[1])
@@ -192,6 +217,9 @@ class CalibrationObject(ABC):
 
     name: str
     points: np.ndarray
+    #: True: ``_detect`` gets the image as uint8 grey levels (:func:`as_gray_u8`: objects found and refined by
+    #: OpenCV's 8-bit detectors alone), else as float32 (:func:`as_gray`).
+    _uint8_detection: bool = False
 
     # ------------------------------------------------------------------ to implement
     @property
@@ -268,7 +296,7 @@ class CalibrationObject(ABC):
         return obs, pose
 
     def _observe(self, image: Any, camera: CameraModel) -> tuple[Observation, np.ndarray | None] | None:
-        gray = as_gray(image)
+        gray = as_gray_u8(image) if self._uint8_detection else as_gray(image)
         camera = check_camera(camera, gray)
         found = self._detect(gray, camera)
         if found is None:
@@ -384,7 +412,7 @@ def grid_candidates(grid_img: np.ndarray, model_xy: np.ndarray, z_toward_viewer:
             # A reordering that is a symmetry of the model (an affine map taking each model point to the one
             # it is reordered to) has the first order's homography composed with that map: the least-squares
             # fit of the same pairs (equal to rounding), without a second fit.
-            affine = _lattice_symmetry(model, perm, span)
+            affine = _lattice_symmetry(model.tobytes(), perm.tobytes(), span)
             if affine is not None:
                 h = first @ affine
                 h = h / h[2, 2]
@@ -406,15 +434,20 @@ def grid_candidates(grid_img: np.ndarray, model_xy: np.ndarray, z_toward_viewer:
     return out
 
 
-def _lattice_symmetry(model: np.ndarray, perm: np.ndarray, span: float) -> np.ndarray | None:
-    """The affine map (3, 3) taking every model point k (N, 2) to model point perm[k], or None if there is none
-    (to 1e-9 of the model's span)."""
+@functools.lru_cache(maxsize=64)
+def _lattice_symmetry(model_bytes: bytes, perm_bytes: bytes, span: float) -> np.ndarray | None:
+    """The affine map (3, 3) taking every model point k (N, 2 float64, as bytes) to model point perm[k] (N int,
+    as bytes), or None if there is none (to 1e-9 of the model's span). Cached: an object's model and orders are
+    the same in every image. (Read-only result.)"""
+    model = np.frombuffer(model_bytes, dtype=np.float64).reshape(-1, 2)
+    perm = np.frombuffer(perm_bytes, dtype=np.intp)
     src = np.column_stack([model, np.ones(len(model))])
     a, *_ = np.linalg.lstsq(src, model[perm], rcond=None)
     if not np.abs(src @ a - model[perm]).max() <= 1e-9 * span:
         return None
     out = np.eye(3)
     out[:2, :] = a.T
+    out.setflags(write=False)
     return out
 
 

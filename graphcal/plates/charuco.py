@@ -111,6 +111,7 @@ class CharucoBoard(CalibrationObject):
         Inner corners by id [m], board frame.
     """
 
+    _uint8_detection = True  # (OpenCV's 8-bit detector and cornerSubPix see nothing else)
     manifest_kind = "charuco"
     manifest_keys = "squares_x, squares_y, square, marker, dictionary (name or OpenCV number), legacy (optional)"
     manifest_lengths = ("square", "marker")

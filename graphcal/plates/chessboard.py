@@ -61,6 +61,7 @@ class Chessboard(CalibrationObject):
         Counts < 2, ``cols + rows`` even (the board looks alike when turned), square <= 0.
     """
 
+    _uint8_detection = True  # (OpenCV's 8-bit detector and cornerSubPix see nothing else)
     manifest_kind = "chessboard"
     manifest_keys = "cols, rows (inner corners), square"
     manifest_lengths = ("square",)

@@ -66,6 +66,25 @@ def _blob_detector(image_shape: tuple[int, int], max_threshold: float = 245.0, s
     return cv2.SimpleBlobDetector_create(p)
 
 
+def _keypoint_array(keypoints) -> np.ndarray:
+    """OpenCV keypoints -> their positions (M, 2) float64."""
+    return np.array([k.pt for k in keypoints], dtype=np.float64).reshape(-1, 2)
+
+
+def _dark_components(u8: np.ndarray, threshold: float) -> np.ndarray:
+    """Centroids (M, 2) [pixel] of the dark connected components (8-connected, grey <= threshold) that could be
+    dots: at least 8 pixels and at most 1/16 of the image, off the image border, filling half or more of a
+    bounding box at most 4 times as long as wide (a disc fills pi / 4 of its box; a tilted, turned ellipse
+    less)."""
+    _, dark = cv2.threshold(u8, threshold, 255, cv2.THRESH_BINARY_INV)
+    _, _, stats, centroids = cv2.connectedComponentsWithStats(dark, connectivity=8)
+    x, y, w, h, area = (stats[1:, k] for k in range(5))
+    rows, cols = u8.shape
+    keep = (area >= 8) & (area <= rows * cols / 16.0) & (x > 0) & (y > 0) & (x + w < cols) & (y + h < rows)
+    keep &= (area >= 0.5 * w * h) & (w <= 4 * h) & (h <= 4 * w)
+    return centroids[1:][keep]
+
+
 def _merge_duplicates(keypoints) -> list[tuple[float, float, float]]:
     """Keypoints as (x, y, size), those closer than a third of the larger one's size merged (mean position).
 
@@ -171,14 +190,17 @@ class _CircleGrid(CalibrationObject):
         flags = cv2.CALIB_CB_SYMMETRIC_GRID if self._symmetric else cv2.CALIB_CB_ASYMMETRIC_GRID
         otsu, _ = cv2.threshold(u8, 0, 255, cv2.THRESH_BINARY | cv2.THRESH_OTSU)
         top = float(np.clip(otsu + 40.0, 60.0, 245.0))
-        # Thresholds 15 apart (two thirds of the cost of a pass 10 apart; as many of RCT's views succeed), up
-        # to a little above Otsu's, then (grey dots on a sheet brighter than the rest of the image) the whole
-        # range.
+        # The dark components at Otsu's threshold (one pass: dots on a sheet that is evenly lit); then blobs
+        # at thresholds 15 apart (two thirds of the cost of a pass 10 apart; as many of RCT's views succeed)
+        # up to a little above Otsu's, then (grey dots on a sheet brighter than the rest of the image) up to
+        # 245.
+        passes = [lambda: _dark_components(u8, otsu)]
         for highest in (top, 245.0) if top < 245.0 else (top,):
-            coarse = _blob_detector(u8.shape, max_threshold=highest, step=15.0).detect(u8)
-            if not self.num_points <= len(coarse) <= 4 * self.num_points + 100:
+            passes.append(lambda h=highest: _keypoint_array(_blob_detector(u8.shape, h, step=15.0).detect(u8)))
+        for blob_pass in passes:
+            points = blob_pass()
+            if not self.num_points <= len(points) <= 4 * self.num_points + 100:
                 continue
-            points = np.array([k.pt for k in coarse], dtype=np.float64)
             grown = grow_cells(points, int(np.ptp(self._lattice, axis=0).max()) + 1)
             if grown is not None:
                 placements = match_lattice(*grown, self._lattice)
