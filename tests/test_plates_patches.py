@@ -1,7 +1,8 @@
 """The batched mark measurement (graphcal.plates._patches, graphcal.plates._marks): the mosaic operations against
 OpenCV on each tile alone, the batched ellipse fit against known ellipses, the grouped medians against numpy,
-the marks measured together against each measured alone and against drawn truth, the exact uint8 paths of
-as_gray / to_uint8, and the circle grid's single blob pass."""
+the marks measured together (windows of several sizes padded into shared stacks) against each measured alone
+and against drawn truth, the exact uint8 paths of as_gray / to_uint8 / as_gray_u8, and the circle grid's single
+pass."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from graphcal.plates import _marks as marks_module
 from graphcal.plates import circle_grid as circle_grid_module
 from graphcal.plates._marks import circle_offsets, fit_ellipse, fit_ellipses, measure_marks
 from graphcal.plates._patches import components_at, fill_holes, group_medians, l1_distance
-from graphcal.plates.base import as_gray, to_uint8
+from graphcal.plates.base import as_gray, as_gray_u8, to_uint8
 
 _CROSS = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
 
@@ -153,9 +154,18 @@ def test_uint8_paths_of_as_gray_and_to_uint8_are_exact():
     levels = np.concatenate([rng.uniform(-40.0, 300.0, 5000), np.arange(-3.0, 258.0, 0.5), [1e30, -1e30]])
     levels = levels.astype(np.float32).reshape(1, -1)
     np.testing.assert_array_equal(to_uint8(levels), np.clip(np.rint(levels), 0, 255).astype(np.uint8))
+    # The 8-bit grey of the chessboard / ChArUco detectors: OpenCV's own 8-bit conversion of a colour image,
+    # within one level of rounding the float conversion; a grey uint8 image as it is; others through as_gray.
+    grey8 = as_gray_u8(bgr)
+    np.testing.assert_array_equal(grey8, cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY))
+    assert np.abs(grey8.astype(int) - to_uint8(want).astype(int)).max() <= 1
+    plain = np.ascontiguousarray(bgr[:, :, 2])
+    assert as_gray_u8(plain) is plain
+    wide = (bgr[:, :, 0].astype(np.uint16) * 257).astype(np.uint16)
+    np.testing.assert_array_equal(as_gray_u8(wide), bgr[:, :, 0])
 
 
-def test_circle_grid_takes_one_blob_pass_when_the_first_search_succeeds(monkeypatch):
+def test_circle_grid_takes_one_pass_over_the_image_when_the_first_search_succeeds(monkeypatch):
     cam = _camera()
     grid = ModifiedCircleGrid(8, 10, 0.01, 0.0058, 0.012)
     pose = np.eye(4)
@@ -163,21 +173,24 @@ def test_circle_grid_takes_one_blob_pass_when_the_first_search_succeeds(monkeypa
     pose[:3, 3] = [-0.045, 0.03, 0.3]
     image = render(grid, cam, pose, white=215, black=35, background=120, blur_sigma=0.5, noise_sigma=2.0, seed=1)
     passes = []
-    real = circle_grid_module._blob_detector
+    real = circle_grid_module._dark_components
 
-    class Counting:
-        def __init__(self, *args, **kwargs):
-            self.inner = real(*args, **kwargs)
+    def counting(*args, **kwargs):
+        passes.append("components")
+        return real(*args, **kwargs)
 
-        def detect(self, img):
-            passes.append(img.shape)
-            return self.inner.detect(img)
+    def no_blob_pass(*args, **kwargs):
+        raise AssertionError("a blob-detector pass, though the first search succeeds")
 
-    # A second pass over the image would hand this proxy to findCirclesGrid, which only takes OpenCV's own.
-    monkeypatch.setattr(circle_grid_module, "_blob_detector", Counting)
+    def no_grid_search(*args, **kwargs):
+        raise AssertionError("OpenCV's grid search, though the first search succeeds")
+
+    monkeypatch.setattr(circle_grid_module, "_dark_components", counting)
+    monkeypatch.setattr(circle_grid_module, "_blob_detector", no_blob_pass)
+    monkeypatch.setattr(cv2, "findCirclesGrid", no_grid_search)
     obs = grid.detect(image, cam)
     assert obs is not None and obs.num_points == grid.num_points
-    assert len(passes) == 1
+    assert passes == ["components"]
     truth = grid.project(cam, pose)
     assert np.sqrt(np.mean(np.sum((obs.pixels - truth) ** 2, axis=1))) < 0.03
 

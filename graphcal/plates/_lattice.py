@@ -44,7 +44,8 @@ def _seed(blobs: np.ndarray, d: np.ndarray) -> tuple[int, np.ndarray, np.ndarray
     """
     if len(blobs) < 5:
         return None
-    near = np.argsort(d, axis=1)[:, :4]  # (d: squared distances)
+    near = np.argpartition(d, 3, axis=1)[:, :4]  # the four nearest (d: squared distances), in any order
+    near = np.take_along_axis(near, np.argsort(np.take_along_axis(d, near, axis=1), axis=1), axis=1)
     vec = blobs[near] - blobs[:, None, :]  # (M, 4, 2)
     length = np.linalg.norm(vec, axis=2)
     even = length[:, 3] <= 1.5 * length[:, 0]
@@ -67,8 +68,8 @@ def grow_cells(blobs: np.ndarray, reach: int) -> tuple[np.ndarray, np.ndarray] |
     """Blobs linked into lattice cells around an inner-looking seed.
 
     The seed's steps give an affine map lattice -> image for the seed's 3 x 3 block; then, with the block's
-    half side tripled each round up to ``reach``, a homography fitted to the cells found so far predicts every
-    cell of the block, and each cell takes the nearest blob within 0.3 of its local step (of the cells that
+    half side tripled each round up to ``reach`` (and a last round at that size), a homography fitted to the
+    cells found so far predicts every cell of the block, and each cell takes the nearest blob within 0.3 of its local step (of the cells that
     want one blob, the nearest). A prediction that is off by more than that (perspective or distortion beyond
     what the homography of the smaller block foresaw) leaves the cell empty until a later round; it never
     takes a neighbour's blob, which is at least 0.7 steps away.
@@ -78,7 +79,7 @@ def grow_cells(blobs: np.ndarray, reach: int) -> tuple[np.ndarray, np.ndarray] |
     blobs : (M, 2) float
         Blob centres [pixel].
     reach : int
-        Most cells from the seed along each lattice axis (the object's largest extent in cells).
+        Most cells from the seed along each lattice axis (the object's largest extent in cells, less one).
 
     Returns
     -------
@@ -91,7 +92,7 @@ def grow_cells(blobs: np.ndarray, reach: int) -> tuple[np.ndarray, np.ndarray] |
         return None
     seed, u, v = start
     h = np.array([[u[0], v[0], pts[seed, 0]], [u[1], v[1], pts[seed, 1]], [0.0, 0.0, 1.0]])
-    half = 1
+    half, final = 1, False
     while True:
         a, b = np.mgrid[-half : half + 1, -half : half + 1]
         grid = np.column_stack([a.ravel(), b.ravel()]).astype(np.float64)
@@ -109,11 +110,12 @@ def grow_cells(blobs: np.ndarray, reach: int) -> tuple[np.ndarray, np.ndarray] |
         order = want[np.lexsort((gap[want], best[want]))]
         win = order[np.concatenate([[True], best[order][1:] != best[order][:-1]])] if len(order) else order
         cells, index = grid[win].astype(np.intp), best[win]
-        if half >= reach or len(cells) < 6:
+        if final or len(cells) < 6:
             break
         h, _ = cv2.findHomography(grid[win], pts[index], 0)
         if h is None:
             return None
+        final = half >= reach  # (one more round at full size, with the homography of the whole block)
         half = min(3 * half, reach)
     return (cells, index) if len(cells) >= 6 else None
 

@@ -180,7 +180,7 @@ def _edge_points(patches: np.ndarray, regions: np.ndarray, levels: np.ndarray) -
             i = np.flatnonzero((a & ~b) if inside_first else (~a & b))
             if i.size == 0:
                 continue
-            v0, v1 = values[i], values[i + step]
+            v0, v1 = values[i].astype(np.float64), values[i + step].astype(np.float64)
             vi, vo = (v0, v1) if inside_first else (v1, v0)
             tile, rest = np.divmod(i, h * w)
             r, c = np.divmod(rest, w)
@@ -214,7 +214,8 @@ def _measure_stack(patches: np.ndarray, seeds_rc: np.ndarray, r: np.ndarray, sha
     ordered = np.sort(vals, axis=1)  # (NaN last)
     tiles = np.arange(k_count)
     lo, hi = ordered[tiles, k_lo].astype(np.float64), ordered[tiles, k_hi].astype(np.float64)
-    patches = patches.astype(np.float64)
+    # (The grey levels stay in their float32: every comparison and interpolation below is with float64
+    # levels, which numpy makes in float64, exactly as with the levels converted first.)
     ok = hi - lo >= 1.0
     mid = (0.5 * (lo + hi))[:, None, None]
     search = np.maximum(2, (r / 2).astype(int))

@@ -140,6 +140,11 @@ def padded_windows(
         yield idx, stack, np.column_stack([r0[idx], c0[idx]]), np.column_stack([rows[idx], cols[idx]])
 
 
+def _bytes(masks: np.ndarray) -> np.ndarray:
+    """A bool array as uint8 0 / 1 without a copy (a bool is one byte holding 0 or 1)."""
+    return masks.view(np.uint8) if masks.dtype == np.bool_ else masks.astype(np.uint8)
+
+
 def components_at(
     masks: np.ndarray, seeds_rc: np.ndarray, search: np.ndarray | None = None, connectivity: int = 4
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -163,7 +168,7 @@ def components_at(
     """
     n = len(masks)
     mosaic = Mosaic(n, masks.shape[1:], gap=1)
-    _, labels = cv2.connectedComponents(mosaic.join(masks.astype(np.uint8)), connectivity=connectivity)
+    _, labels = cv2.connectedComponents(mosaic.join(_bytes(masks)), connectivity=connectivity)
     tiles = mosaic.split(labels)
     sr, sc = seeds_rc[:, 0], seeds_rc[:, 1]
     lab = tiles[np.arange(n), sr, sc].copy()
@@ -188,7 +193,7 @@ def fill_holes(regions: np.ndarray) -> np.ndarray:
     """(N, H, W) bool regions with their holes filled (background = what each tile's border reaches,
     4-connected)."""
     mosaic = Mosaic(len(regions), regions.shape[1:], gap=1)
-    image = mosaic.join(regions.astype(np.uint8))
+    image = mosaic.join(_bytes(regions))
     cv2.floodFill(image, None, (0, 0), 2, flags=4)
     return mosaic.split(image) != 2
 
@@ -212,9 +217,9 @@ def l1_distance(masks: np.ndarray, to_true: bool, gap: int) -> np.ndarray:
     """
     mosaic = Mosaic(len(masks), masks.shape[1:], gap=gap)
     if to_true:
-        src = mosaic.join((~masks).astype(np.uint8), fill=1)
+        src = mosaic.join(_bytes(~masks), fill=1)
     else:
-        src = mosaic.join(masks.astype(np.uint8), fill=0)
+        src = mosaic.join(_bytes(masks), fill=0)
     return mosaic.split(cv2.distanceTransform(src, cv2.DIST_L1, 3))
 
 

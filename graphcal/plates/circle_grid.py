@@ -182,26 +182,27 @@ class _CircleGrid(CalibrationObject):
     def _find_grid(self, u8: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]] | None:
         """Blob centres (M, 2) and the blob of each object point in one or more of the grid's orders, or None.
 
-        First the blobs of one coarser pass (thresholds 15 apart up to a little above Otsu's) linked into their
-        lattice (:mod:`graphcal.plates._lattice`): when the object's lattice is on them exactly once, that is
-        the order (most views); then the same with thresholds up to 245. Otherwise OpenCV's findCirclesGrid
-        (:meth:`_opencv_grid`) on the blobs of the finer pass (thresholds 10 apart) and more.
+        First the dark components at one threshold (a little above Otsu's) linked into their lattice
+        (:mod:`graphcal.plates._lattice`): when the object's lattice is on them exactly once, that is the order
+        (most views). Then the same with the blobs of a coarse pass (thresholds 15 apart) up to a little above
+        Otsu's, and up to 245. Otherwise OpenCV's findCirclesGrid (:meth:`_opencv_grid`) on the blobs of the
+        finer pass (thresholds 10 apart) and more.
         """
         flags = cv2.CALIB_CB_SYMMETRIC_GRID if self._symmetric else cv2.CALIB_CB_ASYMMETRIC_GRID
         otsu, _ = cv2.threshold(u8, 0, 255, cv2.THRESH_BINARY | cv2.THRESH_OTSU)
         top = float(np.clip(otsu + 40.0, 60.0, 245.0))
-        # The dark components at Otsu's threshold (one pass: dots on a sheet that is evenly lit); then blobs
-        # at thresholds 15 apart (two thirds of the cost of a pass 10 apart; as many of RCT's views succeed)
+        # The dark components at a little above Otsu's threshold (one pass: dots on a sheet that is evenly
+        # lit; the 20 grey levels keep faint dots whole); then blobs at thresholds 15 apart (two thirds of the cost of a pass 10 apart; as many of RCT's views succeed)
         # up to a little above Otsu's, then (grey dots on a sheet brighter than the rest of the image) up to
         # 245.
-        passes = [lambda: _dark_components(u8, otsu)]
+        passes = [lambda: _dark_components(u8, min(otsu + 20.0, 245.0))]
         for highest in (top, 245.0) if top < 245.0 else (top,):
             passes.append(lambda h=highest: _keypoint_array(_blob_detector(u8.shape, h, step=15.0).detect(u8)))
         for blob_pass in passes:
             points = blob_pass()
             if not self.num_points <= len(points) <= 4 * self.num_points + 100:
                 continue
-            grown = grow_cells(points, int(np.ptp(self._lattice, axis=0).max()) + 1)
+            grown = grow_cells(points, int(np.ptp(self._lattice, axis=0).max()))
             if grown is not None:
                 placements = match_lattice(*grown, self._lattice)
                 if len(placements) == 1:
