@@ -69,9 +69,10 @@ def grow_cells(blobs: np.ndarray, reach: int) -> tuple[np.ndarray, np.ndarray] |
 
     The seed's steps give an affine map lattice -> image for the seed's 3 x 3 block; then, with the block's
     half side tripled each round up to ``reach`` (and a last round at that size), a homography fitted to the
-    cells found so far predicts every cell of the block, and each cell takes the nearest blob within 0.3 of its local step (of the cells that
-    want one blob, the nearest). A prediction that is off by more than that (perspective or distortion beyond
-    what the homography of the smaller block foresaw) leaves the cell empty until a later round; it never
+    cells found so far predicts every cell of the block, and each cell takes the nearest blob within 0.3 of
+    its local step (of the cells that want one blob, the nearest). A prediction that is off by more than that
+    (perspective or distortion beyond what the homography of the smaller block foresaw) leaves the cell empty
+    until a later round; it never
     takes a neighbour's blob, which is at least 0.7 steps away.
 
     Parameters

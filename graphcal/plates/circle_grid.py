@@ -192,9 +192,9 @@ class _CircleGrid(CalibrationObject):
         otsu, _ = cv2.threshold(u8, 0, 255, cv2.THRESH_BINARY | cv2.THRESH_OTSU)
         top = float(np.clip(otsu + 40.0, 60.0, 245.0))
         # The dark components at a little above Otsu's threshold (one pass: dots on a sheet that is evenly
-        # lit; the 20 grey levels keep faint dots whole); then blobs at thresholds 15 apart (two thirds of the cost of a pass 10 apart; as many of RCT's views succeed)
-        # up to a little above Otsu's, then (grey dots on a sheet brighter than the rest of the image) up to
-        # 245.
+        # lit; the 20 grey levels keep faint dots whole); then blobs at thresholds 15 apart (two thirds of the
+        # cost of a pass 10 apart; as many of RCT's views succeed) up to a little above Otsu's, then (grey dots
+        # on a sheet brighter than the rest of the image) up to 245.
         passes = [lambda: _dark_components(u8, min(otsu + 20.0, 245.0))]
         for highest in (top, 245.0) if top < 245.0 else (top,):
             passes.append(lambda h=highest: _keypoint_array(_blob_detector(u8.shape, h, step=15.0).detect(u8)))
