@@ -221,3 +221,21 @@ def test_perspective_offsets_do_not_depend_on_the_contour_samples(monkeypatch, t
         monkeypatch.undo()
         assert np.abs(used).max() > 0.004  # a correction of 0.005-0.7 px is there to be measured
         np.testing.assert_allclose(used, dense, rtol=0, atol=1e-11)  # rounding of the sums only
+
+
+def test_dark_components_from_borders_match_opencv_component_statistics():
+    # Discs, an ellipse and a bar (dark on bright), one disc cut by the image border: the border-polygon centres
+    # against connectedComponentsWithStats' pixel centroids (the polygon through the boundary pixels' centres
+    # has its centroid within a few hundredths of a pixel of the pixels' for these convex shapes).
+    img = np.full((120, 160), 220, dtype=np.uint8)
+    cv2.circle(img, (30, 30), 6, 30, -1)
+    cv2.circle(img, (80, 40), 9, 30, -1)
+    cv2.ellipse(img, (120, 80), (10, 5), 30, 0, 360, 30, -1)
+    cv2.rectangle(img, (20, 90), (70, 95), 30, -1)  # 51 x 6: longer than 4 x its width, refused
+    cv2.circle(img, (2, 70), 6, 30, -1)  # cut by the border, refused
+    centres = circle_grid_module._dark_components(img, 128.0)
+    _, _, stats, cents = cv2.connectedComponentsWithStats((img <= 128).astype(np.uint8), connectivity=8)
+    want = cents[[i for i in range(1, len(stats)) if stats[i, 0] > 0 and stats[i, 2] < 4 * stats[i, 3]]]
+    assert len(centres) == 3 and len(want) == 3
+    d = np.linalg.norm(centres[:, None, :] - want[None, :, :], axis=2)
+    assert np.all(d.min(axis=1) < 0.05)

@@ -72,17 +72,48 @@ def _keypoint_array(keypoints) -> np.ndarray:
 
 
 def _dark_components(u8: np.ndarray, threshold: float) -> np.ndarray:
-    """Centroids (M, 2) [pixel] of the dark connected components (8-connected, grey <= threshold) that could be
+    """Centres (M, 2) [pixel] of the dark connected components (8-connected, grey <= threshold) that could be
     dots: at least 8 pixels and at most 1/16 of the image, off the image border, filling half or more of a
     bounding box at most 4 times as long as wide (a disc fills pi / 4 of its box; a tilted, turned ellipse
-    less)."""
+    less).
+
+    From the components' outer borders (findContours, a fraction of the cost of connectedComponentsWithStats):
+    the centre is the centroid of the border polygon through the boundary pixels' centres, the pixel count
+    the polygon's area + half its boundary pixels + 1 (Pick's theorem).
+    """
     _, dark = cv2.threshold(u8, threshold, 255, cv2.THRESH_BINARY_INV)
-    _, _, stats, centroids = cv2.connectedComponentsWithStats(dark, connectivity=8)
-    x, y, w, h, area = (stats[1:, k] for k in range(5))
+    contours, hierarchy = cv2.findContours(dark, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
+    if not contours:
+        return np.empty((0, 2))
+    outer = [c for c, h in zip(contours, hierarchy[0]) if h[3] < 0 and len(c) >= 3]
+    if not outer:
+        return np.empty((0, 2))
+    sizes = np.array([len(c) for c in outer])
+    pts = np.concatenate(outer).reshape(-1, 2).astype(np.float64)
+    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    nxt = np.arange(1, len(pts) + 1)
+    nxt[starts + sizes - 1] = starts  # each polygon closed on itself
+    x, y = pts[:, 0], pts[:, 1]
+    cross = x * y[nxt] - x[nxt] * y
+    area = 0.5 * np.add.reduceat(cross, starts)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cx = np.add.reduceat((x + x[nxt]) * cross, starts) / (6.0 * area)
+        cy = np.add.reduceat((y + y[nxt]) * cross, starts) / (6.0 * area)
+    pixels = np.abs(area) + 0.5 * sizes + 1.0
+    x0, x1 = np.minimum.reduceat(x, starts), np.maximum.reduceat(x, starts)
+    y0, y1 = np.minimum.reduceat(y, starts), np.maximum.reduceat(y, starts)
+    w, h = x1 - x0 + 1, y1 - y0 + 1
     rows, cols = u8.shape
-    keep = (area >= 8) & (area <= rows * cols / 16.0) & (x > 0) & (y > 0) & (x + w < cols) & (y + h < rows)
-    keep &= (area >= 0.5 * w * h) & (w <= 4 * h) & (h <= 4 * w)
-    return centroids[1:][keep]
+    keep = (pixels >= 8) & (pixels <= rows * cols / 16.0) & (np.abs(area) > 0)
+    keep &= (x0 > 0) & (y0 > 0) & (x1 < cols - 1) & (y1 < rows - 1)
+    keep &= (pixels >= 0.5 * w * h) & (w <= 4 * h) & (h <= 4 * w)
+    return np.column_stack([cx, cy])[keep]
+
+
+def _bright_level(u8: np.ndarray) -> float:
+    """The 99th percentile of the grey levels (from the histogram)."""
+    hist = cv2.calcHist([u8], [0], None, [256], [0, 256]).ravel()
+    return float(np.searchsorted(np.cumsum(hist), 0.99 * u8.size))
 
 
 def _merge_duplicates(keypoints) -> list[tuple[float, float, float]]:
@@ -184,18 +215,23 @@ class _CircleGrid(CalibrationObject):
 
         First the dark components at one threshold (a little above Otsu's) linked into their lattice
         (:mod:`graphcal.plates._lattice`): when the object's lattice is on them exactly once, that is the order
-        (most views). Then the same with the blobs of a coarse pass (thresholds 15 apart) up to a little above
-        Otsu's, and up to 245. Otherwise OpenCV's findCirclesGrid (:meth:`_opencv_grid`) on the blobs of the
-        finer pass (thresholds 10 apart) and more.
+        (most views). Then the same at a threshold halfway to the bright level, with the blobs of a coarse pass
+        (thresholds 15 apart) up to a little above Otsu's, and up to 245. Otherwise OpenCV's findCirclesGrid
+        (:meth:`_opencv_grid`) on the blobs of the finer pass (thresholds 10 apart) and more.
         """
         flags = cv2.CALIB_CB_SYMMETRIC_GRID if self._symmetric else cv2.CALIB_CB_ASYMMETRIC_GRID
         otsu, _ = cv2.threshold(u8, 0, 255, cv2.THRESH_BINARY | cv2.THRESH_OTSU)
         top = float(np.clip(otsu + 40.0, 60.0, 245.0))
         # The dark components at a little above Otsu's threshold (one pass: dots on a sheet that is evenly
-        # lit; the 20 grey levels keep faint dots whole); then blobs at thresholds 15 apart (two thirds of the
-        # cost of a pass 10 apart; as many of RCT's views succeed) up to a little above Otsu's, then (grey dots
-        # on a sheet brighter than the rest of the image) up to 245.
-        passes = [lambda: _dark_components(u8, min(otsu + 20.0, 245.0))]
+        # lit; the 20 grey levels keep faint dots whole), then halfway from it to the bright level (grey dots
+        # on a sheet brighter than the rest of the image: Otsu's threshold falls between sheet and
+        # background); then blobs at thresholds 15 apart (two thirds of the cost of a pass 10 apart; as many
+        # of RCT's views succeed) up to a little above Otsu's, then up to 245.
+        low = min(otsu + 20.0, 245.0)
+        mid = 0.5 * (otsu + _bright_level(u8))
+        passes = [lambda: _dark_components(u8, low)]
+        if mid > low + 10.0:
+            passes.append(lambda: _dark_components(u8, mid))
         for highest in (top, 245.0) if top < 245.0 else (top,):
             passes.append(lambda h=highest: _keypoint_array(_blob_detector(u8.shape, h, step=15.0).detect(u8)))
         for blob_pass in passes:
