@@ -110,10 +110,12 @@ def _dark_components(u8: np.ndarray, threshold: float) -> np.ndarray:
     return np.column_stack([cx, cy])[keep]
 
 
-def _bright_level(u8: np.ndarray) -> float:
-    """The 99th percentile of the grey levels (from the histogram)."""
+def _halfway(u8: np.ndarray, otsu: float, low: float) -> float:
+    """The threshold halfway from Otsu's to the bright level (the 99th percentile of the grey levels), or -1
+    (nothing is darker) where that is not above ``low`` + 10."""
     hist = cv2.calcHist([u8], [0], None, [256], [0, 256]).ravel()
-    return float(np.searchsorted(np.cumsum(hist), 0.99 * u8.size))
+    mid = 0.5 * (otsu + float(np.searchsorted(np.cumsum(hist), 0.99 * u8.size)))
+    return mid if mid > low + 10.0 else -1.0
 
 
 def _merge_duplicates(keypoints) -> list[tuple[float, float, float]]:
@@ -228,10 +230,7 @@ class _CircleGrid(CalibrationObject):
         # background); then blobs at thresholds 15 apart (two thirds of the cost of a pass 10 apart; as many
         # of RCT's views succeed) up to a little above Otsu's, then up to 245.
         low = min(otsu + 20.0, 245.0)
-        mid = 0.5 * (otsu + _bright_level(u8))
-        passes = [lambda: _dark_components(u8, low)]
-        if mid > low + 10.0:
-            passes.append(lambda: _dark_components(u8, mid))
+        passes = [lambda: _dark_components(u8, low), lambda: _dark_components(u8, _halfway(u8, otsu, low))]
         for highest in (top, 245.0) if top < 245.0 else (top,):
             passes.append(lambda h=highest: _keypoint_array(_blob_detector(u8.shape, h, step=15.0).detect(u8)))
         for blob_pass in passes:
