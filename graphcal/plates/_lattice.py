@@ -9,6 +9,8 @@ symmetries. :func:`grow_lattice` is the older cell-by-cell growth of the strong-
 
 from __future__ import annotations
 
+import functools
+
 import cv2
 import numpy as np
 
@@ -64,6 +66,18 @@ def _seed(blobs: np.ndarray, d: np.ndarray) -> tuple[int, np.ndarray, np.ndarray
     return seed, u, others[int(np.argmax(sines))]
 
 
+@functools.lru_cache(maxsize=16)
+def _block(half: int) -> tuple[np.ndarray, np.ndarray]:
+    """The cells (n, 2) float of the square block of half side ``half`` around (0, 0), and (3 n, 2) the cells,
+    then each cell's neighbour along the first axis, then along the second. (Read-only.)"""
+    a, b = np.mgrid[-half : half + 1, -half : half + 1]
+    grid = np.column_stack([a.ravel(), b.ravel()]).astype(np.float64)
+    probe = np.concatenate([grid, grid + (1.0, 0.0), grid + (0.0, 1.0)])
+    grid.setflags(write=False)
+    probe.setflags(write=False)
+    return grid, probe
+
+
 def grow_cells(blobs: np.ndarray, reach: int) -> tuple[np.ndarray, np.ndarray] | None:
     """Blobs linked into lattice cells around an inner-looking seed.
 
@@ -95,13 +109,12 @@ def grow_cells(blobs: np.ndarray, reach: int) -> tuple[np.ndarray, np.ndarray] |
     h = np.array([[u[0], v[0], pts[seed, 0]], [u[1], v[1], pts[seed, 1]], [0.0, 0.0, 1.0]])
     half, final = 1, False
     while True:
-        a, b = np.mgrid[-half : half + 1, -half : half + 1]
-        grid = np.column_stack([a.ravel(), b.ravel()]).astype(np.float64)
+        grid, probe = _block(half)
         # The cells and their neighbours along both axes through the map: predicted positions, local steps.
-        q = np.concatenate([grid, grid + (1.0, 0.0), grid + (0.0, 1.0)])
-        q = q @ h[:, :2].T + h[:, 2]
+        q = probe @ h[:, :2].T + h[:, 2]
         q = q[:, :2] / q[:, 2:3]
-        pred, along_a, along_b = np.split(q, 3)
+        g = len(grid)
+        pred, along_a, along_b = q[:g], q[g : 2 * g], q[2 * g :]
         step2 = np.minimum(np.sum((along_a - pred) ** 2, axis=1), np.sum((along_b - pred) ** 2, axis=1))
         dist = _squared_distances(pred, pts)  # (cells, blobs)
         best = np.argmin(dist, axis=1)

@@ -400,6 +400,8 @@ def grid_candidates(grid_img: np.ndarray, model_xy: np.ndarray, z_toward_viewer:
     centre = model.mean(axis=0)
     span = float(np.ptp(model, axis=0).max()) or 1.0
     want = -1.0 if z_toward_viewer else 1.0
+    e = 1e-3 * span
+    probe = np.array([centre, centre + [e, 0.0], centre + [0.0, e]])
     out = []
     first: np.ndarray | None = None
     for t in transforms:
@@ -422,14 +424,14 @@ def grid_candidates(grid_img: np.ndarray, model_xy: np.ndarray, z_toward_viewer:
                 continue
             if first is None and np.array_equal(perm, index.ravel()):
                 first = h
+        # Handedness first (three points), then the residual of all.
+        p = _apply_h(h, probe)
+        det = (p[1, 0] - p[0, 0]) * (p[2, 1] - p[0, 1]) - (p[1, 1] - p[0, 1]) * (p[2, 0] - p[0, 0])
+        if not det * want > 0:
+            continue
         mapped = _apply_h(h, model)
         rms = float(np.sqrt(np.mean(np.sum((mapped - cand) ** 2, axis=1))))
-        if not rms <= tolerance_px:
-            continue
-        e = 1e-3 * span
-        p = _apply_h(h, np.array([centre, centre + [e, 0.0], centre + [0.0, e]]))
-        det = (p[1, 0] - p[0, 0]) * (p[2, 1] - p[0, 1]) - (p[1, 1] - p[0, 1]) * (p[2, 0] - p[0, 0])
-        if det * want > 0:
+        if rms <= tolerance_px:
             out.append((perm, h))
     return out
 
