@@ -17,6 +17,8 @@ Detection: OpenCV's ``findChessboardCorners`` (default flags), else ``findChessb
 
 from __future__ import annotations
 
+import functools
+
 import cv2
 import numpy as np
 
@@ -90,6 +92,15 @@ class Chessboard(CalibrationObject):
         self.name = f"chessboard {self.cols}x{self.rows} inner corners, {self.square * 1e3:g} mm"
         self._drawing: Drawing | None = None
 
+    @functools.cached_property
+    def _inner_squares(self) -> tuple[np.ndarray, np.ndarray]:
+        """Centres (M, 2) [m] of the inner squares (a, b), 1 <= a < cols, 1 <= b < rows, spanning
+        [(a - 1) s, a s] x [(b - 1) s, b s], and which are black (a + b even)."""
+        s = self.square
+        a, b = np.meshgrid(np.arange(1, self.cols), np.arange(1, self.rows))
+        centres = np.column_stack([(a.ravel() - 0.5) * s, (b.ravel() - 0.5) * s])
+        return centres, (a.ravel() + b.ravel()) % 2 == 0
+
     @property
     def drawing(self) -> Drawing:
         if self._drawing is None:
@@ -149,13 +160,11 @@ class Chessboard(CalibrationObject):
         # Colour cue: a candidate order predicts which squares are black (square (a, b), spanning
         # [(a - 1) s, a s] x [(b - 1) s, b s], is black when a + b is even). With cols + rows odd, the turned
         # order predicts every square's colour inverted, so the inner squares (always in view) decide.
-        s = self.square
-        a, b = np.meshgrid(np.arange(1, self.cols), np.arange(1, self.rows))
-        centres = np.column_stack([(a.ravel() - 0.5) * s, (b.ravel() - 0.5) * s])
-        black = (a.ravel() + b.ravel()) % 2 == 0
+        centres, black = self._inner_squares
+        # All candidates' square centres sampled in one call.
+        sampled = sample_mean(gray, np.vstack([_apply_h(h, centres) for _, h in cands]), max(1.0, 0.2 * step))
         scores = []
-        for _, h in cands:
-            grey = sample_mean(gray, _apply_h(h, centres), max(1.0, 0.2 * step))
+        for grey in sampled.reshape(len(cands), -1):
             ok = np.isfinite(grey)
             if not (ok & black).any() or not (ok & ~black).any():
                 scores.append(np.nan)
