@@ -24,7 +24,7 @@ from collections.abc import Iterator
 import cv2
 import numpy as np
 
-__all__ = ["Mosaic", "windows", "components_at", "fill_holes", "l1_distance", "group_medians"]
+__all__ = ["Mosaic", "windows", "padded_windows", "components_at", "fill_holes", "l1_distance", "group_medians"]
 
 
 class Mosaic:
@@ -88,6 +88,63 @@ def windows(
         yield np.array([k]), gray[a0:a1, b0:b1][None], np.array([[a0, b0]])
 
 
+def padded_windows(
+    gray: np.ndarray, centres_rc: np.ndarray, half: np.ndarray, min_side: int = 5, spread: float = 1.4
+) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    """Square windows of ``2 * half + 1`` pixels around integer centres (clipped to the image), in few stacks.
+
+    Windows whose sides differ by at most ``spread`` (largest / smallest) share a stack: each at the top-left
+    of its tile, the rest of the tile NaN. (A stack costs a fixed dozen of whole-mosaic operations; a few
+    sizes of window, and every window clipped by the image border, would each take one.)
+
+    Parameters
+    ----------
+    gray : (H, W) array
+    centres_rc : (N, 2) int
+        Window centres (row, col).
+    half : (N,) int
+        Half sizes.
+    min_side : int
+        Windows with a side shorter than this after clipping are left out.
+    spread : float
+
+    Yields
+    ------
+    (indices (K,) int, stack (K, h, w) of gray's dtype (float32 for integer images), origin (K, 2) int
+    (row, col) and shape (K, 2) int (rows, cols) of each window)
+    """
+    h, w = gray.shape
+    r0 = np.maximum(centres_rc[:, 0] - half, 0)
+    c0 = np.maximum(centres_rc[:, 1] - half, 0)
+    r1 = np.minimum(centres_rc[:, 0] + half + 1, h)
+    c1 = np.minimum(centres_rc[:, 1] + half + 1, w)
+    rows, cols = r1 - r0, c1 - c0
+    keep = np.flatnonzero((rows >= min_side) & (cols >= min_side))
+    side = np.maximum(rows, cols)[keep]
+    order = keep[np.argsort(side, kind="stable")]
+    side = np.sort(side, kind="stable")
+    dtype = gray.dtype if np.issubdtype(gray.dtype, np.floating) else np.float32
+    start = 0
+    while start < len(order):
+        stop = int(np.searchsorted(side, spread * side[start], side="right"))
+        idx = np.sort(order[start:stop])
+        start = stop
+        th, tw = int(rows[idx].max()), int(cols[idx].max())
+        stack = np.full((len(idx), th, tw), np.nan, dtype=dtype)
+        shapes = rows[idx] * (w + 1) + cols[idx]
+        for code in np.unique(shapes):
+            sel = np.flatnonzero(shapes == code)
+            rr, cc = divmod(int(code), w + 1)
+            view = np.lib.stride_tricks.sliding_window_view(gray, (rr, cc))
+            stack[sel, :rr, :cc] = view[r0[idx[sel]], c0[idx[sel]]]
+        yield idx, stack, np.column_stack([r0[idx], c0[idx]]), np.column_stack([rows[idx], cols[idx]])
+
+
+def _bytes(masks: np.ndarray) -> np.ndarray:
+    """A bool array as uint8 0 / 1 without a copy (a bool is one byte holding 0 or 1)."""
+    return masks.view(np.uint8) if masks.dtype == np.bool_ else masks.astype(np.uint8)
+
+
 def components_at(
     masks: np.ndarray, seeds_rc: np.ndarray, search: np.ndarray | None = None, connectivity: int = 4
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -111,7 +168,7 @@ def components_at(
     """
     n = len(masks)
     mosaic = Mosaic(n, masks.shape[1:], gap=1)
-    _, labels = cv2.connectedComponents(mosaic.join(masks.astype(np.uint8)), connectivity=connectivity)
+    _, labels = cv2.connectedComponents(mosaic.join(_bytes(masks)), connectivity=connectivity)
     tiles = mosaic.split(labels)
     sr, sc = seeds_rc[:, 0], seeds_rc[:, 1]
     lab = tiles[np.arange(n), sr, sc].copy()
@@ -136,7 +193,7 @@ def fill_holes(regions: np.ndarray) -> np.ndarray:
     """(N, H, W) bool regions with their holes filled (background = what each tile's border reaches,
     4-connected)."""
     mosaic = Mosaic(len(regions), regions.shape[1:], gap=1)
-    image = mosaic.join(regions.astype(np.uint8))
+    image = mosaic.join(_bytes(regions))
     cv2.floodFill(image, None, (0, 0), 2, flags=4)
     return mosaic.split(image) != 2
 
@@ -160,9 +217,9 @@ def l1_distance(masks: np.ndarray, to_true: bool, gap: int) -> np.ndarray:
     """
     mosaic = Mosaic(len(masks), masks.shape[1:], gap=gap)
     if to_true:
-        src = mosaic.join((~masks).astype(np.uint8), fill=1)
+        src = mosaic.join(_bytes(~masks), fill=1)
     else:
-        src = mosaic.join(masks.astype(np.uint8), fill=0)
+        src = mosaic.join(_bytes(masks), fill=0)
     return mosaic.split(cv2.distanceTransform(src, cv2.DIST_L1, 3))
 
 

@@ -32,6 +32,7 @@ import numpy as np
 from graphcal.cameras import CameraModel
 from graphcal.errors import InputError
 from graphcal.plates._drawing import Circle, Drawing, rectangle
+from graphcal.plates._lattice import D4, grow_cells, grow_lattice, match_lattice
 from graphcal.plates._marks import measure_marks, refine_marks
 from graphcal.plates._patches import components_at, windows
 from graphcal.plates.base import CalibrationObject, check_count, check_length, grid_candidates, pnp_pose, to_uint8
@@ -43,14 +44,15 @@ __all__ = ["AsymmetricCircleGrid", "SymmetricCircleGrid", "ModifiedCircleGrid"]
 _MIN_MEASURED = 0.8
 
 
-def _blob_detector(image_shape: tuple[int, int], max_threshold: float = 245.0) -> Any:
-    """OpenCV's blob detector for dark dots; thresholds from 10 up to ``max_threshold`` in steps of 10."""
+def _blob_detector(image_shape: tuple[int, int], max_threshold: float = 245.0, step: float = 10.0) -> Any:
+    """OpenCV's blob detector for dark dots; thresholds from 10 up to ``max_threshold`` in steps of ``step``
+    (a blob must be found at two of them)."""
     p = cv2.SimpleBlobDetector_Params()
     p.filterByColor = True
     p.blobColor = 0
     p.minThreshold = 10
     p.maxThreshold = float(max_threshold)
-    p.thresholdStep = 10
+    p.thresholdStep = float(step)
     p.minRepeatability = 2
     p.minDistBetweenBlobs = 3
     p.filterByArea = True
@@ -62,6 +64,58 @@ def _blob_detector(image_shape: tuple[int, int], max_threshold: float = 245.0) -
     p.filterByConvexity = True
     p.minConvexity = 0.8
     return cv2.SimpleBlobDetector_create(p)
+
+
+def _keypoint_array(keypoints) -> np.ndarray:
+    """OpenCV keypoints -> their positions (M, 2) float64."""
+    return np.array([k.pt for k in keypoints], dtype=np.float64).reshape(-1, 2)
+
+
+def _dark_components(u8: np.ndarray, threshold: float) -> np.ndarray:
+    """Centres (M, 2) [pixel] of the dark connected components (8-connected, grey <= threshold) that could be
+    dots: at least 8 pixels and at most 1/16 of the image, off the image border, filling half or more of a
+    bounding box at most 4 times as long as wide (a disc fills pi / 4 of its box; a tilted, turned ellipse
+    less).
+
+    From the components' outer borders (findContours, a fraction of the cost of connectedComponentsWithStats):
+    the centre is the centroid of the border polygon through the boundary pixels' centres, the pixel count
+    the polygon's area + half its boundary pixels + 1 (Pick's theorem).
+    """
+    _, dark = cv2.threshold(u8, threshold, 255, cv2.THRESH_BINARY_INV)
+    contours, hierarchy = cv2.findContours(dark, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
+    if not contours:
+        return np.empty((0, 2))
+    outer = [c for c, h in zip(contours, hierarchy[0]) if h[3] < 0 and len(c) >= 3]
+    if not outer:
+        return np.empty((0, 2))
+    sizes = np.array([len(c) for c in outer])
+    pts = np.concatenate(outer).reshape(-1, 2).astype(np.float64)
+    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    nxt = np.arange(1, len(pts) + 1)
+    nxt[starts + sizes - 1] = starts  # each polygon closed on itself
+    x, y = pts[:, 0], pts[:, 1]
+    cross = x * y[nxt] - x[nxt] * y
+    area = 0.5 * np.add.reduceat(cross, starts)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cx = np.add.reduceat((x + x[nxt]) * cross, starts) / (6.0 * area)
+        cy = np.add.reduceat((y + y[nxt]) * cross, starts) / (6.0 * area)
+    pixels = np.abs(area) + 0.5 * sizes + 1.0
+    x0, x1 = np.minimum.reduceat(x, starts), np.maximum.reduceat(x, starts)
+    y0, y1 = np.minimum.reduceat(y, starts), np.maximum.reduceat(y, starts)
+    w, h = x1 - x0 + 1, y1 - y0 + 1
+    rows, cols = u8.shape
+    keep = (pixels >= 8) & (pixels <= rows * cols / 16.0) & (np.abs(area) > 0)
+    keep &= (x0 > 0) & (y0 > 0) & (x1 < cols - 1) & (y1 < rows - 1)
+    keep &= (pixels >= 0.5 * w * h) & (w <= 4 * h) & (h <= 4 * w)
+    return np.column_stack([cx, cy])[keep]
+
+
+def _halfway(u8: np.ndarray, otsu: float, low: float) -> float:
+    """The threshold halfway from Otsu's to the bright level (the 99th percentile of the grey levels), or -1
+    (nothing is darker) where that is not above ``low`` + 10."""
+    hist = cv2.calcHist([u8], [0], None, [256], [0, 256]).ravel()
+    mid = 0.5 * (otsu + float(np.searchsorted(np.cumsum(hist), 0.99 * u8.size)))
+    return mid if mid > low + 10.0 else -1.0
 
 
 def _merge_duplicates(keypoints) -> list[tuple[float, float, float]]:
@@ -158,7 +212,41 @@ class _CircleGrid(CalibrationObject):
     def _pattern_size(self) -> tuple[int, int]:
         return self.cols, self.rows
 
-    def _find_grid(self, u8: np.ndarray) -> np.ndarray | None:
+    def _find_grid(self, u8: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]] | None:
+        """Blob centres (M, 2) and the blob of each object point in one or more of the grid's orders, or None.
+
+        First the dark components at one threshold (a little above Otsu's) linked into their lattice
+        (:mod:`graphcal.plates._lattice`): when the object's lattice is on them exactly once, that is the order
+        (most views). Then the same at a threshold halfway to the bright level, with the blobs of a coarse pass
+        (thresholds 15 apart) up to a little above Otsu's, and up to 245. Otherwise OpenCV's findCirclesGrid
+        (:meth:`_opencv_grid`) on the blobs of the finer pass (thresholds 10 apart) and more.
+        """
+        flags = cv2.CALIB_CB_SYMMETRIC_GRID if self._symmetric else cv2.CALIB_CB_ASYMMETRIC_GRID
+        otsu, _ = cv2.threshold(u8, 0, 255, cv2.THRESH_BINARY | cv2.THRESH_OTSU)
+        top = float(np.clip(otsu + 40.0, 60.0, 245.0))
+        # The dark components at a little above Otsu's threshold (one pass: dots on a sheet that is evenly
+        # lit; the 20 grey levels keep faint dots whole), then halfway from it to the bright level (grey dots
+        # on a sheet brighter than the rest of the image: Otsu's threshold falls between sheet and
+        # background); then blobs at thresholds 15 apart (two thirds of the cost of a pass 10 apart; as many
+        # of RCT's views succeed) up to a little above Otsu's, then up to 245.
+        low = min(otsu + 20.0, 245.0)
+        passes = [lambda: _dark_components(u8, low), lambda: _dark_components(u8, _halfway(u8, otsu, low))]
+        for highest in (top, 245.0) if top < 245.0 else (top,):
+            passes.append(lambda h=highest: _keypoint_array(_blob_detector(u8.shape, h, step=15.0).detect(u8)))
+        for blob_pass in passes:
+            points = blob_pass()
+            if not self.num_points <= len(points) <= 4 * self.num_points + 100:
+                continue
+            grown = grow_cells(points, int(np.ptp(self._lattice, axis=0).max()))
+            if grown is not None:
+                placements = match_lattice(*grown, self._lattice)
+                if len(placements) == 1:
+                    return points, placements
+        limited = _blob_detector(u8.shape, max_threshold=top)
+        centres = self._opencv_grid(u8, flags, limited, limited.detect(u8))
+        return None if centres is None else (centres.reshape(-1, 2).astype(np.float64), [np.arange(self.num_points)])
+
+    def _opencv_grid(self, u8: np.ndarray, flags: int, limited, first) -> np.ndarray | None:
         """The dots' centres in one of the grid's orders (OpenCV's findCirclesGrid), or None.
 
         OpenCV's grid search is sensitive to its blob list: under noise the blob detector can report a big dot
@@ -172,13 +260,9 @@ class _CircleGrid(CalibrationObject):
         explodes on clutter (thousands of blobs in noise or texture): with too many blobs, only the canvas of the
         blobs of the dots' size is tried, or none.
         """
-        flags = cv2.CALIB_CB_SYMMETRIC_GRID if self._symmetric else cv2.CALIB_CB_ASYMMETRIC_GRID
-        otsu, _ = cv2.threshold(u8, 0, 255, cv2.THRESH_BINARY | cv2.THRESH_OTSU)
-        limited = _blob_detector(u8.shape, max_threshold=float(np.clip(otsu + 40.0, 60.0, 245.0)))
         cap = 4 * self.num_points + 100
-        # First the one blob pass of the limited detector, its blobs searched on a redrawn canvas (no second
+        # First the blobs of the limited detector's pass (``first``), searched on a redrawn canvas (no second
         # pass over the image).
-        first = limited.detect(u8)
         if self.num_points <= len(first) <= cap:
             centres = self._on_canvas(u8.shape, first, flags)
             if centres is not None:
@@ -256,14 +340,14 @@ class _CircleGrid(CalibrationObject):
         blobs = np.array([(x, y) for x, y, _ in _merge_duplicates(detector.detect(u8))], dtype=np.float64)
         if len(blobs) < self.num_points or len(blobs) > 4 * self.num_points + 100:
             return None
-        cells = _grow_lattice(blobs)
+        cells = grow_lattice(blobs)
         if cells is None or len(cells) < self.num_points:
             return None
         found = np.array(list(cells.keys()))
         index = dict(cells)
         model = self._lattice
         orderings = []
-        for g in _D4:
+        for g in D4:
             mapped = model @ g.T
             for f in found:
                 t = f - mapped[0]
@@ -276,15 +360,12 @@ class _CircleGrid(CalibrationObject):
 
     def _detect(self, gray: np.ndarray, camera: CameraModel):
         u8 = to_uint8(gray)
-        centres = self._find_grid(u8)
-        if centres is not None:
-            blobs = centres.reshape(-1, 2).astype(np.float64)
-            orderings = [np.arange(self.num_points)]
-        else:
+        grown = self._find_grid(u8)
+        if grown is None:
             grown = self._grow(u8)
             if grown is None:
                 return None
-            blobs, orderings = grown
+        blobs, orderings = grown
         used = np.unique(np.concatenate(orderings))
         # Nearest-neighbour distance of the dots [pixel], for window sizes and tolerances.
         pts = blobs[used]
@@ -330,70 +411,6 @@ class _CircleGrid(CalibrationObject):
             lambda p, q: pnp_pose(camera, p, q),
         )
         return keep, pixels, pose
-
-
-# The eight symmetries of the square lattice (rotations by 90 degrees, with and without a mirror).
-_D4 = [
-    np.array(m)
-    for m in (
-        [[1, 0], [0, 1]], [[0, -1], [1, 0]], [[-1, 0], [0, -1]], [[0, 1], [-1, 0]],
-        [[1, 0], [0, -1]], [[-1, 0], [0, 1]], [[0, 1], [1, 0]], [[0, -1], [-1, 0]],
-    )
-]  # fmt: skip
-
-
-def _grow_lattice(blobs: np.ndarray) -> dict | None:
-    """Lattice cells (a, b) -> blob index, grown from the blob nearest the blobs' median position."""
-    n = len(blobs)
-    d = np.linalg.norm(blobs[:, None, :] - blobs[None, :, :], axis=2)
-    np.fill_diagonal(d, np.inf)
-    seed = int(np.argmin(np.linalg.norm(blobs - np.median(blobs, axis=0), axis=1)))
-    near = np.argsort(d[seed])[:4]
-    vecs = blobs[near] - blobs[seed]
-    u = vecs[0]
-    others = vecs[1:]
-    sines = np.abs(u[0] * others[:, 1] - u[1] * others[:, 0]) / (np.linalg.norm(u) * np.linalg.norm(others, axis=1))
-    if sines.max() < 0.5:
-        return None  # no second lattice direction among the nearest neighbours
-    v = others[int(np.argmax(sines))]
-    cells = {(0, 0): seed}
-    taken = {seed}
-    origin = blobs[seed]
-    for _ in range(4 * int(np.sqrt(n)) + 10):
-        keys = np.array(list(cells.keys()), dtype=np.float64)
-        pts = blobs[list(cells.values())]
-        if len(cells) >= 8:
-            h, _ = cv2.findHomography(keys, pts, 0)
-            if h is None:
-                return None
-
-            def predict(c, h=h):
-                q = h @ np.array([c[0], c[1], 1.0])
-                return q[:2] / q[2]
-        else:
-
-            def predict(c):
-                return origin + c[0] * u + c[1] * v
-
-        frontier = {
-            (a + da, b + db)
-            for a, b in cells
-            for da, db in ((1, 0), (-1, 0), (0, 1), (0, -1))
-            if (a + da, b + db) not in cells
-        }
-        added = 0
-        for c in sorted(frontier):
-            q = predict(c)
-            step = min(np.linalg.norm(predict((c[0] + 1, c[1])) - q), np.linalg.norm(predict((c[0], c[1] + 1)) - q))
-            dist = np.linalg.norm(blobs - q, axis=1)
-            k = int(np.argmin(dist))
-            if dist[k] < 0.3 * step and k not in taken:
-                cells[c] = k
-                taken.add(k)
-                added += 1
-        if not added:
-            break
-    return cells
 
 
 @register_plate
