@@ -52,11 +52,12 @@ class Covariance:
         ``'base_H_cal.tx'`` ..., ``'intrinsics.fx'`` ...; the poses' HALCON keywords in :attr:`halcon_names`.
     pose_types : (int, int)
         HALCON type codes of the plate and camera pose parameters.
-    scale : {'declared', 'a-posteriori', 'floor', 'error-budget'}
+    scale : {'declared', 'a-posteriori', 'floor', 'error-budget', 'time-correlated'}
         'declared': residuals scaled by the pixel sigma the caller declared; 'a-posteriori': by the estimated
         variance factor; 'floor': the marks weighted by the images' own fits' floor (beside measurements with
         absolute sigmas); 'error-budget': each component of the error budget with its own estimated scale
-        (:mod:`graphcal.budget`).
+        (:mod:`graphcal.budget`); 'time-correlated': stream data, a Newey-West sandwich over the samples in time
+        order with the time offset's uncertainty (:mod:`graphcal.streams.uncertainty`).
     variance_factor : float
         s0^2 = sum of squared residuals (in declared sigmas) / degrees of freedom; 1 is a model that fits its
         declared noise.
@@ -65,7 +66,8 @@ class Covariance:
         the budget's.
     components : tuple of str
         The errors it includes: ``'pixels'``, and ``'per_image'`` (a per-image pose error), ``'intrinsics'``
-        (the refined camera parameters' uncertainty), ``'robot'`` (robot poses as noisy variables).
+        (the refined camera parameters' uncertainty), ``'robot'`` (robot poses as noisy variables); stream data:
+        ``('pose_noise', 'time_correlation', 'time_offset')``.
     """
 
     names: tuple

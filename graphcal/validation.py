@@ -30,6 +30,7 @@ __all__ = [
     "opencv_park",
     "CrossCheck",
     "cross_check",
+    "blocked_leave_out",
     "AGREEMENT_RATIO",
     "AGREEMENT_JACKKNIFE",
     "CROSS_CHECK_LIMIT",
@@ -77,6 +78,9 @@ class LeaveOneOut:
         (length unit).
     pose_rms, predicted_pose_rms : (2,) float
         Pooled RMS over the pose images: (deg, length unit); NaN without pose images.
+    blocks : tuple of (int, int)
+        Blocked cross-check (stream data, :func:`blocked_leave_out`): the first and last image of each block left
+        out together; empty when every image was left out alone.
     """
 
     method: str
@@ -91,6 +95,7 @@ class LeaveOneOut:
     predicted_pose_rms_per_image: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     pose_rms: np.ndarray = field(default_factory=lambda: np.full(2, math.nan))
     predicted_pose_rms: np.ndarray = field(default_factory=lambda: np.full(2, math.nan))
+    blocks: tuple = ()
 
     @property
     def ratio(self) -> float:
@@ -143,6 +148,13 @@ class LeaveOneOut:
             "median_jackknife_ratio": num(self.median_jackknife_ratio),
             "agrees": self.agrees,
             "agreement_bands": {"ratio": list(AGREEMENT_RATIO), "jackknife": list(AGREEMENT_JACKKNIFE)},
+            "left_out": (
+                f"contiguous blocks of samples ({len(self.blocks)} blocks, each longer than the errors' correlation "
+                "in time), one block per calibration"
+                if self.blocks
+                else "one image per calibration"
+            ),
+            "blocks": [list(b) for b in self.blocks],
         }
 
 
@@ -190,17 +202,53 @@ def leave_one_out(problem: HandEyeProblem, method: str = "graphcal", result=None
         ``robot_noise=(rad, m)``, ``refine_intrinsics=True`` or ``model='pixel-noise'`` (the left-out image is
         then predicted with the camera refined without it).
     """
-    from graphcal.calibration import calibrate
-
     if method not in METHODS:
         raise InputError("method", f"must be one of {METHODS}, got {method!r}")
     if problem.num_images < 4:
         raise InputError("problem", f"leave-one-out needs at least 4 images, got {problem.num_images}")
     if method == "opencv-park" and not problem.mark_images:
         raise InputError("problem", "has no images with marks to predict")
-    x_name, z_name = problem.unknown_names
     if method == "opencv-park":
         return _park_leave_one_out(problem)
+    return _leave_out(problem, [[k] for k in range(problem.num_images)], result, None, calibrate_options)
+
+
+def blocked_leave_out(problem: HandEyeProblem, blocks, result=None, **calibrate_options) -> LeaveOneOut:
+    """:func:`leave_one_out` with contiguous blocks of images left out together (samples of a stream).
+
+    Samples whose errors are correlated in time are not independent: leaving one out, its neighbours still hold
+    most of its error, and the left-out sample looks better predicted, the folds' solutions more alike, than new
+    data would be. Blocks longer than the errors' correlation length are nearly independent: each block is left out
+    once, its samples predicted from the calibration of the others, and the jackknife is the delete-a-block one
+    (``(B - 1) / B sum (t_b - mean)^2`` over the B blocks' solutions).
+
+    Parameters
+    ----------
+    problem : HandEyeProblem
+    blocks : sequence of sequences of int
+        At least 4 blocks of image indices (each contiguous in time), together every image once.
+    result : Result, optional
+        The whole calibration (its covariance is the one judged; for stream data the time-correlated one).
+    **calibrate_options
+        As :func:`leave_one_out`.
+
+    Notes
+    -----
+    A fold's prediction of its left-out samples uses the whole calibration's covariance scaled by ``K / K_fold``
+    (the fold's own covariance from :func:`graphcal.calibrate` would assume independent samples).
+    """
+    folds = [sorted(int(i) for i in b) for b in blocks]
+    if len(folds) < 4 or sorted(i for f in folds for i in f) != list(range(problem.num_images)):
+        raise InputError("blocks", f"must be at least 4 blocks holding each of the {problem.num_images} images once")
+    return _leave_out(problem, folds, result, result, calibrate_options)
+
+
+def _leave_out(problem, folds, result, covariance_of, calibrate_options) -> LeaveOneOut:
+    """Calibrate without each fold, predict its images; ``covariance_of``: the result whose covariance (scaled by
+    the images kept) the folds predict with (None: each fold's own)."""
+    from graphcal.calibration import calibrate
+
+    x_name, z_name = problem.unknown_names
     calibrate_options = dict(calibrate_options)
     given_start = calibrate_options.pop("start", None)  # the folds start where the whole calibration ended
     full = result if result is not None else calibrate(problem, start=given_start, **calibrate_options)
@@ -208,25 +256,30 @@ def leave_one_out(problem: HandEyeProblem, method: str = "graphcal", result=None
     marks = _Pooled()
     poses = _Pooled()
     replicates = []
-    for k in range(problem.num_images):
-        others = [i for i in range(problem.num_images) if i != k]
+    for fold_images in folds:
+        left = set(fold_images)
+        others = [i for i in range(problem.num_images) if i not in left]
         # (the whole calibration has said what input mistake it sees; a fold would only repeat it)
         fold = calibrate(problem.subset(others), start=start, **{**calibrate_options, "diagnose_mistakes": False})
         replicates.append(_tangent_offset(full, fold))
-        obs = problem.observations[k]
-        chain = fold.poses[x_name] @ problem.chain_middles[k] @ fold.poses[z_name]
-        if k in problem.mark_images:
-            p_cam = obs.points_cal @ chain[:3, :3].T + chain[:3, 3]
-            sq = np.sum((fold.camera.project(p_cam, check=False) - obs.pixels) ** 2, axis=1)
-            predicted = expected_mark_error(fold, obs.points_cal, problem.base_H_tool[k])
-            marks.add(k, [float(np.sum(sq))], [predicted**2 * len(sq)], len(sq))
-        else:
-            e = gtsam.Pose3.Logmap(gtsam.Pose3(invert(obs.cam_H_cal) @ chain))
-            rot_deg, trans = expected_pose_error(fold, problem.base_H_tool[k])
-            actual = [math.degrees(float(np.linalg.norm(e[:3]))) ** 2, float(np.sum(e[3:] ** 2))]
-            poses.add(k, actual, [rot_deg**2, trans**2], 1)
+        if covariance_of is not None:
+            fold = _with_scaled_covariance(fold, covariance_of.covariance, problem.num_images / len(others))
+        for k in fold_images:
+            obs = problem.observations[k]
+            chain = fold.poses[x_name] @ problem.chain_middles[k] @ fold.poses[z_name]
+            if k in problem.mark_images:
+                p_cam = obs.points_cal @ chain[:3, :3].T + chain[:3, 3]
+                sq = np.sum((fold.camera.project(p_cam, check=False) - obs.pixels) ** 2, axis=1)
+                predicted = expected_mark_error(fold, obs.points_cal, problem.base_H_tool[k])
+                marks.add(k, [float(np.sum(sq))], [predicted**2 * len(sq)], len(sq))
+            else:
+                e = gtsam.Pose3.Logmap(gtsam.Pose3(invert(obs.cam_H_cal) @ chain))
+                rot_deg, trans = expected_pose_error(fold, problem.base_H_tool[k])
+                actual = [math.degrees(float(np.linalg.norm(e[:3]))) ** 2, float(np.sum(e[3:] ** 2))]
+                poses.add(k, actual, [rot_deg**2, trans**2], 1)
+    blocked = covariance_of is not None
     return LeaveOneOut(
-        method,
+        "graphcal",
         tuple(marks.images),
         marks.per_image()[:, 0],
         marks.pooled()[0],
@@ -238,6 +291,17 @@ def leave_one_out(problem: HandEyeProblem, method: str = "graphcal", result=None
         predicted_pose_rms_per_image=poses.per_image(predicted=True),
         pose_rms=poses.pooled(),
         predicted_pose_rms=poses.pooled(predicted=True),
+        blocks=tuple((f[0], f[-1]) for f in folds) if blocked else (),
+    )
+
+
+def _with_scaled_covariance(fold, covariance, factor: float):
+    """``fold`` predicting with ``covariance`` (a :class:`graphcal.quality.Covariance`) times ``factor``."""
+    from dataclasses import replace
+
+    return replace(
+        fold,
+        covariance=replace(covariance, tangent=factor * covariance.tangent, parameters=factor * covariance.parameters),
     )
 
 
@@ -355,7 +419,7 @@ class CrossCheck:
 
 
 def cross_check(
-    problem: HandEyeProblem, result=None, limit: int = CROSS_CHECK_LIMIT, **calibrate_options
+    problem: HandEyeProblem, result=None, limit: int = CROSS_CHECK_LIMIT, blocks=None, **calibrate_options
 ) -> CrossCheck:
     """The leave-one-image-out cross-check of a calibration when it is affordable (``limit`` images at most).
 
@@ -366,9 +430,21 @@ def cross_check(
         ``calibrate(problem, **calibrate_options)`` when it is at hand (saves one calibration).
     limit : int
         Skip problems with more images with marks (each costs one calibration), or ten times as many pose pairs.
+    blocks : sequence of sequences of int, optional
+        Stream data: the blocks of samples left out together (:func:`blocked_leave_out`; one calibration per
+        block, whatever the number of samples). An empty sequence: the recording is too short for enough blocks
+        longer than its errors' correlation, and the cross-check is not run.
     **calibrate_options
         As the calibration used them.
     """
+    if blocks is not None:
+        if len(blocks) < 4:
+            return CrossCheck(
+                False,
+                f"{len(blocks)} blocks of samples longer than the errors' correlation in time: a blocked cross-check "
+                "needs at least 4 (leaving single samples out would be optimistic)",
+            )
+        return CrossCheck(True, "", blocked_leave_out(problem, blocks, result=result, **calibrate_options))
     marks = len(problem.mark_images)
     if marks > limit or problem.num_images > 10 * limit:  # (a pose pair costs a tenth of an image)
         return CrossCheck(False, f"{problem.num_images} images, more than {limit} (each costs a calibration)")

@@ -23,7 +23,6 @@ from graphcal.streams import (
     SelectionLimits,
     align_streams,
     coarse_offset,
-    correlation_factor,
     fit_pairs,
     nearest_pairs,
     select_samples,
@@ -140,14 +139,6 @@ def test_a_drift_is_estimated_when_asked():
     assert record["drift_modelled"] and record["samples"]["used"] == len(a.used)
 
 
-def test_the_correlation_factor_counts_shared_errors():
-    rng = np.random.default_rng(0)
-    white = rng.normal(size=(3000, 6))
-    assert 0.8 < correlation_factor(white) < 1.3
-    blocks = np.repeat(rng.normal(size=(600, 6)), 5, axis=0)  # each error shared by 5 neighbours
-    assert 3.5 < correlation_factor(blocks) < 6.5
-
-
 # ============================================================================================ data sets, command line
 def test_a_stream_data_set_calibrates_on_the_command_line(tmp_path, capsys):
     from graphcal.cli import main
@@ -164,6 +155,7 @@ def test_a_stream_data_set_calibrates_on_the_command_line(tmp_path, capsys):
     assert abs(offset["seconds"] - s.offset) < 1e-3 and offset["sigma_seconds"] > 0
     assert offset["samples"]["used"] == doc["num_images"] and offset["samples"]["total"] == len(s.target)
     assert (tmp_path / "out" / "time_alignment.png").is_file()
+    assert doc["covariance"]["scale"] == "time-correlated"  # (the streams' covariance, not independent pairs')
     rot, _ = pose_error(np.array(doc["poses"]["cam_H_tool"]["matrix"]), s.x)
     assert rot < np.radians(0.05)
     summary = json.loads(out[out.index('{\n "command"') :])

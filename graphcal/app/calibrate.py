@@ -8,8 +8,6 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from graphcal.app.common import (
     Stages,
     chain_test,
@@ -250,21 +248,20 @@ def calibrate_dataset(
         raise
     seconds = time.perf_counter() - t0
     check = [_after_dropping(d, result.dropped_images) for d in check]
-    checked = run_cross_check(problem, result, options, dataset.start, cross_check)
+    alignment = getattr(dataset, "time_alignment", None)
+    blocks = None
+    if alignment is not None:  # stream data: errors correlated in time and the offset's sigma in the covariance
+        from graphcal.streams.uncertainty import sample_blocks, with_stream_covariance
+
+        result, blocks = with_stream_covariance(result, alignment), sample_blocks(alignment.covariance)
+    checked = run_cross_check(problem, result, options, dataset.start, cross_check, blocks)
     image_files = None if dataset.is_pose_pairs else report_images(dataset, used)
     ref = reference_errors(result.poses, dataset.reference)
     kind = "pose pairs" if dataset.is_pose_pairs else "images"
     notes = [f"Data set: {dataset.folder} ({len(used)} of {len(dataset.observations)} {kind} used)."]
-    alignment = getattr(dataset, "time_alignment", None)
     if alignment is not None:  # stream data: the pairs are the camera samples with interpolated robot poses
         notes.append(f"Streams: {alignment.describe()}.")
-        if alignment.correlation_factor > 1.5:
-            notes.append(
-                f"Streams: the residuals of neighbouring samples are correlated in time (variance factor "
-                f"{alignment.correlation_factor:.1f}): the poses' sigmas assume independent samples and are about "
-                f"{np.sqrt(alignment.correlation_factor):.1f}x too small; result.json's "
-                "time_offset.pose_sigmas_with_correlation has them with the correlation."
-            )
+        notes.append(f"Streams: {alignment.describe_covariance()}.")
     source = (dataset.manifest.get("reference") or {}).get("source") if isinstance(dataset.manifest, dict) else None
     for name, (rot, trans) in ref.items():
         notes.append(

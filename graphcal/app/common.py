@@ -53,10 +53,10 @@ def run_calibration(problem, options: Mapping[str, Any], start=None):
         return calibrate(problem, start=start, **options)
 
 
-def run_cross_check(problem, result, options: Mapping[str, Any], start=None, enabled: bool = True):
+def run_cross_check(problem, result, options: Mapping[str, Any], start=None, enabled: bool = True, blocks=None):
     """:func:`graphcal.validation.cross_check` of a calibration, its warnings kept out of sight as
     :func:`run_calibration` keeps them; a :class:`graphcal.validation.CrossCheck` that did not run when
-    ``enabled`` is False."""
+    ``enabled`` is False. ``blocks``: stream data's blocks of samples left out together (blocked cross-check)."""
     from graphcal.errors import GraphcalWarning
     from graphcal.validation import CrossCheck, cross_check
 
@@ -64,7 +64,7 @@ def run_cross_check(problem, result, options: Mapping[str, Any], start=None, ena
         return CrossCheck(False, "turned off")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", GraphcalWarning)
-        return cross_check(problem, result, start=start, **options)
+        return cross_check(problem, result, start=start, blocks=blocks, **options)
 
 
 def input_pose_check(problem, robot: str = "articulated") -> list:

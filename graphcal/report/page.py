@@ -358,7 +358,13 @@ def _legend_html(scale: float, outliers: bool) -> str:
 def _pose_sigma_words(result) -> str:
     rot, trans = result.pose_sigmas
     how = "estimated from the residuals" if result.pose_sigmas_estimated else "as given"
-    return f"{math.degrees(rot):.3g} deg / {1000 * trans:.3g} mm per axis, {how}"
+    words = f"{math.degrees(rot):.3g} deg / {1000 * trans:.3g} mm per axis, {how}"
+    if result.covariance.scale == "time-correlated":  # stream data (graphcal.streams.uncertainty)
+        words += (
+            "; with the errors correlated in time between neighbouring samples and the time offset's uncertainty "
+            "(a Newey-West sandwich over the samples in time order)"
+        )
+    return words
 
 
 def _version() -> str:

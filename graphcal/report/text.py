@@ -134,4 +134,6 @@ def quality_lines(result) -> list[str]:
         rot, trans = result.pose_sigmas
         how = "estimated from the residuals" if result.pose_sigmas_estimated else "given"
         lines.append(f"pose observations  sigma {math.degrees(rot):.3g} deg / {1000 * trans:.3g} mm per axis ({how})")
+        if cov.scale == "time-correlated":  # stream data (graphcal.streams.uncertainty)
+            lines.append("sigmas             with the errors correlated in time and the time offset's uncertainty")
     return lines

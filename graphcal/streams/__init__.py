@@ -5,7 +5,7 @@ rotation speeds, then in the factor graph with the hand-eye poses) and pairs eac
 robot pose interpolated at its time. docs/datasets.md, "Streams", explains the steps and options.
 """
 
-from graphcal.streams.alignment import MIN_SAMPLES, AlignmentOptions, TimeAlignment, align_streams, correlation_factor
+from graphcal.streams.alignment import MIN_SAMPLES, AlignmentOptions, TimeAlignment, align_streams
 from graphcal.streams.coarse import CoarseOffset, coarse_offset
 from graphcal.streams.selection import REASONS, Selection, SelectionLimits, select_samples
 from graphcal.streams.stream import PoseStream
@@ -15,7 +15,6 @@ __all__ = [
     "AlignmentOptions",
     "TimeAlignment",
     "align_streams",
-    "correlation_factor",
     "CoarseOffset",
     "coarse_offset",
     "SelectionLimits",
@@ -26,5 +25,6 @@ __all__ = [
 ]
 
 from graphcal.streams.pairs import fit_pairs, nearest_pairs  # noqa: E402
+from graphcal.streams.uncertainty import StreamCovariance, hac_covariance  # noqa: E402
 
-__all__ += ["nearest_pairs", "fit_pairs"]
+__all__ += ["nearest_pairs", "fit_pairs", "StreamCovariance", "hac_covariance"]

@@ -8,8 +8,9 @@ Steps (docs/datasets.md, "Streams"):
 4. one factor graph: X, Z and the clock (offset, and the drift if asked) with each sample's robot pose interpolated
    at its offset time (:class:`graphcal.engine.terms.InterpolatedPosesTerm`); the pose sigmas re-estimated from
    the residuals, samples beyond 5 sigma left out, solved again until settled;
-5. the offset's sigma from the graph's Marginals, and scaled by how much the residuals are correlated in time
-   (neighbouring camera samples share errors that white noise would not: the Marginals alone would be too small).
+5. the covariance of X, Z and the clock from the samples' residuals and Jacobians in time order, accounting for
+   errors shared by neighbouring samples (:mod:`graphcal.streams.uncertainty`: a prewhitened Newey-West
+   sandwich); the Marginals alone, which count every sample as independent, would be far too small.
 
 The offset is the camera clock minus the robot clock: the camera stamps an instant ``t + offset`` that the robot
 stamps ``t``.
@@ -19,11 +20,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import gtsam
 import numpy as np
 
 from graphcal.engine import EngineChoice, PoseUnknown, SolveInput, StopRule, solve
-from graphcal.engine.keys import X_KEY, Z_KEY
 from graphcal.engine.terms.interpolated_poses import InterpolatedPosesTerm
 from graphcal.errors import InputError, NotConvergedError
 from graphcal.initialize import closed_form_start
@@ -31,8 +30,9 @@ from graphcal.pose import PoseType
 from graphcal.streams.coarse import CoarseOffset, coarse_offset
 from graphcal.streams.selection import Selection, SelectionLimits, select_samples
 from graphcal.streams.stream import PoseStream
+from graphcal.streams.uncertainty import StreamCovariance, hac_covariance, sample_jacobians
 
-__all__ = ["AlignmentOptions", "TimeAlignment", "align_streams", "correlation_factor", "MIN_SAMPLES"]
+__all__ = ["AlignmentOptions", "TimeAlignment", "align_streams", "MIN_SAMPLES"]
 
 #: A calibration from streams needs at least this many usable camera samples.
 MIN_SAMPLES = 10
@@ -94,11 +94,12 @@ class TimeAlignment:
     seconds : float
         The offset, camera clock minus robot clock, s.
     sigma_seconds : float
-        Its standard deviation, s, with the time correlation of the residuals accounted for.
+        Its standard deviation, s, with the time correlation of the residuals accounted for (:attr:`covariance`).
     sigma_seconds_white : float
         The Marginals' sigma, s (as if the samples' errors were independent).
     correlation_factor : float
-        The variance factor the time correlation adds (>= 1): ``sigma_seconds = sqrt(factor) * sigma_seconds_white``.
+        ``(sigma_seconds / sigma_seconds_white)^2``: the offset's variance against the independent-samples one
+        (about 1 for white errors, about the samples one error spans for errors shared by neighbours).
     drift : float or None
         The clock drift, s per s (camera clock runs ``1 + drift`` as fast), None when not estimated.
     sigma_drift : float or None
@@ -129,9 +130,10 @@ class TimeAlignment:
         The streams' median rates, Hz.
     iterations : int
         LM iterations of the last round.
-    x_covariance, z_covariance : (6, 6) float
-        Covariance of X and Z in gtsam's right-perturbation tangent [rot (rad), trans (m)], from the joint graph
-        (the offset's uncertainty included), scaled by ``correlation_factor``.
+    covariance : StreamCovariance
+        The joint fit's covariance over [X tangent, Z tangent, offset (, drift)] (gtsam right perturbations,
+        [rot (rad), trans (m)]; s, s/s), the time correlation and the offset's uncertainty included, and the
+        Marginals' for comparison (:mod:`graphcal.streams.uncertainty`).
     robot, target : PoseStream
         The streams aligned (for the plot of their rotation speeds).
     setup : {'moving', 'stationary'}
@@ -159,24 +161,20 @@ class TimeAlignment:
     robot_rate: float
     target_rate: float
     iterations: int
-    x_covariance: np.ndarray = field(repr=False)
-    z_covariance: np.ndarray = field(repr=False)
+    covariance: StreamCovariance = field(repr=False)
     robot: PoseStream = field(repr=False)
     target: PoseStream = field(repr=False)
     setup: str = "moving"
 
-    def pose_sigmas_with_correlation(self) -> dict:
-        """{pose name: {'rotation_deg': (3,), 'translation': (3,)}}: the joint fit's sigmas of X and Z (tangent
-        components, the offset's uncertainty and the time correlation included)."""
-        names = ("cam_H_tool", "base_H_cal") if self.setup == "moving" else ("cam_H_base", "tool_H_cal")
-        out = {}
-        for name, cov in zip(names, (self.x_covariance, self.z_covariance)):
-            s = np.sqrt(np.clip(np.diag(cov), 0, None))
-            out[name] = {
-                "rotation_deg": [float(v) for v in np.degrees(s[:3])],
-                "translation": [float(v) for v in s[3:]],
-            }
-        return out
+    @property
+    def x_covariance(self) -> np.ndarray:
+        """(6, 6) covariance of X's right-perturbation tangent [rot (rad), trans (m)] (:attr:`covariance`)."""
+        return self.covariance.covariance[:6, :6]
+
+    @property
+    def z_covariance(self) -> np.ndarray:
+        """(6, 6) the same for Z."""
+        return self.covariance.covariance[6:12, 6:12]
 
     def as_dict(self) -> dict:
         """The ``time_offset`` record of result.json (JSON values: seconds, rad, m; degrees in ``_deg`` keys)."""
@@ -203,8 +201,27 @@ class TimeAlignment:
             "pose_sigmas": {"rotation_deg": float(np.degrees(self.pose_sigmas[0])), "translation": self.pose_sigmas[1]},
             "rms_rotation_deg": float(np.degrees(self.rms_rotation)),
             "rms_translation": self.rms_translation,
-            "pose_sigmas_with_correlation": self.pose_sigmas_with_correlation(),
+            "covariance_method": (
+                "sandwich over the samples in time order, the scores' correlation in time fitted as white noise "
+                "plus AR(1); the joint fit of X, Z and the clock, so the offset's uncertainty is included "
+                "(docs/datasets.md, 'Streams')"
+            ),
+            "correlation_seconds": self.covariance.correlation_samples / self.target_rate,
+            "correlated_share": self.covariance.correlated,
+            "long_run_factor": self.covariance.factor,
         }
+
+    def describe_covariance(self) -> str:
+        """One line on the sigmas: how they account for the time correlation and the offset, and how much smaller
+        independent samples would make them."""
+        factors = self.covariance.variance_factors[:12]
+        return (
+            "the sigmas account for errors correlated in time between neighbouring samples (correlation time "
+            f"{self.covariance.correlation_samples / self.target_rate:.2g} s, {100 * self.covariance.correlated:.0f} % "
+            "of the error) and for the offset's uncertainty; counting the samples as independent would make the "
+            "poses' sigmas "
+            f"{np.sqrt(np.median(factors)):.1f}x smaller (median; the offset's {np.sqrt(self.correlation_factor):.1f}x)"
+        )
 
     def describe(self) -> str:
         """One line: 'time offset +12.34 ms +- 0.56 ms (camera clock minus robot clock), 1650 of 1703 samples used'."""
@@ -218,34 +235,6 @@ class TimeAlignment:
         if len(self.outliers):
             counts += f"; {len(self.outliers)} more left out as outliers (beyond {_OUTLIER_SIGMAS:g} sigma)"
         return f"{text}; {counts}"
-
-
-def correlation_factor(whitened: np.ndarray, max_lag: int | None = None) -> float:
-    """How much the time correlation of residuals inflates an estimate's variance (>= 1).
-
-    ``whitened`` is (K, C): the residual components of K samples in time order. Per component, the integrated
-    autocorrelation ``1 + 2 sum_k rho_k`` (summed while rho_k > 0, up to ``max_lag``, default K // 10); the mean
-    over the components. White residuals give ~1; errors shared by n neighbouring samples give ~n.
-    """
-    r = np.asarray(whitened, dtype=float)
-    k = len(r)
-    if k < 8:
-        return 1.0
-    max_lag = max_lag or max(k // 10, 2)
-    factors = []
-    for c in range(r.shape[1]):
-        x = r[:, c] - r[:, c].mean()
-        var = float(np.dot(x, x))
-        if var <= 0:
-            continue
-        total = 1.0
-        for lag in range(1, max_lag):
-            rho = float(np.dot(x[:-lag], x[lag:]) / var)
-            if rho <= 0:
-                break
-            total += 2.0 * rho
-        factors.append(total)
-    return max(float(np.mean(factors)) if factors else 1.0, 1.0)
 
 
 def _middles(setup: str, base_H_tool: np.ndarray) -> np.ndarray:
@@ -339,20 +328,19 @@ def align_streams(
                 raise InputError("streams", f"only {len(samples)} samples are left after leaving out outliers")
         if settled:
             break
-    marginals = gtsam.Marginals(sol.graph, sol.values)
-    clock_cov = np.atleast_2d(marginals.marginalCovariance(term.key))
-    whitened = term.residuals(sol.values) / term.sigmas
-    factor = correlation_factor(whitened)
-    sigma_white = float(np.sqrt(clock_cov[0, 0]))
+    whitened, jacobians = sample_jacobians(term, sol.values)
+    hac = hac_covariance(whitened, jacobians)
+    clock_cov, clock_white = hac.covariance[12:, 12:], hac.white[12:, 12:]
+    sigma_white = float(np.sqrt(clock_white[0, 0]))
     times = target.times[samples]
     base_H_tool = robot.interpolate(np.array([term.robot_time(i, term.clock(sol.values)) for i in range(len(samples))]))
     return TimeAlignment(
         seconds=float(clock[0]),
-        sigma_seconds=sigma_white * float(np.sqrt(factor)),
+        sigma_seconds=float(np.sqrt(clock_cov[0, 0])),
         sigma_seconds_white=sigma_white,
-        correlation_factor=factor,
+        correlation_factor=float(clock_cov[0, 0] / clock_white[0, 0]),
         drift=float(clock[1]) if opt.drift else None,
-        sigma_drift=float(np.sqrt(clock_cov[1, 1] * factor)) if opt.drift else None,
+        sigma_drift=float(np.sqrt(clock_cov[1, 1])) if opt.drift else None,
         reference_time=term.t_ref,
         coarse=coarse,
         selection=selection,
@@ -369,8 +357,7 @@ def align_streams(
         robot_rate=robot.rate,
         target_rate=target.rate,
         iterations=int(sol.iterations),
-        x_covariance=factor * np.asarray(marginals.marginalCovariance(X_KEY)),
-        z_covariance=factor * np.asarray(marginals.marginalCovariance(Z_KEY)),
+        covariance=hac,
         robot=robot,
         target=target,
         setup=setup,

@@ -91,9 +91,16 @@ def make_streams(
     translation_noise: float = 5e-4,
     drift: float = 0.0,
     robot_epoch: float = 1000.0,
+    robot_error: tuple = (0.0, 0.0),
+    error_time: float = 1.0,
 ) -> SyntheticStreams:
     """Synthetic streams: robot at ``robot_rate`` Hz (default random 50-200), camera at ``camera_rate`` (15-30),
     true ``offset`` s (default random -0.2..0.2), target-pose noise per component (rad, m), clock ``drift`` (s/s).
+
+    ``robot_error`` (rotation rad, translation m, per component) adds an error correlated in time to the robot
+    stream, as a robot's kinematic error that varies slowly along the path: the recorded ``base_H_tool`` is the
+    true one times ``Exp(e(t))`` (tool frame), ``e`` a stationary AR(1) process with correlation time
+    ``error_time`` s (``corr(e(t), e(t + dt)) = exp(-dt / error_time)``) and those standard deviations.
 
     The robot clock starts at ``robot_epoch`` s; the camera records from 1 s after the robot stream starts to 1 s
     before it ends (robot time), so every sample can be interpolated.
@@ -104,7 +111,17 @@ def make_streams(
     camera_rate = float(rng.uniform(15, 30)) if camera_rate is None else float(camera_rate)
     motion = _motion(rng, duration + 1.0, rotation_speed, translation_speed)
     t_robot = np.arange(0.0, duration, 1.0 / robot_rate)
-    robot = PoseStream(robot_epoch + t_robot, motion(t_robot), "robot stream")
+    recorded = motion(t_robot)
+    if any(v > 0 for v in robot_error):
+        rho = float(np.exp(-1.0 / (robot_rate * error_time)))
+        sig = np.array([robot_error[0]] * 3 + [robot_error[1]] * 3, dtype=float)
+        err_rng = np.random.default_rng([seed, 1])  # (its own draws: the rest of the streams stay the same)
+        e = err_rng.normal(size=6) * sig
+        for k in range(len(recorded)):
+            if k:
+                e = rho * e + np.sqrt(1 - rho**2) * err_rng.normal(size=6) * sig
+            recorded[k] = recorded[k] @ gtsam.Pose3.Expmap(e).matrix()
+    robot = PoseStream(robot_epoch + t_robot, recorded, "robot stream")
     x = gtsam.Pose3(gtsam.Rot3.Expmap(rng.normal(size=3) * 0.5), rng.normal(size=3) * 0.05).matrix()
     z = gtsam.Pose3(
         gtsam.Rot3.Expmap(rng.normal(size=3) * 0.5), np.array([0.5, 0.0, 0.0]) + rng.normal(size=3) * 0.05
