@@ -28,7 +28,7 @@ within sampling noise (no inflation). The long-run factor is capped at K / 4 (at
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -66,6 +66,8 @@ class StreamCovariance:
     factor : float
         The long-run variance factor ``1 + 2 a rho / (1 - rho)`` of the standardised scores (1: white): about the
         number of samples one error spans.
+    whitened, jacobians : (K, m) and (K, m, p) float
+        What it was computed from (:func:`hac_covariance`), for :meth:`with_rho`.
     """
 
     covariance: np.ndarray
@@ -74,6 +76,13 @@ class StreamCovariance:
     rho: float = 0.0
     correlated: float = 0.0
     factor: float = 1.0
+    whitened: np.ndarray = field(default=None, repr=False)
+    jacobians: np.ndarray = field(default=None, repr=False)
+
+    def with_rho(self, rho: float) -> StreamCovariance:
+        """The same samples' covariance with the scores' AR(1) coefficient ``rho`` given (e.g. a longer recording's
+        of the same cell) instead of fitted."""
+        return hac_covariance(self.whitened, self.jacobians, rho)
 
     @property
     def correlation_samples(self) -> float:
@@ -109,22 +118,23 @@ def _lag_covariances(z: np.ndarray, max_lag: int) -> np.ndarray:
     return np.array([z[lag:].T @ z[: k - lag] / k for lag in range(max_lag + 1)])
 
 
-def _fit_ar(c: np.ndarray, k: int) -> tuple[float, float]:
+def _fit_ar(c: np.ndarray, k: int, rho: float | None = None) -> tuple[float, float]:
     """(a, rho) of the autocorrelation ``c`` (lags 1 ..) of a zero-sum series of length k: ``c_l ~ a (rho^l -
-    2 rho / ((1 - rho) k)) - 1 / k`` (the correlated part and the zero-sum bias), least squares over ``rho``."""
+    2 rho / ((1 - rho) k)) - 1 / k`` (the correlated part and the zero-sum bias), least squares over ``rho`` (or
+    ``a`` alone for a given ``rho``)."""
     lags = np.arange(1, len(c) + 1)
     y = c + 1.0 / k
     best = (np.inf, 0.0, 0.0)
-    for rho in _RHOS:
-        f = rho**lags - 2 * rho / ((1 - rho) * k)
+    for r in _RHOS if rho is None else [rho]:
+        f = r**lags - 2 * r / ((1 - r) * k)
         a = min(max(float(f @ y) / float(f @ f), 0.0), 1.0)
         sse = float(np.sum((y - a * f) ** 2))
         if sse < best[0]:
-            best = (sse, a, float(rho))
+            best = (sse, a, float(r))
     return best[1], best[2]
 
 
-def hac_covariance(whitened: np.ndarray, jacobians: np.ndarray) -> StreamCovariance:
+def hac_covariance(whitened: np.ndarray, jacobians: np.ndarray, rho: float | None = None) -> StreamCovariance:
     """The sandwich covariance of a least-squares fit over samples in time order whose errors may be correlated
     (module docstring).
 
@@ -134,11 +144,18 @@ def hac_covariance(whitened: np.ndarray, jacobians: np.ndarray) -> StreamCovaria
         Each sample's whitened residual at the solution, in time order.
     jacobians : (K, m, p) float
         Each sample's whitened Jacobian with respect to the p variables.
+    rho : float, optional
+        The scores' AR(1) coefficient per sample, when known from a longer recording of the same cell (0 <= rho
+        < 1); default: fitted here.
 
     Returns
     -------
     StreamCovariance
     """
+    if rho is not None and not 0.0 <= rho < 1.0:
+        from graphcal.errors import InputError
+
+        raise InputError("rho", f"must be in [0, 1), got {rho!r}")
     r = np.asarray(whitened, dtype=float)
     j = np.asarray(jacobians, dtype=float)
     k, _, p = j.shape
@@ -152,10 +169,10 @@ def hac_covariance(whitened: np.ndarray, jacobians: np.ndarray) -> StreamCovaria
     max_lag = max(k // 4, 1)
     lagged = _lag_covariances(z, max_lag)
     c = np.array([np.trace(m) for m in lagged[1:]]) / np.trace(lagged[0])
-    a, rho, factor = 0.0, 0.0, 1.0
+    given, a, rho, factor = rho, 0.0, 0.0, 1.0
     s_z = lagged[0]
-    if k >= 16 and c[0] >= _WHITE / np.sqrt(k):
-        a, rho = _fit_ar(c, k)
+    if k >= 16 and (c[0] >= _WHITE / np.sqrt(k) if given is None else given > 0):
+        a, rho = _fit_ar(c, k, given)
         factor = min(1.0 + 2.0 * a * rho / (1.0 - rho), k / 4.0)
         weights = rho ** np.arange(1, max_lag + 1)
         sym = 0.5 * (lagged[1:] + np.transpose(lagged[1:], (0, 2, 1)))
@@ -171,7 +188,7 @@ def hac_covariance(whitened: np.ndarray, jacobians: np.ndarray) -> StreamCovaria
         s_z = (vecs * np.clip(vals, 0.0, None)) @ vecs.T
     s = k * (scale[:, None] * s_z * scale[None, :])
     cov = dof * h_inv @ s @ h_inv
-    return StreamCovariance(0.5 * (cov + cov.T), white, k, rho, a, factor)
+    return StreamCovariance(0.5 * (cov + cov.T), white, k, rho, a, factor, r, j)
 
 
 #: The blocked cross-check leaves out at most this many blocks (each one calibration).
