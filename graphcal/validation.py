@@ -404,6 +404,8 @@ class CrossCheck:
                 f"{loo.predicted_pose_rms[0]:.3g} deg / {1000 * loo.predicted_pose_rms[1]:.3g} mm was expected"
             )
         verdict = "agrees" if loo.agrees else "DISAGREES"
+        if loo.blocks:  # stream data: samples correlated in time are left out by contiguous blocks
+            verdict += f" (blocked: {len(loo.blocks)} contiguous blocks of samples left out in turn)"
         return (
             f"{verdict}: {seen} (ratio {loo.ratio:.2f}, band {AGREEMENT_RATIO[0]}-{AGREEMENT_RATIO[1]}); the "
             f"leave-one-out solutions spread {loo.median_jackknife_ratio:.2f} times the reported sigmas (median, band "

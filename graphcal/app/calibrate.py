@@ -261,7 +261,10 @@ def calibrate_dataset(
     notes = [f"Data set: {dataset.folder} ({len(used)} of {len(dataset.observations)} {kind} used)."]
     if alignment is not None:  # stream data: the pairs are the camera samples with interpolated robot poses
         notes.append(f"Streams: {alignment.describe()}.")
-        notes.append(f"Streams: {alignment.describe_covariance()}.")
+        if result.covariance.scale == "time-correlated":
+            notes.append(f"Streams: {alignment.describe_covariance()}.")
+        else:  # (held parameters: the joint fit of the streams holds none, its covariance does not apply)
+            notes.append("Streams: with parameters held, the sigmas assume independent samples and are too small.")
     source = (dataset.manifest.get("reference") or {}).get("source") if isinstance(dataset.manifest, dict) else None
     for name, (rot, trans) in ref.items():
         notes.append(
