@@ -19,11 +19,12 @@ a correlation time, as a robot error that varies along the path): ``E[g_i g_{i+l
 ``a`` of the correlated part come from a least-squares fit of the scores' autocorrelation (standardised
 components, lags 1 .. K/4); ``M`` from the lag covariance matrices weighted by ``rho^l``. The fitted scores sum to
 zero, which biases every lag covariance by ``-S / K`` (K / (effective samples) of them): the fit includes that
-term. Plain Newey-West (Bartlett) kernels were tried and missed 30-50 % of the variance on synthetic streams with
-15-25 effective samples (a truncated, demeaned sum); prewhitening with a VAR(1) missed more (white target noise on
-top of the correlated error hides the AR coefficient). Scores whose lag-1 autocorrelation is below
-``2.5 / sqrt(K)`` are taken as white: ``S = K G_0``, the White estimator, which for white residuals equals H
-within sampling noise (no inflation). The long-run factor is capped at K / 4 (at least four effective samples).
+term. Plain Newey-West (Bartlett) kernels were tried and kept only 50-70 % of the variance of white-plus-AR(1)
+series with 15-25 effective samples (a truncated, demeaned sum); prewhitening with a VAR(1) missed more on synthetic
+streams (white target noise on top of the correlated error hides the AR coefficient). Scores whose lag-1
+autocorrelation is below ``2.5 / sqrt(K)`` are taken as white: ``S = K G_0``, the White estimator, which for
+white residuals equals H within sampling noise (no inflation). The long-run factor is capped at K / 4 (at least
+four effective samples).
 """
 
 from __future__ import annotations
