@@ -210,7 +210,7 @@ def leave_one_out(problem: HandEyeProblem, method: str = "graphcal", result=None
         raise InputError("problem", "has no images with marks to predict")
     if method == "opencv-park":
         return _park_leave_one_out(problem)
-    return _leave_out(problem, [[k] for k in range(problem.num_images)], result, None, calibrate_options)
+    return _leave_out(problem, [[k] for k in range(problem.num_images)], result, False, calibrate_options)
 
 
 def blocked_leave_out(problem: HandEyeProblem, blocks, result=None, **calibrate_options) -> LeaveOneOut:
@@ -240,12 +240,12 @@ def blocked_leave_out(problem: HandEyeProblem, blocks, result=None, **calibrate_
     folds = [sorted(int(i) for i in b) for b in blocks]
     if len(folds) < 4 or sorted(i for f in folds for i in f) != list(range(problem.num_images)):
         raise InputError("blocks", f"must be at least 4 blocks holding each of the {problem.num_images} images once")
-    return _leave_out(problem, folds, result, result, calibrate_options)
+    return _leave_out(problem, folds, result, True, calibrate_options)
 
 
-def _leave_out(problem, folds, result, covariance_of, calibrate_options) -> LeaveOneOut:
-    """Calibrate without each fold, predict its images; ``covariance_of``: the result whose covariance (scaled by
-    the images kept) the folds predict with (None: each fold's own)."""
+def _leave_out(problem, folds, result, blocked: bool, calibrate_options) -> LeaveOneOut:
+    """Calibrate without each fold, predict its images; ``blocked``: the folds predict with the whole calibration's
+    covariance scaled by the images kept (else each with its own)."""
     from graphcal.calibration import calibrate
 
     x_name, z_name = problem.unknown_names
@@ -256,18 +256,19 @@ def _leave_out(problem, folds, result, covariance_of, calibrate_options) -> Leav
     marks = _Pooled()
     poses = _Pooled()
     replicates = []
+    mark_images = set(problem.mark_images)
     for fold_images in folds:
         left = set(fold_images)
         others = [i for i in range(problem.num_images) if i not in left]
         # (the whole calibration has said what input mistake it sees; a fold would only repeat it)
         fold = calibrate(problem.subset(others), start=start, **{**calibrate_options, "diagnose_mistakes": False})
         replicates.append(_tangent_offset(full, fold))
-        if covariance_of is not None:
-            fold = _with_scaled_covariance(fold, covariance_of.covariance, problem.num_images / len(others))
+        if blocked:
+            fold = _with_scaled_covariance(fold, full.covariance, problem.num_images / len(others))
         for k in fold_images:
             obs = problem.observations[k]
             chain = fold.poses[x_name] @ problem.chain_middles[k] @ fold.poses[z_name]
-            if k in problem.mark_images:
+            if k in mark_images:
                 p_cam = obs.points_cal @ chain[:3, :3].T + chain[:3, 3]
                 sq = np.sum((fold.camera.project(p_cam, check=False) - obs.pixels) ** 2, axis=1)
                 predicted = expected_mark_error(fold, obs.points_cal, problem.base_H_tool[k])
@@ -277,7 +278,6 @@ def _leave_out(problem, folds, result, covariance_of, calibrate_options) -> Leav
                 rot_deg, trans = expected_pose_error(fold, problem.base_H_tool[k])
                 actual = [math.degrees(float(np.linalg.norm(e[:3]))) ** 2, float(np.sum(e[3:] ** 2))]
                 poses.add(k, actual, [rot_deg**2, trans**2], 1)
-    blocked = covariance_of is not None
     return LeaveOneOut(
         "graphcal",
         tuple(marks.images),

@@ -131,3 +131,16 @@ def test_the_command_line_cross_checks_stream_data_by_blocks(tmp_path):
     assert loo["blocks"][0][0] == 0 and loo["blocks"][-1][1] == doc["num_images"] - 1
     assert 0.3 < loo["median_jackknife_ratio"] < 3, loo["jackknife_sigma_ratio"]
     assert not any("too small" in n for n in doc.get("notes", []))
+
+
+def test_a_given_correlation_replaces_the_fitted_one(correlated):
+    from graphcal.errors import InputError
+
+    _, a = correlated
+    cov = a.covariance
+    same = cov.with_rho(cov.rho)
+    np.testing.assert_allclose(same.covariance, cov.covariance, rtol=1e-9)  # (the same fit, the same sums)
+    longer = cov.with_rho(1 - (1 - cov.rho) / 3)  # a three times longer correlation: larger variances
+    assert np.all(np.diag(longer.covariance) > np.diag(cov.covariance))
+    with pytest.raises(InputError, match=r"rho: must be in \[0, 1\), got 1.0"):
+        cov.with_rho(1.0)

@@ -196,6 +196,8 @@ def test_the_eth_streams_align_and_beat_nearest_stamp_pairing(eth):
     assert 0 < a.sigma_seconds < 0.01 and abs(a.seconds) < 0.1, a.describe()
     # The correlation in time is real on this recording: the Marginals alone would understate the sigma.
     assert a.correlation_factor > 2
+    # ... and the poses' variances more so (graphcal.streams.uncertainty; measured median factor 67, the offset's 20)
+    assert np.median(a.covariance.variance_factors[:12]) > 9
     _, _, interpolated = fit_pairs("moving", a.base_H_tool, a.cam_H_target, a.pose_sigmas)
     k, _ = nearest_pairs(a.robot, a.times)
     _, _, nearest = fit_pairs("moving", a.robot.poses[k], a.cam_H_target, a.pose_sigmas)

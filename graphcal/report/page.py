@@ -362,7 +362,7 @@ def _pose_sigma_words(result) -> str:
     if result.covariance.scale == "time-correlated":  # stream data (graphcal.streams.uncertainty)
         words += (
             "; with the errors correlated in time between neighbouring samples and the time offset's uncertainty "
-            "(a Newey-West sandwich over the samples in time order)"
+            "(a sandwich over the samples in time order, docs/datasets.md 'Streams')"
         )
     return words
 

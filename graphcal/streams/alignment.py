@@ -9,8 +9,9 @@ Steps (docs/datasets.md, "Streams"):
    at its offset time (:class:`graphcal.engine.terms.InterpolatedPosesTerm`); the pose sigmas re-estimated from
    the residuals, samples beyond 5 sigma left out, solved again until settled;
 5. the covariance of X, Z and the clock from the samples' residuals and Jacobians in time order, accounting for
-   errors shared by neighbouring samples (:mod:`graphcal.streams.uncertainty`: a prewhitened Newey-West
-   sandwich); the Marginals alone, which count every sample as independent, would be far too small.
+   errors shared by neighbouring samples (:mod:`graphcal.streams.uncertainty`: a sandwich with the scores'
+   correlation in time fitted); the Marginals alone, which count every sample as independent, would be far too
+   small.
 
 The offset is the camera clock minus the robot clock: the camera stamps an instant ``t + offset`` that the robot
 stamps ``t``.
@@ -215,6 +216,11 @@ class TimeAlignment:
         """One line on the sigmas: how they account for the time correlation and the offset, and how much smaller
         independent samples would make them."""
         factors = self.covariance.variance_factors[:12]
+        if self.covariance.rho <= 0:
+            return (
+                "no correlation in time between neighbouring samples' errors was found: the sigmas are those of "
+                "independent samples, with the offset's uncertainty"
+            )
         return (
             "the sigmas account for errors correlated in time between neighbouring samples (correlation time "
             f"{self.covariance.correlation_samples / self.target_rate:.2g} s, {100 * self.covariance.correlated:.0f} % "
