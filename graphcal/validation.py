@@ -406,9 +406,10 @@ class CrossCheck:
         verdict = "agrees" if loo.agrees else "DISAGREES"
         if loo.blocks:  # stream data: samples correlated in time are left out by contiguous blocks
             verdict += f" (blocked: {len(loo.blocks)} contiguous blocks of samples left out in turn)"
+        folds = "leave-a-block-out" if loo.blocks else "leave-one-out"
         return (
             f"{verdict}: {seen} (ratio {loo.ratio:.2f}, band {AGREEMENT_RATIO[0]}-{AGREEMENT_RATIO[1]}); the "
-            f"leave-one-out solutions spread {loo.median_jackknife_ratio:.2f} times the reported sigmas (median, band "
+            f"{folds} solutions spread {loo.median_jackknife_ratio:.2f} times the reported sigmas (median, band "
             f"{AGREEMENT_JACKKNIFE[0]}-{AGREEMENT_JACKKNIFE[1]})"
         )
 

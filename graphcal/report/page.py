@@ -361,8 +361,8 @@ def _pose_sigma_words(result) -> str:
     words = f"{math.degrees(rot):.3g} deg / {1000 * trans:.3g} mm per axis, {how}"
     if result.covariance.scale == "time-correlated":  # stream data (graphcal.streams.uncertainty)
         words += (
-            "; with the errors correlated in time between neighbouring samples and the time offset's uncertainty "
-            "(a sandwich over the samples in time order, docs/datasets.md 'Streams')"
+            "; with the errors correlated in time between neighbouring samples and the time offset's uncertainty: "
+            "a sandwich over the samples in time order, see docs/datasets.md, Streams"
         )
     return words
 
