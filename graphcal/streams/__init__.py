@@ -7,7 +7,7 @@ poses), :func:`fit_offset_on_marks` then estimates the offset on their marks. do
 "Streams of images", explains the steps and options.
 """
 
-from graphcal.streams.alignment import MIN_SAMPLES, AlignmentOptions, TimeAlignment, align_streams, correlation_factor
+from graphcal.streams.alignment import MIN_SAMPLES, AlignmentOptions, TimeAlignment, align_streams
 from graphcal.streams.coarse import CoarseOffset, coarse_offset
 from graphcal.streams.selection import REASONS, Selection, SelectionLimits, select_samples
 from graphcal.streams.stream import PoseStream
@@ -17,7 +17,6 @@ __all__ = [
     "AlignmentOptions",
     "TimeAlignment",
     "align_streams",
-    "correlation_factor",
     "CoarseOffset",
     "coarse_offset",
     "SelectionLimits",
@@ -28,8 +27,9 @@ __all__ = [
 ]
 
 from graphcal.streams.pairs import fit_pairs, nearest_pairs  # noqa: E402
+from graphcal.streams.uncertainty import StreamCovariance, hac_covariance  # noqa: E402
 
-__all__ += ["nearest_pairs", "fit_pairs"]
+__all__ += ["nearest_pairs", "fit_pairs", "StreamCovariance", "hac_covariance"]
 
 from graphcal.streams.image_pairs import ImageAlignment, OffsetOnMarks, align_images, fit_offset_on_marks  # noqa: E402
 
