@@ -47,6 +47,11 @@ __all__ = ["RoughSetup", "read_rough_setup", "rough_setup_from_dict", "plan_firs
 #: Plate-centred views drawn for a rough setup (before the box and the cone filter them).
 CANDIDATE_VIEWS = 4000
 _VIEW_CONE_DEG = 60.0
+#: Plausibility limits of a rough setup (metres): a hand-eye offset (tool_H_cam, tool_H_cal) longer than
+#: MAX_HAND_EYE_OFFSET, a plate or camera farther than MAX_CELL_DISTANCE from the robot base, or a workspace
+#: corner beyond it, is a unit mistake (millimetres where the file takes metres), not a cell.
+MAX_HAND_EYE_OFFSET = 2.0
+MAX_CELL_DISTANCE = 20.0
 
 
 @dataclass(frozen=True)
@@ -114,6 +119,13 @@ def rough_setup_from_dict(doc: dict, root: Path, path: Path | None = None) -> Ro
     cam_name, plate_name = ("tool_H_cam", "base_H_cal") if setup == "moving" else ("base_H_cam", "tool_H_cal")
     camera_own = _pose(doc, cam_name, where)
     plate_pose = _pose(doc, plate_name, where)
+    hand_eye, in_base = (cam_name, camera_own), (plate_name, plate_pose)
+    if setup == "stationary":
+        hand_eye, in_base = in_base, hand_eye
+    _check_length(where, *hand_eye, MAX_HAND_EYE_OFFSET, "tool-to-camera" if setup == "moving" else "tool-to-plate",
+                  "a hand-eye offset")  # fmt: skip
+    _check_length(where, *in_base, MAX_CELL_DISTANCE, "base-to-plate" if setup == "moving" else "base-to-camera",
+                  "a robot cell")  # fmt: skip
     pixel_sigma = _number(doc, "pixel_sigma", where, 0.2, positive=True)
     robot = doc.get("robot_error", [0.0, 0.0])
     if not (isinstance(robot, list) and len(robot) == 2 and all(_finite(v) and v >= 0 for v in robot)):
@@ -165,11 +177,7 @@ def plan_first_poses(
     angle = np.arccos(np.clip(views[:, :3, 2] @ rough.nominal[:, 2], -1.0, 1.0))
     cands = views[inside & (angle <= rough.cone)]
     if len(cands) == 0:
-        raise InputError(
-            "workspace",
-            f"none of {len(views)} views of the plate has the flange inside the box and within the "
-            f"{math.degrees(rough.cone):.0f} degree cone: check the approximate poses, the box and the cone",
-        )
+        raise _no_view_error(rough, views, inside, angle)
     nominal = nominal_distance(model.camera, model.points_cal)
     volume = plate_volume(model.plate_in_camera(cands[:: max(1, len(cands) // 50)]), model.points_cal)
     prior = (np.zeros((12, 12)), np.zeros((12, 12)))
@@ -185,6 +193,57 @@ def plan_first_poses(
         volume=volume,
     )
     return cands[plan.indices], plan
+
+
+def _no_view_error(rough: RoughSetup, views: np.ndarray, inside: np.ndarray, angle: np.ndarray) -> InputError:
+    """Why no view has its flange in the box and its tool z axis in the cone, as far as the numbers tell:
+    the views (their flange positions, base frame) on the other side of the plate or camera from the box (facing
+    away / behind the camera), a box smaller than the region the views span, out of reach, or the cone."""
+    n, cone = len(views), math.degrees(rough.cone)
+    head = f"none of {n} views of the plate has the flange inside the box and within the {cone:.0f} degree cone"
+    if n == 0:
+        return InputError("target", f"{head}: no view shows the whole plate in the image (is the plate larger "
+                          "than the camera can see?)")  # fmt: skip
+    if inside.any():
+        return InputError(
+            "orientation",
+            f"{head}: {int(inside.sum())} views have the flange in the box, but they turn the tool z axis by at least "
+            f"{math.degrees(float(angle[inside].min())):.0f} degrees from the nominal one (cone_deg {cone:.0f}): "
+            "widen orientation.cone_deg or check orientation.nominal",
+        )
+    lo, hi = rough.box
+    flange = views[:, :3, 3]
+    model = rough.model
+    if model.setup == "moving":  # where the camera looks from: the plate (in the base) for a moving camera ...
+        centre_name, centre = "the plate", (model.plate_pose @ np.append(model.points_cal.mean(axis=0), 1.0))[:3]
+    else:  # ... the camera itself for a stationary one
+        centre_name, centre = "the camera", np.linalg.inv(model.camera_pose)[:3, 3]
+    toward_views = flange.mean(axis=0) - centre
+    toward_box = 0.5 * (lo + hi) - centre
+    gap = float(np.linalg.norm(np.maximum(lo - flange, 0.0) + np.maximum(flange - hi, 0.0), axis=1).min())
+    region = f"the views' flange positions span {_span(flange.min(axis=0), flange.max(axis=0))}"
+    box = f"the box {_span(lo, hi)}"
+    if float(toward_views @ toward_box) < 0:
+        side = (
+            "the plate faces away from the box: check base_H_cal's rotation (which way the plate's z axis points) "
+            "and the target's kind"
+            if model.setup == "moving"
+            else "the box is behind the camera: check base_H_cam's rotation (which way the optical axis points) "
+            "and tool_H_cal"
+        )
+        return InputError("workspace", f"{head}: {region}, on the other side of {centre_name} from {box}: {side}")
+    overlap = np.all((flange.max(axis=0) >= lo) & (flange.min(axis=0) <= hi))
+    if overlap:
+        return InputError("workspace", f"{head}: {region} and overlap {box}, but none falls inside: the box is too "
+                          "small (or the approximate poses are off): enlarge the box")  # fmt: skip
+    return InputError("workspace", f"{head}: {region}; the nearest is {gap:.3g} m from {box}: out of reach; check "
+                      "the approximate poses and the box")  # fmt: skip
+
+
+def _span(lo: np.ndarray, hi: np.ndarray) -> str:
+    return "x " + ", ".join(f"{a:.2f}..{b:.2f}" for a, b in zip(lo, hi)).replace(", ", " m, y ", 1).replace(
+        ", ", " m, z ", 1
+    ) + " m"
 
 
 def _finite(v) -> bool:
@@ -216,6 +275,18 @@ def _pose(doc: dict, key: str, where, prefix: str = "") -> np.ndarray:
     raise where.error(f"{prefix}{key}", f"must be a HALCON pose (7 numbers) or a 4 x 4 matrix, got {value!r:.80}")
 
 
+def _check_length(where, key: str, pose: np.ndarray, limit: float, what: str, kind: str) -> None:
+    """A translation longer than ``limit`` metres is a unit mistake: the error names the key and the length."""
+    length = float(np.linalg.norm(pose[:3, 3]))
+    if length > limit:
+        t = ", ".join(f"{v:.4g}" for v in pose[:3, 3])
+        raise where.error(
+            key,
+            f"the {what} offset is {length:.4g} m (translation {t}); {kind} is at most {limit:g} m: the rough setup "
+            f"takes metres (millimetres? divide by 1000)",
+        )
+
+
 def _box(doc: dict, where) -> np.ndarray:
     box = doc.get("workspace")
     if not isinstance(box, dict) or "min" not in box or "max" not in box:
@@ -228,4 +299,11 @@ def _box(doc: dict, where) -> np.ndarray:
         raise where.error("workspace", "min and max must be three numbers each (metres)")
     if not (lo < hi).all():
         raise where.error("workspace", f"min must be below max on every axis, got min {lo.tolist()} max {hi.tolist()}")
+    far = float(max(np.abs(lo).max(), np.abs(hi).max()))
+    if far > MAX_CELL_DISTANCE:
+        raise where.error(
+            "workspace",
+            f"reaches {far:.3g} m from the robot base (min {lo.tolist()} max {hi.tolist()}); a robot cell is at most "
+            f"{MAX_CELL_DISTANCE:g} m: the box is in metres (millimetres? divide by 1000)",
+        )
     return np.stack([lo, hi])

@@ -1,0 +1,101 @@
+"""Fault classes of ``graphcal plan``'s rough setup and workspace: unit mistakes named by key and length, the
+no-view case naming its likely cause, and ``--next``'s workspace options (``--box``, ``--setup``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from _faults import Fault, check_fault, ids
+
+from graphcal.cli import EXIT_INPUT
+
+_ROUGH = """graphcal_plan: 1
+setup: moving
+camera: {format: halcon_dat, file: moving/camera.dat}
+target: {kind: halcon_caltab, file: moving/caltab.descr}
+tool_H_cam: [0.031, -0.018, 0.083, 359.86, 4.0, 92.0, 0]
+base_H_cal: [0.55, 0.1, 0.02, 179.02, 2.3, 330.0, 0]
+workspace: {min: [-1, -1, -1], max: [2, 2, 2]}
+orientation: {cone_deg: 40}
+poses: 3
+"""
+
+_STATIONARY = """graphcal_plan: 1
+setup: stationary
+camera: {format: halcon_dat, file: stationary/camera.dat}
+target: {kind: halcon_caltab, file: stationary/caltab.descr}
+base_H_cam: [0.5, 0.0, 1.2, 180, 0, 0, 0]
+tool_H_cal: [0.0, 0.0, 0.05, 0, 0, 0, 0]
+workspace: {min: [-1, -1, -1], max: [2, 2, 2]}
+poses: 3
+"""
+
+
+def _rough(f: Path, old: str = "", new: str = "", text: str = _ROUGH) -> Path:
+    if old:
+        assert old in text, old
+        text = text.replace(old, new)
+    (f / "rough.yaml").write_text(text)
+    return f / "rough.yaml"
+
+
+def _hand_eye_in_mm(f: Path):
+    return ["plan", _rough(f, "[0.031, -0.018, 0.083,", "[60, -30, -70,")]
+
+
+def _plate_in_mm(f: Path):
+    return ["plan", _rough(f, "[0.55, 0.1, 0.02,", "[550, 100, 20,")]
+
+
+def _box_in_mm(f: Path):
+    return ["plan", _rough(f, "{min: [-1, -1, -1], max: [2, 2, 2]}", "{min: [200, -300, 100], max: [900, 500, 800]}")]
+
+
+def _stationary_camera_in_mm(f: Path):
+    return ["plan", _rough(f, "[0.5, 0.0, 1.2,", "[500, 0, 1200,", _STATIONARY)]
+
+
+def _stationary_plate_offset_in_mm(f: Path):
+    return ["plan", _rough(f, "[0.0, 0.0, 0.05,", "[0, 0, 50,", _STATIONARY)]
+
+
+def _plate_facing_away(f: Path):
+    # The plate's z axis up (rx 0) instead of down (rx 179): its views come from below, the box is above it.
+    text = _ROUGH.replace("179.02, 2.3, 330.0", "0, 0, 330.0")
+    return ["plan", _rough(f, "{min: [-1, -1, -1], max: [2, 2, 2]}", "{min: [0, -0.5, 0.1], max: [1.2, 0.7, 1.0]}", text)]
+
+
+def _box_too_small(f: Path):
+    return ["plan", _rough(f, "{min: [-1, -1, -1], max: [2, 2, 2]}", "{min: [0.5, 0.05, 0.3], max: [0.501, 0.051, 0.301]}")]
+
+
+def _box_out_of_reach(f: Path):
+    return ["plan", _rough(f, "{min: [-1, -1, -1], max: [2, 2, 2]}", "{min: [5, 5, 5], max: [6, 6, 6]}")]
+
+
+def _cone_too_narrow(f: Path):
+    return ["plan", _rough(f, "{cone_deg: 40}", "{cone_deg: 5, nominal: [0, 0, 0, 0, 0, 0, 0]}")]
+
+
+FAULTS = [
+    Fault("tool_H_cam in mm", _hand_eye_in_mm, EXIT_INPUT, "FileFormatError",
+          ("rough.yaml", "tool_H_cam", "tool-to-camera offset is 96.95 m", "at most 2 m", "metres")),
+    Fault("base_H_cal in mm", _plate_in_mm, EXIT_INPUT, "FileFormatError",
+          ("base_H_cal", "base-to-plate offset is 559.4 m", "at most 20 m")),
+    Fault("workspace in mm", _box_in_mm, EXIT_INPUT, "FileFormatError", ("workspace", "reaches 900 m", "metres")),
+    Fault("stationary base_H_cam in mm", _stationary_camera_in_mm, EXIT_INPUT, "FileFormatError",
+          ("base_H_cam", "base-to-camera offset is 1300 m")),
+    Fault("stationary tool_H_cal in mm", _stationary_plate_offset_in_mm, EXIT_INPUT, "FileFormatError",
+          ("tool_H_cal", "tool-to-plate offset is 50 m")),
+    Fault("plate facing away from the box", _plate_facing_away, EXIT_INPUT, "InputError",
+          ("workspace", "on the other side of the plate", "faces away", "base_H_cal's rotation")),
+    Fault("box too small", _box_too_small, EXIT_INPUT, "InputError", ("workspace", "overlap", "too small")),
+    Fault("box out of reach", _box_out_of_reach, EXIT_INPUT, "InputError", ("workspace", "out of reach", "m from")),
+    Fault("cone too narrow", _cone_too_narrow, EXIT_INPUT, "InputError", ("orientation", "cone_deg 5")),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("fault", FAULTS, ids=ids(FAULTS))
+def test_plan_setup_fault(fault, folder, capsys):
+    check_fault(fault, folder, capsys)
