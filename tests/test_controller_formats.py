@@ -474,3 +474,64 @@ def test_a_controller_convention_mix_up_is_named(tmp_path, written, declared, mi
     d = diagnose("moving", read, plate_poses(s.problem), readings=readings)
     assert d.cause is not None and d.cause.mistake == mistake, d.summary()
     assert fix in d.summary()
+
+
+# ===================================================================================== graphcal convert, one pose
+def _convert(argv, capsys):
+    from graphcal.cli import main
+
+    assert main(["convert", *argv]) == 0
+    text = capsys.readouterr().out
+    assert main(["convert", *argv, "--json"]) == 0
+    return text, json.loads(capsys.readouterr().out)
+
+
+def _printed(text, label):
+    (line,) = [ln for ln in text.splitlines() if ln.startswith(label)]
+    return [float(v) for v in line.split(":", 1)[1].split()]
+
+
+def test_convert_prints_the_urscript_manuals_rotation_vector_for_a_kuka_pose(capsys):
+    # URScript manual, rpy2rotvec([3.14, 1.57, 0]) = [2.22153, 0.00177, -2.21976] (5 decimals printed), with RPY
+    # Rz(yaw) Ry(pitch) Rx(roll): KUKA A, B, C = yaw, pitch, roll (test_kuka_is_the_ur_manuals_rpy).
+    abc = [0.0, math.degrees(1.57), math.degrees(3.14)]
+    text, doc = _convert(["--kuka", "100", "-200", "300", *map(str, abc)], capsys)
+    ur = _printed(text, "UR x y z")
+    np.testing.assert_allclose(ur[3:], [2.22153, 0.00177, -2.21976], atol=2e-5)
+    np.testing.assert_allclose(ur[:3], [0.1, -0.2, 0.3], rtol=1e-14)  # UR's metres, from KUKA's millimetres
+    assert doc["controllers"]["ur"]["unit"] == "m" and doc["controllers"]["kuka"]["unit"] == "mm"
+    # convert's own rotation vector (from its quaternion, no gtsam) is gtsam's Logmap (the UR reader's) to rounding.
+    h = np.array(doc["matrix"])
+    np.testing.assert_allclose(doc["controllers"]["ur"]["values"][3:], robot.rotation_vector(h[:3, :3]), atol=1e-12)
+    # The KUKA row printed back is the one given, to the 15 significant digits printed (angles to 1e-12 deg).
+    np.testing.assert_allclose(_printed(text, "KUKA"), [100, -200, 300, *abc], rtol=1e-13, atol=1e-12)
+
+
+def test_convert_prints_the_rapid_manuals_quaternion(capsys):
+    # ABB RAPID Reference Manual, orient, Example 1: x' = (0, 0, -1), y' = y, z' = (1, 0, 0) -> [0.707, 0, 0.707, 0]
+    # (3 decimals printed); the position 0.1, 0.2, 0.3 m is ABB's 100, 200, 300 mm.
+    m = [0, 0, 1, 0.1, 0, 1, 0, 0.2, -1, 0, 0, 0.3]
+    text, doc = _convert(["--matrix", *map(str, m)], capsys)
+    np.testing.assert_allclose(_printed(text, "ABB"), [100, 200, 300, 0.707, 0, 0.707, 0], atol=1e-3)
+    np.testing.assert_allclose(doc["controllers"]["abb"]["values"][:3], [100, 200, 300], rtol=1e-14)
+
+
+@pytest.mark.parametrize("fmt", ["fanuc", "yaskawa"])
+def test_convert_prints_the_rc_visard_angles_of_every_euler_controller(capsys, fmt):
+    # rc_visard manual, "Pose formats": KUKA rz(A) ry(B) rx(C) = FANUC rz(R) ry(P) rx(W) = Yaskawa rz(Rz) ry(Ry)
+    # rx(Rx): one pose given as KUKA A, B, C prints as W, P, R = C, B, A (and Rx, Ry, Rz = C, B, A).
+    text, doc = _convert(["--kuka", "250", "-80", "1200", "51.3", "-23.7", "141.9"], capsys)
+    np.testing.assert_allclose(_printed(text, fmt.upper() if fmt == "fanuc" else "Yaskawa"),
+                               [250, -80, 1200, 141.9, -23.7, 51.3], rtol=1e-13)  # fmt: skip
+    np.testing.assert_allclose(doc["controllers"][fmt]["values"], [250, -80, 1200, 141.9, -23.7, 51.3], rtol=1e-13)
+
+
+def test_convert_prints_rounding_noise_as_zero_but_keeps_it_in_json_and_files(tmp_path, capsys):
+    # pose_invert of a 90 deg turn: cos(90 deg) = 6.1e-17 in the matrix and the inverted translation.
+    target = tmp_path / "inv.dat"
+    text, doc = _convert(["--halcon", "0.1", "0", "0.05", "0", "0", "90", "0", "--invert", "--write", str(target),
+                          "--force"], capsys)  # fmt: skip
+    assert "e-1" not in text  # no 6.12323399574e-17 anywhere in the printed lines
+    assert _printed(text, "translation [m]") == [0.0, 0.1, -0.05]
+    assert 0 < abs(doc["translation"][0]) < 1e-15  # the JSON keeps the computed value
+    assert "e-018" in target.read_text()  # and so does the written file (HALCON's own pose_invert gives it too)

@@ -4,7 +4,7 @@ whole table of controller poses converted to another format in one go (:func:`co
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +20,8 @@ __all__ = [
     "read_pose",
     "PoseConversion",
     "convert_pose",
+    "CONTROLLER_ROWS",
+    "denoise",
     "TableConversion",
     "convert_table",
     "run_table",
@@ -166,6 +168,11 @@ class PoseConversion:
         ``[Tx, Ty, Tz, R1, R2, R3, type]``, translation in ``unit``, angles in degrees.
     written : pathlib.Path or None
         The HALCON pose file written.
+    controllers : dict
+        Each controller's row (``'ur'``, ``'kuka'``, ``'fanuc'``, ``'yaskawa'``, ``'abb'``: :data:`CONTROLLER_ROWS`)
+        in the controller's own units and column order (:func:`graphcal.datasets.readers.controller_values`):
+        mm and degrees for KUKA, FANUC, Yaskawa; mm and a quaternion for ABB; m and a rotation vector for UR,
+        whatever ``unit`` is.
     """
 
     unit: str
@@ -176,6 +183,7 @@ class PoseConversion:
     pose_type: int
     halcon_pose: list
     written: Path | None = None
+    controllers: dict = field(default_factory=dict)
 
     @property
     def translation(self) -> list[float]:
@@ -240,7 +248,36 @@ def convert_pose(
     angle = 2.0 * math.atan2(float(np.linalg.norm(q[1:])), float(q[0]))
     axis = q[1:] / np.linalg.norm(q[1:]) if np.linalg.norm(q[1:]) > 0 else np.array([0.0, 0.0, 1.0])
     written = None if write is None else write_halcon_pose_file(halcon_pose, write, overwrite=force)
-    return PoseConversion(unit, h_out, q, axis * angle, angle, pose_type, halcon_pose, written)
+    from graphcal.datasets.readers.controllers import CONTROLLER_FORMATS, controller_values
+
+    # UR's row is the rotation vector above (controller_values' would import gtsam: convert stays light).
+    rows = {
+        f: [float(v) for v in h[:3, 3]] + [float(v) for v in axis * angle]
+        if f == "ur"
+        else controller_values(f, h, unit=str(CONTROLLER_FORMATS[f].unit))
+        for f in CONTROLLER_ROWS
+    }
+    return PoseConversion(unit, h_out, q, axis * angle, angle, pose_type, halcon_pose, written, rows)
+
+
+#: The controllers whose row :func:`convert_pose` gives, with how ``graphcal convert`` labels it.
+CONTROLLER_ROWS = {
+    "kuka": "KUKA X Y Z A B C [mm, deg]",
+    "fanuc": "FANUC X Y Z W P R [mm, deg]",
+    "yaskawa": "Yaskawa X Y Z Rx Ry Rz [mm, deg]",
+    "ur": "UR x y z rx ry rz [m, rad]",
+    "abb": "ABB x y z q1 q2 q3 q4 [mm, w first]",
+}
+
+#: A printed value smaller than this fraction of its scale is rounding noise (cos 90 deg = 6.1e-17) and printed
+#: as 0 (:func:`denoise`); the numbers computed, written and in --json keep every digit.
+NOISE = 1e-12
+
+
+def denoise(values: Any, scale: float) -> list[float]:
+    """``values`` with those below :data:`NOISE` x ``scale`` (the pose's scale: its translation's length, at least
+    1 m in the values' unit, for lengths; 1 for matrix entries, quaternions and radians; 180 for degrees) as 0."""
+    return [0.0 if abs(float(v)) < NOISE * scale else float(v) for v in values]
 
 
 @dataclass(frozen=True)

@@ -77,7 +77,11 @@ def add_parser(sub, common: argparse.ArgumentParser, epilog: str) -> None:
 
 def run(args) -> int:
     """``graphcal convert``: one pose (or ``--table``, every row of a controller table); the exit code."""
-    from graphcal.app.convert import convert_pose
+    import numpy as np
+
+    from graphcal import robot
+    from graphcal.app.convert import CONTROLLER_ROWS, convert_pose, denoise
+    from graphcal.datasets.readers.controllers import CONTROLLER_FORMATS
     from graphcal.io.atomic import OutputExistsError
     from graphcal.pose import PoseType
 
@@ -118,21 +122,37 @@ def run(args) -> int:
         "hom_mat3d": pose.hom_mat3d,
         "written": None if pose.written is None else str(pose.written),
     }
+    doc["controllers"] = {
+        f: {"unit": CONTROLLER_FORMATS[f].unit, "columns": list(CONTROLLER_FORMATS[f].columns), "values": v}
+        for f, v in pose.controllers.items()
+    }
+    # Printed values below 1e-12 of their scale are rounding noise, printed as 0 (docs/cli.md); --json keeps them.
+    metres = float(np.linalg.norm(pose.matrix[:3, 3])) * robot.UNITS[out_unit]
+    length = max(metres, 1.0) / robot.UNITS[out_unit]  # the pose's length scale, in the output unit
+
+    def numbers(values, scale: float = 1.0, digits: int = 12) -> list[str]:
+        return [f"{v:.{digits}g}" for v in denoise(values, scale)]
+
     out.result(f"input: {described}")
     out.result(f"4x4 matrix [{out_unit}]:")
     for row in pose.matrix:
-        out.result("  [" + ", ".join(f"{v: .12g}" for v in row) + "]")
-    out.result(f"translation [{out_unit}]:      " + " ".join(f"{v:.12g}" for v in pose.matrix[:3, 3]))
-    out.result("quaternion w x y z:      " + " ".join(f"{v:.12g}" for v in q))
-    out.result("quaternion x y z w:      " + " ".join(f"{v:.12g}" for v in doc["quaternion_xyzw"]))
+        cells = denoise(row[:3], 1.0) + denoise(row[3:], length)
+        out.result("  [" + ", ".join(f"{v: .12g}" for v in cells) + "]")
+    out.result(f"translation [{out_unit}]:      " + " ".join(numbers(pose.matrix[:3, 3], length)))
+    out.result("quaternion w x y z:      " + " ".join(numbers(q)))
+    out.result("quaternion x y z w:      " + " ".join(numbers(doc["quaternion_xyzw"])))
     out.result(
         "rotation vector [rad]:   "
-        + " ".join(f"{v:.12g}" for v in pose.rotation_vector)
-        + f"   ({math.degrees(pose.rotation_angle):.10g} deg)"
+        + " ".join(numbers(pose.rotation_vector))
+        + f"   ({denoise([math.degrees(pose.rotation_angle)], 180.0)[0]:.10g} deg)"
     )
-    out.result(
-        f"HALCON pose (type {out_type}):   [" + ", ".join(f"{v:.12g}" for v in pose.halcon_pose[:6]) + f", {out_type}]"
-    )
+    halcon = numbers(pose.halcon_pose[:3], length) + numbers(pose.halcon_pose[3:6], 180.0)
+    out.result(f"HALCON pose (type {out_type}):   [" + ", ".join(halcon) + f", {out_type}]")
+    for f, label in CONTROLLER_ROWS.items():
+        c, v = CONTROLLER_FORMATS[f], pose.controllers[f]
+        scale = max(metres, 1.0) / robot.UNITS[str(c.unit)]
+        turn = 180.0 if c.angle_unit == "deg" else 1.0
+        out.result(f"{label}:".ljust(37) + " ".join(numbers(v[:3], scale, 15) + numbers(v[3:], turn, 15)))
     if pose.written is not None:
         out.result(f"written: {pose.written}")
     out.emit_json(doc)

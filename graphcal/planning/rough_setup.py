@@ -241,9 +241,8 @@ def _no_view_error(rough: RoughSetup, views: np.ndarray, inside: np.ndarray, ang
 
 
 def _span(lo: np.ndarray, hi: np.ndarray) -> str:
-    return "x " + ", ".join(f"{a:.2f}..{b:.2f}" for a, b in zip(lo, hi)).replace(", ", " m, y ", 1).replace(
-        ", ", " m, z ", 1
-    ) + " m"
+    """``x 0.20..0.90 m, y ..., z ...``: a box in words (metres)."""
+    return ", ".join(f"{axis} {a:.2f}..{b:.2f} m" for axis, a, b in zip("xyz", lo, hi))
 
 
 def _finite(v) -> bool:

@@ -63,11 +63,17 @@ def _stationary_plate_offset_in_mm(f: Path):
 def _plate_facing_away(f: Path):
     # The plate's z axis up (rx 0) instead of down (rx 179): its views come from below, the box is above it.
     text = _ROUGH.replace("179.02, 2.3, 330.0", "0, 0, 330.0")
-    return ["plan", _rough(f, "{min: [-1, -1, -1], max: [2, 2, 2]}", "{min: [0, -0.5, 0.1], max: [1.2, 0.7, 1.0]}", text)]
+    return [
+        "plan",
+        _rough(f, "{min: [-1, -1, -1], max: [2, 2, 2]}", "{min: [0, -0.5, 0.1], max: [1.2, 0.7, 1.0]}", text),
+    ]
 
 
 def _box_too_small(f: Path):
-    return ["plan", _rough(f, "{min: [-1, -1, -1], max: [2, 2, 2]}", "{min: [0.5, 0.05, 0.3], max: [0.501, 0.051, 0.301]}")]
+    return [
+        "plan",
+        _rough(f, "{min: [-1, -1, -1], max: [2, 2, 2]}", "{min: [0.5, 0.05, 0.3], max: [0.501, 0.051, 0.301]}"),
+    ]
 
 
 def _box_out_of_reach(f: Path):
