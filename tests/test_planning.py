@@ -310,3 +310,44 @@ def test_cli_plan_refuses_files_in_the_way_before_it_plans(tmp_path, capsys, mon
     monkeypatch.setattr(graphcal.datasets, "load_dataset", must_not_load)
     assert main(["plan", data, "--next", "2", "--out", out, "--format", "json_4x4", "--json"]) == 3
     assert "in the way" in json.loads(capsys.readouterr().out)["error"]
+
+
+def test_cli_plan_next_keeps_to_the_workspace_box(tmp_path, capsys):
+    """`plan DATASET --next N --box ...` proposes no pose whose flange is outside the box, and the box really cuts:
+    the first pose proposed without it lies outside. `--setup ROUGH.yaml` reads the same box (and a cone wide
+    enough to keep every view) from a rough setup's workspace: the same proposal."""
+    import yaml
+
+    from graphcal.datasets import load_dataset
+
+    assert main(["demo", "--out", str(tmp_path / "demo"), "--images", "5", "--quiet"]) == EXIT_OK
+    capsys.readouterr()
+    data = tmp_path / "demo" / "data"
+    assert main(["plan", str(data / "moving"), "--next", "4", "--json"]) == EXIT_OK
+    free = np.array(json.loads(capsys.readouterr().out)["base_H_tool"])
+    taken_x = float(np.mean(load_dataset(data / "moving").problem().base_H_tool[:, 0, 3]))
+    x1 = float(free[0, 0, 3])
+    # The half of the cell (x beyond 1 cm of the first free pick) on the side of the poses taken.
+    lo, hi = (-2.0, x1 - 0.01) if x1 > taken_x else (x1 + 0.01, 2.0)
+    box = [lo, hi, -2.0, 2.0, -2.0, 2.0]
+    assert main(["plan", str(data / "moving"), "--next", "4", "--box", *map(str, box), "--json"]) == EXIT_OK
+    doc = json.loads(capsys.readouterr().out)
+    boxed = np.array(doc["base_H_tool"])
+    assert len(boxed) == 4
+    assert ((boxed[:, 0, 3] >= lo) & (boxed[:, 0, 3] <= hi)).all()  # exact comparison: the filter's own
+    assert not lo <= x1 <= hi
+    assert doc["workspace"] == {"min": [lo, -2.0, -2.0], "max": [hi, 2.0, 2.0], "cone_deg": None}
+
+    rough = {
+        "graphcal_plan": 1,
+        "setup": "moving",
+        "camera": {"format": "halcon_dat", "file": str(data / "moving" / "camera.dat")},
+        "target": {"kind": "halcon_caltab", "file": str(data / "moving" / "caltab.descr")},
+        "tool_H_cam": [0.031, -0.018, 0.083, 359.86, 4.0, 92.0, 0],
+        "base_H_cal": [0.55, 0.1, 0.02, 179.02, 2.3, 330.0, 0],
+        "workspace": {"min": [lo, -2.0, -2.0], "max": [hi, 2.0, 2.0]},
+        "orientation": {"cone_deg": 180},
+    }
+    (tmp_path / "rough.yaml").write_text(yaml.safe_dump(rough))
+    assert main(["plan", str(data / "moving"), "--next", "4", "--setup", str(tmp_path / "rough.yaml"), "--json"]) == 0
+    np.testing.assert_array_equal(np.array(json.loads(capsys.readouterr().out)["base_H_tool"]), boxed)

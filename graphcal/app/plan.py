@@ -2,6 +2,7 @@
 
     graphcal plan ROUGH.yaml --out DIR [--poses N] [--format F] [--render]
     graphcal plan DATASET --next 4 [--manifest M] [--candidates FILE] [--dof 6|5|4] [--out DIR]
+                          [--box XMIN XMAX YMIN YMAX ZMIN ZMAX | --setup ROUGH.yaml]
 
 A rough setup (a YAML file with ``graphcal_plan: 1``, :mod:`graphcal.planning.rough_setup`) gives the first N
 poses, written as a robot pose file (``--format``: :data:`POSE_WRITERS`), and with ``--render`` the image the
@@ -131,6 +132,18 @@ def add_parser(sub, common, epilog: str) -> None:
         help="data set, without --candidates: the robot's degrees of freedom (4: SCARA, turns about base z only; "
         "5: and tilts about the tool x axis); default 6",
     )
+    p.add_argument(
+        "--box",
+        type=float,
+        nargs=6,
+        metavar=("XMIN", "XMAX", "YMIN", "YMAX", "ZMIN", "ZMAX"),
+        help="data set: propose only poses whose flange is inside this box (base frame, metres)",
+    )
+    p.add_argument(
+        "--setup",
+        metavar="ROUGH.yaml",
+        help="data set: propose only poses inside the workspace box and orientation cone of this rough setup",
+    )
     p.add_argument("--out", metavar="DIR", help="write the planned poses (and --render images) into DIR")
     p.add_argument("--format", default="halcon_pose", help=f"pose file format: {', '.join(POSE_WRITERS)}")
     p.add_argument("--render", action="store_true", help="also render the image the camera should see at each pose")
@@ -155,7 +168,13 @@ def run(args) -> int:
     if not source.exists():
         raise InputError(str(source), "no such rough-setup file or data set")
     if _is_rough_setup(source):
+        for flag, value in (("--box", args.box), ("--setup", args.setup)):
+            if value is not None:
+                raise InputError(flag, f"is for `graphcal plan DATASET --next N`; the rough setup {source} has its "
+                                 "own workspace and orientation keys")  # fmt: skip
         return _run_rough(args, source)
+    if args.box is not None and args.setup is not None:
+        raise InputError("--box", "give --box or --setup (whose workspace is a box), not both")
     return _run_dataset(args, source)
 
 
@@ -204,23 +223,30 @@ def _run_dataset(args, source: Path) -> int:
     _check_out(args, args.next)
     dataset = load_dataset(source, args.manifest)
     problem = dataset.problem()
+    workspace = _workspace(args, problem.setup)
     result = run_calibration(problem, {}, start=dataset.start)
     from graphcal.planning.usability import plate_outline
 
     outline = plate_outline(dataset.target) if dataset.target is not None else None
     model, _, _ = model_from_result(problem, result, outline)
-    candidates = _candidates(args, model, problem)
+    candidates = _candidates(args, model, problem, workspace)
     plan = plan_poses(problem, candidates, args.next, objective=args.objective, result=result, outline=outline)
     poses = candidates[plan.indices]
     written = _write_outputs(args, poses, model, dataset.target)
     _say(
         args,
         f"{dataset.name}: {problem.num_images} images calibrated ({result.model} error model); "
-        f"{int(plan.usable.sum())} of {len(candidates)} candidates usable",
+        f"{int(plan.usable.sum())} of {len(candidates)} candidates usable"
+        + ("" if workspace is None else f" (all inside the workspace: {workspace.describe()})"),
     )
     _print_plan(args, plan, poses)
     _say_written(args, written)
     document = _plan_document(plan, poses, "dataset", written)
+    document["workspace"] = None if workspace is None else {
+        "min": workspace.box[0].tolist(),
+        "max": workspace.box[1].tolist(),
+        "cone_deg": None if workspace.cone is None else math.degrees(workspace.cone),
+    }  # fmt: skip
     # A calibration with error-severity findings (an image that does not belong to its pose, ...) is a doubtful
     # point to plan from: the plan is shown, and the exit code says not to trust it (as calibrate's would).
     errors = [d for d in result.diagnostics if d.severity == "error"]
@@ -234,21 +260,79 @@ def _run_dataset(args, source: Path) -> int:
     return EXIT_DIAGNOSED if errors else 0
 
 
-def _candidates(args, model, problem) -> np.ndarray:
+def _workspace(args, setup: str):
+    """The --box or --setup workspace (:class:`graphcal.planning.workspace.Workspace`), or None."""
+    from graphcal.errors import InputError
+    from graphcal.planning.workspace import Workspace, box_from_bounds
+
+    if args.box is not None:
+        return Workspace(box_from_bounds(args.box, "--box"))
+    if args.setup is None:
+        return None
+    from graphcal.planning.rough_setup import read_rough_setup
+
+    path = Path(args.setup)
+    if not path.is_file():
+        raise InputError("--setup", f"{path} is not a file (a rough setup, graphcal_plan: 1)")
+    rough = read_rough_setup(path)
+    if rough.model.setup != setup:
+        raise InputError("--setup", f"{path} is a {rough.model.setup} camera's setup; the data set's camera is {setup}")
+    return rough.workspace
+
+
+#: Candidate views drawn per batch, and batches at most, when a workspace keeps only some of them.
+_VIEWS, _BATCHES = 2000, 5
+
+
+def _candidates(args, model, problem, workspace=None) -> np.ndarray:
+    from graphcal.errors import InputError
     from graphcal.planning.information import check_candidates
     from graphcal.planning.views import cone_views, reduced_dof_candidates
 
     if args.candidates:
-        return check_candidates(_read_candidates(Path(args.candidates)), f"--candidates {args.candidates}")
-    if args.dof == 6:
-        cands = cone_views(model, 2000, 40.0, seed=args.seed)
-    else:
-        cands = reduced_dof_candidates(model, problem.base_H_tool, 2000, args.dof, seed=args.seed)
+        cands = check_candidates(_read_candidates(Path(args.candidates)), f"--candidates {args.candidates}")
+        return _inside(cands, workspace, args)
+
+    def draw(k: int) -> np.ndarray:
+        if args.dof == 6:
+            return cone_views(model, _VIEWS, 40.0, seed=args.seed + k)
+        return reduced_dof_candidates(model, problem.base_H_tool, _VIEWS, args.dof, seed=args.seed + k)
+
+    cands = draw(0)
     if len(cands) == 0:
+        raise InputError("--dof", "no candidate pose shows the whole plate at the current estimate")
+    if workspace is None:
+        return cands
+    # Views are drawn around the plate, not in the box: more batches until _VIEWS are inside (or _BATCHES drawn).
+    kept, drawn = [cands[workspace.contains(cands)]], [cands]
+    for k in range(1, _BATCHES):
+        if sum(len(c) for c in kept) >= _VIEWS:
+            break
+        more = draw(k)
+        kept.append(more[workspace.contains(more)])
+        drawn.append(more)
+    return _inside(np.concatenate(drawn), workspace, args)[:_VIEWS]
+
+
+def _inside(cands: np.ndarray, workspace, args) -> np.ndarray:
+    """The candidates inside ``workspace`` (all without one); InputError naming the option when none is."""
+    if workspace is None:
+        return cands
+    ok = workspace.contains(cands)
+    if not ok.any():
         from graphcal.errors import InputError
 
-        raise InputError("--dof", "no candidate pose shows the whole plate at the current estimate")
-    return cands
+        t = cands[:, :3, 3]
+        span = ", ".join(f"{axis} {a:.3g}..{b:.3g} m" for axis, a, b in zip("xyz", t.min(axis=0), t.max(axis=0)))
+        in_box = int(workspace.in_box(cands).sum())
+        why = f"{in_box} have the flange in the box but none the tool z axis in the cone" if in_box else (
+            f"their flange positions span {span}")  # fmt: skip
+        raise InputError(
+            "--box" if args.box is not None else "--setup",
+            f"none of {len(cands)} candidate poses is inside the workspace ({workspace.describe()}): {why}; "
+            "check the box (base frame, metres)",
+        )
+    return cands[ok]
 
 
 def _read_candidates(path: Path) -> Any:

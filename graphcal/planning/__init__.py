@@ -8,6 +8,7 @@ One concept per module, imports pointing down the list:
 * :mod:`~graphcal.planning.greedy` the greedy selection;
 * :mod:`~graphcal.planning.suggest` :func:`suggest_poses` from the images so far;
 * :mod:`~graphcal.planning.views` candidate poses as a motion planner would give them (cones of views);
+* :mod:`~graphcal.planning.workspace` where the robot may go (a box for the flange, a cone of orientations);
 * :mod:`~graphcal.planning.rough_setup` planning from nothing: a rough setup gives the first poses.
 
 docs/planning.md describes the objective, the constraints and a worked example.

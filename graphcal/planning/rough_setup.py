@@ -40,6 +40,7 @@ from graphcal.planning.objectives import plate_volume
 from graphcal.planning.suggest import Plan, plan_from_model
 from graphcal.planning.usability import Constraints, nominal_distance, plate_outline
 from graphcal.planning.views import cone_views, robot_poses_of_views
+from graphcal.planning.workspace import MAX_CELL_DISTANCE, Workspace
 from graphcal.transforms import invert
 
 __all__ = ["RoughSetup", "read_rough_setup", "rough_setup_from_dict", "plan_first_poses", "CANDIDATE_VIEWS"]
@@ -51,7 +52,6 @@ _VIEW_CONE_DEG = 60.0
 #: MAX_HAND_EYE_OFFSET, a plate or camera farther than MAX_CELL_DISTANCE from the robot base, or a workspace
 #: corner beyond it, is a unit mistake (millimetres where the file takes metres), not a cell.
 MAX_HAND_EYE_OFFSET = 2.0
-MAX_CELL_DISTANCE = 20.0
 
 
 @dataclass(frozen=True)
@@ -80,6 +80,11 @@ class RoughSetup:
     nominal: np.ndarray
     cone: float
     count: int
+
+    @property
+    def workspace(self) -> Workspace:
+        """The box and the cone, as one :class:`graphcal.planning.workspace.Workspace`."""
+        return Workspace(self.box, self.nominal, self.cone)
 
 
 def read_rough_setup(path: Any) -> RoughSetup:
@@ -172,9 +177,9 @@ def plan_first_poses(
     constraints = Constraints() if constraints is None else constraints
     model = rough.model
     views = cone_views(model, CANDIDATE_VIEWS, _VIEW_CONE_DEG, margin=constraints.margin, seed=seed)
-    inside = np.all((views[:, :3, 3] >= rough.box[0]) & (views[:, :3, 3] <= rough.box[1]), axis=1)
+    inside = rough.workspace.in_box(views)
     # The cone bounds the tool z axis' direction; the roll about it is free (a 6-axis robot's last joint).
-    angle = np.arccos(np.clip(views[:, :3, 2] @ rough.nominal[:, 2], -1.0, 1.0))
+    angle = rough.workspace.cone_angles(views)
     cands = views[inside & (angle <= rough.cone)]
     if len(cands) == 0:
         raise _no_view_error(rough, views, inside, angle)

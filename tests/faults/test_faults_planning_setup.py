@@ -84,6 +84,46 @@ def _cone_too_narrow(f: Path):
     return ["plan", _rough(f, "{cone_deg: 40}", "{cone_deg: 5, nominal: [0, 0, 0, 0, 0, 0, 0]}")]
 
 
+def _next(f: Path, *extra):
+    return ["plan", f / "moving", "--next", "2", *map(str, extra)]
+
+
+def _box_inverted(f: Path):
+    return _next(f, "--box", 0.9, 0.2, -1, 1, 0, 1)
+
+
+def _box_option_in_mm(f: Path):
+    return _next(f, "--box", 200, 900, -300, 500, 100, 800)
+
+
+def _box_and_setup(f: Path):
+    return _next(f, "--box", 0, 1, -1, 1, 0, 1, "--setup", _rough(f))
+
+
+def _box_with_rough_setup(f: Path):
+    return ["plan", _rough(f), "--box", 0, 1, -1, 1, 0, 1]
+
+
+def _box_excludes_every_candidate(f: Path):
+    return _next(f, "--box", 5, 6, -1, 1, 0, 1)
+
+
+def _setup_missing(f: Path):
+    return _next(f, "--setup", f / "nothere.yaml")
+
+
+def _setup_other_camera(f: Path):
+    return _next(f, "--setup", _rough(f, text=_STATIONARY))
+
+
+def _setup_is_a_manifest(f: Path):
+    return _next(f, "--setup", f / "moving" / "graphcal.yaml")
+
+
+def _setup_cone_excludes_every_candidate(f: Path):
+    return _next(f, "--setup", _rough(f, "{cone_deg: 40}", "{cone_deg: 1, nominal: [0, 0, 0, 0, 0, 0, 0]}"))
+
+
 FAULTS = [
     Fault("tool_H_cam in mm", _hand_eye_in_mm, EXIT_INPUT, "FileFormatError",
           ("rough.yaml", "tool_H_cam", "tool-to-camera offset is 96.95 m", "at most 2 m", "metres")),
@@ -99,6 +139,19 @@ FAULTS = [
     Fault("box too small", _box_too_small, EXIT_INPUT, "InputError", ("workspace", "overlap", "too small")),
     Fault("box out of reach", _box_out_of_reach, EXIT_INPUT, "InputError", ("workspace", "out of reach", "m from")),
     Fault("cone too narrow", _cone_too_narrow, EXIT_INPUT, "InputError", ("orientation", "cone_deg 5")),
+    Fault("--box min above max", _box_inverted, EXIT_INPUT, "InputError", ("--box", "x: min 0.9 must be below")),
+    Fault("--box in mm", _box_option_in_mm, EXIT_INPUT, "InputError", ("--box", "reaches 900 m", "metres")),
+    Fault("--box and --setup", _box_and_setup, EXIT_INPUT, "InputError", ("--box", "not both")),
+    Fault("--box on a rough setup", _box_with_rough_setup, EXIT_INPUT, "InputError", ("--box", "own workspace")),
+    Fault("--box no candidate inside", _box_excludes_every_candidate, EXIT_INPUT, "InputError",
+          ("--box", "none of", "flange positions span")),
+    Fault("--setup missing", _setup_missing, EXIT_INPUT, "InputError", ("--setup", "nothere.yaml")),
+    Fault("--setup of a stationary camera", _setup_other_camera, EXIT_INPUT, "InputError",
+          ("--setup", "stationary camera's setup")),
+    Fault("--setup is a manifest", _setup_is_a_manifest, EXIT_INPUT, "FileFormatError",
+          ("graphcal.yaml", "not a rough setup")),
+    Fault("--setup cone keeps no candidate", _setup_cone_excludes_every_candidate, EXIT_INPUT, "InputError",
+          ("--setup", "none the tool z axis in the cone")),
 ]  # fmt: skip
 
 
