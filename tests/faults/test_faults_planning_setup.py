@@ -84,6 +84,12 @@ def _cone_too_narrow(f: Path):
     return ["plan", _rough(f, "{cone_deg: 40}", "{cone_deg: 5, nominal: [0, 0, 0, 0, 0, 0, 0]}")]
 
 
+def _box_behind_the_camera(f: Path):
+    # The camera 1.2 m up looking down (rx 180): the plate's views are below it, the box above it.
+    box = "{min: [-1, -1, -1], max: [2, 2, 2]}"
+    return ["plan", _rough(f, box, "{min: [0, -0.5, 1.5], max: [1, 0.5, 2.0]}", _STATIONARY)]
+
+
 def _next(f: Path, *extra):
     return ["plan", f / "moving", "--next", "2", *map(str, extra)]
 
@@ -136,6 +142,8 @@ FAULTS = [
           ("tool_H_cal", "tool-to-plate offset is 50 m")),
     Fault("plate facing away from the box", _plate_facing_away, EXIT_INPUT, "InputError",
           ("workspace", "on the other side of the plate", "faces away", "base_H_cal's rotation")),
+    Fault("stationary box behind the camera", _box_behind_the_camera, EXIT_INPUT, "InputError",
+          ("workspace", "on the other side of the camera", "behind the camera", "base_H_cam's rotation")),
     Fault("box too small", _box_too_small, EXIT_INPUT, "InputError", ("workspace", "overlap", "too small")),
     Fault("box out of reach", _box_out_of_reach, EXIT_INPUT, "InputError", ("workspace", "out of reach", "m from")),
     Fault("cone too narrow", _cone_too_narrow, EXIT_INPUT, "InputError", ("orientation", "cone_deg 5")),
