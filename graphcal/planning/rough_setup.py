@@ -246,8 +246,8 @@ def _no_view_error(rough: RoughSetup, views: np.ndarray, inside: np.ndarray, ang
 
 
 def _span(lo: np.ndarray, hi: np.ndarray) -> str:
-    """``x 0.20..0.90 m, y ..., z ...``: a box in words (metres)."""
-    return ", ".join(f"{axis} {a:.2f}..{b:.2f} m" for axis, a, b in zip("xyz", lo, hi))
+    """``x 0.2..0.9 m, y ..., z ...``: a box in words (metres, 3 significant digits)."""
+    return ", ".join(f"{axis} {a:.3g}..{b:.3g} m" for axis, a, b in zip("xyz", lo, hi))
 
 
 def _finite(v) -> bool:
