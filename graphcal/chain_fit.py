@@ -19,7 +19,6 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from scipy.optimize import least_squares
 
 from graphcal.errors import InputError
 from graphcal.initialize import cube_rotations
@@ -32,6 +31,7 @@ __all__ = [
     "fit_chain",
     "fit_as_given",
     "closed_form",
+    "levenberg_marquardt",
     "rms",
     "chain_middles",
     "invert_each",
@@ -183,9 +183,9 @@ def fit_chain(middles, cam_H_cal, *, scale: bool = False, start=None, rounds: in
     try:
         for _ in range(rounds):
             base = (x, z, s)
-            fit = least_squares(residuals, np.zeros(n_params), jac=jacobian, args=base, method="lm",
-                                max_nfev=evaluations)  # fmt: skip
-            x, z, s = unpack(fit.x, *base)
+            p = levenberg_marquardt(lambda p: residuals(p, *base), lambda p: jacobian(p, *base), n_params,
+                                    evaluations)  # fmt: skip
+            x, z, s = unpack(p, *base)
             rot, trans = rms(middles, cam_H_cal, x, z, s, n_params)
             # Each kind weighted by its own RMS: the rotation residual in metres at the translations' scale.
             weight = min(max(trans / max(rot, ROTATION_EPS), depth / 100), depth * 100)
@@ -196,6 +196,54 @@ def fit_chain(middles, cam_H_cal, *, scale: bool = False, start=None, rounds: in
     if not (math.isfinite(rot) and math.isfinite(trans)):
         return None
     return Closure(rot, trans, np.linalg.norm(rot_i, axis=1), np.linalg.norm(trans_i, axis=1), x, z, s)
+
+
+def levenberg_marquardt(residuals, jacobian, n_params: int, evaluations: int) -> np.ndarray:
+    """The parameters (n_params,) from zero that minimise ``|residuals(p)|^2``, by Levenberg-Marquardt with the
+    damping scaled by the normal matrix's diagonal (the largest seen, as MINPACK's ``lmder`` scales) and Nielsen's
+    update of the damping; at most ``evaluations`` evaluations of the residuals.
+
+    Stops when the cost falls by less than 1e-10 of itself, the step is below 1e-10 of the parameters' size or the
+    gradient vanishes (the fits here are 12 or 13 parameters; ``scipy.optimize.least_squares`` would cost a third
+    of a second to import, more than the chain test itself).
+    """
+    p = np.zeros(n_params)
+    r = residuals(p)
+    cost = float(r @ r)
+    jac = jacobian(p)
+    scale = np.zeros(n_params)
+    damping, grow = 1e-3, 2.0
+    for _ in range(evaluations - 1):
+        if not math.isfinite(cost):
+            raise ValueError("the residuals are not finite")
+        normal, gradient = jac.T @ jac, jac.T @ r
+        scale = np.maximum(scale, np.diag(normal))
+        if float(np.max(np.abs(gradient))) <= 1e-15 * max(cost, 1e-300) or cost == 0.0:
+            break
+        diag = np.where(scale > 0, scale, 1.0)
+        step = np.linalg.solve(normal + damping * np.diag(diag), -gradient)
+        trial = p + step
+        r_trial = residuals(trial)
+        cost_trial = float(r_trial @ r_trial)
+        predicted = float(-(step @ gradient) * 2.0 - step @ normal @ step)  # the linear model's reduction
+        if math.isfinite(cost_trial) and cost_trial < cost:
+            gain = (cost - cost_trial) / predicted if predicted > 0 else 0.0
+            damping *= max(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3)
+            grow = 2.0
+            small_step = float(np.linalg.norm(step * np.sqrt(diag))) <= 1e-10 * (
+                float(np.linalg.norm(trial * np.sqrt(diag))) + 1e-10
+            )
+            reduced = cost - cost_trial
+            p, r, cost = trial, r_trial, cost_trial
+            if reduced <= 1e-10 * cost or small_step:
+                break
+            jac = jacobian(p)
+        else:
+            damping *= grow
+            grow *= 2.0
+            if damping > 1e16:
+                break
+    return p
 
 
 def closed_form(middles, cam_H_cal, scale: bool):
