@@ -183,8 +183,8 @@ def fit_chain(middles, cam_H_cal, *, scale: bool = False, start=None, rounds: in
     try:
         for _ in range(rounds):
             base = (x, z, s)
-            p = levenberg_marquardt(lambda p: residuals(p, *base), lambda p: jacobian(p, *base), n_params,
-                                    evaluations)  # fmt: skip
+            p = levenberg_marquardt(lambda p, b=base: residuals(p, *b), lambda p, b=base: jacobian(p, *b),
+                                    n_params, evaluations)  # fmt: skip
             x, z, s = unpack(p, *base)
             rot, trans = rms(middles, cam_H_cal, x, z, s, n_params)
             # Each kind weighted by its own RMS: the rotation residual in metres at the translations' scale.
