@@ -14,6 +14,7 @@ Frames: ``middles`` (M, 4, 4) are the chain constants A_i (moving camera: tool_H
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass
 
@@ -130,11 +131,39 @@ def _size(closure: Closure, depth: float) -> float:
     return closure.rotation * depth + closure.translation
 
 
+# A set whose chain closes badly is tested twice in one `graphcal calibrate`: by the command's chain test and by
+# calibrate() itself (which names a mistake in the library's words). The fits of the same pairs are kept, keyed by a
+# digest of their bytes, so that the second test repeats none of them (a fit is a few small arrays; oldest go first).
+_FITS: dict = {}
+_FITS_KEPT = 128
+
+
 def fit_chain(middles, cam_H_cal, *, scale: bool = False, start=None, rounds: int = 3, evaluations: int = 60):
     """The chain fitted to these pairs: the closed form (or ``start``: (X, Z) or (X, Z, s)), then ``rounds`` of
     Levenberg-Marquardt (at most ``evaluations`` each) with the rotation residual weighted by the ratio of the two
     RMS values (re-centred and re-weighted between rounds). Where the closed form fails, the best of spread
-    starts; None when nothing can be fitted."""
+    starts; None when nothing can be fitted. The same inputs give the same :class:`Closure` object (kept; its
+    arrays are read-only)."""
+    middles, cam_H_cal = np.asarray(middles, dtype=float), np.asarray(cam_H_cal, dtype=float)
+    digest = hashlib.blake2b(middles.tobytes(), digest_size=16)
+    digest.update(cam_H_cal.tobytes())
+    for v in start or ():
+        digest.update(np.asarray(v, dtype=float).tobytes())
+    key = (middles.shape, cam_H_cal.shape, digest.digest(), bool(scale), start is None, rounds, evaluations)
+    if key in _FITS:
+        return _FITS[key]
+    closure = _fit_chain(middles, cam_H_cal, scale, start, rounds, evaluations)
+    if closure is not None:
+        for a in (closure.image_rotation, closure.image_translation, closure.x, closure.z):
+            a.setflags(write=False)
+    while len(_FITS) >= _FITS_KEPT:
+        del _FITS[next(iter(_FITS))]
+    _FITS[key] = closure
+    return closure
+
+
+def _fit_chain(middles, cam_H_cal, scale: bool, start, rounds: int, evaluations: int):
+    """:func:`fit_chain`, computed."""
     if start is None:
         start = closed_form(middles, cam_H_cal, scale)
         if start is None:
@@ -203,7 +232,7 @@ def levenberg_marquardt(residuals, jacobian, n_params: int, evaluations: int) ->
     damping scaled by the normal matrix's diagonal (the largest seen, as MINPACK's ``lmder`` scales) and Nielsen's
     update of the damping; at most ``evaluations`` evaluations of the residuals.
 
-    Stops when the cost falls by less than 1e-10 of itself, the step is below 1e-10 of the parameters' size or the
+    Stops when the cost falls by less than 1e-8 of itself, the step is below 1e-8 of the parameters' size or the
     gradient vanishes (the fits here are 12 or 13 parameters; ``scipy.optimize.least_squares`` would cost a third
     of a second to import, more than the chain test itself).
     """
@@ -230,12 +259,12 @@ def levenberg_marquardt(residuals, jacobian, n_params: int, evaluations: int) ->
             gain = (cost - cost_trial) / predicted if predicted > 0 else 0.0
             damping *= max(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3)
             grow = 2.0
-            small_step = float(np.linalg.norm(step * np.sqrt(diag))) <= 1e-10 * (
-                float(np.linalg.norm(trial * np.sqrt(diag))) + 1e-10
+            small_step = float(np.linalg.norm(step * np.sqrt(diag))) <= 1e-8 * (
+                float(np.linalg.norm(trial * np.sqrt(diag))) + 1e-8
             )
             reduced = cost - cost_trial
             p, r, cost = trial, r_trial, cost_trial
-            if reduced <= 1e-10 * cost or small_step:
+            if reduced <= 1e-8 * cost or small_step:
                 break
             jac = jacobian(p)
         else:
