@@ -23,9 +23,10 @@ Sections (``--sections``, default all):
   against one thread (graphcal's policy, ``graphcal.datasets.detection.DETECTION_THREADS``): wall and CPU time.
 
 Every measurement is interleaved: each repeat runs every variant once, in turn, and the table shows medians over
-the repeats, so that the machine's load moves all variants alike. Read the ratios within one run, not absolute times
-across runs; the load average is printed before and after. CPU time of a subprocess is its user + system time
-(``resource.getrusage(RUSAGE_CHILDREN)``), all its threads included.
+the repeats, so that the machine's load moves all variants alike. The checkout's graphcal is byte-compiled first
+(as an installed package is), so that no timed process compiles it from source. Read the ratios within one run,
+not absolute times across runs; the load average is printed before and after. CPU time of a subprocess is its
+user + system time (``resource.getrusage(RUSAGE_CHILDREN)``), all its threads included.
 """
 
 from __future__ import annotations
@@ -62,6 +63,15 @@ def _run(argv: list[str], cwd: Path) -> tuple[float, float]:
         raise SystemExit(f"{' '.join(argv)} exited {proc.returncode}:\n{proc.stderr[-2000:]}")
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     return wall, cpu
+
+
+def _compile_graphcal() -> str:
+    """Byte-compile this checkout's graphcal (``__pycache__``, as an installed package has it), so that no timed
+    process compiles ~150 modules from source: with PYTHONDONTWRITEBYTECODE set (as on the benchmark's machine)
+    each `graphcal` process would otherwise spend about 0.2 s CPU compiling, which a user's install does not."""
+    subprocess.run([sys.executable, "-m", "compileall", "-q", str(_REPO / "graphcal")], check=True,
+                   capture_output=True)  # fmt: skip
+    return "graphcal byte-compiled before timing (python -m compileall)"
 
 
 def _env() -> dict:
@@ -297,6 +307,7 @@ def main() -> None:
     print(f"# bench/job.py{' --quick' if args.quick else ''}: {git_state()}")
     print(f"machine: {cpu_model()}, {os.cpu_count()} CPUs; Python {sys.version.split()[0]}, OpenCV {cv2.__version__}")
     print(f"repeats: {args.repeats} (medians, interleaved); load average before: {load_average()}")
+    print(_compile_graphcal())
     with tempfile.TemporaryDirectory(prefix="graphcal-job-bench-") as tmp:
         work = Path(tmp)
         for section in sections:
