@@ -2,7 +2,8 @@
 
 Each case runs ``graphcal.cli.main`` in a fresh interpreter (a subprocess: this test session has imported everything
 already) and reads which modules it loaded. ``--help``, ``--version`` and ``convert`` must not import gtsam,
-matplotlib or scipy; ``calibrate --no-report`` must not import matplotlib (only the report draws figures).
+matplotlib or scipy; ``calibrate --no-report`` must not import matplotlib (only the report draws figures) nor
+``scipy.optimize``.
 """
 
 from __future__ import annotations
@@ -94,9 +95,11 @@ def test_calibrate_without_report_loads_no_plots(shared_dir, tmp_path):
     if not folder.is_dir():
         pytest.skip(f"{folder} is not there")
     argv = ["calibrate", str(folder), "--manifest", str(manifest), "--out", "out", "--no-report", "--quiet"]
-    code, loaded = _loaded(argv, tmp_path, watched=("matplotlib", "gtsam"))
+    code, loaded = _loaded(argv, tmp_path, watched=("matplotlib", "gtsam", "scipy.optimize"))
     assert code == 0
-    assert loaded == ["gtsam"]  # the solver ran; the plotting library was never imported
+    # The solver ran; the plotting library was never imported, nor scipy.optimize (the chain test of the usual
+    # input mistakes fits with its own Levenberg-Marquardt: scipy.optimize cost a third of a second to import).
+    assert loaded == ["gtsam"]
     assert (tmp_path / "out" / "result.json").is_file()
     versions = json.loads((tmp_path / "out" / "result.json").read_text(encoding="utf-8"))["versions"]
     assert versions["matplotlib"] not in ("", "unknown")  # still recorded, from the installed package's metadata
