@@ -2,7 +2,8 @@
 
 The measure :mod:`graphcal.mistakes` compares readings of the data by. Rotations come from OpenCV's SHAH closed
 form (AX = ZB), translations (and, if asked, a scale on the robot's translations) from linear least squares; then
-Levenberg-Marquardt refines all of them on the rotation residuals (the rotation vector of ``R_C^T R_chain``, rad)
+Levenberg-Marquardt (:func:`levenberg_marquardt`, numpy: no scipy.optimize to import) refines all of them on the
+rotation residuals (the rotation vector of ``R_C^T R_chain``, rad)
 and the translation residuals (m), the rotation weighted by the ratio of the two RMS values (re-weighted between
 rounds, so that each kind counts by its own size). Where the closed form fails (single-axis rotations, no rotation),
 24 starts spread over SO(3) are tried. A weak pull of the translations towards zero picks the shortest of equally
