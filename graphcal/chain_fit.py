@@ -1,13 +1,13 @@
 """The pose chain ``cam_H_cal_i = X A_i Z`` fitted to per-image plate poses, and how well it closes.
 
-The measure :mod:`graphcal.mistakes` compares readings of the data by. Rotations come from OpenCV's SHAH closed
-form (AX = ZB), translations (and, if asked, a scale on the robot's translations) from linear least squares; then
+The measure :mod:`graphcal.mistakes` compares readings of the data by. Rotations come from OpenCV's SHAH closed form
+(AX = ZB), translations (and, if asked, a scale on the robot's translations) from linear least squares; then
 Levenberg-Marquardt (:func:`levenberg_marquardt`, numpy: no scipy.optimize to import) refines all of them on the
-rotation residuals (the rotation vector of ``R_C^T R_chain``, rad)
-and the translation residuals (m), the rotation weighted by the ratio of the two RMS values (re-weighted between
-rounds, so that each kind counts by its own size). Where the closed form fails (single-axis rotations, no rotation),
-24 starts spread over SO(3) are tried. A weak pull of the translations towards zero picks the shortest of equally
-good solutions where the motion leaves a direction open.
+rotation residuals (the rotation vector of ``R_C^T R_chain``, rad) and the translation residuals (m), the rotation
+weighted by the ratio of the two RMS values (re-weighted between rounds, so that each kind counts by its own size).
+Where the closed form fails (single-axis rotations, no rotation), 24 starts spread over SO(3) are tried. A weak pull
+of the translations towards zero picks the shortest of equally good solutions where the motion leaves a direction
+open.
 
 Frames: ``middles`` (M, 4, 4) are the chain constants A_i (moving camera: tool_H_base, stationary: base_H_tool),
 ``cam_H_cal`` (M, 4, 4) the plate in the camera frame; metres and radians.
