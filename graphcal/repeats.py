@@ -150,15 +150,24 @@ def _same_poses(poses: np.ndarray, rotation_tolerance: float, translation_tolera
 
 
 def _same_files(image_files: Sequence) -> list[tuple[int, ...]]:
-    """Groups of indices whose files have the same SHA-256 (the same bytes)."""
-    by_hash: dict[tuple[int, str], list[int]] = {}
+    """Groups of indices whose files have the same SHA-256 (the same bytes). Only files of the same size are read
+    and hashed: files of different sizes differ (an image set seldom has two of one size, so its images are not
+    read once more)."""
+    by_size: dict[int, list[int]] = {}
     for k, path in enumerate(image_files):
         try:
-            key = (os.path.getsize(path), _sha256(path))
+            by_size.setdefault(os.path.getsize(path), []).append(k)
         except OSError:
             continue  # the detection reports a file it cannot read
-        by_hash.setdefault(key, []).append(k)
-    return [tuple(g) for g in by_hash.values() if len(g) > 1]
+    by_hash: dict[tuple[int, str], list[int]] = {}
+    for size, group in by_size.items():
+        for k in group if len(group) > 1 else ():
+            try:
+                key = (size, _sha256(image_files[k]))
+            except OSError:
+                continue
+            by_hash.setdefault(key, []).append(k)
+    return [tuple(sorted(g)) for g in by_hash.values() if len(g) > 1]
 
 
 def _same_paths(image_files: Sequence) -> list[tuple[int, ...]]:
