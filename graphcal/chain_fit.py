@@ -1,12 +1,13 @@
 """The pose chain ``cam_H_cal_i = X A_i Z`` fitted to per-image plate poses, and how well it closes.
 
-The measure :mod:`graphcal.mistakes` compares readings of the data by. Rotations come from OpenCV's SHAH closed
-form (AX = ZB), translations (and, if asked, a scale on the robot's translations) from linear least squares; then
-Levenberg-Marquardt refines all of them on the rotation residuals (the rotation vector of ``R_C^T R_chain``, rad)
-and the translation residuals (m), the rotation weighted by the ratio of the two RMS values (re-weighted between
-rounds, so that each kind counts by its own size). Where the closed form fails (single-axis rotations, no rotation),
-24 starts spread over SO(3) are tried. A weak pull of the translations towards zero picks the shortest of equally
-good solutions where the motion leaves a direction open.
+The measure :mod:`graphcal.mistakes` compares readings of the data by. Rotations come from OpenCV's SHAH closed form
+(AX = ZB), translations (and, if asked, a scale on the robot's translations) from linear least squares; then
+Levenberg-Marquardt (:func:`levenberg_marquardt`, numpy: no scipy.optimize to import) refines all of them on the
+rotation residuals (the rotation vector of ``R_C^T R_chain``, rad) and the translation residuals (m), the rotation
+weighted by the ratio of the two RMS values (re-weighted between rounds, so that each kind counts by its own size).
+Where the closed form fails (single-axis rotations, no rotation), 24 starts spread over SO(3) are tried. A weak pull
+of the translations towards zero picks the shortest of equally good solutions where the motion leaves a direction
+open.
 
 Frames: ``middles`` (M, 4, 4) are the chain constants A_i (moving camera: tool_H_base, stationary: base_H_tool),
 ``cam_H_cal`` (M, 4, 4) the plate in the camera frame; metres and radians.
@@ -14,12 +15,12 @@ Frames: ``middles`` (M, 4, 4) are the chain constants A_i (moving camera: tool_H
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from scipy.optimize import least_squares
 
 from graphcal.errors import InputError
 from graphcal.initialize import cube_rotations
@@ -32,6 +33,7 @@ __all__ = [
     "fit_chain",
     "fit_as_given",
     "closed_form",
+    "levenberg_marquardt",
     "rms",
     "chain_middles",
     "invert_each",
@@ -130,11 +132,39 @@ def _size(closure: Closure, depth: float) -> float:
     return closure.rotation * depth + closure.translation
 
 
+# A set whose chain closes badly is tested twice in one `graphcal calibrate`: by the command's chain test and by
+# calibrate() itself (which names a mistake in the library's words). The fits of the same pairs are kept, keyed by a
+# digest of their bytes, so that the second test repeats none of them (a fit is a few small arrays; oldest go first).
+_FITS: dict = {}
+_FITS_KEPT = 128
+
+
 def fit_chain(middles, cam_H_cal, *, scale: bool = False, start=None, rounds: int = 3, evaluations: int = 60):
     """The chain fitted to these pairs: the closed form (or ``start``: (X, Z) or (X, Z, s)), then ``rounds`` of
     Levenberg-Marquardt (at most ``evaluations`` each) with the rotation residual weighted by the ratio of the two
     RMS values (re-centred and re-weighted between rounds). Where the closed form fails, the best of spread
-    starts; None when nothing can be fitted."""
+    starts; None when nothing can be fitted. The same inputs give the same :class:`Closure` object (kept; its
+    arrays are read-only)."""
+    middles, cam_H_cal = np.asarray(middles, dtype=float), np.asarray(cam_H_cal, dtype=float)
+    digest = hashlib.blake2b(middles.tobytes(), digest_size=16)
+    digest.update(cam_H_cal.tobytes())
+    for v in start or ():
+        digest.update(np.asarray(v, dtype=float).tobytes())
+    key = (middles.shape, cam_H_cal.shape, digest.digest(), bool(scale), start is None, rounds, evaluations)
+    if key in _FITS:
+        return _FITS[key]
+    closure = _fit_chain(middles, cam_H_cal, scale, start, rounds, evaluations)
+    if closure is not None:
+        for a in (closure.image_rotation, closure.image_translation, closure.x, closure.z):
+            a.setflags(write=False)
+    while len(_FITS) >= _FITS_KEPT:
+        del _FITS[next(iter(_FITS))]
+    _FITS[key] = closure
+    return closure
+
+
+def _fit_chain(middles, cam_H_cal, scale: bool, start, rounds: int, evaluations: int):
+    """:func:`fit_chain`, computed."""
     if start is None:
         start = closed_form(middles, cam_H_cal, scale)
         if start is None:
@@ -183,9 +213,9 @@ def fit_chain(middles, cam_H_cal, *, scale: bool = False, start=None, rounds: in
     try:
         for _ in range(rounds):
             base = (x, z, s)
-            fit = least_squares(residuals, np.zeros(n_params), jac=jacobian, args=base, method="lm",
-                                max_nfev=evaluations)  # fmt: skip
-            x, z, s = unpack(fit.x, *base)
+            p = levenberg_marquardt(lambda p, b=base: residuals(p, *b), lambda p, b=base: jacobian(p, *b),
+                                    n_params, evaluations)  # fmt: skip
+            x, z, s = unpack(p, *base)
             rot, trans = rms(middles, cam_H_cal, x, z, s, n_params)
             # Each kind weighted by its own RMS: the rotation residual in metres at the translations' scale.
             weight = min(max(trans / max(rot, ROTATION_EPS), depth / 100), depth * 100)
@@ -196,6 +226,54 @@ def fit_chain(middles, cam_H_cal, *, scale: bool = False, start=None, rounds: in
     if not (math.isfinite(rot) and math.isfinite(trans)):
         return None
     return Closure(rot, trans, np.linalg.norm(rot_i, axis=1), np.linalg.norm(trans_i, axis=1), x, z, s)
+
+
+def levenberg_marquardt(residuals, jacobian, n_params: int, evaluations: int) -> np.ndarray:
+    """The parameters (n_params,) from zero that minimise ``|residuals(p)|^2``, by Levenberg-Marquardt with the
+    damping scaled by the normal matrix's diagonal (the largest seen, as MINPACK's ``lmder`` scales) and Nielsen's
+    update of the damping; at most ``evaluations`` evaluations of the residuals.
+
+    Stops when the cost falls by less than 1e-8 of itself, the step is below 1e-8 of the parameters' size or the
+    gradient vanishes (the fits here are 12 or 13 parameters; ``scipy.optimize.least_squares`` would cost a third
+    of a second to import, more than the chain test itself).
+    """
+    p = np.zeros(n_params)
+    r = residuals(p)
+    cost = float(r @ r)
+    jac = jacobian(p)
+    scale = np.zeros(n_params)
+    damping, grow = 1e-3, 2.0
+    for _ in range(evaluations - 1):
+        if not math.isfinite(cost):
+            raise ValueError("the residuals are not finite")
+        normal, gradient = jac.T @ jac, jac.T @ r
+        scale = np.maximum(scale, np.diag(normal))
+        if float(np.max(np.abs(gradient))) <= 1e-15 * max(cost, 1e-300) or cost == 0.0:
+            break
+        diag = np.where(scale > 0, scale, 1.0)
+        step = np.linalg.solve(normal + damping * np.diag(diag), -gradient)
+        trial = p + step
+        r_trial = residuals(trial)
+        cost_trial = float(r_trial @ r_trial)
+        predicted = float(-(step @ gradient) * 2.0 - step @ normal @ step)  # the linear model's reduction
+        if math.isfinite(cost_trial) and cost_trial < cost:
+            gain = (cost - cost_trial) / predicted if predicted > 0 else 0.0
+            damping *= max(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3)
+            grow = 2.0
+            small_step = float(np.linalg.norm(step * np.sqrt(diag))) <= 1e-8 * (
+                float(np.linalg.norm(trial * np.sqrt(diag))) + 1e-8
+            )
+            reduced = cost - cost_trial
+            p, r, cost = trial, r_trial, cost_trial
+            if reduced <= 1e-8 * cost or small_step:
+                break
+            jac = jacobian(p)
+        else:
+            damping *= grow
+            grow *= 2.0
+            if damping > 1e16:
+                break
+    return p
 
 
 def closed_form(middles, cam_H_cal, scale: bool):
