@@ -155,6 +155,9 @@ class Reading:
         What to do, e.g. ``'set robot_poses.quaternion_order: wxyz'``.
     base_H_tool : (M, 4, 4) float
         The robot poses under this reading, metres, one per image of the data it is tested against.
+    cam_H_cal : (M, 4, 4) float or None
+        The plate poses under this reading (a measured target pose read another way, e.g. its quaternions in the
+        other order), metres; None: the plate poses as given.
     """
 
     mistake: str
@@ -162,10 +165,12 @@ class Reading:
     cause: str
     fix: str
     base_H_tool: np.ndarray
+    cam_H_cal: np.ndarray | None = None
 
     def subset(self, images: Sequence[int]) -> Reading:
         """The reading of the images listed only."""
-        return replace(self, base_H_tool=np.asarray(self.base_H_tool)[list(images)])
+        plates = None if self.cam_H_cal is None else np.asarray(self.cam_H_cal)[list(images)]
+        return replace(self, base_H_tool=np.asarray(self.base_H_tool)[list(images)], cam_H_cal=plates)
 
 
 @dataclass(frozen=True)
@@ -446,13 +451,14 @@ def _flipped(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys) -> Explanat
             f"fixed {number_words(1e3 * hand_other)} mm from the flange)",
             closure,
         )  # fmt: skip
-    also = ""
+    also, key = "", "setup"
     if keys.pose_pairs:
         flipped = "target_H_cam" if (keys.target_transform or "cam_H_target") == "cam_H_target" else "cam_H_target"
         also = f", or target_poses.transform: {flipped} (the pose pairs cannot tell these two apart)"
+        key = "setup or target_poses.transform"
     label = {"moving": "a moving camera (eye-in-hand)", "stationary": "a stationary camera (eye-to-hand)"}
     return Explanation(
-        "setup", "setup",
+        "setup", key,
         f"the data look like {label[other]}, not {label[setup]}",
         f"set setup: {other}{also} (inverting every robot pose would fit as well, but with the {part} fixed "
         f"{number_words(1e3 * hand_kept)} mm from the flange)",
@@ -514,9 +520,12 @@ def _scaled(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys) -> Explanati
 
 def _read(setup: str, reading: Reading, cam_H_cal) -> Explanation | None:
     poses = np.asarray(reading.base_H_tool, dtype=float)
-    if poses.shape != cam_H_cal.shape or not np.all(np.isfinite(poses)):
+    plates = cam_H_cal if reading.cam_H_cal is None else np.asarray(reading.cam_H_cal, dtype=float)
+    if poses.shape != cam_H_cal.shape or plates.shape != cam_H_cal.shape or not np.all(np.isfinite(poses)):
         return None
-    closure = fit_chain(chain_middles(setup, poses), cam_H_cal)
+    if not np.all(np.isfinite(plates)):
+        return None
+    closure = fit_chain(chain_middles(setup, poses), plates)
     return Explanation(reading.mistake, reading.key, _escape(reading.cause), _escape(reading.fix), closure)
 
 

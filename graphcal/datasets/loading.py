@@ -128,7 +128,7 @@ def _load(m: dict, root: Path, where: ManifestPlace, progress: ProgressCallback 
         alignment = None
         if is_stream(t_robot, t_target):  # unsynchronised streams: align them, pair at the estimated offset
             alignment = stream_pairs(
-                setup, base_H_tool, t_robot, cam_H_target, t_target, m.get("time_alignment"), where
+                setup, base_H_tool, t_robot, cam_H_target, t_target, m.get("time_alignment"), where, manifest=m
             )
             base_H_tool, cam_H_target = alignment.base_H_tool, alignment.cam_H_target
         else:

@@ -39,6 +39,7 @@ __all__ = [
     "manifest_keys",
     "halcon_readings",
     "quaternion_order_reading",
+    "target_quaternion_order_reading",
     "controller_readings",
 ]
 
@@ -287,8 +288,46 @@ def quaternion_order_reading(base_H_tool, declared: str, transform: str = "base_
         What the file holds (the quaternions are the file's, before any inversion).
     """
     other = "wxyz" if declared == "xyzw" else "xyzw"
-    files = np.asarray(base_H_tool, dtype=float)
-    if transform == "tool_H_base":
+    return Reading(
+        "quaternion-order", "robot_poses.quaternion_order",
+        f"the robot poses' quaternions look like {other} ({_SCALAR[other]}), not {declared}",
+        f"set robot_poses.quaternion_order: {other}", _reordered(base_H_tool, declared, transform == "tool_H_base"),
+    )  # fmt: skip
+
+
+def target_quaternion_order_reading(base_H_tool, cam_H_target, declared: str, transform: str = "cam_H_target"):
+    """The measured target poses as if their quaternions' four numbers were in the other order than ``declared``
+    (the robot poses as given).
+
+    Parameters
+    ----------
+    base_H_tool : (M, 4, 4) float
+        The robot poses paired with them (metres).
+    cam_H_target : (M, 4, 4) float
+        The target poses as loaded (metres).
+    declared : {'wxyz', 'xyzw'}
+        The manifest's ``target_poses.quaternion_order``.
+    transform : {'cam_H_target', 'target_H_cam'}
+        What the file holds (``target_poses.transform``).
+    """
+    other = "wxyz" if declared == "xyzw" else "xyzw"
+    return Reading(
+        "quaternion-order", "target_poses.quaternion_order",
+        f"the target poses' quaternions look like {other} ({_SCALAR[other]}), not {declared}",
+        f"set target_poses.quaternion_order: {other}", np.asarray(base_H_tool, dtype=float),
+        _reordered(cam_H_target, declared, transform == "target_H_cam"),
+    )  # fmt: skip
+
+
+_SCALAR = {"wxyz": "scalar first", "xyzw": "scalar last"}
+
+
+def _reordered(poses, declared: str, inverted: bool) -> np.ndarray:
+    """(M, 4, 4) ``poses`` (as loaded; ``inverted``: the file holds their inverses) with the file's quaternion
+    numbers read in the other order than ``declared`` (a quaternion is recovered exactly from its matrix)."""
+    other = "wxyz" if declared == "xyzw" else "xyzw"
+    files = np.asarray(poses, dtype=float)
+    if inverted:
         files = np.array([invert(h) for h in files])
     out = []
     for h in files:
@@ -298,15 +337,8 @@ def quaternion_order_reading(base_H_tool, declared: str, transform: str = "base_
         g = h.copy()
         g[:3, :3] = quaternion_wxyz_to_rotation(wxyz)
         out.append(g)
-    poses = np.array(out)
-    if transform == "tool_H_base":
-        poses = np.array([invert(h) for h in poses])
-    scalar = {"wxyz": "scalar first", "xyzw": "scalar last"}
-    return Reading(
-        "quaternion-order", "robot_poses.quaternion_order",
-        f"the quaternions look like {other} ({scalar[other]}), not {declared}",
-        f"set robot_poses.quaternion_order: {other}", poses,
-    )  # fmt: skip
+    result = np.array(out)
+    return np.array([invert(h) for h in result]) if inverted else result
 
 
 def _poses(values, r_deg, pose_type: PoseType, unit: str, transform: str) -> np.ndarray:

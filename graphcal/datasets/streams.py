@@ -85,17 +85,26 @@ def alignment_options(spec: Any, where: ManifestPlace):
     return AlignmentOptions(search_range=(float(rng[0]), float(rng[1])), drift=drift, limits=limits)
 
 
-def stream_pairs(setup: str, base_H_tool, t_robot, cam_H_target, t_target, spec: Any, where: ManifestPlace):
+def stream_pairs(
+    setup: str, base_H_tool, t_robot, cam_H_target, t_target, spec: Any, where: ManifestPlace, manifest=None
+):
     """Align the streams; the :class:`graphcal.streams.TimeAlignment` (its ``base_H_tool`` and ``cam_H_target``
     are the pose pairs of the used samples, metres).
+
+    Between the coarse offset and the fine alignment, the chain test of the usual input mistakes runs on the pairs
+    at the coarse offset (:func:`graphcal.datasets.stream_mistakes.check_stream_chain`; ``manifest``, the data
+    set's, names the keys and gives the other quaternion orders).
 
     Raises
     ------
     FileFormatError or InputError
         Naming the manifest key: stamps that do not increase, a search range without a clear best offset, too few
-        usable samples.
+        usable samples, streams whose chain does not close.
+    InputMistakeError
+        A usual mistake explains the streams (``target_poses.transform``, ``robot_poses.quaternion_order``, ...).
     """
-    from graphcal.streams import PoseStream, align_streams
+    from graphcal.datasets.stream_mistakes import check_stream_chain
+    from graphcal.streams import PoseStream, align_streams, coarse_offset, select_samples
 
     options = alignment_options(spec, where)
     try:
@@ -107,7 +116,19 @@ def stream_pairs(setup: str, base_H_tool, t_robot, cam_H_target, t_target, spec:
     except InputError as exc:
         raise where.error("target_poses", f"{exc.parameter}: {exc.problem}") from None
     try:
-        return align_streams(setup, robot, target, options)
+        coarse = coarse_offset(robot, target, options.search_range)
     except InputError as exc:
-        key = "time_alignment" if exc.parameter in ("search_range", "streams") else exc.parameter
-        raise where.error(key, exc.problem) from None
+        raise _named(exc, where) from None
+    used = select_samples(robot, target, coarse.seconds, options.limits).used
+    if len(used) >= 3:  # (fewer: align_streams says how many it needs and why they were left out)
+        check_stream_chain(setup, robot, target, coarse.seconds, used, manifest, where)
+    try:
+        return align_streams(setup, robot, target, options, coarse=coarse)
+    except InputError as exc:
+        raise _named(exc, where) from None
+
+
+def _named(exc: InputError, where: ManifestPlace):
+    """An alignment's error under the manifest key it concerns."""
+    key = "time_alignment" if exc.parameter in ("search_range", "streams") else exc.parameter
+    return where.error(key, exc.problem)

@@ -32,7 +32,15 @@ from graphcal.streams.coarse import CoarseOffset, coarse_offset
 from graphcal.streams.selection import Selection, SelectionLimits, select_samples
 from graphcal.streams.stream import PoseStream
 
-__all__ = ["AlignmentOptions", "TimeAlignment", "align_streams", "correlation_factor", "MIN_SAMPLES"]
+__all__ = [
+    "AlignmentOptions",
+    "TimeAlignment",
+    "align_streams",
+    "correlation_factor",
+    "MIN_SAMPLES",
+    "GROSS_ROTATION",
+    "GROSS_TRANSLATION",
+]
 
 #: A calibration from streams needs at least this many usable camera samples.
 MIN_SAMPLES = 10
@@ -41,6 +49,13 @@ _OUTLIER_SIGMAS = 5.0
 _MAX_ROUNDS = 8
 # Closed-form start values from at most this many evenly spread samples (it is O(n), but needs no more).
 _START_SAMPLES = 300
+#: At the coarse offset, pairs whose chain closes worse than this (RMS, rad / m) stop the alignment at once: the
+#: stamps' pairing errors are far smaller (60 deg/s over half a 50 Hz period: 0.6 deg; the ETH set closes to
+#: 0.6 deg / 3.5 mm), so the inputs are wrong, and the fine alignment would search for minutes in vain.
+GROSS_ROTATION = np.radians(3.0)
+GROSS_TRANSLATION = 0.03
+# The closure test fits at most this many evenly spread samples (the mistakes it catches are gross).
+_CLOSURE_SAMPLES = 120
 
 
 @dataclass(frozen=True)
@@ -252,6 +267,23 @@ def _middles(setup: str, base_H_tool: np.ndarray) -> np.ndarray:
     return np.linalg.inv(base_H_tool) if setup == "moving" else base_H_tool
 
 
+def _refuse_an_open_chain(setup, robot, target, offset, used) -> None:
+    """Raise when the pairs at the coarse offset close the chain worse than GROSS_ROTATION / GROSS_TRANSLATION."""
+    from graphcal.chain_fit import chain_middles, fit_as_given
+
+    pick = used[np.unique(np.linspace(0, len(used) - 1, min(len(used), _CLOSURE_SAMPLES)).astype(int))]
+    b = robot.interpolate(target.times[pick] - offset)
+    closure = fit_as_given(chain_middles(setup, b), target.poses[pick])
+    if closure is not None and (closure.rotation > GROSS_ROTATION or closure.translation > GROSS_TRANSLATION):
+        raise InputError(
+            "streams",
+            f"the robot and target streams do not fit one hand-eye chain: paired at the coarse offset "
+            f"{1e3 * offset:+.1f} ms, {len(pick)} camera samples close it to {closure.words()} (RMS): check each "
+            "stream's direction (base_H_tool, cam_H_target), quaternion order and length unit, and the setup "
+            "(graphcal.mistakes.diagnose names the usual mistakes)",
+        )
+
+
 def _start(setup, robot, target, offset, used) -> tuple[np.ndarray, np.ndarray]:
     pick = used if len(used) <= _START_SAMPLES else used[np.linspace(0, len(used) - 1, _START_SAMPLES).astype(int)]
     b = robot.interpolate(target.times[pick] - offset)
@@ -274,7 +306,12 @@ def _solve(setup, robot, target, samples, x, z, clock, sigmas, drift):
 
 
 def align_streams(
-    setup: str, robot: PoseStream, target: PoseStream, options: AlignmentOptions | None = None
+    setup: str,
+    robot: PoseStream,
+    target: PoseStream,
+    options: AlignmentOptions | None = None,
+    *,
+    coarse: CoarseOffset | None = None,
 ) -> TimeAlignment:
     """Estimate the clocks' offset and the hand-eye poses from a robot stream and a target stream.
 
@@ -286,6 +323,9 @@ def align_streams(
     target : PoseStream
         ``cam_H_target`` (the measured plate pose in the camera frame, metres) on the camera clock.
     options : AlignmentOptions, optional
+    coarse : CoarseOffset, optional
+        The coarse offset when the caller has it already (:func:`graphcal.streams.coarse_offset` of these streams
+        over ``options.search_range``); default: computed.
 
     Returns
     -------
@@ -295,12 +335,14 @@ def align_streams(
     ------
     InputError
         A search range without a clear best offset (:func:`graphcal.streams.coarse.coarse_offset`), fewer than
-        :data:`MIN_SAMPLES` usable samples (the message counts the reasons).
+        :data:`MIN_SAMPLES` usable samples (the message counts the reasons), pairs at the coarse offset whose chain
+        closes worse than :data:`GROSS_ROTATION` or :data:`GROSS_TRANSLATION` (a stream's direction, quaternion
+        order or unit, or the setup, wrong: in seconds, not after minutes of fitting).
     """
     if setup not in ("moving", "stationary"):
         raise InputError("setup", f"must be 'moving' or 'stationary', got {setup!r}")
     opt = options or AlignmentOptions()
-    coarse = coarse_offset(robot, target, opt.search_range)
+    coarse = coarse or coarse_offset(robot, target, opt.search_range)
     selection = select_samples(robot, target, coarse.seconds, opt.limits)
     if len(selection.used) < MIN_SAMPLES:
         raise InputError(
@@ -309,6 +351,7 @@ def align_streams(
             f"{coarse.seconds:+.4f} s, at least {MIN_SAMPLES} are needed: {selection.describe()}. The limits are "
             "options (SelectionLimits; docs/datasets.md, 'Streams')",
         )
+    _refuse_an_open_chain(setup, robot, target, coarse.seconds, selection.used)
     x, z = _start(setup, robot, target, coarse.seconds, selection.used)
     sigmas = opt.pose_sigmas or (1e-3, 1e-3)
     clock = np.array([coarse.seconds, 0.0])
