@@ -110,9 +110,11 @@ def coarse_offset(
         a = np.interp(grid, tr, wr)
         b = np.interp(grid + d, tc, wc)
         a, b = a - a.mean(), b - b.mean()
-        denom = np.sqrt(np.dot(a, a) * np.dot(b, b))
+        # (einsum, not np.dot: BLAS's threads for these 10^4-long dot products cost 100x more than the products
+        # on a loaded machine, 5 s against 0.03 s of CPU on the ETH set)
+        denom = np.sqrt(np.einsum("i,i->", a, a) * np.einsum("i,i->", b, b))
         if denom > 0:
-            scores[i] = float(np.dot(a, b) / denom)
+            scores[i] = float(np.einsum("i,i->", a, b) / denom)
     if not np.any(np.isfinite(scores)):
         raise InputError(
             "search_range",

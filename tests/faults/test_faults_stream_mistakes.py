@@ -8,13 +8,18 @@ change, from ``check`` and ``calibrate`` alike, in seconds (the fine alignment a
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from pathlib import Path
 
+import gtsam
+import numpy as np
 import pytest
 from _faults import Fault, check_fault, ids
 
 from graphcal.cli import EXIT_INPUT
+from graphcal.errors import InputError
+from graphcal.streams import AlignmentOptions, PoseStream, align_streams
 from graphcal.streams.simulate import make_streams, write_stream_folder
 
 _STREAMS: dict = {}
@@ -51,7 +56,26 @@ def _row(name, line, old, new, phrase, command=_calibrate, setup="moving") -> Fa
                  phrase)  # fmt: skip
 
 
+def _another_body(f: Path) -> list:
+    """The target stream of a body that turns and slides against the tool (up to 23 deg, 10 cm): no mistake
+    explains it, and the chain does not close."""
+    s = _streams()
+    t = s.target.times - s.target.times[0]
+    wobble = [gtsam.Pose3(gtsam.Rot3.Rz(0.4 * np.sin(0.5 * ti)), np.array([0.1 * np.sin(0.3 * ti), 0.0, 0.0]))
+              for ti in t]  # fmt: skip
+    bent = np.array([p @ w.matrix() for p, w in zip(s.target.poses, wobble)])
+    other = dataclasses.replace(s, target=PoseStream(s.target.times, bent, "target stream"))
+    return _calibrate(write_stream_folder(other, f / "streams"), f)
+
+
 FAULTS = [
+    Fault(
+        "target stream of another body",
+        _another_body,
+        EXIT_INPUT,
+        "FileFormatError",
+        ("target_poses: the robot and target streams do not fit one hand-eye chain", "none of the usual mistakes"),
+    ),
     _row(
         "target stream's direction flipped",
         "target_poses",
@@ -155,3 +179,31 @@ def test_the_streams_as_written_pass_the_chain_test(tmp_path):
         s = _streams(setup)
         ds = load_dataset(write_stream_folder(s, tmp_path / setup))
         assert abs(ds.time_alignment.seconds - s.offset) < 2e-3
+
+
+def test_align_streams_gives_up_at_once_on_a_chain_that_does_not_close():
+    """The library's alignment (no manifest to name): a flipped target stream stops before the fine fit."""
+    s = _streams()
+    flipped = PoseStream(s.target.times, np.linalg.inv(s.target.poses), "target stream")
+    start = time.perf_counter()
+    with pytest.raises(InputError, match="streams: the robot and target streams do not fit one hand-eye chain"):
+        align_streams("moving", s.robot, flipped, AlignmentOptions(search_range=(-0.5, 0.5)))
+    assert time.perf_counter() - start < 30  # (about 0.5 s idle; before: the 24-start fit of the closed form)
+
+
+def test_the_eth_set_with_its_target_stream_flipped_is_named(data_dir, tmp_path, capsys):
+    """The real set: target_poses.transform flipped from the shipped manifest is named by `check` (it ran 5 min
+    19 s and ended with exit 1 before; now about 5 s, 2 s of CPU)."""
+    folder = data_dir / "ethz_robot_arm_real_timeseries"
+    shipped = Path(__file__).parents[2] / "examples/datasets/ethz_robot_arm_real_timeseries.yaml"
+    if not folder.is_dir():
+        pytest.skip(f"{folder} not found")
+    text = shipped.read_text()
+    assert "transform: target_H_cam" in text
+    manifest = tmp_path / "m.yaml"
+    manifest.write_text(text.replace("transform: target_H_cam", "transform: cam_H_target"))
+    fault = Fault("ETH target stream flipped", lambda f: ["check", folder, "--manifest", manifest], EXIT_INPUT,
+                  "InputMistakeError", ("setup or target_poses.transform", "target_poses.transform: target_H_cam"))  # fmt: skip
+    start = time.perf_counter()
+    check_fault(fault, tmp_path, capsys)
+    assert time.perf_counter() - start < 60
