@@ -202,8 +202,9 @@ def test_the_eth_set_with_its_target_stream_flipped_is_named(data_dir, tmp_path,
     assert "transform: target_H_cam" in text
     manifest = tmp_path / "m.yaml"
     manifest.write_text(text.replace("transform: target_H_cam", "transform: cam_H_target"))
-    fault = Fault("ETH target stream flipped", lambda f: ["check", folder, "--manifest", manifest], EXIT_INPUT,
-                  "InputMistakeError", ("setup or target_poses.transform", "target_poses.transform: target_H_cam"))  # fmt: skip
+    phrases = ("setup or target_poses.transform", "target_poses.transform: target_H_cam")
+    argv = ["check", folder, "--manifest", manifest]
+    fault = Fault("ETH target stream flipped", lambda f: argv, EXIT_INPUT, "InputMistakeError", phrases)
     start = time.perf_counter()
     check_fault(fault, tmp_path, capsys)
     assert time.perf_counter() - start < 60
