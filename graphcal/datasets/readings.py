@@ -12,7 +12,8 @@ them; :func:`alternative_readings` gives those readings of a data set's pose fil
   quaternion scalar last; ``ur``: roll, pitch, yaw (the teach pendant's) for the rotation vector; ``euler``:
   intrinsic for extrinsic and back.
 * CSV quaternions (``csv_position_quaternion``): the other ``quaternion_order``. A quaternion's components are
-  recovered exactly from its matrix, so this one needs no second read of the file.
+  recovered exactly from its matrix, so this one needs no second read of the file. Stream data sets test the
+  target stream's too (:func:`target_quaternion_order_reading`, :mod:`graphcal.datasets.stream_mistakes`).
 
 :func:`manifest_keys` says which keys the messages name (``target.square`` or ``target.mark_dist``, ``pairs`` or
 ``indices``) and what the manifest declares now. Lengths in metres, angles in degrees where HALCON files hold them.
