@@ -167,6 +167,53 @@ def _chain_test(dataset, used, problem):
     return chain_test(dataset, used, plate_poses(problem))
 
 
+def _calibrated(dataset, problem, used, options: dict, diagnosis):
+    """``(result, problem, alignment)``: the calibration of ``problem``; a mistake the library names in its own words
+    (base_H_tool arrays) said in the manifest's; an image stream's offset fitted on the marks (its problem then has
+    the robot poses at that offset)."""
+    try:
+        result = run_calibration(problem, options, start=dataset.start)
+    except InputMistakeError:
+        diagnosis = diagnosis or _chain_test(dataset, used, problem)
+        if diagnosis.named:
+            raise diagnosis.error(problem.image_name) from None
+        raise
+    alignment = getattr(dataset, "time_alignment", None)
+    if alignment is not None and not dataset.is_pose_pairs:  # an image stream: the offset on the marks, its sigma
+        from graphcal.streams.image_pairs import fit_offset_on_marks
+
+        same = {**options, "model": result.model}
+        fit = fit_offset_on_marks(
+            result,
+            problem,
+            alignment,
+            lambda p, s: run_calibration(p, same, start=s),
+            final=lambda p, s: run_calibration(p, options, start=s),
+        )
+        result, problem, alignment = fit.result, fit.problem, fit.alignment
+    return result, problem, alignment
+
+
+def _notes(dataset, used, kind: str, result, alignment, ref: Mapping) -> list[str]:
+    """The notes under the result: the data set's use, the streams' alignment and covariance, the references."""
+    notes = [f"Data set: {dataset.folder} ({len(used)} of {len(dataset.observations)} {kind} used)."]
+    if alignment is not None:  # stream data: the pairs are the camera samples with interpolated robot poses
+        notes.append(f"Streams: {alignment.describe()}.")
+        # (An image stream's offset sigma is in its covariance already: fit_offset_on_marks.)
+        if dataset.is_pose_pairs and result.covariance.scale == "time-correlated":
+            notes.append(f"Streams: {alignment.describe_covariance()}.")
+        elif dataset.is_pose_pairs:  # held parameters: the joint fit of the streams holds none, it does not apply
+            notes.append("Streams: with parameters held, the sigmas assume independent samples and are too small.")
+    manifest = dataset.manifest if isinstance(dataset.manifest, dict) else {}
+    source = (manifest.get("reference") or {}).get("source")
+    for name, (rot, trans) in ref.items():
+        notes.append(
+            f"Against the data set's reference {name} ({source or 'a published result, not the truth'}): "
+            f"{rot:.3g} deg, {1000 * trans:.3g} mm."
+        )
+    return notes
+
+
 def calibrate_dataset(
     dataset,
     out: Any,
@@ -242,27 +289,7 @@ def calibrate_dataset(
 
         check = stream_findings(check)
     t0 = time.perf_counter()
-    try:
-        result = run_calibration(problem, options, start=dataset.start)
-    except InputMistakeError:
-        # The library named a mistake in its own words (base_H_tool arrays): say it in the manifest's.
-        diagnosis = diagnosis or _chain_test(dataset, used, problem)
-        if diagnosis.named:
-            raise diagnosis.error(problem.image_name) from None
-        raise
-    alignment = getattr(dataset, "time_alignment", None)
-    if alignment is not None and not dataset.is_pose_pairs:  # an image stream: the offset on the marks, its sigma
-        from graphcal.streams.image_pairs import fit_offset_on_marks
-
-        same = {**options, "model": result.model}
-        fit = fit_offset_on_marks(
-            result,
-            problem,
-            alignment,
-            lambda p, s: run_calibration(p, same, start=s),
-            final=lambda p, s: run_calibration(p, options, start=s),
-        )
-        result, problem, alignment = fit.result, fit.problem, fit.alignment
+    result, problem, alignment = _calibrated(dataset, problem, used, options, diagnosis)
     seconds = time.perf_counter() - t0
     check = [_after_dropping(d, result.dropped_images) for d in check]
     blocks = None
@@ -274,20 +301,7 @@ def calibrate_dataset(
     image_files = None if dataset.is_pose_pairs else report_images(dataset, used)
     ref = reference_errors(result.poses, dataset.reference)
     kind = "pose pairs" if dataset.is_pose_pairs else "images"
-    notes = [f"Data set: {dataset.folder} ({len(used)} of {len(dataset.observations)} {kind} used)."]
-    if alignment is not None:  # stream data: the pairs are the camera samples with interpolated robot poses
-        notes.append(f"Streams: {alignment.describe()}.")
-        # (An image stream's offset sigma is in its covariance already: fit_offset_on_marks.)
-        if dataset.is_pose_pairs and result.covariance.scale == "time-correlated":
-            notes.append(f"Streams: {alignment.describe_covariance()}.")
-        elif dataset.is_pose_pairs:  # held parameters: the joint fit of the streams holds none, it does not apply
-            notes.append("Streams: with parameters held, the sigmas assume independent samples and are too small.")
-    source = (dataset.manifest.get("reference") or {}).get("source") if isinstance(dataset.manifest, dict) else None
-    for name, (rot, trans) in ref.items():
-        notes.append(
-            f"Against the data set's reference {name} ({source or 'a published result, not the truth'}): "
-            f"{rot:.3g} deg, {1000 * trans:.3g} mm."
-        )
+    notes = _notes(dataset, used, kind, result, alignment, ref)
     info = {
         "name": dataset.name,
         "folder": str(dataset.folder),
