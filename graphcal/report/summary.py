@@ -224,9 +224,8 @@ def run_diagnostics(
 def _confirmed_bad_poses(found: Sequence[Diagnostic], check: Sequence[Diagnostic]) -> list[Diagnostic]:
     """'bad-robot-pose' (error) for the images two independent tests name: the input-pose check (the image's pose
     pairs against the camera's motions, before any fit) and the error budget's screening (the image outside the
-    budget of a fit without it). Either alone is a warning; together they say the result leans on a wrong pose.
-    Measured: none of the nine real sets with a calibration has an image named by both; a 3 deg error in one pose
-    of visp_franka_eye_in_hand_2025 (8 images) is named by both and moves cam_H_tool by 2.7 of its sigmas."""
+    budget of a fit without it). Either alone is a warning; together they say the result leans on a wrong pose
+    (docs/quality.md: no healthy real set has an image named by both; a 3 deg error in one pose of a real set is)."""
     screened = {i for d in found if d.code == "image-outside-budget" for i in d.images}
     disagree = {i for d in check if d.code == "input-pose-image" for i in d.images}
     both = tuple(sorted(screened & disagree))
