@@ -49,6 +49,9 @@ def test_a_wrong_robot_pose_named_twice_is_untrusted(shared_dir, tmp_path, capsy
     assert code == EXIT_DIAGNOSED and doc["verdict"]["status"] == "untrusted", doc["verdict"]
     assert len(named) == 1 and named[0]["images"] == [4], named  # franka_image-5.png, the 5th image
     assert "franka_image-5.png" in named[0]["text"]
+    # result.json lists the finding too (a tool scanning its diagnostics for errors finds it).
+    saved = json.loads((tmp_path / "bad" / "result.json").read_text())
+    assert [d["images"] for d in saved["diagnostics"] if d["code"] == "bad-robot-pose"] == [[4]]
     # The pose files of the untrusted result say so in a comment, as its exports do; they still read back.
     from graphcal.io.pose_files import read_halcon_pose_file
 

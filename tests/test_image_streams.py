@@ -97,6 +97,27 @@ def test_stationary_through_the_api_against_truth(streams):
     _within_sigmas(result.poses, truth.truth, cov.names, cov.tangent_standard_deviations)
 
 
+def test_a_final_calibration_with_another_model_keeps_its_covariance(streams):
+    """The final calibration may choose a model that refines the camera the +- h calibrations held: the offset's
+    share in those parameters is left out (it used to end in an AttributeError), the poses' share is kept."""
+    truth, ds = streams("stationary")
+    problem, a = ds.problem(), ds.time_alignment
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", GraphcalWarning)
+        held = calibrate(problem, model="pixel-noise")
+        fit = fit_offset_on_marks(
+            held,
+            problem,
+            a,
+            lambda p, s: calibrate(p, start=s, model="pixel-noise"),
+            final=lambda p, s: calibrate(p, start=s, model="intrinsics", refine_intrinsics=True),
+        )
+    cov = fit.result.covariance
+    assert fit.result.refined_intrinsics is not None and cov.components[-1] == "time_offset"
+    assert np.all(np.isfinite(cov.tangent)) and cov.tangent.shape[0] > 12
+    assert np.all(cov.tangent_standard_deviations >= fit.result.pixel_covariance.tangent_standard_deviations - 1e-15)
+
+
 def test_images_outside_the_robot_stream_are_left_out(streams):
     """A robot stream that ends 0.75 s early leaves the last images outside it; the others keep the robot pose
     interpolated at their stamp minus the offset."""

@@ -268,7 +268,13 @@ def calibrate_dataset(
     from graphcal.datasets import reference_errors
     from graphcal.io.frame_names import frame_names
     from graphcal.io.results import results_folder
-    from graphcal.report.summary import CLI_OPTION_WORDS, as_input_check, failure_diagnostics, run_diagnostics
+    from graphcal.report.summary import (
+        CLI_OPTION_WORDS,
+        RUN_FINDINGS,
+        as_input_check,
+        failure_diagnostics,
+        run_diagnostics,
+    )
 
     options = dict(options or {})
     manifest = dataset.manifest if isinstance(dataset.manifest, dict) else {}
@@ -315,6 +321,8 @@ def calibrate_dataset(
     extra = [as_input_check(d) for d in check]
     extra += failure_diagnostics(dataset.failures)
     diagnostics = run_diagnostics(result, failures=dataset.failures, check=check, cross_check=checked)
+    # ... and the run's own findings (not-converged, bad-robot-pose, ...): result.json lists every error it has.
+    extra += [d for d in diagnostics if d.code in RUN_FINDINGS]
     verdict = run_verdict(result.converged, diagnostics)
     with stages("report") as progress, results_folder(target_dir, force=force) as tmp:
         files = write_results(

@@ -14,7 +14,7 @@ from graphcal.errors import FileFormatError, GraphcalError
 from graphcal.io.limits import read_image
 from graphcal.io.previews import make_preview, preview_width
 
-__all__ = ["detect_all", "DETECTION_THREADS", "opencv_threads"]
+__all__ = ["detect_all", "DETECTION_THREADS", "opencv_threads", "refuse_a_camera_of_another_size"]
 
 # OpenCV's worker threads while the images are detected (docs/architecture.md, "OpenCV's threads"): one. The detectors
 # run mostly single-threaded code between a few parallel OpenCV calls: more threads gave no shorter wall time (bench/
@@ -105,3 +105,19 @@ def _detect_one(i: int, name, root: Path, camera: CameraModel, target, width, ob
         previews.append(make_preview(img, width) if obs is not None else None)
     if obs is None:
         failures.append((i, name, reason))
+
+
+def refuse_a_camera_of_another_size(failures: list, count: int, spec: dict, where) -> None:
+    """Every image refused for its size is one mistake, the camera entry's (another camera's file), not n failures.
+
+    ``failures`` are :func:`detect_all`'s, ``count`` the number of images, ``spec`` the manifest's ``camera``
+    entry, ``where`` the manifest's place for the error (naming ``camera.file``, or ``camera.width``).
+    """
+    from graphcal.plates.base import CAMERA_SIZE_MISMATCH
+
+    said = [str(reason) for _, _, reason in failures if CAMERA_SIZE_MISMATCH in str(reason)]
+    if count and len(said) == count:
+        key = "camera.file" if "file" in spec else "camera.width"
+        text = said[0]
+        sizes = text[text.rindex(" is ", 0, text.index(CAMERA_SIZE_MISMATCH)) + 4 :]  # "W x H pixels but the ..."
+        raise where.error(key, f"does not belong to these images: every image is {sizes}")

@@ -237,7 +237,7 @@ def load_image_stream(m: dict, root: Path, where: ManifestPlace, progress, base_
     """
     from graphcal.datasets.camera_formats import camera_from_manifest
     from graphcal.datasets.dataset import Dataset
-    from graphcal.datasets.detection import detect_all
+    from graphcal.datasets.detection import detect_all, refuse_a_camera_of_another_size
     from graphcal.datasets.streams import alignment_options
     from graphcal.datasets.targets import make_target
     from graphcal.streams import PoseStream
@@ -261,6 +261,7 @@ def load_image_stream(m: dict, root: Path, where: ManifestPlace, progress, base_
     target = make_target(m["target"], root, where)
     previews: list = []
     observations, failures = detect_all(names, root, camera, target, progress, previews)
+    refuse_a_camera_of_another_size(failures, len(names), m["camera"], where)
     try:
         aligned = align_images(m["setup"], robot, t_images, observations, camera, options)
     except InputError as exc:

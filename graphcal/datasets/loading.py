@@ -15,7 +15,7 @@ import numpy as np
 
 from graphcal.datasets.camera_formats import camera_from_manifest
 from graphcal.datasets.dataset import Dataset, ProgressCallback
-from graphcal.datasets.detection import detect_all
+from graphcal.datasets.detection import detect_all, refuse_a_camera_of_another_size
 from graphcal.datasets.keys import ManifestPlace
 from graphcal.datasets.named_poses import named_poses
 from graphcal.datasets.pairing import pair_streams, pairing
@@ -159,7 +159,7 @@ def _load(m: dict, root: Path, where: ManifestPlace, progress: ProgressCallback 
     target = make_target(m["target"], root, where)
     previews: list = []  # the report's copies of the images, so that it does not decode them again
     observations, failures = detect_all(image_names, root, camera, target, progress, previews)
-    _refuse_a_camera_of_another_size(failures, len(image_names), m["camera"], where)
+    refuse_a_camera_of_another_size(failures, len(image_names), m["camera"], where)
     return Dataset(
         name,
         root,
@@ -175,11 +175,3 @@ def _load(m: dict, root: Path, where: ManifestPlace, progress: ProgressCallback 
         reference,
         previews=previews,
     )
-
-
-def _refuse_a_camera_of_another_size(failures: list, count: int, spec: dict, where) -> None:
-    """Every image refused for its size is one mistake, the camera entry's (another camera's file), not n failures."""
-    said = [reason for _, _, reason in failures if "pixels but the camera is" in str(reason)]
-    if count and len(said) == count:
-        key = "camera.file" if "file" in spec else "camera.width"
-        raise where.error(key, f"does not belong to these images: every image {str(said[0]).split('image: ', 1)[-1]}")

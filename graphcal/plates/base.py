@@ -36,6 +36,10 @@ from graphcal.problem import Observation
 
 __all__ = ["CalibrationObject", "as_gray", "as_gray_u8", "reprojection_rms", "pnp_pose", "transform_points"]
 
+#: The words of the error for an image whose size is not the camera's: the data-set loader finds it among the
+#: per-image failures (every image of that size: the camera entry is another camera's; datasets.detection).
+CAMERA_SIZE_MISMATCH = "pixels but the camera is"
+
 
 def _image_array(image: Any, parameter: str) -> np.ndarray:
     """The image as a checked array: (H, W) or (H, W, 3), numbers, at least 8 x 8 pixels (InputError else)."""
@@ -121,7 +125,7 @@ def check_camera(camera: Any, gray: np.ndarray, parameter: str = "camera") -> Ca
     h, w = gray.shape
     if (camera.width, camera.height) != (w, h):
         raise InputError(
-            "image", f"is {w} x {h} pixels but the camera is {camera.width} x {camera.height} (width x height)"
+            "image", f"is {w} x {h} {CAMERA_SIZE_MISMATCH} {camera.width} x {camera.height} (width x height)"
         )
     return camera
 

@@ -22,6 +22,7 @@ from graphcal.readable_sigmas import readable_sigmas
 
 __all__ = [
     "CLI_OPTION_WORDS",
+    "RUN_FINDINGS",
     "REPORT_OPTION_WORDS",
     "pose_table",
     "pose_residual_stats",
@@ -133,6 +134,11 @@ def _cross_check_diagnostic(loo) -> Diagnostic:
         + " Look at the images with the largest errors in the report.",
         parameters={"ratio": loo.ratio, "jackknife": loo.median_jackknife_ratio},
     )
+
+
+#: The codes only a run finds (:func:`run_diagnostics`), beside the calibration's, the input check's and the
+#: failures' own: what result.json adds to ``diagnostics``.
+RUN_FINDINGS = ("not-converged", "cross-check-disagrees", "bad-robot-pose", "high-rms", "few-images")
 
 
 def _not_converged(result) -> Diagnostic:

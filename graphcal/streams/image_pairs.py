@@ -246,6 +246,8 @@ class OffsetOnMarks:
 
 
 # Rounds of the offset's profile on the marks (each: calibrations at the centre +- the PnP sigma).
+#: The unknowns a profile of the offset fits: both poses (12) and the offset.
+_PROFILED_UNKNOWNS = 13
 _PROFILE_ROUNDS = 3
 
 
@@ -283,6 +285,9 @@ def fit_offset_on_marks(
     (the marks do not fix the offset). A lowest point more than ``2 h`` away is sampled again around a centre moved
     by ``2 h`` towards it. The drift, when estimated, is held and its sigma not propagated.
 
+    When the final calibration refines camera parameters that the calibrations at ``+- h`` held (it chose another
+    error model), the offset's share in those parameters is left out (their entries of ``g`` are 0).
+
     Parameters
     ----------
     result : graphcal.Result
@@ -307,7 +312,8 @@ def fit_offset_on_marks(
     start = {k: np.asarray(v) for k, v in result.poses.items()}
     marks = sum(len(r) for r in result.residuals)
     unweighted = all(np.all(np.asarray(w) == 1.0) for w in result.point_weights)  # no robust loss at work
-    profile = result.model == "pixel-noise" and unweighted and marks * 2 > 13
+    # More residuals than the 12 pose parameters and the offset: the profile's curvature says something.
+    profile = result.model == "pixel-noise" and unweighted and marks * 2 > _PROFILED_UNKNOWNS
     last = final or calibrate
     final_result, sigma, centre, at_centre = result, h, d0, result
     first: tuple = ()
@@ -343,8 +349,10 @@ def fit_offset_on_marks(
         params[rows] = 0.5 * scale * _angle_delta(minus.pose_parameters[name], plus.pose_parameters[name])
     for k, pname in enumerate(cov.parameter_names[12:]):
         key = pname.split(".", 1)[1]
-        d = 0.5 * scale * (plus.refined_intrinsics.refined[key] - minus.refined_intrinsics.refined[key])
-        tangent[12 + k] = params[12 + k] = d
+        stepped = [r.refined_intrinsics.refined if r.refined_intrinsics is not None else {} for r in (plus, minus)]
+        if key not in stepped[0] or key not in stepped[1]:
+            continue  # the calibrations at +- h held this camera parameter (the final one chose another model)
+        tangent[12 + k] = params[12 + k] = 0.5 * scale * (stepped[0][key] - stepped[1][key])
     added = replace(
         cov,
         tangent=cov.tangent + np.outer(tangent, tangent),
