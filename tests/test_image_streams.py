@@ -62,6 +62,9 @@ def test_moving_through_the_cli_against_truth(streams, tmp_path):
     assert offset["source"] == "images" and offset["samples"] == {"total": 22, "used": 22}
     assert offset["estimated_on"] == "marks" and abs(offset["pnp_seconds"] - truth.offset) < 1e-3
     assert offset["used_samples"] == list(range(22))
+    # The PnP fit's statistics are named as its own: the marks' offset has the profile's sigma, no correlation factor.
+    assert "correlation_factor" not in offset and "pnp_correlation_factor" in offset
+    assert offset["covariance_method"].startswith("the curvature of the marks' reprojection cost")
     err = offset["seconds"] - truth.offset
     assert abs(err) < 1e-3 and abs(err) < 3 * offset["sigma_seconds"], (err, offset["sigma_seconds"])
     cov = doc["covariance"]

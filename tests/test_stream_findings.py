@@ -38,7 +38,7 @@ def test_a_standstill_is_information_on_a_stream():
     robot[9:11] = robot[9]
     found = repeat_diagnostics(find_repeats(robot, None))
     assert [(d.code, d.severity) for d in found] == [("repeated-poses", "warning")]
-    worded = stream_findings(found)
+    worded = stream_findings(found, 12)
     assert [(d.code, d.severity, d.images) for d in worded] == [("repeated-poses", "info", (4, 5, 6, 9, 10))]
     assert worded[0].parameters == found[0].parameters
     text = worded[0].format(lambda i: f"sample {i}")
@@ -53,7 +53,7 @@ def test_a_disagreeing_sample_blames_its_target_pose_or_stamp():
     plates[7] = plates[7] @ turn  # the target pose of sample 7 is 3 deg off (a bad detection)
     found = input_pose_diagnostics(robot, plates)
     assert [d.code for d in found] == ["input-pose-image"] and found[0].images == (7,)
-    worded = stream_findings(found)
+    worded = stream_findings(found, 30)
     assert worded[0].code == "input-pose-image" and worded[0].severity == "warning"
     text = worded[0].format(lambda i: f"sample {i}")
     assert text.startswith("The camera sample of sample 7 disagrees with the robot stream at its time")
@@ -63,7 +63,7 @@ def test_a_disagreeing_sample_blames_its_target_pose_or_stamp():
 def test_other_findings_are_left_as_they_are():
     robot, plates = _pose_pairs(10, seed=3)
     found = input_pose_diagnostics(robot, plates, 0.05, 0.005, robot="scara")  # articulated motion, SCARA asked
-    assert found and stream_findings(found) == found
+    assert found and stream_findings(found, 10) == found
 
 
 def test_a_pair_alone_is_information_on_a_stream():
@@ -73,7 +73,10 @@ def test_a_pair_alone_is_information_on_a_stream():
         "input-pose-pair", "warning", "Inconsistent pose pair ({image[0]},{image[1]}): ...", (446, 476),
         {"rotation_deg": 0.57, "translation_mm": 51.9},
     )  # fmt: skip
-    (worded,) = stream_findings([pair])
+    (worded,) = stream_findings([pair], 1686)
     assert (worded.code, worded.severity, worded.images) == ("input-pose-pair", "info", (446, 476))
     text = worded.format(lambda i: f"sample {i}")
     assert text.startswith("The camera samples of sample 446 and sample 476 disagree") and "51.9 mm" in text
+    # A short stream compares every pair, as a photographed set does: its pair keeps the warning (new words).
+    (short,) = stream_findings([pair], 22)
+    assert short.severity == "warning" and short.format(lambda i: f"sample {i}").startswith("The camera samples")

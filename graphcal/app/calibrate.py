@@ -293,7 +293,7 @@ def calibrate_dataset(
     if getattr(dataset, "time_alignment", None) is not None:  # camera samples, not images: in their words
         from graphcal.streams.findings import stream_findings
 
-        check = stream_findings(check)
+        check = stream_findings(check, len(used))
     t0 = time.perf_counter()
     result, problem, alignment = _calibrated(dataset, problem, used, options, diagnosis)
     seconds = time.perf_counter() - t0

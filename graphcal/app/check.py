@@ -167,7 +167,7 @@ def check_dataset(
     if getattr(dataset, "time_alignment", None) is not None:  # camera samples, not images: in their words
         from graphcal.streams.findings import stream_findings
 
-        diagnostics = stream_findings(diagnostics)
+        diagnostics = stream_findings(diagnostics, len(used))
     if chain is not None and chain.named:
         found = chain.diagnostic()
         diagnostics = [replace(found, images=tuple(used[i] for i in found.images)), *diagnostics]

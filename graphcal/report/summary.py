@@ -232,8 +232,12 @@ def _confirmed_bad_poses(found: Sequence[Diagnostic], check: Sequence[Diagnostic
     pairs against the camera's motions, before any fit) and the error budget's screening (the image outside the
     budget of a fit without it). Either alone is a warning; together they say the result leans on a wrong pose
     (docs/quality.md: no healthy real set has an image named by both; a 3 deg error in one pose of a real set is)."""
-    screened = {i for d in found if d.code == "image-outside-budget" for i in d.images}
-    disagree = {i for d in check if d.code == "input-pose-image" for i in d.images}
+    # (The screening's warning: its gross images are an error of its own already.)
+    screened = {i for d in found if d.code == "image-outside-budget" and d.severity == "warning" for i in d.images}
+    # A stream's sample is one of many, its robot pose interpolated: the screening's warning says enough there.
+    disagree = {
+        i for d in check if d.code == "input-pose-image" and not d.parameters.get("stream_sample") for i in d.images
+    }
     both = tuple(sorted(screened & disagree))
     if not both:
         return []

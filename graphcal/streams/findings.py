@@ -54,18 +54,25 @@ def _repeats(found: Diagnostic) -> Diagnostic:
     return replace(found, severity="info", template=message.replace("{groups}", "; ".join(fields)))
 
 
-def stream_findings(found: Sequence[Diagnostic]) -> list[Diagnostic]:
+def stream_findings(found: Sequence[Diagnostic], samples: int) -> list[Diagnostic]:
     """The input checks' diagnostics (:func:`graphcal.app.common.repeat_check`,
-    :func:`graphcal.input_check.check_problem`) of a stream data set's pose pairs, worded for camera samples;
-    codes, images and parameters unchanged; a standstill and a pair alone become 'info'. A repeat that copies a
-    file (severity 'error') cannot occur on a stream (no image files) and is left as it is."""
+    :func:`graphcal.input_check.check_problem`) of a stream data set's ``samples`` camera samples, worded for
+    them. Codes and images are unchanged, parameters too (a disagreeing sample's get ``stream_sample``: the run
+    does not raise it to 'bad-robot-pose'). A standstill becomes 'info', and so does a pair alone when the check
+    compared more samples than :data:`~graphcal.input_check.ALL_PAIRS_LIMIT` (there a few beyond 10 sigma are the
+    noise's tail; a short stream's pairs are as telling as a photographed set's). A repeat that copies a file
+    (severity 'error') cannot occur on a stream (no image files) and is left as it is."""
+    from graphcal.input_check import ALL_PAIRS_LIMIT
+
+    many_pairs = samples > ALL_PAIRS_LIMIT
     out = []
     for d in found:
         if d.code == "repeated-poses" and d.severity == "warning":
             d = _repeats(d)
         elif d.code == "input-pose-image" and d.parameters.get("tolerances") == "data":
-            d = replace(d, template=_IMAGE)
+            # (stream_sample: one sample of many, which the run does not raise to 'bad-robot-pose')
+            d = replace(d, template=_IMAGE, parameters={**d.parameters, "stream_sample": True})
         elif d.code == "input-pose-pair" and d.severity == "warning":
-            d = replace(d, severity="info", template=_PAIR)
+            d = replace(d, severity="info" if many_pairs else d.severity, template=_PAIR)
         out.append(d)
     return out

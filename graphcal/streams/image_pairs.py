@@ -144,6 +144,13 @@ class ImageAlignment:
         d["estimated_on"] = self.source
         d["pnp_seconds"] = self.pose_alignment.seconds
         d["pnp_sigma_seconds"] = self.pose_alignment.sigma_seconds
+        if self.marks_offset is not None:  # the PnP fit's own statistics describe that fit, not this offset
+            for key in _PNP_FIT_KEYS:
+                d[f"pnp_{key}"] = d.pop(key)
+            d["covariance_method"] = (
+                "the curvature of the marks' reprojection cost over the offset (a profile: every other unknown free "
+                "at each offset); docs/datasets.md, 'Streams of images'"
+            )
         d["seconds"], d["sigma_seconds"] = self.seconds, self.sigma_seconds
         d["samples"] = {"total": len(self.reasons), **self.counts()}
         d["used_samples"] = [int(i) for i in self.used]
@@ -246,6 +253,18 @@ class OffsetOnMarks:
 
 
 # Rounds of the offset's profile on the marks (each: calibrations at the centre +- the PnP sigma).
+#: The keys of the PnP poses' alignment record that describe its own fit (``pnp_`` ones when the marks fix the offset).
+_PNP_FIT_KEYS = (
+    "sigma_seconds_white",
+    "correlation_factor",
+    "covariance_method",
+    "correlation_seconds",
+    "correlated_share",
+    "long_run_factor",
+    "pose_sigmas",
+    "rms_rotation_deg",
+    "rms_translation",
+)
 #: The unknowns a profile of the offset fits: both poses (12) and the offset.
 _PROFILED_UNKNOWNS = 13
 _PROFILE_ROUNDS = 3
