@@ -56,8 +56,9 @@ class Covariance:
         'declared': residuals scaled by the pixel sigma the caller declared; 'a-posteriori': by the estimated
         variance factor; 'floor': the marks weighted by the images' own fits' floor (beside measurements with
         absolute sigmas); 'error-budget': each component of the error budget with its own estimated scale
-        (:mod:`graphcal.budget`); 'time-correlated': stream data, a Newey-West sandwich over the samples in time
-        order with the time offset's uncertainty (:mod:`graphcal.streams.uncertainty`).
+        (:mod:`graphcal.budget`); 'time-correlated': stream data, a sandwich over the samples in time order (their
+        correlation fitted as white noise plus AR(1)) with the time offset's uncertainty
+        (:mod:`graphcal.streams.uncertainty`).
     variance_factor : float
         s0^2 = sum of squared residuals (in declared sigmas) / degrees of freedom; 1 is a model that fits its
         declared noise.

@@ -144,3 +144,24 @@ def test_a_given_correlation_replaces_the_fitted_one(correlated):
     assert np.all(np.diag(longer.covariance) > np.diag(cov.covariance))
     with pytest.raises(InputError, match=r"rho: must be in \[0, 1\), got 1.0"):
         cov.with_rho(1.0)
+
+
+def test_hac_covariance_refuses_what_it_cannot_do():
+    """A given correlation on too short a series, and a singular system, are errors naming what is wrong (not a
+    silently ignored rho, not numpy's LinAlgError); exactly zero residuals are white, without a warning."""
+    import warnings
+
+    from graphcal.errors import InputError
+    from graphcal.streams.uncertainty import hac_covariance
+
+    rng = np.random.default_rng(0)
+    j = rng.normal(size=(10, 6, 3))
+    with pytest.raises(InputError, match="rho: needs at least 16 samples"):
+        hac_covariance(rng.normal(size=(10, 6)), j, rho=0.9)
+    with pytest.raises(InputError, match="streams: the 40 samples do not determine the 3 variables"):
+        hac_covariance(rng.normal(size=(40, 6)), np.zeros((40, 6, 3)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        cov = hac_covariance(np.zeros((40, 6)), rng.normal(size=(40, 6, 3)))
+    assert cov.rho == 0.0 and np.all(np.isfinite(cov.covariance))
+

@@ -135,6 +135,10 @@ def _fit_ar(c: np.ndarray, k: int, rho: float | None = None) -> tuple[float, flo
     return best[1], best[2]
 
 
+#: Fewer samples than this are taken as independent: the correlation's fit needs the lags of a longer series.
+_MIN_FITTED = 16
+
+
 def hac_covariance(whitened: np.ndarray, jacobians: np.ndarray, rho: float | None = None) -> StreamCovariance:
     """The sandwich covariance of a least-squares fit over samples in time order whose errors may be correlated
     (module docstring).
@@ -157,10 +161,17 @@ def hac_covariance(whitened: np.ndarray, jacobians: np.ndarray, rho: float | Non
         from graphcal.errors import InputError
 
         raise InputError("rho", f"must be in [0, 1), got {rho!r}")
+    from graphcal.errors import InputError
+
     r = np.asarray(whitened, dtype=float)
     j = np.asarray(jacobians, dtype=float)
     k, _, p = j.shape
-    h_inv = np.linalg.inv(np.einsum("kri,krj->ij", j, j))
+    if rho is not None and rho > 0 and k < _MIN_FITTED:
+        raise InputError("rho", f"needs at least {_MIN_FITTED} samples to act on (the correlation's sum), got {k}")
+    try:
+        h_inv = np.linalg.inv(np.einsum("kri,krj->ij", j, j))
+    except np.linalg.LinAlgError:
+        raise InputError("streams", f"the {k} samples do not determine the {p} variables (a singular system)") from None
     dof = r.size / max(r.size - p, 1)  # the residuals' lost degrees of freedom, as the Marginals' sigmas count them
     white = float(np.sum(r**2)) / max(r.size - p, 1) * h_inv
     g = np.einsum("kri,kr->ki", j, r)
@@ -169,10 +180,11 @@ def hac_covariance(whitened: np.ndarray, jacobians: np.ndarray, rho: float | Non
     z = g / scale
     max_lag = max(k // 4, 1)
     lagged = _lag_covariances(z, max_lag)
-    c = np.array([np.trace(m) for m in lagged[1:]]) / np.trace(lagged[0])
+    total = float(np.trace(lagged[0]))  # 0: residuals exactly zero, nothing to correlate
+    c = np.array([np.trace(m) for m in lagged[1:]]) / total if total > 0 else np.zeros(len(lagged) - 1)
     given, a, rho, factor = rho, 0.0, 0.0, 1.0
     s_z = lagged[0]
-    if k >= 16 and (c[0] >= _WHITE / np.sqrt(k) if given is None else given > 0):
+    if k >= _MIN_FITTED and (c[0] >= _WHITE / np.sqrt(k) if given is None else given > 0):
         a, rho = _fit_ar(c, k, given)
         factor = min(1.0 + 2.0 * a * rho / (1.0 - rho), k / 4.0)
         weights = rho ** np.arange(1, max_lag + 1)
