@@ -164,4 +164,3 @@ def test_hac_covariance_refuses_what_it_cannot_do():
         warnings.simplefilter("error")
         cov = hac_covariance(np.zeros((40, 6)), rng.normal(size=(40, 6, 3)))
     assert cov.rho == 0.0 and np.all(np.isfinite(cov.covariance))
-

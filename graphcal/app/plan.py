@@ -304,12 +304,12 @@ def _candidates(args, model, problem, workspace=None) -> np.ndarray:
     if workspace is None:
         return cands
     # Views are drawn around the plate, not in the box: more batches until _VIEWS are inside (or _BATCHES drawn).
-    kept, drawn = [cands[workspace.contains(cands)]], [cands]
+    inside, drawn = int(workspace.contains(cands).sum()), [cands]
     for k in range(1, _BATCHES):
-        if sum(len(c) for c in kept) >= _VIEWS:
+        if inside >= _VIEWS:
             break
         more = draw(k)
-        kept.append(more[workspace.contains(more)])
+        inside += int(workspace.contains(more).sum())
         drawn.append(more)
     return _inside(np.concatenate(drawn), workspace, args)[:_VIEWS]
 
@@ -321,9 +321,10 @@ def _inside(cands: np.ndarray, workspace, args) -> np.ndarray:
     ok = workspace.contains(cands)
     if not ok.any():
         from graphcal.errors import InputError
+        from graphcal.planning.workspace import describe_box
 
         t = cands[:, :3, 3]
-        span = ", ".join(f"{axis} {a:.3g}..{b:.3g} m" for axis, a, b in zip("xyz", t.min(axis=0), t.max(axis=0)))
+        span = describe_box(t.min(axis=0), t.max(axis=0))
         in_box = int(workspace.in_box(cands).sum())
         why = f"{in_box} have the flange in the box but none the tool z axis in the cone" if in_box else (
             f"their flange positions span {span}")  # fmt: skip

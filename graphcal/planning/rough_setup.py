@@ -40,7 +40,7 @@ from graphcal.planning.objectives import plate_volume
 from graphcal.planning.suggest import Plan, plan_from_model
 from graphcal.planning.usability import Constraints, nominal_distance, plate_outline
 from graphcal.planning.views import cone_views, robot_poses_of_views
-from graphcal.planning.workspace import MAX_CELL_DISTANCE, Workspace
+from graphcal.planning.workspace import MAX_CELL_DISTANCE, Workspace, box_from_bounds, describe_box
 from graphcal.transforms import invert
 
 __all__ = ["RoughSetup", "read_rough_setup", "rough_setup_from_dict", "plan_first_poses", "CANDIDATE_VIEWS"]
@@ -226,8 +226,8 @@ def _no_view_error(rough: RoughSetup, views: np.ndarray, inside: np.ndarray, ang
     toward_views = flange.mean(axis=0) - centre
     toward_box = 0.5 * (lo + hi) - centre
     gap = float(np.linalg.norm(np.maximum(lo - flange, 0.0) + np.maximum(flange - hi, 0.0), axis=1).min())
-    region = f"the views' flange positions span {_span(flange.min(axis=0), flange.max(axis=0))}"
-    box = f"the box {_span(lo, hi)}"
+    region = f"the views' flange positions span {describe_box(flange.min(axis=0), flange.max(axis=0))}"
+    box = f"the box {describe_box(lo, hi)}"
     if float(toward_views @ toward_box) < 0:
         side = (
             "the plate faces away from the box: check base_H_cal's rotation (which way the plate's z axis points) "
@@ -243,11 +243,6 @@ def _no_view_error(rough: RoughSetup, views: np.ndarray, inside: np.ndarray, ang
                           "small (or the approximate poses are off): enlarge the box")  # fmt: skip
     return InputError("workspace", f"{head}: {region}; the nearest is {gap:.3g} m from {box}: out of reach; check "
                       "the approximate poses and the box")  # fmt: skip
-
-
-def _span(lo: np.ndarray, hi: np.ndarray) -> str:
-    """``x 0.2..0.9 m, y ..., z ...``: a box in words (metres, 3 significant digits)."""
-    return ", ".join(f"{axis} {a:.3g}..{b:.3g} m" for axis, a, b in zip("xyz", lo, hi))
 
 
 def _finite(v) -> bool:
@@ -299,15 +294,9 @@ def _box(doc: dict, where) -> np.ndarray:
         lo, hi = np.asarray(box["min"], dtype=float), np.asarray(box["max"], dtype=float)
     except (TypeError, ValueError):
         raise where.error("workspace", "min and max must be three numbers each (metres)") from None
-    if lo.shape != (3,) or hi.shape != (3,) or not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+    if lo.shape != (3,) or hi.shape != (3,):
         raise where.error("workspace", "min and max must be three numbers each (metres)")
-    if not (lo < hi).all():
-        raise where.error("workspace", f"min must be below max on every axis, got min {lo.tolist()} max {hi.tolist()}")
-    far = float(max(np.abs(lo).max(), np.abs(hi).max()))
-    if far > MAX_CELL_DISTANCE:
-        raise where.error(
-            "workspace",
-            f"reaches {far:.3g} m from the robot base (min {lo.tolist()} max {hi.tolist()}); a robot cell is at most "
-            f"{MAX_CELL_DISTANCE:g} m: the box is in metres (millimetres? divide by 1000)",
-        )
-    return np.stack([lo, hi])
+    try:  # the checks of --box: finite, min below max, within a robot cell (mm given as m)
+        return box_from_bounds(np.stack([lo, hi]).T.ravel(), "workspace")
+    except InputError as exc:
+        raise where.error("workspace", exc.problem) from None

@@ -50,9 +50,13 @@ class Workspace:
 
     def describe(self) -> str:
         """``x 0.20..0.90 m, y ..., z ...`` (and the cone): the workspace in words."""
-        lo, hi = self.box
-        text = ", ".join(f"{axis} {a:.3g}..{b:.3g} m" for axis, a, b in zip("xyz", lo, hi))
+        text = describe_box(*self.box)
         return text if self.cone is None else f"{text}, tool z within {math.degrees(self.cone):.0f} deg"
+
+
+def describe_box(lo: np.ndarray, hi: np.ndarray) -> str:
+    """``x 0.2..0.9 m, y ..., z ...``: a box (min and max corner, metres) in words, 3 significant digits."""
+    return ", ".join(f"{axis} {a:.3g}..{b:.3g} m" for axis, a, b in zip("xyz", lo, hi))
 
 
 def box_from_bounds(values, name: str = "--box") -> np.ndarray:
@@ -65,7 +69,7 @@ def box_from_bounds(values, name: str = "--box") -> np.ndarray:
     lo, hi = v[0::2], v[1::2]
     for axis, a, b in zip("xyz", lo, hi):
         if not a < b:
-            raise InputError(name, f"{axis}: min {a:g} must be below max {b:g}")
+            raise InputError(name, f"min must be below max on every axis ({axis}: min {a:g}, max {b:g})")
     far = float(np.abs(v).max())
     if far > MAX_CELL_DISTANCE:
         raise InputError(name, f"reaches {far:.3g} m from the robot base; a robot cell is at most "

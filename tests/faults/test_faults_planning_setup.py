@@ -147,7 +147,7 @@ FAULTS = [
     Fault("box too small", _box_too_small, EXIT_INPUT, "InputError", ("workspace", "overlap", "too small")),
     Fault("box out of reach", _box_out_of_reach, EXIT_INPUT, "InputError", ("workspace", "out of reach", "m from")),
     Fault("cone too narrow", _cone_too_narrow, EXIT_INPUT, "InputError", ("orientation", "cone_deg 5")),
-    Fault("--box min above max", _box_inverted, EXIT_INPUT, "InputError", ("--box", "x: min 0.9 must be below")),
+    Fault("--box min above max", _box_inverted, EXIT_INPUT, "InputError", ("--box", "must be below max", "x: min 0.9")),
     Fault("--box in mm", _box_option_in_mm, EXIT_INPUT, "InputError", ("--box", "reaches 900 m", "metres")),
     Fault("--box and --setup", _box_and_setup, EXIT_INPUT, "InputError", ("--box", "not both")),
     Fault("--box on a rough setup", _box_with_rough_setup, EXIT_INPUT, "InputError", ("--box", "own workspace")),
