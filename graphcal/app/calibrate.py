@@ -302,7 +302,10 @@ def calibrate_dataset(
     if alignment is not None and dataset.is_pose_pairs:  # errors correlated in time, the offset's sigma
         from graphcal.streams.uncertainty import sample_blocks, with_stream_covariance
 
-        result, blocks = with_stream_covariance(result, alignment), sample_blocks(alignment.covariance)
+        result = with_stream_covariance(result, alignment)
+        # The blocks number the alignment's samples: they are the problem's pairs, one each, in time order.
+        if alignment.covariance.samples == problem.num_images:
+            blocks = sample_blocks(alignment.covariance)
     checked = run_cross_check(problem, result, options, dataset.start, cross_check, blocks)
     image_files = None if dataset.is_pose_pairs else report_images(dataset, used)
     ref = reference_errors(result.poses, dataset.reference)
