@@ -177,7 +177,7 @@ def test_the_report_of_a_stream_embeds_the_time_alignment(tmp_path):
     section = page[page.index("<h2>Time alignment</h2>") :]
     data = section[section.index("data:image/png;base64,") + 22 :]
     png = Image.open(io.BytesIO(base64.b64decode(data[: data.index('"')])))
-    assert png.mode == "P" and png.size == (900, 550)  # 256 colours, as the report's other figures
+    assert png.mode == "P" and png.size == (900, 800)  # 256 colours, as the report's other figures; 9 x 8 in
     assert "time_alignment.png" not in page and not (tmp_path / "out" / "time_alignment.png").exists()
     # More than 100 pose pairs: the table lists the 20 largest residuals, result.json has every pair's.
     doc = json.loads((tmp_path / "out" / "result.json").read_text(encoding="utf-8"))

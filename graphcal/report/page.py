@@ -141,9 +141,11 @@ def report_page(
         parts.append("<h2>Time alignment</h2>")
         parts.append(
             "<p>The rotation speeds of the robot stream and the target stream: the tool and the camera (or the "
-            "plate) are one rigid body, so both turn through the same angle per second. Above on their own clocks, "
-            "below with the camera samples moved by the estimated offset: the curves lie on each other when the "
-            "offset is right.</p>"
+            "plate) are one rigid body, so both turn through the same angle per second. Top: the whole recording "
+            "with the camera samples moved by the estimated offset (the curves lie on each other when the offset "
+            "is right). Middle: one second where the speed changes fastest, the camera's samples on their own "
+            "clock and moved. Bottom: the coarse step's correlation of the two curves against the offset tried, "
+            "with the fine offset and its sigma.</p>"
         )
         parts.append(
             _img_tag(figures["time_alignment"], "rotation speeds of both streams before and after the alignment")

@@ -88,6 +88,11 @@ class ImageAlignment:
         return self.pose_alignment.correlation_factor
 
     @property
+    def coarse(self):
+        """The coarse step of the PnP poses' alignment (:class:`~graphcal.streams.coarse.CoarseOffset`)."""
+        return self.pose_alignment.coarse
+
+    @property
     def robot(self) -> PoseStream:
         return self.pose_alignment.robot
 
