@@ -1,47 +1,198 @@
-"""The few distribution functions the statistical tests need, from ``scipy.special`` (not ``scipy.stats``).
+"""The few distribution functions the statistical tests need, in plain Python (no scipy import).
 
 ``scipy.stats`` takes about a second of CPU to import on the benchmark's machine, more than a whole calibration of a
-small set; ``scipy.special`` a third of that. These are the functions ``scipy.stats`` itself evaluates (its
-``chi2`` and ``f`` distributions' ``_sf``, ``_isf`` and ``_ppf``), so the values are bit for bit the same; the
-arguments here are always valid (degrees of freedom >= 1, a statistic >= 0, a probability in (0, 1)), and the edge
-values ``scipy.stats`` adds for other arguments are reproduced where a caller can reach them (a statistic of 0, inf
-or NaN). tests/test_distributions.py compares them with ``scipy.stats``.
+small set, and even ``scipy.special`` about 0.2 s (its array-API layer): a fifth of a small set's whole
+``graphcal calibrate``. The tests need the chi-square and F distributions' tail probabilities and two chi-square
+quantiles, which are the regularized incomplete gamma and beta functions:
+
+* ``Q(a, x)``, the upper regularized incomplete gamma function, by its power series (``x < a + 1``) or its
+  continued fraction (modified Lentz), as in Numerical Recipes' ``gammp``/``gammq``, with the prefactor
+  ``exp(a ln x - x - lgamma(a))``;
+* ``I_x(a, b)``, the regularized incomplete beta function, by its continued fraction (``betacf``), on the side of
+  the symmetry ``I_x(a, b) = 1 - I_(1-x)(b, a)`` where it converges fast;
+* the quantiles by Newton's method on ``P`` or ``Q`` (whichever is the smaller, for relative accuracy) from the
+  Wilson-Hilferty approximation.
+
+Accuracy: within 1e-9 relative of ``scipy.stats`` over the arguments the tests pass (degrees of freedom up to 2e4,
+tail probabilities down to 1e-300); the difference comes from the prefactor, whose three terms cancel to about
+1e-16 of ``a ln x`` (scipy switches to Temme's asymptotic series for large ``a``). tests/test_distributions.py
+compares them with ``scipy.stats``. A decision read off these values (a p-value against 0.01, a statistic against a
+quantile) differs from scipy's only for a value within that relative distance of its threshold.
 """
 
 from __future__ import annotations
 
 import math
+from statistics import NormalDist
 
 __all__ = ["chi2_sf", "chi2_isf", "chi2_ppf", "f_sf"]
 
+_EPS = 1e-16  # the series' and continued fractions' relative stopping test
+_TINY = 1e-300  # Lentz's guard against a zero denominator
+_MAX_TERMS = 100_000  # (convergence takes about sqrt(a) terms: 2e4 dof, a few hundred)
+
+
+def _log_prefactor(a: float, x: float) -> float:
+    return a * math.log(x) - x - math.lgamma(a)
+
+
+def _lower_series(a: float, x: float) -> float:
+    """P(a, x) by its series (x < a + 1)."""
+    return math.exp(_log_lower_series(a, x))
+
+
+def _log_lower_series(a: float, x: float) -> float:
+    """ln P(a, x) by its series (x < a + 1)."""
+    term = total = 1.0 / a
+    ap = a
+    for _ in range(_MAX_TERMS):
+        ap += 1.0
+        term *= x / ap
+        total += term
+        if abs(term) < abs(total) * _EPS:
+            break
+    return math.log(total) + _log_prefactor(a, x)
+
+
+def _upper_fraction(a: float, x: float) -> float:
+    """Q(a, x) by its continued fraction (x >= a + 1)."""
+    return math.exp(_log_upper_fraction(a, x))
+
+
+def _log_upper_fraction(a: float, x: float) -> float:
+    """ln Q(a, x) by its continued fraction (x >= a + 1), modified Lentz (in logs: no underflow far out)."""
+    b = x + 1.0 - a
+    c = 1.0 / _TINY
+    d = 1.0 / b
+    h = d
+    for i in range(1, _MAX_TERMS):
+        an = -i * (i - a)
+        b += 2.0
+        d = an * d + b
+        d = _TINY if abs(d) < _TINY else d
+        c = b + an / c
+        c = _TINY if abs(c) < _TINY else c
+        d = 1.0 / d
+        step = d * c
+        h *= step
+        if abs(step - 1.0) < _EPS:
+            break
+    return _log_prefactor(a, x) + math.log(h)
+
+
+def _gamma_q(a: float, x: float) -> float:
+    """The upper regularized incomplete gamma function Q(a, x) = 1 - P(a, x), a > 0, x >= 0."""
+    if x <= 0.0:
+        return 1.0
+    if math.isinf(x):
+        return 0.0
+    return 1.0 - _lower_series(a, x) if x < a + 1.0 else _upper_fraction(a, x)
+
+
+def _gamma_p(a: float, x: float) -> float:
+    if x <= 0.0:
+        return 0.0
+    if math.isinf(x):
+        return 1.0
+    return _lower_series(a, x) if x < a + 1.0 else 1.0 - _upper_fraction(a, x)
+
+
+def _beta_fraction(a: float, b: float, x: float) -> float:
+    """The continued fraction of I_x(a, b) (Numerical Recipes' betacf), modified Lentz."""
+    qab, qap, qam = a + b, a + 1.0, a - 1.0
+    c = 1.0
+    d = 1.0 - qab * x / qap
+    d = _TINY if abs(d) < _TINY else d
+    d = 1.0 / d
+    h = d
+    for m in range(1, _MAX_TERMS):
+        m2 = 2 * m
+        aa = m * (b - m) * x / ((qam + m2) * (a + m2))
+        d = 1.0 + aa * d
+        d = _TINY if abs(d) < _TINY else d
+        c = 1.0 + aa / c
+        c = _TINY if abs(c) < _TINY else c
+        d = 1.0 / d
+        h *= d * c
+        aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2))
+        d = 1.0 + aa * d
+        d = _TINY if abs(d) < _TINY else d
+        c = 1.0 + aa / c
+        c = _TINY if abs(c) < _TINY else c
+        d = 1.0 / d
+        step = d * c
+        h *= step
+        if abs(step - 1.0) < _EPS:
+            break
+    return h
+
+
+def _beta_i(a: float, b: float, x: float) -> float:
+    """The regularized incomplete beta function I_x(a, b), a, b > 0, 0 <= x <= 1."""
+    if x <= 0.0:
+        return 0.0
+    if x >= 1.0:
+        return 1.0
+    log_front = math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b) + a * math.log(x) + b * math.log1p(-x)
+    if x < (a + 1.0) / (a + b + 2.0):
+        return math.exp(log_front) * _beta_fraction(a, b, x) / a
+    return 1.0 - math.exp(log_front) * _beta_fraction(b, a, 1.0 - x) / b
+
 
 def chi2_sf(x: float, df: int) -> float:
-    """P(X > x) for X ~ chi-square(df): ``scipy.stats.chi2.sf(x, df)``."""
-    from scipy import special
-
+    """P(X > x) for X ~ chi-square(df) (``scipy.stats.chi2.sf(x, df)`` within 1e-9 relative)."""
     if math.isnan(x):
         return math.nan
-    return 1.0 if x <= 0.0 else float(special.chdtrc(df, x))
-
-
-def chi2_isf(q: float, df: int) -> float:
-    """The x with P(X > x) = q, X ~ chi-square(df), 0 < q < 1: ``scipy.stats.chi2.isf(q, df)``."""
-    from scipy import special
-
-    return float(special.chdtri(df, q))
-
-
-def chi2_ppf(p: float, df: int) -> float:
-    """The x with P(X <= x) = p, X ~ chi-square(df), 0 < p < 1: ``scipy.stats.chi2.ppf(p, df)``."""
-    from scipy import special
-
-    return float(2 * special.gammaincinv(df / 2, p))
+    return 1.0 if x <= 0.0 else _gamma_q(0.5 * df, 0.5 * x)
 
 
 def f_sf(x: float, dfn: int, dfd: int) -> float:
-    """P(X > x) for X ~ F(dfn, dfd): ``scipy.stats.f.sf(x, dfn, dfd)``."""
-    from scipy import special
-
+    """P(X > x) for X ~ F(dfn, dfd) (``scipy.stats.f.sf(x, dfn, dfd)`` within 1e-9 relative)."""
     if math.isnan(x):
         return math.nan
-    return 1.0 if x <= 0.0 else float(special.fdtrc(dfn, dfd, x))
+    if x <= 0.0:
+        return 1.0
+    if math.isinf(x):
+        return 0.0
+    return _beta_i(0.5 * dfd, 0.5 * dfn, dfd / (dfd + dfn * x))
+
+
+def _log_tail(a: float, y: float, upper: bool) -> float:
+    """ln Q(a, y) (``upper``) or ln P(a, y), without underflow where the tail is the small side."""
+    if upper:
+        return _log_upper_fraction(a, y) if y >= a + 1.0 else math.log1p(-_lower_series(a, y))
+    return _log_lower_series(a, y) if y < a + 1.0 else math.log1p(-_upper_fraction(a, y))
+
+
+def _gamma_quantile(a: float, p: float, upper: bool) -> float:
+    """The y with P(a, y) = p (``upper``: Q(a, y) = p), 0 < p < 1, by Newton's method on the logarithm of the
+    smaller tail (its relative accuracy is the quantile's; logs: no underflow far out), from the Wilson-Hilferty
+    approximation."""
+    if upper:
+        use_q, target = (True, p) if p < 0.5 else (False, 1.0 - p)
+    else:
+        use_q, target = (False, p) if p < 0.5 else (True, 1.0 - p)
+    z = -NormalDist().inv_cdf(p) if upper else NormalDist().inv_cdf(p)  # (not 1 - p: a tiny p would round to 1)
+    k = 2.0 * a  # Wilson-Hilferty for chi-square(k), halved
+    y = max(0.5 * k * (1.0 - 2.0 / (9.0 * k) + z * math.sqrt(2.0 / (9.0 * k))) ** 3, 1e-3 * a)
+    log_target = math.log(target)
+    for _ in range(200):
+        log_tail = _log_tail(a, y, use_q)
+        log_density = (a - 1.0) * math.log(y) - y - math.lgamma(a)
+        slope = math.exp(log_density - log_tail) * (-1.0 if use_q else 1.0)  # d ln(tail) / dy
+        new = y - (log_tail - log_target) / slope
+        new = 0.5 * y if new <= 0.0 else new
+        if abs(new - y) <= 1e-15 * y:
+            return new
+        y = new
+    return y
+
+
+def chi2_isf(q: float, df: int) -> float:
+    """The x with P(X > x) = q, X ~ chi-square(df), 0 < q < 1 (``scipy.stats.chi2.isf(q, df)`` within 1e-9)."""
+    return 2.0 * _gamma_quantile(0.5 * df, q, upper=True)
+
+
+def chi2_ppf(p: float, df: int) -> float:
+    """The x with P(X <= x) = p, X ~ chi-square(df), 0 < p < 1 (``scipy.stats.chi2.ppf(p, df)`` within 1e-9)."""
+    return 2.0 * _gamma_quantile(0.5 * df, p, upper=False)

@@ -3,7 +3,7 @@
 Each case runs ``graphcal.cli.main`` in a fresh interpreter (a subprocess: this test session has imported everything
 already) and reads which modules it loaded. ``--help``, ``--version`` and ``convert`` must not import gtsam,
 matplotlib or scipy; ``calibrate --no-report`` must not import matplotlib (only the report draws figures) nor
-``scipy.optimize``.
+scipy.
 """
 
 from __future__ import annotations
@@ -95,10 +95,11 @@ def test_calibrate_without_report_loads_no_plots(shared_dir, tmp_path):
     if not folder.is_dir():
         pytest.skip(f"{folder} is not there")
     argv = ["calibrate", str(folder), "--manifest", str(manifest), "--out", "out", "--no-report", "--quiet"]
-    code, loaded = _loaded(argv, tmp_path, watched=("matplotlib", "gtsam", "scipy.optimize"))
+    code, loaded = _loaded(argv, tmp_path, watched=("matplotlib", "gtsam", "scipy"))
     assert code == 0
-    # The solver ran; the plotting library was never imported, nor scipy.optimize (the chain test of the usual
-    # input mistakes fits with its own Levenberg-Marquardt: scipy.optimize cost a third of a second to import).
+    # The solver ran; the plotting library was never imported, nor scipy: the chain test of the usual input mistakes
+    # fits with its own Levenberg-Marquardt (scipy.optimize cost a third of a second to import), the error model's
+    # tests take their distributions from graphcal._distributions (scipy.special cost 0.2 s).
     assert loaded == ["gtsam"]
     assert (tmp_path / "out" / "result.json").is_file()
     versions = json.loads((tmp_path / "out" / "result.json").read_text(encoding="utf-8"))["versions"]
