@@ -351,3 +351,12 @@ def test_cli_plan_next_keeps_to_the_workspace_box(tmp_path, capsys):
     (tmp_path / "rough.yaml").write_text(yaml.safe_dump(rough))
     assert main(["plan", str(data / "moving"), "--next", "4", "--setup", str(tmp_path / "rough.yaml"), "--json"]) == 0
     np.testing.assert_array_equal(np.array(json.loads(capsys.readouterr().out)["base_H_tool"]), boxed)
+
+
+def test_next_poses_of_pose_pairs_is_refused_by_name(shared_dir, capsys):
+    # Pose pairs have no marks to predict: an error naming the data set (it was an internal error, exit 5).
+    name = "tabb_rwhe_dataset1"
+    argv = ["plan", str(shared_dir / "data" / name), "--manifest", f"examples/datasets/{name}.yaml", "--next", "4"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "DATASET:" in err and "holds pose pairs" in err and "Traceback" not in err

@@ -222,6 +222,14 @@ def _run_dataset(args, source: Path) -> int:
 
     _check_out(args, args.next)
     dataset = load_dataset(source, args.manifest)
+    if dataset.is_pose_pairs:  # the planner predicts what the camera would see of the plate's marks
+        from graphcal.errors import InputError
+
+        raise InputError(
+            "DATASET",
+            f"{source} holds pose pairs (measured target poses, no images): planning the next poses needs images "
+            "of the plate's marks and their camera; plan from a rough setup instead (docs/planning.md)",
+        )
     problem = dataset.problem()
     workspace = _workspace(args, problem.setup)
     result = run_calibration(problem, {}, start=dataset.start)

@@ -7,14 +7,14 @@ A manifest read from a file reports its errors as :class:`FileFormatError` namin
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from graphcal.errors import FileFormatError, GraphcalError, InputError
 from graphcal.robot import UNITS
 
-__all__ = ["ManifestPlace", "get_key", "length_unit"]
+__all__ = ["ManifestPlace", "get_key", "length_unit", "refuse_unknown_keys"]
 
 
 class ManifestPlace:
@@ -62,3 +62,11 @@ def length_unit(d: Mapping, where: ManifestPlace, prefix: str, default: str | No
     if u not in UNITS:
         raise where.error(f"{prefix}unit", f"must be 'm' or 'mm', got {u!r}")
     return u
+
+
+def refuse_unknown_keys(entry: Mapping, keys: Sequence[str], where: ManifestPlace, prefix: str, what: str) -> None:
+    """A key the entry's readers never look at is a typo (``modle: division`` would silently keep a pinhole): the
+    error names it, ``prefix`` + key (``camera.modle``), and the keys ``what`` takes."""
+    unknown = sorted(str(k) for k in entry if k not in keys)
+    if unknown:
+        raise where.error(f"{prefix}{unknown[0]}", f"is not a key of {what} (keys: {', '.join(keys)})")

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from graphcal.datasets.camera_formats import CAMERA_FORMATS, CAMERA_MODELS
-from graphcal.datasets.keys import ManifestPlace, get_key, length_unit
+from graphcal.datasets.keys import ManifestPlace, get_key, length_unit, refuse_unknown_keys
 from graphcal.datasets.pose_formats import POSE_FORMATS, default_unit, euler_convention
 from graphcal.errors import FileFormatError
 from graphcal.io.limits import read_limited
@@ -62,15 +62,8 @@ _POSE_FORMAT_KEYS = {
     "euler": ("axes", "intrinsic", "degrees"),
     "ros_pose_yaml": ("frame_id", "child_frame_id"),
 }
-#: The keys of ``camera`` (the formats' own in docs/datasets.md, "Cameras").
-_CAMERA_KEYS = ("format", "model", "file", "camera_name", "projection", "K", "dist", "width", "height")
-
-
-def _refuse_unknown_keys(entry: Mapping, keys: tuple, where: ManifestPlace, prefix: str, what: str) -> None:
-    """A key the entry's readers never look at is a typo (``modle: division`` would silently keep a pinhole)."""
-    unknown = sorted(str(k) for k in entry if k not in keys)
-    if unknown:
-        raise where.error(f"{prefix}{unknown[0]}", f"is not a key of {what} (keys: {', '.join(keys)})")
+#: The keys of a manifest's ``camera`` entry (the formats' own in docs/datasets.md, "Cameras").
+CAMERA_KEYS = ("format", "model", "file", "camera_name", "projection", "K", "dist", "width", "height")
 
 
 def read_manifest(path: Any) -> dict:
@@ -173,7 +166,7 @@ def check_manifest(manifest: Mapping, path: Any = None) -> dict:
         cf = get_key(cam, "format", where, "camera.", str)
         if cf not in CAMERA_FORMATS:
             raise where.error("camera.format", f"must be one of {', '.join(CAMERA_FORMATS)}, got {cf!r}")
-        _refuse_unknown_keys(cam, _CAMERA_KEYS, where, "camera.", "camera")
+        refuse_unknown_keys(cam, CAMERA_KEYS, where, "camera.", "camera")
         model = cam.get("model", "pinhole")
         if model not in CAMERA_MODELS:
             raise where.error("camera.model", f"must be 'pinhole', 'division' or 'polynomial', got {model!r}")
@@ -222,7 +215,7 @@ def _check_pose_source(src: Mapping, where: ManifestPlace, prefix: str, transfor
     if f not in POSE_FORMATS:
         raise where.error(f"{prefix}format", f"must be one of {', '.join(POSE_FORMATS)}, got {f!r}")
     keys = _POSE_SOURCE_KEYS + _POSE_FORMAT_KEYS.get(f, ())
-    _refuse_unknown_keys(src, keys, where, prefix, f"{prefix.rstrip('.')} in format {f}")
+    refuse_unknown_keys(src, keys, where, prefix, f"{prefix.rstrip('.')} in format {f}")
     if "file" not in src and "files" not in src and not from_pairs:
         raise where.error(f"{prefix}files", "is required (a pattern with {i}, or a list), or 'file' for one file")
     length_unit(src, where, prefix, default_unit(f))

@@ -87,6 +87,11 @@ class RoughSetup:
         return Workspace(self.box, self.nominal, self.cone)
 
 
+#: The keys of a rough setup file (the module docstring; docs/planning.md).
+ROUGH_SETUP_KEYS = ("graphcal_plan", "setup", "camera", "target", "tool_H_cam", "base_H_cal", "base_H_cam",
+                    "tool_H_cal", "workspace", "orientation", "poses", "pixel_sigma", "robot_error")  # fmt: skip
+
+
 def read_rough_setup(path: Any) -> RoughSetup:
     """Read a rough-setup YAML file (module docstring); FileFormatError names the file and the key."""
     from graphcal.io.yaml_text import check_text, parse_yaml
@@ -105,10 +110,12 @@ def read_rough_setup(path: Any) -> RoughSetup:
 def rough_setup_from_dict(doc: dict, root: Path, path: Path | None = None) -> RoughSetup:
     """A :class:`RoughSetup` from the parsed document ``doc``; relative paths start at ``root``."""
     from graphcal.datasets.camera_formats import camera_from_manifest
-    from graphcal.datasets.keys import ManifestPlace
+    from graphcal.datasets.keys import ManifestPlace, refuse_unknown_keys
+    from graphcal.datasets.schema import CAMERA_KEYS
     from graphcal.plates import plate_from_manifest
 
     where = ManifestPlace(path)
+    refuse_unknown_keys(doc, ROUGH_SETUP_KEYS, where, "", "a rough setup")
     if doc.get("graphcal_plan") != 1:
         raise where.error("graphcal_plan", f"must be 1, got {doc.get('graphcal_plan')!r}")
     setup = doc.get("setup")
@@ -117,6 +124,7 @@ def rough_setup_from_dict(doc: dict, root: Path, path: Path | None = None) -> Ro
     for key in ("camera", "target"):
         if not isinstance(doc.get(key), dict):
             raise where.error(key, "is required (a mapping, as in a data-set manifest)")
+    refuse_unknown_keys(doc["camera"], CAMERA_KEYS, where, "camera.", "camera")
     camera = camera_from_manifest(doc["camera"], root, where, [])
     if camera.is_telecentric:
         raise where.error("camera", "is telecentric: planning needs a perspective camera")
@@ -151,6 +159,7 @@ def rough_setup_from_dict(doc: dict, root: Path, path: Path | None = None) -> Ro
     orientation = doc.get("orientation", {}) or {}
     if not isinstance(orientation, dict):
         raise where.error("orientation", f"must be a mapping (cone_deg, nominal), got {orientation!r}")
+    refuse_unknown_keys(orientation, ("cone_deg", "nominal"), where, "orientation.", "orientation")
     cone = _number(orientation, "cone_deg", where, 40.0, positive=True, prefix="orientation.")
     if cone > 180:
         raise where.error("orientation.cone_deg", f"must be at most 180 degrees, got {cone}")
@@ -287,7 +296,11 @@ def _check_length(where, key: str, pose: np.ndarray, limit: float, what: str, ki
 
 
 def _box(doc: dict, where) -> np.ndarray:
+    from graphcal.datasets.keys import refuse_unknown_keys
+
     box = doc.get("workspace")
+    if isinstance(box, dict):
+        refuse_unknown_keys(box, ("min", "max"), where, "workspace.", "workspace")
     if not isinstance(box, dict) or "min" not in box or "max" not in box:
         raise where.error("workspace", "is required: {min: [x, y, z], max: [x, y, z]} (flange, base frame, metres)")
     try:

@@ -166,3 +166,26 @@ FAULTS = [
 @pytest.mark.parametrize("fault", FAULTS, ids=ids(FAULTS))
 def test_plan_setup_fault(fault, folder, capsys):
     check_fault(fault, folder, capsys)
+
+
+# A rough setup's keys are checked as a manifest's: a typo is named, not dropped (``pose: 3`` planned 12 poses).
+def _rough_typo(key_from: str, key_to: str):
+    def build(f: Path):
+        return ["plan", _rough(f, key_from, key_to)]
+
+    return build
+
+
+TYPOS = [
+    Fault("rough setup: pose for poses", _rough_typo("poses: 3", "pose: 3"), EXIT_INPUT, "FileFormatError",
+          ("pose: is not a key of a rough setup", "poses")),
+    Fault("rough setup: orientation.cone", _rough_typo("cone_deg: 40", "cone: 40"), EXIT_INPUT, "FileFormatError",
+          ("orientation.cone: is not a key of orientation", "cone_deg")),
+    Fault("rough setup: workspace.mn", _rough_typo("min: [", "mn: ["), EXIT_INPUT, "FileFormatError",
+          ("workspace.mn: is not a key of workspace",)),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("fault", TYPOS, ids=ids(TYPOS))
+def test_rough_setup_typo(fault: Fault, folder: Path, capsys):
+    check_fault(fault, folder, capsys)
