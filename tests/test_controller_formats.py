@@ -329,6 +329,14 @@ def test_a_unit_conversion_writes_the_decimals_the_user_wrote(tmp_path, capsys):
     assert repr(472.278539 * 0.001) == "0.47227853900000005"  # what the unit conversion holds, and repr would write
 
 
+def test_a_table_of_turns_about_one_point_keeps_its_unit(tmp_path, capsys):
+    # All rows at one tool position: the spread says nothing about the unit (it used to read "looks like metres").
+    src = tmp_path / "turns.csv"
+    src.write_text("X,Y,Z,A,B,C\r\n100,200,300,90,0,0\r\n100,200,300,0,90,0\r\n")
+    code, doc = _cli(capsys, "convert", "--table", src, "--from", "kuka", "--to", "ur", "--unit", "mm")
+    assert code == 0 and doc["rows"][0][:3] == [0.1, 0.2, 0.3], doc
+
+
 def test_convert_refuses_a_table_in_the_other_unit(tmp_path, capsys):
     """The manifest's unit check in convert --table too: a UR table (metres) read as KUKA mm, a KUKA table (mm)
     read as metres, and a UR table whose rotation vectors were written in degrees are refused, nothing written."""

@@ -226,6 +226,7 @@ def _read_table(f: str, src: dict, path: Path, unit: str, where: ManifestPlace, 
 # Hand-eye data needs the tool to move: metres read as mm put every tool origin within 1 mm of the others, and
 # millimetres read as metres spread them beyond 50 m (no robot cell is 50 m across).
 _SPREAD_MIN_M, _SPREAD_MAX_M = 1e-3, 50.0
+_SPREAD_NONE_M = 1e-9  # below: the tool stayed at one point, which says nothing about the unit
 
 
 def unit_mismatch(base_H_tool: np.ndarray, unit: str) -> str | None:
@@ -236,6 +237,8 @@ def unit_mismatch(base_H_tool: np.ndarray, unit: str) -> str | None:
         return None
     t = base_H_tool[:, :3, 3]
     spread = float(np.max(np.linalg.norm(t - t.mean(axis=0), axis=1)))
+    if spread < _SPREAD_NONE_M:  # one position (turns about a fixed tool point): no unit to read from it
+        return None
     if unit == "mm" and spread < _SPREAD_MIN_M:
         return (
             f"all {len(base_H_tool)} tool positions lie within {spread * 1e3:.3g} mm of their mean: the numbers look "
