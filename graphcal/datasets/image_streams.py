@@ -199,14 +199,16 @@ def _check_overlap(t_images: np.ndarray, t_robot: np.ndarray, options, spec: Map
         return
     ratio = np.median(np.abs(t_images)) / max(np.median(np.abs(t_robot)), 1e-30)
     hint = (
-        f" The stamps differ by a factor {ratio:.3g}: is image_stream.unit ({spec['unit']!r}) right?"
+        f" The stamps differ by a factor {ratio:.3g}: is image_stream.unit ({spec['unit']!r}) right? The robot "
+        "stream's time column is read in seconds (robot_poses has no unit for it): convert a column in ns, us or ms"
         if ratio > 100 or ratio < 0.01
         else " Are the clocks on different epochs? Move time_alignment.search_range to the offset between them"
     )
     raise where.error(
         "image_stream",
-        f"the images' stamps ({t_images[0]:.3f} ... {t_images[-1]:.3f} s) and the robot stream's "
-        f"(robot_poses, {t_robot[0]:.3f} ... {t_robot[-1]:.3f} s) do not overlap at any offset in "
+        f"the images' stamps ({t_images[0]:.3f} ... {t_images[-1]:.3f} s, span {t_images[-1] - t_images[0]:.3g} s) "
+        f"and the robot stream's (robot_poses, {t_robot[0]:.3f} ... {t_robot[-1]:.3f} s, span "
+        f"{t_robot[-1] - t_robot[0]:.3g} s) do not overlap at any offset in "
         f"time_alignment.search_range [{lo:g}, {hi:g}] s.{hint}",
     )
 
