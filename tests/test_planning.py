@@ -280,7 +280,7 @@ def test_cli_plan_dataset_and_rough_setup(tmp_path, capsys):
     assert main(["plan", str(tmp_path / "rough.yaml"), "--out", str(out), "--format", "json_4x4", "--json"]) == 3
     assert main(["plan", str(tmp_path / "rough.yaml"), "--out", str(out), "--format", "json_4x4", "--force"]) == 0
     # The same plan as controller tables and as ROS poses: each reads back (with the controller's own reader) to the
-    # json_4x4 poses; KUKA writes mm and degrees with 17 significant digits, so 1e-12 m / 1e-12 bounds the rounding.
+    # json_4x4 poses; KUKA writes mm and degrees with 15 significant digits, so 1e-12 m / 1e-12 bounds the rounding.
     from graphcal.datasets.readers.controllers import read_controller_poses
     from graphcal.datasets.readers.ros import read_ros_pose_yaml
 
@@ -360,3 +360,17 @@ def test_next_poses_of_pose_pairs_is_refused_by_name(shared_dir, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert "DATASET:" in err and "holds pose pairs" in err and "Traceback" not in err
+
+
+def test_a_plan_of_fewer_poses_than_asked_says_so(tmp_path, capsys):
+    import yaml
+
+    rough = _rough_dict(tmp_path)
+    rough["orientation"] = {"cone_deg": 0.7}  # (radians typed for degrees: few views fit)
+    rough["poses"] = 8
+    (tmp_path / "rough.yaml").write_text(yaml.safe_dump(rough))
+    assert main(["plan", str(tmp_path / "rough.yaml"), "--json"]) == EXIT_OK
+    captured = capsys.readouterr()
+    planned = len(json.loads(captured.out)["base_H_tool"])
+    assert planned < 8
+    assert f"warning: 8 poses were asked, but only {planned} candidate views fit" in captured.err

@@ -201,6 +201,14 @@ def _run_rough(args, path: Path) -> int:
     poses, plan = plan_first_poses(rough, count=args.poses, objective=args.objective, seed=args.seed)
     written = _write_outputs(args, poses, rough.model, rough.plate)
     _say(args, f"planned {len(poses)} poses from the rough setup {path} ({int(plan.usable.sum())} candidates usable)")
+    asked = args.poses or rough.count
+    if len(poses) < asked:  # fewer views than asked fit the workspace and the cone: the user should know
+        print(
+            f"warning: {asked} poses were asked, but only {len(poses)} candidate views fit the workspace and the "
+            "orientation cone: widen orientation.cone_deg (degrees) or the workspace box for more",
+            file=sys.stderr,
+            flush=True,
+        )
     _print_plan(args, plan, poses)
     _say_written(args, written)
     document = _plan_document(plan, poses, "rough-setup", written)
