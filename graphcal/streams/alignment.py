@@ -292,6 +292,11 @@ def _solve(setup, robot, target, samples, x, z, clock, sigmas, drift):
     return term, solution
 
 
+#: A median tool speed (m/s) beyond which a robot stream's unit is wrong (industrial arms move below about 2-3 m/s;
+#: millimetres read as metres make a 0.2 m/s motion 200 m/s).
+_IMPLAUSIBLE_SPEED = 10.0
+
+
 def align_streams(
     setup: str,
     robot: PoseStream,
@@ -332,6 +337,14 @@ def align_streams(
     coarse = coarse or coarse_offset(robot, target, opt.search_range)
     selection = select_samples(robot, target, coarse.seconds, opt.limits)
     if len(selection.used) < MIN_SAMPLES:
+        speed = float(np.median(np.linalg.norm(robot.body_velocities()[1][:, 3:], axis=1)))
+        if speed > _IMPLAUSIBLE_SPEED:  # not a limit to widen: millimetres read as metres
+            raise InputError(
+                "robot_poses.unit",
+                f"the robot stream's tool moves at a median {speed:.3g} m/s, which no robot arm does "
+                f"({selection.describe()}): its positions look like millimetres read as metres; set "
+                "robot_poses.unit: mm",
+            )
         raise InputError(
             "streams",
             f"only {len(selection.used)} camera samples can be paired with the robot stream at the offset "

@@ -163,6 +163,25 @@ FAULTS = [
 ]
 
 
+def _robot_in_mm(f: Path) -> list:
+    """The robot stream's positions written in millimetres, the manifest still saying metres."""
+    d = write_stream_folder(_streams(), f / "streams")
+    rows = [line.split(",") for line in (d / "robot.csv").read_text().splitlines()]
+    scaled = [r[:1] + [repr(1000 * float(v)) for v in r[1:4]] + r[4:] if r[0][:1].isdigit() else r for r in rows]
+    (d / "robot.csv").write_text("\n".join(",".join(r) for r in scaled) + "\n")
+    return _check(d, f)
+
+
+# Millimetres read as metres make every sample too fast for the speed limits: the unit is named, not the limits.
+UNIT = [Fault("robot stream in mm declared m", _robot_in_mm, EXIT_INPUT, "FileFormatError",
+              ("robot_poses.unit", "look like millimetres read as metres", "set robot_poses.unit: mm"))]  # fmt: skip
+
+
+@pytest.mark.parametrize("fault", UNIT, ids=ids(UNIT))
+def test_stream_unit_mistake(fault, tmp_path, capsys):
+    check_fault(fault, tmp_path, capsys)
+
+
 @pytest.mark.parametrize("fault", FAULTS, ids=ids(FAULTS))
 def test_stream_mistake(fault, tmp_path, capsys):
     start = time.perf_counter()
