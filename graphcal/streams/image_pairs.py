@@ -211,8 +211,12 @@ def align_images(
     if len(detected) < MIN_SAMPLES:
         raise InputError(
             "images",
-            f"the plate has a pose in only {len(detected)} of {len(times)} images, at least {MIN_SAMPLES} are needed "
-            "to align an image stream with the robot stream",
+            (
+                f"the plate has a pose in only {len(detected)} of {len(times)} images"
+                if len(detected) < len(times)
+                else f"the stream has only {len(times)} images"
+            )
+            + f", at least {MIN_SAMPLES} with a plate pose are needed to align an image stream with the robot stream",
         )
     found = np.array(detected, dtype=int)
     target = PoseStream(times[found], np.array(poses), "image stream")
