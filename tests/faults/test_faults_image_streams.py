@@ -185,7 +185,13 @@ FAULTS = [
     Fault("unit wrong", _wrong_unit, EXIT_INPUT, "FileFormatError", ("do not overlap", "image_stream.unit")),
     Fault("other epoch", _other_epoch, EXIT_INPUT, "FileFormatError", ("do not overlap", "different epochs")),
     Fault("robot stream untimed", _untimed_robot, EXIT_INPUT, "FileFormatError", ("time-stamped robot stream",)),
-    Fault("too few images", _too_few_images, EXIT_INPUT, "FileFormatError", ("the stream has only 6 images", "at least 10 with a plate pose")),
+    Fault(
+        "too few images",
+        _too_few_images,
+        EXIT_INPUT,
+        "FileFormatError",
+        ("the stream has only 6 images", "at least 10 with a plate pose"),
+    ),
 ]
 
 
