@@ -187,3 +187,28 @@ def test_the_docs_manifest_is_a_valid_image_stream_manifest():
     block = re.search(r"```yaml\n(.*?)```", section, flags=re.S).group(1)
     m = check_manifest(yaml.safe_load(block))
     assert m["image_stream"]["unit"] == "ns" and m["robot_poses"]["time_column"] is True
+
+
+@pytest.mark.parametrize(
+    "old, new, key",
+    [
+        ("quaternion_order: xyzw", "quaternion_order: wxyz", "robot_poses.quaternion_order"),
+        ("setup: moving", "setup: stationary", "setup"),
+    ],
+)
+def test_the_usual_mistakes_are_named_on_an_image_stream(streams, tmp_path, capsys, old, new, key):
+    """The chain test at the coarse offset runs on the images' PnP poses too (a wrong quaternion order ended in
+    'calibration failed', exit 1): exit 2, the key to change, before the calibration."""
+    import shutil
+
+    truth, _ = streams("moving")
+    folder = tmp_path / "set"
+    shutil.copytree(truth.folder, folder)
+    manifest = folder / "graphcal.yaml"
+    text = manifest.read_text()
+    assert old in text
+    manifest.write_text(text.replace(old, new))
+    capsys.readouterr()
+    assert main(["check", str(folder), "--json"]) == 2
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["error_type"] == "InputMistakeError" and doc["error"].startswith(f"{key}: "), doc

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from graphcal.datasets.keys import ManifestPlace
-from graphcal.errors import FileFormatError, InputError
+from graphcal.errors import FileFormatError, InputError, InputMistakeError
 from graphcal.io.limits import read_text_limited
 
 __all__ = [
@@ -240,6 +240,7 @@ def load_image_stream(m: dict, root: Path, where: ManifestPlace, progress, base_
     from graphcal.datasets.camera_formats import camera_from_manifest
     from graphcal.datasets.dataset import Dataset
     from graphcal.datasets.detection import detect_all, refuse_a_camera_of_another_size
+    from graphcal.datasets.stream_mistakes import check_stream_chain
     from graphcal.datasets.streams import alignment_options
     from graphcal.datasets.targets import make_target
     from graphcal.streams import PoseStream
@@ -264,8 +265,14 @@ def load_image_stream(m: dict, root: Path, where: ManifestPlace, progress, base_
     previews: list = []
     observations, failures = detect_all(names, root, camera, target, progress, previews)
     refuse_a_camera_of_another_size(failures, len(names), m["camera"], where)
+
+    def check_chain(robot, stream, offset, used):  # the usual input mistakes, on the PnP poses at the coarse offset
+        check_stream_chain(m["setup"], robot, stream, offset, used, m, where, target_key="image_stream")
+
     try:
-        aligned = align_images(m["setup"], robot, t_images, observations, camera, options)
+        aligned = align_images(m["setup"], robot, t_images, observations, camera, options, check_chain)
+    except InputMistakeError:
+        raise
     except InputError as exc:
         key = "time_alignment" if exc.parameter in ("search_range", "streams") else "image_stream"
         raise where.error(key, exc.problem) from None

@@ -63,8 +63,11 @@ def stream_chain_test(setup: str, robot, target, offset: float, used, manifest=N
     return diagnose(setup, base_H_tool, cam_H_target, readings=readings, keys=keys), pick
 
 
-def check_stream_chain(setup: str, robot, target, offset: float, used, manifest, where: ManifestPlace) -> Diagnosis:
-    """:func:`stream_chain_test`, raising when the inputs cannot be aligned.
+def check_stream_chain(
+    setup: str, robot, target, offset: float, used, manifest, where: ManifestPlace, target_key: str = "target_poses"
+) -> Diagnosis:
+    """:func:`stream_chain_test`, raising when the inputs cannot be aligned (``target_key``: the manifest key of
+    the target stream, ``image_stream`` for the PnP poses of an image stream).
 
     Raises
     ------
@@ -86,11 +89,11 @@ def check_stream_chain(setup: str, robot, target, offset: float, used, manifest,
     given = diagnosis.given
     if given is not None and (given.rotation > GROSS_ROTATION or given.translation > GROSS_TRANSLATION):
         raise where.error(
-            "target_poses",
+            target_key,
             f"the robot and target streams do not fit one hand-eye chain: paired at the coarse offset "
             f"{1e3 * offset:+.1f} ms, {len(pick)} camera samples close it to {given.words()} (RMS), and "
             f"{diagnosis.note}. Check that both streams are of one rigid motion (setup, robot_poses and "
-            "target_poses: their files, transform, quaternion_order and unit)",
+            f"{target_key}: their files, transform, quaternion_order and unit)",
         )
     return diagnosis
 

@@ -169,6 +169,7 @@ def align_images(
     observations: list,
     camera,
     options: AlignmentOptions | None = None,
+    check_chain: Callable | None = None,
 ) -> ImageAlignment:
     """Align an image stream with a robot stream from the images' PnP plate poses.
 
@@ -184,6 +185,11 @@ def align_images(
     camera : CameraModel
         A perspective camera (PnP).
     options : AlignmentOptions, optional
+    check_chain : callable(robot, target, offset, used), optional
+        Called between the coarse offset and the fine alignment with the robot stream, the PnP poses' stream, the
+        coarse offset (s) and the samples that can be paired: the data-set layer's chain test of the usual input
+        mistakes (:func:`graphcal.datasets.stream_mistakes.check_stream_chain`), which raises when one explains
+        the streams.
 
     Raises
     ------
@@ -220,7 +226,17 @@ def align_images(
         )
     found = np.array(detected, dtype=int)
     target = PoseStream(times[found], np.array(poses), "image stream")
-    pose_alignment = align_streams(setup, robot, target, options)
+    coarse = None
+    if check_chain is not None:
+        from graphcal.streams.coarse import coarse_offset
+        from graphcal.streams.selection import select_samples
+
+        opt = options or AlignmentOptions()
+        coarse = coarse_offset(robot, target, opt.search_range)
+        pairable = select_samples(robot, target, coarse.seconds, opt.limits).used
+        if len(pairable) >= 3:  # (fewer: align_streams says how many it needs and why they were left out)
+            check_chain(robot, target, coarse.seconds, pairable)
+    pose_alignment = align_streams(setup, robot, target, options, coarse=coarse)
     for j, why in enumerate(pose_alignment.selection.reasons):
         reasons[found[j]] = why
     for j in pose_alignment.outliers:
