@@ -152,7 +152,7 @@ def _not_converged(result) -> Diagnostic:
             "(--max-iterations), or refine fewer parameters"
         )
         if result.refined_intrinsics is not None:
-            advice += " (the camera's are refined: model {model}; --model pixel-noise keeps the camera fixed)"
+            advice += " (the camera's parameters are refined too, model {model}; --model pixel-noise keeps them fixed)"
         advice += "."
     else:
         advice = "Check the start values and the robot poses' convention."
@@ -242,16 +242,20 @@ def _confirmed_bad_poses(found: Sequence[Diagnostic], check: Sequence[Diagnostic
     if not both:
         return []
     listed = ", ".join(f"{{image[{k}]}}" for k in range(len(both)))
+    one = len(both) == 1
     return [
         Diagnostic(
             "bad-robot-pose",
             "error",
-            "The robot pose of " + listed + " is wrong, or belongs to another image: the input-pose check and the "
-            "error budget's screening both say so, and the result still uses it. Fix that pose (its file, or its "
-            "row), or leave the image out (the manifest's indices), and calibrate again.",
+            ("The robot pose of " if one else "The robot poses of ") + listed
+            + (" is wrong, or belongs to another image" if one else " are wrong, or belong to other images")
+            + ": the input-pose check and the error budget's screening both say so, and the result still uses "
+            + ("it. Fix that pose (its file, or its row), or leave the image out" if one
+               else "them. Fix those poses (their files, or rows), or leave the images out")
+            + " (the manifest's indices), and calibrate again.",
             images=both,
         )
-    ]
+    ]  # fmt: skip
 
 
 def _input_check(check: Sequence[Diagnostic]) -> list[Diagnostic]:
