@@ -89,3 +89,24 @@ def tangent_error(h_est: np.ndarray, h_true: np.ndarray) -> np.ndarray:
     """(6,) [rotation vector, translation] of inv(h_true) h_est to first order: the gtsam tangent of the error."""
     d = np.linalg.inv(h_true) @ h_est
     return np.r_[log_so3(d[:3, :3]), d[:3, 3]]
+
+
+_REAL_PROBLEMS: dict = {}
+
+
+def real_problem(data_dir, name: str):
+    """The HandEyeProblem of a real set in ``data_dir`` (../shared/data) with its shipped manifest, loaded once per
+    session; skips when the set is not there."""
+    from pathlib import Path
+
+    import pytest
+
+    from graphcal.datasets import load_dataset
+
+    folder = Path(data_dir) / name
+    if not folder.is_dir():
+        pytest.skip(f"{folder} not found")
+    if name not in _REAL_PROBLEMS:
+        manifests = Path(__file__).resolve().parents[1] / "examples" / "datasets"
+        _REAL_PROBLEMS[name] = load_dataset(folder, manifest=manifests / f"{name}.yaml").problem()
+    return _REAL_PROBLEMS[name]

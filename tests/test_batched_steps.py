@@ -19,35 +19,23 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import replace
-from pathlib import Path
 
 import gtsam
 import numpy as np
 import pytest
 from _gross_marks_reference import reference_screen
+from _scenes import real_problem
 
 from graphcal import PinholeCamera, calibrate
-from graphcal.datasets import load_dataset
 from graphcal.errors import GraphcalWarning
 from graphcal.gross_marks import _exp_se3, screen_problem
 from graphcal.prediction import _budget_terms, _chain_jacobians, _project, expected_mark_errors
 from graphcal.problem import Observation
 from graphcal.synthetic import make_scene
 
-MANIFESTS = Path(__file__).resolve().parents[1] / "examples" / "datasets"
 REAL_SETS = ["visp_tutorial_eye_in_hand_2022", "rct_test_set_10x10_eye_in_hand", "rct_test_set_charuco_static_camera"]
 # Relative bound between the batched and the one-image-at-a-time answers (module docstring).
 BOUND = 1e-9
-_SETS: dict = {}
-
-
-def _real(data_dir, name):
-    folder = data_dir / name
-    if not folder.is_dir():
-        pytest.skip(f"{folder} not found")
-    if name not in _SETS:
-        _SETS[name] = load_dataset(folder, manifest=MANIFESTS / f"{name}.yaml").problem()
-    return _SETS[name]
 
 
 def _quiet(problem, **options):
@@ -116,7 +104,7 @@ def test_batched_screen_matches_one_image_at_a_time_on_synthetic_scenes(name):
 
 @pytest.mark.parametrize("name", REAL_SETS)
 def test_batched_screen_matches_one_image_at_a_time_on_real_sets(data_dir, name):
-    _assert_same_screen(_real(data_dir, name))
+    _assert_same_screen(real_problem(data_dir, name))
 
 
 def _reference_mark_errors(result, problem, images):
@@ -165,7 +153,7 @@ def test_batched_prediction_matches_per_image_central_differences(name):
 
 @pytest.mark.parametrize("name", REAL_SETS)
 def test_batched_prediction_matches_per_image_central_differences_on_real_sets(data_dir, name):
-    _assert_same_prediction(_real(data_dir, name))
+    _assert_same_prediction(real_problem(data_dir, name))
 
 
 def test_the_screens_se3_exponential_is_gtsams():

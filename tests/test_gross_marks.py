@@ -10,19 +10,16 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
+from _scenes import real_problem
 
 from graphcal import calibrate
-from graphcal.datasets import load_dataset
 from graphcal.errors import GraphcalWarning
 from graphcal.gross_marks import GROSS_SIGMAS, MIN_MARKS, screen_marks, screen_problem
 from graphcal.problem import Observation
 from graphcal.synthetic import make_scene
-
-MANIFESTS = Path(__file__).resolve().parents[1] / "examples" / "datasets"
 
 
 def _moved(problem, moves):
@@ -185,23 +182,13 @@ MARK_SETS = [
 ]
 POSE_SETS = ["visp_tutorial_poses_2018", "tabb_rwhe_dataset1", "moveit_calibration_eye_to_hand_poses",
              "camodocal_example_eye_to_hand"]  # fmt: skip
-_SETS: dict = {}
-
-
-def _real(data_dir, name):
-    folder = data_dir / name
-    if not folder.is_dir():
-        pytest.skip(f"{folder} not found")
-    if name not in _SETS:
-        _SETS[name] = load_dataset(folder, manifest=MANIFESTS / f"{name}.yaml").problem()
-    return _SETS[name]
 
 
 @pytest.mark.parametrize("name", MARK_SETS)
 def test_the_real_sets_have_no_gross_mark(data_dir, name):
     """Measured largest test statistics: 3.2-6.5 sigma (rct_test_set_10x10's corner marks, nominal intrinsics
     without distortion); the threshold is 20. visp_franka_eye_to_hand_2025 has 4 corners per image: not tested."""
-    screen = screen_problem(_real(data_dir, name))
+    screen = screen_problem(real_problem(data_dir, name))
     assert screen.marks == ()
     if name == "visp_franka_eye_to_hand_2025":
         assert screen.tested == ()
@@ -212,7 +199,7 @@ def test_the_real_sets_have_no_gross_mark(data_dir, name):
 @pytest.mark.parametrize("name", MARK_SETS + POSE_SETS)
 def test_a_healthy_real_set_gets_no_error_finding(data_dir, name):
     """The default calibration of every real set: no diagnostic of severity error (the exit code would be 6)."""
-    result = _quiet(_real(data_dir, name))
+    result = _quiet(real_problem(data_dir, name))
     errors = [(d.code, d.message) for d in result.diagnostics if d.severity == "error"]
     assert errors == []
 

@@ -7,19 +7,9 @@ from pathlib import Path
 
 import pytest
 from _faults import Fault, check_fault, ids
+from test_faults_planning import _ROUGH  # the moving rough setup of the planning faults, on the demo's files
 
 from graphcal.cli import EXIT_INPUT
-
-_ROUGH = """graphcal_plan: 1
-setup: moving
-camera: {format: halcon_dat, file: moving/camera.dat}
-target: {kind: halcon_caltab, file: moving/caltab.descr}
-tool_H_cam: [0.031, -0.018, 0.083, 359.86, 4.0, 92.0, 0]
-base_H_cal: [0.55, 0.1, 0.02, 179.02, 2.3, 330.0, 0]
-workspace: {min: [-1, -1, -1], max: [2, 2, 2]}
-orientation: {cone_deg: 40}
-poses: 3
-"""
 
 _STATIONARY = """graphcal_plan: 1
 setup: stationary
