@@ -41,6 +41,7 @@ _LAZY = {
     "GraphcalError": "graphcal.errors",
     "GraphcalWarning": "graphcal.errors",
     "InputError": "graphcal.errors",
+    "InputMistakeError": "graphcal.errors",
     "NotConvergedError": "graphcal.errors",
     "ProjectionError": "graphcal.errors",
     "UnsupportedModelError": "graphcal.errors",
@@ -77,6 +78,7 @@ if TYPE_CHECKING:  # what type checkers and IDEs see: the eager imports
         GraphcalError,
         GraphcalWarning,
         InputError,
+        InputMistakeError,
         NotConvergedError,
         ProjectionError,
         UnsupportedModelError,
@@ -121,6 +123,7 @@ __all__ = [
     # errors
     "GraphcalError",
     "InputError",
+    "InputMistakeError",
     "FileFormatError",
     "UnsupportedModelError",
     "ProjectionError",

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from graphcal.budget import NOISE_FREE, discrepancy_statistics, image_systems, is_outlier, outlier_excess
+from graphcal.convergence import not_converged_diagnostic
 from graphcal.diagnostics import Diagnostic
 from graphcal.engine import (
     PARAMETER_NAMES,
@@ -212,8 +213,9 @@ def calibrate(
         data as an error-severity ``'input-mistake'`` diagnostic. (Start values that reproduce no plate pose are
         always explained.)
     warn : bool
-        Issue each of ``result.warnings`` as a :class:`~graphcal.errors.GraphcalWarning` (False: only in the
-        result; the folds of a cross-check, whose findings are the cross-check's to report).
+        Issue each diagnostic of severity 'warning' or 'error' as a :class:`~graphcal.errors.GraphcalWarning`
+        ('info' ones only in ``result.diagnostics``; False: none, only in the result: the folds of a cross-check,
+        whose findings are the cross-check's to report).
 
     Returns
     -------
@@ -225,8 +227,18 @@ def calibrate(
         An option of the wrong type or value, naming it (:mod:`graphcal.options`); ``robust`` or
         ``drop_outlier_images`` for a problem without marks (pose pairs: there are no marks to down-weight or
         images to drop by their marks); ``robust_threshold`` without ``robust``.
+    InputMistakeError
+        Start values that reproduce no plate pose, explained by one of the usual input mistakes (poses in mm,
+        the inverse robot pose direction, ...; :mod:`graphcal.mistakes`), naming it.
+    ProjectionError
+        (``StartProjectionError``) Start values that put the plate behind the camera or outside the camera model's
+        valid region.
     DegenerateMotionError
-        The robot motion leaves a direction unobservable that cannot be held automatically.
+        The robot motion leaves a direction unobservable that cannot be held automatically, or the data leave the
+        linear system singular.
+
+    A result that did not converge is returned with a 'not-converged' diagnostic (severity 'error'), issued as a
+    warning with the others.
     """
     if not isinstance(problem, HandEyeProblem):
         raise InputError("problem", f"must be a HandEyeProblem, got {type(problem).__name__}")
@@ -267,8 +279,13 @@ def calibrate(
         result = replace(result, diagnostics=tuple(screen.diagnostics()) + result.diagnostics)
     if diagnose_mistakes:
         result = _with_input_mistake(problem, result)
-    for message in result.warnings if warn else ():
-        _warnings.warn(message, GraphcalWarning, stacklevel=2)
+    if not result.converged:
+        result = replace(result, diagnostics=(not_converged_diagnostic(result),) + result.diagnostics)
+    # Warnings for what deserves a look; 'info' findings (the result stands) stay in result.diagnostics, so that
+    # a program that turns warnings into errors still runs a good calibration.
+    for diagnostic in result.diagnostics if warn else ():
+        if diagnostic.severity != "info":
+            _warnings.warn(diagnostic.message, GraphcalWarning, stacklevel=2)
     return result
 
 
@@ -406,6 +423,9 @@ def _unknowns(problem, starts, hold, hold_pose_types):
         pose_type = PoseType.from_code(types.get(name, 0), name=f"hold_pose_types[{name!r}]")
         unknowns.append(PoseUnknown(name, starts[name], pose_type, idx))
         held_names[name] = tuple(PARAMETER_NAMES[i] for i in sorted(idx))
+    if all(len(held) == len(PARAMETER_NAMES) for held in held_names.values()):
+        raise InputError("hold", f"holds all six parameters of both {x_name!r} and {z_name!r}: nothing is left "
+                         "to estimate (hold fewer)")  # fmt: skip
     return unknowns, held_names
 
 

@@ -33,6 +33,8 @@ OPTION_WORDS = ReadOnlyDict(
         "pixel_sigma": "pixel_sigma",
         "robot_noise": "robot_noise=(rad, m)",
         "refine_intrinsics": "refine_intrinsics=True",
+        "max_iterations": "max_iterations",
+        "pixel_noise_model": "model='pixel-noise'",
     }
 )
 

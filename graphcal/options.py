@@ -53,6 +53,24 @@ def _pair(name: str, value: Any, what: str) -> None:
             raise InputError(f"{name}[{k}]", f"{label} must be a finite number > 0, got {v!r}")
 
 
+#: The largest robot pose noise taken as such (rad, m): 5.7 deg and 2 cm per component are far beyond any robot arm's
+#: accuracy (0.01-1 mm); larger values are degrees or millimetres in the option's units, and leave the robot poses'
+#: variables too loose for the solver (a synthetic 12-image scene: 3 cm solves, 5 cm is a singular system).
+ROBOT_NOISE_LIMITS = (0.1, 0.02)
+
+
+def _plausible_robot_noise(robot_noise: Any) -> None:
+    for k, (value, limit, unit, other) in enumerate(
+        zip(robot_noise or (), ROBOT_NOISE_LIMITS, ("rad", "m"), ("degrees", "millimetres"))
+    ):
+        if float(value) > limit:
+            raise InputError(
+                f"robot_noise[{k}]",
+                f"{float(value):g} {unit} is no robot's pose accuracy (at most {limit:g} {unit} is taken; robot arms "
+                f"reach 0.01-1 mm and 0.001-0.05 deg): robot_noise is (rotation rad, translation m), {other} given?",
+            )
+
+
 def _words(name: str, value: Any) -> None:
     """A sequence of strings (a single string is one word)."""
     if isinstance(value, str):
@@ -120,16 +138,38 @@ def check_options(
     _flag("estimate_robot_noise", estimate_robot_noise)
     _pair("pose_sigmas", pose_sigmas, "rotation rad, translation m")
     _pair("robot_noise", robot_noise, "rotation rad, translation m")
+    _plausible_robot_noise(robot_noise)
     if isinstance(extensions, (str, bytes, Mapping)) or not hasattr(extensions, "__iter__"):
         raise InputError("extensions", f"must be a list of extensions, got {extensions!r}")
     for k, ext in enumerate(extensions):
         if not callable(getattr(ext, "build", None)) or not isinstance(getattr(ext, "name", None), str):
             raise InputError(f"extensions[{k}]", f"must be an extension (a name and build(graph)), got {ext!r}")
+    _distinct_extension_names(extensions)
     if not isinstance(refine_intrinsics, (bool, np.bool_)):
         _words("refine_intrinsics", refine_intrinsics)
     _mapping("intrinsics_sigmas", intrinsics_sigmas, "standard deviations by camera parameter")
     for name, sigma in (intrinsics_sigmas or {}).items():
         _positive(f"intrinsics_sigmas[{name!r}]", sigma)
+
+
+#: Names an extension cannot take: the results' own poses (an extension's result is found by its name).
+_RESERVED_NAMES = ("cam_H_tool", "base_H_cal", "cam_H_base", "tool_H_cal")
+
+
+def _distinct_extension_names(extensions: Any) -> None:
+    """Each extension's name once, and none of the hand-eye poses' names: ``result.extensions`` keys its results
+    by name, so a second extension of the same name would lose the first one's result in silence."""
+    seen: dict[str, int] = {}
+    for k, ext in enumerate(extensions):
+        if ext.name in _RESERVED_NAMES:
+            raise InputError(f"extensions[{k}]", f"is named {ext.name!r}, the name of a hand-eye pose; choose another")
+        if ext.name in seen:
+            raise InputError(
+                f"extensions[{k}]",
+                f"is named {ext.name!r} like extensions[{seen[ext.name]}]: each extension needs its own name "
+                "(result.extensions keys their results by name)",
+            )
+        seen[ext.name] = k
 
 
 def check_pose_pair_options(robust: Any, drop_outlier_images: bool) -> None:

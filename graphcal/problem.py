@@ -124,7 +124,8 @@ class Observation:
         Pythonic API).
     pixels : (N, 2) float
         Their measured image positions, pixels, as (x = column, y = row); (0, 0) is the centre of the top-left
-        pixel. Row ``k`` of ``pixels`` belongs to row ``k`` of ``points_cal``.
+        pixel. Row ``k`` of ``pixels`` belongs to row ``k`` of ``points_cal``. OpenCV's ``(N, 1, 2)`` corner
+        arrays (``findChessboardCorners``, ``cornerSubPix``) are taken as they are.
     """
 
     points_cal: np.ndarray
@@ -132,7 +133,7 @@ class Observation:
 
     def __post_init__(self) -> None:
         pts = _finite_array(self.points_cal, "points_cal", (None, 3))
-        pix = _finite_array(self.pixels, "pixels", (None, 2))
+        pix = _finite_array(_opencv_points(self.pixels), "pixels", (None, 2))
         if len(pts) != len(pix):
             raise InputError("pixels", f"has {len(pix)} rows but points_cal has {len(pts)}")
         if len(pts) < 4:
@@ -207,6 +208,7 @@ class HandEyeProblem:
             raise InputError("camera", f"must be a graphcal.cameras.CameraModel, got {type(self.camera).__name__}")
         if len(observations) < 3:
             raise InputError("observations", f"a hand-eye calibration needs at least 3 images, got {len(observations)}")
+        _marks_outside(self.camera, observations)
         chain = RobotChain(self.setup, self.base_H_tool)
         if len(chain) != len(observations):
             raise InputError("base_H_tool", f"has {len(chain)} poses but there are {len(observations)} observations")
@@ -272,7 +274,41 @@ def _image_names(names, count: int) -> tuple[str, ...] | None:
     return names
 
 
+def _opencv_points(value):
+    """OpenCV's (N, 1, 2) point arrays as (N, 2): the middle axis of length 1 is OpenCV's channel layout, not data."""
+    shape = np.shape(value) if isinstance(value, np.ndarray) else None
+    if shape is not None and len(shape) == 3 and shape[1] == 1 and shape[2] == 2:
+        return value.reshape(-1, 2)
+    return value
+
+
+def _marks_outside(problem_camera, observations) -> None:
+    """Refuse an image more than a quarter of whose marks lie outside the camera's image (by more than 2 px): the
+    camera belongs to another resolution (a binned or cropped camera file) or the marks to another camera; either
+    would end in a failed or silently wrong calibration that blames the robot poses. A few marks outside are
+    gross marks, which the calibration's screen finds and leaves out (an error diagnostic, not a refusal)."""
+    width, height = getattr(problem_camera, "width", 0), getattr(problem_camera, "height", 0)
+    if not (width and height):
+        return
+    margin = 2.0  # pixels beyond the image's edge (pixel centres at 0..width-1, their edges at -0.5, width-0.5)
+    lo, hi = np.array([-0.5 - margin, -0.5 - margin]), np.array([width - 0.5 + margin, height - 0.5 + margin])
+    for i, obs in enumerate(observations):
+        if not isinstance(obs, Observation):
+            continue
+        out = np.any((obs.pixels < lo) | (obs.pixels > hi), axis=1)
+        if out.sum() > max(2, obs.num_points // 4):
+            far = obs.pixels[out]
+            raise InputError(
+                f"observations[{i}].pixels",
+                f"{int(out.sum())} of {obs.num_points} marks lie outside the camera's {width} x {height} image "
+                f"(x {far[:, 0].min():.1f}..{far[:, 0].max():.1f}, y {far[:, 1].min():.1f}..{far[:, 1].max():.1f}): "
+                "is the camera for another resolution (binned, cropped), or are the marks another camera's?",
+            )
+
+
 def _finite_array(value, name: str, shape: tuple) -> np.ndarray:
+    if np.asarray(value).dtype == bool:  # True/False would pass as 1/0 pixels or metres
+        raise InputError(name, "must be numbers, got booleans")
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError) as exc:

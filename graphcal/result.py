@@ -23,6 +23,9 @@ from graphcal.quality import Covariance, PoseChainErrors, image_summary
 
 __all__ = ["Result", "IterationStats", "RobotNoise", "RefinedIntrinsics"]
 
+#: The farthest point :meth:`Result.camera_to_base` maps (m): beyond it the points are millimetres.
+_FARTHEST_POINT_M = 100.0
+
 
 @dataclass(frozen=True)
 class IterationStats:
@@ -322,6 +325,12 @@ class Result:
         return tuple(d.message for d in self.diagnostics)
 
     @property
+    def trusted(self) -> bool:
+        """True when the optimiser converged and no diagnostic has severity 'error' (the library's verdict; a
+        ``graphcal calibrate`` run adds its own findings, such as the input-pose check's, to ``result.json``)."""
+        return self.converged and not any(d.severity == "error" for d in self.diagnostics)
+
+    @property
     def rms_pixels(self) -> float:
         """Final RMS reprojection error, pixels."""
         return self.history_pixels[-1]
@@ -377,7 +386,8 @@ class Result:
         Parameters
         ----------
         points_cam : (N, 3) or (3,) float
-            Points in the camera frame, metres.
+            Points in the camera frame, metres (at most 100 m from the camera: a camera in a robot cell sees
+            nothing farther, and millimetres would be a thousand times that).
         base_H_tool : (4, 4) float, optional
             The robot pose when the points were measured; required for a moving camera (base_H_cam =
             base_H_tool @ inv(cam_H_tool)), not used for a stationary one (base_H_cam = inv(cam_H_base)).
@@ -390,8 +400,14 @@ class Result:
         pts = np.asarray(points_cam, dtype=float)
         single = pts.ndim == 1
         pts = np.atleast_2d(pts)
-        if pts.shape[-1] != 3 or pts.ndim != 2 or not np.all(np.isfinite(pts)):
-            raise InputError("points_cam", f"must be finite with shape (N, 3) or (3,), got {np.shape(points_cam)}")
+        if pts.shape[-1] != 3 or pts.ndim != 2:
+            raise InputError("points_cam", f"must have shape (N, 3) or (3,), got {np.shape(points_cam)}")
+        if not np.all(np.isfinite(pts)):
+            raise InputError("points_cam", "must be finite, got NaN or inf")
+        far = float(np.linalg.norm(pts, axis=1).max())
+        if far > _FARTHEST_POINT_M:
+            raise InputError("points_cam", f"has a point {far:.4g} m from the camera: the points are in metres "
+                             "(millimetres given?)")  # fmt: skip
         if self.setup == "moving":
             if base_H_tool is None:
                 raise InputError("base_H_tool", "a moving camera needs the robot pose at which the points were seen")

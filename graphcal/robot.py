@@ -142,12 +142,24 @@ def from_rotation_vector(position: Any, rotvec: Any, *, unit: str) -> np.ndarray
     -------
     (4, 4) float ndarray
         ``base_H_tool`` in metres.
+
+    Raises
+    ------
+    InputError
+        ``rotvec`` longer than 2 pi (an angle in degrees), a wrong length, an unknown ``unit``.
     """
     s = _scale(unit)
     p = _vector(position, 3, "position")
     import gtsam  # here, not at the top: `graphcal convert` of other forms does not load the solver
 
     r = _vector(rotvec, 3, "rotvec")
+    angle = float(np.linalg.norm(r))
+    if angle > 2 * math.pi + 1e-9:  # a turn is at most 2 pi (controllers report at most pi): degrees given
+        raise InputError(
+            "rotvec",
+            f"has length {angle:.4g}: a rotation vector's length is its angle in radians, at most 2 pi "
+            f"(were degrees given? {angle:.4g} deg would be {math.radians(angle):.4g} rad)",
+        )
     R = gtsam.Rot3.Expmap(r).matrix()
     return _assemble(R, p * s)
 

@@ -197,6 +197,14 @@ _LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
 _EYE3 = np.eye(3)
 
 
+def _transposed_hint(M: np.ndarray) -> str:
+    """' (transposed? ...)' when the translation sits in the last row and the last column is (0, 0, 0, 1): a
+    row-major matrix read as column-major (or written from a library that stores the transpose)."""
+    if np.abs(M[:, 3] - _LAST_ROW).max() <= 1e-9:
+        return " (transposed? the translation belongs in the last column; pass the matrix's transpose)"
+    return ""
+
+
 def as_transform(x: Any, name: str = "transform") -> np.ndarray:
     """Validate a rigid transform and return a clean float64 (4, 4) copy.
 
@@ -233,7 +241,7 @@ def as_transform(x: Any, name: str = "transform") -> np.ndarray:
     if not np.isfinite(M).all():
         raise InputError(name, "must be finite, got NaN or inf entries")
     if np.abs(M[3] - _LAST_ROW).max() > 1e-9:
-        raise InputError(name, f"last row must be [0, 0, 0, 1], got {M[3].tolist()}")
+        raise InputError(name, f"last row must be [0, 0, 0, 1], got {M[3].tolist()}{_transposed_hint(M)}")
     R = M[:3, :3]
     err = float(np.abs(R.T @ R - _EYE3).max())
     if err > ORTHONORMAL_TOL:

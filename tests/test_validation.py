@@ -48,7 +48,7 @@ def test_leave_one_out_does_not_repeat_its_calibrations_warnings():
 
     p = make_scene("moving", num_images=10, seed=3).problem
     rng = np.random.default_rng(3)
-    robot = np.array([perturb(h, 0.05, 0.5, rng) for h in p.base_H_tool])  # a per-image error the budget names
+    robot = np.array([perturb(h, 0.3, 3.0, rng) for h in p.base_H_tool])  # a per-image error the budget warns of
     noisy = HandEyeProblem(p.setup, p.camera, p.observations, robot)
     with warnings.catch_warnings(record=True) as said:
         warnings.simplefilter("always")

@@ -22,6 +22,7 @@ settings (:class:`graphcal.engine.optimizer.LMParams`).
 from __future__ import annotations
 
 import math
+import re
 import statistics
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -546,11 +547,18 @@ def _general_information(graph, values, unknowns: Unknowns) -> tuple[np.ndarray,
         delta = lin.optimize()
     except RuntimeError as exc:
         raise DegenerateMotionError(
-            f"the linear system is singular: some parameters are not observable from these data ({exc})"
+            f"the linear system is singular{_near_variable(exc)}: some parameters are not observable from these data"
         ) from None
     zero = gtsam.VectorValues.Zero(delta)
     decrement = 2.0 * (lin.error(zero) - lin.error(delta))
     return np.linalg.inv(cov), float(decrement)
+
+
+def _near_variable(exc: Exception) -> str:
+    """Where gtsam's elimination failed, in its own words (' near gtsam variable z0'), without the rest of its
+    message (a paragraph about gtsam's internals that says nothing about the user's data)."""
+    found = re.search(r"\(Symbol: (\w+)\)", str(exc))
+    return f" near gtsam variable {found.group(1)}" if found else ""
 
 
 def _make_optimizer(choice: EngineChoice, graph, values, plain: PlainProblem, general: bool):

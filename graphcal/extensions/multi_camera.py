@@ -71,7 +71,9 @@ class AdditionalCamera:
         """Add this camera's pose variable and one projection factor per image it saw (extension API)."""
         if max(graph.images) >= len(self.observations):
             raise InputError(
-                f"{self.name}.observations", f"has {len(self.observations)} entries; the problem has more images"
+                f"{self.name}.observations",
+                f"has {len(self.observations)} entries; it needs one per problem image (up to image "
+                f"{max(graph.images)}: at least {max(graph.images) + 1}), None where this camera saw nothing",
             )
         self.z_key = graph.require_free("z")
         self.first_key = graph.require_free("x")

@@ -147,9 +147,20 @@ def plan_poses(
     model, prior, plate_poses = model_from_result(problem, result, outline)
     length = float(np.median(np.linalg.norm(plate_poses[:, :3, 3], axis=1)))
     volume = plate_volume(plate_poses, model.points_cal) if volume is None else volume
-    return plan_from_model(
+    plan = plan_from_model(
         model, prior, cands, count, objective, constraints, taken=problem.base_H_tool, length=length, volume=volume
     )
+    if not plan.usable.any():
+        reach = float(np.median(np.linalg.norm(problem.base_H_tool[:, :3, 3], axis=1)))
+        asked = float(np.median(np.linalg.norm(cands[:, :3, 3], axis=1)))
+        raise InputError(
+            "candidates",
+            f"none of the {len(cands)} candidate poses sees the plate within the camera's image and the "
+            f"constraints. They are base_H_tool in metres like the problem's robot poses, which lie a median "
+            f"{reach:.3g} m from the base; the candidates lie {asked:.3g} m"
+            + (" (millimetres?)" if asked > 100 * reach else ""),
+        )
+    return plan
 
 
 def plan_from_model(model, prior, cands, count, objective, constraints, *, taken, length, volume) -> Plan:

@@ -16,6 +16,7 @@ from types import MappingProxyType
 
 import numpy as np
 
+from graphcal.convergence import not_converged_diagnostic
 from graphcal.diagnostics import OPTION_WORDS, Diagnostic, highest_severity
 from graphcal.pose import matrix_to_halcon_pose
 from graphcal.readable_sigmas import readable_sigmas
@@ -35,7 +36,13 @@ __all__ = [
 
 #: The command-line option that does what a diagnostic's suggested keyword does (keys of ``OPTION_WORDS``).
 CLI_OPTION_WORDS = MappingProxyType(
-    {"robust": "--robust huber", "drop_outlier_images": "--drop-outlier-images", "pixel_sigma": "--pixel-sigma"}
+    {
+        "robust": "--robust huber",
+        "drop_outlier_images": "--drop-outlier-images",
+        "pixel_sigma": "--pixel-sigma",
+        "max_iterations": "--max-iterations",
+        "pixel_noise_model": "--model pixel-noise",
+    }
 )
 #: The report's readers may use either: the keyword, with the option beside it.
 REPORT_OPTION_WORDS = MappingProxyType(
@@ -141,36 +148,6 @@ def _cross_check_diagnostic(loo) -> Diagnostic:
 RUN_FINDINGS = ("not-converged", "cross-check-disagrees", "bad-robot-pose", "high-rms", "few-images")
 
 
-def _not_converged(result) -> Diagnostic:
-    """'not-converged', with the advice the history supports: still falling (run longer, or refine less), or stuck."""
-    history = [h for h in result.history_pixels if h is not None and math.isfinite(h)]
-    tail = history[-6:]
-    falling = len(tail) >= 2 and tail[-1] < tail[0] * (1 - 1e-6)
-    if falling:
-        advice = (
-            "The error was still falling ({first:.4g} px to {last:.4g} px over the last iterations): allow more "
-            "(--max-iterations), or refine fewer parameters"
-        )
-        if result.refined_intrinsics is not None:
-            advice += " (the camera's parameters are refined too, model {model}; --model pixel-noise keeps them fixed)"
-        advice += "."
-    else:
-        advice = "Check the start values and the robot poses' convention."
-    return Diagnostic(
-        "not-converged",
-        "error",
-        "The optimiser stopped after {iterations} iterations without converging ({reason}): the poses may be "
-        "inaccurate. " + advice,
-        parameters={
-            "iterations": result.iterations,
-            "reason": result.stop_reason,
-            "first": tail[0] if tail else float("nan"),
-            "last": tail[-1] if tail else float("nan"),
-            "model": result.model,
-        },
-    )
-
-
 def run_diagnostics(
     result, *, failures: Sequence = (), check: Sequence[Diagnostic] = (), cross_check=None
 ) -> list[Diagnostic]:
@@ -194,8 +171,8 @@ def run_diagnostics(
         (info) below 8 images.
     """
     out = []
-    if not result.converged:
-        out.append(_not_converged(result))
+    if not result.converged and not any(d.code == "not-converged" for d in result.diagnostics):
+        out.append(not_converged_diagnostic(result))  # a result that calibrate() did not make (it adds its own)
     out.extend(result.diagnostics)
     if cross_check is not None and cross_check.agrees is False:
         out.append(_cross_check_diagnostic(cross_check.leave_one_out))
