@@ -1,6 +1,6 @@
 """The report's self-contained HTML page: the verdict, the warnings, the poses, the uncertainty and every figure.
 
-Every figure (PNG) and overlay (JPEG) is embedded once (``data:`` URLs) and nothing is fetched from elsewhere, so
+Every figure (inline SVG) and overlay (JPEG, a ``data:`` URL) is embedded once and nothing is fetched from elsewhere, so
 the page can be sent by mail alone; the only links are to sibling files of the results folder (result.json, the
 pose files), which work from a zip of the folder and are not needed to read the page. An overlay is shown larger
 by clicking it (a checkbox and CSS, no script). Lengths are shown in mm and angles in degrees; the result file
@@ -58,6 +58,7 @@ th { background: #f3f3f3; } td.l, th.l { text-align: left; }
 .muted { color: #666; font-size: 0.9em; }
 pre { background: #f7f7f7; padding: 0.6em; overflow-x: auto; font-size: 0.85em; }
 img { max-width: 100%; border: 1px solid #ddd; }
+.fig { overflow-x: auto; } svg.figure { max-width: 100%; height: auto; border: 1px solid #ddd; }
 .grid { display: grid; grid-template-columns: repeat(auto-fill, minmax(360px, 1fr)); gap: 12px; }
 .grid figure { margin: 0; } figcaption { font-size: 0.85em; color: #444; }
 tr.badrow td { background: #fdecea; }
@@ -112,8 +113,8 @@ def report_page(
         The input-pose check's (in the problem's image numbers).
     truth : dict, optional
         True poses by name, (4, 4) metres.
-    figures : dict of str to bytes
-        The PNGs of ``'history'``, ``'residuals'``, ``'frames'`` (the correlation matrix is a table of the page),
+    figures : dict of str to str
+        The ``<svg>`` elements of ``'history'``, ``'residuals'``, ``'frames'`` (the correlation matrix is a table of the page),
         and ``'time_alignment'`` for stream data.
     overlays : sequence of Overlay
         Their JPEGs are embedded.
@@ -131,12 +132,12 @@ def report_page(
     parts += error_model_html(result, cross_check)
     parts += _uncertainty_section(result)
     parts.append("<h2>Error per iteration</h2>")
-    parts.append(_img_tag(figures["history"], "error history"))
+    parts.append(_figure(figures["history"]))
     parts.append(f"<h2>Residuals per {'image' if has_marks(result) else 'pose pair'}</h2>")
-    parts.append(_img_tag(figures["residuals"], "residuals per image"))
+    parts.append(_figure(figures["residuals"]))
     parts.append(_image_table_html(result, names, problem))
     parts.append("<h2>Frames</h2>")
-    parts.append(_img_tag(figures["frames"], "3D view of the frames"))
+    parts.append(_figure(figures["frames"]))
     if "time_alignment" in figures:  # stream data
         parts.append("<h2>Time alignment</h2>")
         parts.append(
@@ -147,9 +148,7 @@ def report_page(
             "clock and moved. Bottom: the coarse step's correlation of the two curves against the offset tried, "
             "with the fine offset and its sigma.</p>"
         )
-        parts.append(
-            _img_tag(figures["time_alignment"], "rotation speeds of both streams before and after the alignment")
-        )
+        parts.append(_figure(figures["time_alignment"]))
     parts += _images_section(overlays, scale)
     if links:
         parts.append(
@@ -390,6 +389,11 @@ def _version() -> str:
 
 def _mm(v: float) -> str:
     return f"{1000.0 * v:.3f}"
+
+
+def _figure(svg: str) -> str:
+    """A figure of the page: its inline ``<svg>`` (vector: sharp at any zoom, and its text is the page's)."""
+    return f'<div class="fig">{svg}</div>'
 
 
 def _img_tag(data: bytes, alt: str, kind: str = "png") -> str:

@@ -1,7 +1,8 @@
-"""Writing a report: one self-contained ``report.html``, the figures (PNG) and the overlays (JPEG) embedded.
+"""Writing a report: one self-contained ``report.html``, the figures (inline SVG) and the overlays (JPEG) embedded.
 
 Nothing else is written: the page is the report, whether it is opened in its results folder, from a zip of it or
-alone as a mail attachment (docs/cli.md, "The report"). matplotlib is imported only when a report is drawn."""
+alone as a mail attachment (docs/cli.md, "The report"). The figures are drawn by graphcal itself
+(:mod:`graphcal.report.svg`): no plotting library is imported."""
 
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ from graphcal.io.atomic import write_atomic
 from graphcal.report.geometry import first_points
 from graphcal.report.overlays import draw_overlays, residual_scale
 from graphcal.report.page import report_page
+from graphcal.report.summary import has_marks
 
 __all__ = ["ReportFiles", "write_report"]
 
@@ -29,9 +31,9 @@ class ReportFiles:
     ----------
     html : pathlib.Path
         The self-contained page, the only file written.
-    figures : dict of str to bytes
-        The PNGs embedded: ``'history'``, ``'residuals'``, ``'frames'`` (the correlation matrix is an HTML table),
-        and for stream data ``'time_alignment'``.
+    figures : dict of str to str
+        The figures embedded, each an ``<svg>`` element: ``'history'``, ``'residuals'``, ``'frames'`` (the
+        correlation matrix is an HTML table), and for stream data ``'time_alignment'``.
     images : tuple of bytes
         The JPEG overlays embedded, one per image observed through marks, in image order.
     """
@@ -116,18 +118,20 @@ def write_report(
         raise InputError("images", f"has {len(images)} entries for {num} images")
     names = list(image_names) if image_names is not None else [problem.image_name(i) for i in range(num)]
 
-    from graphcal.report.figures import figure_png, history_figure, residual_figure
+    from graphcal.report.figures import history_figure, residual_figure
     from graphcal.report.frames import frames_figure
 
-    pngs = {
-        "history": figure_png(history_figure(result)),
-        "residuals": figure_png(residual_figure(result, names)),
-        "frames": figure_png(frames_figure(result, problem.base_H_tool, target, first_points(problem))),
+    svgs = {
+        "history": history_figure(result).svg("error per iteration"),
+        "residuals": residual_figure(result, names).svg(f"residuals per {'image' if has_marks(result) else 'pose pair'}"),
+        "frames": frames_figure(result, problem.base_H_tool, target, first_points(problem)).svg("3D view of the frames"),
     }
     if time_alignment is not None:
         from graphcal.streams.figure import speeds_figure
 
-        pngs["time_alignment"] = figure_png(speeds_figure(time_alignment))
+        svgs["time_alignment"] = speeds_figure(time_alignment).svg(
+            "rotation speeds of both streams before and after the alignment"
+        )
     # Per image: the plate projected through the calibrated chain, the marks and their residuals.
     scale = residual_scale(result, problem)
     overlays = draw_overlays(result, problem, names, images=images, target=target, scale=scale, progress=progress)
@@ -140,14 +144,14 @@ def write_report(
         failures=failures,
         check=check,
         truth=truth,
-        figures=pngs,
+        figures=svgs,
         overlays=overlays,
         scale=scale,
         links=_checked_links(links),
         cross_check=cross_check,
     )
     html = _write(out / "report.html", page.encode("utf-8"))
-    return ReportFiles(html, pngs, tuple(o.jpeg for o in overlays))
+    return ReportFiles(html, svgs, tuple(o.jpeg for o in overlays))
 
 
 def _checked_links(links: Mapping[str, str] | None) -> Mapping[str, str] | None:

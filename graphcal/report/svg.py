@@ -1,0 +1,599 @@
+"""A small plotting toolkit that writes SVG: the report's figures, drawn without matplotlib.
+
+A :class:`Figure` is a canvas of ``width`` x ``height`` pixels (the pixels of a 100-dpi figure: 10 pt text is
+13.9 px); :class:`Axes` are boxes on it with a linear or log scale per axis, ticks chosen as matplotlib's
+``MaxNLocator`` chooses them (1, 2, 2.5, 5 times a power of ten, up to 9 intervals) and labelled as its
+``ScalarFormatter`` labels them (as many decimals as the step needs, a minus sign U+2212; decades ``10^k`` on a log
+axis). Lines, markers and bars of one colour are one ``<path>`` each, with coordinates in tenths of a pixel, so a
+stream's thousands of samples stay a few tens of kB of page. Each axes' data are drawn inside a nested ``<svg>``
+(its own viewport clips them), so a page holding several figures needs no element ids.
+
+Pixel coordinates grow rightward and downward from the figure's top-left corner, as in SVG.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+__all__ = ["Axes", "Figure", "PT", "break_at_gaps", "nice_ticks", "segments_path", "stroke", "text_width", "tick_labels"]
+
+#: Pixels per point (a 100-dpi figure): font sizes below are given in points, as matplotlib's.
+PT = 100.0 / 72.0
+_FONT = "DejaVu Sans, Verdana, Helvetica, Arial, sans-serif"
+#: The average advance of a character, in em (DejaVu Sans' is about 0.6, Helvetica's 0.55): for layout only.
+_EM_ADVANCE = 0.58
+_MINUS = "\u2212"
+_GRID = "#b0b0b0"
+
+
+def text_width(s: str, size_pt: float) -> float:
+    """About how wide [px] ``s`` is in the figures' font at ``size_pt`` points."""
+    return len(s) * _EM_ADVANCE * size_pt * PT
+
+
+def _num(v: float) -> str:
+    """A coordinate [px] rounded to 0.1 px, without trailing zeros."""
+    t = int(round(v * 10.0))
+    return str(t // 10) if t % 10 == 0 else f"{t / 10.0:.1f}"
+
+
+def _path_data(x: np.ndarray, y: np.ndarray) -> str:
+    """SVG path data through the points (pixels), relative moves in tenths of a pixel; a non-finite point breaks
+    the line."""
+    tx = np.round(np.asarray(x, dtype=float) * 10.0)
+    ty = np.round(np.asarray(y, dtype=float) * 10.0)
+    ok = np.isfinite(tx) & np.isfinite(ty)
+    out: list[str] = []
+    k, n = 0, len(tx)
+    while k < n:
+        if not ok[k]:
+            k += 1
+            continue
+        end = k
+        while end < n and ok[end]:
+            end += 1
+        run_x, run_y = tx[k:end].astype(np.int64), ty[k:end].astype(np.int64)
+        out.append(f"M{_tenths(run_x[0])} {_tenths(run_y[0])}")
+        if end - k > 1:
+            dx, dy = np.diff(run_x), np.diff(run_y)
+            out.append("l" + " ".join(f"{_tenths(a)} {_tenths(b)}" for a, b in zip(dx.tolist(), dy.tolist())))
+        k = end
+    return "".join(out)
+
+
+def _tenths(t: int) -> str:
+    if t % 10 == 0:
+        return str(t // 10)
+    sign, a = ("-", -t) if t < 0 else ("", t)
+    return f"{sign}{a // 10}.{a % 10}"
+
+
+def segments_path(a: np.ndarray, b: np.ndarray) -> str:
+    """Path data of segments from pixels ``a`` (N, 2) to ``b`` (N, 2), in tenths of a pixel."""
+    ta, tb = np.round(np.asarray(a) * 10).astype(np.int64), np.round(np.asarray(b) * 10).astype(np.int64)
+    d = (tb - ta).tolist()
+    return "".join(f"M{_tenths(p)} {_tenths(q)}l{_tenths(r)} {_tenths(s)}" for (p, q), (r, s) in zip(ta.tolist(), d))
+
+
+def break_at_gaps(x, y, factor: float = 4.0) -> tuple[np.ndarray, np.ndarray]:
+    """(x, y) with a NaN point wherever ``x`` (increasing) jumps by more than ``factor`` times its median step: a
+    line drawn through the result stops at gaps in the samples instead of bridging them."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if len(x) < 3:
+        return x, y
+    step = np.diff(x)
+    typical = float(np.median(step))
+    gaps = np.flatnonzero(step > factor * typical) + 1 if typical > 0 else np.array([], dtype=int)
+    if not len(gaps):
+        return x, y
+    return np.insert(x, gaps, np.nan), np.insert(y, gaps, np.nan)
+
+
+def nice_ticks(lo: float, hi: float, max_intervals: int = 9) -> np.ndarray:
+    """Tick values in [lo, hi] at a step of 1, 2, 2.5, 5 or 10 times a power of ten: the smallest such step at least
+    (hi - lo) / ``max_intervals`` (matplotlib's MaxNLocator with its default steps)."""
+    if not (np.isfinite(lo) and np.isfinite(hi)) or hi <= lo:
+        return np.array([lo]) if np.isfinite(lo) else np.array([])
+    raw = (hi - lo) / max(max_intervals, 1)
+    scale = 10.0 ** math.floor(math.log10(raw))
+    for m in (1.0, 2.0, 2.5, 5.0, 10.0):
+        step = m * scale
+        if step >= raw * (1 - 1e-9):
+            break
+    first, last = math.ceil(lo / step - 1e-9), math.floor(hi / step + 1e-9)
+    ticks = np.arange(first, last + 1) * step
+    return np.where(np.abs(ticks) < 1e-12 * step, 0.0, ticks)
+
+
+def tick_labels(ticks: Sequence[float]) -> list[str]:
+    """Labels of linear ticks: the fewest decimals that show every tick exactly (as matplotlib's ScalarFormatter
+    without offset), the minus sign U+2212."""
+    ticks = np.asarray(ticks, dtype=float)
+    if not len(ticks):
+        return []
+    big = float(np.max(np.abs(ticks)))
+    decimals = 0
+    for decimals in range(0, 12):
+        if np.all(np.abs(np.round(ticks, decimals) - ticks) <= 1e-9 * max(big, 1e-300)):
+            break
+    return [f"{v:.{decimals}f}".replace("-", _MINUS) if round(v, decimals) != 0 else "0" for v in ticks]
+
+
+def _esc(s: str) -> str:
+    return html.escape(s, quote=True)
+
+
+def _text(x, y, s, size=10.0, anchor="start", colour="#000", weight=None, rotate=None, valign="baseline", sup=None):
+    """An SVG text element; ``valign``: 'baseline', 'middle' (centred on y), 'top' (hanging from y); ``sup``: a
+    superscript appended (a log axis' exponent)."""
+    dy = {"baseline": 0.0, "middle": 0.35, "top": 0.75}[valign]
+    attrs = f'x="{_num(x)}" y="{_num(y)}" font-size="{size * PT:.1f}"'
+    if anchor != "start":
+        attrs += f' text-anchor="{anchor}"'
+    if colour != "#000":
+        attrs += f' fill="{colour}"'
+    if weight:
+        attrs += f' font-weight="{weight}"'
+    if dy:
+        attrs += f' dy="{dy}em"'
+    if rotate:
+        attrs += f' transform="rotate({rotate:g} {_num(x)} {_num(y)})"'
+    body = _esc(s)
+    if sup is not None:
+        body += f'<tspan dy="-0.45em" font-size="75%">{_esc(sup)}</tspan>'
+    return f"<text {attrs}>{body}</text>"
+
+
+def stroke(colour: str, width: float, alpha: float = 1.0, dash: str | None = None) -> str:
+    s = f'fill="none" stroke="{colour}" stroke-width="{round(width, 2):g}"'
+    if alpha < 1:
+        s += f' stroke-opacity="{alpha:g}"'
+    if dash:
+        s += f' stroke-dasharray="{dash}"'
+    return s + ' stroke-linejoin="round"'
+
+
+_DASHES = {"-": None, "--": "5.5 2.4", ":": "1.5 2.5", "-.": "9.6 2.4 1.5 2.4"}
+
+
+def _marker_path(shape: str, x: np.ndarray, y: np.ndarray, r: float) -> str:
+    """Markers (pixels, radius ``r``) as one path: 'o' circle, 's' square, '^' and 'v' triangles."""
+    parts = []
+    r = round(r, 1)
+    for a, b in zip(x.tolist(), y.tolist()):
+        if not (math.isfinite(a) and math.isfinite(b)):
+            continue
+        if shape == "o":
+            parts.append(f"M{_num(a - r)} {_num(b)}a{r:g} {r:g} 0 1 0 {2 * r:g} 0a{r:g} {r:g} 0 1 0 {-2 * r:g} 0z")
+        elif shape == "s":
+            parts.append(f"M{_num(a - r)} {_num(b - r)}h{2 * r:g}v{2 * r:g}h{-2 * r:g}z")
+        else:
+            s = -1.0 if shape == "^" else 1.0
+            parts.append(f"M{_num(a)} {_num(b + s * r)}L{_num(a + r)} {_num(b - s * r)}L{_num(a - r)} {_num(b - s * r)}z")
+    return "".join(parts)
+
+
+class Figure:
+    """An SVG figure of ``width`` x ``height`` pixels (a 100-dpi figure's: ``Figure(750, 500)`` is 7.5 x 5 in)."""
+
+    def __init__(self, width: float, height: float) -> None:
+        self.width, self.height = float(width), float(height)
+        self._axes: list[Axes] = []
+        self._parts: list[str] = []
+
+    def axes(self, left: float, top: float, width: float, height: float, *, xscale="linear", yscale="linear") -> Axes:
+        """New axes whose data box spans ``width`` x ``height`` pixels from (``left``, ``top``)."""
+        ax = Axes(self, (left, top, width, height), xscale, yscale)
+        self._axes.append(ax)
+        return ax
+
+    def text(self, x: float, y: float, s: str, **kw) -> None:
+        """Text at pixel (x, y): ``size`` (pt), ``anchor`` ('start', 'middle', 'end'), ``colour``, ``weight``,
+        ``rotate`` (degrees, clockwise), ``valign`` ('baseline', 'middle', 'top')."""
+        self._parts.append(_text(x, y, s, **kw))
+
+    def path(self, d: str, style: str) -> None:
+        """Raw path data in figure pixels with its style attributes (the 3D view draws its own geometry)."""
+        self._parts.append(f'<path d="{d}" {style}/>')
+
+    def polyline(self, x, y, colour: str, width: float = 1.0, alpha: float = 1.0, style: str = "-") -> None:
+        """A line through the pixel points (NaN breaks it)."""
+        d = _path_data(np.asarray(x, float), np.asarray(y, float))
+        if d:
+            self.path(d, stroke(colour, width, alpha, _DASHES[style]))
+
+    def markers(self, x, y, shape: str, colour: str, size: float = 6.0) -> None:
+        """Filled markers at the pixel points; ``size`` is the marker's width in points."""
+        d = _marker_path(shape, np.asarray(x, float), np.asarray(y, float), 0.5 * size * PT)
+        if d:
+            self.path(d, f'fill="{colour}"')
+
+    def svg(self, label: str) -> str:
+        """The figure as an inline ``<svg>`` element; ``label`` is its accessible name (and tooltip)."""
+        body = [a._render() for a in self._axes] + self._parts
+        return (
+            f'<svg xmlns="http://www.w3.org/2000/svg" class="figure" role="img" aria-label="{_esc(label)}" '
+            f'width="{self.width:g}" height="{self.height:g}" viewBox="0 0 {self.width:g} {self.height:g}" '
+            f'font-family="{_FONT}"><title>{_esc(label)}</title>'
+            f'<rect width="100%" height="100%" fill="#fff"/>' + "".join(body) + "</svg>"
+        )
+
+
+class _Scale:
+    """Data to pixels along one axis, linear or log10, ``lo``..``hi`` onto ``p0``..``p1``."""
+
+    def __init__(self, kind: str) -> None:
+        self.kind = kind
+        self.lo: float | None = None
+        self.hi: float | None = None
+
+    def f(self, v):
+        v = np.asarray(v, dtype=float)
+        if self.kind == "log":
+            with np.errstate(divide="ignore", invalid="ignore"):
+                return np.where(v > 0, np.log10(np.where(v > 0, v, 1.0)), np.nan)
+        return v
+
+    def to_px(self, v, p0: float, p1: float):
+        a, b = self.f(self.lo), self.f(self.hi)
+        return p0 + (self.f(v) - a) / (b - a if b != a else 1.0) * (p1 - p0)
+
+
+class Axes:
+    """A data box on a figure: add lines, markers, bars and text in data coordinates, then ticks, labels, a grid,
+    a title and a legend are drawn around it when the figure is written."""
+
+    def __init__(self, fig: Figure, box, xscale: str, yscale: str) -> None:
+        self.fig, self.box = fig, tuple(float(v) for v in box)
+        self.x, self.y = _Scale(xscale), _Scale(yscale)
+        self._items: list[tuple] = []  # (kind, data..., legend entry or None)
+        self._after: list[str] = []  # text drawn over the data, unclipped
+        self._xext: list[np.ndarray] = []
+        self._yext: list[np.ndarray] = []
+        self.xticks: tuple | None = None  # (values, labels, rotation)
+        self.yticks: tuple | None = None
+        self.xlabel = self.ylabel = self.title = ""
+        self.ylabel_colour = "#000"
+        self.title_size = 10.0
+        self.tick_size = 10.0  # points, the tick labels'
+        self.label_size = 10.0  # points, the axis labels'
+        self.grid_axis = ""  # 'x', 'y', 'both'
+        self.legend_spec: dict | None = None
+        self.side = "left"  # where the y axis is drawn ('right' for a twin)
+        self.frame = True
+        self._twins: list[Axes] = []
+        self._shown_x = True
+
+    # -- data ------------------------------------------------------------------------------------------------------
+    def line(self, x, y, colour: str, width: float = 1.5, style: str = "-", alpha: float = 1.0, marker=None,
+             marker_size: float = 6.0, label: str | None = None) -> None:  # fmt: skip
+        """A polyline through (x, y) (NaN breaks it), widths in points; optional markers at its points."""
+        x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        self._extent(x, y)
+        self._items.append(("line", x, y, colour, width, style, alpha, marker, marker_size, label))
+
+    def scatter(self, x, y, marker: str, colour: str, size: float = 6.0, label: str | None = None) -> None:
+        x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        self._extent(x, y)
+        self._items.append(("line", x, y, colour, 0.0, None, 1.0, marker, size, label))
+
+    def bars(self, x, heights, width: float, colours, label: str | None = None) -> None:
+        """Bars of ``width`` (data units) centred on ``x``, from 0 to ``heights``; ``colours``: one or per bar."""
+        x, h = np.asarray(x, dtype=float), np.asarray(heights, dtype=float)
+        cols = [colours] * len(x) if isinstance(colours, str) else list(colours)
+        self._extent(np.r_[x - width / 2, x + width / 2], np.r_[h, 0.0])
+        self._items.append(("bars", x, h, width, cols, label))
+
+    def segments(self, segs, colour: str, width: float = 1.0, alpha: float = 1.0) -> None:
+        """Separate segments (N, 2, 2): N times (start, end) in data (x, y), width in points."""
+        segs = np.asarray(segs, dtype=float)
+        self._extent(segs[:, :, 0].ravel(), segs[:, :, 1].ravel())
+        self._items.append(("segments", segs, colour, width, alpha, None))
+
+    def hline(self, y: float, colour: str, width: float = 1.0, style: str = "-", label: str | None = None) -> None:
+        self._items.append(("hline", float(y), colour, width, style, label))
+
+    def vline(self, x: float, colour: str, width: float = 1.0, style: str = "-", label: str | None = None) -> None:
+        self._items.append(("vline", float(x), colour, width, style, label))
+
+    def vspan(self, x0: float, x1: float, colour: str, alpha: float) -> None:
+        self._items.append(("vspan", float(x0), float(x1), colour, alpha))
+
+    def annotate(self, x: float, y: float, s: str, dx: float = 0.0, dy: float = 0.0, **kw) -> None:
+        """Text at data (x, y) moved by (dx, dy) points (dy up, as matplotlib's offset points)."""
+        self._items.append(("text", float(x), float(y), s, dx, dy, kw))
+
+    def _extent(self, x, y) -> None:
+        self._xext.append(x[np.isfinite(x)])
+        self._yext.append(y[np.isfinite(y) & ((y > 0) if self.y.kind == "log" else True)])
+
+    # -- layout ----------------------------------------------------------------------------------------------------
+    def set_xlim(self, lo: float, hi: float) -> None:
+        self.x.lo, self.x.hi = float(lo), float(hi)
+
+    def set_ylim(self, lo: float, hi: float) -> None:
+        self.y.lo, self.y.hi = float(lo), float(hi)
+
+    def set_xticks(self, values, labels=None, rotation: float = 0.0, size: float = 10.0) -> None:
+        self.xticks = (np.asarray(values, dtype=float), labels, rotation, size)
+
+    def legend(self, loc: str = "upper right", ncol: int = 1, size: float = 8.0, frame: bool = True,
+               extra: Sequence[Axes] = ()) -> None:  # fmt: skip
+        """A legend of the labelled items (and those of ``extra`` axes, a twin's) at ``loc``: 'upper left',
+        'upper right', 'lower right', 'upper center', or 'below' (centred under the axes' x label)."""
+        self.legend_spec = {"loc": loc, "ncol": ncol, "size": size, "frame": frame, "extra": list(extra)}
+
+    def twinx(self) -> Axes:
+        """Axes over the same box with their own y scale, drawn on the right."""
+        twin = self.fig.axes(*self.box)
+        twin.side, twin.frame, twin._shown_x = "right", False, False
+        twin.x = self.x
+        self._twins.append(twin)
+        return twin
+
+    def _auto(self, scale: _Scale, ext: list[np.ndarray]) -> None:
+        if scale.lo is not None:
+            return
+        vals = np.concatenate(ext) if ext else np.array([])
+        vals = vals[np.isfinite(vals)]
+        if not len(vals):
+            scale.lo, scale.hi = (0.1, 10.0) if scale.kind == "log" else (0.0, 1.0)
+            return
+        lo, hi = scale.f(vals.min()), scale.f(vals.max())
+        if hi == lo:
+            lo, hi = lo - 0.5 if lo == 0 else lo - 0.05 * abs(lo), hi + 0.5 if hi == 0 else hi + 0.05 * abs(hi)
+        pad = 0.05 * (hi - lo)
+        lo, hi = lo - pad, hi + pad
+        if scale.kind == "log":
+            lo, hi = 10.0**lo, 10.0**hi
+        scale.lo, scale.hi = float(lo), float(hi)
+
+    def px(self, x):
+        left, _, w, _ = self.box
+        return self.x.to_px(x, left, left + w)
+
+    def py(self, y):
+        _, top, _, h = self.box
+        return self.y.to_px(y, top + h, top)
+
+    # -- drawing ---------------------------------------------------------------------------------------------------
+    def _render(self) -> str:
+        if self.x.lo is None:  # a twin shares the x scale, set up by its parent's extents too
+            self._auto(self.x, self._xext + [e for t in self._twins for e in t._xext])
+        self._auto(self.y, self._yext)
+        left, top, w, h = self.box
+        self._after = []
+        out: list[str] = []
+        if self.frame:
+            out.append(f'<rect x="{_num(left)}" y="{_num(top)}" width="{_num(w)}" height="{_num(h)}" fill="#fff"/>')
+        xt, xl, xrot, xsize = self._ticks_x()
+        yt, yl, ymajor, yminor = self._ticks_y()
+        grid = []
+        if self.grid_axis in ("x", "both"):
+            grid += [f"M{_num(self.px(v))} {_num(top)}v{_num(h)}" for v in xt]
+        if self.grid_axis in ("y", "both"):
+            grid += [f"M{_num(left)} {_num(self.py(v))}h{_num(w)}" for v in ymajor]
+        if grid:
+            out.append(f'<path d="{"".join(grid)}" {stroke(_GRID, 0.8, 0.3)}/>')
+        out.append(f'<svg x="{_num(left)}" y="{_num(top)}" width="{_num(w)}" height="{_num(h)}" overflow="hidden">')
+        out.append(f'<g transform="translate({_num(-left)} {_num(-top)})">')
+        for item in self._items:
+            out.append(self._draw(item))
+        out.append("</g></svg>")
+        out += self._after
+        out += self._decorations(xt, xl, xrot, xsize, yt, yl, yminor)
+        return "".join(out)
+
+    def _draw(self, item) -> str:
+        kind = item[0]
+        left, top, w, h = self.box
+        if kind == "line":
+            _, x, y, colour, width, style, alpha, marker, msize, _ = item
+            px, py = self.px(x), self.py(y)
+            s = ""
+            if width > 0:
+                d = _path_data(px, py)
+                s += f'<path class="line" d="{d}" {stroke(colour, width * PT, alpha, _DASHES[style])}/>' if d else ""
+            if marker:
+                s += f'<path class="marker" d="{_marker_path(marker, px, py, 0.5 * msize * PT)}" fill="{colour}"/>'
+            return s
+        if kind == "bars":
+            _, x, hgt, width, cols, _ = item
+            x0, x1 = self.px(x - width / 2), self.px(x + width / 2)
+            y0, y1 = self.py(np.zeros_like(hgt)), self.py(hgt)
+            by_colour: dict[str, list[str]] = {}
+            for a, b, c, d, col in zip(x0.tolist(), x1.tolist(), y0.tolist(), y1.tolist(), cols):
+                if math.isfinite(d):
+                    by_colour.setdefault(col, []).append(f"M{_num(a)} {_num(c)}H{_num(b)}V{_num(d)}H{_num(a)}z")
+            return "".join(f'<path class="bar" d="{"".join(p)}" fill="{col}"/>' for col, p in by_colour.items())
+        if kind == "segments":
+            _, segs, colour, width, alpha, _ = item
+            a = np.stack([self.px(segs[:, 0, 0]), self.py(segs[:, 0, 1])], axis=-1)
+            b = np.stack([self.px(segs[:, 1, 0]), self.py(segs[:, 1, 1])], axis=-1)
+            return f'<path d="{segments_path(a, b)}" {stroke(colour, width * PT, alpha)}/>'
+        if kind == "hline":
+            _, y, colour, width, style, _ = item
+            return f'<path d="M{_num(left)} {_num(self.py(y))}h{_num(w)}" {stroke(colour, width * PT, 1, _DASHES[style])}/>'
+        if kind == "vline":
+            _, x, colour, width, style, _ = item
+            return f'<path d="M{_num(self.px(x))} {_num(top)}v{_num(h)}" {stroke(colour, width * PT, 1, _DASHES[style])}/>'
+        if kind == "vspan":
+            _, x0, x1, colour, alpha = item
+            a, b = sorted((float(self.px(x0)), float(self.px(x1))))
+            return (
+                f'<rect x="{_num(a)}" y="{_num(top)}" width="{_num(max(b - a, 0.5))}" height="{_num(h)}" '
+                f'fill="{colour}" fill-opacity="{alpha:g}"/>'
+            )
+        _, x, y, s, dx, dy, kw = item  # text: over the box's edge too
+        kw = dict(kw)
+        kw.setdefault("size", 8.0)
+        self._after.append(_text(float(self.px(x)) + dx * PT, float(self.py(y)) - dy * PT, s, **kw))
+        return ""
+
+    def _ticks_x(self):
+        left, _, w, _ = self.box
+        if self.xticks is not None:
+            values, labels, rot, size = self.xticks
+            keep = (values >= min(self.x.lo, self.x.hi) - 1e-9) & (values <= max(self.x.lo, self.x.hi) + 1e-9)
+            labels = list(labels) if labels is not None else tick_labels(values)
+            return values[keep], [lab for lab, k in zip(labels, keep) if k], rot, size
+        ticks = nice_ticks(self.x.lo, self.x.hi, int(np.clip(w / (self.tick_size * PT * 3), 1, 9)))
+        return ticks, tick_labels(ticks), 0.0, self.tick_size
+
+    def _ticks_y(self):
+        """(ticks with labels, labels, grid ticks, unlabelled minor ticks)."""
+        _, _, _, h = self.box
+        if self.yticks is not None:
+            values, labels = self.yticks
+            return values, labels, values, np.array([])
+        if self.y.kind == "log":
+            return _log_ticks(self.y.lo, self.y.hi)
+        ticks = nice_ticks(self.y.lo, self.y.hi, int(np.clip(h / (self.tick_size * PT * 2), 1, 9)))
+        return ticks, tick_labels(ticks), ticks, np.array([])
+
+    def _decorations(self, xt, xl, xrot, xsize, yt, yl, yminor) -> list[str]:
+        left, top, w, h = self.box
+        out = []
+        tick = 3.5 * PT
+        if self.frame:
+            out.append(f'<rect x="{_num(left)}" y="{_num(top)}" width="{_num(w)}" height="{_num(h)}" '
+                       f'{stroke("#000", 0.8 * PT)}/>')  # fmt: skip
+        below = top + h
+        if self._shown_x and len(xt):
+            xs = self.px(xt)
+            out.append(f'<path d="{"".join(f"M{_num(v)} {_num(below)}v{_num(tick)}" for v in xs)}" '
+                       f'{stroke("#000", 0.8 * PT)}/>')  # fmt: skip
+            for v, lab in zip(xs.tolist(), xl):
+                if xrot:
+                    out.append(_text(v + 2, below + tick + 3, lab, size=xsize, anchor="end", rotate=-xrot,
+                                     valign="top"))  # fmt: skip
+                else:
+                    out.append(_text(v, below + tick + 2, lab, size=xsize, anchor="middle", valign="top"))
+        depth = _xlabel_depth(xl, xrot, xsize) if self._shown_x else 0.0
+        if self.xlabel:
+            out.append(_text(left + w / 2, below + tick + depth + 4, self.xlabel, size=self.label_size,
+                             anchor="middle", valign="top"))  # fmt: skip
+        right = self.side == "right"
+        edge = left + w if right else left
+        sign = 1.0 if right else -1.0
+        if len(yminor):
+            ys = self.py(yminor)
+            out.append(f'<path d="{"".join(f"M{_num(edge)} {_num(v)}h{_num(sign * 2 * PT)}" for v in ys)}" '
+                       f'{stroke("#000", 0.6 * PT)}/>')  # fmt: skip
+        widest = 0.0
+        if len(yt):
+            ys = self.py(yt)
+            out.append(f'<path d="{"".join(f"M{_num(edge)} {_num(v)}h{_num(sign * tick)}" for v in ys)}" '
+                       f'{stroke("#000", 0.8 * PT)}/>')  # fmt: skip
+            for v, lab in zip(ys.tolist(), yl):
+                base, sup = lab if isinstance(lab, tuple) else (lab, None)
+                out.append(_text(edge + sign * (tick + 3), v, base, size=self.tick_size,
+                                 anchor="start" if right else "end", valign="middle", sup=sup))  # fmt: skip
+                widest = max(widest, text_width(base, self.tick_size) + (text_width(sup, 0.75 * self.tick_size) if sup else 0))
+        if self.ylabel:
+            lines = self.ylabel.split("\n")
+            # Read from the bottom up on either side, as matplotlib's; the last line nearest the axis.
+            x0 = edge + sign * (tick + 10 + widest) + (0.8 * self.label_size * PT if right else 0.0)
+            for k, words in enumerate(reversed(lines) if not right else lines):
+                xk = x0 + sign * k * 1.2 * self.label_size * PT
+                out.append(_text(xk, top + h / 2, words, size=self.label_size, anchor="middle",
+                                 colour=self.ylabel_colour, rotate=-90))  # fmt: skip
+        if self.title:
+            out.append(_text(left + w / 2, top - 6, self.title, size=self.title_size, anchor="middle"))
+        if self.legend_spec:
+            out += self._legend(self.legend_spec, depth)
+        return out
+
+    def _entries(self) -> list[tuple]:
+        out = []
+        for item in self._items:
+            kind, label = item[0], item[-1]
+            if kind in ("vspan", "text", "segments") or not label:
+                continue
+            if kind == "line":
+                _, _, _, colour, width, style, alpha, marker, msize, _ = item
+                out.append(("line", colour, width, style, alpha, marker, msize, label))
+            elif kind == "bars":
+                out.append(("bar", item[4][0], 0, None, 1.0, None, 0, label))
+            else:
+                _, _, colour, width, style, _ = item
+                out.append(("line", colour, width, style, 1.0, None, 0, label))
+        return out
+
+    def _legend(self, spec: dict, depth: float) -> list[str]:
+        entries = self._entries() + [e for ax in spec["extra"] for e in ax._entries()]
+        if not entries:
+            return []
+        size, ncol = spec["size"], max(1, min(spec["ncol"], len(entries)))
+        row_h, sample, pad = 1.45 * size * PT, 2.0 * size * PT, 0.5 * size * PT
+        col_w = [0.0] * ncol
+        for k, e in enumerate(entries):
+            col_w[k % ncol] = max(col_w[k % ncol], sample + pad + text_width(e[-1], size))
+        nrow = math.ceil(len(entries) / ncol)
+        width = sum(col_w) + pad * (ncol + 1)
+        height = nrow * row_h + pad
+        left, top, w, h = self.box
+        loc = spec["loc"]
+        gap = 0.5 * size * PT
+        if loc == "below":
+            x0, y0 = left + (w - width) / 2, top + h + 3.5 * PT + depth + 1.2 * self.label_size * PT + 8
+        else:
+            x0 = left + gap if "left" in loc else left + w - gap - width if "right" in loc else left + (w - width) / 2
+            y0 = top + gap if "upper" in loc else top + h - gap - height
+        out = []
+        if spec["frame"]:
+            out.append(f'<rect x="{_num(x0)}" y="{_num(y0)}" width="{_num(width)}" height="{_num(height)}" rx="3" '
+                       f'fill="#fff" fill-opacity="0.9" stroke="#ccc" stroke-width="0.8"/>')  # fmt: skip
+        for k, (kind, colour, lw, style, alpha, marker, msize, label) in enumerate(entries):
+            col, row = k % ncol, k // ncol
+            x = x0 + pad * (col + 1) + sum(col_w[:col])
+            y = y0 + pad / 2 + row * row_h + row_h / 2
+            if kind == "bar":
+                out.append(f'<rect x="{_num(x)}" y="{_num(y - 0.35 * size * PT)}" width="{_num(sample)}" '
+                           f'height="{_num(0.7 * size * PT)}" fill="{colour}"/>')  # fmt: skip
+            else:
+                if lw > 0:
+                    out.append(f'<path d="M{_num(x)} {_num(y)}h{_num(sample)}" '
+                               f'{stroke(colour, lw * PT, alpha, _DASHES[style])}/>')  # fmt: skip
+                if marker:
+                    d = _marker_path(marker, np.array([x + sample / 2]), np.array([y]), 0.5 * min(msize, 6) * PT)
+                    out.append(f'<path d="{d}" fill="{colour}"/>')
+            out.append(_text(x + sample + pad, y, label, size=size, valign="middle"))
+        return out
+
+
+def _xlabel_depth(labels, rotation: float, size: float) -> float:
+    """How far [px] the x tick labels reach below the ticks."""
+    if not labels:
+        return 0.0
+    if not rotation:
+        return 1.2 * size * PT + 2
+    longest = max(text_width(str(s), size) for s in labels)
+    return longest * math.sin(math.radians(rotation)) + size * PT
+
+
+def _log_ticks(lo: float, hi: float):
+    """Decades in [lo, hi] labelled 10^k (and 2 and 5 times them when fewer than two decades show), minor ticks at
+    2..9 times each decade: (labelled ticks, labels as (base, exponent), grid ticks, minor ticks)."""
+    a, b = math.floor(math.log10(lo)), math.ceil(math.log10(hi))
+    decades = [10.0**k for k in range(a, b + 1) if lo <= 10.0**k <= hi]
+    minor = [m * 10.0**k for k in range(a, b + 1) for m in range(2, 10) if lo <= m * 10.0**k <= hi]
+    labels = [("10", _exponent(round(math.log10(v)))) for v in decades]
+    ticks = list(decades)
+    if len(decades) < 2:
+        for v in minor:
+            m = round(v / 10.0 ** math.floor(math.log10(v) + 1e-9))
+            if m in (2, 5):
+                ticks.append(v)
+                labels.append((f"{m}\u00d710", _exponent(math.floor(math.log10(v) + 1e-9))))
+        order = np.argsort(ticks)
+        ticks, labels = [ticks[i] for i in order], [labels[i] for i in order]
+    return np.array(ticks), labels, np.array(decades), np.array([v for v in minor if v not in ticks])
+
+
+def _exponent(k: int) -> str:
+    return str(k).replace("-", _MINUS)
