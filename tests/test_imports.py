@@ -2,8 +2,8 @@
 
 Each case runs ``graphcal.cli.main`` in a fresh interpreter (a subprocess: this test session has imported everything
 already) and reads which modules it loaded. ``--help``, ``--version`` and ``convert`` must not import gtsam,
-matplotlib or scipy; ``calibrate --no-report`` must not import matplotlib (only the report draws figures) nor
-scipy.
+matplotlib or scipy; ``calibrate --no-report`` must not import matplotlib nor scipy; ``calibrate`` with its report
+imports neither matplotlib nor PIL (graphcal draws the report's figures as SVG itself).
 """
 
 from __future__ import annotations
@@ -104,6 +104,19 @@ def test_calibrate_without_report_loads_no_plots(shared_dir, tmp_path):
     assert (tmp_path / "out" / "result.json").is_file()
     versions = json.loads((tmp_path / "out" / "result.json").read_text(encoding="utf-8"))["versions"]
     assert versions["matplotlib"] not in ("", "unknown")  # still recorded, from the installed package's metadata
+
+
+def test_calibrate_with_the_report_loads_no_plotting_library(shared_dir, tmp_path):
+    """The report's figures are SVG written by graphcal.report.svg: neither matplotlib nor PIL is imported."""
+    folder = shared_dir / "data" / "visp_tutorial_eye_in_hand_2022"
+    manifest = REPO / "examples" / "datasets" / "visp_tutorial_eye_in_hand_2022.yaml"
+    if not folder.is_dir():
+        pytest.skip(f"{folder} is not there")
+    argv = ["calibrate", str(folder), "--manifest", str(manifest), "--out", "out", "--no-cross-check", "--quiet"]
+    code, loaded = _loaded(argv, tmp_path, watched=("matplotlib", "PIL", "gtsam"))
+    assert code == 0 and loaded == ["gtsam"]
+    page = (tmp_path / "out" / "report.html").read_text(encoding="utf-8")
+    assert page.count('<svg xmlns="http://www.w3.org/2000/svg" class="figure"') == 3  # the figures were drawn
 
 
 def test_calibrate_of_streams_without_report_loads_no_plots(tmp_path):

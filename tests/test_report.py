@@ -1,10 +1,13 @@
-"""The report: the files exist, the PNGs decode, one overlay per image, warnings in plain words."""
+"""The report: one file, its SVG figures inline and well-formed, one overlay per image, warnings in plain words.
+
+What the figures show is checked in tests/test_report_figures.py."""
 
 from __future__ import annotations
 
 import base64
 import re
 import warnings
+import xml.etree.ElementTree as ET
 
 import cv2
 import numpy as np
@@ -51,12 +54,13 @@ def test_report_is_one_file_embedding_every_figure_once_and_one_jpeg_per_image(s
     assert set(files.figures) == {"history", "residuals", "frames"}
     assert len(files.images) == 5  # one overlay per image
     html = files.html.read_text(encoding="utf-8")
-    pngs, jpegs = _embedded(html, "png"), _embedded(html, "jpeg")
-    assert sorted(pngs) == sorted(files.figures.values())  # each figure embedded once, as PNG
+    jpegs = _embedded(html, "jpeg")
+    assert not _embedded(html, "png")  # the figures are vector, inline
+    for svg in files.figures.values():
+        assert html.count(svg) == 1 and svg.startswith("<svg ")  # each figure inline, once
+        ET.fromstring(svg)  # well-formed XML
+    assert html.count("<svg ") - html.count("<svg x=") == 3  # three figures (nested <svg x=...> clip their axes)
     assert jpegs == list(files.images)  # each overlay embedded once, as JPEG, in image order
-    for data in pngs:
-        assert data[:8] == b"\x89PNG\r\n\x1a\n"
-        _decode(data)
     for data in jpegs:
         assert data[:3] == b"\xff\xd8\xff"  # JPEG's start-of-image marker
     overlay = _decode(jpegs[0])
@@ -76,7 +80,7 @@ def test_report_is_one_file_embedding_every_figure_once_and_one_jpeg_per_image(s
         "plate outline (calibrated chain)",  # the overlays' legend, in the page
     ):
         assert word in html
-    assert all(ref.startswith(("data:image/png;base64,", "data:image/jpeg;base64,")) for ref in _references(html))
+    assert all(ref.startswith("data:image/jpeg;base64,") for ref in _references(html))
     assert "<script" not in html and "@import" not in html  # nothing fetched from elsewhere, no script
 
 
@@ -204,8 +208,8 @@ def test_pose_pair_report_has_no_overlays_but_every_figure(tmp_path):
         result = calibrate(problem)
     files = write_report(tmp_path, result, problem)
     assert files.images == ()
-    for png in files.figures.values():
-        _decode(png)
+    for svg in files.figures.values():
+        assert ET.fromstring(svg).tag == "{http://www.w3.org/2000/svg}svg"
     html = files.html.read_text(encoding="utf-8")
     assert "<h2>Images</h2>" not in html and "Per-pose-pair table" in html  # no image views; pose rows instead
     assert gtsam  # used through to_pose3

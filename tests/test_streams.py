@@ -163,10 +163,7 @@ def test_a_stream_data_set_calibrates_on_the_command_line(tmp_path, capsys):
 
 
 def test_the_report_of_a_stream_embeds_the_time_alignment(tmp_path):
-    import base64
-    import io
-
-    from PIL import Image
+    import xml.etree.ElementTree as ET
 
     from graphcal.cli import main
 
@@ -175,9 +172,10 @@ def test_the_report_of_a_stream_embeds_the_time_alignment(tmp_path):
     assert main(["calibrate", str(folder), "--out", str(tmp_path / "out"), "--no-cross-check", "--quiet"]) == 0
     page = (tmp_path / "out" / "report.html").read_text(encoding="utf-8")
     section = page[page.index("<h2>Time alignment</h2>") :]
-    data = section[section.index("data:image/png;base64,") + 22 :]
-    png = Image.open(io.BytesIO(base64.b64decode(data[: data.index('"')])))
-    assert png.mode == "P" and png.size == (900, 800)  # 256 colours, as the report's other figures; 9 x 8 in
+    svg = section[section.index("<svg ") : section.index("</svg></div>") + 6]
+    root = ET.fromstring(svg)  # inline SVG, as the report's other figures; 900 x 800 px
+    assert (root.get("width"), root.get("height")) == ("900", "800")
+    assert "one second where the speed changes fastest" in svg and "data:image/png" not in section
     assert "time_alignment.png" not in page and not (tmp_path / "out" / "time_alignment.png").exists()
     # More than 100 pose pairs: the table lists the 20 largest residuals, result.json has every pair's.
     doc = json.loads((tmp_path / "out" / "result.json").read_text(encoding="utf-8"))

@@ -178,4 +178,3 @@ def _tick_label_depth(labels, rotated: bool) -> float:
         return 0.3
     longest = max(text_width(t, 8) for t in labels) / _DPI
     return 0.15 + longest * math.sin(math.radians(60))
-

@@ -114,8 +114,8 @@ def report_page(
     truth : dict, optional
         True poses by name, (4, 4) metres.
     figures : dict of str to str
-        The ``<svg>`` elements of ``'history'``, ``'residuals'``, ``'frames'`` (the correlation matrix is a table of the page),
-        and ``'time_alignment'`` for stream data.
+        The ``<svg>`` elements of ``'history'``, ``'residuals'``, ``'frames'`` (the correlation matrix is a table
+        of the page), and ``'time_alignment'`` for stream data.
     overlays : sequence of Overlay
         Their JPEGs are embedded.
     scale : float

@@ -19,7 +19,17 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["Axes", "Figure", "PT", "break_at_gaps", "nice_ticks", "segments_path", "stroke", "text_width", "tick_labels"]
+__all__ = [
+    "Axes",
+    "Figure",
+    "PT",
+    "break_at_gaps",
+    "nice_ticks",
+    "segments_path",
+    "stroke",
+    "text_width",
+    "tick_labels",
+]
 
 #: Pixels per point (a 100-dpi figure): font sizes below are given in points, as matplotlib's.
 PT = 100.0 / 72.0
@@ -120,7 +130,7 @@ def tick_labels(ticks: Sequence[float]) -> list[str]:
     for decimals in range(0, 12):
         if np.all(np.abs(np.round(ticks, decimals) - ticks) <= 1e-9 * max(big, 1e-300)):
             break
-    return [f"{v:.{decimals}f}".replace("-", _MINUS) if round(v, decimals) != 0 else "0" for v in ticks]
+    return [f"{v if round(v, decimals) != 0 else 0.0:.{decimals}f}".replace("-", _MINUS) for v in ticks]
 
 
 def _esc(s: str) -> str:
@@ -173,7 +183,9 @@ def _marker_path(shape: str, x: np.ndarray, y: np.ndarray, r: float) -> str:
             parts.append(f"M{_num(a - r)} {_num(b - r)}h{2 * r:g}v{2 * r:g}h{-2 * r:g}z")
         else:
             s = -1.0 if shape == "^" else 1.0
-            parts.append(f"M{_num(a)} {_num(b + s * r)}L{_num(a + r)} {_num(b - s * r)}L{_num(a - r)} {_num(b - s * r)}z")
+            parts.append(
+                f"M{_num(a)} {_num(b + s * r)}L{_num(a + r)} {_num(b - s * r)}L{_num(a - r)} {_num(b - s * r)}z"
+            )
     return "".join(parts)
 
 
@@ -417,10 +429,13 @@ class Axes:
             return f'<path d="{segments_path(a, b)}" {stroke(colour, width * PT, alpha)}/>'
         if kind == "hline":
             _, y, colour, width, style, _ = item
-            return f'<path d="M{_num(left)} {_num(self.py(y))}h{_num(w)}" {stroke(colour, width * PT, 1, _DASHES[style])}/>'
+            line = stroke(colour, width * PT, 1, _DASHES[style])
+            return f'<path d="M{_num(left)} {_num(self.py(y))}h{_num(w)}" {line}/>'
         if kind == "vline":
             _, x, colour, width, style, _ = item
-            return f'<path d="M{_num(self.px(x))} {_num(top)}v{_num(h)}" {stroke(colour, width * PT, 1, _DASHES[style])}/>'
+            return (
+                f'<path d="M{_num(self.px(x))} {_num(top)}v{_num(h)}" {stroke(colour, width * PT, 1, _DASHES[style])}/>'
+            )
         if kind == "vspan":
             _, x0, x1, colour, alpha = item
             a, b = sorted((float(self.px(x0)), float(self.px(x1))))
@@ -493,7 +508,9 @@ class Axes:
                 base, sup = lab if isinstance(lab, tuple) else (lab, None)
                 out.append(_text(edge + sign * (tick + 3), v, base, size=self.tick_size,
                                  anchor="start" if right else "end", valign="middle", sup=sup))  # fmt: skip
-                widest = max(widest, text_width(base, self.tick_size) + (text_width(sup, 0.75 * self.tick_size) if sup else 0))
+                widest = max(
+                    widest, text_width(base, self.tick_size) + (text_width(sup, 0.75 * self.tick_size) if sup else 0)
+                )
         if self.ylabel:
             lines = self.ylabel.split("\n")
             # Read from the bottom up on either side, as matplotlib's; the last line nearest the axis.

@@ -123,8 +123,12 @@ def write_report(
 
     svgs = {
         "history": history_figure(result).svg("error per iteration"),
-        "residuals": residual_figure(result, names).svg(f"residuals per {'image' if has_marks(result) else 'pose pair'}"),
-        "frames": frames_figure(result, problem.base_H_tool, target, first_points(problem)).svg("3D view of the frames"),
+        "residuals": residual_figure(result, names).svg(
+            f"residuals per {'image' if has_marks(result) else 'pose pair'}"
+        ),
+        "frames": frames_figure(result, problem.base_H_tool, target, first_points(problem)).svg(
+            "3D view of the frames"
+        ),
     }
     if time_alignment is not None:
         from graphcal.streams.figure import speeds_figure

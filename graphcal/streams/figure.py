@@ -2,7 +2,8 @@
 
 Drawn only when a report is written, as SVG by :mod:`graphcal.report.svg` (no matplotlib), and embedded in
 ``report.html`` like the report's other figures. A curve stops at a gap in its stream's samples (more than four
-typical sample intervals without a sample) instead of bridging it.
+typical sample intervals without a sample) instead of bridging it: the speeds whose baseline or smoothing window
+reaches into the gap are left out, so the curve shows no made-up speed across it.
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from graphcal.report.svg import Figure, break_at_gaps
-from graphcal.streams.coarse import smoothed_speeds
+from graphcal.streams.coarse import SPEED_SPAN, smoothed_speeds
 
 __all__ = ["speeds_figure"]
 
@@ -37,8 +38,8 @@ def speeds_figure(alignment) -> Figure:
     """
     robot, target, offset = alignment.robot, alignment.target, alignment.seconds
     window = 3.0 / min(robot.rate, target.rate)
-    tr, wr = smoothed_speeds(robot, window)
-    tc, wc = smoothed_speeds(target, window)
+    tr, wr = _speeds(robot, window)
+    tc, wc = _speeds(target, window)
     t0 = robot.times[0]
     robot_label, target_label = f"robot stream ({robot.rate:.0f} Hz)", f"target stream ({target.rate:.0f} Hz)"
     fig = Figure(900, 800)
@@ -84,3 +85,19 @@ def speeds_figure(alignment) -> Figure:
     scores.grid_axis = "both"
     scores.legend(loc="lower right", size=8)
     return fig
+
+
+def _speeds(stream, window: float) -> tuple[np.ndarray, np.ndarray]:
+    """The smoothed speeds (times s, rad/s) with NaN wherever their baseline or window reaches into a gap of the
+    stream (more than four typical sample intervals between two samples)."""
+    mid, speed = smoothed_speeds(stream, window)
+    t = stream.times
+    step = np.diff(t)
+    gaps = np.flatnonzero(step > 4.0 * np.median(step))
+    if not len(gaps):
+        return mid, speed
+    reach = 0.5 * (SPEED_SPAN + window) + float(np.median(step))
+    bad = np.zeros(len(mid), dtype=bool)
+    for k in gaps:  # the gap runs from t[k] to t[k + 1]
+        bad |= (mid + reach > t[k]) & (mid - reach < t[k + 1])
+    return mid, np.where(bad, np.nan, speed)
