@@ -151,7 +151,7 @@ def frames_figure(result, base_H_tool: np.ndarray, target, points: np.ndarray | 
         lines.frame(h, 0.5 * length, 0.8)
 
     fig = Figure(1200, 580)
-    to_px = _view_box(fig, centre, half, box=(12, 58, 549, 447))
+    to_px = _view_box(fig, centre, half, box=(12, 50, 560, 500))
     _cube(fig, to_px, centre, half)
     p = to_px(path)
     fig.polyline(p[:, 0], p[:, 1], _PATH, width=0.8 * 100 / 72)
