@@ -72,8 +72,6 @@ def main() -> None:
     parser.add_argument("--demo", type=Path, default=None, help="a folder written by `graphcal demo --out`")
     args = parser.parse_args()
 
-    import matplotlib
-
     import graphcal
     from graphcal.report import write_report
 
@@ -104,7 +102,8 @@ def main() -> None:
                 wall[name].append(time.perf_counter() - t0)
                 cpu[name].append(time.process_time() - c0)
                 sizes[name] = _folder_bytes(out)
-        print(f"graphcal {graphcal.__file__}: {_source_state(graphcal)}; matplotlib {matplotlib.__version__}")
+        plots = "imported" if "matplotlib" in sys.modules else "not imported"  # the figures are SVG since 2026-12
+        print(f"graphcal {graphcal.__file__}: {_source_state(graphcal)}; matplotlib {plots}")
         print(f"CPU {cpu_model()}; load average {load0} before, {load_average()} after; {args.repeats} repeats")
         print()
         print("| data set | images | write_report wall [s] | CPU [s] | report.html [MB] | other report files [MB] |")

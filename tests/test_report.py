@@ -388,7 +388,8 @@ def test_calibrate_dataset_draws_the_overlays_from_the_images_the_detection_kept
 
 
 def test_importing_the_report_package_does_not_import_matplotlib():
-    """matplotlib is imported when a report is drawn, not by the modules the detection and the CLI import."""
+    """No module of the report, the detection or the CLI's outputs imports matplotlib (the figures are SVG that
+    graphcal writes itself; tests/test_imports.py checks a whole `calibrate` with its report)."""
     import subprocess
     import sys
 

@@ -1,4 +1,4 @@
-"""A calibration report: one self-contained HTML page, its figures (PNG) and image overlays (JPEG) embedded.
+"""A calibration report: one self-contained HTML page, its figures (inline SVG) and image overlays (JPEG) embedded.
 
 What the report shows (docs/cli.md, "The report"):
 
@@ -13,13 +13,14 @@ What the report shows (docs/cli.md, "The report"):
   marks and their residual vectors (magnified; the factor is printed) drawn over the image, as HALCON's
   ``disp_caltab`` draws the plate; without the image, over an empty frame of the image's size.
 
-Figures are drawn with matplotlib's object API and its Agg canvas (no pyplot, no global backend change), so the
-report can be made from any program, headless or not; matplotlib is imported only when a report is written
-(``import graphcal.report`` does not import it).
+Figures are vector graphics that graphcal writes itself (:mod:`~graphcal.report.svg`, a small plotting toolkit: axes
+with linear and log scales, matplotlib's tick choice and number format, lines, markers, bars, legends), inline in
+the page: no plotting library is imported, and the report can be made from any program, headless or not.
 
 The modules: :mod:`~graphcal.report.summary` (the pose table and the warnings in plain words, which the command
 line prints too), :mod:`~graphcal.report.figures` (error history, residuals), :mod:`~graphcal.report.frames`
-(the 3D view of the frames), :mod:`~graphcal.report.correlations` (the correlation table),
+(the 3D view of the frames, projected by :func:`~graphcal.report.frames.project`),
+:mod:`~graphcal.report.correlations` (the correlation table),
 :mod:`~graphcal.report.overlays` (the per-image overlays), :mod:`~graphcal.report.page` (the HTML page),
 :mod:`~graphcal.report.writer` (:func:`write_report`) and :mod:`~graphcal.report.text` (the pose table and the
 quality lines the command prints).
@@ -32,7 +33,7 @@ from typing import TYPE_CHECKING
 from graphcal._lazy import lazy_names
 
 # Imported on first use (PEP 562): the command line prints the pose table and the warnings (summary, text) without
-# the report, and `calibrate --no-report` must not load matplotlib, which the figures' modules import.
+# the report, and `calibrate --no-report` need not load the page's and the figures' modules.
 _LAZY = {
     "load_image": "graphcal.report.overlays",
     "plain_warnings": "graphcal.report.summary",
