@@ -49,7 +49,7 @@ def _texts(svg: str) -> list[str]:
 @pytest.mark.parametrize(
     "lo, hi, n",
     [(-0.1, 2.4, 9), (1.56, 2.31, 7), (-0.63, 0.63, 6), (-500, 500, 9), (24.3, 25.4, 9), (0.0012, 0.0047, 5),
-     (-3, 117, 4), (1487.2, 1488.9, 9), (0.0, 1e-6, 9)],
+     (-3, 117, 4), (1487.2, 1488.9, 9), (0.0, 1e-3, 9)],
 )  # fmt: skip
 def test_ticks_are_matplotlibs(lo, hi, n):
     """The same tick values as matplotlib's MaxNLocator (default steps) and the same labels as its
@@ -62,6 +62,11 @@ def test_ticks_are_matplotlibs(lo, hi, n):
     formatter = ticker.ScalarFormatter(useOffset=False)
     formatter.set_scientific(False)
     assert tick_labels(got) == formatter.format_ticks(want)
+
+
+def test_tiny_and_huge_ticks_are_labelled_in_exponent_form():
+    assert tick_labels(nice_ticks(0.0, 2.2e-7, 4)) == ["0", "1e\u221207", "2e\u221207"]  # step 1e-7 >= 2.2e-7 / 4
+    assert tick_labels([-2e6, 0.0, 2e6]) == ["\u22122e+06", "0", "2e+06"]
 
 
 def test_a_line_breaks_at_gaps_only():

@@ -121,11 +121,13 @@ def nice_ticks(lo: float, hi: float, max_intervals: int = 9) -> np.ndarray:
 
 def tick_labels(ticks: Sequence[float]) -> list[str]:
     """Labels of linear ticks: the fewest decimals that show every tick exactly (as matplotlib's ScalarFormatter
-    without offset), the minus sign U+2212."""
+    without offset), the minus sign U+2212; beyond 1e6 or below 1e-4 in exponent form (``2e-07``)."""
     ticks = np.asarray(ticks, dtype=float)
     if not len(ticks):
         return []
     big = float(np.max(np.abs(ticks)))
+    if big >= 1e6 or 0 < big < 1e-4:  # where matplotlib switches to a power-of-ten multiplier: short exponents
+        return [f"{v:.4g}".replace("-", _MINUS) for v in ticks]
     decimals = 0
     for decimals in range(0, 12):
         if np.all(np.abs(np.round(ticks, decimals) - ticks) <= 1e-9 * max(big, 1e-300)):
@@ -267,7 +269,6 @@ class Axes:
         self._xext: list[np.ndarray] = []
         self._yext: list[np.ndarray] = []
         self.xticks: tuple | None = None  # (values, labels, rotation)
-        self.yticks: tuple | None = None
         self.xlabel = self.ylabel = self.title = ""
         self.ylabel_colour = "#000"
         self.title_size = 10.0
@@ -462,9 +463,6 @@ class Axes:
     def _ticks_y(self):
         """(ticks with labels, labels, grid ticks, unlabelled minor ticks)."""
         _, _, _, h = self.box
-        if self.yticks is not None:
-            values, labels = self.yticks
-            return values, labels, values, np.array([])
         if self.y.kind == "log":
             return _log_ticks(self.y.lo, self.y.hi)
         ticks = nice_ticks(self.y.lo, self.y.hi, int(np.clip(h / (self.tick_size * PT * 2), 1, 9)))
