@@ -201,3 +201,14 @@ def test_the_time_alignment_figure_stops_the_robot_curve_at_a_gap():
     runs = [d.count("M") for d in robot_lines]
     assert runs[0] == 2 and runs[1] == 1 and len(runs) == 6, runs
     assert {"rotation speed [deg/s]", "correlation"} <= set(_texts(svg))
+
+
+@pytest.mark.parametrize(
+    "pixels, metres",
+    [([2.0, 1.0, None], [1e-3, None, None]), ([5.0, 5.0, 5.0], [0.0, 0.0, 0.0]), ([1.0], [1e-3])],
+    ids=["missing-values", "constant-and-zero", "start-only"],
+)
+def test_history_figure_of_odd_histories_is_well_formed(pixels, metres):
+    """Missing entries, a flat history, zeros on a would-be log axis, one entry: a well-formed SVG, no 'nan'."""
+    svg = history_figure(_history(pixels, metres)).svg("history")
+    assert _parsed(svg).tag.endswith("svg") and "nan" not in svg.lower() and "inf" not in svg.lower()

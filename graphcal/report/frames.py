@@ -10,6 +10,7 @@ to its right), looking at the centre of a cube that holds every frame, in a mild
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -200,7 +201,7 @@ def frames_figure(result, base_H_tool: np.ndarray, target, points: np.ndarray | 
     return fig
 
 
-def _view_box(fig: Figure, centre: np.ndarray, half: float, box) -> callable:
+def _view_box(fig: Figure, centre: np.ndarray, half: float, box) -> Callable[[np.ndarray], np.ndarray]:
     """The map from base-frame points (N, 3) to figure pixels (N, 2) that fits the view cube, with room for its
     tick and axis labels, into ``box`` (left, top, width, height) [px]."""
     corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)

@@ -83,8 +83,11 @@ def _tenths(t: int) -> str:
 
 
 def segments_path(a: np.ndarray, b: np.ndarray) -> str:
-    """Path data of segments from pixels ``a`` (N, 2) to ``b`` (N, 2), in tenths of a pixel."""
-    ta, tb = np.round(np.asarray(a) * 10).astype(np.int64), np.round(np.asarray(b) * 10).astype(np.int64)
+    """Path data of segments from pixels ``a`` (N, 2) to ``b`` (N, 2), in tenths of a pixel (segments with a
+    non-finite end left out)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    ok = np.all(np.isfinite(a), axis=1) & np.all(np.isfinite(b), axis=1)
+    ta, tb = np.round(a[ok] * 10).astype(np.int64), np.round(b[ok] * 10).astype(np.int64)
     d = (tb - ta).tolist()
     return "".join(f"M{_tenths(p)} {_tenths(q)}l{_tenths(r)} {_tenths(s)}" for (p, q), (r, s) in zip(ta.tolist(), d))
 
@@ -445,6 +448,8 @@ class Axes:
                 f'fill="{colour}" fill-opacity="{alpha:g}"/>'
             )
         _, x, y, s, dx, dy, kw = item  # text: over the box's edge too
+        if not (math.isfinite(float(self.px(x))) and math.isfinite(float(self.py(y)))):
+            return ""  # a value without a place (NaN, or <= 0 on a log axis) gets no label
         kw = dict(kw)
         kw.setdefault("size", 8.0)
         self._after.append(_text(float(self.px(x)) + dx * PT, float(self.py(y)) - dy * PT, s, **kw))
