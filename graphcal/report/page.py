@@ -58,7 +58,7 @@ th { background: #f3f3f3; } td.l, th.l { text-align: left; }
 .muted { color: #666; font-size: 0.9em; }
 pre { background: #f7f7f7; padding: 0.6em; overflow-x: auto; font-size: 0.85em; }
 img { max-width: 100%; border: 1px solid #ddd; }
-.fig { overflow-x: auto; } svg.figure { max-width: 100%; height: auto; border: 1px solid #ddd; }
+svg.figure { display: block; max-width: 100%; height: auto; box-sizing: border-box; border: 1px solid #ddd; }
 .grid { display: grid; grid-template-columns: repeat(auto-fill, minmax(360px, 1fr)); gap: 12px; }
 .grid figure { margin: 0; } figcaption { font-size: 0.85em; color: #444; }
 tr.badrow td { background: #fdecea; }
