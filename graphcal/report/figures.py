@@ -69,7 +69,7 @@ def history_figure(result) -> Figure:
         ax.set_xticks(it if len(it) <= 25 else np.linspace(0, it[-1], 11).round())
         if k == 0:
             ax.title = f"Error per iteration: {result.iterations} iterations, {verdict}"
-            ax._shown_x = False  # the panels share the iteration axis: labels under the lower one
+            ax.x_ticks_shown = False  # the panels share the iteration axis: labels under the lower one
         else:
             ax.xlabel = "iteration (0 = start values)"
     return fig

@@ -262,7 +262,12 @@ class _Scale:
 
 class Axes:
     """A data box on a figure: add lines, markers, bars and text in data coordinates, then ticks, labels, a grid,
-    a title and a legend are drawn around it when the figure is written."""
+    a title and a legend are drawn around it when the figure is written.
+
+    Set as attributes: ``title``, ``xlabel``, ``ylabel`` (``\n`` for two lines), ``ylabel_colour``, ``grid_axis``
+    ('', 'x', 'y' or 'both'), ``title_size``, ``tick_size``, ``label_size`` (points), ``x_ticks_shown`` (False
+    for the upper of two panels that share the x axis). Limits not set are the data's range plus 5 % each side.
+    """
 
     def __init__(self, fig: Figure, box, xscale: str, yscale: str) -> None:
         self.fig, self.box = fig, tuple(float(v) for v in box)
@@ -282,7 +287,7 @@ class Axes:
         self.side = "left"  # where the y axis is drawn ('right' for a twin)
         self.frame = True
         self._twins: list[Axes] = []
-        self._shown_x = True
+        self.x_ticks_shown = True
 
     # -- data ------------------------------------------------------------------------------------------------------
     def line(self, x, y, colour: str, width: float = 1.5, style: str = "-", alpha: float = 1.0, marker=None,
@@ -346,7 +351,7 @@ class Axes:
     def twinx(self) -> Axes:
         """Axes over the same box with their own y scale, drawn on the right."""
         twin = self.fig.axes(*self.box)
-        twin.side, twin.frame, twin._shown_x = "right", False, False
+        twin.side, twin.frame, twin.x_ticks_shown = "right", False, False
         twin.x = self.x
         self._twins.append(twin)
         return twin
@@ -481,7 +486,7 @@ class Axes:
             out.append(f'<rect x="{_num(left)}" y="{_num(top)}" width="{_num(w)}" height="{_num(h)}" '
                        f'{stroke("#000", 0.8 * PT)}/>')  # fmt: skip
         below = top + h
-        if self._shown_x and len(xt):
+        if self.x_ticks_shown and len(xt):
             xs = self.px(xt)
             out.append(f'<path d="{"".join(f"M{_num(v)} {_num(below)}v{_num(tick)}" for v in xs)}" '
                        f'{stroke("#000", 0.8 * PT)}/>')  # fmt: skip
@@ -491,7 +496,7 @@ class Axes:
                                      valign="top"))  # fmt: skip
                 else:
                     out.append(_text(v, below + tick + 2, lab, size=xsize, anchor="middle", valign="top"))
-        depth = _xlabel_depth(xl, xrot, xsize) if self._shown_x else 0.0
+        depth = _xlabel_depth(xl, xrot, xsize) if self.x_ticks_shown else 0.0
         if self.xlabel:
             out.append(_text(left + w / 2, below + tick + depth + 4, self.xlabel, size=self.label_size,
                              anchor="middle", valign="top"))  # fmt: skip
