@@ -33,7 +33,13 @@ lint: $(LINT_STAMP)
 	$(VENV)/bin/mypy
 
 # Quick versions of every benchmark (a few minutes); each script takes --full for the whole protocol.
-bench: $(STAMP)
+BENCH_STAMP := $(VENV)/.installed-bench
+
+$(BENCH_STAMP): pyproject.toml | $(STAMP)
+	$(PY) -m pip install --quiet -e '.[test,bench]'
+	touch $(BENCH_STAMP)
+
+bench: $(BENCH_STAMP)
 	$(PY) bench/speed.py --quick
 	$(PY) bench/accuracy.py --quick
 	$(PY) bench/covariance.py --quick
