@@ -32,13 +32,13 @@ lint: $(LINT_STAMP)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/mypy
 
-# Quick versions of every benchmark (a few minutes); each script takes --full for the whole protocol.
 BENCH_STAMP := $(VENV)/.installed-bench
 
 $(BENCH_STAMP): pyproject.toml | $(STAMP)
 	$(PY) -m pip install --quiet -e '.[test,bench]'
 	touch $(BENCH_STAMP)
 
+# Quick versions of every benchmark (a few minutes); each script takes --full for the whole protocol.
 bench: $(BENCH_STAMP)
 	$(PY) bench/speed.py --quick
 	$(PY) bench/accuracy.py --quick
