@@ -161,9 +161,15 @@ def _read_file(
     if f == "tabb_cali":
         return readers.read_tabb_camera_poses(path, unit=unit)[3], None
     if f == "csv_position_quaternion":
-        times, poses = readers.read_pose_csv(
-            path, unit=unit, quaternion_order=src["quaternion_order"], time_column=bool(src.get("time_column", True))
-        )
+        time_column = src.get("time_column")  # (None: as the file's header says; without one, true)
+        if time_column is not None and not isinstance(time_column, bool):
+            raise where.error(f"{prefix}time_column", f"must be true or false, got {time_column!r}")
+        try:
+            times, poses = readers.read_pose_csv(
+                path, unit=unit, quaternion_order=src["quaternion_order"], time_column=time_column
+            )
+        except readers.HeaderContradiction as exc:  # the file's header against the manifest: name the key
+            raise where.error(f"{prefix}{exc.parameter}", exc.problem) from None
         return poses, times
     if f in TABLE_FORMATS:
         return _table(f, src, path, unit, where, prefix), None

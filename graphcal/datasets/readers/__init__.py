@@ -37,7 +37,7 @@ from graphcal.datasets.readers.controllers import (
     write_controller_table,
 )
 from graphcal.datasets.readers.matrices import opencv_transforms, read_json_matrices, read_opencv_matrices
-from graphcal.datasets.readers.pose_csv import read_pose_csv
+from graphcal.datasets.readers.pose_csv import HeaderContradiction, read_pose_csv
 from graphcal.datasets.readers.rct import (
     read_rct_cal_data,
     read_rct_intrinsics,
@@ -64,6 +64,7 @@ __all__ = [
     "read_tabb_camera_poses",
     "read_tabb_robot_poses",
     "read_pose_csv",
+    "HeaderContradiction",
     "CONTROLLER_FORMATS",
     "EulerConvention",
     "read_controller_poses",

@@ -1,0 +1,106 @@
+"""Fault classes of stream data found by the new-user trials of issue 18 (session 7): header lines of pose-stream
+CSV files, a search range beyond the streams' overlap, ...
+
+Each row writes a small synthetic stream data set (graphcal.streams.simulate) into a fresh folder and breaks one
+thing; like tests/faults/test_faults_streams.py they use pytest's ``tmp_path``, not the demo images.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from _faults import Fault, check_fault, ids
+
+from graphcal.cli import EXIT_INPUT, EXIT_OK
+from graphcal.streams.simulate import make_streams, write_stream_folder
+
+_STREAMS: dict = {}
+
+
+def _streams(offset: float = 0.04):
+    if offset not in _STREAMS:
+        _STREAMS[offset] = make_streams(2, duration=8.0, offset=offset, robot_rate=60.0, camera_rate=15.0)
+    return _STREAMS[offset]
+
+
+def _set(f: Path, offset: float = 0.04) -> Path:
+    return write_stream_folder(_streams(offset), f / "streams")
+
+
+def _edit(path: Path, old: str, new: str) -> None:
+    text = path.read_text()
+    assert old in text, (old, path)
+    path.write_text(text.replace(old, new))
+
+
+def _argv(d: Path, f: Path) -> list:
+    return ["calibrate", d, "--out", f / "r", "--no-report", "--no-cross-check"]
+
+
+def _headed(f: Path, robot_header: str, target_header: str = "time,x,y,z,qx,qy,qz,qw") -> Path:
+    d = _set(f)
+    for name, header in (("robot.csv", robot_header), ("target.csv", target_header)):
+        (d / name).write_text(header + "\n" + (d / name).read_text())
+    return d
+
+
+def _headers_as_written(f: Path):
+    return _argv(_headed(f, "time,x,y,z,qx,qy,qz,qw"), f)
+
+
+def _header_w_first(f: Path):
+    # The file's header names w first where the manifest declares xyzw: one of the two is wrong.
+    return _argv(_headed(f, "t,x,y,z,qw,qx,qy,qz"), f)
+
+
+def _header_with_time_declared_without(f: Path):
+    d = _headed(f, "time,x,y,z,qx,qy,qz,qw")
+    _edit(d / "graphcal.yaml", "time_column: true, file: robot.csv", "time_column: false, file: robot.csv")
+    return _argv(d, f)
+
+
+def _header_in_mm(f: Path):
+    return _argv(_headed(f, "time,x,y,z,qx,qy,qz,qw", "time,x [mm],y [mm],z [mm],qx,qy,qz,qw"), f)
+
+
+def _header_time_in_weeks(f: Path):
+    return _argv(_headed(f, "time [weeks],x,y,z,qx,qy,qz,qw"), f)
+
+
+FAULTS = [
+    Fault("pose-stream CSVs with a header line", _headers_as_written, EXIT_OK, None, '"time_offset"'),
+    Fault(
+        "a header naming w first, xyzw declared",
+        _header_w_first,
+        EXIT_INPUT,
+        "FileFormatError",
+        ("robot_poses.quaternion_order: is xyzw", "robot.csv's header (line 1)", "set quaternion_order: wxyz"),
+    ),
+    Fault(
+        "a header with a time column, time_column: false",
+        _header_with_time_declared_without,
+        EXIT_INPUT,
+        "FileFormatError",
+        ("robot_poses.time_column: is false", "robot.csv's header", "set time_column: true"),
+    ),
+    Fault(
+        "a header in mm, unit m declared",
+        _header_in_mm,
+        EXIT_INPUT,
+        "FileFormatError",
+        ("target_poses.unit: is m", "target.csv's header", "'x' is in mm"),
+    ),
+    Fault(
+        "a header's time unit graphcal does not read",
+        _header_time_in_weeks,
+        EXIT_INPUT,
+        "FileFormatError",
+        ("robot.csv, line 1", "time stamps in 'weeks'"),
+    ),
+]
+
+
+@pytest.mark.parametrize("fault", FAULTS, ids=ids(FAULTS))
+def test_stream_fault(fault: Fault, tmp_path: Path, capsys) -> None:
+    check_fault(fault, tmp_path, capsys)
