@@ -274,7 +274,9 @@ def load_image_stream(m: dict, root: Path, where: ManifestPlace, progress, base_
     except InputMistakeError:
         raise
     except InputError as exc:
-        key = "time_alignment" if exc.parameter in ("search_range", "streams") else "image_stream"
+        key = {"search_range": "time_alignment.search_range", "streams": "time_alignment"}.get(
+            exc.parameter, "image_stream"
+        )
         raise where.error(key, exc.problem) from None
     failures = list(failures)
     kept = set(int(i) for i in aligned.used)

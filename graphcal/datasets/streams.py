@@ -130,5 +130,5 @@ def stream_pairs(
 
 def _named(exc: InputError, where: ManifestPlace):
     """An alignment's error under the manifest key it concerns."""
-    key = "time_alignment" if exc.parameter in ("search_range", "streams") else exc.parameter
+    key = {"search_range": "time_alignment.search_range", "streams": "time_alignment"}.get(exc.parameter, exc.parameter)
     return where.error(key, exc.problem)

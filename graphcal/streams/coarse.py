@@ -16,7 +16,7 @@ import numpy as np
 from graphcal.errors import InputError
 from graphcal.streams.stream import PoseStream
 
-__all__ = ["CoarseOffset", "coarse_offset", "smoothed_speeds"]
+__all__ = ["CoarseOffset", "coarse_offset", "smoothed_speeds", "usable_offsets"]
 
 # The correlation grid's step: half the faster stream's period, at most 5 ms (the parabola refines below it).
 _MAX_GRID_STEP = 5e-3
@@ -63,6 +63,40 @@ def smoothed_speeds(stream: PoseStream, window: float, span: float = SPEED_SPAN)
     return mid, (csum[hi] - csum[lo]) / np.maximum(hi - lo, 1)
 
 
+def usable_offsets(robot: PoseStream, target: PoseStream) -> tuple[float, float]:
+    """(lowest, highest) offset, s, at which the streams overlap by at least half the shorter one's span.
+
+    At offset ``d`` the camera samples lie at robot times ``[c0 - d, c1 - d]``; their overlap with ``[r0, r1]`` is
+    concave in ``d``, so it is at least ``S / 2`` (``S`` the shorter span) exactly between these two offsets.
+    """
+    r0, r1, c0, c1 = robot.times[0], robot.times[-1], target.times[0], target.times[-1]
+    half = 0.5 * min(r1 - r0, c1 - c0)
+    return float(c0 - r1 + half), float(c1 - r0 - half)
+
+
+def _refuse_a_range_beyond_the_overlap(robot: PoseStream, target: PoseStream, lo: float, hi: float) -> None:
+    """A search range that reaches offsets where the streams share less than half the shorter one is refused:
+    there the speeds' correlation rests on a small part of the recording and can peak by chance (and a range of
+    minutes on a recording of seconds costs minutes of correlations). Ranges that miss the overlap altogether get
+    the clocks-on-other-epochs error of :func:`coarse_offset` instead."""
+    a, b = usable_offsets(robot, target)
+    r0, r1, c0, c1 = robot.times[0], robot.times[-1], target.times[0], target.times[-1]
+    if hi < c0 - r1 + _MIN_OVERLAP or lo > c1 - r0 - _MIN_OVERLAP:  # nowhere 2 s of overlap: another epoch
+        return
+    if lo >= a and hi <= b:
+        return
+    shorter = min(r1 - r0, c1 - c0)
+    inside = (max(lo, a), min(hi, b)) if max(lo, a) < min(hi, b) else (a, b)
+    raise InputError(
+        "search_range",
+        f"[{lo:g}, {hi:g}] s reaches offsets at which the robot stream ({r0:.3f} ... {r1:.3f} s) and the target "
+        f"stream ({c0:.3f} ... {c1:.3f} s) share less than half the shorter one ({0.5 * shorter:.3g} of its "
+        f"{shorter:.3g} s): there the rotation speeds' correlation rests on a small part of the recording and can "
+        f"peak by chance. Search within [{np.ceil(inside[0] * 1e3) / 1e3:g}, {np.floor(inside[1] * 1e3) / 1e3:g}] s "
+        f"(the streams overlap by at least half from {a:+.3f} to {b:+.3f} s), or narrower",
+    )
+
+
 def coarse_offset(
     robot: PoseStream, target: PoseStream, search_range: tuple[float, float], smoothing: float | None = None
 ) -> CoarseOffset:
@@ -80,7 +114,8 @@ def coarse_offset(
     Raises
     ------
     InputError
-        ``search_range`` empty; the streams overlapping by less than 2 s at every offset in it; a stream that
+        ``search_range`` empty; the streams overlapping by less than 2 s at every offset in it; reaching offsets at
+        which they overlap by less than half the shorter one (:func:`usable_offsets`); a stream that
         does not rotate (nothing to correlate); the best correlation at an end of the range (widen it).
     """
     lo, hi = (float(v) for v in search_range)
@@ -88,6 +123,7 @@ def coarse_offset(
         raise InputError(
             "search_range", f"must be (lowest, highest) offset in seconds, lowest < highest, got {search_range}"
         )
+    _refuse_a_range_beyond_the_overlap(robot, target, lo, hi)
     slow = min(robot.rate, target.rate)
     window = 3.0 / slow if smoothing is None else float(smoothing)
     tr, wr = smoothed_speeds(robot, window)

@@ -68,6 +68,12 @@ def _header_time_in_weeks(f: Path):
     return _argv(_headed(f, "time [weeks],x,y,z,qx,qy,qz,qw"), f)
 
 
+def _range_beyond_the_recording(f: Path):
+    d = _set(f)
+    _edit(d / "graphcal.yaml", "search_range: [-0.5, 0.5]", "search_range: [-100, 100]")
+    return _argv(d, f)
+
+
 FAULTS = [
     Fault("pose-stream CSVs with a header line", _headers_as_written, EXIT_OK, None, '"time_offset"'),
     Fault(
@@ -97,6 +103,13 @@ FAULTS = [
         EXIT_INPUT,
         "FileFormatError",
         ("robot.csv, line 1", "time stamps in 'weeks'"),
+    ),
+    Fault(
+        "a search range far beyond the recording",
+        _range_beyond_the_recording,
+        EXIT_INPUT,
+        "FileFormatError",
+        ("time_alignment.search_range: [-100, 100] s reaches offsets", "less than half", "search within [-3"),
     ),
 ]
 
