@@ -3,6 +3,7 @@ streams with known truth (graphcal.streams.simulate, graphcal.streams.simulate_i
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from graphcal.errors import InputError
@@ -23,17 +24,45 @@ def test_usable_offsets_are_where_half_the_shorter_stream_overlaps() -> None:
     assert lo < s.offset < hi
 
 
-def test_a_search_range_beyond_the_overlap_is_refused_with_one_that_works() -> None:
+def test_a_search_range_beyond_the_recording_is_refused_with_one_that_works() -> None:
     s = _STREAMS
     with pytest.raises(InputError) as err:
         coarse_offset(s.robot, s.target, (-100.0, 100.0))
     assert err.value.parameter == "search_range"
     text = err.value.problem
-    assert "share less than half the shorter one" in text and "Search within [" in text
-    suggested = [float(v) for v in text.split("Search within [", 1)[1].split("]", 1)[0].split(",")]
-    found = coarse_offset(s.robot, s.target, tuple(suggested))
-    assert abs(found.seconds - s.offset) < 5e-3
-    # Ranges inside are searched as before; one that misses the recordings altogether is another epoch.
-    assert abs(coarse_offset(s.robot, s.target, (-1.0, 1.0)).seconds - s.offset) < 5e-3
+    assert "do not overlap at all" in text and "Search within [" in text
+    suggested = tuple(float(v) for v in text.split("Search within [", 1)[1].split("]", 1)[0].split(","))
+    assert suggested[0] >= usable_offsets(s.robot, s.target)[0] and suggested[1] <= usable_offsets(s.robot, s.target)[1]
+    found = coarse_offset(s.robot, s.target, suggested)
+    assert abs(found.seconds - s.offset) < 5e-3 and found.searched == found.search_range == suggested
+    # A range partly beyond the half overlap is searched where the streams share half; one that misses the
+    # recordings altogether is another epoch.
+    lo, hi = usable_offsets(s.robot, s.target)
+    found = coarse_offset(s.robot, s.target, (-4.5, 4.5))
+    assert found.searched == (max(-4.5, lo), min(4.5, hi)) and abs(found.seconds - s.offset) < 5e-3
+    assert np.min(found.lags) >= lo - 1e-12 and np.max(found.lags) <= hi + 5e-3
     with pytest.raises(InputError, match="different epochs"):
         coarse_offset(s.robot, s.target, (500.0, 600.0))
+
+
+def test_one_bad_frame_in_a_short_image_stream_keeps_the_offset(tmp_path) -> None:
+    """A 22-image stream (graphcal.streams.simulate_images) with one frame showing another frame's view (its PnP
+    pose tens of degrees off, stamped as the frame it replaced): the frame is screened out as a jump, and the
+    offset found within 3 of its sigmas and 1 ms of the truth. Before the screening, the coarse offset landed
+    100-240 ms off and the fine fit kept the frame (sigma 32-64 ms)."""
+    import shutil
+
+    from graphcal import load_dataset
+    from graphcal.streams.simulate_images import write_image_stream_folder
+
+    truth = write_image_stream_folder(tmp_path / "set", "moving", offset=0.04, seed=0)
+    names = sorted((tmp_path / "set" / "images").iterdir())
+    assert len(names) == 22
+    shutil.copyfile(names[17], names[11])  # frame 11 shows frame 17's plate pose
+    dataset = load_dataset(tmp_path / "set")
+    a = dataset.time_alignment
+    err = a.seconds - truth.offset
+    assert abs(err) < 3 * a.sigma_seconds and abs(err) < 1e-3, (err, a.sigma_seconds)
+    assert abs(a.pose_alignment.coarse.seconds - truth.offset) < 0.02
+    assert a.reasons[11] == "jump" and [i for i, *_ in dataset.failures] == [11]
+    assert "jumps away from its neighbours" in dataset.failures[0][2]

@@ -119,7 +119,7 @@ def stream_pairs(
         coarse = coarse_offset(robot, target, options.search_range)
     except InputError as exc:
         raise _named(exc, where) from None
-    used = select_samples(robot, target, coarse.seconds, options.limits).used
+    used = select_samples(robot, target, coarse.seconds, options.limits, coarse.jumps).used
     if len(used) >= 3:  # (fewer: align_streams says how many it needs and why they were left out)
         check_stream_chain(setup, robot, target, coarse.seconds, used, manifest, where)
     try:

@@ -198,6 +198,7 @@ class TimeAlignment:
             "definition": "camera clock minus robot clock: the camera stamps t + seconds an instant the robot stamps t",
             "coarse_seconds": self.coarse.seconds,
             "coarse_correlation": self.coarse.correlation,
+            "coarse_searched": [float(v) for v in self.coarse.searched],
             "drift": self.drift,
             "sigma_drift": self.sigma_drift,
             "drift_modelled": self.drift is not None,
@@ -244,6 +245,12 @@ class TimeAlignment:
         )
         if self.drift is not None:
             text += f", drift {1e6 * self.drift:+.1f} +- {1e6 * (self.sigma_drift or 0.0):.1f} ppm"
+        if self.coarse.searched != self.coarse.search_range:
+            (a, b), (lo, hi) = self.coarse.searched, self.coarse.search_range
+            text += (
+                f"; the coarse search kept to {a:+.3f} ... {b:+.3f} s of the search range {lo:g} ... {hi:g} s (beyond, "
+                "the streams share less than half the shorter one)"
+            )
         counts = self.selection.describe()
         if len(self.outliers):
             counts += f"; {len(self.outliers)} more left out as outliers (beyond {_OUTLIER_SIGMAS:g} sigma)"
@@ -335,7 +342,7 @@ def align_streams(
         raise InputError("setup", f"must be 'moving' or 'stationary', got {setup!r}")
     opt = options or AlignmentOptions()
     coarse = coarse or coarse_offset(robot, target, opt.search_range)
-    selection = select_samples(robot, target, coarse.seconds, opt.limits)
+    selection = select_samples(robot, target, coarse.seconds, opt.limits, coarse.jumps)
     if len(selection.used) < MIN_SAMPLES:
         speed = float(np.median(np.linalg.norm(robot.body_velocities()[1][:, 3:], axis=1)))
         if speed > _IMPLAUSIBLE_SPEED:  # not a limit to widen: millimetres read as metres

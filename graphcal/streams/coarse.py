@@ -9,11 +9,12 @@ camera.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from graphcal.errors import InputError
+from graphcal.streams.screening import jump_samples
 from graphcal.streams.stream import PoseStream
 
 __all__ = ["CoarseOffset", "coarse_offset", "smoothed_speeds", "usable_offsets"]
@@ -42,12 +43,23 @@ class CoarseOffset:
         The offsets tried, s.
     scores : (L,) float
         The correlation at each (NaN where the streams overlap less than 2 s).
+    search_range : (float, float)
+        The offsets asked for, s.
+    searched : (float, float)
+        The offsets searched, s: the search range less the offsets at which the streams share less than half the
+        shorter one (:func:`usable_offsets`).
+    jumps : (J,) int
+        The target-stream samples left out of the correlation: their poses jump away from their neighbours'
+        (:func:`graphcal.streams.screening.jump_samples`).
     """
 
     seconds: float
     correlation: float
     lags: np.ndarray
     scores: np.ndarray
+    searched: tuple = (-np.inf, np.inf)
+    search_range: tuple = (-np.inf, np.inf)
+    jumps: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
 
 
 def smoothed_speeds(stream: PoseStream, window: float, span: float = SPEED_SPAN) -> tuple[np.ndarray, np.ndarray]:
@@ -74,27 +86,35 @@ def usable_offsets(robot: PoseStream, target: PoseStream) -> tuple[float, float]
     return float(c0 - r1 + half), float(c1 - r0 - half)
 
 
-def _refuse_a_range_beyond_the_overlap(robot: PoseStream, target: PoseStream, lo: float, hi: float) -> None:
-    """A search range that reaches offsets where the streams share less than half the shorter one is refused:
-    there the speeds' correlation rests on a small part of the recording and can peak by chance (and a range of
-    minutes on a recording of seconds costs minutes of correlations). Ranges that miss the overlap altogether get
-    the clocks-on-other-epochs error of :func:`coarse_offset` instead."""
+def _searched(robot: PoseStream, target: PoseStream, lo: float, hi: float) -> tuple[float, float]:
+    """The offsets of ``[lo, hi]`` to search: those at which the streams share at least half the shorter one
+    (:func:`usable_offsets`; at the others the speeds' correlation rests on a small part of the recording and can
+    peak by chance). A range that reaches offsets at which the recordings do not overlap at all is refused: it is
+    far beyond the recording (and a range of minutes on a recording of seconds costs minutes of correlations).
+    Ranges that miss every 2 s of overlap get the clocks-on-other-epochs error of :func:`coarse_offset` instead."""
     a, b = usable_offsets(robot, target)
     r0, r1, c0, c1 = robot.times[0], robot.times[-1], target.times[0], target.times[-1]
     if hi < c0 - r1 + _MIN_OVERLAP or lo > c1 - r0 - _MIN_OVERLAP:  # nowhere 2 s of overlap: another epoch
-        return
-    if lo >= a and hi <= b:
-        return
-    shorter = min(r1 - r0, c1 - c0)
-    inside = (max(lo, a), min(hi, b)) if max(lo, a) < min(hi, b) else (a, b)
-    raise InputError(
-        "search_range",
-        f"[{lo:g}, {hi:g}] s reaches offsets at which the robot stream ({r0:.3f} ... {r1:.3f} s) and the target "
-        f"stream ({c0:.3f} ... {c1:.3f} s) share less than half the shorter one ({0.5 * shorter:.3g} of its "
-        f"{shorter:.3g} s): there the rotation speeds' correlation rests on a small part of the recording and can "
-        f"peak by chance. Search within [{np.ceil(inside[0] * 1e3) / 1e3:g}, {np.floor(inside[1] * 1e3) / 1e3:g}] s "
-        f"(the streams overlap by at least half from {a:+.3f} to {b:+.3f} s), or narrower",
-    )
+        return lo, hi
+    if lo < c0 - r1 or hi > c1 - r0:
+        inside = (max(lo, a), min(hi, b)) if max(lo, a) < min(hi, b) else (a, b)
+        raise InputError(
+            "search_range",
+            f"[{lo:g}, {hi:g}] s reaches offsets at which the robot stream ({r0:.3f} ... {r1:.3f} s, "
+            f"{r1 - r0:.3g} s) and the target stream ({c0:.3f} ... {c1:.3f} s, {c1 - c0:.3g} s) do not overlap at "
+            f"all: it is far beyond the recording. Search within [{np.ceil(inside[0] * 1e3) / 1e3:g}, "
+            f"{np.floor(inside[1] * 1e3) / 1e3:g}] s (the streams share at least half the shorter one from "
+            f"{a:+.3f} to {b:+.3f} s; beyond, the rotation speeds' correlation rests on a small part of the "
+            "recording), or narrower",
+        )
+    if max(lo, a) >= min(hi, b):
+        raise InputError(
+            "search_range",
+            f"[{lo:g}, {hi:g}] s holds no offset at which the robot stream ({r0:.3f} ... {r1:.3f} s) and the "
+            f"target stream ({c0:.3f} ... {c1:.3f} s) share half the shorter one (from {a:+.3f} to {b:+.3f} s): "
+            "move the search range there",
+        )
+    return max(lo, a), min(hi, b)
 
 
 def coarse_offset(
@@ -115,15 +135,24 @@ def coarse_offset(
     ------
     InputError
         ``search_range`` empty; the streams overlapping by less than 2 s at every offset in it; reaching offsets at
-        which they overlap by less than half the shorter one (:func:`usable_offsets`); a stream that
+        which they do not overlap at all (offsets at which they share less than half the shorter one are left out
+        of the search: ``searched``); a stream that
         does not rotate (nothing to correlate); the best correlation at an end of the range (widen it).
+
+    The target stream's samples whose poses jump away from their neighbours' are left out of the correlation
+    (``jumps``; :mod:`graphcal.streams.screening`).
     """
     lo, hi = (float(v) for v in search_range)
     if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
         raise InputError(
             "search_range", f"must be (lowest, highest) offset in seconds, lowest < highest, got {search_range}"
         )
-    _refuse_a_range_beyond_the_overlap(robot, target, lo, hi)
+    lo_s, hi_s = _searched(robot, target, lo, hi)
+    # A few gross poses (a wrong PnP solution) would make spikes of speed that outweigh a short stream's curve.
+    jumps = jump_samples(target)
+    if len(jumps):
+        keep = np.setdiff1d(np.arange(len(target)), jumps)
+        target = PoseStream(target.times[keep], target.poses[keep], target.name)
     slow = min(robot.rate, target.rate)
     window = 3.0 / slow if smoothing is None else float(smoothing)
     tr, wr = smoothed_speeds(robot, window)
@@ -136,7 +165,7 @@ def coarse_offset(
                 "none to compare",
             )
     step = min(_MAX_GRID_STEP, 0.5 / max(robot.rate, target.rate))
-    lags = np.arange(lo, hi + 0.5 * step, step)
+    lags = np.arange(lo_s, hi_s + 0.5 * step, step)
     scores = np.full(len(lags), np.nan)
     for i, d in enumerate(lags):
         start, end = max(tr[0], tc[0] - d), min(tr[-1], tc[-1] - d)
@@ -162,11 +191,18 @@ def coarse_offset(
     if best in (0, len(lags) - 1) or not (np.isfinite(scores[best - 1]) and np.isfinite(scores[best + 1])):
         raise InputError(
             "search_range",
-            f"the rotation speeds agree best at {lags[best]:+.3f} s, the end of the search range {lo:g} ... {hi:g} s: "
-            "the true offset may lie outside it; widen the range",
+            f"the rotation speeds agree best at {lags[best]:+.3f} s, the end of the search range {lo:g} ... {hi:g} s"
+            + (
+                f" as searched ({lo_s:+.3f} ... {hi_s:+.3f} s: beyond, the streams share less than half the shorter "
+                "one, and their correlation means little): the streams may not show their offset"
+                if (lo_s, hi_s) != (lo, hi)
+                else ": the true offset may lie outside it; widen the range"
+            ),
         )
     # A parabola through the peak and its neighbours places it between grid steps.
     y0, y1, y2 = scores[best - 1], scores[best], scores[best + 1]
     curvature = y0 - 2 * y1 + y2
     shift = 0.5 * (y0 - y2) / curvature if curvature < 0 else 0.0
-    return CoarseOffset(float(lags[best] + np.clip(shift, -1, 1) * step), float(y1), lags, scores)
+    return CoarseOffset(
+        float(lags[best] + np.clip(shift, -1, 1) * step), float(y1), lags, scores, (lo_s, hi_s), (lo, hi), jumps
+    )

@@ -233,7 +233,7 @@ def align_images(
 
         opt = options or AlignmentOptions()
         coarse = coarse_offset(robot, target, opt.search_range)
-        pairable = select_samples(robot, target, coarse.seconds, opt.limits).used
+        pairable = select_samples(robot, target, coarse.seconds, opt.limits, coarse.jumps).used
         if len(pairable) >= 3:  # (fewer: align_streams says how many it needs and why they were left out)
             check_chain(robot, target, coarse.seconds, pairable)
     pose_alignment = align_streams(setup, robot, target, options, coarse=coarse)

@@ -7,6 +7,8 @@ two robot samples ``dt`` apart (:mod:`graphcal.streams.stream`). That pose is wr
 * ``v * (time-stamp error)`` where it moves at speed ``v``; the stamp errors are unknown, so the speeds are capped;
 * anything, across a gap in the robot stream.
 
+A camera sample whose own pose jumps away from its neighbours' (:mod:`graphcal.streams.screening`) is left out too.
+
 Samples that fail a test are left out, with the first reason that applies (counted per reason).
 """
 
@@ -18,12 +20,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from graphcal.errors import InputError
+from graphcal.streams.screening import jump_samples
 from graphcal.streams.stream import PoseStream
 
 __all__ = ["SelectionLimits", "Selection", "select_samples", "REASONS"]
 
 #: The reasons a camera sample is left out, in the order they are tested.
 REASONS = {
+    "jump": "its pose jumps away from its neighbours' (a gross pose: a poor detection or another frame's stamp)",
     "outside": "outside the robot stream (no robot sample on both sides)",
     "gap": "in a gap of the robot stream",
     "fast": "the robot moves faster than the speed limits",
@@ -113,8 +117,11 @@ def _accelerations(robot: PoseStream) -> tuple[np.ndarray, np.ndarray]:
     return rot, trans
 
 
-def select_samples(robot: PoseStream, target: PoseStream, offset: float, limits: SelectionLimits) -> Selection:
-    """The target-stream samples at which ``robot`` can be interpolated well at ``offset``.
+def select_samples(
+    robot: PoseStream, target: PoseStream, offset: float, limits: SelectionLimits, jumps=None
+) -> Selection:
+    """The target-stream samples at which ``robot`` can be interpolated well at ``offset``, less those whose poses
+    jump away from their neighbours' (``jump``).
 
     Parameters
     ----------
@@ -125,7 +132,10 @@ def select_samples(robot: PoseStream, target: PoseStream, offset: float, limits:
     offset : float
         Camera clock minus robot clock, s.
     limits : SelectionLimits
+    jumps : (J,) int, optional
+        The target samples that jump (:func:`graphcal.streams.screening.jump_samples`, computed when not given).
     """
+    jumped = set((jump_samples(target) if jumps is None else np.asarray(jumps, dtype=int)).tolist())
     dt = np.diff(robot.times)
     period = float(np.median(dt))
     _, vel = robot.body_velocities()
@@ -135,6 +145,9 @@ def select_samples(robot: PoseStream, target: PoseStream, offset: float, limits:
     inside = (tau >= robot.times[0] + period) & (tau <= robot.times[-1] - period)
     reasons: list = []
     for j, t in enumerate(tau):
+        if j in jumped:
+            reasons.append("jump")
+            continue
         if not inside[j]:
             reasons.append("outside")
             continue

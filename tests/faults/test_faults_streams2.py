@@ -109,7 +109,7 @@ FAULTS = [
         _range_beyond_the_recording,
         EXIT_INPUT,
         "FileFormatError",
-        ("time_alignment.search_range: [-100, 100] s reaches offsets", "less than half", "search within [-3"),
+        ("time_alignment.search_range: [-100, 100] s reaches offsets", "do not overlap at all", "search within [-3"),
     ),
 ]
 
