@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from graphcal.errors import InputError
-from graphcal.streams import coarse_offset
+from graphcal.streams import PoseStream, coarse_offset
 from graphcal.streams.coarse import usable_offsets
 from graphcal.streams.simulate import make_streams
 
@@ -66,3 +66,24 @@ def test_one_bad_frame_in_a_short_image_stream_keeps_the_offset(tmp_path) -> Non
     assert abs(a.pose_alignment.coarse.seconds - truth.offset) < 0.02
     assert a.reasons[11] == "jump" and [i for i, *_ in dataset.failures] == [11]
     assert "jumps away from its neighbours" in dataset.failures[0][2]
+
+
+def test_the_bend_correction_removes_the_geodesic_error_on_a_10_hz_stream() -> None:
+    """The same motion sampled at 10 Hz and at 1 kHz (make_streams draws the motion after the rates, so one seed
+    gives one motion): the 10 Hz stream interpolated between its samples against the 1 kHz samples (their own
+    geodesic error at 1 kHz is 1e4 times smaller: below 1e-7 m)."""
+    kw = dict(duration=12.0, offset=0.0, camera_rate=30.0, rotation_speed=np.radians(60.0), translation_speed=0.5)
+    slow = make_streams(5, robot_rate=10.0, **kw).robot
+    fine = make_streams(5, robot_rate=1000.0, **kw).robot
+    pick = np.arange(1000, len(fine) - 1000, 7)  # 1 s from the ends, between the 10 Hz samples
+    t = fine.times[pick]
+    errors = {}
+    for corrected in (False, True):
+        s = PoseStream(slow.times, slow.poses, "robot stream", corrected=corrected)
+        got = s.interpolate(t)
+        errors[corrected] = np.linalg.norm(got[:, :3, 3] - fine.poses[pick, :3, 3], axis=1)
+    bend = PoseStream(slow.times, slow.poses).bend(t)[:, 1]
+    # The geodesic cuts corners by about the bend the correction predicts; the correction removes most of it.
+    assert np.max(errors[False]) > 1e-3
+    assert np.median(np.abs(errors[False] - bend)) < 0.2 * np.median(bend)
+    assert np.max(errors[True]) < 0.1 * np.max(errors[False])

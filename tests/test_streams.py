@@ -36,15 +36,18 @@ def moving():
 
 
 # ============================================================================================ interpolation
-def test_interpolation_passes_through_the_samples_and_its_velocity_is_the_derivative(moving):
-    robot = moving.robot
+@pytest.mark.parametrize("corrected", [True, False])
+def test_interpolation_passes_through_the_samples_and_its_velocity_is_the_derivative(moving, corrected):
+    robot = PoseStream(moving.robot.times, moving.robot.poses, "robot stream", corrected=corrected)
     for k in (0, 5, len(robot) - 2):
         np.testing.assert_allclose(robot.at(robot.times[k])[0].matrix(), robot.poses[k], atol=1e-12)
     t = 0.3 * robot.times[10] + 0.7 * robot.times[11]
     pose, v = robot.at(t)
-    h = 1e-6  # central difference within the segment; error O(h^2), bound 1e-7
+    h = 1e-6  # central difference within the segment; error O(h^2), bound 1e-7 (the bend's velocity: O(c^2))
     fd = gtsam.Pose3.Logmap(robot.at(t - h)[0].between(robot.at(t + h)[0])) / (2 * h)
     np.testing.assert_allclose(v, fd, atol=1e-7)
+    if corrected:
+        return
     # Half-way the geodesic: the relative motion to both ends is the same.
     mid = 0.5 * (robot.times[10] + robot.times[11])
     p = robot.at(mid)[0]

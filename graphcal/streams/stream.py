@@ -5,8 +5,16 @@ on the stream's own clock). Between two samples the pose is interpolated along t
 
     H(t) = H_k Exp(s xi_k),   xi_k = Log(inv(H_k) H_{k+1}),   s = (t - t_k) / (t_{k+1} - t_k)
 
-(gtsam Pose3 tangent order: [rotation (rad), translation (m)], body frame). Its derivative with respect to ``t`` is
-exact on a segment: ``H(t + dt) = H(t) Exp(xi_k dt / (t_{k+1} - t_k))``, the body twist ``xi_k / (t_{k+1} - t_k)``.
+(gtsam Pose3 tangent order: [rotation (rad), translation (m)], body frame), corrected for the curve's bend:
+
+    H(t) = H_k Exp(s xi_k) Exp(-s (1 - s) / 2 * dt_k^2 * a_k)
+
+``a_k`` the body acceleration over the segment (the mean of the velocity changes at its two ends, each the
+difference of the neighbouring segments' twists over their mid times' distance). The geodesic alone cuts the
+corner by ``a dt^2 / 8`` at mid-segment (1.2 mm at 1 m/s^2 on a 10 Hz stream: a bias that does not average out
+over the samples, so the fit's sigmas would not cover it); with the correction, interpolation is exact for a
+constant acceleration (the 4-point cubic in a vector space), and what remains grows with the jerk's change,
+``dt^4``. The body velocity returned is the derivative of the same curve (first order in the twists).
 """
 
 from __future__ import annotations
@@ -35,12 +43,16 @@ class PoseStream:
         robot stream, ``cam_H_target`` for a target stream).
     name : str
         How errors name the stream (``'robot stream'``).
+    corrected : bool
+        Interpolate with the bend's correction (module docstring); False: the geodesic alone.
     """
 
     times: np.ndarray
     poses: np.ndarray
     name: str = "stream"
+    corrected: bool = True
     _twists: np.ndarray = field(init=False, repr=False, compare=False)
+    _accelerations: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         t = np.asarray(self.times, dtype=float)
@@ -69,6 +81,7 @@ class PoseStream:
         gposes = [gtsam.Pose3(p) for p in poses]
         twists = np.array([gtsam.Pose3.Logmap(a.between(b)) for a, b in zip(gposes[:-1], gposes[1:])])
         object.__setattr__(self, "_twists", twists)
+        object.__setattr__(self, "_accelerations", _segment_accelerations(t, twists) if self.corrected else None)
 
     def __len__(self) -> int:
         return len(self.times)
@@ -128,7 +141,26 @@ class PoseStream:
         s = (t - self.times[k]) / dt
         xi = self._twists[k]
         pose = gtsam.Pose3(self.poses[k]).compose(gtsam.Pose3.Expmap(s * xi))
-        return pose, xi / dt
+        if self._accelerations is None:
+            return pose, xi / dt
+        a = self._accelerations[k]
+        bend = gtsam.Pose3.Expmap(-0.5 * s * (1 - s) * dt**2 * a)
+        # d/dt of H_k Exp(s xi) Exp(c(s)) in the body frame: Ad(Exp(-c)) xi / dt + dc/dt (to first order in c).
+        velocity = bend.inverse().AdjointMap() @ (xi / dt) - (0.5 - s) * dt * a
+        return pose.compose(bend), velocity
+
+    def bend(self, t) -> np.ndarray:
+        """(K, 2) how far the geodesic alone is off at ``times`` (s): ``s (1 - s) / 2 dt^2 |a|``, rotation (rad)
+        and translation (m), the correction :meth:`at` applies (zero when not ``corrected``)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if self._accelerations is None:
+            return np.zeros((len(t), 2))
+        k = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self.times) - 2)
+        dt = self.times[k + 1] - self.times[k]
+        s = (t - self.times[k]) / dt
+        a = self._accelerations[k]
+        scale = 0.5 * s * (1 - s) * dt**2
+        return np.stack([scale * np.linalg.norm(a[:, :3], axis=1), scale * np.linalg.norm(a[:, 3:], axis=1)], axis=1)
 
     def interpolate(self, times) -> np.ndarray:
         """(K, 4, 4) poses at ``times`` (s), each within the stream."""
@@ -141,3 +173,20 @@ class PoseStream:
                 f"{self.times[-1]:.6f} s",
             )
         return np.array([self.at(t)[0].matrix() for t in times]).reshape(-1, 4, 4)
+
+
+def _segment_accelerations(t: np.ndarray, twists: np.ndarray) -> np.ndarray:
+    """(N-1, 6) each segment's body acceleration [rad/s^2, m/s^2]: the mean of the velocity changes at its two
+    ends (one at the stream's ends; zero for a stream of two segments' length or less)."""
+    dt = np.diff(t)
+    vel = twists / dt[:, None]
+    out = np.zeros_like(vel)
+    if len(vel) < 2:
+        return out
+    mid = 0.5 * (t[:-1] + t[1:])
+    at_samples = np.diff(vel, axis=0) / np.diff(mid)[:, None]  # at samples 1 .. N-2
+    out[:-1] += at_samples  # segment k's right end is sample k+1
+    out[1:] += at_samples  # its left end is sample k
+    count = np.full(len(vel), 2.0)
+    count[0] = count[-1] = 1.0
+    return out / count[:, None]
