@@ -74,6 +74,32 @@ def _range_beyond_the_recording(f: Path):
     return _argv(d, f)
 
 
+def _short_line_under_a_header(f: Path):
+    d = _headed(f, "time,x,y,z,qx,qy,qz,qw,seq")
+    lines = (d / "robot.csv").read_text().splitlines()
+    lines[1:] = [ln + ", 7" for ln in lines[1:]]
+    lines[5] = lines[5].rsplit(",", 1)[0]  # one line without the header's ninth column
+    (d / "robot.csv").write_text("\n".join(lines) + "\n")
+    return _argv(d, f)
+
+
+def _time_column_a_word(f: Path):
+    d = _set(f)
+    _edit(d / "graphcal.yaml", "time_column: true, file: robot.csv", "time_column: yes please, file: robot.csv")
+    return _argv(d, f)
+
+
+def _image_stream_with_a_bad_frame(f: Path):
+    import shutil
+
+    from graphcal.streams.simulate_images import write_image_stream_folder
+
+    write_image_stream_folder(f / "images", "moving", offset=0.04, seed=0)
+    names = sorted((f / "images" / "images").iterdir())
+    shutil.copyfile(names[17], names[11])  # frame 11 shows frame 17's view: a plate pose 2 s of motion off
+    return _argv(f / "images", f)
+
+
 FAULTS = [
     Fault("pose-stream CSVs with a header line", _headers_as_written, EXIT_OK, None, '"time_offset"'),
     Fault(
@@ -110,6 +136,27 @@ FAULTS = [
         EXIT_INPUT,
         "FileFormatError",
         ("time_alignment.search_range: [-100, 100] s reaches offsets", "do not overlap at all", "search within [-3"),
+    ),
+    Fault(
+        "a data line short of the header's columns",
+        _short_line_under_a_header,
+        EXIT_INPUT,
+        "FileFormatError",
+        ("robot.csv, line 6", "expected 9 comma-separated values as the header names, got 8"),
+    ),
+    Fault(
+        "time_column a word",
+        _time_column_a_word,
+        EXIT_INPUT,
+        "FileFormatError",
+        "robot_poses.time_column: must be true or false",
+    ),
+    Fault(
+        "an image stream with one bad frame",
+        _image_stream_with_a_bad_frame,
+        EXIT_OK,
+        None,
+        "jumps away from its neighbours",
     ),
 ]
 
