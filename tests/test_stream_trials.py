@@ -87,3 +87,36 @@ def test_the_bend_correction_removes_the_geodesic_error_on_a_10_hz_stream() -> N
     assert np.max(errors[False]) > 1e-3
     assert np.median(np.abs(errors[False] - bend)) < 0.2 * np.median(bend)
     assert np.max(errors[True]) < 0.1 * np.max(errors[False])
+
+
+def test_an_image_stream_on_a_10_hz_robot_stream_with_relaxed_limits_is_within_its_sigmas(tmp_path) -> None:
+    """The trial's case: a 10 Hz robot stream, the interpolation limits widened to keep the images. With the
+    geodesic alone this seed's cam_H_tool was 1.27 mm off against a sigma of 0.53 mm (the bias of cutting the
+    path's corners); with the bend's correction it lies within 3 sigmas of the truth, every tangent component."""
+    import json
+
+    import yaml
+
+    from graphcal.cli import EXIT_OK, main
+    from graphcal.streams.image_pairs import _pose_delta
+    from graphcal.streams.simulate_images import write_image_stream_folder
+
+    truth = write_image_stream_folder(tmp_path / "set", "moving", offset=0.04, seed=0, robot_rate=10.0)
+    manifest = yaml.safe_load((truth.folder / "graphcal.yaml").read_text())
+    manifest["time_alignment"] = {
+        "search_range": [-0.3, 0.3],
+        "max_rotation_error_deg": 5,
+        "max_translation_error": 0.05,
+    }
+    (truth.folder / "graphcal.yaml").write_text(yaml.safe_dump(manifest))
+    argv = ["calibrate", str(truth.folder), "--out", str(tmp_path / "r"), "--no-report", "--no-cross-check"]
+    assert main(argv + ["--quiet"]) == EXIT_OK
+    doc = json.loads((tmp_path / "r" / "result.json").read_text())
+    assert doc["time_offset"]["samples"] == {"total": 22, "used": 22}
+    cov = doc["covariance"]
+    sd = np.sqrt(np.diag(np.array(cov["tangent"])))
+    for k, name in enumerate(cov["names"]):
+        d = _pose_delta(np.asarray(doc["poses"][name]["matrix"]), truth.truth[name])
+        assert np.all(np.abs(d) < 3 * sd[6 * k : 6 * k + 6]), (name, d / sd[6 * k : 6 * k + 6])
+    err = doc["time_offset"]["seconds"] - truth.offset
+    assert abs(err) < 3 * doc["time_offset"]["sigma_seconds"]
