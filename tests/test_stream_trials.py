@@ -120,3 +120,23 @@ def test_an_image_stream_on_a_10_hz_robot_stream_with_relaxed_limits_is_within_i
         assert np.all(np.abs(d) < 3 * sd[6 * k : 6 * k + 6]), (name, d / sd[6 * k : 6 * k + 6])
     err = doc["time_offset"]["seconds"] - truth.offset
     assert abs(err) < 3 * doc["time_offset"]["sigma_seconds"]
+
+
+def test_jump_samples_finds_the_gross_poses_and_only_them() -> None:
+    """A 15 Hz target stream (noise 0.1 deg / 0.5 mm) with poses replaced by others 20-40 deg off: one alone, two
+    in a row, and the last sample; the screening names exactly those."""
+    import gtsam
+
+    from graphcal.streams.screening import jump_samples
+
+    s = make_streams(6, duration=10.0, offset=0.0, robot_rate=60.0, camera_rate=15.0)
+    assert len(jump_samples(s.target)) == 0
+    poses = np.array(s.target.poses)
+    bad = [20, 61, 62, len(poses) - 1]
+    rng = np.random.default_rng(1)
+    for k in bad:
+        axis = rng.normal(size=3)
+        turn = gtsam.Rot3.Expmap(np.radians(rng.uniform(20, 40)) * axis / np.linalg.norm(axis)).matrix()
+        poses[k, :3, :3] = poses[k, :3, :3] @ turn
+    stream = PoseStream(s.target.times, poses, "target stream")
+    assert list(jump_samples(stream)) == bad

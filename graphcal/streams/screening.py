@@ -28,6 +28,18 @@ _FLOORS = (np.radians(0.05), 2e-4)
 _MAX_SHARE = 0.2
 
 
+def _deviation(times: np.ndarray, g: list, keep: list, j: int) -> tuple[float, float]:
+    """Rotation (rad) and translation (m) distance of kept sample ``j`` from the geodesic through its kept
+    neighbours at its time (an end: extrapolated from the next two). ``g``: the stream's gtsam poses."""
+    n = len(keep)
+    a, b = (j - 1, j + 1) if 0 < j < n - 1 else ((1, 2) if j == 0 else (n - 3, n - 2))
+    ta, tb, t = times[keep[a]], times[keep[b]], times[keep[j]]
+    ga, gb = g[keep[a]], g[keep[b]]
+    pred = ga.compose(gtsam.Pose3.Expmap((t - ta) / (tb - ta) * gtsam.Pose3.Logmap(ga.between(gb))))
+    d = gtsam.Pose3.Logmap(pred.between(g[keep[j]]))
+    return float(np.linalg.norm(d[:3])), float(np.linalg.norm(d[3:]))
+
+
 def deviations(times: np.ndarray, poses: np.ndarray, keep: np.ndarray) -> np.ndarray:
     """(K, 2) rotation (rad) and translation (m) distance of each kept sample from the geodesic through its kept
     neighbours at its time (the first and last extrapolated from the next two).
@@ -41,30 +53,31 @@ def deviations(times: np.ndarray, poses: np.ndarray, keep: np.ndarray) -> np.nda
     keep : (K,) int
         The samples judged (K >= 3), increasing.
     """
-    out = np.zeros((len(keep), 2))
-    g = [gtsam.Pose3(poses[k]) for k in keep]
-    for j in range(len(keep)):
-        a, b = (j - 1, j + 1) if 0 < j < len(keep) - 1 else ((1, 2) if j == 0 else (j - 2, j - 1))
-        ta, tb, t = times[keep[a]], times[keep[b]], times[keep[j]]
-        pred = g[a].compose(gtsam.Pose3.Expmap((t - ta) / (tb - ta) * gtsam.Pose3.Logmap(g[a].between(g[b]))))
-        d = gtsam.Pose3.Logmap(pred.between(g[j]))
-        out[j] = np.linalg.norm(d[:3]), np.linalg.norm(d[3:])
-    return out
+    g = {int(k): gtsam.Pose3(poses[k]) for k in keep}
+    kept = [int(k) for k in keep]
+    return np.array([_deviation(times, g, kept, j) for j in range(len(kept))]).reshape(-1, 2)
 
 
 def jump_samples(stream: PoseStream) -> np.ndarray:
     """Indices (increasing) of the samples of ``stream`` whose pose jumps away from its neighbours' (module
     docstring); empty for a smooth stream."""
-    keep = np.arange(len(stream))
+    g = [gtsam.Pose3(p) for p in stream.poses]
+    keep = list(range(len(stream)))
+    dev = [_deviation(stream.times, g, keep, j) for j in range(len(keep))]
     out: list[int] = []
     limit = int(_MAX_SHARE * len(stream))
     while len(out) < limit and len(keep) > 4:
-        dev = deviations(stream.times, stream.poses, keep)
-        scale = np.maximum(JUMP_FACTOR * np.median(dev, axis=0), _FLOORS)
-        score = np.max(dev / scale, axis=1)
+        d = np.array(dev)
+        scale = np.maximum(JUMP_FACTOR * np.median(d, axis=0), _FLOORS)
+        score = np.max(d / scale, axis=1)
         worst = int(np.argmax(score))
         if score[worst] <= 1.0:
             break
-        out.append(int(keep[worst]))
-        keep = np.delete(keep, worst)
+        out.append(keep.pop(worst))
+        dev.pop(worst)
+        # Only the neighbours' predictions used the sample taken out (an end's, the next two).
+        for j in range(max(worst - 2, 0), min(worst + 2, len(keep))):
+            dev[j] = _deviation(stream.times, g, keep, j)
+        for j in (0, len(keep) - 1):  # the ends extrapolate from two samples in
+            dev[j] = _deviation(stream.times, g, keep, j)
     return np.array(sorted(out), dtype=int)
