@@ -49,7 +49,7 @@ def test_one_bad_frame_in_a_short_image_stream_keeps_the_offset(tmp_path) -> Non
     """A 22-image stream (graphcal.streams.simulate_images) with one frame showing another frame's view (its PnP
     pose tens of degrees off, stamped as the frame it replaced): the frame is screened out as a jump, and the
     offset found within 3 of its sigmas and 1 ms of the truth. Before the screening, the coarse offset landed
-    100-240 ms off and the fine fit kept the frame (sigma 32-64 ms)."""
+    60-240 ms off and the fine fit kept the frame (sigma 32-64 ms) or stopped at the chain test."""
     import shutil
 
     from graphcal import load_dataset

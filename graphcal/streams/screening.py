@@ -3,7 +3,7 @@ plate, a frame with another frame's stamp) screened out before the time alignmen
 
 The coarse offset correlates the streams' rotation speeds, which difference neighbouring poses: one pose tens of
 degrees off makes a spike of speed that can outweigh a short stream's whole curve (a 22-image stream with one
-such frame found its offset 100-240 ms off). The robot and the plate move smoothly, so a sample must lie near the
+such frame found its offset 60-240 ms off). The robot and the plate move smoothly, so a sample must lie near the
 geodesic through its neighbours: ``H_a Exp(s Log(inv(H_a) H_b))`` at its time, ``a`` and ``b`` the samples on both
 sides (at an end, the next two, extrapolated). A sample that lies farther from that than ``JUMP_FACTOR`` times the
 stream's median distance (rotation or translation, with floors for noise-free streams) is a jump. The worst is
