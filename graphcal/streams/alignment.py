@@ -145,6 +145,10 @@ class TimeAlignment:
     robot, target : PoseStream
         The streams aligned (for the plot of their rotation speeds).
     setup : {'moving', 'stationary'}
+    bend : (float, float)
+        The largest correction of the robot stream's interpolation for the path's bend at the used samples,
+        rotation (rad) and translation (m): how far the geodesic alone would be off there
+        (:meth:`PoseStream.bend`).
     """
 
     seconds: float
@@ -173,6 +177,7 @@ class TimeAlignment:
     robot: PoseStream = field(repr=False)
     target: PoseStream = field(repr=False)
     setup: str = "moving"
+    bend: tuple = (0.0, 0.0)
 
     @property
     def x_covariance(self) -> np.ndarray:
@@ -218,6 +223,7 @@ class TimeAlignment:
             "correlation_seconds": self.covariance.correlation_samples / self.target_rate,
             "correlated_share": self.covariance.correlated,
             "long_run_factor": self.covariance.factor,
+            "interpolation_bend": {"rotation_deg": float(np.degrees(self.bend[0])), "translation": self.bend[1]},
         }
 
     def describe_covariance(self) -> str:
@@ -250,6 +256,12 @@ class TimeAlignment:
             text += (
                 f"; the coarse search kept to {a:+.3f} ... {b:+.3f} s of the search range {lo:g} ... {hi:g} s (beyond, "
                 "the streams share less than half the shorter one)"
+            )
+        if self.bend[0] > 0.5 * self.pose_sigmas[0] or self.bend[1] > 0.5 * self.pose_sigmas[1]:
+            text += (
+                f"; between the robot stream's samples the path bends by up to {np.degrees(self.bend[0]):.3g} deg / "
+                f"{1e3 * self.bend[1]:.3g} mm at the samples used (pose sigmas {np.degrees(self.pose_sigmas[0]):.2g} "
+                f"deg / {1e3 * self.pose_sigmas[1]:.2g} mm): interpolated with the bend's correction"
             )
         counts = self.selection.describe()
         if len(self.outliers):
@@ -394,7 +406,9 @@ def align_streams(
     clock_cov, clock_white = hac.covariance[12:, 12:], hac.white[12:, 12:]
     sigma_white = float(np.sqrt(clock_white[0, 0]))
     times = target.times[samples]
-    base_H_tool = robot.interpolate(np.array([term.robot_time(i, term.clock(sol.values)) for i in range(len(samples))]))
+    tau = np.array([term.robot_time(i, term.clock(sol.values)) for i in range(len(samples))])
+    base_H_tool = robot.interpolate(tau)
+    bend = robot.bend(tau)
     return TimeAlignment(
         seconds=float(clock[0]),
         sigma_seconds=float(np.sqrt(clock_cov[0, 0])),
@@ -422,4 +436,5 @@ def align_streams(
         robot=robot,
         target=target,
         setup=setup,
+        bend=(float(np.max(bend[:, 0])), float(np.max(bend[:, 1]))),
     )
