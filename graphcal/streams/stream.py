@@ -19,6 +19,7 @@ constant acceleration (the 4-point cubic in a vector space), and what remains gr
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass, field
 
 import gtsam
@@ -53,6 +54,8 @@ class PoseStream:
     corrected: bool = True
     _twists: np.ndarray = field(init=False, repr=False, compare=False)
     _accelerations: np.ndarray = field(init=False, repr=False, compare=False)
+    _gposes: list = field(init=False, repr=False, compare=False)
+    _tlist: list = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         t = np.asarray(self.times, dtype=float)
@@ -81,6 +84,9 @@ class PoseStream:
         gposes = [gtsam.Pose3(p) for p in poses]
         twists = np.array([gtsam.Pose3.Logmap(a.between(b)) for a, b in zip(gposes[:-1], gposes[1:])])
         object.__setattr__(self, "_twists", twists)
+        # (at() runs some 10^5 times per alignment: gtsam poses and a list of stamps spare the conversions)
+        object.__setattr__(self, "_gposes", gposes)
+        object.__setattr__(self, "_tlist", t.tolist())
         object.__setattr__(self, "_accelerations", _segment_accelerations(t, twists) if self.corrected else None)
 
     def __len__(self) -> int:
@@ -123,8 +129,8 @@ class PoseStream:
 
     def segment(self, t: float) -> int:
         """Index k of the segment [t_k, t_{k+1}] holding ``t`` (clamped to the first and last segments)."""
-        k = int(np.searchsorted(self.times, t, side="right")) - 1
-        return min(max(k, 0), len(self.times) - 2)
+        k = bisect.bisect_right(self._tlist, t) - 1
+        return min(max(k, 0), len(self._tlist) - 2)
 
     def contains(self, t) -> np.ndarray:
         """Whether each time ``t`` (s) lies within the stream's first and last stamps."""
@@ -137,16 +143,17 @@ class PoseStream:
         ``H(t + dt) = H(t) Exp(v dt)`` to first order (exact within a segment).
         """
         k = self.segment(t)
-        dt = self.times[k + 1] - self.times[k]
-        s = (t - self.times[k]) / dt
+        t0 = self._tlist[k]
+        dt = self._tlist[k + 1] - t0
+        s = (float(t) - t0) / dt
         xi = self._twists[k]
-        pose = gtsam.Pose3(self.poses[k]).compose(gtsam.Pose3.Expmap(s * xi))
+        pose = self._gposes[k].compose(gtsam.Pose3.Expmap(s * xi))
         if self._accelerations is None:
             return pose, xi / dt
         a = self._accelerations[k]
-        bend = gtsam.Pose3.Expmap(-0.5 * s * (1 - s) * dt**2 * a)
+        bend = gtsam.Pose3.Expmap((-0.5 * s * (1 - s) * dt * dt) * a)
         # d/dt of H_k Exp(s xi) Exp(c(s)) in the body frame: Ad(Exp(-c)) xi / dt + dc/dt (to first order in c).
-        velocity = bend.inverse().AdjointMap() @ (xi / dt) - (0.5 - s) * dt * a
+        velocity = bend.inverse().Adjoint(xi / dt) - ((0.5 - s) * dt) * a
         return pose.compose(bend), velocity
 
     def bend(self, t) -> np.ndarray:
