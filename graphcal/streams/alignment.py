@@ -145,6 +145,10 @@ class TimeAlignment:
     robot, target : PoseStream
         The streams aligned (for the plot of their rotation speeds).
     setup : {'moving', 'stationary'}
+    bend : (float, float)
+        The largest correction of the robot stream's interpolation for the path's bend at the used samples,
+        rotation (rad) and translation (m): how far the geodesic alone would be off there
+        (:meth:`PoseStream.bend`).
     """
 
     seconds: float
@@ -173,6 +177,7 @@ class TimeAlignment:
     robot: PoseStream = field(repr=False)
     target: PoseStream = field(repr=False)
     setup: str = "moving"
+    bend: tuple = (0.0, 0.0)
 
     @property
     def x_covariance(self) -> np.ndarray:
@@ -198,6 +203,7 @@ class TimeAlignment:
             "definition": "camera clock minus robot clock: the camera stamps t + seconds an instant the robot stamps t",
             "coarse_seconds": self.coarse.seconds,
             "coarse_correlation": self.coarse.correlation,
+            "coarse_searched": [float(v) for v in self.coarse.searched],
             "drift": self.drift,
             "sigma_drift": self.sigma_drift,
             "drift_modelled": self.drift is not None,
@@ -217,6 +223,7 @@ class TimeAlignment:
             "correlation_seconds": self.covariance.correlation_samples / self.target_rate,
             "correlated_share": self.covariance.correlated,
             "long_run_factor": self.covariance.factor,
+            "interpolation_bend": {"rotation_deg": float(np.degrees(self.bend[0])), "translation": self.bend[1]},
         }
 
     def describe_covariance(self) -> str:
@@ -244,6 +251,18 @@ class TimeAlignment:
         )
         if self.drift is not None:
             text += f", drift {1e6 * self.drift:+.1f} +- {1e6 * (self.sigma_drift or 0.0):.1f} ppm"
+        if self.coarse.searched != self.coarse.search_range:
+            (a, b), (lo, hi) = self.coarse.searched, self.coarse.search_range
+            text += (
+                f"; the coarse search kept to {a:+.3f} ... {b:+.3f} s of the search range {lo:g} ... {hi:g} s (beyond, "
+                "the streams share less than half the shorter one)"
+            )
+        if self.bend[0] > 0.5 * self.pose_sigmas[0] or self.bend[1] > 0.5 * self.pose_sigmas[1]:
+            text += (
+                f"; between the robot stream's samples the path bends by up to {np.degrees(self.bend[0]):.3g} deg / "
+                f"{1e3 * self.bend[1]:.3g} mm at the samples used (pose sigmas {np.degrees(self.pose_sigmas[0]):.2g} "
+                f"deg / {1e3 * self.pose_sigmas[1]:.2g} mm): interpolated with the bend's correction"
+            )
         counts = self.selection.describe()
         if len(self.outliers):
             counts += f"; {len(self.outliers)} more left out as outliers (beyond {_OUTLIER_SIGMAS:g} sigma)"
@@ -335,7 +354,7 @@ def align_streams(
         raise InputError("setup", f"must be 'moving' or 'stationary', got {setup!r}")
     opt = options or AlignmentOptions()
     coarse = coarse or coarse_offset(robot, target, opt.search_range)
-    selection = select_samples(robot, target, coarse.seconds, opt.limits)
+    selection = select_samples(robot, target, coarse.seconds, opt.limits, coarse.jumps)
     if len(selection.used) < MIN_SAMPLES:
         speed = float(np.median(np.linalg.norm(robot.body_velocities()[1][:, 3:], axis=1)))
         if speed > _IMPLAUSIBLE_SPEED:  # not a limit to widen: millimetres read as metres
@@ -387,7 +406,9 @@ def align_streams(
     clock_cov, clock_white = hac.covariance[12:, 12:], hac.white[12:, 12:]
     sigma_white = float(np.sqrt(clock_white[0, 0]))
     times = target.times[samples]
-    base_H_tool = robot.interpolate(np.array([term.robot_time(i, term.clock(sol.values)) for i in range(len(samples))]))
+    tau = np.array([term.robot_time(i, term.clock(sol.values)) for i in range(len(samples))])
+    base_H_tool = robot.interpolate(tau)
+    bend = robot.bend(tau)
     return TimeAlignment(
         seconds=float(clock[0]),
         sigma_seconds=float(np.sqrt(clock_cov[0, 0])),
@@ -415,4 +436,5 @@ def align_streams(
         robot=robot,
         target=target,
         setup=setup,
+        bend=(float(np.max(bend[:, 0])), float(np.max(bend[:, 1]))),
     )
