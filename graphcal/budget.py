@@ -13,17 +13,17 @@ which pixel noise does not describe: they move all marks of an image together. T
   F(6M - 12, 2N - 6M) distribution (nested linear models). The component is present when ``F`` exceeds its
   ``1 - PER_IMAGE_ALPHA`` quantile: a false alarm rate of ``PER_IMAGE_ALPHA`` on data with pixel noise only
   (measured in bench/honesty.py).
-* **How large?** The per-image error is modelled as an error of the robot pose: a right perturbation
-  ``eps_i ~ N(0, diag(s_rot^2 I3, s_trans^2 I3))`` of ``base_H_tool_i`` in the tool frame, which moves ``C_i`` by
-  ``M_i eps_i`` (:meth:`graphcal.problem.RobotChain.robot_tangent_map`). Each image's pose discrepancy ``d_i``
-  (the step its own fit would take from the chain, camera frame) then has the covariance
-  ``V_i = s_px^2 N_i^-1 + M_i D M_i^T``. The ratio ``s_rot : s_trans`` comes from restricted maximum likelihood
-  (REML) on the ``d_i`` with the 12 chain parameters as fixed effects; the overall size from the pixel-space
-  moment ``E[sum_i u_i^T N_i u_i] = s_px^2 (6M - n) + tr(N (I - P) Q(D))`` (``u`` the discrepancies the chain fit
-  leaves, ``P`` its projector): the size that explains the residuals the marks show. (REML alone follows the
-  directions the pixels see least as much as the others, and on real cells, where the errors are systematic
-  rather than independent, it overstated the spread of the estimate two- to tenfold; the moment fixes the size
-  in the metric the estimate and a new image's marks are measured in.)
+* **How large?** The per-image error is modelled as an error of the robot pose: a right perturbation ``eps_i ~ N(0,
+  diag(s_rot^2 I3, s_trans^2 I3))`` of ``base_H_tool_i`` in the tool frame, which moves ``C_i`` by ``M_i eps_i``
+  (:meth:`graphcal.problem.RobotChain.robot_tangent_map`). Each image's pose discrepancy ``d_i`` (the step its own
+  fit would take from the chain, camera frame) then has the covariance ``V_i = s_px^2 N_i^-1 + M_i D M_i^T``. The
+  ratio ``s_rot : s_trans`` comes from restricted maximum likelihood (REML, :mod:`graphcal.reml`) on the ``d_i``
+  with the 12 chain parameters as fixed effects; the overall size from the pixel-space moment ``E[sum_i u_i^T N_i
+  u_i] = s_px^2 (6M - n) + tr(N (I - P) Q(D))`` (``u`` the discrepancies the chain fit leaves, ``P`` its projector):
+  the size that explains the residuals the marks show. (REML alone follows the directions the pixels see least as
+  much as the others, and on real cells, where the errors are systematic rather than independent, it overstated the
+  spread of the estimate two- to tenfold; the moment fixes the size in the metric the estimate and a new image's
+  marks are measured in.)
 * **The covariance** of the estimate (the exact-robot estimator, or with refined intrinsics) under that model is
   the sandwich ``H^-1 (s_px^2 H_marks + H_other + S) H^-1`` with ``S = sum_i L_i^T D L_i``, ``L_i = M_i^T
   J_C,i^T J_theta,i``: each component with its own scale, none from a single variance factor. Images that
@@ -62,6 +62,7 @@ import numpy as np
 
 from graphcal._distributions import chi2_isf, chi2_ppf, chi2_sf, f_sf
 from graphcal._readonly import ReadOnlyDict
+from graphcal.reml import reml_variances, weighted_fit
 from graphcal.transforms import adjoints
 
 __all__ = [
@@ -470,43 +471,14 @@ def _selectors(systems: ImageSystems) -> list[np.ndarray]:
     return out
 
 
-def _summed_sandwich(t: np.ndarray, middle: np.ndarray) -> np.ndarray:
-    """``sum_m t_m^T middle_m t_m`` of (M, 6, n) and (M, 6, 6): one matrix product over the stacked images (an
-    einsum of three operands loops in Python's stead)."""
-    n = t.shape[2]
-    return t.reshape(-1, n).T @ (middle @ t).reshape(-1, n)
-
-
 def _fit(systems: ImageSystems, weights: np.ndarray):
     """The weighted fit of the discrepancies on the chain's parameters: (its inverse normal matrix, the residuals)."""
-    t = systems.T
-    normal = _summed_sandwich(t, weights)
-    inverse = np.linalg.pinv(normal, rcond=1e-12, hermitian=True)
-    delta = inverse @ (t.reshape(-1, t.shape[2]).T @ (weights @ systems.d[:, :, None]).reshape(-1))
-    return inverse, systems.d - (t @ delta)
+    return weighted_fit(systems.T, systems.d, weights)
 
 
 def _reml_shape(systems: ImageSystems, pixel_var: float, q: list[np.ndarray]) -> np.ndarray:
-    """REML estimates of the rotation and translation variances of the robot-pose error (module docstring)."""
-    noise = pixel_var * np.linalg.inv(systems.N)
-    theta = np.array([1e-6, 1e-6])  # (rad^2, length unit^2): a start far below any real robot's
-    for _ in range(100):
-        v = noise + theta[0] * q[0] + theta[1] * q[1]
-        w = np.linalg.inv(v)
-        inverse, u = _fit(systems, w)
-        wu = (w @ u[:, :, None])[:, :, 0]
-        new = theta.copy()
-        for c in range(2):
-            wq = w @ q[c]
-            trace = float(np.trace(wq, axis1=1, axis2=2).sum())
-            trace -= float(np.trace(inverse @ _summed_sandwich(systems.T, wq @ w)))
-            if trace > 0:
-                new[c] = theta[c] * float(np.einsum("mi,mi->", (q[c] @ wu[:, :, None])[:, :, 0], wu)) / trace
-        new = np.maximum(new, 1e-24)
-        if np.all(np.abs(new - theta) <= 1e-6 * theta):
-            return new
-        theta = new
-    return theta
+    """REML estimates of the rotation and translation variances of the robot-pose error (:mod:`graphcal.reml`)."""
+    return reml_variances(systems.T, systems.d, pixel_var * np.linalg.inv(systems.N), q)
 
 
 def estimate_per_image(systems: ImageSystems, pixel_var: float) -> tuple[float, float]:

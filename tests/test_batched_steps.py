@@ -11,7 +11,7 @@ synthetic scenes and the three real sets of issue 17). The references are the fo
 tests/_gross_marks_reference.py, the prediction's the generic central differences that pose observations still use
 (:func:`graphcal.prediction._chain_jacobians`). The per-image error's REML estimate (graphcal.budget) sums its
 images by matrix products instead of three-operand einsums: compared with the einsum form on image systems drawn
-from the budget's model.
+from the budget's model (the fixed-point iteration; its Newton form is tests/test_reml.py's).
 """
 
 from __future__ import annotations
@@ -220,13 +220,18 @@ def _systems(seed, m, extra=0):
 
 @pytest.mark.parametrize(("seed", "m", "extra"), [(1, 8, 0), (2, 15, 9), (3, 40, 0), (4, 200, 4)])
 def test_the_per_image_estimate_by_matrix_products_matches_the_einsum_form(monkeypatch, seed, m, extra):
-    """estimate_per_image with its sums as matrix products against the former three-operand einsums: the
-    rotation and translation variances within 1e-9 relative (measured: 7e-15 at most here, and on the three real
-    sets every budget field within 1e-10). (The REML iteration stops on a 1e-6 relative change: a rounding that
-    tipped it by one step would show as about 1e-7, and fail here.)"""
-    from graphcal import budget
+    """estimate_per_image with its sums as matrix products against the former three-operand einsums, both by the
+    fixed-point REML iteration (graphcal.reml.reml_fixed_point, Newton's fallback; Newton itself is compared with
+    it in tests/test_reml.py): the rotation and translation variances within 1e-9 relative (measured: 7e-15 at
+    most here, and on the three real sets every budget field within 1e-10). (The REML iteration stops on a 1e-6
+    relative change: a rounding that tipped it by one step would show as about 1e-7, and fail here.)"""
+    from graphcal import budget, reml
+
+    def fixed_point(systems, pixel_var, q):
+        return reml.reml_fixed_point(systems.T, systems.d, pixel_var * np.linalg.inv(systems.N), q)
 
     systems = _systems(seed, m, extra)
+    monkeypatch.setattr(budget, "_reml_shape", fixed_point)
     new = budget.estimate_per_image(systems, 1.0)
     monkeypatch.setattr(budget, "_fit", _reference_fit)
     monkeypatch.setattr(budget, "_reml_shape", _reference_reml_shape)
