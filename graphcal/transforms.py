@@ -48,6 +48,7 @@ __all__ = [
     "rotation_angle",
     "skew_matrices",
     "adjoints",
+    "exp_se3",
 ]
 
 # A rotation matrix must be orthonormal to this (max abs entry of R^T R - I) to count as a rotation.
@@ -360,3 +361,25 @@ def adjoints(h: np.ndarray) -> np.ndarray:
     ad[:, 3:, 3:] = r
     ad[:, 3:, :3] = np.matmul(skew_matrices(t), r)
     return ad
+
+
+def exp_se3(xi: np.ndarray) -> np.ndarray:
+    """(M, 4, 4) ``Exp(xi)`` of (M, 6) twists [rot, trans] (gtsam's Pose3.Expmap, within rounding): the rotation
+    by Rodrigues' formula, the translation ``V v``; Taylor series of the coefficients for tiny angles."""
+    w, v = xi[:, :3], xi[:, 3:]
+    th2 = np.einsum("mi,mi->m", w, w)
+    small = th2 < 1e-10
+    th2_safe = np.where(small, 1.0, th2)
+    th = np.sqrt(th2_safe)
+    a = np.where(small, 1.0 - th2 / 6.0, np.sin(th) / th)
+    b = np.where(small, 0.5 - th2 / 24.0, (1.0 - np.cos(th)) / th2_safe)
+    c = np.where(small, 1.0 / 6.0 - th2 / 120.0, (th - np.sin(th)) / (th2_safe * th))
+    skew = np.zeros((len(xi), 3, 3))
+    skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -w[:, 2], w[:, 1], -w[:, 0]
+    skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = w[:, 2], -w[:, 1], w[:, 0]
+    skew2 = skew @ skew
+    out = np.zeros((len(xi), 4, 4))
+    out[:, :3, :3] = np.eye(3) + a[:, None, None] * skew + b[:, None, None] * skew2
+    out[:, :3, 3] = ((np.eye(3) + b[:, None, None] * skew + c[:, None, None] * skew2) @ v[:, :, None])[:, :, 0]
+    out[:, 3, 3] = 1.0
+    return out

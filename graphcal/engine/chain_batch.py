@@ -30,7 +30,7 @@ import numpy as np
 
 from graphcal.cameras import CameraModel
 from graphcal.engine.unknowns import Unknown
-from graphcal.transforms import adjoints
+from graphcal.transforms import adjoints, exp_se3
 
 __all__ = ["ChainBatch", "image_factors", "compress", "INVALID_RESIDUAL"]
 
@@ -228,8 +228,8 @@ class ChainBatch:
         self._key = None
         for _ in range(iterations):
             self._evaluate_poses(c, True)
-            step = -(np.linalg.pinv(self.a_left[:, :6, :], rcond=1e-12) @ self.b[:, :6, None])[:, :, 0]
-            c = np.array([gtsam.Pose3.Expmap(s).matrix() for s in step]) @ c
+            step = -triangular_pinv_solve(self.a_left[:, :6, :], self.b[:, :6])
+            c = exp_se3(step) @ c
             if np.max(np.abs(step)) < 1e-12:
                 break
         self._evaluate_poses(c, False)
@@ -363,6 +363,22 @@ class ChainBatch:
     def p_cam(self) -> np.ndarray:
         """(M, N, 3) plate points in the camera frame (padding included) at the last evaluated point (a view)."""
         return self._p_cam.transpose(1, 2, 0)
+
+
+def triangular_pinv_solve(r: np.ndarray, b: np.ndarray, rcond: float = 1e-12) -> np.ndarray:
+    """(M, n) ``pinv(r_i, rcond) @ b_i`` of (M, n, n) square factors (the compressed systems' upper triangles)
+    and (M, n), without an SVD where none is needed: when ``||r||_F ||r^-1||_F`` (at least the 2-norm condition
+    number) is below ``1 / rcond`` for every image, no singular value falls under the pseudo-inverse's cut-off
+    and it is the inverse; otherwise the pseudo-inverse itself."""
+    try:
+        inverse = np.linalg.inv(r)
+    except np.linalg.LinAlgError:
+        inverse = None
+    if inverse is not None:
+        condition = np.linalg.norm(r, axis=(1, 2)) * np.linalg.norm(inverse, axis=(1, 2))
+        if np.all(condition < 1.0 / rcond):  # (False for NaN: the pseudo-inverse then)
+            return (inverse @ b[:, :, None])[:, :, 0]
+    return (np.linalg.pinv(r, rcond=rcond) @ b[:, :, None])[:, :, 0]
 
 
 def compress(gram: np.ndarray, n: int = 6) -> tuple[np.ndarray, np.ndarray]:
