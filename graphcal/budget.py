@@ -34,7 +34,7 @@ which pixel noise does not describe: they move all marks of an image together. T
 
   - *The camera against the images alone* (:func:`camera_fit_test`). With every image keeping its own plate pose,
     refining the camera's k parameters lowers the images' own fits' residual by ``Delta = g^T H^-1 g`` (the
-    camera's rows of the compressed systems after the plate pose is eliminated). Under pixel noise that is an
+    camera's normal equations summed over the images, each with its plate pose eliminated). Under pixel noise that is an
     F(k, 2N - 6M - k) ratio against the rest of the floor, whatever the robot poses do: nested linear models
     again. It sees distortion and principal point errors; a focal length error hides in each image's depth.
   - *The camera against the chain* (:func:`intrinsics_test`, a score or Lagrange multiplier test at the fit that
@@ -642,25 +642,26 @@ def intrinsics_test(gradient: np.ndarray, h: np.ndarray, meat: np.ndarray, k: in
     )
 
 
-def camera_fit_test(r_kk: np.ndarray, b_k: np.ndarray, floor_sq: np.ndarray, counts: np.ndarray,
+def camera_fit_test(h_kk: np.ndarray, g_k: np.ndarray, floor_sq: np.ndarray, counts: np.ndarray,
                     alpha: float = INTRINSICS_ALPHA / 2) -> ComponentTest:  # fmt: skip
     """The F test of the camera against the images alone: does refining its k parameters, each image keeping its
     own plate pose, lower the images' own fits' residuals more than noise would? (Module docstring.)
 
     Parameters
     ----------
-    r_kk : (M, k, k) float
-        Per image, the camera parameters' rows of its compressed system with its plate pose eliminated.
-    b_k : (M, k) float
+    h_kk : (M, k, k) float
+        Per image, the camera parameters' normal matrix at its own fit with its plate pose eliminated (one image
+        of a plane does not determine the camera: singular, the images' sum is not).
+    g_k : (M, k) float
         Their right-hand sides.
     floor_sq : (M,) float
         Each image's own fit's squared residual with the camera fixed.
     counts : (M,) int
         Marks per image.
     """
-    k = r_kk.shape[2]
-    h = np.einsum("mki,mkj->ij", r_kk, r_kk)
-    g = np.einsum("mki,mk->i", r_kk, b_k)
+    k = h_kk.shape[2]
+    h = h_kk.sum(axis=0)
+    g = g_k.sum(axis=0)
     decrease = float(g @ np.linalg.lstsq(h, g, rcond=None)[0])
     floor = float(floor_sq.sum())
     dof = 2 * int(counts.sum()) - 6 * len(counts) - k

@@ -338,12 +338,24 @@ def intrinsics_tests(marks: MarksTerm, solution: Solution, fit: MarksFit, assess
     h, meat = sandwich(pose, params, fit.systems.robot_map[keep], assessment.rot_var, assessment.trans_var,
                        assessment.pixel_var, other, _relabel(fit.pose_group[keep]))  # fmt: skip
     chain = intrinsics_test(gradient, h, meat, k)
-    # The camera against the images alone: at each image's own fit, rows 6 .. 6 + k of its compressed system
-    # are the camera's with the plate pose eliminated.
+    # The camera against the images alone: at each image's own fit, the camera's normal equations with the plate
+    # pose eliminated (the Schur complement of its Gram matrix). (Not rows of the compressed system: an image of a
+    # plane cannot determine the camera, so its system is the symmetric root of compress's fallback, which is
+    # not triangular; from it the statistic was rounding noise, 41 or 31 on one set as the own fits rounded.)
     batch.evaluate_at_poses(fit.systems.own)
-    r_kk, b = batch.jac_k[keep, 6 : 6 + k, :], batch.b[keep]
-    alone = camera_fit_test(r_kk, b[:, 6 : 6 + k], np.sum(b[:, 6:] ** 2, axis=1), batch.counts[keep])
+    h_kk, g_k, floor_sq = _camera_normals(batch.gram[keep])
+    alone = camera_fit_test(h_kk, g_k, floor_sq, batch.counts[keep])
     return alone, chain
+
+
+def _camera_normals(gram: np.ndarray):
+    """Per image, from the Gram matrix (M, 7 + k, 7 + k) of its rows [plate pose (6), camera (k), residual]: the
+    camera's normal matrix (M, k, k) and right-hand side (M, k) with the plate pose eliminated, and the residual
+    left after the plate pose's step (M,)."""
+    lower = np.linalg.cholesky(gram[:, :6, :6])  # the plate pose: determined by each image's own fit
+    w = np.linalg.solve(lower, gram[:, :6, 6:])
+    schur = gram[:, 6:, 6:] - w.transpose(0, 2, 1) @ w
+    return schur[:, :-1, :-1], schur[:, :-1, -1], schur[:, -1, -1]
 
 
 def residual_shares(fit: MarksFit, assessment: Assessment, fixed_cost: float | None) -> dict:

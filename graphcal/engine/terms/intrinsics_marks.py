@@ -207,7 +207,10 @@ class IntrinsicsChainBatch(ChainBatch):
         # The rows [J_L J_K r] (camera-frame pose columns, intrinsics, residual), compressed to 7 + k rows.
         assert self.rows is not None  # (keep_rows: the parent's rows are kept for these columns)
         rows = np.concatenate([self.rows[:, :6], jk, self.rows[:, 6:]], axis=1)
-        a, b = compress(rows @ rows.transpose(0, 2, 1), 6 + k)
+        # (Kept: the camera's rows with the plate pose eliminated come from it, graphcal.model_choice; a compressed
+        # system that is not triangular, an image that cannot determine the camera, does not give them.)
+        self.gram = rows @ rows.transpose(0, 2, 1)
+        a, b = compress(self.gram, 6 + k)
         # (The leading 6 rows of b are the plain batch's: a Cholesky factor's first block ignores later columns.)
         self.a_pose = a[:, :, :6]
         self.b = b

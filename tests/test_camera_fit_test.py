@@ -1,0 +1,63 @@
+"""The camera-against-the-images-alone F test (graphcal.budget.camera_fit_test) from each image's Schur complement.
+
+One image of a plane does not determine the camera (a homography has 8 parameters, the plate pose and a pinhole
+camera 10), so the compressed system of an image with the camera's columns is compress's symmetric-root fallback,
+which is not triangular: its rows 6 .. 6 + k are not the camera's with the plate pose eliminated, and the
+statistic taken from them was rounding noise (on rct_test_set_10x10_eye_in_hand 41, or 31 when the own fits'
+translations were rounded differently by 1e-15 relative, 52 at 1e-13; the Schur complement gives 1136 each time).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from _scenes import real_problem
+
+from graphcal import PinholeCamera, calibrate
+from graphcal.engine import chain_batch
+from graphcal.synthetic import make_scene
+
+_K = np.array([[1200.0, 0.0, 640.0], [0.0, 1200.0, 512.0], [0.0, 0.0, 1.0]])
+
+
+def _camera_alone(problem) -> float:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = calibrate(problem)
+    return next(t for t in result.error_budget.tests if t.label == "camera alone")
+
+
+def test_the_statistic_has_its_f_distribution_when_the_camera_is_right():
+    """Synthetic scenes with the true camera and pixel noise only: F(9, 2N - 6M - 9) under the hypothesis, mean
+    about 1 (measured: 1.01; the former rows gave 0.53 on these 16). The mean of 16 scenes within 1 +- 0.4
+    (F(9, large) has a standard deviation of 0.47, the mean of 16 0.12: 3.4 of them)."""
+    camera = PinholeCamera(_K, np.zeros(5), 1280, 1024)
+    stats = []
+    for seed in range(16):
+        test = _camera_alone(make_scene("moving", camera=camera, num_images=20, seed=100 + seed).problem)
+        assert test.dof[0] == 9
+        stats.append(test.statistic)
+    assert 0.6 <= float(np.mean(stats)) <= 1.4, stats
+
+
+@pytest.mark.parametrize("name", ["rct_test_set_10x10_eye_in_hand", "visp_tutorial_eye_in_hand_2022"])
+def test_the_statistic_does_not_follow_the_rounding_of_the_own_fits(data_dir, name, monkeypatch):
+    """The images' own fits rounded differently (translations scaled by 1 + 1e-13 noise, below the own fits'
+    1e-12 step tolerance): the statistic within 1e-4 relative (measured: 6e-8 on rct, 1e-5 on visp; the former
+    one moved by 25 % and more)."""
+    problem = real_problem(data_dir, name)
+    plain = _camera_alone(problem).statistic
+    original = chain_batch.ChainBatch.own_fits
+    rng = np.random.default_rng(0)
+
+    def rounded(self, x_value, z_value, iterations=20):
+        poses, floor = original(self, x_value, z_value, iterations)
+        poses = poses.copy()
+        poses[:, :3, 3] *= 1.0 + 1e-13 * rng.normal(size=(len(poses), 3))
+        return poses, floor
+
+    monkeypatch.setattr(chain_batch.ChainBatch, "own_fits", rounded)
+    moved = _camera_alone(problem).statistic
+    assert abs(moved - plain) <= 1e-4 * plain, (plain, moved)
