@@ -342,8 +342,7 @@ def intrinsics_tests(marks: MarksTerm, solution: Solution, fit: MarksFit, assess
     # pose eliminated (the Schur complement of its Gram matrix). (Not rows of the compressed system: an image of a
     # plane cannot determine the camera, so its system is the symmetric root of compress's fallback, which is
     # not triangular; from it the statistic was rounding noise, 41 or 31 on one set as the own fits rounded.)
-    batch.evaluate_at_poses(fit.systems.own)
-    h_kk, g_k, floor_sq = _camera_normals(batch.gram[keep])
+    h_kk, g_k, floor_sq = _camera_normals(batch.gram_at_poses(fit.systems.own)[keep])
     alone = camera_fit_test(h_kk, g_k, floor_sq, batch.counts[keep])
     return alone, chain
 

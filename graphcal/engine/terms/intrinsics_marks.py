@@ -188,10 +188,17 @@ class IntrinsicsChainBatch(ChainBatch):
             self._stepped = (key, cameras)
         return self._stepped[1]
 
-    def _evaluate_poses(self, c: np.ndarray, jacobians: bool) -> None:
-        super()._evaluate_poses(c, jacobians)
-        if not jacobians:
-            return
+    def gram_at_poses(self, cam_H_cal: np.ndarray) -> np.ndarray:
+        """(M, 7 + k, 7 + k) per image, the Gram matrix of its rows [plate pose (camera frame), camera parameters,
+        residual] at the plate poses ``cam_H_cal`` (M, 4, 4) (each image's own fit, say), without compressing
+        them; the cache is invalidated."""
+        self._key = None
+        super()._evaluate_poses(np.asarray(cam_H_cal, dtype=float), True)  # the plain rows only: no compression
+        return self._gram()
+
+    def _gram(self) -> np.ndarray:
+        """The Gram matrix of [J_L J_K r] (camera-frame pose columns, intrinsics, residual) at the plate poses the
+        plain batch's rows were last evaluated at: the intrinsics' columns by central differences."""
         m, n = self.mask.shape
         flat = self.p_cam.reshape(-1, 3)
         k = self.model.dim
@@ -204,13 +211,18 @@ class IntrinsicsChainBatch(ChainBatch):
             jk[:, j, :] = ((plus - minus) / (2 * h)).reshape(m, n, 2).transpose(0, 2, 1).reshape(m, 2 * n)
         scale = np.tile(np.where(self.valid, np.sqrt(self.point_weights), 0.0), (1, 2)) / self.sigma
         jk *= scale[:, None, :]
-        # The rows [J_L J_K r] (camera-frame pose columns, intrinsics, residual), compressed to 7 + k rows.
         assert self.rows is not None  # (keep_rows: the parent's rows are kept for these columns)
         rows = np.concatenate([self.rows[:, :6], jk, self.rows[:, 6:]], axis=1)
-        # (Kept: the camera's rows with the plate pose eliminated come from it, graphcal.model_choice; a compressed
-        # system that is not triangular, an image that cannot determine the camera, does not give them.)
-        self.gram = rows @ rows.transpose(0, 2, 1)
-        a, b = compress(self.gram, 6 + k)
+        return rows @ rows.transpose(0, 2, 1)
+
+    def _evaluate_poses(self, c: np.ndarray, jacobians: bool) -> None:
+        super()._evaluate_poses(c, jacobians)
+        if not jacobians:
+            return
+        m, k = self.mask.shape[0], self.model.dim
+        # The rows [J_L J_K r], compressed to 7 + k rows.
+        gram = self._gram()
+        a, b = compress(gram, 6 + k)
         # (The leading 6 rows of b are the plain batch's: a Cholesky factor's first block ignores later columns.)
         self.a_pose = a[:, :, :6]
         self.b = b
