@@ -91,6 +91,10 @@ class _Likelihood:
         w = np.linalg.inv(v)  # V_i is SPD: pixel noise plus a non-negative part
         normal = summed_sandwich(t, w)
         g = np.linalg.inv(normal)
+        if not np.linalg.norm(normal) * np.linalg.norm(g) < 1e12:
+            # The chain's parameters not determined by the discrepancies (to weighted_fit's pinv cut-off): the
+            # fixed point, whose fit is a pseudo-inverse's, decides (None from _evaluate).
+            raise np.linalg.LinAlgError("the chain's parameters are not determined")
         flat = t.reshape(-1, t.shape[2])
         wd = (w @ d[:, :, None])[:, :, 0]
         beta = g @ (flat.T @ wd.reshape(-1))

@@ -116,3 +116,12 @@ def test_newton_reaches_the_fixed_points_optimum_on_real_sets(data_dir, name, mo
     assert seen
     for systems, pixel_var in seen:
         _assert_same_optimum(*_newton_and_tight(systems, pixel_var))
+
+
+def test_where_newton_cannot_evaluate_the_fixed_point_decides(monkeypatch):
+    """A likelihood Newton cannot evaluate (here: every evaluation refused, as for chain parameters the
+    discrepancies do not determine): the fixed point's answer, as before Newton."""
+    t, d, noise, q = _inputs(_systems(2, 15, (2e-3, 1e-3), 9))
+    expected = reml.reml_fixed_point(t, d, noise, q)
+    monkeypatch.setattr(reml, "_evaluate", lambda *args: None)
+    assert np.array_equal(reml.reml_variances(t, d, noise, q), expected)
