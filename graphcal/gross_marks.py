@@ -267,7 +267,7 @@ class _ImageFits:
         left out is predicted as it is."""
         active = self.active[rows]
         a = np.where(active[:, :, None, None], jacobian, 0.0).reshape(len(rows), -1, 6)
-        inverse = np.linalg.pinv(a.transpose(0, 2, 1) @ a, rcond=1e-12, hermitian=True)
+        inverse = _pinv_spd(a.transpose(0, 2, 1) @ a, rcond=1e-12)
         # (M, N, 2, 2) diagonal blocks of the hat matrix
         hat = (jacobian @ inverse[:, None]) @ jacobian.transpose(0, 1, 3, 2)
         lever = np.eye(2) - np.where(active[:, :, None, None], hat, 0.0)
@@ -305,6 +305,21 @@ class _ImageFits:
         rot = np.stack([y * a2 - z * a1, z * a0 - x * a2, x * a1 - y * a0], axis=2)  # p x a, per pixel row
         jacobian = np.concatenate([rot, jp], axis=2).reshape(m, n, 2, 6)
         return self.pixels[rows] - projected.reshape(m, n, 2), jacobian
+
+
+def _pinv_spd(normal: np.ndarray, rcond: float) -> np.ndarray:
+    """``pinv(normal, rcond, hermitian=True)`` of (M, 6, 6) normal matrices by their inverse when
+    ``||N||_F ||N^-1||_F`` (at least the condition number) is below ``1 / rcond`` for every image, so that no
+    eigenvalue is under the cut-off (one LU per image instead of an eigendecomposition); the pseudo-inverse
+    otherwise."""
+    try:
+        inverse = np.linalg.inv(normal)
+    except np.linalg.LinAlgError:
+        return np.linalg.pinv(normal, rcond=rcond, hermitian=True)
+    condition = np.linalg.norm(normal, axis=(1, 2)) * np.linalg.norm(inverse, axis=(1, 2))
+    if np.all(condition < 1.0 / rcond):  # (False for NaN)
+        return inverse
+    return np.linalg.pinv(normal, rcond=rcond, hermitian=True)
 
 
 def _normal_step(normal: np.ndarray, gradient: np.ndarray) -> np.ndarray:

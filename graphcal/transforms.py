@@ -269,6 +269,9 @@ def as_transforms(xs: Any, name: str = "transforms") -> np.ndarray:
     if isinstance(xs, np.ndarray):
         if xs.ndim != 3:
             raise InputError(name, f"must be an (N, 4, 4) array, got shape {xs.shape}")
+        fast = _clean_transforms(xs)
+        if fast is not None:
+            return fast
         items = list(xs)
     else:
         try:
@@ -278,6 +281,23 @@ def as_transforms(xs: Any, name: str = "transforms") -> np.ndarray:
     if not items:
         return np.zeros((0, 4, 4))
     return np.stack([as_transform(item, f"{name}[{i}]") for i, item in enumerate(items)])
+
+
+def _clean_transforms(xs: np.ndarray) -> np.ndarray | None:
+    """:func:`as_transforms` of an (N, 4, 4) array all at once when every transform is rigid and orthonormal to
+    rounding (the usual case: what :func:`as_transform` returns bit for bit, each kept as it is); None otherwise, for
+    the one-at-a-time check that names the first bad one or re-orthonormalises."""
+    if xs.shape[1:] != (4, 4) or not len(xs) or xs.dtype.kind not in "fiu":
+        return None
+    m = xs.astype(float)  # (a copy)
+    if not np.isfinite(m).all() or np.abs(m[:, 3] - _LAST_ROW).max() > 1e-9:
+        return None
+    r = m[:, :3, :3]
+    # Below as_transform's 1e-13 by more than the rounding of a different summation order (a few 1e-16).
+    if np.abs(np.swapaxes(r, 1, 2) @ r - _EYE3).max() > 1e-13 - 1e-15 or (np.linalg.det(r) < 0).any():
+        return None
+    m[:, 3] = _LAST_ROW
+    return m
 
 
 def to_pose3(H: Any) -> gtsam.Pose3:
