@@ -25,6 +25,7 @@ docs/quality.md, "The error budget", says the same for users.
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, replace
 
@@ -49,6 +50,7 @@ from graphcal.budget import (
 )
 from graphcal.diagnostics import Diagnostic
 from graphcal.engine import INTRINSICS_KEY, IntrinsicsMarksTerm, IntrinsicsModel, MarksTerm, Solution
+from graphcal.engine.chain_batch import ChainBatch
 from graphcal.errors import InputError
 from graphcal.quality import output_maps
 from graphcal.repeats import pose_labels
@@ -209,15 +211,25 @@ def marks_fit(marks: MarksTerm, solution: Solution, chain) -> MarksFit:
         graph = solution.graph_source()
         joint = gtsam.Marginals(graph, solution.values).jointMarginalCovariance(keys).fullMatrix()
         information = np.linalg.inv(joint)
-    # A batch of the systems' own (their own fits move it off the solution).
+    systems = image_systems(_own_batch(marks, solution), chain, solution.x_value, solution.z_value)
+    tangent_map, _ = output_maps(unknowns, (solution.x_value, solution.z_value), tuple(s for _, s in extra))
+    return MarksFit(systems, pose.copy(), params.copy(), information, marks.pixel_sigma, extra, tangent_map,
+                    pose_labels(chain.base_H_tool))  # fmt: skip
+
+
+def _own_batch(marks: MarksTerm, solution: Solution):
+    """A plain batch of the marks evaluated with Jacobians at the solution, of the systems' own (their own fits
+    move it off the solution): a shallow copy of the solve's when that is one (each evaluation allocates its
+    arrays anew, so the copy's own fits leave the solve's batch as it was); else one built and evaluated."""
+    batch = marks.batch
+    unknowns = solution.unknowns
+    if type(marks) is MarksTerm and type(batch) is ChainBatch and batch.x is unknowns.x and batch.z is unknowns.z:
+        return copy.copy(batch)  # (marks_fit evaluated it at the solution with Jacobians just now)
     plain = MarksTerm(marks.camera, marks.middles, marks.points_cal, marks.pixels, marks.pixel_sigma,
                       marks.point_weights)  # fmt: skip
     plain.bind(unknowns)
     plain.evaluate(solution.values, jacobians=True)
-    systems = image_systems(plain.batch, chain, solution.x_value, solution.z_value)
-    tangent_map, _ = output_maps(unknowns, (solution.x_value, solution.z_value), tuple(s for _, s in extra))
-    return MarksFit(systems, pose.copy(), params.copy(), information, marks.pixel_sigma, extra, tangent_map,
-                    pose_labels(chain.base_H_tool))  # fmt: skip
+    return plain.batch
 
 
 @dataclass(frozen=True)
