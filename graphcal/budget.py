@@ -82,6 +82,7 @@ __all__ = [
     "intrinsics_test",
     "camera_fit_test",
     "sandwich",
+    "sandwich_of_normals",
     "NOISE_FREE",
 ]
 
@@ -590,8 +591,16 @@ def sandwich(
         :func:`graphcal.calibration.calibrate` uses each once.)
     """
     h_marks = np.einsum("mki,mkj->ij", params, params)
-    other = 0.0 if other_info is None else other_info
     cross = np.einsum("mki,mkj->mij", pose, params)  # (M, 6, n): J_C^T J_theta per image
+    return sandwich_of_normals(cross, h_marks, robot_map, rot_var, trans_var, pixel_var, other_info, pose_group)
+
+
+def sandwich_of_normals(cross: np.ndarray, h_marks: np.ndarray, robot_map: np.ndarray, rot_var: float,
+                        trans_var: float, pixel_var: float, other_info: np.ndarray | None = None,
+                        pose_group: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """:func:`sandwich` from the products it needs: ``cross`` (M, 6, n) per image ``J_C^T J_theta``, ``h_marks``
+    (n, n) the marks' ``sum J_theta^T J_theta``; the other arguments as :func:`sandwich`'s."""
+    other = 0.0 if other_info is None else other_info
     lever = np.einsum("mji,mjk->mik", robot_map, cross)  # (M, 6, n)
     if pose_group is not None:
         grouped = np.zeros((int(pose_group.max()) + 1,) + lever.shape[1:])

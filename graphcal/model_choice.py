@@ -47,6 +47,7 @@ from graphcal.budget import (
     outlier_excess,
     per_image_test,
     sandwich,
+    sandwich_of_normals,
 )
 from graphcal.diagnostics import Diagnostic
 from graphcal.engine import INTRINSICS_KEY, IntrinsicsMarksTerm, IntrinsicsModel, MarksTerm, Solution
@@ -332,23 +333,35 @@ def intrinsics_tests(marks: MarksTerm, solution: Solution, fit: MarksFit, assess
     term = IntrinsicsMarksTerm(model, marks.middles, marks.points_cal, marks.pixels, marks.pixel_sigma,
                                marks.point_weights)  # fmt: skip
     term.bind(solution.unknowns)
-    values = gtsam.Values(solution.values)
-    values.insert(INTRINSICS_KEY, np.zeros(model.dim))
-    term.evaluate(values, jacobians=True)
     batch = term.batch
     n, k = fit.params.shape[2], model.dim
     keep = np.ones(batch.num_images, dtype=bool)
     keep[list(assessment.screened)] = False  # the outliers' pull is not the camera's
-    all_pose, all_params = batch.compressed_systems()
-    pose, params = all_pose[keep], all_params[keep]
-    gradient = np.einsum("mki,mk->i", params, batch.b[keep])
+    # Per image, the Gram matrix of its rows [plate pose, camera, residual] at the solution (the camera as given):
+    # the free variables' columns are the plate pose's mapped (variable_maps), so every product the score test
+    # needs is a block of it (no compressed system: an image of a plane cannot determine the camera, and its
+    # symmetric-root compression costs an eigendecomposition and an SVD per image).
+    gram = batch.gram_at_poses(batch.chain_matrices(solution.x_value, solution.z_value))
+    maps = batch.variable_maps(solution.x_value, solution.z_value)
+    maps_t = maps.transpose(0, 2, 1)
+    g_pp, g_pk, g_pr = gram[:, :6, :6], gram[:, :6, 6 : 6 + k], gram[:, :6, -1]
+    pp_maps = g_pp @ maps
+    cross_all = np.concatenate([pp_maps, g_pk], axis=2)  # (M, 6, n + k): J_C^T J_theta per image
+    normal_all = np.empty((len(gram), n + k, n + k))  # J_theta^T J_theta per image
+    normal_all[:, :n, :n] = maps_t @ pp_maps
+    normal_all[:, :n, n:] = maps_t @ g_pk
+    normal_all[:, n:, :n] = normal_all[:, :n, n:].transpose(0, 2, 1)
+    normal_all[:, n:, n:] = gram[:, 6 : 6 + k, 6 : 6 + k]
+    pull = np.concatenate([(maps_t @ g_pr[:, :, None])[:, :, 0], gram[:, 6 : 6 + k, -1]], axis=1)  # J_theta^T r
+    gradient = pull[keep].sum(axis=0)
     # The poses' part of the objective's gradient: zero at the fit with every term (pose observations, priors)
     # when no image is left out; without the screened images, minus their marks' pull.
-    gradient[:n] -= np.einsum("mki,mk->i", all_params, batch.b)[:n]
+    gradient[:n] -= pull.sum(axis=0)[:n]
     other = np.zeros((n + k, n + k))
     other[:n, :n] = fit.information - fit.marks_information
-    h, meat = sandwich(pose, params, fit.systems.robot_map[keep], assessment.rot_var, assessment.trans_var,
-                       assessment.pixel_var, other, _relabel(fit.pose_group[keep]))  # fmt: skip
+    h, meat = sandwich_of_normals(cross_all[keep], normal_all[keep].sum(axis=0), fit.systems.robot_map[keep],
+                                  assessment.rot_var, assessment.trans_var, assessment.pixel_var, other,
+                                  _relabel(fit.pose_group[keep]))  # fmt: skip
     chain = intrinsics_test(gradient, h, meat, k)
     # The camera against the images alone: at each image's own fit, the camera's normal equations with the plate
     # pose eliminated (the Schur complement of its Gram matrix). (Not rows of the compressed system: an image of a

@@ -206,6 +206,22 @@ class ChainBatch:
         self.jac_z = None if self.jz is None else np.ascontiguousarray(self.a_left @ ad_c)
         self._normal: tuple[np.ndarray, np.ndarray] | None = None
 
+    def variable_maps(self, x_value, z_value) -> np.ndarray:
+        """(M, 6, n) per image, d (camera-frame perturbation of ``C_i``) / d (free variables, X first, then Z) at
+        the given values: the map the Jacobians' X and Z columns apply to the plate-pose columns (``jac_x = a_left
+        @ maps[..., :n_x]``, as :meth:`_evaluate` computes them)."""
+        c = self.chain_matrices(x_value, z_value)
+        m = len(c)
+        cols = []
+        if self.x.kind != "constant":
+            ad_x = gtsam.Pose3(self.x.matrix(x_value)).AdjointMap()
+            jx = ad_x if self.x.kind == "pose3" else ad_x @ self.x.tangent_jacobian(x_value)
+            cols.append(np.broadcast_to(jx, (m,) + jx.shape))
+        if self.z.kind != "constant":
+            ad_c = adjoints(c)
+            cols.append(ad_c if self.z.kind == "pose3" else ad_c @ self.z.tangent_jacobian(z_value))
+        return np.concatenate(cols, axis=2) if cols else np.zeros((m, 6, 0))
+
     def evaluate_at_poses(self, cam_H_cal: np.ndarray) -> None:
         """Evaluate every image, with Jacobians, at the plate poses ``cam_H_cal`` (M, 4, 4) instead of the chain's
         (each image's own fit, say); the cache is invalidated."""
