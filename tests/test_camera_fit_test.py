@@ -1,10 +1,12 @@
-"""The camera-against-the-images-alone F test (graphcal.budget.camera_fit_test) from each image's Schur complement.
+"""The camera's two tests from each image's Gram matrix: the camera-against-the-images-alone F test
+(graphcal.budget.camera_fit_test) from its Schur complement, the camera-in-chain score test from its blocks.
 
 One image of a plane does not determine the camera (a homography has 8 parameters, the plate pose and a pinhole
 camera 10), so the compressed system of an image with the camera's columns is compress's symmetric-root fallback,
 which is not triangular: its rows 6 .. 6 + k are not the camera's with the plate pose eliminated, and the
 statistic taken from them was rounding noise (on rct_test_set_10x10_eye_in_hand 41, or 31 when the own fits'
 translations were rounded differently by 1e-15 relative, 52 at 1e-13; the Schur complement gives 1136 each time).
+The score test needs only products of the rows, blocks of the same Gram matrix.
 """
 
 from __future__ import annotations
@@ -61,3 +63,57 @@ def test_the_statistic_does_not_follow_the_rounding_of_the_own_fits(data_dir, na
     monkeypatch.setattr(chain_batch.ChainBatch, "own_fits", rounded)
     moved = _camera_alone(problem).statistic
     assert abs(moved - plain) <= 1e-4 * plain, (plain, moved)
+
+
+def _compressed_score_statistic(marks, solution, fit, assessment) -> float:
+    """The camera-in-chain score statistic as graphcal computed it before (from the compressed systems of an
+    IntrinsicsMarksTerm evaluated at the solution): the reference for the Gram-block form."""
+    import gtsam
+
+    from graphcal.budget import intrinsics_test, sandwich
+    from graphcal.engine import INTRINSICS_KEY, IntrinsicsMarksTerm, IntrinsicsModel, refinable_parameters
+
+    model = IntrinsicsModel(marks.camera, refinable_parameters(marks.camera))
+    term = IntrinsicsMarksTerm(model, marks.middles, marks.points_cal, marks.pixels, marks.pixel_sigma,
+                               marks.point_weights)  # fmt: skip
+    term.bind(solution.unknowns)
+    values = gtsam.Values(solution.values)
+    values.insert(INTRINSICS_KEY, np.zeros(model.dim))
+    term.evaluate(values, jacobians=True)
+    batch = term.batch
+    n, k = fit.params.shape[2], model.dim
+    pose, params = batch.compressed_systems()
+    gradient = np.einsum("mki,mk->i", params, batch.b)
+    gradient[:n] = 0.0  # (no image screened: the poses' pull is the whole objective's, zero at the fit)
+    other = np.zeros((n + k, n + k))
+    other[:n, :n] = fit.information - fit.marks_information
+    h, meat = sandwich(pose, params, fit.systems.robot_map, assessment.rot_var, assessment.trans_var,
+                       assessment.pixel_var, other, fit.pose_group)  # fmt: skip
+    return intrinsics_test(gradient, h, meat, k).statistic
+
+
+@pytest.mark.parametrize("name", ["rct_test_set_10x10_eye_in_hand", "visp_tutorial_eye_in_hand_2022"])
+def test_the_score_test_from_gram_blocks_matches_the_compressed_systems(data_dir, name, monkeypatch):
+    """The camera-in-chain statistic from the Gram matrices' blocks against the former compressed-system form:
+    within 1e-5 relative (measured: 9e-7 at most on ten sets and synthetic scenes; the compressed form's symmetric
+    root, which clips an image's negative rounding eigenvalues, is the less accurate one: the Gram form moves by
+    1e-10 under 1e-14 perturbations of the Gram matrices)."""
+    from graphcal import model_choice
+
+    seen = []
+    original = model_choice.intrinsics_tests
+
+    def recorded(marks, solution, fit, assessment):
+        got = original(marks, solution, fit, assessment)
+        if not assessment.screened:
+            seen.append((got[1].statistic, _compressed_score_statistic(marks, solution, fit, assessment)))
+        return got
+
+    monkeypatch.setattr(model_choice, "intrinsics_tests", recorded)
+    import graphcal.calibration
+
+    monkeypatch.setattr(graphcal.calibration, "intrinsics_tests", recorded)
+    _camera_alone(real_problem(data_dir, name))
+    assert seen
+    for gram_form, compressed_form in seen:
+        assert abs(gram_form - compressed_form) <= 1e-5 * abs(compressed_form), (gram_form, compressed_form)
