@@ -376,9 +376,14 @@ def _camera_normals(gram: np.ndarray):
     """Per image, from the Gram matrix (M, 7 + k, 7 + k) of its rows [plate pose (6), camera (k), residual]: the
     camera's normal matrix (M, k, k) and right-hand side (M, k) with the plate pose eliminated, and the residual
     left after the plate pose's step (M,)."""
-    lower = np.linalg.cholesky(gram[:, :6, :6])  # the plate pose: determined by each image's own fit
-    w = np.linalg.solve(lower, gram[:, :6, 6:])
-    schur = gram[:, 6:, 6:] - w.transpose(0, 2, 1) @ w
+    pose, rest = gram[:, :6, :6], gram[:, :6, 6:]
+    try:
+        lower = np.linalg.cholesky(pose)  # the plate pose: determined by each image's own fit, as a rule
+        w = np.linalg.solve(lower, rest)
+        eliminated = w.transpose(0, 2, 1) @ w
+    except np.linalg.LinAlgError:  # an own fit that went astray (marks behind the camera): least squares
+        eliminated = rest.transpose(0, 2, 1) @ np.linalg.pinv(pose, hermitian=True) @ rest
+    schur = gram[:, 6:, 6:] - eliminated
     return schur[:, :-1, :-1], schur[:, :-1, -1], schur[:, -1, -1]
 
 
