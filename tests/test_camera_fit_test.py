@@ -117,3 +117,22 @@ def test_the_score_test_from_gram_blocks_matches_the_compressed_systems(data_dir
     assert seen
     for gram_form, compressed_form in seen:
         assert abs(gram_form - compressed_form) <= 1e-5 * abs(compressed_form), (gram_form, compressed_form)
+
+
+def test_an_own_fit_that_leaves_its_plate_pose_undetermined_is_eliminated_by_least_squares():
+    """Gram matrices whose plate-pose block is singular in one image (an own fit gone astray: its marks behind
+    the camera contribute no rows): the camera's normal equations with the pose eliminated by the pseudo-inverse,
+    against the same elimination computed image by image from the rows (within 1e-9 relative)."""
+    from graphcal.model_choice import _camera_normals
+
+    rng = np.random.default_rng(5)
+    rows = rng.normal(size=(4, 6 + 3 + 1, 40))
+    rows[2, 4:6] = 0.0  # image 2: two plate-pose columns without any row
+    gram = rows @ rows.transpose(0, 2, 1)
+    h, g, floor = _camera_normals(gram)
+    for i in range(4):
+        pose, camera, residual = rows[i, :6].T, rows[i, 6:9].T, rows[i, 9]
+        project = np.eye(40) - pose @ np.linalg.pinv(pose)  # onto what the plate pose cannot explain
+        assert np.allclose(h[i], camera.T @ project @ camera, rtol=1e-9, atol=1e-9 * np.abs(h[i]).max())
+        assert np.allclose(g[i], camera.T @ project @ residual, rtol=1e-9, atol=1e-9 * np.abs(g[i]).max())
+        assert abs(floor[i] - residual @ project @ residual) <= 1e-9 * floor[i]
