@@ -25,6 +25,7 @@ docs/quality.md, "The error budget", says the same for users.
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, replace
 
@@ -46,9 +47,11 @@ from graphcal.budget import (
     outlier_excess,
     per_image_test,
     sandwich,
+    sandwich_of_normals,
 )
 from graphcal.diagnostics import Diagnostic
 from graphcal.engine import INTRINSICS_KEY, IntrinsicsMarksTerm, IntrinsicsModel, MarksTerm, Solution
+from graphcal.engine.chain_batch import ChainBatch
 from graphcal.errors import InputError
 from graphcal.quality import output_maps
 from graphcal.repeats import pose_labels
@@ -209,15 +212,25 @@ def marks_fit(marks: MarksTerm, solution: Solution, chain) -> MarksFit:
         graph = solution.graph_source()
         joint = gtsam.Marginals(graph, solution.values).jointMarginalCovariance(keys).fullMatrix()
         information = np.linalg.inv(joint)
-    # A batch of the systems' own (their own fits move it off the solution).
+    systems = image_systems(_own_batch(marks, solution), chain, solution.x_value, solution.z_value)
+    tangent_map, _ = output_maps(unknowns, (solution.x_value, solution.z_value), tuple(s for _, s in extra))
+    return MarksFit(systems, pose.copy(), params.copy(), information, marks.pixel_sigma, extra, tangent_map,
+                    pose_labels(chain.base_H_tool))  # fmt: skip
+
+
+def _own_batch(marks: MarksTerm, solution: Solution):
+    """A plain batch of the marks evaluated with Jacobians at the solution, of the systems' own (their own fits
+    move it off the solution): a shallow copy of the solve's when that is one (each evaluation allocates its
+    arrays anew, so the copy's own fits leave the solve's batch as it was); else one built and evaluated."""
+    batch = marks.batch
+    unknowns = solution.unknowns
+    if type(marks) is MarksTerm and type(batch) is ChainBatch and batch.x is unknowns.x and batch.z is unknowns.z:
+        return copy.copy(batch)  # (marks_fit evaluated it at the solution with Jacobians just now)
     plain = MarksTerm(marks.camera, marks.middles, marks.points_cal, marks.pixels, marks.pixel_sigma,
                       marks.point_weights)  # fmt: skip
     plain.bind(unknowns)
     plain.evaluate(solution.values, jacobians=True)
-    systems = image_systems(plain.batch, chain, solution.x_value, solution.z_value)
-    tangent_map, _ = output_maps(unknowns, (solution.x_value, solution.z_value), tuple(s for _, s in extra))
-    return MarksFit(systems, pose.copy(), params.copy(), information, marks.pixel_sigma, extra, tangent_map,
-                    pose_labels(chain.base_H_tool))  # fmt: skip
+    return plain.batch
 
 
 @dataclass(frozen=True)
@@ -320,30 +333,58 @@ def intrinsics_tests(marks: MarksTerm, solution: Solution, fit: MarksFit, assess
     term = IntrinsicsMarksTerm(model, marks.middles, marks.points_cal, marks.pixels, marks.pixel_sigma,
                                marks.point_weights)  # fmt: skip
     term.bind(solution.unknowns)
-    values = gtsam.Values(solution.values)
-    values.insert(INTRINSICS_KEY, np.zeros(model.dim))
-    term.evaluate(values, jacobians=True)
     batch = term.batch
     n, k = fit.params.shape[2], model.dim
     keep = np.ones(batch.num_images, dtype=bool)
     keep[list(assessment.screened)] = False  # the outliers' pull is not the camera's
-    all_pose, all_params = batch.compressed_systems()
-    pose, params = all_pose[keep], all_params[keep]
-    gradient = np.einsum("mki,mk->i", params, batch.b[keep])
+    # Per image, the Gram matrix of its rows [plate pose, camera, residual] at the solution (the camera as given):
+    # the free variables' columns are the plate pose's mapped (variable_maps), so every product the score test
+    # needs is a block of it (no compressed system: an image of a plane cannot determine the camera, and its
+    # symmetric-root compression costs an eigendecomposition and an SVD per image).
+    gram = batch.gram_at_poses(batch.chain_matrices(solution.x_value, solution.z_value))
+    maps = batch.variable_maps(solution.x_value, solution.z_value)
+    maps_t = maps.transpose(0, 2, 1)
+    g_pp, g_pk, g_pr = gram[:, :6, :6], gram[:, :6, 6 : 6 + k], gram[:, :6, -1]
+    pp_maps = g_pp @ maps
+    cross_all = np.concatenate([pp_maps, g_pk], axis=2)  # (M, 6, n + k): J_C^T J_theta per image
+    normal_all = np.empty((len(gram), n + k, n + k))  # J_theta^T J_theta per image
+    normal_all[:, :n, :n] = maps_t @ pp_maps
+    normal_all[:, :n, n:] = maps_t @ g_pk
+    normal_all[:, n:, :n] = normal_all[:, :n, n:].transpose(0, 2, 1)
+    normal_all[:, n:, n:] = gram[:, 6 : 6 + k, 6 : 6 + k]
+    pull = np.concatenate([(maps_t @ g_pr[:, :, None])[:, :, 0], gram[:, 6 : 6 + k, -1]], axis=1)  # J_theta^T r
+    gradient = pull[keep].sum(axis=0)
     # The poses' part of the objective's gradient: zero at the fit with every term (pose observations, priors)
     # when no image is left out; without the screened images, minus their marks' pull.
-    gradient[:n] -= np.einsum("mki,mk->i", all_params, batch.b)[:n]
+    gradient[:n] -= pull.sum(axis=0)[:n]
     other = np.zeros((n + k, n + k))
     other[:n, :n] = fit.information - fit.marks_information
-    h, meat = sandwich(pose, params, fit.systems.robot_map[keep], assessment.rot_var, assessment.trans_var,
-                       assessment.pixel_var, other, _relabel(fit.pose_group[keep]))  # fmt: skip
+    h, meat = sandwich_of_normals(cross_all[keep], normal_all[keep].sum(axis=0), fit.systems.robot_map[keep],
+                                  assessment.rot_var, assessment.trans_var, assessment.pixel_var, other,
+                                  _relabel(fit.pose_group[keep]))  # fmt: skip
     chain = intrinsics_test(gradient, h, meat, k)
-    # The camera against the images alone: at each image's own fit, rows 6 .. 6 + k of its compressed system
-    # are the camera's with the plate pose eliminated.
-    batch.evaluate_at_poses(fit.systems.own)
-    r_kk, b = batch.jac_k[keep, 6 : 6 + k, :], batch.b[keep]
-    alone = camera_fit_test(r_kk, b[:, 6 : 6 + k], np.sum(b[:, 6:] ** 2, axis=1), batch.counts[keep])
+    # The camera against the images alone: at each image's own fit, the camera's normal equations with the plate
+    # pose eliminated (the Schur complement of its Gram matrix). (Not rows of the compressed system: an image of a
+    # plane cannot determine the camera, so its system is the symmetric root of compress's fallback, which is
+    # not triangular; from it the statistic was rounding noise, 41 or 31 on one set as the own fits rounded.)
+    h_kk, g_k, floor_sq = _camera_normals(batch.gram_at_poses(fit.systems.own)[keep])
+    alone = camera_fit_test(h_kk, g_k, floor_sq, batch.counts[keep])
     return alone, chain
+
+
+def _camera_normals(gram: np.ndarray):
+    """Per image, from the Gram matrix (M, 7 + k, 7 + k) of its rows [plate pose (6), camera (k), residual]: the
+    camera's normal matrix (M, k, k) and right-hand side (M, k) with the plate pose eliminated, and the residual
+    left after the plate pose's step (M,)."""
+    pose, rest = gram[:, :6, :6], gram[:, :6, 6:]
+    try:
+        lower = np.linalg.cholesky(pose)  # the plate pose: determined by each image's own fit, as a rule
+        w = np.linalg.solve(lower, rest)
+        eliminated = w.transpose(0, 2, 1) @ w
+    except np.linalg.LinAlgError:  # an own fit that went astray (marks behind the camera): least squares
+        eliminated = rest.transpose(0, 2, 1) @ np.linalg.pinv(pose, hermitian=True) @ rest
+    schur = gram[:, 6:, 6:] - eliminated
+    return schur[:, :-1, :-1], schur[:, :-1, -1], schur[:, -1, -1]
 
 
 def residual_shares(fit: MarksFit, assessment: Assessment, fixed_cost: float | None) -> dict:

@@ -30,7 +30,7 @@ import numpy as np
 
 from graphcal.cameras import CameraModel
 from graphcal.engine.unknowns import Unknown
-from graphcal.transforms import adjoints
+from graphcal.transforms import adjoints, exp_se3
 
 __all__ = ["ChainBatch", "image_factors", "compress", "INVALID_RESIDUAL"]
 
@@ -206,6 +206,22 @@ class ChainBatch:
         self.jac_z = None if self.jz is None else np.ascontiguousarray(self.a_left @ ad_c)
         self._normal: tuple[np.ndarray, np.ndarray] | None = None
 
+    def variable_maps(self, x_value, z_value) -> np.ndarray:
+        """(M, 6, n) per image, d (camera-frame perturbation of ``C_i``) / d (free variables, X first, then Z) at
+        the given values: the map the Jacobians' X and Z columns apply to the plate-pose columns (``jac_x = a_left
+        @ maps[..., :n_x]``, as :meth:`_evaluate` computes them)."""
+        c = self.chain_matrices(x_value, z_value)
+        m = len(c)
+        cols = []
+        if self.x.kind != "constant":
+            ad_x = gtsam.Pose3(self.x.matrix(x_value)).AdjointMap()
+            jx = ad_x if self.x.kind == "pose3" else ad_x @ self.x.tangent_jacobian(x_value)
+            cols.append(np.broadcast_to(jx, (m,) + jx.shape))
+        if self.z.kind != "constant":
+            ad_c = adjoints(c)
+            cols.append(ad_c if self.z.kind == "pose3" else ad_c @ self.z.tangent_jacobian(z_value))
+        return np.concatenate(cols, axis=2) if cols else np.zeros((m, 6, 0))
+
     def evaluate_at_poses(self, cam_H_cal: np.ndarray) -> None:
         """Evaluate every image, with Jacobians, at the plate poses ``cam_H_cal`` (M, 4, 4) instead of the chain's
         (each image's own fit, say); the cache is invalidated."""
@@ -228,8 +244,8 @@ class ChainBatch:
         self._key = None
         for _ in range(iterations):
             self._evaluate_poses(c, True)
-            step = -(np.linalg.pinv(self.a_left[:, :6, :], rcond=1e-12) @ self.b[:, :6, None])[:, :, 0]
-            c = np.array([gtsam.Pose3.Expmap(s).matrix() for s in step]) @ c
+            step = -triangular_pinv_solve(self.a_left[:, :6, :], self.b[:, :6])
+            c = exp_se3(step) @ c
             if np.max(np.abs(step)) < 1e-12:
                 break
         self._evaluate_poses(c, False)
@@ -363,6 +379,22 @@ class ChainBatch:
     def p_cam(self) -> np.ndarray:
         """(M, N, 3) plate points in the camera frame (padding included) at the last evaluated point (a view)."""
         return self._p_cam.transpose(1, 2, 0)
+
+
+def triangular_pinv_solve(r: np.ndarray, b: np.ndarray, rcond: float = 1e-12) -> np.ndarray:
+    """(M, n) ``pinv(r_i, rcond) @ b_i`` of (M, n, n) square factors (the compressed systems' upper triangles)
+    and (M, n), without an SVD where none is needed: when ``||r||_F ||r^-1||_F`` (at least the 2-norm condition
+    number) is below ``1 / rcond`` for every image, no singular value falls under the pseudo-inverse's cut-off
+    and it is the inverse; otherwise the pseudo-inverse itself."""
+    try:
+        inverse = np.linalg.inv(r)
+    except np.linalg.LinAlgError:
+        inverse = None
+    if inverse is not None:
+        condition = np.linalg.norm(r, axis=(1, 2)) * np.linalg.norm(inverse, axis=(1, 2))
+        if np.all(condition < 1.0 / rcond):  # (False for NaN: the pseudo-inverse then)
+            return (inverse @ b[:, :, None])[:, :, 0]
+    return (np.linalg.pinv(r, rcond=rcond) @ b[:, :, None])[:, :, 0]
 
 
 def compress(gram: np.ndarray, n: int = 6) -> tuple[np.ndarray, np.ndarray]:
