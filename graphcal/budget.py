@@ -62,7 +62,7 @@ import numpy as np
 
 from graphcal._distributions import chi2_isf, chi2_ppf, chi2_sf, f_sf
 from graphcal._readonly import ReadOnlyDict
-from graphcal.reml import reml_variances, weighted_fit
+from graphcal.reml import FLOOR, reml_variances, weighted_fit
 from graphcal.transforms import adjoints
 
 __all__ = [
@@ -508,7 +508,10 @@ def estimate_per_image(systems: ImageSystems, pixel_var: float) -> tuple[float, 
     noise = expected(pixel_var * np.linalg.inv(systems.N))
     unit = expected(shape[0] * q[0] + shape[1] * q[1])
     scale = max(observed - noise, 0.0) / unit if unit > 0 else 0.0
-    return float(shape[0] * scale), float(shape[1] * scale)
+    # A component REML holds at its bound is absent: zero, not the bound's 1e-24 times the size (which would read
+    # as "5e-11 deg per axis").
+    rot, trans = (0.0 if v <= FLOOR * (1 + 1e-12) else float(v) for v in shape)
+    return float(rot * scale), float(trans * scale)
 
 
 def discrepancy_statistics(
