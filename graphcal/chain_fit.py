@@ -139,21 +139,29 @@ _FITS: dict = {}
 _FITS_KEPT = 128
 
 
-def fit_chain(middles, cam_H_cal, *, scale: bool = False, start=None, rounds: int = 3, evaluations: int = 60):
+def fit_chain(
+    middles, cam_H_cal, *, scale: bool = False, start=None, rounds: int = 3, evaluations: int = 60, give_up=None
+):
     """The chain fitted to these pairs: the closed form (or ``start``: (X, Z) or (X, Z, s)), then ``rounds`` of
     Levenberg-Marquardt (at most ``evaluations`` each) with the rotation residual weighted by the ratio of the two
     RMS values (re-centred and re-weighted between rounds). Where the closed form fails, the best of spread
     starts; None when nothing can be fitted. The same inputs give the same :class:`Closure` object (kept; its
-    arrays are read-only)."""
+    arrays are read-only).
+
+    ``give_up``: (rotation rad, translation m) or None: a fit that after its first round closes worse than that,
+    by the first round's own measure (the rotation RMS at the plate's distance and the translation RMS, added in
+    squares, as that round weighs them), is not refined further (:data:`graphcal.mistakes.HOPELESS`: a reading
+    that far from closing cannot be named)."""
     middles, cam_H_cal = np.asarray(middles, dtype=float), np.asarray(cam_H_cal, dtype=float)
     digest = hashlib.blake2b(middles.tobytes(), digest_size=16)
     digest.update(cam_H_cal.tobytes())
     for v in start or ():
         digest.update(np.asarray(v, dtype=float).tobytes())
-    key = (middles.shape, cam_H_cal.shape, digest.digest(), bool(scale), start is None, rounds, evaluations)
+    limits = None if give_up is None else (float(give_up[0]), float(give_up[1]))
+    key = (middles.shape, cam_H_cal.shape, digest.digest(), bool(scale), start is None, rounds, evaluations, limits)
     if key in _FITS:
         return _FITS[key]
-    closure = _fit_chain(middles, cam_H_cal, scale, start, rounds, evaluations)
+    closure = _fit_chain(middles, cam_H_cal, scale, start, rounds, evaluations, limits)
     if closure is not None:
         for a in (closure.image_rotation, closure.image_translation, closure.x, closure.z):
             a.setflags(write=False)
@@ -163,7 +171,7 @@ def fit_chain(middles, cam_H_cal, *, scale: bool = False, start=None, rounds: in
     return closure
 
 
-def _fit_chain(middles, cam_H_cal, scale: bool, start, rounds: int, evaluations: int):
+def _fit_chain(middles, cam_H_cal, scale: bool, start, rounds: int, evaluations: int, give_up=None):
     """:func:`fit_chain`, computed."""
     if start is None:
         start = closed_form(middles, cam_H_cal, scale)
@@ -177,6 +185,7 @@ def _fit_chain(middles, cam_H_cal, scale: bool, start, rounds: int, evaluations:
     weight = depth  # metres per radian
     m = len(middles)
     r_a, t_a = middles[:, :3, :3], middles[:, :3, 3]
+    r_a_t = np.transpose(r_a, (0, 2, 1))
 
     def unpack(p, x0, z0, s0):
         x, z = x0.copy(), z0.copy()
@@ -196,27 +205,33 @@ def _fit_chain(middles, cam_H_cal, scale: bool, start, rounds: int, evaluations:
     def jacobian(p, *base):
         # Right perturbations, the SO(3) Jacobians taken as the identity (exact at the start of each round).
         x, z, s_ = unpack(p, *base)
-        u = np.einsum("mjk,k->mj", r_a, z[:3, 3]) + s_ * t_a
+        # (matmul on the stacks: a third of einsum's cost on these 3 x 3 blocks; the fits run ~250 of these)
+        r_x = x[:3, :3]
+        u = r_a @ z[:3, 3] + s_ * t_a
         jac = np.zeros((m, 2, 3, n_params))
-        jac[:, 0, :, 0:3] = weight * np.einsum("ji,mkj->mik", z[:3, :3], r_a)  # R_Z^T R_A^T
+        jac[:, 0, :, 0:3] = weight * (z[:3, :3].T @ r_a_t)  # R_Z^T R_A^T
         jac[:, 0, :, 6:9] = weight * np.eye(3)
-        jac[:, 1, :, 0:3] = -np.einsum("ij,mjk->mik", x[:3, :3], _hat(u))
+        jac[:, 1, :, 0:3] = -(r_x @ _hat(u))
         jac[:, 1, :, 3:6] = np.eye(3)
-        jac[:, 1, :, 9:12] = np.einsum("ij,mjk->mik", x[:3, :3], r_a)
+        jac[:, 1, :, 9:12] = r_x @ r_a
         if scale:
-            jac[:, 1, :, 12] = s_ * np.einsum("ij,mj->mi", x[:3, :3], t_a)
+            jac[:, 1, :, 12] = s_ * (t_a @ r_x.T)
         pull = np.zeros((6, n_params))
         pull[0:3, 3:6], pull[3:6, 9:12] = _PULL * np.eye(3), _PULL * np.eye(3)
         # rows: all rotation residuals, then all translation residuals, then the pull (as residuals() orders them)
         return np.concatenate([jac[:, 0].reshape(3 * m, n_params), jac[:, 1].reshape(3 * m, n_params), pull])
 
+    # The first round weighs the rotation at the plate's distance: this measure of its closure is what it minimised.
+    limit = math.inf if give_up is None else math.hypot(give_up[0] * depth, give_up[1])
     try:
-        for _ in range(rounds):
+        for round_ in range(rounds):
             base = (x, z, s)
             p = levenberg_marquardt(lambda p, b=base: residuals(p, *b), lambda p, b=base: jacobian(p, *b),
                                     n_params, evaluations)  # fmt: skip
             x, z, s = unpack(p, *base)
             rot, trans = rms(middles, cam_H_cal, x, z, s, n_params)
+            if round_ == 0 and math.hypot(rot * depth, trans) > limit:
+                break  # too far from closing to matter: the caller only asks whether it closes nearly as well
             # Each kind weighted by its own RMS: the rotation residual in metres at the translations' scale.
             weight = min(max(trans / max(rot, ROTATION_EPS), depth / 100), depth * 100)
     except (ValueError, OverflowError, np.linalg.LinAlgError):
@@ -318,10 +333,10 @@ def _translations(middles, cam_H_cal, rx, rz, scale: bool):
 def _residuals(middles, cam_H_cal, x, z, s=1.0) -> tuple[np.ndarray, np.ndarray]:
     """Per image, the rotation vector (rad) of ``R_C^T R_chain`` and the translation difference (m), (M, 3) each;
     the chain ``X A_i Z`` with the robot's translations times ``s``."""
-    r_a, t_a = middles[:, :3, :3], middles[:, :3, 3]
-    r_chain = np.einsum("ij,mjk,kl->mil", x[:3, :3], r_a, z[:3, :3])
-    t_chain = np.einsum("ij,mj->mi", x[:3, :3], np.einsum("mjk,k->mj", r_a, z[:3, 3]) + s * t_a) + x[:3, 3]
-    rel = np.einsum("mji,mjk->mik", cam_H_cal[:, :3, :3], r_chain)
+    r_a, t_a, r_x = middles[:, :3, :3], middles[:, :3, 3], x[:3, :3]
+    r_chain = r_x @ r_a @ z[:3, :3]
+    t_chain = (r_a @ z[:3, 3] + s * t_a) @ r_x.T + x[:3, 3]
+    rel = np.transpose(cam_H_cal[:, :3, :3], (0, 2, 1)) @ r_chain
     return _log(rel), t_chain - cam_H_cal[:, :3, 3]
 
 
@@ -347,7 +362,7 @@ def _hat(v) -> np.ndarray:
 
 def _log(r) -> np.ndarray:
     """(M, 3) rotation vectors (rad) of (M, 3, 3) rotation matrices."""
-    cos = np.clip((np.trace(r, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
+    cos = np.clip((r[:, 0, 0] + r[:, 1, 1] + r[:, 2, 2] - 1.0) / 2.0, -1.0, 1.0)
     theta = np.arccos(cos)
     v = 0.5 * np.stack([r[:, 2, 1] - r[:, 1, 2], r[:, 0, 2] - r[:, 2, 0], r[:, 1, 0] - r[:, 0, 1]], axis=1)
     sin = np.linalg.norm(v, axis=1)

@@ -70,7 +70,7 @@ EXIT_CODES = {
 
 
 # ============================================================================================ shared steps
-def _load(folder: str, out: _Out, quiet: bool, manifest: str | None = None):
+def _load(folder: str, out: _Out, quiet: bool, manifest: str | None = None, previews: bool = True):
     from graphcal.datasets import load_dataset
     from graphcal.errors import InputError
 
@@ -79,7 +79,7 @@ def _load(folder: str, out: _Out, quiet: bool, manifest: str | None = None):
         raise InputError(str(path), "no such data-set folder (or manifest file)")
     bar = ProgressBar("detecting", enabled=not quiet)
     try:
-        dataset = load_dataset(path, manifest, progress=bar)
+        dataset = load_dataset(path, manifest, progress=bar, previews=previews)
     finally:
         bar.close()
     n = len(dataset.observations)
@@ -102,11 +102,11 @@ def _load(folder: str, out: _Out, quiet: bool, manifest: str | None = None):
 
 
 def _hold(specs: Sequence[str] | None) -> dict | None:
+    if not specs:
+        return None
     from graphcal.engine.unknowns import PARAMETER_NAMES  # (the pose names are the library's to check)
     from graphcal.errors import InputError
 
-    if not specs:
-        return None
     hold: dict[str, list[str]] = {}
     for spec in specs:
         for item in spec.split(","):
@@ -174,7 +174,7 @@ def _cmd_calibrate(args) -> int:
     frames = frame_options(args)
     out_arg = args.out if args.out is not None else _default_out(args.dataset)
     target_dir = check_results_folder(out_arg, force=args.force, parameter="--out")  # refuse early, before detecting
-    dataset = _load(args.dataset, out, args.quiet or out.json, args.manifest)
+    dataset = _load(args.dataset, out, args.quiet or out.json, args.manifest, previews=not args.no_report)
     run = calibrate_dataset(
         dataset,
         target_dir,

@@ -74,6 +74,7 @@ __all__ = [
     "OUTLIER",
     "BAD_POSE_ROTATION",
     "BAD_POSE_TRANSLATION",
+    "HOPELESS",
     "MISTAKES",
     "Closure",
     "Reading",
@@ -98,6 +99,12 @@ LEAD = 2.0
 OUTLIER = 10.0
 BAD_POSE_ROTATION = math.radians(3.0)
 BAD_POSE_TRANSLATION = 0.03
+#: A reading's fit that after the first round of its refinement closes this many times worse than GUARD x the
+#: as-given chain, by that round's measure (rotation RMS at the plate's distance and translation RMS, added in
+#: squares: what the round minimises), is refined no further: a reading that can pass closes within GUARD of the
+#: as-given chain in both, so within GUARD by that measure at the round's minimum (the factor is the margin for a
+#: round that stops short of it). docs/benchmarks.md, "The job around calibrate()".
+HOPELESS = 10.0
 
 #: The mistakes :func:`diagnose` can name, by code (readings add their own, e.g. ``'angles-radians'``).
 MISTAKES = {
@@ -391,12 +398,13 @@ def diagnose(
     if given.rotation < ROTATION_FLOOR and given.translation < TRANSLATION_FLOOR:
         return Diagnosis(given, note=f"below {number_words(math.degrees(ROTATION_FLOOR))} deg / "
                          f"{number_words(1e3 * TRANSLATION_FLOOR)} mm there is no mistake to look for")  # fmt: skip
+    give_up = (HOPELESS * GUARD * given.rotation, HOPELESS * GUARD * given.translation)
     tested = [
-        _flipped(setup, base_H_tool, cam_H_cal, keys),
-        _scaled(setup, base_H_tool, cam_H_cal, keys),
-        *(_read(setup, r, cam_H_cal) for r in readings),
-        *_pairings(setup, base_H_tool, cam_H_cal, keys),
-        _bad_pose(setup, base_H_tool, cam_H_cal, given),
+        _flipped(setup, base_H_tool, cam_H_cal, keys, give_up),
+        _scaled(setup, base_H_tool, cam_H_cal, keys, give_up),
+        *(_read(setup, r, cam_H_cal, give_up) for r in readings),
+        *_pairings(setup, base_H_tool, cam_H_cal, keys, give_up),
+        _bad_pose(setup, base_H_tool, cam_H_cal, given, give_up),
     ]
     tested = [e for e in tested if e is not None]
     return _verdict(given, tested)
@@ -420,11 +428,11 @@ def _verdict(given: Closure, tested: list) -> Diagnosis:
 
 
 # ============================================================================================ the readings
-def _flipped(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys) -> Explanation | None:
+def _flipped(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys, give_up=None) -> Explanation | None:
     """Every robot pose inverted: the same chain as the other setup. Which of the two it is, the unknowns' sizes
     tell: the part fixed to the flange (moving: the camera, stationary: the plate) sits closer to it than the
     other unknown to the robot's base."""
-    closure = fit_chain(chain_middles(setup, invert_each(base_H_tool)), cam_H_cal)
+    closure = fit_chain(chain_middles(setup, invert_each(base_H_tool)), cam_H_cal, give_up=give_up)
     if closure is None:
         return None
     # The flipped fit has x at the camera's place in the chain, z at the plate's; with the setup kept, the flange-
@@ -466,9 +474,9 @@ def _flipped(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys) -> Explanat
     )  # fmt: skip
 
 
-def _scaled(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys) -> Explanation | None:
+def _scaled(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys, give_up=None) -> Explanation | None:
     """A free scale on the robot's translations: a length unit (x1000), or the plate's dimensions (near 1)."""
-    closure = fit_chain(chain_middles(setup, base_H_tool), cam_H_cal, scale=True)
+    closure = fit_chain(chain_middles(setup, base_H_tool), cam_H_cal, scale=True, give_up=give_up)
     if closure is None or not closure.scale > 0:
         return None
     s = closure.scale  # true robot translations = s x as read, in the plate poses' units
@@ -522,18 +530,18 @@ def _scaled(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys) -> Explanati
     )  # fmt: skip
 
 
-def _read(setup: str, reading: Reading, cam_H_cal) -> Explanation | None:
+def _read(setup: str, reading: Reading, cam_H_cal, give_up=None) -> Explanation | None:
     poses = np.asarray(reading.base_H_tool, dtype=float)
     plates = cam_H_cal if reading.cam_H_cal is None else np.asarray(reading.cam_H_cal, dtype=float)
     if poses.shape != cam_H_cal.shape or plates.shape != cam_H_cal.shape or not np.all(np.isfinite(poses)):
         return None
     if not np.all(np.isfinite(plates)):
         return None
-    closure = fit_chain(chain_middles(setup, poses), plates)
+    closure = fit_chain(chain_middles(setup, poses), plates, give_up=give_up)
     return Explanation(reading.mistake, reading.key, _escape(reading.cause), _escape(reading.fix), closure)
 
 
-def _pairings(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys) -> list:
+def _pairings(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys, give_up=None) -> list:
     """The images paired with the robot poses one later, one earlier, or in reverse order."""
     m = len(base_H_tool)
     if m - 1 < _FEWEST_KEPT:
@@ -542,16 +550,17 @@ def _pairings(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys) -> list:
     fix = f"check {_escape(keys.pairing)}"
     shifted = "the pairing looks shifted by one: {image[%d]} fits the robot pose listed for {image[%d]} (and so on)"
     reverse = "the images look paired with the robot poses in reverse order: {image[0]} fits the pose listed for "
-    later, earlier = fit_chain(middles[1:], cam_H_cal[:-1]), fit_chain(middles[:-1], cam_H_cal[1:])
+    later = fit_chain(middles[1:], cam_H_cal[:-1], give_up=give_up)
+    earlier = fit_chain(middles[:-1], cam_H_cal[1:], give_up=give_up)
+    reversed_ = fit_chain(middles[::-1], cam_H_cal, give_up=give_up)
     return [
         Explanation("pairing-shifted", keys.pairing, shifted % (0, 1), fix, later, (0, 1)),
         Explanation("pairing-shifted", keys.pairing, shifted % (1, 0), fix, earlier, (0, 1)),
-        Explanation("pairing-reversed", keys.pairing, reverse + "{image[1]}", fix, fit_chain(middles[::-1], cam_H_cal),
-                    (0, m - 1)),
+        Explanation("pairing-reversed", keys.pairing, reverse + "{image[1]}", fix, reversed_, (0, m - 1)),
     ]  # fmt: skip
 
 
-def _bad_pose(setup: str, base_H_tool, cam_H_cal, given: Closure) -> Explanation | None:
+def _bad_pose(setup: str, base_H_tool, cam_H_cal, given: Closure, give_up=None) -> Explanation | None:
     """Each image left out in turn (ranked by the closed form alone; beyond :data:`_LEAVE_EACH_OUT` images only the
     few the as-given fit misses most), the best refined; it stands out when the chain of the others misses it by
     :data:`OUTLIER` times their own RMS and by :data:`BAD_POSE_ROTATION` or :data:`BAD_POSE_TRANSLATION`."""
@@ -578,7 +587,7 @@ def _bad_pose(setup: str, base_H_tool, cam_H_cal, given: Closure) -> Explanation
     if best is None:
         return None
     keep = np.arange(m) != best
-    closure = fit_chain(middles[keep], cam_H_cal[keep])
+    closure = fit_chain(middles[keep], cam_H_cal[keep], give_up=give_up)
     if closure is None:
         return None
     chain = closure.x @ middles[best] @ closure.z

@@ -31,7 +31,9 @@ from graphcal.problem import PoseObservation
 __all__ = ["load_dataset"]
 
 
-def load_dataset(folder: Any, manifest: Any = None, *, progress: ProgressCallback | None = None) -> Dataset:
+def load_dataset(
+    folder: Any, manifest: Any = None, *, progress: ProgressCallback | None = None, previews: bool = True
+) -> Dataset:
     """Load a data set: its manifest, robot poses, camera, target, and the detections in its images.
 
     Parameters
@@ -46,6 +48,10 @@ def load_dataset(folder: Any, manifest: Any = None, *, progress: ProgressCallbac
         manifests of the published sets in the repository's ``examples/datasets/``).
     progress : callable(index, count, name), optional
         Called after each image's detection with its 0-based index, the number of images and its name.
+    previews : bool
+        Keep a reduced copy of each image for the report's overlays (``Dataset.previews``; default True).
+        False: none (``Dataset.previews`` is None; a report decodes the image files again), for a run that
+        writes no report (``graphcal calibrate --no-report``: about 0.7 ms per image saved).
 
     Returns
     -------
@@ -69,7 +75,7 @@ def load_dataset(folder: Any, manifest: Any = None, *, progress: ProgressCallbac
             )
         m, manifest_path = _given_manifest(manifest, path)
         root = path / m["root"] if m.get("root") else path
-        return _load(m, root.resolve(), ManifestPlace(manifest_path), progress)
+        return _load(m, root.resolve(), ManifestPlace(manifest_path), progress, previews)
     manifest_path, content = None, None
     if path.is_file():
         manifest_path, path = path, path.parent
@@ -86,7 +92,7 @@ def load_dataset(folder: Any, manifest: Any = None, *, progress: ProgressCallbac
     else:
         m = check_manifest(recognise(path))
         root = Path(m["root"]) if m.get("root") else path
-    return _load(m, root.resolve(), ManifestPlace(manifest_path), progress)
+    return _load(m, root.resolve(), ManifestPlace(manifest_path), progress, previews)
 
 
 def _given_manifest(manifest: Any, folder: Path) -> tuple[dict, Path | None]:
@@ -104,7 +110,7 @@ def _given_manifest(manifest: Any, folder: Path) -> tuple[dict, Path | None]:
     return check_manifest(read_manifest(p), p), p
 
 
-def _load(m: dict, root: Path, where: ManifestPlace, progress: ProgressCallback | None) -> Dataset:
+def _load(m: dict, root: Path, where: ManifestPlace, progress: ProgressCallback | None, previews: bool) -> Dataset:
     name = m.get("name") or root.name
     setup = m["setup"]
     image_names, pose_files, target_files = pairing(m, root, where)
@@ -157,8 +163,8 @@ def _load(m: dict, root: Path, where: ManifestPlace, progress: ProgressCallback 
         )
     camera = camera_from_manifest(m["camera"], root, where, image_names)
     target = make_target(m["target"], root, where)
-    previews: list = []  # the report's copies of the images, so that it does not decode them again
-    observations, failures = detect_all(image_names, root, camera, target, progress, previews)
+    kept: list | None = [] if previews else None  # the report's copies of the images: it decodes none again
+    observations, failures = detect_all(image_names, root, camera, target, progress, kept)
     refuse_a_camera_of_another_size(failures, len(image_names), m["camera"], where)
     return Dataset(
         name,
@@ -173,5 +179,5 @@ def _load(m: dict, root: Path, where: ManifestPlace, progress: ProgressCallback 
         start,
         m,
         reference,
-        previews=previews,
+        previews=kept,
     )

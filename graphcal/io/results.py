@@ -83,8 +83,6 @@ _HALCON_NAME = {
 
 def software_versions() -> dict:
     """Versions of graphcal, gtsam, numpy, scipy, OpenCV, matplotlib and Python, as strings."""
-    import importlib.metadata
-
     from graphcal._version import __version__
 
     versions = {"graphcal": __version__, "python": platform.python_version()}
@@ -92,11 +90,10 @@ def software_versions() -> dict:
         key = "opencv" if module == "cv2" else module
         if module in _BY_METADATA and module not in sys.modules:
             # Not imported by this run (`calibrate --no-report`): its installed version, without the import's cost.
-            try:
-                versions[key] = importlib.metadata.version(module)
+            version = installed_version(module)
+            if version is not None:
+                versions[key] = version
                 continue
-            except importlib.metadata.PackageNotFoundError:
-                pass
         try:
             mod = __import__(module)
             versions[key] = str(getattr(mod, "__version__", "unknown"))
@@ -107,6 +104,38 @@ def software_versions() -> dict:
 
 # Modules whose distribution has the module's name and whose __version__ is the distribution's version.
 _BY_METADATA = ("scipy", "matplotlib")
+
+
+def installed_version(distribution: str) -> str | None:
+    """The ``Version:`` of an installed distribution (``NAME-VERSION.dist-info/METADATA`` in a folder of
+    ``sys.path``, the first as ``importlib.metadata`` finds it), or None when there is none or it cannot be read.
+
+    Read directly: ``importlib.metadata`` costs about 20 ms to import (email, zipfile, csv) and to scan the
+    path, a tenth of a `calibrate --no-report` run. Its other forms (egg-info, zipped paths) fall back to it.
+    """
+    prefix = distribution.lower().replace("-", "_") + "-"
+    for entry in sys.path:
+        try:
+            with os.scandir(entry or ".") as found:
+                names = [e.name for e in found if e.name.endswith(".dist-info") and e.name.lower().startswith(prefix)]
+        except OSError:
+            continue
+        for name in names:
+            try:
+                with open(os.path.join(entry or ".", name, "METADATA"), encoding="utf-8") as f:
+                    for line in f:
+                        if line.startswith("Version:"):
+                            return line.partition(":")[2].strip()
+                        if not line.strip():
+                            break  # the headers end at the first empty line
+            except OSError:
+                continue
+    import importlib.metadata
+
+    try:
+        return importlib.metadata.version(distribution)
+    except importlib.metadata.PackageNotFoundError:
+        return None
 
 
 def _finite_or_none(value: float) -> float | None:
