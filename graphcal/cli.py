@@ -162,6 +162,10 @@ def _default_out(dataset_path: str) -> Path:
 
 # ============================================================================================ calibrate
 def _cmd_calibrate(args) -> int:
+    from graphcal.app.preload import preload
+
+    # gtsam's 39 MB library mapped in a thread while this thread imports the job's modules and detects the plate
+    preload("gtsam", ["gtsam.gtsam"])
     from graphcal.app import calibrate_dataset
     from graphcal.app.export import frame_options
     from graphcal.io.results import check_results_folder
