@@ -12,6 +12,8 @@ import contextlib
 import errno
 import os
 import tempfile
+import threading
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -23,7 +25,14 @@ __all__ = [
     "check_target",
     "current_umask",
     "write_atomic",
+    "flushes_deferred",
+    "flush_files",
 ]
+
+# The files of this thread's open flushes_deferred() block (None outside one).
+_deferred = threading.local()
+# Flushes at once, at most: concurrent fsyncs share the file system's journal commits.
+_FLUSH_THREADS = 8
 
 
 class OutputExistsError(InputError):
@@ -91,11 +100,66 @@ def check_target(path: Any, overwrite: bool, parameter: str = "path") -> Path:
 
 
 def _write_file(fd: int, data: bytes) -> None:
-    """Write all of ``data`` to ``fd`` and flush it to the disk (a test replaces this to fill the disk)."""
+    """Write all of ``data`` to ``fd`` and flush it to the disk, unless a :func:`flushes_deferred` block flushes it
+    later (a test replaces this to fill the disk)."""
     view = memoryview(data)
     while view:
         view = view[os.write(fd, view) :]
-    os.fsync(fd)
+    if getattr(_deferred, "files", None) is None:
+        os.fsync(fd)
+
+
+@contextlib.contextmanager
+def flushes_deferred() -> Iterator[list[Path]]:
+    """A block whose :func:`write_atomic` files (written by this thread) are flushed to the disk later, by
+    :func:`flush_files` on the list it yields, instead of one by one.
+
+    A results folder (:func:`graphcal.io.folders.results_folder`) flushes all its files at once before it appears
+    under its name: one flush (``fsync``) costs a journal commit, about 3 ms on the benchmark's virtual disk, and
+    ten at once cost about as much as one (docs/benchmarks.md, "The job around calibrate()"). A file is as durable
+    as before when the folder appears; until then it is in the partial folder, which a crash leaves to be removed.
+    """
+    outer = getattr(_deferred, "files", None)
+    files: list[Path] = []
+    _deferred.files = files
+    try:
+        yield files
+    finally:
+        _deferred.files = outer
+
+
+def flush_files(paths: Sequence[Path], parameter: str = "path") -> None:
+    """Flush the written files ``paths`` to the disk (``fsync``), several at once.
+
+    Raises
+    ------
+    OutputWriteError
+        A file could not be flushed (a full disk that the write itself did not report, an I/O error), naming it.
+    """
+    paths = list(paths)
+    errors: list[tuple[Path, OSError]] = []
+
+    def flush(part: list[Path]) -> None:
+        for path in part:
+            try:
+                fd = os.open(path, os.O_RDONLY)
+                try:
+                    os.fsync(fd)
+                finally:
+                    os.close(fd)
+            except OSError as exc:
+                errors.append((path, exc))
+                return
+
+    count = min(len(paths), _FLUSH_THREADS)
+    threads = [threading.Thread(target=flush, args=(paths[i::count],)) for i in range(count)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    if errors:
+        path, exc = errors[0]
+        raise OutputWriteError(parameter, path, reason(exc), exc.errno)
 
 
 def write_atomic(path: Any, data: bytes | str, *, overwrite: bool = False, parameter: str = "path") -> Path:
@@ -137,6 +201,9 @@ def write_atomic(path: Any, data: bytes | str, *, overwrite: bool = False, param
         finally:
             os.close(fd)
         os.replace(tmp, target)
+        pending = getattr(_deferred, "files", None)
+        if pending is not None:
+            pending.append(target)
     except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)

@@ -1,7 +1,8 @@
 """Output folders that appear complete or not at all, and that replace only what graphcal wrote.
 
 A results folder (``graphcal calibrate --out``, ``graphcal demo --out``) is written into a hidden partial folder
-``.NAME.partial-PID-XXXXXXXX`` beside it, which becomes ``NAME`` by a rename once every file is written. The
+``.NAME.partial-PID-XXXXXXXX`` beside it, which becomes ``NAME`` by a rename once every file is written and
+flushed to the disk (all at once, just before the rename: :func:`graphcal.io.atomic.flushes_deferred`). The
 folder's marker file (``result.json``, the demo's ``demo.json``) records every file written beside it (its
 ``files`` entry), so a later ``--force`` replaces the folder only when it holds nothing else; a folder written by
 an older graphcal, whose marker has no ``files`` entry, counts as graphcal's when every file in it is one graphcal
@@ -30,7 +31,14 @@ from typing import Any
 
 from graphcal.errors import GraphcalWarning, InputError
 from graphcal.io import locks
-from graphcal.io.atomic import OutputExistsError, OutputWriteError, current_umask, reason
+from graphcal.io.atomic import (
+    OutputExistsError,
+    OutputWriteError,
+    current_umask,
+    flush_files,
+    flushes_deferred,
+    reason,
+)
 
 __all__ = ["KNOWN_FILES", "check_results_folder", "results_folder", "written_files"]
 
@@ -396,7 +404,9 @@ def results_folder(out: Any, *, force: bool = False, marker: str = _MARKER, para
                 raise OutputWriteError(parameter, target, reason(exc), exc.errno) from None
             tmp = Path(made)
             os.chmod(tmp, 0o777 & ~current_umask())  # mkdtemp makes it private; a results folder is an ordinary one
-            yield tmp
+            with flushes_deferred() as written:
+                yield tmp
+            flush_files(written, parameter)  # all at once, before the folder appears (graphcal.io.atomic)
             with _signals_held():
                 _commit(tmp, target, force, marker, parameter)
         except BaseException as exc:

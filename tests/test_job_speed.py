@@ -1,0 +1,192 @@
+"""The shortcuts of the `graphcal calibrate` job (issue 17) change no outcome.
+
+- a results folder's files are flushed to the disk all at once before the folder appears (graphcal.io.atomic);
+- scipy's and matplotlib's versions come from their installed metadata without importlib.metadata;
+- gtsam is preloaded in a thread (graphcal.app.preload);
+- a chain reading's fit that cannot pass stops after its first round (graphcal.mistakes.HOPELESS): the same named
+  mistakes, and the as-given fit is never cut short.
+"""
+
+from __future__ import annotations
+
+import errno
+import importlib.metadata
+import math
+import os
+import sys
+
+import numpy as np
+import pytest
+
+from graphcal import chain_fit, mistakes
+from graphcal.app.preload import preload
+from graphcal.io import atomic
+from graphcal.io.atomic import OutputWriteError, flush_files, flushes_deferred, write_atomic
+from graphcal.io.folders import results_folder
+from graphcal.io.results import installed_version
+
+
+# ------------------------------------------------------------------------------------------------ deferred flushes
+def _count_fsyncs(monkeypatch) -> list:
+    """Every fsync'd file, by its inode (an fd's path is gone once it is closed)."""
+    seen: list = []
+    real = os.fsync
+
+    def fsync(fd):
+        seen.append(os.fstat(fd).st_ino)
+        real(fd)
+
+    monkeypatch.setattr(atomic.os, "fsync", fsync)
+    return seen
+
+
+def test_a_write_outside_a_deferred_block_is_flushed_at_once(tmp_path, monkeypatch):
+    seen = _count_fsyncs(monkeypatch)
+    path = write_atomic(tmp_path / "a.txt", "a\n")
+    assert seen == [path.stat().st_ino]
+
+
+def test_a_deferred_block_flushes_each_file_once_when_asked(tmp_path, monkeypatch):
+    seen = _count_fsyncs(monkeypatch)
+    with flushes_deferred() as written:
+        paths = [write_atomic(tmp_path / f"f{i}.txt", f"{i}\n") for i in range(11)]
+        assert seen == []  # nothing flushed yet
+    assert written == paths
+    flush_files(written)
+    assert sorted(seen) == sorted(p.stat().st_ino for p in paths)
+    assert [p.read_text() for p in paths] == [f"{i}\n" for i in range(11)]
+    write_atomic(tmp_path / "later.txt", "x")  # outside the block again: flushed at once
+    assert len(seen) == 12
+
+
+def test_a_results_folder_appears_only_with_every_file_flushed(tmp_path, monkeypatch):
+    events: list = []
+    real_fsync, real_rename = os.fsync, os.rename
+    monkeypatch.setattr(atomic.os, "fsync", lambda fd: (events.append(("fsync", os.fstat(fd).st_ino)), real_fsync(fd)))
+    import graphcal.io.folders as folders
+
+    monkeypatch.setattr(folders.os, "rename", lambda a, b: (events.append(("rename", str(b))), real_rename(a, b)))
+    out = tmp_path / "out"
+    with results_folder(out) as tmp:
+        for name in ("result.json", "a.dat", "b.dat"):
+            write_atomic(tmp / name, "{}" if name == "result.json" else "x", overwrite=True)
+    inodes = sorted((out / n).stat().st_ino for n in ("result.json", "a.dat", "b.dat"))
+    renames = [i for i, e in enumerate(events) if e == ("rename", str(out))]
+    assert len(renames) == 1
+    assert sorted(e[1] for e in events[: renames[0]] if e[0] == "fsync") == inodes  # all before the rename
+
+
+def test_a_flush_that_fails_leaves_nothing(tmp_path, monkeypatch):
+    def failing(fd):
+        raise OSError(errno.EIO, os.strerror(errno.EIO))
+
+    out = tmp_path / "out"
+    with pytest.raises(OutputWriteError, match="Input/output error") as caught:
+        with results_folder(out, parameter="--out") as tmp:
+            write_atomic(tmp / "result.json", "{}", overwrite=True)
+            monkeypatch.setattr(atomic.os, "fsync", failing)  # the writes went through; the flush fails
+    assert str(out / "result.json") in str(caught.value)  # the file under --out, not the partial folder's
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+# ------------------------------------------------------------------------------------------------ versions
+@pytest.mark.parametrize("name", ["numpy", "pyyaml", "PyYAML", "opencv-python-headless", "not-a-distribution-x"])
+def test_installed_version_agrees_with_importlib_metadata(name):
+    try:
+        expected = importlib.metadata.version(name)
+    except importlib.metadata.PackageNotFoundError:
+        expected = None
+    assert installed_version(name) == expected
+
+
+# ------------------------------------------------------------------------------------------------ preload
+def test_preload_of_an_imported_module_starts_nothing():
+    assert preload("json") is None
+
+
+def test_preload_imports_the_module_in_a_thread(monkeypatch):
+    monkeypatch.delitem(sys.modules, "colorsys", raising=False)
+    thread = preload("colorsys", ["not_a_package.not_a_module"])  # a missing extension is skipped
+    assert thread is not None and not thread.daemon
+    thread.join(timeout=60)
+    assert "colorsys" in sys.modules
+
+
+def test_a_preload_that_fails_leaves_the_error_to_the_import():
+    thread = preload("graphcal_no_such_module_x")
+    assert thread is not None
+    thread.join(timeout=60)
+    with pytest.raises(ModuleNotFoundError):
+        import graphcal_no_such_module_x  # noqa: F401
+
+
+# ------------------------------------------------------------------------------------------------ HOPELESS
+def _chain(seed: int, m: int = 10, rot_noise: float = 0.002, trans_noise: float = 0.0005):
+    """A moving-camera chain cam_H_cal_i = X inv(base_H_tool_i) Z with noise (rad, m): (base_H_tool, cam_H_cal)."""
+    import cv2
+
+    rng = np.random.default_rng(seed)
+
+    def pose(angle, spread):
+        h = np.eye(4)
+        h[:3, :3] = cv2.Rodrigues(rng.normal(size=3) * angle)[0]
+        h[:3, 3] = rng.normal(size=3) * spread
+        return h
+
+    x, z = pose(1.0, 0.05), pose(1.0, 0.4)
+    base_H_tool = np.array([pose(0.5, 0.2) @ np.diag([1, 1, 1, 1.0]) for _ in range(m)])
+    base_H_tool[:, :3, 3] += [0.5, 0.0, 0.4]
+    cam = np.array([x @ np.linalg.inv(b) @ z for b in base_H_tool])
+    for c in cam:
+        c[:3, :3] = c[:3, :3] @ cv2.Rodrigues(rng.normal(size=3) * rot_noise)[0]
+        c[:3, 3] += rng.normal(size=3) * trans_noise
+    return base_H_tool, cam
+
+
+def test_the_cut_short_fits_name_the_same_mistakes_as_the_full_ones(monkeypatch):
+    """Each mistake of the module's table, made on a noisy chain: the verdict with HOPELESS as shipped equals the
+    verdict with every fit refined fully (HOPELESS infinite), and the readings that pass close the same."""
+    cases = []
+    for seed in range(3):
+        base_H_tool, cam = _chain(seed)
+        inverted = np.array([np.linalg.inv(b) for b in base_H_tool])
+        scaled = base_H_tool.copy()
+        scaled[:, :3, 3] *= 1000.0
+        shifted = np.concatenate([base_H_tool[1:], base_H_tool[:1]])
+        bad = base_H_tool.copy()
+        bad[4] = base_H_tool[7]
+        plate = cam.copy()
+        plate[:, :3, 3] *= 25.0 / 26.2
+        cases += [(base_H_tool, cam), (inverted, cam), (scaled, cam), (shifted, cam), (bad, cam), (base_H_tool, plate)]
+    named = set()
+    for base_H_tool, cam in cases:
+        chain_fit._FITS.clear()
+        fast = mistakes.diagnose("moving", base_H_tool, cam)
+        chain_fit._FITS.clear()
+        monkeypatch.setattr(mistakes, "HOPELESS", math.inf)
+        full = mistakes.diagnose("moving", base_H_tool, cam)
+        monkeypatch.undo()
+        assert (fast.cause and fast.cause.mistake) == (full.cause and full.cause.mistake)
+        named.add(fast.cause and fast.cause.mistake)
+        if fast.given is None:
+            continue
+        assert fast.given.rotation == full.given.rotation and fast.given.translation == full.given.translation
+        for a, b in zip(fast.tested, full.tested):
+            if b.passes(full.given):  # what can be named is fitted to the end
+                assert a.closure.rotation == pytest.approx(b.closure.rotation, rel=1e-9)
+                assert a.closure.translation == pytest.approx(b.closure.translation, rel=1e-9)
+    assert {"tool_H_base", "robot-unit", "pairing-shifted", "bad-pose", "plate-size"} <= named  # the cases bite
+
+
+def test_a_hopeless_reading_is_cut_after_its_first_round(monkeypatch):
+    """The watch can fail: the shifted pairing of a good chain stops after one round (fewer LM runs)."""
+    base_H_tool, cam = _chain(5)
+    runs = []
+    real = chain_fit.levenberg_marquardt
+    monkeypatch.setattr(chain_fit, "levenberg_marquardt", lambda *a: (runs.append(1), real(*a))[1])
+    middles = chain_fit.chain_middles("moving", base_H_tool)
+    chain_fit._FITS.clear()
+    chain_fit.fit_chain(middles[1:], cam[:-1], give_up=(1e-4, 1e-4))
+    assert len(runs) == 1
+    chain_fit.fit_chain(middles[1:], cam[:-1])
+    assert len(runs) == 1 + 3
