@@ -22,7 +22,6 @@ import argparse
 import json
 import math
 import sys
-import traceback
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -162,10 +161,10 @@ def _default_out(dataset_path: str) -> Path:
 
 # ============================================================================================ calibrate
 def _cmd_calibrate(args) -> int:
-    from graphcal.app.preload import preload
+    from graphcal.app.preload import map_extension_libraries
 
-    # gtsam's 39 MB library mapped in a thread while this thread imports the job's modules and detects the plate
-    preload("gtsam", ["gtsam.gtsam"])
+    # gtsam's 39 MB library mapped in a thread while this one imports the job's modules and detects the plate
+    map_extension_libraries("gtsam.gtsam")
     from graphcal.app import calibrate_dataset
     from graphcal.app.export import frame_options
     from graphcal.io.results import check_results_folder
@@ -627,6 +626,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_STDOUT_CLOSED
     except Exception as exc:  # noqa: BLE001 - the one place that turns errors into exit codes
         if debug:
+            import traceback  # (only here: linecache and tokenize cost a few ms at every start)
+
             traceback.print_exc()
         if isinstance(exc, OutputExistsError):
             return fail(EXIT_EXISTS, str(exc), exc)

@@ -2,7 +2,7 @@
 
 - a results folder's files are flushed to the disk all at once before the folder appears (graphcal.io.atomic);
 - scipy's and matplotlib's versions come from their installed metadata without importlib.metadata;
-- gtsam is preloaded in a thread (graphcal.app.preload);
+- gtsam's shared library is mapped in a thread, no module imported there (graphcal.app.preload);
 - a chain reading's fit that cannot pass stops after its first round (graphcal.mistakes.HOPELESS): the same named
   mistakes, and the as-given fit is never cut short.
 """
@@ -19,7 +19,6 @@ import numpy as np
 import pytest
 
 from graphcal import chain_fit, mistakes
-from graphcal.app.preload import preload
 from graphcal.io import atomic
 from graphcal.io.atomic import OutputWriteError, flush_files, flushes_deferred, write_atomic
 from graphcal.io.folders import results_folder
@@ -99,25 +98,29 @@ def test_installed_version_agrees_with_importlib_metadata(name):
     assert installed_version(name) == expected
 
 
-# ------------------------------------------------------------------------------------------------ preload
-def test_preload_of_an_imported_module_starts_nothing():
-    assert preload("json") is None
+# ------------------------------------------------------------------------------------------------ library mapping
+_PROBE = """
+import sys
+from graphcal.app import preload
+preload.map_extension_libraries("gtsam.gtsam", "no_such_package.no_module", "json.no_module").join()
+mapped = [h._name for h in preload._MAPPED]
+assert "gtsam" not in sys.modules, "the thread imported gtsam"
+import gtsam
+print(len(mapped), mapped[0].rsplit("/", 2)[-2], gtsam.Pose3.__name__)
+"""
 
 
-def test_preload_imports_the_module_in_a_thread(monkeypatch):
-    monkeypatch.delitem(sys.modules, "colorsys", raising=False)
-    thread = preload("colorsys", ["not_a_package.not_a_module"])  # a missing extension is skipped
-    assert thread is not None and not thread.daemon
-    thread.join(timeout=60)
-    assert "colorsys" in sys.modules
+def test_the_thread_maps_gtsams_library_and_imports_nothing():
+    """In a fresh interpreter: one library mapped (the missing ones skipped), no module imported; the import after it
+    works as usual."""
+    import subprocess
+    from pathlib import Path
 
-
-def test_a_preload_that_fails_leaves_the_error_to_the_import():
-    thread = preload("graphcal_no_such_module_x")
-    assert thread is not None
-    thread.join(timeout=60)
-    with pytest.raises(ModuleNotFoundError):
-        import graphcal_no_such_module_x  # noqa: F401
+    repo = Path(__file__).resolve().parents[1]
+    proc = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "PYTHONPATH": str(repo)})  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["1", "gtsam", "Pose3"]
 
 
 # ------------------------------------------------------------------------------------------------ HOPELESS

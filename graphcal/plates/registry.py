@@ -19,7 +19,6 @@ that knows it.
 
 from __future__ import annotations
 
-import difflib
 import numbers
 from collections.abc import Mapping
 from pathlib import Path
@@ -170,6 +169,8 @@ class PlateEntry:
         """The values of required keys (lengths in metres); the error names the first missing key."""
         missing = [k for k in keys if not self.has(k)]
         if missing:
+            import difflib  # (only for a misspelt key: its import costs as much as the registry's)
+
             near = difflib.get_close_matches(missing[0], self.unread(), n=1)
             typo = f"; the entry has {near[0]!r}: a typo?" if near else ""
             raise self.error(missing[0], f"is required for a {self.cls.manifest_kind} ({self.cls.manifest_keys}){typo}")

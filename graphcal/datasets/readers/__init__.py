@@ -29,25 +29,55 @@ Formats
   :func:`read_visp_pattern_text`
 """
 
-from graphcal.datasets.readers._common import orthonormalise, theta_u_to_matrix
-from graphcal.datasets.readers.controllers import (
-    CONTROLLER_FORMATS,
-    EulerConvention,
-    read_controller_poses,
-    write_controller_table,
-)
-from graphcal.datasets.readers.matrices import opencv_transforms, read_json_matrices, read_opencv_matrices
-from graphcal.datasets.readers.pose_csv import read_pose_csv
-from graphcal.datasets.readers.rct import (
-    read_rct_cal_data,
-    read_rct_intrinsics,
-    read_rct_pose,
-    read_rct_pose_guesses,
-    read_rct_target,
-)
-from graphcal.datasets.readers.ros import read_ros_pose_yaml, read_tf2_echo, write_ros_pose_yaml
-from graphcal.datasets.readers.tabb import read_tabb_camera_poses, read_tabb_robot_poses
-from graphcal.datasets.readers.visp import read_visp_camera_xml, read_visp_pattern_text, read_visp_pose_vector
+from typing import TYPE_CHECKING
+
+from graphcal._lazy import lazy_names
+
+# Each reader's module imported on first use (PEP 562): a data set loads only the readers of its own formats
+# (docs/architecture.md, "Imports follow the work").
+_LAZY = {
+    **dict.fromkeys(("orthonormalise", "theta_u_to_matrix"), "graphcal.datasets.readers._common"),
+    **dict.fromkeys(
+        ("CONTROLLER_FORMATS", "EulerConvention", "read_controller_poses", "write_controller_table"),
+        "graphcal.datasets.readers.controllers",
+    ),
+    **dict.fromkeys(
+        ("opencv_transforms", "read_json_matrices", "read_opencv_matrices"), "graphcal.datasets.readers.matrices"
+    ),
+    "read_pose_csv": "graphcal.datasets.readers.pose_csv",
+    **dict.fromkeys(
+        ("read_rct_cal_data", "read_rct_intrinsics", "read_rct_pose", "read_rct_pose_guesses", "read_rct_target"),
+        "graphcal.datasets.readers.rct",
+    ),
+    **dict.fromkeys(("read_ros_pose_yaml", "read_tf2_echo", "write_ros_pose_yaml"), "graphcal.datasets.readers.ros"),
+    **dict.fromkeys(("read_tabb_camera_poses", "read_tabb_robot_poses"), "graphcal.datasets.readers.tabb"),
+    **dict.fromkeys(
+        ("read_visp_camera_xml", "read_visp_pattern_text", "read_visp_pose_vector"), "graphcal.datasets.readers.visp"
+    ),
+}
+
+if TYPE_CHECKING:
+    from graphcal.datasets.readers._common import orthonormalise, theta_u_to_matrix
+    from graphcal.datasets.readers.controllers import (
+        CONTROLLER_FORMATS,
+        EulerConvention,
+        read_controller_poses,
+        write_controller_table,
+    )
+    from graphcal.datasets.readers.matrices import opencv_transforms, read_json_matrices, read_opencv_matrices
+    from graphcal.datasets.readers.pose_csv import read_pose_csv
+    from graphcal.datasets.readers.rct import (
+        read_rct_cal_data,
+        read_rct_intrinsics,
+        read_rct_pose,
+        read_rct_pose_guesses,
+        read_rct_target,
+    )
+    from graphcal.datasets.readers.ros import read_ros_pose_yaml, read_tf2_echo, write_ros_pose_yaml
+    from graphcal.datasets.readers.tabb import read_tabb_camera_poses, read_tabb_robot_poses
+    from graphcal.datasets.readers.visp import read_visp_camera_xml, read_visp_pattern_text, read_visp_pose_vector
+
+__getattr__, __dir__ = lazy_names("graphcal.datasets.readers", globals(), _LAZY)
 
 __all__ = [
     "read_visp_pose_vector",
