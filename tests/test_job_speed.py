@@ -3,6 +3,7 @@
 - a results folder's files are flushed to the disk all at once before the folder appears (graphcal.io.atomic);
 - scipy's and matplotlib's versions come from their installed metadata without importlib.metadata;
 - gtsam's shared library is mapped in a thread, no module imported there (graphcal.app.preload);
+- YAML documents are read by libyaml's parser with the same strict checks (graphcal.io.yaml_text);
 - a chain reading's fit that cannot pass stops after its first round (graphcal.mistakes.HOPELESS): the same named
   mistakes, and the as-given fit is never cut short.
 """
@@ -13,7 +14,9 @@ import errno
 import importlib.metadata
 import math
 import os
+import re
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -114,7 +117,6 @@ def test_the_thread_maps_gtsams_library_and_imports_nothing():
     """In a fresh interpreter: one library mapped (the missing ones skipped), no module imported; the import after it
     works as usual."""
     import subprocess
-    from pathlib import Path
 
     repo = Path(__file__).resolve().parents[1]
     proc = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True, timeout=300,
@@ -193,3 +195,51 @@ def test_a_hopeless_reading_is_cut_after_its_first_round(monkeypatch):
     assert len(runs) == 1
     chain_fit.fit_chain(middles[1:], cam[:-1])
     assert len(runs) == 1 + 3
+
+
+# ------------------------------------------------------------------------------------------------ YAML via libyaml
+_DOCUMENTS = [
+    "square: 25e-3\nunit: mm\nlist: [1, 2.5, -3e2, .5, 0x1f, ~, yes, '1e3']\n",
+    "base: &b {unit: mm, scale: 1.0}\nother:\n  <<: *b\n  unit: m\nagain: *b\n",
+    "",
+    "# only a comment\n",
+    "- [-0.413401]\n- [1.74917e-05]\n- !!float 3\n- 2026-12-17\n",
+    "text: |\n  two\n  lines\nfolded: >\n  one\n  line\n",
+]
+
+
+@pytest.mark.parametrize("text", _DOCUMENTS, ids=range(len(_DOCUMENTS)))
+def test_the_c_parser_reads_what_the_strict_loader_reads(text):
+    from graphcal.io import yaml_text
+
+    if yaml_text._FastStrictLoader is None:
+        pytest.skip("PyYAML without libyaml")
+    loader = yaml_text._StrictLoader(text)
+    try:
+        expected = loader.get_single_data()
+    finally:
+        loader.dispose()
+    assert yaml_text._parse_fast(text) == expected
+    assert yaml_text.parse_yaml(text, Path("x.yaml")) == expected
+
+
+@pytest.mark.parametrize(
+    "text, phrase",
+    [
+        ("unit: m\nunit: mm\n", "key 'unit' is given twice (first on line 1)"),
+        ("a: &x [1]\n" + "".join(f"k{i}: *x\n" for i in range(1001)), "more than 1000 aliases"),
+        ("a: [1, 2\n", "is not valid YAML"),
+        ("a: !!python/object:os.system x\n", "is not valid YAML"),
+        ("a: b\u0007\n", "is not allowed"),
+    ],
+    ids=["duplicate key", "aliases", "syntax", "python tag", "control character"],
+)
+def test_a_refused_document_gets_the_strict_loaders_words(text, phrase):
+    from graphcal.errors import FileFormatError
+    from graphcal.io.yaml_text import parse_yaml
+
+    with pytest.raises(FileFormatError, match=re.escape(phrase)) as caught:
+        parse_yaml(text, Path("m.yaml"))
+    assert "m.yaml" in str(caught.value)
+    if phrase.startswith("key"):
+        assert caught.value.line == 2  # the second 'unit', as the pure-Python loader marks it
