@@ -298,9 +298,9 @@ def _image_records(result, names: Sequence[str], base_H_tool: np.ndarray | None)
             "rms_px": _finite_or_none(np.sqrt(np.mean(norm**2))) if len(r) else None,
             "max_px": _finite_or_none(norm.max()) if len(r) else None,
             "rms_sight": _finite_or_none(np.sqrt(np.mean(d**2))) if len(d) else None,
-            "residuals_px": [[float(a), float(b)] for a, b in r],
-            "sight_distances": [float(v) for v in d],
-            "weights": [float(v) for v in result.point_weights[k]],
+            "residuals_px": r.reshape(-1, 2).tolist(),  # (tolist: Python floats, as float() of each gives)
+            "sight_distances": d.reshape(-1).tolist(),
+            "weights": np.asarray(result.point_weights[k], dtype=float).reshape(-1).tolist(),
             "outliers": outliers.get(k, []),
         }
         if result.error_pose is not None and k < len(result.error_pose.translation):
