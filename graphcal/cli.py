@@ -266,7 +266,7 @@ def _cmd_check(args) -> int:
     ):
         if value is not None and not (math.isfinite(value) and value >= 0):
             raise InputError(flag, f"must be a finite number >= 0, got {value}")
-    dataset = _load(args.dataset, out, args.quiet or out.json, args.manifest)
+    dataset = _load(args.dataset, out, args.quiet or out.json, args.manifest, previews=False)  # (no report)
     check = check_dataset(
         dataset,
         rotation_tolerance=None if args.rotation_tolerance is None else math.radians(args.rotation_tolerance),
