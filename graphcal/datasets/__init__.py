@@ -26,15 +26,47 @@ Lengths are metres in everything returned; poses are (4, 4) arrays named by thei
 tool coordinates into the base frame).
 """
 
-from graphcal.datasets.camera_formats import CAMERA_FORMATS
-from graphcal.datasets.dataset import Dataset, ProgressCallback
-from graphcal.datasets.loading import load_dataset
-from graphcal.datasets.named_poses import reference_errors
-from graphcal.datasets.pose_formats import POSE_FORMATS
-from graphcal.datasets.recognition import recognise
-from graphcal.datasets.schema import MANIFEST_NAMES, MANIFEST_SCHEMA, SCHEMA_VERSION, check_manifest, read_manifest
-from graphcal.datasets.targets import TARGET_KINDS, make_target
-from graphcal.datasets.writer import write_manifest
+from typing import TYPE_CHECKING
+
+from graphcal._lazy import lazy_names
+
+# Each name imported from its module on first use (PEP 562): `graphcal convert` reads controller tables through
+# graphcal.datasets.readers without loading the detection (OpenCV), the manifests' YAML or the plates
+# (docs/architecture.md, "Imports follow the work").
+_LAZY = {
+    "CAMERA_FORMATS": "graphcal.datasets.camera_formats",
+    "Dataset": "graphcal.datasets.dataset",
+    "ProgressCallback": "graphcal.datasets.dataset",
+    "load_dataset": "graphcal.datasets.loading",
+    "reference_errors": "graphcal.datasets.named_poses",
+    "POSE_FORMATS": "graphcal.datasets.pose_formats",
+    "recognise": "graphcal.datasets.recognition",
+    **dict.fromkeys(
+        ("MANIFEST_NAMES", "MANIFEST_SCHEMA", "SCHEMA_VERSION", "check_manifest", "read_manifest"),
+        "graphcal.datasets.schema",
+    ),
+    **dict.fromkeys(("TARGET_KINDS", "make_target"), "graphcal.datasets.targets"),
+    "write_manifest": "graphcal.datasets.writer",
+}
+
+if TYPE_CHECKING:
+    from graphcal.datasets.camera_formats import CAMERA_FORMATS
+    from graphcal.datasets.dataset import Dataset, ProgressCallback
+    from graphcal.datasets.loading import load_dataset
+    from graphcal.datasets.named_poses import reference_errors
+    from graphcal.datasets.pose_formats import POSE_FORMATS
+    from graphcal.datasets.recognition import recognise
+    from graphcal.datasets.schema import (
+        MANIFEST_NAMES,
+        MANIFEST_SCHEMA,
+        SCHEMA_VERSION,
+        check_manifest,
+        read_manifest,
+    )
+    from graphcal.datasets.targets import TARGET_KINDS, make_target
+    from graphcal.datasets.writer import write_manifest
+
+__getattr__, __dir__ = lazy_names("graphcal.datasets", globals(), _LAZY)
 
 __all__ = [
     "Dataset",

@@ -14,9 +14,8 @@ from typing import Any
 import numpy as np
 
 from graphcal.errors import FileFormatError, InputError
-from graphcal.initialize import project_to_rotation
 from graphcal.io.limits import read_text_limited
-from graphcal.io.yaml_text import parse_yaml
+from graphcal.pose import project_to_rotation
 from graphcal.robot import UNITS
 
 __all__ = ["orthonormalise", "theta_u_to_matrix"]
@@ -56,6 +55,8 @@ def _load_yaml(path: Any) -> tuple[Path, Any]:
     p, text = _read_text(path)
     if text.startswith("%YAML:"):
         text = "\n" + text.split("\n", 1)[-1]  # OpenCV's directive is not YAML; keep the line numbers
+    from graphcal.io.yaml_text import parse_yaml  # (here: `graphcal convert` of a controller table loads no yaml)
+
     return p, parse_yaml(text, p)
 
 
