@@ -163,7 +163,7 @@ def _default_out(dataset_path: str) -> Path:
 def _cmd_calibrate(args) -> int:
     from graphcal.app.preload import map_extension_libraries
 
-    # gtsam's 39 MB library mapped in a thread while this one imports the job's modules and detects the plate
+    # gtsam's 39 MB library mapped in a thread while this one imports the job's modules and loads the data set
     map_extension_libraries("gtsam.gtsam")
     from graphcal.app import calibrate_dataset
     from graphcal.app.export import frame_options

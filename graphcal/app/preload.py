@@ -1,7 +1,8 @@
 """The shared library of an extension module mapped in a thread, while the main thread does other work.
 
-``graphcal calibrate`` imports gtsam (about 0.1 s, its largest import) only when it calibrates, after its own
-modules' imports and the plate's detection. About 35 ms of that import is the dynamic loader mapping and relocating
+``graphcal calibrate`` imports gtsam (about 0.1 s, its largest import) when it calibrates, after its own modules'
+imports and the plate's detection (a ViSP data set's theta-u poses import it as they are read, before the
+detection). About 35 ms of that import is the dynamic loader mapping and relocating
 gtsam's 39 MB library, which Python's import does while holding the GIL (an import in a thread would stall the
 main thread rather than overlap it). ``ctypes`` releases the GIL while it calls ``dlopen``: a thread that maps the
 library that way overlaps the main thread's work on a second core, and the main thread's import later finds the

@@ -116,13 +116,13 @@ def _matrix4(p: Path, m: Any, scale: float, what: str, line: int | None = None) 
 def theta_u_to_matrix(vector: Any) -> np.ndarray:
     """(4, 4) transform of ``[tx, ty, tz, tux, tuy, tuz]``: translation, then a theta-u (axis * angle, radians,
     the Rodrigues vector) rotation, as ViSP's ``vpPoseVector`` / ``vpHomogeneousMatrix(vpPoseVector)``."""
-    # OpenCV's Rodrigues formula (within 2e-15 of gtsam's Rot3.Expmap), imported here: `graphcal convert` of a
-    # controller's pose loads no OpenCV, and loading a ViSP data set no gtsam (its import overlaps the detection:
-    # graphcal.app.preload).
-    import cv2
+    # gtsam's exponential map, imported here: `graphcal convert` of a controller's pose does not load the solver.
+    # (OpenCV's Rodrigues agrees within 2e-15 and would keep gtsam's import out of the loading, but moves the error
+    # model's smallest p-values of the visp set, 5.2e-19 to 8.2e-18: the tutorial's transcript quotes them.)
+    import gtsam
 
     v = np.asarray(vector, dtype=float)
-    return _transform(cv2.Rodrigues(np.ascontiguousarray(v[3:6]).reshape(3, 1))[0], v[:3])
+    return _transform(gtsam.Rot3.Expmap(v[3:6].copy()).matrix(), v[:3])
 
 
 def _floats(p: Path, words: list[str], line: int) -> list[float]:
