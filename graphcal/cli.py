@@ -22,7 +22,6 @@ import argparse
 import json
 import math
 import sys
-import traceback
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -70,7 +69,7 @@ EXIT_CODES = {
 
 
 # ============================================================================================ shared steps
-def _load(folder: str, out: _Out, quiet: bool, manifest: str | None = None):
+def _load(folder: str, out: _Out, quiet: bool, manifest: str | None = None, previews: bool = True):
     from graphcal.datasets import load_dataset
     from graphcal.errors import InputError
 
@@ -79,7 +78,7 @@ def _load(folder: str, out: _Out, quiet: bool, manifest: str | None = None):
         raise InputError(str(path), "no such data-set folder (or manifest file)")
     bar = ProgressBar("detecting", enabled=not quiet)
     try:
-        dataset = load_dataset(path, manifest, progress=bar)
+        dataset = load_dataset(path, manifest, progress=bar, previews=previews)
     finally:
         bar.close()
     n = len(dataset.observations)
@@ -102,11 +101,11 @@ def _load(folder: str, out: _Out, quiet: bool, manifest: str | None = None):
 
 
 def _hold(specs: Sequence[str] | None) -> dict | None:
+    if not specs:
+        return None
     from graphcal.engine.unknowns import PARAMETER_NAMES  # (the pose names are the library's to check)
     from graphcal.errors import InputError
 
-    if not specs:
-        return None
     hold: dict[str, list[str]] = {}
     for spec in specs:
         for item in spec.split(","):
@@ -162,6 +161,10 @@ def _default_out(dataset_path: str) -> Path:
 
 # ============================================================================================ calibrate
 def _cmd_calibrate(args) -> int:
+    from graphcal.app.preload import map_extension_libraries
+
+    # gtsam's 39 MB library mapped in a thread while this one imports the job's modules and loads the data set
+    map_extension_libraries("gtsam.gtsam")
     from graphcal.app import calibrate_dataset
     from graphcal.app.export import frame_options
     from graphcal.io.results import check_results_folder
@@ -174,7 +177,7 @@ def _cmd_calibrate(args) -> int:
     frames = frame_options(args)
     out_arg = args.out if args.out is not None else _default_out(args.dataset)
     target_dir = check_results_folder(out_arg, force=args.force, parameter="--out")  # refuse early, before detecting
-    dataset = _load(args.dataset, out, args.quiet or out.json, args.manifest)
+    dataset = _load(args.dataset, out, args.quiet or out.json, args.manifest, previews=not args.no_report)
     run = calibrate_dataset(
         dataset,
         target_dir,
@@ -263,7 +266,7 @@ def _cmd_check(args) -> int:
     ):
         if value is not None and not (math.isfinite(value) and value >= 0):
             raise InputError(flag, f"must be a finite number >= 0, got {value}")
-    dataset = _load(args.dataset, out, args.quiet or out.json, args.manifest)
+    dataset = _load(args.dataset, out, args.quiet or out.json, args.manifest, previews=False)  # (no report)
     check = check_dataset(
         dataset,
         rotation_tolerance=None if args.rotation_tolerance is None else math.radians(args.rotation_tolerance),
@@ -623,6 +626,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_STDOUT_CLOSED
     except Exception as exc:  # noqa: BLE001 - the one place that turns errors into exit codes
         if debug:
+            import traceback  # (only here: linecache and tokenize cost a few ms at every start)
+
             traceback.print_exc()
         if isinstance(exc, OutputExistsError):
             return fail(EXIT_EXISTS, str(exc), exc)

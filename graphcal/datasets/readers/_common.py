@@ -14,9 +14,8 @@ from typing import Any
 import numpy as np
 
 from graphcal.errors import FileFormatError, InputError
-from graphcal.initialize import project_to_rotation
 from graphcal.io.limits import read_text_limited
-from graphcal.io.yaml_text import parse_yaml
+from graphcal.pose import project_to_rotation
 from graphcal.robot import UNITS
 
 __all__ = ["orthonormalise", "theta_u_to_matrix"]
@@ -56,6 +55,8 @@ def _load_yaml(path: Any) -> tuple[Path, Any]:
     p, text = _read_text(path)
     if text.startswith("%YAML:"):
         text = "\n" + text.split("\n", 1)[-1]  # OpenCV's directive is not YAML; keep the line numbers
+    from graphcal.io.yaml_text import parse_yaml  # (here: `graphcal convert` of a controller table loads no yaml)
+
     return p, parse_yaml(text, p)
 
 
@@ -115,7 +116,10 @@ def _matrix4(p: Path, m: Any, scale: float, what: str, line: int | None = None) 
 def theta_u_to_matrix(vector: Any) -> np.ndarray:
     """(4, 4) transform of ``[tx, ty, tz, tux, tuy, tuz]``: translation, then a theta-u (axis * angle, radians,
     the Rodrigues vector) rotation, as ViSP's ``vpPoseVector`` / ``vpHomogeneousMatrix(vpPoseVector)``."""
-    import gtsam  # here, not at the top: reading a controller's pose in `graphcal convert` does not load the solver
+    # gtsam's exponential map, imported here: `graphcal convert` of a controller's pose does not load the solver.
+    # (OpenCV's Rodrigues agrees within 2e-15 and would keep gtsam's import out of the loading, but moves the error
+    # model's smallest p-values of the visp set, 5.2e-19 to 8.2e-18: the tutorial's transcript quotes them.)
+    import gtsam
 
     v = np.asarray(vector, dtype=float)
     return _transform(gtsam.Rot3.Expmap(v[3:6].copy()).matrix(), v[:3])
