@@ -103,7 +103,7 @@ def test_calibrate_without_report_loads_no_plots(shared_dir, tmp_path):
     assert loaded == ["gtsam"]
     assert (tmp_path / "out" / "result.json").is_file()
     versions = json.loads((tmp_path / "out" / "result.json").read_text(encoding="utf-8"))["versions"]
-    assert versions["matplotlib"] not in ("", "unknown")  # still recorded, from the installed package's metadata
+    assert versions["scipy"] not in ("", "unknown")  # still recorded, from the installed package's metadata
 
 
 def test_calibrate_with_the_report_loads_no_plotting_library(shared_dir, tmp_path):

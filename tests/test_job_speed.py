@@ -1,7 +1,7 @@
 """The shortcuts of the `graphcal calibrate` job (issue 17) change no outcome.
 
 - a results folder's files are flushed to the disk all at once before the folder appears (graphcal.io.atomic);
-- scipy's and matplotlib's versions come from their installed metadata without importlib.metadata;
+- scipy's version comes from their installed metadata without importlib.metadata;
 - gtsam's shared library is mapped in a thread, no module imported there (graphcal.app.preload);
 - YAML documents are read by libyaml's parser with the same strict checks (graphcal.io.yaml_text);
 - a chain reading's fit that cannot pass stops after its first round (graphcal.mistakes.HOPELESS): the same named

@@ -82,11 +82,12 @@ _HALCON_NAME = {
 
 
 def software_versions() -> dict:
-    """Versions of graphcal, gtsam, numpy, scipy, OpenCV, matplotlib and Python, as strings."""
+    """Versions of graphcal, gtsam, numpy, scipy, OpenCV and Python, as strings (the packages a result depends on;
+    matplotlib draws nothing of it since the report's figures are SVG)."""
     from graphcal._version import __version__
 
     versions = {"graphcal": __version__, "python": platform.python_version()}
-    for module in ("gtsam", "numpy", "scipy", "cv2", "matplotlib"):
+    for module in ("gtsam", "numpy", "scipy", "cv2"):
         key = "opencv" if module == "cv2" else module
         if module in _BY_METADATA and module not in sys.modules:
             # Not imported by this run (`calibrate --no-report`): its installed version, without the import's cost.
@@ -103,7 +104,7 @@ def software_versions() -> dict:
 
 
 # Modules whose distribution has the module's name and whose __version__ is the distribution's version.
-_BY_METADATA = ("scipy", "matplotlib")
+_BY_METADATA = ("scipy",)
 
 
 def installed_version(distribution: str) -> str | None:
