@@ -32,6 +32,8 @@ parameters fitted (``sqrt(3 sum / (3 M - p / 2))``). A reading is named only whe
   :data:`TRANSLATION_FLOOR` (below both, nothing is tested);
 * it closes one of the two at least :data:`RATIO` times better than as given, and the other no more than
   :data:`GUARD` times worse;
+* it does not close the rotations alone (:meth:`Explanation.rotations_only`: translations left above
+  :data:`UNEXPLAINED_TRANSLATION`, less than :data:`TRANSLATION_GAIN` times better);
 * one bad pose, in addition: the chain of the other images misses the left-out one by :data:`OUTLIER` times their
   own RMS, and by :data:`BAD_POSE_ROTATION` or :data:`BAD_POSE_TRANSLATION` (a gross mistake);
 * every other reading that passes is at least :data:`LEAD` times weaker (by the geometric mean of its two ratios):
@@ -69,6 +71,8 @@ __all__ = [
     "ROTATION_FLOOR",
     "TRANSLATION_FLOOR",
     "RATIO",
+    "UNEXPLAINED_TRANSLATION",
+    "TRANSLATION_GAIN",
     "GUARD",
     "LEAD",
     "OUTLIER",
@@ -93,6 +97,10 @@ RATIO = 4.0
 GUARD = 1.5
 #: ... and every other reading that passes is this many times weaker (geometric mean of its two ratios).
 LEAD = 2.0
+#: A reading that closes the rotations but leaves translations above this (m) ... (Explanation.rotations_only)
+UNEXPLAINED_TRANSLATION = 10e-3
+#: ... no more than this many times better than as given explains the rotations only.
+TRANSLATION_GAIN = 2.0
 #: One bad pose: the chain of the other images misses the left-out one by this many times their own RMS, and by
 #: at least one of these (rad, m): a gross mistake (another image's pose, a typo); an image off by less is the
 #: error budget's to find (graphcal.budget's screening).
@@ -257,9 +265,26 @@ class Explanation:
         return (0.0, 0.0) if self.closure is None else self.closure.ratios(given)
 
     def passes(self, given: Closure) -> bool:
-        """One RMS :data:`RATIO` times better than as given, the other at most :data:`GUARD` times worse."""
+        """One RMS :data:`RATIO` times better than as given, the other at most :data:`GUARD` times worse, and not
+        :meth:`rotations_only`."""
         rot, trans = self.ratios(given)
-        return self.stands_out and max(rot, trans) >= RATIO and min(rot, trans) >= 1.0 / GUARD
+        return (
+            self.stands_out
+            and max(rot, trans) >= RATIO
+            and min(rot, trans) >= 1.0 / GUARD
+            and not self.rotations_only(given)
+        )
+
+    def rotations_only(self, given: Closure) -> bool:
+        """The reading closes the rotations (:data:`RATIO` times better) but leaves translations that close badly
+        (above :data:`UNEXPLAINED_TRANSLATION`) less than :data:`TRANSLATION_GAIN` times better. A reading that
+        changes the rotations (another setup, inverted poses, another convention, another pairing) changes the
+        chain's translations through them: one that is the mistake closes both. A rotation convention of the
+        robot poses (a quaternion order) can mimic the other setup in the rotations alone."""
+        if self.closure is None:
+            return False
+        rot, trans = self.ratios(given)
+        return rot >= RATIO and trans < TRANSLATION_GAIN and self.closure.translation > UNEXPLAINED_TRANSLATION
 
     def strength(self, given: Closure) -> float:
         """The geometric mean of the two ratios."""
@@ -415,8 +440,15 @@ def _verdict(given: Closure, tested: list) -> Diagnosis:
     passing = sorted((e for e in tested if e.passes(given)), key=lambda e: -e.strength(given))
     if not passing:
         best = max(tested, key=lambda e: e.strength(given), default=None)
+        half = [e for e in tested if e.stands_out and e.rotations_only(given)]
         note = "none of the usual mistakes closes it much better"
-        if best is not None and best.closure is not None:
+        if half:
+            note += (
+                f"; the rotations close as {_READINGS.get(half[0].mistake, half[0].mistake)} "
+                f"({half[0].closure.words()}), the translations do not: a rotation convention of the robot poses "
+                "(quaternion order, Euler angle order, a rotation vector) is the likely cause"
+            )
+        elif best is not None and best.closure is not None:
             note += f" (the closest reading, {_READINGS.get(best.mistake, best.mistake)}: {best.closure.words()})"
         return Diagnosis(given, tuple(tested), None, note)
     first = passing[0]
