@@ -62,7 +62,7 @@ import numpy as np
 
 from graphcal._distributions import chi2_isf, chi2_ppf, chi2_sf, f_sf
 from graphcal._readonly import ReadOnlyDict
-from graphcal.reml import FLOOR, reml_variances, weighted_fit
+from graphcal.reml import reml_variances, weighted_fit
 from graphcal.transforms import adjoints
 
 __all__ = [
@@ -506,12 +506,17 @@ def estimate_per_image(systems: ImageSystems, pixel_var: float) -> tuple[float, 
         return float(np.einsum("mii->", nv)) - float(np.trace(inverse @ projected))
 
     noise = expected(pixel_var * np.linalg.inv(systems.N))
-    unit = expected(shape[0] * q[0] + shape[1] * q[1])
+    parts = [expected(shape[0] * q[0]), expected(shape[1] * q[1])]
+    unit = parts[0] + parts[1]
     scale = max(observed - noise, 0.0) / unit if unit > 0 else 0.0
-    # A component REML holds at its bound is absent: zero, not the bound's 1e-24 times the size (which would read
-    # as "5e-11 deg per axis").
-    rot, trans = (0.0 if v <= FLOOR * (1 + 1e-12) else float(v) for v in shape)
+    # A component REML holds at its bound (or that its fixed point crept towards it) explains no share of the
+    # discrepancies: it is absent, zero, not the bound's 1e-24 times the size (which would read as "5e-11 deg").
+    rot, trans = (0.0 if part <= _ABSENT_SHARE * unit else float(v) for v, part in zip(shape, parts))
     return float(rot * scale), float(trans * scale)
+
+
+#: A per-image error component whose expected share of the discrepancies is below this is absent (zero).
+_ABSENT_SHARE = 1e-12
 
 
 def discrepancy_statistics(

@@ -307,12 +307,13 @@ def _marks_outside(problem_camera, observations) -> None:
 
 
 def _finite_array(value, name: str, shape: tuple) -> np.ndarray:
-    if np.asarray(value).dtype == bool:  # True/False would pass as 1/0 pixels or metres
-        raise InputError(name, "must be numbers, got booleans")
     try:
+        booleans = np.asarray(value).dtype == bool  # True/False would pass as 1/0 pixels or metres
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError) as exc:
         raise InputError(name, f"must be numbers ({exc})") from None
+    if booleans:
+        raise InputError(name, "must be numbers, got booleans")
     if arr.ndim != len(shape) or any(s is not None and s != n for s, n in zip(shape, arr.shape)):
         want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
         raise InputError(name, f"must have shape {want}, got {arr.shape}")

@@ -10,8 +10,10 @@ sum over the images' 6 x 6 blocks less a correction through ``G`` (n x n, n the 
 costs a few batched 6 x 6 products.
 
 :func:`reml_variances` maximises ``l`` over ``theta >= 0`` by Newton's method (the Fisher information where the
-Hessian is not negative definite) with a backtracking line search on ``l`` and the bound held by an active set:
-about five steps where the fixed point below takes a hundred. :func:`reml_fixed_point` is the former
+Hessian is not negative definite) with a backtracking line search on ``l`` and the bound held by an active set
+(a projected step: a component at the bound whose step points below it is held there and the step solved again
+for the other), converged where a step no longer moves theta and the optimality conditions hold: about five steps
+where the fixed point below takes a hundred. :func:`reml_fixed_point` is the former
 Harville-type iteration ``theta_c <- theta_c (Pd)^T Q_c (Pd) / tr(P Q_c)``, kept as the fallback (and as the
 reference in the tests).
 """
@@ -29,6 +31,10 @@ FLOOR = 1e-24
 # 1e-12 relative (measured on the real sets' budgets: 5e-13 at most, against the fixed point run to 1e-13).
 _STEP_TOLERANCE = 1e-8
 _MAX_STEPS = 40
+# A step too small to move counts as convergence only where a Newton step would gain less than this in the
+# restricted log likelihood (unit-free; about 1e-3 of a variance's standard error): it catches a step that the bound
+# or a stalled line search stopped short of the optimum, not the last digits (the step tolerance sets those).
+_GAIN_TOLERANCE = 1e-6
 
 
 def summed_sandwich(t: np.ndarray, middle: np.ndarray) -> np.ndarray:
@@ -165,27 +171,51 @@ def _direction(gradient: np.ndarray, matrices, free: np.ndarray) -> np.ndarray:
 
 
 def _path(at: _Likelihood, free: np.ndarray):
-    """theta along the step from ``at`` as a function of its length (1: the full step).
+    """theta along the step from ``at`` as a function of its length (1: the full step), with the components it
+    holds at the bound (``free`` narrowed: a component at the bound whose step points below it is held, and the
+    step solved again for the others: the projected Newton step).
 
     Inside the bounds the step is Newton's in log theta, where a variance's likelihood is near quadratic (in theta
     it is not: a step in theta overshoots, then creeps); where a component is at the bound or the step in theta
     reaches it, Newton's in theta, shortened so that the first component reaching the bound stops there."""
     theta, g = at.theta, at.gradient
-    step = _direction(g, (-at.hessian, at.fisher), free)
     at_bound = theta <= FLOOR * (1 + 1e-12)
+    free = free.copy()
+    step = _direction(g, (-at.hessian, at.fisher), free)
+    while np.any(free & at_bound & (step < 0)):  # the coupled step pushes a bound component below: hold it
+        free &= ~(at_bound & (step < 0))
+        step = _direction(g, (-at.hessian, at.fisher), free)
     if np.any(free & (at_bound | (theta + step <= FLOOR))):
         down = step < 0
         longest = min(1.0, float(np.min((theta[down] - FLOOR) / -step[down]))) if np.any(down) else 1.0
-        return lambda length: np.maximum(theta + longest * length * step, FLOOR)
+        return (lambda length: np.maximum(theta + longest * length * step, FLOOR)), free
     # In phi = log theta: gradient D g, Hessian D H D + diag(D g), Fisher information D F D (D = diag(theta)).
     outer = np.outer(theta, theta)
     log_step = _direction(theta * g, (-(at.hessian * outer + np.diag(theta * g)), at.fisher * outer), free)
     log_step *= min(1.0, 3.0 / max(float(np.max(np.abs(log_step))), 1e-300))  # at most a factor e^3 per step
-    return lambda length: np.maximum(theta * np.exp(length * log_step), FLOOR)
+    return (lambda length: np.maximum(theta * np.exp(length * log_step), FLOOR)), free
+
+
+def _optimal(at: _Likelihood) -> bool:
+    """The optimality conditions over ``theta >= FLOOR`` at ``at`` (derivatives set): a component at the bound
+    has a gradient pointing below it or one too small to matter, and the Newton decrement over the others (the
+    likelihood a Newton step would gain, in the Fisher metric: unit-free) is below :data:`_GAIN_TOLERANCE`."""
+    at_bound = at.theta <= FLOOR * (1 + 1e-12)
+    free = ~(at_bound & (at.gradient <= 0))
+    idx = np.flatnonzero(free)
+    if not len(idx):
+        return True
+    fisher = at.fisher[np.ix_(idx, idx)]
+    try:
+        gain = 0.5 * float(at.gradient[idx] @ np.linalg.solve(fisher, at.gradient[idx]))
+    except np.linalg.LinAlgError:
+        return False
+    return gain <= _GAIN_TOLERANCE
 
 
 def _newton(t, d, noise, q, theta) -> np.ndarray | None:
-    """Maximise the restricted likelihood over ``theta >= FLOOR`` from ``theta`` (None: no convergence)."""
+    """Maximise the restricted likelihood over ``theta >= FLOOR`` from ``theta`` (None: no convergence, or
+    stalled short of the optimality conditions)."""
     at = _evaluate(t, d, noise, q, theta)
     if at is None:
         return None
@@ -196,7 +226,7 @@ def _newton(t, d, noise, q, theta) -> np.ndarray | None:
             return None
         # A component at the bound whose gradient points below it stays there (the active set).
         free = ~((at.theta <= FLOOR * (1 + 1e-12)) & (at.gradient <= 0))
-        path = _path(at, free)
+        path, free = _path(at, free)
         length, trial = 1.0, None
         for _halving in range(40):  # backtracking until the likelihood does not fall
             trial = _evaluate(t, d, noise, q, path(length))
@@ -208,7 +238,13 @@ def _newton(t, d, noise, q, theta) -> np.ndarray | None:
         change = np.abs(trial.theta - at.theta) / np.maximum(trial.theta, at.theta)
         at = trial
         if float(np.max(change)) <= _STEP_TOLERANCE:
-            return at.theta
+            try:
+                at.derivatives()
+            except np.linalg.LinAlgError:
+                return None
+            # A step too small to move is convergence only where the conditions hold: a stalled line search or
+            # a held component is not (the fixed point decides then).
+            return at.theta if _optimal(at) else None
     return None
 
 
@@ -219,5 +255,6 @@ def reml_variances(t: np.ndarray, d: np.ndarray, noise: np.ndarray, q) -> np.nda
     start = reml_fixed_point(t, d, noise, q, steps=3)
     got = _newton(t, d, noise, q, start)
     if got is None:
-        return reml_fixed_point(t, d, noise, q)
+        # The fixed point's steps only raise the likelihood; where Newton stalled it needs many of them.
+        return reml_fixed_point(t, d, noise, q, start=start, tolerance=1e-9, steps=2000)
     return got

@@ -97,8 +97,10 @@ def test_opencv_corner_arrays_are_taken(scene):
     o = scene.problem.observations[0]
     cv_layout = Observation(o.points_cal, o.pixels.reshape(-1, 1, 2).astype(np.float32))
     np.testing.assert_array_equal(cv_layout.pixels, o.pixels.astype(np.float32).astype(float))
-    with pytest.raises(InputError, match=r"^pixels: must be numbers, got booleans"):
+    with pytest.raises(InputError, match=r"^pixels: must be numbers, got booleans$"):
         Observation(o.points_cal, o.pixels > 100)
+    with pytest.raises(InputError, match=r"^points_cal: must be numbers \("):  # ragged rows
+        Observation([[0.0, 0.0, 0.0], [1.0, 1.0]], o.pixels[:2])
 
 
 def test_rotation_vector_in_degrees_is_named():

@@ -114,3 +114,16 @@ def test_a_stream_data_set_with_headers_aligns_as_without(tmp_path) -> None:
     a, b = load_dataset(plain).time_alignment, load_dataset(named).time_alignment
     assert a.seconds == b.seconds and np.array_equal(a.x, b.x)
     assert abs(b.seconds - _STREAMS.offset) < 1e-3
+
+
+def test_comments_before_the_header_are_notes(tmp_path):
+    """'#' lines that name no columns, then the header (the review found the header read as a bad data line)."""
+    from graphcal.datasets.readers import read_pose_csv
+
+    path = tmp_path / "robot.csv"
+    path.write_text("# recorded by the cell's logger\n# 2026-12-17\ntimestamp,x,y,z,qx,qy,qz,qw\n"
+                    "0.0,0.5,0.1,0.4,0,0,0,1\n0.1,0.6,0.1,0.4,0,0,1,0\n", encoding="utf-8")  # fmt: skip
+    t, poses = read_pose_csv(path, unit="m", quaternion_order="xyzw", time_column=True)
+    assert t.tolist() == [0.0, 0.1]
+    assert poses[1][:3, 3].tolist() == [0.6, 0.1, 0.4]
+    assert np.allclose(poses[1][:3, :3], np.diag([-1.0, -1.0, 1.0]))  # 180 deg about z (qz = 1)

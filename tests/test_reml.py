@@ -120,8 +120,26 @@ def test_newton_reaches_the_fixed_points_optimum_on_real_sets(data_dir, name, mo
 
 def test_where_newton_cannot_evaluate_the_fixed_point_decides(monkeypatch):
     """A likelihood Newton cannot evaluate (here: every evaluation refused, as for chain parameters the
-    discrepancies do not determine): the fixed point's answer, as before Newton."""
+    discrepancies do not determine): the fixed point's answer, run on from the three steps that start Newton."""
     t, d, noise, q = _inputs(_systems(2, 15, (2e-3, 1e-3), 9))
-    expected = reml.reml_fixed_point(t, d, noise, q)
+    start = reml.reml_fixed_point(t, d, noise, q, steps=3)
+    expected = reml.reml_fixed_point(t, d, noise, q, start=start, tolerance=1e-9, steps=2000)
     monkeypatch.setattr(reml, "_evaluate", lambda *args: None)
     assert np.array_equal(reml.reml_variances(t, d, noise, q), expected)
+
+
+@pytest.mark.parametrize("seed", [246, 275, 278, 283])
+def test_newton_does_not_stop_short_where_a_component_is_at_the_bound(seed):
+    """Systems whose optimum has a component at zero (drawn as the review drew them: 5-25 images, one or both
+    components absent): a coupled Newton step that pushed a bound component below the bound used to be cut to
+    length zero and taken for convergence (0.05-1.1 below the optimum's log likelihood). The projected step holds
+    that component and moves the other; the result is the optimum: its likelihood within 1e-6 of the fixed point
+    run to 1e-13."""
+    rng = np.random.default_rng(1000 + seed)
+    m = int(rng.integers(5, 26))
+    sigmas = [(0.0, 1e-3), (2e-3, 0.0), (0.0, 0.0)][seed % 3]
+    t, d, noise, q = _inputs(_systems(1000 + seed, m, sigmas))
+    got = reml.reml_variances(t, d, noise, q)
+    tight = reml.reml_fixed_point(t, d, noise, q, tolerance=1e-13, steps=200_000)
+    assert reml._evaluate(t, d, noise, q, tight).value - reml._evaluate(t, d, noise, q, got).value <= 1e-6
+    _assert_same_optimum(got, tight)

@@ -35,6 +35,7 @@ def write_rendered_dataset(
     import cv2
 
     from graphcal.datasets import write_manifest
+    from graphcal.io.atomic import write_atomic
     from graphcal.io.camera_files import write_halcon_cam_par_file
     from graphcal.io.pose_files import write_halcon_pose_file
     from graphcal.plates import HalconCaltab, render
@@ -56,8 +57,11 @@ def write_rendered_dataset(
             illumination=(0.1, -0.05),
             seed=seed + i,
         )
-        if not cv2.imwrite(str(folder / "images" / f"image-{i + 1}.png"), image):
-            raise OSError(f"cannot write {folder / 'images' / f'image-{i + 1}.png'}")
+        encoded, png = cv2.imencode(".png", image)
+        if not encoded:
+            raise OSError(f"cannot encode {folder / 'images' / f'image-{i + 1}.png'}")
+        # Atomic and flushed with the folder's other files (graphcal.io.folders), unlike cv2.imwrite's file.
+        write_atomic(folder / "images" / f"image-{i + 1}.png", png.tobytes())
         write_halcon_pose_file(
             matrix_to_halcon_pose(scene.problem.base_H_tool[i], 0), folder / "robot_poses" / f"base_H_tool-{i + 1}.dat"
         )

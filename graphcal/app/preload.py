@@ -15,6 +15,13 @@ cannot be found or loaded is left alone: the main thread's import reports the er
 
 from __future__ import annotations
 
+# Every module the thread uses is imported here, by the main thread: the thread itself imports nothing (two threads
+# importing at once can leave a module half-initialised, docs/architecture.md).
+import ctypes
+import importlib.machinery
+import importlib.util
+import os
+import sys
 import threading
 
 __all__ = ["map_extension_libraries"]
@@ -39,19 +46,16 @@ def map_extension_libraries(*modules: str) -> threading.Thread:
 
 
 def _map_all(modules: tuple[str, ...]) -> None:
-    import sys
-
     for name in modules:
         if name not in sys.modules:
-            _map(name)
+            try:
+                _map(name)
+            except Exception:  # noqa: BLE001,S110 - a library not mapped here is the main thread's import to report
+                pass
 
 
 def _map(name: str) -> None:
     """Extension module ``name``'s library (``package.module``, a top-level package) mapped by ``dlopen``."""
-    import importlib.machinery
-    import importlib.util
-    import os
-
     package, _, leaf = name.rpartition(".")
     if not package or "." in package:
         return
@@ -64,8 +68,6 @@ def _map(name: str) -> None:
             path = os.path.join(folder, leaf + suffix)
             if os.path.isfile(path):
                 try:
-                    import ctypes
-
                     _MAPPED.append(ctypes.CDLL(path, mode=os.RTLD_NOW))
                 except OSError:
                     pass

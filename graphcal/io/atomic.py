@@ -136,13 +136,15 @@ def flush_files(paths: Sequence[Path], parameter: str = "path") -> None:
     OutputWriteError
         A file could not be flushed (a full disk that the write itself did not report, an I/O error), naming it.
     """
-    paths = list(paths)
+    paths = list(dict.fromkeys(paths))  # a file written twice is flushed once
     errors: list[tuple[Path, OSError]] = []
 
     def flush(part: list[Path]) -> None:
         for path in part:
             try:
-                fd = os.open(path, os.O_RDONLY)
+                fd = _open_to_flush(path)
+                if fd is None:  # removed again inside the block: nothing of it to keep
+                    continue
                 try:
                     os.fsync(fd)
                 finally:
@@ -160,6 +162,17 @@ def flush_files(paths: Sequence[Path], parameter: str = "path") -> None:
     if errors:
         path, exc = errors[0]
         raise OutputWriteError(parameter, path, reason(exc), exc.errno)
+
+
+def _open_to_flush(path: Path) -> int | None:
+    """A descriptor of ``path`` to fsync (read-only, else write-only where a umask left the owner no read bit);
+    None when the file is gone."""
+    try:
+        return os.open(path, os.O_RDONLY)
+    except FileNotFoundError:
+        return None
+    except PermissionError:
+        return os.open(path, os.O_WRONLY)
 
 
 def write_atomic(path: Any, data: bytes | str, *, overwrite: bool = False, parameter: str = "path") -> Path:

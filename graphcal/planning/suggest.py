@@ -110,7 +110,15 @@ def suggest_poses(
     Returns
     -------
     (n,) int ndarray
-        Indices into ``candidates``, in the order picked; ``n < count`` only when fewer candidates are usable.
+        Indices into ``candidates``, in the order picked; ``n < count`` when fewer candidates are usable or add
+        information (a repeat of a pose taken adds none).
+
+    Raises
+    ------
+    InputError
+        ``candidates`` of which none sees the plate within the camera's image and the constraints (with a hint
+        when they lie a thousand times farther than the problem's robot poses: millimetres); a ``count`` that is
+        not a whole number >= 1; a problem with pose observations or a telecentric camera.
     """
     return plan_poses(problem, candidates, count, objective=objective, constraints=constraints, **kwargs).indices
 

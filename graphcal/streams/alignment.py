@@ -203,7 +203,8 @@ class TimeAlignment:
             "definition": "camera clock minus robot clock: the camera stamps t + seconds an instant the robot stamps t",
             "coarse_seconds": self.coarse.seconds,
             "coarse_correlation": self.coarse.correlation,
-            "coarse_searched": [float(v) for v in self.coarse.searched],
+            # (null for an unbounded side: a CoarseOffset built without its search range)
+            "coarse_searched": [float(v) if np.isfinite(v) else None for v in self.coarse.searched],
             "drift": self.drift,
             "sigma_drift": self.sigma_drift,
             "drift_modelled": self.drift is not None,

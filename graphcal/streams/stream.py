@@ -184,7 +184,7 @@ class PoseStream:
 
 def _segment_accelerations(t: np.ndarray, twists: np.ndarray) -> np.ndarray:
     """(N-1, 6) each segment's body acceleration [rad/s^2, m/s^2]: the mean of the velocity changes at its two
-    ends (one at the stream's ends; zero for a stream of two segments' length or less)."""
+    ends (one at the stream's ends; zero for a stream of one segment)."""
     dt = np.diff(t)
     vel = twists / dt[:, None]
     out = np.zeros_like(vel)

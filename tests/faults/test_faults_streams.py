@@ -11,31 +11,11 @@ from pathlib import Path
 
 import pytest
 from _faults import Fault, check_fault, ids
+from _stream_sets import calibrate_argv as _argv
+from _stream_sets import edit as _edit
+from _stream_sets import stream_set as _set
 
 from graphcal.cli import EXIT_INPUT, EXIT_OK
-from graphcal.streams.simulate import make_streams, write_stream_folder
-
-_STREAMS: dict = {}
-
-
-def _streams(offset: float = 0.04):
-    if offset not in _STREAMS:
-        _STREAMS[offset] = make_streams(2, duration=8.0, offset=offset, robot_rate=60.0, camera_rate=15.0)
-    return _STREAMS[offset]
-
-
-def _set(f: Path, offset: float = 0.04) -> Path:
-    return write_stream_folder(_streams(offset), f / "streams")
-
-
-def _edit(path: Path, old: str, new: str) -> None:
-    text = path.read_text()
-    assert old in text, (old, path)
-    path.write_text(text.replace(old, new))
-
-
-def _argv(d: Path, f: Path) -> list:
-    return ["calibrate", d, "--out", f / "r", "--no-report", "--no-cross-check"]
 
 
 def _good(f: Path):

@@ -1,11 +1,11 @@
 """CSV pose streams ``[t,] x, y, z, q1..q4`` (ETH's hand_eye_calibration time series), with an optional header.
 
-A header line (the first line whose fields are not numbers, or a first ``#`` comment whose fields all name columns,
-as EuRoC's ``#timestamp, p_RS_R_x [m], ...`` does) is read for its column names: when it names the time (``t``,
-``time``, ``timestamp``, ``stamp``, ``%time``), the positions (``x``, ``tx``, ``p_x``, ``position.x``,
-``p_RS_R_x``, ...) and the quaternion (``qx``, ``q_w``, ``orientation.w``, ``q_RS_w``, ...), the columns are picked
-by name, in any order and among other columns; the layout the manifest declares (``quaternion_order``,
-``time_column``, ``unit``) is checked against it, and a contradiction is an error naming the key
+A header line (the first line whose fields are not numbers, or a ``#`` comment whose fields name columns, as EuRoC's
+``#timestamp, p_RS_R_x [m], ...`` does; comments before it that name none are the file's notes) is read for its column
+names: when it names the time (``t``, ``time``, ``timestamp``, ``stamp``, ``%time``), the positions (``x``, ``tx``,
+``p_x``, ``position.x``, ``p_RS_R_x``, ...) and the quaternion (``qx``, ``q_w``, ``orientation.w``, ``q_RS_w``, ...),
+the columns are picked by name, in any order and among other columns; the layout the manifest declares
+(``quaternion_order``, ``time_column``, ``unit``) is checked against it, and a contradiction is an error naming the key
 (:class:`HeaderContradiction`). A header that names none of them is skipped and the columns read by position.
 """
 
@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from graphcal.datasets.readers._common import _floats, _read_text, _scale
+from graphcal.datasets.readers._common import _floats, _is_float, _read_text, _scale
 from graphcal.errors import FileFormatError, InputError
 from graphcal.robot import from_position_quaternion
 
@@ -192,15 +192,17 @@ def read_pose_csv(
             continue
         words = [w.strip() for w in s.split(",")]
         if first:
-            first = False
             comment = s.startswith("#")
-            numbers = [_number_word(w.lstrip("#")) for w in words]
+            numbers = [_is_float(w.lstrip("#")) for w in words]
             if comment or not any(numbers):
                 header = _header(words, k)
                 if header is not None:
                     time_column = _check_layout(p, header, unit, quaternion_order, time_column)
                     per_second = _TIME_UNITS[header.units["t"].lower()] if header.units.get("t") else 1
+                # Comments that name no columns come before the header (a file's own notes): keep looking.
+                first = header is None and comment
                 continue
+            first = False
             # (a first line of numbers and words is a bad data line: _floats below says which word)
         if s.startswith("#"):
             continue
@@ -228,14 +230,6 @@ def read_pose_csv(
         k = int(np.argmax(np.diff(t) < 0)) + 2
         raise FileFormatError(p, f"time stamps go backwards at pose {k}")
     return t, np.array(poses)
-
-
-def _number_word(w: str) -> bool:
-    try:
-        float(w)
-        return True
-    except ValueError:
-        return False
 
 
 def _pose(p: Path, vals: list[float], quaternion_order: str, unit: str, line: int) -> np.ndarray:
