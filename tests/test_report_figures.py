@@ -184,8 +184,8 @@ def test_pose_pair_residuals_of_a_stream_are_lines_not_bars():
 
 def test_the_time_alignment_figure_stops_the_robot_curve_at_a_gap():
     """A robot stream with 1.5 s of samples missing: its speed curve is two lines, not one bridging the gap."""
+    from graphcal.report.stream_figure import speeds_figure
     from graphcal.streams.coarse import coarse_offset
-    from graphcal.streams.figure import speeds_figure
     from graphcal.streams.simulate import make_streams
     from graphcal.streams.stream import PoseStream
 
@@ -212,3 +212,104 @@ def test_history_figure_of_odd_histories_is_well_formed(pixels, metres):
     """Missing entries, a flat history, zeros on a would-be log axis, one entry: a well-formed SVG, no 'nan'."""
     svg = history_figure(_history(pixels, metres)).svg("history")
     assert _parsed(svg).tag.endswith("svg") and "nan" not in svg.lower() and "inf" not in svg.lower()
+
+
+# -- the toolkit on awkward input (a figure that raises loses the whole report, result.json included) ------------
+
+
+def _axes(yscale="linear", h=300.0):
+    from graphcal.report.svg import Figure
+
+    fig = Figure(400, h + 100)
+    return fig, fig.axes(60, 30, 300, h, yscale=yscale)
+
+
+def _well_formed(fig) -> str:
+    svg = fig.svg("test")
+    assert _parsed(svg).tag.endswith("svg") and "nan" not in svg.lower() and "inf" not in svg.lower()
+    return svg
+
+
+def test_bars_and_a_zero_line_on_a_log_axis_draw_without_raising():
+    """matplotlib clips a log axis' non-positive values: the bars stand on the box's bottom edge, hline(0) is
+    left out, and the limits are the positive data's."""
+    fig, ax = _axes("log")
+    ax.bars([0, 1, 2], [0.5, 20.0, 0.0], 0.8, "#1f77b4")
+    ax.hline(0.0, "#666")
+    ax.hline(3.0, "#f00")
+    svg = _well_formed(fig)
+    bars = [m for d in _paths(svg, cls="bar") for m in re.findall(rf"M({_NUM}) ({_NUM})H({_NUM})V({_NUM})", d)]
+    assert len(bars) == 2  # the bar of height 0 has no place on a log axis
+    assert all(abs(float(y0) - 330.0) < 1.0 for _, y0, _, _ in bars)  # from the box's bottom (top 30 + 300)
+    assert svg.count('stroke="#f00"') == 1 and 'stroke="#666"' not in svg  # hline(3) drawn, hline(0) not
+
+
+@pytest.mark.parametrize("what", ["hline", "vline", "vspan", "ylim", "xlim"])
+def test_nan_positions_and_limits_are_left_out(what):
+    fig, ax = _axes()
+    ax.line([0, 1, 2], [1, 3, 2], "#000")
+    ax.grid_axis = "both"
+    {"hline": lambda: ax.hline(float("nan"), "#f00"), "vline": lambda: ax.vline(float("nan"), "#f00"),
+     "vspan": lambda: ax.vspan(float("nan"), 1.0, "#f00", 0.3), "ylim": lambda: ax.set_ylim(float("nan"), 4.0),
+     "xlim": lambda: ax.set_xlim(0.0, float("inf"))}[what]()  # fmt: skip
+    svg = _well_formed(fig)
+    assert '"#f00"' not in svg
+    numbers = {float(t) for t in _texts(svg) if re.fullmatch(_NUM, t)}
+    assert {0.0, 1.0, 2.0, 3.0} <= numbers  # the axes still have their data's ticks
+
+
+def test_a_log_axis_ignores_non_positive_limits():
+    fig, ax = _axes("log")
+    ax.line([0, 1, 2], [0.5, 5.0, 50.0], "#000")
+    ax.set_ylim(0.0, 100.0)  # matplotlib warns and keeps the data's lower limit
+    svg = _well_formed(fig)
+    labels = _texts(svg)
+    assert {"100", "101", "102"} <= set(labels)
+
+
+def test_a_polyline_breaks_at_nan_and_far_points_do_not_overflow():
+    fig, ax = _axes()
+    ax.line([0, 1, 2, 3, 4], [0, 1, float("nan"), 1, 0], "#000")
+    ax.line([0, 1, 2], [0, 1e20, 0], "#00f")  # 1e20 / 4 * 300 px: far beyond int64 in tenths of a pixel
+    ax.set_ylim(0.0, 4.0)
+    svg = _well_formed(fig)
+    first, far = _paths(svg, cls="line")
+    assert first.count("M") == 2
+    # Clipped to about 1e7 px: the line still goes up from (0, 0) (negative SVG y) and comes back down.
+    moves = [float(v) for v in re.findall(_NUM, far.split("l")[1])]
+    assert moves[1] < -1e6 and moves[3] > 1e6 and abs(moves[1]) <= 1.1e7
+
+
+def test_an_axes_without_finite_data_says_so():
+    fig, ax = _axes("log")
+    ax.line([0, 1], [float("nan"), -1.0], "#000")
+    ax.bars([0], [0.0], 0.8, "#000")
+    ax.title = "empty"
+    svg = _well_formed(fig)
+    assert "no data" in _texts(svg) and "empty" in _texts(svg)
+
+
+def test_neighbouring_ticks_of_a_narrow_range_far_from_zero_differ():
+    """Unix stamps (1.7e9 s) over 10 s: each tick its own label (significant digits kept; the figure's axes label
+    them 0, 2, .. 10 with the offset +1.7e9)."""
+    ticks = nice_ticks(1.7e9, 1.7e9 + 10, 5)
+    labels = tick_labels(ticks)
+    assert len(set(labels)) == len(labels) == len(ticks)
+    assert [float(s.replace("\u2212", "-")) for s in labels] == ticks.tolist()
+    fig, ax = _axes()
+    ax.line([1.7e9, 1.7e9 + 10], [1.7e9, 1.7e9 + 10], "#000")
+    texts = _texts(_well_formed(fig))  # in the figure: relative to an offset, as matplotlib's
+    assert texts.count("+1.7e9") == 2 and texts.count("4") == texts.count("10") == 2  # both axes
+
+
+def test_a_log_axis_over_many_decades_labels_every_nth_decade():
+    from graphcal.report.svg import PT
+
+    fig, ax = _axes("log", h=300.0)
+    ax.line([0, 1], [1e-20, 1e5], "#000")
+    ax.set_ylim(1e-20, 1e5)
+    texts = [t for t in _texts(_well_formed(fig)) if t.startswith("10")]
+    exponents = sorted(int(t[2:].replace("\u2212", "-")) for t in texts)
+    assert 2 <= len(exponents) <= 300 / (2 * 10 * PT)  # 10 pt labels at least twice their height apart
+    steps = set(np.diff(exponents).tolist())
+    assert len(steps) == 1 and steps.pop() > 1  # every n-th decade

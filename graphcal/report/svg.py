@@ -3,12 +3,19 @@
 A :class:`Figure` is a canvas of ``width`` x ``height`` pixels (the pixels of a 100-dpi figure: 10 pt text is
 13.9 px); :class:`Axes` are boxes on it with a linear or log scale per axis, ticks chosen as matplotlib's
 ``MaxNLocator`` chooses them (1, 2, 2.5, 5 times a power of ten, up to 9 intervals) and labelled as its
-``ScalarFormatter`` labels them (as many decimals as the step needs, a minus sign U+2212; decades ``10^k`` on a log
-axis). Lines, markers and bars of one colour are one ``<path>`` each, with coordinates in tenths of a pixel, so a
-stream's thousands of samples stay a few tens of kB of page. Each axes' data are drawn inside a nested ``<svg>``
-(its own viewport clips them), so a page holding several figures needs no element ids.
+``ScalarFormatter`` labels them (as many decimals as the step needs, a minus sign U+2212; ticks that share four or
+more leading digits, such as Unix stamps over seconds, labelled relative to an offset written at the axis' end,
+``+1.7e9``, as matplotlib's; decades ``10^k`` on a log axis, every n-th of them where all would crowd). Lines,
+markers and bars of one colour are one ``<path>`` each, with coordinates in tenths of a pixel, so a stream's
+thousands of samples stay a few tens of kB of page. Each axes' data are drawn inside a nested ``<svg>`` (its own
+viewport clips them), so a page holding several figures needs no element ids.
 
-Pixel coordinates grow rightward and downward from the figure's top-left corner, as in SVG.
+Pixel coordinates grow rightward and downward from the figure's top-left corner, as in SVG. Data without a place
+are left out, as matplotlib leaves them out: a NaN point breaks a line, a non-finite line, span or limit is not drawn
+or not used, and a log axis ignores values and limits <= 0 (its limits are then the positive data's; bars stand on
+the box's bottom edge). Pixel coordinates are clipped to +-1e7 px before they are written (a point 1e20 px off
+the box must not overflow); a line to a point that far off keeps its direction only roughly, which no figure shows
+inside its box. Axes with no finite data at all still draw their frame and say "no data".
 """
 
 from __future__ import annotations
@@ -27,8 +34,11 @@ __all__ = [
     "nice_ticks",
     "segments_path",
     "stroke",
+    "offset_text",
     "text_width",
+    "tick_format",
     "tick_labels",
+    "tick_offset",
 ]
 
 #: Pixels per point (a 100-dpi figure): font sizes below are given in points, as matplotlib's.
@@ -45,17 +55,21 @@ def text_width(s: str, size_pt: float) -> float:
     return len(s) * _EM_ADVANCE * size_pt * PT
 
 
+#: Pixel coordinates are clipped to +-this before they are rounded to integer tenths of a pixel.
+_CLIP_PX = 1e7
+
+
 def _num(v: float) -> str:
-    """A coordinate [px] rounded to 0.1 px, without trailing zeros."""
-    t = int(round(v * 10.0))
+    """A coordinate [px] rounded to 0.1 px, without trailing zeros; clipped to +-1e7 px (callers leave NaN out)."""
+    t = int(round(min(max(float(v), -_CLIP_PX), _CLIP_PX) * 10.0))
     return str(t // 10) if t % 10 == 0 else f"{t / 10.0:.1f}"
 
 
 def _path_data(x: np.ndarray, y: np.ndarray) -> str:
     """SVG path data through the points (pixels), relative moves in tenths of a pixel; a non-finite point breaks
     the line."""
-    tx = np.round(np.asarray(x, dtype=float) * 10.0)
-    ty = np.round(np.asarray(y, dtype=float) * 10.0)
+    tx = np.round(np.clip(np.asarray(x, dtype=float), -_CLIP_PX, _CLIP_PX) * 10.0)
+    ty = np.round(np.clip(np.asarray(y, dtype=float), -_CLIP_PX, _CLIP_PX) * 10.0)
     ok = np.isfinite(tx) & np.isfinite(ty)
     out: list[str] = []
     k, n = 0, len(tx)
@@ -87,7 +101,8 @@ def segments_path(a: np.ndarray, b: np.ndarray) -> str:
     non-finite end left out)."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     ok = np.all(np.isfinite(a), axis=1) & np.all(np.isfinite(b), axis=1)
-    ta, tb = np.round(a[ok] * 10).astype(np.int64), np.round(b[ok] * 10).astype(np.int64)
+    a, b = np.clip(a[ok], -_CLIP_PX, _CLIP_PX), np.clip(b[ok], -_CLIP_PX, _CLIP_PX)
+    ta, tb = np.round(a * 10).astype(np.int64), np.round(b * 10).astype(np.int64)
     d = (tb - ta).tolist()
     return "".join(f"M{_tenths(p)} {_tenths(q)}l{_tenths(r)} {_tenths(s)}" for (p, q), (r, s) in zip(ta.tolist(), d))
 
@@ -122,15 +137,56 @@ def nice_ticks(lo: float, hi: float, max_intervals: int = 9) -> np.ndarray:
     return np.where(np.abs(ticks) < 1e-12 * step, 0.0, ticks)
 
 
+def tick_offset(ticks: Sequence[float]) -> float:
+    """The offset matplotlib's ScalarFormatter labels ``ticks`` relative to: 0 unless they share at least four
+    leading digits (largest magnitude >= 1e4 x their range), else their lower end rounded down to the power of ten
+    at or above the range (1.7e9 for ticks 1.7e9 .. 1.7e9 + 10)."""
+    ticks = np.asarray(ticks, dtype=float)
+    ticks = ticks[np.isfinite(ticks)]
+    if len(ticks) < 2:
+        return 0.0
+    lo, hi = float(ticks.min()), float(ticks.max())
+    span = hi - lo
+    if span <= 0 or max(abs(lo), abs(hi)) < 1e4 * span:
+        return 0.0
+    oom = 10.0 ** math.ceil(math.log10(span))
+    return math.floor(lo / oom) * oom if lo >= 0 else math.ceil(hi / oom) * oom
+
+
+def offset_text(offset: float) -> str:
+    """An offset as matplotlib writes it at the axis' end: ``+1.7e9``, ``−5e4`` (no text for 0)."""
+    if offset == 0:
+        return ""
+    mantissa, exp = f"{abs(offset):.12e}".split("e")
+    mantissa = mantissa.rstrip("0").rstrip(".")
+    return ("−" if offset < 0 else "+") + f"{mantissa}e{int(exp)}"
+
+
+def tick_format(ticks: Sequence[float]) -> tuple[list[str], str]:
+    """The axis' labels of linear ``ticks`` and its offset text: labels of ``ticks - tick_offset(ticks)`` by
+    :func:`tick_labels`, as matplotlib's ScalarFormatter with its default offset."""
+    ticks = np.asarray(ticks, dtype=float)
+    offset = tick_offset(ticks)
+    return tick_labels(ticks - offset), offset_text(offset)
+
+
 def tick_labels(ticks: Sequence[float]) -> list[str]:
     """Labels of linear ticks: the fewest decimals that show every tick exactly (as matplotlib's ScalarFormatter
-    without offset), the minus sign U+2212; beyond 1e6 or below 1e-4 in exponent form (``2e-07``)."""
+    without offset), the minus sign U+2212; beyond 1e6 or below 1e-4 in exponent form (``2e-07``), with as many
+    significant digits as neighbouring ticks need to differ (``1700000002`` next to ``1700000004``; the figures
+    label such ticks relative to an offset, :func:`tick_format`)."""
     ticks = np.asarray(ticks, dtype=float)
     if not len(ticks):
         return []
     big = float(np.max(np.abs(ticks)))
     if big >= 1e6 or 0 < big < 1e-4:  # where matplotlib switches to a power-of-ten multiplier: short exponents
-        return [f"{v:.4g}".replace("-", _MINUS) for v in ticks]
+        diffs = np.diff(np.sort(ticks))
+        step = float(np.min(diffs[diffs > 0])) if np.any(diffs > 0) else big
+        for digits in range(4, 18):
+            labels = [f"{v:.{digits}g}" for v in ticks]
+            if all(abs(float(t) - v) <= 1e-6 * step for t, v in zip(labels, ticks.tolist())):
+                break
+        return [t.replace("-", _MINUS) for t in labels]
     decimals = 0
     for decimals in range(0, 12):
         if np.all(np.abs(np.round(ticks, decimals) - ticks) <= 1e-9 * max(big, 1e-300)):
@@ -164,6 +220,8 @@ def _text(x, y, s, size=10.0, anchor="start", colour="#000", weight=None, rotate
 
 
 def stroke(colour: str, width: float, alpha: float = 1.0, dash: str | None = None) -> str:
+    """The SVG attributes of an unfilled stroke: ``colour`` (CSS), ``width`` [px], ``alpha`` (opacity 0..1), ``dash``
+    (an SVG ``stroke-dasharray``, px) or None for a solid line."""
     s = f'fill="none" stroke="{colour}" stroke-width="{round(width, 2):g}"'
     if alpha < 1:
         s += f' stroke-opacity="{alpha:g}"'
@@ -298,6 +356,8 @@ class Axes:
         self._items.append(("line", x, y, colour, width, style, alpha, marker, marker_size, label))
 
     def scatter(self, x, y, marker: str, colour: str, size: float = 6.0, label: str | None = None) -> None:
+        """Filled markers at (x, y) (data units, two arrays of shape (N,); non-finite points left out): ``marker``
+        'o', 's', '^' or 'v', ``size`` the marker's width in points."""
         x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
         self._extent(x, y)
         self._items.append(("line", x, y, colour, 0.0, None, 1.0, marker, size, label))
@@ -316,12 +376,18 @@ class Axes:
         self._items.append(("segments", segs, colour, width, alpha, None))
 
     def hline(self, y: float, colour: str, width: float = 1.0, style: str = "-", label: str | None = None) -> None:
+        """A horizontal line across the box at ``y`` (data units; not drawn if NaN, infinite or <= 0 on a log axis),
+        ``width`` in points, ``style`` '-', '--', ':' or '-.'."""
         self._items.append(("hline", float(y), colour, width, style, label))
 
     def vline(self, x: float, colour: str, width: float = 1.0, style: str = "-", label: str | None = None) -> None:
+        """A vertical line across the box at ``x`` (data units; not drawn if not finite), ``width`` in points,
+        ``style`` '-', '--', ':' or '-.'."""
         self._items.append(("vline", float(x), colour, width, style, label))
 
     def vspan(self, x0: float, x1: float, colour: str, alpha: float) -> None:
+        """A filled band across the box from ``x0`` to ``x1`` (data units, either order; not drawn if either is not
+        finite), at least 0.5 px wide; ``alpha`` its opacity (0..1)."""
         self._items.append(("vspan", float(x0), float(x1), colour, alpha))
 
     def annotate(self, x: float, y: float, s: str, dx: float = 0.0, dy: float = 0.0, **kw) -> None:
@@ -329,14 +395,17 @@ class Axes:
         self._items.append(("text", float(x), float(y), s, dx, dy, kw))
 
     def _extent(self, x, y) -> None:
-        self._xext.append(x[np.isfinite(x)])
+        self._xext.append(x[np.isfinite(x) & ((x > 0) if self.x.kind == "log" else True)])
         self._yext.append(y[np.isfinite(y) & ((y > 0) if self.y.kind == "log" else True)])
 
     # -- layout ----------------------------------------------------------------------------------------------------
     def set_xlim(self, lo: float, hi: float) -> None:
+        """The x axis' limits (data units; ``lo`` > ``hi`` turns it around). A limit that is not finite, or <= 0 on
+        a log axis, is not used: that end is the data's (plus 5 %), as when no limits are set."""
         self.x.lo, self.x.hi = float(lo), float(hi)
 
     def set_ylim(self, lo: float, hi: float) -> None:
+        """The y axis' limits (data units), as :meth:`set_xlim`'s."""
         self.y.lo, self.y.hi = float(lo), float(hi)
 
     def set_xticks(self, values, labels=None, rotation: float = 0.0, size: float = 10.0) -> None:
@@ -357,56 +426,61 @@ class Axes:
         return twin
 
     def _auto(self, scale: _Scale, ext: list[np.ndarray]) -> None:
-        if scale.lo is not None:
+        """The scale's limits: those set where usable (finite; > 0 on a log axis), else the data's range plus 5 %
+        each side (a set end that would then pass the other is dropped too)."""
+
+        def usable(v) -> bool:
+            return v is not None and math.isfinite(v) and (v > 0 or scale.kind != "log")
+
+        if usable(scale.lo) and usable(scale.hi) and scale.lo != scale.hi:
             return
-        vals = np.concatenate(ext) if ext else np.array([])
-        vals = vals[np.isfinite(vals)]
-        if not len(vals):
-            scale.lo, scale.hi = (0.1, 10.0) if scale.kind == "log" else (0.0, 1.0)
-            return
-        lo, hi = scale.f(vals.min()), scale.f(vals.max())
-        if hi == lo:
-            lo, hi = lo - 0.5 if lo == 0 else lo - 0.05 * abs(lo), hi + 0.5 if hi == 0 else hi + 0.05 * abs(hi)
-        pad = 0.05 * (hi - lo)
-        lo, hi = lo - pad, hi + pad
-        if scale.kind == "log":
-            lo, hi = 10.0**lo, 10.0**hi
+        auto_lo, auto_hi = _data_limits(scale.kind, ext)
+        lo = scale.lo if usable(scale.lo) else auto_lo
+        hi = scale.hi if usable(scale.hi) else auto_hi
+        if lo >= hi and not (usable(scale.lo) and usable(scale.hi) and lo > hi):  # keep only a turned-round axis
+            lo, hi = auto_lo, auto_hi
         scale.lo, scale.hi = float(lo), float(hi)
 
     def px(self, x):
+        """Data x (any shape) to figure pixels (NaN where it has no place)."""
         left, _, w, _ = self.box
         return self.x.to_px(x, left, left + w)
 
     def py(self, y):
+        """Data y (any shape) to figure pixels, downward (NaN where it has no place)."""
         _, top, _, h = self.box
         return self.y.to_px(y, top + h, top)
 
     # -- drawing ---------------------------------------------------------------------------------------------------
     def _render(self) -> str:
-        if self.x.lo is None:  # a twin shares the x scale, set up by its parent's extents too
-            self._auto(self.x, self._xext + [e for t in self._twins for e in t._xext])
+        # A twin shares the x scale, set up by its parent (drawn first) from both their extents.
+        self._auto(self.x, self._xext + [e for t in self._twins for e in t._xext])
         self._auto(self.y, self._yext)
         left, top, w, h = self.box
         self._after = []
         out: list[str] = []
         if self.frame:
             out.append(f'<rect x="{_num(left)}" y="{_num(top)}" width="{_num(w)}" height="{_num(h)}" fill="#fff"/>')
-        xt, xl, xrot, xsize = self._ticks_x()
-        yt, yl, ymajor, yminor = self._ticks_y()
+        xt, xl, xrot, xsize, xoff = self._ticks_x()
+        yt, yl, ymajor, yminor, yoff = self._ticks_y()
         grid = []
         if self.grid_axis in ("x", "both"):
-            grid += [f"M{_num(self.px(v))} {_num(top)}v{_num(h)}" for v in xt]
+            grid += [f"M{_num(v)} {_num(top)}v{_num(h)}" for v in _finite(self.px(xt))]
         if self.grid_axis in ("y", "both"):
-            grid += [f"M{_num(left)} {_num(self.py(v))}h{_num(w)}" for v in ymajor]
+            grid += [f"M{_num(left)} {_num(v)}h{_num(w)}" for v in _finite(self.py(ymajor))]
         if grid:
             out.append(f'<path d="{"".join(grid)}" {stroke(_GRID, 0.8, 0.3)}/>')
         out.append(f'<svg x="{_num(left)}" y="{_num(top)}" width="{_num(w)}" height="{_num(h)}" overflow="hidden">')
         out.append(f'<g transform="translate({_num(-left)} {_num(-top)})">')
-        for item in self._items:
-            out.append(self._draw(item))
+        drawn = [d for d in (self._draw(item) for item in self._items) if d]
+        out += drawn
         out.append("</g></svg>")
+        twin_data = any(len(e) for t in self._twins for e in t._yext)
+        if self.frame and not drawn and not self._after and not twin_data:
+            out.append(_text(left + w / 2, top + h / 2, "no data", size=self.tick_size, anchor="middle",
+                             colour="#737373", valign="middle"))  # fmt: skip
         out += self._after
-        out += self._decorations(xt, xl, xrot, xsize, yt, yl, yminor)
+        out += self._decorations(xt, xl, xrot, xsize, yt, yl, yminor, (xoff, yoff))
         return "".join(out)
 
     def _draw(self, item) -> str:
@@ -419,16 +493,17 @@ class Axes:
             if width > 0:
                 d = _path_data(px, py)
                 s += f'<path class="line" d="{d}" {stroke(colour, width * PT, alpha, _DASHES[style])}/>' if d else ""
-            if marker:
-                s += f'<path class="marker" d="{_marker_path(marker, px, py, 0.5 * msize * PT)}" fill="{colour}"/>'
+            m = _marker_path(marker, px, py, 0.5 * msize * PT) if marker else ""
+            s += f'<path class="marker" d="{m}" fill="{colour}"/>' if m else ""
             return s
         if kind == "bars":
             _, x, hgt, width, cols, _ = item
             x0, x1 = self.px(x - width / 2), self.px(x + width / 2)
             y0, y1 = self.py(np.zeros_like(hgt)), self.py(hgt)
+            y0 = np.where(np.isfinite(y0), y0, top + h)  # a log axis: the bars stand on the box's bottom edge
             by_colour: dict[str, list[str]] = {}
             for a, b, c, d, col in zip(x0.tolist(), x1.tolist(), y0.tolist(), y1.tolist(), cols):
-                if math.isfinite(d):
+                if math.isfinite(a) and math.isfinite(b) and math.isfinite(d):
                     by_colour.setdefault(col, []).append(f"M{_num(a)} {_num(c)}H{_num(b)}V{_num(d)}H{_num(a)}z")
             return "".join(f'<path class="bar" d="{"".join(p)}" fill="{col}"/>' for col, p in by_colour.items())
         if kind == "segments":
@@ -438,16 +513,21 @@ class Axes:
             return f'<path d="{segments_path(a, b)}" {stroke(colour, width * PT, alpha)}/>'
         if kind == "hline":
             _, y, colour, width, style, _ = item
-            line = stroke(colour, width * PT, 1, _DASHES[style])
-            return f'<path d="M{_num(left)} {_num(self.py(y))}h{_num(w)}" {line}/>'
+            at = float(self.py(y))
+            if not (math.isfinite(y) and math.isfinite(at)):
+                return ""
+            return f'<path d="M{_num(left)} {_num(at)}h{_num(w)}" {stroke(colour, width * PT, 1, _DASHES[style])}/>'
         if kind == "vline":
             _, x, colour, width, style, _ = item
-            return (
-                f'<path d="M{_num(self.px(x))} {_num(top)}v{_num(h)}" {stroke(colour, width * PT, 1, _DASHES[style])}/>'
-            )
+            at = float(self.px(x))
+            if not (math.isfinite(x) and math.isfinite(at)):
+                return ""
+            return f'<path d="M{_num(at)} {_num(top)}v{_num(h)}" {stroke(colour, width * PT, 1, _DASHES[style])}/>'
         if kind == "vspan":
             _, x0, x1, colour, alpha = item
             a, b = sorted((float(self.px(x0)), float(self.px(x1))))
+            if not all(math.isfinite(v) for v in (x0, x1, a, b)):
+                return ""
             return (
                 f'<rect x="{_num(a)}" y="{_num(top)}" width="{_num(max(b - a, 0.5))}" height="{_num(h)}" '
                 f'fill="{colour}" fill-opacity="{alpha:g}"/>'
@@ -466,19 +546,23 @@ class Axes:
             values, labels, rot, size = self.xticks
             keep = (values >= min(self.x.lo, self.x.hi) - 1e-9) & (values <= max(self.x.lo, self.x.hi) + 1e-9)
             labels = list(labels) if labels is not None else tick_labels(values)
-            return values[keep], [lab for lab, k in zip(labels, keep) if k], rot, size
+            return values[keep], [lab for lab, k in zip(labels, keep) if k], rot, size, ""
         ticks = nice_ticks(self.x.lo, self.x.hi, int(np.clip(w / (self.tick_size * PT * 3), 1, 9)))
-        return ticks, tick_labels(ticks), 0.0, self.tick_size
+        labels, offset = tick_format(ticks)
+        return ticks, labels, 0.0, self.tick_size, offset
 
     def _ticks_y(self):
-        """(ticks with labels, labels, grid ticks, unlabelled minor ticks)."""
+        """(ticks with labels, labels, grid ticks, unlabelled minor ticks, offset text)."""
         _, _, _, h = self.box
         if self.y.kind == "log":
-            return _log_ticks(self.y.lo, self.y.hi)
+            return (*_log_ticks(self.y.lo, self.y.hi, max(1, int(h / (2 * self.tick_size * PT)))), "")
         ticks = nice_ticks(self.y.lo, self.y.hi, int(np.clip(h / (self.tick_size * PT * 2), 1, 9)))
-        return ticks, tick_labels(ticks), ticks, np.array([])
+        labels, offset = tick_format(ticks)
+        return ticks, labels, ticks, np.array([]), offset
 
-    def _decorations(self, xt, xl, xrot, xsize, yt, yl, yminor) -> list[str]:
+    def _decorations(self, xt, xl, xrot, xsize, yt, yl, yminor, offsets=("", "")) -> list[str]:
+        """Frame, ticks, tick labels, offset texts ((x's, y's): at the x axis' right end under its labels, above
+        the y axis), axis labels, title and legend."""
         left, top, w, h = self.box
         out = []
         tick = 3.5 * PT
@@ -486,6 +570,8 @@ class Axes:
             out.append(f'<rect x="{_num(left)}" y="{_num(top)}" width="{_num(w)}" height="{_num(h)}" '
                        f'{stroke("#000", 0.8 * PT)}/>')  # fmt: skip
         below = top + h
+        keep = np.isfinite(self.px(xt)) if len(xt) else np.zeros(0, bool)
+        xt, xl = np.asarray(xt)[keep], [lab for lab, k in zip(xl, keep) if k]
         if self.x_ticks_shown and len(xt):
             xs = self.px(xt)
             out.append(f'<path d="{"".join(f"M{_num(v)} {_num(below)}v{_num(tick)}" for v in xs)}" '
@@ -497,12 +583,17 @@ class Axes:
                 else:
                     out.append(_text(v, below + tick + 2, lab, size=xsize, anchor="middle", valign="top"))
         depth = _xlabel_depth(xl, xrot, xsize) if self.x_ticks_shown else 0.0
+        if self.x_ticks_shown and offsets[0]:
+            out.append(_text(left + w, below + tick + depth + 2, offsets[0], size=xsize, anchor="end", valign="top"))
         if self.xlabel:
             out.append(_text(left + w / 2, below + tick + depth + 4, self.xlabel, size=self.label_size,
                              anchor="middle", valign="top"))  # fmt: skip
         right = self.side == "right"
         edge = left + w if right else left
         sign = 1.0 if right else -1.0
+        yminor = np.asarray(yminor)[np.isfinite(self.py(yminor))] if len(yminor) else yminor
+        keep = np.isfinite(self.py(yt)) if len(yt) else np.zeros(0, bool)
+        yt, yl = np.asarray(yt)[keep], [lab for lab, k in zip(yl, keep) if k]
         if len(yminor):
             ys = self.py(yminor)
             out.append(f'<path d="{"".join(f"M{_num(edge)} {_num(v)}h{_num(sign * 2 * PT)}" for v in ys)}" '
@@ -519,6 +610,8 @@ class Axes:
                 widest = max(
                     widest, text_width(base, self.tick_size) + (text_width(sup, 0.75 * self.tick_size) if sup else 0)
                 )
+        if offsets[1]:
+            out.append(_text(edge, top - 4, offsets[1], size=self.tick_size, anchor="start" if right else "end"))
         if self.ylabel:
             lines = self.ylabel.split("\n")
             # Read from the bottom up on either side, as matplotlib's; the last line nearest the axis.
@@ -591,6 +684,23 @@ class Axes:
         return out
 
 
+def _data_limits(kind: str, ext: list[np.ndarray]) -> tuple[float, float]:
+    """The data's range plus 5 % each side (on a log axis in log10), (0, 1) or (0.1, 10) without finite data."""
+    vals = np.concatenate(ext) if ext else np.array([])
+    vals = vals[np.isfinite(vals) & ((vals > 0) if kind == "log" else True)]
+    if not len(vals):
+        return (0.1, 10.0) if kind == "log" else (0.0, 1.0)
+    f = np.log10 if kind == "log" else float
+    lo, hi = float(f(vals.min())), float(f(vals.max()))
+    if hi == lo:
+        lo, hi = lo - 0.5 if lo == 0 else lo - 0.05 * abs(lo), hi + 0.5 if hi == 0 else hi + 0.05 * abs(hi)
+    pad = 0.05 * (hi - lo)
+    lo, hi = lo - pad, hi + pad
+    if kind == "log":
+        lo, hi = 10.0**lo, 10.0**hi
+    return float(lo), float(hi)
+
+
 def _xlabel_depth(labels, rotation: float, size: float) -> float:
     """How far [px] the x tick labels reach below the ticks."""
     if not labels:
@@ -601,11 +711,22 @@ def _xlabel_depth(labels, rotation: float, size: float) -> float:
     return longest * math.sin(math.radians(rotation)) + size * PT
 
 
-def _log_ticks(lo: float, hi: float):
+def _log_ticks(lo: float, hi: float, max_labels: int = 9):
     """Decades in [lo, hi] labelled 10^k (and 2 and 5 times them when fewer than two decades show), minor ticks at
-    2..9 times each decade: (labelled ticks, labels as (base, exponent), grid ticks, minor ticks)."""
+    2..9 times each decade; more than ``max_labels`` decades: every n-th labelled (k a multiple of n, as
+    matplotlib's LogLocator), the others minor ticks. (labelled ticks, labels as (base, exponent), grid ticks,
+    minor ticks); nothing for limits that are not positive and finite."""
+    lo, hi = min(lo, hi), max(lo, hi)
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo > 0):
+        return np.array([]), [], np.array([]), np.array([])
     a, b = math.floor(math.log10(lo)), math.ceil(math.log10(hi))
     decades = [10.0**k for k in range(a, b + 1) if lo <= 10.0**k <= hi]
+    if len(decades) > max_labels:
+        n = math.ceil(len(decades) / max(max_labels, 1))
+        shown = [v for v in decades if round(math.log10(v)) % n == 0]
+        others = [v for v in decades if v not in shown]
+        labels = [("10", _exponent(round(math.log10(v)))) for v in shown]
+        return np.array(shown), labels, np.array(shown), np.array(others)
     minor = [m * 10.0**k for k in range(a, b + 1) for m in range(2, 10) if lo <= m * 10.0**k <= hi]
     labels = [("10", _exponent(round(math.log10(v)))) for v in decades]
     ticks = list(decades)
@@ -618,6 +739,12 @@ def _log_ticks(lo: float, hi: float):
         order = np.argsort(ticks)
         ticks, labels = [ticks[i] for i in order], [labels[i] for i in order]
     return np.array(ticks), labels, np.array(decades), np.array([v for v in minor if v not in ticks])
+
+
+def _finite(v) -> list[float]:
+    """The finite values of ``v`` (pixels), as floats."""
+    v = np.atleast_1d(np.asarray(v, dtype=float))
+    return v[np.isfinite(v)].tolist()
 
 
 def _exponent(k: int) -> str:

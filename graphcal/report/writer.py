@@ -131,7 +131,7 @@ def write_report(
         ),
     }
     if time_alignment is not None:
-        from graphcal.streams.figure import speeds_figure
+        from graphcal.report.stream_figure import speeds_figure
 
         svgs["time_alignment"] = speeds_figure(time_alignment).svg(
             "rotation speeds of both streams before and after the alignment"
