@@ -19,7 +19,7 @@ from graphcal import calibrate
 from graphcal.report.figures import history_figure, residual_figure
 from graphcal.report.frames import frames_figure
 from graphcal.report.geometry import first_points
-from graphcal.report.svg import break_at_gaps, nice_ticks, tick_labels
+from graphcal.report.svg import break_at_gaps, nice_ticks, tick_format, tick_labels
 from graphcal.synthetic import make_scene
 
 _NUM = r"-?\d+(?:\.\d+)?"
@@ -62,6 +62,23 @@ def test_ticks_are_matplotlibs(lo, hi, n):
     formatter = ticker.ScalarFormatter(useOffset=False)
     formatter.set_scientific(False)
     assert tick_labels(got) == formatter.format_ticks(want)
+
+
+@pytest.mark.parametrize(
+    "lo, hi",
+    [(1.7e9, 1.7e9 + 10), (12345.0, 12346.0), (100000.1, 100000.9), (-1.7e9 - 10, -1.7e9), (720001.0, 720003.0),
+     (1487.2, 1488.9), (0.5, 0.5004), (-3, 117)],
+)  # fmt: skip
+def test_offsets_are_matplotlibs(lo, hi):
+    """Ticks sharing four or more leading digits: the same labels and offset text as matplotlib's ScalarFormatter
+    with its default offset (and no offset where it has none)."""
+    ticker = pytest.importorskip("matplotlib.ticker")
+    ticks = nice_ticks(lo, hi, 9)
+    formatter = ticker.ScalarFormatter()
+    formatter.set_scientific(False)
+    formatter.axis = SimpleNamespace(get_view_interval=lambda: (lo, hi))  # all _compute_offset asks of an axis
+    want = formatter.format_ticks(ticks)
+    assert tick_format(ticks) == (want, formatter.get_offset())
 
 
 def test_tiny_and_huge_ticks_are_labelled_in_exponent_form():
@@ -200,6 +217,10 @@ def test_the_time_alignment_figure_stops_the_robot_curve_at_a_gap():
     # Overview: robot (2 runs) and target; zoom: robot and the target twice; the scores: one line.
     runs = [d.count("M") for d in robot_lines]
     assert runs[0] == 2 and runs[1] == 1 and len(runs) == 6, runs
+    # The zoom centres on the fastest change of speed among the finite speeds, not on the gap's NaN speeds (the
+    # first NaN is np.argmax's answer): a whole second of robot samples at 100 Hz, not the half before the gap.
+    zoom_points = 1 + len(robot_lines[2].split("l")[1].split()) // 2  # overview robot, target; zoom robot
+    assert zoom_points >= 95, zoom_points
     assert {"rotation speed [deg/s]", "correlation"} <= set(_texts(svg))
 
 
@@ -313,3 +334,14 @@ def test_a_log_axis_over_many_decades_labels_every_nth_decade():
     assert 2 <= len(exponents) <= 300 / (2 * 10 * PT)  # 10 pt labels at least twice their height apart
     steps = set(np.diff(exponents).tolist())
     assert len(steps) == 1 and steps.pop() > 1  # every n-th decade
+
+
+def test_the_zoom_falls_back_to_the_first_sample_without_finite_speeds():
+    from graphcal.report.stream_figure import _fastest_change
+
+    t = np.linspace(3.0, 4.0, 11)
+    assert _fastest_change(t, np.full(11, np.nan)) == 3.0
+    # A speed rising ever faster up to 3.5 s, then NaN: the central differences reach the NaN from 3.5 s on, so the
+    # fastest finite change is at 3.4 s.
+    speed = np.where(t > 3.55, np.nan, (t - 3.0) ** 3)
+    assert _fastest_change(t, speed) == pytest.approx(3.4, abs=1e-12)

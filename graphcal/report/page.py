@@ -345,7 +345,7 @@ def _images_section(overlays: Sequence[Overlay], scale: float) -> list[str]:
         key = f"overlay-{overlay.index}"
         parts.append(
             f'<figure><input type="checkbox" id="{key}"><label for="{key}">'
-            f"{_img_tag(overlay.jpeg, overlay.caption, 'jpeg')}"
+            f"{_img_tag(overlay.jpeg, overlay.caption)}"
             f"<figcaption{style}>{html.escape(overlay.caption)}</figcaption>{legend}</label></figure>"
         )
     parts.append("</div>")
@@ -396,9 +396,9 @@ def _figure(svg: str) -> str:
     return f'<div class="fig">{svg}</div>'
 
 
-def _img_tag(data: bytes, alt: str, kind: str = "png") -> str:
-    """An image embedded in the page (``kind``: 'png' or 'jpeg')."""
-    return f'<img alt="{html.escape(alt)}" src="data:image/{kind};base64,{base64.b64encode(data).decode("ascii")}">'
+def _img_tag(data: bytes, alt: str) -> str:
+    """A JPEG image (an overlay: the page's only raster images) embedded in the page."""
+    return f'<img alt="{html.escape(alt)}" src="data:image/jpeg;base64,{base64.b64encode(data).decode("ascii")}">'
 
 
 def _pose_rows_html(result) -> str:

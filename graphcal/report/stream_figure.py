@@ -58,7 +58,7 @@ def speeds_figure(alignment) -> Figure:
     )
     overview.xlabel = f"robot time [s] from {t0:.3f} s"
     # The zoom: one second around the robot's fastest change of speed (where a shift shows most).
-    centre = tr[int(np.argmax(np.abs(np.gradient(wr, tr))))] if len(tr) > 2 else tr[0]
+    centre = _fastest_change(tr, wr)
     span = (centre - 0.5, centre + 0.5)
     near_r = (tr >= span[0]) & (tr <= span[1])
     zoom.line(*break_at_gaps(tr[near_r] - t0, np.degrees(wr[near_r])), _BLUE, width=1.2, label=robot_label)
@@ -85,6 +85,18 @@ def speeds_figure(alignment) -> Figure:
     scores.grid_axis = "both"
     scores.legend(loc="lower right", size=8)
     return fig
+
+
+def _fastest_change(t: np.ndarray, speed: np.ndarray) -> float:
+    """The time (s) where the speed (rad/s, shape (N,) as ``t``) changes fastest, among the finite changes: the
+    speeds next to a gap are NaN (np.argmax would return the first NaN); the first sample if no change is finite."""
+    if len(t) < 3:
+        return float(t[0])
+    change = np.abs(np.gradient(speed, t))
+    finite = np.isfinite(change)
+    if not finite.any():
+        return float(t[0])
+    return float(t[int(np.nanargmax(np.where(finite, change, np.nan)))])
 
 
 def _speeds(stream, window: float) -> tuple[np.ndarray, np.ndarray]:

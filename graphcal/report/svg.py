@@ -21,6 +21,7 @@ inside its box. Axes with no finite data at all still draw their frame and say "
 from __future__ import annotations
 
 import html
+import itertools
 import math
 from collections.abc import Sequence
 
@@ -138,19 +139,23 @@ def nice_ticks(lo: float, hi: float, max_intervals: int = 9) -> np.ndarray:
 
 
 def tick_offset(ticks: Sequence[float]) -> float:
-    """The offset matplotlib's ScalarFormatter labels ``ticks`` relative to: 0 unless they share at least four
-    leading digits (largest magnitude >= 1e4 x their range), else their lower end rounded down to the power of ten
-    at or above the range (1.7e9 for ticks 1.7e9 .. 1.7e9 + 10)."""
+    """The offset matplotlib's ScalarFormatter (offset threshold 4) labels ``ticks`` relative to: 0 unless the
+    ticks, all of one sign, share at least four leading digits, else those digits (12340 for ticks 12345.0 ..
+    12346.0, 1.7e9 for 1.7e9 .. 1.7e9 + 10): its ``_compute_offset`` written out."""
     ticks = np.asarray(ticks, dtype=float)
     ticks = ticks[np.isfinite(ticks)]
     if len(ticks) < 2:
         return 0.0
-    lo, hi = float(ticks.min()), float(ticks.max())
-    span = hi - lo
-    if span <= 0 or max(abs(lo), abs(hi)) < 1e4 * span:
+    lmin, lmax = float(ticks.min()), float(ticks.max())
+    if lmin == lmax or lmin <= 0 <= lmax:
         return 0.0
-    oom = 10.0 ** math.ceil(math.log10(span))
-    return math.floor(lo / oom) * oom if lo >= 0 else math.ceil(hi / oom) * oom
+    abs_min, abs_max = sorted((abs(lmin), abs(lmax)))
+    top = math.ceil(math.log10(abs_max))
+    oom = 1 + next(k for k in itertools.count(top, -1) if abs_min // 10.0**k != abs_max // 10.0**k)
+    if (abs_max - abs_min) / 10.0**oom <= 1e-2:  # the ticks differ only far below their leading digits
+        oom = 1 + next(k for k in itertools.count(top, -1) if abs_max - abs_min >= 10.0**k)
+    lead = abs_max // 10.0**oom
+    return math.copysign(lead * 10.0**oom, lmin) if lead >= 10.0**3 else 0.0
 
 
 def offset_text(offset: float) -> str:
