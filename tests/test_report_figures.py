@@ -345,3 +345,22 @@ def test_the_zoom_falls_back_to_the_first_sample_without_finite_speeds():
     # fastest finite change is at 3.4 s.
     speed = np.where(t > 3.55, np.nan, (t - 3.0) ** 3)
     assert _fastest_change(t, speed) == pytest.approx(3.4, abs=1e-12)
+
+
+def test_the_zoom_shows_both_streams():
+    """The robot's fastest change of speed at the end of the recording, after the camera's last sample (seed 5):
+    the zoom stays where the camera stream, moved by the offset, covers the whole second."""
+    from graphcal.report.stream_figure import speeds_figure
+    from graphcal.streams.coarse import coarse_offset
+    from graphcal.streams.simulate import make_streams
+
+    s = make_streams(5, duration=12.0, offset=0.081, robot_rate=100.0, camera_rate=15.0)
+    coarse = coarse_offset(s.robot, s.target, (-0.3, 0.3))
+    alignment = SimpleNamespace(robot=s.robot, target=s.target, seconds=coarse.seconds, sigma_seconds=1e-3,
+                                coarse=coarse)  # fmt: skip
+    lines = _paths(speeds_figure(alignment).svg("time alignment"), cls="line")
+    # overview robot, target; zoom robot, target on its own clock, target moved; the scores
+    assert len(lines) == 6
+    moved = [d for d in lines[4:5] if d]
+    points = 1 + len(moved[0].split("l")[1].split()) // 2 if moved and "l" in moved[0] else 0
+    assert points >= 12, points  # about 1 s at 15 Hz, less the samples whose smoothing window passes the ends

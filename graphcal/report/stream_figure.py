@@ -20,10 +20,10 @@ _BLUE, _ORANGE = "#1f77b4", "#ff7f0e"
 
 def speeds_figure(alignment) -> Figure:
     """The time alignment in three panels: the rotation speeds (deg/s) of both streams over the whole recording
-    with the camera samples moved by the estimated offset; a zoom of about one second where the speed changes
-    fastest, the camera's samples on their own stamps and moved (an offset of a few ms is invisible on the whole
-    recording's scale); and the coarse step's correlation of the two speed curves against the offset tried, with
-    the fine offset and its sigma.
+    with the camera samples moved by the estimated offset; a zoom of about one second where the robot's speed
+    changes fastest while the camera stream (moved) has samples, the camera's samples on their own stamps and moved
+    (an offset of a few ms is invisible on the whole recording's scale); and the coarse step's correlation of the
+    two speed curves against the offset tried, with the fine offset and its sigma.
 
     Parameters
     ----------
@@ -57,8 +57,11 @@ def speeds_figure(alignment) -> Figure:
         f"camera stamps minus the offset {1e3 * offset:+.2f} ms (+- {1e3 * alignment.sigma_seconds:.2f} ms)"
     )
     overview.xlabel = f"robot time [s] from {t0:.3f} s"
-    # The zoom: one second around the robot's fastest change of speed (where a shift shows most).
-    centre = _fastest_change(tr, wr)
+    # The zoom: one second around the robot's fastest change of speed (where a shift shows most), among the robot's
+    # finite speeds where the camera's speeds, moved by the offset, cover the whole second.
+    moved = (tc - offset)[np.isfinite(wc)]
+    covered = (tr >= moved.min() + 0.5) & (tr <= moved.max() - 0.5) if len(moved) else np.zeros(len(tr), bool)
+    centre = _fastest_change(tr[covered], wr[covered]) if covered.sum() > 2 else _fastest_change(tr, wr)
     span = (centre - 0.5, centre + 0.5)
     near_r = (tr >= span[0]) & (tr <= span[1])
     zoom.line(*break_at_gaps(tr[near_r] - t0, np.degrees(wr[near_r])), _BLUE, width=1.2, label=robot_label)
