@@ -19,7 +19,8 @@ from graphcal import calibrate
 from graphcal.report.figures import history_figure, residual_figure
 from graphcal.report.frames import frames_figure
 from graphcal.report.geometry import first_points
-from graphcal.report.svg import break_at_gaps, nice_ticks, tick_format, tick_labels
+from graphcal.report.svg import break_at_gaps
+from graphcal.report.ticks import nice_ticks, tick_format, tick_labels
 from graphcal.synthetic import make_scene
 
 _NUM = r"-?\d+(?:\.\d+)?"

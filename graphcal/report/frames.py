@@ -16,7 +16,8 @@ import numpy as np
 
 from graphcal.pose import invert
 from graphcal.report.geometry import plate_outline
-from graphcal.report.svg import Figure, nice_ticks, segments_path, stroke, tick_labels
+from graphcal.report.svg import Figure, segments_path, stroke
+from graphcal.report.ticks import nice_ticks, tick_labels
 
 __all__ = ["frames_figure", "project", "ELEVATION", "AZIMUTH", "EYE_DISTANCE"]
 

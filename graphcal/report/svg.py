@@ -3,9 +3,10 @@
 A :class:`Figure` is a canvas of ``width`` x ``height`` pixels (the pixels of a 100-dpi figure: 10 pt text is
 13.9 px); :class:`Axes` are boxes on it with a linear or log scale per axis, ticks chosen as matplotlib's
 ``MaxNLocator`` chooses them (1, 2, 2.5, 5 times a power of ten, up to 9 intervals) and labelled as its
-``ScalarFormatter`` labels them (as many decimals as the step needs, a minus sign U+2212; ticks that share four or
-more leading digits, such as Unix stamps over seconds, labelled relative to an offset written at the axis' end,
-``+1.7e9``, as matplotlib's; decades ``10^k`` on a log axis, every n-th of them where all would crowd). Lines,
+``ScalarFormatter`` labels them (:mod:`graphcal.report.ticks`: as many decimals as the step needs, a minus sign
+U+2212; ticks that share four or more leading digits, such as Unix stamps over seconds, labelled relative to an
+offset written at the axis' end, ``+1.7e9``; decades ``10^k`` on a log axis, every n-th of them where all would
+crowd). Lines,
 markers and bars of one colour are one ``<path>`` each, with coordinates in tenths of a pixel, so a stream's
 thousands of samples stay a few tens of kB of page. Each axes' data are drawn inside a nested ``<svg>`` (its own
 viewport clips them), so a page holding several figures needs no element ids.
@@ -21,25 +22,21 @@ inside its box. Axes with no finite data at all still draw their frame and say "
 from __future__ import annotations
 
 import html
-import itertools
 import math
 from collections.abc import Sequence
 
 import numpy as np
+
+from graphcal.report.ticks import log_ticks, nice_ticks, tick_format, tick_labels
 
 __all__ = [
     "Axes",
     "Figure",
     "PT",
     "break_at_gaps",
-    "nice_ticks",
     "segments_path",
     "stroke",
-    "offset_text",
     "text_width",
-    "tick_format",
-    "tick_labels",
-    "tick_offset",
 ]
 
 #: Pixels per point (a 100-dpi figure): font sizes below are given in points, as matplotlib's.
@@ -47,7 +44,6 @@ PT = 100.0 / 72.0
 _FONT = "DejaVu Sans, Verdana, Helvetica, Arial, sans-serif"
 #: The average advance of a character, in em (DejaVu Sans' is about 0.6, Helvetica's 0.55): for layout only.
 _EM_ADVANCE = 0.58
-_MINUS = "\u2212"
 _GRID = "#b0b0b0"
 
 
@@ -120,83 +116,6 @@ def break_at_gaps(x, y, factor: float = 4.0) -> tuple[np.ndarray, np.ndarray]:
     if not len(gaps):
         return x, y
     return np.insert(x, gaps, np.nan), np.insert(y, gaps, np.nan)
-
-
-def nice_ticks(lo: float, hi: float, max_intervals: int = 9) -> np.ndarray:
-    """Tick values in [lo, hi] at a step of 1, 2, 2.5, 5 or 10 times a power of ten: the smallest such step at least
-    (hi - lo) / ``max_intervals`` (matplotlib's MaxNLocator with its default steps)."""
-    if not (np.isfinite(lo) and np.isfinite(hi)) or hi <= lo:
-        return np.array([lo]) if np.isfinite(lo) else np.array([])
-    raw = (hi - lo) / max(max_intervals, 1)
-    scale = 10.0 ** math.floor(math.log10(raw))
-    for m in (1.0, 2.0, 2.5, 5.0, 10.0):
-        step = m * scale
-        if step >= raw * (1 - 1e-9):
-            break
-    first, last = math.ceil(lo / step - 1e-9), math.floor(hi / step + 1e-9)
-    ticks = np.arange(first, last + 1) * step
-    return np.where(np.abs(ticks) < 1e-12 * step, 0.0, ticks)
-
-
-def tick_offset(ticks: Sequence[float]) -> float:
-    """The offset matplotlib's ScalarFormatter (offset threshold 4) labels ``ticks`` relative to: 0 unless the
-    ticks, all of one sign, share at least four leading digits, else those digits (12340 for ticks 12345.0 ..
-    12346.0, 1.7e9 for 1.7e9 .. 1.7e9 + 10): its ``_compute_offset`` written out."""
-    ticks = np.asarray(ticks, dtype=float)
-    ticks = ticks[np.isfinite(ticks)]
-    if len(ticks) < 2:
-        return 0.0
-    lmin, lmax = float(ticks.min()), float(ticks.max())
-    if lmin == lmax or lmin <= 0 <= lmax:
-        return 0.0
-    abs_min, abs_max = sorted((abs(lmin), abs(lmax)))
-    top = math.ceil(math.log10(abs_max))
-    oom = 1 + next(k for k in itertools.count(top, -1) if abs_min // 10.0**k != abs_max // 10.0**k)
-    if (abs_max - abs_min) / 10.0**oom <= 1e-2:  # the ticks differ only far below their leading digits
-        oom = 1 + next(k for k in itertools.count(top, -1) if abs_max - abs_min >= 10.0**k)
-    lead = abs_max // 10.0**oom
-    return math.copysign(lead * 10.0**oom, lmin) if lead >= 10.0**3 else 0.0
-
-
-def offset_text(offset: float) -> str:
-    """An offset as matplotlib writes it at the axis' end: ``+1.7e9``, ``−5e4`` (no text for 0)."""
-    if offset == 0:
-        return ""
-    mantissa, exp = f"{abs(offset):.12e}".split("e")
-    mantissa = mantissa.rstrip("0").rstrip(".")
-    return ("−" if offset < 0 else "+") + f"{mantissa}e{int(exp)}"
-
-
-def tick_format(ticks: Sequence[float]) -> tuple[list[str], str]:
-    """The axis' labels of linear ``ticks`` and its offset text: labels of ``ticks - tick_offset(ticks)`` by
-    :func:`tick_labels`, as matplotlib's ScalarFormatter with its default offset."""
-    ticks = np.asarray(ticks, dtype=float)
-    offset = tick_offset(ticks)
-    return tick_labels(ticks - offset), offset_text(offset)
-
-
-def tick_labels(ticks: Sequence[float]) -> list[str]:
-    """Labels of linear ticks: the fewest decimals that show every tick exactly (as matplotlib's ScalarFormatter
-    without offset), the minus sign U+2212; beyond 1e6 or below 1e-4 in exponent form (``2e-07``), with as many
-    significant digits as neighbouring ticks need to differ (``1700000002`` next to ``1700000004``; the figures
-    label such ticks relative to an offset, :func:`tick_format`)."""
-    ticks = np.asarray(ticks, dtype=float)
-    if not len(ticks):
-        return []
-    big = float(np.max(np.abs(ticks)))
-    if big >= 1e6 or 0 < big < 1e-4:  # where matplotlib switches to a power-of-ten multiplier: short exponents
-        diffs = np.diff(np.sort(ticks))
-        step = float(np.min(diffs[diffs > 0])) if np.any(diffs > 0) else big
-        for digits in range(4, 18):
-            labels = [f"{v:.{digits}g}" for v in ticks]
-            if all(abs(float(t) - v) <= 1e-6 * step for t, v in zip(labels, ticks.tolist())):
-                break
-        return [t.replace("-", _MINUS) for t in labels]
-    decimals = 0
-    for decimals in range(0, 12):
-        if np.all(np.abs(np.round(ticks, decimals) - ticks) <= 1e-9 * max(big, 1e-300)):
-            break
-    return [f"{v if round(v, decimals) != 0 else 0.0:.{decimals}f}".replace("-", _MINUS) for v in ticks]
 
 
 def _esc(s: str) -> str:
@@ -560,7 +479,7 @@ class Axes:
         """(ticks with labels, labels, grid ticks, unlabelled minor ticks, offset text)."""
         _, _, _, h = self.box
         if self.y.kind == "log":
-            return (*_log_ticks(self.y.lo, self.y.hi, max(1, int(h / (2 * self.tick_size * PT)))), "")
+            return (*log_ticks(self.y.lo, self.y.hi, max(1, int(h / (2 * self.tick_size * PT)))), "")
         ticks = nice_ticks(self.y.lo, self.y.hi, int(np.clip(h / (self.tick_size * PT * 2), 1, 9)))
         labels, offset = tick_format(ticks)
         return ticks, labels, ticks, np.array([]), offset
@@ -716,41 +635,7 @@ def _xlabel_depth(labels, rotation: float, size: float) -> float:
     return longest * math.sin(math.radians(rotation)) + size * PT
 
 
-def _log_ticks(lo: float, hi: float, max_labels: int = 9):
-    """Decades in [lo, hi] labelled 10^k (and 2 and 5 times them when fewer than two decades show), minor ticks at
-    2..9 times each decade; more than ``max_labels`` decades: every n-th labelled (k a multiple of n, as
-    matplotlib's LogLocator), the others minor ticks. (labelled ticks, labels as (base, exponent), grid ticks,
-    minor ticks); nothing for limits that are not positive and finite."""
-    lo, hi = min(lo, hi), max(lo, hi)
-    if not (math.isfinite(lo) and math.isfinite(hi) and lo > 0):
-        return np.array([]), [], np.array([]), np.array([])
-    a, b = math.floor(math.log10(lo)), math.ceil(math.log10(hi))
-    decades = [10.0**k for k in range(a, b + 1) if lo <= 10.0**k <= hi]
-    if len(decades) > max_labels:
-        n = math.ceil(len(decades) / max(max_labels, 1))
-        shown = [v for v in decades if round(math.log10(v)) % n == 0]
-        others = [v for v in decades if v not in shown]
-        labels = [("10", _exponent(round(math.log10(v)))) for v in shown]
-        return np.array(shown), labels, np.array(shown), np.array(others)
-    minor = [m * 10.0**k for k in range(a, b + 1) for m in range(2, 10) if lo <= m * 10.0**k <= hi]
-    labels = [("10", _exponent(round(math.log10(v)))) for v in decades]
-    ticks = list(decades)
-    if len(decades) < 2:
-        for v in minor:
-            m = round(v / 10.0 ** math.floor(math.log10(v) + 1e-9))
-            if m in (2, 5):
-                ticks.append(v)
-                labels.append((f"{m}\u00d710", _exponent(math.floor(math.log10(v) + 1e-9))))
-        order = np.argsort(ticks)
-        ticks, labels = [ticks[i] for i in order], [labels[i] for i in order]
-    return np.array(ticks), labels, np.array(decades), np.array([v for v in minor if v not in ticks])
-
-
 def _finite(v) -> list[float]:
     """The finite values of ``v`` (pixels), as floats."""
     v = np.atleast_1d(np.asarray(v, dtype=float))
     return v[np.isfinite(v)].tolist()
-
-
-def _exponent(k: int) -> str:
-    return str(k).replace("-", _MINUS)
