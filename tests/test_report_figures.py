@@ -19,7 +19,8 @@ from graphcal import calibrate
 from graphcal.report.figures import history_figure, residual_figure
 from graphcal.report.frames import frames_figure
 from graphcal.report.geometry import first_points
-from graphcal.report.svg import break_at_gaps, nice_ticks, tick_labels
+from graphcal.report.svg import break_at_gaps
+from graphcal.report.ticks import nice_ticks, tick_format, tick_labels
 from graphcal.synthetic import make_scene
 
 _NUM = r"-?\d+(?:\.\d+)?"
@@ -62,6 +63,23 @@ def test_ticks_are_matplotlibs(lo, hi, n):
     formatter = ticker.ScalarFormatter(useOffset=False)
     formatter.set_scientific(False)
     assert tick_labels(got) == formatter.format_ticks(want)
+
+
+@pytest.mark.parametrize(
+    "lo, hi",
+    [(1.7e9, 1.7e9 + 10), (12345.0, 12346.0), (100000.1, 100000.9), (-1.7e9 - 10, -1.7e9), (720001.0, 720003.0),
+     (1487.2, 1488.9), (0.5, 0.5004), (-3, 117)],
+)  # fmt: skip
+def test_offsets_are_matplotlibs(lo, hi):
+    """Ticks sharing four or more leading digits: the same labels and offset text as matplotlib's ScalarFormatter
+    with its default offset (and no offset where it has none)."""
+    ticker = pytest.importorskip("matplotlib.ticker")
+    ticks = nice_ticks(lo, hi, 9)
+    formatter = ticker.ScalarFormatter()
+    formatter.set_scientific(False)
+    formatter.axis = SimpleNamespace(get_view_interval=lambda: (lo, hi))  # all _compute_offset asks of an axis
+    want = formatter.format_ticks(ticks)
+    assert tick_format(ticks) == (want, formatter.get_offset())
 
 
 def test_tiny_and_huge_ticks_are_labelled_in_exponent_form():
@@ -184,8 +202,8 @@ def test_pose_pair_residuals_of_a_stream_are_lines_not_bars():
 
 def test_the_time_alignment_figure_stops_the_robot_curve_at_a_gap():
     """A robot stream with 1.5 s of samples missing: its speed curve is two lines, not one bridging the gap."""
+    from graphcal.report.stream_figure import speeds_figure
     from graphcal.streams.coarse import coarse_offset
-    from graphcal.streams.figure import speeds_figure
     from graphcal.streams.simulate import make_streams
     from graphcal.streams.stream import PoseStream
 
@@ -200,6 +218,10 @@ def test_the_time_alignment_figure_stops_the_robot_curve_at_a_gap():
     # Overview: robot (2 runs) and target; zoom: robot and the target twice; the scores: one line.
     runs = [d.count("M") for d in robot_lines]
     assert runs[0] == 2 and runs[1] == 1 and len(runs) == 6, runs
+    # The zoom centres on the fastest change of speed among the finite speeds, not on the gap's NaN speeds (the
+    # first NaN is np.argmax's answer): a whole second of robot samples at 100 Hz, not the half before the gap.
+    zoom_points = 1 + len(robot_lines[2].split("l")[1].split()) // 2  # overview robot, target; zoom robot
+    assert zoom_points >= 95, zoom_points
     assert {"rotation speed [deg/s]", "correlation"} <= set(_texts(svg))
 
 
@@ -212,3 +234,134 @@ def test_history_figure_of_odd_histories_is_well_formed(pixels, metres):
     """Missing entries, a flat history, zeros on a would-be log axis, one entry: a well-formed SVG, no 'nan'."""
     svg = history_figure(_history(pixels, metres)).svg("history")
     assert _parsed(svg).tag.endswith("svg") and "nan" not in svg.lower() and "inf" not in svg.lower()
+
+
+# -- the toolkit on awkward input (a figure that raises loses the whole report, result.json included) ------------
+
+
+def _axes(yscale="linear", h=300.0):
+    from graphcal.report.svg import Figure
+
+    fig = Figure(400, h + 100)
+    return fig, fig.axes(60, 30, 300, h, yscale=yscale)
+
+
+def _well_formed(fig) -> str:
+    svg = fig.svg("test")
+    assert _parsed(svg).tag.endswith("svg") and "nan" not in svg.lower() and "inf" not in svg.lower()
+    return svg
+
+
+def test_bars_and_a_zero_line_on_a_log_axis_draw_without_raising():
+    """matplotlib clips a log axis' non-positive values: the bars stand on the box's bottom edge, hline(0) is
+    left out, and the limits are the positive data's."""
+    fig, ax = _axes("log")
+    ax.bars([0, 1, 2], [0.5, 20.0, 0.0], 0.8, "#1f77b4")
+    ax.hline(0.0, "#666")
+    ax.hline(3.0, "#f00")
+    svg = _well_formed(fig)
+    bars = [m for d in _paths(svg, cls="bar") for m in re.findall(rf"M({_NUM}) ({_NUM})H({_NUM})V({_NUM})", d)]
+    assert len(bars) == 2  # the bar of height 0 has no place on a log axis
+    assert all(abs(float(y0) - 330.0) < 1.0 for _, y0, _, _ in bars)  # from the box's bottom (top 30 + 300)
+    assert svg.count('stroke="#f00"') == 1 and 'stroke="#666"' not in svg  # hline(3) drawn, hline(0) not
+
+
+@pytest.mark.parametrize("what", ["hline", "vline", "vspan", "ylim", "xlim"])
+def test_nan_positions_and_limits_are_left_out(what):
+    fig, ax = _axes()
+    ax.line([0, 1, 2], [1, 3, 2], "#000")
+    ax.grid_axis = "both"
+    {"hline": lambda: ax.hline(float("nan"), "#f00"), "vline": lambda: ax.vline(float("nan"), "#f00"),
+     "vspan": lambda: ax.vspan(float("nan"), 1.0, "#f00", 0.3), "ylim": lambda: ax.set_ylim(float("nan"), 4.0),
+     "xlim": lambda: ax.set_xlim(0.0, float("inf"))}[what]()  # fmt: skip
+    svg = _well_formed(fig)
+    assert '"#f00"' not in svg
+    numbers = {float(t) for t in _texts(svg) if re.fullmatch(_NUM, t)}
+    assert {0.0, 1.0, 2.0, 3.0} <= numbers  # the axes still have their data's ticks
+
+
+def test_a_log_axis_ignores_non_positive_limits():
+    fig, ax = _axes("log")
+    ax.line([0, 1, 2], [0.5, 5.0, 50.0], "#000")
+    ax.set_ylim(0.0, 100.0)  # matplotlib warns and keeps the data's lower limit
+    svg = _well_formed(fig)
+    labels = _texts(svg)
+    assert {"100", "101", "102"} <= set(labels)
+
+
+def test_a_polyline_breaks_at_nan_and_far_points_do_not_overflow():
+    fig, ax = _axes()
+    ax.line([0, 1, 2, 3, 4], [0, 1, float("nan"), 1, 0], "#000")
+    ax.line([0, 1, 2], [0, 1e20, 0], "#00f")  # 1e20 / 4 * 300 px: far beyond int64 in tenths of a pixel
+    ax.set_ylim(0.0, 4.0)
+    svg = _well_formed(fig)
+    first, far = _paths(svg, cls="line")
+    assert first.count("M") == 2
+    # Clipped to about 1e7 px: the line still goes up from (0, 0) (negative SVG y) and comes back down.
+    moves = [float(v) for v in re.findall(_NUM, far.split("l")[1])]
+    assert moves[1] < -1e6 and moves[3] > 1e6 and abs(moves[1]) <= 1.1e7
+
+
+def test_an_axes_without_finite_data_says_so():
+    fig, ax = _axes("log")
+    ax.line([0, 1], [float("nan"), -1.0], "#000")
+    ax.bars([0], [0.0], 0.8, "#000")
+    ax.title = "empty"
+    svg = _well_formed(fig)
+    assert "no data" in _texts(svg) and "empty" in _texts(svg)
+
+
+def test_neighbouring_ticks_of_a_narrow_range_far_from_zero_differ():
+    """Unix stamps (1.7e9 s) over 10 s: each tick its own label (significant digits kept; the figure's axes label
+    them 0, 2, .. 10 with the offset +1.7e9)."""
+    ticks = nice_ticks(1.7e9, 1.7e9 + 10, 5)
+    labels = tick_labels(ticks)
+    assert len(set(labels)) == len(labels) == len(ticks)
+    assert [float(s.replace("\u2212", "-")) for s in labels] == ticks.tolist()
+    fig, ax = _axes()
+    ax.line([1.7e9, 1.7e9 + 10], [1.7e9, 1.7e9 + 10], "#000")
+    texts = _texts(_well_formed(fig))  # in the figure: relative to an offset, as matplotlib's
+    assert texts.count("+1.7e9") == 2 and texts.count("4") == texts.count("10") == 2  # both axes
+
+
+def test_a_log_axis_over_many_decades_labels_every_nth_decade():
+    from graphcal.report.svg import PT
+
+    fig, ax = _axes("log", h=300.0)
+    ax.line([0, 1], [1e-20, 1e5], "#000")
+    ax.set_ylim(1e-20, 1e5)
+    texts = [t for t in _texts(_well_formed(fig)) if t.startswith("10")]
+    exponents = sorted(int(t[2:].replace("\u2212", "-")) for t in texts)
+    assert 2 <= len(exponents) <= 300 / (2 * 10 * PT)  # 10 pt labels at least twice their height apart
+    steps = set(np.diff(exponents).tolist())
+    assert len(steps) == 1 and steps.pop() > 1  # every n-th decade
+
+
+def test_the_zoom_falls_back_to_the_first_sample_without_finite_speeds():
+    from graphcal.report.stream_figure import _fastest_change
+
+    t = np.linspace(3.0, 4.0, 11)
+    assert _fastest_change(t, np.full(11, np.nan)) == 3.0
+    # A speed rising ever faster up to 3.5 s, then NaN: the central differences reach the NaN from 3.5 s on, so the
+    # fastest finite change is at 3.4 s.
+    speed = np.where(t > 3.55, np.nan, (t - 3.0) ** 3)
+    assert _fastest_change(t, speed) == pytest.approx(3.4, abs=1e-12)
+
+
+def test_the_zoom_shows_both_streams():
+    """The robot's fastest change of speed at the end of the recording, after the camera's last sample (seed 5):
+    the zoom stays where the camera stream, moved by the offset, covers the whole second."""
+    from graphcal.report.stream_figure import speeds_figure
+    from graphcal.streams.coarse import coarse_offset
+    from graphcal.streams.simulate import make_streams
+
+    s = make_streams(5, duration=12.0, offset=0.081, robot_rate=100.0, camera_rate=15.0)
+    coarse = coarse_offset(s.robot, s.target, (-0.3, 0.3))
+    alignment = SimpleNamespace(robot=s.robot, target=s.target, seconds=coarse.seconds, sigma_seconds=1e-3,
+                                coarse=coarse)  # fmt: skip
+    lines = _paths(speeds_figure(alignment).svg("time alignment"), cls="line")
+    # overview robot, target; zoom robot, target on its own clock, target moved; the scores
+    assert len(lines) == 6
+    moved = [d for d in lines[4:5] if d]
+    points = 1 + len(moved[0].split("l")[1].split()) // 2 if moved and "l" in moved[0] else 0
+    assert points >= 12, points  # about 1 s at 15 Hz, less the samples whose smoothing window passes the ends
