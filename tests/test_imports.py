@@ -66,6 +66,15 @@ def test_light_commands_load_no_solver_and_no_plots(argv, tmp_path):
         assert (tmp_path / "pose.dat").is_file()  # the command did its work
 
 
+@pytest.mark.parametrize("argv", [["--help"], ["--version"], ["calibrate", "--help"], ["plan", "--help"]])
+def test_help_and_version_load_not_even_numpy(argv, tmp_path):
+    """The parser and the version need no arrays: not importing numpy keeps them well below the issue's 1.3x of
+    `python -c "import numpy"` (numpy is 55 ms of a 0.09 s interpreter start)."""
+    code, loaded = _loaded(argv, tmp_path, watched=("numpy", *HEAVY))
+    assert code == 0
+    assert loaded == [], f"graphcal {' '.join(argv)} imported {loaded}"
+
+
 def test_convert_of_a_controller_table_loads_no_solver(tmp_path):
     """A whole KUKA table to FANUC rows in one process (issue 15), without the solver or plots."""
     (tmp_path / "poses.csv").write_text("X,Y,Z,A,B,C\n100,0,500,10,20,30\n120,5,480,-15,25,170\n", encoding="utf-8")

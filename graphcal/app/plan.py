@@ -21,9 +21,10 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
+if TYPE_CHECKING:  # numpy is imported where a plan is made: `graphcal --help` builds this parser without it
+    import numpy as np
 
 __all__ = ["add_parser", "run", "POSE_WRITERS", "PoseWriter", "write_poses"]
 
@@ -86,6 +87,8 @@ POSE_WRITERS = {
 
 def write_poses(poses: np.ndarray, folder: Path, form: str, force: bool) -> list[Path]:
     """Write the planned robot poses (n, 4, 4) into ``folder`` in the format ``form`` (:data:`POSE_WRITERS`)."""
+    import numpy as np
+
     from graphcal.errors import InputError
 
     if form not in POSE_WRITERS:
@@ -301,6 +304,8 @@ _VIEWS, _BATCHES = 2000, 5
 
 
 def _candidates(args, model, problem, workspace=None) -> np.ndarray:
+    import numpy as np
+
     from graphcal.errors import InputError
     from graphcal.planning.information import check_candidates
     from graphcal.planning.views import cone_views, reduced_dof_candidates
@@ -353,6 +358,8 @@ def _inside(cands: np.ndarray, workspace, args) -> np.ndarray:
 
 
 def _read_candidates(path: Path) -> Any:
+    import numpy as np
+
     from graphcal.errors import FileFormatError
 
     try:
@@ -368,6 +375,8 @@ def _read_candidates(path: Path) -> Any:
 
 
 def _rectangular(poses: list) -> bool:
+    import numpy as np
+
     try:
         return np.asarray(poses, dtype=float).ndim == 3
     except (TypeError, ValueError):
@@ -489,6 +498,8 @@ def _print_plan(args, plan, poses: np.ndarray) -> None:
 
 
 def _plan_document(plan, poses: np.ndarray, mode: str, written: list[str]) -> dict:
+    import numpy as np
+
     from graphcal.planning import GAIN_THRESHOLD
 
     return {

@@ -10,8 +10,6 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 __all__ = ["Out", "json_default"]
 
 
@@ -50,12 +48,11 @@ class Out:
 
 
 def json_default(value: Any):
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, (np.floating,)):
-        return float(value)
-    if isinstance(value, (np.integer,)):
-        return int(value)
+    """JSON for numpy arrays and scalars (their ``tolist``: lists, floats, ints) and paths. numpy is not imported
+    here: ``graphcal --help`` and ``--version`` need none of it (a numpy value implies numpy is loaded)."""
     if isinstance(value, Path):
         return str(value)
+    to_list = getattr(value, "tolist", None)
+    if callable(to_list) and type(value).__module__ == "numpy":
+        return to_list()
     raise TypeError(f"not JSON serialisable: {type(value).__name__}")
