@@ -162,15 +162,16 @@ def test_calibrate_never_overwrites_without_force(demo, tmp_path, capsys):
 
 
 def test_results_are_written_atomically(demo, tmp_path, capsys, monkeypatch):
-    import graphcal.report
+    import graphcal.app.outputs
 
     data = demo / "data" / "moving"
     out = tmp_path / "res"
 
     def crash(*args, **kwargs):
-        raise RuntimeError("power cut while writing the report")
+        raise RuntimeError("power cut while writing the exports")
 
-    monkeypatch.setattr(graphcal.report, "write_report", crash)
+    # (A figure that raises is a 'report-failed' warning, the folder written: tests/faults/test_report_failure.py.)
+    monkeypatch.setattr(graphcal.app.outputs, "write_exports", crash)
     code, _, err = run(capsys, "calibrate", data, "--out", out, "-q")
     assert code == EXIT_INTERNAL
     assert_one_line_error(err, "power cut", "--debug")

@@ -327,6 +327,7 @@ def calibrate_dataset(
     # ... and the run's own findings (not-converged, bad-robot-pose, ...): result.json lists every error it has.
     extra += [d for d in diagnostics if d.code in RUN_FINDINGS]
     verdict = run_verdict(result.converged, diagnostics)
+    report_failures: list = []
     with stages("report") as progress, results_folder(target_dir, force=force) as tmp:
         files = write_results(
             tmp,
@@ -348,7 +349,9 @@ def calibrate_dataset(
             verdict=verdict.as_dict(problem.image_name, CLI_OPTION_WORDS),
             frames=names,
             time_alignment=alignment,
+            report_failures=report_failures,
         )
+    diagnostics += report_failures
     texts = [d.format(problem.image_name, CLI_OPTION_WORDS) for d in diagnostics]
     return CalibrationRun(
         dataset=dataset.name,

@@ -7,12 +7,13 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from graphcal.diagnostics import Diagnostic
+from graphcal.errors import GraphcalError
 from graphcal.io.exports import ExportPoses, write_exports
 from graphcal.io.frame_names import FrameNames
 from graphcal.io.pose_files import write_halcon_pose_file
 from graphcal.pose import invert, matrix_to_halcon_pose
 
-__all__ = ["report_images", "write_results"]
+__all__ = ["report_failed", "report_images", "write_results"]
 
 
 def write_results(
@@ -37,6 +38,7 @@ def write_results(
     verdict: Mapping | None = None,
     frames=None,
     time_alignment=None,
+    report_failures: list | None = None,
 ) -> list[str]:
     """Write the HALCON pose files, the report and ``result.json`` into ``folder`` (a fresh folder).
 
@@ -73,6 +75,9 @@ def write_results(
     time_alignment : graphcal.streams.TimeAlignment, optional
         Stream data: ``time_offset`` in result.json, and the plot of the rotation speeds before and after the
         alignment in the report (drawn only with the report).
+    report_failures : list, optional
+        A report that raises costs neither the result nor its files: the 'report-failed' diagnostic (a warning,
+        in result.json) is appended here, and the folder is written without report.html.
 
     Returns
     -------
@@ -98,24 +103,35 @@ def write_results(
     if report:
         links.update({f"HALCON pose file of {n}": f"{n}.dat" for n in poses})
         links.update({f"for ROS 2, easy_handeye2, MoveIt, OpenCV (docs/exports.md): {f}": f for f in exports})
-        rep = report_pages.write_report(
-            folder,
-            result,
-            problem,
-            images=image_files,
-            image_names=image_names,
-            target=target,
-            title=title,
-            failures=failures,
-            check=check,
-            truth=truth,
-            notes=notes,
-            links=links,
-            progress=progress,
-            cross_check=cross_check,
-            time_alignment=time_alignment,
-        )
-        files.extend(p.relative_to(folder).as_posix() for p in rep.files)
+        try:
+            rep = report_pages.write_report(
+                folder,
+                result,
+                problem,
+                images=image_files,
+                image_names=image_names,
+                target=target,
+                title=title,
+                failures=failures,
+                check=check,
+                truth=truth,
+                notes=notes,
+                links=links,
+                progress=progress,
+                cross_check=cross_check,
+                time_alignment=time_alignment,
+            )
+        except (GraphcalError, OSError):
+            raise  # the disk, not a figure: the folder is not written (graphcal.io.folders)
+        except Exception as exc:  # noqa: BLE001 - a figure that fails must not cost the calibration's result
+            failed = report_failed(exc)
+            extra_diagnostics = [*extra_diagnostics, failed]
+            if report_failures is not None:
+                report_failures.append(failed)
+            for leftover in folder.glob("report.html*"):
+                leftover.unlink()
+        else:
+            files.extend(p.relative_to(folder).as_posix() for p in rep.files)
     result_files.write_result(
         result,
         folder / "result.json",
@@ -131,6 +147,17 @@ def write_results(
         time_offset=None if time_alignment is None else time_alignment.as_dict(),
     )
     return ["result.json"] + files
+
+
+def report_failed(exc: Exception) -> Diagnostic:
+    """'report-failed' (warning): the report raised ``exc``; the result and its other files are written."""
+    return Diagnostic(
+        "report-failed",
+        "warning",
+        "The report could not be drawn ({error}); the result and its other files are written. This is a graphcal "
+        "bug: please report it with this message and the data set.",
+        parameters={"error": f"{type(exc).__name__}: {exc}"[:300]},
+    )
 
 
 def report_images(dataset, used) -> list:
