@@ -446,7 +446,8 @@ def _verdict(given: Closure, tested: list) -> Diagnosis:
             note += (
                 f"; the rotations close as {_READINGS.get(half[0].mistake, half[0].mistake)} "
                 f"({half[0].closure.words()}), the translations do not: a rotation convention of the robot poses "
-                "(quaternion order, Euler angle order, a rotation vector) is the likely cause"
+                "(quaternion order, Euler angle order, a rotation vector) is the likely cause, or that reading "
+                "together with a second mistake in the translations (their unit)"
             )
         elif best is not None and best.closure is not None:
             note += f" (the closest reading, {_READINGS.get(best.mistake, best.mistake)}: {best.closure.words()})"
