@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from graphcal.cameras._checks import _check_planes
+from graphcal.cameras._checks import _as_array, _check_planes
 from graphcal.errors import InputError, UnsupportedModelError
 
 __all__ = ["CameraModel"]
@@ -102,6 +102,60 @@ class CameraModel(ABC):
             pix, jac = self.project(pts, check=False), None
         valid = self.valid_mask(pts)
         return pix.T, jac, (None if valid.all() else valid)
+
+    def parameter_jacobian(self, points_cam: Any, names) -> np.ndarray | None:
+        """The analytic Jacobian of the pixels with respect to some of the camera's own parameters.
+
+        Parameters
+        ----------
+        points_cam : (N, 3) array_like of float
+            Points in the camera frame, in the camera's length unit.
+        names : sequence of str
+            Parameter names of :meth:`parameters` (k of them).
+
+        Returns
+        -------
+        (N, 2, k) ndarray of float or None
+            ``jacobian[i, j, l] = d pixels[i, j] / d names[l]``, in pixels per the parameter's unit; points that
+            cannot be projected get finite meaningless values (as ``project(check=False)``). None when the model
+            has no analytic form for one of the names (the base class: always): callers then take differences
+            of :meth:`with_parameters` (:mod:`graphcal.engine.terms.intrinsics_marks` does).
+
+        Raises
+        ------
+        InputError
+            ``points_cam`` not (N, 3) finite numbers, or a name that is not one of the model's continuous
+            parameters (:meth:`parameters` without ``width``, ``height``).
+        """
+        pts = _as_array(points_cam, "points_cam", 3)
+        names = tuple(names)
+        try:
+            known = self.parameters()
+        except UnsupportedModelError:
+            return None  # (a model that does not list its parameters has no derivatives by name either)
+        unknown = [n for n in names if n not in known or n in ("width", "height")]
+        if unknown:
+            raise InputError("names", f"{type(self).__name__} has no continuous parameter {', '.join(unknown)}")
+        planes = self.parameter_jacobian_planes(pts[:, 0], pts[:, 1], pts[:, 2], names)
+        return None if planes is None else np.ascontiguousarray(planes.transpose(2, 1, 0))
+
+    def parameter_jacobian_planes(self, x: np.ndarray, y: np.ndarray, z: np.ndarray, names) -> np.ndarray | None:
+        """:meth:`parameter_jacobian` in the solver's batch layout.
+
+        Parameters
+        ----------
+        x, y, z : (K,) ndarray of float
+            Camera-frame coordinates of K points (may be strided views), in the camera's length unit.
+        names : sequence of str
+            As :meth:`parameter_jacobian`.
+
+        Returns
+        -------
+        (k, 2, K) ndarray of float or None
+            ``out[l, j, i] = d pixel_j(point i) / d names[l]``; None as in :meth:`parameter_jacobian` (the base
+            class has no analytic form: a subclass with one overrides this method).
+        """
+        return None
 
     @abstractmethod
     def valid_mask(self, points_cam: Any) -> np.ndarray:

@@ -41,6 +41,7 @@ from graphcal.cameras.distortion import (
     polynomial_undistort,
     polynomial_valid,
 )
+from graphcal.cameras.parameter_jacobians import halcon_parameter_jacobian
 from graphcal.errors import InputError
 
 __all__ = [
@@ -352,6 +353,14 @@ class _HalconCamera(CameraModel):
         return self._project(points_cam, check, True)
 
     project_with_jacobian.__doc__ = CameraModel.project_with_jacobian.__doc__
+
+    def parameter_jacobian_planes(self, x, y, z, names) -> np.ndarray | None:
+        _check_planes(x, y, z)
+        if type(self) not in _CLASSES.values():
+            return None  # a subclass may project otherwise: its caller takes differences of its own projection
+        return halcon_parameter_jacobian(self, x, y, z, tuple(names))
+
+    parameter_jacobian_planes.__doc__ = CameraModel.parameter_jacobian_planes.__doc__
 
     def valid_mask(self, points_cam: Any) -> np.ndarray:
         pts = _as_array(points_cam, "points_cam", 3)

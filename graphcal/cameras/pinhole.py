@@ -11,10 +11,19 @@ from typing import Any
 
 import numpy as np
 
-from graphcal.cameras._checks import _as_array, _focal_pixels, _pixel_coordinate, _positive, _raise_invalid, _size
+from graphcal.cameras._checks import (
+    _as_array,
+    _check_planes,
+    _focal_pixels,
+    _pixel_coordinate,
+    _positive,
+    _raise_invalid,
+    _size,
+)
 from graphcal.cameras.base import CameraModel
 from graphcal.cameras.distortion import FOLD_MARGIN, NEWTON_TOLERANCE, brown, brown_inverse, fold_radius
 from graphcal.cameras.halcon_models import DivisionCamera, PolynomialCamera
+from graphcal.cameras.parameter_jacobians import pinhole_parameter_jacobian
 from graphcal.errors import InputError, UnsupportedModelError
 
 __all__ = ["PinholeCamera", "DEFAULT_PIXEL_SIZE"]
@@ -220,6 +229,14 @@ class PinholeCamera(CameraModel):
         return self._project(points_cam, check, True)
 
     project_with_jacobian.__doc__ = CameraModel.project_with_jacobian.__doc__
+
+    def parameter_jacobian_planes(self, x, y, z, names) -> np.ndarray | None:
+        _check_planes(x, y, z)
+        if type(self) is not PinholeCamera:
+            return None  # a subclass may project otherwise: its caller takes differences of its own projection
+        return pinhole_parameter_jacobian(self, x, y, z, tuple(names))
+
+    parameter_jacobian_planes.__doc__ = CameraModel.parameter_jacobian_planes.__doc__
 
     def valid_mask(self, points_cam: Any) -> np.ndarray:
         pts = _as_array(points_cam, "points_cam", 3)

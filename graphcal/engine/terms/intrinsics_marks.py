@@ -7,8 +7,10 @@ damping sees comparable numbers. With priors from a previous camera calibration,
 Each image's factor then depends on ``C_i`` (6) and the intrinsics (k): its rows ``[J_C J_K r]`` are compressed to
 the (7 + k)-row triangular factor of their Gram matrix, exactly as the 7-row compression of
 :mod:`graphcal.engine.chain_batch`.
-The Jacobian of the pixels with respect to the intrinsics is taken by central differences of the camera's own
-projection (relative step 1e-6 of the scale), so every camera model works unchanged.
+The Jacobian of the pixels with respect to the intrinsics is the camera model's analytic one
+(:meth:`graphcal.cameras.CameraModel.parameter_jacobian_planes`, :mod:`graphcal.cameras.parameter_jacobians`);
+a model without one gets central differences of its own projection (step 1e-6 of the scale, two projections per
+parameter), so every camera model that lists its parameters works.
 
 Whether the data support the refinement is for leave-one-image-out prediction to say
 (:func:`graphcal.validation.leave_one_out` with ``refine_intrinsics=...``).
@@ -198,22 +200,44 @@ class IntrinsicsChainBatch(ChainBatch):
 
     def _gram(self) -> np.ndarray:
         """The Gram matrix of [J_L J_K r] (camera-frame pose columns, intrinsics, residual) at the plate poses the
-        plain batch's rows were last evaluated at: the intrinsics' columns by central differences."""
+        plain batch's rows were last evaluated at."""
+        jk = self._intrinsics_columns()
+        if jk is None:
+            jk = self._differenced_columns()
+        scale = np.tile(np.where(self.valid, np.sqrt(self.point_weights), 0.0), (1, 2)) / self.sigma
+        jk *= scale[:, None, :]
+        assert self.rows is not None  # (keep_rows: the parent's rows are kept for these columns)
+        rows = np.concatenate([self.rows[:, :6], jk, self.rows[:, 6:]], axis=1)
+        return rows @ rows.transpose(0, 2, 1)
+
+    def _intrinsics_columns(self) -> np.ndarray | None:
+        """(M, k, 2N) d pixel / d v at the batch's points (all u rows of an image, then all v rows), from the
+        camera's analytic parameter Jacobian; None if the camera model has none."""
+        m, n = self.mask.shape
+        p = self._p_cam
+        planes = self.camera.parameter_jacobian_planes(
+            p[0].reshape(-1), p[1].reshape(-1), p[2].reshape(-1), self.model.names
+        )
+        if planes is None:
+            return None
+        k = self.model.dim
+        jk = planes.reshape(k, 2, m, n).transpose(2, 0, 1, 3).reshape(m, k, 2 * n)  # (a copy: the rows' layout)
+        jk *= self.model.scales[None, :, None]  # d c / d v = the scales
+        return jk
+
+    def _differenced_columns(self) -> np.ndarray:
+        """As :meth:`_intrinsics_columns`, by central differences of the camera's projection (step 1e-6 of the
+        scale): every camera model that lists its parameters works, at two projections per parameter."""
         m, n = self.mask.shape
         flat = self.p_cam.reshape(-1, 3)
-        k = self.model.dim
-        jk = np.zeros((m, k, 2 * n))
+        jk = np.zeros((m, self.model.dim, 2 * n))
         h = 1e-6
         for j, (plus_camera, minus_camera) in enumerate(self._stepped_cameras(h)):
             plus = plus_camera.project(flat, check=False)
             minus = minus_camera.project(flat, check=False)
             # The batch's row order: all u rows of an image, then all v rows.
             jk[:, j, :] = ((plus - minus) / (2 * h)).reshape(m, n, 2).transpose(0, 2, 1).reshape(m, 2 * n)
-        scale = np.tile(np.where(self.valid, np.sqrt(self.point_weights), 0.0), (1, 2)) / self.sigma
-        jk *= scale[:, None, :]
-        assert self.rows is not None  # (keep_rows: the parent's rows are kept for these columns)
-        rows = np.concatenate([self.rows[:, :6], jk, self.rows[:, 6:]], axis=1)
-        return rows @ rows.transpose(0, 2, 1)
+        return jk
 
     def _evaluate_poses(self, c: np.ndarray, jacobians: bool) -> None:
         super()._evaluate_poses(c, jacobians)
