@@ -156,7 +156,7 @@ def _problems(data: Path) -> dict:
 def speed_section(data: Path, repeats: int) -> None:
     problems = _problems(data)
     times: dict = {(name, d): [] for name in problems for d in (True, False)}
-    for name, (problem, options) in problems.items():  # warm-up (imports, caches)
+    for problem, options in problems.values():  # warm-up (imports, caches)
         calibrate(problem, False, **options)
         calibrate(problem, True, **options)
     for _ in range(repeats):

@@ -174,7 +174,7 @@ def _richardson_columns(batch) -> np.ndarray:
     out = np.empty((m, k, 2 * n))
     for j in range(k):
 
-        def central(h):
+        def central(h, j=j):
             e = np.zeros(k)
             e[j] = h
             plus = batch.model.camera(batch._v + e).project(flat, check=False)
