@@ -15,6 +15,8 @@ Modules
   HALCON's division and polynomial models, with Jacobians);
 - :mod:`~graphcal.cameras.halcon_models`: the four HALCON models, declared from one table of fields;
 - :mod:`~graphcal.cameras.pinhole`: OpenCV's pinhole model;
+- :mod:`~graphcal.cameras.parameter_jacobians`: the pixels' analytic Jacobians with respect to the cameras' own
+  parameters (what refining the camera in the solve needs);
 - :mod:`~graphcal.cameras.halcon_tuples`: HALCON camera-parameter tuples -> models;
 - :mod:`~graphcal.cameras.opencv`: conversions to and from OpenCV's K and distortion, with fit residuals.
 
