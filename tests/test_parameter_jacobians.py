@@ -253,6 +253,11 @@ def _compare(problem, monkeypatch, sd_bound: float, **options):
     for offset, name in zip((0, 6), analytic.covariance.names):
         move = np.abs(analytic.pose_parameters[name] - differenced.pose_parameters[name])
         assert (move <= sd_bound * sd[offset : offset + 6]).all(), (name, move / sd[offset : offset + 6])
+    # Sigmas and the tests' statistics: relative 1e-3 (measured: sigmas 1.1e-4 at most (the nine pinhole coefficients),
+    # statistics 2.1e-5 (visp)).
+    np.testing.assert_allclose(np.sqrt(np.diag(differenced.covariance.parameters)), sd, rtol=1e-3, atol=0.0)
+    for ta, td in zip(analytic.error_budget.tests, differenced.error_budget.tests):
+        assert abs(ta.statistic - td.statistic) <= 1e-3 * abs(ta.statistic), (ta.label, ta.statistic, td.statistic)
     # The analytic Jacobian's fixed point is the minimum; the differenced one's is off it by its error.
     assert _cost(analytic) <= _cost(differenced) * (1 + 1e-12)
     return analytic, differenced
