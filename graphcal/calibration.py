@@ -275,6 +275,8 @@ def calibrate(
     if drop_outlier_images and result.outlier_images:
         result = _drop_outlier_images(problem, result, solution, held_names, options, request)
     result = _with_hold_notes(result, problem, unknowns, held_names)
+    if not start:
+        result = _arbitrary_holds(result)
     if screen.marks:
         result = replace(result, diagnostics=tuple(screen.diagnostics()) + result.diagnostics)
     if diagnose_mistakes:
@@ -305,6 +307,27 @@ def _with_hold_notes(result: Result, problem, unknowns, held_names) -> Result:
     _, _, notes, _ = hold_unobservable(problem.chain_middles, problem.camera, *unknowns)
     missing = tuple(d for d in notes if d.code not in have and _HOLD_NOTES.get(d.code) in auto)
     return replace(result, diagnostics=missing + result.diagnostics) if missing else result
+
+
+def _arbitrary_holds(result: Result) -> Result:
+    """The result with a single-axis hold made an error when graphcal chose the held value itself.
+
+    The closed-form start value of an unobservable direction is arbitrary (docs/quality.md measures 50-425 mm off),
+    and the camera pose's translation along the axis is off by as much, outside every sigma (the covariance leaves
+    the held direction out). Held at a start value the user gave, it stays a warning: the value is theirs.
+    """
+    if not any(d.code == "held-single-axis" for d in result.diagnostics):
+        return result
+    arbitrary = (
+        " The held value is graphcal's own closed-form guess, not a measurement: the camera pose's translation "
+        "along that axis is as arbitrary, and its sigmas leave this direction out. Do not use the result as it "
+        "stands: give the measured value in the start pose (or hold it at that value), or add tilted poses."
+    )
+    diagnostics = tuple(
+        replace(d, severity="error", template=d.template + arbitrary) if d.code == "held-single-axis" else d
+        for d in result.diagnostics
+    )
+    return replace(result, diagnostics=diagnostics)
 
 
 def _without_marks(problem: HandEyeProblem, screened: Mapping[int, Sequence[int]]) -> HandEyeProblem:

@@ -196,6 +196,25 @@ def test_scara_motion_with_closed_form_start_is_right_apart_from_the_held_direct
     assert np.degrees(rot) < 0.05
 
 
+def test_scara_hold_at_graphcals_own_start_is_an_error_and_at_the_users_a_warning():
+    # The closed-form start along the axis is arbitrary: the camera's translation along it is off by as much,
+    # outside its sigmas (the covariance leaves the held direction out), so the result must not be trusted.
+    scene = scara_scene("moving")
+    with pytest.warns(GraphcalWarning, match="closed-form guess"):
+        own = calibrate(scene.problem)
+    (held,) = [d for d in own.diagnostics if d.code == "held-single-axis"]
+    assert held.severity == "error" and not own.trusted
+    # The camera's translation error against its sigmas (parameters in HALCON order: tx ty tz rx ry rz per pose).
+    names, sd = own.covariance.names, own.covariance.standard_deviations
+    cam = 6 * names.index("cam_H_tool")
+    _, cam_off = pose_errors(own.poses["cam_H_tool"], scene.truth["cam_H_tool"])
+    assert cam_off > 10 * np.linalg.norm(sd[cam : cam + 3])
+    given = calibrate(scene.problem, start={"base_H_cal": scene.truth["base_H_cal"]})
+    (held,) = [d for d in given.diagnostics if d.code == "held-single-axis"]
+    assert held.severity == "warning" and given.trusted
+    assert "closed-form guess" not in held.message
+
+
 def test_pure_translations_raise_unless_held():
     scene = scara_scene("moving", rotate=False)
     with pytest.raises(DegenerateMotionError, match="not observable"):
