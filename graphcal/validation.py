@@ -201,6 +201,9 @@ def leave_one_out(problem: HandEyeProblem, method: str = "graphcal", result=None
         Passed to :func:`graphcal.calibrate` (graphcal method only), e.g. ``robust='huber'``,
         ``robot_noise=(rad, m)``, ``refine_intrinsics=True`` or ``model='pixel-noise'`` (the left-out image is
         then predicted with the camera refined without it).
+
+    Images the calibration dropped (``drop_outlier_images=True``: ``result.dropped_images``) are neither predicted
+    nor in the folds' fits: the cross-check tests the result on the images it is computed from.
     """
     if method not in METHODS:
         raise InputError("method", f"must be one of {METHODS}, got {method!r}")
@@ -254,18 +257,23 @@ def _leave_out(problem, folds, result, blocked: bool, calibrate_options) -> Leav
     quiet = {**calibrate_options, "warn": False}  # the calibrations are the cross-check's: it reports their findings
     full = result if result is not None else calibrate(problem, start=given_start, **quiet)
     start = {x_name: full.poses[x_name], z_name: full.poses[z_name]}
+    # Images the calibration dropped (drop_outlier_images) are neither predicted nor fitted: the cross-check tests
+    # the result on the images it stands on (a dropped image with a swapped pose would be 'predicted' 240 px off).
+    dropped = set(full.dropped_images)
+    kept = [i for i in range(problem.num_images) if i not in dropped]
+    folds = [f for f in ([k for k in fold if k not in dropped] for fold in folds) if f]
     marks = _Pooled()
     poses = _Pooled()
     replicates = []
     mark_images = set(problem.mark_images)
     for fold_images in folds:
         left = set(fold_images)
-        others = [i for i in range(problem.num_images) if i not in left]
+        others = [i for i in kept if i not in left]
         # (the whole calibration has said what input mistake it sees; a fold would only repeat it)
         fold = calibrate(problem.subset(others), start=start, **{**quiet, "diagnose_mistakes": False})
         replicates.append(_tangent_offset(full, fold))
         if blocked:
-            fold = _with_scaled_covariance(fold, full.covariance, problem.num_images / len(others))
+            fold = _with_scaled_covariance(fold, full.covariance, len(kept) / len(others))
         for k in fold_images:
             obs = problem.observations[k]
             chain = fold.poses[x_name] @ problem.chain_middles[k] @ fold.poses[z_name]

@@ -58,3 +58,28 @@ def test_leave_one_out_does_not_repeat_its_calibrations_warnings():
         warnings.simplefilter("always")
         leave_one_out(noisy)
     assert not [str(w.message) for w in said if issubclass(w.category, GraphcalWarning)]
+
+
+def test_cross_check_leaves_out_the_images_the_calibration_dropped():
+    # Two robot poses swapped (images 2 and 5): drop_outlier_images leaves both out of the result, so the
+    # cross-check must test the result on the other images; predicting the dropped ones would say 'disagrees'.
+    import warnings
+
+    from graphcal import calibrate
+    from graphcal.problem import HandEyeProblem
+    from graphcal.validation import cross_check
+
+    scene = make_scene("moving", num_images=12, pixel_noise=0.2, seed=3)
+    p = scene.problem
+    robot = p.base_H_tool.copy()
+    robot[[2, 5]] = robot[[5, 2]]
+    swapped = HandEyeProblem("moving", p.camera, p.observations, robot)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = calibrate(swapped, drop_outlier_images=True)
+        assert set(result.dropped_images) == {2, 5}
+        checked = cross_check(swapped, result, drop_outlier_images=True)
+    loo = checked.leave_one_out
+    assert checked.ran and set(loo.images) == set(range(12)) - {2, 5}
+    # On the kept images the model holds: left-out images are predicted as well as the pixel noise says.
+    assert 0.5 < loo.rms / loo.predicted_rms < 1.6, (loo.rms, loo.predicted_rms)
