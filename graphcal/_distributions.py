@@ -11,7 +11,8 @@ quantiles, which are the regularized incomplete gamma and beta functions:
 * ``I_x(a, b)``, the regularized incomplete beta function, by its continued fraction (``betacf``), on the side of
   the symmetry ``I_x(a, b) = 1 - I_(1-x)(b, a)`` where it converges fast;
 * the quantiles by Newton's method on ``P`` or ``Q`` (whichever is the smaller, for relative accuracy) from the
-  Wilson-Hilferty approximation.
+  Wilson-Hilferty approximation; the F quantile by Newton's method on the log of its tail in ``ln x``, from the
+  chi-square quantile over its degrees of freedom.
 
 Accuracy: within 1e-9 relative of ``scipy.stats`` over the arguments the tests pass (degrees of freedom up to 2e4,
 tail probabilities down to 1e-300); the difference comes from the prefactor, whose three terms cancel to about
@@ -25,7 +26,7 @@ from __future__ import annotations
 import math
 from statistics import NormalDist
 
-__all__ = ["chi2_sf", "chi2_isf", "chi2_ppf", "f_sf"]
+__all__ = ["chi2_sf", "chi2_isf", "chi2_ppf", "f_sf", "f_isf"]
 
 _EPS = 1e-16  # the series' and continued fractions' relative stopping test
 _TINY = 1e-300  # Lentz's guard against a zero denominator
@@ -196,3 +197,32 @@ def chi2_isf(q: float, df: int) -> float:
 def chi2_ppf(p: float, df: int) -> float:
     """The x with P(X <= x) = p, X ~ chi-square(df), 0 < p < 1 (``scipy.stats.chi2.ppf(p, df)`` within 1e-9)."""
     return 2.0 * _gamma_quantile(0.5 * df, p, upper=False)
+
+
+def _f_log_density(x: float, dfn: int, dfd: int) -> float:
+    """ln of the F(dfn, dfd) density at x > 0."""
+    a, b = 0.5 * dfn, 0.5 * dfd
+    log_beta = math.lgamma(a) + math.lgamma(b) - math.lgamma(a + b)
+    return a * math.log(dfn / dfd) + (a - 1.0) * math.log(x) - (a + b) * math.log1p(dfn * x / dfd) - log_beta
+
+
+def f_isf(q: float, dfn: int, dfd: int) -> float:
+    """The x with P(X > x) = q, X ~ F(dfn, dfd), 0 < q < 1 (``scipy.stats.f.isf(q, dfn, dfd)`` within 1e-9)."""
+    upper = q < 0.5  # Newton on the log of the smaller tail, in u = ln x
+    target = math.log(q if upper else 1.0 - q)
+    u = math.log(max(chi2_isf(q, dfn) / dfn, 1e-300))
+    for _ in range(200):
+        x = math.exp(u)
+        tail = f_sf(x, dfn, dfd)
+        tail = tail if upper else 1.0 - tail
+        if tail <= 0.0:  # beyond the representable tail: back towards the middle
+            u += -1.0 if upper else 1.0
+            continue
+        # d ln(tail) / du = -+ x f(x) / tail
+        slope = math.exp(math.log(x) + _f_log_density(x, dfn, dfd) - math.log(tail)) * (-1.0 if upper else 1.0)
+        step = (math.log(tail) - target) / slope
+        step = max(min(step, 2.0), -2.0)  # at most a factor e^2 per step, far from the root
+        u -= step
+        if abs(step) <= 1e-14:
+            break
+    return math.exp(u)

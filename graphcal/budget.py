@@ -78,6 +78,7 @@ __all__ = [
     "outlier_excess",
     "GROSS_SCREEN_FACTOR",
     "estimate_per_image",
+    "discrepancy_moments",
     "budget_covariance",
     "intrinsics_test",
     "camera_fit_test",
@@ -498,12 +499,8 @@ def estimate_per_image(systems: ImageSystems, pixel_var: float) -> tuple[float, 
     inverse, u = _fit(systems, systems.N)
     observed = float(np.einsum("mi,mij,mj->", u, systems.N, u))
 
-    # E[u' N u] = tr(N (I - P) V) over the stacked images, P = T (T' N T)^-1 T' N: per image tr(N_i V_i) minus the
-    # projector's share, tr(inverse sum_i T_i' N_i V_i N_i T_i).
     def expected(v: np.ndarray) -> float:
-        nv = np.einsum("mij,mjk->mik", systems.N, v)
-        projected = np.einsum("mki,mkl,mlj->ij", systems.T, np.einsum("mij,mjk->mik", nv, systems.N), systems.T)
-        return float(np.einsum("mii->", nv)) - float(np.trace(inverse @ projected))
+        return _expected_quadratic(systems, inverse, v)
 
     noise = expected(pixel_var * np.linalg.inv(systems.N))
     parts = [expected(shape[0] * q[0]), expected(shape[1] * q[1])]
@@ -517,6 +514,39 @@ def estimate_per_image(systems: ImageSystems, pixel_var: float) -> tuple[float, 
 
 #: A per-image error component whose expected share of the discrepancies is below this is absent (zero).
 _ABSENT_SHARE = 1e-12
+
+
+def _expected_quadratic(systems: ImageSystems, inverse: np.ndarray, v: np.ndarray) -> float:
+    """E[u' N u] of the fit's residual discrepancies ``u`` when the discrepancies have covariance ``v`` (M, 6, 6):
+    tr(N (I - P) V) over the stacked images, P = T (T' N T)^-1 T' N: per image tr(N_i V_i) minus the projector's
+    share, tr(inverse sum_i T_i' N_i V_i N_i T_i); ``inverse`` the fit's inverse normal matrix."""
+    nv = np.einsum("mij,mjk->mik", systems.N, v)
+    projected = np.einsum("mki,mkl,mlj->ij", systems.T, np.einsum("mij,mjk->mik", nv, systems.N), systems.T)
+    return float(np.einsum("mii->", nv)) - float(np.trace(inverse @ projected))
+
+
+def discrepancy_moments(systems: ImageSystems, rot_var: float, trans_var: float) -> tuple[float, float]:
+    """What a per-image robot-pose error of variances ``rot_var`` (rad^2) and ``trans_var`` (length unit^2) per
+    axis adds to the chain's excess over the images' own fits (whitened units, linearised): ``(tr W, tr W^2)``,
+    ``W`` the error's covariance of the fit's residual discrepancies in whitened coordinates, whose trace is the
+    excess's added mean and which with the pixel part gives its variance (:mod:`graphcal.detectable`).
+
+    With ``G`` the block-diagonal ``N_i^(1/2) V_i N_i^(1/2)`` and the projector ``I - Q`` off the chain's
+    parameters, ``Q = B (B'B)^-1 B'``, ``B_i = N_i^(1/2) T_i``: ``tr W = tr G - tr(Q G)`` and
+    ``tr W^2 = tr G^2 - 2 tr(Q G^2) + tr(Q G Q G)``, each from n x n sums over the images (no 6M x 6M matrix).
+    """
+    q = _selectors(systems)
+    v = rot_var * q[0] + trans_var * q[1]
+    t = systems.T
+    nt = systems.N @ t
+    nv = systems.N @ v  # N_i V_i: tr(G_i) = tr(N_i V_i), tr(G_i^2) = tr(N_i V_i N_i V_i)
+    nvnv = nv @ nv
+    inverse = np.linalg.pinv(np.einsum("mki,mkj->ij", t, nt), rcond=1e-12, hermitian=True)  # (B'B)^-1
+    bgb = inverse @ np.einsum("mki,mkj->ij", t, nv @ nt)  # B'GB = sum T' N V N T
+    bggb = inverse @ np.einsum("mki,mkj->ij", t, nvnv @ nt)
+    first = float(np.einsum("mii->", nv)) - float(np.trace(bgb))
+    second = float(np.einsum("mii->", nvnv)) - 2.0 * float(np.trace(bggb)) + float(np.trace(bgb @ bgb))
+    return first, second
 
 
 def discrepancy_statistics(

@@ -26,6 +26,7 @@ import numpy as np
 
 from graphcal.budget import NOISE_FREE, discrepancy_statistics, image_systems, is_outlier, outlier_excess
 from graphcal.convergence import not_converged_diagnostic
+from graphcal.detectable import unseen_diagnostics, unseen_per_image
 from graphcal.diagnostics import Diagnostic
 from graphcal.engine import (
     PARAMETER_NAMES,
@@ -685,6 +686,9 @@ def _with_budget(sub, images, result: Result, solved, b: _BudgetInput, pixel_cov
                   model=b.name, error_budget=budget)  # fmt: skip
     budget = replace(budget, **image_set_predictions(sub, out))
     diagnostics = out.diagnostics + tuple(screened_diagnostic(budget) + per_image_diagnostic(budget, b.held))
+    if not b.with_per_image and b.requested == "auto":  # the test chose pixel noise: could it have seen more?
+        unseen = unseen_per_image(fit, assessment, budget.plate_distance)
+        diagnostics += tuple(unseen_diagnostics(unseen, result.unknown_names[0]))
     return replace(out, error_budget=budget, diagnostics=diagnostics)
 
 

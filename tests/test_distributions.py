@@ -13,7 +13,7 @@ import math
 import numpy as np
 from scipy import stats
 
-from graphcal._distributions import chi2_isf, chi2_ppf, chi2_sf, f_sf
+from graphcal._distributions import chi2_isf, chi2_ppf, chi2_sf, f_isf, f_sf
 
 _RTOL = 1e-9
 _FLOOR = 1e-250
@@ -61,3 +61,13 @@ def test_closed_forms():
         assert math.isclose(chi2_sf(x, 6), math.exp(-y) * (1 + y + y * y / 2), rel_tol=1e-12)
         assert math.isclose(f_sf(x, 2, 2), 1 / (1 + x), rel_tol=1e-13)
         assert math.isclose(chi2_isf(math.exp(-y), 2), x, rel_tol=1e-12)
+
+
+def test_the_f_quantile_as_scipy_stats():
+    # The per-image test's power (graphcal.detectable): quantiles at the test's level and at its power, for the
+    # degrees of freedom a few to a thousand images give.
+    rng = np.random.default_rng(5)
+    for _ in range(600):
+        k, d = int(rng.integers(1, 3000)), int(rng.integers(1, 200000))
+        q = float(rng.choice([0.01, 0.5, 0.9, 0.999, rng.uniform(1e-8, 1.0)]))
+        assert _close(f_isf(q, k, d), float(stats.f.isf(q, k, d))), (q, k, d)

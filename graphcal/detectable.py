@@ -1,0 +1,203 @@
+"""What the error model's per-image test cannot see, and what it would do to the sigmas.
+
+When the F test of :mod:`graphcal.budget` finds no per-image error (robot accuracy, timing, a plate that moved),
+the sigmas are those of pixel noise alone. That is right when the test could have seen such an error; with few
+images it cannot: three images leave it 6 degrees of freedom, and an error several times the pixel noise passes
+unseen. A trial with three of a real eye-to-hand set's eight images (docs/quality.md): "pixel noise explains the
+residuals", the rotation 2.26 deg from the eight-image result against a sigma of 0.70 deg.
+
+So graphcal states the per-image error the test finds half the time (its 50 % power point) and the sigmas the
+calibration would have with an error of that size: an error smaller than that may well be there unseen.
+
+* **Shape.** A robot-pose error with the same standard deviation ``s`` (radians) about each axis and ``s L``
+  (length unit) along each, ``L`` the median camera-to-plate distance: rotation and translation then move the
+  plate's image alike.
+* **Size.** The F statistic is ``(excess / d1) / (floor / d2)``. A per-image error adds to the excess a quadratic
+  form whose first two moments :func:`graphcal.budget.discrepancy_moments` gives (linearised); the excess is then
+  matched in mean and variance by a scaled chi-square (Satterthwaite), the statistic by a scaled F, and the size
+  is the one at which the test (level alpha) finds the error with probability 1/2 (:func:`_half_power_variance`).
+  A simulation checks it (tests/test_detectable.py: found in 45 % of 150 calibrations, the band 38-62 %).
+* **Effect.** The covariance under the budget (:func:`graphcal.model_choice.budget_variable_covariance`) with that
+  error against without it, for the camera pose (X): the ratio of the total rotation and translation sigmas.
+
+A warning (``per-image-unseen``) when the ratio is at least ``UNSEEN_FACTOR`` and the size at least
+``UNSEEN_FLOOR_DEG`` (a robot more accurate than that would not matter: low-noise synthetic scenes, whose test sees
+errors of a thousandth of a degree); ``per-image-untested`` when the test cannot run at all (fewer degrees of
+freedom than unknowns: three images with a refined camera).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from graphcal._distributions import f_isf, f_sf
+from graphcal.budget import discrepancy_moments
+from graphcal.diagnostics import Diagnostic
+from graphcal.model_choice import Assessment, MarksFit, budget_variable_covariance
+
+__all__ = ["UnseenPerImage", "unseen_per_image", "unseen_diagnostics", "UNSEEN_FACTOR", "UNSEEN_FLOOR_DEG"]
+
+#: Warn when an unseen per-image error would make the camera pose's sigmas at least this many times larger.
+UNSEEN_FACTOR = 2.0
+#: ... and it is at least this large (deg per axis; the translation at the plate distance alike): the best robots'.
+UNSEEN_FLOOR_DEG = 0.01
+
+
+@dataclass(frozen=True)
+class UnseenPerImage:
+    """The per-image error the per-image test finds half the time, and its effect on the camera pose's sigmas.
+
+    Attributes
+    ----------
+    testable : bool
+        False when the test cannot run (the other fields are then NaN).
+    images : int
+        The images the test compared.
+    rotation : float
+        The error's standard deviation about each axis, radians (a robot-pose error, tool frame).
+    translation : float
+        Along each axis, the poses' length unit (``rotation`` times the camera-to-plate distance).
+    rotation_factor, translation_factor : float
+        The camera pose's total rotation and translation sigmas with that error over those without it.
+    """
+
+    testable: bool
+    images: int
+    rotation: float = math.nan
+    translation: float = math.nan
+    rotation_factor: float = math.nan
+    translation_factor: float = math.nan
+
+    @property
+    def factor(self) -> float:
+        """The larger of the two sigma ratios."""
+        return max(self.rotation_factor, self.translation_factor)
+
+
+def unseen_per_image(fit: MarksFit, assessment: Assessment, plate_distance: float) -> UnseenPerImage | None:
+    """The per-image error the test of ``assessment`` finds half the time (module docstring); None where the test
+    does not apply for another reason than the images' number (noise-free marks, a telecentric camera's own fits).
+
+    Parameters
+    ----------
+    fit : MarksFit
+        The chain fit's linearised marks (whitened units).
+    assessment : Assessment
+        Its per-image assessment, the component absent (``rot_var = trans_var = 0``).
+    plate_distance : float
+        The median camera-to-plate distance, the poses' length unit.
+    """
+    test, systems = assessment.test, fit.systems
+    images = len(systems.counts)
+    d1, d2 = (int(v) for v in test.dof)
+    if d1 <= 0 or d2 <= 0:
+        return UnseenPerImage(False, images)
+    if not math.isfinite(test.statistic):
+        return None
+    a, b = discrepancy_moments(systems, 1.0, plate_distance**2)
+    if a <= 0.0 or b <= 0.0:  # (an error of this shape leaves no trace in the discrepancies)
+        return None
+    rot_var = _half_power_variance(a, b, assessment.pixel_var, d1, d2, test.alpha)
+    trans_var = rot_var * plate_distance**2
+    if math.degrees(math.sqrt(rot_var)) < UNSEEN_FLOOR_DEG:  # a robot this accurate: its effect is not stated
+        return UnseenPerImage(True, images, math.sqrt(rot_var), math.sqrt(trans_var))
+    rows = fit.tangent_map[6:12]  # the camera pose (X) block of the outputs: [rotation, translation]
+    sigmas = []
+    for a_ in (assessment, replace(assessment, rot_var=rot_var, trans_var=trans_var)):
+        cov = rows @ budget_variable_covariance(fit, a_) @ rows.T
+        diag = np.clip(np.diag(cov), 0.0, None)
+        sigmas.append((math.sqrt(diag[:3].sum()), math.sqrt(diag[3:].sum())))
+    (rot0, trans0), (rot1, trans1) = sigmas
+    return UnseenPerImage(
+        True,
+        images,
+        math.sqrt(rot_var),
+        math.sqrt(trans_var),
+        rot1 / rot0 if rot0 > 0 else math.nan,
+        trans1 / trans0 if trans0 > 0 else math.nan,
+    )
+
+
+def _half_power_variance(a: float, b: float, pixel_var: float, d1: int, d2: int, alpha: float) -> float:
+    """The error variance ``s^2`` (rad^2) at which the F test of level ``alpha`` finds the error half the time.
+
+    The excess is ``pixel_var`` chi-square(d1) plus the error's part, of mean ``s^2 a`` and with ``tr W^2 = s^4 b``:
+    matched in mean and variance by ``c chi-square(nu)`` (Satterthwaite), so that the statistic is ``k F(nu, d2)``,
+    ``k = mean / (pixel_var d1)``; its power ``P(F(nu, d2) > F_crit / k)`` rises with ``s^2``.
+    (Fixed draws of the weighted chi-square from the residual space's eigenvalues gave the same size within 1 % on
+    five images, where a few images dominate the weights.)
+    """
+    critical = f_isf(alpha, d1, d2)
+
+    def power(var: float) -> float:
+        mean = pixel_var * d1 + var * a
+        spread = 2.0 * (pixel_var**2 * d1 + 2.0 * pixel_var * var * a + var**2 * b)
+        return f_sf(critical * pixel_var * d1 / mean, 2.0 * mean**2 / spread, d2)
+
+    # The root of power - 1/2 in u = ln s^2, bracketed (1e-6 to 1e6 times the pixel noise's part), by false
+    # position with the Illinois modification (superlinear: about 8 evaluations to 1e-6 in u).
+    lo, hi = math.log(1e-6 * pixel_var * d1 / a), math.log(1e6 * pixel_var * d1 / a)
+    f_lo, f_hi = power(math.exp(lo)) - 0.5, power(math.exp(hi)) - 0.5
+    if f_lo >= 0.0 or f_hi <= 0.0:  # (found at any size: the false alarms alone; or at none)
+        return math.exp(lo if f_lo >= 0.0 else hi)
+    side = 0
+    for _ in range(60):
+        u = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+        f_u = power(math.exp(u)) - 0.5
+        if abs(f_u) < 1e-9 or hi - lo < 1e-9:
+            return math.exp(u)
+        if f_u > 0.0:
+            hi, f_hi = u, f_u
+            f_lo = 0.5 * f_lo if side == -1 else f_lo
+            side = -1
+        else:
+            lo, f_lo = u, f_u
+            f_hi = 0.5 * f_hi if side == 1 else f_hi
+            side = 1
+    return math.exp(u)
+
+
+def unseen_diagnostics(
+    unseen: UnseenPerImage | None, camera_pose: str, length_unit_mm: float = 1000.0
+) -> list[Diagnostic]:
+    """The warning when an unseen per-image error could make ``camera_pose``'s sigmas too small (module
+    docstring); ``length_unit_mm``: millimetres per length unit of the poses."""
+    if unseen is None:
+        return []
+    if not unseen.testable:
+        return [
+            Diagnostic(
+                "per-image-untested",
+                "warning",
+                "With {count} images the error model cannot test for a per-image error (the robot's accuracy, "
+                "images and robot poses taken at different moments): its test has no degrees of freedom left. The "
+                "sigmas assume pixel noise alone and are too small by any such error: take more images (10 to 20), "
+                "or give the robot's accuracy ({option[robot_noise]}).",
+                parameters={"count": unseen.images},
+            )
+        ]
+    rot_deg, trans_mm = math.degrees(unseen.rotation), unseen.translation * length_unit_mm
+    if unseen.factor < UNSEEN_FACTOR or rot_deg < UNSEEN_FLOOR_DEG:
+        return []
+    return [
+        Diagnostic(
+            "per-image-unseen",
+            "warning",
+            "With {count} images the per-image test finds a per-image error of {rot_deg:.2g} deg / {trans_mm:.2g} "
+            "mm per axis (as a robot-pose error) only half the time, and one that size would make {pose}'s sigmas "
+            "{factor:.1f} times larger. The sigmas assume none: take more images (10 to 20), or give the robot's "
+            "accuracy ({option[robot_noise]}).",
+            parameters={
+                "count": unseen.images,
+                "rot_deg": rot_deg,
+                "trans_mm": trans_mm,
+                "pose": camera_pose,
+                "factor": unseen.factor,
+                "rotation_factor": unseen.rotation_factor,
+                "translation_factor": unseen.translation_factor,
+            },
+        )
+    ]
