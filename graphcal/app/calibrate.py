@@ -20,6 +20,7 @@ from graphcal.app.common import (
     silent,
 )
 from graphcal.app.outputs import report_images, write_results
+from graphcal.app.refined_camera import camera_file_diagnostic
 from graphcal.app.verdict import run_verdict
 from graphcal.diagnostics import Diagnostic
 from graphcal.errors import InputMistakeError
@@ -326,6 +327,10 @@ def calibrate_dataset(
     diagnostics = run_diagnostics(result, failures=dataset.failures, check=check, cross_check=checked)
     # ... and the run's own findings (not-converged, bad-robot-pose, ...): result.json lists every error it has.
     extra += [d for d in diagnostics if d.code in RUN_FINDINGS]
+    camera_file = camera_file_diagnostic(result, manifest, problem.camera)
+    if camera_file is not None:  # the poses hold with the refined camera, not with the camera file
+        diagnostics.append(camera_file)
+        extra.append(camera_file)
     verdict = run_verdict(result.converged, diagnostics)
     report_failures: list = []
     with stages("report") as progress, results_folder(target_dir, force=force) as tmp:

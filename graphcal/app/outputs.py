@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+from graphcal.app.refined_camera import camera_record, write_camera
 from graphcal.diagnostics import Diagnostic
 from graphcal.errors import GraphcalError
 from graphcal.io.exports import ExportPoses, write_exports
@@ -14,6 +15,8 @@ from graphcal.io.pose_files import write_halcon_pose_file
 from graphcal.pose import invert, matrix_to_halcon_pose
 
 __all__ = ["report_failed", "report_images", "write_results"]
+
+_CAMERA_WORDS = {"halcon": "HALCON read_cam_par", "opencv": "OpenCV FileStorage"}
 
 
 def write_results(
@@ -83,7 +86,8 @@ def write_results(
     -------
     list of str
         The files written, relative to ``folder``: ``result.json`` first, then the pose files (both calibrated
-        poses, then the camera's own pose, metres, HALCON pose type 0), the exports and the report's files.
+        poses, then the camera's own pose, metres, HALCON pose type 0), the exports, the refined camera's files
+        (only when the calibration refined the camera: :mod:`graphcal.io.camera_exports`) and the report's files.
     """
     # Looked up when called, not when imported: a replaced write_report or write_result (a test's power cut) is used.
     from graphcal import report as report_pages
@@ -99,10 +103,15 @@ def write_results(
         files.append(f"{name}.dat")
     exports = write_exports(folder, exported)
     files += exports
+    # The refined camera (when the calibration refined it): the poses hold with it, not with the camera file.
+    cameras = write_camera(folder, result, problem, exported.warning())
+    cameras_written = [c for c in cameras if c.written]
+    files += [c.name for c in cameras_written]
     links = {"the result: poses, covariance, history, per-image residuals": "result.json"}
     if report:
         links.update({f"HALCON pose file of {n}": f"{n}.dat" for n in poses})
         links.update({f"for ROS 2, easy_handeye2, MoveIt, OpenCV (docs/exports.md): {f}": f for f in exports})
+        links.update({f"the refined camera ({_CAMERA_WORDS[c.format]})": c.name for c in cameras_written})
         try:
             rep = report_pages.write_report(
                 folder,
@@ -145,6 +154,7 @@ def write_results(
         verdict=verdict,
         frames=frames.as_dict(),
         time_offset=None if time_alignment is None else time_alignment.as_dict(),
+        refined_camera=camera_record(result, cameras),
     )
     return ["result.json"] + files
 

@@ -188,6 +188,7 @@ def result_document(
     verdict: Mapping | None = None,
     frames: Mapping | None = None,
     time_offset: Mapping | None = None,
+    refined_camera: Mapping | None = None,
 ) -> dict:
     """The JSON document of a :class:`graphcal.calibration.Result` (plain Python types only).
 
@@ -219,6 +220,9 @@ def result_document(
     time_offset : dict, optional
         Stream data: the clocks' offset and the samples used (:meth:`graphcal.streams.TimeAlignment.as_dict`);
         stored as given, None when not given.
+    refined_camera : dict, optional
+        The refined camera's files and parameter changes (:func:`graphcal.app.refined_camera.camera_record`);
+        stored as given, None when not given (the camera was held).
     """
     x_name, z_name = result.unknown_names
     cov = result.covariance
@@ -251,6 +255,7 @@ def result_document(
         "verdict": dict(verdict) if verdict is not None else None,
         "frames": dict(frames) if frames is not None else None,
         "time_offset": dict(time_offset) if time_offset is not None else None,
+        "refined_camera": dict(refined_camera) if refined_camera is not None else None,
         "iterations": int(result.iterations),
         "stop_reason": str(result.stop_reason),
         "rms_pixels": _finite_or_none(result.rms_pixels),

@@ -19,6 +19,7 @@ import numpy as np
 
 from graphcal.diagnostics import Diagnostic, highest_severity
 from graphcal.pose import invert, matrix_to_halcon_pose
+from graphcal.report.camera import refined_camera_html
 from graphcal.report.correlations import CORRELATION_CSS, correlation_table_html
 from graphcal.report.error_model import error_model_html
 from graphcal.report.overlays import LEGEND, Overlay
@@ -130,6 +131,7 @@ def report_page(
     parts += _verdict(result, problem.num_images, failures, diagnostics, names)
     parts += _result_section(result, truth)
     parts += error_model_html(result, cross_check)
+    parts += refined_camera_html(result, links)
     parts += _uncertainty_section(result)
     parts.append("<h2>Error per iteration</h2>")
     parts.append(_figure(figures["history"]))

@@ -1,0 +1,89 @@
+"""The refined camera in a results folder: its files, its record in result.json, the command line's words and the
+warning when the camera file does not describe the camera (the rule of :mod:`graphcal.camera_changes`)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+from graphcal.camera_changes import (
+    camera_changes,
+    camera_file_mismatch,
+    describe_changes,
+    describe_mismatch,
+    refined_camera,
+)
+from graphcal.diagnostics import Diagnostic
+from graphcal.io.camera_exports import REFINED_CAMERA_FILES, write_refined_camera
+
+__all__ = ["camera_source", "write_camera", "camera_record", "camera_lines", "camera_file_diagnostic"]
+
+
+def camera_source(manifest: Mapping | None) -> tuple[str, str | None]:
+    """``(words, format)``: how the data set gave its camera (``the camera file camera.xml``), its format."""
+    spec = (manifest or {}).get("camera") if isinstance(manifest, Mapping) else None
+    if not isinstance(spec, Mapping):
+        return "the camera given", None
+    fmt = spec.get("format")
+    if spec.get("file"):
+        return f"the camera file ({spec['file']})", fmt
+    return "the manifest's camera entry", fmt
+
+
+def write_camera(folder: Path, result, problem, header: list[str]) -> list:
+    """Write the refined camera's files into ``folder`` (none when the camera was held); returns them
+    (:class:`graphcal.io.camera_exports.RefinedCameraFile`)."""
+    camera = refined_camera(problem.camera, result)
+    if camera is None:
+        return []
+    lines = [
+        "The camera refined by graphcal's hand-eye calibration: the calibrated poses hold with this camera.",
+        *header,
+    ]
+    return write_refined_camera(folder, camera, lines)
+
+
+def camera_record(result, files: list) -> dict | None:
+    """result.json's ``refined_camera``: the files and each refined parameter's change; None when held."""
+    changes = camera_changes(result)
+    if not changes:
+        return None
+    far = camera_file_mismatch(changes)
+    return {
+        "files": [f.as_dict() for f in files],
+        "parameters": [c.as_dict() for c in changes],
+        "far_beyond_calibration_error": [c.name for c in far],
+    }
+
+
+def camera_lines(result) -> list[str]:
+    """The command line's summary of the refined camera's largest changes (none when the camera was held)."""
+    changes = camera_changes(result)
+    if not changes:
+        return []
+    return [f"camera refined     {describe_changes(changes)}"]
+
+
+def camera_file_diagnostic(result, manifest: Mapping | None, camera) -> Diagnostic | None:
+    """'camera-file-mismatch' (warning): the refined camera moved far beyond a camera calibration's error from the
+    camera the data set gave (:func:`graphcal.camera_changes.camera_file_mismatch`); None otherwise. ``camera`` is
+    the camera given (a telecentric one has no OpenCV file)."""
+    far = camera_file_mismatch(camera_changes(result))
+    if not far:
+        return None
+    words, fmt = camera_source(manifest)
+    telecentric = camera is not None and camera.is_telecentric
+    # The file in the camera's own format: HALCON's for a HALCON file or a telecentric camera, else OpenCV's.
+    written = REFINED_CAMERA_FILES["halcon" if fmt == "halcon_dat" or telecentric else "opencv"]
+    return Diagnostic(
+        "camera-file-mismatch",
+        "warning",
+        "{source} does not describe this camera ({changes}): recalibrate the camera or use the refined one "
+        "written to {file}; the calibrated poses hold with the refined camera only.",
+        parameters={
+            "source": words[0].upper() + words[1:],
+            "changes": describe_mismatch(far),
+            "file": written,
+            "parameters": [c.name for c in far],
+        },
+    )
