@@ -148,7 +148,7 @@ def camera_changes(result) -> list[ParameterChange]:
         return []
     changes = []
     for name in refined.names:
-        given, value = float(refined.start[name]), float(refined.refined[name])
+        given, value = float(refined.start[name]) + 0.0, float(refined.refined[name]) + 0.0  # + 0.0: no '-0
         sigma = float(refined.standard_deviations.get(name, math.nan))
         prior = refined.prior_sigmas.get(name)
         prior = None if prior is None else float(prior)
@@ -167,10 +167,13 @@ def _size(change: ParameterChange) -> float:
     return abs(z) if z is not None else 0.0
 
 
-def describe_changes(changes: list[ParameterChange], count: int = 4) -> str:
-    """The largest changes in words: the far ones first (in the calibration's order), then the others by size in
-    sigmas; ``count`` of them at most."""
-    ordered = [c for c in changes if c.far] + sorted((c for c in changes if not c.far), key=_size, reverse=True)
+def describe_changes(changes: list[ParameterChange], count: int = 5) -> str:
+    """The changes in words, ``count`` at most: the far ones first, then the focal lengths and the principal point
+    (in the calibration's order), then the distortion coefficients by their change in sigmas."""
+    far = [c for c in changes if c.far]
+    main = [c for c in changes if not c.far and c.name in _FOCAL + _PRINCIPAL]
+    rest = sorted((c for c in changes if not c.far and c.name not in _FOCAL + _PRINCIPAL), key=_size, reverse=True)
+    ordered = far + main + rest
     text = ", ".join(c.words() for c in ordered[:count])
     if len(ordered) > count:
         text += f" (and {len(ordered) - count} more in result.json)"

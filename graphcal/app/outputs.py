@@ -129,6 +129,7 @@ def write_results(
                 progress=progress,
                 cross_check=cross_check,
                 time_alignment=time_alignment,
+                findings=[d for d in extra_diagnostics if d.code == "camera-file-mismatch"],
             )
         except (GraphcalError, OSError):
             raise  # the disk, not a figure: the folder is not written (graphcal.io.folders)

@@ -50,6 +50,11 @@ def refined_camera_html(result, links: Mapping[str, str] | None = None) -> list[
         "<p>The calibration refined the camera's parameters with the poses: the calibrated poses hold with this "
         f"camera, not with the camera file given. The refined camera is {where}.</p>"
     )
+    if REFINED_CAMERA_FILES["halcon"] not in files and files:
+        parts.append(
+            "<p>No HALCON camera file: HALCON's polynomial model does not reproduce this camera's OpenCV distortion "
+            "closely enough (result.json's <code>refined_camera.files</code> gives the fit's residual).</p>"
+        )
     far = camera_file_mismatch(changes)
     if far:
         off = html.escape(describe_mismatch(far))

@@ -95,6 +95,7 @@ def report_page(
     scale: float,
     links: Mapping[str, str] | None,
     cross_check=None,
+    findings: Sequence[Diagnostic] = (),
 ) -> str:
     """The HTML page of a calibration report.
 
@@ -124,8 +125,11 @@ def report_page(
     links : dict of str to str, optional
         Other files of the results folder (label -> path relative to the page's folder).
     cross_check : graphcal.validation.CrossCheck, optional
+    findings : sequence of Diagnostic
+        Further findings of the run, listed after the others (the camera-file check).
     """
     diagnostics = run_diagnostics(result, failures=failures, check=check, cross_check=cross_check)
+    diagnostics += list(findings)
     title = title or f"graphcal hand-eye calibration: {result.setup} camera"
     parts = _head(title, result.setup, notes)
     parts += _verdict(result, problem.num_images, failures, diagnostics, names)

@@ -65,6 +65,7 @@ def write_report(
     progress: Callable[[int, int, str], None] | None = None,
     cross_check=None,
     time_alignment=None,
+    findings: Sequence[Diagnostic] = (),
 ) -> ReportFiles:
     """Write the report of a calibration into ``out_dir``: one self-contained ``report.html``.
 
@@ -100,6 +101,9 @@ def write_report(
         Called before each image overlay is drawn.
     cross_check : graphcal.validation.CrossCheck, optional
         The leave-one-image-out cross-check of the error model, if it was run (or why not).
+    findings : sequence of Diagnostic
+        Further findings of the run, listed with the warnings (the camera-file check,
+        :func:`graphcal.app.refined_camera.camera_file_diagnostic`).
     time_alignment : graphcal.streams.TimeAlignment, optional
         Stream data: the figure of both streams' rotation speeds before and after the alignment is embedded
         (``figures['time_alignment']``).
@@ -153,6 +157,7 @@ def write_report(
         scale=scale,
         links=_checked_links(links),
         cross_check=cross_check,
+        findings=findings,
     )
     html = _write(out / "report.html", page.encode("utf-8"))
     return ReportFiles(html, svgs, tuple(o.jpeg for o in overlays))
