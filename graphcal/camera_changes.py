@@ -194,16 +194,6 @@ def describe_mismatch(far: list[ParameterChange]) -> str:
     return ", ".join(parts)
 
 
-def refined_camera(camera, result):
-    """The camera with the result's refined parameters (``camera.with_parameters``); None when none was refined.
-
-    Parameters
-    ----------
-    camera : CameraModel
-        The camera the problem was given (``problem.camera``).
-    result : graphcal.Result
-    """
-    refined = result.refined_intrinsics
-    if refined is None or camera is None:
-        return None
-    return camera.with_parameters(**{n: float(v) for n, v in refined.refined.items()})
+def refined_camera(result):
+    """The camera the result's poses hold with when it refined the camera (``result.camera``); None otherwise."""
+    return None if result.refined_intrinsics is None else result.camera

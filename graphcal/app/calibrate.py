@@ -20,7 +20,7 @@ from graphcal.app.common import (
     silent,
 )
 from graphcal.app.outputs import report_images, write_results
-from graphcal.app.refined_camera import camera_file_diagnostic
+from graphcal.app.refined_camera import camera_file_diagnostic, camera_summary
 from graphcal.app.verdict import run_verdict
 from graphcal.diagnostics import Diagnostic
 from graphcal.errors import InputMistakeError
@@ -106,7 +106,8 @@ class CalibrationRun:
         The setup, the verdict, the RMS values, both poses (every form of :func:`graphcal.io.results.pose_record`
         with their HALCON parameters and sigmas, m and deg, and ``readable_sigmas``, mm and deg:
         :meth:`graphcal.readable_sigmas.ReadableSigmas.as_dict`), the camera's own pose, the images used and
-        dropped, the warnings and the errors against the data set's reference.
+        dropped, the warnings, the errors against the data set's reference and the refined camera
+        (:func:`graphcal.app.refined_camera.camera_summary`; None when the camera was held).
         """
         from graphcal.io.results import pose_record
         from graphcal.pose import invert
@@ -151,6 +152,7 @@ class CalibrationRun:
         }
         summary["reference_errors"] = self.dataset_info["reference_errors"]
         summary["time_offset"] = None if self.time_alignment is None else self.time_alignment.as_dict()
+        summary["refined_camera"] = camera_summary(result, self.files)
         return summary
 
 

@@ -104,7 +104,7 @@ def write_results(
     exports = write_exports(folder, exported)
     files += exports
     # The refined camera (when the calibration refined it): the poses hold with it, not with the camera file.
-    cameras = write_camera(folder, result, problem, exported.warning())
+    cameras = write_camera(folder, result, exported.warning())
     cameras_written = [c for c in cameras if c.written]
     files += [c.name for c in cameras_written]
     links = {"the result: poses, covariance, history, per-image residuals": "result.json"}

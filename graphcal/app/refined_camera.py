@@ -16,7 +16,14 @@ from graphcal.camera_changes import (
 from graphcal.diagnostics import Diagnostic
 from graphcal.io.camera_exports import REFINED_CAMERA_FILES, write_refined_camera
 
-__all__ = ["camera_source", "write_camera", "camera_record", "camera_lines", "camera_file_diagnostic"]
+__all__ = [
+    "camera_source",
+    "write_camera",
+    "camera_record",
+    "camera_summary",
+    "camera_lines",
+    "camera_file_diagnostic",
+]
 
 
 def camera_source(manifest: Mapping | None) -> tuple[str, str | None]:
@@ -30,10 +37,10 @@ def camera_source(manifest: Mapping | None) -> tuple[str, str | None]:
     return "the manifest's camera entry", fmt
 
 
-def write_camera(folder: Path, result, problem, header: list[str]) -> list:
+def write_camera(folder: Path, result, header: list[str]) -> list:
     """Write the refined camera's files into ``folder`` (none when the camera was held); returns them
     (:class:`graphcal.io.camera_exports.RefinedCameraFile`)."""
-    camera = refined_camera(problem.camera, result)
+    camera = refined_camera(result)
     if camera is None:
         return []
     lines = [
@@ -54,6 +61,14 @@ def camera_record(result, files: list) -> dict | None:
         "parameters": [c.as_dict() for c in changes],
         "far_beyond_calibration_error": [c.name for c in far],
     }
+
+
+def camera_summary(result, files) -> dict | None:
+    """``calibrate --json``'s ``refined_camera``: as result.json's, with the names of the files written."""
+    record = camera_record(result, [])
+    if record is not None:
+        record["files"] = [f for f in files if f in REFINED_CAMERA_FILES.values()]
+    return record
 
 
 def camera_lines(result) -> list[str]:

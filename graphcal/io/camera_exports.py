@@ -13,11 +13,12 @@ file                   what reads it
 =====================  ==========================================================================================
 
 Each format holds the refined camera exactly when it has the camera's model: a HALCON camera in the ``.dat``, a
-pinhole (OpenCV) camera in the ``.yaml``, a distortion-free camera in both. Otherwise the file holds the least-squares
-fit of the other model over the image (:func:`graphcal.cameras.camera_to_opencv`,
-:func:`graphcal.cameras.camera_from_opencv`), and its comment and result.json give the fit's RMS pixel residual. A
-fit worse than :data:`MAX_FIT_RESIDUAL_PX` is not written. A telecentric camera has no OpenCV form: only its ``.dat``
-is written.
+pinhole (OpenCV) camera in the ``.yaml``, a distortion-free camera in both. A HALCON camera with distortion gets the
+``.yaml`` as the least-squares fit of OpenCV's model over the image (:func:`graphcal.cameras.camera_to_opencv`;
+its comment and result.json give the fit's RMS pixel residual), written only when the fit is within
+:data:`MAX_FIT_RESIDUAL_PX`. An OpenCV camera with distortion has no HALCON file (HALCON's models map distorted to
+undistorted: a fit would be an approximation, and with a strong k3 a poor one). A telecentric camera has no OpenCV
+form: only its ``.dat`` is written.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from graphcal.cameras import PinholeCamera, camera_from_opencv, camera_to_opencv
+from graphcal.cameras import PinholeCamera, camera_to_opencv
 from graphcal.io.atomic import write_atomic
 from graphcal.io.camera_files import format_cam_par_file
 
@@ -57,21 +58,22 @@ class RefinedCameraFile:
     format : {'halcon', 'opencv'}
     text : str
     exact : bool
-        The file holds the refined camera itself; False: a fit of the file's model to it.
-    residual_px : float
-        The fit's RMS pixel residual over the image (0.0 when exact).
+        The file holds the refined camera itself; False: a fit of the file's model to it, or no file.
+    residual_px : float or None
+        The fit's RMS pixel residual over the image (0.0 when exact; None when the format has no model for the
+        camera: a pinhole camera with distortion has no HALCON file).
     """
 
     name: str
     format: str
     text: str
     exact: bool
-    residual_px: float
+    residual_px: float | None
 
     @property
     def written(self) -> bool:
         """The file is written: exact, or a fit within :data:`MAX_FIT_RESIDUAL_PX`."""
-        return self.exact or self.residual_px <= MAX_FIT_RESIDUAL_PX
+        return self.exact or (self.residual_px is not None and self.residual_px <= MAX_FIT_RESIDUAL_PX)
 
     def as_dict(self) -> dict:
         """``file``, ``format``, ``written``, ``exact``, ``residual_px`` (what result.json records)."""
@@ -110,21 +112,14 @@ def _opencv_text(camera, header: list[str]) -> tuple[str, bool, float]:
     return "\n".join(lines) + "\n", exact, float(residual)
 
 
-def _halcon_text(camera, header: list[str]) -> tuple[str, bool, float]:
-    residual = 0.0
-    exact = True
-    if isinstance(camera, PinholeCamera):
-        fitted, residual = camera_from_opencv(camera.K, camera.dist, camera.width, camera.height, model="polynomial")
-        exact = residual == 0.0
-        camera = fitted
+def _halcon_text(camera, header: list[str]) -> tuple[str, bool, float | None]:
+    if isinstance(camera, PinholeCamera) and not camera._zero:
+        # HALCON has no model for OpenCV's distortion; a fitted one (camera_from_opencv) costs scipy's import and,
+        # with a strong k3, fits badly: not written (result.json says so), the .yaml holds the camera.
+        return "", False, None
     comments = [f"# {line}" for line in header]
-    if not exact:
-        comments.append(
-            f"# HALCON's polynomial model fitted to the refined OpenCV camera: RMS {residual:.3g} px over the image "
-            "(camera_refined.yaml holds the camera itself)."
-        )
     # HALCON's reader skips comment lines; they go first, above its own header.
-    return "\n".join(comments) + "\n" + format_cam_par_file(camera), exact, float(residual)
+    return "\n".join(comments) + "\n" + format_cam_par_file(camera), True, 0.0
 
 
 def refined_camera_files(camera, header: list[str]) -> list[RefinedCameraFile]:

@@ -52,8 +52,8 @@ def refined_camera_html(result, links: Mapping[str, str] | None = None) -> list[
     )
     if REFINED_CAMERA_FILES["halcon"] not in files and files:
         parts.append(
-            "<p>No HALCON camera file: HALCON's polynomial model does not reproduce this camera's OpenCV distortion "
-            "closely enough (result.json's <code>refined_camera.files</code> gives the fit's residual).</p>"
+            "<p>No HALCON camera file: HALCON's distortion models have no exact form of OpenCV's (docs/exports.md, "
+            "&ldquo;The refined camera&rdquo;).</p>"
         )
     far = camera_file_mismatch(changes)
     if far:
