@@ -135,12 +135,18 @@ def _right_camera(f: Path):
     return ["calibrate", f / "moving", "--out", f / "r", "--no-cross-check"]
 
 
-@pytest.mark.parametrize("build", [_held, _right_camera], ids=["camera held", "the right camera"])
+def _right_camera_refined(f: Path):
+    return ["calibrate", f / "moving", "--out", f / "r", "--no-cross-check", "--model", "intrinsics"]
+
+
+@pytest.mark.parametrize(
+    "build", [_held, _right_camera, _right_camera_refined], ids=["camera held", "the right camera", "refined anyway"]
+)
 def test_no_warning(build, folder: Path, capsys):
     """Held camera: no refined camera written; the demo's own camera: no warning (refined or not)."""
     outcome = run_cli(build(folder), capsys)
     assert "Traceback" not in outcome.err
-    if build is _right_camera:
+    if build is not _held:
         assert outcome.code == EXIT_OK, outcome.err
     text = outcome.out + outcome.err
     assert "does not describe this camera" not in text
@@ -148,7 +154,10 @@ def test_no_warning(build, folder: Path, capsys):
     if doc["refined_camera"] is None:
         assert not list((folder / "r").glob("camera_refined*"))
         assert json.loads(outcome.out)["result"]["refined_camera"] is None
-    else:
+    else:  # refined, by no more than a camera calibration's error: written, no warning
         assert doc["refined_camera"]["far_beyond_calibration_error"] == []
+        assert (folder / "r/camera_refined.dat").is_file()
+    if build is _right_camera_refined:
+        assert doc["refined_camera"] is not None
     if build is _held:  # the camera held as given, however wrong: nothing says it was refined
         assert doc["model"] == "per-image" and doc["refined_camera"] is None
