@@ -15,13 +15,16 @@ camera":
   more than :data:`PRIOR_SIGMAS` of it.
 
 Units are each parameter's own: pixels for ``fx fy cx cy``, metres for ``focus``, none for OpenCV's distortion
-coefficients and the magnification, HALCON's (1/m^2, ...) for its distortion coefficients.
+coefficients and the magnification, HALCON's (1/m^2, ...; metres on the image plane) for its distortion
+coefficients.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+from graphcal.cameras import PinholeCamera
 
 __all__ = [
     "FOCAL_PERCENT",
@@ -59,7 +62,8 @@ class ParameterChange:
     name : str
         The parameter (``fx``, ``cx``, ``k1``, ... for a pinhole camera; ``focus``, ``kappa``, ... for HALCON's).
     unit : str
-        ``'px'``, ``'m'`` or ``''`` (unitless, or HALCON's distortion units).
+        ``'px'``, ``'m'``, HALCON's distortion units (``'1/m^2'``, ...) or ``''`` (unitless: OpenCV's distortion
+        coefficients, a magnification).
     given, refined, sigma : float
         The camera file's value, the refined value and its standard deviation (the result's covariance).
     prior_sigma : float or None
@@ -116,12 +120,16 @@ class ParameterChange:
         return f"{self.name} {scale * self.given:.6g} -> {scale * self.refined:.6g}{unit} ({', '.join(parts)})"
 
 
-def _unit(name: str) -> str:
+# HALCON's distortion coefficients act on image-plane metres (the problem's length unit); OpenCV's are unitless.
+_HALCON_UNITS = {"kappa": "1/m^2", "k1": "1/m^2", "k2": "1/m^4", "k3": "1/m^6", "p1": "1/m", "p2": "1/m"}
+
+
+def _unit(name: str, halcon: bool) -> str:
     if name in _PIXELS:
         return "px"
     if name == "focus":
         return "m"
-    return ""
+    return _HALCON_UNITS.get(name, "") if halcon else ""
 
 
 def _far(name: str, given: float, change: float, sigma: float, prior: float | None) -> bool:
@@ -147,13 +155,15 @@ def camera_changes(result) -> list[ParameterChange]:
     if refined is None:
         return []
     changes = []
+    camera = getattr(result, "camera", None)
+    halcon = camera is not None and not isinstance(camera, PinholeCamera)
     for name in refined.names:
         given, value = float(refined.start[name]) + 0.0, float(refined.refined[name]) + 0.0  # + 0.0: no '-0
         sigma = float(refined.standard_deviations.get(name, math.nan))
         prior = refined.prior_sigmas.get(name)
         prior = None if prior is None else float(prior)
         far = _far(name, given, value - given, sigma, prior)
-        changes.append(ParameterChange(name, _unit(name), given, value, sigma, prior, far))
+        changes.append(ParameterChange(name, _unit(name, halcon), given, value, sigma, prior, far))
     return changes
 
 

@@ -4,6 +4,7 @@ describe the camera, and the files written, read back by graphcal's own readers,
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -66,12 +67,12 @@ def _problem_with(scene, camera) -> HandEyeProblem:
     return HandEyeProblem(p.setup, camera, p.observations, p.base_H_tool)
 
 
-def _written(tmp_path: Path, result, problem) -> tuple[list, dict]:
+def _written(tmp_path: Path, result, problem, report: bool = False) -> tuple[list, dict]:
     folder = tmp_path / "out"
     folder.mkdir()
     files = write_results(
         folder, result, problem, image_names=[f"image-{i}" for i in range(problem.num_images)], image_files=None,
-        target=None, dataset_info={}, options={}, report=False,
+        target=None, dataset_info={}, options={}, report=report,
     )  # fmt: skip
     return files, json.loads((folder / "result.json").read_text())
 
@@ -88,6 +89,7 @@ def test_halcon_camera_off_by_15_percent(tmp_path):
     assert abs(refined.refined["focus"] - true.focus) < 5 * refined.standard_deviations["focus"]
     far = camera_file_mismatch(camera_changes(result))
     assert [c.name for c in far] == ["focus"]
+    assert {c.name: c.unit for c in camera_changes(result)} == {"focus": "m", "kappa": "1/m^2", "cx": "px", "cy": "px"}
     assert far[0].change_percent == pytest.approx(100 * (1 / 1.15 - 1), abs=0.05)
 
     files, doc = _written(tmp_path, result, problem)
@@ -120,7 +122,12 @@ def test_pinhole_camera_off_by_3_percent(tmp_path):
     sd = result.refined_intrinsics.standard_deviations
     assert abs(refined["fx"] - 2000.0) < 5 * sd["fx"]
     assert {c.name for c in camera_file_mismatch(camera_changes(result))} == {"fx", "fy"}
-    files, _ = _written(tmp_path, result, problem)
+    files, _ = _written(tmp_path, result, problem, report=True)
+    page = (tmp_path / "out/report.html").read_text()
+    section = page[page.index("<h2>Refined camera</h2>") : page.index("<h2>Uncertainty</h2>")]
+    assert '<a href="camera_refined.dat">' in section and '<a href="camera_refined.yaml">' in section
+    assert re.search(r"does not describe this camera \(fx 3\.\d+ % off, fy 3\.\d+ % off\)", section), section
+    assert section.count("<tr") == 1 + 4  # the header, fx fy cx cy
     nodes = read_opencv_matrices(tmp_path / "out/camera_refined.yaml")
     assert np.asarray(nodes["camera_matrix"])[0, 0] == refined["fx"]  # shortest repr: the same double
     assert np.asarray(nodes["distortion_coefficients"]).ravel().tolist() == [0.0] * 5
