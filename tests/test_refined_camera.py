@@ -104,6 +104,8 @@ def test_halcon_camera_off_by_15_percent(tmp_path):
     assert (int(nodes["image_width"]), int(nodes["image_height"])) == (true.width, true.height)
     record = doc["refined_camera"]
     assert record["far_beyond_calibration_error"] == ["focus"]
+    assert record["camera"]["model"] == "DivisionCamera"
+    assert type(true)(**record["camera"]["parameters"]) == result.camera  # the whole camera, from result.json alone
     focus = next(p for p in record["parameters"] if p["name"] == "focus")
     assert focus["given"] == wrong.focus and focus["refined"] == refined.refined["focus"]
     yaml_file = next(f for f in record["files"] if f["format"] == "opencv")

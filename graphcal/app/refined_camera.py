@@ -56,11 +56,19 @@ def camera_record(result, files: list) -> dict | None:
     if not changes:
         return None
     far = camera_file_mismatch(changes)
+    camera = refined_camera(result)
     return {
+        # Every parameter of the refined camera, refined or not: the camera can be rebuilt from result.json alone.
+        "camera": {"model": type(camera).__name__, "parameters": _plain(camera.parameters())},
         "files": [f.as_dict() for f in files],
         "parameters": [c.as_dict() for c in changes],
         "far_beyond_calibration_error": [c.name for c in far],
     }
+
+
+def _plain(parameters: Mapping) -> dict:
+    """JSON values: ints stay ints (width, height), the rest floats."""
+    return {k: v if isinstance(v, int) else float(v) for k, v in parameters.items()}
 
 
 def camera_summary(result, files) -> dict | None:
