@@ -14,7 +14,7 @@ import pytest
 from graphcal import calibrate
 from graphcal.app.outputs import write_results
 from graphcal.camera_changes import camera_changes, camera_file_mismatch, describe_changes
-from graphcal.cameras import PinholeCamera, camera_from_halcon
+from graphcal.cameras import PinholeCamera, TelecentricDivisionCamera, camera_from_halcon
 from graphcal.datasets.readers import read_opencv_matrices
 from graphcal.io.camera_files import read_halcon_cam_par_file
 from graphcal.problem import HandEyeProblem
@@ -167,3 +167,27 @@ def test_held_camera_writes_no_camera(tmp_path):
     assert not any(f.startswith("camera_refined") for f in files)
     assert not list((tmp_path / "out").glob("camera_refined*"))
     assert doc["refined_camera"] is None
+
+
+def test_telecentric_camera_has_only_the_halcon_file(tmp_path):
+    """OpenCV has no telecentric model: the refined magnification goes to the .dat alone, exactly."""
+    true = TelecentricDivisionCamera(
+        magnification=0.05, kappa=-100.0, sx=5.0e-6, sy=5.0e-6, cx=640.0, cy=512.0, width=1280, height=1024
+    )
+    scene = make_scene("moving", camera=true, num_images=12, seed=5, max_tilt_deg=30)
+    problem = _problem_with(scene, true.with_parameters(magnification=0.05 * 1.1))
+    start = {name: h.copy() for name, h in scene.truth.items()}
+    result = calibrate(
+        problem, start=start, hold={"cam_H_tool": ["tz"]}, model="intrinsics", refine_intrinsics=("magnification",)
+    )
+    refined = result.refined_intrinsics
+    assert abs(refined.refined["magnification"] - 0.05) < 5 * refined.standard_deviations["magnification"]
+    assert [c.name for c in camera_file_mismatch(camera_changes(result))] == ["magnification"]
+    files, doc = _written(tmp_path, result, problem)
+    assert [f for f in files if f.startswith("camera_refined")] == ["camera_refined.dat"]
+    back = camera_from_halcon(read_halcon_cam_par_file(tmp_path / "out/camera_refined.dat"))
+    # HALCON's legacy tuple of a telecentric camera is the equivalent Focus = 0 one (magnification 1, object-side
+    # Sx, Sy, Kappa): compare what both cameras do. 1e-9 px: 15 significant digits of values near 1e-4 m.
+    points = np.column_stack([np.linspace(-0.03, 0.03, 25), np.linspace(0.02, -0.02, 25), np.full(25, 0.3)])
+    assert np.abs(back.project(points) - result.camera.project(points)).max() < 1e-9
+    assert [f["format"] for f in doc["refined_camera"]["files"]] == ["halcon"]
