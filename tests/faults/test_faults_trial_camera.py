@@ -161,3 +161,41 @@ def test_no_warning(build, folder: Path, capsys):
         assert doc["refined_camera"] is not None
     if build is _held:  # the camera held as given, however wrong: nothing says it was refined
         assert doc["model"] == "per-image" and doc["refined_camera"] is None
+
+
+def test_following_the_advice(folder: Path, capsys):
+    """The warning's advice works: the refined camera file, given back as the data set's camera, calibrates without
+    the warning, and then also passes the chain test that blamed the plate with the wrong camera (finding B2)."""
+    _scale_focus(folder / "moving/camera.dat", 1.15)
+    first = run_cli(["calibrate", folder / "moving", "--out", folder / "r", "--no-check", "--no-cross-check"], capsys)
+    assert first.code == EXIT_OK and "does not describe this camera" in first.out + first.err
+    shutil.copy(folder / "r/camera_refined.dat", folder / "moving/camera.dat")  # HALCON's read_cam_par layout
+    again = run_cli(["calibrate", folder / "moving", "--out", folder / "r2", "--no-cross-check"], capsys)
+    assert again.code == EXIT_OK, again.out + again.err
+    assert "does not describe this camera" not in again.out + again.err
+    record = json.loads((folder / "r2/result.json").read_text())["refined_camera"]
+    assert record is None or record["far_beyond_calibration_error"] == []
+
+
+def test_following_the_advice_opencv(folder: Path, capsys):
+    """The same on the trial's ViSP set: camera_refined.yaml as an `opencv_yaml` camera (docs/datasets.md)."""
+    argv = _visp_lens(folder)
+    first = run_cli(argv, capsys)
+    assert first.code == EXIT_OK and "does not describe this camera" in first.out + first.err
+    shutil.copy(folder / "r/camera_refined.yaml", folder / "visp/camera_refined.yaml")
+    manifest = _VISP_MANIFEST.read_text()
+    old = "  format: visp_xml             # factory-like RealSense intrinsics, no distortion\n  file: camera.xml\n"
+    assert old in manifest
+    (folder / "visp.yaml").write_text(manifest.replace(old, "  format: opencv_yaml\n  file: camera_refined.yaml\n"))
+    again = run_cli(["calibrate", folder / "visp", "--manifest", folder / "visp.yaml", "--out", folder / "r2",
+                     "--no-cross-check"], capsys)  # fmt: skip
+    assert again.code == EXIT_OK, again.out + again.err
+    assert "does not describe this camera" not in again.out + again.err
+    doc = json.loads((folder / "r2/result.json").read_text())
+    first_doc = json.loads((folder / "r/result.json").read_text())
+    # The hand-eye pose with the refined camera is the one the first run found with it (the same data, the same
+    # camera to 17 digits; the fits start elsewhere): within a tenth of its sigma.
+    t1 = np.asarray(first_doc["poses"]["cam_H_tool"]["translation"])
+    t2 = np.asarray(doc["poses"]["cam_H_tool"]["translation"])
+    sigma = np.asarray(first_doc["poses"]["cam_H_tool"]["readable_sigmas"]["translation_mm"]) / 1000
+    assert np.all(np.abs(t2 - t1) < 0.1 * sigma), (t1, t2, sigma)
