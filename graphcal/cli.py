@@ -167,7 +167,6 @@ def _cmd_calibrate(args) -> int:
     map_extension_libraries("gtsam.gtsam")
     from graphcal.app import calibrate_dataset
     from graphcal.app.export import frame_options
-    from graphcal.app.refined_camera import camera_lines
     from graphcal.io.results import check_results_folder
     from graphcal.report.error_model import error_model_lines
     from graphcal.report.summary import CLI_OPTION_WORDS
@@ -197,6 +196,8 @@ def _cmd_calibrate(args) -> int:
     )
     for line in pose_lines(result):
         out.result(line)
+    from graphcal.app.refined_camera import camera_lines  # imported by the job already
+
     for line in quality_lines(result) + error_model_lines(result, run.cross_check) + camera_lines(result):
         out.result(line)
     for line in run.notes[1:]:  # the first names the data set, as _load did
