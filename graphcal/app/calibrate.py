@@ -329,11 +329,11 @@ def calibrate_dataset(
     diagnostics = run_diagnostics(result, failures=dataset.failures, check=check, cross_check=checked)
     # ... and the run's own findings (not-converged, bad-robot-pose, ...): result.json lists every error it has.
     extra += [d for d in diagnostics if d.code in RUN_FINDINGS]
+    verdict = run_verdict(result.converged, diagnostics)
     camera_file = camera_file_diagnostic(result, manifest, problem.camera)
     if camera_file is not None:  # the poses hold with the refined camera, not with the camera file
-        diagnostics.append(camera_file)
+        diagnostics.append(camera_file)  # (a warning: the verdict above is the same with it)
         extra.append(camera_file)
-    verdict = run_verdict(result.converged, diagnostics)
     report_failures: list = []
     with stages("report") as progress, results_folder(target_dir, force=force) as tmp:
         files = write_results(
