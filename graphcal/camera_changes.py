@@ -198,9 +198,10 @@ def describe_mismatch(far: list[ParameterChange]) -> str:
             parts.append(f"{c.name} {abs(c.change):.3g} px off")
         elif c.change_percent is not None and c.name in _FOCAL:
             parts.append(f"{c.name} {abs(c.change_percent):.3g} % off")
+        elif c.prior_sigma:  # only the prior rule names other parameters
+            parts.append(f"{c.name} off by {abs(c.change) / c.prior_sigma:.3g} of its given sigmas")
         else:
-            n = abs(c.change) / c.prior_sigma if c.prior_sigma else _size(c)
-            parts.append(f"{c.name} off by {n:.3g} of its given sigma" if c.prior_sigma else f"{c.name} off")
+            parts.append(f"{c.name} off")
     return ", ".join(parts)
 
 

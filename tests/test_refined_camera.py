@@ -13,7 +13,7 @@ import pytest
 
 from graphcal import calibrate
 from graphcal.app.outputs import write_results
-from graphcal.camera_changes import camera_changes, camera_file_mismatch, describe_changes
+from graphcal.camera_changes import camera_changes, camera_file_mismatch, describe_changes, describe_mismatch
 from graphcal.cameras import PinholeCamera, TelecentricDivisionCamera, camera_from_halcon
 from graphcal.datasets.readers import read_opencv_matrices
 from graphcal.io.camera_files import read_halcon_cam_par_file
@@ -51,6 +51,8 @@ def test_rule_with_prior_sigmas():
     assert [c.name for c in camera_file_mismatch(changes)] == ["fx"]  # 11 prior sigmas; k1 has no prior
     assert changes[0].change_sigmas == pytest.approx(1.1 / 0.05)
     assert changes[0].change_percent == pytest.approx(100 * 1.1 / 600)
+    k1 = _fake({"k1": 0.1}, {"k1": 0.2}, {"k1": 0.001}, {"k1": 0.005})
+    assert describe_mismatch(camera_file_mismatch(camera_changes(k1))) == "k1 off by 20 of its given sigmas"
 
 
 def test_words():

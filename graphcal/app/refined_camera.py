@@ -27,7 +27,7 @@ __all__ = [
 
 
 def camera_source(manifest: Mapping | None) -> tuple[str, str | None]:
-    """``(words, format)``: how the data set gave its camera (``the camera file camera.xml``), its format."""
+    """``(words, format)``: how the data set gave its camera (``the camera file (camera.xml)``), its format."""
     spec = (manifest or {}).get("camera") if isinstance(manifest, Mapping) else None
     if not isinstance(spec, Mapping):
         return "the camera given", None
