@@ -196,7 +196,9 @@ def _cmd_calibrate(args) -> int:
     )
     for line in pose_lines(result):
         out.result(line)
-    for line in quality_lines(result) + error_model_lines(result, run.cross_check):
+    from graphcal.app.refined_camera import camera_lines  # imported by the job already
+
+    for line in quality_lines(result) + error_model_lines(result, run.cross_check) + camera_lines(result):
         out.result(line)
     for line in run.notes[1:]:  # the first names the data set, as _load did
         out.result(line)

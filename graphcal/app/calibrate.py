@@ -20,6 +20,7 @@ from graphcal.app.common import (
     silent,
 )
 from graphcal.app.outputs import report_images, write_results
+from graphcal.app.refined_camera import camera_file_diagnostic, camera_summary
 from graphcal.app.verdict import run_verdict
 from graphcal.diagnostics import Diagnostic
 from graphcal.errors import InputMistakeError
@@ -105,7 +106,8 @@ class CalibrationRun:
         The setup, the verdict, the RMS values, both poses (every form of :func:`graphcal.io.results.pose_record`
         with their HALCON parameters and sigmas, m and deg, and ``readable_sigmas``, mm and deg:
         :meth:`graphcal.readable_sigmas.ReadableSigmas.as_dict`), the camera's own pose, the images used and
-        dropped, the warnings and the errors against the data set's reference.
+        dropped, the warnings, the errors against the data set's reference and the refined camera
+        (:func:`graphcal.app.refined_camera.camera_summary`; None when the camera was held).
         """
         from graphcal.io.results import pose_record
         from graphcal.pose import invert
@@ -150,6 +152,7 @@ class CalibrationRun:
         }
         summary["reference_errors"] = self.dataset_info["reference_errors"]
         summary["time_offset"] = None if self.time_alignment is None else self.time_alignment.as_dict()
+        summary["refined_camera"] = camera_summary(result, self.files)
         return summary
 
 
@@ -327,6 +330,10 @@ def calibrate_dataset(
     # ... and the run's own findings (not-converged, bad-robot-pose, ...): result.json lists every error it has.
     extra += [d for d in diagnostics if d.code in RUN_FINDINGS]
     verdict = run_verdict(result.converged, diagnostics)
+    camera_file = camera_file_diagnostic(result, manifest, problem.camera)
+    if camera_file is not None:  # the poses hold with the refined camera, not with the camera file
+        diagnostics.append(camera_file)  # (a warning: the verdict above is the same with it)
+        extra.append(camera_file)
     report_failures: list = []
     with stages("report") as progress, results_folder(target_dir, force=force) as tmp:
         files = write_results(

@@ -19,6 +19,7 @@ import numpy as np
 
 from graphcal.diagnostics import Diagnostic, highest_severity
 from graphcal.pose import invert, matrix_to_halcon_pose
+from graphcal.report.camera import refined_camera_html
 from graphcal.report.correlations import CORRELATION_CSS, correlation_table_html
 from graphcal.report.error_model import error_model_html
 from graphcal.report.overlays import LEGEND, Overlay
@@ -94,6 +95,7 @@ def report_page(
     scale: float,
     links: Mapping[str, str] | None,
     cross_check=None,
+    findings: Sequence[Diagnostic] = (),
 ) -> str:
     """The HTML page of a calibration report.
 
@@ -123,13 +125,17 @@ def report_page(
     links : dict of str to str, optional
         Other files of the results folder (label -> path relative to the page's folder).
     cross_check : graphcal.validation.CrossCheck, optional
+    findings : sequence of Diagnostic
+        Further findings of the run, listed after the others (the camera-file check).
     """
     diagnostics = run_diagnostics(result, failures=failures, check=check, cross_check=cross_check)
+    diagnostics += list(findings)
     title = title or f"graphcal hand-eye calibration: {result.setup} camera"
     parts = _head(title, result.setup, notes)
     parts += _verdict(result, problem.num_images, failures, diagnostics, names)
     parts += _result_section(result, truth)
     parts += error_model_html(result, cross_check)
+    parts += refined_camera_html(result, links)
     parts += _uncertainty_section(result)
     parts.append("<h2>Error per iteration</h2>")
     parts.append(_figure(figures["history"]))
