@@ -98,6 +98,9 @@ _SCREEN_ALPHA = 1e-4
 #: does not belong to its robot pose: severity error). Measured: the real sets' images screened under forced models
 #: reach 2.4 times it, a copied, swapped or mirrored image 1e8 times and more (docs/quality.md).
 GROSS_SCREEN_FACTOR = 10.0
+#: A per-image error beyond either of these (rad, m) is more than a robot's absolute accuracy leaves (an industrial
+#: arm 0.1-1 mm, a cobot a few mm): the messages name images and robot poses that do not belong together first.
+MISMATCH_PER_IMAGE = (math.radians(1.0), 5e-3)
 
 
 def _json_number(value: float) -> float | None:
@@ -248,9 +251,16 @@ class ErrorBudget:
         if self.dominant == "per_image":
             return (
                 f"{per_image[0].upper()}{per_image[1:]} dominates the pixel noise ({px} per coordinate; each image's "
-                f"own fit leaves {self.floor_rms:.3g} px RMS, the chain {self.chain_rms:.3g} px): likely the robot's "
-                "absolute accuracy, or images and robot poses that do not quite belong together (timing, a plate "
-                "that moved)."
+                f"own fit leaves {self.floor_rms:.3g} px RMS, the chain {self.chain_rms:.3g} px): "
+                + (
+                    "more than a robot's absolute accuracy leaves: images and robot poses that do not belong together "
+                    "(a pose paired with another image, taken at another moment, a plate that moved), or the poses' "
+                    "units or convention."
+                    if self.per_image_rotation > MISMATCH_PER_IMAGE[0]
+                    or self.per_image_translation > MISMATCH_PER_IMAGE[1]
+                    else "likely the robot's absolute accuracy, or images and robot poses that do not quite belong "
+                    "together (timing, a plate that moved)."
+                )
             )
         if self.dominant == "intrinsics":
             removed = self.shares.get("intrinsics")

@@ -496,7 +496,11 @@ def _image_diagnostics(
     if len(named) == 0:
         return []
     if tolerances.source == "data":
-        noise = "{limit:.3g} robust sigmas of the data's noise ({tolerance_deg:.3g} deg, {tolerance_mm:.3g} mm)"
+        noise = (
+            "{limit:.3g} robust sigmas of the data's noise ({tolerance_deg:.3g} deg, {tolerance_mm:.3g} mm"
+            + _clipped_words(tolerances)
+            + ")"
+        )
     else:
         noise = "{limit:.3g} times the tolerances ({tolerance_deg:.3g} deg, {tolerance_mm:.3g} mm)"
     common = {
@@ -549,6 +553,29 @@ def _image_diagnostics(
     return out
 
 
+def _clipped_words(tolerances: PoseTolerances) -> str:
+    """What of the data's noise is a bound rather than the data's own (the floor, or HALCON's typical tolerance as
+    the ceiling), for the messages: '' when both are the data's."""
+    kinds = []
+    for value, raw, floor in (
+        (tolerances.rotation, tolerances.rotation_noise, MIN_ROTATION_NOISE),
+        (tolerances.translation, tolerances.translation_noise, MIN_TRANSLATION_NOISE),
+    ):
+        kinds.append(None if raw is None or value == raw else ("floor" if value == floor else "ceiling"))
+    words = {
+        "floor": "a floor, the data's own noise is smaller",
+        "ceiling": "HALCON's typical tolerance as a ceiling, the data's own noise is larger",
+    }
+    if kinds[0] == kinds[1]:
+        if kinds[0] is None:
+            return ""
+        both = {"floor": "both floors, the data's own noise is smaller",
+                "ceiling": "HALCON's typical tolerances as a ceiling, the data's own noise is larger"}  # fmt: skip
+        return ": " + both[kinds[0]]
+    parts = [f"the {n} {words[k]}" for n, k in zip(("rotation", "translation"), kinds) if k is not None]
+    return ": " + "; ".join(parts)
+
+
 def _tilted_pairs(axes: np.ndarray, min_angle: float) -> tuple[int, int]:
     """How many pairs of ``axes`` (N, 3) are more than ``min_angle`` (rad) apart (sign-insensitive), of how many.
 
@@ -590,7 +617,12 @@ def _axis_diagnostics(axes, pairs: int, min_angle: float, robot: str) -> list[Di
                 "input-poses-few-rotated",
                 "warning",
                 "Only few rotated robot poses: {rotated} of {pairs} pose pairs rotate by more than {limit_deg:.3g} "
-                "deg; add poses with larger rotations.",
+                "deg, and the check wants at least 4 such pairs and a tenth of all; "
+                + (
+                    "add more robot poses, each rotated by more than {limit_deg:.3g} deg against the others."
+                    if len(axes) == pairs
+                    else "add poses with larger rotations."
+                ),
                 parameters={"rotated": len(axes), "pairs": pairs, **limit},
             )
         )

@@ -14,7 +14,8 @@ setup                  the other setup: the same chain as inverted poses,  ``set
 length unit            a free scale on the robot's translations, near      ``robot_poses.unit`` or ``target.unit``
                        1000 or 1/1000
 plate dimensions       that scale, near 1 (a 26.2 mm square declared       the target's lengths (``target.square``,
-                       25 mm gives 25/26.2)                                ``mark_dist``, ``spacing`` ...)
+                       25 mm gives 25/26.2); a camera file's focal length  ``mark_dist``, ``spacing`` ...), or else
+                       off scales PnP's distances alike: named second      the camera file's focal length
 rotation convention    the raw numbers under another convention            the pose format's
                        (:class:`Reading`, built by the data-set layer)
 pairing                shifted by one either way, reversed                 the pairing (``indices``, ``images``, ...)
@@ -30,10 +31,13 @@ parameters fitted (``sqrt(3 sum / (3 M - p / 2))``). A reading is named only whe
 
 * as given, the chain closes badly: rotation RMS above :data:`ROTATION_FLOOR` or translation RMS above
   :data:`TRANSLATION_FLOOR` (below both, nothing is tested);
-* it closes one of the two at least :data:`RATIO` times better than as given, and the other no more than
-  :data:`GUARD` times worse;
+* it closes one of the two at least :data:`RATIO` times better than as given, one that closed badly as given (above
+  its floor: a gain below it is noise, such as the microns any scale leaves on 3 images), and the other no more
+  than :data:`GUARD` times worse;
 * it does not close the rotations alone (:meth:`Explanation.rotations_only`: translations left above
-  :data:`UNEXPLAINED_TRANSLATION`, less than :data:`TRANSLATION_GAIN` times better);
+  :data:`UNEXPLAINED_TRANSLATION`, less than :data:`TRANSLATION_GAIN` times better), nor, a scale that is no unit,
+  the translations alone (:meth:`Explanation.translations_only`: rotations left above
+  :data:`UNEXPLAINED_ROTATION`, which a rotation convention explains, not a length);
 * one bad pose, in addition: the chain of the other images misses the left-out one by :data:`OUTLIER` times their
   own RMS, and by :data:`BAD_POSE_ROTATION` or :data:`BAD_POSE_TRANSLATION` (a gross mistake);
 * every other reading that passes is at least :data:`LEAD` times weaker (by the geometric mean of its two ratios):
@@ -73,6 +77,7 @@ __all__ = [
     "RATIO",
     "UNEXPLAINED_TRANSLATION",
     "TRANSLATION_GAIN",
+    "UNEXPLAINED_ROTATION",
     "GUARD",
     "LEAD",
     "OUTLIER",
@@ -101,6 +106,10 @@ LEAD = 2.0
 UNEXPLAINED_TRANSLATION = 10e-3
 #: ... no more than this many times better than as given explains the rotations only.
 TRANSLATION_GAIN = 2.0
+#: A scale that is no unit (plate size, a factor outside the ranges) leaving rotations above this (rad) explains the
+#: translations only (Explanation.translations_only): the real sets close to 4.2 deg at most (camodocal's), a
+#: rotation convention mistake leaves 10-25 deg.
+UNEXPLAINED_ROTATION = math.radians(10.0)
 #: One bad pose: the chain of the other images misses the left-out one by this many times their own RMS, and by
 #: at least one of these (rad, m): a gross mistake (another image's pose, a typo); an image off by less is the
 #: error budget's to find (graphcal.budget's screening).
@@ -265,14 +274,20 @@ class Explanation:
         return (0.0, 0.0) if self.closure is None else self.closure.ratios(given)
 
     def passes(self, given: Closure) -> bool:
-        """One RMS :data:`RATIO` times better than as given, the other at most :data:`GUARD` times worse, and not
-        :meth:`rotations_only`."""
+        """One RMS :data:`RATIO` times better than as given and above its floor as given (:data:`ROTATION_FLOOR`,
+        :data:`TRANSLATION_FLOOR`), the other at most :data:`GUARD` times worse, and not :meth:`rotations_only`."""
         rot, trans = self.ratios(given)
+        # The RMS it closes RATIO times better must have closed badly as given (above its floor): a gain below the
+        # floor is noise (3 images close the translations to microns under any scale).
+        gain = (rot >= RATIO and given.rotation > ROTATION_FLOOR) or (
+            trans >= RATIO and given.translation > TRANSLATION_FLOOR
+        )
         return (
             self.stands_out
-            and max(rot, trans) >= RATIO
+            and gain
             and min(rot, trans) >= 1.0 / GUARD
             and not self.rotations_only(given)
+            and not self.translations_only()
         )
 
     def rotations_only(self, given: Closure) -> bool:
@@ -285,6 +300,16 @@ class Explanation:
             return False
         rot, trans = self.ratios(given)
         return rot >= RATIO and trans < TRANSLATION_GAIN and self.closure.translation > UNEXPLAINED_TRANSLATION
+
+    def translations_only(self) -> bool:
+        """A scale that is no unit (the plate's size, or a factor outside every range tried) leaving rotations that
+        do not close (above :data:`UNEXPLAINED_ROTATION`): no length changes a rotation, so the scale only shrinks
+        the robot's motion to hide a rotation mistake (another Euler order closes the translations too)."""
+        return (
+            self.mistake in ("plate-size", "scale")
+            and self.closure is not None
+            and self.closure.rotation > UNEXPLAINED_ROTATION
+        )
 
     def strength(self, given: Closure) -> float:
         """The geometric mean of the two ratios."""
@@ -441,8 +466,20 @@ def _verdict(given: Closure, tested: list) -> Diagnosis:
     if not passing:
         best = max(tested, key=lambda e: e.strength(given), default=None)
         half = [e for e in tested if e.stands_out and e.rotations_only(given)]
+        lengths = [e for e in tested if e.translations_only() and e.ratios(given)[1] >= RATIO]
         note = "none of the usual mistakes closes it much better"
-        if half:
+        if lengths and not half:
+            e = lengths[0]
+            note += (
+                f"; a scale on the lengths (x {1 / e.closure.scale:.4g} on the plate's, outside the units and plate "
+                f"sizes tried or with rotations open) closes the translations to "
+                f"{number_words(1e3 * e.closure.translation * e.lengths)} mm, but no length closes the rotations "
+                f"({number_words(math.degrees(e.closure.rotation))} deg): the rotations do not close, which is no "
+                "unit and no plate but a rotation convention of the robot poses: the Euler order and axes (intrinsic or "
+                "extrinsic), the quaternion order (wxyz or xyzw), degrees for radians; check robot_poses.format and "
+                "its convention keys"
+            )
+        elif half:
             note += (
                 f"; the rotations close as {_READINGS.get(half[0].mistake, half[0].mistake)} "
                 f"({half[0].closure.words()}), the translations do not: a rotation convention of the robot poses "
@@ -550,11 +587,18 @@ def _scaled(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys, give_up=None
         if keys.plate_length is not None:
             unit = f" {keys.plate_unit}" if keys.plate_unit else ""
             fix = f"set {keys.plate_key}: {keys.plate_length * factor:.3g}{unit} (now {keys.plate_length:.4g}{unit})"
+        # PnP's distances scale with the focal length as with the plate's size: a camera file of another lens or
+        # zoom closes the chain about as well (exactly in depth). A wrong plate file is the likelier of the two.
+        focal = "long" if factor < 1 else "short"
         return Explanation(
             "plate-size", keys.plate_key,
-            f"the plate looks {100 * abs(factor - 1):.1f} % {size} than declared: the chain closes with its lengths "
-            f"x {factor:.4g}",
-            f"{fix}, or measure the printed plate", closure, lengths=1.0 / s,
+            f"the plate poses' distances and the robot's motion differ by {100 * abs(factor - 1):.1f} % (the chain "
+            f"closes with the plate's lengths x {factor:.4g}): the plate is {100 * abs(factor - 1):.1f} % {size} "
+            f"than declared, or else the camera file's focal length is {100 * abs(1 / factor - 1):.1f} % too "
+            f"{focal}",
+            f"{fix}, or measure the printed plate; if the plate is right, check the camera file (fx, fy x "
+            f"{factor:.4g} would close it as well: a camera calibrated for another lens, focus or zoom)",
+            closure, lengths=1.0 / s,
         )  # fmt: skip
     return Explanation(
         "scale", f"robot_poses.unit / {'target_poses.unit' if keys.pose_pairs else keys.plate_key}",

@@ -34,6 +34,7 @@ import numpy as np
 
 from graphcal.budget import (
     GROSS_SCREEN_FACTOR,
+    MISMATCH_PER_IMAGE,
     ComponentTest,
     ErrorBudget,
     ImageSystems,
@@ -543,6 +544,12 @@ def per_image_diagnostic(budget: ErrorBudget, held: bool = False) -> list[Diagno
         "the robot's absolute accuracy (typically 0.1-1 mm / 0.01-0.05 deg for an industrial arm, more for a "
         "cobot), images and robot poses taken at different moments, a plate that moved between images"
     )
+    if budget.per_image_rotation > MISMATCH_PER_IMAGE[0] or budget.per_image_translation > MISMATCH_PER_IMAGE[1]:
+        causes = (  # beyond what a robot's accuracy leaves: a mismatch of images and poses first
+            "more than a robot's absolute accuracy leaves (0.1-1 mm / 0.01-0.05 deg for an industrial arm, a few mm "
+            "for a cobot): robot poses that belong to other images, images and robot poses taken at different "
+            "moments, a plate that moved between images"
+        )
     if large:
         causes += ", robot poses in the wrong units or convention, or camera parameters that do not fit"
     if held:

@@ -10,7 +10,8 @@ them; :func:`alternative_readings` gives those readings of a data set's pose fil
 * Controller tables (``kuka``, ``fanuc``, ``yaskawa``): the three angles in the other order (KUKA's A, B, C for
   FANUC's W, P, R and back), and radians for degrees (only when every angle lies within +-2 pi); ``abb``: the
   quaternion scalar last; ``ur``: roll, pitch, yaw (the teach pendant's) for the rotation vector; ``euler``:
-  intrinsic for extrinsic and back.
+  intrinsic for extrinsic and back, and the other Tait-Bryan axis orders (``xyz`` ... ``zyx``), each intrinsic and
+  extrinsic (KUKA's A, B, C read as ``axes: xyz, intrinsic: true`` close as ``zyx``).
 * CSV quaternions (``csv_position_quaternion``): the other ``quaternion_order``. A quaternion's components are
   recovered exactly from its matrix, so this one needs no second read of the file. Stream data sets test the
   target stream's too (:func:`target_quaternion_order_reading`, :mod:`graphcal.datasets.stream_mistakes`).
@@ -206,6 +207,32 @@ def controller_readings(rows, fmt: str, unit: str, transform: str = "base_H_tool
             "euler-order", "robot_poses.intrinsic", f"the angles look like {kind} turns",
             f"set robot_poses.intrinsic: {'true' if flipped.intrinsic else 'false'}", poses("euler", rows, flipped),
         ))  # fmt: skip
+        out += _other_euler_axes(rows, euler, lambda conv: poses("euler", rows, conv))
+    return out
+
+
+# The Tait-Bryan axis orders a controller's Euler angles use (KUKA's A, B, C are axes: zyx, intrinsic: true).
+_TAIT_BRYAN = ("xyz", "xzy", "yxz", "yzx", "zxy", "zyx")
+
+
+def _other_euler_axes(rows, euler, poses) -> list[Reading]:
+    """The ``euler`` format's rows under the other Tait-Bryan axis orders, each intrinsic and extrinsic (the
+    declared axes with the other ``intrinsic`` are the reading before this)."""
+    from graphcal.datasets.readers.controllers import EulerConvention
+
+    out = []
+    for axes in _TAIT_BRYAN:
+        if axes == euler.axes:
+            continue
+        for intrinsic in (True, False):
+            conv = EulerConvention(axes, intrinsic, euler.degrees)
+            flag = "true" if intrinsic else "false"
+            out.append(Reading(
+                "euler-order", "robot_poses.axes",
+                f"the angles look like another Euler order: axes {axes}, intrinsic {flag} (read as axes "
+                f"{euler.axes}, intrinsic {'true' if euler.intrinsic else 'false'})",
+                f"set robot_poses.axes: {axes} and robot_poses.intrinsic: {flag}", poses(conv),
+            ))  # fmt: skip
     return out
 
 

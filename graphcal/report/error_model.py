@@ -63,6 +63,12 @@ def _camera_words(result) -> str | None:
     """What the sigmas assume about a camera that was neither refined nor given sigmas (None otherwise)."""
     if result.error_budget.intrinsics or result.refined_intrinsics is not None:
         return None
+    failed = [d for d in getattr(result, "diagnostics", ()) if d.code == "intrinsics-not-refined"]
+    if failed:  # the test found the camera off; its refinement failed (the warning says why)
+        return (
+            f"taken as given, although the tests found it off (p = {failed[0].parameters.get('p', math.nan):.2g}) "
+            "and refining it failed (see the warnings): its error is not in the sigmas"
+        )
     if "intrinsics" in _missing(result):
         return "taken as exact (the model was forced), although the tests found it off: its error is not in the sigmas"
     if result.error_budget.requested != "auto" and not any(
