@@ -475,9 +475,9 @@ def _verdict(given: Closure, tested: list) -> Diagnosis:
                 f"sizes tried or with rotations open) closes the translations to "
                 f"{number_words(1e3 * e.closure.translation * e.lengths)} mm, but no length closes the rotations "
                 f"({number_words(math.degrees(e.closure.rotation))} deg): the rotations do not close, which is no "
-                "unit and no plate but a rotation convention of the robot poses: the Euler order and axes (intrinsic or "
-                "extrinsic), the quaternion order (wxyz or xyzw), degrees for radians; check robot_poses.format and "
-                "its convention keys"
+                "unit and no plate but a rotation convention of the robot poses: the Euler order and axes "
+                "(intrinsic or extrinsic), the quaternion order (wxyz or xyzw), degrees for radians; check "
+                "robot_poses.format and its convention keys"
             )
         elif half:
             note += (
