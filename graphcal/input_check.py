@@ -475,7 +475,8 @@ def _pair_diagnostics(pairs: _Pairs, bad: np.ndarray, numbers: list[int]) -> lis
             "Inconsistent pose pair ({image[0]},{image[1]}): the robot moved by a different rotation or screw "
             "translation than the camera saw (screw angles differ by {rotation_deg:.3g} deg, translations along the "
             "screw axis by {translation_mm:.3g} mm): check that robot pose and image {image[0]} and {image[1]} "
-            "belong together and that the robot poses are base_H_tool.",
+            "belong together (a pair cannot tell which of the two is off; an image off in most of its pairs is named "
+            "alone) and that the robot poses are base_H_tool.",
             images=(numbers[pairs.i[p]], numbers[pairs.j[p]]),
             parameters={"rotation_deg": float(r), "translation_mm": float(t)},
         )

@@ -22,7 +22,7 @@ from graphcal.app.common import (
 from graphcal.app.outputs import report_images, write_results
 from graphcal.app.verdict import run_verdict
 from graphcal.diagnostics import Diagnostic
-from graphcal.errors import InputMistakeError
+from graphcal.errors import DegenerateMotionError, InputMistakeError
 
 __all__ = ["CalibrationRun", "calibrate_dataset"]
 
@@ -167,6 +167,29 @@ def _chain_test(dataset, used, problem):
     return chain_test(dataset, used, plate_poses(problem))
 
 
+# The input-pose check's findings that name robot poses not belonging to their images, or most poses.
+_BAD_POSES = ("input-pose-image", "input-poses-disagree")
+
+
+def _poses_named(exc, check, problem) -> InputMistakeError | None:
+    """A calibration that found no start values, with robot poses the input-pose check names (what `graphcal check`
+    says of the same data): the error naming them (exit 2), None when it names none."""
+    found = [d for d in check if d.code in _BAD_POSES]
+    if not found:
+        return None
+    from graphcal.report.summary import CLI_OPTION_WORDS
+
+    words = " ".join(d.format(problem.image_name, CLI_OPTION_WORDS) for d in found)
+    names = ", ".join(problem.image_name(i) for i in sorted({i for d in found for i in d.images}))
+    return InputMistakeError(
+        "robot_poses.files",
+        f"the robot poses of {names} disagree with what the camera saw (the input-pose check, as graphcal check "
+        f"says): {words} Fix those robot poses (or leave their images out) and calibrate again. (The calibration "
+        f"found no start values: {exc}.)",
+        "bad-pose" if all(d.code == "input-pose-image" for d in found) else "poses-disagree",
+    )
+
+
 def _calibrated(dataset, problem, used, options: dict, diagnosis):
     """``(result, problem, alignment)``: the calibration of ``problem``; a mistake the library names in its own words
     (base_H_tool arrays) said in the manifest's; an image stream's offset fitted on the marks (its problem then has
@@ -295,7 +318,10 @@ def calibrate_dataset(
 
         check = stream_findings(check, len(used))
     t0 = time.perf_counter()
-    result, problem, alignment = _calibrated(dataset, problem, used, options, diagnosis)
+    try:
+        result, problem, alignment = _calibrated(dataset, problem, used, options, diagnosis)
+    except DegenerateMotionError as exc:  # no start values: the poses `check` names, if it names any (exit 2)
+        raise _poses_named(exc, check, problem) or exc from None
     seconds = time.perf_counter() - t0
     check = [_after_dropping(d, result.dropped_images) for d in check]
     blocks = None
