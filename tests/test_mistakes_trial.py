@@ -210,3 +210,37 @@ def test_a_per_image_error_of_centimetres_names_a_mismatch_first():
     assert message.index("belong to other images") < message.index("units or convention")
     small = SimpleNamespace(**{**vars(budget), "per_image_translation": 0.0008, "per_image_rotation": 0.0005})
     assert "likely the robot's absolute accuracy" in ErrorBudget.summary.fget(small)
+
+
+# ---------------------------------------------------------------------------------------------- B6: two poses
+def test_two_swapped_poses_the_input_check_names_are_singled_out_by_the_chain():
+    """8 images, robot poses 2 and 5 swapped: leaving one out leaves the other in (the chain test names nothing);
+    the chain of the other six closes to the noise and misses both grossly."""
+    from graphcal.bad_poses import check_named_poses
+
+    s = make_scene("moving", num_images=8, pixel_noise=0.2, seed=4)
+    robot = np.array(s.problem.base_H_tool)
+    robot[[2, 5]] = robot[[5, 2]]
+    plates = plate_poses(s.problem)
+    assert diagnose("moving", robot, plates).cause is None
+    named = sorted({i for d in input_pose_diagnostics(robot, plates) if d.code == "input-pose-image" for i in d.images})
+    assert named == [2, 5]
+    found = check_named_poses("moving", robot, plates, named)
+    assert found is not None and found.named and found.cause.images == (2, 5)
+    assert found.error(lambda k: f"img{k}").parameter == "robot_poses.files"
+    assert "the robot poses of img2, img5 do not fit the others" in found.summary(lambda k: f"img{k}")
+    # A healthy image named by mistake is not singled out: the others close no better without it.
+    healthy = check_named_poses("moving", s.problem.base_H_tool, plates, [3])
+    assert healthy is not None and not healthy.named
+
+
+def test_camodocal_image_36_is_not_singled_out(data_dir):
+    """The one real set whose input-pose check names an image (36, an AR-tag pose 22 deg off): without it the chain
+    closes 2 times better, not RATIO times: a warning, as before."""
+    from graphcal.bad_poses import check_named_poses
+
+    name = "camodocal_example_eye_to_hand"
+    ds = load_dataset(data_dir / name, REPO / f"examples/datasets/{name}.yaml")
+    problem = ds.problem()
+    found = check_named_poses(ds.setup, problem.base_H_tool, plate_poses(problem), [36])
+    assert found is not None and not found.named

@@ -167,6 +167,20 @@ def _chain_test(dataset, used, problem):
     return chain_test(dataset, used, plate_poses(problem))
 
 
+def _refuse_named_poses(dataset, problem, check) -> None:
+    """Raise the error naming the robot poses the input-pose check names when the chain of the other images singles
+    them out (:func:`graphcal.bad_poses.check_named_poses`): exit 2, as `graphcal check` names them."""
+    named = [i for d in check if d.code == "input-pose-image" for i in d.images]
+    if not named:
+        return
+    from graphcal.bad_poses import check_named_poses
+    from graphcal.initialize import plate_poses
+
+    found = check_named_poses(dataset.setup, problem.base_H_tool, plate_poses(problem), named)
+    if found is not None and found.named:
+        raise found.error(problem.image_name)
+
+
 # The input-pose check's findings that name robot poses not belonging to their images, or most poses.
 _BAD_POSES = ("input-pose-image", "input-poses-disagree")
 
@@ -313,6 +327,8 @@ def calibrate_dataset(
         if diagnosis.named and diagnosis.cause.mistake != "bad-pose":
             raise diagnosis.error(problem.image_name)
     check = repeat_check(dataset, used) + (input_pose_check(problem, robot) if robot is not None else [])
+    if diagnosis is not None and not diagnosis.named:  # two swapped poses: the check names them, leave-one-out not
+        _refuse_named_poses(dataset, problem, check)
     if getattr(dataset, "time_alignment", None) is not None:  # camera samples, not images: in their words
         from graphcal.streams.findings import stream_findings
 
