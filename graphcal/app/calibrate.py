@@ -167,18 +167,27 @@ def _chain_test(dataset, used, problem):
     return chain_test(dataset, used, plate_poses(problem))
 
 
-def _refuse_named_poses(dataset, problem, check) -> None:
-    """Raise the error naming the robot poses the input-pose check names when the chain of the other images singles
-    them out (:func:`graphcal.bad_poses.check_named_poses`): exit 2, as `graphcal check` names them."""
+def _named_poses(dataset, problem, check):
+    """The chain test of the robot poses the input-pose check names, left out together
+    (:func:`graphcal.bad_poses.check_named_poses`): its Diagnosis when the chain of the other images singles them
+    out (two swapped poses, which leaving one out cannot), else None."""
     named = [i for d in check if d.code == "input-pose-image" for i in d.images]
     if not named:
-        return
+        return None
     from graphcal.bad_poses import check_named_poses
     from graphcal.initialize import plate_poses
 
     found = check_named_poses(dataset.setup, problem.base_H_tool, plate_poses(problem), named)
-    if found is not None and found.named:
-        raise found.error(problem.image_name)
+    return found if found is not None and found.named else None
+
+
+def _unnamed_poses(named_poses, result, diagnostics) -> list:
+    """The named poses' error (``input-mistake``) when no error of the run names them already: a result that leans
+    on them does not exit 0 (as one bad pose, which the chain test names, does not)."""
+    if named_poses is None or result.dropped_images:
+        return []
+    already = {i for d in diagnostics if d.severity == "error" for i in d.images}
+    return [] if set(named_poses.cause.images) <= already else [named_poses.diagnostic()]
 
 
 # The input-pose check's findings that name robot poses not belonging to their images, or most poses.
@@ -327,8 +336,8 @@ def calibrate_dataset(
         if diagnosis.named and diagnosis.cause.mistake != "bad-pose":
             raise diagnosis.error(problem.image_name)
     check = repeat_check(dataset, used) + (input_pose_check(problem, robot) if robot is not None else [])
-    if diagnosis is not None and not diagnosis.named:  # two swapped poses: the check names them, leave-one-out not
-        _refuse_named_poses(dataset, problem, check)
+    # Two swapped poses: the input-pose check names them, the chain test's leave-one-out cannot.
+    named_poses = _named_poses(dataset, problem, check) if diagnosis is not None and not diagnosis.named else None
     if getattr(dataset, "time_alignment", None) is not None:  # camera samples, not images: in their words
         from graphcal.streams.findings import stream_findings
 
@@ -337,6 +346,8 @@ def calibrate_dataset(
     try:
         result, problem, alignment = _calibrated(dataset, problem, used, options, diagnosis)
     except DegenerateMotionError as exc:  # no start values: the poses `check` names, if it names any (exit 2)
+        if named_poses is not None:
+            raise named_poses.error(problem.image_name) from None
         raise _poses_named(exc, check, problem) or exc from None
     seconds = time.perf_counter() - t0
     check = [_after_dropping(d, result.dropped_images) for d in check]
@@ -366,8 +377,10 @@ def calibrate_dataset(
     extra = [as_input_check(d) for d in check]
     extra += failure_diagnostics(dataset.failures)
     diagnostics = run_diagnostics(result, failures=dataset.failures, check=check, cross_check=checked)
+    unnamed = _unnamed_poses(named_poses, result, diagnostics)
+    diagnostics += unnamed
     # ... and the run's own findings (not-converged, bad-robot-pose, ...): result.json lists every error it has.
-    extra += [d for d in diagnostics if d.code in RUN_FINDINGS]
+    extra += [d for d in diagnostics if d.code in RUN_FINDINGS] + unnamed
     verdict = run_verdict(result.converged, diagnostics)
     report_failures: list = []
     with stages("report") as progress, results_folder(target_dir, force=force) as tmp:

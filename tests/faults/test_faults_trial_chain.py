@@ -12,7 +12,7 @@ import pytest
 import yaml
 from _faults import Fault, check_fault, ids
 
-from graphcal.cli import EXIT_CHECK, EXIT_INPUT, EXIT_OK
+from graphcal.cli import EXIT_CHECK, EXIT_DIAGNOSED, EXIT_INPUT, EXIT_OK
 from graphcal.datasets.readers import EulerConvention, write_controller_table
 from graphcal.io.pose_files import read_halcon_pose_file
 from graphcal.pose import halcon_pose_to_matrix
@@ -96,8 +96,9 @@ FAULTS = [
           "set robot_poses.axes: zyx"),
     Fault("two swapped robot poses: check names both images", _swapped("check"), EXIT_CHECK, None,
           ("image-2.png", "image-5.png", "belongs to another image")),
-    Fault("two swapped robot poses: calibrate names them", _swapped("calibrate"), EXIT_INPUT, IME,
-          ("robot_poses.files", "image-2.png, images/image-5.png do not fit the others", "input-pose check")),
+    Fault("two swapped robot poses: calibrate names them", _swapped("calibrate"), EXIT_DIAGNOSED, None,
+          ("images/image-2.png, images/image-5.png do not fit the others", "input-pose check names them",
+           "\"status\": \"untrusted\"")),
     Fault("three images: check asks for more poses", _three_images("check"), EXIT_CHECK, None,
           ("3 of 3 pose pairs", "add more robot poses")),
     Fault("three images: calibrate calibrates, with the same warning", _three_images("calibrate"), EXIT_OK, None,
