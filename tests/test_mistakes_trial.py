@@ -157,7 +157,7 @@ def test_calibrate_names_the_swapped_poses_that_check_names(data_dir, tmp_path, 
     err = capsys.readouterr().err
     assert code == EXIT_INPUT, err
     assert "robot_poses.files" in err and "image-3.png" in err and "image-6.png" in err
-    assert "This robot pose is wrong, or it belongs to another image" in err
+    assert "do not fit the others: the input-pose check names them" in err
     assert code == main(["check", str(folder)]) - 2  # check: exit 4 for the same finding
     assert "image-3.png" in capsys.readouterr().out
 
@@ -244,3 +244,20 @@ def test_camodocal_image_36_is_not_singled_out(data_dir):
     problem = ds.problem()
     found = check_named_poses(ds.setup, problem.base_H_tool, plate_poses(problem), [36])
     assert found is not None and not found.named
+
+
+def test_no_start_values_with_poses_the_check_names_is_an_input_mistake():
+    """Calibration without start values while the input-pose check says most poses disagree: the error names them
+    with the check's words (exit 2), not only "calibration failed" (exit 1)."""
+    from graphcal.app.calibrate import _poses_named
+    from graphcal.errors import DegenerateMotionError, InputMistakeError
+
+    disagree = Diagnostic("input-poses-disagree", "warning", "The robot poses and what the camera saw disagree for "
+                          "{count} of the {total} images.", images=(0, 1, 2), parameters={"count": 3, "total": 4})  # fmt: skip
+    problem = SimpleNamespace(image_name=lambda k: f"img{k}.png")
+    exc = DegenerateMotionError("no start values reproduce the per-image plate poses")
+    err = _poses_named(exc, [disagree], problem)
+    assert isinstance(err, InputMistakeError) and err.parameter == "robot_poses.files"
+    assert "img0.png, img1.png, img2.png" in str(err) and "disagree for 3 of the 4 images" in str(err)
+    assert "no start values" in str(err)
+    assert _poses_named(exc, [], problem) is None
