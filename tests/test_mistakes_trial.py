@@ -252,8 +252,10 @@ def test_no_start_values_with_poses_the_check_names_is_an_input_mistake():
     from graphcal.app.calibrate import _poses_named
     from graphcal.errors import DegenerateMotionError, InputMistakeError
 
-    disagree = Diagnostic("input-poses-disagree", "warning", "The robot poses and what the camera saw disagree for "
-                          "{count} of the {total} images.", images=(0, 1, 2), parameters={"count": 3, "total": 4})  # fmt: skip
+    text = "The robot poses and what the camera saw disagree for {count} of the {total} images."
+    disagree = Diagnostic(
+        "input-poses-disagree", "warning", text, images=(0, 1, 2), parameters={"count": 3, "total": 4}
+    )
     problem = SimpleNamespace(image_name=lambda k: f"img{k}.png")
     exc = DegenerateMotionError("no start values reproduce the per-image plate poses")
     err = _poses_named(exc, [disagree], problem)
