@@ -23,7 +23,7 @@ from graphcal.app.outputs import report_images, write_results
 from graphcal.app.refined_camera import camera_file_diagnostic, camera_summary
 from graphcal.app.verdict import run_verdict
 from graphcal.diagnostics import Diagnostic
-from graphcal.errors import InputMistakeError
+from graphcal.errors import DegenerateMotionError, InputMistakeError
 
 __all__ = ["CalibrationRun", "calibrate_dataset"]
 
@@ -170,6 +170,52 @@ def _chain_test(dataset, used, problem):
     return chain_test(dataset, used, plate_poses(problem))
 
 
+def _named_poses(dataset, problem, check):
+    """The chain test of the robot poses the input-pose check names, left out together
+    (:func:`graphcal.bad_poses.check_named_poses`): its Diagnosis when the chain of the other images singles them
+    out (two swapped poses, which leaving one out cannot), else None."""
+    named = [i for d in check if d.code == "input-pose-image" for i in d.images]
+    if not named:
+        return None
+    from graphcal.bad_poses import check_named_poses
+    from graphcal.initialize import plate_poses
+
+    found = check_named_poses(dataset.setup, problem.base_H_tool, plate_poses(problem), named)
+    return found if found is not None and found.named else None
+
+
+def _unnamed_poses(named_poses, result, diagnostics) -> list:
+    """The named poses' error (``input-mistake``) when no error of the run names them already: a result that leans
+    on them does not exit 0 (as one bad pose, which the chain test names, does not)."""
+    if named_poses is None or result.dropped_images:
+        return []
+    already = {i for d in diagnostics if d.severity == "error" for i in d.images}
+    return [] if set(named_poses.cause.images) <= already else [named_poses.diagnostic()]
+
+
+# The input-pose check's findings that name robot poses not belonging to their images, or most poses.
+_BAD_POSES = ("input-pose-image", "input-poses-disagree")
+
+
+def _poses_named(exc, check, problem) -> InputMistakeError | None:
+    """A calibration that found no start values, with robot poses the input-pose check names (what `graphcal check`
+    says of the same data): the error naming them (exit 2), None when it names none."""
+    found = [d for d in check if d.code in _BAD_POSES]
+    if not found:
+        return None
+    from graphcal.report.summary import CLI_OPTION_WORDS
+
+    words = " ".join(d.format(problem.image_name, CLI_OPTION_WORDS) for d in found)
+    names = ", ".join(problem.image_name(i) for i in sorted({i for d in found for i in d.images}))
+    return InputMistakeError(
+        "robot_poses.files",
+        f"the robot poses of {names} disagree with what the camera saw (the input-pose check, as graphcal check "
+        f"says): {words} Fix those robot poses (or leave their images out) and calibrate again. (The calibration "
+        f"found no start values: {exc}.)",
+        "bad-pose" if all(d.code == "input-pose-image" for d in found) else "poses-disagree",
+    )
+
+
 def _calibrated(dataset, problem, used, options: dict, diagnosis):
     """``(result, problem, alignment)``: the calibration of ``problem``; a mistake the library names in its own words
     (base_H_tool arrays) said in the manifest's; an image stream's offset fitted on the marks (its problem then has
@@ -293,12 +339,19 @@ def calibrate_dataset(
         if diagnosis.named and diagnosis.cause.mistake != "bad-pose":
             raise diagnosis.error(problem.image_name)
     check = repeat_check(dataset, used) + (input_pose_check(problem, robot) if robot is not None else [])
+    # Two swapped poses: the input-pose check names them, the chain test's leave-one-out cannot.
+    named_poses = _named_poses(dataset, problem, check) if diagnosis is not None and not diagnosis.named else None
     if getattr(dataset, "time_alignment", None) is not None:  # camera samples, not images: in their words
         from graphcal.streams.findings import stream_findings
 
         check = stream_findings(check, len(used))
     t0 = time.perf_counter()
-    result, problem, alignment = _calibrated(dataset, problem, used, options, diagnosis)
+    try:
+        result, problem, alignment = _calibrated(dataset, problem, used, options, diagnosis)
+    except DegenerateMotionError as exc:  # no start values: the poses `check` names, if it names any (exit 2)
+        if named_poses is not None:
+            raise named_poses.error(problem.image_name) from None
+        raise _poses_named(exc, check, problem) or exc from None
     seconds = time.perf_counter() - t0
     check = [_after_dropping(d, result.dropped_images) for d in check]
     blocks = None
@@ -327,8 +380,10 @@ def calibrate_dataset(
     extra = [as_input_check(d) for d in check]
     extra += failure_diagnostics(dataset.failures)
     diagnostics = run_diagnostics(result, failures=dataset.failures, check=check, cross_check=checked)
+    unnamed = _unnamed_poses(named_poses, result, diagnostics)
+    diagnostics += unnamed
     # ... and the run's own findings (not-converged, bad-robot-pose, ...): result.json lists every error it has.
-    extra += [d for d in diagnostics if d.code in RUN_FINDINGS]
+    extra += [d for d in diagnostics if d.code in RUN_FINDINGS] + unnamed
     verdict = run_verdict(result.converged, diagnostics)
     camera_file = camera_file_diagnostic(result, manifest, problem.camera)
     if camera_file is not None:  # the poses hold with the refined camera, not with the camera file
