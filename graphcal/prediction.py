@@ -9,9 +9,11 @@ error model its marks are off by
 * the calibration's own error: its covariance over the plate pose, the camera pose and refined camera parameters.
 
 These are independent for an image that is not in the calibration, so the expected sum of squared mark errors is
-``2 N s_px^2 + tr(J_theta Cov J_theta^T) + tr(J_eps D J_eps^T)``. The Jacobians are central differences of the
-projection here: independent of the engine's analytic ones. A pose observation (no marks) predicts its pose
-residual ``Log(inv(P) X A Z)`` the same way, with the pose observations' sigmas instead of pixels.
+``2 N s_px^2 + tr(J_theta Cov J_theta^T) + tr(J_eps D J_eps^T)``. The marks' Jacobians come from the camera
+model's own ``d pixel / d point`` and the poses' adjoints (:func:`_mark_jacobians`), not from the engine's solve
+(the refined camera parameters' columns are central differences of the projection). A pose observation (no
+marks) predicts its pose residual ``Log(inv(P) X A Z)`` the same way, with the pose observations' sigmas instead
+of pixels, its Jacobians central differences (:func:`_chain_jacobians`).
 
 Everything reads a :class:`graphcal.result.Result` only, so the leave-one-out cross-check
 (:mod:`graphcal.validation`) predicts each left-out image from the calibration that did not see it.
@@ -25,6 +27,7 @@ import gtsam
 import numpy as np
 
 from graphcal.pose import invert
+from graphcal.transforms import adjoints
 
 __all__ = [
     "middle_of",
@@ -117,22 +120,6 @@ def _chain_jacobians(result, points_cal, base_H_tool, residual):
     return np.stack(columns, axis=1), np.stack(robot, axis=1)
 
 
-def _perturbations(steps: np.ndarray) -> np.ndarray:
-    """(M, 12, 4, 4) ``Exp(+steps[m, j] e_j)``, ``Exp(-steps[m, j] e_j)`` for j = 0 .. 5, interleaved: the
-    central differences' right perturbations of M images (``steps`` (M, 6); the rotation steps common to all)."""
-    out = np.zeros((len(steps), 12, 4, 4))
-    out[:] = np.eye(4)
-    for j in range(3):
-        xi = np.zeros(6)
-        xi[j] = steps[0, j]
-        out[:, 2 * j] = gtsam.Pose3.Expmap(xi).matrix()
-        out[:, 2 * j + 1] = gtsam.Pose3.Expmap(-xi).matrix()
-    for j in range(3, 6):  # Exp of a translation alone: the identity rotation and the translation, exactly
-        out[:, 2 * j, j - 3, 3] = steps[:, j]
-        out[:, 2 * j + 1, j - 3, 3] = -steps[:, j]
-    return out
-
-
 def _rigid_inverses(h: np.ndarray) -> np.ndarray:
     """(..., 4, 4) rigid inverses of (..., 4, 4) transforms (:func:`graphcal.pose.invert` of each)."""
     out = np.zeros_like(h)
@@ -144,10 +131,14 @@ def _rigid_inverses(h: np.ndarray) -> np.ndarray:
 
 
 def _mark_jacobians(result, points: np.ndarray, robot_poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Central differences of M images' projected marks (rows x0, y0, x1, ... per image) over the covariance's
-    variables and the robot error, as :func:`_chain_jacobians`, all images and perturbations projected in one
-    call per camera: (J_theta (M, 2N, 12 + k) in the order of ``result.covariance.tangent``, J_eps (M, 2N, 6)).
-    ``points`` (M, N, 3) the images' plate points (padded as the caller likes), ``robot_poses`` (M, 4, 4)."""
+    """M images' projected marks (rows x0, y0, x1, ... per image) differentiated over the covariance's variables
+    and the robot error, as :func:`_chain_jacobians`'s central differences but analytically for the poses: one
+    projection with the camera's own Jacobian ``d pixel / d p_cam`` (all images at once) gives each mark's rows
+    ``[p_cam x g, g]`` for a camera-frame perturbation of the image's plate pose ``C = X A Z``, and the adjoints
+    carry them to each variable. Refined camera parameters stay central differences of the projection (one pair of
+    projections each). Returns (J_theta (M, 2N, 12 + k) in the order of ``result.covariance.tangent``, J_eps (M,
+    2N, 6)); ``points`` (M, N, 3) the images' plate points (padded as the caller likes), ``robot_poses`` (M, 4,
+    4)."""
     x_name, z_name = result.unknown_names
     x, z = result.poses[x_name], result.poses[z_name]
     camera = result.camera
@@ -156,24 +147,23 @@ def _mark_jacobians(result, points: np.ndarray, robot_poses: np.ndarray) -> tupl
     a = _rigid_inverses(robot_poses) if result.setup == "moving" else robot_poses
     xa = x @ a
     base = xa @ z
-    steps = np.stack([_tangent_steps(float(np.linalg.norm(c[:3, 3]))) for c in base])
-    e = _perturbations(steps)  # (M, 12, 4, 4)
-    robot = robot_poses[:, None] @ e
-    robot = _rigid_inverses(robot) if result.setup == "moving" else robot
-    # Variant order: the base chain, Z's 12, X's 12, the robot error's 12 (each +, - per direction).
-    chains = np.concatenate([base[:, None], xa[:, None] @ (z @ e), ((x @ e) @ a[:, None]) @ z, (x @ robot) @ z], 1)
-    p_cam = np.matmul(points[:, None], chains[..., :3, :3].swapaxes(-1, -2)) + chains[:, :, None, :3, 3]
-    projected = camera.project(p_cam.reshape(-1, 3), check=False).reshape(m, 37, 2 * n)
-    diff = (projected[:, 1::2] - projected[:, 2::2]) / (2 * np.tile(steps, 3))[:, :, None]  # (M, 18, 2N)
-    columns = [diff[:, :12]]
+    p_cam = np.matmul(points, base[:, :3, :3].swapaxes(-1, -2)) + base[:, None, :3, 3]
+    base_points = p_cam.reshape(-1, 3)
+    _, g = camera.project_with_jacobian(base_points, check=False)  # (M N, 2, 3)
+    left = np.concatenate([np.cross(base_points[:, None, :], g), g], axis=2).reshape(m, 2 * n, 6)
+    # Right perturbations to the camera-frame one: C Exp(xi_Z) = Exp(Ad(C) xi_Z) C, X Exp(xi_X) A Z = Exp(Ad(X)
+    # xi_X) C; the robot's T Exp(eps): A = inv(T) moves C by Exp(-Ad(X) eps) (moving camera), A = T by
+    # Exp(Ad(X T) eps) (stationary).
+    ad_x = adjoints(x[None])[0]
+    columns = [left @ adjoints(base), left @ ad_x]
+    robot = -(left @ ad_x) if result.setup == "moving" else left @ adjoints(xa)
     values = camera.parameters() if extras else {}
-    base_points = p_cam[:, 0].reshape(-1, 3)
     for name in extras:
         h = 1e-6 * max(abs(float(values[name])), 1.0)
         plus = camera.with_parameters(**{name: float(values[name]) + h}).project(base_points, check=False)
         minus = camera.with_parameters(**{name: float(values[name]) - h}).project(base_points, check=False)
-        columns.append(((plus - minus) / (2 * h)).reshape(m, 1, 2 * n))
-    return np.concatenate(columns, axis=1).swapaxes(1, 2), diff[:, 12:].swapaxes(1, 2)
+        columns.append(((plus - minus) / (2 * h)).reshape(m, 2 * n, 1))
+    return np.concatenate(columns, axis=2), robot
 
 
 def expected_mark_error(result, points_cal: np.ndarray, base_H_tool: np.ndarray) -> float:
