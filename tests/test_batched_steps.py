@@ -1,15 +1,14 @@
 """calibrate()'s per-image steps run in batches (issue 17) against their one-image-at-a-time forms.
 
 The gross-mark screen fits all images' plate poses in one batched Gauss-Newton (graphcal.gross_marks), and the
-prediction of a new image's error differentiates all images' marks at once, analytically (the camera's own Jacobian
-and the poses' adjoints, graphcal.prediction; the reference here is the former per-image central differences,
-whose 1e-6 steps leave about 1e-10 relative error). Each image's
-arithmetic is its own, but the batch changes the order of some sums (batched matrix products, the normal
-equations solved by LU instead of SVD least squares, a numpy SE(3) exponential instead of gtsam's): the answers
-agree within rounding, amplified by the central differences' 1e-6 steps (a rounding of 1e-16 in a projected pixel
-becomes about 1e-10 of a Jacobian column). Bounds: the same marks screened and images tested, every scale and
-residual within 1e-9 relative; the predicted RMS within 1e-9 relative (measured: 7e-13 for the screen, 1.7e-10
-for the analytic prediction at most, on synthetic scenes and the three real sets of issue 17). The references are the former code: the screen's in
+prediction of a new image's error differentiates all images' marks at once, analytically (the camera's own
+Jacobian and the poses' adjoints, graphcal.prediction). Each image's arithmetic is its own, but the batch changes
+the order of some sums (batched matrix products, the normal equations solved by LU instead of SVD least squares,
+a numpy SE(3) exponential instead of gtsam's), and the reference prediction's central differences have 1e-6 steps
+(a rounding of 1e-16 in a projected pixel becomes about 1e-10 of a Jacobian column). Bounds: the same marks
+screened and images tested, every scale and residual within 1e-9 relative; the predicted RMS within 1e-9 relative
+(measured: 7e-13 for the screen, 1.7e-10 for the analytic prediction, at most, on synthetic scenes and the three
+real sets of issue 17). The references are the former code: the screen's in
 tests/_gross_marks_reference.py, the prediction's the generic central differences that pose observations still use
 (:func:`graphcal.prediction._chain_jacobians`). The per-image error's REML estimate (graphcal.budget) sums its
 images by matrix products instead of three-operand einsums: compared with the einsum form on image systems drawn

@@ -110,6 +110,7 @@ class ChainBatch:
         self.rows: np.ndarray | None = None
         self._key: tuple | None = None
         self._has_jacobians = False
+        self._with_sight = True  # own_fits' steps skip the line-of-sight distances
 
     def set_lines_of_sight(self, camera: CameraModel) -> None:
         """The marks' lines of sight through ``camera`` (for the line-of-sight distances; a refined camera has its
@@ -242,12 +243,16 @@ class ChainBatch:
         """
         c = self.chain_matrices(x_value, z_value).copy()
         self._key = None
-        for _ in range(iterations):
-            self._evaluate_poses(c, True)
-            step = -triangular_pinv_solve(self.a_left[:, :6, :], self.b[:, :6])
-            c = exp_se3(step) @ c
-            if np.max(np.abs(step)) < 1e-12:
-                break
+        self._with_sight = False  # the steps need no line-of-sight distances (the last evaluation has them)
+        try:
+            for _ in range(iterations):
+                self._evaluate_poses(c, True)
+                step = -triangular_pinv_solve(self.a_left[:, :6, :], self.b[:, :6])
+                c = exp_se3(step) @ c
+                if np.max(np.abs(step)) < 1e-12:
+                    break
+        finally:
+            self._with_sight = True
         self._evaluate_poses(c, False)
         self._key = None
         return c, self.sq_norms.copy()
@@ -322,14 +327,24 @@ class ChainBatch:
         sqrt_w = self._sqrt_weights[sl]
         res_w = res * sqrt_w
         self.sq_norms[sl] = np.einsum("kmn,kmn->m", res_w, res_w)
+        if self._with_sight:
+            self._sight_block(sl, p_cam)
+        if not jacobians:
+            return
+        self._rows_block(sl, p_cam, jpix, valid, sqrt_w, res_w)
+
+    def _sight_block(self, sl: slice, p_cam: np.ndarray) -> None:
         # Squared distance from the mark's line of sight (HALCON's error): |d - (d . u) u|^2, d = p_cam - origin
         # (not |d|^2 - (d . u)^2, which cancels to ~1e-9 m at a 0.3 m depth).
         d = p_cam if self._sight_from_centre else p_cam - self._sight_origins[:, sl]
         u = self._sight_directions[:, sl]
         perp = d - np.einsum("kmn,kmn->mn", d, u) * u
         self.sight_sq[sl] = np.einsum("kmn,kmn->mn", perp, perp)
-        if not jacobians:
-            return
+
+    def _rows_block(self, sl: slice, p_cam, jpix, valid, sqrt_w, res_w) -> None:
+        """The compressed Jacobians of the images ``sl`` from their camera-frame points and pixel Jacobians."""
+        m = sl.stop - sl.start
+        n = self.mask.shape[1]
         # Rows of [J r] per image in the camera frame (left perturbation of C_i: d p_cam = w x p_cam + v), laid out
         # (M, 7, 2N) (all u rows, then all v rows) so that the Gram matrix is one contiguous batched product. Row of
         # coordinate k of point j: [p_cam x g, g, r] with g the pixel Jacobian row scaled by sqrt(w) / sigma.
