@@ -382,7 +382,7 @@ class ImageSystems:
                                                               self.N, self.T, self.robot_map, self.own)))  # fmt: skip
 
 
-def image_systems(batch, chain, x_value, z_value) -> ImageSystems:
+def image_systems(batch, chain, x_value, z_value, starts: np.ndarray | None = None) -> ImageSystems:
     """The per-image decomposition of a plain chain batch evaluated (with Jacobians) at the solution.
 
     Parameters
@@ -394,6 +394,9 @@ def image_systems(batch, chain, x_value, z_value) -> ImageSystems:
         Their robot poses (for the per-image error's map).
     x_value, z_value
         The unknowns' values at the solution.
+    starts : (M, 4, 4) float, optional
+        Where the images' own fits start (NaN rows: at the chain), the gross-mark screen's fits of the same
+        marks (:attr:`graphcal.gross_marks.MarkScreen.poses`): a few steps from their minimum instead of seven.
 
     The images' own fits are iterated to their minimum (:meth:`~graphcal.engine.chain_batch.ChainBatch.own_fits`),
     not taken from one linear step at the chain: an image far off the chain (a wrong robot pose) would otherwise
@@ -411,7 +414,7 @@ def image_systems(batch, chain, x_value, z_value) -> ImageSystems:
     c = batch.chain_matrices(x_value, z_value).copy()
     robot_map = adjoints(c) @ chain.robot_tangent_map(batch.z.matrix(z_value), chain.base_H_tool)
     chain_sq = np.array(batch.sq_norms, dtype=float)
-    own, floor_sq = batch.own_fits(x_value, z_value)
+    own, floor_sq = batch.own_fits(x_value, z_value, start=starts)
     # The step from the chain to the own fit, camera frame: own = Exp(d) C.
     d = np.array([gtsam.Pose3.Logmap(gtsam.Pose3(o @ np.linalg.inv(ci))) for o, ci in zip(own, c)])
     return ImageSystems(

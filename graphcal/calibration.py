@@ -267,7 +267,7 @@ def calibrate(
     screen = screen_problem(problem)
     options = FitOptions(optimizer, max_iterations, relative_tolerance, pixel_sigma, robust, robust_threshold,
                          pose_sigmas, robot_noise, estimate_robot_noise, tuple(extensions), intrinsics,
-                         screened_marks=screen.by_image())  # fmt: skip
+                         screened_marks=screen.by_image(), own_poses=screen.poses)  # fmt: skip
     EngineChoice(optimizer)  # validates the optimiser's name before any work
     starts = start_values(_without_marks(problem, screen.by_image()), start)  # PnP would follow a gross mark
     unknowns, held_names = _unknowns(problem, starts, hold, hold_pose_types)
@@ -439,8 +439,11 @@ def _calibrate_model(problem, images, unknowns, held_names, opt: FitOptions, req
         return replace(result, model="pose-noise"), solved.solution
     sub = subproblem(problem, images)
     chain = sub.chain.subset(sub.mark_images)
-    fit = marks_fit(solved.marks, solved.solution, chain)
-    for _ in range(_FLOOR_ROUNDS if floor_weighted and opt.intrinsics is not None else 0):
+    floor_rounds = _FLOOR_ROUNDS if floor_weighted and opt.intrinsics is not None else 0
+    # (The own fits start at the screen's where their floor only enters the budget; where it weights the next
+    # solve they start at the chain, as before: the rounding of where they stop must not reach the poses.)
+    fit = marks_fit(solved.marks, solved.solution, chain, None if floor_rounds else solved.own_starts)
+    for _ in range(floor_rounds):
         # A camera refined with its priors has its own floor (a wrong camera inflated the first one): weight the
         # marks by it, until it settles.
         floor = math.sqrt(fit.systems.floor_variance) * fit.nominal
@@ -474,7 +477,7 @@ def _calibrate_model(problem, images, unknowns, held_names, opt: FitOptions, req
             else:
                 fixed_cost = float(fit.systems.chain_sq.sum())
                 result, solved = refined
-                fit = marks_fit(solved.marks, solved.solution, chain)
+                fit = marks_fit(solved.marks, solved.solution, chain, solved.own_starts)
                 judged = _judge(problem, images, solved, fit, declared, "test", held_names, refined_opt)
                 refined_test = judged.assessment.test
                 tests.append(replace(refined_test, method=refined_test.method + ", with the refined camera",
@@ -510,7 +513,7 @@ def _weighted(problem, images, unknowns, held_names, opt: FitOptions, request: M
     if exact[1].marks is None:
         return opt, unknowns, exact, False
     sub = subproblem(problem, images)
-    fit = marks_fit(exact[1].marks, exact[1].solution, sub.chain.subset(sub.mark_images))
+    fit = marks_fit(exact[1].marks, exact[1].solution, sub.chain.subset(sub.mark_images))  # (its floor weights)
     unknowns = _restart(exact[1].solution)
     if fit.systems.floor_variance <= NOISE_FREE:  # (noise-free marks keep their nominal 1 px)
         return opt, unknowns, exact, False
@@ -553,9 +556,10 @@ def _judge(problem, images, solved, fit, declared: bool, per_image: str, held_na
         kept = [images[k] for k in range(len(images)) if k not in out]
         clean = fit_images(problem, kept, _restart(solved.solution), held_names, opt)[1]
         clean_sub = subproblem(problem, kept)
-        clean_fit = marks_fit(clean.marks, clean.solution, clean_sub.chain.subset(clean_sub.mark_images))
+        clean_fit = marks_fit(clean.marks, clean.solution, clean_sub.chain.subset(clean_sub.mark_images),
+                             clean.own_starts)  # fmt: skip
         own = assess(clean_fit.systems, declared, per_image, extra, clean_fit.pose_group)
-        excess = _still_outlying(solved.marks, clean.solution, sub, screened, own)
+        excess = _still_outlying(solved, clean.solution, sub, screened, own)
         still = set(excess)
         if still == screened:
             break
@@ -566,15 +570,16 @@ def _judge(problem, images, solved, fit, declared: bool, per_image: str, held_na
     return _Judged(assessment, replace(own, test=test), clean_fit, clean)
 
 
-def _still_outlying(marks, clean_solution, sub, screened: set, own: Assessment) -> dict:
+def _still_outlying(solved, clean_solution, sub, screened: set, own: Assessment) -> dict:
     """The screened images (positions) that the refit without them still finds outside its budget: {position: its
-    statistic over the threshold (:func:`graphcal.budget.outlier_excess`)}."""
+    statistic over the threshold (:func:`graphcal.budget.outlier_excess`)}; ``solved`` the fit of all of them."""
+    marks = solved.marks
     term = MarksTerm(marks.camera, marks.middles, marks.points_cal, marks.pixels, marks.pixel_sigma,
                      marks.point_weights)  # fmt: skip
     term.bind(clean_solution.unknowns)
     term.evaluate(clean_solution.values, jacobians=True)
     systems = image_systems(term.batch, sub.chain.subset(sub.mark_images), clean_solution.x_value,
-                            clean_solution.z_value)  # fmt: skip
+                            clean_solution.z_value, solved.own_starts)  # fmt: skip
     keep = np.ones(len(systems.counts), dtype=bool)
     keep[sorted(screened)] = False
     statistics = discrepancy_statistics(systems, own.pixel_var, own.rot_var, own.trans_var, keep)
@@ -676,7 +681,7 @@ def _robot_noise_model(problem, images, unknowns, held_names, opt: FitOptions, e
     if exact[1].marks is None:
         return replace(exact[0], model="pose-noise"), exact[1].solution
     sub = subproblem(problem, images)
-    fit = marks_fit(exact[1].marks, exact[1].solution, sub.chain.subset(sub.mark_images))
+    fit = marks_fit(exact[1].marks, exact[1].solution, sub.chain.subset(sub.mark_images), exact[1].own_starts)
     result, eiv = fit_images(problem, images, unknowns, held_names, opt)
     noise = result.robot_noise
     test = assess(fit.systems, True, "no", pose_group=fit.pose_group).test

@@ -51,7 +51,8 @@ def subproblem(problem: HandEyeProblem, images) -> HandEyeProblem:
 class FitOptions:
     """The options of one fit, as :func:`graphcal.calibrate` checked them (its parameters of the same names;
     ``intrinsics`` the refined camera parameters' model, or None to hold the camera; ``screened_marks`` the gross
-    marks left out of every fit, {problem image: mark rows}: :mod:`graphcal.gross_marks`)."""
+    marks left out of every fit, {problem image: mark rows}: :mod:`graphcal.gross_marks`; ``own_poses`` the
+    screen's own plate pose fits, {problem image: (4, 4)}, where the error budget's own fits start)."""
 
     optimizer: str
     max_iterations: int
@@ -65,6 +66,7 @@ class FitOptions:
     extensions: tuple
     intrinsics: IntrinsicsModel | None = None
     screened_marks: Mapping[int, tuple] = field(default_factory=dict)
+    own_poses: Mapping[int, np.ndarray] = field(default_factory=dict)
 
 
 # Rounds of re-estimating noise levels and robust weights between solves, at most.
@@ -79,12 +81,14 @@ _INITIAL_POSE_SIGMAS = (1e-3, 1e-3)
 
 @dataclass(frozen=True)
 class FitOutcome:
-    """One solve and the terms it was built from (the calibration reads their results)."""
+    """One solve and the terms it was built from (the calibration reads their results); ``own_starts`` (M, 4, 4)
+    where the marks' images' own fits start (NaN: at the chain; :func:`graphcal.budget.image_systems`)."""
 
     solution: Solution
     marks: MarksTerm | None
     poses: PoseObservationsTerm | None
     extensions: ExtensionsTerm | None
+    own_starts: np.ndarray | None = None
 
 
 class _Measurements:
@@ -99,6 +103,7 @@ class _Measurements:
         self.sigma = 1.0 if opt.pixel_sigma is None else float(opt.pixel_sigma)
         self.stop = StopRule("converge", opt.max_iterations, relative_tolerance=opt.relative_tolerance)
         self.screen = _screen_weights(sub, images, opt.screened_marks) if self.points else None
+        self.own_starts = _own_starts(sub, images, opt.own_poses) if self.points else None
 
     def solve(self, x, z, weights, pose_sigmas, robot_noise) -> FitOutcome:
         marks = self._marks(weights, robot_noise) if self.points else None
@@ -122,7 +127,7 @@ class _Measurements:
             number = self.images[k]
             label = f"image {number}" if self.sub.image_names is None else f"{self.sub.image_names[k]} (image {number})"
             raise exc.naming(label) from None
-        return FitOutcome(solution, marks, poses, extensions)
+        return FitOutcome(solution, marks, poses, extensions, self.own_starts)
 
     def _marks(self, weights, robot_noise) -> MarksTerm:
         sub, opt = self.sub, self.opt
@@ -148,6 +153,14 @@ def _screen_weights(sub: HandEyeProblem, images, screened: Mapping[int, tuple]) 
     for k, r in enumerate(rows):
         out[k, list(r)] = 0.0
     return out
+
+
+def _own_starts(sub: HandEyeProblem, images, poses: Mapping[int, np.ndarray]) -> np.ndarray | None:
+    """(M, 4, 4) the screen's own fits of ``sub``'s images with marks (NaN where it has none); None without any."""
+    found = [poses.get(images[i]) for i in sub.mark_images]
+    if all(p is None for p in found):
+        return None
+    return np.array([np.full((4, 4), np.nan) if p is None else p for p in found])
 
 
 def fit_images(problem, images, unknowns, held_names, opt: FitOptions) -> tuple[Result, FitOutcome]:

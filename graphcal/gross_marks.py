@@ -120,6 +120,9 @@ class MarkScreen:
     image_scales : dict of int to float
         Each tested image's sigma, pixels: the common one, or larger for an image whose marks scatter more
         (module docstring, step 2).
+    poses : dict of int to (4, 4) float
+        Each tested image's own plate pose fit ``cam_H_cal`` to the marks kept (length unit of the plate
+        points): where the calibration's own fits of the images start (:func:`graphcal.budget.image_systems`).
     """
 
     marks: tuple = ()
@@ -128,6 +131,7 @@ class MarkScreen:
     tested: tuple = ()
     largest_sigmas: float = math.nan
     image_scales: dict = field(default_factory=dict)
+    poses: dict = field(default_factory=dict)
 
     def by_image(self) -> dict:
         """{image: tuple of screened mark rows}."""
@@ -383,6 +387,7 @@ def screen_marks(
         tested=tuple(tested),
         largest_sigmas=kept,
         image_scales={i: float(own[row]) for row, i in enumerate(tested)},
+        poses={i: fits.pose[row] for row, i in enumerate(tested)},
     )
 
 

@@ -189,7 +189,7 @@ class MarksFit:
         return np.einsum("mki,mkj->ij", self.params, self.params)
 
 
-def marks_fit(marks: MarksTerm, solution: Solution, chain) -> MarksFit:
+def marks_fit(marks: MarksTerm, solution: Solution, chain, starts: np.ndarray | None = None) -> MarksFit:
     """Linearise a solve's marks at its solution.
 
     Parameters
@@ -199,6 +199,8 @@ def marks_fit(marks: MarksTerm, solution: Solution, chain) -> MarksFit:
     solution : Solution
     chain : graphcal.problem.RobotChain
         The robot poses of the marks' images, in the term's order.
+    starts : (M, 4, 4) float, optional
+        Where the images' own fits start (:func:`graphcal.budget.image_systems`).
     """
     unknowns = solution.unknowns
     marks.evaluate(solution.values, jacobians=True)
@@ -212,7 +214,7 @@ def marks_fit(marks: MarksTerm, solution: Solution, chain) -> MarksFit:
         graph = solution.graph_source()
         joint = gtsam.Marginals(graph, solution.values).jointMarginalCovariance(keys).fullMatrix()
         information = np.linalg.inv(joint)
-    systems = image_systems(_own_batch(marks, solution), chain, solution.x_value, solution.z_value)
+    systems = image_systems(_own_batch(marks, solution), chain, solution.x_value, solution.z_value, starts)
     tangent_map, _ = output_maps(unknowns, (solution.x_value, solution.z_value), tuple(s for _, s in extra))
     return MarksFit(systems, pose.copy(), params.copy(), information, marks.pixel_sigma, extra, tangent_map,
                     pose_labels(chain.base_H_tool))  # fmt: skip

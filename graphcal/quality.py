@@ -17,7 +17,7 @@ import numpy as np
 
 from graphcal.engine.unknowns import PARAMETER_NAMES
 from graphcal.errors import InputError
-from graphcal.pose import rotation_angle
+from graphcal.transforms import angle_between
 
 __all__ = [
     "Covariance",
@@ -289,7 +289,8 @@ class PoseChainErrors:
 def pose_chain_errors(chain_poses: np.ndarray, plate_poses: np.ndarray) -> PoseChainErrors:
     """Compare (M, 4, 4) chain poses ``X A_i Z`` with (M, 4, 4) measured plate poses ``cam_H_cal_i``."""
     trans = np.linalg.norm(chain_poses[:, :3, 3] - plate_poses[:, :3, 3], axis=1)
-    rot = np.array([np.degrees(rotation_angle(c[:3, :3], p[:3, :3])) for c, p in zip(chain_poses, plate_poses)])
+    # (the poses are the solve's and PnP's: rotations already, not checked again)
+    rot = np.array([np.degrees(angle_between(c[:3, :3], p[:3, :3])) for c, p in zip(chain_poses, plate_poses)])
     return PoseChainErrors(trans, rot)
 
 

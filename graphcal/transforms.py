@@ -359,8 +359,11 @@ def rotation_angle(R_a: Any, R_b: Any) -> float:
     R_a, R_b : (3, 3) rotation, (4, 4) transform, gtsam.Rot3 or gtsam.Pose3
         Only the rotation parts are compared.
     """
-    A = _rotation_part(R_a, "R_a")
-    B = _rotation_part(R_b, "R_b")
+    return angle_between(_rotation_part(R_a, "R_a"), _rotation_part(R_b, "R_b"))
+
+
+def angle_between(A: np.ndarray, B: np.ndarray) -> float:
+    """:func:`rotation_angle` of two (3, 3) rotation matrices the caller built (not checked), radians."""
     D = A.T @ B
     # atan2 of (sin, cos) is accurate for small and for near-pi angles, unlike arccos.
     s = 0.5 * math.sqrt((D[2, 1] - D[1, 2]) ** 2 + (D[0, 2] - D[2, 0]) ** 2 + (D[1, 0] - D[0, 1]) ** 2)

@@ -229,8 +229,10 @@ class ChainBatch:
         self._key = None
         self._evaluate_poses(np.asarray(cam_H_cal, dtype=float), True)
 
-    def own_fits(self, x_value, z_value, iterations: int = 20) -> tuple[np.ndarray, np.ndarray]:
-        """Each image's own plate pose fit: its marks alone, Gauss-Newton from the chain's ``C_i``.
+    def own_fits(self, x_value, z_value, iterations: int = 20, start: np.ndarray | None = None):
+        """Each image's own plate pose fit: its marks alone, Gauss-Newton from the chain's ``C_i`` (or, where
+        ``start`` (M, 4, 4) has finite values, from its pose: the image's own fit of another solve, the gross-mark
+        screen's, which is at or next to the minimum).
 
         Returns
         -------
@@ -242,6 +244,9 @@ class ChainBatch:
         The batch's cache is invalidated: the next evaluation recomputes the chain.
         """
         c = self.chain_matrices(x_value, z_value).copy()
+        if start is not None:
+            given = np.all(np.isfinite(start), axis=(1, 2))
+            c[given] = start[given]
         self._key = None
         self._with_sight = False  # the steps need no line-of-sight distances (the last evaluation has them)
         try:

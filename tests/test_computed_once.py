@@ -1,0 +1,144 @@
+"""calibrate()'s intermediates computed once (issue 17) against the former code paths that computed them again.
+
+* The error budget's own plate pose fits of the images (graphcal.budget.image_systems) start at the gross-mark
+  screen's fits of the same marks (graphcal.gross_marks.MarkScreen.poses), a few Gauss-Newton steps from their
+  minimum, instead of at the chain (seven steps). Both stop within 1e-12 of the same minimum, so the own fits
+  agree within rounding; where the floor weights a later solve (robot noise, a camera refined with its priors)
+  they still start at the chain, so that the poses and residuals stay bit for bit. Bounds: poses, residuals, the
+  model and every diagnostic exactly; the budget's and the covariances' floats within 1e-9 relative (of the
+  largest entry; measured 2e-11 at most on synthetic scenes and the real sets with marks); the camera-alone test
+  (graphcal.budget.camera_fit_test) within 1e-2 relative: its statistic is rounding noise in the directions the
+  images alone cannot see (a focal length hides in each image's depth), so that the former code itself moves it
+  by 9e-5 when the same images are merely listed in reverse order (measured here: 1.4e-3 at most, on the
+  distortion-free pinhole scene of bench/job.py).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import warnings
+from dataclasses import replace
+
+import gtsam
+import numpy as np
+import pytest
+from _scenes import real_problem
+
+from graphcal import PinholeCamera, calibrate
+from graphcal import fitting as fitting_module
+from graphcal.errors import GraphcalWarning
+from graphcal.synthetic import make_scene
+
+BOUND = 1e-9
+CAMERA_ALONE_BOUND = 1e-2
+
+
+def _quiet(problem, **options):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", GraphcalWarning)
+        return calibrate(problem, **options)
+
+
+def _noisy_robot(problem, sigma=2e-3, seed=9):
+    rng = np.random.default_rng(seed)
+    noisy = [t @ gtsam.Pose3.Expmap(rng.normal(size=6) * sigma).matrix() for t in problem.base_H_tool]
+    return replace(problem, base_H_tool=np.array(noisy))
+
+
+def _pinhole_scene(n, seed):
+    k = np.array([[1200.0, 0.0, 640.0], [0.0, 1200.0, 512.0], [0.0, 0.0, 1.0]])
+    return make_scene("moving", camera=PinholeCamera(k, np.zeros(5), 1280, 1024), num_images=n, seed=seed).problem
+
+
+def _assert_same(new, old, where=""):
+    """Poses, residuals, the model and the diagnostics exactly; the other floats within the bounds."""
+    assert new.model == old.model
+    for name in new.unknown_names:
+        assert np.array_equal(new.poses[name], old.poses[name]), name
+    assert all(np.array_equal(a, b) for a, b in zip(new.residuals, old.residuals))
+    assert [d.message for d in new.diagnostics] == [d.message for d in old.diagnostics]
+    for name in ("covariance", "pixel_covariance"):
+        a, b = getattr(new, name), getattr(old, name)
+        if a is not None:
+            scale = np.abs(b.tangent).max()
+            assert np.abs(a.tangent - b.tangent).max() <= BOUND * scale, name
+            assert a.components == b.components
+    budget_new, budget_old = new.error_budget, old.error_budget
+    if budget_old is None:
+        assert budget_new is None
+        return
+    for field in dataclasses.fields(budget_old):
+        a, b = getattr(budget_new, field.name), getattr(budget_old, field.name)
+        if isinstance(b, float):
+            assert abs(a - b) <= BOUND * max(abs(a), abs(b)) or a == b or (np.isnan(a) and np.isnan(b)), field.name
+        elif field.name != "tests":
+            assert a == b or dict(a) == pytest.approx(dict(b), rel=BOUND), field.name
+    assert len(budget_new.tests) == len(budget_old.tests)
+    for a, b in zip(budget_new.tests, budget_old.tests):
+        assert (a.label, a.present, a.dof, a.left_out) == (b.label, b.present, b.dof, b.left_out)
+        bound = CAMERA_ALONE_BOUND if a.label == "camera alone" else BOUND
+        for x, y in ((a.statistic, b.statistic), (a.p_value, b.p_value)):
+            assert x == y or abs(x - y) <= bound * max(abs(x), abs(y)), (where, a.label, x, y)
+
+
+def _compare(monkeypatch, problem, **options):
+    new = _quiet(problem, **options)
+    with monkeypatch.context() as m:  # the former path: every own fit starts at the chain
+        m.setattr(fitting_module, "_own_starts", lambda *args: None)
+        old = _quiet(problem, **options)
+    _assert_same(new, old)
+    return new
+
+
+SCENES = {
+    "pinhole, pixel noise (bench/job.py)": (lambda: _pinhole_scene(20, 11), {}),
+    "division camera, stationary": (lambda: make_scene("stationary", num_images=12, seed=3).problem, {}),
+    "per-image error": (lambda: _noisy_robot(make_scene("moving", num_images=12, seed=6).problem), {}),
+    "robot noise (the floor weights the solve)": (
+        lambda: _noisy_robot(make_scene("moving", num_images=12, seed=6).problem),
+        {"estimate_robot_noise": True},
+    ),
+    "refined intrinsics": (lambda: make_scene("moving", num_images=12, seed=7).problem, {"refine_intrinsics": True}),
+    "huber": (lambda: make_scene("moving", num_images=15, seed=2).problem, {"robust": "huber"}),
+}
+
+
+@pytest.mark.parametrize("name", list(SCENES))
+def test_own_fits_from_the_screen_match_those_from_the_chain(monkeypatch, name):
+    build, options = SCENES[name]
+    result = _compare(monkeypatch, build(), **options)
+    if name == "per-image error":  # (the own fits' discrepancies made a per-image error: they were compared)
+        assert result.error_budget.has_per_image
+
+
+@pytest.mark.parametrize(
+    "name", ["visp_tutorial_eye_in_hand_2022", "rct_test_set_10x10_eye_in_hand", "rct_test_set_charuco_static_camera"]
+)
+def test_own_fits_from_the_screen_match_those_from_the_chain_on_real_sets(monkeypatch, data_dir, name):
+    _compare(monkeypatch, real_problem(data_dir, name))
+
+
+def test_the_screen_hands_its_own_fits_to_the_budget():
+    """The starts are the screen's fits, off the chain (the images' own), next to the budget's own fits (1e-8 rad /
+    length unit); the own fits from them end where those from the chain end (1e-11)."""
+    from graphcal.engine import PoseUnknown
+    from graphcal.engine.chain_batch import ChainBatch
+    from graphcal.gross_marks import screen_problem
+    from graphcal.pose import PoseType
+
+    problem = _pinhole_scene(20, 11)
+    result = _quiet(problem)
+    screen = screen_problem(problem)
+    assert sorted(screen.poses) == list(range(problem.num_images))
+    starts = np.array([screen.poses[i] for i in range(problem.num_images)])
+    x, z = result.camera_pose, result.plate_pose
+    unknowns = [PoseUnknown(name, h, PoseType.from_code(0)) for name, h in zip(problem.unknown_names, (x, z))]
+    obs = problem.observations
+    batch = ChainBatch(problem.camera, problem.chain_middles, [o.points_cal for o in obs], [o.pixels for o in obs],
+                       *unknowns)  # fmt: skip
+    from_chain, floor_chain = batch.own_fits(gtsam.Pose3(x), gtsam.Pose3(z))
+    from_screen, floor_screen = batch.own_fits(gtsam.Pose3(x), gtsam.Pose3(z), start=starts)
+    assert np.abs(starts - x @ problem.chain_middles @ z).max() > 1e-6  # (the chain is not the images' own fit)
+    assert np.abs(starts - from_chain).max() < 1e-8
+    assert np.abs(from_screen - from_chain).max() < 1e-11
+    assert np.abs(floor_screen - floor_chain).max() <= 1e-9 * floor_chain.max()
