@@ -63,7 +63,7 @@ import numpy as np
 from graphcal._distributions import chi2_isf, chi2_ppf, chi2_sf, f_sf
 from graphcal._readonly import ReadOnlyDict
 from graphcal.reml import reml_variances, weighted_fit
-from graphcal.transforms import adjoints
+from graphcal.transforms import adjoints, log_se3
 
 __all__ = [
     "PER_IMAGE_ALPHA",
@@ -416,7 +416,7 @@ def image_systems(batch, chain, x_value, z_value, starts: np.ndarray | None = No
     chain_sq = np.array(batch.sq_norms, dtype=float)
     own, floor_sq = batch.own_fits(x_value, z_value, start=starts)
     # The step from the chain to the own fit, camera frame: own = Exp(d) C.
-    d = np.array([gtsam.Pose3.Logmap(gtsam.Pose3(o @ np.linalg.inv(ci))) for o, ci in zip(own, c)])
+    d = log_se3(own @ np.linalg.inv(c))
     return ImageSystems(
         chain_sq=chain_sq,
         floor_sq=floor_sq,

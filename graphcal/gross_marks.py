@@ -206,7 +206,7 @@ class _ImageFits:
         every = np.arange(m)
         self.pose, residuals, jacobian = self._solve(every, self.active, np.asarray(poses, dtype=float))
         self._deleted(every, residuals, jacobian)
-        self.probe(every)
+        self.probe(every, (residuals, jacobian))
 
     def take(self, rows: np.ndarray) -> _ImageFits:
         """The fits of the images ``rows`` only (positions in this batch)."""
@@ -222,16 +222,17 @@ class _ImageFits:
         """(M,) whether each image's deleted residuals and worst probed residual are finite."""
         return np.all(np.isfinite(np.where(self.mask, self.deleted, 0.0)), axis=1) & np.isfinite(self.worst_residual)
 
-    def probe(self, rows: np.ndarray) -> None:
+    def probe(self, rows: np.ndarray, linearised: tuple | None = None) -> None:
         """The images ``rows`` refitted to their active marks but the quarter with the largest deleted residuals
         (so that a few gross marks cannot pull them): their level, the median residual norm of the marks fitted
-        (pixels), and the worst mark left out, with its distance from that fit (pixels)."""
+        (pixels), and the worst mark left out, with its distance from that fit (pixels). ``linearised``: their
+        residuals and Jacobian at their current fit, as :meth:`_solve` returned them (its first step's)."""
         active = self.active[rows]
         kept = np.zeros_like(active)
         order = np.argsort(np.where(active, self.deleted[rows], np.inf), axis=1, kind="stable")
         for r, n_active in enumerate(active.sum(axis=1)):
             kept[r, order[r, : max(int(n_active) - math.ceil(_TRIM * int(n_active)), 6)]] = True
-        self._probe_pose[rows], residuals, _ = self._solve(rows, kept, self.pose[rows])
+        self._probe_pose[rows], residuals, _ = self._solve(rows, kept, self.pose[rows], linearised)
         norms = np.linalg.norm(residuals, axis=2)
         judged = np.where(active & ~kept, norms, -np.inf)  # the marks left out: their distances
         self.judged[rows] = judged
@@ -250,8 +251,9 @@ class _ImageFits:
     def screen_beyond(self, thresholds: np.ndarray, caps: np.ndarray) -> bool:
         """Leave out, per image, the marks its probe judged beyond its ``thresholds`` (pixels), the worst first,
         until its ``caps`` marks are out; refit those images and probe them again. Whether any was left out."""
+        beyond = self.judged > thresholds[:, None]
         changed = []
-        for i in range(len(self.counts)):
+        for i in np.flatnonzero(beyond.any(axis=1)).tolist():  # (most images have no mark beyond)
             judged = self.judged[i]
             order = [int(k) for k in np.argsort(-judged, kind="stable") if judged[k] > thresholds[i]]
             order = order[: max(int(caps[i]) - int((self.mask[i] & ~self.active[i]).sum()), 0)]
@@ -263,7 +265,7 @@ class _ImageFits:
         rows = np.array(changed)
         self.pose[rows], residuals, jacobian = self._solve(rows, self.active[rows], self._probe_pose[rows])
         self._deleted(rows, residuals, jacobian)
-        self.probe(rows)
+        self.probe(rows, (residuals, jacobian))
         return True
 
     def _deleted(self, rows: np.ndarray, residuals: np.ndarray, jacobian: np.ndarray) -> None:
@@ -277,15 +279,16 @@ class _ImageFits:
         lever = np.eye(2) - np.where(active[:, :, None, None], hat, 0.0)
         self.deleted[rows] = np.linalg.norm(np.linalg.solve(lever, residuals[..., None])[..., 0], axis=2)
 
-    def _solve(self, rows: np.ndarray, active: np.ndarray, pose: np.ndarray):
+    def _solve(self, rows: np.ndarray, active: np.ndarray, pose: np.ndarray, linearised: tuple | None = None):
         """Gauss-Newton on the ``active`` (M, N) marks' pixel residuals of the images ``rows`` from ``pose``
         (M, 4, 4), each image until its own step is negligible: (pose, residuals (M, N, 2) measured minus
-        projected, pixels, their Jacobian (M, N, 2, 6))."""
+        projected, pixels, their Jacobian (M, N, 2, 6)). ``linearised``: the residuals and Jacobian at ``pose``,
+        when the caller has them (another fit of the same images ended there)."""
         pose = pose.copy()
         moving = np.ones(len(rows), dtype=bool)
         weight = active[:, :, None, None].astype(float)
-        for _ in range(_GN_ITERATIONS):
-            r, j = self._linearised(rows[moving], pose[moving])
+        for k in range(_GN_ITERATIONS):
+            r, j = self._linearised(rows[moving], pose[moving]) if k or linearised is None else linearised
             a = (j * weight[moving]).reshape(len(r), -1, 6)
             b = (r * weight[moving][..., 0]).reshape(len(r), -1, 1)
             step = _normal_step(a.transpose(0, 2, 1) @ a, a.transpose(0, 2, 1) @ b)

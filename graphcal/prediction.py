@@ -250,21 +250,17 @@ def image_set_predictions(problem, result) -> dict:
     fields of :class:`graphcal.budget.ErrorBudget`: ``new_image_rms`` (px, pooled over the marks of up to
     :data:`PREDICTED_IMAGES` images), ``base_point_error`` (length unit) at ``plate_distance`` (the median
     distance of the plate's centre from the camera, length unit)."""
-    sq, count, distances = 0.0, 0, []
     marked = np.array(problem.mark_images)
     chosen = marked[np.unique(np.linspace(0, len(marked) - 1, min(len(marked), PREDICTED_IMAGES)).astype(int))]
-    errors = expected_mark_errors(
-        result, [problem.observations[i].points_cal for i in chosen], [problem.base_H_tool[i] for i in chosen]
-    )
-    for i, rms in zip(chosen, errors):
-        points = problem.observations[i].points_cal
-        sq += rms**2 * len(points)
-        count += len(points)
-        chain = result.camera_pose @ problem.chain_middles[i] @ result.plate_pose
-        distances.append(float(np.linalg.norm(chain[:3, :3] @ points.mean(axis=0) + chain[:3, 3])))
+    points = [problem.observations[i].points_cal for i in chosen]
+    counts = np.array([len(p) for p in points])
+    errors = np.array(expected_mark_errors(result, points, problem.base_H_tool[chosen]))
+    chain = result.camera_pose @ problem.chain_middles[chosen] @ result.plate_pose
+    centres = np.array([p.mean(axis=0) for p in points])
+    distances = np.linalg.norm(np.einsum("mij,mj->mi", chain[:, :3, :3], centres) + chain[:, :3, 3], axis=1)
     distance = float(np.median(distances))
     return {
-        "new_image_rms": math.sqrt(sq / count),
+        "new_image_rms": math.sqrt(float(np.sum(errors**2 * counts)) / int(counts.sum())),
         "base_point_error": base_point_error(result, distance),
         "plate_distance": distance,
     }

@@ -414,3 +414,33 @@ def exp_se3(xi: np.ndarray) -> np.ndarray:
     out[:, :3, 3] = ((np.eye(3) + b[:, None, None] * skew + c[:, None, None] * skew2) @ v[:, :, None])[:, :, 0]
     out[:, 3, 3] = 1.0
     return out
+
+
+def log_se3(h: np.ndarray) -> np.ndarray:
+    """(M, 6) twists [rot, trans] of (M, 4, 4) rigid transforms, ``Exp(log_se3(h)) = h`` (gtsam's Pose3.Logmap's
+    formulas, within rounding): the rotation vector from the trace and the skew part, a Taylor series next to the
+    identity; rotations within 1e-3 of the trace's -1 (half a turn) by gtsam itself."""
+    r, t = h[:, :3, :3], h[:, :3, 3]
+    tr = r[:, 0, 0] + r[:, 1, 1] + r[:, 2, 2]
+    tr_3 = tr - 3.0
+    normal = tr_3 < -1e-6
+    theta = np.arccos(np.clip(np.where(normal, (tr - 1.0) / 2.0, 0.0), -1.0, 1.0))
+    magnitude = np.where(
+        normal, theta / (2.0 * np.sin(np.where(normal, theta, 1.0))), 0.5 - tr_3 / 12.0 + tr_3**2 / 60.0
+    )
+    w = magnitude[:, None] * np.stack([r[:, 2, 1] - r[:, 1, 2], r[:, 0, 2] - r[:, 2, 0], r[:, 1, 0] - r[:, 0, 1]], 1)
+    angle = np.sqrt(np.einsum("mi,mi->m", w, w))
+    big = angle >= 1e-10
+    safe = np.where(big, angle, 1.0)
+    axis = w / safe[:, None]
+    wt = np.cross(axis, t)
+    factor = np.where(big, 1.0 - safe / (2.0 * np.tan(0.5 * safe)), 0.0)
+    u = np.where(big[:, None], t - (0.5 * angle)[:, None] * wt + factor[:, None] * np.cross(axis, wt), t)
+    out = np.concatenate([w, u], axis=1)
+    near_half_turn = np.flatnonzero(tr + 1.0 < 1e-3).tolist()
+    if near_half_turn:  # gtsam's special case (imported here: this module is imported without the solver)
+        import gtsam
+
+        for i in near_half_turn:
+            out[i] = gtsam.Pose3.Logmap(gtsam.Pose3(h[i]))
+    return out

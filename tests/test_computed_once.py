@@ -10,7 +10,10 @@
   (graphcal.budget.camera_fit_test) within 1e-2 relative: its statistic is rounding noise in the directions the
   images alone cannot see (a focal length hides in each image's depth), so that the former code itself moves it
   by 9e-5 when the same images are merely listed in reverse order (measured here: 1.4e-3 at most, on the
-  distortion-free pinhole scene of bench/job.py).
+  distortion-free pinhole scene of bench/job.py); the camera-in-chain test within 1e-6 (the former code moves it
+  by 2.5e-6 on reversing the images; measured here 1.4e-8).
+* The discrepancies ``d_i = Log(own_i inv(C_i))`` are one batched SE(3) logarithm (graphcal.transforms.log_se3)
+  instead of gtsam's per image: compared with gtsam below; the budget floats stay within the bound above.
 """
 
 from __future__ import annotations
@@ -30,7 +33,8 @@ from graphcal.errors import GraphcalWarning
 from graphcal.synthetic import make_scene
 
 BOUND = 1e-9
-CAMERA_ALONE_BOUND = 1e-2
+# The camera tests' statistics amplify rounding (module docstring): their own bounds.
+CAMERA_BOUNDS = {"camera alone": 1e-2, "camera in chain": 1e-6}
 
 
 def _quiet(problem, **options):
@@ -76,7 +80,7 @@ def _assert_same(new, old, where=""):
     assert len(budget_new.tests) == len(budget_old.tests)
     for a, b in zip(budget_new.tests, budget_old.tests):
         assert (a.label, a.present, a.dof, a.left_out) == (b.label, b.present, b.dof, b.left_out)
-        bound = CAMERA_ALONE_BOUND if a.label == "camera alone" else BOUND
+        bound = CAMERA_BOUNDS.get(a.label, BOUND)
         for x, y in ((a.statistic, b.statistic), (a.p_value, b.p_value)):
             assert x == y or abs(x - y) <= bound * max(abs(x), abs(y)), (where, a.label, x, y)
 
@@ -142,3 +146,21 @@ def test_the_screen_hands_its_own_fits_to_the_budget():
     assert np.abs(starts - from_chain).max() < 1e-8
     assert np.abs(from_screen - from_chain).max() < 1e-11
     assert np.abs(floor_screen - floor_chain).max() <= 1e-9 * floor_chain.max()
+
+
+def test_the_batched_se3_logarithm_is_gtsams():
+    """graphcal.transforms.log_se3 (the budget's discrepancies d_i, all images at once) against gtsam.Pose3.Logmap,
+    from tiny twists (the Taylor branches) to about half a turn (gtsam's own case): within 1e-14 of the twist's
+    size up to 1e-2 (at least 1e-20; measured 1e-15 of it, 4e-24 at 1e-12), and 1e-11 for rotations of any size
+    (rounding amplified by arccos where the trace nears -1; measured 2e-12)."""
+    from graphcal.transforms import log_se3
+
+    rng = np.random.default_rng(2)
+    for scale in (3.0, 1.0, 1e-2, 1e-4, 1e-6, 1e-9, 1e-12, 0.0):
+        xi = rng.normal(size=(200, 6)) * scale
+        h = np.array([gtsam.Pose3.Expmap(x).matrix() for x in xi])
+        expected = np.array([gtsam.Pose3.Logmap(gtsam.Pose3(m)) for m in h])
+        assert np.abs(log_se3(h) - expected).max() <= (1e-14 * max(scale, 1e-6) if scale <= 1e-2 else 1e-11), scale
+    for angle in (np.pi - 1e-2, np.pi - 1e-5, np.pi):
+        h = gtsam.Pose3(gtsam.Rot3.Rodrigues(np.array([0.6, 0.0, 0.8]) * angle), [0.1, 0.2, 0.3]).matrix()
+        assert np.abs(log_se3(h[None])[0] - gtsam.Pose3.Logmap(gtsam.Pose3(h))).max() <= 1e-12, angle
