@@ -90,11 +90,14 @@ def flag_images(norms_per_image, sigma: float, robust: bool = True) -> list[Imag
     Without robust estimation a few bad images pull the whole fit and spread their error over the others, so an
     image is then flagged only if its RMS is also more than 3 times the median image RMS.
     """
+    limit = OUTLIER_THRESHOLD * sigma
+    fractions = [float(np.count_nonzero(n > limit)) / len(n) if len(n) else math.nan for n in norms_per_image]
+    if not any(f > IMAGE_OUTLIER_FRACTION for f in fractions):  # (as a rule: then no image's RMS is needed)
+        return []
     rms = np.array([float(np.sqrt(np.mean(n**2))) for n in norms_per_image])
     median = float(np.median(rms))
     flags = []
-    for i, n in enumerate(norms_per_image):
-        fraction = float(np.mean(n > OUTLIER_THRESHOLD * sigma))
+    for i, fraction in enumerate(fractions):
         if fraction > IMAGE_OUTLIER_FRACTION and (robust or rms[i] > 3.0 * median):
             flags.append(ImageFlag(i, float(rms[i]), fraction))
     return flags

@@ -164,3 +164,29 @@ def test_the_batched_se3_logarithm_is_gtsams():
     for angle in (np.pi - 1e-2, np.pi - 1e-5, np.pi):
         h = gtsam.Pose3(gtsam.Rot3.Rodrigues(np.array([0.6, 0.0, 0.8]) * angle), [0.1, 0.2, 0.3]).matrix()
         assert np.abs(log_se3(h[None])[0] - gtsam.Pose3.Logmap(gtsam.Pose3(h))).max() <= 1e-12, angle
+
+
+@pytest.mark.parametrize(
+    "dist", [np.zeros(5), [-0.08, 0.05, 0.001, -0.0005, 0.0], [0.3, 0.0, 0.0, 0.0, 0.0], [-0.3, 0.1, 0.0, 0.0, -0.02]]
+)
+def test_the_pinholes_planes_are_the_generic_projections_bit_for_bit(dist):
+    """PinholeCamera.project_planes (the solver's inner loop, written out) against CameraModel's generic one
+    (project_with_jacobian and valid_mask of the stacked points): the same pixels, Jacobians and validity, bit
+    for bit, with points behind the camera and beyond the distortion's fold among them (contiguous planes and the
+    strided views the batch hands in)."""
+    from graphcal.cameras.base import CameraModel
+
+    camera = PinholeCamera(np.array([[900.0, 0.0, 640.0], [0.0, 905.0, 512.0], [0.0, 0.0, 1.0]]), dist, 1280, 1024)
+    rng = np.random.default_rng(4)
+    invalid = 0
+    for depth in (0.1, 0.5):
+        p = rng.normal(size=(3, 2000)) * np.array([[0.4], [0.4], [0.3]]) + np.array([[0.0], [0.0], [depth]])
+        rows = np.ascontiguousarray(p.T)
+        for planes in ([np.ascontiguousarray(v) for v in p], [rows[:, 0], rows[:, 1], rows[:, 2]]):
+            for jacobian in (False, True):
+                generic = CameraModel.project_planes(camera, *planes, jacobian)
+                written = camera.project_planes(*planes, jacobian)
+                for a, b in zip(generic, written):
+                    assert (a is None and b is None) or np.array_equal(a, b)
+                invalid += 0 if generic[2] is None else int((~generic[2]).sum())
+    assert invalid > 0  # (the validity masks were compared, not only None with None)

@@ -11,7 +11,15 @@ from typing import Any
 
 import numpy as np
 
-from graphcal.cameras._checks import _as_array, _focal_pixels, _pixel_coordinate, _positive, _raise_invalid, _size
+from graphcal.cameras._checks import (
+    _as_array,
+    _check_planes,
+    _focal_pixels,
+    _pixel_coordinate,
+    _positive,
+    _raise_invalid,
+    _size,
+)
 from graphcal.cameras.base import CameraModel
 from graphcal.cameras.distortion import FOLD_MARGIN, NEWTON_TOLERANCE, brown, brown_inverse, fold_radius
 from graphcal.cameras.halcon_models import DivisionCamera, PolynomialCamera
@@ -220,6 +228,51 @@ class PinholeCamera(CameraModel):
         return self._project(points_cam, check, True)
 
     project_with_jacobian.__doc__ = CameraModel.project_with_jacobian.__doc__
+
+    def project_planes(self, x: np.ndarray, y: np.ndarray, z: np.ndarray, jacobian: bool = False):
+        # The solver's inner loop: the arithmetic of _project and valid_mask (bit for bit), on the planes as they
+        # come, the normalised coordinates computed once and the Jacobian laid out (6, K) directly.
+        _check_planes(x, y, z)
+        zok = z > 0.0
+        if zok.all():
+            zok = None
+        else:
+            z = np.where(zok, z, 1.0)
+        iz = 1.0 / z
+        xn, yn = x * iz, y * iz
+        fx, fy = self.fx, self.fy
+        pix = np.empty((2, xn.size))
+        jac = np.empty((6, xn.size)) if jacobian else None
+        valid = zok
+        if self._zero:
+            np.multiply(fx, xn, out=pix[0])
+            pix[0] += self.cx
+            np.multiply(fy, yn, out=pix[1])
+            pix[1] += self.cy
+            if jac is not None:
+                fz = fx * iz
+                gz = fy * iz
+                jac[0], jac[1], jac[2] = fz, 0.0, -fz * xn
+                jac[3], jac[4], jac[5] = 0.0, gz, -gz * yn
+        else:
+            xd, yd, j11, j12, j22 = brown(xn, yn, *self._coeffs)
+            np.multiply(fx, xd, out=pix[0])
+            pix[0] += self.cx
+            np.multiply(fy, yd, out=pix[1])
+            pix[1] += self.cy
+            if jac is not None:
+                a = fx * j11 * iz
+                b = fx * j12 * iz
+                c = fy * j12 * iz
+                d = fy * j22 * iz
+                jac[0], jac[1], jac[2] = a, b, -(a * xn + b * yn)
+                jac[3], jac[4], jac[5] = c, d, -(c * xn + d * yn)
+            field = self._field(xn, yn, j11 * j22 - j12 * j12)
+            if field is not None:
+                valid = field if valid is None else field & valid
+        return pix, jac, valid
+
+    project_planes.__doc__ = CameraModel.project_planes.__doc__
 
     def valid_mask(self, points_cam: Any) -> np.ndarray:
         pts = _as_array(points_cam, "points_cam", 3)
