@@ -402,18 +402,23 @@ def exp_se3(xi: np.ndarray) -> np.ndarray:
     small = th2 < 1e-10
     th2_safe = np.where(small, 1.0, th2)
     th = np.sqrt(th2_safe)
-    a = np.where(small, 1.0 - th2 / 6.0, np.sin(th) / th)
-    b = np.where(small, 0.5 - th2 / 24.0, (1.0 - np.cos(th)) / th2_safe)
-    c = np.where(small, 1.0 / 6.0 - th2 / 120.0, (th - np.sin(th)) / (th2_safe * th))
+    sin = np.sin(th)
+    a = np.where(small, 1.0 - th2 / 6.0, sin / th)[:, None, None]
+    b = np.where(small, 0.5 - th2 / 24.0, (1.0 - np.cos(th)) / th2_safe)[:, None, None]
+    c = np.where(small, 1.0 / 6.0 - th2 / 120.0, (th - sin) / (th2_safe * th))[:, None, None]
     skew = np.zeros((len(xi), 3, 3))
     skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -w[:, 2], w[:, 1], -w[:, 0]
     skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = w[:, 2], -w[:, 1], w[:, 0]
     skew2 = skew @ skew
     out = np.zeros((len(xi), 4, 4))
-    out[:, :3, :3] = np.eye(3) + a[:, None, None] * skew + b[:, None, None] * skew2
-    out[:, :3, 3] = ((np.eye(3) + b[:, None, None] * skew + c[:, None, None] * skew2) @ v[:, :, None])[:, :, 0]
+    out[:, :3, :3] = _EYE3 + a * skew + b * skew2
+    out[:, :3, 3] = ((_EYE3 + b * skew + c * skew2) @ v[:, :, None])[:, :, 0]
     out[:, 3, 3] = 1.0
     return out
+
+
+_EYE3 = np.eye(3)
+_EYE3.flags.writeable = False
 
 
 def log_se3(h: np.ndarray) -> np.ndarray:
