@@ -186,8 +186,40 @@ def output_maps(unknowns, values, extra_scales: tuple = ()) -> tuple[np.ndarray,
     """The linear maps from the free variables (X block, Z block, then extras) to a :class:`Covariance`'s outputs
     (plate block, camera block, then extras): (tangent map, parameter map), each (12 + k, n + k).
 
-    ``extra_scales``: per extra variable, the parameter per unit of the variable.
+    ``extra_scales``: per extra variable, the parameter per unit of the variable. The maps are read-only: the
+    last ones are handed out again for the same unknowns at the same values (the budget, the covariance and the
+    result's record all ask for those of one solution).
     """
+    last = _LAST_MAPS[0]  # (one read, one write: threads see a whole entry or none)
+    if last is not None and _same_point(last[0], unknowns, values, extra_scales):
+        return last[1]
+    maps = _output_maps(unknowns, values, extra_scales)
+    for m in maps:
+        m.flags.writeable = False
+    _LAST_MAPS[0] = ((tuple(unknowns), tuple(values), tuple(extra_scales)), maps)
+    return maps
+
+
+# The last output maps and what they were computed for (:func:`output_maps`): [(key, maps)] or [None].
+_LAST_MAPS: list = [None]
+
+
+def _same_point(key: tuple, unknowns, values, extra_scales) -> bool:
+    """Whether ``key`` (unknowns, values, scales) is the same unknowns (identity) at equal values, equal scales."""
+    old_unknowns, old_values, old_scales = key
+    x, z = unknowns
+    if old_unknowns[0] is not x or old_unknowns[1] is not z:
+        return False
+    for a, b in zip(old_values, values):
+        if a is b:
+            continue
+        if isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and np.array_equal(a, b):
+            continue
+        return False
+    return tuple(old_scales) == tuple(extra_scales)
+
+
+def _output_maps(unknowns, values, extra_scales: tuple) -> tuple[np.ndarray, np.ndarray]:
     x, z = unknowns
     dims = [u.dim if u.kind != "constant" else 0 for u in (x, z)]
     n, k = sum(dims), len(extra_scales)

@@ -190,3 +190,27 @@ def test_the_pinholes_planes_are_the_generic_projections_bit_for_bit(dist):
                     assert (a is None and b is None) or np.array_equal(a, b)
                 invalid += 0 if generic[2] is None else int((~generic[2]).sum())
     assert invalid > 0  # (the validity masks were compared, not only None with None)
+
+
+def test_the_output_maps_are_handed_out_again_only_for_the_same_point():
+    """graphcal.quality.output_maps keeps its last maps (the covariance, the budget and the result ask for those of
+    one solution): the same unknowns at the same values get them again (read-only), a moved value or other
+    unknowns get their own, equal to a fresh computation."""
+    from graphcal.engine import PoseUnknown
+    from graphcal.pose import PoseType, pose_params_to_matrix
+    from graphcal.quality import _output_maps, output_maps
+
+    kind = PoseType.from_code(0)
+    x0 = pose_params_to_matrix(np.array([0.1, 0.0, 0.3, 10.0, 20.0, 30.0]), kind)
+    z0 = pose_params_to_matrix(np.array([0.0, 0.2, 0.1, 5.0, 40.0, 80.0]), kind)
+    unknowns = (PoseUnknown("cam_H_tool", x0, kind), PoseUnknown("base_H_cal", z0, kind, frozenset({2})))
+    values = (gtsam.Pose3(x0), unknowns[1].initial_value())
+    first = output_maps(unknowns, values)
+    assert output_maps(unknowns, values) is first and not first[0].flags.writeable
+    moved = (gtsam.Pose3(x0), values[1] + 1e-3)
+    again = output_maps(unknowns, moved)
+    assert again is not first
+    for a, b in zip(again, _output_maps(unknowns, moved, ())):
+        assert np.array_equal(a, b)
+    other = (PoseUnknown("cam_H_tool", x0, kind), unknowns[1])
+    assert output_maps(other, moved) is not again
