@@ -197,6 +197,7 @@ class _ImageFits:
             # Padding repeats the image's first mark (it projects like a real one) and is never in a fit.
             self.points[i], self.pixels[i] = pts[0], pix[0]
             self.points[i, : len(pts)], self.pixels[i, : len(pix)] = pts, pix
+        self._points_planar = np.ascontiguousarray(self.points.transpose(0, 2, 1))  # (M, 3, N)
         self.active = self.mask.copy()
         self.deleted, self.judged = np.empty((m, n)), np.empty((m, n))
         self.level, self.worst_residual = np.empty(m), np.empty(m)
@@ -212,7 +213,7 @@ class _ImageFits:
         """The fits of the images ``rows`` only (positions in this batch)."""
         out = object.__new__(_ImageFits)
         out.camera = self.camera
-        for name in ("counts", "mask", "points", "pixels", "active", "deleted", "judged", "level",
+        for name in ("counts", "mask", "points", "_points_planar", "pixels", "active", "deleted", "judged", "level",
                      "worst_residual", "worst", "_probe_pose", "pose"):  # fmt: skip
             setattr(out, name, getattr(self, name)[rows].copy())
         out.kept_norms = [self.kept_norms[i] for i in rows]
@@ -272,12 +273,21 @@ class _ImageFits:
         """Deleted residual norms of the images ``rows``: ``(I - H_kk)^-1 r_k`` for the marks in the fit; a mark
         left out is predicted as it is."""
         active = self.active[rows]
-        a = np.where(active[:, :, None, None], jacobian, 0.0).reshape(len(rows), -1, 6)
+        m, n = active.shape
+        a = np.where(active[:, :, None, None], jacobian, 0.0).reshape(m, -1, 6)
         inverse = _pinv_spd(a.transpose(0, 2, 1) @ a, rcond=1e-12)
-        # (M, N, 2, 2) diagonal blocks of the hat matrix
-        hat = (jacobian @ inverse[:, None]) @ jacobian.transpose(0, 1, 3, 2)
-        lever = np.eye(2) - np.where(active[:, :, None, None], hat, 0.0)
-        self.deleted[rows] = np.linalg.norm(np.linalg.solve(lever, residuals[..., None])[..., 0], axis=2)
+        # The (2, 2) diagonal blocks of the hat matrix, J_k P J_k^T, entry by entry: (J P) is one product per image.
+        spread = (jacobian.reshape(m, -1, 6) @ inverse).reshape(m, n, 2, 6)
+        on = active.astype(float)
+        h = [[np.einsum("mnc,mnc->mn", spread[:, :, i], jacobian[:, :, j]) * on for j in (0, 1)] for i in (0, 1)]
+        # (I - H_kk) x = r_k, by Cramer's rule (LU's verdict kept: an exactly singular block is an error)
+        l00, l01, l10, l11 = 1.0 - h[0][0], -h[0][1], -h[1][0], 1.0 - h[1][1]
+        det = l00 * l11 - l01 * l10
+        if not np.all(det):
+            raise np.linalg.LinAlgError("Singular matrix")
+        r0, r1 = residuals[..., 0], residuals[..., 1]
+        x0, x1 = (l11 * r0 - l01 * r1) / det, (l00 * r1 - l10 * r0) / det
+        self.deleted[rows] = np.sqrt(x0 * x0 + x1 * x1)
 
     def _solve(self, rows: np.ndarray, active: np.ndarray, pose: np.ndarray, linearised: tuple | None = None):
         """Gauss-Newton on the ``active`` (M, N) marks' pixel residuals of the images ``rows`` from ``pose``
@@ -304,14 +314,19 @@ class _ImageFits:
         (M, 4, 4) with respect to a left perturbation [rot, trans] of the plate pose (camera frame): a point moves
         by ``w x p + v``, so a pixel row ``a`` of ``d pixel / d p`` gives ``[p x a, a]``."""
         m, n = len(rows), self.points.shape[1]
-        p = self.points[rows] @ pose[:, :3, :3].transpose(0, 2, 1) + pose[:, None, :3, 3]
-        projected, jp = self.camera.project_with_jacobian(p.reshape(-1, 3), check=False)
-        p = p.reshape(-1, 3)
-        x, y, z = p[:, None, 0], p[:, None, 1], p[:, None, 2]
-        a0, a1, a2 = jp[..., 0], jp[..., 1], jp[..., 2]
-        rot = np.stack([y * a2 - z * a1, z * a0 - x * a2, x * a1 - y * a0], axis=2)  # p x a, per pixel row
-        jacobian = np.concatenate([rot, jp], axis=2).reshape(m, n, 2, 6)
-        return self.pixels[rows] - projected.reshape(m, n, 2), jacobian
+        # Coordinate planes (each coordinate of all points contiguous: every product below is one flat pass).
+        planes = (pose[:, :3, :3] @ self._points_planar[rows] + pose[:, :3, 3:]).transpose(1, 0, 2).reshape(3, -1)
+        x, y, z = planes
+        pixels, jp, _ = self.camera.project_planes(x, y, z, True)  # (2, K), (6, K): d pixel_k / d p_i at 3 k + i
+        rows_j = np.empty((2, 6, m * n))  # per pixel row: [p x a, a]
+        for k in (0, 1):
+            a0, a1, a2 = jp[3 * k], jp[3 * k + 1], jp[3 * k + 2]
+            np.subtract(y * a2, z * a1, out=rows_j[k, 0])
+            np.subtract(z * a0, x * a2, out=rows_j[k, 1])
+            np.subtract(x * a1, y * a0, out=rows_j[k, 2])
+            rows_j[k, 3:] = jp[3 * k : 3 * k + 3]
+        jacobian = np.ascontiguousarray(rows_j.transpose(2, 0, 1)).reshape(m, n, 2, 6)
+        return self.pixels[rows] - pixels.T.reshape(m, n, 2), jacobian
 
 
 def _pinv_spd(normal: np.ndarray, rcond: float) -> np.ndarray:

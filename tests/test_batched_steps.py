@@ -4,6 +4,7 @@ The gross-mark screen fits all images' plate poses in one batched Gauss-Newton (
 prediction of a new image's error differentiates all images' marks at once, analytically (the camera's own
 Jacobian and the poses' adjoints, graphcal.prediction). Each image's arithmetic is its own, but the batch changes
 the order of some sums (batched matrix products, the normal equations solved by LU instead of SVD least squares,
+the deleted residuals' 2 x 2 systems by Cramer's rule, the plate points transformed as coordinate planes,
 a numpy SE(3) exponential instead of gtsam's), and the reference prediction's central differences have 1e-6 steps
 (a rounding of 1e-16 in a projected pixel becomes about 1e-10 of a Jacobian column). Bounds: the same marks
 screened and images tested, every scale and residual within 1e-9 relative; the predicted RMS within 1e-9 relative
