@@ -47,6 +47,7 @@ from graphcal.diagnostics import Diagnostic
 from graphcal.errors import GraphcalError
 from graphcal.robust import MIN_SCALE_PX
 from graphcal.transforms import exp_se3 as _exp_se3
+from graphcal.transforms import left_perturbation_rows
 
 __all__ = [
     "GROSS_SIGMAS",
@@ -318,13 +319,7 @@ class _ImageFits:
         planes = (pose[:, :3, :3] @ self._points_planar[rows] + pose[:, :3, 3:]).transpose(1, 0, 2).reshape(3, -1)
         x, y, z = planes
         pixels, jp, _ = self.camera.project_planes(x, y, z, True)  # (2, K), (6, K): d pixel_k / d p_i at 3 k + i
-        rows_j = np.empty((2, 6, m * n))  # per pixel row: [p x a, a]
-        for k in (0, 1):
-            a0, a1, a2 = jp[3 * k], jp[3 * k + 1], jp[3 * k + 2]
-            np.subtract(y * a2, z * a1, out=rows_j[k, 0])
-            np.subtract(z * a0, x * a2, out=rows_j[k, 1])
-            np.subtract(x * a1, y * a0, out=rows_j[k, 2])
-            rows_j[k, 3:] = jp[3 * k : 3 * k + 3]
+        rows_j = left_perturbation_rows(x, y, z, jp)  # (2, 6, K)
         jacobian = np.ascontiguousarray(rows_j.transpose(2, 0, 1)).reshape(m, n, 2, 6)
         return self.pixels[rows] - pixels.T.reshape(m, n, 2), jacobian
 

@@ -27,7 +27,7 @@ import gtsam
 import numpy as np
 
 from graphcal.pose import invert
-from graphcal.transforms import adjoints
+from graphcal.transforms import adjoints, left_perturbation_rows
 
 __all__ = [
     "middle_of",
@@ -147,10 +147,9 @@ def _mark_jacobians(result, points: np.ndarray, robot_poses: np.ndarray) -> tupl
     a = _rigid_inverses(robot_poses) if result.setup == "moving" else robot_poses
     xa = x @ a
     base = xa @ z
-    p_cam = np.matmul(points, base[:, :3, :3].swapaxes(-1, -2)) + base[:, None, :3, 3]
-    base_points = p_cam.reshape(-1, 3)
-    _, g = camera.project_with_jacobian(base_points, check=False)  # (M N, 2, 3)
-    left = np.concatenate([np.cross(base_points[:, None, :], g), g], axis=2).reshape(m, 2 * n, 6)
+    planes = (base[:, :3, :3] @ points.transpose(0, 2, 1) + base[:, :3, 3:]).transpose(1, 0, 2).reshape(3, -1)
+    _, jp, _ = camera.project_planes(planes[0], planes[1], planes[2], True)
+    left = np.ascontiguousarray(left_perturbation_rows(*planes, jp).transpose(2, 0, 1)).reshape(m, 2 * n, 6)
     # Right perturbations to the camera-frame one: C Exp(xi_Z) = Exp(Ad(C) xi_Z) C, X Exp(xi_X) A Z = Exp(Ad(X)
     # xi_X) C; the robot's T Exp(eps): A = inv(T) moves C by Exp(-Ad(X) eps) (moving camera), A = T by
     # Exp(Ad(X T) eps) (stationary).
@@ -158,6 +157,7 @@ def _mark_jacobians(result, points: np.ndarray, robot_poses: np.ndarray) -> tupl
     columns = [left @ adjoints(base), left @ ad_x]
     robot = -(left @ ad_x) if result.setup == "moving" else left @ adjoints(xa)
     values = camera.parameters() if extras else {}
+    base_points = np.ascontiguousarray(planes.T) if extras else None
     for name in extras:
         h = 1e-6 * max(abs(float(values[name])), 1.0)
         plus = camera.with_parameters(**{name: float(values[name]) + h}).project(base_points, check=False)
@@ -184,15 +184,29 @@ def expected_mark_errors(result, points_cal: list, base_H_tool: list) -> list[fl
     """:func:`expected_mark_error` of several new images at once (one projection of all their perturbed marks):
     ``points_cal`` a list of (N_i, 3) plate points (plate frame, metres), ``base_H_tool`` a list of (4, 4) robot
     poses; the RMS per image, pixels."""
+    points, counts = _padded(points_cal)
+    return _expected_mark_errors(result, points, counts, np.array(base_H_tool, dtype=float))
+
+
+def _padded(points_cal: list) -> tuple[np.ndarray, np.ndarray]:
+    """(M, N, 3) the images' plate points, padded with each image's first point, and (M,) their counts."""
     points_list = [np.asarray(p, dtype=float) for p in points_cal]
     counts = np.array([len(p) for p in points_list])
+    if (counts == counts[0]).all():
+        return np.array(points_list), counts
     points = np.empty((len(points_list), int(counts.max()), 3))
     for i, p in enumerate(points_list):  # padding repeats the image's first point; its rows are not counted
         points[i] = p[0]
         points[i, : len(p)] = p
-    j_theta, j_eps = _mark_jacobians(result, points, np.array(base_H_tool, dtype=float))
-    rows = (np.arange(2 * points.shape[1])[None, :] < 2 * counts[:, None])[:, :, None]
-    j_theta, j_eps = np.where(rows, j_theta, 0.0), np.where(rows, j_eps, 0.0)
+    return points, counts
+
+
+def _expected_mark_errors(result, points: np.ndarray, counts: np.ndarray, base_H_tool: np.ndarray) -> list[float]:
+    """:func:`expected_mark_errors` of padded points (:func:`_padded`)."""
+    j_theta, j_eps = _mark_jacobians(result, points, base_H_tool)
+    if not (counts == points.shape[1]).all():
+        rows = (np.arange(2 * points.shape[1])[None, :] < 2 * counts[:, None])[:, :, None]
+        j_theta, j_eps = np.where(rows, j_theta, 0.0), np.where(rows, j_eps, 0.0)
     pixel_var, d = _budget_terms(result)
     total = 2 * counts * pixel_var
     total = total + np.einsum("mri,mri->m", j_theta @ result.covariance.tangent, j_theta)
@@ -252,11 +266,11 @@ def image_set_predictions(problem, result) -> dict:
     distance of the plate's centre from the camera, length unit)."""
     marked = np.array(problem.mark_images)
     chosen = marked[np.unique(np.linspace(0, len(marked) - 1, min(len(marked), PREDICTED_IMAGES)).astype(int))]
-    points = [problem.observations[i].points_cal for i in chosen]
-    counts = np.array([len(p) for p in points])
-    errors = np.array(expected_mark_errors(result, points, problem.base_H_tool[chosen]))
+    points, counts = _padded([problem.observations[i].points_cal for i in chosen])
+    errors = np.array(_expected_mark_errors(result, points, counts, problem.base_H_tool[chosen]))
     chain = result.camera_pose @ problem.chain_middles[chosen] @ result.plate_pose
-    centres = np.array([p.mean(axis=0) for p in points])
+    real = (np.arange(points.shape[1])[None, :] < counts[:, None])[:, :, None]
+    centres = np.where(real, points, 0.0).sum(axis=1) / counts[:, None]
     distances = np.linalg.norm(np.einsum("mij,mj->mi", chain[:, :3, :3], centres) + chain[:, :3, 3], axis=1)
     distance = float(np.median(distances))
     return {

@@ -449,3 +449,18 @@ def log_se3(h: np.ndarray) -> np.ndarray:
         for i in near_half_turn:
             out[i] = gtsam.Pose3.Logmap(gtsam.Pose3(h[i]))
     return out
+
+
+def left_perturbation_rows(x: np.ndarray, y: np.ndarray, z: np.ndarray, jacobian: np.ndarray) -> np.ndarray:
+    """(2, 6, K) per pixel coordinate k, d pixel_k / d [w, v] of a camera-frame (left) perturbation of the pose
+    that put K points at ``(x, y, z)`` (each (K,)): a point moves by ``w x p + v``, so a row ``a`` of d pixel /
+    d p gives ``[p x a, a]``. ``jacobian`` (6, K): d pixel_k / d p_i in row 3 k + i (as
+    :meth:`graphcal.cameras.CameraModel.project_planes` returns it)."""
+    out = np.empty((2, 6, x.size))
+    for k in (0, 1):
+        a0, a1, a2 = jacobian[3 * k], jacobian[3 * k + 1], jacobian[3 * k + 2]
+        np.subtract(y * a2, z * a1, out=out[k, 0])
+        np.subtract(z * a0, x * a2, out=out[k, 1])
+        np.subtract(x * a1, y * a0, out=out[k, 2])
+        out[k, 3:] = jacobian[3 * k : 3 * k + 3]
+    return out
