@@ -230,10 +230,12 @@ class _ImageFits:
         (pixels), and the worst mark left out, with its distance from that fit (pixels). ``linearised``: their
         residuals and Jacobian at their current fit, as :meth:`_solve` returned them (its first step's)."""
         active = self.active[rows]
-        kept = np.zeros_like(active)
         order = np.argsort(np.where(active, self.deleted[rows], np.inf), axis=1, kind="stable")
-        for r, n_active in enumerate(active.sum(axis=1)):
-            kept[r, order[r, : max(int(n_active) - math.ceil(_TRIM * int(n_active)), 6)]] = True
+        n_active = active.sum(axis=1)
+        keep = np.maximum(n_active - np.ceil(_TRIM * n_active).astype(int), 6)  # per image, the marks fitted
+        rank = np.empty_like(order)
+        np.put_along_axis(rank, order, np.arange(order.shape[1])[None, :], axis=1)
+        kept = rank < keep[:, None]
         self._probe_pose[rows], residuals, _ = self._solve(rows, kept, self.pose[rows], linearised)
         norms = np.linalg.norm(residuals, axis=2)
         judged = np.where(active & ~kept, norms, -np.inf)  # the marks left out: their distances
