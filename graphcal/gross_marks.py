@@ -236,7 +236,7 @@ class _ImageFits:
         rank = np.empty_like(order)
         np.put_along_axis(rank, order, np.arange(order.shape[1])[None, :], axis=1)
         kept = rank < keep[:, None]
-        self._probe_pose[rows], residuals, _ = self._solve(rows, kept, self.pose[rows], linearised)
+        self._probe_pose[rows], residuals, _ = self._solve(rows, kept, self.pose[rows], linearised, jacobian=False)
         norms = np.linalg.norm(residuals, axis=2)
         judged = np.where(active & ~kept, norms, -np.inf)  # the marks left out: their distances
         self.judged[rows] = judged
@@ -292,38 +292,45 @@ class _ImageFits:
         x0, x1 = (l11 * r0 - l01 * r1) / det, (l00 * r1 - l10 * r0) / det
         self.deleted[rows] = np.sqrt(x0 * x0 + x1 * x1)
 
-    def _solve(self, rows: np.ndarray, active: np.ndarray, pose: np.ndarray, linearised: tuple | None = None):
+    def _solve(self, rows: np.ndarray, active: np.ndarray, pose: np.ndarray, linearised: tuple | None = None,
+               jacobian: bool = True):  # fmt: skip
         """Gauss-Newton on the ``active`` (M, N) marks' pixel residuals of the images ``rows`` from ``pose``
         (M, 4, 4), each image until its own step is negligible: (pose, residuals (M, N, 2) measured minus
-        projected, pixels, their Jacobian (M, N, 2, 6)). ``linearised``: the residuals and Jacobian at ``pose``,
-        when the caller has them (another fit of the same images ended there)."""
+        projected, pixels, their Jacobian (M, N, 2, 6), or None without ``jacobian``). ``linearised``: the
+        residuals and Jacobian at ``pose``, when the caller has them (another fit of the same images ended there)."""
         pose = pose.copy()
         moving = np.ones(len(rows), dtype=bool)
         weight = active[:, :, None, None].astype(float)
         for k in range(_GN_ITERATIONS):
             r, j = self._linearised(rows[moving], pose[moving]) if k or linearised is None else linearised
-            a = (j * weight[moving]).reshape(len(r), -1, 6)
-            b = (r * weight[moving][..., 0]).reshape(len(r), -1, 1)
+            w = weight if k == 0 else weight[moving]  # (all images move in the first step)
+            a = (j * w).reshape(len(r), -1, 6)
+            b = (r * w[..., 0]).reshape(len(r), -1, 1)
             step = _normal_step(a.transpose(0, 2, 1) @ a, a.transpose(0, 2, 1) @ b)
             pose[moving] = _exp_se3(step) @ pose[moving]
             moving[np.flatnonzero(moving)[np.max(np.abs(step), axis=1) < 1e-9]] = False  # rad and length unit
             if not moving.any():
                 break
+        if not jacobian:
+            return pose, self._linearised(rows, pose, jacobian=False)[0], None
         r, j = self._linearised(rows, pose)
         return pose, r, j
 
-    def _linearised(self, rows: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Residuals (M, N, 2) and their Jacobian (M, N, 2, 6) of the images ``rows`` at plate poses ``pose``
-        (M, 4, 4) with respect to a left perturbation [rot, trans] of the plate pose (camera frame): a point moves
-        by ``w x p + v``, so a pixel row ``a`` of ``d pixel / d p`` gives ``[p x a, a]``."""
+    def _linearised(self, rows: np.ndarray, pose: np.ndarray, jacobian: bool = True) -> tuple:
+        """Residuals (M, N, 2) and their Jacobian (M, N, 2, 6) (None without ``jacobian``) of the images ``rows``
+        at plate poses ``pose`` (M, 4, 4) with respect to a left perturbation [rot, trans] of the plate pose
+        (camera frame): a point moves by ``w x p + v``, so a pixel row ``a`` of ``d pixel / d p`` gives
+        ``[p x a, a]``."""
         m, n = len(rows), self.points.shape[1]
         # Coordinate planes (each coordinate of all points contiguous: every product below is one flat pass).
         planes = (pose[:, :3, :3] @ self._points_planar[rows] + pose[:, :3, 3:]).transpose(1, 0, 2).reshape(3, -1)
         x, y, z = planes
-        pixels, jp, _ = self.camera.project_planes(x, y, z, True)  # (2, K), (6, K): d pixel_k / d p_i at 3 k + i
+        pixels, jp, _ = self.camera.project_planes(x, y, z, jacobian)  # (2, K), (6, K): d pixel_k / d p_i, 3 k + i
+        residuals = self.pixels[rows] - pixels.T.reshape(m, n, 2)
+        if not jacobian:
+            return residuals, None
         rows_j = left_perturbation_rows(x, y, z, jp)  # (2, 6, K)
-        jacobian = np.ascontiguousarray(rows_j.transpose(2, 0, 1)).reshape(m, n, 2, 6)
-        return self.pixels[rows] - pixels.T.reshape(m, n, 2), jacobian
+        return residuals, np.ascontiguousarray(rows_j.transpose(2, 0, 1)).reshape(m, n, 2, 6)
 
 
 def _pinv_spd(normal: np.ndarray, rcond: float) -> np.ndarray:
