@@ -193,11 +193,14 @@ class _ImageFits:
         self.counts = np.array([len(p) for p in points_cal])
         m, n = len(points_cal), int(self.counts.max())
         self.mask = np.arange(n)[None, :] < self.counts[:, None]
-        self.points, self.pixels = np.empty((m, n, 3)), np.empty((m, n, 2))
-        for i, (pts, pix) in enumerate(zip(points_cal, pixels)):
-            # Padding repeats the image's first mark (it projects like a real one) and is never in a fit.
-            self.points[i], self.pixels[i] = pts[0], pix[0]
-            self.points[i, : len(pts)], self.pixels[i, : len(pix)] = pts, pix
+        if (self.counts == n).all():  # (no padding)
+            self.points, self.pixels = np.array(points_cal, dtype=float), np.array(pixels, dtype=float)
+        else:
+            self.points, self.pixels = np.empty((m, n, 3)), np.empty((m, n, 2))
+            for i, (pts, pix) in enumerate(zip(points_cal, pixels)):
+                # Padding repeats the image's first mark (it projects like a real one) and is never in a fit.
+                self.points[i], self.pixels[i] = pts[0], pix[0]
+                self.points[i, : len(pts)], self.pixels[i, : len(pix)] = pts, pix
         self._points_planar = np.ascontiguousarray(self.points.transpose(0, 2, 1))  # (M, 3, N)
         self.active = self.mask.copy()
         self.deleted, self.judged = np.empty((m, n)), np.empty((m, n))
@@ -390,11 +393,14 @@ def screen_marks(
     tested, fits = found
     counts = fits.counts
     caps = np.minimum((_MAX_SCREENED_FRACTION * counts).astype(int), counts - MIN_MARKS)
+    changed = True
     for _ in range(int(counts.max())):
         common, own = _scales(fits)
-        if not fits.screen_beyond(GROSS_SIGMAS * own, caps):
+        changed = fits.screen_beyond(GROSS_SIGMAS * own, caps)
+        if not changed:
             break
-    common, own = _scales(fits)
+    if changed:  # (else the fits are those the last scales were computed from)
+        common, own = _scales(fits)
     marks = []
     for row, index in enumerate(tested):
         for k in np.flatnonzero(fits.mask[row] & ~fits.active[row]):
