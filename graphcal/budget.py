@@ -395,8 +395,7 @@ def image_systems(batch, chain, x_value, z_value, starts: np.ndarray | None = No
     x_value, z_value
         The unknowns' values at the solution.
     starts : (M, 4, 4) float, optional
-        Where the images' own fits start (NaN rows: at the chain), the gross-mark screen's fits of the same
-        marks (:attr:`graphcal.gross_marks.MarkScreen.poses`): a few steps from their minimum instead of seven.
+        Where the own fits start (NaN rows: at the chain): the gross-mark screen's fits (``MarkScreen.poses``).
 
     The images' own fits are iterated to their minimum (:meth:`~graphcal.engine.chain_batch.ChainBatch.own_fits`),
     not taken from one linear step at the chain: an image far off the chain (a wrong robot pose) would otherwise
