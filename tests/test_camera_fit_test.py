@@ -54,8 +54,8 @@ def test_the_statistic_does_not_follow_the_rounding_of_the_own_fits(data_dir, na
     original = chain_batch.ChainBatch.own_fits
     rng = np.random.default_rng(0)
 
-    def rounded(self, x_value, z_value, iterations=20):
-        poses, floor = original(self, x_value, z_value, iterations)
+    def rounded(self, x_value, z_value, iterations=20, start=None):
+        poses, floor = original(self, x_value, z_value, iterations, start)
         poses = poses.copy()
         poses[:, :3, 3] *= 1.0 + 1e-13 * rng.normal(size=(len(poses), 3))
         return poses, floor
