@@ -474,16 +474,15 @@ def _scales(fits: _ImageFits) -> tuple[float, np.ndarray]:
 def screen_observations(camera, observations: Sequence, images: Sequence[int]) -> MarkScreen:
     """:func:`screen_marks` of the mark observations ``observations[i]`` for ``i`` in ``images`` (named by those
     indices), their plate poses from the shared PnP cache (:func:`graphcal.initialize.plate_pose_of`)."""
-    from graphcal.initialize import plate_pose_of
+    from graphcal.initialize import plate_pose_reader
 
     marks = list(images)
     obs = [observations[i] for i in marks]
+    if camera is None or camera.is_telecentric:
+        return MarkScreen()
+    pose_of = plate_pose_reader(camera)
     return screen_marks(
-        camera,
-        [o.points_cal for o in obs],
-        [o.pixels for o in obs],
-        images=marks,
-        poses=lambda k: plate_pose_of(camera, obs[k]),
+        camera, [o.points_cal for o in obs], [o.pixels for o in obs], images=marks, poses=lambda k: pose_of(obs[k])
     )
 
 

@@ -23,6 +23,7 @@ from graphcal.problem import HandEyeProblem, Observation
 __all__ = [
     "plate_poses_from_marks",
     "plate_pose_of",
+    "plate_pose_reader",
     "plate_poses",
     "closed_form_start",
     "complete_start",
@@ -107,8 +108,18 @@ def plate_pose_of(camera: CameraModel, observation: Observation) -> np.ndarray:
     InputError
         As :func:`plate_poses_from_marks` (telecentric camera, no PnP solution); a failure is not cached.
     """
-    key = id(observation)
+    return _plate_pose(camera, _camera_state(camera), observation)
+
+
+def plate_pose_reader(camera: CameraModel):
+    """:func:`plate_pose_of` of ``camera`` as a function of the observation, the camera's parameters read once (for
+    the images of one camera, one after the other: the camera does not change between them)."""
     state = _camera_state(camera)
+    return lambda observation: _plate_pose(camera, state, observation)
+
+
+def _plate_pose(camera: CameraModel, state: object, observation: Observation) -> np.ndarray:
+    key = id(observation)
     cached = _PNP_POSES.get(key)
     if cached is not None and cached[0] is camera and cached[1] == state:
         return cached[2].copy()
@@ -125,10 +136,12 @@ def plate_poses(problem: HandEyeProblem, images=None) -> np.ndarray:
     observation, :func:`plate_pose_of`), or as measured."""
     idx = range(problem.num_images) if images is None else images
     out = []
+    pose_of = None
     for i in idx:
         obs = problem.observations[i]
         if isinstance(obs, Observation):
-            out.append(plate_pose_of(problem.camera, obs))
+            pose_of = pose_of or plate_pose_reader(problem.camera)
+            out.append(pose_of(obs))
         else:
             out.append(np.array(obs.cam_H_cal))
     return np.array(out)
