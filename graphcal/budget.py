@@ -63,7 +63,7 @@ import numpy as np
 from graphcal._distributions import chi2_isf, chi2_ppf, chi2_sf, f_sf
 from graphcal._readonly import ReadOnlyDict
 from graphcal.reml import reml_variances, weighted_fit
-from graphcal.transforms import adjoints
+from graphcal.transforms import adjoints, log_se3
 
 __all__ = [
     "PER_IMAGE_ALPHA",
@@ -393,7 +393,7 @@ class ImageSystems:
                                                               self.N, self.T, self.robot_map, self.own)))  # fmt: skip
 
 
-def image_systems(batch, chain, x_value, z_value) -> ImageSystems:
+def image_systems(batch, chain, x_value, z_value, starts: np.ndarray | None = None) -> ImageSystems:
     """The per-image decomposition of a plain chain batch evaluated (with Jacobians) at the solution.
 
     Parameters
@@ -405,6 +405,8 @@ def image_systems(batch, chain, x_value, z_value) -> ImageSystems:
         Their robot poses (for the per-image error's map).
     x_value, z_value
         The unknowns' values at the solution.
+    starts : (M, 4, 4) float, optional
+        Where the own fits start (NaN rows: at the chain): the gross-mark screen's fits (``MarkScreen.poses``).
 
     The images' own fits are iterated to their minimum (:meth:`~graphcal.engine.chain_batch.ChainBatch.own_fits`),
     not taken from one linear step at the chain: an image far off the chain (a wrong robot pose) would otherwise
@@ -422,9 +424,9 @@ def image_systems(batch, chain, x_value, z_value) -> ImageSystems:
     c = batch.chain_matrices(x_value, z_value).copy()
     robot_map = adjoints(c) @ chain.robot_tangent_map(batch.z.matrix(z_value), chain.base_H_tool)
     chain_sq = np.array(batch.sq_norms, dtype=float)
-    own, floor_sq = batch.own_fits(x_value, z_value)
+    own, floor_sq = batch.own_fits(x_value, z_value, start=starts)
     # The step from the chain to the own fit, camera frame: own = Exp(d) C.
-    d = np.array([gtsam.Pose3.Logmap(gtsam.Pose3(o @ np.linalg.inv(ci))) for o, ci in zip(own, c)])
+    d = log_se3(own @ np.linalg.inv(c))
     return ImageSystems(
         chain_sq=chain_sq,
         floor_sq=floor_sq,

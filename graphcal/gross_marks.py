@@ -47,6 +47,7 @@ from graphcal.diagnostics import Diagnostic
 from graphcal.errors import GraphcalError
 from graphcal.robust import MIN_SCALE_PX
 from graphcal.transforms import exp_se3 as _exp_se3
+from graphcal.transforms import left_perturbation_rows
 
 __all__ = [
     "GROSS_SIGMAS",
@@ -120,6 +121,9 @@ class MarkScreen:
     image_scales : dict of int to float
         Each tested image's sigma, pixels: the common one, or larger for an image whose marks scatter more
         (module docstring, step 2).
+    poses : dict of int to (4, 4) float
+        Each tested image's own plate pose fit ``cam_H_cal`` to the marks kept (length unit of the plate
+        points): where the calibration's own fits of the images start (:func:`graphcal.budget.image_systems`).
     """
 
     marks: tuple = ()
@@ -128,6 +132,7 @@ class MarkScreen:
     tested: tuple = ()
     largest_sigmas: float = math.nan
     image_scales: dict = field(default_factory=dict)
+    poses: dict = field(default_factory=dict)
 
     def by_image(self) -> dict:
         """{image: tuple of screened mark rows}."""
@@ -188,11 +193,15 @@ class _ImageFits:
         self.counts = np.array([len(p) for p in points_cal])
         m, n = len(points_cal), int(self.counts.max())
         self.mask = np.arange(n)[None, :] < self.counts[:, None]
-        self.points, self.pixels = np.empty((m, n, 3)), np.empty((m, n, 2))
-        for i, (pts, pix) in enumerate(zip(points_cal, pixels)):
-            # Padding repeats the image's first mark (it projects like a real one) and is never in a fit.
-            self.points[i], self.pixels[i] = pts[0], pix[0]
-            self.points[i, : len(pts)], self.pixels[i, : len(pix)] = pts, pix
+        if (self.counts == n).all():  # (no padding)
+            self.points, self.pixels = np.array(points_cal, dtype=float), np.array(pixels, dtype=float)
+        else:
+            self.points, self.pixels = np.empty((m, n, 3)), np.empty((m, n, 2))
+            for i, (pts, pix) in enumerate(zip(points_cal, pixels)):
+                # Padding repeats the image's first mark (it projects like a real one) and is never in a fit.
+                self.points[i], self.pixels[i] = pts[0], pix[0]
+                self.points[i, : len(pts)], self.pixels[i, : len(pix)] = pts, pix
+        self._points_planar = np.ascontiguousarray(self.points.transpose(0, 2, 1))  # (M, 3, N)
         self.active = self.mask.copy()
         self.deleted, self.judged = np.empty((m, n)), np.empty((m, n))
         self.level, self.worst_residual = np.empty(m), np.empty(m)
@@ -202,13 +211,13 @@ class _ImageFits:
         every = np.arange(m)
         self.pose, residuals, jacobian = self._solve(every, self.active, np.asarray(poses, dtype=float))
         self._deleted(every, residuals, jacobian)
-        self.probe(every)
+        self.probe(every, (residuals, jacobian))
 
     def take(self, rows: np.ndarray) -> _ImageFits:
         """The fits of the images ``rows`` only (positions in this batch)."""
         out = object.__new__(_ImageFits)
         out.camera = self.camera
-        for name in ("counts", "mask", "points", "pixels", "active", "deleted", "judged", "level",
+        for name in ("counts", "mask", "points", "_points_planar", "pixels", "active", "deleted", "judged", "level",
                      "worst_residual", "worst", "_probe_pose", "pose"):  # fmt: skip
             setattr(out, name, getattr(self, name)[rows].copy())
         out.kept_norms = [self.kept_norms[i] for i in rows]
@@ -218,16 +227,19 @@ class _ImageFits:
         """(M,) whether each image's deleted residuals and worst probed residual are finite."""
         return np.all(np.isfinite(np.where(self.mask, self.deleted, 0.0)), axis=1) & np.isfinite(self.worst_residual)
 
-    def probe(self, rows: np.ndarray) -> None:
+    def probe(self, rows: np.ndarray, linearised: tuple | None = None) -> None:
         """The images ``rows`` refitted to their active marks but the quarter with the largest deleted residuals
         (so that a few gross marks cannot pull them): their level, the median residual norm of the marks fitted
-        (pixels), and the worst mark left out, with its distance from that fit (pixels)."""
+        (pixels), and the worst mark left out, with its distance from that fit (pixels). ``linearised``: their
+        residuals and Jacobian at their current fit, as :meth:`_solve` returned them (its first step's)."""
         active = self.active[rows]
-        kept = np.zeros_like(active)
         order = np.argsort(np.where(active, self.deleted[rows], np.inf), axis=1, kind="stable")
-        for r, n_active in enumerate(active.sum(axis=1)):
-            kept[r, order[r, : max(int(n_active) - math.ceil(_TRIM * int(n_active)), 6)]] = True
-        self._probe_pose[rows], residuals, _ = self._solve(rows, kept, self.pose[rows])
+        n_active = active.sum(axis=1)
+        keep = np.maximum(n_active - np.ceil(_TRIM * n_active).astype(int), 6)  # per image, the marks fitted
+        rank = np.empty_like(order)
+        np.put_along_axis(rank, order, np.arange(order.shape[1])[None, :], axis=1)
+        kept = rank < keep[:, None]
+        self._probe_pose[rows], residuals, _ = self._solve(rows, kept, self.pose[rows], linearised, jacobian=False)
         norms = np.linalg.norm(residuals, axis=2)
         judged = np.where(active & ~kept, norms, -np.inf)  # the marks left out: their distances
         self.judged[rows] = judged
@@ -246,8 +258,9 @@ class _ImageFits:
     def screen_beyond(self, thresholds: np.ndarray, caps: np.ndarray) -> bool:
         """Leave out, per image, the marks its probe judged beyond its ``thresholds`` (pixels), the worst first,
         until its ``caps`` marks are out; refit those images and probe them again. Whether any was left out."""
+        beyond = self.judged > thresholds[:, None]
         changed = []
-        for i in range(len(self.counts)):
+        for i in np.flatnonzero(beyond.any(axis=1)).tolist():  # (most images have no mark beyond)
             judged = self.judged[i]
             order = [int(k) for k in np.argsort(-judged, kind="stable") if judged[k] > thresholds[i]]
             order = order[: max(int(caps[i]) - int((self.mask[i] & ~self.active[i]).sum()), 0)]
@@ -259,52 +272,68 @@ class _ImageFits:
         rows = np.array(changed)
         self.pose[rows], residuals, jacobian = self._solve(rows, self.active[rows], self._probe_pose[rows])
         self._deleted(rows, residuals, jacobian)
-        self.probe(rows)
+        self.probe(rows, (residuals, jacobian))
         return True
 
     def _deleted(self, rows: np.ndarray, residuals: np.ndarray, jacobian: np.ndarray) -> None:
         """Deleted residual norms of the images ``rows``: ``(I - H_kk)^-1 r_k`` for the marks in the fit; a mark
         left out is predicted as it is."""
         active = self.active[rows]
-        a = np.where(active[:, :, None, None], jacobian, 0.0).reshape(len(rows), -1, 6)
+        m, n = active.shape
+        a = np.where(active[:, :, None, None], jacobian, 0.0).reshape(m, -1, 6)
         inverse = _pinv_spd(a.transpose(0, 2, 1) @ a, rcond=1e-12)
-        # (M, N, 2, 2) diagonal blocks of the hat matrix
-        hat = (jacobian @ inverse[:, None]) @ jacobian.transpose(0, 1, 3, 2)
-        lever = np.eye(2) - np.where(active[:, :, None, None], hat, 0.0)
-        self.deleted[rows] = np.linalg.norm(np.linalg.solve(lever, residuals[..., None])[..., 0], axis=2)
+        # The (2, 2) diagonal blocks of the hat matrix, J_k P J_k^T, entry by entry: (J P) is one product per image.
+        spread = (jacobian.reshape(m, -1, 6) @ inverse).reshape(m, n, 2, 6)
+        on = active.astype(float)
+        h = [[np.einsum("mnc,mnc->mn", spread[:, :, i], jacobian[:, :, j]) * on for j in (0, 1)] for i in (0, 1)]
+        # (I - H_kk) x = r_k, by Cramer's rule (LU's verdict kept: an exactly singular block is an error)
+        l00, l01, l10, l11 = 1.0 - h[0][0], -h[0][1], -h[1][0], 1.0 - h[1][1]
+        det = l00 * l11 - l01 * l10
+        if not np.all(det):
+            raise np.linalg.LinAlgError("Singular matrix")
+        r0, r1 = residuals[..., 0], residuals[..., 1]
+        x0, x1 = (l11 * r0 - l01 * r1) / det, (l00 * r1 - l10 * r0) / det
+        self.deleted[rows] = np.sqrt(x0 * x0 + x1 * x1)
 
-    def _solve(self, rows: np.ndarray, active: np.ndarray, pose: np.ndarray):
+    def _solve(self, rows: np.ndarray, active: np.ndarray, pose: np.ndarray, linearised: tuple | None = None,
+               jacobian: bool = True):  # fmt: skip
         """Gauss-Newton on the ``active`` (M, N) marks' pixel residuals of the images ``rows`` from ``pose``
         (M, 4, 4), each image until its own step is negligible: (pose, residuals (M, N, 2) measured minus
-        projected, pixels, their Jacobian (M, N, 2, 6))."""
+        projected, pixels, their Jacobian (M, N, 2, 6), or None without ``jacobian``). ``linearised``: the
+        residuals and Jacobian at ``pose``, when the caller has them (another fit of the same images ended there)."""
         pose = pose.copy()
         moving = np.ones(len(rows), dtype=bool)
         weight = active[:, :, None, None].astype(float)
-        for _ in range(_GN_ITERATIONS):
-            r, j = self._linearised(rows[moving], pose[moving])
-            a = (j * weight[moving]).reshape(len(r), -1, 6)
-            b = (r * weight[moving][..., 0]).reshape(len(r), -1, 1)
+        for k in range(_GN_ITERATIONS):
+            r, j = self._linearised(rows[moving], pose[moving]) if k or linearised is None else linearised
+            w = weight if k == 0 else weight[moving]  # (all images move in the first step)
+            a = (j * w).reshape(len(r), -1, 6)
+            b = (r * w[..., 0]).reshape(len(r), -1, 1)
             step = _normal_step(a.transpose(0, 2, 1) @ a, a.transpose(0, 2, 1) @ b)
             pose[moving] = _exp_se3(step) @ pose[moving]
             moving[np.flatnonzero(moving)[np.max(np.abs(step), axis=1) < 1e-9]] = False  # rad and length unit
             if not moving.any():
                 break
+        if not jacobian:
+            return pose, self._linearised(rows, pose, jacobian=False)[0], None
         r, j = self._linearised(rows, pose)
         return pose, r, j
 
-    def _linearised(self, rows: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Residuals (M, N, 2) and their Jacobian (M, N, 2, 6) of the images ``rows`` at plate poses ``pose``
-        (M, 4, 4) with respect to a left perturbation [rot, trans] of the plate pose (camera frame): a point moves
-        by ``w x p + v``, so a pixel row ``a`` of ``d pixel / d p`` gives ``[p x a, a]``."""
+    def _linearised(self, rows: np.ndarray, pose: np.ndarray, jacobian: bool = True) -> tuple:
+        """Residuals (M, N, 2) and their Jacobian (M, N, 2, 6) (None without ``jacobian``) of the images ``rows``
+        at plate poses ``pose`` (M, 4, 4) with respect to a left perturbation [rot, trans] of the plate pose
+        (camera frame): a point moves by ``w x p + v``, so a pixel row ``a`` of ``d pixel / d p`` gives
+        ``[p x a, a]``."""
         m, n = len(rows), self.points.shape[1]
-        p = self.points[rows] @ pose[:, :3, :3].transpose(0, 2, 1) + pose[:, None, :3, 3]
-        projected, jp = self.camera.project_with_jacobian(p.reshape(-1, 3), check=False)
-        p = p.reshape(-1, 3)
-        x, y, z = p[:, None, 0], p[:, None, 1], p[:, None, 2]
-        a0, a1, a2 = jp[..., 0], jp[..., 1], jp[..., 2]
-        rot = np.stack([y * a2 - z * a1, z * a0 - x * a2, x * a1 - y * a0], axis=2)  # p x a, per pixel row
-        jacobian = np.concatenate([rot, jp], axis=2).reshape(m, n, 2, 6)
-        return self.pixels[rows] - projected.reshape(m, n, 2), jacobian
+        # Coordinate planes (each coordinate of all points contiguous: every product below is one flat pass).
+        planes = (pose[:, :3, :3] @ self._points_planar[rows] + pose[:, :3, 3:]).transpose(1, 0, 2).reshape(3, -1)
+        x, y, z = planes
+        pixels, jp, _ = self.camera.project_planes(x, y, z, jacobian)  # (2, K), (6, K): d pixel_k / d p_i, 3 k + i
+        residuals = self.pixels[rows] - pixels.T.reshape(m, n, 2)
+        if not jacobian:
+            return residuals, None
+        rows_j = left_perturbation_rows(x, y, z, jp)  # (2, 6, K)
+        return residuals, np.ascontiguousarray(rows_j.transpose(2, 0, 1)).reshape(m, n, 2, 6)
 
 
 def _pinv_spd(normal: np.ndarray, rcond: float) -> np.ndarray:
@@ -364,11 +393,14 @@ def screen_marks(
     tested, fits = found
     counts = fits.counts
     caps = np.minimum((_MAX_SCREENED_FRACTION * counts).astype(int), counts - MIN_MARKS)
+    changed = True
     for _ in range(int(counts.max())):
         common, own = _scales(fits)
-        if not fits.screen_beyond(GROSS_SIGMAS * own, caps):
+        changed = fits.screen_beyond(GROSS_SIGMAS * own, caps)
+        if not changed:
             break
-    common, own = _scales(fits)
+    if changed:  # (else the fits are those the last scales were computed from)
+        common, own = _scales(fits)
     marks = []
     for row, index in enumerate(tested):
         for k in np.flatnonzero(fits.mask[row] & ~fits.active[row]):
@@ -383,6 +415,7 @@ def screen_marks(
         tested=tuple(tested),
         largest_sigmas=kept,
         image_scales={i: float(own[row]) for row, i in enumerate(tested)},
+        poses={i: fits.pose[row] for row, i in enumerate(tested)},
     )
 
 
@@ -441,16 +474,15 @@ def _scales(fits: _ImageFits) -> tuple[float, np.ndarray]:
 def screen_observations(camera, observations: Sequence, images: Sequence[int]) -> MarkScreen:
     """:func:`screen_marks` of the mark observations ``observations[i]`` for ``i`` in ``images`` (named by those
     indices), their plate poses from the shared PnP cache (:func:`graphcal.initialize.plate_pose_of`)."""
-    from graphcal.initialize import plate_pose_of
+    from graphcal.initialize import plate_pose_reader
 
     marks = list(images)
     obs = [observations[i] for i in marks]
+    if camera is None or camera.is_telecentric:
+        return MarkScreen()
+    pose_of = plate_pose_reader(camera)
     return screen_marks(
-        camera,
-        [o.points_cal for o in obs],
-        [o.pixels for o in obs],
-        images=marks,
-        poses=lambda k: plate_pose_of(camera, obs[k]),
+        camera, [o.points_cal for o in obs], [o.pixels for o in obs], images=marks, poses=lambda k: pose_of(obs[k])
     )
 
 

@@ -359,8 +359,11 @@ def rotation_angle(R_a: Any, R_b: Any) -> float:
     R_a, R_b : (3, 3) rotation, (4, 4) transform, gtsam.Rot3 or gtsam.Pose3
         Only the rotation parts are compared.
     """
-    A = _rotation_part(R_a, "R_a")
-    B = _rotation_part(R_b, "R_b")
+    return angle_between(_rotation_part(R_a, "R_a"), _rotation_part(R_b, "R_b"))
+
+
+def angle_between(A: np.ndarray, B: np.ndarray) -> float:
+    """:func:`rotation_angle` of two (3, 3) rotation matrices the caller built (not checked), radians."""
     D = A.T @ B
     # atan2 of (sin, cos) is accurate for small and for near-pi angles, unlike arccos.
     s = 0.5 * math.sqrt((D[2, 1] - D[1, 2]) ** 2 + (D[0, 2] - D[2, 0]) ** 2 + (D[1, 0] - D[0, 1]) ** 2)
@@ -399,15 +402,65 @@ def exp_se3(xi: np.ndarray) -> np.ndarray:
     small = th2 < 1e-10
     th2_safe = np.where(small, 1.0, th2)
     th = np.sqrt(th2_safe)
-    a = np.where(small, 1.0 - th2 / 6.0, np.sin(th) / th)
-    b = np.where(small, 0.5 - th2 / 24.0, (1.0 - np.cos(th)) / th2_safe)
-    c = np.where(small, 1.0 / 6.0 - th2 / 120.0, (th - np.sin(th)) / (th2_safe * th))
+    sin = np.sin(th)
+    a = np.where(small, 1.0 - th2 / 6.0, sin / th)[:, None, None]
+    b = np.where(small, 0.5 - th2 / 24.0, (1.0 - np.cos(th)) / th2_safe)[:, None, None]
+    c = np.where(small, 1.0 / 6.0 - th2 / 120.0, (th - sin) / (th2_safe * th))[:, None, None]
     skew = np.zeros((len(xi), 3, 3))
     skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -w[:, 2], w[:, 1], -w[:, 0]
     skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = w[:, 2], -w[:, 1], w[:, 0]
     skew2 = skew @ skew
     out = np.zeros((len(xi), 4, 4))
-    out[:, :3, :3] = np.eye(3) + a[:, None, None] * skew + b[:, None, None] * skew2
-    out[:, :3, 3] = ((np.eye(3) + b[:, None, None] * skew + c[:, None, None] * skew2) @ v[:, :, None])[:, :, 0]
+    out[:, :3, :3] = _EYE3 + a * skew + b * skew2
+    out[:, :3, 3] = ((_EYE3 + b * skew + c * skew2) @ v[:, :, None])[:, :, 0]
     out[:, 3, 3] = 1.0
+    return out
+
+
+_EYE3 = np.eye(3)
+_EYE3.flags.writeable = False
+
+
+def log_se3(h: np.ndarray) -> np.ndarray:
+    """(M, 6) twists [rot, trans] of (M, 4, 4) rigid transforms, ``Exp(log_se3(h)) = h`` (gtsam's Pose3.Logmap's
+    formulas, within rounding): the rotation vector from the trace and the skew part, a Taylor series next to the
+    identity; rotations within 1e-3 of the trace's -1 (half a turn) by gtsam itself."""
+    r, t = h[:, :3, :3], h[:, :3, 3]
+    tr = r[:, 0, 0] + r[:, 1, 1] + r[:, 2, 2]
+    tr_3 = tr - 3.0
+    normal = tr_3 < -1e-6
+    theta = np.arccos(np.clip(np.where(normal, (tr - 1.0) / 2.0, 0.0), -1.0, 1.0))
+    magnitude = np.where(
+        normal, theta / (2.0 * np.sin(np.where(normal, theta, 1.0))), 0.5 - tr_3 / 12.0 + tr_3**2 / 60.0
+    )
+    w = magnitude[:, None] * np.stack([r[:, 2, 1] - r[:, 1, 2], r[:, 0, 2] - r[:, 2, 0], r[:, 1, 0] - r[:, 0, 1]], 1)
+    angle = np.sqrt(np.einsum("mi,mi->m", w, w))
+    big = angle >= 1e-10
+    safe = np.where(big, angle, 1.0)
+    axis = w / safe[:, None]
+    wt = np.cross(axis, t)
+    factor = np.where(big, 1.0 - safe / (2.0 * np.tan(0.5 * safe)), 0.0)
+    u = np.where(big[:, None], t - (0.5 * angle)[:, None] * wt + factor[:, None] * np.cross(axis, wt), t)
+    out = np.concatenate([w, u], axis=1)
+    near_half_turn = np.flatnonzero(tr + 1.0 < 1e-3).tolist()
+    if near_half_turn:  # gtsam's special case (imported here: this module is imported without the solver)
+        import gtsam
+
+        for i in near_half_turn:
+            out[i] = gtsam.Pose3.Logmap(gtsam.Pose3(h[i]))
+    return out
+
+
+def left_perturbation_rows(x: np.ndarray, y: np.ndarray, z: np.ndarray, jacobian: np.ndarray) -> np.ndarray:
+    """(2, 6, K) per pixel coordinate k, d pixel_k / d [w, v] of a camera-frame (left) perturbation of the pose
+    that put K points at ``(x, y, z)`` (each (K,)): a point moves by ``w x p + v``, so a row ``a`` of d pixel /
+    d p gives ``[p x a, a]``. ``jacobian`` (6, K): d pixel_k / d p_i in row 3 k + i (as
+    :meth:`graphcal.cameras.CameraModel.project_planes` returns it)."""
+    out = np.empty((2, 6, x.size))
+    for k in (0, 1):
+        a0, a1, a2 = jacobian[3 * k], jacobian[3 * k + 1], jacobian[3 * k + 2]
+        np.subtract(y * a2, z * a1, out=out[k, 0])
+        np.subtract(z * a0, x * a2, out=out[k, 1])
+        np.subtract(x * a1, y * a0, out=out[k, 2])
+        out[k, 3:] = jacobian[3 * k : 3 * k + 3]
     return out
