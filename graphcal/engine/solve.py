@@ -55,6 +55,8 @@ ENGINES = ("auto", "batch", "gtsam")
 
 # At a minimum the Newton decrement is ~0; above this fraction of the cost the optimiser has not converged.
 _MINIMUM_DECREMENT = 1e-6
+# The iterations whose falls of the cost judge a linear convergence at max_iterations (_Loop._judge_creeping).
+_CREEP_STEPS = 6
 
 
 @dataclass(frozen=True)
@@ -453,7 +455,33 @@ class _Loop:
                 return
             if self.iterations >= stop.max_iterations:
                 self.reason = f"max_iterations = {stop.max_iterations} reached"
+                if stop.mode == "converge":
+                    self._judge_creeping(cost)
                 return
+
+    def _judge_creeping(self, cost: float) -> None:
+        """At max_iterations: converged after all when the cost still falls but geometrically, and the rest of its
+        fall is below :data:`_MINIMUM_DECREMENT` of the cost (the post-check that a Gauss-Newton step predicts no
+        more than that applies as to any convergence).
+
+        Large residuals (a model error, a refined camera's correlated distortion terms) make Gauss-Newton and LM
+        converge linearly: a real set refining its camera fell by 6e-9 of the cost per iteration at iteration 100,
+        by a factor 0.88 per iteration, within 4e-8 of the cost of its minimum: converged for every output, but the
+        strict tolerance (1e-12) would have needed 131 iterations.
+        """
+        falls = -np.diff(np.asarray(self.cost[-(_CREEP_STEPS + 1) :], dtype=float))
+        if len(falls) < _CREEP_STEPS or not np.all(falls > 0.0):
+            return
+        rate = float(np.max(falls[1:] / falls[:-1]))  # the slowest of the last steps: the rest is at most
+        if rate >= 1.0:
+            return
+        rest = float(falls[-1]) * rate / (1.0 - rate)
+        if rest <= _MINIMUM_DECREMENT * cost:
+            self.converged = True
+            self.reason = (
+                f"converged after {self.iterations} iterations (max_iterations; the cost falls by a factor "
+                f"{rate:.3g} per iteration, {rest:.3g} of {cost:.6g} to go: within {_MINIMUM_DECREMENT:g} of it)"
+            )
 
     def _record(self, cost, pix, sight, damping, accepted) -> None:
         self.cost.append(cost)
