@@ -61,22 +61,26 @@ def _upper_fraction(a: float, x: float) -> float:
 
 
 def _log_upper_fraction(a: float, x: float) -> float:
-    """ln Q(a, x) by its continued fraction (x >= a + 1), modified Lentz (in logs: no underflow far out)."""
+    """ln Q(a, x) by its continued fraction (x >= a + 1), modified Lentz (in logs: no underflow far out). (The
+    guards as chained comparisons and locals, as in :func:`_beta_fraction`.)"""
+    tiny, eps = _TINY, _EPS
     b = x + 1.0 - a
-    c = 1.0 / _TINY
+    c = 1.0 / tiny
     d = 1.0 / b
     h = d
     for i in range(1, _MAX_TERMS):
         an = -i * (i - a)
         b += 2.0
         d = an * d + b
-        d = _TINY if abs(d) < _TINY else d
+        if -tiny < d < tiny:
+            d = tiny
         c = b + an / c
-        c = _TINY if abs(c) < _TINY else c
+        if -tiny < c < tiny:
+            c = tiny
         d = 1.0 / d
         step = d * c
         h *= step
-        if abs(step - 1.0) < _EPS:
+        if -eps < step - 1.0 < eps:
             break
     return _log_prefactor(a, x) + math.log(h)
 
@@ -99,31 +103,37 @@ def _gamma_p(a: float, x: float) -> float:
 
 
 def _beta_fraction(a: float, b: float, x: float) -> float:
-    """The continued fraction of I_x(a, b) (Numerical Recipes' betacf), modified Lentz."""
+    """The continued fraction of I_x(a, b) (Numerical Recipes' betacf), modified Lentz. (The loop is hot: the
+    guards are chained comparisons, ``abs(d) < tiny`` without the call, and the constants are locals.)"""
+    tiny, eps = _TINY, _EPS
     qab, qap, qam = a + b, a + 1.0, a - 1.0
     c = 1.0
     d = 1.0 - qab * x / qap
-    d = _TINY if abs(d) < _TINY else d
+    d = tiny if -tiny < d < tiny else d
     d = 1.0 / d
     h = d
     for m in range(1, _MAX_TERMS):
         m2 = 2 * m
         aa = m * (b - m) * x / ((qam + m2) * (a + m2))
         d = 1.0 + aa * d
-        d = _TINY if abs(d) < _TINY else d
+        if -tiny < d < tiny:
+            d = tiny
         c = 1.0 + aa / c
-        c = _TINY if abs(c) < _TINY else c
+        if -tiny < c < tiny:
+            c = tiny
         d = 1.0 / d
         h *= d * c
         aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2))
         d = 1.0 + aa * d
-        d = _TINY if abs(d) < _TINY else d
+        if -tiny < d < tiny:
+            d = tiny
         c = 1.0 + aa / c
-        c = _TINY if abs(c) < _TINY else c
+        if -tiny < c < tiny:
+            c = tiny
         d = 1.0 / d
         step = d * c
         h *= step
-        if abs(step - 1.0) < _EPS:
+        if -eps < step - 1.0 < eps:
             break
     return h
 

@@ -303,17 +303,32 @@ class _ImageFits:
         residuals and Jacobian at ``pose``, when the caller has them (another fit of the same images ended there)."""
         pose = pose.copy()
         moving = np.ones(len(rows), dtype=bool)
-        weight = active[:, :, None, None].astype(float)
+        # A weight of one leaves a product as it is: with every mark active the products are skipped.
+        weight = None if active.all() else active[:, :, None, None].astype(float)
+        every = True  # whether all images still move (whole arrays instead of index copies)
         for k in range(_GN_ITERATIONS):
-            r, j = self._linearised(rows[moving], pose[moving]) if k or linearised is None else linearised
-            w = weight if k == 0 else weight[moving]  # (all images move in the first step)
-            a = (j * w).reshape(len(r), -1, 6)
-            b = (r * w[..., 0]).reshape(len(r), -1, 1)
-            step = _normal_step(a.transpose(0, 2, 1) @ a, a.transpose(0, 2, 1) @ b)
-            pose[moving] = _exp_se3(step) @ pose[moving]
-            moving[np.flatnonzero(moving)[np.max(np.abs(step), axis=1) < 1e-9]] = False  # rad and length unit
-            if not moving.any():
-                break
+            if k or linearised is None:
+                r, j = self._linearised(rows if every else rows[moving], pose if every else pose[moving])
+            else:
+                r, j = linearised
+            if weight is None:
+                a, b = j.reshape(len(r), -1, 6), r.reshape(len(r), -1, 1)
+            else:
+                w = weight if every else weight[moving]
+                a = (j * w).reshape(len(r), -1, 6)
+                b = (r * w[..., 0]).reshape(len(r), -1, 1)
+            at = a.transpose(0, 2, 1)
+            step = _normal_step(at @ a, at @ b)
+            if every:
+                pose = _exp_se3(step) @ pose
+            else:
+                pose[moving] = _exp_se3(step) @ pose[moving]
+            done = np.max(np.abs(step), axis=1) < 1e-9  # rad and length unit
+            if done.any():
+                moving[np.flatnonzero(moving)[done]] = False
+                every = False
+                if not moving.any():
+                    break
         if not jacobian:
             return pose, self._linearised(rows, pose, jacobian=False)[0], None
         r, j = self._linearised(rows, pose)
