@@ -232,8 +232,12 @@ def section_synthetic(sizes, repeats: int) -> list[str]:
         problem = make_scene("moving", camera=camera, num_images=n, seed=11).problem
 
         def graphcal_way(problem=problem):
+            # A new problem each call (new observation objects, built before the clock starts): calibrate() keeps
+            # each observation's PnP pose (graphcal.initialize.plate_pose_of), so a repeat on the same problem would
+            # skip the PnP that the OpenCV way pays every time; a user calibrates a problem once.
+            fresh = _fresh_problem(problem)
             t0, c0 = time.perf_counter(), time.process_time()
-            calibrate(problem)
+            calibrate(fresh)
             return time.perf_counter() - t0, time.process_time() - c0
 
         def opencv_way(problem=problem):
@@ -255,6 +259,17 @@ def section_synthetic(sizes, repeats: int) -> list[str]:
         lines.append(f"| {n} | {g:.4f} | {o:.4f} | **{g / o:.2f}x** | {1000 * g / n:.2f} | {g_cpu:.4f} / {o_cpu:.4f} "
                      f"| {g_cpu / o_cpu:.2f}x |")  # fmt: skip
     return lines
+
+
+def _fresh_problem(problem):
+    """``problem`` with each observation a new object of copied arrays (the same values): nothing that
+    :func:`graphcal.calibrate` keeps per observation from an earlier call applies to it."""
+    from dataclasses import replace
+
+    from graphcal.problem import Observation
+
+    observations = tuple(Observation(o.points_cal.copy(), o.pixels.copy()) for o in problem.observations)
+    return replace(problem, observations=observations)
 
 
 # ============================================================================================ OpenCV's threads
