@@ -10,6 +10,7 @@ A telecentric camera has no perspective PnP: give it start poses.
 
 from __future__ import annotations
 
+import math
 import weakref
 
 import cv2
@@ -55,19 +56,21 @@ def plate_poses_from_marks(camera: CameraModel, points_cal, pixels) -> np.ndarra
     if camera.is_telecentric:
         raise InputError("start", "a telecentric camera needs start poses: perspective PnP is undefined for it")
     poses = []
+    k = _VIRTUAL_K
     for i, (pts, pix) in enumerate(zip(points_cal, pixels)):
         _, directions = camera.line_of_sight(np.asarray(pix, dtype=float))
         ideal = _VIRTUAL_FOCAL * directions[:, :2] / directions[:, 2:3]
-        k = np.diag([_VIRTUAL_FOCAL, _VIRTUAL_FOCAL, 1.0])
         obj = np.ascontiguousarray(pts, dtype=np.float64)
         img = np.ascontiguousarray(ideal, dtype=np.float64)
-        planar = np.ptp(obj[:, 2]) < 1e-12 * max(1.0, float(np.ptp(obj)))
+        # (np.ptp is max - min: the reductions called directly, per image on the hot path)
+        depth = obj[:, 2]
+        planar = depth.max() - depth.min() < 1e-12 * max(1.0, float(obj.max() - obj.min()))
         flags = cv2.SOLVEPNP_IPPE if planar else cv2.SOLVEPNP_ITERATIVE
         ok, rvec, tvec = cv2.solvePnP(obj, img, k, None, flags=flags)
         # IPPE can report success with a NaN pose (a plate turned about one camera axis): fall back.
-        if not ok or not (np.all(np.isfinite(rvec)) and np.all(np.isfinite(tvec))):
+        if not ok or not _finite_pose(rvec, tvec):
             ok, rvec, tvec = cv2.solvePnP(obj, img, k, None, flags=cv2.SOLVEPNP_ITERATIVE)
-        if not ok or not (np.all(np.isfinite(rvec)) and np.all(np.isfinite(tvec))):
+        if not ok or not _finite_pose(rvec, tvec):
             raise InputError(f"observations[{i}]", "PnP found no plate pose for this image's marks")
         rvec, tvec = cv2.solvePnPRefineLM(obj, img, k, None, rvec, tvec)
         h = np.eye(4)
@@ -75,6 +78,16 @@ def plate_poses_from_marks(camera: CameraModel, points_cal, pixels) -> np.ndarra
         h[:3, 3] = tvec.ravel()
         poses.append(h)
     return np.array(poses)
+
+
+# PnP's camera matrix for those ideal coordinates (read-only: OpenCV only reads it).
+_VIRTUAL_K = np.diag([_VIRTUAL_FOCAL, _VIRTUAL_FOCAL, 1.0])
+_VIRTUAL_K.flags.writeable = False
+
+
+def _finite_pose(rvec: np.ndarray, tvec: np.ndarray) -> bool:
+    """Whether PnP's rotation and translation vectors (3 values each) are all finite."""
+    return all(map(math.isfinite, rvec.ravel().tolist() + tvec.ravel().tolist()))
 
 
 # The PnP pose of each Observation, computed once: {id(observation): (camera, camera's parameters, pose)}. The start
