@@ -111,6 +111,7 @@ class ChainBatch:
         self._key: tuple | None = None
         self._has_jacobians = False
         self._with_sight = True  # own_fits' steps skip the line-of-sight distances
+        self._compressing = True  # a Gram matrix of the kept rows only (intrinsics) skips the compression
 
     def set_lines_of_sight(self, camera: CameraModel) -> None:
         """The marks' lines of sight through ``camera`` (for the line-of-sight distances; a refined camera has its
@@ -372,7 +373,8 @@ class ChainBatch:
         rows[:, 3:6] = g.transpose(2, 1, 0, 3)
         rows[:, 6] = res_w.transpose(1, 0, 2)
         rows = rows.reshape(m, 7, 2 * n)
-        self.a_left[sl], self.b[sl] = compress(rows @ rows.transpose(0, 2, 1))
+        if self._compressing:
+            self.a_left[sl], self.b[sl] = compress(rows @ rows.transpose(0, 2, 1))
         if self.rows is not None:
             self.rows[sl] = rows
 

@@ -195,7 +195,16 @@ class IntrinsicsChainBatch(ChainBatch):
         residual] at the plate poses ``cam_H_cal`` (M, 4, 4) (each image's own fit, say), without compressing
         them; the cache is invalidated."""
         self._key = None
-        super()._evaluate_poses(np.asarray(cam_H_cal, dtype=float), True)  # the plain rows only: no compression
+        # The plain rows only: no compression, no line-of-sight distances (what those would have filled in is
+        # marked not computed).
+        self._with_sight, self._compressing = False, False
+        try:
+            super()._evaluate_poses(np.asarray(cam_H_cal, dtype=float), True)
+        finally:
+            self._with_sight, self._compressing = True, True
+        self.a_left.fill(np.nan)
+        self.b.fill(np.nan)
+        self.sight_sq.fill(np.nan)
         return self._gram()
 
     def _gram(self) -> np.ndarray:
