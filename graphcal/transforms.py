@@ -398,24 +398,38 @@ def exp_se3(xi: np.ndarray) -> np.ndarray:
     """(M, 4, 4) ``Exp(xi)`` of (M, 6) twists [rot, trans] (gtsam's Pose3.Expmap, within rounding): the rotation
     by Rodrigues' formula, the translation ``V v``; Taylor series of the coefficients for tiny angles."""
     w, v = xi[:, :3], xi[:, 3:]
+    m = len(xi)
     th2 = np.einsum("mi,mi->m", w, w)
     small = th2 < 1e-10
-    th2_safe = np.where(small, 1.0, th2)
-    th = np.sqrt(th2_safe)
-    sin = np.sin(th)
-    a = np.where(small, 1.0 - th2 / 6.0, sin / th)[:, None, None]
-    b = np.where(small, 0.5 - th2 / 24.0, (1.0 - np.cos(th)) / th2_safe)[:, None, None]
-    c = np.where(small, 1.0 / 6.0 - th2 / 120.0, (th - sin) / (th2_safe * th))[:, None, None]
-    skew = np.zeros((len(xi), 3, 3))
-    skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -w[:, 2], w[:, 1], -w[:, 0]
-    skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = w[:, 2], -w[:, 1], w[:, 0]
+    # Each coefficient by its series where the angle is tiny and its closed form elsewhere, elementwise (only the
+    # branches some twist needs are computed: a Gauss-Newton's last steps are all tiny).
+    any_small = bool(small.any())
+    if any_small and bool(small.all()):
+        a, b, c = 1.0 - th2 / 6.0, 0.5 - th2 / 24.0, 1.0 / 6.0 - th2 / 120.0
+    else:
+        th2_safe = np.where(small, 1.0, th2) if any_small else th2
+        th = np.sqrt(th2_safe)
+        sin = np.sin(th)
+        a, b, c = sin / th, (1.0 - np.cos(th)) / th2_safe, (th - sin) / (th2_safe * th)
+        if any_small:
+            a = np.where(small, 1.0 - th2 / 6.0, a)
+            b = np.where(small, 0.5 - th2 / 24.0, b)
+            c = np.where(small, 1.0 / 6.0 - th2 / 120.0, c)
+    a, b, c = a[:, None, None], b[:, None, None], c[:, None, None]
+    skew = np.zeros((m, 3, 3))
+    # [[0, -w2, w1], [w2, 0, -w0], [-w1, w0, 0]]: its six entries in one assignment
+    skew.reshape(m, 9)[:, _SKEW_ENTRIES] = w[:, _SKEW_COMPONENTS] * _SKEW_SIGNS
     skew2 = skew @ skew
-    out = np.zeros((len(xi), 4, 4))
+    out = np.zeros((m, 4, 4))
     out[:, :3, :3] = _EYE3 + a * skew + b * skew2
     out[:, :3, 3] = ((_EYE3 + b * skew + c * skew2) @ v[:, :, None])[:, :, 0]
     out[:, 3, 3] = 1.0
     return out
 
+
+_SKEW_ENTRIES = np.array([1, 2, 3, 5, 6, 7])  # (0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1) of a 3 x 3
+_SKEW_COMPONENTS = np.array([2, 1, 2, 0, 1, 0])
+_SKEW_SIGNS = np.array([-1.0, 1.0, 1.0, -1.0, -1.0, 1.0])
 
 _EYE3 = np.eye(3)
 _EYE3.flags.writeable = False
