@@ -1,7 +1,5 @@
 """``python -m graphcal``: the graphcal command (see :mod:`graphcal.cli`)."""
 
-import sys
+from graphcal.cli import command
 
-from graphcal.cli import main
-
-sys.exit(main())
+command()

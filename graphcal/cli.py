@@ -32,6 +32,7 @@ from graphcal.app.verdict import EXIT_DIAGNOSED, EXIT_FAILED, EXIT_OK  # a calib
 
 __all__ = [
     "main",
+    "command",
     "EXIT_OK",
     "EXIT_FAILED",
     "EXIT_INPUT",
@@ -69,7 +70,7 @@ EXIT_CODES = {
 
 
 # ============================================================================================ shared steps
-def _load(folder: str, out: _Out, quiet: bool, manifest: str | None = None, previews: bool = True):
+def _load(folder: str, out: _Out, quiet: bool, manifest: str | None = None, previews: bool = True, meanwhile=None):
     from graphcal.datasets import load_dataset
     from graphcal.errors import InputError
 
@@ -78,7 +79,7 @@ def _load(folder: str, out: _Out, quiet: bool, manifest: str | None = None, prev
         raise InputError(str(path), "no such data-set folder (or manifest file)")
     bar = ProgressBar("detecting", enabled=not quiet)
     try:
-        dataset = load_dataset(path, manifest, progress=bar, previews=previews)
+        dataset = load_dataset(path, manifest, progress=bar, previews=previews, meanwhile=meanwhile)
     finally:
         bar.close()
     n = len(dataset.observations)
@@ -166,6 +167,7 @@ def _cmd_calibrate(args) -> int:
     # gtsam's 39 MB library mapped in a thread while this one imports the job's modules and loads the data set
     map_extension_libraries("gtsam.gtsam")
     from graphcal.app import calibrate_dataset
+    from graphcal.app.calibrate import import_calibration
     from graphcal.app.export import frame_options
     from graphcal.io.results import check_results_folder
     from graphcal.report.error_model import error_model_lines
@@ -177,7 +179,8 @@ def _cmd_calibrate(args) -> int:
     frames = frame_options(args)
     out_arg = args.out if args.out is not None else _default_out(args.dataset)
     target_dir = check_results_folder(out_arg, force=args.force, parameter="--out")  # refuse early, before detecting
-    dataset = _load(args.dataset, out, args.quiet or out.json, args.manifest, previews=not args.no_report)
+    # the calibration's modules imported while a second thread detects the plate (graphcal.datasets.background)
+    dataset = _load(args.dataset, out, args.quiet or out.json, args.manifest, not args.no_report, import_calibration)
     run = calibrate_dataset(
         dataset,
         target_dir,
@@ -644,5 +647,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return fail(EXIT_INTERNAL, f"internal error: {type(exc).__name__}: {exc}{hint}", exc)
 
 
+def command() -> None:
+    """The ``graphcal`` program (``python -m graphcal``, the ``graphcal`` script): :func:`main` on ``sys.argv``, then
+    the process ends with its exit code without tearing the interpreter down (:mod:`graphcal.app.exiting`)."""
+    code = main()
+    from graphcal.app.exiting import end_process
+
+    end_process(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    command()

@@ -24,7 +24,7 @@ from graphcal.app.verdict import run_verdict
 from graphcal.diagnostics import Diagnostic
 from graphcal.errors import InputMistakeError
 
-__all__ = ["CalibrationRun", "calibrate_dataset"]
+__all__ = ["CalibrationRun", "calibrate_dataset", "import_calibration"]
 
 
 @dataclass(frozen=True)
@@ -372,6 +372,18 @@ def calibrate_dataset(
         verdict=verdict,
         time_alignment=alignment,
     )
+
+
+def import_calibration() -> None:
+    """Import the modules :func:`calibrate_dataset` uses (gtsam, the calibration, the checks): the command line does
+    it while a second thread detects the plate (:func:`graphcal.datasets.load_dataset`'s ``meanwhile``)."""
+    import graphcal.calibration
+    import graphcal.datasets.readings
+    import graphcal.initialize
+    import graphcal.input_check
+    import graphcal.mistakes
+    import graphcal.repeats
+    import graphcal.validation  # noqa: F401
 
 
 def _after_dropping(found: Diagnostic, dropped) -> Diagnostic:

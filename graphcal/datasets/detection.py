@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import cv2
@@ -43,6 +43,7 @@ def detect_all(
     target,
     progress: ProgressCallback | None,
     previews: list | None = None,
+    meanwhile: Callable[[], None] | None = None,
 ) -> tuple[list, list]:
     """Detect ``target`` in each image, keeping every image's place.
 
@@ -54,10 +55,14 @@ def detect_all(
     camera : CameraModel
     target : CalibrationObject
     progress : callable(index, count, name) or None
-        Called after each image.
+        Called after each image (in this thread, in order).
     previews : list, optional
         Filled with one :class:`graphcal.io.previews.Preview` per image whose target was found (None for the
         others): the report draws over these instead of decoding the files again.
+    meanwhile : callable() -> None, optional
+        Work for this thread while a second thread detects (:mod:`graphcal.datasets.background`; the results are
+        those of detecting here). If it raises, the detection stops and the exception propagates. None: the
+        images are detected here, one after the other.
 
     Returns
     -------
@@ -70,19 +75,41 @@ def detect_all(
     failures: list = []
     count = len(image_names)
     width = preview_width(count)
+    keep = previews is not None
+
+    def one(i: int) -> tuple:
+        return _detect_one(image_names[i], root, camera, target, keep)
+
+    def add(i: int, found: tuple) -> None:
+        obs, reason, img = found
+        observations.append(obs)
+        if previews is not None:
+            previews.append(make_preview(img, width) if obs is not None else None)
+        if obs is None:
+            failures.append((i, image_names[i], reason))
+        if progress is not None:
+            progress(i, count, image_names[i])
+
     with opencv_threads(DETECTION_THREADS):
-        for i, name in enumerate(image_names):
-            _detect_one(i, name, root, camera, target, width, observations, failures, previews)
-            if progress is not None:
-                progress(i, count, name)
+        if meanwhile is None or count == 0:
+            if meanwhile is not None:
+                meanwhile()
+            for i in range(count):
+                add(i, one(i))
+        else:
+            from graphcal.datasets.background import detection_thread
+
+            with detection_thread(count, one) as take:
+                meanwhile()
+                for i in range(count):
+                    add(i, take(i))
     return observations, failures
 
 
-def _detect_one(i: int, name, root: Path, camera: CameraModel, target, width, observations, failures, previews) -> None:
-    """Image ``i``'s observation (or None) appended to ``observations`` (and its preview to ``previews``); a
-    failure's reason to ``failures``."""
+def _detect_one(name, root: Path, camera: CameraModel, target, keep: bool) -> tuple:
+    """``(observation or None, the reason it is None, the decoded image when kept and found)`` of one image."""
     path = root / name
-    obs, reason = None, None
+    obs, reason, img = None, None, None
     if not path.is_file():
         reason = "image file not found"
     else:
@@ -100,11 +127,7 @@ def _detect_one(i: int, name, root: Path, camera: CameraModel, target, width, ob
             else:
                 if obs is None:
                     reason = f"{target.name} not found"
-    observations.append(obs)
-    if previews is not None:
-        previews.append(make_preview(img, width) if obs is not None else None)
-    if obs is None:
-        failures.append((i, name, reason))
+    return obs, reason, img if keep and obs is not None else None
 
 
 def refuse_a_camera_of_another_size(failures: list, count: int, spec: dict, where) -> None:

@@ -6,7 +6,7 @@ targets, detection, named poses).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from os import PathLike
 from pathlib import Path
 from typing import Any
@@ -32,7 +32,12 @@ __all__ = ["load_dataset"]
 
 
 def load_dataset(
-    folder: Any, manifest: Any = None, *, progress: ProgressCallback | None = None, previews: bool = True
+    folder: Any,
+    manifest: Any = None,
+    *,
+    progress: ProgressCallback | None = None,
+    previews: bool = True,
+    meanwhile: Callable[[], None] | None = None,
 ) -> Dataset:
     """Load a data set: its manifest, robot poses, camera, target, and the detections in its images.
 
@@ -52,6 +57,11 @@ def load_dataset(
         Keep a reduced copy of each image for the report's overlays (``Dataset.previews``; default True).
         False: none (``Dataset.previews`` is None; a report decodes the image files again), for a run that
         writes no report (``graphcal calibrate --no-report``: about 0.7 ms per image saved).
+    meanwhile : callable() -> None, optional
+        Other work for the calling thread (``graphcal calibrate``: the calibration's imports), done while a second
+        thread detects the images (:mod:`graphcal.datasets.background`: the same detections, the same errors in
+        the same order). It runs once, whatever the data set (with no images to detect, before the poses are
+        read); an exception it raises propagates. None: the images are detected in the calling thread.
 
     Returns
     -------
@@ -75,7 +85,7 @@ def load_dataset(
             )
         m, manifest_path = _given_manifest(manifest, path)
         root = path / m["root"] if m.get("root") else path
-        return _load(m, root.resolve(), ManifestPlace(manifest_path), progress, previews)
+        return _load(m, root.resolve(), ManifestPlace(manifest_path), progress, previews, meanwhile)
     manifest_path, content = None, None
     if path.is_file():
         manifest_path, path = path, path.parent
@@ -92,7 +102,7 @@ def load_dataset(
     else:
         m = check_manifest(recognise(path))
         root = Path(m["root"]) if m.get("root") else path
-    return _load(m, root.resolve(), ManifestPlace(manifest_path), progress, previews)
+    return _load(m, root.resolve(), ManifestPlace(manifest_path), progress, previews, meanwhile)
 
 
 def _given_manifest(manifest: Any, folder: Path) -> tuple[dict, Path | None]:
@@ -110,17 +120,23 @@ def _given_manifest(manifest: Any, folder: Path) -> tuple[dict, Path | None]:
     return check_manifest(read_manifest(p), p), p
 
 
-def _load(m: dict, root: Path, where: ManifestPlace, progress: ProgressCallback | None, previews: bool) -> Dataset:
+def _load(
+    m: dict,
+    root: Path,
+    where: ManifestPlace,
+    progress: ProgressCallback | None,
+    previews: bool,
+    meanwhile: Callable[[], None] | None = None,
+) -> Dataset:
     name = m.get("name") or root.name
     setup = m["setup"]
     image_names, pose_files, target_files = pairing(m, root, where)
     indices = None if "pairs" in m else m.get("indices")
-    base_H_tool, t_robot = read_poses(m["robot_poses"], pose_files, root, where, "robot_poses.", indices)
-    if m["robot_poses"]["transform"] == "tool_H_base":
-        base_H_tool = np.array([invert(h) for h in base_H_tool])
-    count = len(base_H_tool)
-    start = named_poses(m.get("start"), root, where, "start.", setup, to_unknowns=True)
-    reference = named_poses(m.get("reference"), root, where, "reference.", setup, to_unknowns=False)
+    if meanwhile is not None and image_names is not None and not ("image_stream" in m or "target_poses" in m):
+        return _load_images_meanwhile(m, root, where, progress, previews, meanwhile, image_names, pose_files)
+    if meanwhile is not None:
+        meanwhile()
+    base_H_tool, t_robot, start, reference = _poses(m, root, where, pose_files, indices)
     if "image_stream" in m:  # time-stamped images: aligned with the robot stream, robot poses interpolated
         from graphcal.datasets.image_streams import load_image_stream
 
@@ -155,12 +171,7 @@ def _load(m: dict, root: Path, where: ManifestPlace, progress: ProgressCallback 
             reference,
             time_alignment=alignment,
         )
-    if image_names is None:
-        raise where.error("images", "is required")
-    if len(image_names) != count:
-        raise where.error(
-            "images", f"lists {len(image_names)} images but there are {count} robot poses (one each, in pairing order)"
-        )
+    _check_count(image_names, len(base_H_tool), where)
     camera = camera_from_manifest(m["camera"], root, where, image_names)
     target = make_target(m["target"], root, where)
     kept: list | None = [] if previews else None  # the report's copies of the images: it decodes none again
@@ -181,3 +192,62 @@ def _load(m: dict, root: Path, where: ManifestPlace, progress: ProgressCallback 
         reference,
         previews=kept,
     )
+
+
+def _load_images_meanwhile(m, root, where, progress, previews, meanwhile, image_names, pose_files) -> Dataset:
+    """:func:`_load` of a data set of images, detected in a second thread while this one reads the robot poses and
+    runs ``meanwhile`` (:func:`detect_all`); the same data set and the same errors, in the same order."""
+    indices = None if "pairs" in m else m.get("indices")
+    try:
+        camera = camera_from_manifest(m["camera"], root, where, image_names)
+        target = make_target(m["target"], root, where)
+    except Exception:
+        # Without the thread the poses are read first: their mistakes are the ones named.
+        base_H_tool = _poses(m, root, where, pose_files, indices)[0]
+        _check_count(image_names, len(base_H_tool), where)
+        raise
+    read: list = []
+
+    def poses_and_meanwhile() -> None:
+        read.extend(_poses(m, root, where, pose_files, indices))
+        _check_count(image_names, len(read[0]), where)
+        meanwhile()
+
+    kept: list | None = [] if previews else None  # the report's copies of the images: it decodes none again
+    observations, failures = detect_all(image_names, root, camera, target, progress, kept, poses_and_meanwhile)
+    refuse_a_camera_of_another_size(failures, len(image_names), m["camera"], where)
+    base_H_tool, _, start, reference = read
+    return Dataset(
+        m.get("name") or root.name,
+        root,
+        m["setup"],
+        camera,
+        target,
+        list(image_names),
+        base_H_tool,
+        observations,
+        failures,
+        start,
+        m,
+        reference,
+        previews=kept,
+    )
+
+
+def _poses(m: dict, root: Path, where: ManifestPlace, pose_files, indices) -> tuple:
+    """``(base_H_tool (M, 4, 4) m, the robot poses' times or None, start poses, reference poses)``."""
+    base_H_tool, t_robot = read_poses(m["robot_poses"], pose_files, root, where, "robot_poses.", indices)
+    if m["robot_poses"]["transform"] == "tool_H_base":
+        base_H_tool = np.array([invert(h) for h in base_H_tool])
+    start = named_poses(m.get("start"), root, where, "start.", m["setup"], to_unknowns=True)
+    reference = named_poses(m.get("reference"), root, where, "reference.", m["setup"], to_unknowns=False)
+    return base_H_tool, t_robot, start, reference
+
+
+def _check_count(image_names, count: int, where: ManifestPlace) -> None:
+    if image_names is None:
+        raise where.error("images", "is required")
+    if len(image_names) != count:
+        raise where.error(
+            "images", f"lists {len(image_names)} images but there are {count} robot poses (one each, in pairing order)"
+        )
