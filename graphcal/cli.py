@@ -166,21 +166,21 @@ def _cmd_calibrate(args) -> int:
 
     # gtsam's 39 MB library mapped in a thread while this one imports the job's modules and loads the data set
     map_extension_libraries("gtsam.gtsam")
-    from graphcal.app import calibrate_dataset
-    from graphcal.app.calibrate import import_calibration
     from graphcal.app.export import frame_options
-    from graphcal.io.results import check_results_folder
-    from graphcal.report.error_model import error_model_lines
-    from graphcal.report.summary import CLI_OPTION_WORDS
-    from graphcal.report.text import pose_lines, quality_lines
+    from graphcal.io.folders import check_results_folder
 
     out = _Out(args)
     options = _calibrate_options(args)
     frames = frame_options(args)
     out_arg = args.out if args.out is not None else _default_out(args.dataset)
     target_dir = check_results_folder(out_arg, force=args.force, parameter="--out")  # refuse early, before detecting
-    # the calibration's modules imported while a second thread detects the plate (graphcal.datasets.background)
-    dataset = _load(args.dataset, out, args.quiet or out.json, args.manifest, not args.no_report, import_calibration)
+    # the rest of the job's modules imported while a second thread detects the plate (graphcal.datasets.background)
+    dataset = _load(args.dataset, out, args.quiet or out.json, args.manifest, not args.no_report, _calibrate_imports)
+    from graphcal.app.calibrate import calibrate_dataset
+    from graphcal.report.error_model import error_model_lines
+    from graphcal.report.summary import CLI_OPTION_WORDS
+    from graphcal.report.text import pose_lines, quality_lines
+
     run = calibrate_dataset(
         dataset,
         target_dir,
@@ -231,6 +231,17 @@ def _cmd_calibrate(args) -> int:
         }
     )
     return code
+
+
+def _calibrate_imports() -> None:
+    """What ``graphcal calibrate`` imports after the detection (the calibration, its checks, the results and the
+    lines it prints), imported while the detection runs in a second thread (:func:`_load`'s ``meanwhile``)."""
+    from graphcal.app.calibrate import import_calibration
+
+    import_calibration()
+    import graphcal.report.error_model
+    import graphcal.report.summary
+    import graphcal.report.text  # noqa: F401
 
 
 # ============================================================================================ check

@@ -381,8 +381,11 @@ def import_calibration() -> None:
     import graphcal.datasets.readings
     import graphcal.initialize
     import graphcal.input_check
+    import graphcal.io.frame_names
+    import graphcal.io.results
     import graphcal.mistakes
     import graphcal.repeats
+    import graphcal.report.summary
     import graphcal.validation  # noqa: F401
 
 
