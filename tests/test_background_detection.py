@@ -163,3 +163,22 @@ def test_an_error_of_meanwhile_propagates(visp_copy):
 
     with pytest.raises(GraphcalError, match="meanwhile said no"):
         load_dataset(visp_copy, _manifest(VISP), previews=False, meanwhile=meanwhile)
+
+
+def test_the_thread_stays_a_few_images_ahead_and_detects_one_at_a_time():
+    from graphcal.datasets import background
+
+    done, running, overlap = [], [0], []
+
+    def one(i):
+        running[0] += 1
+        overlap.append(running[0])
+        done.append(i)
+        running[0] -= 1
+        return i
+
+    with detection_thread(200, one) as take:
+        threading.Event().wait(0.3)  # meanwhile: the thread runs ahead, up to its bound
+        ahead = len(done)
+        got = [take(i) for i in range(200)]
+    assert ahead == background._AHEAD and got == list(range(200)) and max(overlap) == 1

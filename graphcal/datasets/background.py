@@ -10,6 +10,8 @@ thread starts (a :class:`BaseException`, which no ``except Exception`` or ``exce
 remembered in case something swallows it anyway); the image is then detected again by the main thread, as is any
 image whose detection in the thread raised: whatever the thread could not do is done exactly as without it. An image
 the thread did detect gets the same observation (the same function of the same bytes; detection is deterministic).
+One image is detected at a time (a detector's OpenCV objects are not shared between threads), and the thread runs
+at most :data:`_AHEAD` images ahead of the caller (a decoded image is kept until taken when previews are).
 """
 
 from __future__ import annotations
@@ -25,6 +27,8 @@ __all__ = ["detection_thread"]
 # The main thread's imports hold the interpreter lock for the switch interval (5 ms) before the thread, back from
 # an OpenCV call, gets it; a shorter interval while both run lets the thread start its next call sooner.
 _SWITCH_INTERVAL = 0.0005
+# At most this many images detected ahead of the caller (their decoded images are kept when previews are).
+_AHEAD = 16
 
 
 class _ImportInThread(BaseException):
@@ -71,22 +75,26 @@ def detection_thread(count: int, detect_one: Callable[[int], Any]) -> Iterator[C
     import numpy.ma  # noqa: F401 - np.median's first call imports it (every detector calls it): here, not there
 
     results: list = [None] * count
-    ready = threading.Semaphore(0)
+    ready = threading.Semaphore(0)  # images detected and not yet taken
+    room = threading.Semaphore(_AHEAD)  # how many more the thread may detect before they are taken
+    busy = threading.Lock()  # one detection at a time (a detector's OpenCV objects are not shared across threads)
     stop = threading.Event()
     guard = _NoImportsIn()
 
     def work() -> None:
         guard.ident = threading.get_ident()
         for i in range(count):
+            room.acquire()
             if stop.is_set():
                 break
-            tried = guard.tried
-            try:
-                results[i] = detect_one(i)
-            except BaseException:  # noqa: BLE001 - whatever failed here, the main thread meets it again
-                results[i] = _REDO
-            if guard.tried != tried:  # an import was stopped (even if something caught it): not this thread's
-                results[i] = _REDO
+            with busy:
+                tried = guard.tried
+                try:
+                    results[i] = detect_one(i)
+                except BaseException:  # noqa: BLE001 - whatever failed here, the main thread meets it again
+                    results[i] = _REDO
+                if guard.tried != tried:  # an import was stopped (even if something caught it): not its result
+                    results[i] = _REDO
             ready.release()
 
     taken = [0]
@@ -98,9 +106,11 @@ def detection_thread(count: int, detect_one: Callable[[int], Any]) -> Iterator[C
         taken[0] += 1
         ready.acquire()
         got, results[i] = results[i], None
+        room.release()
         if got is _REDO:
             redone.append(i)
-            return detect_one(i)
+            with busy:
+                return detect_one(i)
         return got
 
     take.redone = redone  # type: ignore[attr-defined]  # the images detected here again (for the tests)
@@ -114,6 +124,7 @@ def detection_thread(count: int, detect_one: Callable[[int], Any]) -> Iterator[C
         yield take
     finally:
         stop.set()
+        room.release(_AHEAD)  # a thread waiting for room sees the stop
         if thread.ident is not None:
             thread.join()
         sys.setswitchinterval(interval)
