@@ -128,4 +128,5 @@ def detection_thread(count: int, detect_one: Callable[[int], Any]) -> Iterator[C
         if thread.ident is not None:
             thread.join()
         sys.setswitchinterval(interval)
-        sys.meta_path.remove(guard)
+        with contextlib.suppress(ValueError):  # (unless something else took it out meanwhile)
+            sys.meta_path.remove(guard)
