@@ -25,7 +25,7 @@ from graphcal.app.verdict import run_verdict
 from graphcal.diagnostics import Diagnostic
 from graphcal.errors import DegenerateMotionError, InputMistakeError
 
-__all__ = ["CalibrationRun", "calibrate_dataset"]
+__all__ = ["CalibrationRun", "calibrate_dataset", "import_calibration"]
 
 
 @dataclass(frozen=True)
@@ -434,6 +434,21 @@ def calibrate_dataset(
         verdict=verdict,
         time_alignment=alignment,
     )
+
+
+def import_calibration() -> None:
+    """Import the modules :func:`calibrate_dataset` uses (gtsam, the calibration, the checks): the command line does
+    it while a second thread detects the plate (:func:`graphcal.datasets.load_dataset`'s ``meanwhile``)."""
+    import graphcal.calibration
+    import graphcal.datasets.readings
+    import graphcal.initialize
+    import graphcal.input_check
+    import graphcal.io.frame_names
+    import graphcal.io.results
+    import graphcal.mistakes
+    import graphcal.repeats
+    import graphcal.report.summary
+    import graphcal.validation  # noqa: F401
 
 
 def _after_dropping(found: Diagnostic, dropped) -> Diagnostic:
