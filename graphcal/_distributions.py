@@ -147,8 +147,9 @@ def chi2_sf(x: float, df: int) -> float:
     return 1.0 if x <= 0.0 else _gamma_q(0.5 * df, 0.5 * x)
 
 
-def f_sf(x: float, dfn: int, dfd: int) -> float:
-    """P(X > x) for X ~ F(dfn, dfd) (``scipy.stats.f.sf(x, dfn, dfd)`` within 1e-9 relative)."""
+def f_sf(x: float, dfn: float, dfd: float) -> float:
+    """P(X > x) for X ~ F(dfn, dfd) (``scipy.stats.f.sf(x, dfn, dfd)`` within 1e-9 relative; degrees of freedom may
+    be real: graphcal.detectable matches a chi-square of real degrees of freedom)."""
     if math.isnan(x):
         return math.nan
     if x <= 0.0:
@@ -199,15 +200,19 @@ def chi2_ppf(p: float, df: int) -> float:
     return 2.0 * _gamma_quantile(0.5 * df, p, upper=False)
 
 
-def _f_log_density(x: float, dfn: int, dfd: int) -> float:
+def _f_log_density(x: float, dfn: float, dfd: float) -> float:
     """ln of the F(dfn, dfd) density at x > 0."""
     a, b = 0.5 * dfn, 0.5 * dfd
     log_beta = math.lgamma(a) + math.lgamma(b) - math.lgamma(a + b)
     return a * math.log(dfn / dfd) + (a - 1.0) * math.log(x) - (a + b) * math.log1p(dfn * x / dfd) - log_beta
 
 
-def f_isf(q: float, dfn: int, dfd: int) -> float:
-    """The x with P(X > x) = q, X ~ F(dfn, dfd), 0 < q < 1 (``scipy.stats.f.isf(q, dfn, dfd)`` within 1e-9)."""
+def f_isf(q: float, dfn: float, dfd: float) -> float:
+    """The x with P(X > x) = q, X ~ F(dfn, dfd), 0 < q < 1 (``scipy.stats.f.isf(q, dfn, dfd)`` within 1e-9;
+    degrees of freedom may be real). Above q = 1/2 by the reciprocal, ``1 / f_isf(1 - q, dfd, dfn)``, whose tail is
+    the small one: ``1 - f_sf`` would cancel near q = 1."""
+    if q > 0.5:
+        return 1.0 / f_isf(1.0 - q, dfd, dfn)
     upper = q < 0.5  # Newton on the log of the smaller tail, in u = ln x
     target = math.log(q if upper else 1.0 - q)
     u = math.log(max(chi2_isf(q, dfn) / dfn, 1e-300))

@@ -73,8 +73,10 @@ class UnseenPerImage:
 
     @property
     def factor(self) -> float:
-        """The larger of the two sigma ratios."""
-        return max(self.rotation_factor, self.translation_factor)
+        """The larger of the two sigma ratios that are defined (NaN when neither is: e.g. the camera pose's rotation
+        and translation both held)."""
+        finite = [f for f in (self.rotation_factor, self.translation_factor) if math.isfinite(f)]
+        return max(finite) if finite else math.nan
 
 
 def unseen_per_image(fit: MarksFit, assessment: Assessment, plate_distance: float) -> UnseenPerImage | None:
@@ -92,13 +94,15 @@ def unseen_per_image(fit: MarksFit, assessment: Assessment, plate_distance: floa
     """
     test, systems = assessment.test, fit.systems
     images = len(systems.counts)
+    if not systems.full_rank or not math.isfinite(plate_distance):  # (a telecentric camera: more images won't help)
+        return None
     d1, d2 = (int(v) for v in test.dof)
     if d1 <= 0 or d2 <= 0:
         return UnseenPerImage(False, images)
     if not math.isfinite(test.statistic):
         return None
     a, b = discrepancy_moments(systems, 1.0, plate_distance**2)
-    if a <= 0.0 or b <= 0.0:  # (an error of this shape leaves no trace in the discrepancies)
+    if not (a > 0.0 and b > 0.0):  # (an error of this shape leaves no trace in the discrepancies)
         return None
     rot_var = _half_power_variance(a, b, assessment.pixel_var, d1, d2, test.alpha)
     trans_var = rot_var * plate_distance**2
@@ -180,7 +184,7 @@ def unseen_diagnostics(
             )
         ]
     rot_deg, trans_mm = math.degrees(unseen.rotation), unseen.translation * length_unit_mm
-    if unseen.factor < UNSEEN_FACTOR or rot_deg < UNSEEN_FLOOR_DEG:
+    if not (unseen.factor >= UNSEEN_FACTOR and rot_deg >= UNSEEN_FLOOR_DEG):  # (NaN: nothing to state)
         return []
     return [
         Diagnostic(

@@ -192,6 +192,22 @@ def test_the_pinholes_planes_are_the_generic_projections_bit_for_bit(dist):
     assert invalid > 0  # (the validity masks were compared, not only None with None)
 
 
+def test_a_pinhole_subclass_projects_its_own_way_in_the_solver():
+    """A subclass that projects otherwise (its own _project) gets the generic project_planes, which calls it: the
+    written-out one is the PinholeCamera's only (a review: the solver would have used the parent's model)."""
+
+    class Shifted(PinholeCamera):
+        def _project(self, points_cam, check, jac):
+            pix, jacobian = super()._project(points_cam, check, jac)
+            return pix + 1.0, jacobian
+
+    k = np.array([[900.0, 0.0, 640.0], [0.0, 905.0, 512.0], [0.0, 0.0, 1.0]])
+    shifted, plain = Shifted(k, np.zeros(5), 1280, 1024), PinholeCamera(k, np.zeros(5), 1280, 1024)
+    planes = [np.array([0.01]), np.array([0.02]), np.array([1.0])]
+    assert np.array_equal(shifted.project_planes(*planes)[0], plain.project_planes(*planes)[0] + 1.0)
+    assert np.array_equal(shifted.project_planes(*planes)[0].T, shifted.project(np.array([[0.01, 0.02, 1.0]])))
+
+
 def test_the_output_maps_are_handed_out_again_only_for_the_same_point():
     """graphcal.quality.output_maps keeps its last maps (the covariance, the budget and the result ask for those of
     one solution): the same unknowns at the same values get them again (read-only), a moved value or other

@@ -93,3 +93,29 @@ def test_too_few_images_to_test_at_all_warn():
         result = calibrate(scene.problem, refine_intrinsics=True)
     codes = [d.code for d in result.diagnostics]
     assert "per-image-untested" in codes, codes
+
+
+def test_a_held_rotation_gives_no_nan_factor():
+    # The camera pose's rotation held: its rotation sigmas are 0 and their ratio undefined; the warning is judged
+    # by the translation's ratio alone (a review: "nan times larger" was printed for a translation ratio of 1.69).
+    from graphcal.detectable import UnseenPerImage, unseen_diagnostics
+
+    small = UnseenPerImage(True, 4, math.radians(0.05), 0.3e-3, math.nan, 1.69)
+    assert unseen_diagnostics(small, "cam_H_tool") == []
+    (large,) = unseen_diagnostics(UnseenPerImage(True, 4, math.radians(0.05), 0.3e-3, math.nan, 2.5), "cam_H_tool")
+    assert large.parameters["factor"] == 2.5 and "2.5 times larger" in large.message and "nan" not in large.message
+    scene = make_scene("moving", num_images=4, pixel_noise=4.0, seed=4)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = calibrate(
+            scene.problem, start={"cam_H_tool": scene.truth["cam_H_tool"]}, hold={"cam_H_tool": ["rx", "ry", "rz"]}
+        )
+    assert all("nan" not in d.message for d in result.diagnostics)
+
+
+def test_the_factor_is_the_larger_defined_ratio():
+    from graphcal.detectable import UnseenPerImage
+
+    assert UnseenPerImage(True, 4, 1e-3, 1e-3, math.nan, 1.69).factor == 1.69
+    assert UnseenPerImage(True, 4, 1e-3, 1e-3, 2.5, 1.69).factor == 2.5
+    assert math.isnan(UnseenPerImage(True, 4, 1e-3, 1e-3, math.nan, math.nan).factor)

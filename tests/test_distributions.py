@@ -69,5 +69,8 @@ def test_the_f_quantile_as_scipy_stats():
     rng = np.random.default_rng(5)
     for _ in range(600):
         k, d = int(rng.integers(1, 3000)), int(rng.integers(1, 200000))
-        q = float(rng.choice([0.01, 0.5, 0.9, 0.999, rng.uniform(1e-8, 1.0)]))
+        q = float(rng.choice([0.01, 0.5, 0.9, 0.999, 1.0 - 1e-6, 1.0 - 1e-10, rng.uniform(1e-8, 1.0)]))
         assert _close(f_isf(q, k, d), float(stats.f.isf(q, k, d))), (q, k, d)
+    # Near q = 1 (a review: 1 - f_sf cancelled, 15 % off at 1 - 1e-6): against scipy's lower-tail quantile.
+    for q, k, d in ((1.0 - 1e-6, 1, 20000), (1.0 - 1e-12, 1, 2000), (1.0 - 1e-12, 20000, 2000)):
+        assert _close(f_isf(q, k, d), float(stats.f.ppf(1.0 - q, k, d))), (q, k, d)

@@ -263,3 +263,17 @@ def test_no_start_values_with_poses_the_check_names_is_an_input_mistake():
     assert "img0.png, img1.png, img2.png" in str(err) and "disagree for 3 of the 4 images" in str(err)
     assert "no start values" in str(err)
     assert _poses_named(exc, [], problem) is None
+
+
+def test_named_poses_stay_an_error_unless_the_calibration_dropped_them():
+    # A review: any dropped image cancelled the named poses' error, though the result still leaned on them.
+    from types import SimpleNamespace
+
+    from graphcal.app.calibrate import _unnamed_poses
+
+    finding = object()
+    named = SimpleNamespace(cause=SimpleNamespace(images=(2, 5)), diagnostic=lambda: finding)
+    assert _unnamed_poses(named, SimpleNamespace(dropped_images=()), []) == [finding]
+    assert _unnamed_poses(named, SimpleNamespace(dropped_images=(7,)), []) == [finding]  # another image dropped
+    assert _unnamed_poses(named, SimpleNamespace(dropped_images=(2, 5, 7)), []) == []
+    assert _unnamed_poses(None, SimpleNamespace(dropped_images=()), []) == []

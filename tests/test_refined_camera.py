@@ -193,3 +193,35 @@ def test_telecentric_camera_has_only_the_halcon_file(tmp_path):
     points = np.column_stack([np.linspace(-0.03, 0.03, 25), np.linspace(0.02, -0.02, 25), np.full(25, 0.3)])
     assert np.abs(back.project(points) - result.camera.project(points)).max() < 1e-9
     assert [f["format"] for f in doc["refined_camera"]["files"]] == ["halcon"]
+
+
+@pytest.mark.parametrize(
+    "camera, fmt, named",
+    [
+        # A HALCON model from a ViSP or OpenCV source: only the .dat holds it (the .yaml is a fit, maybe not written).
+        ("division", "visp_xml", "camera_refined.dat"),
+        ("division", "halcon_dat", "camera_refined.dat"),
+        ("pinhole-distorted", "halcon_dat", "camera_refined.yaml"),  # no HALCON file for OpenCV's distortion
+        ("pinhole", "halcon_dat", "camera_refined.dat"),  # both exact: the source's format
+        ("pinhole", "opencv_yaml", "camera_refined.yaml"),
+    ],
+)
+def test_the_warning_names_a_file_that_holds_the_refined_camera(camera, fmt, named):
+    from graphcal.app.refined_camera import camera_file_diagnostic
+    from graphcal.cameras import DivisionCamera
+
+    k = np.array([[600.0, 0.0, 320.0], [0.0, 600.0, 240.0], [0.0, 0.0, 1.0]])
+    cameras = {
+        "division": DivisionCamera(
+            focus=0.008, kappa=-2000.0, sx=5e-6, sy=5e-6, cx=320.0, cy=240.0, width=640, height=480
+        ),
+        "pinhole-distorted": PinholeCamera(k, np.array([0.1, 0.0, 0.0, 0.0, 0.0]), 640, 480),
+        "pinhole": PinholeCamera(k, np.zeros(5), 640, 480),
+    }
+    refined = cameras[camera]
+    scale = "focus" if camera == "division" else "fx"
+    given = refined.parameters()[scale]
+    fake = _fake({scale: given / 1.1}, {scale: given}, {scale: 1e-9})
+    fake.camera = refined
+    found = camera_file_diagnostic(fake, {"camera": {"format": fmt, "file": "cam.any"}}, refined)
+    assert found is not None and found.parameters["file"] == named

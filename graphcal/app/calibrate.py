@@ -187,8 +187,8 @@ def _named_poses(dataset, problem, check):
 def _unnamed_poses(named_poses, result, diagnostics) -> list:
     """The named poses' error (``input-mistake``) when no error of the run names them already: a result that leans
     on them does not exit 0 (as one bad pose, which the chain test names, does not)."""
-    if named_poses is None or result.dropped_images:
-        return []
+    if named_poses is None or set(named_poses.cause.images) <= set(result.dropped_images):
+        return []  # (the calibration left them out itself: --drop-outlier-images)
     already = {i for d in diagnostics if d.severity == "error" for i in d.images}
     return [] if set(named_poses.cause.images) <= already else [named_poses.diagnostic()]
 

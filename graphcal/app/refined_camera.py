@@ -13,6 +13,7 @@ from graphcal.camera_changes import (
     describe_mismatch,
     refined_camera,
 )
+from graphcal.cameras import PinholeCamera
 from graphcal.diagnostics import Diagnostic
 from graphcal.io.camera_exports import REFINED_CAMERA_FILES, write_refined_camera
 
@@ -95,9 +96,15 @@ def camera_file_diagnostic(result, manifest: Mapping | None, camera) -> Diagnost
     if not far:
         return None
     words, fmt = camera_source(manifest)
-    telecentric = camera is not None and camera.is_telecentric
-    # The file in the camera's own format: HALCON's for a HALCON file or a telecentric camera, else OpenCV's.
-    written = REFINED_CAMERA_FILES["halcon" if fmt == "halcon_dat" or telecentric else "opencv"]
+    # The file that holds the refined camera itself (the other is a fit, or not written): HALCON's for HALCON's
+    # models, OpenCV's for a pinhole camera, either for a pinhole without distortion (then the source's format).
+    refined = result.camera
+    if not isinstance(refined, PinholeCamera):
+        written = REFINED_CAMERA_FILES["halcon"]
+    elif refined.has_distortion or fmt != "halcon_dat":
+        written = REFINED_CAMERA_FILES["opencv"]
+    else:
+        written = REFINED_CAMERA_FILES["halcon"]
     return Diagnostic(
         "camera-file-mismatch",
         "warning",

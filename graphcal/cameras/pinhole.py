@@ -225,6 +225,11 @@ class PinholeCamera(CameraModel):
 
     project.__doc__ = CameraModel.project.__doc__
 
+    @property
+    def has_distortion(self) -> bool:
+        """True when any distortion coefficient (k1, k2, p1, p2, k3) is non-zero."""
+        return not self._zero
+
     def project_with_jacobian(self, points_cam: Any, *, check: bool = True) -> tuple[np.ndarray, np.ndarray]:
         return self._project(points_cam, check, True)
 
@@ -241,6 +246,8 @@ class PinholeCamera(CameraModel):
     def project_planes(self, x: np.ndarray, y: np.ndarray, z: np.ndarray, jacobian: bool = False):
         # The solver's inner loop: the arithmetic of _project and valid_mask (bit for bit), on the planes as they
         # come, the normalised coordinates computed once and the Jacobian laid out (6, K) directly.
+        if type(self) is not PinholeCamera:  # a subclass may project otherwise: the generic path calls its own
+            return super().project_planes(x, y, z, jacobian)
         _check_planes(x, y, z)
         zok = z > 0.0
         if zok.all():
