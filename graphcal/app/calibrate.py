@@ -263,6 +263,62 @@ def _notes(dataset, used, kind: str, result, alignment, ref: Mapping) -> list[st
     return notes
 
 
+def _checks_before(dataset, problem, used, robot, test_chain: bool):
+    """What is checked before the calibration: ``(diagnosis, check, named_poses)``, the chain test's diagnosis (None
+    when not run; a named mistake other than one bad pose is raised), the input check's findings (repeated images,
+    the input-pose check; a stream's in its words) and the robot poses that check names (two swapped poses, which
+    the chain test's leave-one-out cannot single out), None when it names none or the chain test named a mistake."""
+    diagnosis = None
+    if test_chain and not (problem.camera is not None and problem.camera.is_telecentric):
+        diagnosis = _chain_test(dataset, used, problem)
+        # One bad pose leaves the others to calibrate: the calibration names it (an error-severity diagnostic).
+        if diagnosis.named and diagnosis.cause.mistake != "bad-pose":
+            raise diagnosis.error(problem.image_name)
+    check = repeat_check(dataset, used) + (input_pose_check(problem, robot) if robot is not None else [])
+    named_poses = _named_poses(dataset, problem, check) if diagnosis is not None and not diagnosis.named else None
+    if getattr(dataset, "time_alignment", None) is not None:  # camera samples, not images: in their words
+        from graphcal.streams.findings import stream_findings
+
+        check = stream_findings(check, len(used))
+    return diagnosis, check, named_poses
+
+
+def _stream_covariance(dataset, problem, result, alignment):
+    """``(result, blocks)``: pose-pair streams' errors are correlated in time: the result with the stream
+    covariance and the offset's sigma, and the blocks of samples its cross-check leaves out together (None:
+    leave single images out)."""
+    if alignment is None or not dataset.is_pose_pairs:
+        return result, None
+    from graphcal.streams.uncertainty import sample_blocks, with_stream_covariance
+
+    result = with_stream_covariance(result, alignment)
+    # The blocks number the alignment's samples: they are the problem's pairs, one each, in time order.
+    if alignment.covariance.samples == problem.num_images:
+        return result, sample_blocks(alignment.covariance)
+    return result, None
+
+
+def _run_findings(dataset, manifest, problem, result, check, checked, named_poses):
+    """``(diagnostics, extra, verdict)``: every finding of the run (the result's, the check's, the failures', the
+    cross-check's, the named poses', the camera file's), those result.json lists beside the result's own (the
+    check's in problem numbers, the failures in data-set numbers, the run's own errors), and the verdict."""
+    from graphcal.report.summary import RUN_FINDINGS, as_input_check, failure_diagnostics, run_diagnostics
+
+    extra = [as_input_check(d) for d in check]
+    extra += failure_diagnostics(dataset.failures)
+    diagnostics = run_diagnostics(result, failures=dataset.failures, check=check, cross_check=checked)
+    unnamed = _unnamed_poses(named_poses, result, diagnostics)
+    diagnostics += unnamed
+    # ... and the run's own findings (not-converged, bad-robot-pose, ...): result.json lists every error it has.
+    extra += [d for d in diagnostics if d.code in RUN_FINDINGS] + unnamed
+    verdict = run_verdict(result.converged, diagnostics)
+    camera_file = camera_file_diagnostic(result, manifest, problem.camera)
+    if camera_file is not None:  # the poses hold with the refined camera, not with the camera file
+        diagnostics.append(camera_file)  # (a warning: the verdict above is the same with it)
+        extra.append(camera_file)
+    return diagnostics, extra, verdict
+
+
 def calibrate_dataset(
     dataset,
     out: Any,
@@ -317,13 +373,7 @@ def calibrate_dataset(
     from graphcal.datasets import reference_errors
     from graphcal.io.frame_names import frame_names
     from graphcal.io.results import results_folder
-    from graphcal.report.summary import (
-        CLI_OPTION_WORDS,
-        RUN_FINDINGS,
-        as_input_check,
-        failure_diagnostics,
-        run_diagnostics,
-    )
+    from graphcal.report.summary import CLI_OPTION_WORDS
 
     options = dict(options or {})
     manifest = dataset.manifest if isinstance(dataset.manifest, dict) else {}
@@ -332,19 +382,7 @@ def calibrate_dataset(
     problem = dataset.problem()
     used = dataset.used_images()
     image_names = list(problem.image_names)
-    diagnosis = None
-    if test_chain and not (problem.camera is not None and problem.camera.is_telecentric):
-        diagnosis = _chain_test(dataset, used, problem)
-        # One bad pose leaves the others to calibrate: the calibration names it (an error-severity diagnostic).
-        if diagnosis.named and diagnosis.cause.mistake != "bad-pose":
-            raise diagnosis.error(problem.image_name)
-    check = repeat_check(dataset, used) + (input_pose_check(problem, robot) if robot is not None else [])
-    # Two swapped poses: the input-pose check names them, the chain test's leave-one-out cannot.
-    named_poses = _named_poses(dataset, problem, check) if diagnosis is not None and not diagnosis.named else None
-    if getattr(dataset, "time_alignment", None) is not None:  # camera samples, not images: in their words
-        from graphcal.streams.findings import stream_findings
-
-        check = stream_findings(check, len(used))
+    diagnosis, check, named_poses = _checks_before(dataset, problem, used, robot, test_chain)
     t0 = time.perf_counter()
     try:
         result, problem, alignment = _calibrated(dataset, problem, used, options, diagnosis)
@@ -354,14 +392,7 @@ def calibrate_dataset(
         raise _poses_named(exc, check, problem) or exc from None
     seconds = time.perf_counter() - t0
     check = [_after_dropping(d, result.dropped_images) for d in check]
-    blocks = None
-    if alignment is not None and dataset.is_pose_pairs:  # errors correlated in time, the offset's sigma
-        from graphcal.streams.uncertainty import sample_blocks, with_stream_covariance
-
-        result = with_stream_covariance(result, alignment)
-        # The blocks number the alignment's samples: they are the problem's pairs, one each, in time order.
-        if alignment.covariance.samples == problem.num_images:
-            blocks = sample_blocks(alignment.covariance)
+    result, blocks = _stream_covariance(dataset, problem, result, alignment)
     checked = run_cross_check(problem, result, options, dataset.start, cross_check, blocks)
     image_files = None if dataset.is_pose_pairs else report_images(dataset, used)
     ref = reference_errors(result.poses, dataset.reference)
@@ -375,20 +406,7 @@ def calibrate_dataset(
         "failures": [list(f) for f in dataset.failures],
         "reference_errors": {k: {"rotation_deg": r, "translation": t} for k, (r, t) in ref.items()},
     }
-
-    # result.json: the check's in problem numbers, the failures in data-set numbers (not images of the problem).
-    extra = [as_input_check(d) for d in check]
-    extra += failure_diagnostics(dataset.failures)
-    diagnostics = run_diagnostics(result, failures=dataset.failures, check=check, cross_check=checked)
-    unnamed = _unnamed_poses(named_poses, result, diagnostics)
-    diagnostics += unnamed
-    # ... and the run's own findings (not-converged, bad-robot-pose, ...): result.json lists every error it has.
-    extra += [d for d in diagnostics if d.code in RUN_FINDINGS] + unnamed
-    verdict = run_verdict(result.converged, diagnostics)
-    camera_file = camera_file_diagnostic(result, manifest, problem.camera)
-    if camera_file is not None:  # the poses hold with the refined camera, not with the camera file
-        diagnostics.append(camera_file)  # (a warning: the verdict above is the same with it)
-        extra.append(camera_file)
+    diagnostics, extra, verdict = _run_findings(dataset, manifest, problem, result, check, checked, named_poses)
     report_failures: list = []
     with stages("report") as progress, results_folder(target_dir, force=force) as tmp:
         files = write_results(
