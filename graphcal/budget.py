@@ -54,6 +54,7 @@ Units: variances in the solve's whitened units inside (the residuals divided by 
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, replace
 
@@ -347,10 +348,10 @@ class ImageSystems:
     robot_map: np.ndarray
     own: np.ndarray
 
-    @property
+    @functools.cached_property
     def full_rank(self) -> bool:
         """Whether every image's marks determine all six parameters of its plate pose (not so for a telecentric
-        camera, which cannot see depth)."""
+        camera, which cannot see depth). (Computed once per systems object: a calibration asks four times.)"""
         eig = np.linalg.eigvalsh(self.N)
         return bool(np.all(eig[:, 0] > 1e-12 * np.maximum(eig[:, -1], 1e-300)))
 
