@@ -268,7 +268,10 @@ def _fresh_problem(problem):
 
     from graphcal.problem import Observation
 
-    observations = tuple(Observation(o.points_cal.copy(), o.pixels.copy()) for o in problem.observations)
+    observations = tuple(
+        Observation(o.points_cal.copy(), o.pixels.copy()) if isinstance(o, Observation) else replace(o)
+        for o in problem.observations
+    )
     return replace(problem, observations=observations)
 
 
