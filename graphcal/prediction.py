@@ -154,8 +154,9 @@ def _mark_jacobians(result, points: np.ndarray, robot_poses: np.ndarray) -> tupl
     # xi_X) C; the robot's T Exp(eps): A = inv(T) moves C by Exp(-Ad(X) eps) (moving camera), A = T by
     # Exp(Ad(X T) eps) (stationary).
     ad_x = adjoints(x[None])[0]
-    columns = [left @ adjoints(base), left @ ad_x]
-    robot = -(left @ ad_x) if result.setup == "moving" else left @ adjoints(xa)
+    left_x = left @ ad_x
+    columns = [left @ adjoints(base), left_x]
+    robot = -left_x if result.setup == "moving" else left @ adjoints(xa)
     values = camera.parameters() if extras else {}
     base_points = np.ascontiguousarray(planes.T) if extras else None
     for name in extras:
