@@ -79,7 +79,7 @@ __all__ = [
     "outlier_excess",
     "GROSS_SCREEN_FACTOR",
     "estimate_per_image",
-    "discrepancy_moments",
+    "selectors",
     "budget_covariance",
     "intrinsics_test",
     "camera_fit_test",
@@ -476,7 +476,7 @@ def _per_image_test(systems: ImageSystems, alpha: float, extra: int) -> Componen
     )
 
 
-def _selectors(systems: ImageSystems) -> list[np.ndarray]:
+def selectors(systems: ImageSystems) -> list[np.ndarray]:
     """Per image, the covariance of ``C_i`` (camera frame) from a unit variance of the rotation or translation part
     of the robot-pose error: (2, M, 6, 6)."""
     m = systems.robot_map
@@ -507,7 +507,7 @@ def estimate_per_image(systems: ImageSystems, pixel_var: float) -> tuple[float, 
     pixel_var : float
         The per-mark variance (whitened units): the floor, or the declared sigma's (1).
     """
-    q = _selectors(systems)
+    q = selectors(systems)
     shape = _reml_shape(systems, pixel_var, q)
     inverse, u = _fit(systems, systems.N)
     observed = float(np.einsum("mi,mij,mj->", u, systems.N, u))
@@ -538,30 +538,6 @@ def _expected_quadratic(systems: ImageSystems, inverse: np.ndarray, v: np.ndarra
     return float(np.einsum("mii->", nv)) - float(np.trace(inverse @ projected))
 
 
-def discrepancy_moments(systems: ImageSystems, rot_var: float, trans_var: float) -> tuple[float, float]:
-    """What a per-image robot-pose error of variances ``rot_var`` (rad^2) and ``trans_var`` (length unit^2) per
-    axis adds to the chain's excess over the images' own fits (whitened units, linearised): ``(tr W, tr W^2)``,
-    ``W`` the error's covariance of the fit's residual discrepancies in whitened coordinates, whose trace is the
-    excess's added mean and which with the pixel part gives its variance (:mod:`graphcal.detectable`).
-
-    With ``G`` the block-diagonal ``N_i^(1/2) V_i N_i^(1/2)`` and the projector ``I - Q`` off the chain's
-    parameters, ``Q = B (B'B)^-1 B'``, ``B_i = N_i^(1/2) T_i``: ``tr W = tr G - tr(Q G)`` and
-    ``tr W^2 = tr G^2 - 2 tr(Q G^2) + tr(Q G Q G)``, each from n x n sums over the images (no 6M x 6M matrix).
-    """
-    q = _selectors(systems)
-    v = rot_var * q[0] + trans_var * q[1]
-    t = systems.T
-    nt = systems.N @ t
-    nv = systems.N @ v  # N_i V_i: tr(G_i) = tr(N_i V_i), tr(G_i^2) = tr(N_i V_i N_i V_i)
-    nvnv = nv @ nv
-    inverse = np.linalg.pinv(np.einsum("mki,mkj->ij", t, nt), rcond=1e-12, hermitian=True)  # (B'B)^-1
-    bgb = inverse @ np.einsum("mki,mkj->ij", t, nv @ nt)  # B'GB = sum T' N V N T
-    bggb = inverse @ np.einsum("mki,mkj->ij", t, nvnv @ nt)
-    first = float(np.einsum("mii->", nv)) - float(np.trace(bgb))
-    second = float(np.einsum("mii->", nvnv)) - 2.0 * float(np.trace(bggb)) + float(np.trace(bgb @ bgb))
-    return first, second
-
-
 def discrepancy_statistics(
     systems: ImageSystems, pixel_var: float, rot_var: float, trans_var: float, keep: np.ndarray | None = None
 ) -> np.ndarray:
@@ -577,7 +553,7 @@ def discrepancy_statistics(
     by a chain it did not pull.
     """
     keep = np.ones(len(systems.counts), dtype=bool) if keep is None else np.asarray(keep, dtype=bool)
-    q = _selectors(systems)
+    q = selectors(systems)
     v = pixel_var * np.linalg.pinv(systems.N, hermitian=True) + rot_var * q[0] + trans_var * q[1]
     t, n = systems.T, systems.N
     g = np.linalg.pinv(np.einsum("mki,mkl,mlj->ij", t[keep], n[keep], t[keep]), rcond=1e-12, hermitian=True)

@@ -37,10 +37,10 @@ from graphcal.engine import (
     Solution,
     refinable_parameters,
 )
-from graphcal.engine.observability import hold_unobservable
 from graphcal.errors import DegenerateMotionError, GraphcalError, GraphcalWarning, InputError
 from graphcal.fitting import INITIAL_ROBOT_NOISE, FitOptions, fit_images, restart_unknown, subproblem
 from graphcal.gross_marks import screen_problem
+from graphcal.holds import arbitrary_holds, with_hold_notes
 from graphcal.initialize import closed_form_start, complete_start, plate_poses
 from graphcal.model_choice import (
     Assessment,
@@ -275,9 +275,9 @@ def calibrate(
     result, solution = _calibrate_distinct(problem, unknowns, held_names, options, request)
     if drop_outlier_images and result.outlier_images:
         result = _drop_outlier_images(problem, result, solution, held_names, options, request)
-    result = _with_hold_notes(result, problem, unknowns, held_names)
+    result = with_hold_notes(result, problem, unknowns, held_names)
     if not start:
-        result = _arbitrary_holds(result)
+        result = arbitrary_holds(result)
     if screen.marks:
         result = replace(result, diagnostics=tuple(screen.diagnostics()) + result.diagnostics)
     if diagnose_mistakes:
@@ -290,45 +290,6 @@ def calibrate(
         if diagnostic.severity != "info":
             _warnings.warn(diagnostic.message, GraphcalWarning, stacklevel=2)
     return result
-
-
-# Which unknown (0: X, 1: Z) each automatic hold of graphcal.engine.observability holds a parameter of.
-_HOLD_NOTES = {"held-single-axis": 1, "held-telecentric-depth": 0}
-
-
-def _with_hold_notes(result: Result, problem, unknowns, held_names) -> Result:
-    """The result with the words for what the motion or the camera made graphcal hold. Later fits (the error
-    budget's refits, a refined camera, dropped images) restart from unknowns that already hold it, so they do not
-    say it again: the note comes from the motion and the camera given."""
-    names = result.unknown_names
-    auto = {k for k, name in enumerate(names) if set(result.held.get(name, ())) - set(held_names.get(name, ()))}
-    have = {d.code for d in result.diagnostics}
-    if not auto or have >= set(_HOLD_NOTES):
-        return result
-    _, _, notes, _ = hold_unobservable(problem.chain_middles, problem.camera, *unknowns)
-    missing = tuple(d for d in notes if d.code not in have and _HOLD_NOTES.get(d.code) in auto)
-    return replace(result, diagnostics=missing + result.diagnostics) if missing else result
-
-
-def _arbitrary_holds(result: Result) -> Result:
-    """The result with a single-axis hold made an error when graphcal chose the held value itself.
-
-    The closed-form start value of an unobservable direction is arbitrary (docs/quality.md measures 50-425 mm off),
-    and the camera pose's translation along the axis is off by as much, outside every sigma (the covariance leaves
-    the held direction out). Held at a start value the user gave, it stays a warning: the value is theirs.
-    """
-    if not any(d.code == "held-single-axis" for d in result.diagnostics):
-        return result
-    arbitrary = (
-        " The held value is graphcal's own closed-form guess, not a measurement: the camera pose's translation "
-        "along that axis is as arbitrary, and its sigmas leave this direction out. Do not use the result as it "
-        "stands: give the measured value in the start pose (or hold it at that value), or add tilted poses."
-    )
-    diagnostics = tuple(
-        replace(d, severity="error", template=d.template + arbitrary) if d.code == "held-single-axis" else d
-        for d in result.diagnostics
-    )
-    return replace(result, diagnostics=diagnostics)
 
 
 def _without_marks(problem: HandEyeProblem, screened: Mapping[int, Sequence[int]]) -> HandEyeProblem:

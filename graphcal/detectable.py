@@ -13,7 +13,7 @@ calibration would have with an error of that size: an error smaller than that ma
   (length unit) along each, ``L`` the median camera-to-plate distance: rotation and translation then move the
   plate's image alike.
 * **Size.** The F statistic is ``(excess / d1) / (floor / d2)``. A per-image error adds to the excess a quadratic
-  form whose first two moments :func:`graphcal.budget.discrepancy_moments` gives (linearised); the excess is then
+  form whose first two moments :func:`discrepancy_moments` gives (linearised); the excess is then
   matched in mean and variance by a scaled chi-square (Satterthwaite), the statistic by a scaled F, and the size
   is the one at which the test (level alpha) finds the error with probability 1/2 (:func:`_half_power_variance`).
   A simulation checks it (tests/test_detectable.py: found in 45 % of 150 calibrations, the band 38-62 %).
@@ -34,11 +34,18 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from graphcal._distributions import f_isf, f_sf
-from graphcal.budget import discrepancy_moments
+from graphcal.budget import ImageSystems, selectors
 from graphcal.diagnostics import Diagnostic
 from graphcal.model_choice import Assessment, MarksFit, budget_variable_covariance
 
-__all__ = ["UnseenPerImage", "unseen_per_image", "unseen_diagnostics", "UNSEEN_FACTOR", "UNSEEN_FLOOR_DEG"]
+__all__ = [
+    "UnseenPerImage",
+    "unseen_per_image",
+    "unseen_diagnostics",
+    "discrepancy_moments",
+    "UNSEEN_FACTOR",
+    "UNSEEN_FLOOR_DEG",
+]
 
 #: Warn when an unseen per-image error would make the camera pose's sigmas at least this many times larger.
 UNSEEN_FACTOR = 2.0
@@ -123,6 +130,30 @@ def unseen_per_image(fit: MarksFit, assessment: Assessment, plate_distance: floa
         rot1 / rot0 if rot0 > 0 else math.nan,
         trans1 / trans0 if trans0 > 0 else math.nan,
     )
+
+
+def discrepancy_moments(systems: ImageSystems, rot_var: float, trans_var: float) -> tuple[float, float]:
+    """What a per-image robot-pose error of variances ``rot_var`` (rad^2) and ``trans_var`` (length unit^2) per
+    axis adds to the chain's excess over the images' own fits (whitened units, linearised): ``(tr W, tr W^2)``,
+    ``W`` the error's covariance of the fit's residual discrepancies in whitened coordinates, whose trace is the
+    excess's added mean and which with the pixel part gives its variance (:mod:`graphcal.detectable`).
+
+    With ``G`` the block-diagonal ``N_i^(1/2) V_i N_i^(1/2)`` and the projector ``I - Q`` off the chain's
+    parameters, ``Q = B (B'B)^-1 B'``, ``B_i = N_i^(1/2) T_i``: ``tr W = tr G - tr(Q G)`` and
+    ``tr W^2 = tr G^2 - 2 tr(Q G^2) + tr(Q G Q G)``, each from n x n sums over the images (no 6M x 6M matrix).
+    """
+    q = selectors(systems)
+    v = rot_var * q[0] + trans_var * q[1]
+    t = systems.T
+    nt = systems.N @ t
+    nv = systems.N @ v  # N_i V_i: tr(G_i) = tr(N_i V_i), tr(G_i^2) = tr(N_i V_i N_i V_i)
+    nvnv = nv @ nv
+    inverse = np.linalg.pinv(np.einsum("mki,mkj->ij", t, nt), rcond=1e-12, hermitian=True)  # (B'B)^-1
+    bgb = inverse @ np.einsum("mki,mkj->ij", t, nv @ nt)  # B'GB = sum T' N V N T
+    bggb = inverse @ np.einsum("mki,mkj->ij", t, nvnv @ nt)
+    first = float(np.einsum("mii->", nv)) - float(np.trace(bgb))
+    second = float(np.einsum("mii->", nvnv)) - 2.0 * float(np.trace(bggb)) + float(np.trace(bgb @ bgb))
+    return first, second
 
 
 def _half_power_variance(a: float, b: float, pixel_var: float, d1: int, d2: int, alpha: float) -> float:

@@ -430,8 +430,15 @@ def screen_marks(
         tested=tuple(tested),
         largest_sigmas=kept,
         image_scales={i: float(own[row]) for row, i in enumerate(tested)},
-        poses={i: fits.pose[row] for row, i in enumerate(tested)},
+        poses={i: _read_only(fits.pose[row]) for row, i in enumerate(tested)},
     )
+
+
+def _read_only(pose: np.ndarray) -> np.ndarray:
+    """A read-only copy (the record's poses must not share the fits' working array)."""
+    out = np.array(pose, copy=True)
+    out.flags.writeable = False
+    return out
 
 
 def _image_fits(camera, images, points_cal, pixels, poses=None) -> tuple[list, _ImageFits] | None:

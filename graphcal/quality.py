@@ -196,7 +196,9 @@ def output_maps(unknowns, values, extra_scales: tuple = ()) -> tuple[np.ndarray,
     maps = _output_maps(unknowns, values, extra_scales)
     for m in maps:
         m.flags.writeable = False
-    _LAST_MAPS[0] = ((tuple(unknowns), tuple(values), tuple(extra_scales)), maps)
+    # (Array values are copied into the key: an array changed in place afterwards must not match.)
+    kept = tuple(np.array(v, copy=True) if isinstance(v, np.ndarray) else v for v in values)
+    _LAST_MAPS[0] = ((tuple(unknowns), kept, tuple(extra_scales)), maps)
     return maps
 
 
@@ -211,11 +213,12 @@ def _same_point(key: tuple, unknowns, values, extra_scales) -> bool:
     if old_unknowns[0] is not x or old_unknowns[1] is not z:
         return False
     for a, b in zip(old_values, values):
-        if a is b:
-            continue
-        if isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and np.array_equal(a, b):
-            continue
-        return False
+        if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+            if isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and np.array_equal(a, b):
+                continue
+            return False
+        if a is not b:  # (other values, gtsam's poses, are not changed in place)
+            return False
     return tuple(old_scales) == tuple(extra_scales)
 
 

@@ -230,3 +230,11 @@ def test_the_output_maps_are_handed_out_again_only_for_the_same_point():
         assert np.array_equal(a, b)
     other = (PoseUnknown("cam_H_tool", x0, kind), unknowns[1])
     assert output_maps(other, moved) is not again
+    # A value changed in place after the call is another point (a review: the key held the array itself).
+    value = unknowns[1].initial_value()
+    held = output_maps(unknowns, (values[0], value))
+    value += 0.5
+    changed = output_maps(unknowns, (values[0], value))
+    assert changed is not held
+    for a, b in zip(changed, _output_maps(unknowns, (values[0], value), ())):
+        assert np.array_equal(a, b)

@@ -42,7 +42,7 @@ def _systems(seed: int, m: int, sigmas=(2e-3, 1e-3), extra: int = 0) -> ImageSys
 
 
 def _inputs(systems: ImageSystems, pixel_var: float = 1.0):
-    return systems.T, systems.d, pixel_var * np.linalg.inv(systems.N), budget._selectors(systems)
+    return systems.T, systems.d, pixel_var * np.linalg.inv(systems.N), budget.selectors(systems)
 
 
 def _assert_same_optimum(newton: np.ndarray, tight: np.ndarray) -> None:
