@@ -16,7 +16,7 @@ calibration would have with an error of that size: an error smaller than that ma
   form whose first two moments :func:`discrepancy_moments` gives (linearised); the excess is then
   matched in mean and variance by a scaled chi-square (Satterthwaite), the statistic by a scaled F, and the size
   is the one at which the test (level alpha) finds the error with probability 1/2 (:func:`_half_power_variance`).
-  A simulation checks it (tests/test_detectable.py: found in 45 % of 150 calibrations, the band 38-62 %).
+  A simulation checks it (tests/test_detectable.py: found in 43 % of 150 calibrations, the band 38-62 %).
 * **Effect.** The covariance under the budget (:func:`graphcal.model_choice.budget_variable_covariance`) with that
   error against without it, for the camera pose (X): the ratio of the total rotation and translation sigmas.
 
@@ -37,6 +37,7 @@ from graphcal._distributions import f_isf, f_sf
 from graphcal.budget import ImageSystems, selectors
 from graphcal.diagnostics import Diagnostic
 from graphcal.model_choice import Assessment, MarksFit, budget_variable_covariance
+from graphcal.reml import summed_sandwich
 
 __all__ = [
     "UnseenPerImage",
@@ -136,7 +137,7 @@ def discrepancy_moments(systems: ImageSystems, rot_var: float, trans_var: float)
     """What a per-image robot-pose error of variances ``rot_var`` (rad^2) and ``trans_var`` (length unit^2) per
     axis adds to the chain's excess over the images' own fits (whitened units, linearised): ``(tr W, tr W^2)``,
     ``W`` the error's covariance of the fit's residual discrepancies in whitened coordinates, whose trace is the
-    excess's added mean and which with the pixel part gives its variance (:mod:`graphcal.detectable`).
+    excess's added mean and which with the pixel part gives its variance (module docstring).
 
     With ``G`` the block-diagonal ``N_i^(1/2) V_i N_i^(1/2)`` and the projector ``I - Q`` off the chain's
     parameters, ``Q = B (B'B)^-1 B'``, ``B_i = N_i^(1/2) T_i``: ``tr W = tr G - tr(Q G)`` and
@@ -144,13 +145,12 @@ def discrepancy_moments(systems: ImageSystems, rot_var: float, trans_var: float)
     """
     q = selectors(systems)
     v = rot_var * q[0] + trans_var * q[1]
-    t = systems.T
-    nt = systems.N @ t
-    nv = systems.N @ v  # N_i V_i: tr(G_i) = tr(N_i V_i), tr(G_i^2) = tr(N_i V_i N_i V_i)
+    t, n = systems.T, systems.N
+    nv = n @ v  # N_i V_i: tr(G_i) = tr(N_i V_i), tr(G_i^2) = tr(N_i V_i N_i V_i)
     nvnv = nv @ nv
-    inverse = np.linalg.pinv(np.einsum("mki,mkj->ij", t, nt), rcond=1e-12, hermitian=True)  # (B'B)^-1
-    bgb = inverse @ np.einsum("mki,mkj->ij", t, nv @ nt)  # B'GB = sum T' N V N T
-    bggb = inverse @ np.einsum("mki,mkj->ij", t, nvnv @ nt)
+    inverse = np.linalg.pinv(summed_sandwich(t, n), rcond=1e-12, hermitian=True)  # (B'B)^-1 = (sum T' N T)^-1
+    bgb = inverse @ summed_sandwich(t, nv @ n)  # B'GB = sum T' N V N T
+    bggb = inverse @ summed_sandwich(t, nvnv @ n)
     first = float(np.einsum("mii->", nv)) - float(np.trace(bgb))
     second = float(np.einsum("mii->", nvnv)) - 2.0 * float(np.trace(bggb)) + float(np.trace(bgb @ bgb))
     return first, second
