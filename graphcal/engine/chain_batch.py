@@ -357,24 +357,26 @@ class ChainBatch:
         scale = sqrt_w if valid is None else np.where(valid, sqrt_w, 0.0)
         if self.sigma != 1.0:
             scale = scale / self.sigma
-        # The products run on contiguous (2, m, N) planes; one strided copy each then lays them out per image.
-        g = jpix.reshape(2, 3, m, n) * scale  # g[k, i] = d pixel_k / d p_cam_i (scaled)
-        gx, gy, gz = g[:, 0], g[:, 1], g[:, 2]
+        # The products run on contiguous (2, m, N) planes of one (7, 2, m, N) array, written in place; one strided
+        # copy then lays them out per image.
+        planes = np.empty((7, 2, m, n))
+        np.multiply(
+            jpix.reshape(2, 3, m, n), scale, out=planes[3:6].transpose(1, 0, 2, 3)
+        )  # g[k, i] = planes[3 + i, k]
+        gx, gy, gz = planes[3], planes[4], planes[5]  # g[:, i] = d pixel / d p_cam_i (scaled)
         px, py, pz = p_cam
-        cross = np.empty((3, 2, m, n))
-        np.multiply(py, gz, out=cross[0])
-        cross[0] -= pz * gy
-        np.multiply(pz, gx, out=cross[1])
-        cross[1] -= px * gz
-        np.multiply(px, gy, out=cross[2])
-        cross[2] -= py * gx
-        rows = np.empty((m, 7, 2, n))
-        rows[:, 0:3] = cross.transpose(2, 0, 1, 3)
-        rows[:, 3:6] = g.transpose(2, 1, 0, 3)
-        rows[:, 6] = res_w.transpose(1, 0, 2)
-        rows = rows.reshape(m, 7, 2 * n)
+        np.multiply(py, gz, out=planes[0])
+        planes[0] -= pz * gy
+        np.multiply(pz, gx, out=planes[1])
+        planes[1] -= px * gz
+        np.multiply(px, gy, out=planes[2])
+        planes[2] -= py * gx
+        planes[6] = res_w
+        rows = np.ascontiguousarray(planes.transpose(2, 0, 1, 3)).reshape(m, 7, 2 * n)
         if self._compressing:
-            self.a_left[sl], self.b[sl] = compress(rows @ rows.transpose(0, 2, 1))
+            # (numpy's batched matmul runs BLAS only on contiguous operands: the transposed copy is cheaper than the
+            # strided loop over a view)
+            self.a_left[sl], self.b[sl] = compress(rows @ np.ascontiguousarray(rows.transpose(0, 2, 1)))
         if self.rows is not None:
             self.rows[sl] = rows
 

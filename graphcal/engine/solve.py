@@ -321,7 +321,8 @@ def solve(problem: SolveInput) -> Solution:
     # (statistics.median of a list: np.median's wrappers cost more than the whole list at 20 images)
     length_scale = float(statistics.median(np.sqrt(np.einsum("mi,mi->m", chain[:, :3, 3], chain[:, :3, 3])).tolist()))
     if choice.handle_degeneracy:
-        info0, _ = _information_and_decrement(plain, values, graph if general else None)
+        # (The plain problem's information alone: the decrement at the start is not needed.)
+        info0 = _information_and_decrement(plain, values, graph)[0] if general else plain.normal_equations(values)[0]
         diagnostics += check_observable(info0, x, z, length_scale)
     # (Without gtsam's graph: the plain problem has factors on every non-constant unknown.)
     has_variables = values.size() > 0 and (not use_graph or prep.graph().size() > 0)
@@ -335,8 +336,12 @@ def solve(problem: SolveInput) -> Solution:
     else:
         loop.run(_make_optimizer(choice, graph, values, plain, general), plain, general)
     values = loop.values
-    information, decrement = _information_and_decrement(plain, values, graph if general else None)
-    cost = loop.measure(values)[0]
+    if loop.last_information is not None and loop.last_information[0] is values:
+        # The stop rule's test at the last iteration linearised at these values: the same normal equations.
+        information, decrement = loop.last_information[1]
+    else:
+        information, decrement = _information_and_decrement(plain, values, graph if general else None)
+    cost = loop.cost[-1]  # (measured at ``values``: the start's, or the last iteration's)
     converged, reason = loop.converged, loop.reason
     # (The floor: a decrease of (1e-6 sigma)^2 per residual is nothing, whatever the cost; zero-noise data end there.)
     num_residuals = sum(term.num_residuals for term in terms)
@@ -405,6 +410,8 @@ class _Loop:
         self.damping: list[float | None] = [None]
         self.accepted: list[bool | None] = [None]
         self.iterations, self.converged, self.reason = 0, False, ""
+        # (values, (information, decrement)) of the stop rule's last linearisation (the plain problem's)
+        self.last_information: tuple[Any, tuple[np.ndarray, float]] | None = None
 
     def measure(self, values) -> tuple[float, float, float]:
         """(total cost, pixel RMS, line-of-sight RMS); NaN for the metrics of marks when there are none."""
@@ -439,7 +446,8 @@ class _Loop:
                 # linearisation reuses (the batch caches them). When even that is negligible (1e-3 of the
                 # tolerance), stop: the next iteration could only confirm convergence, and LM would try ~10
                 # damping values before giving up.
-                _, predicted = _information_and_decrement(plain, self.values, None)
+                self.last_information = (self.values, _information_and_decrement(plain, self.values, None))
+                predicted = self.last_information[1][1]
                 settled = predicted <= 1e-3 * stop.relative_tolerance * cost
             if stop.mode == "min_error" and sight < stop.min_error:
                 self.converged, self.reason = True, f"min_error reached after {self.iterations} iterations"

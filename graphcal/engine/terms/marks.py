@@ -150,7 +150,10 @@ class MarksTerm:
         b = self.batch
         pixel_rms = math.sqrt(float(b.sq_norms.sum()) * b.sigma**2 / b.num_points)
         sight_sq = b.sight_sq if b.full else b.sight_sq[b.mask]
-        return MarkMetrics(pixel_rms, math.sqrt(float(sight_sq.mean())), b.num_points)
+        # (sum / size: ndarray.mean's division, without its wrappers)
+        return MarkMetrics(
+            pixel_rms, math.sqrt(float(np.add.reduce(sight_sq, axis=None)) / sight_sq.size), b.num_points
+        )
 
     def check_start(self, values: gtsam.Values) -> None:
         """Raise ProjectionError when plate points cannot be projected at the start values."""
