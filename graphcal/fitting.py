@@ -189,7 +189,7 @@ def fit_images(problem, images, unknowns, held_names, opt: FitOptions) -> tuple[
             )
             robot_noise = new_noise
         if opt.robust is not None and has_marks:
-            norms = [np.sqrt(np.sum(r**2, axis=1)) for r in solved.marks.point_residuals()]
+            norms = solved.marks.residual_norms()
             scale = opt.pixel_sigma if opt.pixel_sigma is not None else robust_scale(np.concatenate(norms))
             new = _pad([robust_weights(n / scale, opt.robust, opt.robust_threshold) for n in norms], solved.marks.mask)
             settled &= weights is not None and np.max(np.abs(new - weights)) < 1e-4
@@ -324,17 +324,21 @@ def _pad(per_image, mask) -> np.ndarray:
 
 
 def _per_image(sub: HandEyeProblem, marks: MarksTerm | None):
-    """Residuals, line-of-sight distances and weights per image of ``sub`` (empty for pose observations)."""
+    """Residuals, their norms, line-of-sight distances and weights per image of ``sub`` (empty for pose
+    observations)."""
     m = sub.num_images
     residuals = [np.zeros((0, 2))] * m
+    norms = [np.zeros(0)] * m
     sight = [np.zeros(0)] * m
     weights = [np.zeros(0)] * m
     if marks is not None:
         mark_images = sub.mark_images  # a property that walks the observations: once, not per image
-        for k, (r, d, w) in enumerate(zip(marks.point_residuals(), marks.sight_distances(), marks.weights())):
+        pixels = marks.point_residuals()
+        image_norms = marks.residual_norms()
+        for k, (r, d, w) in enumerate(zip(pixels, marks.sight_distances(), marks.weights())):
             i = mark_images[k]
-            residuals[i], sight[i], weights[i] = r, d, w
-    return residuals, sight, weights
+            residuals[i], norms[i], sight[i], weights[i] = r, image_norms[k], d, w
+    return residuals, norms, sight, weights
 
 
 def _result(
@@ -353,8 +357,7 @@ def _result(
     """The Result of one calibration of ``sub`` (the problem's images ``images``; the problem's names)."""
     solution, marks = solved.solution, solved.marks
     x_name, z_name = sub.unknown_names
-    residuals, sight, weights = _per_image(sub, marks)
-    norms = [np.sqrt(np.sum(r**2, axis=1)) for r in residuals]
+    residuals, norms, sight, weights = _per_image(sub, marks)
     diagnostics = list(solution.diagnostics)
     outlier_points = tuple(np.zeros(0, dtype=int) for _ in range(sub.num_images))
     outlier_images: tuple = ()

@@ -198,7 +198,9 @@ class ChainBatch:
         # Left (camera-frame) to right perturbations: C Exp(xi_Z) = Exp(Ad(C) xi_Z) C and
         # X Exp(xi_X) A Z = Exp(Ad(X) xi_X) C.
         self.ad_c = adjoints(c)
-        self.ad_x = gtsam.Pose3(self.x.matrix(x_value)).AdjointMap()  # (gtsam's [rot, trans] order, as adjoint())
+        # (gtsam's [rot, trans] order, as adjoint(); a free pose's value is the Pose3 whose matrix it would rebuild)
+        x_pose = x_value if self.x.kind == "pose3" else gtsam.Pose3(self.x.matrix(x_value))
+        self.ad_x = x_pose.AdjointMap()
         self.jx = self.x.tangent_jacobian(x_value) if self.x.kind != "constant" else None
         self.jz = self.z.tangent_jacobian(z_value) if self.z.kind != "constant" else None
         # (For a free Pose3 the variable is the tangent itself: no product with the identity.)
@@ -415,7 +417,8 @@ def triangular_pinv_solve(r: np.ndarray, b: np.ndarray, rcond: float = 1e-12) ->
     except np.linalg.LinAlgError:
         inverse = None
     if inverse is not None:
-        condition = np.linalg.norm(r, axis=(1, 2)) * np.linalg.norm(inverse, axis=(1, 2))
+        # (Frobenius norms as np.linalg.norm computes them, without its wrapper)
+        condition = np.sqrt((r * r).sum(axis=(1, 2))) * np.sqrt((inverse * inverse).sum(axis=(1, 2)))
         if np.all(condition < 1.0 / rcond):  # (False for NaN: the pseudo-inverse then)
             return (inverse @ b[:, :, None])[:, :, 0]
     return (np.linalg.pinv(r, rcond=rcond) @ b[:, :, None])[:, :, 0]

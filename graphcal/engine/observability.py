@@ -83,26 +83,33 @@ def analyse_motion(middles: np.ndarray) -> MotionAnalysis:
     pairs would cost M^2: 50 s at 1000 images), which sees every motion that the robot makes relative to them.
     """
     m = len(middles)
-    refs = np.unique(np.linspace(0, m - 1, min(m, _REFERENCES)).round().astype(int))
+    # (the references: np.unique(np.linspace(0, m - 1, k).round()), from the list of k values)
+    k = min(m, _REFERENCES)
+    refs = sorted({round(i * (m - 1) / (k - 1)) for i in range(k)}) if k > 1 else [0] * k
     inv = np.linalg.inv(middles[refs])
-    rel = np.matmul(inv[:, None, :3, :3], middles[None, :, :3, :3]).reshape(-1, 3, 3)
-    w = np.stack([rel[:, 2, 1] - rel[:, 1, 2], rel[:, 0, 2] - rel[:, 2, 0], rel[:, 1, 0] - rel[:, 0, 1]], axis=1)
-    sin = 0.5 * np.linalg.norm(w, axis=1)
-    cos = (np.trace(rel, axis1=1, axis2=2) - 1.0) / 2.0
+    rel = np.matmul(inv[:, None, :3, :3], middles[None, :, :3, :3]).reshape(-1, 9)
+    # (the flat entries: w = (r21 - r12, r02 - r20, r10 - r01), the trace r00 + r11 + r22, as np.trace adds them)
+    w = rel[:, [7, 2, 3]] - rel[:, [5, 6, 1]]
+    sin = 0.5 * np.sqrt((w * w).sum(axis=1))  # (np.linalg.norm's arithmetic)
+    cos = (rel[:, 0] + rel[:, 4] + rel[:, 8] - 1.0) / 2.0
     angle = np.arctan2(sin, cos)
     max_angle = float(angle.max()) if len(angle) else 0.0
     significant = np.degrees(angle) >= SIGNIFICANT_ROTATION_DEG
+    rel = rel.reshape(-1, 3, 3)
     if not significant.any():
         return MotionAnalysis("translation_only", None, float(np.degrees(max_angle)), 0.0)
     regular = significant & (sin > 1e-9)
-    axes = [w[regular] / (2.0 * sin[regular, None])]
-    for r in rel[significant & ~regular]:  # 180 degrees: the axis from the symmetric part
-        axes.append(np.linalg.eigh(r + r.T)[1][:, -1][None])
-    a = np.concatenate(axes)
+    a = w[regular] / (2.0 * sin[regular, None])
+    half_turns = significant & ~regular
+    if half_turns.any():  # 180 degrees: the axis from the symmetric part
+        axes = [a] + [np.linalg.eigh(r + r.T)[1][:, -1][None] for r in rel[half_turns]]
+        a = np.concatenate(axes)
     # Sign-insensitive mean axis: the principal eigenvector of sum(a a^T).
     _, v = np.linalg.eigh(a.T @ a)
     mean = v[:, -1]
-    spread = float(np.degrees(np.sqrt(np.mean(np.arccos(np.clip(np.abs(a @ mean), -1.0, 1.0)) ** 2))))
+    # (|cos| >= 0: clipping at 1 is np.clip's; the mean as its sum / size)
+    off = np.arccos(np.minimum(np.abs(a @ mean), 1.0)) ** 2
+    spread = float(np.degrees(np.sqrt(off.sum() / off.size)))
     kind = "single_axis" if spread <= SINGLE_AXIS_SPREAD_DEG else "general"
     return MotionAnalysis(kind, mean if kind == "single_axis" else None, float(np.degrees(max_angle)), spread)
 

@@ -267,7 +267,7 @@ class BatchOptimizer:
             self.accepted = True
             return
         p = self.params
-        damping = np.clip(linear.diagonal(), p.min_diagonal, p.max_diagonal)
+        damping = np.minimum(np.maximum(linear.diagonal(), p.min_diagonal), p.max_diagonal)  # (np.clip's values)
         old_linear = self._error  # the linear model's error at delta = 0 (Gaussian noise: the nonlinear error)
         self.accepted = False
         while True:

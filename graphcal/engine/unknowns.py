@@ -156,7 +156,7 @@ class PoseUnknown:
     def variable_scales(self, length: float) -> np.ndarray:
         """(dim,) scales that make the variable dimensionless: ``length`` for translations, 1 for angles (rad)."""
         if self.kind == "pose3":
-            return np.r_[np.ones(3), np.full(3, length)]
+            return np.array([1.0, 1.0, 1.0, length, length, length])  # (np.r_ costs more than the solve's step)
         return np.array([length if i < 3 else 1.0 for i in self._free])
 
     def params_jacobian(self, value) -> np.ndarray:
@@ -262,7 +262,7 @@ class AxisHeldPoseUnknown:
 
     def variable_scales(self, length: float) -> np.ndarray:
         """Rotations as they are (rad), the two translations over ``length``."""
-        return np.r_[np.ones(3), np.full(2, length)]
+        return np.array([1.0, 1.0, 1.0, length, length])
 
     def params_jacobian(self, value) -> np.ndarray:
         """(6, 5) Jacobian of :meth:`params` with respect to the variable."""

@@ -166,17 +166,27 @@ class MarksTerm:
     # ------------------------------------------------------------------------------------- results
     def point_residuals(self) -> list[np.ndarray]:
         """Per image, (N_i, 2) pixel residuals (projected minus measured) at the last evaluated point."""
-        return [self.batch.point_residuals(i) for i in range(self.batch.num_images)]
+        b = self.batch
+        pixels = (b.residuals * b.sigma) if b.sigma != 1.0 else b.residuals.copy()  # (M, N, 2), one product
+        return [pixels[i, :n] for i, n in enumerate(b.counts.tolist())]
+
+    def residual_norms(self) -> list[np.ndarray]:
+        """Per image, (N_i,) pixel lengths of the residuals (those of :meth:`point_residuals`) at the last evaluated
+        point."""
+        b = self.batch
+        u, v = (b._residuals * b.sigma) if b.sigma != 1.0 else b._residuals  # (M, N) each
+        norms = np.sqrt(u * u + v * v)  # (the sum of the two squares, as a sum over the coordinates adds them)
+        return [norms[i, :n] for i, n in enumerate(b.counts.tolist())]
 
     def sight_distances(self) -> list[np.ndarray]:
         """Per image, (N_i,) distances from the lines of sight (length unit) at the last evaluated point."""
-        d = self.batch.line_of_sight_distances()
-        return [d[i, :n].copy() for i, n in enumerate(self.batch.counts)]
+        d = self.batch.line_of_sight_distances()  # (a new array: the images' views of it are theirs)
+        return [d[i, :n] for i, n in enumerate(self.batch.counts.tolist())]
 
     def weights(self) -> list[np.ndarray]:
         """Per image, (N_i,) robust weights of the marks."""
-        w = self.batch.point_weights
-        return [w[i, :n].copy() for i, n in enumerate(self.batch.counts)]
+        w = self.batch.point_weights.copy()
+        return [w[i, :n] for i, n in enumerate(self.batch.counts.tolist())]
 
     @property
     def mask(self) -> np.ndarray:
