@@ -96,14 +96,16 @@ class _Measurements:
 
     def __init__(self, sub: HandEyeProblem, images: list[int], opt: FitOptions):
         self.sub, self.images, self.opt = sub, images, opt
-        marks = [sub.observations[i] for i in sub.mark_images]
+        # (a property that walks the observations: once per subset)
+        self.mark_images = mark_images = sub.mark_images
+        marks = [sub.observations[i] for i in mark_images]
         self.points = [o.points_cal for o in marks]
         self.pixels = [o.pixels for o in marks]
         self.pose_images = list(sub.pose_images)
         self.sigma = 1.0 if opt.pixel_sigma is None else float(opt.pixel_sigma)
         self.stop = StopRule("converge", opt.max_iterations, relative_tolerance=opt.relative_tolerance)
-        self.screen = _screen_weights(sub, images, opt.screened_marks) if self.points else None
-        self.own_starts = _own_starts(sub, images, opt.own_poses) if self.points else None
+        self.screen = _screen_weights(sub, images, opt.screened_marks, mark_images) if self.points else None
+        self.own_starts = _own_starts(sub, images, opt.own_poses, mark_images) if self.points else None
 
     def solve(self, x, z, weights, pose_sigmas, robot_noise) -> FitOutcome:
         marks = self._marks(weights, robot_noise) if self.points else None
@@ -115,7 +117,7 @@ class _Measurements:
         if self.opt.extensions:
             robot_keys = {}
             if robot_noise is not None and marks is not None:  # the robot-pose variables, by the problem's index
-                robot_keys = dict(zip((self.images[i] for i in self.sub.mark_images), marks.robot_keys))
+                robot_keys = dict(zip((self.images[i] for i in self.mark_images), marks.robot_keys))
             extensions = ExtensionsTerm(
                 self.opt.extensions, self.sub.unknown_names, self.sub.chain, self.images, robot_keys
             )
@@ -123,7 +125,7 @@ class _Measurements:
         try:
             solution = solve(SolveInput((x, z), terms, self.stop, EngineChoice(self.opt.optimizer)))
         except StartProjectionError as exc:  # the marks term counts its own images: name the problem's
-            k = self.sub.mark_images[exc.image]
+            k = self.mark_images[exc.image]
             number = self.images[k]
             label = f"image {number}" if self.sub.image_names is None else f"{self.sub.image_names[k]} (image {number})"
             raise exc.naming(label) from None
@@ -134,30 +136,31 @@ class _Measurements:
         if self.screen is not None:  # gross marks stay out, whatever the robust weights say
             weights = self.screen if weights is None else weights * self.screen
         if opt.intrinsics is not None:
-            middles = sub.chain_middles[list(sub.mark_images)]
+            middles = sub.chain_middles[list(self.mark_images)]
             return IntrinsicsMarksTerm(opt.intrinsics, middles, self.points, self.pixels, self.sigma, weights)
         if robot_noise is not None:
-            chain = sub.chain.subset(sub.mark_images)
+            chain = sub.chain.subset(self.mark_images)
             return RobotMarksTerm(sub.camera, chain, self.points, self.pixels, *robot_noise, self.sigma, weights)
-        middles = sub.chain_middles[list(sub.mark_images)]
+        middles = sub.chain_middles[list(self.mark_images)]
         return MarksTerm(sub.camera, middles, self.points, self.pixels, self.sigma, weights)
 
 
-def _screen_weights(sub: HandEyeProblem, images, screened: Mapping[int, tuple]) -> np.ndarray | None:
-    """(M, Nmax) weights of the marks of ``sub``'s images with marks: 0 for the screened ones, else 1; None when
-    none of them is screened."""
-    rows = [screened.get(images[i], ()) for i in sub.mark_images]
+def _screen_weights(sub: HandEyeProblem, images, screened: Mapping[int, tuple], mark_images) -> np.ndarray | None:
+    """(M, Nmax) weights of the marks of ``sub``'s images with marks (``mark_images``): 0 for the screened ones,
+    else 1; None when none of them is screened."""
+    rows = [screened.get(images[i], ()) for i in mark_images]
     if not any(len(r) for r in rows):
         return None
-    out = np.ones((len(rows), max(sub.observations[i].num_points for i in sub.mark_images)))
+    out = np.ones((len(rows), max(sub.observations[i].num_points for i in mark_images)))
     for k, r in enumerate(rows):
         out[k, list(r)] = 0.0
     return out
 
 
-def _own_starts(sub: HandEyeProblem, images, poses: Mapping[int, np.ndarray]) -> np.ndarray | None:
-    """(M, 4, 4) the screen's own fits of ``sub``'s images with marks (NaN where it has none); None without any."""
-    found = [poses.get(images[i]) for i in sub.mark_images]
+def _own_starts(sub: HandEyeProblem, images, poses: Mapping[int, np.ndarray], mark_images) -> np.ndarray | None:
+    """(M, 4, 4) the screen's own fits of ``sub``'s images with marks (``mark_images``; NaN where it has none);
+    None without any."""
+    found = [poses.get(images[i]) for i in mark_images]
     if all(p is None for p in found):
         return None
     return np.array([np.full((4, 4), np.nan) if p is None else p for p in found])
@@ -219,7 +222,7 @@ def fit_images(problem, images, unknowns, held_names, opt: FitOptions) -> tuple[
             rotation_sigma=robot_noise[0],
             translation_sigma=robot_noise[1],
             estimated=opt.estimate_robot_noise,
-            images=tuple(images[i] for i in sub.mark_images),
+            images=tuple(images[i] for i in measurements.mark_images),
             corrections=marks.corrections(values),
             base_H_tool=marks.estimated_robot_poses(values),
         )
@@ -323,7 +326,7 @@ def _pad(per_image, mask) -> np.ndarray:
     return out
 
 
-def _per_image(sub: HandEyeProblem, marks: MarksTerm | None):
+def _per_image(sub: HandEyeProblem, marks: MarksTerm | None, mark_images):
     """Residuals, their norms, line-of-sight distances and weights per image of ``sub`` (empty for pose
     observations)."""
     m = sub.num_images
@@ -332,7 +335,6 @@ def _per_image(sub: HandEyeProblem, marks: MarksTerm | None):
     sight = [np.zeros(0)] * m
     weights = [np.zeros(0)] * m
     if marks is not None:
-        mark_images = sub.mark_images  # a property that walks the observations: once, not per image
         pixels = marks.point_residuals()
         image_norms = marks.residual_norms()
         for k, (r, d, w) in enumerate(zip(pixels, marks.sight_distances(), marks.weights())):
@@ -357,17 +359,18 @@ def _result(
     """The Result of one calibration of ``sub`` (the problem's images ``images``; the problem's names)."""
     solution, marks = solved.solution, solved.marks
     x_name, z_name = sub.unknown_names
-    residuals, norms, sight, weights = _per_image(sub, marks)
+    mark_images = sub.mark_images  # (a property that walks the observations: once)
+    residuals, norms, sight, weights = _per_image(sub, marks, mark_images)
     diagnostics = list(solution.diagnostics)
     outlier_points = tuple(np.zeros(0, dtype=int) for _ in range(sub.num_images))
     outlier_images: tuple = ()
     robust_sigma = None
     if marks is not None:
-        mark_norms = [norms[i] for i in sub.mark_images]
+        mark_norms = [norms[i] for i in mark_images]
         scale = opt.pixel_sigma if opt.pixel_sigma is not None else robust_scale(np.concatenate(mark_norms))
         outlier_points = tuple(flag_points(norms, scale))
         outlier_images = tuple(
-            replace(f, image=images[sub.mark_images[f.image]]) for f in flag_images(mark_norms, scale, robust)
+            replace(f, image=images[mark_images[f.image]]) for f in flag_images(mark_norms, scale, robust)
         )
         declared = opt.pixel_sigma is not None
         diagnostics += outlier_diagnostics(norms, outlier_points, outlier_images, images, scale, robust, declared)
