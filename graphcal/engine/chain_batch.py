@@ -74,6 +74,7 @@ class ChainBatch:
     ):
         self.camera = camera
         self.x, self.z = x, z
+        self._both_pose3 = x.kind == "pose3" and z.kind == "pose3"
         self.sigma = float(pixel_sigma)
         m = len(points_cal)
         counts = np.array([len(p) for p in points_cal])
@@ -135,8 +136,11 @@ class ChainBatch:
         self._key = None
 
     def _same(self, key) -> bool:
-        if self._key is None:
+        old = self._key
+        if old is None:
             return False
+        if self._both_pose3:  # (the common case written out: the solve asks at every step of its loop)
+            return old[0].equals(key[0], 0.0) and old[1].equals(key[1], 0.0)
         for unknown, old, new in zip((self.x, self.z), self._key, key):
             if unknown.kind == "pose3":
                 if not old.equals(new, 0.0):

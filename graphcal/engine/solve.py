@@ -523,6 +523,9 @@ class PlainProblem:
     def normal_equations(self, values) -> tuple[np.ndarray, np.ndarray]:
         """(H, g) over the free variables of X and Z at ``values`` (X first), summed over the terms."""
         n = self.unknowns.dim
+        if n and len(self.terms) == 1:  # (0 + h: the sum below, one product fewer)
+            h, g = self.terms[0].normal_equations(values)
+            return h + 0.0, g + 0.0
         info, grad = np.zeros((n, n)), np.zeros(n)
         if n == 0:
             return info, grad

@@ -132,7 +132,8 @@ class MarksTerm:
 
     def evaluate(self, values: gtsam.Values, jacobians: bool = False) -> None:
         """Make the batch current at ``values`` (a cache hit when it already is)."""
-        self.batch.ensure_values(values, self.unknowns.x_key, self.unknowns.z_key, jacobians)
+        unknowns = self.unknowns
+        self.batch.ensure_values(values, unknowns.x_key, unknowns.z_key, jacobians)
 
     def cost(self, values: gtsam.Values) -> float:
         """Sum of squared whitened, weighted mark residuals."""
