@@ -141,11 +141,11 @@ class ChainBatch:
             return False
         if self._both_pose3:  # (the common case written out: the solve asks at every step of its loop)
             return old[0].equals(key[0], 0.0) and old[1].equals(key[1], 0.0)
-        for unknown, old, new in zip((self.x, self.z), self._key, key):
+        for unknown, before, new in zip((self.x, self.z), old, key):
             if unknown.kind == "pose3":
-                if not old.equals(new, 0.0):
+                if not before.equals(new, 0.0):
                     return False
-            elif unknown.kind == "reduced" and not np.array_equal(old, new):
+            elif unknown.kind == "reduced" and not np.array_equal(before, new):
                 return False
         return True
 
