@@ -212,12 +212,12 @@ def check_observable(information: np.ndarray, x, z, length_scale: float) -> list
     length_scale : float
         Translations are divided by it (the median camera-to-plate distance).
     """
-    scales, labels = [], []
+    scales, free = [], []
     for unknown in (x, z):
         if unknown.kind == "constant":
             continue
         scales.append(unknown.variable_scales(length_scale))
-        labels += _variable_labels(unknown)
+        free.append(unknown)
     if not scales:
         return []
     d = np.concatenate(scales)
@@ -227,6 +227,7 @@ def check_observable(information: np.ndarray, x, z, length_scale: float) -> list
         raise DegenerateMotionError("the data carry no information about the unknown poses")
 
     def describe(k) -> str:
+        labels = [label for unknown in free for label in _variable_labels(unknown)]  # (only a weak direction's)
         v = vec[:, k]
         top = np.argsort(-np.abs(v))[:3]
         return " + ".join(f"{v[i]:+.2f} {labels[i]}" for i in top if abs(v[i]) > 0.1)
