@@ -168,7 +168,8 @@ class MarksTerm:
     def point_residuals(self) -> list[np.ndarray]:
         """Per image, (N_i, 2) pixel residuals (projected minus measured) at the last evaluated point."""
         b = self.batch
-        pixels = (b.residuals * b.sigma) if b.sigma != 1.0 else b.residuals.copy()  # (M, N, 2), one product
+        # (M, N, 2) in one product, laid out per image (each image's (N_i, 2) block contiguous)
+        pixels = np.multiply(b.residuals, b.sigma, order="C") if b.sigma != 1.0 else b.residuals.copy(order="C")
         return [pixels[i, :n] for i, n in enumerate(b.counts.tolist())]
 
     def residual_norms(self) -> list[np.ndarray]:
