@@ -502,7 +502,7 @@ def screen_observations(camera, observations: Sequence, images: Sequence[int]) -
     obs = [observations[i] for i in marks]
     if camera is None or camera.is_telecentric:
         return MarkScreen()
-    pose_of = plate_pose_reader(camera)
+    pose_of = plate_pose_reader(camera, obs)  # (all images' poses in one batch)
     return screen_marks(
         camera, [o.points_cal for o in obs], [o.pixels for o in obs], images=marks, poses=lambda k: pose_of(obs[k])
     )

@@ -1,8 +1,10 @@
 """Start values: closed form from per-image plate poses, or the seed's recipe from one known pose and one image.
 
 Closed form: each image's plate pose ``cam_H_cal_i`` comes from PnP on the marks' lines of sight (any
-perspective camera model: the marks are undistorted by the model, then OpenCV solves PnP on ideal coordinates);
-then ``cam_H_cal_i = X A_i Z`` is an AX = ZB problem, solved by OpenCV's ``calibrateRobotWorldHandEye`` (SHAH):
+perspective camera model: the marks are undistorted by the model, then PnP runs on ideal coordinates, all images
+of a planar target at once by :mod:`graphcal.planar_pnp`, any other image by OpenCV);
+then ``cam_H_cal_i = X A_i Z`` is an AX = ZB problem, solved by Shah's method (that of OpenCV's
+``calibrateRobotWorldHandEye`` SHAH, here in numpy):
 linear in the number of images and well inside LM's convergence basin (reference/gtsam-notes.md, 3b).
 
 A telecentric camera has no perspective PnP: give it start poses.
@@ -18,6 +20,7 @@ import numpy as np
 
 from graphcal.cameras import CameraModel
 from graphcal.errors import DegenerateMotionError, GraphcalError, InputError
+from graphcal.planar_pnp import planar_poses
 from graphcal.pose import as_transform, invert, project_to_rotation
 from graphcal.problem import HandEyeProblem, Observation
 
@@ -39,6 +42,11 @@ _VIRTUAL_FOCAL = 1000.0
 def plate_poses_from_marks(camera: CameraModel, points_cal, pixels) -> np.ndarray:
     """Plate pose in the camera frame for each image, by PnP.
 
+    The images of a planar target (all points in one plane ``z = const`` of the plate frame, at least
+    :data:`graphcal.planar_pnp.MIN_POINTS` marks) are solved together (:func:`graphcal.planar_pnp.planar_poses`:
+    IPPE's pose, refined to the minimum of the squared distances in ideal image coordinates); the others, and any
+    image that batch cannot serve, by OpenCV's ``solvePnP`` (IPPE or iterative) and ``solvePnPRefineLM``.
+
     Parameters
     ----------
     camera : CameraModel
@@ -52,32 +60,68 @@ def plate_poses_from_marks(camera: CameraModel, points_cal, pixels) -> np.ndarra
     -------
     (M, 4, 4) float
         ``cam_H_cal`` per image, in the plate points' length unit.
+
+    Raises
+    ------
+    InputError
+        A telecentric camera; an image for which no PnP finds a pose (``observations[i]``); a mark without a line
+        of sight (:class:`graphcal.errors.ProjectionError`).
     """
     if camera.is_telecentric:
         raise InputError("start", "a telecentric camera needs start poses: perspective PnP is undefined for it")
-    poses = []
-    k = _VIRTUAL_K
-    for i, (pts, pix) in enumerate(zip(points_cal, pixels)):
-        _, directions = camera.line_of_sight(np.asarray(pix, dtype=float))
-        ideal = _VIRTUAL_FOCAL * directions[:, :2] / directions[:, 2:3]
-        obj = np.ascontiguousarray(pts, dtype=np.float64)
-        img = np.ascontiguousarray(ideal, dtype=np.float64)
-        # (np.ptp is max - min: the reductions called directly, per image on the hot path)
-        depth = obj[:, 2]
-        planar = depth.max() - depth.min() < 1e-12 * max(1.0, float(obj.max() - obj.min()))
-        flags = cv2.SOLVEPNP_IPPE if planar else cv2.SOLVEPNP_ITERATIVE
-        ok, rvec, tvec = cv2.solvePnP(obj, img, k, None, flags=flags)
-        # IPPE can report success with a NaN pose (a plate turned about one camera axis): fall back.
-        if not ok or not _finite_pose(rvec, tvec):
-            ok, rvec, tvec = cv2.solvePnP(obj, img, k, None, flags=cv2.SOLVEPNP_ITERATIVE)
-        if not ok or not _finite_pose(rvec, tvec):
-            raise InputError(f"observations[{i}]", "PnP found no plate pose for this image's marks")
-        rvec, tvec = cv2.solvePnPRefineLM(obj, img, k, None, rvec, tvec)
-        h = np.eye(4)
-        h[:3, :3] = cv2.Rodrigues(rvec)[0]
-        h[:3, 3] = tvec.ravel()
-        poses.append(h)
-    return np.array(poses)
+    points = [np.asarray(p, dtype=float) for p in points_cal]
+    ideal = _ideal_coordinates(camera, pixels)
+    usable = [i for i, uv in enumerate(ideal) if uv is not None]
+    poses = np.empty((len(points), 4, 4))
+    served = np.zeros(len(points), dtype=bool)
+    if usable:
+        found, ok = planar_poses([points[i] for i in usable], [ideal[i] for i in usable])
+        poses[usable] = found
+        served[usable] = ok
+    for i in np.flatnonzero(~served).tolist():
+        poses[i] = _opencv_pose(camera, points[i], pixels[i], i)
+    return poses
+
+
+def _ideal_coordinates(camera: CameraModel, pixels) -> list:
+    """Per image, its marks' ideal image coordinates ``x / z, y / z`` of their lines of sight ((N_i, 2)), or None
+    where some mark has none (that image goes to OpenCV's path, which raises the camera's error): the lines of
+    sight of all images in one call."""
+    arrays = [np.asarray(p, dtype=float) for p in pixels]
+    try:
+        _, directions = camera.line_of_sight(np.concatenate(arrays) if len(arrays) > 1 else arrays[0])
+        parts = np.split(directions, np.cumsum([len(a) for a in arrays])[:-1])
+    except GraphcalError:
+        parts = []
+        for a in arrays:
+            try:
+                parts.append(camera.line_of_sight(a)[1])
+            except GraphcalError:
+                parts.append(None)
+    return [None if d is None else d[:, :2] / d[:, 2:3] for d in parts]
+
+
+def _opencv_pose(camera: CameraModel, points: np.ndarray, pixels, i: int) -> np.ndarray:
+    """(4, 4) plate pose of one image by OpenCV: ``solvePnP`` (IPPE for a planar target, else iterative) and
+    ``solvePnPRefineLM`` on ideal coordinates scaled by a virtual focal length."""
+    _, directions = camera.line_of_sight(np.asarray(pixels, dtype=float))
+    ideal = _VIRTUAL_FOCAL * directions[:, :2] / directions[:, 2:3]
+    obj = np.ascontiguousarray(points, dtype=np.float64)
+    img = np.ascontiguousarray(ideal, dtype=np.float64)
+    depth = obj[:, 2]
+    planar = depth.max() - depth.min() < 1e-12 * max(1.0, float(obj.max() - obj.min()))
+    flags = cv2.SOLVEPNP_IPPE if planar else cv2.SOLVEPNP_ITERATIVE
+    ok, rvec, tvec = cv2.solvePnP(obj, img, _VIRTUAL_K, None, flags=flags)
+    # IPPE can report success with a NaN pose (a plate turned about one camera axis): fall back.
+    if not ok or not _finite_pose(rvec, tvec):
+        ok, rvec, tvec = cv2.solvePnP(obj, img, _VIRTUAL_K, None, flags=cv2.SOLVEPNP_ITERATIVE)
+    if not ok or not _finite_pose(rvec, tvec):
+        raise InputError(f"observations[{i}]", "PnP found no plate pose for this image's marks")
+    rvec, tvec = cv2.solvePnPRefineLM(obj, img, _VIRTUAL_K, None, rvec, tvec)
+    h = np.eye(4)
+    h[:3, :3] = cv2.Rodrigues(rvec)[0]
+    h[:3, 3] = tvec.ravel()
+    return h
 
 
 # PnP's camera matrix for those ideal coordinates (read-only: OpenCV only reads it).
@@ -124,44 +168,72 @@ def plate_pose_of(camera: CameraModel, observation: Observation) -> np.ndarray:
     return _plate_pose(camera, _camera_state(camera), observation)
 
 
-def plate_pose_reader(camera: CameraModel):
+def plate_pose_reader(camera: CameraModel, observations=()):
     """:func:`plate_pose_of` of ``camera`` as a function of the observation, the camera's parameters read once (for
-    the images of one camera, one after the other: the camera does not change between them)."""
+    the images of one camera, one after the other: the camera does not change between them). The poses of
+    ``observations`` (mark observations) not yet computed are computed first, all in one batch
+    (:func:`plate_poses_from_marks`)."""
     state = _camera_state(camera)
+    if observations and not camera.is_telecentric:
+        _compute_missing(camera, state, observations)
     return lambda observation: _plate_pose(camera, state, observation)
 
 
+def _compute_missing(camera: CameraModel, state: object, observations) -> None:
+    """Cache the poses of the ``observations`` not cached for ``camera`` yet, in one batch; an image the batch
+    cannot serve is left for :func:`_plate_pose` (which raises its error when asked)."""
+    missing, seen = [], set()
+    for obs in observations:
+        cached = _PNP_POSES.get(id(obs))
+        if (cached is None or cached[0] is not camera or cached[1] != state) and id(obs) not in seen:
+            seen.add(id(obs))
+            missing.append(obs)
+    if len(missing) < 2:  # (one image: as it is asked)
+        return
+    points = [np.asarray(o.points_cal, dtype=float) for o in missing]
+    ideal = _ideal_coordinates(camera, [o.pixels for o in missing])
+    usable = [i for i, uv in enumerate(ideal) if uv is not None]
+    if not usable:
+        return
+    found, ok = planar_poses([points[i] for i in usable], [ideal[i] for i in usable])
+    for k, i in enumerate(usable):
+        if ok[k]:
+            _store(missing[i], camera, state, found[k])
+
+
 def _plate_pose(camera: CameraModel, state: object, observation: Observation) -> np.ndarray:
-    key = id(observation)
-    cached = _PNP_POSES.get(key)
+    cached = _PNP_POSES.get(id(observation))
     if cached is not None and cached[0] is camera and cached[1] == state:
         return cached[2].copy()
     pose = plate_poses_from_marks(camera, [observation.points_cal], [observation.pixels])[0]
+    return _store(observation, camera, state, pose).copy()
+
+
+def _store(observation: Observation, camera: CameraModel, state: object, pose: np.ndarray) -> np.ndarray:
+    """Keep ``pose`` (read-only) as ``observation``'s for ``camera`` in the state ``state``; it goes when the
+    observation does."""
+    key = id(observation)
+    pose = np.array(pose)
     pose.flags.writeable = False
-    if cached is None:
+    if key not in _PNP_POSES:
         weakref.finalize(observation, _PNP_POSES.pop, key, None)
     _PNP_POSES[key] = (camera, state, pose)
-    return pose.copy()
+    return pose
 
 
 def plate_poses(problem: HandEyeProblem, images=None) -> np.ndarray:
     """(K, 4, 4) plate pose ``cam_H_cal`` of each image listed (default all): PnP of its marks (once per
-    observation, :func:`plate_pose_of`), or as measured."""
+    observation, :func:`plate_pose_of`; those not computed yet in one batch), or as measured."""
     idx = range(problem.num_images) if images is None else images
-    out = []
-    pose_of = None
-    for i in idx:
-        obs = problem.observations[i]
-        if isinstance(obs, Observation):
-            pose_of = pose_of or plate_pose_reader(problem.camera)
-            out.append(pose_of(obs))
-        else:
-            out.append(np.array(obs.cam_H_cal))
-    return np.array(out)
+    obs = [problem.observations[i] for i in idx]
+    marks = [o for o in obs if isinstance(o, Observation)]
+    pose_of = plate_pose_reader(problem.camera, marks) if marks else None
+    return np.array([pose_of(o) if isinstance(o, Observation) else np.array(o.cam_H_cal) for o in obs])
 
 
 def closed_form_start(middles: np.ndarray, cam_H_cal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """X and Z of ``cam_H_cal_i = X A_i Z`` in closed form (OpenCV's calibrateRobotWorldHandEye, SHAH).
+    """X and Z of ``cam_H_cal_i = X A_i Z`` in closed form (Shah's method, as OpenCV's calibrateRobotWorldHandEye
+    SHAH; :func:`_kronecker_start`), or by fitting the pose chain where that does not reproduce the plate poses.
 
     Parameters
     ----------
@@ -177,28 +249,44 @@ def closed_form_start(middles: np.ndarray, cam_H_cal: np.ndarray) -> tuple[np.nd
     """
     if len(middles) < 3:
         raise InputError("observations", f"the closed-form start needs at least 3 images, got {len(middles)}")
-    r_w2c = [np.ascontiguousarray(c[:3, :3]) for c in cam_H_cal]
-    t_w2c = [np.ascontiguousarray(c[:3, 3:4]) for c in cam_H_cal]
-    r_b2g = [np.ascontiguousarray(a[:3, :3]) for a in middles]
-    t_b2g = [np.ascontiguousarray(a[:3, 3:4]) for a in middles]
     try:
-        r_b2w, t_b2w, r_g2c, t_g2c = cv2.calibrateRobotWorldHandEye(
-            r_w2c, t_w2c, r_b2g, t_b2g, method=cv2.CALIB_ROBOT_WORLD_HAND_EYE_SHAH
-        )
-        x = np.eye(4)
-        x[:3, :3] = project_to_rotation(r_g2c)
-        x[:3, 3] = t_g2c.ravel()
-        world_H_base = np.eye(4)
-        world_H_base[:3, :3] = project_to_rotation(r_b2w)
-        world_H_base[:3, 3] = t_b2w.ravel()
-        z = invert(world_H_base)
+        x, z = _kronecker_start(np.asarray(middles, dtype=float), np.asarray(cam_H_cal, dtype=float))
         if _chain_fits(middles, cam_H_cal, x, z):
             return x, z
-    except (cv2.error, np.linalg.LinAlgError):
+    except np.linalg.LinAlgError:
         pass
     # SHAH solves the rotations from rotations alone: with single-axis motion (SCARA) they are ambiguous there
     # and only the translations pin them down. Fit the whole pose chain instead, from several starts.
     return _pose_chain_fit(middles, cam_H_cal)
+
+
+def _kronecker_start(middles: np.ndarray, cam_H_cal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """X and Z of ``C_i = X A_i Z`` by Shah's method (the one of OpenCV's ``calibrateRobotWorldHandEye`` SHAH), in
+    numpy: the rotations from the sum of Kronecker products, the translations by linear least squares.
+
+    ``R_C = R_X R_A R_Z`` gives ``vec(R_X) = (R_A kron R_C) vec(R_Z^T)`` (vec stacking columns) for every image, so
+    ``vec(R_X)`` and ``vec(R_Z^T)`` are the leading singular vectors of ``T = sum_i R_A_i kron R_C_i`` (singular
+    value M without noise), each scaled to a unit determinant and projected onto the rotations; then
+    ``t_C = R_X R_A t_Z + t_X + R_X t_A`` is linear in ``t_X, t_Z``.
+    """
+    r_a, r_c = middles[:, :3, :3], cam_H_cal[:, :3, :3]
+    t = np.einsum("mij,mkl->ikjl", r_a, r_c).reshape(9, 9)
+    u, _, vt = np.linalg.svd(t)
+    r_x = u[:, 0].reshape(3, 3, order="F")
+    w = vt[0].reshape(3, 3, order="F")
+    # The singular vectors' common sign and scale: each a rotation up to a factor, det(factor R) = factor^3
+    r_x = project_to_rotation(r_x / np.cbrt(np.linalg.det(r_x)))
+    r_z = project_to_rotation(w / np.cbrt(np.linalg.det(w))).T
+    m = len(middles)
+    a = np.empty((m, 3, 6))
+    a[:, :, :3] = np.eye(3)
+    a[:, :, 3:] = r_x @ r_a
+    b = cam_H_cal[:, :3, 3] - middles[:, :3, 3] @ r_x.T
+    solution = np.linalg.lstsq(a.reshape(3 * m, 6), b.reshape(3 * m), rcond=None)[0]
+    x, z = np.eye(4), np.eye(4)
+    x[:3, :3], x[:3, 3] = r_x, solution[:3]
+    z[:3, :3], z[:3, 3] = r_z, solution[3:]
+    return x, z
 
 
 def _chain_residuals(middles, cam_H_cal, x, z) -> tuple[np.ndarray, np.ndarray]:

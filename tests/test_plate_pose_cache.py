@@ -1,4 +1,5 @@
-"""The PnP plate pose of an image is computed once (issue 17) and is bit for bit the pose computed afresh."""
+"""The PnP plate pose of an image is computed once (issue 17) and is bit for bit the pose computed afresh (alone
+or in a batch: the batch groups images by mark count, graphcal/planar_pnp.py)."""
 
 from __future__ import annotations
 
@@ -25,12 +26,12 @@ def _fresh(camera, obs) -> np.ndarray:
 def test_the_cached_pose_is_the_fresh_one_and_is_computed_once(scene, monkeypatch):
     problem = scene.problem
     calls = []
-    original = initialize.plate_poses_from_marks
-    monkeypatch.setattr(initialize, "plate_poses_from_marks", lambda *a: calls.append(1) or original(*a))
+    original = initialize.planar_poses
+    monkeypatch.setattr(initialize, "planar_poses", lambda *a: calls.append(len(a[0])) or original(*a))
     first = plate_poses(problem)
     again = plate_poses(problem)
     sub = plate_poses(problem.subset([4, 1, 2]))  # a sub-problem holds the same observations
-    assert len(calls) == problem.num_images  # once per image, not three times
+    assert calls == [problem.num_images]  # once per image (all in one batch), not three times
     fresh = np.array([_fresh(problem.camera, o) for o in problem.observations])
     assert np.array_equal(first, fresh) and np.array_equal(again, fresh)  # exactly, not approximately
     assert np.array_equal(sub, fresh[[4, 1, 2]])

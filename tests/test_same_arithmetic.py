@@ -167,7 +167,14 @@ def _former_plate_poses_from_marks(camera, points_cal, pixels) -> np.ndarray:
 
 @pytest.mark.parametrize("planar", [True, False])
 def test_plate_poses_from_marks_is_the_former_code_bit_for_bit(planar):
-    """A plate (IPPE) and marks off a plane (the iterative PnP: the planarity test as max - min, not np.ptp)."""
+    """Marks off a plane: the iterative PnP, bit for bit (the planarity test as max - min, not np.ptp).
+
+    A plate (all points in one plane) is no longer solved by OpenCV's IPPE + solvePnPRefineLM but by the batch of
+    graphcal/planar_pnp.py, refined to the minimum of the same sum of squares, where OpenCV's LM stops when a step
+    is below float epsilon (tests/test_planar_pnp.py): not bit for bit, but a fit at least as close (its sum of
+    squares not above the former's beyond rounding) and near the former pose, within 1e-7 m and 1e-5 in the
+    rotation's entries (measured 1.3e-8 m and 1.1e-6 on three such scenes).
+    """
     from graphcal.initialize import plate_poses_from_marks
 
     camera = PinholeCamera(np.array([[1200.0, 0, 640], [0, 1200.0, 512], [0, 0, 1]]),
@@ -179,4 +186,18 @@ def test_plate_poses_from_marks_is_the_former_code_bit_for_bit(planar):
         for p in points:
             p[::3, 2] += 1e-3
     got = plate_poses_from_marks(camera, points, pixels)
-    assert got.tobytes() == _former_plate_poses_from_marks(camera, points, pixels).tobytes()
+    former = _former_plate_poses_from_marks(camera, points, pixels)
+    if not planar:
+        assert got.tobytes() == former.tobytes()
+        return
+    assert np.abs(got[:, :3, 3] - former[:, :3, 3]).max() < 1e-7
+    assert np.abs(got[:, :3, :3] - former[:, :3, :3]).max() < 1e-5
+    for pose, old, pts, pix in zip(got, former, points, pixels):
+        d = camera.line_of_sight(pix)[1]
+        ideal = d[:, :2] / d[:, 2:3]
+
+        def cost(h, pts=pts, ideal=ideal):
+            q = pts @ h[:3, :3].T + h[:3, 3]
+            return float(((q[:, :2] / q[:, 2:3] - ideal) ** 2).sum())
+
+        assert cost(pose) <= cost(old) * (1.0 + 1e-12)

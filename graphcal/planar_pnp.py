@@ -1,0 +1,255 @@
+"""The plate pose of many images of a planar target at once: one batch of small numpy computations.
+
+Per image, from its marks' ideal image coordinates (the lines of sight's ``x / z, y / z``) and the plate's points
+(all in one plane ``z = const`` of the plate frame), the pose ``cam_H_cal`` that minimises the squared distances
+in ideal coordinates, as OpenCV's ``solvePnP`` (IPPE) and ``solvePnPRefineLM`` compute it one image at a time:
+
+1. **Homography**: the normalised DLT (Hartley: both point sets centred and scaled to a mean distance of
+   sqrt(2)) with ``H[2, 2] = 1`` (the centred plate's centroid maps to a finite point), one batched 8 x 8 solve.
+2. **Two poses** by IPPE (Collins & Bartoli, "Infinitesimal Plane-based Pose Estimation", IJCV 2014, algorithm 1):
+   the two rotations consistent with the homography's Jacobian at the plate's centroid (a planar target seen in
+   perspective has a mirror-image tilt about the line of sight), each with its translation by linear least squares.
+3. **Refinement**: Gauss-Newton on both poses of every image together ((2 M, 6, 6) normal equations), until every
+   step is below ``STEP_TOLERANCE``; each image keeps the refined pose with the smaller sum of squares. (OpenCV
+   keeps IPPE's better pose before refinement; both end at the same minimum unless the mirror pose is a second
+   local minimum, where the smaller one is kept here.)
+
+The images are solved in groups of equal mark counts (one stack per count, no padding), so that an image's pose is
+bit for bit the same whichever other images share its batch. An image the batch cannot serve (fewer than
+``MIN_POINTS`` marks, points not in one plane, a degenerate homography, a fit that does not converge or puts a
+point behind the camera) is reported as not served: the caller solves it another way (OpenCV's PnP).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from graphcal.transforms import exp_se3
+
+__all__ = ["MIN_POINTS", "STEP_TOLERANCE", "planar_poses"]
+
+#: Images with fewer marks are not served (a homography needs 4; 6 leave the pose's 6 unknowns some redundancy).
+MIN_POINTS = 6
+#: Gauss-Newton stops when every image's step is below this (rad, and the plate points' length unit).
+STEP_TOLERANCE = 1e-9
+# Gauss-Newton steps at most (from IPPE's poses the fit converges in 3-5).
+_MAX_STEPS = 30
+
+
+def planar_poses(points_cal, ideal) -> tuple[np.ndarray, np.ndarray]:
+    """Plate poses of M images of a planar target, all at once (module docstring).
+
+    Parameters
+    ----------
+    points_cal : sequence of (N_i, 3) float
+        Plate points per image, plate frame (any length unit).
+    ideal : sequence of (N_i, 2) float
+        Their marks' ideal image coordinates (``x / z, y / z`` of the lines of sight, no unit).
+
+    Returns
+    -------
+    poses : (M, 4, 4) float
+        ``cam_H_cal`` per image (the plate points' length unit); the identity where not served.
+    served : (M,) bool
+        Whether the image's pose was found here (False: solve it another way).
+    """
+    m = len(points_cal)
+    poses = np.tile(np.eye(4), (m, 1, 1))
+    served = np.zeros(m, dtype=bool)
+    counts = np.array([len(p) for p in points_cal], dtype=int)
+    for n in np.unique(counts[counts >= MIN_POINTS]).tolist():
+        rows = np.flatnonzero(counts == n)
+        pts = np.array([points_cal[i] for i in rows], dtype=float)
+        uv = np.array([ideal[i] for i in rows], dtype=float)
+        # One plane z = const of the plate frame (initialize's test for IPPE)
+        z = pts[:, :, 2]
+        extent = np.maximum(1.0, pts.max(axis=(1, 2)) - pts.min(axis=(1, 2)))
+        planar = z.max(axis=1) - z.min(axis=1) < 1e-12 * extent
+        with np.errstate(all="ignore"):  # (a degenerate image gives NaN and is not served)
+            found, ok = _solve(pts, uv)
+        good = planar & ok
+        poses[rows[good]] = found[good]
+        served[rows[good]] = True
+    return poses, served
+
+
+def _solve(pts: np.ndarray, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(M, 4, 4) refined poses and (M,) whether each is usable, of M images of N marks each: plate points (M, N,
+    3) and ideal coordinates (M, N, 2)."""
+    m = len(pts)
+    centroid = pts.mean(axis=1)
+    px, py = pts[:, :, 0] - centroid[:, 0:1], pts[:, :, 1] - centroid[:, 1:2]  # the plate's own plane, centred
+    u, v = uv[:, :, 0], uv[:, :, 1]
+    r_a, r_b = _ippe_rotations(_homographies(px, py, u, v))
+    # Both rotations' translations and squared distances in one pass over the images twice
+    two = (np.concatenate([px, px]), np.concatenate([py, py]), np.concatenate([u, u]), np.concatenate([v, v]))
+    t, cost = _translations(np.concatenate([r_a, r_b]), *two)
+    # IPPE's choice (as OpenCV's): of the two, the pose whose start projects the marks closer
+    cost = np.where(np.isfinite(cost), cost, np.inf).reshape(2, m)
+    pick = cost[1] < cost[0]
+    chosen = np.tile(np.eye(4), (m, 1, 1))
+    chosen[:, :3, :3] = np.where(pick[:, None, None], r_b, r_a)
+    # The centred plate's pose to the plate frame's: q = R (p - c) + t
+    t_pick = np.where(pick[:, None], t[m:], t[:m])
+    chosen[:, :3, 3] = t_pick - (chosen[:, :3, :3] @ centroid[:, :, None])[:, :, 0]
+    best, converged, in_front = _refine(chosen, pts, uv)
+    ok = np.isfinite(np.minimum(cost[0], cost[1])) & converged & in_front & np.all(np.isfinite(best), axis=(1, 2))
+    return best, ok
+
+
+def _homographies(px, py, u, v) -> np.ndarray:
+    """(M, 3, 3) homographies ``H [px, py, 1] ~ [u, v, 1]`` by the normalised DLT, scaled to ``H[2, 2] = 1``.
+
+    Both point sets are centred, so the plate's centroid (in front of the camera) maps to a finite point near the
+    image points' centroid: the normalised homography's ``H[2, 2]`` is near 1, never 0, and fixing it at 1 leaves
+    an 8-unknown linear least-squares problem (one batched 8 x 8 solve instead of a null vector per image).
+    """
+    s_p = np.sqrt(2.0) / np.sqrt(px * px + py * py).mean(axis=1)
+    cu, cv = u.mean(axis=1), v.mean(axis=1)
+    du, dv = u - cu[:, None], v - cv[:, None]
+    s_i = np.sqrt(2.0) / np.sqrt(du * du + dv * dv).mean(axis=1)
+    x1, y1 = px * s_p[:, None], py * s_p[:, None]
+    x2, y2 = du * s_i[:, None], dv * s_i[:, None]
+    m, n = px.shape
+    # Rows [x1, y1, 1, 0, 0, 0, -x2 x1, -x2 y1] h = x2 and [0, 0, 0, x1, y1, 1, -y2 x1, -y2 y1] h = y2, laid out
+    # (M, 8, 2, N): each unknown's coefficients one contiguous block (u's rows, then v's)
+    a = np.zeros((m, 8, 2, n))
+    a[:, 0, 0], a[:, 1, 0], a[:, 2, 0] = x1, y1, 1.0
+    a[:, 3, 1], a[:, 4, 1], a[:, 5, 1] = x1, y1, 1.0
+    a[:, 6, 0], a[:, 7, 0] = -x2 * x1, -x2 * y1
+    a[:, 6, 1], a[:, 7, 1] = -y2 * x1, -y2 * y1
+    a = a.reshape(m, 8, 2 * n)
+    b = np.stack([x2, y2], axis=1).reshape(m, 2 * n, 1)
+    hn = np.ones((m, 9))
+    hn[:, :8] = _solve_or_nan(a @ a.transpose(0, 2, 1), (a @ b)[:, :, 0])
+    hn = hn.reshape(m, 3, 3)
+    # Undo the normalisations: H = T_image^-1 Hn T_plate, T_plate = diag(s_p, s_p, 1)
+    h = hn * np.stack([s_p, s_p, np.ones(m)], axis=1)[:, None, :]
+    inv_s = 1.0 / s_i
+    out = np.empty((m, 3, 3))
+    out[:, 0] = h[:, 0] * inv_s[:, None] + cu[:, None] * h[:, 2]
+    out[:, 1] = h[:, 1] * inv_s[:, None] + cv[:, None] * h[:, 2]
+    out[:, 2] = h[:, 2]
+    return out / out[:, 2:3, 2:3]
+
+
+def _ippe_rotations(h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The two (M, 3, 3) rotations of IPPE (its algorithm 1) from homographies of centred plate points (``H[2, 2]
+    = 1``): from the Jacobian ``J`` of the homography at the centroid and the centroid's image ``(p, q)``."""
+    p, q = h[:, 0, 2], h[:, 1, 2]
+    j00, j01 = h[:, 0, 0] - h[:, 2, 0] * p, h[:, 0, 1] - h[:, 2, 1] * p
+    j10, j11 = h[:, 1, 0] - h[:, 2, 0] * q, h[:, 1, 1] - h[:, 2, 1] * q
+    # Rv: the rotation taking the optical axis to the centroid's line of sight (p, q, 1)
+    norm = np.sqrt(p * p + q * q + 1.0)
+    ax, ay, az = p / norm, q / norm, 1.0 / norm
+    d = 1.0 / (1.0 + az)
+    rv = np.empty((len(h), 3, 3))
+    rv[:, 0, 0], rv[:, 0, 1], rv[:, 0, 2] = 1.0 - ax * ax * d, -ax * ay * d, ax
+    rv[:, 1, 0], rv[:, 1, 1], rv[:, 1, 2] = -ax * ay * d, 1.0 - ay * ay * d, ay
+    rv[:, 2, 0], rv[:, 2, 1], rv[:, 2, 2] = -ax, -ay, 1.0 - (ax * ax + ay * ay) * d
+    # B = [I | -(p, q)] Rv[:, :2]; A = B^-1 J, whose larger singular value is the inverse depth
+    b00, b01 = rv[:, 0, 0] - p * rv[:, 2, 0], rv[:, 0, 1] - p * rv[:, 2, 1]
+    b10, b11 = rv[:, 1, 0] - q * rv[:, 2, 0], rv[:, 1, 1] - q * rv[:, 2, 1]
+    det = b00 * b11 - b01 * b10
+    a00, a01 = (b11 * j00 - b01 * j10) / det, (b11 * j01 - b01 * j11) / det
+    a10, a11 = (b00 * j10 - b10 * j00) / det, (b00 * j11 - b10 * j01) / det
+    s00, s01, s11 = a00 * a00 + a01 * a01, a00 * a10 + a01 * a11, a10 * a10 + a11 * a11
+    gamma = np.sqrt(0.5 * (s00 + s11 + np.sqrt((s00 - s11) ** 2 + 4.0 * s01 * s01)))
+    r00, r01, r10, r11 = a00 / gamma, a01 / gamma, a10 / gamma, a11 / gamma
+    # The 2 x 2 block's columns completed to unit length (rounding can leave 1 - |c|^2 a hair below 0: a plate seen
+    # face-on), their third components of opposite signs where the block's columns have a positive dot product.
+    b0 = np.sqrt(np.maximum(1.0 - r00 * r00 - r10 * r10, 0.0))
+    b1 = np.sqrt(np.maximum(1.0 - r01 * r01 - r11 * r11, 0.0))
+    b1 = np.where(-r00 * r01 - r10 * r11 < 0.0, -b1, b1)
+    # Columns c1 = (r00, r10, +-b0), c2 = (r01, r11, +-b1) and c1 x c2, in Rv's frame; the second pose flips the
+    # third components (its third column's first two entries change sign, its last does not)
+    local = np.empty((2, len(h), 3, 3))
+    local[:, :, 0, 0], local[:, :, 0, 1] = r00, r01
+    local[:, :, 1, 0], local[:, :, 1, 1] = r10, r11
+    local[0, :, 2, 0], local[0, :, 2, 1] = b0, b1
+    local[1, :, 2, 0], local[1, :, 2, 1] = -b0, -b1
+    cross0, cross1 = r10 * b1 - b0 * r11, b0 * r01 - r00 * b1
+    local[0, :, 0, 2], local[0, :, 1, 2] = cross0, cross1
+    local[1, :, 0, 2], local[1, :, 1, 2] = -cross0, -cross1
+    local[:, :, 2, 2] = r00 * r11 - r01 * r10
+    out = rv @ local
+    return out[0], out[1]
+
+
+def _translations(r, px, py, u, v) -> tuple[np.ndarray, np.ndarray]:
+    """(M, 3) translations of the centred plate for rotations ``r`` (M, 3, 3), by linear least squares of
+    ``u (q_z + t_z) = q_x + t_x``, ``v (q_z + t_z) = q_y + t_y`` with ``q = R [px, py, 0]``, and (M,) the sums of
+    squared ideal-coordinate distances at those poses."""
+    qx = r[:, 0, 0:1] * px + r[:, 0, 1:2] * py
+    qy = r[:, 1, 0:1] * px + r[:, 1, 1:2] * py
+    qz = r[:, 2, 0:1] * px + r[:, 2, 1:2] * py
+    # Rows (-1, 0, u) and (0, -1, v), right-hand sides qx - u qz and qy - v qz
+    bx, by = qx - u * qz, qy - v * qz
+    normal = np.zeros((len(r), 3, 3))
+    normal[:, 0, 0] = normal[:, 1, 1] = px.shape[1]
+    normal[:, 0, 2] = normal[:, 2, 0] = -u.sum(axis=1)
+    normal[:, 1, 2] = normal[:, 2, 1] = -v.sum(axis=1)
+    normal[:, 2, 2] = (u * u + v * v).sum(axis=1)
+    rhs = np.stack([-bx.sum(axis=1), -by.sum(axis=1), (u * bx + v * by).sum(axis=1)], axis=1)
+    t = _solve_or_nan(normal, rhs)
+    z = qz + t[:, 2:3]
+    du, dv = u - (qx + t[:, 0:1]) / z, v - (qy + t[:, 1:2]) / z
+    return t, (du * du + dv * dv).sum(axis=1)
+
+
+def _solve_or_nan(normal: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """(M, K) solutions of (M, K, K) systems; NaN rows where a system is singular (the image is not served)."""
+    try:
+        return np.linalg.solve(normal, rhs[:, :, None])[:, :, 0]
+    except np.linalg.LinAlgError:
+        out = np.full(rhs.shape, np.nan)
+        for i in range(len(rhs)):
+            try:
+                out[i] = np.linalg.solve(normal[i], rhs[i])
+            except np.linalg.LinAlgError:
+                pass
+        return out
+
+
+def _refine(pose, pts, uv) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Gauss-Newton on the squared ideal-coordinate distances of (M,) poses (M, 4, 4) from their starts, each image
+    until its step is below ``STEP_TOLERANCE``: (poses, (M,) whether each converged, (M,) whether every point lies
+    in front of the camera)."""
+    pose = pose.copy()
+    m, n = uv.shape[:2]
+    points = np.ascontiguousarray(pts.transpose(0, 2, 1))  # (M, 3, N)
+    measured = np.ascontiguousarray(uv.transpose(0, 2, 1))  # (M, 2, N)
+    converged, broken = np.zeros(m, dtype=bool), np.zeros(m, dtype=bool)
+    rows = np.arange(m)  # the images still moving
+    for _ in range(_MAX_STEPS):
+        sub = len(rows) < m
+        at = pose[rows] if sub else pose
+        q = at[:, :3, :3] @ (points[rows] if sub else points) + at[:, :3, 3:]
+        iz = 1.0 / q[:, 2]
+        projected = q[:, :2] * iz[:, None]  # (M, 2, N)
+        pu, pv = projected[:, 0], projected[:, 1]
+        # d (x/z, y/z) / d [rot, trans] of a camera-frame perturbation: rows [q x a, a], a = d ideal / d q; laid
+        # out (M, 6, 2, N) so that each entry is one contiguous block (u's rows, then v's)
+        k = len(at)
+        jac = np.empty((k, 6, 2, n))
+        puv = pu * pv
+        jac[:, 0, 0], jac[:, 1, 0], jac[:, 2, 0] = -puv, 1.0 + pu * pu, -pv
+        jac[:, 3, 0], jac[:, 4, 0], jac[:, 5, 0] = iz, 0.0, -pu * iz
+        jac[:, 0, 1], jac[:, 1, 1], jac[:, 2, 1] = -1.0 - pv * pv, puv, pu
+        jac[:, 3, 1], jac[:, 4, 1], jac[:, 5, 1] = 0.0, iz, -pv * iz
+        res = (measured[rows] if sub else measured) - projected
+        a = jac.reshape(k, 6, 2 * n)
+        step = _solve_or_nan(a @ a.transpose(0, 2, 1), (a @ res.reshape(k, 2 * n, 1))[:, :, 0])
+        bad = ~np.isfinite(step).all(axis=1)  # (a singular system: the image is not served)
+        if bad.any():
+            step[bad] = 0.0
+            broken[rows[bad]] = True
+        pose[rows] = exp_se3(step) @ at
+        small = np.abs(step).max(axis=1) < STEP_TOLERANCE
+        converged[rows[small & ~bad]] = True
+        rows = rows[~(small | bad)]
+        if not len(rows):
+            break
+    z = (pose[:, 2:3, :3] @ points)[:, 0] + pose[:, 2, 3:]
+    in_front = np.all(z > 0.0, axis=1)
+    return pose, converged & ~broken, in_front
