@@ -90,7 +90,6 @@ def _ideal_coordinates(camera: CameraModel, pixels) -> list:
     arrays = [np.asarray(p, dtype=float) for p in pixels]
     try:
         _, directions = camera.line_of_sight(np.concatenate(arrays) if len(arrays) > 1 else arrays[0])
-        parts = np.split(directions, np.cumsum([len(a) for a in arrays])[:-1])
     except GraphcalError:
         parts = []
         for a in arrays:
@@ -98,7 +97,8 @@ def _ideal_coordinates(camera: CameraModel, pixels) -> list:
                 parts.append(camera.line_of_sight(a)[1])
             except GraphcalError:
                 parts.append(None)
-    return [None if d is None else d[:, :2] / d[:, 2:3] for d in parts]
+        return [None if d is None else d[:, :2] / d[:, 2:3] for d in parts]
+    return np.split(directions[:, :2] / directions[:, 2:3], np.cumsum([len(a) for a in arrays])[:-1])
 
 
 def _opencv_pose(camera: CameraModel, points: np.ndarray, pixels, i: int) -> np.ndarray:
@@ -270,14 +270,15 @@ def _kronecker_start(middles: np.ndarray, cam_H_cal: np.ndarray) -> tuple[np.nda
     ``t_C = R_X R_A t_Z + t_X + R_X t_A`` is linear in ``t_X, t_Z``.
     """
     r_a, r_c = middles[:, :3, :3], cam_H_cal[:, :3, :3]
-    t = np.einsum("mij,mkl->ikjl", r_a, r_c).reshape(9, 9)
+    # sum_i (R_A kron R_C)[3 i + k, 3 j + l] = sum_i R_A[i, j] R_C[k, l]: one (9, M) x (M, 9) product, reordered
+    m = len(middles)
+    t = (r_a.reshape(m, 9).T @ r_c.reshape(m, 9)).reshape(3, 3, 3, 3).transpose(0, 2, 1, 3).reshape(9, 9)
     u, _, vt = np.linalg.svd(t)
     r_x = u[:, 0].reshape(3, 3, order="F")
     w = vt[0].reshape(3, 3, order="F")
     # The singular vectors' common sign and scale: each a rotation up to a factor, det(factor R) = factor^3
     r_x = project_to_rotation(r_x / np.cbrt(np.linalg.det(r_x)))
     r_z = project_to_rotation(w / np.cbrt(np.linalg.det(w))).T
-    m = len(middles)
     a = np.empty((m, 3, 6))
     a[:, :, :3] = np.eye(3)
     a[:, :, 3:] = r_x @ r_a

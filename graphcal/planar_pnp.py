@@ -30,8 +30,10 @@ __all__ = ["MIN_POINTS", "STEP_TOLERANCE", "planar_poses"]
 
 #: Images with fewer marks are not served (a homography needs 4; 6 leave the pose's 6 unknowns some redundancy).
 MIN_POINTS = 6
-#: Gauss-Newton stops when every image's step is below this (rad, and the plate points' length unit).
-STEP_TOLERANCE = 1e-9
+#: Gauss-Newton stops when every image's step is below this (rad, and the plate points' length unit): at the
+#: convergence rates seen (each step 0.02-0.05 times the one before) within about 1e-9 of the minimum, where OpenCV's
+#: solvePnPRefineLM stops up to 1e-6 short of it (tests/test_planar_pnp.py).
+STEP_TOLERANCE = 1e-8
 # Gauss-Newton steps at most (from IPPE's poses the fit converges in 3-5).
 _MAX_STEPS = 30
 
