@@ -267,7 +267,7 @@ def _kronecker_start(middles: np.ndarray, cam_H_cal: np.ndarray) -> tuple[np.nda
     ``R_C = R_X R_A R_Z`` gives ``vec(R_X) = (R_A kron R_C) vec(R_Z^T)`` (vec stacking columns) for every image, so
     ``vec(R_X)`` and ``vec(R_Z^T)`` are the leading singular vectors of ``T = sum_i R_A_i kron R_C_i`` (singular
     value M without noise), each scaled to a unit determinant and projected onto the rotations; then
-    ``t_C = R_X R_A t_Z + t_X + R_X t_A`` is linear in ``t_X, t_Z``.
+    ``C_i Z^-1 = X A_i`` is linear in the translations of X and Z^-1.
     """
     r_a, r_c = middles[:, :3, :3], cam_H_cal[:, :3, :3]
     # sum_i (R_A kron R_C)[3 i + k, 3 j + l] = sum_i R_A[i, j] R_C[k, l]: one (9, M) x (M, 9) product, reordered
@@ -279,15 +279,17 @@ def _kronecker_start(middles: np.ndarray, cam_H_cal: np.ndarray) -> tuple[np.nda
     # The singular vectors' common sign and scale: each a rotation up to a factor, det(factor R) = factor^3
     r_x = project_to_rotation(r_x / np.cbrt(np.linalg.det(r_x)))
     r_z = project_to_rotation(w / np.cbrt(np.linalg.det(w))).T
+    # Translations as Shah (and OpenCV) solve them, from C_i Z^-1 = X A_i: R_C_i s - t_X = R_X t_A_i - t_C_i with s
+    # the translation of Z^-1, by linear least squares over all images
     a = np.empty((m, 3, 6))
-    a[:, :, :3] = np.eye(3)
-    a[:, :, 3:] = r_x @ r_a
-    b = cam_H_cal[:, :3, 3] - middles[:, :3, 3] @ r_x.T
+    a[:, :, :3] = r_c
+    a[:, :, 3:] = -np.eye(3)
+    b = middles[:, :3, 3] @ r_x.T - cam_H_cal[:, :3, 3]
     solution = np.linalg.lstsq(a.reshape(3 * m, 6), b.reshape(3 * m), rcond=None)[0]
-    x, z = np.eye(4), np.eye(4)
-    x[:3, :3], x[:3, 3] = r_x, solution[:3]
-    z[:3, :3], z[:3, 3] = r_z, solution[3:]
-    return x, z
+    x, z_inv = np.eye(4), np.eye(4)
+    x[:3, :3], x[:3, 3] = r_x, solution[3:]
+    z_inv[:3, :3], z_inv[:3, 3] = r_z.T, solution[:3]
+    return x, invert(z_inv)
 
 
 def _chain_residuals(middles, cam_H_cal, x, z) -> tuple[np.ndarray, np.ndarray]:

@@ -9,10 +9,10 @@ in ideal coordinates, as OpenCV's ``solvePnP`` (IPPE) and ``solvePnPRefineLM`` c
 2. **Two poses** by IPPE (Collins & Bartoli, "Infinitesimal Plane-based Pose Estimation", IJCV 2014, algorithm 1):
    the two rotations consistent with the homography's Jacobian at the plate's centroid (a planar target seen in
    perspective has a mirror-image tilt about the line of sight), each with its translation by linear least squares.
-3. **Refinement**: Gauss-Newton on both poses of every image together ((2 M, 6, 6) normal equations), until every
-   step is below ``STEP_TOLERANCE``; each image keeps the refined pose with the smaller sum of squares. (OpenCV
-   keeps IPPE's better pose before refinement; both end at the same minimum unless the mirror pose is a second
-   local minimum, where the smaller one is kept here.)
+3. **Refinement**: of the two, the pose whose start projects the marks closer (IPPE's choice, as OpenCV makes it),
+   refined by Gauss-Newton on the squared ideal-coordinate distances (the sum OpenCV's ``solvePnPRefineLM``
+   minimises), all images' (M, 6, 6) normal equations in one stack, each image until its step is below
+   ``STEP_TOLERANCE`` (an image leaves the stack when it converges).
 
 The images are solved in groups of equal mark counts (one stack per count, no padding), so that an image's pose is
 bit for bit the same whichever other images share its batch. An image the batch cannot serve (fewer than
@@ -34,7 +34,7 @@ MIN_POINTS = 6
 #: convergence rates seen (each step 0.02-0.05 times the one before) within about 1e-9 of the minimum, where OpenCV's
 #: solvePnPRefineLM stops up to 1e-6 short of it (tests/test_planar_pnp.py).
 STEP_TOLERANCE = 1e-8
-# Gauss-Newton steps at most (from IPPE's poses the fit converges in 3-5).
+# Gauss-Newton steps at most (from IPPE's pose an image converges in 4-6).
 _MAX_STEPS = 30
 
 

@@ -173,3 +173,25 @@ def test_the_closed_form_start_is_exact_without_noise(setup):
     x, z = closed_form_start(problem.chain_middles, scene.cam_H_cal)
     assert np.abs(x - scene.truth[problem.unknown_names[0]]).max() < 1e-9
     assert np.abs(z - scene.truth[problem.unknown_names[1]]).max() < 1e-9
+
+
+def test_a_mark_without_a_line_of_sight_fails_its_image_only():
+    """A mark outside the distortion model's valid field (division model, kappa > 0): the lines of sight of all
+    images in one call fail, so each image is asked alone; that image raises the camera's error as before (from
+    OpenCV's path), the others are served, and the gross-mark screen leaves the image out untested."""
+    from graphcal.cameras import DivisionCamera
+    from graphcal.errors import ProjectionError
+    from graphcal.gross_marks import screen_observations
+
+    camera = DivisionCamera(focus=0.012, kappa=2000.0, sx=6e-6, sy=6e-6, cx=640.0, cy=512.0, width=1280, height=1024)
+    scene = make_scene("moving", camera=camera, num_images=5, seed=1)
+    obs = list(scene.problem.observations)
+    pixels = obs[2].pixels.copy()
+    pixels[0] = (40000.0, 40000.0)  # 1 - 4 kappa r^2 < 0 there
+    obs[2] = Observation(obs[2].points_cal, pixels)
+    with pytest.raises(ProjectionError):
+        plate_poses_from_marks(camera, [o.points_cal for o in obs], [o.pixels for o in obs])
+    good = plate_poses_from_marks(camera, [o.points_cal for i, o in enumerate(obs) if i != 2],
+                                  [o.pixels for i, o in enumerate(obs) if i != 2])  # fmt: skip
+    assert np.abs(good[:, :3, 3] - scene.cam_H_cal[[0, 1, 3, 4], :3, 3]).max() < 2e-3
+    assert screen_observations(camera, obs, range(5)).tested == (0, 1, 3, 4)
