@@ -91,7 +91,7 @@ def _ideal_coordinates(camera: CameraModel, pixels) -> list:
     try:
         _, directions = camera.line_of_sight(np.concatenate(arrays) if len(arrays) > 1 else arrays[0])
     except GraphcalError:
-        parts = []
+        parts: list[np.ndarray | None] = []
         for a in arrays:
             try:
                 parts.append(camera.line_of_sight(a)[1])
@@ -227,8 +227,15 @@ def plate_poses(problem: HandEyeProblem, images=None) -> np.ndarray:
     idx = range(problem.num_images) if images is None else images
     obs = [problem.observations[i] for i in idx]
     marks = [o for o in obs if isinstance(o, Observation)]
-    pose_of = plate_pose_reader(problem.camera, marks) if marks else None
-    return np.array([pose_of(o) if isinstance(o, Observation) else np.array(o.cam_H_cal) for o in obs])
+    out = []
+    pose_of = None
+    for o in obs:
+        if isinstance(o, Observation):
+            pose_of = pose_of or plate_pose_reader(problem.camera, marks)  # (all marks' poses in one batch)
+            out.append(pose_of(o))
+        else:
+            out.append(np.array(o.cam_H_cal))
+    return np.array(out)
 
 
 def closed_form_start(middles: np.ndarray, cam_H_cal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
