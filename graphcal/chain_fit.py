@@ -184,20 +184,34 @@ def _fit_chain(middles, cam_H_cal, scale: bool, start, rounds: int, evaluations:
     depth = float(np.median(np.linalg.norm(cam_H_cal[:, :3, 3], axis=1))) or 1.0
     weight = depth  # metres per radian
     m = len(middles)
-    r_a, t_a = middles[:, :3, :3], middles[:, :3, 3]
+    pair = _Pairs(middles, cam_H_cal)
+    r_a, t_a = pair.r_a, pair.t_a
     r_a_t = np.transpose(r_a, (0, 2, 1))
+    # The Jacobian's rows (all rotation residuals, then all translation residuals, then the pull, as residuals()
+    # orders them) filled in place; the blocks that do not change between evaluations written once.
+    jac = np.zeros((6 * m + 6, n_params))
+    jac_rot, jac_trans = jac[: 3 * m].reshape(m, 3, n_params), jac[3 * m : 6 * m].reshape(m, 3, n_params)
+    jac_trans[:, :, 3:6] = np.eye(3)
+    jac[6 * m : 6 * m + 3, 3:6], jac[6 * m + 3 :, 9:12] = _PULL * np.eye(3), _PULL * np.eye(3)
+    jac_weight = [None]  # the weight the rotation rows' constant block was written with
+
+    last: list = [None, None, None]  # the last point unpacked, its base and (X, Z, s): the Jacobian is taken at
+    # the point whose residuals were just computed (levenberg_marquardt makes a new array for every point)
 
     def unpack(p, x0, z0, s0):
+        if p is last[0] and x0 is last[1]:
+            return last[2]
         x, z = x0.copy(), z0.copy()
         x[:3, :3] = x0[:3, :3] @ _exp(p[0:3])
         x[:3, 3] = x0[:3, 3] + p[3:6]
         z[:3, :3] = z0[:3, :3] @ _exp(p[6:9])
         z[:3, 3] = z0[:3, 3] + p[9:12]
-        return x, z, (s0 * math.exp(min(max(p[12], -30.0), 30.0)) if scale else s0)
+        last[:] = p, x0, (x, z, (s0 * math.exp(min(max(p[12], -30.0), 30.0)) if scale else s0))
+        return last[2]
 
     def residuals(p, *base):
         x, z, s_ = unpack(p, *base)
-        rot, trans = _residuals(middles, cam_H_cal, x, z, s_)
+        rot, trans = pair.residuals(x, z, s_)
         # A weak pull of both translations towards zero picks the shortest among equally good ones where the
         # motion leaves a direction open (single-axis rotations): the flip's reading depends on their lengths.
         return np.concatenate([weight * rot.ravel(), trans.ravel(), _PULL * x[:3, 3], _PULL * z[:3, 3]])
@@ -208,18 +222,15 @@ def _fit_chain(middles, cam_H_cal, scale: bool, start, rounds: int, evaluations:
         # (matmul on the stacks: a third of einsum's cost on these 3 x 3 blocks; the fits run ~250 of these)
         r_x = x[:3, :3]
         u = r_a @ z[:3, 3] + s_ * t_a
-        jac = np.zeros((m, 2, 3, n_params))
-        jac[:, 0, :, 0:3] = weight * (z[:3, :3].T @ r_a_t)  # R_Z^T R_A^T
-        jac[:, 0, :, 6:9] = weight * np.eye(3)
-        jac[:, 1, :, 0:3] = -(r_x @ _hat(u))
-        jac[:, 1, :, 3:6] = np.eye(3)
-        jac[:, 1, :, 9:12] = r_x @ r_a
+        if jac_weight[0] != weight:
+            jac_rot[:, :, 6:9] = weight * np.eye(3)
+            jac_weight[0] = weight
+        jac_rot[:, :, 0:3] = weight * (z[:3, :3].T @ r_a_t)  # R_Z^T R_A^T
+        jac_trans[:, :, 0:3] = -(r_x @ _hat(u))
+        jac_trans[:, :, 9:12] = r_x @ r_a
         if scale:
-            jac[:, 1, :, 12] = s_ * (t_a @ r_x.T)
-        pull = np.zeros((6, n_params))
-        pull[0:3, 3:6], pull[3:6, 9:12] = _PULL * np.eye(3), _PULL * np.eye(3)
-        # rows: all rotation residuals, then all translation residuals, then the pull (as residuals() orders them)
-        return np.concatenate([jac[:, 0].reshape(3 * m, n_params), jac[:, 1].reshape(3 * m, n_params), pull])
+            jac_trans[:, :, 12] = s_ * (t_a @ r_x.T)
+        return jac  # (levenberg_marquardt reads each Jacobian only until it asks for the next)
 
     # The first round weighs the rotation at the plate's distance: this measure of its closure is what it minimised.
     limit = math.inf if give_up is None else math.hypot(give_up[0] * depth, give_up[1])
@@ -229,18 +240,20 @@ def _fit_chain(middles, cam_H_cal, scale: bool, start, rounds: int, evaluations:
             p = levenberg_marquardt(lambda p, b=base: residuals(p, *b), lambda p, b=base: jacobian(p, *b),
                                     n_params, evaluations)  # fmt: skip
             x, z, s = unpack(p, *base)
-            rot, trans = rms(middles, cam_H_cal, x, z, s, n_params)
+            rot_i, trans_i = pair.residuals(x, z, s)
+            rot, trans = _rms_of(rot_i, trans_i, n_params)
             if round_ == 0 and math.hypot(rot * depth, trans) > limit:
                 break  # too far from closing to matter: the caller only asks whether it closes nearly as well
             # Each kind weighted by its own RMS: the rotation residual in metres at the translations' scale.
             weight = min(max(trans / max(rot, ROTATION_EPS), depth / 100), depth * 100)
+        if rounds < 1:
+            rot_i, trans_i = pair.residuals(x, z, s)
+            rot, trans = _rms_of(rot_i, trans_i, n_params)
     except (ValueError, OverflowError, np.linalg.LinAlgError):
         return None
-    rot_i, trans_i = _residuals(middles, cam_H_cal, x, z, s)
-    rot, trans = rms(middles, cam_H_cal, x, z, s, n_params)
     if not (math.isfinite(rot) and math.isfinite(trans)):
         return None
-    return Closure(rot, trans, np.linalg.norm(rot_i, axis=1), np.linalg.norm(trans_i, axis=1), x, z, s)
+    return Closure(rot, trans, _row_norms(rot_i), _row_norms(trans_i), x, z, s)
 
 
 def levenberg_marquardt(residuals, jacobian, n_params: int, evaluations: int) -> np.ndarray:
@@ -258,14 +271,18 @@ def levenberg_marquardt(residuals, jacobian, n_params: int, evaluations: int) ->
     jac = jacobian(p)
     scale = np.zeros(n_params)
     damping, grow = 1e-3, 2.0
+    fresh = True  # the normal equations are of the current point (a rejected step leaves them as they were)
     for _ in range(evaluations - 1):
         if not math.isfinite(cost):
             raise ValueError("the residuals are not finite")
-        normal, gradient = jac.T @ jac, jac.T @ r
-        scale = np.maximum(scale, np.diag(normal))
-        if float(np.max(np.abs(gradient))) <= 1e-15 * max(cost, 1e-300) or cost == 0.0:
+        if fresh:
+            normal, gradient = jac.T @ jac, jac.T @ r
+            scale = np.maximum(scale, normal.diagonal())
+            diag = np.where(scale > 0, scale, 1.0)
+            root = np.sqrt(diag)
+            fresh = False
+        if float(np.abs(gradient).max()) <= 1e-15 * max(cost, 1e-300) or cost == 0.0:
             break
-        diag = np.where(scale > 0, scale, 1.0)
         step = np.linalg.solve(normal + damping * np.diag(diag), -gradient)
         trial = p + step
         r_trial = residuals(trial)
@@ -275,14 +292,16 @@ def levenberg_marquardt(residuals, jacobian, n_params: int, evaluations: int) ->
             gain = (cost - cost_trial) / predicted if predicted > 0 else 0.0
             damping *= max(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3)
             grow = 2.0
-            small_step = float(np.linalg.norm(step * np.sqrt(diag))) <= 1e-8 * (
-                float(np.linalg.norm(trial * np.sqrt(diag))) + 1e-8
+            scaled_step, scaled_trial = step * root, trial * root
+            small_step = math.sqrt(float(scaled_step.dot(scaled_step))) <= 1e-8 * (
+                math.sqrt(float(scaled_trial.dot(scaled_trial))) + 1e-8
             )
             reduced = cost - cost_trial
             p, r, cost = trial, r_trial, cost_trial
             if reduced <= 1e-8 * cost or small_step:
                 break
             jac = jacobian(p)
+            fresh = True
         else:
             damping *= grow
             grow *= 2.0
@@ -330,21 +349,42 @@ def _translations(middles, cam_H_cal, rx, rz, scale: bool):
     return (x, z, abs(float(sol[6])) or 1.0) if scale else (x, z)
 
 
+class _Pairs:
+    """The chain's constants of one set of pairs, sliced once: the middles' rotations and translations, the plate
+    poses' rotations transposed and translations (views of the arrays given)."""
+
+    def __init__(self, middles, cam_H_cal):
+        self.r_a, self.t_a = middles[:, :3, :3], middles[:, :3, 3]
+        self.r_c_t, self.t_c = np.transpose(cam_H_cal[:, :3, :3], (0, 2, 1)), cam_H_cal[:, :3, 3]
+
+    def residuals(self, x, z, s=1.0) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`_residuals` of these pairs."""
+        r_a, r_x = self.r_a, x[:3, :3]
+        r_chain = r_x @ r_a @ z[:3, :3]
+        t_chain = (r_a @ z[:3, 3] + s * self.t_a) @ r_x.T + x[:3, 3]
+        return _log(self.r_c_t @ r_chain), t_chain - self.t_c
+
+
 def _residuals(middles, cam_H_cal, x, z, s=1.0) -> tuple[np.ndarray, np.ndarray]:
     """Per image, the rotation vector (rad) of ``R_C^T R_chain`` and the translation difference (m), (M, 3) each;
     the chain ``X A_i Z`` with the robot's translations times ``s``."""
-    r_a, t_a, r_x = middles[:, :3, :3], middles[:, :3, 3], x[:3, :3]
-    r_chain = r_x @ r_a @ z[:3, :3]
-    t_chain = (r_a @ z[:3, 3] + s * t_a) @ r_x.T + x[:3, 3]
-    rel = np.transpose(cam_H_cal[:, :3, :3], (0, 2, 1)) @ r_chain
-    return _log(rel), t_chain - cam_H_cal[:, :3, 3]
+    return _Pairs(middles, cam_H_cal).residuals(x, z, s)
 
 
 def rms(middles, cam_H_cal, x, z, s, n_params: int = 12) -> tuple[float, float]:
     """The rotation (rad) and translation (m) RMS per image, corrected for ``n_params`` fitted parameters."""
-    rot, trans = _residuals(middles, cam_H_cal, x, z, s)
-    dof = max(3 * len(middles) - n_params / 2, 1.0)
+    return _rms_of(*_residuals(middles, cam_H_cal, x, z, s), n_params)
+
+
+def _rms_of(rot, trans, n_params: int) -> tuple[float, float]:
+    """:func:`rms` of the residuals (M, 3) each."""
+    dof = max(3 * len(rot) - n_params / 2, 1.0)
     return math.sqrt(float(np.sum(rot**2)) / dof * 3), math.sqrt(float(np.sum(trans**2)) / dof * 3)
+
+
+def _row_norms(v) -> np.ndarray:
+    """The Euclidean norm of each row of (M, 3) ``v`` (as ``np.linalg.norm(v, axis=1)`` computes it)."""
+    return np.sqrt(np.add.reduce(v * v, axis=1))
 
 
 def _exp(w) -> np.ndarray:
@@ -362,21 +402,26 @@ def _hat(v) -> np.ndarray:
 
 def _log(r) -> np.ndarray:
     """(M, 3) rotation vectors (rad) of (M, 3, 3) rotation matrices."""
-    cos = np.clip((r[:, 0, 0] + r[:, 1, 1] + r[:, 2, 2] - 1.0) / 2.0, -1.0, 1.0)
-    theta = np.arccos(cos)
-    v = 0.5 * np.stack([r[:, 2, 1] - r[:, 1, 2], r[:, 0, 2] - r[:, 2, 0], r[:, 1, 0] - r[:, 0, 1]], axis=1)
-    sin = np.linalg.norm(v, axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        factor = np.where(theta < 1e-6, 1.0 + theta**2 / 6.0, theta / np.where(sin > 0, sin, 1.0))
+    cos = np.add.reduce(r.reshape(len(r), 9)[:, ::4], axis=1)  # the trace, summed r00 + r11 + r22 in that order
+    cos -= 1.0
+    cos /= 2.0
+    theta = np.arccos(np.minimum(np.maximum(cos, -1.0, out=cos), 1.0, out=cos))
+    # (r21 - r12, r02 - r20, r10 - r01) / 2, in C order (as np.stack made it: the sums below run in memory order)
+    v = 0.5 * (r - np.transpose(r, (0, 2, 1))).reshape(len(r), 9).take((7, 2, 3), axis=1)
+    sin = _row_norms(v)
+    # (sin is 0 only where theta is: the division never meets 0 / 0)
+    factor = np.where(theta < 1e-6, 1.0 + theta**2 / 6.0, theta / np.where(sin > 0, sin, 1.0))
     out = v * factor[:, None]
-    for i in np.flatnonzero(theta > math.pi - 1e-3):
-        # Near a half turn the skew part vanishes: the axis is the symmetric part's dominant column.
-        b = (r[i] + np.eye(3)) / 2.0
-        k = int(np.argmax(np.diag(b)))
-        axis = b[:, k] / math.sqrt(max(b[k, k], 1e-300))
-        if float(axis @ v[i]) < 0:
-            axis = -axis
-        out[i] = axis / np.linalg.norm(axis) * theta[i]
+    near_half_turn = theta > math.pi - 1e-3
+    if near_half_turn.any():
+        for i in np.flatnonzero(near_half_turn):
+            # Near a half turn the skew part vanishes: the axis is the symmetric part's dominant column.
+            b = (r[i] + np.eye(3)) / 2.0
+            k = int(np.argmax(np.diag(b)))
+            axis = b[:, k] / math.sqrt(max(b[k, k], 1e-300))
+            if float(axis @ v[i]) < 0:
+                axis = -axis
+            out[i] = axis / np.linalg.norm(axis) * theta[i]
     return out
 
 
