@@ -12,7 +12,6 @@ from graphcal.cameras import CameraModel
 from graphcal.datasets.dataset import ProgressCallback
 from graphcal.errors import FileFormatError, GraphcalError
 from graphcal.io.limits import read_image
-from graphcal.io.previews import make_preview, preview_width
 
 __all__ = ["detect_all", "DETECTION_THREADS", "opencv_threads", "refuse_a_camera_of_another_size"]
 
@@ -74,8 +73,11 @@ def detect_all(
     observations: list = []
     failures: list = []
     count = len(image_names)
-    width = preview_width(count)
     keep = previews is not None
+    if keep:  # (imported only then: `calibrate --no-report` and `check` keep no previews)
+        from graphcal.io.previews import make_preview, preview_width
+
+        width = preview_width(count)
 
     def one(i: int) -> tuple:
         return _detect_one(image_names[i], root, camera, target, keep)

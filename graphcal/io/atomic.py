@@ -11,9 +11,8 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
-import tempfile
 import threading
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +26,8 @@ __all__ = [
     "write_atomic",
     "flushes_deferred",
     "flush_files",
+    "fresh_file",
+    "fresh_folder",
 ]
 
 # The files of this thread's open flushes_deferred() block (None outside one).
@@ -175,6 +176,34 @@ def _open_to_flush(path: Path) -> int | None:
         return os.open(path, os.O_WRONLY)
 
 
+# A fresh name's random part: 8 characters of [a-z0-9] (as tempfile's, which would import random for them).
+_NAME_TRIES = 100
+
+
+def _fresh(folder: Any, prefix: str, suffix: str, make: Callable[[str], Any]) -> tuple[Any, str]:
+    """``(what make returned, path)`` for the first ``folder/prefix + 8 random characters + suffix`` that ``make``
+    could create (FileExistsError: another name is tried)."""
+    for _ in range(_NAME_TRIES):
+        path = os.path.join(os.path.abspath(folder), f"{prefix}{os.urandom(4).hex()}{suffix}")
+        try:
+            return make(path), path
+        except FileExistsError:
+            continue
+    raise FileExistsError(errno.EEXIST, "no unused temporary name found", os.fspath(folder))
+
+
+def fresh_file(folder: Any, prefix: str, suffix: str = "") -> tuple[int, str]:
+    """``(descriptor, path)`` of a new, empty, private (``0o600``) file in ``folder`` (``tempfile.mkstemp``'s way:
+    created exclusively, never through a symbolic link), without importing tempfile and random."""
+    flags = os.O_RDWR | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
+    return _fresh(folder, prefix, suffix, lambda path: os.open(path, flags, 0o600))
+
+
+def fresh_folder(parent: Any, prefix: str) -> str:
+    """The path of a new, empty, private (``0o700``) folder in ``parent`` (``tempfile.mkdtemp``'s way)."""
+    return _fresh(parent, prefix, "", lambda path: os.mkdir(path, 0o700))[1]
+
+
 def write_atomic(path: Any, data: bytes | str, *, overwrite: bool = False, parameter: str = "path") -> Path:
     """Write ``data`` to ``path`` atomically: a temporary file in the same folder, flushed, then ``os.replace``.
 
@@ -204,7 +233,7 @@ def write_atomic(path: Any, data: bytes | str, *, overwrite: bool = False, param
     raw = data.encode("utf-8") if isinstance(data, str) else bytes(data)
     folder = target.absolute().parent
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+        fd, tmp = fresh_file(folder, f".{target.name}.", ".tmp")
     except OSError as exc:
         raise OutputWriteError(parameter, target, reason(exc), exc.errno) from None
     try:

@@ -20,10 +20,7 @@ import fnmatch
 import json
 import os
 import re
-import secrets
-import shutil
 import signal
-import tempfile
 import warnings
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -37,6 +34,7 @@ from graphcal.io.atomic import (
     current_umask,
     flush_files,
     flushes_deferred,
+    fresh_folder,
     reason,
 )
 
@@ -104,12 +102,23 @@ def _matches(rel: str, pattern: str) -> bool:
     return len(parts) == len(want) and all(fnmatch.fnmatchcase(p, w) for p, w in zip(parts, want))
 
 
+# The last marker parsed: (its bytes, its document). A run checks its results folder four or five times (before
+# detecting, before and under the lock, before the final rename); an earlier result's marker is read each time and
+# parsed again only when its bytes changed (a result.json of 100 kB takes about 1 ms to parse, 20 us to read).
+_MARKER_READ: list = [None, None]
+
+
 def _read_marker(path: Path) -> Any:
-    """The marker's JSON document, or None when it is not a readable JSON file of sane size."""
+    """The marker's JSON document (shared with the next call that reads the same bytes: read it, do not change it),
+    or None when it is not a readable JSON file of sane size."""
     try:
         if not path.is_file() or path.is_symlink() or path.stat().st_size > _MAX_MARKER_BYTES:
             return None
-        return json.loads(path.read_bytes())
+        raw = path.read_bytes()
+        if raw != _MARKER_READ[0]:
+            _MARKER_READ[:] = None, json.loads(raw)
+            _MARKER_READ[0] = raw
+        return _MARKER_READ[1]
     except (OSError, ValueError):
         return None
 
@@ -288,7 +297,7 @@ def _clear_leftovers(target: Path, marker: str) -> None:
                 olds.remove(old)
                 break
     for partial, _pid in _leftovers(target, "partial"):
-        shutil.rmtree(partial, ignore_errors=True)  # only graphcal writes there
+        _remove_tree(partial)  # only graphcal writes there
     for old in olds:
         own = _ownership(old, marker)
         left = _remove_own(old, (lambda rel: False) if isinstance(own, str) else own, marker)
@@ -300,11 +309,19 @@ def _clear_leftovers(target: Path, marker: str) -> None:
             )
 
 
+def _remove_tree(folder: Path) -> None:
+    """``shutil.rmtree(folder, ignore_errors=True)`` (imported here: a run that leaves no partial folder behind
+    needs no shutil, whose import loads the bz2 and lzma libraries)."""
+    import shutil
+
+    shutil.rmtree(folder, ignore_errors=True)
+
+
 def _discard_partials(target: Path) -> None:
     """Remove this process's partial folders of ``target``."""
     for partial, pid in _leftovers(target, "partial"):
         if pid == os.getpid():
-            shutil.rmtree(partial, ignore_errors=True)
+            _remove_tree(partial)
 
 
 # ------------------------------------------------------------------------------------------ the folder itself
@@ -341,7 +358,7 @@ def _commit(tmp: Path, target: Path, force: bool, marker: str, parameter: str) -
     check_results_folder(target, force=force, marker=marker, parameter=parameter)  # under the lock, just now
     checked = _ownership(target, marker)
     own = (lambda rel: False) if isinstance(checked, str) else checked  # (an empty folder has no marker)
-    old = target.parent / f".{target.name}.old-{os.getpid()}-{secrets.token_hex(4)}"
+    old = target.parent / f".{target.name}.old-{os.getpid()}-{os.urandom(4).hex()}"
     os.rename(target, old)
     foreign = [rel for rel in written_files(old) if not own(rel)]
     if foreign:  # written in the moment since the check, by something that does not take the lock
@@ -399,7 +416,7 @@ def results_folder(out: Any, *, force: bool = False, marker: str = _MARKER, para
         tmp = None
         try:
             try:
-                made = tempfile.mkdtemp(prefix=f".{target.name}.partial-{os.getpid()}-", dir=target.parent)
+                made = fresh_folder(target.parent, f".{target.name}.partial-{os.getpid()}-")
             except OSError as exc:
                 raise OutputWriteError(parameter, target, reason(exc), exc.errno) from None
             tmp = Path(made)

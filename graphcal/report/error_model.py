@@ -7,7 +7,6 @@ Lengths in mm and angles in degrees; the numbers come from :attr:`graphcal.resul
 
 from __future__ import annotations
 
-import html
 import math
 
 import numpy as np
@@ -175,6 +174,8 @@ def error_model_lines(result, cross_check=None) -> list[str]:
 def error_model_html(result, cross_check=None) -> list[str]:
     """The report's section on the error model: the budget's components and tests, the predictions, the
     cross-check (HTML fragments)."""
+    import html  # (here: the command line's lines need no html, whose entities table costs 2 ms)
+
     budget = result.error_budget
     parts = ["<h2>Error budget</h2>"]
     parts.append(
