@@ -38,6 +38,8 @@ __all__ = [
     "chain_middles",
     "invert_each",
     "rotation_angle_of",
+    "rotation_floor",
+    "fit_unless_rotations_above",
     "number_words",
 ]
 
@@ -439,6 +441,56 @@ def invert_each(h) -> np.ndarray:
     out[:, :3, 3] = -np.einsum("mij,mj->mi", rt, h[:, :3, 3])
     out[:, 3, 3] = 1.0
     return out
+
+
+# Up to this many pairs every two images are compared (rotation_floor); beyond, each image with a few others.
+_ALL_PAIRS = 64
+_OFFSETS = (1, 2, 3, 4, 8, 16, 32)
+
+
+def rotation_floor(middles, cam_H_cal, n_params: int = 12) -> float:
+    """A lower bound (rad) on the rotation RMS (:func:`rms`) of every fit of the chain to these pairs, whatever X and
+    Z: no fit, however found, closes the rotations better.
+
+    The chain ``X A_i Z`` turns by as much between two images as the robot: the angle of ``F_i F_j^-1 = X A_i
+    A_j^-1 X^-1`` is the angle ``a_ij`` of ``A_i A_j^-1``. The plate poses turn by ``c_ij``, the angle of ``C_i
+    C_j^-1``. With ``e_i`` the angle between ``F_i`` and ``C_i`` (the rotation residual), the triangle inequality of
+    the rotation angle gives ``|a_ij - c_ij| <= e_i + e_j``; summed in squares over pairs in which each image
+    appears at most ``q`` times, ``sum_i e_i^2 >= sum (a_ij - c_ij)^2 / (2 q)``. Every pair is compared up to
+    :data:`_ALL_PAIRS` images, each image with those a few places on beyond.
+    """
+    r_a, r_c = np.asarray(middles)[:, :3, :3], np.asarray(cam_H_cal)[:, :3, :3]
+    m = len(r_a)
+    if m < 2:
+        return 0.0
+    if m <= _ALL_PAIRS:
+        i, j = np.triu_indices(m, 1)
+        q = m - 1
+    else:
+        offsets = sorted({k for k in (*_OFFSETS, m // 4, m // 2) if 0 < k < m})
+        i = np.concatenate([np.arange(m - k) for k in offsets])
+        j = np.concatenate([np.arange(k, m) for k in offsets])
+        q = 2 * len(offsets)
+
+    def angles(r):  # of r_i r_j^T: its trace is the sum of the element-wise products
+        cos = (np.einsum("pkl,pkl->p", r[i], r[j]) - 1.0) / 2.0
+        return np.arccos(np.clip(cos, -1.0, 1.0))
+
+    gaps = angles(r_a) - angles(r_c)
+    dof = max(3 * m - n_params / 2, 1.0)
+    return math.sqrt(float(gaps @ gaps) / (2 * q) / dof * 3)
+
+
+def fit_unless_rotations_above(limit: float):
+    """:func:`fit_chain`, except that pairs whose :func:`rotation_floor` is above ``limit`` (rad) are not fitted
+    (None, as for pairs that cannot be fitted): no fit of them closes the rotations to ``limit`` or better."""
+
+    def fit(middles, cam_H_cal, **options):
+        if rotation_floor(middles, cam_H_cal) > limit:
+            return None
+        return fit_chain(middles, cam_H_cal, **options)
+
+    return fit
 
 
 def rotation_angle_of(r) -> float:

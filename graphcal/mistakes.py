@@ -63,6 +63,7 @@ from graphcal.chain_fit import (
     closed_form,
     fit_as_given,
     fit_chain,
+    fit_unless_rotations_above,
     invert_each,
     number_words,
     rms,
@@ -405,6 +406,7 @@ def diagnose(
     *,
     readings: Sequence[Reading] = (),
     keys: ManifestKeys | None = None,
+    named_only: bool = False,
 ) -> Diagnosis:
     """Test the usual input mistakes against the data; name the one that closes the chain (module docstring).
 
@@ -420,6 +422,11 @@ def diagnose(
         The robot poses under the other conventions the inputs may have meant (the data-set layer's).
     keys : ManifestKeys, optional
         How the messages name the inputs.
+    named_only : bool
+        Only what is named matters (``graphcal calibrate``): a reading under which no fit can close the rotations
+        within :data:`GUARD` times the as-given chain (:func:`graphcal.chain_fit.rotation_floor`, with a margin of
+        2: its pairwise turns differ from the plate's too much) cannot pass and is not fitted (its closure None).
+        The same mistake is named, in the same words; a note that names the closest reading may name another.
 
     Returns
     -------
@@ -449,11 +456,13 @@ def diagnose(
         return Diagnosis(given, note=f"below {number_words(math.degrees(ROTATION_FLOOR))} deg / "
                          f"{number_words(1e3 * TRANSLATION_FLOOR)} mm there is no mistake to look for")  # fmt: skip
     give_up = (HOPELESS * GUARD * given.rotation, HOPELESS * GUARD * given.translation)
+    # (the floor bounds the other readings' rotations; the flip and a scale keep the pairwise turns as given)
+    fit = fit_unless_rotations_above(2 * GUARD * (given.rotation + ROTATION_EPS) + 1e-6) if named_only else fit_chain
     tested = [
         _flipped(setup, base_H_tool, cam_H_cal, keys, give_up),
         _scaled(setup, base_H_tool, cam_H_cal, keys, give_up),
-        *(_read(setup, r, cam_H_cal, give_up) for r in readings),
-        *_pairings(setup, base_H_tool, cam_H_cal, keys, give_up),
+        *(_read(setup, r, cam_H_cal, give_up, fit) for r in readings),
+        *_pairings(setup, base_H_tool, cam_H_cal, keys, give_up, fit),
         _bad_pose(setup, base_H_tool, cam_H_cal, given, give_up),
     ]
     tested = [e for e in tested if e is not None]
@@ -607,18 +616,18 @@ def _scaled(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys, give_up=None
     )  # fmt: skip
 
 
-def _read(setup: str, reading: Reading, cam_H_cal, give_up=None) -> Explanation | None:
+def _read(setup: str, reading: Reading, cam_H_cal, give_up=None, fit=fit_chain) -> Explanation | None:
     poses = np.asarray(reading.base_H_tool, dtype=float)
     plates = cam_H_cal if reading.cam_H_cal is None else np.asarray(reading.cam_H_cal, dtype=float)
     if poses.shape != cam_H_cal.shape or plates.shape != cam_H_cal.shape or not np.all(np.isfinite(poses)):
         return None
     if not np.all(np.isfinite(plates)):
         return None
-    closure = fit_chain(chain_middles(setup, poses), plates, give_up=give_up)
+    closure = fit(chain_middles(setup, poses), plates, give_up=give_up)
     return Explanation(reading.mistake, reading.key, _escape(reading.cause), _escape(reading.fix), closure)
 
 
-def _pairings(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys, give_up=None) -> list:
+def _pairings(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys, give_up=None, fit=fit_chain) -> list:
     """The images paired with the robot poses one later, one earlier, or in reverse order."""
     m = len(base_H_tool)
     if m - 1 < _FEWEST_KEPT:
@@ -627,9 +636,9 @@ def _pairings(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys, give_up=No
     fix = f"check {_escape(keys.pairing)}"
     shifted = "the pairing looks shifted by one: {image[%d]} fits the robot pose listed for {image[%d]} (and so on)"
     reverse = "the images look paired with the robot poses in reverse order: {image[0]} fits the pose listed for "
-    later = fit_chain(middles[1:], cam_H_cal[:-1], give_up=give_up)
-    earlier = fit_chain(middles[:-1], cam_H_cal[1:], give_up=give_up)
-    reversed_ = fit_chain(middles[::-1], cam_H_cal, give_up=give_up)
+    later = fit(middles[1:], cam_H_cal[:-1], give_up=give_up)
+    earlier = fit(middles[:-1], cam_H_cal[1:], give_up=give_up)
+    reversed_ = fit(middles[::-1], cam_H_cal, give_up=give_up)
     return [
         Explanation("pairing-shifted", keys.pairing, shifted % (0, 1), fix, later, (0, 1)),
         Explanation("pairing-shifted", keys.pairing, shifted % (1, 0), fix, earlier, (0, 1)),

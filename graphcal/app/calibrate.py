@@ -164,10 +164,11 @@ def _record(diagnostic, problem) -> dict:
 
 
 def _chain_test(dataset, used, problem):
-    """The chain test of the problem's images (PnP plate poses, or the measured ones)."""
+    """The chain test of the problem's images (PnP plate poses, or the measured ones): the mistake it names (the
+    readings that cannot be named are not fitted)."""
     from graphcal.initialize import plate_poses
 
-    return chain_test(dataset, used, plate_poses(problem))
+    return chain_test(dataset, used, plate_poses(problem), named_only=True)
 
 
 def _named_poses(dataset, problem, check):

@@ -94,7 +94,7 @@ def repeat_check(dataset, used, images=None) -> list:
     return repeat_diagnostics(find_repeats(dataset.base_H_tool[list(used)], files), images)
 
 
-def chain_test(dataset, used, cam_H_cal):
+def chain_test(dataset, used, cam_H_cal, named_only: bool = False):
     """The chain test of a data set's usable images (:func:`graphcal.mistakes.diagnose`): the usual input mistakes
     tried against the plate poses, with the manifest's keys and the other readings of its pose files
     (:mod:`graphcal.datasets.readings`).
@@ -106,6 +106,8 @@ def chain_test(dataset, used, cam_H_cal):
         The data-set images with a plate pose, in pairing order.
     cam_H_cal : (len(used), 4, 4) float
         Their plate poses, metres.
+    named_only : bool
+        Only the mistake named matters, not the other readings' closures (:func:`graphcal.mistakes.diagnose`).
 
     Returns
     -------
@@ -117,7 +119,7 @@ def chain_test(dataset, used, cam_H_cal):
 
     readings = [r.subset(used) for r in alternative_readings(dataset)]
     return diagnose(dataset.setup, dataset.base_H_tool[list(used)], cam_H_cal, readings=readings,
-                    keys=manifest_keys(dataset))  # fmt: skip
+                    keys=manifest_keys(dataset), named_only=named_only)  # fmt: skip
 
 
 def plain_options(options: Mapping[str, Any]) -> dict:
