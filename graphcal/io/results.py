@@ -39,6 +39,7 @@ from graphcal.diagnostics import Diagnostic
 from graphcal.errors import FileFormatError, InputError
 from graphcal.io.atomic import OutputExistsError, write_atomic
 from graphcal.io.folders import check_results_folder, results_folder
+from graphcal.io.json_text import dumps_indented
 from graphcal.io.limits import read_limited
 from graphcal.pose import invert, matrix_to_halcon_pose, rotation_to_quaternion_wxyz
 from graphcal.readable_sigmas import readable_sigmas
@@ -461,7 +462,7 @@ class ResultFile:
 
 def _json_bytes(document: Mapping) -> bytes:
     try:
-        text = json.dumps(document, indent=1, allow_nan=False, ensure_ascii=False)
+        text = dumps_indented(document, indent=1)  # (json.dumps(..., indent=1, allow_nan=False, ensure_ascii=False))
     except ValueError as exc:  # NaN or infinity somewhere
         raise InputError("document", f"cannot be written as strict JSON: {exc}") from None
     return (text + "\n").encode("utf-8")
