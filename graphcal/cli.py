@@ -468,7 +468,10 @@ def _add_calibration_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--max-iterations", type=int, default=100, metavar="N", help="default 100")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The command line's parser; ``only='calibrate'``: without the other commands' parsers, for a command line
+    that starts with ``calibrate`` (it parses the same: the other commands' names are only looked at when the
+    first word is one of them, and the main parser's usage names none of them)."""
     from graphcal._version import __version__
     from graphcal.app import export as export_app
 
@@ -517,6 +520,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_calibration_options(p)
     export_app.add_frame_options(p)
     p.set_defaults(func=_cmd_calibrate)
+    if only == "calibrate":  # (the other parsers and their modules cost some milliseconds: calibrate needs none)
+        return parser
 
     p = sub.add_parser(
         "check",
@@ -600,7 +605,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv
     want_json = "--json" in argv
-    parser = build_parser()
+    parser = build_parser(only="calibrate" if argv[:1] == ["calibrate"] else None)
 
     def fail(code: int, message: str, exc: BaseException | None = None) -> int:
         message = _one_line(message)

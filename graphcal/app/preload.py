@@ -40,35 +40,35 @@ def map_extension_libraries(*modules: str) -> threading.Thread:
         The thread; not a daemon (an interpreter that exits meanwhile waits the few milliseconds until the
         loader is done rather than stop it half way).
     """
-    thread = threading.Thread(target=_map_all, args=(modules,), name="graphcal-map-libraries", daemon=False)
+    # The files are found here, by this thread: the other one only calls dlopen (which releases the interpreter lock),
+    # so that neither waits for the other's Python code (the lock changes hands every 5 ms when both want it).
+    paths = [path for path in map(_library, modules) if path is not None]
+    thread = threading.Thread(target=_map_all, args=(paths,), name="graphcal-map-libraries", daemon=False)
     thread.start()
     return thread
 
 
-def _map_all(modules: tuple[str, ...]) -> None:
-    for name in modules:
-        if name not in sys.modules:
-            try:
-                _map(name)
-            except Exception:  # noqa: BLE001,S110 - a library not mapped here is the main thread's import to report
-                pass
+def _map_all(paths: list[str]) -> None:
+    for path in paths:
+        try:
+            _MAPPED.append(ctypes.CDLL(path, mode=os.RTLD_NOW))
+        except OSError:  # a library not mapped here is the main thread's import to report
+            pass
 
 
-def _map(name: str) -> None:
-    """Extension module ``name``'s library (``package.module``, a top-level package) mapped by ``dlopen``."""
+def _library(name: str) -> str | None:
+    """The shared library of extension module ``name`` (``package.module``, a top-level package), None when it is
+    imported already or not found."""
     package, _, leaf = name.rpartition(".")
-    if not package or "." in package:
-        return
+    if name in sys.modules or not package or "." in package:
+        return None
     try:  # where the import will find the package: its finders run, its __init__ does not
         spec = importlib.util.find_spec(package)
     except (ImportError, ValueError):
-        return
+        return None
     for folder in (spec.submodule_search_locations or []) if spec is not None else []:
         for suffix in importlib.machinery.EXTENSION_SUFFIXES:
             path = os.path.join(folder, leaf + suffix)
             if os.path.isfile(path):
-                try:
-                    _MAPPED.append(ctypes.CDLL(path, mode=os.RTLD_NOW))
-                except OSError:
-                    pass
-                return
+                return path
+    return None
