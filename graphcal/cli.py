@@ -176,6 +176,9 @@ def _cmd_calibrate(args) -> int:
     target_dir = check_results_folder(out_arg, force=args.force, parameter="--out")  # refuse early, before detecting
     # the rest of the job's modules imported while a second thread detects the plate (graphcal.datasets.background)
     dataset = _load(args.dataset, out, args.quiet or out.json, args.manifest, not args.no_report, _calibrate_imports)
+    from graphcal.app.collection import resume
+
+    resume()  # the modules are imported, the data set read: the collector runs again (graphcal.app.collection)
     from graphcal.app.calibrate import calibrate_dataset
     from graphcal.report.error_model import error_model_lines
     from graphcal.report.summary import CLI_OPTION_WORDS
@@ -636,6 +639,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     from graphcal.errors import DegenerateMotionError, GraphcalError, InputError, NotConvergedError, ProjectionError
     from graphcal.io.atomic import OutputExistsError
 
+    if args.func is not _cmd_calibrate:  # (calibrate starts the collector again once its data set is loaded)
+        from graphcal.app.collection import resume
+
+        resume()
     try:
         with handle_signals():  # SIGTERM and SIGHUP as Ctrl-C: the partial results folder is removed
             return int(args.func(args))
@@ -668,6 +675,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 def command() -> None:
     """The ``graphcal`` program (``python -m graphcal``, the ``graphcal`` script): :func:`main` on ``sys.argv``, then
     the process ends with its exit code without tearing the interpreter down (:mod:`graphcal.app.exiting`)."""
+    from graphcal.app import collection
+
+    collection.pause()  # until calibrate has its modules and data set, or another command starts (app/collection.py)
     code = main()
     from graphcal.app.exiting import end_process
 
