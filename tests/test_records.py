@@ -95,7 +95,10 @@ def test_iteration_stats_follow_the_histories_and_the_cost_is_the_sum_of_squares
     assert [s.rms_pixels for s in stats] == list(result.history_pixels)
     assert [s.rms_metres for s in stats] == list(result.history_metres)
     assert stats[0].damping is None and stats[0].accepted is None  # the start values: no step
-    assert all(s.accepted for s in stats[1:])
+    # Every step is accepted but possibly the last: at the minimum a step may no longer lower the cost in
+    # floating point (it is rejected, the cost stays that of the step before, within rounding).
+    assert all(s.accepted for s in stats[1:-1])
+    assert stats[-1].accepted or stats[-1].cost == pytest.approx(stats[-2].cost, rel=1e-12)
     # LM starts at lambda 1e-5 and divides by 10 on every accepted first trial.
     assert stats[1].damping == pytest.approx(1e-6)
     assert all(b.cost <= a.cost for a, b in zip(stats, stats[1:]))
