@@ -28,6 +28,7 @@ from graphcal.budget import NOISE_FREE, discrepancy_statistics, image_systems, i
 from graphcal.convergence import not_converged_diagnostic
 from graphcal.detectable import unseen_diagnostics, unseen_per_image
 from graphcal.diagnostics import Diagnostic
+from graphcal.plate_scale import plate_scale, plate_scale_diagnostic
 from graphcal.engine import (
     PARAMETER_NAMES,
     EngineChoice,
@@ -652,6 +653,8 @@ def _with_budget(sub, images, result: Result, solved, b: _BudgetInput, pixel_cov
                   model=b.name, error_budget=budget)  # fmt: skip
     budget = replace(budget, **image_set_predictions(sub, out))
     diagnostics = out.diagnostics + tuple(screened_diagnostic(budget) + per_image_diagnostic(budget, b.held))
+    scale = plate_scale(fit, assessment)  # a declared plate size (or robot unit) that is off: only the chain sees it
+    diagnostics += tuple(plate_scale_diagnostic(scale, result.unknown_names, covariance.tangent))
     if not b.with_per_image and b.requested == "auto":  # the test chose pixel noise: could it have seen more?
         unseen = unseen_per_image(fit, assessment, budget.plate_distance)
         diagnostics += tuple(unseen_diagnostics(unseen, result.unknown_names[0]))
@@ -680,4 +683,7 @@ def _robot_noise_model(problem, images, unknowns, held_names, opt: FitOptions, e
     out = replace(result, covariance=covariance, pixel_covariance=exact[0].covariance, model="robot-noise",
                   error_budget=budget)  # fmt: skip
     out = replace(out, error_budget=replace(budget, **image_set_predictions(sub, out)))
+    scale = plate_scale(fit, assessment)
+    out = replace(out, diagnostics=out.diagnostics + tuple(plate_scale_diagnostic(scale, out.unknown_names,
+                                                                                  covariance.tangent)))
     return (_floor_labels(out) if floor_weighted else out), eiv.solution
