@@ -35,17 +35,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from graphcal.budget import sandwich
 from graphcal.diagnostics import Diagnostic
-from graphcal.transforms import exp_se3
 
-__all__ = ["PlateScale", "plate_scale", "plate_scale_diagnostic", "SIGNIFICANCE", "MIN_DEVIATION"]
+__all__ = [
+    "PlateScale",
+    "plate_scale",
+    "plate_scale_diagnostic",
+    "SIGNIFICANCE",
+    "MIN_DEVIATION",
+    "BIAS_SIGMAS",
+    "bias_in_sigmas",
+]
 
 #: A scale is named when it is this many of its sigmas from 1 ...
 SIGNIFICANCE = 5.0
 #: ... and at least this far from 1 (relative): below, the bias it causes is within what the robot's own accuracy
 #: and the plate's manufacturing (a printed board: ~0.1 %) leave.
 MIN_DEVIATION = 0.003
+#: A named scale whose correction moves a pose by more than this many of its sigmas makes the result untrusted.
+BIAS_SIGMAS = 2.0
 #: A sigma above this (relative) means the motions do not determine the scale: said as an 'info' note.
 UNDETERMINED_SIGMA = 0.02
 
@@ -97,28 +105,54 @@ def plate_scale(fit, assessment) -> PlateScale | None:
     """
     systems, pose, params, group = fit.systems, fit.pose, fit.params, fit.pose_group
     n = params.shape[2]
-    other = np.zeros((n + 1, n + 1))
-    other[:n, :n] = fit.information - fit.marks_information
+    marks_info = _gram(params.reshape(-1, n))
+    other = fit.information - marks_info
     if assessment.screened:  # images screened as outliers: their pull is not the plate's
         keep = np.ones(len(systems.counts), dtype=bool)
         keep[list(assessment.screened)] = False
         systems, pose, params, group = systems.subset(keep), pose[keep], params[keep], group[keep]
+        marks_info = _gram(params.reshape(-1, n))
     if len(systems.counts) == 0 or not systems.full_rank:
         return None
-    chain = exp_se3(-systems.d) @ systems.own  # own = Exp(d) C
-    u = np.zeros((len(chain), 6))
-    u[:, 3:] = -chain[:, :3, 3]  # d C_i / d e (camera frame, left): the plate at exp(-e) of its distance
-    column = np.einsum("mrk,mk->mr", pose, u)[:, :, None]
-    h, meat = sandwich(pose, np.concatenate([params, column], axis=2), systems.robot_map, assessment.rot_var,
-                       assessment.trans_var, assessment.pixel_var, other, _relabel(group))  # fmt: skip
+    # The chain's translations (own = Exp(d) C, to first order in d: t_C = t_own - w x t_own - v; the second order
+    # is |w|^2 |t|, below a micrometre).
+    t_own = systems.own[:, :3, 3]
+    u = np.zeros((len(t_own), 6))
+    u[:, 3:] = np.cross(systems.d[:, :3], t_own) + systems.d[:, 3:] - t_own  # d C_i / d e: the plate at exp(-e)
+    column = (pose @ u[:, :, None])[:, :, 0]  # (M, R): the marks' column of the scale
+    augmented = np.concatenate([params, column[:, :, None]], axis=2)
+    cross = pose.transpose(0, 2, 1) @ augmented  # (M, 6, n + 1): J_C^T J_theta per image, the scale last
+    rot_var, trans_var = assessment.rot_var, assessment.trans_var
+    if assessment.has_per_image:
+        # The per-image error estimated with the scale fitted: the budget's own took the scale's misfit for a
+        # per-image error, which would grow the sigma with the bias (z stuck near 5 whatever the scale).
+        rot_var, trans_var = _per_image_with_scale(systems, cross[:, :, :n], u, assessment.pixel_var, rot_var,
+                                                   trans_var)  # fmt: skip
+    # The budget's sandwich (graphcal.budget.sandwich) with the scale's column added.
+    g = np.empty((n + 1, n + 1))
+    g[:n, :n] = marks_info
+    g[:n, n] = g[n, :n] = params.reshape(-1, n).T @ column.reshape(-1)
+    g[n, n] = float(np.sum(column * column))
+    h = g.copy()
+    h[:n, :n] += other
+    meat = assessment.pixel_var * g
+    meat[:n, :n] += other
+    if rot_var > 0 or trans_var > 0:
+        lever = systems.robot_map.transpose(0, 2, 1) @ cross
+        labels = np.unique(group, return_inverse=True)[1].reshape(-1)
+        if labels.max() + 1 < len(labels):  # images that repeat a robot pose: one draw of its error
+            grouped = np.zeros((int(labels.max()) + 1,) + lever.shape[1:])
+            np.add.at(grouped, labels, lever)
+            lever = grouped
+        lever = lever * np.sqrt(np.array([rot_var] * 3 + [trans_var] * 3))[:, None]
+        meat += _gram(lever.reshape(-1, n + 1))
     try:
         inverse = np.linalg.inv(h)
     except np.linalg.LinAlgError:
         return None
-    pull = float(np.einsum("mi,mij,mj->", u, systems.N, systems.d))  # -J_e^T r at the solution
+    pull = float(np.sum(u * (systems.N @ systems.d[:, :, None])[:, :, 0]))  # -J_e^T r at the solution
     e = float(inverse[n, n]) * pull  # the log of the scale: translations x exp(-e), symmetric in s and 1 / s
-    cov = inverse @ meat @ inverse
-    sigma = math.sqrt(max(float(cov[n, n]), 0.0))
+    sigma = math.sqrt(max(float(inverse[n] @ meat @ inverse[:, n]), 0.0))
     # The fit with the scale held at its estimate: the other variables move by -H^-1 h_e e (linearised).
     shift = -np.linalg.solve(h[:n, :n], h[:n, n]) * e
     tangent = fit.tangent_map[:12] @ shift
@@ -126,16 +160,65 @@ def plate_scale(fit, assessment) -> PlateScale | None:
     return PlateScale(scale, sigma * scale, tangent[:6], tangent[6:12])
 
 
-def _relabel(labels: np.ndarray) -> np.ndarray:
-    """Labels renumbered 0, 1, ... (a subset's)."""
-    return np.unique(labels, return_inverse=True)[1].astype(int).reshape(-1)
+def _gram(a: np.ndarray) -> np.ndarray:
+    return a.T @ a
 
 
-def plate_scale_diagnostic(found: PlateScale | None, names: tuple[str, str], tangent: np.ndarray,
-                           severity: str = "error") -> list:  # fmt: skip
+def _per_image_with_scale(systems, cross: np.ndarray, u: np.ndarray, pixel_var: float, rot_var: float,
+                          trans_var: float) -> tuple[float, float]:  # fmt: skip
+    """The per-image error's variances with the scale fitted too: the budget's shape (its rotation / translation
+    ratio), sized by the moment of the residual discrepancies as :func:`graphcal.budget.estimate_per_image` sizes
+    it (observed minus the pixel noise's share, over a unit size's share).
+
+    The discrepancies ``d_i`` are fitted on every variable's effect on the image's own plate pose: ``N_i^-1
+    cross_i`` (``cross_i = J_C^T J_theta``: for X and Z that is the chain's ``T_i``; for refined camera parameters
+    the own fit's move when they change, which ``T_i`` lacks) and the scale's ``u_i`` (M, 6).
+    """
+    n_info = systems.N
+    n_chain = systems.T.shape[2]
+    moves = [systems.T]  # (X's and Z's: the chain's map; the camera's: the own fit's move, solved for)
+    if cross.shape[2] > n_chain:
+        moves.append(np.linalg.solve(n_info, cross[:, :, n_chain:]))
+    t = np.concatenate(moves + [u[:, :, None]], axis=2)
+    nt = n_info @ t
+    normal = (t.transpose(0, 2, 1) @ nt).sum(axis=0)
+    inverse = np.linalg.pinv(normal,
+                             rcond=1e-12, hermitian=True)  # fmt: skip
+    delta = inverse @ (nt.reshape(-1, nt.shape[2]).T @ systems.d.reshape(-1))
+    residual = systems.d - t @ delta
+    observed = float(np.sum(residual * (n_info @ residual[:, :, None])[:, :, 0]))
+    # E[r' N r] when the discrepancies have covariance V: sum tr(N_i V_i) - tr(inverse sum T_i' N_i V_i N_i T_i).
+    noise = pixel_var * (6 * len(t) - float(np.trace(inverse @ normal)))
+    m = systems.robot_map
+    v = (m * np.array([rot_var] * 3 + [trans_var] * 3)) @ m.transpose(0, 2, 1)
+    projected = (nt.transpose(0, 2, 1) @ v @ nt).sum(axis=0)
+    unit = float(np.sum(n_info * v)) - float(np.trace(inverse @ projected))
+    size = max(observed - noise, 0.0) / unit if unit > 0 else 0.0
+    return rot_var * size, trans_var * size
+
+
+def bias_in_sigmas(found: PlateScale, tangent: np.ndarray) -> dict:
+    """The poses' shifts under the corrected scale in their own sigmas (square root of the trace of the result's
+    covariance block, ``tangent`` (12 + k, 12 + k)): {'plate_rotation', 'plate_translation', 'camera_rotation',
+    'camera_translation'} (each the shift's norm over that sigma; inf for a held part that moves)."""
+    out = {}
+    for pose, shift, start in (("plate", found.plate_shift, 0), ("camera", found.camera_shift, 6)):
+        for part, first in (("rotation", 0), ("translation", 3)):
+            k = start + first
+            sigma = math.sqrt(max(float(np.trace(tangent[k : k + 3, k : k + 3])), 0.0))
+            size = float(np.linalg.norm(shift[first : first + 3]))
+            out[f"{pose}_{part}"] = size / sigma if sigma > 0 else (math.inf if size > 1e-12 else 0.0)
+    return out
+
+
+def plate_scale_diagnostic(found: PlateScale | None, names: tuple[str, str], tangent: np.ndarray) -> list:
     """The 'plate-scale' diagnostic when the rule names the scale; an 'info' note when the motions do not
     determine it; nothing otherwise. ``names``: the camera pose's and the plate pose's names (``Result.unknown_names``);
-    ``tangent``: the result's covariance of the poses' tangents (12 + k, 12 + k), for their sigmas."""
+    ``tangent``: the result's covariance of the poses' tangents (12 + k, 12 + k), for their sigmas.
+
+    Severity 'error' when correcting the scale moves a pose by more than :data:`BIAS_SIGMAS` of its sigma (the
+    result is biased beyond its error bars: not to be trusted); 'warning' when the bias stays within them.
+    """
     if found is None:
         return []
     percent, sigma_percent = 100.0 * (found.scale - 1.0), 100.0 * found.sigma
@@ -143,21 +226,39 @@ def plate_scale_diagnostic(found: PlateScale | None, names: tuple[str, str], tan
         camera_mm = 1000.0 * float(np.linalg.norm(found.camera_shift[3:]))
         plate_mm = 1000.0 * float(np.linalg.norm(found.plate_shift[3:]))
         sigmas = [1000.0 * math.sqrt(max(float(np.trace(tangent[k : k + 3, k : k + 3])), 0.0)) for k in (9, 3)]
+        bias = max(bias_in_sigmas(found, tangent).values())
         larger = "larger" if found.scale > 1 else "smaller"
+        beyond = bias > BIAS_SIGMAS
+        verdict = (
+            "{bias:.2g} sigma for the largest: the result should not be trusted until the scale is fixed"
+            if beyond
+            else "{bias:.2g} sigma for the largest, within their error bars"
+        )
         return [
             Diagnostic(
                 "plate-scale",
-                severity,
+                "error" if beyond else "warning",
                 "The chain through the robot poses measures the plate x {scale:.4f} +- {sigma:.4f} of its declared "
                 "size ({z:.3g} sigma from 1): the plate is {abs_percent:.2g} % " + larger + " than declared, or the "
                 "robot's translations are x {robot:.4f} of their true size. Check the plate's declared size (square "
-                "size / the target file) or the robot's translation unit/scale. The poses carry the bias: with the "
-                "scale corrected, {camera} moves by about {camera_mm:.3g} mm (its sigma {camera_sigma_mm:.3g} mm) "
-                "and {plate} by {plate_mm:.3g} mm (its sigma {plate_sigma_mm:.3g} mm).",
-                parameters={"scale": found.scale, "sigma": found.sigma, "z": found.z, "percent": percent,
-                            "abs_percent": abs(percent), "robot": 1.0 / found.scale, "camera": names[0],
-                            "camera_mm": camera_mm, "plate": names[1], "plate_mm": plate_mm,
-                            "camera_sigma_mm": sigmas[0], "plate_sigma_mm": sigmas[1]},
+                "size / the target file) or the robot's translation unit/scale. With the scale corrected, {camera} "
+                "would move by about {camera_mm:.3g} mm (its sigma {camera_sigma_mm:.3g} mm) and {plate} by "
+                "{plate_mm:.3g} mm (its sigma {plate_sigma_mm:.3g} mm): " + verdict + ".",
+                parameters={
+                    "scale": found.scale,
+                    "sigma": found.sigma,
+                    "z": found.z,
+                    "percent": percent,
+                    "abs_percent": abs(percent),
+                    "robot": 1.0 / found.scale,
+                    "camera": names[0],
+                    "camera_mm": camera_mm,
+                    "plate": names[1],
+                    "plate_mm": plate_mm,
+                    "camera_sigma_mm": sigmas[0],
+                    "plate_sigma_mm": sigmas[1],
+                    "bias": bias,
+                },
             )  # fmt: skip
         ]
     if found.sigma > UNDETERMINED_SIGMA:
