@@ -28,7 +28,6 @@ from graphcal.budget import NOISE_FREE, discrepancy_statistics, image_systems, i
 from graphcal.convergence import not_converged_diagnostic
 from graphcal.detectable import unseen_diagnostics, unseen_per_image
 from graphcal.diagnostics import Diagnostic
-from graphcal.plate_scale import plate_scale, plate_scale_diagnostic
 from graphcal.engine import (
     PARAMETER_NAMES,
     EngineChoice,
@@ -56,6 +55,7 @@ from graphcal.model_choice import (
     screened_diagnostic,
 )
 from graphcal.options import check_options, check_pose_pair_options
+from graphcal.plate_scale import plate_scale, plate_scale_diagnostic
 from graphcal.pose import PoseType, as_transform
 from graphcal.prediction import image_set_predictions
 from graphcal.problem import HandEyeProblem, Observation
@@ -684,6 +684,7 @@ def _robot_noise_model(problem, images, unknowns, held_names, opt: FitOptions, e
                   error_budget=budget)  # fmt: skip
     out = replace(out, error_budget=replace(budget, **image_set_predictions(sub, out)))
     scale = plate_scale(fit, assessment)
-    out = replace(out, diagnostics=out.diagnostics + tuple(plate_scale_diagnostic(scale, out.unknown_names,
-                                                                                  covariance.tangent)))
+    out = replace(
+        out, diagnostics=out.diagnostics + tuple(plate_scale_diagnostic(scale, out.unknown_names, covariance.tangent))
+    )
     return (_floor_labels(out) if floor_weighted else out), eiv.solution

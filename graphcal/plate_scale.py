@@ -107,11 +107,8 @@ def plate_scale(fit, assessment) -> PlateScale | None:
     n = params.shape[2]
     marks_info = _gram(params.reshape(-1, n))
     other = fit.information - marks_info
-    if assessment.screened:  # images screened as outliers: their pull is not the plate's
-        keep = np.ones(len(systems.counts), dtype=bool)
-        keep[list(assessment.screened)] = False
-        systems, pose, params, group = systems.subset(keep), pose[keep], params[keep], group[keep]
-        marks_info = _gram(params.reshape(-1, n))
+    # (Images screened as outliers stay in: the result's poses are the fit of all images, and one Gauss-Newton
+    # step needs the other variables' gradient zero, which it is only over all of them.)
     if len(systems.counts) == 0 or not systems.full_rank:
         return None
     # The chain's translations (own = Exp(d) C, to first order in d: t_C = t_own - w x t_own - v; the second order
