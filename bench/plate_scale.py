@@ -53,6 +53,12 @@ def _pose_error(result, truth) -> float:
     return 1000.0 * float(np.linalg.norm(result.poses[name][:3, 3] - truth[name][:3, 3]))
 
 
+def _error_in_sigmas(result, truth) -> float:
+    """The camera pose's translation error over its total sigma (the result's covariance)."""
+    sigma = 1000.0 * math.sqrt(max(float(np.trace(result.covariance.tangent[9:12, 9:12])), 0.0))
+    return _pose_error(result, truth) / sigma
+
+
 def _trial(setup: str, noise: tuple, factor: float, seed: int, refit: bool) -> dict:
     scene = make_scene(setup, num_images=20, seed=seed, pixel_noise=0.2)
     rng = np.random.default_rng(1000 + seed)
@@ -68,7 +74,8 @@ def _trial(setup: str, noise: tuple, factor: float, seed: int, refit: bool) -> d
         result = calibrate(problem)
     found = _seen[-1]
     named = [d for d in result.diagnostics if d.code == "plate-scale"]
-    row = {"flag": bool(named), "error": any(d.severity == "error" for d in named), "z": found.z if found else math.nan, "model": result.model,
+    row = {"flag": bool(named), "error": any(d.severity == "error" for d in named),
+           "sigmas": _error_in_sigmas(result, scene.truth), "z": found.z if found else math.nan, "model": result.model,
            "covered": found is not None and abs(found.scale - 1 / factor) < 2 * found.sigma,
            "before": _pose_error(result, scene.truth), "after": math.nan}  # fmt: skip
     if refit and row["flag"]:
@@ -81,9 +88,10 @@ def _trial(setup: str, noise: tuple, factor: float, seed: int, refit: bool) -> d
 
 
 def synthetic(trials: int) -> None:
-    print("| setup | robot error (deg / mm) | plate declared | named (of which error) | median z | truth within 2 sigma | "
-          "models | camera error before -> after re-fit (mm, median) |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|")
+    print("| setup | robot error (deg / mm) | plate declared | named (error) | median z | truth within 2 sigma | "
+          "camera error / its sigma: median, max of the not named | models | camera error before -> after "
+          "re-fit (mm, median) |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|")
     for setup in ("moving", "stationary"):
         for noise in NOISES:
             for factor in FACTORS:
@@ -93,9 +101,14 @@ def synthetic(trials: int) -> None:
                 after = [r["after"] for r in rows if not math.isnan(r["after"])]
                 before = [r["before"] for r in rows if not math.isnan(r["after"])]
                 fix = f"{np.median(before):.3g} -> {np.median(after):.3g}" if after else "-"
-                print(f"| {setup} | {noise[0]} / {1000 * noise[1]:.1f} | x {factor} | {flagged}/{trials} ({sum(r['error'] for r in rows)}) | "
-                      f"{np.nanmedian([r['z'] for r in rows]):.2f} | {sum(r['covered'] for r in rows)}/{trials} | "
-                      f"{', '.join(models)} | {fix} |", flush=True)  # fmt: skip
+                missed = [r["sigmas"] for r in rows if not r["flag"]]
+                worst = f"{max(missed):.2f}" if missed else "-"
+                errors = sum(r["error"] for r in rows)
+                covered = sum(r["covered"] for r in rows)
+                print(f"| {setup} | {noise[0]} / {1000 * noise[1]:.1f} | x {factor} | {flagged}/{trials} ({errors}) | "
+                      f"{np.nanmedian([r['z'] for r in rows]):.2f} | {covered}/{trials} | "
+                      f"{np.median([r['sigmas'] for r in rows]):.2f}, {worst} | {', '.join(models)} | {fix} |",
+                      flush=True)  # fmt: skip
 
 
 def real() -> None:
@@ -111,7 +124,7 @@ def real() -> None:
             warnings.simplefilter("ignore")
             result = calibrate(ds.problem())
         found = _seen[-1] if _seen else None
-        codes = [d.code for d in result.diagnostics if d.code.startswith("plate-scale")]
+        codes = [f"{d.code} ({d.severity})" for d in result.diagnostics if d.code.startswith("plate-scale")]
         if found is None:
             print(f"| {manifest.stem} | {result.model} | - | - | - | {codes} |", flush=True)
             continue

@@ -235,15 +235,17 @@ def plate_scale_diagnostic(found: PlateScale | None, names: tuple[str, str], tan
             Diagnostic(
                 "plate-scale",
                 "error" if beyond else "warning",
-                "The chain through the robot poses measures the plate x {scale:.4f} +- {sigma:.4f} of its declared "
-                "size ({z:.3g} sigma from 1): the plate is {abs_percent:.2g} % " + larger + " than declared, or the "
-                "robot's translations are x {robot:.4f} of their true size. Check the plate's declared size (square "
-                "size / the target file) or the robot's translation unit/scale. With the scale corrected, {camera} "
-                "would move by about {camera_mm:.3g} mm (its sigma {camera_sigma_mm:.3g} mm) and {plate} by "
-                "{plate_mm:.3g} mm (its sigma {plate_sigma_mm:.3g} mm): " + verdict + ".",
+                "The chain through the robot poses measures the plate x {scale:.4f} of its declared size (+- "
+                "{sigma_percent:.2g} %, {z:.3g} sigma from 1): the plate is {abs_percent:.2g} % "
+                + larger
+                + " than declared, or the robot's translations are x {robot:.4f} of their true size. Check the "
+                "plate's declared size (square size / the target file) or the robot's translation unit/scale. With "
+                "the scale corrected, {camera} would move by about {camera_mm:.3g} mm (its sigma {camera_sigma_mm:.3g} "
+                "mm) and {plate} by {plate_mm:.3g} mm (its sigma {plate_sigma_mm:.3g} mm): " + verdict + ".",
                 parameters={
                     "scale": found.scale,
                     "sigma": found.sigma,
+                    "sigma_percent": sigma_percent,
                     "z": found.z,
                     "percent": percent,
                     "abs_percent": abs(percent),
@@ -256,7 +258,7 @@ def plate_scale_diagnostic(found: PlateScale | None, names: tuple[str, str], tan
                     "plate_sigma_mm": sigmas[1],
                     "bias": bias,
                 },
-            )  # fmt: skip
+            )
         ]
     if found.sigma > UNDETERMINED_SIGMA:
         return [
