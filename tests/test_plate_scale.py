@@ -115,3 +115,15 @@ def test_pixel_noise_model_names_one_percent():
     named = _named(_calibrate(problem, model="pixel-noise"))
     assert named is not None and named.severity == "error"
     assert abs(named.parameters["scale"] - 1 / 0.99) < 0.1 * (1 / 0.99 - 1)
+
+
+def test_a_telecentric_camera_is_not_checked():
+    """Its images do not determine their plate poses (no depth): the check does not apply, and says nothing."""
+    from graphcal.cameras import TelecentricDivisionCamera
+
+    camera = TelecentricDivisionCamera(
+        magnification=0.05, kappa=-100.0, sx=5.0e-6, sy=5.0e-6, cx=640.0, cy=512.0, width=1280, height=1024
+    )
+    scene = make_scene("moving", camera=camera, num_images=12, pixel_noise=0.2, seed=5, max_tilt_deg=30)
+    result = _calibrate(scene.problem, start=dict(scene.truth), hold={"cam_H_tool": ["tz"]})
+    assert not [d for d in result.diagnostics if d.code.startswith("plate-scale")]
