@@ -9,15 +9,16 @@ offset) imply. Equivalently, the robot's translations are ``1 / s`` times too la
 So ``s`` is one extra parameter around the final fit. With the plate points ``p`` scaled to ``exp(e) p``, a
 central camera sees image ``i``'s plate pose ``C_i = [R_i, t_i]`` (camera frame) as ``[R_i, exp(-e) t_i]``: for a
 small ``e`` the left perturbation ``[0, -e t_i]`` (rotation, translation), and its marks' Jacobian column is
-``J_C,i [0, -t_i]``; ``s = exp(e)``. Added to the fit's
-linearisation (the marks' compressed Jacobians, whitened) it gives
+``J_C,i [0, -t_i]``; ``s = exp(e)``. Added to the fit's linearisation (the marks' compressed Jacobians,
+whitened) it gives
 
 * the estimate: one Gauss-Newton step from the solution (where the other variables' gradient is zero),
   ``e = (H^-1)_ee sum_i u_i^T N_i d_i`` with ``u_i = [0, -t_i]``, ``N_i`` the image's information about its plate
   pose and ``d_i`` the step its own fit takes from the chain (:class:`graphcal.budget.ImageSystems`);
 * its sigma: the chosen model's honest covariance, the budget's sandwich (:func:`graphcal.budget.sandwich`) with
   the scale's column added, so that a per-image error or a refined focal length that trades with the scale
-  widens the sigma instead of hiding the bias;
+  widens the sigma instead of hiding the bias (the per-image error re-sized with the scale fitted: the budget's
+  own estimate holds the scale's misfit);
 * what it means: the change of the poses if the scale were corrected, ``-H_thth^-1 h_th,e e`` (the fit with the
   scale held at its estimate, linearised).
 
@@ -25,7 +26,7 @@ The check is a few small matrix products and one (n + 1)-square inverse (n: the 
 refined camera parameters). docs/quality.md ('The plate's scale') gives the rule and its simulations.
 
 Units: ``scale`` is dimensionless (true plate lengths = scale x declared ones); the poses' shifts in metres and
-radians inside, millimetres and degrees in the message.
+radians inside, millimetres in the message.
 """
 
 from __future__ import annotations
