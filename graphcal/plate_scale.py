@@ -178,19 +178,22 @@ def _per_image_with_scale(systems, cross: np.ndarray, u: np.ndarray, pixel_var: 
     if cross.shape[2] > n_chain:
         moves.append(np.linalg.solve(n_info, cross[:, :, n_chain:]))
     t = np.concatenate(moves + [u[:, :, None]], axis=2)
+    k = t.shape[2]
     nt = n_info @ t
-    normal = (t.transpose(0, 2, 1) @ nt).sum(axis=0)
-    inverse = np.linalg.pinv(normal,
-                             rcond=1e-12, hermitian=True)  # fmt: skip
-    delta = inverse @ (nt.reshape(-1, nt.shape[2]).T @ systems.d.reshape(-1))
+    w, vec = np.linalg.eigh((t.transpose(0, 2, 1) @ nt).sum(axis=0))
+    kept = w > 1e-12 * w[-1]  # (a pseudo-inverse: camera parameters the plate poses hardly see)
+    inverse = (vec[:, kept] / w[kept]) @ vec[:, kept].T
+    delta = inverse @ (nt.reshape(-1, k).T @ systems.d.reshape(-1))
     residual = systems.d - t @ delta
     observed = float(np.sum(residual * (n_info @ residual[:, :, None])[:, :, 0]))
-    # E[r' N r] when the discrepancies have covariance V: sum tr(N_i V_i) - tr(inverse sum T_i' N_i V_i N_i T_i).
-    noise = pixel_var * (6 * len(t) - float(np.trace(inverse @ normal)))
+    # E[r' N r] when the discrepancies have covariance V: sum tr(N_i V_i) - tr(inverse sum T_i' N_i V_i N_i T_i);
+    # for the pixel noise's V_i = pixel_var N_i^-1 that is pixel_var (6 M - rank).
+    noise = pixel_var * (6 * len(t) - int(kept.sum()))
     m = systems.robot_map
-    v = (m * np.array([rot_var] * 3 + [trans_var] * 3)) @ m.transpose(0, 2, 1)
-    projected = (nt.transpose(0, 2, 1) @ v @ nt).sum(axis=0)
-    unit = float(np.sum(n_info * v)) - float(np.trace(inverse @ projected))
+    root = np.sqrt(np.array([rot_var] * 3 + [trans_var] * 3))
+    lever = (m.transpose(0, 2, 1) @ nt) * root[:, None]  # (M, 6, k): V_i = m D m^T, so T' N V N T = lever' lever
+    flat = lever.reshape(-1, k)
+    unit = float(np.sum((m * (n_info @ m)).sum(axis=1) * root**2)) - float(np.sum(inverse * (flat.T @ flat)))
     size = max(observed - noise, 0.0) / unit if unit > 0 else 0.0
     return rot_var * size, trans_var * size
 
