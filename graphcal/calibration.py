@@ -55,6 +55,7 @@ from graphcal.model_choice import (
     screened_diagnostic,
 )
 from graphcal.options import check_options, check_pose_pair_options
+from graphcal.plate_scale import plate_scale, plate_scale_diagnostic
 from graphcal.pose import PoseType, as_transform
 from graphcal.prediction import image_set_predictions
 from graphcal.problem import HandEyeProblem, Observation
@@ -652,6 +653,8 @@ def _with_budget(sub, images, result: Result, solved, b: _BudgetInput, pixel_cov
                   model=b.name, error_budget=budget)  # fmt: skip
     budget = replace(budget, **image_set_predictions(sub, out))
     diagnostics = out.diagnostics + tuple(screened_diagnostic(budget) + per_image_diagnostic(budget, b.held))
+    scale = plate_scale(fit, assessment)  # a declared plate size (or robot unit) that is off: only the chain sees it
+    diagnostics += tuple(plate_scale_diagnostic(scale, result.unknown_names, covariance.tangent))
     if not b.with_per_image and b.requested == "auto":  # the test chose pixel noise: could it have seen more?
         unseen = unseen_per_image(fit, assessment, budget.plate_distance)
         diagnostics += tuple(unseen_diagnostics(unseen, result.unknown_names[0]))
@@ -680,4 +683,8 @@ def _robot_noise_model(problem, images, unknowns, held_names, opt: FitOptions, e
     out = replace(result, covariance=covariance, pixel_covariance=exact[0].covariance, model="robot-noise",
                   error_budget=budget)  # fmt: skip
     out = replace(out, error_budget=replace(budget, **image_set_predictions(sub, out)))
+    scale = plate_scale(fit, assessment)
+    out = replace(
+        out, diagnostics=out.diagnostics + tuple(plate_scale_diagnostic(scale, out.unknown_names, covariance.tangent))
+    )
     return (_floor_labels(out) if floor_weighted else out), eiv.solution
