@@ -85,6 +85,10 @@ __all__ = [
     "camera_fit_test",
     "sandwich",
     "sandwich_of_normals",
+    "SandwichParts",
+    "sandwich_parts",
+    "marks_gram",
+    "covariance_of_sandwich",
     "NOISE_FREE",
 ]
 
@@ -617,9 +621,61 @@ def sandwich(
         share its error, their levers add before the square. (Copies of one image are left out before the fit:
         :func:`graphcal.calibration.calibrate` uses each once.)
     """
-    h_marks = np.einsum("mki,mkj->ij", params, params)
-    cross = np.einsum("mki,mkj->mij", pose, params)  # (M, 6, n): J_C^T J_theta per image
-    return sandwich_of_normals(cross, h_marks, robot_map, rot_var, trans_var, pixel_var, other_info, pose_group)
+    parts = sandwich_parts(pose.transpose(0, 2, 1) @ params, marks_gram(params), robot_map, pose_group)
+    return parts.sandwich(rot_var, trans_var, pixel_var, other_info)
+
+
+def marks_gram(params: np.ndarray) -> np.ndarray:
+    """``sum_i params_i^T params_i`` (n, n) of the images' compressed Jacobians (M, R, n): one product over the
+    stacked rows."""
+    flat = params.reshape(-1, params.shape[2])
+    return flat.T @ flat
+
+
+@dataclass(frozen=True)
+class SandwichParts:
+    """The products of a fit's sandwich that the error sizes only scale: formed once per fit, then the bread and
+    meat of any budget are sums of them (:meth:`sandwich`).
+
+    Attributes
+    ----------
+    h_marks : (n, n) float
+        The marks' information ``sum_i J_theta,i^T J_theta,i``.
+    rot, trans : (n, n) float
+        ``sum_g L_g^T E L_g`` over the robot poses, ``L_g`` the levers of a pose's images summed (``L_i = M_i^T
+        J_C,i^T J_theta,i``), ``E`` the selector of the rotation (translation) rows: ``S = rot_var rot + trans_var
+        trans``.
+    """
+
+    h_marks: np.ndarray
+    rot: np.ndarray
+    trans: np.ndarray
+
+    def sandwich(self, rot_var: float, trans_var: float, pixel_var: float,
+                 other_info: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+        """(H, meat) as :func:`sandwich`'s."""
+        other = 0.0 if other_info is None else other_info
+        meat = pixel_var * self.h_marks + other
+        if rot_var:
+            meat = meat + rot_var * self.rot
+        if trans_var:
+            meat = meat + trans_var * self.trans
+        return self.h_marks + other, meat
+
+
+def sandwich_parts(cross: np.ndarray, h_marks: np.ndarray, robot_map: np.ndarray,
+                   pose_group: np.ndarray | None = None) -> SandwichParts:  # fmt: skip
+    """:class:`SandwichParts` from ``cross`` (M, 6, n) per image ``J_C^T J_theta``, ``h_marks`` (n, n) and
+    :func:`sandwich`'s ``robot_map`` and ``pose_group``."""
+    lever = robot_map.transpose(0, 2, 1) @ cross  # (M, 6, n)
+    if pose_group is not None and len(pose_group) and int(pose_group.max()) + 1 < len(pose_group):
+        grouped = np.zeros((int(pose_group.max()) + 1,) + lever.shape[1:])
+        np.add.at(grouped, pose_group, lever)
+        lever = grouped
+    n = lever.shape[2]
+    rot = lever[:, :3].reshape(-1, n)
+    trans = lever[:, 3:].reshape(-1, n)
+    return SandwichParts(h_marks, rot.T @ rot, trans.T @ trans)
 
 
 def sandwich_of_normals(cross: np.ndarray, h_marks: np.ndarray, robot_map: np.ndarray, rot_var: float,
@@ -627,22 +683,22 @@ def sandwich_of_normals(cross: np.ndarray, h_marks: np.ndarray, robot_map: np.nd
                         pose_group: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """:func:`sandwich` from the products it needs: ``cross`` (M, 6, n) per image ``J_C^T J_theta``, ``h_marks``
     (n, n) the marks' ``sum J_theta^T J_theta``; the other arguments as :func:`sandwich`'s."""
-    other = 0.0 if other_info is None else other_info
-    lever = np.einsum("mji,mjk->mik", robot_map, cross)  # (M, 6, n)
-    if pose_group is not None:
-        grouped = np.zeros((int(pose_group.max()) + 1,) + lever.shape[1:])
-        np.add.at(grouped, pose_group, lever)
-        lever = grouped
-    d = np.array([rot_var] * 3 + [trans_var] * 3)
-    s = np.einsum("mki,k,mkj->ij", lever, d, lever)
-    return h_marks + other, pixel_var * h_marks + other + s
+    if not rot_var and not trans_var:  # (no per-image error: the levers do not enter)
+        other = 0.0 if other_info is None else other_info
+        return h_marks + other, pixel_var * h_marks + other
+    parts = sandwich_parts(cross, h_marks, robot_map, pose_group)
+    return parts.sandwich(rot_var, trans_var, pixel_var, other_info)
 
 
 def budget_covariance(*args, **kwargs) -> np.ndarray:
     """The covariance of the estimate under the budget, ``H^-1 meat H^-1`` (module docstring), over the free
     variables (n, n); the arguments as :func:`sandwich`'s."""
-    h, meat = sandwich(*args, **kwargs)
-    inverse = np.linalg.inv(h)
+    return covariance_of_sandwich(*sandwich(*args, **kwargs))
+
+
+def covariance_of_sandwich(h: np.ndarray, meat: np.ndarray, inverse: np.ndarray | None = None) -> np.ndarray:
+    """``H^-1 meat H^-1``, symmetrised (``inverse``: ``H^-1`` when the caller has it)."""
+    inverse = np.linalg.inv(h) if inverse is None else inverse
     cov = inverse @ meat @ inverse
     return 0.5 * (cov + cov.T)
 

@@ -26,6 +26,7 @@ docs/quality.md, "The error budget", says the same for users.
 from __future__ import annotations
 
 import copy
+import functools
 import math
 from dataclasses import dataclass, replace
 
@@ -38,17 +39,19 @@ from graphcal.budget import (
     ComponentTest,
     ErrorBudget,
     ImageSystems,
-    budget_covariance,
+    SandwichParts,
     camera_fit_test,
+    covariance_of_sandwich,
     discrepancy_statistics,
     estimate_per_image,
     image_systems,
     intrinsics_test,
     is_outlier,
+    marks_gram,
     outlier_excess,
     per_image_test,
-    sandwich,
     sandwich_of_normals,
+    sandwich_parts,
 )
 from graphcal.diagnostics import Diagnostic
 from graphcal.engine import INTRINSICS_KEY, IntrinsicsMarksTerm, IntrinsicsModel, MarksTerm, Solution
@@ -184,10 +187,32 @@ class MarksFit:
     tangent_map: np.ndarray
     pose_group: np.ndarray
 
-    @property
+    @functools.cached_property
     def marks_information(self) -> np.ndarray:
-        """The marks' part of :attr:`information`."""
-        return np.einsum("mki,mkj->ij", self.params, self.params)
+        """The marks' part of :attr:`information`. (The products below are formed once per fit: the tests, the
+        budget, its covariance and the unseen per-image error all read them.)"""
+        return marks_gram(self.params)
+
+    @functools.cached_property
+    def other_information(self) -> np.ndarray:
+        """The other measurements' part of :attr:`information` (pose observations, priors, extensions)."""
+        return self.information - self.marks_information
+
+    @functools.cached_property
+    def sandwich_parts(self) -> SandwichParts:
+        """The sandwich's products over the free variables (:class:`graphcal.budget.SandwichParts`)."""
+        cross = self.pose.transpose(0, 2, 1) @ self.params  # (M, 6, n): J_C^T J_theta per image
+        return sandwich_parts(cross, self.marks_information, self.systems.robot_map, self.pose_group)
+
+    @functools.cached_property
+    def bread_inverse(self) -> np.ndarray:
+        """``H^-1`` of the sandwich (the marks' information and the other measurements')."""
+        return np.linalg.inv(self.marks_information + self.other_information)
+
+    def sandwich(self, assessment: Assessment, per_image: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """The sandwich's (H, meat) under ``assessment`` (without its per-image error unless ``per_image``)."""
+        rot, trans = (assessment.rot_var, assessment.trans_var) if per_image else (0.0, 0.0)
+        return self.sandwich_parts.sandwich(rot, trans, assessment.pixel_var, self.other_information)
 
 
 def marks_fit(marks: MarksTerm, solution: Solution, chain, starts: np.ndarray | None = None) -> MarksFit:
@@ -316,17 +341,7 @@ def _relabel(labels: np.ndarray) -> np.ndarray:
 
 def budget_variable_covariance(fit: MarksFit, assessment: Assessment) -> np.ndarray:
     """The covariance of the free variables (and refined camera parameters) under the budget, whitened units."""
-    other = fit.information - fit.marks_information
-    return budget_covariance(
-        fit.pose,
-        fit.params,
-        fit.systems.robot_map,
-        assessment.rot_var,
-        assessment.trans_var,
-        assessment.pixel_var,
-        other,
-        fit.pose_group,
-    )
+    return covariance_of_sandwich(*fit.sandwich(assessment), fit.bread_inverse)
 
 
 def intrinsics_tests(marks: MarksTerm, solution: Solution, fit: MarksFit, assessment: Assessment) -> tuple:
@@ -361,7 +376,7 @@ def intrinsics_tests(marks: MarksTerm, solution: Solution, fit: MarksFit, assess
     # when no image is left out; without the screened images, minus their marks' pull.
     gradient[:n] -= pull.sum(axis=0)[:n]
     other = np.zeros((n + k, n + k))
-    other[:n, :n] = fit.information - fit.marks_information
+    other[:n, :n] = fit.other_information
     h, meat = sandwich_of_normals(cross_all[keep], normal_all[keep].sum(axis=0), fit.systems.robot_map[keep],
                                   assessment.rot_var, assessment.trans_var, assessment.pixel_var, other,
                                   _relabel(fit.pose_group[keep]))  # fmt: skip
@@ -420,14 +435,12 @@ def covariance_shares(fit: MarksFit, assessment: Assessment) -> dict:
     less the one with them known.
     """
     n = fit.params.shape[2] - len(fit.extra)
-    other = fit.information - fit.marks_information
-    h, meat = sandwich(fit.pose, fit.params, fit.systems.robot_map, assessment.rot_var, assessment.trans_var,
-                       assessment.pixel_var, other, fit.pose_group)  # fmt: skip
-    _, pixel_meat = sandwich(fit.pose, fit.params, fit.systems.robot_map, 0.0, 0.0, assessment.pixel_var, other,
-                             fit.pose_group)  # fmt: skip
-    inverse = np.linalg.inv(h)
+    h, meat = fit.sandwich(assessment)
+    _, pixel_meat = fit.sandwich(assessment, per_image=False)
+    inverse = fit.bread_inverse
     total = (inverse @ meat @ inverse)[:n, :n]
-    known = np.linalg.inv(h[:n, :n])  # the poses' bread with the camera's parameters known
+    # The poses' bread with the camera's parameters known (without refined ones: the whole bread).
+    known = np.linalg.inv(h[:n, :n]) if fit.extra else inverse
     parts = {
         "pixels": known @ pixel_meat[:n, :n] @ known,
         "per_image": known @ (meat - pixel_meat)[:n, :n] @ known,

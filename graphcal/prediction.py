@@ -204,6 +204,46 @@ def _padded(points_cal: list) -> tuple[np.ndarray, np.ndarray]:
 
 def _expected_mark_errors(result, points: np.ndarray, counts: np.ndarray, base_H_tool: np.ndarray) -> list[float]:
     """:func:`expected_mark_errors` of padded points (:func:`_padded`)."""
+    if len(result.covariance.parameter_names) > 12:  # refined camera parameters: their columns as well
+        return _expected_from_jacobians(result, points, counts, base_H_tool)
+    pixel_var, d = _budget_terms(result)
+    # Without camera parameters every column is a camera-frame perturbation of the plate pose mapped by a 6 x 6
+    # (or 6 x 12) matrix A_i, so sum_rows (J Cov J^T) = tr(A_i Cov A_i^T G_i) with G_i the 6 x 6 Gram matrix of
+    # the image's perturbation rows: no (M, 2N, 12) Jacobian (the same sums in another order).
+    gram, maps, robot = _perturbation_grams(result, points, counts, base_H_tool)
+    spread = maps @ result.covariance.tangent @ maps.transpose(0, 2, 1)
+    total = 2 * counts * pixel_var + (spread * gram).sum(axis=(1, 2))
+    if d.any():
+        total = total + ((robot * d) @ robot.transpose(0, 2, 1) * gram).sum(axis=(1, 2))
+    return [math.sqrt(max(float(t), 0.0) / c) for t, c in zip(total, counts)]
+
+
+def _perturbation_grams(result, points: np.ndarray, counts: np.ndarray, base_H_tool: np.ndarray):
+    """Per image, the Gram matrix (M, 6, 6) of its marks' rows ``d pixel / d xi`` for a camera-frame perturbation
+    ``xi`` of its plate pose (padding rows left out), and the maps from the covariance's variables (M, 6, 12) and
+    from the robot error (M, 6, 6) to ``xi`` (as :func:`_mark_jacobians`' columns)."""
+    x_name, z_name = result.unknown_names
+    x, z = result.poses[x_name], result.poses[z_name]
+    m, n = points.shape[:2]
+    a = _rigid_inverses(base_H_tool) if result.setup == "moving" else base_H_tool
+    xa = x @ a
+    base = xa @ z
+    planes = (base[:, :3, :3] @ points.transpose(0, 2, 1) + base[:, :3, 3:]).transpose(1, 0, 2).reshape(3, -1)
+    _, jp, _ = result.camera.project_planes(planes[0], planes[1], planes[2], True)
+    rows = left_perturbation_rows(*planes, jp).reshape(2, 6, m, n)
+    if not (counts == n).all():
+        rows = rows * (np.arange(n)[None, :] < counts[:, None])
+    rows = np.ascontiguousarray(rows.transpose(2, 1, 0, 3)).reshape(m, 6, 2 * n)
+    gram = rows @ rows.transpose(0, 2, 1)
+    ad_x = adjoints(x[None])[0]
+    maps = np.concatenate([adjoints(base), np.broadcast_to(ad_x, (m, 6, 6))], axis=2)
+    robot = np.broadcast_to(-ad_x, (m, 6, 6)) if result.setup == "moving" else adjoints(xa)
+    return gram, maps, robot
+
+
+def _expected_from_jacobians(result, points, counts, base_H_tool) -> list[float]:
+    """:func:`_expected_mark_errors` from the marks' Jacobians (:func:`_mark_jacobians`): with refined camera
+    parameters."""
     j_theta, j_eps = _mark_jacobians(result, points, base_H_tool)
     if not (counts == points.shape[1]).all():
         rows = (np.arange(2 * points.shape[1])[None, :] < 2 * counts[:, None])[:, :, None]
@@ -266,16 +306,31 @@ def image_set_predictions(problem, result) -> dict:
     :data:`PREDICTED_IMAGES` images), ``base_point_error`` (length unit) at ``plate_distance`` (the median
     distance of the plate's centre from the camera, length unit)."""
     marked = np.array(problem.mark_images)
-    chosen = marked[np.unique(np.linspace(0, len(marked) - 1, min(len(marked), PREDICTED_IMAGES)).astype(int))]
+    if len(marked) > PREDICTED_IMAGES:
+        marked = marked[np.unique(np.linspace(0, len(marked) - 1, PREDICTED_IMAGES).astype(int))]
+    chosen = marked  # (all of them up to PREDICTED_IMAGES: the evenly spaced indices are 0, 1, ... then)
     points, counts = _padded([problem.observations[i].points_cal for i in chosen])
     errors = np.array(_expected_mark_errors(result, points, counts, problem.base_H_tool[chosen]))
     chain = result.camera_pose @ problem.chain_middles[chosen] @ result.plate_pose
-    real = (np.arange(points.shape[1])[None, :] < counts[:, None])[:, :, None]
-    centres = np.where(real, points, 0.0).sum(axis=1) / counts[:, None]
+    if (counts == points.shape[1]).all():
+        centres = points.sum(axis=1) / counts[:, None]
+    else:
+        real = (np.arange(points.shape[1])[None, :] < counts[:, None])[:, :, None]
+        centres = np.where(real, points, 0.0).sum(axis=1) / counts[:, None]
     distances = np.linalg.norm(np.einsum("mij,mj->mi", chain[:, :3, :3], centres) + chain[:, :3, 3], axis=1)
-    distance = float(np.median(distances))
+    distance = _median(distances)
     return {
         "new_image_rms": math.sqrt(float(np.sum(errors**2 * counts)) / int(counts.sum())),
         "base_point_error": base_point_error(result, distance),
         "plate_distance": distance,
     }
+
+
+def _median(values: np.ndarray) -> float:
+    """``np.median`` of a small 1-D array (the same value: the middle one, or the mean of the two middle ones),
+    from a sort (np.median's general reduction costs more than the sort of a few dozen values)."""
+    ordered = np.sort(values)
+    k = len(ordered)
+    if k == 0 or math.isnan(ordered[-1]):
+        return math.nan
+    return float(ordered[k // 2]) if k % 2 else float((ordered[k // 2 - 1] + ordered[k // 2]) / 2.0)
