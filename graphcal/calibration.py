@@ -361,7 +361,7 @@ def copies_of_images(problem: HandEyeProblem) -> dict[int, int]:
     """The images that are copies of an earlier one, ``{copy: original}`` (problem indices): the same robot pose
     (:func:`graphcal.repeats.find_repeats`' tolerances) and identical marks (or, for pose observations, an
     identical plate pose). A copy carries no information of its own: it is used once."""
-    labels = pose_labels(problem.base_H_tool)
+    labels = pose_labels(problem.base_H_tool, checked=True)
     first: dict[tuple, int] = {}
     out: dict[int, int] = {}
     for i, o in enumerate(problem.observations):

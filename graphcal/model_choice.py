@@ -56,6 +56,7 @@ from graphcal.budget import (
 from graphcal.diagnostics import Diagnostic
 from graphcal.engine import INTRINSICS_KEY, IntrinsicsMarksTerm, IntrinsicsModel, MarksTerm, Solution
 from graphcal.engine.chain_batch import ChainBatch
+from graphcal.engine.terms.intrinsics_marks import IntrinsicsChainBatch
 from graphcal.errors import InputError
 from graphcal.quality import output_maps
 from graphcal.repeats import pose_labels
@@ -243,7 +244,7 @@ def marks_fit(marks: MarksTerm, solution: Solution, chain, starts: np.ndarray | 
     systems = image_systems(_own_batch(marks, solution), chain, solution.x_value, solution.z_value, starts)
     tangent_map, _ = output_maps(unknowns, (solution.x_value, solution.z_value), tuple(s for _, s in extra))
     return MarksFit(systems, pose.copy(), params.copy(), information, marks.pixel_sigma, extra, tangent_map,
-                    pose_labels(chain.base_H_tool))  # fmt: skip
+                    pose_labels(chain.base_H_tool, checked=True))  # fmt: skip
 
 
 def _own_batch(marks: MarksTerm, solution: Solution):
@@ -348,10 +349,7 @@ def intrinsics_tests(marks: MarksTerm, solution: Solution, fit: MarksFit, assess
     """The two tests of all the camera's refinable parameters at the exact-camera fit ``fit`` of ``marks``, under
     its budget ``assessment``: (against the images alone, against the chain) (:mod:`graphcal.budget`)."""
     model = IntrinsicsModel(marks.camera, _all_parameters(marks.camera))
-    term = IntrinsicsMarksTerm(model, marks.middles, marks.points_cal, marks.pixels, marks.pixel_sigma,
-                               marks.point_weights)  # fmt: skip
-    term.bind(solution.unknowns)
-    batch = term.batch
+    batch = _camera_batch(marks, solution, model)
     n, k = fit.params.shape[2], model.dim
     keep = np.ones(batch.num_images, dtype=bool)
     keep[list(assessment.screened)] = False  # the outliers' pull is not the camera's
@@ -388,6 +386,19 @@ def intrinsics_tests(marks: MarksTerm, solution: Solution, fit: MarksFit, assess
     h_kk, g_k, floor_sq = _camera_normals(batch.gram_at_poses(fit.systems.own)[keep])
     alone = camera_fit_test(h_kk, g_k, floor_sq, batch.counts[keep])
     return alone, chain
+
+
+def _camera_batch(marks: MarksTerm, solution: Solution, model: IntrinsicsModel) -> IntrinsicsChainBatch:
+    """A batch of ``marks`` with the camera's parameters as columns (``model``, at the camera as given): the
+    solve's own marks shared where it has them (:meth:`IntrinsicsChainBatch.sharing`), else built."""
+    batch, unknowns = marks.batch, solution.unknowns
+    if (type(marks) is MarksTerm and type(batch) is ChainBatch and batch.x is unknowns.x and batch.z is unknowns.z
+            and batch.camera is model.camera0):  # fmt: skip
+        return IntrinsicsChainBatch.sharing(batch, model)
+    term = IntrinsicsMarksTerm(model, marks.middles, marks.points_cal, marks.pixels, marks.pixel_sigma,
+                               marks.point_weights)  # fmt: skip
+    term.bind(unknowns)
+    return term.batch
 
 
 def _camera_normals(gram: np.ndarray):

@@ -113,16 +113,21 @@ def find_repeats(
     )
 
 
-def pose_labels(base_H_tool, groups: Sequence[Sequence[int]] | None = None) -> np.ndarray:
+def pose_labels(base_H_tool, groups: Sequence[Sequence[int]] | None = None, *, checked: bool = False) -> np.ndarray:
     """(M,) int: per image, the label of its robot pose (0, 1, ... in order of first appearance): images that repeat
     a pose (:func:`find_repeats`' ``poses``, or the ``groups`` given) share a label; the error budget counts each
     pose's error once (:mod:`graphcal.budget`).
 
     ``base_H_tool`` is (M, 4, 4), the tool in the base frame, metres (the tolerances of :func:`find_repeats`);
-    ``groups`` are sequences of indices into it."""
+    ``groups`` are sequences of indices into it; ``checked``: ``base_H_tool`` is a float array of rigid transforms
+    checked before (a problem's robot poses), not checked again."""
     m = len(base_H_tool)
     if groups is None:
-        groups = find_repeats(base_H_tool).poses
+        poses = base_H_tool if checked else as_transforms(base_H_tool, "base_H_tool")
+        pairs = _same_poses(poses, REPEAT_ROTATION, REPEAT_TRANSLATION)
+        if not pairs:  # (no pose repeats: each its own label)
+            return np.arange(m)
+        groups = _components(pairs)
     first = np.arange(m)
     for g in groups:
         first[list(g)] = min(g)

@@ -149,6 +149,23 @@ class IntrinsicsChainBatch(ChainBatch):
         self._v = np.zeros(model.dim)  # the start camera
         self._stepped: tuple | None = None  # (key, cameras) of _stepped_cameras
 
+    @classmethod
+    def sharing(cls, batch: ChainBatch, model: IntrinsicsModel) -> IntrinsicsChainBatch:
+        """An intrinsics batch of the marks of the plain ``batch`` (whose camera is ``model.camera0``) at the start
+        camera, sharing the arrays ``batch`` holds of its marks (points, pixels, weights, lines of sight; read
+        only) instead of building them again. Its evaluations allocate arrays of their own: ``batch`` stays as it
+        was."""
+        out = cls.__new__(cls)
+        out.__dict__.update(batch.__dict__)
+        out.keep_rows = True
+        out.rows = None
+        out.model = model
+        out._v = np.zeros(model.dim)
+        out._stepped = None
+        out._key = None
+        out._has_jacobians = False
+        return out
+
     def ensure_values(self, values: gtsam.Values, x_key: int, z_key: int, jacobians: bool) -> None:
         """Evaluate all images at the poses and intrinsics in ``values`` unless the cache holds them."""
         v = np.asarray(values.atVector(INTRINSICS_KEY), dtype=float)
