@@ -12,7 +12,7 @@ quantiles, which are the regularized incomplete gamma and beta functions:
   the symmetry ``I_x(a, b) = 1 - I_(1-x)(b, a)`` where it converges fast;
 * the quantiles by Newton's method on ``P`` or ``Q`` (whichever is the smaller, for relative accuracy) from the
   Wilson-Hilferty approximation; the F quantile by Newton's method on the log of its tail in ``ln x``, from the
-  chi-square quantile over its degrees of freedom.
+  Wilson-Hilferty chi-square quantile over its degrees of freedom.
 
 Accuracy: within 1e-9 relative of ``scipy.stats`` over the arguments the tests pass (degrees of freedom up to 2e4,
 tail probabilities down to 1e-300); the difference comes from the prefactor, whose three terms cancel to about
@@ -225,7 +225,12 @@ def f_isf(q: float, dfn: float, dfd: float) -> float:
         return 1.0 / f_isf(1.0 - q, dfd, dfn)
     upper = q < 0.5  # Newton on the log of the smaller tail, in u = ln x
     target = math.log(q if upper else 1.0 - q)
-    u = math.log(max(chi2_isf(q, dfn) / dfn, 1e-300))
+    # From the Wilson-Hilferty approximation of the chi-square(dfn) quantile over dfn (the limit of large dfd):
+    # Newton converges from it as from the exact quantile, which costs more than the F quantile itself for
+    # thousands of degrees of freedom (its series is as long).
+    z = -NormalDist().inv_cdf(q)
+    wilson_hilferty = (1.0 - 2.0 / (9.0 * dfn) + z * math.sqrt(2.0 / (9.0 * dfn))) ** 3
+    u = math.log(max(wilson_hilferty, 1e-3))
     for _ in range(200):
         x = math.exp(u)
         tail = f_sf(x, dfn, dfd)

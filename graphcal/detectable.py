@@ -164,25 +164,68 @@ def _half_power_variance(a: float, b: float, pixel_var: float, d1: int, d2: int,
     ``k = mean / (pixel_var d1)``; its power ``P(F(nu, d2) > F_crit / k)`` rises with ``s^2``.
     (Fixed draws of the weighted chi-square from the residual space's eigenvalues gave the same size within 1 % on
     five images, where a few images dominate the weights.)
+
+    The root of power - 1/2 in ``u = ln s^2``: bracketed next to where the statistic's median (Paulson's
+    approximation of F(nu, d2)'s) meets the critical value, in steps of the power's rise, then false position to
+    1e-12 in the power (about six evaluations of the F tail, each a continued fraction whose length grows as the
+    square root of the marks' number); where no bracket is found there, the search from the whole range
+    (:func:`_bracketed_root`, the former method).
     """
     critical = f_isf(alpha, d1, d2)
+    pd1 = pixel_var * d1
 
-    def power(var: float) -> float:
-        mean = pixel_var * d1 + var * a
-        spread = 2.0 * (pixel_var**2 * d1 + 2.0 * pixel_var * var * a + var**2 * b)
-        return f_sf(critical * pixel_var * d1 / mean, 2.0 * mean**2 / spread, d2)
+    def nu_of(var: float) -> float:
+        mean = pd1 + var * a
+        return 2.0 * mean**2 / (2.0 * (pixel_var**2 * d1 + 2.0 * pixel_var * var * a + var**2 * b))
 
-    # The root of power - 1/2 in u = ln s^2, bracketed (1e-6 to 1e6 times the pixel noise's part), by false
-    # position with the Illinois modification (superlinear: about 8 evaluations to 1e-6 in u).
-    lo, hi = math.log(1e-6 * pixel_var * d1 / a), math.log(1e6 * pixel_var * d1 / a)
-    f_lo, f_hi = power(math.exp(lo)) - 0.5, power(math.exp(hi)) - 0.5
+    def excess(u: float) -> float:
+        var = math.exp(u)
+        return f_sf(critical * pd1 / (pd1 + var * a), nu_of(var), d2) - 0.5
+
+    lo, hi = math.log(1e-6 * pd1 / a), math.log(1e6 * pd1 / a)  # (the whole range searched)
+    var = pd1 / a
+    for _ in range(4):  # mean / (pixel_var d1) = F_crit / median(F(nu, d2)), nu at that size
+        nu = nu_of(var)
+        median = ((1.0 - 2.0 / (9.0 * nu)) / (1.0 - 2.0 / (9.0 * d2))) ** 3
+        var = max((critical * pd1 / median - pd1) / a, 1e-3 * pd1 / a)
+    u = min(max(math.log(var), lo), hi)
+    # The power rises from about 0.16 to 0.84 where the statistic's mean moves by its spread: in u, that spread
+    # over the error's share of the mean.
+    step = 0.5 * math.sqrt(2.0 / nu + 2.0 / d2) * (pd1 + var * a) / (var * a)
+    f_u = excess(u)
+    step = step if f_u < 0.0 else -step
+    for _ in range(8):
+        v = min(max(u + step, lo), hi)
+        f_v = excess(v)
+        if (f_v >= 0.0) != (f_u >= 0.0):
+            break
+        if v in (lo, hi):
+            return _bracketed_root(excess, lo, hi)
+        u, f_u, step = v, f_v, 2.0 * step
+    else:
+        return _bracketed_root(excess, lo, hi)
+    (lo_, f_lo), (hi_, f_hi) = sorted(((u, f_u), (v, f_v)))
+    return _false_position(excess, lo_, hi_, f_lo, f_hi, 1e-12)
+
+
+def _bracketed_root(excess, lo: float, hi: float) -> float:
+    """The root of ``excess(u)`` (the power at ``s^2 = exp(u)`` less 1/2) on ``[lo, hi]`` (1e-6 to 1e6 times the
+    pixel noise's part) to 1e-9 in the power; ``exp(lo)`` where the power is at least 1/2 at any size (the false
+    alarms alone), ``exp(hi)`` where it is below at all."""
+    f_lo, f_hi = excess(lo), excess(hi)
     if f_lo >= 0.0 or f_hi <= 0.0:  # (found at any size: the false alarms alone; or at none)
         return math.exp(lo if f_lo >= 0.0 else hi)
+    return _false_position(excess, lo, hi, f_lo, f_hi, 1e-9)
+
+
+def _false_position(excess, lo: float, hi: float, f_lo: float, f_hi: float, tolerance: float) -> float:
+    """``exp`` of the root of ``excess`` in ``[lo, hi]`` (``f_lo < 0 < f_hi``) by false position with the Illinois
+    modification (superlinear), to ``tolerance`` in ``excess`` or 1e-9 in ``u``."""
     side = 0
     for _ in range(60):
         u = hi - f_hi * (hi - lo) / (f_hi - f_lo)
-        f_u = power(math.exp(u)) - 0.5
-        if abs(f_u) < 1e-9 or hi - lo < 1e-9:
+        f_u = excess(u)
+        if abs(f_u) < tolerance or hi - lo < 1e-9:
             return math.exp(u)
         if f_u > 0.0:
             hi, f_hi = u, f_u
