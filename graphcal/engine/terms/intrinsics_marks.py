@@ -139,6 +139,10 @@ class IntrinsicsModel:
         return gtsam.PriorFactorVector(INTRINSICS_KEY, np.zeros(self.dim), gtsam.noiseModel.Diagonal.Sigmas(sig))
 
 
+# Images per block of the Gram matrices' products (:meth:`IntrinsicsChainBatch._gram`).
+_GRAM_BLOCK = 32
+
+
 class IntrinsicsChainBatch(ChainBatch):
     """A ChainBatch whose camera is a variable (key :data:`INTRINSICS_KEY`)."""
 
@@ -226,21 +230,32 @@ class IntrinsicsChainBatch(ChainBatch):
 
     def _gram(self) -> np.ndarray:
         """The Gram matrix of [J_L J_K r] (camera-frame pose columns, intrinsics, residual) at the plate poses the
-        plain batch's rows were last evaluated at."""
-        jk = self._intrinsics_columns()
-        if jk is None:
-            jk = self._differenced_columns()
-        scale = np.tile(np.where(self.valid, np.sqrt(self.point_weights), 0.0), (1, 2)) / self.sigma
-        jk *= scale[:, None, :]
+        plain batch's rows were last evaluated at. (In blocks of images: the rows of hundreds of images at once
+        are megabytes of fresh temporaries, several times slower per image than a block that stays in the
+        cache; each image's products are its own either way.)"""
         assert self.rows is not None  # (keep_rows: the parent's rows are kept for these columns)
-        rows = np.concatenate([self.rows[:, :6], jk, self.rows[:, 6:]], axis=1)
-        return rows @ rows.transpose(0, 2, 1)
+        m = self.mask.shape[0]
+        k = self.model.dim
+        gram = np.empty((m, 7 + k, 7 + k))
+        differenced = None  # (a camera model without the analytic Jacobian: all images' columns at once)
+        for start in range(0, m, _GRAM_BLOCK):
+            sl = slice(start, min(m, start + _GRAM_BLOCK))
+            jk = self._intrinsics_columns(sl) if differenced is None else None
+            if jk is None:
+                differenced = self._differenced_columns() if differenced is None else differenced
+                jk = differenced[sl]
+            scale = np.tile(np.where(self.valid[sl], np.sqrt(self.point_weights[sl]), 0.0), (1, 2)) / self.sigma
+            jk *= scale[:, None, :]
+            rows = np.concatenate([self.rows[sl, :6], jk, self.rows[sl, 6:]], axis=1)
+            np.matmul(rows, rows.transpose(0, 2, 1), out=gram[sl])
+        return gram
 
-    def _intrinsics_columns(self) -> np.ndarray | None:
-        """(M, k, 2N) d pixel / d v at the batch's points (all u rows of an image, then all v rows), from the
-        camera's analytic parameter Jacobian; None if the camera model has none."""
-        m, n = self.mask.shape
-        p = self._p_cam
+    def _intrinsics_columns(self, sl: slice = slice(None)) -> np.ndarray | None:
+        """(m, k, 2N) d pixel / d v at the points of the images ``sl`` (all u rows of an image, then all v rows),
+        from the camera's analytic parameter Jacobian; None if the camera model has none."""
+        n = self.mask.shape[1]
+        p = self._p_cam[:, sl]
+        m = p.shape[1]
         planes = self.camera.parameter_jacobian_planes(
             p[0].reshape(-1), p[1].reshape(-1), p[2].reshape(-1), self.model.names
         )
