@@ -10,8 +10,10 @@ error model its marks are off by
 
 These are independent for an image that is not in the calibration, so the expected sum of squared mark errors is
 ``2 N s_px^2 + tr(J_theta Cov J_theta^T) + tr(J_eps D J_eps^T)``. The marks' Jacobians come from the camera
-model's own ``d pixel / d point`` and the poses' adjoints (:func:`_mark_jacobians`), not from the engine's solve
-(the refined camera parameters' columns are central differences of the projection). A pose observation (no
+model's own ``d pixel / d point`` and the poses' adjoints, not from the engine's solve: every pose column is an
+image's camera-frame perturbation rows times a 6 x 6 adjoint, so the traces are those of 6 x 6 Gram matrices of
+the rows (:func:`_perturbation_grams`); with refined camera parameters, whose columns are central differences of
+the projection, of the whole Jacobians (:func:`_mark_jacobians`). A pose observation (no
 marks) predicts its pose residual ``Log(inv(P) X A Z)`` the same way, with the pose observations' sigmas instead
 of pixels, its Jacobians central differences (:func:`_chain_jacobians`).
 

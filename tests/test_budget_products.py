@@ -1,0 +1,311 @@
+"""The error budget's products formed once (issue 17, session 9) against the former formulas, kept here.
+
+What changed, and the bound each is held to (relative to the largest entry of the quantity compared; measured on
+the scenes below and on the ten real sets against the former code, in docs/benchmarks.md's last section):
+
+* The sandwich's bread and meat from products formed once per fit (:class:`graphcal.budget.SandwichParts`:
+  the marks' information as one product of the stacked rows, the levers' squares per component) instead of
+  einsums per call: the same sums in another order. Covariances within 1e-9, the covariance shares within 1e-9
+  (measured: 2e-10 of the largest entry on the real sets, where the bread's condition number amplifies the
+  rounding of the marks' information).
+* The camera-in-chain score statistic reads those products: within 1e-6, its former bound
+  (tests/test_computed_once.py; measured 1.3e-8).
+* A new image's expected mark error from 6 x 6 Gram matrices of the marks' perturbation rows instead of the
+  (M, 2N, 12) Jacobians: within 1e-11 (measured 3e-13).
+* The unseen per-image error's size (:func:`graphcal.detectable._half_power_variance`): the root bracketed next to
+  a median approximation and found to 1e-12 in the power, where the former search stopped at 1e-9: within 1e-8
+  relative (measured 1.6e-9: the former root's own tolerance).
+* ``f_isf``'s Newton iteration from the Wilson-Hilferty quantile instead of the exact chi-square one: within
+  1e-12 (both converge to the same root).
+* ``pose_labels`` without ``find_repeats``' record, and the camera tests' batch sharing the solve's arrays of the
+  marks: the same values exactly.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import warnings
+from dataclasses import replace
+
+import gtsam
+import numpy as np
+import pytest
+
+from graphcal import PinholeCamera, _distributions, calibrate, detectable, model_choice, prediction
+from graphcal import calibration as calibration_module
+from graphcal.budget import sandwich
+from graphcal.errors import GraphcalWarning
+from graphcal.repeats import find_repeats, pose_labels
+from graphcal.synthetic import make_scene
+
+COVARIANCE_BOUND = 1e-9
+CHAIN_TEST_BOUND = 1e-6
+PREDICTION_BOUND = 1e-11
+UNSEEN_BOUND = 1e-8
+
+
+# ------------------------------------------------------------------------------------------ the former code
+def _former_sandwich(pose, params, robot_map, rot_var, trans_var, pixel_var, other_info=None, pose_group=None):
+    h_marks = np.einsum("mki,mkj->ij", params, params)
+    cross = np.einsum("mki,mkj->mij", pose, params)
+    other = 0.0 if other_info is None else other_info
+    lever = np.einsum("mji,mjk->mik", robot_map, cross)
+    if pose_group is not None:
+        grouped = np.zeros((int(pose_group.max()) + 1,) + lever.shape[1:])
+        np.add.at(grouped, pose_group, lever)
+        lever = grouped
+    d = np.array([rot_var] * 3 + [trans_var] * 3)
+    s = np.einsum("mki,k,mkj->ij", lever, d, lever)
+    return h_marks + other, pixel_var * h_marks + other + s
+
+
+def _former_half_power_variance(a, b, pixel_var, d1, d2, alpha):
+    critical = _former_f_isf(alpha, d1, d2)
+
+    def power(var):
+        mean = pixel_var * d1 + var * a
+        spread = 2.0 * (pixel_var**2 * d1 + 2.0 * pixel_var * var * a + var**2 * b)
+        return _distributions.f_sf(critical * pixel_var * d1 / mean, 2.0 * mean**2 / spread, d2)
+
+    lo, hi = math.log(1e-6 * pixel_var * d1 / a), math.log(1e6 * pixel_var * d1 / a)
+    f_lo, f_hi = power(math.exp(lo)) - 0.5, power(math.exp(hi)) - 0.5
+    if f_lo >= 0.0 or f_hi <= 0.0:
+        return math.exp(lo if f_lo >= 0.0 else hi)
+    side = 0
+    for _ in range(60):
+        u = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+        f_u = power(math.exp(u)) - 0.5
+        if abs(f_u) < 1e-9 or hi - lo < 1e-9:
+            return math.exp(u)
+        if f_u > 0.0:
+            hi, f_hi = u, f_u
+            f_lo = 0.5 * f_lo if side == -1 else f_lo
+            side = -1
+        else:
+            lo, f_lo = u, f_u
+            f_hi = 0.5 * f_hi if side == 1 else f_hi
+            side = 1
+    return math.exp(u)
+
+
+def _former_f_isf(q, dfn, dfd):
+    if q > 0.5:
+        return 1.0 / _former_f_isf(1.0 - q, dfd, dfn)
+    upper = q < 0.5
+    target = math.log(q if upper else 1.0 - q)
+    u = math.log(max(_distributions.chi2_isf(q, dfn) / dfn, 1e-300))
+    for _ in range(200):
+        x = math.exp(u)
+        tail = _distributions.f_sf(x, dfn, dfd)
+        tail = tail if upper else 1.0 - tail
+        if tail <= 0.0:
+            u += -1.0 if upper else 1.0
+            continue
+        density = _distributions._f_log_density(x, dfn, dfd)
+        slope = math.exp(math.log(x) + density - math.log(tail)) * (-1.0 if upper else 1.0)
+        step = max(min((math.log(tail) - target) / slope, 2.0), -2.0)
+        u -= step
+        if abs(step) <= 1e-14:
+            break
+    return math.exp(u)
+
+
+def _former_pose_labels(base_H_tool):
+    first = np.arange(len(base_H_tool))
+    for g in find_repeats(base_H_tool).poses:
+        first[list(g)] = min(g)
+    return np.unique(first, return_inverse=True)[1].astype(int).reshape(-1)
+
+
+# ------------------------------------------------------------------------------------------ scenes
+def _quiet(problem, **options):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", GraphcalWarning)
+        return calibrate(problem, **options)
+
+
+def _noisy_robot(problem, sigma=2e-3, seed=9):
+    rng = np.random.default_rng(seed)
+    noisy = [t @ gtsam.Pose3.Expmap(rng.normal(size=6) * sigma).matrix() for t in problem.base_H_tool]
+    return replace(problem, base_H_tool=np.array(noisy))
+
+
+def _pinhole(n, seed, setup="moving"):
+    k = np.array([[1200.0, 0.0, 640.0], [0.0, 1200.0, 512.0], [0.0, 0.0, 1.0]])
+    return make_scene(setup, camera=PinholeCamera(k, np.zeros(5), 1280, 1024), num_images=n, seed=seed).problem
+
+
+def _repeated(problem):
+    """Images 0 and 1 re-shot at one robot pose (their marks differ: not copies)."""
+    robot = problem.base_H_tool.copy()
+    robot[1] = robot[0]
+    return replace(problem, base_H_tool=robot)
+
+
+SCENES = {
+    "pinhole, pixel noise (bench/job.py)": (lambda: _pinhole(20, 11), {}),
+    "division camera, stationary": (lambda: make_scene("stationary", num_images=12, seed=3).problem, {}),
+    "per-image error, stationary": (lambda: _noisy_robot(make_scene("stationary", num_images=14, seed=8).problem), {}),
+    "robot noise": (
+        lambda: _noisy_robot(make_scene("moving", num_images=12, seed=6).problem),
+        {"estimate_robot_noise": True},
+    ),  # fmt: skip
+    "refined camera": (lambda: make_scene("moving", num_images=12, seed=7).problem, {"refine_intrinsics": True}),
+    "huber": (lambda: make_scene("moving", num_images=15, seed=2).problem, {"robust": "huber"}),
+    "per-image model forced": (lambda: make_scene("moving", num_images=12, seed=6).problem, {"model": "per-image"}),
+    "four images (per-image-unseen)": (lambda: make_scene("moving", num_images=4, pixel_noise=4.0, seed=4).problem, {}),
+}
+
+
+def _former_paths(m):
+    """calibrate() with the former formulas in place of the new ones."""
+
+    def former_parts(cross, h_marks, robot_map, pose_group=None):
+        lever = np.einsum("mji,mjk->mik", robot_map, cross)
+        if pose_group is not None:
+            grouped = np.zeros((int(pose_group.max()) + 1,) + lever.shape[1:])
+            np.add.at(grouped, pose_group, lever)
+            lever = grouped
+        rot = np.einsum("mki,mkj->ij", lever[:, :3], lever[:, :3])
+        trans = np.einsum("mki,mkj->ij", lever[:, 3:], lever[:, 3:])
+        return model_choice.SandwichParts(h_marks, rot, trans)
+
+    m.setattr(model_choice, "marks_gram", lambda params: np.einsum("mki,mkj->ij", params, params))
+    m.setattr(model_choice, "sandwich_parts", former_parts)
+    m.setattr(prediction, "_expected_mark_errors", prediction._expected_from_jacobians)
+    m.setattr(detectable, "_half_power_variance", _former_half_power_variance)
+
+
+def _close(a, b, bound):
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    scale = max(float(np.abs(b).max()), 1e-300) if b.size else 1.0
+    return bool(np.all(np.abs(a - b) <= bound * scale) or np.array_equal(a, b, equal_nan=True))
+
+
+@pytest.mark.parametrize("name", list(SCENES))
+def test_calibrate_matches_the_former_formulas_within_the_bounds(monkeypatch, name):
+    build, options = SCENES[name]
+    problem = build()
+    new = _quiet(problem, **options)
+    with monkeypatch.context() as m:
+        _former_paths(m)
+        old = _quiet(problem, **options)
+    assert new.model == old.model
+    for pose in new.unknown_names:
+        assert np.array_equal(new.poses[pose], old.poses[pose]), pose
+    assert [d.message for d in new.diagnostics] == [d.message for d in old.diagnostics]
+    for field in ("covariance", "pixel_covariance"):
+        a, b = getattr(new, field), getattr(old, field)
+        if b is not None:
+            assert _close(a.tangent, b.tangent, COVARIANCE_BOUND), field
+    budget_new, budget_old = new.error_budget, old.error_budget
+    if budget_old is None:
+        return
+    for f in dataclasses.fields(budget_old):
+        a, b = getattr(budget_new, f.name), getattr(budget_old, f.name)
+        if f.name == "tests":
+            for x, y in zip(a, b):
+                assert (x.label, x.present, x.dof, x.left_out) == (y.label, y.present, y.dof, y.left_out)
+                bound = CHAIN_TEST_BOUND if x.label == "camera in chain" else COVARIANCE_BOUND
+                assert _close(x.statistic, y.statistic, bound), (x.label, x.statistic, y.statistic)
+                assert _close(x.p_value, y.p_value, bound), (x.label, x.p_value, y.p_value)
+        elif isinstance(b, float):
+            assert _close(a, b, COVARIANCE_BOUND), f.name
+        elif hasattr(b, "keys"):
+            assert set(a) == set(b) and all(_close(a[k], b[k], COVARIANCE_BOUND) for k in b), f.name
+        else:
+            assert a == b, f.name
+    for d_new, d_old in zip(new.diagnostics, old.diagnostics):
+        for key, value in d_old.parameters.items():
+            if isinstance(value, float):
+                assert _close(d_new.parameters[key], value, UNSEEN_BOUND), (d_old.code, key)
+
+
+def test_the_sandwich_parts_are_the_former_sandwich():
+    rng = np.random.default_rng(1)
+    m, n = 9, 12
+    pose, params = rng.normal(size=(m, 7, 6)), rng.normal(size=(m, 7, n))
+    robot_map, other = rng.normal(size=(m, 6, 6)), rng.normal(size=(n, n))
+    for group in (None, np.arange(m), np.array([0, 1, 1, 2, 3, 3, 3, 4, 5])):
+        for rot, trans in ((0.0, 0.0), (2e-6, 0.0), (3e-7, 4e-6)):
+            h, meat = sandwich(pose, params, robot_map, rot, trans, 0.7, other, group)
+            h_old, meat_old = _former_sandwich(pose, params, robot_map, rot, trans, 0.7, other, group)
+            assert _close(h, h_old, 1e-14) and _close(meat, meat_old, 1e-14)
+
+
+def test_the_gram_form_of_the_expected_mark_errors_is_the_jacobians():
+    # Pixel noise alone, a per-image error, a stationary camera, and images with different numbers of marks.
+    for problem, options in (
+        (_pinhole(15, 4), {}),
+        (_noisy_robot(make_scene("moving", num_images=12, seed=6).problem), {"model": "per-image"}),
+        (_noisy_robot(make_scene("stationary", num_images=14, seed=8).problem), {"model": "per-image"}),
+    ):
+        result = _quiet(problem, **options)
+        points = [o.points_cal[: 49 - 3 * (i % 4)] for i, o in enumerate(problem.observations)]
+        padded, counts = prediction._padded(points)
+        robot = problem.base_H_tool
+        new = prediction._expected_mark_errors(result, padded, counts, robot)
+        old = prediction._expected_from_jacobians(result, padded, counts, robot)
+        assert _close(new, old, PREDICTION_BOUND), (np.max(np.abs(np.subtract(new, old))), problem.setup)
+
+
+def test_the_unseen_error_s_root_is_the_former_one():
+    rng = np.random.default_rng(2)
+    for m in (4, 5, 10, 20, 200, 1000):
+        d1, d2 = 6 * m - 12, 2 * 49 * m - 6 * m
+        for pixel_var in (1.0, 0.04, 2.3):
+            a = rng.uniform(1e2, 1e6) * m
+            b = a * a / m * rng.uniform(0.2, 3.0)
+            new = detectable._half_power_variance(a, b, pixel_var, d1, d2, 0.01)
+            old = _former_half_power_variance(a, b, pixel_var, d1, d2, 0.01)
+            assert abs(new - old) <= UNSEEN_BOUND * old, (m, pixel_var, new, old)
+
+
+def test_the_f_quantile_from_its_new_start_is_the_former_one():
+    for q in (1e-8, 1e-4, 0.01, 0.3, 0.5, 0.7, 0.99):
+        for dfn, dfd in ((1, 1), (2, 5), (9, 1840), (108, 1840), (1188, 18400), (5988, 92000), (20000, 3)):
+            new, old = _distributions.f_isf(q, dfn, dfd), _former_f_isf(q, dfn, dfd)
+            assert abs(new - old) <= 1e-12 * old, (q, dfn, dfd, new, old)
+
+
+def test_pose_labels_are_the_former_ones():
+    problem = make_scene("moving", num_images=12, seed=3).problem
+    robot = problem.base_H_tool.copy()
+    assert np.array_equal(pose_labels(robot), np.arange(12))
+    robot[4], robot[9], robot[10] = robot[1], robot[3], robot[1]
+    expected = _former_pose_labels(robot)
+    assert np.array_equal(pose_labels(robot), expected)
+    assert np.array_equal(pose_labels(robot, checked=True), expected)
+    assert len(np.unique(expected)) == 9
+
+
+def test_the_camera_tests_batch_shares_the_solve_s_marks_and_leaves_them_as_they_were(monkeypatch):
+    problem = _pinhole(12, 5)
+    captured = {}
+    tests = model_choice.intrinsics_tests
+
+    def capture(marks, solution, fit, assessment):
+        captured["batch"] = marks.batch
+        captured["before"] = {k: v.copy() for k, v in vars(marks.batch).items() if isinstance(v, np.ndarray)}
+        out = tests(marks, solution, fit, assessment)
+        with monkeypatch.context() as m:  # the batch built from the term, as before
+            m.setattr(model_choice.IntrinsicsChainBatch, "sharing", None)
+            m.setattr(model_choice, "_camera_batch", _built_camera_batch)
+            captured["built"] = tests(marks, solution, fit, assessment)
+        return out
+
+    monkeypatch.setattr(calibration_module, "intrinsics_tests", capture)
+    shared = _quiet(problem).error_budget.tests[1:3]
+    batch = captured["batch"]
+    for key, value in captured["before"].items():
+        assert np.array_equal(getattr(batch, key), value, equal_nan=True), key
+    for a, b in zip(captured["built"], shared):
+        assert (a.statistic, a.p_value) == (b.statistic, b.p_value)
+
+
+def _built_camera_batch(marks, solution, model):
+    term = model_choice.IntrinsicsMarksTerm(model, marks.middles, marks.points_cal, marks.pixels, marks.pixel_sigma,
+                                            marks.point_weights)  # fmt: skip
+    term.bind(solution.unknowns)
+    return term.batch
