@@ -60,6 +60,7 @@ from graphcal.engine.terms.intrinsics_marks import IntrinsicsChainBatch
 from graphcal.errors import InputError
 from graphcal.quality import output_maps
 from graphcal.repeats import pose_labels
+from graphcal.reml import summed_sandwich
 
 __all__ = [
     "MODELS",
@@ -337,6 +338,8 @@ def assess(systems: ImageSystems, declared: bool, per_image: str, extra: int = 0
 
 def _relabel(labels: np.ndarray) -> np.ndarray:
     """Labels renumbered 0, 1, ... (a subset's)."""
+    if len(labels) and (np.diff(labels) > 0).all():  # (distinct and in order: their ranks)
+        return np.arange(len(labels))
     return np.unique(labels, return_inverse=True)[1].astype(int).reshape(-1)
 
 
@@ -357,34 +360,44 @@ def intrinsics_tests(marks: MarksTerm, solution: Solution, fit: MarksFit, assess
     # the free variables' columns are the plate pose's mapped (variable_maps), so every product the score test
     # needs is a block of it (no compressed system: an image of a plane cannot determine the camera, and its
     # symmetric-root compression costs an eigendecomposition and an SVD per image).
-    gram = batch.gram_at_poses(batch.chain_matrices(solution.x_value, solution.z_value))
-    maps = batch.variable_maps(solution.x_value, solution.z_value)
+    all_gram = gram = batch.gram_at_poses(batch.chain_matrices(solution.x_value, solution.z_value))
+    all_maps = maps = batch.variable_maps(solution.x_value, solution.z_value)
+    screened = ~keep
+    kept = keep.all()
+    if not kept:
+        gram, maps = gram[keep], maps[keep]
     maps_t = maps.transpose(0, 2, 1)
-    g_pp, g_pk, g_pr = gram[:, :6, :6], gram[:, :6, 6 : 6 + k], gram[:, :6, -1]
-    pp_maps = g_pp @ maps
-    cross_all = np.concatenate([pp_maps, g_pk], axis=2)  # (M, 6, n + k): J_C^T J_theta per image
-    normal_all = np.empty((len(gram), n + k, n + k))  # J_theta^T J_theta per image
-    normal_all[:, :n, :n] = maps_t @ pp_maps
-    normal_all[:, :n, n:] = maps_t @ g_pk
-    normal_all[:, n:, :n] = normal_all[:, :n, n:].transpose(0, 2, 1)
-    normal_all[:, n:, n:] = gram[:, 6 : 6 + k, 6 : 6 + k]
-    pull = np.concatenate([(maps_t @ g_pr[:, :, None])[:, :, 0], gram[:, 6 : 6 + k, -1]], axis=1)  # J_theta^T r
-    gradient = pull[keep].sum(axis=0)
+    g_pp, g_pk = gram[:, :6, :6], gram[:, :6, 6 : 6 + k]
+    # The kept images' sum of J_theta^T J_theta, over the stacked images (one product per block).
+    h_marks = np.empty((n + k, n + k))
+    h_marks[:n, :n] = summed_sandwich(maps, g_pp)
+    h_marks[:n, n:] = maps.reshape(-1, n).T @ g_pk.reshape(-1, k)
+    h_marks[n:, :n] = h_marks[:n, n:].T
+    h_marks[n:, n:] = gram[:, 6 : 6 + k, 6 : 6 + k].sum(axis=0)
+    gradient = np.zeros(n + k)  # J_theta^T r of the kept images
+    gradient[n:] = gram[:, 6 : 6 + k, -1].sum(axis=0)
     # The poses' part of the objective's gradient: zero at the fit with every term (pose observations, priors)
     # when no image is left out; without the screened images, minus their marks' pull.
-    gradient[:n] -= pull.sum(axis=0)[:n]
+    if not kept:
+        left_out = all_gram[screened]
+        gradient[:n] = -(all_maps[screened].transpose(0, 2, 1) @ left_out[:, :6, -1:]).sum(axis=0)[:, 0]
     other = np.zeros((n + k, n + k))
     other[:n, :n] = fit.other_information
-    h, meat = sandwich_of_normals(cross_all[keep], normal_all[keep].sum(axis=0), fit.systems.robot_map[keep],
-                                  assessment.rot_var, assessment.trans_var, assessment.pixel_var, other,
-                                  _relabel(fit.pose_group[keep]))  # fmt: skip
+    if assessment.rot_var or assessment.trans_var:  # the per-image error's levers: J_C^T J_theta per image
+        cross = np.concatenate([g_pp @ maps, g_pk], axis=2)
+        h, meat = sandwich_of_normals(cross, h_marks, fit.systems.robot_map[keep], assessment.rot_var,
+                                      assessment.trans_var, assessment.pixel_var, other,
+                                      _relabel(fit.pose_group[keep]))  # fmt: skip
+    else:
+        h, meat = h_marks + other, assessment.pixel_var * h_marks + other
     chain = intrinsics_test(gradient, h, meat, k)
     # The camera against the images alone: at each image's own fit, the camera's normal equations with the plate
     # pose eliminated (the Schur complement of its Gram matrix). (Not rows of the compressed system: an image of a
     # plane cannot determine the camera, so its system is the symmetric root of compress's fallback, which is
     # not triangular; from it the statistic was rounding noise, 41 or 31 on one set as the own fits rounded.)
-    h_kk, g_k, floor_sq = _camera_normals(batch.gram_at_poses(fit.systems.own)[keep])
-    alone = camera_fit_test(h_kk, g_k, floor_sq, batch.counts[keep])
+    own = batch.gram_at_poses(fit.systems.own)
+    h_kk, g_k, floor_sq = _camera_normals(own if kept else own[keep])
+    alone = camera_fit_test(h_kk, g_k, floor_sq, batch.counts if kept else batch.counts[keep])
     return alone, chain
 
 
