@@ -631,8 +631,7 @@ def _with_budget(sub, images, result: Result, solved, b: _BudgetInput, pixel_cov
     covariance = result.covariance
     extra_components = (("per_image",) if b.with_per_image else ()) + (("intrinsics",) if fit.extra else ())
     components = ("pixels",) + extra_components
-    repeated = len(np.unique(fit.pose_group)) < len(fit.pose_group)
-    if b.with_per_image or repeated:  # repeated poses: the sandwich does not count them as independent
+    if b.with_per_image or fit.repeated_poses:  # repeated poses: the sandwich does not count them as independent
         cov_vars = budget_variable_covariance(fit, assessment)
         covariance = covariance_of_variables(
             solution.unknowns, _values(solution), cov_vars, "error-budget", result.covariance.variance_factor,

@@ -59,8 +59,8 @@ from graphcal.engine.chain_batch import ChainBatch
 from graphcal.engine.terms.intrinsics_marks import IntrinsicsChainBatch
 from graphcal.errors import InputError
 from graphcal.quality import output_maps
-from graphcal.repeats import pose_labels
 from graphcal.reml import summed_sandwich
+from graphcal.repeats import pose_labels
 
 __all__ = [
     "MODELS",
@@ -188,6 +188,11 @@ class MarksFit:
     extra: tuple
     tangent_map: np.ndarray
     pose_group: np.ndarray
+
+    @property
+    def repeated_poses(self) -> bool:
+        """Whether images repeat a robot pose (:attr:`pose_group`'s labels are 0, 1, ... each used)."""
+        return len(self.pose_group) > 0 and int(self.pose_group.max()) + 1 < len(self.pose_group)
 
     @functools.cached_property
     def marks_information(self) -> np.ndarray:

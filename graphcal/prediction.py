@@ -29,6 +29,7 @@ import gtsam
 import numpy as np
 
 from graphcal.pose import invert
+from graphcal.reml import summed_sandwich
 from graphcal.transforms import adjoints, left_perturbation_rows
 
 __all__ = [
@@ -212,7 +213,11 @@ def _expected_mark_errors(result, points: np.ndarray, counts: np.ndarray, base_H
     # Without camera parameters every column is a camera-frame perturbation of the plate pose mapped by a 6 x 6
     # (or 6 x 12) matrix A_i, so sum_rows (J Cov J^T) = tr(A_i Cov A_i^T G_i) with G_i the 6 x 6 Gram matrix of
     # the image's perturbation rows: no (M, 2N, 12) Jacobian (the same sums in another order).
-    gram, maps, robot = _perturbation_grams(result, points, counts, base_H_tool)
+    middles = _rigid_inverses(base_H_tool) if result.setup == "moving" else base_H_tool
+    gram, ad_base, ad_x, xa = _perturbation_grams(result, points, counts, middles)
+    m = len(gram)
+    maps = np.concatenate([ad_base, np.broadcast_to(ad_x, (m, 6, 6))], axis=2)
+    robot = np.broadcast_to(-ad_x, (m, 6, 6)) if result.setup == "moving" else adjoints(xa)
     spread = maps @ result.covariance.tangent @ maps.transpose(0, 2, 1)
     total = 2 * counts * pixel_var + (spread * gram).sum(axis=(1, 2))
     if d.any():
@@ -220,15 +225,40 @@ def _expected_mark_errors(result, points: np.ndarray, counts: np.ndarray, base_H
     return [math.sqrt(max(float(t), 0.0) / c) for t, c in zip(total, counts)]
 
 
-def _perturbation_grams(result, points: np.ndarray, counts: np.ndarray, base_H_tool: np.ndarray):
+def _expected_square_sum(result, points: np.ndarray, counts: np.ndarray, middles: np.ndarray,
+                         base_H_tool: np.ndarray) -> float:  # fmt: skip
+    """The expected squared mark errors (px^2) summed over the marks of the images (padded points, their chain
+    middles ``A_i`` and robot poses): :func:`_expected_mark_errors`' ``count x RMS^2`` summed, the traces
+    summed over the images before they are taken (12 x 12 sums of the Gram matrices, no per-image product)."""
+    if len(result.covariance.parameter_names) > 12:
+        errors = np.array(_expected_from_jacobians(result, points, counts, base_H_tool))
+        return float(np.sum(errors**2 * counts))
+    pixel_var, d = _budget_terms(result)
+    gram, ad_base, ad_x, xa = _perturbation_grams(result, points, counts, middles)
+    g_sum = gram.sum(axis=0)
+    camera = ad_x.T @ g_sum @ ad_x  # sum_i Ad(X)^T G_i Ad(X)
+    s = np.empty((12, 12))  # sum_i A_i^T G_i A_i, A_i = [Ad(C_i), Ad(X)] (plate pose, camera pose)
+    s[:6, :6] = summed_sandwich(ad_base, gram)
+    s[:6, 6:] = (ad_base.transpose(0, 2, 1) @ gram).sum(axis=0) @ ad_x
+    s[6:, :6] = s[:6, 6:].T
+    s[6:, 6:] = camera
+    total = 2 * int(counts.sum()) * pixel_var + float((result.covariance.tangent * s).sum())
+    if d.any():  # the robot error's map: -Ad(X) (moving camera), Ad(X T_i) (stationary)
+        robot = camera if result.setup == "moving" else summed_sandwich(adjoints(xa), gram)
+        total += float(np.diag(robot) @ d)
+    return total
+
+
+def _perturbation_grams(result, points: np.ndarray, counts: np.ndarray, middles: np.ndarray):
     """Per image, the Gram matrix (M, 6, 6) of its marks' rows ``d pixel / d xi`` for a camera-frame perturbation
-    ``xi`` of its plate pose (padding rows left out), and the maps from the covariance's variables (M, 6, 12) and
-    from the robot error (M, 6, 6) to ``xi`` (as :func:`_mark_jacobians`' columns)."""
+    ``xi`` of its plate pose ``C_i = X A_i Z`` (padding rows left out; ``middles`` the A_i), and what maps the
+    variables to ``xi`` (as :func:`_mark_jacobians`' columns): ``Ad(C_i)`` (M, 6, 6) for the plate pose,
+    ``Ad(X)`` (6, 6) for the camera pose, and ``X A_i`` (M, 4, 4), whose adjoint maps a stationary camera's robot
+    error."""
     x_name, z_name = result.unknown_names
     x, z = result.poses[x_name], result.poses[z_name]
     m, n = points.shape[:2]
-    a = _rigid_inverses(base_H_tool) if result.setup == "moving" else base_H_tool
-    xa = x @ a
+    xa = x @ middles
     base = xa @ z
     planes = (base[:, :3, :3] @ points.transpose(0, 2, 1) + base[:, :3, 3:]).transpose(1, 0, 2).reshape(3, -1)
     _, jp, _ = result.camera.project_planes(planes[0], planes[1], planes[2], True)
@@ -237,10 +267,7 @@ def _perturbation_grams(result, points: np.ndarray, counts: np.ndarray, base_H_t
         rows = rows * (np.arange(n)[None, :] < counts[:, None])
     rows = np.ascontiguousarray(rows.transpose(2, 1, 0, 3)).reshape(m, 6, 2 * n)
     gram = rows @ rows.transpose(0, 2, 1)
-    ad_x = adjoints(x[None])[0]
-    maps = np.concatenate([adjoints(base), np.broadcast_to(ad_x, (m, 6, 6))], axis=2)
-    robot = np.broadcast_to(-ad_x, (m, 6, 6)) if result.setup == "moving" else adjoints(xa)
-    return gram, maps, robot
+    return gram, adjoints(base), adjoints(x[None])[0], xa
 
 
 def _expected_from_jacobians(result, points, counts, base_H_tool) -> list[float]:
@@ -312,8 +339,9 @@ def image_set_predictions(problem, result) -> dict:
         marked = marked[np.unique(np.linspace(0, len(marked) - 1, PREDICTED_IMAGES).astype(int))]
     chosen = marked  # (all of them up to PREDICTED_IMAGES: the evenly spaced indices are 0, 1, ... then)
     points, counts = _padded([problem.observations[i].points_cal for i in chosen])
-    errors = np.array(_expected_mark_errors(result, points, counts, problem.base_H_tool[chosen]))
-    chain = result.camera_pose @ problem.chain_middles[chosen] @ result.plate_pose
+    middles = problem.chain_middles[chosen]
+    square_sum = _expected_square_sum(result, points, counts, middles, problem.base_H_tool[chosen])
+    chain = result.camera_pose @ middles @ result.plate_pose
     if (counts == points.shape[1]).all():
         centres = points.sum(axis=1) / counts[:, None]
     else:
@@ -322,7 +350,7 @@ def image_set_predictions(problem, result) -> dict:
     distances = np.linalg.norm(np.einsum("mij,mj->mi", chain[:, :3, :3], centres) + chain[:, :3, 3], axis=1)
     distance = _median(distances)
     return {
-        "new_image_rms": math.sqrt(float(np.sum(errors**2 * counts)) / int(counts.sum())),
+        "new_image_rms": math.sqrt(max(square_sum, 0.0) / int(counts.sum())),
         "base_point_error": base_point_error(result, distance),
         "plate_distance": distance,
     }

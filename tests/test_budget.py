@@ -361,7 +361,7 @@ def test_a_repeated_robot_pose_shares_its_error(monkeypatch):
         obs = [Observation(o.points_cal, o.pixels + rng.normal(0, 0.1, o.pixels.shape)) for o in obs]
         problems.append(HandEyeProblem(p.setup, p.camera, obs, robot))
     shared = [_nees(_quiet(q), scene.truth) for q in problems]
-    monkeypatch.setattr(model_choice, "pose_labels", lambda poses: np.arange(len(poses)))  # each its own draw
+    monkeypatch.setattr(model_choice, "pose_labels", lambda poses, **_: np.arange(len(poses)))  # each its own draw
     independent = [_nees(_quiet(q), scene.truth) for q in problems]
     # chi-square(12)'s mean over 25 trials has a standard error of 1.0; the estimated size widens it.
     assert 8.0 < np.mean(shared) < 20.0, np.mean(shared)

@@ -11,7 +11,8 @@ the scenes below and on the ten real sets against the former code, in docs/bench
 * The camera-in-chain score statistic reads those products: within 1e-6, its former bound
   (tests/test_computed_once.py; measured 1.3e-8).
 * A new image's expected mark error from 6 x 6 Gram matrices of the marks' perturbation rows instead of the
-  (M, 2N, 12) Jacobians: within 1e-11 (measured 3e-13).
+  (M, 2N, 12) Jacobians, and for the budget's pooled figure the traces summed over the images first: within
+  1e-11 (measured 3e-13).
 * The unseen per-image error's size (:func:`graphcal.detectable._half_power_variance`): the root bracketed next to
   a median approximation and found to 1e-12 in the power, where the former search stopped at 1e-9: within 1e-8
   relative (measured 1.6e-9: the former root's own tolerance).
@@ -174,7 +175,13 @@ def _former_paths(m):
     m.setattr(model_choice, "marks_gram", lambda params: np.einsum("mki,mkj->ij", params, params))
     m.setattr(model_choice, "sandwich_parts", former_parts)
     m.setattr(prediction, "_expected_mark_errors", prediction._expected_from_jacobians)
+    m.setattr(prediction, "_expected_square_sum", _former_square_sum)
     m.setattr(detectable, "_half_power_variance", _former_half_power_variance)
+
+
+def _former_square_sum(result, points, counts, middles, base_H_tool):
+    errors = np.array(prediction._expected_from_jacobians(result, points, counts, base_H_tool))
+    return float(np.sum(errors**2 * counts))
 
 
 def _close(a, b, bound):
@@ -248,6 +255,8 @@ def test_the_gram_form_of_the_expected_mark_errors_is_the_jacobians():
         new = prediction._expected_mark_errors(result, padded, counts, robot)
         old = prediction._expected_from_jacobians(result, padded, counts, robot)
         assert _close(new, old, PREDICTION_BOUND), (np.max(np.abs(np.subtract(new, old))), problem.setup)
+        pooled = prediction._expected_square_sum(result, padded, counts, problem.chain_middles, robot)
+        assert _close(pooled, _former_square_sum(result, padded, counts, None, robot), PREDICTION_BOUND)
 
 
 def test_the_unseen_error_s_root_is_the_former_one():
