@@ -371,7 +371,6 @@ def intrinsics_tests(marks: MarksTerm, solution: Solution, fit: MarksFit, assess
     kept = keep.all()
     if not kept:
         gram, maps = gram[keep], maps[keep]
-    maps_t = maps.transpose(0, 2, 1)
     g_pp, g_pk = gram[:, :6, :6], gram[:, :6, 6 : 6 + k]
     # The kept images' sum of J_theta^T J_theta, over the stacked images (one product per block).
     h_marks = np.empty((n + k, n + k))
