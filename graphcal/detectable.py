@@ -34,7 +34,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from graphcal._distributions import f_isf, f_sf
-from graphcal.budget import ImageSystems, selectors
+from graphcal.budget import ImageSystems
 from graphcal.diagnostics import Diagnostic
 from graphcal.model_choice import Assessment, MarksFit, budget_variable_covariance
 from graphcal.reml import summed_sandwich
@@ -143,17 +143,30 @@ def discrepancy_moments(systems: ImageSystems, rot_var: float, trans_var: float)
     parameters, ``Q = B (B'B)^-1 B'``, ``B_i = N_i^(1/2) T_i``: ``tr W = tr G - tr(Q G)`` and
     ``tr W^2 = tr G^2 - 2 tr(Q G^2) + tr(Q G Q G)``, each from n x n sums over the images (no 6M x 6M matrix).
     """
-    q = selectors(systems)
-    v = rot_var * q[0] + trans_var * q[1]
+    robot_map = systems.robot_map  # V_i = M_i diag(rot_var I3, trans_var I3) M_i^T (graphcal.budget.selectors)
+    v = (robot_map * np.array([rot_var] * 3 + [trans_var] * 3)) @ robot_map.transpose(0, 2, 1)
     t, n = systems.T, systems.N
     nv = n @ v  # N_i V_i: tr(G_i) = tr(N_i V_i), tr(G_i^2) = tr(N_i V_i N_i V_i)
     nvnv = nv @ nv
-    inverse = np.linalg.pinv(summed_sandwich(t, n), rcond=1e-12, hermitian=True)  # (B'B)^-1 = (sum T' N T)^-1
+    inverse = _spd_pinv(summed_sandwich(t, n))  # (B'B)^-1 = (sum T' N T)^-1
     bgb = inverse @ summed_sandwich(t, nv @ n)  # B'GB = sum T' N V N T
     bggb = inverse @ summed_sandwich(t, nvnv @ n)
     first = float(np.einsum("mii->", nv)) - float(np.trace(bgb))
     second = float(np.einsum("mii->", nvnv)) - 2.0 * float(np.trace(bggb)) + float(np.trace(bgb @ bgb))
     return first, second
+
+
+def _spd_pinv(normal: np.ndarray) -> np.ndarray:
+    """``pinv(normal, rcond=1e-12, hermitian=True)`` of a symmetric positive semi-definite matrix, by the inverse
+    where ``||A||_F ||A^-1||_F`` (at least its condition number) is below 1e12, so that no eigenvalue falls under
+    the cut-off and the pseudo-inverse is the inverse (an eigendecomposition saved); else the pseudo-inverse."""
+    try:
+        inverse = np.linalg.inv(normal)
+    except np.linalg.LinAlgError:
+        inverse = None
+    if inverse is not None and np.linalg.norm(normal) * np.linalg.norm(inverse) < 1e12:  # (False for NaN)
+        return inverse
+    return np.linalg.pinv(normal, rcond=1e-12, hermitian=True)
 
 
 def _half_power_variance(a: float, b: float, pixel_var: float, d1: int, d2: int, alpha: float) -> float:
