@@ -356,6 +356,15 @@ class ImageSystems:
     def full_rank(self) -> bool:
         """Whether every image's marks determine all six parameters of its plate pose (not so for a telecentric
         camera, which cannot see depth). (Computed once per systems object: a calibration asks four times.)"""
+        # Where N_i less 1e-12 tr(N_i) I is positive definite, its smallest eigenvalue is above 1e-12 tr(N_i) >=
+        # 1e-12 times its largest: full rank, without the eigenvalues (a Cholesky factor costs less); else they
+        # decide.
+        trace = np.einsum("mii->m", self.N)
+        try:
+            np.linalg.cholesky(self.N - (1e-12 * trace)[:, None, None] * np.eye(6))
+            return True
+        except np.linalg.LinAlgError:
+            pass
         eig = np.linalg.eigvalsh(self.N)
         return bool(np.all(eig[:, 0] > 1e-12 * np.maximum(eig[:, -1], 1e-300)))
 
@@ -704,7 +713,8 @@ def covariance_of_sandwich(h: np.ndarray, meat: np.ndarray, inverse: np.ndarray 
 
 
 def intrinsics_test(gradient: np.ndarray, h: np.ndarray, meat: np.ndarray, k: int,
-                    alpha: float = INTRINSICS_ALPHA / 2) -> ComponentTest:  # fmt: skip
+                    alpha: float = INTRINSICS_ALPHA / 2,
+                    pose_inverse: np.ndarray | None = None) -> ComponentTest:  # fmt: skip
     """The score test of the camera's last ``k`` parameters at the fit that holds them (module docstring).
 
     Parameters
@@ -714,10 +724,13 @@ def intrinsics_test(gradient: np.ndarray, h: np.ndarray, meat: np.ndarray, k: in
         solver's tolerance).
     h, meat : (n + k, n + k) float
         :func:`sandwich` at that fit, over the poses' variables and the camera's.
+    pose_inverse : (n, n) float, optional
+        ``H_PP^-1`` when the caller has it (the fit's own bread inverse: the same matrix to rounding).
     """
     n = len(gradient) - k
     # The camera's score with the poses profiled out, s = g_K - H_KP H_PP^-1 g_P, and its covariance A meat A^T.
-    a = np.hstack([-h[n:, :n] @ np.linalg.inv(h[:n, :n]), np.eye(k)])
+    pose_inverse = np.linalg.inv(h[:n, :n]) if pose_inverse is None else pose_inverse
+    a = np.hstack([-h[n:, :n] @ pose_inverse, np.eye(k)])
     score = a @ gradient
     statistic = float(score @ np.linalg.solve(a @ meat @ a.T, score))
     p = float(chi2_sf(statistic, k))

@@ -312,7 +312,7 @@ def assess(systems: ImageSystems, declared: bool, per_image: str, extra: int = 0
     most a quarter of the images. The test and the size returned are those of all images: with images screened,
     the calibration judges a fit without them (its pull moved the chain further than a linearisation follows).
     """
-    if pose_group is not None and len(np.unique(pose_group)) < len(pose_group):
+    if pose_group is not None and not (np.diff(pose_group) > 0).all() and len(np.unique(pose_group)) < len(pose_group):
         merged = assess(systems.merged(pose_group), declared, per_image, extra)
         screened = np.flatnonzero(np.isin(pose_group, merged.screened))
         return replace(merged, screened=tuple(int(i) for i in screened))
@@ -366,7 +366,7 @@ def intrinsics_tests(marks: MarksTerm, solution: Solution, fit: MarksFit, assess
     # needs is a block of it (no compressed system: an image of a plane cannot determine the camera, and its
     # symmetric-root compression costs an eigendecomposition and an SVD per image).
     all_gram = gram = batch.gram_at_poses(batch.chain_matrices(solution.x_value, solution.z_value))
-    all_maps = maps = batch.variable_maps(solution.x_value, solution.z_value)
+    all_maps = maps = fit.systems.T  # (the batch's variable maps at the solution: the fit's, computed already)
     screened = ~keep
     kept = keep.all()
     if not kept:
@@ -394,7 +394,7 @@ def intrinsics_tests(marks: MarksTerm, solution: Solution, fit: MarksFit, assess
                                       _relabel(fit.pose_group[keep]))  # fmt: skip
     else:
         h, meat = h_marks + other, assessment.pixel_var * h_marks + other
-    chain = intrinsics_test(gradient, h, meat, k)
+    chain = intrinsics_test(gradient, h, meat, k, pose_inverse=None if fit.extra else fit.bread_inverse)
     # The camera against the images alone: at each image's own fit, the camera's normal equations with the plate
     # pose eliminated (the Schur complement of its Gram matrix). (Not rows of the compressed system: an image of a
     # plane cannot determine the camera, so its system is the symmetric root of compress's fallback, which is
