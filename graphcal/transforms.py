@@ -443,25 +443,39 @@ def log_se3(h: np.ndarray) -> np.ndarray:
     tr = r[:, 0, 0] + r[:, 1, 1] + r[:, 2, 2]
     tr_3 = tr - 3.0
     normal = tr_3 < -1e-6
-    theta = np.arccos(np.clip(np.where(normal, (tr - 1.0) / 2.0, 0.0), -1.0, 1.0))
-    magnitude = np.where(
-        normal, theta / (2.0 * np.sin(np.where(normal, theta, 1.0))), 0.5 - tr_3 / 12.0 + tr_3**2 / 60.0
-    )
+    # (Where every rotation takes one branch, that branch alone: the same values as the selection of both.)
+    taylor = None if normal.all() else 0.5 - tr_3 / 12.0 + tr_3**2 / 60.0
+    if taylor is None or normal.any():
+        theta = np.arccos(np.clip(np.where(normal, (tr - 1.0) / 2.0, 0.0), -1.0, 1.0))
+        exact = theta / (2.0 * np.sin(np.where(normal, theta, 1.0)))
+        magnitude = exact if taylor is None else np.where(normal, exact, taylor)
+    else:  # (all next to the identity: the discrepancies of a fit's images, say)
+        magnitude = taylor
     w = magnitude[:, None] * np.stack([r[:, 2, 1] - r[:, 1, 2], r[:, 0, 2] - r[:, 2, 0], r[:, 1, 0] - r[:, 0, 1]], 1)
     angle = np.sqrt(np.einsum("mi,mi->m", w, w))
     big = angle >= 1e-10
-    safe = np.where(big, angle, 1.0)
+    every = big.all()
+    safe = angle if every else np.where(big, angle, 1.0)
     axis = w / safe[:, None]
-    wt = np.cross(axis, t)
-    factor = np.where(big, 1.0 - safe / (2.0 * np.tan(0.5 * safe)), 0.0)
-    u = np.where(big[:, None], t - (0.5 * angle)[:, None] * wt + factor[:, None] * np.cross(axis, wt), t)
-    out = np.concatenate([w, u], axis=1)
-    near_half_turn = np.flatnonzero(tr + 1.0 < 1e-3).tolist()
-    if near_half_turn:  # gtsam's special case (imported here: this module is imported without the solver)
+    wt = _cross(axis, t)
+    factor = 1.0 - safe / (2.0 * np.tan(0.5 * safe))
+    u = t - (0.5 * angle)[:, None] * wt + factor[:, None] * _cross(axis, wt)
+    out = np.concatenate([w, u if every else np.where(big[:, None], u, t)], axis=1)
+    half_turn = tr + 1.0 < 1e-3
+    if half_turn.any():  # gtsam's special case (imported here: this module is imported without the solver)
         import gtsam
 
-        for i in near_half_turn:
+        for i in np.flatnonzero(half_turn).tolist():
             out[i] = gtsam.Pose3.Logmap(gtsam.Pose3(h[i]))
+    return out
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.cross`` of (M, 3) rows, the same products and differences without its axis handling."""
+    out = np.empty_like(a)
+    np.subtract(a[:, 1] * b[:, 2], a[:, 2] * b[:, 1], out=out[:, 0])
+    np.subtract(a[:, 2] * b[:, 0], a[:, 0] * b[:, 2], out=out[:, 1])
+    np.subtract(a[:, 0] * b[:, 1], a[:, 1] * b[:, 0], out=out[:, 2])
     return out
 
 

@@ -318,3 +318,39 @@ def _built_camera_batch(marks, solution, model):
                                             marks.point_weights)  # fmt: skip
     term.bind(solution.unknowns)
     return term.batch
+
+
+def _former_log_se3(h):
+    r, t = h[:, :3, :3], h[:, :3, 3]
+    tr = r[:, 0, 0] + r[:, 1, 1] + r[:, 2, 2]
+    tr_3 = tr - 3.0
+    normal = tr_3 < -1e-6
+    theta = np.arccos(np.clip(np.where(normal, (tr - 1.0) / 2.0, 0.0), -1.0, 1.0))
+    magnitude = np.where(
+        normal, theta / (2.0 * np.sin(np.where(normal, theta, 1.0))), 0.5 - tr_3 / 12.0 + tr_3**2 / 60.0
+    )
+    w = magnitude[:, None] * np.stack([r[:, 2, 1] - r[:, 1, 2], r[:, 0, 2] - r[:, 2, 0], r[:, 1, 0] - r[:, 0, 1]], 1)
+    angle = np.sqrt(np.einsum("mi,mi->m", w, w))
+    big = angle >= 1e-10
+    safe = np.where(big, angle, 1.0)
+    axis = w / safe[:, None]
+    wt = np.cross(axis, t)
+    factor = np.where(big, 1.0 - safe / (2.0 * np.tan(0.5 * safe)), 0.0)
+    u = np.where(big[:, None], t - (0.5 * angle)[:, None] * wt + factor[:, None] * np.cross(axis, wt), t)
+    out = np.concatenate([w, u], axis=1)
+    for i in np.flatnonzero(tr + 1.0 < 1e-3).tolist():
+        out[i] = gtsam.Pose3.Logmap(gtsam.Pose3(h[i]))
+    return out
+
+
+def test_the_batched_logarithm_is_the_former_code_bit_for_bit():
+    """graphcal.transforms.log_se3 takes one branch where every rotation takes it and np.cross's products
+    written out: the same operations on the same values, so the same bytes (no tolerance)."""
+    from graphcal.transforms import exp_se3, log_se3
+
+    rng = np.random.default_rng(0)
+    for scale in (1e-12, 1e-8, 1e-4, 1e-2, 0.5, 2.0, 3.1):  # the identity's Taylor branch to half turns
+        h = exp_se3(rng.normal(size=(300, 6)) * scale)
+        assert np.array_equal(log_se3(h), _former_log_se3(h)), scale
+    mixed = exp_se3(rng.normal(size=(400, 6)) * rng.choice([1e-12, 1e-6, 1e-4, 1e-2, 1.0, 3.1], size=(400, 1)))
+    assert np.array_equal(log_se3(mixed), _former_log_se3(mixed))
