@@ -244,8 +244,12 @@ class IntrinsicsChainBatch(ChainBatch):
             if jk is None:
                 differenced = self._differenced_columns() if differenced is None else differenced
                 jk = differenced[sl]
-            scale = np.tile(np.where(self.valid[sl], np.sqrt(self.point_weights[sl]), 0.0), (1, 2)) / self.sigma
-            jk *= scale[:, None, :]
+            root = self._sqrt_weights[sl]  # (the square roots of the point weights, as the rows were scaled)
+            valid = self.valid[sl]
+            root = root if valid.all() else np.where(valid, root, 0.0)
+            if self.sigma != 1.0:
+                root = root / self.sigma
+            jk *= np.concatenate([root, root], axis=1)[:, None, :]  # (all u rows of an image, then all v rows)
             rows = np.concatenate([self.rows[sl, :6], jk, self.rows[sl, 6:]], axis=1)
             np.matmul(rows, rows.transpose(0, 2, 1), out=gram[sl])
         return gram
