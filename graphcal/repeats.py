@@ -145,7 +145,9 @@ def _same_poses(poses: np.ndarray, rotation_tolerance: float, translation_tolera
     for start in range(0, m, _BLOCK):
         stop = min(m, start + _BLOCK)
         # The rotations first (one product per block); distances only for the pairs they leave (few, usually).
-        rows, cols = np.nonzero((r[start:stop] @ r.T) >= min_trace)
+        # (np.flatnonzero of the flat block: the same pairs in the same order as np.nonzero, which costs ten times
+        # more on a block of a thousand images.)
+        rows, cols = np.divmod(np.flatnonzero((r[start:stop] @ r.T) >= min_trace), m)
         rows = rows + start
         keep = cols > rows
         rows, cols = rows[keep], cols[keep]
