@@ -394,7 +394,9 @@ def intrinsics_tests(marks: MarksTerm, solution: Solution, fit: MarksFit, assess
                                       _relabel(fit.pose_group[keep]))  # fmt: skip
     else:
         h, meat = h_marks + other, assessment.pixel_var * h_marks + other
-    chain = intrinsics_test(gradient, h, meat, k, pose_inverse=None if fit.extra else fit.bread_inverse)
+    # (With every image kept, the poses' block of h is the fit's own bread, inverted already; without the
+    # screened images' marks it is not.)
+    chain = intrinsics_test(gradient, h, meat, k, pose_inverse=fit.bread_inverse if kept and not fit.extra else None)
     # The camera against the images alone: at each image's own fit, the camera's normal equations with the plate
     # pose eliminated (the Schur complement of its Gram matrix). (Not rows of the compressed system: an image of a
     # plane cannot determine the camera, so its system is the symmetric root of compress's fallback, which is

@@ -354,3 +354,73 @@ def test_the_batched_logarithm_is_the_former_code_bit_for_bit():
         assert np.array_equal(log_se3(h), _former_log_se3(h)), scale
     mixed = exp_se3(rng.normal(size=(400, 6)) * rng.choice([1e-12, 1e-6, 1e-4, 1e-2, 1.0, 3.1], size=(400, 1)))
     assert np.array_equal(log_se3(mixed), _former_log_se3(mixed))
+
+
+def _former_intrinsics_tests(marks, solution, fit, assessment):
+    """graphcal.model_choice.intrinsics_tests as it was (a term built anew, per-image normals, the fit's own
+    bread inverted again)."""
+    from graphcal.budget import camera_fit_test, intrinsics_test
+
+    model = model_choice.IntrinsicsModel(marks.camera, model_choice._all_parameters(marks.camera))
+    batch = _built_camera_batch(marks, solution, model)
+    n, k = fit.params.shape[2], model.dim
+    keep = np.ones(batch.num_images, dtype=bool)
+    keep[list(assessment.screened)] = False
+    gram = batch.gram_at_poses(batch.chain_matrices(solution.x_value, solution.z_value))
+    maps = batch.variable_maps(solution.x_value, solution.z_value)
+    maps_t = maps.transpose(0, 2, 1)
+    g_pp, g_pk, g_pr = gram[:, :6, :6], gram[:, :6, 6 : 6 + k], gram[:, :6, -1]
+    pp_maps = g_pp @ maps
+    cross_all = np.concatenate([pp_maps, g_pk], axis=2)
+    normal_all = np.empty((len(gram), n + k, n + k))
+    normal_all[:, :n, :n] = maps_t @ pp_maps
+    normal_all[:, :n, n:] = maps_t @ g_pk
+    normal_all[:, n:, :n] = normal_all[:, :n, n:].transpose(0, 2, 1)
+    normal_all[:, n:, n:] = gram[:, 6 : 6 + k, 6 : 6 + k]
+    pull = np.concatenate([(maps_t @ g_pr[:, :, None])[:, :, 0], gram[:, 6 : 6 + k, -1]], axis=1)
+    gradient = pull[keep].sum(axis=0)
+    gradient[:n] -= pull.sum(axis=0)[:n]
+    other = np.zeros((n + k, n + k))
+    other[:n, :n] = fit.information - np.einsum("mki,mkj->ij", fit.params, fit.params)
+    labels = np.unique(fit.pose_group[keep], return_inverse=True)[1].astype(int).reshape(-1)
+    h, meat = _former_sandwich_of_normals(cross_all[keep], normal_all[keep].sum(axis=0), fit.systems.robot_map[keep],
+                                          assessment.rot_var, assessment.trans_var, assessment.pixel_var, other,
+                                          labels)  # fmt: skip
+    chain = intrinsics_test(gradient, h, meat, k)
+    h_kk, g_k, floor_sq = model_choice._camera_normals(batch.gram_at_poses(fit.systems.own)[keep])
+    return camera_fit_test(h_kk, g_k, floor_sq, batch.counts[keep]), chain
+
+
+def _former_sandwich_of_normals(cross, h_marks, robot_map, rot_var, trans_var, pixel_var, other, pose_group):
+    lever = np.einsum("mji,mjk->mik", robot_map, cross)
+    grouped = np.zeros((int(pose_group.max()) + 1,) + lever.shape[1:])
+    np.add.at(grouped, pose_group, lever)
+    d = np.array([rot_var] * 3 + [trans_var] * 3)
+    return h_marks + other, pixel_var * h_marks + other + np.einsum("mki,k,mkj->ij", grouped, d, grouped)
+
+
+@pytest.mark.parametrize("screened", [(), (2,), (0, 5)])
+@pytest.mark.parametrize("per_image", [False, True])
+def test_the_camera_tests_are_the_former_ones(monkeypatch, screened, per_image):
+    """The two camera tests with the kept images' sums over the stacked images, the fit's variable maps and
+    bread inverse, with and without screened images and a per-image error: the camera alone as before to
+    rounding (1e-9), the camera in chain within its bound."""
+    problem = _noisy_robot(make_scene("moving", num_images=12, seed=6).problem, sigma=5e-4)
+    captured = {}
+    tests = model_choice.intrinsics_tests
+
+    def capture(marks, solution, fit, assessment):
+        captured.setdefault("args", (marks, solution, fit, assessment))
+        return tests(marks, solution, fit, assessment)
+
+    monkeypatch.setattr(calibration_module, "intrinsics_tests", capture)
+    _quiet(problem)
+    marks, solution, fit, assessment = captured["args"]
+    sizes = (4e-7, 2e-7) if per_image else (0.0, 0.0)
+    assessment = replace(assessment, rot_var=sizes[0], trans_var=sizes[1], screened=screened)
+    new = tests(marks, solution, dataclasses.replace(fit), assessment)
+    old = _former_intrinsics_tests(marks, solution, fit, assessment)
+    for a, b, bound in zip(new, old, (COVARIANCE_BOUND, CHAIN_TEST_BOUND)):
+        assert (a.label, a.dof, a.present) == (b.label, b.dof, b.present)
+        assert _close(a.statistic, b.statistic, bound), (a.label, a.statistic, b.statistic)
+        assert _close(a.p_value, b.p_value, bound), (a.label, a.p_value, b.p_value)
