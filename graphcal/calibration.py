@@ -649,12 +649,25 @@ def _with_budget(sub, images, result: Result, solved, b: _BudgetInput, pixel_cov
     budget = make_budget(fit, assessment, b.tests, intrinsics_sigmas, b.fixed_cost, mark_images, b.requested)
     out = replace(result, covariance=covariance, pixel_covariance=pixel_covariance, refined_intrinsics=refined,
                   model=b.name, error_budget=budget)  # fmt: skip
-    budget = replace(budget, **image_set_predictions(sub, out))
+    budget = replace(budget, **image_set_predictions(sub, out, _prediction_grams(solved, fit)))
     diagnostics = out.diagnostics + tuple(screened_diagnostic(budget) + per_image_diagnostic(budget, b.held))
     if not b.with_per_image and b.requested == "auto":  # the test chose pixel noise: could it have seen more?
         unseen = unseen_per_image(fit, assessment, budget.plate_distance)
         diagnostics += tuple(unseen_diagnostics(unseen, result.unknown_names[0]))
     return replace(out, error_budget=budget, diagnostics=diagnostics)
+
+
+def _prediction_grams(solved, fit) -> np.ndarray | None:
+    """The prediction's Gram matrices of the marks' perturbation rows (pixels), from the budget's information
+    matrices of the same images at the same poses (``fit.systems.N``, whitened by ``fit.nominal``), where every
+    mark has weight one and was valid at the solution (else None: the prediction forms its own)."""
+    marks = solved.marks
+    if marks is None or fit.extra or marks.point_weights is not None:
+        return None
+    batch = marks.batch
+    if not batch.valid[batch.mask].all():
+        return None
+    return fit.systems.N * fit.nominal**2
 
 
 def _robot_noise_model(problem, images, unknowns, held_names, opt: FitOptions, exact, floor_weighted: bool,

@@ -226,15 +226,21 @@ def _expected_mark_errors(result, points: np.ndarray, counts: np.ndarray, base_H
 
 
 def _expected_square_sum(result, points: np.ndarray, counts: np.ndarray, middles: np.ndarray,
-                         base_H_tool: np.ndarray) -> float:  # fmt: skip
+                         base_H_tool: np.ndarray, grams: np.ndarray | None = None) -> float:  # fmt: skip
     """The expected squared mark errors (px^2) summed over the marks of the images (padded points, their chain
-    middles ``A_i`` and robot poses): :func:`_expected_mark_errors`' ``count x RMS^2`` summed, the traces
-    summed over the images before they are taken (12 x 12 sums of the Gram matrices, no per-image product)."""
+    middles ``A_i`` and robot poses; ``grams`` their perturbation rows' Gram matrices if known): the
+    :func:`_expected_mark_errors`' ``count x RMS^2`` summed, the traces summed over the images before they are
+    taken (12 x 12 sums of the Gram matrices, no per-image product)."""
     if len(result.covariance.parameter_names) > 12:
         errors = np.array(_expected_from_jacobians(result, points, counts, base_H_tool))
         return float(np.sum(errors**2 * counts))
     pixel_var, d = _budget_terms(result)
-    gram, ad_base, ad_x, xa = _perturbation_grams(result, points, counts, middles)
+    if grams is None:
+        gram, ad_base, ad_x, xa = _perturbation_grams(result, points, counts, middles)
+    else:
+        x, z = (result.poses[name] for name in result.unknown_names)
+        xa = x @ middles
+        gram, ad_base, ad_x = grams, adjoints(xa @ z), adjoints(x[None])[0]
     g_sum = gram.sum(axis=0)
     camera = ad_x.T @ g_sum @ ad_x  # sum_i Ad(X)^T G_i Ad(X)
     s = np.empty((12, 12))  # sum_i A_i^T G_i A_i, A_i = [Ad(C_i), Ad(X)] (plate pose, camera pose)
@@ -329,18 +335,25 @@ def base_point_error(result, distance: float) -> float:
 PREDICTED_IMAGES = 30
 
 
-def image_set_predictions(problem, result) -> dict:
+def image_set_predictions(problem, result, grams: np.ndarray | None = None) -> dict:
     """What ``result`` predicts for a new image like ``problem``'s (the problem it was computed from), as the
     fields of :class:`graphcal.budget.ErrorBudget`: ``new_image_rms`` (px, pooled over the marks of up to
     :data:`PREDICTED_IMAGES` images), ``base_point_error`` (length unit) at ``plate_distance`` (the median
-    distance of the plate's centre from the camera, length unit)."""
+    distance of the plate's centre from the camera, length unit).
+
+    ``grams``: (M, 6, 6) per image of ``problem.mark_images``, the Gram matrix of its marks' rows ``d pixel /
+    d xi`` (pixels; ``xi`` a camera-frame perturbation of its plate pose at ``result``'s poses), when the caller
+    has them (the budget's information matrices times the squared pixel sigma, every mark of weight one):
+    then they are not formed again."""
     marked = np.array(problem.mark_images)
+    positions = np.arange(len(marked))
     if len(marked) > PREDICTED_IMAGES:
-        marked = marked[np.unique(np.linspace(0, len(marked) - 1, PREDICTED_IMAGES).astype(int))]
-    chosen = marked  # (all of them up to PREDICTED_IMAGES: the evenly spaced indices are 0, 1, ... then)
+        positions = np.unique(np.linspace(0, len(marked) - 1, PREDICTED_IMAGES).astype(int))
+    chosen = marked[positions]
     points, counts = _padded([problem.observations[i].points_cal for i in chosen])
     middles = problem.chain_middles[chosen]
-    square_sum = _expected_square_sum(result, points, counts, middles, problem.base_H_tool[chosen])
+    square_sum = _expected_square_sum(result, points, counts, middles, problem.base_H_tool[chosen],
+                                      None if grams is None else grams[positions])  # fmt: skip
     chain = result.camera_pose @ middles @ result.plate_pose
     if (counts == points.shape[1]).all():
         centres = points.sum(axis=1) / counts[:, None]

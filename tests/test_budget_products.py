@@ -179,7 +179,7 @@ def _former_paths(m):
     m.setattr(detectable, "_half_power_variance", _former_half_power_variance)
 
 
-def _former_square_sum(result, points, counts, middles, base_H_tool):
+def _former_square_sum(result, points, counts, middles, base_H_tool, grams=None):
     errors = np.array(prediction._expected_from_jacobians(result, points, counts, base_H_tool))
     return float(np.sum(errors**2 * counts))
 
@@ -424,3 +424,38 @@ def test_the_camera_tests_are_the_former_ones(monkeypatch, screened, per_image):
         assert (a.label, a.dof, a.present) == (b.label, b.dof, b.present)
         assert _close(a.statistic, b.statistic, bound), (a.label, a.statistic, b.statistic)
         assert _close(a.p_value, b.p_value, bound), (a.label, a.p_value, b.p_value)
+
+
+@pytest.mark.parametrize(
+    "name, options, shared",
+    [
+        ("pinhole, pixel noise (bench/job.py)", {}, True),
+        ("division camera, stationary", {"pixel_sigma": 0.2}, True),
+        ("per-image error, stationary", {}, True),
+        ("huber", {"robust": "huber"}, False),  # (robust weights: the prediction forms its own)
+        ("refined camera", {"refine_intrinsics": True}, False),
+    ],
+)
+def test_the_prediction_reads_the_budget_s_information_matrices_where_they_are_its_own(monkeypatch, name, options,
+                                                                                       shared):  # fmt: skip
+    """Where every mark has weight one, the budget's N_i times the squared pixel sigma are the prediction's Gram
+    matrices of the same images at the same poses (within 1e-12 of their largest entry)."""
+    build, _ = SCENES[name]
+    captured = {}
+    with_budget = calibration_module._with_budget
+
+    def capture(sub, images, result, solved, b, pixel_covariance):
+        out = with_budget(sub, images, result, solved, b, pixel_covariance)
+        captured.update(sub=sub, result=out, grams=calibration_module._prediction_grams(solved, b.fit))
+        return out
+
+    monkeypatch.setattr(calibration_module, "_with_budget", capture)
+    _quiet(build(), **options)
+    grams, sub, result = captured["grams"], captured["sub"], captured["result"]
+    assert (grams is not None) == shared
+    if grams is None:
+        return
+    images = list(sub.mark_images)
+    points, counts = prediction._padded([sub.observations[i].points_cal for i in images])
+    formed, *_ = prediction._perturbation_grams(result, points, counts, sub.chain_middles[images])
+    assert _close(grams, formed, 1e-12)
