@@ -219,6 +219,9 @@ class MarksFit:
     def sandwich(self, assessment: Assessment, per_image: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """The sandwich's (H, meat) under ``assessment`` (without its per-image error unless ``per_image``)."""
         rot, trans = (assessment.rot_var, assessment.trans_var) if per_image else (0.0, 0.0)
+        if not rot and not trans:  # (no per-image error: the levers do not enter, and are not formed)
+            h_marks, other = self.marks_information, self.other_information
+            return h_marks + other, assessment.pixel_var * h_marks + other
         return self.sandwich_parts.sandwich(rot, trans, assessment.pixel_var, self.other_information)
 
 

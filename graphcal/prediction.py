@@ -319,7 +319,10 @@ def base_point_error(result, distance: float) -> float:
     norm does not depend on the robot pose: it is computed in the tool (moving) or base (stationary) frame.
     """
     x = result.poses[result.unknown_names[0]]
-    p = invert(x) @ np.array([0.0, 0.0, float(distance), 1.0])
+    x_inv = np.eye(4)  # (graphcal.pose.invert's arithmetic, without checking the result's own pose again)
+    x_inv[:3, :3] = x[:3, :3].T
+    x_inv[:3, 3] = -x[:3, :3].T @ x[:3, 3]
+    p = x_inv @ np.array([0.0, 0.0, float(distance), 1.0])
     skew = np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
     # X right-perturbed: inv(X Exp(xi)) p = Exp(-xi) inv(X) p = q + [q]x w - v.
     j_x = np.hstack([skew, -np.eye(3)])
