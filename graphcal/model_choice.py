@@ -39,19 +39,14 @@ from graphcal.budget import (
     ComponentTest,
     ErrorBudget,
     ImageSystems,
-    SandwichParts,
     camera_fit_test,
-    covariance_of_sandwich,
     discrepancy_statistics,
     estimate_per_image,
     image_systems,
     intrinsics_test,
     is_outlier,
-    marks_gram,
     outlier_excess,
     per_image_test,
-    sandwich_of_normals,
-    sandwich_parts,
 )
 from graphcal.diagnostics import Diagnostic
 from graphcal.engine import INTRINSICS_KEY, IntrinsicsMarksTerm, IntrinsicsModel, MarksTerm, Solution
@@ -61,6 +56,7 @@ from graphcal.errors import InputError
 from graphcal.quality import output_maps
 from graphcal.reml import summed_sandwich
 from graphcal.repeats import pose_labels
+from graphcal.sandwich import SandwichParts, covariance_of_sandwich, marks_gram, sandwich_of_normals, sandwich_parts
 
 __all__ = [
     "MODELS",
@@ -207,7 +203,7 @@ class MarksFit:
 
     @functools.cached_property
     def sandwich_parts(self) -> SandwichParts:
-        """The sandwich's products over the free variables (:class:`graphcal.budget.SandwichParts`)."""
+        """The sandwich's products over the free variables (:class:`graphcal.sandwich.SandwichParts`)."""
         cross = self.pose.transpose(0, 2, 1) @ self.params  # (M, 6, n): J_C^T J_theta per image
         return sandwich_parts(cross, self.marks_information, self.systems.robot_map, self.pose_group)
 

@@ -3,7 +3,7 @@
 What changed, and the bound each is held to (relative to the largest entry of the quantity compared; measured on
 the scenes below and on the ten real sets against the former code, in docs/benchmarks.md's last section):
 
-* The sandwich's bread and meat from products formed once per fit (:class:`graphcal.budget.SandwichParts`:
+* The sandwich's bread and meat from products formed once per fit (:class:`graphcal.sandwich.SandwichParts`:
   the marks' information as one product of the stacked rows, the levers' squares per component) instead of
   einsums per call: the same sums in another order. Covariances within 1e-9, the covariance shares within 1e-9
   (measured: 2e-10 of the largest entry on the real sets, where the bread's condition number amplifies the
@@ -35,9 +35,9 @@ import pytest
 
 from graphcal import PinholeCamera, _distributions, calibrate, detectable, model_choice, prediction
 from graphcal import calibration as calibration_module
-from graphcal.budget import sandwich
 from graphcal.errors import GraphcalWarning
 from graphcal.repeats import find_repeats, pose_labels
+from graphcal.sandwich import sandwich
 from graphcal.synthetic import make_scene
 
 COVARIANCE_BOUND = 1e-9
