@@ -362,6 +362,8 @@ def copies_of_images(problem: HandEyeProblem) -> dict[int, int]:
     (:func:`graphcal.repeats.find_repeats`' tolerances) and identical marks (or, for pose observations, an
     identical plate pose). A copy carries no information of its own: it is used once."""
     labels = pose_labels(problem.base_H_tool, checked=True)
+    if len(labels) == 0 or int(labels.max()) + 1 == len(labels):  # (no pose repeats: no image can be a copy)
+        return {}
     first: dict[tuple, int] = {}
     out: dict[int, int] = {}
     for i, o in enumerate(problem.observations):
