@@ -64,6 +64,15 @@ import numpy as np
 from graphcal._distributions import chi2_isf, chi2_ppf, chi2_sf, f_sf
 from graphcal._readonly import ReadOnlyDict
 from graphcal.reml import reml_variances, weighted_fit
+from graphcal.sandwich import (  # noqa: F401  (the budget's sandwich, importable from here as before)
+    SandwichParts,
+    budget_covariance,
+    covariance_of_sandwich,
+    marks_gram,
+    sandwich,
+    sandwich_of_normals,
+    sandwich_parts,
+)
 from graphcal.transforms import adjoints, log_se3
 
 __all__ = [
@@ -85,6 +94,10 @@ __all__ = [
     "camera_fit_test",
     "sandwich",
     "sandwich_of_normals",
+    "SandwichParts",
+    "sandwich_parts",
+    "marks_gram",
+    "covariance_of_sandwich",
     "NOISE_FREE",
 ]
 
@@ -352,6 +365,15 @@ class ImageSystems:
     def full_rank(self) -> bool:
         """Whether every image's marks determine all six parameters of its plate pose (not so for a telecentric
         camera, which cannot see depth). (Computed once per systems object: a calibration asks four times.)"""
+        # Where N_i less 1e-12 tr(N_i) I is positive definite, its smallest eigenvalue is above 1e-12 tr(N_i) >=
+        # 1e-12 times its largest: full rank, without the eigenvalues (a Cholesky factor costs less); else they
+        # decide.
+        trace = np.einsum("mii->m", self.N)
+        try:
+            np.linalg.cholesky(self.N - (1e-12 * trace)[:, None, None] * np.eye(6))
+            return True
+        except np.linalg.LinAlgError:
+            pass
         eig = np.linalg.eigvalsh(self.N)
         return bool(np.all(eig[:, 0] > 1e-12 * np.maximum(eig[:, -1], 1e-300)))
 
@@ -586,69 +608,9 @@ def outlier_excess(statistic: float, typical: np.ndarray) -> float:
     return float(statistic) / (inflation * float(chi2_isf(_SCREEN_ALPHA, 6)))
 
 
-def sandwich(
-    pose: np.ndarray,
-    params: np.ndarray,
-    robot_map: np.ndarray,
-    rot_var: float,
-    trans_var: float,
-    pixel_var: float,
-    other_info: np.ndarray | None = None,
-    pose_group: np.ndarray | None = None,
-) -> tuple[np.ndarray, np.ndarray]:
-    """The objective's Hessian ``H`` and the covariance of its gradient under the budget (the sandwich's bread
-    and meat), over the free variables (n, n) each.
-
-    Parameters
-    ----------
-    pose, params : (M, R, 6) and (M, R, n) float
-        The images' compressed Jacobians (:meth:`graphcal.engine.chain_batch.ChainBatch.compressed_systems`).
-    robot_map : (M, 6, 6) float
-        Per image, d C_i (camera frame) / d robot-pose error (tool frame).
-    rot_var, trans_var : float
-        The robot-pose error's variances (rad^2, length unit^2).
-    pixel_var : float
-        The per-mark variance, whitened units.
-    other_info : (n, n) float, optional
-        The information of the other measurements at their own (estimated or given) scale: pose observations,
-        priors.
-    pose_group : (M,) int, optional
-        Per image, the label of its robot pose (:func:`graphcal.repeats.pose_labels`): images that repeat a pose
-        share its error, their levers add before the square. (Copies of one image are left out before the fit:
-        :func:`graphcal.calibration.calibrate` uses each once.)
-    """
-    h_marks = np.einsum("mki,mkj->ij", params, params)
-    cross = np.einsum("mki,mkj->mij", pose, params)  # (M, 6, n): J_C^T J_theta per image
-    return sandwich_of_normals(cross, h_marks, robot_map, rot_var, trans_var, pixel_var, other_info, pose_group)
-
-
-def sandwich_of_normals(cross: np.ndarray, h_marks: np.ndarray, robot_map: np.ndarray, rot_var: float,
-                        trans_var: float, pixel_var: float, other_info: np.ndarray | None = None,
-                        pose_group: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
-    """:func:`sandwich` from the products it needs: ``cross`` (M, 6, n) per image ``J_C^T J_theta``, ``h_marks``
-    (n, n) the marks' ``sum J_theta^T J_theta``; the other arguments as :func:`sandwich`'s."""
-    other = 0.0 if other_info is None else other_info
-    lever = np.einsum("mji,mjk->mik", robot_map, cross)  # (M, 6, n)
-    if pose_group is not None:
-        grouped = np.zeros((int(pose_group.max()) + 1,) + lever.shape[1:])
-        np.add.at(grouped, pose_group, lever)
-        lever = grouped
-    d = np.array([rot_var] * 3 + [trans_var] * 3)
-    s = np.einsum("mki,k,mkj->ij", lever, d, lever)
-    return h_marks + other, pixel_var * h_marks + other + s
-
-
-def budget_covariance(*args, **kwargs) -> np.ndarray:
-    """The covariance of the estimate under the budget, ``H^-1 meat H^-1`` (module docstring), over the free
-    variables (n, n); the arguments as :func:`sandwich`'s."""
-    h, meat = sandwich(*args, **kwargs)
-    inverse = np.linalg.inv(h)
-    cov = inverse @ meat @ inverse
-    return 0.5 * (cov + cov.T)
-
-
 def intrinsics_test(gradient: np.ndarray, h: np.ndarray, meat: np.ndarray, k: int,
-                    alpha: float = INTRINSICS_ALPHA / 2) -> ComponentTest:  # fmt: skip
+                    alpha: float = INTRINSICS_ALPHA / 2,
+                    pose_inverse: np.ndarray | None = None) -> ComponentTest:  # fmt: skip
     """The score test of the camera's last ``k`` parameters at the fit that holds them (module docstring).
 
     Parameters
@@ -658,10 +620,13 @@ def intrinsics_test(gradient: np.ndarray, h: np.ndarray, meat: np.ndarray, k: in
         solver's tolerance).
     h, meat : (n + k, n + k) float
         :func:`sandwich` at that fit, over the poses' variables and the camera's.
+    pose_inverse : (n, n) float, optional
+        ``H_PP^-1`` when the caller has it (the fit's own bread inverse: the same matrix to rounding).
     """
     n = len(gradient) - k
     # The camera's score with the poses profiled out, s = g_K - H_KP H_PP^-1 g_P, and its covariance A meat A^T.
-    a = np.hstack([-h[n:, :n] @ np.linalg.inv(h[:n, :n]), np.eye(k)])
+    pose_inverse = np.linalg.inv(h[:n, :n]) if pose_inverse is None else pose_inverse
+    a = np.hstack([-h[n:, :n] @ pose_inverse, np.eye(k)])
     score = a @ gradient
     statistic = float(score @ np.linalg.solve(a @ meat @ a.T, score))
     p = float(chi2_sf(statistic, k))

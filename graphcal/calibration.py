@@ -362,7 +362,9 @@ def copies_of_images(problem: HandEyeProblem) -> dict[int, int]:
     """The images that are copies of an earlier one, ``{copy: original}`` (problem indices): the same robot pose
     (:func:`graphcal.repeats.find_repeats`' tolerances) and identical marks (or, for pose observations, an
     identical plate pose). A copy carries no information of its own: it is used once."""
-    labels = pose_labels(problem.base_H_tool)
+    labels = pose_labels(problem.base_H_tool, checked=True)
+    if len(labels) == 0 or int(labels.max()) + 1 == len(labels):  # (no pose repeats: no image can be a copy)
+        return {}
     first: dict[tuple, int] = {}
     out: dict[int, int] = {}
     for i, o in enumerate(problem.observations):
@@ -632,8 +634,7 @@ def _with_budget(sub, images, result: Result, solved, b: _BudgetInput, pixel_cov
     covariance = result.covariance
     extra_components = (("per_image",) if b.with_per_image else ()) + (("intrinsics",) if fit.extra else ())
     components = ("pixels",) + extra_components
-    repeated = len(np.unique(fit.pose_group)) < len(fit.pose_group)
-    if b.with_per_image or repeated:  # repeated poses: the sandwich does not count them as independent
+    if b.with_per_image or fit.repeated_poses:  # repeated poses: the sandwich does not count them as independent
         cov_vars = budget_variable_covariance(fit, assessment)
         covariance = covariance_of_variables(
             solution.unknowns, _values(solution), cov_vars, "error-budget", result.covariance.variance_factor,
@@ -651,7 +652,7 @@ def _with_budget(sub, images, result: Result, solved, b: _BudgetInput, pixel_cov
     budget = make_budget(fit, assessment, b.tests, intrinsics_sigmas, b.fixed_cost, mark_images, b.requested)
     out = replace(result, covariance=covariance, pixel_covariance=pixel_covariance, refined_intrinsics=refined,
                   model=b.name, error_budget=budget)  # fmt: skip
-    budget = replace(budget, **image_set_predictions(sub, out))
+    budget = replace(budget, **image_set_predictions(sub, out, _prediction_grams(solved, fit)))
     diagnostics = out.diagnostics + tuple(screened_diagnostic(budget) + per_image_diagnostic(budget, b.held))
     scale = plate_scale(fit, assessment)  # a declared plate size (or robot unit) that is off: only the chain sees it
     diagnostics += tuple(plate_scale_diagnostic(scale, result.unknown_names, covariance.tangent))
@@ -659,6 +660,19 @@ def _with_budget(sub, images, result: Result, solved, b: _BudgetInput, pixel_cov
         unseen = unseen_per_image(fit, assessment, budget.plate_distance)
         diagnostics += tuple(unseen_diagnostics(unseen, result.unknown_names[0]))
     return replace(out, error_budget=budget, diagnostics=diagnostics)
+
+
+def _prediction_grams(solved, fit) -> np.ndarray | None:
+    """The prediction's Gram matrices of the marks' perturbation rows (pixels), from the budget's information
+    matrices of the same images at the same poses (``fit.systems.N``, whitened by ``fit.nominal``), where every
+    mark has weight one and was valid at the solution (else None: the prediction forms its own)."""
+    marks = solved.marks
+    if marks is None or fit.extra or marks.point_weights is not None:
+        return None
+    batch = marks.batch
+    if not batch.valid[batch.mask].all():
+        return None
+    return fit.systems.N * fit.nominal**2
 
 
 def _robot_noise_model(problem, images, unknowns, held_names, opt: FitOptions, exact, floor_weighted: bool,

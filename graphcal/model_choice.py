@@ -26,6 +26,7 @@ docs/quality.md, "The error budget", says the same for users.
 from __future__ import annotations
 
 import copy
+import functools
 import math
 from dataclasses import dataclass, replace
 
@@ -38,7 +39,6 @@ from graphcal.budget import (
     ComponentTest,
     ErrorBudget,
     ImageSystems,
-    budget_covariance,
     camera_fit_test,
     discrepancy_statistics,
     estimate_per_image,
@@ -47,15 +47,16 @@ from graphcal.budget import (
     is_outlier,
     outlier_excess,
     per_image_test,
-    sandwich,
-    sandwich_of_normals,
 )
 from graphcal.diagnostics import Diagnostic
 from graphcal.engine import INTRINSICS_KEY, IntrinsicsMarksTerm, IntrinsicsModel, MarksTerm, Solution
 from graphcal.engine.chain_batch import ChainBatch
+from graphcal.engine.terms.intrinsics_marks import IntrinsicsChainBatch
 from graphcal.errors import InputError
 from graphcal.quality import output_maps
+from graphcal.reml import summed_sandwich
 from graphcal.repeats import pose_labels
+from graphcal.sandwich import SandwichParts, covariance_of_sandwich, marks_gram, sandwich_of_normals, sandwich_parts
 
 __all__ = [
     "MODELS",
@@ -185,9 +186,39 @@ class MarksFit:
     pose_group: np.ndarray
 
     @property
+    def repeated_poses(self) -> bool:
+        """Whether images repeat a robot pose (:attr:`pose_group`'s labels are 0, 1, ... each used)."""
+        return len(self.pose_group) > 0 and int(self.pose_group.max()) + 1 < len(self.pose_group)
+
+    @functools.cached_property
     def marks_information(self) -> np.ndarray:
-        """The marks' part of :attr:`information`."""
-        return np.einsum("mki,mkj->ij", self.params, self.params)
+        """The marks' part of :attr:`information`. (The products below are formed once per fit: the tests, the
+        budget, its covariance and the unseen per-image error all read them.)"""
+        return marks_gram(self.params)
+
+    @functools.cached_property
+    def other_information(self) -> np.ndarray:
+        """The other measurements' part of :attr:`information` (pose observations, priors, extensions)."""
+        return self.information - self.marks_information
+
+    @functools.cached_property
+    def sandwich_parts(self) -> SandwichParts:
+        """The sandwich's products over the free variables (:class:`graphcal.sandwich.SandwichParts`)."""
+        cross = self.pose.transpose(0, 2, 1) @ self.params  # (M, 6, n): J_C^T J_theta per image
+        return sandwich_parts(cross, self.marks_information, self.systems.robot_map, self.pose_group)
+
+    @functools.cached_property
+    def bread_inverse(self) -> np.ndarray:
+        """``H^-1`` of the sandwich (the marks' information and the other measurements')."""
+        return np.linalg.inv(self.marks_information + self.other_information)
+
+    def sandwich(self, assessment: Assessment, per_image: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """The sandwich's (H, meat) under ``assessment`` (without its per-image error unless ``per_image``)."""
+        rot, trans = (assessment.rot_var, assessment.trans_var) if per_image else (0.0, 0.0)
+        if not rot and not trans:  # (no per-image error: the levers do not enter, and are not formed)
+            h_marks, other = self.marks_information, self.other_information
+            return h_marks + other, assessment.pixel_var * h_marks + other
+        return self.sandwich_parts.sandwich(rot, trans, assessment.pixel_var, self.other_information)
 
 
 def marks_fit(marks: MarksTerm, solution: Solution, chain, starts: np.ndarray | None = None) -> MarksFit:
@@ -218,7 +249,7 @@ def marks_fit(marks: MarksTerm, solution: Solution, chain, starts: np.ndarray | 
     systems = image_systems(_own_batch(marks, solution), chain, solution.x_value, solution.z_value, starts)
     tangent_map, _ = output_maps(unknowns, (solution.x_value, solution.z_value), tuple(s for _, s in extra))
     return MarksFit(systems, pose.copy(), params.copy(), information, marks.pixel_sigma, extra, tangent_map,
-                    pose_labels(chain.base_H_tool))  # fmt: skip
+                    pose_labels(chain.base_H_tool, checked=True))  # fmt: skip
 
 
 def _own_batch(marks: MarksTerm, solution: Solution):
@@ -280,7 +311,7 @@ def assess(systems: ImageSystems, declared: bool, per_image: str, extra: int = 0
     most a quarter of the images. The test and the size returned are those of all images: with images screened,
     the calibration judges a fit without them (its pull moved the chain further than a linearisation follows).
     """
-    if pose_group is not None and len(np.unique(pose_group)) < len(pose_group):
+    if pose_group is not None and not (np.diff(pose_group) > 0).all() and len(np.unique(pose_group)) < len(pose_group):
         merged = assess(systems.merged(pose_group), declared, per_image, extra)
         screened = np.flatnonzero(np.isin(pose_group, merged.screened))
         return replace(merged, screened=tuple(int(i) for i in screened))
@@ -311,32 +342,21 @@ def assess(systems: ImageSystems, declared: bool, per_image: str, extra: int = 0
 
 def _relabel(labels: np.ndarray) -> np.ndarray:
     """Labels renumbered 0, 1, ... (a subset's)."""
+    if len(labels) and (np.diff(labels) > 0).all():  # (distinct and in order: their ranks)
+        return np.arange(len(labels))
     return np.unique(labels, return_inverse=True)[1].astype(int).reshape(-1)
 
 
 def budget_variable_covariance(fit: MarksFit, assessment: Assessment) -> np.ndarray:
     """The covariance of the free variables (and refined camera parameters) under the budget, whitened units."""
-    other = fit.information - fit.marks_information
-    return budget_covariance(
-        fit.pose,
-        fit.params,
-        fit.systems.robot_map,
-        assessment.rot_var,
-        assessment.trans_var,
-        assessment.pixel_var,
-        other,
-        fit.pose_group,
-    )
+    return covariance_of_sandwich(*fit.sandwich(assessment), fit.bread_inverse)
 
 
 def intrinsics_tests(marks: MarksTerm, solution: Solution, fit: MarksFit, assessment: Assessment) -> tuple:
     """The two tests of all the camera's refinable parameters at the exact-camera fit ``fit`` of ``marks``, under
     its budget ``assessment``: (against the images alone, against the chain) (:mod:`graphcal.budget`)."""
     model = IntrinsicsModel(marks.camera, _all_parameters(marks.camera))
-    term = IntrinsicsMarksTerm(model, marks.middles, marks.points_cal, marks.pixels, marks.pixel_sigma,
-                               marks.point_weights)  # fmt: skip
-    term.bind(solution.unknowns)
-    batch = term.batch
+    batch = _camera_batch(marks, solution, model)
     n, k = fit.params.shape[2], model.dim
     keep = np.ones(batch.num_images, dtype=bool)
     keep[list(assessment.screened)] = False  # the outliers' pull is not the camera's
@@ -344,35 +364,59 @@ def intrinsics_tests(marks: MarksTerm, solution: Solution, fit: MarksFit, assess
     # the free variables' columns are the plate pose's mapped (variable_maps), so every product the score test
     # needs is a block of it (no compressed system: an image of a plane cannot determine the camera, and its
     # symmetric-root compression costs an eigendecomposition and an SVD per image).
-    gram = batch.gram_at_poses(batch.chain_matrices(solution.x_value, solution.z_value))
-    maps = batch.variable_maps(solution.x_value, solution.z_value)
-    maps_t = maps.transpose(0, 2, 1)
-    g_pp, g_pk, g_pr = gram[:, :6, :6], gram[:, :6, 6 : 6 + k], gram[:, :6, -1]
-    pp_maps = g_pp @ maps
-    cross_all = np.concatenate([pp_maps, g_pk], axis=2)  # (M, 6, n + k): J_C^T J_theta per image
-    normal_all = np.empty((len(gram), n + k, n + k))  # J_theta^T J_theta per image
-    normal_all[:, :n, :n] = maps_t @ pp_maps
-    normal_all[:, :n, n:] = maps_t @ g_pk
-    normal_all[:, n:, :n] = normal_all[:, :n, n:].transpose(0, 2, 1)
-    normal_all[:, n:, n:] = gram[:, 6 : 6 + k, 6 : 6 + k]
-    pull = np.concatenate([(maps_t @ g_pr[:, :, None])[:, :, 0], gram[:, 6 : 6 + k, -1]], axis=1)  # J_theta^T r
-    gradient = pull[keep].sum(axis=0)
+    all_gram = gram = batch.gram_at_poses(batch.chain_matrices(solution.x_value, solution.z_value))
+    all_maps = maps = fit.systems.T  # (the batch's variable maps at the solution: the fit's, computed already)
+    screened = ~keep
+    kept = keep.all()
+    if not kept:
+        gram, maps = gram[keep], maps[keep]
+    g_pp, g_pk = gram[:, :6, :6], gram[:, :6, 6 : 6 + k]
+    # The kept images' sum of J_theta^T J_theta, over the stacked images (one product per block).
+    h_marks = np.empty((n + k, n + k))
+    h_marks[:n, :n] = summed_sandwich(maps, g_pp)
+    h_marks[:n, n:] = maps.reshape(-1, n).T @ g_pk.reshape(-1, k)
+    h_marks[n:, :n] = h_marks[:n, n:].T
+    h_marks[n:, n:] = gram[:, 6 : 6 + k, 6 : 6 + k].sum(axis=0)
+    gradient = np.zeros(n + k)  # J_theta^T r of the kept images
+    gradient[n:] = gram[:, 6 : 6 + k, -1].sum(axis=0)
     # The poses' part of the objective's gradient: zero at the fit with every term (pose observations, priors)
     # when no image is left out; without the screened images, minus their marks' pull.
-    gradient[:n] -= pull.sum(axis=0)[:n]
+    if not kept:
+        left_out = all_gram[screened]
+        gradient[:n] = -(all_maps[screened].transpose(0, 2, 1) @ left_out[:, :6, -1:]).sum(axis=0)[:, 0]
     other = np.zeros((n + k, n + k))
-    other[:n, :n] = fit.information - fit.marks_information
-    h, meat = sandwich_of_normals(cross_all[keep], normal_all[keep].sum(axis=0), fit.systems.robot_map[keep],
-                                  assessment.rot_var, assessment.trans_var, assessment.pixel_var, other,
-                                  _relabel(fit.pose_group[keep]))  # fmt: skip
-    chain = intrinsics_test(gradient, h, meat, k)
+    other[:n, :n] = fit.other_information
+    if assessment.rot_var or assessment.trans_var:  # the per-image error's levers: J_C^T J_theta per image
+        cross = np.concatenate([g_pp @ maps, g_pk], axis=2)
+        h, meat = sandwich_of_normals(cross, h_marks, fit.systems.robot_map[keep], assessment.rot_var,
+                                      assessment.trans_var, assessment.pixel_var, other,
+                                      _relabel(fit.pose_group[keep]))  # fmt: skip
+    else:
+        h, meat = h_marks + other, assessment.pixel_var * h_marks + other
+    # (With every image kept, the poses' block of h is the fit's own bread, inverted already; without the
+    # screened images' marks it is not.)
+    chain = intrinsics_test(gradient, h, meat, k, pose_inverse=fit.bread_inverse if kept and not fit.extra else None)
     # The camera against the images alone: at each image's own fit, the camera's normal equations with the plate
     # pose eliminated (the Schur complement of its Gram matrix). (Not rows of the compressed system: an image of a
     # plane cannot determine the camera, so its system is the symmetric root of compress's fallback, which is
     # not triangular; from it the statistic was rounding noise, 41 or 31 on one set as the own fits rounded.)
-    h_kk, g_k, floor_sq = _camera_normals(batch.gram_at_poses(fit.systems.own)[keep])
-    alone = camera_fit_test(h_kk, g_k, floor_sq, batch.counts[keep])
+    own = batch.gram_at_poses(fit.systems.own)
+    h_kk, g_k, floor_sq = _camera_normals(own if kept else own[keep])
+    alone = camera_fit_test(h_kk, g_k, floor_sq, batch.counts if kept else batch.counts[keep])
     return alone, chain
+
+
+def _camera_batch(marks: MarksTerm, solution: Solution, model: IntrinsicsModel) -> IntrinsicsChainBatch:
+    """A batch of ``marks`` with the camera's parameters as columns (``model``, at the camera as given): the
+    solve's own marks shared where it has them (:meth:`IntrinsicsChainBatch.sharing`), else built."""
+    batch, unknowns = marks.batch, solution.unknowns
+    if (type(marks) is MarksTerm and type(batch) is ChainBatch and batch.x is unknowns.x and batch.z is unknowns.z
+            and batch.camera is model.camera0):  # fmt: skip
+        return IntrinsicsChainBatch.sharing(batch, model)
+    term = IntrinsicsMarksTerm(model, marks.middles, marks.points_cal, marks.pixels, marks.pixel_sigma,
+                               marks.point_weights)  # fmt: skip
+    term.bind(unknowns)
+    return term.batch
 
 
 def _camera_normals(gram: np.ndarray):
@@ -420,14 +464,12 @@ def covariance_shares(fit: MarksFit, assessment: Assessment) -> dict:
     less the one with them known.
     """
     n = fit.params.shape[2] - len(fit.extra)
-    other = fit.information - fit.marks_information
-    h, meat = sandwich(fit.pose, fit.params, fit.systems.robot_map, assessment.rot_var, assessment.trans_var,
-                       assessment.pixel_var, other, fit.pose_group)  # fmt: skip
-    _, pixel_meat = sandwich(fit.pose, fit.params, fit.systems.robot_map, 0.0, 0.0, assessment.pixel_var, other,
-                             fit.pose_group)  # fmt: skip
-    inverse = np.linalg.inv(h)
+    h, meat = fit.sandwich(assessment)
+    _, pixel_meat = fit.sandwich(assessment, per_image=False)
+    inverse = fit.bread_inverse
     total = (inverse @ meat @ inverse)[:n, :n]
-    known = np.linalg.inv(h[:n, :n])  # the poses' bread with the camera's parameters known
+    # The poses' bread with the camera's parameters known (without refined ones: the whole bread).
+    known = np.linalg.inv(h[:n, :n]) if fit.extra else inverse
     parts = {
         "pixels": known @ pixel_meat[:n, :n] @ known,
         "per_image": known @ (meat - pixel_meat)[:n, :n] @ known,

@@ -10,8 +10,10 @@ error model its marks are off by
 
 These are independent for an image that is not in the calibration, so the expected sum of squared mark errors is
 ``2 N s_px^2 + tr(J_theta Cov J_theta^T) + tr(J_eps D J_eps^T)``. The marks' Jacobians come from the camera
-model's own ``d pixel / d point`` and the poses' adjoints (:func:`_mark_jacobians`), not from the engine's solve
-(the refined camera parameters' columns are central differences of the projection). A pose observation (no
+model's own ``d pixel / d point`` and the poses' adjoints, not from the engine's solve: every pose column is an
+image's camera-frame perturbation rows times a 6 x 6 adjoint, so the traces are those of 6 x 6 Gram matrices of
+the rows (:func:`_perturbation_grams`); with refined camera parameters, whose columns are central differences of
+the projection, of the whole Jacobians (:func:`_mark_jacobians`). A pose observation (no
 marks) predicts its pose residual ``Log(inv(P) X A Z)`` the same way, with the pose observations' sigmas instead
 of pixels, its Jacobians central differences (:func:`_chain_jacobians`).
 
@@ -27,6 +29,7 @@ import gtsam
 import numpy as np
 
 from graphcal.pose import invert
+from graphcal.reml import summed_sandwich
 from graphcal.transforms import adjoints, left_perturbation_rows
 
 __all__ = [
@@ -204,6 +207,78 @@ def _padded(points_cal: list) -> tuple[np.ndarray, np.ndarray]:
 
 def _expected_mark_errors(result, points: np.ndarray, counts: np.ndarray, base_H_tool: np.ndarray) -> list[float]:
     """:func:`expected_mark_errors` of padded points (:func:`_padded`)."""
+    if len(result.covariance.parameter_names) > 12:  # refined camera parameters: their columns as well
+        return _expected_from_jacobians(result, points, counts, base_H_tool)
+    pixel_var, d = _budget_terms(result)
+    # Without camera parameters every column is a camera-frame perturbation of the plate pose mapped by a 6 x 6
+    # (or 6 x 12) matrix A_i, so sum_rows (J Cov J^T) = tr(A_i Cov A_i^T G_i) with G_i the 6 x 6 Gram matrix of
+    # the image's perturbation rows: no (M, 2N, 12) Jacobian (the same sums in another order).
+    middles = _rigid_inverses(base_H_tool) if result.setup == "moving" else base_H_tool
+    gram, ad_base, ad_x, xa = _perturbation_grams(result, points, counts, middles)
+    m = len(gram)
+    maps = np.concatenate([ad_base, np.broadcast_to(ad_x, (m, 6, 6))], axis=2)
+    robot = np.broadcast_to(-ad_x, (m, 6, 6)) if result.setup == "moving" else adjoints(xa)
+    spread = maps @ result.covariance.tangent @ maps.transpose(0, 2, 1)
+    total = 2 * counts * pixel_var + (spread * gram).sum(axis=(1, 2))
+    if d.any():
+        total = total + ((robot * d) @ robot.transpose(0, 2, 1) * gram).sum(axis=(1, 2))
+    return [math.sqrt(max(float(t), 0.0) / c) for t, c in zip(total, counts)]
+
+
+def _expected_square_sum(result, points: np.ndarray, counts: np.ndarray, middles: np.ndarray,
+                         base_H_tool: np.ndarray, grams: np.ndarray | None = None) -> float:  # fmt: skip
+    """The expected squared mark errors (px^2) summed over the marks of the images (padded points, their chain
+    middles ``A_i`` and robot poses; ``grams`` their perturbation rows' Gram matrices if known): the
+    :func:`_expected_mark_errors`' ``count x RMS^2`` summed, the traces summed over the images before they are
+    taken (12 x 12 sums of the Gram matrices, no per-image product)."""
+    if len(result.covariance.parameter_names) > 12:
+        errors = np.array(_expected_from_jacobians(result, points, counts, base_H_tool))
+        return float(np.sum(errors**2 * counts))
+    pixel_var, d = _budget_terms(result)
+    if grams is None:
+        gram, ad_base, ad_x, xa = _perturbation_grams(result, points, counts, middles)
+    else:
+        x, z = (result.poses[name] for name in result.unknown_names)
+        xa = x @ middles
+        gram, ad_base, ad_x = grams, adjoints(xa @ z), adjoints(x[None])[0]
+    g_sum = gram.sum(axis=0)
+    camera = ad_x.T @ g_sum @ ad_x  # sum_i Ad(X)^T G_i Ad(X)
+    s = np.empty((12, 12))  # sum_i A_i^T G_i A_i, A_i = [Ad(C_i), Ad(X)] (plate pose, camera pose)
+    s[:6, :6] = summed_sandwich(ad_base, gram)
+    s[:6, 6:] = (ad_base.transpose(0, 2, 1) @ gram).sum(axis=0) @ ad_x
+    s[6:, :6] = s[:6, 6:].T
+    s[6:, 6:] = camera
+    total = 2 * int(counts.sum()) * pixel_var + float((result.covariance.tangent * s).sum())
+    if d.any():  # the robot error's map: -Ad(X) (moving camera), Ad(X T_i) (stationary)
+        robot = camera if result.setup == "moving" else summed_sandwich(adjoints(xa), gram)
+        total += float(np.diag(robot) @ d)
+    return total
+
+
+def _perturbation_grams(result, points: np.ndarray, counts: np.ndarray, middles: np.ndarray):
+    """Per image, the Gram matrix (M, 6, 6) of its marks' rows ``d pixel / d xi`` for a camera-frame perturbation
+    ``xi`` of its plate pose ``C_i = X A_i Z`` (padding rows left out; ``middles`` the A_i), and what maps the
+    variables to ``xi`` (as :func:`_mark_jacobians`' columns): ``Ad(C_i)`` (M, 6, 6) for the plate pose,
+    ``Ad(X)`` (6, 6) for the camera pose, and ``X A_i`` (M, 4, 4), whose adjoint maps a stationary camera's robot
+    error."""
+    x_name, z_name = result.unknown_names
+    x, z = result.poses[x_name], result.poses[z_name]
+    m, n = points.shape[:2]
+    xa = x @ middles
+    base = xa @ z
+    planes = (base[:, :3, :3] @ points.transpose(0, 2, 1) + base[:, :3, 3:]).transpose(1, 0, 2).reshape(3, -1)
+    _, jp, _ = result.camera.project_planes(planes[0], planes[1], planes[2], True)
+    rows = left_perturbation_rows(*planes, jp).reshape(2, 6, m, n)
+    if not (counts == n).all():
+        rows = rows * (np.arange(n)[None, :] < counts[:, None])
+    rows = np.ascontiguousarray(rows.transpose(2, 1, 0, 3)).reshape(m, 6, 2 * n)
+    gram = rows @ rows.transpose(0, 2, 1)
+    return gram, adjoints(base), adjoints(x[None])[0], xa
+
+
+def _expected_from_jacobians(result, points, counts, base_H_tool) -> list[float]:
+    """:func:`_expected_mark_errors` from the marks' Jacobians (:func:`_mark_jacobians`): with refined camera
+    parameters."""
     j_theta, j_eps = _mark_jacobians(result, points, base_H_tool)
     if not (counts == points.shape[1]).all():
         rows = (np.arange(2 * points.shape[1])[None, :] < 2 * counts[:, None])[:, :, None]
@@ -244,7 +319,10 @@ def base_point_error(result, distance: float) -> float:
     norm does not depend on the robot pose: it is computed in the tool (moving) or base (stationary) frame.
     """
     x = result.poses[result.unknown_names[0]]
-    p = invert(x) @ np.array([0.0, 0.0, float(distance), 1.0])
+    x_inv = np.eye(4)  # (graphcal.pose.invert's arithmetic, without checking the result's own pose again)
+    x_inv[:3, :3] = x[:3, :3].T
+    x_inv[:3, 3] = -x[:3, :3].T @ x[:3, 3]
+    p = x_inv @ np.array([0.0, 0.0, float(distance), 1.0])
     skew = np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
     # X right-perturbed: inv(X Exp(xi)) p = Exp(-xi) inv(X) p = q + [q]x w - v.
     j_x = np.hstack([skew, -np.eye(3)])
@@ -260,22 +338,45 @@ def base_point_error(result, distance: float) -> float:
 PREDICTED_IMAGES = 30
 
 
-def image_set_predictions(problem, result) -> dict:
+def image_set_predictions(problem, result, grams: np.ndarray | None = None) -> dict:
     """What ``result`` predicts for a new image like ``problem``'s (the problem it was computed from), as the
     fields of :class:`graphcal.budget.ErrorBudget`: ``new_image_rms`` (px, pooled over the marks of up to
     :data:`PREDICTED_IMAGES` images), ``base_point_error`` (length unit) at ``plate_distance`` (the median
-    distance of the plate's centre from the camera, length unit)."""
+    distance of the plate's centre from the camera, length unit).
+
+    ``grams``: (M, 6, 6) per image of ``problem.mark_images``, the Gram matrix of its marks' rows ``d pixel /
+    d xi`` (pixels; ``xi`` a camera-frame perturbation of its plate pose at ``result``'s poses), when the caller
+    has them (the budget's information matrices times the squared pixel sigma, every mark of weight one):
+    then they are not formed again."""
     marked = np.array(problem.mark_images)
-    chosen = marked[np.unique(np.linspace(0, len(marked) - 1, min(len(marked), PREDICTED_IMAGES)).astype(int))]
+    positions = np.arange(len(marked))
+    if len(marked) > PREDICTED_IMAGES:
+        positions = np.unique(np.linspace(0, len(marked) - 1, PREDICTED_IMAGES).astype(int))
+    chosen = marked[positions]
     points, counts = _padded([problem.observations[i].points_cal for i in chosen])
-    errors = np.array(_expected_mark_errors(result, points, counts, problem.base_H_tool[chosen]))
-    chain = result.camera_pose @ problem.chain_middles[chosen] @ result.plate_pose
-    real = (np.arange(points.shape[1])[None, :] < counts[:, None])[:, :, None]
-    centres = np.where(real, points, 0.0).sum(axis=1) / counts[:, None]
+    middles = problem.chain_middles[chosen]
+    square_sum = _expected_square_sum(result, points, counts, middles, problem.base_H_tool[chosen],
+                                      None if grams is None else grams[positions])  # fmt: skip
+    chain = result.camera_pose @ middles @ result.plate_pose
+    if (counts == points.shape[1]).all():
+        centres = points.sum(axis=1) / counts[:, None]
+    else:
+        real = (np.arange(points.shape[1])[None, :] < counts[:, None])[:, :, None]
+        centres = np.where(real, points, 0.0).sum(axis=1) / counts[:, None]
     distances = np.linalg.norm(np.einsum("mij,mj->mi", chain[:, :3, :3], centres) + chain[:, :3, 3], axis=1)
-    distance = float(np.median(distances))
+    distance = _median(distances)
     return {
-        "new_image_rms": math.sqrt(float(np.sum(errors**2 * counts)) / int(counts.sum())),
+        "new_image_rms": math.sqrt(max(square_sum, 0.0) / int(counts.sum())),
         "base_point_error": base_point_error(result, distance),
         "plate_distance": distance,
     }
+
+
+def _median(values: np.ndarray) -> float:
+    """``np.median`` of a small 1-D array (the same value: the middle one, or the mean of the two middle ones),
+    from a sort (np.median's general reduction costs more than the sort of a few dozen values)."""
+    ordered = np.sort(values)
+    k = len(ordered)
+    if k == 0 or math.isnan(ordered[-1]):
+        return math.nan
+    return float(ordered[k // 2]) if k % 2 else float((ordered[k // 2 - 1] + ordered[k // 2]) / 2.0)

@@ -113,16 +113,21 @@ def find_repeats(
     )
 
 
-def pose_labels(base_H_tool, groups: Sequence[Sequence[int]] | None = None) -> np.ndarray:
+def pose_labels(base_H_tool, groups: Sequence[Sequence[int]] | None = None, *, checked: bool = False) -> np.ndarray:
     """(M,) int: per image, the label of its robot pose (0, 1, ... in order of first appearance): images that repeat
     a pose (:func:`find_repeats`' ``poses``, or the ``groups`` given) share a label; the error budget counts each
     pose's error once (:mod:`graphcal.budget`).
 
     ``base_H_tool`` is (M, 4, 4), the tool in the base frame, metres (the tolerances of :func:`find_repeats`);
-    ``groups`` are sequences of indices into it."""
+    ``groups`` are sequences of indices into it; ``checked``: ``base_H_tool`` is a float array of rigid transforms
+    checked before (a problem's robot poses), not checked again."""
     m = len(base_H_tool)
     if groups is None:
-        groups = find_repeats(base_H_tool).poses
+        poses = base_H_tool if checked else as_transforms(base_H_tool, "base_H_tool")
+        pairs = _same_poses(poses, REPEAT_ROTATION, REPEAT_TRANSLATION)
+        if not pairs:  # (no pose repeats: each its own label)
+            return np.arange(m)
+        groups = _components(pairs)
     first = np.arange(m)
     for g in groups:
         first[list(g)] = min(g)
@@ -140,7 +145,9 @@ def _same_poses(poses: np.ndarray, rotation_tolerance: float, translation_tolera
     for start in range(0, m, _BLOCK):
         stop = min(m, start + _BLOCK)
         # The rotations first (one product per block); distances only for the pairs they leave (few, usually).
-        rows, cols = np.nonzero((r[start:stop] @ r.T) >= min_trace)
+        # (np.flatnonzero of the flat block: the same pairs in the same order as np.nonzero, which costs ten times
+        # more on a block of a thousand images.)
+        rows, cols = np.divmod(np.flatnonzero((r[start:stop] @ r.T) >= min_trace), m)
         rows = rows + start
         keep = cols > rows
         rows, cols = rows[keep], cols[keep]
