@@ -184,7 +184,7 @@ class _ImageFits:
 
     State, per image (rows; columns the marks, padding beyond ``counts``): ``active`` (M, N) the marks in the
     fit, ``pose`` (M, 4, 4), ``deleted`` (M, N) deleted residual norms, pixels; the probe's ``level`` (M,),
-    ``kept_norms`` (list of arrays), ``judged`` (M, N) the distances of the marks it left out (-inf for the
+    ``kept`` (M, N) the marks it fitted, ``norms`` (M, N) the residual norms of its fit, ``judged`` (M, N) the distances of the marks it left out (-inf for the
     others), ``worst`` (M,) and ``worst_residual`` (M,).
     """
 
@@ -206,7 +206,7 @@ class _ImageFits:
         self.deleted, self.judged = np.empty((m, n)), np.empty((m, n))
         self.level, self.worst_residual = np.empty(m), np.empty(m)
         self.worst = np.zeros(m, dtype=int)
-        self.kept_norms: list = [None] * m
+        self.kept, self.norms = np.zeros((m, n), dtype=bool), np.empty((m, n))
         self._probe_pose = np.empty((m, 4, 4))
         every = np.arange(m)
         self.pose, residuals, jacobian = self._solve(every, self.active, np.asarray(poses, dtype=float))
@@ -218,9 +218,8 @@ class _ImageFits:
         out = object.__new__(_ImageFits)
         out.camera = self.camera
         for name in ("counts", "mask", "points", "_points_planar", "pixels", "active", "deleted", "judged", "level",
-                     "worst_residual", "worst", "_probe_pose", "pose"):  # fmt: skip
+                     "worst_residual", "worst", "_probe_pose", "pose", "kept", "norms"):  # fmt: skip
             setattr(out, name, getattr(self, name)[rows].copy())
-        out.kept_norms = [self.kept_norms[i] for i in rows]
         return out
 
     def finite(self) -> np.ndarray:
@@ -252,8 +251,7 @@ class _ImageFits:
         low = ordered[np.arange(len(rows)), (count - 1) // 2]
         high = ordered[np.arange(len(rows)), count // 2]
         self.level[rows] = np.where(count % 2 == 1, low, (low + high) / 2)
-        for r, i in enumerate(rows):
-            self.kept_norms[i] = norms[r][kept[r]]
+        self.kept[rows], self.norms[rows] = kept, norms
 
     def screen_beyond(self, thresholds: np.ndarray, caps: np.ndarray) -> bool:
         """Leave out, per image, the marks its probe judged beyond its ``thresholds`` (pixels), the worst first,
@@ -300,19 +298,28 @@ class _ImageFits:
         """Gauss-Newton on the ``active`` (M, N) marks' pixel residuals of the images ``rows`` from ``pose``
         (M, 4, 4), each image until its own step is negligible: (pose, residuals (M, N, 2) measured minus
         projected, pixels, their Jacobian (M, N, 2, 6), or None without ``jacobian``). ``linearised``: the
-        residuals and Jacobian at ``pose``, when the caller has them (another fit of the same images ended there)."""
+        residuals and Jacobian at ``pose``, when the caller has them (another fit of the same images ended there).
+
+        An image whose step fell below 1e-9 (rad and length unit) takes it, and its residuals are moved by the
+        linearisation that gave it (``r - J step``: off the residuals at the new pose by the step squared, about
+        1e-18), its Jacobian kept (off by the step, relative): no linearisation more. Only an image still moving
+        after ``_GN_ITERATIONS`` steps is linearised again."""
         pose = pose.copy()
-        moving = np.ones(len(rows), dtype=bool)
+        m, n = len(rows), self.points.shape[1]
+        out_r = np.empty((m, n, 2))
+        out_j = np.empty((m, n, 2, 6)) if jacobian else None
+        moving = np.arange(m)  # positions (in rows) of the images still moving
         # A weight of one leaves a product as it is: with every mark active the products are skipped.
         weight = None if active.all() else active[:, :, None, None].astype(float)
-        every = True  # whether all images still move (whole arrays instead of index copies)
         for k in range(_GN_ITERATIONS):
+            every = len(moving) == m  # (whole arrays instead of index copies)
             if k or linearised is None:
                 r, j = self._linearised(rows if every else rows[moving], pose if every else pose[moving])
             else:
                 r, j = linearised
+            j_flat = j.reshape(len(r), -1, 6)
             if weight is None:
-                a, b = j.reshape(len(r), -1, 6), r.reshape(len(r), -1, 1)
+                a, b = j_flat, r.reshape(len(r), -1, 1)
             else:
                 w = weight if every else weight[moving]
                 a = (j * w).reshape(len(r), -1, 6)
@@ -325,14 +332,22 @@ class _ImageFits:
                 pose[moving] = _exp_se3(step) @ pose[moving]
             done = np.max(np.abs(step), axis=1) < 1e-9  # rad and length unit
             if done.any():
-                moving[np.flatnonzero(moving)[done]] = False
-                every = False
-                if not moving.any():
-                    break
-        if not jacobian:
-            return pose, self._linearised(rows, pose, jacobian=False)[0], None
-        r, j = self._linearised(rows, pose)
-        return pose, r, j
+                stop = moving[done] if not done.all() else moving
+                moved = r - (j_flat @ step[:, :, None]).reshape(r.shape)  # (every mark's: the fit predicts all)
+                if done.all() and every:
+                    return pose, moved, j if jacobian else None
+                out_r[stop] = moved[done]
+                if jacobian:
+                    out_j[stop] = j[done]
+                moving = moving[~done]
+                if not len(moving):
+                    return pose, out_r, out_j
+        # The images the iteration cap stopped: linearised at their last pose
+        r, j = self._linearised(rows[moving], pose[moving], jacobian=jacobian)
+        out_r[moving] = r
+        if jacobian:
+            out_j[moving] = j
+        return pose, out_r, out_j
 
     def _linearised(self, rows: np.ndarray, pose: np.ndarray, jacobian: bool = True) -> tuple:
         """Residuals (M, N, 2) and their Jacobian (M, N, 2, 6) (None without ``jacobian``) of the images ``rows``
@@ -487,10 +502,34 @@ def _scales(fits: _ImageFits) -> tuple[float, np.ndarray]:
     """The screen's sigma (pixels, module docstring step 2): (the common one, from the 90 % quantile of the
     typical images' trimmed fits' residuals; each image's own (M,), larger when the image's level
     (:meth:`_ImageFits.probe`) is above the median image's)."""
-    median = max(float(np.median(fits.level)), 1e-300)
-    typical = [norms for norms, level in zip(fits.kept_norms, fits.level) if level <= _TYPICAL_LEVEL * median]
-    common = max(float(np.quantile(np.concatenate(typical), 0.9)) / _Q_TRIMMED, MIN_SCALE_PX)
+    median = max(_median(fits.level), 1e-300)
+    typical = fits.level <= _TYPICAL_LEVEL * median
+    # The typical images' kept norms, as one array (row by row, as their concatenation)
+    common = max(_linear_quantile(fits.norms[fits.kept & typical[:, None]], 0.9) / _Q_TRIMMED, MIN_SCALE_PX)
     return common, common * np.maximum(1.0, fits.level / median)
+
+
+def _median(values: np.ndarray) -> float:
+    """``np.median(values)`` of a 1-D array, with the same arithmetic (the middle one, or the mean of the middle
+    two), by one sort."""
+    if not np.isfinite(values).all():  # (numpy's NaN handling)
+        return float(np.median(values))
+    ordered = np.sort(values)
+    half = len(ordered) // 2
+    return float(ordered[half]) if len(ordered) % 2 else float((ordered[half - 1] + ordered[half]) / 2)
+
+
+def _linear_quantile(values: np.ndarray, q: float) -> float:
+    """``np.quantile(values, q)`` (its default, linear method) of a 1-D array, with the same arithmetic (one sort instead of numpy's argument handling and partitions: the same order
+    statistics and the same interpolation, ``a + (b - a) g``, or ``b - (b - a) (1 - g)`` for ``g >= 0.5``)."""
+    if not np.isfinite(values).all():  # (numpy's NaN handling)
+        return float(np.quantile(values, q))
+    ordered = np.sort(values)
+    index = (len(ordered) - 1) * q
+    low = math.floor(index)
+    gamma = index - low
+    a, b = float(ordered[low]), float(ordered[min(low + 1, len(ordered) - 1)])
+    return b - (b - a) * (1.0 - gamma) if gamma >= 0.5 else a + (b - a) * gamma
 
 
 def screen_observations(camera, observations: Sequence, images: Sequence[int]) -> MarkScreen:
