@@ -184,8 +184,8 @@ class _ImageFits:
 
     State, per image (rows; columns the marks, padding beyond ``counts``): ``active`` (M, N) the marks in the
     fit, ``pose`` (M, 4, 4), ``deleted`` (M, N) deleted residual norms, pixels; the probe's ``level`` (M,),
-    ``kept`` (M, N) the marks it fitted, ``norms`` (M, N) the residual norms of its fit, ``judged`` (M, N) the distances of the marks it left out (-inf for the
-    others), ``worst`` (M,) and ``worst_residual`` (M,).
+    ``kept`` (M, N) the marks it fitted, ``norms`` (M, N) the residual norms of its fit, ``judged`` (M, N)
+    the distances of the marks it left out (-inf for the others), ``worst`` (M,) and ``worst_residual`` (M,).
     """
 
     def __init__(self, camera, points_cal: list, pixels: list, poses: np.ndarray):
@@ -520,8 +520,9 @@ def _median(values: np.ndarray) -> float:
 
 
 def _linear_quantile(values: np.ndarray, q: float) -> float:
-    """``np.quantile(values, q)`` (its default, linear method) of a 1-D array, with the same arithmetic (one sort instead of numpy's argument handling and partitions: the same order
-    statistics and the same interpolation, ``a + (b - a) g``, or ``b - (b - a) (1 - g)`` for ``g >= 0.5``)."""
+    """``np.quantile(values, q)`` (its default, linear method) of a 1-D array, with the same arithmetic (one
+    sort instead of numpy's argument handling and partitions: the same order statistics and the same
+    interpolation, ``a + (b - a) g``, or ``b - (b - a) (1 - g)`` for ``g >= 0.5``)."""
     if not np.isfinite(values).all():  # (numpy's NaN handling)
         return float(np.quantile(values, q))
     ordered = np.sort(values)
