@@ -278,12 +278,15 @@ class _ImageFits:
         left out is predicted as it is."""
         active = self.active[rows]
         m, n = active.shape
-        a = np.where(active[:, :, None, None], jacobian, 0.0).reshape(m, -1, 6)
+        every = bool(active.all())  # (then the masks below would change nothing: skipped)
+        a = jacobian.reshape(m, -1, 6) if every else np.where(active[:, :, None, None], jacobian, 0.0).reshape(m, -1, 6)
         inverse = _pinv_spd(a.transpose(0, 2, 1) @ a, rcond=1e-12)
         # The (2, 2) diagonal blocks of the hat matrix, J_k P J_k^T, entry by entry: (J P) is one product per image.
         spread = (jacobian.reshape(m, -1, 6) @ inverse).reshape(m, n, 2, 6)
-        on = active.astype(float)
-        h = [[np.einsum("mnc,mnc->mn", spread[:, :, i], jacobian[:, :, j]) * on for j in (0, 1)] for i in (0, 1)]
+        h = [[np.einsum("mnc,mnc->mn", spread[:, :, i], jacobian[:, :, j]) for j in (0, 1)] for i in (0, 1)]
+        if not every:
+            on = active.astype(float)
+            h = [[h_ij * on for h_ij in row] for row in h]
         # (I - H_kk) x = r_k, by Cramer's rule (LU's verdict kept: an exactly singular block is an error)
         l00, l01, l10, l11 = 1.0 - h[0][0], -h[0][1], -h[1][0], 1.0 - h[1][1]
         det = l00 * l11 - l01 * l10
