@@ -238,7 +238,20 @@ class _ImageFits:
         rank = np.empty_like(order)
         np.put_along_axis(rank, order, np.arange(order.shape[1])[None, :], axis=1)
         kept = rank < keep[:, None]
-        self._probe_pose[rows], residuals, _ = self._solve(rows, kept, self.pose[rows], linearised, jacobian=False)
+        if keep.min() == keep.max():  # (as a rule) the kept marks gathered: a fit of fewer marks, no weights
+            m, n = active.shape
+            at = (np.sort(order[:, : keep[0]], axis=1) + n * np.arange(m)[:, None]).ravel()  # (in their own order)
+            planar = self._points_planar[rows].transpose(0, 2, 1).reshape(m * n, 3)[at]
+            marks = (np.ascontiguousarray(planar.reshape(m, -1, 3).transpose(0, 2, 1)),
+                     self.pixels[rows].reshape(m * n, 2)[at].reshape(m, -1, 2))  # fmt: skip
+            if linearised is not None:
+                linearised = (linearised[0].reshape(m * n, 2)[at].reshape(m, -1, 2),
+                              linearised[1].reshape(m * n, 12)[at].reshape(m, -1, 2, 6))  # fmt: skip
+            pose, _, _ = self._solve(rows, None, self.pose[rows], linearised, jacobian=False, marks=marks)
+            self._probe_pose[rows] = pose
+            residuals = self._linearised(rows, pose, jacobian=False)[0]  # (every mark's, the judged ones too)
+        else:
+            self._probe_pose[rows], residuals, _ = self._solve(rows, kept, self.pose[rows], linearised, False)
         norms = np.linalg.norm(residuals, axis=2)
         judged = np.where(active & ~kept, norms, -np.inf)  # the marks left out: their distances
         self.judged[rows] = judged
@@ -296,28 +309,39 @@ class _ImageFits:
         x0, x1 = (l11 * r0 - l01 * r1) / det, (l00 * r1 - l10 * r0) / det
         self.deleted[rows] = np.sqrt(x0 * x0 + x1 * x1)
 
-    def _solve(self, rows: np.ndarray, active: np.ndarray, pose: np.ndarray, linearised: tuple | None = None,
-               jacobian: bool = True):  # fmt: skip
+    def _solve(self, rows: np.ndarray, active: np.ndarray | None, pose: np.ndarray, linearised: tuple | None = None,
+               jacobian: bool = True, marks: tuple | None = None):  # fmt: skip
         """Gauss-Newton on the ``active`` (M, N) marks' pixel residuals of the images ``rows`` from ``pose``
         (M, 4, 4), each image until its own step is negligible: (pose, residuals (M, N, 2) measured minus
         projected, pixels, their Jacobian (M, N, 2, 6), or None without ``jacobian``). ``linearised``: the
         residuals and Jacobian at ``pose``, when the caller has them (another fit of the same images ended there).
+        ``marks``: (plate points (M, 3, K) as coordinate planes, pixels (M, K, 2)) of the images ``rows`` to fit
+        instead of theirs (all of them active: ``active`` None).
 
         An image whose step fell below 1e-9 (rad and length unit) takes it, and its residuals are moved by the
         linearisation that gave it (``r - J step``: off the residuals at the new pose by the step squared, about
         1e-18), its Jacobian kept (off by the step, relative): no linearisation more. Only an image still moving
         after ``_GN_ITERATIONS`` steps is linearised again."""
         pose = pose.copy()
-        m, n = len(rows), self.points.shape[1]
+        m, n = len(rows), self.points.shape[1] if marks is None else marks[1].shape[1]
         out_r = np.empty((m, n, 2))
         out_j = np.empty((m, n, 2, 6)) if jacobian else None
         moving = np.arange(m)  # positions (in rows) of the images still moving
         # A weight of one leaves a product as it is: with every mark active the products are skipped.
-        weight = None if active.all() else active[:, :, None, None].astype(float)
+        weight = None if active is None or active.all() else active[:, :, None, None].astype(float)
+
+        def linearised_at(at: np.ndarray, pose: np.ndarray, jacobian: bool = True) -> tuple:
+            """The linearisation of the images at positions ``at`` of ``rows``."""
+            return (
+                self._linearised(rows[at], pose, jacobian)
+                if marks is None
+                else self._linearised(at, pose, jacobian, marks)
+            )
+
         for k in range(_GN_ITERATIONS):
             every = len(moving) == m  # (whole arrays instead of index copies)
             if k or linearised is None:
-                r, j = self._linearised(rows if every else rows[moving], pose if every else pose[moving])
+                r, j = linearised_at(moving, pose if every else pose[moving])
             else:
                 r, j = linearised
             j_flat = j.reshape(len(r), -1, 6)
@@ -346,23 +370,25 @@ class _ImageFits:
                 if not len(moving):
                     return pose, out_r, out_j
         # The images the iteration cap stopped: linearised at their last pose
-        r, j = self._linearised(rows[moving], pose[moving], jacobian=jacobian)
+        r, j = linearised_at(moving, pose[moving], jacobian)
         out_r[moving] = r
         if jacobian:
             out_j[moving] = j
         return pose, out_r, out_j
 
-    def _linearised(self, rows: np.ndarray, pose: np.ndarray, jacobian: bool = True) -> tuple:
+    def _linearised(self, rows: np.ndarray, pose: np.ndarray, jacobian: bool = True, marks: tuple | None = None
+                    ) -> tuple:  # fmt: skip
         """Residuals (M, N, 2) and their Jacobian (M, N, 2, 6) (None without ``jacobian``) of the images ``rows``
         at plate poses ``pose`` (M, 4, 4) with respect to a left perturbation [rot, trans] of the plate pose
         (camera frame): a point moves by ``w x p + v``, so a pixel row ``a`` of ``d pixel / d p`` gives
-        ``[p x a, a]``."""
-        m, n = len(rows), self.points.shape[1]
+        ``[p x a, a]``. ``marks``: other marks (:meth:`_solve`'s), ``rows`` their rows."""
+        planar, measured = (self._points_planar, self.pixels) if marks is None else marks
+        m, n = len(rows), planar.shape[2]
         # Coordinate planes (each coordinate of all points contiguous: every product below is one flat pass).
-        planes = (pose[:, :3, :3] @ self._points_planar[rows] + pose[:, :3, 3:]).transpose(1, 0, 2).reshape(3, -1)
+        planes = (pose[:, :3, :3] @ planar[rows] + pose[:, :3, 3:]).transpose(1, 0, 2).reshape(3, -1)
         x, y, z = planes
         pixels, jp, _ = self.camera.project_planes(x, y, z, jacobian)  # (2, K), (6, K): d pixel_k / d p_i, 3 k + i
-        residuals = self.pixels[rows] - pixels.T.reshape(m, n, 2)
+        residuals = measured[rows] - pixels.T.reshape(m, n, 2)
         if not jacobian:
             return residuals, None
         rows_j = left_perturbation_rows(x, y, z, jp)  # (2, 6, K)

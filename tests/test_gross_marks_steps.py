@@ -7,6 +7,8 @@
   the deleted residuals (what the test statistics are made of) within 1e-9 relative (measured: 2.3e-13 px and
   1.9e-10 relative on the scenes below; without the linear move 5e-8 px and 1e-7, which this test fails). The
   screen's answers against the one-image-at-a-time reference: tests/test_batched_steps.py (1e-9 relative).
+* The probe fits the kept marks gathered (every image keeping as many) instead of all marks weighted 0/1: against
+  the weighted fit, 1e-12 for the poses and 1e-9 px for the residual norms.
 * The screen's scales take ``np.median`` and ``np.quantile`` by one sort with numpy's own arithmetic: identical
   floats, asserted on random draws (odd and even lengths, ties, one or two values) and through NaN (numpy's path).
 """
@@ -74,3 +76,19 @@ def test_the_fits_residuals_are_those_of_a_fresh_linearisation(setup, distorted)
     fits._deleted(rows, residuals, jacobian)
     on = fits.mask
     assert np.all(np.abs(deleted - fits.deleted)[on] <= BOUND_RELATIVE * np.maximum(fits.deleted[on], 1.0))
+
+
+@pytest.mark.parametrize(("setup", "distorted"), [("moving", False), ("stationary", True)])
+def test_the_probe_of_the_kept_marks_gathered_is_the_weighted_fit(setup, distorted):
+    """The probe fits the kept marks gathered into arrays of their own (every image keeps as many), instead of all
+    marks with weight 0 for those left out: the same sums but for the zeros, so the same fit to rounding (bounds
+    1e-12 rad / length unit for the poses, 1e-9 px for the residual norms; measured 1.5e-15 and 2.7e-13)."""
+    problem = _scene(setup, distorted, seed=3)
+    obs = problem.observations
+    tested, fits = _image_fits(problem.camera, range(len(obs)), [o.points_cal for o in obs], [o.pixels for o in obs])
+    rows = np.arange(len(tested))
+    assert len(set(fits.kept.sum(axis=1).tolist())) == 1  # (every image keeps as many: the gathered path)
+    pose, residuals, _ = fits._solve(rows, fits.kept, fits.pose, None, jacobian=False)
+    assert np.abs(pose - fits._probe_pose).max() <= 1e-12
+    norms = np.linalg.norm(residuals, axis=2)
+    assert np.all(np.abs(norms - fits.norms)[fits.mask] <= BOUND_PX)
