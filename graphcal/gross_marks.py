@@ -247,7 +247,9 @@ class _ImageFits:
             if linearised is not None:
                 linearised = (linearised[0].reshape(m * n, 2)[at].reshape(m, -1, 2),
                               linearised[1].reshape(m * n, 12)[at].reshape(m, -1, 2, 6))  # fmt: skip
-            pose, _, _ = self._solve(rows, None, self.pose[rows], linearised, jacobian=False, marks=marks)
+            pose, _, _ = self._solve(
+                rows, None, self.pose[rows], linearised, jacobian=False, marks=marks, residuals=False
+            )
             self._probe_pose[rows] = pose
             residuals = self._linearised(rows, pose, jacobian=False)[0]  # (every mark's, the judged ones too)
         else:
@@ -310,13 +312,14 @@ class _ImageFits:
         self.deleted[rows] = np.sqrt(x0 * x0 + x1 * x1)
 
     def _solve(self, rows: np.ndarray, active: np.ndarray | None, pose: np.ndarray, linearised: tuple | None = None,
-               jacobian: bool = True, marks: tuple | None = None):  # fmt: skip
+               jacobian: bool = True, marks: tuple | None = None, residuals: bool = True):  # fmt: skip
         """Gauss-Newton on the ``active`` (M, N) marks' pixel residuals of the images ``rows`` from ``pose``
         (M, 4, 4), each image until its own step is negligible: (pose, residuals (M, N, 2) measured minus
         projected, pixels, their Jacobian (M, N, 2, 6), or None without ``jacobian``). ``linearised``: the
         residuals and Jacobian at ``pose``, when the caller has them (another fit of the same images ended there).
         ``marks``: (plate points (M, 3, K) as coordinate planes, pixels (M, K, 2)) of the images ``rows`` to fit
-        instead of theirs (all of them active: ``active`` None).
+        instead of theirs (all of them active: ``active`` None). Without ``residuals`` only the pose is returned
+        (residuals and Jacobian None): the caller evaluates other marks at it.
 
         An image whose step fell below 1e-9 (rad and length unit) takes it, and its residuals are moved by the
         linearisation that gave it (``r - J step``: off the residuals at the new pose by the step squared, about
@@ -369,6 +372,8 @@ class _ImageFits:
                 moving = moving[~done]
                 if not len(moving):
                     return pose, out_r, out_j
+        if not residuals:
+            return pose, None, None
         # The images the iteration cap stopped: linearised at their last pose
         r, j = linearised_at(moving, pose[moving], jacobian)
         out_r[moving] = r
