@@ -466,25 +466,28 @@ def screen_marks(
     if changed:  # (else the fits are those the last scales were computed from)
         common, own = _scales(fits)
     marks = []
-    for row, index in enumerate(tested):
-        for k in np.flatnonzero(fits.mask[row] & ~fits.active[row]):
+    screened = fits.mask & ~fits.active
+    for row in np.flatnonzero(screened.any(axis=1)).tolist():  # (most images have none)
+        for k in np.flatnonzero(screened[row]).tolist():
             pixel = (float(fits.pixels[row, k, 0]), float(fits.pixels[row, k, 1]))
             residual = float(fits.deleted[row, k])
-            marks.append(GrossMark(index, int(k), pixel, residual, float(residual / own[row])))
-    kept = max(float(w / s) for w, s in zip(fits.worst_residual, own))  # the largest test statistic not screened
+            marks.append(GrossMark(tested[row], k, pixel, residual, float(residual / own[row])))
+    kept = max((fits.worst_residual / own).tolist())  # the largest test statistic not screened
+    poses = _read_only(fits.pose)  # (each image's a read-only view of one copy)
     return MarkScreen(
         marks=tuple(marks),
         scale_px=common,
         threshold_px=GROSS_SIGMAS * common,
         tested=tuple(tested),
         largest_sigmas=kept,
-        image_scales={i: float(own[row]) for row, i in enumerate(tested)},
-        poses={i: _read_only(fits.pose[row]) for row, i in enumerate(tested)},
+        image_scales=dict(zip(tested, own.tolist())),
+        poses={i: poses[row] for row, i in enumerate(tested)},
     )
 
 
 def _read_only(pose: np.ndarray) -> np.ndarray:
-    """A read-only copy (the record's poses must not share the fits' working array)."""
+    """A read-only copy (the record's poses must not share the fits' working array; views of it are read-only
+    too)."""
     out = np.array(pose, copy=True)
     out.flags.writeable = False
     return out
