@@ -184,8 +184,8 @@ class _ImageFits:
 
     State, per image (rows; columns the marks, padding beyond ``counts``): ``active`` (M, N) the marks in the
     fit, ``pose`` (M, 4, 4), ``deleted`` (M, N) deleted residual norms, pixels; the probe's ``level`` (M,),
-    ``kept_norms`` (list of arrays), ``judged`` (M, N) the distances of the marks it left out (-inf for the
-    others), ``worst`` (M,) and ``worst_residual`` (M,).
+    ``kept`` (M, N) the marks it fitted, ``norms`` (M, N) the residual norms of its fit, ``judged`` (M, N)
+    the distances of the marks it left out (-inf for the others), ``worst`` (M,) and ``worst_residual`` (M,).
     """
 
     def __init__(self, camera, points_cal: list, pixels: list, poses: np.ndarray):
@@ -206,7 +206,7 @@ class _ImageFits:
         self.deleted, self.judged = np.empty((m, n)), np.empty((m, n))
         self.level, self.worst_residual = np.empty(m), np.empty(m)
         self.worst = np.zeros(m, dtype=int)
-        self.kept_norms: list = [None] * m
+        self.kept, self.norms = np.zeros((m, n), dtype=bool), np.empty((m, n))
         self._probe_pose = np.empty((m, 4, 4))
         every = np.arange(m)
         self.pose, residuals, jacobian = self._solve(every, self.active, np.asarray(poses, dtype=float))
@@ -218,9 +218,8 @@ class _ImageFits:
         out = object.__new__(_ImageFits)
         out.camera = self.camera
         for name in ("counts", "mask", "points", "_points_planar", "pixels", "active", "deleted", "judged", "level",
-                     "worst_residual", "worst", "_probe_pose", "pose"):  # fmt: skip
+                     "worst_residual", "worst", "_probe_pose", "pose", "kept", "norms"):  # fmt: skip
             setattr(out, name, getattr(self, name)[rows].copy())
-        out.kept_norms = [self.kept_norms[i] for i in rows]
         return out
 
     def finite(self) -> np.ndarray:
@@ -239,7 +238,22 @@ class _ImageFits:
         rank = np.empty_like(order)
         np.put_along_axis(rank, order, np.arange(order.shape[1])[None, :], axis=1)
         kept = rank < keep[:, None]
-        self._probe_pose[rows], residuals, _ = self._solve(rows, kept, self.pose[rows], linearised, jacobian=False)
+        if keep.min() == keep.max():  # (as a rule) the kept marks gathered: a fit of fewer marks, no weights
+            m, n = active.shape
+            at = (np.sort(order[:, : keep[0]], axis=1) + n * np.arange(m)[:, None]).ravel()  # (in their own order)
+            planar = self._points_planar[rows].transpose(0, 2, 1).reshape(m * n, 3)[at]
+            marks = (np.ascontiguousarray(planar.reshape(m, -1, 3).transpose(0, 2, 1)),
+                     self.pixels[rows].reshape(m * n, 2)[at].reshape(m, -1, 2))  # fmt: skip
+            if linearised is not None:
+                linearised = (linearised[0].reshape(m * n, 2)[at].reshape(m, -1, 2),
+                              linearised[1].reshape(m * n, 12)[at].reshape(m, -1, 2, 6))  # fmt: skip
+            pose, _, _ = self._solve(
+                rows, None, self.pose[rows], linearised, jacobian=False, marks=marks, residuals=False
+            )
+            self._probe_pose[rows] = pose
+            residuals = self._linearised(rows, pose, jacobian=False)[0]  # (every mark's, the judged ones too)
+        else:
+            self._probe_pose[rows], residuals, _ = self._solve(rows, kept, self.pose[rows], linearised, False)
         norms = np.linalg.norm(residuals, axis=2)
         judged = np.where(active & ~kept, norms, -np.inf)  # the marks left out: their distances
         self.judged[rows] = judged
@@ -252,8 +266,7 @@ class _ImageFits:
         low = ordered[np.arange(len(rows)), (count - 1) // 2]
         high = ordered[np.arange(len(rows)), count // 2]
         self.level[rows] = np.where(count % 2 == 1, low, (low + high) / 2)
-        for r, i in enumerate(rows):
-            self.kept_norms[i] = norms[r][kept[r]]
+        self.kept[rows], self.norms[rows] = kept, norms
 
     def screen_beyond(self, thresholds: np.ndarray, caps: np.ndarray) -> bool:
         """Leave out, per image, the marks its probe judged beyond its ``thresholds`` (pixels), the worst first,
@@ -280,12 +293,15 @@ class _ImageFits:
         left out is predicted as it is."""
         active = self.active[rows]
         m, n = active.shape
-        a = np.where(active[:, :, None, None], jacobian, 0.0).reshape(m, -1, 6)
+        every = bool(active.all())  # (then the masks below would change nothing: skipped)
+        a = jacobian.reshape(m, -1, 6) if every else np.where(active[:, :, None, None], jacobian, 0.0).reshape(m, -1, 6)
         inverse = _pinv_spd(a.transpose(0, 2, 1) @ a, rcond=1e-12)
         # The (2, 2) diagonal blocks of the hat matrix, J_k P J_k^T, entry by entry: (J P) is one product per image.
         spread = (jacobian.reshape(m, -1, 6) @ inverse).reshape(m, n, 2, 6)
-        on = active.astype(float)
-        h = [[np.einsum("mnc,mnc->mn", spread[:, :, i], jacobian[:, :, j]) * on for j in (0, 1)] for i in (0, 1)]
+        h = [[np.einsum("mnc,mnc->mn", spread[:, :, i], jacobian[:, :, j]) for j in (0, 1)] for i in (0, 1)]
+        if not every:
+            on = active.astype(float)
+            h = [[h_ij * on for h_ij in row] for row in h]
         # (I - H_kk) x = r_k, by Cramer's rule (LU's verdict kept: an exactly singular block is an error)
         l00, l01, l10, l11 = 1.0 - h[0][0], -h[0][1], -h[1][0], 1.0 - h[1][1]
         det = l00 * l11 - l01 * l10
@@ -295,24 +311,45 @@ class _ImageFits:
         x0, x1 = (l11 * r0 - l01 * r1) / det, (l00 * r1 - l10 * r0) / det
         self.deleted[rows] = np.sqrt(x0 * x0 + x1 * x1)
 
-    def _solve(self, rows: np.ndarray, active: np.ndarray, pose: np.ndarray, linearised: tuple | None = None,
-               jacobian: bool = True):  # fmt: skip
+    def _solve(self, rows: np.ndarray, active: np.ndarray | None, pose: np.ndarray, linearised: tuple | None = None,
+               jacobian: bool = True, marks: tuple | None = None, residuals: bool = True):  # fmt: skip
         """Gauss-Newton on the ``active`` (M, N) marks' pixel residuals of the images ``rows`` from ``pose``
         (M, 4, 4), each image until its own step is negligible: (pose, residuals (M, N, 2) measured minus
         projected, pixels, their Jacobian (M, N, 2, 6), or None without ``jacobian``). ``linearised``: the
-        residuals and Jacobian at ``pose``, when the caller has them (another fit of the same images ended there)."""
+        residuals and Jacobian at ``pose``, when the caller has them (another fit of the same images ended there).
+        ``marks``: (plate points (M, 3, K) as coordinate planes, pixels (M, K, 2)) of the images ``rows`` to fit
+        instead of theirs (all of them active: ``active`` None). Without ``residuals`` only the pose is returned
+        (residuals and Jacobian None): the caller evaluates other marks at it.
+
+        An image whose step fell below 1e-9 (rad and length unit) takes it, and its residuals are moved by the
+        linearisation that gave it (``r - J step``: off the residuals at the new pose by the step squared, about
+        1e-18), its Jacobian kept (off by the step, relative): no linearisation more. Only an image still moving
+        after ``_GN_ITERATIONS`` steps is linearised again."""
         pose = pose.copy()
-        moving = np.ones(len(rows), dtype=bool)
+        m, n = len(rows), self.points.shape[1] if marks is None else marks[1].shape[1]
+        out_r = np.empty((m, n, 2))
+        out_j = np.empty((m, n, 2, 6)) if jacobian else None
+        moving = np.arange(m)  # positions (in rows) of the images still moving
         # A weight of one leaves a product as it is: with every mark active the products are skipped.
-        weight = None if active.all() else active[:, :, None, None].astype(float)
-        every = True  # whether all images still move (whole arrays instead of index copies)
+        weight = None if active is None or active.all() else active[:, :, None, None].astype(float)
+
+        def linearised_at(at: np.ndarray, pose: np.ndarray, jacobian: bool = True) -> tuple:
+            """The linearisation of the images at positions ``at`` of ``rows``."""
+            return (
+                self._linearised(rows[at], pose, jacobian)
+                if marks is None
+                else self._linearised(at, pose, jacobian, marks)
+            )
+
         for k in range(_GN_ITERATIONS):
+            every = len(moving) == m  # (whole arrays instead of index copies)
             if k or linearised is None:
-                r, j = self._linearised(rows if every else rows[moving], pose if every else pose[moving])
+                r, j = linearised_at(moving, pose if every else pose[moving])
             else:
                 r, j = linearised
+            j_flat = j.reshape(len(r), -1, 6)
             if weight is None:
-                a, b = j.reshape(len(r), -1, 6), r.reshape(len(r), -1, 1)
+                a, b = j_flat, r.reshape(len(r), -1, 1)
             else:
                 w = weight if every else weight[moving]
                 a = (j * w).reshape(len(r), -1, 6)
@@ -325,26 +362,38 @@ class _ImageFits:
                 pose[moving] = _exp_se3(step) @ pose[moving]
             done = np.max(np.abs(step), axis=1) < 1e-9  # rad and length unit
             if done.any():
-                moving[np.flatnonzero(moving)[done]] = False
-                every = False
-                if not moving.any():
-                    break
-        if not jacobian:
-            return pose, self._linearised(rows, pose, jacobian=False)[0], None
-        r, j = self._linearised(rows, pose)
-        return pose, r, j
+                stop = moving[done] if not done.all() else moving
+                moved = r - (j_flat @ step[:, :, None]).reshape(r.shape)  # (every mark's: the fit predicts all)
+                if done.all() and every:
+                    return pose, moved, j if jacobian else None
+                out_r[stop] = moved[done]
+                if jacobian:
+                    out_j[stop] = j[done]
+                moving = moving[~done]
+                if not len(moving):
+                    return pose, out_r, out_j
+        if not residuals:
+            return pose, None, None
+        # The images the iteration cap stopped: linearised at their last pose
+        r, j = linearised_at(moving, pose[moving], jacobian)
+        out_r[moving] = r
+        if jacobian:
+            out_j[moving] = j
+        return pose, out_r, out_j
 
-    def _linearised(self, rows: np.ndarray, pose: np.ndarray, jacobian: bool = True) -> tuple:
+    def _linearised(self, rows: np.ndarray, pose: np.ndarray, jacobian: bool = True, marks: tuple | None = None
+                    ) -> tuple:  # fmt: skip
         """Residuals (M, N, 2) and their Jacobian (M, N, 2, 6) (None without ``jacobian``) of the images ``rows``
         at plate poses ``pose`` (M, 4, 4) with respect to a left perturbation [rot, trans] of the plate pose
         (camera frame): a point moves by ``w x p + v``, so a pixel row ``a`` of ``d pixel / d p`` gives
-        ``[p x a, a]``."""
-        m, n = len(rows), self.points.shape[1]
+        ``[p x a, a]``. ``marks``: other marks (:meth:`_solve`'s), ``rows`` their rows."""
+        planar, measured = (self._points_planar, self.pixels) if marks is None else marks
+        m, n = len(rows), planar.shape[2]
         # Coordinate planes (each coordinate of all points contiguous: every product below is one flat pass).
-        planes = (pose[:, :3, :3] @ self._points_planar[rows] + pose[:, :3, 3:]).transpose(1, 0, 2).reshape(3, -1)
+        planes = (pose[:, :3, :3] @ planar[rows] + pose[:, :3, 3:]).transpose(1, 0, 2).reshape(3, -1)
         x, y, z = planes
         pixels, jp, _ = self.camera.project_planes(x, y, z, jacobian)  # (2, K), (6, K): d pixel_k / d p_i, 3 k + i
-        residuals = self.pixels[rows] - pixels.T.reshape(m, n, 2)
+        residuals = measured[rows] - pixels.T.reshape(m, n, 2)
         if not jacobian:
             return residuals, None
         rows_j = left_perturbation_rows(x, y, z, jp)  # (2, 6, K)
@@ -417,25 +466,28 @@ def screen_marks(
     if changed:  # (else the fits are those the last scales were computed from)
         common, own = _scales(fits)
     marks = []
-    for row, index in enumerate(tested):
-        for k in np.flatnonzero(fits.mask[row] & ~fits.active[row]):
+    screened = fits.mask & ~fits.active
+    for row in np.flatnonzero(screened.any(axis=1)).tolist():  # (most images have none)
+        for k in np.flatnonzero(screened[row]).tolist():
             pixel = (float(fits.pixels[row, k, 0]), float(fits.pixels[row, k, 1]))
             residual = float(fits.deleted[row, k])
-            marks.append(GrossMark(index, int(k), pixel, residual, float(residual / own[row])))
-    kept = max(float(w / s) for w, s in zip(fits.worst_residual, own))  # the largest test statistic not screened
+            marks.append(GrossMark(tested[row], k, pixel, residual, float(residual / own[row])))
+    kept = max((fits.worst_residual / own).tolist())  # the largest test statistic not screened
+    poses = _read_only(fits.pose)  # (each image's a read-only view of one copy)
     return MarkScreen(
         marks=tuple(marks),
         scale_px=common,
         threshold_px=GROSS_SIGMAS * common,
         tested=tuple(tested),
         largest_sigmas=kept,
-        image_scales={i: float(own[row]) for row, i in enumerate(tested)},
-        poses={i: _read_only(fits.pose[row]) for row, i in enumerate(tested)},
+        image_scales=dict(zip(tested, own.tolist())),
+        poses={i: poses[row] for row, i in enumerate(tested)},
     )
 
 
 def _read_only(pose: np.ndarray) -> np.ndarray:
-    """A read-only copy (the record's poses must not share the fits' working array)."""
+    """A read-only copy (the record's poses must not share the fits' working array; views of it are read-only
+    too)."""
     out = np.array(pose, copy=True)
     out.flags.writeable = False
     return out
@@ -487,10 +539,35 @@ def _scales(fits: _ImageFits) -> tuple[float, np.ndarray]:
     """The screen's sigma (pixels, module docstring step 2): (the common one, from the 90 % quantile of the
     typical images' trimmed fits' residuals; each image's own (M,), larger when the image's level
     (:meth:`_ImageFits.probe`) is above the median image's)."""
-    median = max(float(np.median(fits.level)), 1e-300)
-    typical = [norms for norms, level in zip(fits.kept_norms, fits.level) if level <= _TYPICAL_LEVEL * median]
-    common = max(float(np.quantile(np.concatenate(typical), 0.9)) / _Q_TRIMMED, MIN_SCALE_PX)
+    median = max(_median(fits.level), 1e-300)
+    typical = fits.level <= _TYPICAL_LEVEL * median
+    # The typical images' kept norms, as one array (row by row, as their concatenation)
+    common = max(_linear_quantile(fits.norms[fits.kept & typical[:, None]], 0.9) / _Q_TRIMMED, MIN_SCALE_PX)
     return common, common * np.maximum(1.0, fits.level / median)
+
+
+def _median(values: np.ndarray) -> float:
+    """``np.median(values)`` of a 1-D array, with the same arithmetic (the middle one, or the mean of the middle
+    two), by one sort."""
+    if not np.isfinite(values).all():  # (numpy's NaN handling)
+        return float(np.median(values))
+    ordered = np.sort(values)
+    half = len(ordered) // 2
+    return float(ordered[half]) if len(ordered) % 2 else float((ordered[half - 1] + ordered[half]) / 2)
+
+
+def _linear_quantile(values: np.ndarray, q: float) -> float:
+    """``np.quantile(values, q)`` (its default, linear method) of a 1-D array, with the same arithmetic (one
+    sort instead of numpy's argument handling and partitions: the same order statistics and the same
+    interpolation, ``a + (b - a) g``, or ``b - (b - a) (1 - g)`` for ``g >= 0.5``)."""
+    if not np.isfinite(values).all():  # (numpy's NaN handling)
+        return float(np.quantile(values, q))
+    ordered = np.sort(values)
+    index = (len(ordered) - 1) * q
+    low = math.floor(index)
+    gamma = index - low
+    a, b = float(ordered[low]), float(ordered[min(low + 1, len(ordered) - 1)])
+    return b - (b - a) * (1.0 - gamma) if gamma >= 0.5 else a + (b - a) * gamma
 
 
 def screen_observations(camera, observations: Sequence, images: Sequence[int]) -> MarkScreen:
