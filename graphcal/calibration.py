@@ -26,6 +26,7 @@ import numpy as np
 
 from graphcal.budget import NOISE_FREE, discrepancy_statistics, image_systems, is_outlier, outlier_excess
 from graphcal.convergence import not_converged_diagnostic
+from graphcal.corner_order import plate_turns
 from graphcal.detectable import unseen_diagnostics, unseen_per_image
 from graphcal.diagnostics import Diagnostic
 from graphcal.engine import (
@@ -37,7 +38,7 @@ from graphcal.engine import (
     Solution,
     refinable_parameters,
 )
-from graphcal.errors import DegenerateMotionError, GraphcalError, GraphcalWarning, InputError
+from graphcal.errors import DegenerateMotionError, GraphcalError, GraphcalWarning, InputError, InputMistakeError
 from graphcal.fitting import INITIAL_ROBOT_NOISE, FitOptions, fit_images, restart_unknown, subproblem
 from graphcal.gross_marks import screen_problem
 from graphcal.holds import arbitrary_holds, with_hold_notes
@@ -111,7 +112,7 @@ def _with_input_mistake(problem: HandEyeProblem, result: Result) -> Result:
         return result
     if problem.camera is not None and problem.camera.is_telecentric:
         return result
-    diagnosis = diagnose(problem.setup, problem.base_H_tool, plate_poses(problem))
+    diagnosis = diagnose(problem.setup, problem.base_H_tool, plate_poses(problem), turns=plate_turns(problem))
     if not diagnosis.named:
         return result
     return replace(result, diagnostics=result.diagnostics + (diagnosis.diagnostic(),))
@@ -122,7 +123,7 @@ def _explained(problem: HandEyeProblem, cam_H_cal: np.ndarray, exc: DegenerateMo
     the error as it was, saying that none does."""
     from graphcal.mistakes import diagnose
 
-    diagnosis = diagnose(problem.setup, problem.base_H_tool, cam_H_cal)
+    diagnosis = diagnose(problem.setup, problem.base_H_tool, cam_H_cal, turns=plate_turns(problem))
     if diagnosis.named:
         return diagnosis.error(problem.image_name)
     return DegenerateMotionError(f"{exc}; {diagnosis.summary()}")
@@ -270,7 +271,7 @@ def calibrate(
                          pose_sigmas, robot_noise, estimate_robot_noise, tuple(extensions), intrinsics,
                          screened_marks=screen.by_image(), own_poses=screen.poses)  # fmt: skip
     EngineChoice(optimizer)  # validates the optimiser's name before any work
-    starts = start_values(_without_marks(problem, screen.by_image()), start)  # PnP would follow a gross mark
+    starts = _start_values(_without_marks(problem, screen.by_image()), start, drop_outlier_images)
     unknowns, held_names = _unknowns(problem, starts, hold, hold_pose_types)
     result, solution = _calibrate_distinct(problem, unknowns, held_names, options, request)
     if drop_outlier_images and result.outlier_images:
@@ -290,6 +291,23 @@ def calibrate(
         if diagnostic.severity != "info":
             _warnings.warn(diagnostic.message, GraphcalWarning, stacklevel=2)
     return result
+
+
+# The chain test's mistakes of one image, whose image drop_outlier_images leaves out when no start values fit.
+_ONE_IMAGE = ("bad-pose", "reversed-corners")
+
+
+def _start_values(problem: HandEyeProblem, start, drop_outlier_images: bool) -> dict:
+    """:func:`start_values` (of the problem without its gross marks: PnP would follow one); with
+    ``drop_outlier_images``, when none fit and the chain test names one image (a bad robot pose, reversed corners),
+    those of the other images: the calibration then finds that image an outlier and drops it."""
+    try:
+        return start_values(problem, start)
+    except InputMistakeError as exc:
+        if not (drop_outlier_images and exc.mistake in _ONE_IMAGE and len(exc.images) == 1):
+            raise
+        keep = [i for i in range(problem.num_images) if i not in exc.images]
+        return start_values(problem.subset(keep), start)
 
 
 def _without_marks(problem: HandEyeProblem, screened: Mapping[int, Sequence[int]]) -> HandEyeProblem:
@@ -333,13 +351,26 @@ def _drop_outlier_images(problem, result: Result, solution: Solution, held_names
         "images-dropped",
         "warning",
         "Dropped images " + listed + ": they do not fit the others (a robot pose paired with the wrong image, or a "
-        "mis-detected plate?).",
+        "mis-detected plate?)." + _reversed_words(problem, kept, dropped),
         images=dropped,
         parameters={"rms": [f.rms_px for f in result.outlier_images]},
     )
     earlier = tuple(d for d in result.diagnostics if d.code == "copies-used-once")
     return replace(kept, dropped_images=tuple(sorted(result.dropped_images + dropped)),
                    diagnostics=earlier + kept.diagnostics + (message,), start=result.start)  # fmt: skip
+
+
+def _reversed_words(problem, kept: Result, dropped) -> str:
+    """What the images-dropped warning adds for dropped images whose corners look reversed (graphcal.corner_order);
+    fields ``{image[k]}`` of the dropped images' positions."""
+    from graphcal.corner_order import reversed_images
+
+    found = reversed_images(problem, kept.poses, dropped)
+    return "".join(
+        f" The corners of {{image[{dropped.index(i)}]}} look reversed: its plate pose turned 180 deg about the plate's "
+        "normal fits the robot pose; check the detection's corner order."
+        for i in found
+    )
 
 
 def _calibrate_distinct(problem, unknowns, held_names, options: FitOptions, request: ModelRequest):

@@ -92,10 +92,13 @@ class InputMistakeError(InputError):
     ----------
     mistake : str
         The mistake's code (:data:`graphcal.mistakes.MISTAKES`).
+    images : tuple of int
+        The images it names (problem indices; empty when it names none, e.g. a unit).
     """
 
-    def __init__(self, parameter: str, problem: str, mistake: str = ""):
+    def __init__(self, parameter: str, problem: str, mistake: str = "", images: tuple = ()):
         self.mistake = mistake
+        self.images = tuple(int(i) for i in images)
         super().__init__(parameter, problem)
 
 

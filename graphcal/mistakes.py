@@ -20,6 +20,8 @@ rotation convention    the raw numbers under another convention            the p
                        (:class:`Reading`, built by the data-set layer)
 pairing                shifted by one either way, reversed                 the pairing (``indices``, ``images``, ...)
 one bad pose           each image left out in turn                         that image's pose file
+reversed corners       that image's plate pose turned 180 deg about its    the detection's corner order
+                       normal (:mod:`graphcal.corner_order`)
 all poses equal        tested directly: every robot pose the same          ``robot_poses.files``
 =====================  ==================================================  ==========================================
 
@@ -134,6 +136,7 @@ MISTAKES = {
     "pairing-shifted": "the images paired with the robot poses shifted by one",
     "pairing-reversed": "the images paired with the robot poses in reverse order",
     "bad-pose": "one robot pose that does not belong to its image",
+    "reversed-corners": "one image's marks detected in reversed order (its plate pose turned 180 deg)",
     "poses-equal": "every robot pose the same",
 }
 
@@ -151,6 +154,7 @@ _READINGS = {
     "pairing-shifted": "the pairing shifted by one",
     "pairing-reversed": "the pairing reversed",
     "bad-pose": "one image left out",
+    "reversed-corners": "one image left out",
 }
 # Robot poses closer than this to the first one (rad, m) are the same pose.
 _SAME_POSE = 1e-6
@@ -383,7 +387,7 @@ class Diagnosis:
         """The named cause as the error to raise: the key to change, the sentence (images by ``image_name``)."""
         if self.cause is None:
             raise ValueError("no mistake is named")
-        return InputMistakeError(self.cause.key, self.summary(image_name), self.cause.mistake)
+        return InputMistakeError(self.cause.key, self.summary(image_name), self.cause.mistake, self.cause.images)
 
     def as_dict(self) -> dict:
         """The record as plain JSON values (closures in deg and mm)."""
@@ -405,6 +409,7 @@ def diagnose(
     *,
     readings: Sequence[Reading] = (),
     keys: ManifestKeys | None = None,
+    turns: Sequence | None = None,
 ) -> Diagnosis:
     """Test the usual input mistakes against the data; name the one that closes the chain (module docstring).
 
@@ -420,6 +425,10 @@ def diagnose(
         The robot poses under the other conventions the inputs may have meant (the data-set layer's).
     keys : ManifestKeys, optional
         How the messages name the inputs.
+    turns : sequence of (4, 4) float or None, optional
+        Each image's plate turned 180 deg about its normal (:func:`graphcal.corner_order.plate_turn`; None for an
+        image without one): an image the chain of the others misses, but meets with its plate pose so turned,
+        has its corners in reversed order (code ``'reversed-corners'``), not a bad robot pose.
 
     Returns
     -------
@@ -454,7 +463,7 @@ def diagnose(
         _scaled(setup, base_H_tool, cam_H_cal, keys, give_up),
         *(_read(setup, r, cam_H_cal, give_up) for r in readings),
         *_pairings(setup, base_H_tool, cam_H_cal, keys, give_up),
-        _bad_pose(setup, base_H_tool, cam_H_cal, given, give_up),
+        _bad_pose(setup, base_H_tool, cam_H_cal, given, give_up, turns),
     ]
     tested = [e for e in tested if e is not None]
     return _verdict(given, tested)
@@ -637,7 +646,7 @@ def _pairings(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys, give_up=No
     ]  # fmt: skip
 
 
-def _bad_pose(setup: str, base_H_tool, cam_H_cal, given: Closure, give_up=None) -> Explanation | None:
+def _bad_pose(setup: str, base_H_tool, cam_H_cal, given: Closure, give_up=None, turns=None) -> Explanation | None:
     """Each image left out in turn (ranked by the closed form alone; beyond :data:`_LEAVE_EACH_OUT` images only the
     few the as-given fit misses most), the best refined; it stands out when the chain of the others misses it by
     :data:`OUTLIER` times their own RMS and by :data:`BAD_POSE_ROTATION` or :data:`BAD_POSE_TRANSLATION`."""
@@ -672,13 +681,33 @@ def _bad_pose(setup: str, base_H_tool, cam_H_cal, given: Closure, give_up=None) 
     miss_trans = float(np.linalg.norm(chain[:3, 3] - cam_H_cal[best][:3, 3]))
     outlying = max((miss_rot + ROTATION_EPS) / (closure.rotation + ROTATION_EPS),
                    (miss_trans + TRANSLATION_EPS) / (closure.translation + TRANSLATION_EPS))  # fmt: skip
+    stands_out = outlying >= OUTLIER and (miss_rot >= BAD_POSE_ROTATION or miss_trans >= BAD_POSE_TRANSLATION)
+    turn = None if turns is None else turns[best]
+    if stands_out and turn is not None and _meets(chain, cam_H_cal[best] @ turn, closure):
+        return Explanation(
+            "reversed-corners", "observations",
+            "the corners of {image[0]} look reversed: its plate pose turned 180 deg about the plate's normal fits the "
+            f"robot pose (the chain of the others misses it by {number_words(math.degrees(miss_rot))} deg / "
+            f"{number_words(1e3 * miss_trans)} mm as detected)",
+            "check the detection's corner order (or leave the image and its pose out; calibrate's "
+            "drop_outlier_images does)", closure, (best,), True,
+        )  # fmt: skip
     return Explanation(
         "bad-pose", "robot_poses.files",
         "the robot pose of {image[0]} does not fit the others (the chain of the others misses its plate pose "
         f"by {number_words(math.degrees(miss_rot))} deg / {number_words(1e3 * miss_trans)} mm)",
-        "check that image's pose file, or leave the image out", closure, (best,),
-        outlying >= OUTLIER and (miss_rot >= BAD_POSE_ROTATION or miss_trans >= BAD_POSE_TRANSLATION),
+        "check that image's pose file, or leave the image out", closure, (best,), stands_out,
     )  # fmt: skip
+
+
+def _meets(chain: np.ndarray, plate: np.ndarray, closure: Closure) -> bool:
+    """The chain through an image meets its plate pose as the others' do: by less than :data:`OUTLIER` times their
+    RMS and less than both :data:`BAD_POSE_ROTATION` and :data:`BAD_POSE_TRANSLATION`."""
+    rot = rotation_angle_of(plate[:3, :3].T @ chain[:3, :3])
+    trans = float(np.linalg.norm(chain[:3, 3] - plate[:3, 3]))
+    outlying = max((rot + ROTATION_EPS) / (closure.rotation + ROTATION_EPS),
+                   (trans + TRANSLATION_EPS) / (closure.translation + TRANSLATION_EPS))  # fmt: skip
+    return outlying < OUTLIER and rot < BAD_POSE_ROTATION and trans < BAD_POSE_TRANSLATION
 
 
 # ============================================================================================ small helpers

@@ -165,9 +165,10 @@ def _record(diagnostic, problem) -> dict:
 
 def _chain_test(dataset, used, problem):
     """The chain test of the problem's images (PnP plate poses, or the measured ones)."""
+    from graphcal.corner_order import plate_turns
     from graphcal.initialize import plate_poses
 
-    return chain_test(dataset, used, plate_poses(problem))
+    return chain_test(dataset, used, plate_poses(problem), plate_turns(problem))
 
 
 def _named_poses(dataset, problem, check):
@@ -195,6 +196,8 @@ def _unnamed_poses(named_poses, result, diagnostics) -> list:
 
 # The input-pose check's findings that name robot poses not belonging to their images, or most poses.
 _BAD_POSES = ("input-pose-image", "input-poses-disagree")
+# The chain test's mistakes of one image: the others still calibrate.
+_ONE_IMAGE = ("bad-pose", "reversed-corners")
 
 
 def _poses_named(exc, check, problem) -> InputMistakeError | None:
@@ -271,8 +274,9 @@ def _checks_before(dataset, problem, used, robot, test_chain: bool):
     diagnosis = None
     if test_chain and not (problem.camera is not None and problem.camera.is_telecentric):
         diagnosis = _chain_test(dataset, used, problem)
-        # One bad pose leaves the others to calibrate: the calibration names it (an error-severity diagnostic).
-        if diagnosis.named and diagnosis.cause.mistake != "bad-pose":
+        # One bad pose (or one image's reversed corners) leaves the others to calibrate: the calibration names it
+        # (an error-severity diagnostic), or drops it (--drop-outlier-images).
+        if diagnosis.named and diagnosis.cause.mistake not in _ONE_IMAGE:
             raise diagnosis.error(problem.image_name)
     check = repeat_check(dataset, used) + (input_pose_check(problem, robot) if robot is not None else [])
     named_poses = _named_poses(dataset, problem, check) if diagnosis is not None and not diagnosis.named else None

@@ -144,7 +144,10 @@ def check_dataset(
     diagnostics = _gross_marks(dataset, used)
     chain = None
     if len(used) >= 3:
-        chain = chain_test(dataset, used, np.array([plates[i] for i in used]))
+        from graphcal.corner_order import plate_turn
+
+        turns = [plate_turn(getattr(dataset.observations[i], "points_cal", None)) for i in used]
+        chain = chain_test(dataset, used, np.array([plates[i] for i in used]), turns)
     if len(used) >= 2:
         diagnostics += repeat_check(dataset, used, images=used)
         diagnostics += input_pose_diagnostics(

@@ -94,7 +94,7 @@ def repeat_check(dataset, used, images=None) -> list:
     return repeat_diagnostics(find_repeats(dataset.base_H_tool[list(used)], files), images)
 
 
-def chain_test(dataset, used, cam_H_cal):
+def chain_test(dataset, used, cam_H_cal, turns=None):
     """The chain test of a data set's usable images (:func:`graphcal.mistakes.diagnose`): the usual input mistakes
     tried against the plate poses, with the manifest's keys and the other readings of its pose files
     (:mod:`graphcal.datasets.readings`).
@@ -106,6 +106,9 @@ def chain_test(dataset, used, cam_H_cal):
         The data-set images with a plate pose, in pairing order.
     cam_H_cal : (len(used), 4, 4) float
         Their plate poses, metres.
+    turns : sequence of (4, 4) float or None, optional
+        Their plates' 180 deg turns (:func:`graphcal.corner_order.plate_turn`): an image detected in reversed
+        order is named so.
 
     Returns
     -------
@@ -117,7 +120,7 @@ def chain_test(dataset, used, cam_H_cal):
 
     readings = [r.subset(used) for r in alternative_readings(dataset)]
     return diagnose(dataset.setup, dataset.base_H_tool[list(used)], cam_H_cal, readings=readings,
-                    keys=manifest_keys(dataset))  # fmt: skip
+                    keys=manifest_keys(dataset), turns=turns)  # fmt: skip
 
 
 def plain_options(options: Mapping[str, Any]) -> dict:
