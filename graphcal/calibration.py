@@ -105,14 +105,12 @@ _CLOSES_BADLY = 3.0
 def _with_input_mistake(problem: HandEyeProblem, result: Result) -> Result:
     """A chain that closes far worse than the images' own fits (or pose pairs): the usual input mistake that explains
     it (graphcal.mistakes), as an error-severity diagnostic of the result."""
-    from graphcal.mistakes import diagnose
-
     budget = result.error_budget
     if budget is not None and not budget.chain_rms > _CLOSES_BADLY * budget.floor_rms:
         return result
     if problem.camera is not None and problem.camera.is_telecentric:
         return result
-    diagnosis = diagnose(problem.setup, problem.base_H_tool, plate_poses(problem), turns=plate_turns(problem))
+    diagnosis = _diagnosis(problem, plate_poses(problem))
     if not diagnosis.named:
         return result
     return replace(result, diagnostics=result.diagnostics + (diagnosis.diagnostic(),))
@@ -121,12 +119,41 @@ def _with_input_mistake(problem: HandEyeProblem, result: Result) -> Result:
 def _explained(problem: HandEyeProblem, cam_H_cal: np.ndarray, exc: DegenerateMotionError) -> GraphcalError:
     """Start values that reproduce no plate pose: the usual input mistake that explains it (graphcal.mistakes), or
     the error as it was, saying that none does."""
-    from graphcal.mistakes import diagnose
-
-    diagnosis = diagnose(problem.setup, problem.base_H_tool, cam_H_cal, turns=plate_turns(problem))
+    diagnosis = _diagnosis(problem, cam_H_cal)
     if diagnosis.named:
         return diagnosis.error(problem.image_name)
-    return DegenerateMotionError(f"{exc}; {diagnosis.summary()}")
+    return _poses_named(problem, cam_H_cal) or DegenerateMotionError(f"{exc}; {diagnosis.summary()}")
+
+
+def _diagnosis(problem: HandEyeProblem, cam_H_cal: np.ndarray):
+    """The chain test of the problem's arrays (graphcal.mistakes.diagnose): the plates' 180 deg turns (reversed
+    corners, graphcal.corner_order) and the quaternion orders (graphcal.array_readings) tried with the others."""
+    from graphcal.array_readings import quaternion_readings
+    from graphcal.mistakes import diagnose
+
+    return diagnose(problem.setup, problem.base_H_tool, cam_H_cal, readings=quaternion_readings(problem.base_H_tool),
+                    turns=plate_turns(problem))  # fmt: skip
+
+
+def _poses_named(problem: HandEyeProblem, cam_H_cal: np.ndarray) -> InputMistakeError | None:
+    """No start values, no usual mistake named: the robot poses the input-pose check names (two swapped poses,
+    which leaving one image out cannot single out), as ``graphcal check`` names them; None when it names none."""
+    from graphcal.bad_poses import check_named_poses
+    from graphcal.input_check import input_pose_diagnostics
+
+    found = [d for d in input_pose_diagnostics(problem.base_H_tool, cam_H_cal) if d.code == "input-pose-image"]
+    named = sorted({i for d in found for i in d.images})
+    if not named:
+        return None
+    confirmed = check_named_poses(problem.setup, problem.base_H_tool, cam_H_cal, named)
+    if confirmed is not None and confirmed.named:
+        return confirmed.error(problem.image_name)
+    words = " ".join(d.format(problem.image_name) for d in found)
+    return InputMistakeError(
+        "base_H_tool", f"no start values fit, and the input-pose check names the robot poses of "
+        f"{', '.join(problem.image_name(i) for i in named)}: {words} Check those poses (two swapped?), or leave "
+        "their images out.", "bad-pose", tuple(named),
+    )  # fmt: skip
 
 
 def calibrate(
