@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from graphcal.budget import NOISE_FREE, discrepancy_statistics, image_systems, is_outlier, outlier_excess
+from graphcal.camera_changes import mismatch_diagnostic
 from graphcal.convergence import not_converged_diagnostic
 from graphcal.corner_order import plate_turns
 from graphcal.detectable import unseen_diagnostics, unseen_per_image
@@ -312,6 +313,9 @@ def calibrate(
         result = _with_input_mistake(problem, result)
     if not result.converged:
         result = replace(result, diagnostics=(not_converged_diagnostic(result),) + result.diagnostics)
+    mismatch = mismatch_diagnostic(result)  # the poses hold with the refined camera only
+    if mismatch is not None:
+        result = replace(result, diagnostics=result.diagnostics + (mismatch,))
     # Warnings for what deserves a look; 'info' findings (the result stands) stay in result.diagnostics, so that
     # a program that turns warnings into errors still runs a good calibration.
     for diagnostic in result.diagnostics if warn else ():

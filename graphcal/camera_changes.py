@@ -37,7 +37,17 @@ __all__ = [
     "camera_file_mismatch",
     "describe_changes",
     "describe_mismatch",
+    "MISMATCH",
+    "mismatch_diagnostic",
 ]
+
+#: The diagnostic's code (docs/quality.md, "A camera file that does not describe the camera").
+MISMATCH = "camera-file-mismatch"
+_LIBRARY_SOURCE = "The camera given"
+_LIBRARY_REFINED = (
+    "(result.camera; graphcal.io.camera_exports.write_refined_camera(folder, result.camera, header) writes it as "
+    "HALCON and OpenCV files)"
+)
 
 #: A focal length that changed by more than this many percent (and by more than SIGMAS) is not the camera's.
 FOCAL_PERCENT = 2.0
@@ -208,3 +218,30 @@ def describe_mismatch(far: list[ParameterChange]) -> str:
 def refined_camera(result):
     """The camera the result's poses hold with when it refined the camera (``result.camera``); None otherwise."""
     return None if result.refined_intrinsics is None else result.camera
+
+
+def mismatch_diagnostic(result, source: str = _LIBRARY_SOURCE, refined: str = _LIBRARY_REFINED):
+    """'camera-file-mismatch' (a warning): the refined camera moved far beyond a camera calibration's error from the
+    camera given (:func:`camera_file_mismatch`); None otherwise.
+
+    ``source`` names the camera given (a sentence's start: ``'The camera file (camera.xml)'``), ``refined`` where
+    the refined camera is (the library: ``result.camera ...``; the command line: ``written to <its file>``). The calibrated
+    poses hold with the refined camera only.
+    """
+    from graphcal.diagnostics import Diagnostic
+
+    far = camera_file_mismatch(camera_changes(result))
+    if not far:
+        return None
+    return Diagnostic(
+        MISMATCH,
+        "warning",
+        "{source} does not describe this camera ({changes}): recalibrate the camera or use the refined one "
+        "{file}; the calibrated poses hold with the refined camera only.",
+        parameters={
+            "source": source,
+            "changes": describe_mismatch(far),
+            "file": refined,
+            "parameters": [c.name for c in far],
+        },
+    )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import warnings
 from collections.abc import Callable, Iterator, Mapping
@@ -46,11 +47,15 @@ def run_calibration(problem, options: Mapping[str, Any], start=None):
         Start guesses by unknown name, (4, 4) metres.
     """
     from graphcal.calibration import calibrate
+    from graphcal.camera_changes import MISMATCH
     from graphcal.errors import GraphcalWarning
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", GraphcalWarning)  # they are in result.warnings, shown in plain words
-        return calibrate(problem, start=start, **options)
+        result = calibrate(problem, start=start, **options)
+    # The camera file's mismatch is said in the data set's words (app.refined_camera.camera_file_diagnostic).
+    kept = tuple(d for d in result.diagnostics if d.code != MISMATCH)
+    return result if len(kept) == len(result.diagnostics) else dataclasses.replace(result, diagnostics=kept)
 
 
 def run_cross_check(problem, result, options: Mapping[str, Any], start=None, enabled: bool = True, blocks=None):

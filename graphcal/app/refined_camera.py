@@ -10,7 +10,7 @@ from graphcal.camera_changes import (
     camera_changes,
     camera_file_mismatch,
     describe_changes,
-    describe_mismatch,
+    mismatch_diagnostic,
     refined_camera,
 )
 from graphcal.cameras import PinholeCamera
@@ -105,15 +105,4 @@ def camera_file_diagnostic(result, manifest: Mapping | None, camera) -> Diagnost
         written = REFINED_CAMERA_FILES["opencv"]
     else:
         written = REFINED_CAMERA_FILES["halcon"]
-    return Diagnostic(
-        "camera-file-mismatch",
-        "warning",
-        "{source} does not describe this camera ({changes}): recalibrate the camera or use the refined one "
-        "written to {file}; the calibrated poses hold with the refined camera only.",
-        parameters={
-            "source": words[0].upper() + words[1:],
-            "changes": describe_mismatch(far),
-            "file": written,
-            "parameters": [c.name for c in far],
-        },
-    )
+    return mismatch_diagnostic(result, words[0].upper() + words[1:], f"written to {written}")
