@@ -225,8 +225,8 @@ def mismatch_diagnostic(result, source: str = _LIBRARY_SOURCE, refined: str = _L
     camera given (:func:`camera_file_mismatch`); None otherwise.
 
     ``source`` names the camera given (a sentence's start: ``'The camera file (camera.xml)'``), ``refined`` where
-    the refined camera is (the library: ``result.camera ...``; the command line: ``written to <its file>``). The calibrated
-    poses hold with the refined camera only.
+    the refined camera is (the library: ``result.camera ...``; the command line: ``written to <its file>``). The
+    calibrated poses hold with the refined camera only.
     """
     from graphcal.diagnostics import Diagnostic
 
