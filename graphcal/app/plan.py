@@ -259,8 +259,10 @@ def _run_dataset(args, source: Path) -> int:
         + ("" if workspace is None else f" (all inside the workspace: {workspace.describe()})"),
     )
     _print_plan(args, plan, poses)
+    current = _current_sigmas(args, result)
     _say_written(args, written)
     document = _plan_document(plan, poses, "dataset", written)
+    document["current"] = current
     document["workspace"] = None if workspace is None else {
         "min": workspace.box[0].tolist(),
         "max": workspace.box[1].tolist(),
@@ -495,6 +497,35 @@ def _print_plan(args, plan, poses: np.ndarray) -> None:
             file=sys.stderr,
             flush=True,
         )
+
+
+def _current_sigmas(args, result) -> dict:
+    """The calibration's own camera-pose sigmas beside the prediction (printed; returned for --json), and what its
+    covariance includes that the prediction leaves out (docs/planning.md, "The model")."""
+    import numpy as np
+
+    from graphcal.planning.suggest import result_sigmas
+
+    sig, left_out = result_sigmas(result)
+    rotation, translation = np.degrees(sig["rotation"]), 1000 * sig["translation"]
+    _say(
+        args,
+        "the calibration of the images so far: rotation " + ", ".join(f"{v:.3g}" for v in rotation)
+        + " deg, translation " + ", ".join(f"{v:.3g}" for v in translation) + " mm",
+    )  # fmt: skip
+    refined = (
+        f", not the uncertainty of the camera parameters this calibration refined ({result.model} error model): "
+        "expect the sigmas after these poses larger than predicted"
+        if left_out
+        else ""
+    )
+    _say(args, "  (the prediction holds the camera model: it counts pixel noise and the per-image error the "
+         f"calibration found{refined}; docs/planning.md, \"The model\")")  # fmt: skip
+    return {
+        "rotation_deg": rotation.tolist(),
+        "translation_mm": translation.tolist(),
+        "left_out_of_prediction": list(left_out),
+    }
 
 
 def _plan_document(plan, poses: np.ndarray, mode: str, written: list[str]) -> dict:

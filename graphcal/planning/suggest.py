@@ -20,7 +20,15 @@ from graphcal.planning.information import LinearModel, check_candidates, image_i
 from graphcal.planning.objectives import make_objective, plate_volume
 from graphcal.planning.usability import Constraints, usable
 
-__all__ = ["Plan", "suggest_poses", "plan_poses", "model_from_result", "GAIN_THRESHOLD", "camera_pose_sigmas"]
+__all__ = [
+    "Plan",
+    "suggest_poses",
+    "plan_poses",
+    "model_from_result",
+    "GAIN_THRESHOLD",
+    "camera_pose_sigmas",
+    "result_sigmas",
+]
 
 #: More images "no longer help" when the next planned image lowers the predicted objective size (an RMS error)
 #: by less than this fraction.
@@ -158,6 +166,9 @@ def plan_poses(
     plan = plan_from_model(
         model, prior, cands, count, objective, constraints, taken=problem.base_H_tool, length=length, volume=volume
     )
+    inverted = _inverted_candidates(model, cands, constraints, plan.usable)
+    if inverted is not None:
+        raise InputError("candidates", inverted)
     if not plan.usable.any():
         reach = float(np.median(np.linalg.norm(problem.base_H_tool[:, :3, 3], axis=1)))
         asked = float(np.median(np.linalg.norm(cands[:, :3, 3], axis=1)))
@@ -169,6 +180,29 @@ def plan_poses(
             + (" (millimetres?)" if asked > 100 * reach else ""),
         )
     return plan
+
+
+#: Candidates of which this many times more are usable inverted (and at least INVERTED_SHARE of them) are
+#: tool_H_base: a set of reachable poses is never usable mostly through its inverses by chance.
+INVERTED_GAIN = 4
+INVERTED_SHARE = 0.05
+
+
+def _inverted_candidates(model, cands, constraints, ok) -> str | None:
+    """The message when the candidates look like tool_H_base (their inverses usable :data:`INVERTED_GAIN` times as
+    often, and at least :data:`INVERTED_SHARE` of them), else None."""
+    given = int(ok.sum())
+    if given >= INVERTED_SHARE * len(cands) * INVERTED_GAIN:
+        return None  # (cannot be beaten by enough)
+    flipped = int(usable(model, np.linalg.inv(cands), constraints).sum())
+    if flipped < INVERTED_GAIN * max(given, 1) or flipped < INVERTED_SHARE * len(cands):
+        return None
+    return (
+        f"{given} of the {len(cands)} candidate poses see the plate within the camera's image and the constraints, "
+        f"{flipped} of their inverses do: the candidates look like tool_H_base (the base in the tool frame), not "
+        "base_H_tool; invert them (np.linalg.inv(candidates); graphcal plan: the candidates file's poses as "
+        "base_H_tool)"
+    )
 
 
 def plan_from_model(model, prior, cands, count, objective, constraints, *, taken, length, volume) -> Plan:
@@ -269,6 +303,18 @@ def camera_pose_sigmas(covariance: np.ndarray, camera_pose: np.ndarray) -> dict:
     cov = jac @ covariance[:6, :6] @ jac.T
     sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
     return {"rotation": sd[:3], "translation": sd[3:]}
+
+
+def result_sigmas(result) -> tuple[dict, tuple]:
+    """``(sigmas, left_out)``: the camera's own pose sigmas of a calibration, as :func:`camera_pose_sigmas` gives
+    the planner's (``{'rotation': (3,) rad, 'translation': (3,) m}``), from ``result.covariance``; and the errors
+    that covariance includes but the planner's prediction leaves out (``'intrinsics'``: the planner holds the camera
+    model, so the refined camera parameters' uncertainty is not in its sigmas)."""
+    cov = result.covariance
+    block = 6 * list(cov.names).index(result.unknown_names[0])  # the tangent: [rot, trans] per pose, body frame
+    tangent = np.asarray(cov.tangent, dtype=float)[block : block + 6, block : block + 6]
+    left_out = tuple(c for c in cov.components if c == "intrinsics")
+    return camera_pose_sigmas(tangent, np.asarray(result.camera_pose)), left_out
 
 
 def derived_name(setup: str) -> str:
