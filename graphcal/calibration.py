@@ -39,7 +39,14 @@ from graphcal.engine import (
     Solution,
     refinable_parameters,
 )
-from graphcal.errors import DegenerateMotionError, GraphcalError, GraphcalWarning, InputError, InputMistakeError
+from graphcal.errors import (
+    DegenerateMotionError,
+    GraphcalError,
+    GraphcalWarning,
+    InputError,
+    InputMistakeError,
+    NamedPosesError,
+)
 from graphcal.fitting import INITIAL_ROBOT_NOISE, FitOptions, fit_images, restart_unknown, subproblem
 from graphcal.gross_marks import screen_problem
 from graphcal.holds import arbitrary_holds, with_hold_notes
@@ -123,7 +130,8 @@ def _explained(problem: HandEyeProblem, cam_H_cal: np.ndarray, exc: DegenerateMo
     diagnosis = _diagnosis(problem, cam_H_cal)
     if diagnosis.named:
         return diagnosis.error(problem.image_name)
-    return _poses_named(problem, cam_H_cal) or DegenerateMotionError(f"{exc}; {diagnosis.summary()}")
+    no_start = f"{exc}; {diagnosis.summary()}"
+    return _poses_named(problem, cam_H_cal, no_start) or DegenerateMotionError(no_start)
 
 
 def _diagnosis(problem: HandEyeProblem, cam_H_cal: np.ndarray):
@@ -136,24 +144,24 @@ def _diagnosis(problem: HandEyeProblem, cam_H_cal: np.ndarray):
                     turns=plate_turns(problem))  # fmt: skip
 
 
-def _poses_named(problem: HandEyeProblem, cam_H_cal: np.ndarray) -> InputMistakeError | None:
+def _poses_named(problem: HandEyeProblem, cam_H_cal: np.ndarray, no_start: str) -> NamedPosesError | None:
     """No start values, no usual mistake named: the robot poses the input-pose check names (two swapped poses,
     which leaving one image out cannot single out), as ``graphcal check`` names them; None when it names none."""
     from graphcal.bad_poses import check_named_poses
     from graphcal.input_check import input_pose_diagnostics
 
     found = [d for d in input_pose_diagnostics(problem.base_H_tool, cam_H_cal) if d.code == "input-pose-image"]
-    named = sorted({i for d in found for i in d.images})
+    named = tuple(sorted({i for d in found for i in d.images}))
     if not named:
         return None
     confirmed = check_named_poses(problem.setup, problem.base_H_tool, cam_H_cal, named)
     if confirmed is not None and confirmed.named:
-        return confirmed.error(problem.image_name)
+        return NamedPosesError(confirmed.cause.key, confirmed.summary(problem.image_name), named, no_start)
     words = " ".join(d.format(problem.image_name) for d in found)
-    return InputMistakeError(
+    return NamedPosesError(
         "base_H_tool", f"no start values fit, and the input-pose check names the robot poses of "
         f"{', '.join(problem.image_name(i) for i in named)}: {words} Check those poses (two swapped?), or leave "
-        "their images out.", "bad-pose", tuple(named),
+        "their images out.", named, no_start,
     )  # fmt: skip
 
 

@@ -102,5 +102,20 @@ class InputMistakeError(InputError):
         super().__init__(parameter, problem)
 
 
+class NamedPosesError(InputMistakeError):
+    """No start values fit, and the input-pose check names the robot poses that do not (two swapped poses, which
+    the chain test's leave-one-out cannot single out): ``images`` are those images.
+
+    Attributes
+    ----------
+    no_start : str
+        Why no start values fit (the closed form's error and the chain test's summary).
+    """
+
+    def __init__(self, parameter: str, problem: str, images: tuple, no_start: str):
+        self.no_start = no_start
+        super().__init__(parameter, problem, "bad-poses", images)
+
+
 class GraphcalWarning(UserWarning):
     """A result is returned but deserves attention (not converged, a parameter held for observability, ...)."""

@@ -23,7 +23,7 @@ from graphcal.app.outputs import report_images, write_results
 from graphcal.app.refined_camera import camera_file_diagnostic, camera_summary
 from graphcal.app.verdict import run_verdict
 from graphcal.diagnostics import Diagnostic
-from graphcal.errors import DegenerateMotionError, InputMistakeError
+from graphcal.errors import DegenerateMotionError, InputMistakeError, NamedPosesError
 
 __all__ = ["CalibrationRun", "calibrate_dataset", "import_calibration"]
 
@@ -214,7 +214,7 @@ def _poses_named(exc, check, problem) -> InputMistakeError | None:
         "robot_poses.files",
         f"the robot poses of {names} disagree with what the camera saw (the input-pose check, as graphcal check "
         f"says): {words} Fix those robot poses (or leave their images out) and calibrate again. (The calibration "
-        f"found no start values: {exc}.)",
+        f"found no start values: {getattr(exc, 'no_start', exc)}.)",
         "bad-pose" if all(d.code == "input-pose-image" for d in found) else "poses-disagree",
     )
 
@@ -390,7 +390,7 @@ def calibrate_dataset(
     t0 = time.perf_counter()
     try:
         result, problem, alignment = _calibrated(dataset, problem, used, options, diagnosis)
-    except DegenerateMotionError as exc:  # no start values: the poses `check` names, if it names any (exit 2)
+    except (DegenerateMotionError, NamedPosesError) as exc:  # no start values: the poses `check` names (exit 2)
         if named_poses is not None:
             raise named_poses.error(problem.image_name) from None
         raise _poses_named(exc, check, problem) or exc from None
