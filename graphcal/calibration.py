@@ -27,7 +27,6 @@ import numpy as np
 from graphcal.budget import NOISE_FREE, discrepancy_statistics, image_systems, is_outlier, outlier_excess
 from graphcal.camera_changes import mismatch_diagnostic
 from graphcal.convergence import not_converged_diagnostic
-from graphcal.corner_order import plate_turns
 from graphcal.detectable import unseen_diagnostics, unseen_per_image
 from graphcal.diagnostics import Diagnostic
 from graphcal.engine import (
@@ -39,14 +38,7 @@ from graphcal.engine import (
     Solution,
     refinable_parameters,
 )
-from graphcal.errors import (
-    DegenerateMotionError,
-    GraphcalError,
-    GraphcalWarning,
-    InputError,
-    InputMistakeError,
-    NamedPosesError,
-)
+from graphcal.errors import DegenerateMotionError, GraphcalError, GraphcalWarning, InputError, InputMistakeError
 from graphcal.fitting import INITIAL_ROBOT_NOISE, FitOptions, fit_images, restart_unknown, subproblem
 from graphcal.gross_marks import screen_problem
 from graphcal.holds import arbitrary_holds, with_hold_notes
@@ -63,6 +55,7 @@ from graphcal.model_choice import (
     request_model,
     screened_diagnostic,
 )
+from graphcal.no_start import array_diagnosis, explained
 from graphcal.options import check_options, check_pose_pair_options
 from graphcal.pose import PoseType, as_transform
 from graphcal.prediction import image_set_predictions
@@ -102,7 +95,7 @@ def start_values(problem: HandEyeProblem, start: Mapping | None = None) -> dict:
         try:
             x, z = closed_form_start(problem.chain_middles, cam_H_cal)
         except DegenerateMotionError as exc:
-            raise _explained(problem, cam_H_cal, exc) from None
+            raise explained(problem, cam_H_cal, exc) from None
     return {x_name: x, z_name: z}
 
 
@@ -118,51 +111,10 @@ def _with_input_mistake(problem: HandEyeProblem, result: Result) -> Result:
         return result
     if problem.camera is not None and problem.camera.is_telecentric:
         return result
-    diagnosis = _diagnosis(problem, plate_poses(problem))
+    diagnosis = array_diagnosis(problem, plate_poses(problem))
     if not diagnosis.named:
         return result
     return replace(result, diagnostics=result.diagnostics + (diagnosis.diagnostic(),))
-
-
-def _explained(problem: HandEyeProblem, cam_H_cal: np.ndarray, exc: DegenerateMotionError) -> GraphcalError:
-    """Start values that reproduce no plate pose: the usual input mistake that explains it (graphcal.mistakes), or
-    the error as it was, saying that none does."""
-    diagnosis = _diagnosis(problem, cam_H_cal)
-    if diagnosis.named:
-        return diagnosis.error(problem.image_name)
-    no_start = f"{exc}; {diagnosis.summary()}"
-    return _poses_named(problem, cam_H_cal, no_start) or DegenerateMotionError(no_start)
-
-
-def _diagnosis(problem: HandEyeProblem, cam_H_cal: np.ndarray):
-    """The chain test of the problem's arrays (graphcal.mistakes.diagnose): the plates' 180 deg turns (reversed
-    corners, graphcal.corner_order) and the quaternion orders (graphcal.array_readings) tried with the others."""
-    from graphcal.array_readings import quaternion_readings
-    from graphcal.mistakes import diagnose
-
-    return diagnose(problem.setup, problem.base_H_tool, cam_H_cal, readings=quaternion_readings(problem.base_H_tool),
-                    turns=plate_turns(problem))  # fmt: skip
-
-
-def _poses_named(problem: HandEyeProblem, cam_H_cal: np.ndarray, no_start: str) -> NamedPosesError | None:
-    """No start values, no usual mistake named: the robot poses the input-pose check names (two swapped poses,
-    which leaving one image out cannot single out), as ``graphcal check`` names them; None when it names none."""
-    from graphcal.bad_poses import check_named_poses
-    from graphcal.input_check import input_pose_diagnostics
-
-    found = [d for d in input_pose_diagnostics(problem.base_H_tool, cam_H_cal) if d.code == "input-pose-image"]
-    named = tuple(sorted({i for d in found for i in d.images}))
-    if not named:
-        return None
-    confirmed = check_named_poses(problem.setup, problem.base_H_tool, cam_H_cal, named)
-    if confirmed is not None and confirmed.named:
-        return NamedPosesError(confirmed.cause.key, confirmed.summary(problem.image_name), named, no_start)
-    words = " ".join(d.format(problem.image_name) for d in found)
-    return NamedPosesError(
-        "base_H_tool", f"no start values fit, and the input-pose check names the robot poses of "
-        f"{', '.join(problem.image_name(i) for i in named)}: {words} Check those poses (two swapped?), or leave "
-        "their images out.", named, no_start,
-    )  # fmt: skip
 
 
 def calibrate(

@@ -220,28 +220,29 @@ def refined_camera(result):
     return None if result.refined_intrinsics is None else result.camera
 
 
-def mismatch_diagnostic(result, source: str = _LIBRARY_SOURCE, refined: str = _LIBRARY_REFINED):
+def mismatch_diagnostic(result, source: str = _LIBRARY_SOURCE, written: str | None = None):
     """'camera-file-mismatch' (a warning): the refined camera moved far beyond a camera calibration's error from the
     camera given (:func:`camera_file_mismatch`); None otherwise.
 
-    ``source`` names the camera given (a sentence's start: ``'The camera file (camera.xml)'``), ``refined`` where
-    the refined camera is (the library: ``result.camera ...``; the command line: ``written to <its file>``). The
-    calibrated poses hold with the refined camera only.
+    ``source`` names the camera given (a sentence's start: ``'The camera file (camera.xml)'``), ``written`` the file
+    the refined camera was written to (the command line); None: the library's words (``result.camera`` and how to
+    write it). The calibrated poses hold with the refined camera only.
     """
     from graphcal.diagnostics import Diagnostic
 
     far = camera_file_mismatch(camera_changes(result))
     if not far:
         return None
+    where = _LIBRARY_REFINED if written is None else "written to {file}"
     return Diagnostic(
         MISMATCH,
         "warning",
         "{source} does not describe this camera ({changes}): recalibrate the camera or use the refined one "
-        "{file}; the calibrated poses hold with the refined camera only.",
+        f"{where}; the calibrated poses hold with the refined camera only.",
         parameters={
             "source": source,
             "changes": describe_mismatch(far),
-            "file": refined,
+            "file": "result.camera" if written is None else written,
             "parameters": [c.name for c in far],
         },
     )

@@ -581,6 +581,9 @@ def _scaled(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys, give_up=None
             key, fix = "target_poses.unit", f"set target_poses.unit: {actual}"
         elif keys.plate_unit is not None:
             key, fix = "target.unit", f"set target.unit: {actual} (or give {keys.plate_key} in {keys.plate_unit})"
+        elif keys.plate_key == "points_cal":  # arrays handed to the library, which takes metres
+            factor = 0.001 if actual == "mm" else 1000.0
+            key, fix = keys.plate_key, f"multiply points_cal by {factor:g} (the library takes metres)"
         else:
             key, fix = keys.plate_key, f"check {keys.plate_key}: its lengths look like {_unit_words(actual)}"
         return Explanation(

@@ -132,10 +132,15 @@ class Observation:
     pixels: np.ndarray
 
     def __post_init__(self) -> None:
+        if self.pixels is None:  # findChessboardCorners' (False, None): no marks, no observation
+            raise InputError("pixels", f"is None: {_NO_DETECTION}")
         pts = _finite_array(self.points_cal, "points_cal", (None, 3))
         pix = _finite_array(_opencv_points(self.pixels), "pixels", (None, 2))
+        if len(pix) == 0:
+            raise InputError("pixels", f"has no rows (points_cal has {len(pts)}): {_NO_DETECTION}")
         if len(pts) != len(pix):
-            raise InputError("pixels", f"has {len(pix)} rows but points_cal has {len(pts)}")
+            raise InputError("pixels", f"has {len(pix)} rows but points_cal has {len(pts)}: row k of each is one mark "
+                             "(a partial detection: the plate points of the marks found, in their order)")  # fmt: skip
         if len(pts) < 4:
             raise InputError("points_cal", f"an image needs at least 4 points, got {len(pts)}")
         pts.flags.writeable = False
@@ -199,6 +204,8 @@ class HandEyeProblem:
         unknown_names(self.setup)
         observations = tuple(self.observations)
         for i, obs in enumerate(observations):
+            if obs is None:  # an image without a detection, kept in the list
+                raise InputError(f"observations[{i}]", f"is None: {_NO_DETECTION}")
             if not isinstance(obs, (Observation, PoseObservation)):
                 raise InputError(
                     f"observations[{i}]", f"must be an Observation or a PoseObservation, got {type(obs).__name__}"
@@ -274,6 +281,13 @@ def _image_names(names, count: int) -> tuple[str, ...] | None:
     return names
 
 
+# What to do with an image whose plate was not found (docs/python-api.md, "Images without a detection").
+_NO_DETECTION = (
+    "an image whose plate was not detected has no Observation; leave that image and its robot pose out of the "
+    "problem (the observations and base_H_tool stay paired by position)"
+)
+
+
 def _opencv_points(value):
     """OpenCV's (N, 1, 2) point arrays as (N, 2): the middle axis of length 1 is OpenCV's channel layout, not data."""
     shape = np.shape(value) if isinstance(value, np.ndarray) else None
@@ -319,5 +333,6 @@ def _finite_array(value, name: str, shape: tuple) -> np.ndarray:
         raise InputError(name, f"must have shape {want}, got {arr.shape}")
     if not np.all(np.isfinite(arr)):
         bad = int(np.argwhere(~np.isfinite(arr))[0][0])
-        raise InputError(name, f"contains a non-finite value (row {bad})")
+        hint = f": leave that mark out of pixels and points_cal (row {bad} of each)" if name == "pixels" else ""
+        raise InputError(name, f"contains a non-finite value (row {bad}){hint}")
     return arr

@@ -149,12 +149,12 @@ def test_camera_to_base_names_millimetres(scene):
 
 @pytest.mark.parametrize("setup", ["moving", "stationary"])
 def test_quaternions_in_the_other_order_are_not_blamed_on_the_setup(setup):
-    """Quaternions written x, y, z, w and read as w, x, y, z (no quaternion reading is known from arrays): their
-    rotations close as the other setup, their translations do not; the chain test names no mistake and says that a
-    rotation convention is the likely cause (the setup reading closed only the rotations)."""
+    """Quaternions written x, y, z, w and read as w, x, y, z: their rotations close as the other setup, their
+    translations do not; the quaternion readings of the arrays (graphcal.array_readings: a quaternion is recovered
+    from its matrix) close both, and the error names the order, not the setup."""
     import gtsam
 
-    from graphcal import DegenerateMotionError
+    from graphcal import InputMistakeError
     from graphcal.robot import from_position_quaternion
 
     p = make_scene(setup, num_images=12, seed=0).problem
@@ -163,6 +163,6 @@ def test_quaternions_in_the_other_order_are_not_blamed_on_the_setup(setup):
         q = gtsam.Rot3(h[:3, :3]).toQuaternion()
         poses.append(from_position_quaternion(h[:3, 3], [q.x(), q.y(), q.z(), q.w()], order="wxyz", unit="m"))
     bad = HandEyeProblem(setup, p.camera, p.observations, np.array(poses))
-    with pytest.raises(DegenerateMotionError, match=r"the rotations close as the other setup .* the translations do "
-                       r"not: a rotation convention of the robot poses \(quaternion order"):  # fmt: skip
+    with pytest.raises(InputMistakeError, match=r"built from xyzw quaternions \(scalar last\) read as wxyz") as err:
         calibrate(bad)
+    assert err.value.mistake == "quaternion-order" and "other setup" not in str(err.value)

@@ -1,8 +1,10 @@
 """The usual input mistakes of arrays handed to the library (no manifest, no raw numbers): calibrate names them
 with an InputMistakeError as ``graphcal check`` names them in a data set, rather than a DegenerateMotionError that
-says none of the usual mistakes closes the chain.
+says none of the usual mistakes closes the chain, and names the Python argument to change; per-image input errors
+say what to do with an image without a detection, a NaN corner, a transposed K.
 
-Truth: the ViSP 2022 eye-in-hand set (its robot poses as shipped are right); each case makes one mistake in them.
+Truth: the ViSP 2022 eye-in-hand set (its robot poses as shipped are right) and synthetic scenes; each case makes one
+mistake in them.
 """
 
 from __future__ import annotations
@@ -11,14 +13,16 @@ import numpy as np
 import pytest
 from _scenes import real_problem
 
-from graphcal import calibrate
+from graphcal import Observation, PinholeCamera, calibrate
 from graphcal.array_readings import quaternion_readings
 from graphcal.errors import InputError, InputMistakeError
 from graphcal.problem import HandEyeProblem
 from graphcal.robot import from_euler, from_euler_zyx_abc, from_position_quaternion
+from graphcal.synthetic import make_scene
 from graphcal.transforms import rotation_to_quaternion_wxyz
 
 VISP = "visp_tutorial_eye_in_hand_2022"
+CAMERA = PinholeCamera(np.array([[1200.0, 0, 640], [0, 1200.0, 512], [0, 0, 1]]), np.zeros(5), 1280, 1024)
 
 
 def with_poses(problem, base_H_tool) -> HandEyeProblem:
@@ -72,3 +76,70 @@ def test_euler_degrees_passed_as_radians_are_refused():
     # Radians within a turn, and degrees, are taken as they are.
     assert np.allclose(from_euler(0, 0, 0, 3.0, -1.0, 6.2, axes="zyx", intrinsic=True, degrees=False, unit="m")[3],
                        [0, 0, 0, 1])  # fmt: skip
+
+
+# ---------------------------------------------------------------------------------------- per-image input errors
+BOARD = np.zeros((54, 3))
+BOARD[:, :2] = np.mgrid[0:9, 0:6].T.reshape(-1, 2) * 0.025
+CORNERS = (BOARD[:, :2] * 4000 + 100).reshape(-1, 1, 2).astype(np.float32)  # OpenCV's (N, 1, 2) layout
+
+
+@pytest.mark.parametrize(
+    "pixels, phrase",
+    [(None, "is None: an image whose plate was not detected"),
+     (np.empty((0, 1, 2), np.float32), "has no rows (points_cal has 54): an image whose plate was not detected")],
+)  # fmt: skip
+def test_an_image_without_a_detection_says_to_leave_it_and_its_pose_out(pixels, phrase):
+    with pytest.raises(InputError) as err:
+        Observation(BOARD, pixels)
+    assert err.value.parameter == "pixels" and phrase in str(err.value)
+    assert "leave that image and its robot pose out" in str(err.value)
+
+
+def test_none_in_the_observations_is_named_by_its_index():
+    good = Observation(BOARD, CORNERS)
+    with pytest.raises(InputError) as err:
+        HandEyeProblem("moving", CAMERA, [good, good, None, good], np.array([np.eye(4)] * 4))
+    assert err.value.parameter == "observations[2]" and "robot pose out" in str(err.value)
+
+
+def test_a_nan_corner_names_its_row_and_what_to_do():
+    corners = CORNERS.copy()
+    corners[7] = np.nan
+    with pytest.raises(InputError, match=r"non-finite value \(row 7\): leave that mark out of pixels and points_cal"):
+        Observation(BOARD, corners)
+
+
+def test_a_transposed_K_is_named():
+    K = np.array([[1200.0, 0, 640], [0, 1200.0, 512], [0, 0, 1]])
+    with pytest.raises(InputError, match=r"transposed\? cx and cy belong in the last column: pass K.T"):
+        PinholeCamera(K.T, np.zeros(5), 1280, 1024)
+    with pytest.raises(InputError) as err:  # another bad form: no transposition hint
+        PinholeCamera(np.array([[1200.0, 0, 640], [0, 1200.0, 512], [0, 0, 2]]), np.zeros(5), 1280, 1024)
+    assert "transposed" not in str(err.value)
+
+
+def _cell_arrays(setup="moving"):
+    s = make_scene(setup, num_images=10, seed=3, pixel_noise=0.2)
+    return s.problem
+
+
+@pytest.mark.parametrize(
+    "mistake, parameter, phrase",
+    [("robot mm", "base_H_tool (robot_poses.unit in a manifest)", "multiply base_H_tool's translations by 0.001"),
+     ("tool_H_base", "base_H_tool (robot_poses.transform in a manifest)", "invert every robot pose"),
+     ("points_cal mm", "points_cal", "multiply points_cal by 0.001 (the library takes metres)")],
+)  # fmt: skip
+def test_the_chain_tests_mistakes_name_the_python_argument(mistake, parameter, phrase):
+    problem = _cell_arrays()
+    poses, observations = problem.base_H_tool.copy(), list(problem.observations)
+    if mistake == "robot mm":
+        poses[:, :3, 3] *= 1000
+    elif mistake == "tool_H_base":
+        poses = np.linalg.inv(poses)
+    else:
+        observations = [Observation(1000 * o.points_cal, o.pixels) for o in observations]
+    with pytest.raises(InputMistakeError) as err:
+        calibrate(HandEyeProblem("moving", problem.camera, observations, poses), warn=False)
+    assert err.value.parameter == parameter and phrase in str(err.value), str(err.value)
+    assert "the target's lengths" not in str(err.value)

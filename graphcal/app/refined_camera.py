@@ -105,4 +105,4 @@ def camera_file_diagnostic(result, manifest: Mapping | None, camera) -> Diagnost
         written = REFINED_CAMERA_FILES["opencv"]
     else:
         written = REFINED_CAMERA_FILES["halcon"]
-    return mismatch_diagnostic(result, words[0].upper() + words[1:], f"written to {written}")
+    return mismatch_diagnostic(result, words[0].upper() + words[1:], written)

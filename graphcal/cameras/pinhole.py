@@ -74,7 +74,10 @@ class PinholeCamera(CameraModel):
         if k[0, 1] != 0.0:
             raise InputError("K", f"skew K[0, 1] must be 0 (cv2.projectPoints ignores it), got {k[0, 1]}")
         if k[1, 0] != 0 or k[2, 0] != 0 or k[2, 1] != 0 or k[2, 2] != 1:
-            raise InputError("K", f"must have the form [[fx, 0, cx], [0, fy, cy], [0, 0, 1]], got {k.tolist()}")
+            # The transpose has the form (cx, cy in the last row): a K written row for column.
+            transposed = k[0, 1] == k[1, 0] == k[0, 2] == k[1, 2] == 0 and k[2, 2] == 1 and (k[2, 0] or k[2, 1])
+            hint = " (transposed? cx and cy belong in the last column: pass K.T)" if transposed else ""
+            raise InputError("K", f"must have the form [[fx, 0, cx], [0, fy, cy], [0, 0, 1]], got {k.tolist()}{hint}")
         self.K = k
         self.K.setflags(write=False)
         try:

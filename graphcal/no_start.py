@@ -1,0 +1,78 @@
+"""Why no start values fit a problem handed to the library as arrays: the usual input mistake that explains it
+(:func:`graphcal.mistakes.diagnose`, with the readings arrays allow: the quaternion order,
+:mod:`graphcal.array_readings`; an image's reversed corners, :mod:`graphcal.corner_order`), or the robot poses the
+input-pose check names (two swapped poses: :mod:`graphcal.bad_poses`), raised as an :class:`InputMistakeError` whose
+parameter names the Python argument to fix (the manifest key beside it); else the closed form's
+:class:`DegenerateMotionError`, saying that none of the usual mistakes explains it.
+
+Frames and units: ``cam_H_cal`` (M, 4, 4), each image's plate pose (PnP), metres.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from graphcal.array_readings import quaternion_readings
+from graphcal.corner_order import plate_turns
+from graphcal.errors import DegenerateMotionError, GraphcalError, InputMistakeError, NamedPosesError
+from graphcal.mistakes import Diagnosis, ManifestKeys, diagnose
+from graphcal.problem import HandEyeProblem
+
+__all__ = ["explained", "array_diagnosis"]
+
+# Arrays handed to the library: the plate's lengths are points_cal's.
+_ARRAY_KEYS = ManifestKeys(plate_key="points_cal")
+# The manifest keys the chain test names, in the Python arguments' words (the key beside them).
+_PYTHON_WORDS = {
+    "robot_poses.unit": "base_H_tool (robot_poses.unit in a manifest)",
+    "robot_poses.transform": "base_H_tool (robot_poses.transform in a manifest)",
+    "robot_poses.files": "base_H_tool (robot_poses.files in a manifest)",
+    "setup": "setup (HandEyeProblem's first argument)",
+}
+
+
+def _in_python_words(error: InputMistakeError) -> InputMistakeError:
+    """The error with its parameter in the Python arguments' words (:data:`_PYTHON_WORDS`)."""
+    words = _PYTHON_WORDS.get(error.parameter)
+    if words is None:
+        return error
+    return InputMistakeError(words, error.problem, error.mistake, error.images)
+
+
+def explained(problem: HandEyeProblem, cam_H_cal: np.ndarray, exc: DegenerateMotionError) -> GraphcalError:
+    """Start values that reproduce no plate pose: the usual input mistake that explains it (graphcal.mistakes), or
+    the error as it was, saying that none does."""
+    diagnosis = array_diagnosis(problem, cam_H_cal, _ARRAY_KEYS)
+    if diagnosis.named:
+        return _in_python_words(diagnosis.error(problem.image_name))
+    no_start = f"{exc}; {diagnosis.summary()}"
+    return _poses_named(problem, cam_H_cal, no_start) or DegenerateMotionError(no_start)
+
+
+def array_diagnosis(problem: HandEyeProblem, cam_H_cal: np.ndarray, keys: ManifestKeys | None = None) -> Diagnosis:
+    """The chain test of the problem's arrays (graphcal.mistakes.diagnose): the plates' 180 deg turns (reversed
+    corners, graphcal.corner_order) and the quaternion orders (graphcal.array_readings) tried with the others."""
+    return diagnose(problem.setup, problem.base_H_tool, cam_H_cal, readings=quaternion_readings(problem.base_H_tool),
+                    keys=keys, turns=plate_turns(problem))  # fmt: skip
+
+
+def _poses_named(problem: HandEyeProblem, cam_H_cal: np.ndarray, no_start: str) -> NamedPosesError | None:
+    """No start values, no usual mistake named: the robot poses the input-pose check names (two swapped poses,
+    which leaving one image out cannot single out), as ``graphcal check`` names them; None when it names none."""
+    from graphcal.bad_poses import check_named_poses
+    from graphcal.input_check import input_pose_diagnostics
+
+    found = [d for d in input_pose_diagnostics(problem.base_H_tool, cam_H_cal) if d.code == "input-pose-image"]
+    named = tuple(sorted({i for d in found for i in d.images}))
+    if not named:
+        return None
+    confirmed = check_named_poses(problem.setup, problem.base_H_tool, cam_H_cal, named)
+    if confirmed is not None and confirmed.named:
+        key = _PYTHON_WORDS.get(confirmed.cause.key, confirmed.cause.key)
+        return NamedPosesError(key, confirmed.summary(problem.image_name), named, no_start)
+    words = " ".join(d.format(problem.image_name) for d in found)
+    return NamedPosesError(
+        "base_H_tool", f"no start values fit, and the input-pose check names the robot poses of "
+        f"{', '.join(problem.image_name(i) for i in named)}: {words} Check those poses (two swapped?), or leave "
+        "their images out.", named, no_start,
+    )  # fmt: skip
