@@ -176,6 +176,9 @@ def _cmd_calibrate(args) -> int:
     target_dir = check_results_folder(out_arg, force=args.force, parameter="--out")  # refuse early, before detecting
     # the rest of the job's modules imported while a second thread detects the plate (graphcal.datasets.background)
     dataset = _load(args.dataset, out, args.quiet or out.json, args.manifest, not args.no_report, _calibrate_imports)
+    from graphcal.app.collection import resume
+
+    resume()  # the modules are imported, the data set read: the collector runs again (graphcal.app.collection)
     from graphcal.app.calibrate import calibrate_dataset
     from graphcal.report.error_model import error_model_lines
     from graphcal.report.summary import CLI_OPTION_WORDS
@@ -468,7 +471,10 @@ def _add_calibration_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--max-iterations", type=int, default=100, metavar="N", help="default 100")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The command line's parser; ``only='calibrate'``: without the other commands' parsers, for a command line
+    that starts with ``calibrate`` (it parses the same: the other commands' names are only looked at when the
+    first word is one of them, and the main parser's usage names none of them)."""
     from graphcal._version import __version__
     from graphcal.app import export as export_app
 
@@ -517,6 +523,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_calibration_options(p)
     export_app.add_frame_options(p)
     p.set_defaults(func=_cmd_calibrate)
+    if only == "calibrate":  # (the other parsers and their modules cost some milliseconds: calibrate needs none)
+        return parser
 
     p = sub.add_parser(
         "check",
@@ -600,7 +608,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv
     want_json = "--json" in argv
-    parser = build_parser()
+    parser = build_parser(only="calibrate" if argv[:1] == ["calibrate"] else None)
 
     def fail(code: int, message: str, exc: BaseException | None = None) -> int:
         message = _one_line(message)
@@ -631,6 +639,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     from graphcal.errors import DegenerateMotionError, GraphcalError, InputError, NotConvergedError, ProjectionError
     from graphcal.io.atomic import OutputExistsError
 
+    if args.func is not _cmd_calibrate:  # (calibrate starts the collector again once its data set is loaded)
+        from graphcal.app.collection import resume
+
+        resume()
     try:
         with handle_signals():  # SIGTERM and SIGHUP as Ctrl-C: the partial results folder is removed
             return int(args.func(args))
@@ -663,6 +675,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 def command() -> None:
     """The ``graphcal`` program (``python -m graphcal``, the ``graphcal`` script): :func:`main` on ``sys.argv``, then
     the process ends with its exit code without tearing the interpreter down (:mod:`graphcal.app.exiting`)."""
+    from graphcal.app import collection
+
+    collection.pause()  # until calibrate has its modules and data set, or another command starts (app/collection.py)
     code = main()
     from graphcal.app.exiting import end_process
 

@@ -164,11 +164,12 @@ def _record(diagnostic, problem) -> dict:
 
 
 def _chain_test(dataset, used, problem):
-    """The chain test of the problem's images (PnP plate poses, or the measured ones)."""
+    """The chain test of the problem's images (PnP plate poses, or the measured ones): the mistake it names (the
+    readings that cannot be named are not fitted)."""
     from graphcal.corner_order import plate_turns
     from graphcal.initialize import plate_poses
 
-    return chain_test(dataset, used, plate_poses(problem), plate_turns(problem))
+    return chain_test(dataset, used, plate_poses(problem), plate_turns(problem), named_only=True)
 
 
 def _named_poses(dataset, problem, check):

@@ -99,7 +99,7 @@ def repeat_check(dataset, used, images=None) -> list:
     return repeat_diagnostics(find_repeats(dataset.base_H_tool[list(used)], files), images)
 
 
-def chain_test(dataset, used, cam_H_cal, turns=None):
+def chain_test(dataset, used, cam_H_cal, turns=None, named_only: bool = False):
     """The chain test of a data set's usable images (:func:`graphcal.mistakes.diagnose`): the usual input mistakes
     tried against the plate poses, with the manifest's keys and the other readings of its pose files
     (:mod:`graphcal.datasets.readings`).
@@ -114,6 +114,8 @@ def chain_test(dataset, used, cam_H_cal, turns=None):
     turns : sequence of (4, 4) float or None, optional
         Their plates' 180 deg turns (:func:`graphcal.corner_order.plate_turn`): an image detected in reversed
         order is named so.
+    named_only : bool
+        Only the mistake named matters, not the other readings' closures (:func:`graphcal.mistakes.diagnose`).
 
     Returns
     -------
@@ -125,7 +127,7 @@ def chain_test(dataset, used, cam_H_cal, turns=None):
 
     readings = [r.subset(used) for r in alternative_readings(dataset)]
     return diagnose(dataset.setup, dataset.base_H_tool[list(used)], cam_H_cal, readings=readings,
-                    keys=manifest_keys(dataset), turns=turns)  # fmt: skip
+                    keys=manifest_keys(dataset), turns=turns, named_only=named_only)  # fmt: skip
 
 
 def plain_options(options: Mapping[str, Any]) -> dict:
