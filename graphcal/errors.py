@@ -92,11 +92,29 @@ class InputMistakeError(InputError):
     ----------
     mistake : str
         The mistake's code (:data:`graphcal.mistakes.MISTAKES`).
+    images : tuple of int
+        The images it names (problem indices; empty when it names none, e.g. a unit).
     """
 
-    def __init__(self, parameter: str, problem: str, mistake: str = ""):
+    def __init__(self, parameter: str, problem: str, mistake: str = "", images: tuple = ()):
         self.mistake = mistake
+        self.images = tuple(int(i) for i in images)
         super().__init__(parameter, problem)
+
+
+class NamedPosesError(InputMistakeError):
+    """No start values fit, and the input-pose check names the robot poses that do not (two swapped poses, which
+    the chain test's leave-one-out cannot single out): ``images`` are those images.
+
+    Attributes
+    ----------
+    no_start : str
+        Why no start values fit (the closed form's error and the chain test's summary).
+    """
+
+    def __init__(self, parameter: str, problem: str, images: tuple, no_start: str):
+        self.no_start = no_start
+        super().__init__(parameter, problem, "bad-poses", images)
 
 
 class GraphcalWarning(UserWarning):

@@ -23,7 +23,7 @@ from graphcal.app.outputs import report_images, write_results
 from graphcal.app.refined_camera import camera_file_diagnostic, camera_summary
 from graphcal.app.verdict import run_verdict
 from graphcal.diagnostics import Diagnostic
-from graphcal.errors import DegenerateMotionError, InputMistakeError
+from graphcal.errors import DegenerateMotionError, InputMistakeError, NamedPosesError
 
 __all__ = ["CalibrationRun", "calibrate_dataset", "import_calibration"]
 
@@ -166,9 +166,10 @@ def _record(diagnostic, problem) -> dict:
 def _chain_test(dataset, used, problem):
     """The chain test of the problem's images (PnP plate poses, or the measured ones): the mistake it names (the
     readings that cannot be named are not fitted)."""
+    from graphcal.corner_order import plate_turns
     from graphcal.initialize import plate_poses
 
-    return chain_test(dataset, used, plate_poses(problem), named_only=True)
+    return chain_test(dataset, used, plate_poses(problem), plate_turns(problem), named_only=True)
 
 
 def _named_poses(dataset, problem, check):
@@ -196,6 +197,8 @@ def _unnamed_poses(named_poses, result, diagnostics) -> list:
 
 # The input-pose check's findings that name robot poses not belonging to their images, or most poses.
 _BAD_POSES = ("input-pose-image", "input-poses-disagree")
+# The chain test's mistakes of one image: the others still calibrate.
+_ONE_IMAGE = ("bad-pose", "reversed-corners")
 
 
 def _poses_named(exc, check, problem) -> InputMistakeError | None:
@@ -212,7 +215,7 @@ def _poses_named(exc, check, problem) -> InputMistakeError | None:
         "robot_poses.files",
         f"the robot poses of {names} disagree with what the camera saw (the input-pose check, as graphcal check "
         f"says): {words} Fix those robot poses (or leave their images out) and calibrate again. (The calibration "
-        f"found no start values: {exc}.)",
+        f"found no start values: {getattr(exc, 'no_start', exc)}.)",
         "bad-pose" if all(d.code == "input-pose-image" for d in found) else "poses-disagree",
     )
 
@@ -272,8 +275,9 @@ def _checks_before(dataset, problem, used, robot, test_chain: bool):
     diagnosis = None
     if test_chain and not (problem.camera is not None and problem.camera.is_telecentric):
         diagnosis = _chain_test(dataset, used, problem)
-        # One bad pose leaves the others to calibrate: the calibration names it (an error-severity diagnostic).
-        if diagnosis.named and diagnosis.cause.mistake != "bad-pose":
+        # One bad pose (or one image's reversed corners) leaves the others to calibrate: the calibration names it
+        # (an error-severity diagnostic), or drops it (--drop-outlier-images).
+        if diagnosis.named and diagnosis.cause.mistake not in _ONE_IMAGE:
             raise diagnosis.error(problem.image_name)
     check = repeat_check(dataset, used) + (input_pose_check(problem, robot) if robot is not None else [])
     named_poses = _named_poses(dataset, problem, check) if diagnosis is not None and not diagnosis.named else None
@@ -387,7 +391,7 @@ def calibrate_dataset(
     t0 = time.perf_counter()
     try:
         result, problem, alignment = _calibrated(dataset, problem, used, options, diagnosis)
-    except DegenerateMotionError as exc:  # no start values: the poses `check` names, if it names any (exit 2)
+    except (DegenerateMotionError, NamedPosesError) as exc:  # no start values: the poses `check` names (exit 2)
         if named_poses is not None:
             raise named_poses.error(problem.image_name) from None
         raise _poses_named(exc, check, problem) or exc from None

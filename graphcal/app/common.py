@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import warnings
 from collections.abc import Callable, Iterator, Mapping
@@ -46,11 +47,15 @@ def run_calibration(problem, options: Mapping[str, Any], start=None):
         Start guesses by unknown name, (4, 4) metres.
     """
     from graphcal.calibration import calibrate
+    from graphcal.camera_changes import MISMATCH
     from graphcal.errors import GraphcalWarning
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", GraphcalWarning)  # they are in result.warnings, shown in plain words
-        return calibrate(problem, start=start, **options)
+        result = calibrate(problem, start=start, **options)
+    # The camera file's mismatch is said in the data set's words (app.refined_camera.camera_file_diagnostic).
+    kept = tuple(d for d in result.diagnostics if d.code != MISMATCH)
+    return result if len(kept) == len(result.diagnostics) else dataclasses.replace(result, diagnostics=kept)
 
 
 def run_cross_check(problem, result, options: Mapping[str, Any], start=None, enabled: bool = True, blocks=None):
@@ -94,7 +99,7 @@ def repeat_check(dataset, used, images=None) -> list:
     return repeat_diagnostics(find_repeats(dataset.base_H_tool[list(used)], files), images)
 
 
-def chain_test(dataset, used, cam_H_cal, named_only: bool = False):
+def chain_test(dataset, used, cam_H_cal, turns=None, named_only: bool = False):
     """The chain test of a data set's usable images (:func:`graphcal.mistakes.diagnose`): the usual input mistakes
     tried against the plate poses, with the manifest's keys and the other readings of its pose files
     (:mod:`graphcal.datasets.readings`).
@@ -106,6 +111,9 @@ def chain_test(dataset, used, cam_H_cal, named_only: bool = False):
         The data-set images with a plate pose, in pairing order.
     cam_H_cal : (len(used), 4, 4) float
         Their plate poses, metres.
+    turns : sequence of (4, 4) float or None, optional
+        Their plates' 180 deg turns (:func:`graphcal.corner_order.plate_turn`): an image detected in reversed
+        order is named so.
     named_only : bool
         Only the mistake named matters, not the other readings' closures (:func:`graphcal.mistakes.diagnose`).
 
@@ -119,7 +127,7 @@ def chain_test(dataset, used, cam_H_cal, named_only: bool = False):
 
     readings = [r.subset(used) for r in alternative_readings(dataset)]
     return diagnose(dataset.setup, dataset.base_H_tool[list(used)], cam_H_cal, readings=readings,
-                    keys=manifest_keys(dataset), named_only=named_only)  # fmt: skip
+                    keys=manifest_keys(dataset), turns=turns, named_only=named_only)  # fmt: skip
 
 
 def plain_options(options: Mapping[str, Any]) -> dict:
