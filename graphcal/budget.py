@@ -368,6 +368,8 @@ class ImageSystems:
         # Where N_i less 1e-12 tr(N_i) I is positive definite, its smallest eigenvalue is above 1e-12 tr(N_i) >=
         # 1e-12 times its largest: full rank, without the eigenvalues (a Cholesky factor costs less); else they
         # decide.
+        if not np.all(np.isfinite(self.N)):  # (a Cholesky factor of NaNs does not fail)
+            return False
         trace = np.einsum("mii->m", self.N)
         try:
             np.linalg.cholesky(self.N - (1e-12 * trace)[:, None, None] * np.eye(6))

@@ -70,6 +70,8 @@ def plate_poses_from_marks(camera: CameraModel, points_cal, pixels) -> np.ndarra
     if camera.is_telecentric:
         raise InputError("start", "a telecentric camera needs start poses: perspective PnP is undefined for it")
     points = [np.asarray(p, dtype=float) for p in points_cal]
+    if not points:
+        return np.empty((0, 4, 4))
     ideal = _ideal_coordinates(camera, pixels)
     usable = [i for i, uv in enumerate(ideal) if uv is not None]
     poses = np.empty((len(points), 4, 4))

@@ -102,7 +102,8 @@ def plate_scale(fit, assessment) -> PlateScale | None:
         Its budget: the pixel variance and the per-image error's variances.
 
     Returns None where the check does not apply: a camera whose images do not determine their plate poses (a
-    telecentric one: its projection does not scale with depth), or no images.
+    telecentric one: its projection does not scale with depth), no images, or a fit whose information with the
+    scale's column added cannot be inverted (the scale then not determined by the fit).
     """
     systems, pose, params, group = fit.systems, fit.pose, fit.params, fit.pose_group
     n = params.shape[2]

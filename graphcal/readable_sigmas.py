@@ -243,6 +243,9 @@ def readable_sigmas(covariance, poses: Mapping) -> dict[str, ReadableSigmas]:
             raise InputError("poses", f"has no pose {name!r} (the covariance's pose {block})")
         rows = slice(6 * block, 6 * block + 6)
         rot_deg, rot_total, trans_mm, trans_total = pose_sigmas(tangent[rows, rows], poses[name])
+        # The translations along the parent's axes are the pose's tx, ty, tz: a held one's sigma is exactly 0
+        # (its rotated tangent leaves a rounding residue of 1e-17 of the others' variances).
+        trans_mm = np.where(sd[6 * block : 6 * block + 3] == 0.0, 0.0, trans_mm)
         reliable, note = euler_reliability(
             poses[name], sd[6 * block + 3 : 6 * block + 6], rot_total, covariance.pose_types[block]
         )

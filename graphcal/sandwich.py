@@ -102,7 +102,9 @@ def sandwich_parts(cross: np.ndarray, h_marks: np.ndarray, robot_map: np.ndarray
     """:class:`SandwichParts` from ``cross`` (M, 6, n) per image ``J_C^T J_theta``, ``h_marks`` (n, n) and
     :func:`sandwich`'s ``robot_map`` and ``pose_group``."""
     lever = robot_map.transpose(0, 2, 1) @ cross  # (M, 6, n)
-    if pose_group is not None and len(pose_group) and int(pose_group.max()) + 1 < len(pose_group):
+    # Images of one robot pose share its error: their levers are summed (labels need not be consecutive;
+    # bincount finds a repeat without np.unique's sort, a label without images leaves a zero row).
+    if pose_group is not None and len(pose_group) and int(np.bincount(pose_group).max()) > 1:
         grouped = np.zeros((int(pose_group.max()) + 1,) + lever.shape[1:])
         np.add.at(grouped, pose_group, lever)
         lever = grouped

@@ -2,7 +2,8 @@
 
 A ``graphcal calibrate`` process creates some 50,000 lasting objects as it imports numpy, OpenCV, gtsam and its own
 modules (classes, functions, dataclasses' generated methods): the collector ran about a hundred times meanwhile,
-13-19 ms of the ViSP set's 0.45 s (docs/benchmarks.md, "branch i17-visp"), and could free none of them. The
+13-19 ms of the ViSP set's 0.45 s (docs/benchmarks.md, "branch i17-visp"), and could free almost none of them
+(a few hundred cycles the imports leave, frozen with the rest: a few kilobytes kept to the process's end). The
 command's entry point (:func:`graphcal.cli.command`) pauses it (:func:`pause`); once the job has its modules and
 data set (:func:`resume`, before the calibration) the objects made so far are frozen (``gc.freeze``: never scanned
 again, as they live to the process's end anyway) and the collector runs as usual on what the computation makes.

@@ -176,7 +176,7 @@ def _open_to_flush(path: Path) -> int | None:
         return os.open(path, os.O_WRONLY)
 
 
-# A fresh name's random part: 8 characters of [a-z0-9] (as tempfile's, which would import random for them).
+# A fresh name's random part: 8 hexadecimal characters [0-9a-f] from os.urandom (tempfile's would import random).
 _NAME_TRIES = 100
 
 
