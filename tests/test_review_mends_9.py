@@ -70,3 +70,29 @@ def test_a_held_translation_reads_an_exact_zero_sigma_on_rct(data_dir, tmp_path)
     assert main(argv + ["--hold", "base_H_cal.tz", "--model", "per-image", "--out", str(out)]) == 0
     record = json.loads((out / "result.json").read_text())
     assert record["poses"]["base_H_cal"]["readable_sigmas"]["translation_mm"][2] == 0.0
+
+
+@pytest.mark.parametrize("setup", ["moving", "stationary"])
+def test_noise_free_pose_pairs_converge(setup):
+    # Noise-free pose pairs: LM stops at a cost of about 4e-7 where a Gauss-Newton step predicts 1e-8 more, a step
+    # of 1e-4 of a sigma (the decrement is the step's squared length in the estimate's sigmas): converged, not
+    # "stalled" (an error that made the result untrusted).
+    import warnings
+
+    from graphcal import HandEyeProblem
+    from graphcal.problem import PoseObservation
+
+    scene = make_scene(setup, num_images=10, pixel_noise=0.0, seed=5)
+    problem = HandEyeProblem(
+        setup=setup,
+        camera=None,
+        base_H_tool=scene.problem.base_H_tool,
+        observations=[PoseObservation(c) for c in scene.cam_H_cal],
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        result = calibrate(problem)
+    assert result.converged and result.trusted
+    assert not [d for d in result.diagnostics if d.code == "optimizer-stalled"]
+    for name, truth in scene.truth.items():
+        np.testing.assert_allclose(result.poses[name], truth, atol=1e-6)

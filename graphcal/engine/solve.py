@@ -55,6 +55,8 @@ ENGINES = ("auto", "batch", "gtsam")
 
 # At a minimum the Newton decrement is ~0; above this fraction of the cost the optimiser has not converged.
 _MINIMUM_DECREMENT = 1e-6
+# A Gauss-Newton step this short (squared, in the estimate's sigmas) no longer moves the result: converged.
+_NEGLIGIBLE_STEP_SQUARED = 1e-6
 # The iterations whose falls of the cost judge a linear convergence at max_iterations (_Loop._judge_creeping).
 _CREEP_STEPS = 6
 
@@ -343,9 +345,11 @@ def solve(problem: SolveInput) -> Solution:
         information, decrement = _information_and_decrement(plain, values, graph if general else None)
     cost = loop.cost[-1]  # (measured at ``values``: the start's, or the last iteration's)
     converged, reason = loop.converged, loop.reason
-    # (The floor: a decrease of (1e-6 sigma)^2 per residual is nothing, whatever the cost; zero-noise data end there.)
+    # (The floor: the decrement is the Gauss-Newton step's squared length in the estimate's sigmas, so one below
+    # 1e-6, a step of 1e-3 sigma, is nothing whatever the cost; nor is a decrease of (1e-6 sigma)^2 per residual.
+    # Zero-noise data end there: noise-free pose pairs had stopped at a cost of 3.8e-7 "stalled" by 9e-9.)
     num_residuals = sum(term.num_residuals for term in terms)
-    floor = 1e-12 * max(num_residuals, 1)
+    floor = max(1e-12 * max(num_residuals, 1), _NEGLIGIBLE_STEP_SQUARED)
     if converged and reason.startswith("converged") and decrement > max(_MINIMUM_DECREMENT * cost, floor):
         # The optimiser stopped making progress, but a Gauss-Newton step still predicts a real decrease: it gave
         # up (a weakly observable direction, a bad start), it did not converge.
