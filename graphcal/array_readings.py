@@ -5,8 +5,8 @@ manifest may have meant. Arrays carry no raw numbers, but a quaternion is recove
 matrix (up to a sign that changes no rotation), so the quaternion order, the usual mix-up of ROS (xyzw) and most
 robot controllers (wxyz), can be tested from the matrices alone: each pose's quaternion re-read in the other order,
 both ways (:func:`quaternion_readings`). The chain test (:func:`graphcal.mistakes.diagnose`) tries them with the
-others. (Euler angles cannot be recovered so: :mod:`graphcal.robot` warns instead when angles passed as radians
-exceed a full turn.)
+others. (Euler angles cannot be recovered so: :mod:`graphcal.robot` refuses instead angles passed as radians
+beyond two turns, which are degrees.)
 
 Frames and units: ``base_H_tool`` (M, 4, 4) maps tool coordinates into the robot base, metres.
 """

@@ -260,11 +260,15 @@ def calibrate(
                          pose_sigmas, robot_noise, estimate_robot_noise, tuple(extensions), intrinsics,
                          screened_marks=screen.by_image(), own_poses=screen.poses)  # fmt: skip
     EngineChoice(optimizer)  # validates the optimiser's name before any work
-    starts = _start_values(_without_marks(problem, screen.by_image()), start, drop_outlier_images)
+    starts, named = _start_values(_without_marks(problem, screen.by_image()), start, drop_outlier_images)
     unknowns, held_names = _unknowns(problem, starts, hold, hold_pose_types)
     result, solution = _calibrate_distinct(problem, unknowns, held_names, options, request)
     if drop_outlier_images and result.outlier_images:
         result = _drop_outlier_images(problem, result, solution, held_names, options, request)
+    if named is not None and not set(named.images) <= set(result.dropped_images):
+        # Started from the other images, the calibration did not find the named image an outlier (it settled
+        # elsewhere: a review saw visp 70 deg off with nothing dropped): the chain test's refusal stands.
+        raise named
     result = with_hold_notes(result, problem, unknowns, held_names)
     if not start:
         result = arbitrary_holds(result)
@@ -289,17 +293,18 @@ def calibrate(
 _ONE_IMAGE = ("bad-pose", "reversed-corners")
 
 
-def _start_values(problem: HandEyeProblem, start, drop_outlier_images: bool) -> dict:
-    """:func:`start_values` (of the problem without its gross marks: PnP would follow one); with
+def _start_values(problem: HandEyeProblem, start, drop_outlier_images: bool) -> tuple[dict, Any]:
+    """(:func:`start_values` (of the problem without its gross marks: PnP would follow one), None); with
     ``drop_outlier_images``, when none fit and the chain test names one image (a bad robot pose, reversed corners),
-    those of the other images: the calibration then finds that image an outlier and drops it."""
+    (those of the other images, the chain test's error): the calibration must then find that image an outlier and
+    drop it, or the error is raised."""
     try:
-        return start_values(problem, start)
+        return start_values(problem, start), None
     except InputMistakeError as exc:
         if not (drop_outlier_images and exc.mistake in _ONE_IMAGE and len(exc.images) == 1):
             raise
         keep = [i for i in range(problem.num_images) if i not in exc.images]
-        return start_values(problem.subset(keep), start)
+        return start_values(problem.subset(keep), start), exc
 
 
 def _without_marks(problem: HandEyeProblem, screened: Mapping[int, Sequence[int]]) -> HandEyeProblem:

@@ -25,8 +25,9 @@ _PLANAR = 1e-6
 def plate_turn(points_cal) -> np.ndarray | None:
     """The 180 deg turn about the plate's normal through the marks' centroid, (4, 4) in the plate frame.
 
-    ``points_cal`` (N, 3) float, metres. None when the marks are fewer than 3, collinear or not in one plane (a 3D
-    target has no such ambiguity). The turn is an involution: turning a turned pose gives it back.
+    ``points_cal`` (N, 3) float, metres. None when the marks are fewer than 3, collinear, not in one plane (a 3D
+    target has no such ambiguity) or not a set the turn maps onto itself in reversed order. The turn is an
+    involution: turning a turned pose gives it back.
     """
     points = np.asarray(points_cal, dtype=float)
     if points.ndim != 2 or points.shape[1] != 3 or len(points) < 3 or not np.all(np.isfinite(points)):
@@ -39,6 +40,11 @@ def plate_turn(points_cal) -> np.ndarray | None:
     turn = np.eye(4)
     turn[:3, :3] = 2.0 * np.outer(normal, normal) - np.eye(3)  # rotation by pi about the normal
     turn[:3, 3] = centre - turn[:3, :3] @ centre
+    # Reversed corners are that turn only where it maps the k-th point onto the (N-1-k)-th (a full grid in row
+    # order); a partial or asymmetric set of marks cannot be reversed so, and a bad pose there is a bad pose.
+    size = float(np.ptp(points, axis=0).max())
+    if not np.allclose(points @ turn[:3, :3].T + turn[:3, 3], points[::-1], rtol=0.0, atol=1e-9 * size):
+        return None
     return turn
 
 

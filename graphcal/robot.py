@@ -76,10 +76,11 @@ def _angles(values: tuple, names: tuple, degrees: Any) -> list[float]:
     f = math.pi / 180.0 if degrees else 1.0
     out = [_scalar(v, n) * f for v, n in zip(values, names)]
     for v, n in zip(out, names):
-        # Controllers report Euler angles within a turn either way; beyond it in radians, they are degrees.
-        if not degrees and abs(v) > 2.0 * math.pi + 1e-9:
+        # Controllers report Euler angles within a turn, an unwrapped one a little beyond; beyond two turns in
+        # radians, they are degrees.
+        if not degrees and abs(v) > 4.0 * math.pi + 1e-9:
             raise InputError(
-                n, f"is {v:.6g} with degrees=False: an Euler angle in radians lies within +-2 pi (one turn); were "
+                n, f"is {v:.6g} with degrees=False: an Euler angle in radians lies within +-4 pi (two turns); were "
                 f"degrees given? {v:.6g} deg would be {math.radians(v):.4g} rad: pass degrees=True",
             )  # fmt: skip
     return out

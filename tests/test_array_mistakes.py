@@ -143,3 +143,12 @@ def test_the_chain_tests_mistakes_name_the_python_argument(mistake, parameter, p
         calibrate(HandEyeProblem("moving", problem.camera, observations, poses), warn=False)
     assert err.value.parameter == parameter and phrase in str(err.value), str(err.value)
     assert "the target's lengths" not in str(err.value)
+
+
+def test_euler_radians_a_little_beyond_a_turn_are_a_rotation_and_degrees_beyond_two_turns_refused():
+    # An unwrapped yaw from a controller or a ROS log (6.5 rad) is a real rotation; 30 "radians" are degrees.
+    pose = from_euler(0, 0, 0, 0.0, 0.0, 6.5, axes="xyz", intrinsic=False, degrees=False, unit="m")
+    wrapped = from_euler(0, 0, 0, 0.0, 0.0, 6.5 - 2 * np.pi, axes="xyz", intrinsic=False, degrees=False, unit="m")
+    np.testing.assert_allclose(pose, wrapped, atol=1e-12)
+    with pytest.raises(InputError, match="degrees=True"):
+        from_euler(0, 0, 0, 0.0, 0.0, 30.0, axes="xyz", intrinsic=False, degrees=False, unit="m")

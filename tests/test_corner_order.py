@@ -104,3 +104,25 @@ def test_a_real_set_with_one_reversed_image_is_named_and_dropped(data_dir):
     for name, pose in reference.poses.items():
         assert angle_deg(result.poses[name], pose) < 1e-4
         assert np.linalg.norm(result.poses[name][:3, 3] - pose[:3, 3]) < 1e-6
+
+
+def test_a_reversed_image_the_calibration_does_not_drop_keeps_the_refusal(data_dir):
+    # A review's case: visp's image 2 reversed; started from the other images, the calibration settled 70 deg off
+    # with nothing dropped and returned that. The chain test's refusal now stands unless the image is dropped.
+    problem = real_problem(data_dir, VISP)
+    bad = reversed_in(problem, 2)
+    try:
+        result = calibrate(bad, drop_outlier_images=True, warn=False)
+    except InputMistakeError as err:
+        assert err.images == (2,)
+        return
+    assert result.dropped_images == (2,)
+    reference = calibrate(problem.subset([i for i in range(problem.num_images) if i != 2]), warn=False)
+    for name, pose in reference.poses.items():
+        assert angle_deg(result.poses[name], pose) < 1e-4
+
+
+def test_an_asymmetric_set_of_marks_has_no_reversed_order():
+    # 40 of a chessboard's 54 corners (a partial detection): the turn maps no point onto its reversed partner.
+    assert plate_turn(BOARD[:40]) is None
+    assert plate_turn(BOARD) is not None
