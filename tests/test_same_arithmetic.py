@@ -1,8 +1,10 @@
 """Functions rewritten for speed (issue 17) compute what their former code computed, bit for bit.
 
 Each former implementation is kept here as it was (the reference); the current one must return the same bytes on
-random inputs that cover its branches. No tolerance: the rewrites only drop Python overhead (calls, look-ups,
-copies, branches no input needs), never reorder the floating-point operations.
+random inputs that cover its branches. No tolerance where the rewrites only drop Python overhead (calls, look-ups,
+copies, branches no input needs). Where a rewrite reaches the same quantity by another route (session 9: the
+batched plate poses reach the minimum OpenCV's refinement stops short of), the test states its bound and why
+(docs/benchmarks.md, "Session 9's changes together").
 """
 
 from __future__ import annotations
