@@ -22,8 +22,10 @@ def test_repeated_poses_are_grouped_whatever_their_labels():
     robot_map = rng.normal(size=(3, 6, 6))
     gapped = sandwich_parts(cross, h_marks, robot_map, np.array([0, 0, 2]))
     consecutive = sandwich_parts(cross, h_marks, robot_map, np.array([0, 0, 1]))
+    # (The gapped labels add a zero row for label 1: exact zeros, but a BLAS product may group the other rows'
+    # sums differently around it on another CPU, so rounding of the products' sums is allowed.)
     for a, b in zip(dataclasses.astuple(gapped), dataclasses.astuple(consecutive)):
-        np.testing.assert_array_equal(a, b)  # (a zero row for label 1 adds exact zeros)
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * float(np.abs(b).max()))
     # ... and a distinct labelling is not grouped: the levers' squares per image, summed over images.
     lever = robot_map.transpose(0, 2, 1) @ cross
     rot = lever[:, :3].reshape(-1, 5)
