@@ -31,6 +31,11 @@ __all__ = ["chi2_sf", "chi2_isf", "chi2_ppf", "f_sf", "f_isf"]
 _EPS = 1e-16  # the series' and continued fractions' relative stopping test
 _TINY = 1e-300  # Lentz's guard against a zero denominator
 _MAX_TERMS = 100_000  # (convergence takes about sqrt(a) terms: 2e4 dof, a few hundred)
+# f_isf's Newton iteration stops after a step this small: the error left is about C step^2, C = |g'' / 2 g'| of
+# the log tail in ln x (measured 10-30 on the tests' degrees of freedom), so below 1e-13 relative in the quantile
+# (tests/test_budget_products.py compares with the iteration to 1e-14 steps within 1e-12). One tail evaluation
+# less than converging to the step's own rounding.
+_NEWTON_LAST_STEP = 1e-8
 
 
 def _log_prefactor(a: float, x: float) -> float:
@@ -243,6 +248,6 @@ def f_isf(q: float, dfn: float, dfd: float) -> float:
         step = (math.log(tail) - target) / slope
         step = max(min(step, 2.0), -2.0)  # at most a factor e^2 per step, far from the root
         u -= step
-        if abs(step) <= 1e-14:
+        if abs(step) <= _NEWTON_LAST_STEP:  # (converging quadratically: the next step would be below 1e-14)
             break
     return math.exp(u)

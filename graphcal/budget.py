@@ -56,7 +56,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import gtsam
 import numpy as np
@@ -467,10 +467,10 @@ def image_systems(batch, chain, x_value, z_value, starts: np.ndarray | None = No
 def per_image_test(systems: ImageSystems, alpha: float = PER_IMAGE_ALPHA, extra: int = 0) -> ComponentTest:
     """The F test of the chain's residuals against the images' own fits (module docstring); ``extra``: parameters
     the chain fitted besides the poses (refined camera parameters), which the images' own fits held."""
-    return replace(_per_image_test(systems, alpha, extra), label="per-image")
+    return _per_image_test(systems, alpha, extra, "per-image")
 
 
-def _per_image_test(systems: ImageSystems, alpha: float, extra: int) -> ComponentTest:
+def _per_image_test(systems: ImageSystems, alpha: float, extra: int, label: str = "") -> ComponentTest:
     m = len(systems.counts)
     n = systems.T.shape[2] + extra
     dof_excess = 6 * m - n
@@ -479,14 +479,14 @@ def _per_image_test(systems: ImageSystems, alpha: float, extra: int) -> Componen
     excess = max(float(systems.chain_sq.sum()) - floor, 0.0)
     if dof_excess <= 0 or dof_floor <= 0:
         return ComponentTest("per_image", math.nan, (dof_excess, dof_floor), math.nan, alpha, False,
-                             "too few images or marks to compare the chain with the images' own fits")  # fmt: skip
+                             "too few images or marks to compare the chain with the images' own fits", label)  # fmt: skip
     if not systems.full_rank:
         return ComponentTest("per_image", math.nan, (dof_excess, dof_floor), math.nan, alpha, False,
                              "not applicable: the images' own fits cannot determine their plate poses (a telecentric "
-                             "camera does not see depth)")  # fmt: skip
+                             "camera does not see depth)", label)  # fmt: skip
     if floor / dof_floor <= NOISE_FREE:
         return ComponentTest("per_image", math.nan, (dof_excess, dof_floor), math.nan, alpha, False,
-                             "noise-free marks: the images' own fits leave nothing to compare with")  # fmt: skip
+                             "noise-free marks: the images' own fits leave nothing to compare with", label)  # fmt: skip
     f = (excess / dof_excess) / (floor / dof_floor)
     p = float(f_sf(f, dof_excess, dof_floor))
     return ComponentTest(
@@ -497,6 +497,7 @@ def _per_image_test(systems: ImageSystems, alpha: float, extra: int) -> Componen
         alpha,
         p < alpha,
         "F test: the chain's extra residual per degree of freedom over the images' own pose fits' (the floor)",
+        label,
     )
 
 

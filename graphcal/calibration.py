@@ -477,10 +477,9 @@ def _calibrate_model(problem, images, unknowns, held_names, opt: FitOptions, req
     notes: list[Diagnostic] = []
     if request.may_refine and fit.systems.full_rank and fit.systems.floor_variance > NOISE_FREE:
         # Are the camera's parameters part of the error? If the marks pull them, refine all of them.
-        camera_tests = tuple(
-            replace(t, left_out=judged.assessment.test.left_out)
-            for t in intrinsics_tests(judged.solved.marks, judged.solved.solution, judged.fit, judged.own)
-        )
+        camera_tests = intrinsics_tests(judged.solved.marks, judged.solved.solution, judged.fit, judged.own)
+        if judged.assessment.test.left_out:  # (the tests were of the fit without those images)
+            camera_tests = tuple(replace(t, left_out=judged.assessment.test.left_out) for t in camera_tests)
         tests += camera_tests
         if any(t.present for t in camera_tests):
             model = IntrinsicsModel(sub.camera, refinable_parameters(sub.camera))

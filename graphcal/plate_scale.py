@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from graphcal.diagnostics import Diagnostic
+from graphcal.transforms import _cross
 
 __all__ = [
     "PlateScale",
@@ -107,8 +108,7 @@ def plate_scale(fit, assessment) -> PlateScale | None:
     """
     systems, pose, params, group = fit.systems, fit.pose, fit.params, fit.pose_group
     n = params.shape[2]
-    marks_info = _gram(params.reshape(-1, n))
-    other = fit.information - marks_info
+    marks_info, other = fit.marks_information, fit.other_information  # (the fit's, formed once)
     # (Images screened as outliers stay in: the result's poses are the fit of all images, and one Gauss-Newton
     # step needs the other variables' gradient zero, which it is only over all of them.)
     if len(systems.counts) == 0 or not systems.full_rank:
@@ -117,7 +117,7 @@ def plate_scale(fit, assessment) -> PlateScale | None:
     # is |w|^2 |t|, below a micrometre).
     t_own = systems.own[:, :3, 3]
     u = np.zeros((len(t_own), 6))
-    u[:, 3:] = np.cross(systems.d[:, :3], t_own) + systems.d[:, 3:] - t_own  # d C_i / d e: the plate at exp(-e)
+    u[:, 3:] = _cross(systems.d[:, :3], t_own) + systems.d[:, 3:] - t_own  # d C_i / d e: the plate at exp(-e)
     column = (pose @ u[:, :, None])[:, :, 0]  # (M, R): the marks' column of the scale
     augmented = np.concatenate([params, column[:, :, None]], axis=2)
     cross = pose.transpose(0, 2, 1) @ augmented  # (M, 6, n + 1): J_C^T J_theta per image, the scale last
