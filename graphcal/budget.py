@@ -479,7 +479,8 @@ def _per_image_test(systems: ImageSystems, alpha: float, extra: int, label: str 
     excess = max(float(systems.chain_sq.sum()) - floor, 0.0)
     if dof_excess <= 0 or dof_floor <= 0:
         return ComponentTest("per_image", math.nan, (dof_excess, dof_floor), math.nan, alpha, False,
-                             "too few images or marks to compare the chain with the images' own fits", label)  # fmt: skip
+                             "too few images or marks to compare the chain with the images' own fits",
+                             label)  # fmt: skip
     if not systems.full_rank:
         return ComponentTest("per_image", math.nan, (dof_excess, dof_floor), math.nan, alpha, False,
                              "not applicable: the images' own fits cannot determine their plate poses (a telecentric "
