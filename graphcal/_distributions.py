@@ -108,8 +108,41 @@ def _gamma_p(a: float, x: float) -> float:
 
 
 def _beta_fraction(a: float, b: float, x: float) -> float:
-    """The continued fraction of I_x(a, b) (Numerical Recipes' betacf), modified Lentz. (The loop is hot: the
-    guards are chained comparisons, ``abs(d) < tiny`` without the call, and the constants are locals.)"""
+    """The continued fraction of I_x(a, b) (Numerical Recipes' betacf), modified Lentz.
+
+    The loop is hot (about twenty terms at the tests' degrees of freedom, a dozen evaluations per calibration):
+    it runs without Lentz's guards against a vanishing denominator, the same operations in the same order, and
+    only where one does vanish (a division by zero) again with them (:func:`_guarded_beta_fraction`). (A
+    denominator of 1e-300 and below that is not zero, where the guard would have replaced it, takes the
+    cancellation of two numbers of order one to 300 digits.)
+    """
+    eps = _EPS
+    qab, qap, qam = a + b, a + 1.0, a - 1.0
+    c = 1.0
+    try:
+        d = 1.0 / (1.0 - qab * x / qap)
+        h = d
+        for m in range(1, _MAX_TERMS):
+            m2 = 2 * m
+            aa = m * (b - m) * x / ((qam + m2) * (a + m2))
+            d = 1.0 / (1.0 + aa * d)
+            c = 1.0 + aa / c
+            h *= d * c
+            aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2))
+            d = 1.0 / (1.0 + aa * d)
+            c = 1.0 + aa / c
+            step = d * c
+            h *= step
+            if -eps < step - 1.0 < eps:
+                break
+    except ZeroDivisionError:
+        return _guarded_beta_fraction(a, b, x)
+    return h
+
+
+def _guarded_beta_fraction(a: float, b: float, x: float) -> float:
+    """:func:`_beta_fraction` with Lentz's guards: a denominator within 1e-300 of zero is replaced by 1e-300.
+    (The guards are chained comparisons, ``abs(d) < tiny`` without the call, and the constants are locals.)"""
     tiny, eps = _TINY, _EPS
     qab, qap, qam = a + b, a + 1.0, a - 1.0
     c = 1.0

@@ -16,6 +16,7 @@ the covariance under that model, and what it predicts for a new image, in a :cla
 
 from __future__ import annotations
 
+import copy
 import math
 import warnings as _warnings
 from collections.abc import Mapping, Sequence
@@ -676,16 +677,35 @@ def _with_budget(sub, images, result: Result, solved, b: _BudgetInput, pixel_cov
         refined = replace(refined, standard_deviations=intrinsics_sigmas)
     mark_images = [images[i] for i in sub.mark_images]
     budget = make_budget(fit, assessment, b.tests, intrinsics_sigmas, b.fixed_cost, mark_images, b.requested)
-    out = replace(result, covariance=covariance, pixel_covariance=pixel_covariance, refined_intrinsics=refined,
-                  model=b.name, error_budget=budget)  # fmt: skip
-    budget = replace(budget, **image_set_predictions(sub, out, _prediction_grams(solved, fit)))
+    out = _amended(result, covariance=covariance, pixel_covariance=pixel_covariance, refined_intrinsics=refined,
+                   model=b.name, error_budget=budget)  # fmt: skip
+    predicted = image_set_predictions(sub, out, _prediction_grams(solved, fit), _padded_points(solved))
+    budget = _amended(budget, **predicted)
     diagnostics = out.diagnostics + tuple(screened_diagnostic(budget) + per_image_diagnostic(budget, b.held))
     scale = plate_scale(fit, assessment)  # a declared plate size (or robot unit) that is off: only the chain sees it
     diagnostics += tuple(plate_scale_diagnostic(scale, result.unknown_names, covariance.tangent))
     if not b.with_per_image and b.requested == "auto":  # the test chose pixel noise: could it have seen more?
         unseen = unseen_per_image(fit, assessment, budget.plate_distance)
         diagnostics += tuple(unseen_diagnostics(unseen, result.unknown_names[0]))
-    return replace(out, error_budget=budget, diagnostics=diagnostics)
+    return _amended(out, error_budget=budget, diagnostics=tuple(diagnostics))
+
+
+def _amended(record, **fields):
+    """``dataclasses.replace`` of fields that the record's ``__post_init__`` leaves as given (an ErrorBudget's
+    predictions, floats; a Result's covariances, refined camera, model name, budget and diagnostics, a tuple),
+    without running it again on the others (a Result's would copy every pose array once more): a shallow copy with
+    those fields set."""
+    out = copy.copy(record)
+    for name, value in fields.items():
+        object.__setattr__(out, name, value)
+    return out
+
+
+def _padded_points(solved) -> tuple | None:
+    """The marks' plate points as the prediction pads them ((M, N, 3) padded with each image's first point, (M,)
+    counts; :func:`graphcal.prediction.image_set_predictions`): the solve's marks batch holds them so."""
+    marks = solved.marks
+    return None if marks is None else (marks.batch.points, marks.batch.counts)
 
 
 def _prediction_grams(solved, fit) -> np.ndarray | None:

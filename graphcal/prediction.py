@@ -338,7 +338,7 @@ def base_point_error(result, distance: float) -> float:
 PREDICTED_IMAGES = 30
 
 
-def image_set_predictions(problem, result, grams: np.ndarray | None = None) -> dict:
+def image_set_predictions(problem, result, grams: np.ndarray | None = None, padded: tuple | None = None) -> dict:
     """What ``result`` predicts for a new image like ``problem``'s (the problem it was computed from), as the
     fields of :class:`graphcal.budget.ErrorBudget`: ``new_image_rms`` (px, pooled over the marks of up to
     :data:`PREDICTED_IMAGES` images), ``base_point_error`` (length unit) at ``plate_distance`` (the median
@@ -347,13 +347,18 @@ def image_set_predictions(problem, result, grams: np.ndarray | None = None) -> d
     ``grams``: (M, 6, 6) per image of ``problem.mark_images``, the Gram matrix of its marks' rows ``d pixel /
     d xi`` (pixels; ``xi`` a camera-frame perturbation of its plate pose at ``result``'s poses), when the caller
     has them (the budget's information matrices times the squared pixel sigma, every mark of weight one):
-    then they are not formed again."""
+    then they are not formed again. ``padded``: the plate points of ``problem.mark_images`` padded as
+    :func:`_padded` pads them and their counts ((M, N, 3), (M,)), when the caller has them (the marks' batch)."""
     marked = np.array(problem.mark_images)
     positions = np.arange(len(marked))
     if len(marked) > PREDICTED_IMAGES:
         positions = np.unique(np.linspace(0, len(marked) - 1, PREDICTED_IMAGES).astype(int))
     chosen = marked[positions]
-    points, counts = _padded([problem.observations[i].points_cal for i in chosen])
+    if padded is None:
+        points, counts = _padded([problem.observations[i].points_cal for i in chosen])
+    else:  # (the chosen images' points, without the padding the others' longest lists add)
+        counts = padded[1][positions]
+        points = padded[0][positions, : int(counts.max())]
     middles = problem.chain_middles[chosen]
     square_sum = _expected_square_sum(result, points, counts, middles, problem.base_H_tool[chosen],
                                       None if grams is None else grams[positions])  # fmt: skip
