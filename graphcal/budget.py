@@ -630,7 +630,9 @@ def intrinsics_test(gradient: np.ndarray, h: np.ndarray, meat: np.ndarray, k: in
     n = len(gradient) - k
     # The camera's score with the poses profiled out, s = g_K - H_KP H_PP^-1 g_P, and its covariance A meat A^T.
     pose_inverse = np.linalg.inv(h[:n, :n]) if pose_inverse is None else pose_inverse
-    a = np.hstack([-h[n:, :n] @ pose_inverse, np.eye(k)])
+    a = np.zeros((k, n + k))
+    a[:, :n] = -h[n:, :n] @ pose_inverse
+    a[:, n:].flat[:: k + 1] = 1.0  # [-H_KP H_PP^-1, I]
     score = a @ gradient
     statistic = float(score @ np.linalg.solve(a @ meat @ a.T, score))
     p = float(chi2_sf(statistic, k))

@@ -478,11 +478,14 @@ def covariance_shares(fit: MarksFit, assessment: Assessment) -> dict:
         parts["intrinsics"] = total - parts["pixels"] - parts["per_image"]
     camera = fit.tangent_map[6:12, :n]  # the camera pose's tangent rows
     out = {}
-    blocks = {k: camera @ c @ camera.T for k, c in parts.items()}
-    whole = camera @ total @ camera.T
-    for k, c in blocks.items():
-        rot = float(np.trace(c[:3, :3])) / max(float(np.trace(whole[:3, :3])), 1e-300)
-        trans = float(np.trace(c[3:, 3:])) / max(float(np.trace(whole[3:, 3:])), 1e-300)
+    whole = (camera @ total @ camera.T).diagonal().tolist()
+    # (The traces of the 3 x 3 blocks as np.trace sums them, in order, from the diagonal's floats.)
+    whole_rot = max(whole[0] + whole[1] + whole[2], 1e-300)
+    whole_trans = max(whole[3] + whole[4] + whole[5], 1e-300)
+    for k, c in parts.items():
+        diag = (camera @ c @ camera.T).diagonal().tolist()
+        rot = (diag[0] + diag[1] + diag[2]) / whole_rot
+        trans = (diag[3] + diag[4] + diag[5]) / whole_trans
         out[k] = max(0.5 * (rot + trans), 0.0)
     norm = sum(out.values())
     return {k: v / norm for k, v in out.items()} if norm > 0 else {"pixels": 1.0}

@@ -234,41 +234,56 @@ class IntrinsicsChainBatch(ChainBatch):
         are megabytes of fresh temporaries, several times slower per image than a block that stays in the
         cache; each image's products are its own either way.)"""
         assert self.rows is not None  # (keep_rows: the parent's rows are kept for these columns)
-        m = self.mask.shape[0]
+        m, n = self.mask.shape
         k = self.model.dim
         gram = np.empty((m, 7 + k, 7 + k))
         differenced = None  # (a camera model without the analytic Jacobian: all images' columns at once)
         for start in range(0, m, _GRAM_BLOCK):
             sl = slice(start, min(m, start + _GRAM_BLOCK))
-            jk = self._intrinsics_columns(sl) if differenced is None else None
-            if jk is None:
-                differenced = self._differenced_columns() if differenced is None else differenced
-                jk = differenced[sl]
+            size = sl.stop - sl.start
             root = self._sqrt_weights[sl]  # (the square roots of the point weights, as the rows were scaled)
             valid = self.valid[sl]
             root = root if valid.all() else np.where(valid, root, 0.0)
             if self.sigma != 1.0:
                 root = root / self.sigma
-            jk *= np.concatenate([root, root], axis=1)[:, None, :]  # (all u rows of an image, then all v rows)
-            rows = np.concatenate([self.rows[sl, :6], jk, self.rows[sl, 6:]], axis=1)
+            # The rows [J_L J_K r] written in place: the parent's pose rows and residual around the camera's
+            # columns (no copies of the columns in between: fresh temporaries are what these products cost).
+            rows = np.empty((size, 7 + k, 2 * n))
+            rows[:, :6] = self.rows[sl, :6]
+            rows[:, -1] = self.rows[sl, 6]
+            planes = self._intrinsics_planes(sl) if differenced is None else None
+            if planes is not None:  # (k, 2, size N): d c / d v scaled, then by the point's root weight
+                planes *= root.reshape(-1)
+                rows.reshape(size, 7 + k, 2, n)[:, 6 : 6 + k] = planes.reshape(k, 2, size, n).transpose(2, 0, 1, 3)
+            else:
+                differenced = self._differenced_columns() if differenced is None else differenced
+                jk = differenced[sl]
+                jk *= np.concatenate([root, root], axis=1)[:, None, :]  # (all u rows of an image, then all v rows)
+                rows[:, 6 : 6 + k] = jk
             np.matmul(rows, rows.transpose(0, 2, 1), out=gram[sl])
         return gram
 
-    def _intrinsics_columns(self, sl: slice = slice(None)) -> np.ndarray | None:
-        """(m, k, 2N) d pixel / d v at the points of the images ``sl`` (all u rows of an image, then all v rows),
-        from the camera's analytic parameter Jacobian; None if the camera model has none."""
-        n = self.mask.shape[1]
+    def _intrinsics_planes(self, sl: slice = slice(None)) -> np.ndarray | None:
+        """(k, 2, m N) d pixel / d v at the points of the images ``sl`` (u and v planes, the points in the batch's
+        order), from the camera's analytic parameter Jacobian; None if the camera model has none."""
         p = self._p_cam[:, sl]
-        m = p.shape[1]
         planes = self.camera.parameter_jacobian_planes(
             p[0].reshape(-1), p[1].reshape(-1), p[2].reshape(-1), self.model.names
         )
         if planes is None:
             return None
-        k = self.model.dim
-        jk = planes.reshape(k, 2, m, n).transpose(2, 0, 1, 3).reshape(m, k, 2 * n)  # (a copy: the rows' layout)
-        jk *= self.model.scales[None, :, None]  # d c / d v = the scales
-        return jk
+        planes *= self.model.scales[:, None, None]  # d c / d v = the scales
+        return planes
+
+    def _intrinsics_columns(self, sl: slice = slice(None)) -> np.ndarray | None:
+        """(m, k, 2N) d pixel / d v at the points of the images ``sl`` (all u rows of an image, then all v rows),
+        from the camera's analytic parameter Jacobian; None if the camera model has none."""
+        planes = self._intrinsics_planes(sl)
+        if planes is None:
+            return None
+        n = self.mask.shape[1]
+        k, m = self.model.dim, planes.shape[2] // n
+        return planes.reshape(k, 2, m, n).transpose(2, 0, 1, 3).reshape(m, k, 2 * n)  # (a copy: the rows' layout)
 
     def _differenced_columns(self) -> np.ndarray:
         """As :meth:`_intrinsics_columns`, by central differences of the camera's projection (step 1e-6 of the
