@@ -119,10 +119,10 @@ def plate_scale(fit, assessment) -> PlateScale | None:
     u = np.zeros((len(t_own), 6))
     u[:, 3:] = _cross(systems.d[:, :3], t_own) + systems.d[:, 3:] - t_own  # d C_i / d e: the plate at exp(-e)
     column = (pose @ u[:, :, None])[:, :, 0]  # (M, R): the marks' column of the scale
-    augmented = np.concatenate([params, column[:, :, None]], axis=2)
-    cross = pose.transpose(0, 2, 1) @ augmented  # (M, 6, n + 1): J_C^T J_theta per image, the scale last
     rot_var, trans_var = assessment.rot_var, assessment.trans_var
+    cross = None  # (M, 6, n + 1): J_C^T J_theta per image, the scale last (for the per-image error's levers)
     if assessment.has_per_image:
+        cross = pose.transpose(0, 2, 1) @ np.concatenate([params, column[:, :, None]], axis=2)
         # The per-image error estimated with the scale fitted: the budget's own took the scale's misfit for a
         # per-image error, which would grow the sigma with the bias (z stuck near 5 whatever the scale).
         rot_var, trans_var = _per_image_with_scale(systems, cross[:, :, :n], u, assessment.pixel_var, rot_var,
@@ -136,7 +136,7 @@ def plate_scale(fit, assessment) -> PlateScale | None:
     h[:n, :n] += other
     meat = assessment.pixel_var * g
     meat[:n, :n] += other
-    if rot_var > 0 or trans_var > 0:
+    if cross is not None and (rot_var > 0 or trans_var > 0):
         lever = systems.robot_map.transpose(0, 2, 1) @ cross
         labels = np.unique(group, return_inverse=True)[1].reshape(-1)
         if labels.max() + 1 < len(labels):  # images that repeat a robot pose: one draw of its error
