@@ -374,12 +374,13 @@ def _reversed_words(problem, kept: Result, dropped) -> str:
 def _calibrate_distinct(problem, unknowns, held_names, options: FitOptions, request: ModelRequest):
     """Calibrate with each copy of an image used once (:func:`copies_of_images`; the copies are dropped images,
     named by a 'copies-used-once' warning): (Result, Solution)."""
-    copies = copies_of_images(problem)
+    copies, labels = _copies_and_labels(problem)
     images = [i for i in range(problem.num_images) if i not in copies]
     if len(images) < 3:
         raise InputError("observations", f"{len(images)} distinct images ({len(copies)} are copies of others): "
                          "a hand-eye calibration needs at least 3")  # fmt: skip
-    result, solution = _calibrate_model(problem, images, unknowns, held_names, options, request)
+    distinct = len(labels) > 0 and int(labels.max()) + 1 == len(labels)  # (no robot pose repeats: none in a subset)
+    result, solution = _calibrate_model(problem, images, unknowns, held_names, options, request, distinct)
     if copies:
         result = replace(result, dropped_images=tuple(sorted(copies)),
                          diagnostics=result.diagnostics + (_copies_diagnostic(copies),))  # fmt: skip
@@ -390,9 +391,15 @@ def copies_of_images(problem: HandEyeProblem) -> dict[int, int]:
     """The images that are copies of an earlier one, ``{copy: original}`` (problem indices): the same robot pose
     (:func:`graphcal.repeats.find_repeats`' tolerances) and identical marks (or, for pose observations, an
     identical plate pose). A copy carries no information of its own: it is used once."""
+    return _copies_and_labels(problem)[0]
+
+
+def _copies_and_labels(problem: HandEyeProblem) -> tuple[dict[int, int], np.ndarray]:
+    """:func:`copies_of_images`, and the problem's robot pose labels it is found from
+    (:func:`graphcal.repeats.pose_labels`)."""
     labels = pose_labels(problem.base_H_tool, checked=True)
     if len(labels) == 0 or int(labels.max()) + 1 == len(labels):  # (no pose repeats: no image can be a copy)
-        return {}
+        return {}, labels
     first: dict[tuple, int] = {}
     out: dict[int, int] = {}
     for i, o in enumerate(problem.observations):
@@ -403,7 +410,7 @@ def copies_of_images(problem: HandEyeProblem) -> dict[int, int]:
             out[i] = first[key]
         else:
             first[key] = i
-    return out
+    return out, labels
 
 
 def _copies_diagnostic(copies: dict[int, int]) -> Diagnostic:
@@ -445,8 +452,10 @@ def _unknowns(problem, starts, hold, hold_pose_types):
     return unknowns, held_names
 
 
-def _calibrate_model(problem, images, unknowns, held_names, opt: FitOptions, request: ModelRequest):
-    """Calibrate on a subset of the images under the requested error model: (Result, Solution)."""
+def _calibrate_model(problem, images, unknowns, held_names, opt: FitOptions, request: ModelRequest,
+                     distinct_poses: bool = False):  # fmt: skip
+    """Calibrate on a subset of the images under the requested error model: (Result, Solution);
+    ``distinct_poses``: the problem's robot poses repeat none (so each image is its own pose's label)."""
     opt, unknowns, exact, floor_weighted = _weighted(problem, images, unknowns, held_names, opt, request)
     if request.robot_noise:
         return _robot_noise_model(problem, images, unknowns, held_names, opt, exact, floor_weighted, request)
@@ -455,10 +464,11 @@ def _calibrate_model(problem, images, unknowns, held_names, opt: FitOptions, req
         return replace(result, model="pose-noise"), solved.solution
     sub = subproblem(problem, images)
     chain = sub.chain.subset(sub.mark_images)
+    labels = np.arange(len(chain)) if distinct_poses else None  # (else marks_fit finds them)
     floor_rounds = _FLOOR_ROUNDS if floor_weighted and opt.intrinsics is not None else 0
     # (The own fits start at the screen's where their floor only enters the budget; where it weights the next
     # solve they start at the chain, as before: the rounding of where they stop must not reach the poses.)
-    fit = marks_fit(solved.marks, solved.solution, chain, None if floor_rounds else solved.own_starts)
+    fit = marks_fit(solved.marks, solved.solution, chain, None if floor_rounds else solved.own_starts, labels)
     for _ in range(floor_rounds):
         # A camera refined with its priors has its own floor (a wrong camera inflated the first one): weight the
         # marks by it, until it settles.
@@ -467,7 +477,7 @@ def _calibrate_model(problem, images, unknowns, held_names, opt: FitOptions, req
             break
         opt = replace(opt, pixel_sigma=floor)
         result, solved = fit_images(problem, images, _restart(solved.solution), held_names, opt)
-        fit = marks_fit(solved.marks, solved.solution, chain)
+        fit = marks_fit(solved.marks, solved.solution, chain, pose_group=labels)
     # Pixel noise alone, exact robot poses, the camera as given (or as its refinement was asked for): HALCON's
     # meaning of the quality outputs.
     pixel_covariance = result.covariance
@@ -492,7 +502,7 @@ def _calibrate_model(problem, images, unknowns, held_names, opt: FitOptions, req
             else:
                 fixed_cost = float(fit.systems.chain_sq.sum())
                 result, solved = refined
-                fit = marks_fit(solved.marks, solved.solution, chain, solved.own_starts)
+                fit = marks_fit(solved.marks, solved.solution, chain, solved.own_starts, labels)
                 judged = _judge(problem, images, solved, fit, declared, "test", held_names, refined_opt)
                 refined_test = judged.assessment.test
                 tests.append(replace(refined_test, method=refined_test.method + ", with the refined camera",

@@ -221,7 +221,8 @@ class MarksFit:
         return self.sandwich_parts.sandwich(rot, trans, assessment.pixel_var, self.other_information)
 
 
-def marks_fit(marks: MarksTerm, solution: Solution, chain, starts: np.ndarray | None = None) -> MarksFit:
+def marks_fit(marks: MarksTerm, solution: Solution, chain, starts: np.ndarray | None = None,
+              pose_group: np.ndarray | None = None) -> MarksFit:  # fmt: skip
     """Linearise a solve's marks at its solution.
 
     Parameters
@@ -233,6 +234,8 @@ def marks_fit(marks: MarksTerm, solution: Solution, chain, starts: np.ndarray | 
         The robot poses of the marks' images, in the term's order.
     starts : (M, 4, 4) float, optional
         Where the images' own fits start (:func:`graphcal.budget.image_systems`).
+    pose_group : (M,) int, optional
+        The images' robot pose labels when the caller knows them (:attr:`MarksFit.pose_group`); else found.
     """
     unknowns = solution.unknowns
     marks.evaluate(solution.values, jacobians=True)
@@ -249,7 +252,7 @@ def marks_fit(marks: MarksTerm, solution: Solution, chain, starts: np.ndarray | 
     systems = image_systems(_own_batch(marks, solution), chain, solution.x_value, solution.z_value, starts)
     tangent_map, _ = output_maps(unknowns, (solution.x_value, solution.z_value), tuple(s for _, s in extra))
     return MarksFit(systems, pose.copy(), params.copy(), information, marks.pixel_sigma, extra, tangent_map,
-                    pose_labels(chain.base_H_tool, checked=True))  # fmt: skip
+                    pose_labels(chain.base_H_tool, checked=True) if pose_group is None else pose_group)  # fmt: skip
 
 
 def _own_batch(marks: MarksTerm, solution: Solution):
