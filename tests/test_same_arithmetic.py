@@ -203,3 +203,54 @@ def test_plate_poses_from_marks_is_the_former_code_bit_for_bit(planar):
             return float(((q[:, :2] / q[:, 2:3] - ideal) ** 2).sum())
 
         assert cost(pose) <= cost(old) * (1.0 + 1e-12)
+
+
+def _former_gram(batch) -> np.ndarray:
+    """IntrinsicsChainBatch._gram before session 10: the camera's columns laid out per image, scaled, then
+    concatenated with the parent's rows."""
+    m = batch.mask.shape[0]
+    k = batch.model.dim
+    gram = np.empty((m, 7 + k, 7 + k))
+    for start in range(0, m, 32):
+        sl = slice(start, min(m, start + 32))
+        jk = batch._intrinsics_columns(sl)  # (laid out per image, then scaled: the same products)
+        if jk is None:
+            jk = batch._differenced_columns()[sl]
+        root = batch._sqrt_weights[sl]
+        valid = batch.valid[sl]
+        root = root if valid.all() else np.where(valid, root, 0.0)
+        if batch.sigma != 1.0:
+            root = root / batch.sigma
+        jk *= np.concatenate([root, root], axis=1)[:, None, :]
+        rows = np.concatenate([batch.rows[sl, :6], jk, batch.rows[sl, 6:]], axis=1)
+        np.matmul(rows, rows.transpose(0, 2, 1), out=gram[sl])
+    return gram
+
+
+@pytest.mark.parametrize("kind", ["pinhole", "division"])
+def test_camera_gram_is_the_former_concatenated_one(kind):
+    """The Gram matrices of [J_L J_K r] written in place (session 10) are those of the former concatenation, bit for
+    bit: with a pixel sigma, point weights, a point behind the camera's field and more images than one block."""
+    from graphcal.engine import PoseUnknown, Unknowns
+    from graphcal.engine.terms.intrinsics_marks import IntrinsicsMarksTerm, IntrinsicsModel, refinable_parameters
+    from graphcal.pose import PoseType
+
+    camera = None
+    if kind == "pinhole":
+        camera = PinholeCamera(np.array([[1200.0, 0, 640], [0, 1210.0, 512], [0, 0, 1]]),
+                               np.array([0.05, -0.02, 1e-3, -2e-3, 0.01]), 1280, 1024)  # fmt: skip
+    scene = make_scene("moving", camera=camera, num_images=40, seed=6)
+    problem = scene.problem
+    model = IntrinsicsModel(problem.camera, refinable_parameters(problem.camera))
+    rng = np.random.default_rng(6)
+    weights = [rng.uniform(0.2, 1.0, len(o.points_cal)) for o in problem.observations]
+    term = IntrinsicsMarksTerm(model, problem.chain_middles, [o.points_cal for o in problem.observations],
+                               [o.pixels for o in problem.observations], 0.7, weights)  # fmt: skip
+    x_name, z_name = problem.unknown_names
+    x, z = scene.truth[x_name], scene.truth[z_name]
+    term.bind(Unknowns(PoseUnknown(x_name, x, PoseType()), PoseUnknown(z_name, z, PoseType())))
+    batch = term.batch
+    poses = batch.chain_matrices(gtsam.Pose3(x), gtsam.Pose3(z))
+    poses[3, :3, 3] *= 3.0  # (one image's plate farther away)
+    gram = batch.gram_at_poses(poses)
+    assert gram.tobytes() == _former_gram(batch).tobytes()
