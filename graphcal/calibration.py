@@ -695,7 +695,7 @@ def _with_budget(sub, images, result: Result, solved, b: _BudgetInput, pixel_cov
     scale = plate_scale(fit, assessment)  # a declared plate size (or robot unit) that is off: only the chain sees it
     diagnostics += tuple(plate_scale_diagnostic(scale, result.unknown_names, covariance.tangent))
     if not b.with_per_image and b.requested == "auto":  # the test chose pixel noise: could it have seen more?
-        unseen = unseen_per_image(fit, assessment, budget.plate_distance)
+        unseen = unseen_per_image(fit, assessment, budget.plate_distance, size_below_floor=False)
         diagnostics += tuple(unseen_diagnostics(unseen, result.unknown_names[0]))
     return _amended(out, error_budget=budget, diagnostics=tuple(diagnostics))
 

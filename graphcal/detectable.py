@@ -87,7 +87,8 @@ class UnseenPerImage:
         return max(finite) if finite else math.nan
 
 
-def unseen_per_image(fit: MarksFit, assessment: Assessment, plate_distance: float) -> UnseenPerImage | None:
+def unseen_per_image(fit: MarksFit, assessment: Assessment, plate_distance: float,
+                     size_below_floor: bool = True) -> UnseenPerImage | None:  # fmt: skip
     """The per-image error the test of ``assessment`` finds half the time (module docstring); None where the test
     does not apply for another reason than the images' number (noise-free marks, a telecentric camera's own fits).
 
@@ -99,6 +100,10 @@ def unseen_per_image(fit: MarksFit, assessment: Assessment, plate_distance: floa
         Its per-image assessment, the component absent (``rot_var = trans_var = 0``).
     plate_distance : float
         The median camera-to-plate distance, the poses' length unit.
+    size_below_floor : bool
+        False: where the size is below :data:`UNSEEN_FLOOR_DEG` (the test finds an error of the floor's size more
+        than half the time: one F tail), its ``rotation`` and ``translation`` are NaN instead of found to 1e-12
+        (no diagnostic states them: :func:`unseen_diagnostics`).
     """
     test, systems = assessment.test, fit.systems
     images = len(systems.counts)
@@ -112,7 +117,12 @@ def unseen_per_image(fit: MarksFit, assessment: Assessment, plate_distance: floa
     a, b = discrepancy_moments(systems, 1.0, plate_distance**2)
     if not (a > 0.0 and b > 0.0):  # (an error of this shape leaves no trace in the discrepancies)
         return None
-    rot_var = _half_power_variance(a, b, assessment.pixel_var, d1, d2, test.alpha)
+    critical = f_isf(test.alpha, d1, d2)
+    if not size_below_floor:
+        floor = math.log(math.radians(UNSEEN_FLOOR_DEG) ** 2)
+        if _power_excess(a, b, assessment.pixel_var, d1, d2, critical)[1](floor) > 0.0:  # (the power rises with it)
+            return UnseenPerImage(True, images)
+    rot_var = _half_power_variance(a, b, assessment.pixel_var, d1, d2, test.alpha, critical)
     trans_var = rot_var * plate_distance**2
     if math.degrees(math.sqrt(rot_var)) < UNSEEN_FLOOR_DEG:  # a robot this accurate: its effect is not stated
         return UnseenPerImage(True, images, math.sqrt(rot_var), math.sqrt(trans_var))
@@ -169,7 +179,24 @@ def _spd_pinv(normal: np.ndarray) -> np.ndarray:
     return np.linalg.pinv(normal, rcond=1e-12, hermitian=True)
 
 
-def _half_power_variance(a: float, b: float, pixel_var: float, d1: int, d2: int, alpha: float) -> float:
+def _power_excess(a: float, b: float, pixel_var: float, d1: int, d2: int, critical: float):
+    """(nu_of, excess) of :func:`_half_power_variance`: the Satterthwaite degrees of freedom at an error variance,
+    and the power less 1/2 at ``u = ln s^2`` of the F test whose critical value is ``critical``."""
+    pd1 = pixel_var * d1
+
+    def nu_of(var: float) -> float:
+        mean = pd1 + var * a
+        return 2.0 * mean**2 / (2.0 * (pixel_var**2 * d1 + 2.0 * pixel_var * var * a + var**2 * b))
+
+    def excess(u: float) -> float:
+        var = math.exp(u)
+        return f_sf(critical * pd1 / (pd1 + var * a), nu_of(var), d2) - 0.5
+
+    return nu_of, excess
+
+
+def _half_power_variance(a: float, b: float, pixel_var: float, d1: int, d2: int, alpha: float,
+                         critical: float | None = None) -> float:  # fmt: skip
     """The error variance ``s^2`` (rad^2) at which the F test of level ``alpha`` finds the error half the time.
 
     The excess is ``pixel_var`` chi-square(d1) plus the error's part, of mean ``s^2 a`` and with ``tr W^2 = s^4 b``:
@@ -182,18 +209,11 @@ def _half_power_variance(a: float, b: float, pixel_var: float, d1: int, d2: int,
     approximation of F(nu, d2)'s) meets the critical value, in steps of the power's rise, then false position to
     1e-12 in the power (about six evaluations of the F tail, each a continued fraction whose length grows as the
     square root of the marks' number); where no bracket is found there, the search from the whole range
-    (:func:`_bracketed_root`, the former method).
+    (:func:`_bracketed_root`, the former method). ``critical``: ``f_isf(alpha, d1, d2)`` when the caller has it.
     """
-    critical = f_isf(alpha, d1, d2)
+    critical = f_isf(alpha, d1, d2) if critical is None else critical
     pd1 = pixel_var * d1
-
-    def nu_of(var: float) -> float:
-        mean = pd1 + var * a
-        return 2.0 * mean**2 / (2.0 * (pixel_var**2 * d1 + 2.0 * pixel_var * var * a + var**2 * b))
-
-    def excess(u: float) -> float:
-        var = math.exp(u)
-        return f_sf(critical * pd1 / (pd1 + var * a), nu_of(var), d2) - 0.5
+    nu_of, excess = _power_excess(a, b, pixel_var, d1, d2, critical)
 
     lo, hi = math.log(1e-6 * pd1 / a), math.log(1e6 * pd1 / a)  # (the whole range searched)
     var = pd1 / a

@@ -61,8 +61,8 @@ def _former_sandwich(pose, params, robot_map, rot_var, trans_var, pixel_var, oth
     return h_marks + other, pixel_var * h_marks + other + s
 
 
-def _former_half_power_variance(a, b, pixel_var, d1, d2, alpha):
-    critical = _former_f_isf(alpha, d1, d2)
+def _former_half_power_variance(a, b, pixel_var, d1, d2, alpha, critical=None):
+    critical = _former_f_isf(alpha, d1, d2)  # (the caller's critical value ignored: the former quantile's own)
 
     def power(var):
         mean = pixel_var * d1 + var * a

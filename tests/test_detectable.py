@@ -119,3 +119,32 @@ def test_the_factor_is_the_larger_defined_ratio():
     assert UnseenPerImage(True, 4, 1e-3, 1e-3, math.nan, 1.69).factor == 1.69
     assert UnseenPerImage(True, 4, 1e-3, 1e-3, 2.5, 1.69).factor == 2.5
     assert math.isnan(UnseenPerImage(True, 4, 1e-3, 1e-3, math.nan, math.nan).factor)
+
+
+@pytest.mark.parametrize("images, noise, below", [(20, 0.2, True), (5, 1.5, False), (12, 0.5, None)])
+def test_the_size_below_the_floor_is_skipped_with_the_same_verdict(monkeypatch, images, noise, below):
+    """calibrate() asks only whether the unseen error is below UNSEEN_FLOOR_DEG where it is (one F tail at the
+    floor instead of the root to 1e-12): the same diagnostics, the same record where it is above; below, its
+    size NaN. (``below`` None: whichever the scene gives, the two must agree.)"""
+    import graphcal.calibration as calibration_module
+    from graphcal.detectable import UNSEEN_FLOOR_DEG, unseen_diagnostics, unseen_per_image
+
+    captured = []
+
+    def spy(fit, assessment, distance, size_below_floor=True):
+        captured.append((fit, assessment, distance))
+        return unseen_per_image(fit, assessment, distance, size_below_floor)
+
+    monkeypatch.setattr(calibration_module, "unseen_per_image", spy)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        calibrate(make_scene("moving", num_images=images, pixel_noise=noise, seed=4).problem)
+    (args,) = captured
+    full, skipped = unseen_per_image(*args), unseen_per_image(*args, size_below_floor=False)
+    is_below = math.degrees(full.rotation) < UNSEEN_FLOOR_DEG
+    assert below is None or is_below == below
+    if is_below:
+        assert skipped.testable and math.isnan(skipped.rotation) and math.isnan(skipped.translation)
+    else:
+        assert skipped == full
+    assert unseen_diagnostics(skipped, "cam_H_tool") == unseen_diagnostics(full, "cam_H_tool")
