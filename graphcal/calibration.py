@@ -16,6 +16,7 @@ the covariance under that model, and what it predicts for a new image, in a :cla
 
 from __future__ import annotations
 
+import copy
 import math
 import warnings as _warnings
 from collections.abc import Mapping, Sequence
@@ -373,12 +374,13 @@ def _reversed_words(problem, kept: Result, dropped) -> str:
 def _calibrate_distinct(problem, unknowns, held_names, options: FitOptions, request: ModelRequest):
     """Calibrate with each copy of an image used once (:func:`copies_of_images`; the copies are dropped images,
     named by a 'copies-used-once' warning): (Result, Solution)."""
-    copies = copies_of_images(problem)
+    copies, labels = _copies_and_labels(problem)
     images = [i for i in range(problem.num_images) if i not in copies]
     if len(images) < 3:
         raise InputError("observations", f"{len(images)} distinct images ({len(copies)} are copies of others): "
                          "a hand-eye calibration needs at least 3")  # fmt: skip
-    result, solution = _calibrate_model(problem, images, unknowns, held_names, options, request)
+    distinct = len(labels) > 0 and int(labels.max()) + 1 == len(labels)  # (no robot pose repeats: none in a subset)
+    result, solution = _calibrate_model(problem, images, unknowns, held_names, options, request, distinct)
     if copies:
         result = replace(result, dropped_images=tuple(sorted(copies)),
                          diagnostics=result.diagnostics + (_copies_diagnostic(copies),))  # fmt: skip
@@ -389,9 +391,15 @@ def copies_of_images(problem: HandEyeProblem) -> dict[int, int]:
     """The images that are copies of an earlier one, ``{copy: original}`` (problem indices): the same robot pose
     (:func:`graphcal.repeats.find_repeats`' tolerances) and identical marks (or, for pose observations, an
     identical plate pose). A copy carries no information of its own: it is used once."""
+    return _copies_and_labels(problem)[0]
+
+
+def _copies_and_labels(problem: HandEyeProblem) -> tuple[dict[int, int], np.ndarray]:
+    """:func:`copies_of_images`, and the problem's robot pose labels it is found from
+    (:func:`graphcal.repeats.pose_labels`)."""
     labels = pose_labels(problem.base_H_tool, checked=True)
     if len(labels) == 0 or int(labels.max()) + 1 == len(labels):  # (no pose repeats: no image can be a copy)
-        return {}
+        return {}, labels
     first: dict[tuple, int] = {}
     out: dict[int, int] = {}
     for i, o in enumerate(problem.observations):
@@ -402,7 +410,7 @@ def copies_of_images(problem: HandEyeProblem) -> dict[int, int]:
             out[i] = first[key]
         else:
             first[key] = i
-    return out
+    return out, labels
 
 
 def _copies_diagnostic(copies: dict[int, int]) -> Diagnostic:
@@ -444,8 +452,10 @@ def _unknowns(problem, starts, hold, hold_pose_types):
     return unknowns, held_names
 
 
-def _calibrate_model(problem, images, unknowns, held_names, opt: FitOptions, request: ModelRequest):
-    """Calibrate on a subset of the images under the requested error model: (Result, Solution)."""
+def _calibrate_model(problem, images, unknowns, held_names, opt: FitOptions, request: ModelRequest,
+                     distinct_poses: bool = False):  # fmt: skip
+    """Calibrate on a subset of the images under the requested error model: (Result, Solution);
+    ``distinct_poses``: the problem's robot poses repeat none (so each image is its own pose's label)."""
     opt, unknowns, exact, floor_weighted = _weighted(problem, images, unknowns, held_names, opt, request)
     if request.robot_noise:
         return _robot_noise_model(problem, images, unknowns, held_names, opt, exact, floor_weighted, request)
@@ -454,10 +464,11 @@ def _calibrate_model(problem, images, unknowns, held_names, opt: FitOptions, req
         return replace(result, model="pose-noise"), solved.solution
     sub = subproblem(problem, images)
     chain = sub.chain.subset(sub.mark_images)
+    labels = np.arange(len(chain)) if distinct_poses else None  # (else marks_fit finds them)
     floor_rounds = _FLOOR_ROUNDS if floor_weighted and opt.intrinsics is not None else 0
     # (The own fits start at the screen's where their floor only enters the budget; where it weights the next
     # solve they start at the chain, as before: the rounding of where they stop must not reach the poses.)
-    fit = marks_fit(solved.marks, solved.solution, chain, None if floor_rounds else solved.own_starts)
+    fit = marks_fit(solved.marks, solved.solution, chain, None if floor_rounds else solved.own_starts, labels)
     for _ in range(floor_rounds):
         # A camera refined with its priors has its own floor (a wrong camera inflated the first one): weight the
         # marks by it, until it settles.
@@ -466,7 +477,7 @@ def _calibrate_model(problem, images, unknowns, held_names, opt: FitOptions, req
             break
         opt = replace(opt, pixel_sigma=floor)
         result, solved = fit_images(problem, images, _restart(solved.solution), held_names, opt)
-        fit = marks_fit(solved.marks, solved.solution, chain)
+        fit = marks_fit(solved.marks, solved.solution, chain, pose_group=labels)
     # Pixel noise alone, exact robot poses, the camera as given (or as its refinement was asked for): HALCON's
     # meaning of the quality outputs.
     pixel_covariance = result.covariance
@@ -477,10 +488,9 @@ def _calibrate_model(problem, images, unknowns, held_names, opt: FitOptions, req
     notes: list[Diagnostic] = []
     if request.may_refine and fit.systems.full_rank and fit.systems.floor_variance > NOISE_FREE:
         # Are the camera's parameters part of the error? If the marks pull them, refine all of them.
-        camera_tests = tuple(
-            replace(t, left_out=judged.assessment.test.left_out)
-            for t in intrinsics_tests(judged.solved.marks, judged.solved.solution, judged.fit, judged.own)
-        )
+        camera_tests = intrinsics_tests(judged.solved.marks, judged.solved.solution, judged.fit, judged.own)
+        if judged.assessment.test.left_out:  # (the tests were of the fit without those images)
+            camera_tests = tuple(replace(t, left_out=judged.assessment.test.left_out) for t in camera_tests)
         tests += camera_tests
         if any(t.present for t in camera_tests):
             model = IntrinsicsModel(sub.camera, refinable_parameters(sub.camera))
@@ -492,7 +502,7 @@ def _calibrate_model(problem, images, unknowns, held_names, opt: FitOptions, req
             else:
                 fixed_cost = float(fit.systems.chain_sq.sum())
                 result, solved = refined
-                fit = marks_fit(solved.marks, solved.solution, chain, solved.own_starts)
+                fit = marks_fit(solved.marks, solved.solution, chain, solved.own_starts, labels)
                 judged = _judge(problem, images, solved, fit, declared, "test", held_names, refined_opt)
                 refined_test = judged.assessment.test
                 tests.append(replace(refined_test, method=refined_test.method + ", with the refined camera",
@@ -677,16 +687,35 @@ def _with_budget(sub, images, result: Result, solved, b: _BudgetInput, pixel_cov
         refined = replace(refined, standard_deviations=intrinsics_sigmas)
     mark_images = [images[i] for i in sub.mark_images]
     budget = make_budget(fit, assessment, b.tests, intrinsics_sigmas, b.fixed_cost, mark_images, b.requested)
-    out = replace(result, covariance=covariance, pixel_covariance=pixel_covariance, refined_intrinsics=refined,
-                  model=b.name, error_budget=budget)  # fmt: skip
-    budget = replace(budget, **image_set_predictions(sub, out, _prediction_grams(solved, fit)))
+    out = _amended(result, covariance=covariance, pixel_covariance=pixel_covariance, refined_intrinsics=refined,
+                   model=b.name, error_budget=budget)  # fmt: skip
+    predicted = image_set_predictions(sub, out, _prediction_grams(solved, fit), _padded_points(solved))
+    budget = _amended(budget, **predicted)
     diagnostics = out.diagnostics + tuple(screened_diagnostic(budget) + per_image_diagnostic(budget, b.held))
     scale = plate_scale(fit, assessment)  # a declared plate size (or robot unit) that is off: only the chain sees it
     diagnostics += tuple(plate_scale_diagnostic(scale, result.unknown_names, covariance.tangent))
     if not b.with_per_image and b.requested == "auto":  # the test chose pixel noise: could it have seen more?
-        unseen = unseen_per_image(fit, assessment, budget.plate_distance)
+        unseen = unseen_per_image(fit, assessment, budget.plate_distance, size_below_floor=False)
         diagnostics += tuple(unseen_diagnostics(unseen, result.unknown_names[0]))
-    return replace(out, error_budget=budget, diagnostics=diagnostics)
+    return _amended(out, error_budget=budget, diagnostics=tuple(diagnostics))
+
+
+def _amended(record, **fields):
+    """``dataclasses.replace`` of fields that the record's ``__post_init__`` leaves as given (an ErrorBudget's
+    predictions, floats; a Result's covariances, refined camera, model name, budget and diagnostics, a tuple),
+    without running it again on the others (a Result's would copy every pose array once more): a shallow copy with
+    those fields set."""
+    out = copy.copy(record)
+    for name, value in fields.items():
+        object.__setattr__(out, name, value)
+    return out
+
+
+def _padded_points(solved) -> tuple | None:
+    """The marks' plate points as the prediction pads them ((M, N, 3) padded with each image's first point, (M,)
+    counts; :func:`graphcal.prediction.image_set_predictions`): the solve's marks batch holds them so."""
+    marks = solved.marks
+    return None if marks is None else (marks.batch.points, marks.batch.counts)
 
 
 def _prediction_grams(solved, fit) -> np.ndarray | None:

@@ -221,7 +221,8 @@ class MarksFit:
         return self.sandwich_parts.sandwich(rot, trans, assessment.pixel_var, self.other_information)
 
 
-def marks_fit(marks: MarksTerm, solution: Solution, chain, starts: np.ndarray | None = None) -> MarksFit:
+def marks_fit(marks: MarksTerm, solution: Solution, chain, starts: np.ndarray | None = None,
+              pose_group: np.ndarray | None = None) -> MarksFit:  # fmt: skip
     """Linearise a solve's marks at its solution.
 
     Parameters
@@ -233,6 +234,8 @@ def marks_fit(marks: MarksTerm, solution: Solution, chain, starts: np.ndarray | 
         The robot poses of the marks' images, in the term's order.
     starts : (M, 4, 4) float, optional
         Where the images' own fits start (:func:`graphcal.budget.image_systems`).
+    pose_group : (M,) int, optional
+        The images' robot pose labels when the caller knows them (:attr:`MarksFit.pose_group`); else found.
     """
     unknowns = solution.unknowns
     marks.evaluate(solution.values, jacobians=True)
@@ -249,7 +252,7 @@ def marks_fit(marks: MarksTerm, solution: Solution, chain, starts: np.ndarray | 
     systems = image_systems(_own_batch(marks, solution), chain, solution.x_value, solution.z_value, starts)
     tangent_map, _ = output_maps(unknowns, (solution.x_value, solution.z_value), tuple(s for _, s in extra))
     return MarksFit(systems, pose.copy(), params.copy(), information, marks.pixel_sigma, extra, tangent_map,
-                    pose_labels(chain.base_H_tool, checked=True))  # fmt: skip
+                    pose_labels(chain.base_H_tool, checked=True) if pose_group is None else pose_group)  # fmt: skip
 
 
 def _own_batch(marks: MarksTerm, solution: Solution):
@@ -478,11 +481,14 @@ def covariance_shares(fit: MarksFit, assessment: Assessment) -> dict:
         parts["intrinsics"] = total - parts["pixels"] - parts["per_image"]
     camera = fit.tangent_map[6:12, :n]  # the camera pose's tangent rows
     out = {}
-    blocks = {k: camera @ c @ camera.T for k, c in parts.items()}
-    whole = camera @ total @ camera.T
-    for k, c in blocks.items():
-        rot = float(np.trace(c[:3, :3])) / max(float(np.trace(whole[:3, :3])), 1e-300)
-        trans = float(np.trace(c[3:, 3:])) / max(float(np.trace(whole[3:, 3:])), 1e-300)
+    whole = (camera @ total @ camera.T).diagonal().tolist()
+    # (The traces of the 3 x 3 blocks as np.trace sums them, in order, from the diagonal's floats.)
+    whole_rot = max(whole[0] + whole[1] + whole[2], 1e-300)
+    whole_trans = max(whole[3] + whole[4] + whole[5], 1e-300)
+    for k, c in parts.items():
+        diag = (camera @ c @ camera.T).diagonal().tolist()
+        rot = (diag[0] + diag[1] + diag[2]) / whole_rot
+        trans = (diag[3] + diag[4] + diag[5]) / whole_trans
         out[k] = max(0.5 * (rot + trans), 0.0)
     norm = sum(out.values())
     return {k: v / norm for k, v in out.items()} if norm > 0 else {"pixels": 1.0}

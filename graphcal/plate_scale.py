@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from graphcal.diagnostics import Diagnostic
+from graphcal.transforms import _cross
 
 __all__ = [
     "PlateScale",
@@ -107,8 +108,7 @@ def plate_scale(fit, assessment) -> PlateScale | None:
     """
     systems, pose, params, group = fit.systems, fit.pose, fit.params, fit.pose_group
     n = params.shape[2]
-    marks_info = _gram(params.reshape(-1, n))
-    other = fit.information - marks_info
+    marks_info, other = fit.marks_information, fit.other_information  # (the fit's, formed once)
     # (Images screened as outliers stay in: the result's poses are the fit of all images, and one Gauss-Newton
     # step needs the other variables' gradient zero, which it is only over all of them.)
     if len(systems.counts) == 0 or not systems.full_rank:
@@ -117,12 +117,12 @@ def plate_scale(fit, assessment) -> PlateScale | None:
     # is |w|^2 |t|, below a micrometre).
     t_own = systems.own[:, :3, 3]
     u = np.zeros((len(t_own), 6))
-    u[:, 3:] = np.cross(systems.d[:, :3], t_own) + systems.d[:, 3:] - t_own  # d C_i / d e: the plate at exp(-e)
+    u[:, 3:] = _cross(systems.d[:, :3], t_own) + systems.d[:, 3:] - t_own  # d C_i / d e: the plate at exp(-e)
     column = (pose @ u[:, :, None])[:, :, 0]  # (M, R): the marks' column of the scale
-    augmented = np.concatenate([params, column[:, :, None]], axis=2)
-    cross = pose.transpose(0, 2, 1) @ augmented  # (M, 6, n + 1): J_C^T J_theta per image, the scale last
     rot_var, trans_var = assessment.rot_var, assessment.trans_var
+    cross = None  # (M, 6, n + 1): J_C^T J_theta per image, the scale last (for the per-image error's levers)
     if assessment.has_per_image:
+        cross = pose.transpose(0, 2, 1) @ np.concatenate([params, column[:, :, None]], axis=2)
         # The per-image error estimated with the scale fitted: the budget's own took the scale's misfit for a
         # per-image error, which would grow the sigma with the bias (z stuck near 5 whatever the scale).
         rot_var, trans_var = _per_image_with_scale(systems, cross[:, :, :n], u, assessment.pixel_var, rot_var,
@@ -136,7 +136,7 @@ def plate_scale(fit, assessment) -> PlateScale | None:
     h[:n, :n] += other
     meat = assessment.pixel_var * g
     meat[:n, :n] += other
-    if rot_var > 0 or trans_var > 0:
+    if cross is not None and (rot_var > 0 or trans_var > 0):
         lever = systems.robot_map.transpose(0, 2, 1) @ cross
         labels = np.unique(group, return_inverse=True)[1].reshape(-1)
         if labels.max() + 1 < len(labels):  # images that repeat a robot pose: one draw of its error
