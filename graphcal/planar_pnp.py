@@ -219,39 +219,55 @@ def _refine(pose, pts, uv) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     in front of the camera)."""
     pose = pose.copy()
     m, n = uv.shape[:2]
-    points = np.ascontiguousarray(pts.transpose(0, 2, 1))  # (M, 3, N)
+    points = np.ones((m, 4, n))  # homogeneous (M, 4, N): a point's camera coordinates are one product
+    points[:, :3] = pts.transpose(0, 2, 1)
     measured = np.ascontiguousarray(uv.transpose(0, 2, 1))  # (M, 2, N)
     converged, broken = np.zeros(m, dtype=bool), np.zeros(m, dtype=bool)
-    rows = np.arange(m)  # the images still moving
+    # d (x/z, y/z) / d [rot, trans] of a camera-frame perturbation: rows [q x a, a], a = d ideal / d q; laid out
+    # (M, 6, 2, N) so that each entry is one contiguous block (u's rows, then v's). One buffer for every step (the
+    # images still moving in its first rows), its two zero entries written once.
+    jac = np.empty((m, 6, 2, n))
+    jac[:, 4, 0] = jac[:, 3, 1] = 0.0
+    res = np.empty((m, 2, n))
+    rows = np.arange(m)  # the images still moving, and their poses, points and marks (gathered when one stops)
+    at, at_points, at_measured = pose, points, measured
     for _ in range(_MAX_STEPS):
-        sub = len(rows) < m
-        at = pose[rows] if sub else pose
-        q = at[:, :3, :3] @ (points[rows] if sub else points) + at[:, :3, 3:]
+        k = len(rows)
+        q = at[:, :3] @ at_points  # (k, 3, N)
         iz = 1.0 / q[:, 2]
-        projected = q[:, :2] * iz[:, None]  # (M, 2, N)
+        projected = q[:, :2] * iz[:, None]  # (k, 2, N)
         pu, pv = projected[:, 0], projected[:, 1]
-        # d (x/z, y/z) / d [rot, trans] of a camera-frame perturbation: rows [q x a, a], a = d ideal / d q; laid
-        # out (M, 6, 2, N) so that each entry is one contiguous block (u's rows, then v's)
-        k = len(at)
-        jac = np.empty((k, 6, 2, n))
-        puv = pu * pv
-        jac[:, 0, 0], jac[:, 1, 0], jac[:, 2, 0] = -puv, 1.0 + pu * pu, -pv
-        jac[:, 3, 0], jac[:, 4, 0], jac[:, 5, 0] = iz, 0.0, -pu * iz
-        jac[:, 0, 1], jac[:, 1, 1], jac[:, 2, 1] = -1.0 - pv * pv, puv, pu
-        jac[:, 3, 1], jac[:, 4, 1], jac[:, 5, 1] = 0.0, iz, -pv * iz
-        res = (measured[rows] if sub else measured) - projected
-        a = jac.reshape(k, 6, 2 * n)
-        step = _solve_or_nan(a @ a.transpose(0, 2, 1), (a @ res.reshape(k, 2 * n, 1))[:, :, 0])
+        j = jac[:k]
+        np.multiply(pu, pv, out=j[:, 1, 1])
+        np.negative(j[:, 1, 1], out=j[:, 0, 0])
+        np.multiply(pu, pu, out=j[:, 1, 0])
+        j[:, 1, 0] += 1.0
+        np.multiply(pv, pv, out=j[:, 0, 1])
+        np.subtract(-1.0, j[:, 0, 1], out=j[:, 0, 1])
+        np.negative(pv, out=j[:, 2, 0])
+        j[:, 2, 1] = pu
+        j[:, 3, 0] = j[:, 4, 1] = iz
+        np.multiply(projected, iz[:, None], out=j[:, 5])
+        np.negative(j[:, 5], out=j[:, 5])
+        r = res[:k]
+        np.subtract(at_measured, projected, out=r)
+        a = j.reshape(k, 6, 2 * n)
+        step = _solve_or_nan(a @ a.transpose(0, 2, 1), (a @ r.reshape(k, 2 * n, 1))[:, :, 0])
         bad = ~np.isfinite(step).all(axis=1)  # (a singular system: the image is not served)
         if bad.any():
             step[bad] = 0.0
             broken[rows[bad]] = True
-        pose[rows] = exp_se3(step) @ at
-        small = np.abs(step).max(axis=1) < STEP_TOLERANCE
-        converged[rows[small & ~bad]] = True
-        rows = rows[~(small | bad)]
-        if not len(rows):
-            break
-    z = (pose[:, 2:3, :3] @ points)[:, 0] + pose[:, 2, 3:]
+        at = exp_se3(step) @ at
+        stop = (np.abs(step).max(axis=1) < STEP_TOLERANCE) | bad
+        if stop.any():
+            pose[rows] = at
+            converged[rows[stop & ~bad]] = True
+            if stop.all():
+                break
+            keep = ~stop
+            rows, at, at_points, at_measured = rows[keep], at[keep], at_points[keep], at_measured[keep]
+    else:
+        pose[rows] = at
+    z = (pose[:, 2:3, :3] @ pts.transpose(0, 2, 1))[:, 0] + pose[:, 2, 3:]
     in_front = np.all(z > 0.0, axis=1)
     return pose, converged & ~broken, in_front
