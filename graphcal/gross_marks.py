@@ -201,7 +201,11 @@ class _ImageFits:
                 # Padding repeats the image's first mark (it projects like a real one) and is never in a fit.
                 self.points[i], self.pixels[i] = pts[0], pix[0]
                 self.points[i, : len(pts)], self.pixels[i, : len(pix)] = pts, pix
-        self._points_planar = np.ascontiguousarray(self.points.transpose(0, 2, 1))  # (M, 3, N)
+        # Homogeneous points (M, N, 4), and as coordinate planes (M, 4, N): a pose's camera coordinates of the
+        # points are one product.
+        self._points_h = np.ones((m, n, 4))
+        self._points_h[:, :, :3] = self.points
+        self._points_planar = np.ascontiguousarray(self._points_h.transpose(0, 2, 1))
         self.active = self.mask.copy()
         self.deleted, self.judged = np.empty((m, n)), np.empty((m, n))
         self.level, self.worst_residual = np.empty(m), np.empty(m)
@@ -209,15 +213,17 @@ class _ImageFits:
         self.kept, self.norms = np.zeros((m, n), dtype=bool), np.empty((m, n))
         self._probe_pose = np.empty((m, 4, 4))
         every = np.arange(m)
-        self.pose, residuals, jacobian = self._solve(every, self.active, np.asarray(poses, dtype=float))
-        self._deleted(every, residuals, jacobian)
+        normal = np.empty((m, 6, 6))
+        self.pose, residuals, jacobian = self._solve(every, self.active, np.asarray(poses, dtype=float),
+                                                     normals=normal)  # fmt: skip
+        self._deleted(every, residuals, jacobian, normal)
         self.probe(every, (residuals, jacobian))
 
     def take(self, rows: np.ndarray) -> _ImageFits:
         """The fits of the images ``rows`` only (positions in this batch)."""
         out = object.__new__(_ImageFits)
         out.camera = self.camera
-        for name in ("counts", "mask", "points", "_points_planar", "pixels", "active", "deleted", "judged", "level",
+        for name in ("counts", "mask", "points", "_points_h", "_points_planar", "pixels", "active", "deleted", "judged", "level",
                      "worst_residual", "worst", "_probe_pose", "pose", "kept", "norms"):  # fmt: skip
             setattr(out, name, getattr(self, name)[rows].copy())
         return out
@@ -235,14 +241,13 @@ class _ImageFits:
         order = np.argsort(np.where(active, self.deleted[rows], np.inf), axis=1, kind="stable")
         n_active = active.sum(axis=1)
         keep = np.maximum(n_active - np.ceil(_TRIM * n_active).astype(int), 6)  # per image, the marks fitted
-        rank = np.empty_like(order)
-        np.put_along_axis(rank, order, np.arange(order.shape[1])[None, :], axis=1)
-        kept = rank < keep[:, None]
+        m, n = active.shape
+        kept = np.zeros((m, n), dtype=bool)  # the first keep of each image's order
+        kept[np.arange(m)[:, None], order] = np.arange(n)[None, :] < keep[:, None]
         if keep.min() == keep.max():  # (as a rule) the kept marks gathered: a fit of fewer marks, no weights
-            m, n = active.shape
-            at = (np.sort(order[:, : keep[0]], axis=1) + n * np.arange(m)[:, None]).ravel()  # (in their own order)
-            planar = self._points_planar[rows].transpose(0, 2, 1).reshape(m * n, 3)[at]
-            marks = (np.ascontiguousarray(planar.reshape(m, -1, 3).transpose(0, 2, 1)),
+            at = np.flatnonzero(kept)  # (image by image, each in its own order)
+            planar = self._points_h[rows].reshape(m * n, 4)[at]
+            marks = (np.ascontiguousarray(planar.reshape(m, -1, 4).transpose(0, 2, 1)),
                      self.pixels[rows].reshape(m * n, 2)[at].reshape(m, -1, 2))  # fmt: skip
             if linearised is not None:
                 linearised = (linearised[0].reshape(m * n, 2)[at].reshape(m, -1, 2),
@@ -254,17 +259,16 @@ class _ImageFits:
             residuals = self._linearised(rows, pose, jacobian=False)[0]  # (every mark's, the judged ones too)
         else:
             self._probe_pose[rows], residuals, _ = self._solve(rows, kept, self.pose[rows], linearised, False)
-        norms = np.linalg.norm(residuals, axis=2)
+        norms = np.sqrt(np.add.reduce(residuals * residuals, axis=2))  # (np.linalg.norm's arithmetic)
         judged = np.where(active & ~kept, norms, -np.inf)  # the marks left out: their distances
         self.judged[rows] = judged
         worst = np.argmax(judged, axis=1)
         self.worst[rows] = worst
-        self.worst_residual[rows] = norms[np.arange(len(rows)), worst]
+        self.worst_residual[rows] = norms[np.arange(m), worst]
         # The median of each image's kept norms (np.median's: the middle one, or the mean of the middle two).
         ordered = np.sort(np.where(kept, norms, np.inf), axis=1)
-        count = kept.sum(axis=1)
-        low = ordered[np.arange(len(rows)), (count - 1) // 2]
-        high = ordered[np.arange(len(rows)), count // 2]
+        count, images = kept.sum(axis=1), np.arange(m)
+        low, high = ordered[images, (count - 1) // 2], ordered[images, count // 2]
         self.level[rows] = np.where(count % 2 == 1, low, (low + high) / 2)
         self.kept[rows], self.norms[rows] = kept, norms
 
@@ -283,19 +287,26 @@ class _ImageFits:
         if not changed:
             return False
         rows = np.array(changed)
-        self.pose[rows], residuals, jacobian = self._solve(rows, self.active[rows], self._probe_pose[rows])
-        self._deleted(rows, residuals, jacobian)
+        normal = np.empty((len(rows), 6, 6))
+        self.pose[rows], residuals, jacobian = self._solve(rows, self.active[rows], self._probe_pose[rows],
+                                                           normals=normal)  # fmt: skip
+        self._deleted(rows, residuals, jacobian, normal)
         self.probe(rows, (residuals, jacobian))
         return True
 
-    def _deleted(self, rows: np.ndarray, residuals: np.ndarray, jacobian: np.ndarray) -> None:
+    def _deleted(self, rows: np.ndarray, residuals: np.ndarray, jacobian: np.ndarray,
+                 normal: np.ndarray | None = None) -> None:  # fmt: skip
         """Deleted residual norms of the images ``rows``: ``(I - H_kk)^-1 r_k`` for the marks in the fit; a mark
-        left out is predicted as it is."""
+        left out is predicted as it is. ``normal``: the fit's normal matrices ``J^T J`` of its active marks
+        (:meth:`_solve`'s ``normals``), when the caller has them."""
         active = self.active[rows]
         m, n = active.shape
         every = bool(active.all())  # (then the masks below would change nothing: skipped)
-        a = jacobian.reshape(m, -1, 6) if every else np.where(active[:, :, None, None], jacobian, 0.0).reshape(m, -1, 6)
-        inverse = _pinv_spd(a.transpose(0, 2, 1) @ a, rcond=1e-12)
+        if normal is None:
+            a = jacobian.reshape(m, -1, 6)
+            a = a if every else np.where(active[:, :, None, None], jacobian, 0.0).reshape(m, -1, 6)
+            normal = a.transpose(0, 2, 1) @ a
+        inverse = _pinv_spd(normal, rcond=1e-12)
         # The (2, 2) diagonal blocks of the hat matrix, J_k P J_k^T, entry by entry: (J P) is one product per image.
         spread = (jacobian.reshape(m, -1, 6) @ inverse).reshape(m, n, 2, 6)
         h = [[np.einsum("mnc,mnc->mn", spread[:, :, i], jacobian[:, :, j]) for j in (0, 1)] for i in (0, 1)]
@@ -312,14 +323,17 @@ class _ImageFits:
         self.deleted[rows] = np.sqrt(x0 * x0 + x1 * x1)
 
     def _solve(self, rows: np.ndarray, active: np.ndarray | None, pose: np.ndarray, linearised: tuple | None = None,
-               jacobian: bool = True, marks: tuple | None = None, residuals: bool = True):  # fmt: skip
+               jacobian: bool = True, marks: tuple | None = None, residuals: bool = True,
+               normals: np.ndarray | None = None):  # fmt: skip
         """Gauss-Newton on the ``active`` (M, N) marks' pixel residuals of the images ``rows`` from ``pose``
         (M, 4, 4), each image until its own step is negligible: (pose, residuals (M, N, 2) measured minus
         projected, pixels, their Jacobian (M, N, 2, 6), or None without ``jacobian``). ``linearised``: the
         residuals and Jacobian at ``pose``, when the caller has them (another fit of the same images ended there).
         ``marks``: (plate points (M, 3, K) as coordinate planes, pixels (M, K, 2)) of the images ``rows`` to fit
         instead of theirs (all of them active: ``active`` None). Without ``residuals`` only the pose is returned
-        (residuals and Jacobian None): the caller evaluates other marks at it.
+        (residuals and Jacobian None): the caller evaluates other marks at it. ``normals`` (M, 6, 6), with
+        ``jacobian``: filled with the normal matrices ``J^T J`` of the active marks' Jacobian returned (for
+        :meth:`_deleted`: the products the steps formed, not formed again).
 
         An image whose step fell below 1e-9 (rad and length unit) takes it, and its residuals are moved by the
         linearisation that gave it (``r - J step``: off the residuals at the new pose by the step squared, about
@@ -355,20 +369,25 @@ class _ImageFits:
                 a = (j * w).reshape(len(r), -1, 6)
                 b = (r * w[..., 0]).reshape(len(r), -1, 1)
             at = a.transpose(0, 2, 1)
-            step = _normal_step(at @ a, at @ b)
+            normal = at @ a
+            step = _normal_step(normal, at @ b)
             if every:
                 pose = _exp_se3(step) @ pose
             else:
                 pose[moving] = _exp_se3(step) @ pose[moving]
-            done = np.max(np.abs(step), axis=1) < 1e-9  # rad and length unit
+            done = np.abs(step).max(axis=1) < 1e-9  # rad and length unit
             if done.any():
                 stop = moving[done] if not done.all() else moving
                 moved = r - (j_flat @ step[:, :, None]).reshape(r.shape)  # (every mark's: the fit predicts all)
                 if done.all() and every:
+                    if normals is not None:
+                        normals[:] = normal
                     return pose, moved, j if jacobian else None
                 out_r[stop] = moved[done]
                 if jacobian:
                     out_j[stop] = j[done]
+                if normals is not None:
+                    normals[stop] = normal[done]
                 moving = moving[~done]
                 if not len(moving):
                     return pose, out_r, out_j
@@ -379,6 +398,9 @@ class _ImageFits:
         out_r[moving] = r
         if jacobian:
             out_j[moving] = j
+        if normals is not None:
+            a = (j if weight is None else j * weight[moving]).reshape(len(r), -1, 6)
+            normals[moving] = a.transpose(0, 2, 1) @ a
         return pose, out_r, out_j
 
     def _linearised(self, rows: np.ndarray, pose: np.ndarray, jacobian: bool = True, marks: tuple | None = None
@@ -389,11 +411,13 @@ class _ImageFits:
         ``[p x a, a]``. ``marks``: other marks (:meth:`_solve`'s), ``rows`` their rows."""
         planar, measured = (self._points_planar, self.pixels) if marks is None else marks
         m, n = len(rows), planar.shape[2]
+        if m < len(planar):  # (all of them: the arrays as they are, no copies)
+            planar, measured = planar[rows], measured[rows]
         # Coordinate planes (each coordinate of all points contiguous: every product below is one flat pass).
-        planes = (pose[:, :3, :3] @ planar[rows] + pose[:, :3, 3:]).transpose(1, 0, 2).reshape(3, -1)
+        planes = (pose[:, :3] @ planar).transpose(1, 0, 2).reshape(3, -1)
         x, y, z = planes
         pixels, jp, _ = self.camera.project_planes(x, y, z, jacobian)  # (2, K), (6, K): d pixel_k / d p_i, 3 k + i
-        residuals = measured[rows] - pixels.T.reshape(m, n, 2)
+        residuals = measured - pixels.T.reshape(m, n, 2)
         if not jacobian:
             return residuals, None
         rows_j = left_perturbation_rows(x, y, z, jp)  # (2, 6, K)
