@@ -248,26 +248,34 @@ class ChainBatch:
         sq_norms : (M,) float
             Their squared whitened, weighted residuals (the images' floor).
 
-        The batch's cache is invalidated: the next evaluation recomputes the chain.
+        When the last step is below 1e-12 (rad and length unit), the floor is its linearisation's instead of an
+        evaluation more: the sum before the step less what the step explains, ``|r|^2 - |d|^2`` (d the compressed
+        system's first six rows: the sum at the new pose but for the step squared times the residuals' curvature,
+        far below rounding). The batch's cache is
+        invalidated (its arrays are those of its last evaluation): the next evaluation recomputes the chain.
         """
         c = self.chain_matrices(x_value, z_value).copy()
         if start is not None:
             given = np.all(np.isfinite(start), axis=(1, 2))
             c[given] = start[given]
         self._key = None
-        self._with_sight = False  # the steps need no line-of-sight distances (the last evaluation has them)
+        self._with_sight = False  # the steps need no line-of-sight distances
         try:
             for _ in range(iterations):
                 self._evaluate_poses(c, True)
                 step = -triangular_pinv_solve(self.a_left[:, :6, :], self.b[:, :6])
                 c = exp_se3(step) @ c
-                if np.max(np.abs(step)) < 1e-12:
+                if np.abs(step).max() < 1e-12:
+                    d = self.b[:, :6]
+                    floor = self.sq_norms - np.einsum("mk,mk->m", d, d)
                     break
+            else:  # (not converged: the floor where the steps ended)
+                self._evaluate_poses(c, False)
+                floor = self.sq_norms.copy()
         finally:
             self._with_sight = True
-        self._evaluate_poses(c, False)
         self._key = None
-        return c, self.sq_norms.copy()
+        return c, floor
 
     def _evaluate_poses(self, c: np.ndarray, jacobians: bool) -> None:
         """Residuals (and compressed Jacobians) of every image at the plate poses ``c`` (M, 4, 4)."""
