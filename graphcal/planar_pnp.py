@@ -78,21 +78,21 @@ def planar_poses(points_cal, ideal) -> tuple[np.ndarray, np.ndarray]:
 def _solve(pts: np.ndarray, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(M, 4, 4) refined poses and (M,) whether each is usable, of M images of N marks each: plate points (M, N,
     3) and ideal coordinates (M, N, 2)."""
-    m = len(pts)
-    centroid = pts.mean(axis=1)
+    m, n = pts.shape[:2]
+    centroid = pts.sum(axis=1) / n  # (np.mean's arithmetic)
     px, py = pts[:, :, 0] - centroid[:, 0:1], pts[:, :, 1] - centroid[:, 1:2]  # the plate's own plane, centred
     u, v = uv[:, :, 0], uv[:, :, 1]
-    r_a, r_b = _ippe_rotations(_homographies(px, py, u, v))
-    # Both rotations' translations and squared distances in one pass over the images twice
-    two = (np.concatenate([px, px]), np.concatenate([py, py]), np.concatenate([u, u]), np.concatenate([v, v]))
-    t, cost = _translations(np.concatenate([r_a, r_b]), *two)
+    two = _ippe_rotations(_homographies(px, py, u, v))  # (2, M, 3, 3)
+    # Both rotations' translations and squared distances in one pass
+    t, cost = _translations(two, px, py, u, v)
     # IPPE's choice (as OpenCV's): of the two, the pose whose start projects the marks closer
-    cost = np.where(np.isfinite(cost), cost, np.inf).reshape(2, m)
+    cost = np.where(np.isfinite(cost), cost, np.inf)
     pick = cost[1] < cost[0]
-    chosen = np.tile(np.eye(4), (m, 1, 1))
-    chosen[:, :3, :3] = np.where(pick[:, None, None], r_b, r_a)
+    chosen = np.zeros((m, 4, 4))
+    chosen[:, 3, 3] = 1.0
+    chosen[:, :3, :3] = np.where(pick[:, None, None], two[1], two[0])
     # The centred plate's pose to the plate frame's: q = R (p - c) + t
-    t_pick = np.where(pick[:, None], t[m:], t[:m])
+    t_pick = np.where(pick[:, None], t[1], t[0])
     chosen[:, :3, 3] = t_pick - (chosen[:, :3, :3] @ centroid[:, :, None])[:, :, 0]
     best, converged, in_front = _refine(chosen, pts, uv)
     ok = np.isfinite(np.minimum(cost[0], cost[1])) & converged & in_front & np.all(np.isfinite(best), axis=(1, 2))
@@ -106,13 +106,14 @@ def _homographies(px, py, u, v) -> np.ndarray:
     image points' centroid: the normalised homography's ``H[2, 2]`` is near 1, never 0, and fixing it at 1 leaves
     an 8-unknown linear least-squares problem (one batched 8 x 8 solve instead of a null vector per image).
     """
-    s_p = np.sqrt(2.0) / np.sqrt(px * px + py * py).mean(axis=1)
-    cu, cv = u.mean(axis=1), v.mean(axis=1)
+    m, n = px.shape
+    # (Means as sums over the count: np.mean's arithmetic.)
+    s_p = np.sqrt(2.0) / (np.sqrt(px * px + py * py).sum(axis=1) / n)
+    cu, cv = u.sum(axis=1) / n, v.sum(axis=1) / n
     du, dv = u - cu[:, None], v - cv[:, None]
-    s_i = np.sqrt(2.0) / np.sqrt(du * du + dv * dv).mean(axis=1)
+    s_i = np.sqrt(2.0) / (np.sqrt(du * du + dv * dv).sum(axis=1) / n)
     x1, y1 = px * s_p[:, None], py * s_p[:, None]
     x2, y2 = du * s_i[:, None], dv * s_i[:, None]
-    m, n = px.shape
     # Rows [x1, y1, 1, 0, 0, 0, -x2 x1, -x2 y1] h = x2 and [0, 0, 0, x1, y1, 1, -y2 x1, -y2 y1] h = y2, laid out
     # (M, 8, 2, N): each unknown's coefficients one contiguous block (u's rows, then v's)
     a = np.zeros((m, 8, 2, n))
@@ -135,9 +136,10 @@ def _homographies(px, py, u, v) -> np.ndarray:
     return out / out[:, 2:3, 2:3]
 
 
-def _ippe_rotations(h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The two (M, 3, 3) rotations of IPPE (its algorithm 1) from homographies of centred plate points (``H[2, 2]
-    = 1``): from the Jacobian ``J`` of the homography at the centroid and the centroid's image ``(p, q)``."""
+def _ippe_rotations(h: np.ndarray) -> np.ndarray:
+    """The two rotations of IPPE (its algorithm 1), (2, M, 3, 3), from homographies of centred plate points
+    (``H[2, 2] = 1``): from the Jacobian ``J`` of the homography at the centroid and the centroid's image
+    ``(p, q)``."""
     p, q = h[:, 0, 2], h[:, 1, 2]
     j00, j01 = h[:, 0, 0] - h[:, 2, 0] * p, h[:, 0, 1] - h[:, 2, 1] * p
     j10, j11 = h[:, 1, 0] - h[:, 2, 0] * q, h[:, 1, 1] - h[:, 2, 1] * q
@@ -174,29 +176,30 @@ def _ippe_rotations(h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     local[0, :, 0, 2], local[0, :, 1, 2] = cross0, cross1
     local[1, :, 0, 2], local[1, :, 1, 2] = -cross0, -cross1
     local[:, :, 2, 2] = r00 * r11 - r01 * r10
-    out = rv @ local
-    return out[0], out[1]
+    return rv @ local
 
 
 def _translations(r, px, py, u, v) -> tuple[np.ndarray, np.ndarray]:
-    """(M, 3) translations of the centred plate for rotations ``r`` (M, 3, 3), by linear least squares of
-    ``u (q_z + t_z) = q_x + t_x``, ``v (q_z + t_z) = q_y + t_y`` with ``q = R [px, py, 0]``, and (M,) the sums of
-    squared ideal-coordinate distances at those poses."""
-    qx = r[:, 0, 0:1] * px + r[:, 0, 1:2] * py
-    qy = r[:, 1, 0:1] * px + r[:, 1, 1:2] * py
-    qz = r[:, 2, 0:1] * px + r[:, 2, 1:2] * py
+    """(2, M, 3) translations of the centred plate for IPPE's two rotations ``r`` (2, M, 3, 3) of M images (plate
+    points ``px, py`` and ideal coordinates ``u, v``, each (M, N)), by linear least squares of ``u (q_z + t_z) =
+    q_x + t_x``, ``v (q_z + t_z) = q_y + t_y`` with ``q = R [px, py, 0]``, and (2, M) the sums of squared
+    ideal-coordinate distances at those poses."""
+    qx = r[..., 0, 0:1] * px + r[..., 0, 1:2] * py  # (2, M, N)
+    qy = r[..., 1, 0:1] * px + r[..., 1, 1:2] * py
+    qz = r[..., 2, 0:1] * px + r[..., 2, 1:2] * py
     # Rows (-1, 0, u) and (0, -1, v), right-hand sides qx - u qz and qy - v qz
     bx, by = qx - u * qz, qy - v * qz
-    normal = np.zeros((len(r), 3, 3))
-    normal[:, 0, 0] = normal[:, 1, 1] = px.shape[1]
-    normal[:, 0, 2] = normal[:, 2, 0] = -u.sum(axis=1)
-    normal[:, 1, 2] = normal[:, 2, 1] = -v.sum(axis=1)
-    normal[:, 2, 2] = (u * u + v * v).sum(axis=1)
-    rhs = np.stack([-bx.sum(axis=1), -by.sum(axis=1), (u * bx + v * by).sum(axis=1)], axis=1)
-    t = _solve_or_nan(normal, rhs)
-    z = qz + t[:, 2:3]
-    du, dv = u - (qx + t[:, 0:1]) / z, v - (qy + t[:, 1:2]) / z
-    return t, (du * du + dv * dv).sum(axis=1)
+    m = len(u)
+    normal = np.zeros((2, m, 3, 3))  # (the same for both rotations)
+    normal[..., 0, 0] = normal[..., 1, 1] = px.shape[1]
+    normal[..., 0, 2] = normal[..., 2, 0] = -u.sum(axis=1)
+    normal[..., 1, 2] = normal[..., 2, 1] = -v.sum(axis=1)
+    normal[..., 2, 2] = (u * u + v * v).sum(axis=1)
+    rhs = np.stack([-bx.sum(axis=2), -by.sum(axis=2), (u * bx + v * by).sum(axis=2)], axis=2)
+    t = _solve_or_nan(normal.reshape(2 * m, 3, 3), rhs.reshape(2 * m, 3)).reshape(2, m, 3)
+    z = qz + t[..., 2:3]
+    du, dv = u - (qx + t[..., 0:1]) / z, v - (qy + t[..., 1:2]) / z
+    return t, (du * du + dv * dv).sum(axis=2)
 
 
 def _solve_or_nan(normal: np.ndarray, rhs: np.ndarray) -> np.ndarray:
