@@ -402,34 +402,41 @@ def exp_se3(xi: np.ndarray) -> np.ndarray:
     th2 = np.einsum("mi,mi->m", w, w)
     small = th2 < 1e-10
     # Each coefficient by its series where the angle is tiny and its closed form elsewhere, elementwise (only the
-    # branches some twist needs are computed: a Gauss-Newton's last steps are all tiny).
+    # branches some twist needs are computed: a Gauss-Newton's last steps are all tiny). The three in one array
+    # (a, b, c), so that a K + b K^2 and b K + c K^2 are one product each.
+    coef = np.empty((3, m))
     any_small = bool(small.any())
     if any_small and bool(small.all()):
-        a, b, c = 1.0 - th2 / 6.0, 0.5 - th2 / 24.0, 1.0 / 6.0 - th2 / 120.0
+        np.subtract(_SERIES_FIRST, th2 / _SERIES_DIVISORS, out=coef)
     else:
         th2_safe = np.where(small, 1.0, th2) if any_small else th2
         th = np.sqrt(th2_safe)
         sin = np.sin(th)
-        a, b, c = sin / th, (1.0 - np.cos(th)) / th2_safe, (th - sin) / (th2_safe * th)
+        np.divide(sin, th, out=coef[0])
+        np.divide(1.0 - np.cos(th), th2_safe, out=coef[1])
+        np.divide(th - sin, th2_safe * th, out=coef[2])
         if any_small:
-            a = np.where(small, 1.0 - th2 / 6.0, a)
-            b = np.where(small, 0.5 - th2 / 24.0, b)
-            c = np.where(small, 1.0 / 6.0 - th2 / 120.0, c)
-    a, b, c = a[:, None, None], b[:, None, None], c[:, None, None]
-    skew = np.zeros((m, 3, 3))
-    # [[0, -w2, w1], [w2, 0, -w0], [-w1, w0, 0]]: its six entries in one assignment
-    skew.reshape(m, 9)[:, _SKEW_ENTRIES] = w[:, _SKEW_COMPONENTS] * _SKEW_SIGNS
+            np.copyto(coef, _SERIES_FIRST - th2 / _SERIES_DIVISORS, where=small)
+    # [[0, -w2, w1], [w2, 0, -w0], [-w1, w0, 0]]: each entry one component (times +-1, plus zeros: exact)
+    skew = (w @ _SKEW_MAP).reshape(m, 3, 3)
     skew2 = skew @ skew
+    # (I + a K + b K^2, I + b K + c K^2), each sum in the order written
+    both = (_EYE3 + coef[:2, :, None, None] * skew) + coef[1:, :, None, None] * skew2
     out = np.zeros((m, 4, 4))
-    out[:, :3, :3] = _EYE3 + a * skew + b * skew2
-    out[:, :3, 3] = ((_EYE3 + b * skew + c * skew2) @ v[:, :, None])[:, :, 0]
+    out[:, :3, :3] = both[0]
+    np.matmul(both[1], v[:, :, None], out=out[:, :3, 3:])
     out[:, 3, 3] = 1.0
     return out
 
 
-_SKEW_ENTRIES = np.array([1, 2, 3, 5, 6, 7])  # (0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1) of a 3 x 3
-_SKEW_COMPONENTS = np.array([2, 1, 2, 0, 1, 0])
-_SKEW_SIGNS = np.array([-1.0, 1.0, 1.0, -1.0, -1.0, 1.0])
+# The series' constant terms and the divisors of th^2 (a = 1 - th^2 / 6, b = 1/2 - th^2 / 24, c = 1/6 - th^2 / 120)
+_SERIES_FIRST = np.array([[1.0], [0.5], [1.0 / 6.0]])
+_SERIES_DIVISORS = np.array([[6.0], [24.0], [120.0]])
+# w @ _SKEW_MAP is the skew matrix of w, flattened: [[0, -w2, w1], [w2, 0, -w0], [-w1, w0, 0]]
+_SKEW_MAP = np.zeros((3, 9))
+_SKEW_MAP[[2, 1, 2, 0, 1, 0], [1, 2, 3, 5, 6, 7]] = [-1.0, 1.0, 1.0, -1.0, -1.0, 1.0]
+for _constant in (_SERIES_FIRST, _SERIES_DIVISORS, _SKEW_MAP):
+    _constant.flags.writeable = False
 
 _EYE3 = np.eye(3)
 _EYE3.flags.writeable = False
