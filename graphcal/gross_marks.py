@@ -223,8 +223,8 @@ class _ImageFits:
         """The fits of the images ``rows`` only (positions in this batch)."""
         out = object.__new__(_ImageFits)
         out.camera = self.camera
-        for name in ("counts", "mask", "points", "_points_h", "_points_planar", "pixels", "active", "deleted", "judged", "level",
-                     "worst_residual", "worst", "_probe_pose", "pose", "kept", "norms"):  # fmt: skip
+        for name in ("counts", "mask", "points", "_points_h", "_points_planar", "pixels", "active", "deleted",
+                     "judged", "level", "worst_residual", "worst", "_probe_pose", "pose", "kept", "norms"):  # fmt: skip
             setattr(out, name, getattr(self, name)[rows].copy())
         return out
 
