@@ -136,11 +136,12 @@ def _finite_pose(rvec: np.ndarray, tvec: np.ndarray) -> bool:
     return all(map(math.isfinite, rvec.ravel().tolist() + tvec.ravel().tolist()))
 
 
-# The PnP pose of each Observation, computed once: {id(observation): (camera, camera's parameters, pose)}. The start
-# values, the gross-mark screen, the quality outputs, the input check, the chain test and the cross-check's refits
-# all ask for the same poses (issue 17). An entry holds its camera, so that ``is`` cannot match a new camera at a
-# reused address, and goes when its observation does (weakref.finalize); an observation's arrays are read-only.
-_PNP_POSES: dict[int, tuple[CameraModel, object, np.ndarray]] = {}
+# The PnP pose of each Observation, computed once: {id(observation): (camera, its parameters, pose, a weak reference
+# to the observation)}. The start values, the gross-mark screen, the quality outputs, the input check, the chain test
+# and the cross-check's refits all ask for the same poses (issue 17). An entry holds its camera, so that ``is`` cannot
+# match a new camera at a reused address, and goes when its observation does (the reference's callback: a plain weak
+# reference, cheaper than weakref.finalize); an observation's arrays are read-only.
+_PNP_POSES: dict[int, tuple[CameraModel, object, np.ndarray, weakref.ref]] = {}
 
 
 def _camera_state(camera: CameraModel) -> object:
@@ -217,9 +218,10 @@ def _store(observation: Observation, camera: CameraModel, state: object, pose: n
     key = id(observation)
     pose = np.array(pose)
     pose.flags.writeable = False
-    if key not in _PNP_POSES:
-        weakref.finalize(observation, _PNP_POSES.pop, key, None)
-    _PNP_POSES[key] = (camera, state, pose)
+    cached = _PNP_POSES.get(key)
+    # (The entry's reference calls back when the observation goes, before its address can be reused.)
+    ref = weakref.ref(observation, lambda _, key=key: _PNP_POSES.pop(key, None)) if cached is None else cached[3]
+    _PNP_POSES[key] = (camera, state, pose, ref)
     return pose
 
 
