@@ -100,7 +100,10 @@ def _ideal_coordinates(camera: CameraModel, pixels) -> list:
             except GraphcalError:
                 parts.append(None)
         return [None if d is None else d[:, :2] / d[:, 2:3] for d in parts]
-    return np.split(directions[:, :2] / directions[:, 2:3], np.cumsum([len(a) for a in arrays])[:-1])
+    ideal = directions[:, :2] / directions[:, 2:3]
+    if len({len(a) for a in arrays}) == 1:  # (as a rule: every image as many marks, one reshape for the split)
+        return list(ideal.reshape(len(arrays), len(arrays[0]), 2))
+    return np.split(ideal, np.cumsum([len(a) for a in arrays])[:-1])
 
 
 def _opencv_pose(camera: CameraModel, points: np.ndarray, pixels, i: int) -> np.ndarray:

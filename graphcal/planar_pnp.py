@@ -56,13 +56,16 @@ def planar_poses(points_cal, ideal) -> tuple[np.ndarray, np.ndarray]:
         Whether the image's pose was found here (False: solve it another way).
     """
     m = len(points_cal)
-    poses = np.tile(np.eye(4), (m, 1, 1))
+    poses = np.zeros((m, 4, 4))
+    poses[:, 0, 0] = poses[:, 1, 1] = poses[:, 2, 2] = poses[:, 3, 3] = 1.0
     served = np.zeros(m, dtype=bool)
     counts = np.array([len(p) for p in points_cal], dtype=int)
-    for n in np.unique(counts[counts >= MIN_POINTS]).tolist():
-        rows = np.flatnonzero(counts == n)
-        pts = np.array([points_cal[i] for i in rows], dtype=float)
-        uv = np.array([ideal[i] for i in rows], dtype=float)
+    same = m > 0 and counts.min() == counts.max()  # (as a rule: one group of all images, stacked as they come)
+    groups = ([int(counts[0])] if counts[0] >= MIN_POINTS else []) if same else counts[counts >= MIN_POINTS]
+    for n in np.unique(groups).tolist() if not same else groups:
+        rows = np.arange(m) if same else np.flatnonzero(counts == n)
+        pts = np.array(points_cal if same else [points_cal[i] for i in rows], dtype=float)
+        uv = np.array(ideal if same else [ideal[i] for i in rows], dtype=float)
         # One plane z = const of the plate frame (initialize's test for IPPE)
         z = pts[:, :, 2]
         extent = np.maximum(1.0, pts.max(axis=(1, 2)) - pts.min(axis=(1, 2)))
