@@ -492,10 +492,10 @@ def left_perturbation_rows(x: np.ndarray, y: np.ndarray, z: np.ndarray, jacobian
     d p gives ``[p x a, a]``. ``jacobian`` (6, K): d pixel_k / d p_i in row 3 k + i (as
     :meth:`graphcal.cameras.CameraModel.project_planes` returns it)."""
     out = np.empty((2, 6, x.size))
-    for k in (0, 1):
-        a0, a1, a2 = jacobian[3 * k], jacobian[3 * k + 1], jacobian[3 * k + 2]
-        np.subtract(y * a2, z * a1, out=out[k, 0])
-        np.subtract(z * a0, x * a2, out=out[k, 1])
-        np.subtract(x * a1, y * a0, out=out[k, 2])
-        out[k, 3:] = jacobian[3 * k : 3 * k + 3]
+    rows = jacobian.reshape(2, 3, -1)  # (both coordinates' rows in each product)
+    a0, a1, a2 = rows[:, 0], rows[:, 1], rows[:, 2]
+    np.subtract(y * a2, z * a1, out=out[:, 0])
+    np.subtract(z * a0, x * a2, out=out[:, 1])
+    np.subtract(x * a1, y * a0, out=out[:, 2])
+    out[:, 3:] = rows
     return out

@@ -10,6 +10,7 @@
   less what the step explains) instead of evaluating the marks again at the new poses: within 1e-12 relative of a
   fresh evaluation at the returned poses (the sums' own rounding at two poses 1e-14 apart is 1e-14; measured
   7e-14 of main's floor, whose last evaluation sits 4e-14 further along), the poses bit for bit main's.
+* ``left_perturbation_rows`` forms both pixel coordinates' cross products in one product each: bit for bit.
 * The ideal coordinates of images with equal mark counts are split by one reshape: the same arrays as
   ``np.split``'s.
 """
@@ -158,3 +159,21 @@ def test_ideal_coordinates_split_by_one_reshape_are_np_splits():
     assert len(got) == len(former) and all(a.tobytes() == b.tobytes() for a, b in zip(got, former))
     uneven = pixels[:3] + [pixels[3][:20]]  # (unequal counts: np.split itself)
     assert [len(a) for a in _ideal_coordinates(camera, uneven)] == [49, 49, 49, 20]
+
+
+def test_the_left_perturbation_rows_are_the_former_codes_bit_for_bit():
+    """Both pixel coordinates' cross products in one product each (graphcal.transforms.left_perturbation_rows), as
+    the former loop over the two computed them."""
+    from graphcal.transforms import left_perturbation_rows
+
+    rng = np.random.default_rng(8)
+    x, y, z = rng.normal(size=(3, 500))
+    jacobian = rng.normal(size=(6, 500))
+    former = np.empty((2, 6, 500))
+    for k in (0, 1):
+        a0, a1, a2 = jacobian[3 * k], jacobian[3 * k + 1], jacobian[3 * k + 2]
+        np.subtract(y * a2, z * a1, out=former[k, 0])
+        np.subtract(z * a0, x * a2, out=former[k, 1])
+        np.subtract(x * a1, y * a0, out=former[k, 2])
+        former[k, 3:] = jacobian[3 * k : 3 * k + 3]
+    assert left_perturbation_rows(x, y, z, jacobian).tobytes() == former.tobytes()
