@@ -329,9 +329,10 @@ class _ImageFits:
         (M, 4, 4), each image until its own step is negligible: (pose, residuals (M, N, 2) measured minus
         projected, pixels, their Jacobian (M, N, 2, 6), or None without ``jacobian``). ``linearised``: the
         residuals and Jacobian at ``pose``, when the caller has them (another fit of the same images ended there).
-        ``marks``: (plate points (M, 3, K) as coordinate planes, pixels (M, K, 2)) of the images ``rows`` to fit
-        instead of theirs (all of them active: ``active`` None). Without ``residuals`` only the pose is returned
-        (residuals and Jacobian None): the caller evaluates other marks at it. ``normals`` (M, 6, 6), with
+        ``marks``: (plate points (M, 4, K) as homogeneous coordinate planes, pixels (M, K, 2)) of the images
+        ``rows`` to fit instead of theirs (all of them active: ``active`` None). Without ``residuals`` only the
+        pose is returned (residuals and Jacobian None): the caller evaluates other marks at it. ``normals``
+        (M, 6, 6), with
         ``jacobian``: filled with the normal matrices ``J^T J`` of the active marks' Jacobian returned (for
         :meth:`_deleted`: the products the steps formed, not formed again).
 
