@@ -116,12 +116,17 @@ def _opencv_pose(camera: CameraModel, points: np.ndarray, pixels, i: int) -> np.
     depth = obj[:, 2]
     planar = depth.max() - depth.min() < 1e-12 * max(1.0, float(obj.max() - obj.min()))
     flags = cv2.SOLVEPNP_IPPE if planar else cv2.SOLVEPNP_ITERATIVE
-    ok, rvec, tvec = cv2.solvePnP(obj, img, _VIRTUAL_K, None, flags=flags)
-    # IPPE can report success with a NaN pose (a plate turned about one camera axis): fall back.
+    try:
+        ok, rvec, tvec = cv2.solvePnP(obj, img, _VIRTUAL_K, None, flags=flags)
+        # IPPE can report success with a NaN pose (a plate turned about one camera axis): fall back.
+        if not ok or not _finite_pose(rvec, tvec):
+            ok, rvec, tvec = cv2.solvePnP(obj, img, _VIRTUAL_K, None, flags=cv2.SOLVEPNP_ITERATIVE)
+    except cv2.error:  # (the iterative PnP refuses fewer than 6 marks where IPPE found none: marks in a line)
+        ok = False
     if not ok or not _finite_pose(rvec, tvec):
-        ok, rvec, tvec = cv2.solvePnP(obj, img, _VIRTUAL_K, None, flags=cv2.SOLVEPNP_ITERATIVE)
-    if not ok or not _finite_pose(rvec, tvec):
-        raise InputError(f"observations[{i}]", "PnP found no plate pose for this image's marks")
+        raise InputError(
+            f"observations[{i}]", f"PnP found no plate pose for this image's {len(obj)} marks (all in one line?)"
+        )
     rvec, tvec = cv2.solvePnPRefineLM(obj, img, _VIRTUAL_K, None, rvec, tvec)
     h = np.eye(4)
     h[:3, :3] = cv2.Rodrigues(rvec)[0]
@@ -236,10 +241,15 @@ def plate_poses(problem: HandEyeProblem, images=None) -> np.ndarray:
     marks = [o for o in obs if isinstance(o, Observation)]
     out = []
     pose_of = None
-    for o in obs:
+    for i, o in zip(idx, obs):
         if isinstance(o, Observation):
             pose_of = pose_of or plate_pose_reader(problem.camera, marks)  # (all marks' poses in one batch)
-            out.append(pose_of(o))
+            try:
+                out.append(pose_of(o))
+            except InputError as exc:  # (a single image's PnP names it observations[0]: the problem's index)
+                if exc.parameter != "observations[0]":
+                    raise
+                raise InputError(f"observations[{i}]", exc.problem) from None
         else:
             out.append(np.array(o.cam_H_cal))
     return np.array(out)

@@ -177,3 +177,18 @@ def test_the_left_perturbation_rows_are_the_former_codes_bit_for_bit():
         np.subtract(x * a1, y * a0, out=former[k, 2])
         former[k, 3:] = jacobian[3 * k : 3 * k + 3]
     assert left_perturbation_rows(x, y, z, jacobian).tobytes() == former.tobytes()
+
+
+def test_an_image_whose_few_marks_lie_in_one_line_is_named_not_an_opencv_error():
+    """Five marks in one row of the plate: IPPE finds no pose and OpenCV's iterative PnP refuses fewer than six
+    (it raised cv2.error through calibrate()): an InputError naming the problem's image."""
+    from dataclasses import replace
+
+    from graphcal import calibrate
+    from graphcal.errors import InputError
+
+    problem = make_scene("moving", num_images=10, seed=4).problem
+    obs = list(problem.observations)
+    obs[3] = Observation(obs[3].points_cal[:5].copy(), obs[3].pixels[:5].copy())
+    with pytest.raises(InputError, match=r"observations\[3\]: PnP found no plate pose for this image's 5 marks"):
+        calibrate(replace(problem, observations=tuple(obs)))
