@@ -378,6 +378,11 @@ class _ImageFits:
                 pose[moving] = _exp_se3(step) @ pose[moving]
             done = np.abs(step).max(axis=1) < 1e-9  # rad and length unit
             if done.any():
+                if not residuals:  # (the caller evaluates its marks at the poses: nothing to move or keep)
+                    moving = moving[~done]
+                    if not len(moving):
+                        return pose, None, None
+                    continue
                 stop = moving[done] if not done.all() else moving
                 moved = r - (j_flat @ step[:, :, None]).reshape(r.shape)  # (every mark's: the fit predicts all)
                 if done.all() and every:
