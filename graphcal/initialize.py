@@ -100,7 +100,10 @@ def _ideal_coordinates(camera: CameraModel, pixels) -> list:
             except GraphcalError:
                 parts.append(None)
         return [None if d is None else d[:, :2] / d[:, 2:3] for d in parts]
-    return np.split(directions[:, :2] / directions[:, 2:3], np.cumsum([len(a) for a in arrays])[:-1])
+    ideal = directions[:, :2] / directions[:, 2:3]
+    if len({len(a) for a in arrays}) == 1:  # (as a rule: every image as many marks, one reshape for the split)
+        return list(ideal.reshape(len(arrays), len(arrays[0]), 2))
+    return np.split(ideal, np.cumsum([len(a) for a in arrays])[:-1])
 
 
 def _opencv_pose(camera: CameraModel, points: np.ndarray, pixels, i: int) -> np.ndarray:
@@ -113,12 +116,17 @@ def _opencv_pose(camera: CameraModel, points: np.ndarray, pixels, i: int) -> np.
     depth = obj[:, 2]
     planar = depth.max() - depth.min() < 1e-12 * max(1.0, float(obj.max() - obj.min()))
     flags = cv2.SOLVEPNP_IPPE if planar else cv2.SOLVEPNP_ITERATIVE
-    ok, rvec, tvec = cv2.solvePnP(obj, img, _VIRTUAL_K, None, flags=flags)
-    # IPPE can report success with a NaN pose (a plate turned about one camera axis): fall back.
+    try:
+        ok, rvec, tvec = cv2.solvePnP(obj, img, _VIRTUAL_K, None, flags=flags)
+        # IPPE can report success with a NaN pose (a plate turned about one camera axis): fall back.
+        if not ok or not _finite_pose(rvec, tvec):
+            ok, rvec, tvec = cv2.solvePnP(obj, img, _VIRTUAL_K, None, flags=cv2.SOLVEPNP_ITERATIVE)
+    except cv2.error:  # (the iterative PnP refuses fewer than 6 marks where IPPE found none: marks in a line)
+        ok = False
     if not ok or not _finite_pose(rvec, tvec):
-        ok, rvec, tvec = cv2.solvePnP(obj, img, _VIRTUAL_K, None, flags=cv2.SOLVEPNP_ITERATIVE)
-    if not ok or not _finite_pose(rvec, tvec):
-        raise InputError(f"observations[{i}]", "PnP found no plate pose for this image's marks")
+        raise InputError(
+            f"observations[{i}]", f"PnP found no plate pose for this image's {len(obj)} marks (all in one line?)"
+        )
     rvec, tvec = cv2.solvePnPRefineLM(obj, img, _VIRTUAL_K, None, rvec, tvec)
     h = np.eye(4)
     h[:3, :3] = cv2.Rodrigues(rvec)[0]
@@ -136,11 +144,12 @@ def _finite_pose(rvec: np.ndarray, tvec: np.ndarray) -> bool:
     return all(map(math.isfinite, rvec.ravel().tolist() + tvec.ravel().tolist()))
 
 
-# The PnP pose of each Observation, computed once: {id(observation): (camera, camera's parameters, pose)}. The start
-# values, the gross-mark screen, the quality outputs, the input check, the chain test and the cross-check's refits
-# all ask for the same poses (issue 17). An entry holds its camera, so that ``is`` cannot match a new camera at a
-# reused address, and goes when its observation does (weakref.finalize); an observation's arrays are read-only.
-_PNP_POSES: dict[int, tuple[CameraModel, object, np.ndarray]] = {}
+# The PnP pose of each Observation, computed once: {id(observation): (camera, its parameters, pose, a weak reference
+# to the observation)}. The start values, the gross-mark screen, the quality outputs, the input check, the chain test
+# and the cross-check's refits all ask for the same poses (issue 17). An entry holds its camera, so that ``is`` cannot
+# match a new camera at a reused address, and goes when its observation does (the reference's callback: a plain weak
+# reference, cheaper than weakref.finalize); an observation's arrays are read-only.
+_PNP_POSES: dict[int, tuple[CameraModel, object, np.ndarray, weakref.ref]] = {}
 
 
 def _camera_state(camera: CameraModel) -> object:
@@ -217,9 +226,10 @@ def _store(observation: Observation, camera: CameraModel, state: object, pose: n
     key = id(observation)
     pose = np.array(pose)
     pose.flags.writeable = False
-    if key not in _PNP_POSES:
-        weakref.finalize(observation, _PNP_POSES.pop, key, None)
-    _PNP_POSES[key] = (camera, state, pose)
+    cached = _PNP_POSES.get(key)
+    # (The entry's reference calls back when the observation goes, before its address can be reused.)
+    ref = weakref.ref(observation, lambda _, key=key: _PNP_POSES.pop(key, None)) if cached is None else cached[3]
+    _PNP_POSES[key] = (camera, state, pose, ref)
     return pose
 
 
@@ -231,10 +241,15 @@ def plate_poses(problem: HandEyeProblem, images=None) -> np.ndarray:
     marks = [o for o in obs if isinstance(o, Observation)]
     out = []
     pose_of = None
-    for o in obs:
+    for i, o in zip(idx, obs):
         if isinstance(o, Observation):
             pose_of = pose_of or plate_pose_reader(problem.camera, marks)  # (all marks' poses in one batch)
-            out.append(pose_of(o))
+            try:
+                out.append(pose_of(o))
+            except InputError as exc:  # (a single image's PnP names it observations[0]: the problem's index)
+                if exc.parameter != "observations[0]":
+                    raise
+                raise InputError(f"observations[{i}]", exc.problem) from None
         else:
             out.append(np.array(o.cam_H_cal))
     return np.array(out)

@@ -56,13 +56,16 @@ def planar_poses(points_cal, ideal) -> tuple[np.ndarray, np.ndarray]:
         Whether the image's pose was found here (False: solve it another way).
     """
     m = len(points_cal)
-    poses = np.tile(np.eye(4), (m, 1, 1))
+    poses = np.zeros((m, 4, 4))
+    poses[:, 0, 0] = poses[:, 1, 1] = poses[:, 2, 2] = poses[:, 3, 3] = 1.0
     served = np.zeros(m, dtype=bool)
     counts = np.array([len(p) for p in points_cal], dtype=int)
-    for n in np.unique(counts[counts >= MIN_POINTS]).tolist():
-        rows = np.flatnonzero(counts == n)
-        pts = np.array([points_cal[i] for i in rows], dtype=float)
-        uv = np.array([ideal[i] for i in rows], dtype=float)
+    same = m > 0 and counts.min() == counts.max()  # (as a rule: one group of all images, stacked as they come)
+    groups = ([int(counts[0])] if counts[0] >= MIN_POINTS else []) if same else counts[counts >= MIN_POINTS]
+    for n in np.unique(groups).tolist() if not same else groups:
+        rows = np.arange(m) if same else np.flatnonzero(counts == n)
+        pts = np.array(points_cal if same else [points_cal[i] for i in rows], dtype=float)
+        uv = np.array(ideal if same else [ideal[i] for i in rows], dtype=float)
         # One plane z = const of the plate frame (initialize's test for IPPE)
         z = pts[:, :, 2]
         extent = np.maximum(1.0, pts.max(axis=(1, 2)) - pts.min(axis=(1, 2)))
@@ -78,21 +81,21 @@ def planar_poses(points_cal, ideal) -> tuple[np.ndarray, np.ndarray]:
 def _solve(pts: np.ndarray, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(M, 4, 4) refined poses and (M,) whether each is usable, of M images of N marks each: plate points (M, N,
     3) and ideal coordinates (M, N, 2)."""
-    m = len(pts)
-    centroid = pts.mean(axis=1)
+    m, n = pts.shape[:2]
+    centroid = pts.sum(axis=1) / n  # (np.mean's arithmetic)
     px, py = pts[:, :, 0] - centroid[:, 0:1], pts[:, :, 1] - centroid[:, 1:2]  # the plate's own plane, centred
     u, v = uv[:, :, 0], uv[:, :, 1]
-    r_a, r_b = _ippe_rotations(_homographies(px, py, u, v))
-    # Both rotations' translations and squared distances in one pass over the images twice
-    two = (np.concatenate([px, px]), np.concatenate([py, py]), np.concatenate([u, u]), np.concatenate([v, v]))
-    t, cost = _translations(np.concatenate([r_a, r_b]), *two)
+    two = _ippe_rotations(_homographies(px, py, u, v))  # (2, M, 3, 3)
+    # Both rotations' translations and squared distances in one pass
+    t, cost = _translations(two, px, py, u, v)
     # IPPE's choice (as OpenCV's): of the two, the pose whose start projects the marks closer
-    cost = np.where(np.isfinite(cost), cost, np.inf).reshape(2, m)
+    cost = np.where(np.isfinite(cost), cost, np.inf)
     pick = cost[1] < cost[0]
-    chosen = np.tile(np.eye(4), (m, 1, 1))
-    chosen[:, :3, :3] = np.where(pick[:, None, None], r_b, r_a)
+    chosen = np.zeros((m, 4, 4))
+    chosen[:, 3, 3] = 1.0
+    chosen[:, :3, :3] = np.where(pick[:, None, None], two[1], two[0])
     # The centred plate's pose to the plate frame's: q = R (p - c) + t
-    t_pick = np.where(pick[:, None], t[m:], t[:m])
+    t_pick = np.where(pick[:, None], t[1], t[0])
     chosen[:, :3, 3] = t_pick - (chosen[:, :3, :3] @ centroid[:, :, None])[:, :, 0]
     best, converged, in_front = _refine(chosen, pts, uv)
     ok = np.isfinite(np.minimum(cost[0], cost[1])) & converged & in_front & np.all(np.isfinite(best), axis=(1, 2))
@@ -106,13 +109,14 @@ def _homographies(px, py, u, v) -> np.ndarray:
     image points' centroid: the normalised homography's ``H[2, 2]`` is near 1, never 0, and fixing it at 1 leaves
     an 8-unknown linear least-squares problem (one batched 8 x 8 solve instead of a null vector per image).
     """
-    s_p = np.sqrt(2.0) / np.sqrt(px * px + py * py).mean(axis=1)
-    cu, cv = u.mean(axis=1), v.mean(axis=1)
+    m, n = px.shape
+    # (Means as sums over the count: np.mean's arithmetic.)
+    s_p = np.sqrt(2.0) / (np.sqrt(px * px + py * py).sum(axis=1) / n)
+    cu, cv = u.sum(axis=1) / n, v.sum(axis=1) / n
     du, dv = u - cu[:, None], v - cv[:, None]
-    s_i = np.sqrt(2.0) / np.sqrt(du * du + dv * dv).mean(axis=1)
+    s_i = np.sqrt(2.0) / (np.sqrt(du * du + dv * dv).sum(axis=1) / n)
     x1, y1 = px * s_p[:, None], py * s_p[:, None]
     x2, y2 = du * s_i[:, None], dv * s_i[:, None]
-    m, n = px.shape
     # Rows [x1, y1, 1, 0, 0, 0, -x2 x1, -x2 y1] h = x2 and [0, 0, 0, x1, y1, 1, -y2 x1, -y2 y1] h = y2, laid out
     # (M, 8, 2, N): each unknown's coefficients one contiguous block (u's rows, then v's)
     a = np.zeros((m, 8, 2, n))
@@ -135,9 +139,10 @@ def _homographies(px, py, u, v) -> np.ndarray:
     return out / out[:, 2:3, 2:3]
 
 
-def _ippe_rotations(h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The two (M, 3, 3) rotations of IPPE (its algorithm 1) from homographies of centred plate points (``H[2, 2]
-    = 1``): from the Jacobian ``J`` of the homography at the centroid and the centroid's image ``(p, q)``."""
+def _ippe_rotations(h: np.ndarray) -> np.ndarray:
+    """The two rotations of IPPE (its algorithm 1), (2, M, 3, 3), from homographies of centred plate points
+    (``H[2, 2] = 1``): from the Jacobian ``J`` of the homography at the centroid and the centroid's image
+    ``(p, q)``."""
     p, q = h[:, 0, 2], h[:, 1, 2]
     j00, j01 = h[:, 0, 0] - h[:, 2, 0] * p, h[:, 0, 1] - h[:, 2, 1] * p
     j10, j11 = h[:, 1, 0] - h[:, 2, 0] * q, h[:, 1, 1] - h[:, 2, 1] * q
@@ -174,29 +179,30 @@ def _ippe_rotations(h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     local[0, :, 0, 2], local[0, :, 1, 2] = cross0, cross1
     local[1, :, 0, 2], local[1, :, 1, 2] = -cross0, -cross1
     local[:, :, 2, 2] = r00 * r11 - r01 * r10
-    out = rv @ local
-    return out[0], out[1]
+    return rv @ local
 
 
 def _translations(r, px, py, u, v) -> tuple[np.ndarray, np.ndarray]:
-    """(M, 3) translations of the centred plate for rotations ``r`` (M, 3, 3), by linear least squares of
-    ``u (q_z + t_z) = q_x + t_x``, ``v (q_z + t_z) = q_y + t_y`` with ``q = R [px, py, 0]``, and (M,) the sums of
-    squared ideal-coordinate distances at those poses."""
-    qx = r[:, 0, 0:1] * px + r[:, 0, 1:2] * py
-    qy = r[:, 1, 0:1] * px + r[:, 1, 1:2] * py
-    qz = r[:, 2, 0:1] * px + r[:, 2, 1:2] * py
+    """(2, M, 3) translations of the centred plate for IPPE's two rotations ``r`` (2, M, 3, 3) of M images (plate
+    points ``px, py`` and ideal coordinates ``u, v``, each (M, N)), by linear least squares of ``u (q_z + t_z) =
+    q_x + t_x``, ``v (q_z + t_z) = q_y + t_y`` with ``q = R [px, py, 0]``, and (2, M) the sums of squared
+    ideal-coordinate distances at those poses."""
+    qx = r[..., 0, 0:1] * px + r[..., 0, 1:2] * py  # (2, M, N)
+    qy = r[..., 1, 0:1] * px + r[..., 1, 1:2] * py
+    qz = r[..., 2, 0:1] * px + r[..., 2, 1:2] * py
     # Rows (-1, 0, u) and (0, -1, v), right-hand sides qx - u qz and qy - v qz
     bx, by = qx - u * qz, qy - v * qz
-    normal = np.zeros((len(r), 3, 3))
-    normal[:, 0, 0] = normal[:, 1, 1] = px.shape[1]
-    normal[:, 0, 2] = normal[:, 2, 0] = -u.sum(axis=1)
-    normal[:, 1, 2] = normal[:, 2, 1] = -v.sum(axis=1)
-    normal[:, 2, 2] = (u * u + v * v).sum(axis=1)
-    rhs = np.stack([-bx.sum(axis=1), -by.sum(axis=1), (u * bx + v * by).sum(axis=1)], axis=1)
-    t = _solve_or_nan(normal, rhs)
-    z = qz + t[:, 2:3]
-    du, dv = u - (qx + t[:, 0:1]) / z, v - (qy + t[:, 1:2]) / z
-    return t, (du * du + dv * dv).sum(axis=1)
+    m = len(u)
+    normal = np.zeros((2, m, 3, 3))  # (the same for both rotations)
+    normal[..., 0, 0] = normal[..., 1, 1] = px.shape[1]
+    normal[..., 0, 2] = normal[..., 2, 0] = -u.sum(axis=1)
+    normal[..., 1, 2] = normal[..., 2, 1] = -v.sum(axis=1)
+    normal[..., 2, 2] = (u * u + v * v).sum(axis=1)
+    rhs = np.stack([-bx.sum(axis=2), -by.sum(axis=2), (u * bx + v * by).sum(axis=2)], axis=2)
+    t = _solve_or_nan(normal.reshape(2 * m, 3, 3), rhs.reshape(2 * m, 3)).reshape(2, m, 3)
+    z = qz + t[..., 2:3]
+    du, dv = u - (qx + t[..., 0:1]) / z, v - (qy + t[..., 1:2]) / z
+    return t, (du * du + dv * dv).sum(axis=2)
 
 
 def _solve_or_nan(normal: np.ndarray, rhs: np.ndarray) -> np.ndarray:
@@ -219,39 +225,55 @@ def _refine(pose, pts, uv) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     in front of the camera)."""
     pose = pose.copy()
     m, n = uv.shape[:2]
-    points = np.ascontiguousarray(pts.transpose(0, 2, 1))  # (M, 3, N)
+    points = np.ones((m, 4, n))  # homogeneous (M, 4, N): a point's camera coordinates are one product
+    points[:, :3] = pts.transpose(0, 2, 1)
     measured = np.ascontiguousarray(uv.transpose(0, 2, 1))  # (M, 2, N)
     converged, broken = np.zeros(m, dtype=bool), np.zeros(m, dtype=bool)
-    rows = np.arange(m)  # the images still moving
+    # d (x/z, y/z) / d [rot, trans] of a camera-frame perturbation: rows [q x a, a], a = d ideal / d q; laid out
+    # (M, 6, 2, N) so that each entry is one contiguous block (u's rows, then v's). One buffer for every step (the
+    # images still moving in its first rows), its two zero entries written once.
+    jac = np.empty((m, 6, 2, n))
+    jac[:, 4, 0] = jac[:, 3, 1] = 0.0
+    res = np.empty((m, 2, n))
+    rows = np.arange(m)  # the images still moving, and their poses, points and marks (gathered when one stops)
+    at, at_points, at_measured = pose, points, measured
     for _ in range(_MAX_STEPS):
-        sub = len(rows) < m
-        at = pose[rows] if sub else pose
-        q = at[:, :3, :3] @ (points[rows] if sub else points) + at[:, :3, 3:]
+        k = len(rows)
+        q = at[:, :3] @ at_points  # (k, 3, N)
         iz = 1.0 / q[:, 2]
-        projected = q[:, :2] * iz[:, None]  # (M, 2, N)
+        projected = q[:, :2] * iz[:, None]  # (k, 2, N)
         pu, pv = projected[:, 0], projected[:, 1]
-        # d (x/z, y/z) / d [rot, trans] of a camera-frame perturbation: rows [q x a, a], a = d ideal / d q; laid
-        # out (M, 6, 2, N) so that each entry is one contiguous block (u's rows, then v's)
-        k = len(at)
-        jac = np.empty((k, 6, 2, n))
-        puv = pu * pv
-        jac[:, 0, 0], jac[:, 1, 0], jac[:, 2, 0] = -puv, 1.0 + pu * pu, -pv
-        jac[:, 3, 0], jac[:, 4, 0], jac[:, 5, 0] = iz, 0.0, -pu * iz
-        jac[:, 0, 1], jac[:, 1, 1], jac[:, 2, 1] = -1.0 - pv * pv, puv, pu
-        jac[:, 3, 1], jac[:, 4, 1], jac[:, 5, 1] = 0.0, iz, -pv * iz
-        res = (measured[rows] if sub else measured) - projected
-        a = jac.reshape(k, 6, 2 * n)
-        step = _solve_or_nan(a @ a.transpose(0, 2, 1), (a @ res.reshape(k, 2 * n, 1))[:, :, 0])
+        j = jac[:k]
+        np.multiply(pu, pv, out=j[:, 1, 1])
+        np.negative(j[:, 1, 1], out=j[:, 0, 0])
+        np.multiply(pu, pu, out=j[:, 1, 0])
+        j[:, 1, 0] += 1.0
+        np.multiply(pv, pv, out=j[:, 0, 1])
+        np.subtract(-1.0, j[:, 0, 1], out=j[:, 0, 1])
+        np.negative(pv, out=j[:, 2, 0])
+        j[:, 2, 1] = pu
+        j[:, 3, 0] = j[:, 4, 1] = iz
+        np.multiply(projected, iz[:, None], out=j[:, 5])
+        np.negative(j[:, 5], out=j[:, 5])
+        r = res[:k]
+        np.subtract(at_measured, projected, out=r)
+        a = j.reshape(k, 6, 2 * n)
+        step = _solve_or_nan(a @ a.transpose(0, 2, 1), (a @ r.reshape(k, 2 * n, 1))[:, :, 0])
         bad = ~np.isfinite(step).all(axis=1)  # (a singular system: the image is not served)
         if bad.any():
             step[bad] = 0.0
             broken[rows[bad]] = True
-        pose[rows] = exp_se3(step) @ at
-        small = np.abs(step).max(axis=1) < STEP_TOLERANCE
-        converged[rows[small & ~bad]] = True
-        rows = rows[~(small | bad)]
-        if not len(rows):
-            break
-    z = (pose[:, 2:3, :3] @ points)[:, 0] + pose[:, 2, 3:]
+        at = exp_se3(step) @ at
+        stop = (np.abs(step).max(axis=1) < STEP_TOLERANCE) | bad
+        if stop.any():
+            pose[rows] = at
+            converged[rows[stop & ~bad]] = True
+            if stop.all():
+                break
+            keep = ~stop
+            rows, at, at_points, at_measured = rows[keep], at[keep], at_points[keep], at_measured[keep]
+    else:
+        pose[rows] = at
+    z = (pose[:, 2:3, :3] @ pts.transpose(0, 2, 1))[:, 0] + pose[:, 2, 3:]
     in_front = np.all(z > 0.0, axis=1)
     return pose, converged & ~broken, in_front
