@@ -165,7 +165,7 @@ def _cmd_calibrate(args) -> int:
     from graphcal.app.preload import map_extension_libraries
 
     # gtsam's 39 MB library mapped in a thread while this one imports the job's modules and loads the data set
-    map_extension_libraries("gtsam.gtsam")
+    mapping = map_extension_libraries("gtsam.gtsam")
     from graphcal.app.export import frame_options
     from graphcal.io.folders import check_results_folder
 
@@ -174,6 +174,7 @@ def _cmd_calibrate(args) -> int:
     frames = frame_options(args)
     out_arg = args.out if args.out is not None else _default_out(args.dataset)
     target_dir = check_results_folder(out_arg, force=args.force, parameter="--out")  # refuse early, before detecting
+    mapping.join()  # (done by now: a process whose only thread detects may fork, graphcal.datasets.detection_process)
     # the rest of the job's modules imported while a second thread detects the plate (graphcal.datasets.background)
     dataset = _load(args.dataset, out, args.quiet or out.json, args.manifest, not args.no_report, _calibrate_imports)
     from graphcal.app.collection import resume
@@ -676,7 +677,9 @@ def command() -> None:
     """The ``graphcal`` program (``python -m graphcal``, the ``graphcal`` script): :func:`main` on ``sys.argv``, then
     the process ends with its exit code without tearing the interpreter down (:mod:`graphcal.app.exiting`)."""
     from graphcal.app import collection
+    from graphcal.app.process_settings import configure_process
 
+    configure_process()  # one BLAS thread, the detection in a child process (before numpy is imported)
     collection.pause()  # until calibrate has its modules and data set, or another command starts (app/collection.py)
     code = main()
     from graphcal.app.exiting import end_process

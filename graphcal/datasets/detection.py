@@ -99,9 +99,13 @@ def detect_all(
             for i in range(count):
                 add(i, one(i))
         else:
-            from graphcal.datasets.background import detection_thread
+            from graphcal.datasets.detection_process import can_fork, detection_process
 
-            with detection_thread(count, one) as take:
+            if keep or not can_fork():  # (a kept image is not sent through the pipe: the thread then)
+                from graphcal.datasets.background import detection_thread as detection_worker
+            else:
+                detection_worker = detection_process
+            with detection_worker(count, one) as take:
                 meanwhile()
                 for i in range(count):
                     add(i, take(i))
