@@ -232,3 +232,62 @@ def test_the_program_and_main_give_the_same_calibration(tmp_path, data_dir):
         stdout = [line for line in proc.stdout.splitlines() if "calibrated in" not in line]
         runs[how] = (stdout, proc.stderr, files)
     assert runs["program"] == runs["main"]
+
+
+def _many_images(folder: Path, data_dir: Path, count: int) -> Path:
+    """The ViSP set's eight images and poses, repeated to ``count`` (links), with a manifest for them."""
+    src = data_dir / VISP
+    folder.mkdir()
+    for name in ("camera.xml",):
+        (folder / name).symlink_to(src / name)
+    for k in range(1, count + 1):
+        j = (k - 1) % 8 + 1
+        (folder / f"image-{k}.png").symlink_to(src / f"image-{j}.png")
+        (folder / f"pose_fPe_{k}.yaml").symlink_to(src / f"pose_fPe_{j}.yaml")
+    text = _manifest(VISP).read_text(encoding="utf-8")
+    text = text.replace("indices: [1, 2, 3, 4, 5, 6, 7, 8]", f"indices: [{', '.join(map(str, range(1, count + 1)))}]")
+    assert "indices: [1, 2, 3, 4, 5, 6, 7, 8, 9," in text
+    manifest = folder / "graphcal.yaml"
+    manifest.write_text(text, encoding="utf-8")
+    return manifest
+
+
+def _processes_naming(text: str) -> list[int]:
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if text.encode() in (entry / "cmdline").read_bytes():
+                    found.append(int(entry.name))
+            except OSError:
+                pass
+    return found
+
+
+def test_a_stopped_program_leaves_no_child_detecting(tmp_path, data_dir):
+    """SIGTERM while the child detects: the program ends with 143, its partial folder removed, and the child (whose
+    command line is the program's) is gone with it."""
+    import signal
+    import time
+
+    folder = tmp_path / "many"
+    manifest = _many_images(folder, data_dir, 400)
+    out = tmp_path / "out"
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    env["PYTHONPATH"] = str(REPO)
+    argv = [sys.executable, "-m", "graphcal", "calibrate", str(folder), "--manifest", str(manifest), "--no-report",
+            "--no-cross-check", "--quiet", "--out", str(out)]  # fmt: skip
+    proc = subprocess.Popen(argv, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while len(_processes_naming(str(manifest))) < 2 and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)  # until the child is forked (two processes with the program's command line)
+    time.sleep(1.0)  # the parent's imports done (a signal inside an extension's initialisation is another matter)
+    assert proc.poll() is None, proc.communicate()
+    assert len(_processes_naming(str(manifest))) == 2  # the child still detects (400 images take a few seconds)
+    proc.send_signal(signal.SIGTERM)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 143, stderr
+    assert "stopped by SIGTERM" in stderr
+    time.sleep(0.2)
+    assert _processes_naming(str(manifest)) == []
+    assert not out.exists() and not [p for p in tmp_path.iterdir() if p.name.startswith(".out")]

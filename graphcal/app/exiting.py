@@ -4,9 +4,10 @@ A ``graphcal calibrate`` process has imported numpy, OpenCV and gtsam and holds 
 interpreter down (freeing every module and object, then the libraries' C++ destructors) took about 60 ms of its
 0.6 s on the ViSP set (bench/job.py; docs/benchmarks.md), for nothing the user sees. The process therefore ends with
 ``os._exit`` once the exit work that does matter is done, in the order the interpreter would do it: the other
-non-daemon threads joined, the ``atexit`` functions run (the ``logging`` handlers' shutdown among them), stdout and
-stderr flushed. Every file graphcal writes is closed before (results folders are renamed into place), and the
-results folder's lock is a ``flock`` that the kernel releases with the descriptor.
+non-daemon threads joined (and the detection's forked child reaped, :mod:`graphcal.datasets.detection_process`),
+the ``atexit`` functions run (the ``logging`` handlers' shutdown among them), stdout and stderr flushed. Every file
+graphcal writes is closed before (results folders are renamed into place), and the results folder's lock is a
+``flock`` that the kernel releases with the descriptor.
 
 Only the command's entry points (``python -m graphcal``, the ``graphcal`` script) end this way;
 :func:`graphcal.cli.main` itself returns its exit code (tests and scripts call it in their own process).
@@ -35,6 +36,9 @@ def end_process(code: int) -> NoReturn:
     for thread in threading.enumerate():
         if thread is not main and not thread.daemon:
             thread.join()
+    children = sys.modules.get("graphcal.datasets.detection_process")
+    if children is not None:  # the detection's child, long done: reaped (its CPU time counted in the program's)
+        children.reap_children()
     atexit._run_exitfuncs()
     for stream in (sys.stdout, sys.stderr):
         try:
