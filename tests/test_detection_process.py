@@ -291,3 +291,13 @@ def test_a_stopped_program_leaves_no_child_detecting(tmp_path, data_dir):
     time.sleep(0.2)
     assert _processes_naming(str(manifest)) == []
     assert not out.exists() and not [p for p in tmp_path.iterdir() if p.name.startswith(".out")]
+
+
+def test_a_fork_that_fails_leaves_the_detection_to_the_thread(monkeypatch):
+    def no_fork():
+        raise BlockingIOError(11, "Resource temporarily unavailable")
+
+    monkeypatch.setattr(os, "fork", no_fork)
+    with in_child(3, lambda i: (None, f"image {i} in {threading.current_thread().name}", None)) as take:
+        got = [take(i) for i in range(3)]
+    assert [reason for _, reason, _ in got] == [f"image {i} in graphcal-detect" for i in range(3)]

@@ -20,7 +20,8 @@ child; the parent reaps it without waiting (a child still ending, which has sent
 Only the ``graphcal`` program's own process forks (:func:`allow`, called by :func:`graphcal.cli.command`; tests and
 scripts that call :func:`graphcal.cli.main` or :func:`graphcal.load_dataset` keep the thread), only on Linux, only
 when no other thread runs (a fork copies one thread: a lock another thread held would stay locked in the child), and
-only when no decoded image is kept for the report (``--no-report``: images are not sent through the pipe).
+only when no decoded image is kept for the report (``--no-report``: images are not sent through the pipe). Where
+the pipe or the fork fails (no descriptor left, a process limit), the thread detects instead.
 """
 
 from __future__ import annotations
@@ -73,10 +74,25 @@ def detection_process(count: int, detect_one: Callable[[int], Any]) -> Iterator[
     import fcntl
     import pickle
 
-    read_fd, write_fd = os.pipe()
+    try:
+        read_fd, write_fd = os.pipe()
+    except OSError:  # (no descriptors left): the thread instead
+        read_fd = write_fd = -1
     with contextlib.suppress(OSError, AttributeError):  # (a smaller buffer only makes the child wait sooner)
         fcntl.fcntl(write_fd, fcntl.F_SETPIPE_SZ, _PIPE_SIZE)
-    pid = os.fork()
+    try:
+        pid = os.fork() if read_fd >= 0 else -1
+    except OSError:  # (a process limit): the thread instead
+        pid = -1
+    if pid < 0:
+        for fd in (read_fd, write_fd):
+            with contextlib.suppress(OSError):
+                os.close(fd)
+        from graphcal.datasets.background import detection_thread
+
+        with detection_thread(count, detect_one) as take:
+            yield take
+        return
     if pid == 0:  # the child: detect, send, and end without any of the parent's exit work
         try:
             os.close(read_fd)
