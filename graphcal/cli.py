@@ -604,7 +604,7 @@ def _one_line(text: str) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code (see :data:`EXIT_CODES`)."""
-    from graphcal.app.interrupts import Interrupted, exit_code, handle_signals, stdout_closed
+    from graphcal.app.interrupts import Interrupted, exit_code, handle_signals, interruption_behind, stdout_closed
 
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv
@@ -654,6 +654,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         stdout_closed()
         return EXIT_STDOUT_CLOSED
     except Exception as exc:  # noqa: BLE001 - the one place that turns errors into exit codes
+        stopped = interruption_behind(exc)
+        if stopped is not None:  # a signal inside an extension's import: that import's error, the signal's exit
+            print("", file=sys.stderr)
+            return fail(exit_code(stopped), f"stopped by {stopped.signame}" if isinstance(stopped, Interrupted)
+                        else "interrupted")  # fmt: skip
         if debug:
             import traceback  # (only here: linecache and tokenize cost a few ms at every start)
 

@@ -4,7 +4,9 @@ SIGTERM and SIGHUP are handled like Ctrl-C: they raise :class:`Interrupted` (a `
 thread, so the partial results folder is removed on the way out exactly as for Ctrl-C, and the command exits with
 128 + the signal's number, as a shell reports a process the signal ended (130 SIGINT, 129 SIGHUP, 143 SIGTERM).
 A closed stdout ends the command quietly with 141 (128 + SIGPIPE), following the Python documentation's recipe
-(stdout is pointed at the null device, so that nothing else fails on the way out).
+(stdout is pointed at the null device, so that nothing else fails on the way out). A signal that arrives while an
+extension module initialises comes out as that module's ImportError: :func:`interruption_behind` finds the
+signal behind it, and the command ends as for the signal.
 """
 
 from __future__ import annotations
@@ -16,7 +18,9 @@ import sys
 import threading
 from collections.abc import Iterator
 
-__all__ = ["Interrupted", "exit_code", "handle_signals", "stdout_closed"]
+__all__ = ["Interrupted", "exit_code", "handle_signals", "interruption_behind", "stdout_closed"]
+
+_RECEIVED: list[int] = []  # the signals handle_signals' handler turned into Interrupted, in order
 
 
 class Interrupted(KeyboardInterrupt):
@@ -34,7 +38,26 @@ def exit_code(exc: KeyboardInterrupt) -> int:
 
 
 def _raise(signum: int, _frame) -> None:
+    _RECEIVED.append(int(signum))
     raise Interrupted(signum)
+
+
+def interruption_behind(exc: BaseException) -> KeyboardInterrupt | None:
+    """The interruption that caused ``exc``, an exception other than the interruption itself, or None.
+
+    A signal's exception raised while an extension module initialises (numpy's, gtsam's: the first quarter second of
+    ``graphcal calibrate``) comes out as that module's ``ImportError`` ("initialization failed", "Importing the
+    numpy C-extensions failed"), with the interruption as its cause or context, or lost: a SIGTERM or SIGHUP that
+    :func:`handle_signals` turned into :class:`Interrupted` is remembered here, and a Ctrl-C found in the chain.
+    """
+    seen: set[int] = set()
+    link: BaseException | None = exc
+    while link is not None and id(link) not in seen:
+        if isinstance(link, KeyboardInterrupt):
+            return link
+        seen.add(id(link))
+        link = link.__cause__ or link.__context__
+    return Interrupted(_RECEIVED[-1]) if _RECEIVED else None
 
 
 @contextlib.contextmanager
@@ -48,6 +71,7 @@ def handle_signals() -> Iterator[None]:
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    _RECEIVED.clear()  # (this command's signals only: tests run several in one process)
     # A signal ignored when graphcal started stays ignored: `nohup graphcal ...` must survive its SIGHUP.
     before = {s: signal.signal(s, _raise) for s in wanted if signal.getsignal(s) is not signal.SIG_IGN}
     try:

@@ -28,9 +28,7 @@ from __future__ import annotations
 
 import contextlib
 import os
-import signal
 import sys
-import threading
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -49,6 +47,8 @@ def allow() -> None:
 
 def can_fork() -> bool:
     """True when the detection may run in a forked child here: allowed (:func:`allow`), Linux, one thread."""
+    import threading  # (here: `graphcal --help` allows the child too, and needs no thread)
+
     return _ALLOWED[0] and sys.platform.startswith("linux") and hasattr(os, "fork") and threading.active_count() == 1
 
 
@@ -73,6 +73,7 @@ def detection_process(count: int, detect_one: Callable[[int], Any]) -> Iterator[
     import dataclasses
     import fcntl
     import pickle
+    import signal
 
     try:
         read_fd, write_fd = os.pipe()
