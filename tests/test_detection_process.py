@@ -76,9 +76,13 @@ def test_load_dataset_with_the_child_allowed_is_the_serial_loading(data_dir, mon
     assert forked.failures == serial.failures and forked.image_names == serial.image_names
     np.testing.assert_array_equal(forked.base_H_tool, serial.base_H_tool)
     _same_observations(forked.observations, serial.observations)
-    # The report's previews keep decoded images: those are not sent through the pipe (the thread detects them).
-    load_dataset(data_dir / VISP, _manifest(VISP), previews=True, meanwhile=lambda: None)
-    assert forks == [1]
+    # The report's previews are made in the child: the same JPEG bytes as this process makes.
+    forked = load_dataset(data_dir / VISP, _manifest(VISP), previews=True, meanwhile=lambda: None)
+    serial = load_dataset(data_dir / VISP, _manifest(VISP), previews=True)
+    assert forks == [1, 1]
+    _same_observations(forked.observations, serial.observations)
+    assert len(forked.previews) == len(serial.previews) and all(p is not None for p in serial.previews)
+    assert forked.previews == serial.previews  # (frozen dataclasses: the JPEG bytes and the sizes)
 
 
 def _parent_pid_marker():

@@ -59,9 +59,10 @@ def detect_all(
         Filled with one :class:`graphcal.io.previews.Preview` per image whose target was found (None for the
         others): the report draws over these instead of decoding the files again.
     meanwhile : callable() -> None, optional
-        Work for this thread while a second thread detects (:mod:`graphcal.datasets.background`; the results are
-        those of detecting here). If it raises, the detection stops and the exception propagates. None: the
-        images are detected here, one after the other.
+        Work for this thread while a second thread detects (:mod:`graphcal.datasets.background`), or a forked child
+        where allowed (:mod:`graphcal.datasets.detection_process`); the results are those of detecting here. If
+        it raises, the detection stops and the exception propagates. None: the images are detected here, one after
+        the other.
 
     Returns
     -------
@@ -82,11 +83,17 @@ def detect_all(
     def one(i: int) -> tuple:
         return _detect_one(image_names[i], root, camera, target, keep)
 
+    def one_previewed(i: int) -> tuple:  # (the child's: it sends the preview, not the decoded image)
+        obs, reason, img = one(i)
+        return obs, reason, make_preview(img, width) if keep and obs is not None else None
+
+    previewed = [False]  # the third item of a result is its preview already (the child's results)
+
     def add(i: int, found: tuple) -> None:
         obs, reason, img = found
         observations.append(obs)
         if previews is not None:
-            previews.append(make_preview(img, width) if obs is not None else None)
+            previews.append(img if previewed[0] else make_preview(img, width) if obs is not None else None)
         if obs is None:
             failures.append((i, image_names[i], reason))
         if progress is not None:
@@ -101,11 +108,14 @@ def detect_all(
         else:
             from graphcal.datasets.detection_process import can_fork, detection_process
 
-            if keep or not can_fork():  # (a kept image is not sent through the pipe: the thread then)
-                from graphcal.datasets.background import detection_thread as detection_worker
+            if can_fork():  # (the child sends each image's preview, not the decoded image)
+                detection_worker, detect = detection_process, one_previewed
+                previewed[0] = True
             else:
-                detection_worker = detection_process
-            with detection_worker(count, one) as take:
+                from graphcal.datasets.background import detection_thread as detection_worker
+
+                detect = one
+            with detection_worker(count, detect) as take:
                 meanwhile()
                 for i in range(count):
                     add(i, take(i))

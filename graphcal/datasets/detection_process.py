@@ -1,4 +1,4 @@
-"""Detection in a forked child process while the parent imports (``graphcal calibrate --no-report`` on Linux).
+"""Detection in a forked child process while the parent imports (``graphcal calibrate`` on Linux).
 
 :mod:`graphcal.datasets.background` detects in a second thread while the main thread imports; the two share the
 interpreter lock, and the main thread's imports hold it for long stretches (gtsam's module initialisation holds it
@@ -19,9 +19,10 @@ child; the parent reaps it without waiting (a child still ending, which has sent
 
 Only the ``graphcal`` program's own process forks (:func:`allow`, called by :func:`graphcal.cli.command`; tests and
 scripts that call :func:`graphcal.cli.main` or :func:`graphcal.load_dataset` keep the thread), only on Linux, only
-when no other thread runs (a fork copies one thread: a lock another thread held would stay locked in the child), and
-only when no decoded image is kept for the report (``--no-report``: images are not sent through the pipe). Where
-the pipe or the fork fails (no descriptor left, a process limit), the thread detects instead.
+when no other thread runs (a fork copies one thread: a lock another thread held would stay locked in the child).
+A report's previews are made in the child (:func:`graphcal.io.previews.make_preview`, the same JPEG bytes): the
+decoded images are not sent through the pipe. Where the pipe or the fork fails (no descriptor left, a process
+limit), the thread detects instead.
 """
 
 from __future__ import annotations
@@ -61,8 +62,8 @@ def detection_process(count: int, detect_one: Callable[[int], Any]) -> Iterator[
     count : int
         The number of images.
     detect_one : callable(int) -> tuple
-        Image ``i``'s ``(observation or None, reason, None)`` (:func:`graphcal.datasets.detection._detect_one`
-        without a kept image): picklable.
+        Image ``i``'s ``(observation or None, reason, preview or None)`` (as
+        :func:`graphcal.datasets.detection.detect_all` makes it for the child): picklable.
 
     Yields
     ------
