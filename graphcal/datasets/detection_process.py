@@ -92,8 +92,8 @@ def detection_process(count: int, detect_one: Callable[[int], Any]) -> Iterator[
                 os.close(fd)
         from graphcal.datasets.background import detection_thread
 
-        with detection_thread(count, detect_one) as take:
-            yield take
+        with detection_thread(count, detect_one) as in_thread:
+            yield in_thread
         return
     if pid == 0:  # the child: detect, send, and end without any of the parent's exit work
         try:
