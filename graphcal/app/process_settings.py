@@ -7,8 +7,9 @@
   calibration's matrices on real data sets are small (a few hundred rows: OpenBLAS runs such products in one thread
   anyway). So the process asks OpenBLAS for one thread (``OPENBLAS_NUM_THREADS=1``) unless the user set its thread
   count (``OPENBLAS_NUM_THREADS``, ``GOTO_NUM_THREADS`` or ``OMP_NUM_THREADS``) or numpy is imported already (too
-  late: the setting would then only reach child processes). OpenBLAS's products do not depend on its thread count
-  (it splits the output, not the sums): the results are the same to the bit (docs/benchmarks.md, branch s10-cli).
+  late: the setting would then only reach child processes). OpenBLAS threads a matrix product by splitting its
+  output (the sums stay as they are): the ten real sets' outputs are the same to the byte (docs/benchmarks.md,
+  branch s10-cli).
 - **The detection in a child process** (:mod:`graphcal.datasets.detection_process`), allowed here only.
 
 Tests and scripts that call :func:`graphcal.cli.main` in their own process keep their settings.
