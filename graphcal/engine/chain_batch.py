@@ -112,6 +112,12 @@ class ChainBatch:
         self._key: tuple | None = None
         self._has_jacobians = False
         self._with_sight = True  # own_fits' steps skip the line-of-sight distances
+        # A cost-only evaluation of the plain batch (an LM trial) leaves the line-of-sight distances and the
+        # Jacobians' rows to do, from these per-block inputs: done when asked for (an accepted step), never for a
+        # rejected trial. None: nothing pending.
+        self._stash: list | None = None
+        self._pending: tuple | None = None  # (c, x_value, z_value) of the stashed evaluation, its rows not done
+        self._sight_pending = False
         self._compressing = True  # a Gram matrix of the kept rows only (intrinsics) skips the compression
 
     def set_lines_of_sight(self, camera: CameraModel) -> None:
@@ -154,14 +160,25 @@ class ChainBatch:
         key = (x_value, z_value)
         if self._same(key) and (self._has_jacobians or not jacobians):
             return
+        if jacobians and self._pending is not None and self._same(key):
+            self._finish_rows()  # (the trial's step was accepted: its rows from the stashed evaluation)
+            self._has_jacobians = True
+            return
         # gtsam hands callbacks a Values copy that it may free: keep our own copies of the key.
         own = tuple(
             gtsam.Pose3(v) if u.kind == "pose3" else (None if v is None else np.array(v, dtype=float))
             for u, v in zip((self.x, self.z), key)
         )
-        # Jacobians are computed even when only the error is asked for: LM asks for the error at a trial point,
-        # and, when it accepts the step, linearises at that same point next (then a cache hit). A whole evaluation
-        # is saved per accepted step for a fraction of one.
+        # LM asks for the error at a trial point and, when it accepts the step, linearises at that same point next.
+        # The plain batch projects with the pixel Jacobians and keeps what its rows need: an accepted step then
+        # adds the rows (no second projection), a rejected trial costs the projection alone. (Subclasses, with
+        # evaluations of their own, compute the Jacobians with the error: a whole evaluation is saved per accepted
+        # step for a fraction of one.)
+        if not jacobians and self.eager_jacobians and type(self) is ChainBatch:
+            self._evaluate_error(own[0], own[1])
+            self._key = own
+            self._has_jacobians = False
+            return
         jacobians = jacobians or self.eager_jacobians
         self._evaluate(own[0], own[1], jacobians)
         self._key = own
@@ -197,8 +214,38 @@ class ChainBatch:
     def _evaluate(self, x_value, z_value, jacobians: bool) -> None:
         c = self.chain_matrices(x_value, z_value)
         self._evaluate_poses(c, jacobians)
-        if not jacobians:
+        if jacobians:
+            self._variable_jacobians(c, x_value, z_value)
+
+    def _evaluate_error(self, x_value, z_value) -> None:
+        """The residuals at (x_value, z_value), the line-of-sight distances and the Jacobians' rows stashed
+        (:meth:`_finish_sight`, :meth:`_finish_rows`; the same arithmetic as :meth:`_evaluate`'s)."""
+        c = self.chain_matrices(x_value, z_value)
+        self._evaluate_poses(c, False, stash=True)
+        self._pending = (c, x_value, z_value)
+        self._sight_pending = self._with_sight
+
+    def _finish_sight(self) -> None:
+        """The stashed evaluation's line-of-sight distances."""
+        self._sight_pending = False
+        for sl, p_cam, *_ in self._stash or ():
+            self._sight_block(sl, p_cam)
+
+    def _finish_rows(self) -> None:
+        """The stashed evaluation's compressed Jacobians (rows, compression, the variables' columns)."""
+        pending, self._pending = self._pending, None
+        if pending is None:
             return
+        m, n = self.mask.shape
+        self.a_left = np.empty((m, _COMPRESSED_DIM, 6))
+        self.b = np.empty((m, _COMPRESSED_DIM))
+        self.rows = np.empty((m, 7, 2 * n)) if self.keep_rows else None
+        for sl, p_cam, jpix, valid, sqrt_w, res_w in self._stash or ():
+            self._rows_block(sl, p_cam, jpix, valid, sqrt_w, res_w)
+        self._variable_jacobians(*pending)
+
+    def _variable_jacobians(self, c: np.ndarray, x_value, z_value) -> None:
+        """The Jacobians' X and Z columns from the compressed plate-pose ones (``a_left``) at the chain ``c``."""
         # Left (camera-frame) to right perturbations: C Exp(xi_Z) = Exp(Ad(C) xi_Z) C and
         # X Exp(xi_X) A Z = Exp(Ad(X) xi_X) C.
         self.ad_c = adjoints(c)
@@ -269,11 +316,14 @@ class ChainBatch:
         self._key = None
         return c, self.sq_norms.copy()
 
-    def _evaluate_poses(self, c: np.ndarray, jacobians: bool) -> None:
-        """Residuals (and compressed Jacobians) of every image at the plate poses ``c`` (M, 4, 4)."""
+    def _evaluate_poses(self, c: np.ndarray, jacobians: bool, stash: bool = False) -> None:
+        """Residuals (and compressed Jacobians) of every image at the plate poses ``c`` (M, 4, 4); with ``stash``,
+        the residuals only, and what the line-of-sight distances and the rows need kept (:meth:`_evaluate_error`)."""
         m, n = self.mask.shape
+        self._stash = [] if stash else None
+        self._pending, self._sight_pending = None, False
         self._p_cam = np.empty((3, m, n))
-        self.sight_sq = np.empty((m, n))
+        self._sight_sq = np.empty((m, n))
         self.valid = np.empty((m, n), dtype=bool)
         self._residuals = np.empty((2, m, n))  # in sigmas, unweighted
         self.sq_norms = np.empty(m)
@@ -284,7 +334,7 @@ class ChainBatch:
         # Blocks of images keep the temporaries in the cache (large numpy temporaries are freshly mapped pages:
         # 3-5x slower, gtsam-notes section 5).
         for start in range(0, m, _BLOCK):
-            self._evaluate_block(slice(start, min(m, start + _BLOCK)), c, jacobians)
+            self._evaluate_block(slice(start, min(m, start + _BLOCK)), c, jacobians, stash)
         self.error_only = np.zeros((m, _COMPRESSED_DIM))
         self.error_only[:, -1] = np.sqrt(self.sq_norms)
 
@@ -301,6 +351,8 @@ class ChainBatch:
         Their Gram matrices are those of the full rows: ``pose_i^T params_i = J_C^T J_theta`` of image i, so the
         effect of a per-image pose error on the estimate can be written with them (:mod:`graphcal.budget`).
         """
+        if self._pending is not None:
+            self._finish_rows()
         return self.a_left, np.concatenate([a for a in (self.jac_x, self.jac_z) if a is not None], axis=2)
 
     def normal_equations(self) -> tuple[np.ndarray, np.ndarray]:
@@ -309,6 +361,8 @@ class ChainBatch:
         Over the free variables of X and Z (X first; n = their dimensions), whitened; cached until the next
         evaluation (the optimiser and the stop rule both ask at each point).
         """
+        if self._pending is not None:
+            self._finish_rows()
         if self._normal is None:
             # One (7M, n) matrix: a single BLAS product instead of a per-image einsum.
             blocks = [a for a in (self.jac_x, self.jac_z) if a is not None]
@@ -317,14 +371,14 @@ class ChainBatch:
             self._normal = (j.T @ j, j.T @ self.b.reshape(-1))
         return self._normal
 
-    def _evaluate_block(self, sl: slice, c: np.ndarray, jacobians: bool) -> None:
+    def _evaluate_block(self, sl: slice, c: np.ndarray, jacobians: bool, stash: bool = False) -> None:
         """Residuals (and compressed Jacobians) of the images ``sl``, written into the batch's arrays."""
         m = sl.stop - sl.start
         n = self.mask.shape[1]
         p_cam = self._p_cam[:, sl]  # (3, m, N), written by the product (a block of images is contiguous)
         np.matmul(c[sl, :3, :], self._points_h[sl], out=p_cam.transpose(1, 0, 2))
         pix, jpix, valid = self.camera.project_planes(
-            p_cam[0].reshape(-1), p_cam[1].reshape(-1), p_cam[2].reshape(-1), jacobians
+            p_cam[0].reshape(-1), p_cam[1].reshape(-1), p_cam[2].reshape(-1), jacobians or stash
         )
         res = self._residuals[:, sl]
         np.subtract(pix.reshape(2, m, n), self._marks_planes[:, sl], out=res)
@@ -339,6 +393,9 @@ class ChainBatch:
         sqrt_w = self._sqrt_weights[sl]
         res_w = res * sqrt_w
         self.sq_norms[sl] = np.einsum("kmn,kmn->m", res_w, res_w)
+        if self._stash is not None:
+            self._stash.append((sl, p_cam, jpix, valid, sqrt_w, res_w))
+            return
         if self._with_sight:
             self._sight_block(sl, p_cam)
         if not jacobians:
@@ -351,7 +408,7 @@ class ChainBatch:
         d = p_cam if self._sight_from_centre else p_cam - self._sight_origins[:, sl]
         u = self._sight_directions[:, sl]
         perp = d - np.einsum("kmn,kmn->mn", d, u) * u
-        self.sight_sq[sl] = np.einsum("kmn,kmn->mn", perp, perp)
+        self._sight_sq[sl] = np.einsum("kmn,kmn->mn", perp, perp)
 
     def _rows_block(self, sl: slice, p_cam, jpix, valid, sqrt_w, res_w) -> None:
         """The compressed Jacobians of the images ``sl`` from their camera-frame points and pixel Jacobians."""
@@ -389,7 +446,17 @@ class ChainBatch:
     @property
     def a_c(self) -> np.ndarray:
         """(M, 7, 6) compressed Jacobians with respect to the right-perturbation tangent of each ``C_i``."""
+        if self._pending is not None:
+            self._finish_rows()
         return self.a_left @ self.ad_c
+
+    @property
+    def sight_sq(self) -> np.ndarray:
+        """(M, N) squared distances of the transformed plate points from their marks' lines of sight at the last
+        evaluated point (length unit squared)."""
+        if self._sight_pending:
+            self._finish_sight()
+        return self._sight_sq
 
     # ----------------------------------------------------------------------------------------------- views
     def line_of_sight_distances(self) -> np.ndarray:
