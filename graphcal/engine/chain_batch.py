@@ -165,10 +165,13 @@ class ChainBatch:
             self._has_jacobians = True
             return
         # gtsam hands callbacks a Values copy that it may free: keep our own copies of the key.
-        own = tuple(
-            gtsam.Pose3(v) if u.kind == "pose3" else (None if v is None else np.array(v, dtype=float))
-            for u, v in zip((self.x, self.z), key)
-        )
+        if self._both_pose3:
+            own: tuple = (gtsam.Pose3(x_value), gtsam.Pose3(z_value))
+        else:
+            own = tuple(
+                gtsam.Pose3(v) if u.kind == "pose3" else (None if v is None else np.array(v, dtype=float))
+                for u, v in zip((self.x, self.z), key)
+            )
         # LM asks for the error at a trial point and, when it accepts the step, linearises at that same point next.
         # The plain batch projects with the pixel Jacobians and keeps what its rows need: an accepted step then
         # adds the rows (no second projection), a rejected trial costs the projection alone. (Subclasses, with
@@ -252,8 +255,8 @@ class ChainBatch:
         # (gtsam's [rot, trans] order, as adjoint(); a free pose's value is the Pose3 whose matrix it would rebuild)
         x_pose = x_value if self.x.kind == "pose3" else gtsam.Pose3(self.x.matrix(x_value))
         self.ad_x = x_pose.AdjointMap()
-        self.jx = self.x.tangent_jacobian(x_value) if self.x.kind != "constant" else None
-        self.jz = self.z.tangent_jacobian(z_value) if self.z.kind != "constant" else None
+        self.jx = _tangent_jacobian(self.x, x_value)
+        self.jz = _tangent_jacobian(self.z, z_value)
         # (For a free Pose3 the variable is the tangent itself: no product with the identity.)
         ad_x = self.ad_x if self.x.kind == "pose3" or self.jx is None else self.ad_x @ self.jx
         ad_c = self.ad_c if self.z.kind == "pose3" or self.jz is None else self.ad_c @ self.jz
@@ -335,8 +338,7 @@ class ChainBatch:
         # 3-5x slower, gtsam-notes section 5).
         for start in range(0, m, _BLOCK):
             self._evaluate_block(slice(start, min(m, start + _BLOCK)), c, jacobians, stash)
-        self.error_only = np.zeros((m, _COMPRESSED_DIM))
-        self.error_only[:, -1] = np.sqrt(self.sq_norms)
+        self._error_only: np.ndarray | None = None  # (built when a factor's error callback asks: error_only)
 
     def compressed_systems(self) -> tuple[np.ndarray, np.ndarray]:
         """Per image, the compressed Jacobians at the last point evaluated with Jacobians (whitened, weighted).
@@ -451,6 +453,20 @@ class ChainBatch:
         return self.a_left @ self.ad_c
 
     @property
+    def error_only(self) -> np.ndarray:
+        """(M, 7) per image the error vector of its factor without Jacobians: zeros and the residual norm last
+        (the same length as the compressed system's ``b``)."""
+        if self._error_only is None:
+            error = np.zeros((len(self.sq_norms), _COMPRESSED_DIM))
+            error[:, -1] = np.sqrt(self.sq_norms)
+            self._error_only = error
+        return self._error_only
+
+    @error_only.setter
+    def error_only(self, value: np.ndarray) -> None:
+        self._error_only = value
+
+    @property
     def sight_sq(self) -> np.ndarray:
         """(M, N) squared distances of the transformed plate points from their marks' lines of sight at the last
         evaluated point (length unit squared)."""
@@ -476,6 +492,17 @@ class ChainBatch:
     def p_cam(self) -> np.ndarray:
         """(M, N, 3) plate points in the camera frame (padding included) at the last evaluated point (a view)."""
         return self._p_cam.transpose(1, 2, 0)
+
+
+_EYE6 = np.eye(6)
+_EYE6.flags.writeable = False
+
+
+def _tangent_jacobian(unknown: Unknown, value) -> np.ndarray | None:
+    """``unknown.tangent_jacobian(value)``; a free Pose3's identity shared (read-only); None for a constant."""
+    if unknown.kind == "pose3":
+        return _EYE6
+    return None if unknown.kind == "constant" else unknown.tangent_jacobian(value)
 
 
 def triangular_pinv_solve(r: np.ndarray, b: np.ndarray, rcond: float = 1e-12) -> np.ndarray:

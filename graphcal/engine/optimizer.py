@@ -140,10 +140,14 @@ class DenseLinearization:
         self.h, self.g, self.blocks = h, g, tuple(blocks)
 
     def diagonal(self) -> np.ndarray:
-        return np.diag(self.h)
+        return self.h.diagonal()  # (a view: the damping made from it is a new array)
 
     def step(self, damping: np.ndarray | None) -> tuple[gtsam.VectorValues, float] | None:
-        delta = _solve(self.h if damping is None else self.h + np.diag(damping), self.g)
+        system = self.h
+        if damping is not None:  # (h + diag(damping): the diagonal's sums, the other entries copied)
+            system = self.h.copy()
+            system.flat[:: len(system) + 1] += damping
+        delta = _solve(system, self.g)
         if delta is None:
             return None
         # The linear model's error decrease, 0.5 |r|^2 - 0.5 |r + J delta|^2, from the normal equations.

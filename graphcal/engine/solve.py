@@ -405,9 +405,12 @@ class _Loop:
     def __init__(self, terms, stop: StopRule, choice: EngineChoice, values: gtsam.Values):
         self.terms, self.stop, self.choice, self.values = terms, stop, choice, values
         # The factors whose cost gtsam evaluates (priors, extensions), all terms' in one graph: one pass, one sum.
-        self.cost_graph = gtsam.NonlinearFactorGraph()
-        for term in terms:
-            for factor in term.cost_factors():
+        # (None without any: the plain terms evaluate their costs themselves.)
+        factors = [factor for term in terms for factor in term.cost_factors()]
+        self.cost_graph: gtsam.NonlinearFactorGraph | None = None
+        if factors:
+            self.cost_graph = gtsam.NonlinearFactorGraph()
+            for factor in factors:
                 self.cost_graph.add(factor)
         cost, pix, sight = self.measure(values)
         self.cost, self.pixels, self.sight = [cost], [pix], [sight]
@@ -417,13 +420,15 @@ class _Loop:
         # (values, (information, decrement)) of the stop rule's last linearisation (the plain problem's)
         self.last_information: tuple[Any, tuple[np.ndarray, float]] | None = None
 
-    def measure(self, values) -> tuple[float, float, float]:
-        """(total cost, pixel RMS, line-of-sight RMS); NaN for the metrics of marks when there are none."""
-        cost = 0.0
-        for term in self.terms:
-            cost += term.cost(values)
-        if self.cost_graph.size():
-            cost += 2.0 * self.cost_graph.error(values)
+    def measure(self, values, cost: float | None = None) -> tuple[float, float, float]:
+        """(total cost, pixel RMS, line-of-sight RMS); NaN for the metrics of marks when there are none. ``cost``:
+        the total cost at ``values`` when the caller has it (the batch optimiser's of the plain terms)."""
+        if cost is None:
+            cost = 0.0
+            for term in self.terms:
+                cost += term.cost(values)
+            if self.cost_graph is not None:
+                cost += 2.0 * self.cost_graph.error(values)
         metrics = [m for m in (term.metrics(values) for term in self.terms) if m is not None]
         if not metrics:
             return cost, math.nan, math.nan
@@ -434,6 +439,9 @@ class _Loop:
         stop = self.stop
         damped = self.choice.optimizer == "lm"
         cost = self.cost[0]
+        # The batch optimiser of the plain terms has the cost of its values: twice its error, their sum of squares
+        # as this loop adds them (0.5 and 2 scale exactly).
+        own_cost = isinstance(opt, BatchOptimizer) and not general and self.cost_graph is None
         while True:
             prev_cost = cost
             # (gtsam's own optimisers replace the Values they hand out: compare with a copy)
@@ -442,7 +450,7 @@ class _Loop:
             self.iterations += 1
             self.values = opt.values()
             moved = opt.accepted if before is None else not self.values.equals(before, 0.0)
-            cost, pix, sight = self.measure(self.values)
+            cost, pix, sight = self.measure(self.values, 2.0 * opt.error() if own_cost else None)
             self._record(cost, pix, sight, opt.lambda_() if damped else None, moved)
             settled = prev_cost - cost <= stop.relative_tolerance * prev_cost
             if not settled and not general:
