@@ -13,6 +13,7 @@ A telecentric camera has no perspective PnP: give it start poses.
 from __future__ import annotations
 
 import math
+import statistics
 import weakref
 
 import cv2
@@ -34,6 +35,9 @@ __all__ = [
     "cube_rotations",
     "project_to_rotation",
 ]
+
+_EYE3 = np.eye(3)
+_FIVE_DEGREES = float(np.radians(5.0))
 
 # PnP runs on ideal image coordinates scaled by this virtual focal length, for OpenCV's pixel-scale tolerances.
 _VIRTUAL_FOCAL = 1000.0
@@ -298,24 +302,40 @@ def _kronecker_start(middles: np.ndarray, cam_H_cal: np.ndarray) -> tuple[np.nda
     x, z_inv = np.eye(4), np.eye(4)
     x[:3, :3], x[:3, 3] = r_x, solution[3:]
     z_inv[:3, :3], z_inv[:3, 3] = r_z.T, solution[:3]
-    return x, invert(z_inv)
+    r = z_inv[:3, :3]
+    if float(np.abs(r.T @ r - _EYE3).max()) > 1e-13:
+        return x, invert(z_inv)  # (re-orthonormalised first)
+    # invert's arithmetic without its checks (a rotation from project_to_rotation passes them)
+    z = np.eye(4)
+    z[:3, :3] = r.T
+    z[:3, 3] = -r.T @ z_inv[:3, 3]
+    return x, z
 
 
 def _chain_residuals(middles, cam_H_cal, x, z) -> tuple[np.ndarray, np.ndarray]:
     """Per image, rotation angle (rad) and translation distance between X A_i Z and the measured plate pose."""
     chain = x @ middles @ z
     rel = np.einsum("mji,mjk->mik", cam_H_cal[:, :3, :3], chain[:, :3, :3])
-    cos = np.clip((np.trace(rel, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
-    return np.arccos(cos), np.linalg.norm(chain[:, :3, 3] - cam_H_cal[:, :3, 3], axis=1)
+    # (np.clip's and np.linalg.norm's arithmetic, without their wrappers)
+    cos = np.minimum(np.maximum((rel.trace(axis1=1, axis2=2) - 1.0) / 2.0, -1.0), 1.0)
+    d = chain[:, :3, 3] - cam_H_cal[:, :3, 3]
+    return np.arccos(cos), np.sqrt((d * d).sum(axis=1))
+
+
+def _median(values: np.ndarray) -> float:
+    """np.median of a few values (NaN if one is), from the list: the two middle values' mean as np.median's."""
+    listed = values.tolist()
+    return math.nan if any(v != v for v in listed) else float(statistics.median(listed))
 
 
 def _chain_fits(middles, cam_H_cal, x, z) -> bool:
     """A start is usable when the chain reproduces the plate poses to a few degrees and a few % of their depth."""
-    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(z))):
+    if not (np.isfinite(x).all() and np.isfinite(z).all()):
         return False
     rot, trans = _chain_residuals(middles, cam_H_cal, x, z)
-    depth = float(np.median(np.linalg.norm(cam_H_cal[:, :3, 3], axis=1)))
-    return float(np.median(rot)) < np.radians(5.0) and float(np.median(trans)) < 0.05 * depth
+    t = cam_H_cal[:, :3, 3]
+    depth = _median(np.sqrt((t * t).sum(axis=1)))
+    return _median(rot) < _FIVE_DEGREES and _median(trans) < 0.05 * depth
 
 
 def cube_rotations() -> list[np.ndarray]:

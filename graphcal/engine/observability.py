@@ -221,10 +221,11 @@ def check_observable(information: np.ndarray, x, z, length_scale: float) -> list
     if not scales:
         return []
     d = np.concatenate(scales)
-    scaled = information * np.outer(d, d)  # variable = d * dimensionless variable
+    scaled = information * (d[:, None] * d)  # variable = d * dimensionless variable (np.outer's products)
     lam, vec = np.linalg.eigh(scaled)
     if lam[-1] <= 0:
         raise DegenerateMotionError("the data carry no information about the unknown poses")
+    eigenvalues = lam.tolist()  # (ascending; the comparisons below in Python floats, as numpy's)
 
     def describe(k) -> str:
         labels = [label for unknown in free for label in _variable_labels(unknown)]  # (only a weak direction's)
@@ -232,9 +233,9 @@ def check_observable(information: np.ndarray, x, z, length_scale: float) -> list
         top = np.argsort(-np.abs(v))[:3]
         return " + ".join(f"{v[i]:+.2f} {labels[i]}" for i in top if abs(v[i]) > 0.1)
 
-    null = np.flatnonzero(lam < UNOBSERVABLE_RATIO * lam[-1])
+    null = [k for k, v in enumerate(eigenvalues) if v < UNOBSERVABLE_RATIO * eigenvalues[-1]]
     if len(null) == 0:
-        weak = np.flatnonzero(lam < WEAK_RATIO * lam[-1])
+        weak = [k for k, v in enumerate(eigenvalues) if v < WEAK_RATIO * eigenvalues[-1]]
         return [
             Diagnostic(
                 "weak-direction",
