@@ -29,6 +29,7 @@ import gtsam
 import numpy as np
 
 from graphcal.cameras import CameraModel
+from graphcal.engine import _linalg
 from graphcal.engine.unknowns import Unknown
 from graphcal.transforms import adjoints, exp_se3
 
@@ -527,7 +528,7 @@ def compress(gram: np.ndarray, n: int = 6) -> tuple[np.ndarray, np.ndarray]:
     try:
         # The Cholesky factor R of the whole Gram matrix (R^T R = [J r]^T [J r]) is the answer: A = R[:, :n],
         # b = R[:, n]. It fails only when the residual is (numerically) explained exactly, or J is singular.
-        upper = np.linalg.cholesky(gram).transpose(0, 2, 1)
+        upper = _linalg.cholesky(gram).transpose(0, 2, 1)
         return upper[:, :, :n], np.ascontiguousarray(upper[:, :, n])
     except np.linalg.LinAlgError:
         pass

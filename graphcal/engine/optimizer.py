@@ -54,6 +54,8 @@ from typing import Protocol
 import gtsam
 import numpy as np
 
+from graphcal.engine import _linalg
+
 __all__ = [
     "LMParams",
     "LeastSquaresProblem",
@@ -303,8 +305,8 @@ class BatchOptimizer:
 def _solve(h: np.ndarray, g: np.ndarray) -> np.ndarray | None:
     """``delta`` with ``h delta = -g`` by Cholesky; None when ``h`` is not (numerically) positive definite."""
     try:
-        np.linalg.cholesky(h)  # the positive-definiteness test (gtsam eliminates by Cholesky)
-        # One LAPACK call for a 12 x 12 system: cheaper than two triangular solves through numpy's wrappers.
-        return np.linalg.solve(h, -g)
+        _linalg.cholesky(h)  # the positive-definiteness test (gtsam eliminates by Cholesky)
+        # One LAPACK call for a 12 x 12 system: cheaper than two triangular solves.
+        return _linalg.solve(h, -g)
     except np.linalg.LinAlgError:
         return None

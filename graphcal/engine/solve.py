@@ -32,6 +32,7 @@ import gtsam
 import numpy as np
 
 from graphcal.diagnostics import Diagnostic
+from graphcal.engine import _linalg
 from graphcal.engine.keys import X_KEY, Z_KEY
 from graphcal.engine.observability import MotionAnalysis, check_observable, hold_unobservable
 from graphcal.engine.optimizer import METHODS, BatchOptimizer, DenseLinearization, GraphLinearization, LMParams
@@ -582,7 +583,7 @@ def _information_and_decrement(plain: PlainProblem, values, graph=None) -> tuple
     if not len(grad):
         return info, 0.0
     try:
-        decrement = float(grad @ np.linalg.solve(info, grad))
+        decrement = float(grad @ _linalg.solve(info, grad))
     except np.linalg.LinAlgError:
         decrement = float(grad @ np.linalg.pinv(info, rcond=1e-14, hermitian=True) @ grad)
     return info, decrement
