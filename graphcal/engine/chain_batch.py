@@ -159,12 +159,13 @@ class ChainBatch:
     def ensure(self, x_value, z_value, jacobians: bool) -> None:
         """Evaluate all images at (x_value, z_value) unless the cache already holds that point."""
         key = (x_value, z_value)
-        if self._same(key) and (self._has_jacobians or not jacobians):
-            return
-        if jacobians and self._pending is not None and self._same(key):
-            self._finish_rows()  # (the trial's step was accepted: its rows from the stashed evaluation)
-            self._has_jacobians = True
-            return
+        if self._same(key):
+            if self._has_jacobians or not jacobians:
+                return
+            if self._pending is not None:
+                self._finish_rows()  # (the trial's step was accepted: its rows from the stashed evaluation)
+                self._has_jacobians = True
+                return
         # gtsam hands callbacks a Values copy that it may free: keep our own copies of the key.
         if self._both_pose3:
             own: tuple = (gtsam.Pose3(x_value), gtsam.Pose3(z_value))

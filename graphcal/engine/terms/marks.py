@@ -132,13 +132,15 @@ class MarksTerm:
 
     def evaluate(self, values: gtsam.Values, jacobians: bool = False) -> None:
         """Make the batch current at ``values`` (a cache hit when it already is)."""
-        unknowns = self.unknowns
-        self.batch.ensure_values(values, unknowns.x_key, unknowns.z_key, jacobians)
+        batch, unknowns = self._batch, self._unknowns  # (the solve loop asks a few dozen times: no properties)
+        if batch is None or unknowns is None:
+            batch, unknowns = self.batch, self.unknowns  # (their error)
+        batch.ensure_values(values, unknowns.x_key, unknowns.z_key, jacobians)
 
     def cost(self, values: gtsam.Values) -> float:
         """Sum of squared whitened, weighted mark residuals."""
         self.evaluate(values)
-        return float(self.batch.sq_norms.sum())
+        return float(np.add.reduce(self.batch.sq_norms))  # (ndarray.sum's reduction, without its wrapper)
 
     def normal_equations(self, values: gtsam.Values) -> tuple[np.ndarray, np.ndarray]:
         """``(J^T J, J^T r)`` of all images over the free parameters of X and Z, from the batch in one pass."""
