@@ -8,9 +8,12 @@ same ``numpy.linalg.LinAlgError``. Inputs must be float64 arrays (the engine's a
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.linalg import LinAlgError
 
+_umath_linalg: Any
 try:  # (numpy's private module of the gufuncs; numpy.linalg itself where a numpy release moves it)
     from numpy.linalg import _umath_linalg
 except ImportError:  # pragma: no cover

@@ -119,6 +119,7 @@ class ChainBatch:
         self._stash: list | None = None
         self._pending: tuple | None = None  # (c, x_value, z_value) of the stashed evaluation, its rows not done
         self._sight_pending = False
+        self._stashing = False  # (set by _evaluate_error around its evaluation)
         self._compressing = True  # a Gram matrix of the kept rows only (intrinsics) skips the compression
 
     def set_lines_of_sight(self, camera: CameraModel) -> None:
@@ -226,7 +227,11 @@ class ChainBatch:
         """The residuals at (x_value, z_value), the line-of-sight distances and the Jacobians' rows stashed
         (:meth:`_finish_sight`, :meth:`_finish_rows`; the same arithmetic as :meth:`_evaluate`'s)."""
         c = self.chain_matrices(x_value, z_value)
-        self._evaluate_poses(c, False, stash=True)
+        self._stashing = True
+        try:
+            self._evaluate_poses(c, False)
+        finally:
+            self._stashing = False
         self._pending = (c, x_value, z_value)
         self._sight_pending = self._with_sight
 
@@ -321,10 +326,12 @@ class ChainBatch:
         self._key = None
         return c, self.sq_norms.copy()
 
-    def _evaluate_poses(self, c: np.ndarray, jacobians: bool, stash: bool = False) -> None:
-        """Residuals (and compressed Jacobians) of every image at the plate poses ``c`` (M, 4, 4); with ``stash``,
-        the residuals only, and what the line-of-sight distances and the rows need kept (:meth:`_evaluate_error`)."""
+    def _evaluate_poses(self, c: np.ndarray, jacobians: bool) -> None:
+        """Residuals (and compressed Jacobians) of every image at the plate poses ``c`` (M, 4, 4); while
+        stashing, the residuals only, and what the line-of-sight distances and the rows need kept
+        (:meth:`_evaluate_error`)."""
         m, n = self.mask.shape
+        stash = self._stashing
         self._stash = [] if stash else None
         self._pending, self._sight_pending = None, False
         self._p_cam = np.empty((3, m, n))

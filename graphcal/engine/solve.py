@@ -342,6 +342,9 @@ def solve(problem: SolveInput) -> Solution:
     if loop.last_information is not None and loop.last_information[0] is values:
         # The stop rule's test at the last iteration linearised at these values: the same normal equations.
         information, decrement = loop.last_information[1]
+        # (LM gave up after it, its trials evaluated elsewhere: the terms current at these values again, with
+        # their Jacobians, for what reads them after the solve; a cache hit otherwise)
+        plain.normal_equations(values)
     else:
         information, decrement = _information_and_decrement(plain, values, graph if general else None)
     cost = loop.cost[-1]  # (measured at ``values``: the start's, or the last iteration's)
