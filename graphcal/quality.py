@@ -17,7 +17,6 @@ import numpy as np
 
 from graphcal.engine.unknowns import PARAMETER_NAMES
 from graphcal.errors import InputError
-from graphcal.transforms import angle_between
 
 __all__ = [
     "Covariance",
@@ -324,9 +323,19 @@ class PoseChainErrors:
 def pose_chain_errors(chain_poses: np.ndarray, plate_poses: np.ndarray) -> PoseChainErrors:
     """Compare (M, 4, 4) chain poses ``X A_i Z`` with (M, 4, 4) measured plate poses ``cam_H_cal_i``."""
     trans = np.linalg.norm(chain_poses[:, :3, 3] - plate_poses[:, :3, 3], axis=1)
-    # (the poses are the solve's and PnP's: rotations already, not checked again)
-    rot = np.array([np.degrees(angle_between(c[:3, :3], p[:3, :3])) for c, p in zip(chain_poses, plate_poses)])
+    # (the poses are the solve's and PnP's: rotations already, not checked again.) transforms.angle_between's
+    # arithmetic: D_i = C_i^T P_i for all images in one product (each image's the 3 x 3 product it was), then its
+    # formula on D's entries as Python floats (their ** is libm's pow, as on numpy's scalars; an array's is not).
+    d = np.matmul(chain_poses[:, :3, :3].transpose(0, 2, 1), plate_poses[:, :3, :3]).reshape(-1, 9).tolist()
+    rot = np.degrees(np.array([_angle_of(e) for e in d]))
     return PoseChainErrors(trans, rot)
+
+
+def _angle_of(e: list) -> float:
+    """transforms.angle_between's angle (rad) of the rotation whose 9 entries (row-major) are ``e``."""
+    s = 0.5 * math.sqrt((e[7] - e[5]) ** 2 + (e[2] - e[6]) ** 2 + (e[3] - e[1]) ** 2)
+    c = 0.5 * (e[0] + e[4] + e[8] - 1.0)
+    return math.atan2(s, c)
 
 
 def image_summary(residuals, sight_distances, weights=None) -> list[dict]:

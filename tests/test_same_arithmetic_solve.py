@@ -267,3 +267,31 @@ def test_a_free_poses_parameters_are_converted_once_and_handed_out_as_copies():
     assert again.tobytes() == matrix_to_pose_params(value.matrix(), PoseType()).tobytes()
     other = value.retract(np.full(6, 1e-3))
     assert unknown.params(other).tobytes() == matrix_to_pose_params(other.matrix(), PoseType()).tobytes()
+
+
+def _former_pose_chain_errors(chain_poses, plate_poses):
+    from graphcal.transforms import angle_between
+
+    trans = np.linalg.norm(chain_poses[:, :3, 3] - plate_poses[:, :3, 3], axis=1)
+    rot = np.array([np.degrees(angle_between(c[:3, :3], p[:3, :3])) for c, p in zip(chain_poses, plate_poses)])
+    return trans, rot
+
+
+def test_the_pose_chain_errors_are_the_former_per_image_ones_bit_for_bit():
+    """The result's 'error_pose': all images' angles at once (the same products and formula per image)."""
+    from graphcal.quality import pose_chain_errors
+
+    rng = np.random.default_rng(13)
+
+    def poses(rotvecs):
+        return np.array([gtsam.Pose3(gtsam.Rot3.Expmap(w), rng.normal(size=3)).matrix() for w in rotvecs])
+
+    for m, spread in ((1, 1.0), (7, 1e-3), (20, 1e-6), (57, 0.3)):
+        chain = poses(rng.normal(size=(m, 3)))
+        plate = chain @ poses(rng.normal(size=(m, 3)) * spread)
+        plate[0] = chain[0]  # no angle at all
+        if m > 2:  # a half turn
+            plate[1] = chain[1] @ gtsam.Pose3(gtsam.Rot3.Expmap([np.pi, 0.0, 0.0]), [0.0, 0.0, 0.0]).matrix()
+        got = pose_chain_errors(chain, plate)
+        trans, rot = _former_pose_chain_errors(chain, plate)
+        assert got.translation.tobytes() == trans.tobytes() and got.rotation_deg.tobytes() == rot.tobytes()
