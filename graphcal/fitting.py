@@ -37,7 +37,14 @@ from graphcal.initialize import plate_poses
 from graphcal.problem import HandEyeProblem
 from graphcal.quality import Covariance, joint_covariance, pixel_noise_covariance, pose_chain_errors
 from graphcal.result import IterationStats, RefinedIntrinsics, Result, RobotNoise
-from graphcal.robust import flag_images, flag_points, outlier_diagnostics, robust_scale, robust_weights
+from graphcal.robust import (
+    OUTLIER_THRESHOLD,
+    flag_images,
+    flag_points,
+    outlier_diagnostics,
+    robust_scale,
+    robust_weights,
+)
 
 __all__ = ["FitOptions", "FitOutcome", "fit_images", "restart_unknown", "subproblem", "INITIAL_ROBOT_NOISE"]
 
@@ -343,6 +350,24 @@ def _per_image(sub: HandEyeProblem, marks: MarksTerm | None, mark_images):
     return residuals, norms, sight, weights
 
 
+def _outlier_flags(norms, mark_norms, mark_images, all_norms: np.ndarray, scale: float, robust: bool):
+    """``flag_points(norms, scale)`` (as a tuple) and ``flag_images(mark_norms, scale, robust)``, their passes over
+    the images only where a mark is beyond the threshold (a few of them: 1e-3 of Gaussian marks).
+
+    ``all_norms`` is the concatenation of ``mark_norms``, the norms of the images ``mark_images`` of ``norms``.
+    """
+    hits = np.flatnonzero(all_norms > OUTLIER_THRESHOLD * scale)  # (flag_points' test, all marks at once)
+    if not len(hits):
+        return tuple(np.zeros(0, dtype=np.intp) for _ in norms), []
+    sizes = [len(n) for n in mark_norms]
+    counts = np.bincount(np.searchsorted(np.cumsum(sizes), hits, side="right"), minlength=len(sizes)).tolist()
+    hit = {mark_images[k] for k, c in enumerate(counts) if c}
+    points = tuple(flag_points([n], scale)[0] if i in hit else np.zeros(0, dtype=np.intp) for i, n in enumerate(norms))
+    # flag_images flags an image more than half of whose marks are beyond it: none unless one has half of them.
+    half = any(2 * c >= size for c, size in zip(counts, sizes) if c)
+    return points, (flag_images(mark_norms, scale, robust) if half else [])
+
+
 def _result(
     sub,
     images,
@@ -367,15 +392,14 @@ def _result(
     robust_sigma = None
     if marks is not None:
         mark_norms = [norms[i] for i in mark_images]
-        scale = opt.pixel_sigma if opt.pixel_sigma is not None else robust_scale(np.concatenate(mark_norms))
-        outlier_points = tuple(flag_points(norms, scale))
-        outlier_images = tuple(
-            replace(f, image=images[mark_images[f.image]]) for f in flag_images(mark_norms, scale, robust)
-        )
+        all_norms = np.concatenate(mark_norms)
+        scale = opt.pixel_sigma if opt.pixel_sigma is not None else robust_scale(all_norms)
+        outlier_points, flags = _outlier_flags(norms, mark_norms, mark_images, all_norms, scale, robust)
+        outlier_images = tuple(replace(f, image=images[mark_images[f.image]]) for f in flags)
         declared = opt.pixel_sigma is not None
         diagnostics += outlier_diagnostics(norms, outlier_points, outlier_images, images, scale, robust, declared)
         if robust and opt.pixel_sigma is None:
-            robust_sigma = robust_scale(np.concatenate(mark_norms))
+            robust_sigma = robust_scale(all_norms)
     pose_residuals = {}
     if solved.poses is not None:
         res = solved.poses.residuals(solution.values)

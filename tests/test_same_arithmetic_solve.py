@@ -295,3 +295,56 @@ def test_the_pose_chain_errors_are_the_former_per_image_ones_bit_for_bit():
         got = pose_chain_errors(chain, plate)
         trans, rot = _former_pose_chain_errors(chain, plate)
         assert got.translation.tobytes() == trans.tobytes() and got.rotation_deg.tobytes() == rot.tobytes()
+
+
+@pytest.mark.parametrize("moved", [0, 6, 40])
+def test_the_records_outlier_flags_are_flag_points_and_flag_images(moved):
+    """The record's shortcut (no mark beyond the threshold: nothing flagged) and the full pass find the same."""
+    from dataclasses import replace
+
+    from graphcal import calibrate
+    from graphcal.problem import Observation
+    from graphcal.robust import flag_images, flag_points, robust_scale
+
+    problem = make_scene("moving", camera=_CAMERAS["pinhole"], num_images=12, seed=9).problem
+    obs = list(problem.observations)
+    rng = np.random.default_rng(moved)
+    for image in (2, 7):  # marks moved by 3 px: flagged (not screened as gross)
+        o = obs[image]
+        pixels = np.array(o.pixels, dtype=float)
+        rows = rng.choice(len(pixels), size=moved, replace=False)
+        pixels[rows] += rng.normal(size=(moved, 2)) * 3.0
+        obs[image] = Observation(o.points_cal, pixels)
+    result = calibrate(replace(problem, observations=tuple(obs)))
+    norms = [np.sqrt(r[:, 0] * r[:, 0] + r[:, 1] * r[:, 1]) for r in result.residuals]
+    scale = robust_scale(np.concatenate(norms))
+    assert [p.tolist() for p in result.outlier_points] == [p.tolist() for p in flag_points(norms, scale)]
+    assert all(p.dtype == np.intp for p in result.outlier_points)
+    assert [(f.image, f.rms_px, f.outlier_fraction) for f in result.outlier_images] == [
+        (f.image, f.rms_px, f.outlier_fraction) for f in flag_images(norms, scale, False)
+    ]
+    assert sum(len(p) for p in result.outlier_points) >= min(moved, 1)
+
+
+def test_the_outlier_flags_shortcut_is_flag_points_and_flag_images():
+    from graphcal.fitting import _outlier_flags
+    from graphcal.robust import flag_images, flag_points
+
+    rng = np.random.default_rng(21)
+    for trial in range(60):
+        m = int(rng.integers(1, 25))
+        norms = [np.abs(rng.normal(size=int(rng.integers(0, 60)))) * 0.2 for _ in range(m)]
+        for k in rng.choice(m, size=min(m, int(rng.integers(0, 4))), replace=False):
+            n = norms[k]
+            if len(n):  # some marks far, in some images most of them
+                far = rng.random(len(n)) < rng.choice([0.05, 0.5, 0.9])
+                n[far] += 3.0
+        mark_images = [i for i, n in enumerate(norms) if len(n) or trial % 2]  # (images without marks: pose pairs)
+        mark_norms = [norms[i] for i in mark_images]
+        if not mark_norms:
+            continue
+        all_norms = np.concatenate(mark_norms)
+        for robust in (False, True):
+            points, flags = _outlier_flags(norms, mark_norms, mark_images, all_norms, 0.2, robust)
+            assert [(p.dtype, p.tolist()) for p in points] == [(p.dtype, p.tolist()) for p in flag_points(norms, 0.2)]
+            assert flags == flag_images(mark_norms, 0.2, robust)
