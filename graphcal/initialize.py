@@ -19,6 +19,7 @@ import weakref
 import cv2
 import numpy as np
 
+from graphcal import _linalg
 from graphcal.cameras import CameraModel
 from graphcal.errors import DegenerateMotionError, GraphcalError, InputError
 from graphcal.planar_pnp import planar_poses
@@ -286,19 +287,19 @@ def _kronecker_start(middles: np.ndarray, cam_H_cal: np.ndarray) -> tuple[np.nda
     # sum_i (R_A kron R_C)[3 i + k, 3 j + l] = sum_i R_A[i, j] R_C[k, l]: one (9, M) x (M, 9) product, reordered
     m = len(middles)
     t = (r_a.reshape(m, 9).T @ r_c.reshape(m, 9)).reshape(3, 3, 3, 3).transpose(0, 2, 1, 3).reshape(9, 9)
-    u, _, vt = np.linalg.svd(t)
+    u, _, vt = _linalg.svd(t)  # (numpy.linalg's LAPACK calls without their wrappers: the same bits)
     r_x = u[:, 0].reshape(3, 3, order="F")
     w = vt[0].reshape(3, 3, order="F")
     # The singular vectors' common sign and scale: each a rotation up to a factor, det(factor R) = factor^3
-    r_x = project_to_rotation(r_x / np.cbrt(np.linalg.det(r_x)))
-    r_z = project_to_rotation(w / np.cbrt(np.linalg.det(w))).T
+    r_x = project_to_rotation(r_x / np.cbrt(_linalg.det(r_x)))
+    r_z = project_to_rotation(w / np.cbrt(_linalg.det(w))).T
     # Translations as Shah (and OpenCV) solve them, from C_i Z^-1 = X A_i: R_C_i s - t_X = R_X t_A_i - t_C_i with s
     # the translation of Z^-1, by linear least squares over all images
     a = np.empty((m, 3, 6))
     a[:, :, :3] = r_c
     a[:, :, 3:] = -np.eye(3)
     b = middles[:, :3, 3] @ r_x.T - cam_H_cal[:, :3, 3]
-    solution = np.linalg.lstsq(a.reshape(3 * m, 6), b.reshape(3 * m), rcond=None)[0]
+    solution = _linalg.lstsq(a.reshape(3 * m, 6), b.reshape(3 * m))
     x, z_inv = np.eye(4), np.eye(4)
     x[:3, :3], x[:3, 3] = r_x, solution[3:]
     z_inv[:3, :3], z_inv[:3, 3] = r_z.T, solution[:3]

@@ -5,7 +5,8 @@ None of them changes a floating-point operation or its order; they drop work or 
 * an LM trial's cost projects the marks once and keeps the rows' inputs; the compressed Jacobians and the
   line-of-sight distances follow only when asked for (an accepted step), never for a rejected trial
   (:meth:`graphcal.engine.chain_batch.ChainBatch.ensure`);
-* numpy.linalg's cholesky and solve gufuncs are called without their wrappers (:mod:`graphcal.engine._linalg`);
+* numpy.linalg's cholesky, solve, svd, det and lstsq gufuncs are called without their wrappers
+  (:mod:`graphcal._linalg`);
 * the loop takes the plain problem's cost from the batch optimiser (twice its error: 0.5 and 2 scale exactly);
   the damped system adds the damping on the diagonal instead of adding a diagonal matrix;
 * the closed-form start's chain check takes medians from the list and np.clip's / np.linalg.norm's arithmetic
@@ -22,8 +23,8 @@ import gtsam
 import numpy as np
 import pytest
 
-from graphcal import PinholeCamera
-from graphcal.engine import EngineChoice, PoseUnknown, SolveInput, StopRule, Unknowns, _linalg, solve
+from graphcal import PinholeCamera, _linalg
+from graphcal.engine import EngineChoice, PoseUnknown, SolveInput, StopRule, Unknowns, solve
 from graphcal.engine.chain_batch import ChainBatch
 from graphcal.engine.observability import UNOBSERVABLE_RATIO, WEAK_RATIO, check_observable
 from graphcal.engine.optimizer import DenseLinearization
@@ -157,6 +158,12 @@ def test_the_gufuncs_are_numpys_bit_for_bit_with_its_errors():
         _linalg.cholesky(-np.eye(3))
     with pytest.raises(np.linalg.LinAlgError, match="Singular"):
         _linalg.solve(np.zeros((3, 3)), np.ones(3))
+    for m in (9, 60, 300):  # the closed-form start's least squares (3 M x 6), SVD (9 x 9) and determinants
+        a, b = rng.normal(size=(m, 6)), rng.normal(size=m)
+        assert _linalg.lstsq(a, b).tobytes() == np.linalg.lstsq(a, b, rcond=None)[0].tobytes()
+        t = rng.normal(size=(9, 9))
+        assert [v.tobytes() for v in _linalg.svd(t)] == [v.tobytes() for v in np.linalg.svd(t)]
+        assert float(_linalg.det(t[:3, :3])) == float(np.linalg.det(t[:3, :3]))
     nan = np.full((3, 3), np.nan)  # (numpy does not raise for NaN: neither do these)
     assert _linalg.cholesky(nan).tobytes() == np.linalg.cholesky(nan).tobytes()
 

@@ -28,8 +28,8 @@ from collections.abc import Sequence
 import gtsam
 import numpy as np
 
+from graphcal import _linalg
 from graphcal.cameras import CameraModel
-from graphcal.engine import _linalg
 from graphcal.engine.unknowns import Unknown
 from graphcal.transforms import adjoints, exp_se3
 

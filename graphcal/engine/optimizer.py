@@ -54,7 +54,7 @@ from typing import Protocol
 import gtsam
 import numpy as np
 
-from graphcal.engine import _linalg
+from graphcal import _linalg
 
 __all__ = [
     "LMParams",

@@ -31,8 +31,8 @@ from typing import Any
 import gtsam
 import numpy as np
 
+from graphcal import _linalg
 from graphcal.diagnostics import Diagnostic
-from graphcal.engine import _linalg
 from graphcal.engine.keys import X_KEY, Z_KEY
 from graphcal.engine.observability import MotionAnalysis, check_observable, hold_unobservable
 from graphcal.engine.optimizer import METHODS, BatchOptimizer, DenseLinearization, GraphLinearization, LMParams
