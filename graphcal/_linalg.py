@@ -1,7 +1,8 @@
 """numpy.linalg's LAPACK routines on float64 arrays, without its Python wrappers.
 
 The solve loop factors and solves 12 x 12 systems and batches of 7 x 7 Gram matrices a few dozen times per solve,
-the closed-form start takes an SVD, two determinants and a least-squares solution of a few small matrices;
+the motion analysis and the observability check an inverse and eigenvalues, the closed-form start an SVD, two
+determinants and a least-squares solution;
 numpy.linalg's wrappers (type dispatch, checks, wrapping) cost more than LAPACK there. These call the same gufuncs
 under the same floating-point error handling, so the results are numpy's bit for bit, and a failure raises the
 same ``numpy.linalg.LinAlgError``. Inputs must be float64 arrays (the engine's always are).
@@ -20,7 +21,7 @@ try:  # (numpy's private module of the gufuncs; numpy.linalg itself where a nump
 except ImportError:  # pragma: no cover
     _umath_linalg = None
 
-__all__ = ["cholesky", "solve", "svd", "det", "lstsq"]
+__all__ = ["cholesky", "solve", "inv", "eigh", "svd", "det", "lstsq"]
 
 _EPS = float(np.finfo(np.float64).eps)
 
@@ -31,6 +32,10 @@ def _not_positive_definite(err, flag):
 
 def _singular(err, flag):
     raise LinAlgError("Singular matrix")
+
+
+def _eigenvalues_not_converged(err, flag):
+    raise LinAlgError("Eigenvalues did not converge")
 
 
 def _svd_not_converged(err, flag):
@@ -55,6 +60,23 @@ def solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         return np.linalg.solve(a, b)
     with np.errstate(call=_singular, invalid="call", over="ignore", divide="ignore", under="ignore"):
         return _umath_linalg.solve1(a, b, signature="dd->d")
+
+
+def inv(a: np.ndarray) -> np.ndarray:
+    """``numpy.linalg.inv(a)`` of each float64 (..., n, n) matrix."""
+    if _umath_linalg is None:  # pragma: no cover
+        return np.linalg.inv(a)
+    with np.errstate(call=_singular, invalid="call", over="ignore", divide="ignore", under="ignore"):
+        return _umath_linalg.inv(a, signature="d->d")
+
+
+def eigh(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``numpy.linalg.eigh(a)`` (lower triangle) of a float64 symmetric (n, n) matrix: ascending eigenvalues and
+    the eigenvectors as columns."""
+    if _umath_linalg is None:  # pragma: no cover
+        return tuple(np.linalg.eigh(a))  # type: ignore[return-value]
+    with np.errstate(call=_eigenvalues_not_converged, invalid="call", over="ignore", divide="ignore", under="ignore"):
+        return _umath_linalg.eigh_lo(a, signature="d->dd")
 
 
 def svd(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

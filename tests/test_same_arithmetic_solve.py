@@ -5,7 +5,7 @@ None of them changes a floating-point operation or its order; they drop work or 
 * an LM trial's cost projects the marks once and keeps the rows' inputs; the compressed Jacobians and the
   line-of-sight distances follow only when asked for (an accepted step), never for a rejected trial
   (:meth:`graphcal.engine.chain_batch.ChainBatch.ensure`);
-* numpy.linalg's cholesky, solve, svd, det and lstsq gufuncs are called without their wrappers
+* numpy.linalg's cholesky, solve, inv, eigh, svd, det and lstsq gufuncs are called without their wrappers
   (:mod:`graphcal._linalg`);
 * the loop takes the plain problem's cost from the batch optimiser (twice its error: 0.5 and 2 scale exactly);
   the damped system adds the damping on the diagonal instead of adding a diagonal matrix;
@@ -164,6 +164,12 @@ def test_the_gufuncs_are_numpys_bit_for_bit_with_its_errors():
         t = rng.normal(size=(9, 9))
         assert [v.tobytes() for v in _linalg.svd(t)] == [v.tobytes() for v in np.linalg.svd(t)]
         assert float(_linalg.det(t[:3, :3])) == float(np.linalg.det(t[:3, :3]))
+        sym = t @ t.T  # (the motion analysis' and the observability check's)
+        assert [v.tobytes() for v in _linalg.eigh(sym)] == [v.tobytes() for v in np.linalg.eigh(sym)]
+        stack = rng.normal(size=(8, 4, 4))
+        assert _linalg.inv(stack).tobytes() == np.linalg.inv(stack).tobytes()
+    with pytest.raises(np.linalg.LinAlgError, match="Singular"):
+        _linalg.inv(np.zeros((2, 3, 3)))
     nan = np.full((3, 3), np.nan)  # (numpy does not raise for NaN: neither do these)
     assert _linalg.cholesky(nan).tobytes() == np.linalg.cholesky(nan).tobytes()
 

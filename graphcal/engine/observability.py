@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from graphcal import _linalg
 from graphcal.diagnostics import Diagnostic
 from graphcal.engine.unknowns import PARAMETER_NAMES, AxisHeldPoseUnknown, PoseUnknown, Unknown
 from graphcal.errors import DegenerateMotionError
@@ -86,7 +87,7 @@ def analyse_motion(middles: np.ndarray) -> MotionAnalysis:
     # (the references: np.unique(np.linspace(0, m - 1, k).round()), from the list of k values)
     k = min(m, _REFERENCES)
     refs = sorted({round(i * (m - 1) / (k - 1)) for i in range(k)}) if k > 1 else [0] * k
-    inv = np.linalg.inv(middles[refs])
+    inv = _linalg.inv(middles[refs])  # (numpy.linalg's LAPACK calls without their wrappers: the same bits)
     rel = np.matmul(inv[:, None, :3, :3], middles[None, :, :3, :3]).reshape(-1, 9)
     # (the flat entries: w = (r21 - r12, r02 - r20, r10 - r01), the trace r00 + r11 + r22, as np.trace adds them)
     w = rel[:, [7, 2, 3]] - rel[:, [5, 6, 1]]
@@ -105,7 +106,7 @@ def analyse_motion(middles: np.ndarray) -> MotionAnalysis:
         axes = [a] + [np.linalg.eigh(r + r.T)[1][:, -1][None] for r in rel[half_turns]]
         a = np.concatenate(axes)
     # Sign-insensitive mean axis: the principal eigenvector of sum(a a^T).
-    _, v = np.linalg.eigh(a.T @ a)
+    _, v = _linalg.eigh(a.T @ a)
     mean = v[:, -1]
     # (|cos| >= 0: clipping at 1 is np.clip's; the mean as its sum / size)
     off = np.arccos(np.minimum(np.abs(a @ mean), 1.0)) ** 2
@@ -222,7 +223,7 @@ def check_observable(information: np.ndarray, x, z, length_scale: float) -> list
         return []
     d = np.concatenate(scales)
     scaled = information * (d[:, None] * d)  # variable = d * dimensionless variable (np.outer's products)
-    lam, vec = np.linalg.eigh(scaled)
+    lam, vec = _linalg.eigh(scaled)
     if lam[-1] <= 0:
         raise DegenerateMotionError("the data carry no information about the unknown poses")
     eigenvalues = lam.tolist()  # (ascending; the comparisons below in Python floats, as numpy's)
