@@ -65,9 +65,9 @@ class PoseUnknown:
     _kind: str = field(init=False, repr=False, compare=False)
     _initial: gtsam.Pose3 | None = field(init=False, repr=False, compare=False)
     _scale: np.ndarray = field(init=False, repr=False, compare=False)
-    # (value, params) of the last free pose converted (:meth:`params`): the result's record and its covariance's
-    # parameter Jacobian ask for those of the same final value.
-    _last_params: list = field(init=False, repr=False, compare=False, default_factory=list)
+    # [(value, params)] of the last free pose converted (:meth:`params`): the result's record and its covariance's
+    # parameter Jacobian ask for those of the same final value. (One entry, replaced whole: threads read a pair.)
+    _last_params: list = field(init=False, repr=False, compare=False, default_factory=lambda: [None])
 
     def __post_init__(self) -> None:
         held = frozenset(int(i) for i in self.held)
@@ -151,11 +151,11 @@ class PoseUnknown:
         if self.kind == "pose3":
             if value.equals(self.initial_value(), 0.0):
                 return self.start_params.copy()  # not moved (zero iterations): give the start back untouched
-            last = self._last_params
-            if last and last[0].equals(value, 0.0):
+            last = self._last_params[0]
+            if last is not None and last[0].equals(value, 0.0):
                 return last[1].copy()
             params = matrix_to_pose_params(value.matrix(), self.pose_type)
-            last[:] = (gtsam.Pose3(value), params.copy())
+            self._last_params[0] = (gtsam.Pose3(value), params.copy())
             return params
         if self.kind == "constant":
             return self.start_params.copy()
