@@ -483,6 +483,10 @@ class ChainBatch:
             self._finish_sight()
         return self._sight_sq
 
+    @sight_sq.setter
+    def sight_sq(self, value: np.ndarray) -> None:
+        self._sight_sq, self._sight_pending = value, False
+
     # ----------------------------------------------------------------------------------------------- views
     def line_of_sight_distances(self) -> np.ndarray:
         """(M, N) distance of each transformed plate point from the line of sight of its mark (length unit)."""
