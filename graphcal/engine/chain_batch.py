@@ -240,6 +240,8 @@ class ChainBatch:
         self._sight_pending = False
         for sl, p_cam, *_ in self._stash or ():
             self._sight_block(sl, p_cam)
+        if self._pending is None:
+            self._stash = None  # (both done: the kept arrays are freed)
 
     def _finish_rows(self) -> None:
         """The stashed evaluation's compressed Jacobians (rows, compression, the variables' columns)."""
@@ -252,6 +254,8 @@ class ChainBatch:
         self.rows = np.empty((m, 7, 2 * n)) if self.keep_rows else None
         for sl, p_cam, jpix, valid, sqrt_w, res_w in self._stash or ():
             self._rows_block(sl, p_cam, jpix, valid, sqrt_w, res_w)
+        if not self._sight_pending:
+            self._stash = None  # (both done: the kept arrays are freed)
         self._variable_jacobians(*pending)
 
     def _variable_jacobians(self, c: np.ndarray, x_value, z_value) -> None:
