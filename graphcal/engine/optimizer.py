@@ -54,6 +54,8 @@ from typing import Protocol
 import gtsam
 import numpy as np
 
+from graphcal import _linalg
+
 __all__ = [
     "LMParams",
     "LeastSquaresProblem",
@@ -140,10 +142,14 @@ class DenseLinearization:
         self.h, self.g, self.blocks = h, g, tuple(blocks)
 
     def diagonal(self) -> np.ndarray:
-        return np.diag(self.h)
+        return self.h.diagonal()  # (a view: the damping made from it is a new array)
 
     def step(self, damping: np.ndarray | None) -> tuple[gtsam.VectorValues, float] | None:
-        delta = _solve(self.h if damping is None else self.h + np.diag(damping), self.g)
+        system = self.h
+        if damping is not None:  # (h + diag(damping): the diagonal's sums, the other entries copied)
+            system = self.h.copy()
+            system.flat[:: len(system) + 1] += damping
+        delta = _solve(system, self.g)
         if delta is None:
             return None
         # The linear model's error decrease, 0.5 |r|^2 - 0.5 |r + J delta|^2, from the normal equations.
@@ -299,8 +305,8 @@ class BatchOptimizer:
 def _solve(h: np.ndarray, g: np.ndarray) -> np.ndarray | None:
     """``delta`` with ``h delta = -g`` by Cholesky; None when ``h`` is not (numerically) positive definite."""
     try:
-        np.linalg.cholesky(h)  # the positive-definiteness test (gtsam eliminates by Cholesky)
-        # One LAPACK call for a 12 x 12 system: cheaper than two triangular solves through numpy's wrappers.
-        return np.linalg.solve(h, -g)
+        _linalg.cholesky(h)  # the positive-definiteness test (gtsam eliminates by Cholesky)
+        # One LAPACK call for a 12 x 12 system: cheaper than two triangular solves.
+        return _linalg.solve(h, -g)
     except np.linalg.LinAlgError:
         return None

@@ -31,6 +31,7 @@ from typing import Any
 import gtsam
 import numpy as np
 
+from graphcal import _linalg
 from graphcal.diagnostics import Diagnostic
 from graphcal.engine.keys import X_KEY, Z_KEY
 from graphcal.engine.observability import MotionAnalysis, check_observable, hold_unobservable
@@ -341,6 +342,9 @@ def solve(problem: SolveInput) -> Solution:
     if loop.last_information is not None and loop.last_information[0] is values:
         # The stop rule's test at the last iteration linearised at these values: the same normal equations.
         information, decrement = loop.last_information[1]
+        # (LM gave up after it, its trials evaluated elsewhere: the terms current at these values again, with
+        # their Jacobians, for what reads them after the solve; a cache hit otherwise)
+        plain.normal_equations(values)
     else:
         information, decrement = _information_and_decrement(plain, values, graph if general else None)
     cost = loop.cost[-1]  # (measured at ``values``: the start's, or the last iteration's)
@@ -405,9 +409,12 @@ class _Loop:
     def __init__(self, terms, stop: StopRule, choice: EngineChoice, values: gtsam.Values):
         self.terms, self.stop, self.choice, self.values = terms, stop, choice, values
         # The factors whose cost gtsam evaluates (priors, extensions), all terms' in one graph: one pass, one sum.
-        self.cost_graph = gtsam.NonlinearFactorGraph()
-        for term in terms:
-            for factor in term.cost_factors():
+        # (None without any: the plain terms evaluate their costs themselves.)
+        factors = [factor for term in terms for factor in term.cost_factors()]
+        self.cost_graph: gtsam.NonlinearFactorGraph | None = None
+        if factors:
+            self.cost_graph = gtsam.NonlinearFactorGraph()
+            for factor in factors:
                 self.cost_graph.add(factor)
         cost, pix, sight = self.measure(values)
         self.cost, self.pixels, self.sight = [cost], [pix], [sight]
@@ -417,13 +424,15 @@ class _Loop:
         # (values, (information, decrement)) of the stop rule's last linearisation (the plain problem's)
         self.last_information: tuple[Any, tuple[np.ndarray, float]] | None = None
 
-    def measure(self, values) -> tuple[float, float, float]:
-        """(total cost, pixel RMS, line-of-sight RMS); NaN for the metrics of marks when there are none."""
-        cost = 0.0
-        for term in self.terms:
-            cost += term.cost(values)
-        if self.cost_graph.size():
-            cost += 2.0 * self.cost_graph.error(values)
+    def measure(self, values, cost: float | None = None) -> tuple[float, float, float]:
+        """(total cost, pixel RMS, line-of-sight RMS); NaN for the metrics of marks when there are none. ``cost``:
+        the total cost at ``values`` when the caller has it (the batch optimiser's of the plain terms)."""
+        if cost is None:
+            cost = 0.0
+            for term in self.terms:
+                cost += term.cost(values)
+            if self.cost_graph is not None:
+                cost += 2.0 * self.cost_graph.error(values)
         metrics = [m for m in (term.metrics(values) for term in self.terms) if m is not None]
         if not metrics:
             return cost, math.nan, math.nan
@@ -434,6 +443,9 @@ class _Loop:
         stop = self.stop
         damped = self.choice.optimizer == "lm"
         cost = self.cost[0]
+        # The batch optimiser of the plain terms has the cost of its values: twice its error, their sum of squares
+        # as this loop adds them (0.5 and 2 scale exactly).
+        own_cost = isinstance(opt, BatchOptimizer) and not general and self.cost_graph is None
         while True:
             prev_cost = cost
             # (gtsam's own optimisers replace the Values they hand out: compare with a copy)
@@ -442,7 +454,7 @@ class _Loop:
             self.iterations += 1
             self.values = opt.values()
             moved = opt.accepted if before is None else not self.values.equals(before, 0.0)
-            cost, pix, sight = self.measure(self.values)
+            cost, pix, sight = self.measure(self.values, 2.0 * opt.error() if own_cost else None)
             self._record(cost, pix, sight, opt.lambda_() if damped else None, moved)
             settled = prev_cost - cost <= stop.relative_tolerance * prev_cost
             if not settled and not general:
@@ -574,7 +586,7 @@ def _information_and_decrement(plain: PlainProblem, values, graph=None) -> tuple
     if not len(grad):
         return info, 0.0
     try:
-        decrement = float(grad @ np.linalg.solve(info, grad))
+        decrement = float(grad @ _linalg.solve(info, grad))
     except np.linalg.LinAlgError:
         decrement = float(grad @ np.linalg.pinv(info, rcond=1e-14, hermitian=True) @ grad)
     return info, decrement
