@@ -80,3 +80,22 @@ def test_the_command_keeps_its_exit_codes_and_output(tmp_path):
     assert missing.returncode == 2 and "no such data-set folder" in missing.stderr
     converted = run("convert", "--halcon", "0.1", "0.2", "0.3", "10", "20", "30", "0", "--json")
     assert converted.returncode == 0 and converted.stdout.strip().startswith("{")
+
+
+def test_a_thread_listed_before_it_ran_is_not_waited_for(tmp_path):
+    # A Ctrl-C inside Thread.start() (the gtsam mapping thread's, early in `graphcal calibrate`) leaves the thread
+    # listed but never started: join() would raise "cannot join thread before it is started" (a review saw that
+    # traceback, exit 1). Here the thread is listed as start() lists it before the thread runs.
+    proc = _python(
+        """
+        import sys, threading
+        from graphcal.app.exiting import end_process
+
+        never = threading.Thread(target=lambda: None)
+        threading._limbo[never] = never
+        print("done")
+        end_process(6)
+        """,
+        tmp_path,
+    )
+    assert (proc.returncode, proc.stdout, proc.stderr) == (6, "done\n", "")

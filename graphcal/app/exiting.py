@@ -24,6 +24,7 @@ from typing import NoReturn
 __all__ = ["end_process"]
 
 EXIT_STDOUT_CLOSED = 141  # as graphcal.cli: 128 + SIGPIPE
+EXIT_INTERRUPTED = 130  # as graphcal.cli: 128 + SIGINT
 
 
 def end_process(code: int) -> NoReturn:
@@ -33,9 +34,13 @@ def end_process(code: int) -> NoReturn:
     does when the pipe closes earlier.
     """
     main = threading.main_thread()
-    for thread in threading.enumerate():
-        if thread is not main and not thread.daemon:
-            thread.join()
+    try:
+        for thread in threading.enumerate():
+            # (a thread that a Ctrl-C stopped inside its start() is listed but not alive: join() would raise)
+            if thread is not main and not thread.daemon and thread.is_alive():
+                thread.join()
+    except KeyboardInterrupt:  # Ctrl-C while the program waits for its threads: it ends as interrupted
+        code = EXIT_INTERRUPTED
     children = sys.modules.get("graphcal.datasets.detection_process")
     if children is not None:  # the detection's child, long done: reaped (its CPU time counted in the program's)
         children.reap_children()
