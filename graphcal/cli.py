@@ -684,9 +684,13 @@ def command() -> None:
     from graphcal.app import collection
     from graphcal.app.process_settings import configure_process
 
-    configure_process()  # one BLAS thread, the detection in a child process (before numpy is imported)
-    collection.pause()  # until calibrate has its modules and data set, or another command starts (app/collection.py)
-    code = main()
+    try:
+        configure_process()  # one BLAS thread, the detection in a child process (before numpy is imported)
+        collection.pause()  # until calibrate has its modules and data set, or another command starts (collection.py)
+        code = main()
+    except KeyboardInterrupt:  # a Ctrl-C before main() handles its own (the parser being built): no traceback
+        print("\ngraphcal: error: interrupted", file=sys.stderr, flush=True)
+        code = EXIT_INTERRUPTED
     from graphcal.app.exiting import end_process
 
     end_process(code)
