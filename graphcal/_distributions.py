@@ -32,9 +32,10 @@ _EPS = 1e-16  # the series' and continued fractions' relative stopping test
 _TINY = 1e-300  # Lentz's guard against a zero denominator
 _MAX_TERMS = 100_000  # (convergence takes about sqrt(a) terms: 2e4 dof, a few hundred)
 # f_isf's Newton iteration stops after a step this small: the error left is about C step^2, C = |g'' / 2 g'| of
-# the log tail in ln x (measured 10-30 on the tests' degrees of freedom), so below 1e-13 relative in the quantile
-# (tests/test_budget_products.py compares with the iteration to 1e-14 steps within 1e-12). One tail evaluation
-# less than converging to the step's own rounding.
+# the log tail in ln x (measured 10-30 on the tests' degrees of freedom): within 2e-14 relative of the quantile at
+# the per-image test's degrees of freedom, up to 1.1e-11 elsewhere (a review: q = 0.43, d1 = 1, d2 = 4e4; 1.2e-12 at
+# alpha 0.01, d1 = 2, d2 = 1e5); tests/test_budget_products.py compares with the iteration to 1e-14 steps within
+# 1e-12. One tail evaluation less than converging to the step's own rounding.
 _NEWTON_LAST_STEP = 1e-8
 
 
