@@ -111,6 +111,13 @@ def _ideal_coordinates(camera: CameraModel, pixels) -> list:
     return np.split(ideal, np.cumsum([len(a) for a in arrays])[:-1])
 
 
+def _collinear(points: np.ndarray) -> bool:
+    """Whether the (N, 3) plate points lie on one line (or one point): the second singular value of the centred
+    points below 1e-9 of the first."""
+    spread = np.linalg.svd(points - points.mean(axis=0), compute_uv=False)
+    return bool(len(spread) < 2 or spread[1] <= 1e-9 * spread[0])
+
+
 def _opencv_pose(camera: CameraModel, points: np.ndarray, pixels, i: int) -> np.ndarray:
     """(4, 4) plate pose of one image by OpenCV: ``solvePnP`` (IPPE for a planar target, else iterative) and
     ``solvePnPRefineLM`` on ideal coordinates scaled by a virtual focal length."""
@@ -118,6 +125,9 @@ def _opencv_pose(camera: CameraModel, points: np.ndarray, pixels, i: int) -> np.
     ideal = _VIRTUAL_FOCAL * directions[:, :2] / directions[:, 2:3]
     obj = np.ascontiguousarray(points, dtype=np.float64)
     img = np.ascontiguousarray(ideal, dtype=np.float64)
+    if _collinear(obj):  # (OpenCV returns some pose for 6 or more: wrong, and later blamed on the robot pose)
+        raise InputError(f"observations[{i}]", f"this image's {len(obj)} marks lie on one line of the plate: they "
+                         "determine no plate pose (a pose needs marks off one line)")  # fmt: skip
     depth = obj[:, 2]
     planar = depth.max() - depth.min() < 1e-12 * max(1.0, float(obj.max() - obj.min()))
     flags = cv2.SOLVEPNP_IPPE if planar else cv2.SOLVEPNP_ITERATIVE
@@ -129,9 +139,7 @@ def _opencv_pose(camera: CameraModel, points: np.ndarray, pixels, i: int) -> np.
     except cv2.error:  # (the iterative PnP refuses fewer than 6 marks where IPPE found none: marks in a line)
         ok = False
     if not ok or not _finite_pose(rvec, tvec):
-        raise InputError(
-            f"observations[{i}]", f"PnP found no plate pose for this image's {len(obj)} marks (all in one line?)"
-        )
+        raise InputError(f"observations[{i}]", f"PnP found no plate pose for this image's {len(obj)} marks")
     rvec, tvec = cv2.solvePnPRefineLM(obj, img, _VIRTUAL_K, None, rvec, tvec)
     h = np.eye(4)
     h[:3, :3] = cv2.Rodrigues(rvec)[0]

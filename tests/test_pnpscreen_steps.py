@@ -179,9 +179,11 @@ def test_the_left_perturbation_rows_are_the_former_codes_bit_for_bit():
     assert left_perturbation_rows(x, y, z, jacobian).tobytes() == former.tobytes()
 
 
-def test_an_image_whose_few_marks_lie_in_one_line_is_named_not_an_opencv_error():
-    """Five marks in one row of the plate: IPPE finds no pose and OpenCV's iterative PnP refuses fewer than six
-    (it raised cv2.error through calibrate()): an InputError naming the problem's image."""
+@pytest.mark.parametrize("count", [5, 6, 7])
+def test_an_image_whose_marks_lie_in_one_line_is_named_not_an_opencv_error(count):
+    """Marks in one row of the plate: with five IPPE finds no pose and OpenCV's iterative PnP refuses fewer than six
+    (it raised cv2.error through calibrate()); with six or seven OpenCV returned a wrong pose, which the chain test
+    then blamed on the image's robot pose (a review). An InputError naming the problem's image, whatever the count."""
     from dataclasses import replace
 
     from graphcal import calibrate
@@ -189,6 +191,9 @@ def test_an_image_whose_few_marks_lie_in_one_line_is_named_not_an_opencv_error()
 
     problem = make_scene("moving", num_images=10, seed=4).problem
     obs = list(problem.observations)
-    obs[3] = Observation(obs[3].points_cal[:5].copy(), obs[3].pixels[:5].copy())
-    with pytest.raises(InputError, match=r"observations\[3\]: PnP found no plate pose for this image's 5 marks"):
+    points = obs[3].points_cal
+    row = np.flatnonzero(np.isclose(points[:, 1], points[0, 1]))[:count]  # one row of the plate
+    assert len(row) == count
+    obs[3] = Observation(points[row].copy(), obs[3].pixels[row].copy())
+    with pytest.raises(InputError, match=rf"observations\[3\]: this image's {count} marks lie on one line"):
         calibrate(replace(problem, observations=tuple(obs)))
