@@ -21,7 +21,7 @@ try:  # (numpy's private module of the gufuncs; numpy.linalg itself where a nump
 except ImportError:  # pragma: no cover
     _umath_linalg = None
 
-__all__ = ["cholesky", "solve", "inv", "eigh", "svd", "det", "lstsq"]
+__all__ = ["cholesky", "solve", "solve_matrices", "inv", "eigh", "svd", "det", "lstsq"]
 
 _EPS = float(np.finfo(np.float64).eps)
 
@@ -62,6 +62,15 @@ def solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         return _umath_linalg.solve1(a, b, signature="dd->d")
 
 
+def solve_matrices(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``numpy.linalg.solve(a, b)`` of float64 (..., n, n) matrices and (..., n, k) right-hand sides (``b`` of two
+    or more dimensions: numpy's stack of matrices)."""
+    if _umath_linalg is None:  # pragma: no cover
+        return np.linalg.solve(a, b)
+    with np.errstate(call=_singular, invalid="call", over="ignore", divide="ignore", under="ignore"):
+        return _umath_linalg.solve(a, b, signature="dd->d")
+
+
 def inv(a: np.ndarray) -> np.ndarray:
     """``numpy.linalg.inv(a)`` of each float64 (..., n, n) matrix."""
     if _umath_linalg is None:  # pragma: no cover
@@ -95,9 +104,10 @@ def det(a: np.ndarray) -> float:
 
 
 def lstsq(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``numpy.linalg.lstsq(a, b, rcond=None)[0]`` of a float64 (m, n) matrix with m > n and an (m,) vector."""
+    """``numpy.linalg.lstsq(a, b, rcond=None)[0]`` of a float64 (m, n) matrix (m, n > 0) and an (m,) vector.
+    (numpy's own for m <= n differs only in the residuals it returns, which this does not.)"""
     m, n = a.shape
-    if _umath_linalg is None or m <= n:  # pragma: no cover
+    if _umath_linalg is None or m == 0 or n == 0:  # pragma: no cover
         return np.linalg.lstsq(a, b, rcond=None)[0]
     rcond = _EPS * max(n, m)
     with np.errstate(call=_lstsq_not_converged, invalid="call", over="ignore", divide="ignore", under="ignore"):

@@ -61,6 +61,7 @@ from dataclasses import dataclass, field
 import gtsam
 import numpy as np
 
+from graphcal import _linalg
 from graphcal._distributions import chi2_isf, chi2_ppf, chi2_sf, f_sf
 from graphcal._readonly import ReadOnlyDict
 from graphcal.reml import reml_variances, weighted_fit
@@ -372,7 +373,7 @@ class ImageSystems:
             return False
         trace = np.einsum("mii->m", self.N)
         try:
-            np.linalg.cholesky(self.N - (1e-12 * trace)[:, None, None] * np.eye(6))
+            _linalg.cholesky(self.N - (1e-12 * trace)[:, None, None] * np.eye(6))
             return True
         except np.linalg.LinAlgError:
             pass
@@ -451,7 +452,7 @@ def image_systems(batch, chain, x_value, z_value, starts: np.ndarray | None = No
     chain_sq = np.array(batch.sq_norms, dtype=float)
     own, floor_sq = batch.own_fits(x_value, z_value, start=starts)
     # The step from the chain to the own fit, camera frame: own = Exp(d) C.
-    d = log_se3(own @ np.linalg.inv(c))
+    d = log_se3(own @ _linalg.inv(c))
     return ImageSystems(
         chain_sq=chain_sq,
         floor_sq=floor_sq,
@@ -629,12 +630,12 @@ def intrinsics_test(gradient: np.ndarray, h: np.ndarray, meat: np.ndarray, k: in
     """
     n = len(gradient) - k
     # The camera's score with the poses profiled out, s = g_K - H_KP H_PP^-1 g_P, and its covariance A meat A^T.
-    pose_inverse = np.linalg.inv(h[:n, :n]) if pose_inverse is None else pose_inverse
+    pose_inverse = _linalg.inv(h[:n, :n]) if pose_inverse is None else pose_inverse
     a = np.zeros((k, n + k))
     a[:, :n] = -h[n:, :n] @ pose_inverse
     a[:, n:].flat[:: k + 1] = 1.0  # [-H_KP H_PP^-1, I]
     score = a @ gradient
-    statistic = float(score @ np.linalg.solve(a @ meat @ a.T, score))
+    statistic = float(score @ _linalg.solve(a @ meat @ a.T, score))
     p = float(chi2_sf(statistic, k))
     return ComponentTest(
         "intrinsics",
@@ -669,7 +670,7 @@ def camera_fit_test(h_kk: np.ndarray, g_k: np.ndarray, floor_sq: np.ndarray, cou
     k = h_kk.shape[2]
     h = h_kk.sum(axis=0)
     g = g_k.sum(axis=0)
-    decrease = float(g @ np.linalg.lstsq(h, g, rcond=None)[0])
+    decrease = float(g @ _linalg.lstsq(h, g))
     floor = float(floor_sq.sum())
     dof = 2 * int(counts.sum()) - 6 * len(counts) - k
     if dof <= 0 or floor - decrease <= 0 or floor / max(dof, 1) <= NOISE_FREE:

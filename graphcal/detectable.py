@@ -33,6 +33,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from graphcal import _linalg
 from graphcal._distributions import f_isf, f_sf
 from graphcal.budget import ImageSystems
 from graphcal.diagnostics import Diagnostic
@@ -171,7 +172,7 @@ def _spd_pinv(normal: np.ndarray) -> np.ndarray:
     where ``||A||_F ||A^-1||_F`` (at least its condition number) is below 1e12, so that no eigenvalue falls under
     the cut-off and the pseudo-inverse is the inverse (an eigendecomposition saved); else the pseudo-inverse."""
     try:
-        inverse = np.linalg.inv(normal)
+        inverse = _linalg.inv(normal)
     except np.linalg.LinAlgError:
         inverse = None
     if inverse is not None and np.linalg.norm(normal) * np.linalg.norm(inverse) < 1e12:  # (False for NaN)

@@ -33,6 +33,7 @@ from dataclasses import dataclass, replace
 import gtsam
 import numpy as np
 
+from graphcal import _linalg
 from graphcal.budget import (
     GROSS_SCREEN_FACTOR,
     MISMATCH_PER_IMAGE,
@@ -210,7 +211,7 @@ class MarksFit:
     @functools.cached_property
     def bread_inverse(self) -> np.ndarray:
         """``H^-1`` of the sandwich (the marks' information and the other measurements')."""
-        return np.linalg.inv(self.marks_information + self.other_information)
+        return _linalg.inv(self.marks_information + self.other_information)
 
     def sandwich(self, assessment: Assessment, per_image: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """The sandwich's (H, meat) under ``assessment`` (without its per-image error unless ``per_image``)."""
@@ -248,7 +249,7 @@ def marks_fit(marks: MarksTerm, solution: Solution, chain, starts: np.ndarray | 
         keys = unknowns.keys() + [INTRINSICS_KEY]
         graph = solution.graph_source()
         joint = gtsam.Marginals(graph, solution.values).jointMarginalCovariance(keys).fullMatrix()
-        information = np.linalg.inv(joint)
+        information = _linalg.inv(joint)
     systems = image_systems(_own_batch(marks, solution), chain, solution.x_value, solution.z_value, starts)
     tangent_map, _ = output_maps(unknowns, (solution.x_value, solution.z_value), tuple(s for _, s in extra))
     return MarksFit(systems, pose.copy(), params.copy(), information, marks.pixel_sigma, extra, tangent_map,
@@ -428,8 +429,8 @@ def _camera_normals(gram: np.ndarray):
     left after the plate pose's step (M,)."""
     pose, rest = gram[:, :6, :6], gram[:, :6, 6:]
     try:
-        lower = np.linalg.cholesky(pose)  # the plate pose: determined by each image's own fit, as a rule
-        w = np.linalg.solve(lower, rest)
+        lower = _linalg.cholesky(pose)  # the plate pose: determined by each image's own fit, as a rule
+        w = _linalg.solve_matrices(lower, rest)
         eliminated = w.transpose(0, 2, 1) @ w
     except np.linalg.LinAlgError:  # an own fit that went astray (marks behind the camera): least squares
         eliminated = rest.transpose(0, 2, 1) @ np.linalg.pinv(pose, hermitian=True) @ rest
@@ -472,7 +473,7 @@ def covariance_shares(fit: MarksFit, assessment: Assessment) -> dict:
     inverse = fit.bread_inverse
     total = (inverse @ meat @ inverse)[:n, :n]
     # The poses' bread with the camera's parameters known (without refined ones: the whole bread).
-    known = np.linalg.inv(h[:n, :n]) if fit.extra else inverse
+    known = _linalg.inv(h[:n, :n]) if fit.extra else inverse
     parts = {
         "pixels": known @ pixel_meat[:n, :n] @ known,
         "per_image": known @ (meat - pixel_meat)[:n, :n] @ known,

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from graphcal import _linalg
 from graphcal.diagnostics import Diagnostic
 from graphcal.transforms import _cross
 
@@ -146,14 +147,14 @@ def plate_scale(fit, assessment) -> PlateScale | None:
         lever = lever * np.sqrt(np.array([rot_var] * 3 + [trans_var] * 3))[:, None]
         meat += _gram(lever.reshape(-1, n + 1))
     try:
-        inverse = np.linalg.inv(h)
+        inverse = _linalg.inv(h)
     except np.linalg.LinAlgError:
         return None
     pull = float(np.sum(u * (systems.N @ systems.d[:, :, None])[:, :, 0]))  # -J_e^T r at the solution
     e = float(inverse[n, n]) * pull  # the log of the scale: translations x exp(-e), symmetric in s and 1 / s
     sigma = math.sqrt(max(float(inverse[n] @ meat @ inverse[:, n]), 0.0))
     # The fit with the scale held at its estimate: the other variables move by -H^-1 h_e e (linearised).
-    shift = -np.linalg.solve(h[:n, :n], h[:n, n]) * e
+    shift = -_linalg.solve(h[:n, :n], h[:n, n]) * e
     tangent = fit.tangent_map[:12] @ shift
     scale = math.exp(e)
     return PlateScale(scale, sigma * scale, tangent[:6], tangent[6:12])
@@ -177,11 +178,11 @@ def _per_image_with_scale(systems, cross: np.ndarray, u: np.ndarray, pixel_var: 
     n_chain = systems.T.shape[2]
     moves = [systems.T]  # (X's and Z's: the chain's map; the camera's: the own fit's move, solved for)
     if cross.shape[2] > n_chain:
-        moves.append(np.linalg.solve(n_info, cross[:, :, n_chain:]))
+        moves.append(_linalg.solve_matrices(n_info, cross[:, :, n_chain:]))
     t = np.concatenate(moves + [u[:, :, None]], axis=2)
     k = t.shape[2]
     nt = n_info @ t
-    w, vec = np.linalg.eigh((t.transpose(0, 2, 1) @ nt).sum(axis=0))
+    w, vec = _linalg.eigh((t.transpose(0, 2, 1) @ nt).sum(axis=0))
     kept = w > 1e-12 * w[-1]  # (a pseudo-inverse: camera parameters the plate poses hardly see)
     inverse = (vec[:, kept] / w[kept]) @ vec[:, kept].T
     delta = inverse @ (nt.reshape(-1, k).T @ systems.d.reshape(-1))

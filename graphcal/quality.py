@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from graphcal import _linalg
 from graphcal.engine.unknowns import PARAMETER_NAMES
 from graphcal.errors import InputError
 
@@ -146,7 +147,7 @@ def joint_covariance(
         The pixel sigma the marks' residuals were divided by in the solve (the declared one, or 1 px).
     """
     n = solution.information.shape[0]
-    return pixel_noise_covariance(solution, np.linalg.inv(solution.information) if n else np.zeros((0, 0)),
+    return pixel_noise_covariance(solution, _linalg.inv(solution.information) if n else np.zeros((0, 0)),
                                   pixel_sigma, robust_sigma, nominal_sigma)  # fmt: skip
 
 

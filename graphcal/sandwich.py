@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from graphcal import _linalg
+
 __all__ = [
     "sandwich",
     "marks_gram",
@@ -134,6 +136,6 @@ def budget_covariance(*args, **kwargs) -> np.ndarray:
 
 def covariance_of_sandwich(h: np.ndarray, meat: np.ndarray, inverse: np.ndarray | None = None) -> np.ndarray:
     """``H^-1 meat H^-1``, symmetrised (``inverse``: ``H^-1`` when the caller has it)."""
-    inverse = np.linalg.inv(h) if inverse is None else inverse
+    inverse = _linalg.inv(h) if inverse is None else inverse
     cov = inverse @ meat @ inverse
     return 0.5 * (cov + cov.T)

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import gtsam
 import numpy as np
 
+from graphcal import _linalg
 from graphcal.errors import InputError
 from graphcal.pose import (
     PoseType,
@@ -171,7 +172,7 @@ class PoseUnknown:
         """(6, dim) Jacobian of :meth:`params` (metres, degrees or unitless) with respect to the variable."""
         if self.kind == "pose3":
             jac = pose_params_jacobian(self.params(value), self.pose_type)
-            return np.linalg.inv(jac)
+            return _linalg.inv(jac)
         out = np.zeros((6, self.dim))
         for col, (i, scale) in enumerate(zip(self._free, self._scale)):
             out[i, col] = scale
