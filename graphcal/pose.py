@@ -417,6 +417,29 @@ def _rotation_jacobian(r: np.ndarray, pt: PoseType) -> np.ndarray:
     return sign * _DEG * np.column_stack(cols)
 
 
+def _euler_rotation_and_jacobian(r: np.ndarray, pt: PoseType) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_rotation_from_values` and :func:`_rotation_jacobian` of an Euler type at once, each sine and cosine
+    computed once, bit for bit theirs: R by the same matrix products; the Jacobian's columns, which those products
+    with unit vectors pick out of the elementary rotations (each entry one product or a single value, the rest
+    exact zeros), written out (``+ 0.0``: a product's -0.0 is +0.0 there, as the products' sums of zeros give)."""
+    sign = _rotation_sign(pt)
+    a, b, g = (sign * float(r[0])) * _DEG, (sign * float(r[1])) * _DEG, (sign * float(r[2])) * _DEG
+    ca, sa, cb, sb, cg, sg = math.cos(a), math.sin(a), math.cos(b), math.sin(b), math.cos(g), math.sin(g)
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]])
+    ry = np.array([[cb, 0.0, sb], [0.0, 1.0, 0.0], [-sb, 0.0, cb]])
+    rz = np.array([[cg, -sg, 0.0], [sg, cg, 0.0], [0.0, 0.0, 1.0]])
+    s = sign * _DEG
+    if pt.order_of_rotation == "gba":
+        # columns (Ry Rz)^T ex = [cb cg, -cb sg, sb], Rz^T ey = [sg, cg, 0], ez
+        jac = [[cb * cg, sg + 0.0, 0.0], [-(cb * sg) + 0.0, cg, 0.0], [sb + 0.0, 0.0, 1.0]]
+        rot = rx @ ry @ rz
+    else:
+        # columns ex, Rx^T ey = [0, ca, -sa], (Ry Rx)^T ez = [-sb, cb sa, cb ca]
+        jac = [[1.0, 0.0, -sb + 0.0], [0.0, ca, cb * sa + 0.0], [0.0, -sa + 0.0, cb * ca]]
+        rot = rz @ ry @ rx
+    return rot, s * np.array(jac)
+
+
 def pose_params_jacobian(params: Any, pose_type: Any) -> np.ndarray:
     """Analytic Jacobian of gtsam's right-perturbation tangent with respect to the six pose parameters.
 
@@ -438,8 +461,11 @@ def pose_params_jacobian(params: Any, pose_type: Any) -> np.ndarray:
     """
     pt = _pose_type(pose_type)
     p = _float_vector(params, 6, "params")
-    R = _rotation_from_values(p[3:], pt)
-    Jr = _rotation_jacobian(p[3:], pt)
+    if pt.order_of_rotation == "rodriguez":
+        R = _rotation_from_values(p[3:], pt)
+        Jr = _rotation_jacobian(p[3:], pt)
+    else:
+        R, Jr = _euler_rotation_and_jacobian(p[3:], pt)
     J = np.zeros((6, 6))
     J[:3, 3:] = Jr
     if pt.order_of_transform == "Rp+T":

@@ -311,6 +311,10 @@ def expected_pose_error(result, base_H_tool: np.ndarray) -> tuple[float, float]:
     return math.degrees(math.sqrt(rot)), math.sqrt(trans)
 
 
+# (-np.eye(3) as it was negated: its zeros are -0.0)
+_I3, _MINUS_I3 = np.eye(3), -np.eye(3)
+
+
 def base_point_error(result, distance: float) -> float:
     """The 1-sigma RMS 3-D error (length unit) of the camera-frame point ``(0, 0, distance)`` mapped into the base.
 
@@ -325,11 +329,15 @@ def base_point_error(result, distance: float) -> float:
     p = x_inv @ np.array([0.0, 0.0, float(distance), 1.0])
     skew = np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
     # X right-perturbed: inv(X Exp(xi)) p = Exp(-xi) inv(X) p = q + [q]x w - v.
-    j_x = np.hstack([skew, -np.eye(3)])
+    j_x = np.empty((3, 6))  # [[q]x, -I] (np.hstack's copy, without its wrapper)
+    j_x[:, :3] = skew
+    j_x[:, 3:] = _MINUS_I3
     cov = j_x @ result.covariance.tangent[6:12, 6:12] @ j_x.T
     if result.setup == "moving":
         _, d = _budget_terms(result)
-        j_eps = np.hstack([-skew, np.eye(3)])  # T Exp(eps) q = T (q + w x q + v)
+        j_eps = np.empty((3, 6))  # [-[q]x, I]: T Exp(eps) q = T (q + w x q + v)
+        j_eps[:, :3] = -skew
+        j_eps[:, 3:] = _I3
         cov = cov + j_eps @ np.diag(d) @ j_eps.T
     return math.sqrt(max(float(np.trace(cov)), 0.0))
 
