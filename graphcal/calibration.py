@@ -16,7 +16,6 @@ the covariance under that model, and what it predicts for a new image, in a :cla
 
 from __future__ import annotations
 
-import copy
 import math
 import warnings as _warnings
 from collections.abc import Mapping, Sequence
@@ -705,7 +704,8 @@ def _amended(record, **fields):
     predictions, floats; a Result's covariances, refined camera, model name, budget and diagnostics, a tuple),
     without running it again on the others (a Result's would copy every pose array once more): a shallow copy with
     those fields set."""
-    out = copy.copy(record)
+    out = object.__new__(type(record))  # (copy.copy's copy of the instance dict, without its reduce protocol)
+    out.__dict__.update(record.__dict__)
     for name, value in fields.items():
         object.__setattr__(out, name, value)
     return out

@@ -52,7 +52,18 @@ def robust_scale(norms: np.ndarray) -> float:
     """
     if len(norms) == 0:
         raise InputError("residuals", "no residuals to estimate a scale from")
-    return max(float(np.median(norms) / _RAYLEIGH_MEDIAN), MIN_SCALE_PX)
+    return max(_median(np.asarray(norms, dtype=float).reshape(-1)) / _RAYLEIGH_MEDIAN, MIN_SCALE_PX)
+
+
+def _median(values: np.ndarray) -> float:
+    """``np.median`` of a non-empty float 1-D array by its own steps without its wrappers (the same partition's
+    middle value, or the mean of the two middle ones as (a + b) / 2; NaN where one is NaN)."""
+    n = len(values)
+    half = n // 2
+    part = np.partition(values, [half - 1, half, -1] if n % 2 == 0 else [half, -1])
+    if math.isnan(part[-1]):
+        return math.nan
+    return float(part[half]) if n % 2 else (float(part[half - 1]) + float(part[half])) / 2.0
 
 
 def robust_weights(u: np.ndarray, loss: str, threshold: float | None = None) -> np.ndarray:

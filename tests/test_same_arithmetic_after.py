@@ -5,7 +5,8 @@
 - :func:`graphcal.pose.pose_params_jacobian` of an Euler type builds the rotation and its Jacobian at once
   (``_euler_rotation_and_jacobian``): the former two functions' bytes, on random and on special angles (0, 90,
   180, 270 degrees, where the products' zeros are signed) of every Euler type code;
-- :func:`graphcal.prediction.base_point_error` without ``np.hstack`` / ``np.eye``: the former code's float.
+- :func:`graphcal.prediction.base_point_error` without ``np.hstack`` / ``np.eye``: the former code's float;
+- :func:`graphcal.robust.robust_scale` by np.median's own partition without its wrappers: numpy's float.
 
 Every comparison is of bytes (the former code kept here, or numpy's own function called beside).
 """
@@ -122,3 +123,18 @@ def test_base_point_error_is_the_former_float(setup):
     for distance in (0.0, 0.3, 1.7):
         new = prediction.base_point_error(result, distance)
         assert new.hex() == _former_base_point_error(result, distance).hex()
+
+
+def test_robust_scale_median_is_numpys():
+    from graphcal import robust
+
+    rng = np.random.default_rng(8)
+    for n in list(range(1, 40)) + [979, 980]:
+        for _ in range(20):
+            norms = np.abs(rng.normal(size=n)) * rng.uniform(0.01, 5.0)
+            if n > 3:
+                norms[: n // 3] = np.round(norms[: n // 3], 1)  # (ties)
+            former = max(float(np.median(norms) / robust._RAYLEIGH_MEDIAN), robust.MIN_SCALE_PX)
+            assert robust.robust_scale(norms).hex() == former.hex()
+    with_nan = np.array([0.3, np.nan, 0.2, 0.5])
+    assert math.isnan(robust.robust_scale(with_nan)) and math.isnan(float(np.median(with_nan)))
