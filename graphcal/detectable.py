@@ -175,9 +175,15 @@ def _spd_pinv(normal: np.ndarray) -> np.ndarray:
         inverse = _linalg.inv(normal)
     except np.linalg.LinAlgError:
         inverse = None
-    if inverse is not None and np.linalg.norm(normal) * np.linalg.norm(inverse) < 1e12:  # (False for NaN)
+    if inverse is not None and _frobenius(normal) * _frobenius(inverse) < 1e12:  # (False for NaN)
         return inverse
     return np.linalg.pinv(normal, rcond=1e-12, hermitian=True)
+
+
+def _frobenius(a: np.ndarray) -> float:
+    """``np.linalg.norm(a)`` of a float array (its steps: the flattened array's dot with itself, the root)."""
+    v = a.ravel(order="K")
+    return math.sqrt(v.dot(v))
 
 
 def _power_excess(a: float, b: float, pixel_var: float, d1: int, d2: int, critical: float):

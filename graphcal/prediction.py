@@ -376,7 +376,8 @@ def image_set_predictions(problem, result, grams: np.ndarray | None = None, padd
     else:
         real = (np.arange(points.shape[1])[None, :] < counts[:, None])[:, :, None]
         centres = np.where(real, points, 0.0).sum(axis=1) / counts[:, None]
-    distances = np.linalg.norm(np.einsum("mij,mj->mi", chain[:, :3, :3], centres) + chain[:, :3, 3], axis=1)
+    offsets = np.einsum("mij,mj->mi", chain[:, :3, :3], centres) + chain[:, :3, 3]
+    distances = np.sqrt(np.add.reduce(offsets * offsets, axis=1))  # (np.linalg.norm's steps along an axis)
     distance = _median(distances)
     return {
         "new_image_rms": math.sqrt(max(square_sum, 0.0) / int(counts.sum())),

@@ -6,7 +6,9 @@
   (``_euler_rotation_and_jacobian``): the former two functions' bytes, on random and on special angles (0, 90,
   180, 270 degrees, where the products' zeros are signed) of every Euler type code;
 - :func:`graphcal.prediction.base_point_error` without ``np.hstack`` / ``np.eye``: the former code's float;
-- :func:`graphcal.robust.robust_scale` by np.median's own partition without its wrappers: numpy's float.
+- :func:`graphcal.robust.robust_scale` by np.median's own partition without its wrappers: numpy's float;
+- ``np.linalg.norm`` by its own steps (``detectable._spd_pinv``'s condition bound, the prediction's plate
+  distances): numpy's bytes.
 
 Every comparison is of bytes (the former code kept here, or numpy's own function called beside).
 """
@@ -138,3 +140,15 @@ def test_robust_scale_median_is_numpys():
             assert robust.robust_scale(norms).hex() == former.hex()
     with_nan = np.array([0.3, np.nan, 0.2, 0.5])
     assert math.isnan(robust.robust_scale(with_nan)) and math.isnan(float(np.median(with_nan)))
+
+
+def test_norms_written_out_are_numpys():
+    from graphcal import detectable
+
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        a = rng.normal(size=(12, 12)) * 10 ** rng.uniform(-8, 8)
+        assert detectable._frobenius(a).hex() == float(np.linalg.norm(a)).hex()
+        offsets = rng.normal(size=(20, 3))  # (graphcal.prediction's plate distances)
+        by_steps = np.sqrt(np.add.reduce(offsets * offsets, axis=1))
+        assert by_steps.tobytes() == np.linalg.norm(offsets, axis=1).tobytes()
