@@ -33,6 +33,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from graphcal import _linalg
 from graphcal._distributions import f_isf, f_sf
 from graphcal.budget import ImageSystems
 from graphcal.diagnostics import Diagnostic
@@ -171,12 +172,18 @@ def _spd_pinv(normal: np.ndarray) -> np.ndarray:
     where ``||A||_F ||A^-1||_F`` (at least its condition number) is below 1e12, so that no eigenvalue falls under
     the cut-off and the pseudo-inverse is the inverse (an eigendecomposition saved); else the pseudo-inverse."""
     try:
-        inverse = np.linalg.inv(normal)
+        inverse = _linalg.inv(normal)
     except np.linalg.LinAlgError:
         inverse = None
-    if inverse is not None and np.linalg.norm(normal) * np.linalg.norm(inverse) < 1e12:  # (False for NaN)
+    if inverse is not None and _frobenius(normal) * _frobenius(inverse) < 1e12:  # (False for NaN)
         return inverse
     return np.linalg.pinv(normal, rcond=1e-12, hermitian=True)
+
+
+def _frobenius(a: np.ndarray) -> float:
+    """``np.linalg.norm(a)`` of a float array (its steps: the flattened array's dot with itself, the root)."""
+    v = a.ravel(order="K")
+    return math.sqrt(v.dot(v))
 
 
 def _power_excess(a: float, b: float, pixel_var: float, d1: int, d2: int, critical: float):
