@@ -388,8 +388,11 @@ def matrix_to_pose_params(H: Any, pose_type: Any) -> np.ndarray:
         quaternion with w >= 0 (rotation angle <= 180 deg); an exact 180 deg rotation raises InputError.
         For 'R(p-T)' types T satisfies p2 = R (p1 - T), i.e. T = -R^T t.
     """
-    pt = _pose_type(pose_type)
-    M = as_transform(H, "H")
+    return rigid_params(as_transform(H, "H"), _pose_type(pose_type))
+
+
+def rigid_params(M: np.ndarray, pt: PoseType) -> np.ndarray:
+    """:func:`matrix_to_pose_params` of a transform :func:`as_transform` already returned (not checked again)."""
     R, t = M[:3, :3], M[:3, 3]
     out = np.empty(6)
     out[:3] = t if pt.order_of_transform == "Rp+T" else -R.T @ t

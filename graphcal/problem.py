@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -229,12 +230,13 @@ class HandEyeProblem:
         """Number of images (M), with marks or pose observations."""
         return len(self.observations)
 
-    @property
+    # (Cached: the observations are a tuple of frozen records, and a calibration asks about 10 times.)
+    @cached_property
     def mark_images(self) -> tuple[int, ...]:
         """Indices of the images observed through marks (Observation)."""
         return tuple(i for i, o in enumerate(self.observations) if isinstance(o, Observation))
 
-    @property
+    @cached_property
     def pose_images(self) -> tuple[int, ...]:
         """Indices of the images observed through a measured plate pose (PoseObservation)."""
         return tuple(i for i, o in enumerate(self.observations) if isinstance(o, PoseObservation))

@@ -76,9 +76,19 @@ def _as_array(values: Any, parameter: str, columns: int) -> np.ndarray:
 
 def _check_planes(x, y, z) -> None:
     """project_planes' input: three 1-D float arrays of one length, or InputError (values are not checked: hot path)."""
-    arrays = (x, y, z)
-    if not all(isinstance(a, np.ndarray) and a.ndim == 1 and a.dtype == np.float64 for a in arrays):
-        got = [getattr(a, "shape", type(a).__name__) for a in arrays]
+    # (Written out, without a generator: a calibration checks about 20 triples.)
+    if not (
+        isinstance(x, np.ndarray)
+        and isinstance(y, np.ndarray)
+        and isinstance(z, np.ndarray)
+        and x.ndim == 1
+        and y.ndim == 1
+        and z.ndim == 1
+        and x.dtype == np.float64
+        and y.dtype == np.float64
+        and z.dtype == np.float64
+    ):
+        got = [getattr(a, "shape", type(a).__name__) for a in (x, y, z)]
         raise InputError("x, y, z", f"must be three 1-D float64 arrays (one coordinate each), got {got}")
     if not x.shape == y.shape == z.shape:
         raise InputError("x, y, z", f"must have one length, got {x.size}, {y.size}, {z.size}")

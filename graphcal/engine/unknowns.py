@@ -20,14 +20,17 @@ from dataclasses import dataclass, field
 import gtsam
 import numpy as np
 
+from graphcal import _linalg
 from graphcal.errors import InputError
 from graphcal.pose import (
     PoseType,
+    _pose_type,
     matrix_to_pose_params,
     pose_params_jacobian,
     pose_params_to_matrix,
-    to_pose3,
+    rigid_params,
 )
+from graphcal.transforms import as_transform
 
 __all__ = ["PoseUnknown", "AxisHeldPoseUnknown", "Unknown", "PARAMETER_NAMES"]
 
@@ -74,20 +77,28 @@ class PoseUnknown:
         if any(not 0 <= i < 6 for i in held):
             raise InputError(f"held parameters of {self.name}", f"indices must be in 0..5, got {sorted(held)}")
         object.__setattr__(self, "held", held)
-        params = (
-            matrix_to_pose_params(self.start, self.pose_type)
-            if self.start_params is None
-            else np.array(self.start_params, dtype=float)
-        )
+        # The start checked once (as_transform, as matrix_to_pose_params and to_pose3 each did): where the
+        # parameters are computed from it, or where it is the Pose3 variable's start.
+        if self.start_params is None:
+            pose_type = _pose_type(self.pose_type)  # (checked before the start, as matrix_to_pose_params does)
+            params = rigid_params(checked := as_transform(self.start, "H"), pose_type)
+        else:
+            params = np.array(self.start_params, dtype=float)
+            checked = None if held else as_transform(self.start, "H")
         object.__setattr__(self, "start_params", params)
         # The matrix is rebuilt from the parameters, so that the held values define it exactly.
         object.__setattr__(self, "start", pose_params_to_matrix(params, self.pose_type) if held else self.start)
         free = tuple(i for i in range(6) if i not in held)
         object.__setattr__(self, "_free", free)
         object.__setattr__(self, "_kind", "pose3" if not held else ("constant" if len(held) == 6 else "reduced"))
-        # Built once: the solver asks for it often, and building a Pose3 from a matrix re-orthonormalises it.
-        object.__setattr__(self, "_initial", to_pose3(self.start) if not held else None)
-        object.__setattr__(self, "_scale", np.array([1.0 if i < 3 or self._is_rodriguez else _DEG for i in free]))
+        # Built once: the solver asks for it often, and building a Pose3 from a matrix re-orthonormalises it
+        # (to_pose3's Pose3 of the checked matrix).
+        initial = None
+        if checked is not None and not held:
+            initial = gtsam.Pose3(gtsam.Rot3(checked[:3, :3]), checked[:3, 3].copy())
+        object.__setattr__(self, "_initial", initial)
+        rodriguez = self._is_rodriguez
+        object.__setattr__(self, "_scale", np.array([1.0 if i < 3 or rodriguez else _DEG for i in free]))
 
     @property
     def _is_rodriguez(self) -> bool:
@@ -106,7 +117,7 @@ class PoseUnknown:
     @property
     def dim(self) -> int:
         """Dimension of the graph variable (0 for a constant)."""
-        return 6 if self.kind == "pose3" else len(self._free)
+        return 6 if self._kind == "pose3" else len(self._free)
 
     def initial_value(self):
         """The start value of the graph variable: ``gtsam.Pose3`` or a (k,) vector; None for a constant."""
@@ -124,9 +135,9 @@ class PoseUnknown:
 
     def matrix(self, value) -> np.ndarray:
         """(4, 4) transform for a variable value (``gtsam.Pose3``, a vector, or None for a constant)."""
-        if self.kind == "pose3":
+        if self._kind == "pose3":
             return value.matrix()
-        if self.kind == "constant":
+        if self._kind == "constant":
             return self.start
         return pose_params_to_matrix(self.full_params(value), self.pose_type)
 
@@ -136,7 +147,7 @@ class PoseUnknown:
         Identity for a Pose3 variable; for a reduced one the free columns of
         :func:`graphcal.pose.pose_params_jacobian`, scaled to the variable's units.
         """
-        if self.kind == "pose3":
+        if self._kind == "pose3":
             return np.eye(6)
         jac = pose_params_jacobian(self.full_params(value), self.pose_type)
         return np.ascontiguousarray(jac[:, list(self._free)] * self._scale)
@@ -148,7 +159,7 @@ class PoseUnknown:
         branch; a fully free pose is converted with HALCON's branch rules (angles in [0, 360)), unless it has not
         moved from its start value, which is then returned as given.
         """
-        if self.kind == "pose3":
+        if self._kind == "pose3":
             if value.equals(self.initial_value(), 0.0):
                 return self.start_params.copy()  # not moved (zero iterations): give the start back untouched
             last = self._last_params[0]
@@ -157,21 +168,21 @@ class PoseUnknown:
             params = matrix_to_pose_params(value.matrix(), self.pose_type)
             self._last_params[0] = (gtsam.Pose3(value), params.copy())
             return params
-        if self.kind == "constant":
+        if self._kind == "constant":
             return self.start_params.copy()
         return self.full_params(value)
 
     def variable_scales(self, length: float) -> np.ndarray:
         """(dim,) scales that make the variable dimensionless: ``length`` for translations, 1 for angles (rad)."""
-        if self.kind == "pose3":
+        if self._kind == "pose3":
             return np.array([1.0, 1.0, 1.0, length, length, length])  # (np.r_ costs more than the solve's step)
         return np.array([length if i < 3 else 1.0 for i in self._free])
 
     def params_jacobian(self, value) -> np.ndarray:
         """(6, dim) Jacobian of :meth:`params` (metres, degrees or unitless) with respect to the variable."""
-        if self.kind == "pose3":
+        if self._kind == "pose3":
             jac = pose_params_jacobian(self.params(value), self.pose_type)
-            return np.linalg.inv(jac)
+            return _linalg.inv(jac)
         out = np.zeros((6, self.dim))
         for col, (i, scale) in enumerate(zip(self._free, self._scale)):
             out[i, col] = scale
@@ -179,15 +190,15 @@ class PoseUnknown:
 
     def retract_perturbation(self, value, xi: np.ndarray):
         """The variable value moved by ``xi`` in its own coordinates (for tests and finite differences)."""
-        if self.kind == "pose3":
+        if self._kind == "pose3":
             return value.retract(np.asarray(xi, dtype=float))
         return np.asarray(value, dtype=float) + xi
 
     def values_insert(self, values: gtsam.Values, key: int, value) -> None:
         """Insert ``value`` under ``key`` with the right gtsam type."""
-        if self.kind == "pose3":
+        if self._kind == "pose3":
             values.insert(key, value)
-        elif self.kind == "reduced":
+        elif self._kind == "reduced":
             values.insert(key, np.asarray(value, dtype=float))
 
     def values_at(self, values: gtsam.Values, key: int):
