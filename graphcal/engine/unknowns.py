@@ -57,6 +57,11 @@ class PoseUnknown:
     start_params : (6,) float, optional
         The start value's parameters in ``pose_type`` exactly as the caller wrote them (the branch of the angles is
         kept). Computed from ``start`` when omitted.
+
+    Attributes
+    ----------
+    kind : str
+        'pose3' (all free), 'reduced' (some held) or 'constant' (all held).
     """
 
     name: str
@@ -65,7 +70,9 @@ class PoseUnknown:
     held: frozenset = frozenset()
     start_params: np.ndarray = None  # type: ignore[assignment]  # (always an array after __post_init__)
     _free: tuple[int, ...] = field(init=False, repr=False, compare=False)
-    _kind: str = field(init=False, repr=False, compare=False)
+    # 'pose3' (all free), 'reduced' (some held) or 'constant' (all held): an attribute, not a property (the
+    # engine reads it about a hundred times per calibration).
+    kind: str = field(init=False, repr=False, compare=False)
     _initial: gtsam.Pose3 | None = field(init=False, repr=False, compare=False)
     _scale: np.ndarray = field(init=False, repr=False, compare=False)
     # [(value, params)] of the last free pose converted (:meth:`params`): the result's record and its covariance's
@@ -90,7 +97,7 @@ class PoseUnknown:
         object.__setattr__(self, "start", pose_params_to_matrix(params, self.pose_type) if held else self.start)
         free = tuple(i for i in range(6) if i not in held)
         object.__setattr__(self, "_free", free)
-        object.__setattr__(self, "_kind", "pose3" if not held else ("constant" if len(held) == 6 else "reduced"))
+        object.__setattr__(self, "kind", "pose3" if not held else ("constant" if len(held) == 6 else "reduced"))
         # Built once: the solver asks for it often, and building a Pose3 from a matrix re-orthonormalises it
         # (to_pose3's Pose3 of the checked matrix).
         initial = None
@@ -105,11 +112,6 @@ class PoseUnknown:
         return self.pose_type.order_of_rotation == "rodriguez"
 
     @property
-    def kind(self) -> str:
-        """'pose3' (all free), 'reduced' (some held) or 'constant' (all held)."""
-        return self._kind
-
-    @property
     def free(self) -> tuple[int, ...]:
         """Indices of the free parameters."""
         return self._free
@@ -117,13 +119,13 @@ class PoseUnknown:
     @property
     def dim(self) -> int:
         """Dimension of the graph variable (0 for a constant)."""
-        return 6 if self._kind == "pose3" else len(self._free)
+        return 6 if self.kind == "pose3" else len(self._free)
 
     def initial_value(self):
         """The start value of the graph variable: ``gtsam.Pose3`` or a (k,) vector; None for a constant."""
-        if self._kind == "pose3":
+        if self.kind == "pose3":
             return self._initial
-        if self._kind == "constant":
+        if self.kind == "constant":
             return None
         return self.start_params[list(self._free)] / self._scale
 
@@ -135,9 +137,9 @@ class PoseUnknown:
 
     def matrix(self, value) -> np.ndarray:
         """(4, 4) transform for a variable value (``gtsam.Pose3``, a vector, or None for a constant)."""
-        if self._kind == "pose3":
+        if self.kind == "pose3":
             return value.matrix()
-        if self._kind == "constant":
+        if self.kind == "constant":
             return self.start
         return pose_params_to_matrix(self.full_params(value), self.pose_type)
 
@@ -147,7 +149,7 @@ class PoseUnknown:
         Identity for a Pose3 variable; for a reduced one the free columns of
         :func:`graphcal.pose.pose_params_jacobian`, scaled to the variable's units.
         """
-        if self._kind == "pose3":
+        if self.kind == "pose3":
             return np.eye(6)
         jac = pose_params_jacobian(self.full_params(value), self.pose_type)
         return np.ascontiguousarray(jac[:, list(self._free)] * self._scale)
@@ -159,7 +161,7 @@ class PoseUnknown:
         branch; a fully free pose is converted with HALCON's branch rules (angles in [0, 360)), unless it has not
         moved from its start value, which is then returned as given.
         """
-        if self._kind == "pose3":
+        if self.kind == "pose3":
             if value.equals(self.initial_value(), 0.0):
                 return self.start_params.copy()  # not moved (zero iterations): give the start back untouched
             last = self._last_params[0]
@@ -168,19 +170,19 @@ class PoseUnknown:
             params = matrix_to_pose_params(value.matrix(), self.pose_type)
             self._last_params[0] = (gtsam.Pose3(value), params.copy())
             return params
-        if self._kind == "constant":
+        if self.kind == "constant":
             return self.start_params.copy()
         return self.full_params(value)
 
     def variable_scales(self, length: float) -> np.ndarray:
         """(dim,) scales that make the variable dimensionless: ``length`` for translations, 1 for angles (rad)."""
-        if self._kind == "pose3":
+        if self.kind == "pose3":
             return np.array([1.0, 1.0, 1.0, length, length, length])  # (np.r_ costs more than the solve's step)
         return np.array([length if i < 3 else 1.0 for i in self._free])
 
     def params_jacobian(self, value) -> np.ndarray:
         """(6, dim) Jacobian of :meth:`params` (metres, degrees or unitless) with respect to the variable."""
-        if self._kind == "pose3":
+        if self.kind == "pose3":
             jac = pose_params_jacobian(self.params(value), self.pose_type)
             return _linalg.inv(jac)
         out = np.zeros((6, self.dim))
@@ -190,22 +192,22 @@ class PoseUnknown:
 
     def retract_perturbation(self, value, xi: np.ndarray):
         """The variable value moved by ``xi`` in its own coordinates (for tests and finite differences)."""
-        if self._kind == "pose3":
+        if self.kind == "pose3":
             return value.retract(np.asarray(xi, dtype=float))
         return np.asarray(value, dtype=float) + xi
 
     def values_insert(self, values: gtsam.Values, key: int, value) -> None:
         """Insert ``value`` under ``key`` with the right gtsam type."""
-        if self._kind == "pose3":
+        if self.kind == "pose3":
             values.insert(key, value)
-        elif self._kind == "reduced":
+        elif self.kind == "reduced":
             values.insert(key, np.asarray(value, dtype=float))
 
     def values_at(self, values: gtsam.Values, key: int):
         """Read this unknown's variable from gtsam Values."""
-        if self._kind == "pose3":
+        if self.kind == "pose3":
             return values.atPose3(key)
-        if self._kind == "reduced":
+        if self.kind == "reduced":
             return values.atVector(key)
         return None
 
