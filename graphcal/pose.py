@@ -388,7 +388,8 @@ def matrix_to_pose_params(H: Any, pose_type: Any) -> np.ndarray:
         quaternion with w >= 0 (rotation angle <= 180 deg); an exact 180 deg rotation raises InputError.
         For 'R(p-T)' types T satisfies p2 = R (p1 - T), i.e. T = -R^T t.
     """
-    return rigid_params(as_transform(H, "H"), _pose_type(pose_type))
+    pt = _pose_type(pose_type)
+    return rigid_params(as_transform(H, "H"), pt)
 
 
 def rigid_params(M: np.ndarray, pt: PoseType) -> np.ndarray:
@@ -420,26 +421,6 @@ def _rotation_jacobian(r: np.ndarray, pt: PoseType) -> np.ndarray:
     return sign * _DEG * np.column_stack(cols)
 
 
-# The unit vectors (rows of the identity) of _rotation_jacobian.
-_UNIT = np.eye(3)
-
-
-def _euler_rotation_and_jacobian(r: np.ndarray, pt: PoseType) -> tuple[np.ndarray, np.ndarray]:
-    """``(_rotation_from_values(r, pt), _rotation_jacobian(r, pt))`` of an Euler type, each elementary rotation
-    built once (the same products in the same order: the same bits)."""
-    sign = _rotation_sign(pt)
-    a, b, g = (sign * np.asarray(r, dtype=float) * _DEG).tolist()
-    rx, ry, rz = rotation_x(a), rotation_y(b), rotation_z(g)
-    ex, ey, ez = _UNIT
-    if pt.order_of_rotation == "gba":
-        R = rx @ ry @ rz
-        cols = [(ry @ rz).T @ ex, rz.T @ ey, ez]
-    else:
-        R = rz @ ry @ rx
-        cols = [ex, rx.T @ ey, (ry @ rx).T @ ez]
-    return R, sign * _DEG * np.column_stack(cols)
-
-
 def pose_params_jacobian(params: Any, pose_type: Any) -> np.ndarray:
     """Analytic Jacobian of gtsam's right-perturbation tangent with respect to the six pose parameters.
 
@@ -461,11 +442,8 @@ def pose_params_jacobian(params: Any, pose_type: Any) -> np.ndarray:
     """
     pt = _pose_type(pose_type)
     p = _float_vector(params, 6, "params")
-    if pt.order_of_rotation == "rodriguez":
-        R = _rotation_from_values(p[3:], pt)
-        Jr = _rotation_jacobian(p[3:], pt)
-    else:
-        R, Jr = _euler_rotation_and_jacobian(p[3:], pt)
+    R = _rotation_from_values(p[3:], pt)
+    Jr = _rotation_jacobian(p[3:], pt)
     J = np.zeros((6, 6))
     J[:3, 3:] = Jr
     if pt.order_of_transform == "Rp+T":
