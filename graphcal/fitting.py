@@ -399,7 +399,7 @@ def _result(
         declared = opt.pixel_sigma is not None
         diagnostics += outlier_diagnostics(norms, outlier_points, outlier_images, images, scale, robust, declared)
         if robust and opt.pixel_sigma is None:
-            robust_sigma = robust_scale(all_norms)
+            robust_sigma = scale  # (robust_scale(all_norms), above)
     pose_residuals = {}
     if solved.poses is not None:
         res = solved.poses.residuals(solution.values)
