@@ -265,9 +265,19 @@ class HandEyeProblem:
             if not 0 <= i < self.num_images:
                 raise InputError("images", f"index {i} is outside 0..{self.num_images - 1}")
         names = None if self.image_names is None else [self.image_names[i] for i in idx]
-        return HandEyeProblem(
-            self.setup, self.camera, [self.observations[i] for i in idx], self.base_H_tool[idx], image_names=names
-        )
+        observations = [self.observations[i] for i in idx]
+        if len(idx) < 3:  # (the constructor's refusal, with its message)
+            return HandEyeProblem(self.setup, self.camera, observations, self.base_H_tool[idx], image_names=names)
+        # Every other check of __post_init__ holds for images of a checked problem (their types, the camera, the
+        # marks inside its image, the poses and their count): taken, not checked again; the chain's poses and
+        # middles are this problem's (RobotChain.subset), the same values as those the constructor would give.
+        out = object.__new__(HandEyeProblem)
+        chain = self.chain.subset(idx)
+        for name, value in (("setup", self.setup), ("camera", self.camera), ("observations", tuple(observations)),
+                            ("base_H_tool", chain.base_H_tool), ("image_names", None if names is None else
+                            tuple(names)), ("chain", chain)):  # fmt: skip
+            object.__setattr__(out, name, value)
+        return out
 
 
 def _image_names(names, count: int) -> tuple[str, ...] | None:
