@@ -426,6 +426,10 @@ def _copies_diagnostic(copies: dict[int, int]) -> Diagnostic:
     )
 
 
+# HALCON type 0, the pose type of an unknown hold_pose_types does not name (PoseType.from_code(0)).
+_DEFAULT_POSE_TYPE = PoseType.from_code(0)
+
+
 def _unknowns(problem, starts, hold, hold_pose_types):
     x_name, z_name = problem.unknown_names
     hold = dict(hold or {})
@@ -443,7 +447,9 @@ def _unknowns(problem, starts, hold, hold_pose_types):
         if bad:
             raise InputError(f"hold[{name!r}]", f"unknown parameters {bad}; use {list(PARAMETER_NAMES)}")
         idx = frozenset(PARAMETER_NAMES.index(w) for w in words)
-        pose_type = PoseType.from_code(types.get(name, 0), name=f"hold_pose_types[{name!r}]")
+        pose_type = (
+            PoseType.from_code(types[name], name=f"hold_pose_types[{name!r}]") if name in types else _DEFAULT_POSE_TYPE
+        )
         unknowns.append(PoseUnknown(name, starts[name], pose_type, idx))
         held_names[name] = tuple(PARAMETER_NAMES[i] for i in sorted(idx))
     if all(len(held) == len(PARAMETER_NAMES) for held in held_names.values()):

@@ -103,7 +103,6 @@ class _Measurements:
 
     def __init__(self, sub: HandEyeProblem, images: list[int], opt: FitOptions):
         self.sub, self.images, self.opt = sub, images, opt
-        # (a property that walks the observations: once per subset)
         self.mark_images = mark_images = sub.mark_images
         marks = [sub.observations[i] for i in mark_images]
         self.points = [o.points_cal for o in marks]
@@ -384,13 +383,14 @@ def _result(
     """The Result of one calibration of ``sub`` (the problem's images ``images``; the problem's names)."""
     solution, marks = solved.solution, solved.marks
     x_name, z_name = sub.unknown_names
-    mark_images = sub.mark_images  # (a property that walks the observations: once)
+    mark_images = sub.mark_images
     residuals, norms, sight, weights = _per_image(sub, marks, mark_images)
     diagnostics = list(solution.diagnostics)
-    outlier_points = tuple(np.zeros(0, dtype=int) for _ in range(sub.num_images))
     outlier_images: tuple = ()
     robust_sigma = None
-    if marks is not None:
+    if marks is None:
+        outlier_points = tuple(np.zeros(0, dtype=int) for _ in range(sub.num_images))
+    else:
         mark_norms = [norms[i] for i in mark_images]
         all_norms = np.concatenate(mark_norms)
         scale = opt.pixel_sigma if opt.pixel_sigma is not None else robust_scale(all_norms)
