@@ -243,6 +243,9 @@ def plate_poses(problem: HandEyeProblem, images=None) -> np.ndarray:
     observation, :func:`plate_pose_of`; those not computed yet in one batch), or as measured."""
     idx = range(problem.num_images) if images is None else images
     obs = [problem.observations[i] for i in idx]
+    cached = _all_cached(problem.camera, obs)
+    if cached is not None:  # (the usual case after the screen: the same values, stacked once)
+        return np.array(cached)
     marks = [o for o in obs if isinstance(o, Observation)]
     out = []
     pose_of = None
@@ -258,6 +261,25 @@ def plate_poses(problem: HandEyeProblem, images=None) -> np.ndarray:
         else:
             out.append(np.array(o.cam_H_cal))
     return np.array(out)
+
+
+def _all_cached(camera: CameraModel | None, observations) -> list | None:
+    """The plate poses of ``observations`` as :func:`plate_poses` would stack them, where every mark observation's is
+    cached for ``camera`` in its current state (the cached arrays themselves, read-only; a pose observation's
+    measured pose); else None."""
+    if camera is None:
+        return None
+    state = _camera_state(camera)
+    out = []
+    for o in observations:
+        if isinstance(o, Observation):
+            entry = _PNP_POSES.get(id(o))
+            if entry is None or entry[0] is not camera or entry[1] != state:
+                return None
+            out.append(entry[2])
+        else:
+            out.append(o.cam_H_cal)
+    return out
 
 
 def closed_form_start(middles: np.ndarray, cam_H_cal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -153,3 +153,21 @@ def test_check_planes_messages():
             _check_planes(*args)
     with pytest.raises(InputError, match="must have one length, got 3, 3, 4"):
         _check_planes(x, x, np.zeros(4))
+
+
+def test_plate_poses_cached_stack_as_before():
+    from graphcal.initialize import plate_pose_of, plate_poses
+
+    problem = _mixed_problem(False)
+    first = plate_poses(problem)  # (computes the marks' poses: the former path)
+    again = plate_poses(problem)  # (every pose cached: stacked at once)
+    former = np.array(
+        [
+            plate_pose_of(problem.camera, o) if isinstance(o, Observation) else np.array(o.cam_H_cal)
+            for o in problem.observations
+        ]
+    )
+    assert again.tobytes() == first.tobytes() == former.tobytes()
+    assert again.flags.writeable and again.shape == (9, 4, 4)
+    assert plate_poses(problem, [6, 1]).tobytes() == former[[6, 1]].tobytes()
+    assert plate_poses(problem, []).shape == np.array([]).shape
