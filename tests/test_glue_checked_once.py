@@ -20,7 +20,7 @@ from graphcal.cameras._checks import _check_planes
 from graphcal.engine import PoseUnknown
 from graphcal.errors import InputError
 from graphcal.pose import PoseType, matrix_to_pose_params, pose_params_to_matrix
-from graphcal.problem import HandEyeProblem, PoseObservation
+from graphcal.problem import HandEyeProblem, Observation, PoseObservation
 from graphcal.robust import _median, robust_scale
 from graphcal.synthetic import make_scene
 from graphcal.transforms import to_pose3
