@@ -147,7 +147,11 @@ def _same_poses(poses: np.ndarray, rotation_tolerance: float, translation_tolera
         # The rotations first (one product per block); distances only for the pairs they leave (few, usually).
         # (np.flatnonzero of the flat block: the same pairs in the same order as np.nonzero, which costs ten times
         # more on a block of a thousand images.)
-        rows, cols = np.divmod(np.flatnonzero((r[start:stop] @ r.T) >= min_trace), m)
+        hits = np.flatnonzero((r[start:stop] @ r.T) >= min_trace)
+        # (Only the block's diagonal, each pose with itself: the usual case, no pair to test.)
+        if len(hits) == stop - start and (hits == np.arange(start, start + len(hits) * (m + 1), m + 1)).all():
+            continue
+        rows, cols = np.divmod(hits, m)
         rows = rows + start
         keep = cols > rows
         rows, cols = rows[keep], cols[keep]

@@ -171,3 +171,33 @@ def test_plate_poses_cached_stack_as_before():
     assert again.flags.writeable and again.shape == (9, 4, 4)
     assert plate_poses(problem, [6, 1]).tobytes() == former[[6, 1]].tobytes()
     assert plate_poses(problem, []).shape == np.array([]).shape
+
+
+def test_same_poses_as_brute_force():
+    """The pairs of robot poses within the repeat tolerances: the block's diagonal-only shortcut against every pair
+    tested one by one (repeated poses, poses moved below and above the translation tolerance, blocks of 1-49)."""
+    import math
+
+    from graphcal import repeats
+
+    base = make_scene("moving", num_images=20, seed=11).problem.base_H_tool
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        m = int(rng.integers(1, 40))
+        poses = base[rng.integers(0, 20, m)].copy()
+        if rng.random() < 0.5:
+            poses[:, :3, 3] += rng.normal(0, 3e-5, (m, 3))
+        block, repeats._BLOCK = repeats._BLOCK, int(rng.integers(1, 50))
+        try:
+            got = repeats._same_poses(poses, repeats.REPEAT_ROTATION, repeats.REPEAT_TRANSLATION)
+        finally:
+            repeats._BLOCK = block
+        r, t = poses[:, :3, :3].reshape(m, 9), poses[:, :3, 3]
+        min_trace = 1.0 + 2.0 * math.cos(repeats.REPEAT_ROTATION)
+        want = [
+            (i, j)
+            for i in range(m)
+            for j in range(i + 1, m)
+            if float(r[i] @ r[j]) >= min_trace and np.linalg.norm(t[i] - t[j]) <= repeats.REPEAT_TRANSLATION
+        ]
+        assert got == want
