@@ -52,21 +52,7 @@ def robust_scale(norms: np.ndarray) -> float:
     """
     if len(norms) == 0:
         raise InputError("residuals", "no residuals to estimate a scale from")
-    return max(float(_median(norms) / _RAYLEIGH_MEDIAN), MIN_SCALE_PX)
-
-
-def _median(x) -> float:
-    """``np.median(x)`` of a 1-D float64 array without its wrappers (4 us against 20): its partition (the middle
-    order statistics and the largest, a NaN's place), the two middle ones' mean as np.mean forms it, ``(a + b) /
-    2``; NaN where a value is NaN, as np.median gives."""
-    if not (isinstance(x, np.ndarray) and x.ndim == 1 and x.dtype == np.float64):
-        return float(np.median(x))
-    n = len(x)
-    k = n // 2
-    part = np.partition(x, [k - 1, k, -1] if n % 2 == 0 else [k, -1])
-    if math.isnan(part[-1]):
-        return math.nan
-    return float(part[k]) if n % 2 else (float(part[k - 1]) + float(part[k])) / 2
+    return max(float(np.median(norms) / _RAYLEIGH_MEDIAN), MIN_SCALE_PX)
 
 
 def robust_weights(u: np.ndarray, loss: str, threshold: float | None = None) -> np.ndarray:

@@ -4,7 +4,7 @@ the shortcut skips).
 
 - ``PoseUnknown`` checks its start once (one ``as_transform`` for its parameters and its Pose3 instead of one in
   ``matrix_to_pose_params`` and another in ``to_pose3``);
-- ``robust_scale``'s median by ``np.partition`` as ``np.median`` forms it;
+- ``plate_poses`` stacks the cached poses at once; ``repeats._same_poses`` skips the pair tests without repeats;
 - ``HandEyeProblem.subset`` takes the images of a checked problem without the constructor's checks;
 - ``mark_images`` / ``pose_images`` are cached on the frozen problem;
 - ``_check_planes`` written out without a generator.
@@ -21,7 +21,6 @@ from graphcal.engine import PoseUnknown
 from graphcal.errors import InputError
 from graphcal.pose import PoseType, matrix_to_pose_params, pose_params_to_matrix
 from graphcal.problem import HandEyeProblem, Observation, PoseObservation
-from graphcal.robust import _median, robust_scale
 from graphcal.synthetic import make_scene
 from graphcal.transforms import to_pose3
 
@@ -78,24 +77,6 @@ def test_pose_unknown_bad_start_same_errors():
         with pytest.raises(InputError) as former_pose3:
             to_pose3(start)
         assert str(now.value) == str(former_pose3.value)
-
-
-def test_median_as_numpy():
-    rng = np.random.default_rng(3)
-    for size in list(range(1, 40)) + [979, 980, 981]:
-        for k in range(60):
-            x = rng.gamma(2.0, 1.0, size) * 10.0 ** rng.integers(-12, 6)
-            if k % 3 == 0:
-                x[rng.integers(0, size, size // 3 + 1)] = x[0]  # ties
-            if k % 17 == 0:
-                x[rng.integers(0, size)] = np.nan
-            if k % 19 == 0:
-                x[rng.integers(0, size)] = np.inf
-            former, now = np.median(x), _median(x)
-            assert (np.isnan(former) and np.isnan(now)) or np.float64(former).tobytes() == np.float64(now).tobytes()
-    assert _median([1.0, 3.0, 2.0, 7.0]) == np.median([1.0, 3.0, 2.0, 7.0])  # (not an array: np.median's own)
-    with pytest.raises(InputError):
-        robust_scale(np.zeros(0))
 
 
 def _mixed_problem(names: bool) -> HandEyeProblem:
