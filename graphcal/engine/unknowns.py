@@ -24,11 +24,13 @@ from graphcal import _linalg
 from graphcal.errors import InputError
 from graphcal.pose import (
     PoseType,
+    _pose_type,
     matrix_to_pose_params,
     pose_params_jacobian,
     pose_params_to_matrix,
-    to_pose3,
+    rigid_params,
 )
+from graphcal.transforms import as_transform
 
 __all__ = ["PoseUnknown", "AxisHeldPoseUnknown", "Unknown", "PARAMETER_NAMES"]
 
@@ -55,6 +57,11 @@ class PoseUnknown:
     start_params : (6,) float, optional
         The start value's parameters in ``pose_type`` exactly as the caller wrote them (the branch of the angles is
         kept). Computed from ``start`` when omitted.
+
+    Attributes
+    ----------
+    kind : str
+        'pose3' (all free), 'reduced' (some held) or 'constant' (all held).
     """
 
     name: str
@@ -63,7 +70,9 @@ class PoseUnknown:
     held: frozenset = frozenset()
     start_params: np.ndarray = None  # type: ignore[assignment]  # (always an array after __post_init__)
     _free: tuple[int, ...] = field(init=False, repr=False, compare=False)
-    _kind: str = field(init=False, repr=False, compare=False)
+    # 'pose3' (all free), 'reduced' (some held) or 'constant' (all held): an attribute, not a property (the
+    # engine reads it about a hundred times per calibration).
+    kind: str = field(init=False, repr=False, compare=False)
     _initial: gtsam.Pose3 | None = field(init=False, repr=False, compare=False)
     _scale: np.ndarray = field(init=False, repr=False, compare=False)
     # [(value, params)] of the last free pose converted (:meth:`params`): the result's record and its covariance's
@@ -75,29 +84,32 @@ class PoseUnknown:
         if any(not 0 <= i < 6 for i in held):
             raise InputError(f"held parameters of {self.name}", f"indices must be in 0..5, got {sorted(held)}")
         object.__setattr__(self, "held", held)
-        params = (
-            matrix_to_pose_params(self.start, self.pose_type)
-            if self.start_params is None
-            else np.array(self.start_params, dtype=float)
-        )
+        # The start checked once (as_transform, as matrix_to_pose_params and to_pose3 each did): where the
+        # parameters are computed from it, or where it is the Pose3 variable's start.
+        if self.start_params is None:
+            pose_type = _pose_type(self.pose_type)  # (checked before the start, as matrix_to_pose_params does)
+            params = rigid_params(checked := as_transform(self.start, "H"), pose_type)
+        else:
+            params = np.array(self.start_params, dtype=float)
+            checked = None if held else as_transform(self.start, "H")
         object.__setattr__(self, "start_params", params)
         # The matrix is rebuilt from the parameters, so that the held values define it exactly.
         object.__setattr__(self, "start", pose_params_to_matrix(params, self.pose_type) if held else self.start)
         free = tuple(i for i in range(6) if i not in held)
         object.__setattr__(self, "_free", free)
-        object.__setattr__(self, "_kind", "pose3" if not held else ("constant" if len(held) == 6 else "reduced"))
-        # Built once: the solver asks for it often, and building a Pose3 from a matrix re-orthonormalises it.
-        object.__setattr__(self, "_initial", to_pose3(self.start) if not held else None)
-        object.__setattr__(self, "_scale", np.array([1.0 if i < 3 or self._is_rodriguez else _DEG for i in free]))
+        object.__setattr__(self, "kind", "pose3" if not held else ("constant" if len(held) == 6 else "reduced"))
+        # Built once: the solver asks for it often, and building a Pose3 from a matrix re-orthonormalises it
+        # (to_pose3's Pose3 of the checked matrix).
+        initial = None
+        if checked is not None and not held:
+            initial = gtsam.Pose3(gtsam.Rot3(checked[:3, :3]), checked[:3, 3].copy())
+        object.__setattr__(self, "_initial", initial)
+        rodriguez = self._is_rodriguez
+        object.__setattr__(self, "_scale", np.array([1.0 if i < 3 or rodriguez else _DEG for i in free]))
 
     @property
     def _is_rodriguez(self) -> bool:
         return self.pose_type.order_of_rotation == "rodriguez"
-
-    @property
-    def kind(self) -> str:
-        """'pose3' (all free), 'reduced' (some held) or 'constant' (all held)."""
-        return self._kind
 
     @property
     def free(self) -> tuple[int, ...]:
@@ -111,9 +123,9 @@ class PoseUnknown:
 
     def initial_value(self):
         """The start value of the graph variable: ``gtsam.Pose3`` or a (k,) vector; None for a constant."""
-        if self._kind == "pose3":
+        if self.kind == "pose3":
             return self._initial
-        if self._kind == "constant":
+        if self.kind == "constant":
             return None
         return self.start_params[list(self._free)] / self._scale
 
@@ -193,9 +205,9 @@ class PoseUnknown:
 
     def values_at(self, values: gtsam.Values, key: int):
         """Read this unknown's variable from gtsam Values."""
-        if self._kind == "pose3":
+        if self.kind == "pose3":
             return values.atPose3(key)
-        if self._kind == "reduced":
+        if self.kind == "reduced":
             return values.atVector(key)
         return None
 
