@@ -55,7 +55,9 @@ def cholesky(a: np.ndarray) -> np.ndarray:
 
 
 def solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``numpy.linalg.solve(a, b)`` of a float64 (n, n) matrix and (n,) vector."""
+    """``numpy.linalg.solve(a, b)`` of a float64 (n, n) matrix and (n,) vector; of stacks, (..., n, n) and
+    (..., n) (the gufunc broadcasts: numpy's ``solve(a, b[..., None])[..., 0]`` bit for bit, one LAPACK gesv per
+    matrix)."""
     if _umath_linalg is None:  # pragma: no cover
         return np.linalg.solve(a, b)
     with np.errstate(call=_singular, invalid="call", over="ignore", divide="ignore", under="ignore"):

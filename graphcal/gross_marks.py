@@ -43,6 +43,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from graphcal import _linalg
 from graphcal.diagnostics import Diagnostic
 from graphcal.errors import GraphcalError
 from graphcal.robust import MIN_SCALE_PX
@@ -370,14 +371,16 @@ class _ImageFits:
                 a = (j * w).reshape(len(r), -1, 6)
                 b = (r * w[..., 0]).reshape(len(r), -1, 1)
             at = a.transpose(0, 2, 1)
-            normal = at @ a
+            # (A copy as the second factor: numpy's matmul then takes BLAS's gemm instead of syrk for the same
+            # data, a third faster here and the same products: measured bit for bit, tests/test_r2screen.py.)
+            normal = at @ a.copy()
             step = _normal_step(normal, at @ b)
             if every:
                 pose = _exp_se3(step) @ pose
             else:
                 pose[moving] = _exp_se3(step) @ pose[moving]
-            done = np.abs(step).max(axis=1) < 1e-9  # rad and length unit
-            if done.any():
+            done = np.maximum.reduce(np.abs(step), axis=1) < 1e-9  # rad and length unit (np.max's reduction)
+            if np.logical_or.reduce(done):
                 if not residuals:  # (the caller evaluates its marks at the poses: nothing to move or keep)
                     moving = moving[~done]
                     if not len(moving):
@@ -435,12 +438,14 @@ def _pinv_spd(normal: np.ndarray, rcond: float) -> np.ndarray:
     ``||N||_F ||N^-1||_F`` (at least the condition number) is below ``1 / rcond`` for every image, so that no
     eigenvalue is under the cut-off (one LU per image instead of an eigendecomposition); the pseudo-inverse
     otherwise."""
-    try:
-        inverse = np.linalg.inv(normal)
+    try:  # (numpy.linalg's gufunc and norm's arithmetic without their wrappers: the same bits)
+        inverse = _linalg.inv(normal)
     except np.linalg.LinAlgError:
         return np.linalg.pinv(normal, rcond=rcond, hermitian=True)
-    condition = np.linalg.norm(normal, axis=(1, 2)) * np.linalg.norm(inverse, axis=(1, 2))
-    if np.all(condition < 1.0 / rcond):  # (False for NaN)
+    condition = np.sqrt(np.add.reduce(normal * normal, axis=(1, 2))) * np.sqrt(
+        np.add.reduce(inverse * inverse, axis=(1, 2))
+    )
+    if np.logical_and.reduce(condition < 1.0 / rcond):  # (False for NaN)
         return inverse
     return np.linalg.pinv(normal, rcond=rcond, hermitian=True)
 
@@ -448,8 +453,8 @@ def _pinv_spd(normal: np.ndarray, rcond: float) -> np.ndarray:
 def _normal_step(normal: np.ndarray, gradient: np.ndarray) -> np.ndarray:
     """(M, 6) Gauss-Newton steps of M images from their 6 x 6 normal equations ``normal`` (M, 6, 6) and
     ``gradient`` (M, 6, 1); least squares (lstsq's SVD cut-off) when some image's are singular."""
-    try:
-        return np.linalg.solve(normal, gradient)[..., 0]
+    try:  # (numpy.linalg.solve's gufunc without its wrapper: the same bits)
+        return _linalg.solve(normal, gradient[..., 0])
     except np.linalg.LinAlgError:
         return (np.linalg.pinv(normal, rcond=6 * float(np.finfo(float).eps)) @ gradient)[..., 0]
 
@@ -603,16 +608,14 @@ def _linear_quantile(values: np.ndarray, q: float) -> float:
 def screen_observations(camera, observations: Sequence, images: Sequence[int]) -> MarkScreen:
     """:func:`screen_marks` of the mark observations ``observations[i]`` for ``i`` in ``images`` (named by those
     indices), their plate poses from the shared PnP cache (:func:`graphcal.initialize.plate_pose_of`)."""
-    from graphcal.initialize import plate_pose_reader
+    from graphcal.initialize import plate_pose_stack_reader
 
     marks = list(images)
     obs = [observations[i] for i in marks]
     if camera is None or camera.is_telecentric:
         return MarkScreen()
-    pose_of = plate_pose_reader(camera, obs)  # (all images' poses in one batch)
-    return screen_marks(
-        camera, [o.points_cal for o in obs], [o.pixels for o in obs], images=marks, poses=lambda k: pose_of(obs[k])
-    )
+    pose_of = plate_pose_stack_reader(camera, obs)  # (all images' poses in one batch; _image_fits stacks them)
+    return screen_marks(camera, [o.points_cal for o in obs], [o.pixels for o in obs], images=marks, poses=pose_of)
 
 
 def screen_problem(problem) -> MarkScreen:

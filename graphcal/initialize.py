@@ -30,6 +30,7 @@ __all__ = [
     "plate_poses_from_marks",
     "plate_pose_of",
     "plate_pose_reader",
+    "plate_pose_stack_reader",
     "plate_poses",
     "closed_form_start",
     "complete_start",
@@ -218,11 +219,27 @@ def _compute_missing(camera: CameraModel, state: object, observations) -> None:
 
 
 def _plate_pose(camera: CameraModel, state: object, observation: Observation) -> np.ndarray:
+    return _cached_pose(camera, state, observation).copy()
+
+
+def _cached_pose(camera: CameraModel, state: object, observation: Observation) -> np.ndarray:
+    """The cache's own (read-only) pose of ``observation`` for ``camera`` in ``state``, computed first if missing
+    (for callers that copy it anyway: a stack of poses)."""
     cached = _PNP_POSES.get(id(observation))
     if cached is not None and cached[0] is camera and cached[1] == state:
-        return cached[2].copy()
+        return cached[2]
     pose = plate_poses_from_marks(camera, [observation.points_cal], [observation.pixels])[0]
-    return _store(observation, camera, state, pose).copy()
+    return _store(observation, camera, state, pose)
+
+
+def plate_pose_stack_reader(camera: CameraModel, observations: list):
+    """``k -> (4, 4)`` plate pose of ``observations[k]`` (mark observations), those not computed yet in one batch
+    first (:func:`plate_pose_reader`): the cache's own read-only array, not a copy (for a caller that stacks the
+    poses into an array of its own: the gross-mark screen). Raises as :func:`plate_pose_of`."""
+    state = _camera_state(camera)
+    if observations and not camera.is_telecentric:
+        _compute_missing(camera, state, observations)
+    return lambda k: _cached_pose(camera, state, observations[k])
 
 
 def _store(observation: Observation, camera: CameraModel, state: object, pose: np.ndarray) -> np.ndarray:
@@ -244,13 +261,20 @@ def plate_poses(problem: HandEyeProblem, images=None) -> np.ndarray:
     idx = range(problem.num_images) if images is None else images
     obs = [problem.observations[i] for i in idx]
     marks = [o for o in obs if isinstance(o, Observation)]
+    camera = problem.camera
+    if marks:  # (all marks' poses in one batch)
+        state = _camera_state(camera)
+        if not camera.is_telecentric:
+            _compute_missing(camera, state, marks)
     out = []
-    pose_of = None
     for i, o in zip(idx, obs):
         if isinstance(o, Observation):
-            pose_of = pose_of or plate_pose_reader(problem.camera, marks)  # (all marks' poses in one batch)
+            cached = _PNP_POSES.get(id(o))  # (the cache's arrays as they are: the stack below is the copy)
+            if cached is not None and cached[0] is camera and cached[1] == state:
+                out.append(cached[2])
+                continue
             try:
-                out.append(pose_of(o))
+                out.append(_cached_pose(camera, state, o))
             except InputError as exc:  # (a single image's PnP names it observations[0]: the problem's index)
                 if exc.parameter != "observations[0]":
                     raise

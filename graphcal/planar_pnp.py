@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from graphcal import _linalg
 from graphcal.transforms import exp_se3
 
 __all__ = ["MIN_POINTS", "STEP_TOLERANCE", "planar_poses"]
@@ -36,6 +37,8 @@ MIN_POINTS = 6
 STEP_TOLERANCE = 1e-8
 # Gauss-Newton steps at most (from IPPE's pose an image converges in 4-6).
 _MAX_STEPS = 30
+# np.all, np.any and np.max along an axis, as the ufuncs' reductions they call (the same values)
+_all, _any, _largest = np.logical_and.reduce, np.logical_or.reduce, np.maximum.reduce
 
 
 def planar_poses(points_cal, ideal) -> tuple[np.ndarray, np.ndarray]:
@@ -98,7 +101,7 @@ def _solve(pts: np.ndarray, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     t_pick = np.where(pick[:, None], t[1], t[0])
     chosen[:, :3, 3] = t_pick - (chosen[:, :3, :3] @ centroid[:, :, None])[:, :, 0]
     best, converged, in_front = _refine(chosen, pts, uv)
-    ok = np.isfinite(np.minimum(cost[0], cost[1])) & converged & in_front & np.all(np.isfinite(best), axis=(1, 2))
+    ok = np.isfinite(np.minimum(cost[0], cost[1])) & converged & in_front & _all(np.isfinite(best), axis=(1, 2))
     return best, ok
 
 
@@ -207,13 +210,13 @@ def _translations(r, px, py, u, v) -> tuple[np.ndarray, np.ndarray]:
 
 def _solve_or_nan(normal: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     """(M, K) solutions of (M, K, K) systems; NaN rows where a system is singular (the image is not served)."""
-    try:
-        return np.linalg.solve(normal, rhs[:, :, None])[:, :, 0]
+    try:  # (numpy.linalg.solve's gufunc without its wrapper: the same bits)
+        return _linalg.solve(normal, rhs)
     except np.linalg.LinAlgError:
         out = np.full(rhs.shape, np.nan)
         for i in range(len(rhs)):
             try:
-                out[i] = np.linalg.solve(normal[i], rhs[i])
+                out[i] = _linalg.solve(normal[i], rhs[i])
             except np.linalg.LinAlgError:
                 pass
         return out
@@ -259,21 +262,25 @@ def _refine(pose, pts, uv) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         np.subtract(at_measured, projected, out=r)
         a = j.reshape(k, 6, 2 * n)
         step = _solve_or_nan(a @ a.transpose(0, 2, 1), (a @ r.reshape(k, 2 * n, 1))[:, :, 0])
-        bad = ~np.isfinite(step).all(axis=1)  # (a singular system: the image is not served)
-        if bad.any():
+        # (ufuncs' reductions called directly: the ndarray methods' wrappers cost as much as these tiny reductions)
+        finite = np.isfinite(step)
+        bad = None if _all(finite, axis=None) else ~_all(finite, axis=1)  # (a singular system: not served)
+        if bad is not None:
             step[bad] = 0.0
             broken[rows[bad]] = True
         at = exp_se3(step) @ at
-        stop = (np.abs(step).max(axis=1) < STEP_TOLERANCE) | bad
-        if stop.any():
+        stop = _largest(np.abs(step), axis=1) < STEP_TOLERANCE
+        if bad is not None:
+            stop |= bad
+        if _any(stop):
             pose[rows] = at
-            converged[rows[stop & ~bad]] = True
-            if stop.all():
+            converged[rows[stop if bad is None else stop & ~bad]] = True
+            if _all(stop):
                 break
             keep = ~stop
             rows, at, at_points, at_measured = rows[keep], at[keep], at_points[keep], at_measured[keep]
     else:
         pose[rows] = at
     z = (pose[:, 2:3, :3] @ pts.transpose(0, 2, 1))[:, 0] + pose[:, 2, 3:]
-    in_front = np.all(z > 0.0, axis=1)
+    in_front = _all(z > 0.0, axis=1)
     return pose, converged & ~broken, in_front

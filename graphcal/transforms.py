@@ -405,8 +405,8 @@ def exp_se3(xi: np.ndarray) -> np.ndarray:
     # branches some twist needs are computed: a Gauss-Newton's last steps are all tiny). The three in one array
     # (a, b, c), so that a K + b K^2 and b K + c K^2 are one product each.
     coef = np.empty((3, m))
-    any_small = bool(small.any())
-    if any_small and bool(small.all()):
+    any_small = bool(np.logical_or.reduce(small))  # (small.any()'s reduction without the method's wrapper)
+    if any_small and bool(np.logical_and.reduce(small)):
         np.subtract(_SERIES_FIRST, th2 / _SERIES_DIVISORS, out=coef)
     else:
         th2_safe = np.where(small, 1.0, th2) if any_small else th2

@@ -535,14 +535,14 @@ def triangular_pinv_solve(r: np.ndarray, b: np.ndarray, rcond: float = 1e-12) ->
     and (M, n), without an SVD where none is needed: when ``||r||_F ||r^-1||_F`` (at least the 2-norm condition
     number) is below ``1 / rcond`` for every image, no singular value falls under the pseudo-inverse's cut-off
     and it is the inverse; otherwise the pseudo-inverse itself."""
-    try:
-        inverse = np.linalg.inv(r)
+    try:  # (numpy.linalg.inv's gufunc without its wrapper: the same bits)
+        inverse = _linalg.inv(r)
     except np.linalg.LinAlgError:
         inverse = None
     if inverse is not None:
         # (Frobenius norms as np.linalg.norm computes them, without its wrapper)
-        condition = np.sqrt((r * r).sum(axis=(1, 2))) * np.sqrt((inverse * inverse).sum(axis=(1, 2)))
-        if np.all(condition < 1.0 / rcond):  # (False for NaN: the pseudo-inverse then)
+        condition = np.sqrt(np.add.reduce(r * r, axis=(1, 2))) * np.sqrt(np.add.reduce(inverse * inverse, axis=(1, 2)))
+        if np.logical_and.reduce(condition < 1.0 / rcond):  # (False for NaN: the pseudo-inverse then)
             return (inverse @ b[:, :, None])[:, :, 0]
     return (np.linalg.pinv(r, rcond=rcond) @ b[:, :, None])[:, :, 0]
 
