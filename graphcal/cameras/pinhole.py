@@ -253,7 +253,7 @@ class PinholeCamera(CameraModel):
             return super().project_planes(x, y, z, jacobian)
         _check_planes(x, y, z)
         zok = z > 0.0
-        if zok.all():
+        if np.logical_and.reduce(zok):  # (zok.all()'s reduction without the method's wrapper)
             zok = None
         else:
             z = np.where(zok, z, 1.0)
@@ -268,24 +268,30 @@ class PinholeCamera(CameraModel):
             pix[0] += self.cx
             np.multiply(fy, yn, out=pix[1])
             pix[1] += self.cy
-            if jac is not None:
-                fz = fx * iz
-                gz = fy * iz
-                jac[0], jac[1], jac[2] = fz, 0.0, -fz * xn
-                jac[3], jac[4], jac[5] = 0.0, gz, -gz * yn
+            if jac is not None:  # (each row written in place: -(f z x) is (-f z) x, negation being exact)
+                np.multiply(fx, iz, out=jac[0])
+                jac[1] = jac[3] = 0.0
+                np.multiply(jac[0], xn, out=jac[2])
+                np.negative(jac[2], out=jac[2])
+                np.multiply(fy, iz, out=jac[4])
+                np.multiply(jac[4], yn, out=jac[5])
+                np.negative(jac[5], out=jac[5])
         else:
             xd, yd, j11, j12, j22 = brown(xn, yn, *self._coeffs)
             np.multiply(fx, xd, out=pix[0])
             pix[0] += self.cx
             np.multiply(fy, yd, out=pix[1])
             pix[1] += self.cy
-            if jac is not None:
-                a = fx * j11 * iz
-                b = fx * j12 * iz
-                c = fy * j12 * iz
-                d = fy * j22 * iz
-                jac[0], jac[1], jac[2] = a, b, -(a * xn + b * yn)
-                jac[3], jac[4], jac[5] = c, d, -(c * xn + d * yn)
+            if jac is not None:  # (each row written in place, the same products and sums)
+                a, b, c, d = jac[0], jac[1], jac[3], jac[4]
+                np.multiply(fx * j11, iz, out=a)
+                np.multiply(fx * j12, iz, out=b)
+                np.multiply(fy * j12, iz, out=c)
+                np.multiply(fy * j22, iz, out=d)
+                for row, p, q in ((2, a, b), (5, c, d)):
+                    np.multiply(p, xn, out=jac[row])
+                    jac[row] += q * yn
+                    np.negative(jac[row], out=jac[row])
             field = self._field(xn, yn, j11 * j22 - j12 * j12)
             if field is not None:
                 valid = field if valid is None else field & valid

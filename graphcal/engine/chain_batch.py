@@ -315,10 +315,13 @@ class ChainBatch:
         far below rounding). The batch's cache is
         invalidated (its arrays are those of its last evaluation): the next evaluation recomputes the chain.
         """
-        c = self.chain_matrices(x_value, z_value).copy()
-        if start is not None:
-            given = np.all(np.isfinite(start), axis=(1, 2))
-            c[given] = start[given]
+        given = None if start is None else np.logical_and.reduce(np.isfinite(start), axis=(1, 2))
+        if given is not None and len(given) == self.num_images and np.logical_and.reduce(given):  # (no chain needed)
+            c = np.array(start, dtype=float)
+        else:
+            c = self.chain_matrices(x_value, z_value).copy()
+            if given is not None:
+                c[given] = start[given]
         self._key = None
         self._with_sight = False  # the steps need no line-of-sight distances
         try:
@@ -326,7 +329,7 @@ class ChainBatch:
                 self._evaluate_poses(c, True)
                 step = -triangular_pinv_solve(self.a_left[:, :6, :], self.b[:, :6])
                 c = exp_se3(step) @ c
-                if np.abs(step).max() < 1e-12:
+                if np.maximum.reduce(np.abs(step), axis=None) < 1e-12:  # (np.max's reduction, no wrapper)
                     d = self.b[:, :6]
                     floor = self.sq_norms - np.einsum("mk,mk->m", d, d)
                     break
