@@ -315,12 +315,14 @@ class ChainBatch:
         far below rounding). The batch's cache is
         invalidated (its arrays are those of its last evaluation): the next evaluation recomputes the chain.
         """
-        given = None if start is None else np.logical_and.reduce(np.isfinite(start), axis=(1, 2))
-        if given is not None and len(given) == self.num_images and np.logical_and.reduce(given):  # (no chain needed)
-            c = np.array(start, dtype=float)
-        else:
+        if start is None:
             c = self.chain_matrices(x_value, z_value).copy()
-            if given is not None:
+        else:
+            given = np.logical_and.reduce(np.isfinite(start), axis=(1, 2))
+            if len(given) == self.num_images and np.logical_and.reduce(given):  # (every image's start: no chain)
+                c = np.array(start, dtype=float)
+            else:
+                c = self.chain_matrices(x_value, z_value).copy()
                 c[given] = start[given]
         self._key = None
         self._with_sight = False  # the steps need no line-of-sight distances
