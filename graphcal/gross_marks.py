@@ -231,7 +231,8 @@ class _ImageFits:
 
     def finite(self) -> np.ndarray:
         """(M,) whether each image's deleted residuals and worst probed residual are finite."""
-        return np.all(np.isfinite(np.where(self.mask, self.deleted, 0.0)), axis=1) & np.isfinite(self.worst_residual)
+        finite = np.logical_and.reduce(np.isfinite(np.where(self.mask, self.deleted, 0.0)), axis=1)
+        return finite & np.isfinite(self.worst_residual)
 
     def probe(self, rows: np.ndarray, linearised: tuple | None = None) -> None:
         """The images ``rows`` refitted to their active marks but the quarter with the largest deleted residuals
@@ -240,12 +241,14 @@ class _ImageFits:
         residuals and Jacobian at their current fit, as :meth:`_solve` returned them (its first step's)."""
         active = self.active[rows]
         order = np.argsort(np.where(active, self.deleted[rows], np.inf), axis=1, kind="stable")
-        n_active = active.sum(axis=1)
+        n_active = np.add.reduce(active, axis=1)
         keep = np.maximum(n_active - np.ceil(_TRIM * n_active).astype(int), 6)  # per image, the marks fitted
         m, n = active.shape
         kept = np.zeros((m, n), dtype=bool)  # the first keep of each image's order
         kept[np.arange(m)[:, None], order] = np.arange(n)[None, :] < keep[:, None]
-        if keep.min() == keep.max():  # (as a rule) the kept marks gathered: a fit of fewer marks, no weights
+        if np.minimum.reduce(keep) == np.maximum.reduce(
+            keep
+        ):  # (as a rule) the kept marks gathered: a fit of fewer marks, no weights
             at = np.flatnonzero(kept)  # (image by image, each in its own order)
             planar = self._points_h[rows].reshape(m * n, 4)[at]
             marks = (np.ascontiguousarray(planar.reshape(m, -1, 4).transpose(0, 2, 1)),
@@ -268,7 +271,7 @@ class _ImageFits:
         self.worst_residual[rows] = norms[np.arange(m), worst]
         # The median of each image's kept norms (np.median's: the middle one, or the mean of the middle two).
         ordered = np.sort(np.where(kept, norms, np.inf), axis=1)
-        count, images = kept.sum(axis=1), np.arange(m)
+        count, images = np.add.reduce(kept, axis=1), np.arange(m)
         low, high = ordered[images, (count - 1) // 2], ordered[images, count // 2]
         self.level[rows] = np.where(count % 2 == 1, low, (low + high) / 2)
         self.kept[rows], self.norms[rows] = kept, norms
@@ -302,7 +305,7 @@ class _ImageFits:
         (:meth:`_solve`'s ``normals``), when the caller has them."""
         active = self.active[rows]
         m, n = active.shape
-        every = bool(active.all())  # (then the masks below would change nothing: skipped)
+        every = bool(np.logical_and.reduce(active, axis=None))  # (then the masks below would change nothing: skipped)
         if normal is None:
             a = jacobian.reshape(m, -1, 6)
             a = a if every else np.where(active[:, :, None, None], jacobian, 0.0).reshape(m, -1, 6)
@@ -317,7 +320,7 @@ class _ImageFits:
         # (I - H_kk) x = r_k, by Cramer's rule (LU's verdict kept: an exactly singular block is an error)
         l00, l01, l10, l11 = 1.0 - h[0][0], -h[0][1], -h[1][0], 1.0 - h[1][1]
         det = l00 * l11 - l01 * l10
-        if not np.all(det):
+        if not np.logical_and.reduce(det, axis=None):
             raise np.linalg.LinAlgError("Singular matrix")
         r0, r1 = residuals[..., 0], residuals[..., 1]
         x0, x1 = (l11 * r0 - l01 * r1) / det, (l00 * r1 - l10 * r0) / det
@@ -347,7 +350,11 @@ class _ImageFits:
         out_j = np.empty((m, n, 2, 6)) if jacobian else None
         moving = np.arange(m)  # positions (in rows) of the images still moving
         # A weight of one leaves a product as it is: with every mark active the products are skipped.
-        weight = None if active is None or active.all() else active[:, :, None, None].astype(float)
+        weight = (
+            None
+            if active is None or np.logical_and.reduce(active, axis=None)
+            else active[:, :, None, None].astype(float)
+        )
 
         def linearised_at(at: np.ndarray, pose: np.ndarray, jacobian: bool = True) -> tuple:
             """The linearisation of the images at positions ``at`` of ``rows``."""
@@ -386,9 +393,10 @@ class _ImageFits:
                     if not len(moving):
                         return pose, None, None
                     continue
-                stop = moving[done] if not done.all() else moving
+                every_done = bool(np.logical_and.reduce(done))
+                stop = moving[done] if not every_done else moving
                 moved = r - (j_flat @ step[:, :, None]).reshape(r.shape)  # (every mark's: the fit predicts all)
-                if done.all() and every:
+                if every_done and every:
                     if normals is not None:
                         normals[:] = normal
                     return pose, moved, j if jacobian else None

@@ -37,8 +37,10 @@ MIN_POINTS = 6
 STEP_TOLERANCE = 1e-8
 # Gauss-Newton steps at most (from IPPE's pose an image converges in 4-6).
 _MAX_STEPS = 30
-# np.all, np.any and np.max along an axis, as the ufuncs' reductions they call (the same values)
-_all, _any, _largest = np.logical_and.reduce, np.logical_or.reduce, np.maximum.reduce
+# np.all, np.any, np.max, np.min and np.sum (and the array methods), as the ufuncs' reductions they call: the same
+# values, without the wrappers (a wrapper costs as much as a reduction of these small arrays)
+_all, _any, _largest, _smallest, _sum = (np.logical_and.reduce, np.logical_or.reduce, np.maximum.reduce,
+                                         np.minimum.reduce, np.add.reduce)  # fmt: skip
 
 
 def planar_poses(points_cal, ideal) -> tuple[np.ndarray, np.ndarray]:
@@ -63,7 +65,7 @@ def planar_poses(points_cal, ideal) -> tuple[np.ndarray, np.ndarray]:
     poses[:, 0, 0] = poses[:, 1, 1] = poses[:, 2, 2] = poses[:, 3, 3] = 1.0
     served = np.zeros(m, dtype=bool)
     counts = np.array([len(p) for p in points_cal], dtype=int)
-    same = m > 0 and counts.min() == counts.max()  # (as a rule: one group of all images, stacked as they come)
+    same = m > 0 and _smallest(counts) == _largest(counts)  # (as a rule: one group of all images, stacked as they come)
     groups = ([int(counts[0])] if counts[0] >= MIN_POINTS else []) if same else counts[counts >= MIN_POINTS]
     for n in np.unique(groups).tolist() if not same else groups:
         rows = np.arange(m) if same else np.flatnonzero(counts == n)
@@ -71,8 +73,8 @@ def planar_poses(points_cal, ideal) -> tuple[np.ndarray, np.ndarray]:
         uv = np.array(ideal if same else [ideal[i] for i in rows], dtype=float)
         # One plane z = const of the plate frame (initialize's test for IPPE)
         z = pts[:, :, 2]
-        extent = np.maximum(1.0, pts.max(axis=(1, 2)) - pts.min(axis=(1, 2)))
-        planar = z.max(axis=1) - z.min(axis=1) < 1e-12 * extent
+        extent = np.maximum(1.0, _largest(pts, axis=(1, 2)) - _smallest(pts, axis=(1, 2)))
+        planar = _largest(z, axis=1) - _smallest(z, axis=1) < 1e-12 * extent
         with np.errstate(all="ignore"):  # (a degenerate image gives NaN and is not served)
             found, ok = _solve(pts, uv)
         good = planar & ok
@@ -85,7 +87,7 @@ def _solve(pts: np.ndarray, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(M, 4, 4) refined poses and (M,) whether each is usable, of M images of N marks each: plate points (M, N,
     3) and ideal coordinates (M, N, 2)."""
     m, n = pts.shape[:2]
-    centroid = pts.sum(axis=1) / n  # (np.mean's arithmetic)
+    centroid = _sum(pts, axis=1) / n  # (np.mean's arithmetic)
     px, py = pts[:, :, 0] - centroid[:, 0:1], pts[:, :, 1] - centroid[:, 1:2]  # the plate's own plane, centred
     u, v = uv[:, :, 0], uv[:, :, 1]
     two = _ippe_rotations(_homographies(px, py, u, v))  # (2, M, 3, 3)
@@ -114,10 +116,10 @@ def _homographies(px, py, u, v) -> np.ndarray:
     """
     m, n = px.shape
     # (Means as sums over the count: np.mean's arithmetic.)
-    s_p = np.sqrt(2.0) / (np.sqrt(px * px + py * py).sum(axis=1) / n)
-    cu, cv = u.sum(axis=1) / n, v.sum(axis=1) / n
+    s_p = np.sqrt(2.0) / (_sum(np.sqrt(px * px + py * py), axis=1) / n)
+    cu, cv = _sum(u, axis=1) / n, _sum(v, axis=1) / n
     du, dv = u - cu[:, None], v - cv[:, None]
-    s_i = np.sqrt(2.0) / (np.sqrt(du * du + dv * dv).sum(axis=1) / n)
+    s_i = np.sqrt(2.0) / (_sum(np.sqrt(du * du + dv * dv), axis=1) / n)
     x1, y1 = px * s_p[:, None], py * s_p[:, None]
     x2, y2 = du * s_i[:, None], dv * s_i[:, None]
     # Rows [x1, y1, 1, 0, 0, 0, -x2 x1, -x2 y1] h = x2 and [0, 0, 0, x1, y1, 1, -y2 x1, -y2 y1] h = y2, laid out
@@ -125,8 +127,9 @@ def _homographies(px, py, u, v) -> np.ndarray:
     a = np.zeros((m, 8, 2, n))
     a[:, 0, 0], a[:, 1, 0], a[:, 2, 0] = x1, y1, 1.0
     a[:, 3, 1], a[:, 4, 1], a[:, 5, 1] = x1, y1, 1.0
-    a[:, 6, 0], a[:, 7, 0] = -x2 * x1, -x2 * y1
-    a[:, 6, 1], a[:, 7, 1] = -y2 * x1, -y2 * y1
+    nx2, ny2 = -x2, -y2  # (each negated once: (-x2) x1 as written before)
+    a[:, 6, 0], a[:, 7, 0] = nx2 * x1, nx2 * y1
+    a[:, 6, 1], a[:, 7, 1] = ny2 * x1, ny2 * y1
     a = a.reshape(m, 8, 2 * n)
     b = np.stack([x2, y2], axis=1).reshape(m, 2 * n, 1)
     hn = np.ones((m, 9))
@@ -198,14 +201,14 @@ def _translations(r, px, py, u, v) -> tuple[np.ndarray, np.ndarray]:
     m = len(u)
     normal = np.zeros((2, m, 3, 3))  # (the same for both rotations)
     normal[..., 0, 0] = normal[..., 1, 1] = px.shape[1]
-    normal[..., 0, 2] = normal[..., 2, 0] = -u.sum(axis=1)
-    normal[..., 1, 2] = normal[..., 2, 1] = -v.sum(axis=1)
-    normal[..., 2, 2] = (u * u + v * v).sum(axis=1)
-    rhs = np.stack([-bx.sum(axis=2), -by.sum(axis=2), (u * bx + v * by).sum(axis=2)], axis=2)
+    normal[..., 0, 2] = normal[..., 2, 0] = -_sum(u, axis=1)
+    normal[..., 1, 2] = normal[..., 2, 1] = -_sum(v, axis=1)
+    normal[..., 2, 2] = _sum(u * u + v * v, axis=1)
+    rhs = np.stack([-_sum(bx, axis=2), -_sum(by, axis=2), _sum(u * bx + v * by, axis=2)], axis=2)
     t = _solve_or_nan(normal.reshape(2 * m, 3, 3), rhs.reshape(2 * m, 3)).reshape(2, m, 3)
     z = qz + t[..., 2:3]
     du, dv = u - (qx + t[..., 0:1]) / z, v - (qy + t[..., 1:2]) / z
-    return t, (du * du + dv * dv).sum(axis=2)
+    return t, _sum(du * du + dv * dv, axis=2)
 
 
 def _solve_or_nan(normal: np.ndarray, rhs: np.ndarray) -> np.ndarray:
@@ -262,7 +265,6 @@ def _refine(pose, pts, uv) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         np.subtract(at_measured, projected, out=r)
         a = j.reshape(k, 6, 2 * n)
         step = _solve_or_nan(a @ a.transpose(0, 2, 1), (a @ r.reshape(k, 2 * n, 1))[:, :, 0])
-        # (ufuncs' reductions called directly: the ndarray methods' wrappers cost as much as these tiny reductions)
         finite = np.isfinite(step)
         bad = None if _all(finite, axis=None) else ~_all(finite, axis=1)  # (a singular system: not served)
         if bad is not None:
