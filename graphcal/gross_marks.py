@@ -47,8 +47,11 @@ from graphcal import _linalg
 from graphcal.diagnostics import Diagnostic
 from graphcal.errors import GraphcalError
 from graphcal.robust import MIN_SCALE_PX
+from graphcal.transforms import (
+    _c_einsum,  # (np.einsum's arithmetic without its wrapper)
+    left_perturbation_rows,
+)
 from graphcal.transforms import exp_se3 as _exp_se3
-from graphcal.transforms import left_perturbation_rows
 
 __all__ = [
     "GROSS_SIGMAS",
@@ -313,7 +316,7 @@ class _ImageFits:
         inverse = _pinv_spd(normal, rcond=1e-12)
         # The (2, 2) diagonal blocks of the hat matrix, J_k P J_k^T, entry by entry: (J P) is one product per image.
         spread = (jacobian.reshape(m, -1, 6) @ inverse).reshape(m, n, 2, 6)
-        h = [[np.einsum("mnc,mnc->mn", spread[:, :, i], jacobian[:, :, j]) for j in (0, 1)] for i in (0, 1)]
+        h = [[_c_einsum("mnc,mnc->mn", spread[:, :, i], jacobian[:, :, j]) for j in (0, 1)] for i in (0, 1)]
         if not every:
             on = active.astype(float)
             h = [[h_ij * on for h_ij in row] for row in h]

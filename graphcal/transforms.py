@@ -399,12 +399,13 @@ def exp_se3(xi: np.ndarray) -> np.ndarray:
     by Rodrigues' formula, the translation ``V v``; Taylor series of the coefficients for tiny angles."""
     w, v = xi[:, :3], xi[:, 3:]
     m = len(xi)
-    th2 = np.einsum("mi,mi->m", w, w)
+    th2 = _c_einsum("mi,mi->m", w, w)
     small = th2 < 1e-10
     # Each coefficient by its series where the angle is tiny and its closed form elsewhere, elementwise (only the
     # branches some twist needs are computed: a Gauss-Newton's last steps are all tiny). The three in one array
-    # (a, b, c), so that a K + b K^2 and b K + c K^2 are one product each.
-    coef = np.empty((3, m))
+    # (a, b, c), so that a K + b K^2 and b K + c K^2 are one product each (laid out (3, M, 1, 1) for them).
+    coef_planes = np.empty((3, m, 1, 1))
+    coef = coef_planes.reshape(3, m)
     any_small = bool(np.logical_or.reduce(small))  # (small.any()'s reduction without the method's wrapper)
     if any_small and bool(np.logical_and.reduce(small)):
         np.subtract(_SERIES_FIRST, th2 / _SERIES_DIVISORS, out=coef)
@@ -421,13 +422,19 @@ def exp_se3(xi: np.ndarray) -> np.ndarray:
     skew = (w @ _SKEW_MAP).reshape(m, 3, 3)
     skew2 = skew @ skew
     # (I + a K + b K^2, I + b K + c K^2), each sum in the order written
-    both = (_EYE3 + coef[:2, :, None, None] * skew) + coef[1:, :, None, None] * skew2
+    both = (_EYE3 + coef_planes[:2] * skew) + coef_planes[1:] * skew2
     out = np.zeros((m, 4, 4))
     out[:, :3, :3] = both[0]
     np.matmul(both[1], v[:, :, None], out=out[:, :3, 3:])
     out[:, 3, 3] = 1.0
     return out
 
+
+# np.einsum without its Python wrapper (np.einsum calls it so when not optimising: the same arithmetic)
+try:
+    from numpy._core.multiarray import c_einsum as _c_einsum
+except ImportError:  # pragma: no cover (a numpy release that moves it)
+    _c_einsum = np.einsum
 
 # The series' constant terms and the divisors of th^2 (a = 1 - th^2 / 6, b = 1/2 - th^2 / 24, c = 1/6 - th^2 / 120)
 _SERIES_FIRST = np.array([[1.0], [0.5], [1.0 / 6.0]])
