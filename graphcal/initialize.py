@@ -213,9 +213,10 @@ def _compute_missing(camera: CameraModel, state: object, observations) -> None:
     if not usable:
         return
     found, ok = planar_poses([points[i] for i in usable], [ideal[i] for i in usable])
-    for k, i in enumerate(usable):
-        if ok[k]:
-            _store(missing[i], camera, state, found[k])
+    found.flags.writeable = False  # (planar_poses' own array: each entry a read-only view of it, no copies)
+    for k, (i, served) in enumerate(zip(usable, ok.tolist())):
+        if served:
+            _keep(missing[i], camera, state, found[k])
 
 
 def _plate_pose(camera: CameraModel, state: object, observation: Observation) -> np.ndarray:
@@ -245,9 +246,14 @@ def plate_pose_stack_reader(camera: CameraModel, observations: list):
 def _store(observation: Observation, camera: CameraModel, state: object, pose: np.ndarray) -> np.ndarray:
     """Keep ``pose`` (read-only) as ``observation``'s for ``camera`` in the state ``state``; it goes when the
     observation does."""
-    key = id(observation)
     pose = np.array(pose)
     pose.flags.writeable = False
+    return _keep(observation, camera, state, pose)
+
+
+def _keep(observation: Observation, camera: CameraModel, state: object, pose: np.ndarray) -> np.ndarray:
+    """:func:`_store` of a read-only ``pose`` as it is."""
+    key = id(observation)
     cached = _PNP_POSES.get(key)
     # (The entry's reference calls back when the observation goes, before its address can be reused.)
     ref = weakref.ref(observation, lambda _, key=key: _PNP_POSES.pop(key, None)) if cached is None else cached[3]
