@@ -150,8 +150,9 @@ def _ippe_rotations(h: np.ndarray) -> np.ndarray:
     (``H[2, 2] = 1``): from the Jacobian ``J`` of the homography at the centroid and the centroid's image
     ``(p, q)``."""
     p, q = h[:, 0, 2], h[:, 1, 2]
-    j00, j01 = h[:, 0, 0] - h[:, 2, 0] * p, h[:, 0, 1] - h[:, 2, 1] * p
-    j10, j11 = h[:, 1, 0] - h[:, 2, 0] * q, h[:, 1, 1] - h[:, 2, 1] * q
+    # (Entry by entry j_ik = h_ik - h_2k (p, q)_i, all four in one product and one difference.)
+    jac = h[:, :2, :2] - h[:, 2:3, :2] * h[:, :2, 2:3]
+    j00, j01, j10, j11 = jac[:, 0, 0], jac[:, 0, 1], jac[:, 1, 0], jac[:, 1, 1]
     # Rv: the rotation taking the optical axis to the centroid's line of sight (p, q, 1)
     norm = np.sqrt(p * p + q * q + 1.0)
     ax, ay, az = p / norm, q / norm, 1.0 / norm
@@ -161,8 +162,9 @@ def _ippe_rotations(h: np.ndarray) -> np.ndarray:
     rv[:, 1, 0], rv[:, 1, 1], rv[:, 1, 2] = -ax * ay * d, 1.0 - ay * ay * d, ay
     rv[:, 2, 0], rv[:, 2, 1], rv[:, 2, 2] = -ax, -ay, 1.0 - (ax * ax + ay * ay) * d
     # B = [I | -(p, q)] Rv[:, :2]; A = B^-1 J, whose larger singular value is the inverse depth
-    b00, b01 = rv[:, 0, 0] - p * rv[:, 2, 0], rv[:, 0, 1] - p * rv[:, 2, 1]
-    b10, b11 = rv[:, 1, 0] - q * rv[:, 2, 0], rv[:, 1, 1] - q * rv[:, 2, 1]
+    # (b_ik = Rv_ik - (p, q)_i Rv_2k, the four in one product and one difference)
+    bmat = rv[:, :2, :2] - h[:, :2, 2:3] * rv[:, 2:3, :2]
+    b00, b01, b10, b11 = bmat[:, 0, 0], bmat[:, 0, 1], bmat[:, 1, 0], bmat[:, 1, 1]
     det = b00 * b11 - b01 * b10
     a00, a01 = (b11 * j00 - b01 * j10) / det, (b11 * j01 - b01 * j11) / det
     a10, a11 = (b00 * j10 - b10 * j00) / det, (b00 * j11 - b10 * j01) / det
