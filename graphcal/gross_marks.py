@@ -242,30 +242,29 @@ class _ImageFits:
         (so that a few gross marks cannot pull them): their level, the median residual norm of the marks fitted
         (pixels), and the worst mark left out, with its distance from that fit (pixels). ``linearised``: their
         residuals and Jacobian at their current fit, as :meth:`_solve` returned them (its first step's)."""
-        active = self.active[rows]
-        order = np.argsort(np.where(active, self.deleted[rows], np.inf), axis=1, kind="stable")
+        # (rows are distinct and ascending: as many as the images are every image, its arrays read as they are)
+        whole = len(rows) == len(self.active)
+        active, pose_now = (self.active, self.pose) if whole else (self.active[rows], self.pose[rows])
+        order = np.argsort(np.where(active, self.deleted if whole else self.deleted[rows], np.inf), axis=1,
+                           kind="stable")  # fmt: skip
         n_active = np.add.reduce(active, axis=1)
         keep = np.maximum(n_active - np.ceil(_TRIM * n_active).astype(int), 6)  # per image, the marks fitted
         m, n = active.shape
         kept = np.zeros((m, n), dtype=bool)  # the first keep of each image's order
         kept[np.arange(m)[:, None], order] = np.arange(n)[None, :] < keep[:, None]
-        if np.minimum.reduce(keep) == np.maximum.reduce(
-            keep
-        ):  # (as a rule) the kept marks gathered: a fit of fewer marks, no weights
+        if np.minimum.reduce(keep) == np.maximum.reduce(keep):  # (as a rule) the kept marks gathered: no weights
             at = np.flatnonzero(kept)  # (image by image, each in its own order)
-            planar = self._points_h[rows].reshape(m * n, 4)[at]
+            planar = (self._points_h if whole else self._points_h[rows]).reshape(m * n, 4)[at]
             marks = (np.ascontiguousarray(planar.reshape(m, -1, 4).transpose(0, 2, 1)),
-                     self.pixels[rows].reshape(m * n, 2)[at].reshape(m, -1, 2))  # fmt: skip
+                     (self.pixels if whole else self.pixels[rows]).reshape(m * n, 2)[at].reshape(m, -1, 2))  # fmt: skip
             if linearised is not None:
                 linearised = (linearised[0].reshape(m * n, 2)[at].reshape(m, -1, 2),
                               linearised[1].reshape(m * n, 12)[at].reshape(m, -1, 2, 6))  # fmt: skip
-            pose, _, _ = self._solve(
-                rows, None, self.pose[rows], linearised, jacobian=False, marks=marks, residuals=False
-            )
+            pose, _, _ = self._solve(rows, None, pose_now, linearised, jacobian=False, marks=marks, residuals=False)
             self._probe_pose[rows] = pose
             residuals = self._linearised(rows, pose, jacobian=False)[0]  # (every mark's, the judged ones too)
         else:
-            self._probe_pose[rows], residuals, _ = self._solve(rows, kept, self.pose[rows], linearised, False)
+            self._probe_pose[rows], residuals, _ = self._solve(rows, kept, pose_now, linearised, False)
         norms = np.sqrt(np.add.reduce(residuals * residuals, axis=2))  # (np.linalg.norm's arithmetic)
         judged = np.where(active & ~kept, norms, -np.inf)  # the marks left out: their distances
         self.judged[rows] = judged
@@ -306,7 +305,7 @@ class _ImageFits:
         """Deleted residual norms of the images ``rows``: ``(I - H_kk)^-1 r_k`` for the marks in the fit; a mark
         left out is predicted as it is. ``normal``: the fit's normal matrices ``J^T J`` of its active marks
         (:meth:`_solve`'s ``normals``), when the caller has them."""
-        active = self.active[rows]
+        active = self.active if len(rows) == len(self.active) else self.active[rows]  # (every image: as it is)
         m, n = active.shape
         every = bool(np.logical_and.reduce(active, axis=None))  # (then the masks below would change nothing: skipped)
         if normal is None:
