@@ -43,11 +43,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from graphcal import _linalg
 from graphcal.diagnostics import Diagnostic
 from graphcal.errors import GraphcalError
 from graphcal.robust import MIN_SCALE_PX
+from graphcal.transforms import (
+    _c_einsum,  # (np.einsum's arithmetic without its wrapper)
+    left_perturbation_rows,
+)
 from graphcal.transforms import exp_se3 as _exp_se3
-from graphcal.transforms import left_perturbation_rows
 
 __all__ = [
     "GROSS_SIGMAS",
@@ -230,35 +234,37 @@ class _ImageFits:
 
     def finite(self) -> np.ndarray:
         """(M,) whether each image's deleted residuals and worst probed residual are finite."""
-        return np.all(np.isfinite(np.where(self.mask, self.deleted, 0.0)), axis=1) & np.isfinite(self.worst_residual)
+        finite = np.logical_and.reduce(np.isfinite(np.where(self.mask, self.deleted, 0.0)), axis=1)
+        return finite & np.isfinite(self.worst_residual)
 
     def probe(self, rows: np.ndarray, linearised: tuple | None = None) -> None:
         """The images ``rows`` refitted to their active marks but the quarter with the largest deleted residuals
         (so that a few gross marks cannot pull them): their level, the median residual norm of the marks fitted
         (pixels), and the worst mark left out, with its distance from that fit (pixels). ``linearised``: their
         residuals and Jacobian at their current fit, as :meth:`_solve` returned them (its first step's)."""
-        active = self.active[rows]
-        order = np.argsort(np.where(active, self.deleted[rows], np.inf), axis=1, kind="stable")
-        n_active = active.sum(axis=1)
+        # (rows are distinct and ascending: as many as the images are every image, its arrays read as they are)
+        whole = len(rows) == len(self.active)
+        active, pose_now = (self.active, self.pose) if whole else (self.active[rows], self.pose[rows])
+        order = np.argsort(np.where(active, self.deleted if whole else self.deleted[rows], np.inf), axis=1,
+                           kind="stable")  # fmt: skip
+        n_active = np.add.reduce(active, axis=1)
         keep = np.maximum(n_active - np.ceil(_TRIM * n_active).astype(int), 6)  # per image, the marks fitted
         m, n = active.shape
         kept = np.zeros((m, n), dtype=bool)  # the first keep of each image's order
         kept[np.arange(m)[:, None], order] = np.arange(n)[None, :] < keep[:, None]
-        if keep.min() == keep.max():  # (as a rule) the kept marks gathered: a fit of fewer marks, no weights
+        if np.minimum.reduce(keep) == np.maximum.reduce(keep):  # (as a rule) the kept marks gathered: no weights
             at = np.flatnonzero(kept)  # (image by image, each in its own order)
-            planar = self._points_h[rows].reshape(m * n, 4)[at]
+            planar = (self._points_h if whole else self._points_h[rows]).reshape(m * n, 4)[at]
             marks = (np.ascontiguousarray(planar.reshape(m, -1, 4).transpose(0, 2, 1)),
-                     self.pixels[rows].reshape(m * n, 2)[at].reshape(m, -1, 2))  # fmt: skip
+                     (self.pixels if whole else self.pixels[rows]).reshape(m * n, 2)[at].reshape(m, -1, 2))  # fmt: skip
             if linearised is not None:
                 linearised = (linearised[0].reshape(m * n, 2)[at].reshape(m, -1, 2),
                               linearised[1].reshape(m * n, 12)[at].reshape(m, -1, 2, 6))  # fmt: skip
-            pose, _, _ = self._solve(
-                rows, None, self.pose[rows], linearised, jacobian=False, marks=marks, residuals=False
-            )
+            pose, _, _ = self._solve(rows, None, pose_now, linearised, jacobian=False, marks=marks, residuals=False)
             self._probe_pose[rows] = pose
             residuals = self._linearised(rows, pose, jacobian=False)[0]  # (every mark's, the judged ones too)
         else:
-            self._probe_pose[rows], residuals, _ = self._solve(rows, kept, self.pose[rows], linearised, False)
+            self._probe_pose[rows], residuals, _ = self._solve(rows, kept, pose_now, linearised, False)
         norms = np.sqrt(np.add.reduce(residuals * residuals, axis=2))  # (np.linalg.norm's arithmetic)
         judged = np.where(active & ~kept, norms, -np.inf)  # the marks left out: their distances
         self.judged[rows] = judged
@@ -267,7 +273,7 @@ class _ImageFits:
         self.worst_residual[rows] = norms[np.arange(m), worst]
         # The median of each image's kept norms (np.median's: the middle one, or the mean of the middle two).
         ordered = np.sort(np.where(kept, norms, np.inf), axis=1)
-        count, images = kept.sum(axis=1), np.arange(m)
+        count, images = np.add.reduce(kept, axis=1), np.arange(m)
         low, high = ordered[images, (count - 1) // 2], ordered[images, count // 2]
         self.level[rows] = np.where(count % 2 == 1, low, (low + high) / 2)
         self.kept[rows], self.norms[rows] = kept, norms
@@ -299,9 +305,9 @@ class _ImageFits:
         """Deleted residual norms of the images ``rows``: ``(I - H_kk)^-1 r_k`` for the marks in the fit; a mark
         left out is predicted as it is. ``normal``: the fit's normal matrices ``J^T J`` of its active marks
         (:meth:`_solve`'s ``normals``), when the caller has them."""
-        active = self.active[rows]
+        active = self.active if len(rows) == len(self.active) else self.active[rows]  # (every image: as it is)
         m, n = active.shape
-        every = bool(active.all())  # (then the masks below would change nothing: skipped)
+        every = bool(np.logical_and.reduce(active, axis=None))  # (then the masks below would change nothing: skipped)
         if normal is None:
             a = jacobian.reshape(m, -1, 6)
             a = a if every else np.where(active[:, :, None, None], jacobian, 0.0).reshape(m, -1, 6)
@@ -309,14 +315,14 @@ class _ImageFits:
         inverse = _pinv_spd(normal, rcond=1e-12)
         # The (2, 2) diagonal blocks of the hat matrix, J_k P J_k^T, entry by entry: (J P) is one product per image.
         spread = (jacobian.reshape(m, -1, 6) @ inverse).reshape(m, n, 2, 6)
-        h = [[np.einsum("mnc,mnc->mn", spread[:, :, i], jacobian[:, :, j]) for j in (0, 1)] for i in (0, 1)]
+        h = [[_c_einsum("mnc,mnc->mn", spread[:, :, i], jacobian[:, :, j]) for j in (0, 1)] for i in (0, 1)]
         if not every:
             on = active.astype(float)
             h = [[h_ij * on for h_ij in row] for row in h]
         # (I - H_kk) x = r_k, by Cramer's rule (LU's verdict kept: an exactly singular block is an error)
         l00, l01, l10, l11 = 1.0 - h[0][0], -h[0][1], -h[1][0], 1.0 - h[1][1]
         det = l00 * l11 - l01 * l10
-        if not np.all(det):
+        if not np.logical_and.reduce(det, axis=None):
             raise np.linalg.LinAlgError("Singular matrix")
         r0, r1 = residuals[..., 0], residuals[..., 1]
         x0, x1 = (l11 * r0 - l01 * r1) / det, (l00 * r1 - l10 * r0) / det
@@ -346,7 +352,11 @@ class _ImageFits:
         out_j = np.empty((m, n, 2, 6)) if jacobian else None
         moving = np.arange(m)  # positions (in rows) of the images still moving
         # A weight of one leaves a product as it is: with every mark active the products are skipped.
-        weight = None if active is None or active.all() else active[:, :, None, None].astype(float)
+        weight = (
+            None
+            if active is None or np.logical_and.reduce(active, axis=None)
+            else active[:, :, None, None].astype(float)
+        )
 
         def linearised_at(at: np.ndarray, pose: np.ndarray, jacobian: bool = True) -> tuple:
             """The linearisation of the images at positions ``at`` of ``rows``."""
@@ -370,22 +380,25 @@ class _ImageFits:
                 a = (j * w).reshape(len(r), -1, 6)
                 b = (r * w[..., 0]).reshape(len(r), -1, 1)
             at = a.transpose(0, 2, 1)
-            normal = at @ a
+            # (A copy as the second factor: numpy's matmul then takes BLAS's gemm instead of syrk for the same
+            # data, a third faster here and the same products: measured bit for bit, tests/test_r2screen.py.)
+            normal = at @ a.copy()
             step = _normal_step(normal, at @ b)
             if every:
                 pose = _exp_se3(step) @ pose
             else:
                 pose[moving] = _exp_se3(step) @ pose[moving]
-            done = np.abs(step).max(axis=1) < 1e-9  # rad and length unit
-            if done.any():
+            done = np.maximum.reduce(np.abs(step), axis=1) < 1e-9  # rad and length unit (np.max's reduction)
+            if np.logical_or.reduce(done):
                 if not residuals:  # (the caller evaluates its marks at the poses: nothing to move or keep)
                     moving = moving[~done]
                     if not len(moving):
                         return pose, None, None
                     continue
-                stop = moving[done] if not done.all() else moving
+                every_done = bool(np.logical_and.reduce(done))
+                stop = moving[done] if not every_done else moving
                 moved = r - (j_flat @ step[:, :, None]).reshape(r.shape)  # (every mark's: the fit predicts all)
-                if done.all() and every:
+                if every_done and every:
                     if normals is not None:
                         normals[:] = normal
                     return pose, moved, j if jacobian else None
@@ -435,12 +448,14 @@ def _pinv_spd(normal: np.ndarray, rcond: float) -> np.ndarray:
     ``||N||_F ||N^-1||_F`` (at least the condition number) is below ``1 / rcond`` for every image, so that no
     eigenvalue is under the cut-off (one LU per image instead of an eigendecomposition); the pseudo-inverse
     otherwise."""
-    try:
-        inverse = np.linalg.inv(normal)
+    try:  # (numpy.linalg's gufunc and norm's arithmetic without their wrappers: the same bits)
+        inverse = _linalg.inv(normal)
     except np.linalg.LinAlgError:
         return np.linalg.pinv(normal, rcond=rcond, hermitian=True)
-    condition = np.linalg.norm(normal, axis=(1, 2)) * np.linalg.norm(inverse, axis=(1, 2))
-    if np.all(condition < 1.0 / rcond):  # (False for NaN)
+    condition = np.sqrt(np.add.reduce(normal * normal, axis=(1, 2))) * np.sqrt(
+        np.add.reduce(inverse * inverse, axis=(1, 2))
+    )
+    if np.logical_and.reduce(condition < 1.0 / rcond):  # (False for NaN)
         return inverse
     return np.linalg.pinv(normal, rcond=rcond, hermitian=True)
 
@@ -448,8 +463,8 @@ def _pinv_spd(normal: np.ndarray, rcond: float) -> np.ndarray:
 def _normal_step(normal: np.ndarray, gradient: np.ndarray) -> np.ndarray:
     """(M, 6) Gauss-Newton steps of M images from their 6 x 6 normal equations ``normal`` (M, 6, 6) and
     ``gradient`` (M, 6, 1); least squares (lstsq's SVD cut-off) when some image's are singular."""
-    try:
-        return np.linalg.solve(normal, gradient)[..., 0]
+    try:  # (numpy.linalg.solve's gufunc without its wrapper: the same bits)
+        return _linalg.solve(normal, gradient[..., 0])
     except np.linalg.LinAlgError:
         return (np.linalg.pinv(normal, rcond=6 * float(np.finfo(float).eps)) @ gradient)[..., 0]
 
@@ -603,16 +618,14 @@ def _linear_quantile(values: np.ndarray, q: float) -> float:
 def screen_observations(camera, observations: Sequence, images: Sequence[int]) -> MarkScreen:
     """:func:`screen_marks` of the mark observations ``observations[i]`` for ``i`` in ``images`` (named by those
     indices), their plate poses from the shared PnP cache (:func:`graphcal.initialize.plate_pose_of`)."""
-    from graphcal.initialize import plate_pose_reader
+    from graphcal.initialize import plate_pose_stack_reader
 
     marks = list(images)
     obs = [observations[i] for i in marks]
     if camera is None or camera.is_telecentric:
         return MarkScreen()
-    pose_of = plate_pose_reader(camera, obs)  # (all images' poses in one batch)
-    return screen_marks(
-        camera, [o.points_cal for o in obs], [o.pixels for o in obs], images=marks, poses=lambda k: pose_of(obs[k])
-    )
+    pose_of = plate_pose_stack_reader(camera, obs)  # (all images' poses in one batch; _image_fits stacks them)
+    return screen_marks(camera, [o.points_cal for o in obs], [o.pixels for o in obs], images=marks, poses=pose_of)
 
 
 def screen_problem(problem) -> MarkScreen:

@@ -30,6 +30,7 @@ __all__ = [
     "plate_poses_from_marks",
     "plate_pose_of",
     "plate_pose_reader",
+    "plate_pose_stack_reader",
     "plate_poses",
     "closed_form_start",
     "complete_start",
@@ -220,25 +221,47 @@ def _compute_missing(camera: CameraModel, state: object, observations) -> None:
     if not usable:
         return
     found, ok = planar_poses([points[i] for i in usable], [ideal[i] for i in usable])
-    for k, i in enumerate(usable):
-        if ok[k]:
-            _store(missing[i], camera, state, found[k])
+    found.flags.writeable = False  # (planar_poses' own array: each entry a read-only view of it, no copies)
+    for k, (i, served) in enumerate(zip(usable, ok.tolist())):
+        if served:
+            _keep(missing[i], camera, state, found[k])
 
 
 def _plate_pose(camera: CameraModel, state: object, observation: Observation) -> np.ndarray:
+    return _cached_pose(camera, state, observation).copy()
+
+
+def _cached_pose(camera: CameraModel, state: object, observation: Observation) -> np.ndarray:
+    """The cache's own (read-only) pose of ``observation`` for ``camera`` in ``state``, computed first if missing
+    (for callers that copy it anyway: a stack of poses)."""
     cached = _PNP_POSES.get(id(observation))
     if cached is not None and cached[0] is camera and cached[1] == state:
-        return cached[2].copy()
+        return cached[2]
     pose = plate_poses_from_marks(camera, [observation.points_cal], [observation.pixels])[0]
-    return _store(observation, camera, state, pose).copy()
+    return _store(observation, camera, state, pose)
+
+
+def plate_pose_stack_reader(camera: CameraModel, observations: list):
+    """``k -> (4, 4)`` plate pose of ``observations[k]`` (mark observations), those not computed yet in one batch
+    first (:func:`plate_pose_reader`): the cache's own read-only array, not a copy (for a caller that stacks the
+    poses into an array of its own: the gross-mark screen). Raises as :func:`plate_pose_of`."""
+    state = _camera_state(camera)
+    if observations and not camera.is_telecentric:
+        _compute_missing(camera, state, observations)
+    return lambda k: _cached_pose(camera, state, observations[k])
 
 
 def _store(observation: Observation, camera: CameraModel, state: object, pose: np.ndarray) -> np.ndarray:
     """Keep ``pose`` (read-only) as ``observation``'s for ``camera`` in the state ``state``; it goes when the
     observation does."""
-    key = id(observation)
     pose = np.array(pose)
     pose.flags.writeable = False
+    return _keep(observation, camera, state, pose)
+
+
+def _keep(observation: Observation, camera: CameraModel, state: object, pose: np.ndarray) -> np.ndarray:
+    """:func:`_store` of a read-only ``pose`` as it is."""
+    key = id(observation)
     cached = _PNP_POSES.get(key)
     # (The entry's reference calls back when the observation goes, before its address can be reused.)
     ref = weakref.ref(observation, lambda _, key=key: _PNP_POSES.pop(key, None)) if cached is None else cached[3]
@@ -255,13 +278,20 @@ def plate_poses(problem: HandEyeProblem, images=None) -> np.ndarray:
     if cached is not None:  # (the usual case after the screen: the same values, stacked once)
         return np.array(cached)
     marks = [o for o in obs if isinstance(o, Observation)]
+    camera = problem.camera
+    if marks:  # (all marks' poses in one batch)
+        state = _camera_state(camera)
+        if not camera.is_telecentric:
+            _compute_missing(camera, state, marks)
     out = []
-    pose_of = None
     for i, o in zip(idx, obs):
         if isinstance(o, Observation):
-            pose_of = pose_of or plate_pose_reader(problem.camera, marks)  # (all marks' poses in one batch)
+            cached = _PNP_POSES.get(id(o))  # (the cache's arrays as they are: the stack below is the copy)
+            if cached is not None and cached[0] is camera and cached[1] == state:
+                out.append(cached[2])
+                continue
             try:
-                out.append(pose_of(o))
+                out.append(_cached_pose(camera, state, o))
             except InputError as exc:  # (a single image's PnP names it observations[0]: the problem's index)
                 if exc.parameter != "observations[0]":
                     raise

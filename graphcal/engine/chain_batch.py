@@ -315,10 +315,15 @@ class ChainBatch:
         far below rounding). The batch's cache is
         invalidated (its arrays are those of its last evaluation): the next evaluation recomputes the chain.
         """
-        c = self.chain_matrices(x_value, z_value).copy()
-        if start is not None:
-            given = np.all(np.isfinite(start), axis=(1, 2))
-            c[given] = start[given]
+        if start is None:
+            c = self.chain_matrices(x_value, z_value).copy()
+        else:
+            given = np.logical_and.reduce(np.isfinite(start), axis=(1, 2))
+            if len(given) == self.num_images and np.logical_and.reduce(given):  # (every image's start: no chain)
+                c = np.array(start, dtype=float)
+            else:
+                c = self.chain_matrices(x_value, z_value).copy()
+                c[given] = start[given]
         self._key = None
         self._with_sight = False  # the steps need no line-of-sight distances
         try:
@@ -326,7 +331,7 @@ class ChainBatch:
                 self._evaluate_poses(c, True)
                 step = -triangular_pinv_solve(self.a_left[:, :6, :], self.b[:, :6])
                 c = exp_se3(step) @ c
-                if np.abs(step).max() < 1e-12:
+                if np.maximum.reduce(np.abs(step), axis=None) < 1e-12:  # (np.max's reduction, no wrapper)
                     d = self.b[:, :6]
                     floor = self.sq_norms - np.einsum("mk,mk->m", d, d)
                     break
@@ -535,14 +540,14 @@ def triangular_pinv_solve(r: np.ndarray, b: np.ndarray, rcond: float = 1e-12) ->
     and (M, n), without an SVD where none is needed: when ``||r||_F ||r^-1||_F`` (at least the 2-norm condition
     number) is below ``1 / rcond`` for every image, no singular value falls under the pseudo-inverse's cut-off
     and it is the inverse; otherwise the pseudo-inverse itself."""
-    try:
-        inverse = np.linalg.inv(r)
+    try:  # (numpy.linalg.inv's gufunc without its wrapper: the same bits)
+        inverse = _linalg.inv(r)
     except np.linalg.LinAlgError:
         inverse = None
     if inverse is not None:
         # (Frobenius norms as np.linalg.norm computes them, without its wrapper)
-        condition = np.sqrt((r * r).sum(axis=(1, 2))) * np.sqrt((inverse * inverse).sum(axis=(1, 2)))
-        if np.all(condition < 1.0 / rcond):  # (False for NaN: the pseudo-inverse then)
+        condition = np.sqrt(np.add.reduce(r * r, axis=(1, 2))) * np.sqrt(np.add.reduce(inverse * inverse, axis=(1, 2)))
+        if np.logical_and.reduce(condition < 1.0 / rcond):  # (False for NaN: the pseudo-inverse then)
             return (inverse @ b[:, :, None])[:, :, 0]
     return (np.linalg.pinv(r, rcond=rcond) @ b[:, :, None])[:, :, 0]
 
