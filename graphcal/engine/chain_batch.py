@@ -110,6 +110,9 @@ class ChainBatch:
         self.keep_rows = False  # subclasses that add columns to the rows (intrinsics) set it
         self.eager_jacobians = True
         self.rows: np.ndarray | None = None
+        # A plain batch of one block keeps its last rows (its own array, no copy) and the plate poses they were
+        # evaluated at: the camera tests' Gram matrix at the solution reads them (IntrinsicsChainBatch.sharing).
+        self.last_rows: tuple[np.ndarray, np.ndarray] | None = None
         self._key: tuple | None = None
         self._has_jacobians = False
         self._with_sight = True  # own_fits' steps skip the line-of-sight distances
@@ -313,7 +316,8 @@ class ChainBatch:
         evaluation more: the sum before the step less what the step explains, ``|r|^2 - |d|^2`` (d the compressed
         system's first six rows: the sum at the new pose but for the step squared times the residuals' curvature,
         far below rounding). The batch's cache is
-        invalidated (its arrays are those of its last evaluation): the next evaluation recomputes the chain.
+        invalidated (its arrays are those of its last evaluation, the line-of-sight distances NaN: not computed):
+        the next evaluation recomputes the chain.
         """
         if start is None:
             c = self.chain_matrices(x_value, z_value).copy()
@@ -333,13 +337,15 @@ class ChainBatch:
                 c = exp_se3(step) @ c
                 if np.maximum.reduce(np.abs(step), axis=None) < 1e-12:  # (np.max's reduction, no wrapper)
                     d = self.b[:, :6]
-                    floor = self.sq_norms - np.einsum("mk,mk->m", d, d)
+                    # (at least 0: a fit that explains its marks to rounding must not round below, a review)
+                    floor = np.maximum(self.sq_norms - np.einsum("mk,mk->m", d, d), 0.0)
                     break
             else:  # (not converged: the floor where the steps ended)
                 self._evaluate_poses(c, False)
                 floor = self.sq_norms.copy()
         finally:
             self._with_sight = True
+        self.sight_sq = np.full(self.mask.shape, np.nan)  # (the steps computed none: marked not computed)
         self._key = None
         return c, floor
 
@@ -351,6 +357,7 @@ class ChainBatch:
         stash = self._stashing
         self._stash = [] if stash else None
         self._pending, self._sight_pending = None, False
+        self.last_rows, self._rows_at = None, c.copy()
         self._p_cam = np.empty((3, m, n))
         self._sight_sq = np.empty((m, n))
         self.valid = np.empty((m, n), dtype=bool)
@@ -470,6 +477,8 @@ class ChainBatch:
             self.a_left[sl], self.b[sl] = compress(rows @ np.ascontiguousarray(rows.transpose(0, 2, 1)))
         if self.rows is not None:
             self.rows[sl] = rows
+        elif sl.start == 0 and sl.stop == m == self.mask.shape[0]:  # (one block: its rows kept, not copied)
+            self.last_rows = (self._rows_at, rows)
 
     @property
     def a_c(self) -> np.ndarray:

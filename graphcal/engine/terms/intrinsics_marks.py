@@ -31,7 +31,7 @@ from graphcal.cameras import (
     TelecentricDivisionCamera,
     TelecentricPolynomialCamera,
 )
-from graphcal.engine.chain_batch import ChainBatch, compress
+from graphcal.engine.chain_batch import _COMPRESSED_DIM, ChainBatch, compress
 from graphcal.engine.keys import INTRINSICS_KEY
 from graphcal.engine.terms.base import Unknowns
 from graphcal.engine.terms.marks import MarksTerm
@@ -163,6 +163,11 @@ class IntrinsicsChainBatch(ChainBatch):
         out.__dict__.update(batch.__dict__)
         out.keep_rows = True
         out.rows = None
+        out.last_rows = None
+        # The plain batch's rows at its last plate poses (the solve's solution, as a rule), complete: the Gram
+        # matrix at those poses reads them instead of evaluating them again (the same rows: the same arithmetic
+        # on the same arrays).
+        out._shared_rows = batch.last_rows if batch._pending is None else None
         out.model = model
         out._v = np.zeros(model.dim)
         out._stepped = None
@@ -216,11 +221,22 @@ class IntrinsicsChainBatch(ChainBatch):
         residual] at the plate poses ``cam_H_cal`` (M, 4, 4) (each image's own fit, say), without compressing
         them; the cache is invalidated."""
         self._key = None
+        cam_H_cal = np.asarray(cam_H_cal, dtype=float)
+        shared, self._shared_rows = getattr(self, "_shared_rows", None), None
+        if shared is not None and np.array_equal(shared[0], cam_H_cal):
+            # The plain batch's rows at these poses, with its points, validity and weights (the arrays this batch
+            # shares with it, read only); the compressed systems and distances, not this batch's, marked not
+            # computed in arrays of its own.
+            m, n = self.mask.shape
+            self.rows = shared[1]
+            self.a_left, self.b = np.full((m, _COMPRESSED_DIM, 6), np.nan), np.full((m, _COMPRESSED_DIM), np.nan)
+            self.sight_sq = np.full((m, n), np.nan)
+            return self._gram()
         # The plain rows only: no compression, no line-of-sight distances (what those would have filled in is
         # marked not computed).
         self._with_sight, self._compressing = False, False
         try:
-            super()._evaluate_poses(np.asarray(cam_H_cal, dtype=float), True)
+            super()._evaluate_poses(cam_H_cal, True)
         finally:
             self._with_sight, self._compressing = True, True
         self.a_left.fill(np.nan)
