@@ -18,8 +18,9 @@ from graphcal.pose import PoseType
 from graphcal.synthetic import make_scene
 
 
-def _solved_batch(num_images: int = 10, seed: int = 11):
-    problem = make_scene("moving", num_images=num_images, seed=seed).problem
+def _solved_batch(num_images: int = 10, seed: int = 11, pixel_noise: float = 0.2):
+    """A scene's problem and a plain batch of its marks with the unknowns at the calibration's result."""
+    problem = make_scene("moving", num_images=num_images, seed=seed, pixel_noise=pixel_noise).problem
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         result = calibrate(problem)
@@ -47,17 +48,8 @@ def test_own_fits_leave_no_stale_line_of_sight_distances():
 def test_own_fits_floor_is_never_negative():
     # The floor of a converged fit is its sum less what its last step explains: marks fitted to rounding must not
     # give a negative floor (the budget takes its square root). Noise-free marks: the floors are rounding.
-    problem = make_scene("moving", num_images=6, seed=2, pixel_noise=0.0).problem
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        result = calibrate(problem)
-    images = list(problem.mark_images)
-    obs = [problem.observations[i] for i in images]
-    x, z = (result.poses[name] for name in problem.unknown_names)
-    unknowns = [PoseUnknown(n, h, PoseType.from_code(0)) for n, h in zip(problem.unknown_names, (x, z))]
-    batch = ChainBatch(problem.camera, problem.chain_middles[images], [o.points_cal for o in obs],
-                       [o.pixels for o in obs], *unknowns)  # fmt: skip
-    _, floor = batch.own_fits(gtsam.Pose3(x), gtsam.Pose3(z))
+    _, batch, x, z = _solved_batch(num_images=6, seed=2, pixel_noise=0.0)
+    _, floor = batch.own_fits(x, z)
     assert (floor >= 0.0).all() and floor.max() < 1e-12
 
 
