@@ -145,6 +145,7 @@ class ChainBatch:
         self.point_weights = np.where(self.mask, weights, 0.0)
         self._sqrt_weights = np.sqrt(self.point_weights)
         self._key = None
+        self.last_rows = None  # (rows of the former weights)
 
     def _same(self, key) -> bool:
         old = self._key
