@@ -146,6 +146,9 @@ _GRAM_BLOCK = 32
 class IntrinsicsChainBatch(ChainBatch):
     """A ChainBatch whose camera is a variable (key :data:`INTRINSICS_KEY`)."""
 
+    # (plate poses, rows) of the plain batch this one shares (:meth:`sharing`), read by the next gram_at_poses
+    _shared_rows: tuple[np.ndarray, np.ndarray] | None = None
+
     def __init__(self, model: IntrinsicsModel, middles, points_cal, pixels, x, z, pixel_sigma):
         super().__init__(model.camera0, middles, points_cal, pixels, x, z, pixel_sigma)
         self.keep_rows = True
@@ -222,7 +225,7 @@ class IntrinsicsChainBatch(ChainBatch):
         them; the cache is invalidated."""
         self._key = None
         cam_H_cal = np.asarray(cam_H_cal, dtype=float)
-        shared, self._shared_rows = getattr(self, "_shared_rows", None), None
+        shared, self._shared_rows = self._shared_rows, None
         if shared is not None and np.array_equal(shared[0], cam_H_cal):
             # The plain batch's rows at these poses, with its points, validity and weights (the arrays this batch
             # shares with it, read only); the compressed systems and distances, not this batch's, marked not
