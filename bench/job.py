@@ -254,7 +254,9 @@ def section_synthetic(sizes, repeats: int) -> list[str]:
             return time.perf_counter() - t0, time.process_time() - c0
 
         graphcal_way(), opencv_way()  # warm-up (imports, caches)
-        got = _interleaved({"graphcal": graphcal_way, "opencv": opencv_way}, repeats)
+        # (A 20-image call takes about 10 ms, and one process's calls of it spread by a quarter between their 10th
+        # and 90th percentiles on a shared machine: ten times the repeats there, so that the median settles.)
+        got = _interleaved({"graphcal": graphcal_way, "opencv": opencv_way}, repeats * (10 if n <= 20 else 1))
         (g, g_cpu), (o, o_cpu) = got["graphcal"], got["opencv"]
         lines.append(f"| {n} | {g:.4f} | {o:.4f} | **{g / o:.2f}x** | {1000 * g / n:.2f} | {g_cpu:.4f} / {o_cpu:.4f} "
                      f"| {g_cpu / o_cpu:.2f}x |")  # fmt: skip
