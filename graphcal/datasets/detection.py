@@ -81,19 +81,16 @@ def detect_all(
         width = preview_width(count)
 
     def one(i: int) -> tuple:
-        return _detect_one(image_names[i], root, camera, target, keep)
-
-    def one_previewed(i: int) -> tuple:  # (the child's: it sends the preview, not the decoded image)
-        obs, reason, img = one(i)
+        """Image i's (observation or None, reason, preview or None): the preview made where it was detected (a
+        forked child sends the preview, not the decoded image)."""
+        obs, reason, img = _detect_one(image_names[i], root, camera, target, keep)
         return obs, reason, make_preview(img, width) if keep and obs is not None else None
 
-    previewed = [False]  # the third item of a result is its preview already (the child's results)
-
     def add(i: int, found: tuple) -> None:
-        obs, reason, img = found
+        obs, reason, preview = found
         observations.append(obs)
         if previews is not None:
-            previews.append(img if previewed[0] else make_preview(img, width) if obs is not None else None)
+            previews.append(preview)
         if obs is None:
             failures.append((i, image_names[i], reason))
         if progress is not None:
@@ -108,14 +105,11 @@ def detect_all(
         else:
             from graphcal.datasets.detection_process import can_fork, detection_process
 
-            if can_fork():  # (the child sends each image's preview, not the decoded image)
-                detection_worker, detect = detection_process, one_previewed
-                previewed[0] = True
+            if can_fork():
+                detection_worker = detection_process
             else:
                 from graphcal.datasets.background import detection_thread as detection_worker
-
-                detect = one
-            with detection_worker(count, detect) as take:
+            with detection_worker(count, one) as take:
                 meanwhile()
                 for i in range(count):
                     add(i, take(i))
