@@ -12,6 +12,8 @@ the shortcut skips).
 
 from __future__ import annotations
 
+import dataclasses
+
 import gtsam
 import numpy as np
 import pytest
@@ -109,6 +111,8 @@ def test_subset_as_constructed(names):
         assert not now.base_H_tool.flags.writeable and not now.chain_middles.flags.writeable
         assert now.mark_images == former.mark_images and now.pose_images == former.pose_images
         assert now.camera is problem.camera and now.setup == problem.setup
+        # subset() sets the fields by name: a field added to HandEyeProblem must be set there too
+        assert {f.name for f in dataclasses.fields(HandEyeProblem)} <= set(vars(now))
 
 
 def test_subset_refusals_unchanged():
