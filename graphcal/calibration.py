@@ -41,7 +41,7 @@ from graphcal.engine import (
 from graphcal.errors import DegenerateMotionError, GraphcalError, GraphcalWarning, InputError, InputMistakeError
 from graphcal.fitting import INITIAL_ROBOT_NOISE, FitOptions, fit_images, restart_unknown, subproblem
 from graphcal.gross_marks import screen_problem
-from graphcal.holds import arbitrary_holds, with_hold_notes
+from graphcal.holds import arbitrary_holds, refuse_guessed_holds, with_hold_notes
 from graphcal.initialize import closed_form_start, complete_start, plate_poses
 from graphcal.model_choice import (
     Assessment,
@@ -239,6 +239,7 @@ def calibrate(
                   pose_sigmas=pose_sigmas, robot_noise=robot_noise, estimate_robot_noise=estimate_robot_noise,
                   extensions=extensions, refine_intrinsics=refine_intrinsics, intrinsics_sigmas=intrinsics_sigmas,
                   model=model)  # fmt: skip
+    refuse_guessed_holds(hold, start, problem.unknown_names)
     if not problem.mark_images:
         check_pose_pair_options(robust, drop_outlier_images)
     if robust is not None:

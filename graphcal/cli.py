@@ -153,6 +153,22 @@ def _calibrate_options(args) -> dict:
     return options
 
 
+def _refuse_guessed_holds(hold: dict, dataset) -> None:
+    """``--hold`` on a data set without a start pose, in the command line's words (the library's refusal,
+    :func:`graphcal.holds.refuse_guessed_holds`, names its own arguments)."""
+    from graphcal.errors import InputError
+    from graphcal.problem import unknown_names
+
+    held = [f"{name}.{p}" for name, params in hold.items() if name in unknown_names(dataset.setup) for p in params]
+    if held and not dataset.start:
+        raise InputError(
+            "--hold",
+            f"holds {', '.join(held)} at the start value, but the data set gives no start pose: the value held would "
+            "be graphcal's own estimate from the images, not a measurement, and the sigmas leave a held parameter "
+            "out. Give the measured pose in the manifest (start:, docs/datasets.md), or leave --hold out",
+        )
+
+
 def _default_out(dataset_path: str) -> Path:
     name = Path(dataset_path).resolve()
     if name.is_file():
@@ -177,6 +193,7 @@ def _cmd_calibrate(args) -> int:
     mapping.join()  # (done by now: a process whose only thread detects may fork, graphcal.datasets.detection_process)
     # the rest of the job's modules imported while a second thread detects the plate (graphcal.datasets.background)
     dataset = _load(args.dataset, out, args.quiet or out.json, args.manifest, not args.no_report, _calibrate_imports)
+    _refuse_guessed_holds(options.get("hold", {}), dataset)
     from graphcal.app.collection import resume
 
     resume()  # the modules are imported, the data set read: the collector runs again (graphcal.app.collection)

@@ -7,9 +7,35 @@ from __future__ import annotations
 from dataclasses import replace
 
 from graphcal.engine.observability import hold_unobservable
+from graphcal.errors import InputError
 from graphcal.result import Result
 
-__all__ = ["with_hold_notes", "arbitrary_holds"]
+__all__ = ["with_hold_notes", "arbitrary_holds", "refuse_guessed_holds"]
+
+
+def refuse_guessed_holds(hold, start, unknown_names) -> None:
+    """Refuse parameters held without any start pose (``hold`` names some, ``start`` is empty or None).
+
+    Their values would be graphcal's own closed-form estimate from the images, not a measurement: a held parameter
+    keeps its start value and the covariance leaves it out, so the result would be off by that estimate's error
+    (a trial saw 23 sigmas) with nothing saying so. A start pose of either unknown carries the user's measurement
+    (the other's start follows from it through image 0), as for the automatic holds (:func:`arbitrary_holds`);
+    HALCON's ``ToEstimate`` likewise holds start poses the user passed.
+
+    ``hold`` and ``start``: :func:`graphcal.calibrate`'s arguments, already checked as mappings by pose name;
+    ``unknown_names``: the problem's two unknowns (other names are the name check's to refuse)."""
+    if start:
+        return
+    for name, words in (hold or {}).items():
+        words = [words] if isinstance(words, str) else list(words)
+        if words and name in unknown_names:
+            raise InputError(
+                "hold",
+                f"holds {', '.join(map(str, words))} of {name!r} at its start value, but no start pose was given: "
+                "the value held would be graphcal's own estimate from the images, not a measurement, and the "
+                f"sigmas leave a held parameter out. Give the value to hold as start (start={{{name!r}: ...}}), "
+                "or hold nothing",
+            )
 
 
 # Which unknown (0: X, 1: Z) each automatic hold of graphcal.engine.observability holds a parameter of.

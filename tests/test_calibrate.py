@@ -72,6 +72,21 @@ def test_telecentric_with_depth_held():
         assert rot < 1e-8 and trans < 1e-8, (name, rot, trans)
 
 
+def test_a_hold_needs_a_start_pose():
+    # Held at graphcal's own closed-form estimate the parameter would be off by that estimate's error, outside every
+    # sigma (the covariance leaves it out): refused. A start pose of either unknown carries a measurement.
+    scene = make_scene("moving", num_images=6, seed=4)
+    with pytest.raises(InputError, match=r"^hold: holds tz of 'base_H_cal' at its start value, but no start pose"):
+        calibrate(scene.problem, hold={"base_H_cal": ["tz"]})
+    with pytest.raises(InputError, match=r"^hold: .*start=\{'cam_H_tool': \.\.\.\}"):
+        calibrate(scene.problem, start={}, hold={"cam_H_tool": "rx"})
+    given = {"cam_H_tool": scene.truth["cam_H_tool"]}
+    result = calibrate(scene.problem, start=given, hold={"base_H_cal": ["tz"]}, warn=False)
+    assert result.held["base_H_cal"] == ("tz",) and result.converged
+    with pytest.raises(InputError, match="^hold: names 'cam_H_base'"):  # a wrong name: the name check's message
+        calibrate(scene.problem, hold={"cam_H_base": ["tz"]})
+
+
 def test_telecentric_needs_start_values():
     camera = TelecentricDivisionCamera(
         magnification=0.05, kappa=0.0, sx=5.0e-6, sy=5.0e-6, cx=640.0, cy=512.0, width=1280, height=1024

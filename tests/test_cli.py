@@ -187,8 +187,21 @@ def test_results_are_written_atomically(demo, tmp_path, capsys, monkeypatch):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]
 
 
+def _with_start(data: Path, folder: Path, name: str) -> Path:
+    """A copy of the demo data set ``data`` whose manifest gives ``name``'s start pose: its reference (the rendered
+    truth, as a measured pose would be given)."""
+    import yaml
+
+    copy = folder / data.name
+    shutil.copytree(data, copy)
+    manifest = yaml.safe_load((copy / "graphcal.yaml").read_text())
+    manifest["start"] = {name: manifest["reference"][name]}
+    (copy / "graphcal.yaml").write_text(yaml.safe_dump(manifest))
+    return copy
+
+
 def test_calibrate_options_and_json(demo, tmp_path, capsys):
-    data = demo / "data" / "stationary"
+    data = _with_start(demo / "data" / "stationary", tmp_path, "tool_H_cal")
     code, out, err = run(
         capsys,
         "calibrate",
@@ -215,6 +228,17 @@ def test_calibrate_options_and_json(demo, tmp_path, capsys):
     saved = read_result(tmp_path / "r" / "result.json")
     assert saved.document["held"]["tool_H_cal"] == ["tz"]
     assert saved.document["options"]["robust"] == "huber"
+    assert result["poses"]["tool_H_cal"]["matrix"][2][3] == 0.08  # held at the manifest's start value, exactly
+
+
+def test_hold_without_a_start_pose_is_refused(demo, tmp_path, capsys):
+    # The value held would be graphcal's own closed-form estimate: a trial saw it 23 sigmas from the free fit,
+    # with exit 0 and nothing said. Refused before the calibration, naming the option and the manifest's remedy.
+    code, out, err = run(capsys, "calibrate", demo / "data" / "moving", "--out", tmp_path / "r", "--hold",
+                         "base_H_cal.tz", "--no-report")  # fmt: skip
+    assert code == EXIT_INPUT and not (tmp_path / "r").exists()
+    assert_one_line_error(err, "--hold: holds base_H_cal.tz at the start value, but the data set gives no start pose")
+    assert "start:" in err
 
 
 def test_not_converged_is_exit_1_with_results(demo, tmp_path, capsys):

@@ -142,7 +142,7 @@ def test_a_preview_keeps_the_aspect_ratio_and_8_bit_grey_or_colour():
 
 def test_summary_table_has_values_and_sigmas_in_pose_type_zero():
     scene = make_scene("moving", num_images=6, seed=2)
-    result = calibrate(scene.problem, hold={"base_H_cal": ["tz"]})
+    result = calibrate(scene.problem, start=scene.truth, hold={"base_H_cal": ["tz"]})
     rows = {r["name"]: r for r in pose_table(result)}
     assert list(rows) == ["cam_H_tool", "base_H_cal"]
     assert rows["base_H_cal"]["sigmas"][2] == 0.0  # held

@@ -49,7 +49,7 @@ def test_a_nan_information_is_not_full_rank():
 @pytest.mark.parametrize("model", ["pixel-noise", "per-image"])
 def test_a_held_translation_reads_an_exact_zero_sigma(model):
     scene = make_scene("moving", num_images=10, pixel_noise=0.3, seed=3)
-    result = calibrate(scene.problem, hold={"base_H_cal": ["tz"]}, model=model)
+    result = calibrate(scene.problem, start=scene.truth, hold={"base_H_cal": ["tz"]}, model=model)
     readable = readable_sigmas(result.covariance, result.poses)["base_H_cal"]
     assert readable.translation_mm[2] == 0.0
     assert readable.translation_mm[0] > 0.0 and readable.translation_mm[1] > 0.0
