@@ -174,7 +174,9 @@ def calibrate(
         ``result.dropped_images`` and ``result.diagnostics``.
     pose_sigmas : (float, float), optional
         Rotation (rad) and translation (m) standard deviation of the PoseObservation images. Without them both are
-        estimated from the residuals (alternating with the solve until they settle).
+        estimated from the residuals (alternating with the solve until they settle). Given for pose pairs alone,
+        the covariance keeps them (scale 'declared'), and a 'pose-sigmas-misfit' warning says when the residuals
+        are too large for them.
     robot_noise : (float, float), optional
         The robot's pose accuracy, rotation (rad) and translation (m) standard deviation per component: the
         robot poses of the images with marks become variables with these priors (errors in variables,

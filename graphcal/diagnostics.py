@@ -31,6 +31,7 @@ OPTION_WORDS = ReadOnlyDict(
         "robust": "robust='huber'",
         "drop_outlier_images": "drop_outlier_images=True",
         "pixel_sigma": "pixel_sigma",
+        "pose_sigmas": "pose_sigmas",
         "robot_noise": "robot_noise=(rad, m)",
         "refine_intrinsics": "refine_intrinsics=True",
         "max_iterations": "max_iterations",

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, replace
 import gtsam
 import numpy as np
 
+from graphcal._distributions import chi2_sf
 from graphcal.diagnostics import Diagnostic
 from graphcal.engine import (
     INTRINSICS_KEY,
@@ -406,6 +407,8 @@ def _result(
         pose_residuals = {images[i]: r for i, r in zip(sub.pose_images, res)}
     nominal = 1.0 if opt.pixel_sigma is None else float(opt.pixel_sigma)
     covariance = _pixel_covariance(solution, marks, opt, robust_sigma, nominal if marks is not None else 1.0)
+    if marks is None and opt.pose_sigmas is not None:
+        diagnostics += _declared_pose_sigmas_misfit(solution, opt.pose_sigmas)
     error_pose = None
     if sub.camera is None or not sub.camera.is_telecentric:
         chain = solution.x_matrix @ sub.chain_middles @ solution.z_matrix
@@ -468,6 +471,43 @@ def _iteration_stats(solution: Solution) -> tuple[IterationStats, ...]:
     )
 
 
+# A declared sigma the residuals reject at this chi-square tail probability (the residuals' own size, not chance).
+_MISFIT_P = 1e-3
+
+
+def _declared_pose_sigmas_misfit(solution: Solution, pose_sigmas) -> list[Diagnostic]:
+    """'pose-sigmas-misfit' (a warning) when pose pairs' residuals, divided by the declared ``pose_sigmas``
+    (rad, m), are too large for them: their sum of squares beyond the chi-square distribution's upper
+    ``_MISFIT_P`` tail at the fit's degrees of freedom. The covariance keeps the declared sigmas, so its error bars
+    are then too small by about the root of the variance factor; nothing is said when the data are smaller."""
+    dof = solution.num_residuals - solution.information.shape[0]
+    if dof <= 0:
+        return []
+    p = chi2_sf(float(solution.cost), dof)
+    if not p < _MISFIT_P:
+        return []
+    factor = float(solution.cost) / dof
+    rot, trans = pose_sigmas
+    return [
+        Diagnostic(
+            "pose-sigmas-misfit",
+            "warning",
+            "The pose residuals are {ratio:.2g} times the declared pose sigmas ({rotation_deg:.3g} deg / "
+            "{translation_mm:.3g} mm; variance factor {variance_factor:.3g} over {dof} degrees of freedom, p = "
+            "{p:.2g}): the sigmas reported are the declared ones and too small for these data. Leave "
+            "{option[pose_sigmas]} out to have the pose sigmas estimated from the residuals.",
+            parameters={
+                "ratio": math.sqrt(factor),
+                "variance_factor": factor,
+                "dof": dof,
+                "p": p,
+                "rotation_deg": math.degrees(rot),
+                "translation_mm": 1000.0 * trans,
+            },  # fmt: skip
+        )
+    ]
+
+
 def _held_names(user_held: dict, solution: Solution) -> dict:
     """The parameters held, per pose: the caller's and the automatic ones (unobservable directions)."""
     out = {}
@@ -482,7 +522,11 @@ def _held_names(user_held: dict, solution: Solution) -> dict:
 
 
 def _pixel_covariance(solution: Solution, marks, opt: FitOptions, robust_sigma, nominal: float) -> Covariance:
-    """The pixel-noise covariance of the poses, and of the refined camera parameters after them."""
+    """The pixel-noise covariance of the poses, and of the refined camera parameters after them. Pose pairs alone
+    with declared ``pose_sigmas``: the residuals were divided by them, which the covariance keeps (declared, as a
+    declared pixel sigma is: their misfit is the cross-check's to say, not a rescaling's to hide)."""
+    if marks is None and opt.pose_sigmas is not None:
+        return joint_covariance(solution, 1.0, None, 1.0)
     if opt.intrinsics is None or marks is None:
         return joint_covariance(solution, opt.pixel_sigma, robust_sigma, nominal)
     model = marks.model

@@ -53,7 +53,8 @@ class Covariance:
     pose_types : (int, int)
         HALCON type codes of the plate and camera pose parameters.
     scale : {'declared', 'a-posteriori', 'floor', 'error-budget', 'time-correlated'}
-        'declared': residuals scaled by the pixel sigma the caller declared; 'a-posteriori': by the estimated
+        'declared': residuals scaled by the pixel sigma (pose pairs alone: the pose sigmas) the caller declared;
+        'a-posteriori': by the estimated
         variance factor; 'floor': the marks weighted by the images' own fits' floor (beside measurements with
         absolute sigmas); 'error-budget': each component of the error budget with its own estimated scale
         (:mod:`graphcal.budget`); 'time-correlated': stream data, a sandwich over the samples in time order (their

@@ -99,3 +99,26 @@ def test_visp_2018_pose_pairs_match_the_published_result(data_dir):
     assert manifest["reference"]["tool_H_cam"]["unit"] == "m"
     rot, trans = pose_errors(tool_H_cam, published)
     assert np.degrees(rot) < 0.5 and trans < 0.005, (np.degrees(rot), trans)
+
+
+def test_declared_pose_sigmas_are_kept_and_a_misfit_is_said():
+    # Declared pose sigmas are the covariance's (scale 'declared', as a declared pixel sigma is), not rescaled by
+    # the residuals; where the residuals reject them, a warning says so (a trial: tabb with --pose-sigmas 0.1 1
+    # had its sigmas silently rescaled by 2.4 while the text said "given").
+    scene = make_scene("moving", num_images=40, pixel_noise=0.0, seed=5)
+    rng = np.random.default_rng(6)
+    rot_sigma, trans_sigma = np.radians(0.05), 0.0005
+    obs = [PoseObservation(_noisy_pose(c, rot_sigma, trans_sigma, rng)) for c in scene.cam_H_cal]
+    problem = HandEyeProblem("moving", None, obs, scene.problem.base_H_tool)
+    right = calibrate(problem, pose_sigmas=(rot_sigma, trans_sigma), warn=False)
+    third = calibrate(problem, pose_sigmas=(rot_sigma / 3, trans_sigma / 3), warn=False)
+    assert right.covariance.scale == third.covariance.scale == "declared"
+    assert not right.pose_sigmas_estimated and "pose-sigmas-misfit" not in {d.code for d in right.diagnostics}
+    # The same relative weights: the same solution, and an information nine times larger. Bound: the two solves
+    # may stop at different points within their tolerance (measured 2.3e-15 relative here; 1e-9 allows any CPU's
+    # summation order and a differing last step).
+    sd_right, sd_third = right.covariance.tangent_standard_deviations, third.covariance.tangent_standard_deviations
+    np.testing.assert_allclose(sd_third, sd_right / 3, rtol=1e-9)
+    [misfit] = [d for d in third.diagnostics if d.code == "pose-sigmas-misfit"]
+    assert misfit.severity == "warning" and 2.4 < misfit.parameters["ratio"] < 3.6 and misfit.parameters["p"] < 1e-3
+    assert "Leave pose_sigmas out" in misfit.message

@@ -91,6 +91,8 @@ def _model_words(result) -> str:
     budget = result.error_budget
     if budget is not None and budget.requested != "auto":
         return f"forced (--model / model=): {_FORCED_WORDS.get(result.model, MODEL_WORDS.get(result.model, ''))}"
+    if result.model == "pose-noise" and not result.pose_sigmas_estimated:
+        return "pose pairs: the pose observations' sigmas as given (--pose-sigmas / pose_sigmas=)"
     return MODEL_WORDS.get(result.model, "")
 
 

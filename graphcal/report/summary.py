@@ -40,6 +40,7 @@ CLI_OPTION_WORDS = MappingProxyType(
         "robust": "--robust huber",
         "drop_outlier_images": "--drop-outlier-images",
         "pixel_sigma": "--pixel-sigma",
+        "pose_sigmas": "--pose-sigmas",
         "max_iterations": "--max-iterations",
         "pixel_noise_model": "--model pixel-noise",
     }
