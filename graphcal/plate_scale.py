@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from graphcal import _linalg
+from graphcal.budget import GROSS_SCREEN_FACTOR
 from graphcal.diagnostics import Diagnostic
 from graphcal.transforms import _cross
 
@@ -104,9 +105,15 @@ def plate_scale(fit, assessment) -> PlateScale | None:
         Its budget: the pixel variance and the per-image error's variances.
 
     Returns None where the check does not apply: a camera whose images do not determine their plate poses (a
-    telecentric one: its projection does not scale with depth), no images, or a fit whose information with the
-    scale's column added cannot be inverted (the scale then not determined by the fit).
+    telecentric one: its projection does not scale with depth), no images, images the budget screened as gross
+    errors (:data:`graphcal.budget.GROSS_SCREEN_FACTOR`: they are in the fit and pull its scale; their own error
+    names them), or a fit whose information with the scale's column added cannot be inverted (the scale then not
+    determined by the fit).
     """
+    if any(excess >= GROSS_SCREEN_FACTOR for excess in assessment.excess):
+        # Images that do not belong to their robot poses (an error of their own) pull the chain, and its scale
+        # with them: a trial's swapped pair read as a plate x 3.7 its size, an error sending the user to the plate.
+        return None
     systems, pose, params, group = fit.systems, fit.pose, fit.params, fit.pose_group
     n = params.shape[2]
     marks_info, other = fit.marks_information, fit.other_information  # (the fit's, formed once)

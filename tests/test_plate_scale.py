@@ -127,3 +127,24 @@ def test_a_telecentric_camera_is_not_checked():
     scene = make_scene("moving", camera=camera, num_images=12, pixel_noise=0.2, seed=5, max_tilt_deg=30)
     result = _calibrate(scene.problem, start=dict(scene.truth), hold={"cam_H_tool": ["tz"]})
     assert not [d for d in result.diagnostics if d.code.startswith("plate-scale")]
+
+
+def test_swapped_images_are_not_blamed_on_the_plate():
+    # Two swapped images (a gross error of their own) pulled the chain's scale: a trial saw "the plate is 2.7e+02 %
+    # larger than declared", an error sending the user to measure the plate. The scale is not judged then; the
+    # images' own error names them, and the error model's lines say the budget was judged without them.
+    from graphcal.report.error_model import error_model_lines
+
+    problem, _ = _problem("moving", 1.0, seed=4)
+    obs = list(problem.observations)
+    obs[3], obs[7] = obs[7], obs[3]
+    swapped = HandEyeProblem("moving", problem.camera, obs, problem.base_H_tool)
+    result = _calibrate(swapped)
+    gross = [d for d in result.diagnostics if d.code == "image-outside-budget" and d.severity == "error"]
+    assert gross and set(gross[0].images) == {3, 7}
+    assert _named(result) is None and not result.trusted
+    lines = error_model_lines(result)
+    assert any("judged without 2 images far outside this budget" in line for line in lines), lines
+    # The same plate, declared 2 % small, with the images in order: named (the check still runs where it applies).
+    scaled, _ = _problem("moving", 0.98, seed=4)
+    assert _named(_calibrate(scaled)) is not None

@@ -110,6 +110,18 @@ def _budget_words(budget) -> str:
     return "; ".join(parts)
 
 
+def _screened_words(budget) -> str | None:
+    """The images the budget left out of its estimate, which the fit still holds (None when none): its tests and
+    figures describe the other images, not the fit's residuals."""
+    count = len(budget.screened)
+    if not count:
+        return None
+    return (
+        f"judged without {count} image{'s' * (count != 1)} far outside this budget (named below): "
+        f"{'they are' if count != 1 else 'it is'} still in the fit, whose residuals this budget does not describe"
+    )
+
+
 def _prediction_words(result) -> str:
     budget = result.error_budget
     return (
@@ -161,6 +173,9 @@ def error_model_lines(result, cross_check=None) -> list[str]:
             lines.append(f"                   forced: the tests found {missed} that this model leaves out")
         lines.append(f"error budget       {_budget_words(budget)}")
         lines.append(f"                   {budget.summary}")
+        screened = _screened_words(budget)
+        if screened:
+            lines.append(f"                   {screened}")
         sigma = _sigma_words(result)
         if sigma:
             lines.append(f"sigmas             {sigma}")
@@ -189,6 +204,9 @@ def error_model_html(result, cross_check=None) -> list[str]:
         parts.append("<p>Pose pairs only: the residuals are the pose observations', their sigmas estimated.</p>")
     else:
         parts.append(f"<p><b>{html.escape(budget.summary)}</b></p>")
+        screened = _screened_words(budget)
+        if screened:
+            parts.append(f'<p style="color:#b00">The budget is {html.escape(screened)}.</p>')
         missed = _missing_components(result)
         if missed:
             parts.append(f'<p style="color:#b00">Forced: the tests found {missed} that this model leaves out.</p>')
