@@ -42,6 +42,13 @@ INVALID_RESIDUAL = 1.0e6
 _COMPRESSED_DIM = 7
 # Images evaluated together in one block of numpy operations (about 64 x 100 points stay in the cache).
 _BLOCK = 64
+# What one evaluation of the plain batch sets (each a new array per evaluation, never written afterwards in place):
+# kept whole when an LM trial replaces a complete evaluation (ChainBatch.ensure).
+_EVALUATION_STATE = (
+    "_key", "_has_jacobians", "_stash", "_pending", "_sight_pending", "last_rows", "_rows_at", "_p_cam", "_sight_sq",
+    "valid", "_residuals", "sq_norms", "a_left", "b", "rows", "_error_only", "ad_c", "ad_x", "jx", "jz", "jac_x",
+    "jac_z", "_normal",
+)  # fmt: skip
 
 
 class ChainBatch:
@@ -124,6 +131,10 @@ class ChainBatch:
         self._sight_pending = False
         self._stashing = False  # (set by _evaluate_error around its evaluation)
         self._compressing = True  # a Gram matrix of the kept rows only (intrinsics) skips the compression
+        # The plain batch's last complete evaluation (Jacobians, rows and distances) when an LM trial replaced it:
+        # the attributes of _EVALUATION_STATE at that point, restored when the loop asks there again (LM rejected
+        # the trials: the measurement of a step that did not move, the information at the final values). None: none.
+        self._kept: dict | None = None
 
     def set_lines_of_sight(self, camera: CameraModel) -> None:
         """The marks' lines of sight through ``camera`` (for the line-of-sight distances; a refined camera has its
@@ -133,6 +144,7 @@ class ChainBatch:
         self._sight_origins = np.ascontiguousarray(origins.reshape(m, n, 3).transpose(2, 0, 1))
         self._sight_directions = np.ascontiguousarray(directions.reshape(m, n, 3).transpose(2, 0, 1))
         self._sight_from_centre = not self._sight_origins.any()  # perspective: every line passes through 0
+        self._kept = None  # (its distances are the former lines')
 
     @property
     def num_images(self) -> int:
@@ -146,9 +158,11 @@ class ChainBatch:
         self._sqrt_weights = np.sqrt(self.point_weights)
         self._key = None
         self.last_rows = None  # (rows of the former weights)
+        self._kept = None
 
-    def _same(self, key) -> bool:
-        old = self._key
+    def _same(self, key, old=None) -> bool:
+        """Whether ``key`` is the point of the current evaluation (or of ``old``, another evaluation's key)."""
+        old = self._key if old is None else old
         if old is None:
             return False
         if self._both_pose3:  # (the common case written out: the solve asks at every step of its loop)
@@ -171,6 +185,12 @@ class ChainBatch:
                 self._finish_rows()  # (the trial's step was accepted: its rows from the stashed evaluation)
                 self._has_jacobians = True
                 return
+        elif self._kept is not None and self._same(key, self._kept["_key"]):
+            # LM's trials were rejected and the loop asks at its linearisation point again: that point's complete
+            # evaluation, kept when the first trial replaced it (the same arrays a new evaluation would compute).
+            self.__dict__.update(self._kept)
+            self._kept = None
+            return
         # gtsam hands callbacks a Values copy that it may free: keep our own copies of the key.
         if self._both_pose3:
             own: tuple = (gtsam.Pose3(x_value), gtsam.Pose3(z_value))
@@ -185,6 +205,9 @@ class ChainBatch:
         # evaluations of their own, compute the Jacobians with the error: a whole evaluation is saved per accepted
         # step for a fraction of one.)
         if not jacobians and self.eager_jacobians and type(self) is ChainBatch:
+            if self._key is not None and self._has_jacobians and self._pending is None and not self._sight_pending:
+                # (a complete evaluation, a linearisation point, replaced by a trial: kept, every array its own)
+                self._kept = {name: self.__dict__[name] for name in _EVALUATION_STATE}
             self._evaluate_error(own[0], own[1])
             self._key = own
             self._has_jacobians = False
@@ -298,7 +321,7 @@ class ChainBatch:
     def evaluate_at_poses(self, cam_H_cal: np.ndarray) -> None:
         """Evaluate every image, with Jacobians, at the plate poses ``cam_H_cal`` (M, 4, 4) instead of the chain's
         (each image's own fit, say); the cache is invalidated."""
-        self._key = None
+        self._key, self._kept = None, None
         self._evaluate_poses(np.asarray(cam_H_cal, dtype=float), True)
 
     def own_fits(self, x_value, z_value, iterations: int = 20, start: np.ndarray | None = None):
@@ -329,7 +352,7 @@ class ChainBatch:
             else:
                 c = self.chain_matrices(x_value, z_value).copy()
                 c[given] = start[given]
-        self._key = None
+        self._key, self._kept = None, None
         self._with_sight = False  # the steps need no line-of-sight distances
         try:
             for _ in range(iterations):
