@@ -21,7 +21,8 @@ import numpy as np
 import pytest
 
 from graphcal import PinholeCamera
-from graphcal.engine import PoseUnknown, Unknowns
+from graphcal.engine import PoseUnknown, SolveInput, StopRule, Unknowns, solve
+from graphcal.engine.optimizer import BatchOptimizer
 from graphcal.engine.terms.marks import MarksTerm
 from graphcal.pose import PoseType
 from graphcal.synthetic import make_scene
@@ -94,3 +95,54 @@ def test_new_weights_drop_the_kept_evaluation():
     assert batch._kept is None  # (its residuals were weighted by the former weights)
     batch.ensure(x, z, True)
     assert float(np.add.reduce(batch.sq_norms)) > 0 and batch._pending is None
+
+
+def _solve(term, unknowns, every_trial: bool, monkeypatch):
+    trials = []
+    original = BatchOptimizer.iterate
+
+    def iterate(self, single_trial=False):
+        before = self.inner_iterations()
+        original(self, single_trial=single_trial and not every_trial)
+        trials.append(self.inner_iterations() - before)
+
+    with monkeypatch.context() as m:
+        m.setattr(BatchOptimizer, "iterate", iterate)
+        solution = solve(SolveInput(unknowns, (term,), StopRule()))
+    return solution, trials
+
+
+_SCENES = [(setup, camera, n, seed, False) for setup in ("moving", "stationary") for camera in ("pinhole", "division")
+           for n, seed in ((8, 0), (8, 1), (20, 0), (20, 1), (20, 11))]  # fmt: skip
+_SCENES += [("stationary", "pinhole", 12, 1, True), ("stationary", "division", 12, 2, True)]
+
+
+def test_the_last_iteration_s_single_trial_moves_the_result_within_the_decrement(monkeypatch):
+    saved, rejected_before_the_end = 0, 0
+    for setup, camera, n, seed, far in _SCENES:
+        cam = _PINHOLE if camera == "pinhole" else None
+        (t1, unknowns), (t2, _) = (_term_and_start(setup, cam, n, seed, far) for _ in range(2))
+        former, former_trials = _solve(t1, unknowns, True, monkeypatch)
+        now, now_trials = _solve(t2, unknowns, False, monkeypatch)
+        label = (setup, camera, n, seed, far)
+        assert (now.iterations, now.stop_reason, now.converged) == (
+            former.iterations,
+            former.stop_reason,
+            former.converged,
+        ), label
+        assert now_trials[:-1] == former_trials[:-1] and now_trials[-1] <= former_trials[-1], label
+        saved += former_trials[-1] - now_trials[-1]
+        rejected_before_the_end += sum(k > 1 for k in former_trials[:-1])
+        e = np.concatenate(
+            [
+                gtsam.Pose3.Logmap(gtsam.Pose3(np.linalg.inv(a) @ b))
+                for a, b in ((former.x_matrix, now.x_matrix), (former.z_matrix, now.z_matrix))
+            ]
+        )
+        moved = float(e @ former.information @ e)
+        assert moved <= 1.01 * 0.5 * StopRule().relative_tolerance * former.cost, label
+        scale = np.abs(former.information).max()
+        assert np.abs(now.information - former.information).max() <= 1e-6 * scale, label
+        assert abs(now.cost - former.cost) <= 0.5 * StopRule().relative_tolerance * former.cost, label
+    assert saved > 0  # (the scenes include last iterations whose first trial LM rejected)
+    assert rejected_before_the_end > 0  # (and iterations before the last with rejected trials: LM's search there)

@@ -260,8 +260,14 @@ class BatchOptimizer:
         """Damped systems tried so far (gtsam's ``getInnerIterations``)."""
         return self._inner
 
-    def iterate(self) -> None:
-        """One iteration: a Gauss-Newton step, or LM's lambda search until a step is accepted or LM gives up."""
+    def iterate(self, single_trial: bool = False) -> None:
+        """One iteration: a Gauss-Newton step, or LM's lambda search until a step is accepted or LM gives up.
+
+        ``single_trial``: LM's search ends after its first trial, accepted or not (a rejected one raises lambda as
+        any rejection does and the values stay). The solve loop asks for it when the Gauss-Newton decrement shows
+        that no step can lower the cost by its tolerance (:func:`graphcal.engine.solve`): there the actual change
+        is the cost's rounding and further trials would decide nothing but which rounding-size step to take.
+        """
         linear = self.problem.linearize(self._values)
         if self.method == "gauss-newton":
             out = linear.step(None)
@@ -298,7 +304,7 @@ class BatchOptimizer:
             if stop:
                 return
             self._lambda *= p.lambda_factor
-            if self._lambda >= p.lambda_upper_bound:
+            if self._lambda >= p.lambda_upper_bound or single_trial:
                 return  # gtsam: "giving up because cannot decrease error with maximum lambda"
 
 

@@ -446,11 +446,15 @@ class _Loop:
         # The batch optimiser of the plain terms has the cost of its values: twice its error, their sum of squares
         # as this loop adds them (0.5 and 2 scale exactly).
         own_cost = isinstance(opt, BatchOptimizer) and not general and self.cost_graph is None
+        last = False
         while True:
             prev_cost = cost
             # (gtsam's own optimisers replace the Values they hand out: compare with a copy)
             before = None if isinstance(opt, BatchOptimizer) else gtsam.Values(self.values)
-            opt.iterate()
+            if last:
+                opt.iterate(single_trial=True)
+            else:
+                opt.iterate()
             self.iterations += 1
             self.values = opt.values()
             moved = opt.accepted if before is None else not self.values.equals(before, 0.0)
@@ -465,6 +469,18 @@ class _Loop:
                 self.last_information = (self.values, _information_and_decrement(plain, self.values, None))
                 predicted = self.last_information[1][1]
                 settled = predicted <= 1e-3 * stop.relative_tolerance * cost
+                # Half the tolerance: no step can lower the cost by more than the predicted decrease (the
+                # quadratic model's minimum), so the next iteration settles whatever it does, and its trials compare
+                # changes at the cost's rounding. LM's first trial decides it: accepted, the step as LM takes it;
+                # rejected, the values stay (as when LM gives up), at most the decrement's step, sqrt(predicted)
+                # in the estimate's whitened units, from where further trials might have moved them.
+                # (docs/benchmarks.md, s11-solve: 1-17 trials of 2 x 20 x 49 projections became 1.)
+                last = (
+                    damped
+                    and own_cost
+                    and stop.mode != "min_error"
+                    and predicted <= 0.5 * stop.relative_tolerance * cost
+                )
             if stop.mode == "min_error" and sight < stop.min_error:
                 self.converged, self.reason = True, f"min_error reached after {self.iterations} iterations"
                 return
