@@ -39,6 +39,8 @@ __all__ = [
 ]
 
 _EYE3 = np.eye(3)
+_EYE4 = np.eye(4)
+_MINUS_EYE3 = -np.eye(3)
 _FIVE_DEGREES = float(np.radians(5.0))
 
 # PnP runs on ideal image coordinates scaled by this virtual focal length, for OpenCV's pixel-scale tolerances.
@@ -366,26 +368,38 @@ def _kronecker_start(middles: np.ndarray, cam_H_cal: np.ndarray) -> tuple[np.nda
     r_x = u[:, 0].reshape(3, 3, order="F")
     w = vt[0].reshape(3, 3, order="F")
     # The singular vectors' common sign and scale: each a rotation up to a factor, det(factor R) = factor^3
-    r_x = project_to_rotation(r_x / np.cbrt(_linalg.det(r_x)))
-    r_z = project_to_rotation(w / np.cbrt(_linalg.det(w))).T
+    r_x = _nearest_rotation(r_x / np.cbrt(_linalg.det(r_x)))
+    r_z = _nearest_rotation(w / np.cbrt(_linalg.det(w))).T
     # Translations as Shah (and OpenCV) solve them, from C_i Z^-1 = X A_i: R_C_i s - t_X = R_X t_A_i - t_C_i with s
     # the translation of Z^-1, by linear least squares over all images
     a = np.empty((m, 3, 6))
     a[:, :, :3] = r_c
-    a[:, :, 3:] = -np.eye(3)
+    a[:, :, 3:] = _MINUS_EYE3
     b = middles[:, :3, 3] @ r_x.T - cam_H_cal[:, :3, 3]
     solution = _linalg.lstsq(a.reshape(3 * m, 6), b.reshape(3 * m))
-    x, z_inv = np.eye(4), np.eye(4)
+    x, z_inv = _EYE4.copy(), _EYE4.copy()
     x[:3, :3], x[:3, 3] = r_x, solution[3:]
     z_inv[:3, :3], z_inv[:3, 3] = r_z.T, solution[:3]
     r = z_inv[:3, :3]
     if float(np.abs(r.T @ r - _EYE3).max()) > 1e-13:
         return x, invert(z_inv)  # (re-orthonormalised first)
     # invert's arithmetic without its checks (a rotation from project_to_rotation passes them)
-    z = np.eye(4)
+    z = _EYE4.copy()
     z[:3, :3] = r.T
     z[:3, 3] = -r.T @ z_inv[:3, 3]
     return x, z
+
+
+def _nearest_rotation(m: np.ndarray) -> np.ndarray:
+    """:func:`project_to_rotation` of a float64 (3, 3) matrix (the closed form's singular vectors, scaled), its
+    arithmetic without its checks and numpy.linalg's wrappers: ``U V^T`` when ``det(U V^T) > 0`` (``U diag(1, 1, 1)
+    V^T``'s products, the ones by 1 and 0 exact), else the general product; a matrix with a NaN or inf entry goes to
+    project_to_rotation itself (its error)."""
+    if not np.isfinite(m).all():
+        return project_to_rotation(m)
+    u, _, vt = _linalg.svd(m)
+    d = np.sign(_linalg.det(u @ vt))
+    return u @ vt if d == 1.0 else u @ np.diag([1.0, 1.0, d]) @ vt
 
 
 def _chain_residuals(middles, cam_H_cal, x, z) -> tuple[np.ndarray, np.ndarray]:
@@ -401,7 +415,7 @@ def _chain_residuals(middles, cam_H_cal, x, z) -> tuple[np.ndarray, np.ndarray]:
 def _median(values: np.ndarray) -> float:
     """np.median of a few values (NaN if one is), from the list: the two middle values' mean as np.median's."""
     listed = values.tolist()
-    return math.nan if any(v != v for v in listed) else float(statistics.median(listed))
+    return math.nan if any(map(math.isnan, listed)) else float(statistics.median(listed))
 
 
 def _chain_fits(middles, cam_H_cal, x, z) -> bool:

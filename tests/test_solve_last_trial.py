@@ -1,4 +1,5 @@
-"""The solve's changes of session 11 (issue 17, branch s11-solve): the loop's last iteration and the kept evaluation.
+"""The solve's changes of session 11 (issue 17, branch s11-solve): the loop's last iteration, the kept evaluation and
+the closed-form start's rotations.
 
 * When an LM trial replaces a complete evaluation of the plain batch (a linearisation point, its rows and distances
   done), the batch keeps that evaluation; when the loop asks at that point again (the trials were rejected), it is
@@ -24,7 +25,9 @@ from graphcal import PinholeCamera
 from graphcal.engine import PoseUnknown, SolveInput, StopRule, Unknowns, solve
 from graphcal.engine.optimizer import BatchOptimizer
 from graphcal.engine.terms.marks import MarksTerm
-from graphcal.pose import PoseType
+from graphcal.errors import InputError
+from graphcal.initialize import _nearest_rotation
+from graphcal.pose import PoseType, project_to_rotation
 from graphcal.synthetic import make_scene
 
 _PINHOLE = PinholeCamera(np.array([[1200.0, 0, 640], [0, 1200.0, 512], [0, 0, 1]]), np.zeros(5), 1280, 1024)
@@ -146,3 +149,20 @@ def test_the_last_iteration_s_single_trial_moves_the_result_within_the_decrement
         assert abs(now.cost - former.cost) <= 0.5 * StopRule().relative_tolerance * former.cost, label
     assert saved > 0  # (the scenes include last iterations whose first trial LM rejected)
     assert rejected_before_the_end > 0  # (and iterations before the last with rejected trials: LM's search there)
+
+
+def test_the_closed_form_s_nearest_rotation_is_project_to_rotation_bit_for_bit():
+    """The closed-form start's projection onto the rotations without the checks and wrappers (session 11): the
+    same bits on matrices near rotations, near reflections (the other product) and noisy ones; a NaN entry gets
+    project_to_rotation's error."""
+    rng = np.random.default_rng(7)
+    for k in range(300):
+        r = gtsam.Rot3.Expmap(rng.normal(0, 2.0, 3)).matrix() * rng.uniform(0.5, 2.0)
+        m = r + rng.normal(0, 10.0 ** rng.uniform(-8, -1), (3, 3))
+        if k % 3 == 0:
+            m = -m  # (a reflection: det(U V^T) = -1)
+        assert _nearest_rotation(m).tobytes() == project_to_rotation(m).tobytes()
+    bad = np.eye(3)
+    bad[1, 2] = np.nan
+    with pytest.raises(InputError, match="finite"):
+        _nearest_rotation(bad)
