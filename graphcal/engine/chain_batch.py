@@ -141,9 +141,11 @@ class ChainBatch:
         own)."""
         m, n = self.mask.shape
         origins, directions = camera.line_of_sight(self.marks.reshape(-1, 2))
-        self._sight_origins = np.ascontiguousarray(origins.reshape(m, n, 3).transpose(2, 0, 1))
+        # (None for a perspective camera, every line through 0: the distances need no origins' planes)
+        self._sight_origins: np.ndarray | None = (
+            np.ascontiguousarray(origins.reshape(m, n, 3).transpose(2, 0, 1)) if origins.any() else None
+        )
         self._sight_directions = np.ascontiguousarray(directions.reshape(m, n, 3).transpose(2, 0, 1))
-        self._sight_from_centre = not self._sight_origins.any()  # perspective: every line passes through 0
         self._kept = None  # (its distances are the former lines')
 
     @property
@@ -464,7 +466,8 @@ class ChainBatch:
     def _sight_block(self, sl: slice, p_cam: np.ndarray) -> None:
         # Squared distance from the mark's line of sight (HALCON's error): |d - (d . u) u|^2, d = p_cam - origin
         # (not |d|^2 - (d . u)^2, which cancels to ~1e-9 m at a 0.3 m depth).
-        d = p_cam if self._sight_from_centre else p_cam - self._sight_origins[:, sl]
+        origins = self._sight_origins
+        d = p_cam if origins is None else p_cam - origins[:, sl]
         u = self._sight_directions[:, sl]
         perp = d - np.einsum("kmn,kmn->mn", d, u) * u
         self._sight_sq[sl] = np.einsum("kmn,kmn->mn", perp, perp)

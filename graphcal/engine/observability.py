@@ -53,6 +53,10 @@ WEAK_RATIO = 1e-7
 _REFERENCES = 8
 # Axes this close to a coordinate axis are treated as that axis (so the held parameter is a tuple value).
 _COORDINATE_AXIS_DEG = 0.5
+# The flat entries of a rotation whose differences are twice sin(angle) times its axis (r21 - r12, r02 - r20,
+# r10 - r01), as index arrays (a list is converted on every call).
+_AXIS_PLUS = np.array([7, 2, 3])
+_AXIS_MINUS = np.array([5, 6, 1])
 
 
 @dataclass(frozen=True)
@@ -90,7 +94,7 @@ def analyse_motion(middles: np.ndarray) -> MotionAnalysis:
     inv = _linalg.inv(middles[refs])  # (numpy.linalg's LAPACK calls without their wrappers: the same bits)
     rel = np.matmul(inv[:, None, :3, :3], middles[None, :, :3, :3]).reshape(-1, 9)
     # (the flat entries: w = (r21 - r12, r02 - r20, r10 - r01), the trace r00 + r11 + r22, as np.trace adds them)
-    w = rel[:, [7, 2, 3]] - rel[:, [5, 6, 1]]
+    w = rel[:, _AXIS_PLUS] - rel[:, _AXIS_MINUS]
     sin = 0.5 * np.sqrt((w * w).sum(axis=1))  # (np.linalg.norm's arithmetic)
     cos = (rel[:, 0] + rel[:, 4] + rel[:, 8] - 1.0) / 2.0
     angle = np.arctan2(sin, cos)

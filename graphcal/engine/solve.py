@@ -544,6 +544,7 @@ class PlainProblem:
     def __init__(self, terms, unknowns: Unknowns):
         self.terms, self.unknowns = terms, unknowns
         self.blocks = tuple((k, u.dim) for k, u in ((X_KEY, unknowns.x), (Z_KEY, unknowns.z)) if u.kind != "constant")
+        self.dim = unknowns.dim  # (the free parameters of X and Z, fixed once the terms are bound)
 
     def cost(self, values) -> float:
         """Sum of squared whitened residuals at ``values``."""
@@ -554,7 +555,7 @@ class PlainProblem:
 
     def normal_equations(self, values) -> tuple[np.ndarray, np.ndarray]:
         """(H, g) over the free variables of X and Z at ``values`` (X first), summed over the terms."""
-        n = self.unknowns.dim
+        n = self.dim
         if n and len(self.terms) == 1:  # (0 + h: the sum below, one product fewer)
             h, g = self.terms[0].normal_equations(values)
             return h + 0.0, g + 0.0

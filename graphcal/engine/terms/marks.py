@@ -151,7 +151,7 @@ class MarksTerm:
         """Pixel RMS (weighted, as the cost) and line-of-sight RMS of the marks at ``values``."""
         self.evaluate(values)
         b = self.batch
-        pixel_rms = math.sqrt(float(b.sq_norms.sum()) * b.sigma**2 / b.num_points)
+        pixel_rms = math.sqrt(float(np.add.reduce(b.sq_norms)) * b.sigma**2 / b.num_points)  # (ndarray.sum's)
         sight_sq = b.sight_sq if b.full else b.sight_sq[b.mask]
         # (sum / size: ndarray.mean's division, without its wrappers)
         return MarkMetrics(
