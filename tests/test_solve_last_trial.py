@@ -166,3 +166,12 @@ def test_the_closed_form_s_nearest_rotation_is_project_to_rotation_bit_for_bit()
     bad[1, 2] = np.nan
     with pytest.raises(InputError, match="finite"):
         _nearest_rotation(bad)
+
+
+def test_a_finished_solve_keeps_no_former_evaluation():
+    """The kept evaluation lives only while LM searches: after an accepted step's rows, or once given back, none is
+    held (a solve's terms stay with its result; at 1000 images an evaluation is megabytes)."""
+    for setup, seed in (("moving", 11), ("stationary", 2), ("moving", 0)):
+        term, unknowns = _term_and_start(setup, _PINHOLE, 20, seed)
+        solve(SolveInput(unknowns, (term,), StopRule()))
+        assert term.batch._kept is None and term.batch._pending is None

@@ -133,7 +133,9 @@ class ChainBatch:
         self._compressing = True  # a Gram matrix of the kept rows only (intrinsics) skips the compression
         # The plain batch's last complete evaluation (Jacobians, rows and distances) when an LM trial replaced it:
         # the attributes of _EVALUATION_STATE at that point, restored when the loop asks there again (LM rejected
-        # the trials: the measurement of a step that did not move, the information at the final values). None: none.
+        # the trials: the measurement of a step that did not move, the information at the final values). None: none
+        # (dropped when an accepted trial's rows are done or it is restored: a finished solve keeps none; a
+        # kept evaluation is that of its key with the batch's weights and lines of sight, which drop it).
         self._kept: dict | None = None
 
     def set_lines_of_sight(self, camera: CameraModel) -> None:
@@ -186,6 +188,7 @@ class ChainBatch:
             if self._pending is not None:
                 self._finish_rows()  # (the trial's step was accepted: its rows from the stashed evaluation)
                 self._has_jacobians = True
+                self._kept = None  # (the loop moved on: the former point is not asked for again)
                 return
         elif self._kept is not None and self._same(key, self._kept["_key"]):
             # LM's trials were rejected and the loop asks at its linearisation point again: that point's complete
@@ -323,7 +326,7 @@ class ChainBatch:
     def evaluate_at_poses(self, cam_H_cal: np.ndarray) -> None:
         """Evaluate every image, with Jacobians, at the plate poses ``cam_H_cal`` (M, 4, 4) instead of the chain's
         (each image's own fit, say); the cache is invalidated."""
-        self._key, self._kept = None, None
+        self._key = None
         self._evaluate_poses(np.asarray(cam_H_cal, dtype=float), True)
 
     def own_fits(self, x_value, z_value, iterations: int = 20, start: np.ndarray | None = None):
@@ -354,7 +357,7 @@ class ChainBatch:
             else:
                 c = self.chain_matrices(x_value, z_value).copy()
                 c[given] = start[given]
-        self._key, self._kept = None, None
+        self._key = None
         self._with_sight = False  # the steps need no line-of-sight distances
         try:
             for _ in range(iterations):
