@@ -23,6 +23,7 @@ batch for reports (:meth:`ChainBatch.point_residuals`).
 
 from __future__ import annotations
 
+import operator
 from collections.abc import Sequence
 
 import gtsam
@@ -49,6 +50,7 @@ _EVALUATION_STATE = (
     "valid", "_residuals", "sq_norms", "a_left", "b", "rows", "_error_only", "ad_c", "ad_x", "jx", "jz", "jac_x",
     "jac_z", "_normal",
 )  # fmt: skip
+_kept_state = operator.itemgetter(*_EVALUATION_STATE)  # (their values, in that order; "_key" first)
 
 
 class ChainBatch:
@@ -136,7 +138,7 @@ class ChainBatch:
         # the trials: the measurement of a step that did not move, the information at the final values). None: none
         # (dropped when an accepted trial's rows are done or it is restored: a finished solve keeps none; a
         # kept evaluation is that of its key with the batch's weights and lines of sight, which drop it).
-        self._kept: dict | None = None
+        self._kept: tuple | None = None
 
     def set_lines_of_sight(self, camera: CameraModel) -> None:
         """The marks' lines of sight through ``camera`` (for the line-of-sight distances; a refined camera has its
@@ -190,10 +192,10 @@ class ChainBatch:
                 self._has_jacobians = True
                 self._kept = None  # (the loop moved on: the former point is not asked for again)
                 return
-        elif self._kept is not None and self._same(key, self._kept["_key"]):
+        elif self._kept is not None and self._same(key, self._kept[0]):
             # LM's trials were rejected and the loop asks at its linearisation point again: that point's complete
             # evaluation, kept when the first trial replaced it (the same arrays a new evaluation would compute).
-            self.__dict__.update(self._kept)
+            self.__dict__.update(zip(_EVALUATION_STATE, self._kept))
             self._kept = None
             return
         # gtsam hands callbacks a Values copy that it may free: keep our own copies of the key.
@@ -212,7 +214,7 @@ class ChainBatch:
         if not jacobians and self.eager_jacobians and type(self) is ChainBatch:
             if self._key is not None and self._has_jacobians and self._pending is None and not self._sight_pending:
                 # (a complete evaluation, a linearisation point, replaced by a trial: kept, every array its own)
-                self._kept = {name: self.__dict__[name] for name in _EVALUATION_STATE}
+                self._kept = _kept_state(self.__dict__)
             self._evaluate_error(own[0], own[1])
             self._key = own
             self._has_jacobians = False
