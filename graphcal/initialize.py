@@ -41,6 +41,7 @@ __all__ = [
 _EYE3 = np.eye(3)
 _EYE4 = np.eye(4)
 _MINUS_EYE3 = -np.eye(3)
+_EYE4.flags.writeable = _MINUS_EYE3.flags.writeable = False  # (copied where a start is written)
 _FIVE_DEGREES = float(np.radians(5.0))
 
 # PnP runs on ideal image coordinates scaled by this virtual focal length, for OpenCV's pixel-scale tolerances.
