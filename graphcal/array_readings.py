@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from graphcal.mistakes import Reading
+from graphcal.explanations import Reading
 from graphcal.transforms import quaternion_wxyz_to_rotation, rotation_to_quaternion_wxyz
 
 __all__ = ["quaternion_readings"]

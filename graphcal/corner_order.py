@@ -61,8 +61,8 @@ def reversed_images(problem, poses, images) -> tuple:
     (PnP) grossly but meets it turned (:func:`plate_turn`) within the chain test's bad-pose bounds
     (:data:`graphcal.mistakes.BAD_POSE_ROTATION`, :data:`~graphcal.mistakes.BAD_POSE_TRANSLATION`)."""
     from graphcal.chain_fit import rotation_angle_of
+    from graphcal.explanations import BAD_POSE_ROTATION, BAD_POSE_TRANSLATION
     from graphcal.initialize import plate_poses
-    from graphcal.mistakes import BAD_POSE_ROTATION, BAD_POSE_TRANSLATION
 
     x_name, z_name = problem.unknown_names
     turns = plate_turns(problem)

@@ -31,7 +31,7 @@ from graphcal.datasets.keys import ManifestPlace
 from graphcal.datasets.pairing import pairing
 from graphcal.datasets.pose_formats import default_unit
 from graphcal.errors import GraphcalError
-from graphcal.mistakes import ManifestKeys, Reading
+from graphcal.explanations import ManifestKeys, Reading
 from graphcal.pose import PoseType, invert, pose_params_to_matrix, quaternion_wxyz_to_rotation
 from graphcal.robot import UNITS
 from graphcal.transforms import rotation_to_quaternion_wxyz
