@@ -6,7 +6,7 @@ relative robot motion ``B = inv(base_H_tool_i) base_H_tool_j`` must be the same 
 the screw axis) agree. As HALCON's procedure does (halcon-conventions.md, section 5.4), the dual-quaternion scalars
 ``cos(theta/2)`` and ``(d/2) sin(theta/2)`` are compared with tolerances propagated from the given rotation and
 translation tolerances (factor k = 3), and the rotation axes of the robot motions are checked for enough rotation
-and enough tilt between axes (articulated robots) or none (SCARA robots).
+and enough tilt between axes (articulated robots) or none (SCARA robots): :mod:`graphcal.rotation_axes`.
 
 Tolerances given explicitly are HALCON's semantics exactly (every pair beyond k tolerances is listed). Without them
 (the default) the tolerances are the noise the data show (:func:`data_tolerances`): robust sigmas of the pairs'
@@ -15,7 +15,7 @@ HALCON's typical tolerances; an image is then named when more than half of its p
 :data:`IMAGE_SIGMAS` ('input-pose-image', its pairs in that finding), a pair of images not named is listed beyond
 :data:`PAIR_SIGMAS`, and most images named are one finding ('input-poses-disagree': a systematic error). Either way
 images off in most of their pairs are named. All pairs are computed at once (numpy): a few array operations per
-pair, and the tilt count of the rotation axes one matrix product per block of axes.
+pair.
 
 Up to :data:`ALL_PAIRS_LIMIT` poses every pair is compared (HALCON's procedure); more poses (a stream of pose pairs
 has thousands) are each compared with :data:`PARTNERS` others, at index distances spread evenly over the whole set
@@ -36,6 +36,7 @@ from graphcal.errors import InputError
 from graphcal.initialize import plate_poses
 from graphcal.pose import as_transforms
 from graphcal.problem import HandEyeProblem
+from graphcal.rotation_axes import axis_diagnostics
 
 __all__ = [
     "HALCON_ROTATION_TOLERANCE",
@@ -89,10 +90,7 @@ ALL_PAIRS_LIMIT = 121
 PARTNERS = 120
 
 _K = 3.0  # HALCON's factor on the tolerances
-_MIN_FRACTION = 0.1
 _HALF_NORMAL_MEDIAN = 0.6744897501960817  # the median of |x| for x ~ N(0, 1)
-_AXIS_LIMIT = 4000  # more kept rotation axes are thinned evenly for the tilt count (its cost grows as their square)
-_AXIS_BLOCK = 1024
 
 
 @dataclass(frozen=True)
@@ -433,7 +431,7 @@ def input_pose_diagnostics(
     return (
         _image_diagnostics(pairs, named, m, numbers, tolerances)
         + _pair_diagnostics(pairs, bad, numbers)
-        + _axis_diagnostics(axes, pairs.count, _K * axis_tolerance, robot)
+        + axis_diagnostics(axes, pairs.count, _K * axis_tolerance, robot)
     )
 
 
@@ -575,103 +573,6 @@ def _clipped_words(tolerances: PoseTolerances) -> str:
         return ": " + both[kinds[0]]
     parts = [f"the {n} {words[k]}" for n, k in zip(("rotation", "translation"), kinds) if k is not None]
     return ": " + "; ".join(parts)
-
-
-def _tilted_pairs(axes: np.ndarray, min_angle: float) -> tuple[int, int]:
-    """How many pairs of ``axes`` (N, 3) are more than ``min_angle`` (rad) apart (sign-insensitive), of how many.
-
-    Axes beyond :data:`_AXIS_LIMIT` are thinned evenly first (the counts are then of the kept axes).
-    """
-    if len(axes) > _AXIS_LIMIT:
-        axes = axes[np.linspace(0, len(axes) - 1, _AXIS_LIMIT).round().astype(int)]
-    n = len(axes)
-    tilted = 0
-    # arccos(|a . b|) > min_angle  <=>  |a . b| < cos(min_angle), as |a . b| <= 1 (rounding aside).
-    limit = math.cos(min_angle) if min_angle < math.pi / 2 else 0.0
-    for start in range(0, n, _AXIS_BLOCK):
-        block = axes[start : start + _AXIS_BLOCK]
-        below = np.abs(block @ axes[start + 1 :].T) < limit
-        # Row r of the block pairs with axes start + r + 1 on, i.e. columns >= r of axes[start + 1:].
-        upper = np.arange(below.shape[1])[None, :] >= np.arange(len(block))[:, None]
-        tilted += int(np.count_nonzero(below & upper))
-    return tilted, n * (n - 1) // 2
-
-
-def _axis_diagnostics(axes, pairs: int, min_angle: float, robot: str) -> list[Diagnostic]:
-    """Whether the robot rotates enough (``min_angle``, rad), and about axes tilted enough against each other
-    (``axes`` of the rotated ones among ``pairs`` pose pairs compared)."""
-    limit = {"limit_deg": math.degrees(min_angle)}
-    if len(axes) < 2:
-        return [
-            Diagnostic(
-                "input-poses-not-rotated",
-                "warning",
-                "There are not enough rotated calibration poses available: rotate the tool by more than "
-                "{limit_deg:.3g} deg between poses.",
-                parameters=limit,
-            )
-        ]
-    out = []
-    if len(axes) < 4 or len(axes) < _MIN_FRACTION * pairs:
-        out.append(
-            Diagnostic(
-                "input-poses-few-rotated",
-                "warning",
-                "Only few rotated robot poses: {rotated} of {pairs} pose pairs rotate by more than {limit_deg:.3g} "
-                "deg, and the check wants at least 4 such pairs and a tenth of all; "
-                + (
-                    "add more robot poses, each rotated by more than {limit_deg:.3g} deg against the others."
-                    if len(axes) == pairs
-                    else "add poses with larger rotations."
-                ),
-                parameters={"rotated": len(axes), "pairs": pairs, **limit},
-            )
-        )
-    tilted, axis_pairs = _tilted_pairs(axes, min_angle)
-    counts = {"tilted": tilted, "axis_pairs": axis_pairs, **limit}
-    if robot == "scara" and tilted > 0:
-        out.append(
-            Diagnostic(
-                "input-robot-not-scara",
-                "warning",
-                "The robot might be an articulated robot: its rotation axes are tilted against each other (by more "
-                "than {limit_deg:.3g} deg), which a SCARA robot cannot do; calibrate it as an articulated robot.",
-                parameters=counts,
-            )
-        )
-    elif robot == "articulated":
-        if tilted == 0:
-            out.append(
-                Diagnostic(
-                    "input-robot-maybe-scara",
-                    "warning",
-                    "The robot might be a SCARA robot: all rotations are about parallel axes (within {limit_deg:.3g}"
-                    " deg), so one translation is not observable; calibrate it as a SCARA robot or tilt the tool "
-                    "about other axes.",
-                    parameters=counts,
-                )
-            )
-        elif tilted < 3:
-            out.append(
-                Diagnostic(
-                    "input-poses-not-tilted",
-                    "warning",
-                    "Not enough tilted robot poses: only {tilted} pairs of rotation axes differ by more than "
-                    "{limit_deg:.3g} deg; rotate the tool about different axes.",
-                    parameters=counts,
-                )
-            )
-        elif tilted < _MIN_FRACTION * axis_pairs:
-            out.append(
-                Diagnostic(
-                    "input-poses-few-tilted",
-                    "warning",
-                    "Only few tilted robot poses: {tilted} of {axis_pairs} pairs of rotation axes differ by more than "
-                    "{limit_deg:.3g} deg; rotate the tool about more varied axes.",
-                    parameters=counts,
-                )
-            )
-    return out
 
 
 def check_input_poses(
