@@ -89,59 +89,40 @@ def write_results(
         poses, then the camera's own pose, metres, HALCON pose type 0), the exports, the refined camera's files
         (only when the calibration refined the camera: :mod:`graphcal.io.camera_exports`) and the report's files.
     """
-    # Looked up when called, not when imported: a replaced write_report or write_result (a test's power cut) is used.
-    from graphcal import report as report_pages
+    # Looked up when called, not when imported: a replaced write_result (a test's power cut) is used.
     from graphcal.io import results as result_files
 
-    files = []
-    poses = dict(result.poses)
-    poses[result.derived_name] = invert(result.poses[result.unknown_names[0]])
     frames = frames if frames is not None else FrameNames()
     exported = ExportPoses.from_result(result, frames, verdict)
-    for name, h in poses.items():  # an untrusted result's pose files say so, as its exports do
-        write_halcon_pose_file(matrix_to_halcon_pose(h, 0), folder / f"{name}.dat", notes=exported.warning())
-        files.append(f"{name}.dat")
+    poses = _calibrated_poses(result)
+    files = _write_pose_files(folder, poses, exported)
     exports = write_exports(folder, exported)
     files += exports
     # The refined camera (when the calibration refined it): the poses hold with it, not with the camera file.
     cameras = write_camera(folder, result, exported.warning())
     cameras_written = [c for c in cameras if c.written]
     files += [c.name for c in cameras_written]
-    links = {"the result: poses, covariance, history, per-image residuals": "result.json"}
     if report:
-        links.update({f"HALCON pose file of {n}": f"{n}.dat" for n in poses})
-        links.update({f"for ROS 2, easy_handeye2, MoveIt, OpenCV (docs/exports.md): {f}": f for f in exports})
-        links.update({f"the refined camera ({_CAMERA_WORDS[c.format]})": c.name for c in cameras_written})
-        try:
-            rep = report_pages.write_report(
-                folder,
-                result,
-                problem,
-                images=image_files,
-                image_names=image_names,
-                target=target,
-                title=title,
-                failures=failures,
-                check=check,
-                truth=truth,
-                notes=notes,
-                links=links,
-                progress=progress,
-                cross_check=cross_check,
-                time_alignment=time_alignment,
-                findings=[d for d in extra_diagnostics if d.code == "camera-file-mismatch"],
-            )
-        except (GraphcalError, OSError):
-            raise  # the disk, not a figure: the folder is not written (graphcal.io.folders)
-        except Exception as exc:  # noqa: BLE001 - a figure that fails must not cost the calibration's result
-            failed = report_failed(exc)
-            extra_diagnostics = [*extra_diagnostics, failed]
-            if report_failures is not None:
-                report_failures.append(failed)
-            for leftover in folder.glob("report.html*"):
-                leftover.unlink()
-        else:
-            files.extend(p.relative_to(folder).as_posix() for p in rep.files)
+        pages = {
+            "images": image_files,
+            "image_names": image_names,
+            "target": target,
+            "title": title,
+            "failures": failures,
+            "check": check,
+            "truth": truth,
+            "notes": notes,
+            "links": _report_links(poses, exports, cameras_written),
+            "progress": progress,
+            "cross_check": cross_check,
+            "time_alignment": time_alignment,
+            "findings": [d for d in extra_diagnostics if d.code == "camera-file-mismatch"],
+        }
+        drawn, failed = _drawn_report(folder, result, problem, pages)
+        files += drawn
+        extra_diagnostics = [*extra_diagnostics, *failed]
+        if report_failures is not None:
+            report_failures.extend(failed)
     result_files.write_result(
         result,
         folder / "result.json",
@@ -158,6 +139,49 @@ def write_results(
         refined_camera=camera_record(result, cameras),
     )
     return ["result.json"] + files
+
+
+def _calibrated_poses(result) -> dict:
+    """The result's poses by name (metres), with the derived one: the camera's own pose, the inverse of the first."""
+    poses = dict(result.poses)
+    poses[result.derived_name] = invert(result.poses[result.unknown_names[0]])
+    return poses
+
+
+def _write_pose_files(folder: Path, poses: Mapping, exported: ExportPoses) -> list[str]:
+    """One HALCON pose file per pose (type 0), named after it; an untrusted result's say so, as its exports do."""
+    files = []
+    for name, h in poses.items():
+        write_halcon_pose_file(matrix_to_halcon_pose(h, 0), folder / f"{name}.dat", notes=exported.warning())
+        files.append(f"{name}.dat")
+    return files
+
+
+def _report_links(poses: Mapping, exports: Sequence[str], cameras_written: Sequence) -> dict:
+    """The report's links to the folder's other files, by what each holds."""
+    links = {"the result: poses, covariance, history, per-image residuals": "result.json"}
+    links.update({f"HALCON pose file of {n}": f"{n}.dat" for n in poses})
+    links.update({f"for ROS 2, easy_handeye2, MoveIt, OpenCV (docs/exports.md): {f}": f for f in exports})
+    links.update({f"the refined camera ({_CAMERA_WORDS[c.format]})": c.name for c in cameras_written})
+    return links
+
+
+def _drawn_report(folder: Path, result, problem, pages: Mapping) -> tuple[list[str], list[Diagnostic]]:
+    """``(files, [])``: the report written (its files relative to ``folder``); ``([], [report-failed])`` when a
+    figure raised: no report.html is left, the result and its other files are still written. A GraphcalError or an
+    OSError (the disk) is raised: the folder is then not written (graphcal.io.folders)."""
+    # Looked up when called, not when imported: a replaced write_report (a test's failing figure) is used.
+    from graphcal import report as report_pages
+
+    try:
+        rep = report_pages.write_report(folder, result, problem, **pages)
+    except (GraphcalError, OSError):
+        raise
+    except Exception as exc:  # noqa: BLE001 - a figure that fails must not cost the calibration's result
+        for leftover in folder.glob("report.html*"):
+            leftover.unlink()
+        return [], [report_failed(exc)]
+    return [p.relative_to(folder).as_posix() for p in rep.files], []
 
 
 def report_failed(exc: Exception) -> Diagnostic:
