@@ -20,6 +20,7 @@ stamps ``t``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -357,25 +358,55 @@ def align_streams(
     coarse = coarse or coarse_offset(robot, target, opt.search_range)
     selection = select_samples(robot, target, coarse.seconds, opt.limits, coarse.jumps)
     if len(selection.used) < MIN_SAMPLES:
-        speed = float(np.median(np.linalg.norm(robot.body_velocities()[1][:, 3:], axis=1)))
-        if speed > _IMPLAUSIBLE_SPEED:  # not a limit to widen: millimetres read as metres
-            raise InputError(
-                "robot_poses.unit",
-                f"the robot stream's tool moves at a median {speed:.3g} m/s, which no robot arm does "
-                f"({selection.describe()}): its positions look like millimetres read as metres; set "
-                "robot_poses.unit: mm",
-            )
-        raise InputError(
-            "streams",
-            f"only {len(selection.used)} camera samples can be paired with the robot stream at the offset "
-            f"{coarse.seconds:+.4f} s, at least {MIN_SAMPLES} are needed: {selection.describe()}. The limits are "
-            "options (SelectionLimits; docs/datasets.md, 'Streams')",
-        )
+        raise _too_few_samples(robot, selection, coarse)
     _refuse_an_open_chain(setup, robot, target, coarse.seconds, selection.used)
     x, z = _start(setup, robot, target, coarse.seconds, selection.used)
+    fit = _fitted(setup, robot, target, selection.used, x, z, coarse.seconds, opt)
+    return _alignment(setup, robot, target, coarse, selection, fit, opt.drift)
+
+
+def _too_few_samples(robot: PoseStream, selection: Selection, coarse: CoarseOffset) -> InputError:
+    """Fewer than :data:`MIN_SAMPLES` pairs at the coarse offset: a robot that moves implausibly fast (millimetres
+    read as metres), or the selection's reasons counted."""
+    speed = float(np.median(np.linalg.norm(robot.body_velocities()[1][:, 3:], axis=1)))
+    if speed > _IMPLAUSIBLE_SPEED:  # not a limit to widen: millimetres read as metres
+        return InputError(
+            "robot_poses.unit",
+            f"the robot stream's tool moves at a median {speed:.3g} m/s, which no robot arm does "
+            f"({selection.describe()}): its positions look like millimetres read as metres; set "
+            "robot_poses.unit: mm",
+        )
+    return InputError(
+        "streams",
+        f"only {len(selection.used)} camera samples can be paired with the robot stream at the offset "
+        f"{coarse.seconds:+.4f} s, at least {MIN_SAMPLES} are needed: {selection.describe()}. The limits are "
+        "options (SelectionLimits; docs/datasets.md, 'Streams')",
+    )
+
+
+@dataclass(frozen=True)
+class _Fit:
+    """The joint fit of the clock and the chain after its last round: the term and solution, the poses (metres),
+    the clock ``(offset s, drift)``, the pose sigmas (rad, m), the samples kept and left out, their residuals."""
+
+    term: InterpolatedPosesTerm
+    sol: Any  # the engine's solution
+    x: np.ndarray
+    z: np.ndarray
+    clock: np.ndarray
+    sigmas: tuple
+    samples: np.ndarray
+    outliers: np.ndarray
+    res: np.ndarray
+
+
+def _fitted(setup, robot, target, used, x, z, offset: float, opt: AlignmentOptions) -> _Fit:
+    """Fit the clock and the chain in rounds (at most :data:`_MAX_ROUNDS`): each re-estimates the pose sigmas from
+    the residuals (unless given) and leaves out the samples beyond :data:`_OUTLIER_SIGMAS`, until the sigmas settle
+    with no outlier left."""
     sigmas = opt.pose_sigmas or (1e-3, 1e-3)
-    clock = np.array([coarse.seconds, 0.0])
-    samples = selection.used
+    clock = np.array([offset, 0.0])
+    samples = used
     outliers = np.zeros(0, dtype=int)
     for _ in range(_MAX_ROUNDS):
         term, sol = _solve(setup, robot, target, samples, x, z, clock, sigmas, opt.drift)
@@ -402,6 +433,13 @@ def align_streams(
                 raise InputError("streams", f"only {len(samples)} samples are left after leaving out outliers")
         if settled:
             break
+    return _Fit(term, sol, x, z, clock, sigmas, samples, outliers, res)
+
+
+def _alignment(setup, robot, target, coarse, selection, fit: _Fit, drift: bool) -> TimeAlignment:
+    """The alignment the fit gives: the clock with its sigmas (HAC covariance of the samples' residuals), the pairs
+    at the fitted clock (the robot stream interpolated at the samples' robot times) and the fit's statistics."""
+    term, sol, samples, res, clock = fit.term, fit.sol, fit.samples, fit.res, fit.clock
     whitened, jacobians = sample_jacobians(term, sol.values)
     hac = hac_covariance(whitened, jacobians)
     clock_cov, clock_white = hac.covariance[12:, 12:], hac.white[12:, 12:]
@@ -415,19 +453,19 @@ def align_streams(
         sigma_seconds=float(np.sqrt(clock_cov[0, 0])),
         sigma_seconds_white=sigma_white,
         correlation_factor=float(clock_cov[0, 0] / clock_white[0, 0]),
-        drift=float(clock[1]) if opt.drift else None,
-        sigma_drift=float(np.sqrt(clock_cov[1, 1])) if opt.drift else None,
+        drift=float(clock[1]) if drift else None,
+        sigma_drift=float(np.sqrt(clock_cov[1, 1])) if drift else None,
         reference_time=term.t_ref,
         coarse=coarse,
         selection=selection,
         used=samples,
-        outliers=outliers,
+        outliers=fit.outliers,
         times=times,
         base_H_tool=base_H_tool,
         cam_H_target=np.asarray(target.poses[samples]),
-        x=x,
-        z=z,
-        pose_sigmas=tuple(sigmas),
+        x=fit.x,
+        z=fit.z,
+        pose_sigmas=tuple(fit.sigmas),
         rms_rotation=float(np.sqrt(np.mean(res[:, :3] ** 2))),
         rms_translation=float(np.sqrt(np.mean(res[:, 3:] ** 2))),
         robot_rate=robot.rate,
