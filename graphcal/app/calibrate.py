@@ -247,6 +247,34 @@ def _calibrated(dataset, problem, used, options: dict, diagnosis):
     return result, problem, alignment
 
 
+def _calibrated_or_refused(dataset, problem, used, options: dict, before):
+    """``(result, problem, alignment, seconds)``: :func:`_calibrated` and its time (s), or, when no start values fit,
+    the refusal naming the robot poses the checks before it (``before``: :func:`_checks_before`'s) name: the chain
+    of the others singles them out, or the input-pose check names them, as `graphcal check` does (exit 2); else the
+    calibration's own error."""
+    diagnosis, check, named_poses = before
+    t0 = time.perf_counter()
+    try:
+        return (*_calibrated(dataset, problem, used, options, diagnosis), time.perf_counter() - t0)
+    except (DegenerateMotionError, NamedPosesError) as exc:
+        if named_poses is not None:
+            raise named_poses.error(problem.image_name) from None
+        raise _poses_named(exc, check, problem) or exc from None
+
+
+def _dataset_info(dataset, used, ref: Mapping) -> dict:
+    """What result.json records about the data set: its name, folder, images, those used, the failed detections,
+    the errors against its reference (deg, m)."""
+    return {
+        "name": dataset.name,
+        "folder": str(dataset.folder),
+        "images": list(dataset.image_names),
+        "used_images": used,
+        "failures": [list(f) for f in dataset.failures],
+        "reference_errors": {k: {"rotation_deg": r, "translation": t} for k, (r, t) in ref.items()},
+    }
+
+
 def _notes(dataset, used, kind: str, result, alignment, ref: Mapping) -> list[str]:
     """The notes under the result: the data set's use, the streams' alignment and covariance, the references."""
     notes = [f"Data set: {dataset.folder} ({len(used)} of {len(dataset.observations)} {kind} used)."]
@@ -387,15 +415,9 @@ def calibrate_dataset(
     problem = dataset.problem()
     used = dataset.used_images()
     image_names = list(problem.image_names)
-    diagnosis, check, named_poses = _checks_before(dataset, problem, used, robot, test_chain)
-    t0 = time.perf_counter()
-    try:
-        result, problem, alignment = _calibrated(dataset, problem, used, options, diagnosis)
-    except (DegenerateMotionError, NamedPosesError) as exc:  # no start values: the poses `check` names (exit 2)
-        if named_poses is not None:
-            raise named_poses.error(problem.image_name) from None
-        raise _poses_named(exc, check, problem) or exc from None
-    seconds = time.perf_counter() - t0
+    before = _checks_before(dataset, problem, used, robot, test_chain)
+    _, check, named_poses = before
+    result, problem, alignment, seconds = _calibrated_or_refused(dataset, problem, used, options, before)
     check = [_after_dropping(d, result.dropped_images) for d in check]
     result, blocks = _stream_covariance(dataset, problem, result, alignment)
     checked = run_cross_check(problem, result, options, dataset.start, cross_check, blocks)
@@ -403,14 +425,7 @@ def calibrate_dataset(
     ref = reference_errors(result.poses, dataset.reference)
     kind = "pose pairs" if dataset.is_pose_pairs else "images"
     notes = _notes(dataset, used, kind, result, alignment, ref)
-    info = {
-        "name": dataset.name,
-        "folder": str(dataset.folder),
-        "images": list(dataset.image_names),
-        "used_images": used,
-        "failures": [list(f) for f in dataset.failures],
-        "reference_errors": {k: {"rotation_deg": r, "translation": t} for k, (r, t) in ref.items()},
-    }
+    info = _dataset_info(dataset, used, ref)
     diagnostics, extra, verdict = _run_findings(dataset, manifest, problem, result, check, checked, named_poses)
     report_failures: list = []
     with stages("report") as progress, results_folder(target_dir, force=force) as tmp:
