@@ -344,8 +344,10 @@ def _print_chain_test(out: _Out, check, dataset) -> None:
     chain = check.chain_test
     if chain is None:
         return
+    from graphcal.report.summary import CLI_OPTION_WORDS
+
     out.result(check.CHAIN_TEST_WORDS + ":")
-    out.result("  - " + chain.summary(lambda k: dataset.image_label(check.usable[k])))
+    out.result("  - " + chain.summary(lambda k: dataset.image_label(check.usable[k]), CLI_OPTION_WORDS))
 
 
 # ============================================================================================ demo

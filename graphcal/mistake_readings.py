@@ -235,8 +235,8 @@ def bad_pose_reading(
             "the corners of {image[0]} look reversed: its plate pose turned 180 deg about the plate's normal fits the "
             f"robot pose (the chain of the others misses it by {number_words(math.degrees(miss_rot))} deg / "
             f"{number_words(1e3 * miss_trans)} mm as detected)",
-            "check the detection's corner order (or leave the image and its pose out; calibrate's "
-            "drop_outlier_images does)", closure, (best,), True,
+            "check the detection's corner order (or leave the image and its pose out: {option[drop_outlier_images]} "
+            "does)", closure, (best,), True,
         )  # fmt: skip
     return Explanation(
         "bad-pose", "robot_poses.files",

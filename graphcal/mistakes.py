@@ -53,7 +53,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -190,13 +190,14 @@ class Diagnosis:
             "given)" + (f"; {escape(self.note)}" if self.note else "")
         )
 
-    def summary(self, image_name=None) -> str:
+    def summary(self, image_name=None, option_words=None) -> str:
         """One sentence: the named cause, or how the chain closes and why nothing is named.
 
-        ``image_name`` maps an image index to its name (default ``'image <index>'``).
+        ``image_name`` maps an image index to its name (default ``'image <index>'``), ``option_words`` names the
+        calibration options as :meth:`graphcal.Diagnostic.format` does (default: the Python keywords).
         """
         if self.cause is not None:
-            return self.diagnostic().format(image_name or _image_words)
+            return self.diagnostic().format(image_name or _image_words, option_words)
         if self.given is None:
             return self.note
         return f"the chain closes to {self.given.words()} as given; " + self.note
@@ -215,11 +216,20 @@ class Diagnosis:
                           translation_mm=1e3 * c.closure.translation * c.lengths, scale=c.closure.scale)  # fmt: skip
         return Diagnostic("input-mistake", "error", self.template(), images=c.images, parameters=params)
 
-    def error(self, image_name=None) -> InputMistakeError:
-        """The named cause as the error to raise: the key to change, the sentence (images by ``image_name``)."""
+    def error(self, image_name=None, option_words=None) -> InputMistakeError:
+        """The named cause as the error to raise: the key to change, the sentence (:meth:`summary`'s words)."""
         if self.cause is None:
             raise ValueError("no mistake is named")
-        return InputMistakeError(self.cause.key, self.summary(image_name), self.cause.mistake, self.cause.images)
+        sentence = self.summary(image_name, option_words)
+        return InputMistakeError(self.cause.key, sentence, self.cause.mistake, self.cause.images)
+
+    def with_key(self, key: str) -> Diagnosis:
+        """The same finding with the named cause's key in another audience's words (a Python argument, an image
+        file): its error and its diagnostic then name that key."""
+        if self.cause is None:
+            return self
+        cause = replace(self.cause, key=key)
+        return replace(self, cause=cause, tested=tuple(cause if e is self.cause else e for e in self.tested))
 
     def as_dict(self) -> dict:
         """The record as plain JSON values (closures in deg and mm)."""

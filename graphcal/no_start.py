@@ -2,7 +2,8 @@
 (:func:`graphcal.mistakes.diagnose`, with the readings arrays allow: the quaternion order,
 :mod:`graphcal.array_readings`; an image's reversed corners, :mod:`graphcal.corner_order`), or the robot poses the
 input-pose check names (two swapped poses: :mod:`graphcal.bad_poses`), raised as an :class:`InputMistakeError` whose
-parameter names the Python argument to fix (the manifest key beside it); else the closed form's
+parameter names the Python argument to fix (``base_H_tool``, ``observations[k]``, ...: what a library user has),
+as does the result's ``input-mistake`` diagnostic; else the closed form's
 :class:`DegenerateMotionError`, saying that none of the usual mistakes explains it.
 
 Frames and units: ``cam_H_cal`` (M, 4, 4), each image's plate pose (PnP), metres.
@@ -14,46 +15,53 @@ import numpy as np
 
 from graphcal.array_readings import quaternion_readings
 from graphcal.corner_order import plate_turns
-from graphcal.errors import DegenerateMotionError, GraphcalError, InputMistakeError, NamedPosesError
-from graphcal.mistakes import Diagnosis, ManifestKeys, diagnose
+from graphcal.errors import DegenerateMotionError, GraphcalError, NamedPosesError
+from graphcal.mistakes import Diagnosis, Explanation, ManifestKeys, diagnose
 from graphcal.problem import HandEyeProblem
 
 __all__ = ["explained", "array_diagnosis"]
 
-# Arrays handed to the library: the plate's lengths are points_cal's.
-_ARRAY_KEYS = ManifestKeys(plate_key="points_cal")
-# The manifest keys the chain test names, in the Python arguments' words (the key beside them).
+# Arrays handed to the library: the plate's lengths are points_cal's, the pairing is the arrays' order.
+_ARRAY_KEYS = ManifestKeys(plate_key="points_cal", pairing="the order of base_H_tool against observations")
+# The chain test's keys in the Python arguments' words (the manifest key, where the sentence names one, beside it).
 _PYTHON_WORDS = {
-    "robot_poses.unit": "base_H_tool (robot_poses.unit in a manifest)",
-    "robot_poses.transform": "base_H_tool (robot_poses.transform in a manifest)",
-    "robot_poses.files": "base_H_tool (robot_poses.files in a manifest)",
-    "setup": "setup (HandEyeProblem's first argument)",
+    "robot_poses.unit": "base_H_tool",
+    "robot_poses.transform": "base_H_tool",
+    "robot_poses.files": "base_H_tool",
+    "robot_poses.unit / points_cal": "base_H_tool / points_cal",
+    _ARRAY_KEYS.pairing: "base_H_tool",
+    "setup": "setup",
 }
-
-
-def _in_python_words(error: InputMistakeError) -> InputMistakeError:
-    """The error with its parameter in the Python arguments' words (:data:`_PYTHON_WORDS`)."""
-    words = _PYTHON_WORDS.get(error.parameter)
-    if words is None:
-        return error
-    return InputMistakeError(words, error.problem, error.mistake, error.images)
+# One image's mistakes name that image's array: its robot pose, its marks.
+_ONE_IMAGE_WORDS = {"bad-pose": "base_H_tool[{}]", "reversed-corners": "observations[{}]"}
 
 
 def explained(problem: HandEyeProblem, cam_H_cal: np.ndarray, exc: DegenerateMotionError) -> GraphcalError:
     """Start values that reproduce no plate pose: the usual input mistake that explains it (graphcal.mistakes), or
     the error as it was, saying that none does."""
-    diagnosis = array_diagnosis(problem, cam_H_cal, _ARRAY_KEYS)
+    diagnosis = array_diagnosis(problem, cam_H_cal)
     if diagnosis.named:
-        return _in_python_words(diagnosis.error(problem.image_name))
+        return diagnosis.error(problem.image_name)
     no_start = f"{exc}; {diagnosis.summary()}"
     return _poses_named(problem, cam_H_cal, no_start) or DegenerateMotionError(no_start)
 
 
-def array_diagnosis(problem: HandEyeProblem, cam_H_cal: np.ndarray, keys: ManifestKeys | None = None) -> Diagnosis:
+def array_diagnosis(problem: HandEyeProblem, cam_H_cal: np.ndarray) -> Diagnosis:
     """The chain test of the problem's arrays (graphcal.mistakes.diagnose): the plates' 180 deg turns (reversed
-    corners, graphcal.corner_order) and the quaternion orders (graphcal.array_readings) tried with the others."""
-    return diagnose(problem.setup, problem.base_H_tool, cam_H_cal, readings=quaternion_readings(problem.base_H_tool),
-                    keys=keys, turns=plate_turns(problem))  # fmt: skip
+    corners, graphcal.corner_order) and the quaternion orders (graphcal.array_readings) tried with the others; the
+    cause it names keyed by the Python argument to change (``base_H_tool``, ``base_H_tool[k]`` for one image's
+    robot pose, ``observations[k]`` for its marks, ``points_cal``, ``setup``), in its error and its diagnostic."""
+    readings = quaternion_readings(problem.base_H_tool)
+    diagnosis = diagnose(problem.setup, problem.base_H_tool, cam_H_cal, readings=readings, keys=_ARRAY_KEYS,
+                         turns=plate_turns(problem))  # fmt: skip
+    return diagnosis.with_key(_python_key(diagnosis.cause)) if diagnosis.named else diagnosis
+
+
+def _python_key(cause: Explanation) -> str:
+    """The Python argument a library user changes for the chain test's named cause."""
+    if cause.mistake in _ONE_IMAGE_WORDS and len(cause.images) == 1:
+        return _ONE_IMAGE_WORDS[cause.mistake].format(cause.images[0])
+    return _PYTHON_WORDS.get(cause.key, cause.key)
 
 
 def _poses_named(problem: HandEyeProblem, cam_H_cal: np.ndarray, no_start: str) -> NamedPosesError | None:

@@ -126,8 +126,8 @@ def _cell_arrays(setup="moving"):
 
 @pytest.mark.parametrize(
     "mistake, parameter, phrase",
-    [("robot mm", "base_H_tool (robot_poses.unit in a manifest)", "multiply base_H_tool's translations by 0.001"),
-     ("tool_H_base", "base_H_tool (robot_poses.transform in a manifest)", "invert every robot pose"),
+    [("robot mm", "base_H_tool", "multiply base_H_tool's translations by 0.001"),
+     ("tool_H_base", "base_H_tool", "invert every robot pose"),
      ("points_cal mm", "points_cal", "multiply points_cal by 0.001 (the library takes metres)")],
 )  # fmt: skip
 def test_the_chain_tests_mistakes_name_the_python_argument(mistake, parameter, phrase):
@@ -152,3 +152,27 @@ def test_euler_radians_a_little_beyond_a_turn_are_a_rotation_and_degrees_beyond_
     np.testing.assert_allclose(pose, wrapped, atol=1e-12)
     with pytest.raises(InputError, match="degrees=True"):
         from_euler(0, 0, 0, 0.0, 0.0, 30.0, axes="xyz", intrinsic=False, degrees=False, unit="m")
+
+
+def _one_pose_turned(seed: int, deg: float) -> HandEyeProblem:
+    """A synthetic scene whose image 4 has its robot pose turned by ``deg`` about a tilted axis (one bad pose)."""
+    from graphcal.pose import rotation_about_axis
+
+    p = make_scene("moving", num_images=10, pixel_noise=0.2, seed=seed).problem
+    poses = p.base_H_tool.copy()
+    poses[4, :3, :3] = poses[4, :3, :3] @ rotation_about_axis(np.array([0.0, 0.6, 0.8]), np.radians(deg))
+    return HandEyeProblem("moving", p.camera, p.observations, poses)
+
+
+def test_one_bad_pose_is_named_by_its_array_element_in_the_error_and_in_the_diagnostic():
+    """Session 9's leftover: the error carried ``base_H_tool (robot_poses.files in a manifest)``, the result's
+    diagnostic ``robot_poses.files``. A library user is now named the Python argument in both: the robot pose's
+    element ``base_H_tool[4]`` (seed 2, 30 deg: no start values fit, refused; seed 0, 10 deg: calibrated, the
+    result's input-mistake diagnostic)."""
+    with pytest.raises(InputMistakeError) as err:
+        calibrate(_one_pose_turned(2, 30.0), warn=False)
+    assert err.value.mistake == "bad-pose" and err.value.parameter == "base_H_tool[4]", str(err.value)
+    result = calibrate(_one_pose_turned(0, 10.0), warn=False)
+    found = [d for d in result.diagnostics if d.code == "input-mistake"]
+    assert len(found) == 1 and found[0].images == (4,) and found[0].parameters["mistake"] == "bad-pose"
+    assert found[0].parameters["key"] == "base_H_tool[4]"

@@ -95,7 +95,9 @@ def test_a_real_set_with_one_reversed_image_is_named_and_dropped(data_dir):
     bad = reversed_in(problem, 4)
     with pytest.raises(InputMistakeError) as err:
         calibrate(bad, warn=False)
-    assert err.value.parameter == "observations" and err.value.mistake == "reversed-corners"
+    # The library names the Python argument's element (a manifest user is named the image file: test_faults_house).
+    assert err.value.parameter == "observations[4]" and err.value.mistake == "reversed-corners"
+    assert "drop_outlier_images=True does" in str(err.value)
     assert err.value.images == (4,) and "look reversed" in str(err.value) and "robot pose of" not in str(err.value)
     result = calibrate(bad, drop_outlier_images=True, warn=False)
     reference = calibrate(problem.subset([i for i in range(problem.num_images) if i != 4]), warn=False)

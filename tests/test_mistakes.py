@@ -232,7 +232,7 @@ def test_the_library_names_the_mistake_when_start_values_fail():
     """calibrate() on inverted robot poses (seed 0: no start value reproduces the plate poses): the error says why."""
     with pytest.raises(InputMistakeError, match="robot_poses.transform") as info:
         calibrate(_inverted(0))
-    assert "invert every robot pose" in str(info.value)
+    assert "invert every robot pose" in str(info.value) and info.value.parameter == "base_H_tool"
 
 
 def test_the_library_names_the_mistake_when_the_chain_closes_badly():
@@ -242,7 +242,8 @@ def test_the_library_names_the_mistake_when_the_chain_closes_badly():
         result = calibrate(_inverted(2))
     found = [d for d in result.diagnostics if d.code == "input-mistake"]
     assert len(found) == 1 and found[0].severity == "error"
-    assert found[0].parameters["key"] == "robot_poses.transform"
+    # A library user is named the Python argument, in the diagnostic as in the error (the manifest key in the text).
+    assert found[0].parameters["key"] == "base_H_tool" and "robot_poses.transform" in found[0].message
     quiet = calibrate(_inverted(2), diagnose_mistakes=False)  # what the cross-check's folds ask for
     assert all(d.code != "input-mistake" for d in quiet.diagnostics)
 

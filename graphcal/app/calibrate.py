@@ -224,13 +224,17 @@ def _calibrated(dataset, problem, used, options: dict, diagnosis):
     """``(result, problem, alignment)``: the calibration of ``problem``; a mistake the library names in its own words
     (base_H_tool arrays) said in the manifest's; an image stream's offset fitted on the marks (its problem then has
     the robot poses at that offset)."""
+    from graphcal.report.summary import CLI_OPTION_WORDS
+
     try:
         result = run_calibration(problem, options, start=dataset.start)
     except InputMistakeError:
         diagnosis = diagnosis or _chain_test(dataset, used, problem)
         if diagnosis.named:
-            raise diagnosis.error(problem.image_name) from None
+            raise diagnosis.error(problem.image_name, CLI_OPTION_WORDS) from None
         raise
+    # (the chain test of the problem as given, before a stream's offset changes its robot poses)
+    mistake_of = (lambda: diagnosis) if diagnosis is not None else (lambda p=problem: _chain_test(dataset, used, p))
     alignment = getattr(dataset, "time_alignment", None)
     if alignment is not None and not dataset.is_pose_pairs:  # an image stream: the offset on the marks, its sigma
         from graphcal.streams.image_pairs import fit_offset_on_marks
@@ -244,7 +248,23 @@ def _calibrated(dataset, problem, used, options: dict, diagnosis):
             final=lambda p, s: run_calibration(p, options, start=s),
         )
         result, problem, alignment = fit.result, fit.problem, fit.alignment
-    return result, problem, alignment
+    return _mistake_in_manifest_words(result, mistake_of), problem, alignment
+
+
+def _mistake_in_manifest_words(result, mistake_of):
+    """The result with the library's ``input-mistake`` finding (in the Python arguments' words: ``base_H_tool``,
+    ``points_cal``) said in the manifest's: the data set's chain test (``mistake_of()``, run only when there is
+    such a finding) where it names the same mistake in the same images; the library's stands where it does not."""
+    if not any(d.code == "input-mistake" for d in result.diagnostics):
+        return result
+    diagnosis = mistake_of()
+    ours = diagnosis.diagnostic() if diagnosis.named else None
+
+    def same(d) -> bool:
+        return (ours is not None and d.code == "input-mistake" and d.images == ours.images
+                and d.parameters.get("mistake") == ours.parameters["mistake"])  # fmt: skip
+
+    return replace(result, diagnostics=tuple(ours if same(d) else d for d in result.diagnostics))
 
 
 def _calibrated_or_refused(dataset, problem, used, options: dict, before):
@@ -252,13 +272,15 @@ def _calibrated_or_refused(dataset, problem, used, options: dict, before):
     the refusal naming the robot poses the checks before it (``before``: :func:`_checks_before`'s) name: the chain
     of the others singles them out, or the input-pose check names them, as `graphcal check` does (exit 2); else the
     calibration's own error."""
+    from graphcal.report.summary import CLI_OPTION_WORDS
+
     diagnosis, check, named_poses = before
     t0 = time.perf_counter()
     try:
         return (*_calibrated(dataset, problem, used, options, diagnosis), time.perf_counter() - t0)
     except (DegenerateMotionError, NamedPosesError) as exc:
         if named_poses is not None:
-            raise named_poses.error(problem.image_name) from None
+            raise named_poses.error(problem.image_name, CLI_OPTION_WORDS) from None
         raise _poses_named(exc, check, problem) or exc from None
 
 
@@ -300,13 +322,15 @@ def _checks_before(dataset, problem, used, robot, test_chain: bool):
     when not run; a named mistake other than one bad pose is raised), the input check's findings (repeated images,
     the input-pose check; a stream's in its words) and the robot poses that check names (two swapped poses, which
     the chain test's leave-one-out cannot single out), None when it names none or the chain test named a mistake."""
+    from graphcal.report.summary import CLI_OPTION_WORDS
+
     diagnosis = None
     if test_chain and not (problem.camera is not None and problem.camera.is_telecentric):
         diagnosis = _chain_test(dataset, used, problem)
         # One bad pose (or one image's reversed corners) leaves the others to calibrate: the calibration names it
         # (an error-severity diagnostic), or drops it (--drop-outlier-images).
         if diagnosis.named and diagnosis.cause.mistake not in _ONE_IMAGE:
-            raise diagnosis.error(problem.image_name)
+            raise diagnosis.error(problem.image_name, CLI_OPTION_WORDS)
     check = repeat_check(dataset, used) + (input_pose_check(problem, robot) if robot is not None else [])
     named_poses = _named_poses(dataset, problem, check) if diagnosis is not None and not diagnosis.named else None
     if getattr(dataset, "time_alignment", None) is not None:  # camera samples, not images: in their words

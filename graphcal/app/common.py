@@ -120,14 +120,20 @@ def chain_test(dataset, used, cam_H_cal, turns=None, named_only: bool = False):
     Returns
     -------
     graphcal.mistakes.Diagnosis
-        Its images are positions in ``used``.
+        Its images are positions in ``used``; its key the manifest's (one image's reversed corners: that image's
+        file, relative to the data set's folder).
     """
     from graphcal.datasets.readings import alternative_readings, manifest_keys
     from graphcal.mistakes import diagnose
 
     readings = [r.subset(used) for r in alternative_readings(dataset)]
-    return diagnose(dataset.setup, dataset.base_H_tool[list(used)], cam_H_cal, readings=readings,
-                    keys=manifest_keys(dataset), turns=turns, named_only=named_only)  # fmt: skip
+    diagnosis = diagnose(dataset.setup, dataset.base_H_tool[list(used)], cam_H_cal, readings=readings,
+                         keys=manifest_keys(dataset), turns=turns, named_only=named_only)  # fmt: skip
+    cause = diagnosis.cause
+    if cause is not None and cause.mistake == "reversed-corners" and len(cause.images) == 1:
+        # No manifest key orders an image's corners: the key a manifest user acts on is that image's file.
+        return diagnosis.with_key(dataset.image_label(used[cause.images[0]]))
+    return diagnosis
 
 
 def plain_options(options: Mapping[str, Any]) -> dict:
