@@ -51,7 +51,7 @@ sys.path.insert(0, str(REPO / "bench"))
 
 from _machine import cpu_model, git_state, load_average  # noqa: E402
 
-from graphcal import mistakes  # noqa: E402
+from graphcal import explanations, mistakes  # noqa: E402
 from graphcal.datasets import load_dataset  # noqa: E402
 from graphcal.datasets.readings import halcon_readings, quaternion_order_reading  # noqa: E402
 from graphcal.initialize import plate_poses  # noqa: E402
@@ -327,9 +327,9 @@ def main(argv=None) -> int:
     out(f"# bench/diagnosis.py: {time.strftime('%Y-%m-%d %H:%M')}, {cpu_model()}, load {load_average()}")
     out(f"# {git_state()}")
     out(
-        f"# criterion: RATIO {mistakes.RATIO}, GUARD {mistakes.GUARD}, LEAD {mistakes.LEAD}, OUTLIER "
-        f"{mistakes.OUTLIER}, floors {math.degrees(mistakes.ROTATION_FLOOR):.3g} deg / "
-        f"{1e3 * mistakes.TRANSLATION_FLOOR:.3g} mm"
+        f"# criterion: RATIO {explanations.RATIO}, GUARD {explanations.GUARD}, LEAD {explanations.LEAD}, OUTLIER "
+        f"{explanations.OUTLIER}, floors {math.degrees(explanations.ROTATION_FLOOR):.3g} deg / "
+        f"{1e3 * explanations.TRANSLATION_FLOOR:.3g} mm"
     )
     sets: dict = {"demo": None}
     if not args.quick:

@@ -5,11 +5,12 @@ The chain test (:mod:`graphcal.mistakes`) leaves one image out at a time: two sw
 leave a wrong pose in every such fit, and nothing stands out. The input-pose check
 (:mod:`graphcal.input_check`) names such images from their pose pairs alone ('input-pose-image'). This module tests
 its finding on the chain: the images named are left out together, and the finding holds when the chain of the
-others passes the chain test's criterion against the chain as given (:meth:`graphcal.mistakes.Explanation.passes`:
-one RMS :data:`~graphcal.mistakes.RATIO` times better, above its floor as given, the other at most
-:data:`~graphcal.mistakes.GUARD` times worse) and misses every named image as the chain test's one bad pose must be
-missed (:data:`~graphcal.mistakes.OUTLIER` times the others' RMS, and :data:`~graphcal.mistakes.BAD_POSE_ROTATION`
-or :data:`~graphcal.mistakes.BAD_POSE_TRANSLATION`). ``graphcal calibrate`` then refuses, naming them, as
+others passes the chain test's criterion against the chain as given (:meth:`graphcal.explanations.Explanation.passes`:
+one RMS :data:`~graphcal.explanations.RATIO` times better, above its floor as given, the other at most
+:data:`~graphcal.explanations.GUARD` times worse) and misses every named image as the chain test's one bad pose must
+be missed (:data:`~graphcal.explanations.OUTLIER` times the others' RMS, and
+:data:`~graphcal.explanations.BAD_POSE_ROTATION` or :data:`~graphcal.explanations.BAD_POSE_TRANSLATION`).
+``graphcal calibrate`` then refuses, naming them, as
 ``graphcal check`` names them (docs/cli.md, "check and calibrate on the same data").
 
 Frames and units as in :mod:`graphcal.mistakes`: ``base_H_tool`` and ``cam_H_cal`` (M, 4, 4), metres.
@@ -31,15 +32,15 @@ from graphcal.chain_fit import (
     number_words,
     rotation_angle_of,
 )
-from graphcal.mistakes import (
+from graphcal.explanations import (
     BAD_POSE_ROTATION,
     BAD_POSE_TRANSLATION,
     OUTLIER,
     ROTATION_FLOOR,
     TRANSLATION_FLOOR,
-    Diagnosis,
     Explanation,
 )
+from graphcal.mistakes import Diagnosis
 
 __all__ = ["FEWEST_KEPT", "check_named_poses"]
 

@@ -152,7 +152,7 @@ def fit_chain(
 
     ``give_up``: (rotation rad, translation m) or None: a fit that after its first round closes worse than that,
     by the first round's own measure (the rotation RMS at the plate's distance and the translation RMS, added in
-    squares, as that round weighs them), is not refined further (:data:`graphcal.mistakes.HOPELESS`: a reading
+    squares, as that round weighs them), is not refined further (:data:`graphcal.explanations.HOPELESS`: a reading
     that far from closing cannot be named)."""
     middles, cam_H_cal = np.asarray(middles, dtype=float), np.asarray(cam_H_cal, dtype=float)
     digest = hashlib.blake2b(middles.tobytes(), digest_size=16)

@@ -59,7 +59,7 @@ def reversed_images(problem, poses, images) -> tuple:
     """The images among ``images`` whose corners look reversed against a calibration of the others: the chain
     ``poses[x] @ A_i @ poses[z]`` (``poses`` by the problem's unknown names, metres) misses the image's plate pose
     (PnP) grossly but meets it turned (:func:`plate_turn`) within the chain test's bad-pose bounds
-    (:data:`graphcal.mistakes.BAD_POSE_ROTATION`, :data:`~graphcal.mistakes.BAD_POSE_TRANSLATION`)."""
+    (:data:`graphcal.explanations.BAD_POSE_ROTATION`, :data:`~graphcal.explanations.BAD_POSE_TRANSLATION`)."""
     from graphcal.chain_fit import rotation_angle_of
     from graphcal.explanations import BAD_POSE_ROTATION, BAD_POSE_TRANSLATION
     from graphcal.initialize import plate_poses

@@ -45,6 +45,9 @@ parameters fitted (``sqrt(3 sum / (3 M - p / 2))``). A reading is named only whe
 * every other reading that passes is at least :data:`LEAD` times weaker (by the geometric mean of its two ratios):
   otherwise both are reported and neither is named.
 
+The constants named above, and the records a reading is fitted into, are :mod:`graphcal.explanations`'; the
+readings themselves :mod:`graphcal.mistake_readings`'.
+
 Frames and units: ``base_H_tool`` (M, 4, 4) maps tool coordinates into the robot base, ``cam_H_cal`` (M, 4, 4) the
 plate into the camera, both in metres; closures in radians and metres, messages in degrees and millimetres.
 """
@@ -70,18 +73,12 @@ from graphcal.chain_fit import (
 from graphcal.diagnostics import Diagnostic
 from graphcal.errors import InputError, InputMistakeError
 from graphcal.explanations import (
-    BAD_POSE_ROTATION,
-    BAD_POSE_TRANSLATION,
     GUARD,
     HOPELESS,
     LEAD,
-    OUTLIER,
     RATIO,
     ROTATION_FLOOR,
     TRANSLATION_FLOOR,
-    TRANSLATION_GAIN,
-    UNEXPLAINED_ROTATION,
-    UNEXPLAINED_TRANSLATION,
     Explanation,
     ManifestKeys,
     Reading,
@@ -95,28 +92,8 @@ from graphcal.mistake_readings import (
     scaled_reading,
 )
 
-# The criteria and the records are graphcal.explanations', the readings graphcal.mistake_readings'; importable here.
-__all__ = [
-    "ROTATION_FLOOR",
-    "TRANSLATION_FLOOR",
-    "RATIO",
-    "UNEXPLAINED_TRANSLATION",
-    "TRANSLATION_GAIN",
-    "UNEXPLAINED_ROTATION",
-    "GUARD",
-    "LEAD",
-    "OUTLIER",
-    "BAD_POSE_ROTATION",
-    "BAD_POSE_TRANSLATION",
-    "HOPELESS",
-    "MISTAKES",
-    "Closure",
-    "Reading",
-    "ManifestKeys",
-    "Explanation",
-    "Diagnosis",
-    "diagnose",
-]
+# The records diagnose takes and returns (graphcal.explanations', graphcal.chain_fit's), importable here too.
+__all__ = ["MISTAKES", "Reading", "ManifestKeys", "Explanation", "Closure", "Diagnosis", "diagnose"]
 
 #: The mistakes :func:`diagnose` can name, by code (readings add their own, e.g. ``'angles-radians'``).
 MISTAKES = {

@@ -4,7 +4,7 @@
 - scipy's version comes from their installed metadata without importlib.metadata;
 - gtsam's shared library is mapped in a thread, no module imported there (graphcal.app.preload);
 - YAML documents are read by libyaml's parser with the same strict checks (graphcal.io.yaml_text);
-- a chain reading's fit that cannot pass stops after its first round (graphcal.mistakes.HOPELESS): the same named
+- a chain reading's fit that cannot pass stops after its first round (graphcal.explanations.HOPELESS): the same named
   mistakes, and the as-given fit is never cut short.
 """
 

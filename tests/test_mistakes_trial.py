@@ -23,9 +23,10 @@ from graphcal.datasets import load_dataset
 from graphcal.datasets.readers.controllers import EulerConvention
 from graphcal.datasets.readings import controller_readings
 from graphcal.diagnostics import Diagnostic
+from graphcal.explanations import RATIO, ROTATION_FLOOR, TRANSLATION_FLOOR, UNEXPLAINED_ROTATION, Explanation
 from graphcal.initialize import plate_poses
 from graphcal.input_check import input_pose_diagnostics
-from graphcal.mistakes import RATIO, ROTATION_FLOOR, TRANSLATION_FLOOR, UNEXPLAINED_ROTATION, Explanation, diagnose
+from graphcal.mistakes import diagnose
 from graphcal.synthetic import make_scene
 
 REPO = Path(__file__).resolve().parents[1]

@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 import pytest
 
-from graphcal import chain_fit, mistakes
+from graphcal import chain_fit, explanations, mistakes
 from graphcal.chain_fit import chain_middles, fit_chain, rotation_floor
 from graphcal.synthetic import make_scene
 
@@ -110,7 +110,7 @@ def test_a_healthy_set_skips_the_pairings():
     setup, poses, plates = _mistaken("healthy", 3)
     chain_fit._FITS.clear()
     quick = mistakes.diagnose(setup, poses, plates, named_only=True)
-    assert quick.given is not None and quick.given.rotation > mistakes.ROTATION_FLOOR  # (the readings were tried)
+    assert quick.given is not None and quick.given.rotation > explanations.ROTATION_FLOOR  # (the readings were tried)
     skipped = {e.mistake for e in quick.tested if e.closure is None}
     assert "pairing-reversed" in skipped and "pairing-shifted" in skipped
     assert not quick.named
