@@ -80,7 +80,11 @@ def flipped_reading(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys, give
             closure,
         )  # fmt: skip
     also, key = "", "setup"
-    if keys.pose_pairs:
+    if keys.pose_pairs and keys.plate_key == "observations":  # PoseObservation arrays handed to the library
+        also = (", or invert every PoseObservation's cam_H_cal (it takes the target in the camera frame, OpenCV's "
+                "target2cam; the pose pairs cannot tell these two apart)")  # fmt: skip
+        key = "setup or observations"
+    elif keys.pose_pairs:
         flipped = "target_H_cam" if (keys.target_transform or "cam_H_target") == "cam_H_target" else "cam_H_target"
         also = f", or target_poses.transform: {flipped} (the pose pairs cannot tell these two apart)"
         key = "setup or target_poses.transform"
@@ -118,7 +122,11 @@ def scaled_reading(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys, give_
                 fix, closure,
             )  # fmt: skip
         actual = "mm" if s > 1 else "m"
-        if keys.pose_pairs:
+        if keys.pose_pairs and keys.plate_key == "observations":  # PoseObservation arrays handed to the library
+            factor = 0.001 if actual == "mm" else 1000.0
+            key, fix = "observations", (f"multiply the PoseObservations' cam_H_cal translations by {factor:g} (the "
+                                        "library takes metres)")  # fmt: skip
+        elif keys.pose_pairs:
             key, fix = "target_poses.unit", f"set target_poses.unit: {actual}"
         elif keys.plate_unit is not None:
             key, fix = "target.unit", f"set target.unit: {actual} (or give {keys.plate_key} in {keys.plate_unit})"
@@ -130,7 +138,7 @@ def scaled_reading(setup: str, base_H_tool, cam_H_cal, keys: ManifestKeys, give_
         return Explanation(
             "plate-unit", key,
             f"the {plate_side} lengths look like {_unit_words(actual)}, not {_unit_words(_other(actual))} (read "
-            f"so, the plate is {number_words(depth)} m from the camera)",
+            f"so, the {'target' if keys.pose_pairs else 'plate'} is {number_words(depth)} m from the camera)",
             fix, closure, lengths=1.0 / s,
         )  # fmt: skip
     factor = 1.0 / s  # on the plate's lengths

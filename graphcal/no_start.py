@@ -21,8 +21,10 @@ from graphcal.problem import HandEyeProblem
 
 __all__ = ["explained", "array_diagnosis"]
 
-# Arrays handed to the library: the plate's lengths are points_cal's, the pairing is the arrays' order.
+# Arrays handed to the library: the plate's lengths are points_cal's, the pairing is the arrays' order; pose pairs
+# (PoseObservation): the target poses are the observations' cam_H_cal.
 _ARRAY_KEYS = ManifestKeys(plate_key="points_cal", pairing="the order of base_H_tool against observations")
+_POSE_PAIR_KEYS = ManifestKeys(plate_key="observations", pairing=_ARRAY_KEYS.pairing, pose_pairs=True)
 # The chain test's keys in the Python arguments' words (the manifest key, where the sentence names one, beside it).
 _PYTHON_WORDS = {
     "robot_poses.unit": "base_H_tool",
@@ -52,7 +54,8 @@ def array_diagnosis(problem: HandEyeProblem, cam_H_cal: np.ndarray) -> Diagnosis
     cause it names keyed by the Python argument to change (``base_H_tool``, ``base_H_tool[k]`` for one image's
     robot pose, ``observations[k]`` for its marks, ``points_cal``, ``setup``), in its error and its diagnostic."""
     readings = quaternion_readings(problem.base_H_tool)
-    diagnosis = diagnose(problem.setup, problem.base_H_tool, cam_H_cal, readings=readings, keys=_ARRAY_KEYS,
+    keys = _ARRAY_KEYS if problem.mark_images else _POSE_PAIR_KEYS
+    diagnosis = diagnose(problem.setup, problem.base_H_tool, cam_H_cal, readings=readings, keys=keys,
                          turns=plate_turns(problem))  # fmt: skip
     return diagnosis.with_key(_python_key(diagnosis.cause)) if diagnosis.named else diagnosis
 

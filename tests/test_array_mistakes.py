@@ -176,3 +176,29 @@ def test_one_bad_pose_is_named_by_its_array_element_in_the_error_and_in_the_diag
     found = [d for d in result.diagnostics if d.code == "input-mistake"]
     assert len(found) == 1 and found[0].images == (4,) and found[0].parameters["mistake"] == "bad-pose"
     assert found[0].parameters["key"] == "base_H_tool[4]"
+
+
+@pytest.mark.parametrize(
+    "mistake, parameter, phrase",
+    [
+        ("mm", "observations", "multiply the PoseObservations' cam_H_cal translations by 0.001"),
+        ("inverted", "setup or observations", "invert every PoseObservation's cam_H_cal"),
+    ],
+)
+def test_pose_pair_mistakes_name_the_pose_observations(mistake, parameter, phrase):
+    # A trial (OpenCV's target2cam habits): target poses in mm were told to "multiply points_cal", which a
+    # PoseObservation has none of; inverted target poses got only "set setup: stationary".
+    from graphcal.problem import PoseObservation
+
+    scene = make_scene("moving", num_images=12, seed=7)
+    targets = [np.array(c, dtype=float) for c in scene.cam_H_cal]
+    if mistake == "mm":
+        for t in targets:
+            t[:3, 3] *= 1000.0
+    else:
+        targets = [np.linalg.inv(t) for t in targets]
+    problem = HandEyeProblem("moving", None, [PoseObservation(t) for t in targets], scene.problem.base_H_tool)
+    with pytest.raises(InputMistakeError) as caught:
+        calibrate(problem)
+    assert caught.value.parameter == parameter and phrase in str(caught.value), str(caught.value)
+    assert "points_cal" not in str(caught.value) and "target_poses." not in str(caught.value)
