@@ -232,6 +232,32 @@ def test_the_eth_streams_align_and_beat_nearest_stamp_pairing(eth):
         assert np.sqrt(np.mean(interpolated[:, part] ** 2)) < np.sqrt(np.mean(nearest[:, part] ** 2))
 
 
+def test_a_clock_offset_beyond_the_search_range_is_named(data_dir, tmp_path):
+    # A trial: the camera clock 1.5 s late, the search to 0.5 s: the refusal named the streams' files, transform,
+    # quaternion order and unit, not the search range, whose end the coarse search's best (-463.8 ms) had reached.
+    import shutil
+    from pathlib import Path
+
+    from graphcal.datasets import load_dataset
+    from graphcal.errors import GraphcalError
+
+    source = data_dir / "ethz_robot_arm_real_timeseries"
+    if not source.is_dir():
+        pytest.skip(f"{source} not found")
+    folder = tmp_path / "eth"
+    shutil.copytree(source, folder)
+    target = folder / "robot_arm_complete_bag_color_and_ir_target_ir.csv"
+    rows = [line.split(",") for line in target.read_text().splitlines()]
+    target.write_text("\n".join(",".join([repr(float(r[0]) + 1.5)] + r[1:]) for r in rows) + "\n")
+    manifest = Path(__file__).parent.parent / "examples/datasets/ethz_robot_arm_real_timeseries.yaml"
+    with pytest.raises(GraphcalError) as caught:
+        load_dataset(folder, manifest=manifest)
+    said = str(caught.value)
+    assert "do not fit one hand-eye chain" in said, said
+    assert "and that the clocks' offset lies within time_alignment.search_range [-0.5, 0.5] s" in said, said
+    assert "is near its end: widen it" in said, said
+
+
 def test_rotation_speeds_over_a_longer_baseline_keep_a_steady_speed():
     """A steady turn (0.5 rad/s about one axis, 50 Hz): every baseline gives 0.5 rad/s (to 1e-9, rounding)."""
     times = np.arange(0.0, 4.0, 0.02)

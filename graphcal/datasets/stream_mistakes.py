@@ -64,10 +64,12 @@ def stream_chain_test(setup: str, robot, target, offset: float, used, manifest=N
 
 
 def check_stream_chain(
-    setup: str, robot, target, offset: float, used, manifest, where: ManifestPlace, target_key: str = "target_poses"
-) -> Diagnosis:
+    setup: str, robot, target, offset: float, used, manifest, where: ManifestPlace, target_key: str = "target_poses",
+    range_note: str = "",
+) -> Diagnosis:  # fmt: skip
     """:func:`stream_chain_test`, raising when the inputs cannot be aligned (``target_key``: the manifest key of
-    the target stream, ``image_stream`` for the PnP poses of an image stream).
+    the target stream, ``image_stream`` for the PnP poses of an image stream). ``range_note``: what the refusal
+    of a chain that does not close adds about the search range (:func:`graphcal.streams.coarse.range_words`).
 
     Raises
     ------
@@ -93,7 +95,7 @@ def check_stream_chain(
             f"the robot and target streams do not fit one hand-eye chain: paired at the coarse offset "
             f"{1e3 * offset:+.1f} ms, {len(pick)} camera samples close it to {given.words()} (RMS), and "
             f"{diagnosis.note}. Check that both streams are of one rigid motion (setup, robot_poses and "
-            f"{target_key}: their files, transform, quaternion_order and unit)",
+            f"{target_key}: their files, transform, quaternion_order and unit){range_note}",
         )
     return diagnosis
 

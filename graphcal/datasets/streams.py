@@ -105,6 +105,7 @@ def stream_pairs(
     """
     from graphcal.datasets.stream_mistakes import check_stream_chain
     from graphcal.streams import PoseStream, align_streams, coarse_offset, select_samples
+    from graphcal.streams.coarse import range_words
 
     options = alignment_options(spec, where)
     try:
@@ -121,7 +122,8 @@ def stream_pairs(
         raise _named(exc, where) from None
     used = select_samples(robot, target, coarse.seconds, options.limits, coarse.jumps).used
     if len(used) >= 3:  # (fewer: align_streams says how many it needs and why they were left out)
-        check_stream_chain(setup, robot, target, coarse.seconds, used, manifest, where)
+        check_stream_chain(setup, robot, target, coarse.seconds, used, manifest, where,
+                           range_note=range_words(coarse, "time_alignment.search_range"))  # fmt: skip
     try:
         return align_streams(setup, robot, target, options, coarse=coarse)
     except InputError as exc:

@@ -29,7 +29,7 @@ from graphcal.engine.terms.interpolated_poses import InterpolatedPosesTerm
 from graphcal.errors import InputError, NotConvergedError
 from graphcal.initialize import closed_form_start
 from graphcal.pose import PoseType
-from graphcal.streams.coarse import CoarseOffset, coarse_offset
+from graphcal.streams.coarse import CoarseOffset, coarse_offset, range_words
 from graphcal.streams.selection import Selection, SelectionLimits, select_samples
 from graphcal.streams.stream import PoseStream
 from graphcal.streams.uncertainty import StreamCovariance, hac_covariance, sample_jacobians
@@ -275,11 +275,13 @@ def _middles(setup: str, base_H_tool: np.ndarray) -> np.ndarray:
     return np.linalg.inv(base_H_tool) if setup == "moving" else base_H_tool
 
 
-def _refuse_an_open_chain(setup, robot, target, offset, used) -> None:
-    """Raise when the pairs at the coarse offset close the chain worse than GROSS_ROTATION / GROSS_TRANSLATION."""
+def _refuse_an_open_chain(setup, robot, target, coarse, used) -> None:
+    """Raise when the pairs at the coarse offset (``coarse``: its CoarseOffset) close the chain worse than
+    GROSS_ROTATION / GROSS_TRANSLATION."""
     from graphcal.chain_fit import chain_middles, fit_as_given
 
     pick = used[np.unique(np.linspace(0, len(used) - 1, min(len(used), _CLOSURE_SAMPLES)).astype(int))]
+    offset = coarse.seconds
     b = robot.interpolate(target.times[pick] - offset)
     closure = fit_as_given(chain_middles(setup, b), target.poses[pick])
     if closure is not None and (closure.rotation > GROSS_ROTATION or closure.translation > GROSS_TRANSLATION):
@@ -288,7 +290,8 @@ def _refuse_an_open_chain(setup, robot, target, offset, used) -> None:
             f"the robot and target streams do not fit one hand-eye chain: paired at the coarse offset "
             f"{1e3 * offset:+.1f} ms, {len(pick)} camera samples close it to {closure.words()} (RMS): check each "
             "stream's direction (base_H_tool, cam_H_target), quaternion order and length unit, and the setup "
-            "(graphcal.mistakes.diagnose names the usual mistakes)",
+            "(graphcal.mistakes.diagnose names the usual mistakes)"
+            + range_words(coarse, "AlignmentOptions.search_range"),
         )
 
 
@@ -359,7 +362,7 @@ def align_streams(
     selection = select_samples(robot, target, coarse.seconds, opt.limits, coarse.jumps)
     if len(selection.used) < MIN_SAMPLES:
         raise _too_few_samples(robot, selection, coarse)
-    _refuse_an_open_chain(setup, robot, target, coarse.seconds, selection.used)
+    _refuse_an_open_chain(setup, robot, target, coarse, selection.used)
     x, z = _start(setup, robot, target, coarse.seconds, selection.used)
     fit = _fitted(setup, robot, target, selection.used, x, z, coarse.seconds, opt)
     return _alignment(setup, robot, target, coarse, selection, fit, opt.drift)

@@ -17,7 +17,7 @@ from graphcal.errors import InputError
 from graphcal.streams.screening import jump_samples
 from graphcal.streams.stream import PoseStream
 
-__all__ = ["CoarseOffset", "coarse_offset", "smoothed_speeds", "usable_offsets"]
+__all__ = ["CoarseOffset", "coarse_offset", "smoothed_speeds", "usable_offsets", "range_words"]
 
 # The correlation grid's step: half the faster stream's period, at most 5 ms (the parabola refines below it).
 _MAX_GRID_STEP = 5e-3
@@ -60,6 +60,19 @@ class CoarseOffset:
     searched: tuple = (-np.inf, np.inf)
     search_range: tuple = (-np.inf, np.inf)
     jumps: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+
+
+def range_words(coarse: CoarseOffset, key: str) -> str:
+    """What a refusal at the coarse offset adds about the search range, after its "Check that ..." (``key``: the
+    range's name for the reader, e.g. ``time_alignment.search_range``): a clock offset outside it pairs the wrong
+    samples, which no other mistake explains; said louder when the best offset lies in the outer tenth of the
+    offsets searched (a trial: the camera clock 1.5 s late, the search to 0.5 s, the best at -463.8 ms)."""
+    lo, hi = coarse.searched
+    a, b = coarse.search_range
+    words = f", and that the clocks' offset lies within {key} [{a:g}, {b:g}] s"
+    if min(coarse.seconds - lo, hi - coarse.seconds) < 0.1 * (hi - lo):
+        words += f" (the coarse search's best, {1e3 * coarse.seconds:+.1f} ms, is near its end: widen it)"
+    return words
 
 
 def smoothed_speeds(stream: PoseStream, window: float, span: float = SPEED_SPAN) -> tuple[np.ndarray, np.ndarray]:
