@@ -74,7 +74,7 @@ from graphcal.sandwich import (  # noqa: F401  (the budget's sandwich, importabl
     sandwich_of_normals,
     sandwich_parts,
 )
-from graphcal.transforms import adjoints, log_se3
+from graphcal.transforms import log_se3
 
 __all__ = [
     "PER_IMAGE_ALPHA",
@@ -351,6 +351,11 @@ class ImageSystems:
         frame, [rot, trans]).
     own : (M, 4, 4) float
         The images' own plate pose fits ``cam_H_cal`` (``Exp(d_i) C_i``).
+    own_batch : graphcal.engine.chain_batch.ChainBatch or None
+        The plain batch the own fits ran on, when its last evaluation is their last linearisation with its rows
+        kept (``own_batch.last_rows``: the poses their last step, below 1e-12, started from, and the rows
+        there); the camera-alone test's Gram matrix reads them (:func:`graphcal.model_choice.intrinsics_tests`).
+        None otherwise (not converged, images in several blocks, merged or subset systems).
     """
 
     chain_sq: np.ndarray
@@ -361,6 +366,7 @@ class ImageSystems:
     T: np.ndarray
     robot_map: np.ndarray
     own: np.ndarray
+    own_batch: object = field(default=None, repr=False, compare=False)
 
     @functools.cached_property
     def full_rank(self) -> bool:
@@ -442,13 +448,16 @@ def image_systems(batch, chain, x_value, z_value, starts: np.ndarray | None = No
     n_images = batch.num_images
     info = np.einsum("mki,mkj->mij", upper, upper)
     cols = []
+    # (The batch's adjoints at the solution, Ad(X) and Ad(C_i), where it evaluated the Jacobians; a free Pose3's
+    # tangent Jacobian is the identity: no product with it.)
     if batch.jx is not None:
-        cols.append(np.broadcast_to(batch.ad_x @ batch.jx, (n_images, 6, batch.jx.shape[1])))
+        jx = batch.ad_x if batch.x.kind == "pose3" else batch.ad_x @ batch.jx
+        cols.append(np.broadcast_to(jx, (n_images, 6, jx.shape[1])))
     if batch.jz is not None:
-        cols.append(batch.ad_c @ batch.jz)
+        cols.append(batch.ad_c if batch.z.kind == "pose3" else batch.ad_c @ batch.jz)
     tangent = np.concatenate(cols, axis=2) if cols else np.zeros((n_images, 6, 0))
     c = batch.chain_matrices(x_value, z_value).copy()
-    robot_map = adjoints(c) @ chain.robot_tangent_map(batch.z.matrix(z_value), chain.base_H_tool)
+    robot_map = _robot_map(batch, chain, z_value)
     chain_sq = np.array(batch.sq_norms, dtype=float)
     own, floor_sq = batch.own_fits(x_value, z_value, start=starts)
     # The step from the chain to the own fit, camera frame: own = Exp(d) C.
@@ -462,7 +471,26 @@ def image_systems(batch, chain, x_value, z_value, starts: np.ndarray | None = No
         T=np.ascontiguousarray(tangent),
         robot_map=robot_map,
         own=own,
+        own_batch=batch if batch.last_rows is not None else None,  # (kept only where they converged)
     )
+
+
+def _robot_map(batch, chain, z_value) -> np.ndarray:
+    """(M, 6, 6) ``d xi_C / d eps`` in the camera frame: how each image's plate pose ``C_i = X A_i Z`` (left
+    perturbation) moves when its robot pose ``T_i`` moves to ``T_i Exp(eps)`` (tool frame), at the batch's
+    solution. Moving camera, ``A_i = inv(T_i)``: ``Ad(C_i) (-Ad(inv(Z) T_i)) = -Ad(X)`` for every image (one
+    adjoint instead of M products; the same map to rounding, 1e-16 relative); otherwise (a stationary camera, or
+    middles that are not the chain's) ``Ad(C_i)`` times :meth:`graphcal.problem.RobotChain.robot_tangent_map`."""
+    m = batch.num_images
+    if (
+        chain.moving
+        and np.array_equal(batch.rot_a, chain.middles[:, :3, :3])
+        and np.array_equal(batch.trans_a, chain.middles[:, :3, 3])
+    ):
+        out = np.empty((m, 6, 6))
+        np.negative(batch.ad_x, out=out)
+        return out
+    return batch.ad_c @ chain.robot_tangent_map(batch.z.matrix(z_value), chain.base_H_tool)
 
 
 def per_image_test(systems: ImageSystems, alpha: float = PER_IMAGE_ALPHA, extra: int = 0) -> ComponentTest:

@@ -171,36 +171,62 @@ def pinhole_parameter_jacobian(camera, x, y, z, names) -> np.ndarray | None:
     if any(n not in PINHOLE_PARAMETERS for n in names):
         return None
     zok = z > 0.0
-    iz = 1.0 / (z if zok.all() else np.where(zok, z, 1.0))  # (the projection's placeholder behind the camera)
+    iz = 1.0 / (z if np.logical_and.reduce(zok) else np.where(zok, z, 1.0))  # (the projection's placeholder behind)
     xn = x * iz
     yn = y * iz
     r2 = xn * xn + yn * yn
     xy2 = 2.0 * xn * yn
     fx, fy = camera.fx, camera.fy
-    out = np.zeros((len(names), 2, xn.size))
+    k1, k2, k3, p1, p2 = camera.k1, camera.k2, camera.k3, camera.p1, camera.p2
+    # Terms two parameters share, each formed once (the same operations in the same order as each would form it:
+    # the same bits): the radial factor, r^2 + 2 x'^2, r^2 + 2 y'^2, r^4.
+    shared: dict = {}
+
+    def term(key: str) -> np.ndarray:
+        if key not in shared:
+            if key == "radial":
+                shared[key] = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+            elif key == "rx":
+                shared[key] = r2 + 2.0 * xn * xn
+            elif key == "ry":
+                shared[key] = r2 + 2.0 * yn * yn
+            else:  # r4
+                shared[key] = r2 * r2
+        return shared[key]
+
+    # (Without distortion x'' = x', y'' = y': the radial factor is 1 and the tangential terms 0, exactly.)
+    undistorted = not (k1 or k2 or k3 or p1 or p2)
+    out = np.empty((len(names), 2, xn.size))
     for row, name in enumerate(names):
         px, py = out[row]
-        if name in ("fx", "fy"):
-            k1, k2, k3, p1, p2 = camera.k1, camera.k2, camera.k3, camera.p1, camera.p2
-            radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
-            if name == "fx":  # x'' = x' R + 2 p1 x' y' + p2 (r^2 + 2 x'^2)
-                np.multiply(xn, radial, out=px)
-                px += p1 * xy2 + p2 * (r2 + 2.0 * xn * xn)
-            else:  # y'' = y' R + p1 (r^2 + 2 y'^2) + 2 p2 x' y'
-                np.multiply(yn, radial, out=py)
-                py += p1 * (r2 + 2.0 * yn * yn) + p2 * xy2
+        if name == "fx":  # x'' = x' R + 2 p1 x' y' + p2 (r^2 + 2 x'^2)
+            if undistorted:
+                px[:] = xn
+            else:
+                np.multiply(xn, term("radial"), out=px)
+                px += p1 * xy2 + p2 * term("rx")
+            py.fill(0.0)
+        elif name == "fy":  # y'' = y' R + p1 (r^2 + 2 y'^2) + 2 p2 x' y'
+            px.fill(0.0)
+            if undistorted:
+                py[:] = yn
+            else:
+                np.multiply(yn, term("radial"), out=py)
+                py += p1 * term("ry") + p2 * xy2
         elif name == "cx":
-            px[:] = 1.0
+            px.fill(1.0)
+            py.fill(0.0)
         elif name == "cy":
-            py[:] = 1.0
+            px.fill(0.0)
+            py.fill(1.0)
         elif name in ("k1", "k2", "k3"):
-            w = r2 if name == "k1" else r2 * r2 if name == "k2" else r2 * r2 * r2
+            w = r2 if name == "k1" else term("r4") if name == "k2" else term("r4") * r2
             np.multiply(xn, fx * w, out=px)
             np.multiply(yn, fy * w, out=py)
         elif name == "p1":
             np.multiply(xy2, fx, out=px)
-            np.multiply(r2 + 2.0 * yn * yn, fy, out=py)
+            np.multiply(term("ry"), fy, out=py)
         else:  # p2
-            np.multiply(r2 + 2.0 * xn * xn, fx, out=px)
+            np.multiply(term("rx"), fx, out=px)
             np.multiply(xy2, fy, out=py)
     return out
