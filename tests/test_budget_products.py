@@ -290,6 +290,10 @@ def test_pose_labels_are_the_former_ones():
 
 
 def test_the_camera_tests_batch_shares_the_solve_s_marks_and_leaves_them_as_they_were(monkeypatch):
+    """The camera tests on the solve's shared marks against a batch built from the term, as before. The built
+    route also forms the camera-alone Gram matrix at the own fits' poses, as before, where the shared one reads
+    the own fits' last rows (session 11, branch s11-after): that statistic and p-value within 1e-8 relative
+    (measured 1.3e-11 at most, tests/test_after_routes.py), the camera-in-chain test the same bits."""
     problem = _pinhole(12, 5)
     captured = {}
     tests = model_choice.intrinsics_tests
@@ -301,6 +305,7 @@ def test_the_camera_tests_batch_shares_the_solve_s_marks_and_leaves_them_as_they
         with monkeypatch.context() as m:  # the batch built from the term, as before
             m.setattr(model_choice.IntrinsicsChainBatch, "sharing", None)
             m.setattr(model_choice, "_camera_batch", _built_camera_batch)
+            m.setattr(model_choice, "_own_gram", lambda batch, systems, model: batch.gram_at_poses(systems.own))
             captured["built"] = tests(marks, solution, fit, assessment)
         return out
 
@@ -310,7 +315,11 @@ def test_the_camera_tests_batch_shares_the_solve_s_marks_and_leaves_them_as_they
     for key, value in captured["before"].items():
         assert np.array_equal(getattr(batch, key), value, equal_nan=True), key
     for a, b in zip(captured["built"], shared):
-        assert (a.statistic, a.p_value) == (b.statistic, b.p_value)
+        if a.label == "camera alone":
+            assert abs(a.statistic - b.statistic) <= 1e-8 * abs(b.statistic), (a.statistic, b.statistic)
+            assert abs(a.p_value - b.p_value) <= 1e-8 * abs(b.p_value), (a.p_value, b.p_value)
+        else:
+            assert (a.statistic, a.p_value) == (b.statistic, b.p_value)
 
 
 def _built_camera_batch(marks, solution, model):

@@ -277,7 +277,12 @@ class IntrinsicsChainBatch(ChainBatch):
         if planes is None:
             return None
         self._shared_rows, self._key = None, None
-        planes *= self.model.scales[:, None, None]  # d c / d v = the scales
+        # d c / d v = the scales; a scale of one leaves its parameter's columns as they are (only the span between
+        # the first and the last other scale is multiplied: the same products).
+        other_scales = np.flatnonzero(self.model.scales != 1.0)
+        if len(other_scales):
+            span = slice(int(other_scales[0]), int(other_scales[-1]) + 1)
+            planes[span] *= self.model.scales[span, None, None]
         root = self._sqrt_weights
         roots = [root if v.all() else np.where(v, root, 0.0) for v in (self.valid, other.valid)]
         if self.sigma != 1.0:
@@ -290,6 +295,7 @@ class IntrinsicsChainBatch(ChainBatch):
             rows[part, :6] = kept[:, :6]
             rows[part, -1] = kept[:, 6]
         rows.reshape(2 * m, 7 + k, 2, n)[:, 6 : 6 + k] = planes.reshape(k, 2, 2 * m, n).transpose(2, 0, 1, 3)
+        # (BLAS's syrk: a copy as the second factor, for gemm, was faster alone but slower in a calibration.)
         gram = rows @ rows.transpose(0, 2, 1)
         # (This batch's compressed systems and distances were not computed: marked so, as gram_at_poses does.)
         self.rows = shared[1]
