@@ -353,7 +353,7 @@ class ImageSystems:
         The images' own plate pose fits ``cam_H_cal`` (``Exp(d_i) C_i``).
     own_batch : graphcal.engine.chain_batch.ChainBatch or None
         The plain batch the own fits ran on, when its last evaluation is their last linearisation with its rows
-        kept (``own_batch.last_rows``: the poses their last step, below 1e-12, started from, and the rows
+        kept (``own_batch.last_rows``: the poses their last step, below 1e-10, started from, and the rows
         there); the camera-alone test's Gram matrix reads them (:func:`graphcal.model_choice.intrinsics_tests`).
         None otherwise (not converged, images in several blocks, merged or subset systems).
     """

@@ -368,11 +368,7 @@ def intrinsics_tests(marks: MarksTerm, solution: Solution, fit: MarksFit, assess
     # the free variables' columns are the plate pose's mapped (variable_maps), so every product the score test
     # needs is a block of it (no compressed system: an image of a plane cannot determine the camera, and its
     # symmetric-root compression costs an eigendecomposition and an SVD per image).
-    at_solution = batch.chain_matrices(solution.x_value, solution.z_value)
-    own_batch = fit.systems.own_batch
-    # (Both Gram matrices in one pass where the solve's rows at the solution and the own fits' last rows are kept.)
-    pair = None if own_batch is None else batch.gram_pair(at_solution, own_batch)
-    all_gram = gram = batch.gram_at_poses(at_solution) if pair is None else pair[0]
+    all_gram = gram = batch.gram_at_poses(batch.chain_matrices(solution.x_value, solution.z_value))
     all_maps = maps = fit.systems.T  # (the batch's variable maps at the solution: the fit's, computed already)
     screened = ~keep
     kept = keep.all()
@@ -408,7 +404,7 @@ def intrinsics_tests(marks: MarksTerm, solution: Solution, fit: MarksFit, assess
     # pose eliminated (the Schur complement of its Gram matrix). (Not rows of the compressed system: an image of a
     # plane cannot determine the camera, so its system is the symmetric root of compress's fallback, which is
     # not triangular; from it the statistic was rounding noise, 41 or 31 on one set as the own fits rounded.)
-    own = _own_gram(batch, fit.systems, model) if pair is None else pair[1]
+    own = _own_gram(batch, fit.systems, model)
     h_kk, g_k, floor_sq = _camera_normals(own if kept else own[keep])
     alone = camera_fit_test(h_kk, g_k, floor_sq, batch.counts if kept else batch.counts[keep])
     return alone, chain
@@ -416,11 +412,11 @@ def intrinsics_tests(marks: MarksTerm, solution: Solution, fit: MarksFit, assess
 
 def _own_gram(batch: IntrinsicsChainBatch, systems: ImageSystems, model: IntrinsicsModel) -> np.ndarray:
     """Per image, the Gram matrix of its rows [plate pose, camera, residual] at its own fit: at the own fits'
-    last linearisation where their batch kept its rows (the poses their last step, below 1e-12, started from;
-    with the plate pose eliminated from the camera's normal equations, the residual's part along that step
-    drops out, and the rows move by the step, 1e-12 relative: the statistic moved by 1.3e-11 relative, far below
-    the rounding it already shows, tests/test_computed_once.py, tests/test_after_routes.py), else evaluated at
-    the own fits' poses."""
+    last linearisation where their batch kept its rows (the poses their last step, below 1e-10, started from),
+    else evaluated at the own fits' poses. (With the plate pose eliminated from the camera's normal equations, the
+    residual's part along that step drops out and the rows move by the step: the camera-alone statistic moved
+    by 1e-10 relative at most, far below the rounding it shows anyway, tests/test_computed_once.py;
+    tests/test_after_routes.py.)"""
     own_batch = systems.own_batch
     if type(own_batch) is ChainBatch and own_batch.camera is model.camera0 and own_batch.last_rows is not None:
         return IntrinsicsChainBatch.sharing(own_batch, model).gram_at_poses(own_batch.last_rows[0])

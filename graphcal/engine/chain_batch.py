@@ -42,6 +42,8 @@ INVALID_RESIDUAL = 1.0e6
 _COMPRESSED_DIM = 7
 # Images evaluated together in one block of numpy operations (about 64 x 100 points stay in the cache).
 _BLOCK = 64
+# The images' own fits stop at a step below this (rad and length unit; ChainBatch.own_fits).
+_OWN_FIT_STEP = 1e-10
 
 
 class ChainBatch:
@@ -313,10 +315,15 @@ class ChainBatch:
         sq_norms : (M,) float
             Their squared whitened, weighted residuals (the images' floor).
 
-        When the last step is below 1e-12 (rad and length unit), the floor is its linearisation's instead of an
+        The fits stop when their last step is below 1e-10 (rad and length unit; from 1e-12 in session 11, branch
+        s11-after, which saves the second evaluation from the screen's poses): Gauss-Newton converges linearly,
+        each step 0.03-0.3 times the one before on the benchmark's scene and the ten real sets, so the fit ends
+        within about 3e-11 of its minimum, a millionth of a plate pose's sigma and less (the budget's floats moved
+        by 1e-9 relative at most, docs/benchmarks.md). The floor is then the last linearisation's instead of an
         evaluation more: the sum before the step less what the step explains, ``|r|^2 - |d|^2`` (d the compressed
         system's first six rows: the sum at the new pose but for the step squared times the residuals' curvature,
-        far below rounding). The batch's cache is
+        far below rounding); the batch keeps that linearisation's rows (``last_rows``, a batch of one block), which
+        the camera-alone test reads. The batch's cache is
         invalidated (its arrays are those of its last evaluation, the line-of-sight distances NaN: not computed):
         the next evaluation recomputes the chain.
         """
@@ -336,7 +343,7 @@ class ChainBatch:
                 self._evaluate_poses(c, True)
                 step = -triangular_pinv_solve(self.a_left[:, :6, :], self.b[:, :6])
                 c = exp_se3(step) @ c
-                if np.maximum.reduce(np.abs(step), axis=None) < 1e-12:  # (np.max's reduction, no wrapper)
+                if np.maximum.reduce(np.abs(step), axis=None) < _OWN_FIT_STEP:  # (np.max's reduction, no wrapper)
                     d = self.b[:, :6]
                     # (at least 0: a fit that explains its marks to rounding must not round below, a review)
                     floor = np.maximum(self.sq_norms - np.einsum("mk,mk->m", d, d), 0.0)

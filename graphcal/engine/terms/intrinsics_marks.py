@@ -141,8 +141,6 @@ class IntrinsicsModel:
 
 # Images per block of the Gram matrices' products (:meth:`IntrinsicsChainBatch._gram`).
 _GRAM_BLOCK = 32
-# At most this many images per batch have both Gram matrices formed in one pass (IntrinsicsChainBatch.gram_pair).
-_PAIR_IMAGES = _GRAM_BLOCK
 
 
 class IntrinsicsChainBatch(ChainBatch):
@@ -249,60 +247,6 @@ class IntrinsicsChainBatch(ChainBatch):
         self.sight_sq.fill(np.nan)
         return self._gram()
 
-    def gram_pair(self, cam_H_cal: np.ndarray, other: ChainBatch) -> tuple[np.ndarray, np.ndarray] | None:
-        """As :meth:`gram_at_poses` at the plain batch's shared rows (at ``cam_H_cal``, the solution's plate poses)
-        and at the rows ``other`` kept of its last evaluation (``other.last_rows``: the images' own fits' last
-        linearisation, say), in one pass over both: one parameter Jacobian of the 2M images' points, one product.
-        Each image's Gram matrix is the one :meth:`gram_at_poses` forms (the same operations on the same rows; the
-        bits compared in tests/test_after_routes.py). None where the pair does not apply (no shared rows at
-        ``cam_H_cal``, ``other`` without kept rows or with other weights or camera, more than ``_PAIR_IMAGES``
-        images, a camera without the analytic Jacobian): the caller forms them one by one."""
-        shared = self._shared_rows
-        m, n = self.mask.shape
-        if (
-            shared is None
-            or other.last_rows is None
-            or type(other) is not ChainBatch
-            or other.camera is not self.camera
-            or other._sqrt_weights is not self._sqrt_weights
-            or other.sigma != self.sigma
-            or m > _PAIR_IMAGES
-            or not np.array_equal(shared[0], cam_H_cal)
-        ):
-            return None
-        k = self.model.dim
-        p = np.concatenate([self._p_cam, other._p_cam], axis=1)  # (3, 2M, N): the chain's points, the other's
-        planes = self.camera.parameter_jacobian_planes(p[0].reshape(-1), p[1].reshape(-1), p[2].reshape(-1),
-                                                       self.model.names)  # fmt: skip
-        if planes is None:
-            return None
-        self._shared_rows, self._key = None, None
-        # d c / d v = the scales; a scale of one leaves its parameter's columns as they are (only the span between
-        # the first and the last other scale is multiplied: the same products).
-        other_scales = np.flatnonzero(self.model.scales != 1.0)
-        if len(other_scales):
-            span = slice(int(other_scales[0]), int(other_scales[-1]) + 1)
-            planes[span] *= self.model.scales[span, None, None]
-        root = self._sqrt_weights
-        roots = [root if v.all() else np.where(v, root, 0.0) for v in (self.valid, other.valid)]
-        if self.sigma != 1.0:
-            roots = [r / self.sigma for r in roots]
-        # (A root weight of one leaves the columns as they are: with every point weighted one, no product.)
-        if not all(np.logical_and.reduce(r == 1.0, axis=None) for r in roots):
-            planes.reshape(k, 2, 2, m * n)[:] *= np.stack(roots).reshape(2, m * n)
-        rows = np.empty((2 * m, 7 + k, 2 * n))
-        for part, kept in ((slice(0, m), shared[1]), (slice(m, 2 * m), other.last_rows[1])):
-            rows[part, :6] = kept[:, :6]
-            rows[part, -1] = kept[:, 6]
-        rows.reshape(2 * m, 7 + k, 2, n)[:, 6 : 6 + k] = planes.reshape(k, 2, 2 * m, n).transpose(2, 0, 1, 3)
-        # (BLAS's syrk: a copy as the second factor, for gemm, was faster alone but slower in a calibration.)
-        gram = rows @ rows.transpose(0, 2, 1)
-        # (This batch's compressed systems and distances were not computed: marked so, as gram_at_poses does.)
-        self.rows = shared[1]
-        self.a_left, self.b = np.full((m, _COMPRESSED_DIM, 6), np.nan), np.full((m, _COMPRESSED_DIM), np.nan)
-        self.sight_sq = np.full((m, n), np.nan)
-        return gram[:m], gram[m:]
-
     def _gram(self) -> np.ndarray:
         """The Gram matrix of [J_L J_K r] (camera-frame pose columns, intrinsics, residual) at the plate poses the
         plain batch's rows were last evaluated at. (In blocks of images: the rows of hundreds of images at once
@@ -347,7 +291,12 @@ class IntrinsicsChainBatch(ChainBatch):
         )
         if planes is None:
             return None
-        planes *= self.model.scales[:, None, None]  # d c / d v = the scales
+        # d c / d v = the scales; a scale of one leaves its parameter's columns as they are (only the span from the
+        # first to the last other scale is multiplied: the same products).
+        other_scales = np.flatnonzero(self.model.scales != 1.0)
+        if len(other_scales):
+            span = slice(int(other_scales[0]), int(other_scales[-1]) + 1)
+            planes[span] *= self.model.scales[span, None, None]
         return planes
 
     def _intrinsics_columns(self, sl: slice = slice(None)) -> np.ndarray | None:
