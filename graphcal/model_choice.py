@@ -377,7 +377,9 @@ def intrinsics_tests(marks: MarksTerm, solution: Solution, fit: MarksFit, assess
     g_pp, g_pk = gram[:, :6, :6], gram[:, :6, 6 : 6 + k]
     # The kept images' sum of J_theta^T J_theta, over the stacked images (one product per block).
     h_marks = np.empty((n + k, n + k))
-    h_marks[:n, :n] = summed_sandwich(maps, g_pp)
+    # (With every image kept, the poses' block is the fit's marks information: the same sum from the compressed
+    # systems, to rounding, formed once per fit; the bread the score test inverts is then exactly the fit's.)
+    h_marks[:n, :n] = fit.marks_information if kept and not fit.extra else summed_sandwich(maps, g_pp)
     h_marks[:n, n:] = maps.reshape(-1, n).T @ g_pk.reshape(-1, k)
     h_marks[n:, :n] = h_marks[:n, n:].T
     h_marks[n:, n:] = gram[:, 6 : 6 + k, 6 : 6 + k].sum(axis=0)

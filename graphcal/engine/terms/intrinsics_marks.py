@@ -272,7 +272,8 @@ class IntrinsicsChainBatch(ChainBatch):
             rows[:, -1] = self.rows[sl, 6]
             planes = self._intrinsics_planes(sl) if differenced is None else None
             if planes is not None:  # (k, 2, size N): d c / d v scaled, then by the point's root weight
-                planes *= root.reshape(-1)
+                if not np.logical_and.reduce(root == 1.0, axis=None):  # (a weight of one leaves them as they are)
+                    planes *= root.reshape(-1)
                 rows.reshape(size, 7 + k, 2, n)[:, 6 : 6 + k] = planes.reshape(k, 2, size, n).transpose(2, 0, 1, 3)
             else:
                 differenced = self._differenced_columns() if differenced is None else differenced
