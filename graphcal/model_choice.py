@@ -25,7 +25,6 @@ docs/quality.md, "The error budget", says the same for users.
 
 from __future__ import annotations
 
-import copy
 import functools
 import math
 from dataclasses import dataclass, replace
@@ -263,7 +262,11 @@ def _own_batch(marks: MarksTerm, solution: Solution):
     batch = marks.batch
     unknowns = solution.unknowns
     if type(marks) is MarksTerm and type(batch) is ChainBatch and batch.x is unknowns.x and batch.z is unknowns.z:
-        return copy.copy(batch)  # (marks_fit evaluated it at the solution with Jacobians just now)
+        # (marks_fit evaluated it at the solution with Jacobians just now; a shallow copy without copy.copy's
+        # reduce protocol: the instance dict, as copy.copy copies it)
+        out = object.__new__(ChainBatch)
+        out.__dict__.update(batch.__dict__)
+        return out
     plain = MarksTerm(marks.camera, marks.middles, marks.points_cal, marks.pixels, marks.pixel_sigma,
                       marks.point_weights)  # fmt: skip
     plain.bind(unknowns)
