@@ -456,7 +456,9 @@ def image_systems(batch, chain, x_value, z_value, starts: np.ndarray | None = No
     if batch.jz is not None:
         cols.append(batch.ad_c if batch.z.kind == "pose3" else batch.ad_c @ batch.jz)
     tangent = np.concatenate(cols, axis=2) if cols else np.zeros((n_images, 6, 0))
-    c = batch.chain_matrices(x_value, z_value).copy()
+    # The chain's plate poses: those the batch's kept rows were evaluated at (its last evaluation, at the solution:
+    # the same products), else formed again. (The own fits' evaluations keep poses of their own.)
+    c = batch.last_rows[0] if batch.last_rows is not None else batch.chain_matrices(x_value, z_value).copy()
     robot_map = _robot_map(batch, chain, z_value)
     chain_sq = np.array(batch.sq_norms, dtype=float)
     own, floor_sq = batch.own_fits(x_value, z_value, start=starts)
