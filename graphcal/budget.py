@@ -106,6 +106,9 @@ __all__ = [
 PER_IMAGE_ALPHA = 0.01
 #: False alarm rate of the two intrinsics tests together (given the per-image error).
 INTRINSICS_ALPHA = 0.001
+# The images' own fits from the gross-mark screen's fits stop at a step below this (rad and length unit;
+# ChainBatch.own_fits; from the chain they stop below its default, 1e-12).
+_OWN_FIT_STEP_FROM_SCREEN = 1e-11
 #: A floor variance (whitened, squared pixels at 1 px) below this is noise-free data (synthetic): no test applies.
 NOISE_FREE = 1e-14
 # An image whose pose discrepancy is this improbable under the budget is screened out of the estimate of it.
@@ -353,9 +356,10 @@ class ImageSystems:
         The images' own plate pose fits ``cam_H_cal`` (``Exp(d_i) C_i``).
     own_batch : graphcal.engine.chain_batch.ChainBatch or None
         The plain batch the own fits ran on, when its last evaluation is their last linearisation with its rows
-        kept (``own_batch.last_rows``: the poses their last step, below 1e-10, started from, and the rows
-        there); the camera-alone test's Gram matrix reads them (:func:`graphcal.model_choice.intrinsics_tests`).
-        None otherwise (not converged, images in several blocks, merged or subset systems).
+        kept (``own_batch.last_rows``: the poses their last step started from, below 1e-11 from the screen's
+        poses, 1e-12 else, and the rows there); the camera-alone test's Gram matrix reads them
+        (:func:`graphcal.model_choice.intrinsics_tests`). None otherwise (not converged, images in several blocks,
+        merged or subset systems).
     """
 
     chain_sq: np.ndarray
@@ -461,7 +465,10 @@ def image_systems(batch, chain, x_value, z_value, starts: np.ndarray | None = No
     c = batch.last_rows[0] if batch.last_rows is not None else batch.chain_matrices(x_value, z_value).copy()
     robot_map = _robot_map(batch, chain, z_value)
     chain_sq = np.array(batch.sq_norms, dtype=float)
-    own, floor_sq = batch.own_fits(x_value, z_value, start=starts)
+    # (From the screen's fits, at or next to their minimum, a looser step bound: one evaluation fewer, the fits
+    # within about 3e-12 of their minimum. From the chain, where the floor may weight a later solve, as before.)
+    bound = _OWN_FIT_STEP_FROM_SCREEN if starts is not None else None
+    own, floor_sq = batch.own_fits(x_value, z_value, start=starts, step_bound=bound)
     # The step from the chain to the own fit, camera frame: own = Exp(d) C.
     d = log_se3(own @ _linalg.inv(c))
     return ImageSystems(

@@ -417,10 +417,10 @@ def intrinsics_tests(marks: MarksTerm, solution: Solution, fit: MarksFit, assess
 
 def _own_gram(batch: IntrinsicsChainBatch, systems: ImageSystems, model: IntrinsicsModel) -> np.ndarray:
     """Per image, the Gram matrix of its rows [plate pose, camera, residual] at its own fit: at the own fits'
-    last linearisation where their batch kept its rows (the poses their last step, below 1e-10, started from),
+    last linearisation where their batch kept its rows (the poses their last step, below 1e-11 or 1e-12, started from),
     else evaluated at the own fits' poses. (With the plate pose eliminated from the camera's normal equations, the
     residual's part along that step drops out and the rows move by the step: the camera-alone statistic moved
-    by 1e-10 relative at most, far below the rounding it shows anyway, tests/test_computed_once.py;
+    by 2e-10 relative at most, far below the rounding it shows anyway, tests/test_computed_once.py;
     tests/test_after_routes.py.)"""
     own_batch = systems.own_batch
     if type(own_batch) is ChainBatch and own_batch.camera is model.camera0 and own_batch.last_rows is not None:

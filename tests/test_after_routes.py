@@ -1,26 +1,27 @@
 """The routes after the solve that session 11 (branch s11-after) changed, against the former ones kept or patched back.
 
-* ``ChainBatch.own_fits`` stops at a step below 1e-10 instead of 1e-12 (one evaluation from the gross-mark screen's
-  poses at the benchmark's 20 images instead of two). Gauss-Newton converges linearly (each step 0.03-0.3 times
-  the one before on the benchmark's scene and the ten real sets), so the fits end within about 3e-11 of their
-  minimum. Bound: the poses within 1e-10 (rad, length unit) of the fits run to 1e-14, the floors within 1e-12
-  relative.
+* ``ChainBatch.own_fits`` from the gross-mark screen's poses stops at a step below 1e-11 instead of 1e-12 (one
+  evaluation at the benchmark's 20 images instead of two; from the chain, where the floor may weight a later solve,
+  still 1e-12). Gauss-Newton converges linearly (each step 0.03-0.3 times the one before on the benchmark's scene
+  and the ten real sets), so the fits end within about 3e-12 of their minimum. Bound: the poses within 1e-11 (rad,
+  length unit) of the fits run to 1e-14, the floors within 1e-12 relative.
 * The camera-alone test's Gram matrices are those of the own fits' last linearisation (the rows their batch kept,
   at the poses their last step started from) instead of an evaluation at the fitted poses: the plate pose is
-  eliminated, so the statistic does not follow that step. Bound: statistic and p-value within 1e-8 relative
-  (measured 1.3e-10 at most).
+  eliminated, so the statistic does not follow that step.
+* The camera-in-chain test's marks information over the poses is the fit's own (``MarksFit.marks_information``,
+  the same sum from the compressed systems) where every image is kept.
 * The moving camera's robot map ``Ad(C_i) (-Ad(inv(Z) T_i))`` is ``-Ad(X)`` (exact in exact arithmetic). Bound: within
-  1e-14 of the map's largest entry.
+  1e-14 of the map's largest entry; the stationary camera's the former bytes.
 * ``pinhole_parameter_jacobian`` forms the terms two parameters share once: the former function's bytes.
 
 ``calibrate()`` with all the former routes patched back, on synthetic scenes of both setups (pixel noise, gross
 marks, a per-image error, a refined camera with a per-image error, Huber loss, robot noise): the model, every
-test's verdict, every diagnostic's code and message, the budget's summary identical; the poses within 1e-12
-(relative to their largest entry; measured 1e-15, where the floor weights the robot-noise solve; bit for bit
-elsewhere); covariances within 1e-9 of their largest entry (measured 1.1e-10); the
-budget's floats within 1e-9 relative, but the refined camera's sigmas 1e-8 (measured 2.7e-9: the bread of a
-refined camera is ill-conditioned) and the camera-in-chain test 1e-6 (tests/test_computed_once.py's bound; measured
-7e-9), the camera-alone test 1e-8.
+test's verdict, degrees of freedom and method, every diagnostic's code and message, the budget's summary identical;
+the poses within 1e-12 of their largest entry (bit for bit as measured: the solves do not read what moved);
+covariances within 1e-9 of their largest entry, the budget's floats within 1e-9 relative; with a refined camera
+both within 1e-8 (its sigmas, its parameters' covariance, the base point's error, the covariance shares: measured
+3.6e-9, the refined camera's ill-conditioned bread amplifying rounding); the camera-in-chain test within 1e-6
+(the bound of tests/test_computed_once.py; measured 7.6e-8), the camera-alone test within 1e-8 (measured 1.7e-10).
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ import pytest
 
 from graphcal import PinholeCamera, budget, calibrate, model_choice
 from graphcal.cameras import parameter_jacobians
-from graphcal.engine import PoseUnknown, chain_batch
+from graphcal.engine import PoseUnknown
 from graphcal.engine.chain_batch import ChainBatch
 from graphcal.errors import GraphcalWarning
 from graphcal.gross_marks import screen_problem
@@ -122,12 +123,10 @@ def _solved_batch(problem):
 def test_own_fits_at_their_step_bound_are_those_run_further(monkeypatch, setup):
     camera = PinholeCamera(_K, _DIST if setup == "stationary" else np.zeros(5), 1280, 1024)
     batch, starts, (x, z), _ = _solved_batch(make_scene(setup, camera=camera, num_images=20, seed=11).problem)
-    for start in (starts, None):  # (from the screen's poses, and from the chain)
-        poses, floor = batch.own_fits(x, z, start=start)
-        with monkeypatch.context() as m:
-            m.setattr(chain_batch, "_OWN_FIT_STEP", 1e-14)
-            further, floor_further = batch.own_fits(x, z, iterations=40, start=start)
-        assert np.abs(poses - further).max() <= 1e-10
+    for start, bound in ((starts, budget._OWN_FIT_STEP_FROM_SCREEN), (None, None)):  # (the screen's poses, the chain)
+        poses, floor = batch.own_fits(x, z, start=start, step_bound=bound)
+        further, floor_further = batch.own_fits(x, z, iterations=40, start=start, step_bound=1e-14)
+        assert np.abs(poses - further).max() <= 1e-11
         assert np.all(np.abs(floor - floor_further) <= 1e-12 * floor_further)
 
 
@@ -181,6 +180,12 @@ SCENES = {
         lambda: _noisy_robot(make_scene("moving", num_images=15, seed=27).problem, 1e-3),
         {"model": "intrinsics+per-image"},
     ),
+    "refined camera, stationary, per-image error": (
+        lambda: _noisy_robot(
+            make_scene("stationary", camera=PinholeCamera(_K, _DIST, 1280, 1024), num_images=20, seed=50).problem, 5e-4
+        ),  # fmt: skip
+        {"refine_intrinsics": True},
+    ),
     "huber": (lambda: _gross(make_scene("moving", num_images=15, seed=2).problem), {"robust": "huber"}),
     "robot noise": (
         lambda: _noisy_robot(make_scene("moving", num_images=12, seed=6).problem),
@@ -188,7 +193,7 @@ SCENES = {
     ),
 }
 
-_SIGMA_BOUND = 1e-8  # the refined camera's sigmas (intrinsics of the budget, refined_intrinsics)
+_REFINED_BOUND = 1e-8  # the budget's floats with a refined camera (module docstring)
 _TEST_BOUNDS = {"camera in chain": 1e-6, "camera alone": 1e-8}
 
 
@@ -202,7 +207,7 @@ def test_calibrate_with_the_former_routes_within_the_bounds(monkeypatch, name):
     problem = build()
     new = _quiet(problem, **options)
     with monkeypatch.context() as m:
-        m.setattr(chain_batch, "_OWN_FIT_STEP", 1e-12)
+        m.setattr(budget, "_OWN_FIT_STEP_FROM_SCREEN", 1e-12)
         m.setattr(budget, "_robot_map", _former_robot_map)
         m.setattr(model_choice, "_own_gram", lambda batch, systems, model: batch.gram_at_poses(systems.own))
         m.setattr(parameter_jacobians, "pinhole_parameter_jacobian", _former_pinhole_parameter_jacobian)
@@ -211,10 +216,11 @@ def test_calibrate_with_the_former_routes_within_the_bounds(monkeypatch, name):
     for pose in new.unknown_names:
         assert np.abs(new.poses[pose] - old.poses[pose]).max() <= 1e-12 * max(1.0, np.abs(old.poses[pose]).max())
     assert [(d.code, d.message) for d in new.diagnostics] == [(d.code, d.message) for d in old.diagnostics]
+    bound = _REFINED_BOUND if old.error_budget.intrinsics else 1e-9
     for field in ("covariance", "pixel_covariance"):
         a, b = getattr(new, field), getattr(old, field)
         if b is not None:
-            assert np.abs(a.tangent - b.tangent).max() <= 1e-9 * np.abs(b.tangent).max(), field
+            assert np.abs(a.tangent - b.tangent).max() <= bound * np.abs(b.tangent).max(), field
     budget_new, budget_old = new.error_budget, old.error_budget
     assert budget_new.summary == budget_old.summary
     for f in dataclasses.fields(budget_old):
@@ -222,11 +228,9 @@ def test_calibrate_with_the_former_routes_within_the_bounds(monkeypatch, name):
         if f.name == "tests":
             continue
         if isinstance(b, float):
-            assert _close(a, b, 1e-9), f.name
-        elif f.name == "intrinsics":
-            assert dict(a) == pytest.approx(dict(b), rel=_SIGMA_BOUND), f.name
+            assert _close(a, b, bound), f.name
         elif hasattr(b, "items"):
-            assert dict(a) == pytest.approx(dict(b), rel=1e-9), f.name
+            assert dict(a) == pytest.approx(dict(b), rel=bound), f.name
         else:
             assert a == b, f.name
     assert len(budget_new.tests) == len(budget_old.tests)

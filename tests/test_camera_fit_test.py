@@ -47,17 +47,19 @@ def test_the_statistic_has_its_f_distribution_when_the_camera_is_right():
 @pytest.mark.parametrize("name", ["rct_test_set_10x10_eye_in_hand", "visp_tutorial_eye_in_hand_2022"])
 def test_the_statistic_does_not_follow_the_rounding_of_the_own_fits(data_dir, name, monkeypatch):
     """The images' own fits rounded differently (translations scaled by 1 + 1e-13 noise, below the own fits'
-    1e-10 step tolerance, 1e-12 before session 11): the statistic within 1e-4 relative (measured: 6e-8 on rct,
-    1e-5 on visp; the former one moved by 25 % and more)."""
+    step tolerance, 1e-11 from the screen's fits, 1e-12 before session 11): the statistic within 1e-4 relative
+    (measured: 6e-8 on rct, 1e-5 on visp; the former one moved by 25 % and more). The Gram matrix is evaluated at
+    the rounded poses (not read from the own fits' last rows, which the rounding does not reach)."""
     problem = real_problem(data_dir, name)
     plain = _camera_alone(problem).statistic
     original = chain_batch.ChainBatch.own_fits
     rng = np.random.default_rng(0)
 
-    def rounded(self, x_value, z_value, iterations=20, start=None):
-        poses, floor = original(self, x_value, z_value, iterations, start)
+    def rounded(self, x_value, z_value, iterations=20, start=None, step_bound=None):
+        poses, floor = original(self, x_value, z_value, iterations, start, step_bound)
         poses = poses.copy()
         poses[:, :3, 3] *= 1.0 + 1e-13 * rng.normal(size=(len(poses), 3))
+        self.last_rows = None  # (the Gram matrix evaluated at the rounded poses, not read from the last rows)
         return poses, floor
 
     monkeypatch.setattr(chain_batch.ChainBatch, "own_fits", rounded)

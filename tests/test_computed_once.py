@@ -2,16 +2,16 @@
 
 * The error budget's own plate pose fits of the images (graphcal.budget.image_systems) start at the gross-mark
   screen's fits of the same marks (graphcal.gross_marks.MarkScreen.poses), a few Gauss-Newton steps from their
-  minimum, instead of at the chain (seven steps). Both stop at a step below 1e-10 (1e-12 before session 11), within
-  about 3e-11 of the same minimum, so the own fits agree to about that; where the floor weights a later solve (robot
-  noise, a camera refined with its priors) they still start at the chain, so that the poses and residuals stay bit for
-  bit. Bounds: poses, residuals, the model and every diagnostic exactly; the budget's and the covariances' floats
-  within 1e-9 relative (of the largest entry; measured 2e-11 at most on synthetic scenes and the real sets with
-  marks); the camera-alone test (graphcal.budget.camera_fit_test) within 1e-2 relative: its statistic is rounding
-  noise in the directions the images alone cannot see (a focal length hides in each image's depth), so that the former
-  code itself moves it by 9e-5 when the same images are merely listed in reverse order (measured here: 1.4e-3 at most,
-  on the distortion-free pinhole scene of bench/job.py); the camera-in-chain test within 1e-6 (the former code moves
-  it by 2.5e-6 on reversing the images; measured here 1.4e-8).
+  minimum, instead of at the chain (seven steps). From the screen's they stop at a step below 1e-11 (1e-12 before
+  session 11), from the chain at 1e-12, both within about 3e-12 of the same minimum, so the own fits agree to about
+  that; where the floor weights a later solve (robot noise, a camera refined with its priors) they still start at the
+  chain, so that the poses and residuals stay bit for bit. Bounds: poses, residuals, the model and every diagnostic
+  exactly; the budget's and the covariances' floats within 1e-9 relative (of the largest entry; measured 2e-11 at most
+  on synthetic scenes and the real sets with marks); the camera-alone test (graphcal.budget.camera_fit_test) within
+  1e-2 relative: its statistic is rounding noise in the directions the images alone cannot see (a focal length hides
+  in each image's depth), so that the former code itself moves it by 9e-5 when the same images are merely listed in
+  reverse order (measured here: 1.4e-3 at most, on the distortion-free pinhole scene of bench/job.py); the camera-in-
+  chain test within 1e-6 (the former code moves it by 2.5e-6 on reversing the images; measured here 1.4e-8).
 * The discrepancies ``d_i = Log(own_i inv(C_i))`` are one batched SE(3) logarithm (graphcal.transforms.log_se3)
   instead of gtsam's per image: compared with gtsam below; the budget floats stay within the bound above.
 """

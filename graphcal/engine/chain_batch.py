@@ -42,8 +42,8 @@ INVALID_RESIDUAL = 1.0e6
 _COMPRESSED_DIM = 7
 # Images evaluated together in one block of numpy operations (about 64 x 100 points stay in the cache).
 _BLOCK = 64
-# The images' own fits stop at a step below this (rad and length unit; ChainBatch.own_fits).
-_OWN_FIT_STEP = 1e-10
+# The images' own fits stop at a step below this unless asked otherwise (rad and length unit; ChainBatch.own_fits).
+_OWN_FIT_STEP = 1e-12
 
 
 class ChainBatch:
@@ -303,7 +303,8 @@ class ChainBatch:
         self._key = None
         self._evaluate_poses(np.asarray(cam_H_cal, dtype=float), True)
 
-    def own_fits(self, x_value, z_value, iterations: int = 20, start: np.ndarray | None = None):
+    def own_fits(self, x_value, z_value, iterations: int = 20, start: np.ndarray | None = None,
+                 step_bound: float | None = None):  # fmt: skip
         """Each image's own plate pose fit: its marks alone, Gauss-Newton from the chain's ``C_i`` (or, where
         ``start`` (M, 4, 4) has finite values, from its pose: the image's own fit of another solve, the gross-mark
         screen's, which is at or next to the minimum).
@@ -315,11 +316,12 @@ class ChainBatch:
         sq_norms : (M,) float
             Their squared whitened, weighted residuals (the images' floor).
 
-        The fits stop when their last step is below 1e-10 (rad and length unit; from 1e-12 in session 11, branch
-        s11-after, which saves the second evaluation from the screen's poses): Gauss-Newton converges linearly,
-        each step 0.03-0.3 times the one before on the benchmark's scene and the ten real sets, so the fit ends
-        within about 3e-11 of its minimum, a millionth of a plate pose's sigma and less (the budget's floats moved
-        by 1e-9 relative at most, docs/benchmarks.md). The floor is then the last linearisation's instead of an
+        The fits stop when their last step is below ``step_bound`` (rad and length unit; default 1e-12). The budget
+        asks for 1e-11 where they start at the screen's fits (``budget._OWN_FIT_STEP_FROM_SCREEN``, session 11, branch
+        s11-after: one evaluation from the screen's poses instead of two at the benchmark's 20 images):
+        Gauss-Newton converges linearly, each step 0.03-0.3 times the one before on the benchmark's scene and the
+        ten real sets, so the fit ends within about 3e-12 of its minimum, a millionth of a plate pose's sigma and
+        less (docs/benchmarks.md, tests/test_after_routes.py). The floor is then the last linearisation's instead of an
         evaluation more: the sum before the step less what the step explains, ``|r|^2 - |d|^2`` (d the compressed
         system's first six rows: the sum at the new pose but for the step squared times the residuals' curvature,
         far below rounding); the batch keeps that linearisation's rows (``last_rows``, a batch of one block), which
@@ -336,6 +338,7 @@ class ChainBatch:
             else:
                 c = self.chain_matrices(x_value, z_value).copy()
                 c[given] = start[given]
+        bound = _OWN_FIT_STEP if step_bound is None else step_bound
         self._key = None
         self._with_sight = False  # the steps need no line-of-sight distances
         try:
@@ -343,7 +346,7 @@ class ChainBatch:
                 self._evaluate_poses(c, True)
                 step = -triangular_pinv_solve(self.a_left[:, :6, :], self.b[:, :6])
                 c = exp_se3(step) @ c
-                if np.maximum.reduce(np.abs(step), axis=None) < _OWN_FIT_STEP:  # (np.max's reduction, no wrapper)
+                if np.maximum.reduce(np.abs(step), axis=None) < bound:  # (np.max's reduction, no wrapper)
                     d = self.b[:, :6]
                     # (at least 0: a fit that explains its marks to rounding must not round below, a review)
                     floor = np.maximum(self.sq_norms - np.einsum("mk,mk->m", d, d), 0.0)
