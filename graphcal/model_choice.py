@@ -424,7 +424,9 @@ def _own_gram(batch: IntrinsicsChainBatch, systems: ImageSystems, model: Intrins
     tests/test_after_routes.py.)"""
     own_batch = systems.own_batch
     if type(own_batch) is ChainBatch and own_batch.camera is model.camera0 and own_batch.last_rows is not None:
-        return IntrinsicsChainBatch.sharing(own_batch, model).gram_at_poses(own_batch.last_rows[0])
+        at_own = IntrinsicsChainBatch.sharing(own_batch, model)
+        at_own.scratch = batch.scratch  # (the chain's Gram matrix is formed: its rows' memory is spent)
+        return at_own.gram_at_poses(own_batch.last_rows[0])
     return batch.gram_at_poses(systems.own)
 
 

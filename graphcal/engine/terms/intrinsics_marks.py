@@ -148,6 +148,9 @@ class IntrinsicsChainBatch(ChainBatch):
 
     # (plate poses, rows) of the plain batch this one shares (:meth:`sharing`), read by the next gram_at_poses
     _shared_rows: tuple[np.ndarray, np.ndarray] | None = None
+    # The last block's rows of the last Gram matrix, spent (:meth:`_rows_buffer`): a caller may hand it to another
+    # batch of the same images for its Gram matrix.
+    scratch: np.ndarray | None = None
 
     def __init__(self, model: IntrinsicsModel, middles, points_cal, pixels, x, z, pixel_sigma):
         super().__init__(model.camera0, middles, points_cal, pixels, x, z, pixel_sigma)
@@ -267,7 +270,7 @@ class IntrinsicsChainBatch(ChainBatch):
                 root = root / self.sigma
             # The rows [J_L J_K r] written in place: the parent's pose rows and residual around the camera's
             # columns (no copies of the columns in between: fresh temporaries are what these products cost).
-            rows = np.empty((size, 7 + k, 2 * n))
+            rows = self._rows_buffer(size, 7 + k, 2 * n)
             rows[:, :6] = self.rows[sl, :6]
             rows[:, -1] = self.rows[sl, 6]
             planes = self._intrinsics_planes(sl) if differenced is None else None
@@ -282,6 +285,17 @@ class IntrinsicsChainBatch(ChainBatch):
                 rows[:, 6 : 6 + k] = jk
             np.matmul(rows, rows.transpose(0, 2, 1), out=gram[sl])
         return gram
+
+    def _rows_buffer(self, *shape: int) -> np.ndarray:
+        """An array for a block's rows [J_L J_K r]: the one ``scratch`` holds where its shape is that (another
+        batch's, whose Gram matrix is formed: its rows are spent), else a new one, kept as this batch's
+        ``scratch``. (The camera tests form two Gram matrices one after the other: the second writes its rows where
+        the first's were, in memory the cache holds, instead of fresh pages.)"""
+        rows = self.scratch
+        if rows is None or rows.shape != shape:
+            rows = np.empty(shape)
+        self.scratch = rows
+        return rows
 
     def _intrinsics_planes(self, sl: slice = slice(None)) -> np.ndarray | None:
         """(k, 2, m N) d pixel / d v at the points of the images ``sl`` (u and v planes, the points in the batch's
