@@ -231,7 +231,7 @@ def _cmd_calibrate(args) -> int:
             "dataset": run.dataset,
             "out": str(run.out),
             "files": list(run.files),
-            "plain_warnings": list(run.warnings),
+            "plain_warnings": list(run.texts),
             "diagnostics": [dict(d.as_dict(), text=t) for d, t in zip(run.diagnostics, run.texts)],
             "result": run.summary(),
         }
@@ -329,9 +329,9 @@ def _cmd_check(args) -> int:
             "dataset": check.dataset,
             "setup": check.setup,
             "images": [row.as_dict() for row in check.images],
-            "input_pose_warnings": list(check.input_pose_warnings),
+            "input_pose_warnings": list(texts),
             "diagnostics": [dict(d.as_dict(), text=t) for d, t in zip(check.diagnostics, texts)],
-            "problems": list(check.problems),
+            "problems": list(check.problem_texts(texts)),
             "chain_test": None if check.chain_test is None else check.chain_test.as_dict(),
             "time_offset": None if dataset.time_alignment is None else dataset.time_alignment.as_dict(),
         }

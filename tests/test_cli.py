@@ -361,7 +361,9 @@ def test_check_reports_detections_and_the_input_pose_check(demo, tmp_path, capsy
     doc = json.loads(out)
     assert [r["status"] for r in doc["images"]] == ["marks", "failed", "marks", "marks"]
     assert "image file not found" in doc["images"][1]["reason"]
-    assert any("robot pose of image 3 disagrees" in w for w in doc["input_pose_warnings"]), doc["input_pose_warnings"]
+    # The sentences as printed (the image's file); the record keeps its data-set number.
+    warned = doc["input_pose_warnings"]
+    assert any("robot pose of image images/image-4.png disagrees" in w for w in warned), warned
     # The records behind the sentences: codes, data-set image numbers, and the sentence as printed (file names).
     found = {d["code"]: d for d in doc["diagnostics"]}
     assert found["input-pose-image"]["images"] == [3] and "images/image-4.png" in found["input-pose-image"]["text"]
@@ -385,15 +387,16 @@ def test_calibrate_names_images_by_their_files_and_options_by_their_flags(tmp_pa
     code, out, err = run(capsys, "calibrate", folder, "--out", out_dir, "--no-report", "--json", "-q")
     doc = json.loads(out)
     texts = {d["code"]: d["text"] for d in doc["diagnostics"]}
-    # The library's words in plain_warnings (as before the records), the command's in each record's text.
-    assert doc["plain_warnings"] == [d["message"] for d in doc["diagnostics"]]
-    assert doc["result"]["warnings"] == [d["message"] for d in doc["result"]["diagnostics"]]
+    # The command's words in plain_warnings and each record's text (session 11: a new user read the JSON fields),
+    # the library's in each record's message.
+    assert doc["plain_warnings"] == [d["text"] for d in doc["diagnostics"]]
+    assert doc["result"]["warnings"] == [d["text"] for d in doc["result"]["diagnostics"]]
     assert {d["code"] for d in doc["result"]["diagnostics"]} <= {d["code"] for d in doc["diagnostics"]}
     saved = read_result(out_dir / "result.json")
     codes = [d["code"] for d in saved.diagnostics]
     assert "input-pose-image" in codes  # the input-pose check names the image whose pose it does not fit
-    assert [d["message"] for d in saved.diagnostics] == saved.warnings
-    assert all(set(d) == {"code", "severity", "message", "images", "parameters"} for d in saved.diagnostics)
+    assert [d["text"] for d in saved.diagnostics] == saved.warnings
+    assert all(set(d) == {"code", "severity", "message", "images", "parameters", "text"} for d in saved.diagnostics)
     assert texts["outlier-image"].startswith("Image images/image-3.png does not fit the others")
     assert "--robust huber" in texts["outlier-marks"] and "robust='huber'" not in texts["outlier-marks"]
     assert "--drop-outlier-images leaves it out" in texts["outlier-image"]

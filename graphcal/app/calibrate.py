@@ -92,7 +92,8 @@ class CalibrationRun:
 
     @property
     def warnings(self) -> tuple:
-        """The diagnostics' messages in the library's words (image numbers, keyword arguments)."""
+        """The diagnostics' messages in the library's words (image numbers, keyword arguments); :attr:`texts` has
+        them as the command line words them."""
         return tuple(d.message for d in self.diagnostics)
 
     @property
@@ -125,6 +126,7 @@ class CalibrationRun:
             rec["readable_sigmas"] = row["readable"].as_dict()
             poses[row["name"]] = rec
         ep = result.error_pose
+        records = [_record(d, self.problem) for d in result.diagnostics]
         summary = {
             "setup": result.setup,
             "converged": bool(result.converged),
@@ -144,8 +146,8 @@ class CalibrationRun:
             "derived": {derived: pose_record(derived, invert(result.poses[x_name]))},
             "images_used": list(result.images),
             "dropped_images": list(result.dropped_images),
-            "warnings": list(result.warnings),
-            "diagnostics": [_record(d, self.problem) for d in result.diagnostics],
+            "warnings": [r["text"] for r in records],  # the command line's words (plain_warnings' too)
+            "diagnostics": records,
             "model": result.model,
             "error_budget": None if result.error_budget is None else result.error_budget.as_dict(),
             "cross_check": None if self.cross_check is None else self.cross_check.as_dict(),

@@ -98,9 +98,14 @@ class DatasetCheck:
     @property
     def problems(self) -> tuple:
         """Everything found: the input-pose check's sentences (not its 'info': a stream's standstills), then each
-        image left out with its reason."""
+        image left out with its reason; the sentences in the library's words (:meth:`problem_texts` words them)."""
+        return self.problem_texts([d.message for d in self.diagnostics])
+
+    def problem_texts(self, texts) -> tuple:
+        """:attr:`problems` with ``texts`` (one per diagnostic, e.g. as the command line words them: images by their
+        files, options by their flags) as the diagnostics' sentences."""
         failed = tuple(f"{row.name}: {row.reason}" for row in self.images if row.status == "failed")
-        return tuple(d.message for d in self.diagnostics if d.severity != "info") + failed
+        return tuple(t for d, t in zip(self.diagnostics, texts, strict=True) if d.severity != "info") + failed
 
     @property
     def ok(self) -> bool:

@@ -13,6 +13,7 @@ from graphcal.io.exports import ExportPoses, write_exports
 from graphcal.io.frame_names import FrameNames
 from graphcal.io.pose_files import write_halcon_pose_file
 from graphcal.pose import invert, matrix_to_halcon_pose
+from graphcal.report.summary import CLI_OPTION_WORDS
 
 __all__ = ["report_failed", "report_images", "write_results"]
 
@@ -156,6 +157,7 @@ def write_results(
         frames=frames.as_dict(),
         time_offset=None if time_alignment is None else time_alignment.as_dict(),
         refined_camera=camera_record(result, cameras),
+        option_words=CLI_OPTION_WORDS,  # warnings as the command line words them
     )
     return ["result.json"] + files
 

@@ -190,6 +190,7 @@ def result_document(
     frames: Mapping | None = None,
     time_offset: Mapping | None = None,
     refined_camera: Mapping | None = None,
+    option_words: Mapping[str, str] | None = None,
 ) -> dict:
     """The JSON document of a :class:`graphcal.calibration.Result` (plain Python types only).
 
@@ -224,6 +225,12 @@ def result_document(
     refined_camera : dict, optional
         The refined camera's files and parameter changes (:func:`graphcal.app.refined_camera.camera_record`);
         stored as given, None when not given (the camera was held).
+    option_words : mapping of str to str, optional
+        How the reader spells the options a diagnostic suggests (``graphcal calibrate``: its flags,
+        :data:`graphcal.report.summary.CLI_OPTION_WORDS`). Given, ``warnings`` holds the sentences with images
+        named by ``image_names`` and options so, and each diagnostic record has that sentence as ``text`` (its
+        ``message`` and ``images`` keep the library's words and indices); None (default): ``warnings`` holds the
+        messages.
     """
     x_name, z_name = result.unknown_names
     cov = result.covariance
@@ -240,6 +247,15 @@ def result_document(
     )
     dropped = set(int(i) for i in result.dropped_images)
     diagnostics = list(result.diagnostics) + list(extra_diagnostics)
+    records = [d.as_dict() for d in diagnostics]
+    texts = [d.message for d in diagnostics]
+    if option_words is not None:
+
+        def namer(i: int) -> str:
+            return names[i] if 0 <= i < len(names) else str(i)
+
+        texts = [d.format(namer, option_words) for d in diagnostics]
+        records = [dict(r, text=t) for r, t in zip(records, texts)]
     doc = {
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
@@ -280,8 +296,8 @@ def result_document(
         ],
         "pose_sigmas": None if result.pose_sigmas is None else [float(v) for v in result.pose_sigmas],
         "pose_sigmas_estimated": bool(result.pose_sigmas_estimated),
-        "warnings": [d.message for d in diagnostics],
-        "diagnostics": [d.as_dict() for d in diagnostics],
+        "warnings": texts,
+        "diagnostics": records,
         "options": dict(options) if options is not None else {},
         "files": list(files),
     }
@@ -441,8 +457,8 @@ class ResultFile:
 
     @property
     def diagnostics(self) -> list:
-        """The diagnostics as stored (dicts: code, severity, message, images, parameters); empty for a file
-        written before result.json carried them."""
+        """The diagnostics as stored (dicts: code, severity, message, images, parameters, and ``text`` as
+        ``graphcal calibrate`` words it); empty for a file written before result.json carried them."""
         return list(self.document.get("diagnostics", []))
 
     @property
