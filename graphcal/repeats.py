@@ -218,7 +218,9 @@ def _components(links: Sequence[Sequence[int]]) -> tuple:
     return tuple(sorted(tuple(sorted(g)) for g in groups.values() if len(g) > 1))
 
 
-def repeat_diagnostics(repeats: Repeats, images: Sequence[int] | None = None) -> list[Diagnostic]:
+def repeat_diagnostics(
+    repeats: Repeats, images: Sequence[int] | None = None, *, pose_pairs: bool = False
+) -> list[Diagnostic]:
     """The findings of :func:`find_repeats`: 'repeated-poses' (robot poses; severity 'error' when a group repeats a
     picture as well, 'warning' for distinct pictures) and 'repeated-images' (files whose robot poses differ, 'error'),
     each listing its groups.
@@ -229,16 +231,19 @@ def repeat_diagnostics(repeats: Repeats, images: Sequence[int] | None = None) ->
     images : sequence of int, optional
         The number of each pose's image (default: the indices themselves), which the diagnostics' ``images`` (the
         groups' members, group after group) and ``parameters['groups']`` refer to.
+    pose_pairs : bool
+        The poses are pose pairs (a measured target pose each, no images): the sentences say "pairs".
     """
     number = (lambda k: int(k)) if images is None else (lambda k: int(images[k]))
     out = []
     if repeats.poses:
         notes = [_file_note(g, repeats) for g in repeats.poses]
         tolerance = "(within {translation_mm:.3g} mm and {rotation_deg:.3g} deg, a robot's repeatability)"
+        things = "pose pairs" if pose_pairs else "images"
         if len(repeats.poses) == 1:
-            lead = "Images {groups} repeat one robot pose " + tolerance + "."
+            lead = things.capitalize() + " {groups} repeat one robot pose " + tolerance + "."
         else:
-            lead = "{count} groups of images repeat a robot pose each " + tolerance + ": {groups}."
+            lead = "{count} groups of " + things + " repeat a robot pose each " + tolerance + ": {groups}."
         # The same picture again is a mistake in the image list; a re-shot image at one pose is a deliberate
         # re-measurement, which the error budget counts as one draw of the pose's error (graphcal.budget).
         copied = any(note for note in notes)
@@ -255,6 +260,8 @@ def repeat_diagnostics(repeats: Repeats, images: Sequence[int] | None = None) ->
                     " and a repeated picture once. Check the manifest's indices and the pose files (a number listed "
                     "twice, a pose file copied to another name)."
                     if copied
+                    else "; keep one pair per pose unless its poses were measured again on purpose."
+                    if pose_pairs
                     else "; keep one image per pose unless the images were re-shot on purpose."
                 ),
                 "error" if copied else "warning",

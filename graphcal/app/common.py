@@ -96,7 +96,8 @@ def repeat_check(dataset, used, images=None) -> list:
     from graphcal.repeats import find_repeats, repeat_diagnostics
 
     files = None if dataset.is_pose_pairs else [dataset.folder / dataset.image_names[i] for i in used]
-    return repeat_diagnostics(find_repeats(dataset.base_H_tool[list(used)], files), images)
+    found = find_repeats(dataset.base_H_tool[list(used)], files)
+    return repeat_diagnostics(found, images, pose_pairs=dataset.is_pose_pairs)
 
 
 def chain_test(dataset, used, cam_H_cal, turns=None, named_only: bool = False):

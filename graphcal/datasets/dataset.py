@@ -54,6 +54,10 @@ class Dataset:
     time_alignment : graphcal.streams.TimeAlignment or None
         For stream data (time-stamped streams that do not pair one to one): the estimated clock offset and the
         samples used; the pose pairs are then the used camera samples with the robot poses interpolated at them.
+    pair_names : list of str or None
+        Pose-pair sets: how the messages name each pair (its robot pose file, relative to ``folder``, where each
+        pair has its own files, else ``<file> #<n>``, its entry in the one robot pose file, counted from 1); None:
+        ``pair <n>``, counted from 1 (stream data).
     """
 
     name: str
@@ -70,14 +74,20 @@ class Dataset:
     reference: dict | None = None
     previews: list | None = None
     time_alignment: Any = None
+    pair_names: list | None = None
 
     def used_images(self) -> list[int]:
         """Indices (into ``image_names``/``base_H_tool``) of the images that enter the problem."""
         return [i for i, o in enumerate(self.observations) if o is not None]
 
     def image_label(self, index: int) -> str:
-        """Data-set image ``index``'s name: its file (relative to ``folder``), or ``pose <index>`` for a pose pair."""
-        return self.image_names[index] or f"pose {index}"
+        """Data-set image ``index``'s name: its file (relative to ``folder``); for a pose pair its robot pose file
+        (:attr:`pair_names`), or ``pair <index + 1>`` where it has none."""
+        if self.image_names[index]:
+            return self.image_names[index]
+        if self.pair_names is not None and self.pair_names[index]:
+            return self.pair_names[index]
+        return f"pair {index + 1}"
 
     def problem(self) -> HandEyeProblem:
         """The hand-eye problem of the usable images, each with its own robot pose and name.

@@ -170,6 +170,7 @@ def _load(
             m,
             reference,
             time_alignment=alignment,
+            pair_names=None if alignment is not None else _pair_names(m, pose_files, target_files, len(observations)),
         )
     _check_count(image_names, len(base_H_tool), where)
     camera = camera_from_manifest(m["camera"], root, where, image_names)
@@ -192,6 +193,16 @@ def _load(
         reference,
         previews=kept,
     )
+
+
+def _pair_names(m: dict, pose_files, target_files, count: int) -> list | None:
+    """How messages name each pose pair: its robot pose file where each pair has its own (else its target pose
+    file), ``<file> #<n>`` (counted from 1) where the robot poses are the entries of one file."""
+    for files in (pose_files, target_files):
+        if files is not None:
+            return [str(f) for f in files]
+    file = m["robot_poses"].get("file")
+    return [f"{file} #{k + 1}" for k in range(count)] if isinstance(file, str) else None
 
 
 def _load_images_meanwhile(m, root, where, progress, previews, meanwhile, image_names, pose_files) -> Dataset:

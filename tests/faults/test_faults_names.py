@@ -6,9 +6,12 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
 from pathlib import Path
 
 from _faults import run_cli
+
+from graphcal.cli import EXIT_INPUT
 
 #: A diagnostic sentence that names an image by its problem index ("Image 2 does not fit", "images 2, 6 do not").
 _INDEXED = re.compile(r"\b[Ii]mages? \d")
@@ -56,3 +59,39 @@ def test_check_json_problems_name_image_files(folder: Path, capsys):
     _in_cli_words(doc["problems"])
     _in_cli_words(doc["input_pose_warnings"])
     assert any(_INDEXED.search(d["message"]) for d in doc["diagnostics"])
+
+
+_EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "datasets"
+
+
+def _pose_pair_set(data_dir: Path, folder: Path, name: str) -> Path:
+    """A copy of the real pose-pair set ``name`` with its manifest from examples/datasets as its graphcal.yaml."""
+    target = folder / name
+    shutil.copytree(data_dir / name, target)
+    shutil.copy(_EXAMPLES / f"{name}.yaml", target / "graphcal.yaml")
+    return target
+
+
+def test_pose_pairs_are_named_by_their_pose_files(data_dir: Path, tmp_path: Path, capsys):
+    """ViSP's 2018 pose pairs with pose_fPe_3.yaml and pose_fPe_6.yaml swapped: the message names those files (not
+    "pose 2, pose 5", 0-based numbers of files numbered from 1)."""
+    data = _pose_pair_set(data_dir, tmp_path, "visp_tutorial_poses_2018")
+    (data / "pose_fPe_3.yaml").rename(data / "tmp.yaml")
+    (data / "pose_fPe_6.yaml").rename(data / "pose_fPe_3.yaml")
+    (data / "tmp.yaml").rename(data / "pose_fPe_6.yaml")
+    outcome = run_cli(["calibrate", data, "--out", tmp_path / "out"], capsys)
+    assert outcome.code == EXIT_INPUT, outcome.err
+    assert "pose_fPe_3.yaml, pose_fPe_6.yaml do not fit" in outcome.err, outcome.err
+    assert not re.search(r"\bpose \d", outcome.err), outcome.err
+
+
+def test_pose_pairs_of_one_file_are_named_by_its_entries(data_dir: Path, tmp_path: Path, capsys):
+    """camodocal's pairs are entries of one file: the repeated robot pose names them ``<file> #n`` (from 1) and
+    calls them pose pairs, not images."""
+    data = _pose_pair_set(data_dir, tmp_path, "camodocal_example_eye_to_hand")
+    outcome = run_cli(["check", data], capsys)
+    doc = json.loads(outcome.out)
+    repeated = next(d for d in doc["diagnostics"] if d["code"] == "repeated-poses")
+    assert repeated["images"] == [28, 29]  # 0-based, for programs
+    assert repeated["text"].startswith("Pose pairs TransformPairsInput.yml #29, TransformPairsInput.yml #30 repeat")
+    assert "keep one pair per pose" in repeated["text"] and "image" not in repeated["text"]
