@@ -153,6 +153,25 @@ def _calibrate_options(args) -> dict:
     return options
 
 
+def _refuse_ignored_options(options: dict, dataset) -> None:
+    """The noise options of the other kind of data set would be ignored in silence: --pixel-sigma is the marks'
+    noise (pose pairs have none), --pose-sigmas the measured target poses' (images have marks instead)."""
+    from graphcal.errors import InputError
+
+    if dataset.is_pose_pairs and "pixel_sigma" in options:
+        raise InputError(
+            "--pixel-sigma",
+            f"is the marks' noise in pixels, and {dataset.name} holds pose pairs (no marks): their noise is "
+            "--pose-sigmas DEG MM, or estimated from the pairs when not given",
+        )
+    if not dataset.is_pose_pairs and "pose_sigmas" in options:
+        raise InputError(
+            "--pose-sigmas",
+            f"is the noise of measured target poses (pose-pair data sets), and {dataset.name} holds images: their "
+            "marks' noise is --pixel-sigma PX, or estimated from the residuals when not given",
+        )
+
+
 def _default_out(dataset_path: str) -> Path:
     name = Path(dataset_path).resolve()
     if name.is_file():
@@ -180,6 +199,7 @@ def _cmd_calibrate(args) -> int:
     from graphcal.app.collection import resume
 
     resume()  # the modules are imported, the data set read: the collector runs again (graphcal.app.collection)
+    _refuse_ignored_options(options, dataset)
     from graphcal.app.calibrate import calibrate_dataset
     from graphcal.report.error_model import error_model_lines
     from graphcal.report.summary import CLI_OPTION_WORDS

@@ -75,6 +75,20 @@ def add_parser(sub, common: argparse.ArgumentParser, epilog: str) -> None:
     p.set_defaults(func=run)
 
 
+def _refuse_table_options(args) -> None:
+    """--from and --to act on --table only: a single pose is printed in every form (each controller's included), so
+    accepting them would let the user believe the output was chosen."""
+    from graphcal.errors import InputError
+
+    for flag, value in (("--from", args.table_from), ("--to", args.table_to)):
+        if value is not None:
+            raise InputError(
+                flag,
+                f"applies to --table only (got {value!r}); a single pose is printed in every form, each "
+                "controller's included (--json has them under 'controllers')",
+            )
+
+
 def run(args) -> int:
     """``graphcal convert``: one pose (or ``--table``, every row of a controller table); the exit code."""
     import numpy as np
@@ -94,6 +108,7 @@ def run(args) -> int:
         from graphcal.app.convert import run_table
 
         return run_table(args, out)
+    _refuse_table_options(args)
     given = _convert_input(args)
     h, described, in_type = given.matrix, given.description, given.pose_type
     if args.invert:

@@ -9,7 +9,8 @@ import re
 import shutil
 from pathlib import Path
 
-from _faults import run_cli
+import pytest
+from _faults import Fault, check_fault, ids, run_cli
 
 from graphcal.cli import EXIT_INPUT
 
@@ -95,3 +96,42 @@ def test_pose_pairs_of_one_file_are_named_by_its_entries(data_dir: Path, tmp_pat
     assert repeated["images"] == [28, 29]  # 0-based, for programs
     assert repeated["text"].startswith("Pose pairs TransformPairsInput.yml #29, TransformPairsInput.yml #30 repeat")
     assert "keep one pair per pose" in repeated["text"] and "image" not in repeated["text"]
+
+
+def _pose_sigmas_on_images(f: Path):
+    return ["calibrate", f / "moving", "--out", f / "out", "--pose-sigmas", "0.1", "1", "--no-report"]
+
+
+def _convert_to_without_table(f: Path):
+    return ["convert", "--ur", "0.5", "0.1", "0.8", "0", "3.1", "0.2", "--to", "kuka"]
+
+
+def _convert_from_without_table(f: Path):
+    return ["convert", "--ur", "0.5", "0.1", "0.8", "0", "3.1", "0.2", "--from", "kuka"]
+
+
+FAULTS = [
+    Fault("--pose-sigmas on an image set", _pose_sigmas_on_images, EXIT_INPUT, "InputError",
+          ("--pose-sigmas", "pose-pair data sets", "holds images", "--pixel-sigma")),
+    Fault("convert --to without --table", _convert_to_without_table, EXIT_INPUT, "InputError",
+          ("--to", "applies to --table only", "every form")),
+    Fault("convert --from without --table", _convert_from_without_table, EXIT_INPUT, "InputError",
+          ("--from", "applies to --table only")),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("fault", FAULTS, ids=ids(FAULTS))
+def test_fault(fault: Fault, folder: Path, capsys):
+    check_fault(fault, folder, capsys)
+    assert not (folder / "out").exists()  # refused before anything is written
+
+
+def test_pixel_sigma_on_pose_pairs_is_refused(data_dir: Path, tmp_path: Path, capsys):
+    """Tabb's pose pairs have no marks: --pixel-sigma would change nothing (exit 0) and is refused, as --robust is."""
+    data = _pose_pair_set(data_dir, tmp_path, "tabb_rwhe_dataset1")
+    argv = ["calibrate", data, "--out", tmp_path / "out", "--pixel-sigma", "0.3"]
+    phrases = ("--pixel-sigma", "pose pairs (no marks)", "--pose-sigmas")
+    check_fault(
+        Fault("--pixel-sigma on pose pairs", lambda f: argv, EXIT_INPUT, "InputError", phrases), tmp_path, capsys
+    )
+    assert not (tmp_path / "out").exists()
