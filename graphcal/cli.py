@@ -154,10 +154,17 @@ def _calibrate_options(args) -> dict:
 
 
 def _refuse_ignored_options(options: dict, dataset) -> None:
-    """The noise options of the other kind of data set would be ignored in silence: --pixel-sigma is the marks'
-    noise (pose pairs have none), --pose-sigmas the measured target poses' (images have marks instead)."""
+    """Options of the other kind of data set: --pixel-sigma is the marks' noise (pose pairs have none) and
+    --pose-sigmas the measured target poses' (images have marks instead), both ignored in silence otherwise; a
+    --model other than auto needs marks."""
     from graphcal.errors import InputError
 
+    if dataset.is_pose_pairs and "model" in options:  # (the library's camera check would name a NoneType first)
+        raise InputError(
+            "--model",
+            f"{options['model']!r} needs images with marks, and {dataset.name} holds pose pairs: they have one "
+            "model, their pose noise (leave --model out)",
+        )
     if dataset.is_pose_pairs and "pixel_sigma" in options:
         raise InputError(
             "--pixel-sigma",

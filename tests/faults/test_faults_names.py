@@ -135,3 +135,14 @@ def test_pixel_sigma_on_pose_pairs_is_refused(data_dir: Path, tmp_path: Path, ca
         Fault("--pixel-sigma on pose pairs", lambda f: argv, EXIT_INPUT, "InputError", phrases), tmp_path, capsys
     )
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("model", ["intrinsics", "intrinsics+per-image", "per-image"])
+def test_a_model_on_pose_pairs_is_refused_naming_the_option(data_dir: Path, tmp_path: Path, capsys, model):
+    """Tabb's pose pairs (no camera): every --model is refused alike, never "the intrinsics of a NoneType"."""
+    data = _pose_pair_set(data_dir, tmp_path, "tabb_rwhe_dataset1")
+    argv = ["calibrate", data, "--out", tmp_path / "out", "--model", model]
+    phrases = ("--model", "needs images with marks", "pose pairs")
+    outcome = check_fault(Fault(f"--model {model} on pose pairs", lambda f: argv, EXIT_INPUT, "InputError", phrases),
+                          tmp_path, capsys)  # fmt: skip
+    assert "NoneType" not in outcome.err + outcome.out
