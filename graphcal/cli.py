@@ -12,7 +12,8 @@ Every command takes ``--json`` (machine-readable output on stdout), ``--quiet`` 
 Exit codes (docs/cli.md): 0 success; 1 the calibration failed or did not converge; 2 bad input or usage (a
 missing or malformed file, an unknown unit, a wrong option); 3 an earlier result is in the way (``--force``);
 4 ``check`` found problems; 5 an internal error (a bug: rerun with ``--debug`` and report it); 6 calibrated, but
-the diagnostics found errors (the result is written and should not be trusted until they are fixed); 128 + the
+the diagnostics found errors (the result is written and should not be trusted until they are fixed); 7 stdout or
+stderr could not be written (a full disk: the other stream says which, and whether the results are written); 128 + the
 signal when a signal stopped it (130 Ctrl-C, 129 SIGHUP, 143 SIGTERM); 141 stdout was closed (``| head``).
 """
 
@@ -28,6 +29,7 @@ from typing import Any
 
 from graphcal.app.progress import ProgressBar, progress_bars
 from graphcal.app.terminal import Out as _Out
+from graphcal.app.terminal import note_results
 from graphcal.app.verdict import EXIT_DIAGNOSED, EXIT_FAILED, EXIT_OK  # a calibration's verdicts (result.json)
 
 __all__ = [
@@ -40,12 +42,14 @@ __all__ = [
     "EXIT_CHECK",
     "EXIT_INTERNAL",
     "EXIT_DIAGNOSED",
+    "EXIT_STREAM",
 ]
 
 EXIT_INPUT = 2  # bad input or usage
 EXIT_EXISTS = 3  # an earlier result is in the way and --force was not given
 EXIT_CHECK = 4  # `graphcal check` found problems
 EXIT_INTERNAL = 5  # a bug
+EXIT_STREAM = 7  # stdout or stderr could not be written (a full disk, /dev/full)
 EXIT_HANGUP = 129  # SIGHUP: 128 + the signal, as for Ctrl-C
 EXIT_INTERRUPTED = 130
 EXIT_STDOUT_CLOSED = 141  # 128 + SIGPIPE: the reader of stdout went away (graphcal.app.interrupts)
@@ -62,6 +66,8 @@ EXIT_CODES = {
     EXIT_DIAGNOSED: "calibrated, but the diagnostics found errors (severity error: an image that does not belong "
     "to its robot pose, a gross mark, a model that does not fit by far): the results are written (result.json "
     "records the verdict) and should not be trusted until they are fixed",
+    EXIT_STREAM: "stdout or stderr could not be written (a full disk, /dev/full): the message, on the other stream, "
+    "names it and says whether the results folder was written",
     EXIT_HANGUP: "stopped by SIGHUP (the partial results folder is removed, as for Ctrl-C)",
     EXIT_INTERRUPTED: "interrupted (Ctrl-C)",
     EXIT_STDOUT_CLOSED: "stdout was closed before all output was written (e.g. `| head`); ends quietly",
@@ -224,6 +230,7 @@ def _cmd_calibrate(args) -> int:
         test_chain=not args.no_check,
         frames=frames,
     )
+    note_results(run.out)  # (what the message says if stdout or stderr cannot be written from here on)
     result = run.result
     out.result(
         f"{run.dataset}: {result.setup} camera, {len(result.images)} {run.kind}, calibrated in {run.seconds:.2f} s"
@@ -640,16 +647,38 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     def fail(code: int, message: str, exc: BaseException | None = None) -> int:
         message = _one_line(message)
-        try:
-            print(f"graphcal: error: {message}", file=sys.stderr, flush=True)
-            if want_json:
-                record = {"exit_code": code, "error": message}
-                if exc is not None:  # the kind of error, for scripts: InputError, FileFormatError, ...
-                    record["error_type"] = type(exc).__name__
-                print(json.dumps(record), flush=True)
-        except BrokenPipeError:
-            stdout_closed()
+        record = {"exit_code": code, "error": message}
+        if exc is not None:  # the kind of error, for scripts: InputError, FileFormatError, ...
+            record["error_type"] = type(exc).__name__
+        lines = [(sys.stderr, f"graphcal: error: {message}")] + (
+            [(sys.stdout, json.dumps(record))] if want_json else []
+        )
+        for stream, line in lines:
+            try:
+                print(line, file=stream, flush=True)
+            except BrokenPipeError:
+                stdout_closed()
+            except OSError:  # that stream cannot be written either (a full disk): the exit code says it
+                pass
         return code
+
+    def stream_failed(exc) -> int:
+        """stdout or stderr could not be written: say so on the other (the streams unguarded again by now)."""
+        written = exc.results
+        where = f"the results folder {written} is written" if written else "no results folder was written"
+        message = f"{exc}: {where}"
+        other = sys.stdout if exc.stream == "stderr" else sys.stderr
+        try:
+            if exc.stream == "stderr" and not want_json:
+                print(f"graphcal: error: {message}", file=other, flush=True)
+            elif exc.stream == "stderr":
+                print(json.dumps({"exit_code": EXIT_STREAM, "error": message, "error_type": "StreamWriteError"}),
+                      file=other, flush=True)  # fmt: skip
+            else:
+                print(f"graphcal: error: {message}", file=other, flush=True)
+        except OSError:
+            pass
+        return EXIT_STREAM
 
     try:
         args = parser.parse_args(argv)
@@ -671,9 +700,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         from graphcal.app.collection import resume
 
         resume()
+    from graphcal.app.terminal import StreamWriteError, guarded_streams
+
     try:
-        with handle_signals():  # SIGTERM and SIGHUP as Ctrl-C: the partial results folder is removed
-            return int(args.func(args))
+        try:
+            with guarded_streams(), handle_signals():  # SIGTERM and SIGHUP as Ctrl-C: the partial results go
+                return int(args.func(args))
+        except StreamWriteError as exc:  # raised inside; the message after the streams are restored
+            if debug:
+                import traceback
+
+                traceback.print_exc()
+            return stream_failed(exc)
     except KeyboardInterrupt as exc:
         print("", file=sys.stderr)
         return fail(exit_code(exc), f"stopped by {exc.signame}" if isinstance(exc, Interrupted) else "interrupted")

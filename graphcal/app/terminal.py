@@ -10,7 +10,84 @@ import sys
 from pathlib import Path
 from typing import Any
 
-__all__ = ["Out", "json_default"]
+__all__ = ["Out", "json_default", "StreamWriteError", "guarded_streams", "note_results", "results_written"]
+
+
+class StreamWriteError(OSError):
+    """stdout or stderr could not be written (a full disk, ``/dev/full``, an I/O error; not a closed pipe, which
+    ends the command quietly). ``stream`` is ``'stdout'`` or ``'stderr'``, ``reason`` the system's words,
+    ``results`` the results folder the command had written by then (None: none).
+
+    An OSError, so that the code that lets the disk's errors through (a report that fails on a figure is kept
+    going, one that fails on the disk is not) lets this one through too."""
+
+    def __init__(self, stream: str, reason: str, errno: int | None = None):
+        super().__init__(errno, reason)
+        self.stream = stream
+        self.reason = reason
+        self.results: Path | None = None
+
+    def __str__(self) -> str:
+        return f"{self.stream} could not be written ({self.reason})"
+
+
+class _Guarded:
+    """A text stream whose write and flush failures name the stream (:class:`StreamWriteError`)."""
+
+    def __init__(self, stream, name: str):
+        self._stream = stream
+        self._name = name
+
+    def _guard(self, call, *args):
+        try:
+            return call(*args)
+        except BrokenPipeError:
+            raise
+        except OSError as exc:
+            raise StreamWriteError(self._name, exc.strerror or str(exc), exc.errno) from exc
+
+    def write(self, text: str):
+        return self._guard(self._stream.write, text)
+
+    def flush(self):
+        return self._guard(self._stream.flush)
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
+
+
+#: The results folder a command has written (for the message when its output then cannot be written).
+_RESULTS: list = []
+
+
+def note_results(folder: Path) -> None:
+    """The command has written its results folder ``folder`` (what :class:`StreamWriteError`'s message says)."""
+    _RESULTS.append(Path(folder))
+
+
+def results_written() -> Path | None:
+    """The results folder :func:`note_results` recorded during this command, or None."""
+    return _RESULTS[-1] if _RESULTS else None
+
+
+class guarded_streams:
+    """``with guarded_streams():`` sys.stdout and sys.stderr raise :class:`StreamWriteError` when they cannot be
+    written; the streams and the recorded results folder are restored afterwards."""
+
+    def __enter__(self):
+        self._saved = (sys.stdout, sys.stderr)
+        _RESULTS.clear()
+        if sys.stdout is not None:
+            sys.stdout = _Guarded(sys.stdout, "stdout")
+        if sys.stderr is not None:
+            sys.stderr = _Guarded(sys.stderr, "stderr")
+        return self
+
+    def __exit__(self, kind, exc, traceback) -> None:
+        sys.stdout, sys.stderr = self._saved
+        if isinstance(exc, StreamWriteError):
+            exc.results = results_written()
+        _RESULTS.clear()
 
 
 class Out:

@@ -5,14 +5,17 @@ output")."""
 from __future__ import annotations
 
 import json
+import os
 import re
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 from _faults import Fault, check_fault, ids, run_cli
 
-from graphcal.cli import EXIT_INPUT
+from graphcal.cli import EXIT_INPUT, EXIT_STREAM
 
 #: A diagnostic sentence that names an image by its problem index ("Image 2 does not fit", "images 2, 6 do not").
 _INDEXED = re.compile(r"\b[Ii]mages? \d")
@@ -146,3 +149,40 @@ def test_a_model_on_pose_pairs_is_refused_naming_the_option(data_dir: Path, tmp_
     outcome = check_fault(Fault(f"--model {model} on pose pairs", lambda f: argv, EXIT_INPUT, "InputError", phrases),
                           tmp_path, capsys)  # fmt: skip
     assert "NoneType" not in outcome.err + outcome.out
+
+
+_REPO = Path(__file__).resolve().parents[2]
+
+
+def _full(folder: Path, stream: str, *options: str) -> subprocess.CompletedProcess:
+    """``graphcal [options] calibrate moving --out out`` with ``stream`` (stdout or stderr) on /dev/full (a disk that
+    is full), the other captured."""
+    env = dict(os.environ, PYTHONPATH=str(_REPO))
+    argv = [sys.executable, "-m", "graphcal", *options, "calibrate", str(folder / "moving"), "--out",
+            str(folder / "out"), "--no-report", "--no-cross-check"]  # fmt: skip
+    with open("/dev/full", "w") as full:
+        where = {"stdout": full} if stream == "stdout" else {"stderr": full}
+        other = {"stderr": subprocess.PIPE} if stream == "stdout" else {"stdout": subprocess.PIPE}
+        return subprocess.run(argv, cwd=folder, env=env, text=True, timeout=300, **where, **other)
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full (Linux)")
+@pytest.mark.parametrize("options", [(), ("--json",)], ids=["text", "json"])
+def test_a_full_stdout_is_named_and_the_results_folder_said_written(folder: Path, options):
+    """stdout on a full disk: no traceback, exit 7, and stderr says it was stdout and that the results are there."""
+    run = _full(folder, "stdout", *options)
+    assert run.returncode == EXIT_STREAM, run.stderr
+    assert "Traceback" not in run.stderr, run.stderr
+    assert "stdout could not be written (No space left on device)" in run.stderr, run.stderr
+    assert f"the results folder {folder / 'out'} is written" in run.stderr, run.stderr
+    assert (folder / "out" / "result.json").is_file()
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full (Linux)")
+def test_a_full_stderr_is_named_on_stdout(folder: Path):
+    """stderr on a full disk (its first note cannot be written: the command stops there), said on stdout."""
+    run = _full(folder, "stderr")
+    assert run.returncode == EXIT_STREAM, run.stdout
+    assert "Traceback" not in run.stdout
+    assert "graphcal: error: stderr could not be written (No space left on device)" in run.stdout, run.stdout
+    assert "no results folder was written" in run.stdout and not (folder / "out").exists()
