@@ -20,10 +20,11 @@ signal when a signal stopped it (130 Ctrl-C, 129 SIGHUP, 143 SIGTERM); 141 stdou
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -136,6 +137,9 @@ def _calibrate_options(args) -> dict:
         options["robust"] = args.robust
     if args.robust_threshold is not None:
         options["robust_threshold"] = args.robust_threshold
+    for flag, value in (("--pixel-sigma", args.pixel_sigma), ("--robust-threshold", args.robust_threshold)):
+        if value is not None and not (math.isfinite(value) and value > 0):  # (the library would name its keyword)
+            raise InputError(flag, f"must be a finite number > 0, got {value}")
     if args.pixel_sigma is not None:
         options["pixel_sigma"] = args.pixel_sigma
     if args.drop_outlier_images:
@@ -185,6 +189,19 @@ def _refuse_ignored_options(options: dict, dataset) -> None:
         )
 
 
+@contextlib.contextmanager
+def _named_out() -> Iterator[None]:
+    """The results folder's write errors name the command line's --out (the job's functions call it ``out``)."""
+    from graphcal.io.atomic import OutputWriteError
+
+    try:
+        yield
+    except OutputWriteError as exc:
+        if exc.parameter != "out":
+            raise
+        raise OutputWriteError("--out", exc.path, exc.reason, exc.errno) from None
+
+
 def _default_out(dataset_path: str) -> Path:
     name = Path(dataset_path).resolve()
     if name.is_file():
@@ -218,18 +235,19 @@ def _cmd_calibrate(args) -> int:
     from graphcal.report.summary import CLI_OPTION_WORDS
     from graphcal.report.text import pose_lines, quality_lines
 
-    run = calibrate_dataset(
-        dataset,
-        target_dir,
-        options=options,
-        force=args.force,
-        robot=None if args.no_check else args.robot,
-        report=not args.no_report,
-        stages=progress_bars(not (args.quiet or out.json), 9),
-        cross_check=not args.no_cross_check,
-        test_chain=not args.no_check,
-        frames=frames,
-    )
+    with _named_out():
+        run = calibrate_dataset(
+            dataset,
+            target_dir,
+            options=options,
+            force=args.force,
+            robot=None if args.no_check else args.robot,
+            report=not args.no_report,
+            stages=progress_bars(not (args.quiet or out.json), 9),
+            cross_check=not args.no_cross_check,
+            test_chain=not args.no_check,
+            frames=frames,
+        )
     note_results(run.out)  # (what the message says if stdout or stderr cannot be written from here on)
     result = run.result
     out.result(
@@ -398,17 +416,19 @@ def _cmd_demo(args) -> int:
         render = False
         out.note("the renderer is not available: using synthetic marks")
     target_dir = check_results_folder(args.out, force=True, marker="demo.json", parameter="--out")
-    run = write_demo(
-        target_dir,
-        num_images=args.images,
-        noise=args.noise,
-        seed=args.seed,
-        setups=("moving", "stationary") if args.setup == "both" else (args.setup,),
-        render=render,
-        report=not args.no_report,
-        stages=progress_bars(not (args.quiet or out.json), 20),
-        on_setup=lambda setup: _print_demo_setup(out, setup, target_dir / setup.setup),
-    )
+    with _named_out():
+        run = write_demo(
+            target_dir,
+            num_images=args.images,
+            noise=args.noise,
+            seed=args.seed,
+            setups=("moving", "stationary") if args.setup == "both" else (args.setup,),
+            render=render,
+            report=not args.no_report,
+            stages=progress_bars(not (args.quiet or out.json), 20),
+            on_setup=lambda setup: _print_demo_setup(out, setup, target_dir / setup.setup),
+        )
+    note_results(run.out)
     code = EXIT_OK if run.converged else EXIT_FAILED
     out.line(f"demo written to {run.out} (open {run.out / 'index.html'}); it is rewritten on every run")
     out.emit_json({"command": "demo", "exit_code": code, "out": str(run.out), **run.summary()})

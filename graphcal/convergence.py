@@ -39,7 +39,9 @@ def not_converged_diagnostic(result) -> Diagnostic:
     return Diagnostic(
         "not-converged",
         "error",
-        "The optimiser stopped after {iterations} iterations without converging ({reason}): the poses may be "
+        "The optimiser stopped after {iterations} iteration"
+        + "s" * (result.iterations != 1)
+        + " without converging ({reason}): the poses may be "
         "inaccurate. " + advice,
         parameters={
             "iterations": result.iterations,

@@ -231,6 +231,11 @@ def plate_scale_diagnostic(found: PlateScale | None, names: tuple[str, str], tan
         sigmas = [1000.0 * math.sqrt(max(float(np.trace(tangent[k : k + 3, k : k + 3])), 0.0)) for k in (9, 3)]
         bias = max(bias_in_sigmas(found, tangent).values())
         larger = "larger" if found.scale > 1 else "smaller"
+        # a factor of 2 or more reads as a factor ("3.7 times"), not as a percentage ("2.7e+02 %")
+        if 0.5 < found.scale < 2:
+            off = "{abs_percent:.2g} % " + larger + " than declared"
+        else:
+            off = "{scale:.2g} times as large as declared (not a few percent off: another plate, or another unit?)"
         beyond = bias > BIAS_SIGMAS
         verdict = (
             "{bias:.2g} sigma for the largest: the result should not be trusted until the scale is fixed"
@@ -242,9 +247,9 @@ def plate_scale_diagnostic(found: PlateScale | None, names: tuple[str, str], tan
                 "plate-scale",
                 "error" if beyond else "warning",
                 "The chain through the robot poses measures the plate x {scale:.4f} of its declared size (+- "
-                "{sigma_percent:.2g} %, {z:.3g} sigma from 1): the plate is {abs_percent:.2g} % "
-                + larger
-                + " than declared, or the robot's translations are x {robot:.4f} of their true size. Check the "
+                "{sigma_percent:.2g} %, {z:.3g} sigma from 1): the plate is "
+                + off
+                + ", or the robot's translations are x {robot:.4f} of their true size. Check the "
                 "plate's declared size (square size / the target file) or the robot's translation unit/scale. With "
                 "the scale corrected, {camera} would move by about {camera_mm:.3g} mm (its sigma {camera_sigma_mm:.3g} "
                 "mm) and {plate} by {plate_mm:.3g} mm (its sigma {plate_sigma_mm:.3g} mm): " + verdict + ".",

@@ -143,16 +143,21 @@ def _listing(names: list[str]) -> str:
     return shown + (f", ... ({len(names)} in all)" if len(names) > _SHOWN else "")
 
 
+#: Who replaces an earlier folder of each marker (the demo rewrites its own folder without --force).
+_REPLACER = {"demo.json": "graphcal demo replaces"}
+
+
 def _replaceable(target: Path, marker: str) -> Callable[[str], bool]:
     """The ownership test of the results folder ``target``, if ``--force`` may replace it; else OutputExistsError."""
     own = _ownership(target, marker)
+    who = _REPLACER.get(marker, "--force replaces")
     if isinstance(own, str):
-        raise OutputExistsError(target, f"--force replaces only a folder graphcal wrote: {own}; choose another --out")
+        raise OutputExistsError(target, f"{who} only a folder graphcal wrote: {own}; choose another --out")
     foreign = [rel for rel in written_files(target) if not own(rel)]
     if foreign:
         raise OutputExistsError(
             target,
-            f"--force replaces only the files graphcal wrote, and this folder also holds {len(foreign)} other "
+            f"{who} only the files graphcal wrote, and this folder also holds {len(foreign)} other "
             f"file(s): {_listing(foreign)}; move them elsewhere, or choose another --out",
         )
     return own
@@ -190,8 +195,20 @@ def _target_path(out: Any, parameter: str) -> Path:
         what = "a symbolic link to nothing" if ancestor.is_symlink() and not ancestor.exists() else "not a folder"
         raise InputError(parameter, f"{target} cannot be made: {ancestor} is {what}")
     if not os.access(ancestor, os.W_OK | os.X_OK):
+        if _read_only(ancestor):  # (os.access says no there too: the system's reason is another)
+            raise OutputWriteError(
+                parameter, target, f"{ancestor} is not writable (Read-only file system)", errno.EROFS
+            )
         raise OutputWriteError(parameter, target, f"{ancestor} is not writable (permission denied)", errno.EACCES)
     return target
+
+
+def _read_only(folder: Path) -> bool:
+    """Whether ``folder`` is on a file system mounted read-only."""
+    try:
+        return bool(os.statvfs(folder).f_flag & os.ST_RDONLY)
+    except (OSError, AttributeError):  # (no statvfs: Windows)
+        return False
 
 
 def check_results_folder(out: Any, *, force: bool = False, marker: str = _MARKER, parameter: str = "out") -> Path:
@@ -328,9 +345,12 @@ def _discard_partials(target: Path) -> None:
 _NO_ROOM = {errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS}
 
 
-def _write_error(exc: BaseException, tmp: Path | None, target: Path, parameter: str) -> BaseException:
-    """The error to raise for ``exc`` raised while writing ``tmp``: write errors name the file under ``target``."""
-    done = f"nothing was changed: {target} is as it was"
+def _write_error(
+    exc: BaseException, tmp: Path | None, target: Path, parameter: str, existed: bool = True
+) -> BaseException:
+    """The error to raise for ``exc`` raised while writing ``tmp``: write errors name the file under ``target``
+    (``existed``: whether ``target`` was there before, to say it is as it was, or was not made)."""
+    done = f"nothing was changed: {target} is as it was" if existed else f"nothing was left: {target} was not made"
 
     def shown(path: Any) -> str:
         text = str(path or target)
@@ -403,6 +423,7 @@ def results_folder(out: Any, *, force: bool = False, marker: str = _MARKER, para
         A file could not be written (read-only location, disk full): nothing is left, ``out`` is as it was.
     """
     target = check_results_folder(out, force=force, marker=marker, parameter=parameter)
+    existed = os.path.lexists(target)
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -429,7 +450,7 @@ def results_folder(out: Any, *, force: bool = False, marker: str = _MARKER, para
         except BaseException as exc:
             with _signals_held():
                 _discard_partials(target)
-            raised = _write_error(exc, tmp, target, parameter)
+            raised = _write_error(exc, tmp, target, parameter, existed)
             if raised is exc:
                 raise
             raise raised from None

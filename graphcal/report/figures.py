@@ -45,7 +45,7 @@ def history_figure(result) -> Figure:
     fig = Figure(750, 500)
     if not np.any(np.isfinite(px)):
         for k, words in enumerate((
-            f"{result.iterations} iterations, {verdict}.",
+            f"{result.iterations} iteration{'s' * (result.iterations != 1)}, {verdict}.",
             "No marks (pose pairs only): there is no reprojection error per iteration.",
             "The pose residuals are in the residuals figure.",
         )):  # fmt: skip
@@ -68,7 +68,7 @@ def history_figure(result) -> Figure:
             ax.annotate(it[-1], values[-1], f"final {values[-1]:.3g}", dx=-4, dy=6, anchor="end", colour=colour)
         ax.set_xticks(it if len(it) <= 25 else np.linspace(0, it[-1], 11).round())
         if k == 0:
-            ax.title = f"Error per iteration: {result.iterations} iterations, {verdict}"
+            ax.title = f"Error per iteration: {result.iterations} iteration{'s' * (result.iterations != 1)}, {verdict}"
             ax.x_ticks_shown = False  # the panels share the iteration axis: labels under the lower one
         else:
             ax.xlabel = "iteration (0 = start values)"

@@ -195,7 +195,7 @@ def _verdict(result, num: int, failures: Sequence, diagnostics: Sequence[Diagnos
     verdict = _VERDICT_CLASS[highest_severity(diagnostics)]
     ep = result.error_pose
     if result.converged:
-        summary = [f"<b>Converged</b> in {result.iterations} iterations."]
+        summary = [f"<b>Converged</b> in {result.iterations} iteration{'s' * (result.iterations != 1)}."]
     else:
         summary = [f"<b>NOT converged</b>: {html.escape(result.stop_reason)}."]
     marks = has_marks(result)

@@ -105,12 +105,13 @@ def quality_lines(result) -> list[str]:
         biggest = max(float(n.max()) for n in norms)
         lines += [
             f"reprojection RMS   {result.rms_pixels:.4g} px (largest residual {biggest:.3g} px); {result.iterations} "
-            f"iterations, {verdict}",
+            f"iteration{'s' * (result.iterations != 1)}, {verdict}",
             f"3D error           {1000 * result.rms_metres:.4g} mm RMS distance of the plate points from their marks' "
             "lines of sight",
         ]
     else:
-        lines.append(f"pose pairs only    no marks, no reprojection error; {result.iterations} iterations, {verdict}")
+        steps = f"{result.iterations} iteration{'s' * (result.iterations != 1)}"
+        lines.append(f"pose pairs only    no marks, no reprojection error; {steps}, {verdict}")
     ep = result.error_pose
     if ep is not None and norms:
         lines.append(

@@ -10,12 +10,14 @@ import re
 import shutil
 import subprocess
 import sys
+import types
 from pathlib import Path
 
 import pytest
 from _faults import Fault, check_fault, ids, run_cli
 
-from graphcal.cli import EXIT_INPUT, EXIT_STREAM
+import graphcal.io.atomic as atomic
+from graphcal.cli import EXIT_EXISTS, EXIT_FAILED, EXIT_INPUT, EXIT_STREAM, main
 
 #: A diagnostic sentence that names an image by its problem index ("Image 2 does not fit", "images 2, 6 do not").
 _INDEXED = re.compile(r"\b[Ii]mages? \d")
@@ -186,3 +188,85 @@ def test_a_full_stderr_is_named_on_stdout(folder: Path):
     assert "Traceback" not in run.stdout
     assert "graphcal: error: stderr could not be written (No space left on device)" in run.stdout, run.stdout
     assert "no results folder was written" in run.stdout and not (folder / "out").exists()
+
+
+# ------------------------------------------------------------------------------------------------ wording
+def test_one_iteration_is_singular(folder: Path, capsys):
+    argv = ["calibrate", folder / "moving", "--out", folder / "out", "--max-iterations", "1", "--no-report",
+            "--no-cross-check"]  # fmt: skip
+    assert main([str(a) for a in argv]) == EXIT_FAILED
+    captured = capsys.readouterr()
+    assert "1 iteration, NOT CONVERGED" in captured.out, captured.out
+    assert "The optimiser stopped after 1 iteration without converging" in captured.err, captured.err
+    assert "1 iterations" not in captured.out + captured.err
+
+
+@pytest.mark.parametrize(
+    "scale, words",
+    [(3.7351, "the plate is 3.7 times as large as declared (not a few percent off"),
+     (0.27, "the plate is 0.27 times as large as declared"),
+     (1.005, "the plate is 0.5 % larger than declared"),
+     (0.99, "the plate is 1 % smaller than declared")],
+)  # fmt: skip
+def test_a_plate_scale_far_from_1_reads_as_a_factor(scale, words):
+    """The swapped-image trial's 'the plate is 2.7e+02 % larger': a factor of 2 or more is said as a factor."""
+    import numpy as np
+
+    from graphcal.plate_scale import PlateScale, plate_scale_diagnostic
+
+    found = PlateScale(scale, 1e-5, np.full(6, 1e-3), np.full(6, 1e-2))
+    (d,) = plate_scale_diagnostic(found, ("cam_H_tool", "base_H_cal"), np.eye(12) * 1e-6)
+    assert words in d.message, d.message
+    assert not re.search(r"e\+\d+ %", d.message) and d.parameters["scale"] == scale  # no "2.7e+02 %"
+
+
+def test_demo_over_a_folder_with_a_user_file_does_not_suggest_force(tmp_path: Path, capsys, folder: Path):
+    """demo takes no --force: its refusal says what demo replaces instead."""
+    out = tmp_path / "d"
+    assert main(["demo", "--out", str(out), "--images", "3", "--no-render", "--no-report", "-q"]) == 0
+    (out / "mine.txt").write_text("my notes")
+    capsys.readouterr()
+    assert main(["demo", "--out", str(out), "--images", "3", "--no-render", "--no-report", "-q"]) == EXIT_EXISTS
+    err = capsys.readouterr().err
+    assert "graphcal demo replaces only the files graphcal wrote" in err and "mine.txt" in err, err
+    assert "--force" not in err
+    assert (out / "mine.txt").read_text() == "my notes"
+
+
+def test_a_read_only_file_system_says_so(folder: Path, capsys, monkeypatch):
+    """A read-only mount (emulated: os.access says no, statvfs says ST_RDONLY): the system's reason, not
+    'permission denied'."""
+    ro = folder / "ro"
+    ro.mkdir()
+    real_access, real_statvfs = os.access, os.statvfs
+    monkeypatch.setattr(os, "access", lambda p, *a, **k: False if Path(p) == ro else real_access(p, *a, **k))
+    monkeypatch.setattr(
+        os, "statvfs", lambda p: types.SimpleNamespace(f_flag=os.ST_RDONLY) if Path(p) == ro else real_statvfs(p)
+    )
+    outcome = run_cli(["calibrate", folder / "moving", "--out", ro / "r"], capsys)
+    assert outcome.code == EXIT_INPUT and outcome.error_record["error_type"] == "OutputWriteError"
+    assert "is not writable (Read-only file system)" in outcome.err and "--out" in outcome.err, outcome.err
+
+
+def test_a_full_disk_names_out_and_a_new_folder_was_not_made(folder: Path, capsys, monkeypatch):
+    """Every write fails as on a full disk: the error names --out (the option), and says a folder that was not
+    there before was not made (not 'is as it was')."""
+    real = atomic._write_file
+
+    def write(fd, data):
+        raise OSError(28, os.strerror(28))
+
+    monkeypatch.setattr(atomic, "_write_file", write)
+    outcome = run_cli(["calibrate", folder / "moving", "--out", folder / "new", "--no-report"], capsys)
+    assert real is not None and outcome.code == EXIT_INPUT, outcome.err
+    assert outcome.err.startswith("graphcal: error: --out: cannot write"), outcome.err
+    assert "No space left on device" in outcome.err and "is as it was" not in outcome.err
+    assert f"{folder / 'new'} was not made" in outcome.err and not (folder / "new").exists()
+
+
+@pytest.mark.parametrize("flag", ["--pixel-sigma", "--robust-threshold"])
+def test_a_bad_number_names_the_flag(folder: Path, capsys, flag):
+    extra = ["--robust", "huber"] if flag == "--robust-threshold" else []
+    outcome = run_cli(["calibrate", folder / "moving", "--out", folder / "out", flag, "-1", *extra], capsys)
+    assert outcome.code == EXIT_INPUT and outcome.error_record["error_type"] == "InputError"
+    assert f"graphcal: error: {flag}: must be a finite number > 0, got -1" in outcome.err, outcome.err
