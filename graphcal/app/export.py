@@ -151,9 +151,14 @@ def run(args) -> int:
         )
     if want_json:
         doc = dict(record, exit_code=code, out=str(out), files=files, frames=frames.as_dict())
+        doc["refined_camera_files"] = [str(path.parent / f) for f in exp.camera_files]
         print(json.dumps(doc, indent=1), flush=True)
     else:
         print(f"exported {saved.setup} camera, {exp.parent_frame} -> {frames.camera}, to {out}: " + ", ".join(files))
+        if exp.camera_files:  # (the files say it too: ExportPoses.camera_note)
+            held = " or ".join(str(path.parent / f) for f in exp.camera_files)
+            print(f"the calibration refined the camera: the transform holds with {held} only, not with the camera "
+                  "file it started from (camera_info)")  # fmt: skip
         if not quiet:
             print(f"frames: {', '.join(f'{k} {v}' for k, v in frames.as_dict().items())}", file=sys.stderr)
     return code

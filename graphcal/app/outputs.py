@@ -100,7 +100,7 @@ def write_results(
     frames = frames if frames is not None else FrameNames()
     exported = ExportPoses.from_result(result, frames, verdict)
     for name, h in poses.items():  # an untrusted result's pose files say so, as its exports do
-        write_halcon_pose_file(matrix_to_halcon_pose(h, 0), folder / f"{name}.dat", notes=exported.warning())
+        write_halcon_pose_file(matrix_to_halcon_pose(h, 0), folder / f"{name}.dat", notes=exported.notes())
         files.append(f"{name}.dat")
     exports = write_exports(folder, exported)
     files += exports

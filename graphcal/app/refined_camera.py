@@ -15,7 +15,7 @@ from graphcal.camera_changes import (
 )
 from graphcal.cameras import PinholeCamera
 from graphcal.diagnostics import Diagnostic
-from graphcal.io.camera_exports import REFINED_CAMERA_FILES, write_refined_camera
+from graphcal.io.camera_exports import REFINED_CAMERA_FILES, exact_camera_files, write_refined_camera
 
 __all__ = [
     "camera_source",
@@ -85,7 +85,12 @@ def camera_lines(result) -> list[str]:
     changes = camera_changes(result)
     if not changes:
         return []
-    return [f"camera refined     {describe_changes(changes)}"]
+    files = " or ".join(exact_camera_files(refined_camera(result)))
+    return [
+        f"camera refined     {describe_changes(changes)}",
+        f"                   the poses hold with the refined camera only ({files}): give it to whatever uses "
+        "them (camera_info), not the camera file given",
+    ]
 
 
 def camera_file_diagnostic(result, manifest: Mapping | None, camera) -> Diagnostic | None:

@@ -36,6 +36,7 @@ __all__ = [
     "REFINED_CAMERA_FILES",
     "MAX_FIT_RESIDUAL_PX",
     "RefinedCameraFile",
+    "exact_camera_files",
     "refined_camera_files",
     "write_refined_camera",
 ]
@@ -120,6 +121,17 @@ def _halcon_text(camera, header: list[str]) -> tuple[str, bool, float | None]:
     comments = [f"# {line}" for line in header]
     # HALCON's reader skips comment lines; they go first, above its own header.
     return "\n".join(comments) + "\n" + format_cam_par_file(camera), True, 0.0
+
+
+def exact_camera_files(camera) -> tuple[str, ...]:
+    """The files of :func:`write_refined_camera` that hold ``camera`` itself (not a fit of the other model): the
+    OpenCV file for a pinhole camera with distortion, HALCON's for HALCON's other models, both for a pinhole
+    camera without distortion. Decided by the model alone, before anything is written."""
+    if isinstance(camera, PinholeCamera):
+        if camera.has_distortion:
+            return (REFINED_CAMERA_FILES["opencv"],)
+        return (REFINED_CAMERA_FILES["halcon"], REFINED_CAMERA_FILES["opencv"])
+    return (REFINED_CAMERA_FILES["halcon"],)
 
 
 def refined_camera_files(camera, header: list[str]) -> list[RefinedCameraFile]:

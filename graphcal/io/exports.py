@@ -100,6 +100,9 @@ class ExportPoses:
         result.json's verdict (status, exit_code, meaning); the files say when it is not 'calibrated'.
     version : str
         The graphcal that made the result (named in the files).
+    camera_files : tuple of str
+        When the calibration refined the camera: the results folder's files that hold the refined camera, with
+        which alone the poses hold (the files say so); empty when the camera was held.
     """
 
     setup: str
@@ -107,6 +110,7 @@ class ExportPoses:
     frames: FrameNames = field(default_factory=FrameNames)
     verdict: dict | None = None
     version: str = ""
+    camera_files: tuple = ()
 
     @classmethod
     def from_result(cls, result, frames: FrameNames, verdict: Mapping | None = None) -> ExportPoses:
@@ -115,7 +119,12 @@ class ExportPoses:
 
         poses = {name: np.asarray(result.poses[name], dtype=float) for name in result.unknown_names}
         poses[result.derived_name] = invert(result.poses[result.unknown_names[0]])
-        return cls(result.setup, poses, frames, None if verdict is None else dict(verdict), __version__)
+        cameras: tuple = ()
+        if result.refined_intrinsics is not None:  # (graphcal.camera_changes.refined_camera: result.camera)
+            from graphcal.io.camera_exports import exact_camera_files
+
+            cameras = exact_camera_files(result.camera)
+        return cls(result.setup, poses, frames, None if verdict is None else dict(verdict), __version__, cameras)
 
     @classmethod
     def from_result_file(cls, saved, frames: FrameNames) -> ExportPoses:
@@ -126,7 +135,9 @@ class ExportPoses:
         else:  # (every result.json graphcal wrote has it; a hand-made one may not)
             poses[_CAMERA_POSE[saved.setup][1]] = invert(poses[_CAMERA_POSE[saved.setup][0]])
         version = str((saved.document.get("versions") or {}).get("graphcal", ""))
-        return cls(saved.setup, poses, frames, saved.verdict, version)
+        refined = saved.document.get("refined_camera") or {}
+        cameras = tuple(f["file"] for f in refined.get("files", []) if f.get("written") and f.get("exact"))
+        return cls(saved.setup, poses, frames, saved.verdict, version, cameras)
 
     @property
     def camera_pose_name(self) -> str:
@@ -153,7 +164,24 @@ class ExportPoses:
             f"Transform {parent} -> {child} is {self.camera_pose_name}, the camera's pose in the {parent} frame "
             f"(p_{parent} = {self.camera_pose_name} @ p_camera); metres, quaternion x y z w.",
         ]
-        return lines + self.warning()
+        return lines + self.notes()
+
+    def notes(self) -> list[str]:
+        """The comment lines every file with comments carries (without a comment sign): :meth:`warning`, and
+        :meth:`camera_note`."""
+        return self.warning() + self.camera_note()
+
+    def camera_note(self) -> list[str]:
+        """When the camera was refined: that the poses hold with the refined camera only (a ROS user who keeps the
+        old camera_info gets a wrong transform); none when the camera was held."""
+        if not self.camera_files:
+            return []
+        return [
+            "The calibration refined the camera: this transform holds with the refined camera only ("
+            + " or ".join(self.camera_files)
+            + ", beside result.json), not with the camera file it started from; give the camera's driver "
+            "(camera_info) that camera too."
+        ]
 
     def warning(self) -> list[str]:
         """The comment line of an untrusted result's files (without a comment sign); none for a trusted one."""
@@ -352,5 +380,5 @@ def write_exports(
             write_atomic(folder / name, texts[name], overwrite=force, parameter="--out")
         else:  # a HALCON pose file: type 0, metres and degrees
             pose = exp.poses[name.removesuffix(".dat")]
-            write_halcon_pose_file(matrix_to_halcon_pose(pose, 0), folder / name, overwrite=force, notes=exp.warning())
+            write_halcon_pose_file(matrix_to_halcon_pose(pose, 0), folder / name, overwrite=force, notes=exp.notes())
     return names

@@ -270,3 +270,35 @@ def test_a_bad_number_names_the_flag(folder: Path, capsys, flag):
     outcome = run_cli(["calibrate", folder / "moving", "--out", folder / "out", flag, "-1", *extra], capsys)
     assert outcome.code == EXIT_INPUT and outcome.error_record["error_type"] == "InputError"
     assert f"graphcal: error: {flag}: must be a finite number > 0, got -1" in outcome.err, outcome.err
+
+
+# ------------------------------------------------------------------------------------------------ exports
+_COMMENTED_EXPORTS = (
+    "static_transform_publisher.sh", "camera_tf.launch.py", "graphcal_handeye.calib", "moveit_camera_pose.launch",
+    "opencv.yaml", "cam_H_tool.dat", "base_H_cal.dat", "tool_H_cam.dat",
+)  # fmt: skip
+
+
+@pytest.mark.parametrize("model", ["intrinsics", "pixel-noise"])
+def test_exports_say_when_the_pose_holds_only_with_the_refined_camera(folder: Path, capsys, model):
+    """--model intrinsics refines the demo's pinhole camera: every export with comments says the transform holds
+    with the refined camera's files (those result.json records as exact) only, as the summary and `graphcal export`
+    do; a held camera, none."""
+    out = folder / "out"
+    argv = ["calibrate", folder / "moving", "--out", out, "--model", model, "--no-report", "--no-cross-check"]
+    code = main([str(a) for a in argv])
+    printed = capsys.readouterr().out
+    refined = model == "intrinsics"
+    record = json.loads((out / "result.json").read_text())["refined_camera"] or {"files": []}
+    exact = [f["file"] for f in record["files"] if f["written"] and f["exact"]]
+    assert code == 0 and bool(exact) == refined and all((out / f).is_file() for f in exact)
+    names = " or ".join(exact)
+    assert (f"the poses hold with the refined camera only ({names})" in printed) == refined, printed
+    holds = f"this transform holds with the refined camera only ({names}, beside result.json)"
+    for name in _COMMENTED_EXPORTS:
+        assert (holds in (out / name).read_text()) == refined, name
+    assert main(["export", str(out / "result.json"), "--out", str(folder / "again")]) == 0
+    printed = capsys.readouterr().out
+    assert (f"holds with {' or '.join(str(out / f) for f in exact)} only" in printed) == refined, printed
+    for name in _COMMENTED_EXPORTS:
+        assert (holds in (folder / "again" / name).read_text()) == refined, name
