@@ -17,7 +17,7 @@ import numpy as np
 
 from graphcal.errors import InputError
 
-__all__ = ["check_options", "check_pose_pair_options"]
+__all__ = ["check_options", "check_pose_pair_options", "check_mark_options"]
 
 
 def _is_real(value: Any) -> bool:
@@ -172,11 +172,14 @@ def _distinct_extension_names(extensions: Any) -> None:
         seen[ext.name] = k
 
 
-def check_pose_pair_options(robust: Any, drop_outlier_images: bool) -> None:
+def check_pose_pair_options(
+    robust: Any, drop_outlier_images: bool, pixel_sigma: Any = None, model: Any = "auto"
+) -> None:
     """Refuse the options that act on marks for a problem without any (pose pairs only).
 
-    A robust loss down-weights marks and ``drop_outlier_images`` drops images whose marks do not fit; a pose pair
-    has neither, and ignoring the options in silence would let the user believe an outlier was handled.
+    A robust loss down-weights marks, ``drop_outlier_images`` drops images whose marks do not fit, ``pixel_sigma``
+    is the marks' noise and a ``model`` other than 'auto' models it; a pose pair has no marks, and ignoring the
+    options in silence would let the user believe an outlier was handled or a noise declared.
     """
     hint = (
         "pose pairs have no marks; their residuals are in the result (pose_residuals) and a pair that does not fit "
@@ -186,3 +189,22 @@ def check_pose_pair_options(robust: Any, drop_outlier_images: bool) -> None:
         raise InputError("robust", f"down-weights marks (--robust on the command line): {hint}")
     if drop_outlier_images:
         raise InputError("drop_outlier_images", f"drops images by their marks (--drop-outlier-images): {hint}")
+    if pixel_sigma is not None:
+        raise InputError(
+            "pixel_sigma",
+            "is the marks' noise in pixels (--pixel-sigma), and pose pairs have no marks: their noise is "
+            "pose_sigmas (rad, m), or estimated from the pairs",
+        )
+    if model != "auto":
+        raise InputError("model", f"{model!r} needs images with marks; pose pairs have one model: their pose noise")
+
+
+def check_mark_options(pose_sigmas: Any, has_pose_observations: bool) -> None:
+    """Refuse ``pose_sigmas`` for a problem without measured target poses: they are those poses' noise, and images
+    with marks have a pixel noise instead (``pixel_sigma``); ignored in silence it would seem declared."""
+    if pose_sigmas is not None and not has_pose_observations:
+        raise InputError(
+            "pose_sigmas",
+            "is the noise of measured target poses (--pose-sigmas), and this problem has none: its images' marks "
+            "have a pixel noise instead (pixel_sigma, or estimated)",
+        )

@@ -302,3 +302,21 @@ def test_exports_say_when_the_pose_holds_only_with_the_refined_camera(folder: Pa
     assert (f"holds with {' or '.join(str(out / f) for f in exact)} only" in printed) == refined, printed
     for name in _COMMENTED_EXPORTS:
         assert (holds in (folder / "again" / name).read_text()) == refined, name
+
+
+# ------------------------------------------------------------------------------------------------ the library's
+def test_the_librarys_checks_of_options_that_would_be_ignored():
+    """graphcal.options' refusals for the lead to call from calibrate() (calibration.py is not this branch's):
+    pixel_sigma and a model on pose pairs, pose_sigmas without measured target poses."""
+    from graphcal.errors import InputError
+    from graphcal.options import check_mark_options, check_pose_pair_options
+
+    check_pose_pair_options(None, False)  # nothing asked that marks would need
+    check_mark_options(None, False)
+    check_mark_options((0.01, 0.001), True)
+    with pytest.raises(InputError, match=r"^pixel_sigma: is the marks' noise in pixels"):
+        check_pose_pair_options(None, False, 0.3)
+    with pytest.raises(InputError, match=r"^model: 'intrinsics' needs images with marks"):
+        check_pose_pair_options(None, False, None, "intrinsics")
+    with pytest.raises(InputError, match=r"^pose_sigmas: is the noise of measured target poses"):
+        check_mark_options((0.01, 0.001), False)
