@@ -47,7 +47,9 @@ __all__ = ["FEWEST_KEPT", "check_named_poses"]
 FEWEST_KEPT = 4
 
 
-def check_named_poses(setup: str, base_H_tool, cam_H_cal, images: Sequence[int]) -> Diagnosis | None:
+def check_named_poses(
+    setup: str, base_H_tool, cam_H_cal, images: Sequence[int], *, pose_pairs: bool = False
+) -> Diagnosis | None:
     """The chain test of ``images`` (the input-pose check's): left out together (module docstring).
 
     Parameters
@@ -57,6 +59,8 @@ def check_named_poses(setup: str, base_H_tool, cam_H_cal, images: Sequence[int])
         Robot poses and plate poses, metres.
     images : sequence of int
         Positions (0 .. M-1) of the images named; at most half of them, leaving at least :data:`FEWEST_KEPT`.
+    pose_pairs : bool
+        The plate poses are measured target poses (pose pairs, no images): the sentence says "pairs".
 
     Returns
     -------
@@ -93,11 +97,16 @@ def check_named_poses(setup: str, base_H_tool, cam_H_cal, images: Sequence[int])
     listed = ", ".join(f"{{image[{k}]}}" for k in range(len(named)))
     rot_deg = number_words(math.degrees(min(r for r, _ in misses)))
     trans_mm = number_words(1e3 * min(t for _, t in misses))
+    things, plates, files = (
+        ("pairs", "target poses", "those pose files")
+        if pose_pairs
+        else ("images", "plate poses", "those images' pose files")
+    )
     cause = Explanation(
         "bad-poses", "robot_poses.files",
         f"the robot poses of {listed} do not fit the others: the input-pose check names them, and the chain of the "
-        f"other images misses each of their plate poses by at least {rot_deg} deg / {trans_mm} mm",
-        "check those images' pose files (two swapped?), or leave the images out (the manifest's indices)",
+        f"other {things} misses each of their {plates} by at least {rot_deg} deg / {trans_mm} mm",
+        f"check {files} (two swapped?), or leave the {things} out (the manifest's indices)",
         closure, tuple(named), stands_out,
     )  # fmt: skip
     below = given.rotation < ROTATION_FLOOR and given.translation < TRANSLATION_FLOOR

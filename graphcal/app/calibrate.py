@@ -184,7 +184,9 @@ def _named_poses(dataset, problem, check):
     from graphcal.bad_poses import check_named_poses
     from graphcal.initialize import plate_poses
 
-    found = check_named_poses(dataset.setup, problem.base_H_tool, plate_poses(problem), named)
+    found = check_named_poses(
+        dataset.setup, problem.base_H_tool, plate_poses(problem), named, pose_pairs=dataset.is_pose_pairs
+    )
     return found if found is not None and found.named else None
 
 

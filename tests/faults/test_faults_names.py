@@ -89,6 +89,8 @@ def test_pose_pairs_are_named_by_their_pose_files(data_dir: Path, tmp_path: Path
     assert outcome.code == EXIT_INPUT, outcome.err
     assert "pose_fPe_3.yaml, pose_fPe_6.yaml do not fit" in outcome.err, outcome.err
     assert not re.search(r"\bpose \d", outcome.err), outcome.err
+    (error,) = [line for line in outcome.err.splitlines() if line.startswith("graphcal: error:")]
+    assert "the chain of the other pairs misses each of their target poses" in error and "image" not in error
 
 
 def test_pose_pairs_of_one_file_are_named_by_its_entries(data_dir: Path, tmp_path: Path, capsys):
