@@ -20,14 +20,14 @@ signal when a signal stopped it (130 Ctrl-C, 129 SIGHUP, 143 SIGTERM); 141 stdou
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import math
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from graphcal.app.flags import named_out, refuse_ignored_options
 from graphcal.app.progress import ProgressBar, progress_bars
 from graphcal.app.terminal import Out as _Out
 from graphcal.app.terminal import note_results
@@ -163,45 +163,6 @@ def _calibrate_options(args) -> dict:
     return options
 
 
-def _refuse_ignored_options(options: dict, dataset) -> None:
-    """Options of the other kind of data set: --pixel-sigma is the marks' noise (pose pairs have none) and
-    --pose-sigmas the measured target poses' (images have marks instead), both ignored in silence otherwise; a
-    --model other than auto needs marks."""
-    from graphcal.errors import InputError
-
-    if dataset.is_pose_pairs and "model" in options:  # (the library's camera check would name a NoneType first)
-        raise InputError(
-            "--model",
-            f"{options['model']!r} needs images with marks, and {dataset.name} holds pose pairs: they have one "
-            "model, their pose noise (leave --model out)",
-        )
-    if dataset.is_pose_pairs and "pixel_sigma" in options:
-        raise InputError(
-            "--pixel-sigma",
-            f"is the marks' noise in pixels, and {dataset.name} holds pose pairs (no marks): their noise is "
-            "--pose-sigmas DEG MM, or estimated from the pairs when not given",
-        )
-    if not dataset.is_pose_pairs and "pose_sigmas" in options:
-        raise InputError(
-            "--pose-sigmas",
-            f"is the noise of measured target poses (pose-pair data sets), and {dataset.name} holds images: their "
-            "marks' noise is --pixel-sigma PX, or estimated from the residuals when not given",
-        )
-
-
-@contextlib.contextmanager
-def _named_out() -> Iterator[None]:
-    """The results folder's write errors name the command line's --out (the job's functions call it ``out``)."""
-    from graphcal.io.atomic import OutputWriteError
-
-    try:
-        yield
-    except OutputWriteError as exc:
-        if exc.parameter != "out":
-            raise
-        raise OutputWriteError("--out", exc.path, exc.reason, exc.errno) from None
-
-
 def _default_out(dataset_path: str) -> Path:
     name = Path(dataset_path).resolve()
     if name.is_file():
@@ -229,13 +190,13 @@ def _cmd_calibrate(args) -> int:
     from graphcal.app.collection import resume
 
     resume()  # the modules are imported, the data set read: the collector runs again (graphcal.app.collection)
-    _refuse_ignored_options(options, dataset)
+    refuse_ignored_options(options, dataset)
     from graphcal.app.calibrate import calibrate_dataset
     from graphcal.report.error_model import error_model_lines
     from graphcal.report.summary import CLI_OPTION_WORDS
     from graphcal.report.text import pose_lines, quality_lines
 
-    with _named_out():
+    with named_out():
         run = calibrate_dataset(
             dataset,
             target_dir,
@@ -416,7 +377,7 @@ def _cmd_demo(args) -> int:
         render = False
         out.note("the renderer is not available: using synthetic marks")
     target_dir = check_results_folder(args.out, force=True, marker="demo.json", parameter="--out")
-    with _named_out():
+    with named_out():
         run = write_demo(
             target_dir,
             num_images=args.images,
@@ -682,24 +643,6 @@ def main(argv: Sequence[str] | None = None) -> int:
                 pass
         return code
 
-    def stream_failed(exc) -> int:
-        """stdout or stderr could not be written: say so on the other (the streams unguarded again by now)."""
-        written = exc.results
-        where = f"the results folder {written} is written" if written else "no results folder was written"
-        message = f"{exc}: {where}"
-        other = sys.stdout if exc.stream == "stderr" else sys.stderr
-        try:
-            if exc.stream == "stderr" and not want_json:
-                print(f"graphcal: error: {message}", file=other, flush=True)
-            elif exc.stream == "stderr":
-                print(json.dumps({"exit_code": EXIT_STREAM, "error": message, "error_type": "StreamWriteError"}),
-                      file=other, flush=True)  # fmt: skip
-            else:
-                print(f"graphcal: error: {message}", file=other, flush=True)
-        except OSError:
-            pass
-        return EXIT_STREAM
-
     try:
         args = parser.parse_args(argv)
     except UsageError as exc:
@@ -720,7 +663,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         from graphcal.app.collection import resume
 
         resume()
-    from graphcal.app.terminal import StreamWriteError, guarded_streams
+    from graphcal.app.terminal import StreamWriteError, guarded_streams, say_stream_failed
 
     try:
         try:
@@ -731,7 +674,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 import traceback
 
                 traceback.print_exc()
-            return stream_failed(exc)
+            say_stream_failed(exc, want_json, EXIT_STREAM)
+            return EXIT_STREAM
     except KeyboardInterrupt as exc:
         print("", file=sys.stderr)
         return fail(exit_code(exc), f"stopped by {exc.signame}" if isinstance(exc, Interrupted) else "interrupted")

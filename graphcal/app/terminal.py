@@ -10,7 +10,15 @@ import sys
 from pathlib import Path
 from typing import Any
 
-__all__ = ["Out", "json_default", "StreamWriteError", "guarded_streams", "note_results", "results_written"]
+__all__ = [
+    "Out",
+    "json_default",
+    "StreamWriteError",
+    "guarded_streams",
+    "note_results",
+    "results_written",
+    "say_stream_failed",
+]
 
 
 class StreamWriteError(OSError):
@@ -133,3 +141,19 @@ def json_default(value: Any):
     if callable(to_list) and type(value).__module__ == "numpy":
         return to_list()
     raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+def say_stream_failed(exc: StreamWriteError, want_json: bool, code: int) -> None:
+    """Say on the other stream (the streams unguarded again) that ``exc.stream`` could not be written, and whether
+    the results folder was: a line on stderr, or on stdout (a JSON error record with --json); nothing when that
+    stream fails too (the exit code ``code`` says it)."""
+    where = f"the results folder {exc.results} is written" if exc.results else "no results folder was written"
+    message = f"{exc}: {where}"
+    try:
+        if exc.stream == "stderr" and want_json:
+            record = {"exit_code": code, "error": message, "error_type": type(exc).__name__}
+            print(json.dumps(record), file=sys.stdout, flush=True)
+        else:
+            print(f"graphcal: error: {message}", file=sys.stdout if exc.stream == "stderr" else sys.stderr, flush=True)
+    except OSError:
+        pass
