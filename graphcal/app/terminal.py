@@ -29,8 +29,8 @@ class StreamWriteError(OSError):
     An OSError, so that the code that lets the disk's errors through (a report that fails on a figure is kept
     going, one that fails on the disk is not) lets this one through too."""
 
-    def __init__(self, stream: str, reason: str, errno: int | None = None):
-        super().__init__(errno, reason)
+    def __init__(self, stream: str, reason: str):
+        super().__init__(None, reason)
         self.stream = stream
         self.reason = reason
         self.results: Path | None = None
@@ -52,7 +52,8 @@ class _Guarded:
         except BrokenPipeError:
             raise
         except OSError as exc:
-            raise StreamWriteError(self._name, exc.strerror or str(exc), exc.errno) from exc
+            # (no errno: the results folder's handler would take ENOSPC for a file of its own, graphcal.io.folders)
+            raise StreamWriteError(self._name, exc.strerror or str(exc)) from exc
 
     def write(self, text: str):
         return self._guard(self._stream.write, text)
