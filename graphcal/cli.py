@@ -12,7 +12,8 @@ Every command takes ``--json`` (machine-readable output on stdout), ``--quiet`` 
 Exit codes (docs/cli.md): 0 success; 1 the calibration failed or did not converge; 2 bad input or usage (a
 missing or malformed file, an unknown unit, a wrong option); 3 an earlier result is in the way (``--force``);
 4 ``check`` found problems; 5 an internal error (a bug: rerun with ``--debug`` and report it); 6 calibrated, but
-the diagnostics found errors (the result is written and should not be trusted until they are fixed); 128 + the
+the diagnostics found errors (the result is written and should not be trusted until they are fixed); 7 stdout or
+stderr could not be written (a full disk: the other stream says which, and whether the results are written); 128 + the
 signal when a signal stopped it (130 Ctrl-C, 129 SIGHUP, 143 SIGTERM); 141 stdout was closed (``| head``).
 """
 
@@ -26,8 +27,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from graphcal.app.flags import named_out, refuse_ignored_options
 from graphcal.app.progress import ProgressBar, progress_bars
 from graphcal.app.terminal import Out as _Out
+from graphcal.app.terminal import note_results
 from graphcal.app.verdict import EXIT_DIAGNOSED, EXIT_FAILED, EXIT_OK  # a calibration's verdicts (result.json)
 
 __all__ = [
@@ -40,12 +43,14 @@ __all__ = [
     "EXIT_CHECK",
     "EXIT_INTERNAL",
     "EXIT_DIAGNOSED",
+    "EXIT_STREAM",
 ]
 
 EXIT_INPUT = 2  # bad input or usage
 EXIT_EXISTS = 3  # an earlier result is in the way and --force was not given
 EXIT_CHECK = 4  # `graphcal check` found problems
 EXIT_INTERNAL = 5  # a bug
+EXIT_STREAM = 7  # stdout or stderr could not be written (a full disk, /dev/full)
 EXIT_HANGUP = 129  # SIGHUP: 128 + the signal, as for Ctrl-C
 EXIT_INTERRUPTED = 130
 EXIT_STDOUT_CLOSED = 141  # 128 + SIGPIPE: the reader of stdout went away (graphcal.app.interrupts)
@@ -62,6 +67,8 @@ EXIT_CODES = {
     EXIT_DIAGNOSED: "calibrated, but the diagnostics found errors (severity error: an image that does not belong "
     "to its robot pose, a gross mark, a model that does not fit by far): the results are written (result.json "
     "records the verdict) and should not be trusted until they are fixed",
+    EXIT_STREAM: "stdout or stderr could not be written (a full disk, /dev/full): the message, on the other stream, "
+    "names it and says whether the results folder was written",
     EXIT_HANGUP: "stopped by SIGHUP (the partial results folder is removed, as for Ctrl-C)",
     EXIT_INTERRUPTED: "interrupted (Ctrl-C)",
     EXIT_STDOUT_CLOSED: "stdout was closed before all output was written (e.g. `| head`); ends quietly",
@@ -130,6 +137,9 @@ def _calibrate_options(args) -> dict:
         options["robust"] = args.robust
     if args.robust_threshold is not None:
         options["robust_threshold"] = args.robust_threshold
+    for flag, value in (("--pixel-sigma", args.pixel_sigma), ("--robust-threshold", args.robust_threshold)):
+        if value is not None and not (math.isfinite(value) and value > 0):  # (the library would name its keyword)
+            raise InputError(flag, f"must be a finite number > 0, got {value}")
     if args.pixel_sigma is not None:
         options["pixel_sigma"] = args.pixel_sigma
     if args.drop_outlier_images:
@@ -180,23 +190,26 @@ def _cmd_calibrate(args) -> int:
     from graphcal.app.collection import resume
 
     resume()  # the modules are imported, the data set read: the collector runs again (graphcal.app.collection)
+    refuse_ignored_options(options, dataset)
     from graphcal.app.calibrate import calibrate_dataset
     from graphcal.report.error_model import error_model_lines
     from graphcal.report.summary import CLI_OPTION_WORDS
     from graphcal.report.text import pose_lines, quality_lines
 
-    run = calibrate_dataset(
-        dataset,
-        target_dir,
-        options=options,
-        force=args.force,
-        robot=None if args.no_check else args.robot,
-        report=not args.no_report,
-        stages=progress_bars(not (args.quiet or out.json), 9),
-        cross_check=not args.no_cross_check,
-        test_chain=not args.no_check,
-        frames=frames,
-    )
+    with named_out():
+        run = calibrate_dataset(
+            dataset,
+            target_dir,
+            options=options,
+            force=args.force,
+            robot=None if args.no_check else args.robot,
+            report=not args.no_report,
+            stages=progress_bars(not (args.quiet or out.json), 9),
+            cross_check=not args.no_cross_check,
+            test_chain=not args.no_check,
+            frames=frames,
+        )
+    note_results(run.out)  # (what the message says if stdout or stderr cannot be written from here on)
     result = run.result
     out.result(
         f"{run.dataset}: {result.setup} camera, {len(result.images)} {run.kind}, calibrated in {run.seconds:.2f} s"
@@ -231,7 +244,7 @@ def _cmd_calibrate(args) -> int:
             "dataset": run.dataset,
             "out": str(run.out),
             "files": list(run.files),
-            "plain_warnings": list(run.warnings),
+            "plain_warnings": list(run.texts),
             "diagnostics": [dict(d.as_dict(), text=t) for d, t in zip(run.diagnostics, run.texts)],
             "result": run.summary(),
         }
@@ -329,9 +342,9 @@ def _cmd_check(args) -> int:
             "dataset": check.dataset,
             "setup": check.setup,
             "images": [row.as_dict() for row in check.images],
-            "input_pose_warnings": list(check.input_pose_warnings),
+            "input_pose_warnings": list(texts),
             "diagnostics": [dict(d.as_dict(), text=t) for d, t in zip(check.diagnostics, texts)],
-            "problems": list(check.problems),
+            "problems": list(check.problem_texts(texts)),
             "chain_test": None if check.chain_test is None else check.chain_test.as_dict(),
             "time_offset": None if dataset.time_alignment is None else dataset.time_alignment.as_dict(),
         }
@@ -366,17 +379,19 @@ def _cmd_demo(args) -> int:
         render = False
         out.note("the renderer is not available: using synthetic marks")
     target_dir = check_results_folder(args.out, force=True, marker="demo.json", parameter="--out")
-    run = write_demo(
-        target_dir,
-        num_images=args.images,
-        noise=args.noise,
-        seed=args.seed,
-        setups=("moving", "stationary") if args.setup == "both" else (args.setup,),
-        render=render,
-        report=not args.no_report,
-        stages=progress_bars(not (args.quiet or out.json), 20),
-        on_setup=lambda setup: _print_demo_setup(out, setup, target_dir / setup.setup),
-    )
+    with named_out():
+        run = write_demo(
+            target_dir,
+            num_images=args.images,
+            noise=args.noise,
+            seed=args.seed,
+            setups=("moving", "stationary") if args.setup == "both" else (args.setup,),
+            render=render,
+            report=not args.no_report,
+            stages=progress_bars(not (args.quiet or out.json), 20),
+            on_setup=lambda setup: _print_demo_setup(out, setup, target_dir / setup.setup),
+        )
+    note_results(run.out)
     code = EXIT_OK if run.converged else EXIT_FAILED
     out.line(f"demo written to {run.out} (open {run.out / 'index.html'}); it is rewritten on every run")
     out.emit_json({"command": "demo", "exit_code": code, "out": str(run.out), **run.summary()})
@@ -615,15 +630,19 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     def fail(code: int, message: str, exc: BaseException | None = None) -> int:
         message = _one_line(message)
-        try:
-            print(f"graphcal: error: {message}", file=sys.stderr, flush=True)
-            if want_json:
-                record = {"exit_code": code, "error": message}
-                if exc is not None:  # the kind of error, for scripts: InputError, FileFormatError, ...
-                    record["error_type"] = type(exc).__name__
-                print(json.dumps(record), flush=True)
-        except BrokenPipeError:
-            stdout_closed()
+        record = {"exit_code": code, "error": message}
+        if exc is not None:  # the kind of error, for scripts: InputError, FileFormatError, ...
+            record["error_type"] = type(exc).__name__
+        lines = [(sys.stderr, f"graphcal: error: {message}")] + (
+            [(sys.stdout, json.dumps(record))] if want_json else []
+        )
+        for stream, line in lines:
+            try:
+                print(line, file=stream, flush=True)
+            except BrokenPipeError:
+                stdout_closed()
+            except OSError:  # that stream cannot be written either (a full disk): the exit code says it
+                pass
         return code
 
     try:
@@ -646,9 +665,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         from graphcal.app.collection import resume
 
         resume()
+    from graphcal.app.terminal import StreamWriteError, guarded_streams, say_stream_failed
+
     try:
-        with handle_signals():  # SIGTERM and SIGHUP as Ctrl-C: the partial results folder is removed
-            return int(args.func(args))
+        try:
+            with guarded_streams(), handle_signals():  # SIGTERM and SIGHUP as Ctrl-C: the partial results go
+                return int(args.func(args))
+        except StreamWriteError as exc:  # raised inside; the message after the streams are restored
+            if debug:
+                import traceback
+
+                traceback.print_exc()
+            say_stream_failed(exc, want_json, EXIT_STREAM)
+            return EXIT_STREAM
     except KeyboardInterrupt as exc:
         print("", file=sys.stderr)
         return fail(exit_code(exc), f"stopped by {exc.signame}" if isinstance(exc, Interrupted) else "interrupted")
