@@ -25,7 +25,6 @@ docs/quality.md, "The error budget", says the same for users.
 
 from __future__ import annotations
 
-import copy
 import functools
 import math
 from dataclasses import dataclass, replace
@@ -263,7 +262,11 @@ def _own_batch(marks: MarksTerm, solution: Solution):
     batch = marks.batch
     unknowns = solution.unknowns
     if type(marks) is MarksTerm and type(batch) is ChainBatch and batch.x is unknowns.x and batch.z is unknowns.z:
-        return copy.copy(batch)  # (marks_fit evaluated it at the solution with Jacobians just now)
+        # (marks_fit evaluated it at the solution with Jacobians just now; a shallow copy without copy.copy's
+        # reduce protocol: the instance dict, as copy.copy copies it)
+        out = object.__new__(ChainBatch)
+        out.__dict__.update(batch.__dict__)
+        return out
     plain = MarksTerm(marks.camera, marks.middles, marks.points_cal, marks.pixels, marks.pixel_sigma,
                       marks.point_weights)  # fmt: skip
     plain.bind(unknowns)
@@ -377,7 +380,9 @@ def intrinsics_tests(marks: MarksTerm, solution: Solution, fit: MarksFit, assess
     g_pp, g_pk = gram[:, :6, :6], gram[:, :6, 6 : 6 + k]
     # The kept images' sum of J_theta^T J_theta, over the stacked images (one product per block).
     h_marks = np.empty((n + k, n + k))
-    h_marks[:n, :n] = summed_sandwich(maps, g_pp)
+    # (With every image kept, the poses' block is the fit's marks information: the same sum from the compressed
+    # systems, to rounding, formed once per fit; the bread the score test inverts is then exactly the fit's.)
+    h_marks[:n, :n] = fit.marks_information if kept and not fit.extra else summed_sandwich(maps, g_pp)
     h_marks[:n, n:] = maps.reshape(-1, n).T @ g_pk.reshape(-1, k)
     h_marks[n:, :n] = h_marks[:n, n:].T
     h_marks[n:, n:] = gram[:, 6 : 6 + k, 6 : 6 + k].sum(axis=0)
@@ -404,10 +409,25 @@ def intrinsics_tests(marks: MarksTerm, solution: Solution, fit: MarksFit, assess
     # pose eliminated (the Schur complement of its Gram matrix). (Not rows of the compressed system: an image of a
     # plane cannot determine the camera, so its system is the symmetric root of compress's fallback, which is
     # not triangular; from it the statistic was rounding noise, 41 or 31 on one set as the own fits rounded.)
-    own = batch.gram_at_poses(fit.systems.own)
+    own = _own_gram(batch, fit.systems, model)
     h_kk, g_k, floor_sq = _camera_normals(own if kept else own[keep])
     alone = camera_fit_test(h_kk, g_k, floor_sq, batch.counts if kept else batch.counts[keep])
     return alone, chain
+
+
+def _own_gram(batch: IntrinsicsChainBatch, systems: ImageSystems, model: IntrinsicsModel) -> np.ndarray:
+    """Per image, the Gram matrix of its rows [plate pose, camera, residual] at its own fit: at the own fits'
+    last linearisation where their batch kept its rows (the poses their last step, below 1e-11 or 1e-12, started from),
+    else evaluated at the own fits' poses. (With the plate pose eliminated from the camera's normal equations, the
+    residual's part along that step drops out and the rows move by the step: the camera-alone statistic moved
+    by 2e-10 relative at most, far below the rounding it shows anyway, tests/test_computed_once.py;
+    tests/test_after_routes.py.)"""
+    own_batch = systems.own_batch
+    if type(own_batch) is ChainBatch and own_batch.camera is model.camera0 and own_batch.last_rows is not None:
+        at_own = IntrinsicsChainBatch.sharing(own_batch, model)
+        at_own.scratch = batch.scratch  # (the chain's Gram matrix is formed: its rows' memory is spent)
+        return at_own.gram_at_poses(own_batch.last_rows[0])
+    return batch.gram_at_poses(systems.own)
 
 
 def _camera_batch(marks: MarksTerm, solution: Solution, model: IntrinsicsModel) -> IntrinsicsChainBatch:
