@@ -38,7 +38,6 @@ from graphcal._distributions import f_isf, f_sf
 from graphcal.budget import ImageSystems
 from graphcal.diagnostics import Diagnostic
 from graphcal.model_choice import Assessment, MarksFit, budget_variable_covariance
-from graphcal.reml import summed_sandwich
 
 __all__ = [
     "UnseenPerImage",
@@ -157,13 +156,22 @@ def discrepancy_moments(systems: ImageSystems, rot_var: float, trans_var: float)
     robot_map = systems.robot_map  # V_i = M_i diag(rot_var I3, trans_var I3) M_i^T (graphcal.budget.selectors)
     v = (robot_map * np.array([rot_var] * 3 + [trans_var] * 3)) @ robot_map.transpose(0, 2, 1)
     t, n = systems.T, systems.N
-    nv = n @ v  # N_i V_i: tr(G_i) = tr(N_i V_i), tr(G_i^2) = tr(N_i V_i N_i V_i)
-    nvnv = nv @ nv
-    inverse = _spd_pinv(summed_sandwich(t, n))  # (B'B)^-1 = (sum T' N T)^-1
-    bgb = inverse @ summed_sandwich(t, nv @ n)  # B'GB = sum T' N V N T
-    bggb = inverse @ summed_sandwich(t, nvnv @ n)
-    first = float(np.einsum("mii->", nv)) - float(np.trace(bgb))
-    second = float(np.einsum("mii->", nvnv)) - 2.0 * float(np.trace(bggb)) + float(np.trace(bgb @ bgb))
+    # The three middles N, N V N, N V N V N stacked: reml.summed_sandwich of each in one product per step (its
+    # sum_m T_m' W_m T_m as T's stacked rows' transpose times the stacked W_m T_m, one matrix product per middle).
+    middles = np.empty((3,) + n.shape)
+    middles[0] = n
+    nv = np.matmul(n, v)  # N_i V_i: tr(G_i) = tr(N_i V_i), tr(G_i^2) = tr(N_i V_i N_i V_i)
+    nvnv = np.matmul(nv, nv)
+    np.matmul(nv, n, out=middles[1])
+    np.matmul(nvnv, n, out=middles[2])
+    k = t.shape[2]
+    sums = t.reshape(-1, k).T @ np.matmul(middles, t).reshape(3, -1, k)  # (3, k, k): sum T' N T, T' NVN T, ...
+    inverse = _spd_pinv(sums[0])  # (B'B)^-1 = (sum T' N T)^-1
+    products = inverse @ sums[1:]  # B'GB = sum T' N V N T, and B'G^2B (over B'B)
+    bgb, bggb = products[0], products[1]
+    # (ndarray.trace: np.trace's reduction of the diagonal, without its wrapper)
+    first = float(np.einsum("mii->", nv)) - float(bgb.trace())
+    second = float(np.einsum("mii->", nvnv)) - 2.0 * float(bggb.trace()) + float((bgb @ bgb).trace())
     return first, second
 
 

@@ -214,7 +214,7 @@ def _expected_mark_errors(result, points: np.ndarray, counts: np.ndarray, base_H
     # (or 6 x 12) matrix A_i, so sum_rows (J Cov J^T) = tr(A_i Cov A_i^T G_i) with G_i the 6 x 6 Gram matrix of
     # the image's perturbation rows: no (M, 2N, 12) Jacobian (the same sums in another order).
     middles = _rigid_inverses(base_H_tool) if result.setup == "moving" else base_H_tool
-    gram, ad_base, ad_x, xa = _perturbation_grams(result, points, counts, middles)
+    gram, ad_base, ad_x, xa, _ = _perturbation_grams(result, points, counts, middles)
     m = len(gram)
     maps = np.concatenate([ad_base, np.broadcast_to(ad_x, (m, 6, 6))], axis=2)
     robot = np.broadcast_to(-ad_x, (m, 6, 6)) if result.setup == "moving" else adjoints(xa)
@@ -226,21 +226,25 @@ def _expected_mark_errors(result, points: np.ndarray, counts: np.ndarray, base_H
 
 
 def _expected_square_sum(result, points: np.ndarray, counts: np.ndarray, middles: np.ndarray,
-                         base_H_tool: np.ndarray, grams: np.ndarray | None = None) -> float:  # fmt: skip
+                         base_H_tool: np.ndarray, grams: np.ndarray | None = None,
+                         terms: tuple | None = None) -> tuple[float, np.ndarray | None]:  # fmt: skip
     """The expected squared mark errors (px^2) summed over the marks of the images (padded points, their chain
-    middles ``A_i`` and robot poses; ``grams`` their perturbation rows' Gram matrices if known): the
-    :func:`_expected_mark_errors`' ``count x RMS^2`` summed, the traces summed over the images before they are
-    taken (12 x 12 sums of the Gram matrices, no per-image product)."""
+    middles ``A_i`` and robot poses; ``grams`` their perturbation rows' Gram matrices if known; ``terms``
+    :func:`_budget_terms` of the result if known): the :func:`_expected_mark_errors`' ``count x RMS^2`` summed,
+    the traces summed over the images before they are taken (12 x 12 sums of the Gram matrices, no per-image
+    product); and the chain poses ``X A_i Z`` (M, 4, 4) it formed on the way (None with refined camera
+    parameters), ``(X @ A_i) @ Z`` as the caller would form them."""
     if len(result.covariance.parameter_names) > 12:
         errors = np.array(_expected_from_jacobians(result, points, counts, base_H_tool))
-        return float(np.sum(errors**2 * counts))
-    pixel_var, d = _budget_terms(result)
+        return float(np.sum(errors**2 * counts)), None
+    pixel_var, d = _budget_terms(result) if terms is None else terms
     if grams is None:
-        gram, ad_base, ad_x, xa = _perturbation_grams(result, points, counts, middles)
+        gram, ad_base, ad_x, xa, base = _perturbation_grams(result, points, counts, middles)
     else:
         x, z = (result.poses[name] for name in result.unknown_names)
         xa = x @ middles
-        gram, ad_base, ad_x = grams, adjoints(xa @ z), adjoints(x[None])[0]
+        base = xa @ z
+        gram, ad_base, ad_x = grams, adjoints(base), adjoints(x[None])[0]
     g_sum = gram.sum(axis=0)
     camera = ad_x.T @ g_sum @ ad_x  # sum_i Ad(X)^T G_i Ad(X)
     s = np.empty((12, 12))  # sum_i A_i^T G_i A_i, A_i = [Ad(C_i), Ad(X)] (plate pose, camera pose)
@@ -252,15 +256,15 @@ def _expected_square_sum(result, points: np.ndarray, counts: np.ndarray, middles
     if d.any():  # the robot error's map: -Ad(X) (moving camera), Ad(X T_i) (stationary)
         robot = camera if result.setup == "moving" else summed_sandwich(adjoints(xa), gram)
         total += float(np.diag(robot) @ d)
-    return total
+    return total, base
 
 
 def _perturbation_grams(result, points: np.ndarray, counts: np.ndarray, middles: np.ndarray):
     """Per image, the Gram matrix (M, 6, 6) of its marks' rows ``d pixel / d xi`` for a camera-frame perturbation
     ``xi`` of its plate pose ``C_i = X A_i Z`` (padding rows left out; ``middles`` the A_i), and what maps the
     variables to ``xi`` (as :func:`_mark_jacobians`' columns): ``Ad(C_i)`` (M, 6, 6) for the plate pose,
-    ``Ad(X)`` (6, 6) for the camera pose, and ``X A_i`` (M, 4, 4), whose adjoint maps a stationary camera's robot
-    error."""
+    ``Ad(X)`` (6, 6) for the camera pose, ``X A_i`` (M, 4, 4), whose adjoint maps a stationary camera's robot
+    error, and the chain poses ``C_i`` (M, 4, 4)."""
     x_name, z_name = result.unknown_names
     x, z = result.poses[x_name], result.poses[z_name]
     m, n = points.shape[:2]
@@ -273,7 +277,7 @@ def _perturbation_grams(result, points: np.ndarray, counts: np.ndarray, middles:
         rows = rows * (np.arange(n)[None, :] < counts[:, None])
     rows = np.ascontiguousarray(rows.transpose(2, 1, 0, 3)).reshape(m, 6, 2 * n)
     gram = rows @ rows.transpose(0, 2, 1)
-    return gram, adjoints(base), adjoints(x[None])[0], xa
+    return gram, adjoints(base), adjoints(x[None])[0], xa, base
 
 
 def _expected_from_jacobians(result, points, counts, base_H_tool) -> list[float]:
@@ -322,6 +326,11 @@ def base_point_error(result, distance: float) -> float:
     (as a robot-pose error) adds to the camera pose's uncertainty; stationary: ``inv(cam_H_base) p``. The error's
     norm does not depend on the robot pose: it is computed in the tool (moving) or base (stationary) frame.
     """
+    return _base_point_error(result, distance, _budget_terms(result)[1])
+
+
+def _base_point_error(result, distance: float, d: np.ndarray) -> float:
+    """:func:`base_point_error` with the per-image error's variances ``d`` (6,) of :func:`_budget_terms`."""
     x = result.poses[result.unknown_names[0]]
     x_inv = np.eye(4)  # (graphcal.pose.invert's arithmetic, without checking the result's own pose again)
     x_inv[:3, :3] = x[:3, :3].T
@@ -333,8 +342,7 @@ def base_point_error(result, distance: float) -> float:
     j_x[:, :3] = skew
     j_x[:, 3:] = _MINUS_I3
     cov = j_x @ result.covariance.tangent[6:12, 6:12] @ j_x.T
-    if result.setup == "moving":
-        _, d = _budget_terms(result)
+    if result.setup == "moving" and d.any():  # (without a per-image error its term is zeros: cov + 0 is cov)
         j_eps = np.empty((3, 6))  # [-[q]x, I]: T Exp(eps) q = T (q + w x q + v)
         j_eps[:, :3] = -skew
         j_eps[:, 3:] = _I3
@@ -368,20 +376,23 @@ def image_set_predictions(problem, result, grams: np.ndarray | None = None, padd
         counts = padded[1][positions]
         points = padded[0][positions, : int(counts.max())]
     middles = problem.chain_middles[chosen]
-    square_sum = _expected_square_sum(result, points, counts, middles, problem.base_H_tool[chosen],
-                                      None if grams is None else grams[positions])  # fmt: skip
-    chain = result.camera_pose @ middles @ result.plate_pose
+    terms = _budget_terms(result)
+    square_sum, chain = _expected_square_sum(result, points, counts, middles, problem.base_H_tool[chosen],
+                                             None if grams is None else grams[positions], terms)  # fmt: skip
+    if chain is None:
+        chain = result.camera_pose @ middles @ result.plate_pose
     if (counts == points.shape[1]).all():
-        centres = points.sum(axis=1) / counts[:, None]
+        centres = np.add.reduce(points, axis=1) / counts[:, None]  # (ndarray.sum's reduction, without its wrapper)
     else:
         real = (np.arange(points.shape[1])[None, :] < counts[:, None])[:, :, None]
-        centres = np.where(real, points, 0.0).sum(axis=1) / counts[:, None]
+        centres = np.add.reduce(np.where(real, points, 0.0), axis=1) / counts[:, None]
     offsets = np.einsum("mij,mj->mi", chain[:, :3, :3], centres) + chain[:, :3, 3]
     distances = np.sqrt(np.add.reduce(offsets * offsets, axis=1))  # (np.linalg.norm's steps along an axis)
     distance = _median(distances)
+    total = int(np.add.reduce(counts))
     return {
-        "new_image_rms": math.sqrt(max(square_sum, 0.0) / int(counts.sum())),
-        "base_point_error": base_point_error(result, distance),
+        "new_image_rms": math.sqrt(max(square_sum, 0.0) / total),
+        "base_point_error": _base_point_error(result, distance, terms[1]),
         "plate_distance": distance,
     }
 

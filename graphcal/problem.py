@@ -84,6 +84,8 @@ class RobotChain:
         """The chain of the listed images (indices, in that order)."""
         # (Its poses and middles are this chain's, already checked and inverted: taken, not computed again.)
         idx = list(images)
+        if idx == list(range(len(self.base_H_tool))):  # every image in order: this chain (frozen, read-only arrays)
+            return self
         out = object.__new__(RobotChain)
         for name, value in (("base_H_tool", self.base_H_tool[idx]), ("middles", self.middles[idx])):
             value.flags.writeable = False

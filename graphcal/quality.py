@@ -323,12 +323,13 @@ class PoseChainErrors:
 
 def pose_chain_errors(chain_poses: np.ndarray, plate_poses: np.ndarray) -> PoseChainErrors:
     """Compare (M, 4, 4) chain poses ``X A_i Z`` with (M, 4, 4) measured plate poses ``cam_H_cal_i``."""
-    trans = np.linalg.norm(chain_poses[:, :3, 3] - plate_poses[:, :3, 3], axis=1)
+    step = chain_poses[:, :3, 3] - plate_poses[:, :3, 3]
+    trans = np.sqrt(np.add.reduce(step * step, axis=1))  # (np.linalg.norm's steps along an axis, without it)
     # (the poses are the solve's and PnP's: rotations already, not checked again.) transforms.angle_between's
     # arithmetic: D_i = C_i^T P_i for all images in one product (each image's the 3 x 3 product it was), then its
     # formula on D's entries as Python floats (their ** is libm's pow, as on numpy's scalars; an array's is not).
     d = np.matmul(chain_poses[:, :3, :3].transpose(0, 2, 1), plate_poses[:, :3, :3]).reshape(-1, 9).tolist()
-    rot = np.degrees(np.array([_angle_of(e) for e in d]))
+    rot = np.array([math.degrees(_angle_of(e)) for e in d])  # (math.degrees: np.degrees' product by 180 / pi)
     return PoseChainErrors(trans, rot)
 
 

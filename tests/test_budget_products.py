@@ -179,9 +179,11 @@ def _former_paths(m):
     m.setattr(detectable, "_half_power_variance", _former_half_power_variance)
 
 
-def _former_square_sum(result, points, counts, middles, base_H_tool, grams=None):
+def _former_square_sum(result, points, counts, middles, base_H_tool, grams=None, terms=None):
+    """The former sum from the marks' Jacobians, with the chain poses the prediction forms when none is handed
+    back (None)."""
     errors = np.array(prediction._expected_from_jacobians(result, points, counts, base_H_tool))
-    return float(np.sum(errors**2 * counts))
+    return float(np.sum(errors**2 * counts)), None
 
 
 def _close(a, b, bound):
@@ -255,8 +257,10 @@ def test_the_gram_form_of_the_expected_mark_errors_is_the_jacobians():
         new = prediction._expected_mark_errors(result, padded, counts, robot)
         old = prediction._expected_from_jacobians(result, padded, counts, robot)
         assert _close(new, old, PREDICTION_BOUND), (np.max(np.abs(np.subtract(new, old))), problem.setup)
-        pooled = prediction._expected_square_sum(result, padded, counts, problem.chain_middles, robot)
-        assert _close(pooled, _former_square_sum(result, padded, counts, None, robot), PREDICTION_BOUND)
+        pooled, chain = prediction._expected_square_sum(result, padded, counts, problem.chain_middles, robot)
+        assert _close(pooled, _former_square_sum(result, padded, counts, None, robot)[0], PREDICTION_BOUND)
+        # The chain poses it hands back are the prediction's former (X @ A_i) @ Z, bit for bit.
+        assert np.array_equal(chain, result.camera_pose @ problem.chain_middles @ result.plate_pose)
 
 
 def test_the_unseen_error_s_root_is_the_former_one():
