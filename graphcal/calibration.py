@@ -694,7 +694,9 @@ def _with_budget(sub, images, result: Result, solved, b: _BudgetInput, pixel_cov
     budget = make_budget(fit, assessment, b.tests, intrinsics_sigmas, b.fixed_cost, mark_images, b.requested)
     out = _amended(result, covariance=covariance, pixel_covariance=pixel_covariance, refined_intrinsics=refined,
                    model=b.name, error_budget=budget)  # fmt: skip
-    predicted = image_set_predictions(sub, out, _prediction_grams(solved, fit), _padded_points(solved))
+    grams = _prediction_grams(solved, fit)
+    predicted = image_set_predictions(sub, out, grams, _padded_points(solved),
+                                      None if grams is None else _prediction_information(solution, fit))  # fmt: skip
     budget = _amended(budget, **predicted)
     diagnostics = out.diagnostics + tuple(screened_diagnostic(budget) + per_image_diagnostic(budget, b.held))
     scale = plate_scale(fit, assessment)  # a declared plate size (or robot unit) that is off: only the chain sees it
@@ -735,6 +737,15 @@ def _prediction_grams(solved, fit) -> np.ndarray | None:
     if not batch.valid[batch.mask].all():
         return None
     return fit.systems.N * fit.nominal**2
+
+
+def _prediction_information(solution: Solution, fit) -> np.ndarray | None:
+    """The prediction's sum of the images' ``J' J`` over the variables (pixels): the fit's marks information
+    (whitened by ``fit.nominal``), where both unknowns are free Pose3 variables (else None: the prediction forms
+    its sum from the Gram matrices)."""
+    if fit.extra or not all(isinstance(u, PoseUnknown) and u.kind == "pose3" for u in solution.unknowns):
+        return None
+    return fit.marks_information * fit.nominal**2
 
 
 def _robot_noise_model(problem, images, unknowns, held_names, opt: FitOptions, exact, floor_weighted: bool,

@@ -226,18 +226,36 @@ def _expected_mark_errors(result, points: np.ndarray, counts: np.ndarray, base_H
 
 
 def _expected_square_sum(result, points: np.ndarray, counts: np.ndarray, middles: np.ndarray,
-                         base_H_tool: np.ndarray, grams: np.ndarray | None = None,
-                         terms: tuple | None = None) -> tuple[float, np.ndarray | None]:  # fmt: skip
+                         base_H_tool: np.ndarray, grams: np.ndarray | None = None, terms: tuple | None = None,
+                         information: np.ndarray | None = None) -> tuple[float, np.ndarray | None]:  # fmt: skip
     """The expected squared mark errors (px^2) summed over the marks of the images (padded points, their chain
     middles ``A_i`` and robot poses; ``grams`` their perturbation rows' Gram matrices if known; ``terms``
     :func:`_budget_terms` of the result if known): the :func:`_expected_mark_errors`' ``count x RMS^2`` summed,
     the traces summed over the images before they are taken (12 x 12 sums of the Gram matrices, no per-image
     product); and the chain poses ``X A_i Z`` (M, 4, 4) it formed on the way (None with refined camera
-    parameters), ``(X @ A_i) @ Z`` as the caller would form them."""
+    parameters or ``information``), ``(X @ A_i) @ Z`` as the caller would form them.
+
+    ``information``: (12, 12) the sum of these images' ``J_i' J_i`` over the variables (X's tangent, then Z's),
+    pixels, when the caller has it and both unknowns are free Pose3 variables (then the covariance's tangent is
+    theirs, plate pose first): the 12 x 12 sum is that matrix permuted, not formed again (the same sums in
+    another order)."""
     if len(result.covariance.parameter_names) > 12:
         errors = np.array(_expected_from_jacobians(result, points, counts, base_H_tool))
         return float(np.sum(errors**2 * counts)), None
     pixel_var, d = _budget_terms(result) if terms is None else terms
+    if information is not None:
+        # sum_i A_i^T G_i A_i is the marks' information over the variables, permuted to the plate pose first
+        # (A_i G_i A_i' and T_i' N_i T_i are one image's J' J: J = rows A_i = rows T_i for Pose3 variables).
+        s = information[_PLATE_FIRST][:, _PLATE_FIRST]
+        total = 2 * int(counts.sum()) * pixel_var + float((result.covariance.tangent * s).sum())
+        if d.any():  # the robot error's map: -Ad(X) (moving camera: the camera pose's block), Ad(X T_i)
+            robot = (
+                s[6:, 6:]
+                if result.setup == "moving"
+                else summed_sandwich(adjoints(result.camera_pose @ middles), grams)
+            )
+            total += float(np.diag(robot) @ d)
+        return total, None
     if grams is None:
         gram, ad_base, ad_x, xa, base = _perturbation_grams(result, points, counts, middles)
     else:
@@ -315,6 +333,9 @@ def expected_pose_error(result, base_H_tool: np.ndarray) -> tuple[float, float]:
     return math.degrees(math.sqrt(rot)), math.sqrt(trans)
 
 
+# The variables' order (X's tangent, then Z's) to the covariance's (plate pose Z, then camera pose X).
+_PLATE_FIRST = np.r_[6:12, 0:6]
+
 # (-np.eye(3) as it was negated: its zeros are -0.0)
 _I3, _MINUS_I3 = np.eye(3), -np.eye(3)
 
@@ -354,7 +375,8 @@ def _base_point_error(result, distance: float, d: np.ndarray) -> float:
 PREDICTED_IMAGES = 30
 
 
-def image_set_predictions(problem, result, grams: np.ndarray | None = None, padded: tuple | None = None) -> dict:
+def image_set_predictions(problem, result, grams: np.ndarray | None = None, padded: tuple | None = None,
+                          information: np.ndarray | None = None) -> dict:  # fmt: skip
     """What ``result`` predicts for a new image like ``problem``'s (the problem it was computed from), as the
     fields of :class:`graphcal.budget.ErrorBudget`: ``new_image_rms`` (px, pooled over the marks of up to
     :data:`PREDICTED_IMAGES` images), ``base_point_error`` (length unit) at ``plate_distance`` (the median
@@ -364,7 +386,11 @@ def image_set_predictions(problem, result, grams: np.ndarray | None = None, padd
     d xi`` (pixels; ``xi`` a camera-frame perturbation of its plate pose at ``result``'s poses), when the caller
     has them (the budget's information matrices times the squared pixel sigma, every mark of weight one):
     then they are not formed again. ``padded``: the plate points of ``problem.mark_images`` padded as
-    :func:`_padded` pads them and their counts ((M, N, 3), (M,)), when the caller has them (the marks' batch)."""
+    :func:`_padded` pads them and their counts ((M, N, 3), (M,)), when the caller has them (the marks' batch).
+    ``information``: with ``grams``, (12, 12) the sum of ``problem.mark_images``' ``J_i' J_i`` over the variables
+    (X's right-perturbation tangent, then Z's; pixels: the solve's whitened information times the squared pixel
+    sigma), when both unknowns are free Pose3 variables: used where every image is predicted (at most
+    :data:`PREDICTED_IMAGES`)."""
     marked = np.array(problem.mark_images)
     positions = np.arange(len(marked))
     if len(marked) > PREDICTED_IMAGES:
@@ -377,8 +403,9 @@ def image_set_predictions(problem, result, grams: np.ndarray | None = None, padd
         points = padded[0][positions, : int(counts.max())]
     middles = problem.chain_middles[chosen]
     terms = _budget_terms(result)
+    whole = information if grams is not None and len(positions) == len(marked) else None  # (every image's sum)
     square_sum, chain = _expected_square_sum(result, points, counts, middles, problem.base_H_tool[chosen],
-                                             None if grams is None else grams[positions], terms)  # fmt: skip
+                                             None if grams is None else grams[positions], terms, whole)  # fmt: skip
     if chain is None:
         chain = result.camera_pose @ middles @ result.plate_pose
     if (counts == points.shape[1]).all():
