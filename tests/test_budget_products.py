@@ -179,7 +179,7 @@ def _former_paths(m):
     m.setattr(detectable, "_half_power_variance", _former_half_power_variance)
 
 
-def _former_square_sum(result, points, counts, middles, base_H_tool, grams=None, terms=None):
+def _former_square_sum(result, points, counts, middles, base_H_tool, grams=None, terms=None, information=None):
     """The former sum from the marks' Jacobians, with the chain poses the prediction forms when none is handed
     back (None)."""
     errors = np.array(prediction._expected_from_jacobians(result, points, counts, base_H_tool))
