@@ -734,7 +734,7 @@ def _prediction_grams(solved, fit) -> np.ndarray | None:
     if marks is None or fit.extra or marks.point_weights is not None:
         return None
     batch = marks.batch
-    if not batch.valid[batch.mask].all():
+    if not np.logical_and.reduce(np.greater_equal(batch.valid, batch.mask), axis=None):  # (valid where a mark is)
         return None
     return fit.systems.N * fit.nominal**2
 

@@ -8,8 +8,10 @@ refinement or a floor-weighted solve (:mod:`graphcal.model_choice`), a third wit
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
+from itertools import accumulate
 
 import gtsam
 import numpy as np
@@ -349,19 +351,38 @@ def _per_image(sub: HandEyeProblem, marks: MarksTerm | None, mark_images):
     return residuals, norms, sight, weights
 
 
+# Hits (marks beyond the outlier threshold) up to this many are assigned to their images in Python.
+_FEW_HITS = 32
+# An image's outlier rows when it has none: one read-only empty array shared by the images.
+_NO_MARKS = np.zeros(0, dtype=np.intp)
+_NO_MARKS.flags.writeable = False
+
+
 def _outlier_flags(norms, mark_norms, mark_images, all_norms: np.ndarray, scale: float, robust: bool):
     """``flag_points(norms, scale)`` (as a tuple) and ``flag_images(mark_norms, scale, robust)``, their passes over
-    the images only where a mark is beyond the threshold (a few of them: 1e-3 of Gaussian marks).
+    the images only where a mark is beyond the threshold (a few of them: 1e-3 of Gaussian marks); up to
+    :data:`_FEW_HITS` such marks, their rows are those of the concatenated test (the same comparison), without
+    ``flag_points``. Images without an outlier share one read-only empty array.
 
     ``all_norms`` is the concatenation of ``mark_norms``, the norms of the images ``mark_images`` of ``norms``.
     """
     hits = np.flatnonzero(all_norms > OUTLIER_THRESHOLD * scale)  # (flag_points' test, all marks at once)
     if not len(hits):
-        return tuple(np.zeros(0, dtype=np.intp) for _ in norms), []
+        return (_NO_MARKS,) * len(norms), []
     sizes = [len(n) for n in mark_norms]
-    counts = np.bincount(np.searchsorted(np.cumsum(sizes), hits, side="right"), minlength=len(sizes)).tolist()
-    hit = {mark_images[k] for k, c in enumerate(counts) if c}
-    points = tuple(flag_points([n], scale)[0] if i in hit else np.zeros(0, dtype=np.intp) for i, n in enumerate(norms))
+    if len(hits) <= _FEW_HITS:  # each hit's image and row found in Python (a few numpy calls cost more)
+        starts = list(accumulate(sizes, initial=0))  # (image k's marks are starts[k]:starts[k + 1])
+        rows: dict[int, list] = {}
+        for h in hits.tolist():
+            k = bisect_right(starts, h) - 1
+            rows.setdefault(k, []).append(h - starts[k])
+        counts = [len(rows.get(k, ())) for k in range(len(sizes))]
+        flagged = {mark_images[k]: np.array(r, dtype=np.intp) for k, r in rows.items()}
+        points = tuple(flagged.get(i, _NO_MARKS) for i in range(len(norms)))
+    else:
+        counts = np.bincount(np.searchsorted(np.cumsum(sizes), hits, side="right"), minlength=len(sizes)).tolist()
+        hit = {mark_images[k] for k, c in enumerate(counts) if c}
+        points = tuple(flag_points([n], scale)[0] if i in hit else _NO_MARKS for i, n in enumerate(norms))
     # flag_images flags an image more than half of whose marks are beyond it: none unless one has half of them.
     half = any(2 * c >= size for c, size in zip(counts, sizes) if c)
     return points, (flag_images(mark_norms, scale, robust) if half else [])

@@ -393,19 +393,25 @@ def image_set_predictions(problem, result, grams: np.ndarray | None = None, padd
     :data:`PREDICTED_IMAGES`)."""
     marked = np.array(problem.mark_images)
     positions = np.arange(len(marked))
-    if len(marked) > PREDICTED_IMAGES:
+    every = len(marked) <= PREDICTED_IMAGES
+    if not every:
         positions = np.unique(np.linspace(0, len(marked) - 1, PREDICTED_IMAGES).astype(int))
     chosen = marked[positions]
     if padded is None:
         points, counts = _padded([problem.observations[i].points_cal for i in chosen])
+    elif every:  # (every image of the batch: its arrays as they are, the padding its longest list's)
+        points, counts = padded[0], padded[1]
     else:  # (the chosen images' points, without the padding the others' longest lists add)
         counts = padded[1][positions]
         points = padded[0][positions, : int(counts.max())]
-    middles = problem.chain_middles[chosen]
+    if every and len(marked) == problem.num_images:  # (every image: the problem's arrays, not copies of them)
+        middles, robot = problem.chain_middles, problem.base_H_tool
+    else:
+        middles, robot = problem.chain_middles[chosen], problem.base_H_tool[chosen]
     terms = _budget_terms(result)
-    whole = information if grams is not None and len(positions) == len(marked) else None  # (every image's sum)
-    square_sum, chain = _expected_square_sum(result, points, counts, middles, problem.base_H_tool[chosen],
-                                             None if grams is None else grams[positions], terms, whole)  # fmt: skip
+    whole = information if grams is not None and every else None  # (the sum over every image)
+    chosen_grams = grams if grams is None or every else grams[positions]
+    square_sum, chain = _expected_square_sum(result, points, counts, middles, robot, chosen_grams, terms, whole)
     if chain is None:
         chain = result.camera_pose @ middles @ result.plate_pose
     if (counts == points.shape[1]).all():

@@ -240,6 +240,15 @@ def _output_maps(unknowns, values, extra_scales: tuple) -> tuple[np.ndarray, np.
     return tangent_map, param_map
 
 
+# The variables' order (X's tangent, then Z's) to the covariance's (plate pose Z, then camera pose X).
+_PLATE_FIRST = np.r_[6:12, 0:6]
+# The parameter names of both setups' pose pairs (plate pose, camera pose): written once.
+_PARAMETER_NAMES = {
+    (z, x): tuple(f"{name}.{p}" for name in (z, x) for p in PARAMETER_NAMES)
+    for x, z in (("cam_H_tool", "base_H_cal"), ("cam_H_base", "tool_H_cal"))
+}
+
+
 def covariance_of_variables(
     unknowns,
     values,
@@ -270,12 +279,18 @@ def covariance_of_variables(
     if cov_vars.shape != (tangent_map.shape[1],) * 2:
         raise ValueError(f"cov_vars must be {(tangent_map.shape[1],) * 2}, got {cov_vars.shape}")
     names = (z.name, x.name)
+    pose_names = _PARAMETER_NAMES.get(names) or tuple(f"{name}.{p}" for name in names for p in PARAMETER_NAMES)
+    if tangent_map.shape == (12, 12) and x.kind == "pose3" and z.kind == "pose3":
+        # Free Pose3 variables: the tangent map only reorders them (plate first), so the product is the
+        # reordered covariance (a product with ones and zeros adds exact zeros to each entry).
+        tangent = cov_vars[_PLATE_FIRST][:, _PLATE_FIRST]
+    else:
+        tangent = tangent_map @ cov_vars @ tangent_map.T
     return Covariance(
         names=names,
-        tangent=tangent_map @ cov_vars @ tangent_map.T,
+        tangent=tangent,
         parameters=param_map @ cov_vars @ param_map.T,
-        parameter_names=tuple(f"{name}.{p}" for name in names for p in PARAMETER_NAMES)
-        + tuple(f"intrinsics.{e}" for e, _ in extra),
+        parameter_names=pose_names + tuple(f"intrinsics.{e}" for e, _ in extra),
         pose_types=(z.pose_type.code, x.pose_type.code),
         scale=scale,
         variance_factor=float(variance_factor),
