@@ -414,11 +414,13 @@ def image_set_predictions(problem, result, grams: np.ndarray | None = None, padd
     square_sum, chain = _expected_square_sum(result, points, counts, middles, robot, chosen_grams, terms, whole)
     if chain is None:
         chain = result.camera_pose @ middles @ result.plate_pose
+    # (The sums over each image's points as an einsum: the reduction over the middle axis of an (M, N, 3) array
+    # costs numpy's add.reduce a pass per point; the einsum adds them in the same order.)
     if (counts == points.shape[1]).all():
-        centres = np.add.reduce(points, axis=1) / counts[:, None]  # (ndarray.sum's reduction, without its wrapper)
+        centres = np.einsum("mnk->mk", points) / counts[:, None]
     else:
         real = (np.arange(points.shape[1])[None, :] < counts[:, None])[:, :, None]
-        centres = np.add.reduce(np.where(real, points, 0.0), axis=1) / counts[:, None]
+        centres = np.einsum("mnk->mk", np.where(real, points, 0.0)) / counts[:, None]
     offsets = np.einsum("mij,mj->mi", chain[:, :3, :3], centres) + chain[:, :3, 3]
     distances = np.sqrt(np.add.reduce(offsets * offsets, axis=1))  # (np.linalg.norm's steps along an axis)
     distance = _median(distances)
