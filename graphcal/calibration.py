@@ -25,9 +25,9 @@ from typing import Any
 import numpy as np
 
 from graphcal.budget import NOISE_FREE, discrepancy_statistics, image_systems, is_outlier, outlier_excess
+from graphcal.budget_result import BudgetInput, with_budget
 from graphcal.camera_changes import mismatch_diagnostic
 from graphcal.convergence import not_converged_diagnostic
-from graphcal.detectable import unseen_diagnostics, unseen_per_image
 from graphcal.diagnostics import Diagnostic
 from graphcal.engine import (
     PARAMETER_NAMES,
@@ -47,13 +47,10 @@ from graphcal.model_choice import (
     Assessment,
     ModelRequest,
     assess,
-    budget_variable_covariance,
     intrinsics_tests,
     make_budget,
     marks_fit,
-    per_image_diagnostic,
     request_model,
-    screened_diagnostic,
 )
 from graphcal.no_start import array_diagnosis, explained
 from graphcal.options import check_options, check_pose_pair_options
@@ -61,7 +58,6 @@ from graphcal.plate_scale import plate_scale, plate_scale_diagnostic
 from graphcal.pose import PoseType, as_transform
 from graphcal.prediction import image_set_predictions
 from graphcal.problem import HandEyeProblem, Observation
-from graphcal.quality import covariance_of_variables
 from graphcal.repeats import pose_labels
 from graphcal.result import Result
 from graphcal.robust import robust_weights
@@ -518,9 +514,9 @@ def _calibrate_model(problem, images, unknowns, held_names, opt: FitOptions, req
         parts = (["intrinsics"] if fit.extra else []) + (["per-image"] if assessment.has_per_image else [])
         name = "+".join(parts) or "pixel-noise"
     with_per_image = assessment.has_per_image or request.per_image == "yes"
-    budget_input = _BudgetInput(fit, assessment, tuple(tests), fixed_cost, name, with_per_image, request.model,
+    budget_input = BudgetInput(fit, assessment, tuple(tests), fixed_cost, name, with_per_image, request.model,
                                 any(held_names.values()))  # fmt: skip
-    result = _with_budget(sub, images, result, solved, budget_input, pixel_covariance)
+    result = with_budget(sub, images, result, solved, budget_input, pixel_covariance)
     if notes:
         result = replace(result, diagnostics=result.diagnostics + tuple(notes))
     return (_floor_labels(result) if floor_weighted else result), solved.solution
@@ -653,99 +649,6 @@ def _restart(solution: Solution) -> list:
 
 def _values(solution: Solution) -> tuple:
     return solution.x_value, solution.z_value
-
-
-@dataclass(frozen=True)
-class _BudgetInput:
-    """What the budget of a fit is made of (:func:`_with_budget`)."""
-
-    fit: Any
-    assessment: Assessment
-    tests: tuple
-    fixed_cost: float | None
-    name: str
-    with_per_image: bool
-    requested: str
-    held: bool
-
-
-def _with_budget(sub, images, result: Result, solved, b: _BudgetInput, pixel_covariance) -> Result:
-    """The result with its error budget, the covariance under it, and what it predicts for a new image;
-    ``pixel_covariance`` the pixel-noise covariance with the camera as given (HALCON's meaning)."""
-    solution, fit, assessment = solved.solution, b.fit, b.assessment
-    covariance = result.covariance
-    extra_components = (("per_image",) if b.with_per_image else ()) + (("intrinsics",) if fit.extra else ())
-    components = ("pixels",) + extra_components
-    if b.with_per_image or fit.repeated_poses:  # repeated poses: the sandwich does not count them as independent
-        cov_vars = budget_variable_covariance(fit, assessment)
-        covariance = covariance_of_variables(
-            solution.unknowns, _values(solution), cov_vars, "error-budget", result.covariance.variance_factor,
-            math.sqrt(assessment.pixel_var) * fit.nominal, extra=fit.extra, components=components,
-        )  # fmt: skip
-    elif fit.extra:
-        covariance = replace(covariance, components=components)
-    intrinsics_sigmas = {}
-    refined = result.refined_intrinsics
-    if refined is not None:
-        sd = covariance.standard_deviations[12:]
-        intrinsics_sigmas = dict(zip(refined.names, (float(v) for v in sd)))
-        refined = replace(refined, standard_deviations=intrinsics_sigmas)
-    mark_images = [images[i] for i in sub.mark_images]
-    budget = make_budget(fit, assessment, b.tests, intrinsics_sigmas, b.fixed_cost, mark_images, b.requested)
-    out = _amended(result, covariance=covariance, pixel_covariance=pixel_covariance, refined_intrinsics=refined,
-                   model=b.name, error_budget=budget)  # fmt: skip
-    grams = _prediction_grams(solved, fit)
-    predicted = image_set_predictions(sub, out, grams, _padded_points(solved),
-                                      None if grams is None else _prediction_information(solution, fit))  # fmt: skip
-    budget = _amended(budget, **predicted)
-    diagnostics = out.diagnostics + tuple(screened_diagnostic(budget) + per_image_diagnostic(budget, b.held))
-    scale = plate_scale(fit, assessment)  # a declared plate size (or robot unit) that is off: only the chain sees it
-    diagnostics += tuple(plate_scale_diagnostic(scale, result.unknown_names, covariance.tangent))
-    if not b.with_per_image and b.requested == "auto":  # the test chose pixel noise: could it have seen more?
-        unseen = unseen_per_image(fit, assessment, budget.plate_distance, size_below_floor=False)
-        diagnostics += tuple(unseen_diagnostics(unseen, result.unknown_names[0]))
-    return _amended(out, error_budget=budget, diagnostics=tuple(diagnostics))
-
-
-def _amended(record, **fields):
-    """``dataclasses.replace`` of fields that the record's ``__post_init__`` leaves as given (an ErrorBudget's
-    predictions, floats; a Result's covariances, refined camera, model name, budget and diagnostics, a tuple),
-    without running it again on the others (a Result's would copy every pose array once more): a shallow copy with
-    those fields set."""
-    out = object.__new__(type(record))  # (copy.copy's copy of the instance dict, without its reduce protocol)
-    out.__dict__.update(record.__dict__)
-    for name, value in fields.items():
-        object.__setattr__(out, name, value)
-    return out
-
-
-def _padded_points(solved) -> tuple | None:
-    """The marks' plate points as the prediction pads them ((M, N, 3) padded with each image's first point, (M,)
-    counts; :func:`graphcal.prediction.image_set_predictions`): the solve's marks batch holds them so."""
-    marks = solved.marks
-    return None if marks is None else (marks.batch.points, marks.batch.counts)
-
-
-def _prediction_grams(solved, fit) -> np.ndarray | None:
-    """The prediction's Gram matrices of the marks' perturbation rows (pixels), from the budget's information
-    matrices of the same images at the same poses (``fit.systems.N``, whitened by ``fit.nominal``), where every
-    mark has weight one and was valid at the solution (else None: the prediction forms its own)."""
-    marks = solved.marks
-    if marks is None or fit.extra or marks.point_weights is not None:
-        return None
-    batch = marks.batch
-    if not np.logical_and.reduce(np.greater_equal(batch.valid, batch.mask), axis=None):  # (valid where a mark is)
-        return None
-    return fit.systems.N * fit.nominal**2
-
-
-def _prediction_information(solution: Solution, fit) -> np.ndarray | None:
-    """The prediction's sum of the images' ``J' J`` over the variables (pixels): the fit's marks information
-    (whitened by ``fit.nominal``), where both unknowns are free Pose3 variables (else None: the prediction forms
-    its sum from the Gram matrices)."""
-    if fit.extra or not all(isinstance(u, PoseUnknown) and u.kind == "pose3" for u in solution.unknowns):
-        return None
-    return fit.marks_information * fit.nominal**2
 
 
 def _robot_noise_model(problem, images, unknowns, held_names, opt: FitOptions, exact, floor_weighted: bool,

@@ -33,7 +33,7 @@ import gtsam
 import numpy as np
 import pytest
 
-from graphcal import PinholeCamera, _distributions, calibrate, detectable, model_choice, prediction
+from graphcal import PinholeCamera, _distributions, budget_result, calibrate, detectable, model_choice, prediction
 from graphcal import calibration as calibration_module
 from graphcal.errors import GraphcalWarning
 from graphcal.repeats import find_repeats, pose_labels
@@ -446,14 +446,14 @@ def test_the_prediction_reads_the_budget_s_information_matrices_where_they_are_i
     matrices of the same images at the same poses (within 1e-12 of their largest entry)."""
     build, _ = SCENES[name]
     captured = {}
-    with_budget = calibration_module._with_budget
+    with_budget = calibration_module.with_budget
 
     def capture(sub, images, result, solved, b, pixel_covariance):
         out = with_budget(sub, images, result, solved, b, pixel_covariance)
-        captured.update(sub=sub, result=out, grams=calibration_module._prediction_grams(solved, b.fit))
+        captured.update(sub=sub, result=out, grams=budget_result._prediction_grams(solved, b.fit))
         return out
 
-    monkeypatch.setattr(calibration_module, "_with_budget", capture)
+    monkeypatch.setattr(calibration_module, "with_budget", capture)
     _quiet(build(), **options)
     grams, sub, result = captured["grams"], captured["sub"], captured["result"]
     assert (grams is not None) == shared

@@ -31,7 +31,7 @@ import warnings
 import numpy as np
 import pytest
 
-from graphcal import PinholeCamera, calibrate, detectable, prediction, quality
+from graphcal import PinholeCamera, budget_result, calibrate, detectable, prediction, quality
 from graphcal import calibration as calibration_module
 from graphcal.errors import GraphcalWarning
 from graphcal.fitting import _NO_MARKS, _outlier_flags
@@ -77,17 +77,17 @@ SCENES = {
 
 
 def _captured(monkeypatch, name) -> dict:
-    """The arguments of calibrate()'s _with_budget on a scene, and the record it returned."""
+    """The arguments of calibrate()'s with_budget on a scene, and the record it returned."""
     build, options = SCENES[name]
     captured = {}
-    with_budget = calibration_module._with_budget
+    with_budget = calibration_module.with_budget
 
     def capture(sub, images, result, solved, b, pixel_covariance):
         out = with_budget(sub, images, result, solved, b, pixel_covariance)
         captured.update(sub=sub, solved=solved, fit=b.fit, result=out)
         return out
 
-    monkeypatch.setattr(calibration_module, "_with_budget", capture)
+    monkeypatch.setattr(calibration_module, "with_budget", capture)
     _quiet(build(), **options)
     return captured
 
@@ -100,8 +100,8 @@ def _rel(a: float, b: float) -> float:
 def test_the_prediction_s_sum_from_the_marks_information_is_the_gram_matrices_within_the_bound(monkeypatch, name):
     c = _captured(monkeypatch, name)
     sub, solved, fit, result = c["sub"], c["solved"], c["fit"], c["result"]
-    grams = calibration_module._prediction_grams(solved, fit)
-    information = calibration_module._prediction_information(solved.solution, fit)
+    grams = budget_result._prediction_grams(solved, fit)
+    information = budget_result._prediction_information(solved.solution, fit)
     assert grams is not None and information is not None  # (free poses, weights one: the shortcut applies)
     points, counts = solved.marks.batch.points, solved.marks.batch.counts
     middles, robot = sub.chain_middles, sub.base_H_tool
@@ -122,13 +122,13 @@ def test_no_marks_information_where_a_pose_is_held_or_the_camera_refined(monkeyp
     """The shortcut needs the covariance's tangent to be the variables' (free Pose3 unknowns, no camera
     parameters): a held parameter or a refined camera leaves the prediction to form its own sum."""
     captured = {}
-    with_budget = calibration_module._with_budget
+    with_budget = calibration_module.with_budget
 
     def capture(sub, images, result, solved, b, pixel_covariance):
-        captured["info"] = calibration_module._prediction_information(solved.solution, b.fit)
+        captured["info"] = budget_result._prediction_information(solved.solution, b.fit)
         return with_budget(sub, images, result, solved, b, pixel_covariance)
 
-    monkeypatch.setattr(calibration_module, "_with_budget", capture)
+    monkeypatch.setattr(calibration_module, "with_budget", capture)
     problem = make_scene("moving", camera=_PINHOLE, num_images=12, seed=4).problem
     _quiet(problem, hold={"base_H_cal": ["tz"]})
     assert captured["info"] is None
