@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from statistics import NormalDist
 
 import numpy as np
 
@@ -117,9 +118,15 @@ def unseen_per_image(fit: MarksFit, assessment: Assessment, plate_distance: floa
     a, b = discrepancy_moments(systems, 1.0, plate_distance**2)
     if not (a > 0.0 and b > 0.0):  # (an error of this shape leaves no trace in the discrepancies)
         return None
+    if not size_below_floor:
+        # The power at the floor falls as the critical value rises: above 1/2 at a certified upper bound of it, it
+        # is above 1/2 at the critical value too (two F tails instead of its quantile's Newton steps and one).
+        floor = math.log(math.radians(UNSEEN_FLOOR_DEG) ** 2)
+        bound = _critical_bound(test.alpha, d1, d2)
+        if bound is not None and _power_excess(a, b, assessment.pixel_var, d1, d2, bound)[1](floor) > 0.0:
+            return UnseenPerImage(True, images)
     critical = f_isf(test.alpha, d1, d2)
     if not size_below_floor:
-        floor = math.log(math.radians(UNSEEN_FLOOR_DEG) ** 2)
         if _power_excess(a, b, assessment.pixel_var, d1, d2, critical)[1](floor) > 0.0:  # (the power rises with it)
             return UnseenPerImage(True, images)
     rot_var = _half_power_variance(a, b, assessment.pixel_var, d1, d2, test.alpha, critical)
@@ -141,6 +148,20 @@ def unseen_per_image(fit: MarksFit, assessment: Assessment, plate_distance: floa
         rot1 / rot0 if rot0 > 0 else math.nan,
         trans1 / trans0 if trans0 > 0 else math.nan,
     )
+
+
+# How far above the Wilson-Hilferty approximation of the F test's critical value the bound is tried (the F quantile
+# lies above the chi-square one it approximates, by less than this at the tests' degrees of freedom).
+_BOUND_MARGIN = 1.1
+
+
+def _critical_bound(alpha: float, d1: int, d2: int) -> float | None:
+    """A value at or above ``f_isf(alpha, d1, d2)``, certified by its tail (``f_sf`` at most ``alpha``: the tail
+    falls as x rises), or None where the first try is below it: the Wilson-Hilferty approximation of the
+    chi-square(d1) / d1 quantile (the limit of large d2; f_isf's own start) times :data:`_BOUND_MARGIN`."""
+    z = -NormalDist().inv_cdf(alpha)
+    bound = _BOUND_MARGIN * max((1.0 - 2.0 / (9.0 * d1) + z * math.sqrt(2.0 / (9.0 * d1))) ** 3, 1e-3)
+    return bound if f_sf(bound, d1, d2) <= alpha else None
 
 
 def discrepancy_moments(systems: ImageSystems, rot_var: float, trans_var: float) -> tuple[float, float]:

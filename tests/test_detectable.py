@@ -126,7 +126,7 @@ def test_the_size_below_the_floor_is_skipped_with_the_same_verdict(monkeypatch, 
     """calibrate() asks only whether the unseen error is below UNSEEN_FLOOR_DEG where it is (one F tail at the
     floor instead of the root to 1e-12): the same diagnostics, the same record where it is above; below, its
     size NaN. (``below`` None: whichever the scene gives, the two must agree.)"""
-    import graphcal.calibration as calibration_module
+    import graphcal.budget_result as budget_result_module
     from graphcal.detectable import UNSEEN_FLOOR_DEG, unseen_diagnostics, unseen_per_image
 
     captured = []
@@ -135,7 +135,7 @@ def test_the_size_below_the_floor_is_skipped_with_the_same_verdict(monkeypatch, 
         captured.append((fit, assessment, distance))
         return unseen_per_image(fit, assessment, distance, size_below_floor)
 
-    monkeypatch.setattr(calibration_module, "unseen_per_image", spy)
+    monkeypatch.setattr(budget_result_module, "unseen_per_image", spy)  # (the budget's record asks)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         calibrate(make_scene("moving", num_images=images, pixel_noise=noise, seed=4).problem)

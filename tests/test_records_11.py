@@ -275,3 +275,39 @@ def test_the_plate_centres_einsum_adds_the_points_as_the_reduction_did():
             p = (rng.normal(size=(m, n + wide, 3)) * 1e-2 + 0.1)[:, :n]
             new, old = np.einsum("mnk->mk", p), p.sum(axis=1)
             assert np.all(np.abs(new - old) <= n * np.finfo(float).eps * np.abs(p).sum(axis=1))
+
+
+def test_the_critical_bound_is_at_or_above_the_critical_value():
+    """The unseen per-image error's floor test reads the power at a certified upper bound of the F test's critical
+    value (its tail at most alpha) before the critical value's Newton iteration: the bound must never be below it."""
+    from graphcal._distributions import f_isf
+
+    found = 0
+    for m in (3, 4, 5, 8, 10, 20, 40, 100, 200, 1000):
+        for n in (4, 9, 20, 49, 88, 200):
+            d1, d2 = 6 * m - 12, 2 * n * m - 6 * m
+            if d1 <= 0 or d2 <= 0:
+                continue
+            for alpha in (0.001, 0.01, 0.05):
+                bound = detectable._critical_bound(alpha, d1, d2)
+                if bound is not None:
+                    found += 1
+                    assert bound >= f_isf(alpha, d1, d2), (m, n, alpha)
+    assert found > 100  # (the bound serves the tests' usual degrees of freedom; tiny problems fall back)
+
+
+@pytest.mark.parametrize("name", list(SCENES))
+def test_the_unseen_per_image_error_is_the_former_record(monkeypatch, name):
+    """The same record as the former route (the critical value first), which the bound's None forces."""
+    c = _captured(monkeypatch, name)
+    fit, result = c["fit"], c["result"]
+    from graphcal.model_choice import assess
+
+    assessment = assess(fit.systems, False, "no", pose_group=fit.pose_group)  # (the component absent)
+    distance = result.error_budget.plate_distance
+    for below in (False, True):
+        new = detectable.unseen_per_image(fit, assessment, distance, size_below_floor=below)
+        with monkeypatch.context() as m:
+            m.setattr(detectable, "_critical_bound", lambda *args: None)
+            old = detectable.unseen_per_image(fit, assessment, distance, size_below_floor=below)
+        assert repr(new) == repr(old)
