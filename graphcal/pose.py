@@ -66,6 +66,7 @@ __all__ = [
     "pose_params_to_matrix",
     "matrix_to_pose_params",
     "pose_params_jacobian",
+    "tangent_params_jacobian",
     "halcon_pose_to_matrix",
     "matrix_to_halcon_pose",
     "halcon_pose_to_pose3",
@@ -480,6 +481,39 @@ def pose_params_jacobian(params: Any, pose_type: Any) -> np.ndarray:
         J[3:, :3] = -np.eye(3)
         J[3:, 3:] = _skew(p[:3]) @ Jr
     return J
+
+
+# Below this |cos| of the middle Euler angle (0.08 deg from gimbal lock) the parameter map is left to the inverse.
+_GIMBAL_COS = 1e-3
+
+
+def tangent_params_jacobian(params: Any, pose_type: Any) -> np.ndarray | None:
+    """``inv(pose_params_jacobian(params, pose_type))`` written out: (6, 6) the parameters' change per unit of
+    gtsam's right-perturbation tangent ``xi = [omega (rad), v]`` (rows ``Tx, Ty, Tz, R1, R2, R3``, the rotation
+    values in degrees), for the Euler types whose rotation is ``Rx Ry Rz`` ('gba') and whose translation is
+    ``T`` ('Rp+T'): ``[[0, R], [E^-1 / (s deg), 0]]``, ``E`` the Euler rates' body-rate matrix (its inverse in
+    closed form, ``1 / cos(b)``), ``s`` the view's sign. None for the other types, and within
+    :data:`_GIMBAL_COS` of gimbal lock (where the inverse's rounding decides): there the caller inverts.
+    """
+    pt = _pose_type(pose_type)
+    if pt.order_of_rotation != "gba" or pt.order_of_transform != "Rp+T":
+        return None
+    p = _float_vector(params, 6, "params")
+    sign = _rotation_sign(pt)
+    a, b, g = (sign * float(p[3])) * _DEG, (sign * float(p[4])) * _DEG, (sign * float(p[5])) * _DEG
+    ca, sa, cb, sb, cg, sg = math.cos(a), math.sin(a), math.cos(b), math.sin(b), math.cos(g), math.sin(g)
+    if abs(cb) < _GIMBAL_COS:
+        return None
+    k = 1.0 / (sign * _DEG * cb)  # E^-1 = adj(E) / cos(b), over the Jacobian's s deg
+    # R = Rx(a) Ry(b) Rz(g), row by row; E^-1's rows [cg, -sg, 0], [cb sg, cb cg, 0], [-sb cg, sb sg, cb] / cb.
+    return np.array([
+        [0.0, 0.0, 0.0, cb * cg, -(cb * sg), sb],
+        [0.0, 0.0, 0.0, ca * sg + sa * sb * cg, ca * cg - sa * sb * sg, -(sa * cb)],
+        [0.0, 0.0, 0.0, sa * sg - ca * sb * cg, sa * cg + ca * sb * sg, ca * cb],
+        [k * cg, -(k * sg), 0.0, 0.0, 0.0, 0.0],
+        [k * (cb * sg), k * (cb * cg), 0.0, 0.0, 0.0, 0.0],
+        [-(k * (sb * cg)), k * (sb * sg), k * cb, 0.0, 0.0, 0.0],
+    ])  # fmt: skip
 
 
 # ----------------------------------------------------------------------------------------------------------

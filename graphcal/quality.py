@@ -18,6 +18,7 @@ import numpy as np
 from graphcal import _linalg
 from graphcal.engine.unknowns import PARAMETER_NAMES
 from graphcal.errors import InputError
+from graphcal.pose import tangent_params_jacobian
 
 __all__ = [
     "Covariance",
@@ -222,6 +223,10 @@ def _same_point(key: tuple, unknowns, values, extra_scales) -> bool:
     return tuple(old_scales) == tuple(extra_scales)
 
 
+# A free Pose3 variable's tangent Jacobian (PoseUnknown.tangent_jacobian's identity).
+_I6 = np.eye(6)
+
+
 def _output_maps(unknowns, values, extra_scales: tuple) -> tuple[np.ndarray, np.ndarray]:
     x, z = unknowns
     dims = [u.dim if u.kind != "constant" else 0 for u in (x, z)]
@@ -233,8 +238,13 @@ def _output_maps(unknowns, values, extra_scales: tuple) -> tuple[np.ndarray, np.
         if unknown.kind == "constant":
             continue
         cols = slice(offsets[key], offsets[key] + unknown.dim)
-        tangent_map[rows, cols] = unknown.tangent_jacobian(value)
-        param_map[rows, cols] = unknown.params_jacobian(value)
+        written = None
+        if unknown.kind == "pose3":  # (the tangent is the variable; the parameters' map written out where it can be)
+            tangent_map[rows, cols] = _I6
+            written = tangent_params_jacobian(unknown.params(value), unknown.pose_type)
+        else:
+            tangent_map[rows, cols] = unknown.tangent_jacobian(value)
+        param_map[rows, cols] = unknown.params_jacobian(value) if written is None else written
     for j, s in enumerate(extra_scales):
         tangent_map[12 + j, n + j] = param_map[12 + j, n + j] = s
     return tangent_map, param_map

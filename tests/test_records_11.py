@@ -311,3 +311,42 @@ def test_the_unseen_per_image_error_is_the_former_record(monkeypatch, name):
             m.setattr(detectable, "_critical_bound", lambda *args: None)
             old = detectable.unseen_per_image(fit, assessment, distance, size_below_floor=below)
         assert repr(new) == repr(old)
+
+
+@pytest.mark.parametrize("code", [0, 1, 2, 3, 4, 5, 8, 9, 10, 11, 12, 13])
+def test_the_parameter_map_written_out_is_the_inverse_of_the_parameter_jacobian(code):
+    """pose.tangent_params_jacobian: inv(pose_params_jacobian) in closed form for the Rx Ry Rz Euler types with the
+    translation T (both views), None for the others and near gimbal lock; within 1e-14 of the largest entry
+    (measured 5e-16 on 600 random poses: the 6 x 6 inverse's rounding against the closed form's)."""
+    from graphcal.pose import PoseType, pose_params_jacobian, tangent_params_jacobian
+
+    pt = PoseType.from_code(code)
+    served = pt.order_of_rotation == "gba" and pt.order_of_transform == "Rp+T"
+    rng = np.random.default_rng(code)
+    for k in range(200):
+        params = np.r_[rng.normal(size=3), rng.uniform(0.0, 360.0, size=3)]
+        if k % 10 == 0:
+            params[3:] = rng.choice([0.0, 90.0, 180.0, 270.0, 359.99], size=3)
+        if k % 10 == 1:
+            params[4] = 90.0 + rng.choice([-1.0, 1.0]) * 1e-4  # (within 0.06 deg of gimbal lock: left to the inverse)
+        written = tangent_params_jacobian(params, pt)
+        locked = abs(math.cos(math.radians(params[4]))) < 1e-3  # (the grid's 90 and 270 deg among them)
+        if not served or locked:
+            assert written is None
+            continue
+        assert written is not None
+        inverse = np.linalg.inv(pose_params_jacobian(params, pt))
+        assert np.abs(written - inverse).max() <= 1e-14 * np.abs(inverse).max(), (code, params)
+
+
+@pytest.mark.parametrize("name", ["moving, pixel noise (bench/job.py)", "stationary, pixel noise"])
+def test_the_output_maps_parameter_blocks_are_the_unknowns_jacobians_within_the_bound(monkeypatch, name):
+    solution = _captured(monkeypatch, name)["solved"].solution
+    x, z = solution.unknowns
+    tangent_map, param_map = quality._output_maps(solution.unknowns, (solution.x_value, solution.z_value), ())
+    former_z, former_x = z.params_jacobian(solution.z_value), x.params_jacobian(solution.x_value)
+    assert np.array_equal(tangent_map[:6, 6:], z.tangent_jacobian(solution.z_value))
+    assert np.array_equal(tangent_map[6:, :6], x.tangent_jacobian(solution.x_value))
+    for block, former in ((param_map[:6, 6:], former_z), (param_map[6:, :6], former_x)):
+        assert np.abs(block - former).max() <= 1e-14 * np.abs(former).max()
+    assert not param_map[:6, :6].any() and not param_map[6:, 6:].any()
