@@ -368,7 +368,8 @@ def _base_point_error(result, distance: float, d: np.ndarray) -> float:
         j_eps[:, :3] = -skew
         j_eps[:, 3:] = _I3
         cov = cov + j_eps @ np.diag(d) @ j_eps.T
-    return math.sqrt(max(float(np.trace(cov)), 0.0))
+    # (np.trace's sum of the three diagonal entries, in its order, without its wrapper: 3 us for a 3 x 3)
+    return math.sqrt(max(float(cov[0, 0] + cov[1, 1] + cov[2, 2]), 0.0))
 
 
 #: A new image's expected error is averaged over up to this many of the calibration's images, evenly spaced.
