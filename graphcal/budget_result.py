@@ -120,7 +120,7 @@ def _prediction_grams(solved, fit) -> np.ndarray | None:
     batch = marks.batch
     if not np.logical_and.reduce(np.greater_equal(batch.valid, batch.mask), axis=None):  # (valid where a mark is)
         return None
-    return fit.systems.N * fit.nominal**2
+    return fit.systems.N if fit.nominal == 1.0 else fit.systems.N * fit.nominal**2  # (x 1.0: the same array)
 
 
 def _prediction_information(solution: Solution, fit) -> np.ndarray | None:
@@ -129,4 +129,4 @@ def _prediction_information(solution: Solution, fit) -> np.ndarray | None:
     its sum from the Gram matrices)."""
     if fit.extra or not all(isinstance(u, PoseUnknown) and u.kind == "pose3" for u in solution.unknowns):
         return None
-    return fit.marks_information * fit.nominal**2
+    return fit.marks_information if fit.nominal == 1.0 else fit.marks_information * fit.nominal**2
