@@ -336,9 +336,6 @@ def expected_pose_error(result, base_H_tool: np.ndarray) -> tuple[float, float]:
 # The variables' order (X's tangent, then Z's) to the covariance's (plate pose Z, then camera pose X).
 _PLATE_FIRST = np.r_[6:12, 0:6]
 
-# (-np.eye(3) as it was negated: its zeros are -0.0)
-_I3, _MINUS_I3 = np.eye(3), -np.eye(3)
-
 
 def base_point_error(result, distance: float) -> float:
     """The 1-sigma RMS 3-D error (length unit) of the camera-frame point ``(0, 0, distance)`` mapped into the base.
@@ -351,25 +348,35 @@ def base_point_error(result, distance: float) -> float:
 
 
 def _base_point_error(result, distance: float, d: np.ndarray) -> float:
-    """:func:`base_point_error` with the per-image error's variances ``d`` (6,) of :func:`_budget_terms`."""
+    """:func:`base_point_error` with the per-image error's variances ``d`` (6,) of :func:`_budget_terms`.
+
+    Only the trace of the point's 3 x 3 covariance is needed, and each row of its Jacobians has three entries that
+    are not zero: the trace is summed from those in Python floats (27 products; numpy's calls on 3 x 6 arrays
+    cost more than the arithmetic)."""
     x = result.poses[result.unknown_names[0]]
-    x_inv = np.eye(4)  # (graphcal.pose.invert's arithmetic, without checking the result's own pose again)
-    x_inv[:3, :3] = x[:3, :3].T
-    x_inv[:3, 3] = -x[:3, :3].T @ x[:3, 3]
-    p = x_inv @ np.array([0.0, 0.0, float(distance), 1.0])
-    skew = np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
-    # X right-perturbed: inv(X Exp(xi)) p = Exp(-xi) inv(X) p = q + [q]x w - v.
-    j_x = np.empty((3, 6))  # [[q]x, -I] (np.hstack's copy, without its wrapper)
-    j_x[:, :3] = skew
-    j_x[:, 3:] = _MINUS_I3
-    cov = j_x @ result.covariance.tangent[6:12, 6:12] @ j_x.T
-    if result.setup == "moving" and d.any():  # (without a per-image error its term is zeros: cov + 0 is cov)
-        j_eps = np.empty((3, 6))  # [-[q]x, I]: T Exp(eps) q = T (q + w x q + v)
-        j_eps[:, :3] = -skew
-        j_eps[:, 3:] = _I3
-        cov = cov + j_eps @ np.diag(d) @ j_eps.T
-    # (np.trace's sum of the three diagonal entries, in its order, without its wrapper: 3 us for a 3 x 3)
-    return math.sqrt(max(float(cov[0, 0] + cov[1, 1] + cov[2, 2]), 0.0))
+    (r00, r01, r02, t0), (r10, r11, r12, t1), (r20, r21, r22, t2) = x[:3].tolist()
+    u0, u1, u2 = -t0, -t1, float(distance) - t2
+    # q = inv(X) (0, 0, distance) = R^T ((0, 0, distance) - t), in the tool (moving) or base (stationary) frame
+    q0 = r00 * u0 + r10 * u1 + r20 * u2
+    q1 = r01 * u0 + r11 * u1 + r21 * u2
+    q2 = r02 * u0 + r12 * u1 + r22 * u2
+    c = result.covariance.tangent[6:12, 6:12].tolist()
+    # X right-perturbed: inv(X Exp(xi)) p = Exp(-xi) inv(X) p = q + [q]x w - v: the rows of J = [[q]x, -I] by
+    # their entries that are not zero, (column, value); the trace of J C J^T is the sum over each row's pairs.
+    rows = (((1, -q2), (2, q1), (3, -1.0)), ((0, q2), (2, -q0), (4, -1.0)), ((0, -q1), (1, q0), (5, -1.0)))
+    trace = 0.0
+    for row in rows:
+        for j, a in row:
+            cj = c[j]
+            for k, b in row:
+                trace += a * cj[k] * b
+    if result.setup == "moving" and d.any():  # T Exp(eps) q = T (q + w x q + v): J_eps = [-[q]x, I], C_eps = diag(d)
+        dd = d.tolist()
+        for row in rows:
+            for j, a in row[:2]:
+                trace += dd[j] * a * a
+        trace += dd[3] + dd[4] + dd[5]
+    return math.sqrt(max(trace, 0.0))
 
 
 #: A new image's expected error is averaged over up to this many of the calibration's images, evenly spaced.

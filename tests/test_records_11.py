@@ -20,7 +20,13 @@ Within a bound (the same sums in another order):
   unknowns, every image predicted) instead of a sum over the Gram matrices: both are ``sum_i J_i' J_i`` of the
   same images at the same poses; ``tr(Cov S)`` then cancels down to about ``n`` times the variance factor, so the
   pooled figure moves by the entries' rounding times ``sum |Cov o S| / tr(Cov S)``: held here to 1e-11 relative
-  (PREDICTION_BOUND of tests/test_budget_products.py; measured 5e-13 on 40 synthetic scenes).
+  (PREDICTION_BOUND of tests/test_budget_products.py; measured 5e-13 on 40 synthetic scenes);
+- ``base_point_error``'s trace from the Jacobians' entries that are not zero, in Python floats: 1e-12 relative
+  (measured 7.7e-15);
+- a free pose's parameter map in closed form (``pose.tangent_params_jacobian``) instead of the inverse of the
+  parameter Jacobian: 1e-14 of the largest entry (measured 5e-16; the covariances' parameters 6.3e-16);
+- the plate centres' sums by einsum: the summation bound (bit for bit on this machine);
+- the unseen per-image error's floor test at a certified bound of the critical value: the same record.
 """
 
 from __future__ import annotations
@@ -40,6 +46,9 @@ from graphcal.robust import OUTLIER_THRESHOLD, flag_images, flag_points
 from graphcal.synthetic import make_scene
 
 PREDICTION_BOUND = 1e-11
+# base_point_error's trace summed from the Jacobians' entries that are not zero in Python floats: 27 products in
+# another order than the 3 x 6 products' (measured 7.7e-15 relative on 40 synthetic scenes).
+BASE_POINT_BOUND = 1e-12
 
 _PINHOLE = PinholeCamera(
     np.array([[1200.0, 0.0, 640.0], [0.0, 1200.0, 512.0], [0.0, 0.0, 1.0]]), np.zeros(5), 1280, 1024
@@ -114,7 +123,7 @@ def test_the_prediction_s_sum_from_the_marks_information_is_the_gram_matrices_wi
     fast = prediction.image_set_predictions(sub, result, grams, (points, counts), information)
     slow = prediction.image_set_predictions(sub, result)
     assert fast["plate_distance"] == slow["plate_distance"]
-    assert _rel(fast["base_point_error"], slow["base_point_error"]) == 0.0
+    assert fast["base_point_error"] == slow["base_point_error"]  # (the same route at the same distance)
     assert _rel(fast["new_image_rms"], slow["new_image_rms"]) <= PREDICTION_BOUND
 
 
@@ -137,7 +146,8 @@ def test_no_marks_information_where_a_pose_is_held_or_the_camera_refined(monkeyp
 
 
 def _former_base_point_error(result, distance):
-    """graphcal.prediction.base_point_error as it was (the robot term added also when its variances are zero)."""
+    """graphcal.prediction.base_point_error as it was (the 3 x 6 products, the robot term added also when its
+    variances are zero)."""
     x = result.poses[result.unknown_names[0]]
     x_inv = np.eye(4)
     x_inv[:3, :3] = x[:3, :3].T
@@ -161,7 +171,8 @@ def _former_base_point_error(result, distance):
 def test_the_base_point_error_is_the_former_float(monkeypatch, name):
     result = _captured(monkeypatch, name)["result"]
     for distance in (0.1, 0.37, 2.0):
-        assert prediction.base_point_error(result, distance) == _former_base_point_error(result, distance)
+        new, former = prediction.base_point_error(result, distance), _former_base_point_error(result, distance)
+        assert abs(new - former) <= BASE_POINT_BOUND * former, (new, former)
 
 
 def _former_moments(systems, rot_var, trans_var):

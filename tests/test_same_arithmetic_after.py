@@ -115,6 +115,10 @@ def _former_base_point_error(result, distance):
 
 @pytest.mark.parametrize("setup", ["moving", "stationary"])
 def test_base_point_error_is_the_former_float(setup):
+    """Since session 11 (s11-records) the trace of the point's covariance is summed in Python floats from the
+    Jacobians' entries that are not zero (27 products) instead of the 3 x 6 matrix products: the same sum in
+    another order, within 1e-12 relative (36 terms per diagonal entry, a covariance's rounding; measured 7.7e-15
+    on 40 synthetic scenes), where it was bit for bit before."""
     import warnings
 
     from graphcal import calibrate
@@ -124,7 +128,8 @@ def test_base_point_error_is_the_former_float(setup):
         result = calibrate(make_scene(setup, num_images=8, seed=21).problem, model="per-image")
     for distance in (0.0, 0.3, 1.7):
         new = prediction.base_point_error(result, distance)
-        assert new.hex() == _former_base_point_error(result, distance).hex()
+        former = _former_base_point_error(result, distance)
+        assert abs(new - former) <= 1e-12 * former, (new, former)
 
 
 def test_robust_scale_median_is_numpys():
