@@ -399,26 +399,29 @@ def image_set_predictions(problem, result, grams: np.ndarray | None = None, padd
     (X's right-perturbation tangent, then Z's; pixels: the solve's whitened information times the squared pixel
     sigma), when both unknowns are free Pose3 variables: used where every image is predicted (at most
     :data:`PREDICTED_IMAGES`)."""
-    marked = np.array(problem.mark_images)
-    positions = np.arange(len(marked))
-    every = len(marked) <= PREDICTED_IMAGES
-    if not every:
-        positions = np.unique(np.linspace(0, len(marked) - 1, PREDICTED_IMAGES).astype(int))
-    chosen = marked[positions]
-    if padded is None:
-        points, counts = _padded([problem.observations[i].points_cal for i in chosen])
-    elif every:  # (every image of the batch: its arrays as they are, the padding its longest list's)
-        points, counts = padded[0], padded[1]
-    else:  # (the chosen images' points, without the padding the others' longest lists add)
-        counts = padded[1][positions]
-        points = padded[0][positions, : int(counts.max())]
-    if every and len(marked) == problem.num_images:  # (every image: the problem's arrays, not copies of them)
-        middles, robot = problem.chain_middles, problem.base_H_tool
+    mark_images = problem.mark_images
+    every = len(mark_images) <= PREDICTED_IMAGES
+    if every and padded is not None and len(mark_images) == problem.num_images:
+        # (every image of the problem and of the batch: their arrays as they are, the padding the batch's)
+        points, counts = padded
+        middles, robot, chosen_grams = problem.chain_middles, problem.base_H_tool, grams
     else:
+        marked = np.array(mark_images)
+        positions = np.arange(len(marked))
+        if not every:
+            positions = np.unique(np.linspace(0, len(marked) - 1, PREDICTED_IMAGES).astype(int))
+        chosen = marked[positions]
+        if padded is None:
+            points, counts = _padded([problem.observations[i].points_cal for i in chosen])
+        elif every:  # (every image of the batch: its arrays as they are, the padding its longest list's)
+            points, counts = padded[0], padded[1]
+        else:  # (the chosen images' points, without the padding the others' longest lists add)
+            counts = padded[1][positions]
+            points = padded[0][positions, : int(counts.max())]
         middles, robot = problem.chain_middles[chosen], problem.base_H_tool[chosen]
+        chosen_grams = grams if grams is None or every else grams[positions]
     terms = _budget_terms(result)
     whole = information if grams is not None and every else None  # (the sum over every image)
-    chosen_grams = grams if grams is None or every else grams[positions]
     square_sum, chain = _expected_square_sum(result, points, counts, middles, robot, chosen_grams, terms, whole)
     if chain is None:
         chain = result.camera_pose @ middles @ result.plate_pose
