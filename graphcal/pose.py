@@ -483,7 +483,7 @@ def pose_params_jacobian(params: Any, pose_type: Any) -> np.ndarray:
     return J
 
 
-# Below this |cos| of the middle Euler angle (0.08 deg from gimbal lock) the parameter map is left to the inverse.
+# Below this |cos| of the middle Euler angle (0.06 deg from gimbal lock) the parameter map is left to the inverse.
 _GIMBAL_COS = 1e-3
 
 
