@@ -224,13 +224,17 @@ def _calibrated(dataset, problem, used, options: dict, diagnosis):
     """``(result, problem, alignment)``: the calibration of ``problem``; a mistake the library names in its own words
     (base_H_tool arrays) said in the manifest's; an image stream's offset fitted on the marks (its problem then has
     the robot poses at that offset)."""
+    from graphcal.report.summary import CLI_OPTION_WORDS
+
     try:
         result = run_calibration(problem, options, start=dataset.start)
     except InputMistakeError:
         diagnosis = diagnosis or _chain_test(dataset, used, problem)
         if diagnosis.named:
-            raise diagnosis.error(problem.image_name) from None
+            raise diagnosis.error(problem.image_name, CLI_OPTION_WORDS) from None
         raise
+    # (the chain test of the problem as given, before a stream's offset changes its robot poses)
+    mistake_of = (lambda: diagnosis) if diagnosis is not None else (lambda p=problem: _chain_test(dataset, used, p))
     alignment = getattr(dataset, "time_alignment", None)
     if alignment is not None and not dataset.is_pose_pairs:  # an image stream: the offset on the marks, its sigma
         from graphcal.streams.image_pairs import fit_offset_on_marks
@@ -244,7 +248,53 @@ def _calibrated(dataset, problem, used, options: dict, diagnosis):
             final=lambda p, s: run_calibration(p, options, start=s),
         )
         result, problem, alignment = fit.result, fit.problem, fit.alignment
-    return result, problem, alignment
+    return _mistake_in_manifest_words(result, mistake_of), problem, alignment
+
+
+def _mistake_in_manifest_words(result, mistake_of):
+    """The result with the library's ``input-mistake`` finding (in the Python arguments' words: ``base_H_tool``,
+    ``points_cal``) said in the manifest's: the data set's chain test (``mistake_of()``, run only when there is
+    such a finding) where it names the same mistake in the same images; the library's stands where it does not."""
+    if not any(d.code == "input-mistake" for d in result.diagnostics):
+        return result
+    diagnosis = mistake_of()
+    ours = diagnosis.diagnostic() if diagnosis.named else None
+
+    def same(d) -> bool:
+        return (ours is not None and d.code == "input-mistake" and d.images == ours.images
+                and d.parameters.get("mistake") == ours.parameters["mistake"])  # fmt: skip
+
+    return replace(result, diagnostics=tuple(ours if same(d) else d for d in result.diagnostics))
+
+
+def _calibrated_or_refused(dataset, problem, used, options: dict, before):
+    """``(result, problem, alignment, seconds)``: :func:`_calibrated` and its time (s), or, when no start values fit,
+    the refusal naming the robot poses the checks before it (``before``: :func:`_checks_before`'s) name: the chain
+    of the others singles them out, or the input-pose check names them, as `graphcal check` does (exit 2); else the
+    calibration's own error."""
+    from graphcal.report.summary import CLI_OPTION_WORDS
+
+    diagnosis, check, named_poses = before
+    t0 = time.perf_counter()
+    try:
+        return (*_calibrated(dataset, problem, used, options, diagnosis), time.perf_counter() - t0)
+    except (DegenerateMotionError, NamedPosesError) as exc:
+        if named_poses is not None:
+            raise named_poses.error(problem.image_name, CLI_OPTION_WORDS) from None
+        raise _poses_named(exc, check, problem) or exc from None
+
+
+def _dataset_info(dataset, used, ref: Mapping) -> dict:
+    """What result.json records about the data set: its name, folder, images, those used, the failed detections,
+    the errors against its reference (deg, m)."""
+    return {
+        "name": dataset.name,
+        "folder": str(dataset.folder),
+        "images": list(dataset.image_names),
+        "used_images": used,
+        "failures": [list(f) for f in dataset.failures],
+        "reference_errors": {k: {"rotation_deg": r, "translation": t} for k, (r, t) in ref.items()},
+    }
 
 
 def _notes(dataset, used, kind: str, result, alignment, ref: Mapping) -> list[str]:
@@ -272,13 +322,15 @@ def _checks_before(dataset, problem, used, robot, test_chain: bool):
     when not run; a named mistake other than one bad pose is raised), the input check's findings (repeated images,
     the input-pose check; a stream's in its words) and the robot poses that check names (two swapped poses, which
     the chain test's leave-one-out cannot single out), None when it names none or the chain test named a mistake."""
+    from graphcal.report.summary import CLI_OPTION_WORDS
+
     diagnosis = None
     if test_chain and not (problem.camera is not None and problem.camera.is_telecentric):
         diagnosis = _chain_test(dataset, used, problem)
         # One bad pose (or one image's reversed corners) leaves the others to calibrate: the calibration names it
         # (an error-severity diagnostic), or drops it (--drop-outlier-images).
         if diagnosis.named and diagnosis.cause.mistake not in _ONE_IMAGE:
-            raise diagnosis.error(problem.image_name)
+            raise diagnosis.error(problem.image_name, CLI_OPTION_WORDS)
     check = repeat_check(dataset, used) + (input_pose_check(problem, robot) if robot is not None else [])
     named_poses = _named_poses(dataset, problem, check) if diagnosis is not None and not diagnosis.named else None
     if getattr(dataset, "time_alignment", None) is not None:  # camera samples, not images: in their words
@@ -387,15 +439,9 @@ def calibrate_dataset(
     problem = dataset.problem()
     used = dataset.used_images()
     image_names = list(problem.image_names)
-    diagnosis, check, named_poses = _checks_before(dataset, problem, used, robot, test_chain)
-    t0 = time.perf_counter()
-    try:
-        result, problem, alignment = _calibrated(dataset, problem, used, options, diagnosis)
-    except (DegenerateMotionError, NamedPosesError) as exc:  # no start values: the poses `check` names (exit 2)
-        if named_poses is not None:
-            raise named_poses.error(problem.image_name) from None
-        raise _poses_named(exc, check, problem) or exc from None
-    seconds = time.perf_counter() - t0
+    before = _checks_before(dataset, problem, used, robot, test_chain)
+    _, check, named_poses = before
+    result, problem, alignment, seconds = _calibrated_or_refused(dataset, problem, used, options, before)
     check = [_after_dropping(d, result.dropped_images) for d in check]
     result, blocks = _stream_covariance(dataset, problem, result, alignment)
     checked = run_cross_check(problem, result, options, dataset.start, cross_check, blocks)
@@ -403,14 +449,7 @@ def calibrate_dataset(
     ref = reference_errors(result.poses, dataset.reference)
     kind = "pose pairs" if dataset.is_pose_pairs else "images"
     notes = _notes(dataset, used, kind, result, alignment, ref)
-    info = {
-        "name": dataset.name,
-        "folder": str(dataset.folder),
-        "images": list(dataset.image_names),
-        "used_images": used,
-        "failures": [list(f) for f in dataset.failures],
-        "reference_errors": {k: {"rotation_deg": r, "translation": t} for k, (r, t) in ref.items()},
-    }
+    info = _dataset_info(dataset, used, ref)
     diagnostics, extra, verdict = _run_findings(dataset, manifest, problem, result, check, checked, named_poses)
     report_failures: list = []
     with stages("report") as progress, results_folder(target_dir, force=force) as tmp:

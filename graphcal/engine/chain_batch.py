@@ -23,6 +23,7 @@ batch for reports (:meth:`ChainBatch.point_residuals`).
 
 from __future__ import annotations
 
+import operator
 from collections.abc import Sequence
 
 import gtsam
@@ -42,6 +43,14 @@ INVALID_RESIDUAL = 1.0e6
 _COMPRESSED_DIM = 7
 # Images evaluated together in one block of numpy operations (about 64 x 100 points stay in the cache).
 _BLOCK = 64
+# What one evaluation of the plain batch sets (each a new array per evaluation, never written afterwards in place):
+# kept whole when an LM trial replaces a complete evaluation (ChainBatch.ensure).
+_EVALUATION_STATE = (
+    "_key", "_has_jacobians", "_stash", "_pending", "_sight_pending", "last_rows", "_rows_at", "_p_cam", "_sight_sq",
+    "valid", "_residuals", "sq_norms", "a_left", "b", "rows", "_error_only", "ad_c", "ad_x", "jx", "jz", "jac_x",
+    "jac_z", "_normal",
+)  # fmt: skip
+_kept_state = operator.itemgetter(*_EVALUATION_STATE)  # (their values, in that order; "_key" first)
 
 
 class ChainBatch:
@@ -124,15 +133,24 @@ class ChainBatch:
         self._sight_pending = False
         self._stashing = False  # (set by _evaluate_error around its evaluation)
         self._compressing = True  # a Gram matrix of the kept rows only (intrinsics) skips the compression
+        # The plain batch's last complete evaluation (Jacobians, rows and distances) when an LM trial replaced it:
+        # the attributes of _EVALUATION_STATE at that point, restored when the loop asks there again (LM rejected
+        # the trials: the measurement of a step that did not move, the information at the final values). None: none
+        # (dropped when an accepted trial's rows are done or it is restored: a finished solve keeps none; a
+        # kept evaluation is that of its key with the batch's weights and lines of sight, which drop it).
+        self._kept: tuple | None = None
 
     def set_lines_of_sight(self, camera: CameraModel) -> None:
         """The marks' lines of sight through ``camera`` (for the line-of-sight distances; a refined camera has its
         own)."""
         m, n = self.mask.shape
         origins, directions = camera.line_of_sight(self.marks.reshape(-1, 2))
-        self._sight_origins = np.ascontiguousarray(origins.reshape(m, n, 3).transpose(2, 0, 1))
+        # (None for a perspective camera, every line through 0: the distances need no origins' planes)
+        self._sight_origins: np.ndarray | None = (
+            np.ascontiguousarray(origins.reshape(m, n, 3).transpose(2, 0, 1)) if origins.any() else None
+        )
         self._sight_directions = np.ascontiguousarray(directions.reshape(m, n, 3).transpose(2, 0, 1))
-        self._sight_from_centre = not self._sight_origins.any()  # perspective: every line passes through 0
+        self._kept = None  # (its distances are the former lines')
 
     @property
     def num_images(self) -> int:
@@ -146,9 +164,11 @@ class ChainBatch:
         self._sqrt_weights = np.sqrt(self.point_weights)
         self._key = None
         self.last_rows = None  # (rows of the former weights)
+        self._kept = None
 
-    def _same(self, key) -> bool:
-        old = self._key
+    def _same(self, key, old=None) -> bool:
+        """Whether ``key`` is the point of the current evaluation (or of ``old``, another evaluation's key)."""
+        old = self._key if old is None else old
         if old is None:
             return False
         if self._both_pose3:  # (the common case written out: the solve asks at every step of its loop)
@@ -170,7 +190,14 @@ class ChainBatch:
             if self._pending is not None:
                 self._finish_rows()  # (the trial's step was accepted: its rows from the stashed evaluation)
                 self._has_jacobians = True
+                self._kept = None  # (the loop moved on: the former point is not asked for again)
                 return
+        elif self._kept is not None and self._same(key, self._kept[0]):
+            # LM's trials were rejected and the loop asks at its linearisation point again: that point's complete
+            # evaluation, kept when the first trial replaced it (the same arrays a new evaluation would compute).
+            self.__dict__.update(zip(_EVALUATION_STATE, self._kept))
+            self._kept = None
+            return
         # gtsam hands callbacks a Values copy that it may free: keep our own copies of the key.
         if self._both_pose3:
             own: tuple = (gtsam.Pose3(x_value), gtsam.Pose3(z_value))
@@ -185,6 +212,9 @@ class ChainBatch:
         # evaluations of their own, compute the Jacobians with the error: a whole evaluation is saved per accepted
         # step for a fraction of one.)
         if not jacobians and self.eager_jacobians and type(self) is ChainBatch:
+            if self._key is not None and self._has_jacobians and self._pending is None and not self._sight_pending:
+                # (a complete evaluation, a linearisation point, replaced by a trial: kept, every array its own)
+                self._kept = _kept_state(self.__dict__)
             self._evaluate_error(own[0], own[1])
             self._key = own
             self._has_jacobians = False
@@ -441,7 +471,8 @@ class ChainBatch:
     def _sight_block(self, sl: slice, p_cam: np.ndarray) -> None:
         # Squared distance from the mark's line of sight (HALCON's error): |d - (d . u) u|^2, d = p_cam - origin
         # (not |d|^2 - (d . u)^2, which cancels to ~1e-9 m at a 0.3 m depth).
-        d = p_cam if self._sight_from_centre else p_cam - self._sight_origins[:, sl]
+        origins = self._sight_origins
+        d = p_cam if origins is None else p_cam - origins[:, sl]
         u = self._sight_directions[:, sl]
         perp = d - np.einsum("kmn,kmn->mn", d, u) * u
         self._sight_sq[sl] = np.einsum("kmn,kmn->mn", perp, perp)
