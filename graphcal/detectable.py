@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from statistics import NormalDist
 
 import numpy as np
 
@@ -38,7 +39,6 @@ from graphcal._distributions import f_isf, f_sf
 from graphcal.budget import ImageSystems
 from graphcal.diagnostics import Diagnostic
 from graphcal.model_choice import Assessment, MarksFit, budget_variable_covariance
-from graphcal.reml import summed_sandwich
 
 __all__ = [
     "UnseenPerImage",
@@ -118,9 +118,15 @@ def unseen_per_image(fit: MarksFit, assessment: Assessment, plate_distance: floa
     a, b = discrepancy_moments(systems, 1.0, plate_distance**2)
     if not (a > 0.0 and b > 0.0):  # (an error of this shape leaves no trace in the discrepancies)
         return None
+    if not size_below_floor:
+        # The power at the floor falls as the critical value rises: above 1/2 at a certified upper bound of it, it
+        # is above 1/2 at the critical value too (two F tails instead of its quantile's Newton steps and one).
+        floor = math.log(math.radians(UNSEEN_FLOOR_DEG) ** 2)
+        bound = _critical_bound(test.alpha, d1, d2)
+        if bound is not None and _power_excess(a, b, assessment.pixel_var, d1, d2, bound)[1](floor) > 0.0:
+            return UnseenPerImage(True, images)
     critical = f_isf(test.alpha, d1, d2)
     if not size_below_floor:
-        floor = math.log(math.radians(UNSEEN_FLOOR_DEG) ** 2)
         if _power_excess(a, b, assessment.pixel_var, d1, d2, critical)[1](floor) > 0.0:  # (the power rises with it)
             return UnseenPerImage(True, images)
     rot_var = _half_power_variance(a, b, assessment.pixel_var, d1, d2, test.alpha, critical)
@@ -144,6 +150,20 @@ def unseen_per_image(fit: MarksFit, assessment: Assessment, plate_distance: floa
     )
 
 
+# How far above the Wilson-Hilferty approximation of the F test's critical value the bound is tried (the F quantile
+# lies above the chi-square one it approximates, by less than this at the tests' degrees of freedom).
+_BOUND_MARGIN = 1.1
+
+
+def _critical_bound(alpha: float, d1: int, d2: int) -> float | None:
+    """A value at or above ``f_isf(alpha, d1, d2)``, certified by its tail (``f_sf`` at most ``alpha``: the tail
+    falls as x rises), or None where the first try is below it: the Wilson-Hilferty approximation of the
+    chi-square(d1) / d1 quantile (the limit of large d2; f_isf's own start) times :data:`_BOUND_MARGIN`."""
+    z = -NormalDist().inv_cdf(alpha)
+    bound = _BOUND_MARGIN * max((1.0 - 2.0 / (9.0 * d1) + z * math.sqrt(2.0 / (9.0 * d1))) ** 3, 1e-3)
+    return bound if f_sf(bound, d1, d2) <= alpha else None
+
+
 def discrepancy_moments(systems: ImageSystems, rot_var: float, trans_var: float) -> tuple[float, float]:
     """What a per-image robot-pose error of variances ``rot_var`` (rad^2) and ``trans_var`` (length unit^2) per
     axis adds to the chain's excess over the images' own fits (whitened units, linearised): ``(tr W, tr W^2)``,
@@ -157,13 +177,22 @@ def discrepancy_moments(systems: ImageSystems, rot_var: float, trans_var: float)
     robot_map = systems.robot_map  # V_i = M_i diag(rot_var I3, trans_var I3) M_i^T (graphcal.budget.selectors)
     v = (robot_map * np.array([rot_var] * 3 + [trans_var] * 3)) @ robot_map.transpose(0, 2, 1)
     t, n = systems.T, systems.N
-    nv = n @ v  # N_i V_i: tr(G_i) = tr(N_i V_i), tr(G_i^2) = tr(N_i V_i N_i V_i)
-    nvnv = nv @ nv
-    inverse = _spd_pinv(summed_sandwich(t, n))  # (B'B)^-1 = (sum T' N T)^-1
-    bgb = inverse @ summed_sandwich(t, nv @ n)  # B'GB = sum T' N V N T
-    bggb = inverse @ summed_sandwich(t, nvnv @ n)
-    first = float(np.einsum("mii->", nv)) - float(np.trace(bgb))
-    second = float(np.einsum("mii->", nvnv)) - 2.0 * float(np.trace(bggb)) + float(np.trace(bgb @ bgb))
+    # The three middles N, N V N, N V N V N stacked: reml.summed_sandwich of each in one product per step (its
+    # sum_m T_m' W_m T_m as T's stacked rows' transpose times the stacked W_m T_m, one matrix product per middle).
+    middles = np.empty((3,) + n.shape)
+    middles[0] = n
+    nv = np.matmul(n, v)  # N_i V_i: tr(G_i) = tr(N_i V_i), tr(G_i^2) = tr(N_i V_i N_i V_i)
+    nvnv = np.matmul(nv, nv)
+    np.matmul(nv, n, out=middles[1])
+    np.matmul(nvnv, n, out=middles[2])
+    k = t.shape[2]
+    sums = t.reshape(-1, k).T @ np.matmul(middles, t).reshape(3, -1, k)  # (3, k, k): sum T' N T, T' NVN T, ...
+    inverse = _spd_pinv(sums[0])  # (B'B)^-1 = (sum T' N T)^-1
+    products = inverse @ sums[1:]  # B'GB = sum T' N V N T, and B'G^2B (over B'B)
+    bgb, bggb = products[0], products[1]
+    # (ndarray.trace: np.trace's reduction of the diagonal, without its wrapper)
+    first = float(np.einsum("mii->", nv)) - float(bgb.trace())
+    second = float(np.einsum("mii->", nvnv)) - 2.0 * float(bggb.trace()) + float((bgb @ bgb).trace())
     return first, second
 
 

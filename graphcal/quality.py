@@ -18,6 +18,7 @@ import numpy as np
 from graphcal import _linalg
 from graphcal.engine.unknowns import PARAMETER_NAMES
 from graphcal.errors import InputError
+from graphcal.pose import tangent_params_jacobian
 
 __all__ = [
     "Covariance",
@@ -222,6 +223,10 @@ def _same_point(key: tuple, unknowns, values, extra_scales) -> bool:
     return tuple(old_scales) == tuple(extra_scales)
 
 
+# A free Pose3 variable's tangent Jacobian (PoseUnknown.tangent_jacobian's identity).
+_I6 = np.eye(6)
+
+
 def _output_maps(unknowns, values, extra_scales: tuple) -> tuple[np.ndarray, np.ndarray]:
     x, z = unknowns
     dims = [u.dim if u.kind != "constant" else 0 for u in (x, z)]
@@ -233,11 +238,25 @@ def _output_maps(unknowns, values, extra_scales: tuple) -> tuple[np.ndarray, np.
         if unknown.kind == "constant":
             continue
         cols = slice(offsets[key], offsets[key] + unknown.dim)
-        tangent_map[rows, cols] = unknown.tangent_jacobian(value)
-        param_map[rows, cols] = unknown.params_jacobian(value)
+        written = None
+        if unknown.kind == "pose3":  # (the tangent is the variable; the parameters' map written out where it can be)
+            tangent_map[rows, cols] = _I6
+            written = tangent_params_jacobian(unknown.params(value), unknown.pose_type)
+        else:
+            tangent_map[rows, cols] = unknown.tangent_jacobian(value)
+        param_map[rows, cols] = unknown.params_jacobian(value) if written is None else written
     for j, s in enumerate(extra_scales):
         tangent_map[12 + j, n + j] = param_map[12 + j, n + j] = s
     return tangent_map, param_map
+
+
+# The variables' order (X's tangent, then Z's) to the covariance's (plate pose Z, then camera pose X).
+_PLATE_FIRST = np.r_[6:12, 0:6]
+# The parameter names of both setups' pose pairs (plate pose, camera pose): written once.
+_PARAMETER_NAMES = {
+    (z, x): tuple(f"{name}.{p}" for name in (z, x) for p in PARAMETER_NAMES)
+    for x, z in (("cam_H_tool", "base_H_cal"), ("cam_H_base", "tool_H_cal"))
+}
 
 
 def covariance_of_variables(
@@ -270,12 +289,18 @@ def covariance_of_variables(
     if cov_vars.shape != (tangent_map.shape[1],) * 2:
         raise ValueError(f"cov_vars must be {(tangent_map.shape[1],) * 2}, got {cov_vars.shape}")
     names = (z.name, x.name)
+    pose_names = _PARAMETER_NAMES.get(names) or tuple(f"{name}.{p}" for name in names for p in PARAMETER_NAMES)
+    if tangent_map.shape == (12, 12) and x.kind == "pose3" and z.kind == "pose3":
+        # Free Pose3 variables: the tangent map only reorders them (plate first), so the product is the
+        # reordered covariance (a product with ones and zeros adds exact zeros to each entry).
+        tangent = cov_vars[_PLATE_FIRST][:, _PLATE_FIRST]
+    else:
+        tangent = tangent_map @ cov_vars @ tangent_map.T
     return Covariance(
         names=names,
-        tangent=tangent_map @ cov_vars @ tangent_map.T,
+        tangent=tangent,
         parameters=param_map @ cov_vars @ param_map.T,
-        parameter_names=tuple(f"{name}.{p}" for name in names for p in PARAMETER_NAMES)
-        + tuple(f"intrinsics.{e}" for e, _ in extra),
+        parameter_names=pose_names + tuple(f"intrinsics.{e}" for e, _ in extra),
         pose_types=(z.pose_type.code, x.pose_type.code),
         scale=scale,
         variance_factor=float(variance_factor),
@@ -323,12 +348,13 @@ class PoseChainErrors:
 
 def pose_chain_errors(chain_poses: np.ndarray, plate_poses: np.ndarray) -> PoseChainErrors:
     """Compare (M, 4, 4) chain poses ``X A_i Z`` with (M, 4, 4) measured plate poses ``cam_H_cal_i``."""
-    trans = np.linalg.norm(chain_poses[:, :3, 3] - plate_poses[:, :3, 3], axis=1)
+    step = chain_poses[:, :3, 3] - plate_poses[:, :3, 3]
+    trans = np.sqrt(np.add.reduce(step * step, axis=1))  # (np.linalg.norm's steps along an axis, without it)
     # (the poses are the solve's and PnP's: rotations already, not checked again.) transforms.angle_between's
     # arithmetic: D_i = C_i^T P_i for all images in one product (each image's the 3 x 3 product it was), then its
     # formula on D's entries as Python floats (their ** is libm's pow, as on numpy's scalars; an array's is not).
     d = np.matmul(chain_poses[:, :3, :3].transpose(0, 2, 1), plate_poses[:, :3, :3]).reshape(-1, 9).tolist()
-    rot = np.degrees(np.array([_angle_of(e) for e in d]))
+    rot = np.array([math.degrees(_angle_of(e)) for e in d])  # (math.degrees: np.degrees' product by 180 / pi)
     return PoseChainErrors(trans, rot)
 
 
