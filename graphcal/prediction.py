@@ -214,7 +214,7 @@ def _expected_mark_errors(result, points: np.ndarray, counts: np.ndarray, base_H
     # (or 6 x 12) matrix A_i, so sum_rows (J Cov J^T) = tr(A_i Cov A_i^T G_i) with G_i the 6 x 6 Gram matrix of
     # the image's perturbation rows: no (M, 2N, 12) Jacobian (the same sums in another order).
     middles = _rigid_inverses(base_H_tool) if result.setup == "moving" else base_H_tool
-    gram, ad_base, ad_x, xa = _perturbation_grams(result, points, counts, middles)
+    gram, ad_base, ad_x, xa, _ = _perturbation_grams(result, points, counts, middles)
     m = len(gram)
     maps = np.concatenate([ad_base, np.broadcast_to(ad_x, (m, 6, 6))], axis=2)
     robot = np.broadcast_to(-ad_x, (m, 6, 6)) if result.setup == "moving" else adjoints(xa)
@@ -226,21 +226,43 @@ def _expected_mark_errors(result, points: np.ndarray, counts: np.ndarray, base_H
 
 
 def _expected_square_sum(result, points: np.ndarray, counts: np.ndarray, middles: np.ndarray,
-                         base_H_tool: np.ndarray, grams: np.ndarray | None = None) -> float:  # fmt: skip
+                         base_H_tool: np.ndarray, grams: np.ndarray | None = None, terms: tuple | None = None,
+                         information: np.ndarray | None = None) -> tuple[float, np.ndarray | None]:  # fmt: skip
     """The expected squared mark errors (px^2) summed over the marks of the images (padded points, their chain
-    middles ``A_i`` and robot poses; ``grams`` their perturbation rows' Gram matrices if known): the
-    :func:`_expected_mark_errors`' ``count x RMS^2`` summed, the traces summed over the images before they are
-    taken (12 x 12 sums of the Gram matrices, no per-image product)."""
+    middles ``A_i`` and robot poses; ``grams`` their perturbation rows' Gram matrices if known; ``terms``
+    :func:`_budget_terms` of the result if known): the :func:`_expected_mark_errors`' ``count x RMS^2`` summed,
+    the traces summed over the images before they are taken (12 x 12 sums of the Gram matrices, no per-image
+    product); and the chain poses ``X A_i Z`` (M, 4, 4) it formed on the way (None with refined camera
+    parameters or ``information``), ``(X @ A_i) @ Z`` as the caller would form them.
+
+    ``information``: (12, 12) the sum of these images' ``J_i' J_i`` over the variables (X's tangent, then Z's),
+    pixels, when the caller has it and both unknowns are free Pose3 variables (then the covariance's tangent is
+    theirs, plate pose first): the 12 x 12 sum is that matrix permuted, not formed again (the same sums in
+    another order)."""
     if len(result.covariance.parameter_names) > 12:
         errors = np.array(_expected_from_jacobians(result, points, counts, base_H_tool))
-        return float(np.sum(errors**2 * counts))
-    pixel_var, d = _budget_terms(result)
+        return float(np.sum(errors**2 * counts)), None
+    pixel_var, d = _budget_terms(result) if terms is None else terms
+    if information is not None:
+        # sum_i A_i^T G_i A_i is the marks' information over the variables, permuted to the plate pose first
+        # (A_i G_i A_i' and T_i' N_i T_i are one image's J' J: J = rows A_i = rows T_i for Pose3 variables).
+        s = information[_PLATE_FIRST][:, _PLATE_FIRST]
+        total = 2 * int(counts.sum()) * pixel_var + float((result.covariance.tangent * s).sum())
+        if d.any():  # the robot error's map: -Ad(X) (moving camera: the camera pose's block), Ad(X T_i)
+            robot = (
+                s[6:, 6:]
+                if result.setup == "moving"
+                else summed_sandwich(adjoints(result.camera_pose @ middles), grams)
+            )
+            total += float(np.diag(robot) @ d)
+        return total, None
     if grams is None:
-        gram, ad_base, ad_x, xa = _perturbation_grams(result, points, counts, middles)
+        gram, ad_base, ad_x, xa, base = _perturbation_grams(result, points, counts, middles)
     else:
         x, z = (result.poses[name] for name in result.unknown_names)
         xa = x @ middles
-        gram, ad_base, ad_x = grams, adjoints(xa @ z), adjoints(x[None])[0]
+        base = xa @ z
+        gram, ad_base, ad_x = grams, adjoints(base), adjoints(x[None])[0]
     g_sum = gram.sum(axis=0)
     camera = ad_x.T @ g_sum @ ad_x  # sum_i Ad(X)^T G_i Ad(X)
     s = np.empty((12, 12))  # sum_i A_i^T G_i A_i, A_i = [Ad(C_i), Ad(X)] (plate pose, camera pose)
@@ -252,15 +274,15 @@ def _expected_square_sum(result, points: np.ndarray, counts: np.ndarray, middles
     if d.any():  # the robot error's map: -Ad(X) (moving camera), Ad(X T_i) (stationary)
         robot = camera if result.setup == "moving" else summed_sandwich(adjoints(xa), gram)
         total += float(np.diag(robot) @ d)
-    return total
+    return total, base
 
 
 def _perturbation_grams(result, points: np.ndarray, counts: np.ndarray, middles: np.ndarray):
     """Per image, the Gram matrix (M, 6, 6) of its marks' rows ``d pixel / d xi`` for a camera-frame perturbation
     ``xi`` of its plate pose ``C_i = X A_i Z`` (padding rows left out; ``middles`` the A_i), and what maps the
     variables to ``xi`` (as :func:`_mark_jacobians`' columns): ``Ad(C_i)`` (M, 6, 6) for the plate pose,
-    ``Ad(X)`` (6, 6) for the camera pose, and ``X A_i`` (M, 4, 4), whose adjoint maps a stationary camera's robot
-    error."""
+    ``Ad(X)`` (6, 6) for the camera pose, ``X A_i`` (M, 4, 4), whose adjoint maps a stationary camera's robot
+    error, and the chain poses ``C_i`` (M, 4, 4)."""
     x_name, z_name = result.unknown_names
     x, z = result.poses[x_name], result.poses[z_name]
     m, n = points.shape[:2]
@@ -273,7 +295,7 @@ def _perturbation_grams(result, points: np.ndarray, counts: np.ndarray, middles:
         rows = rows * (np.arange(n)[None, :] < counts[:, None])
     rows = np.ascontiguousarray(rows.transpose(2, 1, 0, 3)).reshape(m, 6, 2 * n)
     gram = rows @ rows.transpose(0, 2, 1)
-    return gram, adjoints(base), adjoints(x[None])[0], xa
+    return gram, adjoints(base), adjoints(x[None])[0], xa, base
 
 
 def _expected_from_jacobians(result, points, counts, base_H_tool) -> list[float]:
@@ -311,8 +333,8 @@ def expected_pose_error(result, base_H_tool: np.ndarray) -> tuple[float, float]:
     return math.degrees(math.sqrt(rot)), math.sqrt(trans)
 
 
-# (-np.eye(3) as it was negated: its zeros are -0.0)
-_I3, _MINUS_I3 = np.eye(3), -np.eye(3)
+# The variables' order (X's tangent, then Z's) to the covariance's (plate pose Z, then camera pose X).
+_PLATE_FIRST = np.r_[6:12, 0:6]
 
 
 def base_point_error(result, distance: float) -> float:
@@ -322,31 +344,47 @@ def base_point_error(result, distance: float) -> float:
     (as a robot-pose error) adds to the camera pose's uncertainty; stationary: ``inv(cam_H_base) p``. The error's
     norm does not depend on the robot pose: it is computed in the tool (moving) or base (stationary) frame.
     """
+    return _base_point_error(result, distance, _budget_terms(result)[1])
+
+
+def _base_point_error(result, distance: float, d: np.ndarray) -> float:
+    """:func:`base_point_error` with the per-image error's variances ``d`` (6,) of :func:`_budget_terms`.
+
+    Only the trace of the point's 3 x 3 covariance is needed, and each row of its Jacobians has three entries that
+    are not zero: the trace is summed from those in Python floats (27 products; numpy's calls on 3 x 6 arrays
+    cost more than the arithmetic)."""
     x = result.poses[result.unknown_names[0]]
-    x_inv = np.eye(4)  # (graphcal.pose.invert's arithmetic, without checking the result's own pose again)
-    x_inv[:3, :3] = x[:3, :3].T
-    x_inv[:3, 3] = -x[:3, :3].T @ x[:3, 3]
-    p = x_inv @ np.array([0.0, 0.0, float(distance), 1.0])
-    skew = np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
-    # X right-perturbed: inv(X Exp(xi)) p = Exp(-xi) inv(X) p = q + [q]x w - v.
-    j_x = np.empty((3, 6))  # [[q]x, -I] (np.hstack's copy, without its wrapper)
-    j_x[:, :3] = skew
-    j_x[:, 3:] = _MINUS_I3
-    cov = j_x @ result.covariance.tangent[6:12, 6:12] @ j_x.T
-    if result.setup == "moving":
-        _, d = _budget_terms(result)
-        j_eps = np.empty((3, 6))  # [-[q]x, I]: T Exp(eps) q = T (q + w x q + v)
-        j_eps[:, :3] = -skew
-        j_eps[:, 3:] = _I3
-        cov = cov + j_eps @ np.diag(d) @ j_eps.T
-    return math.sqrt(max(float(np.trace(cov)), 0.0))
+    (r00, r01, r02, t0), (r10, r11, r12, t1), (r20, r21, r22, t2) = x[:3].tolist()
+    u0, u1, u2 = -t0, -t1, float(distance) - t2
+    # q = inv(X) (0, 0, distance) = R^T ((0, 0, distance) - t), in the tool (moving) or base (stationary) frame
+    q0 = r00 * u0 + r10 * u1 + r20 * u2
+    q1 = r01 * u0 + r11 * u1 + r21 * u2
+    q2 = r02 * u0 + r12 * u1 + r22 * u2
+    c = result.covariance.tangent[6:12, 6:12].tolist()
+    # X right-perturbed: inv(X Exp(xi)) p = Exp(-xi) inv(X) p = q + [q]x w - v: the rows of J = [[q]x, -I] by
+    # their entries that are not zero, (column, value); the trace of J C J^T is the sum over each row's pairs.
+    rows = (((1, -q2), (2, q1), (3, -1.0)), ((0, q2), (2, -q0), (4, -1.0)), ((0, -q1), (1, q0), (5, -1.0)))
+    trace = 0.0
+    for row in rows:
+        for j, a in row:
+            cj = c[j]
+            for k, b in row:
+                trace += a * cj[k] * b
+    if result.setup == "moving" and d.any():  # T Exp(eps) q = T (q + w x q + v): J_eps = [-[q]x, I], C_eps = diag(d)
+        dd = d.tolist()
+        for row in rows:
+            for j, a in row[:2]:
+                trace += dd[j] * a * a
+        trace += dd[3] + dd[4] + dd[5]
+    return math.sqrt(max(trace, 0.0))
 
 
 #: A new image's expected error is averaged over up to this many of the calibration's images, evenly spaced.
 PREDICTED_IMAGES = 30
 
 
-def image_set_predictions(problem, result, grams: np.ndarray | None = None, padded: tuple | None = None) -> dict:
+def image_set_predictions(problem, result, grams: np.ndarray | None = None, padded: tuple | None = None,
+                          information: np.ndarray | None = None) -> dict:  # fmt: skip
     """What ``result`` predicts for a new image like ``problem``'s (the problem it was computed from), as the
     fields of :class:`graphcal.budget.ErrorBudget`: ``new_image_rms`` (px, pooled over the marks of up to
     :data:`PREDICTED_IMAGES` images), ``base_point_error`` (length unit) at ``plate_distance`` (the median
@@ -356,32 +394,51 @@ def image_set_predictions(problem, result, grams: np.ndarray | None = None, padd
     d xi`` (pixels; ``xi`` a camera-frame perturbation of its plate pose at ``result``'s poses), when the caller
     has them (the budget's information matrices times the squared pixel sigma, every mark of weight one):
     then they are not formed again. ``padded``: the plate points of ``problem.mark_images`` padded as
-    :func:`_padded` pads them and their counts ((M, N, 3), (M,)), when the caller has them (the marks' batch)."""
-    marked = np.array(problem.mark_images)
-    positions = np.arange(len(marked))
-    if len(marked) > PREDICTED_IMAGES:
-        positions = np.unique(np.linspace(0, len(marked) - 1, PREDICTED_IMAGES).astype(int))
-    chosen = marked[positions]
-    if padded is None:
-        points, counts = _padded([problem.observations[i].points_cal for i in chosen])
-    else:  # (the chosen images' points, without the padding the others' longest lists add)
-        counts = padded[1][positions]
-        points = padded[0][positions, : int(counts.max())]
-    middles = problem.chain_middles[chosen]
-    square_sum = _expected_square_sum(result, points, counts, middles, problem.base_H_tool[chosen],
-                                      None if grams is None else grams[positions])  # fmt: skip
-    chain = result.camera_pose @ middles @ result.plate_pose
+    :func:`_padded` pads them and their counts ((M, N, 3), (M,)), when the caller has them (the marks' batch).
+    ``information``: with ``grams``, (12, 12) the sum of ``problem.mark_images``' ``J_i' J_i`` over the variables
+    (X's right-perturbation tangent, then Z's; pixels: the solve's whitened information times the squared pixel
+    sigma), when both unknowns are free Pose3 variables: used where every image is predicted (at most
+    :data:`PREDICTED_IMAGES`)."""
+    mark_images = problem.mark_images
+    every = len(mark_images) <= PREDICTED_IMAGES
+    if every and padded is not None and len(mark_images) == problem.num_images:
+        # (every image of the problem and of the batch: their arrays as they are, the padding the batch's)
+        points, counts = padded
+        middles, robot, chosen_grams = problem.chain_middles, problem.base_H_tool, grams
+    else:
+        marked = np.array(mark_images)
+        positions = np.arange(len(marked))
+        if not every:
+            positions = np.unique(np.linspace(0, len(marked) - 1, PREDICTED_IMAGES).astype(int))
+        chosen = marked[positions]
+        if padded is None:
+            points, counts = _padded([problem.observations[i].points_cal for i in chosen])
+        elif every:  # (every image of the batch: its arrays as they are, the padding its longest list's)
+            points, counts = padded[0], padded[1]
+        else:  # (the chosen images' points, without the padding the others' longest lists add)
+            counts = padded[1][positions]
+            points = padded[0][positions, : int(counts.max())]
+        middles, robot = problem.chain_middles[chosen], problem.base_H_tool[chosen]
+        chosen_grams = grams if grams is None or every else grams[positions]
+    terms = _budget_terms(result)
+    whole = information if grams is not None and every else None  # (the sum over every image)
+    square_sum, chain = _expected_square_sum(result, points, counts, middles, robot, chosen_grams, terms, whole)
+    if chain is None:
+        chain = result.camera_pose @ middles @ result.plate_pose
+    # (The sums over each image's points as an einsum: the reduction over the middle axis of an (M, N, 3) array
+    # costs numpy's add.reduce a pass per point; the einsum adds them in the same order.)
     if (counts == points.shape[1]).all():
-        centres = points.sum(axis=1) / counts[:, None]
+        centres = np.einsum("mnk->mk", points) / counts[:, None]
     else:
         real = (np.arange(points.shape[1])[None, :] < counts[:, None])[:, :, None]
-        centres = np.where(real, points, 0.0).sum(axis=1) / counts[:, None]
+        centres = np.einsum("mnk->mk", np.where(real, points, 0.0)) / counts[:, None]
     offsets = np.einsum("mij,mj->mi", chain[:, :3, :3], centres) + chain[:, :3, 3]
     distances = np.sqrt(np.add.reduce(offsets * offsets, axis=1))  # (np.linalg.norm's steps along an axis)
     distance = _median(distances)
+    total = int(np.add.reduce(counts))
     return {
-        "new_image_rms": math.sqrt(max(square_sum, 0.0) / int(counts.sum())),
-        "base_point_error": base_point_error(result, distance),
+        "new_image_rms": math.sqrt(max(square_sum, 0.0) / total),
+        "base_point_error": _base_point_error(result, distance, terms[1]),
         "plate_distance": distance,
     }
 
