@@ -53,7 +53,7 @@ from graphcal.model_choice import (
     request_model,
 )
 from graphcal.no_start import array_diagnosis, explained
-from graphcal.options import check_options, check_pose_pair_options
+from graphcal.options import check_mark_options, check_options, check_pose_pair_options
 from graphcal.plate_scale import plate_scale, plate_scale_diagnostic
 from graphcal.pose import PoseType, as_transform
 from graphcal.prediction import image_set_predictions
@@ -213,9 +213,11 @@ def calibrate(
     Raises
     ------
     InputError
-        An option of the wrong type or value, naming it (:mod:`graphcal.options`); ``robust`` or
-        ``drop_outlier_images`` for a problem without marks (pose pairs: there are no marks to down-weight or
-        images to drop by their marks); ``robust_threshold`` without ``robust``.
+        An option of the wrong type or value, naming it (:mod:`graphcal.options`); ``robust``,
+        ``drop_outlier_images``, ``pixel_sigma`` or a ``model`` other than 'auto' for a problem without marks (pose
+        pairs: there are no marks to down-weight, images to drop by their marks or pixel noise to declare or
+        model); ``pose_sigmas`` for a problem without pose observations; ``robust_threshold`` without ``robust``;
+        ``hold`` without any ``start`` (the value held would be graphcal's own estimate).
     InputMistakeError
         Start values that reproduce no plate pose, explained by one of the usual input mistakes (poses in mm,
         the inverse robot pose direction, ...; :mod:`graphcal.mistakes`), naming it.
@@ -238,14 +240,13 @@ def calibrate(
                   extensions=extensions, refine_intrinsics=refine_intrinsics, intrinsics_sigmas=intrinsics_sigmas,
                   model=model)  # fmt: skip
     refuse_guessed_holds(hold, start, problem.unknown_names)
-    if not problem.mark_images:
-        check_pose_pair_options(robust, drop_outlier_images)
+    if not problem.mark_images:  # (options that act on marks would be ignored in silence)
+        check_pose_pair_options(robust, drop_outlier_images, pixel_sigma, model)
+    check_mark_options(pose_sigmas, bool(problem.pose_images))
     if robust is not None:
         robust_weights(np.ones(1), robust, robust_threshold)  # validates the loss and its constant
     robot_noise = _checked_robot_noise(robot_noise, estimate_robot_noise)
     request = request_model(model, problem.camera, refine_intrinsics, intrinsics_sigmas, robot_noise is not None)
-    if not problem.mark_images and request.model != "auto":
-        raise InputError("model", f"{model!r} needs images with marks; pose pairs have one model: their pose noise")
     if request.model == "robot-noise" and robot_noise is None:
         estimate_robot_noise, robot_noise = True, INITIAL_ROBOT_NOISE
     intrinsics = None

@@ -590,13 +590,20 @@ def screened_diagnostic(budget: ErrorBudget) -> list[Diagnostic]:
             )  # fmt: skip
         )
     if others:
+        one = len(others) == 1
         out.append(
             Diagnostic(
                 "image-outside-budget",
                 "warning",
-                "Images {images} disagree with their robot poses far more than the other images do (the error budget "
-                "was judged on a fit without them; they are still in this one): a robot pose paired with the wrong "
-                "image, or a plate that moved? Check those poses, or calibrate without those images.",
+                (
+                    "Image {images} disagrees with its robot pose far more than the other images do (the error "
+                    "budget was judged on a fit without it; it is still in this one): a robot pose paired with the "
+                    "wrong image, or a plate that moved? Check that pose, or calibrate without that image."
+                    if one
+                    else "Images {images} disagree with their robot poses far more than the other images do (the "
+                    "error budget was judged on a fit without them; they are still in this one): a robot pose paired "
+                    "with the wrong image, or a plate that moved? Check those poses, or calibrate without those images."
+                ),
                 images=others,
                 parameters={"excess": [e for i, e in zip(budget.screened, excess) if i in others]},
             )

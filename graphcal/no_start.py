@@ -77,7 +77,9 @@ def _poses_named(problem: HandEyeProblem, cam_H_cal: np.ndarray, no_start: str) 
     named = tuple(sorted({i for d in found for i in d.images}))
     if not named:
         return None
-    confirmed = check_named_poses(problem.setup, problem.base_H_tool, cam_H_cal, named)
+    confirmed = check_named_poses(
+        problem.setup, problem.base_H_tool, cam_H_cal, named, pose_pairs=not problem.mark_images
+    )
     if confirmed is not None and confirmed.named:
         key = _PYTHON_WORDS.get(confirmed.cause.key, confirmed.cause.key)
         return NamedPosesError(key, confirmed.summary(problem.image_name), named, no_start)

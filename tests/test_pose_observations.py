@@ -122,3 +122,17 @@ def test_declared_pose_sigmas_are_kept_and_a_misfit_is_said():
     [misfit] = [d for d in third.diagnostics if d.code == "pose-sigmas-misfit"]
     assert misfit.severity == "warning" and 2.4 < misfit.parameters["ratio"] < 3.6 and misfit.parameters["p"] < 1e-3
     assert "Leave pose_sigmas out" in misfit.message
+
+
+def test_options_that_would_change_nothing_are_refused():
+    # A trial: pixel_sigma on pose pairs and pose_sigmas on images with marks were accepted and ignored, and
+    # model='intrinsics' on pose pairs said "refining the intrinsics of a NoneType is not supported".
+    scene = make_scene("moving", num_images=6, pixel_noise=0.0, seed=1)
+    pairs = HandEyeProblem("moving", None, [PoseObservation(c) for c in scene.cam_H_cal], scene.problem.base_H_tool)
+    with pytest.raises(InputError, match="^pixel_sigma: is the marks' noise in pixels"):
+        calibrate(pairs, pixel_sigma=0.3)
+    for model in ("intrinsics", "per-image", "pixel-noise"):
+        with pytest.raises(InputError, match=f"^model: '{model}' needs images with marks"):
+            calibrate(pairs, model=model)
+    with pytest.raises(InputError, match="^pose_sigmas: is the noise of measured target poses"):
+        calibrate(scene.problem, pose_sigmas=(0.001, 0.001))
