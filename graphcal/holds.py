@@ -7,6 +7,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 from graphcal.engine.observability import hold_unobservable
+from graphcal.engine.unknowns import PARAMETER_NAMES
 from graphcal.errors import InputError
 from graphcal.result import Result
 
@@ -23,12 +24,13 @@ def refuse_guessed_holds(hold, start, unknown_names) -> None:
     HALCON's ``ToEstimate`` likewise holds start poses the user passed.
 
     ``hold`` and ``start``: :func:`graphcal.calibrate`'s arguments, already checked as mappings by pose name;
-    ``unknown_names``: the problem's two unknowns (other names are the name check's to refuse)."""
+    ``unknown_names``: the problem's two unknowns (other names, and other parameters, are the name check's to
+    refuse)."""
     if start:
         return
     for name, words in (hold or {}).items():
         words = [words] if isinstance(words, str) else list(words)
-        if words and name in unknown_names:
+        if words and name in unknown_names and set(words) <= set(PARAMETER_NAMES):  # (else the name check's)
             raise InputError(
                 "hold",
                 f"holds {', '.join(map(str, words))} of {name!r} at its start value, but no start pose was given: "
