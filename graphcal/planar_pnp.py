@@ -25,9 +25,9 @@ from __future__ import annotations
 import numpy as np
 
 from graphcal import _linalg
-from graphcal.transforms import exp_se3
+from graphcal.transforms import _SKEW_MAP, _c_einsum
 
-__all__ = ["MIN_POINTS", "STEP_TOLERANCE", "planar_poses"]
+__all__ = ["MIN_POINTS", "STEP_TOLERANCE", "moved_poses", "planar_poses"]
 
 #: Images with fewer marks are not served (a homography needs 4; 6 leave the pose's 6 unknowns some redundancy).
 MIN_POINTS = 6
@@ -123,17 +123,19 @@ def _homographies(px, py, u, v) -> np.ndarray:
     x1, y1 = px * s_p[:, None], py * s_p[:, None]
     x2, y2 = du * s_i[:, None], dv * s_i[:, None]
     # Rows [x1, y1, 1, 0, 0, 0, -x2 x1, -x2 y1] h = x2 and [0, 0, 0, x1, y1, 1, -y2 x1, -y2 y1] h = y2, laid out
-    # (M, 8, 2, N): each unknown's coefficients one contiguous block (u's rows, then v's)
-    a = np.zeros((m, 8, 2, n))
+    # (M, 8, 2, N): each unknown's coefficients one contiguous block (u's rows, then v's); the right-hand sides
+    # (x2, y2) as a ninth row, so that the normal matrix and the right-hand side are one product (a gemm: [A; b] A^T)
+    a = np.zeros((m, 9, 2, n))
     a[:, 0, 0], a[:, 1, 0], a[:, 2, 0] = x1, y1, 1.0
     a[:, 3, 1], a[:, 4, 1], a[:, 5, 1] = x1, y1, 1.0
     nx2, ny2 = -x2, -y2  # (each negated once: (-x2) x1 as written before)
     a[:, 6, 0], a[:, 7, 0] = nx2 * x1, nx2 * y1
     a[:, 6, 1], a[:, 7, 1] = ny2 * x1, ny2 * y1
-    a = a.reshape(m, 8, 2 * n)
-    b = np.stack([x2, y2], axis=1).reshape(m, 2 * n, 1)
+    a[:, 8, 0], a[:, 8, 1] = x2, y2
+    a = a.reshape(m, 9, 2 * n)
+    both = a @ a[:, :8].transpose(0, 2, 1)  # (M, 9, 8): A A^T above, b^T A^T below
     hn = np.ones((m, 9))
-    hn[:, :8] = _solve_or_nan(a @ a.transpose(0, 2, 1), (a @ b)[:, :, 0])
+    hn[:, :8] = _solve_or_nan(both[:, :8], both[:, 8])
     hn = hn.reshape(m, 3, 3)
     # Undo the normalisations: H = T_image^-1 Hn T_plate, T_plate = diag(s_p, s_p, 1)
     h = hn * np.stack([s_p, s_p, np.ones(m)], axis=1)[:, None, :]
@@ -240,9 +242,10 @@ def _refine(pose, pts, uv) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     # d (x/z, y/z) / d [rot, trans] of a camera-frame perturbation: rows [q x a, a], a = d ideal / d q; laid out
     # (M, 6, 2, N) so that each entry is one contiguous block (u's rows, then v's). One buffer for every step (the
     # images still moving in its first rows), its two zero entries written once.
-    jac = np.empty((m, 6, 2, n))
+    # The residuals are a seventh row of the buffer: the normal matrix and the gradient are one product
+    # ([J; r] J^T, a gemm: two products before, the first of them BLAS's slower syrk for J J^T).
+    jac = np.empty((m, 7, 2, n))
     jac[:, 4, 0] = jac[:, 3, 1] = 0.0
-    res = np.empty((m, 2, n))
     rows = np.arange(m)  # the images still moving, and their poses, points and marks (gathered when one stops)
     at, at_points, at_measured = pose, points, measured
     for _ in range(_MAX_STEPS):
@@ -263,16 +266,16 @@ def _refine(pose, pts, uv) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         j[:, 3, 0] = j[:, 4, 1] = iz
         np.multiply(projected, iz[:, None], out=j[:, 5])
         np.negative(j[:, 5], out=j[:, 5])
-        r = res[:k]
-        np.subtract(at_measured, projected, out=r)
-        a = j.reshape(k, 6, 2 * n)
-        step = _solve_or_nan(a @ a.transpose(0, 2, 1), (a @ r.reshape(k, 2 * n, 1))[:, :, 0])
+        np.subtract(at_measured, projected, out=j[:, 6])
+        a = j.reshape(k, 7, 2 * n)
+        both = a @ a[:, :6].transpose(0, 2, 1)  # (k, 7, 6): J J^T above, (J r)^T below
+        step = _solve_or_nan(both[:, :6], both[:, 6])
         finite = np.isfinite(step)
         bad = None if _all(finite, axis=None) else ~_all(finite, axis=1)  # (a singular system: not served)
         if bad is not None:
             step[bad] = 0.0
             broken[rows[bad]] = True
-        at = exp_se3(step) @ at
+        at = moved_poses(step, at)
         stop = _largest(np.abs(step), axis=1) < STEP_TOLERANCE
         if bad is not None:
             stop |= bad
@@ -288,3 +291,34 @@ def _refine(pose, pts, uv) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     z = (pose[:, 2:3, :3] @ pts.transpose(0, 2, 1))[:, 0] + pose[:, 2, 3:]
     in_front = _all(z > 0.0, axis=1)
     return pose, converged & ~broken, in_front
+
+
+def moved_poses(step: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """(M, 4, 4) poses ``pose`` (M, 4, 4) moved by Gauss-Newton steps ``step`` (M, 6) [w, v] of a camera-frame
+    (left) perturbation: rotated by the Cayley rotation of ``w``, ``C = I + (K + K^2 / 2) / (1 + |w|^2 / 4)``
+    (``K`` the skew matrix of ``w``; orthonormal to rounding), then shifted by ``v``.
+
+    A retraction, as ``Exp([w, v]) @ pose``: a point moves by ``w x q + v`` to first order, so a Gauss-Newton
+    iteration stops at the same minimum (where the gradient vanishes) whichever it takes; it differs from the
+    exponential at the second order of the step (``Exp`` also shifts by ``w x v / 2``; its rotation differs at the
+    third), 1e-16 for the last steps of a fit (below 1e-8), and costs half the numpy calls of
+    :func:`graphcal.transforms.exp_se3`.
+    """
+    w = step[:, :3]
+    m = len(step)
+    skew = (w @ _SKEW_MAP).reshape(m, 3, 3)
+    move = np.empty((m, 4, 4))
+    rot = move[:, :3, :3]
+    np.multiply(skew @ skew, 0.5, out=rot)
+    rot += skew
+    rot /= (1.0 + 0.25 * _c_einsum("mi,mi->m", w, w))[:, None, None]
+    rot += _EYE3
+    move[:, :3, 3] = step[:, 3:]
+    move[:, 3] = _LAST_ROW
+    return move @ pose
+
+
+_EYE3 = np.eye(3)
+_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
+for _constant in (_EYE3, _LAST_ROW):
+    _constant.flags.writeable = False
