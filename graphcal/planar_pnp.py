@@ -216,10 +216,16 @@ def _translations(r, px, py, u, v) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _solve_or_nan(normal: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """(M, K) solutions of (M, K, K) systems; NaN rows where a system is singular (the image is not served)."""
-    try:  # (numpy.linalg.solve's gufunc without its wrapper: the same bits)
+    """(M, K) solutions of (M, K, K) systems; NaN rows where a system is singular (the image is not served).
+
+    Called under :func:`planar_poses`' ``np.errstate(all="ignore")``: numpy.linalg's gufunc itself fills a singular
+    system's row with NaN and only flags it as invalid (which ``numpy.linalg.solve`` turns into a LinAlgError), so
+    that it is called here as it is (the same bits as numpy's solve), without an error state of its own per call."""
+    if _linalg._umath_linalg is not None:
+        return _linalg._umath_linalg.solve1(normal, rhs, signature="dd->d")
+    try:  # pragma: no cover (a numpy release without the gufunc module)
         return _linalg.solve(normal, rhs)
-    except np.linalg.LinAlgError:
+    except np.linalg.LinAlgError:  # pragma: no cover
         out = np.full(rhs.shape, np.nan)
         for i in range(len(rhs)):
             try:

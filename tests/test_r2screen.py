@@ -97,8 +97,9 @@ def test_stacked_solve_is_numpys_bit_for_bit_and_raises_as_it_does():
     singular = np.stack([np.eye(3), np.zeros((3, 3)), 2.0 * np.eye(3)])
     with pytest.raises(np.linalg.LinAlgError):
         _linalg.solve(singular, np.ones((3, 3)))
-    # The PnP's fallback: the singular system's row NaN, the others solved one by one, the same values
-    out = _solve_or_nan(singular, np.ones((3, 3)))
+    # The PnP's solve (under planar_poses' error state): the singular system's row NaN, the others the same values
+    with np.errstate(all="ignore"):
+        out = _solve_or_nan(singular, np.ones((3, 3)))
     assert np.isnan(out[1]).all()
     assert np.array_equal(out[[0, 2]], np.array([[1.0, 1.0, 1.0], [0.5, 0.5, 0.5]]))
 
