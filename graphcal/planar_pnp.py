@@ -243,7 +243,11 @@ def _refine(pose, pts, uv) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     m, n = uv.shape[:2]
     points = np.ones((m, 4, n))  # homogeneous (M, 4, N): a point's camera coordinates are one product
     points[:, :3] = pts.transpose(0, 2, 1)
-    measured = np.ascontiguousarray(uv.transpose(0, 2, 1))  # (M, 2, N)
+    # Coordinate planes ((2, M, N), (3, M, N)): each coordinate of every image's marks one contiguous array, so that
+    # each elementwise operation below is one flat pass (numpy's ufuncs take several times as long on strided
+    # slices of these sizes, 3 us against 0.5; an assignment into a strided slice does not).
+    measured = np.ascontiguousarray(uv.transpose(2, 0, 1))
+    planes = np.empty((3, m, n))
     converged, broken = np.zeros(m, dtype=bool), np.zeros(m, dtype=bool)
     # d (x/z, y/z) / d [rot, trans] of a camera-frame perturbation: rows [q x a, a], a = d ideal / d q; laid out
     # (M, 6, 2, N) so that each entry is one contiguous block (u's rows, then v's). One buffer for every step (the
@@ -256,23 +260,23 @@ def _refine(pose, pts, uv) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     at, at_points, at_measured = pose, points, measured
     for _ in range(_MAX_STEPS):
         k = len(rows)
-        q = at[:, :3] @ at_points  # (k, 3, N)
-        iz = 1.0 / q[:, 2]
-        projected = q[:, :2] * iz[:, None]  # (k, 2, N)
-        pu, pv = projected[:, 0], projected[:, 1]
+        x, y, z = np.matmul(at[:, :3], at_points, out=planes[:, :k].transpose(1, 0, 2)).transpose(1, 0, 2)
+        iz = 1.0 / z
+        pu, pv = x * iz, y * iz
         j = jac[:k]
-        np.multiply(pu, pv, out=j[:, 1, 1])
-        np.negative(j[:, 1, 1], out=j[:, 0, 0])
-        np.multiply(pu, pu, out=j[:, 1, 0])
-        j[:, 1, 0] += 1.0
-        np.multiply(pv, pv, out=j[:, 0, 1])
-        np.subtract(-1.0, j[:, 0, 1], out=j[:, 0, 1])
-        np.negative(pv, out=j[:, 2, 0])
+        # (The same products, sums and negations as the rows were computed in place before: bit for bit.)
+        uv_ = pu * pv
+        j[:, 0, 0] = -uv_
+        j[:, 1, 1] = uv_
+        j[:, 1, 0] = pu * pu + 1.0
+        j[:, 0, 1] = -1.0 - pv * pv
+        j[:, 2, 0] = -pv
         j[:, 2, 1] = pu
         j[:, 3, 0] = j[:, 4, 1] = iz
-        np.multiply(projected, iz[:, None], out=j[:, 5])
-        np.negative(j[:, 5], out=j[:, 5])
-        np.subtract(at_measured, projected, out=j[:, 6])
+        j[:, 5, 0] = -(pu * iz)
+        j[:, 5, 1] = -(pv * iz)
+        j[:, 6, 0] = at_measured[0] - pu
+        j[:, 6, 1] = at_measured[1] - pv
         a = j.reshape(k, 7, 2 * n)
         both = a @ a[:, :6].transpose(0, 2, 1)  # (k, 7, 6): J J^T above, (J r)^T below
         step = _solve_or_nan(both[:, :6], both[:, 6])
@@ -291,7 +295,7 @@ def _refine(pose, pts, uv) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             if _all(stop):
                 break
             keep = ~stop
-            rows, at, at_points, at_measured = rows[keep], at[keep], at_points[keep], at_measured[keep]
+            rows, at, at_points, at_measured = rows[keep], at[keep], at_points[keep], at_measured[:, keep]
     else:
         pose[rows] = at
     z = (pose[:, 2:3, :3] @ pts.transpose(0, 2, 1))[:, 0] + pose[:, 2, 3:]
