@@ -210,6 +210,8 @@ class _ImageFits:
         self._points_h = np.ones((m, n, 4))
         self._points_h[:, :, :3] = self.points
         self._points_planar = np.ascontiguousarray(self._points_h.transpose(0, 2, 1))
+        # The marks as coordinate planes (2, M, N): a residual coordinate is one flat difference.
+        self._pixel_planes = np.ascontiguousarray(self.pixels.transpose(2, 0, 1))
         self.active = self.mask.copy()
         self.deleted, self.judged = np.empty((m, n)), np.empty((m, n))
         self.level, self.worst_residual = np.empty(m), np.empty(m)
@@ -230,6 +232,7 @@ class _ImageFits:
         for name in ("counts", "mask", "points", "_points_h", "_points_planar", "pixels", "active", "deleted",
                      "judged", "level", "worst_residual", "worst", "_probe_pose", "pose", "kept", "norms"):  # fmt: skip
             setattr(out, name, getattr(self, name)[rows].copy())
+        out._pixel_planes = self._pixel_planes[:, rows].copy()
         return out
 
     def finite(self) -> np.ndarray:
@@ -256,7 +259,8 @@ class _ImageFits:
             at = np.flatnonzero(kept)  # (image by image, each in its own order)
             planar = (self._points_h if whole else self._points_h[rows]).reshape(m * n, 4)[at]
             marks = (np.ascontiguousarray(planar.reshape(m, -1, 4).transpose(0, 2, 1)),
-                     (self.pixels if whole else self.pixels[rows]).reshape(m * n, 2)[at].reshape(m, -1, 2))  # fmt: skip
+                     (self._pixel_planes if whole else self._pixel_planes[:, rows]).reshape(2, m * n)[:, at]
+                     .reshape(2, m, -1))  # fmt: skip
             if linearised is not None:
                 linearised = (linearised[0].reshape(m * n, 2)[at].reshape(m, -1, 2),
                               linearised[1].reshape(m * n, 12)[at].reshape(m, -1, 2, 6))  # fmt: skip
@@ -265,7 +269,9 @@ class _ImageFits:
             residuals = self._linearised(rows, pose, jacobian=False)[0]  # (every mark's, the judged ones too)
         else:
             self._probe_pose[rows], residuals, _ = self._solve(rows, kept, pose_now, linearised, False)
-        norms = np.sqrt(np.add.reduce(residuals * residuals, axis=2))  # (np.linalg.norm's arithmetic)
+        r0, r1 = residuals[..., 0], residuals[..., 1]
+        # (np.linalg.norm's arithmetic, as a sum of the two squares: a reduction over an axis of two costs 20 us)
+        norms = np.sqrt(r0 * r0 + r1 * r1)
         judged = np.where(active & ~kept, norms, -np.inf)  # the marks left out: their distances
         self.judged[rows] = judged
         worst = np.argmax(judged, axis=1)
@@ -327,7 +333,7 @@ class _ImageFits:
         det = l00 * l11 - l01 * l10
         if not np.logical_and.reduce(det, axis=None):
             raise np.linalg.LinAlgError("Singular matrix")
-        r0, r1 = residuals[..., 0], residuals[..., 1]
+        r0, r1 = residuals[..., 0].copy(), residuals[..., 1].copy()  # (flat: the products below are flat passes)
         x0, x1 = (l11 * r0 - l01 * r1) / det, (l00 * r1 - l10 * r0) / det
         self.deleted[rows] = np.sqrt(x0 * x0 + x1 * x1)
 
@@ -338,7 +344,7 @@ class _ImageFits:
         (M, 4, 4), each image until its own step is negligible: (pose, residuals (M, N, 2) measured minus
         projected, pixels, their Jacobian (M, N, 2, 6), or None without ``jacobian``). ``linearised``: the
         residuals and Jacobian at ``pose``, when the caller has them (another fit of the same images ended there).
-        ``marks``: (plate points (M, 4, K) as homogeneous coordinate planes, pixels (M, K, 2)) of the images
+        ``marks``: (plate points (M, 4, K) as homogeneous coordinate planes, pixels as planes (2, M, K)) of the images
         ``rows`` to fit instead of theirs (all of them active: ``active`` None). Without ``residuals`` only the
         pose is returned (residuals and Jacobian None): the caller evaluates other marks at it. ``normals``
         (M, 6, 6), with
@@ -431,15 +437,17 @@ class _ImageFits:
         at plate poses ``pose`` (M, 4, 4) with respect to a left perturbation [rot, trans] of the plate pose
         (camera frame): a point moves by ``w x p + v``, so a pixel row ``a`` of ``d pixel / d p`` gives
         ``[p x a, a]``. ``marks``: other marks (:meth:`_solve`'s), ``rows`` their rows."""
-        planar, measured = (self._points_planar, self.pixels) if marks is None else marks
+        planar, measured = (self._points_planar, self._pixel_planes) if marks is None else marks
         m, n = len(rows), planar.shape[2]
         if m < len(planar):  # (all of them: the arrays as they are, no copies)
-            planar, measured = planar[rows], measured[rows]
+            planar, measured = planar[rows], measured[:, rows]
         # Coordinate planes (each coordinate of all points contiguous: every product below is one flat pass).
         planes = (pose[:, :3] @ planar).transpose(1, 0, 2).reshape(3, -1)
         x, y, z = planes
         pixels, jp, _ = self.camera.project_planes(x, y, z, jacobian)  # (2, K), (6, K): d pixel_k / d p_i, 3 k + i
-        residuals = measured - pixels.T.reshape(m, n, 2)
+        residuals = np.empty((m, n, 2))  # (each coordinate a flat difference of planes, assigned interleaved)
+        residuals[..., 0] = measured[0] - pixels[0].reshape(m, n)
+        residuals[..., 1] = measured[1] - pixels[1].reshape(m, n)
         if not jacobian:
             return residuals, None
         rows_j = left_perturbation_rows(x, y, z, jp)  # (2, 6, K)
