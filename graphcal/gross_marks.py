@@ -253,21 +253,26 @@ class _ImageFits:
         n_active = np.add.reduce(active, axis=1)
         keep = np.maximum(n_active - np.ceil(_TRIM * n_active).astype(int), 6)  # per image, the marks fitted
         m, n = active.shape
-        kept = np.zeros((m, n), dtype=bool)  # the first keep of each image's order
-        kept[np.arange(m)[:, None], order] = np.arange(n)[None, :] < keep[:, None]
         if np.minimum.reduce(keep) == np.maximum.reduce(keep):  # (as a rule) the kept marks gathered: no weights
-            at = np.flatnonzero(kept)  # (image by image, each in its own order)
-            planar = (self._points_h if whole else self._points_h[rows]).reshape(m * n, 4)[at]
+            # The first keep of each image's order, by mark (image by image, each in its own order); gathered by
+            # np.take (a third of fancy indexing's time here, the same copies)
+            at = (np.sort(order[:, : int(keep[0])], axis=1) + (np.arange(m) * n)[:, None]).reshape(-1)
+            kept = np.zeros(m * n, dtype=bool)
+            kept[at] = True
+            kept = kept.reshape(m, n)
+            planar = np.take((self._points_h if whole else self._points_h[rows]).reshape(m * n, 4), at, axis=0)
             marks = (np.ascontiguousarray(planar.reshape(m, -1, 4).transpose(0, 2, 1)),
-                     (self._pixel_planes if whole else self._pixel_planes[:, rows]).reshape(2, m * n)[:, at]
-                     .reshape(2, m, -1))  # fmt: skip
+                     np.take((self._pixel_planes if whole else self._pixel_planes[:, rows]).reshape(2, m * n), at,
+                             axis=1).reshape(2, m, -1))  # fmt: skip
             if linearised is not None:
-                linearised = (linearised[0].reshape(m * n, 2)[at].reshape(m, -1, 2),
-                              linearised[1].reshape(m * n, 12)[at].reshape(m, -1, 2, 6))  # fmt: skip
+                linearised = (np.take(linearised[0].reshape(m * n, 2), at, axis=0).reshape(m, -1, 2),
+                              np.take(linearised[1].reshape(m * n, 12), at, axis=0).reshape(m, -1, 2, 6))  # fmt: skip
             pose, _, _ = self._solve(rows, None, pose_now, linearised, jacobian=False, marks=marks, residuals=False)
             self._probe_pose[rows] = pose
             residuals = self._linearised(rows, pose, jacobian=False)[0]  # (every mark's, the judged ones too)
         else:
+            kept = np.zeros((m, n), dtype=bool)  # the first keep of each image's order
+            kept[np.arange(m)[:, None], order] = np.arange(n)[None, :] < keep[:, None]
             self._probe_pose[rows], residuals, _ = self._solve(rows, kept, pose_now, linearised, False)
         r0, r1 = residuals[..., 0], residuals[..., 1]
         # (np.linalg.norm's arithmetic, as a sum of the two squares: a reduction over an axis of two costs 20 us)
