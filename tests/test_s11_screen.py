@@ -116,3 +116,45 @@ def test_a_singular_image_in_the_batch_is_not_served_and_the_others_are(scale):
     assert served.tolist() == [True, False, True, True]
     alone, _ = planar_poses([points[0], points[2], points[3]], [ideal[0], ideal[2], ideal[3]])
     assert np.abs(poses[[0, 2, 3]] - alone).max() <= 1e-15 * max(1.0, scale)
+
+
+def _exact_planar_poses(points_cal, ideal):
+    """planar_pnp.planar_poses with each served pose refined on to the minimum (:func:`_minimum`): the PnP poses
+    the batch approximates to its stopping rule."""
+    poses, served = planar_poses(points_cal, ideal)
+    exact = poses.copy()
+    for i in np.flatnonzero(served).tolist():
+        exact[i] = _minimum(np.asarray(points_cal[i], dtype=float), np.asarray(ideal[i], dtype=float), poses[i])
+    return exact, served
+
+
+@pytest.mark.parametrize("setup", ["moving", "stationary"])
+def test_calibrate_from_the_exact_minimum_agrees_within_the_bound(monkeypatch, setup):
+    """calibrate() from the batch's PnP poses against calibrate() from the exact minimum of each image's distances
+    (the PnP poses 1e-10 apart): the model, every diagnostic's code and message (their printed numbers) and the
+    test verdicts the same; the final poses within 1e-9 (m, rotation entries), their covariance within 1e-8 of its
+    largest entry, the budget's test statistics within 1e-4 relative. Measured here 3e-15, 1.4e-12 and 2e-8; the
+    bounds are those of docs/benchmarks.md's s11-screen section, where 24 scenes through main and this branch
+    moved by up to 7e-10, 5e-10 and 1.7e-5 (the solver's own stopping and the rounding-sensitive camera-alone test:
+    main itself moves by 5e-10 and 1e-5 when its PnP translations move by 1e-12 relative)."""
+    import graphcal.initialize as initialize
+    from graphcal import calibrate
+
+    k = np.array([[1200.0, 0.0, 640.0], [0.0, 1200.0, 512.0], [0.0, 0.0, 1.0]])
+    camera = PinholeCamera(k, np.zeros(5), 1280, 1024)
+    results = []
+    for route in (planar_poses, _exact_planar_poses):
+        monkeypatch.setattr(initialize, "planar_poses", route)
+        problem = make_scene(setup, camera=camera, num_images=20, seed=11).problem  # (fresh: no cached poses)
+        results.append(calibrate(problem))
+    fast, exact = results
+    assert fast.model == exact.model
+    assert [(d.code, d.message()) for d in fast.diagnostics] == [(d.code, d.message()) for d in exact.diagnostics]
+    for name in fast.poses:
+        assert np.abs(fast.poses[name] - exact.poses[name]).max() <= 1e-9, name
+    a, b = fast.covariance.tangent, exact.covariance.tangent
+    assert np.abs(a - b).max() <= 1e-8 * np.abs(b).max()
+    tests_a, tests_b = fast.error_budget.tests, exact.error_budget.tests
+    assert [t.present for t in tests_a] == [t.present for t in tests_b]
+    for ta, tb in zip(tests_a, tests_b):
+        assert abs(ta.statistic - tb.statistic) <= 1e-4 * max(abs(tb.statistic), 1e-12), (ta.label, ta.statistic)
