@@ -87,8 +87,12 @@ def _solve(pts: np.ndarray, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(M, 4, 4) refined poses and (M,) whether each is usable, of M images of N marks each: plate points (M, N,
     3) and ideal coordinates (M, N, 2)."""
     m, n = pts.shape[:2]
-    centroid = _sum(pts, axis=1) / n  # (np.mean's arithmetic)
-    px, py = pts[:, :, 0] - centroid[:, 0:1], pts[:, :, 1] - centroid[:, 1:2]  # the plate's own plane, centred
+    # The plate points' coordinates as planes (3, M, N): the centroid a sum over a contiguous axis (np.mean's
+    # arithmetic on them; 4 us against 14 over the points' axis of the (M, N, 3) array)
+    planes = np.ascontiguousarray(pts.transpose(2, 0, 1))
+    mean = _sum(planes, axis=2) / n  # (3, M)
+    centroid = mean.T
+    px, py = planes[0] - mean[0][:, None], planes[1] - mean[1][:, None]  # the plate's own plane, centred
     u, v = uv[:, :, 0], uv[:, :, 1]
     two = _ippe_rotations(_homographies(px, py, u, v))  # (2, M, 3, 3)
     # Both rotations' translations and squared distances in one pass
