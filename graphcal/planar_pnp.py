@@ -12,7 +12,8 @@ in ideal coordinates, as OpenCV's ``solvePnP`` (IPPE) and ``solvePnPRefineLM`` c
 3. **Refinement**: of the two, the pose whose start projects the marks closer (IPPE's choice, as OpenCV makes it),
    refined by Gauss-Newton on the squared ideal-coordinate distances (the sum OpenCV's ``solvePnPRefineLM``
    minimises), all images' (M, 6, 6) normal equations in one stack, each image until its step is below
-   ``STEP_TOLERANCE`` (an image leaves the stack when it converges).
+   ``STEP_TOLERANCE`` (an image leaves the stack when it converges); each step moves the pose by a Cayley
+   retraction (:func:`moved_poses`: the exponential's first order, so the same minimum, in half its numpy calls).
 
 The images are solved in groups of equal mark counts (one stack per count, no padding), so that an image's pose is
 bit for bit the same whichever other images share its batch. An image the batch cannot serve (fewer than
