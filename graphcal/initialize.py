@@ -106,7 +106,12 @@ def _ideal_coordinates(camera: CameraModel, pixels) -> list:
             except GraphcalError:
                 parts.append(None)
         return [None if d is None else d[:, :2] / d[:, 2:3] for d in parts]
-    ideal = directions[:, :2] / directions[:, 2:3]
+    # (x / z and y / z as 1-D divisions of the directions' columns: a broadcast division of the (K, 2) block by the
+    # (K, 1) column runs numpy's inner loop once per row, three times as long here; the same quotients)
+    ideal = np.empty((len(directions), 2))
+    columns = directions.T
+    np.divide(columns[0], columns[2], out=ideal[:, 0])
+    np.divide(columns[1], columns[2], out=ideal[:, 1])
     if len({len(a) for a in arrays}) == 1:  # (as a rule: every image as many marks, one reshape for the split)
         return list(ideal.reshape(len(arrays), len(arrays[0]), 2))
     return np.split(ideal, np.cumsum([len(a) for a in arrays])[:-1])
