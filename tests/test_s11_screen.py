@@ -135,8 +135,8 @@ def test_calibrate_from_the_exact_minimum_agrees_within_the_bound(monkeypatch, s
     test verdicts the same; the final poses within 1e-9 (m, rotation entries), their covariance within 1e-8 of its
     largest entry, the budget's test statistics within 1e-4 relative. Measured here 3e-15, 1.4e-12 and 2e-8; the
     bounds are those of docs/benchmarks.md's s11-screen section, where 24 scenes through main and this branch
-    moved by up to 7e-10, 5e-10 and 1.7e-5 (the solver's own stopping and the rounding-sensitive camera-alone test:
-    main itself moves by 5e-10 and 1e-5 when its PnP translations move by 1e-12 relative)."""
+    moved by up to 6.9e-10, 2.0e-9 and 1.7e-5 (the solver's own stopping and the rounding-sensitive camera-alone
+    test: main itself moves by 4.8e-10, 1.6e-8 and 1e-5 when its PnP translations move by 1e-12 relative)."""
     import graphcal.initialize as initialize
     from graphcal import calibrate
 
