@@ -255,10 +255,10 @@ def _refine(pose, pts, uv) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     planes = np.empty((3, m, n))
     converged, broken = np.zeros(m, dtype=bool), np.zeros(m, dtype=bool)
     # d (x/z, y/z) / d [rot, trans] of a camera-frame perturbation: rows [q x a, a], a = d ideal / d q; laid out
-    # (M, 6, 2, N) so that each entry is one contiguous block (u's rows, then v's). One buffer for every step (the
-    # images still moving in its first rows), its two zero entries written once.
-    # The residuals are a seventh row of the buffer: the normal matrix and the gradient are one product
-    # ([J; r] J^T, a gemm: two products before, the first of them BLAS's slower syrk for J J^T).
+    # (M, 6, 2, N) so that each entry is one contiguous block (u's rows, then v's), the residuals a seventh row, so
+    # that the normal matrix and the gradient are one product ([J; r] J^T, a gemm: two products before, the first
+    # of them BLAS's slower syrk for J J^T). One buffer for every step (the images still moving in its first rows),
+    # its two zero entries written once.
     jac = np.empty((m, 7, 2, n))
     jac[:, 4, 0] = jac[:, 3, 1] = 0.0
     rows = np.arange(m)  # the images still moving, and their poses, points and marks (gathered when one stops)
@@ -270,9 +270,9 @@ def _refine(pose, pts, uv) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         pu, pv = x * iz, y * iz
         j = jac[:k]
         # (The same products, sums and negations as the rows were computed in place before: bit for bit.)
-        uv_ = pu * pv
-        j[:, 0, 0] = -uv_
-        j[:, 1, 1] = uv_
+        pu_pv = pu * pv
+        j[:, 0, 0] = -pu_pv
+        j[:, 1, 1] = pu_pv
         j[:, 1, 0] = pu * pu + 1.0
         j[:, 0, 1] = -1.0 - pv * pv
         j[:, 2, 0] = -pv
