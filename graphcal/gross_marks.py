@@ -324,9 +324,12 @@ class _ImageFits:
             a = a if every else np.where(active[:, :, None, None], jacobian, 0.0).reshape(m, -1, 6)
             normal = a.transpose(0, 2, 1) @ a
         inverse = _pinv_spd(normal, rcond=1e-12)
-        # The (2, 2) diagonal blocks of the hat matrix, J_k P J_k^T, entry by entry: (J P) is one product per image.
+        # The (2, 2) diagonal blocks of the hat matrix, J_k P J_k^T, entry by entry: (J P) is one product per image;
+        # the blocks are symmetric (P is), their off-diagonal entry formed once.
         spread = (jacobian.reshape(m, -1, 6) @ inverse).reshape(m, n, 2, 6)
-        h = [[_c_einsum("mnc,mnc->mn", spread[:, :, i], jacobian[:, :, j]) for j in (0, 1)] for i in (0, 1)]
+        h01 = _c_einsum("mnc,mnc->mn", spread[:, :, 0], jacobian[:, :, 1])
+        h = [[_c_einsum("mnc,mnc->mn", spread[:, :, 0], jacobian[:, :, 0]), h01],
+             [h01, _c_einsum("mnc,mnc->mn", spread[:, :, 1], jacobian[:, :, 1])]]  # fmt: skip
         if not every:
             on = active.astype(float)
             h = [[h_ij * on for h_ij in row] for row in h]

@@ -12,7 +12,8 @@ in ideal coordinates, as OpenCV's ``solvePnP`` (IPPE) and ``solvePnPRefineLM`` c
 3. **Refinement**: of the two, the pose whose start projects the marks closer (IPPE's choice, as OpenCV makes it),
    refined by Gauss-Newton on the squared ideal-coordinate distances (the sum OpenCV's ``solvePnPRefineLM``
    minimises), all images' (M, 6, 6) normal equations in one stack, each image until its step is below
-   ``STEP_TOLERANCE`` (an image leaves the stack when it converges).
+   ``STEP_TOLERANCE`` (an image leaves the stack when it converges); each step moves the pose by a Cayley
+   retraction (:func:`moved_poses`: the exponential's first order, so the same minimum, in half its numpy calls).
 
 The images are solved in groups of equal mark counts (one stack per count, no padding), so that an image's pose is
 bit for bit the same whichever other images share its batch. An image the batch cannot serve (fewer than
@@ -25,9 +26,9 @@ from __future__ import annotations
 import numpy as np
 
 from graphcal import _linalg
-from graphcal.transforms import exp_se3
+from graphcal.transforms import _SKEW_MAP, _c_einsum
 
-__all__ = ["MIN_POINTS", "STEP_TOLERANCE", "planar_poses"]
+__all__ = ["MIN_POINTS", "STEP_TOLERANCE", "moved_poses", "planar_poses"]
 
 #: Images with fewer marks are not served (a homography needs 4; 6 leave the pose's 6 unknowns some redundancy).
 MIN_POINTS = 6
@@ -87,8 +88,12 @@ def _solve(pts: np.ndarray, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(M, 4, 4) refined poses and (M,) whether each is usable, of M images of N marks each: plate points (M, N,
     3) and ideal coordinates (M, N, 2)."""
     m, n = pts.shape[:2]
-    centroid = _sum(pts, axis=1) / n  # (np.mean's arithmetic)
-    px, py = pts[:, :, 0] - centroid[:, 0:1], pts[:, :, 1] - centroid[:, 1:2]  # the plate's own plane, centred
+    # The plate points' coordinates as planes (3, M, N): the centroid a sum over a contiguous axis (np.mean's
+    # arithmetic on them; 4 us against 14 over the points' axis of the (M, N, 3) array)
+    planes = np.ascontiguousarray(pts.transpose(2, 0, 1))
+    mean = _sum(planes, axis=2) / n  # (3, M)
+    centroid = mean.T
+    px, py = planes[0] - mean[0][:, None], planes[1] - mean[1][:, None]  # the plate's own plane, centred
     u, v = uv[:, :, 0], uv[:, :, 1]
     two = _ippe_rotations(_homographies(px, py, u, v))  # (2, M, 3, 3)
     # Both rotations' translations and squared distances in one pass
@@ -123,17 +128,19 @@ def _homographies(px, py, u, v) -> np.ndarray:
     x1, y1 = px * s_p[:, None], py * s_p[:, None]
     x2, y2 = du * s_i[:, None], dv * s_i[:, None]
     # Rows [x1, y1, 1, 0, 0, 0, -x2 x1, -x2 y1] h = x2 and [0, 0, 0, x1, y1, 1, -y2 x1, -y2 y1] h = y2, laid out
-    # (M, 8, 2, N): each unknown's coefficients one contiguous block (u's rows, then v's)
-    a = np.zeros((m, 8, 2, n))
+    # (M, 8, 2, N): each unknown's coefficients one contiguous block (u's rows, then v's); the right-hand sides
+    # (x2, y2) as a ninth row, so that the normal matrix and the right-hand side are one product (a gemm: [A; b] A^T)
+    a = np.zeros((m, 9, 2, n))
     a[:, 0, 0], a[:, 1, 0], a[:, 2, 0] = x1, y1, 1.0
     a[:, 3, 1], a[:, 4, 1], a[:, 5, 1] = x1, y1, 1.0
     nx2, ny2 = -x2, -y2  # (each negated once: (-x2) x1 as written before)
     a[:, 6, 0], a[:, 7, 0] = nx2 * x1, nx2 * y1
     a[:, 6, 1], a[:, 7, 1] = ny2 * x1, ny2 * y1
-    a = a.reshape(m, 8, 2 * n)
-    b = np.stack([x2, y2], axis=1).reshape(m, 2 * n, 1)
+    a[:, 8, 0], a[:, 8, 1] = x2, y2
+    a = a.reshape(m, 9, 2 * n)
+    both = a @ a[:, :8].transpose(0, 2, 1)  # (M, 9, 8): A A^T above, b^T A^T below
     hn = np.ones((m, 9))
-    hn[:, :8] = _solve_or_nan(a @ a.transpose(0, 2, 1), (a @ b)[:, :, 0])
+    hn[:, :8] = _solve_or_nan(both[:, :8], both[:, 8])
     hn = hn.reshape(m, 3, 3)
     # Undo the normalisations: H = T_image^-1 Hn T_plate, T_plate = diag(s_p, s_p, 1)
     h = hn * np.stack([s_p, s_p, np.ones(m)], axis=1)[:, None, :]
@@ -248,11 +255,12 @@ def _refine(pose, pts, uv) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     planes = np.empty((3, m, n))
     converged, broken = np.zeros(m, dtype=bool), np.zeros(m, dtype=bool)
     # d (x/z, y/z) / d [rot, trans] of a camera-frame perturbation: rows [q x a, a], a = d ideal / d q; laid out
-    # (M, 6, 2, N) so that each entry is one contiguous block (u's rows, then v's). One buffer for every step (the
-    # images still moving in its first rows), its two zero entries written once.
-    jac = np.empty((m, 6, 2, n))
+    # (M, 6, 2, N) so that each entry is one contiguous block (u's rows, then v's), the residuals a seventh row, so
+    # that the normal matrix and the gradient are one product ([J; r] J^T, a gemm: two products before, the first
+    # of them BLAS's slower syrk for J J^T). One buffer for every step (the images still moving in its first rows),
+    # its two zero entries written once.
+    jac = np.empty((m, 7, 2, n))
     jac[:, 4, 0] = jac[:, 3, 1] = 0.0
-    res = np.empty((m, 2, n))
     rows = np.arange(m)  # the images still moving, and their poses, points and marks (gathered when one stops)
     at, at_points, at_measured = pose, points, measured
     for _ in range(_MAX_STEPS):
@@ -261,7 +269,7 @@ def _refine(pose, pts, uv) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         iz = 1.0 / z
         pu, pv = x * iz, y * iz
         j = jac[:k]
-        # (The same products, sums and negations as when the rows were computed in place: bit for bit.)
+        # (The same products, sums and negations as the rows were computed in place before: bit for bit.)
         pu_pv = pu * pv
         j[:, 0, 0] = -pu_pv
         j[:, 1, 1] = pu_pv
@@ -272,17 +280,17 @@ def _refine(pose, pts, uv) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         j[:, 3, 0] = j[:, 4, 1] = iz
         j[:, 5, 0] = -(pu * iz)
         j[:, 5, 1] = -(pv * iz)
-        r = res[:k]
-        r[:, 0] = at_measured[0] - pu
-        r[:, 1] = at_measured[1] - pv
-        a = j.reshape(k, 6, 2 * n)
-        step = _solve_or_nan(a @ a.transpose(0, 2, 1), (a @ r.reshape(k, 2 * n, 1))[:, :, 0])
+        j[:, 6, 0] = at_measured[0] - pu
+        j[:, 6, 1] = at_measured[1] - pv
+        a = j.reshape(k, 7, 2 * n)
+        both = a @ a[:, :6].transpose(0, 2, 1)  # (k, 7, 6): J J^T above, (J r)^T below
+        step = _solve_or_nan(both[:, :6], both[:, 6])
         finite = np.isfinite(step)
         bad = None if _all(finite, axis=None) else ~_all(finite, axis=1)  # (a singular system: not served)
         if bad is not None:
             step[bad] = 0.0
             broken[rows[bad]] = True
-        at = exp_se3(step) @ at
+        at = moved_poses(step, at)
         stop = _largest(np.abs(step), axis=1) < STEP_TOLERANCE
         if bad is not None:
             stop |= bad
@@ -298,3 +306,34 @@ def _refine(pose, pts, uv) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     z = (pose[:, 2:3, :3] @ pts.transpose(0, 2, 1))[:, 0] + pose[:, 2, 3:]
     in_front = _all(z > 0.0, axis=1)
     return pose, converged & ~broken, in_front
+
+
+def moved_poses(step: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """(M, 4, 4) poses ``pose`` (M, 4, 4) moved by Gauss-Newton steps ``step`` (M, 6) [w, v] of a camera-frame
+    (left) perturbation: rotated by the Cayley rotation of ``w``, ``C = I + (K + K^2 / 2) / (1 + |w|^2 / 4)``
+    (``K`` the skew matrix of ``w``; orthonormal to rounding), then shifted by ``v``.
+
+    A retraction, as ``Exp([w, v]) @ pose``: a point moves by ``w x q + v`` to first order, so a Gauss-Newton
+    iteration stops at the same minimum (where the gradient vanishes) whichever it takes; it differs from the
+    exponential at the second order of the step (``Exp`` also shifts by ``w x v / 2``; its rotation differs at the
+    third), 1e-16 for the last steps of a fit (below 1e-8), and costs half the numpy calls of
+    :func:`graphcal.transforms.exp_se3`.
+    """
+    w = step[:, :3]
+    m = len(step)
+    skew = (w @ _SKEW_MAP).reshape(m, 3, 3)
+    move = np.empty((m, 4, 4))
+    rot = move[:, :3, :3]
+    np.multiply(skew @ skew, 0.5, out=rot)
+    rot += skew
+    rot /= (1.0 + 0.25 * _c_einsum("mi,mi->m", w, w))[:, None, None]
+    rot += _EYE3
+    move[:, :3, 3] = step[:, 3:]
+    move[:, 3] = _LAST_ROW
+    return move @ pose
+
+
+_EYE3 = np.eye(3)
+_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
+for _constant in (_EYE3, _LAST_ROW):
+    _constant.flags.writeable = False

@@ -1,13 +1,14 @@
-"""Session 11's plate poses (graphcal/planar_pnp.py) on flat arrays, against the former code and the minimum.
+"""Session 11's faster plate poses (graphcal/planar_pnp.py) against independent references.
 
-* The refinement's passes on coordinate planes against the former code (``_former_refine``, main at 21a3e93): bit
-  for bit, on synthetic scenes with and without noise, from perturbed starts.
+* ``planar_pnp.moved_poses``, the Gauss-Newton's retraction (a Cayley rotation, then the shift), against the Cayley
+  transform computed as a matrix quotient ``(I - K/2)^-1 (I + K/2)`` and against the SE(3) exponential it replaces:
+  orthonormal to rounding, the identity for a zero step, the exponential's to first order (the difference below
+  ``|step|^2``, the translation's ``w x v / 2`` term).
 * The batched PnP poses against the minimum of the squared ideal-coordinate distances, found independently here by
   Gauss-Newton with the exponential and the plain normal equations (numpy's solve, syrk's J J^T) run to steps of
   1e-14: the batch stops at steps below 1e-8, each step a fraction rho of the last (0.02-0.15 seen), so within
   ``rho / (1 - rho) 1e-8`` of it: bound 3e-9 (rotation entries and metres; measured 6e-11 on the synthetic scenes,
-  1.9e-10 on rct_test_set_10x10_eye_in_hand). calibrate() from those exact minima agrees with calibrate() from the
-  batch's poses within the solver's own stopping (the test's docstring).
+  1.4e-9 on rct_test_set_10x10_eye_in_hand, where main's stopped 1.9e-10 from it; the two 1.2e-9 apart).
 """
 
 from __future__ import annotations
@@ -18,13 +19,46 @@ from _scenes import real_problem
 
 from graphcal import PinholeCamera
 from graphcal.initialize import _ideal_coordinates
-from graphcal.planar_pnp import _refine, _solve_or_nan, planar_poses
+from graphcal.planar_pnp import moved_poses, planar_poses
 from graphcal.problem import Observation
 from graphcal.synthetic import make_scene
 from graphcal.transforms import exp_se3
 
 # The PnP poses' distance from the minimum (module docstring)
 POSE_BOUND = 3e-9
+
+
+def _skew(w: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+def test_the_retraction_is_the_cayley_rotation_then_the_shift():
+    rng = np.random.default_rng(11)
+    pose = exp_se3(rng.normal(size=(30, 6)))
+    for scale in (1.0, 1e-2, 1e-5, 1e-9, 0.0):
+        step = rng.normal(size=(30, 6)) * scale
+        moved = moved_poses(step, pose)
+        for s, h, got in zip(step, pose, moved):
+            k = _skew(s[:3])
+            cayley = np.linalg.solve(np.eye(3) - k / 2, np.eye(3) + k / 2)
+            expected = np.eye(4)
+            expected[:3, :3], expected[:3, 3] = cayley, s[3:]
+            assert np.abs(got - expected @ h).max() <= 1e-14 * max(1.0, np.abs(h).max())
+        rot = moved[:, :3, :3]
+        assert np.abs(rot @ rot.transpose(0, 2, 1) - np.eye(3)).max() <= 1e-15
+        assert np.array_equal(moved[:, 3], np.tile([0.0, 0.0, 0.0, 1.0], (30, 1)))
+
+
+def test_the_retraction_is_the_exponential_to_first_order():
+    rng = np.random.default_rng(12)
+    pose = exp_se3(rng.normal(size=(20, 6)))
+    assert np.array_equal(moved_poses(np.zeros((20, 6)), pose), pose)
+    for scale in (1e-2, 1e-4, 1e-6, 1e-8):
+        step = rng.normal(size=(20, 6)) * scale
+        size = np.abs(step).max(axis=1)
+        gap = np.abs(moved_poses(step, pose) - exp_se3(step) @ pose).max(axis=(1, 2))
+        # (second order: |w| |v| / 2 in the translation, times the pose's entries of at most a few; plus rounding)
+        assert (gap <= 3.0 * size**2 * np.abs(pose).max() + 1e-15).all(), (scale, (gap / size**2).max())
 
 
 def _minimum(points: np.ndarray, uv: np.ndarray, start: np.ndarray) -> np.ndarray:
@@ -45,82 +79,6 @@ def _minimum(points: np.ndarray, uv: np.ndarray, start: np.ndarray) -> np.ndarra
         if np.abs(step).max() < 1e-14:
             break
     return pose
-
-
-def _former_refine(pose, pts, uv):
-    """planar_pnp._refine as it was at 21a3e93 (the Jacobian's rows written into strided slices in place)."""
-    from graphcal.transforms import exp_se3 as exp
-
-    _all, _any, _largest = np.logical_and.reduce, np.logical_or.reduce, np.maximum.reduce
-    pose = pose.copy()
-    m, n = uv.shape[:2]
-    points = np.ones((m, 4, n))
-    points[:, :3] = pts.transpose(0, 2, 1)
-    measured = np.ascontiguousarray(uv.transpose(0, 2, 1))
-    converged, broken = np.zeros(m, dtype=bool), np.zeros(m, dtype=bool)
-    jac = np.empty((m, 6, 2, n))
-    jac[:, 4, 0] = jac[:, 3, 1] = 0.0
-    res = np.empty((m, 2, n))
-    rows = np.arange(m)
-    at, at_points, at_measured = pose, points, measured
-    for _ in range(30):
-        k = len(rows)
-        q = at[:, :3] @ at_points
-        iz = 1.0 / q[:, 2]
-        projected = q[:, :2] * iz[:, None]
-        pu, pv = projected[:, 0], projected[:, 1]
-        j = jac[:k]
-        np.multiply(pu, pv, out=j[:, 1, 1])
-        np.negative(j[:, 1, 1], out=j[:, 0, 0])
-        np.multiply(pu, pu, out=j[:, 1, 0])
-        j[:, 1, 0] += 1.0
-        np.multiply(pv, pv, out=j[:, 0, 1])
-        np.subtract(-1.0, j[:, 0, 1], out=j[:, 0, 1])
-        np.negative(pv, out=j[:, 2, 0])
-        j[:, 2, 1] = pu
-        j[:, 3, 0] = j[:, 4, 1] = iz
-        np.multiply(projected, iz[:, None], out=j[:, 5])
-        np.negative(j[:, 5], out=j[:, 5])
-        r = res[:k]
-        np.subtract(at_measured, projected, out=r)
-        a = j.reshape(k, 6, 2 * n)
-        step = _solve_or_nan(a @ a.transpose(0, 2, 1), (a @ r.reshape(k, 2 * n, 1))[:, :, 0])
-        finite = np.isfinite(step)
-        bad = None if _all(finite, axis=None) else ~_all(finite, axis=1)
-        if bad is not None:
-            step[bad] = 0.0
-            broken[rows[bad]] = True
-        at = exp(step) @ at
-        stop = _largest(np.abs(step), axis=1) < 1e-8
-        if bad is not None:
-            stop |= bad
-        if _any(stop):
-            pose[rows] = at
-            converged[rows[stop if bad is None else stop & ~bad]] = True
-            if _all(stop):
-                break
-            keep = ~stop
-            rows, at, at_points, at_measured = rows[keep], at[keep], at_points[keep], at_measured[keep]
-    else:
-        pose[rows] = at
-    z = (pose[:, 2:3, :3] @ pts.transpose(0, 2, 1))[:, 0] + pose[:, 2, 3:]
-    return pose, converged & ~broken, _all(z > 0.0, axis=1)
-
-
-@pytest.mark.parametrize("noise", [0.0, 0.6])
-def test_the_refinement_on_planes_is_the_former_one_bit_for_bit(noise):
-    rng = np.random.default_rng(21)
-    for seed, setup in ((1, "moving"), (2, "stationary"), (3, "moving")):
-        scene = make_scene(setup, num_images=12, seed=seed, pixel_noise=max(noise, 1e-12))
-        obs = scene.problem.observations
-        pts = np.array([o.points_cal for o in obs], dtype=float)
-        uv = np.array(_ideal_coordinates(scene.problem.camera, [o.pixels for o in obs]))
-        start = exp_se3(rng.normal(size=(len(pts), 6)) * 1e-3) @ planar_poses(list(pts), list(uv))[0]
-        with np.errstate(all="ignore"):
-            got = _refine(start, pts, uv)
-            former = _former_refine(start, pts, uv)
-        for a, b in zip(got, former):
-            assert a.tobytes() == b.tobytes()
 
 
 def _cases(data_dir):
@@ -175,10 +133,10 @@ def test_calibrate_from_the_exact_minimum_agrees_within_the_bound(monkeypatch, s
     """calibrate() from the batch's PnP poses against calibrate() from the exact minimum of each image's distances
     (the PnP poses 1e-10 apart): the model, every diagnostic's code and message (their printed numbers) and the
     test verdicts the same; the final poses within 1e-9 (m, rotation entries), their covariance within 1e-8 of its
-    largest entry, the budget's test statistics within 1e-4 relative (measured here 3e-15, 1.4e-12 and 2e-8). How
-    far a calibration moves with its PnP poses' last digits: the solver's own stopping (docs/benchmarks.md,
-    s11-screen: main moves by up to 4.8e-10, 1.6e-8 and 1e-5 on 24 scenes when its PnP translations move by 1e-12
-    relative)."""
+    largest entry, the budget's test statistics within 1e-4 relative. Measured here 3e-15, 1.4e-12 and 2e-8; the
+    bounds are those of docs/benchmarks.md's s11-screen section, where 24 scenes through main and this branch
+    moved by up to 6.9e-10, 2.0e-9 and 1.7e-5 (the solver's own stopping and the rounding-sensitive camera-alone
+    test: main itself moves by 4.8e-10, 1.6e-8 and 1e-5 when its PnP translations move by 1e-12 relative)."""
     import graphcal.initialize as initialize
     from graphcal import calibrate
 
