@@ -210,6 +210,8 @@ class _ImageFits:
         self._points_h = np.ones((m, n, 4))
         self._points_h[:, :, :3] = self.points
         self._points_planar = np.ascontiguousarray(self._points_h.transpose(0, 2, 1))
+        # The marks as coordinate planes (2, M, N): a residual coordinate is one flat difference.
+        self._pixel_planes = np.ascontiguousarray(self.pixels.transpose(2, 0, 1))
         self.active = self.mask.copy()
         self.deleted, self.judged = np.empty((m, n)), np.empty((m, n))
         self.level, self.worst_residual = np.empty(m), np.empty(m)
@@ -230,6 +232,7 @@ class _ImageFits:
         for name in ("counts", "mask", "points", "_points_h", "_points_planar", "pixels", "active", "deleted",
                      "judged", "level", "worst_residual", "worst", "_probe_pose", "pose", "kept", "norms"):  # fmt: skip
             setattr(out, name, getattr(self, name)[rows].copy())
+        out._pixel_planes = self._pixel_planes[:, rows].copy()
         return out
 
     def finite(self) -> np.ndarray:
@@ -250,22 +253,30 @@ class _ImageFits:
         n_active = np.add.reduce(active, axis=1)
         keep = np.maximum(n_active - np.ceil(_TRIM * n_active).astype(int), 6)  # per image, the marks fitted
         m, n = active.shape
-        kept = np.zeros((m, n), dtype=bool)  # the first keep of each image's order
-        kept[np.arange(m)[:, None], order] = np.arange(n)[None, :] < keep[:, None]
         if np.minimum.reduce(keep) == np.maximum.reduce(keep):  # (as a rule) the kept marks gathered: no weights
-            at = np.flatnonzero(kept)  # (image by image, each in its own order)
-            planar = (self._points_h if whole else self._points_h[rows]).reshape(m * n, 4)[at]
+            # The first keep of each image's order, by mark (image by image, each in its own order); gathered by
+            # np.take (a third of fancy indexing's time here, the same copies)
+            at = (np.sort(order[:, : int(keep[0])], axis=1) + (np.arange(m) * n)[:, None]).reshape(-1)
+            kept = np.zeros(m * n, dtype=bool)
+            kept[at] = True
+            kept = kept.reshape(m, n)
+            planar = np.take((self._points_h if whole else self._points_h[rows]).reshape(m * n, 4), at, axis=0)
             marks = (np.ascontiguousarray(planar.reshape(m, -1, 4).transpose(0, 2, 1)),
-                     (self.pixels if whole else self.pixels[rows]).reshape(m * n, 2)[at].reshape(m, -1, 2))  # fmt: skip
+                     np.take((self._pixel_planes if whole else self._pixel_planes[:, rows]).reshape(2, m * n), at,
+                             axis=1).reshape(2, m, -1))  # fmt: skip
             if linearised is not None:
-                linearised = (linearised[0].reshape(m * n, 2)[at].reshape(m, -1, 2),
-                              linearised[1].reshape(m * n, 12)[at].reshape(m, -1, 2, 6))  # fmt: skip
+                linearised = (np.take(linearised[0].reshape(m * n, 2), at, axis=0).reshape(m, -1, 2),
+                              np.take(linearised[1].reshape(m * n, 12), at, axis=0).reshape(m, -1, 2, 6))  # fmt: skip
             pose, _, _ = self._solve(rows, None, pose_now, linearised, jacobian=False, marks=marks, residuals=False)
             self._probe_pose[rows] = pose
             residuals = self._linearised(rows, pose, jacobian=False)[0]  # (every mark's, the judged ones too)
         else:
+            kept = np.zeros((m, n), dtype=bool)  # the first keep of each image's order
+            kept[np.arange(m)[:, None], order] = np.arange(n)[None, :] < keep[:, None]
             self._probe_pose[rows], residuals, _ = self._solve(rows, kept, pose_now, linearised, False)
-        norms = np.sqrt(np.add.reduce(residuals * residuals, axis=2))  # (np.linalg.norm's arithmetic)
+        r0, r1 = residuals[..., 0], residuals[..., 1]
+        # (np.linalg.norm's arithmetic, as a sum of the two squares: a reduction over an axis of two costs 20 us)
+        norms = np.sqrt(r0 * r0 + r1 * r1)
         judged = np.where(active & ~kept, norms, -np.inf)  # the marks left out: their distances
         self.judged[rows] = judged
         worst = np.argmax(judged, axis=1)
@@ -313,9 +324,12 @@ class _ImageFits:
             a = a if every else np.where(active[:, :, None, None], jacobian, 0.0).reshape(m, -1, 6)
             normal = a.transpose(0, 2, 1) @ a
         inverse = _pinv_spd(normal, rcond=1e-12)
-        # The (2, 2) diagonal blocks of the hat matrix, J_k P J_k^T, entry by entry: (J P) is one product per image.
+        # The (2, 2) diagonal blocks of the hat matrix, J_k P J_k^T, entry by entry: (J P) is one product per image;
+        # the blocks are symmetric (P is), their off-diagonal entry formed once.
         spread = (jacobian.reshape(m, -1, 6) @ inverse).reshape(m, n, 2, 6)
-        h = [[_c_einsum("mnc,mnc->mn", spread[:, :, i], jacobian[:, :, j]) for j in (0, 1)] for i in (0, 1)]
+        h01 = _c_einsum("mnc,mnc->mn", spread[:, :, 0], jacobian[:, :, 1])
+        h = [[_c_einsum("mnc,mnc->mn", spread[:, :, 0], jacobian[:, :, 0]), h01],
+             [h01, _c_einsum("mnc,mnc->mn", spread[:, :, 1], jacobian[:, :, 1])]]  # fmt: skip
         if not every:
             on = active.astype(float)
             h = [[h_ij * on for h_ij in row] for row in h]
@@ -324,7 +338,7 @@ class _ImageFits:
         det = l00 * l11 - l01 * l10
         if not np.logical_and.reduce(det, axis=None):
             raise np.linalg.LinAlgError("Singular matrix")
-        r0, r1 = residuals[..., 0], residuals[..., 1]
+        r0, r1 = residuals[..., 0].copy(), residuals[..., 1].copy()  # (flat: the products below are flat passes)
         x0, x1 = (l11 * r0 - l01 * r1) / det, (l00 * r1 - l10 * r0) / det
         self.deleted[rows] = np.sqrt(x0 * x0 + x1 * x1)
 
@@ -335,7 +349,7 @@ class _ImageFits:
         (M, 4, 4), each image until its own step is negligible: (pose, residuals (M, N, 2) measured minus
         projected, pixels, their Jacobian (M, N, 2, 6), or None without ``jacobian``). ``linearised``: the
         residuals and Jacobian at ``pose``, when the caller has them (another fit of the same images ended there).
-        ``marks``: (plate points (M, 4, K) as homogeneous coordinate planes, pixels (M, K, 2)) of the images
+        ``marks``: (plate points (M, 4, K) as homogeneous coordinate planes, pixels as planes (2, M, K)) of the images
         ``rows`` to fit instead of theirs (all of them active: ``active`` None). Without ``residuals`` only the
         pose is returned (residuals and Jacobian None): the caller evaluates other marks at it. ``normals``
         (M, 6, 6), with
@@ -428,15 +442,17 @@ class _ImageFits:
         at plate poses ``pose`` (M, 4, 4) with respect to a left perturbation [rot, trans] of the plate pose
         (camera frame): a point moves by ``w x p + v``, so a pixel row ``a`` of ``d pixel / d p`` gives
         ``[p x a, a]``. ``marks``: other marks (:meth:`_solve`'s), ``rows`` their rows."""
-        planar, measured = (self._points_planar, self.pixels) if marks is None else marks
+        planar, measured = (self._points_planar, self._pixel_planes) if marks is None else marks
         m, n = len(rows), planar.shape[2]
         if m < len(planar):  # (all of them: the arrays as they are, no copies)
-            planar, measured = planar[rows], measured[rows]
+            planar, measured = planar[rows], measured[:, rows]
         # Coordinate planes (each coordinate of all points contiguous: every product below is one flat pass).
         planes = (pose[:, :3] @ planar).transpose(1, 0, 2).reshape(3, -1)
         x, y, z = planes
         pixels, jp, _ = self.camera.project_planes(x, y, z, jacobian)  # (2, K), (6, K): d pixel_k / d p_i, 3 k + i
-        residuals = measured - pixels.T.reshape(m, n, 2)
+        residuals = np.empty((m, n, 2))  # (each coordinate a flat difference of planes, assigned interleaved)
+        residuals[..., 0] = measured[0] - pixels[0].reshape(m, n)
+        residuals[..., 1] = measured[1] - pixels[1].reshape(m, n)
         if not jacobian:
             return residuals, None
         rows_j = left_perturbation_rows(x, y, z, jp)  # (2, 6, K)
