@@ -110,3 +110,27 @@ def real_problem(data_dir, name: str):
         manifests = Path(__file__).resolve().parents[1] / "examples" / "datasets"
         _REAL_PROBLEMS[name] = load_dataset(folder, manifest=manifests / f"{name}.yaml").problem()
     return _REAL_PROBLEMS[name]
+
+
+def quiet_calibrate(problem, **options):
+    """:func:`graphcal.calibrate` with its GraphcalWarnings silenced (the tests read the result's diagnostics)."""
+    import warnings
+
+    from graphcal import calibrate
+    from graphcal.errors import GraphcalWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", GraphcalWarning)
+        return calibrate(problem, **options)
+
+
+def noisy_robot(problem, sigma=2e-3, seed=9):
+    """The problem with each robot pose moved by a random right perturbation ``Exp(sigma * n)``, ``n`` standard
+    normal in the tangent [rot rad, trans m] (a per-image error of about ``sigma`` per axis)."""
+    from dataclasses import replace
+
+    import gtsam
+
+    rng = np.random.default_rng(seed)
+    noisy = [t @ gtsam.Pose3.Expmap(rng.normal(size=6) * sigma).matrix() for t in problem.base_H_tool]
+    return replace(problem, base_H_tool=np.array(noisy))

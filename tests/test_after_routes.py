@@ -27,18 +27,17 @@ both within 1e-8 (its sigmas, its parameters' covariance, the base point's error
 from __future__ import annotations
 
 import dataclasses
-import warnings
 from dataclasses import replace
 
 import gtsam
 import numpy as np
 import pytest
+from _scenes import noisy_robot, quiet_calibrate
 
-from graphcal import PinholeCamera, budget, calibrate, model_choice
+from graphcal import PinholeCamera, budget, model_choice
 from graphcal.cameras import parameter_jacobians
 from graphcal.engine import PoseUnknown
 from graphcal.engine.chain_batch import ChainBatch
-from graphcal.errors import GraphcalWarning
 from graphcal.gross_marks import screen_problem
 from graphcal.pose import PoseType
 from graphcal.synthetic import make_scene
@@ -46,12 +45,6 @@ from graphcal.transforms import adjoints
 
 _K = np.array([[1200.0, 0.0, 640.0], [0.0, 1200.0, 512.0], [0.0, 0.0, 1.0]])
 _DIST = np.array([-0.08, 0.05, 0.001, -0.0005, 0.01])
-
-
-def _quiet(problem, **options):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", GraphcalWarning)
-        return calibrate(problem, **options)
 
 
 def _former_pinhole_parameter_jacobian(camera, x, y, z, names):
@@ -107,7 +100,7 @@ def test_pinhole_parameter_jacobian_is_the_former_bytes(dist):
 
 def _solved_batch(problem):
     """A plain batch of the problem's marks at its calibration, the screen's poses, and the unknowns' values."""
-    result = _quiet(problem)
+    result = quiet_calibrate(problem)
     images = list(problem.mark_images)
     obs = [problem.observations[i] for i in images]
     x, z = result.poses[problem.unknown_names[0]], result.poses[problem.unknown_names[1]]
@@ -158,12 +151,6 @@ def _gross(problem, seed=5, count=4):
     return replace(problem, observations=tuple(obs))
 
 
-def _noisy_robot(problem, sigma=2e-3, seed=9):
-    rng = np.random.default_rng(seed)
-    noisy = [t @ gtsam.Pose3.Expmap(rng.normal(size=6) * sigma).matrix() for t in problem.base_H_tool]
-    return replace(problem, base_H_tool=np.array(noisy))
-
-
 SCENES = {
     "pinhole, pixel noise (bench/job.py)": (
         lambda: make_scene("moving", camera=PinholeCamera(_K, np.zeros(5), 1280, 1024), num_images=20, seed=11).problem,
@@ -175,20 +162,20 @@ SCENES = {
         ),  # fmt: skip
         {},
     ),
-    "per-image error": (lambda: _noisy_robot(make_scene("moving", num_images=12, seed=6).problem), {}),
+    "per-image error": (lambda: noisy_robot(make_scene("moving", num_images=12, seed=6).problem), {}),
     "refined camera, per-image error": (
-        lambda: _noisy_robot(make_scene("moving", num_images=15, seed=27).problem, 1e-3),
+        lambda: noisy_robot(make_scene("moving", num_images=15, seed=27).problem, 1e-3),
         {"model": "intrinsics+per-image"},
     ),
     "refined camera, stationary, per-image error": (
-        lambda: _noisy_robot(
+        lambda: noisy_robot(
             make_scene("stationary", camera=PinholeCamera(_K, _DIST, 1280, 1024), num_images=20, seed=50).problem, 5e-4
         ),  # fmt: skip
         {"refine_intrinsics": True},
     ),
     "huber": (lambda: _gross(make_scene("moving", num_images=15, seed=2).problem), {"robust": "huber"}),
     "robot noise": (
-        lambda: _noisy_robot(make_scene("moving", num_images=12, seed=6).problem),
+        lambda: noisy_robot(make_scene("moving", num_images=12, seed=6).problem),
         {"estimate_robot_noise": True},
     ),
 }
@@ -205,13 +192,13 @@ def _close(a, b, bound):
 def test_calibrate_with_the_former_routes_within_the_bounds(monkeypatch, name):
     build, options = SCENES[name]
     problem = build()
-    new = _quiet(problem, **options)
+    new = quiet_calibrate(problem, **options)
     with monkeypatch.context() as m:
         m.setattr(budget, "_OWN_FIT_STEP_FROM_SCREEN", 1e-12)
         m.setattr(budget, "_robot_map", _former_robot_map)
         m.setattr(model_choice, "_own_gram", lambda batch, systems, model: batch.gram_at_poses(systems.own))
         m.setattr(parameter_jacobians, "pinhole_parameter_jacobian", _former_pinhole_parameter_jacobian)
-        old = _quiet(problem, **options)
+        old = quiet_calibrate(problem, **options)
     assert new.model == old.model
     for pose in new.unknown_names:
         assert np.abs(new.poses[pose] - old.poses[pose]).max() <= 1e-12 * max(1.0, np.abs(old.poses[pose]).max())
@@ -253,5 +240,5 @@ def test_the_camera_alone_gram_reads_the_own_fits_rows_at_twenty_images_and_not_
     monkeypatch.setattr(model_choice, "_own_gram", spy)
     camera = PinholeCamera(_K, np.zeros(5), 1280, 1024)
     for images in (20, 200):
-        _quiet(make_scene("moving", camera=camera, num_images=images, seed=3).problem)
+        quiet_calibrate(make_scene("moving", camera=camera, num_images=images, seed=3).problem)
     assert seen == [True, False]

@@ -19,17 +19,15 @@ from the budget's model (the fixed-point iteration; its Newton form is tests/tes
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import replace
 
 import gtsam
 import numpy as np
 import pytest
 from _gross_marks_reference import reference_screen
-from _scenes import real_problem
+from _scenes import quiet_calibrate, real_problem
 
-from graphcal import PinholeCamera, calibrate
-from graphcal.errors import GraphcalWarning
+from graphcal import PinholeCamera
 from graphcal.gross_marks import _exp_se3, screen_problem
 from graphcal.prediction import _budget_terms, _chain_jacobians, _project, expected_mark_errors
 from graphcal.problem import Observation
@@ -38,12 +36,6 @@ from graphcal.synthetic import make_scene
 REAL_SETS = ["visp_tutorial_eye_in_hand_2022", "rct_test_set_10x10_eye_in_hand", "rct_test_set_charuco_static_camera"]
 # Relative bound between the batched and the one-image-at-a-time answers (module docstring).
 BOUND = 1e-9
-
-
-def _quiet(problem, **options):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", GraphcalWarning)
-        return calibrate(problem, **options)
 
 
 def _moved(problem, moves):
@@ -128,7 +120,7 @@ def _reference_mark_errors(result, problem, images):
 
 
 def _assert_same_prediction(problem, **options):
-    result = _quiet(problem, **options)
+    result = quiet_calibrate(problem, **options)
     images = list(problem.mark_images)
     batched = expected_mark_errors(result, [problem.observations[i].points_cal for i in images],
                                    [problem.base_H_tool[i] for i in images])  # fmt: skip

@@ -9,6 +9,7 @@ import warnings
 import gtsam
 import numpy as np
 import pytest
+from _scenes import quiet_calibrate
 
 from graphcal import HandEyeProblem, calibrate
 from graphcal.budget import PER_IMAGE_ALPHA
@@ -35,12 +36,6 @@ def _noisy_robot(problem, rng, rot=ROT, trans=TRANS):
     return HandEyeProblem(problem.setup, problem.camera, problem.observations, noisy)
 
 
-def _quiet(problem, **options):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", GraphcalWarning)
-        return calibrate(problem, **options)
-
-
 def _nees(result, truth) -> float:
     names = (result.unknown_names[1], result.unknown_names[0])  # plate pose first, as the covariance
     e = np.concatenate([gtsam.Pose3.Logmap(gtsam.Pose3(np.linalg.inv(truth[n]) @ result.poses[n])) for n in names])
@@ -52,7 +47,7 @@ def test_the_floor_is_the_images_own_pnp_fits():
     the compressed systems the budget reads it from (the robot poses are noisy, which must not matter)."""
     scene = make_scene("moving", num_images=10, pixel_noise=0.3, seed=11)
     problem = _noisy_robot(scene.problem, np.random.default_rng(11))
-    result = _quiet(problem)
+    result = quiet_calibrate(problem)
     sq, count = 0.0, 0
     for obs, pose in zip(problem.observations, plate_poses(problem)):
         p = obs.points_cal @ pose[:3, :3].T + pose[:3, 3]
@@ -69,7 +64,7 @@ def test_a_per_image_error_is_found_and_measured():
     rot, trans = [], []
     for seed in range(12):
         scene = make_scene("moving", num_images=15, pixel_noise=0.2, seed=40 + seed)
-        result = _quiet(_noisy_robot(scene.problem, np.random.default_rng(seed)))
+        result = quiet_calibrate(_noisy_robot(scene.problem, np.random.default_rng(seed)))
         assert result.model == "per-image"
         assert result.error_budget.dominant == "per_image"
         rot.append(result.error_budget.per_image_rotation)
@@ -84,7 +79,7 @@ def test_pixel_noise_alone_rarely_raises_the_per_image_test():
     alarms = 0
     for seed in range(30):
         scene = make_scene("stationary", num_images=15, pixel_noise=0.2, seed=200 + seed)
-        result = _quiet(scene.problem)
+        result = quiet_calibrate(scene.problem)
         test = next(t for t in result.error_budget.tests if t.component == "per_image")
         alarms += test.present
         if result.model == "pixel-noise":
@@ -99,7 +94,7 @@ def test_a_gross_error_is_screened_not_absorbed():
     problem = _noisy_robot(scene.problem, np.random.default_rng(7))
     poses = problem.base_H_tool.copy()
     poses[5] = _right(poses[5], [0, 0, 0, 0.02, 0, 0])
-    result = _quiet(HandEyeProblem(problem.setup, problem.camera, problem.observations, poses))
+    result = quiet_calibrate(HandEyeProblem(problem.setup, problem.camera, problem.observations, poses))
     assert result.error_budget.screened == (5,)
     assert "image-outside-budget" in [d.code for d in result.diagnostics]
     assert result.error_budget.per_image_translation < 2 * TRANS
@@ -117,7 +112,7 @@ def test_an_image_the_refit_puts_back_is_not_reported_as_screened(monkeypatch):
     poses[5] = _right(poses[5], [0, 0, 0, 0.02, 0, 0])
     problem = HandEyeProblem(problem.setup, problem.camera, problem.observations, poses)
     monkeypatch.setattr(calibration, "_still_outlying", lambda *args: {})
-    result = _quiet(problem)
+    result = quiet_calibrate(problem)
     assert result.error_budget.screened == ()
     assert "image-outside-budget" not in [d.code for d in result.diagnostics]
 
@@ -130,7 +125,7 @@ def test_robot_noise_has_its_own_scale():
     nees = []
     for seed in range(20):
         scene = make_scene("moving", num_images=8, pixel_noise=0.2, seed=300 + seed)
-        result = _quiet(_noisy_robot(scene.problem, np.random.default_rng(seed)), estimate_robot_noise=True)
+        result = quiet_calibrate(_noisy_robot(scene.problem, np.random.default_rng(seed)), estimate_robot_noise=True)
         assert result.model == "robot-noise" and result.covariance.scale == "floor"
         nees.append(_nees(result, scene.truth))
     assert 8 < np.mean(nees) < 17
@@ -138,9 +133,9 @@ def test_robot_noise_has_its_own_scale():
 
 def test_models_can_be_forced_and_conflicts_are_named():
     scene = make_scene("moving", num_images=8, pixel_noise=0.2, seed=3)
-    forced = _quiet(scene.problem, model="per-image")
+    forced = quiet_calibrate(scene.problem, model="per-image")
     assert forced.model == "per-image" and forced.covariance.scale == "error-budget"
-    refined = _quiet(scene.problem, model="intrinsics")
+    refined = quiet_calibrate(scene.problem, model="intrinsics")
     names = refined.covariance.parameter_names
     assert refined.model == "intrinsics" and names[:12] == forced.covariance.parameter_names
     assert names[12:] == tuple(f"intrinsics.{n}" for n in refined.refined_intrinsics.names)
@@ -156,7 +151,7 @@ def test_models_can_be_forced_and_conflicts_are_named():
 def test_halcon_quality_keeps_halcons_meaning():
     """HALCON's 'standard_deviation' and 'covariance' are those of pixel noise; Result.covariance has the budget."""
     scene = make_scene("moving", num_images=10, pixel_noise=0.2, seed=5)
-    result = _quiet(_noisy_robot(scene.problem, np.random.default_rng(5)))
+    result = quiet_calibrate(_noisy_robot(scene.problem, np.random.default_rng(5)))
     assert result.model == "per-image"
     assert result.halcon_quality("standard_deviation") == list(result.pixel_covariance.standard_deviations[:12])
     assert np.all(result.covariance.standard_deviations[:12] > result.pixel_covariance.standard_deviations[:12] * 0.5)
@@ -168,7 +163,7 @@ def test_a_new_images_error_agrees_with_monte_carlo():
     calibration's covariance (poses), the per-image error (robot pose) and the pixel noise; within 5 % (2000 draws
     of a sum of many squares)."""
     scene = make_scene("moving", num_images=12, pixel_noise=0.2, seed=9)
-    result = _quiet(_noisy_robot(scene.problem, np.random.default_rng(9)))
+    result = quiet_calibrate(_noisy_robot(scene.problem, np.random.default_rng(9)))
     budget = result.error_budget
     obs, base_H_tool = scene.problem.observations[0], scene.problem.base_H_tool[0]
     rng = np.random.default_rng(1)
@@ -194,7 +189,7 @@ def test_a_base_point_error_agrees_with_monte_carlo():
     """base_point_error against draws of the camera pose (its covariance) and of the robot pose (the per-image
     error): the RMS 3-D error of a camera point mapped into the base, within 5 %."""
     scene = make_scene("moving", num_images=12, pixel_noise=0.2, seed=10)
-    result = _quiet(_noisy_robot(scene.problem, np.random.default_rng(10)))
+    result = quiet_calibrate(_noisy_robot(scene.problem, np.random.default_rng(10)))
     budget = result.error_budget
     rng = np.random.default_rng(2)
     cov = result.covariance.tangent[6:12, 6:12]
@@ -255,7 +250,7 @@ def test_cross_check_says_when_it_did_not_run():
 
 def test_result_file_keeps_the_model_and_the_budget(tmp_path):
     scene = make_scene("moving", num_images=8, pixel_noise=0.2, seed=3)
-    result = _quiet(scene.problem, model="intrinsics+per-image")
+    result = quiet_calibrate(scene.problem, model="intrinsics+per-image")
     path = write_result(result, tmp_path / "result.json")
     back = read_result(path)
     assert back.model == "intrinsics+per-image"
@@ -265,7 +260,7 @@ def test_result_file_keeps_the_model_and_the_budget(tmp_path):
 
 def test_noise_free_and_telecentric_data_have_no_per_image_test():
     scene = make_scene("moving", num_images=8, pixel_noise=0.0, seed=3)
-    result = _quiet(scene.problem)
+    result = quiet_calibrate(scene.problem)
     assert result.model == "pixel-noise"
     assert "noise-free" in result.error_budget.tests[0].method
     # A telecentric camera's images cannot determine their own plate poses (no depth): no floor to compare with.
@@ -274,7 +269,7 @@ def test_noise_free_and_telecentric_data_have_no_per_image_test():
     )
     scene = make_scene("moving", camera=camera, num_images=12, pixel_noise=0.2, seed=5, max_tilt_deg=30)
     start = dict(scene.truth)
-    result = _quiet(scene.problem, start=start, hold={"cam_H_tool": ["tz"]})
+    result = quiet_calibrate(scene.problem, start=start, hold={"cam_H_tool": ["tz"]})
     assert result.model == "pixel-noise" and "telecentric" in result.error_budget.tests[0].method
     with pytest.raises(InputError, match="telecentric"):
         calibrate(scene.problem, start=start, hold={"cam_H_tool": ["tz"]}, model="per-image")
@@ -306,8 +301,8 @@ def test_the_pixel_covariance_is_the_camera_as_given():
     params = scene.problem.camera.parameters()
     wrong = scene.problem.camera.with_parameters(focus=params["focus"] * 1.02)
     problem = HandEyeProblem("moving", wrong, scene.problem.observations, scene.problem.base_H_tool)
-    refined = _quiet(problem)
-    given = _quiet(problem, model="pixel-noise")
+    refined = quiet_calibrate(problem)
+    given = quiet_calibrate(problem, model="pixel-noise")
     assert refined.model.startswith("intrinsics")
     np.testing.assert_allclose(refined.pixel_covariance.tangent, given.covariance.tangent, rtol=1e-9, atol=0)
 
@@ -316,7 +311,7 @@ def test_a_held_parameter_off_its_value_is_named_as_a_cause():
     scene = make_scene("moving", num_images=12, pixel_noise=0.2, seed=8)
     start = {name: np.array(pose) for name, pose in scene.truth.items()}
     start["base_H_cal"][2, 3] += 0.003  # the plate's height held 3 mm off
-    result = _quiet(scene.problem, start=start, hold={"base_H_cal": ["tz"]})
+    result = quiet_calibrate(scene.problem, start=start, hold={"base_H_cal": ["tz"]})
     note = next(d for d in result.diagnostics if d.code == "per-image-error")
     assert "held parameter" in note.message
 
@@ -330,7 +325,7 @@ def test_copies_of_images_are_used_once(noisy):
     once = _noisy_robot(scene.problem, np.random.default_rng(5)) if noisy else scene.problem
     order = np.repeat(np.arange(len(once.observations)), 3)
     thrice = HandEyeProblem(once.setup, once.camera, [once.observations[i] for i in order], once.base_H_tool[order])
-    a, b = _quiet(once), _quiet(thrice)
+    a, b = quiet_calibrate(once), quiet_calibrate(thrice)
     assert b.images == tuple(range(0, 24, 3))
     assert b.dropped_images == tuple(i for i in range(24) if i % 3)
     (found,) = [d for d in b.diagnostics if d.code == "copies-used-once"]
@@ -360,9 +355,9 @@ def test_a_repeated_robot_pose_shares_its_error(monkeypatch):
         obs = [p.observations[i] for i in order]
         obs = [Observation(o.points_cal, o.pixels + rng.normal(0, 0.1, o.pixels.shape)) for o in obs]
         problems.append(HandEyeProblem(p.setup, p.camera, obs, robot))
-    shared = [_nees(_quiet(q), scene.truth) for q in problems]
+    shared = [_nees(quiet_calibrate(q), scene.truth) for q in problems]
     monkeypatch.setattr(model_choice, "pose_labels", lambda poses, **_: np.arange(len(poses)))  # each its own draw
-    independent = [_nees(_quiet(q), scene.truth) for q in problems]
+    independent = [_nees(quiet_calibrate(q), scene.truth) for q in problems]
     # chi-square(12)'s mean over 25 trials has a standard error of 1.0; the estimated size widens it.
     assert 8.0 < np.mean(shared) < 20.0, np.mean(shared)
     assert np.mean(independent) > 2.0 * np.mean(shared), (np.mean(independent), np.mean(shared))

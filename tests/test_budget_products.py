@@ -26,16 +26,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import warnings
 from dataclasses import replace
 
 import gtsam
 import numpy as np
 import pytest
+from _scenes import noisy_robot, quiet_calibrate
 
-from graphcal import PinholeCamera, _distributions, budget_result, calibrate, detectable, model_choice, prediction
+from graphcal import PinholeCamera, _distributions, budget_result, detectable, model_choice, prediction
 from graphcal import calibration as calibration_module
-from graphcal.errors import GraphcalWarning
 from graphcal.repeats import find_repeats, pose_labels
 from graphcal.sandwich import sandwich
 from graphcal.synthetic import make_scene
@@ -120,18 +119,6 @@ def _former_pose_labels(base_H_tool):
 
 
 # ------------------------------------------------------------------------------------------ scenes
-def _quiet(problem, **options):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", GraphcalWarning)
-        return calibrate(problem, **options)
-
-
-def _noisy_robot(problem, sigma=2e-3, seed=9):
-    rng = np.random.default_rng(seed)
-    noisy = [t @ gtsam.Pose3.Expmap(rng.normal(size=6) * sigma).matrix() for t in problem.base_H_tool]
-    return replace(problem, base_H_tool=np.array(noisy))
-
-
 def _pinhole(n, seed, setup="moving"):
     k = np.array([[1200.0, 0.0, 640.0], [0.0, 1200.0, 512.0], [0.0, 0.0, 1.0]])
     return make_scene(setup, camera=PinholeCamera(k, np.zeros(5), 1280, 1024), num_images=n, seed=seed).problem
@@ -147,9 +134,9 @@ def _repeated(problem):
 SCENES = {
     "pinhole, pixel noise (bench/job.py)": (lambda: _pinhole(20, 11), {}),
     "division camera, stationary": (lambda: make_scene("stationary", num_images=12, seed=3).problem, {}),
-    "per-image error, stationary": (lambda: _noisy_robot(make_scene("stationary", num_images=14, seed=8).problem), {}),
+    "per-image error, stationary": (lambda: noisy_robot(make_scene("stationary", num_images=14, seed=8).problem), {}),
     "robot noise": (
-        lambda: _noisy_robot(make_scene("moving", num_images=12, seed=6).problem),
+        lambda: noisy_robot(make_scene("moving", num_images=12, seed=6).problem),
         {"estimate_robot_noise": True},
     ),  # fmt: skip
     "refined camera": (lambda: make_scene("moving", num_images=12, seed=7).problem, {"refine_intrinsics": True}),
@@ -196,10 +183,10 @@ def _close(a, b, bound):
 def test_calibrate_matches_the_former_formulas_within_the_bounds(monkeypatch, name):
     build, options = SCENES[name]
     problem = build()
-    new = _quiet(problem, **options)
+    new = quiet_calibrate(problem, **options)
     with monkeypatch.context() as m:
         _former_paths(m)
-        old = _quiet(problem, **options)
+        old = quiet_calibrate(problem, **options)
     assert new.model == old.model
     for pose in new.unknown_names:
         assert np.array_equal(new.poses[pose], old.poses[pose]), pose
@@ -247,10 +234,10 @@ def test_the_gram_form_of_the_expected_mark_errors_is_the_jacobians():
     # Pixel noise alone, a per-image error, a stationary camera, and images with different numbers of marks.
     for problem, options in (
         (_pinhole(15, 4), {}),
-        (_noisy_robot(make_scene("moving", num_images=12, seed=6).problem), {"model": "per-image"}),
-        (_noisy_robot(make_scene("stationary", num_images=14, seed=8).problem), {"model": "per-image"}),
+        (noisy_robot(make_scene("moving", num_images=12, seed=6).problem), {"model": "per-image"}),
+        (noisy_robot(make_scene("stationary", num_images=14, seed=8).problem), {"model": "per-image"}),
     ):
-        result = _quiet(problem, **options)
+        result = quiet_calibrate(problem, **options)
         points = [o.points_cal[: 49 - 3 * (i % 4)] for i, o in enumerate(problem.observations)]
         padded, counts = prediction._padded(points)
         robot = problem.base_H_tool
@@ -314,7 +301,7 @@ def test_the_camera_tests_batch_shares_the_solve_s_marks_and_leaves_them_as_they
         return out
 
     monkeypatch.setattr(calibration_module, "intrinsics_tests", capture)
-    shared = _quiet(problem).error_budget.tests[1:3]
+    shared = quiet_calibrate(problem).error_budget.tests[1:3]
     batch = captured["batch"]
     for key, value in captured["before"].items():
         assert np.array_equal(getattr(batch, key), value, equal_nan=True), key
@@ -418,7 +405,7 @@ def test_the_camera_tests_are_the_former_ones(monkeypatch, screened, per_image):
     """The two camera tests with the kept images' sums over the stacked images, the fit's variable maps and
     bread inverse, with and without screened images and a per-image error: the camera alone as before to
     rounding (1e-9), the camera in chain within its bound."""
-    problem = _noisy_robot(make_scene("moving", num_images=12, seed=6).problem, sigma=5e-4)
+    problem = noisy_robot(make_scene("moving", num_images=12, seed=6).problem, sigma=5e-4)
     captured = {}
     tests = model_choice.intrinsics_tests
 
@@ -427,7 +414,7 @@ def test_the_camera_tests_are_the_former_ones(monkeypatch, screened, per_image):
         return tests(marks, solution, fit, assessment)
 
     monkeypatch.setattr(calibration_module, "intrinsics_tests", capture)
-    _quiet(problem)
+    quiet_calibrate(problem)
     marks, solution, fit, assessment = captured["args"]
     sizes = (4e-7, 2e-7) if per_image else (0.0, 0.0)
     assessment = replace(assessment, rot_var=sizes[0], trans_var=sizes[1], screened=screened)
@@ -463,7 +450,7 @@ def test_the_prediction_reads_the_budget_s_information_matrices_where_they_are_i
         return out
 
     monkeypatch.setattr(calibration_module, "with_budget", capture)
-    _quiet(build(), **options)
+    quiet_calibrate(build(), **options)
     grams, sub, result = captured["grams"], captured["sub"], captured["result"]
     assert (grams is not None) == shared
     if grams is None:

@@ -19,34 +19,19 @@
 from __future__ import annotations
 
 import dataclasses
-import warnings
-from dataclasses import replace
 
 import gtsam
 import numpy as np
 import pytest
-from _scenes import real_problem
+from _scenes import noisy_robot, quiet_calibrate, real_problem
 
-from graphcal import PinholeCamera, calibrate
+from graphcal import PinholeCamera
 from graphcal import fitting as fitting_module
-from graphcal.errors import GraphcalWarning
 from graphcal.synthetic import make_scene
 
 BOUND = 1e-9
 # The camera tests' statistics amplify rounding (module docstring): their own bounds.
 CAMERA_BOUNDS = {"camera alone": 1e-2, "camera in chain": 1e-6}
-
-
-def _quiet(problem, **options):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", GraphcalWarning)
-        return calibrate(problem, **options)
-
-
-def _noisy_robot(problem, sigma=2e-3, seed=9):
-    rng = np.random.default_rng(seed)
-    noisy = [t @ gtsam.Pose3.Expmap(rng.normal(size=6) * sigma).matrix() for t in problem.base_H_tool]
-    return replace(problem, base_H_tool=np.array(noisy))
 
 
 def _pinhole_scene(n, seed):
@@ -86,10 +71,10 @@ def _assert_same(new, old, where=""):
 
 
 def _compare(monkeypatch, problem, **options):
-    new = _quiet(problem, **options)
+    new = quiet_calibrate(problem, **options)
     with monkeypatch.context() as m:  # the former path: every own fit starts at the chain
         m.setattr(fitting_module, "_own_starts", lambda *args: None)
-        old = _quiet(problem, **options)
+        old = quiet_calibrate(problem, **options)
     _assert_same(new, old)
     return new
 
@@ -97,9 +82,9 @@ def _compare(monkeypatch, problem, **options):
 SCENES = {
     "pinhole, pixel noise (bench/job.py)": (lambda: _pinhole_scene(20, 11), {}),
     "division camera, stationary": (lambda: make_scene("stationary", num_images=12, seed=3).problem, {}),
-    "per-image error": (lambda: _noisy_robot(make_scene("moving", num_images=12, seed=6).problem), {}),
+    "per-image error": (lambda: noisy_robot(make_scene("moving", num_images=12, seed=6).problem), {}),
     "robot noise (the floor weights the solve)": (
-        lambda: _noisy_robot(make_scene("moving", num_images=12, seed=6).problem),
+        lambda: noisy_robot(make_scene("moving", num_images=12, seed=6).problem),
         {"estimate_robot_noise": True},
     ),
     "refined intrinsics": (lambda: make_scene("moving", num_images=12, seed=7).problem, {"refine_intrinsics": True}),
@@ -131,7 +116,7 @@ def test_the_screen_hands_its_own_fits_to_the_budget():
     from graphcal.pose import PoseType
 
     problem = _pinhole_scene(20, 11)
-    result = _quiet(problem)
+    result = quiet_calibrate(problem)
     screen = screen_problem(problem)
     assert sorted(screen.poses) == list(range(problem.num_images))
     starts = np.array([screen.poses[i] for i in range(problem.num_images)])

@@ -8,15 +8,12 @@ mark may be screened, and no calibration of theirs may carry a diagnostic of sev
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import replace
 
 import numpy as np
 import pytest
-from _scenes import real_problem
+from _scenes import quiet_calibrate, real_problem
 
-from graphcal import calibrate
-from graphcal.errors import GraphcalWarning
 from graphcal.gross_marks import GROSS_SIGMAS, MIN_MARKS, screen_marks, screen_problem
 from graphcal.problem import Observation
 from graphcal.synthetic import make_scene
@@ -31,12 +28,6 @@ def _moved(problem, moves):
         pixels[mark] += delta
         obs[image] = Observation(o.points_cal, pixels)
     return replace(problem, observations=tuple(obs))
-
-
-def _quiet(problem, **options):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", GraphcalWarning)
-        return calibrate(problem, **options)
 
 
 def _angle_deg(a, b) -> float:
@@ -142,8 +133,8 @@ def test_calibrate_names_a_700_px_mark_as_an_error_and_it_no_longer_moves_the_re
     """The issue's case: one mark 700 px off. Without the screen the camera pose moved by 0.8-1.1 deg (measured
     before the screen, docs/quality.md); with it the result is the clean data's but for one mark fewer."""
     scene = make_scene("moving", num_images=12, pixel_noise=0.2, seed=5)
-    clean = _quiet(scene.problem)
-    result = _quiet(_moved(scene.problem, [(3, 20, (700.0, 0.0))]))
+    clean = quiet_calibrate(scene.problem)
+    result = quiet_calibrate(_moved(scene.problem, [(3, 20, (700.0, 0.0))]))
     gross = [d for d in result.diagnostics if d.code == "gross-mark"]
     assert len(gross) == 1 and gross[0].severity == "error" and gross[0].images == (3,)
     assert gross[0].parameters["marks"] == [20] and "mark 20 by 700 px" in gross[0].message
@@ -159,7 +150,7 @@ def test_the_screened_mark_stays_out_under_robust_estimation_and_image_drops():
     scene = make_scene("stationary", num_images=10, pixel_noise=0.2, seed=6)
     problem = _moved(scene.problem, [(5, 7, (0.0, 250.0))])
     for options in ({"robust": "huber"}, {"robust": "cauchy"}, {"drop_outlier_images": True}, {"pixel_sigma": 0.2}):
-        result = _quiet(problem, **options)
+        result = quiet_calibrate(problem, **options)
         assert result.point_weights[5][7] == 0.0, options
         assert [d.images for d in result.diagnostics if d.code == "gross-mark"] == [(5,)], options
 
@@ -167,7 +158,7 @@ def test_the_screened_mark_stays_out_under_robust_estimation_and_image_drops():
 def test_clean_data_are_calibrated_exactly_as_without_the_screen():
     """No mark screened: no weights enter the fit (the same numbers as before the screen, bit for bit)."""
     scene = make_scene("moving", num_images=8, pixel_noise=0.2, seed=9)
-    result = _quiet(scene.problem)
+    result = quiet_calibrate(scene.problem)
     assert all(np.all(w == 1.0) for w in result.point_weights)
     assert not [d for d in result.diagnostics if d.code == "gross-mark"]
 
@@ -199,7 +190,7 @@ def test_the_real_sets_have_no_gross_mark(data_dir, name):
 @pytest.mark.parametrize("name", MARK_SETS + POSE_SETS)
 def test_a_healthy_real_set_gets_no_error_finding(data_dir, name):
     """The default calibration of every real set: no diagnostic of severity error (the exit code would be 6)."""
-    result = _quiet(real_problem(data_dir, name))
+    result = quiet_calibrate(real_problem(data_dir, name))
     errors = [(d.code, d.message) for d in result.diagnostics if d.severity == "error"]
     assert errors == []
 
@@ -209,7 +200,7 @@ def test_a_gross_mark_no_longer_breaks_the_start_values():
     reproduced the plate poses (DegenerateMotionError, "check that the robot poses belong to the images"): the
     start values are now computed without the screened marks."""
     scene = make_scene("moving", num_images=12, pixel_noise=0.2, seed=901)
-    result = _quiet(_moved(scene.problem, [(1, 7, (700.0, 0.0))]))
+    result = quiet_calibrate(_moved(scene.problem, [(1, 7, (700.0, 0.0))]))
     assert result.converged
     assert [(d.code, d.images, d.parameters["marks"]) for d in result.diagnostics if d.severity == "error"] == [
         ("gross-mark", (1,), [7])

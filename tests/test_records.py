@@ -7,25 +7,19 @@ import importlib
 import json
 import math
 import sys
-import warnings
 
 import gtsam
 import numpy as np
 import pytest
+from _scenes import quiet_calibrate
 
 from graphcal import Diagnostic, HandEyeProblem, IterationStats, RobotChain, calibrate
 from graphcal.diagnostics import highest_severity
 from graphcal.engine import EngineChoice, MarksTerm, PoseUnknown, Solution, solve
-from graphcal.errors import GraphcalWarning, InputError
+from graphcal.errors import InputError
 from graphcal.pose import PoseType, invert
 from graphcal.synthetic import make_scene
 from graphcal.testing import with_image_replaced
-
-
-def _quiet(problem, **options):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", GraphcalWarning)
-        return calibrate(problem, **options)
 
 
 # --------------------------------------------------------------------------------------------------- Diagnostic
@@ -176,7 +170,7 @@ def test_a_swapped_image_is_a_diagnostic_naming_that_image():
     names = [f"images/{i + 1}.png" for i in range(12)]
     named = HandEyeProblem(p.setup, p.camera, p.observations, p.base_H_tool, image_names=names)
     bad = with_image_replaced(named, 4, 9)
-    result = _quiet(bad, pixel_sigma=0.2)
+    result = quiet_calibrate(bad, pixel_sigma=0.2)
     assert result.image_names == tuple(names)
     flagged = [d for d in result.diagnostics if d.code == "outlier-image"]
     assert len(flagged) == 1 and flagged[0].images == (4,) and flagged[0].severity == "error"  # not to be trusted
@@ -192,7 +186,7 @@ def test_dropped_images_keep_their_names_in_the_result():
     observations[4] = p.observations[9]
     names = [f"n{i}" for i in range(12)]
     bad = HandEyeProblem(p.setup, p.camera, observations, p.base_H_tool, image_names=names)
-    result = _quiet(bad, pixel_sigma=0.2, robust="huber", drop_outlier_images=True)
+    result = quiet_calibrate(bad, pixel_sigma=0.2, robust="huber", drop_outlier_images=True)
     assert result.dropped_images == (4,) and 4 not in result.images
     assert result.image_names == tuple(names)  # by the problem's index, dropped ones included
     dropped = [d for d in result.diagnostics if d.code == "images-dropped"]
@@ -268,7 +262,7 @@ def test_each_extension_builds_with_its_own_name_and_the_keys_never_collide():
             graph.add_factor(gtsam.PriorFactorVector(key, np.zeros(1), gtsam.noiseModel.Isotropic.Sigma(1, 1.0)))
 
     scene = make_scene("moving", num_images=8, pixel_noise=0.2, seed=6)
-    _quiet(scene.problem, extensions=[Probe("a"), Probe("b")])
+    quiet_calibrate(scene.problem, extensions=[Probe("a"), Probe("b")])
     (owner_a, key_a, label_a), (owner_b, key_b, label_b) = seen
     assert (owner_a, label_a, owner_b, label_b) == ("a", "a.v", "b", "b.v") and key_a != key_b
 

@@ -32,14 +32,13 @@ Within a bound (the same sums in another order):
 from __future__ import annotations
 
 import math
-import warnings
 
 import numpy as np
 import pytest
+from _scenes import noisy_robot, quiet_calibrate
 
-from graphcal import PinholeCamera, budget_result, calibrate, detectable, prediction, quality
+from graphcal import PinholeCamera, budget_result, detectable, prediction, quality
 from graphcal import calibration as calibration_module
-from graphcal.errors import GraphcalWarning
 from graphcal.fitting import _NO_MARKS, _outlier_flags
 from graphcal.reml import summed_sandwich
 from graphcal.robust import OUTLIER_THRESHOLD, flag_images, flag_points
@@ -55,31 +54,14 @@ _PINHOLE = PinholeCamera(
 )
 
 
-def _quiet(problem, **options):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", GraphcalWarning)
-        return calibrate(problem, **options)
-
-
-def _noisy_robot(problem, sigma=2e-3, seed=9):
-    """The problem with its robot poses moved by a random right perturbation (a per-image error)."""
-    import gtsam
-
-    rng = np.random.default_rng(seed)
-    robot = np.array([h @ gtsam.Pose3.Expmap(sigma * rng.normal(size=6)).matrix() for h in problem.base_H_tool])
-    from graphcal.problem import HandEyeProblem
-
-    return HandEyeProblem(problem.setup, problem.camera, problem.observations, robot)
-
-
 SCENES = {
     "moving, pixel noise (bench/job.py)": (lambda: make_scene("moving", camera=_PINHOLE, seed=11).problem, {}),
     "stationary, pixel noise": (lambda: make_scene("stationary", camera=_PINHOLE, seed=3).problem, {}),
     "moving, per-image error": (
-        lambda: _noisy_robot(make_scene("moving", num_images=15, seed=6).problem), {"model": "per-image"}
+        lambda: noisy_robot(make_scene("moving", num_images=15, seed=6).problem), {"model": "per-image"}
     ),
     "stationary, per-image error": (
-        lambda: _noisy_robot(make_scene("stationary", num_images=14, seed=8).problem), {"model": "per-image"}
+        lambda: noisy_robot(make_scene("stationary", num_images=14, seed=8).problem), {"model": "per-image"}
     ),
     "moving, declared sigma": (lambda: make_scene("moving", num_images=12, seed=2).problem, {"pixel_sigma": 0.2}),
 }  # fmt: skip
@@ -97,7 +79,7 @@ def _captured(monkeypatch, name) -> dict:
         return out
 
     monkeypatch.setattr(calibration_module, "with_budget", capture)
-    _quiet(build(), **options)
+    quiet_calibrate(build(), **options)
     return captured
 
 
@@ -138,10 +120,10 @@ def test_no_marks_information_where_a_pose_is_held_or_the_camera_refined(monkeyp
         return with_budget(sub, images, result, solved, b, pixel_covariance)
 
     monkeypatch.setattr(calibration_module, "with_budget", capture)
-    problem = make_scene("moving", camera=_PINHOLE, num_images=12, seed=4).problem
-    _quiet(problem, hold={"base_H_cal": ["tz"]})
+    scene = make_scene("moving", camera=_PINHOLE, num_images=12, seed=4)
+    quiet_calibrate(scene.problem, start=scene.truth, hold={"base_H_cal": ["tz"]})
     assert captured["info"] is None
-    _quiet(make_scene("moving", num_images=12, seed=7).problem, refine_intrinsics=True)
+    quiet_calibrate(make_scene("moving", num_images=12, seed=7).problem, refine_intrinsics=True)
     assert captured["info"] is None
 
 

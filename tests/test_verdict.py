@@ -2,17 +2,9 @@
 
 from __future__ import annotations
 
-import warnings
+from _scenes import quiet_calibrate
 
-from graphcal import calibrate
-from graphcal.errors import GraphcalWarning
 from graphcal.synthetic import make_scene
-
-
-def _quiet(problem, **options):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", GraphcalWarning)
-        return calibrate(problem, **options)
 
 
 def test_any_error_severity_finding_makes_the_run_untrusted():
@@ -22,7 +14,7 @@ def test_any_error_severity_finding_makes_the_run_untrusted():
     from graphcal.diagnostics import Diagnostic
     from graphcal.report.summary import run_diagnostics
 
-    result = _quiet(make_scene("moving", num_images=8, pixel_noise=0.2, seed=1).problem)
+    result = quiet_calibrate(make_scene("moving", num_images=8, pixel_noise=0.2, seed=1).problem)
     assert run_verdict(result.converged, run_diagnostics(result)).exit_code == EXIT_OK
     pairs = [Diagnostic("input-pose-pair", "warning", "pair ({image[0]},{image[1]})", (0, k)) for k in (1, 2, 3)]
     pairs.append(Diagnostic("input-pose-pair", "error", "pair ({image[0]},{image[1]})", (0, 4)))
