@@ -15,10 +15,12 @@ Sections (``--sections``, default all):
   from a job file written once per set, so that it imports only cv2 and numpy). Targets: ``--no-report
   --no-cross-check`` at most 2.5x, with the report at most 4x; the cross-check adds at most the calibration it
   repeats per image;
-* ``synthetic``: in this process, ``graphcal.calibrate(problem)`` against ``cv2.solvePnP`` per image +
-  ``cv2.calibrateHandEye`` (PARK) on the same marks (a synthetic moving-camera scene, 7 x 7 plate, 0.2 px noise,
-  pinhole camera without distortion so that both solve the same model) at 20 / 200 / 1000 images (``--quick``:
-  20 and 200), wall and CPU time. Target: at most 1.5x at 20 images, growing linearly;
+* ``synthetic``: ``graphcal.calibrate(problem)`` against ``cv2.solvePnP`` per image + ``cv2.calibrateHandEye``
+  (PARK) on the same marks (a synthetic moving-camera scene, 7 x 7 plate, 0.2 px noise, pinhole camera without
+  distortion so that both solve the same model) at 20 / 200 / 1000 images (``--quick``: 20 and 200), wall and CPU
+  time; 200 and 1000 images in this process, the 20-image row (a 7 ms call, ten times the repeats) as the median of
+  ``SYNTHETIC_PROCESSES`` fresh processes, each ratio listed below the table. Target: at most 1.5x at 20 images,
+  growing linearly;
 * ``threads``: detection alone (``graphcal.load_dataset``) in this process with OpenCV's default thread count
   against one thread (graphcal's policy, ``graphcal.datasets.detection.DETECTION_THREADS``): wall and CPU time.
 
@@ -211,7 +213,52 @@ def section_sets(sets, repeats: int, data: Path, work: Path) -> list[str]:
 
 
 # ============================================================================================ synthetic scenes
+# The 20-image row runs in this many fresh processes (each interleaved, ten times the repeats); the row is their
+# median. One process's median is stable, but the next process's can differ by up to 15 % (heap layout, the
+# machine's neighbours): a single process's figure is as much luck as measurement.
+SYNTHETIC_PROCESSES = 5
+
+
 def section_synthetic(sizes, repeats: int) -> list[str]:
+    lines = _Rows(
+        "| images | calibrate() s | solvePnP + PARK s | ratio | calibrate() per image ms | CPU s: calibrate() / "
+        "solvePnP + PARK | CPU ratio |",
+        "|---|---|---|---|---|---|---|",
+    )
+    notes = []
+    for n in sizes:
+        if n <= 20:
+            runs = [_synthetic_in_a_process(n, repeats * 10) for _ in range(SYNTHETIC_PROCESSES)]
+            (g, g_cpu), (o, o_cpu) = (
+                tuple(statistics.median(r[name][k] for r in runs) for k in (0, 1)) for name in ("graphcal", "opencv")
+            )
+            ratios = sorted(r["graphcal"][0] / r["opencv"][0] for r in runs)
+            ratio = statistics.median(ratios)
+            notes.append(f"{n} images: the median of {len(runs)} processes, {repeats * 10} interleaved calls each; "
+                         "their wall ratios " + ", ".join(f"{v:.2f}x" for v in ratios))  # fmt: skip
+        else:
+            got = _synthetic_medians(n, repeats)
+            (g, g_cpu), (o, o_cpu) = got["graphcal"], got["opencv"]
+            ratio = g / o
+        lines.append(f"| {n} | {g:.4f} | {o:.4f} | **{ratio:.2f}x** | {1000 * g / n:.2f} | {g_cpu:.4f} / {o_cpu:.4f} "
+                     f"| {g_cpu / o_cpu:.2f}x |")  # fmt: skip
+    for note in notes:
+        lines.append(f"\n({note})")
+    return lines
+
+
+def _synthetic_in_a_process(n: int, repeats: int) -> dict:
+    """:func:`_synthetic_medians` in a fresh ``python bench/job.py --synthetic-worker`` process."""
+    proc = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--synthetic-worker", str(n),
+                           "--repeats", str(repeats)], capture_output=True, text=True, env=_env())  # fmt: skip
+    if proc.returncode != 0:
+        raise SystemExit(f"the synthetic worker exited {proc.returncode}:\n{proc.stderr[-2000:]}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def _synthetic_medians(n: int, repeats: int) -> dict:
+    """{'graphcal': (wall s, CPU s), 'opencv': (wall s, CPU s)}: medians of ``repeats`` interleaved calls of
+    ``calibrate()`` and of solvePnP per image + calibrateHandEye (PARK) on an ``n``-image synthetic scene."""
     import warnings
 
     import cv2
@@ -223,44 +270,30 @@ def section_synthetic(sizes, repeats: int) -> list[str]:
     warnings.simplefilter("ignore")  # calibrate's GraphcalWarnings (none expected on these scenes)
     k = np.array([[1200.0, 0.0, 640.0], [0.0, 1200.0, 512.0], [0.0, 0.0, 1.0]])
     camera = PinholeCamera(k, np.zeros(5), 1280, 1024)
-    lines = _Rows(
-        "| images | calibrate() s | solvePnP + PARK s | ratio | calibrate() per image ms | CPU s: calibrate() / "
-        "solvePnP + PARK | CPU ratio |",
-        "|---|---|---|---|---|---|---|",
-    )
-    for n in sizes:
-        problem = make_scene("moving", camera=camera, num_images=n, seed=11).problem
+    problem = make_scene("moving", camera=camera, num_images=n, seed=11).problem
 
-        def graphcal_way(problem=problem):
-            # A new problem each call (new observation objects, built before the clock starts): calibrate() keeps
-            # each observation's PnP pose (graphcal.initialize.plate_pose_of), so a repeat on the same problem would
-            # skip the PnP that the OpenCV way pays every time; a user calibrates a problem once.
-            fresh = _fresh_problem(problem)
-            t0, c0 = time.perf_counter(), time.process_time()
-            calibrate(fresh)
-            return time.perf_counter() - t0, time.process_time() - c0
+    def graphcal_way():
+        # A new problem each call (new observation objects, built before the clock starts): calibrate() keeps each
+        # observation's PnP pose (graphcal.initialize.plate_pose_of), so a repeat on the same problem would skip
+        # the PnP that the OpenCV way pays every time; a user calibrates a problem once.
+        fresh = _fresh_problem(problem)
+        t0, c0 = time.perf_counter(), time.process_time()
+        calibrate(fresh)
+        return time.perf_counter() - t0, time.process_time() - c0
 
-        def opencv_way(problem=problem):
-            t0, c0 = time.perf_counter(), time.process_time()
-            rs, ts = [], []
-            for obs in problem.observations:
-                _, rvec, tvec = cv2.solvePnP(obs.points_cal, obs.pixels, k, None)
-                rs.append(cv2.Rodrigues(rvec)[0])
-                ts.append(tvec)
-            robot = problem.base_H_tool
-            cv2.calibrateHandEye(
-                list(robot[:, :3, :3]), list(robot[:, :3, 3:4]), rs, ts, method=cv2.CALIB_HAND_EYE_PARK
-            )
-            return time.perf_counter() - t0, time.process_time() - c0
+    def opencv_way():
+        t0, c0 = time.perf_counter(), time.process_time()
+        rs, ts = [], []
+        for obs in problem.observations:
+            _, rvec, tvec = cv2.solvePnP(obs.points_cal, obs.pixels, k, None)
+            rs.append(cv2.Rodrigues(rvec)[0])
+            ts.append(tvec)
+        robot = problem.base_H_tool
+        cv2.calibrateHandEye(list(robot[:, :3, :3]), list(robot[:, :3, 3:4]), rs, ts, method=cv2.CALIB_HAND_EYE_PARK)
+        return time.perf_counter() - t0, time.process_time() - c0
 
-        graphcal_way(), opencv_way()  # warm-up (imports, caches)
-        # (A 20-image call takes about 10 ms, and one process's calls of it spread by a quarter between their 10th
-        # and 90th percentiles on a shared machine: ten times the repeats there, so that the median settles.)
-        got = _interleaved({"graphcal": graphcal_way, "opencv": opencv_way}, repeats * (10 if n <= 20 else 1))
-        (g, g_cpu), (o, o_cpu) = got["graphcal"], got["opencv"]
-        lines.append(f"| {n} | {g:.4f} | {o:.4f} | **{g / o:.2f}x** | {1000 * g / n:.2f} | {g_cpu:.4f} / {o_cpu:.4f} "
-                     f"| {g_cpu / o_cpu:.2f}x |")  # fmt: skip
-    return lines
+    graphcal_way(), opencv_way()  # warm-up (imports, caches)
+    return _interleaved({"graphcal": graphcal_way, "opencv": opencv_way}, repeats)
 
 
 def _fresh_problem(problem):
@@ -317,7 +350,11 @@ def main() -> None:
     ap.add_argument("--sections", default="imports,synthetic,sets,threads", help="comma-separated sections")
     ap.add_argument("--sets", help="comma-separated set names (default: the three of issue 17)")
     ap.add_argument("--data", default=str(_REPO.parent / "shared" / "data"), help="the real sets' folder")
+    ap.add_argument("--synthetic-worker", type=int, help=argparse.SUPPRESS)  # (one process of the 20-image row)
     args = ap.parse_args()
+    if args.synthetic_worker:
+        print(json.dumps(_synthetic_medians(args.synthetic_worker, args.repeats)))
+        return
     if args.repeats < 5:
         ap.error("--repeats must be at least 5 (medians of at least 5)")
     sets = args.sets.split(",") if args.sets else (SETS[:1] if args.quick else SETS)
@@ -342,7 +379,7 @@ def main() -> None:
                       "brackets, ratio of wall times)\n")  # fmt: skip
                 section_sets(sets, args.repeats, data, work)
             elif section == "synthetic":
-                print("\n## `calibrate()` against solvePnP + calibrateHandEye (PARK), in one process\n")
+                print("\n## `calibrate()` against solvePnP + calibrateHandEye (PARK)\n")
                 section_synthetic(sizes, args.repeats)
             elif section == "threads":
                 print("\n## Detection alone (load_dataset): OpenCV's default threads against one thread\n")
