@@ -25,9 +25,8 @@ import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
-from graphcal.app.flags import named_out, refuse_ignored_options
+from graphcal.app.flags import calibrate_options, named_out, refuse_guessed_holds, refuse_ignored_options
 from graphcal.app.progress import ProgressBar, progress_bars
 from graphcal.app.terminal import Out as _Out
 from graphcal.app.terminal import note_results
@@ -108,77 +107,6 @@ def _load(folder: str, out: _Out, quiet: bool, manifest: str | None = None, prev
     return dataset
 
 
-def _hold(specs: Sequence[str] | None) -> dict | None:
-    if not specs:
-        return None
-    from graphcal.engine.unknowns import PARAMETER_NAMES  # (the pose names are the library's to check)
-    from graphcal.errors import InputError
-
-    hold: dict[str, list[str]] = {}
-    for spec in specs:
-        for item in spec.split(","):
-            item = item.strip()
-            if not item:
-                continue
-            name, dot, param = item.rpartition(".")
-            if not dot or not name or param not in PARAMETER_NAMES:
-                raise InputError(
-                    "--hold", f"{item!r} must be POSE.PARAM, e.g. base_H_cal.tz (params tx ty tz rx ry rz)"
-                )
-            hold.setdefault(name, []).append(param)
-    return hold
-
-
-def _calibrate_options(args) -> dict:
-    from graphcal.errors import InputError
-
-    options: dict[str, Any] = {}
-    if args.robust:
-        options["robust"] = args.robust
-    if args.robust_threshold is not None:
-        options["robust_threshold"] = args.robust_threshold
-    for flag, value in (("--pixel-sigma", args.pixel_sigma), ("--robust-threshold", args.robust_threshold)):
-        if value is not None and not (math.isfinite(value) and value > 0):  # (the library would name its keyword)
-            raise InputError(flag, f"must be a finite number > 0, got {value}")
-    if args.pixel_sigma is not None:
-        options["pixel_sigma"] = args.pixel_sigma
-    if args.drop_outlier_images:
-        options["drop_outlier_images"] = True
-    hold = _hold(args.hold)
-    if hold:
-        options["hold"] = hold
-    if args.optimizer != "lm":
-        options["optimizer"] = args.optimizer
-    if args.model != "auto":
-        options["model"] = args.model
-    if args.max_iterations != 100:
-        if args.max_iterations < 1:
-            raise InputError("--max-iterations", f"must be >= 1, got {args.max_iterations}")
-        options["max_iterations"] = args.max_iterations
-    if args.pose_sigmas is not None:
-        rot_deg, trans_mm = args.pose_sigmas
-        if not (rot_deg > 0 and trans_mm > 0):
-            raise InputError("--pose-sigmas", f"must be two numbers > 0 (deg, mm), got {rot_deg} {trans_mm}")
-        options["pose_sigmas"] = (math.radians(rot_deg), trans_mm / 1000.0)
-    return options
-
-
-def _refuse_guessed_holds(hold: dict, dataset) -> None:
-    """``--hold`` on a data set without a start pose, in the command line's words (the library's refusal,
-    :func:`graphcal.holds.refuse_guessed_holds`, names its own arguments)."""
-    from graphcal.errors import InputError
-    from graphcal.problem import unknown_names
-
-    held = [f"{name}.{p}" for name, params in hold.items() if name in unknown_names(dataset.setup) for p in params]
-    if held and not dataset.start:
-        raise InputError(
-            "--hold",
-            f"holds {', '.join(held)} at the start value, but the data set gives no start pose: the value held would "
-            "be graphcal's own estimate from the images, not a measurement, and the sigmas leave a held parameter "
-            "out. Give the measured pose in the manifest (start:, docs/datasets.md), or leave --hold out",
-        )
-
-
 def _default_out(dataset_path: str) -> Path:
     name = Path(dataset_path).resolve()
     if name.is_file():
@@ -196,14 +124,14 @@ def _cmd_calibrate(args) -> int:
     from graphcal.io.folders import check_results_folder
 
     out = _Out(args)
-    options = _calibrate_options(args)
+    options = calibrate_options(args)
     frames = frame_options(args)
     out_arg = args.out if args.out is not None else _default_out(args.dataset)
     target_dir = check_results_folder(out_arg, force=args.force, parameter="--out")  # refuse early, before detecting
     mapping.join()  # (done by now: a process whose only thread detects may fork, graphcal.datasets.detection_process)
     # the rest of the job's modules imported while a second thread detects the plate (graphcal.datasets.background)
     dataset = _load(args.dataset, out, args.quiet or out.json, args.manifest, not args.no_report, _calibrate_imports)
-    _refuse_guessed_holds(options.get("hold", {}), dataset)
+    refuse_guessed_holds(options.get("hold", {}), dataset)
     from graphcal.app.collection import resume
 
     resume()  # the modules are imported, the data set read: the collector runs again (graphcal.app.collection)
