@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import _bounds as bounds
 import numpy as np
 import pytest
@@ -9,7 +11,7 @@ from _scenes import perturb, pose_errors
 
 from graphcal import halcon
 from graphcal.calibration import calibrate
-from graphcal.errors import GraphcalError, InputError, NotConvergedError, ProjectionError
+from graphcal.errors import GraphcalError, GraphcalWarning, InputError, NotConvergedError, ProjectionError
 from graphcal.halcon.hand_eye import TO_ESTIMATE_KEYWORDS
 from graphcal.pose import halcon_pose_to_matrix, matrix_to_halcon_pose
 from graphcal.synthetic import make_scene
@@ -419,3 +421,20 @@ def test_holding_at_the_optimum_does_not_move_the_free_parameters():
         for got, want in ((base, base_free), (cam, cam_free)):
             rot, trans = pose_errors(halcon_pose_to_matrix(got), halcon_pose_to_matrix(want))
             assert rot < bound and trans < bound, (keyword, rot, trans, bound)
+
+
+@pytest.mark.parametrize("setup, scale", [("moving", 1.0), ("moving", 1000.0), ("stationary", 1.0)])
+def test_inverted_rel_poses_are_named(setup, scale):
+    # A trial: the robot's tool-in-base poses passed as a moving camera's MRelPoses without pose_invert (the seed's
+    # own warning) only said "not converged", the camera 720 mm off. The warning now names the direction.
+    scene = make_scene(setup, num_images=10, seed=4)
+    tuples = _tuples(scene, scale)
+    rel = np.array(tuples["m_rel_poses"]).reshape(-1, 7)
+    tuples["m_rel_poses"] = [v for p in rel for v in matrix_to_halcon_pose(np.linalg.inv(halcon_pose_to_matrix(p)), 0)]
+    with pytest.warns(GraphcalWarning, match="MRelPoses look inverted") as caught:
+        halcon.hand_eye_calibration(**tuples, **_start_poses(scene, scale=scale), max_iterations=20)
+    assert any("pose_invert" in str(w.message) for w in caught)
+    # As given (the right direction): no such words.
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", GraphcalWarning)
+        halcon.hand_eye_calibration(**_tuples(scene, scale), **_start_poses(scene, scale=scale), max_iterations=20)

@@ -137,7 +137,9 @@ def hand_eye_calibration(
     except NotConvergedError as exc:
         base_final, cam_final = poses(exc.result)
         raise NotConvergedError(
-            str(exc), history=exc.history, result=(base_final, cam_final, list(exc.history))
+            str(exc) + _inverted_hint(camera, points, pixels, middles),
+            history=exc.history,
+            result=(base_final, cam_final, list(exc.history)),
         ) from None
     base_final, cam_final = poses(solution)
     history = [float(e) for e in solution.history_sight]
@@ -150,11 +152,50 @@ def hand_eye_calibration(
         warnings.warn(
             f"hand_eye_calibration: not converged after {max_iterations} iterations (NumErrors {num_errors[-1]:.6g} "
             "in the points' length unit); "
-            "the poses are returned as they are",
+            "the poses are returned as they are" + _inverted_hint(camera, points, pixels, middles),
             GraphcalWarning,
             stacklevel=2,
         )
+    elif num_errors[-1] > _FAR * _plate_size(points):
+        hint = _inverted_hint(camera, points, pixels, middles)
+        if hint:
+            warnings.warn(f"hand_eye_calibration: NumErrors {num_errors[-1]:.6g}{hint}", GraphcalWarning, stacklevel=2)
     return base_final, cam_final, num_errors
+
+
+# A final error above this fraction of the plate's size is no calibration's noise: the direction test runs.
+_FAR = 0.05
+
+
+def _plate_size(points: list) -> float:
+    """The largest extent of the first image's plate points along an axis (the caller's length unit)."""
+    return float(np.max(np.ptp(points[0], axis=0)))
+
+
+def _inverted_hint(camera, points: list, pixels: list, middles: np.ndarray) -> str:
+    """'' or a sentence naming MRelPoses given in the inverse direction (the seed's own warning: a moving camera's
+    poses are the robot's tool-in-base poses inverted), when the chain closes with every pose inverted and not as
+    given (:func:`graphcal.mistakes.diagnose` on the plate poses PnP finds in the images). Only the direction is
+    tested: the unit readings assume metres, and the operator takes any length unit."""
+    from graphcal.errors import GraphcalError
+    from graphcal.initialize import plate_poses
+    from graphcal.mistakes import diagnose
+    from graphcal.problem import HandEyeProblem, Observation
+
+    if camera.is_telecentric:  # (no plate pose from one image without a depth)
+        return ""
+    try:  # (the chain X M Z is a stationary camera's, M = base_H_tool: the mistake's words fit both setups)
+        problem = HandEyeProblem("stationary", camera, [Observation(p, q) for p, q in zip(points, pixels)], middles)
+        diagnosis = diagnose("stationary", middles, plate_poses(problem), named_only=True)
+    except (GraphcalError, np.linalg.LinAlgError):
+        return ""
+    if not diagnosis.named or diagnosis.cause.mistake not in ("tool_H_base", "setup"):
+        return ""
+    return (
+        ". MRelPoses look inverted: the chain closes with every pose inverted and not as given. A moving camera "
+        "takes the pose of the robot base in tool coordinates (the robot's tool-in-base pose inverted: "
+        "pose_invert), a stationary camera the pose of the tool in base coordinates"
+    )
 
 
 class NumErrors(Sequence):
