@@ -134,3 +134,31 @@ def noisy_robot(problem, sigma=2e-3, seed=9):
     rng = np.random.default_rng(seed)
     noisy = [t @ gtsam.Pose3.Expmap(rng.normal(size=6) * sigma).matrix() for t in problem.base_H_tool]
     return replace(problem, base_H_tool=np.array(noisy))
+
+
+def solution_batch(problem, result):
+    """A plain :class:`graphcal.engine.chain_batch.ChainBatch` of ``problem``'s marks (its images with marks, in
+    order) with the unknowns at ``result``'s poses (HALCON type 0, nothing held), and those poses as gtsam.Pose3:
+    (batch, x, z)."""
+    import gtsam
+
+    from graphcal.engine import PoseUnknown
+    from graphcal.engine.chain_batch import ChainBatch
+    from graphcal.pose import PoseType
+
+    images = list(problem.mark_images)
+    obs = [problem.observations[i] for i in images]
+    x, z = (result.poses[name] for name in problem.unknown_names)
+    unknowns = [PoseUnknown(n, h, PoseType.from_code(0)) for n, h in zip(problem.unknown_names, (x, z))]
+    batch = ChainBatch(problem.camera, problem.chain_middles[images], [o.points_cal for o in obs],
+                       [o.pixels for o in obs], *unknowns)  # fmt: skip
+    return batch, gtsam.Pose3(x), gtsam.Pose3(z)
+
+
+def screen_starts(problem) -> np.ndarray:
+    """(M, 4, 4) the mark screen's own plate pose of each of ``problem``'s images with marks (NaN where it has
+    none): where the images' own fits start in a calibration (graphcal.budget.image_systems)."""
+    from graphcal.gross_marks import screen_problem
+
+    poses = screen_problem(problem).poses
+    return np.array([poses.get(i, np.full((4, 4), np.nan)) for i in problem.mark_images])

@@ -29,17 +29,12 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import replace
 
-import gtsam
 import numpy as np
 import pytest
-from _scenes import noisy_robot, quiet_calibrate
+from _scenes import noisy_robot, quiet_calibrate, screen_starts, solution_batch
 
 from graphcal import PinholeCamera, budget, model_choice
 from graphcal.cameras import parameter_jacobians
-from graphcal.engine import PoseUnknown
-from graphcal.engine.chain_batch import ChainBatch
-from graphcal.gross_marks import screen_problem
-from graphcal.pose import PoseType
 from graphcal.synthetic import make_scene
 from graphcal.transforms import adjoints
 
@@ -100,16 +95,8 @@ def test_pinhole_parameter_jacobian_is_the_former_bytes(dist):
 
 def _solved_batch(problem):
     """A plain batch of the problem's marks at its calibration, the screen's poses, and the unknowns' values."""
-    result = quiet_calibrate(problem)
-    images = list(problem.mark_images)
-    obs = [problem.observations[i] for i in images]
-    x, z = result.poses[problem.unknown_names[0]], result.poses[problem.unknown_names[1]]
-    unknowns = [PoseUnknown(n, h, PoseType.from_code(0)) for n, h in zip(problem.unknown_names, (x, z))]
-    batch = ChainBatch(problem.camera, problem.chain_middles[images], [o.points_cal for o in obs],
-                       [o.pixels for o in obs], *unknowns)  # fmt: skip
-    screen = screen_problem(problem)
-    starts = np.array([screen.poses.get(i, np.full((4, 4), np.nan)) for i in images])
-    return batch, starts, (gtsam.Pose3(x), gtsam.Pose3(z)), problem.chain.subset(images)
+    batch, x, z = solution_batch(problem, quiet_calibrate(problem))
+    return batch, screen_starts(problem), (x, z), problem.chain.subset(list(problem.mark_images))
 
 
 @pytest.mark.parametrize("setup", ["moving", "stationary"])

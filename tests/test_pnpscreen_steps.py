@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _scenes import real_problem
+from _scenes import real_problem, screen_starts, solution_batch
 
 from graphcal import PinholeCamera
 from graphcal.gross_marks import _image_fits
@@ -116,13 +116,7 @@ def test_the_deleted_residuals_from_the_fits_normal_matrices_are_those_formed_ag
 
 @pytest.mark.parametrize("name", ["pinhole", "visp_tutorial_eye_in_hand_2022", "rct_test_set_charuco_static_camera"])
 def test_the_own_fits_floor_is_a_fresh_evaluations(data_dir, name):
-    import gtsam
-
     from graphcal import calibrate
-    from graphcal.engine import PoseUnknown
-    from graphcal.engine.chain_batch import ChainBatch
-    from graphcal.gross_marks import screen_problem
-    from graphcal.pose import PoseType
 
     if name == "pinhole":
         k = np.array([[1200.0, 0.0, 640.0], [0.0, 1200.0, 512.0], [0.0, 0.0, 1.0]])
@@ -134,16 +128,9 @@ def test_the_own_fits_floor_is_a_fresh_evaluations(data_dir, name):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         result = calibrate(problem)
-    screen = screen_problem(problem)
-    images = list(problem.mark_images)
-    obs = [problem.observations[i] for i in images]
-    x, z = result.poses[problem.unknown_names[0]], result.poses[problem.unknown_names[1]]
-    unknowns = [PoseUnknown(n, h, PoseType.from_code(0)) for n, h in zip(problem.unknown_names, (x, z))]
-    batch = ChainBatch(problem.camera, problem.chain_middles[images], [o.points_cal for o in obs],
-                       [o.pixels for o in obs], *unknowns)  # fmt: skip
-    starts = np.array([screen.poses.get(i, np.full((4, 4), np.nan)) for i in images])
-    for start in (starts, None):  # (from the screen's poses, and from the chain)
-        poses, floor = batch.own_fits(gtsam.Pose3(x), gtsam.Pose3(z), start=start)
+    batch, x, z = solution_batch(problem, result)
+    for start in (screen_starts(problem), None):  # (from the screen's poses, and from the chain)
+        poses, floor = batch.own_fits(x, z, start=start)
         batch.evaluate_at_poses(poses)
         fresh = batch.sq_norms
         assert np.all(np.abs(floor - fresh) <= 1e-12 * fresh), np.abs(floor - fresh).max() / fresh.max()

@@ -7,14 +7,12 @@ from __future__ import annotations
 
 import warnings
 
-import gtsam
 import numpy as np
+from _scenes import solution_batch
 
 from graphcal import calibrate, refinable_parameters
-from graphcal.engine import IntrinsicsModel, PoseUnknown
-from graphcal.engine.chain_batch import ChainBatch
+from graphcal.engine import IntrinsicsModel
 from graphcal.engine.terms.intrinsics_marks import IntrinsicsChainBatch
-from graphcal.pose import PoseType
 from graphcal.synthetic import make_scene
 
 
@@ -24,13 +22,7 @@ def _solved_batch(num_images: int = 10, seed: int = 11, pixel_noise: float = 0.2
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         result = calibrate(problem)
-    images = list(problem.mark_images)
-    obs = [problem.observations[i] for i in images]
-    x, z = (result.poses[name] for name in problem.unknown_names)
-    unknowns = [PoseUnknown(n, h, PoseType.from_code(0)) for n, h in zip(problem.unknown_names, (x, z))]
-    batch = ChainBatch(problem.camera, problem.chain_middles[images], [o.points_cal for o in obs],
-                       [o.pixels for o in obs], *unknowns)  # fmt: skip
-    return problem, batch, gtsam.Pose3(x), gtsam.Pose3(z)
+    return (problem, *solution_batch(problem, result))
 
 
 def test_own_fits_leave_no_stale_line_of_sight_distances():
