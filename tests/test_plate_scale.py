@@ -144,7 +144,7 @@ def test_swapped_images_are_not_blamed_on_the_plate():
     assert gross and set(gross[0].images) == {3, 7}
     assert _named(result) is None and not result.trusted
     lines = error_model_lines(result)
-    assert any("judged without 2 images far outside this budget" in line for line in lines), lines
+    assert any("the budget was judged without 2 images far outside it (named below)" in line for line in lines), lines
     # The same plate, declared 2 % small, with the images in order: named (the check still runs where it applies).
     scaled, _ = _problem("moving", 0.98, seed=4)
     assert _named(_calibrate(scaled)) is not None

@@ -110,15 +110,15 @@ def _budget_words(budget) -> str:
     return "; ".join(parts)
 
 
-def _screened_words(budget) -> str | None:
+def _screened_words(budget, named: str) -> str | None:
     """The images the budget left out of its estimate, which the fit still holds (None when none): its tests and
-    figures describe the other images, not the fit's residuals."""
+    figures describe the other images, not the fit's residuals. ``named``: where the reader finds those images."""
     count = len(budget.screened)
     if not count:
         return None
     return (
-        f"judged without {count} image{'s' * (count != 1)} far outside this budget (named below): "
-        f"{'they are' if count != 1 else 'it is'} still in the fit, whose residuals this budget does not describe"
+        f"judged without {count} image{'s' * (count != 1)} far outside it ({named}): "
+        f"{'they are' if count != 1 else 'it is'} still in the fit, whose residuals it does not describe"
     )
 
 
@@ -173,9 +173,9 @@ def error_model_lines(result, cross_check=None) -> list[str]:
             lines.append(f"                   forced: the tests found {missed} that this model leaves out")
         lines.append(f"error budget       {_budget_words(budget)}")
         lines.append(f"                   {budget.summary}")
-        screened = _screened_words(budget)
+        screened = _screened_words(budget, "named below")
         if screened:
-            lines.append(f"                   {screened}")
+            lines.append(f"                   the budget was {screened}")
         sigma = _sigma_words(result)
         if sigma:
             lines.append(f"sigmas             {sigma}")
@@ -204,9 +204,9 @@ def error_model_html(result, cross_check=None) -> list[str]:
         parts.append("<p>Pose pairs only: the residuals are the pose observations', their sigmas estimated.</p>")
     else:
         parts.append(f"<p><b>{html.escape(budget.summary)}</b></p>")
-        screened = _screened_words(budget)
+        screened = _screened_words(budget, "named in the warnings above")
         if screened:
-            parts.append(f'<p style="color:#b00">The budget is {html.escape(screened)}.</p>')
+            parts.append(f'<p style="color:#b00">The budget was {html.escape(screened)}.</p>')
         missed = _missing_components(result)
         if missed:
             parts.append(f'<p style="color:#b00">Forced: the tests found {missed} that this model leaves out.</p>')
